@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.25)
+project(softmpc VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SOFTMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SOFTMPC_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(orocos_kdl REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Every library folder adds one target softmpc_<folder>, exported as softmpc::<folder>.
+function(softmpc_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(softmpc_${name} ${ARG_SOURCES})
+  add_library(softmpc::${name} ALIAS softmpc_${name})
+  set_target_properties(softmpc_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(softmpc_${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/softmpc>)
+  target_compile_options(softmpc_${name} PRIVATE -Wall -Wextra)
+  target_link_libraries(softmpc_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  install(TARGETS softmpc_${name} EXPORT softmpcTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  file(GLOB headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+  install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/softmpc/${name})
+endfunction()
+
+add_subdirectory(model)
+foreach(dir plants controllers identification experiments reports)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
+add_subdirectory(app)
+
+if(SOFTMPC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SOFTMPC_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/softmpc/config)
+install(EXPORT softmpcTargets NAMESPACE softmpc::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/softmpc)
+configure_package_config_file(cmake/softmpcConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/softmpcConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/softmpc)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/softmpcConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/softmpcConfig.cmake
+  ${PROJECT_BINARY_DIR}/softmpcConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/softmpc)

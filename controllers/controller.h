@@ -1,0 +1,67 @@
+// The controller lifecycle (MuJoCo MPC Planner style): configured and allocated once, then
+// Compute(observation, reference preview) → command, with no allocation, plus stats.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace softmpc {
+
+/// What the controller sees at a control instant: the estimated state and measured pressures.
+struct Observation {
+  double time_s = 0;
+  Eigen::VectorXd q, dq;               ///< estimated curvature state (model layout)
+  Eigen::VectorXd chamber_pressures;   ///< measured (Pa), 3 per segment
+};
+
+/// Tip reference over the horizon: points[k] is r at time t + k·period, k = 0..N (world, m).
+struct ReferencePreview {
+  std::vector<Eigen::Vector3d> points;
+};
+
+/// The applied command. Always finite, inside [0, p_max] per chamber, inside the hexagons,
+/// and within the rate limit of the previous command.
+struct Command {
+  Eigen::VectorXd pseudo_pressures;    ///< u (Pa), 2 per segment
+  Eigen::VectorXd chamber_pressures;   ///< p (Pa), 3 per segment
+};
+
+enum class SolveStatus {
+  kSolved,
+  kAcceptable,
+  kIterationLimit,
+  kTimeLimit,
+  kInfeasible,
+  kNumericalFailure,
+  kInvalidInput,
+  kNotRun,
+};
+const char* ToString(SolveStatus status);
+
+struct ControllerStats {
+  SolveStatus status = SolveStatus::kNotRun;
+  int iterations = 0;
+  double solve_time_s = 0;          ///< whole Compute()
+  double model_time_s = 0;          ///< model update
+  double discretize_time_s = 0;
+  double dare_time_s = 0;
+  double solver_time_s = 0;
+  bool fallback = false;            ///< this step used the fallback command
+  long fallback_count = 0;          ///< since Reset()
+  int active_constraints = 0;
+  bool saturated = false;           ///< the applied command was clipped into its limits
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual void Reset(const Observation& first) = 0;
+  virtual const Command& Compute(const Observation& now, const ReferencePreview& ref) = 0;
+  virtual const ControllerStats& stats() const = 0;
+  virtual double period() const = 0;   ///< control period (s)
+  virtual int horizon() const = 0;     ///< N (0 for controllers without a horizon)
+  virtual std::string name() const = 0;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,34 @@
+// Exact PCC forward kinematics (DESIGN.md "Model").
+//
+// A section of length L with curvature (θx, θy) has rotation vector ω = (θy, −θx, 0),
+// θ = |ω|; its tip frame is R = exp([ω]×) relative to its base frame and its tip lies at
+// R_half·(0, 0, −ℓ), R_half = exp(½[ω]×), chord ℓ = 2L sin(θ/2)/θ. Every function of θ is
+// evaluated through θ² with a series near 0, so values and derivatives are smooth and exact at
+// the straight configuration.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+/// Fills data.frames, data.tip, data.tip_jacobian and data.segment_end_jacobians at q (nq).
+void Kinematics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q);
+
+/// Local transform of one PCC section: tip rotation R and tip position t in the section's
+/// base frame, and their partial derivatives along θx (index 0) and θy (index 1).
+struct SectionTransform {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  Eigen::Matrix3d dR[2];
+  Eigen::Vector3d dt[2];
+};
+void SectionKinematics(double length, double theta_x, double theta_y, SectionTransform* out);
+
+/// Rotation of the whole section, exp([ω]×) with ω = (θy, −θx, 0), without derivatives.
+Eigen::Matrix3d SectionRotation(double theta_x, double theta_y);
+
+}  // namespace softmpc

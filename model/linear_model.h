@@ -1,0 +1,74 @@
+// State-space model for MPC (paper eq. ss_matrices), rebuilt at the measured state.
+//
+// State layout (nq = model.nq(), nu = model.nu()):
+//   x[0, nq)          q
+//   x[nq, 2nq)        q̇
+//   x[2nq, 2nq+nu)    pseudo-pressures p_u (only with pressure states)
+//
+// Without pressure states:  ẋ = A_c x + B_c u + w,
+//   A_c = [[0, I], [−B⁻¹K, −B⁻¹D]],  B_c = [[0], [B⁻¹A]],  w = [0; −B⁻¹(c + g)].
+// With pressure states (first-order lag τ of the pseudo-pressures towards the command u):
+//   q̈ = B⁻¹(A p_u − K q − D q̇ − c − g),  ṗ_u = (u − p_u)/τ.
+// Zero-order hold over T_s: exp(T_s·[[A_c, B_c, w], [0, 0, 0]]) = [[A_d, B_d, w_d], [0, I, 0],
+// [0, 0, 1]]; one matrix exponential, no inverse of A_c.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+struct LinearModelOptions {
+  bool pressure_states = false;
+  double pressure_tau_s = 0.06;  ///< τ of the pseudo-pressure lag (used with pressure_states)
+  bool IsValid(std::string* why) const;
+};
+
+struct LinearModel {
+  double ts = 0;
+  Eigen::MatrixXd Ac, Bc;
+  Eigen::VectorXd wc;
+  Eigen::MatrixXd Ad, Bd;
+  Eigen::VectorXd wd;
+  int nx() const { return static_cast<int>(Ac.rows()); }
+  int nu() const { return static_cast<int>(Bc.cols()); }
+};
+
+/// Preallocated buffers for Linearize/Discretize.
+class LinearModelWorkspace {
+ public:
+  LinearModelWorkspace(const ArmModel& model, const LinearModelOptions& options);
+  const LinearModelOptions& options() const { return options_; }
+  int nx() const { return nx_; }
+  /// Sizes out's matrices for this workspace.
+  void Allocate(LinearModel* out) const;
+
+ private:
+  friend void Linearize(const ArmModel&, const ArmData&, LinearModelWorkspace&, LinearModel*);
+  friend void Discretize(const ArmModel&, const ArmData&, double, LinearModelWorkspace&,
+                         LinearModel*);
+  LinearModelOptions options_;
+  int nq_, nu_, nx_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
+  Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_;
+  Eigen::VectorXd Binv_cg_, cg_;
+  // matrix exponential (scaling and squaring, Padé 13)
+  Eigen::MatrixXd M_, M2_, M4_, M6_, U_, V_, tmp_, P_, Q_, E_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_pade_;
+};
+
+/// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data.
+void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
+               LinearModel* out);
+/// Linearize, then the exact zero-order hold for sample time ts (> 0).
+void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
+                LinearModel* out);
+
+/// exp(M) by scaling and squaring with a degree-13 Padé approximant (Higham 2005), written into
+/// out using ws buffers of M's size. Exposed for tests.
+void MatrixExponential(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::MatrixXd* out);
+
+}  // namespace softmpc

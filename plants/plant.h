@@ -1,0 +1,66 @@
+// What a controller drives. A plant is built once from its options; its mutable state is
+// explicit (state() / Reset()), so a run can be checkpointed, restored and reproduced.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace softmpc {
+
+/// What a motion-capture system and the pressure sensors give.
+struct Measurement {
+  double time_s = 0;
+  /// World poses (z up, base at the origin): frames[0] the base, frames[s + 1] the end of
+  /// segment s (after its connector); the last is the tip frame.
+  std::vector<Eigen::Isometry3d> frames;
+  /// Measured chamber pressures (Pa), 3 per segment.
+  Eigen::VectorXd chamber_pressures;
+  /// Ground truth curvature state where the plant has one (CvodePlant); size 0 otherwise.
+  /// For logs and tests only: controllers get q from the estimator.
+  Eigen::VectorXd q_true, dq_true;
+};
+
+/// Full mutable state of a plant, opaque to the caller; restoring it with Reset() continues
+/// exactly as the original run. The layout is the plant's own (documented there).
+struct PlantState {
+  std::string plant;            ///< which plant type wrote it
+  double time_s = 0;
+  Eigen::VectorXd values;
+};
+
+enum class StepStatus { kOk, kIntegratorFailure, kCommandRejected };
+const char* ToString(StepStatus status);
+
+/// A contact between an arm link and an obstacle (BulletPlant).
+struct Contact {
+  int link = -1;          ///< link index along the arm, base first
+  int obstacle = -1;      ///< obstacle index in the options
+  double depth_m = 0;     ///< penetration depth, ≥ 0
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+};
+
+class Plant {
+ public:
+  virtual ~Plant() = default;
+  /// Restores a state returned by state() (or made by RestState()).
+  virtual void Reset(const PlantState& initial) = 0;
+  /// The state at rest in curvature q (per section of the plant's arm model) with chamber
+  /// pressures p (Pa); q̇ = 0 and the valve delay lines filled with p.
+  virtual PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                               const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const = 0;
+  /// Advances by dt (s) holding the commanded chamber pressures (Pa, 3 per segment). Commands
+  /// are clamped to [0, p_max]; a non-finite command is rejected (status kCommandRejected,
+  /// the previous command held), never passed into the physics.
+  virtual StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) = 0;
+  virtual const Measurement& Measure() = 0;
+  virtual PlantState state() const = 0;
+  virtual double time() const = 0;
+  virtual int num_segments() const = 0;
+  /// Contacts of the last step (empty for plants without collision geometry).
+  virtual const std::vector<Contact>& contacts() const = 0;
+  virtual std::string name() const = 0;
+};
+
+}  // namespace softmpc
