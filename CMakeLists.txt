@@ -9,6 +9,8 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The build tree mirrors the install layout: bin/softmpc finds ../share/softmpc/config.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(SOFTMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SOFTMPC_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
@@ -48,6 +50,11 @@ foreach(dir plants controllers identification experiments reports)
   endif()
 endforeach()
 add_subdirectory(app)
+add_custom_target(softmpc_resources ALL
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/config
+          ${PROJECT_BINARY_DIR}/share/softmpc/config
+  COMMENT "Copying config/ into the build tree")
+add_dependencies(softmpc softmpc_resources)
 
 if(SOFTMPC_BUILD_TESTS)
   enable_testing()
