@@ -1,0 +1,5 @@
+find_package(Ceres REQUIRED)
+softmpc_library(identification
+  SOURCES log.cc pressure_fit.cc
+  PUBLIC_DEPS softmpc::model Eigen3::Eigen
+  PRIVATE_DEPS Ceres::ceres fmt::fmt)

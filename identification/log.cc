@@ -1,0 +1,337 @@
+#include "identification/log.h"
+
+#include <fmt/core.h>
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
+#include <sstream>
+
+namespace softmpc {
+
+LogError::LogError(std::string file, int line, int column, std::string why)
+    : std::runtime_error(
+          line > 0 ? (column > 0 ? fmt::format("{}:{}: column {}: {}", file, line, column, why)
+                                 : fmt::format("{}:{}: {}", file, line, why))
+                   : fmt::format("{}: {}", file, why)),
+      file_(std::move(file)),
+      line_(line),
+      column_(column),
+      why_(std::move(why)) {}
+
+const char* ToString(LogFormat format) {
+  switch (format) {
+    case LogFormat::kAuto: return "auto";
+    case LogFormat::kSoftmpcRun: return "softmpc-run";
+    case LogFormat::kValveStep: return "lab-valve-step";
+    case LogFormat::kLabMpc: return "lab-mpc";
+  }
+  return "?";
+}
+
+bool LogReadOptions::IsValid(std::string* why) const {
+  if (!(lab_pressure_to_pa > 0)) {
+    *why = "lab_pressure_to_pa must be > 0";
+    return false;
+  }
+  if (lab_theta_y_sign != 1.0 && lab_theta_y_sign != -1.0) {
+    *why = "lab_theta_y_sign must be +1 or -1";
+    return false;
+  }
+  if (!(max_skipped_fraction >= 0 && max_skipped_fraction <= 1)) {
+    *why = "max_skipped_fraction must be in [0, 1]";
+    return false;
+  }
+  return true;
+}
+
+std::vector<std::pair<int, int>> TimeSeriesLog::ContiguousPieces() const {
+  std::vector<std::pair<int, int>> pieces;
+  std::vector<int> starts = piece_starts;
+  if (starts.empty() || starts.front() != 0) starts.insert(starts.begin(), 0);
+  for (size_t i = 0; i < starts.size(); ++i) {
+    int end = i + 1 < starts.size() ? starts[i + 1] : size();
+    if (end > starts[i]) pieces.emplace_back(starts[i], end);
+  }
+  return pieces;
+}
+
+namespace {
+
+std::string Trim(const std::string& s) {
+  size_t b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  size_t e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) fields.push_back(Trim(field));
+  if (!line.empty() && line.back() == ',') fields.push_back("");
+  return fields;
+}
+
+enum class FieldKind { kNumber, kMissing, kNonFinite, kGarbage };
+
+FieldKind ParseField(const std::string& s, double* value) {
+  if (s.empty()) return FieldKind::kMissing;
+  const char* begin = s.data();
+  const char* end = s.data() + s.size();
+  if (*begin == '+') ++begin;
+  auto [ptr, ec] = std::from_chars(begin, end, *value);
+  if (ec != std::errc() || ptr != end) {
+    // from_chars rejects some spellings of NaN ("-nan(ind)", "NaN" is accepted); treat any
+    // word starting with nan/inf as non-finite, anything else as garbage.
+    std::string lower;
+    for (char c : s) lower.push_back(static_cast<char>(std::tolower(c)));
+    if (lower.find("nan") != std::string::npos || lower.find("inf") != std::string::npos)
+      return FieldKind::kNonFinite;
+    return FieldKind::kGarbage;
+  }
+  return std::isfinite(*value) ? FieldKind::kNumber : FieldKind::kNonFinite;
+}
+
+// Where each signal of the log comes from: column index per entry, and a scale per entry.
+struct ColumnMap {
+  int time = -1;
+  std::vector<int> q, dq, p_cmd, p_meas;
+  std::vector<double> q_scale;
+  double pressure_scale = 1.0;
+};
+
+// Collects "<prefix><index><suffix>" columns into a dense 0..n-1 list; throws on a gap.
+std::vector<int> CollectIndexed(const std::vector<std::string>& header, const std::regex& re,
+                                const std::string& what, const std::string& file) {
+  std::map<int, int> found;
+  for (int c = 0; c < static_cast<int>(header.size()); ++c) {
+    std::smatch m;
+    if (std::regex_match(header[c], m, re)) found[std::stoi(m[1].str())] = c;
+  }
+  std::vector<int> cols;
+  for (auto [index, col] : found) {
+    if (index != static_cast<int>(cols.size()))
+      throw LogError(file, 1, 0,
+                     fmt::format("{} columns must be numbered 0, 1, 2, ... without gaps; "
+                                 "index {} is missing",
+                                 what, cols.size()));
+    cols.push_back(col);
+  }
+  return cols;
+}
+
+LogFormat DetectFormat(const std::vector<std::string>& header) {
+  for (const auto& h : header) {
+    if (h == "time_s") return LogFormat::kSoftmpcRun;
+    if (h == "time(sec)") return LogFormat::kValveStep;
+    if (h == "timestamp") return LogFormat::kLabMpc;
+  }
+  return LogFormat::kAuto;
+}
+
+ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
+                     const LogReadOptions& options, const std::string& file) {
+  ColumnMap map;
+  auto find = [&](const std::string& name) -> int {
+    for (int c = 0; c < static_cast<int>(header.size()); ++c)
+      if (header[c] == name) return c;
+    return -1;
+  };
+  auto require = [&](const std::string& name) {
+    int c = find(name);
+    if (c < 0)
+      throw LogError(file, 1, 0,
+                     fmt::format("header: expected a column '{}' ({} format)", name,
+                                 ToString(format)));
+    return c;
+  };
+  switch (format) {
+    case LogFormat::kSoftmpcRun: {
+      map.time = require("time_s");
+      map.q = CollectIndexed(header, std::regex(R"(q(\d+)_rad)"), "q<i>_rad", file);
+      map.dq = CollectIndexed(header, std::regex(R"(dq(\d+)_rad_?(per_)?s)"),
+                              "dq<i>_rad_per_s", file);
+      map.p_cmd = CollectIndexed(header, std::regex(R"(p_cmd(\d+)_Pa)"), "p_cmd<j>_Pa", file);
+      map.p_meas = CollectIndexed(header, std::regex(R"(p_meas(\d+)_Pa)"), "p_meas<j>_Pa", file);
+      map.q_scale.assign(map.q.size(), 1.0);
+      break;
+    }
+    case LogFormat::kValveStep: {
+      map.time = require("time(sec)");
+      map.p_cmd = CollectIndexed(header, std::regex(R"(p_des\[(\d+)\])"), "p_des[j]", file);
+      map.p_meas = CollectIndexed(header, std::regex(R"(p_meas\[(\d+)\])"), "p_meas[j]", file);
+      if (map.p_cmd.empty()) require("p_des[0]");
+      if (map.p_meas.size() != map.p_cmd.size())
+        throw LogError(file, 1, 0,
+                       fmt::format("header: expected as many p_meas[j] as p_des[j] columns, "
+                                   "found {} and {}",
+                                   map.p_meas.size(), map.p_cmd.size()));
+      map.pressure_scale = options.lab_pressure_to_pa;
+      break;
+    }
+    case LogFormat::kLabMpc: {
+      map.time = require("timestamp");
+      map.q = CollectIndexed(header, std::regex(R"(q_(\d+))"), "q_i", file);
+      map.p_cmd = CollectIndexed(header, std::regex(R"(p_(\d+))"), "p_j", file);
+      if (map.q.empty()) require("q_0");
+      if (map.p_cmd.empty()) require("p_0");
+      for (size_t i = 0; i < map.q.size(); ++i)
+        map.q_scale.push_back(i % 2 == 1 ? options.lab_theta_y_sign : 1.0);
+      map.pressure_scale = options.lab_pressure_to_pa;
+      break;
+    }
+    case LogFormat::kAuto:
+      throw LogError(file, 1, 0,
+                     "header: expected a softmpc run log (column 'time_s'), a lab valve log "
+                     "('time(sec)') or a lab MPC log ('timestamp')");
+  }
+  if (map.p_cmd.empty() && map.p_meas.empty())
+    throw LogError(file, 1, 0, "header: expected chamber pressure columns, found none");
+  if (!map.q.empty() && map.q.size() % 2 != 0)
+    throw LogError(file, 1, 0,
+                   fmt::format("header: expected an even number of q columns (θx, θy per "
+                               "section), found {}",
+                               map.q.size()));
+  if (!map.dq.empty() && map.dq.size() != map.q.size())
+    throw LogError(file, 1, 0,
+                   fmt::format("header: expected as many dq as q columns, found {} and {}",
+                               map.dq.size(), map.q.size()));
+  if (!map.p_cmd.empty() && !map.p_meas.empty() && map.p_cmd.size() != map.p_meas.size())
+    throw LogError(file, 1, 0,
+                   fmt::format("header: expected as many measured as commanded pressure "
+                               "columns, found {} and {}",
+                               map.p_meas.size(), map.p_cmd.size()));
+  return map;
+}
+
+}  // namespace
+
+TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& options) {
+  const std::string file = path.string();
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("LogReadOptions: " + why);
+  std::ifstream in(path);
+  if (!in) throw LogError(file, 0, 0, "cannot open file");
+  std::string line;
+  if (!std::getline(in, line) || Trim(line).empty())
+    throw LogError(file, 1, 0, "expected a header line, found an empty file");
+  std::vector<std::string> header = SplitCsv(line);
+  LogFormat format = options.format == LogFormat::kAuto ? DetectFormat(header) : options.format;
+  ColumnMap map = MapColumns(format, header, options, file);
+
+  TimeSeriesLog log;
+  log.source = file;
+  log.format = format;
+  std::vector<double> t;
+  std::vector<std::vector<double>> q, dq, pc, pm;
+  int line_no = 1;
+  int data_rows = 0;
+  bool hole = false;
+  std::vector<double> values(header.size());
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (Trim(line).empty()) continue;
+    ++data_rows;
+    std::vector<std::string> fields = SplitCsv(line);
+    if (fields.size() != header.size())
+      throw LogError(file, line_no, 0,
+                     fmt::format("expected {} comma-separated fields (as in the header), "
+                                 "found {}",
+                                 header.size(), fields.size()));
+    std::string bad;
+    for (size_t c = 0; c < fields.size(); ++c) {
+      FieldKind kind = ParseField(fields[c], &values[c]);
+      if (kind == FieldKind::kGarbage)
+        throw LogError(file, line_no, static_cast<int>(c) + 1,
+                       fmt::format("({}) expected a number, found '{}'", header[c], fields[c]));
+      if (kind != FieldKind::kNumber && bad.empty())
+        bad = fmt::format("column {} ({}) is {}", c + 1, header[c],
+                          kind == FieldKind::kMissing ? "empty" : "not finite");
+    }
+    if (!bad.empty()) {
+      log.skipped.push_back(line_no);
+      log.warnings.push_back(fmt::format("{}:{}: row skipped: {}", file, line_no, bad));
+      hole = true;
+      continue;
+    }
+    double time = values[map.time];
+    if (!t.empty() && !(time > t.back()))
+      throw LogError(file, line_no, map.time + 1,
+                     fmt::format("({}) expected time to increase, found {} after {}",
+                                 header[map.time], time, t.back()));
+    if (hole && !t.empty()) log.piece_starts.push_back(static_cast<int>(t.size()));
+    hole = false;
+    t.push_back(time);
+    auto take = [&](const std::vector<int>& cols, double scale, const std::vector<double>* per,
+                    std::vector<std::vector<double>>& out) {
+      if (cols.empty()) return;
+      std::vector<double> row(cols.size());
+      for (size_t i = 0; i < cols.size(); ++i)
+        row[i] = values[cols[i]] * scale * (per ? (*per)[i] : 1.0);
+      out.push_back(std::move(row));
+    };
+    take(map.q, 1.0, &map.q_scale, q);
+    take(map.dq, 1.0, &map.q_scale, dq);
+    take(map.p_cmd, map.pressure_scale, nullptr, pc);
+    take(map.p_meas, map.pressure_scale, nullptr, pm);
+  }
+  if (t.size() < 2)
+    throw LogError(file, 0, 0,
+                   fmt::format("expected at least 2 usable data rows, found {} ({} skipped)",
+                               t.size(), log.skipped.size()));
+  if (data_rows > 0 &&
+      static_cast<double>(log.skipped.size()) > options.max_skipped_fraction * data_rows)
+    throw LogError(file, 0, 0,
+                   fmt::format("{} of {} data rows have NaN or missing values (more than {:.0f} "
+                               "% allowed)",
+                               log.skipped.size(), data_rows, 100 * options.max_skipped_fraction));
+  if (!log.skipped.empty())
+    log.warnings.insert(log.warnings.begin(),
+                        fmt::format("{}: {} row(s) with NaN or missing values skipped",
+                                    file, log.skipped.size()));
+  log.piece_starts.insert(log.piece_starts.begin(), 0);
+  const int n = static_cast<int>(t.size());
+  log.time = Eigen::Map<Eigen::VectorXd>(t.data(), n);
+  auto to_matrix = [n](const std::vector<std::vector<double>>& rows) {
+    if (rows.empty()) return Eigen::MatrixXd();
+    Eigen::MatrixXd m(n, rows.front().size());
+    for (int k = 0; k < n; ++k)
+      for (size_t i = 0; i < rows[k].size(); ++i) m(k, i) = rows[k][i];
+    return m;
+  };
+  log.q = to_matrix(q);
+  log.dq = to_matrix(dq);
+  log.p_cmd = to_matrix(pc);
+  log.p_meas = to_matrix(pm);
+  return log;
+}
+
+void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file) {
+  std::ofstream out(file);
+  if (!out) throw std::runtime_error("cannot write " + file.string());
+  out << "time_s";
+  for (int i = 0; i < log.q.cols() && log.has_q(); ++i) out << ",q" << i << "_rad";
+  for (int i = 0; i < log.dq.cols() && log.has_dq(); ++i) out << ",dq" << i << "_rad_per_s";
+  for (int j = 0; j < log.p_cmd.cols() && log.has_p_cmd(); ++j) out << ",p_cmd" << j << "_Pa";
+  for (int j = 0; j < log.p_meas.cols() && log.has_p_meas(); ++j) out << ",p_meas" << j << "_Pa";
+  out << "\n";
+  for (int k = 0; k < log.size(); ++k) {
+    out << fmt::format("{:.17g}", log.time[k]);
+    auto row = [&](const Eigen::MatrixXd& m) {
+      if (m.rows() == 0) return;
+      for (int i = 0; i < m.cols(); ++i) out << fmt::format(",{:.17g}", m(k, i));
+    };
+    row(log.q);
+    row(log.dq);
+    row(log.p_cmd);
+    row(log.p_meas);
+    out << "\n";
+  }
+}
+
+}  // namespace softmpc

@@ -1,0 +1,90 @@
+// Logged time series for identification, read from softmpc's own run CSV or from the SoPrA
+// lab's formats (data/sopra/README.md), converted to SI units and our sign convention at the
+// boundary.
+//
+// Every signal is a matrix with one row per kept sample (row k is time[k]):
+//   q        N×nq   curvature (θx, θy) per section, rad           (size 0×0 if not logged)
+//   dq       N×nq   curvature rates, rad/s                         (size 0×0 if not logged)
+//   p_cmd    N×nc   commanded chamber pressures, Pa                (size 0×0 if not logged)
+//   p_meas   N×nc   measured chamber pressures, Pa                 (size 0×0 if not logged)
+//
+// Rows with a NaN, an infinity or an empty field are skipped and reported in `skipped`
+// (file line numbers) and in `warnings`; they are never used. A sample that follows skipped
+// rows starts a new contiguous piece (ContiguousPieces), so that no fit integrates across the
+// hole.
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace softmpc {
+
+/// A malformed log: names the file, the 1-based line and column (0 when the problem is not
+/// tied to one) and what was expected.
+class LogError : public std::runtime_error {
+ public:
+  LogError(std::string file, int line, int column, std::string why);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  int column() const { return column_; }
+  const std::string& why() const { return why_; }
+
+ private:
+  std::string file_;
+  int line_, column_;
+  std::string why_;
+};
+
+enum class LogFormat {
+  kAuto,         ///< decided from the header
+  kSoftmpcRun,   ///< softmpc run CSV: time_s, q<i>_rad, dq<i>_rad_per_s, p_cmd<j>_Pa, p_meas<j>_Pa
+  kValveStep,    ///< lab valve log: time(sec), p_des[0..5], p_meas[0..5] (mbar)
+  kLabMpc,       ///< lab MPC_logger: timestamp, x..err, q_0..q_3 (θx, −θy), p_0..p_5 (mbar, cmd)
+};
+const char* ToString(LogFormat format);
+
+struct TimeSeriesLog {
+  std::string source;            ///< file it came from
+  LogFormat format = LogFormat::kAuto;
+  Eigen::VectorXd time;          ///< s, strictly increasing
+  Eigen::MatrixXd q, dq, p_cmd, p_meas;
+  std::vector<int> skipped;      ///< file lines (1-based) of rows skipped for NaN/missing values
+  std::vector<int> piece_starts; ///< sample indices starting a contiguous piece (always has 0)
+  std::vector<std::string> warnings;
+
+  int size() const { return static_cast<int>(time.size()); }
+  bool has_q() const { return q.rows() > 0; }
+  bool has_dq() const { return dq.rows() > 0; }
+  bool has_p_cmd() const { return p_cmd.rows() > 0; }
+  bool has_p_meas() const { return p_meas.rows() > 0; }
+  int num_chambers() const {
+    return static_cast<int>(has_p_meas() ? p_meas.cols() : p_cmd.cols());
+  }
+  /// [begin, end) sample ranges without skipped rows inside.
+  std::vector<std::pair<int, int>> ContiguousPieces() const;
+};
+
+struct LogReadOptions {
+  LogFormat format = LogFormat::kAuto;
+  /// Lab pressures are in mbar: multiply by this to get Pa.
+  double lab_pressure_to_pa = 100.0;
+  /// Lab MPC_logger q is (θx, −θy) per section: multiply odd entries by this.
+  double lab_theta_y_sign = -1.0;
+  /// A log with more than this fraction of its rows skipped is an error, not a warning.
+  double max_skipped_fraction = 0.5;
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads one log. Throws LogError (file, line, column, expectation) on a missing file, a missing
+/// header or required column, a row with the wrong number of fields, a field that is not a
+/// number, time that does not increase, or fewer than two usable rows.
+TimeSeriesLog ReadLog(const std::filesystem::path& file, const LogReadOptions& options = {});
+
+/// Writes a log in the softmpc run CSV schema (the columns it has), readable by ReadLog.
+void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file);
+
+}  // namespace softmpc

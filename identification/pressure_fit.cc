@@ -1,0 +1,276 @@
+#include "identification/pressure_fit.h"
+
+#include <ceres/ceres.h>
+#include <fmt/core.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+
+namespace softmpc {
+
+bool PressureFitOptions::IsValid(std::string* why) const {
+  if (!(initial_tau_s > 0)) return *why = "initial_tau_s must be > 0", false;
+  if (!(max_dead_time_s >= 0)) return *why = "max_dead_time_s must be >= 0", false;
+  if (!(scan_dead_time_step_s > 0)) return *why = "scan_dead_time_step_s must be > 0", false;
+  for (double t : scan_tau_s)
+    if (!(t > 0)) return *why = "scan_tau_s entries must be > 0", false;
+  if (!(huber_delta_pa > 0)) return *why = "huber_delta_pa must be > 0", false;
+  if (!(min_excitation_pa >= 0)) return *why = "min_excitation_pa must be >= 0", false;
+  if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
+  return true;
+}
+
+namespace {
+
+// One contiguous piece of one chamber.
+struct ValvePiece {
+  Eigen::VectorXd t, u, y;
+};
+
+// y(t_k) = x(t_k − T_d) of the lag τ ẋ = g u − x under zero-order hold, x(t₀) = y0.
+template <typename T, typename Out>
+void ValveOutput(const ValvePiece& p, const T& tau, const T& dead, const T& gain, const T& y0,
+                 Out&& out) {
+  using std::exp;
+  const int n = static_cast<int>(p.t.size());
+  // State at the sample instants, advanced lazily as the delayed time moves forward.
+  T x = y0;            // x(t_j)
+  int j = 0;           // t_j ≤ delayed time < t_{j+1}
+  for (int k = 0; k < n; ++k) {
+    T s = T(p.t[k]) - dead;  // delayed time
+    if (s <= T(p.t[0])) {
+      out(k, y0);
+      continue;
+    }
+    while (j + 1 < n && T(p.t[j + 1]) <= s) {
+      T target = gain * p.u[j];
+      x = target + (x - target) * exp(-(p.t[j + 1] - p.t[j]) / tau);
+      ++j;
+    }
+    T target = gain * p.u[j];
+    out(k, target + (x - target) * exp(-(s - p.t[j]) / tau));
+  }
+}
+
+template <typename T>
+T HuberResidual(const T& r, double delta) {
+  using std::abs;
+  using std::sqrt;
+  T a = abs(r);
+  if (a <= T(delta)) return r;
+  T v = sqrt(2.0 * delta * a - delta * delta);
+  return r < T(0) ? -v : v;
+}
+
+struct ValveResidual {
+  ValveResidual(const ValvePiece* piece, double delta) : piece(piece), delta(delta) {}
+  template <typename T>
+  bool operator()(const T* log_tau, const T* dead, const T* gain, T* residuals) const {
+    using std::exp;
+    T tau = exp(log_tau[0]);
+    ValveOutput(*piece, tau, dead[0], gain[0], T(piece->y[0]), [&](int k, const T& y) {
+      residuals[k] = HuberResidual(y - piece->y[k], delta);
+    });
+    return true;
+  }
+  const ValvePiece* piece;
+  double delta;
+};
+
+double Rmse(const std::vector<ValvePiece>& pieces, double tau, double dead, double gain) {
+  double ss = 0;
+  int n = 0;
+  for (const auto& p : pieces) {
+    ValveOutput(p, tau, dead, gain, p.y[0], [&](int k, double y) {
+      ss += (y - p.y[k]) * (y - p.y[k]);
+      ++n;
+    });
+  }
+  return n ? std::sqrt(ss / n) : 0.0;
+}
+
+double HuberCost(const std::vector<ValvePiece>& pieces, double tau, double dead, double gain,
+                 double delta) {
+  double c = 0;
+  for (const auto& p : pieces)
+    ValveOutput(p, tau, dead, gain, p.y[0], [&](int k, double y) {
+      double r = HuberResidual(y - p.y[k], delta);
+      c += r * r;
+    });
+  return c;
+}
+
+struct FitOutcome {
+  double tau = 0, dead = 0, gain = 1;
+  double tau_std = 0, dead_std = 0, gain_std = 0;
+  bool converged = false;
+  std::string message;
+};
+
+FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOptions& options,
+                     bool fit_dead) {
+  // Coarse scan for a starting point; the continuous fit then moves freely between grid values.
+  double best = std::numeric_limits<double>::infinity();
+  FitOutcome start;
+  start.tau = options.initial_tau_s;
+  const double max_dead = fit_dead ? options.max_dead_time_s : 0.0;
+  std::vector<double> taus = options.scan_tau_s;
+  taus.push_back(options.initial_tau_s);
+  for (double d = 0; d <= max_dead + 1e-12; d += options.scan_dead_time_step_s) {
+    for (double tau : taus) {
+      double c = HuberCost(pieces, tau, d, 1.0, options.huber_delta_pa);
+      if (c < best) best = c, start.tau = tau, start.dead = d;
+    }
+  }
+  double log_tau = std::log(start.tau), dead = start.dead, gain = 1.0;
+  ceres::Problem problem;
+  int total = 0;
+  for (const auto& p : pieces) {
+    auto* cost = new ceres::AutoDiffCostFunction<ValveResidual, ceres::DYNAMIC, 1, 1, 1>(
+        new ValveResidual(&p, options.huber_delta_pa), static_cast<int>(p.t.size()));
+    problem.AddResidualBlock(cost, nullptr, &log_tau, &dead, &gain);
+    total += static_cast<int>(p.t.size());
+  }
+  if (fit_dead && max_dead > 0) {
+    problem.SetParameterLowerBound(&dead, 0, 0.0);
+    problem.SetParameterUpperBound(&dead, 0, max_dead);
+  } else {
+    dead = 0;
+    problem.SetParameterBlockConstant(&dead);
+  }
+  if (!options.fit_gain) problem.SetParameterBlockConstant(&gain);
+  ceres::Solver::Options so;
+  so.max_num_iterations = options.max_iterations;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  FitOutcome out;
+  out.tau = std::exp(log_tau);
+  out.dead = dead;
+  out.gain = gain;
+  out.converged = summary.IsSolutionUsable();
+  out.message = summary.BriefReport();
+
+  std::vector<const double*> free_blocks = {&log_tau};
+  if (fit_dead && max_dead > 0) free_blocks.push_back(&dead);
+  if (options.fit_gain) free_blocks.push_back(&gain);
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (auto* b : free_blocks) blocks.emplace_back(b, b);
+  const int dof = std::max(1, total - static_cast<int>(free_blocks.size()));
+  const double sigma2 = 2.0 * summary.final_cost / dof;
+  if (covariance.Compute(blocks, &problem)) {
+    double v = 0;
+    covariance.GetCovarianceBlock(&log_tau, &log_tau, &v);
+    out.tau_std = out.tau * std::sqrt(std::max(0.0, v * sigma2));
+    if (fit_dead && max_dead > 0) {
+      covariance.GetCovarianceBlock(&dead, &dead, &v);
+      out.dead_std = std::sqrt(std::max(0.0, v * sigma2));
+    }
+    if (options.fit_gain) {
+      covariance.GetCovarianceBlock(&gain, &gain, &v);
+      out.gain_std = std::sqrt(std::max(0.0, v * sigma2));
+    }
+  } else {
+    out.message += "; covariance rank deficient";
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd SimulateValve(const Eigen::Ref<const Eigen::VectorXd>& time,
+                              const Eigen::Ref<const Eigen::VectorXd>& command, double y0,
+                              double tau_s, double dead_time_s, double gain) {
+  ValvePiece p{time, command, Eigen::VectorXd::Constant(time.size(), y0)};
+  Eigen::VectorXd y(time.size());
+  ValveOutput(p, tau_s, dead_time_s, gain, y0, [&](int k, double v) { y[k] = v; });
+  return y;
+}
+
+PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
+                                      const PressureFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("PressureFitOptions: " + why);
+  if (logs.empty()) throw std::invalid_argument("FitPressureDynamics: no logs");
+  const int nc = logs.front().num_chambers();
+  for (const auto& log : logs) {
+    if (!log.has_p_cmd() || !log.has_p_meas())
+      throw std::invalid_argument(log.source +
+                                  ": pressure fit needs commanded and measured pressures");
+    if (log.num_chambers() != nc)
+      throw std::invalid_argument(fmt::format("{}: {} chambers, expected {} as in {}", log.source,
+                                              log.num_chambers(), nc, logs.front().source));
+  }
+  PressureFitResult result;
+  for (int c = 0; c < nc; ++c) {
+    ChamberPressureFit fit;
+    fit.chamber = c;
+    std::vector<ValvePiece> pieces;
+    double range = 0;
+    for (const auto& log : logs) {
+      for (auto [b, e] : log.ContiguousPieces()) {
+        if (e - b < 3) continue;
+        ValvePiece p{log.time.segment(b, e - b), log.p_cmd.col(c).segment(b, e - b),
+                     log.p_meas.col(c).segment(b, e - b)};
+        range = std::max(range, p.u.maxCoeff() - p.u.minCoeff());
+        fit.samples += e - b;
+        pieces.push_back(std::move(p));
+      }
+    }
+    fit.excited = range > options.min_excitation_pa;
+    if (!fit.excited) {
+      fit.message = fmt::format("command range {:.0f} Pa below {:.0f} Pa: not fitted", range,
+                                options.min_excitation_pa);
+      result.chambers.push_back(fit);
+      continue;
+    }
+    FitOutcome full = FitPieces(pieces, options, options.fit_dead_time);
+    FitOutcome lag = FitPieces(pieces, options, false);
+    fit.converged = full.converged;
+    fit.tau_s = full.tau;
+    fit.dead_time_s = full.dead;
+    fit.gain = full.gain;
+    fit.tau_std_s = full.tau_std;
+    fit.dead_time_std_s = full.dead_std;
+    fit.gain_std = full.gain_std;
+    fit.rmse_pa = Rmse(pieces, full.tau, full.dead, full.gain);
+    fit.pure_lag_tau_s = lag.tau;
+    fit.pure_lag_rmse_pa = Rmse(pieces, lag.tau, 0.0, lag.gain);
+    fit.robust_rms_pa = std::sqrt(
+        HuberCost(pieces, full.tau, full.dead, full.gain, options.huber_delta_pa) / fit.samples);
+    fit.pure_lag_robust_rms_pa = std::sqrt(
+        HuberCost(pieces, lag.tau, 0.0, lag.gain, options.huber_delta_pa) / fit.samples);
+    fit.message = full.message;
+    result.chambers.push_back(fit);
+  }
+  return result;
+}
+
+std::string PressureFitResult::Report() const {
+  std::string s = fmt::format("{:>7} {:>16} {:>18} {:>14} {:>9} {:>11} | pure lag: {:>7} {:>9} {:>11}\n",
+                              "chamber", "tau_s (std)", "dead_time_s (std)", "gain (std)",
+                              "rmse_Pa", "robust_Pa", "tau_s", "rmse_Pa", "robust_Pa");
+  for (const auto& c : chambers) {
+    if (!c.excited) {
+      s += fmt::format("{:>7} {}\n", c.chamber, c.message);
+      continue;
+    }
+    s += fmt::format(
+        "{:>7} {:>7.4f} ({:.4f}) {:>8.4f} ({:.4f}) {:>6.3f} ({:.3f}) {:>9.1f} {:>11.1f} | "
+        "{:>17.4f} {:>9.1f} {:>11.1f}{}\n",
+        c.chamber, c.tau_s, c.tau_std_s, c.dead_time_s, c.dead_time_std_s, c.gain, c.gain_std,
+        c.rmse_pa, c.robust_rms_pa, c.pure_lag_tau_s, c.pure_lag_rmse_pa,
+        c.pure_lag_robust_rms_pa, c.converged ? "" : "  (not converged)");
+  }
+  return s;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,72 @@
+// Valve and tube dynamics per chamber: first-order lag plus dead time, fitted to commanded
+// versus measured chamber pressure.
+//
+// Model (one chamber, command u held constant between samples, zero-order hold):
+//   τ ẋ(t) = g·u(t) − x(t),     y(t) = x(t − T_d),     x(t₀) = y_meas(t₀)
+// The lag is integrated exactly between samples, and the delayed output x(t_k − T_d) is evaluated
+// exactly at its continuous time inside a sample interval, so the cost is continuous in T_d and
+// its derivative exists: the fit is not stuck on the sample grid. The gain g (close to 1)
+// absorbs a static sensor/valve offset so that it does not bias τ.
+//
+// Parameters: θ = (log τ, T_d, g), τ > 0 by construction, 0 ≤ T_d ≤ max_dead_time_s as a bound.
+// Cost: Σ_k ρ(r_k²), r_k = y(t_k) − y_meas(t_k), with a Huber loss of scale huber_delta_pa.
+// Uncertainty: ceres::Covariance of θ scaled by the residual variance σ̂² = cost/(N − 3),
+// mapped to τ by σ_τ = τ σ_logτ (valid for independent residuals; on real data with
+// correlated residuals it is a lower bound).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "identification/log.h"
+
+namespace softmpc {
+
+struct PressureFitOptions {
+  double initial_tau_s = 0.05;
+  double max_dead_time_s = 0.3;
+  /// Coarse scan of (τ, T_d) that picks the starting point of the continuous fit.
+  double scan_dead_time_step_s = 0.01;
+  std::vector<double> scan_tau_s = {0.01, 0.02, 0.04, 0.08, 0.16, 0.32};
+  /// Residuals beyond this count linearly. The real valve log rings at the sample rate by
+  /// ±100-150 mbar after a rise; 30 mbar (10 % of its steps) treats that ringing as outliers.
+  double huber_delta_pa = 3000.0;
+  bool fit_gain = true;
+  bool fit_dead_time = true;         ///< false: pure lag (T_d = 0)
+  /// A chamber whose command never changes by more than this is reported as not excited.
+  double min_excitation_pa = 1000.0;
+  int max_iterations = 200;
+  bool IsValid(std::string* why) const;
+};
+
+struct ChamberPressureFit {
+  int chamber = -1;
+  bool excited = false;     ///< false: no fit (the command never moved)
+  bool converged = false;
+  double tau_s = 0, dead_time_s = 0, gain = 1;
+  double tau_std_s = 0, dead_time_std_s = 0, gain_std = 0;
+  double rmse_pa = 0;       ///< root-mean-square of y − y_meas over the fitted samples
+  double robust_rms_pa = 0; ///< sqrt(Σ ρ(r_k²) / N): the fitted objective as an RMS
+  int samples = 0;
+  /// The same data fitted by a pure lag (T_d = 0, τ and g free, same loss): the baseline.
+  double pure_lag_tau_s = 0, pure_lag_rmse_pa = 0, pure_lag_robust_rms_pa = 0;
+  std::string message;
+};
+
+struct PressureFitResult {
+  std::vector<ChamberPressureFit> chambers;
+  std::string Report() const;   ///< one line per chamber
+};
+
+/// Needs p_cmd and p_meas. Fits every chamber independently over all contiguous pieces of
+/// every log (the logs must have the same number of chambers).
+PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
+                                      const PressureFitOptions& options = {});
+
+/// The model's output y(t_k) for one piece (time, command), starting at y0; for tests and
+/// for simulating commanded pressures through fitted valves.
+Eigen::VectorXd SimulateValve(const Eigen::Ref<const Eigen::VectorXd>& time,
+                              const Eigen::Ref<const Eigen::VectorXd>& command, double y0,
+                              double tau_s, double dead_time_s, double gain = 1.0);
+
+}  // namespace softmpc

@@ -1,0 +1,147 @@
+#include "identification/log.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace softmpc {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kData = SOFTMPC_SOURCE_DIR "/data/sopra/";
+
+fs::path WriteTemp(const std::string& name, const std::string& text) {
+  fs::path p = fs::temp_directory_path() / ("softmpc_log_test_" + name);
+  std::ofstream(p) << text;
+  return p;
+}
+
+// Expects ReadLog to throw a LogError at (line, column) whose message contains `what`.
+void ExpectLogError(const fs::path& file, int line, int column, const std::string& what) {
+  try {
+    ReadLog(file);
+    FAIL() << "expected LogError for " << file;
+  } catch (const LogError& e) {
+    EXPECT_EQ(e.file(), file.string());
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.column(), column) << e.what();
+    EXPECT_THAT(e.what(), HasSubstr(what));
+    EXPECT_THAT(e.what(), HasSubstr(file.string()));
+  }
+}
+
+TEST(LogTest, ValveStepLogInPascal) {
+  TimeSeriesLog log = ReadLog(kData + "valve_step_log.csv");
+  EXPECT_EQ(log.format, LogFormat::kValveStep);
+  EXPECT_EQ(log.size(), 6719);
+  EXPECT_EQ(log.num_chambers(), 6);
+  EXPECT_FALSE(log.has_q());
+  EXPECT_TRUE(log.skipped.empty());
+  EXPECT_DOUBLE_EQ(log.time[0], 0.011);
+  // Line 200 of the file: "1.991, 300, 0, ..., 293, ...": 300 mbar commanded, 293 measured.
+  const int k = 198;
+  EXPECT_DOUBLE_EQ(log.time[k], 1.991);
+  EXPECT_DOUBLE_EQ(log.p_cmd(k, 0), 30000.0);
+  EXPECT_DOUBLE_EQ(log.p_meas(k, 0), 29300.0);
+  EXPECT_DOUBLE_EQ(log.p_cmd(k, 1), 0.0);
+}
+
+TEST(LogTest, LabMpcLogConvertsUnitsAndThetaYSign) {
+  TimeSeriesLog log = ReadLog(kData + "MPC_logger_4.csv");
+  EXPECT_EQ(log.format, LogFormat::kLabMpc);
+  EXPECT_EQ(log.size(), 386);
+  ASSERT_EQ(log.q.cols(), 4);
+  EXPECT_EQ(log.p_cmd.cols(), 6);
+  EXPECT_FALSE(log.has_p_meas());
+  // First row: q_0..q_3 = 0.14130033853714627, -0.12318675476239525, 0.1175197332439046,
+  // -0.05674725020266235; p_0 = 107.59640154065656 mbar.
+  EXPECT_DOUBLE_EQ(log.q(0, 0), 0.14130033853714627);
+  EXPECT_DOUBLE_EQ(log.q(0, 1), 0.12318675476239525);
+  EXPECT_DOUBLE_EQ(log.q(0, 2), 0.1175197332439046);
+  EXPECT_DOUBLE_EQ(log.q(0, 3), 0.05674725020266235);
+  EXPECT_NEAR(log.p_cmd(0, 0), 10759.640154065656, 1e-9);
+}
+
+TEST(LogTest, RunLogIsHeaderDrivenAndRoundTrips) {
+  // Columns in an unusual order, plus columns the reader does not use.
+  fs::path f = WriteTemp("run.csv",
+                         "tip_x_m,q1_rad,time_s,q0_rad,p_cmd0_Pa,p_meas0_Pa,p_cmd1_Pa,"
+                         "p_meas1_Pa,p_cmd2_Pa,p_meas2_Pa,solver_status\n"
+                         "0.1,0.02,0.0,0.01,100,90,200,190,300,290,0\n"
+                         "0.1,0.03,0.1,0.02,110,95,210,195,310,295,0\n");
+  TimeSeriesLog log = ReadLog(f);
+  EXPECT_EQ(log.format, LogFormat::kSoftmpcRun);
+  ASSERT_EQ(log.size(), 2);
+  EXPECT_DOUBLE_EQ(log.q(1, 0), 0.02);
+  EXPECT_DOUBLE_EQ(log.q(1, 1), 0.03);
+  EXPECT_DOUBLE_EQ(log.p_cmd(1, 2), 310);
+  EXPECT_DOUBLE_EQ(log.p_meas(0, 1), 190);
+  fs::path g = fs::temp_directory_path() / "softmpc_log_test_rt.csv";
+  WriteRunLog(log, g);
+  TimeSeriesLog back = ReadLog(g);
+  EXPECT_EQ(back.time, log.time);
+  EXPECT_EQ(back.q, log.q);
+  EXPECT_EQ(back.p_cmd, log.p_cmd);
+  EXPECT_EQ(back.p_meas, log.p_meas);
+}
+
+TEST(LogTest, NaNAndMissingRowsAreReportedAndSkipped) {
+  fs::path f = WriteTemp("nan.csv",
+                         "time_s,q0_rad,q1_rad,p_cmd0_Pa\n"
+                         "0.0,0.1,0.2,1\n"
+                         "0.1,nan,0.2,1\n"
+                         "0.2,0.1,,1\n"
+                         "0.3,0.3,0.4,2\n"
+                         "0.4,0.5,0.6,inf\n"
+                         "0.5,0.7,0.8,3\n");
+  TimeSeriesLog log = ReadLog(f);
+  ASSERT_EQ(log.size(), 3);
+  EXPECT_EQ(log.skipped, (std::vector<int>{3, 4, 6}));
+  EXPECT_DOUBLE_EQ(log.time[1], 0.3);
+  EXPECT_DOUBLE_EQ(log.q(1, 0), 0.3);
+  EXPECT_TRUE(log.q.allFinite());
+  EXPECT_TRUE(log.p_cmd.allFinite());
+  ASSERT_EQ(log.warnings.size(), 4u);
+  EXPECT_THAT(log.warnings[0], HasSubstr("3 row(s)"));
+  EXPECT_THAT(log.warnings[1], HasSubstr(":3: row skipped: column 2 (q0_rad) is not finite"));
+  EXPECT_THAT(log.warnings[2], HasSubstr(":4: row skipped: column 3 (q1_rad) is empty"));
+  // The holes split the samples into pieces no fit integrates across.
+  auto pieces = log.ContiguousPieces();
+  ASSERT_EQ(pieces.size(), 3u);
+  EXPECT_EQ(pieces[0], std::make_pair(0, 1));
+  EXPECT_EQ(pieces[1], std::make_pair(1, 2));
+  EXPECT_EQ(pieces[2], std::make_pair(2, 3));
+}
+
+TEST(LogTest, MostlyNaNIsAnError) {
+  fs::path f = WriteTemp("mostly_nan.csv",
+                         "time_s,p_cmd0_Pa\n0,1\n0.1,nan\n0.2,nan\n0.3,nan\n0.4,2\n");
+  ExpectLogError(f, 0, 0, "3 of 5 data rows have NaN or missing values");
+}
+
+TEST(LogTest, MalformedFilesNameLineColumnAndExpectation) {
+  ExpectLogError(WriteTemp("fields.csv", "time_s,p_cmd0_Pa\n0,1\n0.1,2,3\n"), 3, 0,
+                 "expected 2 comma-separated fields");
+  ExpectLogError(WriteTemp("garbage.csv", "time_s,p_cmd0_Pa\n0,1\n0.1,abc\n"), 3, 2,
+                 "(p_cmd0_Pa) expected a number, found 'abc'");
+  ExpectLogError(WriteTemp("time.csv", "time_s,p_cmd0_Pa\n0,1\n0.2,2\n0.1,3\n"), 4, 1,
+                 "expected time to increase, found 0.1 after 0.2");
+  ExpectLogError(WriteTemp("nohdr.csv", "foo,bar\n0,1\n"), 1, 0, "expected a softmpc run log");
+  ExpectLogError(WriteTemp("nop.csv", "time_s,q0_rad,q1_rad\n0,1,2\n1,2,3\n"), 1, 0,
+                 "expected chamber pressure columns");
+  ExpectLogError(WriteTemp("gap.csv", "time_s,p_cmd0_Pa,p_cmd2_Pa\n0,1,2\n1,2,3\n"), 1, 0,
+                 "index 1 is missing");
+  ExpectLogError(WriteTemp("valve.csv", "time(sec), p_meas[0]\n0,1\n1,2\n"), 1, 0,
+                 "expected a column 'p_des[0]'");
+  ExpectLogError(WriteTemp("empty.csv", ""), 1, 0, "empty file");
+  ExpectLogError(WriteTemp("onerow.csv", "time_s,p_cmd0_Pa\n0,1\n"), 0, 0,
+                 "expected at least 2 usable data rows");
+  ExpectLogError("/nonexistent/softmpc.csv", 0, 0, "cannot open file");
+}
+
+}  // namespace
+}  // namespace softmpc
