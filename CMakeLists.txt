@@ -43,8 +43,11 @@ function(softmpc_library name)
   install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/softmpc/${name})
 endfunction()
 
+# Libraries on top of the model; a subset can be built with -DSOFTMPC_COMPONENTS="plants;...".
+set(SOFTMPC_COMPONENTS "plants;controllers;identification;experiments;reports" CACHE STRING
+    "Library folders to build besides model/")
 add_subdirectory(model)
-foreach(dir plants controllers identification experiments reports)
+foreach(dir ${SOFTMPC_COMPONENTS})
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

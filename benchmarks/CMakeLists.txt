@@ -7,7 +7,7 @@ function(softmpc_benchmark name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark benchmark::benchmark_main)
 endfunction()
 
-foreach(dir model plants controllers identification experiments reports)
+foreach(dir model ${SOFTMPC_COMPONENTS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <memory>
 #include <vector>
@@ -16,6 +17,15 @@ class JntSpaceInertiaMatrix;
 }  // namespace KDL
 
 namespace softmpc {
+
+/// Local transform of one PCC section: tip rotation R and tip position t in the section's
+/// base frame, and their partial derivatives along θx (index 0) and θy (index 1).
+struct SectionTransform {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  Eigen::Matrix3d dR[2];
+  Eigen::Vector3d dt[2];
+};
 
 class ArmData {
  public:
@@ -51,11 +61,17 @@ class ArmData {
   Eigen::VectorXd c;         ///< c(q, q̇) = J_mᵀ (B_ξ J̇_m q̇ + c_ξ)
   Eigen::VectorXd g;         ///< g(q) = J_mᵀ g_ξ = ∂V/∂q
 
+  /// Per section: its local transform and the world pose of its base frame.
+  std::vector<SectionTransform> section_transforms;
+  std::vector<Eigen::Isometry3d> section_base;
+
   // ---- scratch (internal) ----
   struct Kdl;
   std::unique_ptr<Kdl> kdl;
   Eigen::MatrixXd scratch_xi_q;  ///< B_ξ J_m
   Eigen::VectorXd scratch_xi;    ///< B_ξ J̇_m q̇ + c_ξ
+  Eigen::VectorXd rhs;           ///< forward dynamics right-hand side
+  Eigen::LLT<Eigen::MatrixXd> llt_B;
 
  private:
   friend class ArmModel;

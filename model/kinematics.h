@@ -18,14 +18,7 @@ namespace softmpc {
 /// Fills data.frames, data.tip, data.tip_jacobian and data.segment_end_jacobians at q (nq).
 void Kinematics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q);
 
-/// Local transform of one PCC section: tip rotation R and tip position t in the section's
-/// base frame, and their partial derivatives along θx (index 0) and θy (index 1).
-struct SectionTransform {
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  Eigen::Matrix3d dR[2];
-  Eigen::Vector3d dt[2];
-};
+/// Local transform of one PCC section and its derivatives (see SectionTransform).
 void SectionKinematics(double length, double theta_x, double theta_y, SectionTransform* out);
 
 /// Rotation of the whole section, exp([ω]×) with ω = (θy, −θx, 0), without derivatives.

@@ -55,9 +55,7 @@ class LinearModelWorkspace {
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
   Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_;
   Eigen::VectorXd Binv_cg_, cg_;
-  // matrix exponential (scaling and squaring, Padé 13)
-  Eigen::MatrixXd M_, M2_, M4_, M6_, U_, V_, tmp_, P_, Q_, E_;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu_pade_;
+  Eigen::MatrixXd M_, E_;  // augmented matrix and its exponential
 };
 
 /// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data.
@@ -67,8 +65,7 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
                 LinearModel* out);
 
-/// exp(M) by scaling and squaring with a degree-13 Padé approximant (Higham 2005), written into
-/// out using ws buffers of M's size. Exposed for tests.
+/// exp(M), by Eigen's scaling-and-squaring Padé implementation (unsupported/MatrixFunctions).
 void MatrixExponential(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::MatrixXd* out);
 
 }  // namespace softmpc

@@ -1,0 +1,430 @@
+#include "model/arm_model.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <kdl/chain.hpp>
+#include <kdl/chaindynparam.hpp>
+#include <kdl/jntarray.hpp>
+#include <kdl/jntspaceinertiamatrix.hpp>
+#include <set>
+#include <sstream>
+
+#include "model/arm_data.h"
+#include "model/kdl_workspace.h"
+
+namespace softmpc {
+
+ConfigError::ConfigError(std::string file, std::string key, std::string why)
+    : std::runtime_error(file + ": " + (key.empty() ? std::string("") : "'" + key + "': ") + why),
+      file_(std::move(file)),
+      key_(std::move(key)),
+      why_(std::move(why)) {}
+
+Eigen::Matrix<double, 2, 3> DefaultChamberDirections() {
+  Eigen::Matrix<double, 2, 3> C;
+  const double s = std::sqrt(3.0) / 2.0;
+  C << 1.0, -0.5, -0.5, 0.0, s, -s;
+  return C;
+}
+
+namespace {
+
+// Reads a YAML mapping, checking every key against the allowed set and converting types with
+// messages that name the file and the dotted key path.
+class Reader {
+ public:
+  Reader(std::string file) : file_(std::move(file)) {}
+
+  void CheckKeys(const YAML::Node& node, const std::string& path,
+                 const std::set<std::string>& allowed) const {
+    if (!node.IsMap()) throw ConfigError(file_, path, "expected a mapping");
+    for (const auto& kv : node) {
+      const std::string key = kv.first.as<std::string>();
+      if (!allowed.count(key)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw ConfigError(file_, Join(path, key), "unknown key (allowed: " + list + ")");
+      }
+    }
+  }
+
+  YAML::Node Require(const YAML::Node& node, const std::string& path, const std::string& key) const {
+    YAML::Node child = node[key];
+    if (!child) throw ConfigError(file_, Join(path, key), "missing required key");
+    return child;
+  }
+
+  double Number(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) throw ConfigError(file_, path, "expected a number");
+    double v;
+    if (!YAML::convert<double>::decode(node, v) || !std::isfinite(v)) {
+      throw ConfigError(file_, path, "expected a finite number, got '" + node.Scalar() + "'");
+    }
+    return v;
+  }
+
+  double Positive(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    double v = Number(Require(parent, path, key), Join(path, key));
+    if (!(v > 0)) throw ConfigError(file_, Join(path, key), "must be > 0, got " + Fmt(v));
+    return v;
+  }
+
+  double NonNegative(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    double v = Number(Require(parent, path, key), Join(path, key));
+    if (!(v >= 0)) throw ConfigError(file_, Join(path, key), "must be >= 0, got " + Fmt(v));
+    return v;
+  }
+
+  int PositiveInt(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    YAML::Node n = Require(parent, path, key);
+    int v;
+    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) {
+      throw ConfigError(file_, Join(path, key), "expected an integer");
+    }
+    if (v < 1) throw ConfigError(file_, Join(path, key), "must be >= 1, got " + std::to_string(v));
+    return v;
+  }
+
+  std::string String(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    YAML::Node n = Require(parent, path, key);
+    if (!n.IsScalar()) throw ConfigError(file_, Join(path, key), "expected a string");
+    return n.Scalar();
+  }
+
+  static std::string Join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  static std::string Fmt(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+// A valve quantity: one number for every chamber, or a list with one per chamber.
+std::vector<double> ReadPerChamber(const Reader& r, const YAML::Node& valves, const std::string& key,
+                                   int num_chambers) {
+  const std::string path = "valves." + key;
+  YAML::Node n = r.Require(valves, "valves", key);
+  std::vector<double> out;
+  if (n.IsSequence()) {
+    if (static_cast<int>(n.size()) != num_chambers) {
+      throw ConfigError(r.file(), path,
+                        "expected one value per chamber (" + std::to_string(num_chambers) +
+                            "), got " + std::to_string(n.size()));
+    }
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      out.push_back(r.Number(n[i], path + "[" + std::to_string(i) + "]"));
+    }
+  } else {
+    out.assign(num_chambers, r.Number(n, path));
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (!(out[i] >= 0)) throw ConfigError(r.file(), path, "must be >= 0");
+  }
+  return out;
+}
+
+Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
+                                           const std::string& path) {
+  if (!n.IsSequence() || n.size() != 2) {
+    throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
+  }
+  Eigen::Matrix<double, 2, 3> C;
+  for (int i = 0; i < 2; ++i) {
+    if (!n[i].IsSequence() || n[i].size() != 3) {
+      throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
+    }
+    for (int j = 0; j < 3; ++j) {
+      C(i, j) = r.Number(n[i][j], path + "[" + std::to_string(i) + "][" + std::to_string(j) + "]");
+    }
+  }
+  return C;
+}
+
+}  // namespace
+
+ArmParams LoadArmParams(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  if (!std::filesystem::exists(file)) throw ConfigError(f, "", "file not found");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(f);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(f, "", std::string("not valid YAML: ") + e.what());
+  }
+  Reader r(f);
+  r.CheckKeys(root, "", {"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
+  ArmParams p;
+  p.name = r.String(root, "", "name");
+  p.gravity_mps2 = r.NonNegative(root, "", "gravity_mps2");
+  p.p_max_pa = r.Positive(root, "", "p_max_Pa");
+  YAML::Node segs = r.Require(root, "", "segments");
+  if (!segs.IsSequence() || segs.size() == 0) {
+    throw ConfigError(f, "segments", "expected a non-empty list of segments");
+  }
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const std::string path = "segments[" + std::to_string(i) + "]";
+    const YAML::Node s = segs[i];
+    r.CheckKeys(s, path,
+                {"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
+                 "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
+                 "connector", "chamber_directions"});
+    SegmentParams sp;
+    sp.length_m = r.Positive(s, path, "length_m");
+    sp.sections = r.PositiveInt(s, path, "sections");
+    sp.mass_kg = r.Positive(s, path, "mass_kg");
+    sp.diameter_base_m = r.Positive(s, path, "diameter_base_m");
+    sp.diameter_top_m = r.Positive(s, path, "diameter_top_m");
+    sp.stiffness_nm_per_rad = r.Positive(s, path, "stiffness_Nm_per_rad");
+    sp.damping_nms_per_rad = r.NonNegative(s, path, "damping_Nms_per_rad");
+    sp.actuation_gain_nm_per_pa = r.Positive(s, path, "actuation_gain_Nm_per_Pa");
+    const YAML::Node c = r.Require(s, path, "connector");
+    r.CheckKeys(c, path + ".connector", {"length_m", "mass_kg"});
+    sp.connector_length_m = r.NonNegative(c, path + ".connector", "length_m");
+    sp.connector_mass_kg = r.NonNegative(c, path + ".connector", "mass_kg");
+    sp.chamber_directions = s["chamber_directions"]
+                                ? ReadDirections(r, s["chamber_directions"], path + ".chamber_directions")
+                                : DefaultChamberDirections();
+    p.segments.push_back(sp);
+  }
+  const YAML::Node valves = r.Require(root, "", "valves");
+  r.CheckKeys(valves, "valves", {"tau_s", "dead_time_s"});
+  const int nc = 3 * static_cast<int>(p.segments.size());
+  auto tau = ReadPerChamber(r, valves, "tau_s", nc);
+  auto dead = ReadPerChamber(r, valves, "dead_time_s", nc);
+  for (int i = 0; i < nc; ++i) p.valves.push_back({tau[i], dead[i]});
+  ValidateArmParams(p, f);
+  return p;
+}
+
+void ValidateArmParams(const ArmParams& p, const std::string& source) {
+  auto bad = [&](const std::string& key, const std::string& why) {
+    throw ConfigError(source, key, why);
+  };
+  if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
+  if (!(p.p_max_pa > 0) || !std::isfinite(p.p_max_pa)) bad("p_max_Pa", "must be > 0");
+  if (p.segments.empty()) bad("segments", "expected at least one segment");
+  for (std::size_t i = 0; i < p.segments.size(); ++i) {
+    const auto& s = p.segments[i];
+    const std::string path = "segments[" + std::to_string(i) + "].";
+    auto pos = [&](double v, const char* key) {
+      if (!(v > 0) || !std::isfinite(v)) bad(path + key, "must be > 0");
+    };
+    auto nonneg = [&](double v, const char* key) {
+      if (!(v >= 0) || !std::isfinite(v)) bad(path + key, "must be >= 0");
+    };
+    pos(s.length_m, "length_m");
+    if (s.sections < 1) bad(path + "sections", "must be >= 1");
+    pos(s.mass_kg, "mass_kg");
+    pos(s.diameter_base_m, "diameter_base_m");
+    pos(s.diameter_top_m, "diameter_top_m");
+    pos(s.stiffness_nm_per_rad, "stiffness_Nm_per_rad");
+    nonneg(s.damping_nms_per_rad, "damping_Nms_per_rad");
+    pos(s.actuation_gain_nm_per_pa, "actuation_gain_Nm_per_Pa");
+    nonneg(s.connector_length_m, "connector.length_m");
+    nonneg(s.connector_mass_kg, "connector.mass_kg");
+    if (!s.chamber_directions.allFinite()) bad(path + "chamber_directions", "must be finite");
+    // The three chamber directions must span the plane with a positive null vector, so that a
+    // common pressure offset exists that does not bend (C n = 0, n > 0).
+    const Eigen::Vector3d r0 = s.chamber_directions.row(0).transpose();
+    const Eigen::Vector3d r1 = s.chamber_directions.row(1).transpose();
+    Eigen::Vector3d n = r0.cross(r1);
+    if (n.norm() < 1e-9) bad(path + "chamber_directions", "rows must be linearly independent");
+    if (n.sum() < 0) n = -n;
+    if ((n.array() <= 0).any()) {
+      bad(path + "chamber_directions",
+          "every chamber must be able to balance the others: the null vector of C must be positive");
+    }
+  }
+  if (p.valves.size() != 3 * p.segments.size()) {
+    bad("valves", "expected one entry per chamber (" + std::to_string(3 * p.segments.size()) + ")");
+  }
+  for (const auto& v : p.valves) {
+    if (!(v.tau_s >= 0) || !(v.dead_time_s >= 0) || !std::isfinite(v.tau_s) ||
+        !std::isfinite(v.dead_time_s)) {
+      bad("valves", "tau_s and dead_time_s must be finite and >= 0");
+    }
+  }
+}
+
+void SaveArmParams(const ArmParams& p, const std::filesystem::path& file) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "name" << YAML::Value << p.name;
+  out << YAML::Key << "gravity_mps2" << YAML::Value << p.gravity_mps2;
+  out << YAML::Key << "p_max_Pa" << YAML::Value << p.p_max_pa;
+  out << YAML::Key << "valves" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "tau_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& v : p.valves) out << v.tau_s;
+  out << YAML::EndSeq;
+  out << YAML::Key << "dead_time_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& v : p.valves) out << v.dead_time_s;
+  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::Key << "segments" << YAML::Value << YAML::BeginSeq;
+  for (const auto& s : p.segments) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "length_m" << YAML::Value << s.length_m;
+    out << YAML::Key << "sections" << YAML::Value << s.sections;
+    out << YAML::Key << "mass_kg" << YAML::Value << s.mass_kg;
+    out << YAML::Key << "diameter_base_m" << YAML::Value << s.diameter_base_m;
+    out << YAML::Key << "diameter_top_m" << YAML::Value << s.diameter_top_m;
+    out << YAML::Key << "stiffness_Nm_per_rad" << YAML::Value << s.stiffness_nm_per_rad;
+    out << YAML::Key << "damping_Nms_per_rad" << YAML::Value << s.damping_nms_per_rad;
+    out << YAML::Key << "actuation_gain_Nm_per_Pa" << YAML::Value << s.actuation_gain_nm_per_pa;
+    out << YAML::Key << "connector" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "length_m" << YAML::Value << s.connector_length_m;
+    out << YAML::Key << "mass_kg" << YAML::Value << s.connector_mass_kg << YAML::EndMap;
+    out << YAML::Key << "chamber_directions" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (int i = 0; i < 2; ++i) {
+      out << YAML::Flow << YAML::BeginSeq;
+      for (int j = 0; j < 3; ++j) out << s.chamber_directions(i, j);
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream os(tmp);
+    if (!os) throw std::runtime_error("cannot write " + tmp.string());
+    os << "# arm parameters written by softmpc (SI units)\n" << out.c_str() << "\n";
+    if (!os) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+ArmModel ArmModel::FromYaml(const std::filesystem::path& file) {
+  return FromParams(LoadArmParams(file), file.string());
+}
+
+namespace {
+
+KDL::RotationalInertia CylinderInertia(double m, double length, double radius) {
+  const double ixx = m * (3.0 * radius * radius + length * length) / 12.0;
+  return KDL::RotationalInertia(ixx, ixx, 0.5 * m * radius * radius, 0, 0, 0);
+}
+
+}  // namespace
+
+ArmModel ArmModel::FromParams(const ArmParams& params, const std::string& source) {
+  ValidateArmParams(params, source);
+  ArmModel m;
+  m.params_ = params;
+  const int nseg = static_cast<int>(params.segments.size());
+  for (int s = 0; s < nseg; ++s) {
+    const auto& sp = params.segments[s];
+    m.segment_first_section_.push_back(m.num_sections_);
+    for (int i = 0; i < sp.sections; ++i) {
+      m.section_segment_.push_back(s);
+      m.section_length_.push_back(sp.length_m / sp.sections);
+      m.section_mass_.push_back(sp.mass_kg / sp.sections);
+      // Diameter varies linearly along the segment; a section takes its mean radius.
+      const double d0 = sp.diameter_base_m + (sp.diameter_top_m - sp.diameter_base_m) * i / sp.sections;
+      const double d1 =
+          sp.diameter_base_m + (sp.diameter_top_m - sp.diameter_base_m) * (i + 1) / sp.sections;
+      m.section_radius_.push_back(0.25 * (d0 + d1));
+    }
+    m.num_sections_ += sp.sections;
+  }
+  const int nq = m.nq(), nu = m.nu();
+  m.K_.setZero(nq, nq);
+  m.D_.setZero(nq, nq);
+  m.A_.setZero(nq, nu);
+  m.A_chambers_.setZero(nq, m.num_chambers());
+  for (int i = 0; i < m.num_sections_; ++i) {
+    const int s = m.section_segment_[i];
+    const auto& sp = params.segments[s];
+    const double S = sp.sections;
+    m.K_.block<2, 2>(2 * i, 2 * i).diagonal().setConstant(S * sp.stiffness_nm_per_rad);
+    m.D_.block<2, 2>(2 * i, 2 * i).diagonal().setConstant(S * sp.damping_nms_per_rad);
+    m.A_.block<2, 2>(2 * i, 2 * s).diagonal().setConstant(sp.actuation_gain_nm_per_pa);
+    m.A_chambers_.block<2, 3>(2 * i, 3 * s) = sp.actuation_gain_nm_per_pa * sp.chamber_directions;
+  }
+
+  // The augmented rigid linkage, 8 joints per section (see arm_model.h).
+  auto chain = std::make_shared<KDL::Chain>();
+  const KDL::Vector down(0, 0, -1);
+  for (int s = 0; s < nseg; ++s) {
+    const auto& sp = params.segments[s];
+    for (int i = m.segment_first_section_[s]; i < m.segment_first_section_[s] + sp.sections; ++i) {
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotX)));
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotY)));
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotZ)));
+      // Half chord to the body at the chord midpoint; the body's inertia sits at the end
+      // frame of this segment (KDL expresses a segment's inertia in its tip frame).
+      const double mass = m.section_mass_[i];
+      chain->addSegment(KDL::Segment(
+          KDL::Joint(KDL::Vector::Zero(), down, KDL::Joint::TransAxis), KDL::Frame::Identity(),
+          KDL::RigidBodyInertia(mass, KDL::Vector::Zero(),
+                                CylinderInertia(mass, m.section_length_[i], m.section_radius_[i]))));
+      chain->addSegment(
+          KDL::Segment(KDL::Joint(KDL::Vector::Zero(), down, KDL::Joint::TransAxis)));
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotX)));
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotY)));
+      chain->addSegment(KDL::Segment(KDL::Joint(KDL::Joint::RotZ)));
+    }
+    if (sp.connector_length_m > 0 || sp.connector_mass_kg > 0) {
+      const double lc = sp.connector_length_m;
+      chain->addSegment(KDL::Segment(
+          KDL::Joint(KDL::Joint::None), KDL::Frame(KDL::Vector(0, 0, -lc)),
+          KDL::RigidBodyInertia(sp.connector_mass_kg, KDL::Vector(0, 0, 0.5 * lc),
+                                CylinderInertia(sp.connector_mass_kg, lc, 0.5 * sp.diameter_top_m))));
+    }
+  }
+  m.chain_ = std::move(chain);
+  return m;
+}
+
+ArmData::ArmData() = default;
+ArmData::ArmData(ArmData&&) noexcept = default;
+ArmData& ArmData::operator=(ArmData&&) noexcept = default;
+ArmData::~ArmData() = default;
+
+ArmData ArmModel::MakeData() const {
+  ArmData d;
+  const int nq = this->nq(), nxi = this->nxi(), nseg = num_segments();
+  d.frames.assign(1 + num_sections_ + nseg, Eigen::Isometry3d::Identity());
+  d.frame_of_segment_end.assign(nseg, 0);
+  int f = 0;
+  for (int s = 0; s < nseg; ++s) {
+    f += params_.segments[s].sections + 1;
+    d.frame_of_segment_end[s] = f;
+  }
+  d.tip_jacobian.setZero(3, nq);
+  d.segment_end_jacobians.assign(nseg, Eigen::MatrixXd::Zero(3, nq));
+  d.section_transforms.resize(num_sections_);
+  d.section_base.assign(num_sections_, Eigen::Isometry3d::Identity());
+  d.xi.setZero(nxi);
+  d.dxi.setZero(nxi);
+  d.Jm.setZero(nxi, nq);
+  d.Jm_dot_dq.setZero(nxi);
+  d.B_xi.setZero(nxi, nxi);
+  d.c_xi.setZero(nxi);
+  d.g_xi.setZero(nxi);
+  d.B.setZero(nq, nq);
+  d.c.setZero(nq);
+  d.g.setZero(nq);
+  d.scratch_xi_q.setZero(nxi, nq);
+  d.scratch_xi.setZero(nxi);
+  d.rhs.setZero(nq);
+  d.llt_B = Eigen::LLT<Eigen::MatrixXd>(nq);
+  d.kdl = std::make_unique<ArmData::Kdl>();
+  d.kdl->chain = chain_;
+  d.kdl->dyn = std::make_unique<KDL::ChainDynParam>(*chain_, KDL::Vector(0, 0, -gravity()));
+  d.kdl->xi.resize(nxi);
+  d.kdl->dxi.resize(nxi);
+  d.kdl->coriolis.resize(nxi);
+  d.kdl->gravity.resize(nxi);
+  d.kdl->mass.resize(nxi);
+  return d;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,88 @@
+#include "model/linear_model.h"
+
+#include <string>
+#include <unsupported/Eigen/MatrixFunctions>
+
+namespace softmpc {
+
+bool LinearModelOptions::IsValid(std::string* why) const {
+  if (pressure_states && !(pressure_tau_s > 0)) {
+    if (why) *why = "pressure_tau_s must be > 0 with pressure states";
+    return false;
+  }
+  return true;
+}
+
+LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearModelOptions& options)
+    : options_(options), nq_(model.nq()), nu_(model.nu()) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("LinearModelOptions: " + why);
+  nx_ = 2 * nq_ + (options.pressure_states ? nu_ : 0);
+  lu_B_ = Eigen::PartialPivLU<Eigen::MatrixXd>(nq_);
+  Binv_K_.setZero(nq_, nq_);
+  Binv_D_.setZero(nq_, nq_);
+  Binv_A_.setZero(nq_, nu_);
+  Binv_cg_.setZero(nq_);
+  cg_.setZero(nq_);
+  M_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
+  E_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
+}
+
+void LinearModelWorkspace::Allocate(LinearModel* out) const {
+  out->Ac.setZero(nx_, nx_);
+  out->Bc.setZero(nx_, nu_);
+  out->wc.setZero(nx_);
+  out->Ad.setZero(nx_, nx_);
+  out->Bd.setZero(nx_, nu_);
+  out->wd.setZero(nx_);
+}
+
+void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
+               LinearModel* out) {
+  const int nq = ws.nq_, nu = ws.nu_, nx = ws.nx_;
+  if (out->Ac.rows() != nx || out->Bc.cols() != nu) ws.Allocate(out);
+  ws.lu_B_.compute(data.B);
+  ws.Binv_K_ = ws.lu_B_.solve(model.K());
+  ws.Binv_D_ = ws.lu_B_.solve(model.D());
+  ws.Binv_A_ = ws.lu_B_.solve(model.A());
+  ws.cg_ = data.c + data.g;
+  ws.Binv_cg_ = ws.lu_B_.solve(ws.cg_);
+
+  out->Ac.setZero();
+  out->Bc.setZero();
+  out->wc.setZero();
+  out->Ac.block(0, nq, nq, nq).setIdentity();
+  out->Ac.block(nq, 0, nq, nq) = -ws.Binv_K_;
+  out->Ac.block(nq, nq, nq, nq) = -ws.Binv_D_;
+  out->wc.segment(nq, nq) = -ws.Binv_cg_;
+  if (ws.options_.pressure_states) {
+    const double inv_tau = 1.0 / ws.options_.pressure_tau_s;
+    out->Ac.block(nq, 2 * nq, nq, nu) = ws.Binv_A_;
+    out->Ac.block(2 * nq, 2 * nq, nu, nu).diagonal().setConstant(-inv_tau);
+    out->Bc.block(2 * nq, 0, nu, nu).diagonal().setConstant(inv_tau);
+  } else {
+    out->Bc.block(nq, 0, nq, nu) = ws.Binv_A_;
+  }
+}
+
+void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
+                LinearModel* out) {
+  if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
+  Linearize(model, data, ws, out);
+  const int nx = ws.nx_, nu = ws.nu_;
+  ws.M_.setZero();
+  ws.M_.topLeftCorner(nx, nx) = out->Ac * ts;
+  ws.M_.block(0, nx, nx, nu) = out->Bc * ts;
+  ws.M_.block(0, nx + nu, nx, 1) = out->wc * ts;
+  MatrixExponential(ws.M_, &ws.E_);
+  out->ts = ts;
+  out->Ad = ws.E_.topLeftCorner(nx, nx);
+  out->Bd = ws.E_.block(0, nx, nx, nu);
+  out->wd = ws.E_.block(0, nx + nu, nx, 1);
+}
+
+void MatrixExponential(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::MatrixXd* out) {
+  *out = M.exp();
+}
+
+}  // namespace softmpc

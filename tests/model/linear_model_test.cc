@@ -1,0 +1,96 @@
+#include "model/linear_model.h"
+
+#include <gtest/gtest.h>
+
+#include "model/dynamics.h"
+#include "tests/model/test_arms.h"
+
+namespace softmpc {
+namespace {
+
+using testing::MakeArm;
+using testing::RandomVector;
+
+// x(T_s) of ẋ = A x + B u + w from x0 with constant u, by RK4 with many small steps.
+Eigen::VectorXd Rk4(const LinearModel& m, const Eigen::VectorXd& x0, const Eigen::VectorXd& u,
+                    double T, int steps) {
+  Eigen::VectorXd x = x0;
+  const double h = T / steps;
+  auto f = [&](const Eigen::VectorXd& s) -> Eigen::VectorXd { return m.Ac * s + m.Bc * u + m.wc; };
+  for (int k = 0; k < steps; ++k) {
+    const Eigen::VectorXd k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2),
+                          k4 = f(x + h * k3);
+    x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  return x;
+}
+
+class ZohTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(ZohTest, MatchesFineRk4AndClosedForm) {
+  ArmModel model = MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  LinearModelOptions options;
+  options.pressure_states = GetParam();
+  options.pressure_tau_s = 0.06;
+  LinearModelWorkspace ws(model, options);
+  LinearModel lin;
+  std::mt19937_64 rng(30);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd q = RandomVector(rng, 4, 1.0), dq = RandomVector(rng, 4, 1.0);
+    UpdateModel(model, data, q, dq);
+    const double ts = 1.0 / 15.0;
+    Discretize(model, data, ts, ws, &lin);
+    const int nx = lin.nx();
+    ASSERT_EQ(nx, options.pressure_states ? 12 : 8);
+    const Eigen::VectorXd x0 = RandomVector(rng, nx, 0.5);
+    Eigen::VectorXd u = RandomVector(rng, 4, 30e3);
+    const Eigen::VectorXd exact = Rk4(lin, x0, u, ts, 4000);
+    const Eigen::VectorXd zoh = lin.Ad * x0 + lin.Bd * u + lin.wd;
+    EXPECT_LT((zoh - exact).norm(), 1e-9 * (1 + exact.norm()));
+    // Closed form where A_c is invertible: B_d = A_c⁻¹(A_d − I)B_c, w_d = A_c⁻¹(A_d − I)w.
+    const Eigen::MatrixXd Ac_inv = lin.Ac.inverse();
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(nx, nx);
+    EXPECT_LT((lin.Bd - Ac_inv * (lin.Ad - I) * lin.Bc).norm(), 1e-9 * lin.Bd.norm());
+    EXPECT_LT((lin.wd - Ac_inv * (lin.Ad - I) * lin.wc).norm(), 1e-9 * (lin.wd.norm() + 1e-12));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(PressureStates, ZohTest, ::testing::Values(false, true));
+
+TEST(LinearModel, ContinuousMatricesFollowTheDesignFormulas) {
+  ArmModel model = MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  LinearModelWorkspace ws(model, {});
+  LinearModel lin;
+  Eigen::VectorXd q(4), dq(4);
+  q << 0.3, -0.2, 0.5, 0.1;
+  dq << 0.1, 0.2, -0.3, 0.4;
+  UpdateModel(model, data, q, dq);
+  Linearize(model, data, ws, &lin);
+  const Eigen::MatrixXd Binv = data.B.inverse();
+  EXPECT_LT((lin.Ac.block(4, 0, 4, 4) + Binv * model.K()).norm(), 1e-9 * (Binv * model.K()).norm());
+  EXPECT_LT((lin.Bc.bottomRows(4) - Binv * model.A()).norm(), 1e-9 * (Binv * model.A()).norm());
+  EXPECT_LT((lin.wc.tail(4) + Binv * (data.c + data.g)).norm(), 1e-9 * (Binv * data.g).norm());
+  // The affine term is what makes the prediction match the nonlinear acceleration.
+  Eigen::VectorXd u(4), ddq(4);
+  u << 1e3, 2e3, -3e3, 4e3;
+  ForwardDynamics(model, data, q, dq, u, Eigen::VectorXd(), ddq);
+  Eigen::VectorXd x(8);
+  x << q, dq;
+  const Eigen::VectorXd xdot = lin.Ac * x + lin.Bc * u + lin.wc;
+  EXPECT_LT((xdot.tail(4) - ddq).norm(), 1e-9 * ddq.norm());
+}
+
+TEST(LinearModel, RejectsBadOptions) {
+  ArmModel model = MakeArm(2, 1);
+  LinearModelOptions o;
+  o.pressure_states = true;
+  o.pressure_tau_s = 0;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THROW(LinearModelWorkspace(model, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace softmpc
