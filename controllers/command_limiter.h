@@ -1,0 +1,43 @@
+// The last line of defence between any controller and the valves (DESIGN.md "Whatever the
+// solver says"): the applied pseudo-pressures are finite, inside every segment's hexagon (so
+// the chamber pressures are in [0, p_max]), inside an optional box |u| ≤ box, and within
+// |u − u_prev| ≤ Δu_max per entry of the previously applied command.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "model/actuation.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+class CommandLimiter {
+ public:
+  /// box_pa ≤ 0 or +inf: no box. du_max_pa: +inf for no rate limit.
+  CommandLimiter(const ArmModel& model, double du_max_pa, double box_pa);
+
+  /// Moves a candidate u (in/out) into the admissible set: non-finite entries are replaced by
+  /// u_prev's, then the rate box around u_prev, then the segment back along the line from
+  /// u_prev until inside the hexagon and box. u_prev must be admissible (ProjectAdmissible).
+  /// Returns true if u changed.
+  bool Apply(const Eigen::Ref<const Eigen::VectorXd>& u_prev, Eigen::Ref<Eigen::VectorXd> u) const;
+  /// Finite, inside box and hexagon (scaling towards 0), ignoring the rate limit.
+  bool ProjectAdmissible(Eigen::Ref<Eigen::VectorXd> u) const;
+  /// True if u is finite, inside box and hexagons (to a relative 1e-9), and within the rate
+  /// limit of u_prev (to 1e-9 Pa).
+  bool Admissible(const Eigen::Ref<const Eigen::VectorXd>& u_prev,
+                  const Eigen::Ref<const Eigen::VectorXd>& u) const;
+  /// Chamber pressures of an admissible u (PseudoToChamber).
+  void ToChambers(const Eigen::Ref<const Eigen::VectorXd>& u, Eigen::Ref<Eigen::VectorXd> p) const;
+
+  double du_max() const { return du_max_; }
+  double box() const { return box_; }
+
+ private:
+  ArmModel model_;
+  double du_max_, box_;
+  std::vector<Hexagon> hexagons_;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,37 @@
+#include "controllers/factory.h"
+
+#include "controllers/mpc_controller.h"
+#include "controllers/quasi_static_controller.h"
+
+namespace softmpc {
+
+std::vector<std::string> ControllerTypes() {
+  return {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc", "quasi_static"};
+}
+
+std::unique_ptr<Controller> MakeController(const std::string& type, const ArmModel& model,
+                                           const YAML::Node& options, const std::string& source) {
+  if (type == "quasi_static")
+    return std::make_unique<QuasiStaticController>(model, LoadQuasiStaticOptions(options, source));
+  if (type == "robust_mpc" || type == "pressure_mpc" || type == "obstacle_mpc" ||
+      type == "joint_mpc")
+    return std::make_unique<MpcController>(model, LoadMpcOptions(type, model, options, source));
+  std::string list;
+  for (const auto& t : ControllerTypes()) list += (list.empty() ? "" : ", ") + t;
+  throw ConfigError(source, "type", "expected one of {" + list + "}, got '" + type + "'");
+}
+
+std::unique_ptr<Controller> MakeControllerFromFile(const std::filesystem::path& file,
+                                                   const ArmModel& model) {
+  YAML::Node node;
+  try {
+    node = YAML::LoadFile(file.string());
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(file.string(), "<file>", std::string("cannot read YAML: ") + e.what());
+  }
+  if (!node["type"] || !node["type"].IsScalar())
+    throw ConfigError(file.string(), "type", "expected a controller type string");
+  return MakeController(node["type"].as<std::string>(), model, node, file.string());
+}
+
+}  // namespace softmpc

@@ -1,0 +1,120 @@
+#include "controllers/mpc_constraints.h"
+
+#include <cmath>
+
+#include "model/actuation.h"
+
+namespace softmpc {
+
+bool MpcConstraintOptions::IsValid(int nq, std::string* why) const {
+  auto fail = [&](const std::string& s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (!(du_max_pa > 0)) return fail("du_max_pa must be > 0");
+  if (pressure_limits != "hexagon" && pressure_limits != "box")
+    return fail("pressure_limits must be 'hexagon' or 'box'");
+  if (!(pressure_box_pa > 0)) return fail("pressure_box_pa must be > 0");
+  if (pressure_steps != "quarter" && pressure_steps != "all")
+    return fail("pressure_steps must be 'quarter' or 'all'");
+  if (initial_box_q.size() != nq || initial_box_dq.size() != nq)
+    return fail("initial_box_q_rad / initial_box_dq_radps need " + std::to_string(nq) + " entries");
+  if ((initial_box_q.array() < 0).any() || (initial_box_dq.array() < 0).any())
+    return fail("initial boxes must be ≥ 0");
+  if (!(initial_box_pressure_pa >= 0)) return fail("initial_box_pressure_pa must be ≥ 0");
+  return true;
+}
+
+MpcConstraintBuilder::MpcConstraintBuilder(const ArmModel& model, const OcpDims& dims,
+                                           const MpcConstraintOptions& options)
+    : dims_(dims), options_(options) {
+  const int N = dims.horizon;
+  num_pressure_steps_ = options.pressure_steps == "all" ? N : (N + 3) / 4;
+  hexagon_ = options.pressure_limits == "hexagon";
+  ActuationPolytope(model, &H_, &h_);
+}
+
+void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
+                                 const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp) const {
+  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nq = dims_.nq;
+  auto& c = ocp->constraints;
+  c.row.clear();
+  c.col.clear();
+  c.value.clear();
+  const int n_rate = (N - 1) * nu;
+  const int n_hex = hexagon_ ? num_pressure_steps_ * static_cast<int>(H_.rows()) : 0;
+  const int rows = N * nx + n_rate + n_hex;
+  c.lower.resize(rows);
+  c.upper.resize(rows);
+  auto add = [&](int r, int col, double v) {
+    c.row.push_back(r);
+    c.col.push_back(col);
+    c.value.push_back(v);
+  };
+  int r = 0;
+  for (int k = 0; k < N; ++k) {
+    for (int i = 0; i < nx; ++i, ++r) {
+      add(r, dims_.x_offset(k + 1) + i, 1.0);
+      for (int j = 0; j < nx; ++j) add(r, dims_.x_offset(k) + j, -lm.Ad(i, j));
+      for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(k) + j, -lm.Bd(i, j));
+      c.lower[r] = c.upper[r] = lm.wd[i];
+    }
+  }
+  for (int k = 1; k < N; ++k) {
+    for (int i = 0; i < nu; ++i, ++r) {
+      add(r, dims_.u_offset(k) + i, 1.0);
+      add(r, dims_.u_offset(k - 1) + i, -1.0);
+      c.lower[r] = -options_.du_max_pa;
+      c.upper[r] = options_.du_max_pa;
+    }
+  }
+  if (hexagon_) {
+    for (int k = 0; k < num_pressure_steps_; ++k) {
+      for (int i = 0; i < H_.rows(); ++i, ++r) {
+        for (int j = 0; j < nu; ++j)
+          if (H_(i, j) != 0.0) add(r, dims_.u_offset(k) + j, H_(i, j));
+        c.lower[r] = -kInfinity;
+        c.upper[r] = h_[i];
+      }
+    }
+  }
+  // Bounds.
+  ocp->z_lower.setConstant(-kInfinity);
+  ocp->z_upper.setConstant(kInfinity);
+  for (int i = 0; i < nx; ++i) {
+    double box;
+    if (i < nq) box = options_.initial_box_q[i];
+    else if (i < 2 * nq) box = options_.initial_box_dq[i - nq];
+    else box = options_.initial_box_pressure_pa;
+    ocp->z_lower[i] = x_meas[i] - box;
+    ocp->z_upper[i] = x_meas[i] + box;
+  }
+  for (int i = 0; i < nu; ++i) {
+    const int j = dims_.u_offset(0) + i;
+    ocp->z_lower[j] = u_prev[i] - options_.du_max_pa;
+    ocp->z_upper[j] = u_prev[i] + options_.du_max_pa;
+  }
+  if (!hexagon_) {
+    for (int k = 0; k < num_pressure_steps_; ++k) {
+      for (int i = 0; i < nu; ++i) {
+        const int j = dims_.u_offset(k) + i;
+        ocp->z_lower[j] = std::max(ocp->z_lower[j], -options_.pressure_box_pa);
+        ocp->z_upper[j] = std::min(ocp->z_upper[j], options_.pressure_box_pa);
+        // u_prev beyond the box by more than Δu_max: the nearest box face.
+        if (ocp->z_lower[j] > ocp->z_upper[j]) {
+          const double v = u_prev[i] > 0 ? options_.pressure_box_pa : -options_.pressure_box_pa;
+          ocp->z_lower[j] = ocp->z_upper[j] = v;
+        }
+      }
+    }
+  }
+  if (options_.terminal_zero_velocity) {
+    for (int i = 0; i < nq; ++i) {
+      const int j = dims_.x_offset(N) + nq + i;
+      ocp->z_lower[j] = ocp->z_upper[j] = 0.0;
+    }
+  }
+  ocp->u_prev = u_prev;
+}
+
+}  // namespace softmpc

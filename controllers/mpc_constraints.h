@@ -1,0 +1,55 @@
+// The linear constraints of the robust MPC (paper eqs. MPC_dyn, MPC_pressure, MPC_terminal,
+// MPC_initial) written into an Ocp.
+//
+// Rows of Ocp::constraints, in this order:
+//   [0, N·nx)                 dynamics x_{k+1} − A_d x_k − B_d u_k = w_d, k = 0..N−1
+//   then (N−1)·nu             rate limits −Δu_max ≤ u_k − u_{k−1} ≤ Δu_max, k = 1..N−1
+//   then 6·nseg per step      hexagon H u_k ≤ h for k < num_pressure_steps (hexagon mode)
+// Bounds on z:
+//   x_0 ∈ x_meas ± initial box (q, q̇ and, with pressure states, the pseudo-pressure states)
+//   u_0 ∈ u_prev ± Δu_max; box mode: u_k ∈ [−box, box] for k < num_pressure_steps
+//   q̇_N = 0 (terminal_zero_velocity)
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "controllers/ocp.h"
+#include "model/arm_model.h"
+#include "model/linear_model.h"
+
+namespace softmpc {
+
+struct MpcConstraintOptions {
+  double du_max_pa = 10000.0;             ///< |Δu| per entry per control step (Pa)
+  std::string pressure_limits = "hexagon"; ///< "hexagon" (exact chamber limits) or "box"
+  double pressure_box_pa = 50000.0;       ///< |u| bound in box mode (Pa)
+  std::string pressure_steps = "quarter"; ///< "quarter": k < ⌈N/4⌉ (paper); "all": every k
+  bool terminal_zero_velocity = true;     ///< q̇_N = 0
+  Eigen::VectorXd initial_box_q;          ///< |q_0 − q_meas| ≤ (rad, nq; empty = lab default)
+  Eigen::VectorXd initial_box_dq;         ///< |q̇_0 − q̇_meas| ≤ (rad/s, nq)
+  double initial_box_pressure_pa = 2000;  ///< |p_0 − p_meas| ≤ (pressure states only)
+  bool IsValid(int nq, std::string* why) const;
+};
+
+class MpcConstraintBuilder {
+ public:
+  MpcConstraintBuilder(const ArmModel& model, const OcpDims& dims, const MpcConstraintOptions& options);
+  /// Writes bounds and rows for the linear model at x_meas with previous command u_prev.
+  void Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
+             const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp) const;
+  int num_pressure_steps() const { return num_pressure_steps_; }
+  const Eigen::MatrixXd& hexagon_H() const { return H_; }
+  const Eigen::VectorXd& hexagon_h() const { return h_; }
+  const MpcConstraintOptions& options() const { return options_; }
+
+ private:
+  OcpDims dims_;
+  MpcConstraintOptions options_;
+  int num_pressure_steps_ = 0;
+  bool hexagon_ = true;
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd h_;
+};
+
+}  // namespace softmpc

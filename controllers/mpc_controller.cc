@@ -1,0 +1,455 @@
+#include "controllers/mpc_controller.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "controllers/option_reader.h"
+#include "model/actuation.h"
+#include "model/dynamics.h"
+
+namespace softmpc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+bool Accepted(SolveStatus s) { return s == SolveStatus::kSolved || s == SolveStatus::kAcceptable; }
+
+}  // namespace
+
+bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
+  auto fail = [&](const std::string& s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (type != "robust_mpc" && type != "pressure_mpc" && type != "obstacle_mpc" && type != "joint_mpc")
+    return fail("type must be robust_mpc, pressure_mpc, obstacle_mpc or joint_mpc");
+  if (!(period_s > 0)) return fail("period_s must be > 0");
+  if (horizon < 1) return fail("horizon must be ≥ 1");
+  for (double w : {weights.tip, weights.tip_terminal, weights.joint, weights.joint_terminal,
+                   weights.dq, weights.u, weights.du})
+    if (!(w >= 0)) return fail("weights must be ≥ 0");
+  if (!constraints.IsValid(model.nq(), why)) return false;
+  if (!(tube.weight_q > 0 && tube.weight_dq > 0 && tube.weight_pressure > 0 && tube.weight_u > 0))
+    return fail("tube weights must be > 0");
+  if (!(tube.max_correction_pa >= 0)) return fail("tube.max_correction_pa must be ≥ 0");
+  if (!tube.dare.IsValid(why)) return false;
+  if (pressure_states && !(pressure_tau_s > 0)) return fail("pressure_states.tau_s must be > 0");
+  if (!(obstacles.weight >= 0) || !(obstacles.sharpness > 0))
+    return fail("obstacles.weight must be ≥ 0 and obstacles.sharpness > 0");
+  if (!ik.IsValid(why)) return false;
+  if (!solver.IsValid(why)) return false;
+  if (fallback != "plan" && fallback != "hold") return fail("fallback must be 'plan' or 'hold'");
+  return true;
+}
+
+MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
+  MpcOptions o;
+  o.type = type;
+  if (type == "pressure_mpc") {
+    o.pressure_states = true;
+  } else if (type == "obstacle_mpc") {
+    o.obstacle_penalty = true;
+  } else if (type == "joint_mpc") {
+    o.joint_space = true;
+  } else if (type != "robust_mpc") {
+    throw std::invalid_argument("unknown MPC type '" + type + "'");
+  }
+  const int nq = model.nq();
+  if (nq == 4) {
+    o.constraints.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
+    o.constraints.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
+  } else {
+    o.constraints.initial_box_q = Eigen::VectorXd::Constant(nq, 0.005);
+    o.constraints.initial_box_dq = Eigen::VectorXd::Constant(nq, 0.3);
+  }
+  return o;
+}
+
+MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,
+                          const std::string& source) {
+  MpcOptions o = DefaultMpcOptions(type, model);
+  OptionReader r(node, source);
+  std::string file_type = type;
+  r.Read("type", &file_type);
+  if (file_type != type) r.Fail("type", "expected '" + type + "', got '" + file_type + "'");
+  r.Read("period_s", &o.period_s);
+  r.Read("horizon", &o.horizon);
+  {
+    OptionReader w = r.Child("weights");
+    w.Read("tip", &o.weights.tip);
+    w.Read("tip_terminal", &o.weights.tip_terminal);
+    w.Read("joint", &o.weights.joint);
+    w.Read("joint_terminal", &o.weights.joint_terminal);
+    w.Read("dq", &o.weights.dq);
+    w.Read("u", &o.weights.u);
+    w.Read("du", &o.weights.du);
+    w.Finish();
+  }
+  {
+    OptionReader c = r.Child("constraints");
+    c.Read("du_max_pa", &o.constraints.du_max_pa);
+    c.ReadChoice("pressure_limits", {"hexagon", "box"}, &o.constraints.pressure_limits);
+    c.Read("pressure_box_pa", &o.constraints.pressure_box_pa);
+    c.ReadChoice("pressure_steps", {"quarter", "all"}, &o.constraints.pressure_steps);
+    c.Read("terminal_zero_velocity", &o.constraints.terminal_zero_velocity);
+    c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true);
+    c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true);
+    c.Read("initial_box_pressure_pa", &o.constraints.initial_box_pressure_pa);
+    c.Finish();
+  }
+  {
+    OptionReader t = r.Child("tube");
+    t.Read("enabled", &o.tube.enabled);
+    t.Read("weight_q", &o.tube.weight_q);
+    t.Read("weight_dq", &o.tube.weight_dq);
+    t.Read("weight_pressure", &o.tube.weight_pressure);
+    t.Read("weight_u", &o.tube.weight_u);
+    t.Read("max_correction_pa", &o.tube.max_correction_pa);
+    OptionReader d = t.Child("dare");
+    d.Read("max_doubling_iterations", &o.tube.dare.max_doubling_iterations);
+    d.Read("max_refinement_steps", &o.tube.dare.max_refinement_steps);
+    d.Read("max_value_iterations", &o.tube.dare.max_value_iterations);
+    d.Read("tolerance", &o.tube.dare.tolerance);
+    d.Finish();
+    t.Finish();
+  }
+  {
+    OptionReader p = r.Child("pressure_states");
+    p.Read("enabled", &o.pressure_states);
+    p.Read("tau_s", &o.pressure_tau_s);
+    p.Finish();
+  }
+  {
+    OptionReader ob = r.Child("obstacles");
+    ob.Read("enabled", &o.obstacle_penalty);
+    ob.Read("weight", &o.obstacles.weight);
+    ob.Read("sharpness_per_m2", &o.obstacles.sharpness);
+    ob.Read("terminal", &o.obstacles.terminal);
+    YAML::Node centers = ob.Raw("centers");
+    if (centers) {
+      if (!centers.IsSequence()) ob.Fail("centers", "expected a list of [x, y, z] points (m)");
+      o.obstacles.centers.clear();
+      for (std::size_t i = 0; i < centers.size(); ++i) {
+        YAML::Node wrap;
+        wrap["c"] = centers[i];
+        OptionReader one(wrap, source, ob.Path("centers[" + std::to_string(i) + "]"));
+        Eigen::Vector3d c;
+        one.Read("c", &c);
+        o.obstacles.centers.push_back(c);
+      }
+    }
+    ob.Finish();
+  }
+  {
+    OptionReader k = r.Child("ik");
+    k.Read("damping", &o.ik.damping);
+    k.Read("max_iterations", &o.ik.max_iterations);
+    k.Read("tolerance_m", &o.ik.tolerance_m);
+    k.Read("max_step_rad", &o.ik.max_step_rad);
+    k.Finish();
+  }
+  {
+    OptionReader s = r.Child("solver");
+    s.Read("tol", &o.solver.tol);
+    s.Read("acceptable_tol", &o.solver.acceptable_tol);
+    s.Read("constr_viol_tol", &o.solver.constr_viol_tol);
+    s.Read("max_iter", &o.solver.max_iter);
+    s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s);
+    s.Read("max_wall_time_s", &o.solver.max_wall_time_s);
+    s.Read("print_level", &o.solver.print_level);
+    s.ReadChoice("mu_strategy", {"adaptive", "monotone"}, &o.solver.mu_strategy);
+    s.ReadChoice("hessian_approximation", {"exact", "limited-memory"},
+                 &o.solver.hessian_approximation);
+    s.Read("warm_start_multipliers", &o.solver.warm_start_multipliers);
+    s.Read("input_scale_pa", &o.solver.input_scale_pa);
+    s.Finish();
+  }
+  r.ReadChoice("fallback", {"plan", "hold"}, &o.fallback);
+  r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance);
+  r.Finish();
+  std::string why;
+  if (!o.IsValid(model, &why)) throw ConfigError(source, "<options>", why);
+  return o;
+}
+
+MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
+    : model_(model),
+      options_(options),
+      data_(model.MakeData()),
+      lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s}),
+      limiter_(model, options.constraints.du_max_pa,
+               options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
+                                                            : 0.0),
+      dare_(options.tube.dare) {
+  std::string why;
+  if (!options.IsValid(model, &why)) throw std::invalid_argument("MpcOptions: " + why);
+  lin_ws_.Allocate(&lm_);
+  const int nq = model.nq(), nu = model.nu();
+  dims_.horizon = options.horizon;
+  dims_.nq = nq;
+  dims_.nu = nu;
+  dims_.nx = lin_ws_.nx();
+  ocp_ = std::make_unique<Ocp>(dims_);
+  const auto& w = options.weights;
+  if (options.joint_space) {
+    joint_term_ = ocp_->Add(std::make_unique<JointTrackingTerm>(
+        Eigen::VectorXd::Constant(nq, w.joint), Eigen::VectorXd::Constant(nq, w.joint_terminal)));
+  } else {
+    tip_term_ = ocp_->Add(std::make_unique<TipTrackingTerm>(
+        model, Eigen::Vector3d::Constant(w.tip), Eigen::Vector3d::Constant(w.tip_terminal)));
+  }
+  if (w.dq > 0)
+    ocp_->Add(std::make_unique<VelocityRegularizationTerm>(Eigen::VectorXd::Constant(nq, w.dq)));
+  if (w.u > 0)
+    ocp_->Add(std::make_unique<InputRegularizationTerm>(Eigen::VectorXd::Constant(nu, w.u)));
+  if (w.du > 0) ocp_->Add(std::make_unique<InputRateTerm>(Eigen::VectorXd::Constant(nu, w.du)));
+  if (options.obstacle_penalty) {
+    obstacle_term_ = ocp_->Add(std::make_unique<ObstacleTerm>(
+        model, options.obstacles.weight, options.obstacles.sharpness, options.obstacles.terminal));
+    obstacle_term_->centers() = options.obstacles.centers;
+  }
+  constraints_ = std::make_unique<MpcConstraintBuilder>(model, dims_, options.constraints);
+  solver_ = std::make_unique<IpoptSolver>(options.solver);
+
+  const int nx = dims_.nx;
+  Qk_ = Eigen::MatrixXd::Zero(nx, nx);
+  for (int i = 0; i < nx; ++i)
+    Qk_(i, i) = i < nq ? options.tube.weight_q
+                       : (i < 2 * nq ? options.tube.weight_dq : options.tube.weight_pressure);
+  Rk_ = Eigen::MatrixXd::Identity(nu, nu) * options.tube.weight_u;
+  K_ = Eigen::MatrixXd::Zero(nu, nx);
+  P_ = Eigen::MatrixXd::Zero(nx, nx);
+  x_meas_.setZero(nx);
+  dx_.setZero(nx);
+  u_prev_.setZero(nu);
+  u_cand_.setZero(nu);
+  u_nominal_.setZero(nu);
+  q_ik_.setZero(nq);
+  plan_u_.setZero(nu, options.horizon);
+  command_.pseudo_pressures.setZero(nu);
+  command_.chamber_pressures.setZero(model.num_chambers());
+}
+
+MpcController::~MpcController() = default;
+
+void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
+  options_.obstacles.centers = centers;
+  if (obstacle_term_) obstacle_term_->centers() = centers;
+}
+
+void MpcController::Reset(const Observation& first) {
+  stats_ = ControllerStats();
+  have_plan_ = false;
+  steps_since_plan_ = 0;
+  have_time_ = false;
+  warm_ = OcpSolution();
+  solution_ = OcpSolution();
+  u_prev_.setZero();
+  if (first.chamber_pressures.size() == model_.num_chambers() &&
+      first.chamber_pressures.allFinite()) {
+    Eigen::VectorXd p = first.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
+    ChamberToPseudo(model_, p, u_prev_);
+  }
+  limiter_.ProjectAdmissible(u_prev_);
+  q_ik_.setZero();
+  if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;
+  command_.pseudo_pressures = u_prev_;
+  limiter_.ToChambers(u_prev_, command_.chamber_pressures);
+}
+
+bool MpcController::ObservationValid(const Observation& now) const {
+  const int nq = model_.nq();
+  if (now.q.size() != nq || now.dq.size() != nq) return false;
+  if (!now.q.allFinite() || !now.dq.allFinite() || !std::isfinite(now.time_s)) return false;
+  if (options_.pressure_states && (now.chamber_pressures.size() != model_.num_chambers() ||
+                                   !now.chamber_pressures.allFinite()))
+    return false;
+  if (have_time_ && !(now.time_s > last_time_)) return false;  // stale
+  return true;
+}
+
+void MpcController::Finish(const Eigen::VectorXd& candidate) {
+  u_cand_ = candidate;
+  stats_.saturated = limiter_.Apply(u_prev_, u_cand_);
+  u_prev_ = u_cand_;
+  command_.pseudo_pressures = u_cand_;
+  limiter_.ToChambers(u_cand_, command_.chamber_pressures);
+}
+
+void MpcController::Fallback(SolveStatus status) {
+  stats_.status = status;
+  stats_.fallback = true;
+  ++stats_.fallback_count;
+  ++steps_since_plan_;
+  if (options_.fallback == "plan" && have_plan_ && steps_since_plan_ < options_.horizon) {
+    Finish(plan_u_.col(steps_since_plan_));
+  } else {
+    Finish(u_prev_);
+  }
+}
+
+void MpcController::WarmStart() {
+  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nz = dims_.num_vars();
+  if (warm_.z.size() != nz || !warm_.z.allFinite()) {
+    // Cold start (paper): states at the measurement (q̇_N = 0 anyway), inputs at u_prev.
+    warm_.z.resize(nz);
+    for (int k = 0; k <= N; ++k) warm_.z.segment(dims_.x_offset(k), nx) = x_meas_;
+    for (int k = 0; k < N; ++k) warm_.z.segment(dims_.u_offset(k), nu) = u_prev_;
+    warm_.has_multipliers = false;
+    return;
+  }
+  // Shift by one step; the last node repeats.
+  for (int k = 0; k < N; ++k)
+    warm_.z.segment(dims_.x_offset(k), nx) = warm_.z.segment(dims_.x_offset(k + 1), nx);
+  for (int k = 0; k + 1 < N; ++k)
+    warm_.z.segment(dims_.u_offset(k), nu) = warm_.z.segment(dims_.u_offset(k + 1), nu);
+  warm_.z.segment(0, nx) = x_meas_;
+  if (warm_.has_multipliers) {
+    for (Eigen::VectorXd* v : {&warm_.z_lower_mult, &warm_.z_upper_mult}) {
+      for (int k = 0; k < N; ++k)
+        v->segment(dims_.x_offset(k), nx) = v->segment(dims_.x_offset(k + 1), nx);
+      for (int k = 0; k + 1 < N; ++k)
+        v->segment(dims_.u_offset(k), nu) = v->segment(dims_.u_offset(k + 1), nu);
+    }
+    for (int k = 0; k + 1 < N; ++k)
+      warm_.lambda.segment(k * nx, nx) = warm_.lambda.segment((k + 1) * nx, nx);
+  }
+}
+
+const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
+  const auto t0 = Clock::now();
+  stats_.fallback = false;
+  stats_.saturated = false;
+  stats_.iterations = 0;
+  stats_.model_time_s = stats_.discretize_time_s = stats_.dare_time_s = stats_.solver_time_s = 0;
+  stats_.active_constraints = 0;
+  const int nq = model_.nq(), N = dims_.horizon, nu = dims_.nu;
+
+  if (!ObservationValid(now)) {
+    Fallback(SolveStatus::kInvalidInput);
+    stats_.solve_time_s = Seconds(t0, Clock::now());
+    return command_;
+  }
+  have_time_ = true;
+  last_time_ = now.time_s;
+
+  // Model update and discretisation at the observed state.
+  UpdateModel(model_, data_, now.q, now.dq);
+  const auto t1 = Clock::now();
+  Discretize(model_, data_, options_.period_s, lin_ws_, &lm_);
+  const auto t2 = Clock::now();
+  stats_.model_time_s = Seconds(t0, t1);
+  stats_.discretize_time_s = Seconds(t1, t2);
+  x_meas_.head(nq) = now.q;
+  x_meas_.segment(nq, nq) = now.dq;
+  if (options_.pressure_states) {
+    Eigen::VectorXd p = now.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
+    ChamberToPseudo(model_, p, x_meas_.segment(2 * nq, nu));
+  }
+  if (!lm_.Ad.allFinite() || !lm_.Bd.allFinite() || !lm_.wd.allFinite()) {
+    Fallback(SolveStatus::kNumericalFailure);
+    stats_.solve_time_s = Seconds(t0, Clock::now());
+    return command_;
+  }
+
+  // Reference.
+  bool ref_ok = true;
+  if (tip_term_) {
+    ref_ok = tip_term_->SetReference(ref);
+  } else if (joint_term_) {
+    ref_ok = !ref.points.empty();
+    for (int k = 0; ref_ok && k <= N; ++k) {
+      const Eigen::Vector3d& r = ref.points[std::min<int>(k, static_cast<int>(ref.points.size()) - 1)];
+      if (!r.allFinite()) {
+        ref_ok = false;
+        break;
+      }
+      SolveIk(model_, data_, r, options_.ik, q_ik_);
+      joint_term_->reference().col(k) = q_ik_;
+    }
+    if (ref_ok && N >= 1) q_ik_ = joint_term_->reference().col(1);
+  }
+  if (!ref_ok) {
+    Fallback(SolveStatus::kInvalidInput);
+    stats_.solve_time_s = Seconds(t0, Clock::now());
+    return command_;
+  }
+
+  // Tube gain.
+  const auto t3 = Clock::now();
+  if (options_.tube.enabled) {
+    dare_result_ = dare_.Solve(lm_.Ad, lm_.Bd, Qk_, Rk_, &P_, &K_);
+    if (!dare_result_.ok() || !K_.allFinite()) K_.setZero();
+  } else {
+    K_.setZero();
+  }
+  const auto t4 = Clock::now();
+  stats_.dare_time_s = Seconds(t3, t4);
+
+  // Constraints, warm start, solve.
+  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get());
+  WarmStart();
+  solution_ = warm_;
+  const SolveStatus status = solver_->Solve(*ocp_, &solution_);
+  const auto t5 = Clock::now();
+  stats_.solver_time_s = Seconds(t4, t5);
+  stats_.iterations = solution_.iterations;
+
+  bool accept = Accepted(status);
+  if (!accept && (status == SolveStatus::kIterationLimit || status == SolveStatus::kTimeLimit) &&
+      options_.capped_feasibility_tolerance > 0) {
+    accept = solution_.z.size() == dims_.num_vars() &&
+             ocp_->MaxViolation(solution_.z) <= options_.capped_feasibility_tolerance;
+  }
+  if (accept && (solution_.z.size() != dims_.num_vars() || !solution_.z.allFinite())) accept = false;
+  if (!accept) {
+    if (solution_.z.size() != dims_.num_vars() || !solution_.z.allFinite()) warm_ = OcpSolution();
+    Fallback(status);
+    stats_.solve_time_s = Seconds(t0, Clock::now());
+    return command_;
+  }
+  warm_ = solution_;
+  have_plan_ = true;
+  steps_since_plan_ = 0;
+  for (int k = 0; k < N; ++k) plan_u_.col(k) = solution_.z.segment(dims_.u_offset(k), nu);
+  u_nominal_ = plan_u_.col(0);
+  // Tube policy u = u_0 + K (x_meas − x_0), the correction limited per entry.
+  dx_ = x_meas_ - solution_.z.head(dims_.nx);
+  u_cand_.noalias() = K_ * dx_;
+  for (int i = 0; i < nu; ++i)
+    u_cand_[i] = std::clamp(u_cand_[i], -options_.tube.max_correction_pa, options_.tube.max_correction_pa);
+  u_cand_ += u_nominal_;
+  stats_.status = status;
+  // Active constraints: inequality rows and input bounds within 1e-6 (relative) of a bound.
+  {
+    const auto& c = ocp_->constraints;
+    Eigen::VectorXd g(c.num_rows());
+    ocp_->ConstraintValues(solution_.z, g);
+    int active = 0;
+    for (int r = 0; r < c.num_rows(); ++r) {
+      if (c.lower[r] == c.upper[r]) continue;
+      const double tol = 1e-6 * std::max(1.0, std::max(std::abs(c.lower[r]), std::abs(c.upper[r])));
+      if (std::isfinite(c.lower[r]) && g[r] - c.lower[r] <= tol) ++active;
+      if (std::isfinite(c.upper[r]) && c.upper[r] - g[r] <= tol) ++active;
+    }
+    for (int k = 0; k < N; ++k) {
+      for (int i = 0; i < nu; ++i) {
+        const int j = dims_.u_offset(k) + i;
+        const double v = solution_.z[j];
+        const double tol = 1e-6 * std::max(1.0, std::abs(v));
+        if (std::isfinite(ocp_->z_lower[j]) && v - ocp_->z_lower[j] <= tol) ++active;
+        if (std::isfinite(ocp_->z_upper[j]) && ocp_->z_upper[j] - v <= tol) ++active;
+      }
+    }
+    stats_.active_constraints = active;
+  }
+  Finish(u_cand_);
+  stats_.solve_time_s = Seconds(t0, Clock::now());
+  return command_;
+}
+
+}  // namespace softmpc

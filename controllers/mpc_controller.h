@@ -1,0 +1,155 @@
+// The MPC family (paper section "Robust MPC formulation"): one controller class whose OCP is
+// composed from terms according to its options, so the variants differ only in data:
+//
+//   robust_mpc     task-space tracking + q̇, u, Δu regularisation; tube gain from the DARE
+//   pressure_mpc   the same with pseudo-pressure states (first-order lag, paper eq. 4states_dyn)
+//   obstacle_mpc   robust_mpc + obstacle penalty Σ L·exp(−l‖E(q_k) − o_i‖²)
+//   joint_mpc      IK of the reference preview, then joint-space tracking (prior art)
+//
+// Each step: model update at the observed (q, q̇), exact ZOH discretisation, DARE gain K on
+// (A_d, B_d), constraints (mpc_constraints.h), warm start from the previous plan shifted by one
+// step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A failed or capped
+// solve, a non-finite or stale observation, or a non-finite model falls back to the next input of
+// the last accepted plan ("plan") or the previous command ("hold"), counted in the stats.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "controllers/command_limiter.h"
+#include "controllers/controller.h"
+#include "controllers/dare.h"
+#include "controllers/ik.h"
+#include "controllers/ipopt_solver.h"
+#include "controllers/mpc_constraints.h"
+#include "controllers/ocp.h"
+#include "controllers/ocp_terms.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "model/linear_model.h"
+
+namespace softmpc {
+
+struct MpcWeights {
+  double tip = 500.0;            ///< Q = tip·I₃ (1/m²), k < N
+  double tip_terminal = 500.0;   ///< Q_N (1/m²)
+  double joint = 50.0;           ///< joint_mpc: W = joint·I (1/rad²), k < N
+  double joint_terminal = 50.0;  ///< joint_mpc: W_N
+  double dq = 1e-4;              ///< S = dq·I (s²/rad²)
+  double u = 1e-12;              ///< R = u·I (1/Pa²)
+  double du = 1e-11;             ///< R_Δ = du·I (1/Pa²)
+};
+
+struct TubeOptions {
+  bool enabled = true;
+  double weight_q = 1.0;           ///< DARE state weight on q (1/rad²)
+  double weight_dq = 1e-2;         ///< on q̇ (s²/rad²)
+  double weight_pressure = 1e-10;  ///< on pressure states (1/Pa²)
+  double weight_u = 1e-10;         ///< DARE input weight (1/Pa²)
+  double max_correction_pa = 5000; ///< |K (x_meas − x_0)| per entry ≤ this (Pa)
+  DareOptions dare;
+};
+
+struct ObstacleOptions {
+  double weight = 1.0;                     ///< L (cost units)
+  double sharpness = 400.0;                ///< l (1/m²)
+  bool terminal = false;                   ///< also penalise at k = N
+  std::vector<Eigen::Vector3d> centers;    ///< o_i (world, m)
+};
+
+struct MpcOptions {
+  std::string type = "robust_mpc";  ///< robust_mpc | pressure_mpc | obstacle_mpc | joint_mpc
+  double period_s = 1.0 / 15.0;
+  int horizon = 7;
+  MpcWeights weights;
+  MpcConstraintOptions constraints;
+  TubeOptions tube;
+  bool pressure_states = false;     ///< pressure_mpc
+  double pressure_tau_s = 0.06;     ///< lag of the pseudo-pressure states (s)
+  bool obstacle_penalty = false;    ///< obstacle_mpc
+  ObstacleOptions obstacles;
+  bool joint_space = false;         ///< joint_mpc
+  IkOptions ik;                     ///< joint_mpc
+  IpoptOptions solver;
+  std::string fallback = "plan";    ///< "plan" (last accepted plan's next input) or "hold"
+  /// Use an iteration- or time-capped iterate if it satisfies every constraint to this
+  /// absolute tolerance (≤ 0: never use capped iterates).
+  double capped_feasibility_tolerance = 1e-6;
+  bool IsValid(const ArmModel& model, std::string* why) const;
+};
+
+/// The in-class defaults adjusted for a controller type (which variant flags are on), with
+/// the lab's initial boxes for the model's nq. Throws std::invalid_argument for an unknown type.
+MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model);
+/// Defaults for `type`, then every key of `node` (strict: unknown keys, wrong types and invalid
+/// values throw ConfigError naming `source`).
+MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,
+                          const std::string& source);
+
+class MpcController : public Controller {
+ public:
+  MpcController(const ArmModel& model, const MpcOptions& options);
+  ~MpcController() override;
+
+  void Reset(const Observation& first) override;
+  const Command& Compute(const Observation& now, const ReferencePreview& ref) override;
+  const ControllerStats& stats() const override { return stats_; }
+  double period() const override { return options_.period_s; }
+  int horizon() const override { return options_.horizon; }
+  std::string name() const override { return options_.type; }
+
+  const MpcOptions& options() const { return options_; }
+  /// Replaces the back-end (e.g. a failing one in tests).
+  void set_solver(std::unique_ptr<OcpSolver> solver) { solver_ = std::move(solver); }
+  /// Obstacle centres (obstacle_mpc); replaces those of the options.
+  void set_obstacles(const std::vector<Eigen::Vector3d>& centers);
+
+  // Introspection of the last step (tests, logs).
+  const Ocp& ocp() const { return *ocp_; }
+  const OcpSolution& solution() const { return solution_; }
+  const LinearModel& linear_model() const { return lm_; }
+  const Eigen::MatrixXd& tube_gain() const { return K_; }
+  const DareResult& dare_result() const { return dare_result_; }
+  const Eigen::VectorXd& measured_state() const { return x_meas_; }
+  /// u_0 of the last accepted plan, before the tube correction and the limiter.
+  const Eigen::VectorXd& nominal_input() const { return u_nominal_; }
+  const CommandLimiter& limiter() const { return limiter_; }
+
+ private:
+  bool ObservationValid(const Observation& now) const;
+  void Fallback(SolveStatus status);
+  void Finish(const Eigen::VectorXd& candidate);
+  void WarmStart();
+
+  ArmModel model_;
+  MpcOptions options_;
+  ArmData data_;
+  LinearModelWorkspace lin_ws_;
+  LinearModel lm_;
+  OcpDims dims_;
+  std::unique_ptr<Ocp> ocp_;
+  std::unique_ptr<MpcConstraintBuilder> constraints_;
+  std::unique_ptr<OcpSolver> solver_;
+  CommandLimiter limiter_;
+  DareSolver dare_;
+  DareResult dare_result_;
+  TipTrackingTerm* tip_term_ = nullptr;
+  JointTrackingTerm* joint_term_ = nullptr;
+  ObstacleTerm* obstacle_term_ = nullptr;
+
+  Eigen::MatrixXd K_, P_, Qk_, Rk_;
+  Eigen::VectorXd x_meas_, u_prev_, u_cand_, u_nominal_, dx_, q_ik_;
+  OcpSolution solution_, warm_;
+  bool have_plan_ = false;
+  int steps_since_plan_ = 0;
+  Eigen::MatrixXd plan_u_;  ///< nu × N of the last accepted plan
+  double last_time_ = 0;
+  bool have_time_ = false;
+  Command command_;
+  ControllerStats stats_;
+};
+
+}  // namespace softmpc

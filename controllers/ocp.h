@@ -1,0 +1,152 @@
+// An optimal-control problem over a horizon N composed of cost terms (STYLE.md: Crocoddyl /
+// OCS2 style) and linear constraints, handed to an OcpSolver back-end.
+//
+// Decision vector z (dims = OcpDims):
+//   z[k·nx, (k+1)·nx)                     x_k, k = 0..N        (state layout of LinearModel)
+//   z[(N+1)·nx + k·nu, … + nu)            u_k, k = 0..N−1      (pseudo-pressures, Pa)
+//
+// A cost term acts on one node k at a time through the node vector
+//   w_k = [x_k (nx); u_k (nu); u_{k−1} (nu)]      (size nx + 2·nu)
+// At k = N there is no u_N (its entries are 0 and their derivatives are ignored); at k = 0,
+// u_{−1} is the previously applied command Ocp::u_prev, a parameter (its derivatives are
+// ignored). The total cost is Σ_k Σ_terms term.Evaluate(k, w_k).
+//
+// Constraints are linear: bounds z_lower ≤ z ≤ z_upper and rows g_lower ≤ G z ≤ g_upper, G given
+// as triplets. Equalities have equal bounds; ±kInfinity means no bound.
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "controllers/controller.h"
+
+namespace softmpc {
+
+inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+struct OcpDims {
+  int horizon = 0;  ///< N ≥ 1
+  int nx = 0;       ///< state size
+  int nu = 0;       ///< input size
+  int nq = 0;       ///< x_k[0, nq) is q, x_k[nq, 2nq) is q̇
+  int num_vars() const { return (horizon + 1) * nx + horizon * nu; }
+  int x_offset(int k) const { return k * nx; }
+  int u_offset(int k) const { return (horizon + 1) * nx + k * nu; }
+  int node_size() const { return nx + 2 * nu; }
+};
+
+enum class HessianKind {
+  kExact,        ///< the exact Hessian of the term's value
+  kGaussNewton,  ///< JᵀHJ through a map whose second derivative is dropped (exact where the outer
+                 ///< gradient vanishes)
+};
+
+/// One stage or terminal cost term.
+class OcpTerm {
+ public:
+  virtual ~OcpTerm() = default;
+  virtual std::string name() const = 0;
+  /// Does the term contribute at node k of horizon N (k = 0..N)?
+  virtual bool ActiveAt(int k, int horizon) const = 0;
+  virtual HessianKind hessian_kind() const = 0;
+  /// Called once with the problem dimensions before any Evaluate.
+  virtual void Setup(const OcpDims& dims) { dims_ = dims; }
+  /// The value at node k for node vector w (layout above). If grad is non-null, adds ∂value/∂w
+  /// to it (size node_size); if hess is non-null adds the (symmetric, full) Hessian. No
+  /// allocation.
+  virtual double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                          Eigen::MatrixXd* hess) = 0;
+
+ protected:
+  OcpDims dims_;
+};
+
+/// Linear constraint rows lower ≤ G z ≤ upper; the triplet structure stays fixed between
+/// control steps (values are updated in place).
+struct LinearConstraints {
+  std::vector<int> row, col;
+  std::vector<double> value;
+  Eigen::VectorXd lower, upper;
+  int num_rows() const { return static_cast<int>(lower.size()); }
+  int num_nonzeros() const { return static_cast<int>(value.size()); }
+};
+
+class Ocp {
+ public:
+  explicit Ocp(const OcpDims& dims);
+
+  const OcpDims& dims() const { return dims_; }
+
+  /// Adds a term (Setup is called); returns a non-owning pointer for parameter updates.
+  template <typename T>
+  T* Add(std::unique_ptr<T> term) {
+    T* raw = term.get();
+    AddTerm(std::move(term));
+    return raw;
+  }
+  void AddTerm(std::unique_ptr<OcpTerm> term);
+  const std::vector<std::unique_ptr<OcpTerm>>& terms() const { return terms_; }
+
+  /// u_{−1}: the previously applied command (parameter of the node k = 0).
+  Eigen::VectorXd u_prev;
+  Eigen::VectorXd z_lower, z_upper;
+  LinearConstraints constraints;
+
+  /// Lower-triangular (row ≥ col) structure of the cost Hessian: the union of the node blocks.
+  const std::vector<int>& hessian_rows() const { return hess_rows_; }
+  const std::vector<int>& hessian_cols() const { return hess_cols_; }
+  int hessian_nonzeros() const { return static_cast<int>(hess_rows_.size()); }
+
+  /// Cost at z; optionally its gradient (size num_vars) and the Hessian values in the structure
+  /// above (size hessian_nonzeros), each may be null.
+  double Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
+                  double* hessian_values);
+  double Cost(const Eigen::Ref<const Eigen::VectorXd>& z) { return Evaluate(z, nullptr, nullptr); }
+
+  /// G z (size num_rows).
+  void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;
+  /// Largest violation of any bound or row at z (0 if feasible; +inf if z is not finite).
+  double MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const;
+
+  /// Writes the node vector w_k of z.
+  void NodeVector(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* w) const;
+  /// Global index of node-local entry i of node k, or −1 if it is not a decision variable.
+  int NodeIndex(int k, int i) const { return node_index_[k][i]; }
+
+ private:
+  OcpDims dims_;
+  std::vector<std::unique_ptr<OcpTerm>> terms_;
+  std::vector<std::vector<int>> node_index_;
+  std::vector<Eigen::MatrixXi> node_hess_slot_;  ///< (i, j), i ≥ j → slot or −1
+  std::vector<int> hess_rows_, hess_cols_;
+  Eigen::VectorXd w_, node_grad_;
+  Eigen::MatrixXd node_hess_;
+  mutable Eigen::VectorXd g_scratch_;
+};
+
+/// What a solver returns and is warm-started from.
+struct OcpSolution {
+  Eigen::VectorXd z;                 ///< primal (num_vars)
+  Eigen::VectorXd lambda;            ///< row multipliers (num_rows)
+  Eigen::VectorXd z_lower_mult, z_upper_mult;
+  bool has_multipliers = false;
+  SolveStatus status = SolveStatus::kNotRun;
+  int iterations = 0;
+  double cost = 0;
+  double max_violation = 0;          ///< Ocp::MaxViolation of z
+  double solve_time_s = 0;
+};
+
+/// A back-end. Solve uses solution->z (if sized num_vars) as the initial guess and writes the
+/// result into it. Never throws for numerical outcomes; returns a status.
+class OcpSolver {
+ public:
+  virtual ~OcpSolver() = default;
+  virtual SolveStatus Solve(Ocp& ocp, OcpSolution* solution) = 0;
+  virtual std::string name() const = 0;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,149 @@
+#include "controllers/ocp_terms.h"
+
+#include <cmath>
+
+#include "model/kinematics.h"
+
+namespace softmpc {
+
+TipTrackingTerm::TipTrackingTerm(const ArmModel& model, const Eigen::Vector3d& q_diag,
+                                 const Eigen::Vector3d& q_terminal_diag)
+    : model_(model), data_(model.MakeData()), q_diag_(q_diag), q_terminal_diag_(q_terminal_diag) {}
+
+void TipTrackingTerm::Setup(const OcpDims& dims) {
+  OcpTerm::Setup(dims);
+  reference_.assign(dims.horizon + 1, Eigen::Vector3d::Zero());
+  WJ_.resize(3, dims.nq);
+}
+
+bool TipTrackingTerm::SetReference(const ReferencePreview& preview) {
+  if (preview.points.empty()) return false;
+  for (const auto& p : preview.points)
+    if (!p.allFinite()) return false;
+  const int n = static_cast<int>(preview.points.size());
+  for (std::size_t k = 0; k < reference_.size(); ++k)
+    reference_[k] = preview.points[std::min<int>(static_cast<int>(k), n - 1)];
+  return true;
+}
+
+double TipTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w,
+                                 Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  const int nq = dims_.nq;
+  Kinematics(model_, data_, w.head(nq));
+  const Eigen::Vector3d& Qd = (k == dims_.horizon) ? q_terminal_diag_ : q_diag_;
+  const Eigen::Vector3d e = data_.tip - reference_[k];
+  const Eigen::Vector3d Qe = Qd.cwiseProduct(e);
+  if (grad) grad->head(nq).noalias() += 2.0 * data_.tip_jacobian.transpose() * Qe;
+  if (hess) {
+    WJ_.noalias() = Qd.asDiagonal() * data_.tip_jacobian;
+    hess->topLeftCorner(nq, nq).noalias() += 2.0 * data_.tip_jacobian.transpose() * WJ_;
+  }
+  return e.dot(Qe);
+}
+
+JointTrackingTerm::JointTrackingTerm(const Eigen::VectorXd& w_diag,
+                                     const Eigen::VectorXd& w_terminal_diag)
+    : w_diag_(w_diag), w_terminal_diag_(w_terminal_diag) {}
+
+void JointTrackingTerm::Setup(const OcpDims& dims) {
+  OcpTerm::Setup(dims);
+  reference_.setZero(dims.nq, dims.horizon + 1);
+}
+
+double JointTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w,
+                                   Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  const int nq = dims_.nq;
+  const Eigen::VectorXd& W = (k == dims_.horizon) ? w_terminal_diag_ : w_diag_;
+  double value = 0;
+  for (int i = 0; i < nq; ++i) {
+    const double e = w[i] - reference_(i, k);
+    value += W[i] * e * e;
+    if (grad) (*grad)[i] += 2.0 * W[i] * e;
+    if (hess) (*hess)(i, i) += 2.0 * W[i];
+  }
+  return value;
+}
+
+double VelocityRegularizationTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+                                            Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  const int nq = dims_.nq;
+  double value = 0;
+  for (int i = 0; i < nq; ++i) {
+    const double v = w[nq + i];
+    value += s_diag_[i] * v * v;
+    if (grad) (*grad)[nq + i] += 2.0 * s_diag_[i] * v;
+    if (hess) (*hess)(nq + i, nq + i) += 2.0 * s_diag_[i];
+  }
+  return value;
+}
+
+double InputRegularizationTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+                                         Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  const int nx = dims_.nx, nu = dims_.nu;
+  double value = 0;
+  for (int i = 0; i < nu; ++i) {
+    const double u = w[nx + i];
+    value += r_diag_[i] * u * u;
+    if (grad) (*grad)[nx + i] += 2.0 * r_diag_[i] * u;
+    if (hess) (*hess)(nx + i, nx + i) += 2.0 * r_diag_[i];
+  }
+  return value;
+}
+
+double InputRateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+                               Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  const int nx = dims_.nx, nu = dims_.nu;
+  double value = 0;
+  for (int i = 0; i < nu; ++i) {
+    const int a = nx + i, b = nx + nu + i;
+    const double d = w[a] - w[b];
+    value += r_diag_[i] * d * d;
+    if (grad) {
+      (*grad)[a] += 2.0 * r_diag_[i] * d;
+      (*grad)[b] -= 2.0 * r_diag_[i] * d;
+    }
+    if (hess) {
+      (*hess)(a, a) += 2.0 * r_diag_[i];
+      (*hess)(b, b) += 2.0 * r_diag_[i];
+      (*hess)(a, b) -= 2.0 * r_diag_[i];
+      (*hess)(b, a) -= 2.0 * r_diag_[i];
+    }
+  }
+  return value;
+}
+
+ObstacleTerm::ObstacleTerm(const ArmModel& model, double weight, double sharpness, bool terminal)
+    : model_(model), data_(model.MakeData()), weight_(weight), sharpness_(sharpness),
+      terminal_(terminal) {}
+
+void ObstacleTerm::Setup(const OcpDims& dims) {
+  OcpTerm::Setup(dims);
+  HJ_.resize(3, dims.nq);
+}
+
+double ObstacleTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+                              Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  if (centers_.empty()) return 0;
+  const int nq = dims_.nq;
+  Kinematics(model_, data_, w.head(nq));
+  const auto& J = data_.tip_jacobian;
+  double value = 0;
+  Eigen::Vector3d g_e = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d H_e = Eigen::Matrix3d::Zero();
+  for (const auto& o : centers_) {
+    const Eigen::Vector3d d = data_.tip - o;
+    const double phi = weight_ * std::exp(-sharpness_ * d.squaredNorm());
+    value += phi;
+    g_e += -2.0 * sharpness_ * phi * d;
+    H_e += phi * (4.0 * sharpness_ * sharpness_ * d * d.transpose() -
+                  2.0 * sharpness_ * Eigen::Matrix3d::Identity());
+  }
+  if (grad) grad->head(nq).noalias() += J.transpose() * g_e;
+  if (hess) {
+    HJ_.noalias() = H_e * J;
+    hess->topLeftCorner(nq, nq).noalias() += J.transpose() * HJ_;
+  }
+  return value;
+}
+
+}  // namespace softmpc

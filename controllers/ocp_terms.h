@@ -1,0 +1,124 @@
+// The cost terms the MPC variants compose (paper eq. MPC_cost and penalized_MPC). Node-vector
+// layout: see ocp.h. Weights are diagonal and in SI units of the quantity they weigh.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "controllers/ocp.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+/// Task-space tracking (E(q_k) − r_k)ᵀ Q (E(q_k) − r_k) for k < N, and with Q_N at k = N.
+/// E is the exact PCC tip position (model Kinematics), ∂E/∂q its tip Jacobian J. Gradient
+/// 2JᵀQe (exact), Hessian 2JᵀQJ (Gauss-Newton). r_k for k = 0..N from set_reference().
+class TipTrackingTerm : public OcpTerm {
+ public:
+  TipTrackingTerm(const ArmModel& model, const Eigen::Vector3d& q_diag,
+                  const Eigen::Vector3d& q_terminal_diag);
+  std::string name() const override { return "tip_tracking"; }
+  bool ActiveAt(int, int) const override { return true; }
+  HessianKind hessian_kind() const override { return HessianKind::kGaussNewton; }
+  void Setup(const OcpDims& dims) override;
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+  /// r_k = points[min(k, size − 1)], k = 0..N. Returns false for an empty or non-finite preview.
+  bool SetReference(const ReferencePreview& preview);
+  const std::vector<Eigen::Vector3d>& reference() const { return reference_; }
+
+ private:
+  ArmModel model_;
+  ArmData data_;
+  Eigen::Vector3d q_diag_, q_terminal_diag_;
+  std::vector<Eigen::Vector3d> reference_;
+  Eigen::MatrixXd WJ_;
+};
+
+/// Joint-space tracking (q_k − q_ref,k)ᵀ W (q_k − q_ref,k), W_N at k = N. Exact Hessian.
+class JointTrackingTerm : public OcpTerm {
+ public:
+  JointTrackingTerm(const Eigen::VectorXd& w_diag, const Eigen::VectorXd& w_terminal_diag);
+  std::string name() const override { return "joint_tracking"; }
+  bool ActiveAt(int, int) const override { return true; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  void Setup(const OcpDims& dims) override;
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+  /// q_ref,k for k = 0..N (nq × (N+1)).
+  Eigen::MatrixXd& reference() { return reference_; }
+
+ private:
+  Eigen::VectorXd w_diag_, w_terminal_diag_;
+  Eigen::MatrixXd reference_;
+};
+
+/// q̇ regularisation q̇_kᵀ S q̇_k for k < N. Exact Hessian.
+class VelocityRegularizationTerm : public OcpTerm {
+ public:
+  explicit VelocityRegularizationTerm(const Eigen::VectorXd& s_diag) : s_diag_(s_diag) {}
+  std::string name() const override { return "velocity_regularization"; }
+  bool ActiveAt(int k, int horizon) const override { return k < horizon; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+
+ private:
+  Eigen::VectorXd s_diag_;
+};
+
+/// Input regularisation u_kᵀ R u_k for k < N (R in 1/Pa²). Exact Hessian.
+class InputRegularizationTerm : public OcpTerm {
+ public:
+  explicit InputRegularizationTerm(const Eigen::VectorXd& r_diag) : r_diag_(r_diag) {}
+  std::string name() const override { return "input_regularization"; }
+  bool ActiveAt(int k, int horizon) const override { return k < horizon; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+
+ private:
+  Eigen::VectorXd r_diag_;
+};
+
+/// Input-rate regularisation Δu_kᵀ R_Δ Δu_k, Δu_k = u_k − u_{k−1} (u_{−1} = applied command),
+/// k < N. Exact Hessian.
+class InputRateTerm : public OcpTerm {
+ public:
+  explicit InputRateTerm(const Eigen::VectorXd& r_diag) : r_diag_(r_diag) {}
+  std::string name() const override { return "input_rate"; }
+  bool ActiveAt(int k, int horizon) const override { return k < horizon; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+
+ private:
+  Eigen::VectorXd r_diag_;
+};
+
+/// Obstacle penalty Σ_i L·exp(−l‖E(q_k) − o_i‖²) for k < N (and k = N if `terminal`). Gradient
+/// exact; Hessian Jᵀ(∇²_E φ)J (Gauss-Newton in the kinematics: exact where ∇_E φ = 0, e.g. at
+/// an obstacle centre). L (cost units), l (1/m²).
+class ObstacleTerm : public OcpTerm {
+ public:
+  ObstacleTerm(const ArmModel& model, double weight, double sharpness, bool terminal = false);
+  std::string name() const override { return "obstacle_penalty"; }
+  bool ActiveAt(int k, int horizon) const override { return terminal_ || k < horizon; }
+  HessianKind hessian_kind() const override { return HessianKind::kGaussNewton; }
+  void Setup(const OcpDims& dims) override;
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+  std::vector<Eigen::Vector3d>& centers() { return centers_; }
+
+ private:
+  ArmModel model_;
+  ArmData data_;
+  double weight_, sharpness_;
+  bool terminal_;
+  std::vector<Eigen::Vector3d> centers_;
+  Eigen::MatrixXd HJ_;
+};
+
+}  // namespace softmpc
