@@ -1,4 +1,8 @@
-file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+# main and the model command always; the other commands need the full set of libraries.
+set(app_sources main.cc model_command.cc)
+if(NOT "${SOFTMPC_COMPONENTS}" STREQUAL "")
+  file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+endif()
 add_executable(softmpc ${app_sources})
 target_compile_options(softmpc PRIVATE -Wall -Wextra)
 target_link_libraries(softmpc PRIVATE fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11)

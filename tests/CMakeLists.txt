@@ -14,7 +14,7 @@ function(softmpc_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-foreach(dir model ${SOFTMPC_COMPONENTS} app)
+foreach(dir model ${SOFTMPC_COMPONENTS} app install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,0 +1,1 @@
+softmpc_benchmark(model_benchmark SOURCES model_benchmark.cc LIBS softmpc::model)
