@@ -1,0 +1,15 @@
+# Runs CMD (a ;-list), checks its exit code is zero (EXPECT_OK) or non-zero (EXPECT_FAIL) and
+# that its combined output matches every regex in EXPECT_REGEX (a ;-list).
+execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+set(all "${out}${err}")
+if(EXPECT_FAIL AND rc EQUAL 0)
+  message(FATAL_ERROR "expected a non-zero exit from ${CMD}, got 0:\n${all}")
+endif()
+if(NOT EXPECT_FAIL AND NOT rc EQUAL 0)
+  message(FATAL_ERROR "expected exit 0 from ${CMD}, got ${rc}:\n${all}")
+endif()
+foreach(re IN LISTS EXPECT_REGEX)
+  if(NOT all MATCHES "${re}")
+    message(FATAL_ERROR "output of ${CMD} does not match '${re}':\n${all}")
+  endif()
+endforeach()
