@@ -1,0 +1,29 @@
+# Scenarios, the closed-loop runner, metrics and suites (DESIGN.md "Experiments and outputs").
+set(SOFTMPC_GIT_REVISION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/experiments/git_revision.h)
+add_custom_target(softmpc_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${SOFTMPC_GIT_REVISION_HEADER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/git_revision.cmake
+  BYPRODUCTS ${SOFTMPC_GIT_REVISION_HEADER}
+  COMMENT "Recording the git revision")
+
+set(experiments_sources config_reader.cc scenario.cc reference.cc run_log.cc runner.cc metrics.cc
+    output.cc suite_runner.cc builtin_components.cc)
+set(experiments_private_deps yaml-cpp fmt::fmt)
+# The real plants and controllers, when this build has them.
+foreach(lib plants controllers)
+  if(TARGET softmpc_${lib})
+    list(APPEND experiments_private_deps softmpc::${lib})
+    string(TOUPPER ${lib} upper)
+    list(APPEND experiments_defs SOFTMPC_HAVE_${upper}=1)
+  endif()
+endforeach()
+
+softmpc_library(experiments
+  SOURCES ${experiments_sources}
+  PUBLIC_DEPS softmpc::model Eigen3::Eigen nlohmann_json::nlohmann_json yaml-cpp
+  PRIVATE_DEPS ${experiments_private_deps})
+add_dependencies(softmpc_experiments softmpc_git_revision)
+target_include_directories(softmpc_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_compile_definitions(softmpc_experiments PRIVATE ${experiments_defs}
+  SOFTMPC_VERSION="${PROJECT_VERSION}" SOFTMPC_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  SOFTMPC_COMPILER_ID="${CMAKE_CXX_COMPILER_ID}" SOFTMPC_COMPILER_VERSION="${CMAKE_CXX_COMPILER_VERSION}")

@@ -1,0 +1,60 @@
+// Strict reading of scenario and suite documents. Files are YAML; they are read into JSON
+// (so suites can merge overrides and run metadata can record the resolved document), then
+// every key is checked against the keys the schema allows and every value against its type
+// and range. Every error is a ConfigError naming the file, the dotted key path (e.g.
+// `reference.radius_m`, `obstacles[1].centre_m`) and the problem.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+/// A YAML tree as JSON: plain scalars become integers, numbers or booleans when they parse as
+/// such, strings otherwise; quoted scalars stay strings.
+nlohmann::json YamlToJson(const YAML::Node& node);
+/// JSON back to YAML (for options forwarded to factories that read YAML).
+YAML::Node JsonToYaml(const nlohmann::json& json);
+/// Reads a YAML file as JSON; a missing file or a syntax error is a ConfigError naming it.
+nlohmann::json LoadYamlFileAsJson(const std::string& file);
+
+class ConfigReader {
+ public:
+  explicit ConfigReader(std::string file) : file_(std::move(file)) {}
+  const std::string& file() const { return file_; }
+
+  [[noreturn]] void Fail(const std::string& path, const std::string& why) const;
+
+  /// `node` must be a mapping whose keys are all in `allowed`.
+  void CheckKeys(const nlohmann::json& node, const std::string& path,
+                 const std::set<std::string>& allowed) const;
+  const nlohmann::json& Require(const nlohmann::json& map, const std::string& path,
+                                const std::string& key) const;
+  bool Has(const nlohmann::json& map, const std::string& key) const;
+
+  double Number(const nlohmann::json& node, const std::string& path) const;
+  double Positive(const nlohmann::json& node, const std::string& path) const;
+  double NonNegative(const nlohmann::json& node, const std::string& path) const;
+  std::int64_t Integer(const nlohmann::json& node, const std::string& path) const;
+  std::string String(const nlohmann::json& node, const std::string& path) const;
+  bool Bool(const nlohmann::json& node, const std::string& path) const;
+  Eigen::Vector3d Vector3(const nlohmann::json& node, const std::string& path) const;
+  /// One of `choices` (the message lists them).
+  std::string Choice(const nlohmann::json& node, const std::string& path,
+                     const std::set<std::string>& choices) const;
+
+  static std::string Join(const std::string& path, const std::string& key);
+  static std::string Index(const std::string& path, std::size_t i);
+
+ private:
+  std::string file_;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,128 @@
+#include "experiments/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace softmpc {
+
+MetricsOptions MetricsOptionsFor(const Scenario& s, double p_max_pa) {
+  MetricsOptions o;
+  o.skip_s = s.metrics_skip_s;
+  o.max_lag_s = s.metrics_max_lag_s;
+  o.p_max_pa = p_max_pa;
+  const Reference ref(s.reference);
+  o.plane_normal = ref.PlaneNormal();
+  o.obstacles = s.obstacles;
+  o.corners = ref.Corners();
+  return o;
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double h = (static_cast<double>(v.size()) - 1) * std::clamp(p, 0.0, 1.0);
+  const auto lo = static_cast<std::size_t>(std::floor(h));
+  const std::size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (h - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+namespace {
+
+// RMS of tip[k] − ref[k − shift] over the counted rows k (with k − shift ≥ 0).
+double ShiftedRms(const RunLog& log, const std::vector<std::size_t>& rows, std::size_t shift) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t k : rows) {
+    if (k < shift) continue;
+    sum += (log.rows[k].tip - log.rows[k - shift].ref).squaredNorm();
+    ++n;
+  }
+  return n ? std::sqrt(sum / n) : NAN;
+}
+
+}  // namespace
+
+RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
+  RunMetrics m;
+  const Eigen::Vector3d n = o.plane_normal.normalized();
+  std::vector<std::size_t> counted;
+  std::vector<double> solve;
+  double sum2 = 0, sum2_plane = 0;
+  double max_err = 0, max_plane = 0;
+  double clearance = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < log.rows.size(); ++k) {
+    const LogRow& r = log.rows[k];
+    solve.push_back(r.solve_ms);
+    if (r.deadline_miss) ++m.deadline_misses;
+    if (r.fallback) ++m.fallbacks;
+    bool bad = r.p_cmd.size() != log.num_chambers || !r.p_cmd.allFinite();
+    if (!bad) bad = (r.p_cmd.array() < -o.limit_tolerance_pa).any() ||
+                    (r.p_cmd.array() > o.p_max_pa + o.limit_tolerance_pa).any();
+    if (bad) ++m.limit_violations;
+    if (r.time_s < o.skip_s - 1e-12) continue;
+    counted.push_back(k);
+    if (r.contacts > 0) ++m.contacts;
+    const Eigen::Vector3d e = r.tip - r.ref;
+    const Eigen::Vector3d ep = e - e.dot(n) * n;
+    sum2 += e.squaredNorm();
+    sum2_plane += ep.squaredNorm();
+    max_err = std::max(max_err, e.norm());
+    max_plane = std::max(max_plane, ep.norm());
+    for (const auto& ob : o.obstacles) {
+      const double c = (r.tip - ob.centre_m).norm() - ob.radius_m;
+      clearance = std::min(clearance, c);
+    }
+    bool hit = false;
+    for (const auto& ob : o.obstacles) hit = hit || (r.tip - ob.centre_m).norm() < ob.radius_m;
+    if (hit) ++m.obstacle_hits;
+  }
+  m.samples = static_cast<int>(counted.size());
+  if (m.samples > 0) {
+    m.rmse_m = std::sqrt(sum2 / m.samples);
+    m.rmse_plane_m = std::sqrt(sum2_plane / m.samples);
+    m.max_err_m = max_err;
+    m.max_err_plane_m = max_plane;
+    if (!o.obstacles.empty()) m.min_clearance_m = clearance;
+  }
+  if (!solve.empty()) {
+    m.solve_ms_p50 = Percentile(solve, 0.5);
+    m.solve_ms_p99 = Percentile(solve, 0.99);
+    m.solve_ms_max = *std::max_element(solve.begin(), solve.end());
+  }
+  // Lag: best integer shift in rows, then a parabola through its neighbours.
+  if (m.samples > 1 && log.rows.size() > 1) {
+    const double dt = log.rows[1].time_s - log.rows[0].time_s;
+    const auto max_shift = dt > 0 ? static_cast<std::size_t>(std::floor(o.max_lag_s / dt + 1e-9)) : 0;
+    std::vector<double> rms;
+    for (std::size_t s = 0; s <= max_shift; ++s) {
+      const double v = ShiftedRms(log, counted, s);
+      if (std::isnan(v)) break;
+      rms.push_back(v);
+    }
+    if (!rms.empty()) {
+      const auto best = static_cast<std::size_t>(std::min_element(rms.begin(), rms.end()) - rms.begin());
+      double shift = static_cast<double>(best);
+      if (best > 0 && best + 1 < rms.size()) {
+        const double a = rms[best - 1], b = rms[best], c = rms[best + 1];
+        const double den = a - 2 * b + c;
+        if (den > 0) shift += 0.5 * (a - c) / den;
+      }
+      m.mean_lag_s = shift * dt;
+    }
+  }
+  if (!o.corners.empty()) {
+    double worst = -std::numeric_limits<double>::infinity();
+    for (const auto& c : o.corners) {
+      for (const LogRow& r : log.rows) {
+        if (r.time_s < o.skip_s - 1e-12) continue;
+        if (std::fabs(r.time_s - c.time_s) > c.edge_time_s / 2) continue;
+        worst = std::max(worst, (r.tip - c.point).dot(c.incoming));
+      }
+    }
+    if (std::isfinite(worst)) m.corner_overshoot_m = worst;
+  }
+  return m;
+}
+
+}  // namespace softmpc

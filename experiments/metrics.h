@@ -1,0 +1,71 @@
+// Metrics of one run, computed from its log alone (plus the scenario's obstacles, reference
+// corners and limits), so that `softmpc report` recomputes them from files.
+//
+// Only rows with time_s ≥ skip_s count (the tracking metrics, lag, clearance); limit
+// violations, deadline misses and fallbacks count over the whole run.
+//   e_k            = ‖tip_k − ref_k‖ (3-D);  in-plane: the same after removing the component
+//                    along the reference plane normal n
+//   rmse_m         = sqrt(mean e_k²);  max_err_m = max e_k;  rmse_plane_m, max_err_plane_m
+//   mean_lag_s     = the shift τ ∈ [0, max_lag_s] minimising the RMS of tip(t) − ref(t − τ),
+//                    over the rows where both are logged, refined by a parabola through the
+//                    best shift and its neighbours (a tip that follows the reference τ late
+//                    gives τ)
+//   min_clearance_m = min over rows and obstacles of ‖tip − c_i‖ − r_i (NaN without obstacles)
+//   obstacle_hits  = rows with the tip inside an obstacle (clearance < 0)
+//   contacts       = rows whose control interval saw at least one plant contact
+//   limit_violations = rows whose commanded chamber pressures are non-finite, of the wrong
+//                    size, or outside [−tol, p_max + tol]
+//   solve_ms_p50/p99/max: percentiles of solve_ms (linear interpolation between order
+//                    statistics, "type 7")
+//   corner_overshoot_m (square references, NaN otherwise): for every corner passage c with
+//                    incoming direction d and time t_c, max over rows with
+//                    t ∈ [t_c − edge_time/2, t_c + edge_time/2] of (tip − c)·d; the largest
+//                    over corners. Positive = the tip ran past the corner line in the direction
+//                    it came from.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "experiments/reference.h"
+#include "experiments/run_log.h"
+#include "experiments/scenario.h"
+
+namespace softmpc {
+
+struct MetricsOptions {
+  double skip_s = 0;
+  double max_lag_s = 2;
+  double p_max_pa = 0;
+  double limit_tolerance_pa = 1e-6;
+  Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
+  std::vector<ObstacleSpec> obstacles;
+  std::vector<CornerPassage> corners;
+};
+
+/// Metric options of a scenario (p_max from its components or its metadata).
+MetricsOptions MetricsOptionsFor(const Scenario& scenario, double p_max_pa);
+
+struct RunMetrics {
+  int samples = 0;
+  double rmse_m = NAN, max_err_m = NAN;
+  double rmse_plane_m = NAN, max_err_plane_m = NAN;
+  double mean_lag_s = NAN;
+  double min_clearance_m = NAN;
+  int obstacle_hits = 0;
+  int contacts = 0;
+  int limit_violations = 0;
+  double solve_ms_p50 = NAN, solve_ms_p99 = NAN, solve_ms_max = NAN;
+  int deadline_misses = 0;
+  int fallbacks = 0;
+  double corner_overshoot_m = NAN;
+};
+
+RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& options);
+
+/// Percentile p ∈ [0, 1] of values by linear interpolation between order statistics; NaN if
+/// empty.
+double Percentile(std::vector<double> values, double p);
+
+}  // namespace softmpc

@@ -1,0 +1,143 @@
+#include "experiments/runner.h"
+
+#include <cmath>
+#include <fmt/core.h>
+#include <stdexcept>
+
+namespace softmpc {
+
+const char* SolveStatusName(SolveStatus status) {
+  switch (status) {
+    case SolveStatus::kSolved: return "solved";
+    case SolveStatus::kAcceptable: return "acceptable";
+    case SolveStatus::kIterationLimit: return "iteration_limit";
+    case SolveStatus::kTimeLimit: return "time_limit";
+    case SolveStatus::kInfeasible: return "infeasible";
+    case SolveStatus::kNumericalFailure: return "numerical_failure";
+    case SolveStatus::kInvalidInput: return "invalid_input";
+    case SolveStatus::kNotRun: return "not_run";
+  }
+  return "unknown";
+}
+
+const char* StepStatusName(StepStatus status) {
+  switch (status) {
+    case StepStatus::kOk: return "ok";
+    case StepStatus::kIntegratorFailure: return "integrator_failure";
+    case StepStatus::kCommandRejected: return "command_rejected";
+  }
+  return "unknown";
+}
+
+const Observation& TruthEstimator::Update(const Measurement& m) {
+  obs_.time_s = m.time_s;
+  obs_.q = m.q_true;
+  obs_.dq = m.dq_true;
+  obs_.chamber_pressures = m.chamber_pressures;
+  return obs_;
+}
+
+namespace {
+
+// Integrates the plant over [t0, t1) with steps of at most max_step; returns false on an
+// integrator failure. Tracks the largest number of simultaneous contacts.
+bool Integrate(Plant& plant, double t0, double t1, double max_step, const Eigen::VectorXd& command,
+               int* max_contacts, std::string* failure) {
+  const double span = t1 - t0;
+  if (span <= 0) return true;
+  const int n = std::max(1, static_cast<int>(std::ceil(span / max_step - 1e-6)));
+  const double h = span / n;
+  for (int i = 0; i < n; ++i) {
+    const StepStatus st = plant.Step(h, command);
+    *max_contacts = std::max(*max_contacts, static_cast<int>(plant.contacts().size()));
+    if (st == StepStatus::kIntegratorFailure) {
+      *failure = StepStatusName(st);
+      return false;
+    }
+  }
+  return true;
+}
+
+bool Valid(const Eigen::VectorXd& p, int size) {
+  return p.size() == size && p.allFinite();
+}
+
+}  // namespace
+
+RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
+  if (!c.plant || !c.controller || !c.estimator) throw std::invalid_argument("RunClosedLoop: missing component");
+  Plant& plant = *c.plant;
+  Controller& controller = *c.controller;
+  Estimator& estimator = *c.estimator;
+  const Reference reference(scenario.reference);
+  const double T = scenario.control_period_s();
+  const int steps = std::max(1, static_cast<int>(std::llround(scenario.duration_s / T)));
+  const int nc = 3 * plant.num_segments();
+
+  plant.Reset(c.initial);
+  Eigen::VectorXd held = c.initial_command.size() == nc ? c.initial_command : Eigen::VectorXd::Zero(nc);
+  const double t_origin = plant.time();
+
+  RunResult result;
+  RunLog& log = result.log;
+  log.num_chambers = nc;
+  log.rows.reserve(steps);
+  ReferencePreview preview;
+  preview.points.resize(controller.horizon() + 1);
+
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * T;
+    const Measurement& m = plant.Measure();
+    const Observation& obs = k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
+    if (k == 0) {
+      controller.Reset(obs);
+      log.nq = static_cast<int>(obs.q.size());
+    }
+    for (std::size_t j = 0; j < preview.points.size(); ++j) preview.points[j] = reference.At(t + j * T);
+
+    LogRow row;
+    row.time_s = t;
+    row.ref = preview.points[0];
+    row.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                              : Eigen::Vector3d(m.frames.back().translation());
+    row.q = obs.q;
+    row.dq = obs.dq;
+    row.p_meas = m.chamber_pressures;
+
+    const Command& cmd = controller.Compute(obs, preview);
+    const ControllerStats& stats = controller.stats();
+    row.p_cmd = cmd.chamber_pressures;
+    row.solve_ms = stats.solve_time_s * 1e3;
+    row.status = SolveStatusName(stats.status);
+    row.fallback = stats.fallback;
+    result.fallback_count = stats.fallback_count;
+
+    double delay = 0;
+    if (scenario.delay.model == DelayModel::kFixed) delay = scenario.delay.fixed_s;
+    if (scenario.delay.model == DelayModel::kMeasured) delay = stats.solve_time_s;
+    const bool usable = Valid(cmd.chamber_pressures, nc);
+    if (delay >= T) row.deadline_miss = true;
+
+    const double t0 = t_origin + t, t1 = t_origin + (k + 1) * T;
+    bool ok = true;
+    std::string failure;
+    int contacts = 0;
+    if (!usable || row.deadline_miss) {
+      ok = Integrate(plant, t0, t1, scenario.plant_step_s, held, &contacts, &failure);
+    } else {
+      ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, held, &contacts, &failure);
+      held = cmd.chamber_pressures;
+      if (ok) ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, held, &contacts, &failure);
+    }
+    row.contacts = contacts;
+    log.rows.push_back(std::move(row));
+    result.end_time_s = (k + 1) * T;
+    if (!ok) {
+      result.plant_status = failure;
+      break;
+    }
+  }
+  return result;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,78 @@
+// The closed loop of one run: plant → measurement → estimator → observation → controller →
+// command → plant, with sample and hold.
+//
+// Timeline of control step k (period T = 1 / rate, t_k = k·T, k = 0 … K−1, K = round(duration/T)):
+//   1. m = plant.Measure() at t_k; observation = estimator.Update(m)
+//   2. preview r(t_k + j·T), j = 0 … N (N = controller.horizon())
+//   3. command = controller.Compute(observation, preview); the compute delay d is
+//        none      d = 0: the command acts from t_k (deterministic)
+//        fixed     d = delay.fixed_s
+//        measured  d = the controller's reported solve time (ControllerStats::solve_time_s)
+//      if d ≥ T the step is a deadline miss: the command is dropped and the previous one held
+//      for the whole period; otherwise the previous command acts on [t_k, t_k + d) and the
+//      new one on [t_k + d, t_{k+1})
+//   4. the plant integrates [t_k, t_{k+1}) in equal steps of at most plant_step_s, split at
+//      t_k + d
+//   5. one log row (run_log.h)
+// A non-finite command or one of the wrong size is never sent: the previous command is held
+// and the row counts as a limit violation. A plant integrator failure ends the run early.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "controllers/controller.h"
+#include "experiments/reference.h"
+#include "experiments/run_log.h"
+#include "experiments/scenario.h"
+#include "plants/plant.h"
+
+namespace softmpc {
+
+/// Turns a plant measurement (mocap frames, pressures) into the controller's observation.
+class Estimator {
+ public:
+  virtual ~Estimator() = default;
+  virtual void Reset(const Measurement& first) = 0;
+  virtual const Observation& Update(const Measurement& m) = 0;
+  virtual std::string name() const = 0;
+};
+
+/// Observation = the plant's ground truth q, q̇ (Measurement::q_true, dq_true).
+class TruthEstimator final : public Estimator {
+ public:
+  void Reset(const Measurement& first) override { Update(first); }
+  const Observation& Update(const Measurement& m) override;
+  std::string name() const override { return "truth"; }
+
+ private:
+  Observation obs_;
+};
+
+/// Everything one run needs, built from its scenario.
+struct RunComponents {
+  std::unique_ptr<Plant> plant;
+  std::unique_ptr<Controller> controller;
+  std::unique_ptr<Estimator> estimator;
+  PlantState initial;            ///< the plant's state at t = 0
+  Eigen::VectorXd initial_command;  ///< chamber pressures held before the first command (Pa)
+  double p_max_pa = 0;           ///< chamber pressure limit (for limit violations)
+  nlohmann::json versions = nlohmann::json::object();  ///< component versions for metadata
+};
+
+/// Builds the components of a run; throws ConfigError on bad options.
+using ComponentFactory = std::function<RunComponents(const Scenario&)>;
+
+struct RunResult {
+  RunLog log;
+  std::string plant_status = "ok";   ///< "ok" or the failure that ended the run early
+  double end_time_s = 0;
+  long fallback_count = 0;
+};
+
+RunResult RunClosedLoop(const Scenario& scenario, RunComponents& components);
+
+const char* SolveStatusName(SolveStatus status);
+const char* StepStatusName(StepStatus status);
+
+}  // namespace softmpc

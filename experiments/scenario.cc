@@ -1,0 +1,423 @@
+#include "experiments/scenario.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fmt/core.h>
+#include <map>
+#include <set>
+
+#include "experiments/config_reader.h"
+
+namespace softmpc {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const char* DelayModelName(DelayModel model) {
+  switch (model) {
+    case DelayModel::kNone: return "none";
+    case DelayModel::kFixed: return "fixed";
+    case DelayModel::kMeasured: return "measured";
+  }
+  return "?";
+}
+
+namespace {
+
+// A path as given if it exists, else relative to the directory of `relative_to`, else through
+// the resolver; unchanged if none exists (the caller reports it).
+std::string ResolvePath(const std::string& path, const std::string& relative_to,
+                        const PathResolver& resolve) {
+  std::error_code ec;
+  if (fs::exists(path, ec)) return path;
+  if (!fs::path(path).is_absolute()) {
+    const fs::path sibling = fs::path(relative_to).parent_path() / path;
+    if (fs::exists(sibling, ec)) return sibling.lexically_normal().string();
+  }
+  if (resolve) return resolve(path);
+  return path;
+}
+
+// Letters, digits, '-', '_' and '.', so names can be directory names and CSV fields.
+void CheckName(const ConfigReader& r, const std::string& name, const std::string& path) {
+  if (name.empty()) r.Fail(path, "must not be empty");
+  for (char c : name) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
+      r.Fail(path, fmt::format("'{}' may contain only letters, digits, '-', '_' and '.'", name));
+    }
+  }
+  if (name.find("__") != std::string::npos) r.Fail(path, fmt::format("'{}' must not contain '__'", name));
+}
+
+ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std::string& path,
+                             const std::set<std::string>& extra_keys) {
+  std::set<std::string> keys{"type", "name", "options"};
+  keys.insert(extra_keys.begin(), extra_keys.end());
+  r.CheckKeys(node, path, keys);
+  ComponentSpec c;
+  c.type = r.String(r.Require(node, path, "type"), r.Join(path, "type"));
+  CheckName(r, c.type, r.Join(path, "type"));
+  c.name = r.Has(node, "name") ? r.String(node.at("name"), r.Join(path, "name")) : c.type;
+  CheckName(r, c.name, r.Join(path, "name"));
+  if (r.Has(node, "options")) {
+    c.options = node.at("options");
+    if (!c.options.is_object()) r.Fail(r.Join(path, "options"), "expected a mapping");
+  }
+  return c;
+}
+
+json ComponentToJson(const ComponentSpec& c) {
+  return json{{"type", c.type}, {"name", c.name}, {"options", c.options}};
+}
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std::string& path) {
+  if (!node.is_object()) r.Fail(path, "expected a mapping");
+  ReferenceSpec s;
+  const std::string type = r.Choice(r.Require(node, path, "type"), r.Join(path, "type"),
+                                    {"circle", "square", "figure8", "steps", "hold"});
+  auto key = [&](const std::string& k) { return r.Join(path, k); };
+  auto req = [&](const std::string& k) -> const json& { return r.Require(node, path, k); };
+  auto common_path_keys = [&]() {
+    s.centre_m = r.Vector3(req("centre_m"), key("centre_m"));
+    s.period_s = r.Positive(req("period_s"), key("period_s"));
+    if (r.Has(node, "turns")) s.turns = r.Positive(node.at("turns"), key("turns"));
+  };
+  std::set<std::string> keys{"type", "clockwise", "start_s"};
+  if (type == "circle") {
+    s.type = ReferenceType::kCircle;
+    keys.insert({"centre_m", "radius_m", "period_s", "turns", "start_angle_deg"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.radius_m = r.Positive(req("radius_m"), key("radius_m"));
+    if (r.Has(node, "start_angle_deg")) s.start_angle_deg = r.Number(node.at("start_angle_deg"), key("start_angle_deg"));
+  } else if (type == "square") {
+    s.type = ReferenceType::kSquare;
+    keys.insert({"centre_m", "side_m", "period_s", "turns"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.side_m = r.Positive(req("side_m"), key("side_m"));
+  } else if (type == "figure8") {
+    s.type = ReferenceType::kFigure8;
+    keys.insert({"centre_m", "width_m", "height_m", "period_s", "turns"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.width_m = r.Positive(req("width_m"), key("width_m"));
+    s.height_m = r.Positive(req("height_m"), key("height_m"));
+  } else if (type == "steps") {
+    s.type = ReferenceType::kSteps;
+    keys.insert({"points", "hold_s"});
+    r.CheckKeys(node, path, keys);
+    const json& pts = req("points");
+    if (!pts.is_array() || pts.empty()) r.Fail(key("points"), "expected a non-empty list of [x, y, z]");
+    for (std::size_t i = 0; i < pts.size(); ++i) s.points.push_back(r.Vector3(pts[i], r.Index(key("points"), i)));
+    s.hold_s = r.Positive(req("hold_s"), key("hold_s"));
+  } else {
+    s.type = ReferenceType::kHold;
+    keys.insert({"point"});
+    r.CheckKeys(node, path, keys);
+    s.point = r.Vector3(req("point"), key("point"));
+  }
+  if (r.Has(node, "clockwise")) s.clockwise = r.Bool(node.at("clockwise"), key("clockwise"));
+  if (r.Has(node, "start_s")) s.start_s = r.NonNegative(node.at("start_s"), key("start_s"));
+  return s;
+}
+
+json ReferenceToJson(const ReferenceSpec& s) {
+  json j{{"type", ReferenceTypeName(s.type)}};
+  switch (s.type) {
+    case ReferenceType::kCircle:
+      j["centre_m"] = Vec(s.centre_m);
+      j["radius_m"] = s.radius_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      j["start_angle_deg"] = s.start_angle_deg;
+      break;
+    case ReferenceType::kSquare:
+      j["centre_m"] = Vec(s.centre_m);
+      j["side_m"] = s.side_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      break;
+    case ReferenceType::kFigure8:
+      j["centre_m"] = Vec(s.centre_m);
+      j["width_m"] = s.width_m;
+      j["height_m"] = s.height_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      break;
+    case ReferenceType::kSteps: {
+      json pts = json::array();
+      for (const auto& p : s.points) pts.push_back(Vec(p));
+      j["points"] = pts;
+      j["hold_s"] = s.hold_s;
+      break;
+    }
+    case ReferenceType::kHold:
+      j["point"] = Vec(s.point);
+      break;
+  }
+  j["clockwise"] = s.clockwise;
+  j["start_s"] = s.start_s;
+  return j;
+}
+
+const std::set<std::string> kScenarioKeys{"name", "arm", "plant", "estimator", "controller",
+                                          "reference", "obstacles", "duration_s", "settle_s",
+                                          "seed", "delay", "initial", "metrics"};
+
+}  // namespace
+
+Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve) {
+  const ConfigReader r(source);
+  r.CheckKeys(doc, "", kScenarioKeys);
+  Scenario s;
+  s.source = source;
+  s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(source).stem().string();
+  CheckName(r, s.name, "name");
+
+  const std::string arm = r.String(r.Require(doc, "", "arm"), "arm");
+  s.arm_file = ResolvePath(arm, source, resolve);
+  std::error_code ec;
+  if (!fs::is_regular_file(s.arm_file, ec)) r.Fail("arm", fmt::format("arm file '{}' not found", arm));
+
+  const json& plant = r.Require(doc, "", "plant");
+  s.plant = ParseComponent(r, plant, "plant", {"step_s"});
+  s.plant_step_s = r.Positive(r.Require(plant, "plant", "step_s"), "plant.step_s");
+
+  if (r.Has(doc, "estimator")) s.estimator = ParseComponent(r, doc.at("estimator"), "estimator", {});
+
+  const json& controller = r.Require(doc, "", "controller");
+  s.controller = ParseComponent(r, controller, "controller", {"rate_hz"});
+  s.control_rate_hz = r.Positive(r.Require(controller, "controller", "rate_hz"), "controller.rate_hz");
+  if (s.plant_step_s > s.control_period_s() * (1 + 1e-12)) {
+    r.Fail("plant.step_s", fmt::format("{} s is longer than the control period {} s",
+                                       s.plant_step_s, s.control_period_s()));
+  }
+
+  s.reference = ParseReference(r, r.Require(doc, "", "reference"), "reference");
+
+  if (r.Has(doc, "obstacles")) {
+    const json& obs = doc.at("obstacles");
+    if (!obs.is_array()) r.Fail("obstacles", "expected a list of {centre_m, radius_m}");
+    for (std::size_t i = 0; i < obs.size(); ++i) {
+      const std::string p = r.Index("obstacles", i);
+      r.CheckKeys(obs[i], p, {"centre_m", "radius_m"});
+      ObstacleSpec o;
+      o.centre_m = r.Vector3(r.Require(obs[i], p, "centre_m"), r.Join(p, "centre_m"));
+      o.radius_m = r.Positive(r.Require(obs[i], p, "radius_m"), r.Join(p, "radius_m"));
+      s.obstacles.push_back(o);
+    }
+  }
+
+  if (r.Has(doc, "settle_s")) s.settle_s = r.NonNegative(doc.at("settle_s"), "settle_s");
+  if (r.Has(doc, "duration_s")) {
+    s.duration_s = r.Positive(doc.at("duration_s"), "duration_s");
+  } else {
+    s.duration_s = Reference(s.reference).EndTime() + s.settle_s;
+    if (!(s.duration_s > 0)) r.Fail("duration_s", "missing (the reference has no end time)");
+  }
+  if (s.duration_s < s.control_period_s()) {
+    r.Fail("duration_s", fmt::format("{} s is shorter than one control period", s.duration_s));
+  }
+  if (r.Has(doc, "seed")) {
+    const std::int64_t seed = r.Integer(doc.at("seed"), "seed");
+    if (seed < 0) r.Fail("seed", "must be >= 0");
+    s.seed = static_cast<std::uint64_t>(seed);
+  }
+  if (r.Has(doc, "delay")) {
+    const json& d = doc.at("delay");
+    r.CheckKeys(d, "delay", {"model", "fixed_s"});
+    const std::string m = r.Choice(r.Require(d, "delay", "model"), "delay.model", {"none", "fixed", "measured"});
+    s.delay.model = m == "none" ? DelayModel::kNone : m == "fixed" ? DelayModel::kFixed : DelayModel::kMeasured;
+    if (s.delay.model == DelayModel::kFixed) {
+      s.delay.fixed_s = r.NonNegative(r.Require(d, "delay", "fixed_s"), "delay.fixed_s");
+    } else if (r.Has(d, "fixed_s")) {
+      r.Fail("delay.fixed_s", "only allowed with model: fixed");
+    }
+  }
+  if (r.Has(doc, "initial")) {
+    const std::string i = r.Choice(doc.at("initial"), "initial", {"at_reference", "straight"});
+    s.initial = i == "straight" ? InitialState::kStraight : InitialState::kAtReference;
+  }
+  if (r.Has(doc, "metrics")) {
+    const json& m = doc.at("metrics");
+    r.CheckKeys(m, "metrics", {"skip_s", "max_lag_s"});
+    if (r.Has(m, "skip_s")) s.metrics_skip_s = r.NonNegative(m.at("skip_s"), "metrics.skip_s");
+    if (r.Has(m, "max_lag_s")) s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
+  }
+  if (s.metrics_skip_s >= s.duration_s) {
+    r.Fail("metrics.skip_s", fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));
+  }
+  return s;
+}
+
+Scenario LoadScenario(const std::string& file, const PathResolver& resolve) {
+  return ParseScenario(LoadYamlFileAsJson(file), file, resolve);
+}
+
+json ScenarioToJson(const Scenario& s) {
+  json plant = ComponentToJson(s.plant);
+  plant["step_s"] = s.plant_step_s;
+  json controller = ComponentToJson(s.controller);
+  controller["rate_hz"] = s.control_rate_hz;
+  json obstacles = json::array();
+  for (const auto& o : s.obstacles) obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
+  json delay{{"model", DelayModelName(s.delay.model)}};
+  if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
+  return json{{"name", s.name},
+              {"arm", s.arm_file},
+              {"plant", plant},
+              {"estimator", ComponentToJson(s.estimator)},
+              {"controller", controller},
+              {"reference", ReferenceToJson(s.reference)},
+              {"obstacles", obstacles},
+              {"duration_s", s.duration_s},
+              {"settle_s", s.settle_s},
+              {"seed", s.seed},
+              {"delay", delay},
+              {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
+              {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
+}
+
+SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
+  const json doc = LoadYamlFileAsJson(file);
+  const ConfigReader r(file);
+  r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides"});
+  SuiteSpec s;
+  s.source = file;
+  s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(file).stem().string();
+  CheckName(r, s.name, "name");
+  const json& scenarios = r.Require(doc, "", "scenarios");
+  if (!scenarios.is_array() || scenarios.empty()) r.Fail("scenarios", "expected a non-empty list of scenario files");
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    const std::string given = r.String(scenarios[i], r.Index("scenarios", i));
+    const std::string resolved = ResolvePath(given, file, resolve);
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec)) r.Fail(r.Index("scenarios", i), fmt::format("scenario file '{}' not found", given));
+    s.scenario_files.push_back(resolved);
+  }
+  auto list = [&](const std::string& key, std::vector<json>* out) {
+    if (!r.Has(doc, key)) return;
+    const json& l = doc.at(key);
+    if (!l.is_array() || l.empty()) r.Fail(key, "expected a non-empty list");
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      json item = l[i].is_string() ? json{{"type", l[i]}} : l[i];
+      if (!item.is_object()) r.Fail(r.Index(key, i), "expected a type name or a mapping");
+      out->push_back(item);
+    }
+  };
+  list("controllers", &s.controllers);
+  list("plants", &s.plants);
+  if (r.Has(doc, "seeds")) {
+    const json& seeds = doc.at("seeds");
+    if (!seeds.is_array() || seeds.empty()) r.Fail("seeds", "expected a non-empty list of integers");
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+      const std::int64_t v = r.Integer(seeds[i], r.Index("seeds", i));
+      if (v < 0) r.Fail(r.Index("seeds", i), "must be >= 0");
+      s.seeds.push_back(static_cast<std::uint64_t>(v));
+    }
+  }
+  if (r.Has(doc, "overrides")) {
+    s.overrides = doc.at("overrides");
+    r.CheckKeys(s.overrides, "overrides", kScenarioKeys);
+    for (const char* k : {"name", "plant", "controller"}) {
+      if (s.overrides.contains(k)) {
+        r.Fail(r.Join("overrides", k), "set plants/controllers in the suite's own lists, not in overrides");
+      }
+    }
+  }
+  return s;
+}
+
+std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
+  std::vector<RunSpec> runs;
+  std::map<std::string, std::string> seen;  // id -> where it came from
+  const ConfigReader suite_reader(suite.source);
+  for (const auto& file : suite.scenario_files) {
+    json base = LoadYamlFileAsJson(file);
+    if (!base.is_object()) throw ConfigError(file, "", "expected a mapping");
+    // Relative paths inside the scenario stay relative to the scenario file.
+    if (base.contains("arm") && base["arm"].is_string()) {
+      base["arm"] = ResolvePath(base["arm"].get<std::string>(), file, resolve);
+    }
+    for (const auto& [k, v] : suite.overrides.items()) base[k] = v;
+    if (!base.contains("name")) base["name"] = fs::path(file).stem().string();
+    // Validate the scenario as written (with overrides) first: errors name the scenario file.
+    const Scenario plain = ParseScenario(base, file, resolve);
+    std::vector<json> controllers = suite.controllers;
+    std::vector<json> plants = suite.plants;
+    if (controllers.empty()) controllers.push_back(nullptr);
+    if (plants.empty()) plants.push_back(nullptr);
+    std::vector<std::uint64_t> seeds = suite.seeds;
+    if (seeds.empty()) seeds.push_back(plain.seed);
+    for (std::size_t ci = 0; ci < controllers.size(); ++ci) {
+      for (std::size_t pi = 0; pi < plants.size(); ++pi) {
+        for (std::uint64_t seed : seeds) {
+          json doc = base;
+          if (!controllers[ci].is_null()) {
+            json c = controllers[ci];
+            if (!c.contains("rate_hz") && base.contains("controller") && base["controller"].contains("rate_hz")) {
+              c["rate_hz"] = base["controller"]["rate_hz"];
+            }
+            doc["controller"] = c;
+          }
+          if (!plants[pi].is_null()) {
+            json p = plants[pi];
+            if (!p.contains("step_s") && base.contains("plant") && base["plant"].contains("step_s")) {
+              p["step_s"] = base["plant"]["step_s"];
+            }
+            doc["plant"] = p;
+          }
+          doc["seed"] = seed;
+          // Errors in a suite's controller/plant entries name the suite file and the entry.
+          Scenario sc;
+          try {
+            sc = ParseScenario(doc, file, resolve);
+          } catch (const ConfigError& e) {
+            if (e.key().rfind("controller", 0) == 0 && !controllers[ci].is_null()) {
+              throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10), e.why());
+            }
+            if (e.key().rfind("plant", 0) == 0 && !plants[pi].is_null()) {
+              throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5), e.why());
+            }
+            throw;
+          }
+          RunSpec run;
+          run.index = static_cast<int>(runs.size());
+          run.id = fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
+          const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
+          if (auto it = seen.find(run.id); it != seen.end()) {
+            suite_reader.Fail("", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
+                                              run.id, it->second, where));
+          }
+          seen[run.id] = where;
+          run.scenario = std::move(sc);
+          runs.push_back(std::move(run));
+        }
+      }
+    }
+  }
+  return runs;
+}
+
+std::vector<RunSpec> SingleRun(const Scenario& scenario) {
+  RunSpec run;
+  run.index = 0;
+  run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name, scenario.plant.name,
+                       scenario.seed);
+  run.scenario = scenario;
+  return {run};
+}
+
+std::vector<RunSpec> ShardOf(const std::vector<RunSpec>& runs, int k, int n) {
+  std::vector<RunSpec> out;
+  for (const auto& run : runs) {
+    if (run.index % n == k - 1) out.push_back(run);
+  }
+  return out;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,157 @@
+// Scenarios and suites as data (config/scenarios/*.yaml, config/suites/*.yaml).
+//
+// Scenario schema (every key not marked optional is required; unknown keys are errors):
+//
+//   name: circle_mpc              # optional, default: the file's stem
+//   arm: config/arms/sopra.yaml   # arm parameter file
+//   plant:
+//     type: cvode                 # cvode | bullet (or a type a test registers)
+//     name: cvode                 # optional label in run ids and reports, default: type
+//     step_s: 0.001               # integration step between control instants
+//     options: {...}              # optional, forwarded to the plant factory (mismatch, noise,
+//                                 # actuator dynamics, contact), validated there
+//   estimator:                    # optional, default {type: default}
+//     type: default               # default: the plant's StateEstimator; truth: q_true
+//     options: {...}
+//   controller:
+//     type: robust_mpc            # forwarded to MakeController
+//     name: mpc                   # optional label, default: type
+//     rate_hz: 15                 # control rate (sample and hold)
+//     options: {...}              # optional, forwarded to the controller factory
+//   reference:
+//     type: circle                # circle | square | figure8 | steps | hold
+//     centre_m: [0, 0, -0.26]     # circle, square, figure8
+//     radius_m: 0.10              # circle          side_m: square
+//     width_m / height_m          # figure8
+//     period_s: 10  turns: 2      # circle, square, figure8 (turns optional, default 1)
+//     start_angle_deg: 0          # optional, circle
+//     clockwise: false            # optional
+//     start_s: 0                  # optional: hold the start point until then
+//     points: [[x,y,z], ...]  hold_s: 3     # steps
+//     point: [x, y, z]                      # hold
+//   obstacles:                    # optional; spheres
+//     - {centre_m: [x, y, z], radius_m: 0.02}
+//   duration_s: 22                # optional, default: the reference's end time + settle_s
+//   settle_s: 2                   # optional, default 0
+//   seed: 1                       # optional, default 0
+//   delay: {model: none}          # optional: none | fixed (with fixed_s) | measured
+//   initial: at_reference         # optional: at_reference (rest, statically holding r(0)) |
+//                                 # straight (rest, q = 0, p = 0)
+//   metrics: {skip_s: 0, max_lag_s: 2}      # optional: samples before skip_s are ignored
+//
+// Suite schema:
+//
+//   name: paper_circle            # optional, default: the file's stem
+//   scenarios: [config/scenarios/circle.yaml, ...]
+//   controllers: [...]            # optional; each replaces the scenario's controller (same
+//                                 # keys as `controller`, rate_hz defaults to the scenario's)
+//   plants: [...]                 # optional; each replaces the scenario's plant (same keys as
+//                                 # `plant`, step_s defaults to the scenario's); a bare string
+//                                 # is {type: <string>}
+//   seeds: [1, 2, 3]              # optional, default: the scenario's seed
+//   overrides: {duration_s: 5}    # optional; top-level scenario keys applied to every scenario
+//
+// Paths (arm, scenarios) are tried as given, then relative to the file that names them, then
+// through the resource resolver (the app's installed config/).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "experiments/reference.h"
+
+namespace softmpc {
+
+/// Resolves a resource path (e.g. "config/arms/sopra.yaml") to a readable file, or returns
+/// it unchanged.
+using PathResolver = std::function<std::string(const std::string&)>;
+
+/// A plant, controller or estimator choice: type, display name, options (JSON; forwarded to
+/// the factory, which validates them).
+struct ComponentSpec {
+  std::string type;
+  std::string name;
+  nlohmann::json options = nlohmann::json::object();
+};
+
+struct ObstacleSpec {
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
+  double radius_m = 0;
+};
+
+enum class DelayModel { kNone, kFixed, kMeasured };
+const char* DelayModelName(DelayModel model);
+
+struct DelaySpec {
+  DelayModel model = DelayModel::kNone;
+  double fixed_s = 0;  ///< with kFixed
+};
+
+enum class InitialState { kAtReference, kStraight };
+
+struct Scenario {
+  std::string name;
+  std::string source;       ///< the file it came from
+  std::string arm_file;     ///< resolved path
+  ComponentSpec plant;
+  double plant_step_s = 0;
+  ComponentSpec estimator{"default", "default", nlohmann::json::object()};
+  ComponentSpec controller;
+  double control_rate_hz = 0;
+  ReferenceSpec reference;
+  std::vector<ObstacleSpec> obstacles;
+  double duration_s = 0;
+  double settle_s = 0;
+  std::uint64_t seed = 0;
+  DelaySpec delay;
+  InitialState initial = InitialState::kAtReference;
+  double metrics_skip_s = 0;
+  double metrics_max_lag_s = 2;
+
+  double control_period_s() const { return 1.0 / control_rate_hz; }
+};
+
+/// Parses and validates a scenario document (`source` names it in errors). Throws ConfigError.
+Scenario ParseScenario(const nlohmann::json& doc, const std::string& source,
+                       const PathResolver& resolve);
+/// Reads a scenario file. Throws ConfigError (file, key, problem).
+Scenario LoadScenario(const std::string& file, const PathResolver& resolve);
+/// The resolved scenario as a document ParseScenario reads back to the same scenario.
+nlohmann::json ScenarioToJson(const Scenario& scenario);
+
+struct SuiteSpec {
+  std::string name;
+  std::string source;
+  std::vector<std::string> scenario_files;   ///< resolved
+  std::vector<nlohmann::json> controllers;   ///< raw `controller` documents (may be empty)
+  std::vector<nlohmann::json> plants;        ///< raw `plant` documents (may be empty)
+  std::vector<std::uint64_t> seeds;          ///< may be empty: the scenario's own seed
+  nlohmann::json overrides = nlohmann::json::object();
+};
+
+SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve);
+
+/// One run of a suite: its position in the unsharded order, a unique id (also its directory
+/// name) and the fully resolved scenario.
+struct RunSpec {
+  int index = 0;
+  std::string id;
+  Scenario scenario;
+};
+
+/// scenarios × controllers × plants × seeds, in that nesting order (seeds innermost). Every
+/// combination is validated (ConfigError naming the scenario file or the suite file). Run ids
+/// are `<scenario>__<controller>__<plant>__s<seed>`; duplicates are an error.
+std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve);
+
+/// A single scenario as a one-run suite.
+std::vector<RunSpec> SingleRun(const Scenario& scenario);
+
+/// Deterministic shard k of n (1 ≤ k ≤ n): the runs whose index ≡ k − 1 (mod n).
+std::vector<RunSpec> ShardOf(const std::vector<RunSpec>& runs, int k, int n);
+
+}  // namespace softmpc

@@ -1,0 +1,72 @@
+// Running many runs: in parallel on one machine (--jobs), as a deterministic slice of a large
+// suite (--shard k/n), resumable, and merged back into exactly what one unsharded run gives.
+//
+// Output directory layout:
+//   OUT/suite.json             the suite: name, source, every run of the unsharded suite
+//                              (index, id, scenario, controller, plant, seed), plus
+//                              "shard": "k/n" when this directory holds one shard
+//   OUT/runs/<id>/log.csv      the time series (schema in run_log.h)
+//   OUT/runs/<id>/meta.json    resolved scenario, seed, p_max, git revision, versions
+//   OUT/runs/<id>/metrics.json metrics of the run (metrics.h)
+//   OUT/failed/<id>.txt        why a run failed (absent when it succeeded)
+// A run directory is assembled as OUT/runs/.tmp-<id> and renamed when complete, so
+// OUT/runs/<id> exists only for finished runs; --resume skips them.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "experiments/metrics.h"
+#include "experiments/runner.h"
+#include "experiments/scenario.h"
+
+namespace softmpc {
+
+enum class ExistingOutput { kRefuse, kOverwrite, kResume };
+
+struct SuiteRunOptions {
+  int jobs = 1;
+  int shard_index = 1;   ///< k of --shard k/n (1-based)
+  int shard_count = 1;   ///< n
+  ExistingOutput existing = ExistingOutput::kRefuse;
+  bool quiet = false;
+  bool validate_components = true;  ///< build every run's components once before any output
+  bool IsValid(std::string* why) const;
+};
+
+struct SuiteRunSummary {
+  int total = 0;      ///< runs in this shard
+  int skipped = 0;    ///< already finished (resume)
+  int completed = 0;  ///< run now
+  int failed = 0;
+};
+
+/// The runs and their identity, as stored in suite.json.
+nlohmann::json SuiteManifest(const std::string& name, const std::string& source,
+                             const std::vector<RunSpec>& all_runs);
+
+/// Runs `runs` (all of the suite; this shard's slice is taken here) into `out`. Validation
+/// (components of every run) happens before anything is written. Throws ConfigError on bad
+/// configuration, std::runtime_error on an output directory that exists (kRefuse) or does not
+/// match (kResume).
+SuiteRunSummary RunSuite(const nlohmann::json& manifest, const std::vector<RunSpec>& runs,
+                         const ComponentFactory& factory, const std::filesystem::path& out,
+                         const SuiteRunOptions& options);
+
+/// One run into OUT/runs/<id> (atomically); returns its metrics.
+RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory,
+                  const std::filesystem::path& out);
+
+/// Combines shard directories into `out` (which must not exist unless overwrite): checks that
+/// they come from the same suite, that no run is missing or duplicated, copies the runs and
+/// writes suite.json without the shard mark. Throws std::runtime_error naming the problem.
+void MergeShards(const std::vector<std::filesystem::path>& shards, const std::filesystem::path& out,
+                 bool overwrite);
+
+/// Parses "k/n" (1 ≤ k ≤ n); throws std::invalid_argument.
+void ParseShard(const std::string& text, int* k, int* n);
+
+}  // namespace softmpc

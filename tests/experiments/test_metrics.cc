@@ -1,0 +1,139 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "experiments/metrics.h"
+#include "experiments/reference.h"
+
+namespace softmpc {
+namespace {
+
+LogRow Row(double t, const Eigen::Vector3d& ref, const Eigen::Vector3d& tip) {
+  LogRow r;
+  r.time_s = t;
+  r.ref = ref;
+  r.tip = tip;
+  r.q = Eigen::Vector2d::Zero();
+  r.dq = Eigen::Vector2d::Zero();
+  r.p_cmd = Eigen::Vector3d::Zero();
+  r.p_meas = Eigen::Vector3d::Zero();
+  return r;
+}
+
+RunLog FourRows() {
+  RunLog log;
+  log.nq = 2;
+  log.num_chambers = 3;
+  const Eigen::Vector3d o = Eigen::Vector3d::Zero();
+  log.rows = {Row(0.0, o, {0.03, 0.04, 0}), Row(0.1, o, {0, 0, 0.1}), Row(0.2, o, {0, 0, 0}),
+              Row(0.3, o, {0.06, 0.08, 0})};
+  log.rows[0].p_cmd << 0, 100, 65000;
+  log.rows[1].p_cmd << -1, 0, 0;
+  log.rows[2].p_cmd << 0, 0, 65000.5;
+  log.rows[3].p_cmd << NAN, 0, 0;
+  for (int i = 0; i < 4; ++i) log.rows[i].solve_ms = i + 1;
+  log.rows[1].deadline_miss = true;
+  log.rows[2].fallback = log.rows[3].fallback = true;
+  log.rows[1].contacts = 2;
+  log.rows[3].contacts = 1;
+  return log;
+}
+
+// Expected values computed by hand (see each comment).
+TEST(Metrics, HandComputedErrorsLimitsTimingAndClearance) {
+  MetricsOptions o;
+  o.p_max_pa = 65000;
+  o.obstacles = {{{0.1, 0, 0}, 0.02}, {{0, 0, 0}, 0.01}};
+  const RunMetrics m = ComputeMetrics(FourRows(), o);
+  EXPECT_EQ(m.samples, 4);
+  // e = 0.05, 0.1, 0, 0.1 → sqrt(0.0225 / 4)
+  EXPECT_NEAR(m.rmse_m, 0.075, 1e-15);
+  EXPECT_NEAR(m.max_err_m, 0.1, 1e-15);
+  // in-plane (z removed): 0.05, 0, 0, 0.1 → sqrt(0.0125 / 4)
+  EXPECT_NEAR(m.rmse_plane_m, std::sqrt(0.003125), 1e-15);
+  EXPECT_NEAR(m.max_err_plane_m, 0.1, 1e-15);
+  // p_cmd: row 1 below 0, row 2 above p_max, row 3 NaN
+  EXPECT_EQ(m.limit_violations, 3);
+  // solve 1, 2, 3, 4 ms: p50 = 2.5; p99 at h = 3·0.99 = 2.97 → 3 + 0.97
+  EXPECT_DOUBLE_EQ(m.solve_ms_p50, 2.5);
+  EXPECT_NEAR(m.solve_ms_p99, 3.97, 1e-12);
+  EXPECT_DOUBLE_EQ(m.solve_ms_max, 4);
+  EXPECT_EQ(m.deadline_misses, 1);
+  EXPECT_EQ(m.fallbacks, 2);
+  EXPECT_EQ(m.contacts, 2);
+  // Row 2's tip is at the centre of the second obstacle: clearance −r.
+  EXPECT_NEAR(m.min_clearance_m, -0.01, 1e-15);
+  EXPECT_EQ(m.obstacle_hits, 1);
+  EXPECT_TRUE(std::isnan(m.corner_overshoot_m));
+
+  o.obstacles = {{{0.1, 0, 0}, 0.02}};
+  // nearest approach: row 0, ‖(0.03, 0.04, 0) − (0.1, 0, 0)‖ = sqrt(0.0065)
+  EXPECT_NEAR(ComputeMetrics(FourRows(), o).min_clearance_m, std::sqrt(0.0065) - 0.02, 1e-15);
+  o.obstacles.clear();
+  EXPECT_TRUE(std::isnan(ComputeMetrics(FourRows(), o).min_clearance_m));
+}
+
+TEST(Metrics, SkipDropsEarlyRowsFromTrackingButNotFromViolations) {
+  MetricsOptions o;
+  o.p_max_pa = 65000;
+  o.skip_s = 0.15;
+  const RunMetrics m = ComputeMetrics(FourRows(), o);
+  EXPECT_EQ(m.samples, 2);
+  EXPECT_NEAR(m.rmse_m, std::sqrt(0.01 / 2), 1e-15);  // rows 2, 3: e = 0, 0.1
+  EXPECT_EQ(m.limit_violations, 3);
+  EXPECT_EQ(m.contacts, 1);
+}
+
+TEST(Metrics, PercentileInterpolatesOrderStatistics) {
+  EXPECT_DOUBLE_EQ(Percentile({5, 1, 3}, 0.5), 3);
+  EXPECT_DOUBLE_EQ(Percentile({10, 0}, 0.25), 2.5);
+  EXPECT_DOUBLE_EQ(Percentile({7}, 0.99), 7);
+  EXPECT_TRUE(std::isnan(Percentile({}, 0.5)));
+}
+
+TEST(Metrics, LagOfADelayedFollowerIsItsDelay) {
+  ReferenceSpec s;
+  s.type = ReferenceType::kCircle;
+  s.radius_m = 0.1;
+  s.period_s = 2;
+  s.turns = 5;
+  const Reference ref(s);
+  RunLog log;
+  log.nq = 2;
+  log.num_chambers = 3;
+  const double dt = 0.05;
+  for (int k = 0; k < 200; ++k) log.rows.push_back(Row(k * dt, ref.At(k * dt), ref.At(k * dt - 3 * dt)));
+  MetricsOptions o;
+  o.p_max_pa = 1;
+  o.skip_s = 0.5;
+  EXPECT_NEAR(ComputeMetrics(log, o).mean_lag_s, 0.15, 1e-3);
+  for (auto& r : log.rows) r.tip = r.ref;
+  EXPECT_NEAR(ComputeMetrics(log, o).mean_lag_s, 0.0, 1e-12);
+  EXPECT_NEAR(ComputeMetrics(log, o).rmse_m, 0.0, 1e-15);
+}
+
+TEST(Metrics, CornerOvershootAlongTheIncomingEdge) {
+  ReferenceSpec s;
+  s.type = ReferenceType::kSquare;
+  s.side_m = 0.2;
+  s.period_s = 8;  // 2 s per edge; corners at 1, 3, 5, 7 s
+  const Reference ref(s);
+  MetricsOptions o;
+  o.p_max_pa = 1;
+  o.corners = ref.Corners();
+  RunLog log;
+  log.nq = 2;
+  log.num_chambers = 3;
+  for (int k = 0; k <= 80; ++k) log.rows.push_back(Row(k * 0.1, ref.At(k * 0.1), ref.At(k * 0.1)));
+  // Exact tracking: the tip touches each corner and never passes it.
+  EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, 0.0, 1e-15);
+  // A tip at 80 % of the reference stays 0.02 m short of every corner.
+  for (auto& r : log.rows) r.tip = 0.8 * r.ref;
+  EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, -0.02, 1e-15);
+  // Running 7 mm past the third corner (−0.1, −0.1) along its incoming direction (0, −1).
+  log.rows[51].tip = Eigen::Vector3d(-0.1, -0.107, 0);
+  EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, 0.007, 1e-15);
+}
+
+}  // namespace
+}  // namespace softmpc

@@ -1,0 +1,193 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "experiments/config_reader.h"
+#include "experiments/scenario.h"
+#include "test_helpers.h"
+
+namespace softmpc {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::SourceResolver;
+using testing::TestData;
+
+constexpr const char* kGood = R"(
+name: good
+arm: config/arms/sopra.yaml
+plant: {type: fake, step_s: 0.01}
+controller: {type: fake_tracker, rate_hz: 10}
+reference: {type: circle, centre_m: [0, 0, -0.26], radius_m: 0.1, period_s: 10, turns: 2}
+)";
+
+TEST(Scenario, ParsesEveryKeyAndDefaults) {
+  const Scenario s = LoadScenario(TestData("fake_circle.yaml"), SourceResolver());
+  EXPECT_EQ(s.name, "fake_circle");
+  EXPECT_EQ(s.plant.type, "fake");
+  EXPECT_EQ(s.plant.name, "fake");
+  EXPECT_DOUBLE_EQ(s.plant_step_s, 0.01);
+  EXPECT_DOUBLE_EQ(s.plant.options.at("noise_m").get<double>(), 0.001);
+  EXPECT_DOUBLE_EQ(s.control_rate_hz, 10);
+  EXPECT_EQ(s.reference.type, ReferenceType::kCircle);
+  EXPECT_DOUBLE_EQ(s.reference.radius_m, 0.05);
+  ASSERT_EQ(s.obstacles.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.obstacles[0].centre_m.x(), -0.05);
+  EXPECT_EQ(s.seed, 3u);
+  EXPECT_EQ(s.delay.model, DelayModel::kNone);
+  EXPECT_EQ(s.initial, InitialState::kAtReference);
+  EXPECT_TRUE(std::filesystem::exists(s.arm_file));
+
+  // Duration defaults to the reference's end plus settle_s.
+  const Scenario sq = LoadScenario(TestData("fake_square.yaml"), SourceResolver());
+  EXPECT_DOUBLE_EQ(sq.duration_s, 8 + 1);
+}
+
+TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
+  const Scenario s = LoadScenario(TestData("fake_circle.yaml"), SourceResolver());
+  const nlohmann::json doc = ScenarioToJson(s);
+  const Scenario again = ParseScenario(doc, "meta.json", SourceResolver());
+  EXPECT_EQ(ScenarioToJson(again), doc);
+}
+
+TEST(Scenario, EveryShippedScenarioAndSuiteIsValid) {
+  int scenarios = 0, suites = 0;
+  for (const auto& e : std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios")) {
+    if (e.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(e.path().string());
+    EXPECT_NO_THROW(LoadScenario(e.path().string(), SourceResolver()));
+    ++scenarios;
+  }
+  for (const auto& e : std::filesystem::directory_iterator(testing::SourceDir() + "/config/suites")) {
+    if (e.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(e.path().string());
+    EXPECT_NO_THROW(ExpandSuite(LoadSuite(e.path().string(), SourceResolver()), SourceResolver()));
+    ++suites;
+  }
+  EXPECT_GE(scenarios, 4);
+  EXPECT_GE(suites, 4);
+}
+
+struct BadCase {
+  const char* what;
+  std::string yaml;   // the document, or a replacement applied to kGood
+  const char* key;    // expected key path in the error
+  const char* message;
+};
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const auto pos = s.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  return s.replace(pos, from.size(), to);
+}
+
+TEST(Scenario, BadFilesNameFileKeyAndProblem) {
+  const std::string g = kGood;
+  const std::vector<BadCase> cases = {
+      {"unknown top-level key", g + "colour: red\n", "colour", "unknown key"},
+      {"unknown nested key", Replace(g, "radius_m: 0.1", "radius: 0.1"), "reference.radius", "unknown key"},
+      {"missing key", Replace(g, "plant: {type: fake, step_s: 0.01}\n", ""), "plant", "missing required key"},
+      {"missing nested key", Replace(g, ", period_s: 10", ""), "reference.period_s", "missing required key"},
+      {"wrong type", Replace(g, "rate_hz: 10", "rate_hz: fast"), "controller.rate_hz", "expected a number"},
+      {"out of range", Replace(g, "radius_m: 0.1", "radius_m: -0.1"), "reference.radius_m", "must be > 0"},
+      {"bad choice", Replace(g, "type: circle", "type: spiral"), "reference.type", "unknown value 'spiral'"},
+      {"bad vector", Replace(g, "[0, 0, -0.26]", "[0, 0]"), "reference.centre_m", "expected a list of 3 numbers"},
+      {"missing arm", Replace(g, "config/arms/sopra.yaml", "no/such/arm.yaml"), "arm", "not found"},
+      {"plant step too long", Replace(g, "step_s: 0.01", "step_s: 0.5"), "plant.step_s", "longer than the control period"},
+      {"bad obstacle", g + "obstacles: [{centre_m: [0, 0, 0]}]\n", "obstacles[0].radius_m", "missing required key"},
+      {"bad delay", g + "delay: {model: fixed}\n", "delay.fixed_s", "missing required key"},
+      {"negative seed", g + "seed: -1\n", "seed", "must be >= 0"},
+      {"bad name", Replace(g, "name: good", "name: a/b"), "name", "may contain only"},
+      {"not a mapping", "- 1\n- 2\n", "", "expected a mapping"},
+      {"syntax error", "plant: {type: [\n", "", "YAML syntax error"},
+  };
+  const auto dir = testing::TempDir("bad");
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    const std::string file = (dir / "bad.yaml").string();
+    testing::WriteText(file, c.yaml);
+    try {
+      LoadScenario(file, SourceResolver());
+      ADD_FAILURE() << "no error for: " << c.what;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.file(), file);
+      EXPECT_EQ(e.key(), c.key);
+      EXPECT_THAT(e.why(), HasSubstr(c.message));
+      EXPECT_THAT(std::string(e.what()), HasSubstr(file));
+    }
+  }
+}
+
+TEST(Suite, ExpandsScenariosControllersPlantsSeedsInOrder) {
+  const SuiteSpec suite = LoadSuite(TestData("fake_suite.yaml"), SourceResolver());
+  const auto runs = ExpandSuite(suite, SourceResolver());
+  ASSERT_EQ(runs.size(), 2u * 2 * 1 * 2);
+  EXPECT_EQ(runs[0].id, "fake_circle__lead2__fake__s1");
+  EXPECT_EQ(runs[1].id, "fake_circle__lead2__fake__s2");
+  EXPECT_EQ(runs[2].id, "fake_circle__slow__fake__s1");
+  EXPECT_EQ(runs[7].id, "fake_square__slow__fake__s2");
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(runs[i].index, i);
+  // Overrides and replacements are applied; the scenario's other settings are kept.
+  EXPECT_DOUBLE_EQ(runs[0].scenario.duration_s, 3);
+  EXPECT_DOUBLE_EQ(runs[0].scenario.control_rate_hz, 10);       // from the scenario
+  EXPECT_DOUBLE_EQ(runs[0].scenario.plant_step_s, 0.01);        // from the scenario
+  EXPECT_EQ(runs[2].scenario.controller.options.at("rate_limit_pa"), 800);
+  EXPECT_EQ(runs[0].scenario.obstacles.size(), 1u);
+  EXPECT_EQ(runs[1].scenario.seed, 2u);
+
+  const auto shard2 = ShardOf(runs, 2, 3);
+  ASSERT_EQ(shard2.size(), 3u);
+  EXPECT_EQ(shard2[0].index, 1);
+  EXPECT_EQ(shard2[1].index, 4);
+  EXPECT_EQ(shard2[2].index, 7);
+}
+
+TEST(Suite, BadSuiteEntriesNameTheSuiteFile) {
+  const auto dir = testing::TempDir("suite");
+  const std::string file = (dir / "s.yaml").string();
+  const std::string scen = TestData("fake_circle.yaml");
+  testing::WriteText(file, "scenarios: [" + scen + "]\ncontrollers: [{type: fake_tracker, rate: 3}]\n");
+  try {
+    ExpandSuite(LoadSuite(file, SourceResolver()), SourceResolver());
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.key(), "controllers[0].rate");
+    EXPECT_THAT(e.why(), HasSubstr("unknown key"));
+  }
+  testing::WriteText(file, "scenarios: [" + scen + ", " + scen + "]\n");
+  EXPECT_THROW(
+      {
+        try {
+          ExpandSuite(LoadSuite(file, SourceResolver()), SourceResolver());
+        } catch (const ConfigError& e) {
+          EXPECT_THAT(e.why(), HasSubstr("share the id"));
+          throw;
+        }
+      },
+      ConfigError);
+  testing::WriteText(file, "scenarios: [nothere.yaml]\n");
+  EXPECT_THROW(LoadSuite(file, SourceResolver()), ConfigError);
+  testing::WriteText(file, "scenarios: [" + scen + "]\nseeds: [1, x]\n");
+  try {
+    LoadSuite(file, SourceResolver());
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "seeds[1]");
+  }
+}
+
+TEST(ConfigReader, YamlScalarsBecomeTypedJson) {
+  const auto j = YamlToJson(YAML::Load("{a: 1, b: 2.5, c: true, d: text, e: '3', f: [1, x]}"));
+  EXPECT_TRUE(j["a"].is_number_integer());
+  EXPECT_TRUE(j["b"].is_number_float());
+  EXPECT_TRUE(j["c"].is_boolean());
+  EXPECT_TRUE(j["d"].is_string());
+  EXPECT_TRUE(j["e"].is_string());
+  EXPECT_EQ(j["f"][1], "x");
+  EXPECT_EQ(YamlToJson(JsonToYaml(j)), j);
+}
+
+}  // namespace
+}  // namespace softmpc

@@ -1,0 +1,188 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fmt/core.h>
+#include <thread>
+
+#include "experiments/suite_runner.h"
+#include "fakes.h"
+#include "test_helpers.h"
+
+namespace softmpc {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using testing::TreeContents;
+
+struct FakeSuite {
+  nlohmann::json manifest;
+  std::vector<RunSpec> runs;
+};
+
+FakeSuite Load() {
+  const SuiteSpec spec = LoadSuite(testing::TestData("fake_suite.yaml"), testing::SourceResolver());
+  FakeSuite s;
+  s.runs = ExpandSuite(spec, testing::SourceResolver());
+  s.manifest = SuiteManifest(spec.name, "fake_suite.yaml", s.runs);
+  return s;
+}
+
+SuiteRunOptions Quiet(int jobs = 1) {
+  SuiteRunOptions o;
+  o.jobs = jobs;
+  o.quiet = true;
+  return o;
+}
+
+int CountFinished(const fs::path& out) {
+  int n = 0;
+  std::error_code ec;
+  if (!fs::exists(out / "runs", ec)) return 0;
+  for (const auto& e : fs::directory_iterator(out / "runs", ec)) {
+    if (e.path().filename().string().rfind(".tmp-", 0) != 0) ++n;
+  }
+  return n;
+}
+
+TEST(Suite, WritesOneDirectoryPerRunWithLogMetaAndMetrics) {
+  const FakeSuite s = Load();
+  const fs::path out = testing::TempDir("out") / "suite";
+  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+  EXPECT_EQ(sum.total, 8);
+  EXPECT_EQ(sum.completed, 8);
+  EXPECT_EQ(sum.failed, 0);
+  for (const auto& r : s.runs) {
+    const fs::path dir = out / "runs" / r.id;
+    ASSERT_TRUE(fs::exists(dir / "log.csv")) << r.id;
+    const auto meta = nlohmann::json::parse(testing::Slurp(dir / "meta.json"));
+    EXPECT_EQ(meta["run_id"], r.id);
+    EXPECT_EQ(meta["seed"], r.scenario.seed);
+    EXPECT_EQ(meta["scenario"], ScenarioToJson(r.scenario));
+    EXPECT_FALSE(meta["build"]["git_revision"].get<std::string>().empty());
+    EXPECT_EQ(meta["p_max_Pa"], testing::kFakePmax);
+    const auto metrics = nlohmann::json::parse(testing::Slurp(dir / "metrics.json"));
+    EXPECT_EQ(metrics["limit_violations"], 0);
+  }
+  // Nothing temporary is left behind.
+  for (const auto& e : fs::recursive_directory_iterator(out)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  }
+}
+
+TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
+  const FakeSuite s = Load();
+  const fs::path base = testing::TempDir("base");
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "serial", Quiet(1));
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "parallel", Quiet(2));
+  const auto serial = TreeContents(base / "serial");
+  EXPECT_EQ(serial.size(), 1u + 8 * 3);
+  EXPECT_EQ(TreeContents(base / "parallel"), serial);
+
+  std::vector<fs::path> shards;
+  for (int k = 1; k <= 3; ++k) {
+    SuiteRunOptions o = Quiet(2);
+    o.shard_index = k;
+    o.shard_count = 3;
+    shards.push_back(base / fmt::format("shard{}", k));
+    const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, shards.back(), o);
+    EXPECT_EQ(sum.total, k == 3 ? 2 : 3);
+    EXPECT_EQ(CountFinished(shards.back()), sum.total);
+  }
+  MergeShards(shards, base / "merged", false);
+  EXPECT_EQ(TreeContents(base / "merged"), serial);
+
+  // A missing shard, a duplicated shard or a foreign suite is refused.
+  EXPECT_THROW(MergeShards({shards[0], shards[1]}, base / "m2", false), std::runtime_error);
+  EXPECT_THROW(MergeShards({shards[0], shards[0], shards[1], shards[2]}, base / "m3", false), std::runtime_error);
+  EXPECT_THROW(MergeShards(shards, base / "merged", false), std::runtime_error);  // exists
+  EXPECT_FALSE(fs::exists(base / "m2"));
+}
+
+TEST(Suite, ExistingOutputIsRefusedUnlessForcedOrResumed) {
+  const FakeSuite s = Load();
+  const fs::path out = testing::TempDir("out") / "suite";
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+  try {
+    RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+    ADD_FAILURE() << "overwrote an existing output directory";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("--force"));
+  }
+  testing::WriteText(out / "marker", "x");
+  SuiteRunOptions force = Quiet();
+  force.existing = ExistingOutput::kOverwrite;
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, force);
+  EXPECT_FALSE(fs::exists(out / "marker"));
+
+  SuiteRunOptions resume = Quiet();
+  resume.existing = ExistingOutput::kResume;
+  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
+  EXPECT_EQ(sum.skipped, 8);
+  EXPECT_EQ(sum.completed, 0);
+  // Resuming with a different suite is refused.
+  std::vector<RunSpec> fewer(s.runs.begin(), s.runs.begin() + 4);
+  EXPECT_THROW(RunSuite(SuiteManifest("other", "x", fewer), fewer, testing::MakeFakeComponents, out, resume),
+               std::runtime_error);
+}
+
+TEST(Suite, KilledSuiteResumedEqualsAnUninterruptedOne) {
+  const FakeSuite s = Load();
+  const fs::path base = testing::TempDir("kill");
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "whole", Quiet());
+
+  const fs::path out = base / "killed";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    testing::g_fake_sleep_ms = 20;  // 30 steps per run → ~0.6 s per run
+    try {
+      RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+    } catch (...) {
+    }
+    _exit(0);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (CountFinished(out) < 2 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the suite finished before it was killed";
+  const int finished = CountFinished(out);
+  EXPECT_GE(finished, 2);
+  EXPECT_LT(finished, 8);
+
+  SuiteRunOptions resume = Quiet();
+  resume.existing = ExistingOutput::kResume;
+  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
+  EXPECT_EQ(sum.skipped, finished);
+  EXPECT_EQ(sum.completed, 8 - finished);
+  EXPECT_EQ(TreeContents(out), TreeContents(base / "whole"));
+}
+
+TEST(Suite, BadConfigurationLeavesNoOutput) {
+  FakeSuite s = Load();
+  s.runs[5].scenario.controller.type = "no_such_controller";
+  const fs::path out = testing::TempDir("bad") / "suite";
+  EXPECT_THROW(RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet()), ConfigError);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(Suite, ShardArgumentIsParsedStrictly) {
+  int k = 0, n = 0;
+  ParseShard("2/8", &k, &n);
+  EXPECT_EQ(k, 2);
+  EXPECT_EQ(n, 8);
+  for (const char* bad : {"0/3", "4/3", "2", "a/b", "1/0", "1/2x"}) {
+    EXPECT_THROW(ParseShard(bad, &k, &n), std::invalid_argument) << bad;
+  }
+}
+
+}  // namespace
+}  // namespace softmpc
