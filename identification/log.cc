@@ -154,8 +154,8 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
     case LogFormat::kSoftmpcRun: {
       map.time = require("time_s");
       map.q = CollectIndexed(header, std::regex(R"(q(\d+)_rad)"), "q<i>_rad", file);
-      map.dq = CollectIndexed(header, std::regex(R"(dq(\d+)_rad_?(per_)?s)"),
-                              "dq<i>_rad_per_s", file);
+      map.dq = CollectIndexed(header, std::regex(R"(dq(\d+)_rad(ps|_per_s|_s))"),
+                              "dq<i>_radps", file);
       map.p_cmd = CollectIndexed(header, std::regex(R"(p_cmd(\d+)_Pa)"), "p_cmd<j>_Pa", file);
       map.p_meas = CollectIndexed(header, std::regex(R"(p_meas(\d+)_Pa)"), "p_meas<j>_Pa", file);
       map.q_scale.assign(map.q.size(), 1.0);
@@ -233,6 +233,10 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   int data_rows = 0;
   bool hole = false;
   std::vector<double> values(header.size());
+  // Only the columns the log maps are parsed; others (status text, tip positions) are ignored.
+  std::vector<size_t> used = {static_cast<size_t>(map.time)};
+  for (const auto* cols : {&map.q, &map.dq, &map.p_cmd, &map.p_meas})
+    for (int c : *cols) used.push_back(static_cast<size_t>(c));
   while (std::getline(in, line)) {
     ++line_no;
     if (Trim(line).empty()) continue;
@@ -244,7 +248,7 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
                                  "found {}",
                                  header.size(), fields.size()));
     std::string bad;
-    for (size_t c = 0; c < fields.size(); ++c) {
+    for (size_t c : used) {
       FieldKind kind = ParseField(fields[c], &values[c]);
       if (kind == FieldKind::kGarbage)
         throw LogError(file, line_no, static_cast<int>(c) + 1,
@@ -316,7 +320,7 @@ void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file) {
   if (!out) throw std::runtime_error("cannot write " + file.string());
   out << "time_s";
   for (int i = 0; i < log.q.cols() && log.has_q(); ++i) out << ",q" << i << "_rad";
-  for (int i = 0; i < log.dq.cols() && log.has_dq(); ++i) out << ",dq" << i << "_rad_per_s";
+  for (int i = 0; i < log.dq.cols() && log.has_dq(); ++i) out << ",dq" << i << "_radps";
   for (int j = 0; j < log.p_cmd.cols() && log.has_p_cmd(); ++j) out << ",p_cmd" << j << "_Pa";
   for (int j = 0; j < log.p_meas.cols() && log.has_p_meas(); ++j) out << ",p_meas" << j << "_Pa";
   out << "\n";

@@ -41,7 +41,8 @@ class LogError : public std::runtime_error {
 
 enum class LogFormat {
   kAuto,         ///< decided from the header
-  kSoftmpcRun,   ///< softmpc run CSV: time_s, q<i>_rad, dq<i>_rad_per_s, p_cmd<j>_Pa, p_meas<j>_Pa
+  kSoftmpcRun,   ///< softmpc run CSV (experiments/run_log.h): time_s, q<i>_rad, dq<i>_radps,
+                 ///< p_cmd<j>_Pa, p_meas<j>_Pa by name; other columns are not read
   kValveStep,    ///< lab valve log: time(sec), p_des[0..5], p_meas[0..5] (mbar)
   kLabMpc,       ///< lab MPC_logger: timestamp, x..err, q_0..q_3 (θx, −θy), p_0..p_5 (mbar, cmd)
 };

@@ -70,9 +70,9 @@ TEST(LogTest, RunLogIsHeaderDrivenAndRoundTrips) {
   // Columns in an unusual order, plus columns the reader does not use.
   fs::path f = WriteTemp("run.csv",
                          "tip_x_m,q1_rad,time_s,q0_rad,p_cmd0_Pa,p_meas0_Pa,p_cmd1_Pa,"
-                         "p_meas1_Pa,p_cmd2_Pa,p_meas2_Pa,solver_status\n"
-                         "0.1,0.02,0.0,0.01,100,90,200,190,300,290,0\n"
-                         "0.1,0.03,0.1,0.02,110,95,210,195,310,295,0\n");
+                         "p_meas1_Pa,p_cmd2_Pa,p_meas2_Pa,status,dq0_radps,dq1_radps\n"
+                         "0.1,0.02,0.0,0.01,100,90,200,190,300,290,solved,1,2\n"
+                         "0.1,0.03,0.1,0.02,110,95,210,195,310,295,time_limit,3,4\n");
   TimeSeriesLog log = ReadLog(f);
   EXPECT_EQ(log.format, LogFormat::kSoftmpcRun);
   ASSERT_EQ(log.size(), 2);
@@ -80,6 +80,7 @@ TEST(LogTest, RunLogIsHeaderDrivenAndRoundTrips) {
   EXPECT_DOUBLE_EQ(log.q(1, 1), 0.03);
   EXPECT_DOUBLE_EQ(log.p_cmd(1, 2), 310);
   EXPECT_DOUBLE_EQ(log.p_meas(0, 1), 190);
+  EXPECT_DOUBLE_EQ(log.dq(1, 1), 4);
   fs::path g = fs::temp_directory_path() / "softmpc_log_test_rt.csv";
   WriteRunLog(log, g);
   TimeSeriesLog back = ReadLog(g);
@@ -87,6 +88,7 @@ TEST(LogTest, RunLogIsHeaderDrivenAndRoundTrips) {
   EXPECT_EQ(back.q, log.q);
   EXPECT_EQ(back.p_cmd, log.p_cmd);
   EXPECT_EQ(back.p_meas, log.p_meas);
+  EXPECT_EQ(back.dq, log.dq);
 }
 
 TEST(LogTest, NaNAndMissingRowsAreReportedAndSkipped) {

@@ -1,0 +1,555 @@
+#include "identification/arm_fit.h"
+
+#include <ceres/ceres.h>
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <stdexcept>
+
+#include "identification/simulation.h"
+#include "model/arm_data.h"
+#include "model/dynamics.h"
+
+namespace softmpc {
+
+bool ArmFitOptions::IsValid(std::string* why) const {
+  if (!smoothing.IsValid(why)) return false;
+  if (!(window_s > 0)) return *why = "window_s must be > 0", false;
+  if (min_window_samples < 2) return *why = "min_window_samples must be >= 2", false;
+  if (!(max_step_s > 0)) return *why = "max_step_s must be > 0", false;
+  if (!(continuity_weight >= 0)) return *why = "continuity_weight must be >= 0", false;
+  if (!(fd_step > 0)) return *why = "fd_step must be > 0", false;
+  if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
+  if (num_threads < 1) return *why = "num_threads must be >= 1", false;
+  if (!equation_error && !output_error)
+    return *why = "at least one of equation_error, output_error must be on", false;
+  return true;
+}
+
+namespace {
+
+// Arm structure the residuals need.
+struct Structure {
+  int nq = 0, nseg = 0, nc = 0;
+  std::vector<int> section_segment;   // per section
+  std::vector<double> section_scale;  // S_s of its segment
+  std::vector<Eigen::Matrix<double, 2, 3>> C;  // nominal chamber directions
+  std::vector<Eigen::Vector3d> column_norm;    // |column j of C_s|
+};
+
+// One contiguous piece of one log with everything precomputed along the smoothed trajectory.
+struct Track {
+  Eigen::VectorXd t;
+  Eigen::MatrixXd q, dq, p;                // measured q, q̇ (may be empty), pressures
+  Eigen::MatrixXd qbar, dqbar, ddqbar, id; // reference trajectory and ID(q̄, q̄̇, q̄̈)
+  std::vector<Eigen::MatrixXd> Binv, H, G; // per sample
+};
+
+// Parameters in natural form, for one evaluation.
+template <typename T>
+struct Natural {
+  std::vector<T> k, d, a;
+  std::vector<Eigen::Matrix<T, 2, 3>> C;
+};
+
+template <typename T>
+Natural<T> MakeNatural(const Structure& st, const T* k_log, const T* d_log, const T* a_log,
+                       const T* psi, bool fit_angles) {
+  using std::cos;
+  using std::exp;
+  using std::sin;
+  Natural<T> n;
+  n.k.resize(st.nseg), n.d.resize(st.nseg), n.a.resize(st.nseg), n.C.resize(st.nseg);
+  for (int s = 0; s < st.nseg; ++s) {
+    n.k[s] = exp(k_log[s]);
+    n.d[s] = exp(d_log[s]);
+    n.a[s] = exp(a_log[s]);
+    for (int j = 0; j < 3; ++j) {
+      if (fit_angles) {
+        n.C[s](0, j) = st.column_norm[s][j] * cos(psi[3 * s + j]);
+        n.C[s](1, j) = st.column_norm[s][j] * sin(psi[3 * s + j]);
+      } else {
+        n.C[s](0, j) = T(st.C[s](0, j));
+        n.C[s](1, j) = T(st.C[s](1, j));
+      }
+    }
+  }
+  return n;
+}
+
+// F_θ(q, q̇, p) (nq).
+template <typename T, typename Q, typename V, typename P>
+void Force(const Structure& st, const Natural<T>& n, const Q& q, const V& v, const P& p, T* f) {
+  for (int i = 0; i < st.nq / 2; ++i) {
+    const int s = st.section_segment[i];
+    const double S = st.section_scale[i];
+    for (int r = 0; r < 2; ++r) {
+      T act = T(0);
+      for (int j = 0; j < 3; ++j) act += n.C[s](r, j) * p[3 * s + j];
+      f[2 * i + r] = n.a[s] * act - S * n.k[s] * q[2 * i + r] - S * n.d[s] * v[2 * i + r];
+    }
+  }
+}
+
+// Equation error at one sample: W (ID(q̄, q̄̇, q̄̈) − F_θ(q̄, q̄̇, p)).
+struct EquationError {
+  const Structure* st;
+  const Track* tr;
+  int k;
+  Eigen::VectorXd scale;
+  bool fit_angles;
+  template <typename T>
+  bool operator()(T const* const* x, T* r) const {
+    Natural<T> n = MakeNatural(*st, x[0], x[1], x[2], x[3], fit_angles);
+    std::vector<T> f(st->nq);
+    Eigen::VectorXd q = tr->qbar.row(k).transpose(), v = tr->dqbar.row(k).transpose(),
+                    p = tr->p.row(k).transpose();
+    Force(*st, n, q, v, p, f.data());
+    for (int i = 0; i < st->nq; ++i) r[i] = (T(tr->id(k, i)) - f[i]) / scale[i];
+    return true;
+  }
+};
+
+// Output error of one multiple-shooting window [b, e), optionally continuity to the next.
+struct WindowError {
+  const Structure* st;
+  const Track* tr;
+  int b, e;
+  double max_step;
+  double w_q, w_dq;        // 1/σ
+  bool use_dq;
+  bool fit_angles;
+  bool continuity;         // integrate to sample e and compare with the next window's state
+  double w_cont_q, w_cont_dq;
+
+  template <typename T>
+  void Accel(const Natural<T>& n, int k, double w, const T* q, const T* v, T* a) const {
+    const int nq = st->nq;
+    std::vector<T> f(nq), rhs(nq);
+    Eigen::VectorXd p = ((1 - w) * tr->p.row(k) + w * tr->p.row(k + 1)).transpose();
+    std::vector<T> dq(nq), dv(nq);
+    for (int i = 0; i < nq; ++i) {
+      dq[i] = q[i] - ((1 - w) * tr->qbar(k, i) + w * tr->qbar(k + 1, i));
+      dv[i] = v[i] - ((1 - w) * tr->dqbar(k, i) + w * tr->dqbar(k + 1, i));
+    }
+    Force(*st, n, q, v, p, f.data());
+    for (int i = 0; i < nq; ++i) {
+      T r = f[i] - ((1 - w) * tr->id(k, i) + w * tr->id(k + 1, i));
+      for (int j = 0; j < nq; ++j) {
+        r -= ((1 - w) * tr->H[k](i, j) + w * tr->H[k + 1](i, j)) * dq[j];
+        r -= ((1 - w) * tr->G[k](i, j) + w * tr->G[k + 1](i, j)) * dv[j];
+      }
+      rhs[i] = r;
+    }
+    for (int i = 0; i < nq; ++i) {
+      T acc = T((1 - w) * tr->ddqbar(k, i) + w * tr->ddqbar(k + 1, i));
+      for (int j = 0; j < nq; ++j)
+        acc += ((1 - w) * tr->Binv[k](i, j) + w * tr->Binv[k + 1](i, j)) * rhs[j];
+      a[i] = acc;
+    }
+  }
+
+  template <typename T>
+  bool operator()(T const* const* x, T* r) const {
+    const int nq = st->nq;
+    Natural<T> n = MakeNatural(*st, x[0], x[1], x[2], x[3], fit_angles);
+    std::vector<T> q(x[4], x[4] + nq), v(x[4] + nq, x[4] + 2 * nq);
+    std::vector<T> k1q(nq), k1v(nq), k2q(nq), k2v(nq), k3q(nq), k3v(nq), k4q(nq), k4v(nq),
+        qs(nq), vs(nq);
+    int ri = 0;
+    auto emit = [&](int k) {
+      for (int i = 0; i < nq; ++i) r[ri++] = (q[i] - tr->q(k, i)) * w_q;
+      if (use_dq)
+        for (int i = 0; i < nq; ++i) r[ri++] = (v[i] - tr->dq(k, i)) * w_dq;
+    };
+    emit(b);
+    const int last = continuity ? e : e - 1;
+    for (int k = b; k < last; ++k) {
+      const double span = tr->t[k + 1] - tr->t[k];
+      const int steps = std::max(1, static_cast<int>(std::ceil(span / max_step - 1e-9)));
+      const double h = span / steps;
+      for (int s = 0; s < steps; ++s) {
+        const double w0 = s / double(steps), wm = (s + 0.5) / steps, w1 = (s + 1.0) / steps;
+        k1q = v;
+        Accel(n, k, w0, q.data(), v.data(), k1v.data());
+        for (int i = 0; i < nq; ++i) qs[i] = q[i] + 0.5 * h * k1q[i], vs[i] = v[i] + 0.5 * h * k1v[i];
+        k2q = vs;
+        Accel(n, k, wm, qs.data(), vs.data(), k2v.data());
+        for (int i = 0; i < nq; ++i) qs[i] = q[i] + 0.5 * h * k2q[i], vs[i] = v[i] + 0.5 * h * k2v[i];
+        k3q = vs;
+        Accel(n, k, wm, qs.data(), vs.data(), k3v.data());
+        for (int i = 0; i < nq; ++i) qs[i] = q[i] + h * k3q[i], vs[i] = v[i] + h * k3v[i];
+        k4q = vs;
+        Accel(n, k, w1, qs.data(), vs.data(), k4v.data());
+        for (int i = 0; i < nq; ++i) {
+          q[i] += h / 6 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+          v[i] += h / 6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
+        }
+      }
+      if (k + 1 < e) emit(k + 1);
+    }
+    if (continuity) {
+      for (int i = 0; i < nq; ++i) r[ri++] = (q[i] - x[5][i]) * w_cont_q;
+      for (int i = 0; i < nq; ++i) r[ri++] = (v[i] - x[5][nq + i]) * w_cont_dq;
+    }
+    return true;
+  }
+};
+
+Structure MakeStructure(const ArmModel& model) {
+  Structure st;
+  st.nq = model.nq();
+  st.nseg = model.num_segments();
+  st.nc = model.num_chambers();
+  for (int i = 0; i < model.num_sections(); ++i) {
+    int s = model.segment_of_section(i);
+    st.section_segment.push_back(s);
+    st.section_scale.push_back(model.params().segments[s].sections);
+  }
+  for (const auto& sp : model.params().segments) {
+    st.C.push_back(sp.chamber_directions);
+    st.column_norm.push_back(sp.chamber_directions.colwise().norm().transpose());
+  }
+  return st;
+}
+
+// ID(q, q̇, q̈) = B(q) q̈ + c(q, q̇) + g(q).
+Eigen::VectorXd InverseDynamics(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q,
+                                const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq) {
+  Dynamics(model, data, q, dq);
+  return data.B * ddq + data.c + data.g;
+}
+
+Track MakeTrack(const ArmModel& model, ArmData& data, const TimeSeriesLog& log,
+                const Eigen::MatrixXd& pressures, int b, int e, const ArmFitOptions& options,
+                bool use_dq) {
+  const int n = e - b, nq = model.nq();
+  Track tr;
+  tr.t = log.time.segment(b, n);
+  tr.q = log.q.middleRows(b, n);
+  if (use_dq) tr.dq = log.dq.middleRows(b, n);
+  tr.p = pressures.middleRows(b, n);
+  SmoothedSignal sq = SmoothDerivatives(tr.t, tr.q, options.smoothing);
+  tr.qbar = sq.value;
+  if (use_dq) {
+    SmoothedSignal sv = SmoothDerivatives(tr.t, tr.dq, options.smoothing);
+    tr.dqbar = sv.value;
+    tr.ddqbar = sv.d1;
+  } else {
+    tr.dqbar = sq.d1;
+    tr.ddqbar = sq.d2;
+  }
+  tr.id.resize(n, nq);
+  tr.Binv.resize(n), tr.H.resize(n), tr.G.resize(n);
+  const double h = options.fd_step;
+  for (int k = 0; k < n; ++k) {
+    Eigen::VectorXd q = tr.qbar.row(k).transpose(), v = tr.dqbar.row(k).transpose(),
+                    a = tr.ddqbar.row(k).transpose();
+    tr.id.row(k) = InverseDynamics(model, data, q, v, a).transpose();
+    tr.Binv[k] = data.B.inverse();
+    tr.H[k].resize(nq, nq);
+    tr.G[k].resize(nq, nq);
+    for (int j = 0; j < nq; ++j) {
+      Eigen::VectorXd qp = q, qm = q, vp = v, vm = v;
+      qp[j] += h, qm[j] -= h, vp[j] += h, vm[j] -= h;
+      tr.H[k].col(j) = (InverseDynamics(model, data, qp, v, a) -
+                        InverseDynamics(model, data, qm, v, a)) / (2 * h);
+      tr.G[k].col(j) = (InverseDynamics(model, data, q, vp, a) -
+                        InverseDynamics(model, data, q, vm, a)) / (2 * h);
+    }
+  }
+  return tr;
+}
+
+struct Blocks {
+  std::vector<double> k_log, d_log, a_log, psi;
+};
+
+void ConfigureBlocks(ceres::Problem& problem, Blocks& x, const ArmFitOptions& o) {
+  if (!o.fit_stiffness) problem.SetParameterBlockConstant(x.k_log.data());
+  if (!o.fit_damping) problem.SetParameterBlockConstant(x.d_log.data());
+  if (!o.fit_actuation) problem.SetParameterBlockConstant(x.a_log.data());
+  if (!o.fit_chamber_directions) problem.SetParameterBlockConstant(x.psi.data());
+}
+
+ArmParams ToParams(const ArmParams& nominal, const Structure& st, const Blocks& x, bool angles) {
+  ArmParams p = nominal;
+  for (int s = 0; s < st.nseg; ++s) {
+    p.segments[s].stiffness_nm_per_rad = std::exp(x.k_log[s]);
+    p.segments[s].damping_nms_per_rad = std::exp(x.d_log[s]);
+    p.segments[s].actuation_gain_nm_per_pa = std::exp(x.a_log[s]);
+    if (angles)
+      for (int j = 0; j < 3; ++j) {
+        p.segments[s].chamber_directions(0, j) = st.column_norm[s][j] * std::cos(x.psi[3 * s + j]);
+        p.segments[s].chamber_directions(1, j) = st.column_norm[s][j] * std::sin(x.psi[3 * s + j]);
+      }
+  }
+  return p;
+}
+
+template <typename Functor>
+ceres::DynamicAutoDiffCostFunction<Functor, 16>* MakeCost(Functor* f, const Structure& st,
+                                                          int extra_states, int residuals) {
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 16>(f);
+  cost->AddParameterBlock(st.nseg);
+  cost->AddParameterBlock(st.nseg);
+  cost->AddParameterBlock(st.nseg);
+  cost->AddParameterBlock(3 * st.nseg);
+  for (int i = 0; i < extra_states; ++i) cost->AddParameterBlock(2 * st.nq);
+  cost->SetNumResiduals(residuals);
+  return cost;
+}
+
+ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolverType type) {
+  ceres::Solver::Options so;
+  so.max_num_iterations = o.max_iterations;
+  so.linear_solver_type = type;
+  so.num_threads = o.num_threads;
+  so.function_tolerance = 1e-10;
+  so.parameter_tolerance = 1e-10;
+  so.gradient_tolerance = 1e-12;
+  return so;
+}
+
+}  // namespace
+
+ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeriesLog>& logs,
+                            const ArmFitOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ArmFitOptions: " + why);
+  if (logs.empty()) throw std::invalid_argument("FitArmDynamics: no logs");
+  const ArmModel model = ArmModel::FromParams(nominal, "nominal arm");
+  ArmData data = model.MakeData();
+  const Structure st = MakeStructure(model);
+
+  // Tracks (contiguous pieces with precomputed linearisations) and noise levels.
+  std::vector<Track> tracks;
+  double ss_q = 0, ss_dq = 0;
+  long n_q = 0, n_dq = 0;
+  bool all_dq = true;
+  for (const auto& log : logs) {
+    if (!log.has_q()) throw std::invalid_argument(log.source + ": arm fit needs logged q");
+    if (log.q.cols() != st.nq)
+      throw std::invalid_argument(fmt::format("{}: {} q columns, the arm has nq = {}", log.source,
+                                              log.q.cols(), st.nq));
+    all_dq = all_dq && log.has_dq() && options.use_logged_dq;
+  }
+  for (const auto& log : logs) {
+    Eigen::MatrixXd p = ActualChamberPressures(log, nominal);
+    for (auto [b, e] : log.ContiguousPieces()) {
+      if (e - b < std::max(options.min_window_samples, options.smoothing.degree + 2)) continue;
+      tracks.push_back(MakeTrack(model, data, log, p, b, e, options, all_dq));
+      const Track& tr = tracks.back();
+      ss_q += (tr.q - tr.qbar).squaredNorm();
+      n_q += tr.q.size();
+      if (all_dq) ss_dq += (tr.dq - tr.dqbar).squaredNorm(), n_dq += tr.dq.size();
+    }
+  }
+  if (tracks.empty()) throw std::invalid_argument("FitArmDynamics: no usable log pieces");
+  ArmFitResult result;
+  result.q_noise_rad = std::max(1e-7, std::sqrt(ss_q / n_q));
+  const double dq_noise = all_dq ? std::max(1e-6, std::sqrt(ss_dq / n_dq)) : 1.0;
+
+  Blocks x;
+  for (const auto& sp : nominal.segments) {
+    x.k_log.push_back(std::log(sp.stiffness_nm_per_rad));
+    x.d_log.push_back(std::log(std::max(sp.damping_nms_per_rad, 1e-9)));
+    x.a_log.push_back(std::log(sp.actuation_gain_nm_per_pa));
+    for (int j = 0; j < 3; ++j)
+      x.psi.push_back(std::atan2(sp.chamber_directions(1, j), sp.chamber_directions(0, j)));
+  }
+  std::vector<std::string> notes;
+
+  // ---- Stage 1: equation error ----
+  Eigen::VectorXd ee_scale = Eigen::VectorXd::Zero(st.nq);
+  {
+    long count = 0;
+    for (const auto& tr : tracks) {
+      ee_scale += tr.id.colwise().squaredNorm().transpose();
+      count += tr.id.rows();
+    }
+    ee_scale = (ee_scale / count).cwiseSqrt().cwiseMax(1e-12);
+  }
+  if (options.equation_error) {
+    ceres::Problem problem;
+    for (const auto& tr : tracks) {
+      for (int k = 0; k < tr.t.size(); ++k) {
+        auto* f = new EquationError{&st, &tr, k, ee_scale, options.fit_chamber_directions};
+        problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
+                                 x.d_log.data(), x.a_log.data(), x.psi.data());
+      }
+    }
+    ConfigureBlocks(problem, x, options);
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
+    notes.push_back("equation error: " + summary.BriefReport());
+    result.converged = summary.IsSolutionUsable();
+  }
+  result.equation_error_params = ToParams(nominal, st, x, options.fit_chamber_directions);
+
+  // ---- Stage 2: output error, multiple shooting ----
+  ceres::Problem::Options po;
+  ceres::Problem problem(po);
+  std::vector<std::unique_ptr<std::vector<double>>> states;
+  std::vector<std::pair<const WindowError*, std::vector<double*>>> window_functors;
+  if (options.output_error) {
+    for (const auto& tr : tracks) {
+      const int n = static_cast<int>(tr.t.size());
+      std::vector<std::pair<int, int>> windows;
+      for (int b = 0; b < n;) {
+        int e = b + 1;
+        while (e < n && tr.t[e] - tr.t[b] < options.window_s - 1e-12) ++e;
+        if (e - b < options.min_window_samples) {
+          if (!windows.empty() && n - b < options.min_window_samples) windows.back().second = e;
+          else if (e - b >= 2) windows.emplace_back(b, e);
+          break;
+        }
+        windows.emplace_back(b, e);
+        b = e;
+      }
+      const size_t first_state = states.size();
+      for (auto [b, e] : windows) {
+        auto s = std::make_unique<std::vector<double>>(2 * st.nq);
+        for (int i = 0; i < st.nq; ++i) (*s)[i] = tr.qbar(b, i), (*s)[st.nq + i] = tr.dqbar(b, i);
+        states.push_back(std::move(s));
+      }
+      const double dt_typ = (tr.t[n - 1] - tr.t[0]) / (n - 1);
+      for (size_t w = 0; w < windows.size(); ++w) {
+        auto [b, e] = windows[w];
+        const bool cont = options.continuity_weight > 0 && w + 1 < windows.size();
+        auto* f = new WindowError{&st, &tr, b, e, options.max_step_s, 1.0 / result.q_noise_rad,
+                                  1.0 / dq_noise, all_dq, options.fit_chamber_directions, cont,
+                                  options.continuity_weight / result.q_noise_rad,
+                                  options.continuity_weight * dt_typ / result.q_noise_rad};
+        const int per_sample = all_dq ? 2 * st.nq : st.nq;
+        const int m = (e - b) * per_sample + (cont ? 2 * st.nq : 0);
+        std::vector<double*> blocks = {x.k_log.data(), x.d_log.data(), x.a_log.data(),
+                                       x.psi.data(), states[first_state + w]->data()};
+        if (cont) blocks.push_back(states[first_state + w + 1]->data());
+        problem.AddResidualBlock(MakeCost(f, st, cont ? 2 : 1, m), nullptr, blocks);
+        window_functors.emplace_back(f, blocks);
+        result.residuals += m;
+        ++result.windows;
+      }
+    }
+    ConfigureBlocks(problem, x, options);
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(options, options.continuity_weight > 0
+                                            ? ceres::SPARSE_NORMAL_CHOLESKY
+                                            : ceres::DENSE_SCHUR),
+                 &problem, &summary);
+    notes.push_back("output error: " + summary.BriefReport());
+    result.converged = summary.IsSolutionUsable();
+    // Unweighted q residual RMS (q entries only), from the functors at the solution.
+    double ss = 0;
+    long cnt = 0;
+    for (const auto& [f, blocks] : window_functors) {
+      WindowError g = *f;
+      g.w_q = 1, g.w_dq = 0, g.continuity = false;
+      const int per_sample = g.use_dq ? 2 * st.nq : st.nq;
+      std::vector<double> r((g.e - g.b) * per_sample);
+      std::vector<const double*> xs(blocks.begin(), blocks.end());
+      g(xs.data(), r.data());
+      for (int k = 0; k < g.e - g.b; ++k)
+        for (int i = 0; i < st.nq; ++i, ++cnt) ss += r[k * per_sample + i] * r[k * per_sample + i];
+    }
+    result.output_error_rms = cnt ? std::sqrt(ss / cnt) : 0;
+  } else {
+    // Uncertainty of the equation-error estimate: the same problem, rebuilt at the solution.
+    for (const auto& tr : tracks)
+      for (int k = 0; k < tr.t.size(); ++k) {
+        auto* f = new EquationError{&st, &tr, k, ee_scale, options.fit_chamber_directions};
+        problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
+                                 x.d_log.data(), x.a_log.data(), x.psi.data());
+        result.residuals += st.nq;
+      }
+    ConfigureBlocks(problem, x, options);
+  }
+
+  // ---- Uncertainty ----
+  result.segments.resize(st.nseg);
+  {
+    std::vector<double*> free;
+    if (options.fit_stiffness) free.push_back(x.k_log.data());
+    if (options.fit_damping) free.push_back(x.d_log.data());
+    if (options.fit_actuation) free.push_back(x.a_log.data());
+    if (options.fit_chamber_directions) free.push_back(x.psi.data());
+    double cost = 0;
+    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    const int n_free = problem.NumParameters() -
+                       (options.fit_stiffness ? 0 : st.nseg) - (options.fit_damping ? 0 : st.nseg) -
+                       (options.fit_actuation ? 0 : st.nseg) -
+                       (options.fit_chamber_directions ? 0 : 3 * st.nseg);
+    const double sigma2 = 2 * cost / std::max(1, problem.NumResiduals() - n_free);
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = options.num_threads;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (auto* b : free) pairs.emplace_back(b, b);
+    result.covariance_ok = !free.empty() && covariance.Compute(pairs, &problem);
+    if (!result.covariance_ok) notes.push_back("covariance: rank deficient or failed");
+    auto stds = [&](const std::vector<double>& block) {
+      const int m = static_cast<int>(block.size());
+      Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m, m);
+      if (result.covariance_ok)
+        covariance.GetCovarianceBlock(block.data(), block.data(), cov.data());
+      return Eigen::VectorXd((cov.diagonal() * sigma2).cwiseMax(0).cwiseSqrt());
+    };
+    Eigen::VectorXd sk = options.fit_stiffness ? stds(x.k_log) : Eigen::VectorXd::Zero(st.nseg);
+    Eigen::VectorXd sd = options.fit_damping ? stds(x.d_log) : Eigen::VectorXd::Zero(st.nseg);
+    Eigen::VectorXd sa = options.fit_actuation ? stds(x.a_log) : Eigen::VectorXd::Zero(st.nseg);
+    Eigen::VectorXd sp = options.fit_chamber_directions ? stds(x.psi)
+                                                        : Eigen::VectorXd::Zero(3 * st.nseg);
+    for (int s = 0; s < st.nseg; ++s) {
+      auto& e = result.segments[s];
+      e.stiffness = std::exp(x.k_log[s]), e.stiffness_std = e.stiffness * sk[s];
+      e.damping = std::exp(x.d_log[s]), e.damping_std = e.damping * sd[s];
+      e.gain = std::exp(x.a_log[s]), e.gain_std = e.gain * sa[s];
+      for (int j = 0; j < 3; ++j) e.angles_rad[j] = x.psi[3 * s + j], e.angles_std_rad[j] = sp[3 * s + j];
+    }
+  }
+  result.params = ToParams(nominal, st, x, options.fit_chamber_directions);
+  for (const auto& n : notes) result.message += n + "\n";
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+std::string ArmFitResult::Report() const {
+  std::string s;
+  s += fmt::format("{:>7} {:>26} {:>26} {:>26}\n", "segment", "k_s N*m/rad (std)",
+                   "d_s N*m*s/rad (std)", "a_s N*m/Pa (std)");
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const auto& e = segments[i];
+    s += fmt::format("{:>7} {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g})\n", i,
+                     e.stiffness, e.stiffness_std, e.damping, e.damping_std, e.gain, e.gain_std);
+  }
+  bool angles = false;
+  for (const auto& e : segments) angles = angles || e.angles_std_rad.any();
+  if (angles) {
+    for (size_t i = 0; i < segments.size(); ++i) {
+      const auto& e = segments[i];
+      s += fmt::format("segment {} chamber angles deg: {:.2f} ({:.2f}), {:.2f} ({:.2f}), {:.2f} "
+                       "({:.2f})\n",
+                       i, e.angles_rad[0] * 180 / std::numbers::pi,
+                       e.angles_std_rad[0] * 180 / std::numbers::pi,
+                       e.angles_rad[1] * 180 / std::numbers::pi,
+                       e.angles_std_rad[1] * 180 / std::numbers::pi,
+                       e.angles_rad[2] * 180 / std::numbers::pi,
+                       e.angles_std_rad[2] * 180 / std::numbers::pi);
+    }
+  }
+  s += fmt::format("windows {}, residuals {}, q noise (smoothing) {:.3g} rad, output-error RMS "
+                   "{:.4g} rad, {:.2f} s{}\n",
+                   windows, residuals, q_noise_rad, output_error_rms, seconds,
+                   converged ? "" : ", NOT CONVERGED");
+  s += message;
+  return s;
+}
+
+}  // namespace softmpc

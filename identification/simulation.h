@@ -1,0 +1,59 @@
+// Open-loop simulation of the full nonlinear arm model along a log, and the multi-step
+// prediction error used to compare identified against nominal parameters.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "identification/log.h"
+#include "identification/smoothing.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+/// The chamber pressures (N×nc, Pa) the arm felt during a log: the measured ones if logged,
+/// else the commanded ones through the arm's valve model (lag τ plus dead time per chamber,
+/// SimulateValve, restarted on every contiguous piece). Throws std::invalid_argument if the
+/// log has neither or its chamber count differs from the arm's.
+Eigen::MatrixXd ActualChamberPressures(const TimeSeriesLog& log, const ArmParams& arm);
+
+struct SimulationOptions {
+  double max_step_s = 0.004;  ///< RK4 step; sample intervals are split into equal sub-steps
+  bool IsValid(std::string* why) const;
+};
+
+/// Integrates B q̈ + c + g + K q + D q̇ = A_p p (ForwardDynamics, classic RK4) from (q0, dq0) at
+/// time[begin] over the samples [begin, end), the chamber pressures linearly interpolated
+/// between samples. Writes q and q̇ at each sample ((end − begin)×nq). Returns false if the
+/// state became non-finite.
+bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& time,
+                 const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
+                 const Eigen::Ref<const Eigen::VectorXd>& q0,
+                 const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
+                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq);
+
+struct PredictionOptions {
+  double horizon_s = 0.5;     ///< length of each open-loop prediction
+  double stride_s = 0.25;     ///< spacing of prediction start times
+  SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q (logged q̇ if present)
+  SimulationOptions simulation;
+  bool IsValid(std::string* why) const;
+};
+
+struct PredictionError {
+  double rmse_rad = 0;   ///< RMS over all predicted samples and coordinates of q_pred − q_meas
+  int windows = 0;
+  int samples = 0;
+  int diverged = 0;      ///< windows whose simulation blew up (not counted in the RMSE)
+};
+
+/// Multi-step (simulation) prediction error of `model` on the logs: from the smoothed state at
+/// each start time, simulate open loop over horizon_s with the actual chamber pressures of the
+/// log (ActualChamberPressures with the model's own valves) and compare with logged q.
+PredictionError MultiStepPredictionError(const ArmModel& model,
+                                         const std::vector<TimeSeriesLog>& logs,
+                                         const PredictionOptions& options = {});
+
+}  // namespace softmpc

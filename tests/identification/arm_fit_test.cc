@@ -1,0 +1,115 @@
+#include "identification/arm_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <random>
+
+#include "identification/excitation.h"
+#include "identification/pressure_fit.h"
+#include "identification/simulation.h"
+#include "identification/smoothing.h"
+#include "model/arm_data.h"
+
+namespace softmpc {
+namespace {
+
+ArmParams Nominal() { return LoadArmParams(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+
+// Truth off the defaults by up to ±30 %.
+ArmParams Truth() {
+  ArmParams p = Nominal();
+  p.segments[0].stiffness_nm_per_rad *= 1.3;
+  p.segments[1].stiffness_nm_per_rad *= 0.75;
+  p.segments[0].damping_nms_per_rad *= 0.7;
+  p.segments[1].damping_nms_per_rad *= 1.3;
+  p.segments[0].actuation_gain_nm_per_pa *= 1.25;
+  p.segments[1].actuation_gain_nm_per_pa *= 0.8;
+  return p;
+}
+
+// Open-loop run of the full nonlinear model (RK4 at 1 ms) driven by the generator's schedule
+// through the valves, sampled at 100 Hz with Gaussian noise on q and on the measured pressures.
+TimeSeriesLog SimulatedRun(const ArmParams& truth, unsigned seed, double duration_s,
+                           double q_noise, double p_noise) {
+  ExcitationOptions eo;
+  eo.duration_s = duration_s;
+  eo.sample_time_s = 0.01;
+  eo.seed = seed;
+  ExcitationSchedule sched = MakeExcitation(6, eo);
+  TimeSeriesLog log;
+  log.source = "simulated";
+  log.time = sched.time;
+  log.p_cmd = sched.pressures;
+  const int n = log.size();
+  Eigen::MatrixXd p(n, 6);
+  for (int c = 0; c < 6; ++c)
+    p.col(c) = SimulateValve(log.time, log.p_cmd.col(c), 0.0, truth.valves[c].tau_s,
+                             truth.valves[c].dead_time_s);
+  ArmModel model = ArmModel::FromParams(truth);
+  ArmData data = model.MakeData();
+  Eigen::MatrixXd q, dq;
+  SimulationOptions so;
+  so.max_step_s = 0.001;
+  EXPECT_TRUE(SimulateArm(model, data, log.time, p, 0, n, Eigen::VectorXd::Zero(4),
+                          Eigen::VectorXd::Zero(4), so, &q, &dq));
+  std::mt19937 rng(seed + 100);
+  std::normal_distribution<double> nq(0, q_noise), np(0, p_noise);
+  log.q = q.unaryExpr([&](double v) { return v + nq(rng); });
+  log.p_meas = p.unaryExpr([&](double v) { return v + np(rng); });
+  log.piece_starts = {0};
+  return log;
+}
+
+TEST(SmoothingTest, DerivativesOfAPolynomialAreExact) {
+  Eigen::VectorXd t(40);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(0.005, 0.015);
+  t[0] = 0;
+  for (int k = 1; k < 40; ++k) t[k] = t[k - 1] + u(rng);  // non-uniform sampling
+  Eigen::MatrixXd y(40, 1);
+  for (int k = 0; k < 40; ++k) y(k, 0) = 1 + 2 * t[k] - 3 * t[k] * t[k] + 0.5 * std::pow(t[k], 3);
+  SmoothedSignal s = SmoothDerivatives(t, y);
+  for (int k = 0; k < 40; ++k) {
+    EXPECT_NEAR(s.value(k, 0), y(k, 0), 1e-10);
+    EXPECT_NEAR(s.d1(k, 0), 2 - 6 * t[k] + 1.5 * t[k] * t[k], 1e-8);
+    EXPECT_NEAR(s.d2(k, 0), -6 + 3 * t[k], 1e-6);
+  }
+}
+
+TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
+  const ArmParams truth = Truth();
+  TimeSeriesLog log = SimulatedRun(truth, 11, 20.0, 1e-3, 200.0);
+  ArmFitResult fit = FitArmDynamics(Nominal(), {log});
+  std::cout << fit.Report();
+  ASSERT_TRUE(fit.converged);
+  ASSERT_TRUE(fit.covariance_ok);
+  for (int s = 0; s < 2; ++s) {
+    const auto& e = fit.segments[s];
+    const auto& t = truth.segments[s];
+    std::cout << "segment " << s << " rel. errors k " << e.stiffness / t.stiffness_nm_per_rad - 1
+              << " d " << e.damping / t.damping_nms_per_rad - 1 << " a "
+              << e.gain / t.actuation_gain_nm_per_pa - 1 << "\n";
+    EXPECT_NEAR(e.stiffness, t.stiffness_nm_per_rad, 0.05 * t.stiffness_nm_per_rad);
+    EXPECT_NEAR(e.damping, t.damping_nms_per_rad, 0.05 * t.damping_nms_per_rad);
+    EXPECT_NEAR(e.gain, t.actuation_gain_nm_per_pa, 0.05 * t.actuation_gain_nm_per_pa);
+    // Reported std devs are consistent with the actual errors.
+    EXPECT_LT(std::abs(e.stiffness - t.stiffness_nm_per_rad), 4 * e.stiffness_std);
+    EXPECT_LT(std::abs(e.damping - t.damping_nms_per_rad), 4 * e.damping_std);
+    EXPECT_LT(std::abs(e.gain - t.actuation_gain_nm_per_pa), 4 * e.gain_std);
+    EXPECT_LT(e.stiffness_std, 0.05 * t.stiffness_nm_per_rad);
+    EXPECT_LT(e.damping_std, 0.05 * t.damping_nms_per_rad);
+    EXPECT_LT(e.gain_std, 0.05 * t.actuation_gain_nm_per_pa);
+  }
+  // Held-out run: the identified model predicts better than the nominal one.
+  TimeSeriesLog held_out = SimulatedRun(truth, 12, 8.0, 1e-3, 200.0);
+  PredictionError nominal = MultiStepPredictionError(ArmModel::FromParams(Nominal()), {held_out});
+  PredictionError fitted = MultiStepPredictionError(ArmModel::FromParams(fit.params), {held_out});
+  std::cout << "held-out prediction RMSE nominal " << nominal.rmse_rad << " identified "
+            << fitted.rmse_rad << " ratio " << fitted.rmse_rad / nominal.rmse_rad << "\n";
+  EXPECT_LT(fitted.rmse_rad, 0.5 * nominal.rmse_rad);
+}
+
+}  // namespace
+}  // namespace softmpc
