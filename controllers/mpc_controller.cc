@@ -129,8 +129,8 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     ob.Read("weight", &o.obstacles.weight);
     ob.Read("sharpness_per_m2", &o.obstacles.sharpness);
     ob.Read("terminal", &o.obstacles.terminal);
-    YAML::Node centers = ob.Raw("centers");
-    if (centers) {
+    if (ob.Has("centers")) {
+      YAML::Node centers = ob.Raw("centers");
       if (!centers.IsSequence()) ob.Fail("centers", "expected a list of [x, y, z] points (m)");
       o.obstacles.centers.clear();
       for (std::size_t i = 0; i < centers.size(); ++i) {

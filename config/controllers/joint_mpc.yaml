@@ -1,0 +1,49 @@
+# Joint-space MPC (prior art): IK of the reference preview, then tracking of q. Defaults from DESIGN.md
+# (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
+# SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
+type: joint_mpc
+period_s: 0.06666666666666667   # 15 Hz
+horizon: 7                      # N
+weights:
+  joint: 50.0                   # W = joint·I on (q_k - q_ref,k), k < N (1/rad²)
+  joint_terminal: 50.0          # W_N (1/rad²)
+  dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
+  u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
+  du: 1.0e-11                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
+constraints:
+  du_max_pa: 10000.0            # |u_k - u_{k-1}| and |u_0 - u_applied| per entry (Pa)
+  pressure_limits: hexagon      # hexagon (exact chamber limits 0..p_max) | box
+  pressure_box_pa: 50000.0      # |u| in box mode (the paper's ±50 kPa)
+  pressure_steps: quarter       # quarter: k < ceil(N/4) (paper) | all
+  terminal_zero_velocity: true  # q̇_N = 0
+  initial_box_q_rad: [0.004, 0.002, 0.006, 0.006]   # |q_0 - q_meas| (lab)
+  initial_box_dq_radps: [0.15, 0.15, 0.5, 0.5]      # |q̇_0 - q̇_meas| (lab)
+  initial_box_pressure_pa: 2000.0                   # pressure states only
+tube:
+  enabled: true                 # u = u_0 + K (x_meas - x_0), K from the DARE on (A_d, B_d)
+  weight_q: 1.0                 # DARE state weight on q (1/rad²)
+  weight_dq: 0.01               # on q̇ (s²/rad²)
+  weight_pressure: 1.0e-10      # on pressure states (1/Pa²)
+  weight_u: 1.0e-10             # DARE input weight (1/Pa²)
+  max_correction_pa: 5000.0     # |K (x_meas - x_0)| per entry
+  dare: {max_doubling_iterations: 60, max_refinement_steps: 3, max_value_iterations: 20000,
+         tolerance: 1.0e-12}
+solver:                         # Ipopt
+  tol: 1.0e-6
+  acceptable_tol: 1.0e-4
+  constr_viol_tol: 1.0e-8
+  max_iter: 100
+  max_cpu_time_s: 1.0
+  max_wall_time_s: 1.0
+  print_level: 0
+  mu_strategy: adaptive
+  hessian_approximation: exact
+  warm_start_multipliers: false
+  input_scale_pa: 10000.0
+fallback: plan                  # plan: last accepted plan's next input | hold: previous command
+capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
+ik:                             # damped least squares on the tip Jacobian
+  damping: 0.01                 # λ
+  max_iterations: 50
+  tolerance_m: 1.0e-6
+  max_step_rad: 0.2

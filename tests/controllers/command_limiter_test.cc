@@ -1,0 +1,73 @@
+// The applied-command filter: any candidate (NaN, huge, far away) ends finite, inside the
+// hexagons (chamber pressures in [0, p_max]) and within the rate limit of the previous command.
+#include "controllers/command_limiter.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "model/actuation.h"
+
+namespace softmpc {
+namespace {
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+
+TEST(CommandLimiterTest, AnyCandidateBecomesAdmissible) {
+  const ArmModel model = Sopra();
+  for (double box : {0.0, 40000.0}) {
+    CommandLimiter lim(model, 5000, box);
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> big(-2e5, 2e5);
+    std::uniform_int_distribution<int> pick(0, 9);
+    Eigen::VectorXd u_prev = Eigen::VectorXd::Zero(4), p(6);
+    for (int step = 0; step < 3000; ++step) {
+      Eigen::VectorXd u(4);
+      for (int i = 0; i < 4; ++i) {
+        const int c = pick(rng);
+        u[i] = c == 0 ? std::nan("") : c == 1 ? std::numeric_limits<double>::infinity() : big(rng);
+      }
+      lim.Apply(u_prev, u);
+      ASSERT_TRUE(lim.Admissible(u_prev, u)) << u.transpose();
+      ASSERT_LE(HexagonLoad(model, u), 1.0);
+      lim.ToChambers(u, p);
+      ASSERT_TRUE(p.allFinite());
+      ASSERT_GE(p.minCoeff(), 0.0);
+      ASSERT_LE(p.maxCoeff(), model.p_max());
+      // The chambers reproduce u exactly (no clipping happened inside PseudoToChamber).
+      Eigen::VectorXd back(4);
+      ChamberToPseudo(model, p, back);
+      ASSERT_LT((back - u).norm(), 1e-6);
+      u_prev = u;
+    }
+    // The walk reached the hexagon boundary (the test exercises the hexagon cut).
+    EXPECT_GT(HexagonLoad(model, u_prev), 0.0);
+  }
+}
+
+TEST(CommandLimiterTest, AdmissibleCandidateIsUnchanged) {
+  const ArmModel model = Sopra();
+  CommandLimiter lim(model, 5000, 0);
+  const Eigen::Vector4d prev(10000, -5000, 2000, 3000);
+  Eigen::VectorXd u = prev + Eigen::Vector4d(4000, -4000, 100, -4999);
+  const Eigen::VectorXd u0 = u;
+  EXPECT_FALSE(lim.Apply(prev, u));
+  EXPECT_EQ(u, u0);
+  // Beyond the rate: clipped to exactly the limit.
+  u = prev + Eigen::Vector4d(8000, 0, 0, 0);
+  EXPECT_TRUE(lim.Apply(prev, u));
+  EXPECT_DOUBLE_EQ(u[0], prev[0] + 5000);
+}
+
+TEST(CommandLimiterTest, ProjectsOutsidePointsOntoTheHexagon) {
+  const ArmModel model = Sopra();
+  CommandLimiter lim(model, 5000, 0);
+  Eigen::VectorXd u = Eigen::Vector4d(1e6, 1e6, std::nan(""), -3e5);
+  EXPECT_TRUE(lim.ProjectAdmissible(u));
+  EXPECT_TRUE(u.allFinite());
+  EXPECT_LE(HexagonLoad(model, u), 1.0);
+  EXPECT_GT(HexagonLoad(model, u), 1.0 - 1e-6);  // on the boundary, not shrunk needlessly
+}
+
+}  // namespace
+}  // namespace softmpc

@@ -1,0 +1,141 @@
+// Controller options: the shipped YAML files load, mirror the in-class defaults, and bad files
+// fail with ConfigError naming the file, the key and what was expected.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "controllers/factory.h"
+#include "controllers/mpc_controller.h"
+#include "controllers/quasi_static_controller.h"
+
+namespace softmpc {
+namespace {
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+std::string ConfigFile(const std::string& type) {
+  return std::string(SOFTMPC_SOURCE_DIR) + "/config/controllers/" + type + ".yaml";
+}
+
+void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
+  EXPECT_EQ(a.type, b.type);
+  EXPECT_DOUBLE_EQ(a.period_s, b.period_s);
+  EXPECT_EQ(a.horizon, b.horizon);
+  EXPECT_DOUBLE_EQ(a.weights.tip, b.weights.tip);
+  EXPECT_DOUBLE_EQ(a.weights.tip_terminal, b.weights.tip_terminal);
+  EXPECT_DOUBLE_EQ(a.weights.joint, b.weights.joint);
+  EXPECT_DOUBLE_EQ(a.weights.joint_terminal, b.weights.joint_terminal);
+  EXPECT_DOUBLE_EQ(a.weights.dq, b.weights.dq);
+  EXPECT_DOUBLE_EQ(a.weights.u, b.weights.u);
+  EXPECT_DOUBLE_EQ(a.weights.du, b.weights.du);
+  EXPECT_DOUBLE_EQ(a.constraints.du_max_pa, b.constraints.du_max_pa);
+  EXPECT_EQ(a.constraints.pressure_limits, b.constraints.pressure_limits);
+  EXPECT_DOUBLE_EQ(a.constraints.pressure_box_pa, b.constraints.pressure_box_pa);
+  EXPECT_EQ(a.constraints.pressure_steps, b.constraints.pressure_steps);
+  EXPECT_EQ(a.constraints.terminal_zero_velocity, b.constraints.terminal_zero_velocity);
+  EXPECT_EQ(a.constraints.initial_box_q, b.constraints.initial_box_q);
+  EXPECT_EQ(a.constraints.initial_box_dq, b.constraints.initial_box_dq);
+  EXPECT_DOUBLE_EQ(a.constraints.initial_box_pressure_pa, b.constraints.initial_box_pressure_pa);
+  EXPECT_EQ(a.tube.enabled, b.tube.enabled);
+  EXPECT_DOUBLE_EQ(a.tube.weight_q, b.tube.weight_q);
+  EXPECT_DOUBLE_EQ(a.tube.weight_dq, b.tube.weight_dq);
+  EXPECT_DOUBLE_EQ(a.tube.weight_pressure, b.tube.weight_pressure);
+  EXPECT_DOUBLE_EQ(a.tube.weight_u, b.tube.weight_u);
+  EXPECT_DOUBLE_EQ(a.tube.max_correction_pa, b.tube.max_correction_pa);
+  EXPECT_EQ(a.tube.dare.max_doubling_iterations, b.tube.dare.max_doubling_iterations);
+  EXPECT_EQ(a.tube.dare.max_refinement_steps, b.tube.dare.max_refinement_steps);
+  EXPECT_EQ(a.tube.dare.max_value_iterations, b.tube.dare.max_value_iterations);
+  EXPECT_DOUBLE_EQ(a.tube.dare.tolerance, b.tube.dare.tolerance);
+  EXPECT_EQ(a.pressure_states, b.pressure_states);
+  EXPECT_DOUBLE_EQ(a.pressure_tau_s, b.pressure_tau_s);
+  EXPECT_EQ(a.obstacle_penalty, b.obstacle_penalty);
+  EXPECT_DOUBLE_EQ(a.obstacles.weight, b.obstacles.weight);
+  EXPECT_DOUBLE_EQ(a.obstacles.sharpness, b.obstacles.sharpness);
+  EXPECT_EQ(a.obstacles.terminal, b.obstacles.terminal);
+  EXPECT_EQ(a.obstacles.centers.size(), b.obstacles.centers.size());
+  EXPECT_EQ(a.joint_space, b.joint_space);
+  EXPECT_DOUBLE_EQ(a.ik.damping, b.ik.damping);
+  EXPECT_EQ(a.ik.max_iterations, b.ik.max_iterations);
+  EXPECT_DOUBLE_EQ(a.ik.tolerance_m, b.ik.tolerance_m);
+  EXPECT_DOUBLE_EQ(a.ik.max_step_rad, b.ik.max_step_rad);
+  EXPECT_DOUBLE_EQ(a.solver.tol, b.solver.tol);
+  EXPECT_DOUBLE_EQ(a.solver.acceptable_tol, b.solver.acceptable_tol);
+  EXPECT_DOUBLE_EQ(a.solver.constr_viol_tol, b.solver.constr_viol_tol);
+  EXPECT_EQ(a.solver.max_iter, b.solver.max_iter);
+  EXPECT_DOUBLE_EQ(a.solver.max_cpu_time_s, b.solver.max_cpu_time_s);
+  EXPECT_DOUBLE_EQ(a.solver.max_wall_time_s, b.solver.max_wall_time_s);
+  EXPECT_EQ(a.solver.print_level, b.solver.print_level);
+  EXPECT_EQ(a.solver.mu_strategy, b.solver.mu_strategy);
+  EXPECT_EQ(a.solver.hessian_approximation, b.solver.hessian_approximation);
+  EXPECT_EQ(a.solver.warm_start_multipliers, b.solver.warm_start_multipliers);
+  EXPECT_DOUBLE_EQ(a.solver.input_scale_pa, b.solver.input_scale_pa);
+  EXPECT_EQ(a.fallback, b.fallback);
+  EXPECT_DOUBLE_EQ(a.capped_feasibility_tolerance, b.capped_feasibility_tolerance);
+}
+
+TEST(ControllerOptionsTest, ShippedFilesMirrorInClassDefaults) {
+  const ArmModel model = Sopra();
+  for (const std::string type : {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc"}) {
+    SCOPED_TRACE(type);
+    const MpcOptions loaded =
+        LoadMpcOptions(type, model, YAML::LoadFile(ConfigFile(type)), ConfigFile(type));
+    ExpectSame(loaded, DefaultMpcOptions(type, model));
+  }
+  const QuasiStaticOptions qs =
+      LoadQuasiStaticOptions(YAML::LoadFile(ConfigFile("quasi_static")), "qs");
+  const QuasiStaticOptions qd;
+  EXPECT_DOUBLE_EQ(qs.period_s, qd.period_s);
+  EXPECT_DOUBLE_EQ(qs.du_max_pa, qd.du_max_pa);
+  EXPECT_DOUBLE_EQ(qs.gain, qd.gain);
+  EXPECT_DOUBLE_EQ(qs.ik.damping, qd.ik.damping);
+  // The defaults are the paper's setting.
+  const MpcOptions d = DefaultMpcOptions("robust_mpc", model);
+  EXPECT_NEAR(1.0 / d.period_s, 15.0, 1e-12);
+  EXPECT_EQ(d.horizon, 7);
+  EXPECT_EQ(d.weights.tip, 500.0);
+  EXPECT_EQ(d.weights.dq, 1e-4);
+}
+
+TEST(ControllerOptionsTest, FactoryBuildsEveryTypeFromItsFile) {
+  const ArmModel model = Sopra();
+  for (const auto& type : ControllerTypes()) {
+    auto c = MakeControllerFromFile(ConfigFile(type), model);
+    ASSERT_TRUE(c);
+    EXPECT_EQ(c->name(), type);
+    EXPECT_NEAR(c->period(), 1.0 / 15.0, 1e-12);
+  }
+  auto def = MakeController("robust_mpc", model, YAML::Node(), "<none>");
+  EXPECT_EQ(def->horizon(), 7);
+}
+
+void ExpectConfigError(const std::string& yaml, const std::string& type, const std::string& key,
+                       const std::string& why_part) {
+  const ArmModel model = Sopra();
+  try {
+    MakeController(type, model, YAML::Load(yaml), "scenario.yaml");
+    ADD_FAILURE() << "no error for " << yaml;
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "scenario.yaml");
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_THAT(e.why(), ::testing::HasSubstr(why_part));
+  }
+}
+
+TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
+  ExpectConfigError("horizon: 7\nhorizn: 8\n", "robust_mpc", "horizn", "unknown key");
+  ExpectConfigError("weights: {tip: 1, tipp: 2}\n", "robust_mpc", "weights.tipp", "tip_terminal");
+  ExpectConfigError("weights: {tip: lots}\n", "robust_mpc", "weights.tip", "expected a number");
+  ExpectConfigError("constraints: {pressure_limits: circle}\n", "robust_mpc",
+                    "constraints.pressure_limits", "hexagon");
+  ExpectConfigError("constraints: {initial_box_q_rad: [1, 2]}\n", "robust_mpc",
+                    "constraints.initial_box_q_rad", "list of 4");
+  ExpectConfigError("obstacles: {centers: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centers[0].c",
+                    "list of 3");
+  ExpectConfigError("type: joint_mpc\n", "robust_mpc", "type", "expected 'robust_mpc'");
+  ExpectConfigError("horizon: 0\n", "robust_mpc", "<options>", "horizon");
+  ExpectConfigError("gain: 2\n", "quasi_static", "<options>", "gain");
+  ExpectConfigError("{}", "lqr", "type", "robust_mpc");
+  ExpectConfigError("solver: {mu_strategy: fast}\n", "pressure_mpc", "solver.mu_strategy",
+                    "adaptive");
+}
+
+}  // namespace
+}  // namespace softmpc
