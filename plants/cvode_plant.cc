@@ -1,0 +1,264 @@
+#include "plants/cvode_plant.h"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "model/actuation.h"
+#include "model/dynamics.h"
+#include "model/kinematics.h"
+#include "plants/mismatch.h"
+
+namespace softmpc {
+
+struct CvodePlant::Cvode {
+  SUNContext ctx = nullptr;
+  void* mem = nullptr;
+  N_Vector y = nullptr;
+  N_Vector abstol = nullptr;
+  SUNMatrix A = nullptr;
+  SUNLinearSolver ls = nullptr;
+  std::string last_error;
+
+  ~Cvode() {
+    if (mem) CVodeFree(&mem);
+    if (ls) SUNLinSolFree(ls);
+    if (A) SUNMatDestroy(A);
+    if (abstol) N_VDestroy(abstol);
+    if (y) N_VDestroy(y);
+    if (ctx) SUNContext_Free(&ctx);
+  }
+};
+
+namespace {
+
+// Integration pieces shorter than this (s) are skipped: they arise when a delayed command
+// change falls within rounding of a step boundary, and CVODE cannot start on them.
+constexpr double kMinPiece = 1e-12;
+
+int Rhs(realtype /*t*/, N_Vector y, N_Vector ydot, void* user_data) {
+  auto* plant = static_cast<CvodePlant*>(user_data);
+  const long n = N_VGetLength_Serial(y);
+  Eigen::Map<const Eigen::VectorXd> ym(N_VGetArrayPointer(y), n);
+  Eigen::Map<Eigen::VectorXd> yd(N_VGetArrayPointer(ydot), n);
+  if (!ym.allFinite()) return 1;  // recoverable: CVODE retries with a smaller step
+  plant->Derivative(ym, Eigen::VectorXd(), yd);
+  return yd.allFinite() ? 0 : 1;
+}
+
+void ErrHandler(int /*code*/, const char* module, const char* function, char* msg, void* data) {
+  auto* cv = static_cast<std::string*>(data);
+  *cv = std::string(module) + "::" + function + ": " + msg;
+}
+
+void CheckFlag(int flag, const char* what) {
+  if (flag < 0) throw std::runtime_error(std::string("CVODE setup failed in ") + what);
+}
+
+}  // namespace
+
+CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& options)
+    : options_(options),
+      model_(PlantArmModel(controller_arm, options.mismatch)),
+      data_(model_.MakeData()),
+      actuator_(ActuatorOptions::FromArm(model_.params(), options.valves)),
+      sensor_(options.sensor, model_.num_segments() + 1, model_.num_chambers(), model_.nq()) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("CvodePlantOptions: " + why);
+  const int nq = model_.nq(), nc = model_.num_chambers();
+  const int n = 2 * nq + nc;
+  y_ = Eigen::VectorXd::Zero(n);
+  delayed_ = Eigen::VectorXd::Zero(nc);
+  command_ = Eigen::VectorXd::Zero(nc);
+  tau_ext_ = Eigen::VectorXd::Zero(nq);
+  u_ = Eigen::VectorXd::Zero(model_.nu());
+  ddq_ = Eigen::VectorXd::Zero(nq);
+
+  cvode_ = std::make_unique<Cvode>();
+  Cvode& cv = *cvode_;
+  CheckFlag(SUNContext_Create(nullptr, &cv.ctx), "SUNContext_Create");
+  cv.y = N_VNew_Serial(n, cv.ctx);
+  cv.abstol = N_VNew_Serial(n, cv.ctx);
+  if (!cv.y || !cv.abstol) throw std::runtime_error("CVODE: N_VNew_Serial failed");
+  Eigen::Map<Eigen::VectorXd> at(N_VGetArrayPointer(cv.abstol), n);
+  at.head(2 * nq).setConstant(options_.atol);
+  at.tail(nc).setConstant(options_.atol_pa);
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(cv.y), n) = y_;
+  cv.mem = CVodeCreate(CV_BDF, cv.ctx);
+  if (!cv.mem) throw std::runtime_error("CVodeCreate failed");
+  CheckFlag(CVodeInit(cv.mem, Rhs, 0.0, cv.y), "CVodeInit");
+  CheckFlag(CVodeSetUserData(cv.mem, this), "CVodeSetUserData");
+  CheckFlag(CVodeSetErrHandlerFn(cv.mem, ErrHandler, &cv.last_error), "CVodeSetErrHandlerFn");
+  CheckFlag(CVodeSVtolerances(cv.mem, options_.rtol, cv.abstol), "CVodeSVtolerances");
+  cv.A = SUNDenseMatrix(n, n, cv.ctx);
+  cv.ls = SUNLinSol_Dense(cv.y, cv.A, cv.ctx);
+  if (!cv.A || !cv.ls) throw std::runtime_error("CVODE: dense matrix / solver creation failed");
+  CheckFlag(CVodeSetLinearSolver(cv.mem, cv.ls, cv.A), "CVodeSetLinearSolver");
+  CheckFlag(CVodeSetMaxNumSteps(cv.mem, options_.max_steps), "CVodeSetMaxNumSteps");
+  if (options_.max_step_s > 0) CheckFlag(CVodeSetMaxStep(cv.mem, options_.max_step_s), "CVodeSetMaxStep");
+
+  Reset(RestState(Eigen::VectorXd::Zero(nq), Eigen::VectorXd::Zero(nc)));
+}
+
+CvodePlant::~CvodePlant() = default;
+
+const std::string& CvodePlant::last_error() const { return cvode_->last_error; }
+
+void CvodePlant::Derivative(const Eigen::Ref<const Eigen::VectorXd>& y,
+                            const Eigen::Ref<const Eigen::VectorXd>& delayed,
+                            Eigen::Ref<Eigen::VectorXd> ydot) {
+  ++rhs_evaluations_;
+  const int nq = model_.nq(), nc = model_.num_chambers();
+  const auto q = y.head(nq);
+  const auto dq = y.segment(nq, nq);
+  const auto p = y.tail(nc);
+  const double* cmd = delayed.size() == nc ? delayed.data() : delayed_.data();
+  Dynamics(model_, data_, q, dq);
+  const bool force = !tip_force_.isZero(0.0);
+  if (force) {
+    Kinematics(model_, data_, q);
+    tau_ext_.noalias() = data_.tip_jacobian.transpose() * tip_force_;
+  }
+  ChamberToPseudo(model_, p, u_);
+  if (force) {
+    ForwardDynamics(model_, data_, q, dq, u_, tau_ext_, ddq_);
+  } else {
+    ForwardDynamics(model_, data_, q, dq, u_, Eigen::VectorXd(), ddq_);
+  }
+  ydot.head(nq) = dq;
+  ydot.segment(nq, nq) = ddq_;
+  const auto& tau = actuator_.options().tau_s;
+  for (int j = 0; j < nc; ++j) ydot[2 * nq + j] = (cmd[j] - p[j]) / tau[j];
+}
+
+bool CvodePlant::Integrate(double t0, double t1) {
+  Cvode& cv = *cvode_;
+  const int n = static_cast<int>(y_.size());
+  Eigen::Map<Eigen::VectorXd> y(N_VGetArrayPointer(cv.y), n);
+  y = y_;
+  if (CVodeReInit(cv.mem, t0, cv.y) < 0) return false;
+  if (CVodeSetStopTime(cv.mem, t1) < 0) return false;
+  realtype t = t0;
+  const int flag = CVode(cv.mem, t1, cv.y, &t, CV_NORMAL);
+  if (flag < 0 || !y.allFinite()) return false;
+  y_ = y;
+  return true;
+}
+
+StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
+  if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("CvodePlant::Step: dt must be > 0");
+  StepStatus status = StepStatus::kOk;
+  if (!actuator_.Sanitize(chamber_pressures, command_)) {
+    status = StepStatus::kCommandRejected;
+    command_ = actuator_.last_command();
+  }
+  const Eigen::VectorXd y_start = y_;
+  const Actuator actuator_start = actuator_;
+  actuator_.Command(time_, command_);
+  const double t_end = time_ + dt;
+  double a = time_;
+  while (a < t_end) {
+    const double b = actuator_.NextChange(a, t_end);
+    actuator_.DelayedCommand(a, delayed_);
+    if (b - a > kMinPiece && !Integrate(a, b)) {
+      y_ = y_start;
+      actuator_ = actuator_start;
+      return StepStatus::kIntegratorFailure;
+    }
+    actuator_.Forget(a);
+    a = b;
+  }
+  actuator_.Forget(t_end);
+  actuator_.set_pressure(y_.tail(model_.num_chambers()));
+  time_ = t_end;
+  return status;
+}
+
+const Measurement& CvodePlant::Measure() {
+  if (sensor_.Due(time_)) {
+    Measurement& m = sensor_.truth();
+    const int nq = model_.nq();
+    Kinematics(model_, data_, y_.head(nq));
+    m.time_s = time_;
+    m.frames[0] = data_.frames[0];
+    for (int s = 0; s < model_.num_segments(); ++s) m.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+    m.chamber_pressures = y_.tail(model_.num_chambers());
+    m.q_true = y_.head(nq);
+    m.dq_true = y_.segment(nq, nq);
+    sensor_.Sample();
+  }
+  return sensor_.measurement();
+}
+
+PlantState CvodePlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                 const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
+  const int nq = model_.nq(), nc = model_.num_chambers();
+  if (q.size() != nq || chamber_pressures.size() != nc) {
+    throw std::invalid_argument("CvodePlant::RestState: q must have " + std::to_string(nq) +
+                                " and pressures " + std::to_string(nc) + " entries");
+  }
+  if (!q.allFinite() || !chamber_pressures.allFinite()) {
+    throw std::invalid_argument("CvodePlant::RestState: non-finite q or pressures");
+  }
+  std::vector<double> v;
+  for (int i = 0; i < nq; ++i) v.push_back(q[i]);
+  for (int i = 0; i < nq; ++i) v.push_back(0.0);
+  for (int j = 0; j < nc; ++j) v.push_back(chamber_pressures[j]);
+  for (int i = 0; i < 3; ++i) v.push_back(0.0);
+  Actuator actuator = actuator_;
+  actuator.Reset(0.0, chamber_pressures);
+  actuator.AppendState(&v);
+  Sensor sensor = sensor_;
+  sensor.Reset();
+  sensor.AppendState(&v);
+  PlantState s;
+  s.plant = kName;
+  s.time_s = 0;
+  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  return s;
+}
+
+PlantState CvodePlant::state() const {
+  std::vector<double> v(y_.data(), y_.data() + y_.size());
+  for (int i = 0; i < 3; ++i) v.push_back(tip_force_[i]);
+  actuator_.AppendState(&v);
+  sensor_.AppendState(&v);
+  PlantState s;
+  s.plant = kName;
+  s.time_s = time_;
+  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  return s;
+}
+
+void CvodePlant::Reset(const PlantState& initial) {
+  if (initial.plant != kName) {
+    throw std::invalid_argument("CvodePlant::Reset: state written by plant '" + initial.plant + "'");
+  }
+  const int n = static_cast<int>(y_.size());
+  if (initial.values.size() < n + 3 || !std::isfinite(initial.time_s)) {
+    throw std::invalid_argument("CvodePlant::Reset: malformed state");
+  }
+  Eigen::VectorXd y = initial.values.head(n);
+  Eigen::Vector3d f = initial.values.segment<3>(n);
+  Actuator actuator = actuator_;
+  Sensor sensor = sensor_;
+  int pos = n + 3;
+  actuator.ReadState(initial.values, &pos);
+  sensor.ReadState(initial.values, &pos);
+  if (pos != initial.values.size() || !y.allFinite()) {
+    throw std::invalid_argument("CvodePlant::Reset: malformed state");
+  }
+  y_ = y;
+  tip_force_ = f;
+  actuator_ = actuator;
+  sensor_ = sensor;
+  command_ = actuator_.last_command();
+  time_ = initial.time_s;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,92 @@
+// CvodePlant: the full nonlinear augmented-rigid-body ODE of the arm (model/dynamics.h),
+//
+//   B(q) q̈ + c(q, q̇) + g(q) + K q + D q̇ = A_p p + J_tipᵀ f,      ṗ = (c_d(t) − p)/τ,
+//
+// with chamber pressures p as states, c_d the dead-time-delayed command (Actuator) and f an
+// external tip force. Integrated by SUNDIALS CVODE (BDF, dense direct linear solver,
+// difference-quotient Jacobian). The delay line lives outside the ODE: the integration is
+// restarted (CVodeReInit) at the start of every Step() and wherever a delayed command changes,
+// so the result depends only on the state at the start of the step (restores continue exactly).
+//
+// ODE state layout y (nq = plant model nq, nc = 3 per segment):
+//   y[0, nq)            q        (rad)
+//   y[nq, 2nq)          q̇        (rad/s)
+//   y[2nq, 2nq + nc)    p        (Pa)
+// PlantState.values: y, then f (3, N), then the Actuator state, then the Sensor state.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "plants/actuator.h"
+#include "plants/options.h"
+#include "plants/plant.h"
+#include "plants/sensor.h"
+
+namespace softmpc {
+
+class CvodePlant final : public Plant {
+ public:
+  static constexpr const char* kName = "cvode";
+
+  /// `controller_arm` is the controller's model; the plant's own arm is derived from it by
+  /// options.mismatch. Throws std::invalid_argument / ConfigError on invalid options. The plant
+  /// starts at rest at q = 0 with zero pressures.
+  CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& options = {});
+  ~CvodePlant() override;
+  CvodePlant(const CvodePlant&) = delete;
+  CvodePlant& operator=(const CvodePlant&) = delete;
+
+  void Reset(const PlantState& initial) override;
+  PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                       const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const override;
+  StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
+  const Measurement& Measure() override;
+  PlantState state() const override;
+  double time() const override { return time_; }
+  int num_segments() const override { return model_.num_segments(); }
+  const std::vector<Contact>& contacts() const override { return no_contacts_; }
+  std::string name() const override { return kName; }
+
+  /// External force on the tip (world frame, N), held until changed: τ_ext = J_tipᵀ f.
+  void SetTipForce(const Eigen::Vector3d& force_n) { tip_force_ = force_n; }
+  const Eigen::Vector3d& tip_force() const { return tip_force_; }
+
+  /// The plant's own (possibly mismatched) arm.
+  const ArmModel& model() const { return model_; }
+  const CvodePlantOptions& options() const { return options_; }
+  /// The true state.
+  Eigen::Ref<const Eigen::VectorXd> q() const { return y_.head(model_.nq()); }
+  Eigen::Ref<const Eigen::VectorXd> dq() const { return y_.segment(model_.nq(), model_.nq()); }
+  Eigen::Ref<const Eigen::VectorXd> pressures() const { return y_.tail(model_.num_chambers()); }
+  /// Right-hand side evaluations so far (for benchmarks).
+  long num_rhs_evaluations() const { return rhs_evaluations_; }
+  /// CVODE's message for the last integrator failure (empty if none).
+  const std::string& last_error() const;
+
+  /// ẏ = f(y) with the delayed command `delayed` held (used by CVODE; exposed for tests).
+  void Derivative(const Eigen::Ref<const Eigen::VectorXd>& y,
+                  const Eigen::Ref<const Eigen::VectorXd>& delayed, Eigen::Ref<Eigen::VectorXd> ydot);
+
+ private:
+  struct Cvode;
+  bool Integrate(double t0, double t1);
+
+  CvodePlantOptions options_;
+  ArmModel model_;
+  ArmData data_;
+  Actuator actuator_;
+  Sensor sensor_;
+  std::unique_ptr<Cvode> cvode_;
+  double time_ = 0;
+  Eigen::VectorXd y_, delayed_, command_, tau_ext_, u_, ddq_;
+  Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
+  std::vector<Contact> no_contacts_;
+  long rhs_evaluations_ = 0;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,51 @@
+// State estimator: PCC curvature q and q̇ from motion-capture frames.
+//
+// For segment s the relative rotation of consecutive segment-end frames,
+// R_s = R_{frames[s]}ᵀ R_{frames[s+1]}, is the bending of the segment (its connector is
+// straight along the local −z and does not rotate). Its rotation vector ω = log(R_s), expressed
+// in the segment's base frame, is (θy, −θx, 0) of the whole segment (DESIGN.md), so
+// θx = −ω_y, θy = ω_x; a twist component ω_z (noise) is dropped. The logarithm goes through the
+// quaternion, so it is exact at q = 0 and for large bending (θ < π). A segment of S sections gets
+// (θx, θy)/S in each (constant curvature along the segment).
+//
+// q̇ is a filtered finite difference: with raw_k = (q_k − q_{k−1})/Δt and a = exp(−2π f_c Δt),
+// q̇_k = a q̇_{k−1} + (1 − a) raw_k; q̇ = 0 at the first measurement after Reset().
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "model/arm_model.h"
+#include "plants/options.h"
+#include "plants/plant.h"
+
+namespace softmpc {
+
+/// q (model.nq()) from segment-end frames (model.num_segments() + 1 of them, base first).
+void CurvatureFromFrames(const ArmModel& model, const std::vector<Eigen::Isometry3d>& frames,
+                         Eigen::Ref<Eigen::VectorXd> q);
+
+class StateEstimator {
+ public:
+  /// Throws std::invalid_argument if !options.IsValid().
+  StateEstimator(const ArmModel& model, const EstimatorOptions& options = {});
+
+  void Reset();
+  /// Updates q and q̇ from a measurement; a measurement not newer than the last one only
+  /// refreshes q (no derivative step). Throws std::invalid_argument on a wrong frame count.
+  void Update(const Measurement& m);
+
+  const Eigen::VectorXd& q() const { return q_; }
+  const Eigen::VectorXd& dq() const { return dq_; }
+  bool initialized() const { return initialized_; }
+
+ private:
+  ArmModel model_;
+  EstimatorOptions options_;
+  Eigen::VectorXd q_, dq_, q_prev_;
+  double t_prev_ = 0;
+  bool initialized_ = false;
+};
+
+}  // namespace softmpc

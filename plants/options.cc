@@ -1,0 +1,310 @@
+#include "plants/options.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <initializer_list>
+#include <set>
+
+#include "model/arm_model.h"
+
+namespace softmpc {
+namespace {
+
+bool Fail(std::string* why, const std::string& text) {
+  if (why) *why = text;
+  return false;
+}
+
+bool FinitePositive(double v) { return std::isfinite(v) && v > 0; }
+bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0; }
+
+// Reads keys of one YAML map, remembering which it saw, so unknown keys can be refused.
+class MapReader {
+ public:
+  MapReader(const YAML::Node& node, std::string source, std::string path)
+      : node_(node), source_(std::move(source)), path_(std::move(path)) {
+    if (node_ && !node_.IsNull() && !node_.IsMap()) {
+      throw ConfigError(source_, path_, "expected a map");
+    }
+  }
+
+  std::string Key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+  YAML::Node Get(const std::string& key) {
+    seen_.insert(key);
+    if (!node_ || node_.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node& map = node_;
+    return map[key];
+  }
+  template <typename T>
+  void Read(const std::string& key, T* out) {
+    YAML::Node n = Get(key);
+    if (!n) return;
+    try {
+      *out = n.as<T>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(source_, Key(key), "wrong type");
+    }
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!std::isfinite(*out)) throw ConfigError(source_, Key(key), "not a finite number");
+    }
+  }
+  void Read(const std::string& key, std::optional<double>* out) {
+    YAML::Node n = Get(key);
+    if (!n || n.IsNull()) return;
+    double v = 0;
+    Read(key, &v);
+    *out = v;
+  }
+  void Read(const std::string& key, Eigen::Vector3d* out) {
+    YAML::Node n = Get(key);
+    if (!n) return;
+    if (!n.IsSequence() || n.size() != 3) throw ConfigError(source_, Key(key), "expected [x, y, z]");
+    for (int i = 0; i < 3; ++i) {
+      try {
+        (*out)[i] = n[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError(source_, Key(key), "wrong type");
+      }
+      if (!std::isfinite((*out)[i])) throw ConfigError(source_, Key(key), "not a finite number");
+    }
+  }
+  // Throws on keys of the map that were not read.
+  void Finish() const {
+    if (!node_ || node_.IsNull()) return;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.as<std::string>();
+      if (!seen_.count(k)) throw ConfigError(source_, Key(k), "unknown key");
+    }
+  }
+  const std::string& source() const { return source_; }
+
+ private:
+  YAML::Node node_;
+  std::string source_, path_;
+  std::set<std::string> seen_;
+};
+
+template <typename T>
+void Check(const T& options, const std::string& source, const std::string& key) {
+  std::string why;
+  if (!options.IsValid(&why)) throw ConfigError(source, key, why);
+}
+
+MismatchOptions ReadMismatch(const YAML::Node& node, const std::string& source) {
+  MismatchOptions o;
+  MapReader r(node, source, "mismatch");
+  r.Read("arm_file", &o.arm_file);
+  r.Read("stiffness_scale", &o.stiffness_scale);
+  r.Read("damping_scale", &o.damping_scale);
+  r.Read("mass_scale", &o.mass_scale);
+  r.Read("actuation_scale", &o.actuation_scale);
+  r.Finish();
+  Check(o, source, "mismatch");
+  return o;
+}
+
+ValveOptions ReadValves(const YAML::Node& node, const std::string& source) {
+  ValveOptions o;
+  MapReader r(node, source, "valves");
+  r.Read("tau_s", &o.tau_s);
+  r.Read("dead_time_s", &o.dead_time_s);
+  r.Finish();
+  Check(o, source, "valves");
+  return o;
+}
+
+Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const std::string& key) {
+  Obstacle o;
+  MapReader r(node, source, key);
+  std::string shape;
+  r.Read("shape", &shape);
+  if (shape == "sphere") {
+    o.shape = Obstacle::Shape::kSphere;
+  } else if (shape == "box") {
+    o.shape = Obstacle::Shape::kBox;
+  } else if (shape == "cylinder") {
+    o.shape = Obstacle::Shape::kCylinder;
+  } else {
+    throw ConfigError(source, key + ".shape", "expected sphere, box or cylinder, got '" + shape + "'");
+  }
+  r.Read("center_m", &o.center);
+  if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
+  if (o.shape == Obstacle::Shape::kBox) r.Read("half_extents_m", &o.half_extents_m);
+  if (o.shape == Obstacle::Shape::kCylinder) r.Read("half_height_m", &o.half_height_m);
+  r.Finish();
+  Check(o, source, key);
+  return o;
+}
+
+YAML::Node LoadFile(const std::filesystem::path& file) {
+  try {
+    return YAML::LoadFile(file.string());
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(file.string(), "", "cannot open file");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(file.string(), "", std::string("YAML syntax error: ") + e.what());
+  }
+}
+
+void ResolveArmFile(const std::filesystem::path& options_file, MismatchOptions* m) {
+  namespace fs = std::filesystem;
+  if (m->arm_file.empty() || fs::path(m->arm_file).is_absolute() || fs::exists(m->arm_file)) return;
+  fs::path candidate = options_file.parent_path() / m->arm_file;
+  if (fs::exists(candidate)) m->arm_file = candidate.string();
+}
+
+}  // namespace
+
+bool SensorOptions::IsValid(std::string* why) const {
+  if (!FiniteNonNegative(rate_hz)) return Fail(why, "rate_hz must be ≥ 0 (0: every step)");
+  if (!FiniteNonNegative(position_noise_m)) return Fail(why, "position_noise_m must be ≥ 0");
+  if (!FiniteNonNegative(rotation_noise_rad)) return Fail(why, "rotation_noise_rad must be ≥ 0");
+  if (!FiniteNonNegative(pressure_noise_pa)) return Fail(why, "pressure_noise_Pa must be ≥ 0");
+  return true;
+}
+
+bool MismatchOptions::IsValid(std::string* why) const {
+  if (!FinitePositive(stiffness_scale)) return Fail(why, "stiffness_scale must be > 0");
+  if (!FiniteNonNegative(damping_scale)) return Fail(why, "damping_scale must be ≥ 0");
+  if (!FinitePositive(mass_scale)) return Fail(why, "mass_scale must be > 0");
+  if (!FinitePositive(actuation_scale)) return Fail(why, "actuation_scale must be > 0");
+  return true;
+}
+
+bool ValveOptions::IsValid(std::string* why) const {
+  if (tau_s && !FinitePositive(*tau_s)) return Fail(why, "tau_s must be > 0");
+  if (dead_time_s && !FiniteNonNegative(*dead_time_s)) return Fail(why, "dead_time_s must be ≥ 0");
+  return true;
+}
+
+bool CvodePlantOptions::IsValid(std::string* why) const {
+  if (!FinitePositive(rtol) || rtol >= 1) return Fail(why, "rtol must be in (0, 1)");
+  if (!FinitePositive(atol)) return Fail(why, "atol must be > 0");
+  if (!FinitePositive(atol_pa)) return Fail(why, "atol_Pa must be > 0");
+  if (max_steps <= 0) return Fail(why, "max_steps must be > 0");
+  if (!FiniteNonNegative(max_step_s)) return Fail(why, "max_step_s must be ≥ 0");
+  return mismatch.IsValid(why) && valves.IsValid(why) && sensor.IsValid(why);
+}
+
+bool Obstacle::IsValid(std::string* why) const {
+  if (!center.allFinite()) return Fail(why, "center_m must be finite");
+  switch (shape) {
+    case Shape::kSphere:
+      if (!FinitePositive(radius_m)) return Fail(why, "radius_m must be > 0");
+      break;
+    case Shape::kBox:
+      if (!half_extents_m.allFinite() || (half_extents_m.array() <= 0).any())
+        return Fail(why, "half_extents_m must be > 0");
+      break;
+    case Shape::kCylinder:
+      if (!FinitePositive(radius_m)) return Fail(why, "radius_m must be > 0");
+      if (!FinitePositive(half_height_m)) return Fail(why, "half_height_m must be > 0");
+      break;
+  }
+  return true;
+}
+
+bool BulletPlantOptions::IsValid(std::string* why) const {
+  if (links_per_segment < 1) return Fail(why, "links_per_segment must be ≥ 1");
+  if (!FinitePositive(substep_s)) return Fail(why, "substep_s must be > 0");
+  if (!FinitePositive(twist_stiffness_ratio)) return Fail(why, "twist_stiffness_ratio must be > 0");
+  if (!FiniteNonNegative(twist_damping_ratio)) return Fail(why, "twist_damping_ratio must be ≥ 0");
+  if (damping_update_substeps < 1) return Fail(why, "damping_update_substeps must be ≥ 1");
+  if (solver_iterations < 1) return Fail(why, "solver_iterations must be ≥ 1");
+  if (!FinitePositive(obstacle_margin_m)) return Fail(why, "obstacle_margin_m must be > 0");
+  for (size_t i = 0; i < obstacles.size(); ++i) {
+    if (!obstacles[i].IsValid(why)) {
+      if (why) *why = "obstacles[" + std::to_string(i) + "]: " + *why;
+      return false;
+    }
+  }
+  return mismatch.IsValid(why) && valves.IsValid(why) && sensor.IsValid(why);
+}
+
+bool EstimatorOptions::IsValid(std::string* why) const {
+  if (!FinitePositive(derivative_cutoff_hz)) return Fail(why, "derivative_cutoff_Hz must be > 0");
+  return true;
+}
+
+SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& source,
+                                    const std::string& key) {
+  SensorOptions o;
+  MapReader r(node, source, key);
+  r.Read("rate_Hz", &o.rate_hz);
+  r.Read("position_noise_m", &o.position_noise_m);
+  r.Read("rotation_noise_rad", &o.rotation_noise_rad);
+  r.Read("pressure_noise_Pa", &o.pressure_noise_pa);
+  r.Read("seed", &o.seed);
+  r.Finish();
+  Check(o, source, key);
+  return o;
+}
+
+CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
+  CvodePlantOptions o;
+  MapReader r(node, source, "");
+  r.Read("rtol", &o.rtol);
+  r.Read("atol", &o.atol);
+  r.Read("atol_Pa", &o.atol_pa);
+  r.Read("max_steps", &o.max_steps);
+  r.Read("max_step_s", &o.max_step_s);
+  o.mismatch = ReadMismatch(r.Get("mismatch"), source);
+  o.valves = ReadValves(r.Get("valves"), source);
+  o.sensor = SensorOptionsFromYaml(r.Get("sensor"), source);
+  r.Finish();
+  Check(o, source, "");
+  return o;
+}
+
+BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
+  BulletPlantOptions o;
+  MapReader r(node, source, "");
+  r.Read("links_per_segment", &o.links_per_segment);
+  r.Read("substep_s", &o.substep_s);
+  r.Read("twist_stiffness_ratio", &o.twist_stiffness_ratio);
+  r.Read("twist_damping_ratio", &o.twist_damping_ratio);
+  r.Read("damping_update_substeps", &o.damping_update_substeps);
+  r.Read("solver_iterations", &o.solver_iterations);
+  r.Read("obstacle_margin_m", &o.obstacle_margin_m);
+  YAML::Node obstacles = r.Get("obstacles");
+  if (obstacles && !obstacles.IsNull()) {
+    if (!obstacles.IsSequence()) throw ConfigError(source, "obstacles", "expected a list");
+    for (size_t i = 0; i < obstacles.size(); ++i) {
+      o.obstacles.push_back(ReadObstacle(obstacles[i], source, "obstacles[" + std::to_string(i) + "]"));
+    }
+  }
+  o.mismatch = ReadMismatch(r.Get("mismatch"), source);
+  o.valves = ReadValves(r.Get("valves"), source);
+  o.sensor = SensorOptionsFromYaml(r.Get("sensor"), source);
+  r.Finish();
+  Check(o, source, "");
+  return o;
+}
+
+EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source) {
+  EstimatorOptions o;
+  MapReader r(node, source, "");
+  r.Read("derivative_cutoff_Hz", &o.derivative_cutoff_hz);
+  r.Finish();
+  Check(o, source, "");
+  return o;
+}
+
+CvodePlantOptions LoadCvodePlantOptions(const std::filesystem::path& file) {
+  CvodePlantOptions o = CvodePlantOptionsFromYaml(LoadFile(file), file.string());
+  ResolveArmFile(file, &o.mismatch);
+  return o;
+}
+
+BulletPlantOptions LoadBulletPlantOptions(const std::filesystem::path& file) {
+  BulletPlantOptions o = BulletPlantOptionsFromYaml(LoadFile(file), file.string());
+  ResolveArmFile(file, &o.mismatch);
+  return o;
+}
+
+EstimatorOptions LoadEstimatorOptions(const std::filesystem::path& file) {
+  return EstimatorOptionsFromYaml(LoadFile(file), file.string());
+}
+
+}  // namespace softmpc

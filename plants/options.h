@@ -1,0 +1,116 @@
+// Options of the plants, the sensor model and the state estimator.
+//
+// Every struct has in-class defaults that mirror the shipped YAML files (config/plants/*.yaml,
+// where users set them) and an IsValid(why). Loaders read a YAML file or node; an unknown key,
+// a wrong type or an invalid value throws ConfigError(file, key, why).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace YAML {
+class Node;
+}
+
+namespace softmpc {
+
+/// Motion-capture and pressure-sensor model. Noise is zero-mean Gaussian, drawn from a
+/// std::mt19937_64 seeded from (seed, sample index), so a run is reproducible and a restored
+/// plant draws the same noise as the original.
+struct SensorOptions {
+  /// Samples per second; 0 means a fresh sample at every Measure() after a Step().
+  double rate_hz = 0;
+  double position_noise_m = 0;     ///< σ of each position component of every frame
+  double rotation_noise_rad = 0;   ///< σ of each component of a rotation vector applied to every frame
+  double pressure_noise_pa = 0;    ///< σ of every measured chamber pressure
+  std::uint64_t seed = 1;
+  bool IsValid(std::string* why) const;
+};
+
+/// Parameter mismatch between the plant and the controller's model: the plant's arm is
+/// `arm_file` if given (else the controller's arm), with its stiffnesses, dampings, masses
+/// (segment and connector) and actuation gains multiplied by the scale factors.
+struct MismatchOptions {
+  std::string arm_file;
+  double stiffness_scale = 1;
+  double damping_scale = 1;
+  double mass_scale = 1;
+  double actuation_scale = 1;
+  bool IsValid(std::string* why) const;
+};
+
+/// Overrides of the arm's valve dynamics (ArmParams.valves) for every chamber; unset keeps
+/// the arm's values.
+struct ValveOptions {
+  std::optional<double> tau_s;
+  std::optional<double> dead_time_s;
+  bool IsValid(std::string* why) const;
+};
+
+/// CvodePlant (config/plants/cvode.yaml).
+struct CvodePlantOptions {
+  double rtol = 1e-8;           ///< CVODE relative tolerance
+  double atol = 1e-10;          ///< CVODE absolute tolerance on q (rad) and q̇ (rad/s)
+  double atol_pa = 1e-4;        ///< CVODE absolute tolerance on the chamber pressures (Pa)
+  long max_steps = 200000;      ///< CVODE internal steps per integration piece
+  double max_step_s = 0;        ///< CVODE maximum internal step; 0 = unlimited
+  MismatchOptions mismatch;
+  ValveOptions valves;
+  SensorOptions sensor;
+  bool IsValid(std::string* why) const;
+};
+
+/// An obstacle as a static collision object (BulletPlant). World frame, metres.
+struct Obstacle {
+  enum class Shape { kSphere, kBox, kCylinder };
+  Shape shape = Shape::kSphere;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius_m = 0;                                     ///< sphere, cylinder
+  Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();  ///< box (axis-aligned)
+  double half_height_m = 0;                                ///< cylinder, axis along world z
+  bool IsValid(std::string* why) const;
+};
+
+/// BulletPlant (config/plants/bullet.yaml).
+struct BulletPlantOptions {
+  int links_per_segment = 8;        ///< bending joints (and rigid links) per segment
+  double substep_s = 1e-4;          ///< fixed internal step; a Step(dt) takes ceil(dt/substep) equal substeps
+  double twist_stiffness_ratio = 10;  ///< twist spring of a joint / its bending spring
+  double twist_damping_ratio = 1;     ///< twist damper of a joint / its bending damper
+  /// The joint dampers are integrated implicitly with the mass matrix of the chain, refreshed
+  /// every this many substeps (the dampers of short links are far too stiff for an explicit step).
+  int damping_update_substeps = 10;
+  int solver_iterations = 50;       ///< Bullet constraint solver iterations (contacts)
+  double obstacle_margin_m = 0.001; ///< collision margin of boxes and cylinders
+  std::vector<Obstacle> obstacles;
+  MismatchOptions mismatch;
+  ValveOptions valves;
+  SensorOptions sensor;
+  bool IsValid(std::string* why) const;
+};
+
+/// StateEstimator (config/plants/estimator.yaml).
+struct EstimatorOptions {
+  /// Cutoff of the first-order filter on the finite-difference q̇ (Hz).
+  double derivative_cutoff_hz = 20;
+  bool IsValid(std::string* why) const;
+};
+
+// ---- YAML (schema: config/plants/*.yaml). `source` names the file in errors. ----
+SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& source,
+                                    const std::string& key = "sensor");
+CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
+BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
+EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source);
+
+/// The same, from a file. A relative mismatch.arm_file is resolved against the file's directory
+/// when it does not exist relative to the working directory.
+CvodePlantOptions LoadCvodePlantOptions(const std::filesystem::path& file);
+BulletPlantOptions LoadBulletPlantOptions(const std::filesystem::path& file);
+EstimatorOptions LoadEstimatorOptions(const std::filesystem::path& file);
+
+}  // namespace softmpc

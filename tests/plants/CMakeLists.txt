@@ -1,0 +1,6 @@
+softmpc_test(plants_unit_test
+  SOURCES actuator_test.cc estimator_test.cc options_test.cc sensor_test.cc
+  LIBS softmpc::plants softmpc::model yaml-cpp)
+softmpc_test(cvode_plant_test SOURCES cvode_plant_test.cc LIBS softmpc::plants softmpc::model)
+softmpc_test(bullet_plant_test SOURCES bullet_plant_test.cc LIBS softmpc::plants softmpc::model)
+softmpc_test(plant_agreement_test SOURCES plant_agreement_test.cc LIBS softmpc::plants softmpc::model)

@@ -1,0 +1,81 @@
+// StateEstimator: exact recovery of q from exact PCC frames, and the filtered derivative.
+#include "plants/estimator.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "model/arm_data.h"
+#include "model/kinematics.h"
+
+namespace softmpc {
+namespace {
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+
+Measurement FramesOf(const ArmModel& model, const Eigen::VectorXd& q, double t = 0) {
+  ArmData data = model.MakeData();
+  Kinematics(model, data, q);
+  Measurement m;
+  m.time_s = t;
+  m.frames.push_back(data.frames[0]);
+  for (int s = 0; s < model.num_segments(); ++s) m.frames.push_back(data.frames[data.frame_of_segment_end[s]]);
+  return m;
+}
+
+TEST(Estimator, RecoversQExactlyFromPccFramesIncludingStraightAndLargeBending) {
+  const ArmModel model = Sopra();
+  std::vector<Eigen::Vector4d> cases = {
+      Eigen::Vector4d::Zero(),
+      Eigen::Vector4d(1e-9, -2e-9, 3e-10, 0),
+      Eigen::Vector4d(0.3, -0.2, 0.1, 0.5),
+      Eigen::Vector4d(-1.5, 1.2, 2.0, -0.7),
+      Eigen::Vector4d(2.8, 0.0, 0.0, -2.9),    // close to π
+      Eigen::Vector4d(-2.0, -1.9, 1.7, 2.2)};  // |θ| ≈ 2.76 and 2.79 rad
+  for (const Eigen::Vector4d& q : cases) {
+    Eigen::VectorXd est(4);
+    CurvatureFromFrames(model, FramesOf(model, q).frames, est);
+    EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-12) << "q = " << q.transpose() << " est = " << est.transpose();
+  }
+}
+
+TEST(Estimator, DistributesSegmentCurvatureOverItsSections) {
+  ArmParams p = Sopra().params();
+  p.segments[0].sections = 3;
+  p.segments[1].sections = 2;
+  const ArmModel model = ArmModel::FromParams(p);
+  ASSERT_EQ(model.nq(), 10);
+  // Constant curvature along each segment: every section of a segment has the same q.
+  Eigen::VectorXd q(10);
+  const Eigen::Vector2d s0(0.4, -0.9), s1(-0.6, 0.35);
+  q << s0, s0, s0, s1, s1;
+  Eigen::VectorXd est(10);
+  CurvatureFromFrames(model, FramesOf(model, q).frames, est);
+  EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-12) << est.transpose();
+}
+
+TEST(Estimator, FilteredDerivativeTracksARampAndStartsAtZero) {
+  const ArmModel model = Sopra();
+  EstimatorOptions o;
+  o.derivative_cutoff_hz = 10;
+  StateEstimator est(model, o);
+  const Eigen::Vector4d rate(0.5, -0.25, 1.0, 0.0);
+  const double dt = 0.01;
+  est.Update(FramesOf(model, Eigen::Vector4d::Zero(), 0));
+  EXPECT_EQ(est.dq(), Eigen::VectorXd::Zero(4));
+  // After k steps of a ramp the filter output is rate (1 − a^k), a = exp(−2π f_c dt).
+  const double a = std::exp(-2 * M_PI * 10 * dt);
+  for (int k = 1; k <= 30; ++k) {
+    est.Update(FramesOf(model, rate * (k * dt), k * dt));
+    EXPECT_LT((est.dq() - rate * (1 - std::pow(a, k))).cwiseAbs().maxCoeff(), 1e-8) << k;
+  }
+  EXPECT_LT((est.q() - rate * 0.3).cwiseAbs().maxCoeff(), 1e-12);
+  // The same sample again changes nothing.
+  const Eigen::VectorXd dq = est.dq();
+  est.Update(FramesOf(model, rate * 0.3, 0.3));
+  EXPECT_EQ(est.dq(), dq);
+  EXPECT_THROW(est.Update(Measurement{}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace softmpc
