@@ -1,0 +1,238 @@
+// BulletPlant: constant curvature under a uniform moment, statics against the PCC model,
+// obstacles, determinism, exact restore, command sanitising.
+#include "plants/bullet_plant.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <limits>
+
+#include "model/actuation.h"
+#include "model/arm_data.h"
+#include "model/kinematics.h"
+#include "model/statics.h"
+#include "plants/estimator.h"
+
+namespace softmpc {
+namespace {
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+
+ArmModel SopraWithoutGravity() {
+  ArmParams p = Sopra().params();
+  p.gravity_mps2 = 0;
+  return ArmModel::FromParams(p, "sopra without gravity");
+}
+
+Eigen::VectorXd TestPressures() {
+  Eigen::VectorXd p(6);
+  p << 30000, 0, 10000, 0, 25000, 5000;
+  return p;
+}
+
+Eigen::VectorXd EstimatedQ(const ArmModel& model, BulletPlant& plant) {
+  Eigen::VectorXd q(model.nq());
+  CurvatureFromFrames(model, plant.Measure().frames, q);
+  return q;
+}
+
+TEST(BulletPlant, TotalMassAndLayoutMatchTheArm) {
+  const ArmModel model = Sopra();
+  BulletPlant plant(model);
+  double mass = 0;
+  for (const auto& s : model.params().segments) mass += s.mass_kg + s.connector_mass_kg;
+  EXPECT_NEAR(plant.total_mass(), mass, 1e-12);
+  // Per segment: half-link, 8 bending links, connector.
+  EXPECT_EQ(plant.num_links(), 2 * (1 + 8 + 1));
+  // Straight at rest: the tip is at −(L1 + c1 + L2 + c2) on z.
+  const Measurement& m = plant.Measure();
+  EXPECT_NEAR(m.frames[2].translation().z(), -(0.125 + 0.02 + 0.125 + 0.02), 1e-12);
+  EXPECT_NEAR(m.frames[1].translation().z(), -(0.125 + 0.02), 1e-12);
+}
+
+// PCC prediction without gravity: k_s q_s = a_s C p_s.
+Eigen::Vector4d PccWithoutGravity(const ArmModel& model, const Eigen::VectorXd& p) {
+  Eigen::VectorXd u(4);
+  ChamberToPseudo(model, p, u);
+  Eigen::Vector4d q;
+  for (int s = 0; s < 2; ++s) {
+    const auto& seg = model.params().segments[s];
+    q.segment<2>(2 * s) = seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) / seg.stiffness_nm_per_rad;
+  }
+  return q;
+}
+
+double JointSpread(const BulletPlant& plant, int s) {
+  const auto joints = plant.JointRotations(s);
+  double spread = 0;
+  for (const auto& w : joints) spread = std::max(spread, (w - joints[0]).cwiseAbs().maxCoeff());
+  return spread;
+}
+
+TEST(BulletPlant, BendsIntoConstantCurvatureUnderPressureWithoutGravity) {
+  const ArmModel model = SopraWithoutGravity();
+  BulletPlantOptions o;
+  o.mismatch.damping_scale = 2;  // settles faster (ζ ≈ 0.3 … 0.8); statics do not depend on damping
+  BulletPlant plant(model, o);
+  const Eigen::VectorXd p = TestPressures();
+  const Eigen::Vector4d q_pcc = PccWithoutGravity(model, p);
+  plant.Reset(plant.RestState(Eigen::VectorXd::Zero(4), p));
+  for (int k = 0; k < 300; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);  // 3 s from straight
+  const Eigen::VectorXd q = EstimatedQ(model, plant);
+  std::cout << "[ measured ] no gravity: q_bullet = " << q.transpose() << ", q_pcc = " << q_pcc.transpose()
+            << ", max error " << (q - q_pcc).cwiseAbs().maxCoeff() << " rad\n";
+  EXPECT_LT((q - q_pcc).cwiseAbs().maxCoeff(), 1e-3);
+  for (int s = 0; s < 2; ++s) {
+    const auto joints = plant.JointRotations(s);
+    ASSERT_EQ(joints.size(), 8u);
+    const double spread = JointSpread(plant, s);
+    std::cout << "[ measured ] segment " << s << ": joint rotation spread " << spread << " rad of "
+              << joints[0].norm() << " rad per joint\n";
+    EXPECT_LT(spread, 1e-4);
+    EXPECT_NEAR(joints[0].norm() * 8, q_pcc.segment<2>(2 * s).norm(), 1e-3);
+  }
+  // The PCC shape is an exact equilibrium of the chain: started there, it stays.
+  plant.Reset(plant.RestState(q_pcc, p));
+  for (int k = 0; k < 50; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
+  EXPECT_LT((EstimatedQ(model, plant) - q_pcc).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LT(JointSpread(plant, 0), 1e-8);
+  EXPECT_LT(JointSpread(plant, 1), 1e-8);
+  // And its tip is where exact PCC kinematics puts it, up to the midpoint-rule discretisation.
+  ArmData data = model.MakeData();
+  Kinematics(model, data, q_pcc);
+  const double tip_error = (plant.Measure().frames[2].translation() - data.tip).norm();
+  std::cout << "[ measured ] no gravity: tip error vs PCC " << tip_error * 1e3 << " mm\n";
+  EXPECT_LT(tip_error, 1e-3);
+}
+
+TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
+  const ArmModel model = Sopra();
+  BulletPlantOptions o;
+  o.mismatch.damping_scale = 5;
+  BulletPlant plant(model, o);
+  const Eigen::VectorXd p = TestPressures();
+  plant.Reset(plant.RestState(Eigen::VectorXd::Zero(4), p));
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < 300; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);  // 3 s
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  Eigen::VectorXd u(4), q_static = Eigen::VectorXd::Zero(4);
+  ChamberToPseudo(model, p, u);
+  ArmData data = model.MakeData();
+  ASSERT_TRUE(SolveStaticEquilibrium(model, data, u, q_static).converged);
+  Kinematics(model, data, q_static);
+  const Eigen::Vector3d tip = plant.Measure().frames[2].translation();
+  const double err = (tip - data.tip).norm();
+  const double reach = 0.29;  // arm length including connectors
+  std::cout << "[ measured ] gravity: tip bullet " << tip.transpose() << " vs PCC " << data.tip.transpose()
+            << ": error " << err * 1e3 << " mm = " << 100 * err / reach << " % of arm length; q est "
+            << EstimatedQ(model, plant).transpose() << " vs " << q_static.transpose() << "; real-time factor "
+            << 3.0 / wall << "\n";
+  EXPECT_LT(err / reach, 0.03);
+}
+
+TEST(BulletPlant, ObstacleStopsTheArmWithContactsAndNoPassThrough) {
+  const ArmModel model = Sopra();
+  // Free motion under this pressure swings the tip towards +x; a sphere is in the way.
+  BulletPlantOptions o;
+  Obstacle ball;
+  ball.shape = Obstacle::Shape::kSphere;
+  ball.center = Eigen::Vector3d(0.07, 0, -0.27);
+  ball.radius_m = 0.03;
+  o.obstacles.push_back(ball);
+  BulletPlant plant(model, o);
+  BulletPlantOptions free_options;
+  BulletPlant free(model, free_options);
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(6);
+  p[0] = 50000;
+  p[3] = 50000;
+  bool touched = false;
+  double min_clearance = 1e9, max_depth = 0;
+  for (int k = 0; k < 150; ++k) {  // 1.5 s
+    ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
+    ASSERT_EQ(free.Step(0.01, p), StepStatus::kOk);
+    for (const Contact& c : plant.contacts()) {
+      touched = true;
+      EXPECT_EQ(c.obstacle, 0);
+      EXPECT_GE(c.depth_m, 0);
+      max_depth = std::max(max_depth, c.depth_m);
+    }
+    // Distance from the sphere's centre to every link's capsule axis, minus the radii.
+    const auto frames = plant.LinkFrames();
+    for (int i = 0; i < plant.num_links(); ++i) {
+      const double len = plant.link_length(i);
+      if (len <= 0) continue;
+      const Eigen::Vector3d axis = frames[i].linear() * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d d = ball.center - frames[i].translation();
+      const double s = std::clamp(d.dot(axis), -len / 2, len / 2);
+      const double dist = (d - s * axis).norm() - ball.radius_m - plant.link_radius(i);
+      min_clearance = std::min(min_clearance, dist);
+    }
+  }
+  const double free_tip_x = free.Measure().frames[2].translation().x();
+  const double tip_x = plant.Measure().frames[2].translation().x();
+  std::cout << "[ measured ] obstacle: min clearance " << min_clearance * 1e3 << " mm, max reported depth "
+            << max_depth * 1e3 << " mm, tip x " << tip_x << " (free " << free_tip_x << ")\n";
+  EXPECT_TRUE(touched);
+  EXPECT_GT(min_clearance, -0.004);  // at most a few mm of penetration, never through
+  EXPECT_LT(max_depth, 0.004);
+  EXPECT_GT(free_tip_x, ball.center.x() + ball.radius_m);  // without it, the arm would pass
+  EXPECT_LT(tip_x, free_tip_x - 0.03);
+  EXPECT_FALSE(plant.contacts().empty());  // still pressed against it
+  EXPECT_TRUE(free.contacts().empty());
+}
+
+std::vector<Eigen::VectorXd> RunSeries(BulletPlant& plant, int steps, double t_switch) {
+  std::vector<Eigen::VectorXd> series;
+  Eigen::VectorXd p(6);
+  for (int k = 0; k < steps; ++k) {
+    const double t = plant.time();
+    p << 20000 + 10000 * std::sin(7 * t), 0, 5000, t < t_switch ? 0.0 : 30000.0, 10000, 0;
+    EXPECT_EQ(plant.Step(1.0 / 30, p), StepStatus::kOk);
+    const Measurement& m = plant.Measure();
+    Eigen::VectorXd row(1 + 3 + 3 + 9 + 6);
+    row << m.time_s, m.frames[1].translation(), m.frames[2].translation(),
+        Eigen::Map<const Eigen::Matrix<double, 9, 1>>(m.frames[2].linear().data()), m.chamber_pressures;
+    series.push_back(row);
+  }
+  return series;
+}
+
+TEST(BulletPlant, SameSeedIdenticalSeriesAndRestoredStateContinuesExactly) {
+  BulletPlantOptions o;
+  o.sensor.position_noise_m = 5e-4;
+  o.sensor.pressure_noise_pa = 100;
+  o.sensor.seed = 77;
+  BulletPlant a(Sopra(), o), b(Sopra(), o);
+  const auto sa = RunSeries(a, 12, 0.35), sb = RunSeries(b, 12, 0.35);
+  for (size_t k = 0; k < sa.size(); ++k) ASSERT_EQ(sa[k], sb[k]) << k;
+  // a is at 0.4 s, with the 0.35 s command change still in the delay line.
+  const PlantState checkpoint = a.state();
+  const auto original = RunSeries(a, 10, 0.0);
+  BulletPlant c(Sopra(), o);
+  c.Reset(checkpoint);
+  const auto restored = RunSeries(c, 10, 0.0);
+  for (size_t k = 0; k < original.size(); ++k) ASSERT_EQ(original[k], restored[k]) << k;
+  o.sensor.seed = 78;
+  BulletPlant d(Sopra(), o);
+  EXPECT_NE(RunSeries(d, 3, 0.35)[2], sa[2]);
+}
+
+TEST(BulletPlant, RejectsNonFiniteCommandsAndClamps) {
+  BulletPlant a(Sopra()), b(Sopra());
+  const Eigen::VectorXd p = Eigen::VectorXd::Constant(6, 20000);
+  ASSERT_EQ(a.Step(0.02, p), StepStatus::kOk);
+  ASSERT_EQ(b.Step(0.02, p), StepStatus::kOk);
+  Eigen::VectorXd bad = p;
+  bad[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(a.Step(0.02, bad), StepStatus::kCommandRejected);
+  ASSERT_EQ(b.Step(0.02, p), StepStatus::kOk);
+  EXPECT_EQ(a.Measure().frames[2].matrix(), b.Measure().frames[2].matrix());
+  Eigen::VectorXd wild = Eigen::VectorXd::Constant(6, 1e7);
+  ASSERT_EQ(a.Step(0.02, wild), StepStatus::kOk);
+  EXPECT_LE(a.Measure().chamber_pressures.maxCoeff(), 65000.0);
+}
+
+}  // namespace
+}  // namespace softmpc
