@@ -4,3 +4,6 @@ softmpc_test(plants_unit_test
 softmpc_test(cvode_plant_test SOURCES cvode_plant_test.cc LIBS softmpc::plants softmpc::model)
 softmpc_test(bullet_plant_test SOURCES bullet_plant_test.cc LIBS softmpc::plants softmpc::model)
 softmpc_test(plant_agreement_test SOURCES plant_agreement_test.cc LIBS softmpc::plants softmpc::model)
+# Runs the `softmpc simulate` command end to end.
+softmpc_test(simulate_command_test SOURCES simulate_command_test.cc LIBS softmpc::model)
+add_dependencies(simulate_command_test softmpc)
