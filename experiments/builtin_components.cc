@@ -1,9 +1,29 @@
 #include <fmt/core.h>
 
+#include <cmath>
+#include <set>
+
 #include "experiments/components.h"
+#include "experiments/config_reader.h"
 #include "model/arm_model.h"
 
+#if defined(SOFTMPC_HAVE_PLANTS) && defined(SOFTMPC_HAVE_CONTROLLERS)
+#define SOFTMPC_REAL_COMPONENTS 1
+#include "controllers/factory.h"
+#include "controllers/ik.h"
+#include "model/actuation.h"
+#include "model/arm_data.h"
+#include "model/kinematics.h"
+#include "model/statics.h"
+#include "plants/bullet_plant.h"
+#include "plants/cvode_plant.h"
+#include "plants/estimator.h"
+#include "plants/options.h"
+#endif
+
 namespace softmpc {
+
+#ifndef SOFTMPC_REAL_COMPONENTS
 
 std::vector<std::string> AvailablePlantTypes() { return {}; }
 std::vector<std::string> AvailableControllerTypes() { return {}; }
@@ -14,5 +34,140 @@ ComponentFactory DefaultComponentFactory() {
                       fmt::format("plant type '{}' is not available in this build", s.plant.type));
   };
 }
+
+#else
+
+std::vector<std::string> AvailablePlantTypes() { return {"cvode", "bullet"}; }
+std::vector<std::string> AvailableControllerTypes() { return ControllerTypes(); }
+
+namespace {
+
+class StateEstimatorAdapter final : public Estimator {
+ public:
+  StateEstimatorAdapter(const ArmModel& model, const EstimatorOptions& options) : est_(model, options) {}
+  void Reset(const Measurement& first) override {
+    est_.Reset();
+    Update(first);
+  }
+  const Observation& Update(const Measurement& m) override {
+    est_.Update(m);
+    obs_.time_s = m.time_s;
+    obs_.q = est_.q();
+    obs_.dq = est_.dq();
+    obs_.chamber_pressures = m.chamber_pressures;
+    return obs_;
+  }
+  std::string name() const override { return "state_estimator"; }
+
+ private:
+  StateEstimator est_;
+  Observation obs_;
+};
+
+// Options forwarded to a factory, with keys the scenario owns filled in. A key the scenario
+// owns that the options also set to a different value is an error (one source of truth).
+nlohmann::json WithOwned(const Scenario& s, nlohmann::json options, const std::string& path,
+                         const std::string& key, const nlohmann::json& value) {
+  if (options.contains(key) && options[key] != value) {
+    throw ConfigError(s.source, path + "." + key,
+                      fmt::format("conflicts with the scenario ({} here, {} from the scenario)",
+                                  options[key].dump(), value.dump()));
+  }
+  options[key] = value;
+  return options;
+}
+
+std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm) {
+  nlohmann::json o = s.plant.options;
+  // The run seed drives the sensor noise.
+  nlohmann::json sensor = o.value("sensor", nlohmann::json::object());
+  sensor["seed"] = s.seed;
+  o["sensor"] = sensor;
+  const std::string where = s.source + " (plant.options)";
+  if (s.plant.type == "cvode") {
+    const CvodePlantOptions opts = CvodePlantOptionsFromYaml(JsonToYaml(o), where);
+    return std::make_unique<CvodePlant>(arm, opts);
+  }
+  if (s.plant.type == "bullet") {
+    BulletPlantOptions opts = BulletPlantOptionsFromYaml(JsonToYaml(o), where);
+    for (const auto& ob : s.obstacles) {
+      Obstacle b;
+      b.shape = Obstacle::Shape::kSphere;
+      b.center = ob.centre_m;
+      b.radius_m = ob.radius_m;
+      opts.obstacles.push_back(b);
+    }
+    return std::make_unique<BulletPlant>(arm, opts);
+  }
+  throw ConfigError(s.source, "plant.type",
+                    fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", s.plant.type));
+}
+
+std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
+  const std::vector<std::string> types = ControllerTypes();
+  if (std::find(types.begin(), types.end(), s.controller.type) == types.end()) {
+    std::string list;
+    for (const auto& t : types) list += (list.empty() ? "" : ", ") + t;
+    throw ConfigError(s.source, "controller.type",
+                      fmt::format("unknown controller type '{}' (expected one of: {})", s.controller.type, list));
+  }
+  nlohmann::json o = WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
+  if (s.controller.type == "obstacle_mpc") {
+    nlohmann::json obstacles = o.value("obstacles", nlohmann::json::object());
+    if (!obstacles.contains("centers")) {
+      nlohmann::json centers = nlohmann::json::array();
+      for (const auto& ob : s.obstacles) centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
+      obstacles["centers"] = centers;
+    }
+    o["obstacles"] = obstacles;
+  }
+  return MakeController(s.controller.type, arm, JsonToYaml(o), s.source + " (controller.options)");
+}
+
+std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
+  if (s.estimator.type == "truth") {
+    if (s.plant.type != "cvode") {
+      throw ConfigError(s.source, "estimator.type", "truth needs a plant with ground-truth q (cvode)");
+    }
+    return std::make_unique<TruthEstimator>();
+  }
+  if (s.estimator.type != "default") {
+    throw ConfigError(s.source, "estimator.type",
+                      fmt::format("unknown estimator type '{}' (expected default or truth)", s.estimator.type));
+  }
+  const EstimatorOptions opts = EstimatorOptionsFromYaml(JsonToYaml(s.estimator.options), s.source + " (estimator.options)");
+  return std::make_unique<StateEstimatorAdapter>(arm, opts);
+}
+
+}  // namespace
+
+ComponentFactory DefaultComponentFactory() {
+  return [](const Scenario& s) -> RunComponents {
+    const ArmModel arm = ArmModel::FromYaml(s.arm_file);
+    RunComponents c;
+    c.plant = MakeScenarioPlant(s, arm);
+    c.controller = MakeScenarioController(s, arm);
+    c.estimator = MakeScenarioEstimator(s, arm);
+    c.p_max_pa = arm.p_max();
+
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(arm.nq());
+    Eigen::VectorXd p = Eigen::VectorXd::Zero(arm.num_chambers());
+    if (s.initial == InitialState::kAtReference) {
+      ArmData data = arm.MakeData();
+      IkOptions ik;
+      ik.max_iterations = 200;
+      SolveIk(arm, data, Reference(s.reference).At(0), ik, q);
+      Eigen::VectorXd u = Eigen::VectorXd::Zero(arm.nu());
+      StaticPseudoPressure(arm, data, q, u);
+      PseudoToChamber(arm, u, p);
+    }
+    c.initial = c.plant->RestState(q, p);
+    c.initial_command = p;
+    c.versions = {{"arm", arm.params().name}, {"plant", c.plant->name()}, {"controller", c.controller->name()}};
+    return c;
+  };
+}
+
+#endif
 
 }  // namespace softmpc

@@ -170,7 +170,8 @@ const std::set<std::string> kScenarioKeys{"name", "arm", "plant", "estimator", "
 
 }  // namespace
 
-Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve) {
+Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
+                       bool check_files) {
   const ConfigReader r(source);
   r.CheckKeys(doc, "", kScenarioKeys);
   Scenario s;
@@ -181,7 +182,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   const std::string arm = r.String(r.Require(doc, "", "arm"), "arm");
   s.arm_file = ResolvePath(arm, source, resolve);
   std::error_code ec;
-  if (!fs::is_regular_file(s.arm_file, ec)) r.Fail("arm", fmt::format("arm file '{}' not found", arm));
+  if (check_files && !fs::is_regular_file(s.arm_file, ec)) r.Fail("arm", fmt::format("arm file '{}' not found", arm));
 
   const json& plant = r.Require(doc, "", "plant");
   s.plant = ParseComponent(r, plant, "plant", {"step_s"});

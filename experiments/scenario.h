@@ -116,8 +116,9 @@ struct Scenario {
 };
 
 /// Parses and validates a scenario document (`source` names it in errors). Throws ConfigError.
+/// With check_files false the arm file need not exist (reports reading old metadata).
 Scenario ParseScenario(const nlohmann::json& doc, const std::string& source,
-                       const PathResolver& resolve);
+                       const PathResolver& resolve, bool check_files = true);
 /// Reads a scenario file. Throws ConfigError (file, key, problem).
 Scenario LoadScenario(const std::string& file, const PathResolver& resolve);
 /// The resolved scenario as a document ParseScenario reads back to the same scenario.

@@ -1,0 +1,5 @@
+# Comparison tables and plots from run logs.
+softmpc_library(reports
+  SOURCES report.cc paper.cc workflow.cc
+  PUBLIC_DEPS softmpc::experiments
+  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)

@@ -1,0 +1,51 @@
+// The paper's simulated figures as named experiments (config/suites/paper_<name>.yaml), and its
+// claims checked as properties of our own runs.
+//
+//   circle          robust MPC vs quasi-static on the default circle (10 cm at z = −0.26 m),
+//                   same rate and period. Claim: MPC RMSE ≤ ½ quasi-static RMSE, per plant.
+//   square          the unreachable square (0.24 m side at z = −0.24 m). Claim: no corner is
+//                   overshot: the tip never passes a corner along the incoming edge direction
+//                   by more than 5 mm (metrics.h, corner_overshoot_m), per plant.
+//   obstacle        the circle with one obstacle on its path (penalised MPC vs robust MPC).
+//                   Reported: clearance, hits, RMSE (no pass/fail claim in the paper).
+//   two_obstacles   the circle with two sparse obstacles at 180° and 90° on it (the paper's
+//                   (−0.14, 0) and (0, 0.14) m on its own circle). Reported likewise.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "reports/report.h"
+
+namespace softmpc {
+
+struct PaperFigure {
+  std::string name;
+  std::string suite;        ///< resource path of its suite file
+  std::string description;
+};
+
+const std::vector<PaperFigure>& PaperFigures();
+
+struct ClaimCheck {
+  std::string figure, plant, claim;
+  double value = 0, limit = 0;
+  bool pass = false;
+  bool applicable = true;   ///< false when a run the claim needs is missing
+};
+
+struct ClaimOptions {
+  std::string mpc = "robust_mpc";            ///< controller name of the MPC
+  std::string baseline = "quasi_static";     ///< controller name of the baseline
+  double rmse_ratio = 0.5;
+  double corner_overshoot_m = 0.005;
+};
+
+/// Claims of one figure from its runs (means over seeds).
+std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
+                                    const ClaimOptions& options = {});
+
+/// Markdown: one line per claim with PASS/FAIL and the numbers.
+std::string FormatClaims(const std::vector<ClaimCheck>& claims);
+
+}  // namespace softmpc

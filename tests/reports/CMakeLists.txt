@@ -1,0 +1,3 @@
+softmpc_test(reports_test
+  SOURCES test_report.cc
+  LIBS softmpc::reports softmpc::experiments fmt::fmt)

@@ -1,0 +1,205 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fmt/core.h>
+
+#include <sstream>
+
+#include "../experiments/fakes.h"
+#include "../experiments/test_helpers.h"
+#include "experiments/output.h"
+#include "experiments/suite_runner.h"
+#include "reports/paper.h"
+#include "reports/report.h"
+#include "reports/workflow.h"
+
+namespace softmpc {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+fs::path RunFakeSuite(const fs::path& out, bool plots = true) {
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  o.suite.jobs = 2;
+  o.report_options.plots = plots;
+  RunSuiteFile(testing::TestData("fake_suite.yaml"), out, o, testing::SourceResolver(), testing::MakeFakeComponents);
+  return out;
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::stringstream ss(text);
+  std::string l;
+  while (std::getline(ss, l)) lines.push_back(l);
+  return lines;
+}
+
+TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
+  const fs::path out = RunFakeSuite(testing::TempDir("r") / "suite", false);
+  const auto lines = Lines(testing::Slurp(out / "summary.csv"));
+  ASSERT_EQ(lines.size(), 1u + 8);
+  EXPECT_EQ(lines[0],
+            "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
+            "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,fallbacks,"
+            "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status");
+  EXPECT_THAT(lines[1], ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
+  // Each row carries what the run's own metrics.json says.
+  const auto runs = LoadRuns(out);
+  ASSERT_EQ(runs.size(), 8u);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const auto m = nlohmann::json::parse(testing::Slurp(out / "runs" / runs[i].id / "metrics.json"));
+    EXPECT_DOUBLE_EQ(runs[i].metrics.rmse_m, m["rmse_m"].get<double>());
+    EXPECT_THAT(lines[i + 1], HasSubstr(fmt::format(",{},", runs[i].metrics.rmse_m)));
+  }
+  // Square runs report a corner overshoot, circle runs a clearance (they have an obstacle).
+  EXPECT_TRUE(std::isfinite(runs[0].metrics.min_clearance_m));
+  EXPECT_TRUE(std::isnan(runs[0].metrics.corner_overshoot_m));
+  EXPECT_TRUE(std::isfinite(runs[4].metrics.corner_overshoot_m));
+}
+
+// One hand-made run directory: the report reads the log and recomputes metrics from it.
+TEST(Report, MetricsAreRecomputedFromTheLogFile) {
+  const fs::path dir = testing::TempDir("hand") / "runs" / "hand";
+  fs::create_directories(dir);
+  Scenario s = LoadScenario(testing::TestData("fake_circle.yaml"), testing::SourceResolver());
+  s.obstacles.clear();
+  s.metrics_skip_s = 0;
+  RunLog log;
+  log.nq = 2;
+  log.num_chambers = 3;
+  for (int k = 0; k < 4; ++k) {
+    LogRow r;
+    r.time_s = 0.1 * k;
+    r.ref = Eigen::Vector3d::Zero();
+    r.tip = Eigen::Vector3d(k == 3 ? 0.04 : 0.0, 0, 0);  // one 4 cm error in 4 rows → RMSE 2 cm
+    r.q = r.dq = Eigen::Vector2d::Zero();
+    r.p_cmd = r.p_meas = Eigen::Vector3d::Constant(1000);
+    r.solve_ms = 10 * (k + 1);
+    r.status = "solved";
+    log.rows.push_back(r);
+  }
+  WriteFileAtomic(dir / "log.csv", FormatLogCsv(log));
+  WriteFileAtomic(dir / "meta.json",
+                  FormatJson({{"run_id", "hand"}, {"index", 0}, {"p_max_Pa", 65000}, {"scenario", ScenarioToJson(s)}}));
+  const ReportResult r = WriteReport(dir.parent_path().parent_path(), ReportOptions{false, {}});
+  EXPECT_EQ(r.runs, 1);
+  const auto lines = Lines(testing::Slurp(dir.parent_path().parent_path() / "summary.csv"));
+  ASSERT_EQ(lines.size(), 2u);
+  // rmse 0.02, max 0.04, plane the same, p50 of 10..40 = 25, p99 = 30 + 0.97·10, max 40.
+  EXPECT_THAT(lines[1], HasSubstr(",4,0.02,0.04,0.02,0.04,"));
+  EXPECT_THAT(lines[1], HasSubstr(",0.02,0.04,0,25,"));  // lag 0, p50 25
+  EXPECT_THAT(lines[1], HasSubstr(",40,0,0,0,nan,0,0,nan,ok"));
+  EXPECT_NEAR(LoadRuns(dir).front().metrics.solve_ms_p99, 39.7, 1e-12);
+}
+
+TEST(Report, MarkdownPutsControllersSideBySide) {
+  const fs::path out = RunFakeSuite(testing::TempDir("md") / "suite", false);
+  const std::string md = testing::Slurp(out / "summary.md");
+  EXPECT_THAT(md, HasSubstr("## fake_circle on fake"));
+  EXPECT_THAT(md, HasSubstr("## fake_square on fake"));
+  EXPECT_THAT(md, HasSubstr("| metric | lead2 | slow |"));
+  EXPECT_THAT(md, HasSubstr("| runs (seeds) | 2 | 2 |"));
+  EXPECT_THAT(md, HasSubstr("| min clearance (m) |"));
+  EXPECT_THAT(md, HasSubstr("| corner overshoot (m) |"));
+  // The rate-limited controller tracks worse: its RMSE cell is larger.
+  const auto runs = LoadRuns(out);
+  EXPECT_GT(runs[2].metrics.rmse_m, runs[0].metrics.rmse_m);
+}
+
+TEST(Report, PlotsArePngAndSvgWithObstaclesDrawn) {
+  const fs::path out = RunFakeSuite(testing::TempDir("plots") / "suite", true);
+  for (const char* stem : {"fake_circle__fake", "fake_square__fake"}) {
+    for (const char* kind : {"xy", "error"}) {
+      const fs::path png = out / "plots" / fmt::format("{}_{}.png", stem, kind);
+      const fs::path svg = out / "plots" / fmt::format("{}_{}.svg", stem, kind);
+      ASSERT_TRUE(fs::exists(png)) << png;
+      const std::string p = testing::Slurp(png);
+      EXPECT_EQ(p.substr(1, 3), "PNG");
+      EXPECT_GT(p.size(), 5000u);
+      EXPECT_THAT(testing::Slurp(svg), HasSubstr("<svg"));
+    }
+  }
+  const std::string gp = testing::Slurp(out / "plots" / "fake_circle__fake.gp");
+  EXPECT_THAT(gp, HasSubstr("set object 1 circle at -0.05,0 size 0.01"));
+  EXPECT_THAT(gp, HasSubstr("title 'reference'"));
+  EXPECT_THAT(gp, HasSubstr("title 'slow'"));
+
+  // Without gnuplot the tables are still written and the problem is reported.
+  ReportOptions o;
+  o.plot.gnuplot = "/nonexistent/gnuplot";
+  const ReportResult r = WriteReport(out, o);
+  EXPECT_FALSE(r.plots_ok);
+  EXPECT_THAT(r.plot_problem, HasSubstr("/nonexistent/gnuplot"));
+  EXPECT_TRUE(fs::exists(out / "summary.csv"));
+}
+
+TEST(Report, InterruptedSuiteResumedHasTheSameSummary) {
+  const fs::path base = testing::TempDir("resume");
+  const fs::path whole = RunFakeSuite(base / "whole", false);
+  // An interruption: three finished runs lost, one half-written run directory left behind.
+  const fs::path cut = RunFakeSuite(base / "cut", false);
+  const auto runs = LoadRuns(cut);
+  for (int i : {1, 4, 6}) fs::remove_all(cut / "runs" / runs[i].id);
+  fs::create_directories(cut / "runs" / (".tmp-" + runs[4].id));
+  testing::WriteText(cut / "runs" / (".tmp-" + runs[4].id) / "log.csv", "time_s\n0\n");
+  fs::remove(cut / "summary.csv");
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  o.suite.existing = ExistingOutput::kResume;
+  o.report_options.plots = false;
+  const WorkflowResult r =
+      RunSuiteFile(testing::TestData("fake_suite.yaml"), cut, o, testing::SourceResolver(), testing::MakeFakeComponents);
+  EXPECT_EQ(r.summary.skipped, 5);
+  EXPECT_EQ(r.summary.completed, 3);
+  EXPECT_EQ(testing::Slurp(cut / "summary.csv"), testing::Slurp(whole / "summary.csv"));
+  EXPECT_EQ(testing::Slurp(cut / "summary.md"), testing::Slurp(whole / "summary.md"));
+}
+
+TEST(Report, BadScenarioInASuiteWritesNothing) {
+  const fs::path dir = testing::TempDir("bad");
+  testing::WriteText(dir / "bad.yaml", testing::Slurp(testing::TestData("fake_circle.yaml")) + "speed: 3\n");
+  testing::WriteText(dir / "suite.yaml", "scenarios: [bad.yaml]\n");
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  try {
+    RunSuiteFile((dir / "suite.yaml").string(), dir / "out", o, testing::SourceResolver(), testing::MakeFakeComponents);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), (dir / "bad.yaml").string());
+    EXPECT_EQ(e.key(), "speed");
+  }
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
+  auto rec = [](const std::string& ctrl, const std::string& plant, double rmse, double overshoot, int viol) {
+    RunRecord r;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = plant;
+    r.metrics.rmse_m = rmse;
+    r.metrics.corner_overshoot_m = overshoot;
+    r.metrics.limit_violations = viol;
+    return r;
+  };
+  const std::vector<RunRecord> circle = {rec("robust_mpc", "cvode", 0.004, NAN, 0),
+                                         rec("quasi_static", "cvode", 0.01, NAN, 0),
+                                         rec("robust_mpc", "bullet", 0.006, NAN, 0),
+                                         rec("quasi_static", "bullet", 0.01, NAN, 1)};
+  const auto c = CheckClaims("circle", circle);
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_TRUE(c[0].pass);   // 0.4 ≤ 0.5
+  EXPECT_NEAR(c[0].value, 0.4, 1e-12);
+  EXPECT_TRUE(c[1].pass);   // no violations on cvode
+  EXPECT_FALSE(c[2].pass);  // 0.6 > 0.5
+  EXPECT_FALSE(c[3].pass);  // a violation on bullet
+  const auto sq = CheckClaims("square", {rec("robust_mpc", "cvode", 0.05, 0.004, 0),
+                                         rec("robust_mpc", "cvode", 0.05, 0.006, 0)});
+  EXPECT_FALSE(sq[0].pass);  // the worst seed counts
+  EXPECT_NEAR(sq[0].value, 0.006, 1e-15);
+  EXPECT_THAT(FormatClaims(sq), HasSubstr("**FAIL** square on cvode"));
+}
+
+}  // namespace
+}  // namespace softmpc
