@@ -9,8 +9,6 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <limits>
-#include <map>
 #include <stdexcept>
 
 #include "model/actuation.h"
@@ -304,6 +302,15 @@ void BulletPlant::ApplyJointTorques(const Eigen::VectorXd& pressure) {
     m.mb->addJointTorqueMultiDof(j.link, 1, -j.k_bend * w.y() - fx);
     m.mb->addJointTorqueMultiDof(j.link, 2, -j.k_twist * w.z());
   }
+  if (!tip_force_.isZero(0.0)) {
+    // Force at the tip point = the same force at the body's centre of mass plus its moment.
+    const int c = m.connector_of_segment.back();
+    const btVector3 com = m.mb->localPosToWorld(c, btVector3(0, 0, 0));
+    const btVector3 tip = m.mb->localPosToWorld(c, btVector3(0, 0, -m.bodies[c].length / 2));
+    const btVector3 f = Bt(tip_force_);
+    m.mb->addLinkForce(c, f);
+    m.mb->addLinkTorque(c, (tip - com).cross(f));
+  }
 }
 
 void BulletPlant::UpdateDampingFactor(double h) {
@@ -439,7 +446,7 @@ PlantState BulletPlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
     const Eigen::Quaterniond quat = QuatExp(omega);
     v.insert(v.end(), {quat.x(), quat.y(), quat.z(), quat.w()});
   }
-  v.insert(v.end(), 3 * impl_->joints.size(), 0.0);
+  v.insert(v.end(), 3 * impl_->joints.size() + 3, 0.0);  // velocities, tip force
   Actuator actuator = actuator_;
   actuator.Reset(0.0, chamber_pressures);
   actuator.AppendState(&v);
@@ -462,6 +469,7 @@ PlantState BulletPlant::state() const {
     const btScalar* w = impl_->mb->getJointVelMultiDof(j.link);
     v.insert(v.end(), w, w + 3);
   }
+  v.insert(v.end(), tip_force_.data(), tip_force_.data() + 3);
   actuator_.AppendState(&v);
   sensor_.AppendState(&v);
   PlantState s;
@@ -477,13 +485,13 @@ void BulletPlant::Reset(const PlantState& initial) {
   }
   Impl& m = *impl_;
   const int nj = static_cast<int>(m.joints.size());
-  if (initial.values.size() < 7 * nj || !initial.values.head(7 * nj).allFinite() ||
+  if (initial.values.size() < 7 * nj + 3 || !initial.values.head(7 * nj + 3).allFinite() ||
       !std::isfinite(initial.time_s)) {
     throw std::invalid_argument("BulletPlant::Reset: malformed state");
   }
   Actuator actuator = actuator_;
   Sensor sensor = sensor_;
-  int pos = 7 * nj;
+  int pos = 7 * nj + 3;
   actuator.ReadState(initial.values, &pos);
   sensor.ReadState(initial.values, &pos);
   if (pos != initial.values.size()) throw std::invalid_argument("BulletPlant::Reset: malformed state");
@@ -505,6 +513,7 @@ void BulletPlant::Reset(const PlantState& initial) {
       m.broadphase->getOverlappingPairCache()->cleanProxyFromPairs(c->getBroadphaseHandle(), m.dispatcher.get());
     }
   }
+  tip_force_ = initial.values.segment<3>(7 * nj);
   actuator_ = actuator;
   sensor_ = sensor;
   command_ = actuator_.last_command();

@@ -21,7 +21,8 @@
 // sleeping disabled. Links collide (capsules of the local radius) with the obstacles only.
 //
 // PlantState.values: per bending joint (segment-major) its quaternion (x, y, z, w), then per
-// bending joint its angular velocity (3, child frame), then the Actuator and Sensor states.
+// bending joint its angular velocity (3, child frame), then the tip force (3, N), then the
+// Actuator and Sensor states.
 // Contact warm-starting caches are not part of the state: a restore continues exactly as the
 // original run while no contact is active.
 #pragma once
@@ -64,6 +65,12 @@ class BulletPlant final : public Plant {
   /// substeps. `link` is the body index of the layout above.
   const std::vector<Contact>& contacts() const override { return contacts_; }
   std::string name() const override { return kName; }
+  /// External force at the tip (end of the last connector; world frame, N), held until changed.
+  bool SetTipForce(const Eigen::Vector3d& force_n) override {
+    tip_force_ = force_n;
+    return true;
+  }
+  const Eigen::Vector3d& tip_force() const { return tip_force_; }
 
   const ArmModel& model() const { return model_; }
   const BulletPlantOptions& options() const { return options_; }
@@ -92,6 +99,7 @@ class BulletPlant final : public Plant {
   std::unique_ptr<Impl> impl_;
   double time_ = 0;
   Eigen::VectorXd command_, force_u_;
+  Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
   std::vector<Contact> contacts_;
 };
 

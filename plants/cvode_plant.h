@@ -53,7 +53,10 @@ class CvodePlant final : public Plant {
   std::string name() const override { return kName; }
 
   /// External force on the tip (world frame, N), held until changed: τ_ext = J_tipᵀ f.
-  void SetTipForce(const Eigen::Vector3d& force_n) { tip_force_ = force_n; }
+  bool SetTipForce(const Eigen::Vector3d& force_n) override {
+    tip_force_ = force_n;
+    return true;
+  }
   const Eigen::Vector3d& tip_force() const { return tip_force_; }
 
   /// The plant's own (possibly mismatched) arm.

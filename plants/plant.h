@@ -61,6 +61,10 @@ class Plant {
   /// Contacts of the last step (empty for plants without collision geometry).
   virtual const std::vector<Contact>& contacts() const = 0;
   virtual std::string name() const = 0;
+  /// External force on the tip (the origin of the last frame; world frame, N), held until
+  /// changed, for disturbance tests: its generalised force is J_tipᵀ f. Returns false (and does
+  /// nothing) on a plant without this input.
+  virtual bool SetTipForce(const Eigen::Vector3d& /*force_n*/) { return false; }
 };
 
 }  // namespace softmpc

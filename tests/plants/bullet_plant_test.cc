@@ -107,6 +107,28 @@ TEST(BulletPlant, BendsIntoConstantCurvatureUnderPressureWithoutGravity) {
   EXPECT_LT(tip_error, 1e-3);
 }
 
+TEST(BulletPlant, SeveralSectionsPerSegmentMapToTheSameChain) {
+  ArmParams params = SopraWithoutGravity().params();
+  params.segments[0].sections = 2;
+  params.segments[1].sections = 4;
+  const ArmModel model = ArmModel::FromParams(params, "sopra 2+4 sections, no gravity");
+  BulletPlant plant(model);
+  const Eigen::VectorXd p = TestPressures();
+  // Each section of segment s bends by a_s C p_s / (S k_s): constant curvature, an equilibrium.
+  Eigen::VectorXd u(4), q(model.nq());
+  ChamberToPseudo(model, p, u);
+  for (int i = 0; i < model.num_sections(); ++i) {
+    const int s = model.segment_of_section(i);
+    const auto& seg = model.params().segments[s];
+    q.segment<2>(2 * i) = seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) / (seg.sections * seg.stiffness_nm_per_rad);
+  }
+  plant.Reset(plant.RestState(q, p));
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
+  Eigen::VectorXd est(model.nq());
+  CurvatureFromFrames(model, plant.Measure().frames, est);
+  EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-7) << est.transpose() << "\n" << q.transpose();
+}
+
 TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
   const ArmModel model = Sopra();
   BulletPlantOptions o;
@@ -132,23 +154,62 @@ TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
   EXPECT_LT(err / reach, 0.03);
 }
 
-TEST(BulletPlant, ObstacleStopsTheArmWithContactsAndNoPassThrough) {
+// Signed distance from p to the obstacle's surface (negative inside).
+double SignedDistance(const Obstacle& o, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d d = p - o.center;
+  switch (o.shape) {
+    case Obstacle::Shape::kSphere:
+      return d.norm() - o.radius_m;
+    case Obstacle::Shape::kBox: {
+      const Eigen::Vector3d q = d.cwiseAbs() - o.half_extents_m;
+      return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+    }
+    case Obstacle::Shape::kCylinder: {
+      const Eigen::Vector2d q(d.head<2>().norm() - o.radius_m, std::abs(d.z()) - o.half_height_m);
+      return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+    }
+  }
+  return 0;
+}
+
+// Smallest distance between the obstacle and any link's capsule (negative: penetration),
+// sampled along the capsule axes.
+double Clearance(BulletPlant& plant, const Obstacle& o) {
+  const auto frames = plant.LinkFrames();
+  double clearance = 1e9;
+  for (int i = 0; i < plant.num_links(); ++i) {
+    const double len = plant.link_length(i);
+    if (len <= 0) continue;
+    const Eigen::Vector3d axis = frames[i].linear() * Eigen::Vector3d::UnitZ();
+    for (int k = 0; k <= 10; ++k) {
+      const Eigen::Vector3d p = frames[i].translation() + (-0.5 + 0.1 * k) * len * axis;
+      clearance = std::min(clearance, SignedDistance(o, p) - plant.link_radius(i));
+    }
+  }
+  return clearance;
+}
+
+class BulletObstacle : public ::testing::TestWithParam<Obstacle::Shape> {};
+
+TEST_P(BulletObstacle, StopsTheArmWithContactsAndNoPassThrough) {
   const ArmModel model = Sopra();
-  // Free motion under this pressure swings the tip towards +x; a sphere is in the way.
-  BulletPlantOptions o;
-  Obstacle ball;
-  ball.shape = Obstacle::Shape::kSphere;
-  ball.center = Eigen::Vector3d(0.07, 0, -0.27);
-  ball.radius_m = 0.03;
-  o.obstacles.push_back(ball);
-  BulletPlant plant(model, o);
-  BulletPlantOptions free_options;
-  BulletPlant free(model, free_options);
+  // Free motion under this pressure swings the tip towards +x, to x ≈ 0.16 m; the obstacle is
+  // in the way, 7 cm out at the height of the lower segment.
+  Obstacle o;
+  o.shape = GetParam();
+  o.center = Eigen::Vector3d(0.07, 0, -0.27);
+  o.radius_m = 0.03;
+  o.half_extents_m = Eigen::Vector3d(0.03, 0.05, 0.03);
+  o.half_height_m = 0.03;
+  BulletPlantOptions with;
+  with.obstacles.push_back(o);
+  BulletPlant plant(model, with);
+  BulletPlant free(model);
   Eigen::VectorXd p = Eigen::VectorXd::Zero(6);
   p[0] = 50000;
   p[3] = 50000;
   bool touched = false;
-  double min_clearance = 1e9, max_depth = 0;
+  double min_clearance = 1e9, min_free_clearance = 1e9, max_depth = 0;
   for (int k = 0; k < 150; ++k) {  // 1.5 s
     ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
     ASSERT_EQ(free.Step(0.01, p), StepStatus::kOk);
@@ -156,31 +217,56 @@ TEST(BulletPlant, ObstacleStopsTheArmWithContactsAndNoPassThrough) {
       touched = true;
       EXPECT_EQ(c.obstacle, 0);
       EXPECT_GE(c.depth_m, 0);
+      EXPECT_GE(c.link, 0);
+      EXPECT_LT(c.link, plant.num_links());
       max_depth = std::max(max_depth, c.depth_m);
     }
-    // Distance from the sphere's centre to every link's capsule axis, minus the radii.
-    const auto frames = plant.LinkFrames();
-    for (int i = 0; i < plant.num_links(); ++i) {
-      const double len = plant.link_length(i);
-      if (len <= 0) continue;
-      const Eigen::Vector3d axis = frames[i].linear() * Eigen::Vector3d::UnitZ();
-      const Eigen::Vector3d d = ball.center - frames[i].translation();
-      const double s = std::clamp(d.dot(axis), -len / 2, len / 2);
-      const double dist = (d - s * axis).norm() - ball.radius_m - plant.link_radius(i);
-      min_clearance = std::min(min_clearance, dist);
-    }
+    min_clearance = std::min(min_clearance, Clearance(plant, o));
+    min_free_clearance = std::min(min_free_clearance, Clearance(free, o));
   }
   const double free_tip_x = free.Measure().frames[2].translation().x();
   const double tip_x = plant.Measure().frames[2].translation().x();
-  std::cout << "[ measured ] obstacle: min clearance " << min_clearance * 1e3 << " mm, max reported depth "
-            << max_depth * 1e3 << " mm, tip x " << tip_x << " (free " << free_tip_x << ")\n";
+  std::cout << "[ measured ] obstacle " << static_cast<int>(o.shape) << ": min clearance " << min_clearance * 1e3
+            << " mm, max reported depth " << max_depth * 1e3 << " mm, tip x " << tip_x << " m (free "
+            << free_tip_x << " m)\n";
   EXPECT_TRUE(touched);
   EXPECT_GT(min_clearance, -0.004);  // at most a few mm of penetration, never through
   EXPECT_LT(max_depth, 0.004);
-  EXPECT_GT(free_tip_x, ball.center.x() + ball.radius_m);  // without it, the arm would pass
+  EXPECT_LT(min_free_clearance, -0.02);  // without collision the arm would pass through it
   EXPECT_LT(tip_x, free_tip_x - 0.03);
   EXPECT_FALSE(plant.contacts().empty());  // still pressed against it
   EXPECT_TRUE(free.contacts().empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, BulletObstacle,
+                         ::testing::Values(Obstacle::Shape::kSphere, Obstacle::Shape::kBox,
+                                           Obstacle::Shape::kCylinder));
+
+TEST(BulletPlant, TipForceBendsTheArmLikeTheModel) {
+  const ArmModel model = Sopra();
+  BulletPlantOptions o;
+  o.mismatch.damping_scale = 5;
+  BulletPlant plant(model, o);
+  const Eigen::Vector3d f(0.3, -0.2, 0.1);
+  EXPECT_TRUE(plant.SetTipForce(f));
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
+  for (int k = 0; k < 300; ++k) ASSERT_EQ(plant.Step(0.01, zero), StepStatus::kOk);  // 3 s
+  // The model's static equilibrium K q + g(q) = J_tip(q)ᵀ f, by fixed-point iteration on J.
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(4), u = Eigen::VectorXd::Zero(4);
+  for (int it = 0; it < 100; ++it) {
+    Kinematics(model, data, q);
+    const Eigen::VectorXd tau = data.tip_jacobian.transpose() * f;
+    ASSERT_TRUE(SolveStaticEquilibrium(model, data, u, q, {}, tau).converged);
+  }
+  Kinematics(model, data, q);
+  const Eigen::Vector3d tip = plant.Measure().frames[2].translation();
+  const double err = (tip - data.tip).norm();
+  std::cout << "[ measured ] tip force: tip bullet " << tip.transpose() << " vs model " << data.tip.transpose()
+            << ": error " << err * 1e3 << " mm\n";
+  EXPECT_GT(data.tip.x(), 0.02);
+  // The chain is softer under gravity than the lumped-mass PCC model (see plant_agreement_test).
+  EXPECT_LT(err / 0.29, 0.04);
 }
 
 std::vector<Eigen::VectorXd> RunSeries(BulletPlant& plant, int steps, double t_switch) {
@@ -205,6 +291,8 @@ TEST(BulletPlant, SameSeedIdenticalSeriesAndRestoredStateContinuesExactly) {
   o.sensor.pressure_noise_pa = 100;
   o.sensor.seed = 77;
   BulletPlant a(Sopra(), o), b(Sopra(), o);
+  a.SetTipForce(Eigen::Vector3d(0.02, 0.01, 0));
+  b.SetTipForce(Eigen::Vector3d(0.02, 0.01, 0));
   const auto sa = RunSeries(a, 12, 0.35), sb = RunSeries(b, 12, 0.35);
   for (size_t k = 0; k < sa.size(); ++k) ASSERT_EQ(sa[k], sb[k]) << k;
   // a is at 0.4 s, with the 0.35 s command change still in the delay line.
@@ -212,10 +300,12 @@ TEST(BulletPlant, SameSeedIdenticalSeriesAndRestoredStateContinuesExactly) {
   const auto original = RunSeries(a, 10, 0.0);
   BulletPlant c(Sopra(), o);
   c.Reset(checkpoint);
+  EXPECT_EQ(c.tip_force(), Eigen::Vector3d(0.02, 0.01, 0));
   const auto restored = RunSeries(c, 10, 0.0);
   for (size_t k = 0; k < original.size(); ++k) ASSERT_EQ(original[k], restored[k]) << k;
   o.sensor.seed = 78;
   BulletPlant d(Sopra(), o);
+  d.SetTipForce(Eigen::Vector3d(0.02, 0.01, 0));
   EXPECT_NE(RunSeries(d, 3, 0.35)[2], sa[2]);
 }
 

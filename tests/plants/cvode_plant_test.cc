@@ -95,6 +95,27 @@ TEST(CvodePlant, SettlesToTheStaticEquilibriumUnderConstantPressures) {
   EXPECT_LT((plant.pressures() - p).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+TEST(CvodePlant, SettlesToTheStaticEquilibriumWithSeveralSectionsPerSegment) {
+  ArmParams params = Sopra().params();
+  params.segments[0].sections = 3;
+  params.segments[1].sections = 2;
+  const ArmModel model = ArmModel::FromParams(params, "sopra 3+2 sections");
+  CvodePlantOptions o;
+  o.rtol = 1e-10;
+  o.atol = 1e-12;
+  o.mismatch.damping_scale = 3;
+  CvodePlant plant(model, o);
+  Eigen::VectorXd p(6);
+  p << 0, 20000, 0, 15000, 0, 30000;
+  for (int k = 0; k < 100; ++k) ASSERT_EQ(plant.Step(0.1, p), StepStatus::kOk);  // 10 s
+  ArmData data = model.MakeData();
+  Eigen::VectorXd u(4), q = Eigen::VectorXd::Zero(10);
+  ChamberToPseudo(model, p, u);
+  ASSERT_TRUE(SolveStaticEquilibrium(model, data, u, q).converged);
+  EXPECT_GT(q.norm(), 0.1);
+  EXPECT_LT((plant.q() - q).cwiseAbs().maxCoeff(), 1e-6) << plant.q().transpose() << "\n" << q.transpose();
+}
+
 TEST(CvodePlant, ChamberPressureFollowsLagPlusDeadTimeInsideTheOde) {
   CvodePlantOptions o;
   o.valves.tau_s = 0.05;
