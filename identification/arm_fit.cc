@@ -8,6 +8,7 @@
 #include <memory>
 #include <numbers>
 #include <stdexcept>
+#include <type_traits>
 
 #include "identification/simulation.h"
 #include "model/arm_data.h"
@@ -18,12 +19,16 @@ namespace softmpc {
 bool ArmFitOptions::IsValid(std::string* why) const {
   if (!smoothing.IsValid(why)) return false;
   if (!(window_s > 0)) return *why = "window_s must be > 0", false;
+  if (!(max_gap_s >= 0)) return *why = "max_gap_s must be >= 0", false;
   if (min_window_samples < 2) return *why = "min_window_samples must be >= 2", false;
   if (!(max_step_s > 0)) return *why = "max_step_s must be > 0", false;
   if (!(continuity_weight >= 0)) return *why = "continuity_weight must be >= 0", false;
   if (!(fd_step > 0)) return *why = "fd_step must be > 0", false;
   if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
   if (num_threads < 1) return *why = "num_threads must be >= 1", false;
+  if (!(prior_log_std >= 0) || !(prior_angle_std_rad >= 0))
+    return *why = "prior std devs must be >= 0", false;
+  if (relinearizations < 0) return *why = "relinearizations must be >= 0", false;
   if (!equation_error && !output_error)
     return *why = "at least one of equation_error, output_error must be on", false;
   return true;
@@ -124,6 +129,9 @@ struct WindowError {
   bool fit_angles;
   bool continuity;         // integrate to sample e and compare with the next window's state
   double w_cont_q, w_cont_dq;
+  // When set (double evaluation only): q, q̇, q̈ of the simulation at samples b..e−1, row-wise
+  // into rows [0, e − b) of three matrices (for re-linearisation).
+  Eigen::MatrixXd *out_q = nullptr, *out_dq = nullptr, *out_ddq = nullptr;
 
   template <typename T>
   void Accel(const Natural<T>& n, int k, double w, const T* q, const T* v, T* a) const {
@@ -164,6 +172,15 @@ struct WindowError {
       for (int i = 0; i < nq; ++i) r[ri++] = (q[i] - tr->q(k, i)) * w_q;
       if (use_dq)
         for (int i = 0; i < nq; ++i) r[ri++] = (v[i] - tr->dq(k, i)) * w_dq;
+      if constexpr (std::is_same_v<T, double>) {
+        if (out_q) {
+          std::vector<double> a(nq);
+          if (k + 1 < static_cast<int>(tr->t.size())) Accel(n, k, 0.0, q.data(), v.data(), a.data());
+          else Accel(n, k - 1, 1.0, q.data(), v.data(), a.data());
+          for (int i = 0; i < nq; ++i)
+            (*out_q)(k - b, i) = q[i], (*out_dq)(k - b, i) = v[i], (*out_ddq)(k - b, i) = a[i];
+        }
+      }
     };
     emit(b);
     const int last = continuity ? e : e - 1;
@@ -199,6 +216,17 @@ struct WindowError {
   }
 };
 
+// (x − x₀)/σ for one parameter block.
+struct PriorError {
+  std::vector<double> center;
+  double inv_sigma;
+  template <typename T>
+  bool operator()(T const* const* x, T* r) const {
+    for (size_t i = 0; i < center.size(); ++i) r[i] = (x[0][i] - center[i]) * inv_sigma;
+    return true;
+  }
+};
+
 Structure MakeStructure(const ArmModel& model) {
   Structure st;
   st.nq = model.nq();
@@ -223,6 +251,31 @@ Eigen::VectorXd InverseDynamics(const ArmModel& model, ArmData& data, const Eige
   return data.B * ddq + data.c + data.g;
 }
 
+// ID(q̄, q̄̇, q̄̈), B(q̄)⁻¹ and H = ∂ID/∂q, G = ∂ID/∂q̇ along the track's reference trajectory.
+void Linearize(const ArmModel& model, ArmData& data, double fd_step, Track* track) {
+  Track& tr = *track;
+  const int n = static_cast<int>(tr.t.size()), nq = model.nq();
+  tr.id.resize(n, nq);
+  tr.Binv.resize(n), tr.H.resize(n), tr.G.resize(n);
+  const double h = fd_step;
+  for (int k = 0; k < n; ++k) {
+    Eigen::VectorXd q = tr.qbar.row(k).transpose(), v = tr.dqbar.row(k).transpose(),
+                    a = tr.ddqbar.row(k).transpose();
+    tr.id.row(k) = InverseDynamics(model, data, q, v, a).transpose();
+    tr.Binv[k] = data.B.inverse();
+    tr.H[k].resize(nq, nq);
+    tr.G[k].resize(nq, nq);
+    for (int j = 0; j < nq; ++j) {
+      Eigen::VectorXd qp = q, qm = q, vp = v, vm = v;
+      qp[j] += h, qm[j] -= h, vp[j] += h, vm[j] -= h;
+      tr.H[k].col(j) = (InverseDynamics(model, data, qp, v, a) -
+                        InverseDynamics(model, data, qm, v, a)) / (2 * h);
+      tr.G[k].col(j) = (InverseDynamics(model, data, q, vp, a) -
+                        InverseDynamics(model, data, q, vm, a)) / (2 * h);
+    }
+  }
+}
+
 Track MakeTrack(const ArmModel& model, ArmData& data, const TimeSeriesLog& log,
                 const Eigen::MatrixXd& pressures, int b, int e, const ArmFitOptions& options,
                 bool use_dq) {
@@ -242,25 +295,7 @@ Track MakeTrack(const ArmModel& model, ArmData& data, const TimeSeriesLog& log,
     tr.dqbar = sq.d1;
     tr.ddqbar = sq.d2;
   }
-  tr.id.resize(n, nq);
-  tr.Binv.resize(n), tr.H.resize(n), tr.G.resize(n);
-  const double h = options.fd_step;
-  for (int k = 0; k < n; ++k) {
-    Eigen::VectorXd q = tr.qbar.row(k).transpose(), v = tr.dqbar.row(k).transpose(),
-                    a = tr.ddqbar.row(k).transpose();
-    tr.id.row(k) = InverseDynamics(model, data, q, v, a).transpose();
-    tr.Binv[k] = data.B.inverse();
-    tr.H[k].resize(nq, nq);
-    tr.G[k].resize(nq, nq);
-    for (int j = 0; j < nq; ++j) {
-      Eigen::VectorXd qp = q, qm = q, vp = v, vm = v;
-      qp[j] += h, qm[j] -= h, vp[j] += h, vm[j] -= h;
-      tr.H[k].col(j) = (InverseDynamics(model, data, qp, v, a) -
-                        InverseDynamics(model, data, qm, v, a)) / (2 * h);
-      tr.G[k].col(j) = (InverseDynamics(model, data, q, vp, a) -
-                        InverseDynamics(model, data, q, vm, a)) / (2 * h);
-    }
-  }
+  Linearize(model, data, options.fd_step, &tr);
   return tr;
 }
 
@@ -268,11 +303,30 @@ struct Blocks {
   std::vector<double> k_log, d_log, a_log, psi;
 };
 
-void ConfigureBlocks(ceres::Problem& problem, Blocks& x, const ArmFitOptions& o) {
+// Adds the priors around `nominal` (the blocks' values at the call) and the constant blocks;
+// returns the number of prior residuals.
+int ConfigureBlocks(ceres::Problem& problem, Blocks& x, const Blocks& nominal,
+                    const ArmFitOptions& o) {
+  int m = 0;
+  auto prior = [&](std::vector<double>& block, const std::vector<double>& center, double sigma,
+                   bool fitted) {
+    if (!fitted || !(sigma > 0)) return;
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<PriorError, 16>(
+        new PriorError{center, 1.0 / sigma});
+    cost->AddParameterBlock(static_cast<int>(block.size()));
+    cost->SetNumResiduals(static_cast<int>(block.size()));
+    problem.AddResidualBlock(cost, nullptr, block.data());
+    m += static_cast<int>(block.size());
+  };
+  prior(x.k_log, nominal.k_log, o.prior_log_std, o.fit_stiffness);
+  prior(x.d_log, nominal.d_log, o.prior_log_std, o.fit_damping);
+  prior(x.a_log, nominal.a_log, o.prior_log_std, o.fit_actuation);
+  prior(x.psi, nominal.psi, o.prior_angle_std_rad, o.fit_chamber_directions);
   if (!o.fit_stiffness) problem.SetParameterBlockConstant(x.k_log.data());
   if (!o.fit_damping) problem.SetParameterBlockConstant(x.d_log.data());
   if (!o.fit_actuation) problem.SetParameterBlockConstant(x.a_log.data());
   if (!o.fit_chamber_directions) problem.SetParameterBlockConstant(x.psi.data());
+  return m;
 }
 
 ArmParams ToParams(const ArmParams& nominal, const Structure& st, const Blocks& x, bool angles) {
@@ -340,7 +394,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
   }
   for (const auto& log : logs) {
     Eigen::MatrixXd p = ActualChamberPressures(log, nominal);
-    for (auto [b, e] : log.ContiguousPieces()) {
+    for (auto [b, e] : log.ContiguousPieces(options.max_gap_s)) {
       if (e - b < std::max(options.min_window_samples, options.smoothing.degree + 2)) continue;
       tracks.push_back(MakeTrack(model, data, log, p, b, e, options, all_dq));
       const Track& tr = tracks.back();
@@ -362,6 +416,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
     for (int j = 0; j < 3; ++j)
       x.psi.push_back(std::atan2(sp.chamber_directions(1, j), sp.chamber_directions(0, j)));
   }
+  const Blocks x_nominal = x;
   std::vector<std::string> notes;
 
   // ---- Stage 1: equation error ----
@@ -383,7 +438,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
                                  x.d_log.data(), x.a_log.data(), x.psi.data());
       }
     }
-    ConfigureBlocks(problem, x, options);
+    ConfigureBlocks(problem, x, x_nominal, options);
     ceres::Solver::Summary summary;
     ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
     notes.push_back("equation error: " + summary.BriefReport());
@@ -402,10 +457,12 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
       std::vector<std::pair<int, int>> windows;
       for (int b = 0; b < n;) {
         int e = b + 1;
-        while (e < n && tr.t[e] - tr.t[b] < options.window_s - 1e-12) ++e;
-        if (e - b < options.min_window_samples) {
-          if (!windows.empty() && n - b < options.min_window_samples) windows.back().second = e;
-          else if (e - b >= 2) windows.emplace_back(b, e);
+        while (e < n && (tr.t[e] - tr.t[b] < options.window_s - 1e-12 ||
+                         e - b < options.min_window_samples))
+          ++e;
+        if (e - b < options.min_window_samples) {  // only at the end of the track
+          if (!windows.empty()) windows.back().second = e;
+          else windows.emplace_back(b, e);
           break;
         }
         windows.emplace_back(b, e);
@@ -436,14 +493,40 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
         ++result.windows;
       }
     }
-    ConfigureBlocks(problem, x, options);
-    ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, options.continuity_weight > 0
-                                            ? ceres::SPARSE_NORMAL_CHOLESKY
-                                            : ceres::DENSE_SCHUR),
-                 &problem, &summary);
-    notes.push_back("output error: " + summary.BriefReport());
-    result.converged = summary.IsSolutionUsable();
+    result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
+    for (int it = 0;; ++it) {
+      ceres::Solver::Summary summary;
+      ceres::Solve(SolverOptions(options, options.continuity_weight > 0
+                                              ? ceres::SPARSE_NORMAL_CHOLESKY
+                                              : ceres::DENSE_SCHUR),
+                   &problem, &summary);
+      notes.push_back(fmt::format("output error (linearisation {}): {}", it,
+                                  summary.BriefReport()));
+      result.converged = summary.IsSolutionUsable();
+      if (it == options.relinearizations || !result.converged) break;
+      // Re-linearise about the fitted simulation (a smooth state estimate) instead of the
+      // smoothed data, so the linearisation error vanishes as the fit converges.
+      for (const auto& [f, blocks] : window_functors) {
+        WindowError g = *f;
+        g.continuity = false;
+        Track& tr = *const_cast<Track*>(f->tr);
+        const int m = g.e - g.b;
+        Eigen::MatrixXd Q(m, st.nq), V(m, st.nq), A(m, st.nq);
+        g.out_q = &Q, g.out_dq = &V, g.out_ddq = &A;
+        std::vector<double> r(m * (g.use_dq ? 2 : 1) * st.nq);
+        std::vector<const double*> xs(blocks.begin(), blocks.end());
+        g(xs.data(), r.data());
+        // Keep the smoothed reference where the fitted simulation strays from the data.
+        if (!Q.allFinite() || !V.allFinite() || !A.allFinite() ||
+            (Q - tr.q.middleRows(g.b, m)).cwiseAbs().maxCoeff() >
+                options.relinearize_max_deviation_rad)
+          continue;
+        tr.qbar.middleRows(g.b, m) = Q;
+        tr.dqbar.middleRows(g.b, m) = V;
+        tr.ddqbar.middleRows(g.b, m) = A;
+      }
+      for (auto& tr : tracks) Linearize(model, data, options.fd_step, &tr);
+    }
     // Unweighted q residual RMS (q entries only), from the functors at the solution.
     double ss = 0;
     long cnt = 0;
@@ -467,7 +550,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
                                  x.d_log.data(), x.a_log.data(), x.psi.data());
         result.residuals += st.nq;
       }
-    ConfigureBlocks(problem, x, options);
+    result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
   }
 
   // ---- Uncertainty ----

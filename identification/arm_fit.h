@@ -21,9 +21,13 @@
 // configuration-dependent terms are linearised about the smoothed trajectory:
 //   B(q) q̈ + c + g ≈ ID(q̄, q̄̇, q̄̈) + H (q − q̄) + G (q̇ − q̄̇) + B(q̄)(q̈ − q̄̈),
 // H = ∂ID/∂q, G = ∂ID/∂q̇ (central differences of Dynamics), which is exact to first order in the
-// deviation from the data and keeps the residual cheap and auto-differentiable. The final
+// deviation from the data and keeps the residual cheap and auto-differentiable. After a solve,
+// the linearisation is redone about the fitted window simulations and the fit repeated
+// (relinearizations times), which removes the linearisation error and the noise of q̄̈. The final
 // prediction errors (MultiStepPredictionError) use the full nonlinear model.
 //
+// Positivity and finiteness: the log-parameterisation keeps k, d, a > 0; the weak prior
+// (prior_log_std) keeps an unidentifiable one from drifting to exp(−∞).
 // Uncertainty: ceres::Covariance of the log-parameters, scaled by σ̂² = 2·cost/(m − n) (m
 // residuals, n free parameters), mapped to k, d, a by σ_x = x σ_log x.
 #pragma once
@@ -47,11 +51,24 @@ struct ArmFitOptions {
   bool output_error = true;       ///< stage 2
   SmoothingOptions smoothing;
   double window_s = 0.3;          ///< multiple-shooting window length
+  double max_gap_s = 0.2;         ///< longer sample intervals split the log (no window spans one)
   int min_window_samples = 4;
   double max_step_s = 0.004;      ///< RK4 step inside the residual
   double continuity_weight = 0;   ///< weight of the window-continuity residuals (0: off)
   double fd_step = 1e-6;          ///< central differences for H, G (rad, rad/s)
-  bool use_logged_dq = true;      ///< fit logged q̇ too when the log has it
+  /// Output-error solves after the first one, each re-linearised about the fitted simulation.
+  int relinearizations = 1;
+  /// A window is re-linearised only if its simulation stays this close to the logged q.
+  double relinearize_max_deviation_rad = 0.05;
+  /// Fit logged q̇ too when every log has it. Off by default: softmpc's q̇ is the estimator's
+  /// low-pass filtered finite difference, whose lag would bias the damping.
+  bool use_logged_dq = false;
+  /// Weak Gaussian prior on the log-parameters around the nominal arm (and on the chamber
+  /// angles around the nominal ones, in rad): residuals (x − x_nominal)/σ. Makes the estimate a
+  /// MAP estimate that stays finite when the data cannot determine a parameter (closed-loop data
+  /// of a real arm); negligible for informative data. 0 turns it off.
+  double prior_log_std = 2.0;
+  double prior_angle_std_rad = 3.14159;
   int max_iterations = 100;
   int num_threads = 1;
   bool IsValid(std::string* why) const;

@@ -2,6 +2,7 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -48,9 +49,14 @@ bool LogReadOptions::IsValid(std::string* why) const {
   return true;
 }
 
-std::vector<std::pair<int, int>> TimeSeriesLog::ContiguousPieces() const {
+std::vector<std::pair<int, int>> TimeSeriesLog::ContiguousPieces(double max_gap_s) const {
   std::vector<std::pair<int, int>> pieces;
   std::vector<int> starts = piece_starts;
+  if (max_gap_s > 0)
+    for (int k = 1; k < size(); ++k)
+      if (time[k] - time[k - 1] > max_gap_s) starts.push_back(k);
+  std::sort(starts.begin(), starts.end());
+  starts.erase(std::unique(starts.begin(), starts.end()), starts.end());
   if (starts.empty() || starts.front() != 0) starts.insert(starts.begin(), 0);
   for (size_t i = 0; i < starts.size(); ++i) {
     int end = i + 1 < starts.size() ? starts[i + 1] : size();
@@ -158,6 +164,9 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
                               "dq<i>_radps", file);
       map.p_cmd = CollectIndexed(header, std::regex(R"(p_cmd(\d+)_Pa)"), "p_cmd<j>_Pa", file);
       map.p_meas = CollectIndexed(header, std::regex(R"(p_meas(\d+)_Pa)"), "p_meas<j>_Pa", file);
+      // `softmpc simulate` names the measured pressures p<j>_Pa.
+      if (map.p_meas.empty())
+        map.p_meas = CollectIndexed(header, std::regex(R"(p(\d+)_Pa)"), "p<j>_Pa", file);
       map.q_scale.assign(map.q.size(), 1.0);
       break;
     }

@@ -41,8 +41,9 @@ class LogError : public std::runtime_error {
 
 enum class LogFormat {
   kAuto,         ///< decided from the header
-  kSoftmpcRun,   ///< softmpc run CSV (experiments/run_log.h): time_s, q<i>_rad, dq<i>_radps,
-                 ///< p_cmd<j>_Pa, p_meas<j>_Pa by name; other columns are not read
+  kSoftmpcRun,   ///< softmpc run CSV (experiments/run_log.h, `softmpc simulate`, `excite`):
+                 ///< time_s, q<i>_rad, dq<i>_radps or dq<i>_rad_per_s, p_cmd<j>_Pa,
+                 ///< p_meas<j>_Pa (or p<j>_Pa), found by name; other columns are not read
   kValveStep,    ///< lab valve log: time(sec), p_des[0..5], p_meas[0..5] (mbar)
   kLabMpc,       ///< lab MPC_logger: timestamp, x..err, q_0..q_3 (θx, −θy), p_0..p_5 (mbar, cmd)
 };
@@ -65,8 +66,10 @@ struct TimeSeriesLog {
   int num_chambers() const {
     return static_cast<int>(has_p_meas() ? p_meas.cols() : p_cmd.cols());
   }
-  /// [begin, end) sample ranges without skipped rows inside.
-  std::vector<std::pair<int, int>> ContiguousPieces() const;
+  /// [begin, end) sample ranges without skipped rows inside and, if max_gap_s > 0, without a
+  /// sample interval longer than max_gap_s (a logger that dropped samples: what happened in
+  /// between is unknown, so no fit integrates across it).
+  std::vector<std::pair<int, int>> ContiguousPieces(double max_gap_s = 0) const;
 };
 
 struct LogReadOptions {

@@ -38,6 +38,7 @@ bool SimulationOptions::IsValid(std::string* why) const {
 bool PredictionOptions::IsValid(std::string* why) const {
   if (!(horizon_s > 0)) return *why = "horizon_s must be > 0", false;
   if (!(stride_s > 0)) return *why = "stride_s must be > 0", false;
+  if (!(max_gap_s >= 0)) return *why = "max_gap_s must be >= 0", false;
   return smoothing.IsValid(why) && simulation.IsValid(why);
 }
 
@@ -105,7 +106,7 @@ PredictionError MultiStepPredictionError(const ArmModel& model,
       throw std::invalid_argument(fmt::format("{}: {} q columns, the arm has nq = {}",
                                               log.source, log.q.cols(), model.nq()));
     Eigen::MatrixXd p = ActualChamberPressures(log, model.params());
-    for (auto [b, e] : log.ContiguousPieces()) {
+    for (auto [b, e] : log.ContiguousPieces(options.max_gap_s)) {
       if (e - b < options.smoothing.degree + 2) continue;
       SmoothedSignal s = SmoothDerivatives(log.time.segment(b, e - b), log.q.middleRows(b, e - b),
                                            options.smoothing);
@@ -118,7 +119,7 @@ PredictionError MultiStepPredictionError(const ArmModel& model,
         if (k1 - k0 < 2) continue;
         Eigen::VectorXd q0 = s.value.row(k0 - b).transpose();
         Eigen::VectorXd dq0 =
-            log.has_dq() ? Eigen::VectorXd(log.dq.row(k0).transpose())
+            log.has_dq() && options.use_logged_dq ? Eigen::VectorXd(log.dq.row(k0).transpose())
                          : Eigen::VectorXd(s.d1.row(k0 - b).transpose());
         Eigen::MatrixXd qp, dqp;
         ++result.windows;

@@ -37,7 +37,9 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
 struct PredictionOptions {
   double horizon_s = 0.5;     ///< length of each open-loop prediction
   double stride_s = 0.25;     ///< spacing of prediction start times
-  SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q (logged q̇ if present)
+  double max_gap_s = 0.2;     ///< no prediction spans a longer sample interval
+  SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q
+  bool use_logged_dq = false; ///< initial q̇ from the log instead (see ArmFitOptions)
   SimulationOptions simulation;
   bool IsValid(std::string* why) const;
 };
@@ -45,7 +47,7 @@ struct PredictionOptions {
 struct PredictionError {
   double rmse_rad = 0;   ///< RMS over all predicted samples and coordinates of q_pred − q_meas
   int windows = 0;
-  int samples = 0;
+  int samples = 0;            ///< predicted values scored (samples × nq)
   int diverged = 0;      ///< windows whose simulation blew up (not counted in the RMSE)
 };
 
