@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <limits>
 
@@ -186,6 +188,27 @@ TEST(CvodePlant, MismatchScalesTheArm) {
   ASSERT_TRUE(SolveStaticEquilibrium(plant.model(), dp, u, q_plant).converged);
   EXPECT_LT((plant.q() - q_plant).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_GT((plant.q() - q_ctrl).cwiseAbs().maxCoeff(), 0.05);
+}
+
+TEST(CvodePlant, MismatchRunsOnADifferentArmFileResolvedNextToTheOptions) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "softmpc_cvode_mismatch_test";
+  fs::create_directories(dir);
+  ArmParams other = Sopra().params();
+  other.segments[0].stiffness_nm_per_rad = 0.2;
+  other.segments[1].mass_kg = 0.1;
+  SaveArmParams(other, dir / "other_arm.yaml");
+  {
+    std::ofstream f(dir / "plant.yaml");
+    f << "mismatch: {arm_file: other_arm.yaml, damping_scale: 2.0}\n";
+  }
+  const CvodePlantOptions o = LoadCvodePlantOptions(dir / "plant.yaml");
+  CvodePlant plant(Sopra(), o);
+  EXPECT_DOUBLE_EQ(plant.model().params().segments[0].stiffness_nm_per_rad, 0.2);
+  EXPECT_DOUBLE_EQ(plant.model().params().segments[1].mass_kg, 0.1);
+  EXPECT_DOUBLE_EQ(plant.model().params().segments[1].damping_nms_per_rad,
+                   2.0 * other.segments[1].damping_nms_per_rad);
+  fs::remove_all(dir);
 }
 
 TEST(CvodePlant, TipForceIsBalancedByTheArmAtRest) {
