@@ -5,6 +5,11 @@
 #include <stdexcept>
 
 namespace softmpc {
+namespace {
+// Pending events reserved per chamber, so that commanding allocates nothing in steady use
+// (a chamber holds about dead_time / step events; more only grow the buffer).
+constexpr std::size_t kReservedEvents = 64;
+}  // namespace
 
 bool ActuatorOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& text) {
@@ -39,6 +44,7 @@ Actuator::Actuator(const ActuatorOptions& options) : options_(options) {
   last_command_ = Eigen::VectorXd::Zero(n);
   current_ = Eigen::VectorXd::Zero(n);
   pending_.resize(n);
+  for (auto& q : pending_) q.reserve(kReservedEvents);
 }
 
 bool Actuator::Sanitize(const Eigen::Ref<const Eigen::VectorXd>& command,
@@ -101,10 +107,9 @@ void Actuator::DelayedCommand(double t, Eigen::Ref<Eigen::VectorXd> out) const {
 void Actuator::Forget(double t) {
   for (int j = 0; j < num_chambers(); ++j) {
     auto& q = pending_[j];
-    while (!q.empty() && q.front().time <= t) {
-      current_[j] = q.front().value;
-      q.pop_front();
-    }
+    std::size_t k = 0;
+    while (k < q.size() && q[k].time <= t) current_[j] = q[k++].value;
+    q.erase(q.begin(), q.begin() + static_cast<std::ptrdiff_t>(k));
   }
 }
 

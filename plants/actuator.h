@@ -10,7 +10,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <deque>
 #include <string>
 #include <vector>
 
@@ -75,7 +74,7 @@ class Actuator {
   };
   ActuatorOptions options_;
   Eigen::VectorXd pressure_, last_command_, current_;  // current_: delayed command in effect
-  std::vector<std::deque<Event>> pending_;             // per chamber, time-ordered
+  std::vector<std::vector<Event>> pending_;            // per chamber, time-ordered
 };
 
 }  // namespace softmpc

@@ -76,7 +76,7 @@ struct BulletPlant::Impl {
   Eigen::VectorXd damping;             // D diagonal (ndof)
   Eigen::MatrixXd W, F;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu;
-  Eigen::VectorXd v, force_in, accel_out;
+  Eigen::VectorXd v, v_damped, force_in, accel_out;
   btAlignedObjectArray<btScalar> scratch_r, scratch_r2;
   btAlignedObjectArray<btVector3> scratch_v, scratch_v2;
   btAlignedObjectArray<btMatrix3x3> scratch_m;
@@ -231,12 +231,14 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.F = m.W;
   m.lu = Eigen::PartialPivLU<Eigen::MatrixXd>(m.ndof);
   m.v = Eigen::VectorXd::Zero(m.ndof);
+  m.v_damped = m.v;
   m.force_in = Eigen::VectorXd::Zero(6 + m.ndof);
   m.accel_out = Eigen::VectorXd::Zero(6 + m.ndof);
   m.world_to_local.resize(nb + 1);
   m.local_origin.resize(nb + 1);
 
   command_ = Eigen::VectorXd::Zero(model_.num_chambers());
+  p_mid_ = command_;
   force_u_ = Eigen::VectorXd::Zero(model_.nu());
   Reset(RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
 }
@@ -264,27 +266,32 @@ std::vector<Eigen::Vector3d> BulletPlant::JointRotations(int segment) const {
   return out;
 }
 
+namespace {
+Eigen::Isometry3d ToIsometry(const btQuaternion& world_to_local, const btVector3& origin) {
+  const btQuaternion r = world_to_local.inverse();
+  Eigen::Isometry3d f = Eigen::Isometry3d::Identity();
+  f.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).toRotationMatrix();
+  f.translation() = Eig(origin);
+  return f;
+}
+}  // namespace
+
 std::vector<Eigen::Isometry3d> BulletPlant::LinkFrames() const {
   Impl& m = *impl_;
   m.mb->forwardKinematics(m.world_to_local, m.local_origin);
   std::vector<Eigen::Isometry3d> frames(m.bodies.size());
-  for (size_t i = 0; i < m.bodies.size(); ++i) {
-    const btQuaternion r = m.world_to_local[i + 1].inverse();
-    Eigen::Isometry3d f = Eigen::Isometry3d::Identity();
-    f.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).toRotationMatrix();
-    f.translation() = Eig(m.local_origin[i + 1]);
-    frames[i] = f;
-  }
+  for (size_t i = 0; i < m.bodies.size(); ++i) frames[i] = ToIsometry(m.world_to_local[i + 1], m.local_origin[i + 1]);
   return frames;
 }
 
 void BulletPlant::SegmentEndFrames(std::vector<Eigen::Isometry3d>* frames) const {
-  const std::vector<Eigen::Isometry3d> links = LinkFrames();
+  Impl& m = *impl_;
+  m.mb->forwardKinematics(m.world_to_local, m.local_origin);
   (*frames)[0] = Eigen::Isometry3d::Identity();
   for (int s = 0; s < model_.num_segments(); ++s) {
-    const int c = impl_->connector_of_segment[s];
-    Eigen::Isometry3d f = links[c];
-    f.translation() += f.linear() * Eigen::Vector3d(0, 0, -impl_->bodies[c].length / 2);
+    const int c = m.connector_of_segment[s];
+    Eigen::Isometry3d f = ToIsometry(m.world_to_local[c + 1], m.local_origin[c + 1]);
+    f.translation() += f.linear() * Eigen::Vector3d(0, 0, -m.bodies[c].length / 2);
     (*frames)[s + 1] = f;
   }
 }
@@ -334,10 +341,10 @@ void BulletPlant::ApplyDamping() {
   Impl& m = *impl_;
   const btScalar* vel = m.mb->getVelocityVector();
   for (int i = 0; i < m.ndof; ++i) m.v[i] = vel[6 + i];
-  m.v = m.lu.solve(m.v);
+  m.v_damped = m.lu.solve(m.v);
   for (const Impl::Joint& j : m.joints) {
     const int off = m.mb->getLink(j.link).m_dofOffset;
-    const double w[3] = {m.v[off], m.v[off + 1], m.v[off + 2]};
+    const double w[3] = {m.v_damped[off], m.v_damped[off + 1], m.v_damped[off + 2]};
     m.mb->setJointVelMultiDof(j.link, w);
   }
 }
@@ -389,16 +396,15 @@ StepStatus BulletPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>&
   const double h = dt / substeps;
   const double t0 = time_;
   contacts_.clear();
-  Eigen::VectorXd p_mid(actuator_.num_chambers());
   for (int i = 0; i < substeps; ++i) {
     const double a = t0 + i * h, b = (i + 1 == substeps) ? t0 + dt : t0 + (i + 1) * h;
     if (i % options_.damping_update_substeps == 0) UpdateDampingFactor(h);
     const double mid = 0.5 * (a + b);
     actuator_.Advance(a, mid);
-    p_mid = actuator_.pressure();
+    p_mid_ = actuator_.pressure();
     actuator_.Advance(mid, b);
     m.mb->clearForcesAndTorques();
-    ApplyJointTorques(p_mid);
+    ApplyJointTorques(p_mid_);
     m.world->stepSimulation(h, 0, h);
     ApplyDamping();
     CollectContacts();

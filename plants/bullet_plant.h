@@ -98,7 +98,7 @@ class BulletPlant final : public Plant {
   Sensor sensor_;
   std::unique_ptr<Impl> impl_;
   double time_ = 0;
-  Eigen::VectorXd command_, force_u_;
+  Eigen::VectorXd command_, force_u_, p_mid_;
   Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
   std::vector<Contact> contacts_;
 };

@@ -1,12 +1,15 @@
 #include "plants/cvode_plant.h"
 
 #include <cvode/cvode.h>
+#include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "model/actuation.h"
@@ -51,6 +54,30 @@ int Rhs(realtype /*t*/, N_Vector y, N_Vector ydot, void* user_data) {
   return yd.allFinite() ? 0 : 1;
 }
 
+// Difference-quotient dense Jacobian, column j = (f(y + h_j e_j) − f(y)) / h_j with
+// h_j = √ε·max(|y_j|, s_j), s_j the typical size of the state (1 rad, 1 rad/s, 1 Pa). CVODE's
+// built-in one does the same but allocates at every call.
+constexpr double kTypicalState = 1.0;
+
+int Jacobian(realtype /*t*/, N_Vector y, N_Vector fy, SUNMatrix J, void* user_data, N_Vector tmp1,
+             N_Vector tmp2, N_Vector /*tmp3*/) {
+  auto* plant = static_cast<CvodePlant*>(user_data);
+  const long n = N_VGetLength_Serial(y);
+  Eigen::Map<const Eigen::VectorXd> ym(N_VGetArrayPointer(y), n), f0(N_VGetArrayPointer(fy), n);
+  Eigen::Map<Eigen::VectorXd> yp(N_VGetArrayPointer(tmp1), n), fp(N_VGetArrayPointer(tmp2), n);
+  const double srur = std::sqrt(std::numeric_limits<double>::epsilon());
+  yp = ym;
+  for (long j = 0; j < n; ++j) {
+    const double h = srur * std::max(std::abs(ym[j]), kTypicalState);
+    yp[j] = ym[j] + h;
+    plant->Derivative(yp, Eigen::VectorXd(), fp);
+    yp[j] = ym[j];
+    if (!fp.allFinite()) return 1;
+    Eigen::Map<Eigen::VectorXd>(SUNDenseMatrix_Column(J, j), n) = (fp - f0) / h;
+  }
+  return 0;
+}
+
 void ErrHandler(int /*code*/, const char* module, const char* function, char* msg, void* data) {
   auto* cv = static_cast<std::string*>(data);
   *cv = std::string(module) + "::" + function + ": " + msg;
@@ -67,12 +94,14 @@ CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& 
       model_(PlantArmModel(controller_arm, options.mismatch)),
       data_(model_.MakeData()),
       actuator_(ActuatorOptions::FromArm(model_.params(), options.valves)),
+      actuator_backup_(actuator_),
       sensor_(options.sensor, model_.num_segments() + 1, model_.num_chambers(), model_.nq()) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("CvodePlantOptions: " + why);
   const int nq = model_.nq(), nc = model_.num_chambers();
   const int n = 2 * nq + nc;
   y_ = Eigen::VectorXd::Zero(n);
+  y_backup_ = y_;
   delayed_ = Eigen::VectorXd::Zero(nc);
   command_ = Eigen::VectorXd::Zero(nc);
   tau_ext_ = Eigen::VectorXd::Zero(nq);
@@ -99,6 +128,7 @@ CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& 
   cv.ls = SUNLinSol_Dense(cv.y, cv.A, cv.ctx);
   if (!cv.A || !cv.ls) throw std::runtime_error("CVODE: dense matrix / solver creation failed");
   CheckFlag(CVodeSetLinearSolver(cv.mem, cv.ls, cv.A), "CVodeSetLinearSolver");
+  CheckFlag(CVodeSetJacFn(cv.mem, Jacobian), "CVodeSetJacFn");
   CheckFlag(CVodeSetMaxNumSteps(cv.mem, options_.max_steps), "CVodeSetMaxNumSteps");
   if (options_.max_step_s > 0) CheckFlag(CVodeSetMaxStep(cv.mem, options_.max_step_s), "CVodeSetMaxStep");
 
@@ -157,8 +187,8 @@ StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& 
     status = StepStatus::kCommandRejected;
     command_ = actuator_.last_command();
   }
-  const Eigen::VectorXd y_start = y_;
-  const Actuator actuator_start = actuator_;
+  y_backup_ = y_;
+  actuator_backup_ = actuator_;
   actuator_.Command(time_, command_);
   const double t_end = time_ + dt;
   double a = time_;
@@ -166,8 +196,8 @@ StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& 
     const double b = actuator_.NextChange(a, t_end);
     actuator_.DelayedCommand(a, delayed_);
     if (b - a > kMinPiece && !Integrate(a, b)) {
-      y_ = y_start;
-      actuator_ = actuator_start;
+      y_ = y_backup_;
+      actuator_ = actuator_backup_;
       return StepStatus::kIntegratorFailure;
     }
     actuator_.Forget(a);

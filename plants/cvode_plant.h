@@ -82,11 +82,11 @@ class CvodePlant final : public Plant {
   CvodePlantOptions options_;
   ArmModel model_;
   ArmData data_;
-  Actuator actuator_;
+  Actuator actuator_, actuator_backup_;  // backup: rollback on an integrator failure
   Sensor sensor_;
   std::unique_ptr<Cvode> cvode_;
   double time_ = 0;
-  Eigen::VectorXd y_, delayed_, command_, tau_ext_, u_, ddq_;
+  Eigen::VectorXd y_, y_backup_, delayed_, command_, tau_ext_, u_, ddq_;
   Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
   std::vector<Contact> no_contacts_;
   long rhs_evaluations_ = 0;

@@ -8,6 +8,15 @@ namespace softmpc {
 namespace {
 // Sample times are compared on the grid k/rate with this slack (in units of the period).
 constexpr double kGridSlack = 1e-9;
+
+// The generator's seed for one sample: splitmix64 of (seed, index), so samples draw
+// independent streams and a restored plant (same index) draws the same noise.
+std::uint64_t SampleSeed(std::uint64_t seed, std::uint64_t index) {
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (index + 1);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
 }  // namespace
 
 Sensor::Sensor(const SensorOptions& options, int num_frames, int num_chambers, int nq)
@@ -43,9 +52,7 @@ void Sensor::Sample() {
   const bool noisy = options_.position_noise_m > 0 || options_.rotation_noise_rad > 0 ||
                      options_.pressure_noise_pa > 0;
   if (noisy) {
-    std::seed_seq seq{static_cast<std::uint32_t>(options_.seed), static_cast<std::uint32_t>(options_.seed >> 32),
-                      static_cast<std::uint32_t>(index_), static_cast<std::uint32_t>(index_ >> 32)};
-    std::mt19937_64 rng(seq);
+    std::mt19937_64 rng(SampleSeed(options_.seed, index_));
     std::normal_distribution<double> normal(0.0, 1.0);
     for (Eigen::Isometry3d& f : held_.frames) {
       Eigen::Vector3d dp, dr;

@@ -1,6 +1,6 @@
 // Sensor model shared by the plants: holds the last sample of the true frames and pressures,
 // takes a new one when due (every Measure() after time advanced, or at a fixed rate), and adds
-// Gaussian noise from a std::mt19937_64 seeded by (seed, sample index).
+// Gaussian noise from a std::mt19937_64 seeded by a hash of (seed, sample index).
 #pragma once
 
 #include <Eigen/Core>
