@@ -164,6 +164,18 @@ TEST(CvodePlant, RejectsNonFiniteCommandsAndClampsOutOfRange) {
   EXPECT_GE(c.pressures().minCoeff(), 0.0);
 }
 
+TEST(CvodePlant, IntegratorFailureIsAStatusAndLeavesTheStateUntouched) {
+  CvodePlantOptions o;
+  o.max_steps = 2;  // far too few for a 0.5 s step
+  CvodePlant plant(Sopra(), o);
+  plant.Reset(plant.RestState(Eigen::Vector4d(0.5, 0, 0, 0), Eigen::VectorXd::Zero(6)));
+  const PlantState before = plant.state();
+  EXPECT_EQ(plant.Step(0.5, Eigen::VectorXd::Constant(6, 30000)), StepStatus::kIntegratorFailure);
+  EXPECT_FALSE(plant.last_error().empty());
+  EXPECT_EQ(plant.time(), before.time_s);
+  EXPECT_EQ(plant.state().values, before.values);
+}
+
 TEST(CvodePlant, MismatchScalesTheArm) {
   const ArmModel controller = Sopra();
   CvodePlantOptions o;
