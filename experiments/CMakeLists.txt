@@ -1,7 +1,7 @@
 # Scenarios, the closed-loop runner, metrics and suites (DESIGN.md "Experiments and outputs").
 set(SOFTMPC_GIT_REVISION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/experiments/git_revision.h)
 add_custom_target(softmpc_git_revision
-  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${SOFTMPC_GIT_REVISION_HEADER}
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${SOFTMPC_GIT_REVISION_HEADER}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/git_revision.cmake
   BYPRODUCTS ${SOFTMPC_GIT_REVISION_HEADER}
   COMMENT "Recording the git revision")

@@ -79,6 +79,10 @@ nlohmann::json WithOwned(const Scenario& s, nlohmann::json options, const std::s
 
 std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm) {
   nlohmann::json o = s.plant.options;
+  // Sections present as (possibly empty) mappings: the plants' reader mishandles absent ones.
+  for (const char* section : {"mismatch", "valves"}) {
+    if (!o.contains(section)) o[section] = nlohmann::json::object();
+  }
   // The run seed drives the sensor noise.
   nlohmann::json sensor = o.value("sensor", nlohmann::json::object());
   sensor["seed"] = s.seed;

@@ -1,12 +1,19 @@
 #include "experiments/suite_runner.h"
 
 #include <atomic>
+#include <cstdio>
 #include <chrono>
 #include <fmt/core.h>
+#include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <thread>
+
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "experiments/output.h"
 
@@ -193,9 +200,83 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   }
 
   std::mutex mutex;
-  std::atomic<std::size_t> next{0};
   const auto start = std::chrono::steady_clock::now();
   int done = 0;
+  // Bookkeeping of one finished run (under the mutex in thread mode).
+  auto finished = [&](const RunSpec& run, const std::string& error) {
+    ++done;
+    if (error.empty()) {
+      ++summary.completed;
+      std::error_code ec2;
+      fs::remove(out / "failed" / (run.id + ".txt"), ec2);
+    } else {
+      ++summary.failed;
+      fs::create_directories(out / "failed");
+      WriteFileAtomic(out / "failed" / (run.id + ".txt"), error + "\n");
+      fmt::print(stderr, "softmpc: run {} failed: {}\n", run.id, error);
+    }
+    if (!options.quiet) {
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double eta = elapsed / done * static_cast<double>(todo.size() - done);
+      fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done, summary.total,
+                 run.id, error.empty() ? "done" : "FAILED", Clock(elapsed), Clock(eta));
+    }
+  };
+
+  if (options.processes) {
+    const fs::path errors = out / "runs" / ".tmp-errors";
+    fs::create_directories(errors);
+    std::map<pid_t, const RunSpec*> running;
+    std::size_t next = 0;
+    const pid_t parent = ::getpid();
+    while (next < todo.size() || !running.empty()) {
+      while (static_cast<int>(running.size()) < options.jobs && next < todo.size()) {
+        const RunSpec* run = todo[next++];
+        std::fflush(nullptr);
+        const pid_t pid = ::fork();
+        if (pid < 0) throw std::runtime_error("fork failed");
+        if (pid == 0) {
+          ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+          if (::getppid() != parent) ::_exit(1);
+          int code = 0;
+          try {
+            RunOne(*run, factory, out);
+          } catch (const std::exception& e) {
+            try {
+              WriteFileAtomic(errors / (run->id + ".txt"), e.what());
+            } catch (...) {
+            }
+            code = 1;
+          }
+          ::_exit(code);
+        }
+        running[pid] = run;
+      }
+      int status = 0;
+      const pid_t pid = ::waitpid(-1, &status, 0);
+      if (pid < 0) break;
+      const auto it = running.find(pid);
+      if (it == running.end()) continue;
+      const RunSpec& run = *it->second;
+      running.erase(it);
+      std::string error;
+      if (WIFSIGNALED(status)) {
+        error = fmt::format("worker process killed by signal {}", WTERMSIG(status));
+      } else if (WEXITSTATUS(status) != 0) {
+        std::error_code ec2;
+        const fs::path ef = errors / (run.id + ".txt");
+        error = fs::exists(ef, ec2) ? ReadFile(ef) : fmt::format("worker exited with status {}", WEXITSTATUS(status));
+        fs::remove(ef, ec2);
+      } else if (!IsFinishedRun(out / "runs" / run.id)) {
+        error = "worker finished without writing its run";
+      }
+      finished(run, error);
+    }
+    fs::remove_all(errors, ec);
+    return summary;
+  }
+
+  std::atomic<std::size_t> next{0};
   auto worker = [&]() {
     for (;;) {
       const std::size_t i = next++;
@@ -204,27 +285,11 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
       std::string error;
       try {
         RunOne(run, factory, out);
-        std::error_code ec2;
-        fs::remove(out / "failed" / (run.id + ".txt"), ec2);
       } catch (const std::exception& e) {
         error = e.what();
       }
       std::lock_guard<std::mutex> lock(mutex);
-      ++done;
-      if (error.empty()) {
-        ++summary.completed;
-      } else {
-        ++summary.failed;
-        fs::create_directories(out / "failed");
-        WriteFileAtomic(out / "failed" / (run.id + ".txt"), error + "\n");
-        fmt::print(stderr, "softmpc: run {} failed: {}\n", run.id, error);
-      }
-      if (!options.quiet) {
-        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-        const double eta = elapsed / done * static_cast<double>(todo.size() - done);
-        fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done, summary.total,
-                   run.id, error.empty() ? "done" : "FAILED", Clock(elapsed), Clock(eta));
-      }
+      finished(run, error);
     }
   };
   const int threads = std::min<int>(options.jobs, std::max<std::size_t>(1, todo.size()));

@@ -9,7 +9,8 @@
 //   OUT/runs/<id>/meta.json    resolved scenario, seed, p_max, git revision, versions
 //   OUT/runs/<id>/metrics.json metrics of the run (metrics.h)
 //   OUT/failed/<id>.txt        why a run failed (absent when it succeeded)
-// A run directory is assembled as OUT/runs/.tmp-<id> and renamed when complete, so
+// Runs execute in forked worker processes by default (SuiteRunOptions::processes), threads
+// otherwise. A run directory is assembled as OUT/runs/.tmp-<id> and renamed when complete, so
 // OUT/runs/<id> exists only for finished runs; --resume skips them.
 #pragma once
 
@@ -33,6 +34,10 @@ struct SuiteRunOptions {
   int shard_count = 1;   ///< n
   ExistingOutput existing = ExistingOutput::kRefuse;
   bool quiet = false;
+  /// Each run in its own forked worker process (up to `jobs` at once) rather than a thread:
+  /// Ipopt's MUMPS is not thread-safe, and a run that crashes only fails itself. Workers die
+  /// with the suite process (PR_SET_PDEATHSIG), so a killed suite leaves no run behind.
+  bool processes = true;
   bool validate_components = true;  ///< build every run's components once before any output
   bool IsValid(std::string* why) const;
 };

@@ -79,9 +79,13 @@ TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
   const fs::path base = testing::TempDir("base");
   RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "serial", Quiet(1));
   RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "parallel", Quiet(2));
+  SuiteRunOptions threads = Quiet(3);
+  threads.processes = false;
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, base / "threads", threads);
   const auto serial = TreeContents(base / "serial");
   EXPECT_EQ(serial.size(), 1u + 8 * 3);
   EXPECT_EQ(TreeContents(base / "parallel"), serial);
+  EXPECT_EQ(TreeContents(base / "threads"), serial);
 
   std::vector<fs::path> shards;
   for (int k = 1; k <= 3; ++k) {
@@ -164,6 +168,26 @@ TEST(Suite, KilledSuiteResumedEqualsAnUninterruptedOne) {
   EXPECT_EQ(sum.skipped, finished);
   EXPECT_EQ(sum.completed, 8 - finished);
   EXPECT_EQ(TreeContents(out), TreeContents(base / "whole"));
+}
+
+TEST(Suite, AFailingRunFailsAloneAndIsRetriedOnResume) {
+  FakeSuite s = Load();
+  // Fails when its controller is built (after validation, which is skipped here).
+  s.runs[3].scenario.controller.type = "no_such_controller";
+  const fs::path out = testing::TempDir("fail") / "suite";
+  SuiteRunOptions o = Quiet(2);
+  o.validate_components = false;
+  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  EXPECT_EQ(sum.failed, 1);
+  EXPECT_EQ(sum.completed, 7);
+  EXPECT_THAT(testing::Slurp(out / "failed" / (s.runs[3].id + ".txt")), HasSubstr("no_such_controller"));
+  EXPECT_FALSE(fs::exists(out / "runs" / s.runs[3].id));
+  s = Load();
+  o.existing = ExistingOutput::kResume;
+  const SuiteRunSummary again = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  EXPECT_EQ(again.skipped, 7);
+  EXPECT_EQ(again.completed, 1);
+  EXPECT_FALSE(fs::exists(out / "failed" / (s.runs[3].id + ".txt")));
 }
 
 TEST(Suite, BadConfigurationLeavesNoOutput) {

@@ -1,0 +1,100 @@
+// Closed loops with the real plants and controllers: reproducibility, and the paper's claims
+// as properties of our own runs (short versions of the paper's figures).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "experiments/components.h"
+#include "experiments/metrics.h"
+#include "experiments/runner.h"
+#include "test_helpers.h"
+
+namespace softmpc {
+namespace {
+
+Scenario Short() { return LoadScenario(testing::TestData("short_circle.yaml"), testing::SourceResolver()); }
+
+RunResult Run(const Scenario& s, RunMetrics* metrics = nullptr) {
+  RunComponents c = DefaultComponentFactory()(s);
+  RunResult r = RunClosedLoop(s, c);
+  if (metrics) *metrics = ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));
+  return r;
+}
+
+// The CSV without its solve_ms column (wall-clock time, the one thing that may differ).
+std::string WithoutSolveTime(const RunLog& log) {
+  const auto cols = LogColumns(log.nq, log.num_chambers);
+  const auto skip = std::find(cols.begin(), cols.end(), "solve_ms") - cols.begin();
+  std::stringstream in(FormatLogCsv(log));
+  std::string line, out;
+  while (std::getline(in, line)) {
+    std::stringstream fields(line);
+    std::string f;
+    for (long i = 0; std::getline(fields, f, ','); ++i) {
+      if (i != skip) out += f + ",";
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+TEST(RealRuns, SameSeedSameLogOnBothPlants) {
+  for (const char* plant : {"cvode", "bullet"}) {
+    SCOPED_TRACE(plant);
+    Scenario s = Short();
+    s.plant.type = s.plant.name = plant;
+    s.plant.options = {{"sensor", {{"position_noise_m", 0.001}}}};
+    s.duration_s = 1.0;
+    const RunResult a = Run(s), b = Run(s);
+    ASSERT_EQ(a.plant_status, "ok");
+    EXPECT_EQ(WithoutSolveTime(a.log), WithoutSolveTime(b.log));
+    s.seed = 6;
+    EXPECT_NE(WithoutSolveTime(Run(s).log), WithoutSolveTime(a.log));
+  }
+}
+
+TEST(RealRuns, CommandsStayInsideTheLimitsAndStartAtTheReference) {
+  Scenario s = Short();
+  RunMetrics m;
+  const RunResult r = Run(s, &m);
+  EXPECT_EQ(m.limit_violations, 0);
+  EXPECT_EQ(m.fallbacks, 0);
+  // initial: at_reference — the arm starts statically holding r(0).
+  EXPECT_LT((r.log.rows[0].tip - r.log.rows[0].ref).norm(), 0.01);
+}
+
+// Paper: "[quasi-static] needs double the time of our MPC to follow the same trajectory, while
+// running at the same rate". As a property: robust MPC RMSE ≤ ½ quasi-static RMSE on the
+// default circle at the same rate (15 Hz) and period (10 s), one lap, model-matched plant.
+TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
+  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/circle.yaml", testing::SourceResolver());
+  s.reference.turns = 1;
+  s.duration_s = 11;
+  RunMetrics mpc, qs;
+  Run(s, &mpc);
+  s.controller.type = s.controller.name = "quasi_static";
+  s.controller.options = nlohmann::json::object();
+  Run(s, &qs);
+  RecordProperty("mpc_rmse_m", std::to_string(mpc.rmse_m));
+  RecordProperty("quasi_static_rmse_m", std::to_string(qs.rmse_m));
+  EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m) << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
+  EXPECT_EQ(mpc.limit_violations, 0);
+  EXPECT_EQ(qs.limit_violations, 0);
+}
+
+// Paper: "corners (abrupt reference variations) are never missed due to the future knowledge".
+// Measured as corner_overshoot_m (metrics.h): the tip never passes a corner of the unreachable
+// square along the incoming edge direction by more than 5 mm.
+TEST(PaperClaims, SquareCornersTurnedWithoutOvershoot) {
+  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/square.yaml", testing::SourceResolver());
+  RunMetrics m;
+  Run(s, &m);
+  RecordProperty("corner_overshoot_m", std::to_string(m.corner_overshoot_m));
+  EXPECT_TRUE(std::isfinite(m.corner_overshoot_m));
+  EXPECT_LE(m.corner_overshoot_m, 0.005);
+  EXPECT_EQ(m.limit_violations, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
