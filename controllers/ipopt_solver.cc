@@ -44,13 +44,10 @@ class OcpTnlp : public Ipopt::TNLP {
     deadline_ = start + std::chrono::duration_cast<Clock::duration>(
                             std::chrono::duration<double>(options.max_wall_time_s));
     wall_stopped_ = false;
-    const OcpDims& d = ocp->dims();
-    const int nz = d.num_vars(), m = ocp->constraints.num_rows();
-    scale_.setOnes(nz);
-    for (int k = 0; k <= d.horizon; ++k)
-      for (int i = 2 * d.nq; i < d.nx; ++i) scale_[d.x_offset(k) + i] = options.input_scale_pa;
-    for (int k = 0; k < d.horizon; ++k)
-      for (int i = 0; i < d.nu; ++i) scale_[d.u_offset(k) + i] = options.input_scale_pa;
+    const int nz = ocp->dims().num_vars(), m = ocp->constraints.num_rows();
+    scale_ = ocp->variable_scale;
+    for (int i = 0; i < nz; ++i)
+      if (!(scale_[i] > 0) || !std::isfinite(scale_[i])) scale_[i] = 1.0;
     row_scale_.setZero(m);
     const auto& c = ocp->constraints;
     for (int e = 0; e < c.num_nonzeros(); ++e)

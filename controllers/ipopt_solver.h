@@ -1,5 +1,6 @@
 // Ipopt back-end for any Ocp: exact cost gradient and (term-provided) Hessian, constant sparse
-// constraint Jacobian, variable scaling of the pressure entries, warm start from the given
+// constraint Jacobian, variables scaled by Ocp::variable_scale and rows by their largest scaled
+// coefficient, warm start from the given
 // solution (primal always; multipliers optionally), tolerance / iteration / CPU and wall time
 // caps. Only this file pair touches Ipopt (the implementation hides it).
 #pragma once
@@ -22,7 +23,8 @@ struct IpoptOptions {
   std::string mu_strategy = "adaptive";           ///< "adaptive" or "monotone"
   std::string hessian_approximation = "exact";    ///< "exact" or "limited-memory"
   bool warm_start_multipliers = false;  ///< also pass the previous multipliers (warm_start_init_point)
-  double input_scale_pa = 1e4;       ///< decision variables in Pa are divided by this for Ipopt
+  /// Scale of the Pa-valued decision variables; controllers write it into Ocp::variable_scale.
+  double input_scale_pa = 1e4;
   bool IsValid(std::string* why) const;
 };
 

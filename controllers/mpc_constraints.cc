@@ -35,7 +35,9 @@ MpcConstraintBuilder::MpcConstraintBuilder(const ArmModel& model, const OcpDims&
 }
 
 void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
-                                 const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp) const {
+                                 const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
+                                 const Eigen::MatrixXd& B1) const {
+  const bool delayed = B1.size() > 0;
   const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nq = dims_.nq;
   auto& c = ocp->constraints;
   c.row.clear();
@@ -57,7 +59,15 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
       add(r, dims_.x_offset(k + 1) + i, 1.0);
       for (int j = 0; j < nx; ++j) add(r, dims_.x_offset(k) + j, -lm.Ad(i, j));
       for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(k) + j, -lm.Bd(i, j));
-      c.lower[r] = c.upper[r] = lm.wd[i];
+      double rhs = lm.wd[i];
+      if (delayed) {
+        if (k > 0) {
+          for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(k - 1) + j, -B1(i, j));
+        } else {
+          rhs += B1.row(i).dot(u_prev);
+        }
+      }
+      c.lower[r] = c.upper[r] = rhs;
     }
   }
   for (int k = 1; k < N; ++k) {

@@ -30,7 +30,8 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   if (!(period_s > 0)) return fail("period_s must be > 0");
   if (horizon < 1) return fail("horizon must be ≥ 1");
   for (double w : {weights.tip, weights.tip_terminal, weights.joint, weights.joint_terminal,
-                   weights.dq, weights.u, weights.du})
+                   weights.dq, weights.u, weights.du, weights.initial_q, weights.initial_dq,
+                   weights.initial_pressure})
     if (!(w >= 0)) return fail("weights must be ≥ 0");
   if (!constraints.IsValid(model.nq(), why)) return false;
   if (!(tube.weight_q > 0 && tube.weight_dq > 0 && tube.weight_pressure > 0 && tube.weight_u > 0))
@@ -38,6 +39,10 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   if (!(tube.max_correction_pa >= 0)) return fail("tube.max_correction_pa must be ≥ 0");
   if (!tube.dare.IsValid(why)) return false;
   if (pressure_states && !(pressure_tau_s > 0)) return fail("pressure_states.tau_s must be > 0");
+  if (!(input_delay_s >= 0 && input_delay_s < period_s))
+    return fail("input_delay_s must be in [0, period_s)");
+  if (!(feasibility_tolerance > 0)) return fail("feasibility_tolerance must be > 0");
+  if (!(gravity_fd_step_rad > 0)) return fail("gravity_fd_step_rad must be > 0");
   if (!(obstacles.weight >= 0) || !(obstacles.sharpness > 0))
     return fail("obstacles.weight must be ≥ 0 and obstacles.sharpness > 0");
   if (!ik.IsValid(why)) return false;
@@ -51,6 +56,8 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   o.type = type;
   if (type == "pressure_mpc") {
     o.pressure_states = true;
+    o.input_delay_s = 0.04;  // the valves' dead time (DESIGN.md)
+    o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
   } else if (type == "joint_mpc") {
@@ -87,6 +94,9 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     w.Read("dq", &o.weights.dq);
     w.Read("u", &o.weights.u);
     w.Read("du", &o.weights.du);
+    w.Read("initial_q", &o.weights.initial_q);
+    w.Read("initial_dq", &o.weights.initial_dq);
+    w.Read("initial_pressure", &o.weights.initial_pressure);
     w.Finish();
   }
   {
@@ -169,6 +179,10 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Finish();
   }
   r.ReadChoice("fallback", {"plan", "hold"}, &o.fallback);
+  r.Read("input_delay_s", &o.input_delay_s);
+  r.Read("linearize_gravity", &o.linearize_gravity);
+  r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad);
+  r.Read("feasibility_tolerance", &o.feasibility_tolerance);
   r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance);
   r.Finish();
   std::string why;
@@ -180,6 +194,7 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
     : model_(model),
       options_(options),
       data_(model.MakeData()),
+      fd_data_(model.MakeData()),
       lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s}),
       limiter_(model, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
@@ -188,6 +203,16 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   std::string why;
   if (!options.IsValid(model, &why)) throw std::invalid_argument("MpcOptions: " + why);
   lin_ws_.Allocate(&lm_);
+  lin_ws_.Allocate(&lm_a_);
+  lin_ws_.Allocate(&lm_b_);
+  lin_ws_.Allocate(&lm_c_);
+  Gq_.setZero(model.nq(), model.nq());
+  BinvG_.setZero(model.nq(), model.nq());
+  M_.setZero(lin_ws_.nx() + model.nu() + 1, lin_ws_.nx() + model.nu() + 1);
+  E_ = M_;
+  q_fd_.setZero(model.nq());
+  g_plus_.setZero(model.nq());
+  lu_B_ = Eigen::PartialPivLU<Eigen::MatrixXd>(model.nq());
   const int nq = model.nq(), nu = model.nu();
   dims_.horizon = options.horizon;
   dims_.nq = nq;
@@ -207,11 +232,22 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   if (w.u > 0)
     ocp_->Add(std::make_unique<InputRegularizationTerm>(Eigen::VectorXd::Constant(nu, w.u)));
   if (w.du > 0) ocp_->Add(std::make_unique<InputRateTerm>(Eigen::VectorXd::Constant(nu, w.du)));
+  if (w.initial_q > 0 || w.initial_dq > 0 || (options.pressure_states && w.initial_pressure > 0)) {
+    Eigen::VectorXd wi(lin_ws_.nx());
+    for (int i = 0; i < wi.size(); ++i)
+      wi[i] = i < nq ? w.initial_q : (i < 2 * nq ? w.initial_dq : w.initial_pressure);
+    initial_term_ = ocp_->Add(std::make_unique<InitialStateTerm>(wi));
+  }
   if (options.obstacle_penalty) {
     obstacle_term_ = ocp_->Add(std::make_unique<ObstacleTerm>(
         model, options.obstacles.weight, options.obstacles.sharpness, options.obstacles.terminal));
     obstacle_term_->centers() = options.obstacles.centers;
   }
+  for (int k = 0; k <= options.horizon; ++k)
+    for (int i = 2 * nq; i < dims_.nx; ++i)
+      ocp_->variable_scale[dims_.x_offset(k) + i] = options.solver.input_scale_pa;
+  for (int k = 0; k < options.horizon; ++k)
+    for (int i = 0; i < nu; ++i) ocp_->variable_scale[dims_.u_offset(k) + i] = options.solver.input_scale_pa;
   constraints_ = std::make_unique<MpcConstraintBuilder>(model, dims_, options.constraints);
   solver_ = std::make_unique<IpoptSolver>(options.solver);
 
@@ -320,6 +356,22 @@ void MpcController::WarmStart() {
   }
 }
 
+void MpcController::DiscretizeLinearizedGravity(double ts, LinearModel* out) {
+  const int nx = dims_.nx, nu = dims_.nu;
+  M_.setZero();
+  M_.topLeftCorner(nx, nx) = lm_c_.Ac * ts;
+  M_.block(0, nx, nx, nu) = lm_c_.Bc * ts;
+  M_.block(0, nx + nu, nx, 1) = lm_c_.wc * ts;
+  MatrixExponential(M_, &E_);
+  out->ts = ts;
+  out->Ac = lm_c_.Ac;
+  out->Bc = lm_c_.Bc;
+  out->wc = lm_c_.wc;
+  out->Ad = E_.topLeftCorner(nx, nx);
+  out->Bd = E_.block(0, nx, nx, nu);
+  out->wd = E_.block(0, nx + nu, nx, 1);
+}
+
 const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
   const auto t0 = Clock::now();
   stats_.fallback = false;
@@ -340,7 +392,43 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   // Model update and discretisation at the observed state.
   UpdateModel(model_, data_, now.q, now.dq);
   const auto t1 = Clock::now();
-  Discretize(model_, data_, options_.period_s, lin_ws_, &lm_);
+  if (options_.linearize_gravity) {
+    // ∂g/∂q at the measured q (central differences; fd_data_ keeps data_ intact).
+    const double h = options_.gravity_fd_step_rad;
+    for (int j = 0; j < nq; ++j) {
+      q_fd_ = now.q;
+      q_fd_[j] += h;
+      Dynamics(model_, fd_data_, q_fd_, now.dq);
+      g_plus_ = fd_data_.g;
+      q_fd_[j] -= 2 * h;
+      Dynamics(model_, fd_data_, q_fd_, now.dq);
+      Gq_.col(j) = (g_plus_ - fd_data_.g) / (2 * h);
+    }
+    lu_B_.compute(data_.B);
+    BinvG_.noalias() = lu_B_.solve(Gq_);
+    Linearize(model_, data_, lin_ws_, &lm_c_);
+    lm_c_.Ac.block(nq, 0, nq, nq) -= BinvG_;
+    lm_c_.wc.segment(nq, nq).noalias() += BinvG_ * now.q;
+  }
+  auto discretize = [&](double ts, LinearModel* out) {
+    if (options_.linearize_gravity) DiscretizeLinearizedGravity(ts, out);
+    else Discretize(model_, data_, ts, lin_ws_, out);
+  };
+  if (options_.input_delay_s > 0) {
+    // [0, d): u_{k−1};  [d, T): u_k.
+    const double d = options_.input_delay_s, T = options_.period_s;
+    discretize(d, &lm_a_);
+    discretize(T - d, &lm_b_);
+    lm_.ts = T;
+    lm_.Ad.noalias() = lm_b_.Ad * lm_a_.Ad;
+    lm_.Bd = lm_b_.Bd;
+    B1_.noalias() = lm_b_.Ad * lm_a_.Bd;
+    lm_.wd = lm_b_.wd;
+    lm_.wd.noalias() += lm_b_.Ad * lm_a_.wd;
+    Bsum_ = lm_.Bd + B1_;
+  } else {
+    discretize(options_.period_s, &lm_);
+  }
   const auto t2 = Clock::now();
   stats_.model_time_s = Seconds(t0, t1);
   stats_.discretize_time_s = Seconds(t1, t2);
@@ -379,10 +467,11 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     return command_;
   }
 
+  if (initial_term_) initial_term_->measurement() = x_meas_;
   // Tube gain.
   const auto t3 = Clock::now();
   if (options_.tube.enabled) {
-    dare_result_ = dare_.Solve(lm_.Ad, lm_.Bd, Qk_, Rk_, &P_, &K_);
+    dare_result_ = dare_.Solve(lm_.Ad, options_.input_delay_s > 0 ? Bsum_ : lm_.Bd, Qk_, Rk_, &P_, &K_);
     if (!dare_result_.ok() || !K_.allFinite()) K_.setZero();
   } else {
     K_.setZero();
@@ -391,7 +480,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   stats_.dare_time_s = Seconds(t3, t4);
 
   // Constraints, warm start, solve.
-  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get());
+  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get(), B1_);
   WarmStart();
   solution_ = warm_;
   const SolveStatus status = solver_->Solve(*ocp_, &solution_);
@@ -400,15 +489,16 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   stats_.iterations = solution_.iterations;
 
   bool accept = Accepted(status);
+  const double violation = ocp_->MaxViolation(solution_.z);  // +inf if not finite / wrong size
   if (!accept && (status == SolveStatus::kIterationLimit || status == SolveStatus::kTimeLimit) &&
       options_.capped_feasibility_tolerance > 0) {
-    accept = solution_.z.size() == dims_.num_vars() &&
-             ocp_->MaxViolation(solution_.z) <= options_.capped_feasibility_tolerance;
+    accept = violation <= options_.capped_feasibility_tolerance;
   }
-  if (accept && (solution_.z.size() != dims_.num_vars() || !solution_.z.allFinite())) accept = false;
+  if (accept && !(violation <= options_.feasibility_tolerance)) accept = false;
   if (!accept) {
     if (solution_.z.size() != dims_.num_vars() || !solution_.z.allFinite()) warm_ = OcpSolution();
-    Fallback(status);
+    // A "solved" answer that breaks its constraints is a numerical failure of the back-end.
+    Fallback(Accepted(status) ? SolveStatus::kNumericalFailure : status);
     stats_.solve_time_s = Seconds(t0, Clock::now());
     return command_;
   }

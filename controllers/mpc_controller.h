@@ -41,6 +41,10 @@ struct MpcWeights {
   double dq = 1e-4;              ///< S = dq·I (s²/rad²)
   double u = 1e-12;              ///< R = u·I (1/Pa²)
   double du = 1e-11;             ///< R_Δ = du·I (1/Pa²)
+  double initial_q = 1e4;        ///< (q_0 − q_meas) weight (1/rad²); 0: none (paper)
+  double initial_dq = 0.01;      ///< (q̇_0 − q̇_meas) weight (s²/rad²); small keeps the tube's
+                                 ///< robustness to unmodelled valve lag (pressure_mpc: 1)
+  double initial_pressure = 1e-8;  ///< pressure states' initial deviation weight (1/Pa²)
 };
 
 struct TubeOptions {
@@ -54,8 +58,8 @@ struct TubeOptions {
 };
 
 struct ObstacleOptions {
-  double weight = 1.0;                     ///< L (cost units)
-  double sharpness = 400.0;                ///< l (1/m²)
+  double weight = 5.0;                     ///< L (cost units)
+  double sharpness = 2500.0;               ///< l (1/m²): exp(−1) at 2 cm
   bool terminal = false;                   ///< also penalise at k = N
   std::vector<Eigen::Vector3d> centers;    ///< o_i (world, m)
 };
@@ -69,14 +73,25 @@ struct MpcOptions {
   TubeOptions tube;
   bool pressure_states = false;     ///< pressure_mpc
   double pressure_tau_s = 0.06;     ///< lag of the pseudo-pressure states (s)
+  /// Linearise gravity too: A_c gains −B⁻¹ ∂g/∂q in the q̈ rows (∂g/∂q by central differences,
+  /// step gravity_fd_step_rad) and w the matching offset, so the prediction is the first-order
+  /// Taylor model at the measured state. false: the paper's A_c with g frozen at the measured q.
+  bool linearize_gravity = true;
+  double gravity_fd_step_rad = 1e-6;
+  /// Input dead time d (s, 0 ≤ d < period): the command reaches the plant d after it is sent,
+  /// so over a step the input is u_{k−1} for d, then u_k (exact ZOH of both pieces).
+  double input_delay_s = 0;
   bool obstacle_penalty = false;    ///< obstacle_mpc
   ObstacleOptions obstacles;
   bool joint_space = false;         ///< joint_mpc
   IkOptions ik;                     ///< joint_mpc
   IpoptOptions solver;
   std::string fallback = "plan";    ///< "plan" (last accepted plan's next input) or "hold"
+  /// Every solution (also one reported solved) must satisfy its constraints to this tolerance
+  /// (Ocp::MaxViolation, relative to max(1, |bound|)); otherwise the step falls back.
+  double feasibility_tolerance = 1e-6;
   /// Use an iteration- or time-capped iterate if it satisfies every constraint to this
-  /// absolute tolerance (≤ 0: never use capped iterates).
+  /// tolerance (Ocp::MaxViolation, relative to max(1, |bound|); ≤ 0: never use capped iterates).
   double capped_feasibility_tolerance = 1e-6;
   bool IsValid(const ArmModel& model, std::string* why) const;
 };
@@ -111,6 +126,8 @@ class MpcController : public Controller {
   const Ocp& ocp() const { return *ocp_; }
   const OcpSolution& solution() const { return solution_; }
   const LinearModel& linear_model() const { return lm_; }
+  /// B_1 of the delayed input (empty without input delay).
+  const Eigen::MatrixXd& delayed_input_matrix() const { return B1_; }
   const Eigen::MatrixXd& tube_gain() const { return K_; }
   const DareResult& dare_result() const { return dare_result_; }
   const Eigen::VectorXd& measured_state() const { return x_meas_; }
@@ -123,12 +140,14 @@ class MpcController : public Controller {
   void Fallback(SolveStatus status);
   void Finish(const Eigen::VectorXd& candidate);
   void WarmStart();
+  /// Ad, Bd, wd over ts at the state of data_, with the gravity term linearised.
+  void DiscretizeLinearizedGravity(double ts, LinearModel* out);
 
   ArmModel model_;
   MpcOptions options_;
-  ArmData data_;
+  ArmData data_, fd_data_;
   LinearModelWorkspace lin_ws_;
-  LinearModel lm_;
+  LinearModel lm_, lm_a_, lm_b_;
   OcpDims dims_;
   std::unique_ptr<Ocp> ocp_;
   std::unique_ptr<MpcConstraintBuilder> constraints_;
@@ -139,8 +158,13 @@ class MpcController : public Controller {
   TipTrackingTerm* tip_term_ = nullptr;
   JointTrackingTerm* joint_term_ = nullptr;
   ObstacleTerm* obstacle_term_ = nullptr;
+  InitialStateTerm* initial_term_ = nullptr;
 
-  Eigen::MatrixXd K_, P_, Qk_, Rk_;
+  Eigen::MatrixXd K_, P_, Qk_, Rk_, B1_, Bsum_;
+  LinearModel lm_c_;
+  Eigen::MatrixXd Gq_, BinvG_, M_, E_;
+  Eigen::VectorXd q_fd_, g_plus_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
   Eigen::VectorXd x_meas_, u_prev_, u_cand_, u_nominal_, dx_, q_ik_;
   OcpSolution solution_, warm_;
   bool have_plan_ = false;

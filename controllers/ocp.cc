@@ -15,6 +15,7 @@ Ocp::Ocp(const OcpDims& dims) : dims_(dims) {
   u_prev = Eigen::VectorXd::Zero(nu);
   z_lower = Eigen::VectorXd::Constant(nz, -kInfinity);
   z_upper = Eigen::VectorXd::Constant(nz, kInfinity);
+  variable_scale = Eigen::VectorXd::Ones(nz);
   node_index_.assign(N + 1, std::vector<int>(nw, -1));
   for (int k = 0; k <= N; ++k) {
     for (int i = 0; i < nx; ++i) node_index_[k][i] = dims.x_offset(k) + i;
@@ -113,14 +114,21 @@ double Ocp::MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const {
   if (!z.allFinite() || z.size() != dims_.num_vars()) return kInfinity;
   double v = 0;
   for (int i = 0; i < z.size(); ++i) {
-    v = std::max(v, z_lower[i] - z[i]);
-    v = std::max(v, z[i] - z_upper[i]);
+    v = std::max(v, (z_lower[i] - z[i]) / variable_scale[i]);
+    v = std::max(v, (z[i] - z_upper[i]) / variable_scale[i]);
   }
-  g_scratch_.resize(constraints.num_rows());
+  const int m = constraints.num_rows();
+  g_scratch_.resize(m);
   ConstraintValues(z, g_scratch_);
-  for (int r = 0; r < constraints.num_rows(); ++r) {
-    v = std::max(v, constraints.lower[r] - g_scratch_[r]);
-    v = std::max(v, g_scratch_[r] - constraints.upper[r]);
+  row_scale_scratch_.setZero(m);
+  for (int e = 0; e < constraints.num_nonzeros(); ++e) {
+    double& s = row_scale_scratch_[constraints.row[e]];
+    s = std::max(s, std::abs(constraints.value[e]) * variable_scale[constraints.col[e]]);
+  }
+  for (int r = 0; r < m; ++r) {
+    const double s = row_scale_scratch_[r] > 0 ? row_scale_scratch_[r] : 1.0;
+    v = std::max(v, (constraints.lower[r] - g_scratch_[r]) / s);
+    v = std::max(v, (g_scratch_[r] - constraints.upper[r]) / s);
   }
   return v;
 }

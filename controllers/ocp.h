@@ -94,6 +94,9 @@ class Ocp {
   Eigen::VectorXd u_prev;
   Eigen::VectorXd z_lower, z_upper;
   LinearConstraints constraints;
+  /// Typical magnitude of each decision variable (1 for rad, rad/s; e.g. 1e4 for Pa), used by
+  /// back-ends to scale the problem and by MaxViolation. Default: ones.
+  Eigen::VectorXd variable_scale;
 
   /// Lower-triangular (row ≥ col) structure of the cost Hessian: the union of the node blocks.
   const std::vector<int>& hessian_rows() const { return hess_rows_; }
@@ -108,7 +111,9 @@ class Ocp {
 
   /// G z (size num_rows).
   void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;
-  /// Largest violation of any bound or row at z (0 if feasible; +inf if z is not finite).
+  /// Largest scaled violation at z: a bound's excess over its variable's scale, a row's excess
+  /// over max_j |G_rj|·scale_j (the row in the variables' units). 0 if feasible, +inf if z is
+  /// not finite or of the wrong size.
   double MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const;
 
   /// Writes the node vector w_k of z.
@@ -124,7 +129,7 @@ class Ocp {
   std::vector<int> hess_rows_, hess_cols_;
   Eigen::VectorXd w_, node_grad_;
   Eigen::MatrixXd node_hess_;
-  mutable Eigen::VectorXd g_scratch_;
+  mutable Eigen::VectorXd g_scratch_, row_scale_scratch_;
 };
 
 /// What a solver returns and is warm-started from.
@@ -136,7 +141,7 @@ struct OcpSolution {
   SolveStatus status = SolveStatus::kNotRun;
   int iterations = 0;
   double cost = 0;
-  double max_violation = 0;          ///< Ocp::MaxViolation of z
+  double max_violation = 0;          ///< Ocp::MaxViolation of z (scaled)
   double solve_time_s = 0;
 };
 

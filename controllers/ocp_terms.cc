@@ -112,6 +112,18 @@ double InputRateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
   return value;
 }
 
+double InitialStateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+                                  Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  double value = 0;
+  for (int i = 0; i < w_diag_.size(); ++i) {
+    const double e = w[i] - x_meas_[i];
+    value += w_diag_[i] * e * e;
+    if (grad) (*grad)[i] += 2.0 * w_diag_[i] * e;
+    if (hess) (*hess)(i, i) += 2.0 * w_diag_[i];
+  }
+  return value;
+}
+
 ObstacleTerm::ObstacleTerm(const ArmModel& model, double weight, double sharpness, bool terminal)
     : model_(model), data_(model.MakeData()), weight_(weight), sharpness_(sharpness),
       terminal_(terminal) {}

@@ -98,6 +98,26 @@ class InputRateTerm : public OcpTerm {
   Eigen::VectorXd r_diag_;
 };
 
+/// Deviation of the nominal initial state from the measurement, (x_0 − x_meas)ᵀ W (x_0 − x_meas),
+/// at k = 0 only. Keeps the tube's free initial state from drifting towards the reference when
+/// nothing requires it (which otherwise leaves a steady-state offset of the order of the box).
+/// Exact Hessian.
+class InitialStateTerm : public OcpTerm {
+ public:
+  explicit InitialStateTerm(const Eigen::VectorXd& w_diag) : w_diag_(w_diag), x_meas_(w_diag.size()) {
+    x_meas_.setZero();
+  }
+  std::string name() const override { return "initial_state"; }
+  bool ActiveAt(int k, int) const override { return k == 0; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override;
+  Eigen::VectorXd& measurement() { return x_meas_; }
+
+ private:
+  Eigen::VectorXd w_diag_, x_meas_;
+};
+
 /// Obstacle penalty Σ_i L·exp(−l‖E(q_k) − o_i‖²) for k < N (and k = N if `terminal`). Gradient
 /// exact; Hessian Jᵀ(∇²_E φ)J (Gauss-Newton in the kinematics: exact where ∇_E φ = 0, e.g. at
 /// an obstacle centre). L (cost units), l (1/m²).

@@ -11,6 +11,9 @@ weights:
   dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
   u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
   du: 1.0e-11                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
+  initial_q: 1.0e4              # (q_0 - q_meas)² weight (1/rad²); 0 = paper (box only)
+  initial_dq: 1.0               # (q̇_0 - q̇_meas)² weight (s²/rad²); small = robust to valve lag
+  initial_pressure: 1.0e-8      # pressure states' (p_0 - p_meas)² weight (1/Pa²)
 constraints:
   du_max_pa: 10000.0            # |u_k - u_{k-1}| and |u_0 - u_applied| per entry (Pa)
   pressure_limits: hexagon      # hexagon (exact chamber limits 0..p_max) | box
@@ -41,6 +44,10 @@ solver:                         # Ipopt
   hessian_approximation: exact
   warm_start_multipliers: false
   input_scale_pa: 10000.0
+linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
+gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
+input_delay_s: 0.04              # command dead time modelled in the prediction (s), < period_s
+feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)
 fallback: plan                  # plan: last accepted plan's next input | hold: previous command
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
 pressure_states:

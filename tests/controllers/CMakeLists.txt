@@ -6,3 +6,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_test.cc)
     SOURCES closed_loop_test.cc closed_loop.cc
     LIBS softmpc::controllers softmpc::model)
 endif()
+option(SOFTMPC_CONTROLLER_TESTS_WITH_CVODE "Controller closed-loop tests drive the CvodePlant" ON)
+if(TARGET controllers_closed_loop_test AND TARGET softmpc_plants AND SOFTMPC_CONTROLLER_TESTS_WITH_CVODE)
+  target_link_libraries(controllers_closed_loop_test PRIVATE softmpc::plants)
+  target_compile_definitions(controllers_closed_loop_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
+endif()

@@ -73,6 +73,17 @@ std::vector<TermCase> AllTerms() {
                      auto& r = static_cast<JointTrackingTerm*>(t)->reference();
                      for (int i = 0; i < r.size(); ++i) r.data()[i] = d(rng);
                    }});
+  cases.push_back({"initial_state",
+                   [](const ArmModel& m) {
+                     return std::make_unique<InitialStateTerm>(
+                         Eigen::VectorXd::LinSpaced(2 * m.nq(), 1e3, 1e4));
+                   },
+                   nullptr,
+                   [](OcpTerm* t, std::mt19937& rng) {
+                     std::uniform_real_distribution<double> d(-0.5, 0.5);
+                     auto& x = static_cast<InitialStateTerm*>(t)->measurement();
+                     for (int i = 0; i < x.size(); ++i) x[i] = d(rng);
+                   }});
   cases.push_back({"velocity_regularization",
                    [](const ArmModel& m) {
                      return std::make_unique<VelocityRegularizationTerm>(
@@ -435,7 +446,7 @@ TEST(MpcConstraintsTest, RowsEncodeDynamicsRatesHexagonAndBounds) {
     EXPECT_GT(ocp.MaxViolation(z2), 0);
     z2 = z;
     z2[dims.u_offset(4)] += co.du_max_pa * 2.5;
-    EXPECT_GT(ocp.MaxViolation(z2), co.du_max_pa);
+    EXPECT_GT(ocp.MaxViolation(z2), 1.0);  // 1.5·Δu_max beyond, relative to Δu_max
     // Hexagon rows of step 1: (62 kPa, 0) is reachable (p_max = 65 kPa), (70 kPa, 0) is not.
     const int hex0 = 7 * 8 + 6 * 4 + 12;  // rows of step 1
     Eigen::VectorXd g(ocp.constraints.num_rows());

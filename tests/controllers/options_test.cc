@@ -26,6 +26,9 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_DOUBLE_EQ(a.weights.dq, b.weights.dq);
   EXPECT_DOUBLE_EQ(a.weights.u, b.weights.u);
   EXPECT_DOUBLE_EQ(a.weights.du, b.weights.du);
+  EXPECT_DOUBLE_EQ(a.weights.initial_q, b.weights.initial_q);
+  EXPECT_DOUBLE_EQ(a.weights.initial_dq, b.weights.initial_dq);
+  EXPECT_DOUBLE_EQ(a.weights.initial_pressure, b.weights.initial_pressure);
   EXPECT_DOUBLE_EQ(a.constraints.du_max_pa, b.constraints.du_max_pa);
   EXPECT_EQ(a.constraints.pressure_limits, b.constraints.pressure_limits);
   EXPECT_DOUBLE_EQ(a.constraints.pressure_box_pa, b.constraints.pressure_box_pa);
@@ -68,6 +71,10 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.solver.warm_start_multipliers, b.solver.warm_start_multipliers);
   EXPECT_DOUBLE_EQ(a.solver.input_scale_pa, b.solver.input_scale_pa);
   EXPECT_EQ(a.fallback, b.fallback);
+  EXPECT_DOUBLE_EQ(a.input_delay_s, b.input_delay_s);
+  EXPECT_EQ(a.linearize_gravity, b.linearize_gravity);
+  EXPECT_DOUBLE_EQ(a.gravity_fd_step_rad, b.gravity_fd_step_rad);
+  EXPECT_DOUBLE_EQ(a.feasibility_tolerance, b.feasibility_tolerance);
   EXPECT_DOUBLE_EQ(a.capped_feasibility_tolerance, b.capped_feasibility_tolerance);
 }
 

@@ -1,0 +1,91 @@
+// Closed-loop test harness: a controller driving a simulated arm over a reference, with metrics
+// and per-step admissibility checks of the applied command.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "controllers/controller.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "plants/plant.h"
+
+namespace softmpc::testing {
+
+/// Valve dynamics of the simulated plant (per chamber): tau_s = 0 means ideal valves.
+struct PlantSpec {
+  double tau_s = 0;
+  double dead_time_s = 0;
+};
+
+/// The CvodePlant when the plants library is available (SOFTMPC_TEST_WITH_CVODE), else a
+/// fixed-step RK4 integration of the same model ForwardDynamics (1 ms steps) with the same valve
+/// model (first-order lag after a dead time). Both are "model-matched" to `model`.
+std::unique_ptr<Plant> MakeTestPlant(const ArmModel& model, const PlantSpec& spec);
+
+/// Fixed-step RK4 plant (q, q̇, chamber pressures p), valves: ṗ = (c(t − dead) − p)/τ.
+class Rk4Plant final : public Plant {
+ public:
+  Rk4Plant(const ArmModel& model, const PlantSpec& spec, double step_s = 1e-3);
+  void Reset(const PlantState& initial) override;
+  PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                       const Eigen::Ref<const Eigen::VectorXd>& p) const override;
+  StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
+  const Measurement& Measure() override;
+  PlantState state() const override;
+  double time() const override { return time_; }
+  int num_segments() const override { return model_.num_segments(); }
+  const std::vector<Contact>& contacts() const override { return contacts_; }
+  std::string name() const override { return "rk4"; }
+
+ private:
+  void Derivative(const Eigen::VectorXd& y, const Eigen::VectorXd& command, Eigen::VectorXd* dy);
+  ArmModel model_;
+  ArmData data_;
+  PlantSpec spec_;
+  double step_s_;
+  double time_ = 0;
+  Eigen::VectorXd y_, u_, ddq_, empty_;
+  std::vector<std::pair<double, Eigen::VectorXd>> history_;  // (time applied, command)
+  Measurement measurement_;
+  std::vector<Contact> contacts_;
+};
+
+struct LoopOptions {
+  std::function<Eigen::Vector3d(double)> reference;
+  double duration_s = 10;
+  /// Error metrics over t ≥ metrics_from_s.
+  double metrics_from_s = 0;
+  /// Start at rest in static equilibrium at the reference's start (else straight at q = 0).
+  bool start_on_reference = true;
+  PlantSpec plant;
+  /// Rate limit the applied command must respect (Pa per step; ≤ 0: not checked).
+  double du_max_pa = 0;
+  /// Modifies the observation before the controller sees it (fault injection).
+  std::function<void(int step, Observation*)> corrupt;
+  /// Called after every Compute.
+  std::function<void(int step, const Controller&, const Observation&, const Command&)> check;
+  std::vector<Eigen::Vector3d> obstacles;  ///< sphere centres for the clearance metric
+};
+
+struct LoopResult {
+  double rmse_m = 0, max_error_m = 0, final_error_m = 0;
+  double min_obstacle_distance_m = 1e9;
+  int steps = 0;
+  int inadmissible_commands = 0;   ///< non-finite, outside hexagon / [0, p_max], or rate
+  long fallbacks = 0;
+  std::vector<double> solve_times_s;
+  std::vector<Eigen::Vector3d> tips;
+  double p50_solve_s() const;
+  double max_solve_s() const;
+};
+
+LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOptions& options);
+
+/// The default circle of DESIGN.md: centre (0, 0, −0.26) m, radius 0.1 m, period_s per turn.
+std::function<Eigen::Vector3d(double)> Circle(double period_s = 10.0, double radius = 0.1,
+                                              double z = -0.26);
+
+}  // namespace softmpc::testing

@@ -1,0 +1,357 @@
+// Closed-loop behaviour of the controllers on the model-matched simulated arm (closed_loop.h):
+// steady state, constraint satisfaction of every plan, circle tracking against the baseline,
+// valve dynamics, obstacle avoidance, and the fallback path under injected faults.
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <map>
+#include <set>
+
+#include "closed_loop.h"
+#include "controllers/factory.h"
+#include "controllers/ipopt_solver.h"
+#include "controllers/mpc_controller.h"
+#include "controllers/quasi_static_controller.h"
+#include "model/actuation.h"
+#include "model/arm_data.h"
+#include "model/kinematics.h"
+#include "model/statics.h"
+
+namespace softmpc {
+namespace {
+
+using testing::Circle;
+using testing::LoopOptions;
+using testing::LoopResult;
+using testing::RunLoop;
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+std::string ConfigFile(const std::string& type) {
+  return std::string(SOFTMPC_SOURCE_DIR) + "/config/controllers/" + type + ".yaml";
+}
+MpcOptions ShippedMpcOptions(const std::string& type, const ArmModel& model) {
+  return LoadMpcOptions(type, model, YAML::LoadFile(ConfigFile(type)), ConfigFile(type));
+}
+QuasiStaticOptions ShippedQuasiStaticOptions() {
+  return LoadQuasiStaticOptions(YAML::LoadFile(ConfigFile("quasi_static")), ConfigFile("quasi_static"));
+}
+
+void Report(const std::string& what, const LoopResult& r) {
+  std::cout << "[metrics] " << what << ": rmse " << r.rmse_m * 1e3 << " mm, max "
+            << r.max_error_m * 1e3 << " mm, final " << r.final_error_m * 1e3 << " mm";
+  if (r.min_obstacle_distance_m < 1e8)
+    std::cout << ", min obstacle distance " << r.min_obstacle_distance_m * 1e3 << " mm";
+  std::cout << ", fallbacks " << r.fallbacks << ", solve p50 " << r.p50_solve_s() * 1e3
+            << " ms, max " << r.max_solve_s() * 1e3 << " ms\n";
+  ::testing::Test::RecordProperty(what + " rmse_mm", std::to_string(r.rmse_m * 1e3));
+}
+
+// Every plan of the MPC satisfies its constraints to solver tolerance.
+struct PlanAudit {
+  int plans = 0, violations = 0;
+  double worst_rate_pa = 0, worst_hexagon_load = 0, worst_terminal_dq = 0, worst_box = 0,
+         worst_dynamics = 0;
+  void Check(const MpcController& c, const ArmModel& model) {
+    if (c.stats().fallback) return;
+    ++plans;
+    const Ocp& ocp = c.ocp();
+    const OcpDims& d = ocp.dims();
+    const Eigen::VectorXd& z = c.solution().z;
+    const auto& o = c.options().constraints;
+    const double du = o.du_max_pa;
+    const double rate_tol = 1e-6 * du;  // solver tolerance, relative
+    Eigen::VectorXd prev = ocp.u_prev;
+    for (int k = 0; k < d.horizon; ++k) {
+      const Eigen::VectorXd u = z.segment(d.u_offset(k), d.nu);
+      const double rate = (u - prev).cwiseAbs().maxCoeff() - du;
+      worst_rate_pa = std::max(worst_rate_pa, rate);
+      if (rate > rate_tol) ++violations;
+      const int np = o.pressure_steps == "all" ? d.horizon : (d.horizon + 3) / 4;
+      if (k < np) {
+        const double load = HexagonLoad(model, u);
+        worst_hexagon_load = std::max(worst_hexagon_load, load);
+        if (load > 1 + 1e-6) ++violations;
+      }
+      prev = u;
+    }
+    const double dqN = z.segment(d.x_offset(d.horizon) + d.nq, d.nq).cwiseAbs().maxCoeff();
+    worst_terminal_dq = std::max(worst_terminal_dq, dqN);
+    if (dqN > 1e-8) ++violations;
+    const Eigen::VectorXd dx = z.head(d.nx) - c.measured_state();
+    for (int i = 0; i < 2 * d.nq; ++i) {
+      const double box = i < d.nq ? o.initial_box_q[i] : o.initial_box_dq[i - d.nq];
+      const double excess = std::abs(dx[i]) - box;
+      worst_box = std::max(worst_box, excess);
+      if (excess > 1e-8) ++violations;
+    }
+    const auto& lm = c.linear_model();
+    for (int k = 0; k < d.horizon; ++k) {
+      const Eigen::VectorXd r = z.segment(d.x_offset(k + 1), d.nx) -
+                                lm.Ad * z.segment(d.x_offset(k), d.nx) -
+                                lm.Bd * z.segment(d.u_offset(k), d.nu) - lm.wd;
+      worst_dynamics = std::max(worst_dynamics, r.cwiseAbs().maxCoeff());
+      if (r.cwiseAbs().maxCoeff() > 1e-6) ++violations;  // Ipopt tol 1e-6
+    }
+  }
+  void Print() const {
+    std::cout << "[audit] plans " << plans << ", violations " << violations << ", worst rate excess "
+              << worst_rate_pa << " Pa, hexagon load " << worst_hexagon_load << ", |dq_N| "
+              << worst_terminal_dq << ", box excess " << worst_box << ", dynamics residual "
+              << worst_dynamics << "\n";
+  }
+};
+
+TEST(ClosedLoopTest, RobustMpcHoldsStaticTargetAndEveryPlanRespectsItsConstraints) {
+  const ArmModel model = Sopra();
+  MpcController c(model, ShippedMpcOptions("robust_mpc", model));
+  const Eigen::Vector3d target(0.06, 0.03, -0.275);
+  // The target is reachable: its static pressure lies inside the hexagons.
+  {
+    ArmData data = model.MakeData();
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(model.nq()), u(model.nu());
+    ASSERT_TRUE(SolveIk(model, data, target, IkOptions{}, q).converged);
+    StaticPseudoPressure(model, data, q, u);
+    ASSERT_LT(HexagonLoad(model, u), 0.9);
+  }
+  PlanAudit audit;
+  LoopOptions lo;
+  lo.reference = [&](double) { return target; };
+  lo.start_on_reference = false;  // from the straight arm: a step of 4 cm
+  lo.duration_s = 5;
+  lo.metrics_from_s = 4;
+  lo.du_max_pa = c.options().constraints.du_max_pa;
+  lo.check = [&](int, const Controller&, const Observation&, const Command&) {
+    audit.Check(c, model);
+  };
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("robust_mpc static target", r);
+  audit.Print();
+  EXPECT_LT(r.max_error_m, 2e-3);  // steady state over the last second
+  EXPECT_LT(r.final_error_m, 2e-3);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+  EXPECT_EQ(r.fallbacks, 0);
+  EXPECT_EQ(audit.plans, r.steps);
+  EXPECT_EQ(audit.violations, 0);
+  EXPECT_TRUE(c.dare_result().ok());
+  EXPECT_LT(c.dare_result().relative_residual, 1e-9);
+}
+
+TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 10;  // one turn
+  MpcController mpc(model, ShippedMpcOptions("robust_mpc", model));
+  lo.du_max_pa = mpc.options().constraints.du_max_pa;
+  const LoopResult rm = RunLoop(mpc, model, lo);
+  Report("robust_mpc circle", rm);
+  QuasiStaticController qs(model, ShippedQuasiStaticOptions());
+  lo.du_max_pa = ShippedQuasiStaticOptions().du_max_pa;
+  const LoopResult rq = RunLoop(qs, model, lo);
+  Report("quasi_static circle", rq);
+  EXPECT_LT(rm.rmse_m, rq.rmse_m);
+  EXPECT_LT(rm.rmse_m, 2e-3);
+  EXPECT_EQ(rm.inadmissible_commands, 0);
+  EXPECT_EQ(rq.inadmissible_commands, 0);
+  EXPECT_EQ(rm.fallbacks, 0);
+}
+
+TEST(ClosedLoopTest, PressureStateMpcBeatsRobustMpcWithRealValveDynamics) {
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 10;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  MpcController robust(model, ShippedMpcOptions("robust_mpc", model));
+  lo.du_max_pa = robust.options().constraints.du_max_pa;
+  const LoopResult rr = RunLoop(robust, model, lo);
+  Report("robust_mpc circle, valves", rr);
+  MpcController pressure(model, ShippedMpcOptions("pressure_mpc", model));
+  const LoopResult rp = RunLoop(pressure, model, lo);
+  Report("pressure_mpc circle, valves", rp);
+  EXPECT_LT(rp.rmse_m, rr.rmse_m);
+  EXPECT_EQ(rp.inadmissible_commands, 0);
+  EXPECT_EQ(rr.inadmissible_commands, 0);
+}
+
+TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
+  const ArmModel model = Sopra();
+  const Eigen::Vector3d sphere(0.0, 0.1, -0.26);  // on the circle, a quarter turn in
+  const double radius = 0.02;
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 5;  // half a turn passes the obstacle
+  lo.obstacles = {sphere};
+  MpcController plain(model, ShippedMpcOptions("robust_mpc", model));
+  lo.du_max_pa = plain.options().constraints.du_max_pa;
+  const LoopResult rp = RunLoop(plain, model, lo);
+  Report("robust_mpc circle, obstacle", rp);
+  MpcOptions oo = ShippedMpcOptions("obstacle_mpc", model);
+  oo.obstacles.centers = {sphere};
+  MpcController penalised(model, oo);
+  const LoopResult ro = RunLoop(penalised, model, lo);
+  Report("obstacle_mpc circle, obstacle", ro);
+  EXPECT_LT(rp.min_obstacle_distance_m, radius);
+  EXPECT_GT(ro.min_obstacle_distance_m, radius);
+  EXPECT_EQ(ro.inadmissible_commands, 0);
+}
+
+// A back-end that misbehaves on chosen calls and otherwise delegates to Ipopt.
+class FaultySolver : public OcpSolver {
+ public:
+  enum class Fault { kNone, kFailNaN, kCappedInfeasible, kSolvedNaN, kSolvedGarbage };
+  explicit FaultySolver(std::map<int, Fault> faults) : faults_(std::move(faults)) {}
+  SolveStatus Solve(Ocp& ocp, OcpSolution* s) override {
+    const int call = calls_++;
+    const auto it = faults_.find(call);
+    const Fault f = it == faults_.end() ? Fault::kNone : it->second;
+    if (f == Fault::kNone) return ipopt_.Solve(ocp, s);
+    s->z.setConstant(ocp.dims().num_vars(), std::nan(""));
+    if (f == Fault::kCappedInfeasible || f == Fault::kSolvedGarbage) s->z.setConstant(1e7);
+    s->status = f == Fault::kFailNaN ? SolveStatus::kNumericalFailure
+              : f == Fault::kCappedInfeasible ? SolveStatus::kIterationLimit
+                                              : SolveStatus::kSolved;
+    return s->status;
+  }
+  std::string name() const override { return "faulty"; }
+
+ private:
+  std::map<int, Fault> faults_;
+  IpoptSolver ipopt_;
+  int calls_ = 0;
+};
+
+TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
+  const ArmModel model = Sopra();
+  for (const std::string policy : {"plan", "hold"}) {
+    SCOPED_TRACE(policy);
+    MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+    o.fallback = policy;
+    MpcController c(model, o);
+    using F = FaultySolver::Fault;
+    // Solver calls (not steps): observation faults skip the solver.
+    c.set_solver(std::make_unique<FaultySolver>(std::map<int, F>{
+        {5, F::kFailNaN}, {6, F::kFailNaN}, {12, F::kCappedInfeasible}, {18, F::kSolvedNaN},
+        {24, F::kSolvedGarbage}, {30, F::kFailNaN}}));
+    const std::set<int> bad_obs = {40, 41, 50, 55, 60};
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 5;
+    lo.du_max_pa = o.constraints.du_max_pa;
+    double last_time = 0;
+    lo.corrupt = [&](int k, Observation* obs) {
+      if (k == 40) obs->q[1] = std::nan("");
+      if (k == 41) obs->dq.setConstant(std::numeric_limits<double>::infinity());
+      if (k == 50) obs->q.resize(2);  // wrong size
+      if (k == 55) obs->time_s = last_time;  // stale: no new sample
+      if (k == 60) obs->time_s = std::nan("");
+      last_time = obs->time_s;
+    };
+    int fallback_steps = 0, hold_mismatch = 0, obs_fallback_mismatch = 0;
+    Eigen::VectorXd previous;
+    lo.check = [&](int k, const Controller& ctl, const Observation&, const Command& cmd) {
+      const bool fb = ctl.stats().fallback;
+      if (fb) ++fallback_steps;
+      if (bad_obs.count(k) && !(fb && ctl.stats().status == SolveStatus::kInvalidInput))
+        ++obs_fallback_mismatch;
+      if (policy == "hold" && fb && previous.size() && cmd.pseudo_pressures != previous)
+        ++hold_mismatch;
+      previous = cmd.pseudo_pressures;
+    };
+    const LoopResult r = RunLoop(c, model, lo);
+    Report("robust_mpc faults (" + policy + ")", r);
+    EXPECT_EQ(r.inadmissible_commands, 0);
+    EXPECT_EQ(r.fallbacks, 6 + static_cast<long>(bad_obs.size()));
+    EXPECT_EQ(fallback_steps, r.fallbacks);
+    EXPECT_EQ(obs_fallback_mismatch, 0);
+    EXPECT_EQ(hold_mismatch, 0);
+    EXPECT_LT(r.rmse_m, 5e-3);  // recovers and keeps tracking
+  }
+}
+
+TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
+  const ArmModel model = Sopra();
+  MpcController c(model, ShippedMpcOptions("joint_mpc", model));
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 5;
+  lo.du_max_pa = c.options().constraints.du_max_pa;
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("joint_mpc circle", r);
+  EXPECT_LT(r.rmse_m, 1e-2);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+  EXPECT_EQ(r.fallbacks, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+// Tuning aid (not run by default): --gtest_also_run_disabled_tests --gtest_filter=*Explore*
+TEST(ClosedLoopTest, DISABLED_Explore) {
+  const ArmModel model = Sopra();
+  {
+    ArmData data = model.MakeData();
+    for (Eigen::Vector3d t : {Eigen::Vector3d(0.04, 0.02, -0.275), Eigen::Vector3d(0.04, 0.02, -0.28),
+                              Eigen::Vector3d(0.06, 0.03, -0.275), Eigen::Vector3d(0.05, -0.05, -0.27)}) {
+      Eigen::VectorXd q = Eigen::VectorXd::Zero(model.nq()), u(model.nu());
+      SolveIk(model, data, t, IkOptions{}, q);
+      StaticPseudoPressure(model, data, q, u);
+      std::cout << t.transpose() << " load " << HexagonLoad(model, u) << " q " << q.transpose() << "\n";
+    }
+  }
+  auto run = [&](const std::string& type, double tau, double dead, double delay, double ptau) {
+    MpcOptions o = ShippedMpcOptions(type, model);
+    o.input_delay_s = delay;
+    o.pressure_tau_s = ptau;
+    MpcController c(model, o);
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 10;
+    lo.plant.tau_s = tau;
+    lo.plant.dead_time_s = dead;
+    lo.check = [&](int k, const Controller& ctl, const Observation&, const Command&) {
+      if (k < 2) std::cout << "  step " << k << " " << ToString(ctl.stats().status) << " it " << ctl.stats().iterations << " viol " << c.solution().max_violation << "\n";
+    };
+    Report(type + " tau " + std::to_string(tau) + " dead " + std::to_string(dead) + " delay " +
+               std::to_string(delay) + " ptau " + std::to_string(ptau),
+           RunLoop(c, model, lo));
+  };
+  auto runo = [&](const std::string& label, MpcOptions o, double tau, double dead) {
+    MpcController c(model, o);
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 10;
+    lo.plant.tau_s = tau;
+    lo.plant.dead_time_s = dead;
+    std::vector<double> radial, tangential;
+    lo.check = [&](int k, const Controller&, const Observation& obs, const Command&) {
+      ArmData d = model.MakeData();
+      Kinematics(model, d, obs.q);
+      const Eigen::Vector3d r = Circle(10.0)(obs.time_s);
+      const Eigen::Vector3d e = d.tip - r;
+      const Eigen::Vector3d rad = Eigen::Vector3d(r.x(), r.y(), 0).normalized();
+      const Eigen::Vector3d tan(-rad.y(), rad.x(), 0);
+      radial.push_back(e.dot(rad));
+      tangential.push_back(e.dot(tan));
+      (void)k;
+    };
+    auto res = RunLoop(c, model, lo);
+    double mr = 0, mt = 0, mz = 0;
+    for (size_t i = 0; i < radial.size(); ++i) { mr += radial[i]; mt += tangential[i]; }
+    (void)mz;
+    std::cout << label << " mean radial " << mr / radial.size() * 1e3 << " mm, mean tangential " << mt / radial.size() * 1e3 << " mm\n";
+    Report(label, res);
+  };
+  for (double wdq : {0.01, 0.1, 0.3}) {
+    const std::string L = " [initial_dq " + std::to_string(wdq) + "]";
+    MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+    o.weights.initial_dq = wdq;
+    runo("robust ideal" + L, o, 0, 0);
+    runo("robust valves" + L, o, 0.06, 0.04);
+  }
+}
+}  // namespace
+}  // namespace softmpc
