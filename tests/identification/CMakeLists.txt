@@ -5,3 +5,5 @@ if(TARGET softmpc_plants)
   softmpc_test(identification_plant_round_trip_test SOURCES plant_round_trip_test.cc
                LIBS softmpc::identification softmpc::plants)
 endif()
+softmpc_test(identification_excitation_test SOURCES excitation_test.cc LIBS softmpc::identification)
+softmpc_test(identification_real_data_test SOURCES real_data_test.cc LIBS softmpc::identification)

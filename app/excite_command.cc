@@ -1,0 +1,130 @@
+// `softmpc excite`: runs a safe excitation schedule (identification/excitation.h) open loop on a
+// plant and writes the run log `softmpc identify` reads.
+//
+// Row k of the log: the measurement at t_k (q and q̇ from the state estimator on the
+// motion-capture frames, measured chamber pressures) and the command issued at t_k, held over
+// [t_k, t_k+1).
+#include <fmt/core.h>
+
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "app/command_registry.h"
+#include "identification/excitation.h"
+#include "identification/log.h"
+#include "model/arm_model.h"
+#include "plants/estimator.h"
+#include "plants/options.h"
+#include "plants/plant.h"
+#include "plants/plant_factory.h"
+
+namespace softmpc::app {
+namespace {
+
+struct ExciteArgs {
+  std::string arm = "config/arms/sopra.yaml";
+  std::string plant = "cvode";
+  std::string plant_config;
+  std::string estimator_config = "config/plants/estimator.yaml";
+  std::string kind = "multisine";
+  std::string out;
+  ExcitationOptions excitation;
+  bool p_high_given = false;
+};
+
+int RunExcite(ExciteArgs args) {
+  const ArmModel model = ArmModel::FromYaml(ResolveResource(args.arm));
+  args.excitation.kind = ParseExcitationKind(args.kind);
+  if (!args.p_high_given) args.excitation.p_high_pa = std::min(args.excitation.p_high_pa, model.p_max());
+  if (args.excitation.p_high_pa > model.p_max())
+    throw std::invalid_argument(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
+                                            args.excitation.p_high_pa, model.p_max()));
+  std::string why;
+  if (!args.excitation.IsValid(&why)) throw std::invalid_argument("excite: " + why);
+  const ExcitationSchedule sched = MakeExcitation(model.num_chambers(), args.excitation);
+  if (!CheckExcitation(sched, args.excitation, &why))
+    throw std::logic_error("excitation schedule violates its limits: " + why);
+
+  std::string plant_config = args.plant_config;
+  if (plant_config.empty()) {
+    const std::string def = ResolveResource("config/plants/" + args.plant + ".yaml");
+    if (std::filesystem::exists(def)) plant_config = def;
+  } else {
+    plant_config = ResolveResource(plant_config);
+  }
+  std::unique_ptr<Plant> plant = MakePlant(args.plant, model, plant_config);
+  const std::string est_file = ResolveResource(args.estimator_config);
+  StateEstimator estimator(model, std::filesystem::exists(est_file)
+                                      ? LoadEstimatorOptions(est_file)
+                                      : EstimatorOptions{});
+  const int n = static_cast<int>(sched.time.size());
+  TimeSeriesLog log;
+  log.time = sched.time;
+  log.p_cmd = sched.pressures;
+  log.q.resize(n, model.nq());
+  log.dq.resize(n, model.nq());
+  log.p_meas.resize(n, model.num_chambers());
+  for (int k = 0; k < n; ++k) {
+    if (k > 0) {
+      const StepStatus status = plant->Step(sched.time[k] - sched.time[k - 1],
+                                            sched.pressures.row(k - 1).transpose());
+      if (status != StepStatus::kOk) {
+        fmt::print(stderr, "softmpc excite: plant step failed ({}) at t = {} s\n",
+                   ToString(status), plant->time());
+        return 3;
+      }
+    }
+    const Measurement& m = plant->Measure();
+    estimator.Update(m);
+    log.q.row(k) = estimator.q().transpose();
+    log.dq.row(k) = estimator.dq().transpose();
+    log.p_meas.row(k) = m.chamber_pressures.transpose();
+  }
+  WriteRunLog(log, args.out);
+  fmt::print("{} excitation on the {} plant: {} samples over {} s, pressures in [{}, {}] Pa, "
+             "rate limit {} Pa/s\nwrote {}\n",
+             ToString(args.excitation.kind), plant->name(), n, sched.time[n - 1],
+             args.excitation.p_low_pa, args.excitation.p_high_pa,
+             args.excitation.max_rate_pa_per_s, args.out);
+  return 0;
+}
+
+const CommandRegistrar kExcite("excite", [](CLI::App& parent) {
+  auto args = std::make_shared<ExciteArgs>();
+  CLI::App* sub = parent.add_subcommand(
+      "excite", "Run a safe excitation schedule open loop on a plant and log it for identify");
+  auto& e = args->excitation;
+  sub->add_option("--arm", args->arm, "Arm YAML file")->capture_default_str();
+  sub->add_option("--plant", args->plant, "Plant: cvode or bullet")
+      ->check(CLI::IsMember({"cvode", "bullet"}))
+      ->capture_default_str();
+  sub->add_option("--plant-config", args->plant_config,
+                  "Plant options YAML (default config/plants/<plant>.yaml)");
+  sub->add_option("--estimator-config", args->estimator_config, "State estimator options YAML")
+      ->capture_default_str();
+  sub->add_option("--kind", args->kind, "steps, chirp or multisine")
+      ->check(CLI::IsMember({"steps", "chirp", "multisine"}))
+      ->capture_default_str();
+  sub->add_option("--duration", e.duration_s, "Length of the run (s)")->capture_default_str();
+  sub->add_option("--dt", e.sample_time_s, "Command and log period (s)")->capture_default_str();
+  sub->add_option("--p-low", e.p_low_pa, "Lower chamber pressure (Pa)")->capture_default_str();
+  auto* high = sub->add_option("--p-high", e.p_high_pa,
+                               "Upper chamber pressure (Pa, default min(50 kPa, p_max))");
+  sub->add_option("--max-rate", e.max_rate_pa_per_s, "Chamber pressure rate limit (Pa/s)")
+      ->capture_default_str();
+  sub->add_option("--f-min", e.f_min_hz, "Lowest frequency (Hz, chirp/multisine)")
+      ->capture_default_str();
+  sub->add_option("--f-max", e.f_max_hz, "Highest frequency (Hz, chirp/multisine)")
+      ->capture_default_str();
+  sub->add_option("--seed", e.seed, "Random seed (steps/multisine)")->capture_default_str();
+  sub->add_option("--out", args->out, "Run log CSV to write")->required();
+  return CommandHandle{sub, [args, high] {
+                         args->p_high_given = high->count() > 0;
+                         return RunExcite(*args);
+                       }};
+});
+
+}  // namespace
+}  // namespace softmpc::app

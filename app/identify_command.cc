@@ -1,0 +1,203 @@
+// `softmpc identify`: fit valve dynamics (--fit pressure) or arm dynamics (--fit dynamics) to
+// logs, write the identified arm YAML and print a report (parameters with std devs, fit RMSE,
+// held-out prediction error of identified vs nominal).
+#include <fmt/core.h>
+
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "app/command_registry.h"
+#include "identification/arm_fit.h"
+#include "identification/log.h"
+#include "identification/pressure_fit.h"
+#include "identification/simulation.h"
+#include "model/arm_model.h"
+
+namespace softmpc::app {
+namespace {
+
+struct IdentifyArgs {
+  std::string arm = "config/arms/sopra.yaml";
+  std::vector<std::string> logs, validate;
+  std::string fit;
+  std::string out;
+  bool directions = false;
+  bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
+  ArmFitOptions arm_fit;
+  PressureFitOptions pressure_fit;
+  PredictionOptions prediction;
+};
+
+std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files) {
+  std::vector<TimeSeriesLog> logs;
+  for (const auto& f : files) {
+    logs.push_back(ReadLog(f));
+    for (const auto& w : logs.back().warnings) fmt::print(stderr, "warning: {}\n", w);
+  }
+  return logs;
+}
+
+// RMS over chambers and samples of measured − modelled pressure with the given valves, plainly
+// and through the fit's Huber loss (sqrt(Σρ(r²)/N)).
+struct ValveError {
+  double rmse = 0, robust = 0;
+};
+ValveError ValveRmse(const std::vector<TimeSeriesLog>& logs, const std::vector<ValveParams>& valves,
+                     double delta) {
+  double ss = 0, sr = 0;
+  long n = 0;
+  for (const auto& log : logs) {
+    if (!log.has_p_cmd() || !log.has_p_meas())
+      throw std::invalid_argument(log.source + ": pressure validation needs p_cmd and p_meas");
+    if (log.num_chambers() != static_cast<int>(valves.size()))
+      throw std::invalid_argument(fmt::format("{}: {} chambers, the arm has {}", log.source,
+                                              log.num_chambers(), valves.size()));
+    for (auto [b, e] : log.ContiguousPieces()) {
+      for (int c = 0; c < log.num_chambers(); ++c) {
+        Eigen::VectorXd y = SimulateValve(log.time.segment(b, e - b),
+                                          log.p_cmd.col(c).segment(b, e - b), log.p_meas(b, c),
+                                          valves[c].tau_s, valves[c].dead_time_s);
+        Eigen::VectorXd r = y - log.p_meas.col(c).segment(b, e - b);
+        ss += r.squaredNorm();
+        for (double v : r)
+          sr += std::abs(v) <= delta ? v * v : 2 * delta * std::abs(v) - delta * delta;
+        n += e - b;
+      }
+    }
+  }
+  if (n == 0) return {};
+  return {std::sqrt(ss / n), std::sqrt(sr / n)};
+}
+
+int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs);
+  PressureFitResult fit = FitPressureDynamics(logs, args.pressure_fit);
+  ArmParams out = nominal;
+  if (static_cast<int>(nominal.valves.size()) != static_cast<int>(fit.chambers.size()))
+    throw std::invalid_argument(fmt::format("the logs have {} chambers, the arm {}",
+                                            fit.chambers.size(), nominal.valves.size()));
+  fmt::print("pressure dynamics (first-order lag + dead time) from {} log(s)\n", logs.size());
+  fmt::print("{}", fit.Report());
+  for (const auto& c : fit.chambers) {
+    if (!c.excited || !c.converged) {
+      fmt::print("chamber {}: kept nominal tau_s {} dead_time_s {} ({})\n", c.chamber,
+                 nominal.valves[c.chamber].tau_s, nominal.valves[c.chamber].dead_time_s,
+                 c.excited ? "fit did not converge" : "not excited");
+      continue;
+    }
+    out.valves[c.chamber] = {c.tau_s, c.dead_time_s};
+  }
+  ArmModel::FromParams(out, args.out);  // validates
+  SaveArmParams(out, args.out);
+  fmt::print("wrote {}\n", args.out);
+  if (!args.validate.empty()) {
+    std::vector<TimeSeriesLog> held = ReadLogs(args.validate);
+    const double delta = args.pressure_fit.huber_delta_pa;
+    const ValveError en = ValveRmse(held, nominal.valves, delta);
+    const ValveError ei = ValveRmse(held, out.valves, delta);
+    fmt::print("held-out pressure prediction RMSE: nominal {:.1f} Pa, identified {:.1f} Pa, "
+               "ratio {:.3f}; robust (Huber {:.0f} Pa) RMS: nominal {:.1f} Pa, identified {:.1f} "
+               "Pa, ratio {:.3f}\n",
+               en.rmse, ei.rmse, en.rmse > 0 ? ei.rmse / en.rmse : 0.0, delta, en.robust,
+               ei.robust, en.robust > 0 ? ei.robust / en.robust : 0.0);
+  }
+  return 0;
+}
+
+int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs);
+  ArmFitOptions o = args.arm_fit;
+  o.fit_chamber_directions = args.directions;
+  o.fit_stiffness = !args.fix_stiffness;
+  o.fit_damping = !args.fix_damping;
+  o.fit_actuation = !args.fix_actuation;
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument("identify: " + why);
+  ArmFitResult fit = FitArmDynamics(nominal, logs, o);
+  fmt::print("arm dynamics from {} log(s) (equation error, then output error over {} s "
+             "windows)\n",
+             logs.size(), o.window_s);
+  fmt::print("{}", fit.Report());
+  fmt::print("nominal:\n");
+  for (size_t s = 0; s < nominal.segments.size(); ++s)
+    fmt::print("{:>7} {:>13.5g} {:>25.5g} {:>25.5g}\n", s,
+               nominal.segments[s].stiffness_nm_per_rad, nominal.segments[s].damping_nms_per_rad,
+               nominal.segments[s].actuation_gain_nm_per_pa);
+  if (!fit.converged) fmt::print(stderr, "warning: the fit did not converge\n");
+  ArmModel identified = ArmModel::FromParams(fit.params, args.out);  // validates
+  SaveArmParams(fit.params, args.out);
+  fmt::print("wrote {}\n", args.out);
+  const ArmModel nominal_model = ArmModel::FromParams(nominal, args.arm);
+  auto compare = [&](const char* what, const std::vector<TimeSeriesLog>& set) {
+    PredictionError en = MultiStepPredictionError(nominal_model, set, args.prediction);
+    PredictionError ei = MultiStepPredictionError(identified, set, args.prediction);
+    fmt::print("{} {:.2f} s prediction RMSE: nominal {:.5f} rad, identified {:.5f} rad, ratio "
+               "{:.3f} ({} windows, diverged {} / {})\n",
+               what, args.prediction.horizon_s, en.rmse_rad, ei.rmse_rad,
+               en.rmse_rad > 0 ? ei.rmse_rad / en.rmse_rad : 0.0, ei.windows, en.diverged,
+               ei.diverged);
+  };
+  compare("training", logs);
+  if (!args.validate.empty()) compare("held-out", ReadLogs(args.validate));
+  return 0;
+}
+
+int RunIdentify(const IdentifyArgs& args) {
+  const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
+  if (args.fit == "pressure") return RunPressure(args, nominal);
+  return RunDynamics(args, nominal);
+}
+
+const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
+  auto args = std::make_shared<IdentifyArgs>();
+  CLI::App* sub = parent.add_subcommand(
+      "identify", "Fit valve or arm dynamics to logs and write the identified arm YAML");
+  sub->add_option("--arm", args->arm, "Nominal arm YAML (starting point, masses, geometry)")
+      ->capture_default_str();
+  sub->add_option("--log", args->logs,
+                  "Log CSV to fit (softmpc run log, lab valve_step_log or MPC_logger); repeatable")
+      ->required();
+  sub->add_option("--fit", args->fit, "What to fit: pressure (valves) or dynamics (k, d, a)")
+      ->required()
+      ->check(CLI::IsMember({"pressure", "dynamics"}));
+  sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
+  sub->add_option("--validate", args->validate, "Held-out log(s) to compare identified vs nominal");
+  sub->add_flag("--directions", args->directions,
+                "dynamics: also fit the chamber directions (angles of the columns of C)");
+  sub->add_flag("--fix-stiffness", args->fix_stiffness, "dynamics: keep k_s nominal");
+  sub->add_flag("--fix-damping", args->fix_damping, "dynamics: keep d_s nominal");
+  sub->add_flag("--fix-actuation", args->fix_actuation, "dynamics: keep a_s nominal");
+  sub->add_option("--window", args->arm_fit.window_s, "dynamics: shooting window (s)")
+      ->capture_default_str();
+  sub->add_option("--max-gap", args->arm_fit.max_gap_s,
+                  "dynamics: split logs at sample gaps longer than this (s)")
+      ->capture_default_str();
+  sub->add_option("--smoothing-window", args->arm_fit.smoothing.half_window_s,
+                  "dynamics: half width of the derivative smoothing window (s)")
+      ->capture_default_str();
+  sub->add_option("--prior-log-std", args->arm_fit.prior_log_std,
+                  "dynamics: std dev of the weak prior on log k, log d, log a (0: off)")
+      ->capture_default_str();
+  sub->add_option("--max-iterations", args->arm_fit.max_iterations, "Ceres iterations per solve")
+      ->capture_default_str();
+  sub->add_option("--threads", args->arm_fit.num_threads, "Ceres threads")->capture_default_str();
+  sub->add_option("--horizon", args->prediction.horizon_s, "Prediction horizon for the report (s)")
+      ->capture_default_str();
+  sub->add_option("--huber", args->pressure_fit.huber_delta_pa,
+                  "pressure: Huber loss scale (Pa)")
+      ->capture_default_str();
+  sub->add_option("--max-dead-time", args->pressure_fit.max_dead_time_s,
+                  "pressure: upper bound of the dead time (s)")
+      ->capture_default_str();
+  return CommandHandle{sub, [args] {
+                         args->prediction.smoothing = args->arm_fit.smoothing;
+                         args->prediction.max_gap_s = args->arm_fit.max_gap_s;
+                         return RunIdentify(*args);
+                       }};
+});
+
+}  // namespace
+}  // namespace softmpc::app
