@@ -22,7 +22,7 @@ struct IpoptOptions {
   int print_level = 0;               ///< Ipopt `print_level` (0: silent)
   std::string mu_strategy = "adaptive";           ///< "adaptive" or "monotone"
   std::string hessian_approximation = "exact";    ///< "exact" or "limited-memory"
-  bool warm_start_multipliers = false;  ///< also pass the previous multipliers (warm_start_init_point)
+  bool warm_start_multipliers = true;   ///< also pass the previous multipliers (warm_start_init_point)
   /// Scale of the Pa-valued decision variables; controllers write it into Ocp::variable_scale.
   double input_scale_pa = 1e4;
   bool IsValid(std::string* why) const;

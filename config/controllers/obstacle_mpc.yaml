@@ -42,7 +42,7 @@ solver:                         # Ipopt
   print_level: 0
   mu_strategy: adaptive
   hessian_approximation: exact
-  warm_start_multipliers: false
+  warm_start_multipliers: true    # previous multipliers too (about 8 instead of 12 iterations)
   input_scale_pa: 10000.0
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq

@@ -3,6 +3,7 @@
 // valve dynamics, obstacle avoidance, and the fallback path under injected faults.
 #include <gtest/gtest.h>
 
+#include <ctime>
 #include <iostream>
 #include <map>
 #include <set>
@@ -345,12 +346,39 @@ TEST(ClosedLoopTest, DISABLED_Explore) {
     std::cout << label << " mean radial " << mr / radial.size() * 1e3 << " mm, mean tangential " << mt / radial.size() * 1e3 << " mm\n";
     Report(label, res);
   };
-  for (double wdq : {0.01, 0.1, 0.3}) {
-    const std::string L = " [initial_dq " + std::to_string(wdq) + "]";
-    MpcOptions o = ShippedMpcOptions("robust_mpc", model);
-    o.weights.initial_dq = wdq;
-    runo("robust ideal" + L, o, 0, 0);
-    runo("robust valves" + L, o, 0.06, 0.04);
+  auto timed = [&](const std::string& label, MpcOptions o) {
+    MpcController c(model, o);
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 5;
+    long iters = 0;
+    double solver = 0;
+    lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
+      iters += ctl.stats().iterations;
+      solver += ctl.stats().solver_time_s;
+    };
+    const std::clock_t t0 = std::clock();
+    auto r = RunLoop(c, model, lo);
+    const double cpu = double(std::clock() - t0) / CLOCKS_PER_SEC;
+    std::cout << label << ": cpu " << cpu << " s for " << r.steps << " steps, iterations/step "
+              << double(iters) / r.steps << ", rmse " << r.rmse_m * 1e3 << " mm, fallbacks " << r.fallbacks << "\n";
+  };
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  timed("default", o);
+  o.solver.warm_start_multipliers = true;
+  timed("warm multipliers", o);
+  o.solver.mu_strategy = "monotone";
+  timed("warm multipliers monotone", o);
+  o.solver.warm_start_multipliers = false;
+  timed("monotone", o);
+  {
+    QuasiStaticController q(model, ShippedQuasiStaticOptions());
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 5;
+    const std::clock_t t0 = std::clock();
+    RunLoop(q, model, lo);
+    std::cout << "plant only (quasi-static): cpu " << double(std::clock() - t0) / CLOCKS_PER_SEC << "\n";
   }
 }
 }  // namespace

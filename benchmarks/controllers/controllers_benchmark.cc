@@ -1,0 +1,100 @@
+// Solve latency of every controller over a closed-loop circle run (DESIGN.md default circle:
+// radius 0.1 m at z = −0.26 m, 10 s per turn, 15 Hz) at horizons N = 7, 15, 30 — latency of the
+// problems a real run poses, not of one repeated problem. Counters (ms): p50, p99, max of the
+// whole Compute(); means of its split into model update, discretisation, DARE and solver; plus
+// the run's tracking RMSE (mm) and fallback count.
+//
+//   controllers_benchmark --benchmark_filter=robust   (SOFTMPC_BENCH_TURNS=0.5 for half a turn)
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <vector>
+
+#include "closed_loop.h"
+#include "controllers/mpc_controller.h"
+#include "controllers/quasi_static_controller.h"
+#include "model/arm_model.h"
+
+namespace softmpc {
+namespace {
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  return v[i];
+}
+
+double Turns() {
+  const char* env = std::getenv("SOFTMPC_BENCH_TURNS");
+  return env ? std::max(0.1, std::atof(env)) : 1.0;
+}
+
+void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& model) {
+  testing::LoopOptions lo;
+  lo.reference = testing::Circle(10.0);
+  lo.duration_s = 10.0 * Turns();
+  std::vector<double> total, model_t, disc, dare, solver;
+  lo.check = [&](int, const Controller& c, const Observation&, const Command&) {
+    const auto& s = c.stats();
+    total.push_back(s.solve_time_s);
+    model_t.push_back(s.model_time_s);
+    disc.push_back(s.discretize_time_s);
+    dare.push_back(s.dare_time_s);
+    solver.push_back(s.solver_time_s);
+  };
+  testing::LoopResult r;
+  for (auto _ : state) {
+    total.clear(), model_t.clear(), disc.clear(), dare.clear(), solver.clear();
+    r = testing::RunLoop(controller, model, lo);
+    benchmark::DoNotOptimize(r.rmse_m);
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0 : s / v.size();
+  };
+  state.counters["p50_ms"] = Quantile(total, 0.5) * 1e3;
+  state.counters["p99_ms"] = Quantile(total, 0.99) * 1e3;
+  state.counters["max_ms"] = Quantile(total, 1.0) * 1e3;
+  state.counters["model_ms"] = mean(model_t) * 1e3;
+  state.counters["discretize_ms"] = mean(disc) * 1e3;
+  state.counters["dare_ms"] = mean(dare) * 1e3;
+  state.counters["solver_ms"] = mean(solver) * 1e3;
+  state.counters["rmse_mm"] = r.rmse_m * 1e3;
+  state.counters["fallbacks"] = static_cast<double>(r.fallbacks);
+  state.counters["steps"] = static_cast<double>(total.size());
+}
+
+const ArmModel& Sopra() {
+  static const ArmModel model = ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  return model;
+}
+
+void BM_Mpc(benchmark::State& state, const std::string& type) {
+  MpcOptions o = DefaultMpcOptions(type, Sopra());
+  o.horizon = static_cast<int>(state.range(0));
+  if (type == "obstacle_mpc") o.obstacles.centers = {Eigen::Vector3d(0.0, 0.1, -0.26)};
+  MpcController c(Sopra(), o);
+  RunCircle(state, c, Sopra());
+}
+
+void BM_QuasiStatic(benchmark::State& state) {
+  QuasiStaticController c(Sopra(), QuasiStaticOptions{});
+  RunCircle(state, c, Sopra());
+}
+
+void Horizons(benchmark::internal::Benchmark* b) {
+  for (int n : {7, 15, 30}) b->Arg(n);
+  b->ArgName("N")->Iterations(1)->Unit(benchmark::kMillisecond);
+}
+
+BENCHMARK_CAPTURE(BM_Mpc, robust_mpc, std::string("robust_mpc"))->Apply(Horizons);
+BENCHMARK_CAPTURE(BM_Mpc, pressure_mpc, std::string("pressure_mpc"))->Apply(Horizons);
+BENCHMARK_CAPTURE(BM_Mpc, obstacle_mpc, std::string("obstacle_mpc"))->Apply(Horizons);
+BENCHMARK_CAPTURE(BM_Mpc, joint_mpc, std::string("joint_mpc"))->Apply(Horizons);
+BENCHMARK(BM_QuasiStatic)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace softmpc
