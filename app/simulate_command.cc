@@ -46,8 +46,10 @@ double ParseNumber(const std::string& what, std::string text) {
   } catch (const std::exception&) {
     throw std::invalid_argument(fmt::format("{}: '{}' is not a number", what, text));
   }
-  if (used != text.size()) throw std::invalid_argument(fmt::format("{}: '{}' is not a number", what, text));
-  if (!std::isfinite(v)) throw std::invalid_argument(fmt::format("{}: '{}' is not finite", what, text));
+  if (used != text.size())
+    throw std::invalid_argument(fmt::format("{}: '{}' is not a number", what, text));
+  if (!std::isfinite(v))
+    throw std::invalid_argument(fmt::format("{}: '{}' is not finite", what, text));
   return v;
 }
 
@@ -61,8 +63,8 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 }
 
 // n chamber pressures in [0, p_max] (Pa).
-Eigen::VectorXd ParsePressures(const std::string& what, const std::vector<std::string>& items, int n,
-                               double p_max) {
+Eigen::VectorXd ParsePressures(const std::string& what, const std::vector<std::string>& items,
+                               int n, double p_max) {
   if (static_cast<int>(items.size()) != n) {
     throw std::invalid_argument(fmt::format(
         "{}: expected {} chamber pressures (3 per segment, Pa), got {}", what, n, items.size()));
@@ -71,8 +73,8 @@ Eigen::VectorXd ParsePressures(const std::string& what, const std::vector<std::s
   for (int j = 0; j < n; ++j) {
     p[j] = ParseNumber(what, items[j]);
     if (p[j] < 0 || p[j] > p_max) {
-      throw std::invalid_argument(
-          fmt::format("{}: chamber pressure {} = {} Pa is outside [0, {}] Pa", what, j, p[j], p_max));
+      throw std::invalid_argument(fmt::format(
+          "{}: chamber pressure {} = {} Pa is outside [0, {}] Pa", what, j, p[j], p_max));
     }
   }
   return p;
@@ -94,7 +96,9 @@ std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_m
   while (std::getline(in, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos || line[line.find_first_not_of(" \t")] == '#') continue;
+    if (line.find_first_not_of(" \t") == std::string::npos ||
+        line[line.find_first_not_of(" \t")] == '#')
+      continue;
     std::vector<std::string> items = SplitCommas(line);
     if (rows.empty() && line_no == 1) {
       try {
@@ -105,8 +109,8 @@ std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_m
     }
     const std::string where = fmt::format("--schedule {} line {}", file, line_no);
     if (static_cast<int>(items.size()) != n + 1) {
-      throw std::invalid_argument(fmt::format("{}: expected time_s and {} pressures, got {} fields", where, n,
-                                              items.size()));
+      throw std::invalid_argument(fmt::format("{}: expected time_s and {} pressures, got {} fields",
+                                              where, n, items.size()));
     }
     ScheduleRow row;
     row.time = ParseNumber(where, items[0]);
@@ -127,7 +131,8 @@ std::string DefaultPlantConfig(const std::string& plant) {
 }
 
 int RunSimulate(const SimulateArgs& args) {
-  if (!(args.dt > 0) || !std::isfinite(args.dt)) throw std::invalid_argument("--dt: must be a number > 0");
+  if (!(args.dt > 0) || !std::isfinite(args.dt))
+    throw std::invalid_argument("--dt: must be a number > 0");
   const ArmModel model = ArmModel::FromYaml(ResolveResource(args.arm));
   const int nc = model.num_chambers();
   if (args.pressures.empty() == args.schedule.empty()) {
@@ -135,13 +140,15 @@ int RunSimulate(const SimulateArgs& args) {
   }
   std::vector<ScheduleRow> schedule;
   if (!args.pressures.empty()) {
-    schedule.push_back({0.0, ParsePressures("--pressures", SplitCommas(args.pressures), nc, model.p_max())});
+    schedule.push_back(
+        {0.0, ParsePressures("--pressures", SplitCommas(args.pressures), nc, model.p_max())});
   } else {
     schedule = ReadSchedule(args.schedule, nc, model.p_max());
   }
   double duration = args.duration;
   if (!args.duration_given && !args.schedule.empty()) duration = schedule.back().time + 1.0;
-  if (!(duration > 0) || !std::isfinite(duration)) throw std::invalid_argument("--duration: must be a number > 0");
+  if (!(duration > 0) || !std::isfinite(duration))
+    throw std::invalid_argument("--duration: must be a number > 0");
 
   const std::string plant_config = args.plant_config.empty() ? DefaultPlantConfig(args.plant)
                                                              : ResolveResource(args.plant_config);
@@ -206,8 +213,8 @@ int RunSimulate(const SimulateArgs& args) {
     const StepStatus status = plant->Step(args.dt, command);
     log_row(plant->Measure(), command, status);
     if (status == StepStatus::kIntegratorFailure) {
-      fmt::print(stderr, "softmpc simulate: the {} plant's integrator failed at t = {} s\n", plant->name(),
-                 plant->time());
+      fmt::print(stderr, "softmpc simulate: the {} plant's integrator failed at t = {} s\n",
+                 plant->name(), plant->time());
       return 3;
     }
   }
@@ -217,7 +224,8 @@ int RunSimulate(const SimulateArgs& args) {
   const Eigen::Vector3d tip = m.frames.back().translation();
   if (csv.is_open()) fmt::print("wrote {} rows to {}\n", steps + 1, args.out);
   fmt::print("final time_s: {:.6g}\n", plant->time());
-  fmt::print("final q_rad ({}): {:.9g}\n", truth ? "true" : "estimated from frames", fmt::join(q, ", "));
+  fmt::print("final q_rad ({}): {:.9g}\n", truth ? "true" : "estimated from frames",
+             fmt::join(q, ", "));
   fmt::print("final tip_m: {:.9g}, {:.9g}, {:.9g}\n", tip.x(), tip.y(), tip.z());
   return 0;
 }
@@ -225,7 +233,8 @@ int RunSimulate(const SimulateArgs& args) {
 const CommandRegistrar kSimulate("simulate", [](CLI::App& parent) {
   auto args = std::make_shared<SimulateArgs>();
   CLI::App* sub = parent.add_subcommand(
-      "simulate", "Open-loop run of a plant under constant or scheduled chamber pressures (CSV time series)");
+      "simulate",
+      "Open-loop run of a plant under constant or scheduled chamber pressures (CSV time series)");
   sub->add_option("--arm", args->arm, "Arm YAML file")->capture_default_str();
   sub->add_option("--plant", args->plant, "Plant: cvode or bullet")
       ->check(CLI::IsMember({"cvode", "bullet"}))
@@ -234,8 +243,9 @@ const CommandRegistrar kSimulate("simulate", [](CLI::App& parent) {
                   "Constant chamber pressures p1,...,pN (Pa, 3 per segment, each in [0, p_max])");
   sub->add_option("--schedule", args->schedule,
                   "Piecewise-constant schedule CSV: time_s,p1,...,pN per row (optional header)");
-  auto* duration = sub->add_option("--duration", args->duration,
-                                   "Simulated time (s); default 2, or the schedule's last time + 1");
+  auto* duration =
+      sub->add_option("--duration", args->duration,
+                      "Simulated time (s); default 2, or the schedule's last time + 1");
   sub->add_option("--dt", args->dt, "Command and log period (s)")->capture_default_str();
   sub->add_option("--out", args->out, "Write the time series to this CSV file");
   sub->add_option("--plant-config", args->plant_config,

@@ -157,7 +157,8 @@ void Actuator::ReadState(const Eigen::VectorXd& values, int* pos) {
   for (int j = 0; j < n; ++j) current_[j] = take();
   for (int j = 0; j < n; ++j) {
     const double count = take();
-    if (!(count >= 0) || count != std::floor(count)) throw std::invalid_argument("bad actuator state");
+    if (!(count >= 0) || count != std::floor(count))
+      throw std::invalid_argument("bad actuator state");
     pending_[j].clear();
     for (int k = 0; k < static_cast<int>(count); ++k) {
       const double t = take();

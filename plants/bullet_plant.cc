@@ -1,10 +1,10 @@
 #include "plants/bullet_plant.h"
 
-#include <btBulletDynamicsCommon.h>
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <btBulletDynamicsCommon.h>
 
 #include <Eigen/LU>
 #include <algorithm>
@@ -47,12 +47,12 @@ Eigen::Quaterniond QuatExp(const Eigen::Vector3d& omega) {
 struct BulletPlant::Impl {
   // Layout of one body of the chain.
   struct Body {
-    int parent = -1;        // body index, −1 the base
+    int parent = -1;  // body index, −1 the base
     bool spherical = false;
     int segment = 0;
     double length = 0, mass = 0, radius = 0;
   };
-  struct Joint {             // a bending (spherical) joint
+  struct Joint {  // a bending (spherical) joint
     int link = 0;
     int segment = 0;
     double k_bend = 0, k_twist = 0, d_bend = 0, d_twist = 0;
@@ -73,7 +73,7 @@ struct BulletPlant::Impl {
 
   // Implicit damping: (I + h W D) v⁺ = v, W = M⁻¹.
   int ndof = 0;
-  Eigen::VectorXd damping;             // D diagonal (ndof)
+  Eigen::VectorXd damping;  // D diagonal (ndof)
   Eigen::MatrixXd W, F;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu;
   Eigen::VectorXd v, v_damped, force_in, accel_out;
@@ -107,7 +107,8 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
 
   // ---- layout ----
   int previous = -1;
-  auto add_body = [&](int parent, bool spherical, int segment, double length, double mass, double radius) {
+  auto add_body = [&](int parent, bool spherical, int segment, double length, double mass,
+                      double radius) {
     m.bodies.push_back({parent, spherical, segment, length, mass, radius});
     return static_cast<int>(m.bodies.size()) - 1;
   };
@@ -142,7 +143,7 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.broadphase = std::make_unique<btDbvtBroadphase>();
   m.solver = std::make_unique<btMultiBodyConstraintSolver>();
   m.world = std::make_unique<btMultiBodyDynamicsWorld>(m.dispatcher.get(), m.broadphase.get(),
-                                                      m.solver.get(), m.config.get());
+                                                       m.solver.get(), m.config.get());
   m.world->setGravity(btVector3(0, 0, -arm.gravity_mps2));
   m.world->getSolverInfo().m_numIterations = options_.solver_iterations;
 
@@ -160,11 +161,11 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
     const double izz = b.mass * b.radius * b.radius / 2;
     const btVector3 inertia(ixx, ixx, izz);
     if (b.spherical) {
-      m.mb->setupSpherical(i, b.mass, inertia, b.parent, btQuaternion::getIdentity(), parent_com_to_pivot,
-                           pivot_to_com, true);
+      m.mb->setupSpherical(i, b.mass, inertia, b.parent, btQuaternion::getIdentity(),
+                           parent_com_to_pivot, pivot_to_com, true);
     } else {
-      m.mb->setupFixed(i, b.mass, inertia, b.parent, btQuaternion::getIdentity(), parent_com_to_pivot,
-                       pivot_to_com, true);
+      m.mb->setupFixed(i, b.mass, inertia, b.parent, btQuaternion::getIdentity(),
+                       parent_com_to_pivot, pivot_to_com, true);
     }
   }
   m.mb->finalizeMultiDof();
@@ -203,7 +204,8 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
         shape->setMargin(options_.obstacle_margin_m);
         break;
       case Obstacle::Shape::kCylinder:
-        shape = std::make_unique<btCylinderShapeZ>(btVector3(o.radius_m, o.radius_m, o.half_height_m));
+        shape =
+            std::make_unique<btCylinderShapeZ>(btVector3(o.radius_m, o.radius_m, o.half_height_m));
         shape->setMargin(options_.obstacle_margin_m);
         break;
     }
@@ -240,7 +242,8 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   command_ = Eigen::VectorXd::Zero(model_.num_chambers());
   p_mid_ = command_;
   force_u_ = Eigen::VectorXd::Zero(model_.nu());
-  Reset(RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
+  Reset(
+      RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
 }
 
 BulletPlant::~BulletPlant() = default;
@@ -280,7 +283,8 @@ std::vector<Eigen::Isometry3d> BulletPlant::LinkFrames() const {
   Impl& m = *impl_;
   m.mb->forwardKinematics(m.world_to_local, m.local_origin);
   std::vector<Eigen::Isometry3d> frames(m.bodies.size());
-  for (size_t i = 0; i < m.bodies.size(); ++i) frames[i] = ToIsometry(m.world_to_local[i + 1], m.local_origin[i + 1]);
+  for (size_t i = 0; i < m.bodies.size(); ++i)
+    frames[i] = ToIsometry(m.world_to_local[i + 1], m.local_origin[i + 1]);
   return frames;
 }
 
@@ -324,12 +328,13 @@ void BulletPlant::UpdateDampingFactor(double h) {
   Impl& m = *impl_;
   // Refresh Bullet's articulated-body caches at the current configuration (dt = 0: no velocity
   // change), then M⁻¹ column by column.
-  m.mb->computeAccelerationsArticulatedBodyAlgorithmMultiDof(0, m.scratch_r, m.scratch_v, m.scratch_m,
-                                                             false, false, false);
+  m.mb->computeAccelerationsArticulatedBodyAlgorithmMultiDof(0, m.scratch_r, m.scratch_v,
+                                                             m.scratch_m, false, false, false);
   for (int c = 0; c < m.ndof; ++c) {
     m.force_in.setZero();
     m.force_in[6 + c] = 1;
-    m.mb->calcAccelerationDeltasMultiDof(m.force_in.data(), m.accel_out.data(), m.scratch_r2, m.scratch_v2);
+    m.mb->calcAccelerationDeltasMultiDof(m.force_in.data(), m.accel_out.data(), m.scratch_r2,
+                                         m.scratch_v2);
     m.W.col(c) = m.accel_out.tail(m.ndof);
   }
   m.F = m.W * (h * m.damping).asDiagonal();
@@ -369,7 +374,8 @@ void BulletPlant::CollectContacts() {
       const btManifoldPoint& pt = man->getContactPoint(p);
       if (pt.getDistance() > 0) continue;
       const double depth = -pt.getDistance();
-      const Eigen::Vector3d where = Eig(link_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+      const Eigen::Vector3d where =
+          Eig(link_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
       auto it = std::find_if(contacts_.begin(), contacts_.end(), [&](const Contact& c) {
         return c.link == link->m_link && c.obstacle == other->getUserIndex();
       });
@@ -383,8 +389,10 @@ void BulletPlant::CollectContacts() {
   }
 }
 
-StepStatus BulletPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
-  if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("BulletPlant::Step: dt must be > 0");
+StepStatus BulletPlant::Step(double dt,
+                             const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("BulletPlant::Step: dt must be > 0");
   StepStatus status = StepStatus::kOk;
   if (!actuator_.Sanitize(chamber_pressures, command_)) {
     status = StepStatus::kCommandRejected;
@@ -428,8 +436,9 @@ const Measurement& BulletPlant::Measure() {
   return sensor_.measurement();
 }
 
-PlantState BulletPlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                                  const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
+PlantState BulletPlant::RestState(
+    const Eigen::Ref<const Eigen::VectorXd>& q,
+    const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
   const int nq = model_.nq(), nc = model_.num_chambers();
   if (q.size() != nq || chamber_pressures.size() != nc) {
     throw std::invalid_argument("BulletPlant::RestState: q must have " + std::to_string(nq) +
@@ -487,7 +496,8 @@ PlantState BulletPlant::state() const {
 
 void BulletPlant::Reset(const PlantState& initial) {
   if (initial.plant != kName) {
-    throw std::invalid_argument("BulletPlant::Reset: state written by plant '" + initial.plant + "'");
+    throw std::invalid_argument("BulletPlant::Reset: state written by plant '" + initial.plant +
+                                "'");
   }
   Impl& m = *impl_;
   const int nj = static_cast<int>(m.joints.size());
@@ -500,7 +510,8 @@ void BulletPlant::Reset(const PlantState& initial) {
   int pos = 7 * nj + 3;
   actuator.ReadState(initial.values, &pos);
   sensor.ReadState(initial.values, &pos);
-  if (pos != initial.values.size()) throw std::invalid_argument("BulletPlant::Reset: malformed state");
+  if (pos != initial.values.size())
+    throw std::invalid_argument("BulletPlant::Reset: malformed state");
   for (int i = 0; i < nj; ++i) {
     Eigen::Vector4d qv = initial.values.segment<4>(4 * i);
     if (!(qv.norm() > 0)) throw std::invalid_argument("BulletPlant::Reset: zero joint quaternion");
@@ -516,7 +527,8 @@ void BulletPlant::Reset(const PlantState& initial) {
   m.mb->updateCollisionObjectWorldTransforms(m.world_to_local, m.local_origin);
   for (auto& c : m.colliders) {
     if (c->getBroadphaseHandle()) {
-      m.broadphase->getOverlappingPairCache()->cleanProxyFromPairs(c->getBroadphaseHandle(), m.dispatcher.get());
+      m.broadphase->getOverlappingPairCache()->cleanProxyFromPairs(c->getBroadphaseHandle(),
+                                                                   m.dispatcher.get());
     }
   }
   tip_force_ = initial.values.segment<3>(7 * nj);

@@ -130,7 +130,8 @@ CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& 
   CheckFlag(CVodeSetLinearSolver(cv.mem, cv.ls, cv.A), "CVodeSetLinearSolver");
   CheckFlag(CVodeSetJacFn(cv.mem, Jacobian), "CVodeSetJacFn");
   CheckFlag(CVodeSetMaxNumSteps(cv.mem, options_.max_steps), "CVodeSetMaxNumSteps");
-  if (options_.max_step_s > 0) CheckFlag(CVodeSetMaxStep(cv.mem, options_.max_step_s), "CVodeSetMaxStep");
+  if (options_.max_step_s > 0)
+    CheckFlag(CVodeSetMaxStep(cv.mem, options_.max_step_s), "CVodeSetMaxStep");
 
   Reset(RestState(Eigen::VectorXd::Zero(nq), Eigen::VectorXd::Zero(nc)));
 }
@@ -181,7 +182,8 @@ bool CvodePlant::Integrate(double t0, double t1) {
 }
 
 StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
-  if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("CvodePlant::Step: dt must be > 0");
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("CvodePlant::Step: dt must be > 0");
   StepStatus status = StepStatus::kOk;
   if (!actuator_.Sanitize(chamber_pressures, command_)) {
     status = StepStatus::kCommandRejected;
@@ -216,7 +218,8 @@ const Measurement& CvodePlant::Measure() {
     Kinematics(model_, data_, y_.head(nq));
     m.time_s = time_;
     m.frames[0] = data_.frames[0];
-    for (int s = 0; s < model_.num_segments(); ++s) m.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+    for (int s = 0; s < model_.num_segments(); ++s)
+      m.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
     m.chamber_pressures = y_.tail(model_.num_chambers());
     m.q_true = y_.head(nq);
     m.dq_true = y_.segment(nq, nq);
@@ -267,7 +270,8 @@ PlantState CvodePlant::state() const {
 
 void CvodePlant::Reset(const PlantState& initial) {
   if (initial.plant != kName) {
-    throw std::invalid_argument("CvodePlant::Reset: state written by plant '" + initial.plant + "'");
+    throw std::invalid_argument("CvodePlant::Reset: state written by plant '" + initial.plant +
+                                "'");
   }
   const int n = static_cast<int>(y_.size());
   if (initial.values.size() < n + 3 || !std::isfinite(initial.time_s)) {

@@ -73,7 +73,8 @@ class CvodePlant final : public Plant {
 
   /// ẏ = f(y) with the delayed command `delayed` held (used by CVODE; exposed for tests).
   void Derivative(const Eigen::Ref<const Eigen::VectorXd>& y,
-                  const Eigen::Ref<const Eigen::VectorXd>& delayed, Eigen::Ref<Eigen::VectorXd> ydot);
+                  const Eigen::Ref<const Eigen::VectorXd>& delayed,
+                  Eigen::Ref<Eigen::VectorXd> ydot);
 
  private:
   struct Cvode;

@@ -21,7 +21,8 @@ ArmModel PlantArmModel(const ArmModel& controller_arm, const MismatchOptions& mi
                         mismatch.damping_scale == 1 && mismatch.mass_scale == 1 &&
                         mismatch.actuation_scale == 1;
   if (identity) return controller_arm;
-  const std::string source = mismatch.arm_file.empty() ? "<scaled controller arm>" : mismatch.arm_file;
+  const std::string source =
+      mismatch.arm_file.empty() ? "<scaled controller arm>" : mismatch.arm_file;
   return ArmModel::FromParams(PlantArmParams(controller_arm.params(), mismatch), source);
 }
 

@@ -59,7 +59,8 @@ class MapReader {
   void Read(const std::string& key, Eigen::Vector3d* out) {
     YAML::Node n = Get(key);
     if (!n) return;
-    if (!n.IsSequence() || n.size() != 3) throw ConfigError(source_, Key(key), "expected [x, y, z]");
+    if (!n.IsSequence() || n.size() != 3)
+      throw ConfigError(source_, Key(key), "expected [x, y, z]");
     for (int i = 0; i < 3; ++i) {
       try {
         (*out)[i] = n[i].as<double>();
@@ -126,7 +127,8 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
   } else if (shape == "cylinder") {
     o.shape = Obstacle::Shape::kCylinder;
   } else {
-    throw ConfigError(source, key + ".shape", "expected sphere, box or cylinder, got '" + shape + "'");
+    throw ConfigError(source, key + ".shape",
+                      "expected sphere, box or cylinder, got '" + shape + "'");
   }
   r.Read("center_m", &o.center);
   if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
@@ -271,7 +273,8 @@ BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std:
   if (obstacles && !obstacles.IsNull()) {
     if (!obstacles.IsSequence()) throw ConfigError(source, "obstacles", "expected a list");
     for (size_t i = 0; i < obstacles.size(); ++i) {
-      o.obstacles.push_back(ReadObstacle(obstacles[i], source, "obstacles[" + std::to_string(i) + "]"));
+      o.obstacles.push_back(
+          ReadObstacle(obstacles[i], source, "obstacles[" + std::to_string(i) + "]"));
     }
   }
   o.mismatch = ReadMismatch(r.Get("mismatch"), source);

@@ -24,9 +24,10 @@ namespace softmpc {
 struct SensorOptions {
   /// Samples per second; 0 means a fresh sample at every Measure() after a Step().
   double rate_hz = 0;
-  double position_noise_m = 0;     ///< σ of each position component of every frame
-  double rotation_noise_rad = 0;   ///< σ of each component of a rotation vector applied to every frame
-  double pressure_noise_pa = 0;    ///< σ of every measured chamber pressure
+  double position_noise_m = 0;  ///< σ of each position component of every frame
+  double rotation_noise_rad =
+      0;  ///< σ of each component of a rotation vector applied to every frame
+  double pressure_noise_pa = 0;  ///< σ of every measured chamber pressure
   std::uint64_t seed = 1;
   bool IsValid(std::string* why) const;
 };
@@ -53,11 +54,11 @@ struct ValveOptions {
 
 /// CvodePlant (config/plants/cvode.yaml).
 struct CvodePlantOptions {
-  double rtol = 1e-8;           ///< CVODE relative tolerance
-  double atol = 1e-10;          ///< CVODE absolute tolerance on q (rad) and q̇ (rad/s)
-  double atol_pa = 1e-4;        ///< CVODE absolute tolerance on the chamber pressures (Pa)
-  long max_steps = 200000;      ///< CVODE internal steps per integration piece
-  double max_step_s = 0;        ///< CVODE maximum internal step; 0 = unlimited
+  double rtol = 1e-8;       ///< CVODE relative tolerance
+  double atol = 1e-10;      ///< CVODE absolute tolerance on q (rad) and q̇ (rad/s)
+  double atol_pa = 1e-4;    ///< CVODE absolute tolerance on the chamber pressures (Pa)
+  long max_steps = 200000;  ///< CVODE internal steps per integration piece
+  double max_step_s = 0;    ///< CVODE maximum internal step; 0 = unlimited
   MismatchOptions mismatch;
   ValveOptions valves;
   SensorOptions sensor;
@@ -69,23 +70,24 @@ struct Obstacle {
   enum class Shape { kSphere, kBox, kCylinder };
   Shape shape = Shape::kSphere;
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  double radius_m = 0;                                     ///< sphere, cylinder
+  double radius_m = 0;                                       ///< sphere, cylinder
   Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();  ///< box (axis-aligned)
-  double half_height_m = 0;                                ///< cylinder, axis along world z
+  double half_height_m = 0;                                  ///< cylinder, axis along world z
   bool IsValid(std::string* why) const;
 };
 
 /// BulletPlant (config/plants/bullet.yaml).
 struct BulletPlantOptions {
-  int links_per_segment = 8;        ///< bending joints (and rigid links) per segment
-  double substep_s = 1e-4;          ///< fixed internal step; a Step(dt) takes ceil(dt/substep) equal substeps
+  int links_per_segment = 8;  ///< bending joints (and rigid links) per segment
+  double substep_s =
+      1e-4;  ///< fixed internal step; a Step(dt) takes ceil(dt/substep) equal substeps
   double twist_stiffness_ratio = 10;  ///< twist spring of a joint / its bending spring
   double twist_damping_ratio = 1;     ///< twist damper of a joint / its bending damper
   /// The joint dampers are integrated implicitly with the mass matrix of the chain, refreshed
   /// every this many substeps (the dampers of short links are far too stiff for an explicit step).
   int damping_update_substeps = 10;
-  int solver_iterations = 50;       ///< Bullet constraint solver iterations (contacts)
-  double obstacle_margin_m = 0.001; ///< collision margin of boxes and cylinders
+  int solver_iterations = 50;        ///< Bullet constraint solver iterations (contacts)
+  double obstacle_margin_m = 0.001;  ///< collision margin of boxes and cylinders
   std::vector<Obstacle> obstacles;
   MismatchOptions mismatch;
   ValveOptions valves;

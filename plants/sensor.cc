@@ -60,7 +60,8 @@ void Sensor::Sample() {
       for (int i = 0; i < 3; ++i) dr[i] = options_.rotation_noise_rad * normal(rng);
       f.translation() += dp;
       const double angle = dr.norm();
-      if (angle > 0) f.linear() = f.linear() * Eigen::AngleAxisd(angle, dr / angle).toRotationMatrix();
+      if (angle > 0)
+        f.linear() = f.linear() * Eigen::AngleAxisd(angle, dr / angle).toRotationMatrix();
     }
     for (int j = 0; j < held_.chamber_pressures.size(); ++j) {
       held_.chamber_pressures[j] += options_.pressure_noise_pa * normal(rng);

@@ -59,7 +59,8 @@ Eigen::Vector4d PccWithoutGravity(const ArmModel& model, const Eigen::VectorXd& 
   Eigen::Vector4d q;
   for (int s = 0; s < 2; ++s) {
     const auto& seg = model.params().segments[s];
-    q.segment<2>(2 * s) = seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) / seg.stiffness_nm_per_rad;
+    q.segment<2>(2 * s) =
+        seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) / seg.stiffness_nm_per_rad;
   }
   return q;
 }
@@ -79,10 +80,12 @@ TEST(BulletPlant, BendsIntoConstantCurvatureUnderPressureWithoutGravity) {
   const Eigen::VectorXd p = TestPressures();
   const Eigen::Vector4d q_pcc = PccWithoutGravity(model, p);
   plant.Reset(plant.RestState(Eigen::VectorXd::Zero(4), p));
-  for (int k = 0; k < 300; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);  // 3 s from straight
+  for (int k = 0; k < 300; ++k)
+    ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);  // 3 s from straight
   const Eigen::VectorXd q = EstimatedQ(model, plant);
-  std::cout << "[ measured ] no gravity: q_bullet = " << q.transpose() << ", q_pcc = " << q_pcc.transpose()
-            << ", max error " << (q - q_pcc).cwiseAbs().maxCoeff() << " rad\n";
+  std::cout << "[ measured ] no gravity: q_bullet = " << q.transpose()
+            << ", q_pcc = " << q_pcc.transpose() << ", max error "
+            << (q - q_pcc).cwiseAbs().maxCoeff() << " rad\n";
   EXPECT_LT((q - q_pcc).cwiseAbs().maxCoeff(), 1e-3);
   for (int s = 0; s < 2; ++s) {
     const auto joints = plant.JointRotations(s);
@@ -120,7 +123,8 @@ TEST(BulletPlant, SeveralSectionsPerSegmentMapToTheSameChain) {
   for (int i = 0; i < model.num_sections(); ++i) {
     const int s = model.segment_of_section(i);
     const auto& seg = model.params().segments[s];
-    q.segment<2>(2 * i) = seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) / (seg.sections * seg.stiffness_nm_per_rad);
+    q.segment<2>(2 * i) = seg.actuation_gain_nm_per_pa * u.segment<2>(2 * s) /
+                          (seg.sections * seg.stiffness_nm_per_rad);
   }
   plant.Reset(plant.RestState(q, p));
   for (int k = 0; k < 30; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
@@ -138,7 +142,8 @@ TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
   plant.Reset(plant.RestState(Eigen::VectorXd::Zero(4), p));
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < 300; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);  // 3 s
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   Eigen::VectorXd u(4), q_static = Eigen::VectorXd::Zero(4);
   ChamberToPseudo(model, p, u);
   ArmData data = model.MakeData();
@@ -147,10 +152,10 @@ TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
   const Eigen::Vector3d tip = plant.Measure().frames[2].translation();
   const double err = (tip - data.tip).norm();
   const double reach = 0.29;  // arm length including connectors
-  std::cout << "[ measured ] gravity: tip bullet " << tip.transpose() << " vs PCC " << data.tip.transpose()
-            << ": error " << err * 1e3 << " mm = " << 100 * err / reach << " % of arm length; q est "
-            << EstimatedQ(model, plant).transpose() << " vs " << q_static.transpose() << "; real-time factor "
-            << 3.0 / wall << "\n";
+  std::cout << "[ measured ] gravity: tip bullet " << tip.transpose() << " vs PCC "
+            << data.tip.transpose() << ": error " << err * 1e3 << " mm = " << 100 * err / reach
+            << " % of arm length; q est " << EstimatedQ(model, plant).transpose() << " vs "
+            << q_static.transpose() << "; real-time factor " << 3.0 / wall << "\n";
   EXPECT_LT(err / reach, 0.03);
 }
 
@@ -226,9 +231,9 @@ TEST_P(BulletObstacle, StopsTheArmWithContactsAndNoPassThrough) {
   }
   const double free_tip_x = free.Measure().frames[2].translation().x();
   const double tip_x = plant.Measure().frames[2].translation().x();
-  std::cout << "[ measured ] obstacle " << static_cast<int>(o.shape) << ": min clearance " << min_clearance * 1e3
-            << " mm, max reported depth " << max_depth * 1e3 << " mm, tip x " << tip_x << " m (free "
-            << free_tip_x << " m)\n";
+  std::cout << "[ measured ] obstacle " << static_cast<int>(o.shape) << ": min clearance "
+            << min_clearance * 1e3 << " mm, max reported depth " << max_depth * 1e3 << " mm, tip x "
+            << tip_x << " m (free " << free_tip_x << " m)\n";
   EXPECT_TRUE(touched);
   EXPECT_GT(min_clearance, -0.004);  // at most a few mm of penetration, never through
   EXPECT_LT(max_depth, 0.004);
@@ -262,8 +267,8 @@ TEST(BulletPlant, TipForceBendsTheArmLikeTheModel) {
   Kinematics(model, data, q);
   const Eigen::Vector3d tip = plant.Measure().frames[2].translation();
   const double err = (tip - data.tip).norm();
-  std::cout << "[ measured ] tip force: tip bullet " << tip.transpose() << " vs model " << data.tip.transpose()
-            << ": error " << err * 1e3 << " mm\n";
+  std::cout << "[ measured ] tip force: tip bullet " << tip.transpose() << " vs model "
+            << data.tip.transpose() << ": error " << err * 1e3 << " mm\n";
   EXPECT_GT(data.tip.x(), 0.02);
   // The chain is softer under gravity than the lumped-mass PCC model (see plant_agreement_test).
   EXPECT_LT(err / 0.29, 0.04);
@@ -279,7 +284,8 @@ std::vector<Eigen::VectorXd> RunSeries(BulletPlant& plant, int steps, double t_s
     const Measurement& m = plant.Measure();
     Eigen::VectorXd row(1 + 3 + 3 + 9 + 6);
     row << m.time_s, m.frames[1].translation(), m.frames[2].translation(),
-        Eigen::Map<const Eigen::Matrix<double, 9, 1>>(m.frames[2].linear().data()), m.chamber_pressures;
+        Eigen::Map<const Eigen::Matrix<double, 9, 1>>(m.frames[2].linear().data()),
+        m.chamber_pressures;
     series.push_back(row);
   }
   return series;

@@ -52,8 +52,8 @@ TEST(CvodePlant, ConservesEnergyWithoutDampingAndInput) {
     worst = std::max(worst, std::abs(TotalEnergy(plant) - e0) / swing);
     max_speed = std::max(max_speed, plant.dq().cwiseAbs().maxCoeff());
   }
-  std::cout << "[ measured ] relative energy drift over 5 s: " << worst << " (E0 - E_rest = " << swing
-            << " J, max |dq| = " << max_speed << " rad/s)\n";
+  std::cout << "[ measured ] relative energy drift over 5 s: " << worst
+            << " (E0 - E_rest = " << swing << " J, max |dq| = " << max_speed << " rad/s)\n";
   EXPECT_LT(worst, 1e-6);
   EXPECT_GT(max_speed, 1.0);  // it really swings
 }
@@ -115,7 +115,8 @@ TEST(CvodePlant, SettlesToTheStaticEquilibriumWithSeveralSectionsPerSegment) {
   ChamberToPseudo(model, p, u);
   ASSERT_TRUE(SolveStaticEquilibrium(model, data, u, q).converged);
   EXPECT_GT(q.norm(), 0.1);
-  EXPECT_LT((plant.q() - q).cwiseAbs().maxCoeff(), 1e-6) << plant.q().transpose() << "\n" << q.transpose();
+  EXPECT_LT((plant.q() - q).cwiseAbs().maxCoeff(), 1e-6) << plant.q().transpose() << "\n"
+                                                         << q.transpose();
 }
 
 TEST(CvodePlant, ChamberPressureFollowsLagPlusDeadTimeInsideTheOde) {
@@ -255,7 +256,8 @@ std::vector<Eigen::VectorXd> RunSeries(CvodePlant& plant, int steps, double dt, 
     Eigen::VectorXd row(1 + 12 * 3 + 6);
     row[0] = m.time_s;
     for (int f = 0; f < 3; ++f) {
-      row.segment<9>(1 + 12 * f) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(m.frames[f].linear().data());
+      row.segment<9>(1 + 12 * f) =
+          Eigen::Map<const Eigen::Matrix<double, 9, 1>>(m.frames[f].linear().data());
       row.segment<3>(10 + 12 * f) = m.frames[f].translation();
     }
     row.tail(6) = m.chamber_pressures;
@@ -273,7 +275,8 @@ TEST(CvodePlant, SameSeedGivesIdenticalSeriesAndDifferentSeedsDiffer) {
   CvodePlant a(Sopra(), o), b(Sopra(), o);
   o.sensor.seed = 1235;
   CvodePlant c(Sopra(), o);
-  const auto sa = RunSeries(a, 40, 1.0 / 15, 0.5), sb = RunSeries(b, 40, 1.0 / 15, 0.5), sc = RunSeries(c, 40, 1.0 / 15, 0.5);
+  const auto sa = RunSeries(a, 40, 1.0 / 15, 0.5), sb = RunSeries(b, 40, 1.0 / 15, 0.5),
+             sc = RunSeries(c, 40, 1.0 / 15, 0.5);
   ASSERT_EQ(sa.size(), sb.size());
   for (size_t k = 0; k < sa.size(); ++k) EXPECT_EQ(sa[k], sb[k]) << k;
   EXPECT_NE(sa[10], sc[10]);
@@ -286,7 +289,8 @@ TEST(CvodePlant, RestoredStateContinuesExactlyAsTheOriginal) {
   o.sensor.seed = 5;
   CvodePlant a(Sopra(), o);
   a.SetTipForce(Eigen::Vector3d(0.05, 0, 0));
-  RunSeries(a, 30, 0.01, 0.29);  // the command switch at 0.29 s is still in the delay line at 0.30 s
+  RunSeries(a, 30, 0.01,
+            0.29);  // the command switch at 0.29 s is still in the delay line at 0.30 s
   const PlantState checkpoint = a.state();
   const auto original = RunSeries(a, 50, 0.01, 0.0);
   CvodePlant b(Sopra(), o);

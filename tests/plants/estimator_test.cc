@@ -19,7 +19,8 @@ Measurement FramesOf(const ArmModel& model, const Eigen::VectorXd& q, double t =
   Measurement m;
   m.time_s = t;
   m.frames.push_back(data.frames[0]);
-  for (int s = 0; s < model.num_segments(); ++s) m.frames.push_back(data.frames[data.frame_of_segment_end[s]]);
+  for (int s = 0; s < model.num_segments(); ++s)
+    m.frames.push_back(data.frames[data.frame_of_segment_end[s]]);
   return m;
 }
 
@@ -35,7 +36,8 @@ TEST(Estimator, RecoversQExactlyFromPccFramesIncludingStraightAndLargeBending) {
   for (const Eigen::Vector4d& q : cases) {
     Eigen::VectorXd est(4);
     CurvatureFromFrames(model, FramesOf(model, q).frames, est);
-    EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-12) << "q = " << q.transpose() << " est = " << est.transpose();
+    EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-12)
+        << "q = " << q.transpose() << " est = " << est.transpose();
   }
 }
 

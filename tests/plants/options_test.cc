@@ -92,10 +92,13 @@ TEST(PlantOptions, RefusesUnknownKeysAndBadValues) {
   ExpectConfigError("sensor: {rate_Hz: -5}", "sensor", false);
   ExpectConfigError("links_per_segment: 0", "", true);
   ExpectConfigError("obstacles: [{shape: cone, center_m: [0, 0, 0]}]", "obstacles[0].shape", true);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: -1}]", "obstacles[0]", true);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0], radius_m: 1}]", "obstacles[0].center_m", true);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: 1, half_height_m: 2}]",
-                    "obstacles[0].half_height_m", true);
+  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: -1}]",
+                    "obstacles[0]", true);
+  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0], radius_m: 1}]",
+                    "obstacles[0].center_m", true);
+  ExpectConfigError(
+      "obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: 1, half_height_m: 2}]",
+      "obstacles[0].half_height_m", true);
   EXPECT_THROW(LoadCvodePlantOptions("/nonexistent/cvode.yaml"), ConfigError);
 }
 

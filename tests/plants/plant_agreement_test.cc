@@ -21,12 +21,13 @@ namespace {
 
 ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
 
-constexpr double kDt = 0.002;      // sample period of the response (s)
-constexpr double kDuration = 3.0;  // response length (s)
-constexpr double kFitStart = 0.15; // skip the overdamped fast modes (time constants ≤ 0.04 s)
+constexpr double kDt = 0.002;       // sample period of the response (s)
+constexpr double kDuration = 3.0;   // response length (s)
+constexpr double kFitStart = 0.15;  // skip the overdamped fast modes (time constants ≤ 0.04 s)
 
 // θx of segment `segment` after a step of `pressure` on its chamber 0 (bending towards +x).
-std::vector<double> StepResponse(Plant& plant, const ArmModel& model, int segment, double pressure) {
+std::vector<double> StepResponse(Plant& plant, const ArmModel& model, int segment,
+                                 double pressure) {
   Eigen::VectorXd p = Eigen::VectorXd::Zero(model.num_chambers());
   p[3 * segment] = pressure;
   std::vector<double> y;
@@ -117,9 +118,10 @@ TEST(PlantAgreement, SmallStepNaturalFrequencyAndDampingRatioPerSegment) {
     BulletPlant bullet(model, bo);
     const Mode a = FitDampedOscillation(StepResponse(cvode, model, s, pressure));
     const Mode b = FitDampedOscillation(StepResponse(bullet, model, s, pressure));
-    std::cout << "[ measured ] segment " << s << ": cvode ω_n = " << a.omega_n << " rad/s, ζ = " << a.zeta
-              << " (fit rms " << a.rms << "); bullet ω_n = " << b.omega_n << " rad/s, ζ = " << b.zeta
-              << " (fit rms " << b.rms << "); Δω_n = " << 100 * (b.omega_n / a.omega_n - 1)
+    std::cout << "[ measured ] segment " << s << ": cvode ω_n = " << a.omega_n
+              << " rad/s, ζ = " << a.zeta << " (fit rms " << a.rms
+              << "); bullet ω_n = " << b.omega_n << " rad/s, ζ = " << b.zeta << " (fit rms "
+              << b.rms << "); Δω_n = " << 100 * (b.omega_n / a.omega_n - 1)
               << " %, Δζ = " << 100 * (b.zeta / a.zeta - 1) << " %\n";
     EXPECT_NEAR(b.omega_n / a.omega_n, 1.0, 0.08) << "segment " << s;
     EXPECT_NEAR(b.zeta / a.zeta, 1.0, 0.15) << "segment " << s;

@@ -1,5 +1,6 @@
 // `softmpc simulate`: the CSV schema, the final lines, schedules, and refusal of bad numbers.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
@@ -7,7 +8,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 
 namespace {
 
@@ -17,8 +17,10 @@ struct Result {
 };
 
 Result Simulate(const std::string& args) {
-  const std::string cmd = std::string(SOFTMPC_BINARY_DIR "/bin/softmpc simulate --arm " SOFTMPC_SOURCE_DIR
-                                      "/config/arms/sopra.yaml ") + args + " 2>&1";
+  const std::string cmd =
+      std::string(SOFTMPC_BINARY_DIR "/bin/softmpc simulate --arm " SOFTMPC_SOURCE_DIR
+                                     "/config/arms/sopra.yaml ") +
+      args + " 2>&1";
   Result r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
@@ -43,14 +45,15 @@ std::string TempFile(const std::string& name) {
 
 TEST(SimulateCommand, WritesTheTimeSeriesAndPrintsFinalQAndTip) {
   const std::string out = TempFile("cvode.csv");
-  const Result r = Simulate("--plant cvode --pressures 30000,0,10000,0,25000,5000 --duration 0.5 --dt 0.01 --out " + out);
+  const Result r = Simulate(
+      "--plant cvode --pressures 30000,0,10000,0,25000,5000 --duration 0.5 --dt 0.01 --out " + out);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("final q_rad"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("final tip_m"), std::string::npos) << r.output;
   const auto lines = Lines(out);
   ASSERT_EQ(lines.size(), 1u + 51u);  // header, t = 0 and 50 steps
-  for (const char* col : {"time_s", "p_cmd0_Pa", "p5_Pa", "tip_x_m", "tip_z_m", "q0_rad", "dq3_rad_per_s",
-                          "q_true0_rad", "contacts", "status"}) {
+  for (const char* col : {"time_s", "p_cmd0_Pa", "p5_Pa", "tip_x_m", "tip_z_m", "q0_rad",
+                          "dq3_rad_per_s", "q_true0_rad", "contacts", "status"}) {
     EXPECT_NE(lines[0].find(col), std::string::npos) << col;
   }
   EXPECT_EQ(lines[1].rfind("0,30000,0,10000,0,25000,5000,", 0), 0u) << lines[1];
@@ -85,19 +88,19 @@ TEST(SimulateCommand, RefusesBadNumbersWithAClearMessage) {
   struct Case {
     std::string args, message;
   };
-  for (const Case& c : std::vector<Case>{
-           {"--pressures 30000,0,abc,0,25000,5000", "'abc' is not a number"},
-           {"--pressures 30000,0,nan,0,25000,5000", "not finite"},
-           {"--pressures 30000,0,inf,0,25000,5000", "not finite"},
-           {"--pressures 30000,0,1e9,0,25000,5000", "outside [0, 65000]"},
-           {"--pressures=-5,0,0,0,0,0", "outside [0, 65000]"},
-           {"--pressures 1,2,3", "expected 6 chamber pressures"},
-           {"--pressures 1,2,3,4,5,6 --duration nan", "--duration"},
-           {"--pressures 1,2,3,4,5,6 --duration -1", "--duration"},
-           {"--pressures 1,2,3,4,5,6 --dt 0", "--dt"},
-           {"--plant foo --pressures 1,2,3,4,5,6", "foo"},
-           {"", "exactly one of --pressures and --schedule"},
-           {"--schedule /nonexistent.csv", "cannot open"}}) {
+  for (const Case& c :
+       std::vector<Case>{{"--pressures 30000,0,abc,0,25000,5000", "'abc' is not a number"},
+                         {"--pressures 30000,0,nan,0,25000,5000", "not finite"},
+                         {"--pressures 30000,0,inf,0,25000,5000", "not finite"},
+                         {"--pressures 30000,0,1e9,0,25000,5000", "outside [0, 65000]"},
+                         {"--pressures=-5,0,0,0,0,0", "outside [0, 65000]"},
+                         {"--pressures 1,2,3", "expected 6 chamber pressures"},
+                         {"--pressures 1,2,3,4,5,6 --duration nan", "--duration"},
+                         {"--pressures 1,2,3,4,5,6 --duration -1", "--duration"},
+                         {"--pressures 1,2,3,4,5,6 --dt 0", "--dt"},
+                         {"--plant foo --pressures 1,2,3,4,5,6", "foo"},
+                         {"", "exactly one of --pressures and --schedule"},
+                         {"--schedule /nonexistent.csv", "cannot open"}}) {
     const Result r = Simulate(c.args);
     EXPECT_NE(r.code, 0) << c.args;
     EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << " -> " << r.output;
