@@ -3,7 +3,6 @@
 // valve dynamics, obstacle avoidance, and the fallback path under injected faults.
 #include <gtest/gtest.h>
 
-#include <ctime>
 #include <iostream>
 #include <map>
 #include <set>
@@ -288,98 +287,3 @@ TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
 }  // namespace
 }  // namespace softmpc
 
-namespace softmpc {
-namespace {
-// Tuning aid (not run by default): --gtest_also_run_disabled_tests --gtest_filter=*Explore*
-TEST(ClosedLoopTest, DISABLED_Explore) {
-  const ArmModel model = Sopra();
-  {
-    ArmData data = model.MakeData();
-    for (Eigen::Vector3d t : {Eigen::Vector3d(0.04, 0.02, -0.275), Eigen::Vector3d(0.04, 0.02, -0.28),
-                              Eigen::Vector3d(0.06, 0.03, -0.275), Eigen::Vector3d(0.05, -0.05, -0.27)}) {
-      Eigen::VectorXd q = Eigen::VectorXd::Zero(model.nq()), u(model.nu());
-      SolveIk(model, data, t, IkOptions{}, q);
-      StaticPseudoPressure(model, data, q, u);
-      std::cout << t.transpose() << " load " << HexagonLoad(model, u) << " q " << q.transpose() << "\n";
-    }
-  }
-  auto run = [&](const std::string& type, double tau, double dead, double delay, double ptau) {
-    MpcOptions o = ShippedMpcOptions(type, model);
-    o.input_delay_s = delay;
-    o.pressure_tau_s = ptau;
-    MpcController c(model, o);
-    LoopOptions lo;
-    lo.reference = Circle(10.0);
-    lo.duration_s = 10;
-    lo.plant.tau_s = tau;
-    lo.plant.dead_time_s = dead;
-    lo.check = [&](int k, const Controller& ctl, const Observation&, const Command&) {
-      if (k < 2) std::cout << "  step " << k << " " << ToString(ctl.stats().status) << " it " << ctl.stats().iterations << " viol " << c.solution().max_violation << "\n";
-    };
-    Report(type + " tau " + std::to_string(tau) + " dead " + std::to_string(dead) + " delay " +
-               std::to_string(delay) + " ptau " + std::to_string(ptau),
-           RunLoop(c, model, lo));
-  };
-  auto runo = [&](const std::string& label, MpcOptions o, double tau, double dead) {
-    MpcController c(model, o);
-    LoopOptions lo;
-    lo.reference = Circle(10.0);
-    lo.duration_s = 10;
-    lo.plant.tau_s = tau;
-    lo.plant.dead_time_s = dead;
-    std::vector<double> radial, tangential;
-    lo.check = [&](int k, const Controller&, const Observation& obs, const Command&) {
-      ArmData d = model.MakeData();
-      Kinematics(model, d, obs.q);
-      const Eigen::Vector3d r = Circle(10.0)(obs.time_s);
-      const Eigen::Vector3d e = d.tip - r;
-      const Eigen::Vector3d rad = Eigen::Vector3d(r.x(), r.y(), 0).normalized();
-      const Eigen::Vector3d tan(-rad.y(), rad.x(), 0);
-      radial.push_back(e.dot(rad));
-      tangential.push_back(e.dot(tan));
-      (void)k;
-    };
-    auto res = RunLoop(c, model, lo);
-    double mr = 0, mt = 0, mz = 0;
-    for (size_t i = 0; i < radial.size(); ++i) { mr += radial[i]; mt += tangential[i]; }
-    (void)mz;
-    std::cout << label << " mean radial " << mr / radial.size() * 1e3 << " mm, mean tangential " << mt / radial.size() * 1e3 << " mm\n";
-    Report(label, res);
-  };
-  auto timed = [&](const std::string& label, MpcOptions o) {
-    MpcController c(model, o);
-    LoopOptions lo;
-    lo.reference = Circle(10.0);
-    lo.duration_s = 5;
-    long iters = 0;
-    double solver = 0;
-    lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
-      iters += ctl.stats().iterations;
-      solver += ctl.stats().solver_time_s;
-    };
-    const std::clock_t t0 = std::clock();
-    auto r = RunLoop(c, model, lo);
-    const double cpu = double(std::clock() - t0) / CLOCKS_PER_SEC;
-    std::cout << label << ": cpu " << cpu << " s for " << r.steps << " steps, iterations/step "
-              << double(iters) / r.steps << ", rmse " << r.rmse_m * 1e3 << " mm, fallbacks " << r.fallbacks << "\n";
-  };
-  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
-  timed("default", o);
-  o.solver.warm_start_multipliers = true;
-  timed("warm multipliers", o);
-  o.solver.mu_strategy = "monotone";
-  timed("warm multipliers monotone", o);
-  o.solver.warm_start_multipliers = false;
-  timed("monotone", o);
-  {
-    QuasiStaticController q(model, ShippedQuasiStaticOptions());
-    LoopOptions lo;
-    lo.reference = Circle(10.0);
-    lo.duration_s = 5;
-    const std::clock_t t0 = std::clock();
-    RunLoop(q, model, lo);
-    std::cout << "plant only (quasi-static): cpu " << double(std::clock() - t0) / CLOCKS_PER_SEC << "\n";
-  }
-}
-}  // namespace
-}  // namespace softmpc

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <iostream>
 #include <random>
 
 namespace softmpc {
@@ -117,6 +118,52 @@ TEST(DareTest, RejectsInvalidInput) {
                          Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1), &P, &K)
                 .status,
             DareStatus::kInvalidInput);
+}
+
+}  // namespace
+}  // namespace softmpc
+
+#include "model/arm_model.h"
+#include "model/dynamics.h"
+#include "model/linear_model.h"
+
+namespace softmpc {
+namespace {
+
+// The tube gain's actual use: (A_d, B_d) of SoPrA at 15 Hz across the workspace, with the tube
+// weights of config/controllers/robust_mpc.yaml (Pa-scale inputs: badly scaled on purpose).
+TEST(DareTest, ArmModelAcrossTheWorkspace) {
+  const ArmModel model = ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  ArmData data = model.MakeData();
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> q_dist(-0.8, 0.8), dq_dist(-1, 1);
+  DareSolver solver;
+  double worst = 0;
+  for (bool pressure_states : {false, true}) {
+    LinearModelOptions lo;
+    lo.pressure_states = pressure_states;
+    LinearModelWorkspace ws(model, lo);
+    LinearModel lm;
+    ws.Allocate(&lm);
+    const int nx = lm.nx();
+    Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(nx, nx);
+    for (int i = 0; i < nx; ++i) Q(i, i) = i < 4 ? 1.0 : (i < 8 ? 1e-2 : 1e-10);
+    const Eigen::MatrixXd R = Eigen::MatrixXd::Identity(4, 4) * 1e-10;
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::VectorXd q(4), dq(4);
+      for (int i = 0; i < 4; ++i) q[i] = q_dist(rng), dq[i] = dq_dist(rng);
+      UpdateModel(model, data, q, dq);
+      Discretize(model, data, 1.0 / 15, ws, &lm);
+      Eigen::MatrixXd P, K;
+      const DareResult res = solver.Solve(lm.Ad, lm.Bd, Q, R, &P, &K);
+      ASSERT_TRUE(res.ok());
+      const double rel = DareRelativeResidual(lm.Ad, lm.Bd, Q, R, P);
+      worst = std::max(worst, rel);
+      EXPECT_LT(rel, 1e-9);
+      EXPECT_LT(SpectralRadius(lm.Ad + lm.Bd * K), 1.0);
+    }
+  }
+  std::cout << "[metrics] worst DARE relative residual on the arm: " << worst << "\n";
 }
 
 }  // namespace

@@ -407,6 +407,22 @@ TEST(IpoptSolverTest, IterationCapIsReported) {
   EXPECT_EQ(sol.z.size(), dims.num_vars());
 }
 
+TEST(IpoptSolverTest, WallTimeCapIsReported) {
+  const ArmModel model = Sopra();
+  OcpDims dims{5, 8, 4, 4};
+  Ocp ocp(dims);
+  auto* t = ocp.Add(std::make_unique<TipTrackingTerm>(model, Eigen::Vector3d::Constant(500),
+                                                      Eigen::Vector3d::Constant(500)));
+  ReferencePreview p;
+  p.points = {Eigen::Vector3d(0.1, 0.05, -0.22)};
+  t->SetReference(p);
+  IpoptOptions io;
+  io.max_wall_time_s = 1e-9;
+  IpoptSolver solver(io);
+  OcpSolution sol;
+  EXPECT_EQ(solver.Solve(ocp, &sol), SolveStatus::kTimeLimit);
+}
+
 TEST(MpcConstraintsTest, RowsEncodeDynamicsRatesHexagonAndBounds) {
   const ArmModel model = Sopra();
   for (const std::string steps : {"quarter", "all"}) {
