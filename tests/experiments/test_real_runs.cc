@@ -15,7 +15,7 @@ namespace {
 
 Scenario Short() { return LoadScenario(testing::TestData("short_circle.yaml"), testing::SourceResolver()); }
 
-RunResult Run(const Scenario& s, RunMetrics* metrics = nullptr) {
+RunResult RunReal(const Scenario& s, RunMetrics* metrics = nullptr) {
   RunComponents c = DefaultComponentFactory()(s);
   RunResult r = RunClosedLoop(s, c);
   if (metrics) *metrics = ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));
@@ -46,18 +46,18 @@ TEST(RealRuns, SameSeedSameLogOnBothPlants) {
     s.plant.type = s.plant.name = plant;
     s.plant.options = {{"sensor", {{"position_noise_m", 0.001}}}};
     s.duration_s = 1.0;
-    const RunResult a = Run(s), b = Run(s);
+    const RunResult a = RunReal(s), b = RunReal(s);
     ASSERT_EQ(a.plant_status, "ok");
     EXPECT_EQ(WithoutSolveTime(a.log), WithoutSolveTime(b.log));
     s.seed = 6;
-    EXPECT_NE(WithoutSolveTime(Run(s).log), WithoutSolveTime(a.log));
+    EXPECT_NE(WithoutSolveTime(RunReal(s).log), WithoutSolveTime(a.log));
   }
 }
 
 TEST(RealRuns, CommandsStayInsideTheLimitsAndStartAtTheReference) {
   Scenario s = Short();
   RunMetrics m;
-  const RunResult r = Run(s, &m);
+  const RunResult r = RunReal(s, &m);
   EXPECT_EQ(m.limit_violations, 0);
   EXPECT_EQ(m.fallbacks, 0);
   // initial: at_reference — the arm starts statically holding r(0).
@@ -72,10 +72,10 @@ TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
   s.reference.turns = 1;
   s.duration_s = 11;
   RunMetrics mpc, qs;
-  Run(s, &mpc);
+  RunReal(s, &mpc);
   s.controller.type = s.controller.name = "quasi_static";
   s.controller.options = nlohmann::json::object();
-  Run(s, &qs);
+  RunReal(s, &qs);
   RecordProperty("mpc_rmse_m", std::to_string(mpc.rmse_m));
   RecordProperty("quasi_static_rmse_m", std::to_string(qs.rmse_m));
   EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m) << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
@@ -89,7 +89,7 @@ TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
 TEST(PaperClaims, SquareCornersTurnedWithoutOvershoot) {
   Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/square.yaml", testing::SourceResolver());
   RunMetrics m;
-  Run(s, &m);
+  RunReal(s, &m);
   RecordProperty("corner_overshoot_m", std::to_string(m.corner_overshoot_m));
   EXPECT_TRUE(std::isfinite(m.corner_overshoot_m));
   EXPECT_LE(m.corner_overshoot_m, 0.005);
