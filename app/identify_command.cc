@@ -126,7 +126,9 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
     fmt::print("{:>7} {:>13.5g} {:>25.5g} {:>25.5g}\n", s,
                nominal.segments[s].stiffness_nm_per_rad, nominal.segments[s].damping_nms_per_rad,
                nominal.segments[s].actuation_gain_nm_per_pa);
-  if (!fit.converged) fmt::print(stderr, "warning: the fit did not converge\n");
+  if (!fit.usable) throw std::runtime_error("identify: the fit failed: " + fit.message);
+  if (!fit.converged)
+    fmt::print(stderr, "warning: the fit stopped at the iteration limit (--max-iterations)\n");
   ArmModel identified = ArmModel::FromParams(fit.params, args.out);  // validates
   SaveArmParams(fit.params, args.out);
   fmt::print("wrote {}\n", args.out);

@@ -442,7 +442,8 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
     ceres::Solver::Summary summary;
     ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
     notes.push_back("equation error: " + summary.BriefReport());
-    result.converged = summary.IsSolutionUsable();
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.usable = summary.IsSolutionUsable();
   }
   result.equation_error_params = ToParams(nominal, st, x, options.fit_chamber_directions);
 
@@ -502,8 +503,9 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
                    &problem, &summary);
       notes.push_back(fmt::format("output error (linearisation {}): {}", it,
                                   summary.BriefReport()));
-      result.converged = summary.IsSolutionUsable();
-      if (it == options.relinearizations || !result.converged) break;
+      result.converged = summary.termination_type == ceres::CONVERGENCE;
+      result.usable = summary.IsSolutionUsable();
+      if (it == options.relinearizations || !result.usable) break;
       // Re-linearise about the fitted simulation (a smooth state estimate) instead of the
       // smoothed data, so the linearisation error vanishes as the fit converges.
       for (const auto& [f, blocks] : window_functors) {
@@ -630,7 +632,7 @@ std::string ArmFitResult::Report() const {
   s += fmt::format("windows {}, residuals {}, q noise (smoothing) {:.3g} rad, output-error RMS "
                    "{:.4g} rad, {:.2f} s{}\n",
                    windows, residuals, q_noise_rad, output_error_rms, seconds,
-                   converged ? "" : ", NOT CONVERGED");
+                   converged ? "" : (usable ? ", iteration limit reached" : ", FAILED"));
   s += message;
   return s;
 }

@@ -85,7 +85,8 @@ struct ArmFitResult {
   ArmParams params;                 ///< nominal arm with the fitted entries replaced
   ArmParams equation_error_params;  ///< after stage 1
   std::vector<SegmentEstimate> segments;
-  bool converged = false;
+  bool converged = false;           ///< the last solve ended with Ceres CONVERGENCE
+  bool usable = false;              ///< the last solve's result is usable (may hit max_iterations)
   bool covariance_ok = false;
   int windows = 0, residuals = 0;
   double output_error_rms = 0;      ///< RMS of the unweighted q residuals of stage 2, rad

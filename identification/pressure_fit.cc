@@ -152,7 +152,7 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   out.tau = std::exp(log_tau);
   out.dead = dead;
   out.gain = gain;
-  out.converged = summary.IsSolutionUsable();
+  out.converged = summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
   out.message = summary.BriefReport();
 
   std::vector<const double*> free_blocks = {&log_tau};

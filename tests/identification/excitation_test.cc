@@ -77,7 +77,8 @@ TEST(ExcitationTest, CheckerRejectsViolations) {
   EXPECT_FALSE(CheckExcitation(high, o, &why));
   EXPECT_NE(why.find("sample 500 chamber 1"), std::string::npos) << why;
   ExcitationSchedule jump = s;
-  jump.pressures(300, 2) += 0.5 * (o.p_high_pa - jump.pressures(300, 2));
+  const double mid = 0.5 * (o.p_low_pa + o.p_high_pa);
+  jump.pressures(300, 2) = jump.pressures(300, 2) > mid ? o.p_low_pa : o.p_high_pa;  // in range
   EXPECT_FALSE(CheckExcitation(jump, o, &why));
   EXPECT_NE(why.find("rate"), std::string::npos) << why;
   ExcitationSchedule nan = s;
