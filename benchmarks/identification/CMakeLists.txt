@@ -1,0 +1,1 @@
+softmpc_benchmark(identification_fit_benchmark SOURCES fit_benchmark.cc LIBS softmpc::identification)
