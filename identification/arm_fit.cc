@@ -36,6 +36,16 @@ bool ArmFitOptions::IsValid(std::string* why) const {
 
 namespace {
 
+// A non-finite residual (a trial step that made the simulation blow up) is reported to Ceres as a
+// failed evaluation, which it handles by shrinking the step.
+template <typename T>
+bool AllFinite(const T* r, int n) {
+  using std::isfinite;
+  for (int i = 0; i < n; ++i)
+    if (!isfinite(r[i])) return false;
+  return true;
+}
+
 // Arm structure the residuals need.
 struct Structure {
   int nq = 0, nseg = 0, nc = 0;
@@ -212,7 +222,7 @@ struct WindowError {
       for (int i = 0; i < nq; ++i) r[ri++] = (q[i] - x[5][i]) * w_cont_q;
       for (int i = 0; i < nq; ++i) r[ri++] = (v[i] - x[5][nq + i]) * w_cont_dq;
     }
-    return true;
+    return AllFinite(r, ri);
   }
 };
 

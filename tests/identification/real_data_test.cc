@@ -56,6 +56,14 @@ TEST(RealDataTest, FitOnSomeClosedLoopLogsPredictsTheOthersBetterThanNominal) {
     EXPECT_LT(e.stiffness_std, e.stiffness);
     EXPECT_LT(e.gain_std, e.gain);
   }
+  // A fairer baseline: the nominal arm with the lab's chamber numbering (chambers 1 and 2
+  // swapped, see below). The identified model must beat it too.
+  ArmParams mirrored = nominal;
+  for (auto& sp : mirrored.segments) sp.chamber_directions.row(1) *= -1;
+  const PredictionError em = MultiStepPredictionError(ArmModel::FromParams(mirrored), test, po);
+  std::cout << "  nominal with mirrored chamber numbering " << em.rmse_rad << " rad, ratio "
+            << ei.rmse_rad / em.rmse_rad << "\n";
+  EXPECT_LT(ei.rmse_rad, 0.8 * em.rmse_rad);
   EXPECT_EQ(ei.diverged, 0);
   EXPECT_GT(ei.windows, 50);
   EXPECT_LT(ei.rmse_rad, 0.5 * en.rmse_rad);
