@@ -1,7 +1,7 @@
 // Solve latency of every controller over a closed-loop circle run (DESIGN.md default circle:
 // radius 0.1 m at z = −0.26 m, 10 s per turn, 15 Hz) at horizons N = 7, 15, 30 — latency of the
 // problems a real run poses, not of one repeated problem. Counters (ms): p50, p99, max of the
-// whole Compute(); means of its split into model update, discretisation, DARE and solver; plus
+// whole Compute() (wall clock); means of its split into model update, discretisation, DARE and solver; plus
 // the run's tracking RMSE (mm) and fallback count.
 //
 //   controllers_benchmark --benchmark_filter=robust   (SOFTMPC_BENCH_TURNS=0.5 for half a turn)
@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <ctime>
 #include <vector>
 
 #include "closed_loop.h"
@@ -45,9 +46,12 @@ void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& 
     solver.push_back(s.solver_time_s);
   };
   testing::LoopResult r;
+  double cpu_s = 0;
   for (auto _ : state) {
     total.clear(), model_t.clear(), disc.clear(), dare.clear(), solver.clear();
+    const std::clock_t c0 = std::clock();
     r = testing::RunLoop(controller, model, lo);
+    cpu_s = double(std::clock() - c0) / CLOCKS_PER_SEC;
     benchmark::DoNotOptimize(r.rmse_m);
   }
   auto mean = [](const std::vector<double>& v) {
@@ -65,6 +69,9 @@ void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& 
   state.counters["rmse_mm"] = r.rmse_m * 1e3;
   state.counters["fallbacks"] = static_cast<double>(r.fallbacks);
   state.counters["steps"] = static_cast<double>(total.size());
+  // Process CPU per control step including the plant integration (wall-clock counters above
+  // inflate on a loaded machine; compare with BM_QuasiStatic for the plant's share).
+  state.counters["cpu_per_step_ms"] = total.empty() ? 0 : cpu_s / total.size() * 1e3;
 }
 
 const ArmModel& Sopra() {

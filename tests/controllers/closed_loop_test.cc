@@ -287,3 +287,36 @@ TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
 }  // namespace
 }  // namespace softmpc
 
+
+namespace softmpc {
+namespace {
+
+TEST(QuasiStaticTest, BadReferenceHoldsTheCommandAndCounts) {
+  const ArmModel model = Sopra();
+  QuasiStaticController c(model, ShippedQuasiStaticOptions());
+  Observation obs;
+  obs.q = Eigen::VectorXd::Zero(4);
+  obs.dq = Eigen::VectorXd::Zero(4);
+  obs.chamber_pressures = Eigen::VectorXd::Constant(6, 10000.0);
+  c.Reset(obs);
+  ReferencePreview ref;
+  ref.points = {Eigen::Vector3d(0.05, 0.0, -0.27)};
+  const Eigen::VectorXd first = c.Compute(obs, ref).pseudo_pressures;
+  EXPECT_FALSE(c.stats().fallback);
+  // Moves towards the static pressure of the target, by at most Δu_max per entry.
+  Eigen::VectorXd u0(4);
+  ChamberToPseudo(model, obs.chamber_pressures, u0);
+  EXPECT_GT((first - u0).norm(), 0);
+  EXPECT_LE((first - u0).cwiseAbs().maxCoeff(), ShippedQuasiStaticOptions().du_max_pa * (1 + 1e-12));
+  ref.points = {Eigen::Vector3d(std::nan(""), 0, 0)};
+  const Eigen::VectorXd held = c.Compute(obs, ref).pseudo_pressures;
+  EXPECT_TRUE(c.stats().fallback);
+  EXPECT_EQ(c.stats().fallback_count, 1);
+  EXPECT_EQ(held, first);
+  ref.points.clear();
+  c.Compute(obs, ref);
+  EXPECT_EQ(c.stats().fallback_count, 2);
+}
+
+}  // namespace
+}  // namespace softmpc
