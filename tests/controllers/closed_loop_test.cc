@@ -149,8 +149,18 @@ TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
   lo.du_max_pa = ShippedQuasiStaticOptions().du_max_pa;
   const LoopResult rq = RunLoop(qs, model, lo);
   Report("quasi_static circle", rq);
+  // The paper's formulation (g frozen at the measurement, no initial-state term) as well.
+  MpcOptions paper = ShippedMpcOptions("robust_mpc", model);
+  paper.linearize_gravity = false;
+  paper.weights.initial_q = paper.weights.initial_dq = 0;
+  MpcController mpc_paper(model, paper);
+  lo.du_max_pa = paper.constraints.du_max_pa;
+  const LoopResult rpaper = RunLoop(mpc_paper, model, lo);
+  Report("robust_mpc (paper formulation) circle", rpaper);
   EXPECT_LT(rm.rmse_m, rq.rmse_m);
+  EXPECT_LT(rpaper.rmse_m, rq.rmse_m);
   EXPECT_LT(rm.rmse_m, 2e-3);
+  EXPECT_EQ(rpaper.inadmissible_commands, 0);
   EXPECT_EQ(rm.inadmissible_commands, 0);
   EXPECT_EQ(rq.inadmissible_commands, 0);
   EXPECT_EQ(rm.fallbacks, 0);
