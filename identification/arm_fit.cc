@@ -372,9 +372,9 @@ ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolver
   so.max_num_iterations = o.max_iterations;
   so.linear_solver_type = type;
   so.num_threads = o.num_threads;
-  so.function_tolerance = 1e-10;
-  so.parameter_tolerance = 1e-10;
-  so.gradient_tolerance = 1e-12;
+  so.function_tolerance = o.function_tolerance;
+  so.parameter_tolerance = o.parameter_tolerance;
+  so.gradient_tolerance = o.gradient_tolerance;
   return so;
 }
 

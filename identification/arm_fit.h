@@ -70,6 +70,9 @@ struct ArmFitOptions {
   double prior_log_std = 2.0;
   double prior_angle_std_rad = 3.14159;
   int max_iterations = 100;
+  double function_tolerance = 1e-10;   ///< Ceres stopping tolerances
+  double parameter_tolerance = 1e-10;
+  double gradient_tolerance = 1e-12;
   int num_threads = 1;
   bool IsValid(std::string* why) const;
 };

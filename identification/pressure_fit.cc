@@ -143,9 +143,9 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   ceres::Solver::Options so;
   so.max_num_iterations = options.max_iterations;
   so.linear_solver_type = ceres::DENSE_QR;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.gradient_tolerance = 1e-14;
+  so.function_tolerance = options.function_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   FitOutcome out;

@@ -36,6 +36,9 @@ struct PressureFitOptions {
   /// A chamber whose command never changes by more than this is reported as not excited.
   double min_excitation_pa = 1000.0;
   int max_iterations = 200;
+  double function_tolerance = 1e-12;   ///< Ceres stopping tolerances
+  double parameter_tolerance = 1e-12;
+  double gradient_tolerance = 1e-14;
   bool IsValid(std::string* why) const;
 };
 
