@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <numbers>
 #include <random>
 
 #include "identification/excitation.h"
@@ -109,6 +110,70 @@ TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
   std::cout << "held-out prediction RMSE nominal " << nominal.rmse_rad << " identified "
             << fitted.rmse_rad << " ratio " << fitted.rmse_rad / nominal.rmse_rad << "\n";
   EXPECT_LT(fitted.rmse_rad, 0.5 * nominal.rmse_rad);
+}
+
+TEST(ArmFitTest, RecoversChamberDirections) {
+  ArmParams truth = Truth();
+  const double deg = std::numbers::pi / 180;
+  const double psi[2][3] = {{8 * deg, 125 * deg, 236 * deg}, {-5 * deg, 114 * deg, 247 * deg}};
+  for (int s = 0; s < 2; ++s)
+    for (int j = 0; j < 3; ++j)
+      truth.segments[s].chamber_directions.col(j) << std::cos(psi[s][j]), std::sin(psi[s][j]);
+  TimeSeriesLog log = SimulatedRun(truth, 13, 15.0, 1e-3, 200.0);
+  ArmFitOptions o;
+  o.fit_chamber_directions = true;
+  ArmFitResult fit = FitArmDynamics(Nominal(), {log}, o);
+  std::cout << fit.Report();
+  ASSERT_TRUE(fit.converged);
+  for (int s = 0; s < 2; ++s) {
+    for (int j = 0; j < 3; ++j) {
+      const double err = std::remainder(fit.segments[s].angles_rad[j] - psi[s][j], 2 * std::numbers::pi);
+      EXPECT_LT(std::abs(err), 1 * deg) << s << " " << j;
+      EXPECT_LT(std::abs(err), 4 * fit.segments[s].angles_std_rad[j] + 1e-4) << s << " " << j;
+    }
+    EXPECT_NEAR(fit.segments[s].stiffness, truth.segments[s].stiffness_nm_per_rad,
+                0.05 * truth.segments[s].stiffness_nm_per_rad);
+    EXPECT_NEAR(fit.segments[s].gain, truth.segments[s].actuation_gain_nm_per_pa,
+                0.05 * truth.segments[s].actuation_gain_nm_per_pa);
+  }
+  // The written parameters carry the fitted C and are a valid arm.
+  ArmModel identified = ArmModel::FromParams(fit.params);
+  EXPECT_NEAR(identified.params().segments[0].chamber_directions(1, 0), std::sin(psi[0][0]), 0.02);
+}
+
+TEST(ArmFitTest, ContinuityResidualsAndFixedParametersWork) {
+  const ArmParams truth = Truth();
+  TimeSeriesLog log = SimulatedRun(truth, 14, 10.0, 1e-3, 200.0);
+  ArmFitOptions o;
+  o.continuity_weight = 1.0;     // true multiple shooting: windows tied by defect residuals
+  o.fit_damping = false;         // damping held at the nominal value...
+  ArmParams start = Nominal();
+  for (int s = 0; s < 2; ++s) start.segments[s].damping_nms_per_rad = truth.segments[s].damping_nms_per_rad;
+  ArmFitResult fit = FitArmDynamics(start, {log}, o);
+  std::cout << fit.Report();
+  ASSERT_TRUE(fit.usable);
+  for (int s = 0; s < 2; ++s) {
+    // ...and returned untouched, with zero reported uncertainty.
+    EXPECT_DOUBLE_EQ(fit.params.segments[s].damping_nms_per_rad, truth.segments[s].damping_nms_per_rad);
+    EXPECT_EQ(fit.segments[s].damping_std, 0.0);
+    EXPECT_NEAR(fit.segments[s].stiffness, truth.segments[s].stiffness_nm_per_rad,
+                0.05 * truth.segments[s].stiffness_nm_per_rad);
+    EXPECT_NEAR(fit.segments[s].gain, truth.segments[s].actuation_gain_nm_per_pa,
+                0.05 * truth.segments[s].actuation_gain_nm_per_pa);
+  }
+}
+
+TEST(ArmFitTest, RejectsLogsThatDoNotMatchTheArm) {
+  TimeSeriesLog log = SimulatedRun(Truth(), 15, 2.0, 1e-3, 200.0);
+  TimeSeriesLog wrong_q = log;
+  wrong_q.q = log.q.leftCols(2);
+  EXPECT_THROW(FitArmDynamics(Nominal(), {wrong_q}), std::invalid_argument);
+  TimeSeriesLog no_q = log;
+  no_q.q.resize(0, 0);
+  EXPECT_THROW(FitArmDynamics(Nominal(), {no_q}), std::invalid_argument);
+  ArmFitOptions bad;
+  bad.window_s = 0;
+  EXPECT_THROW(FitArmDynamics(Nominal(), {log}, bad), std::invalid_argument);
 }
 
 }  // namespace
