@@ -40,7 +40,7 @@ struct MpcWeights {
   double joint_terminal = 50.0;  ///< joint_mpc: W_N
   double dq = 1e-4;              ///< S = dq·I (s²/rad²)
   double u = 1e-12;              ///< R = u·I (1/Pa²)
-  double du = 1e-11;             ///< R_Δ = du·I (1/Pa²)
+  double du = 3e-11;             ///< R_Δ = du·I (1/Pa²)
   double initial_q = 1e4;        ///< (q_0 − q_meas) weight (1/rad²); 0: none (paper)
   double initial_dq = 0.01;      ///< (q̇_0 − q̇_meas) weight (s²/rad²); small keeps the tube's
                                  ///< robustness to unmodelled valve lag (pressure_mpc: 1)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "controllers/ik.h"
 #include "model/actuation.h"
@@ -11,13 +12,25 @@
 
 #ifdef SOFTMPC_TEST_WITH_CVODE
 #include "plants/cvode_plant.h"
+#include "plants/estimator.h"
 #endif
 
 namespace softmpc::testing {
 
+bool HaveCvodePlant() {
+#ifdef SOFTMPC_TEST_WITH_CVODE
+  return true;
+#else
+  return false;
+#endif
+}
+
 std::unique_ptr<Plant> MakeTestPlant(const ArmModel& model, const PlantSpec& spec) {
 #ifdef SOFTMPC_TEST_WITH_CVODE
   CvodePlantOptions o;
+  o.sensor.position_noise_m = spec.position_noise_m;
+  o.sensor.pressure_noise_pa = spec.pressure_noise_pa;
+  o.sensor.rotation_noise_rad = spec.rotation_noise_rad;
   // CvodePlant needs τ > 0: 1 ms stands for ideal valves.
   o.valves.tau_s = spec.tau_s > 0 ? spec.tau_s : 1e-3;
   o.valves.dead_time_s = spec.dead_time_s;
@@ -149,6 +162,11 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
   int count = 0;
   Eigen::VectorXd u_prev;
   Observation obs;
+#ifdef SOFTMPC_TEST_WITH_CVODE
+  StateEstimator estimator(model);
+#else
+  if (options.estimator) throw std::runtime_error("the estimator needs the CvodePlant");
+#endif
   ReferencePreview preview;
   for (int k = 0; k <= steps; ++k) {
     const Measurement& m = plant->Measure();
@@ -157,7 +175,7 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
     obs.q = m.q_true;
     obs.dq = m.dq_true;
     obs.chamber_pressures = m.chamber_pressures;
-    Kinematics(model, data, obs.q);
+    Kinematics(model, data, m.q_true);  // the metrics use the true tip
     const Eigen::Vector3d tip = data.tip;
     result.tips.push_back(tip);
     const double err = (tip - options.reference(t)).norm();
@@ -170,6 +188,13 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
     for (const auto& o : options.obstacles)
       result.min_obstacle_distance_m = std::min(result.min_obstacle_distance_m, (tip - o).norm());
     if (k == steps) break;
+#ifdef SOFTMPC_TEST_WITH_CVODE
+    if (options.estimator) {
+      estimator.Update(m);
+      obs.q = estimator.q();
+      obs.dq = estimator.dq();
+    }
+#endif
     if (k == 0) {
       controller.Reset(obs);
       u_prev.resize(model.nu());

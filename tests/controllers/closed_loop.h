@@ -18,7 +18,13 @@ namespace softmpc::testing {
 struct PlantSpec {
   double tau_s = 0;
   double dead_time_s = 0;
+  double position_noise_m = 0;   ///< mocap noise σ per frame position component (CvodePlant only)
+  double rotation_noise_rad = 0; ///< mocap noise σ per frame rotation-vector component (CvodePlant only)
+  double pressure_noise_pa = 0;  ///< pressure sensor noise σ (CvodePlant only)
 };
+
+/// True when the harness drives the CvodePlant and can run the state estimator.
+bool HaveCvodePlant();
 
 /// The CvodePlant when the plants library is available (SOFTMPC_TEST_WITH_CVODE), else a
 /// fixed-step RK4 integration of the same model ForwardDynamics (1 ms steps) with the same valve
@@ -68,6 +74,9 @@ struct LoopOptions {
   /// Called after every Compute.
   std::function<void(int step, const Controller&, const Observation&, const Command&)> check;
   std::vector<Eigen::Vector3d> obstacles;  ///< sphere centres for the clearance metric
+  /// Observations from the plants' StateEstimator on the mocap frames instead of the true state
+  /// (needs HaveCvodePlant()).
+  bool estimator = false;
 };
 
 struct LoopResult {

@@ -280,6 +280,31 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
   }
 }
 
+// The experiments' setting: mocap noise, the state estimator (finite-difference q̇), valve
+// dynamics. No fallbacks, admissible commands, and tracking still far better than quasi-static.
+TEST(ClosedLoopTest, MpcWithEstimatorAndSensorNoise) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 5;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  lo.plant.position_noise_m = 2e-4;
+  lo.plant.rotation_noise_rad = 1e-3;  // what the estimator's curvature sees
+  lo.plant.pressure_noise_pa = 100;
+  for (const std::string type : {"robust_mpc", "pressure_mpc"}) {
+    MpcController c(model, ShippedMpcOptions(type, model));
+    lo.du_max_pa = c.options().constraints.du_max_pa;
+    const LoopResult r = RunLoop(c, model, lo);
+    Report(type + " circle, valves, estimator, noise", r);
+    EXPECT_EQ(r.inadmissible_commands, 0);
+    EXPECT_EQ(r.fallbacks, 0);
+    EXPECT_LT(r.rmse_m, 6e-3);
+  }
+}
+
 TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
   const ArmModel model = Sopra();
   MpcController c(model, ShippedMpcOptions("joint_mpc", model));
