@@ -8,7 +8,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <sstream>
 #include <string>
+#include <vector>
 #include <sys/wait.h>
 
 #include "identification/log.h"
@@ -145,6 +148,67 @@ TEST(IdentifyCliTest, NaNRowsAreWarnedAboutAndSkipped) {
   EXPECT_NEAR(p.valves[0].tau_s, 0.05, 0.005);
   EXPECT_NEAR(p.valves[0].dead_time_s, 0.04, 0.005);
   EXPECT_DOUBLE_EQ(p.valves[1].tau_s, 0.06);
+}
+
+double SummaryRmse(const fs::path& summary_csv) {
+  std::ifstream in(summary_csv);
+  std::string header, row;
+  std::getline(in, header);
+  std::getline(in, row);
+  auto split = [](const std::string& line) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    return f;
+  };
+  const auto h = split(header), v = split(row);
+  for (size_t i = 0; i < h.size() && i < v.size(); ++i)
+    if (h[i] == "rmse_m") return std::stod(v[i]);
+  return std::nan("");
+}
+
+// Closed-loop payoff: the robust MPC tracks the circle on the BulletPlant better with PCC
+// parameters identified from an excitation run of that plant than with the nominal ones.
+TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters) {
+  const std::string mismatch =
+      "{arm_file: " + kArm + ", stiffness_scale: 0.8, damping_scale: 1.4, actuation_scale: 1.15}";
+  const std::string sensor = "{rotation_noise_rad: 0.001, pressure_noise_Pa: 200.0, seed: 3}";
+  const fs::path plant = Temp("bullet_plant.yaml");
+  std::ofstream(plant) << "mismatch: " << mismatch << "\nsensor: " << sensor << "\n";
+  const fs::path log = Temp("bullet_excite.csv"), ident = Temp("bullet_arm.yaml");
+  CliRun e = Softmpc("excite --arm " + kArm + " --plant bullet --plant-config " + plant.string() +
+                     " --duration 12 --seed 3 --out " + log.string());
+  ASSERT_EQ(e.code, 0) << e.out;
+  CliRun id = Softmpc("identify --arm " + kArm + " --log " + log.string() +
+                      " --fit dynamics --out " + ident.string());
+  ASSERT_EQ(id.code, 0) << id.out;
+  double rmse[2];
+  const std::string arms[2] = {kArm, ident.string()};
+  for (int i = 0; i < 2; ++i) {
+    const fs::path scenario = Temp("payoff_" + std::to_string(i) + ".yaml");
+    std::ofstream(scenario)
+        << "name: payoff\narm: " << arms[i]
+        << "\nplant:\n  type: bullet\n  step_s: 0.01\n  options:\n    mismatch: " << mismatch
+        << "\n    sensor: " << sensor
+        << "\ncontroller: {type: robust_mpc, rate_hz: 15, options: {horizon: 7}}\n"
+           "reference: {type: circle, centre_m: [0.0, 0.0, -0.26], radius_m: 0.10, period_s: "
+           "10.0, turns: 1}\nsettle_s: 1.0\nseed: 1\ninitial: at_reference\n"
+           "metrics: {skip_s: 1.0, max_lag_s: 2.0}\n";
+    const fs::path out = Temp("payoff_run_" + std::to_string(i));
+    CliRun r = Softmpc("run " + scenario.string() + " -o " + out.string() + " --force --quiet --no-plots");
+    ASSERT_EQ(r.code, 0) << r.out;
+    rmse[i] = SummaryRmse(out / "summary.csv");
+    // The closed-loop run log is itself a valid identification input.
+    for (const auto& entry : fs::directory_iterator(out / "runs")) {
+      const TimeSeriesLog run = ReadLog(entry.path() / "log.csv");
+      EXPECT_TRUE(run.has_q() && run.has_dq() && run.has_p_cmd() && run.has_p_meas());
+      EXPECT_GT(run.size(), 100);
+    }
+  }
+  std::cout << "robust MPC circle on the BulletPlant: tracking RMSE nominal " << rmse[0]
+            << " m, identified " << rmse[1] << " m, ratio " << rmse[1] / rmse[0] << "\n";
+  EXPECT_LT(rmse[1], 0.95 * rmse[0]);
 }
 
 TEST(IdentifyCliTest, UnknownFitIsRejected) {
