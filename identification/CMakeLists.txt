@@ -1,5 +1,6 @@
 find_package(Ceres REQUIRED)
 softmpc_library(identification
   SOURCES log.cc pressure_fit.cc smoothing.cc simulation.cc arm_fit.cc excitation.cc
+          residual_correlation.cc
   PUBLIC_DEPS softmpc::model Eigen3::Eigen
   PRIVATE_DEPS Ceres::ceres fmt::fmt)

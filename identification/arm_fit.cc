@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "identification/residual_correlation.h"
 #include "identification/simulation.h"
 #include "model/arm_data.h"
 #include "model/dynamics.h"
@@ -20,6 +21,7 @@ bool ArmFitOptions::IsValid(std::string* why) const {
   if (!smoothing.IsValid(why)) return false;
   if (!(window_s > 0)) return *why = "window_s must be > 0", false;
   if (!(max_gap_s >= 0)) return *why = "max_gap_s must be >= 0", false;
+  if (!(correlation_lag_s >= 0)) return *why = "correlation_lag_s must be >= 0", false;
   if (min_window_samples < 2) return *why = "min_window_samples must be >= 2", false;
   if (!(max_step_s > 0)) return *why = "max_step_s must be > 0", false;
   if (!(continuity_weight >= 0)) return *why = "continuity_weight must be >= 0", false;
@@ -540,8 +542,10 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
       for (auto& tr : tracks) Linearize(model, data, options.fd_step, &tr);
     }
     // Unweighted q residual RMS (q entries only), from the functors at the solution.
-    double ss = 0;
-    long cnt = 0;
+    double ss = 0, span = 0;
+    long cnt = 0, intervals = 0;
+    int max_window = 0;
+    std::vector<Eigen::VectorXd> corr_series;
     for (const auto& [f, blocks] : window_functors) {
       WindowError g = *f;
       g.w_q = 1, g.w_dq = 0, g.continuity = false;
@@ -551,8 +555,21 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
       g(xs.data(), r.data());
       for (int k = 0; k < g.e - g.b; ++k)
         for (int i = 0; i < st.nq; ++i, ++cnt) ss += r[k * per_sample + i] * r[k * per_sample + i];
+      for (int i = 0; i < st.nq; ++i) {
+        Eigen::VectorXd series(g.e - g.b);
+        for (int k = 0; k < g.e - g.b; ++k) series[k] = r[k * per_sample + i];
+        corr_series.push_back(std::move(series));
+      }
+      max_window = std::max(max_window, g.e - g.b);
+      span += g.tr->t[g.e - 1] - g.tr->t[g.b];
+      intervals += g.e - g.b - 1;
     }
     result.output_error_rms = cnt ? std::sqrt(ss / cnt) : 0;
+    if (options.correlation_lag_s > 0 && intervals > 0) {
+      const int lags = std::min(max_window - 1, static_cast<int>(std::lround(
+                                                    options.correlation_lag_s / (span / intervals))));
+      result.std_inflation = CorrelationInflation(corr_series, lags);
+    }
   } else {
     // Uncertainty of the equation-error estimate: the same problem, rebuilt at the solution.
     for (const auto& tr : tracks)
@@ -579,7 +596,8 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
                        (options.fit_stiffness ? 0 : st.nseg) - (options.fit_damping ? 0 : st.nseg) -
                        (options.fit_actuation ? 0 : st.nseg) -
                        (options.fit_chamber_directions ? 0 : 3 * st.nseg);
-    const double sigma2 = 2 * cost / std::max(1, problem.NumResiduals() - n_free);
+    const double sigma2 =
+        2 * cost / std::max(1, problem.NumResiduals() - n_free) * result.std_inflation;
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::SPARSE_QR;
     co.num_threads = options.num_threads;
@@ -640,8 +658,9 @@ std::string ArmFitResult::Report() const {
     }
   }
   s += fmt::format("windows {}, residuals {}, q noise (smoothing) {:.3g} rad, output-error RMS "
-                   "{:.4g} rad, {:.2f} s{}\n",
-                   windows, residuals, q_noise_rad, output_error_rms, seconds,
+                   "{:.4g} rad, std devs inflated x{:.2f} for residual correlation, {:.2f} s{}\n",
+                   windows, residuals, q_noise_rad, output_error_rms, std::sqrt(std_inflation),
+                   seconds,
                    converged ? "" : (usable ? ", iteration limit reached" : ", FAILED"));
   s += message;
   return s;

@@ -29,7 +29,9 @@
 // Positivity and finiteness: the log-parameterisation keeps k, d, a > 0; the weak prior
 // (prior_log_std) keeps an unidentifiable one from drifting to exp(−∞).
 // Uncertainty: ceres::Covariance of the log-parameters, scaled by σ̂² = 2·cost/(m − n) (m
-// residuals, n free parameters), mapped to k, d, a by σ_x = x σ_log x.
+// residuals, n free parameters) and by the residual-correlation factor of
+// residual_correlation.h (input noise filtered through the arm, unmodelled dynamics), mapped to
+// k, d, a by σ_x = x σ_log x.
 #pragma once
 
 #include <Eigen/Core>
@@ -69,6 +71,9 @@ struct ArmFitOptions {
   /// of a real arm); negligible for informative data. 0 turns it off.
   double prior_log_std = 2.0;
   double prior_angle_std_rad = 3.14159;
+  /// Correlation of the output-error residuals up to this lag inflates the reported std devs
+  /// (residual_correlation.h); 0 turns the correction off.
+  double correlation_lag_s = 0.2;
   int max_iterations = 100;
   double function_tolerance = 1e-10;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-10;
@@ -94,6 +99,7 @@ struct ArmFitResult {
   int windows = 0, residuals = 0;
   double output_error_rms = 0;      ///< RMS of the unweighted q residuals of stage 2, rad
   double q_noise_rad = 0;           ///< σ_q used for weighting (from smoothing residuals)
+  double std_inflation = 1;         ///< variance factor for residual correlation (in the stds)
   double seconds = 0;               ///< wall time of the whole fit
   std::string message;
   std::string Report() const;       ///< parameter table with std devs and fit RMSE

@@ -1,5 +1,7 @@
 #include "identification/pressure_fit.h"
 
+#include "identification/residual_correlation.h"
+
 #include <ceres/ceres.h>
 #include <fmt/core.h>
 
@@ -18,6 +20,7 @@ bool PressureFitOptions::IsValid(std::string* why) const {
   if (!(huber_delta_pa > 0)) return *why = "huber_delta_pa must be > 0", false;
   if (!(min_excitation_pa >= 0)) return *why = "min_excitation_pa must be >= 0", false;
   if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
+  if (!(correlation_lag_s >= 0)) return *why = "correlation_lag_s must be >= 0", false;
   return true;
 }
 
@@ -104,6 +107,7 @@ double HuberCost(const std::vector<ValvePiece>& pieces, double tau, double dead,
 struct FitOutcome {
   double tau = 0, dead = 0, gain = 1;
   double tau_std = 0, dead_std = 0, gain_std = 0;
+  double inflation = 1;
   bool converged = false;
   std::string message;
 };
@@ -165,7 +169,24 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   std::vector<std::pair<const double*, const double*>> blocks;
   for (auto* b : free_blocks) blocks.emplace_back(b, b);
   const int dof = std::max(1, total - static_cast<int>(free_blocks.size()));
-  const double sigma2 = 2.0 * summary.final_cost / dof;
+  // Residual correlation (valve ringing, unmodelled creep) inflates the variance.
+  std::vector<Eigen::VectorXd> series;
+  double dt_sum = 0;
+  long dt_n = 0;
+  for (const auto& p : pieces) {
+    Eigen::VectorXd r(p.t.size());
+    ValveOutput(p, out.tau, out.dead, out.gain, p.y[0], [&](int k, double y) {
+      r[k] = HuberResidual(y - p.y[k], options.huber_delta_pa);
+    });
+    series.push_back(std::move(r));
+    dt_sum += p.t[p.t.size() - 1] - p.t[0];
+    dt_n += p.t.size() - 1;
+  }
+  const int lags = options.correlation_lag_s > 0 && dt_n > 0
+                       ? static_cast<int>(std::lround(options.correlation_lag_s / (dt_sum / dt_n)))
+                       : 0;
+  out.inflation = CorrelationInflation(series, lags);
+  const double sigma2 = 2.0 * summary.final_cost / dof * out.inflation;
   if (covariance.Compute(blocks, &problem)) {
     double v = 0;
     covariance.GetCovarianceBlock(&log_tau, &log_tau, &v);
@@ -241,6 +262,7 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
     fit.tau_std_s = full.tau_std;
     fit.dead_time_std_s = full.dead_std;
     fit.gain_std = full.gain_std;
+    fit.std_inflation = full.inflation;
     fit.rmse_pa = Rmse(pieces, full.tau, full.dead, full.gain);
     fit.pure_lag_tau_s = lag.tau;
     fit.pure_lag_rmse_pa = Rmse(pieces, lag.tau, 0.0, lag.gain);
@@ -255,19 +277,19 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
 }
 
 std::string PressureFitResult::Report() const {
-  std::string s = fmt::format("{:>7} {:>16} {:>18} {:>14} {:>9} {:>11} | pure lag: {:>7} {:>9} {:>11}\n",
+  std::string s = fmt::format("{:>7} {:>16} {:>18} {:>14} {:>9} {:>11} {:>6} | pure lag: {:>7} {:>9} {:>11}\n",
                               "chamber", "tau_s (std)", "dead_time_s (std)", "gain (std)",
-                              "rmse_Pa", "robust_Pa", "tau_s", "rmse_Pa", "robust_Pa");
+                              "rmse_Pa", "robust_Pa", "infl", "tau_s", "rmse_Pa", "robust_Pa");
   for (const auto& c : chambers) {
     if (!c.excited) {
       s += fmt::format("{:>7} {}\n", c.chamber, c.message);
       continue;
     }
     s += fmt::format(
-        "{:>7} {:>7.4f} ({:.4f}) {:>8.4f} ({:.4f}) {:>6.3f} ({:.3f}) {:>9.1f} {:>11.1f} | "
+        "{:>7} {:>7.4f} ({:.4f}) {:>8.4f} ({:.4f}) {:>6.3f} ({:.3f}) {:>9.1f} {:>11.1f} {:>6.1f} | "
         "{:>17.4f} {:>9.1f} {:>11.1f}{}\n",
         c.chamber, c.tau_s, c.tau_std_s, c.dead_time_s, c.dead_time_std_s, c.gain, c.gain_std,
-        c.rmse_pa, c.robust_rms_pa, c.pure_lag_tau_s, c.pure_lag_rmse_pa,
+        c.rmse_pa, c.robust_rms_pa, c.std_inflation, c.pure_lag_tau_s, c.pure_lag_rmse_pa,
         c.pure_lag_robust_rms_pa, c.converged ? "" : "  (not converged)");
   }
   return s;

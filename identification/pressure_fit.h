@@ -11,8 +11,8 @@
 // Parameters: θ = (log τ, T_d, g), τ > 0 by construction, 0 ≤ T_d ≤ max_dead_time_s as a bound.
 // Cost: Σ_k ρ(r_k²), r_k = y(t_k) − y_meas(t_k), with a Huber loss of scale huber_delta_pa.
 // Uncertainty: ceres::Covariance of θ scaled by the residual variance σ̂² = cost/(N − 3),
-// mapped to τ by σ_τ = τ σ_logτ (valid for independent residuals; on real data with
-// correlated residuals it is a lower bound).
+// mapped to τ by σ_τ = τ σ_logτ, and inflated for serially correlated residuals
+// (residual_correlation.h; the factor is reported).
 #pragma once
 
 #include <string>
@@ -35,6 +35,9 @@ struct PressureFitOptions {
   bool fit_dead_time = true;         ///< false: pure lag (T_d = 0)
   /// A chamber whose command never changes by more than this is reported as not excited.
   double min_excitation_pa = 1000.0;
+  /// Residual correlation up to this lag inflates the reported std devs
+  /// (residual_correlation.h); 0 turns the correction off.
+  double correlation_lag_s = 0.2;
   int max_iterations = 200;
   double function_tolerance = 1e-12;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-12;
@@ -48,6 +51,7 @@ struct ChamberPressureFit {
   bool converged = false;
   double tau_s = 0, dead_time_s = 0, gain = 1;
   double tau_std_s = 0, dead_time_std_s = 0, gain_std = 0;
+  double std_inflation = 1;  ///< variance factor for residual correlation already in the stds
   double rmse_pa = 0;       ///< root-mean-square of y − y_meas over the fitted samples
   double robust_rms_pa = 0; ///< sqrt(Σ ρ(r_k²) / N): the fitted objective as an RMS
   int samples = 0;

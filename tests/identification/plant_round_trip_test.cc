@@ -134,9 +134,11 @@ TEST(PlantRoundTripTest, CvodePlantRecoversArmAndValveParametersWithinFivePercen
       z2 += err[i] * err[i] / (sd[i] * sd[i]);
     }
   }
-  // The std devs are not wildly pessimistic either: the RMS z-score is not ≪ 1 on every one.
+  // Calibrated, not just conservative: the RMS z-score of the six estimates is of order one
+  // (for honest std devs it is χ₆/√6, 95 % within [0.5, 1.6]).
   std::cout << "RMS z-score " << std::sqrt(z2 / 6) << "\n";
-  EXPECT_GT(std::sqrt(z2 / 6), 0.05);
+  EXPECT_GT(std::sqrt(z2 / 6), 0.3);
+  EXPECT_LT(std::sqrt(z2 / 6), 2.5);
 }
 
 TEST(PlantRoundTripTest, BulletPlantIdentifiedPccPredictsHeldOutRunBetterThanNominal) {
