@@ -9,6 +9,7 @@
 
 #include "identification/excitation.h"
 #include "identification/pressure_fit.h"
+#include "identification/residual_correlation.h"
 #include "identification/simulation.h"
 #include "identification/smoothing.h"
 #include "model/arm_data.h"
@@ -77,6 +78,28 @@ TEST(SmoothingTest, DerivativesOfAPolynomialAreExact) {
     EXPECT_NEAR(s.d1(k, 0), 2 - 6 * t[k] + 1.5 * t[k] * t[k], 1e-8);
     EXPECT_NEAR(s.d2(k, 0), -6 + 3 * t[k], 1e-6);
   }
+}
+
+TEST(ResidualCorrelationTest, WhiteNoiseGivesOneAndAr1GivesItsLongRunFactor) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> e(0, 1);
+  std::vector<Eigen::VectorXd> white(40, Eigen::VectorXd(2000)), ar(40, Eigen::VectorXd(2000));
+  const double rho = 0.6;
+  for (int s = 0; s < 40; ++s) {
+    double x = 0;
+    for (int k = 0; k < 2000; ++k) {
+      white[s][k] = e(rng);
+      x = rho * x + e(rng);
+      ar[s][k] = x;
+    }
+  }
+  EXPECT_NEAR(CorrelationInflation(white, 20), 1.0, 0.1);
+  // AR(1): ρ_k = ρ^k, so f = 1 + 2 Σ (1 − k/(L+1)) ρ^k (→ (1 + ρ)/(1 − ρ) = 4 as L grows).
+  const int L = 40;
+  double expected = 1;
+  for (int k = 1; k <= L; ++k) expected += 2 * (1 - k / (L + 1.0)) * std::pow(rho, k);
+  EXPECT_NEAR(CorrelationInflation(ar, L), expected, 0.1 * expected);
+  EXPECT_DOUBLE_EQ(CorrelationInflation(ar, 0), 1.0);
 }
 
 TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
