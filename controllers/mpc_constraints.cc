@@ -36,8 +36,15 @@ MpcConstraintBuilder::MpcConstraintBuilder(const ArmModel& model, const OcpDims&
 
 void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
                                  const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
-                                 const Eigen::MatrixXd& B1) const {
+                                 const Eigen::MatrixXd& B1, int delay_steps,
+                                 const Eigen::MatrixXd& past) const {
   const bool delayed = B1.size() > 0;
+  const int m = delay_steps;
+  // Input u_j of the plan (j ≥ 0) or, for j < 0, the command applied −j steps ago.
+  auto past_dot = [&](const Eigen::MatrixXd& M, int i, int j) {
+    if (j == -1 || past.cols() < -j) return M.row(i).dot(u_prev);
+    return M.row(i).dot(past.col(-j - 1));
+  };
   const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nq = dims_.nq;
   auto& c = ocp->constraints;
   c.row.clear();
@@ -58,13 +65,19 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
     for (int i = 0; i < nx; ++i, ++r) {
       add(r, dims_.x_offset(k + 1) + i, 1.0);
       for (int j = 0; j < nx; ++j) add(r, dims_.x_offset(k) + j, -lm.Ad(i, j));
-      for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(k) + j, -lm.Bd(i, j));
       double rhs = lm.wd[i];
+      const int a = k - m;  // input acting through B_d
+      if (a >= 0) {
+        for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(a) + j, -lm.Bd(i, j));
+      } else {
+        rhs += past_dot(lm.Bd, i, a);
+      }
       if (delayed) {
-        if (k > 0) {
-          for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(k - 1) + j, -B1(i, j));
+        const int b = k - m - 1;  // input acting through B_1
+        if (b >= 0) {
+          for (int j = 0; j < nu; ++j) add(r, dims_.u_offset(b) + j, -B1(i, j));
         } else {
-          rhs += B1.row(i).dot(u_prev);
+          rhs += past_dot(B1, i, b);
         }
       }
       c.lower[r] = c.upper[r] = rhs;

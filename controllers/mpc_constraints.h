@@ -2,9 +2,10 @@
 // MPC_initial) written into an Ocp.
 //
 // Rows of Ocp::constraints, in this order:
-//   [0, N·nx)                 dynamics x_{k+1} − A_d x_k − B_d u_k − B_1 u_{k−1} = w_d, k = 0..N−1
-//                             (B_1 = 0 unless an input delay is modelled; u_{−1} = u_prev moves
-//                             to the right-hand side)
+//   [0, N·nx)                 dynamics x_{k+1} − A_d x_k − B_d u_{k−m} − B_1 u_{k−m−1} = w_d,
+//                             k = 0..N−1, with an input delay of m whole steps (0 by default) and
+//                             B_1 = 0 unless a fractional delay is modelled; inputs with a negative
+//                             index are commands already applied and move to the right-hand side
 //   then (N−1)·nu             rate limits −Δu_max ≤ u_k − u_{k−1} ≤ Δu_max, k = 1..N−1
 //   then 6·nseg per step      hexagon H u_k ≤ h for k < num_pressure_steps (hexagon mode)
 // Bounds on z:
@@ -38,10 +39,12 @@ class MpcConstraintBuilder {
  public:
   MpcConstraintBuilder(const ArmModel& model, const OcpDims& dims, const MpcConstraintOptions& options);
   /// Writes bounds and rows for the linear model at x_meas with previous command u_prev.
-  /// B_1 (nx × nu) may be empty: no delayed input term.
+  /// B_1 (nx × nu) may be empty: no fractional-delay term. `past` (nu × ≥ m+1): column j is the
+  /// command applied j+1 steps ago (column 0 = u_prev); may be empty when delay_steps = 0.
   void Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
              const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
-             const Eigen::MatrixXd& B1 = Eigen::MatrixXd()) const;
+             const Eigen::MatrixXd& B1 = Eigen::MatrixXd(), int delay_steps = 0,
+             const Eigen::MatrixXd& past = Eigen::MatrixXd()) const;
   int num_pressure_steps() const { return num_pressure_steps_; }
   const Eigen::MatrixXd& hexagon_H() const { return H_; }
   const Eigen::VectorXd& hexagon_h() const { return h_; }

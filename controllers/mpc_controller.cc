@@ -39,8 +39,8 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   if (!(tube.max_correction_pa >= 0)) return fail("tube.max_correction_pa must be ≥ 0");
   if (!tube.dare.IsValid(why)) return false;
   if (pressure_states && !(pressure_tau_s > 0)) return fail("pressure_states.tau_s must be > 0");
-  if (!(input_delay_s >= 0 && input_delay_s < period_s))
-    return fail("input_delay_s must be in [0, period_s)");
+  if (!(input_delay_s >= 0 && input_delay_s < horizon * period_s))
+    return fail("input_delay_s must be in [0, horizon·period_s)");
   if (!(feasibility_tolerance > 0)) return fail("feasibility_tolerance must be > 0");
   if (!(gravity_fd_step_rad > 0)) return fail("gravity_fd_step_rad must be > 0");
   if (!(obstacles.weight >= 0) || !(obstacles.sharpness > 0))
@@ -266,6 +266,11 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   u_nominal_.setZero(nu);
   q_ik_.setZero(nq);
   plan_u_.setZero(nu, options.horizon);
+  // Input delay d = m·T + r.
+  delay_steps_ = static_cast<int>(std::floor(options.input_delay_s / options.period_s + 1e-9));
+  delay_fraction_s_ = options.input_delay_s - delay_steps_ * options.period_s;
+  if (delay_fraction_s_ < 1e-9) delay_fraction_s_ = 0;
+  past_.setZero(nu, delay_steps_ + 1);
   command_.pseudo_pressures.setZero(nu);
   command_.chamber_pressures.setZero(model.num_chambers());
 }
@@ -291,6 +296,7 @@ void MpcController::Reset(const Observation& first) {
     ChamberToPseudo(model_, p, u_prev_);
   }
   limiter_.ProjectAdmissible(u_prev_);
+  for (int j = 0; j < past_.cols(); ++j) past_.col(j) = u_prev_;
   q_ik_.setZero();
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;
   command_.pseudo_pressures = u_prev_;
@@ -312,6 +318,8 @@ void MpcController::Finish(const Eigen::VectorXd& candidate) {
   u_cand_ = candidate;
   stats_.saturated = limiter_.Apply(u_prev_, u_cand_);
   u_prev_ = u_cand_;
+  for (int j = static_cast<int>(past_.cols()) - 1; j > 0; --j) past_.col(j) = past_.col(j - 1);
+  if (past_.cols() > 0) past_.col(0) = u_prev_;
   command_.pseudo_pressures = u_cand_;
   limiter_.ToChambers(u_cand_, command_.chamber_pressures);
 }
@@ -414,11 +422,11 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     if (options_.linearize_gravity) DiscretizeLinearizedGravity(ts, out);
     else Discretize(model_, data_, ts, lin_ws_, out);
   };
-  if (options_.input_delay_s > 0) {
-    // [0, d): u_{k−1};  [d, T): u_k.
-    const double d = options_.input_delay_s, T = options_.period_s;
-    discretize(d, &lm_a_);
-    discretize(T - d, &lm_b_);
+  if (delay_fraction_s_ > 0) {
+    // Over a step: [0, r) the older input, [r, T) the newer one (r = delay − m·T).
+    const double r = delay_fraction_s_, T = options_.period_s;
+    discretize(r, &lm_a_);
+    discretize(T - r, &lm_b_);
     lm_.ts = T;
     lm_.Ad.noalias() = lm_b_.Ad * lm_a_.Ad;
     lm_.Bd = lm_b_.Bd;
@@ -471,7 +479,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   // Tube gain.
   const auto t3 = Clock::now();
   if (options_.tube.enabled) {
-    dare_result_ = dare_.Solve(lm_.Ad, options_.input_delay_s > 0 ? Bsum_ : lm_.Bd, Qk_, Rk_, &P_, &K_);
+    dare_result_ = dare_.Solve(lm_.Ad, delay_fraction_s_ > 0 ? Bsum_ : lm_.Bd, Qk_, Rk_, &P_, &K_);
     if (!dare_result_.ok() || !K_.allFinite()) K_.setZero();
   } else {
     K_.setZero();
@@ -480,7 +488,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   stats_.dare_time_s = Seconds(t3, t4);
 
   // Constraints, warm start, solve.
-  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get(), B1_);
+  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get(), B1_, delay_steps_, past_);
   WarmStart();
   solution_ = warm_;
   const SolveStatus status = solver_->Solve(*ocp_, &solution_);

@@ -78,8 +78,9 @@ struct MpcOptions {
   /// Taylor model at the measured state. false: the paper's A_c with g frozen at the measured q.
   bool linearize_gravity = true;
   double gravity_fd_step_rad = 1e-6;
-  /// Input dead time d (s, 0 ≤ d < period): the command reaches the plant d after it is sent,
-  /// so over a step the input is u_{k−1} for d, then u_k (exact ZOH of both pieces).
+  /// Input dead time d (s, 0 ≤ d < horizon·period): the command reaches the plant d after it
+  /// is sent. With d = m·T + r, over step k the input is u_{k−m−1} for r, then u_{k−m} (exact
+  /// ZOH of both pieces); commands already sent enter the prediction as known inputs.
   double input_delay_s = 0;
   bool obstacle_penalty = false;    ///< obstacle_mpc
   ObstacleOptions obstacles;
@@ -170,6 +171,9 @@ class MpcController : public Controller {
   bool have_plan_ = false;
   int steps_since_plan_ = 0;
   Eigen::MatrixXd plan_u_;  ///< nu × N of the last accepted plan
+  int delay_steps_ = 0;           ///< m of the input delay
+  double delay_fraction_s_ = 0;   ///< r of the input delay
+  Eigen::MatrixXd past_;          ///< nu × (m+1): commands applied 1..m+1 steps ago
   double last_time_ = 0;
   bool have_time_ = false;
   Command command_;

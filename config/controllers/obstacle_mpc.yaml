@@ -46,7 +46,7 @@ solver:                         # Ipopt
   input_scale_pa: 10000.0
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
-input_delay_s: 0.0               # command dead time modelled in the prediction (s), < period_s
+input_delay_s: 0.0               # command dead time modelled in the prediction (s), < horizon·period_s
 feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)
 fallback: plan                  # plan: last accepted plan's next input | hold: previous command
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible

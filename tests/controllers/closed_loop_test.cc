@@ -185,6 +185,34 @@ TEST(ClosedLoopTest, PressureStateMpcBeatsRobustMpcWithRealValveDynamics) {
   EXPECT_EQ(rr.inadmissible_commands, 0);
 }
 
+// At 30 Hz the valves' dead time (0.04 s) exceeds a control period: one whole step plus a
+// fraction, the whole-step part entering through the commands already sent.
+TEST(ClosedLoopTest, PressureStateMpcModelsADeadTimeLongerThanAPeriod) {
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 5;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  MpcOptions ro = ShippedMpcOptions("robust_mpc", model);
+  ro.period_s = 1.0 / 30;
+  ro.horizon = 14;  // the same 0.47 s preview
+  MpcController robust(model, ro);
+  lo.du_max_pa = ro.constraints.du_max_pa;
+  const LoopResult rr = RunLoop(robust, model, lo);
+  Report("robust_mpc 30 Hz circle, valves", rr);
+  MpcOptions po = ShippedMpcOptions("pressure_mpc", model);
+  po.period_s = 1.0 / 30;
+  po.horizon = 14;
+  MpcController pressure(model, po);
+  const LoopResult rp = RunLoop(pressure, model, lo);
+  Report("pressure_mpc 30 Hz circle, valves", rp);
+  EXPECT_LT(rp.rmse_m, rr.rmse_m);
+  EXPECT_LT(rp.rmse_m, 1.5e-3);
+  EXPECT_EQ(rp.fallbacks, 0);
+  EXPECT_EQ(rp.inadmissible_commands, 0);
+}
+
 TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
   const ArmModel model = Sopra();
   const Eigen::Vector3d sphere(0.0, 0.1, -0.26);  // on the circle, a quarter turn in

@@ -407,6 +407,54 @@ TEST(IpoptSolverTest, IterationCapIsReported) {
   EXPECT_EQ(sol.z.size(), dims.num_vars());
 }
 
+// Dynamics rows with an input delay of one whole step plus a fraction: a rollout of
+// x_{k+1} = A x_k + B_d u_{k−1} + B_1 u_{k−2} + w, with the already-applied commands for negative
+// indices, satisfies them; using the undelayed inputs instead does not.
+TEST(MpcConstraintsTest, DelayedInputRowsMatchADelayedRollout) {
+  const ArmModel model = Sopra();
+  OcpDims dims{6, 8, 4, 4};
+  Ocp ocp(dims);
+  MpcConstraintOptions co;
+  co.initial_box_q = Eigen::VectorXd::Constant(4, 0.01);
+  co.initial_box_dq = Eigen::VectorXd::Constant(4, 0.1);
+  co.terminal_zero_velocity = false;
+  co.du_max_pa = 1e9;
+  MpcConstraintBuilder b(model, dims, co);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n;
+  LinearModel lm;
+  lm.Ad = Eigen::MatrixXd::Identity(8, 8);
+  lm.Bd = Eigen::MatrixXd::Zero(8, 4);
+  Eigen::MatrixXd B1 = Eigen::MatrixXd::Zero(8, 4);
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 4; ++j) lm.Bd(i, j) = 1e-6 * n(rng), B1(i, j) = 1e-6 * n(rng);
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j) lm.Ad(i, j) += 0.05 * n(rng);
+  lm.wd = Eigen::VectorXd::Constant(8, 0.002);
+  Eigen::MatrixXd past(4, 2);  // applied 1 and 2 steps ago
+  past.col(0) << 1000, 2000, -500, 0;
+  past.col(1) << 800, 1500, -300, 100;
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Constant(8, 0.02);
+  b.Build(lm, x0, past.col(0), &ocp, B1, 1, past);
+  Eigen::VectorXd z(dims.num_vars());
+  z.head(8) = x0;
+  auto u = [&](int j) -> Eigen::VectorXd {
+    if (j >= 0) return z.segment(dims.u_offset(j), 4);
+    return past.col(-j - 1);
+  };
+  for (int k = 0; k < 6; ++k) z.segment(dims.u_offset(k), 4) = Eigen::Vector4d(100 * k, -50 * k, 30, 0);
+  for (int k = 0; k < 6; ++k)
+    z.segment(dims.x_offset(k + 1), 8) =
+        lm.Ad * z.segment(dims.x_offset(k), 8) + lm.Bd * u(k - 1) + B1 * u(k - 2) + lm.wd;
+  ocp.z_lower.segment(dims.u_offset(0), 4).setConstant(-kInfinity);
+  ocp.z_upper.segment(dims.u_offset(0), 4).setConstant(kInfinity);
+  EXPECT_LT(ocp.MaxViolation(z), 1e-12);
+  for (int k = 0; k < 6; ++k)
+    z.segment(dims.x_offset(k + 1), 8) =
+        lm.Ad * z.segment(dims.x_offset(k), 8) + lm.Bd * u(k) + B1 * u(k - 1) + lm.wd;
+  EXPECT_GT(ocp.MaxViolation(z), 1e-6);
+}
+
 TEST(IpoptSolverTest, WallTimeCapIsReported) {
   const ArmModel model = Sopra();
   OcpDims dims{5, 8, 4, 4};
