@@ -116,7 +116,7 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     for (const auto& c : o.corners) {
       for (const LogRow& r : log.rows) {
         if (r.time_s < o.skip_s - 1e-12) continue;
-        if (std::fabs(r.time_s - c.time_s) > c.edge_time_s / 2) continue;
+        if (r.time_s < c.time_s - c.edge_time_s / 2 || r.time_s > c.time_s + c.edge_time_s / 4) continue;
         worst = std::max(worst, (r.tip - c.point).dot(c.incoming));
       }
     }

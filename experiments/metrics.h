@@ -19,9 +19,10 @@
 //                    statistics, "type 7")
 //   corner_overshoot_m (square references, NaN otherwise): for every corner passage c with
 //                    incoming direction d and time t_c, max over rows with
-//                    t ∈ [t_c − edge_time/2, t_c + edge_time/2] of (tip − c)·d; the largest
+//                    t ∈ [t_c − edge_time/2, t_c + edge_time/4] of (tip − c)·d; the largest
 //                    over corners. Positive = the tip ran past the corner line in the direction
-//                    it came from.
+//                    it came from, while approaching the corner or just after turning it (later
+//                    deviations from the outgoing edge are tracking error, not overshoot).
 #pragma once
 
 #include <Eigen/Core>

@@ -40,36 +40,40 @@ double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
                                     const ClaimOptions& o) {
   std::vector<ClaimCheck> out;
-  std::vector<std::string> plants;
+  std::vector<std::string> plants, mpcs;
+  auto add = [](std::vector<std::string>& v, const std::string& x) {
+    if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
+  };
   for (const auto& r : runs) {
-    if (std::find(plants.begin(), plants.end(), r.scenario.plant.name) == plants.end()) {
-      plants.push_back(r.scenario.plant.name);
-    }
+    add(plants, r.scenario.plant.name);
+    const std::string& c = r.scenario.controller.name;
+    if (c != o.baseline && c.find(o.mpc_marker) != std::string::npos) add(mpcs, c);
   }
   for (const auto& plant : plants) {
-    if (figure == "circle") {
-      ClaimCheck c{figure, plant, fmt::format("{} RMSE <= {} x {} RMSE", o.mpc, o.rmse_ratio, o.baseline)};
-      const double mpc = MeanOf(runs, o.mpc, plant, &RunMetrics::rmse_m);
-      const double base = MeanOf(runs, o.baseline, plant, &RunMetrics::rmse_m);
-      c.applicable = std::isfinite(mpc) && std::isfinite(base) && base > 0;
-      c.value = c.applicable ? mpc / base : NAN;
-      c.limit = o.rmse_ratio;
-      c.pass = c.applicable && c.value <= c.limit;
-      out.push_back(c);
-    } else if (figure == "square") {
-      ClaimCheck c{figure, plant, fmt::format("{} corner overshoot <= {} m", o.mpc, o.corner_overshoot_m)};
-      const double v = MeanOf(runs, o.mpc, plant, &RunMetrics::corner_overshoot_m);
-      double worst = -INFINITY;
-      for (const auto& r : runs) {
-        if (r.scenario.controller.name == o.mpc && r.scenario.plant.name == plant) {
-          worst = std::max(worst, r.metrics.corner_overshoot_m);
+    for (const auto& mpc : mpcs) {
+      if (figure == "circle") {
+        ClaimCheck c{figure, plant, fmt::format("{} RMSE <= {} x {} RMSE", mpc, o.rmse_ratio, o.baseline)};
+        const double m = MeanOf(runs, mpc, plant, &RunMetrics::rmse_m);
+        const double base = MeanOf(runs, o.baseline, plant, &RunMetrics::rmse_m);
+        c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
+        c.value = c.applicable ? m / base : NAN;
+        c.limit = o.rmse_ratio;
+        c.pass = c.applicable && c.value <= c.limit;
+        out.push_back(c);
+      } else if (figure == "square") {
+        ClaimCheck c{figure, plant, fmt::format("{} corner overshoot <= {} m", mpc, o.corner_overshoot_m)};
+        double worst = -INFINITY;  // every seed must pass: the worst one counts
+        for (const auto& r : runs) {
+          if (r.scenario.controller.name == mpc && r.scenario.plant.name == plant) {
+            worst = std::max(worst, r.metrics.corner_overshoot_m);
+          }
         }
+        c.applicable = std::isfinite(worst);
+        c.value = worst;
+        c.limit = o.corner_overshoot_m;
+        c.pass = c.applicable && c.value <= c.limit;
+        out.push_back(c);
       }
-      c.applicable = std::isfinite(v);
-      c.value = worst;  // every seed must pass: the worst one counts
-      c.limit = o.corner_overshoot_m;
-      c.pass = c.applicable && c.value <= c.limit;
-      out.push_back(c);
     }
     // Every figure: the applied commands never left the limits.
     ClaimCheck lim{figure, plant, "applied-command limit violations == 0 (all controllers)"};

@@ -1,11 +1,13 @@
 // The paper's simulated figures as named experiments (config/suites/paper_<name>.yaml), and its
 // claims checked as properties of our own runs.
 //
-//   circle          robust MPC vs quasi-static on the default circle (10 cm at z = −0.26 m),
-//                   same rate and period. Claim: MPC RMSE ≤ ½ quasi-static RMSE, per plant.
+//   circle          the MPC family vs quasi-static on the default circle (10 cm at z = −0.26 m),
+//                   same rate and period. Claim: MPC RMSE ≤ ½ quasi-static RMSE, per MPC
+//                   controller and plant.
 //   square          the unreachable square (0.24 m side at z = −0.24 m). Claim: no corner is
 //                   overshot: the tip never passes a corner along the incoming edge direction
-//                   by more than 5 mm (metrics.h, corner_overshoot_m), per plant.
+//                   by more than 5 mm (metrics.h, corner_overshoot_m), per MPC controller and
+//                   plant, worst seed.
 //   obstacle        the circle with one obstacle on its path (penalised MPC vs robust MPC).
 //                   Reported: clearance, hits, RMSE (no pass/fail claim in the paper).
 //   two_obstacles   the circle with two sparse obstacles at 180° and 90° on it (the paper's
@@ -35,8 +37,9 @@ struct ClaimCheck {
 };
 
 struct ClaimOptions {
-  std::string mpc = "robust_mpc";            ///< controller name of the MPC
-  std::string baseline = "quasi_static";     ///< controller name of the baseline
+  /// The claims are checked for every controller whose name contains this (the MPC family)…
+  std::string mpc_marker = "mpc";
+  std::string baseline = "quasi_static";     ///< …against this baseline
   double rmse_ratio = 0.5;
   double corner_overshoot_m = 0.005;
 };

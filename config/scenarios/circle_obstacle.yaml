@@ -10,7 +10,7 @@ plant:
 controller:
   type: obstacle_mpc
   rate_hz: 15
-  options: {horizon: 7}
+  options: {horizon: 7, pressure_states: {enabled: true}}
 reference:
   type: circle
   centre_m: [0.0, 0.0, -0.26]

@@ -1,10 +1,14 @@
-# Figure "square": the unreachable square on both plants; MPC vs quasi-static.
-# Claim checked: the MPC's tip never passes a corner by more than 5 mm along the incoming edge.
+# Figure "square": the unreachable square; plants as in paper_circle.
+# Claim checked per MPC and plant: the tip never passes a corner by more than 5 mm along the
+# incoming edge (metrics.h corner_overshoot_m).
 name: paper_square
 scenarios: [../scenarios/square.yaml]
 controllers:
-  - {type: robust_mpc, options: {horizon: 7}}
+  - {type: robust_mpc}
+  - {type: pressure_mpc}
   - {type: quasi_static}
 plants:
+  - {type: cvode, name: cvode_ideal_valves,
+     options: {rtol: 1.0e-6, atol: 1.0e-8, valves: {tau_s: 0.001, dead_time_s: 0.0}}}
   - {type: cvode, options: {rtol: 1.0e-6, atol: 1.0e-8}}
   - {type: bullet}

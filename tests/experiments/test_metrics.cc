@@ -133,6 +133,10 @@ TEST(Metrics, CornerOvershootAlongTheIncomingEdge) {
   // Running 7 mm past the third corner (−0.1, −0.1) along its incoming direction (0, −1).
   log.rows[51].tip = Eigen::Vector3d(-0.1, -0.107, 0);
   EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, 0.007, 1e-15);
+  // A bulge off the outgoing edge later than a quarter edge after the corner is not overshoot.
+  log.rows[51].tip = 0.8 * log.rows[51].ref;
+  log.rows[56].tip = Eigen::Vector3d(-0.06, -0.109, 0);  // t = 5.6 s > 5 + 2/4
+  EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, -0.02, 1e-15);
 }
 
 }  // namespace

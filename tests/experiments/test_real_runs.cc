@@ -64,36 +64,54 @@ TEST(RealRuns, CommandsStayInsideTheLimitsAndStartAtTheReference) {
   EXPECT_LT((r.log.rows[0].tip - r.log.rows[0].ref).norm(), 0.01);
 }
 
-// Paper: "[quasi-static] needs double the time of our MPC to follow the same trajectory, while
-// running at the same rate". As a property: robust MPC RMSE ≤ ½ quasi-static RMSE on the
-// default circle at the same rate (15 Hz) and period (10 s), one lap, model-matched plant.
-TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
-  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/circle.yaml", testing::SourceResolver());
-  s.reference.turns = 1;
-  s.duration_s = 11;
-  RunMetrics mpc, qs;
-  RunReal(s, &mpc);
-  s.controller.type = s.controller.name = "quasi_static";
+Scenario PaperScenario(const std::string& name, const std::string& controller, bool ideal_valves) {
+  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/" + name + ".yaml", testing::SourceResolver());
+  s.controller.type = s.controller.name = controller;
   s.controller.options = nlohmann::json::object();
-  RunReal(s, &qs);
-  RecordProperty("mpc_rmse_m", std::to_string(mpc.rmse_m));
-  RecordProperty("quasi_static_rmse_m", std::to_string(qs.rmse_m));
-  EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m) << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
-  EXPECT_EQ(mpc.limit_violations, 0);
-  EXPECT_EQ(qs.limit_violations, 0);
+  if (ideal_valves) s.plant.options["valves"] = {{"tau_s", 0.001}, {"dead_time_s", 0.0}};
+  return s;
+}
+
+// Paper: "[quasi-static] needs double the time of our MPC to follow the same trajectory, while
+// running at the same rate". As a property: MPC RMSE ≤ ½ quasi-static RMSE on the default circle
+// at the same rate (15 Hz) and period (10 s), one lap, on CVODE — robust_mpc in the paper's
+// simulation setting (ideal valves), pressure_mpc with the fitted valve lag and dead time.
+TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
+  for (const bool ideal : {true, false}) {
+    const std::string mpc_type = ideal ? "robust_mpc" : "pressure_mpc";
+    SCOPED_TRACE(mpc_type);
+    Scenario s = PaperScenario("circle", mpc_type, ideal);
+    s.reference.turns = 1;
+    s.duration_s = 11;
+    RunMetrics mpc, qs;
+    RunReal(s, &mpc);
+    s.controller.type = s.controller.name = "quasi_static";
+    RunReal(s, &qs);
+    RecordProperty(mpc_type + "_rmse_m", std::to_string(mpc.rmse_m));
+    RecordProperty(mpc_type + "_quasi_static_rmse_m", std::to_string(qs.rmse_m));
+    EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m) << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
+    EXPECT_EQ(mpc.limit_violations, 0);
+    EXPECT_EQ(qs.limit_violations, 0);
+  }
 }
 
 // Paper: "corners (abrupt reference variations) are never missed due to the future knowledge".
 // Measured as corner_overshoot_m (metrics.h): the tip never passes a corner of the unreachable
-// square along the incoming edge direction by more than 5 mm.
+// square (0.24 m at z = −0.24 m) along the incoming edge direction by more than 5 mm.
 TEST(PaperClaims, SquareCornersTurnedWithoutOvershoot) {
-  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/square.yaml", testing::SourceResolver());
-  RunMetrics m;
-  RunReal(s, &m);
-  RecordProperty("corner_overshoot_m", std::to_string(m.corner_overshoot_m));
-  EXPECT_TRUE(std::isfinite(m.corner_overshoot_m));
-  EXPECT_LE(m.corner_overshoot_m, 0.005);
-  EXPECT_EQ(m.limit_violations, 0);
+  for (const bool ideal : {true, false}) {
+    const std::string mpc_type = ideal ? "robust_mpc" : "pressure_mpc";
+    SCOPED_TRACE(mpc_type);
+    Scenario s = PaperScenario("square", mpc_type, ideal);
+    s.reference.period_s = 12;  // 3 s per edge keeps the test short
+    s.duration_s = 13;
+    RunMetrics m;
+    RunReal(s, &m);
+    RecordProperty(mpc_type + "_corner_overshoot_m", std::to_string(m.corner_overshoot_m));
+    EXPECT_TRUE(std::isfinite(m.corner_overshoot_m));
+    EXPECT_LE(m.corner_overshoot_m, 0.005);
+    EXPECT_EQ(m.limit_violations, 0);
+  }
 }
 
 }  // namespace
