@@ -16,6 +16,8 @@ namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
 
+// Replacement global allocation functions (malloc/free underneath, as the standard allows).
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void* operator new(std::size_t n) {
   ++g_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
