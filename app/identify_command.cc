@@ -191,6 +191,8 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--huber", args->pressure_fit.huber_delta_pa,
                   "pressure: Huber loss scale (Pa)")
       ->capture_default_str();
+  sub->add_flag("--creep", args->pressure_fit.fit_creep,
+                "pressure: also fit and report the lag + slow creep model");
   sub->add_option("--max-dead-time", args->pressure_fit.max_dead_time_s,
                   "pressure: upper bound of the dead time (s)")
       ->capture_default_str();

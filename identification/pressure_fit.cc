@@ -21,6 +21,11 @@ bool PressureFitOptions::IsValid(std::string* why) const {
   if (!(min_excitation_pa >= 0)) return *why = "min_excitation_pa must be >= 0", false;
   if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
   if (!(correlation_lag_s >= 0)) return *why = "correlation_lag_s must be >= 0", false;
+  if (!(creep_initial_tau_s > 0)) return *why = "creep_initial_tau_s must be > 0", false;
+  if (!(creep_max_fraction > 0 && creep_max_fraction < 1))
+    return *why = "creep_max_fraction must be in (0, 1)", false;
+  if (!(creep_initial_fraction >= 0 && creep_initial_fraction <= creep_max_fraction))
+    return *why = "creep_initial_fraction must be in [0, creep_max_fraction]", false;
   return true;
 }
 
@@ -56,6 +61,34 @@ void ValveOutput(const ValvePiece& p, const T& tau, const T& dead, const T& gain
   }
 }
 
+// The same with a slow creep in parallel: a fraction β of the (delayed) command goes through a
+// second lag τ_s: x = x_f + x_s, τ ẋ_f = g(1 − β)u − x_f, τ_s ẋ_s = gβu − x_s, x_f(t₀) + x_s(t₀) =
+// y0 split in the same proportion.
+template <typename T, typename Out>
+void CreepOutput(const ValvePiece& p, const T& tau, const T& tau_slow, const T& beta,
+                 const T& dead, const T& gain, const T& y0, Out&& out) {
+  using std::exp;
+  const int n = static_cast<int>(p.t.size());
+  T xf = (1.0 - beta) * y0, xs = beta * y0;
+  int j = 0;
+  for (int k = 0; k < n; ++k) {
+    T s = T(p.t[k]) - dead;
+    if (s <= T(p.t[0])) {
+      out(k, y0);
+      continue;
+    }
+    while (j + 1 < n && T(p.t[j + 1]) <= s) {
+      const double h = p.t[j + 1] - p.t[j];
+      T tf = gain * (1.0 - beta) * p.u[j], ts = gain * beta * p.u[j];
+      xf = tf + (xf - tf) * exp(-h / tau);
+      xs = ts + (xs - ts) * exp(-h / tau_slow);
+      ++j;
+    }
+    T tf = gain * (1.0 - beta) * p.u[j], ts = gain * beta * p.u[j];
+    out(k, tf + (xf - tf) * exp(-(s - p.t[j]) / tau) + ts + (xs - ts) * exp(-(s - p.t[j]) / tau_slow));
+  }
+}
+
 template <typename T>
 T HuberResidual(const T& r, double delta) {
   using std::abs;
@@ -75,6 +108,22 @@ struct ValveResidual {
     ValveOutput(*piece, tau, dead[0], gain[0], T(piece->y[0]), [&](int k, const T& y) {
       residuals[k] = HuberResidual(y - piece->y[k], delta);
     });
+    return true;
+  }
+  const ValvePiece* piece;
+  double delta;
+};
+
+struct CreepResidual {
+  CreepResidual(const ValvePiece* piece, double delta) : piece(piece), delta(delta) {}
+  template <typename T>
+  bool operator()(const T* log_tau, const T* dead, const T* gain, const T* log_tau_slow,
+                  const T* beta, T* residuals) const {
+    using std::exp;
+    CreepOutput(*piece, exp(log_tau[0]), exp(log_tau_slow[0]), beta[0], dead[0], gain[0],
+                T(piece->y[0]), [&](int k, const T& y) {
+                  residuals[k] = HuberResidual(y - piece->y[k], delta);
+                });
     return true;
   }
   const ValvePiece* piece;
@@ -205,6 +254,40 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   return out;
 }
 
+// Lag + creep, started from the first-order fit; returns the robust RMS and fills `fit`.
+void FitCreep(const std::vector<ValvePiece>& pieces, const PressureFitOptions& options,
+              const FitOutcome& start, ChamberPressureFit* fit) {
+  double log_tau = std::log(start.tau), dead = start.dead, gain = start.gain;
+  double log_tau_slow = std::log(options.creep_initial_tau_s), beta = options.creep_initial_fraction;
+  ceres::Problem problem;
+  int total = 0;
+  for (const auto& p : pieces) {
+    auto* cost = new ceres::AutoDiffCostFunction<CreepResidual, ceres::DYNAMIC, 1, 1, 1, 1, 1>(
+        new CreepResidual(&p, options.huber_delta_pa), static_cast<int>(p.t.size()));
+    problem.AddResidualBlock(cost, nullptr, &log_tau, &dead, &gain, &log_tau_slow, &beta);
+    total += static_cast<int>(p.t.size());
+  }
+  problem.SetParameterLowerBound(&dead, 0, 0.0);
+  problem.SetParameterUpperBound(&dead, 0, std::max(options.max_dead_time_s, 1e-9));
+  problem.SetParameterLowerBound(&beta, 0, 0.0);
+  problem.SetParameterUpperBound(&beta, 0, options.creep_max_fraction);
+  ceres::Solver::Options so;
+  so.max_num_iterations = options.max_iterations;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.function_tolerance = options.function_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  fit->creep_fitted = summary.IsSolutionUsable();
+  fit->creep_tau_s = std::exp(log_tau);
+  fit->creep_dead_time_s = dead;
+  fit->creep_tau_slow_s = std::exp(log_tau_slow);
+  fit->creep_fraction = beta;
+  fit->creep_gain = gain;
+  fit->creep_robust_rms_pa = std::sqrt(2.0 * summary.final_cost / std::max(1, total));
+}
+
 }  // namespace
 
 Eigen::VectorXd SimulateValve(const Eigen::Ref<const Eigen::VectorXd>& time,
@@ -271,6 +354,7 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
     fit.pure_lag_robust_rms_pa = std::sqrt(
         HuberCost(pieces, lag.tau, 0.0, lag.gain, options.huber_delta_pa) / fit.samples);
     fit.message = full.message;
+    if (options.fit_creep && options.fit_dead_time) FitCreep(pieces, options, full, &fit);
     result.chambers.push_back(fit);
   }
   return result;
@@ -291,6 +375,19 @@ std::string PressureFitResult::Report() const {
         c.chamber, c.tau_s, c.tau_std_s, c.dead_time_s, c.dead_time_std_s, c.gain, c.gain_std,
         c.rmse_pa, c.robust_rms_pa, c.std_inflation, c.pure_lag_tau_s, c.pure_lag_rmse_pa,
         c.pure_lag_robust_rms_pa, c.converged ? "" : "  (not converged)");
+  }
+  bool creep = false;
+  for (const auto& c : chambers) creep = creep || c.creep_fitted;
+  if (creep) {
+    s += "lag + slow creep model (fraction beta of the command through a second lag tau_slow):\n";
+    s += fmt::format("{:>7} {:>8} {:>12} {:>10} {:>7} {:>7} {:>11}\n", "chamber", "tau_s",
+                     "dead_time_s", "tau_slow_s", "beta", "gain", "robust_Pa");
+    for (const auto& c : chambers) {
+      if (!c.creep_fitted) continue;
+      s += fmt::format("{:>7} {:>8.4f} {:>12.4f} {:>10.3f} {:>7.3f} {:>7.3f} {:>11.1f}\n", c.chamber,
+                       c.creep_tau_s, c.creep_dead_time_s, c.creep_tau_slow_s, c.creep_fraction,
+                       c.creep_gain, c.creep_robust_rms_pa);
+    }
   }
   return s;
 }

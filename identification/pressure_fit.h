@@ -38,6 +38,14 @@ struct PressureFitOptions {
   /// Residual correlation up to this lag inflates the reported std devs
   /// (residual_correlation.h); 0 turns the correction off.
   double correlation_lag_s = 0.2;
+  /// Also fit the richer lag + slow creep model (reported, not written to the arm YAML): a
+  /// fraction β ≤ creep_max_fraction of the delayed command reaches the chamber through a second,
+  /// slow lag τ_slow. On the real valve log it improves the robust RMS by ≤ 5 % with β ≤ 4 %:
+  /// the data does not call for it (their 97 % plateau is a static gain, fitted by g).
+  bool fit_creep = false;
+  double creep_initial_tau_s = 1.0;
+  double creep_initial_fraction = 0.0;  ///< 0: starts at the first-order optimum, so never worse
+  double creep_max_fraction = 0.5;
   int max_iterations = 200;
   double function_tolerance = 1e-12;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-12;
@@ -57,6 +65,10 @@ struct ChamberPressureFit {
   int samples = 0;
   /// The same data fitted by a pure lag (T_d = 0, τ and g free, same loss): the baseline.
   double pure_lag_tau_s = 0, pure_lag_rmse_pa = 0, pure_lag_robust_rms_pa = 0;
+  /// The lag + slow creep model (fit_creep), same data and loss.
+  bool creep_fitted = false;
+  double creep_tau_s = 0, creep_dead_time_s = 0, creep_tau_slow_s = 0, creep_fraction = 0,
+         creep_gain = 1, creep_robust_rms_pa = 0;
   std::string message;
 };
 

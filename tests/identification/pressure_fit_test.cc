@@ -115,5 +115,19 @@ TEST(PressureFitTest, RealValveLogSixChambersPlausibleAndBeatPureLag) {
   }
 }
 
+TEST(PressureFitTest, RicherCreepModelIsNestedAndBarelyHelpsOnTheRealLog) {
+  TimeSeriesLog log = ReadLog(SOFTMPC_SOURCE_DIR "/data/sopra/valve_step_log.csv");
+  PressureFitOptions o;
+  o.fit_creep = true;
+  PressureFitResult fit = FitPressureDynamics({log}, o);
+  std::cout << fit.Report();
+  for (const auto& f : fit.chambers) {
+    ASSERT_TRUE(f.creep_fitted) << f.chamber;
+    EXPECT_LE(f.creep_robust_rms_pa, f.robust_rms_pa * (1 + 1e-6)) << f.chamber;  // nested
+    EXPECT_GT(f.creep_robust_rms_pa, 0.9 * f.robust_rms_pa) << f.chamber;         // < 10 % gain
+    EXPECT_LT(f.creep_fraction, 0.1) << f.chamber;
+  }
+}
+
 }  // namespace
 }  // namespace softmpc
