@@ -205,14 +205,17 @@ int RunSimulate(const SimulateArgs& args) {
     csv << fmt::format("{:.12g},{:.17g},{}\n", m.time_s, fmt::join(v, ","), ToString(status));
   };
 
+  // Row k pairs the measurement at t_k with the command issued at t_k (held until t_{k+1}), the
+  // same convention as the closed-loop run logs; its status is that of the step reaching t_k.
   const long steps = std::max(1L, std::lround(duration / args.dt));
-  command = command_at(0.0);
-  log_row(plant->Measure(), command, StepStatus::kOk);
-  for (long k = 0; k < steps; ++k) {
+  StepStatus status = StepStatus::kOk;
+  for (long k = 0;; ++k) {
     command = command_at(k * args.dt);
-    const StepStatus status = plant->Step(args.dt, command);
     log_row(plant->Measure(), command, status);
+    if (k == steps) break;
+    status = plant->Step(args.dt, command);
     if (status == StepStatus::kIntegratorFailure) {
+      log_row(plant->Measure(), command, status);
       fmt::print(stderr, "softmpc simulate: the {} plant's integrator failed at t = {} s\n",
                  plant->name(), plant->time());
       return 3;

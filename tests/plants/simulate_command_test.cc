@@ -114,3 +114,31 @@ TEST(SimulateCommand, RunsTheBulletPlant) {
 }
 
 }  // namespace
+
+namespace {
+
+// Row k pairs the measurement at t_k with the command issued at t_k, as the closed-loop logs do:
+// a schedule step at 0.2 s shows in the row at 0.2 s, and the measured pressure follows it one
+// dead time (0.04 s) later. (Logging the previous step's command shifted fitted dead times by dt.)
+TEST(SimulateCommand, RowsPairTheMeasurementWithTheCommandIssuedAtThatTime) {
+  const std::string schedule = TempFile("rowconv_schedule.csv");
+  std::ofstream(schedule) << "time_s,p0,p1,p2,p3,p4,p5\n0,0,0,0,0,0,0\n0.2,30000,0,0,0,0,0\n";
+  const std::string out = TempFile("rowconv.csv");
+  const Result r = Simulate("--plant cvode --schedule " + schedule + " --duration 0.4 --dt 0.01 --out " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto lines = Lines(out);
+  auto field = [](const std::string& line, int k) {
+    std::stringstream ss(line);
+    std::string item;
+    for (int i = 0; i <= k; ++i) std::getline(ss, item, ',');
+    return std::stod(item);
+  };
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const double t = field(lines[i], 0), cmd = field(lines[i], 1), meas = field(lines[i], 7);
+    EXPECT_EQ(cmd, t < 0.2 - 1e-9 ? 0.0 : 30000.0) << lines[i];
+    if (t <= 0.24 + 1e-9) EXPECT_LT(meas, 1e-6) << lines[i];
+    if (t >= 0.26 - 1e-9) EXPECT_GT(meas, 1000.0) << lines[i];
+  }
+}
+
+}  // namespace
