@@ -6,7 +6,7 @@
 namespace softmpc {
 
 std::vector<std::string> ControllerTypes() {
-  return {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc", "quasi_static"};
+  return {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc", "soft_mpc", "quasi_static"};
 }
 
 std::unique_ptr<Controller> MakeController(const std::string& type, const ArmModel& model,
@@ -14,7 +14,7 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
   if (type == "quasi_static")
     return std::make_unique<QuasiStaticController>(model, LoadQuasiStaticOptions(options, source));
   if (type == "robust_mpc" || type == "pressure_mpc" || type == "obstacle_mpc" ||
-      type == "joint_mpc")
+      type == "joint_mpc" || type == "soft_mpc")
     return std::make_unique<MpcController>(model, LoadMpcOptions(type, model, options, source));
   std::string list;
   for (const auto& t : ControllerTypes()) list += (list.empty() ? "" : ", ") + t;

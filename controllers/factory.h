@@ -2,7 +2,8 @@
 // section or a file in config/controllers/). Stable API for experiments/.
 //
 //   type      options (defaults: config/controllers/<type>.yaml, in-class defaults mirror them)
-//   robust_mpc, pressure_mpc, obstacle_mpc, joint_mpc   MpcOptions (mpc_controller.h)
+//   robust_mpc, pressure_mpc, obstacle_mpc, joint_mpc,
+//   soft_mpc                                            MpcOptions (mpc_controller.h)
 //   quasi_static                                        QuasiStaticOptions
 //
 // `options` may be null (all defaults). If it has a `type` key it must equal `type`. Unknown

@@ -25,8 +25,9 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
     if (why) *why = s;
     return false;
   };
-  if (type != "robust_mpc" && type != "pressure_mpc" && type != "obstacle_mpc" && type != "joint_mpc")
-    return fail("type must be robust_mpc, pressure_mpc, obstacle_mpc or joint_mpc");
+  if (type != "robust_mpc" && type != "pressure_mpc" && type != "obstacle_mpc" &&
+      type != "joint_mpc" && type != "soft_mpc")
+    return fail("type must be robust_mpc, pressure_mpc, obstacle_mpc, joint_mpc or soft_mpc");
   if (!(period_s > 0)) return fail("period_s must be > 0");
   if (horizon < 1) return fail("horizon must be ≥ 1");
   for (double w : {weights.tip, weights.tip_terminal, weights.joint, weights.joint_terminal,
@@ -45,6 +46,16 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   if (!(gravity_fd_step_rad > 0)) return fail("gravity_fd_step_rad must be > 0");
   if (!(obstacles.weight >= 0) || !(obstacles.sharpness > 0))
     return fail("obstacles.weight must be ≥ 0 and obstacles.sharpness > 0");
+  if (!(obstacles.radius >= 0)) return fail("obstacles.radius_m must be ≥ 0");
+  for (double r : obstacles.radii)
+    if (!(r >= 0)) return fail("obstacles.radii_m must be ≥ 0");
+  if (!obstacles.radii.empty() && obstacles.radii.size() != obstacles.centers.size())
+    return fail("obstacles.radii_m must be empty or have one radius per centre");
+  if (!(soft.quadratic_weight >= 0 && soft.linear_weight >= 0 && soft.smoothing_rad > 0))
+    return fail("joint_set weights must be ≥ 0 and smoothing_rad > 0");
+  if (soft.start_q.size() != 0 && soft.start_q.size() != model.nq())
+    return fail("joint_set.start_q_rad must be empty or have nq entries");
+  if (!soft.finder.IsValid(why)) return false;
   if (!ik.IsValid(why)) return false;
   if (!solver.IsValid(why)) return false;
   if (fallback != "plan" && fallback != "hold") return fail("fallback must be 'plan' or 'hold'");
@@ -62,6 +73,8 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.obstacle_penalty = true;
   } else if (type == "joint_mpc") {
     o.joint_space = true;
+  } else if (type == "soft_mpc") {
+    o.joint_set_slack = true;
   } else if (type != "robust_mpc") {
     throw std::invalid_argument("unknown MPC type '" + type + "'");
   }
@@ -139,6 +152,12 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     ob.Read("weight", &o.obstacles.weight);
     ob.Read("sharpness_per_m2", &o.obstacles.sharpness);
     ob.Read("terminal", &o.obstacles.terminal);
+    ob.Read("radius_m", &o.obstacles.radius);
+    if (ob.Has("radii_m")) {
+      Eigen::VectorXd radii;
+      ob.Read("radii_m", &radii);
+      o.obstacles.radii.assign(radii.data(), radii.data() + radii.size());
+    }
     if (ob.Has("centers")) {
       YAML::Node centers = ob.Raw("centers");
       if (!centers.IsSequence()) ob.Fail("centers", "expected a list of [x, y, z] points (m)");
@@ -153,6 +172,44 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
       }
     }
     ob.Finish();
+  }
+  {
+    OptionReader j = r.Child("joint_set");
+    j.Read("enabled", &o.joint_set_slack);
+    j.Read("quadratic_weight", &o.soft.quadratic_weight);
+    j.Read("linear_weight", &o.soft.linear_weight);
+    j.Read("smoothing_rad", &o.soft.smoothing_rad);
+    j.Read("terminal", &o.soft.terminal);
+    if (j.Has("start_q_rad")) j.Read("start_q_rad", &o.soft.start_q);
+    if (j.Has("targets")) {
+      YAML::Node targets = j.Raw("targets");
+      if (!targets.IsSequence()) j.Fail("targets", "expected a list of [x, y, z] points (m)");
+      o.soft.targets.clear();
+      for (std::size_t i = 0; i < targets.size(); ++i) {
+        YAML::Node wrap;
+        wrap["t"] = targets[i];
+        OptionReader one(wrap, source, j.Path("targets[" + std::to_string(i) + "]"));
+        Eigen::Vector3d t;
+        one.Read("t", &t);
+        o.soft.targets.push_back(t);
+      }
+    }
+    OptionReader f = j.Child("finder");
+    f.Read("q_limit_rad", &o.soft.finder.q_limit_rad);
+    f.Read("trials", &o.soft.finder.trials);
+    f.Read("box_samples", &o.soft.finder.box_samples);
+    f.Read("samples_per_check", &o.soft.finder.samples_per_check);
+    f.Read("clearance_m", &o.soft.finder.clearance_m);
+    f.Read("min_target_fraction", &o.soft.finder.min_target_fraction);
+    f.Read("target_tolerance_rad", &o.soft.finder.target_tolerance_rad);
+    f.Read("grow_steps", &o.soft.finder.grow_steps);
+    f.Read("bisection_steps", &o.soft.finder.bisection_steps);
+    int seed = static_cast<int>(o.soft.finder.seed);
+    f.Read("seed", &seed);
+    if (seed < 0) f.Fail("seed", "expected an integer ≥ 0");
+    o.soft.finder.seed = static_cast<std::uint64_t>(seed);
+    f.Finish();
+    j.Finish();
   }
   {
     OptionReader k = r.Child("ik");
@@ -243,6 +300,11 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
         model, options.obstacles.weight, options.obstacles.sharpness, options.obstacles.terminal));
     obstacle_term_->centers() = options.obstacles.centers;
   }
+  if (options.joint_set_slack) {
+    joint_set_term_ = ocp_->Add(std::make_unique<JointSetTerm>(
+        options.soft.quadratic_weight, options.soft.linear_weight, options.soft.smoothing_rad,
+        options.soft.terminal));
+  }
   for (int k = 0; k <= options.horizon; ++k)
     for (int i = 2 * nq; i < dims_.nx; ++i)
       ocp_->variable_scale[dims_.x_offset(k) + i] = options.solver.input_scale_pa;
@@ -273,13 +335,46 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   past_.setZero(nu, delay_steps_ + 1);
   command_.pseudo_pressures.setZero(nu);
   command_.chamber_pressures.setZero(model.num_chambers());
+  if (options.joint_set_slack) set_obstacles(options.obstacles.centers);
 }
 
 MpcController::~MpcController() = default;
 
 void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
+  if (options_.obstacles.radii.size() != centers.size()) options_.obstacles.radii.clear();
   options_.obstacles.centers = centers;
   if (obstacle_term_) obstacle_term_->centers() = centers;
+  if (joint_set_term_) {
+    std::vector<Sphere> spheres(centers.size());
+    for (std::size_t i = 0; i < centers.size(); ++i) {
+      spheres[i].center = centers[i];
+      spheres[i].radius = options_.obstacles.radii.empty() ? options_.obstacles.radius
+                                                           : options_.obstacles.radii[i];
+    }
+    set_obstacle_spheres(spheres);
+  }
+}
+
+void MpcController::set_obstacle_spheres(const std::vector<Sphere>& spheres) {
+  if (!joint_set_term_) return;
+  const int nq = model_.nq();
+  const Eigen::VectorXd q_start =
+      options_.soft.start_q.size() == nq ? options_.soft.start_q : Eigen::VectorXd::Zero(nq);
+  const Eigen::MatrixXd targets =
+      TargetConfigurations(model_, options_.soft.targets, q_start, options_.ik);
+  JointSet set = FindJointSet(model_, spheres, q_start, targets, options_.soft.finder);
+  if (!set.usable())
+    throw std::invalid_argument("soft_mpc: the start configuration is inside an obstacle (" +
+                                set.Report() + ")");
+  set_joint_set(set);
+}
+
+void MpcController::set_joint_set(const JointSet& set) {
+  if (!joint_set_term_) return;
+  if (set.A.cols() != model_.nq() || set.A.rows() != set.b.size())
+    throw std::invalid_argument("soft_mpc: joint set A must be rows × nq with b of rows entries");
+  joint_set_ = set;
+  joint_set_term_->SetSet(set.A, set.b);
 }
 
 void MpcController::Reset(const Observation& first) {

@@ -5,6 +5,8 @@
 //   pressure_mpc   the same with pseudo-pressure states (first-order lag, paper eq. 4states_dyn)
 //   obstacle_mpc   robust_mpc + obstacle penalty Σ L·exp(−l‖E(q_k) − o_i‖²)
 //   joint_mpc      IK of the reference preview, then joint-space tracking (prior art)
+//   soft_mpc       robust_mpc + slack-penalised joint set A_I q_k ≤ b_I + ε_k (paper eq.
+//                  soft_MPC), the set found offline from the obstacle spheres (joint_set.h)
 //
 // Each step: model update at the observed (q, q̇), exact ZOH discretisation, DARE gain K on
 // (A_d, B_d), constraints (mpc_constraints.h), warm start from the previous plan shifted by one
@@ -24,6 +26,7 @@
 #include "controllers/dare.h"
 #include "controllers/ik.h"
 #include "controllers/ipopt_solver.h"
+#include "controllers/joint_set.h"
 #include "controllers/mpc_constraints.h"
 #include "controllers/ocp.h"
 #include "controllers/ocp_terms.h"
@@ -62,10 +65,24 @@ struct ObstacleOptions {
   double sharpness = 2500.0;               ///< l (1/m²): exp(−1) at 2 cm
   bool terminal = false;                   ///< also penalise at k = N
   std::vector<Eigen::Vector3d> centers;    ///< o_i (world, m)
+  double radius = 0.03;                    ///< soft_mpc: sphere radius of every o_i (m) ...
+  std::vector<double> radii;               ///< ... unless given per centre (m)
+};
+
+/// soft_mpc: the slack penalty (JointSetTerm) and the offline set finder (FindJointSet) run at
+/// construction and on set_obstacles, on the spheres (obstacles.centers, radius/radii).
+struct SoftConstraintOptions {
+  double quadratic_weight = 1e4;   ///< E (1/rad²), paper's εᵀEε
+  double linear_weight = 100.0;    ///< ρ (1/rad), smoothed L1 slack weight
+  double smoothing_rad = 0.005;    ///< δ of the Huber smoothing (rad)
+  bool terminal = true;            ///< also at k = N
+  Eigen::VectorXd start_q;         ///< configuration the set must contain (rad); empty: q = 0
+  std::vector<Eigen::Vector3d> targets;  ///< task-space targets for check_inclusion (m)
+  JointSetOptions finder;
 };
 
 struct MpcOptions {
-  std::string type = "robust_mpc";  ///< robust_mpc | pressure_mpc | obstacle_mpc | joint_mpc
+  std::string type = "robust_mpc";  ///< robust_mpc | pressure_mpc | obstacle_mpc | joint_mpc | soft_mpc
   double period_s = 1.0 / 15.0;
   int horizon = 7;
   MpcWeights weights;
@@ -84,6 +101,8 @@ struct MpcOptions {
   double input_delay_s = 0;
   bool obstacle_penalty = false;    ///< obstacle_mpc
   ObstacleOptions obstacles;
+  bool joint_set_slack = false;     ///< soft_mpc
+  SoftConstraintOptions soft;       ///< soft_mpc
   bool joint_space = false;         ///< joint_mpc
   IkOptions ik;                     ///< joint_mpc
   IpoptOptions solver;
@@ -120,8 +139,16 @@ class MpcController : public Controller {
   const MpcOptions& options() const { return options_; }
   /// Replaces the back-end (e.g. a failing one in tests).
   void set_solver(std::unique_ptr<OcpSolver> solver) { solver_ = std::move(solver); }
-  /// Obstacle centres (obstacle_mpc); replaces those of the options.
+  /// Obstacle centres (obstacle_mpc); replaces those of the options. soft_mpc: recomputes the
+  /// joint set for spheres of radius obstacles.radius (radii dropped unless sizes match).
   void set_obstacles(const std::vector<Eigen::Vector3d>& centers);
+  /// soft_mpc: recomputes the joint set for these spheres (FindJointSet). Throws
+  /// std::invalid_argument if the start configuration collides (no set).
+  void set_obstacle_spheres(const std::vector<Sphere>& spheres);
+  /// soft_mpc: uses this set (A: rows × nq) instead of the finder's.
+  void set_joint_set(const JointSet& set);
+  /// soft_mpc: the set in use (empty A otherwise).
+  const JointSet& joint_set() const { return joint_set_; }
 
   // Introspection of the last step (tests, logs).
   const Ocp& ocp() const { return *ocp_; }
@@ -160,6 +187,8 @@ class MpcController : public Controller {
   JointTrackingTerm* joint_term_ = nullptr;
   ObstacleTerm* obstacle_term_ = nullptr;
   InitialStateTerm* initial_term_ = nullptr;
+  JointSetTerm* joint_set_term_ = nullptr;
+  JointSet joint_set_;
 
   Eigen::MatrixXd K_, P_, Qk_, Rk_, B1_, Bsum_;
   LinearModel lm_c_;

@@ -82,7 +82,14 @@ const ArmModel& Sopra() {
 void BM_Mpc(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
   o.horizon = static_cast<int>(state.range(0));
-  if (type == "obstacle_mpc") o.obstacles.centers = {Eigen::Vector3d(0.0, 0.1, -0.26)};
+  if (type == "obstacle_mpc" || type == "soft_mpc")
+    o.obstacles.centers = {Eigen::Vector3d(0.0, 0.1, -0.26)};
+  if (type == "soft_mpc") {
+    // The set finder runs offline, here in the constructor (not timed): spheres of the default
+    // radius, the circle as its targets.
+    const auto circle = testing::Circle(10.0);
+    for (int i = 0; i < 36; ++i) o.soft.targets.push_back(circle(i * 10.0 / 36));
+  }
   MpcController c(Sopra(), o);
   RunCircle(state, c, Sopra());
 }
@@ -101,6 +108,7 @@ BENCHMARK_CAPTURE(BM_Mpc, robust_mpc, std::string("robust_mpc"))->Apply(Horizons
 BENCHMARK_CAPTURE(BM_Mpc, pressure_mpc, std::string("pressure_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_Mpc, obstacle_mpc, std::string("obstacle_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_Mpc, joint_mpc, std::string("joint_mpc"))->Apply(Horizons);
+BENCHMARK_CAPTURE(BM_Mpc, soft_mpc, std::string("soft_mpc"))->Apply(Horizons);
 BENCHMARK(BM_QuasiStatic)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace

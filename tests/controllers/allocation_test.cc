@@ -41,6 +41,12 @@ TEST(AllocationTest, OcpEvaluationDareAndLimiterDoNotAllocate) {
   ocp.Add(std::make_unique<InputRegularizationTerm>(Eigen::VectorXd::Constant(4, 1e-12)));
   ocp.Add(std::make_unique<InputRateTerm>(Eigen::VectorXd::Constant(4, 1e-11)));
   ocp.Add(std::make_unique<InitialStateTerm>(Eigen::VectorXd::Constant(8, 1e4)));
+  auto* js = ocp.Add(std::make_unique<JointSetTerm>(1e4, 100, 0.005, true));
+  Eigen::MatrixXd AI(8, 4);
+  AI << Eigen::MatrixXd::Identity(4, 4), -Eigen::MatrixXd::Identity(4, 4);
+  Eigen::VectorXd bI = Eigen::VectorXd::Constant(8, 0.05);  // q = 0.1 violates the upper rows
+  bI[0] = 0.098;                                            // one row in the smoothed band
+  js->SetSet(AI, bI);
   ReferencePreview preview;
   preview.points.assign(8, Eigen::Vector3d(0.05, 0.02, -0.26));
   const Eigen::VectorXd z = Eigen::VectorXd::Constant(dims.num_vars(), 0.1);

@@ -235,6 +235,40 @@ TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
   EXPECT_EQ(ro.inadmissible_commands, 0);
 }
 
+TEST(ClosedLoopTest, SoftMpcOnTheOfflineJointSetKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
+  const ArmModel model = Sopra();
+  const Eigen::Vector3d sphere(0.0, 0.1, -0.26);  // on the circle, a quarter turn in
+  const double radius = 0.025;
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 5;  // half a turn passes the obstacle
+  lo.obstacles = {sphere};
+  MpcController plain(model, ShippedMpcOptions("robust_mpc", model));
+  lo.du_max_pa = plain.options().constraints.du_max_pa;
+  const LoopResult rp = RunLoop(plain, model, lo);
+  Report("robust_mpc circle, obstacle r = 25 mm", rp);
+  MpcOptions so = ShippedMpcOptions("soft_mpc", model);
+  so.obstacles.centers = {sphere};
+  so.obstacles.radius = radius;
+  for (int i = 0; i < 36; ++i) so.soft.targets.push_back(lo.reference(i * 10.0 / 36));
+  MpcController soft(model, so);
+  std::cout << soft.joint_set().Report() << "\n";
+  ASSERT_EQ(soft.joint_set().status, JointSetStatus::kFound);
+  int outside_set = 0;
+  lo.check = [&](int, const Controller&, const Observation& obs, const Command&) {
+    outside_set += !soft.joint_set().Contains(obs.q, 0.02);
+  };
+  const LoopResult rs = RunLoop(soft, model, lo);
+  Report("soft_mpc circle, obstacle r = 25 mm", rs);
+  EXPECT_LT(rp.min_obstacle_distance_m, radius);
+  EXPECT_GT(rs.min_obstacle_distance_m, radius);
+  EXPECT_EQ(rs.inadmissible_commands, 0);
+  EXPECT_EQ(rs.fallbacks, 0);
+  EXPECT_EQ(outside_set, 0);  // the soft constraint holds to 0.02 rad
+  // Away from the obstacle it still tracks: the tip reaches the far side of the circle.
+  EXPECT_LT((rs.tips.back() - lo.reference(lo.duration_s)).norm(), 0.02);
+}
+
 // A back-end that misbehaves on chosen calls and otherwise delegates to Ipopt.
 class FaultySolver : public OcpSolver {
  public:

@@ -54,6 +54,25 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_DOUBLE_EQ(a.obstacles.sharpness, b.obstacles.sharpness);
   EXPECT_EQ(a.obstacles.terminal, b.obstacles.terminal);
   EXPECT_EQ(a.obstacles.centers.size(), b.obstacles.centers.size());
+  EXPECT_DOUBLE_EQ(a.obstacles.radius, b.obstacles.radius);
+  EXPECT_EQ(a.obstacles.radii, b.obstacles.radii);
+  EXPECT_EQ(a.joint_set_slack, b.joint_set_slack);
+  EXPECT_DOUBLE_EQ(a.soft.quadratic_weight, b.soft.quadratic_weight);
+  EXPECT_DOUBLE_EQ(a.soft.linear_weight, b.soft.linear_weight);
+  EXPECT_DOUBLE_EQ(a.soft.smoothing_rad, b.soft.smoothing_rad);
+  EXPECT_EQ(a.soft.terminal, b.soft.terminal);
+  EXPECT_EQ(a.soft.start_q, b.soft.start_q);
+  EXPECT_EQ(a.soft.targets.size(), b.soft.targets.size());
+  EXPECT_DOUBLE_EQ(a.soft.finder.q_limit_rad, b.soft.finder.q_limit_rad);
+  EXPECT_EQ(a.soft.finder.trials, b.soft.finder.trials);
+  EXPECT_EQ(a.soft.finder.samples_per_check, b.soft.finder.samples_per_check);
+  EXPECT_EQ(a.soft.finder.box_samples, b.soft.finder.box_samples);
+  EXPECT_DOUBLE_EQ(a.soft.finder.clearance_m, b.soft.finder.clearance_m);
+  EXPECT_DOUBLE_EQ(a.soft.finder.min_target_fraction, b.soft.finder.min_target_fraction);
+  EXPECT_DOUBLE_EQ(a.soft.finder.target_tolerance_rad, b.soft.finder.target_tolerance_rad);
+  EXPECT_EQ(a.soft.finder.grow_steps, b.soft.finder.grow_steps);
+  EXPECT_EQ(a.soft.finder.bisection_steps, b.soft.finder.bisection_steps);
+  EXPECT_EQ(a.soft.finder.seed, b.soft.finder.seed);
   EXPECT_EQ(a.joint_space, b.joint_space);
   EXPECT_DOUBLE_EQ(a.ik.damping, b.ik.damping);
   EXPECT_EQ(a.ik.max_iterations, b.ik.max_iterations);
@@ -80,7 +99,8 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
 
 TEST(ControllerOptionsTest, ShippedFilesMirrorInClassDefaults) {
   const ArmModel model = Sopra();
-  for (const std::string type : {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc"}) {
+  for (const std::string type :
+       {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc", "soft_mpc"}) {
     SCOPED_TRACE(type);
     const MpcOptions loaded =
         LoadMpcOptions(type, model, YAML::LoadFile(ConfigFile(type)), ConfigFile(type));

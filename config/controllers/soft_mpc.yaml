@@ -1,0 +1,80 @@
+# Soft-constrained MPC on an offline joint set (paper eq. soft_MPC and Algorithm 1): robust_mpc
+# + sum_k slack cost of A_I q_k <= b_I + eps_k, the box A_I q <= b_I found at construction from
+# the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from DESIGN.md
+# (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
+# SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
+type: soft_mpc
+period_s: 0.06666666666666667   # 15 Hz
+horizon: 7                      # N
+weights:
+  tip: 500.0                    # Q = tip·I3 on (E(q_k) - r_k), k < N (1/m²)
+  tip_terminal: 500.0           # Q_N (1/m²)
+  dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
+  u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
+  du: 3.0e-11                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
+  initial_q: 1.0e4              # (q_0 - q_meas)² weight (1/rad²); 0 = paper (box only)
+  initial_dq: 0.01              # (q̇_0 - q̇_meas)² weight (s²/rad²); small = robust to valve lag
+  initial_pressure: 1.0e-8      # pressure states' (p_0 - p_meas)² weight (1/Pa²)
+constraints:
+  du_max_pa: 10000.0            # |u_k - u_{k-1}| and |u_0 - u_applied| per entry (Pa)
+  pressure_limits: hexagon      # hexagon (exact chamber limits 0..p_max) | box
+  pressure_box_pa: 50000.0      # |u| in box mode (the paper's ±50 kPa)
+  pressure_steps: quarter       # quarter: k < ceil(N/4) (paper) | all
+  terminal_zero_velocity: true  # q̇_N = 0
+  initial_box_q_rad: [0.004, 0.002, 0.006, 0.006]   # |q_0 - q_meas| (lab)
+  initial_box_dq_radps: [0.15, 0.15, 0.5, 0.5]      # |q̇_0 - q̇_meas| (lab)
+  initial_box_pressure_pa: 2000.0                   # pressure states only
+tube:
+  enabled: true                 # u = u_0 + K (x_meas - x_0), K from the DARE on (A_d, B_d)
+  weight_q: 1.0                 # DARE state weight on q (1/rad²)
+  weight_dq: 0.01               # on q̇ (s²/rad²)
+  weight_pressure: 1.0e-10      # on pressure states (1/Pa²)
+  weight_u: 1.0e-10             # DARE input weight (1/Pa²)
+  max_correction_pa: 5000.0     # |K (x_meas - x_0)| per entry
+  dare: {max_doubling_iterations: 60, max_refinement_steps: 3, max_value_iterations: 20000,
+         tolerance: 1.0e-12}
+solver:                         # Ipopt
+  tol: 1.0e-6
+  acceptable_tol: 1.0e-4
+  constr_viol_tol: 1.0e-8
+  max_iter: 100
+  max_cpu_time_s: 1.0
+  max_wall_time_s: 1.0
+  print_level: 0
+  mu_strategy: adaptive
+  hessian_approximation: exact
+  warm_start_multipliers: true    # previous multipliers too (about 8 instead of 12 iterations)
+  input_scale_pa: 10000.0
+linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
+gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
+input_delay_s: 0.0               # command dead time modelled in the prediction (s), < horizon·period_s
+feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)
+fallback: plan                  # plan: last accepted plan's next input | hold: previous command
+capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
+obstacles:
+  enabled: false                # no exp penalty: the spheres only shape the joint set
+  weight: 5.0                   # L
+  sharpness_per_m2: 2500.0      # l (1/m²): exp(-1) at 2 cm
+  terminal: false               # also at k = N
+  centers: []                   # [[x, y, z], ...] (m); scenarios set them
+  radius_m: 0.03                # sphere radius of every centre (m) ...
+  radii_m: []                   # ... unless one per centre (m)
+joint_set:
+  enabled: true
+  quadratic_weight: 1.0e4       # E on max(0, A_I q - b_I)² (1/rad²), the paper's eps' E eps
+  linear_weight: 100.0          # rho on the Huber-smoothed max(0, A_I q - b_I) (1/rad): exact penalty
+  smoothing_rad: 0.005          # delta of the smoothing (rad)
+  terminal: true                # also at k = N
+  start_q_rad: []               # the set contains this configuration (rad); [] = straight, q = 0
+  targets: []                   # [[x, y, z], ...] task-space targets "most" of which the set reaches
+  finder:
+    q_limit_rad: 1.5707963267948966   # standard limits +-pi/2 (paper)
+    trials: 2000                # N_trials of Algorithm 1's random search
+    box_samples: 20000          # random configurations per check_inclusion of a box (plus corners, centre)
+    samples_per_check: 500      # per slab swept by a growing face
+    clearance_m: 0.01           # margin added to every radius (m)
+    min_target_fraction: 0.6    # "most targets": fraction of the collision-free targets in the set
+    target_tolerance_rad: 0.0   # a target this close to the box counts as in it
+    grow_steps: 32              # growth phase: faces move by q_limit_rad/grow_steps per round
+    bisection_steps: 6          # refinement of a blocked face
+    seed: 1

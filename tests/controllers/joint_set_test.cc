@@ -1,0 +1,157 @@
+// Offline joint-set finder (paper Algorithm 1) and the slack term of the soft-constrained MPC:
+// the set excludes the obstacles (checked on fresh samples, not the finder's), contains the
+// start, keeps most of the circle away from the obstacle, is deterministic; the slack term is
+// the eliminated-slack cost of A q ≤ b + ε, ε ≥ 0.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <random>
+
+#include "controllers/joint_set.h"
+#include "controllers/ocp_terms.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "model/kinematics.h"
+
+namespace softmpc {
+namespace {
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+
+// The default circle (DESIGN.md): radius 0.1 m at z = −0.26 m.
+std::vector<Eigen::Vector3d> CirclePoints(int n) {
+  std::vector<Eigen::Vector3d> p;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n;
+    p.emplace_back(0.1 * std::cos(a), 0.1 * std::sin(a), -0.26);
+  }
+  return p;
+}
+
+// Smallest distance from the tip and every segment end to the sphere's surface (< 0: inside).
+double Clearance(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q, const Sphere& s) {
+  Kinematics(model, data, q);
+  double d = 1e9;
+  for (int f : data.frame_of_segment_end)
+    d = std::min(d, (data.frames[f].translation() - s.center).norm() - s.radius);
+  return std::min(d, (data.tip - s.center).norm() - s.radius);
+}
+
+struct Fixture {
+  ArmModel model = Sopra();
+  Sphere sphere{Eigen::Vector3d(0.0, 0.1, -0.26), 0.025};  // on the circle, a quarter turn in
+  std::vector<Eigen::Vector3d> circle = CirclePoints(72);
+  Eigen::MatrixXd targets;
+  JointSetOptions options;
+  Fixture() { targets = TargetConfigurations(model, circle, Eigen::VectorXd::Zero(model.nq()), IkOptions()); }
+  JointSet Find() const {
+    return FindJointSet(model, {sphere}, Eigen::VectorXd::Zero(model.nq()), targets, options);
+  }
+};
+
+TEST(JointSetTest, ExcludesTheObstacleContainsTheStartAndMostOfTheCircle) {
+  Fixture f;
+  const JointSet set = f.Find();
+  std::cout << set.Report() << "\n";
+  ASSERT_EQ(set.status, JointSetStatus::kFound);
+  const int nq = f.model.nq();
+  ASSERT_EQ(set.A.rows(), 2 * nq);
+  ASSERT_EQ(set.A.cols(), nq);
+  EXPECT_TRUE(set.Contains(Eigen::VectorXd::Zero(nq)));
+  // Fresh samples of the set (own generator, not the finder's): none inside the obstacle.
+  ArmData data = f.model.MakeData();
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int inside = 0;
+  Eigen::VectorXd q(nq);
+  for (int s = 0; s < 20000; ++s) {
+    for (int i = 0; i < nq; ++i)
+      q[i] = set.q_lower[i] + (set.q_upper[i] - set.q_lower[i]) * unit(rng);
+    ASSERT_TRUE(set.Contains(q, 1e-12));
+    inside += Clearance(f.model, data, q, f.sphere) < 0;
+  }
+  EXPECT_EQ(inside, 0);
+  // The standard limits do contain configurations inside it (so the check above has teeth).
+  int inside_standard = 0;
+  for (int s = 0; s < 2000; ++s) {
+    for (int i = 0; i < nq; ++i) q[i] = f.options.q_limit_rad * (2 * unit(rng) - 1);
+    inside_standard += Clearance(f.model, data, q, f.sphere) < 0;
+  }
+  EXPECT_GT(inside_standard, 0);
+  // Non-trivial: most circle configurations well away from the obstacle are in the set.
+  int away = 0, away_in = 0, near_in = 0;
+  for (int j = 0; j < f.targets.cols(); ++j) {
+    const double c = Clearance(f.model, data, f.targets.col(j), f.sphere);
+    if (c > 0.03) {
+      ++away;
+      away_in += set.Contains(f.targets.col(j));
+    }
+    if (c < 0) near_in += set.Contains(f.targets.col(j));
+  }
+  std::cout << "circle configurations away from the obstacle in the set: " << away_in << " of "
+            << away << "\n";
+  ASSERT_GT(away, 40);
+  EXPECT_GE(away_in, 0.6 * away);
+  EXPECT_EQ(near_in, 0);
+  // Every box face is a real constraint of the polytope: some is strictly inside the limits.
+  EXPECT_LT((set.q_upper - set.q_lower).minCoeff(), 2 * f.options.q_limit_rad);
+}
+
+TEST(JointSetTest, IsDeterministic) {
+  Fixture f;
+  f.options.trials = 500;
+  const JointSet a = f.Find(), b = f.Find();
+  EXPECT_EQ(a.q_lower, b.q_lower);
+  EXPECT_EQ(a.q_upper, b.q_upper);
+  f.options.seed = 2;
+  const JointSet c = f.Find();
+  EXPECT_FALSE(a.q_lower == c.q_lower && a.q_upper == c.q_upper);  // the seed matters
+}
+
+TEST(JointSetTest, StandardLimitsWithoutObstaclesAndNoSetFromInside) {
+  Fixture f;
+  const JointSet free = FindJointSet(f.model, {}, Eigen::VectorXd::Zero(f.model.nq()),
+                                     Eigen::MatrixXd(), f.options);
+  EXPECT_EQ(free.status, JointSetStatus::kStandardLimits);
+  EXPECT_DOUBLE_EQ(free.q_upper.maxCoeff(), f.options.q_limit_rad);
+  EXPECT_DOUBLE_EQ(free.q_lower.minCoeff(), -f.options.q_limit_rad);
+  ArmData data = f.model.MakeData();
+  Kinematics(f.model, data, Eigen::VectorXd::Zero(f.model.nq()));
+  const JointSet in = FindJointSet(f.model, {Sphere{data.tip, 0.02}},
+                                   Eigen::VectorXd::Zero(f.model.nq()), Eigen::MatrixXd(), f.options);
+  EXPECT_EQ(in.status, JointSetStatus::kStartInCollision);
+  EXPECT_FALSE(in.usable());
+  JointSetOptions bad;
+  bad.min_target_fraction = 1.5;
+  EXPECT_FALSE(bad.IsValid(nullptr));
+}
+
+TEST(JointSetTermTest, IsTheEliminatedSlackCost) {
+  // A q ≤ b + ε, ε ≥ 0 with cost E ε² + ρ h_δ(ε): the optimal slack is max(0, Aq − b).
+  const double E = 1e4, rho = 100, delta = 0.005;
+  JointSetTerm t(E, rho, delta);
+  OcpDims dims;
+  dims.horizon = 3;
+  dims.nq = 2;
+  dims.nu = 2;
+  dims.nx = 4;
+  t.Setup(dims);
+  t.SetSet((Eigen::MatrixXd(2, 2) << 1, 0, 0, -1).finished(), Eigen::Vector2d(0.1, 0.2));
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(dims.node_size());
+  w.head(2) << 0.05, -0.1;  // inside: A q − b = (−0.05, −0.1)
+  EXPECT_EQ(t.Evaluate(0, w, nullptr, nullptr), 0.0);
+  w.head(2) << 0.13, -0.1;  // first row violated by 0.03 > δ
+  EXPECT_NEAR(t.Evaluate(0, w, nullptr, nullptr), E * 0.03 * 0.03 + rho * (0.03 - delta / 2), 1e-12);
+  w.head(2) << 0.1, -0.202;  // second row violated by 0.002 < δ
+  EXPECT_NEAR(t.Evaluate(0, w, nullptr, nullptr), E * 0.002 * 0.002 + rho * 0.002 * 0.002 / (2 * delta),
+              1e-12);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(dims.node_size());
+  t.Evaluate(0, w, &g, nullptr);
+  EXPECT_NEAR(g[1], -(2 * E * 0.002 + rho * 0.002 / delta), 1e-9);
+  EXPECT_FALSE(t.ActiveAt(3, 3));
+  EXPECT_TRUE(JointSetTerm(E, rho, delta, true).ActiveAt(3, 3));
+}
+
+}  // namespace
+}  // namespace softmpc
