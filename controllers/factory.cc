@@ -1,5 +1,7 @@
 #include "controllers/factory.h"
 
+#include <stdexcept>
+
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
 
@@ -13,8 +15,16 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
                                            const YAML::Node& options, const std::string& source) {
   if (type == "quasi_static")
     return std::make_unique<QuasiStaticController>(model, LoadQuasiStaticOptions(options, source));
+  if (type == "soft_mpc") {
+    const MpcOptions o = LoadMpcOptions(type, model, options, source);
+    try {
+      return std::make_unique<MpcController>(model, o);
+    } catch (const std::invalid_argument& e) {  // no joint set: the start is in an obstacle
+      throw ConfigError(source, "obstacles.centers", e.what());
+    }
+  }
   if (type == "robust_mpc" || type == "pressure_mpc" || type == "obstacle_mpc" ||
-      type == "joint_mpc" || type == "soft_mpc")
+      type == "joint_mpc")
     return std::make_unique<MpcController>(model, LoadMpcOptions(type, model, options, source));
   std::string list;
   for (const auto& t : ControllerTypes()) list += (list.empty() ? "" : ", ") + t;

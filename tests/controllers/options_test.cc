@@ -162,6 +162,31 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
   ExpectConfigError("{}", "lqr", "type", "robust_mpc");
   ExpectConfigError("solver: {mu_strategy: fast}\n", "pressure_mpc", "solver.mu_strategy",
                     "adaptive");
+  ExpectConfigError("joint_set: {finder: {min_target_fraction: 2}}\n", "soft_mpc", "<options>",
+                    "min_target_fraction");
+  ExpectConfigError("joint_set: {targets: [[0, 0]]}\n", "soft_mpc", "joint_set.targets[0].t",
+                    "3");
+  ExpectConfigError("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.01, 0.02]}\n", "soft_mpc",
+                    "<options>", "radii_m");
+  // The straight arm's tip (the set's default start) inside the sphere: no set.
+  ExpectConfigError("obstacles: {centers: [[0, 0, -0.29]], radius_m: 0.03}\n", "soft_mpc",
+                    "obstacles.centers", "start configuration");
+}
+
+TEST(ControllerOptionsTest, SoftMpcFindsItsJointSetFromTheYamlObstacles) {
+  const ArmModel model = Sopra();
+  auto free = MakeController("soft_mpc", model, YAML::Node(), "<none>");
+  EXPECT_EQ(dynamic_cast<MpcController&>(*free).joint_set().status,
+            JointSetStatus::kStandardLimits);
+  auto c = MakeController(
+      "soft_mpc", model,
+      YAML::Load("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.025]}\n"
+                 "joint_set: {targets: [[0.1, 0, -0.26], [-0.1, 0, -0.26], [0, -0.1, -0.26]]}\n"),
+      "scenario.yaml");
+  const JointSet& set = dynamic_cast<MpcController&>(*c).joint_set();
+  EXPECT_EQ(set.status, JointSetStatus::kFound);
+  EXPECT_EQ(set.valid_targets, 3);
+  EXPECT_LT(set.q_upper.minCoeff(), 1.5);  // some face cut by the obstacle
 }
 
 }  // namespace
