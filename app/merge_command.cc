@@ -26,17 +26,19 @@ CommandRegistrar registrar("merge", [](CLI::App& parent) {
   cmd->add_flag("--no-report", args->no_report, "Do not write summary.csv/md and plots");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{cmd, [args]() {
-    std::vector<std::filesystem::path> shards(args->shards.begin(), args->shards.end());
-    MergeShards(shards, args->out, args->force);
-    if (!args->no_report) {
-      ReportOptions o;
-      o.plots = !args->no_plots;
-      const ReportResult r = WriteReport(args->out, o);
-      fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
-      if (!r.plots_ok) fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
-    }
-    return 0;
-  }};
+                         std::vector<std::filesystem::path> shards(args->shards.begin(),
+                                                                   args->shards.end());
+                         MergeShards(shards, args->out, args->force);
+                         if (!args->no_report) {
+                           ReportOptions o;
+                           o.plots = !args->no_plots;
+                           const ReportResult r = WriteReport(args->out, o);
+                           fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
+                           if (!r.plots_ok)
+                             fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
+                         }
+                         return 0;
+                       }};
 });
 
 }  // namespace

@@ -31,11 +31,13 @@ std::vector<PaperFigure> Selected(const std::string& only) {
   std::set<std::string> seen;
   while (std::getline(ss, name, ',')) {
     const auto& all = PaperFigures();
-    auto it = std::find_if(all.begin(), all.end(), [&](const PaperFigure& f) { return f.name == name; });
+    auto it =
+        std::find_if(all.begin(), all.end(), [&](const PaperFigure& f) { return f.name == name; });
     if (it == all.end()) {
       std::string list;
       for (const auto& f : all) list += (list.empty() ? "" : ", ") + f.name;
-      throw std::invalid_argument(fmt::format("--only: unknown figure '{}' (figures: {})", name, list));
+      throw std::invalid_argument(
+          fmt::format("--only: unknown figure '{}' (figures: {})", name, list));
     }
     if (seen.insert(name).second) out.push_back(*it);
   }
@@ -44,63 +46,74 @@ std::vector<PaperFigure> Selected(const std::string& only) {
 
 CommandRegistrar registrar("paper", [](CLI::App& parent) {
   auto args = std::make_shared<PaperArgs>();
-  CLI::App* cmd = parent.add_subcommand("paper", "Reproduce the paper's simulated figures (CSV, tables, plots)");
-  cmd->add_option("--out,-o", args->out, "Output directory (one subdirectory per figure)")->required();
-  cmd->add_option("--only", args->only, "Comma-separated figures: circle, square, obstacle, two_obstacles");
+  CLI::App* cmd = parent.add_subcommand(
+      "paper", "Reproduce the paper's simulated figures (CSV, tables, plots)");
+  cmd->add_option("--out,-o", args->out, "Output directory (one subdirectory per figure)")
+      ->required();
+  cmd->add_option("--only", args->only,
+                  "Comma-separated figures: circle, square, obstacle, two_obstacles");
   cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(CLI::PositiveNumber);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite existing figure directories");
   cmd->add_flag("--resume", args->resume, "Continue interrupted figures")->excludes(force);
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   cmd->add_flag("--check", args->check, "Exit with status 3 if a claim of the paper fails");
-  return CommandHandle{cmd, [args]() {
-    const std::vector<PaperFigure> figures = Selected(args->only);
-    WorkflowOptions o;
-    o.suite.jobs = args->jobs;
-    o.suite.quiet = args->quiet;
-    o.suite.existing = args->force ? ExistingOutput::kOverwrite
-                                   : args->resume ? ExistingOutput::kResume : ExistingOutput::kRefuse;
-    o.report_options.plots = !args->no_plots;
-    const std::filesystem::path out = args->out;
-    // Validate every figure's suite before running any.
-    for (const auto& f : figures) ExpandSuite(LoadSuite(ResolveResource(f.suite), ResolveResource), ResolveResource);
+  return CommandHandle{
+      cmd, [args]() {
+        const std::vector<PaperFigure> figures = Selected(args->only);
+        WorkflowOptions o;
+        o.suite.jobs = args->jobs;
+        o.suite.quiet = args->quiet;
+        o.suite.existing = args->force    ? ExistingOutput::kOverwrite
+                           : args->resume ? ExistingOutput::kResume
+                                          : ExistingOutput::kRefuse;
+        o.report_options.plots = !args->no_plots;
+        const std::filesystem::path out = args->out;
+        // Validate every figure's suite before running any.
+        for (const auto& f : figures)
+          ExpandSuite(LoadSuite(ResolveResource(f.suite), ResolveResource), ResolveResource);
 
-    std::string md = "# The paper's simulated figures, reproduced\n\n";
-    md += fmt::format("softmpc {}; runs, summaries and plots per figure in the subdirectories.\n", GitRevision());
-    std::string csv;
-    bool all_pass = true, failed_runs = false;
-    for (const auto& f : figures) {
-      if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
-      const WorkflowResult r = RunSuiteFile(ResolveResource(f.suite), out / f.name, o, ResolveResource,
-                                            DefaultComponentFactory());
-      if (r.summary.failed > 0) {
-        failed_runs = true;
-        continue;
-      }
-      const std::vector<RunRecord> runs = LoadRuns(out / f.name);
-      const std::vector<ClaimCheck> claims = CheckClaims(f.name, runs);
-      for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
-      std::string table = FormatSummaryMarkdown(runs);
-      table = table.substr(table.find("\n## "));  // drop the document title
-      const std::string section = fmt::format("\n# Figure: {} ({})\n{}\n### Claims\n\n{}", f.name, f.description,
-                                              table, FormatClaims(claims));
-      md += section;
-      fmt::print("{}", section);
-      std::string summary = FormatSummaryCsv(runs);
-      const auto first_newline = summary.find('\n');
-      if (csv.empty()) csv = "figure," + summary.substr(0, first_newline + 1);
-      std::stringstream lines(summary.substr(first_newline + 1));
-      std::string line;
-      while (std::getline(lines, line)) csv += f.name + "," + line + "\n";
-      if (!r.report.plots_ok) fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
-    }
-    std::filesystem::create_directories(out);
-    WriteFileAtomic(out / "paper.md", md);
-    if (!csv.empty()) WriteFileAtomic(out / "paper_summary.csv", csv);
-    fmt::print("\nwrote {}/paper.md, {}/paper_summary.csv and one directory per figure\n", args->out, args->out);
-    if (failed_runs) return 1;
-    return args->check && !all_pass ? 3 : 0;
-  }};
+        std::string md = "# The paper's simulated figures, reproduced\n\n";
+        md +=
+            fmt::format("softmpc {}; runs, summaries and plots per figure in the subdirectories.\n",
+                        GitRevision());
+        std::string csv;
+        bool all_pass = true, failed_runs = false;
+        for (const auto& f : figures) {
+          if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
+          const WorkflowResult r = RunSuiteFile(ResolveResource(f.suite), out / f.name, o,
+                                                ResolveResource, DefaultComponentFactory());
+          if (r.summary.failed > 0) {
+            failed_runs = true;
+            continue;
+          }
+          const std::vector<RunRecord> runs = LoadRuns(out / f.name);
+          const std::vector<ClaimCheck> claims = CheckClaims(f.name, runs);
+          for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
+          std::string table = FormatSummaryMarkdown(runs);
+          table = table.substr(table.find("\n## "));  // drop the document title
+          const std::string section =
+              fmt::format("\n# Figure: {} ({})\n{}\n### Claims\n\n{}", f.name, f.description, table,
+                          FormatClaims(claims));
+          md += section;
+          fmt::print("{}", section);
+          std::string summary = FormatSummaryCsv(runs);
+          const auto first_newline = summary.find('\n');
+          if (csv.empty()) csv = "figure," + summary.substr(0, first_newline + 1);
+          std::stringstream lines(summary.substr(first_newline + 1));
+          std::string line;
+          while (std::getline(lines, line)) csv += f.name + "," + line + "\n";
+          if (!r.report.plots_ok)
+            fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
+        }
+        std::filesystem::create_directories(out);
+        WriteFileAtomic(out / "paper.md", md);
+        if (!csv.empty()) WriteFileAtomic(out / "paper_summary.csv", csv);
+        fmt::print("\nwrote {}/paper.md, {}/paper_summary.csv and one directory per figure\n",
+                   args->out, args->out);
+        if (failed_runs) return 1;
+        return args->check && !all_pass ? 3 : 0;
+      }};
 });
 
 }  // namespace

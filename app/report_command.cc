@@ -18,23 +18,26 @@ struct ReportArgs {
 CommandRegistrar registrar("report", [](CLI::App& parent) {
   auto args = std::make_shared<ReportArgs>();
   CLI::App* cmd = parent.add_subcommand("report", "Tables and plots from a run or suite directory");
-  cmd->add_option("dir", args->dir, "Output directory of softmpc run/suite/merge/paper (figure)")->required();
+  cmd->add_option("dir", args->dir, "Output directory of softmpc run/suite/merge/paper (figure)")
+      ->required();
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   cmd->add_option("--gnuplot", args->gnuplot, "gnuplot executable");
   return CommandHandle{cmd, [args]() {
-    ReportOptions o;
-    o.plots = !args->no_plots;
-    o.plot.gnuplot = args->gnuplot;
-    const ReportResult r = WriteReport(args->dir, o);
-    fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->dir)));
-    const std::string plots = o.plots && r.plots_ok ? fmt::format(", {}/plots/", args->dir) : "";
-    fmt::print("\n{} runs: wrote {}/summary.csv, {}/summary.md{}\n", r.runs, args->dir, args->dir, plots);
-    if (!r.plots_ok) {
-      fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
-      return 1;
-    }
-    return 0;
-  }};
+                         ReportOptions o;
+                         o.plots = !args->no_plots;
+                         o.plot.gnuplot = args->gnuplot;
+                         const ReportResult r = WriteReport(args->dir, o);
+                         fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->dir)));
+                         const std::string plots =
+                             o.plots && r.plots_ok ? fmt::format(", {}/plots/", args->dir) : "";
+                         fmt::print("\n{} runs: wrote {}/summary.csv, {}/summary.md{}\n", r.runs,
+                                    args->dir, args->dir, plots);
+                         if (!r.plots_ok) {
+                           fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
+                           return 1;
+                         }
+                         return 0;
+                       }};
 });
 
 }  // namespace

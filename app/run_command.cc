@@ -20,26 +20,33 @@ struct RunArgs {
 CommandRegistrar registrar("run", [](CLI::App& parent) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = parent.add_subcommand("run", "Run one scenario (closed loop) and report it");
-  cmd->add_option("scenario", args->scenario, "Scenario YAML (e.g. config/scenarios/circle.yaml)")->required();
-  cmd->add_option("--out,-o", args->out, "Output directory (must not exist unless --force)")->required();
-  cmd->add_option("--seed", args->seed, "Override the scenario's seed")->check(CLI::NonNegativeNumber);
+  cmd->add_option("scenario", args->scenario, "Scenario YAML (e.g. config/scenarios/circle.yaml)")
+      ->required();
+  cmd->add_option("--out,-o", args->out, "Output directory (must not exist unless --force)")
+      ->required();
+  cmd->add_option("--seed", args->seed, "Override the scenario's seed")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
-  return CommandHandle{cmd, [args]() {
-    WorkflowOptions o;
-    o.suite.quiet = args->quiet;
-    o.suite.existing = args->force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
-    o.report_options.plots = !args->no_plots;
-    const std::uint64_t seed = static_cast<std::uint64_t>(args->seed);
-    const WorkflowResult r = RunScenarioFile(ResolveResource(args->scenario), args->out, o, ResolveResource,
-                                             DefaultComponentFactory(), args->seed >= 0 ? &seed : nullptr);
-    if (r.summary.failed > 0) return 1;
-    fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
-    fmt::print("\nwrote {}/runs/, summary.csv, summary.md{}\n", args->out, args->no_plots ? "" : ", plots/");
-    if (!r.report.plots_ok) fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
-    return 0;
-  }};
+  return CommandHandle{
+      cmd, [args]() {
+        WorkflowOptions o;
+        o.suite.quiet = args->quiet;
+        o.suite.existing = args->force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
+        o.report_options.plots = !args->no_plots;
+        const std::uint64_t seed = static_cast<std::uint64_t>(args->seed);
+        const WorkflowResult r =
+            RunScenarioFile(ResolveResource(args->scenario), args->out, o, ResolveResource,
+                            DefaultComponentFactory(), args->seed >= 0 ? &seed : nullptr);
+        if (r.summary.failed > 0) return 1;
+        fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
+        fmt::print("\nwrote {}/runs/, summary.csv, summary.md{}\n", args->out,
+                   args->no_plots ? "" : ", plots/");
+        if (!r.report.plots_ok)
+          fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
+        return 0;
+      }};
 });
 
 }  // namespace

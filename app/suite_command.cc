@@ -19,39 +19,49 @@ struct SuiteArgs {
 
 CommandRegistrar registrar("suite", [](CLI::App& parent) {
   auto args = std::make_shared<SuiteArgs>();
-  CLI::App* cmd = parent.add_subcommand("suite", "Run a suite of scenarios x controllers x plants x seeds");
-  cmd->add_option("suite", args->suite, "Suite YAML (e.g. config/suites/paper_circle.yaml)")->required();
+  CLI::App* cmd =
+      parent.add_subcommand("suite", "Run a suite of scenarios x controllers x plants x seeds");
+  cmd->add_option("suite", args->suite, "Suite YAML (e.g. config/suites/paper_circle.yaml)")
+      ->required();
   cmd->add_option("--out,-o", args->out, "Output directory")->required();
-  cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel on this machine")->check(CLI::PositiveNumber);
-  cmd->add_option("--shard", args->shard, "Run only shard k of n (k/n, 1-based), e.g. $SLURM_ARRAY_TASK_ID/8");
+  cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel on this machine")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--shard", args->shard,
+                  "Run only shard k of n (k/n, 1-based), e.g. $SLURM_ARRAY_TASK_ID/8");
   auto* force = cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
-  cmd->add_flag("--resume", args->resume, "Continue an interrupted suite, skipping finished runs")->excludes(force);
+  cmd->add_flag("--resume", args->resume, "Continue an interrupted suite, skipping finished runs")
+      ->excludes(force);
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
   cmd->add_flag("--no-report", args->no_report, "Do not write summary.csv/md and plots");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
-  return CommandHandle{cmd, [args]() {
-    WorkflowOptions o;
-    o.suite.jobs = args->jobs;
-    ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
-    o.suite.quiet = args->quiet;
-    o.suite.existing = args->force ? ExistingOutput::kOverwrite
-                                   : args->resume ? ExistingOutput::kResume : ExistingOutput::kRefuse;
-    o.report = !args->no_report;
-    o.report_options.plots = !args->no_plots;
-    const WorkflowResult r = RunSuiteFile(ResolveResource(args->suite), args->out, o, ResolveResource,
-                                          DefaultComponentFactory());
-    if (!args->quiet) {
-      fmt::print(stderr, "softmpc: {} runs in this shard: {} run, {} already finished, {} failed\n",
-                 r.summary.total, r.summary.completed, r.summary.skipped, r.summary.failed);
-    }
-    if (r.reported) {
-      fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
-      if (!r.report.plots_ok) fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
-    } else if (o.suite.shard_count > 1 && !args->quiet) {
-      fmt::print(stderr, "softmpc: shard {} written; combine the shards with `softmpc merge`\n", args->shard);
-    }
-    return r.summary.failed > 0 ? 1 : 0;
-  }};
+  return CommandHandle{
+      cmd, [args]() {
+        WorkflowOptions o;
+        o.suite.jobs = args->jobs;
+        ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
+        o.suite.quiet = args->quiet;
+        o.suite.existing = args->force    ? ExistingOutput::kOverwrite
+                           : args->resume ? ExistingOutput::kResume
+                                          : ExistingOutput::kRefuse;
+        o.report = !args->no_report;
+        o.report_options.plots = !args->no_plots;
+        const WorkflowResult r = RunSuiteFile(ResolveResource(args->suite), args->out, o,
+                                              ResolveResource, DefaultComponentFactory());
+        if (!args->quiet) {
+          fmt::print(stderr,
+                     "softmpc: {} runs in this shard: {} run, {} already finished, {} failed\n",
+                     r.summary.total, r.summary.completed, r.summary.skipped, r.summary.failed);
+        }
+        if (r.reported) {
+          fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
+          if (!r.report.plots_ok)
+            fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
+        } else if (o.suite.shard_count > 1 && !args->quiet) {
+          fmt::print(stderr, "softmpc: shard {} written; combine the shards with `softmpc merge`\n",
+                     args->shard);
+        }
+        return r.summary.failed > 0 ? 1 : 0;
+      }};
 });
 
 }  // namespace

@@ -44,7 +44,8 @@ namespace {
 
 class StateEstimatorAdapter final : public Estimator {
  public:
-  StateEstimatorAdapter(const ArmModel& model, const EstimatorOptions& options) : est_(model, options) {}
+  StateEstimatorAdapter(const ArmModel& model, const EstimatorOptions& options)
+      : est_(model, options) {}
   void Reset(const Measurement& first) override {
     est_.Reset();
     Update(first);
@@ -103,8 +104,9 @@ std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm)
     }
     return std::make_unique<BulletPlant>(arm, opts);
   }
-  throw ConfigError(s.source, "plant.type",
-                    fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", s.plant.type));
+  throw ConfigError(
+      s.source, "plant.type",
+      fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", s.plant.type));
 }
 
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
@@ -112,15 +114,18 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (std::find(types.begin(), types.end(), s.controller.type) == types.end()) {
     std::string list;
     for (const auto& t : types) list += (list.empty() ? "" : ", ") + t;
-    throw ConfigError(s.source, "controller.type",
-                      fmt::format("unknown controller type '{}' (expected one of: {})", s.controller.type, list));
+    throw ConfigError(
+        s.source, "controller.type",
+        fmt::format("unknown controller type '{}' (expected one of: {})", s.controller.type, list));
   }
-  nlohmann::json o = WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
+  nlohmann::json o =
+      WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
   if (s.controller.type == "obstacle_mpc") {
     nlohmann::json obstacles = o.value("obstacles", nlohmann::json::object());
     if (!obstacles.contains("centers")) {
       nlohmann::json centers = nlohmann::json::array();
-      for (const auto& ob : s.obstacles) centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
+      for (const auto& ob : s.obstacles)
+        centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
       obstacles["centers"] = centers;
     }
     o["obstacles"] = obstacles;
@@ -131,15 +136,18 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
 std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
   if (s.estimator.type == "truth") {
     if (s.plant.type != "cvode") {
-      throw ConfigError(s.source, "estimator.type", "truth needs a plant with ground-truth q (cvode)");
+      throw ConfigError(s.source, "estimator.type",
+                        "truth needs a plant with ground-truth q (cvode)");
     }
     return std::make_unique<TruthEstimator>();
   }
   if (s.estimator.type != "default") {
-    throw ConfigError(s.source, "estimator.type",
-                      fmt::format("unknown estimator type '{}' (expected default or truth)", s.estimator.type));
+    throw ConfigError(
+        s.source, "estimator.type",
+        fmt::format("unknown estimator type '{}' (expected default or truth)", s.estimator.type));
   }
-  const EstimatorOptions opts = EstimatorOptionsFromYaml(JsonToYaml(s.estimator.options), s.source + " (estimator.options)");
+  const EstimatorOptions opts =
+      EstimatorOptionsFromYaml(JsonToYaml(s.estimator.options), s.source + " (estimator.options)");
   return std::make_unique<StateEstimatorAdapter>(arm, opts);
 }
 
@@ -167,7 +175,9 @@ ComponentFactory DefaultComponentFactory() {
     }
     c.initial = c.plant->RestState(q, p);
     c.initial_command = p;
-    c.versions = {{"arm", arm.params().name}, {"plant", c.plant->name()}, {"controller", c.controller->name()}};
+    c.versions = {{"arm", arm.params().name},
+                  {"plant", c.plant->name()},
+                  {"controller", c.controller->name()}};
     return c;
   };
 }

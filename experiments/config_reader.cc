@@ -1,8 +1,9 @@
 #include "experiments/config_reader.h"
 
+#include <fmt/core.h>
+
 #include <cmath>
 #include <filesystem>
-#include <fmt/core.h>
 
 namespace softmpc {
 
@@ -64,8 +65,9 @@ nlohmann::json LoadYamlFileAsJson(const std::string& file) {
   try {
     return YamlToJson(YAML::LoadFile(file));
   } catch (const YAML::Exception& e) {
-    throw ConfigError(file, "", fmt::format("YAML syntax error at line {}, column {}: {}",
-                                            e.mark.line + 1, e.mark.column + 1, e.msg));
+    throw ConfigError(file, "",
+                      fmt::format("YAML syntax error at line {}, column {}: {}", e.mark.line + 1,
+                                  e.mark.column + 1, e.msg));
   }
 }
 
@@ -123,7 +125,8 @@ double ConfigReader::NonNegative(const nlohmann::json& node, const std::string& 
 }
 
 std::int64_t ConfigReader::Integer(const nlohmann::json& node, const std::string& path) const {
-  if (!node.is_number_integer()) Fail(path, fmt::format("expected an integer, got {}", node.dump()));
+  if (!node.is_number_integer())
+    Fail(path, fmt::format("expected an integer, got {}", node.dump()));
   return node.get<std::int64_t>();
 }
 

@@ -57,8 +57,9 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     if (r.deadline_miss) ++m.deadline_misses;
     if (r.fallback) ++m.fallbacks;
     bool bad = r.p_cmd.size() != log.num_chambers || !r.p_cmd.allFinite();
-    if (!bad) bad = (r.p_cmd.array() < -o.limit_tolerance_pa).any() ||
-                    (r.p_cmd.array() > o.p_max_pa + o.limit_tolerance_pa).any();
+    if (!bad)
+      bad = (r.p_cmd.array() < -o.limit_tolerance_pa).any() ||
+            (r.p_cmd.array() > o.p_max_pa + o.limit_tolerance_pa).any();
     if (bad) ++m.limit_violations;
     if (r.time_s < o.skip_s - 1e-12) continue;
     counted.push_back(k);
@@ -93,7 +94,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   // Lag: best integer shift in rows, then a parabola through its neighbours.
   if (m.samples > 1 && log.rows.size() > 1) {
     const double dt = log.rows[1].time_s - log.rows[0].time_s;
-    const auto max_shift = dt > 0 ? static_cast<std::size_t>(std::floor(o.max_lag_s / dt + 1e-9)) : 0;
+    const auto max_shift =
+        dt > 0 ? static_cast<std::size_t>(std::floor(o.max_lag_s / dt + 1e-9)) : 0;
     std::vector<double> rms;
     for (std::size_t s = 0; s <= max_shift; ++s) {
       const double v = ShiftedRms(log, counted, s);
@@ -101,7 +103,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
       rms.push_back(v);
     }
     if (!rms.empty()) {
-      const auto best = static_cast<std::size_t>(std::min_element(rms.begin(), rms.end()) - rms.begin());
+      const auto best =
+          static_cast<std::size_t>(std::min_element(rms.begin(), rms.end()) - rms.begin());
       double shift = static_cast<double>(best);
       if (best > 0 && best + 1 < rms.size()) {
         const double a = rms[best - 1], b = rms[best], c = rms[best + 1];
@@ -116,7 +119,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     for (const auto& c : o.corners) {
       for (const LogRow& r : log.rows) {
         if (r.time_s < o.skip_s - 1e-12) continue;
-        if (r.time_s < c.time_s - c.edge_time_s / 2 || r.time_s > c.time_s + c.edge_time_s / 4) continue;
+        if (r.time_s < c.time_s - c.edge_time_s / 2 || r.time_s > c.time_s + c.edge_time_s / 4)
+          continue;
         worst = std::max(worst, (r.tip - c.point).dot(c.incoming));
       }
     }

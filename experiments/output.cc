@@ -1,13 +1,14 @@
 #include "experiments/output.h"
 
+#include <fmt/core.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
 #include <Eigen/Core>
 #include <atomic>
-#include <fmt/core.h>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <unistd.h>
-#include <yaml-cpp/yaml.h>
 
 #include "experiments/git_revision.h"
 
@@ -45,10 +46,11 @@ nlohmann::json BuildInfo() {
       {"git_revision", SOFTMPC_GIT_REVISION},
       {"build_type", SOFTMPC_BUILD_TYPE},
       {"compiler", fmt::format("{} {}", SOFTMPC_COMPILER_ID, SOFTMPC_COMPILER_VERSION)},
-      {"eigen", fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
+      {"eigen",
+       fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"fmt", FMT_VERSION},
-      {"nlohmann_json", fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
-                                    NLOHMANN_JSON_VERSION_PATCH)},
+      {"nlohmann_json", fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR,
+                                    NLOHMANN_JSON_VERSION_MINOR, NLOHMANN_JSON_VERSION_PATCH)},
   };
 }
 

@@ -8,11 +8,16 @@ namespace softmpc {
 
 const char* ReferenceTypeName(ReferenceType type) {
   switch (type) {
-    case ReferenceType::kCircle: return "circle";
-    case ReferenceType::kSquare: return "square";
-    case ReferenceType::kFigure8: return "figure8";
-    case ReferenceType::kSteps: return "steps";
-    case ReferenceType::kHold: return "hold";
+    case ReferenceType::kCircle:
+      return "circle";
+    case ReferenceType::kSquare:
+      return "square";
+    case ReferenceType::kFigure8:
+      return "figure8";
+    case ReferenceType::kSteps:
+      return "steps";
+    case ReferenceType::kHold:
+      return "hold";
   }
   return "?";
 }
@@ -45,7 +50,7 @@ namespace {
 // the middle of the +x edge. Local 2-D coordinates (centre at the origin).
 Eigen::Vector2d SquarePoint(double a, double s) {
   const double h = a / 2;
-  double d = (s - std::floor(s)) * 4 * a;   // distance travelled from the start
+  double d = (s - std::floor(s)) * 4 * a;  // distance travelled from the start
   // Walk: up the +x edge (h from the middle to the corner), then the other edges.
   const Eigen::Vector2d corners[4] = {{h, h}, {-h, h}, {-h, -h}, {h, -h}};
   const Eigen::Vector2d dirs[4] = {{0, 1}, {-1, 0}, {0, -1}, {1, 0}};
@@ -69,8 +74,10 @@ Eigen::Vector3d Reference::At(double t) const {
   const double sign = s.clockwise ? -1.0 : 1.0;
   switch (s.type) {
     case ReferenceType::kCircle: {
-      const double phi = s.start_angle_deg * std::numbers::pi / 180 + sign * 2 * std::numbers::pi * Phase(t);
-      return s.centre_m + Eigen::Vector3d(s.radius_m * std::cos(phi), s.radius_m * std::sin(phi), 0);
+      const double phi =
+          s.start_angle_deg * std::numbers::pi / 180 + sign * 2 * std::numbers::pi * Phase(t);
+      return s.centre_m +
+             Eigen::Vector3d(s.radius_m * std::cos(phi), s.radius_m * std::sin(phi), 0);
     }
     case ReferenceType::kSquare: {
       Eigen::Vector2d p = SquarePoint(s.side_m, Phase(t));

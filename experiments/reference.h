@@ -23,17 +23,17 @@ const char* ReferenceTypeName(ReferenceType type);
 struct ReferenceSpec {
   ReferenceType type = ReferenceType::kHold;
   Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();  ///< circle, square, figure-8
-  double radius_m = 0;          ///< circle
-  double side_m = 0;            ///< square
-  double width_m = 0;           ///< figure-8, extent along x
-  double height_m = 0;          ///< figure-8, extent along y
-  double period_s = 0;          ///< one lap
-  double turns = 1;             ///< laps
-  double start_angle_deg = 0;   ///< circle: φ0
+  double radius_m = 0;                                 ///< circle
+  double side_m = 0;                                   ///< square
+  double width_m = 0;                                  ///< figure-8, extent along x
+  double height_m = 0;                                 ///< figure-8, extent along y
+  double period_s = 0;                                 ///< one lap
+  double turns = 1;                                    ///< laps
+  double start_angle_deg = 0;                          ///< circle: φ0
   bool clockwise = false;
-  double start_s = 0;           ///< hold the start point until then
-  std::vector<Eigen::Vector3d> points;  ///< steps
-  double hold_s = 0;            ///< steps: time each point is held
+  double start_s = 0;                               ///< hold the start point until then
+  std::vector<Eigen::Vector3d> points;              ///< steps
+  double hold_s = 0;                                ///< steps: time each point is held
   Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< hold
 };
 

@@ -1,7 +1,8 @@
 #include "experiments/run_log.h"
 
-#include <charconv>
 #include <fmt/core.h>
+
+#include <charconv>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -9,20 +10,20 @@
 namespace softmpc {
 
 std::vector<std::string> LogColumns(int nq, int nc) {
-  std::vector<std::string> c{"time_s", "ref_x_m", "ref_y_m", "ref_z_m", "tip_x_m", "tip_y_m", "tip_z_m"};
+  std::vector<std::string> c{"time_s",  "ref_x_m", "ref_y_m", "ref_z_m",
+                             "tip_x_m", "tip_y_m", "tip_z_m"};
   for (int i = 0; i < nq; ++i) c.push_back(fmt::format("q{}_rad", i));
   for (int i = 0; i < nq; ++i) c.push_back(fmt::format("dq{}_radps", i));
   for (int i = 0; i < nc; ++i) c.push_back(fmt::format("p_cmd{}_Pa", i));
   for (int i = 0; i < nc; ++i) c.push_back(fmt::format("p_meas{}_Pa", i));
-  for (const char* s : {"solve_ms", "status", "fallback", "deadline_miss", "contacts"}) c.push_back(s);
+  for (const char* s : {"solve_ms", "status", "fallback", "deadline_miss", "contacts"})
+    c.push_back(s);
   return c;
 }
 
 namespace {
 
-void Append(std::string& out, double v) {
-  fmt::format_to(std::back_inserter(out), "{}", v);
-}
+void Append(std::string& out, double v) { fmt::format_to(std::back_inserter(out), "{}", v); }
 
 }  // namespace
 
@@ -36,12 +37,30 @@ std::string FormatLogCsv(const RunLog& log) {
   out += '\n';
   for (const LogRow& r : log.rows) {
     Append(out, r.time_s);
-    for (int i = 0; i < 3; ++i) { out += ','; Append(out, r.ref[i]); }
-    for (int i = 0; i < 3; ++i) { out += ','; Append(out, r.tip[i]); }
-    for (int i = 0; i < log.nq; ++i) { out += ','; Append(out, i < r.q.size() ? r.q[i] : NAN); }
-    for (int i = 0; i < log.nq; ++i) { out += ','; Append(out, i < r.dq.size() ? r.dq[i] : NAN); }
-    for (int i = 0; i < log.num_chambers; ++i) { out += ','; Append(out, i < r.p_cmd.size() ? r.p_cmd[i] : NAN); }
-    for (int i = 0; i < log.num_chambers; ++i) { out += ','; Append(out, i < r.p_meas.size() ? r.p_meas[i] : NAN); }
+    for (int i = 0; i < 3; ++i) {
+      out += ',';
+      Append(out, r.ref[i]);
+    }
+    for (int i = 0; i < 3; ++i) {
+      out += ',';
+      Append(out, r.tip[i]);
+    }
+    for (int i = 0; i < log.nq; ++i) {
+      out += ',';
+      Append(out, i < r.q.size() ? r.q[i] : NAN);
+    }
+    for (int i = 0; i < log.nq; ++i) {
+      out += ',';
+      Append(out, i < r.dq.size() ? r.dq[i] : NAN);
+    }
+    for (int i = 0; i < log.num_chambers; ++i) {
+      out += ',';
+      Append(out, i < r.p_cmd.size() ? r.p_cmd[i] : NAN);
+    }
+    for (int i = 0; i < log.num_chambers; ++i) {
+      out += ',';
+      Append(out, i < r.p_meas.size() ? r.p_meas[i] : NAN);
+    }
     out += ',';
     Append(out, r.solve_ms);
     fmt::format_to(std::back_inserter(out), ",{},{},{},{}\n", r.status, r.fallback ? 1 : 0,
@@ -93,8 +112,8 @@ RunLog ParseLogCsv(const std::string& text, const std::string& source) {
   }
   const auto expected = LogColumns(log.nq, log.num_chambers);
   if (header != expected) {
-    throw std::runtime_error(fmt::format("{}: header does not match the log schema (expected {} columns)",
-                                         source, expected.size()));
+    throw std::runtime_error(fmt::format(
+        "{}: header does not match the log schema (expected {} columns)", source, expected.size()));
   }
   int line_no = 1;
   while (std::getline(in, line)) {
@@ -102,10 +121,14 @@ RunLog ParseLogCsv(const std::string& text, const std::string& source) {
     if (line.empty()) continue;
     const auto f = SplitCsvLine(line);
     if (f.size() != expected.size()) {
-      throw std::runtime_error(fmt::format("{}:{}: {} fields, expected {}", source, line_no, f.size(), expected.size()));
+      throw std::runtime_error(
+          fmt::format("{}:{}: {} fields, expected {}", source, line_no, f.size(), expected.size()));
     }
     std::size_t c = 0;
-    auto num = [&]() { const std::size_t i = c++; return ParseDouble(f[i], fmt::format("{}:{} column {}", source, line_no, expected[i])); };
+    auto num = [&]() {
+      const std::size_t i = c++;
+      return ParseDouble(f[i], fmt::format("{}:{} column {}", source, line_no, expected[i]));
+    };
     LogRow r;
     r.time_s = num();
     for (int i = 0; i < 3; ++i) r.ref[i] = num();

@@ -1,30 +1,42 @@
 #include "experiments/runner.h"
 
-#include <cmath>
 #include <fmt/core.h>
+
+#include <cmath>
 #include <stdexcept>
 
 namespace softmpc {
 
 const char* SolveStatusName(SolveStatus status) {
   switch (status) {
-    case SolveStatus::kSolved: return "solved";
-    case SolveStatus::kAcceptable: return "acceptable";
-    case SolveStatus::kIterationLimit: return "iteration_limit";
-    case SolveStatus::kTimeLimit: return "time_limit";
-    case SolveStatus::kInfeasible: return "infeasible";
-    case SolveStatus::kNumericalFailure: return "numerical_failure";
-    case SolveStatus::kInvalidInput: return "invalid_input";
-    case SolveStatus::kNotRun: return "not_run";
+    case SolveStatus::kSolved:
+      return "solved";
+    case SolveStatus::kAcceptable:
+      return "acceptable";
+    case SolveStatus::kIterationLimit:
+      return "iteration_limit";
+    case SolveStatus::kTimeLimit:
+      return "time_limit";
+    case SolveStatus::kInfeasible:
+      return "infeasible";
+    case SolveStatus::kNumericalFailure:
+      return "numerical_failure";
+    case SolveStatus::kInvalidInput:
+      return "invalid_input";
+    case SolveStatus::kNotRun:
+      return "not_run";
   }
   return "unknown";
 }
 
 const char* StepStatusName(StepStatus status) {
   switch (status) {
-    case StepStatus::kOk: return "ok";
-    case StepStatus::kIntegratorFailure: return "integrator_failure";
-    case StepStatus::kCommandRejected: return "command_rejected";
+    case StepStatus::kOk:
+      return "ok";
+    case StepStatus::kIntegratorFailure:
+      return "integrator_failure";
+    case StepStatus::kCommandRejected:
+      return "command_rejected";
   }
   return "unknown";
 }
@@ -58,14 +70,13 @@ bool Integrate(Plant& plant, double t0, double t1, double max_step, const Eigen:
   return true;
 }
 
-bool Valid(const Eigen::VectorXd& p, int size) {
-  return p.size() == size && p.allFinite();
-}
+bool Valid(const Eigen::VectorXd& p, int size) { return p.size() == size && p.allFinite(); }
 
 }  // namespace
 
 RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
-  if (!c.plant || !c.controller || !c.estimator) throw std::invalid_argument("RunClosedLoop: missing component");
+  if (!c.plant || !c.controller || !c.estimator)
+    throw std::invalid_argument("RunClosedLoop: missing component");
   Plant& plant = *c.plant;
   Controller& controller = *c.controller;
   Estimator& estimator = *c.estimator;
@@ -75,7 +86,8 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   const int nc = 3 * plant.num_segments();
 
   plant.Reset(c.initial);
-  Eigen::VectorXd held = c.initial_command.size() == nc ? c.initial_command : Eigen::VectorXd::Zero(nc);
+  Eigen::VectorXd held =
+      c.initial_command.size() == nc ? c.initial_command : Eigen::VectorXd::Zero(nc);
   const double t_origin = plant.time();
 
   RunResult result;
@@ -88,18 +100,20 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   for (int k = 0; k < steps; ++k) {
     const double t = k * T;
     const Measurement& m = plant.Measure();
-    const Observation& obs = k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
+    const Observation& obs =
+        k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
     if (k == 0) {
       controller.Reset(obs);
       log.nq = static_cast<int>(obs.q.size());
     }
-    for (std::size_t j = 0; j < preview.points.size(); ++j) preview.points[j] = reference.At(t + j * T);
+    for (std::size_t j = 0; j < preview.points.size(); ++j)
+      preview.points[j] = reference.At(t + j * T);
 
     LogRow row;
     row.time_s = t;
     row.ref = preview.points[0];
     row.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                              : Eigen::Vector3d(m.frames.back().translation());
+                               : Eigen::Vector3d(m.frames.back().translation());
     row.q = obs.q;
     row.dq = obs.dq;
     row.p_meas = m.chamber_pressures;
@@ -127,7 +141,8 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     } else {
       ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, held, &contacts, &failure);
       held = cmd.chamber_pressures;
-      if (ok) ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, held, &contacts, &failure);
+      if (ok)
+        ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, held, &contacts, &failure);
     }
     row.contacts = contacts;
     log.rows.push_back(std::move(row));

@@ -54,9 +54,9 @@ struct RunComponents {
   std::unique_ptr<Plant> plant;
   std::unique_ptr<Controller> controller;
   std::unique_ptr<Estimator> estimator;
-  PlantState initial;            ///< the plant's state at t = 0
+  PlantState initial;               ///< the plant's state at t = 0
   Eigen::VectorXd initial_command;  ///< chamber pressures held before the first command (Pa)
-  double p_max_pa = 0;           ///< chamber pressure limit (for limit violations)
+  double p_max_pa = 0;              ///< chamber pressure limit (for limit violations)
   nlohmann::json versions = nlohmann::json::object();  ///< component versions for metadata
 };
 
@@ -65,7 +65,7 @@ using ComponentFactory = std::function<RunComponents(const Scenario&)>;
 
 struct RunResult {
   RunLog log;
-  std::string plant_status = "ok";   ///< "ok" or the failure that ended the run early
+  std::string plant_status = "ok";  ///< "ok" or the failure that ended the run early
   double end_time_s = 0;
   long fallback_count = 0;
 };

@@ -1,9 +1,10 @@
 #include "experiments/scenario.h"
 
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fmt/core.h>
 #include <map>
 #include <set>
 
@@ -16,9 +17,12 @@ using nlohmann::json;
 
 const char* DelayModelName(DelayModel model) {
   switch (model) {
-    case DelayModel::kNone: return "none";
-    case DelayModel::kFixed: return "fixed";
-    case DelayModel::kMeasured: return "measured";
+    case DelayModel::kNone:
+      return "none";
+    case DelayModel::kFixed:
+      return "fixed";
+    case DelayModel::kMeasured:
+      return "measured";
   }
   return "?";
 }
@@ -47,7 +51,8 @@ void CheckName(const ConfigReader& r, const std::string& name, const std::string
       r.Fail(path, fmt::format("'{}' may contain only letters, digits, '-', '_' and '.'", name));
     }
   }
-  if (name.find("__") != std::string::npos) r.Fail(path, fmt::format("'{}' must not contain '__'", name));
+  if (name.find("__") != std::string::npos)
+    r.Fail(path, fmt::format("'{}' must not contain '__'", name));
 }
 
 ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std::string& path,
@@ -92,7 +97,8 @@ ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std:
     r.CheckKeys(node, path, keys);
     common_path_keys();
     s.radius_m = r.Positive(req("radius_m"), key("radius_m"));
-    if (r.Has(node, "start_angle_deg")) s.start_angle_deg = r.Number(node.at("start_angle_deg"), key("start_angle_deg"));
+    if (r.Has(node, "start_angle_deg"))
+      s.start_angle_deg = r.Number(node.at("start_angle_deg"), key("start_angle_deg"));
   } else if (type == "square") {
     s.type = ReferenceType::kSquare;
     keys.insert({"centre_m", "side_m", "period_s", "turns"});
@@ -111,8 +117,10 @@ ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std:
     keys.insert({"points", "hold_s"});
     r.CheckKeys(node, path, keys);
     const json& pts = req("points");
-    if (!pts.is_array() || pts.empty()) r.Fail(key("points"), "expected a non-empty list of [x, y, z]");
-    for (std::size_t i = 0; i < pts.size(); ++i) s.points.push_back(r.Vector3(pts[i], r.Index(key("points"), i)));
+    if (!pts.is_array() || pts.empty())
+      r.Fail(key("points"), "expected a non-empty list of [x, y, z]");
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      s.points.push_back(r.Vector3(pts[i], r.Index(key("points"), i)));
     s.hold_s = r.Positive(req("hold_s"), key("hold_s"));
   } else {
     s.type = ReferenceType::kHold;
@@ -164,9 +172,9 @@ json ReferenceToJson(const ReferenceSpec& s) {
   return j;
 }
 
-const std::set<std::string> kScenarioKeys{"name", "arm", "plant", "estimator", "controller",
-                                          "reference", "obstacles", "duration_s", "settle_s",
-                                          "seed", "delay", "initial", "metrics"};
+const std::set<std::string> kScenarioKeys{
+    "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
+    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics"};
 
 }  // namespace
 
@@ -182,17 +190,20 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   const std::string arm = r.String(r.Require(doc, "", "arm"), "arm");
   s.arm_file = ResolvePath(arm, source, resolve);
   std::error_code ec;
-  if (check_files && !fs::is_regular_file(s.arm_file, ec)) r.Fail("arm", fmt::format("arm file '{}' not found", arm));
+  if (check_files && !fs::is_regular_file(s.arm_file, ec))
+    r.Fail("arm", fmt::format("arm file '{}' not found", arm));
 
   const json& plant = r.Require(doc, "", "plant");
   s.plant = ParseComponent(r, plant, "plant", {"step_s"});
   s.plant_step_s = r.Positive(r.Require(plant, "plant", "step_s"), "plant.step_s");
 
-  if (r.Has(doc, "estimator")) s.estimator = ParseComponent(r, doc.at("estimator"), "estimator", {});
+  if (r.Has(doc, "estimator"))
+    s.estimator = ParseComponent(r, doc.at("estimator"), "estimator", {});
 
   const json& controller = r.Require(doc, "", "controller");
   s.controller = ParseComponent(r, controller, "controller", {"rate_hz"});
-  s.control_rate_hz = r.Positive(r.Require(controller, "controller", "rate_hz"), "controller.rate_hz");
+  s.control_rate_hz =
+      r.Positive(r.Require(controller, "controller", "rate_hz"), "controller.rate_hz");
   if (s.plant_step_s > s.control_period_s() * (1 + 1e-12)) {
     r.Fail("plant.step_s", fmt::format("{} s is longer than the control period {} s",
                                        s.plant_step_s, s.control_period_s()));
@@ -231,8 +242,11 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   if (r.Has(doc, "delay")) {
     const json& d = doc.at("delay");
     r.CheckKeys(d, "delay", {"model", "fixed_s"});
-    const std::string m = r.Choice(r.Require(d, "delay", "model"), "delay.model", {"none", "fixed", "measured"});
-    s.delay.model = m == "none" ? DelayModel::kNone : m == "fixed" ? DelayModel::kFixed : DelayModel::kMeasured;
+    const std::string m =
+        r.Choice(r.Require(d, "delay", "model"), "delay.model", {"none", "fixed", "measured"});
+    s.delay.model = m == "none"    ? DelayModel::kNone
+                    : m == "fixed" ? DelayModel::kFixed
+                                   : DelayModel::kMeasured;
     if (s.delay.model == DelayModel::kFixed) {
       s.delay.fixed_s = r.NonNegative(r.Require(d, "delay", "fixed_s"), "delay.fixed_s");
     } else if (r.Has(d, "fixed_s")) {
@@ -247,10 +261,12 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     const json& m = doc.at("metrics");
     r.CheckKeys(m, "metrics", {"skip_s", "max_lag_s"});
     if (r.Has(m, "skip_s")) s.metrics_skip_s = r.NonNegative(m.at("skip_s"), "metrics.skip_s");
-    if (r.Has(m, "max_lag_s")) s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
+    if (r.Has(m, "max_lag_s"))
+      s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
   }
   if (s.metrics_skip_s >= s.duration_s) {
-    r.Fail("metrics.skip_s", fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));
+    r.Fail("metrics.skip_s",
+           fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));
   }
   return s;
 }
@@ -265,7 +281,8 @@ json ScenarioToJson(const Scenario& s) {
   json controller = ComponentToJson(s.controller);
   controller["rate_hz"] = s.control_rate_hz;
   json obstacles = json::array();
-  for (const auto& o : s.obstacles) obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
+  for (const auto& o : s.obstacles)
+    obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
   json delay{{"model", DelayModelName(s.delay.model)}};
   if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
   return json{{"name", s.name},
@@ -292,12 +309,14 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(file).stem().string();
   CheckName(r, s.name, "name");
   const json& scenarios = r.Require(doc, "", "scenarios");
-  if (!scenarios.is_array() || scenarios.empty()) r.Fail("scenarios", "expected a non-empty list of scenario files");
+  if (!scenarios.is_array() || scenarios.empty())
+    r.Fail("scenarios", "expected a non-empty list of scenario files");
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     const std::string given = r.String(scenarios[i], r.Index("scenarios", i));
     const std::string resolved = ResolvePath(given, file, resolve);
     std::error_code ec;
-    if (!fs::is_regular_file(resolved, ec)) r.Fail(r.Index("scenarios", i), fmt::format("scenario file '{}' not found", given));
+    if (!fs::is_regular_file(resolved, ec))
+      r.Fail(r.Index("scenarios", i), fmt::format("scenario file '{}' not found", given));
     s.scenario_files.push_back(resolved);
   }
   auto list = [&](const std::string& key, std::vector<json>* out) {
@@ -314,7 +333,8 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   list("plants", &s.plants);
   if (r.Has(doc, "seeds")) {
     const json& seeds = doc.at("seeds");
-    if (!seeds.is_array() || seeds.empty()) r.Fail("seeds", "expected a non-empty list of integers");
+    if (!seeds.is_array() || seeds.empty())
+      r.Fail("seeds", "expected a non-empty list of integers");
     for (std::size_t i = 0; i < seeds.size(); ++i) {
       const std::int64_t v = r.Integer(seeds[i], r.Index("seeds", i));
       if (v < 0) r.Fail(r.Index("seeds", i), "must be >= 0");
@@ -326,7 +346,8 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
     r.CheckKeys(s.overrides, "overrides", kScenarioKeys);
     for (const char* k : {"name", "plant", "controller"}) {
       if (s.overrides.contains(k)) {
-        r.Fail(r.Join("overrides", k), "set plants/controllers in the suite's own lists, not in overrides");
+        r.Fail(r.Join("overrides", k),
+               "set plants/controllers in the suite's own lists, not in overrides");
       }
     }
   }
@@ -360,14 +381,16 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           json doc = base;
           if (!controllers[ci].is_null()) {
             json c = controllers[ci];
-            if (!c.contains("rate_hz") && base.contains("controller") && base["controller"].contains("rate_hz")) {
+            if (!c.contains("rate_hz") && base.contains("controller") &&
+                base["controller"].contains("rate_hz")) {
               c["rate_hz"] = base["controller"]["rate_hz"];
             }
             doc["controller"] = c;
           }
           if (!plants[pi].is_null()) {
             json p = plants[pi];
-            if (!p.contains("step_s") && base.contains("plant") && base["plant"].contains("step_s")) {
+            if (!p.contains("step_s") && base.contains("plant") &&
+                base["plant"].contains("step_s")) {
               p["step_s"] = base["plant"]["step_s"];
             }
             doc["plant"] = p;
@@ -379,20 +402,25 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
             sc = ParseScenario(doc, file, resolve);
           } catch (const ConfigError& e) {
             if (e.key().rfind("controller", 0) == 0 && !controllers[ci].is_null()) {
-              throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10), e.why());
+              throw ConfigError(suite.source,
+                                ConfigReader::Index("controllers", ci) + e.key().substr(10),
+                                e.why());
             }
             if (e.key().rfind("plant", 0) == 0 && !plants[pi].is_null()) {
-              throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5), e.why());
+              throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
+                                e.why());
             }
             throw;
           }
           RunSpec run;
           run.index = static_cast<int>(runs.size());
-          run.id = fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
+          run.id =
+              fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
           const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
           if (auto it = seen.find(run.id); it != seen.end()) {
-            suite_reader.Fail("", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
-                                              run.id, it->second, where));
+            suite_reader.Fail(
+                "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
+                                run.id, it->second, where));
           }
           seen[run.id] = where;
           run.scenario = std::move(sc);
@@ -407,8 +435,8 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
 std::vector<RunSpec> SingleRun(const Scenario& scenario) {
   RunSpec run;
   run.index = 0;
-  run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name, scenario.plant.name,
-                       scenario.seed);
+  run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name,
+                       scenario.plant.name, scenario.seed);
   run.scenario = scenario;
   return {run};
 }

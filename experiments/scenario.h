@@ -95,8 +95,8 @@ enum class InitialState { kAtReference, kStraight };
 
 struct Scenario {
   std::string name;
-  std::string source;       ///< the file it came from
-  std::string arm_file;     ///< resolved path
+  std::string source;    ///< the file it came from
+  std::string arm_file;  ///< resolved path
   ComponentSpec plant;
   double plant_step_s = 0;
   ComponentSpec estimator{"default", "default", nlohmann::json::object()};
@@ -127,10 +127,10 @@ nlohmann::json ScenarioToJson(const Scenario& scenario);
 struct SuiteSpec {
   std::string name;
   std::string source;
-  std::vector<std::string> scenario_files;   ///< resolved
-  std::vector<nlohmann::json> controllers;   ///< raw `controller` documents (may be empty)
-  std::vector<nlohmann::json> plants;        ///< raw `plant` documents (may be empty)
-  std::vector<std::uint64_t> seeds;          ///< may be empty: the scenario's own seed
+  std::vector<std::string> scenario_files;  ///< resolved
+  std::vector<nlohmann::json> controllers;  ///< raw `controller` documents (may be empty)
+  std::vector<nlohmann::json> plants;       ///< raw `plant` documents (may be empty)
+  std::vector<std::uint64_t> seeds;         ///< may be empty: the scenario's own seed
   nlohmann::json overrides = nlohmann::json::object();
 };
 

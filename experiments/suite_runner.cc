@@ -1,19 +1,19 @@
 #include "experiments/suite_runner.h"
 
-#include <atomic>
-#include <cstdio>
-#include <chrono>
 #include <fmt/core.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <thread>
-
-#include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "experiments/output.h"
 
@@ -23,7 +23,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 bool SuiteRunOptions::IsValid(std::string* why) const {
-  if (jobs < 1) { *why = "jobs must be >= 1"; return false; }
+  if (jobs < 1) {
+    *why = "jobs must be >= 1";
+    return false;
+  }
   if (shard_count < 1 || shard_index < 1 || shard_index > shard_count) {
     *why = fmt::format("shard {}/{} is not k/n with 1 <= k <= n", shard_index, shard_count);
     return false;
@@ -49,7 +52,8 @@ void ParseShard(const std::string& text, int* k, int* n) {
   }
 }
 
-json SuiteManifest(const std::string& name, const std::string& source, const std::vector<RunSpec>& runs) {
+json SuiteManifest(const std::string& name, const std::string& source,
+                   const std::vector<RunSpec>& runs) {
   json list = json::array();
   for (const auto& r : runs) {
     list.push_back({{"index", r.index},
@@ -105,7 +109,8 @@ json WithoutShard(json manifest) {
 RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs::path& out) {
   RunComponents c = factory(run.scenario);
   const RunResult result = RunClosedLoop(run.scenario, c);
-  const RunMetrics metrics = ComputeMetrics(result.log, MetricsOptionsFor(run.scenario, c.p_max_pa));
+  const RunMetrics metrics =
+      ComputeMetrics(result.log, MetricsOptionsFor(run.scenario, c.p_max_pa));
 
   json meta{{"run_id", run.id},
             {"index", run.index},
@@ -143,7 +148,8 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   if (!options.IsValid(&why)) throw std::invalid_argument(why);
   const std::vector<RunSpec> runs = ShardOf(all_runs, options.shard_index, options.shard_count);
   json manifest = manifest_all;
-  if (options.shard_count > 1) manifest["shard"] = fmt::format("{}/{}", options.shard_index, options.shard_count);
+  if (options.shard_count > 1)
+    manifest["shard"] = fmt::format("{}/{}", options.shard_index, options.shard_count);
 
   // Validate before any output: every run's components must build.
   if (options.validate_components) {
@@ -154,14 +160,16 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   const bool exists = fs::exists(out, ec);
   const bool nonempty = exists && fs::is_directory(out, ec) && !fs::is_empty(out, ec);
   if (exists && !fs::is_directory(out, ec)) {
-    throw std::runtime_error(fmt::format("output '{}' exists and is not a directory", out.string()));
+    throw std::runtime_error(
+        fmt::format("output '{}' exists and is not a directory", out.string()));
   }
   if (nonempty) {
     switch (options.existing) {
       case ExistingOutput::kRefuse:
-        throw std::runtime_error(fmt::format(
-            "output directory '{}' already exists; use --force to overwrite it or --resume to continue it",
-            out.string()));
+        throw std::runtime_error(
+            fmt::format("output directory '{}' already exists; use --force to overwrite it or "
+                        "--resume to continue it",
+                        out.string()));
       case ExistingOutput::kOverwrite:
         fs::remove_all(out);
         break;
@@ -172,7 +180,8 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
         }
         if (json::parse(ReadFile(mf)) != manifest) {
           throw std::runtime_error(fmt::format(
-              "cannot resume '{}': it holds a different suite or shard (suite.json differs)", out.string()));
+              "cannot resume '{}': it holds a different suite or shard (suite.json differs)",
+              out.string()));
         }
         break;
       }
@@ -196,7 +205,8 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
     }
   }
   if (!options.quiet && summary.skipped > 0) {
-    fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped, summary.total);
+    fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped,
+               summary.total);
   }
 
   std::mutex mutex;
@@ -216,10 +226,12 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
       fmt::print(stderr, "softmpc: run {} failed: {}\n", run.id, error);
     }
     if (!options.quiet) {
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const double eta = elapsed / done * static_cast<double>(todo.size() - done);
-      fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done, summary.total,
-                 run.id, error.empty() ? "done" : "FAILED", Clock(elapsed), Clock(eta));
+      fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done,
+                 summary.total, run.id, error.empty() ? "done" : "FAILED", Clock(elapsed),
+                 Clock(eta));
     }
   };
 
@@ -265,7 +277,9 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
       } else if (WEXITSTATUS(status) != 0) {
         std::error_code ec2;
         const fs::path ef = errors / (run.id + ".txt");
-        error = fs::exists(ef, ec2) ? ReadFile(ef) : fmt::format("worker exited with status {}", WEXITSTATUS(status));
+        error = fs::exists(ef, ec2)
+                    ? ReadFile(ef)
+                    : fmt::format("worker exited with status {}", WEXITSTATUS(status));
         fs::remove(ef, ec2);
       } else if (!IsFinishedRun(out / "runs" / run.id)) {
         error = "worker finished without writing its run";
@@ -306,15 +320,18 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
   std::set<std::string> marks;
   for (const auto& dir : shards) {
     const fs::path mf = dir / "suite.json";
-    if (!fs::exists(mf)) throw std::runtime_error(fmt::format("merge: '{}' has no suite.json", dir.string()));
+    if (!fs::exists(mf))
+      throw std::runtime_error(fmt::format("merge: '{}' has no suite.json", dir.string()));
     const json m = json::parse(ReadFile(mf));
     if (manifest.is_null()) {
       manifest = WithoutShard(m);
     } else if (WithoutShard(m) != manifest) {
-      throw std::runtime_error(fmt::format("merge: '{}' belongs to a different suite", dir.string()));
+      throw std::runtime_error(
+          fmt::format("merge: '{}' belongs to a different suite", dir.string()));
     }
     const std::string mark = m.value("shard", std::string("1/1"));
-    if (!marks.insert(mark).second) throw std::runtime_error(fmt::format("merge: shard {} given twice", mark));
+    if (!marks.insert(mark).second)
+      throw std::runtime_error(fmt::format("merge: shard {} given twice", mark));
   }
   // Every run of the suite exactly once.
   std::vector<std::pair<std::string, fs::path>> sources;
@@ -324,25 +341,27 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
     for (const auto& dir : shards) {
       if (IsFinishedRun(dir / "runs" / id)) found.push_back(dir / "runs" / id);
     }
-    if (found.empty()) throw std::runtime_error(fmt::format("merge: run '{}' is missing from every shard", id));
+    if (found.empty())
+      throw std::runtime_error(fmt::format("merge: run '{}' is missing from every shard", id));
     if (found.size() > 1) {
-      throw std::runtime_error(fmt::format("merge: run '{}' is in more than one shard ({} and {})", id,
-                                           found[0].string(), found[1].string()));
+      throw std::runtime_error(fmt::format("merge: run '{}' is in more than one shard ({} and {})",
+                                           id, found[0].string(), found[1].string()));
     }
     sources.emplace_back(id, found[0]);
   }
   std::error_code ec;
   if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
     if (!overwrite) {
-      throw std::runtime_error(fmt::format("output directory '{}' already exists; use --force to overwrite it",
-                                           out.string()));
+      throw std::runtime_error(fmt::format(
+          "output directory '{}' already exists; use --force to overwrite it", out.string()));
     }
     fs::remove_all(out);
   }
   const fs::path tmp = out.string() + ".tmp-merge";
   fs::remove_all(tmp, ec);
   fs::create_directories(tmp / "runs");
-  for (const auto& [id, src] : sources) fs::copy(src, tmp / "runs" / id, fs::copy_options::recursive);
+  for (const auto& [id, src] : sources)
+    fs::copy(src, tmp / "runs" / id, fs::copy_options::recursive);
   WriteFileAtomic(tmp / "suite.json", FormatJson(manifest));
   fs::remove_all(out, ec);
   fs::rename(tmp, out);

@@ -30,8 +30,8 @@ enum class ExistingOutput { kRefuse, kOverwrite, kResume };
 
 struct SuiteRunOptions {
   int jobs = 1;
-  int shard_index = 1;   ///< k of --shard k/n (1-based)
-  int shard_count = 1;   ///< n
+  int shard_index = 1;  ///< k of --shard k/n (1-based)
+  int shard_count = 1;  ///< n
   ExistingOutput existing = ExistingOutput::kRefuse;
   bool quiet = false;
   /// Each run in its own forked worker process (up to `jobs` at once) rather than a thread:

@@ -23,8 +23,8 @@ const std::vector<PaperFigure>& PaperFigures() {
 namespace {
 
 // Mean of a metric over the runs of (controller, plant); NaN if none.
-double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller, const std::string& plant,
-              double RunMetrics::*field) {
+double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
+              const std::string& plant, double RunMetrics::*field) {
   double sum = 0;
   int n = 0;
   for (const auto& r : runs) {
@@ -52,7 +52,8 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {
-        ClaimCheck c{figure, plant, fmt::format("{} RMSE <= {} x {} RMSE", mpc, o.rmse_ratio, o.baseline)};
+        ClaimCheck c{figure, plant,
+                     fmt::format("{} RMSE <= {} x {} RMSE", mpc, o.rmse_ratio, o.baseline)};
         const double m = MeanOf(runs, mpc, plant, &RunMetrics::rmse_m);
         const double base = MeanOf(runs, o.baseline, plant, &RunMetrics::rmse_m);
         c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
@@ -61,7 +62,8 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
         c.pass = c.applicable && c.value <= c.limit;
         out.push_back(c);
       } else if (figure == "square") {
-        ClaimCheck c{figure, plant, fmt::format("{} corner overshoot <= {} m", mpc, o.corner_overshoot_m)};
+        ClaimCheck c{figure, plant,
+                     fmt::format("{} corner overshoot <= {} m", mpc, o.corner_overshoot_m)};
         double worst = -INFINITY;  // every seed must pass: the worst one counts
         for (const auto& r : runs) {
           if (r.scenario.controller.name == mpc && r.scenario.plant.name == plant) {
@@ -93,8 +95,10 @@ std::string FormatClaims(const std::vector<ClaimCheck>& claims) {
   std::string out;
   for (const auto& c : claims) {
     out += fmt::format("- **{}** {} on {}: {} (value {:.4g}, limit {:.4g})\n",
-                       !c.applicable ? "N/A" : c.pass ? "PASS" : "FAIL", c.figure, c.plant, c.claim, c.value,
-                       c.limit);
+                       !c.applicable ? "N/A"
+                       : c.pass      ? "PASS"
+                                     : "FAIL",
+                       c.figure, c.plant, c.claim, c.value, c.limit);
   }
   return out;
 }

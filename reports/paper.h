@@ -23,7 +23,7 @@ namespace softmpc {
 
 struct PaperFigure {
   std::string name;
-  std::string suite;        ///< resource path of its suite file
+  std::string suite;  ///< resource path of its suite file
   std::string description;
 };
 
@@ -33,13 +33,13 @@ struct ClaimCheck {
   std::string figure, plant, claim;
   double value = 0, limit = 0;
   bool pass = false;
-  bool applicable = true;   ///< false when a run the claim needs is missing
+  bool applicable = true;  ///< false when a run the claim needs is missing
 };
 
 struct ClaimOptions {
   /// The claims are checked for every controller whose name contains this (the MPC family)…
   std::string mpc_marker = "mpc";
-  std::string baseline = "quasi_static";     ///< …against this baseline
+  std::string baseline = "quasi_static";  ///< …against this baseline
   double rmse_ratio = 0.5;
   double corner_overshoot_m = 0.005;
 };

@@ -1,7 +1,7 @@
 #include "reports/report.h"
 
-#include <fmt/core.h>
 #include <fcntl.h>
+#include <fmt/core.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
@@ -37,7 +37,8 @@ RunRecord LoadRun(const fs::path& dir) {
   r.index = meta.value("index", 0);
   r.p_max_pa = meta.value("p_max_Pa", 0.0);
   r.plant_status = meta.value("plant_status", std::string("ok"));
-  r.scenario = ParseScenario(meta.at("scenario"), meta_file.string(), nullptr, /*check_files=*/false);
+  r.scenario =
+      ParseScenario(meta.at("scenario"), meta_file.string(), nullptr, /*check_files=*/false);
   r.log = ReadLogCsv((dir / "log.csv").string());
   r.metrics = ComputeMetrics(r.log, MetricsOptionsFor(r.scenario, r.p_max_pa));
   return r;
@@ -59,7 +60,8 @@ std::vector<RunRecord> LoadRuns(const fs::path& dir) {
     return runs;
   }
   const fs::path root = dir / "runs";
-  if (!fs::is_directory(root)) throw std::runtime_error(fmt::format("{}: no runs/ directory", dir.string()));
+  if (!fs::is_directory(root))
+    throw std::runtime_error(fmt::format("{}: no runs/ directory", dir.string()));
   for (const auto& e : fs::directory_iterator(root)) {
     if (!e.is_directory() || e.path().filename().string().rfind(".tmp-", 0) == 0) continue;
     if (!fs::exists(e.path() / "meta.json")) continue;
@@ -74,14 +76,16 @@ std::vector<RunRecord> LoadRuns(const fs::path& dir) {
 std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
   std::string out =
       "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
-      "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,fallbacks,"
+      "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
+      "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", r.scenario.name,
-                       r.scenario.controller.name, r.scenario.plant.name, r.scenario.seed, r.id, m.samples,
-                       Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
-                       Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                       r.scenario.name, r.scenario.controller.name, r.scenario.plant.name,
+                       r.scenario.seed, r.id, m.samples, Num(m.rmse_m), Num(m.max_err_m),
+                       Num(m.rmse_plane_m), Num(m.max_err_plane_m), Num(m.mean_lag_s),
+                       Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
                        m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m),
                        m.obstacle_hits, m.contacts, Num(m.corner_overshoot_m), r.plant_status);
   }
@@ -137,8 +141,10 @@ double Sum(const std::vector<const RunRecord*>& runs, int RunMetrics::*field) {
 
 std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
   std::string out = "# softmpc summary\n\n";
-  out += "Means over seeds (counts are totals). Tracking metrics skip the first `metrics.skip_s` of each run; "
-         "see summary.csv for every run.\n";
+  out +=
+      "Means over seeds (counts are totals). Tracking metrics skip the first `metrics.skip_s` of "
+      "each run; "
+      "see summary.csv for every run.\n";
   for (const auto& g : GroupRuns(runs)) {
     out += fmt::format("\n## {} on {}\n\n| metric |", g.scenario, g.plant);
     for (const auto& c : g.controllers) out += fmt::format(" {} |", c);
@@ -147,12 +153,14 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
     out += "\n";
     auto row_mean = [&](const char* label, double RunMetrics::*f) {
       out += fmt::format("| {} |", label);
-      for (const auto& c : g.controllers) out += fmt::format(" {} |", Short(Mean(g.by_controller.at(c), f)));
+      for (const auto& c : g.controllers)
+        out += fmt::format(" {} |", Short(Mean(g.by_controller.at(c), f)));
       out += "\n";
     };
     auto row_sum = [&](const char* label, int RunMetrics::*f) {
       out += fmt::format("| {} |", label);
-      for (const auto& c : g.controllers) out += fmt::format(" {} |", Sum(g.by_controller.at(c), f));
+      for (const auto& c : g.controllers)
+        out += fmt::format(" {} |", Sum(g.by_controller.at(c), f));
       out += "\n";
     };
     out += "| runs (seeds) |";
@@ -187,10 +195,12 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
 
 namespace {
 
-bool RunGnuplot(const std::string& exe, const fs::path& dir, const fs::path& script, std::string* why) {
+bool RunGnuplot(const std::string& exe, const fs::path& dir, const fs::path& script,
+                std::string* why) {
   pid_t pid = 0;
   std::string script_s = script.string();
-  std::vector<char*> argv{const_cast<char*>(exe.c_str()), const_cast<char*>(script_s.c_str()), nullptr};
+  std::vector<char*> argv{const_cast<char*>(exe.c_str()), const_cast<char*>(script_s.c_str()),
+                          nullptr};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
@@ -205,7 +215,8 @@ bool RunGnuplot(const std::string& exe, const fs::path& dir, const fs::path& scr
   int status = 0;
   waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    *why = fmt::format("'{} {}' failed (exit status {})", exe, script_s, WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    *why = fmt::format("'{} {}' failed (exit status {})", exe, script_s,
+                       WIFEXITED(status) ? WEXITSTATUS(status) : -1);
     return false;
   }
   return true;
@@ -219,8 +230,8 @@ std::string Quote(const std::string& s) {
 
 }  // namespace
 
-bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir, const PlotOptions& options,
-                std::string* why) {
+bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
+                const PlotOptions& options, std::string* why) {
   fs::create_directories(plot_dir);
   bool ok = true;
   for (const auto& g : GroupRuns(runs)) {
@@ -232,8 +243,8 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir, co
       const RunRecord* r = g.by_controller.at(c).front();
       std::string dat = "# time_s ref_x_m ref_y_m tip_x_m tip_y_m err_m\n";
       for (const auto& row : r->log.rows) {
-        dat += fmt::format("{} {} {} {} {} {}\n", row.time_s, row.ref.x(), row.ref.y(), row.tip.x(), row.tip.y(),
-                           (row.tip - row.ref).norm());
+        dat += fmt::format("{} {} {} {} {} {}\n", row.time_s, row.ref.x(), row.ref.y(), row.tip.x(),
+                           row.tip.y(), (row.tip - row.ref).norm());
       }
       const std::string file = fmt::format("{}__{}.dat", stem, c);
       WriteFileAtomic(plot_dir / file, dat);
@@ -252,24 +263,31 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir, co
                           Quote(stem + "_" + kind + ".svg"), body);
       }
     };
-    std::string xy = fmt::format("set title {}\nset xlabel 'x (m)'\nset ylabel 'y (m)'\nset size ratio -1\n",
-                                 Quote(fmt::format("{} on {}: tip path (xy)", g.scenario, g.plant)));
+    std::string xy =
+        fmt::format("set title {}\nset xlabel 'x (m)'\nset ylabel 'y (m)'\nset size ratio -1\n",
+                    Quote(fmt::format("{} on {}: tip path (xy)", g.scenario, g.plant)));
     xy += "unset object\n";
     int obj = 1;
     for (const auto& ob : first->scenario.obstacles) {
-      xy += fmt::format("set object {} circle at {},{} size {} fc rgb 'gray' fs transparent solid 0.4 border lc rgb 'black'\n",
-                        obj++, ob.centre_m.x(), ob.centre_m.y(), ob.radius_m);
+      xy += fmt::format(
+          "set object {} circle at {},{} size {} fc rgb 'gray' fs transparent solid 0.4 border lc "
+          "rgb 'black'\n",
+          obj++, ob.centre_m.x(), ob.centre_m.y(), ob.radius_m);
     }
-    xy += fmt::format("plot {} using 2:3 with lines lw 2 dt 2 lc rgb 'black' title 'reference'", Quote(series.front().second));
-    for (const auto& [c, file] : series) xy += fmt::format(", {} using 4:5 with lines lw 1.5 title {}", Quote(file), Quote(c));
+    xy += fmt::format("plot {} using 2:3 with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
+                      Quote(series.front().second));
+    for (const auto& [c, file] : series)
+      xy += fmt::format(", {} using 4:5 with lines lw 1.5 title {}", Quote(file), Quote(c));
     xy += "\n";
     terminals("xy", xy);
-    std::string err = fmt::format("set title {}\nset xlabel 'time (s)'\nset ylabel 'tracking error (m)'\nset size noratio\nunset object\n",
-                                  Quote(fmt::format("{} on {}: tracking error", g.scenario, g.plant)));
+    std::string err = fmt::format(
+        "set title {}\nset xlabel 'time (s)'\nset ylabel 'tracking error (m)'\nset size "
+        "noratio\nunset object\n",
+        Quote(fmt::format("{} on {}: tracking error", g.scenario, g.plant)));
     err += "plot ";
     for (std::size_t i = 0; i < series.size(); ++i) {
-      err += fmt::format("{}{} using 1:6 with lines lw 1.5 title {}", i ? ", " : "", Quote(series[i].second),
-                         Quote(series[i].first));
+      err += fmt::format("{}{} using 1:6 with lines lw 1.5 title {}", i ? ", " : "",
+                         Quote(series[i].second), Quote(series[i].first));
     }
     err += "\n";
     terminals("error", err);
@@ -289,12 +307,14 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir, co
 
 ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
   const std::vector<RunRecord> runs = LoadRuns(dir);
-  if (runs.empty()) throw std::runtime_error(fmt::format("{}: no finished runs to report", dir.string()));
+  if (runs.empty())
+    throw std::runtime_error(fmt::format("{}: no finished runs to report", dir.string()));
   ReportResult result;
   result.runs = static_cast<int>(runs.size());
   WriteFileAtomic(dir / "summary.csv", FormatSummaryCsv(runs));
   WriteFileAtomic(dir / "summary.md", FormatSummaryMarkdown(runs));
-  if (options.plots) result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
+  if (options.plots)
+    result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
   return result;
 }
 

@@ -40,7 +40,7 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs);
 std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs);
 
 struct PlotOptions {
-  std::string gnuplot = "gnuplot";   ///< executable (looked up on PATH)
+  std::string gnuplot = "gnuplot";  ///< executable (looked up on PATH)
   bool png = true;
   bool svg = true;
 };

@@ -12,7 +12,7 @@ namespace softmpc {
 
 struct WorkflowOptions {
   SuiteRunOptions suite;
-  bool report = true;         ///< write summary.csv/md and plots when every run of the suite is there
+  bool report = true;  ///< write summary.csv/md and plots when every run of the suite is there
   ReportOptions report_options;
 };
 
@@ -31,6 +31,7 @@ WorkflowResult RunSuiteFile(const std::string& suite_file, const std::filesystem
 /// One scenario as a one-run suite (optionally with another seed).
 WorkflowResult RunScenarioFile(const std::string& scenario_file, const std::filesystem::path& out,
                                const WorkflowOptions& options, const PathResolver& resolve,
-                               const ComponentFactory& factory, const std::uint64_t* seed = nullptr);
+                               const ComponentFactory& factory,
+                               const std::uint64_t* seed = nullptr);
 
 }  // namespace softmpc

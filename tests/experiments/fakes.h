@@ -12,8 +12,8 @@
 // `bad_every`-th step returns a NaN command.
 #pragma once
 
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <random>
 #include <thread>
 #include <vector>
@@ -26,9 +26,9 @@
 
 namespace softmpc::testing {
 
-constexpr double kFakeLength = 0.25;     // m
-constexpr double kFakeGain = 2e-5;       // rad/Pa
-constexpr double kFakePmax = 65000;      // Pa
+constexpr double kFakeLength = 0.25;  // m
+constexpr double kFakeGain = 2e-5;    // rad/Pa
+constexpr double kFakePmax = 65000;   // Pa
 /// Wall-clock sleep per Compute() (ms), to make runs slow enough to interrupt; no effect on output.
 inline int g_fake_sleep_ms = 0;
 
@@ -159,8 +159,10 @@ class FakeController final : public Controller {
   }
   const Command& Compute(const Observation&, const ReferencePreview& ref) override {
     ++step_;
-    if (g_fake_sleep_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(g_fake_sleep_ms));
-    const Eigen::Vector3d r = ref.points[std::min<std::size_t>(o_.lookahead, ref.points.size() - 1)];
+    if (g_fake_sleep_ms > 0)
+      std::this_thread::sleep_for(std::chrono::milliseconds(g_fake_sleep_ms));
+    const Eigen::Vector3d r =
+        ref.points[std::min<std::size_t>(o_.lookahead, ref.points.size() - 1)];
     const Eigen::Vector2d u = Eigen::Vector2d(r.x(), r.y()) / (kFakeLength * kFakeGain);
     const Eigen::Vector3d target = FakeChambers(u);
     const Eigen::Vector3d prev = cmd_.chamber_pressures;
@@ -202,7 +204,8 @@ inline RunComponents MakeFakeComponents(const Scenario& s) {
     throw ConfigError(s.source, "plant.type", "unknown plant type '" + s.plant.type + "'");
   }
   if (s.controller.type != "fake_tracker") {
-    throw ConfigError(s.source, "controller.type", "unknown controller type '" + s.controller.type + "'");
+    throw ConfigError(s.source, "controller.type",
+                      "unknown controller type '" + s.controller.type + "'");
   }
   auto plant = std::make_unique<FakePlant>(po);
   FakeControllerOptions co;

@@ -1,10 +1,10 @@
 // The softmpc command line end to end: exit codes, messages and what is (not) left on disk.
+#include <fmt/core.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
-#include <fmt/core.h>
 
 #include "test_helpers.h"
 
@@ -22,7 +22,8 @@ struct Result {
 // Runs the softmpc binary with args (each already shell-safe), capturing stdout and stderr.
 Result Softmpc(const std::string& args, const fs::path& tmp) {
   const fs::path out = tmp / "stdout.txt", err = tmp / "stderr.txt";
-  const std::string cmd = fmt::format("{}/bin/softmpc {} >{} 2>{}", SOFTMPC_BINARY_DIR, args, out.string(), err.string());
+  const std::string cmd = fmt::format("{}/bin/softmpc {} >{} 2>{}", SOFTMPC_BINARY_DIR, args,
+                                      out.string(), err.string());
   const int status = std::system(cmd.c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -45,13 +46,19 @@ TEST(Cli, BadScenarioFilesFailWithTheirMessageAndLeaveNothing) {
   };
   const std::vector<Case> cases = {
       {"unknown key", good + "colour: red\n", "'colour': unknown key"},
-      {"wrong type", replace("rate_hz: 15", "rate_hz: fast"), "'controller.rate_hz': expected a number"},
-      {"bad reference", replace("type: circle", "type: spiral"), "'reference.type': unknown value 'spiral'"},
-      {"missing key", replace("duration_s: 3\n", "") + "reference2: 1\n", "'reference2': unknown key"},
-      {"unknown controller", replace("quasi_static", "fuzzy"), "'controller.type': unknown controller type 'fuzzy'"},
-      {"unknown plant", replace("type: cvode", "type: mujoco"), "'plant.type': unknown plant type 'mujoco'"},
+      {"wrong type", replace("rate_hz: 15", "rate_hz: fast"),
+       "'controller.rate_hz': expected a number"},
+      {"bad reference", replace("type: circle", "type: spiral"),
+       "'reference.type': unknown value 'spiral'"},
+      {"missing key", replace("duration_s: 3\n", "") + "reference2: 1\n",
+       "'reference2': unknown key"},
+      {"unknown controller", replace("quasi_static", "fuzzy"),
+       "'controller.type': unknown controller type 'fuzzy'"},
+      {"unknown plant", replace("type: cvode", "type: mujoco"),
+       "'plant.type': unknown plant type 'mujoco'"},
       {"bad plant option", replace("rtol: 1.0e-6", "rtol: 1.0e-6, colour: 1"), "colour"},
-      {"bad controller option", replace("rate_hz: 15}", "rate_hz: 15, options: {gain: x}}"), "gain"},
+      {"bad controller option", replace("rate_hz: 15}", "rate_hz: 15, options: {gain: x}}"),
+       "gain"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.what);
@@ -64,7 +71,8 @@ TEST(Cli, BadScenarioFilesFailWithTheirMessageAndLeaveNothing) {
     EXPECT_THAT(r.err, HasSubstr(c.expect));
     EXPECT_FALSE(fs::exists(out)) << "partial output left behind";
   }
-  const Result missing = Softmpc(fmt::format("run {} --out {}", (dir / "none.yaml").string(), (dir / "o").string()), dir);
+  const Result missing = Softmpc(
+      fmt::format("run {} --out {}", (dir / "none.yaml").string(), (dir / "o").string()), dir);
   EXPECT_EQ(missing.code, 2);
   EXPECT_THAT(missing.err, HasSubstr("file not found"));
 }
@@ -72,7 +80,8 @@ TEST(Cli, BadScenarioFilesFailWithTheirMessageAndLeaveNothing) {
 TEST(Cli, RunWritesLogMetaAndReportAndRefusesToOverwrite) {
   const fs::path dir = testing::TempDir("cli");
   const fs::path out = dir / "out";
-  const std::string run = fmt::format("run {} --out {} --quiet", testing::TestData("short_circle.yaml"), out.string());
+  const std::string run =
+      fmt::format("run {} --out {} --quiet", testing::TestData("short_circle.yaml"), out.string());
   const Result r = Softmpc(run, dir);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("## short_circle on cvode"));
@@ -98,14 +107,19 @@ TEST(Cli, RunWritesLogMetaAndReportAndRefusesToOverwrite) {
 TEST(Cli, BadCommandLinesAreRefused) {
   const fs::path dir = testing::TempDir("cli");
   const std::string suite = testing::TestData("fake_suite.yaml");
-  EXPECT_NE(Softmpc(fmt::format("suite {} --out {} --shard 3/2", suite, (dir / "o").string()), dir).code, 0);
-  EXPECT_NE(Softmpc(fmt::format("suite {} --out {} --jobs 0", suite, (dir / "o").string()), dir).code, 0);
-  const Result only = Softmpc(fmt::format("paper --out {} --only nonsense", (dir / "p").string()), dir);
+  EXPECT_NE(
+      Softmpc(fmt::format("suite {} --out {} --shard 3/2", suite, (dir / "o").string()), dir).code,
+      0);
+  EXPECT_NE(
+      Softmpc(fmt::format("suite {} --out {} --jobs 0", suite, (dir / "o").string()), dir).code, 0);
+  const Result only =
+      Softmpc(fmt::format("paper --out {} --only nonsense", (dir / "p").string()), dir);
   EXPECT_NE(only.code, 0);
   EXPECT_THAT(only.err, HasSubstr("unknown figure 'nonsense'"));
   EXPECT_FALSE(fs::exists(dir / "o"));
   EXPECT_FALSE(fs::exists(dir / "p"));
-  const Result merge = Softmpc(fmt::format("merge --out {} {}", (dir / "m").string(), (dir / "nothing").string()), dir);
+  const Result merge = Softmpc(
+      fmt::format("merge --out {} {}", (dir / "m").string(), (dir / "nothing").string()), dir);
   EXPECT_NE(merge.code, 0);
   EXPECT_THAT(merge.err, HasSubstr("no suite.json"));
 }

@@ -11,7 +11,9 @@
 namespace softmpc::testing {
 
 inline std::string SourceDir() { return SOFTMPC_SOURCE_DIR; }
-inline std::string TestData(const std::string& name) { return SourceDir() + "/tests/experiments/data/" + name; }
+inline std::string TestData(const std::string& name) {
+  return SourceDir() + "/tests/experiments/data/" + name;
+}
 
 /// Resources relative to the source tree, as the app resolves them relative to its install.
 inline PathResolver SourceResolver() {
@@ -21,8 +23,9 @@ inline PathResolver SourceResolver() {
 /// A fresh empty directory under the test temp dir.
 inline std::filesystem::path TempDir(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::filesystem::path p = std::filesystem::temp_directory_path() /
-                            ("softmpc_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + name);
+  std::filesystem::path p =
+      std::filesystem::temp_directory_path() /
+      ("softmpc_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + name);
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;
@@ -44,7 +47,8 @@ inline void WriteText(const std::filesystem::path& p, const std::string& text) {
 inline std::map<std::string, std::string> TreeContents(const std::filesystem::path& dir) {
   std::map<std::string, std::string> out;
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file()) out[std::filesystem::relative(e.path(), dir).string()] = Slurp(e.path());
+    if (e.is_regular_file())
+      out[std::filesystem::relative(e.path(), dir).string()] = Slurp(e.path());
   }
   return out;
 }

@@ -102,7 +102,8 @@ TEST(Metrics, LagOfADelayedFollowerIsItsDelay) {
   log.nq = 2;
   log.num_chambers = 3;
   const double dt = 0.05;
-  for (int k = 0; k < 200; ++k) log.rows.push_back(Row(k * dt, ref.At(k * dt), ref.At(k * dt - 3 * dt)));
+  for (int k = 0; k < 200; ++k)
+    log.rows.push_back(Row(k * dt, ref.At(k * dt), ref.At(k * dt - 3 * dt)));
   MetricsOptions o;
   o.p_max_pa = 1;
   o.skip_s = 0.5;

@@ -13,7 +13,9 @@
 namespace softmpc {
 namespace {
 
-Scenario Short() { return LoadScenario(testing::TestData("short_circle.yaml"), testing::SourceResolver()); }
+Scenario Short() {
+  return LoadScenario(testing::TestData("short_circle.yaml"), testing::SourceResolver());
+}
 
 RunResult RunReal(const Scenario& s, RunMetrics* metrics = nullptr) {
   RunComponents c = DefaultComponentFactory()(s);
@@ -65,7 +67,8 @@ TEST(RealRuns, CommandsStayInsideTheLimitsAndStartAtTheReference) {
 }
 
 Scenario PaperScenario(const std::string& name, const std::string& controller, bool ideal_valves) {
-  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/" + name + ".yaml", testing::SourceResolver());
+  Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/" + name + ".yaml",
+                            testing::SourceResolver());
   s.controller.type = s.controller.name = controller;
   s.controller.options = nlohmann::json::object();
   if (ideal_valves) s.plant.options["valves"] = {{"tau_s", 0.001}, {"dead_time_s", 0.0}};
@@ -89,7 +92,8 @@ TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
     RunReal(s, &qs);
     RecordProperty(mpc_type + "_rmse_m", std::to_string(mpc.rmse_m));
     RecordProperty(mpc_type + "_quasi_static_rmse_m", std::to_string(qs.rmse_m));
-    EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m) << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
+    EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m)
+        << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
     EXPECT_EQ(mpc.limit_violations, 0);
     EXPECT_EQ(qs.limit_violations, 0);
   }

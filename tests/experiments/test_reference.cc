@@ -16,10 +16,10 @@ TEST(Reference, CircleStartsAtAngleAndRunsCounterClockwise) {
   s.turns = 2;
   s.start_s = 1;
   const Reference r(s);
-  EXPECT_TRUE(r.At(0).isApprox(Eigen::Vector3d(0.11, -0.02, -0.26)));      // holds before start
-  EXPECT_TRUE(r.At(1 + 2).isApprox(Eigen::Vector3d(0.01, 0.08, -0.26)));   // quarter lap: +y
-  EXPECT_TRUE(r.At(1 + 4).isApprox(Eigen::Vector3d(-0.09, -0.02, -0.26))); // half lap
-  EXPECT_TRUE(r.At(100).isApprox(Eigen::Vector3d(0.11, -0.02, -0.26)));    // holds the end
+  EXPECT_TRUE(r.At(0).isApprox(Eigen::Vector3d(0.11, -0.02, -0.26)));       // holds before start
+  EXPECT_TRUE(r.At(1 + 2).isApprox(Eigen::Vector3d(0.01, 0.08, -0.26)));    // quarter lap: +y
+  EXPECT_TRUE(r.At(1 + 4).isApprox(Eigen::Vector3d(-0.09, -0.02, -0.26)));  // half lap
+  EXPECT_TRUE(r.At(100).isApprox(Eigen::Vector3d(0.11, -0.02, -0.26)));     // holds the end
   EXPECT_DOUBLE_EQ(r.EndTime(), 17);
   s.clockwise = true;
   EXPECT_NEAR(Reference(s).At(3).y(), -0.12, 1e-12);
@@ -33,7 +33,8 @@ TEST(Reference, SquareWalksThePerimeterAtConstantSpeed) {
   s.period_s = 16;  // 4 s per edge
   const Reference r(s);
   EXPECT_TRUE(r.At(0).isApprox(Eigen::Vector3d(0.12, 0, -0.24)));
-  EXPECT_TRUE(r.At(2).isApprox(Eigen::Vector3d(0.12, 0.12, -0.24)));   // first corner after half an edge
+  EXPECT_TRUE(
+      r.At(2).isApprox(Eigen::Vector3d(0.12, 0.12, -0.24)));  // first corner after half an edge
   EXPECT_TRUE(r.At(4).isApprox(Eigen::Vector3d(0.0, 0.12, -0.24)));
   EXPECT_TRUE(r.At(6).isApprox(Eigen::Vector3d(-0.12, 0.12, -0.24)));
   EXPECT_TRUE(r.At(10).isApprox(Eigen::Vector3d(-0.12, -0.12, -0.24)));

@@ -110,9 +110,10 @@ TEST(Runner, SameSeedGivesByteIdenticalCsvAndAnotherSeedDoesNot) {
 TEST(Runner, CsvHeaderHasUnitsInEveryName) {
   const auto cols = LogColumns(2, 3);
   const std::vector<std::string> expected = {
-      "time_s", "ref_x_m", "ref_y_m", "ref_z_m", "tip_x_m", "tip_y_m", "tip_z_m", "q0_rad", "q1_rad",
-      "dq0_radps", "dq1_radps", "p_cmd0_Pa", "p_cmd1_Pa", "p_cmd2_Pa", "p_meas0_Pa", "p_meas1_Pa",
-      "p_meas2_Pa", "solve_ms", "status", "fallback", "deadline_miss", "contacts"};
+      "time_s",    "ref_x_m",   "ref_y_m",       "ref_z_m",    "tip_x_m",    "tip_y_m",
+      "tip_z_m",   "q0_rad",    "q1_rad",        "dq0_radps",  "dq1_radps",  "p_cmd0_Pa",
+      "p_cmd1_Pa", "p_cmd2_Pa", "p_meas0_Pa",    "p_meas1_Pa", "p_meas2_Pa", "solve_ms",
+      "status",    "fallback",  "deadline_miss", "contacts"};
   EXPECT_EQ(cols, expected);
 }
 

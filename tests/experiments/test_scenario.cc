@@ -53,13 +53,15 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
 
 TEST(Scenario, EveryShippedScenarioAndSuiteIsValid) {
   int scenarios = 0, suites = 0;
-  for (const auto& e : std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios")) {
+  for (const auto& e :
+       std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios")) {
     if (e.path().extension() != ".yaml") continue;
     SCOPED_TRACE(e.path().string());
     EXPECT_NO_THROW(LoadScenario(e.path().string(), SourceResolver()));
     ++scenarios;
   }
-  for (const auto& e : std::filesystem::directory_iterator(testing::SourceDir() + "/config/suites")) {
+  for (const auto& e :
+       std::filesystem::directory_iterator(testing::SourceDir() + "/config/suites")) {
     if (e.path().extension() != ".yaml") continue;
     SCOPED_TRACE(e.path().string());
     EXPECT_NO_THROW(ExpandSuite(LoadSuite(e.path().string(), SourceResolver()), SourceResolver()));
@@ -71,8 +73,8 @@ TEST(Scenario, EveryShippedScenarioAndSuiteIsValid) {
 
 struct BadCase {
   const char* what;
-  std::string yaml;   // the document, or a replacement applied to kGood
-  const char* key;    // expected key path in the error
+  std::string yaml;  // the document, or a replacement applied to kGood
+  const char* key;   // expected key path in the error
   const char* message;
 };
 
@@ -86,16 +88,25 @@ TEST(Scenario, BadFilesNameFileKeyAndProblem) {
   const std::string g = kGood;
   const std::vector<BadCase> cases = {
       {"unknown top-level key", g + "colour: red\n", "colour", "unknown key"},
-      {"unknown nested key", Replace(g, "radius_m: 0.1", "radius: 0.1"), "reference.radius", "unknown key"},
-      {"missing key", Replace(g, "plant: {type: fake, step_s: 0.01}\n", ""), "plant", "missing required key"},
-      {"missing nested key", Replace(g, ", period_s: 10", ""), "reference.period_s", "missing required key"},
-      {"wrong type", Replace(g, "rate_hz: 10", "rate_hz: fast"), "controller.rate_hz", "expected a number"},
-      {"out of range", Replace(g, "radius_m: 0.1", "radius_m: -0.1"), "reference.radius_m", "must be > 0"},
-      {"bad choice", Replace(g, "type: circle", "type: spiral"), "reference.type", "unknown value 'spiral'"},
-      {"bad vector", Replace(g, "[0, 0, -0.26]", "[0, 0]"), "reference.centre_m", "expected a list of 3 numbers"},
+      {"unknown nested key", Replace(g, "radius_m: 0.1", "radius: 0.1"), "reference.radius",
+       "unknown key"},
+      {"missing key", Replace(g, "plant: {type: fake, step_s: 0.01}\n", ""), "plant",
+       "missing required key"},
+      {"missing nested key", Replace(g, ", period_s: 10", ""), "reference.period_s",
+       "missing required key"},
+      {"wrong type", Replace(g, "rate_hz: 10", "rate_hz: fast"), "controller.rate_hz",
+       "expected a number"},
+      {"out of range", Replace(g, "radius_m: 0.1", "radius_m: -0.1"), "reference.radius_m",
+       "must be > 0"},
+      {"bad choice", Replace(g, "type: circle", "type: spiral"), "reference.type",
+       "unknown value 'spiral'"},
+      {"bad vector", Replace(g, "[0, 0, -0.26]", "[0, 0]"), "reference.centre_m",
+       "expected a list of 3 numbers"},
       {"missing arm", Replace(g, "config/arms/sopra.yaml", "no/such/arm.yaml"), "arm", "not found"},
-      {"plant step too long", Replace(g, "step_s: 0.01", "step_s: 0.5"), "plant.step_s", "longer than the control period"},
-      {"bad obstacle", g + "obstacles: [{centre_m: [0, 0, 0]}]\n", "obstacles[0].radius_m", "missing required key"},
+      {"plant step too long", Replace(g, "step_s: 0.01", "step_s: 0.5"), "plant.step_s",
+       "longer than the control period"},
+      {"bad obstacle", g + "obstacles: [{centre_m: [0, 0, 0]}]\n", "obstacles[0].radius_m",
+       "missing required key"},
       {"bad delay", g + "delay: {model: fixed}\n", "delay.fixed_s", "missing required key"},
       {"negative seed", g + "seed: -1\n", "seed", "must be >= 0"},
       {"bad name", Replace(g, "name: good", "name: a/b"), "name", "may contain only"},
@@ -130,8 +141,8 @@ TEST(Suite, ExpandsScenariosControllersPlantsSeedsInOrder) {
   for (int i = 0; i < 8; ++i) EXPECT_EQ(runs[i].index, i);
   // Overrides and replacements are applied; the scenario's other settings are kept.
   EXPECT_DOUBLE_EQ(runs[0].scenario.duration_s, 3);
-  EXPECT_DOUBLE_EQ(runs[0].scenario.control_rate_hz, 10);       // from the scenario
-  EXPECT_DOUBLE_EQ(runs[0].scenario.plant_step_s, 0.01);        // from the scenario
+  EXPECT_DOUBLE_EQ(runs[0].scenario.control_rate_hz, 10);  // from the scenario
+  EXPECT_DOUBLE_EQ(runs[0].scenario.plant_step_s, 0.01);   // from the scenario
   EXPECT_EQ(runs[2].scenario.controller.options.at("rate_limit_pa"), 800);
   EXPECT_EQ(runs[0].scenario.obstacles.size(), 1u);
   EXPECT_EQ(runs[1].scenario.seed, 2u);
@@ -147,7 +158,8 @@ TEST(Suite, BadSuiteEntriesNameTheSuiteFile) {
   const auto dir = testing::TempDir("suite");
   const std::string file = (dir / "s.yaml").string();
   const std::string scen = TestData("fake_circle.yaml");
-  testing::WriteText(file, "scenarios: [" + scen + "]\ncontrollers: [{type: fake_tracker, rate: 3}]\n");
+  testing::WriteText(file,
+                     "scenarios: [" + scen + "]\ncontrollers: [{type: fake_tracker, rate: 3}]\n");
   try {
     ExpandSuite(LoadSuite(file, SourceResolver()), SourceResolver());
     ADD_FAILURE() << "no error";

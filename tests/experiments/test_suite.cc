@@ -1,3 +1,4 @@
+#include <fmt/core.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -5,7 +6,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <fmt/core.h>
 #include <thread>
 
 #include "experiments/suite_runner.h"
@@ -52,7 +52,8 @@ int CountFinished(const fs::path& out) {
 TEST(Suite, WritesOneDirectoryPerRunWithLogMetaAndMetrics) {
   const FakeSuite s = Load();
   const fs::path out = testing::TempDir("out") / "suite";
-  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+  const SuiteRunSummary sum =
+      RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
   EXPECT_EQ(sum.total, 8);
   EXPECT_EQ(sum.completed, 8);
   EXPECT_EQ(sum.failed, 0);
@@ -93,7 +94,8 @@ TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
     o.shard_index = k;
     o.shard_count = 3;
     shards.push_back(base / fmt::format("shard{}", k));
-    const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, shards.back(), o);
+    const SuiteRunSummary sum =
+        RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, shards.back(), o);
     EXPECT_EQ(sum.total, k == 3 ? 2 : 3);
     EXPECT_EQ(CountFinished(shards.back()), sum.total);
   }
@@ -102,7 +104,8 @@ TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
 
   // A missing shard, a duplicated shard or a foreign suite is refused.
   EXPECT_THROW(MergeShards({shards[0], shards[1]}, base / "m2", false), std::runtime_error);
-  EXPECT_THROW(MergeShards({shards[0], shards[0], shards[1], shards[2]}, base / "m3", false), std::runtime_error);
+  EXPECT_THROW(MergeShards({shards[0], shards[0], shards[1], shards[2]}, base / "m3", false),
+               std::runtime_error);
   EXPECT_THROW(MergeShards(shards, base / "merged", false), std::runtime_error);  // exists
   EXPECT_FALSE(fs::exists(base / "m2"));
 }
@@ -125,13 +128,15 @@ TEST(Suite, ExistingOutputIsRefusedUnlessForcedOrResumed) {
 
   SuiteRunOptions resume = Quiet();
   resume.existing = ExistingOutput::kResume;
-  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
+  const SuiteRunSummary sum =
+      RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
   EXPECT_EQ(sum.skipped, 8);
   EXPECT_EQ(sum.completed, 0);
   // Resuming with a different suite is refused.
   std::vector<RunSpec> fewer(s.runs.begin(), s.runs.begin() + 4);
-  EXPECT_THROW(RunSuite(SuiteManifest("other", "x", fewer), fewer, testing::MakeFakeComponents, out, resume),
-               std::runtime_error);
+  EXPECT_THROW(
+      RunSuite(SuiteManifest("other", "x", fewer), fewer, testing::MakeFakeComponents, out, resume),
+      std::runtime_error);
 }
 
 TEST(Suite, KilledSuiteResumedEqualsAnUninterruptedOne) {
@@ -164,7 +169,8 @@ TEST(Suite, KilledSuiteResumedEqualsAnUninterruptedOne) {
 
   SuiteRunOptions resume = Quiet();
   resume.existing = ExistingOutput::kResume;
-  const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
+  const SuiteRunSummary sum =
+      RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, resume);
   EXPECT_EQ(sum.skipped, finished);
   EXPECT_EQ(sum.completed, 8 - finished);
   EXPECT_EQ(TreeContents(out), TreeContents(base / "whole"));
@@ -180,7 +186,8 @@ TEST(Suite, AFailingRunFailsAloneAndIsRetriedOnResume) {
   const SuiteRunSummary sum = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
   EXPECT_EQ(sum.failed, 1);
   EXPECT_EQ(sum.completed, 7);
-  EXPECT_THAT(testing::Slurp(out / "failed" / (s.runs[3].id + ".txt")), HasSubstr("no_such_controller"));
+  EXPECT_THAT(testing::Slurp(out / "failed" / (s.runs[3].id + ".txt")),
+              HasSubstr("no_such_controller"));
   EXPECT_FALSE(fs::exists(out / "runs" / s.runs[3].id));
   s = Load();
   o.existing = ExistingOutput::kResume;
@@ -194,7 +201,8 @@ TEST(Suite, BadConfigurationLeavesNoOutput) {
   FakeSuite s = Load();
   s.runs[5].scenario.controller.type = "no_such_controller";
   const fs::path out = testing::TempDir("bad") / "suite";
-  EXPECT_THROW(RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet()), ConfigError);
+  EXPECT_THROW(RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet()),
+               ConfigError);
   EXPECT_FALSE(fs::exists(out));
 }
 

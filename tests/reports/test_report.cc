@@ -1,7 +1,6 @@
+#include <fmt/core.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <fmt/core.h>
 
 #include <sstream>
 
@@ -24,7 +23,8 @@ fs::path RunFakeSuite(const fs::path& out, bool plots = true) {
   o.suite.quiet = true;
   o.suite.jobs = 2;
   o.report_options.plots = plots;
-  RunSuiteFile(testing::TestData("fake_suite.yaml"), out, o, testing::SourceResolver(), testing::MakeFakeComponents);
+  RunSuiteFile(testing::TestData("fake_suite.yaml"), out, o, testing::SourceResolver(),
+               testing::MakeFakeComponents);
   return out;
 }
 
@@ -40,16 +40,20 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
   const fs::path out = RunFakeSuite(testing::TempDir("r") / "suite", false);
   const auto lines = Lines(testing::Slurp(out / "summary.csv"));
   ASSERT_EQ(lines.size(), 1u + 8);
-  EXPECT_EQ(lines[0],
-            "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
-            "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,fallbacks,"
-            "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status");
-  EXPECT_THAT(lines[1], ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
+  EXPECT_EQ(
+      lines[0],
+      "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
+      "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
+      "fallbacks,"
+      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status");
+  EXPECT_THAT(lines[1],
+              ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
   const auto runs = LoadRuns(out);
   ASSERT_EQ(runs.size(), 8u);
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    const auto m = nlohmann::json::parse(testing::Slurp(out / "runs" / runs[i].id / "metrics.json"));
+    const auto m =
+        nlohmann::json::parse(testing::Slurp(out / "runs" / runs[i].id / "metrics.json"));
     EXPECT_DOUBLE_EQ(runs[i].metrics.rmse_m, m["rmse_m"].get<double>());
     EXPECT_THAT(lines[i + 1], HasSubstr(fmt::format(",{},", runs[i].metrics.rmse_m)));
   }
@@ -81,8 +85,10 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
     log.rows.push_back(r);
   }
   WriteFileAtomic(dir / "log.csv", FormatLogCsv(log));
-  WriteFileAtomic(dir / "meta.json",
-                  FormatJson({{"run_id", "hand"}, {"index", 0}, {"p_max_Pa", 65000}, {"scenario", ScenarioToJson(s)}}));
+  WriteFileAtomic(dir / "meta.json", FormatJson({{"run_id", "hand"},
+                                                 {"index", 0},
+                                                 {"p_max_Pa", 65000},
+                                                 {"scenario", ScenarioToJson(s)}}));
   const ReportResult r = WriteReport(dir.parent_path().parent_path(), ReportOptions{false, {}});
   EXPECT_EQ(r.runs, 1);
   const auto lines = Lines(testing::Slurp(dir.parent_path().parent_path() / "summary.csv"));
@@ -149,8 +155,8 @@ TEST(Report, InterruptedSuiteResumedHasTheSameSummary) {
   o.suite.quiet = true;
   o.suite.existing = ExistingOutput::kResume;
   o.report_options.plots = false;
-  const WorkflowResult r =
-      RunSuiteFile(testing::TestData("fake_suite.yaml"), cut, o, testing::SourceResolver(), testing::MakeFakeComponents);
+  const WorkflowResult r = RunSuiteFile(testing::TestData("fake_suite.yaml"), cut, o,
+                                        testing::SourceResolver(), testing::MakeFakeComponents);
   EXPECT_EQ(r.summary.skipped, 5);
   EXPECT_EQ(r.summary.completed, 3);
   EXPECT_EQ(testing::Slurp(cut / "summary.csv"), testing::Slurp(whole / "summary.csv"));
@@ -159,12 +165,14 @@ TEST(Report, InterruptedSuiteResumedHasTheSameSummary) {
 
 TEST(Report, BadScenarioInASuiteWritesNothing) {
   const fs::path dir = testing::TempDir("bad");
-  testing::WriteText(dir / "bad.yaml", testing::Slurp(testing::TestData("fake_circle.yaml")) + "speed: 3\n");
+  testing::WriteText(dir / "bad.yaml",
+                     testing::Slurp(testing::TestData("fake_circle.yaml")) + "speed: 3\n");
   testing::WriteText(dir / "suite.yaml", "scenarios: [bad.yaml]\n");
   WorkflowOptions o;
   o.suite.quiet = true;
   try {
-    RunSuiteFile((dir / "suite.yaml").string(), dir / "out", o, testing::SourceResolver(), testing::MakeFakeComponents);
+    RunSuiteFile((dir / "suite.yaml").string(), dir / "out", o, testing::SourceResolver(),
+                 testing::MakeFakeComponents);
     ADD_FAILURE() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.file(), (dir / "bad.yaml").string());
@@ -174,7 +182,8 @@ TEST(Report, BadScenarioInASuiteWritesNothing) {
 }
 
 TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
-  auto rec = [](const std::string& ctrl, const std::string& plant, double rmse, double overshoot, int viol) {
+  auto rec = [](const std::string& ctrl, const std::string& plant, double rmse, double overshoot,
+                int viol) {
     RunRecord r;
     r.scenario.controller.name = ctrl;
     r.scenario.plant.name = plant;
@@ -183,13 +192,12 @@ TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
     r.metrics.limit_violations = viol;
     return r;
   };
-  const std::vector<RunRecord> circle = {rec("robust_mpc", "cvode", 0.004, NAN, 0),
-                                         rec("quasi_static", "cvode", 0.01, NAN, 0),
-                                         rec("robust_mpc", "bullet", 0.006, NAN, 0),
-                                         rec("quasi_static", "bullet", 0.01, NAN, 1)};
+  const std::vector<RunRecord> circle = {
+      rec("robust_mpc", "cvode", 0.004, NAN, 0), rec("quasi_static", "cvode", 0.01, NAN, 0),
+      rec("robust_mpc", "bullet", 0.006, NAN, 0), rec("quasi_static", "bullet", 0.01, NAN, 1)};
   const auto c = CheckClaims("circle", circle);
   ASSERT_EQ(c.size(), 4u);
-  EXPECT_TRUE(c[0].pass);   // 0.4 ≤ 0.5
+  EXPECT_TRUE(c[0].pass);  // 0.4 ≤ 0.5
   EXPECT_NEAR(c[0].value, 0.4, 1e-12);
   EXPECT_TRUE(c[1].pass);   // no violations on cvode
   EXPECT_FALSE(c[2].pass);  // 0.6 > 0.5
