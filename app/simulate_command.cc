@@ -164,13 +164,13 @@ int RunSimulate(const SimulateArgs& args) {
     if (!csv) throw std::invalid_argument(fmt::format("--out: cannot write '{}'", args.out));
     std::vector<std::string> cols = {"time_s"};
     for (int j = 0; j < nc; ++j) cols.push_back(fmt::format("p_cmd{}_Pa", j));
-    for (int j = 0; j < nc; ++j) cols.push_back(fmt::format("p{}_Pa", j));
+    for (int j = 0; j < nc; ++j) cols.push_back(fmt::format("p_meas{}_Pa", j));
     for (int s = 1; s <= model.num_segments(); ++s) {
       const std::string name = s == model.num_segments() ? "tip" : fmt::format("seg{}_end", s - 1);
       for (const char* axis : {"x", "y", "z"}) cols.push_back(fmt::format("{}_{}_m", name, axis));
     }
     for (int i = 0; i < model.nq(); ++i) cols.push_back(fmt::format("q{}_rad", i));
-    for (int i = 0; i < model.nq(); ++i) cols.push_back(fmt::format("dq{}_rad_per_s", i));
+    for (int i = 0; i < model.nq(); ++i) cols.push_back(fmt::format("dq{}_radps", i));
     const bool has_truth = plant->Measure().q_true.size() > 0;
     if (has_truth) {
       for (int i = 0; i < model.nq(); ++i) cols.push_back(fmt::format("q_true{}_rad", i));

@@ -5,6 +5,7 @@
 
 #include "experiments/components.h"
 #include "experiments/config_reader.h"
+#include "experiments/reference.h"
 #include "model/arm_model.h"
 
 #if defined(SOFTMPC_HAVE_PLANTS) && defined(SOFTMPC_HAVE_CONTROLLERS)
@@ -129,6 +130,33 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
       obstacles["centers"] = centers;
     }
     o["obstacles"] = obstacles;
+  }
+  if (s.controller.type == "soft_mpc") {
+    // The offline joint set is built from the scenario's spheres, and must reach most of the
+    // reference path (72 samples of it).
+    nlohmann::json obstacles = o.value("obstacles", nlohmann::json::object());
+    if (!obstacles.contains("centers")) {
+      nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
+      for (const auto& ob : s.obstacles) {
+        centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
+        radii.push_back(ob.radius_m);
+      }
+      obstacles["centers"] = centers;
+      obstacles["radii_m"] = radii;
+    }
+    o["obstacles"] = obstacles;
+    nlohmann::json joint_set = o.value("joint_set", nlohmann::json::object());
+    if (!joint_set.contains("targets")) {
+      const Reference reference(s.reference);
+      nlohmann::json targets = nlohmann::json::array();
+      constexpr int kTargets = 72;
+      for (int k = 0; k < kTargets; ++k) {
+        const Eigen::Vector3d r = reference.At(reference.EndTime() * k / kTargets);
+        targets.push_back({r.x(), r.y(), r.z()});
+      }
+      joint_set["targets"] = targets;
+    }
+    o["joint_set"] = joint_set;
   }
   return MakeController(s.controller.type, arm, JsonToYaml(o), s.source + " (controller.options)");
 }

@@ -52,8 +52,8 @@ TEST(SimulateCommand, WritesTheTimeSeriesAndPrintsFinalQAndTip) {
   EXPECT_NE(r.output.find("final tip_m"), std::string::npos) << r.output;
   const auto lines = Lines(out);
   ASSERT_EQ(lines.size(), 1u + 51u);  // header, t = 0 and 50 steps
-  for (const char* col : {"time_s", "p_cmd0_Pa", "p5_Pa", "tip_x_m", "tip_z_m", "q0_rad",
-                          "dq3_rad_per_s", "q_true0_rad", "contacts", "status"}) {
+  for (const char* col : {"time_s", "p_cmd0_Pa", "p_meas5_Pa", "tip_x_m", "tip_z_m", "q0_rad",
+                          "dq3_radps", "q_true0_rad", "contacts", "status"}) {
     EXPECT_NE(lines[0].find(col), std::string::npos) << col;
   }
   EXPECT_EQ(lines[1].rfind("0,30000,0,10000,0,25000,5000,", 0), 0u) << lines[1];
