@@ -7,40 +7,6 @@
 
 namespace softmpc {
 
-const char* SolveStatusName(SolveStatus status) {
-  switch (status) {
-    case SolveStatus::kSolved:
-      return "solved";
-    case SolveStatus::kAcceptable:
-      return "acceptable";
-    case SolveStatus::kIterationLimit:
-      return "iteration_limit";
-    case SolveStatus::kTimeLimit:
-      return "time_limit";
-    case SolveStatus::kInfeasible:
-      return "infeasible";
-    case SolveStatus::kNumericalFailure:
-      return "numerical_failure";
-    case SolveStatus::kInvalidInput:
-      return "invalid_input";
-    case SolveStatus::kNotRun:
-      return "not_run";
-  }
-  return "unknown";
-}
-
-const char* StepStatusName(StepStatus status) {
-  switch (status) {
-    case StepStatus::kOk:
-      return "ok";
-    case StepStatus::kIntegratorFailure:
-      return "integrator_failure";
-    case StepStatus::kCommandRejected:
-      return "command_rejected";
-  }
-  return "unknown";
-}
-
 const Observation& TruthEstimator::Update(const Measurement& m) {
   obs_.time_s = m.time_s;
   obs_.q = m.q_true;
@@ -63,7 +29,7 @@ bool Integrate(Plant& plant, double t0, double t1, double max_step, const Eigen:
     const StepStatus st = plant.Step(h, command);
     *max_contacts = std::max(*max_contacts, static_cast<int>(plant.contacts().size()));
     if (st == StepStatus::kIntegratorFailure) {
-      *failure = StepStatusName(st);
+      *failure = ToString(st);
       return false;
     }
   }
@@ -122,7 +88,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     const ControllerStats& stats = controller.stats();
     row.p_cmd = cmd.chamber_pressures;
     row.solve_ms = stats.solve_time_s * 1e3;
-    row.status = SolveStatusName(stats.status);
+    row.status = ToString(stats.status);
     row.fallback = stats.fallback;
     result.fallback_count = stats.fallback_count;
 

@@ -72,7 +72,4 @@ struct RunResult {
 
 RunResult RunClosedLoop(const Scenario& scenario, RunComponents& components);
 
-const char* SolveStatusName(SolveStatus status);
-const char* StepStatusName(StepStatus status);
-
 }  // namespace softmpc

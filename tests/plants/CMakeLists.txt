@@ -8,4 +8,5 @@ softmpc_test(plant_agreement_test SOURCES plant_agreement_test.cc LIBS softmpc::
 softmpc_test(simulate_command_test SOURCES simulate_command_test.cc LIBS softmpc::model)
 add_dependencies(simulate_command_test softmpc)
 # Counts every malloc of its process: its own binary.
-softmpc_test(plants_allocation_test SOURCES allocation_test.cc LIBS softmpc::plants softmpc::model)
+softmpc_test(plants_allocation_test SOURCES allocation_test.cc
+  ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc LIBS softmpc::plants softmpc::model)

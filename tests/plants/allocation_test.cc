@@ -3,6 +3,8 @@
 // without contacts (Bullet allocates contact manifolds when they appear).
 #include <gtest/gtest.h>
 
+#include "tests/common/allocation_counter.h"
+
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -10,34 +12,6 @@
 #include "plants/bullet_plant.h"
 #include "plants/cvode_plant.h"
 #include "plants/estimator.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-// glibc: the executable's malloc family interposes the library's.
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void* malloc(std::size_t size) {
-  ++g_allocations;
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  ++g_allocations;
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t size) {
-  ++g_allocations;
-  return __libc_realloc(p, size);
-}
-void* aligned_alloc(std::size_t al, std::size_t size) {
-  ++g_allocations;
-  return __libc_memalign(al, size);
-}
-}
 
 namespace softmpc {
 namespace {
@@ -62,13 +36,13 @@ TEST(PlantAllocation, CvodeStepMeasureAndEstimatorAllocateNothing) {
     ASSERT_EQ(plant.Step(1.0 / 30, p), StepStatus::kOk);
     estimator.Update(plant.Measure());
   }
-  const long before = g_allocations.load();
+  const long before = testing::AllocationCount();
   for (int k = 0; k < 60; ++k) {
     Command(plant.time(), &p);
     ASSERT_EQ(plant.Step(1.0 / 30, p), StepStatus::kOk);
     estimator.Update(plant.Measure());
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(testing::AllocationCount() - before, 0);
 }
 
 TEST(PlantAllocation, BulletStepAndMeasureAllocateNothingWithoutContacts) {
@@ -79,13 +53,13 @@ TEST(PlantAllocation, BulletStepAndMeasureAllocateNothingWithoutContacts) {
     ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
     plant.Measure();
   }
-  const long before = g_allocations.load();
+  const long before = testing::AllocationCount();
   for (int k = 0; k < 20; ++k) {
     Command(plant.time(), &p);
     ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
     plant.Measure();
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(testing::AllocationCount() - before, 0);
 }
 
 }  // namespace
