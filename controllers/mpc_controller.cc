@@ -75,7 +75,11 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.joint_space = true;
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
-  } else if (type != "robust_mpc") {
+  } else if (type == "robust_mpc") {
+    // Damps the unmodelled valve lag + dead time: 3e-11 (the shared default) lets a distal-segment
+    // oscillation grow until it diverges in the circle's second lap (controllers/README.md).
+    o.weights.du = 1e-10;
+  } else {
     throw std::invalid_argument("unknown MPC type '" + type + "'");
   }
   const int nq = model.nq();

@@ -9,7 +9,8 @@ weights:
   tip_terminal: 500.0           # Q_N (1/m²)
   dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
   u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
-  du: 3.0e-11                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
+  du: 1.0e-10                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²); 3e-11 diverges on the
+                                # fitted valves in lap 2 (README "Beyond the paper")
   initial_q: 1.0e4              # (q_0 - q_meas)² weight (1/rad²); 0 = paper (box only)
   initial_dq: 0.01              # (q̇_0 - q̇_meas)² weight (s²/rad²); small = robust to valve lag
   initial_pressure: 1.0e-8      # pressure states' (p_0 - p_meas)² weight (1/Pa²)

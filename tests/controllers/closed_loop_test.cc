@@ -367,6 +367,29 @@ TEST(ClosedLoopTest, MpcWithEstimatorAndSensorNoise) {
   }
 }
 
+// The paper circle's setting over its full two laps: the estimator on the mocap frames, the
+// fitted valves. A marginal tuning (weights.du = 3e-11) tracks the first lap at about 4.5 mm and
+// then lets a distal-segment oscillation grow until it diverges (28 mm RMSE, 69 mm max).
+TEST(ClosedLoopTest, RobustMpcStaysStableUnderValveDynamicsOverTwoLaps) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 21;
+  lo.metrics_from_s = 1;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  MpcController c(model, ShippedMpcOptions("robust_mpc", model));
+  lo.du_max_pa = c.options().constraints.du_max_pa;
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("robust_mpc circle, two laps, valves, estimator", r);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+  EXPECT_EQ(r.fallbacks, 0);
+  EXPECT_LT(r.rmse_m, 6e-3);
+  EXPECT_LT(r.max_error_m, 12e-3);
+}
+
 TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
   const ArmModel model = Sopra();
   MpcController c(model, ShippedMpcOptions("joint_mpc", model));
