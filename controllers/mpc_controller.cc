@@ -255,8 +255,8 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
     : model_(model),
       options_(options),
       data_(model.MakeData()),
-      fd_data_(model.MakeData()),
-      lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s}),
+      lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
+                                        options.linearize_gravity, options.gravity_fd_step_rad}),
       limiter_(model, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
@@ -267,13 +267,6 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   lin_ws_.Allocate(&lm_a_);
   lin_ws_.Allocate(&lm_b_);
   lin_ws_.Allocate(&lm_c_);
-  Gq_.setZero(model.nq(), model.nq());
-  BinvG_.setZero(model.nq(), model.nq());
-  M_.setZero(lin_ws_.nx() + model.nu() + 1, lin_ws_.nx() + model.nu() + 1);
-  E_ = M_;
-  q_fd_.setZero(model.nq());
-  g_plus_.setZero(model.nq());
-  lu_B_ = Eigen::PartialPivLU<Eigen::MatrixXd>(model.nq());
   const int nq = model.nq(), nu = model.nu();
   dims_.horizon = options.horizon;
   dims_.nq = nq;
@@ -463,22 +456,6 @@ void MpcController::WarmStart() {
   }
 }
 
-void MpcController::DiscretizeLinearizedGravity(double ts, LinearModel* out) {
-  const int nx = dims_.nx, nu = dims_.nu;
-  M_.setZero();
-  M_.topLeftCorner(nx, nx) = lm_c_.Ac * ts;
-  M_.block(0, nx, nx, nu) = lm_c_.Bc * ts;
-  M_.block(0, nx + nu, nx, 1) = lm_c_.wc * ts;
-  MatrixExponential(M_, &E_);
-  out->ts = ts;
-  out->Ac = lm_c_.Ac;
-  out->Bc = lm_c_.Bc;
-  out->wc = lm_c_.wc;
-  out->Ad = E_.topLeftCorner(nx, nx);
-  out->Bd = E_.block(0, nx, nx, nu);
-  out->wd = E_.block(0, nx + nu, nx, 1);
-}
-
 const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
   const auto t0 = Clock::now();
   stats_.fallback = false;
@@ -499,27 +476,11 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   // Model update and discretisation at the observed state.
   UpdateModel(model_, data_, now.q, now.dq);
   const auto t1 = Clock::now();
-  if (options_.linearize_gravity) {
-    // ∂g/∂q at the measured q (central differences; fd_data_ keeps data_ intact).
-    const double h = options_.gravity_fd_step_rad;
-    for (int j = 0; j < nq; ++j) {
-      q_fd_ = now.q;
-      q_fd_[j] += h;
-      Dynamics(model_, fd_data_, q_fd_, now.dq);
-      g_plus_ = fd_data_.g;
-      q_fd_[j] -= 2 * h;
-      Dynamics(model_, fd_data_, q_fd_, now.dq);
-      Gq_.col(j) = (g_plus_ - fd_data_.g) / (2 * h);
-    }
-    lu_B_.compute(data_.B);
-    BinvG_.noalias() = lu_B_.solve(Gq_);
-    Linearize(model_, data_, lin_ws_, &lm_c_);
-    lm_c_.Ac.block(nq, 0, nq, nq) -= BinvG_;
-    lm_c_.wc.segment(nq, nq).noalias() += BinvG_ * now.q;
-  }
+  // Linearise once at the observed state (with gravity's first-order term if configured), then
+  // hold over each needed sample time.
+  Linearize(model_, data_, lin_ws_, &lm_c_);
   auto discretize = [&](double ts, LinearModel* out) {
-    if (options_.linearize_gravity) DiscretizeLinearizedGravity(ts, out);
-    else Discretize(model_, data_, ts, lin_ws_, out);
+    DiscretizeLinearized(lm_c_, ts, lin_ws_, out);
   };
   if (delay_fraction_s_ > 0) {
     // Over a step: [0, r) the older input, [r, T) the newer one (r = delay − m·T).

@@ -169,11 +169,10 @@ class MpcController : public Controller {
   void Finish(const Eigen::VectorXd& candidate);
   void WarmStart();
   /// Ad, Bd, wd over ts at the state of data_, with the gravity term linearised.
-  void DiscretizeLinearizedGravity(double ts, LinearModel* out);
 
   ArmModel model_;
   MpcOptions options_;
-  ArmData data_, fd_data_;
+  ArmData data_;
   LinearModelWorkspace lin_ws_;
   LinearModel lm_, lm_a_, lm_b_;
   OcpDims dims_;
@@ -192,9 +191,6 @@ class MpcController : public Controller {
 
   Eigen::MatrixXd K_, P_, Qk_, Rk_, B1_, Bsum_;
   LinearModel lm_c_;
-  Eigen::MatrixXd Gq_, BinvG_, M_, E_;
-  Eigen::VectorXd q_fd_, g_plus_;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
   Eigen::VectorXd x_meas_, u_prev_, u_cand_, u_nominal_, dx_, q_ik_;
   OcpSolution solution_, warm_;
   bool have_plan_ = false;

@@ -50,6 +50,7 @@ class ArmData {
   std::vector<Eigen::MatrixXd> segment_end_jacobians;
 
   // ---- Dynamics() ----
+  Eigen::VectorXd q, dq;     ///< the state of the last Dynamics() call
   Eigen::VectorXd xi;        ///< linkage joints ξ = m(q) (nxi)
   Eigen::VectorXd dxi;       ///< ξ̇ = J_m q̇
   Eigen::MatrixXd Jm;        ///< ∂m/∂q (nxi×nq), block-diagonal per section

@@ -402,6 +402,8 @@ ArmData ArmModel::MakeData() const {
   d.segment_end_jacobians.assign(nseg, Eigen::MatrixXd::Zero(3, nq));
   d.section_transforms.resize(num_sections_);
   d.section_base.assign(num_sections_, Eigen::Isometry3d::Identity());
+  d.q.setZero(nq);
+  d.dq.setZero(nq);
   d.xi.setZero(nxi);
   d.dxi.setZero(nxi);
   d.Jm.setZero(nxi, nq);

@@ -55,6 +55,8 @@ void SectionLinkageMap(double length, double theta_x, double theta_y, SectionMap
 
 void Dynamics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& dq) {
+  data.q = q;
+  data.dq = dq;
   SectionMap map;
   for (int i = 0; i < model.num_sections(); ++i) {
     SectionLinkageMap(model.section_length(i), q(2 * i), q(2 * i + 1), &map);

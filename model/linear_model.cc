@@ -1,5 +1,7 @@
 #include "model/linear_model.h"
 
+#include "model/dynamics.h"
+
 #include <string>
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -10,11 +12,15 @@ bool LinearModelOptions::IsValid(std::string* why) const {
     if (why) *why = "pressure_tau_s must be > 0 with pressure states";
     return false;
   }
+  if (linearize_gravity && !(gravity_fd_step_rad > 0)) {
+    if (why) *why = "gravity_fd_step_rad must be > 0 with linearize_gravity";
+    return false;
+  }
   return true;
 }
 
 LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearModelOptions& options)
-    : options_(options), nq_(model.nq()), nu_(model.nu()) {
+    : options_(options), nq_(model.nq()), nu_(model.nu()), fd_data_(model.MakeData()) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("LinearModelOptions: " + why);
   nx_ = 2 * nq_ + (options.pressure_states ? nu_ : 0);
@@ -26,6 +32,10 @@ LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearMo
   cg_.setZero(nq_);
   M_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
   E_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
+  dg_dq_.setZero(nq_, nq_);
+  Binv_dg_.setZero(nq_, nq_);
+  q_fd_.setZero(nq_);
+  g_plus_.setZero(nq_);
 }
 
 void LinearModelWorkspace::Allocate(LinearModel* out) const {
@@ -63,13 +73,34 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
   } else {
     out->Bc.block(nq, 0, nq, nu) = ws.Binv_A_;
   }
+  if (ws.options_.linearize_gravity) {
+    // ∂g/∂q at the linearisation state by central differences (fd_data_ keeps data intact).
+    const double h = ws.options_.gravity_fd_step_rad;
+    for (int j = 0; j < nq; ++j) {
+      ws.q_fd_ = data.q;
+      ws.q_fd_[j] += h;
+      Dynamics(model, ws.fd_data_, ws.q_fd_, data.dq);
+      ws.g_plus_ = ws.fd_data_.g;
+      ws.q_fd_[j] -= 2 * h;
+      Dynamics(model, ws.fd_data_, ws.q_fd_, data.dq);
+      ws.dg_dq_.col(j) = (ws.g_plus_ - ws.fd_data_.g) / (2 * h);
+    }
+    ws.Binv_dg_ = ws.lu_B_.solve(ws.dg_dq_);
+    out->Ac.block(nq, 0, nq, nq) -= ws.Binv_dg_;
+    out->wc.segment(nq, nq).noalias() += ws.Binv_dg_ * data.q;
+  }
 }
 
-void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
-                LinearModel* out) {
+void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelWorkspace& ws,
+                          LinearModel* out) {
   if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
-  Linearize(model, data, ws, out);
   const int nx = ws.nx_, nu = ws.nu_;
+  if (out->Ac.rows() != nx || out->Bc.cols() != nu) ws.Allocate(out);
+  if (out != &continuous) {
+    out->Ac = continuous.Ac;
+    out->Bc = continuous.Bc;
+    out->wc = continuous.wc;
+  }
   ws.M_.setZero();
   ws.M_.topLeftCorner(nx, nx) = out->Ac * ts;
   ws.M_.block(0, nx, nx, nu) = out->Bc * ts;
@@ -79,6 +110,13 @@ void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearMod
   out->Ad = ws.E_.topLeftCorner(nx, nx);
   out->Bd = ws.E_.block(0, nx, nx, nu);
   out->wd = ws.E_.block(0, nx + nu, nx, 1);
+}
+
+void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
+                LinearModel* out) {
+  if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
+  Linearize(model, data, ws, out);
+  DiscretizeLinearized(*out, ts, ws, out);
 }
 
 void MatrixExponential(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::MatrixXd* out) {

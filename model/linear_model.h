@@ -9,6 +9,9 @@
 //   A_c = [[0, I], [−B⁻¹K, −B⁻¹D]],  B_c = [[0], [B⁻¹A]],  w = [0; −B⁻¹(c + g)].
 // With pressure states (first-order lag τ of the pseudo-pressures towards the command u):
 //   q̈ = B⁻¹(A p_u − K q − D q̇ − c − g),  ṗ_u = (u − p_u)/τ.
+// With linearize_gravity, A_c's q̇-row also carries −B⁻¹∂g/∂q (central differences of g) and w
+// gains +B⁻¹(∂g/∂q)q₀, so the prediction is g's first-order expansion about the state q₀ of the
+// last Dynamics() call instead of g frozen at q₀ (the paper's form).
 // Zero-order hold over T_s: exp(T_s·[[A_c, B_c, w], [0, 0, 0]]) = [[A_d, B_d, w_d], [0, I, 0],
 // [0, 0, 1]]; one matrix exponential, no inverse of A_c.
 #pragma once
@@ -24,6 +27,8 @@ namespace softmpc {
 struct LinearModelOptions {
   bool pressure_states = false;
   double pressure_tau_s = 0.06;  ///< τ of the pseudo-pressure lag (used with pressure_states)
+  bool linearize_gravity = false;     ///< add −B⁻¹∂g/∂q to A_c (see above)
+  double gravity_fd_step_rad = 1e-6;  ///< central-difference step for ∂g/∂q
   bool IsValid(std::string* why) const;
 };
 
@@ -48,10 +53,13 @@ class LinearModelWorkspace {
 
  private:
   friend void Linearize(const ArmModel&, const ArmData&, LinearModelWorkspace&, LinearModel*);
-  friend void Discretize(const ArmModel&, const ArmData&, double, LinearModelWorkspace&,
-                         LinearModel*);
+  friend void DiscretizeLinearized(const LinearModel&, double, LinearModelWorkspace&,
+                                   LinearModel*);
   LinearModelOptions options_;
   int nq_, nu_, nx_;
+  ArmData fd_data_;                          // gravity finite differences
+  Eigen::MatrixXd dg_dq_, Binv_dg_;
+  Eigen::VectorXd q_fd_, g_plus_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
   Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_;
   Eigen::VectorXd Binv_cg_, cg_;
@@ -61,6 +69,10 @@ class LinearModelWorkspace {
 /// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data.
 void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
                LinearModel* out);
+/// The exact zero-order hold of continuous's (A_c, B_c, w) for sample time ts (> 0): fills out's
+/// A_d, B_d, w_d and copies the continuous part. Linearize once, then hold over several ts.
+void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelWorkspace& ws,
+                          LinearModel* out);
 /// Linearize, then the exact zero-order hold for sample time ts (> 0).
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
                 LinearModel* out);

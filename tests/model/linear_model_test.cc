@@ -94,3 +94,43 @@ TEST(LinearModel, RejectsBadOptions) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// At the hanging rest state (q = q̇ = 0, u = 0) the right-hand side vanishes, so the exact
+// Jacobian of q̈ is −B⁻¹(K + ∂g/∂q): with linearize_gravity the linear model's prediction of a
+// small displacement is exact to first order; the paper's form (g frozen) misses ∂g/∂q, which
+// on SoPrA is as large as K.
+TEST(LinearModel, GravityLinearisationIsTheFirstOrderExpansionAtRest) {
+  ArmModel model = testing::MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4), none;
+  UpdateModel(model, data, zero, zero);
+  LinearModelOptions with_gravity;
+  with_gravity.linearize_gravity = true;
+  LinearModelWorkspace ws_g(model, with_gravity), ws_p(model, {});
+  LinearModel lin_g, lin_p;
+  Linearize(model, data, ws_g, &lin_g);
+  Linearize(model, data, ws_p, &lin_p);
+  Eigen::VectorXd dq0(4), ddq(4);
+  dq0 << 1e-4, -2e-4, 3e-4, 1e-4;
+  UpdateModel(model, data, dq0, zero);
+  ForwardDynamics(model, data, dq0, zero, Eigen::VectorXd::Zero(4), none, ddq);
+  Eigen::VectorXd x(8);
+  x << dq0, zero;
+  const Eigen::VectorXd pred_g = (lin_g.Ac * x + lin_g.wc).tail(4);
+  const Eigen::VectorXd pred_p = (lin_p.Ac * x + lin_p.wc).tail(4);
+  EXPECT_LT((pred_g - ddq).norm(), 1e-3 * ddq.norm());
+  EXPECT_GT((pred_p - ddq).norm(), 0.1 * ddq.norm());
+  // The continuous part discretised once and held over two sample times equals Discretize.
+  LinearModel held, direct;
+  DiscretizeLinearized(lin_g, 0.05, ws_g, &held);
+  UpdateModel(model, data, zero, zero);
+  Discretize(model, data, 0.05, ws_g, &direct);
+  EXPECT_LT((held.Ad - direct.Ad).norm(), 1e-12);
+  EXPECT_LT((held.Bd - direct.Bd).norm(), 1e-12 * direct.Bd.norm());
+}
+
+}  // namespace
+}  // namespace softmpc
