@@ -1,5 +1,7 @@
 #include "plants/bullet_plant.h"
 
+#include "plants/plant_state_codec.h"
+
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -461,17 +463,12 @@ PlantState BulletPlant::RestState(
     const Eigen::Quaterniond quat = QuatExp(omega);
     v.insert(v.end(), {quat.x(), quat.y(), quat.z(), quat.w()});
   }
-  v.insert(v.end(), 3 * impl_->joints.size() + 3, 0.0);  // velocities, tip force
+  v.insert(v.end(), 3 * impl_->joints.size(), 0.0);  // velocities
   Actuator actuator = actuator_;
   actuator.Reset(0.0, chamber_pressures);
-  actuator.AppendState(&v);
   Sensor sensor = sensor_;
   sensor.Reset();
-  sensor.AppendState(&v);
-  PlantState s;
-  s.plant = kName;
-  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  return s;
+  return PackPlantState(kName, 0.0, std::move(v), Eigen::Vector3d::Zero(), actuator, sensor);
 }
 
 PlantState BulletPlant::state() const {
@@ -484,14 +481,7 @@ PlantState BulletPlant::state() const {
     const btScalar* w = impl_->mb->getJointVelMultiDof(j.link);
     v.insert(v.end(), w, w + 3);
   }
-  v.insert(v.end(), tip_force_.data(), tip_force_.data() + 3);
-  actuator_.AppendState(&v);
-  sensor_.AppendState(&v);
-  PlantState s;
-  s.plant = kName;
-  s.time_s = time_;
-  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  return s;
+  return PackPlantState(kName, time_, std::move(v), tip_force_, actuator_, sensor_);
 }
 
 void BulletPlant::Reset(const PlantState& initial) {

@@ -1,5 +1,7 @@
 #include "plants/cvode_plant.h"
 
+#include "plants/plant_state_codec.h"
+
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
@@ -242,30 +244,16 @@ PlantState CvodePlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
   for (int i = 0; i < nq; ++i) v.push_back(q[i]);
   for (int i = 0; i < nq; ++i) v.push_back(0.0);
   for (int j = 0; j < nc; ++j) v.push_back(chamber_pressures[j]);
-  for (int i = 0; i < 3; ++i) v.push_back(0.0);
   Actuator actuator = actuator_;
   actuator.Reset(0.0, chamber_pressures);
-  actuator.AppendState(&v);
   Sensor sensor = sensor_;
   sensor.Reset();
-  sensor.AppendState(&v);
-  PlantState s;
-  s.plant = kName;
-  s.time_s = 0;
-  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  return s;
+  return PackPlantState(kName, 0.0, std::move(v), Eigen::Vector3d::Zero(), actuator, sensor);
 }
 
 PlantState CvodePlant::state() const {
-  std::vector<double> v(y_.data(), y_.data() + y_.size());
-  for (int i = 0; i < 3; ++i) v.push_back(tip_force_[i]);
-  actuator_.AppendState(&v);
-  sensor_.AppendState(&v);
-  PlantState s;
-  s.plant = kName;
-  s.time_s = time_;
-  s.values = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-  return s;
+  return PackPlantState(kName, time_, std::vector<double>(y_.data(), y_.data() + y_.size()),
+                        tip_force_, actuator_, sensor_);
 }
 
 void CvodePlant::Reset(const PlantState& initial) {
