@@ -79,6 +79,16 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     if (hit) ++m.obstacle_hits;
   }
   m.samples = static_cast<int>(counted.size());
+  {
+    double tip_path = 0, ref_path = 0;
+    for (std::size_t i = 1; i < counted.size(); ++i) {
+      const LogRow& a = log.rows[counted[i - 1]];
+      const LogRow& b = log.rows[counted[i]];
+      tip_path += (b.tip - a.tip).norm();
+      ref_path += (b.ref - a.ref).norm();
+    }
+    if (ref_path > 1e-6 && std::isfinite(tip_path)) m.path_ratio = tip_path / ref_path;
+  }
   if (m.samples > 0) {
     m.rmse_m = std::sqrt(sum2 / m.samples);
     m.rmse_plane_m = std::sqrt(sum2_plane / m.samples);

@@ -12,6 +12,9 @@
 //                    gives τ)
 //   min_clearance_m = min over rows and obstacles of ‖tip − c_i‖ − r_i (NaN without obstacles)
 //   obstacle_hits  = rows with the tip inside an obstacle (clearance < 0)
+//   path_ratio     = Σ‖tip_k − tip_{k−1}‖ / Σ‖ref_k − ref_{k−1}‖ over consecutive counted rows
+//                    (NaN when the reference moves less than 1 µm): 1 when the tip follows
+//                    the reference's path, > 1 when it zig-zags, chatters or limit-cycles
 //   contacts       = rows whose control interval saw at least one plant contact
 //   limit_violations = rows whose commanded chamber pressures are non-finite, of the wrong
 //                    size, or outside [−tol, p_max + tol]
@@ -61,6 +64,7 @@ struct RunMetrics {
   int deadline_misses = 0;
   int fallbacks = 0;
   double corner_overshoot_m = NAN;
+  double path_ratio = NAN;
 };
 
 RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& options);

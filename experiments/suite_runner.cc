@@ -91,7 +91,8 @@ json MetricsToJson(const RunMetrics& m) {
               {"solve_ms_max", num(m.solve_ms_max)},
               {"deadline_misses", m.deadline_misses},
               {"fallbacks", m.fallbacks},
-              {"corner_overshoot_m", num(m.corner_overshoot_m)}};
+              {"corner_overshoot_m", num(m.corner_overshoot_m)},
+              {"path_ratio", num(m.path_ratio)}};
 }
 
 bool IsFinishedRun(const fs::path& dir) {

@@ -78,16 +78,17 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
       "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
-      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status\n";
+      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                        r.scenario.name, r.scenario.controller.name, r.scenario.plant.name,
                        r.scenario.seed, r.id, m.samples, Num(m.rmse_m), Num(m.max_err_m),
                        Num(m.rmse_plane_m), Num(m.max_err_plane_m), Num(m.mean_lag_s),
                        Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
                        m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m),
-                       m.obstacle_hits, m.contacts, Num(m.corner_overshoot_m), r.plant_status);
+                       m.obstacle_hits, m.contacts, Num(m.corner_overshoot_m), Num(m.path_ratio),
+                       r.plant_status);
   }
   return out;
 }
@@ -170,6 +171,7 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
     row_mean("max error (m)", &RunMetrics::max_err_m);
     row_mean("in-plane RMSE (m)", &RunMetrics::rmse_plane_m);
     row_mean("mean lag (s)", &RunMetrics::mean_lag_s);
+    row_mean("path ratio", &RunMetrics::path_ratio);
     row_mean("solve p50 (ms)", &RunMetrics::solve_ms_p50);
     row_mean("solve p99 (ms)", &RunMetrics::solve_ms_p99);
     row_mean("solve max (ms)", &RunMetrics::solve_ms_max);

@@ -140,5 +140,41 @@ TEST(Metrics, CornerOvershootAlongTheIncomingEdge) {
   EXPECT_NEAR(ComputeMetrics(log, o).corner_overshoot_m, -0.02, 1e-15);
 }
 
+
+// A reference moving 1 cm per row along x; the tip follows it exactly, then zig-zags ±3 mm in y
+// around it (each step of the tip is sqrt(0.01² + 0.006²) long), then holds still.
+TEST(Metrics, PathRatioIsOneOnThePathAndGrowsWithAZigZag) {
+  auto run = [](int mode) {
+    RunLog log;
+    log.nq = 2;
+    log.num_chambers = 3;
+    for (int k = 0; k < 11; ++k) {
+      const Eigen::Vector3d ref(0.01 * k, 0, -0.2);
+      Eigen::Vector3d tip = ref;
+      if (mode == 1) tip.y() = (k % 2 ? 0.003 : -0.003);
+      if (mode == 2) tip = Eigen::Vector3d(0, 0, -0.2);
+      log.rows.push_back(Row(0.1 * k, ref, tip));
+    }
+    MetricsOptions o;
+    o.p_max_pa = 65000;
+    return ComputeMetrics(log, o);
+  };
+  EXPECT_NEAR(run(0).path_ratio, 1.0, 1e-12);
+  EXPECT_NEAR(run(1).path_ratio, std::hypot(0.01, 0.006) / 0.01, 1e-12);  // 1.166
+  EXPECT_NEAR(run(2).path_ratio, 0.0, 1e-15);
+  // skip_s drops the first rows from both path lengths.
+  RunLog log;
+  log.nq = 2;
+  log.num_chambers = 3;
+  log.rows = {Row(0, {0, 0, 0}, {0.5, 0, 0}), Row(1, {0, 0, 0}, {0, 0, 0}),
+              Row(2, {0.01, 0, 0}, {0.02, 0, 0})};
+  MetricsOptions o;
+  o.skip_s = 0.5;
+  EXPECT_NEAR(ComputeMetrics(log, o).path_ratio, 2.0, 1e-12);
+  // A reference that does not move has no ratio.
+  log.rows[2].ref = log.rows[1].ref;
+  EXPECT_TRUE(std::isnan(ComputeMetrics(log, o).path_ratio));
+}
+
 }  // namespace
 }  // namespace softmpc

@@ -45,7 +45,7 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
       "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
-      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status");
+      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status");
   EXPECT_THAT(lines[1],
               ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
@@ -96,7 +96,7 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
   // rmse 0.02, max 0.04, plane the same, p50 of 10..40 = 25, p99 = 30 + 0.97·10, max 40.
   EXPECT_THAT(lines[1], HasSubstr(",4,0.02,0.04,0.02,0.04,"));
   EXPECT_THAT(lines[1], HasSubstr(",0.02,0.04,0,25,"));  // lag 0, p50 25
-  EXPECT_THAT(lines[1], HasSubstr(",40,0,0,0,nan,0,0,nan,ok"));
+  EXPECT_THAT(lines[1], HasSubstr(",40,0,0,0,nan,0,0,nan,nan,ok"));
   EXPECT_NEAR(LoadRuns(dir).front().metrics.solve_ms_p99, 39.7, 1e-12);
 }
 
