@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,9 @@ struct Observation {
   double time_s = 0;
   Eigen::VectorXd q, dq;               ///< estimated curvature state (model layout)
   Eigen::VectorXd chamber_pressures;   ///< measured (Pa), 3 per segment
+  /// Measured tip position (world, m), e.g. the motion-capture tip frame; NaN where none is
+  /// measured (controllers that need it then use the forward kinematics of q).
+  Eigen::Vector3d tip = Eigen::Vector3d::Constant(NAN);
 };
 
 /// Tip reference over the horizon: points[k] is r at time t + k·period, k = 0..N (world, m).

@@ -57,6 +57,8 @@ class StateEstimatorAdapter final : public Estimator {
     obs_.q = est_.q();
     obs_.dq = est_.dq();
     obs_.chamber_pressures = m.chamber_pressures;
+    obs_.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                                : Eigen::Vector3d(m.frames.back().translation());
     return obs_;
   }
   std::string name() const override { return "state_estimator"; }

@@ -12,6 +12,8 @@ const Observation& TruthEstimator::Update(const Measurement& m) {
   obs_.q = m.q_true;
   obs_.dq = m.dq_true;
   obs_.chamber_pressures = m.chamber_pressures;
+  obs_.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                              : Eigen::Vector3d(m.frames.back().translation());
   return obs_;
 }
 

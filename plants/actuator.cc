@@ -30,8 +30,8 @@ ActuatorOptions ActuatorOptions::FromArm(const ArmParams& arm, const ValveOption
   ActuatorOptions o;
   o.p_max_pa = arm.p_max_pa;
   for (const ValveParams& v : arm.valves) {
-    o.tau_s.push_back(overrides.tau_s.value_or(v.tau_s));
-    o.dead_time_s.push_back(overrides.dead_time_s.value_or(v.dead_time_s));
+    o.tau_s.push_back(overrides.scale * overrides.tau_s.value_or(v.tau_s));
+    o.dead_time_s.push_back(overrides.scale * overrides.dead_time_s.value_or(v.dead_time_s));
   }
   return o;
 }

@@ -110,6 +110,7 @@ ValveOptions ReadValves(const YAML::Node& node, const std::string& source) {
   MapReader r(node, source, "valves");
   r.Read("tau_s", &o.tau_s);
   r.Read("dead_time_s", &o.dead_time_s);
+  r.Read("scale", &o.scale);
   r.Finish();
   Check(o, source, "valves");
   return o;
@@ -177,6 +178,7 @@ bool MismatchOptions::IsValid(std::string* why) const {
 bool ValveOptions::IsValid(std::string* why) const {
   if (tau_s && !FinitePositive(*tau_s)) return Fail(why, "tau_s must be > 0");
   if (dead_time_s && !FiniteNonNegative(*dead_time_s)) return Fail(why, "dead_time_s must be ≥ 0");
+  if (!FinitePositive(scale)) return Fail(why, "scale must be > 0");
   return true;
 }
 

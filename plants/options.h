@@ -45,10 +45,12 @@ struct MismatchOptions {
 };
 
 /// Overrides of the arm's valve dynamics (ArmParams.valves) for every chamber; unset keeps
-/// the arm's values.
+/// the arm's values. `scale` multiplies each chamber's lag and dead time (after the overrides):
+/// a plant whose valves are uniformly slower (> 1) or faster (< 1) than the arm file's.
 struct ValveOptions {
   std::optional<double> tau_s;
   std::optional<double> dead_time_s;
+  double scale = 1;
   bool IsValid(std::string* why) const;
 };
 

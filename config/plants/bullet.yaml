@@ -23,6 +23,7 @@ mismatch:
 valves:
   tau_s: null
   dead_time_s: null
+  scale: 1.0             # multiplies every chamber's lag and dead time (after the overrides)
 sensor:
   rate_Hz: 0.0
   position_noise_m: 0.0

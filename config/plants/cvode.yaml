@@ -18,6 +18,7 @@ mismatch:
 valves:
   tau_s: null
   dead_time_s: null
+  scale: 1.0             # multiplies every chamber's lag and dead time (after the overrides)
 # Motion capture and pressure sensors: Gaussian noise, sample rate, seed.
 sensor:
   rate_Hz: 0.0           # 0: a fresh sample at every Measure()
