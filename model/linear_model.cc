@@ -24,14 +24,16 @@ LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearMo
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("LinearModelOptions: " + why);
   nx_ = 2 * nq_ + (options.pressure_states ? nu_ : 0);
+  nd_ = options.disturbance_input ? nq_ : 0;
   lu_B_ = Eigen::PartialPivLU<Eigen::MatrixXd>(nq_);
   Binv_K_.setZero(nq_, nq_);
+  Binv_.setZero(nq_, nq_);
   Binv_D_.setZero(nq_, nq_);
   Binv_A_.setZero(nq_, nu_);
   Binv_cg_.setZero(nq_);
   cg_.setZero(nq_);
-  M_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
-  E_.setZero(nx_ + nu_ + 1, nx_ + nu_ + 1);
+  M_.setZero(nx_ + nu_ + nd_ + 1, nx_ + nu_ + nd_ + 1);
+  E_.setZero(nx_ + nu_ + nd_ + 1, nx_ + nu_ + nd_ + 1);
   dg_dq_.setZero(nq_, nq_);
   Binv_dg_.setZero(nq_, nq_);
   q_fd_.setZero(nq_);
@@ -45,12 +47,14 @@ void LinearModelWorkspace::Allocate(LinearModel* out) const {
   out->Ad.setZero(nx_, nx_);
   out->Bd.setZero(nx_, nu_);
   out->wd.setZero(nx_);
+  out->Ec.setZero(nx_, nd_);
+  out->Ed.setZero(nx_, nd_);
 }
 
 void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
                LinearModel* out) {
   const int nq = ws.nq_, nu = ws.nu_, nx = ws.nx_;
-  if (out->Ac.rows() != nx || out->Bc.cols() != nu) ws.Allocate(out);
+  if (out->Ac.rows() != nx || out->Bc.cols() != nu || out->Ec.cols() != ws.nd_) ws.Allocate(out);
   ws.lu_B_.compute(data.B);
   ws.Binv_K_ = ws.lu_B_.solve(model.K());
   ws.Binv_D_ = ws.lu_B_.solve(model.D());
@@ -89,27 +93,35 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
     out->Ac.block(nq, 0, nq, nq) -= ws.Binv_dg_;
     out->wc.segment(nq, nq).noalias() += ws.Binv_dg_ * data.q;
   }
+  if (ws.nd_ > 0) {
+    ws.Binv_ = ws.lu_B_.inverse();
+    out->Ec.setZero();
+    out->Ec.block(nq, 0, nq, nq) = ws.Binv_;
+  }
 }
 
 void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelWorkspace& ws,
                           LinearModel* out) {
   if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
-  const int nx = ws.nx_, nu = ws.nu_;
-  if (out->Ac.rows() != nx || out->Bc.cols() != nu) ws.Allocate(out);
+  const int nx = ws.nx_, nu = ws.nu_, nd = ws.nd_;
+  if (out->Ac.rows() != nx || out->Bc.cols() != nu || out->Ec.cols() != nd) ws.Allocate(out);
   if (out != &continuous) {
     out->Ac = continuous.Ac;
     out->Bc = continuous.Bc;
     out->wc = continuous.wc;
+    out->Ec = continuous.Ec;
   }
   ws.M_.setZero();
   ws.M_.topLeftCorner(nx, nx) = out->Ac * ts;
   ws.M_.block(0, nx, nx, nu) = out->Bc * ts;
-  ws.M_.block(0, nx + nu, nx, 1) = out->wc * ts;
+  if (nd > 0) ws.M_.block(0, nx + nu, nx, nd) = out->Ec * ts;
+  ws.M_.block(0, nx + nu + nd, nx, 1) = out->wc * ts;
   MatrixExponential(ws.M_, &ws.E_);
   out->ts = ts;
   out->Ad = ws.E_.topLeftCorner(nx, nx);
   out->Bd = ws.E_.block(0, nx, nx, nu);
-  out->wd = ws.E_.block(0, nx + nu, nx, 1);
+  if (nd > 0) out->Ed = ws.E_.block(0, nx + nu, nx, nd);
+  out->wd = ws.E_.block(0, nx + nu + nd, nx, 1);
 }
 
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,

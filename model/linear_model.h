@@ -12,6 +12,9 @@
 // With linearize_gravity, A_c's q̇-row also carries −B⁻¹∂g/∂q (central differences of g) and w
 // gains +B⁻¹(∂g/∂q)q₀, so the prediction is g's first-order expansion about the state q₀ of the
 // last Dynamics() call instead of g frozen at q₀ (the paper's form).
+// With disturbance_input, a generalized force d (N·m, nq) on the equation of motion enters as a
+// further input: E_c = [0; B⁻¹; 0] (nx × nq) and its hold E_d (offset-free MPC,
+// controllers/disturbance_estimator.h); the exponential's augmented matrix gains E_c's columns.
 // Zero-order hold over T_s: exp(T_s·[[A_c, B_c, w], [0, 0, 0]]) = [[A_d, B_d, w_d], [0, I, 0],
 // [0, 0, 1]]; one matrix exponential, no inverse of A_c.
 #pragma once
@@ -29,6 +32,7 @@ struct LinearModelOptions {
   double pressure_tau_s = 0.06;  ///< τ of the pseudo-pressure lag (used with pressure_states)
   bool linearize_gravity = false;     ///< add −B⁻¹∂g/∂q to A_c (see above)
   double gravity_fd_step_rad = 1e-6;  ///< central-difference step for ∂g/∂q
+  bool disturbance_input = false;     ///< also build E_c, E_d (see above)
   bool IsValid(std::string* why) const;
 };
 
@@ -38,6 +42,7 @@ struct LinearModel {
   Eigen::VectorXd wc;
   Eigen::MatrixXd Ad, Bd;
   Eigen::VectorXd wd;
+  Eigen::MatrixXd Ec, Ed;  ///< generalized-force disturbance input (nx × nq; nx × 0 without)
   int nx() const { return static_cast<int>(Ac.rows()); }
   int nu() const { return static_cast<int>(Bc.cols()); }
 };
@@ -56,12 +61,12 @@ class LinearModelWorkspace {
   friend void DiscretizeLinearized(const LinearModel&, double, LinearModelWorkspace&,
                                    LinearModel*);
   LinearModelOptions options_;
-  int nq_, nu_, nx_;
+  int nq_, nu_, nx_, nd_;
   ArmData fd_data_;                          // gravity finite differences
   Eigen::MatrixXd dg_dq_, Binv_dg_;
   Eigen::VectorXd q_fd_, g_plus_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
-  Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_;
+  Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_, Binv_;
   Eigen::VectorXd Binv_cg_, cg_;
   Eigen::MatrixXd M_, E_;  // augmented matrix and its exponential
 };

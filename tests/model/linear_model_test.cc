@@ -82,6 +82,51 @@ TEST(LinearModel, ContinuousMatricesFollowTheDesignFormulas) {
   EXPECT_LT((xdot.tail(4) - ddq).norm(), 1e-9 * ddq.norm());
 }
 
+// The generalized-force disturbance input: E_c = [0; B⁻¹] (with and without pressure states),
+// and its hold E_d against RK4 of ẋ = A_c x + E_c d from x = 0 over one sample time, while A_d,
+// B_d, w_d stay those of the model without it.
+TEST(LinearModel, DisturbanceInputIsTheHoldOfTheInverseMassMatrix) {
+  ArmModel model = MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q(4), dq(4);
+  q << 0.3, -0.2, 0.5, 0.1;
+  dq << 0.1, 0.2, -0.3, 0.4;
+  UpdateModel(model, data, q, dq);
+  const Eigen::MatrixXd Binv = data.B.inverse();
+  for (bool pressure_states : {false, true}) {
+    LinearModelOptions plain;
+    plain.pressure_states = pressure_states;
+    plain.linearize_gravity = true;
+    LinearModelOptions with = plain;
+    with.disturbance_input = true;
+    LinearModelWorkspace ws0(model, plain), ws1(model, with);
+    LinearModel a, b;
+    const double ts = 1.0 / 15;
+    Discretize(model, data, ts, ws0, &a);
+    Discretize(model, data, ts, ws1, &b);
+    ASSERT_EQ(b.Ed.cols(), 4);
+    EXPECT_EQ(a.Ed.cols(), 0);
+    EXPECT_LT((b.Ec.middleRows(4, 4) - Binv).norm(), 1e-12 * Binv.norm());
+    EXPECT_EQ(b.Ec.topRows(4).norm(), 0);
+    if (pressure_states) EXPECT_EQ(b.Ec.bottomRows(4).norm(), 0);
+    EXPECT_LT((a.Ad - b.Ad).norm(), 1e-12 * a.Ad.norm());
+    EXPECT_LT((a.Bd - b.Bd).norm(), 1e-12 * a.Bd.norm());
+    EXPECT_LT((a.wd - b.wd).norm(), 1e-12 * a.wd.norm());
+    Eigen::VectorXd d(4);
+    d << 0.01, -0.02, 0.005, 0.003;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(b.nx());
+    const int n = 2000;
+    const double h = ts / n;
+    auto f = [&](const Eigen::VectorXd& y) { return Eigen::VectorXd(b.Ac * y + b.Ec * d); };
+    for (int i = 0; i < n; ++i) {
+      const Eigen::VectorXd k1 = f(x), k2 = f(x + h / 2 * k1), k3 = f(x + h / 2 * k2),
+                            k4 = f(x + h * k3);
+      x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    EXPECT_LT((b.Ed * d - x).norm(), 1e-9 * x.norm()) << pressure_states;
+  }
+}
+
 TEST(LinearModel, RejectsBadOptions) {
   ArmModel model = MakeArm(2, 1);
   LinearModelOptions o;
