@@ -7,6 +7,7 @@
 #include "controllers/option_reader.h"
 #include "model/actuation.h"
 #include "model/dynamics.h"
+#include "model/kinematics.h"
 
 namespace softmpc {
 namespace {
@@ -39,6 +40,12 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
     return fail("tube weights must be > 0");
   if (!(tube.max_correction_pa >= 0)) return fail("tube.max_correction_pa must be ≥ 0");
   if (!tube.dare.IsValid(why)) return false;
+  if (!tube.lag_check.IsValid(why)) return false;
+  if (disturbance.enabled) {
+    std::string w;
+    const std::string key = disturbance.Invalid(model.nq(), model.nu(), &w);
+    if (!key.empty()) return fail("disturbance." + key + " " + w);
+  }
   if (pressure_states && !(pressure_tau_s > 0)) return fail("pressure_states.tau_s must be > 0");
   if (!(input_delay_s >= 0 && input_delay_s < horizon * period_s))
     return fail("input_delay_s must be in [0, horizon·period_s)");
@@ -83,6 +90,8 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     throw std::invalid_argument("unknown MPC type '" + type + "'");
   }
   const int nq = model.nq();
+  o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
+  o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
   if (nq == 4) {
     o.constraints.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
     o.constraints.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
@@ -142,7 +151,72 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     d.Read("max_value_iterations", &o.tube.dare.max_value_iterations);
     d.Read("tolerance", &o.tube.dare.tolerance);
     d.Finish();
+    OptionReader l = t.Child("lag_check");
+    l.Read("enabled", &o.tube.lag_check.enabled);
+    if (l.Has("scales")) {
+      Eigen::VectorXd scales;
+      l.Read("scales", &scales);
+      o.tube.lag_check.scales.assign(scales.data(), scales.data() + scales.size());
+    }
+    l.Read("max_spectral_radius", &o.tube.lag_check.max_spectral_radius);
+    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps);
+    l.Finish();
+    std::string why;
+    if (!o.tube.lag_check.IsValid(&why)) {
+      const std::string k = why.substr(0, why.find(' '));
+      l.Fail(k.substr(k.rfind('.') + 1), why);
+    }
     t.Finish();
+  }
+  {
+    OptionReader d = r.Child("disturbance");
+    d.Read("enabled", &o.disturbance.enabled);
+    d.ReadChoice("model", {"generalized_force", "input_gain", "force_and_gain"},
+                 &o.disturbance.model);
+    d.ReadChoice("input", {"measured", "commanded"}, &o.disturbance.input);
+    d.Read("filtered_velocity", &o.disturbance.filtered_velocity);
+    d.Read("tip_offset", &o.disturbance.tip_offset);
+    d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s);
+    OptionReader pn = d.Child("process_noise");
+    pn.Read("q_rad", &o.disturbance.process_q_rad);
+    pn.Read("dq_radps", &o.disturbance.process_dq_radps);
+    pn.Read("pressure_pa", &o.disturbance.process_pressure_pa);
+    if (pn.Has("force_nm")) {
+      YAML::Node f = pn.Raw("force_nm");
+      if (f.IsSequence() && static_cast<int>(f.size()) != model.nq())
+        pn.Fail("force_nm", "expected one standard deviation per curvature coordinate (nq = " +
+                                std::to_string(model.nq()) + " for this arm) or one number, got " +
+                                std::to_string(f.size()) + " entries");
+      YAML::Node wrap;
+      wrap["force_nm"] = f;
+      OptionReader one(wrap, source, d.Path("process_noise"));
+      one.Read("force_nm", &o.disturbance.process_force_nm, model.nq(), true);
+    }
+    if (pn.Has("gain")) {
+      YAML::Node f = pn.Raw("gain");
+      if (f.IsSequence() && static_cast<int>(f.size()) != model.nu())
+        pn.Fail("gain", "expected one standard deviation per pseudo-pressure (nu = " +
+                            std::to_string(model.nu()) + " for this arm) or one number, got " +
+                            std::to_string(f.size()) + " entries");
+      YAML::Node wrap;
+      wrap["gain"] = f;
+      OptionReader one(wrap, source, d.Path("process_noise"));
+      one.Read("gain", &o.disturbance.process_gain, model.nu(), true);
+    }
+    pn.Finish();
+    OptionReader mn = d.Child("measurement_noise");
+    mn.Read("q_rad", &o.disturbance.measurement_q_rad);
+    mn.Read("dq_radps", &o.disturbance.measurement_dq_radps);
+    mn.Read("pressure_pa", &o.disturbance.measurement_pressure_pa);
+    mn.Finish();
+    d.Read("initial_force_nm", &o.disturbance.initial_force_nm);
+    d.Read("max_force_nm", &o.disturbance.max_force_nm);
+    d.Read("initial_gain", &o.disturbance.initial_gain);
+    d.Read("max_gain", &o.disturbance.max_gain);
+    d.Finish();
+    std::string why;
+    const std::string key = o.disturbance.Invalid(model.nq(), model.nu(), &why);
+    if (!key.empty()) d.Fail(key, why);
   }
   {
     OptionReader p = r.Child("pressure_states");
@@ -256,11 +330,13 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
       options_(options),
       data_(model.MakeData()),
       lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
-                                        options.linearize_gravity, options.gravity_fd_step_rad}),
+                                        options.linearize_gravity, options.gravity_fd_step_rad,
+                                        options.disturbance.enabled}),
       limiter_(model, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
-      dare_(options.tube.dare) {
+      dare_(options.tube.dare),
+      tip_data_(model.MakeData()) {
   std::string why;
   if (!options.IsValid(model, &why)) throw std::invalid_argument("MpcOptions: " + why);
   lin_ws_.Allocate(&lm_);
@@ -329,7 +405,46 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   delay_steps_ = static_cast<int>(std::floor(options.input_delay_s / options.period_s + 1e-9));
   delay_fraction_s_ = options.input_delay_s - delay_steps_ * options.period_s;
   if (delay_fraction_s_ < 1e-9) delay_fraction_s_ = 0;
-  past_.setZero(nu, delay_steps_ + 1);
+  past_.setZero(nu, delay_steps_ + 2);
+  Ed_.setZero(nx, options.disturbance.enabled ? nq : 0);
+  wd_nominal_.setZero(nx);
+  wd_offset_.setZero(nx);
+  input_term_.setZero(nx);
+  measured_input_ = options.disturbance.input == "measured" && !options.pressure_states;
+  prev_Ad_.setZero(nx, nx);
+  prev_Bd_.setZero(nx, nu);
+  prev_Ed_.setZero(nx, options.disturbance.enabled ? nq : 0);
+  prev_wd_.setZero(nx);
+  prev_u_meas_.setZero(nu);
+  u_meas_.setZero(nu);
+  u_avg_.setZero(nu);
+  p_meas_.setZero(model.num_chambers());
+  if (options.disturbance.enabled)
+    disturbance_ = std::make_unique<DisturbanceEstimator>(nx, nq, nu, options.disturbance);
+  G_.setZero(nx, disturbance_ ? disturbance_->num_parameters() : 0);
+  tip_offset_enabled_ = options.disturbance.enabled && options.disturbance.tip_offset;
+  tip_offset_alpha_ =
+      1.0 - std::exp(-options.period_s / options.disturbance.tip_offset_time_constant_s);
+  shifted_ref_.points.reserve(options.horizon + 1);
+  EdA_.setZero(nx, nu);
+  gain_diag_.setOnes(nu);
+  lin_ws_.Allocate(&lm_ocp_);
+  if (delay_fraction_s_ > 0) {  // else empty: no fractional-delay term (MpcConstraintBuilder)
+    B1_ocp_.setZero(nx, nu);
+    Bsum_ocp_.setZero(nx, nu);
+  }
+  if (options.tube.enabled && options.tube.lag_check.enabled && !options.pressure_states) {
+    // The valves the prediction leaves out: the arm file's, averaged over the chambers.
+    double tau = 0, dead = 0;
+    const auto& valves = model.params().valves;
+    for (const auto& v : valves) {
+      tau += v.tau_s / valves.size();
+      dead += v.dead_time_s / valves.size();
+    }
+    if (tau > 0)
+      lag_check_ = std::make_unique<TubeLagCheck>(nx, nu, options.period_s, tau, dead,
+                                                  options.tube.lag_check);
+  }
   command_.pseudo_pressures.setZero(nu);
   command_.chamber_pressures.setZero(model.num_chambers());
   if (options.joint_set_slack) set_obstacles(options.obstacles.centers);
@@ -393,6 +508,12 @@ void MpcController::Reset(const Observation& first) {
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;
   command_.pseudo_pressures = u_prev_;
   limiter_.ToChambers(u_prev_, command_.chamber_pressures);
+  if (disturbance_) disturbance_->Reset();
+  have_prev_model_ = false;
+  have_tip_offset_ = false;
+  tip_offset_.setZero();
+  wd_offset_.setZero();
+  tube_scale_ = 1.0;
 }
 
 bool MpcController::ObservationValid(const Observation& now) const {
@@ -456,6 +577,63 @@ void MpcController::WarmStart() {
   }
 }
 
+void MpcController::PredictDisturbance(bool model_ok) {
+  if (!disturbance_) return;
+  if (!model_ok) {
+    disturbance_->Invalidate();
+    have_prev_model_ = false;
+    return;
+  }
+  if (measured_input_) {
+    // Predicted at the next step, with the pressures measured over the period.
+    prev_Ad_ = lm_.Ad;
+    prev_Bd_ = lm_.Bd;
+    prev_Ed_ = Ed_;
+    prev_wd_ = wd_nominal_;
+    prev_u_meas_ = u_meas_;
+    have_prev_model_ = u_meas_valid_;
+    return;
+  }
+  // Over the coming period the plant receives u_{k−m} (past_ column m, column 0 = the command
+  // just sent) and, for the fractional delay r, u_{k−m−1} first.
+  const int nq = model_.nq(), nf = options_.disturbance.has_force() ? nq : 0;
+  const int ng = options_.disturbance.has_gain() ? model_.nu() : 0;
+  input_term_ = wd_nominal_;
+  input_term_.noalias() += lm_.Bd * past_.col(delay_steps_);
+  if (delay_fraction_s_ > 0) input_term_.noalias() += B1_ * past_.col(delay_steps_ + 1);
+  if (nf) G_.leftCols(nf) = Ed_;
+  if (ng) {
+    if (options_.pressure_states) {
+      G_.rightCols(ng).noalias() = EdA_ * x_meas_.segment(2 * nq, ng).asDiagonal();
+    } else {
+      G_.rightCols(ng).noalias() = lm_.Bd * past_.col(delay_steps_).asDiagonal();
+      if (delay_fraction_s_ > 0)
+        G_.rightCols(ng).noalias() += B1_ * past_.col(delay_steps_ + 1).asDiagonal();
+    }
+  }
+  disturbance_->Predict(lm_.Ad, G_, input_term_);
+}
+
+void MpcController::UpdateDisturbance() {
+  if (measured_input_) {
+    // The input over the last period: the trapezoid of the pseudo-pressures measured at its
+    // ends (the valves' lag and dead time are in the measurement, not in d).
+    if (have_prev_model_ && u_meas_valid_) {
+      input_term_ = prev_wd_;
+      u_avg_ = 0.5 * (prev_u_meas_ + u_meas_);
+      input_term_.noalias() += prev_Bd_ * u_avg_;
+      const int nf = options_.disturbance.has_force() ? model_.nq() : 0;
+      const int ng = options_.disturbance.has_gain() ? model_.nu() : 0;
+      if (nf) G_.leftCols(nf) = prev_Ed_;
+      if (ng) G_.rightCols(ng).noalias() = prev_Bd_ * u_avg_.asDiagonal();
+      disturbance_->Predict(prev_Ad_, G_, input_term_);
+    } else {
+      disturbance_->Invalidate();
+    }
+  }
+  disturbance_->Update(x_meas_);
+}
+
 const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
   const auto t0 = Clock::now();
   stats_.fallback = false;
@@ -467,6 +645,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
 
   if (!ObservationValid(now)) {
     Fallback(SolveStatus::kInvalidInput);
+    PredictDisturbance(false);
     stats_.solve_time_s = Seconds(t0, Clock::now());
     return command_;
   }
@@ -494,28 +673,96 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     lm_.wd = lm_b_.wd;
     lm_.wd.noalias() += lm_b_.Ad * lm_a_.wd;
     Bsum_ = lm_.Bd + B1_;
+    if (disturbance_) {
+      Ed_ = lm_b_.Ed;
+      Ed_.noalias() += lm_b_.Ad * lm_a_.Ed;
+    }
   } else {
     discretize(options_.period_s, &lm_);
+    if (disturbance_) Ed_ = lm_.Ed;
   }
+  if (disturbance_ && options_.pressure_states) EdA_.noalias() = Ed_ * model_.A();
   const auto t2 = Clock::now();
   stats_.model_time_s = Seconds(t0, t1);
   stats_.discretize_time_s = Seconds(t1, t2);
   x_meas_.head(nq) = now.q;
   x_meas_.segment(nq, nq) = now.dq;
-  if (options_.pressure_states) {
-    Eigen::VectorXd p = now.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
-    ChamberToPseudo(model_, p, x_meas_.segment(2 * nq, nu));
+  u_meas_valid_ = now.chamber_pressures.size() == model_.num_chambers() &&
+                  now.chamber_pressures.allFinite();
+  if (u_meas_valid_) {
+    p_meas_ = now.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
+    ChamberToPseudo(model_, p_meas_, u_meas_);
   }
-  if (!lm_.Ad.allFinite() || !lm_.Bd.allFinite() || !lm_.wd.allFinite()) {
+  if (options_.pressure_states) x_meas_.segment(2 * nq, nu) = u_meas_;
+  if (!lm_.Ad.allFinite() || !lm_.Bd.allFinite() || !lm_.wd.allFinite() ||
+      (disturbance_ && !Ed_.allFinite())) {
     Fallback(SolveStatus::kNumericalFailure);
+    PredictDisturbance(false);
     stats_.solve_time_s = Seconds(t0, Clock::now());
     return command_;
+  }
+  // Offset-free: correct the disturbance estimate with this measurement, hold d̂ over the
+  // horizon in the affine term.
+  wd_nominal_ = lm_.wd;
+  lm_ocp_.Ad = lm_.Ad;
+  lm_ocp_.Bd = lm_.Bd;
+  lm_ocp_.wd = lm_.wd;
+  lm_ocp_.ts = lm_.ts;
+  if (delay_fraction_s_ > 0) {
+    B1_ocp_ = B1_;
+    Bsum_ocp_ = Bsum_;
+  }
+  if (disturbance_) {
+    UpdateDisturbance();
+    if (options_.disturbance.filtered_velocity)
+      x_meas_.segment(nq, nq) = disturbance_->state().segment(nq, nq);
+    // Hold θ̂ over the horizon: d̂ in the affine term, γ̂ on the inputs (pressure states: on the
+    // pressure columns of A_d, as E_d A diag(γ̂)).
+    const DisturbanceOptions& dopt = options_.disturbance;
+    wd_offset_.setZero();
+    if (dopt.has_force()) wd_offset_.noalias() = Ed_ * disturbance_->force();
+    lm_ocp_.wd += wd_offset_;
+    if (dopt.has_gain()) {
+      gain_diag_ = Eigen::VectorXd::Ones(nu) + disturbance_->gain();
+      if (options_.pressure_states) {
+        lm_ocp_.Ad.middleCols(2 * nq, nu).noalias() +=
+            EdA_ * disturbance_->gain().asDiagonal();
+      } else {
+        lm_ocp_.Bd = lm_.Bd * gain_diag_.asDiagonal();
+        if (delay_fraction_s_ > 0) {
+          B1_ocp_ = B1_ * gain_diag_.asDiagonal();
+          Bsum_ocp_ = lm_ocp_.Bd + B1_ocp_;
+        }
+      }
+    }
   }
 
   // Reference.
   bool ref_ok = true;
   if (tip_term_) {
-    ref_ok = tip_term_->SetReference(ref);
+    if (tip_offset_enabled_) {
+      // Task-space output disturbance: the measured tip minus the model's tip at the estimated
+      // q (first-order filtered), taken off the whole preview so that the model's tip aims
+      // where the real tip must go.
+      if (now.tip.allFinite()) {
+        Kinematics(model_, tip_data_, now.q);
+        const Eigen::Vector3d raw = now.tip - tip_data_.tip;
+        if (raw.allFinite()) {
+          if (!have_tip_offset_) {
+            tip_offset_ = raw;
+            have_tip_offset_ = true;
+          } else {
+            tip_offset_ += tip_offset_alpha_ * (raw - tip_offset_);
+          }
+        }
+      }
+      shifted_ref_.points.resize(ref.points.size());
+      for (std::size_t j = 0; j < ref.points.size(); ++j)
+        shifted_ref_.points[j] = ref.points[j] - tip_offset_;
+      ref_ok = tip_term_->SetReference(shifted_ref_);
+    } else {
+      ref_ok = tip_term_->SetReference(ref);
+    }
   } else if (joint_term_) {
     ref_ok = !ref.points.empty();
     for (int k = 0; ref_ok && k <= N; ++k) {
@@ -531,6 +778,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   }
   if (!ref_ok) {
     Fallback(SolveStatus::kInvalidInput);
+    PredictDisturbance(true);
     stats_.solve_time_s = Seconds(t0, Clock::now());
     return command_;
   }
@@ -539,8 +787,14 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   // Tube gain.
   const auto t3 = Clock::now();
   if (options_.tube.enabled) {
-    dare_result_ = dare_.Solve(lm_.Ad, delay_fraction_s_ > 0 ? Bsum_ : lm_.Bd, Qk_, Rk_, &P_, &K_);
+    dare_result_ = dare_.Solve(lm_ocp_.Ad, delay_fraction_s_ > 0 ? Bsum_ocp_ : lm_ocp_.Bd, Qk_,
+                               Rk_, &P_, &K_);
     if (!dare_result_.ok() || !K_.allFinite()) K_.setZero();
+    tube_scale_ = 1.0;
+    if (lag_check_) {
+      tube_scale_ = lag_check_->Scale(lm_.Ac, lm_.Bc, K_);
+      K_ *= tube_scale_;
+    }
   } else {
     K_.setZero();
   }
@@ -548,7 +802,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   stats_.dare_time_s = Seconds(t3, t4);
 
   // Constraints, warm start, solve.
-  constraints_->Build(lm_, x_meas_, u_prev_, ocp_.get(), B1_, delay_steps_, past_);
+  constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_);
   WarmStart();
   solution_ = warm_;
   const SolveStatus status = solver_->Solve(*ocp_, &solution_);
@@ -567,6 +821,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     if (solution_.z.size() != dims_.num_vars() || !solution_.z.allFinite()) warm_ = OcpSolution();
     // A "solved" answer that breaks its constraints is a numerical failure of the back-end.
     Fallback(Accepted(status) ? SolveStatus::kNumericalFailure : status);
+    PredictDisturbance(true);
     stats_.solve_time_s = Seconds(t0, Clock::now());
     return command_;
   }
@@ -606,6 +861,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     stats_.active_constraints = active;
   }
   Finish(u_cand_);
+  PredictDisturbance(true);
   stats_.solve_time_s = Seconds(t0, Clock::now());
   return command_;
 }

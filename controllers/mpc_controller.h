@@ -24,12 +24,14 @@
 #include "controllers/command_limiter.h"
 #include "controllers/controller.h"
 #include "controllers/dare.h"
+#include "controllers/disturbance_estimator.h"
 #include "controllers/ik.h"
 #include "controllers/ipopt_solver.h"
 #include "controllers/joint_set.h"
 #include "controllers/mpc_constraints.h"
 #include "controllers/ocp.h"
 #include "controllers/ocp_terms.h"
+#include "controllers/tube_stability.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "model/linear_model.h"
@@ -58,6 +60,10 @@ struct TubeOptions {
   double weight_u = 1e-10;         ///< DARE input weight (1/Pa²)
   double max_correction_pa = 5000; ///< |K (x_meas − x_0)| per entry ≤ this (Pa)
   DareOptions dare;
+  /// Without pressure states (robust_mpc): K is scaled by the largest α ≤ 1 that keeps the loop
+  /// stable with the arm file's valves times each of lag_check.scales (tube_stability.h).
+  /// Disabled: the paper's K from the DARE as it is.
+  TubeLagCheckOptions lag_check;
 };
 
 struct ObstacleOptions {
@@ -106,6 +112,9 @@ struct MpcOptions {
   bool joint_space = false;         ///< joint_mpc
   IkOptions ik;                     ///< joint_mpc
   IpoptOptions solver;
+  /// Offset-free MPC: a constant generalized-force disturbance estimated with the state
+  /// (disturbance_estimator.h) and held over the horizon. Disabled: the paper's formulation.
+  DisturbanceOptions disturbance;
   std::string fallback = "plan";    ///< "plan" (last accepted plan's next input) or "hold"
   /// Every solution (also one reported solved) must satisfy its constraints to this tolerance
   /// (Ocp::MaxViolation, relative to max(1, |bound|)); otherwise the step falls back.
@@ -157,6 +166,16 @@ class MpcController : public Controller {
   /// B_1 of the delayed input (empty without input delay).
   const Eigen::MatrixXd& delayed_input_matrix() const { return B1_; }
   const Eigen::MatrixXd& tube_gain() const { return K_; }
+  /// α of the last step's lag check (1 without the check or when K passed as it is).
+  double tube_gain_scale() const { return tube_scale_; }
+  /// The disturbance estimator (nullptr when disturbance.enabled is false).
+  const DisturbanceEstimator* disturbance_estimator() const { return disturbance_.get(); }
+  /// E_d d̂ added to w_d in the last step's prediction (zeros without the estimator).
+  const Eigen::VectorXd& disturbance_offset() const { return wd_offset_; }
+  /// Filtered measured tip − model tip at the estimated q (m; zeros without tip_offset).
+  const Eigen::Vector3d& tip_offset() const { return tip_offset_; }
+  /// The last step's prediction model with the disturbance estimate held (A_d, B_d, w_d).
+  const LinearModel& prediction_model() const { return lm_ocp_; }
   const DareResult& dare_result() const { return dare_result_; }
   const Eigen::VectorXd& measured_state() const { return x_meas_; }
   /// u_0 of the last accepted plan, before the tube correction and the limiter.
@@ -168,6 +187,11 @@ class MpcController : public Controller {
   void Fallback(SolveStatus status);
   void Finish(const Eigen::VectorXd& candidate);
   void WarmStart();
+  /// Time update of the disturbance estimator with the command just sent (model_ok: this
+  /// step's linear model is valid; else the estimator skips a step).
+  void PredictDisturbance(bool model_ok);
+  /// Measurement update (after the deferred time update with measured pressures).
+  void UpdateDisturbance();
   /// Ad, Bd, wd over ts at the state of data_, with the gravity term linearised.
 
   ArmModel model_;
@@ -188,6 +212,23 @@ class MpcController : public Controller {
   InitialStateTerm* initial_term_ = nullptr;
   JointSetTerm* joint_set_term_ = nullptr;
   JointSet joint_set_;
+  std::unique_ptr<DisturbanceEstimator> disturbance_;
+  std::unique_ptr<TubeLagCheck> lag_check_;
+  double tube_scale_ = 1.0;
+  Eigen::MatrixXd Ed_;            ///< E_d over a whole period (with the delay split)
+  Eigen::MatrixXd G_, EdA_;       ///< the estimator's θ input matrix; E_d A (pressure states)
+  LinearModel lm_ocp_;            ///< the prediction with θ̂ held (what the OCP and DARE use)
+  Eigen::MatrixXd B1_ocp_, Bsum_ocp_;
+  Eigen::VectorXd gain_diag_;
+  bool tip_offset_enabled_ = false, have_tip_offset_ = false;
+  double tip_offset_alpha_ = 1;
+  Eigen::Vector3d tip_offset_ = Eigen::Vector3d::Zero();
+  ArmData tip_data_;
+  ReferencePreview shifted_ref_;
+  Eigen::VectorXd wd_nominal_, wd_offset_, input_term_;
+  bool measured_input_ = false, have_prev_model_ = false, u_meas_valid_ = false;
+  Eigen::MatrixXd prev_Ad_, prev_Bd_, prev_Ed_;
+  Eigen::VectorXd prev_wd_, prev_u_meas_, u_meas_, u_avg_, p_meas_;
 
   Eigen::MatrixXd K_, P_, Qk_, Rk_, B1_, Bsum_;
   LinearModel lm_c_;
@@ -198,7 +239,7 @@ class MpcController : public Controller {
   Eigen::MatrixXd plan_u_;  ///< nu × N of the last accepted plan
   int delay_steps_ = 0;           ///< m of the input delay
   double delay_fraction_s_ = 0;   ///< r of the input delay
-  Eigen::MatrixXd past_;          ///< nu × (m+1): commands applied 1..m+1 steps ago
+  Eigen::MatrixXd past_;          ///< nu × (m+2): commands applied 1..m+2 steps ago
   double last_time_ = 0;
   bool have_time_ = false;
   Command command_;

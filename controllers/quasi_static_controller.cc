@@ -2,10 +2,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <Eigen/Cholesky>
 #include <stdexcept>
 
 #include "controllers/option_reader.h"
 #include "model/actuation.h"
+#include "model/kinematics.h"
 #include "model/statics.h"
 
 namespace softmpc {
@@ -15,7 +17,11 @@ bool QuasiStaticOptions::IsValid(std::string* why) const {
     if (why) *why = s;
     return false;
   };
+  if (mode != "closed_loop" && mode != "feedforward")
+    return fail("mode must be closed_loop or feedforward");
   if (!(period_s > 0)) return fail("period_s must be > 0");
+  if (!(feedback_gain > 0 && feedback_gain <= 1)) return fail("feedback_gain must be in (0, 1]");
+  if (!(max_offset_m >= 0 && max_offset_m < 1)) return fail("max_offset_m must be in [0, 1)");
   if (!(du_max_pa > 0)) return fail("du_max_pa must be > 0");
   if (!(gain > 0 && gain <= 1)) return fail("gain must be in (0, 1]");
   return ik.IsValid(why);
@@ -27,9 +33,12 @@ QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::str
   std::string type = "quasi_static";
   r.Read("type", &type);
   if (type != "quasi_static") r.Fail("type", "expected 'quasi_static', got '" + type + "'");
+  r.ReadChoice("mode", {"closed_loop", "feedforward"}, &o.mode);
   r.Read("period_s", &o.period_s);
   r.Read("du_max_pa", &o.du_max_pa);
   r.Read("gain", &o.gain);
+  r.Read("feedback_gain", &o.feedback_gain);
+  r.Read("max_offset_m", &o.max_offset_m);
   OptionReader k = r.Child("ik");
   k.Read("damping", &o.ik.damping);
   k.Read("max_iterations", &o.ik.max_iterations);
@@ -65,30 +74,63 @@ void QuasiStaticController::Reset(const Observation& first) {
     ChamberToPseudo(model_, p, u_prev_);
   }
   limiter_.ProjectAdmissible(u_prev_);
+  offset_.setZero();
   q_ik_.setZero();
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;
   command_.pseudo_pressures = u_prev_;
   limiter_.ToChambers(u_prev_, command_.chamber_pressures);
 }
 
-const Command& QuasiStaticController::Compute(const Observation&, const ReferencePreview& ref) {
+bool QuasiStaticController::FeedforwardStep(const ReferencePreview& ref) {
+  const IkResult ik = SolveIk(model_, data_, ref.points.front(), options_.ik, q_ik_);
+  stats_.iterations = ik.iterations;
+  if (!q_ik_.allFinite()) {
+    q_ik_.setZero();
+    return false;
+  }
+  StaticPseudoPressure(model_, data_, q_ik_, u_star_);
+  if (!u_star_.allFinite()) return false;
+  limiter_.ProjectAdmissible(u_star_);
+  u_cand_ = u_prev_ + options_.gain * (u_star_ - u_prev_);
+  return true;
+}
+
+bool QuasiStaticController::ClosedLoopStep(const Observation& now, const ReferencePreview& ref) {
+  const int nq = model_.nq();
+  if (now.q.size() != nq || !now.q.allFinite()) return false;
+  Eigen::Vector3d tip = now.tip;
+  if (!tip.allFinite()) {
+    Kinematics(model_, data_, now.q);
+    tip = data_.tip;
+  }
+  const Eigen::Vector3d e = ref.points.front() - tip;
+  if (!e.allFinite()) return false;
+  // Integrate the measured error into the task-space offset (bounded: anti-windup).
+  offset_ += options_.feedback_gain * e;
+  const double n = offset_.norm();
+  if (n > options_.max_offset_m) offset_ *= options_.max_offset_m / n;
+  target_ = ref.points.front() + offset_;
+  const IkResult ik = SolveIk(model_, data_, target_, options_.ik, q_ik_);
+  stats_.iterations = ik.iterations;
+  if (!q_ik_.allFinite()) {
+    q_ik_ = now.q;
+    return false;
+  }
+  StaticPseudoPressure(model_, data_, q_ik_, u_star_);
+  if (!u_star_.allFinite()) return false;
+  limiter_.ProjectAdmissible(u_star_);
+  u_cand_ = u_prev_ + options_.gain * (u_star_ - u_prev_);
+  return true;
+}
+
+const Command& QuasiStaticController::Compute(const Observation& now,
+                                              const ReferencePreview& ref) {
   const auto t0 = std::chrono::steady_clock::now();
   stats_.fallback = false;
   stats_.iterations = 0;
   bool ok = !ref.points.empty() && ref.points.front().allFinite();
+  if (ok) ok = options_.mode == "feedforward" ? FeedforwardStep(ref) : ClosedLoopStep(now, ref);
   if (ok) {
-    const IkResult ik = SolveIk(model_, data_, ref.points.front(), options_.ik, q_ik_);
-    stats_.iterations = ik.iterations;
-    ok = q_ik_.allFinite();
-    if (!ok) q_ik_.setZero();
-  }
-  if (ok) {
-    StaticPseudoPressure(model_, data_, q_ik_, u_star_);
-    ok = u_star_.allFinite();
-  }
-  if (ok) {
-    limiter_.ProjectAdmissible(u_star_);
-    u_cand_ = u_prev_ + options_.gain * (u_star_ - u_prev_);
     stats_.status = SolveStatus::kSolved;
   } else {
     u_cand_ = u_prev_;

@@ -32,6 +32,11 @@ tube:
   max_correction_pa: 5000.0     # |K (x_meas - x_0)| per entry
   dare: {max_doubling_iterations: 60, max_refinement_steps: 3, max_value_iterations: 20000,
          tolerance: 1.0e-12}
+  lag_check:                    # without pressure states: K scaled by the largest alpha <= 1 keeping
+    enabled: true               # the loop stable with the arm file's valves x each scale
+    scales: [0.5, 1.0, 1.5, 2.0]
+    max_spectral_radius: 0.97   # per control period
+    bisection_steps: 8
 solver:                         # Ipopt
   tol: 1.0e-6
   acceptable_tol: 1.0e-4
@@ -47,6 +52,27 @@ solver:                         # Ipopt
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
 input_delay_s: 0.0               # command dead time modelled in the prediction (s), < horizon·period_s
+disturbance:                    # offset-free MPC: disturbance estimated by a Kalman filter, held
+  enabled: true                 # over the horizon (false: the paper's formulation)
+  model: force_and_gain         # generalized_force | input_gain | force_and_gain
+  input: measured               # no pressure states: time update with the measured pressures
+  filtered_velocity: true       # start the prediction from the filter's qdot, not the finite difference
+  tip_offset: true              # take (measured tip - model tip) off the reference preview
+  tip_offset_time_constant_s: 0.2
+  process_noise:                # standard deviations per control step
+    q_rad: 1.0e-5
+    dq_radps: 1.0e-3
+    pressure_pa: 100.0
+    force_nm: 1.0e-4            # random walk of d (one number or nq); sets how fast d_hat moves
+    gain: 3.0e-3                # random walk of the actuation-gain error (one number or nu)
+  measurement_noise:            # standard deviations
+    q_rad: 1.0e-4
+    dq_radps: 1.0               # the estimator's finite-difference qdot lags: barely trusted
+    pressure_pa: 1000.0
+  initial_force_nm: 0.01
+  initial_gain: 0.1
+  max_force_nm: 0.3             # |d_hat| bound (N m)
+  max_gain: 0.5                 # |gain error| bound
 feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)
 fallback: plan                  # plan: last accepted plan's next input | hold: previous command
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible

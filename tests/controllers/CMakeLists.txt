@@ -1,5 +1,6 @@
 softmpc_test(controllers_unit_test
   SOURCES dare_test.cc ocp_terms_test.cc command_limiter_test.cc options_test.cc joint_set_test.cc
+          disturbance_estimator_test.cc
   LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_allocation_test
   SOURCES allocation_test.cc
@@ -13,4 +14,10 @@ option(SOFTMPC_CONTROLLER_TESTS_WITH_CVODE "Controller closed-loop tests drive t
 if(TARGET controllers_closed_loop_test AND TARGET softmpc_plants AND SOFTMPC_CONTROLLER_TESTS_WITH_CVODE)
   target_link_libraries(controllers_closed_loop_test PRIVATE softmpc::plants)
   target_compile_definitions(controllers_closed_loop_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
+endif()
+if(TARGET softmpc_plants)
+  softmpc_test(controllers_offset_free_test
+    SOURCES offset_free_test.cc closed_loop.cc
+    LIBS softmpc::controllers softmpc::model softmpc::plants)
+  target_compile_definitions(controllers_offset_free_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()

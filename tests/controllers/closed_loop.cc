@@ -140,7 +140,9 @@ double LoopResult::max_solve_s() const {
   return solve_times_s.empty() ? 0 : *std::max_element(solve_times_s.begin(), solve_times_s.end());
 }
 
-LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOptions& options) {
+LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
+                   const LoopOptions& options) {
+  const ArmModel& model = options.plant_arm ? *options.plant_arm : controller_model;
   auto plant = MakeTestPlant(model, options.plant);
   ArmData data = model.MakeData();
   const int nq = model.nq(), nc = model.num_chambers();
@@ -154,6 +156,8 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
     PseudoToChamber(model, u0, p0);
   }
   plant->Reset(plant->RestState(q0, p0));
+  if (options.tip_force.squaredNorm() > 0 && !plant->SetTipForce(options.tip_force))
+    throw std::runtime_error("the test plant does not take a tip force");
   const double T = controller.period();
   const int N = std::max(controller.horizon(), 1);
   const int steps = static_cast<int>(std::round(options.duration_s / T));
@@ -168,6 +172,7 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
   if (options.estimator) throw std::runtime_error("the estimator needs the CvodePlant");
 #endif
   ReferencePreview preview;
+  double tip_path = 0, ref_path = 0;
   for (int k = 0; k <= steps; ++k) {
     const Measurement& m = plant->Measure();
     const double t = k * T;
@@ -175,11 +180,17 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
     obs.q = m.q_true;
     obs.dq = m.dq_true;
     obs.chamber_pressures = m.chamber_pressures;
+    obs.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                               : Eigen::Vector3d(m.frames.back().translation());
     Kinematics(model, data, m.q_true);  // the metrics use the true tip
     const Eigen::Vector3d tip = data.tip;
     result.tips.push_back(tip);
     const double err = (tip - options.reference(t)).norm();
     if (t >= options.metrics_from_s - 1e-9) {
+      if (count > 0) {
+        tip_path += (tip - result.tips[result.tips.size() - 2]).norm();
+        ref_path += (options.reference(t) - options.reference(t - T)).norm();
+      }
       sq += err * err;
       ++count;
       result.max_error_m = std::max(result.max_error_m, err);
@@ -218,6 +229,7 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
   }
   result.steps = steps;
   result.rmse_m = count ? std::sqrt(sq / count) : 0;
+  result.path_ratio = ref_path > 1e-6 ? tip_path / ref_path : NAN;
   result.fallbacks = controller.stats().fallback_count;
   return result;
 }

@@ -77,10 +77,18 @@ struct LoopOptions {
   /// Observations from the plants' StateEstimator on the mocap frames instead of the true state
   /// (needs HaveCvodePlant()).
   bool estimator = false;
+  /// The plant's arm when it differs from the controller's (model mismatch); nullptr: the
+  /// controller's. The start is the plant's own static equilibrium at the reference.
+  const ArmModel* plant_arm = nullptr;
+  /// Constant external force on the tip (N, world; plants that support it).
+  Eigen::Vector3d tip_force = Eigen::Vector3d::Zero();
 };
 
 struct LoopResult {
   double rmse_m = 0, max_error_m = 0, final_error_m = 0;
+  /// Tip path length over the reference's path length over t ≥ metrics_from_s (NaN if the
+  /// reference does not move): > 1 for a zig-zag or a limit cycle.
+  double path_ratio = 0;
   double min_obstacle_distance_m = 1e9;
   int steps = 0;
   int inadmissible_commands = 0;   ///< non-finite, outside hexagon / [0, p_max], or rate

@@ -47,6 +47,29 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.tube.dare.max_refinement_steps, b.tube.dare.max_refinement_steps);
   EXPECT_EQ(a.tube.dare.max_value_iterations, b.tube.dare.max_value_iterations);
   EXPECT_DOUBLE_EQ(a.tube.dare.tolerance, b.tube.dare.tolerance);
+  EXPECT_EQ(a.tube.lag_check.enabled, b.tube.lag_check.enabled);
+  EXPECT_EQ(a.tube.lag_check.scales, b.tube.lag_check.scales);
+  EXPECT_DOUBLE_EQ(a.tube.lag_check.max_spectral_radius, b.tube.lag_check.max_spectral_radius);
+  EXPECT_EQ(a.tube.lag_check.bisection_steps, b.tube.lag_check.bisection_steps);
+  const DisturbanceOptions &da = a.disturbance, &db = b.disturbance;
+  EXPECT_EQ(da.enabled, db.enabled);
+  EXPECT_EQ(da.model, db.model);
+  EXPECT_EQ(da.input, db.input);
+  EXPECT_EQ(da.filtered_velocity, db.filtered_velocity);
+  EXPECT_EQ(da.tip_offset, db.tip_offset);
+  EXPECT_DOUBLE_EQ(da.tip_offset_time_constant_s, db.tip_offset_time_constant_s);
+  EXPECT_DOUBLE_EQ(da.process_q_rad, db.process_q_rad);
+  EXPECT_DOUBLE_EQ(da.process_dq_radps, db.process_dq_radps);
+  EXPECT_DOUBLE_EQ(da.process_pressure_pa, db.process_pressure_pa);
+  EXPECT_EQ(da.process_force_nm, db.process_force_nm);
+  EXPECT_EQ(da.process_gain, db.process_gain);
+  EXPECT_DOUBLE_EQ(da.measurement_q_rad, db.measurement_q_rad);
+  EXPECT_DOUBLE_EQ(da.measurement_dq_radps, db.measurement_dq_radps);
+  EXPECT_DOUBLE_EQ(da.measurement_pressure_pa, db.measurement_pressure_pa);
+  EXPECT_DOUBLE_EQ(da.initial_force_nm, db.initial_force_nm);
+  EXPECT_DOUBLE_EQ(da.initial_gain, db.initial_gain);
+  EXPECT_DOUBLE_EQ(da.max_force_nm, db.max_force_nm);
+  EXPECT_DOUBLE_EQ(da.max_gain, db.max_gain);
   EXPECT_EQ(a.pressure_states, b.pressure_states);
   EXPECT_DOUBLE_EQ(a.pressure_tau_s, b.pressure_tau_s);
   EXPECT_EQ(a.obstacle_penalty, b.obstacle_penalty);
@@ -144,6 +167,34 @@ void ExpectConfigError(const std::string& yaml, const std::string& type, const s
     EXPECT_EQ(e.key(), key) << e.what();
     EXPECT_THAT(e.why(), ::testing::HasSubstr(why_part));
   }
+}
+
+TEST(ControllerOptionsTest, BadDisturbanceOptionsNameTheKey) {
+  ExpectConfigError("disturbance: {process_noise: {q_rad: -1.0e-5}}\n", "robust_mpc",
+                    "disturbance.process_noise.q_rad", "> 0");
+  ExpectConfigError("disturbance: {measurement_noise: {dq_radps: 0}}\n", "pressure_mpc",
+                    "disturbance.measurement_noise.dq_radps", "> 0");
+  // One standard deviation per curvature coordinate: this arm has nq = 4.
+  ExpectConfigError("disturbance: {process_noise: {force_nm: [1.0e-4, 1.0e-4, 1.0e-4]}}\n",
+                    "robust_mpc", "disturbance.process_noise.force_nm", "nq = 4");
+  ExpectConfigError("disturbance: {process_noise: {gain: [0.001, 0.001]}}\n", "robust_mpc",
+                    "disturbance.process_noise.gain", "nu = 4");
+  ExpectConfigError("disturbance: {model: input_offset}\n", "robust_mpc", "disturbance.model",
+                    "generalized_force");
+  ExpectConfigError("disturbance: {max_gain: 1.5}\n", "robust_mpc", "disturbance.max_gain", "< 1");
+  ExpectConfigError("disturbance: {inputs: measured}\n", "robust_mpc", "disturbance.inputs",
+                    "unknown key");
+  ExpectConfigError("tube: {lag_check: {scales: []}}\n", "robust_mpc", "tube.lag_check.scales",
+                    "empty");
+  ExpectConfigError("tube: {lag_check: {max_spectral_radius: 1.2}}\n", "robust_mpc",
+                    "tube.lag_check.max_spectral_radius", "(0, 1]");
+  ExpectConfigError("mode: open_loop\n", "quasi_static", "mode", "closed_loop");
+  // A scalar noise is broadcast to every coordinate.
+  const ArmModel model = Sopra();
+  const MpcOptions o = LoadMpcOptions("robust_mpc", model,
+                                      YAML::Load("disturbance: {process_noise: {force_nm: 2.0e-4}}"),
+                                      "scenario.yaml");
+  EXPECT_EQ(o.disturbance.process_force_nm, Eigen::VectorXd::Constant(4, 2e-4));
 }
 
 TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {

@@ -169,7 +169,9 @@ double SummaryRmse(const fs::path& summary_csv) {
 }
 
 // Closed-loop payoff: the robust MPC tracks the circle on the BulletPlant better with PCC
-// parameters identified from an excitation run of that plant than with the nominal ones.
+// parameters identified from an excitation run of that plant than with the nominal ones. The
+// MPC runs without its disturbance estimate (the paper's formulation), which would otherwise
+// absorb most of the parameter error itself and hide what the identification buys.
 TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters) {
   const std::string mismatch =
       "{arm_file: " + kArm + ", stiffness_scale: 0.8, damping_scale: 1.4, actuation_scale: 1.15}";
@@ -191,7 +193,8 @@ TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters
         << "name: payoff\narm: " << arms[i]
         << "\nplant:\n  type: bullet\n  step_s: 0.01\n  options:\n    mismatch: " << mismatch
         << "\n    sensor: " << sensor
-        << "\ncontroller: {type: robust_mpc, rate_hz: 15, options: {horizon: 7}}\n"
+        << "\ncontroller: {type: robust_mpc, rate_hz: 15, options: {horizon: 7, disturbance: "
+           "{enabled: false}}}\n"
            "reference: {type: circle, centre_m: [0.0, 0.0, -0.26], radius_m: 0.10, period_s: "
            "10.0, turns: 1}\nsettle_s: 1.0\nseed: 1\ninitial: at_reference\n"
            "metrics: {skip_s: 1.0, max_lag_s: 2.0}\n";

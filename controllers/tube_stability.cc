@@ -1,0 +1,133 @@
+#include "controllers/tube_stability.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "model/linear_model.h"
+
+namespace softmpc {
+
+bool TubeLagCheckOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (scales.empty()) return fail("tube.lag_check.scales must not be empty");
+  for (double s : scales)
+    if (!(s > 0 && s <= 100)) return fail("tube.lag_check.scales must be in (0, 100]");
+  if (!(max_spectral_radius > 0 && max_spectral_radius <= 1))
+    return fail("tube.lag_check.max_spectral_radius must be in (0, 1]");
+  if (bisection_steps < 1 || bisection_steps > 50)
+    return fail("tube.lag_check.bisection_steps must be in [1, 50]");
+  return true;
+}
+
+TubeLagCheck::TubeLagCheck(int nx, int nu, double period_s, double tau_s, double dead_time_s,
+                           const TubeLagCheckOptions& options)
+    : nx_(nx), nu_(nu), period_s_(period_s), tau_s_(tau_s), dead_time_s_(dead_time_s),
+      options_(options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument(why);
+  if (!(period_s > 0) || !(tau_s > 0) || !(dead_time_s >= 0))
+    throw std::invalid_argument("TubeLagCheck: period and valve lag must be > 0, dead time ≥ 0");
+  cases_.resize(options.scales.size());
+  const int ns = nx + nu;
+  for (std::size_t i = 0; i < cases_.size(); ++i) {
+    const double delay = dead_time_s * options.scales[i];
+    cases_[i].m = static_cast<int>(std::floor(delay / period_s + 1e-9));
+    cases_[i].Phi.setZero(ns, ns);
+    cases_[i].G_old.setZero(ns, nu);
+    cases_[i].G_new.setZero(ns, nu);
+  }
+}
+
+void TubeLagCheck::Discretize(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc, double tau,
+                              double t, Eigen::MatrixXd* Phi, Eigen::MatrixXd* Gamma) {
+  const int ns = nx_ + nu_;
+  aug_.setZero(ns + nu_, ns + nu_);
+  aug_.topLeftCorner(nx_, nx_) = Ac * t;
+  aug_.block(0, nx_, nx_, nu_) = Bc * t;
+  aug_.block(nx_, nx_, nu_, nu_).diagonal().setConstant(-t / tau);
+  aug_.block(nx_, ns, nu_, nu_).diagonal().setConstant(t / tau);
+  MatrixExponential(aug_, &exp_);
+  *Phi = exp_.topLeftCorner(ns, ns);
+  *Gamma = exp_.topRightCorner(ns, nu_);
+}
+
+void TubeLagCheck::Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc) {
+  if (Ac.rows() != nx_ || Ac.cols() != nx_ || Bc.rows() != nx_ || Bc.cols() != nu_)
+    throw std::invalid_argument("TubeLagCheck: wrong model size");
+  const double T = period_s_;
+  for (std::size_t i = 0; i < cases_.size(); ++i) {
+    Case& c = cases_[i];
+    const double tau = tau_s_ * options_.scales[i];
+    const double r = dead_time_s_ * options_.scales[i] - c.m * T;
+    Discretize(Ac, Bc, tau, T, &c.Phi, &gamma_a_);
+    if (r > 1e-12) {
+      Discretize(Ac, Bc, tau, r, &phi_a_, &gamma_a_);
+      Eigen::MatrixXd phi_b, gamma_b;
+      Discretize(Ac, Bc, tau, T - r, &phi_b, &gamma_b);
+      c.G_old.noalias() = phi_b * gamma_a_;
+      c.G_new = gamma_b;
+    } else {
+      c.G_old.setZero();
+      c.G_new = gamma_a_;
+    }
+  }
+}
+
+void TubeLagCheck::BuildClosedLoop(const Case& c, const Eigen::MatrixXd& K, double alpha) {
+  const int ns = nx_ + nu_, nu = nu_, m = c.m;
+  const int nz = ns + (m + 1) * nu;
+  closed_.setZero(nz, nz);
+  // s⁺ = Phi s + G_old u_{k−m−1} + G_new u_{k−m}; line block j = u_{k−1−j}.
+  closed_.topLeftCorner(ns, ns) = c.Phi;
+  closed_.block(0, ns + m * nu, ns, nu) += c.G_old;
+  if (m == 0)
+    closed_.block(0, 0, ns, nx_).noalias() += alpha * c.G_new * K;
+  else
+    closed_.block(0, ns + (m - 1) * nu, ns, nu) += c.G_new;
+  // line⁺: block 0 = u_k = α K x, block j = block j−1.
+  closed_.block(ns, 0, nu, nx_) = alpha * K;
+  for (int j = 1; j <= m; ++j)
+    closed_.block(ns + j * nu, ns + (j - 1) * nu, nu, nu).setIdentity();
+}
+
+double TubeLagCheck::SpectralRadius(const Eigen::MatrixXd& K, double alpha) {
+  double worst = 0;
+  for (const Case& c : cases_) {
+    BuildClosedLoop(c, K, alpha);
+    eig_.compute(closed_, false);
+    if (eig_.info() != Eigen::Success) return INFINITY;
+    worst = std::max(worst, eig_.eigenvalues().cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+double TubeLagCheck::Scale(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc,
+                           const Eigen::MatrixXd& K) {
+  Prepare(Ac, Bc);
+  const double limit = options_.max_spectral_radius;
+  last_radius_ = SpectralRadius(K, 1.0);
+  if (last_radius_ <= limit) return 1.0;
+  double lo = 0, hi = 1;
+  double lo_radius = SpectralRadius(K, 0.0);
+  if (!(lo_radius <= limit)) {  // the open loop itself (with valves) is too slow: no feedback
+    last_radius_ = lo_radius;
+    return 0.0;
+  }
+  for (int i = 0; i < options_.bisection_steps; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    const double r = SpectralRadius(K, mid);
+    if (r <= limit) {
+      lo = mid;
+      lo_radius = r;
+    } else {
+      hi = mid;
+    }
+  }
+  last_radius_ = lo_radius;
+  return lo;
+}
+
+}  // namespace softmpc

@@ -1,0 +1,251 @@
+// Robustness to a plant that is not the model: offset-free MPC (disturbance estimation), the
+// tube under valve lag, and the closed-loop quasi-static baseline, each against the formulation
+// without it on the same mismatched plant.
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "closed_loop.h"
+#include "controllers/mpc_controller.h"
+#include "controllers/quasi_static_controller.h"
+#include "model/actuation.h"
+#include "model/dynamics.h"
+#include "model/kinematics.h"
+#include "model/linear_model.h"
+#include "model/statics.h"
+#include "plants/mismatch.h"
+
+namespace softmpc {
+namespace {
+
+using testing::Circle;
+using testing::LoopOptions;
+using testing::LoopResult;
+using testing::RunLoop;
+
+ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
+std::string ConfigFile(const std::string& type) {
+  return std::string(SOFTMPC_SOURCE_DIR) + "/config/controllers/" + type + ".yaml";
+}
+MpcOptions Shipped(const std::string& type, const ArmModel& model) {
+  return LoadMpcOptions(type, model, YAML::LoadFile(ConfigFile(type)), ConfigFile(type));
+}
+QuasiStaticOptions ShippedQuasiStatic() {
+  return LoadQuasiStaticOptions(YAML::LoadFile(ConfigFile("quasi_static")),
+                                ConfigFile("quasi_static"));
+}
+ArmModel Scaled(const ArmModel& model, double actuation, double stiffness = 1.0) {
+  MismatchOptions m;
+  m.actuation_scale = actuation;
+  m.stiffness_scale = stiffness;
+  return PlantArmModel(model, m);
+}
+// A reachable static target: the model's tip at a moderate bend.
+Eigen::Vector3d StaticTarget(const ArmModel& model) {
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q(model.nq());
+  q << 0.35, -0.1, 0.3, 0.15;
+  Kinematics(model, data, q);
+  return data.tip;
+}
+void Report(const std::string& what, const LoopResult& r) {
+  std::cout << "[metrics] " << what << ": rmse " << r.rmse_m * 1e3 << " mm, final "
+            << r.final_error_m * 1e3 << " mm, path ratio " << r.path_ratio << ", fallbacks "
+            << r.fallbacks << "\n";
+}
+
+// Offset-free theory check on a linear plant: x⁺ = A_d x + B_d u + w_d + E_d d, the discrete
+// model of the arm at the target (the controller relinearises its nonlinear model at every
+// measured state, so the plant is also a model error), with an unknown constant generalized force
+// d. The reference is a constant reachable point. With the disturbance estimate the steady-state
+// tip error vanishes; without it d leaves a bias of millimetres.
+double LinearPlantSteadyError(bool offset_free, Eigen::VectorXd* d_hat) {
+  const ArmModel model = Sopra();
+  const Eigen::Vector3d target = StaticTarget(model);
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.disturbance.enabled = offset_free;
+  o.disturbance.input = "commanded";
+  o.disturbance.tip_offset = false;
+  // The theory's MPC: no tube (its freedom in x_0 inside the initial box, corrected by K, settles
+  // with x_0 ≠ x_meas: a bias of about 0.2 mm) and no input regularisation (R u pulls the
+  // optimum off the target by about 0.05 mm).
+  o.tube.enabled = false;
+  o.weights.u = 0;
+  MpcController c(model, o);
+  // The plant: the linearisation at the static equilibrium of the target.
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q_star(model.nq()), u_star(model.nu());
+  q_star << 0.35, -0.1, 0.3, 0.15;
+  StaticPseudoPressure(model, data, q_star, u_star);
+  UpdateModel(model, data, q_star, Eigen::VectorXd::Zero(model.nq()));
+  LinearModelOptions lo;
+  lo.linearize_gravity = true;
+  lo.disturbance_input = true;
+  LinearModelWorkspace ws(model, lo);
+  LinearModel plant;
+  Discretize(model, data, o.period_s, ws, &plant);
+  Eigen::VectorXd d(model.nq());
+  d << 0.012, -0.008, 0.006, 0.004;  // N·m, of the order of a 20 % stiffness error
+  Eigen::VectorXd x(plant.nx());
+  x << q_star, Eigen::VectorXd::Zero(model.nq());
+  Observation obs;
+  obs.q = x.head(model.nq());
+  obs.dq = x.tail(model.nq());
+  Eigen::VectorXd p(model.num_chambers());
+  PseudoToChamber(model, u_star, p);
+  obs.chamber_pressures = p;
+  c.Reset(obs);
+  ReferencePreview ref;
+  ref.points.assign(o.horizon + 1, target);
+  for (int k = 0; k < 600; ++k) {
+    obs.time_s = k * o.period_s;
+    obs.q = x.head(model.nq());
+    obs.dq = x.tail(model.nq());
+    const Command& cmd = c.Compute(obs, ref);
+    EXPECT_FALSE(c.stats().fallback) << "step " << k;
+    obs.chamber_pressures = cmd.chamber_pressures;
+    x = plant.Ad * x + plant.Bd * cmd.pseudo_pressures + plant.wd + plant.Ed * d;
+  }
+  Kinematics(model, data, x.head(model.nq()));
+  if (d_hat && c.disturbance_estimator()) *d_hat = c.disturbance_estimator()->force();
+  return (data.tip - target).norm();
+}
+
+TEST(OffsetFree, LinearPlantWithConstantDisturbanceHasNoSteadyStateError) {
+  Eigen::VectorXd d_hat;
+  const double with = LinearPlantSteadyError(true, &d_hat);
+  const double without = LinearPlantSteadyError(false, nullptr);
+  std::cout << "[metrics] linear plant steady error: offset-free " << with * 1e3
+            << " mm, paper formulation " << without * 1e3 << " mm; d_hat " << d_hat.transpose()
+            << "\n";
+  EXPECT_GT(without, 1e-3);  // the disturbance is large enough to matter
+  EXPECT_LT(with, 2e-6);
+}
+
+// The estimate of an injected constant generalized force on the CvodePlant: a tip force f makes
+// the generalized force J(q)ᵀ f at the equilibrium the controller holds, computed here from the
+// plant's final state independently of the estimator.
+TEST(OffsetFree, EstimatesAnInjectedGeneralizedForceOnTheCvodePlant) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.disturbance.model = "generalized_force";
+  MpcController c(model, o);
+  LoopOptions lo;
+  const Eigen::Vector3d target = StaticTarget(model);
+  lo.reference = [target](double) { return target; };
+  lo.duration_s = 8;
+  lo.tip_force = Eigen::Vector3d(0.08, -0.05, -0.1);  // N
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("robust_mpc static target, tip force", r);
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q_final(model.nq());
+  // The plant's final q is the controller's last observation.
+  q_final = c.measured_state().head(model.nq());
+  Kinematics(model, data, q_final);
+  const Eigen::VectorXd expected = data.tip_jacobian.transpose() * lo.tip_force;
+  const Eigen::VectorXd& d_hat = c.disturbance_estimator()->force();
+  std::cout << "[metrics] J^T f " << expected.transpose() << ", d_hat " << d_hat.transpose()
+            << "\n";
+  EXPECT_LT((d_hat - expected).norm(), 0.05 * expected.norm());
+  // The tube's x_0 freedom leaves about 0.3 mm at a static target (see the linear-plant test).
+  EXPECT_LT(r.final_error_m, 0.5e-3);
+}
+
+// Static target with the plant's actuation 20 % weaker than the model's: the paper's formulation
+// stops short by centimetres, the offset-free MPC (shipped defaults) reaches it.
+TEST(OffsetFree, StaticTargetUnderWeakerActuation) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  const ArmModel plant = Scaled(model, 0.8);
+  LoopOptions lo;
+  const Eigen::Vector3d target = StaticTarget(model);
+  lo.reference = [target](double) { return target; };
+  lo.duration_s = 8;
+  lo.plant_arm = &plant;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  for (const std::string type : {"robust_mpc", "pressure_mpc"}) {
+    MpcOptions o = Shipped(type, model);
+    MpcController offset_free(model, o);
+    lo.du_max_pa = o.constraints.du_max_pa;
+    const LoopResult a = RunLoop(offset_free, model, lo);
+    o.disturbance.enabled = false;
+    MpcController paper(model, o);
+    const LoopResult b = RunLoop(paper, model, lo);
+    Report(type + " static target, actuation x0.8, offset-free", a);
+    Report(type + " static target, actuation x0.8, paper", b);
+    EXPECT_LT(a.final_error_m, 0.5e-3) << type;
+    EXPECT_GT(b.final_error_m, 5e-3) << type;
+    EXPECT_EQ(a.inadmissible_commands, 0);
+    EXPECT_EQ(a.fallbacks, 0);
+  }
+}
+
+// The closed-loop quasi-static baseline integrates the measured tip error, so a weaker actuation
+// leaves no steady bias; the feedforward mode (IK + the model's static pressure) keeps it.
+TEST(QuasiStaticClosedLoop, RemovesASteadyBiasTheFeedforwardModeKeeps) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  const ArmModel plant = Scaled(model, 0.8);
+  LoopOptions lo;
+  const Eigen::Vector3d target = StaticTarget(model);
+  lo.reference = [target](double) { return target; };
+  lo.duration_s = 10;
+  lo.plant_arm = &plant;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  QuasiStaticOptions o = ShippedQuasiStatic();
+  ASSERT_EQ(o.mode, "closed_loop");
+  lo.du_max_pa = o.du_max_pa;
+  QuasiStaticController closed(model, o);
+  const LoopResult a = RunLoop(closed, model, lo);
+  o.mode = "feedforward";
+  QuasiStaticController ff(model, o);
+  const LoopResult b = RunLoop(ff, model, lo);
+  Report("quasi_static closed_loop static target, actuation x0.8", a);
+  Report("quasi_static feedforward static target, actuation x0.8", b);
+  EXPECT_LT(a.final_error_m, 0.5e-3);
+  EXPECT_GT(b.final_error_m, 5e-3);
+  EXPECT_EQ(a.inadmissible_commands, 0);
+}
+
+// robust_mpc leaves the valves out of its prediction. Over two laps of the paper circle with the
+// valves 1.5× slower (lag 0.09 s, dead time 0.06 s) than the arm file's, the estimator on the mocap
+// frames: no limit cycle (tip path ≤ 1.1 × the reference's). The paper's formulation (no
+// disturbance estimate, the estimator's finite-difference q̇) limit-cycles here (path ratio ≈ 5,
+// 37 mm RMSE). Measured, not asserted: the closed-loop quasi-static baseline tracks this case at
+// 4.3 mm against robust_mpc's 6.9 mm; pressure_mpc, which predicts the valves, at 1.0 mm.
+TEST(OffsetFree, RobustMpcHasNoLimitCycleWithSlowerValvesOverTwoLaps) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 21;
+  lo.metrics_from_s = 1;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06 * 1.5;
+  lo.plant.dead_time_s = 0.04 * 1.5;
+  MpcOptions o = Shipped("robust_mpc", model);
+  MpcController c(model, o);
+  lo.du_max_pa = o.constraints.du_max_pa;
+  const LoopResult r = RunLoop(c, model, lo);
+  o.disturbance.enabled = false;
+  MpcController paper(model, o);
+  const LoopResult rp = RunLoop(paper, model, lo);
+  QuasiStaticController qs(model, ShippedQuasiStatic());
+  const LoopResult rq = RunLoop(qs, model, lo);
+  Report("robust_mpc circle, valves x1.5", r);
+  Report("robust_mpc paper formulation circle, valves x1.5", rp);
+  Report("quasi_static circle, valves x1.5", rq);
+  EXPECT_LE(r.path_ratio, 1.1);
+  EXPECT_GT(rp.path_ratio, 1.5);  // the case is one that breaks the paper's formulation
+  EXPECT_LT(r.rmse_m, 10e-3);
+  EXPECT_LT(r.rmse_m, rp.rmse_m / 3);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+  EXPECT_EQ(r.fallbacks, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
