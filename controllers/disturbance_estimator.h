@@ -56,13 +56,13 @@ struct DisturbanceOptions {
   double tip_offset_time_constant_s = 0.2;
   double process_q_rad = 1e-5;           ///< process noise on q per step
   double process_dq_radps = 1e-3;        ///< on q̇
-  double process_pressure_pa = 100;      ///< on the pressure states
+  double process_pressure_pa = 1e4;      ///< on the pressure states (the valve model is rough)
   /// Random walk per step of d (N·m, nq entries) and of γ (dimensionless, nu entries): how fast
   /// θ̂ may move. Larger follows a changing model error sooner and passes more noise.
   Eigen::VectorXd process_force_nm, process_gain;
   double measurement_q_rad = 1e-4;       ///< estimated q
   double measurement_dq_radps = 1.0;     ///< estimated q̇ (a lagging filtered finite difference)
-  double measurement_pressure_pa = 1000; ///< measured pseudo-pressures
+  double measurement_pressure_pa = 300;  ///< measured pseudo-pressures (sensors are accurate)
   double initial_force_nm = 0.01;        ///< standard deviation of d at Reset
   double initial_gain = 0.1;             ///< standard deviation of γ at Reset
   /// |d̂_i| ≤ max_force_nm, |γ̂_j| ≤ max_gain: what a model error can plausibly be, so a burst

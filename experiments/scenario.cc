@@ -196,6 +196,17 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   const json& plant = r.Require(doc, "", "plant");
   s.plant = ParseComponent(r, plant, "plant", {"step_s"});
   s.plant_step_s = r.Positive(r.Require(plant, "plant", "step_s"), "plant.step_s");
+  // The plant's own arm file (model mismatch) is found like `arm`.
+  if (s.plant.options.contains("mismatch") && s.plant.options["mismatch"].is_object()) {
+    json& m = s.plant.options["mismatch"];
+    if (m.contains("arm_file") && m["arm_file"].is_string() &&
+        !m["arm_file"].get<std::string>().empty()) {
+      const std::string given = m["arm_file"].get<std::string>();
+      m["arm_file"] = ResolvePath(given, source, resolve);
+      if (check_files && !fs::is_regular_file(m["arm_file"].get<std::string>(), ec))
+        r.Fail("plant.options.mismatch.arm_file", fmt::format("arm file '{}' not found", given));
+    }
+  }
 
   if (r.Has(doc, "estimator"))
     s.estimator = ParseComponent(r, doc.at("estimator"), "estimator", {});

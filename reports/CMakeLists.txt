@@ -2,4 +2,4 @@
 softmpc_library(reports
   SOURCES report.cc paper.cc workflow.cc
   PUBLIC_DEPS softmpc::experiments
-  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS fmt::fmt nlohmann_json::nlohmann_json softmpc::controllers softmpc::plants)

@@ -6,6 +6,10 @@
 #include <map>
 #include <set>
 
+#include "controllers/reachability.h"
+#include "experiments/reference.h"
+#include "plants/mismatch.h"
+
 namespace softmpc {
 
 const std::vector<PaperFigure>& PaperFigures() {
@@ -16,6 +20,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"obstacle", "config/suites/paper_obstacle.yaml", "circle with one obstacle (penalised MPC)"},
       {"two_obstacles", "config/suites/paper_two_obstacles.yaml",
        "circle with two sparse obstacles at 180 and 90 degrees"},
+      {"robustness", "config/suites/robustness.yaml",
+       "the plant differing from the controller's model: offset-free MPC vs the paper's "
+       "formulation vs quasi-static"},
   };
   return figures;
 }
@@ -35,6 +42,109 @@ double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
   return n ? sum / n : NAN;
 }
 
+// The plant's arm of a run: the scenario's arm with the plant options' mismatch (the PCC arm
+// also for the Bullet plant, which is not one: an approximation for the reachability check).
+ArmModel PlantArmOf(const Scenario& s) {
+  const ArmModel arm = ArmModel::FromYaml(s.arm_file);
+  MismatchOptions m;
+  const nlohmann::json& o = s.plant.options;
+  if (o.contains("mismatch") && o["mismatch"].is_object()) {
+    const nlohmann::json& j = o["mismatch"];
+    m.arm_file = j.value("arm_file", std::string());
+    m.stiffness_scale = j.value("stiffness_scale", 1.0);
+    m.damping_scale = j.value("damping_scale", 1.0);
+    m.mass_scale = j.value("mass_scale", 1.0);
+    m.actuation_scale = j.value("actuation_scale", 1.0);
+  }
+  return PlantArmModel(arm, m);
+}
+
+// robustness: per scenario and plant, claims on the offset-free MPCs (names containing the MPC
+// marker, not ending in "_paper"), held to "stable and no worse than quasi-static" where the
+// true plant cannot follow the reference statically below 90 % of p_max.
+void RobustnessClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                      std::vector<ClaimCheck>* out) {
+  std::vector<std::pair<std::string, std::string>> groups;
+  for (const auto& r : runs) {
+    const auto g = std::make_pair(r.scenario.name, r.scenario.plant.name);
+    if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
+  }
+  auto is_mpc = [&](const std::string& c) {
+    return c != o.baseline && c.find(o.mpc_marker) != std::string::npos &&
+           !(c.size() > 6 && c.compare(c.size() - 6, 6, "_paper") == 0);
+  };
+  for (const auto& [scenario, plant] : groups) {
+    const RunRecord* any = nullptr;
+    std::map<std::string, std::vector<const RunRecord*>> by;
+    for (const auto& r : runs) {
+      if (r.scenario.name != scenario || r.scenario.plant.name != plant) continue;
+      any = &r;
+      by[r.scenario.controller.name].push_back(&r);
+    }
+    auto mean = [&](const std::string& c, double RunMetrics::*f) {
+      double sum = 0;
+      int n = 0;
+      for (const auto* r : by[c]) sum += r->metrics.*f, ++n;
+      return n ? sum / n : NAN;
+    };
+    Reachability reach;
+    bool reach_known = false;
+    try {
+      const Reference ref(any->scenario.reference);
+      const double t0 = any->scenario.reference.start_s;
+      const double t1 = std::min(ref.EndTime(), t0 + any->scenario.reference.period_s);
+      reach = StaticReachability(PlantArmOf(any->scenario), [&](double t) { return ref.At(t); },
+                                 t0, t1 > t0 ? t1 : t0);
+      reach_known = true;
+    } catch (const std::exception&) {
+    }
+    const bool reachable = reach_known && reach.Reachable(0.9);
+    const std::string where =
+        fmt::format("{} on {}", scenario, plant);
+    const std::string tag =
+        reach_known ? fmt::format("{} (static peak {:.0f} % of p_max)",
+                                  reachable ? "reachable" : "NOT reachable", 100 * reach.peak_load)
+                    : "reachability unknown";
+    const double base = mean(o.baseline, &RunMetrics::rmse_m);
+    std::string best;
+    double best_rmse = INFINITY;
+    for (const auto& [c, rs] : by) {
+      if (!is_mpc(c)) continue;
+      const double m = mean(c, &RunMetrics::rmse_m);
+      if (m < best_rmse) best_rmse = m, best = c;
+      ClaimCheck worse{"robustness", where,
+                       fmt::format("{} RMSE <= {} RMSE [{}]", c, o.baseline, tag)};
+      worse.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
+      worse.value = worse.applicable ? m / base : NAN;
+      worse.limit = 1.0;
+      worse.pass = worse.applicable && worse.value <= worse.limit;
+      out->push_back(worse);
+      ClaimCheck path{"robustness", where, fmt::format("{} path_ratio <= {} [{}]", c,
+                                                       o.max_path_ratio, tag)};
+      path.value = mean(c, &RunMetrics::path_ratio);
+      path.applicable = std::isfinite(path.value);
+      path.limit = o.max_path_ratio;
+      path.pass = path.applicable && path.value <= path.limit;
+      out->push_back(path);
+    }
+    if (!reachable || best.empty()) continue;
+    ClaimCheck abs{"robustness", where,
+                   fmt::format("best MPC ({}) RMSE <= {} m [{}]", best, o.robust_rmse_m, tag)};
+    abs.value = best_rmse;
+    abs.limit = o.robust_rmse_m;
+    abs.pass = best_rmse <= o.robust_rmse_m;
+    out->push_back(abs);
+    ClaimCheck half{"robustness", where,
+                    fmt::format("best MPC ({}) RMSE <= {} x {} RMSE [{}]", best, o.rmse_ratio,
+                                o.baseline, tag)};
+    half.applicable = std::isfinite(base) && base > 0;
+    half.value = half.applicable ? best_rmse / base : NAN;
+    half.limit = o.rmse_ratio;
+    half.pass = half.applicable && half.value <= half.limit;
+    out->push_back(half);
+  }
+}
+
 }  // namespace
 
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
@@ -49,6 +159,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     const std::string& c = r.scenario.controller.name;
     if (c != o.baseline && c.find(o.mpc_marker) != std::string::npos) add(mpcs, c);
   }
+  if (figure == "robustness") RobustnessClaims(runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {

@@ -12,6 +12,15 @@
 //                   Reported: clearance, hits, RMSE (no pass/fail claim in the paper).
 //   two_obstacles   the circle with two sparse obstacles at 180° and 90° on it (the paper's
 //                   (−0.14, 0) and (0, 0.14) m on its own circle). Reported likewise.
+//   robustness      (not in the paper) the circle and a smaller circle every case can reach, on
+//                   CVODE (fitted valves) and Bullet, the plant differing from the controller's
+//                   model (stiffness, actuation, masses, damping, valves, mocap noise, all at
+//                   once) and the arm identified from the real logs. Controllers: robust_mpc and
+//                   pressure_mpc (offset-free defaults), the same as *_paper (disturbance off),
+//                   quasi_static. Claims per scenario and plant, for the offset-free MPCs: no MPC
+//                   worse than quasi-static, path_ratio ≤ 1.1; where the plant can follow the
+//                   reference statically below 90 % of p_max (controllers/reachability.h): the
+//                   best MPC's RMSE ≤ 3 mm and ≤ ½ quasi-static's.
 #pragma once
 
 #include <string>
@@ -42,6 +51,8 @@ struct ClaimOptions {
   std::string baseline = "quasi_static";  ///< …against this baseline
   double rmse_ratio = 0.5;
   double corner_overshoot_m = 0.005;
+  double robust_rmse_m = 0.003;   ///< robustness: the best MPC's RMSE where reachable
+  double max_path_ratio = 1.1;    ///< robustness: every MPC's tip path / reference path
 };
 
 /// Claims of one figure from its runs (means over seeds).

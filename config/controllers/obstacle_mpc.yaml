@@ -62,13 +62,13 @@ disturbance:                    # offset-free MPC: disturbance estimated by a Ka
   process_noise:                # standard deviations per control step
     q_rad: 1.0e-5
     dq_radps: 1.0e-3
-    pressure_pa: 100.0
+    pressure_pa: 10000.0        # the valve model is rough
     force_nm: 1.0e-4            # random walk of d (one number or nq); sets how fast d_hat moves
     gain: 3.0e-3                # random walk of the actuation-gain error (one number or nu)
   measurement_noise:            # standard deviations
     q_rad: 1.0e-4
     dq_radps: 1.0               # the estimator's finite-difference qdot lags: barely trusted
-    pressure_pa: 1000.0
+    pressure_pa: 300.0          # pressure sensors are accurate
   initial_force_nm: 0.01
   initial_gain: 0.1
   max_force_nm: 0.3             # |d_hat| bound (N m)

@@ -8,6 +8,7 @@
 #include "closed_loop.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
+#include "controllers/reachability.h"
 #include "model/actuation.h"
 #include "model/dynamics.h"
 #include "model/kinematics.h"
@@ -245,6 +246,50 @@ TEST(OffsetFree, RobustMpcHasNoLimitCycleWithSlowerValvesOverTwoLaps) {
   EXPECT_LT(r.rmse_m, rp.rmse_m / 3);
   EXPECT_EQ(r.inadmissible_commands, 0);
   EXPECT_EQ(r.fallbacks, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// The reachability check the robustness figure holds its claims to: the paper circle needs
+// 52.1 kPa (80 % of p_max) on the nominal arm, computed independently by the model test of
+// DESIGN.md's reachability figure; with actuation ×0.8 it needs 65 kPa / 0.8 > p_max's 90 %.
+// The robustness figure's reachable circle (8 cm at z = −0.275 m) stays below 90 % for every
+// mismatch case and for the arm identified from the real logs (worst: 69 %).
+TEST(Reachability, PaperCircleAndTheReachableCircleUnderMismatch) {
+  const ArmModel model = Sopra();
+  auto circle = [](double radius, double z = -0.26) {
+    return [radius, z](double t) {
+      const double a = 2 * M_PI * t / 10.0;
+      return Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), z);
+    };
+  };
+  const Reachability paper = StaticReachability(model, circle(0.10), 0, 10);
+  // 53.2 kPa here; the model test's finer scan of the configuration family finds 52 kPa.
+  EXPECT_NEAR(paper.peak_load * model.p_max(), 52.1e3, 1.5e3);
+  EXPECT_TRUE(paper.Reachable(0.9));
+  EXPECT_FALSE(StaticReachability(Scaled(model, 0.8), circle(0.10), 0, 10).Reachable(0.9));
+  const ArmModel identified =
+      ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra_identified.yaml");
+  for (const ArmModel* arm : {&model, &identified}) {
+    for (double act : {0.8, 1.0, 1.2}) {
+      for (double stiff : {0.8, 1.0, 1.2}) {
+        MismatchOptions m;
+        m.actuation_scale = act;
+        m.stiffness_scale = stiff;
+        m.mass_scale = 1.3;
+        const Reachability r =
+            StaticReachability(PlantArmModel(*arm, m), circle(0.08, -0.275), 0, 10);
+        std::cout << "[metrics] 8 cm circle, masses x1.3, " << (arm == &model ? "nominal" : "identified")
+                  << " arm, actuation x" << act << ", stiffness x" << stiff << ": peak load "
+                  << r.peak_load << "\n";
+        EXPECT_TRUE(r.Reachable(0.9)) << act << " " << stiff;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,35 @@
+# SoPrA with the nominal parameters of sopra.yaml but the chamber order of the real arm: in the
+# lab's logs (data/sopra) chambers 1 and 2 bend towards 240 and 120 degrees, the mirror of the
+# default 120/240 (found by identification, identification/README.md). The controller's model
+# when driving the identified arm (config/arms/sopra_identified.yaml). SI units throughout: m, kg, s, rad, Pa.
+# Segments are listed base first. Every key is required unless marked optional.
+name: sopra_mirrored
+gravity_mps2: 9.81
+p_max_Pa: 65000.0            # chamber pressure limit; chambers work in [0, p_max]
+# Valve and tube dynamics per chamber (first-order lag + dead time), fitted on
+# data/sopra/valve_step_log.csv. A single value applies to every chamber; a list gives one
+# value per chamber (3 per segment, base segment first).
+valves:
+  tau_s: 0.06
+  dead_time_s: 0.04
+segments:
+  - length_m: 0.125
+    sections: 1                          # PCC sections this segment is split into
+    mass_kg: 0.160
+    diameter_base_m: 0.035
+    diameter_top_m: 0.028
+    stiffness_Nm_per_rad: 0.1263         # k_s, whole segment
+    damping_Nms_per_rad: 0.0217          # d_s, whole segment
+    actuation_gain_Nm_per_Pa: 3.878e-6   # a_s, pseudo-pressure -> moment
+    connector: {length_m: 0.020, mass_kg: 0.020}
+    chamber_directions: [[1, -0.5, -0.5], [0, -0.8660254037844386, 0.8660254037844386]]
+  - length_m: 0.125
+    sections: 1
+    mass_kg: 0.082
+    diameter_base_m: 0.028
+    diameter_top_m: 0.0198
+    stiffness_Nm_per_rad: 0.0737
+    damping_Nms_per_rad: 0.0025
+    actuation_gain_Nm_per_Pa: 1.415e-6
+    connector: {length_m: 0.020, mass_kg: 0.023}
+    chamber_directions: [[1, -0.5, -0.5], [0, -0.8660254037844386, 0.8660254037844386]]
