@@ -63,7 +63,9 @@ nlohmann::json LoadYamlFileAsJson(const std::string& file) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) throw ConfigError(file, "", "file not found");
   try {
-    return YamlToJson(YAML::LoadFile(file));
+    const YAML::Node root = YAML::LoadFile(file);
+    RejectDuplicateYamlKeys(root, file);
+    return YamlToJson(root);
   } catch (const YAML::Exception& e) {
     throw ConfigError(file, "",
                       fmt::format("YAML syntax error at line {}, column {}: {}", e.mark.line + 1,

@@ -22,7 +22,8 @@ namespace softmpc {
 nlohmann::json YamlToJson(const YAML::Node& node);
 /// JSON back to YAML (for options forwarded to factories that read YAML).
 YAML::Node JsonToYaml(const nlohmann::json& json);
-/// Reads a YAML file as JSON; a missing file or a syntax error is a ConfigError naming it.
+/// Reads a YAML file as JSON; a missing file, a syntax error or a mapping that repeats a key is
+/// a ConfigError naming it (and the line and column).
 nlohmann::json LoadYamlFileAsJson(const std::string& file);
 
 class ConfigReader {

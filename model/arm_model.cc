@@ -8,6 +8,7 @@
 #include <kdl/chaindynparam.hpp>
 #include <kdl/jntarray.hpp>
 #include <kdl/jntspaceinertiamatrix.hpp>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -150,6 +151,42 @@ Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
 
 }  // namespace
 
+namespace {
+
+std::string FmtNumber(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+void RejectDuplicates(const YAML::Node& node, const std::string& file, const std::string& path) {
+  if (node.IsMap()) {
+    std::map<std::string, YAML::Mark> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("<complex key>");
+      const std::string child = path.empty() ? key : path + "." + key;
+      const YAML::Mark m = kv.first.Mark();
+      if (auto it = seen.find(key); it != seen.end()) {
+        throw ConfigError(file, child,
+                          "duplicate key (line " + std::to_string(m.line + 1) + ", column " +
+                              std::to_string(m.column + 1) + "; first at line " +
+                              std::to_string(it->second.line + 1) + ")");
+      }
+      seen.emplace(key, m);
+      RejectDuplicates(kv.second, file, child);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      RejectDuplicates(node[i], file, path + "[" + std::to_string(i) + "]");
+  }
+}
+
+}  // namespace
+
+void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file) {
+  RejectDuplicates(node, file, "");
+}
+
 ArmParams LoadArmParams(const std::filesystem::path& file) {
   const std::string f = file.string();
   if (!std::filesystem::exists(file)) throw ConfigError(f, "", "file not found");
@@ -157,8 +194,11 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   try {
     root = YAML::LoadFile(f);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(f, "", std::string("not valid YAML: ") + e.what());
+    throw ConfigError(f, "",
+                      "not valid YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
+                          std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
+  RejectDuplicateYamlKeys(root, f);
   Reader r(f);
   r.CheckKeys(root, "", {"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
   ArmParams p;
@@ -208,9 +248,18 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
   auto bad = [&](const std::string& key, const std::string& why) {
     throw ConfigError(source, key, why);
   };
+  using B = ArmBounds;
+  auto at_most = [&](double v, double max, const std::string& key, const char* unit) {
+    if (v > max)
+      bad(key, "implausible: " + FmtNumber(v) + " " + unit + " (at most " + FmtNumber(max) + ")");
+  };
   if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
+  at_most(p.gravity_mps2, B::kMaxGravity_mps2, "gravity_mps2", "m/s^2");
   if (!(p.p_max_pa > 0) || !std::isfinite(p.p_max_pa)) bad("p_max_Pa", "must be > 0");
+  at_most(p.p_max_pa, B::kMaxPressure_Pa, "p_max_Pa", "Pa");
   if (p.segments.empty()) bad("segments", "expected at least one segment");
+  if (p.segments.size() > static_cast<std::size_t>(B::kMaxSegments))
+    bad("segments", "at most " + std::to_string(B::kMaxSegments) + " segments");
   for (std::size_t i = 0; i < p.segments.size(); ++i) {
     const auto& s = p.segments[i];
     const std::string path = "segments[" + std::to_string(i) + "].";
@@ -221,15 +270,30 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
       if (!(v >= 0) || !std::isfinite(v)) bad(path + key, "must be >= 0");
     };
     pos(s.length_m, "length_m");
+    at_most(s.length_m, B::kMaxLength_m, path + "length_m", "m");
     if (s.sections < 1) bad(path + "sections", "must be >= 1");
+    if (s.sections > B::kMaxSectionsPerSegment)
+      bad(path + "sections", "at most " + std::to_string(B::kMaxSectionsPerSegment) +
+                                 " sections per segment, got " + std::to_string(s.sections));
     pos(s.mass_kg, "mass_kg");
+    at_most(s.mass_kg, B::kMaxMass_kg, path + "mass_kg", "kg");
     pos(s.diameter_base_m, "diameter_base_m");
+    at_most(s.diameter_base_m, B::kMaxDiameter_m, path + "diameter_base_m", "m");
     pos(s.diameter_top_m, "diameter_top_m");
+    at_most(s.diameter_top_m, B::kMaxDiameter_m, path + "diameter_top_m", "m");
     pos(s.stiffness_nm_per_rad, "stiffness_Nm_per_rad");
+    at_most(s.stiffness_nm_per_rad, B::kMaxStiffness_Nm_per_rad, path + "stiffness_Nm_per_rad",
+            "Nm/rad");
     nonneg(s.damping_nms_per_rad, "damping_Nms_per_rad");
+    at_most(s.damping_nms_per_rad, B::kMaxDamping_Nms_per_rad, path + "damping_Nms_per_rad",
+            "Nms/rad");
     pos(s.actuation_gain_nm_per_pa, "actuation_gain_Nm_per_Pa");
+    at_most(s.actuation_gain_nm_per_pa, B::kMaxActuationGain_Nm_per_Pa,
+            path + "actuation_gain_Nm_per_Pa", "Nm/Pa");
     nonneg(s.connector_length_m, "connector.length_m");
+    at_most(s.connector_length_m, B::kMaxLength_m, path + "connector.length_m", "m");
     nonneg(s.connector_mass_kg, "connector.mass_kg");
+    at_most(s.connector_mass_kg, B::kMaxMass_kg, path + "connector.mass_kg", "kg");
     if (!s.chamber_directions.allFinite()) bad(path + "chamber_directions", "must be finite");
     // The three chamber directions must span the plane with a positive null vector, so that a
     // common pressure offset exists that does not bend (C n = 0, n > 0).
@@ -246,11 +310,15 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
   if (p.valves.size() != 3 * p.segments.size()) {
     bad("valves", "expected one entry per chamber (" + std::to_string(3 * p.segments.size()) + ")");
   }
-  for (const auto& v : p.valves) {
+  for (std::size_t i = 0; i < p.valves.size(); ++i) {
+    const auto& v = p.valves[i];
     if (!(v.tau_s >= 0) || !(v.dead_time_s >= 0) || !std::isfinite(v.tau_s) ||
         !std::isfinite(v.dead_time_s)) {
       bad("valves", "tau_s and dead_time_s must be finite and >= 0");
     }
+    at_most(v.tau_s, B::kMaxValveTime_s, "valves.tau_s[" + std::to_string(i) + "]", "s");
+    at_most(v.dead_time_s, B::kMaxValveTime_s, "valves.dead_time_s[" + std::to_string(i) + "]",
+            "s");
   }
 }
 

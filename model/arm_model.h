@@ -20,6 +20,9 @@
 namespace KDL {
 class Chain;
 }
+namespace YAML {
+class Node;
+}
 
 namespace softmpc {
 
@@ -36,6 +39,25 @@ class ConfigError : public std::runtime_error {
 
  private:
   std::string file_, key_, why_;
+};
+
+/// Throws ConfigError naming `file`, the key path and the line and column if any mapping in
+/// `node` repeats a key (YAML readers would silently keep one of them).
+void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file);
+
+/// Physical bounds ValidateArmParams enforces (SI): beyond them a file is a typo, not an arm.
+struct ArmBounds {
+  static constexpr int kMaxSegments = 20;
+  static constexpr int kMaxSectionsPerSegment = 50;  ///< work grows with the sections
+  static constexpr double kMaxLength_m = 5;           ///< segment or connector
+  static constexpr double kMaxMass_kg = 100;
+  static constexpr double kMaxDiameter_m = 1;
+  static constexpr double kMaxStiffness_Nm_per_rad = 1e4;
+  static constexpr double kMaxDamping_Nms_per_rad = 1e4;
+  static constexpr double kMaxActuationGain_Nm_per_Pa = 1e-2;
+  static constexpr double kMaxPressure_Pa = 1e7;  ///< 100 bar
+  static constexpr double kMaxGravity_mps2 = 100;
+  static constexpr double kMaxValveTime_s = 10;  ///< tau_s and dead_time_s
 };
 
 /// One segment (one actuated unit with three chambers), split into `sections` PCC sections.

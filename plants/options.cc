@@ -140,13 +140,18 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
 }
 
 YAML::Node LoadFile(const std::filesystem::path& file) {
+  YAML::Node root;
   try {
-    return YAML::LoadFile(file.string());
+    root = YAML::LoadFile(file.string());
   } catch (const YAML::BadFile&) {
     throw ConfigError(file.string(), "", "cannot open file");
   } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string(), "", std::string("YAML syntax error: ") + e.what());
+    throw ConfigError(file.string(), "",
+                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) +
+                          ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
+  RejectDuplicateYamlKeys(root, file.string());
+  return root;
 }
 
 void ResolveArmFile(const std::filesystem::path& options_file, MismatchOptions* m) {
