@@ -31,10 +31,13 @@ struct IdentifyArgs {
   PredictionOptions prediction;
 };
 
-std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files) {
+// Logged pressures beyond 10 × the arm's p_max are errors of the log, not data.
+std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files, const ArmParams& arm) {
+  LogReadOptions options;
+  options.max_abs_pressure_pa = 10 * arm.p_max_pa;
   std::vector<TimeSeriesLog> logs;
   for (const auto& f : files) {
-    logs.push_back(ReadLog(f));
+    logs.push_back(ReadLog(f, options));
     for (const auto& w : logs.back().warnings) fmt::print(stderr, "warning: {}\n", w);
   }
   return logs;
@@ -73,7 +76,7 @@ ValveError ValveRmse(const std::vector<TimeSeriesLog>& logs, const std::vector<V
 }
 
 int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
-  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs);
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
   PressureFitResult fit = FitPressureDynamics(logs, args.pressure_fit);
   ArmParams out = nominal;
   if (static_cast<int>(nominal.valves.size()) != static_cast<int>(fit.chambers.size()))
@@ -94,7 +97,7 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
   SaveArmParams(out, args.out);
   fmt::print("wrote {}\n", args.out);
   if (!args.validate.empty()) {
-    std::vector<TimeSeriesLog> held = ReadLogs(args.validate);
+    std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
     const double delta = args.pressure_fit.huber_delta_pa;
     const ValveError en = ValveRmse(held, nominal.valves, delta);
     const ValveError ei = ValveRmse(held, out.valves, delta);
@@ -108,7 +111,7 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
 }
 
 int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
-  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs);
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
   ArmFitOptions o = args.arm_fit;
   o.fit_chamber_directions = args.directions;
   o.fit_stiffness = !args.fix_stiffness;
@@ -143,7 +146,7 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
                ei.diverged);
   };
   compare("training", logs);
-  if (!args.validate.empty()) compare("held-out", ReadLogs(args.validate));
+  if (!args.validate.empty()) compare("held-out", ReadLogs(args.validate, nominal));
   return 0;
 }
 

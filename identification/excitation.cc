@@ -31,6 +31,11 @@ bool ExcitationOptions::IsValid(std::string* why) const {
   if (!(duration_s > 0)) return *why = "duration_s must be > 0", false;
   if (!(sample_time_s > 0 && sample_time_s < duration_s))
     return *why = "sample_time_s must be in (0, duration_s)", false;
+  if (!std::isfinite(duration_s) || duration_s / sample_time_s > kMaxExcitationSamples)
+    return *why = fmt::format("duration_s / sample_time_s = {:.3g} samples, more than the {:.0e} "
+                              "an excitation may have",
+                              duration_s / sample_time_s, kMaxExcitationSamples),
+           false;
   if (!(p_low_pa >= 0 && p_high_pa > p_low_pa))
     return *why = "need 0 <= p_low_pa < p_high_pa", false;
   if (!(max_rate_pa_per_s > 0)) return *why = "max_rate_pa_per_s must be > 0", false;

@@ -21,6 +21,9 @@ const char* ToString(ExcitationKind kind);
 /// "steps", "chirp", "multisine"; throws std::invalid_argument otherwise.
 ExcitationKind ParseExcitationKind(const std::string& name);
 
+/// Hard bound on the samples of one schedule (the schedule's index is an int).
+constexpr double kMaxExcitationSamples = 1e8;
+
 struct ExcitationOptions {
   ExcitationKind kind = ExcitationKind::kMultisine;
   double duration_s = 20.0;

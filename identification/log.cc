@@ -46,6 +46,11 @@ bool LogReadOptions::IsValid(std::string* why) const {
     *why = "max_skipped_fraction must be in [0, 1]";
     return false;
   }
+  if (!(max_abs_pressure_pa > 0) || !(min_pressure_pa <= 0) || !(max_abs_curvature_rad > 0) ||
+      !(max_abs_rate_radps > 0) || !(max_abs_time_s > 0)) {
+    *why = "bounds must be > 0 (min_pressure_pa <= 0)";
+    return false;
+  }
   return true;
 }
 
@@ -272,6 +277,22 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
       hole = true;
       continue;
     }
+    // Physical bounds, on the converted values (SI).
+    auto check = [&](const std::vector<int>& cols, double scale, double lo, double hi,
+                     const char* unit) {
+      for (size_t i = 0; i < cols.size(); ++i) {
+        const double v = values[cols[i]] * scale;
+        if (!(v >= lo && v <= hi))
+          throw LogError(file, line_no, cols[i] + 1,
+                         fmt::format("({}) {} {} is outside the physical range [{}, {}] {}",
+                                     header[cols[i]], v, unit, lo, hi, unit));
+      }
+    };
+    check({map.time}, 1.0, -options.max_abs_time_s, options.max_abs_time_s, "s");
+    for (const auto* cols : {&map.p_cmd, &map.p_meas})
+      check(*cols, map.pressure_scale, options.min_pressure_pa, options.max_abs_pressure_pa, "Pa");
+    check(map.q, 1.0, -options.max_abs_curvature_rad, options.max_abs_curvature_rad, "rad");
+    check(map.dq, 1.0, -options.max_abs_rate_radps, options.max_abs_rate_radps, "rad/s");
     double time = values[map.time];
     if (!t.empty() && !(time > t.back()))
       throw LogError(file, line_no, map.time + 1,

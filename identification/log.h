@@ -80,12 +80,21 @@ struct LogReadOptions {
   double lab_theta_y_sign = -1.0;
   /// A log with more than this fraction of its rows skipped is an error, not a warning.
   double max_skipped_fraction = 0.5;
+  /// Physical bounds (SI, after unit conversion): a finite value beyond them is an error of the
+  /// log (LogError with line and column), not data. identify sets max_abs_pressure_pa to
+  /// 10 × the arm's p_max.
+  double max_abs_pressure_pa = 1e7;    ///< |p| of p_cmd and p_meas
+  double min_pressure_pa = -1.5e5;     ///< gauge pressure below vacuum is impossible
+  double max_abs_curvature_rad = 20;   ///< |θx|, |θy| per section
+  double max_abs_rate_radps = 1e4;     ///< |θ̇|
+  double max_abs_time_s = 1e9;
   bool IsValid(std::string* why) const;
 };
 
 /// Reads one log. Throws LogError (file, line, column, expectation) on a missing file, a missing
 /// header or required column, a row with the wrong number of fields, a field that is not a
-/// number, time that does not increase, or fewer than two usable rows.
+/// number, a value outside the physical bounds of the options, time that does not increase, or
+/// fewer than two usable rows.
 TimeSeriesLog ReadLog(const std::filesystem::path& file, const LogReadOptions& options = {});
 
 /// Writes a log in the softmpc run CSV schema (the columns it has), readable by ReadLog.
