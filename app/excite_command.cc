@@ -12,6 +12,7 @@
 #include <string>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "identification/excitation.h"
 #include "identification/log.h"
 #include "model/arm_model.h"
@@ -32,6 +33,7 @@ struct ExciteArgs {
   std::string out;
   ExcitationOptions excitation;
   bool p_high_given = false;
+  bool allow_large = false;
 };
 
 int RunExcite(ExciteArgs args) {
@@ -43,6 +45,15 @@ int RunExcite(ExciteArgs args) {
                                             args.excitation.p_high_pa, model.p_max()));
   std::string why;
   if (!args.excitation.IsValid(&why)) throw std::invalid_argument("excite: " + why);
+  {
+    const WorkEstimate e = CheckOpenLoopWork(
+        "excite --duration/--dt", args.excitation.duration_s / args.excitation.sample_time_s,
+        args.plant, 8.0 * (2 * model.nq() + 2 * model.num_chambers() + 1) * 2,
+        LoadAppWorkLimits(args.allow_large));
+    if (!e.exceeded.empty())
+      fmt::print(stderr, "softmpc excite: beyond the work limits ({}), running anyway: {}\n",
+                 e.exceeded, e.Describe());
+  }
   const ExcitationSchedule sched = MakeExcitation(model.num_chambers(), args.excitation);
   if (!CheckExcitation(sched, args.excitation, &why))
     throw std::logic_error("excitation schedule violates its limits: " + why);
@@ -120,6 +131,7 @@ const CommandRegistrar kExcite("excite", [](CLI::App& parent) {
       ->capture_default_str();
   sub->add_option("--seed", e.seed, "Random seed (steps/multisine)")->capture_default_str();
   sub->add_option("--out", args->out, "Run log CSV to write")->required();
+  AddAllowLargeFlag(sub, &args->allow_large);
   return CommandHandle{sub, [args, high] {
                          args->p_high_given = high->count() > 0;
                          return RunExcite(*args);

@@ -4,6 +4,9 @@
 #include <filesystem>
 #include <fmt/core.h>
 #include <cstdlib>
+#include <new>
+#include <nlohmann/json.hpp>
+#include <string>
 
 #include "app/command_registry.h"
 #include "model/arm_model.h"
@@ -33,6 +36,19 @@ std::string ResolveResource(const std::string& path) {
 
 }  // namespace softmpc::app
 
+namespace {
+
+// "[json.exception.type_error.305] cannot use ..." -> "cannot use ...".
+std::string StripLibraryPrefix(const std::string& what) {
+  if (!what.empty() && what[0] == '[') {
+    const auto end = what.find("] ");
+    if (end != std::string::npos) return what.substr(end + 2);
+  }
+  return what;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using softmpc::app::CommandRegistry;
   CLI::App app{"softmpc: model predictive control of soft pneumatic continuum arms"};
@@ -55,6 +71,17 @@ int main(int argc, char** argv) {
   } catch (const softmpc::ConfigError& e) {
     fmt::print(stderr, "softmpc: {}\n", e.what());
     return 2;
+  } catch (const std::bad_alloc&) {
+    fmt::print(stderr,
+               "softmpc: error: out of memory (the run is too large for this machine; see the "
+               "work limits in config/limits.yaml)\n");
+    return 1;
+  } catch (const nlohmann::json::exception& e) {
+    // A JSON document was not what softmpc expected; every reader should have named the file
+    // and key already, so this is a bug to report (without the library's message id).
+    fmt::print(stderr, "softmpc: error: unexpected JSON content ({})\n",
+               StripLibraryPrefix(e.what()));
+    return 1;
   } catch (const std::exception& e) {
     fmt::print(stderr, "softmpc: error: {}\n", e.what());
     return 1;

@@ -29,13 +29,24 @@ CommandRegistrar registrar("merge", [](CLI::App& parent) {
                          std::vector<std::filesystem::path> shards(args->shards.begin(),
                                                                    args->shards.end());
                          MergeShards(shards, args->out, args->force);
+                         const std::vector<RunRecord> runs = LoadRuns(args->out);
                          if (!args->no_report) {
                            ReportOptions o;
                            o.plots = !args->no_plots;
                            const ReportResult r = WriteReport(args->out, o);
-                           fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
+                           fmt::print("{}", FormatSummaryMarkdown(runs));
                            if (!r.plots_ok)
                              fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
+                         }
+                         int incomplete = 0;
+                         for (const auto& run : runs) {
+                           if (run.plant_problem.empty()) continue;
+                           ++incomplete;
+                           fmt::print(stderr, "softmpc: run {}: {}\n", run.id, run.plant_problem);
+                         }
+                         if (incomplete > 0) {
+                           fmt::print(stderr, "softmpc: {} run(s) did not complete\n", incomplete);
+                           return 3;
                          }
                          return 0;
                        }};

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "experiments/output.h"
 #include "reports/paper.h"
@@ -21,16 +22,20 @@ struct PaperArgs {
   std::string out, only;
   int jobs = 1;
   bool force = false, resume = false, quiet = false, no_plots = false, check = false;
+  bool allow_large = false;
 };
 
-std::vector<PaperFigure> Selected(const std::string& only) {
-  if (only.empty()) return PaperFigures();
+std::vector<PaperFigure> Selected(const std::string& only, bool given) {
+  if (!given) return PaperFigures();
+  if (only.empty()) throw std::invalid_argument("--only: no figure named (omit --only for all)");
   std::vector<PaperFigure> out;
   std::stringstream ss(only);
   std::string name;
   std::set<std::string> seen;
   while (std::getline(ss, name, ',')) {
     const auto& all = PaperFigures();
+    if (name.empty())
+      throw std::invalid_argument(fmt::format("--only '{}': empty figure name", only));
     auto it =
         std::find_if(all.begin(), all.end(), [&](const PaperFigure& f) { return f.name == name; });
     if (it == all.end()) {
@@ -41,6 +46,7 @@ std::vector<PaperFigure> Selected(const std::string& only) {
     }
     if (seen.insert(name).second) out.push_back(*it);
   }
+  if (out.empty()) throw std::invalid_argument("--only: no figure named (omit --only for all)");
   return out;
 }
 
@@ -50,20 +56,22 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
       "paper", "Reproduce the paper's simulated figures (CSV, tables, plots)");
   cmd->add_option("--out,-o", args->out, "Output directory (one subdirectory per figure)")
       ->required();
-  cmd->add_option("--only", args->only,
-                  "Comma-separated figures: circle, square, obstacle, two_obstacles");
+  auto* only = cmd->add_option("--only", args->only,
+                               "Comma-separated figures: circle, square, obstacle, two_obstacles");
   cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(CLI::PositiveNumber);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite existing figure directories");
   cmd->add_flag("--resume", args->resume, "Continue interrupted figures")->excludes(force);
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   cmd->add_flag("--check", args->check, "Exit with status 3 if a claim of the paper fails");
+  AddAllowLargeFlag(cmd, &args->allow_large);
   return CommandHandle{
-      cmd, [args]() {
-        const std::vector<PaperFigure> figures = Selected(args->only);
+      cmd, [args, only]() {
+        const std::vector<PaperFigure> figures = Selected(args->only, only->count() > 0);
         WorkflowOptions o;
         o.suite.jobs = args->jobs;
         o.suite.quiet = args->quiet;
+        o.suite.limits = LoadAppWorkLimits(args->allow_large);
         o.suite.existing = args->force    ? ExistingOutput::kOverwrite
                            : args->resume ? ExistingOutput::kResume
                                           : ExistingOutput::kRefuse;
@@ -79,6 +87,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
                         GitRevision());
         std::string csv;
         bool all_pass = true, failed_runs = false;
+        int incomplete_runs = 0;
         for (const auto& f : figures) {
           if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
           const WorkflowResult r = RunSuiteFile(ResolveResource(f.suite), out / f.name, o,
@@ -88,6 +97,10 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
             continue;
           }
           const std::vector<RunRecord> runs = LoadRuns(out / f.name);
+          for (const auto& why : r.summary.plant_failure_runs) {
+            ++incomplete_runs;
+            fmt::print(stderr, "softmpc: figure {}: run {}\n", f.name, why);
+          }
           const std::vector<ClaimCheck> claims = CheckClaims(f.name, runs);
           for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
           std::string table = FormatSummaryMarkdown(runs);
@@ -112,6 +125,13 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
         fmt::print("\nwrote {}/paper.md, {}/paper_summary.csv and one directory per figure\n",
                    args->out, args->out);
         if (failed_runs) return 1;
+        if (incomplete_runs > 0) {
+          fmt::print(stderr,
+                     "softmpc: {} run(s) did not complete (plant failure); see the "
+                     "figures' summary.md\n",
+                     incomplete_runs);
+          return 1;
+        }
         return args->check && !all_pass ? 3 : 0;
       }};
 });

@@ -27,7 +27,13 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          o.plots = !args->no_plots;
                          o.plot.gnuplot = args->gnuplot;
                          const ReportResult r = WriteReport(args->dir, o);
-                         fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->dir)));
+                         const std::vector<RunRecord> runs = LoadRuns(args->dir);
+                         fmt::print("{}", FormatSummaryMarkdown(runs));
+                         for (const auto& run : runs) {
+                           if (!run.plant_problem.empty())
+                             fmt::print(stderr, "softmpc: run {} did not complete: {}\n", run.id,
+                                        run.plant_problem);
+                         }
                          const std::string plots =
                              o.plots && r.plots_ok ? fmt::format(", {}/plots/", args->dir) : "";
                          fmt::print("\n{} runs: wrote {}/summary.csv, {}/summary.md{}\n", r.runs,

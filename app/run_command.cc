@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "reports/workflow.h"
 
@@ -13,6 +14,7 @@ namespace {
 
 struct RunArgs {
   std::string scenario, out;
+  bool allow_large = false;
   bool force = false, quiet = false, no_plots = false;
   std::int64_t seed = -1;
 };
@@ -28,11 +30,13 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
+  AddAllowLargeFlag(cmd, &args->allow_large);
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
       cmd, [args]() {
         WorkflowOptions o;
         o.suite.quiet = args->quiet;
+        o.suite.limits = LoadAppWorkLimits(args->allow_large);
         o.suite.existing = args->force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
         o.report_options.plots = !args->no_plots;
         const std::uint64_t seed = static_cast<std::uint64_t>(args->seed);
@@ -45,6 +49,12 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
                    args->no_plots ? "" : ", plots/");
         if (!r.report.plots_ok)
           fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
+        if (r.summary.plant_failures > 0) {
+          for (const auto& why : r.summary.plant_failure_runs)
+            fmt::print(stderr, "softmpc: run {}\n", why);
+          fmt::print(stderr, "softmpc: the run did not complete (see summary.md); exit status 3\n");
+          return 3;
+        }
         return 0;
       }};
 });

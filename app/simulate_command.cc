@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "plants/estimator.h"
 #include "plants/options.h"
 #include "plants/plant.h"
@@ -32,6 +33,7 @@ struct SimulateArgs {
   double duration = 2.0;
   double dt = 0.01;
   bool duration_given = false;
+  bool allow_large = false;
 };
 
 double ParseNumber(const std::string& what, std::string text) {
@@ -149,6 +151,14 @@ int RunSimulate(const SimulateArgs& args) {
   if (!args.duration_given && !args.schedule.empty()) duration = schedule.back().time + 1.0;
   if (!(duration > 0) || !std::isfinite(duration))
     throw std::invalid_argument("--duration: must be a number > 0");
+  {
+    const WorkEstimate e =
+        CheckOpenLoopWork("simulate --duration/--dt", duration / args.dt, args.plant,
+                          args.out.empty() ? 0 : 400, LoadAppWorkLimits(args.allow_large));
+    if (!e.exceeded.empty())
+      fmt::print(stderr, "softmpc simulate: beyond the work limits ({}), running anyway: {}\n",
+                 e.exceeded, e.Describe());
+  }
 
   const std::string plant_config = args.plant_config.empty() ? DefaultPlantConfig(args.plant)
                                                              : ResolveResource(args.plant_config);
@@ -255,6 +265,7 @@ const CommandRegistrar kSimulate("simulate", [](CLI::App& parent) {
                   "Plant options YAML (default config/plants/<plant>.yaml)");
   sub->add_option("--estimator-config", args->estimator_config, "State estimator options YAML")
       ->capture_default_str();
+  AddAllowLargeFlag(sub, &args->allow_large);
   return CommandHandle{sub, [args, duration] {
                          args->duration_given = duration->count() > 0;
                          return RunSimulate(*args);

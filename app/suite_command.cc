@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "reports/workflow.h"
 
@@ -14,6 +15,7 @@ namespace {
 struct SuiteArgs {
   std::string suite, out, shard = "1/1";
   int jobs = 1;
+  bool allow_large = false;
   bool force = false, resume = false, quiet = false, no_report = false, no_plots = false;
 };
 
@@ -32,6 +34,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
   cmd->add_flag("--resume", args->resume, "Continue an interrupted suite, skipping finished runs")
       ->excludes(force);
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");
+  AddAllowLargeFlag(cmd, &args->allow_large);
   cmd->add_flag("--no-report", args->no_report, "Do not write summary.csv/md and plots");
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
@@ -40,6 +43,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
         o.suite.jobs = args->jobs;
         ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
         o.suite.quiet = args->quiet;
+        o.suite.limits = LoadAppWorkLimits(args->allow_large);
         o.suite.existing = args->force    ? ExistingOutput::kOverwrite
                            : args->resume ? ExistingOutput::kResume
                                           : ExistingOutput::kRefuse;
@@ -60,7 +64,16 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
           fmt::print(stderr, "softmpc: shard {} written; combine the shards with `softmpc merge`\n",
                      args->shard);
         }
-        return r.summary.failed > 0 ? 1 : 0;
+        if (r.summary.plant_failures > 0) {
+          for (const auto& why : r.summary.plant_failure_runs)
+            fmt::print(stderr, "softmpc: run {}\n", why);
+          fmt::print(stderr,
+                     "softmpc: {} run(s) did not complete (plant failure or early end); see "
+                     "summary.md\n",
+                     r.summary.plant_failures);
+        }
+        if (r.summary.failed > 0) return 1;
+        return r.summary.plant_failures > 0 ? 3 : 0;
       }};
 });
 

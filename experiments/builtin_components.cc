@@ -79,14 +79,24 @@ nlohmann::json WithOwned(const Scenario& s, nlohmann::json options, const std::s
   return options;
 }
 
+// options[key] as a mapping (empty if absent); anything else is a ConfigError at path.key.
+nlohmann::json Section(const Scenario& s, const nlohmann::json& options, const std::string& path,
+                       const std::string& key) {
+  if (!options.contains(key) || options[key].is_null()) return nlohmann::json::object();
+  if (!options[key].is_object()) {
+    throw ConfigError(s.source, path + "." + key,
+                      fmt::format("expected a mapping, got {}", options[key].dump()));
+  }
+  return options[key];
+}
+
 std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm) {
   nlohmann::json o = s.plant.options;
   // Sections present as (possibly empty) mappings: the plants' reader mishandles absent ones.
-  for (const char* section : {"mismatch", "valves"}) {
-    if (!o.contains(section)) o[section] = nlohmann::json::object();
-  }
+  for (const char* section : {"mismatch", "valves"})
+    o[section] = Section(s, o, "plant.options", section);
   // The run seed drives the sensor noise.
-  nlohmann::json sensor = o.value("sensor", nlohmann::json::object());
+  nlohmann::json sensor = Section(s, o, "plant.options", "sensor");
   sensor["seed"] = s.seed;
   o["sensor"] = sensor;
   const std::string where = s.source + " (plant.options)";
@@ -122,7 +132,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   nlohmann::json o =
       WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
   if (s.controller.type == "obstacle_mpc") {
-    nlohmann::json obstacles = o.value("obstacles", nlohmann::json::object());
+    nlohmann::json obstacles = Section(s, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
       nlohmann::json centers = nlohmann::json::array();
       for (const auto& ob : s.obstacles)
@@ -134,7 +144,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (s.controller.type == "soft_mpc") {
     // The offline joint set is built from the scenario's spheres, and must reach most of the
     // reference path (72 samples of it).
-    nlohmann::json obstacles = o.value("obstacles", nlohmann::json::object());
+    nlohmann::json obstacles = Section(s, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
       nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
       for (const auto& ob : s.obstacles) {
@@ -145,7 +155,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
       obstacles["radii_m"] = radii;
     }
     o["obstacles"] = obstacles;
-    nlohmann::json joint_set = o.value("joint_set", nlohmann::json::object());
+    nlohmann::json joint_set = Section(s, o, "controller.options", "joint_set");
     if (!joint_set.contains("targets")) {
       const Reference reference(s.reference);
       nlohmann::json targets = nlohmann::json::array();

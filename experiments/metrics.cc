@@ -1,8 +1,11 @@
 #include "experiments/metrics.h"
 
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace softmpc {
 
@@ -11,6 +14,7 @@ MetricsOptions MetricsOptionsFor(const Scenario& s, double p_max_pa) {
   o.skip_s = s.metrics_skip_s;
   o.max_lag_s = s.metrics_max_lag_s;
   o.p_max_pa = p_max_pa;
+  o.control_period_s = s.control_period_s();
   const Reference ref(s.reference);
   o.plane_normal = ref.PlaneNormal();
   o.obstacles = s.obstacles;
@@ -56,6 +60,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     solve.push_back(r.solve_ms);
     if (r.deadline_miss) ++m.deadline_misses;
     if (r.fallback) ++m.fallbacks;
+    if (r.status == "iteration_limit" || r.status == "time_limit") ++m.capped_solves;
+    if (o.control_period_s > 0 && r.solve_ms > o.control_period_s * 1e3) ++m.overruns;
     bool bad = r.p_cmd.size() != log.num_chambers || !r.p_cmd.allFinite();
     if (!bad)
       bad = (r.p_cmd.array() < -o.limit_tolerance_pa).any() ||
@@ -127,6 +133,33 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     if (std::isfinite(worst)) m.corner_overshoot_m = worst;
   }
   return m;
+}
+
+void CheckLogForMetrics(const RunLog& log, const std::string& source) {
+  if (log.rows.empty())
+    throw std::runtime_error(source + ": the log has no rows (header only); no metrics");
+  auto fail = [&](std::size_t k, const std::string& column, const std::string& why) {
+    // Line 1 is the header; empty lines are not rows (so this is the row's line when there are
+    // none, as softmpc writes them).
+    throw std::runtime_error(
+        fmt::format("{}:{}: column {}: {}; no metrics", source, k + 2, column, why));
+  };
+  static const char* kXyz[] = {"x", "y", "z"};
+  for (std::size_t k = 0; k < log.rows.size(); ++k) {
+    const LogRow& r = log.rows[k];
+    if (!std::isfinite(r.time_s)) fail(k, "time_s", "time is not finite");
+    if (k > 0 && !(r.time_s > log.rows[k - 1].time_s))
+      fail(k, "time_s",
+           fmt::format("time {} does not increase (previous row {})", r.time_s,
+                       log.rows[k - 1].time_s));
+    for (int i = 0; i < 3; ++i) {
+      if (!std::isfinite(r.ref[i]))
+        fail(k, fmt::format("ref_{}_m", kXyz[i]), "reference is not finite");
+      if (!std::isfinite(r.tip[i])) fail(k, fmt::format("tip_{}_m", kXyz[i]), "tip is not finite");
+    }
+    if (!std::isfinite(r.solve_ms) || r.solve_ms < 0)
+      fail(k, "solve_ms", fmt::format("solve time {} is not a finite duration", r.solve_ms));
+  }
 }
 
 }  // namespace softmpc

@@ -17,6 +17,13 @@
 //                    size, or outside [−tol, p_max + tol]
 //   solve_ms_p50/p99/max: percentiles of solve_ms (linear interpolation between order
 //                    statistics, "type 7")
+//   capped_solves  = rows whose solver status is iteration_limit or time_limit (the solve hit a
+//                    cap; whether the controller still used its answer is its `fallback`)
+//   overruns       = rows whose solve_ms is longer than the control period, whatever the
+//                    delay model (deadline_misses counts only the commands a compute-delay
+//                    model dropped)
+//   plant_failures = 1 if the plant failed or the run ended early (set from the run's
+//                    meta.json by the runner and the report, not from the log)
 //   corner_overshoot_m (square references, NaN otherwise): for every corner passage c with
 //                    incoming direction d and time t_c, max over rows with
 //                    t ∈ [t_c − edge_time/2, t_c + edge_time/4] of (tip − c)·d; the largest
@@ -40,6 +47,7 @@ struct MetricsOptions {
   double max_lag_s = 2;
   double p_max_pa = 0;
   double limit_tolerance_pa = 1e-6;
+  double control_period_s = 0;  ///< for overruns; 0: none counted
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
   std::vector<ObstacleSpec> obstacles;
   std::vector<CornerPassage> corners;
@@ -60,10 +68,18 @@ struct RunMetrics {
   double solve_ms_p50 = NAN, solve_ms_p99 = NAN, solve_ms_max = NAN;
   int deadline_misses = 0;
   int fallbacks = 0;
+  int capped_solves = 0;
+  int overruns = 0;
+  int plant_failures = 0;
   double corner_overshoot_m = NAN;
 };
 
 RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& options);
+
+/// Throws std::runtime_error naming `source`, the log line and column when metrics cannot be
+/// computed from `log`: no rows, a time, reference, tip or solve time that is not finite, or
+/// time that does not increase from row to row.
+void CheckLogForMetrics(const RunLog& log, const std::string& source);
 
 /// Percentile p ∈ [0, 1] of values by linear interpolation between order statistics; NaN if
 /// empty.

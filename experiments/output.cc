@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -34,6 +35,62 @@ std::string ReadFile(const std::filesystem::path& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+bool IsSoftmpcOutput(const std::filesystem::path& dir) {
+  std::error_code ec;
+  return std::filesystem::is_directory(dir, ec) &&
+         (std::filesystem::is_regular_file(dir / "suite.json", ec) ||
+          std::filesystem::is_regular_file(dir / "meta.json", ec));
+}
+
+namespace {
+
+std::filesystem::path Canonical(const std::filesystem::path& p) {
+  std::error_code ec;
+  std::filesystem::path c = std::filesystem::weakly_canonical(std::filesystem::absolute(p), ec);
+  if (ec) c = std::filesystem::absolute(p).lexically_normal();
+  // No trailing separator, so "a/" and "a" compare equal.
+  if (c.has_relative_path() && c.filename().empty()) c = c.parent_path();
+  return c;
+}
+
+// `inner` is `outer` or lies inside it (both canonical).
+bool Within(const std::filesystem::path& inner, const std::filesystem::path& outer) {
+  auto i = inner.begin();
+  for (auto o = outer.begin(); o != outer.end(); ++o, ++i) {
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool PathsOverlap(const std::filesystem::path& a, const std::filesystem::path& b) {
+  const auto ca = Canonical(a), cb = Canonical(b);
+  return Within(ca, cb) || Within(cb, ca);
+}
+
+void CheckReplaceable(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(dir, ec))) return;
+  const fs::path c = Canonical(dir);
+  auto refuse = [&](const std::string& why) {
+    throw std::runtime_error(
+        fmt::format("refusing to replace '{}' with --force: {}", dir.string(), why));
+  };
+  if (c == c.root_path()) refuse("it is the file system root");
+  if (const char* home = std::getenv("HOME"); home && *home && Canonical(home) == c)
+    refuse("it is $HOME");
+  if (Within(Canonical(fs::current_path(ec)), c))
+    refuse("it is the working directory or one of its parents");
+  if (!fs::is_directory(dir, ec)) refuse("it is not a directory");
+  if (!IsSoftmpcOutput(dir)) {
+    refuse(
+        "it is not a softmpc output directory (no suite.json or meta.json in it); remove it "
+        "yourself or choose another --out");
+  }
 }
 
 std::string FormatJson(const nlohmann::json& j) { return j.dump(2) + "\n"; }

@@ -2,7 +2,9 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 
 namespace softmpc {
@@ -23,9 +25,10 @@ bool Integrate(Plant& plant, double t0, double t1, double max_step, const Eigen:
                int* max_contacts, std::string* failure) {
   const double span = t1 - t0;
   if (span <= 0) return true;
-  const int n = std::max(1, static_cast<int>(std::ceil(span / max_step - 1e-6)));
-  const double h = span / n;
-  for (int i = 0; i < n; ++i) {
+  const double steps = std::ceil(span / max_step - 1e-6);
+  const std::int64_t n = steps < 1 ? 1 : static_cast<std::int64_t>(std::min(steps, 9e15));
+  const double h = span / static_cast<double>(n);
+  for (std::int64_t i = 0; i < n; ++i) {
     const StepStatus st = plant.Step(h, command);
     *max_contacts = std::max(*max_contacts, static_cast<int>(plant.contacts().size()));
     if (st == StepStatus::kIntegratorFailure) {
@@ -48,7 +51,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   Estimator& estimator = *c.estimator;
   const Reference reference(scenario.reference);
   const double T = scenario.control_period_s();
-  const int steps = std::max(1, static_cast<int>(std::llround(scenario.duration_s / T)));
+  const std::int64_t steps = scenario.control_steps();
   const int nc = 3 * plant.num_segments();
 
   plant.Reset(c.initial);
@@ -59,12 +62,12 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   RunResult result;
   RunLog& log = result.log;
   log.num_chambers = nc;
-  log.rows.reserve(steps);
+  log.rows.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)));
   ReferencePreview preview;
   preview.points.resize(controller.horizon() + 1);
 
-  for (int k = 0; k < steps; ++k) {
-    const double t = k * T;
+  for (std::int64_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * T;
     const Measurement& m = plant.Measure();
     const Observation& obs =
         k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
@@ -98,7 +101,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     const bool usable = Valid(cmd.chamber_pressures, nc);
     if (delay >= T) row.deadline_miss = true;
 
-    const double t0 = t_origin + t, t1 = t_origin + (k + 1) * T;
+    const double t0 = t_origin + t, t1 = t_origin + static_cast<double>(k + 1) * T;
     bool ok = true;
     std::string failure;
     int contacts = 0;
@@ -112,9 +115,10 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     }
     row.contacts = contacts;
     log.rows.push_back(std::move(row));
-    result.end_time_s = (k + 1) * T;
+    result.end_time_s = static_cast<double>(k + 1) * T;
     if (!ok) {
       result.plant_status = failure;
+      result.end_time_s = plant.time() - t_origin;  // where the plant stopped
       break;
     }
   }

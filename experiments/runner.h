@@ -66,7 +66,7 @@ using ComponentFactory = std::function<RunComponents(const Scenario&)>;
 struct RunResult {
   RunLog log;
   std::string plant_status = "ok";  ///< "ok" or the failure that ended the run early
-  double end_time_s = 0;
+  double end_time_s = 0;            ///< the time the run reached (the plant's, on a failure)
   long fallback_count = 0;
 };
 

@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "experiments/config_reader.h"
 
@@ -53,6 +55,16 @@ void CheckName(const ConfigReader& r, const std::string& name, const std::string
   }
   if (name.find("__") != std::string::npos)
     r.Fail(path, fmt::format("'{}' must not contain '__'", name));
+  if (name[0] == '.') r.Fail(path, fmt::format("'{}' must not start with '.'", name));
+  if (name.size() > 60) r.Fail(path, fmt::format("'{}' is longer than 60 characters", name));
+}
+
+std::uint64_t Fnv1a(const std::string& text, std::uint64_t h = 1469598103934665603ULL) {
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h;
 }
 
 ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std::string& path,
@@ -172,6 +184,57 @@ json ReferenceToJson(const ReferenceSpec& s) {
   return j;
 }
 
+// Physical bounds (SI): beyond them a value is a typo, not an experiment on a soft arm.
+constexpr double kMaxDistance_m = 10;  // reference geometry, obstacles
+constexpr double kMaxTime_s = 1e7;     // periods, holds, settle, start (~116 days)
+constexpr double kMaxRate_hz = 1e4;    // control rate
+constexpr double kMaxDelay_s = 10;     // fixed compute delay
+constexpr double kMaxTurns = 1e6;
+
+void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
+  auto at_most = [&](double v, double max, const std::string& path, const char* unit) {
+    if (std::abs(v) > max) {
+      r.Fail(path,
+             fmt::format("implausible: {} {} (at most {} {} in magnitude)", v, unit, max, unit));
+    }
+  };
+  auto vec = [&](const Eigen::Vector3d& v, const std::string& path) {
+    for (int i = 0; i < 3; ++i) at_most(v[i], kMaxDistance_m, ConfigReader::Index(path, i), "m");
+  };
+  at_most(s.control_rate_hz, kMaxRate_hz, "controller.rate_hz", "Hz");
+  const ReferenceSpec& ref = s.reference;
+  switch (ref.type) {
+    case ReferenceType::kCircle:
+    case ReferenceType::kSquare:
+    case ReferenceType::kFigure8:
+      vec(ref.centre_m, "reference.centre_m");
+      at_most(ref.period_s, kMaxTime_s, "reference.period_s", "s");
+      at_most(ref.turns, kMaxTurns, "reference.turns", "turns");
+      at_most(ref.radius_m, kMaxDistance_m, "reference.radius_m", "m");
+      at_most(ref.side_m, kMaxDistance_m, "reference.side_m", "m");
+      at_most(ref.width_m, kMaxDistance_m, "reference.width_m", "m");
+      at_most(ref.height_m, kMaxDistance_m, "reference.height_m", "m");
+      break;
+    case ReferenceType::kSteps:
+      for (std::size_t i = 0; i < ref.points.size(); ++i)
+        vec(ref.points[i], ConfigReader::Index("reference.points", i));
+      at_most(ref.hold_s, kMaxTime_s, "reference.hold_s", "s");
+      break;
+    case ReferenceType::kHold:
+      vec(ref.point, "reference.point");
+      break;
+  }
+  at_most(ref.start_s, kMaxTime_s, "reference.start_s", "s");
+  for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
+    const std::string p = ConfigReader::Index("obstacles", i);
+    vec(s.obstacles[i].centre_m, p + ".centre_m");
+    at_most(s.obstacles[i].radius_m, kMaxDistance_m, p + ".radius_m", "m");
+  }
+  at_most(s.settle_s, kMaxTime_s, "settle_s", "s");
+  at_most(s.delay.fixed_s, kMaxDelay_s, "delay.fixed_s", "s");
+  at_most(s.metrics_max_lag_s, kMaxTime_s, "metrics.max_lag_s", "s");
+}
+
 const std::set<std::string> kScenarioKeys{
     "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
     "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics"};
@@ -231,6 +294,20 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     s.duration_s = Reference(s.reference).EndTime() + s.settle_s;
     if (!(s.duration_s > 0)) r.Fail("duration_s", "missing (the reference has no end time)");
   }
+  // Hard bounds on the counts (work limits below them are in config/limits.yaml).
+  if (s.duration_s * s.control_rate_hz > kMaxControlSteps) {
+    r.Fail("duration_s", fmt::format("{} s at {} Hz is {:.3g} control steps, more than the {:.0e} "
+                                     "any run may have",
+                                     s.duration_s, s.control_rate_hz,
+                                     s.duration_s * s.control_rate_hz, kMaxControlSteps));
+  }
+  if (s.duration_s / s.plant_step_s > kMaxPlantSteps) {
+    r.Fail(
+        "plant.step_s",
+        fmt::format("{} s over {} s is {:.3g} plant steps, more than the {:.0e} any run may "
+                    "have",
+                    s.plant_step_s, s.duration_s, s.duration_s / s.plant_step_s, kMaxPlantSteps));
+  }
   if (s.duration_s < s.control_period_s()) {
     r.Fail("duration_s", fmt::format("{} s is shorter than one control period", s.duration_s));
   }
@@ -264,6 +341,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     if (r.Has(m, "max_lag_s"))
       s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
   }
+  CheckPhysicalBounds(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
            fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));
@@ -417,6 +495,8 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           run.id =
               fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
           const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
+          if (!IsValidRunId(run.id))
+            suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
           if (auto it = seen.find(run.id); it != seen.end()) {
             suite_reader.Fail(
                 "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
@@ -432,11 +512,35 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
   return runs;
 }
 
+bool IsValidRunId(const std::string& id) {
+  if (id.empty() || id.size() > 200 || id[0] == '.') return false;
+  if (id.find("..") != std::string::npos) return false;
+  for (char c : id) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.'))
+      return false;
+  }
+  return true;
+}
+
+std::string ScenarioHash(const Scenario& scenario) {
+  json j = ScenarioToJson(scenario);
+  std::error_code ec;
+  if (fs::is_regular_file(scenario.arm_file, ec)) {
+    std::ifstream in(scenario.arm_file, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    j["arm"] = fmt::format("content:{:016x}", Fnv1a(ss.str()));
+  }
+  return fmt::format("{:016x}", Fnv1a(j.dump()));
+}
+
 std::vector<RunSpec> SingleRun(const Scenario& scenario) {
   RunSpec run;
   run.index = 0;
   run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name,
                        scenario.plant.name, scenario.seed);
+  if (!IsValidRunId(run.id))
+    throw ConfigError(scenario.source, "name", fmt::format("run id '{}' is not valid", run.id));
   run.scenario = scenario;
   return {run};
 }

@@ -56,6 +56,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -93,6 +94,11 @@ struct DelaySpec {
 
 enum class InitialState { kAtReference, kStraight };
 
+/// Hard bounds of one run (not lifted by --allow-large; the work limits of
+/// config/limits.yaml are far below them).
+constexpr double kMaxControlSteps = 1e9;
+constexpr double kMaxPlantSteps = 1e12;
+
 struct Scenario {
   std::string name;
   std::string source;    ///< the file it came from
@@ -113,6 +119,11 @@ struct Scenario {
   double metrics_max_lag_s = 2;
 
   double control_period_s() const { return 1.0 / control_rate_hz; }
+  /// K = round(duration / T), at least 1 (ParseScenario bounds it by kMaxControlSteps).
+  std::int64_t control_steps() const {
+    const double k = std::round(duration_s / control_period_s());
+    return k < 1 ? 1 : k > 9e15 ? static_cast<std::int64_t>(9e15) : static_cast<std::int64_t>(k);
+  }
 };
 
 /// Parses and validates a scenario document (`source` names it in errors). Throws ConfigError.
@@ -148,6 +159,15 @@ struct RunSpec {
 /// combination is validated (ConfigError naming the scenario file or the suite file). Run ids
 /// are `<scenario>__<controller>__<plant>__s<seed>`; duplicates are an error.
 std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve);
+
+/// A run id can be a directory name: 1–200 letters, digits, '-', '_' or '.', not starting with
+/// '.' (no "..", no "/", no hidden or .tmp- names).
+bool IsValidRunId(const std::string& id);
+
+/// Hash (16 hex digits, FNV-1a 64) of the fully resolved scenario: ScenarioToJson with the arm
+/// file's path replaced by its content, so the same scenario named by another path hashes the
+/// same and an edited arm file or scenario does not.
+std::string ScenarioHash(const Scenario& scenario);
 
 /// A single scenario as a one-run suite.
 std::vector<RunSpec> SingleRun(const Scenario& scenario);

@@ -61,7 +61,8 @@ json SuiteManifest(const std::string& name, const std::string& source,
                     {"scenario", r.scenario.name},
                     {"controller", r.scenario.controller.name},
                     {"plant", r.scenario.plant.name},
-                    {"seed", r.scenario.seed}});
+                    {"seed", r.scenario.seed},
+                    {"scenario_hash", ScenarioHash(r.scenario)}});
   }
   return json{{"suite", name}, {"source", source}, {"runs", list}};
 }
@@ -91,6 +92,9 @@ json MetricsToJson(const RunMetrics& m) {
               {"solve_ms_max", num(m.solve_ms_max)},
               {"deadline_misses", m.deadline_misses},
               {"fallbacks", m.fallbacks},
+              {"capped_solves", m.capped_solves},
+              {"overruns", m.overruns},
+              {"plant_failures", m.plant_failures},
               {"corner_overshoot_m", num(m.corner_overshoot_m)}};
 }
 
@@ -104,16 +108,118 @@ json WithoutShard(json manifest) {
   return manifest;
 }
 
+// suite.json, checked for the structure the runner relies on; errors name the file and key.
+json ReadManifest(const fs::path& file) {
+  json m;
+  try {
+    m = json::parse(ReadFile(file));
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(fmt::format(
+        "{}: not valid JSON (at byte {}); was it edited or truncated?", file.string(), e.byte));
+  }
+  auto bad = [&](const std::string& key, const std::string& why) {
+    throw std::runtime_error(fmt::format("{}: '{}': {}", file.string(), key, why));
+  };
+  if (!m.is_object()) bad("", "expected a JSON object");
+  if (!m.contains("suite") || !m["suite"].is_string()) bad("suite", "expected a string");
+  if (m.contains("shard") && !m["shard"].is_string()) bad("shard", "expected a string k/n");
+  if (!m.contains("runs") || !m["runs"].is_array()) bad("runs", "expected a list of runs");
+  std::set<std::string> ids;
+  for (std::size_t i = 0; i < m["runs"].size(); ++i) {
+    const json& r = m["runs"][i];
+    const std::string key = fmt::format("runs[{}]", i);
+    if (!r.is_object()) bad(key, "expected an object");
+    if (!r.contains("id") || !r["id"].is_string()) bad(key + ".id", "expected a string");
+    const std::string id = r["id"].get<std::string>();
+    if (!IsValidRunId(id))
+      bad(key + ".id", fmt::format("'{}' is not a valid run id (no '/', '..' or leading '.')", id));
+    if (!ids.insert(id).second) bad(key + ".id", fmt::format("run '{}' is listed twice", id));
+    if (!r.contains("index") || !r["index"].is_number_integer())
+      bad(key + ".index", "expected an integer");
+    if (r.contains("scenario_hash") && !r["scenario_hash"].is_string())
+      bad(key + ".scenario_hash", "expected a string");
+  }
+  return m;
+}
+
+std::string HashOf(const json& run) {
+  return run.contains("scenario_hash") ? run["scenario_hash"].get<std::string>() : "(none)";
+}
+
+// Why `a` (from `where_a`) and `b` are not the same suite, or "" if they are: the suite's name
+// and its runs (index, id, resolved-scenario hash) must agree; the path the suite was read
+// from does not matter. Runs whose scenario differs are named.
+std::string ManifestDifference(const json& a, const json& b, const std::string& where_a,
+                               const std::string& where_b) {
+  if (a["suite"] != b["suite"]) {
+    return fmt::format("{} holds suite '{}', {} suite '{}'", where_a, a["suite"].get<std::string>(),
+                       where_b, b["suite"].get<std::string>());
+  }
+  const json& ra = a["runs"];
+  const json& rb = b["runs"];
+  std::vector<std::string> changed;
+  bool same_runs = ra.size() == rb.size();
+  for (std::size_t i = 0; same_runs && i < ra.size(); ++i) {
+    same_runs = ra[i]["id"] == rb[i]["id"] && ra[i]["index"] == rb[i]["index"];
+    if (same_runs && HashOf(ra[i]) != HashOf(rb[i])) changed.push_back(ra[i]["id"]);
+  }
+  if (!same_runs) {
+    return fmt::format("{} lists {} runs, {} {} runs, not the same ids in the same order", where_a,
+                       ra.size(), where_b, rb.size());
+  }
+  if (!changed.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < changed.size() && i < 10; ++i) list += (i ? ", " : "") + changed[i];
+    if (changed.size() > 10) list += fmt::format(" and {} more", changed.size() - 10);
+    return fmt::format(
+        "the resolved scenario (scenario_hash) differs between {} and {} for {} run(s): {}",
+        where_a, where_b, changed.size(), list);
+  }
+  return "";
+}
+
 }  // namespace
+
+std::string PlantProblem(const fs::path& run_dir) {
+  json meta;
+  try {
+    meta = json::parse(ReadFile(run_dir / "meta.json"));
+  } catch (const std::exception&) {
+    return "meta.json is unreadable";
+  }
+  if (!meta.is_object()) return "meta.json is not an object";
+  const json status = meta.value("plant_status", json("ok"));
+  const double end = meta.value("end_time_s", json(0.0)).is_number()
+                         ? meta.value("end_time_s", json(0.0)).get<double>()
+                         : 0.0;
+  const json duration = meta.value("duration_s", json());
+  const std::string where = duration.is_number() ? fmt::format(" at t = {:.4g} s of {:.4g} s", end,
+                                                               duration.get<double>())
+                                                 : fmt::format(" at t = {:.4g} s", end);
+  if (!status.is_string()) return "plant_status is not a string";
+  if (status.get<std::string>() != "ok") return "plant " + status.get<std::string>() + where;
+  // K = round(duration / T) steps end within half a period of the duration.
+  double rate = 0;
+  if (meta.contains("scenario") && meta["scenario"].is_object() &&
+      meta["scenario"].contains("controller") && meta["scenario"]["controller"].is_object()) {
+    const json r = meta["scenario"]["controller"].value("rate_hz", json());
+    if (r.is_number()) rate = r.get<double>();
+  }
+  const double slack = rate > 0 ? 0.5 / rate : 0;
+  if (duration.is_number() && end < duration.get<double>() - slack - 1e-9)
+    return "ended early" + where;
+  return "";
+}
 
 RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs::path& out) {
   RunComponents c = factory(run.scenario);
   const RunResult result = RunClosedLoop(run.scenario, c);
-  const RunMetrics metrics =
-      ComputeMetrics(result.log, MetricsOptionsFor(run.scenario, c.p_max_pa));
+  RunMetrics metrics = ComputeMetrics(result.log, MetricsOptionsFor(run.scenario, c.p_max_pa));
+  metrics.plant_failures = result.plant_status == "ok" ? 0 : 1;
 
   json meta{{"run_id", run.id},
             {"index", run.index},
+            {"scenario_hash", ScenarioHash(run.scenario)},
             {"scenario", ScenarioToJson(run.scenario)},
             {"seed", run.scenario.seed},
             {"p_max_Pa", c.p_max_pa},
@@ -122,6 +228,7 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
             {"estimator", c.estimator->name()},
             {"plant_status", result.plant_status},
             {"end_time_s", result.end_time_s},
+            {"duration_s", run.scenario.duration_s},
             {"rows", result.log.rows.size()},
             {"log_columns", LogColumns(result.log.nq, result.log.num_chambers)},
             {"build", BuildInfo()},
@@ -151,7 +258,16 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   if (options.shard_count > 1)
     manifest["shard"] = fmt::format("{}/{}", options.shard_index, options.shard_count);
 
-  // Validate before any output: every run's components must build.
+  // Validate before any output: every run within the work limits, its components must build.
+  for (const auto& r : runs) {
+    const WorkEstimate e = CheckWork(r.id, r.scenario, options.limits);
+    if (!e.exceeded.empty() && !options.quiet) {
+      fmt::print(stderr,
+                 "softmpc: run {} exceeds the work limits ({}), running it anyway "
+                 "(--allow-large): {}\n",
+                 r.id, e.exceeded, e.Describe());
+    }
+  }
   if (options.validate_components) {
     for (const auto& r : runs) (void)factory(r.scenario);
   }
@@ -171,6 +287,7 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
                         "--resume to continue it",
                         out.string()));
       case ExistingOutput::kOverwrite:
+        CheckReplaceable(out);
         fs::remove_all(out);
         break;
       case ExistingOutput::kResume: {
@@ -178,11 +295,18 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
         if (!fs::exists(mf)) {
           throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
         }
-        if (json::parse(ReadFile(mf)) != manifest) {
-          throw std::runtime_error(fmt::format(
-              "cannot resume '{}': it holds a different suite or shard (suite.json differs)",
-              out.string()));
-        }
+        const json stored = ReadManifest(mf);
+        if (stored.value("shard", std::string("1/1")) !=
+            manifest.value("shard", std::string("1/1")))
+          throw std::runtime_error(fmt::format("cannot resume '{}': it holds shard {}, not {}",
+                                               out.string(),
+                                               stored.value("shard", std::string("1/1")),
+                                               manifest.value("shard", std::string("1/1"))));
+        const std::string diff = ManifestDifference(stored, manifest, mf.string(), "the suite now");
+        if (!diff.empty())
+          throw std::runtime_error(fmt::format("cannot resume '{}': {}", out.string(), diff));
+        // The stored manifest stays (it may name the suite by another path).
+        manifest = stored;
         break;
       }
     }
@@ -200,6 +324,10 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   for (const auto& r : runs) {
     if (IsFinishedRun(out / "runs" / r.id)) {
       ++summary.skipped;
+      if (const std::string p = PlantProblem(out / "runs" / r.id); !p.empty()) {
+        ++summary.plant_failures;
+        summary.plant_failure_runs.push_back(r.id + ": " + p);
+      }
     } else {
       todo.push_back(&r);
     }
@@ -215,10 +343,17 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   // Bookkeeping of one finished run (under the mutex in thread mode).
   auto finished = [&](const RunSpec& run, const std::string& error) {
     ++done;
+    std::string plant_problem;
     if (error.empty()) {
       ++summary.completed;
       std::error_code ec2;
       fs::remove(out / "failed" / (run.id + ".txt"), ec2);
+      plant_problem = PlantProblem(out / "runs" / run.id);
+      if (!plant_problem.empty()) {
+        ++summary.plant_failures;
+        summary.plant_failure_runs.push_back(run.id + ": " + plant_problem);
+        fmt::print(stderr, "softmpc: run {}: {}; its log stops there\n", run.id, plant_problem);
+      }
     } else {
       ++summary.failed;
       fs::create_directories(out / "failed");
@@ -230,8 +365,11 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const double eta = elapsed / done * static_cast<double>(todo.size() - done);
       fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done,
-                 summary.total, run.id, error.empty() ? "done" : "FAILED", Clock(elapsed),
-                 Clock(eta));
+                 summary.total, run.id,
+                 !error.empty()          ? "FAILED"
+                 : plant_problem.empty() ? "done"
+                                         : "PLANT FAILED",
+                 Clock(elapsed), Clock(eta));
     }
   };
 
@@ -316,24 +454,35 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
 
 void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool overwrite) {
   if (shards.empty()) throw std::runtime_error("merge: no shard directories given");
+  for (const auto& dir : shards) {
+    if (PathsOverlap(dir, out)) {
+      throw std::runtime_error(fmt::format(
+          "merge: --out '{}' is, contains or lies inside the shard '{}'; choose another directory",
+          out.string(), dir.string()));
+    }
+  }
   json manifest;
+  fs::path manifest_file;
   std::set<std::string> marks;
   for (const auto& dir : shards) {
     const fs::path mf = dir / "suite.json";
     if (!fs::exists(mf))
       throw std::runtime_error(fmt::format("merge: '{}' has no suite.json", dir.string()));
-    const json m = json::parse(ReadFile(mf));
+    const json m = ReadManifest(mf);
     if (manifest.is_null()) {
       manifest = WithoutShard(m);
-    } else if (WithoutShard(m) != manifest) {
+      manifest_file = mf;
+    } else if (const std::string diff =
+                   ManifestDifference(manifest, m, manifest_file.string(), mf.string());
+               !diff.empty()) {
       throw std::runtime_error(
-          fmt::format("merge: '{}' belongs to a different suite", dir.string()));
+          fmt::format("merge: '{}' belongs to a different suite: {}", dir.string(), diff));
     }
     const std::string mark = m.value("shard", std::string("1/1"));
     if (!marks.insert(mark).second)
       throw std::runtime_error(fmt::format("merge: shard {} given twice", mark));
   }
-  // Every run of the suite exactly once.
+  // Every run of the suite exactly once, and each run directory holds the run the suite names.
   std::vector<std::pair<std::string, fs::path>> sources;
   for (const auto& run : manifest["runs"]) {
     const std::string id = run["id"].get<std::string>();
@@ -347,6 +496,24 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
       throw std::runtime_error(fmt::format("merge: run '{}' is in more than one shard ({} and {})",
                                            id, found[0].string(), found[1].string()));
     }
+    if (run.contains("scenario_hash")) {
+      const fs::path meta_file = found[0] / "meta.json";
+      json meta;
+      try {
+        meta = json::parse(ReadFile(meta_file));
+      } catch (const json::parse_error& e) {
+        throw std::runtime_error(
+            fmt::format("merge: {}: not valid JSON (at byte {})", meta_file.string(), e.byte));
+      }
+      const json hash = meta.is_object() ? meta.value("scenario_hash", json()) : json();
+      if (hash != run["scenario_hash"]) {
+        throw std::runtime_error(fmt::format(
+            "merge: run '{}' in {} was run with another scenario (its scenario_hash {}, "
+            "suite.json says {})",
+            id, found[0].string(), hash.is_string() ? hash.get<std::string>() : "missing",
+            run["scenario_hash"].get<std::string>()));
+      }
+    }
     sources.emplace_back(id, found[0]);
   }
   std::error_code ec;
@@ -355,16 +522,24 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
       throw std::runtime_error(fmt::format(
           "output directory '{}' already exists; use --force to overwrite it", out.string()));
     }
-    fs::remove_all(out);
+    CheckReplaceable(out);
   }
-  const fs::path tmp = out.string() + ".tmp-merge";
+  // Assembled next to out, and only then swapped in: a failure leaves out as it was.
+  fs::path target = out.lexically_normal();
+  if (target.filename().empty()) target = target.parent_path();
+  const fs::path tmp = target.string() + ".tmp-merge";
   fs::remove_all(tmp, ec);
-  fs::create_directories(tmp / "runs");
-  for (const auto& [id, src] : sources)
-    fs::copy(src, tmp / "runs" / id, fs::copy_options::recursive);
-  WriteFileAtomic(tmp / "suite.json", FormatJson(manifest));
-  fs::remove_all(out, ec);
-  fs::rename(tmp, out);
+  try {
+    fs::create_directories(tmp / "runs");
+    for (const auto& [id, src] : sources)
+      fs::copy(src, tmp / "runs" / id, fs::copy_options::recursive);
+    WriteFileAtomic(tmp / "suite.json", FormatJson(manifest));
+    fs::remove_all(target);
+    fs::rename(tmp, target);
+  } catch (const std::exception& e) {
+    fs::remove_all(tmp, ec);
+    throw std::runtime_error(fmt::format("merge: writing '{}' failed: {}", out.string(), e.what()));
+  }
 }
 
 }  // namespace softmpc

@@ -9,6 +9,12 @@
 //   OUT/runs/<id>/meta.json    resolved scenario, seed, p_max, git revision, versions
 //   OUT/runs/<id>/metrics.json metrics of the run (metrics.h)
 //   OUT/failed/<id>.txt        why a run failed (absent when it succeeded)
+// A run whose plant failed (e.g. CVODE integrator failure) is written like any other, up to the
+// failure, with plant_status in meta.json; the summary counts it (plant_failures) and the
+// commands exit non-zero.
+// --force replaces OUT only if it is a softmpc output directory (CheckReplaceable); --resume
+// and merge compare the suite's runs by id and resolved-scenario hash (scenario_hash), not by
+// the path the suite was read from.
 // Runs execute in forked worker processes by default (SuiteRunOptions::processes), threads
 // otherwise. A run directory is assembled as OUT/runs/.tmp-<id> and renamed when complete, so
 // OUT/runs/<id> exists only for finished runs; --resume skips them.
@@ -23,6 +29,7 @@
 #include "experiments/metrics.h"
 #include "experiments/runner.h"
 #include "experiments/scenario.h"
+#include "experiments/work_limits.h"
 
 namespace softmpc {
 
@@ -39,6 +46,7 @@ struct SuiteRunOptions {
   /// with the suite process (PR_SET_PDEATHSIG), so a killed suite leaves no run behind.
   bool processes = true;
   bool validate_components = true;  ///< build every run's components once before any output
+  WorkLimits limits;  ///< every run of the shard is checked against them before any output
   bool IsValid(std::string* why) const;
 };
 
@@ -47,7 +55,15 @@ struct SuiteRunSummary {
   int skipped = 0;    ///< already finished (resume)
   int completed = 0;  ///< run now
   int failed = 0;
+  /// Finished runs (now or before a resume) whose plant failed or that ended early; their
+  /// directories are written (the log up to the failure) but the suite is not a success.
+  int plant_failures = 0;
+  std::vector<std::string> plant_failure_runs;  ///< "id: why"
 };
+
+/// Why the finished run in `run_dir` is not a complete run ("" if it is): the plant's status
+/// in meta.json is not "ok" or its end time is short of the scenario's duration.
+std::string PlantProblem(const std::filesystem::path& run_dir);
 
 /// The runs and their identity, as stored in suite.json.
 nlohmann::json SuiteManifest(const std::string& name, const std::string& source,

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "experiments/output.h"
+#include "experiments/suite_runner.h"
 
 extern char** environ;
 
@@ -30,17 +31,43 @@ RunRecord LoadRun(const fs::path& dir) {
   json meta;
   try {
     meta = json::parse(ReadFile(meta_file));
-  } catch (const json::exception& e) {
-    throw std::runtime_error(fmt::format("{}: {}", meta_file.string(), e.what()));
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(
+        fmt::format("{}: not valid JSON (at byte {})", meta_file.string(), e.byte));
   }
-  r.id = meta.value("run_id", dir.filename().string());
-  r.index = meta.value("index", 0);
-  r.p_max_pa = meta.value("p_max_Pa", 0.0);
-  r.plant_status = meta.value("plant_status", std::string("ok"));
+  auto bad = [&](const std::string& key, const std::string& why) {
+    throw std::runtime_error(fmt::format("{}: '{}': {}", meta_file.string(), key, why));
+  };
+  if (!meta.is_object()) bad("", "expected a JSON object");
+  auto get = [&](const char* key, json::value_t type, const json& fallback) -> json {
+    if (!meta.contains(key)) return fallback;
+    const json& v = meta[key];
+    const bool ok = type == json::value_t::number_float     ? v.is_number()
+                    : type == json::value_t::number_integer ? v.is_number_integer()
+                                                            : v.type() == type;
+    if (!ok) bad(key, fmt::format("expected a {}, got {}", json(fallback).type_name(), v.dump()));
+    return v;
+  };
+  r.id = get("run_id", json::value_t::string, dir.filename().string()).get<std::string>();
+  r.index = static_cast<int>(get("index", json::value_t::number_integer, 0).get<std::int64_t>());
+  r.p_max_pa = get("p_max_Pa", json::value_t::number_float, 0.0).get<double>();
+  if (!std::isfinite(r.p_max_pa) || r.p_max_pa < 0) bad("p_max_Pa", "must be >= 0");
+  r.plant_status = get("plant_status", json::value_t::string, "ok").get<std::string>();
+  if (!meta.contains("scenario")) bad("scenario", "missing");
   r.scenario =
       ParseScenario(meta.at("scenario"), meta_file.string(), nullptr, /*check_files=*/false);
-  r.log = ReadLogCsv((dir / "log.csv").string());
+  const fs::path log_file = dir / "log.csv";
+  r.log = ReadLogCsv(log_file.string());
+  CheckLogForMetrics(r.log, log_file.string());
   r.metrics = ComputeMetrics(r.log, MetricsOptionsFor(r.scenario, r.p_max_pa));
+  r.plant_problem = PlantProblem(dir);
+  // A log shorter than the scenario is an incomplete run whatever meta.json says.
+  if (r.plant_problem.empty() &&
+      static_cast<std::int64_t>(r.log.rows.size()) < r.scenario.control_steps()) {
+    r.plant_problem =
+        fmt::format("ended early: {} of {} rows", r.log.rows.size(), r.scenario.control_steps());
+  }
+  r.metrics.plant_failures = r.plant_problem.empty() ? 0 : 1;
   return r;
 }
 
@@ -78,16 +105,18 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
       "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
-      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status\n";
+      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status,plant_failures,"
+      "capped_solves,overruns\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                       r.scenario.name, r.scenario.controller.name, r.scenario.plant.name,
-                       r.scenario.seed, r.id, m.samples, Num(m.rmse_m), Num(m.max_err_m),
-                       Num(m.rmse_plane_m), Num(m.max_err_plane_m), Num(m.mean_lag_s),
-                       Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
-                       m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m),
-                       m.obstacle_hits, m.contacts, Num(m.corner_overshoot_m), r.plant_status);
+    out += fmt::format(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        r.scenario.name, r.scenario.controller.name, r.scenario.plant.name, r.scenario.seed, r.id,
+        m.samples, Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
+        Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
+        m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m), m.obstacle_hits,
+        m.contacts, Num(m.corner_overshoot_m), r.plant_status, m.plant_failures, m.capped_solves,
+        m.overruns);
   }
   return out;
 }
@@ -144,7 +173,19 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
   out +=
       "Means over seeds (counts are totals). Tracking metrics skip the first `metrics.skip_s` of "
       "each run; "
-      "see summary.csv for every run.\n";
+      "see summary.csv for every run. Overruns are solves longer than the control period, "
+      "whatever the delay model.\n";
+  std::vector<const RunRecord*> incomplete;
+  for (const auto& r : runs) {
+    if (!r.plant_problem.empty()) incomplete.push_back(&r);
+  }
+  if (!incomplete.empty()) {
+    out += fmt::format(
+        "\n**{} of {} runs did not complete** (plant failure or early end; their metrics cover "
+        "only the part before it):\n\n",
+        incomplete.size(), runs.size());
+    for (const auto* r : incomplete) out += fmt::format("- {}: {}\n", r->id, r->plant_problem);
+  }
   for (const auto& g : GroupRuns(runs)) {
     out += fmt::format("\n## {} on {}\n\n| metric |", g.scenario, g.plant);
     for (const auto& c : g.controllers) out += fmt::format(" {} |", c);
@@ -176,6 +217,9 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
     row_sum("limit violations", &RunMetrics::limit_violations);
     row_sum("deadline misses", &RunMetrics::deadline_misses);
     row_sum("fallbacks", &RunMetrics::fallbacks);
+    row_sum("capped solves", &RunMetrics::capped_solves);
+    row_sum("overruns (solve > period)", &RunMetrics::overruns);
+    row_sum("plant failures (runs)", &RunMetrics::plant_failures);
     bool obstacles = false, square = false;
     for (const auto& [c, rs] : g.by_controller) {
       for (const auto* r : rs) {

@@ -7,7 +7,11 @@
 //   scenario, controller, plant, seed, run, samples, rmse_m, max_err_m, rmse_plane_m,
 //   max_err_plane_m, mean_lag_s, solve_ms_p50, solve_ms_p99, solve_ms_max, limit_violations,
 //   deadline_misses, fallbacks, min_clearance_m, obstacle_hits, contacts, corner_overshoot_m,
-//   plant_status
+//   plant_status, plant_failures, capped_solves, overruns
+// (plant_failures: 1 if the plant failed or the run ended early; capped_solves: solves that hit
+// an iteration or time cap; overruns: solves longer than the control period — metrics.h.)
+// A log metrics cannot be computed from (no rows, non-finite time/reference/tip/solve time,
+// time not increasing) is refused with the file, line and column (CheckLogForMetrics).
 // Undefined values (no obstacles: clearance; not a square: corner overshoot) are written "nan".
 #pragma once
 
@@ -27,6 +31,7 @@ struct RunRecord {
   Scenario scenario;
   double p_max_pa = 0;
   std::string plant_status;
+  std::string plant_problem;  ///< "" or why the run is incomplete (PlantProblem)
   RunLog log;
   RunMetrics metrics;
 };

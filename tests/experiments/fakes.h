@@ -49,6 +49,7 @@ inline Eigen::Vector3d FakeChambers(const Eigen::Vector2d& u) {
 struct FakePlantOptions {
   double tau_s = 0.2;
   double noise_m = 0;
+  double fail_at_s = -1;  ///< Step() reports an integrator failure from this time on (< 0: never)
   std::uint64_t seed = 0;
   std::vector<ObstacleSpec> obstacles;
 };
@@ -76,6 +77,7 @@ class FakePlant final : public Plant {
   }
   StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& p) override {
     if (!p.allFinite() || p.size() != 3) return StepStatus::kCommandRejected;
+    if (o_.fail_at_s >= 0 && t_ >= o_.fail_at_s) return StepStatus::kIntegratorFailure;
     p_ = p.cwiseMax(0.0).cwiseMin(kFakePmax);
     steps.push_back({t_, dt, p_});
     const Eigen::Vector2d target = kFakeGain * FakeC() * p_;
@@ -144,6 +146,7 @@ struct FakeControllerOptions {
   double solve_ms = 1;
   int fallback_every = 0;
   int bad_every = 0;
+  SolveStatus status = SolveStatus::kSolved;  ///< reported on every step
 };
 
 class FakeController final : public Controller {
@@ -169,7 +172,7 @@ class FakeController final : public Controller {
     cmd_.chamber_pressures =
         prev + (target - prev).cwiseMax(-o_.rate_limit_pa).cwiseMin(o_.rate_limit_pa);
     cmd_.pseudo_pressures = FakeC() * cmd_.chamber_pressures;
-    stats_.status = SolveStatus::kSolved;
+    stats_.status = o_.status;
     stats_.solve_time_s = o_.solve_ms * 1e-3;
     stats_.fallback = o_.fallback_every > 0 && step_ % o_.fallback_every == 0;
     if (stats_.fallback) ++stats_.fallback_count;
@@ -198,6 +201,7 @@ inline RunComponents MakeFakeComponents(const Scenario& s) {
   FakePlantOptions po;
   po.tau_s = s.plant.options.value("tau_s", 0.2);
   po.noise_m = s.plant.options.value("noise_m", 0.0);
+  po.fail_at_s = s.plant.options.value("fail_at_s", -1.0);
   po.seed = s.seed;
   po.obstacles = s.obstacles;
   if (s.plant.type != "fake") {
@@ -215,6 +219,10 @@ inline RunComponents MakeFakeComponents(const Scenario& s) {
   co.solve_ms = s.controller.options.value("solve_ms", 1.0);
   co.fallback_every = s.controller.options.value("fallback_every", 0);
   co.bad_every = s.controller.options.value("bad_every", 0);
+  const std::string status = s.controller.options.value("status", std::string("solved"));
+  co.status = status == "time_limit"        ? SolveStatus::kTimeLimit
+              : status == "iteration_limit" ? SolveStatus::kIterationLimit
+                                            : SolveStatus::kSolved;
   c.initial_command = Eigen::Vector3d::Zero();
   c.initial = plant->RestState(Eigen::Vector2d::Zero(), c.initial_command);
   c.plant = std::move(plant);

@@ -45,7 +45,8 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
       "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
-      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status");
+      "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,plant_status,plant_failures,"
+      "capped_solves,overruns");
   EXPECT_THAT(lines[1],
               ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
@@ -70,6 +71,7 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
   Scenario s = LoadScenario(testing::TestData("fake_circle.yaml"), testing::SourceResolver());
   s.obstacles.clear();
   s.metrics_skip_s = 0;
+  s.duration_s = 0.4;  // 4 rows at 10 Hz: a complete run
   RunLog log;
   log.nq = 2;
   log.num_chambers = 3;
@@ -96,8 +98,66 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
   // rmse 0.02, max 0.04, plane the same, p50 of 10..40 = 25, p99 = 30 + 0.97·10, max 40.
   EXPECT_THAT(lines[1], HasSubstr(",4,0.02,0.04,0.02,0.04,"));
   EXPECT_THAT(lines[1], HasSubstr(",0.02,0.04,0,25,"));  // lag 0, p50 25
-  EXPECT_THAT(lines[1], HasSubstr(",40,0,0,0,nan,0,0,nan,ok"));
+  EXPECT_THAT(lines[1], HasSubstr(",40,0,0,0,nan,0,0,nan,ok,0,0,0"));
   EXPECT_NEAR(LoadRuns(dir).front().metrics.solve_ms_p99, 39.7, 1e-12);
+}
+
+// Issue 16: a run whose plant failed is shown as such in summary.md and summary.csv; a log the
+// metrics cannot be computed from is refused by name instead of reported as NaN.
+TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
+  const fs::path base = testing::TempDir("fail");
+  std::string yaml = testing::Slurp(testing::TestData("fake_circle.yaml"));
+  yaml.replace(yaml.find("noise_m: 0.001"), 14, "noise_m: 0.001, fail_at_s: 2.0");
+  testing::WriteText(base / "failing.yaml", yaml);
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  o.report_options.plots = false;
+  const WorkflowResult r = RunScenarioFile((base / "failing.yaml").string(), base / "out", o,
+                                           testing::SourceResolver(), testing::MakeFakeComponents);
+  EXPECT_EQ(r.summary.plant_failures, 1);
+  EXPECT_TRUE(r.reported);  // everything is written ...
+  const std::string md = testing::Slurp(base / "out" / "summary.md");
+  EXPECT_THAT(md, HasSubstr("1 of 1 runs did not complete"));
+  EXPECT_THAT(md, HasSubstr("plant integrator_failure at t = 2 s of 5 s"));
+  EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
+  const auto lines = Lines(testing::Slurp(base / "out" / "summary.csv"));
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0"));
+
+  // A truncated log (rows lost, meta.json says ok) is an early end, not a short success.
+  const fs::path ok = base / "ok";
+  const WorkflowResult r2 =
+      RunScenarioFile(testing::TestData("fake_circle.yaml"), ok, o, testing::SourceResolver(),
+                      testing::MakeFakeComponents);
+  ASSERT_EQ(r2.summary.plant_failures, 0);
+  const fs::path run = ok / "runs" / LoadRuns(ok).front().id;
+  const auto log_lines = Lines(testing::Slurp(run / "log.csv"));
+  std::string cut;
+  for (std::size_t i = 0; i < 11; ++i) cut += log_lines[i] + "\n";
+  testing::WriteText(run / "log.csv", cut);
+  EXPECT_THAT(LoadRuns(ok).front().plant_problem, HasSubstr("ended early: 10 of 50 rows"));
+
+  // Header only, NaN, time going backwards: refused, naming the file.
+  auto report_error = [&]() {
+    try {
+      WriteReport(ok, ReportOptions{false, {}});
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("(reported)");
+  };
+  testing::WriteText(run / "log.csv", log_lines[0] + "\n");
+  EXPECT_THAT(report_error(), HasSubstr((run / "log.csv").string() + ": the log has no rows"));
+  std::string nan_log = log_lines[0] + "\n" + log_lines[1] + "\n";
+  // Row 2 with ref_x_m (the second field) replaced by nan.
+  const std::string& row = log_lines[2];
+  const auto a = row.find(','), b = row.find(',', a + 1);
+  nan_log += row.substr(0, a + 1) + "nan" + row.substr(b) + "\n";
+  testing::WriteText(run / "log.csv", nan_log);
+  EXPECT_THAT(report_error(), HasSubstr("log.csv:3: column ref_x_m"));
+  testing::WriteText(run / "log.csv", log_lines[0] + "\n" + log_lines[2] + "\n" + log_lines[1] +
+                                          "\n");
+  EXPECT_THAT(report_error(), HasSubstr("log.csv:3: column time_s"));
 }
 
 TEST(Report, MarkdownPutsControllersSideBySide) {

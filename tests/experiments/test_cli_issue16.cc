@@ -1,0 +1,193 @@
+// Issue 16 findings through the softmpc binary: each command line below lost data, crashed,
+// ran for ever or printed a library message before the fix.
+#include <fmt/core.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+
+#include "test_helpers.h"
+
+namespace softmpc {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+struct Result {
+  int code = -1;
+  bool signalled = false;
+  std::string out, err;
+};
+
+Result Softmpc(const std::string& args, const fs::path& tmp) {
+  const fs::path out = tmp / "stdout.txt", err = tmp / "stderr.txt";
+  // `timeout` so that a command that would run for ever fails the test instead of hanging it.
+  const std::string cmd = fmt::format("timeout -s KILL 120 {}/bin/softmpc {} >{} 2>{}",
+                                      SOFTMPC_BINARY_DIR, args, out.string(), err.string());
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.signalled = r.code >= 128;  // the shell reports a signalled child as 128 + signal
+  r.out = testing::Slurp(out);
+  r.err = testing::Slurp(err);
+  return r;
+}
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const auto at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return at == std::string::npos ? s : s.replace(at, from.size(), to);
+}
+
+const std::string kArm = testing::SourceDir() + "/config/arms/sopra.yaml";
+
+TEST(CliIssue16, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
+  const fs::path dir = testing::TempDir("cli");
+  fs::create_directories(dir / "mine");
+  testing::WriteText(dir / "mine" / "notes.txt", "keep me");
+  const Result r =
+      Softmpc(fmt::format("run {} --out {} --force --quiet --no-plots",
+                          testing::TestData("short_circle.yaml"), (dir / "mine").string()),
+              dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("not a softmpc output directory"));
+  EXPECT_EQ(testing::Slurp(dir / "mine" / "notes.txt"), "keep me");
+}
+
+TEST(CliIssue16, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
+  const fs::path dir = testing::TempDir("cli");
+  const std::string good = testing::Slurp(testing::TestData("short_circle.yaml"));
+  // duration_s beyond 2^31 steps ran one row (int overflow); 1e7 s ended in std::bad_alloc.
+  testing::WriteText(dir / "long.yaml", Replace(good, "duration_s: 3", "duration_s: 2147483648"));
+  Result r = Softmpc(
+      fmt::format("run {} --out {} -q", (dir / "long.yaml").string(), (dir / "o1").string()), dir);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("'duration_s'"));
+  EXPECT_THAT(r.err, HasSubstr("control steps"));
+  testing::WriteText(dir / "big.yaml", Replace(good, "duration_s: 3", "duration_s: 1.0e7"));
+  r = Softmpc(fmt::format("run {} --out {} -q", (dir / "big.yaml").string(), (dir / "o2").string()),
+              dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("exceeds the work limits"));
+  EXPECT_THAT(r.err, HasSubstr("--allow-large"));
+  EXPECT_THAT(r.err, HasSubstr("of compute"));
+  EXPECT_FALSE(fs::exists(dir / "o2"));
+  // A tiny plant step: too many plant steps.
+  testing::WriteText(dir / "fine.yaml", Replace(good, "step_s: 0.02", "step_s: 1.0e-9"));
+  r = Softmpc(
+      fmt::format("run {} --out {} -q", (dir / "fine.yaml").string(), (dir / "o3").string()), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("plant steps"));
+  // excite --duration 2.2e7 segfaulted (int sample count).
+  r = Softmpc(
+      fmt::format("excite --arm {} --duration 2.2e7 --out {}", kArm, (dir / "e.csv").string()),
+      dir);
+  EXPECT_FALSE(r.signalled) << r.err;
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("2.2e+09 samples, more than the 1e+08"));
+  // Below the hard bound but beyond the work limit: refused with the estimate.
+  r = Softmpc(
+      fmt::format("excite --arm {} --duration 2e4 --out {}", kArm, (dir / "e.csv").string()), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("max_samples"));
+  EXPECT_THAT(r.err, HasSubstr("--allow-large"));
+  EXPECT_FALSE(fs::exists(dir / "e.csv"));
+  // simulate --duration 1e12 and --dt 1e-12 ran for ever.
+  r = Softmpc(fmt::format("simulate --arm {} --pressures 0,0,0,0,0,0 --duration 1e12", kArm), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("samples"));
+  r = Softmpc(fmt::format("simulate --arm {} --pressures 0,0,0,0,0,0 --dt 1e-12", kArm), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("samples"));
+  // paper --only "" ran every figure.
+  r = Softmpc(fmt::format("paper --out {} --only ''", (dir / "p").string()), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("--only"));
+  EXPECT_FALSE(fs::exists(dir / "p"));
+}
+
+TEST(CliIssue16, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
+  const fs::path dir = testing::TempDir("cli");
+  const std::string good = testing::Slurp(testing::TestData("short_circle.yaml"));
+  struct Case {
+    const char* what;
+    std::string yaml;
+    const char* expect;
+  };
+  const std::vector<Case> cases = {
+      {"sensor not a mapping", Replace(good, "atol: 1.0e-8}", "atol: 1.0e-8, sensor: abc}"),
+       "'plant.options.sensor': expected a mapping"},
+      {"duplicate key", good + "seed: 7\n",
+       "'seed': duplicate key (line 9, column 1; first at line 8)"},
+      {"absurd radius", Replace(good, "radius_m: 0.10", "radius_m: 4.0e9"),
+       "'reference.radius_m': implausible"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    testing::WriteText(dir / "bad.yaml", c.yaml);
+    const Result r = Softmpc(
+        fmt::format("run {} --out {} -q", (dir / "bad.yaml").string(), (dir / "o").string()), dir);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_THAT(r.err, HasSubstr((dir / "bad.yaml").string()));
+    EXPECT_THAT(r.err, HasSubstr(c.expect));
+    EXPECT_THAT(r.err, Not(HasSubstr("json.exception")));
+    EXPECT_FALSE(fs::exists(dir / "o"));
+  }
+  // Arm files: absurd but finite parameters, duplicate keys.
+  const std::string arm = testing::Slurp(kArm);
+  const std::vector<Case> arms = {
+      {"segment 4e9 m", Replace(arm, "length_m: 0.125", "length_m: 4.0e9"),
+       "'segments[0].length_m': implausible"},
+      {"p_max 1e23", Replace(arm, "p_max_Pa: 65000.0", "p_max_Pa: 1.0e23"),
+       "'p_max_Pa': implausible"},
+      {"dead time 40000 s", Replace(arm, "dead_time_s: 0.04", "dead_time_s: 40000"),
+       "'valves.dead_time_s[0]': implausible"},
+      {"1000 sections", Replace(arm, "sections: 1 ", "sections: 1000 "), "'segments[0].sections'"},
+      {"duplicate", Replace(arm, "gravity_mps2: 9.81", "gravity_mps2: 9.81\ngravity_mps2: 1"),
+       "'gravity_mps2': duplicate key"},
+  };
+  for (const auto& c : arms) {
+    SCOPED_TRACE(c.what);
+    testing::WriteText(dir / "arm.yaml", c.yaml);
+    const Result r =
+        Softmpc(fmt::format("model --arm {} --q 0,0,0,0", (dir / "arm.yaml").string()), dir);
+    EXPECT_NE(r.code, 0);
+    EXPECT_THAT(r.err, HasSubstr((dir / "arm.yaml").string()));
+    EXPECT_THAT(r.err, HasSubstr(c.expect));
+  }
+}
+
+TEST(CliIssue16, IdentifyRefusesPhysicallyImpossiblePressures) {
+  const fs::path dir = testing::TempDir("cli");
+  const std::string log = testing::Slurp(testing::SourceDir() + "/data/sopra/valve_step_log.csv");
+  // The third data line's first measured pressure (mbar) set to 1e308 / 1e30: a segfault and a
+  // garbage fit before.
+  for (const char* value : {"1e308", "1e30", "-3e7"}) {
+    SCOPED_TRACE(value);
+    std::vector<std::string> lines;
+    std::stringstream ss(log);
+    for (std::string l; std::getline(ss, l);) lines.push_back(l);
+    std::string& row = lines[3];
+    std::size_t comma = 0;
+    for (int i = 0; i < 7; ++i) comma = row.find(',', comma) + 1;  // p_meas[0] is field 8
+    const std::size_t end = row.find(',', comma);
+    row = row.substr(0, comma) + " " + value + row.substr(end);
+    std::string text;
+    for (const auto& l : lines) text += l + "\n";
+    testing::WriteText(dir / "log.csv", text);
+    const Result r = Softmpc(fmt::format("identify --arm {} --log {} --fit pressure --out {}", kArm,
+                                         (dir / "log.csv").string(), (dir / "fit.yaml").string()),
+                             dir);
+    EXPECT_FALSE(r.signalled) << r.err;
+    EXPECT_NE(r.code, 0);
+    EXPECT_THAT(r.err, HasSubstr((dir / "log.csv").string() + ":4"));
+    EXPECT_THAT(r.err, HasSubstr("outside the physical range"));
+    EXPECT_FALSE(fs::exists(dir / "fit.yaml"));
+  }
+}
+
+}  // namespace
+}  // namespace softmpc
