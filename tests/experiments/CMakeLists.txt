@@ -11,3 +11,10 @@ if(TARGET softmpc AND TARGET softmpc_plants AND TARGET softmpc_controllers)
   add_dependencies(experiments_cli_test softmpc)
 endif()
 
+
+# Issue 16: seeded, time-bounded fuzz test of the arm, scenario and log readers (forked cases).
+if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification)
+  softmpc_test(experiments_fuzz_test
+    SOURCES fuzz_test.cc
+    LIBS softmpc::experiments softmpc::identification fmt::fmt)
+endif()

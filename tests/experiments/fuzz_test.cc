@@ -1,0 +1,262 @@
+// Issue 16, deliverable 7: a seeded, time-bounded fuzz test of the readers. Hundreds of mutated
+// arm, scenario and log files, each read (and, when it is valid and small, used: the arm's
+// kinematics, the scenario's components and a short closed loop, the log's metrics and a
+// pressure fit) in a forked child with a deadline. Every case must end in success or a clean
+// error: an exception whose message names the file and carries no library-internal text.
+// A signal (segfault, abort) is a crash, a child past its deadline a hang; both fail the test.
+#include <fmt/core.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <random>
+#include <thread>
+
+#include "experiments/components.h"
+#include "experiments/metrics.h"
+#include "experiments/run_log.h"
+#include "experiments/runner.h"
+#include "experiments/work_limits.h"
+#include "identification/log.h"
+#include "identification/pressure_fit.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "model/kinematics.h"
+#include "test_helpers.h"
+
+namespace softmpc {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kCasesPerKind = 150;  // arm, scenario, log: 450 cases
+constexpr std::uint64_t kSeed = 16;
+constexpr auto kCaseDeadline = std::chrono::seconds(20);
+constexpr auto kTotalBudget = std::chrono::seconds(50);
+
+enum Outcome { kSuccess = 0, kCleanError = 10, kUncleanError = 11 };
+
+const char* const kNasty[] = {"0",      "-1",  "1e308", "-1e308", "1e30",       "nan",
+                              ".nan",   "inf", "-.inf", "-0",     "2147483648", "9.3e18",
+                              "1e-320", "abc", "''",    "[1, 2]", "{a: 1}",     "null",
+                              "true",   "~",   "1e7",   "-65000", "0.0"};
+
+// One random mutation of text: a number replaced by a nasty value, a line deleted, duplicated
+// or swapped, the text truncated, or a byte replaced by YAML/CSV punctuation.
+std::string Mutate(std::string text, std::mt19937_64& rng) {
+  auto pick = [&](std::size_t n) { return n == 0 ? 0 : static_cast<std::size_t>(rng() % n); };
+  std::vector<std::string> lines;
+  {
+    std::size_t start = 0;
+    for (std::size_t i = 0; i <= text.size(); ++i) {
+      if (i == text.size() || text[i] == '\n') {
+        lines.push_back(text.substr(start, i - start));
+        start = i + 1;
+      }
+    }
+  }
+  auto join = [&]() {
+    std::string out;
+    for (std::size_t i = 0; i < lines.size(); ++i)
+      out += lines[i] + (i + 1 < lines.size() ? "\n" : "");
+    return out;
+  };
+  switch (rng() % 7) {
+    case 0:
+    case 1: {  // a number (or word) replaced by a nasty value
+      std::vector<std::pair<std::size_t, std::size_t>> tokens;
+      for (std::size_t i = 0; i < text.size();) {
+        if (std::isdigit(static_cast<unsigned char>(text[i])) || text[i] == '-' || text[i] == '.') {
+          std::size_t j = i;
+          while (j < text.size() && (std::isalnum(static_cast<unsigned char>(text[j])) ||
+                                     text[j] == '.' || text[j] == '-' || text[j] == '+'))
+            ++j;
+          tokens.emplace_back(i, j - i);
+          i = j;
+        } else {
+          ++i;
+        }
+      }
+      if (tokens.empty()) return text;
+      const auto [pos, len] = tokens[pick(tokens.size())];
+      return text.replace(pos, len, kNasty[pick(std::size(kNasty))]);
+    }
+    case 2:
+      if (lines.size() > 1) lines.erase(lines.begin() + pick(lines.size()));
+      return join();
+    case 3: {
+      const std::size_t i = pick(lines.size());
+      lines.insert(lines.begin() + i, lines[i]);
+      return join();
+    }
+    case 4: {
+      std::swap(lines[pick(lines.size())], lines[pick(lines.size())]);
+      return join();
+    }
+    case 5:
+      return text.substr(0, pick(text.size() + 1));
+    default: {
+      static const char kPunct[] = "{}[]:,-\"'#&*!|>%@` \t\n";
+      if (text.empty()) return text;
+      text[pick(text.size())] = kPunct[pick(sizeof(kPunct) - 1)];
+      return text;
+    }
+  }
+}
+
+// The child's work for one case; returns normally on success, throws on a clean or unclean
+// error.
+void UseArm(const fs::path& file) {
+  const ArmModel arm = ArmModel::FromYaml(file);
+  ArmData data = arm.MakeData();
+  Eigen::VectorXd q = Eigen::VectorXd::Constant(arm.nq(), 0.1);
+  Kinematics(arm, data, q);
+}
+
+void UseScenario(const fs::path& file) {
+  const Scenario s = LoadScenario(file.string(), testing::SourceResolver());
+  const WorkEstimate e = CheckWork("fuzz", s, WorkLimits{});
+  RunComponents c = DefaultComponentFactory()(s);
+  // Run it only when it is small (the fuzz test is bounded in time, not the runner).
+  if (e.samples <= 60 && e.plant_steps <= 3000) {
+    const RunResult r = RunClosedLoop(s, c);
+    (void)ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));
+  }
+}
+
+void UseLog(const fs::path& file) {
+  const RunLog log = ReadLogCsv(file.string());
+  CheckLogForMetrics(log, file.string());
+  (void)ComputeMetrics(log, MetricsOptions{});
+  const TimeSeriesLog ts = ReadLog(file);
+  if (ts.has_p_cmd() && ts.has_p_meas()) {
+    PressureFitOptions o;
+    (void)FitPressureDynamics({ts}, o);
+  }
+}
+
+struct Counts {
+  int success = 0, clean_error = 0, unclean_error = 0, crash = 0, hang = 0;
+  std::vector<std::string> problems;
+  std::string outcomes;  ///< one line per case (file, exit code), written to outcomes.txt
+};
+
+void RunCase(const std::string& kind, const fs::path& file, void (*use)(const fs::path&),
+             const fs::path& message_file, Counts* counts) {
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    int code = kSuccess;
+    std::string message;
+    try {
+      use(file);
+    } catch (const std::exception& e) {
+      message = e.what();
+      const bool names_file = message.find(file.string()) != std::string::npos;
+      const bool internal = message.find("json.exception") != std::string::npos ||
+                            message.find("yaml-cpp") != std::string::npos ||
+                            message.find("bad_alloc") != std::string::npos;
+      code = names_file && !internal ? kCleanError : kUncleanError;
+    } catch (...) {
+      message = "non-std exception";
+      code = kUncleanError;
+    }
+    if (code != kSuccess) testing::WriteText(message_file, message);
+    std::fflush(nullptr);
+    _exit(code);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + kCaseDeadline;
+  int status = 0;
+  for (;;) {
+    const pid_t done = waitpid(pid, &status, WNOHANG);
+    if (done == pid) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      ++counts->hang;
+      counts->problems.push_back(fmt::format("{} {}: hang (killed after {} s)", kind, file.string(),
+                                             kCaseDeadline.count()));
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (WIFSIGNALED(status)) {
+    ++counts->crash;
+    counts->problems.push_back(
+        fmt::format("{} {}: crash (signal {})", kind, file.string(), WTERMSIG(status)));
+    return;
+  }
+  counts->outcomes += fmt::format("{} {}\n", file.filename().string(), WEXITSTATUS(status));
+  switch (WEXITSTATUS(status)) {
+    case kSuccess:
+      ++counts->success;
+      break;
+    case kCleanError:
+      ++counts->clean_error;
+      break;
+    default:
+      ++counts->unclean_error;
+      counts->problems.push_back(fmt::format("{} {}: unclean error: {}", kind, file.string(),
+                                             testing::Slurp(message_file)));
+  }
+}
+
+TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
+  const fs::path dir = testing::TempDir("fuzz");
+  // The seed log: a short closed loop of the seed scenario.
+  const std::string scenario_text = testing::Slurp(testing::TestData("fuzz_scenario.yaml"));
+  const std::string arm_text = testing::Slurp(testing::SourceDir() + "/config/arms/sopra.yaml");
+  std::string log_text;
+  {
+    const Scenario s =
+        LoadScenario(testing::TestData("fuzz_scenario.yaml"), testing::SourceResolver());
+    RunComponents c = DefaultComponentFactory()(s);
+    RunLog log = RunClosedLoop(s, c).log;
+    for (auto& row : log.rows) row.solve_ms = 1.0;  // measured wall time: not reproducible
+    log_text = FormatLogCsv(log);
+  }
+  struct Kind {
+    std::string name, ext, seed;
+    void (*use)(const fs::path&);
+  };
+  const std::vector<Kind> kinds = {{"arm", "yaml", arm_text, UseArm},
+                                   {"scenario", "yaml", scenario_text, UseScenario},
+                                   {"log", "csv", log_text, UseLog}};
+  std::mt19937_64 rng(kSeed);
+  Counts counts;
+  int cases = 0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < kCasesPerKind; ++i) {
+    if (std::chrono::steady_clock::now() - start > kTotalBudget) break;
+    for (const Kind& k : kinds) {
+      std::string text = k.seed;
+      const int mutations = 1 + static_cast<int>(rng() % 3);
+      for (int m = 0; m < mutations; ++m) text = Mutate(text, rng);
+      const fs::path file = dir / fmt::format("{}_{:03}.{}", k.name, i, k.ext);
+      testing::WriteText(file, text);
+      RunCase(k.name, file, k.use, dir / "message.txt", &counts);
+      ++cases;
+    }
+  }
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  fmt::print(
+      "fuzz (seed {}): {} cases in {:.1f} s: {} success, {} clean error, {} unclean error, {} "
+      "crash, {} hang\n",
+      kSeed, cases, elapsed, counts.success, counts.clean_error, counts.unclean_error, counts.crash,
+      counts.hang);
+  testing::WriteText(dir / "outcomes.txt", counts.outcomes);
+  for (const auto& p : counts.problems) ADD_FAILURE() << p;
+  EXPECT_EQ(counts.crash, 0);
+  EXPECT_EQ(counts.hang, 0);
+  EXPECT_EQ(counts.unclean_error, 0);
+  EXPECT_GE(cases, 150) << "too few cases ran in the time budget";
+  EXPECT_GT(counts.success, 0);
+  EXPECT_GT(counts.clean_error, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
