@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -143,9 +144,21 @@ RunLog ParseLogCsv(const std::string& text, const std::string& source) {
     for (int i = 0; i < log.num_chambers; ++i) r.p_meas[i] = num();
     r.solve_ms = num();
     r.status = f[c++];
-    r.fallback = num() != 0;
-    r.deadline_miss = num() != 0;
-    r.contacts = static_cast<int>(num());
+    // Flags are 0 or 1, contacts a count: anything else is not a softmpc log (and a huge
+    // double cast to int is undefined).
+    auto count = [&](double max) {
+      const std::size_t i = c;
+      const double v = num();
+      if (!(v >= 0 && v <= max) || v != std::floor(v)) {
+        throw std::runtime_error(
+            fmt::format("{}:{} column {}: expected an integer in [0, {}], got '{}'", source,
+                        line_no, expected[i], max, f[i]));
+      }
+      return static_cast<int>(v);
+    };
+    r.fallback = count(1) != 0;
+    r.deadline_miss = count(1) != 0;
+    r.contacts = count(1e6);
     log.rows.push_back(std::move(r));
   }
   return log;

@@ -19,6 +19,11 @@ bool Fail(std::string* why, const std::string& text) {
 bool FinitePositive(double v) { return std::isfinite(v) && v > 0; }
 bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0; }
 
+// Physical upper bounds (SI): beyond them an option is a typo, not a plant.
+constexpr double kMaxScale = 100;      // model mismatch factors
+constexpr double kMaxTime_s = 10;      // valve time constants, integrator steps
+constexpr double kMaxDistance_m = 10;  // obstacles
+
 // Reads keys of one YAML map, remembering which it saw, so unknown keys can be refused.
 class MapReader {
  public:
@@ -147,8 +152,8 @@ YAML::Node LoadFile(const std::filesystem::path& file) {
     throw ConfigError(file.string(), "", "cannot open file");
   } catch (const YAML::Exception& e) {
     throw ConfigError(file.string(), "",
-                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) +
-                          ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
+                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) + ", column " +
+                          std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
   RejectDuplicateYamlKeys(root, file.string());
   return root;
@@ -168,6 +173,10 @@ bool SensorOptions::IsValid(std::string* why) const {
   if (!FiniteNonNegative(position_noise_m)) return Fail(why, "position_noise_m must be ≥ 0");
   if (!FiniteNonNegative(rotation_noise_rad)) return Fail(why, "rotation_noise_rad must be ≥ 0");
   if (!FiniteNonNegative(pressure_noise_pa)) return Fail(why, "pressure_noise_Pa must be ≥ 0");
+  if (rate_hz > 1e5) return Fail(why, "rate_Hz must be ≤ 1e5");
+  if (position_noise_m > 1) return Fail(why, "position_noise_m must be ≤ 1 m");
+  if (rotation_noise_rad > 3.2) return Fail(why, "rotation_noise_rad must be ≤ π");
+  if (pressure_noise_pa > 1e6) return Fail(why, "pressure_noise_Pa must be ≤ 1e6 Pa");
   return true;
 }
 
@@ -176,12 +185,18 @@ bool MismatchOptions::IsValid(std::string* why) const {
   if (!FiniteNonNegative(damping_scale)) return Fail(why, "damping_scale must be ≥ 0");
   if (!FinitePositive(mass_scale)) return Fail(why, "mass_scale must be > 0");
   if (!FinitePositive(actuation_scale)) return Fail(why, "actuation_scale must be > 0");
+  for (double v : {stiffness_scale, damping_scale, mass_scale, actuation_scale}) {
+    if (v > kMaxScale)
+      return Fail(why, "scales must be ≤ 100 (stiffness, damping, mass, actuation)");
+  }
   return true;
 }
 
 bool ValveOptions::IsValid(std::string* why) const {
   if (tau_s && !FinitePositive(*tau_s)) return Fail(why, "tau_s must be > 0");
   if (dead_time_s && !FiniteNonNegative(*dead_time_s)) return Fail(why, "dead_time_s must be ≥ 0");
+  if (tau_s && *tau_s > kMaxTime_s) return Fail(why, "tau_s must be ≤ 10 s");
+  if (dead_time_s && *dead_time_s > kMaxTime_s) return Fail(why, "dead_time_s must be ≤ 10 s");
   return true;
 }
 
@@ -191,11 +206,18 @@ bool CvodePlantOptions::IsValid(std::string* why) const {
   if (!FinitePositive(atol_pa)) return Fail(why, "atol_Pa must be > 0");
   if (max_steps <= 0) return Fail(why, "max_steps must be > 0");
   if (!FiniteNonNegative(max_step_s)) return Fail(why, "max_step_s must be ≥ 0");
+  if (max_steps > 100000000) return Fail(why, "max_steps must be ≤ 1e8");
+  if (max_step_s > kMaxTime_s) return Fail(why, "max_step_s must be ≤ 10 s");
   return mismatch.IsValid(why) && valves.IsValid(why) && sensor.IsValid(why);
 }
 
 bool Obstacle::IsValid(std::string* why) const {
   if (!center.allFinite()) return Fail(why, "center_m must be finite");
+  if (center.cwiseAbs().maxCoeff() > kMaxDistance_m)
+    return Fail(why, "center_m must be within 10 m");
+  if (radius_m > kMaxDistance_m || half_height_m > kMaxDistance_m ||
+      (half_extents_m.array() > kMaxDistance_m).any())
+    return Fail(why, "obstacle dimensions must be ≤ 10 m");
   switch (shape) {
     case Shape::kSphere:
       if (!FinitePositive(radius_m)) return Fail(why, "radius_m must be > 0");
@@ -220,6 +242,13 @@ bool BulletPlantOptions::IsValid(std::string* why) const {
   if (damping_update_substeps < 1) return Fail(why, "damping_update_substeps must be ≥ 1");
   if (solver_iterations < 1) return Fail(why, "solver_iterations must be ≥ 1");
   if (!FinitePositive(obstacle_margin_m)) return Fail(why, "obstacle_margin_m must be > 0");
+  if (links_per_segment > 1000) return Fail(why, "links_per_segment must be ≤ 1000");
+  if (substep_s > 1) return Fail(why, "substep_s must be ≤ 1 s");
+  if (solver_iterations > 100000) return Fail(why, "solver_iterations must be ≤ 1e5");
+  if (damping_update_substeps > 1000000) return Fail(why, "damping_update_substeps must be ≤ 1e6");
+  if (obstacle_margin_m > 1) return Fail(why, "obstacle_margin_m must be ≤ 1 m");
+  if (twist_stiffness_ratio > 1e3 || twist_damping_ratio > 1e3)
+    return Fail(why, "twist ratios must be ≤ 1e3");
   for (size_t i = 0; i < obstacles.size(); ++i) {
     if (!obstacles[i].IsValid(why)) {
       if (why) *why = "obstacles[" + std::to_string(i) + "]: " + *why;
@@ -231,6 +260,7 @@ bool BulletPlantOptions::IsValid(std::string* why) const {
 
 bool EstimatorOptions::IsValid(std::string* why) const {
   if (!FinitePositive(derivative_cutoff_hz)) return Fail(why, "derivative_cutoff_Hz must be > 0");
+  if (derivative_cutoff_hz > 1e5) return Fail(why, "derivative_cutoff_Hz must be ≤ 1e5");
   return true;
 }
 

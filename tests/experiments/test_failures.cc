@@ -115,5 +115,34 @@ TEST(Failures, LogsWithoutMetricsAreRefusedWithLineAndColumn) {
   EXPECT_THAT(error(bad_solve), HasSubstr("column solve_ms"));
 }
 
+// A flag or count column with a huge or fractional value was cast to int (undefined for 1e308).
+TEST(Failures, LogFlagAndCountColumnsAreCheckedIntegers) {
+  Scenario s = FakeCircle();
+  RunComponents c = testing::MakeFakeComponents(s);
+  const std::string csv = FormatLogCsv(RunClosedLoop(s, c).log);
+  const auto header_end = csv.find('\n');
+  const auto row_end = csv.find('\n', header_end + 1);
+  const std::string header = csv.substr(0, header_end + 1);
+  const std::string row = csv.substr(header_end + 1, row_end - header_end - 1);
+  const auto last = row.rfind(',');
+  for (const std::string bad : {"1e308", "-1", "2.5", "nan"}) {
+    SCOPED_TRACE(bad);
+    try {
+      ParseLogCsv(header + row.substr(0, last + 1) + bad + "\n", "log.csv");
+      ADD_FAILURE() << "accepted contacts = " << bad;
+    } catch (const std::runtime_error& e) {
+      EXPECT_THAT(e.what(), HasSubstr("log.csv:2 column contacts"));
+    }
+  }
+  const auto before_last = row.rfind(',', last - 1);  // deadline_miss
+  try {
+    ParseLogCsv(header + row.substr(0, before_last + 1) + "7" + row.substr(last) + "\n",
+                "log.csv");
+    ADD_FAILURE() << "accepted deadline_miss = 7";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("column deadline_miss"));
+  }
+}
+
 }  // namespace
 }  // namespace softmpc

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <fstream>
+
 #include "model/arm_model.h"
 
 namespace softmpc {
@@ -100,6 +102,31 @@ TEST(PlantOptions, RefusesUnknownKeysAndBadValues) {
       "obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: 1, half_height_m: 2}]",
       "obstacles[0].half_height_m", true);
   EXPECT_THROW(LoadCvodePlantOptions("/nonexistent/cvode.yaml"), ConfigError);
+}
+
+// Issue 16: finite but absurd values and repeated keys are refused, naming the key.
+TEST(PlantOptions, RefusesPhysicallyAbsurdValuesAndDuplicateKeys) {
+  ExpectConfigError("links_per_segment: 100000", "", true);
+  ExpectConfigError("mismatch: {stiffness_scale: 1.0e6}", "mismatch", false);
+  ExpectConfigError("valves: {dead_time_s: 40000}", "valves", false);
+  ExpectConfigError("sensor: {position_noise_m: 5}", "sensor", false);
+  ExpectConfigError("max_step_s: 1.0e9", "", false);
+  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 4.0e9], radius_m: 1}]",
+                    "obstacles[0]", true);
+  const std::string file = ::testing::TempDir() + "/dup_cvode.yaml";
+  {
+    std::ofstream out(file);
+    out << "rtol: 1.0e-6\natol: 1.0e-8\nrtol: 1.0e-3\n";
+  }
+  try {
+    LoadCvodePlantOptions(file);
+    ADD_FAILURE() << "duplicate key accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.key(), "rtol");
+    EXPECT_NE(e.why().find("duplicate key (line 3, column 1; first at line 1)"), std::string::npos)
+        << e.why();
+  }
 }
 
 TEST(PlantOptions, IsValidExplains) {
