@@ -50,8 +50,6 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
         if (!r.report.plots_ok)
           fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
         if (r.summary.plant_failures > 0) {
-          for (const auto& why : r.summary.plant_failure_runs)
-            fmt::print(stderr, "softmpc: run {}\n", why);
           fmt::print(stderr, "softmpc: the run did not complete (see summary.md); exit status 3\n");
           return 3;
         }

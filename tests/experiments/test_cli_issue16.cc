@@ -57,6 +57,37 @@ TEST(CliIssue16, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
   EXPECT_EQ(testing::Slurp(dir / "mine" / "notes.txt"), "keep me");
 }
 
+// Stiffness x0.3 with actuation x2: CVODE fails after about 2.5 s of 8 s. The run printed
+// "done", exited 0 and showed "fallbacks 0"; only plant_status in summary.csv said it.
+TEST(CliIssue16, APlantFailureExitsNonZeroAndIsShownEverywhere) {
+  const fs::path dir = testing::TempDir("cli");
+  std::string yaml = testing::Slurp(testing::TestData("short_circle.yaml"));
+  yaml = Replace(yaml, "atol: 1.0e-8}",
+                 "atol: 1.0e-8, mismatch: {stiffness_scale: 0.3, actuation_scale: 2.0}}");
+  yaml = Replace(yaml, "duration_s: 3", "duration_s: 8");
+  testing::WriteText(dir / "weak.yaml", yaml);
+  const Result r = Softmpc(fmt::format("run {} --out {} --no-plots", (dir / "weak.yaml").string(),
+                                       (dir / "out").string()),
+                           dir);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("plant integrator_failure at t = "));
+  EXPECT_THAT(r.err, HasSubstr("PLANT FAILED"));
+  EXPECT_THAT(r.err, HasSubstr("did not complete"));
+  EXPECT_THAT(r.out, HasSubstr("1 of 1 runs did not complete"));
+  const std::string md = testing::Slurp(dir / "out" / "summary.md");
+  EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
+  const std::string csv = testing::Slurp(dir / "out" / "summary.csv");
+  EXPECT_THAT(csv, HasSubstr("plant_status,plant_failures,capped_solves,overruns\n"));
+  EXPECT_THAT(csv, HasSubstr(",integrator_failure,1,"));
+  // report and merge say it too.
+  const Result rep = Softmpc(fmt::format("report {} --no-plots", (dir / "out").string()), dir);
+  EXPECT_THAT(rep.err, HasSubstr("did not complete"));
+  const Result merged = Softmpc(
+      fmt::format("merge --out {} {} --no-plots", (dir / "m").string(), (dir / "out").string()),
+      dir);
+  EXPECT_EQ(merged.code, 3) << merged.err;
+}
+
 TEST(CliIssue16, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
   const fs::path dir = testing::TempDir("cli");
   const std::string good = testing::Slurp(testing::TestData("short_circle.yaml"));
