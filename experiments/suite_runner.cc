@@ -491,7 +491,9 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
       if (IsFinishedRun(dir / "runs" / id)) found.push_back(dir / "runs" / id);
     }
     if (found.empty())
-      throw std::runtime_error(fmt::format("merge: run '{}' is missing from every shard", id));
+      throw std::runtime_error(
+          fmt::format("merge: run '{}' (listed in {}) is missing from every shard", id,
+                      manifest_file.string()));
     if (found.size() > 1) {
       throw std::runtime_error(fmt::format("merge: run '{}' is in more than one shard ({} and {})",
                                            id, found[0].string(), found[1].string()));

@@ -13,8 +13,9 @@ endif()
 
 
 # Issue 16: seeded, time-bounded fuzz test of the arm, scenario and log readers (forked cases).
-if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification)
+if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification
+   AND TARGET softmpc_reports)
   softmpc_test(experiments_fuzz_test
     SOURCES fuzz_test.cc
-    LIBS softmpc::experiments softmpc::identification fmt::fmt)
+    LIBS softmpc::experiments softmpc::identification softmpc::reports fmt::fmt)
 endif()

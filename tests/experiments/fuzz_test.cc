@@ -1,5 +1,6 @@
 // Issue 16, deliverable 7: a seeded, time-bounded fuzz test of the readers. Hundreds of mutated
-// arm, scenario and log files, each read (and, when it is valid and small, used: the arm's
+// arm, scenario and log files, run metadata (meta.json, read by the report) and suite manifests
+// (suite.json, read by merge), each read (and, when it is valid and small, used: the arm's
 // kinematics, the scenario's components and a short closed loop, the log's metrics and a
 // pressure fit) in a forked child with a deadline. Every case must end in success or a clean
 // error: an exception whose message names the file and carries no library-internal text.
@@ -16,14 +17,17 @@
 
 #include "experiments/components.h"
 #include "experiments/metrics.h"
+#include "experiments/output.h"
 #include "experiments/run_log.h"
 #include "experiments/runner.h"
+#include "experiments/suite_runner.h"
 #include "experiments/work_limits.h"
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "model/kinematics.h"
+#include "reports/report.h"
 #include "test_helpers.h"
 
 namespace softmpc {
@@ -31,7 +35,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kCasesPerKind = 150;  // arm, scenario, log: 450 cases
+constexpr int kCasesPerKind = 100;  // arm, scenario, log, meta.json, suite.json: 500 cases
 constexpr std::uint64_t kSeed = 16;
 constexpr auto kCaseDeadline = std::chrono::seconds(20);
 constexpr auto kTotalBudget = std::chrono::seconds(50);
@@ -137,6 +141,14 @@ void UseLog(const fs::path& file) {
   }
 }
 
+// meta.json of a run directory, read by the report.
+void UseMeta(const fs::path& file) { (void)LoadRuns(file.parent_path()); }
+
+// suite.json of a (one-shard) suite directory, read by merge.
+void UseSuiteJson(const fs::path& file) {
+  MergeShards({file.parent_path()}, file.parent_path().string() + "_merged", false);
+}
+
 struct Counts {
   int success = 0, clean_error = 0, unclean_error = 0, crash = 0, hang = 0;
   std::vector<std::string> problems;
@@ -155,7 +167,9 @@ void RunCase(const std::string& kind, const fs::path& file, void (*use)(const fs
       use(file);
     } catch (const std::exception& e) {
       message = e.what();
-      const bool names_file = message.find(file.string()) != std::string::npos;
+      // A merge error may name the shard directory or a run in it rather than suite.json.
+      const bool names_file = message.find(file.string()) != std::string::npos ||
+                              message.find(file.parent_path().string()) != std::string::npos;
       const bool internal = message.find("json.exception") != std::string::npos ||
                             message.find("yaml-cpp") != std::string::npos ||
                             message.find("bad_alloc") != std::string::npos;
@@ -218,13 +232,31 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
     for (auto& row : log.rows) row.solve_ms = 1.0;  // measured wall time: not reproducible
     log_text = FormatLogCsv(log);
   }
+  // The seed output directory: the seed scenario run as a one-run suite (meta.json,
+  // suite.json).
+  const fs::path seed_out = dir / "seed_out";
+  {
+    const Scenario s =
+        LoadScenario(testing::TestData("fuzz_scenario.yaml"), testing::SourceResolver());
+    const auto runs = SingleRun(s);
+    SuiteRunOptions o;
+    o.quiet = true;
+    RunSuite(SuiteManifest("fuzz", "fuzz.yaml", runs), runs, DefaultComponentFactory(), seed_out,
+             o);
+  }
+  const std::string run_id = "fuzz__quasi_static__cvode__s1";
   struct Kind {
     std::string name, ext, seed;
     void (*use)(const fs::path&);
+    std::string in_output;  ///< "": a plain file; else its path inside a copy of seed_out
   };
-  const std::vector<Kind> kinds = {{"arm", "yaml", arm_text, UseArm},
-                                   {"scenario", "yaml", scenario_text, UseScenario},
-                                   {"log", "csv", log_text, UseLog}};
+  const std::vector<Kind> kinds = {
+      {"arm", "yaml", arm_text, UseArm, ""},
+      {"scenario", "yaml", scenario_text, UseScenario, ""},
+      {"log", "csv", log_text, UseLog, ""},
+      {"meta", "json", testing::Slurp(seed_out / "runs" / run_id / "meta.json"), UseMeta,
+       "runs/" + run_id + "/meta.json"},
+      {"suite", "json", testing::Slurp(seed_out / "suite.json"), UseSuiteJson, "suite.json"}};
   std::mt19937_64 rng(kSeed);
   Counts counts;
   int cases = 0;
@@ -235,7 +267,12 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
       std::string text = k.seed;
       const int mutations = 1 + static_cast<int>(rng() % 3);
       for (int m = 0; m < mutations; ++m) text = Mutate(text, rng);
-      const fs::path file = dir / fmt::format("{}_{:03}.{}", k.name, i, k.ext);
+      fs::path file = dir / fmt::format("{}_{:03}.{}", k.name, i, k.ext);
+      if (!k.in_output.empty()) {
+        const fs::path copy = dir / fmt::format("{}_{:03}", k.name, i);
+        fs::copy(seed_out, copy, fs::copy_options::recursive);
+        file = copy / k.in_output;
+      }
       testing::WriteText(file, text);
       RunCase(k.name, file, k.use, dir / "message.txt", &counts);
       ++cases;
@@ -253,7 +290,7 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
   EXPECT_EQ(counts.crash, 0);
   EXPECT_EQ(counts.hang, 0);
   EXPECT_EQ(counts.unclean_error, 0);
-  EXPECT_GE(cases, 150) << "too few cases ran in the time budget";
+  EXPECT_GE(cases, 200) << "too few cases ran in the time budget";
   EXPECT_GT(counts.success, 0);
   EXPECT_GT(counts.clean_error, 0);
 }
