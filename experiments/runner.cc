@@ -7,6 +7,9 @@
 #include <cstdint>
 #include <stdexcept>
 
+#include "experiments/faults.h"
+#include "model/arm_model.h"
+
 namespace softmpc {
 
 const Observation& TruthEstimator::Update(const Measurement& m) {
@@ -59,6 +62,16 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
       c.initial_command.size() == nc ? c.initial_command : Eigen::VectorXd::Zero(nc);
   const double t_origin = plant.time();
 
+  for (std::size_t i = 0; i < scenario.faults.size(); ++i) {
+    if (scenario.faults[i].chamber >= nc) {
+      throw ConfigError(scenario.source, fmt::format("faults[{}].chamber", i),
+                        fmt::format("chamber {} does not exist (the arm has {} chambers)",
+                                    scenario.faults[i].chamber, nc));
+    }
+  }
+  FaultInjector faults(scenario.faults);
+  Observation stale;  // the estimate held by a stale_estimator fault
+
   RunResult result;
   RunLog& log = result.log;
   log.num_chambers = nc;
@@ -68,9 +81,20 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
 
   for (std::int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * T;
-    const Measurement& m = plant.Measure();
-    const Observation& obs =
-        k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
+    faults.BeginStep(t);
+    const Measurement& truth = plant.Measure();
+    const Measurement& m = faults.Sense(truth);
+    const Observation* estimate = nullptr;
+    if (k == 0) {
+      estimator.Reset(m);
+      estimate = &estimator.Update(m);
+    } else if (faults.StaleEstimate()) {
+      estimate = &stale;
+    } else {
+      estimate = &estimator.Update(m);
+    }
+    if (!faults.empty() && estimate != &stale) stale = *estimate;
+    const Observation& obs = *estimate;
     if (k == 0) {
       controller.Reset(obs);
       log.nq = static_cast<int>(obs.q.size());
@@ -81,8 +105,8 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     LogRow row;
     row.time_s = t;
     row.ref = preview.points[0];
-    row.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                               : Eigen::Vector3d(m.frames.back().translation());
+    row.tip = truth.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                                   : Eigen::Vector3d(truth.frames.back().translation());
     row.q = obs.q;
     row.dq = obs.dq;
     row.p_meas = m.chamber_pressures;
@@ -105,13 +129,16 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     bool ok = true;
     std::string failure;
     int contacts = 0;
+    // The valves apply the held command (stuck or leaking ones their own way).
     if (!usable || row.deadline_miss) {
-      ok = Integrate(plant, t0, t1, scenario.plant_step_s, held, &contacts, &failure);
+      ok = Integrate(plant, t0, t1, scenario.plant_step_s, faults.Apply(held), &contacts, &failure);
     } else {
-      ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, held, &contacts, &failure);
+      ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, faults.Apply(held), &contacts,
+                     &failure);
       held = cmd.chamber_pressures;
       if (ok)
-        ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, held, &contacts, &failure);
+        ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, faults.Apply(held), &contacts,
+                       &failure);
     }
     row.contacts = contacts;
     log.rows.push_back(std::move(row));
@@ -122,6 +149,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
       break;
     }
   }
+  result.fault_active_steps = faults.active_steps();
   return result;
 }
 

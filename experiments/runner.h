@@ -14,6 +14,9 @@
 //   4. the plant integrates [t_k, t_{k+1}) in equal steps of at most plant_step_s, split at
 //      t_k + d
 //   5. one log row (run_log.h)
+// Faults of the scenario (faults.h) act between the plant and the estimator (sensed frames and
+// pressures, a held estimate) and between the held command and the plant (stuck or leaking
+// valves); the log's tip is the true one.
 // A non-finite command or one of the wrong size is never sent: the previous command is held
 // and the row counts as a limit violation. A plant integrator failure ends the run early.
 #pragma once
@@ -68,6 +71,7 @@ struct RunResult {
   std::string plant_status = "ok";  ///< "ok" or the failure that ended the run early
   double end_time_s = 0;            ///< the time the run reached (the plant's, on a failure)
   long fallback_count = 0;
+  std::vector<long> fault_active_steps;  ///< per scenario fault: control steps it was active
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, RunComponents& components);

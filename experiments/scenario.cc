@@ -235,9 +235,86 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
   at_most(s.metrics_max_lag_s, kMaxTime_s, "metrics.max_lag_s", "s");
 }
 
+std::vector<FaultSpec> ParseFaults(const ConfigReader& r, const json& node) {
+  if (!node.is_array()) r.Fail("faults", "expected a list of {type, start_s, duration_s, ...}");
+  std::vector<FaultSpec> out;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string p = ConfigReader::Index("faults", i);
+    const json& f = node[i];
+    if (!f.is_object()) r.Fail(p, "expected a mapping");
+    const std::string type =
+        r.Choice(r.Require(f, p, "type"), ConfigReader::Join(p, "type"),
+                 {"mocap_dropout", "nan_frames", "outlier_frames", "stale_estimator", "stuck_valve",
+                  "leaking_valve", "pressure_bias"});
+    FaultSpec s;
+    std::set<std::string> keys{"type", "start_s", "duration_s"};
+    bool chamber = false;
+    if (type == "mocap_dropout") s.type = FaultType::kMocapDropout;
+    if (type == "nan_frames") s.type = FaultType::kNanFrames;
+    if (type == "outlier_frames") {
+      s.type = FaultType::kOutlierFrames;
+      keys.insert("offset_m");
+    }
+    if (type == "stale_estimator") s.type = FaultType::kStaleEstimator;
+    if (type == "stuck_valve") {
+      s.type = FaultType::kStuckValve;
+      chamber = true;
+    }
+    if (type == "leaking_valve") {
+      s.type = FaultType::kLeakingValve;
+      chamber = true;
+      keys.insert("leak_fraction");
+    }
+    if (type == "pressure_bias") {
+      s.type = FaultType::kPressureBias;
+      chamber = true;
+      keys.insert("bias_pa");
+    }
+    if (chamber) keys.insert("chamber");
+    r.CheckKeys(f, p, keys);
+    auto key = [&](const char* k) { return ConfigReader::Join(p, k); };
+    if (r.Has(f, "start_s")) s.start_s = r.NonNegative(f.at("start_s"), key("start_s"));
+    if (r.Has(f, "duration_s")) s.duration_s = r.Positive(f.at("duration_s"), key("duration_s"));
+    if (chamber) {
+      const std::int64_t c = r.Integer(r.Require(f, p, "chamber"), key("chamber"));
+      if (c < 0 || c > 59) r.Fail(key("chamber"), "must be a chamber index in [0, 59]");
+      s.chamber = static_cast<int>(c);
+    }
+    if (s.type == FaultType::kOutlierFrames) {
+      s.offset_m = r.Number(r.Require(f, p, "offset_m"), key("offset_m"));
+      if (std::abs(s.offset_m) > 10) r.Fail(key("offset_m"), "implausible: more than 10 m");
+    }
+    if (s.type == FaultType::kLeakingValve) {
+      s.leak_fraction = r.Number(r.Require(f, p, "leak_fraction"), key("leak_fraction"));
+      if (!(s.leak_fraction >= 0 && s.leak_fraction <= 1))
+        r.Fail(key("leak_fraction"), "must be in [0, 1]");
+    }
+    if (s.type == FaultType::kPressureBias) {
+      s.bias_pa = r.Number(r.Require(f, p, "bias_pa"), key("bias_pa"));
+      if (std::abs(s.bias_pa) > 1e6) r.Fail(key("bias_pa"), "implausible: more than 1e6 Pa");
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+json FaultsToJson(const std::vector<FaultSpec>& faults) {
+  json a = json::array();
+  for (const auto& f : faults) {
+    json j{{"type", FaultTypeName(f.type)}, {"start_s", f.start_s}};
+    if (std::isfinite(f.duration_s)) j["duration_s"] = f.duration_s;
+    if (f.chamber >= 0) j["chamber"] = f.chamber;
+    if (f.type == FaultType::kOutlierFrames) j["offset_m"] = f.offset_m;
+    if (f.type == FaultType::kLeakingValve) j["leak_fraction"] = f.leak_fraction;
+    if (f.type == FaultType::kPressureBias) j["bias_pa"] = f.bias_pa;
+    a.push_back(j);
+  }
+  return a;
+}
+
 const std::set<std::string> kScenarioKeys{
     "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
-    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics"};
+    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults"};
 
 }  // namespace
 
@@ -341,6 +418,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     if (r.Has(m, "max_lag_s"))
       s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
   }
+  if (r.Has(doc, "faults")) s.faults = ParseFaults(r, doc.at("faults"));
   CheckPhysicalBounds(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
@@ -363,19 +441,21 @@ json ScenarioToJson(const Scenario& s) {
     obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
   json delay{{"model", DelayModelName(s.delay.model)}};
   if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
-  return json{{"name", s.name},
-              {"arm", s.arm_file},
-              {"plant", plant},
-              {"estimator", ComponentToJson(s.estimator)},
-              {"controller", controller},
-              {"reference", ReferenceToJson(s.reference)},
-              {"obstacles", obstacles},
-              {"duration_s", s.duration_s},
-              {"settle_s", s.settle_s},
-              {"seed", s.seed},
-              {"delay", delay},
-              {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
-              {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
+  json j{{"name", s.name},
+         {"arm", s.arm_file},
+         {"plant", plant},
+         {"estimator", ComponentToJson(s.estimator)},
+         {"controller", controller},
+         {"reference", ReferenceToJson(s.reference)},
+         {"obstacles", obstacles},
+         {"duration_s", s.duration_s},
+         {"settle_s", s.settle_s},
+         {"seed", s.seed},
+         {"delay", delay},
+         {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
+         {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
+  if (!s.faults.empty()) j["faults"] = FaultsToJson(s.faults);  // absent: the old documents
+  return j;
 }
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {

@@ -38,6 +38,7 @@
 //   initial: at_reference         # optional: at_reference (rest, statically holding r(0)) |
 //                                 # straight (rest, q = 0, p = 0)
 //   metrics: {skip_s: 0, max_lag_s: 2}      # optional: samples before skip_s are ignored
+//   faults: [{type: nan_frames, start_s: 2, duration_s: 0.1}, ...]  # optional (faults.h)
 //
 // Suite schema:
 //
@@ -63,6 +64,7 @@
 #include <string>
 #include <vector>
 
+#include "experiments/faults.h"
 #include "experiments/reference.h"
 
 namespace softmpc {
@@ -117,6 +119,7 @@ struct Scenario {
   InitialState initial = InitialState::kAtReference;
   double metrics_skip_s = 0;
   double metrics_max_lag_s = 2;
+  std::vector<FaultSpec> faults;  ///< injected faults (faults.h); empty: none
 
   double control_period_s() const { return 1.0 / control_rate_hz; }
   /// K = round(duration / T), at least 1 (ParseScenario bounds it by kMaxControlSteps).

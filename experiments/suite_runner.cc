@@ -233,6 +233,15 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
             {"log_columns", LogColumns(result.log.nq, result.log.num_chambers)},
             {"build", BuildInfo()},
             {"components", c.versions}};
+  if (!run.scenario.faults.empty()) {
+    json faults = json::array();
+    for (std::size_t i = 0; i < run.scenario.faults.size(); ++i) {
+      faults.push_back({{"type", FaultTypeName(run.scenario.faults[i].type)},
+                        {"active_steps",
+                         i < result.fault_active_steps.size() ? result.fault_active_steps[i] : 0}});
+    }
+    meta["faults"] = faults;
+  }
 
   const fs::path runs = out / "runs";
   const fs::path tmp = runs / (".tmp-" + run.id);

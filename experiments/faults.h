@@ -1,0 +1,78 @@
+// Fault injection (scenario key `faults:`, issue 16): sensor, estimator and valve faults the
+// runner applies between the plant and the estimator/controller, to test that controllers stay
+// safe when the loop misbehaves. Each fault is active on [start_s, start_s + duration_s).
+//
+//   faults:
+//     - {type: mocap_dropout, start_s: 2, duration_s: 0.5}   # no new frames: the last held
+//     - {type: nan_frames, start_s: 2, duration_s: 0.1}      # every frame translation NaN
+//     - {type: outlier_frames, start_s: 3, duration_s: 0.1, offset_m: 0.05}  # tip frame +x
+//     - {type: stale_estimator, start_s: 4, duration_s: 0.5} # the estimate is not updated
+//     - {type: stuck_valve, chamber: 0, start_s: 1}          # chamber 0 keeps its pressure
+//     - {type: leaking_valve, chamber: 2, start_s: 1, leak_fraction: 0.3}  # applies 70 %
+//     - {type: pressure_bias, chamber: 1, bias_pa: 2000}     # its sensor reads +2 kPa
+//
+// duration_s defaults to the rest of the run, start_s to 0. The log's tip columns stay the
+// true tip (metrics are about the arm, not the sensor); p_meas is what the sensors reported.
+// meta.json lists each fault with the number of control steps it was active.
+// Solver caps are controller options (e.g. max_wall_time_s in controller.options).
+#pragma once
+
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "plants/plant.h"
+
+namespace softmpc {
+
+enum class FaultType {
+  kMocapDropout,
+  kNanFrames,
+  kOutlierFrames,
+  kStaleEstimator,
+  kStuckValve,
+  kLeakingValve,
+  kPressureBias
+};
+const char* FaultTypeName(FaultType type);
+
+struct FaultSpec {
+  FaultType type = FaultType::kMocapDropout;
+  double start_s = 0;
+  double duration_s = std::numeric_limits<double>::infinity();
+  int chamber = -1;          ///< stuck_valve, leaking_valve, pressure_bias
+  double offset_m = 0;       ///< outlier_frames
+  double leak_fraction = 0;  ///< leaking_valve, in [0, 1]
+  double bias_pa = 0;        ///< pressure_bias
+  bool ActiveAt(double t) const { return t >= start_s - 1e-12 && t < start_s + duration_s - 1e-12; }
+};
+
+/// Applies a scenario's faults in the loop; cheap pass-through when there are none.
+class FaultInjector {
+ public:
+  explicit FaultInjector(std::vector<FaultSpec> faults);
+  bool empty() const { return faults_.empty(); }
+  /// Call once per control step at time t (relative to the run's start): counts active faults.
+  void BeginStep(double t);
+  /// What the sensors deliver at this step, given the plant's measurement.
+  const Measurement& Sense(const Measurement& m);
+  /// Whether the estimator's previous output is held at this step.
+  bool StaleEstimate() const;
+  /// The pressures the valves apply for the commanded ones (stuck or leaking chambers).
+  const Eigen::VectorXd& Apply(const Eigen::VectorXd& command);
+  /// Control steps each fault was active (faults order).
+  const std::vector<long>& active_steps() const { return active_; }
+  const std::vector<FaultSpec>& faults() const { return faults_; }
+
+ private:
+  std::vector<FaultSpec> faults_;
+  std::vector<long> active_;
+  std::vector<double> stuck_;  ///< per fault: the stuck chamber's pressure (NaN until caught)
+  double t_ = 0;
+  Measurement sensed_, last_delivered_;
+  bool have_delivered_ = false;
+  Eigen::VectorXd applied_, last_applied_;
+};
+
+}  // namespace softmpc
