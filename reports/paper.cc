@@ -16,6 +16,8 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"obstacle", "config/suites/paper_obstacle.yaml", "circle with one obstacle (penalised MPC)"},
       {"two_obstacles", "config/suites/paper_two_obstacles.yaml",
        "circle with two sparse obstacles at 180 and 90 degrees"},
+      {"faults", "config/suites/paper_faults.yaml",
+       "circle under injected sensor, estimator and valve faults (issue 16)"},
   };
   return figures;
 }
@@ -76,6 +78,26 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
         c.pass = c.applicable && c.value <= c.limit;
         out.push_back(c);
       }
+    }
+    if (figure == "faults") {
+      // Every run complete, and every fault its scenario names active and counted in it.
+      ClaimCheck done{figure, plant, "runs complete, no plant failure (all controllers)"};
+      ClaimCheck counted{figure, plant,
+                         "every injected fault active and counted in every run (runs short)"};
+      int failures = 0, uncounted = 0;
+      for (const auto& r : runs) {
+        if (r.scenario.plant.name != plant) continue;
+        failures += r.metrics.plant_failures;
+        bool ok = r.faults.size() == r.scenario.faults.size() && !r.faults.empty();
+        for (const auto& [type, steps] : r.faults) ok = ok && steps > 0;
+        if (!ok) ++uncounted;
+      }
+      done.value = failures;
+      done.pass = failures == 0;
+      counted.value = uncounted;
+      counted.pass = uncounted == 0;
+      out.push_back(done);
+      out.push_back(counted);
     }
     // Every figure: the applied commands never left the limits.
     ClaimCheck lim{figure, plant, "applied-command limit violations == 0 (all controllers)"};

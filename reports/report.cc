@@ -68,6 +68,18 @@ RunRecord LoadRun(const fs::path& dir) {
         fmt::format("ended early: {} of {} rows", r.log.rows.size(), r.scenario.control_steps());
   }
   r.metrics.plant_failures = r.plant_problem.empty() ? 0 : 1;
+  if (meta.contains("faults")) {
+    const json& f = meta["faults"];
+    if (!f.is_array()) bad("faults", "expected a list of {type, active_steps}");
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const std::string key = fmt::format("faults[{}]", i);
+      if (!f[i].is_object() || !f[i].contains("type") || !f[i]["type"].is_string() ||
+          !f[i].contains("active_steps") || !f[i]["active_steps"].is_number_integer())
+        bad(key, "expected {type: string, active_steps: integer}");
+      r.faults.emplace_back(f[i]["type"].get<std::string>(),
+                            static_cast<long>(f[i]["active_steps"].get<std::int64_t>()));
+    }
+  }
   return r;
 }
 

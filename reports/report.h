@@ -32,6 +32,8 @@ struct RunRecord {
   double p_max_pa = 0;
   std::string plant_status;
   std::string plant_problem;  ///< "" or why the run is incomplete (PlantProblem)
+  /// Injected faults (meta.json "faults"): type and control steps active, scenario order.
+  std::vector<std::pair<std::string, long>> faults;
   RunLog log;
   RunMetrics metrics;
 };

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "test_helpers.h"
 
@@ -86,6 +87,32 @@ TEST(CliIssue16, APlantFailureExitsNonZeroAndIsShownEverywhere) {
       fmt::format("merge --out {} {} --no-plots", (dir / "m").string(), (dir / "out").string()),
       dir);
   EXPECT_EQ(merged.code, 3) << merged.err;
+}
+
+// Deliverable 6: the faults figure. Every fault against robust MPC, pressure-state MPC and
+// quasi-static on CVODE and Bullet: no applied command outside its limits, no plant failure,
+// every fault active and counted.
+TEST(CliIssue16, FaultsFigureRunsEveryFaultOnBothPlantsWithinLimits) {
+  const fs::path dir = testing::TempDir("cli");
+  const Result r = Softmpc(
+      fmt::format("paper --only faults --out {} --no-plots --check -q", (dir / "p").string()), dir);
+  EXPECT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_THAT(r.out, HasSubstr("# Figure: faults"));
+  EXPECT_THAT(r.out, Not(HasSubstr("**FAIL**")));
+  for (const char* plant : {"cvode", "bullet"}) {
+    EXPECT_THAT(r.out,
+                HasSubstr(fmt::format(
+                    "**PASS** faults on {}: every injected fault active and counted", plant)));
+    EXPECT_THAT(r.out, HasSubstr(fmt::format(
+                           "**PASS** faults on {}: runs complete, no plant failure", plant)));
+    EXPECT_THAT(r.out, HasSubstr(fmt::format(
+                           "**PASS** faults on {}: applied-command limit violations == 0", plant)));
+  }
+  const auto meta = nlohmann::json::parse(testing::Slurp(
+      dir / "p" / "faults" / "runs" / "faults__robust_mpc__bullet__s1" / "meta.json"));
+  ASSERT_EQ(meta["faults"].size(), 7u);
+  EXPECT_EQ(meta["faults"][0]["type"], "nan_frames");
+  EXPECT_EQ(meta["faults"][0]["active_steps"], 5);  // 0.3 s at 15 Hz (t = 2.0 ... 2.267)
 }
 
 TEST(CliIssue16, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
