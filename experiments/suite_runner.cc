@@ -168,6 +168,14 @@ std::string ManifestDifference(const json& a, const json& b, const std::string& 
                        ra.size(), where_b, rb.size());
   }
   if (!changed.empty()) {
+    const bool unhashed = std::any_of(ra.begin(), ra.end(),
+                                      [](const json& r) { return !r.contains("scenario_hash"); });
+    if (unhashed) {
+      return fmt::format(
+          "{} has no scenario_hash (written by an older softmpc): what was run cannot be "
+          "checked; rerun the suite with --force into this directory or use another --out",
+          where_a);
+    }
     std::string list;
     for (std::size_t i = 0; i < changed.size() && i < 10; ++i) list += (i ? ", " : "") + changed[i];
     if (changed.size() > 10) list += fmt::format(" and {} more", changed.size() - 10);

@@ -204,6 +204,20 @@ TEST(Safety, ResumeComparesTheResolvedScenarioNotThePath) {
   EXPECT_EQ(ScenarioHash(s.runs[3].scenario), ScenarioHash(edited.runs[3].scenario));
 }
 
+TEST(Safety, ResumingASuiteWithoutScenarioHashesSaysWhy) {
+  const FakeSuite s = Load();
+  const fs::path out = testing::TempDir("old") / "suite";
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet());
+  nlohmann::json m = nlohmann::json::parse(testing::Slurp(out / "suite.json"));
+  for (auto& run : m["runs"]) run.erase("scenario_hash");
+  testing::WriteText(out / "suite.json", m.dump(2));
+  const std::string e = ErrorOf([&] {
+    RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, Quiet(ExistingOutput::kResume));
+  });
+  EXPECT_THAT(e, HasSubstr("has no scenario_hash (written by an older softmpc)"));
+  EXPECT_THAT(e, HasSubstr("--force"));
+}
+
 TEST(Safety, MergeRefusesShardsRunWithDifferentScenarios) {
   const FakeSuite s = Load("fake_suite.yaml");
   FakeSuite edited = Load("/abs/path/fake_suite.yaml");
