@@ -2,8 +2,13 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+
+#include "experiments/faults.h"
+#include "model/arm_model.h"
 
 namespace softmpc {
 
@@ -25,9 +30,10 @@ bool Integrate(Plant& plant, double t0, double t1, double max_step, const Eigen:
                int* max_contacts, std::string* failure) {
   const double span = t1 - t0;
   if (span <= 0) return true;
-  const int n = std::max(1, static_cast<int>(std::ceil(span / max_step - 1e-6)));
-  const double h = span / n;
-  for (int i = 0; i < n; ++i) {
+  const double steps = std::ceil(span / max_step - 1e-6);
+  const std::int64_t n = steps < 1 ? 1 : static_cast<std::int64_t>(std::min(steps, 9e15));
+  const double h = span / static_cast<double>(n);
+  for (std::int64_t i = 0; i < n; ++i) {
     const StepStatus st = plant.Step(h, command);
     *max_contacts = std::max(*max_contacts, static_cast<int>(plant.contacts().size()));
     if (st == StepStatus::kIntegratorFailure) {
@@ -50,7 +56,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   Estimator& estimator = *c.estimator;
   const Reference reference(scenario.reference);
   const double T = scenario.control_period_s();
-  const int steps = std::max(1, static_cast<int>(std::llround(scenario.duration_s / T)));
+  const std::int64_t steps = scenario.control_steps();
   const int nc = 3 * plant.num_segments();
 
   plant.Reset(c.initial);
@@ -58,18 +64,39 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
       c.initial_command.size() == nc ? c.initial_command : Eigen::VectorXd::Zero(nc);
   const double t_origin = plant.time();
 
+  for (std::size_t i = 0; i < scenario.faults.size(); ++i) {
+    if (scenario.faults[i].chamber >= nc) {
+      throw ConfigError(scenario.source, fmt::format("faults[{}].chamber", i),
+                        fmt::format("chamber {} does not exist (the arm has {} chambers)",
+                                    scenario.faults[i].chamber, nc));
+    }
+  }
+  FaultInjector faults(scenario.faults);
+  Observation stale;  // the estimate held by a stale_estimator fault
+
   RunResult result;
   RunLog& log = result.log;
   log.num_chambers = nc;
-  log.rows.reserve(steps);
+  log.rows.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)));
   ReferencePreview preview;
   preview.points.resize(controller.horizon() + 1);
 
-  for (int k = 0; k < steps; ++k) {
-    const double t = k * T;
-    const Measurement& m = plant.Measure();
-    const Observation& obs =
-        k == 0 ? (estimator.Reset(m), estimator.Update(m)) : estimator.Update(m);
+  for (std::int64_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * T;
+    faults.BeginStep(t);
+    const Measurement& truth = plant.Measure();
+    const Measurement& m = faults.Sense(truth);
+    const Observation* estimate = nullptr;
+    if (k == 0) {
+      estimator.Reset(m);
+      estimate = &estimator.Update(m);
+    } else if (faults.StaleEstimate()) {
+      estimate = &stale;
+    } else {
+      estimate = &estimator.Update(m);
+    }
+    if (!faults.empty() && estimate != &stale) stale = *estimate;
+    const Observation& obs = *estimate;
     if (k == 0) {
       controller.Reset(obs);
       log.nq = static_cast<int>(obs.q.size());
@@ -80,8 +107,8 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     LogRow row;
     row.time_s = t;
     row.ref = preview.points[0];
-    row.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                               : Eigen::Vector3d(m.frames.back().translation());
+    row.tip = truth.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                                   : Eigen::Vector3d(truth.frames.back().translation());
     row.q = obs.q;
     row.dq = obs.dq;
     row.p_meas = m.chamber_pressures;
@@ -100,26 +127,31 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     const bool usable = Valid(cmd.chamber_pressures, nc);
     if (delay >= T) row.deadline_miss = true;
 
-    const double t0 = t_origin + t, t1 = t_origin + (k + 1) * T;
+    const double t0 = t_origin + t, t1 = t_origin + static_cast<double>(k + 1) * T;
     bool ok = true;
     std::string failure;
     int contacts = 0;
+    // The valves apply the held command (stuck or leaking ones their own way).
     if (!usable || row.deadline_miss) {
-      ok = Integrate(plant, t0, t1, scenario.plant_step_s, held, &contacts, &failure);
+      ok = Integrate(plant, t0, t1, scenario.plant_step_s, faults.Apply(held), &contacts, &failure);
     } else {
-      ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, held, &contacts, &failure);
+      ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, faults.Apply(held), &contacts,
+                     &failure);
       held = cmd.chamber_pressures;
       if (ok)
-        ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, held, &contacts, &failure);
+        ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, faults.Apply(held), &contacts,
+                       &failure);
     }
     row.contacts = contacts;
     log.rows.push_back(std::move(row));
-    result.end_time_s = (k + 1) * T;
+    result.end_time_s = static_cast<double>(k + 1) * T;
     if (!ok) {
       result.plant_status = failure;
+      result.end_time_s = plant.time() - t_origin;  // where the plant stopped
       break;
     }
   }
+  result.fault_active_steps = faults.active_steps();
   return result;
 }
 

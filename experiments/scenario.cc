@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "experiments/config_reader.h"
 
@@ -53,6 +55,16 @@ void CheckName(const ConfigReader& r, const std::string& name, const std::string
   }
   if (name.find("__") != std::string::npos)
     r.Fail(path, fmt::format("'{}' must not contain '__'", name));
+  if (name[0] == '.') r.Fail(path, fmt::format("'{}' must not start with '.'", name));
+  if (name.size() > 60) r.Fail(path, fmt::format("'{}' is longer than 60 characters", name));
+}
+
+std::uint64_t Fnv1a(const std::string& text, std::uint64_t h = 1469598103934665603ULL) {
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h;
 }
 
 ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std::string& path,
@@ -172,9 +184,137 @@ json ReferenceToJson(const ReferenceSpec& s) {
   return j;
 }
 
+// Physical bounds (SI): beyond them a value is a typo, not an experiment on a soft arm.
+constexpr double kMaxDistance_m = 10;  // reference geometry, obstacles
+constexpr double kMaxTime_s = 1e7;     // periods, holds, settle, start (~116 days)
+constexpr double kMaxRate_hz = 1e4;    // control rate
+constexpr double kMaxDelay_s = 10;     // fixed compute delay
+constexpr double kMaxTurns = 1e6;
+
+void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
+  auto at_most = [&](double v, double max, const std::string& path, const char* unit) {
+    if (std::abs(v) > max) {
+      r.Fail(path,
+             fmt::format("implausible: {} {} (at most {} {} in magnitude)", v, unit, max, unit));
+    }
+  };
+  auto vec = [&](const Eigen::Vector3d& v, const std::string& path) {
+    for (int i = 0; i < 3; ++i) at_most(v[i], kMaxDistance_m, ConfigReader::Index(path, i), "m");
+  };
+  at_most(s.control_rate_hz, kMaxRate_hz, "controller.rate_hz", "Hz");
+  const ReferenceSpec& ref = s.reference;
+  switch (ref.type) {
+    case ReferenceType::kCircle:
+    case ReferenceType::kSquare:
+    case ReferenceType::kFigure8:
+      vec(ref.centre_m, "reference.centre_m");
+      at_most(ref.period_s, kMaxTime_s, "reference.period_s", "s");
+      at_most(ref.turns, kMaxTurns, "reference.turns", "turns");
+      at_most(ref.radius_m, kMaxDistance_m, "reference.radius_m", "m");
+      at_most(ref.side_m, kMaxDistance_m, "reference.side_m", "m");
+      at_most(ref.width_m, kMaxDistance_m, "reference.width_m", "m");
+      at_most(ref.height_m, kMaxDistance_m, "reference.height_m", "m");
+      break;
+    case ReferenceType::kSteps:
+      for (std::size_t i = 0; i < ref.points.size(); ++i)
+        vec(ref.points[i], ConfigReader::Index("reference.points", i));
+      at_most(ref.hold_s, kMaxTime_s, "reference.hold_s", "s");
+      break;
+    case ReferenceType::kHold:
+      vec(ref.point, "reference.point");
+      break;
+  }
+  at_most(ref.start_s, kMaxTime_s, "reference.start_s", "s");
+  for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
+    const std::string p = ConfigReader::Index("obstacles", i);
+    vec(s.obstacles[i].centre_m, p + ".centre_m");
+    at_most(s.obstacles[i].radius_m, kMaxDistance_m, p + ".radius_m", "m");
+  }
+  at_most(s.settle_s, kMaxTime_s, "settle_s", "s");
+  at_most(s.delay.fixed_s, kMaxDelay_s, "delay.fixed_s", "s");
+  at_most(s.metrics_max_lag_s, kMaxTime_s, "metrics.max_lag_s", "s");
+}
+
+std::vector<FaultSpec> ParseFaults(const ConfigReader& r, const json& node) {
+  if (!node.is_array()) r.Fail("faults", "expected a list of {type, start_s, duration_s, ...}");
+  std::vector<FaultSpec> out;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const std::string p = ConfigReader::Index("faults", i);
+    const json& f = node[i];
+    if (!f.is_object()) r.Fail(p, "expected a mapping");
+    const std::string type =
+        r.Choice(r.Require(f, p, "type"), ConfigReader::Join(p, "type"),
+                 {"mocap_dropout", "nan_frames", "outlier_frames", "stale_estimator", "stuck_valve",
+                  "leaking_valve", "pressure_bias"});
+    FaultSpec s;
+    std::set<std::string> keys{"type", "start_s", "duration_s"};
+    bool chamber = false;
+    if (type == "mocap_dropout") s.type = FaultType::kMocapDropout;
+    if (type == "nan_frames") s.type = FaultType::kNanFrames;
+    if (type == "outlier_frames") {
+      s.type = FaultType::kOutlierFrames;
+      keys.insert("offset_m");
+    }
+    if (type == "stale_estimator") s.type = FaultType::kStaleEstimator;
+    if (type == "stuck_valve") {
+      s.type = FaultType::kStuckValve;
+      chamber = true;
+    }
+    if (type == "leaking_valve") {
+      s.type = FaultType::kLeakingValve;
+      chamber = true;
+      keys.insert("leak_fraction");
+    }
+    if (type == "pressure_bias") {
+      s.type = FaultType::kPressureBias;
+      chamber = true;
+      keys.insert("bias_pa");
+    }
+    if (chamber) keys.insert("chamber");
+    r.CheckKeys(f, p, keys);
+    auto key = [&](const char* k) { return ConfigReader::Join(p, k); };
+    if (r.Has(f, "start_s")) s.start_s = r.NonNegative(f.at("start_s"), key("start_s"));
+    if (r.Has(f, "duration_s")) s.duration_s = r.Positive(f.at("duration_s"), key("duration_s"));
+    if (chamber) {
+      const std::int64_t c = r.Integer(r.Require(f, p, "chamber"), key("chamber"));
+      if (c < 0 || c > 59) r.Fail(key("chamber"), "must be a chamber index in [0, 59]");
+      s.chamber = static_cast<int>(c);
+    }
+    if (s.type == FaultType::kOutlierFrames) {
+      s.offset_m = r.Number(r.Require(f, p, "offset_m"), key("offset_m"));
+      if (std::abs(s.offset_m) > 10) r.Fail(key("offset_m"), "implausible: more than 10 m");
+    }
+    if (s.type == FaultType::kLeakingValve) {
+      s.leak_fraction = r.Number(r.Require(f, p, "leak_fraction"), key("leak_fraction"));
+      if (!(s.leak_fraction >= 0 && s.leak_fraction <= 1))
+        r.Fail(key("leak_fraction"), "must be in [0, 1]");
+    }
+    if (s.type == FaultType::kPressureBias) {
+      s.bias_pa = r.Number(r.Require(f, p, "bias_pa"), key("bias_pa"));
+      if (std::abs(s.bias_pa) > 1e6) r.Fail(key("bias_pa"), "implausible: more than 1e6 Pa");
+    }
+    out.push_back(s);
+  }
+  return out;
+}
+
+json FaultsToJson(const std::vector<FaultSpec>& faults) {
+  json a = json::array();
+  for (const auto& f : faults) {
+    json j{{"type", FaultTypeName(f.type)}, {"start_s", f.start_s}};
+    if (std::isfinite(f.duration_s)) j["duration_s"] = f.duration_s;
+    if (f.chamber >= 0) j["chamber"] = f.chamber;
+    if (f.type == FaultType::kOutlierFrames) j["offset_m"] = f.offset_m;
+    if (f.type == FaultType::kLeakingValve) j["leak_fraction"] = f.leak_fraction;
+    if (f.type == FaultType::kPressureBias) j["bias_pa"] = f.bias_pa;
+    a.push_back(j);
+  }
+  return a;
+}
+
 const std::set<std::string> kScenarioKeys{
     "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
-    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics"};
+    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults"};
 
 }  // namespace
 
@@ -242,6 +382,20 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     s.duration_s = Reference(s.reference).EndTime() + s.settle_s;
     if (!(s.duration_s > 0)) r.Fail("duration_s", "missing (the reference has no end time)");
   }
+  // Hard bounds on the counts (work limits below them are in config/limits.yaml).
+  if (s.duration_s * s.control_rate_hz > kMaxControlSteps) {
+    r.Fail("duration_s", fmt::format("{} s at {} Hz is {:.3g} control steps, more than the {:.0e} "
+                                     "any run may have",
+                                     s.duration_s, s.control_rate_hz,
+                                     s.duration_s * s.control_rate_hz, kMaxControlSteps));
+  }
+  if (s.duration_s / s.plant_step_s > kMaxPlantSteps) {
+    r.Fail(
+        "plant.step_s",
+        fmt::format("{} s over {} s is {:.3g} plant steps, more than the {:.0e} any run may "
+                    "have",
+                    s.plant_step_s, s.duration_s, s.duration_s / s.plant_step_s, kMaxPlantSteps));
+  }
   if (s.duration_s < s.control_period_s()) {
     r.Fail("duration_s", fmt::format("{} s is shorter than one control period", s.duration_s));
   }
@@ -275,6 +429,8 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     if (r.Has(m, "max_lag_s"))
       s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
   }
+  if (r.Has(doc, "faults")) s.faults = ParseFaults(r, doc.at("faults"));
+  CheckPhysicalBounds(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
            fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));
@@ -296,19 +452,21 @@ json ScenarioToJson(const Scenario& s) {
     obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
   json delay{{"model", DelayModelName(s.delay.model)}};
   if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
-  return json{{"name", s.name},
-              {"arm", s.arm_file},
-              {"plant", plant},
-              {"estimator", ComponentToJson(s.estimator)},
-              {"controller", controller},
-              {"reference", ReferenceToJson(s.reference)},
-              {"obstacles", obstacles},
-              {"duration_s", s.duration_s},
-              {"settle_s", s.settle_s},
-              {"seed", s.seed},
-              {"delay", delay},
-              {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
-              {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
+  json j{{"name", s.name},
+         {"arm", s.arm_file},
+         {"plant", plant},
+         {"estimator", ComponentToJson(s.estimator)},
+         {"controller", controller},
+         {"reference", ReferenceToJson(s.reference)},
+         {"obstacles", obstacles},
+         {"duration_s", s.duration_s},
+         {"settle_s", s.settle_s},
+         {"seed", s.seed},
+         {"delay", delay},
+         {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
+         {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
+  if (!s.faults.empty()) j["faults"] = FaultsToJson(s.faults);  // absent: the old documents
+  return j;
 }
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
@@ -428,6 +586,8 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           run.id =
               fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
           const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
+          if (!IsValidRunId(run.id))
+            suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
           if (auto it = seen.find(run.id); it != seen.end()) {
             suite_reader.Fail(
                 "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
@@ -443,11 +603,35 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
   return runs;
 }
 
+bool IsValidRunId(const std::string& id) {
+  if (id.empty() || id.size() > 200 || id[0] == '.') return false;
+  if (id.find("..") != std::string::npos) return false;
+  for (char c : id) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.'))
+      return false;
+  }
+  return true;
+}
+
+std::string ScenarioHash(const Scenario& scenario) {
+  json j = ScenarioToJson(scenario);
+  std::error_code ec;
+  if (fs::is_regular_file(scenario.arm_file, ec)) {
+    std::ifstream in(scenario.arm_file, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    j["arm"] = fmt::format("content:{:016x}", Fnv1a(ss.str()));
+  }
+  return fmt::format("{:016x}", Fnv1a(j.dump()));
+}
+
 std::vector<RunSpec> SingleRun(const Scenario& scenario) {
   RunSpec run;
   run.index = 0;
   run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name,
                        scenario.plant.name, scenario.seed);
+  if (!IsValidRunId(run.id))
+    throw ConfigError(scenario.source, "name", fmt::format("run id '{}' is not valid", run.id));
   run.scenario = scenario;
   return {run};
 }
