@@ -814,7 +814,11 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   const double violation = ocp_->MaxViolation(solution_.z);  // +inf if not finite / wrong size
   if (!accept && (status == SolveStatus::kIterationLimit || status == SolveStatus::kTimeLimit) &&
       options_.capped_feasibility_tolerance > 0) {
-    accept = violation <= options_.capped_feasibility_tolerance;
+    // A capped iterate is a plan only if the solver moved from the warm start: one that made no
+    // iteration (or returned the warm start) would freeze the command while reporting no fallback.
+    const bool progressed = solution_.iterations > 0 && solution_.z.size() == warm_.z.size() &&
+                            (solution_.z - warm_.z).cwiseAbs().maxCoeff() > 0;
+    accept = progressed && violation <= options_.capped_feasibility_tolerance;
   }
   if (accept && !(violation <= options_.feasibility_tolerance)) accept = false;
   if (!accept) {

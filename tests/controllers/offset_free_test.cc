@@ -294,3 +294,35 @@ TEST(Reachability, PaperCircleAndTheReachableCircleUnderMismatch) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// A wall-time cap too short for any iteration returns the warm start with status time_limit;
+// that is no plan: every such step is a counted fallback, and the commands stay admissible.
+TEST(CappedSolves, ACapWithoutProgressIsAFallbackNotAPlan) {
+  const ArmModel model = Sopra();
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.solver.max_wall_time_s = 1e-9;
+  o.solver.max_cpu_time_s = 1e-9;
+  MpcController c(model, o);
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 1;
+  lo.du_max_pa = o.constraints.du_max_pa;
+  int capped = 0;
+  lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
+    const SolveStatus s = ctl.stats().status;
+    if (s == SolveStatus::kTimeLimit || s == SolveStatus::kIterationLimit) {
+      ++capped;
+      EXPECT_TRUE(ctl.stats().fallback);
+    }
+  };
+  const LoopResult r = RunLoop(c, model, lo);
+  EXPECT_GT(capped, 0);
+  EXPECT_EQ(r.fallbacks, capped);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
