@@ -269,5 +269,61 @@ TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
   EXPECT_THAT(FormatClaims(sq), HasSubstr("**FAIL** square on cvode"));
 }
 
+
+// The robustness claims: per scenario and plant, every offset-free MPC (not *_paper) no worse
+// than quasi-static and path ratio ≤ 1.1; where the true plant can follow the reference statically
+// below 90 % of p_max, the best MPC ≤ 3 mm and ≤ ½ quasi-static. The paper circle is reachable on
+// the nominal arm (80 %) and not with the plant's actuation 20 % weaker.
+TEST(Paper, RobustnessClaimsHoldUnreachableCasesOnlyToNoWorseThanTheBaseline) {
+  auto rec = [](const std::string& ctrl, const std::string& plant, double actuation, double rmse,
+                double path) {
+    RunRecord r;
+    r.scenario.name = "robust_circle";
+    r.scenario.arm_file = std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra.yaml";
+    r.scenario.reference.type = ReferenceType::kCircle;
+    r.scenario.reference.centre_m = Eigen::Vector3d(0, 0, -0.26);
+    r.scenario.reference.radius_m = 0.10;
+    r.scenario.reference.period_s = 10;
+    r.scenario.reference.turns = 2;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = plant;
+    r.scenario.plant.options = {{"mismatch", {{"actuation_scale", actuation}}}};
+    r.metrics.rmse_m = rmse;
+    r.metrics.path_ratio = path;
+    return r;
+  };
+  const std::vector<RunRecord> runs = {
+      // Reachable: the best MPC at 2 mm passes the 3 mm and ½ claims, robust_mpc's 1.2 path fails.
+      rec("pressure_mpc", "matched", 1.0, 0.002, 1.01), rec("robust_mpc", "matched", 1.0, 0.005, 1.2),
+      rec("robust_mpc_paper", "matched", 1.0, 0.05, 5.0), rec("quasi_static", "matched", 1.0, 0.006, 1.05),
+      // Unreachable: 8 mm passes (no worse than quasi-static's 9 mm), no 3 mm claim.
+      rec("pressure_mpc", "weak", 0.8, 0.008, 1.02), rec("quasi_static", "weak", 0.8, 0.009, 1.05)};
+  const auto claims = CheckClaims("robustness", runs);
+  auto find = [&](const std::string& plant, const std::string& part) -> const ClaimCheck* {
+    for (const auto& c : claims)
+      if (c.plant == "robust_circle on " + plant && c.claim.find(part) != std::string::npos) return &c;
+    return nullptr;
+  };
+  ASSERT_NE(find("matched", "best MPC (pressure_mpc) RMSE <= 0.003 m"), nullptr);
+  EXPECT_TRUE(find("matched", "best MPC (pressure_mpc) RMSE <= 0.003 m")->pass);
+  EXPECT_TRUE(find("matched", "best MPC (pressure_mpc) RMSE <= 0.5")->pass);  // 2/6
+  EXPECT_THAT(find("matched", "best MPC")->claim, HasSubstr("reachable (static peak 8"));
+  EXPECT_FALSE(find("matched", "robust_mpc path_ratio")->pass);
+  EXPECT_TRUE(find("matched", "robust_mpc RMSE <= quasi_static")->pass);  // 5 ≤ 6
+  EXPECT_EQ(find("matched", "robust_mpc_paper"), nullptr);  // reported, not claimed
+  EXPECT_EQ(find("weak", "best MPC"), nullptr);
+  EXPECT_THAT(find("weak", "pressure_mpc RMSE <= quasi_static")->claim, HasSubstr("NOT reachable"));
+  EXPECT_TRUE(find("weak", "pressure_mpc RMSE <= quasi_static")->pass);
+  // A worse MPC on the unreachable plant fails.
+  std::vector<RunRecord> worse = runs;
+  worse[4].metrics.rmse_m = 0.010;
+  EXPECT_FALSE([&] {
+    for (const auto& c : CheckClaims("robustness", worse))
+      if (c.plant == "robust_circle on weak" && c.claim.find("pressure_mpc RMSE <= quasi") == 0)
+        return c.pass;
+    return true;
+  }());
+}
+
 }  // namespace
 }  // namespace softmpc
