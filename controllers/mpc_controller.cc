@@ -587,7 +587,12 @@ void MpcController::PredictDisturbance(bool model_ok) {
   if (measured_input_) {
     // Predicted at the next step, with the pressures measured over the period.
     prev_Ad_ = lm_.Ad;
-    prev_Bd_ = lm_.Bd;
+    // The measured pressures already carry the dead time: over the period they act through
+    // both pieces of the hold (B_d + B_1 with a fractional delay).
+    if (delay_fraction_s_ > 0)
+      prev_Bd_ = Bsum_;
+    else
+      prev_Bd_ = lm_.Bd;
     prev_Ed_ = Ed_;
     prev_wd_ = wd_nominal_;
     prev_u_meas_ = u_meas_;

@@ -326,3 +326,34 @@ TEST(CappedSolves, ACapWithoutProgressIsAFallbackNotAPlan) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// robust_mpc with a modelled dead time (input_delay_s) and the measured-pressure time update: the
+// measured pressures act through both pieces of the delayed hold (B_d + B_1). With B_d alone the
+// filter's prediction misses the B_1 part and the arm stops following (48 mm, path ratio 0.57).
+TEST(OffsetFree, MeasuredPressureUpdateWithAModelledDeadTime) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.input_delay_s = 0.04;
+  MpcController c(model, o);
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 11;
+  lo.metrics_from_s = 1;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  lo.du_max_pa = o.constraints.du_max_pa;
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("robust_mpc with input_delay_s 0.04, circle, valves", r);
+  EXPECT_LT(r.rmse_m, 10e-3);
+  EXPECT_GT(r.path_ratio, 0.95);
+  EXPECT_LT(r.path_ratio, 1.1);
+  EXPECT_EQ(r.fallbacks, 0);
+}
+
+}  // namespace
+}  // namespace softmpc
