@@ -1,4 +1,4 @@
-// Solve latency of every controller over a closed-loop circle run (DESIGN.md default circle:
+// Solve latency of every controller over a closed-loop circle run (the default circle:
 // radius 0.1 m at z = −0.26 m, 10 s per turn, 15 Hz) at horizons N = 7, 15, 30 — latency of the
 // problems a real run poses, not of one repeated problem. Counters (ms): p50, p99, max of the
 // whole Compute() (wall clock); means of its split into model update, discretisation, DARE and solver; plus

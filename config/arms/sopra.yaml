@@ -1,4 +1,4 @@
-# SoPrA, the two-segment pneumatic arm of the ETH Soft Robotics Lab (DESIGN.md defaults,
+# SoPrA, the two-segment pneumatic arm of the ETH Soft Robotics Lab (default parameters
 # from the lab's public code srl-ethz/3d-soft-trunk). SI units throughout: m, kg, s, rad, Pa.
 # Segments are listed base first. Every key is required unless marked optional.
 name: sopra

@@ -1,4 +1,4 @@
-# Joint-space MPC (prior art): IK of the reference preview, then tracking of q. Defaults from DESIGN.md
+# Joint-space MPC (prior art): IK of the reference preview, then tracking of q. Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: joint_mpc

@@ -1,5 +1,5 @@
 # Pressure-state MPC: robust_mpc with the pseudo-pressures as states (first-order lag towards
-# the command, paper eq. 4states_dyn). Defaults from DESIGN.md
+# the command, paper eq. 4states_dyn). Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: pressure_mpc

@@ -1,4 +1,4 @@
-# Robust tube task-space MPC (paper section "Robust MPC formulation"); defaults from DESIGN.md
+# Robust tube task-space MPC (paper section "Robust MPC formulation"); defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: robust_mpc

@@ -1,6 +1,6 @@
 # Soft-constrained MPC on an offline joint set (paper eq. soft_MPC and Algorithm 1): robust_mpc
 # + sum_k slack cost of A_I q_k <= b_I + eps_k, the box A_I q <= b_I found at construction from
-# the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from DESIGN.md
+# the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: soft_mpc

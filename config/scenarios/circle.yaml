@@ -1,5 +1,5 @@
 # The paper's circle (fig. 2obstacles_sim, left): the default 10 cm circle at z = -0.26 m
-# (DESIGN.md: needs about 52 kPa, inside the 65 kPa limit), two laps of 10 s, robust tube MPC
+# (needs about 52 kPa, inside the 65 kPa limit), two laps of 10 s, robust tube MPC
 # at 15 Hz on the model-matched CVODE plant. Suites swap the controller and the plant.
 name: circle
 arm: config/arms/sopra.yaml

@@ -255,8 +255,8 @@ namespace softmpc {
 namespace {
 
 // The reachability check the robustness figure holds its claims to: the paper circle needs
-// 52.1 kPa (80 % of p_max) on the nominal arm, computed independently by the model test of
-// DESIGN.md's reachability figure; with actuation ×0.8 it needs 65 kPa / 0.8 > p_max's 90 %.
+// 52.1 kPa (80 % of p_max) on the nominal arm, computed independently by the model test
+// Reachability.DesignCirclesNeedTheStatedPressures; with actuation ×0.8 it needs more than p_max.
 // The robustness figure's reachable circle (8 cm at z = −0.275 m) stays below 90 % for every
 // mismatch case and for the arm identified from the real logs (worst: 69 %).
 TEST(Reachability, PaperCircleAndTheReachableCircleUnderMismatch) {
