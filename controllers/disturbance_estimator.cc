@@ -101,6 +101,7 @@ DisturbanceEstimator::DisturbanceEstimator(int nx, int nq, int nu,
   S_.setZero(nx_, nx_);
   L_.setZero(nz_, nx_);
   LT_.setZero(nx_, nz_);
+  LV_.setZero(nz_, nx_);
   dd_.setZero(nt_);
   ImLH_.setZero(nz_, nz_);
   tmp_.setZero(nz_, nz_);
@@ -161,7 +162,8 @@ void DisturbanceEstimator::Update(const Eigen::Ref<const Eigen::VectorXd>& y) {
   ImLH_.leftCols(nx_) -= L_;
   tmp_.noalias() = ImLH_ * P_;
   P_.noalias() = tmp_ * ImLH_.transpose();
-  P_.noalias() += L_ * v_diag_.asDiagonal() * L_.transpose();
+  LV_.noalias() = L_ * v_diag_.asDiagonal();
+  P_.noalias() += LV_ * L_.transpose();
   have_prediction_ = false;
 }
 

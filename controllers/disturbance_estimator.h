@@ -114,7 +114,7 @@ class DisturbanceEstimator {
   bool initialized_ = false, have_prediction_ = false;
   Eigen::VectorXd x_, theta_, force_, gain_, bound_, w_diag_, v_diag_, innovation_, z_tmp_,
       dd_, theta0_var_;
-  Eigen::MatrixXd P_, F_, FP_, S_, L_, LT_, ImLH_, tmp_;
+  Eigen::MatrixXd P_, F_, FP_, S_, L_, LT_, LV_, ImLH_, tmp_;
   Eigen::LDLT<Eigen::MatrixXd> ldlt_;
 };
 

@@ -181,28 +181,22 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     pn.Read("q_rad", &o.disturbance.process_q_rad);
     pn.Read("dq_radps", &o.disturbance.process_dq_radps);
     pn.Read("pressure_pa", &o.disturbance.process_pressure_pa);
-    if (pn.Has("force_nm")) {
-      YAML::Node f = pn.Raw("force_nm");
-      if (f.IsSequence() && static_cast<int>(f.size()) != model.nq())
-        pn.Fail("force_nm", "expected one standard deviation per curvature coordinate (nq = " +
-                                std::to_string(model.nq()) + " for this arm) or one number, got " +
-                                std::to_string(f.size()) + " entries");
+    // One standard deviation per coordinate, or one number for all of them.
+    auto per_coordinate = [&](const char* key, int n, const char* what, const char* symbol,
+                              Eigen::VectorXd* out) {
+      if (!pn.Has(key)) return;
+      YAML::Node f = pn.Raw(key);
+      if (f.IsSequence() && static_cast<int>(f.size()) != n)
+        pn.Fail(key, "expected one standard deviation per " + std::string(what) + " (" + symbol +
+                         " = " + std::to_string(n) + " for this arm) or one number, got " +
+                         std::to_string(f.size()) + " entries");
       YAML::Node wrap;
-      wrap["force_nm"] = f;
-      OptionReader one(wrap, source, d.Path("process_noise"));
-      one.Read("force_nm", &o.disturbance.process_force_nm, model.nq(), true);
-    }
-    if (pn.Has("gain")) {
-      YAML::Node f = pn.Raw("gain");
-      if (f.IsSequence() && static_cast<int>(f.size()) != model.nu())
-        pn.Fail("gain", "expected one standard deviation per pseudo-pressure (nu = " +
-                            std::to_string(model.nu()) + " for this arm) or one number, got " +
-                            std::to_string(f.size()) + " entries");
-      YAML::Node wrap;
-      wrap["gain"] = f;
-      OptionReader one(wrap, source, d.Path("process_noise"));
-      one.Read("gain", &o.disturbance.process_gain, model.nu(), true);
-    }
+      wrap[key] = f;
+      OptionReader(wrap, source, d.Path("process_noise")).Read(key, out, n, true);
+    };
+    per_coordinate("force_nm", model.nq(), "curvature coordinate", "nq",
+                   &o.disturbance.process_force_nm);
+    per_coordinate("gain", model.nu(), "pseudo-pressure", "nu", &o.disturbance.process_gain);
     pn.Finish();
     OptionReader mn = d.Child("measurement_noise");
     mn.Read("q_rad", &o.disturbance.measurement_q_rad);

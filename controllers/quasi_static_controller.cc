@@ -81,8 +81,8 @@ void QuasiStaticController::Reset(const Observation& first) {
   limiter_.ToChambers(u_prev_, command_.chamber_pressures);
 }
 
-bool QuasiStaticController::FeedforwardStep(const ReferencePreview& ref) {
-  const IkResult ik = SolveIk(model_, data_, ref.points.front(), options_.ik, q_ik_);
+bool QuasiStaticController::StaticStep(const Eigen::Vector3d& target) {
+  const IkResult ik = SolveIk(model_, data_, target, options_.ik, q_ik_);
   stats_.iterations = ik.iterations;
   if (!q_ik_.allFinite()) {
     q_ik_.setZero();
@@ -96,8 +96,7 @@ bool QuasiStaticController::FeedforwardStep(const ReferencePreview& ref) {
 }
 
 bool QuasiStaticController::ClosedLoopStep(const Observation& now, const ReferencePreview& ref) {
-  const int nq = model_.nq();
-  if (now.q.size() != nq || !now.q.allFinite()) return false;
+  if (now.q.size() != model_.nq() || !now.q.allFinite()) return false;
   Eigen::Vector3d tip = now.tip;
   if (!tip.allFinite()) {
     Kinematics(model_, data_, now.q);
@@ -109,18 +108,7 @@ bool QuasiStaticController::ClosedLoopStep(const Observation& now, const Referen
   offset_ += options_.feedback_gain * e;
   const double n = offset_.norm();
   if (n > options_.max_offset_m) offset_ *= options_.max_offset_m / n;
-  target_ = ref.points.front() + offset_;
-  const IkResult ik = SolveIk(model_, data_, target_, options_.ik, q_ik_);
-  stats_.iterations = ik.iterations;
-  if (!q_ik_.allFinite()) {
-    q_ik_ = now.q;
-    return false;
-  }
-  StaticPseudoPressure(model_, data_, q_ik_, u_star_);
-  if (!u_star_.allFinite()) return false;
-  limiter_.ProjectAdmissible(u_star_);
-  u_cand_ = u_prev_ + options_.gain * (u_star_ - u_prev_);
-  return true;
+  return StaticStep(ref.points.front() + offset_);
 }
 
 const Command& QuasiStaticController::Compute(const Observation& now,
@@ -129,7 +117,8 @@ const Command& QuasiStaticController::Compute(const Observation& now,
   stats_.fallback = false;
   stats_.iterations = 0;
   bool ok = !ref.points.empty() && ref.points.front().allFinite();
-  if (ok) ok = options_.mode == "feedforward" ? FeedforwardStep(ref) : ClosedLoopStep(now, ref);
+  if (ok)
+    ok = options_.mode == "feedforward" ? StaticStep(ref.points.front()) : ClosedLoopStep(now, ref);
   if (ok) {
     stats_.status = SolveStatus::kSolved;
   } else {

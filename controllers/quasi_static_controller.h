@@ -56,7 +56,8 @@ class QuasiStaticController : public Controller {
   const Eigen::Vector3d& offset() const { return offset_; }
 
  private:
-  bool FeedforwardStep(const ReferencePreview& ref);
+  /// IK of target (warm-started), its static pressure in the hexagons, approached by `gain`.
+  bool StaticStep(const Eigen::Vector3d& target);
   bool ClosedLoopStep(const Observation& now, const ReferencePreview& ref);
 
   ArmModel model_;
@@ -64,7 +65,7 @@ class QuasiStaticController : public Controller {
   ArmData data_;
   CommandLimiter limiter_;
   Eigen::VectorXd q_ik_, u_star_, u_prev_, u_cand_;
-  Eigen::Vector3d offset_ = Eigen::Vector3d::Zero(), target_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d offset_ = Eigen::Vector3d::Zero();
   Command command_;
   ControllerStats stats_;
 };

@@ -38,6 +38,9 @@ TubeLagCheck::TubeLagCheck(int nx, int nu, double period_s, double tau_s, double
     cases_[i].Phi.setZero(ns, ns);
     cases_[i].G_old.setZero(ns, nu);
     cases_[i].G_new.setZero(ns, nu);
+    const int nz = ns + (cases_[i].m + 1) * nu;
+    cases_[i].closed.setZero(nz, nz);
+    cases_[i].eig = Eigen::EigenSolver<Eigen::MatrixXd>(nz);
   }
 }
 
@@ -65,10 +68,9 @@ void TubeLagCheck::Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc)
     Discretize(Ac, Bc, tau, T, &c.Phi, &gamma_a_);
     if (r > 1e-12) {
       Discretize(Ac, Bc, tau, r, &phi_a_, &gamma_a_);
-      Eigen::MatrixXd phi_b, gamma_b;
-      Discretize(Ac, Bc, tau, T - r, &phi_b, &gamma_b);
-      c.G_old.noalias() = phi_b * gamma_a_;
-      c.G_new = gamma_b;
+      Discretize(Ac, Bc, tau, T - r, &phi_b_, &gamma_b_);
+      c.G_old.noalias() = phi_b_ * gamma_a_;
+      c.G_new = gamma_b_;
     } else {
       c.G_old.setZero();
       c.G_new = gamma_a_;
@@ -76,30 +78,30 @@ void TubeLagCheck::Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc)
   }
 }
 
-void TubeLagCheck::BuildClosedLoop(const Case& c, const Eigen::MatrixXd& K, double alpha) {
+void TubeLagCheck::BuildClosedLoop(Case& c, const Eigen::MatrixXd& K, double alpha) {
   const int ns = nx_ + nu_, nu = nu_, m = c.m;
-  const int nz = ns + (m + 1) * nu;
-  closed_.setZero(nz, nz);
+  Eigen::MatrixXd& closed = c.closed;
+  closed.setZero();
   // s⁺ = Phi s + G_old u_{k−m−1} + G_new u_{k−m}; line block j = u_{k−1−j}.
-  closed_.topLeftCorner(ns, ns) = c.Phi;
-  closed_.block(0, ns + m * nu, ns, nu) += c.G_old;
+  closed.topLeftCorner(ns, ns) = c.Phi;
+  closed.block(0, ns + m * nu, ns, nu) += c.G_old;
   if (m == 0)
-    closed_.block(0, 0, ns, nx_).noalias() += alpha * c.G_new * K;
+    closed.block(0, 0, ns, nx_).noalias() += alpha * c.G_new * K;
   else
-    closed_.block(0, ns + (m - 1) * nu, ns, nu) += c.G_new;
+    closed.block(0, ns + (m - 1) * nu, ns, nu) += c.G_new;
   // line⁺: block 0 = u_k = α K x, block j = block j−1.
-  closed_.block(ns, 0, nu, nx_) = alpha * K;
+  closed.block(ns, 0, nu, nx_) = alpha * K;
   for (int j = 1; j <= m; ++j)
-    closed_.block(ns + j * nu, ns + (j - 1) * nu, nu, nu).setIdentity();
+    closed.block(ns + j * nu, ns + (j - 1) * nu, nu, nu).setIdentity();
 }
 
 double TubeLagCheck::SpectralRadius(const Eigen::MatrixXd& K, double alpha) {
   double worst = 0;
-  for (const Case& c : cases_) {
+  for (Case& c : cases_) {
     BuildClosedLoop(c, K, alpha);
-    eig_.compute(closed_, false);
-    if (eig_.info() != Eigen::Success) return INFINITY;
-    worst = std::max(worst, eig_.eigenvalues().cwiseAbs().maxCoeff());
+    c.eig.compute(c.closed, false);
+    if (c.eig.info() != Eigen::Success) return INFINITY;
+    worst = std::max(worst, c.eig.eigenvalues().cwiseAbs().maxCoeff());
   }
   return worst;
 }

@@ -51,17 +51,18 @@ class TubeLagCheck {
   struct Case {
     int m = 0;                       ///< whole periods of dead time
     Eigen::MatrixXd Phi, G_old, G_new;  ///< s⁺ = Phi s + G_old u_{k−m−1} + G_new u_{k−m}
+    Eigen::MatrixXd closed;             ///< the closed-loop matrix (its size depends on m)
+    Eigen::EigenSolver<Eigen::MatrixXd> eig;
   };
   void Discretize(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc, double tau, double t,
                   Eigen::MatrixXd* Phi, Eigen::MatrixXd* Gamma);
-  void BuildClosedLoop(const Case& c, const Eigen::MatrixXd& K, double alpha);
+  void BuildClosedLoop(Case& c, const Eigen::MatrixXd& K, double alpha);
 
   int nx_, nu_;
   double period_s_, tau_s_, dead_time_s_;
   TubeLagCheckOptions options_;
   std::vector<Case> cases_;
-  Eigen::MatrixXd aug_, exp_, phi_a_, gamma_a_, closed_;
-  Eigen::EigenSolver<Eigen::MatrixXd> eig_;
+  Eigen::MatrixXd aug_, exp_, phi_a_, gamma_a_, phi_b_, gamma_b_;
   double last_radius_ = 0;
 };
 

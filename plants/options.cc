@@ -169,6 +169,10 @@ void ResolveArmFile(const std::filesystem::path& options_file, MismatchOptions* 
 
 }  // namespace
 
+MismatchOptions MismatchOptionsFromYaml(const YAML::Node& node, const std::string& source) {
+  return ReadMismatch(node, source);
+}
+
 bool SensorOptions::IsValid(std::string* why) const {
   if (!FiniteNonNegative(rate_hz)) return Fail(why, "rate_hz must be ≥ 0 (0: every step)");
   if (!FiniteNonNegative(position_noise_m)) return Fail(why, "position_noise_m must be ≥ 0");

@@ -105,6 +105,8 @@ struct EstimatorOptions {
 };
 
 // ---- YAML (schema: config/plants/*.yaml). `source` names the file in errors. ----
+/// The `mismatch` section of a plant's options (as in config/plants/*.yaml).
+MismatchOptions MismatchOptionsFromYaml(const YAML::Node& node, const std::string& source);
 SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& source,
                                     const std::string& key = "sensor");
 CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source);

@@ -8,7 +8,9 @@
 
 #include "controllers/reachability.h"
 #include "experiments/reference.h"
+#include "experiments/config_reader.h"
 #include "plants/mismatch.h"
+#include "plants/options.h"
 
 namespace softmpc {
 
@@ -48,17 +50,10 @@ double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
 // also for the Bullet plant, which is not one: an approximation for the reachability check).
 ArmModel PlantArmOf(const Scenario& s) {
   const ArmModel arm = ArmModel::FromYaml(s.arm_file);
-  MismatchOptions m;
   const nlohmann::json& o = s.plant.options;
-  if (o.contains("mismatch") && o["mismatch"].is_object()) {
-    const nlohmann::json& j = o["mismatch"];
-    m.arm_file = j.value("arm_file", std::string());
-    m.stiffness_scale = j.value("stiffness_scale", 1.0);
-    m.damping_scale = j.value("damping_scale", 1.0);
-    m.mass_scale = j.value("mass_scale", 1.0);
-    m.actuation_scale = j.value("actuation_scale", 1.0);
-  }
-  return PlantArmModel(arm, m);
+  if (!o.contains("mismatch")) return arm;
+  return PlantArmModel(arm, MismatchOptionsFromYaml(JsonToYaml(o["mismatch"]),
+                                                    s.source + " (plant.options)"));
 }
 
 // robustness: per scenario and plant, claims on the offset-free MPCs (names containing the MPC
