@@ -4,4 +4,4 @@ softmpc_library(controllers
           command_limiter.cc ik.cc reachability.cc disturbance_estimator.cc tube_stability.cc mpc_controller.cc quasi_static_controller.cc factory.cc
           ipopt_solver.cc joint_set.cc
   PUBLIC_DEPS softmpc::model Eigen3::Eigen yaml-cpp
-  PRIVATE_DEPS PkgConfig::IPOPT)
+  PRIVATE_DEPS PkgConfig::IPOPT fmt::fmt)

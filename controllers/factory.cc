@@ -33,12 +33,7 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
 
 std::unique_ptr<Controller> MakeControllerFromFile(const std::filesystem::path& file,
                                                    const ArmModel& model) {
-  YAML::Node node;
-  try {
-    node = YAML::LoadFile(file.string());
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string(), "<file>", std::string("cannot read YAML: ") + e.what());
-  }
+  const YAML::Node node = LoadYamlFile(file);
   if (!node["type"] || !node["type"].IsScalar())
     throw ConfigError(file.string(), "type", "expected a controller type string");
   return MakeController(node["type"].as<std::string>(), model, node, file.string());

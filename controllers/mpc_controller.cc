@@ -2,6 +2,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <fmt/format.h>
+#include <limits>
 #include <stdexcept>
 
 #include "controllers/option_reader.h"
@@ -109,57 +111,62 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   std::string file_type = type;
   r.Read("type", &file_type);
   if (file_type != type) r.Fail("type", "expected '" + type + "', got '" + file_type + "'");
-  r.Read("period_s", &o.period_s);
-  r.Read("horizon", &o.horizon);
+  // Physical bounds per key (SI): beyond them a value is a typo, refused at its key.
+  const double pressure_hi = 10 * model.p_max();  // Pa
+  constexpr double kWeightHi = 1e10;
+  r.Read("period_s", &o.period_s, Positive(10.0));
+  r.Read("horizon", &o.horizon, 1, 2000);
   {
     OptionReader w = r.Child("weights");
-    w.Read("tip", &o.weights.tip);
-    w.Read("tip_terminal", &o.weights.tip_terminal);
-    w.Read("joint", &o.weights.joint);
-    w.Read("joint_terminal", &o.weights.joint_terminal);
-    w.Read("dq", &o.weights.dq);
-    w.Read("u", &o.weights.u);
-    w.Read("du", &o.weights.du);
-    w.Read("initial_q", &o.weights.initial_q);
-    w.Read("initial_dq", &o.weights.initial_dq);
-    w.Read("initial_pressure", &o.weights.initial_pressure);
+    w.Read("tip", &o.weights.tip, NonNegative(kWeightHi));
+    w.Read("tip_terminal", &o.weights.tip_terminal, NonNegative(kWeightHi));
+    w.Read("joint", &o.weights.joint, NonNegative(kWeightHi));
+    w.Read("joint_terminal", &o.weights.joint_terminal, NonNegative(kWeightHi));
+    w.Read("dq", &o.weights.dq, NonNegative(kWeightHi));
+    w.Read("u", &o.weights.u, NonNegative(kWeightHi));
+    w.Read("du", &o.weights.du, NonNegative(kWeightHi));
+    w.Read("initial_q", &o.weights.initial_q, NonNegative(kWeightHi));
+    w.Read("initial_dq", &o.weights.initial_dq, NonNegative(kWeightHi));
+    w.Read("initial_pressure", &o.weights.initial_pressure, NonNegative(kWeightHi));
     w.Finish();
   }
   {
     OptionReader c = r.Child("constraints");
-    c.Read("du_max_pa", &o.constraints.du_max_pa);
+    c.Read("du_max_pa", &o.constraints.du_max_pa, Positive(pressure_hi));
     c.ReadChoice("pressure_limits", {"hexagon", "box"}, &o.constraints.pressure_limits);
-    c.Read("pressure_box_pa", &o.constraints.pressure_box_pa);
+    c.Read("pressure_box_pa", &o.constraints.pressure_box_pa, Positive(pressure_hi));
     c.ReadChoice("pressure_steps", {"quarter", "all"}, &o.constraints.pressure_steps);
     c.Read("terminal_zero_velocity", &o.constraints.terminal_zero_velocity);
-    c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true);
-    c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true);
-    c.Read("initial_box_pressure_pa", &o.constraints.initial_box_pressure_pa);
+    c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true, NonNegative(10.0));
+    c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true,
+           NonNegative(1e3));
+    c.Read("initial_box_pressure_pa", &o.constraints.initial_box_pressure_pa,
+           NonNegative(pressure_hi));
     c.Finish();
   }
   {
     OptionReader t = r.Child("tube");
     t.Read("enabled", &o.tube.enabled);
-    t.Read("weight_q", &o.tube.weight_q);
-    t.Read("weight_dq", &o.tube.weight_dq);
-    t.Read("weight_pressure", &o.tube.weight_pressure);
-    t.Read("weight_u", &o.tube.weight_u);
-    t.Read("max_correction_pa", &o.tube.max_correction_pa);
+    t.Read("weight_q", &o.tube.weight_q, Positive(kWeightHi));
+    t.Read("weight_dq", &o.tube.weight_dq, Positive(kWeightHi));
+    t.Read("weight_pressure", &o.tube.weight_pressure, Positive(kWeightHi));
+    t.Read("weight_u", &o.tube.weight_u, Positive(kWeightHi));
+    t.Read("max_correction_pa", &o.tube.max_correction_pa, NonNegative(pressure_hi));
     OptionReader d = t.Child("dare");
-    d.Read("max_doubling_iterations", &o.tube.dare.max_doubling_iterations);
-    d.Read("max_refinement_steps", &o.tube.dare.max_refinement_steps);
-    d.Read("max_value_iterations", &o.tube.dare.max_value_iterations);
-    d.Read("tolerance", &o.tube.dare.tolerance);
+    d.Read("max_doubling_iterations", &o.tube.dare.max_doubling_iterations, 1, 1000);
+    d.Read("max_refinement_steps", &o.tube.dare.max_refinement_steps, 0, 100);
+    d.Read("max_value_iterations", &o.tube.dare.max_value_iterations, 0, 10000000);
+    d.Read("tolerance", &o.tube.dare.tolerance, {0.0, 1.0, true, true});
     d.Finish();
     OptionReader l = t.Child("lag_check");
     l.Read("enabled", &o.tube.lag_check.enabled);
     if (l.Has("scales")) {
       Eigen::VectorXd scales;
-      l.Read("scales", &scales);
+      l.Read("scales", &scales, -1, false, Positive(10.0));
       o.tube.lag_check.scales.assign(scales.data(), scales.data() + scales.size());
     }
-    l.Read("max_spectral_radius", &o.tube.lag_check.max_spectral_radius);
-    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps);
+    l.Read("max_spectral_radius", &o.tube.lag_check.max_spectral_radius, Positive(1.0));
+    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps, 0, 60);
     l.Finish();
     std::string why;
     if (!o.tube.lag_check.IsValid(&why)) {
@@ -176,11 +183,11 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     d.ReadChoice("input", {"measured", "commanded"}, &o.disturbance.input);
     d.Read("filtered_velocity", &o.disturbance.filtered_velocity);
     d.Read("tip_offset", &o.disturbance.tip_offset);
-    d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s);
+    d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s, Positive(100.0));
     OptionReader pn = d.Child("process_noise");
-    pn.Read("q_rad", &o.disturbance.process_q_rad);
-    pn.Read("dq_radps", &o.disturbance.process_dq_radps);
-    pn.Read("pressure_pa", &o.disturbance.process_pressure_pa);
+    pn.Read("q_rad", &o.disturbance.process_q_rad, Positive(10.0));
+    pn.Read("dq_radps", &o.disturbance.process_dq_radps, Positive(1e3));
+    pn.Read("pressure_pa", &o.disturbance.process_pressure_pa, Positive(1e6));
     // One standard deviation per coordinate, or one number for all of them.
     auto per_coordinate = [&](const char* key, int n, const char* what, const char* symbol,
                               Eigen::VectorXd* out) {
@@ -192,21 +199,21 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
                          std::to_string(f.size()) + " entries");
       YAML::Node wrap;
       wrap[key] = f;
-      OptionReader(wrap, source, d.Path("process_noise")).Read(key, out, n, true);
+      OptionReader(wrap, source, d.Path("process_noise")).Read(key, out, n, true, Positive(10.0));
     };
     per_coordinate("force_nm", model.nq(), "curvature coordinate", "nq",
                    &o.disturbance.process_force_nm);
     per_coordinate("gain", model.nu(), "pseudo-pressure", "nu", &o.disturbance.process_gain);
     pn.Finish();
     OptionReader mn = d.Child("measurement_noise");
-    mn.Read("q_rad", &o.disturbance.measurement_q_rad);
-    mn.Read("dq_radps", &o.disturbance.measurement_dq_radps);
-    mn.Read("pressure_pa", &o.disturbance.measurement_pressure_pa);
+    mn.Read("q_rad", &o.disturbance.measurement_q_rad, Positive(10.0));
+    mn.Read("dq_radps", &o.disturbance.measurement_dq_radps, Positive(1e3));
+    mn.Read("pressure_pa", &o.disturbance.measurement_pressure_pa, Positive(1e6));
     mn.Finish();
-    d.Read("initial_force_nm", &o.disturbance.initial_force_nm);
-    d.Read("max_force_nm", &o.disturbance.max_force_nm);
-    d.Read("initial_gain", &o.disturbance.initial_gain);
-    d.Read("max_gain", &o.disturbance.max_gain);
+    d.Read("initial_force_nm", &o.disturbance.initial_force_nm, Positive(10.0));
+    d.Read("max_force_nm", &o.disturbance.max_force_nm, Positive(100.0));
+    d.Read("initial_gain", &o.disturbance.initial_gain, Positive(10.0));
+    d.Read("max_gain", &o.disturbance.max_gain, {0.0, 1.0, true, true});
     d.Finish();
     std::string why;
     const std::string key = o.disturbance.Invalid(model.nq(), model.nu(), &why);
@@ -215,19 +222,19 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   {
     OptionReader p = r.Child("pressure_states");
     p.Read("enabled", &o.pressure_states);
-    p.Read("tau_s", &o.pressure_tau_s);
+    p.Read("tau_s", &o.pressure_tau_s, Positive(10.0));
     p.Finish();
   }
   {
     OptionReader ob = r.Child("obstacles");
     ob.Read("enabled", &o.obstacle_penalty);
-    ob.Read("weight", &o.obstacles.weight);
-    ob.Read("sharpness_per_m2", &o.obstacles.sharpness);
+    ob.Read("weight", &o.obstacles.weight, NonNegative(kWeightHi));
+    ob.Read("sharpness_per_m2", &o.obstacles.sharpness, Positive(1e12));
     ob.Read("terminal", &o.obstacles.terminal);
-    ob.Read("radius_m", &o.obstacles.radius);
+    ob.Read("radius_m", &o.obstacles.radius, NonNegative(10.0));
     if (ob.Has("radii_m")) {
       Eigen::VectorXd radii;
-      ob.Read("radii_m", &radii);
+      ob.Read("radii_m", &radii, -1, false, NonNegative(10.0));
       o.obstacles.radii.assign(radii.data(), radii.data() + radii.size());
     }
     if (ob.Has("centers")) {
@@ -248,11 +255,15 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   {
     OptionReader j = r.Child("joint_set");
     j.Read("enabled", &o.joint_set_slack);
-    j.Read("quadratic_weight", &o.soft.quadratic_weight);
-    j.Read("linear_weight", &o.soft.linear_weight);
-    j.Read("smoothing_rad", &o.soft.smoothing_rad);
+    j.Read("quadratic_weight", &o.soft.quadratic_weight, NonNegative(kWeightHi));
+    j.Read("linear_weight", &o.soft.linear_weight, NonNegative(kWeightHi));
+    j.Read("smoothing_rad", &o.soft.smoothing_rad, Positive(10.0));
     j.Read("terminal", &o.soft.terminal);
-    if (j.Has("start_q_rad")) j.Read("start_q_rad", &o.soft.start_q);
+    if (j.Has("start_q_rad"))
+      j.Read("start_q_rad", &o.soft.start_q, -1, false, {-10.0, 10.0});
+    if (o.soft.start_q.size() != 0 && o.soft.start_q.size() != model.nq())
+      j.Fail("start_q_rad", fmt::format("expected [] or a list of {} numbers, got {}", model.nq(),
+                                        o.soft.start_q.size()));
     if (j.Has("targets")) {
       YAML::Node targets = j.Raw("targets");
       if (!targets.IsSequence()) j.Fail("targets", "expected a list of [x, y, z] points (m)");
@@ -267,53 +278,65 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
       }
     }
     OptionReader f = j.Child("finder");
-    f.Read("q_limit_rad", &o.soft.finder.q_limit_rad);
-    f.Read("trials", &o.soft.finder.trials);
-    f.Read("box_samples", &o.soft.finder.box_samples);
-    f.Read("samples_per_check", &o.soft.finder.samples_per_check);
-    f.Read("clearance_m", &o.soft.finder.clearance_m);
-    f.Read("min_target_fraction", &o.soft.finder.min_target_fraction);
-    f.Read("target_tolerance_rad", &o.soft.finder.target_tolerance_rad);
-    f.Read("grow_steps", &o.soft.finder.grow_steps);
-    f.Read("bisection_steps", &o.soft.finder.bisection_steps);
+    f.Read("q_limit_rad", &o.soft.finder.q_limit_rad, Positive(10.0));
+    f.Read("trials", &o.soft.finder.trials, 1, 1000000);
+    f.Read("box_samples", &o.soft.finder.box_samples, 1, 1000000);
+    f.Read("samples_per_check", &o.soft.finder.samples_per_check, 1, 10000);
+    f.Read("clearance_m", &o.soft.finder.clearance_m, NonNegative(1.0));
+    f.Read("min_target_fraction", &o.soft.finder.min_target_fraction, NonNegative(1.0));
+    f.Read("target_tolerance_rad", &o.soft.finder.target_tolerance_rad, NonNegative(10.0));
+    f.Read("grow_steps", &o.soft.finder.grow_steps, 0, 1000);
+    f.Read("bisection_steps", &o.soft.finder.bisection_steps, 0, 60);
     int seed = static_cast<int>(o.soft.finder.seed);
-    f.Read("seed", &seed);
-    if (seed < 0) f.Fail("seed", "expected an integer ≥ 0");
+    f.Read("seed", &seed, 0, std::numeric_limits<int>::max());
     o.soft.finder.seed = static_cast<std::uint64_t>(seed);
     f.Finish();
     j.Finish();
   }
   {
     OptionReader k = r.Child("ik");
-    k.Read("damping", &o.ik.damping);
-    k.Read("max_iterations", &o.ik.max_iterations);
-    k.Read("tolerance_m", &o.ik.tolerance_m);
-    k.Read("max_step_rad", &o.ik.max_step_rad);
+    k.Read("damping", &o.ik.damping, NonNegative(1e6));
+    k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
+    k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));
+    k.Read("max_step_rad", &o.ik.max_step_rad, Positive(10.0));
     k.Finish();
   }
   {
     OptionReader s = r.Child("solver");
-    s.Read("tol", &o.solver.tol);
-    s.Read("acceptable_tol", &o.solver.acceptable_tol);
-    s.Read("constr_viol_tol", &o.solver.constr_viol_tol);
-    s.Read("max_iter", &o.solver.max_iter);
-    s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s);
-    s.Read("max_wall_time_s", &o.solver.max_wall_time_s);
-    s.Read("print_level", &o.solver.print_level);
+    s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
+    s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});
+    s.Read("constr_viol_tol", &o.solver.constr_viol_tol, {0.0, 1.0, true, true});
+    s.Read("max_iter", &o.solver.max_iter, 1, 100000);
+    s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s, Positive(3600.0));
+    s.Read("max_wall_time_s", &o.solver.max_wall_time_s, Positive(3600.0));
+    s.Read("print_level", &o.solver.print_level, 0, 12);
     s.ReadChoice("mu_strategy", {"adaptive", "monotone"}, &o.solver.mu_strategy);
     s.ReadChoice("hessian_approximation", {"exact", "limited-memory"},
                  &o.solver.hessian_approximation);
     s.Read("warm_start_multipliers", &o.solver.warm_start_multipliers);
-    s.Read("input_scale_pa", &o.solver.input_scale_pa);
+    s.Read("input_scale_pa", &o.solver.input_scale_pa, Positive(pressure_hi));
     s.Finish();
   }
   r.ReadChoice("fallback", {"plan", "hold"}, &o.fallback);
-  r.Read("input_delay_s", &o.input_delay_s);
+  r.Read("input_delay_s", &o.input_delay_s, NonNegative(10.0));
   r.Read("linearize_gravity", &o.linearize_gravity);
-  r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad);
-  r.Read("feasibility_tolerance", &o.feasibility_tolerance);
-  r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance);
+  r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
+  r.Read("feasibility_tolerance", &o.feasibility_tolerance, Positive(1.0));
+  r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance, Positive(1.0));
   r.Finish();
+  // Checks that involve two keys, named at the one a user would change.
+  if (!(o.input_delay_s < o.horizon * o.period_s))
+    r.Fail("input_delay_s", fmt::format("expected a delay shorter than the horizon (horizon · "
+                                        "period_s = {:g} s), got {:g} s",
+                                        o.horizon * o.period_s, o.input_delay_s));
+  if (!(o.solver.acceptable_tol >= o.solver.tol))
+    throw ConfigError(source, "solver.acceptable_tol",
+                      fmt::format("expected a value ≥ solver.tol ({:g}), got {:g}", o.solver.tol,
+                                  o.solver.acceptable_tol));
+  if (!o.obstacles.radii.empty() && o.obstacles.radii.size() != o.obstacles.centers.size())
+    throw ConfigError(source, "obstacles.radii_m",
+                      fmt::format("expected one radius per centre ({} centres), got {}",
+                                  o.obstacles.centers.size(), o.obstacles.radii.size()));
   std::string why;
   if (!o.IsValid(model, &why)) throw ConfigError(source, "<options>", why);
   return o;

@@ -1,8 +1,17 @@
 #include "controllers/option_reader.h"
 
 #include <cmath>
+#include <fmt/format.h>
 
 namespace softmpc {
+
+bool Bounds::Contains(double v) const {
+  return std::isfinite(v) && (open_lo ? v > lo : v >= lo) && (open_hi ? v < hi : v <= hi);
+}
+
+std::string Bounds::Describe() const {
+  return fmt::format("in {}{:g}, {:g}{}", open_lo ? "(" : "[", lo, hi, open_hi ? ")" : "]");
+}
 
 OptionReader::OptionReader(const YAML::Node& node, std::string source, std::string prefix)
     : node_(node), source_(std::move(source)), prefix_(std::move(prefix)) {
@@ -54,6 +63,28 @@ void OptionReader::Read(const std::string& key, int* out) {
   *out = As<int>(*this, node_[key], key, "an integer");
 }
 
+void OptionReader::Read(const std::string& key, double* out, const Bounds& bounds) {
+  double v = *out;
+  if (!Has(key)) {
+    asked_.insert(key);
+    return;
+  }
+  Read(key, &v);
+  if (!bounds.Contains(v)) Fail(key, fmt::format("expected a number {}, got {:g}", bounds.Describe(), v));
+  *out = v;
+}
+
+void OptionReader::Read(const std::string& key, int* out, int lo, int hi) {
+  int v = *out;
+  if (!Has(key)) {
+    asked_.insert(key);
+    return;
+  }
+  Read(key, &v);
+  if (v < lo || v > hi) Fail(key, fmt::format("expected an integer in [{}, {}], got {}", lo, hi, v));
+  *out = v;
+}
+
 void OptionReader::Read(const std::string& key, bool* out) {
   if (!Take(key)) return;
   *out = As<bool>(*this, node_[key], key, "true or false");
@@ -101,6 +132,23 @@ void OptionReader::Read(const std::string& key, Eigen::VectorXd* out, int size, 
     if (!std::isfinite(v)) Fail(key, "expected finite numbers");
     (*out)[static_cast<int>(i)] = v;
   }
+}
+
+void OptionReader::Read(const std::string& key, Eigen::VectorXd* out, int size, bool allow_scalar,
+                        const Bounds& bounds) {
+  if (!Has(key)) {
+    asked_.insert(key);
+    return;
+  }
+  Eigen::VectorXd v;
+  Read(key, &v, size, allow_scalar);
+  for (int i = 0; i < v.size(); ++i) {
+    if (!bounds.Contains(v[i])) {
+      Fail(key, fmt::format("expected every entry {}, got {:g} (entry {})", bounds.Describe(), v[i],
+                            i));
+    }
+  }
+  *out = v;
 }
 
 void OptionReader::Read(const std::string& key, Eigen::Vector3d* out) {

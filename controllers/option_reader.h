@@ -14,6 +14,20 @@
 
 namespace softmpc {
 
+/// Admissible values of a number: [lo, hi], an end open where `open_lo` / `open_hi`. Option
+/// readers give every number physical bounds, so a typo (a horizon of 10000, a period of 1e9 s)
+/// is refused at its key instead of failing later with a bare allocation or solver error.
+struct Bounds {
+  double lo = 0, hi = 0;
+  bool open_lo = false, open_hi = false;
+  bool Contains(double v) const;
+  std::string Describe() const;  ///< e.g. "in (0, 10]"
+};
+/// (0, hi]
+inline Bounds Positive(double hi) { return {0.0, hi, true, false}; }
+/// [0, hi]
+inline Bounds NonNegative(double hi) { return {0.0, hi, false, false}; }
+
 class OptionReader {
  public:
   /// `node` may be null/undefined (then every Read keeps its default); otherwise it must be a map.
@@ -22,6 +36,9 @@ class OptionReader {
   bool Has(const std::string& key) const;
   void Read(const std::string& key, double* out);
   void Read(const std::string& key, int* out);
+  /// A number (an integer) that must lie inside `bounds` ([lo, hi]).
+  void Read(const std::string& key, double* out, const Bounds& bounds);
+  void Read(const std::string& key, int* out, int lo, int hi);
   void Read(const std::string& key, bool* out);
   void Read(const std::string& key, std::string* out);
   /// A string that must be one of `allowed`.
@@ -29,6 +46,9 @@ class OptionReader {
   /// A list of numbers; if `size` ≥ 0 its length must be `size`. A scalar is broadcast when
   /// `size` ≥ 0 and `allow_scalar`.
   void Read(const std::string& key, Eigen::VectorXd* out, int size = -1, bool allow_scalar = false);
+  /// The same with every entry inside `bounds`.
+  void Read(const std::string& key, Eigen::VectorXd* out, int size, bool allow_scalar,
+            const Bounds& bounds);
   void Read(const std::string& key, Eigen::Vector3d* out);
   /// A nested map (possibly absent); its keys are checked when the child's Finish() runs.
   OptionReader Child(const std::string& key);

@@ -60,17 +60,7 @@ YAML::Node JsonToYaml(const nlohmann::json& json) {
 }
 
 nlohmann::json LoadYamlFileAsJson(const std::string& file) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw ConfigError(file, "", "file not found");
-  try {
-    const YAML::Node root = YAML::LoadFile(file);
-    RejectDuplicateYamlKeys(root, file);
-    return YamlToJson(root);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file, "",
-                      fmt::format("YAML syntax error at line {}, column {}: {}", e.mark.line + 1,
-                                  e.mark.column + 1, e.msg));
-  }
+  return YamlToJson(LoadYamlFile(file));
 }
 
 void ConfigReader::Fail(const std::string& path, const std::string& why) const {

@@ -187,18 +187,27 @@ void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file) {
   RejectDuplicates(node, file, "");
 }
 
-ArmParams LoadArmParams(const std::filesystem::path& file) {
+YAML::Node LoadYamlFile(const std::filesystem::path& file) {
   const std::string f = file.string();
-  if (!std::filesystem::exists(file)) throw ConfigError(f, "", "file not found");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw ConfigError(f, "", "file not found");
   YAML::Node root;
   try {
     root = YAML::LoadFile(f);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(f, "", "cannot open file");
   } catch (const YAML::Exception& e) {
     throw ConfigError(f, "",
-                      "not valid YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
-                          std::to_string(e.mark.column + 1) + ": " + e.msg);
+                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) +
+                          ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
   RejectDuplicateYamlKeys(root, f);
+  return root;
+}
+
+ArmParams LoadArmParams(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  const YAML::Node root = LoadYamlFile(file);
   Reader r(f);
   r.CheckKeys(root, "", {"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
   ArmParams p;

@@ -45,6 +45,10 @@ class ConfigError : public std::runtime_error {
 /// `node` repeats a key (YAML readers would silently keep one of them).
 void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file);
 
+/// Every YAML file the project reads goes through this: ConfigError(file, "", why) when the file
+/// is missing or unreadable, a syntax error with its line and column, or a repeated key.
+YAML::Node LoadYamlFile(const std::filesystem::path& file);
+
 /// Physical bounds ValidateArmParams enforces (SI): beyond them a file is a typo, not an arm.
 struct ArmBounds {
   static constexpr int kMaxSegments = 20;

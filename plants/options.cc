@@ -145,21 +145,6 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
   return o;
 }
 
-YAML::Node LoadFile(const std::filesystem::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file.string(), "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string(), "",
-                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) + ", column " +
-                          std::to_string(e.mark.column + 1) + ": " + e.msg);
-  }
-  RejectDuplicateYamlKeys(root, file.string());
-  return root;
-}
-
 void ResolveArmFile(const std::filesystem::path& options_file, MismatchOptions* m) {
   namespace fs = std::filesystem;
   if (m->arm_file.empty() || fs::path(m->arm_file).is_absolute() || fs::exists(m->arm_file)) return;
@@ -336,19 +321,19 @@ EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::str
 }
 
 CvodePlantOptions LoadCvodePlantOptions(const std::filesystem::path& file) {
-  CvodePlantOptions o = CvodePlantOptionsFromYaml(LoadFile(file), file.string());
+  CvodePlantOptions o = CvodePlantOptionsFromYaml(LoadYamlFile(file), file.string());
   ResolveArmFile(file, &o.mismatch);
   return o;
 }
 
 BulletPlantOptions LoadBulletPlantOptions(const std::filesystem::path& file) {
-  BulletPlantOptions o = BulletPlantOptionsFromYaml(LoadFile(file), file.string());
+  BulletPlantOptions o = BulletPlantOptionsFromYaml(LoadYamlFile(file), file.string());
   ResolveArmFile(file, &o.mismatch);
   return o;
 }
 
 EstimatorOptions LoadEstimatorOptions(const std::filesystem::path& file) {
-  return EstimatorOptionsFromYaml(LoadFile(file), file.string());
+  return EstimatorOptionsFromYaml(LoadYamlFile(file), file.string());
 }
 
 }  // namespace softmpc

@@ -3,6 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include "controllers/factory.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
@@ -171,9 +174,9 @@ void ExpectConfigError(const std::string& yaml, const std::string& type, const s
 
 TEST(ControllerOptionsTest, BadDisturbanceOptionsNameTheKey) {
   ExpectConfigError("disturbance: {process_noise: {q_rad: -1.0e-5}}\n", "robust_mpc",
-                    "disturbance.process_noise.q_rad", "> 0");
+                    "disturbance.process_noise.q_rad", "in (0, 10]");
   ExpectConfigError("disturbance: {measurement_noise: {dq_radps: 0}}\n", "pressure_mpc",
-                    "disturbance.measurement_noise.dq_radps", "> 0");
+                    "disturbance.measurement_noise.dq_radps", "in (0, 1000]");
   // One standard deviation per curvature coordinate: this arm has nq = 4.
   ExpectConfigError("disturbance: {process_noise: {force_nm: [1.0e-4, 1.0e-4, 1.0e-4]}}\n",
                     "robust_mpc", "disturbance.process_noise.force_nm", "nq = 4");
@@ -181,7 +184,7 @@ TEST(ControllerOptionsTest, BadDisturbanceOptionsNameTheKey) {
                     "disturbance.process_noise.gain", "nu = 4");
   ExpectConfigError("disturbance: {model: input_offset}\n", "robust_mpc", "disturbance.model",
                     "generalized_force");
-  ExpectConfigError("disturbance: {max_gain: 1.5}\n", "robust_mpc", "disturbance.max_gain", "< 1");
+  ExpectConfigError("disturbance: {max_gain: 1.5}\n", "robust_mpc", "disturbance.max_gain", "in (0, 1)");
   ExpectConfigError("disturbance: {inputs: measured}\n", "robust_mpc", "disturbance.inputs",
                     "unknown key");
   ExpectConfigError("tube: {lag_check: {scales: []}}\n", "robust_mpc", "tube.lag_check.scales",
@@ -208,20 +211,90 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
   ExpectConfigError("obstacles: {centers: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centers[0].c",
                     "list of 3");
   ExpectConfigError("type: joint_mpc\n", "robust_mpc", "type", "expected 'robust_mpc'");
-  ExpectConfigError("horizon: 0\n", "robust_mpc", "<options>", "horizon");
-  ExpectConfigError("gain: 2\n", "quasi_static", "<options>", "gain");
+  ExpectConfigError("horizon: 0\n", "robust_mpc", "horizon", "in [1, 2000]");
+  ExpectConfigError("gain: 2\n", "quasi_static", "gain", "in (0, 1]");
   ExpectConfigError("{}", "lqr", "type", "robust_mpc");
   ExpectConfigError("solver: {mu_strategy: fast}\n", "pressure_mpc", "solver.mu_strategy",
                     "adaptive");
-  ExpectConfigError("joint_set: {finder: {min_target_fraction: 2}}\n", "soft_mpc", "<options>",
-                    "min_target_fraction");
+  ExpectConfigError("joint_set: {finder: {min_target_fraction: 2}}\n", "soft_mpc",
+                    "joint_set.finder.min_target_fraction", "in [0, 1]");
   ExpectConfigError("joint_set: {targets: [[0, 0]]}\n", "soft_mpc", "joint_set.targets[0].t",
                     "3");
   ExpectConfigError("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.01, 0.02]}\n", "soft_mpc",
-                    "<options>", "radii_m");
+                    "obstacles.radii_m", "one radius per centre");
   // The straight arm's tip (the set's default start) inside the sphere: no set.
   ExpectConfigError("obstacles: {centers: [[0, 0, -0.29]], radius_m: 0.03}\n", "soft_mpc",
                     "obstacles.centers", "start configuration");
+}
+
+// Issue 16: physically absurd but finite options are refused at their key, before a controller
+// is built (before: horizon 10000 ended in std::bad_alloc, a period of 1e9 s or a negative rate
+// limit in a message naming "<options>", an inverted tolerance pair in Ipopt's own words).
+TEST(ControllerOptionsTest, AbsurdValuesAreRefusedAtTheirKeyWithTheirBounds) {
+  ExpectConfigError("horizon: 10000\n", "robust_mpc", "horizon", "got 10000");
+  ExpectConfigError("period_s: 1.0e9\n", "pressure_mpc", "period_s", "in (0, 10]");
+  ExpectConfigError("period_s: 0\n", "quasi_static", "period_s", "in (0, 10]");
+  ExpectConfigError("weights: {tip: -1}\n", "robust_mpc", "weights.tip", "in [0, 1e+10]");
+  ExpectConfigError("weights: {du: 1.0e30}\n", "robust_mpc", "weights.du", "got 1e+30");
+  ExpectConfigError("constraints: {du_max_pa: -5}\n", "robust_mpc", "constraints.du_max_pa",
+                    "in (0, ");
+  ExpectConfigError("constraints: {pressure_box_pa: 1.0e23}\n", "robust_mpc",
+                    "constraints.pressure_box_pa", "got 1e+23");
+  ExpectConfigError("constraints: {initial_box_q_rad: [0.01, -0.01, 0.01, 0.01]}\n", "robust_mpc",
+                    "constraints.initial_box_q_rad", "entry 1");
+  ExpectConfigError("solver: {max_iter: 0}\n", "robust_mpc", "solver.max_iter", "in [1, 100000]");
+  ExpectConfigError("solver: {max_wall_time_s: 1.0e7}\n", "robust_mpc", "solver.max_wall_time_s",
+                    "in (0, 3600]");
+  ExpectConfigError("solver: {tol: 1.0e-3, acceptable_tol: 1.0e-5}\n", "robust_mpc",
+                    "solver.acceptable_tol", "≥ solver.tol");
+  ExpectConfigError("input_delay_s: 0.5\n", "pressure_mpc", "input_delay_s",
+                    "shorter than the horizon");
+  ExpectConfigError("pressure_states: {tau_s: -0.1}\n", "pressure_mpc", "pressure_states.tau_s",
+                    "in (0, 10]");
+  ExpectConfigError("tube: {dare: {tolerance: 2}}\n", "robust_mpc", "tube.dare.tolerance",
+                    "in (0, 1)");
+  ExpectConfigError("tube: {lag_check: {scales: [1.0, -0.5]}}\n", "robust_mpc",
+                    "tube.lag_check.scales", "entry 1");
+  ExpectConfigError("obstacles: {radius_m: 1.0e4}\n", "obstacle_mpc", "obstacles.radius_m",
+                    "in [0, 10]");
+  ExpectConfigError("joint_set: {start_q_rad: [0, 0]}\n", "soft_mpc", "joint_set.start_q_rad",
+                    "list of 4");
+  ExpectConfigError("joint_set: {finder: {seed: -3}}\n", "soft_mpc", "joint_set.finder.seed",
+                    "got -3");
+  ExpectConfigError("ik: {max_iterations: 0}\n", "quasi_static", "ik.max_iterations", "in [1, ");
+  ExpectConfigError("max_offset_m: 1.0\n", "quasi_static", "max_offset_m", "in [0, 1)");
+  // The bounds do not refuse what the shipped files hold at the edges of the sensible range.
+  const ArmModel model = Sopra();
+  EXPECT_NO_THROW(MakeController("robust_mpc", model,
+                                 YAML::Load("horizon: 100\nweights: {u: 0, du: 0}\n"
+                                            "solver: {max_wall_time_s: 1.0e-4}\n"),
+                                 "scenario.yaml"));
+}
+
+// A controller file with a syntax error or a repeated key: the file, the line and column, and no
+// yaml-cpp exception text (before: "cannot read YAML: yaml-cpp: error at line …", and a repeated
+// key silently kept its first value).
+TEST(ControllerOptionsTest, BrokenFilesAreReportedWithLineAndColumn) {
+  const ArmModel model = Sopra();
+  const auto dir = std::filesystem::path(::testing::TempDir()) / "softmpc_controller_files";
+  std::filesystem::create_directories(dir);
+  auto expect = [&](const std::string& name, const char* text, const std::string& why) {
+    const auto file = dir / name;
+    if (text) std::ofstream(file) << text;
+    try {
+      MakeControllerFromFile(file, model);
+      ADD_FAILURE() << "no error for " << name;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.file(), file.string());
+      EXPECT_THAT(e.why(), ::testing::HasSubstr(why)) << e.what();
+      EXPECT_THAT(std::string(e.what()), ::testing::Not(::testing::HasSubstr("yaml-cpp")));
+    }
+  };
+  expect("syntax.yaml", "type: robust_mpc\nweights: {tip: 1\n", "line ");
+  expect("twice.yaml", "type: robust_mpc\nhorizon: 7\nhorizon: 9\n", "duplicate key (line 3");
+  expect("untyped.yaml", "horizon: 7\n", "controller type");
+  std::filesystem::remove(dir / "missing.yaml");
+  expect("missing.yaml", nullptr, "file not found");
 }
 
 TEST(ControllerOptionsTest, SoftMpcFindsItsJointSetFromTheYamlObstacles) {
