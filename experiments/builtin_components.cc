@@ -16,6 +16,7 @@
 #include "model/arm_data.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "plants/actuator.h"
 #include "plants/bullet_plant.h"
 #include "plants/cvode_plant.h"
 #include "plants/estimator.h"
@@ -52,13 +53,13 @@ class StateEstimatorAdapter final : public Estimator {
     Update(first);
   }
   const Observation& Update(const Measurement& m) override {
-    est_.Update(m);
+    const bool accepted = est_.Update(m);
     obs_.time_s = m.time_s;
     obs_.q = est_.q();
     obs_.dq = est_.dq();
     obs_.chamber_pressures = m.chamber_pressures;
-    obs_.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                                : Eigen::Vector3d(m.frames.back().translation());
+    obs_.tip = m.frames.empty() || !accepted ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                                             : Eigen::Vector3d(m.frames.back().translation());
     return obs_;
   }
   std::string name() const override { return "state_estimator"; }
@@ -215,6 +216,8 @@ ComponentFactory DefaultComponentFactory() {
     }
     c.initial = c.plant->RestState(q, p);
     c.initial_command = p;
+    // The loop's checks know what the controller knows: the scenario's arm and its valves.
+    c.monitor = std::make_unique<LoopMonitor>(arm, ActuatorOptions::FromArm(arm.params()));
     c.versions = {{"arm", arm.params().name},
                   {"plant", c.plant->name()},
                   {"controller", c.controller->name()}};

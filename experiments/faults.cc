@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "experiments/loop_monitor.h"
+
 namespace softmpc {
 
 const char* FaultTypeName(FaultType type) {
@@ -59,9 +61,12 @@ const Measurement& FaultInjector::Sense(const Measurement& m) {
     }
   }
   if (dropped && have_delivered_) {
-    sensed_.frames = last_delivered_.frames;  // no new frame: the last one is all there is
+    // No new frame: the last one, with its time, is all there is (pressures stay fresh).
+    sensed_.frames = last_delivered_.frames;
+    sensed_.time_s = last_delivered_.time_s;
   } else {
     last_delivered_.frames = sensed_.frames;
+    last_delivered_.time_s = sensed_.time_s;
     have_delivered_ = true;
   }
   return sensed_;
@@ -90,6 +95,64 @@ const Eigen::VectorXd& FaultInjector::Apply(const Eigen::VectorXd& command) {
   }
   last_applied_ = applied_;
   return applied_;
+}
+
+namespace {
+
+// The detection bits fault `f` explains, and the one that counts as detecting it.
+std::uint32_t Explains(const FaultSpec& f, std::uint32_t* own) {
+  using namespace detection;
+  switch (f.type) {
+    case FaultType::kNanFrames: *own = kInvalidFrames; return kInvalidFrames;
+    case FaultType::kMocapDropout:  // no new frame: the estimate is not newer either
+      *own = kRepeatedFrames;
+      return kRepeatedFrames | kStaleObservation;
+    case FaultType::kOutlierFrames: *own = kOutlierTip; return kOutlierTip;
+    case FaultType::kStaleEstimator: *own = kStaleObservation; return kStaleObservation;
+    case FaultType::kStuckValve:
+    case FaultType::kLeakingValve:
+    case FaultType::kPressureBias: *own = kPressureResidual; return kPressureResidual;
+  }
+  *own = 0;
+  return 0;
+}
+
+}  // namespace
+
+FaultDetections AccountDetections(const std::vector<FaultSpec>& faults, double period_s,
+                                  const std::vector<std::uint32_t>& detections,
+                                  const std::vector<std::uint64_t>& chambers, double grace_s) {
+  FaultDetections out;
+  out.detected_steps.assign(faults.size(), 0);
+  out.per_detector.assign(detection::kCount, 0);
+  for (std::size_t k = 0; k < detections.size(); ++k) {
+    const std::uint32_t flags = detections[k];
+    if (!flags) continue;
+    for (int b = 0; b < detection::kCount; ++b)
+      if (flags & (1u << b)) ++out.per_detector[b];
+    const double t = static_cast<double>(k) * period_s;
+    const std::uint64_t ch = k < chambers.size() ? chambers[k] : 0;
+    std::uint32_t explained = 0;
+    std::uint64_t explained_chambers = 0;
+    for (std::size_t i = 0; i < faults.size(); ++i) {
+      const FaultSpec& f = faults[i];
+      if (!(t >= f.start_s - 1e-12 && t < f.start_s + f.duration_s + grace_s - 1e-12)) continue;
+      std::uint32_t own = 0;
+      const std::uint32_t bits = Explains(f, &own);
+      const bool pressure = own == detection::kPressureResidual;
+      const std::uint64_t mine = pressure && f.chamber >= 0 && f.chamber < 64
+                                     ? std::uint64_t{1} << f.chamber
+                                     : 0;
+      if ((flags & own) && (!pressure || (ch & mine))) ++out.detected_steps[i];
+      explained |= pressure ? 0u : bits;
+      explained_chambers |= mine;
+    }
+    std::uint32_t unexplained = flags & ~explained & ~detection::kPressureResidual;
+    if ((flags & detection::kPressureResidual) && (ch & ~explained_chambers))
+      unexplained |= detection::kPressureResidual;
+    if (unexplained) ++out.false_detections;
+  }
+  return out;
 }
 
 }  // namespace softmpc

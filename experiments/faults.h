@@ -3,7 +3,7 @@
 // safe when the loop misbehaves. Each fault is active on [start_s, start_s + duration_s).
 //
 //   faults:
-//     - {type: mocap_dropout, start_s: 2, duration_s: 0.5}   # no new frames: the last held
+//     - {type: mocap_dropout, start_s: 2, duration_s: 0.5}   # no new frames: the last one and its time held
 //     - {type: nan_frames, start_s: 2, duration_s: 0.1}      # every frame translation NaN
 //     - {type: outlier_frames, start_s: 3, duration_s: 0.1, offset_m: 0.05}  # tip frame +x
 //     - {type: stale_estimator, start_s: 4, duration_s: 0.5} # the estimate is not updated
@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -47,6 +48,24 @@ struct FaultSpec {
   double bias_pa = 0;        ///< pressure_bias
   bool ActiveAt(double t) const { return t >= start_s - 1e-12 && t < start_s + duration_s - 1e-12; }
 };
+
+/// What the loop's checks (loop_monitor.h) saw of a run's faults.
+struct FaultDetections {
+  /// Per fault: steps its own detector fired (nan_frames: invalid_frames, mocap_dropout:
+  /// repeated_frames, outlier_frames: outlier_tip, stale_estimator: stale_observation, valve
+  /// and pressure-sensor faults: pressure_residual on their chamber) while it was active or up
+  /// to `grace_s` after.
+  std::vector<long> detected_steps;
+  /// Steps with a detection that no fault active then (or up to grace_s before) explains.
+  long false_detections = 0;
+  /// Steps each detector fired (detection bit order).
+  std::vector<long> per_detector;
+};
+/// `detections[k]`, `chambers[k]` of step k at time k·period_s (RunResult).
+FaultDetections AccountDetections(const std::vector<FaultSpec>& faults, double period_s,
+                                  const std::vector<std::uint32_t>& detections,
+                                  const std::vector<std::uint64_t>& chambers,
+                                  double grace_s = 1.0);
 
 /// Applies a scenario's faults in the loop; cheap pass-through when there are none.
 class FaultInjector {

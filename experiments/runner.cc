@@ -72,9 +72,14 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     }
   }
   FaultInjector faults(scenario.faults);
-  Observation stale;  // the estimate held by a stale_estimator fault
+  Observation stale;    // the estimate held by a stale_estimator fault
+  Observation guarded;  // the estimate with a tip the monitor rejected
 
   RunResult result;
+  if (c.monitor) {
+    result.detections.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)));
+    result.detection_chambers.reserve(result.detections.capacity());
+  }
   RunLog& log = result.log;
   log.num_chambers = nc;
   log.rows.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)));
@@ -96,6 +101,18 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
       estimate = &estimator.Update(m);
     }
     if (!faults.empty() && estimate != &stale) stale = *estimate;
+    std::uint32_t flags = 0;
+    if (c.monitor) {
+      if (k == 0) c.monitor->Reset(m, held);
+      flags = c.monitor->Check(m, *estimate);
+      result.detections.push_back(flags);
+      result.detection_chambers.push_back(c.monitor->pressure_chambers());
+      if (flags & (detection::kInvalidFrames | detection::kOutlierTip)) {
+        guarded = *estimate;  // the tip the monitor does not trust is withheld
+        guarded.tip.setConstant(NAN);
+        estimate = &guarded;
+      }
+    }
     const Observation& obs = *estimate;
     if (k == 0) {
       controller.Reset(obs);
@@ -138,6 +155,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
       ok = Integrate(plant, t0, t0 + delay, scenario.plant_step_s, faults.Apply(held), &contacts,
                      &failure);
       held = cmd.chamber_pressures;
+      if (c.monitor) c.monitor->Commanded(t0 + delay, held);
       if (ok)
         ok = Integrate(plant, t0 + delay, t1, scenario.plant_step_s, faults.Apply(held), &contacts,
                        &failure);

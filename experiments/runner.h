@@ -25,6 +25,7 @@
 #include <string>
 
 #include "controllers/controller.h"
+#include "experiments/loop_monitor.h"
 #include "experiments/reference.h"
 #include "experiments/run_log.h"
 #include "experiments/scenario.h"
@@ -60,6 +61,8 @@ struct RunComponents {
   PlantState initial;               ///< the plant's state at t = 0
   Eigen::VectorXd initial_command;  ///< chamber pressures held before the first command (Pa)
   double p_max_pa = 0;              ///< chamber pressure limit (for limit violations)
+  /// The loop's checks (loop_monitor.h); null runs without them (test doubles).
+  std::unique_ptr<LoopMonitor> monitor;
   nlohmann::json versions = nlohmann::json::object();  ///< component versions for metadata
 };
 
@@ -72,6 +75,10 @@ struct RunResult {
   double end_time_s = 0;            ///< the time the run reached (the plant's, on a failure)
   long fallback_count = 0;
   std::vector<long> fault_active_steps;  ///< per scenario fault: control steps it was active
+  /// Per control step: the LoopMonitor's detection bits and the chambers of a pressure residual
+  /// (empty without a monitor).
+  std::vector<std::uint32_t> detections;
+  std::vector<std::uint64_t> detection_chambers;
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, RunComponents& components);

@@ -15,6 +15,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "experiments/faults.h"
+#include "experiments/loop_monitor.h"
 #include "experiments/output.h"
 
 namespace softmpc {
@@ -242,12 +244,22 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
             {"log_columns", LogColumns(result.log.nq, result.log.num_chambers)},
             {"build", BuildInfo()},
             {"components", c.versions}};
+  const FaultDetections detected =
+      AccountDetections(run.scenario.faults, run.scenario.control_period_s(), result.detections,
+                        result.detection_chambers);
+  if (!result.detections.empty()) {
+    json d = json::object();
+    for (int b = 0; b < detection::kCount; ++b) d[detection::Name(b)] = detected.per_detector[b];
+    d["false_detections"] = detected.false_detections;
+    meta["detections"] = d;
+  }
   if (!run.scenario.faults.empty()) {
     json faults = json::array();
     for (std::size_t i = 0; i < run.scenario.faults.size(); ++i) {
       faults.push_back({{"type", FaultTypeName(run.scenario.faults[i].type)},
                         {"active_steps",
-                         i < result.fault_active_steps.size() ? result.fault_active_steps[i] : 0}});
+                         i < result.fault_active_steps.size() ? result.fault_active_steps[i] : 0},
+                        {"detected_steps", detected.detected_steps[i]}});
     }
     meta["faults"] = faults;
   }

@@ -46,7 +46,14 @@ void StateEstimator::Reset() {
   dq_.setZero();
 }
 
-void StateEstimator::Update(const Measurement& m) {
+bool StateEstimator::Update(const Measurement& m) {
+  if (static_cast<int>(m.frames.size()) != model_.num_segments() + 1) {
+    throw std::invalid_argument("StateEstimator: expected " +
+                                std::to_string(model_.num_segments() + 1) + " frames, got " +
+                                std::to_string(m.frames.size()));
+  }
+  for (const auto& f : m.frames)
+    if (!f.matrix().allFinite()) return false;  // a broken frame: keep the last estimate
   CurvatureFromFrames(model_, m.frames, q_);
   if (!initialized_) {
     dq_.setZero();
@@ -55,11 +62,12 @@ void StateEstimator::Update(const Measurement& m) {
     const double a = std::exp(-2.0 * std::numbers::pi * options_.derivative_cutoff_hz * dt);
     dq_ = a * dq_ + (1.0 - a) * (q_ - q_prev_) / dt;
   } else {
-    return;  // same sample again: keep the previous reference point
+    return true;  // same sample again: keep the previous reference point
   }
   q_prev_ = q_;
   t_prev_ = m.time_s;
   initialized_ = true;
+  return true;
 }
 
 }  // namespace softmpc

@@ -33,8 +33,9 @@ class StateEstimator {
 
   void Reset();
   /// Updates q and q̇ from a measurement; a measurement not newer than the last one only
-  /// refreshes q (no derivative step). Throws std::invalid_argument on a wrong frame count.
-  void Update(const Measurement& m);
+  /// refreshes q (no derivative step). A measurement with a non-finite frame is rejected (q and
+  /// q̇ stay; returns false). Throws std::invalid_argument on a wrong frame count.
+  bool Update(const Measurement& m);
 
   const Eigen::VectorXd& q() const { return q_; }
   const Eigen::VectorXd& dq() const { return dq_; }

@@ -186,24 +186,42 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
       }
     }
     if (figure == "faults") {
-      // Every run complete, and every fault its scenario names active and counted in it.
+      // Every run complete; every fault its scenario names active, counted and detected by the
+      // loop's own checks; no detection that no fault explains.
       ClaimCheck done{figure, plant, "runs complete, no plant failure (all controllers)"};
       ClaimCheck counted{figure, plant,
                          "every injected fault active and counted in every run (runs short)"};
-      int failures = 0, uncounted = 0;
+      ClaimCheck detected{figure, plant,
+                          "every injected fault detected by the loop's checks (faults missed)"};
+      ClaimCheck clean{figure, plant, "detections no fault explains == 0 (all controllers)"};
+      int failures = 0, uncounted = 0, missed = 0;
+      long false_detections = 0;
       for (const auto& r : runs) {
         if (r.scenario.plant.name != plant) continue;
         failures += r.metrics.plant_failures;
         bool ok = r.faults.size() == r.scenario.faults.size() && !r.faults.empty();
-        for (const auto& [type, steps] : r.faults) ok = ok && steps > 0;
+        for (const auto& f : r.faults) {
+          ok = ok && f.active_steps > 0;
+          if (f.detected_steps <= 0) ++missed;
+        }
         if (!ok) ++uncounted;
+        // A run without checks cannot show it raised no false alarm.
+        false_detections += r.false_detections < 0 ? 1 : r.false_detections;
       }
       done.value = failures;
       done.pass = failures == 0;
       counted.value = uncounted;
       counted.pass = uncounted == 0;
+      detected.value = missed;
+      detected.limit = 0;
+      detected.pass = missed == 0;
+      clean.value = static_cast<double>(false_detections);
+      clean.limit = 0;
+      clean.pass = false_detections == 0;
       out.push_back(done);
       out.push_back(counted);
+      out.push_back(detected);
+      out.push_back(clean);
     }
     // Every figure: the applied commands never left the limits.
     ClaimCheck lim{figure, plant, "applied-command limit violations == 0 (all controllers)"};

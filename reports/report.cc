@@ -76,9 +76,31 @@ RunRecord LoadRun(const fs::path& dir) {
       if (!f[i].is_object() || !f[i].contains("type") || !f[i]["type"].is_string() ||
           !f[i].contains("active_steps") || !f[i]["active_steps"].is_number_integer())
         bad(key, "expected {type: string, active_steps: integer}");
-      r.faults.emplace_back(f[i]["type"].get<std::string>(),
-                            static_cast<long>(f[i]["active_steps"].get<std::int64_t>()));
+      RunRecord::Fault fault;
+      fault.type = f[i]["type"].get<std::string>();
+      fault.active_steps = static_cast<long>(f[i]["active_steps"].get<std::int64_t>());
+      if (f[i].contains("detected_steps")) {
+        if (!f[i]["detected_steps"].is_number_integer() || f[i]["detected_steps"].get<std::int64_t>() < 0)
+          bad(key + ".detected_steps", "expected an integer >= 0");
+        fault.detected_steps = static_cast<long>(f[i]["detected_steps"].get<std::int64_t>());
+      }
+      r.faults.push_back(fault);
     }
+  }
+  if (meta.contains("detections")) {
+    const json& d = meta["detections"];
+    if (!d.is_object()) bad("detections", "expected a map of detector: steps");
+    long total = 0;
+    for (const auto& [name, v] : d.items()) {
+      if (!v.is_number_integer() || v.get<std::int64_t>() < 0)
+        bad("detections." + name, "expected an integer >= 0");
+      if (name == "false_detections")
+        r.false_detections = static_cast<long>(v.get<std::int64_t>());
+      else
+        total += static_cast<long>(v.get<std::int64_t>());
+    }
+    if (r.false_detections < 0) bad("detections.false_detections", "missing");
+    r.detections = total;
   }
   return r;
 }
@@ -118,17 +140,17 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns\n";
+      "plant_failures,capped_solves,overruns,detections,false_detections\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
     out += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
         r.scenario.name, r.scenario.controller.name, r.scenario.plant.name, r.scenario.seed, r.id,
         m.samples, Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
         Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
         m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m), m.obstacle_hits,
         m.contacts, Num(m.corner_overshoot_m), Num(m.path_ratio), r.plant_status, m.plant_failures,
-        m.capped_solves, m.overruns);
+        m.capped_solves, m.overruns, r.detections, r.false_detections);
   }
   return out;
 }

@@ -7,9 +7,12 @@
 //   scenario, controller, plant, seed, run, samples, rmse_m, max_err_m, rmse_plane_m,
 //   max_err_plane_m, mean_lag_s, solve_ms_p50, solve_ms_p99, solve_ms_max, limit_violations,
 //   deadline_misses, fallbacks, min_clearance_m, obstacle_hits, contacts, corner_overshoot_m,
-//   plant_status, plant_failures, capped_solves, overruns
+//   path_ratio, plant_status, plant_failures, capped_solves, overruns, detections,
+//   false_detections
 // (plant_failures: 1 if the plant failed or the run ended early; capped_solves: solves that hit
-// an iteration or time cap; overruns: solves longer than the control period — metrics.h.)
+// an iteration or time cap; overruns: solves longer than the control period — metrics.h;
+// detections: steps the loop's checks flagged, false_detections: those no injected fault
+// explains — experiments/loop_monitor.h; -1 for a run that recorded no checks.)
 // A log metrics cannot be computed from (no rows, non-finite time/reference/tip/solve time,
 // time not increasing) is refused with the file, line and column (CheckLogForMetrics).
 // Undefined values (no obstacles: clearance; not a square: corner overshoot) are written "nan".
@@ -32,8 +35,18 @@ struct RunRecord {
   double p_max_pa = 0;
   std::string plant_status;
   std::string plant_problem;  ///< "" or why the run is incomplete (PlantProblem)
-  /// Injected faults (meta.json "faults"): type and control steps active, scenario order.
-  std::vector<std::pair<std::string, long>> faults;
+  /// Injected faults (meta.json "faults"), scenario order: type, control steps active, and
+  /// steps the loop's checks detected it (-1: the run recorded no detections).
+  struct Fault {
+    std::string type;
+    long active_steps = 0;
+    long detected_steps = -1;
+  };
+  std::vector<Fault> faults;
+  /// meta.json "detections": steps with any detection, and those no injected fault explains
+  /// (-1 each: the run recorded no checks).
+  long detections = -1;
+  long false_detections = -1;
   RunLog log;
   RunMetrics metrics;
 };

@@ -6,7 +6,7 @@ softmpc_test(experiments_test
 # End-to-end tests of the softmpc binary and the real plants/controllers, when this build has them.
 if(TARGET softmpc AND TARGET softmpc_plants AND TARGET softmpc_controllers)
   softmpc_test(experiments_cli_test
-    SOURCES test_cli.cc test_real_runs.cc test_cli_issue16.cc
+    SOURCES test_cli.cc test_real_runs.cc test_cli_issue16.cc test_loop_monitor.cc
     LIBS softmpc::experiments softmpc::reports nlohmann_json::nlohmann_json fmt::fmt)
   add_dependencies(experiments_cli_test softmpc)
 endif()

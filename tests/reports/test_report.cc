@@ -46,7 +46,7 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns");
+      "plant_failures,capped_solves,overruns,detections,false_detections");
   EXPECT_THAT(lines[1],
               ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
@@ -122,7 +122,7 @@ TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
   EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
   const auto lines = Lines(testing::Slurp(base / "out" / "summary.csv"));
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0"));
+  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0,-1,-1"));  // fakes: no checks
 
   // A truncated log (rows lost, meta.json says ok) is an early end, not a short success.
   const fs::path ok = base / "ok";
@@ -269,6 +269,35 @@ TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
   EXPECT_THAT(FormatClaims(sq), HasSubstr("**FAIL** square on cvode"));
 }
 
+// The faults claims: a fault its detector never saw, a detection no fault explains, or a run
+// without checks (which cannot show it raised no false alarm) each fail their claim.
+TEST(Paper, FaultClaimsNeedEveryFaultDetectedAndNoUnexplainedDetection) {
+  auto rec = [](long detected, long false_detections) {
+    RunRecord r;
+    r.scenario.controller.name = "robust_mpc";
+    r.scenario.plant.name = "cvode";
+    r.scenario.faults.resize(2);
+    r.faults = {{"nan_frames", 5, 5}, {"stuck_valve", 22, detected}};
+    r.false_detections = false_detections;
+    r.detections = 5 + std::max(0L, detected) + std::max(0L, false_detections);
+    return r;
+  };
+  auto claim = [](const std::vector<ClaimCheck>& claims, const std::string& part) {
+    for (const auto& c : claims)
+      if (c.claim.find(part) != std::string::npos) return c;
+    ADD_FAILURE() << "no claim '" << part << "'";
+    return ClaimCheck{};
+  };
+  const auto good = CheckClaims("faults", {rec(16, 0)});
+  EXPECT_TRUE(claim(good, "detected by the loop's checks").pass);
+  EXPECT_TRUE(claim(good, "no fault explains").pass);
+  const auto missed = CheckClaims("faults", {rec(0, 0)});
+  EXPECT_FALSE(claim(missed, "detected by the loop's checks").pass);
+  EXPECT_EQ(claim(missed, "detected by the loop's checks").value, 1);
+  EXPECT_FALSE(claim(CheckClaims("faults", {rec(16, 3)}), "no fault explains").pass);
+  EXPECT_FALSE(claim(CheckClaims("faults", {rec(-1, -1)}), "no fault explains").pass);
+  EXPECT_FALSE(claim(CheckClaims("faults", {rec(-1, -1)}), "detected by the loop's checks").pass);
+}
 
 // The robustness claims: per scenario and plant, every offset-free MPC (not *_paper) no worse
 // than quasi-static and path ratio ≤ 1.1; where the true plant can follow the reference statically
