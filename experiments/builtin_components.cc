@@ -217,7 +217,8 @@ ComponentFactory DefaultComponentFactory() {
     c.initial = c.plant->RestState(q, p);
     c.initial_command = p;
     // The loop's checks know what the controller knows: the scenario's arm and its valves.
-    c.monitor = std::make_unique<LoopMonitor>(arm, ActuatorOptions::FromArm(arm.params()));
+    c.monitor =
+        std::make_unique<LoopMonitor>(arm, ActuatorOptions::FromArm(arm.params()), s.monitor);
     c.versions = {{"arm", arm.params().name},
                   {"plant", c.plant->name()},
                   {"controller", c.controller->name()}};

@@ -13,7 +13,8 @@
 //
 // duration_s defaults to the rest of the run, start_s to 0. The log's tip columns stay the
 // true tip (metrics are about the arm, not the sensor); p_meas is what the sensors reported.
-// meta.json lists each fault with the number of control steps it was active.
+// meta.json lists each fault with the control steps it was active and those the loop's checks
+// (loop_monitor.h) detected it.
 // Solver caps are controller options (e.g. max_wall_time_s in controller.options).
 #pragma once
 
@@ -47,6 +48,16 @@ struct FaultSpec {
   double leak_fraction = 0;  ///< leaking_valve, in [0, 1]
   double bias_pa = 0;        ///< pressure_bias
   bool ActiveAt(double t) const { return t >= start_s - 1e-12 && t < start_s + duration_s - 1e-12; }
+};
+
+/// Thresholds of the loop's checks (loop_monitor.h); scenario key `monitor:`, same names.
+struct LoopMonitorOptions {
+  double outlier_gate_m = 0.02;        ///< tip jump beyond the filtered FK offset
+  double outlier_filter_s = 0.5;       ///< time constant of the filtered FK offset
+  double pressure_floor_pa = 1000;     ///< residual allowed at constant pressure
+  double pressure_lag_margin = 1.0;    ///< valves up to (1 + margin)× slower pass
+  double pressure_filter_s = 0.2;      ///< time constant of r̄ and |ṗ̂|
+  bool IsValid(std::string* why) const;
 };
 
 /// What the loop's checks (loop_monitor.h) saw of a run's faults.

@@ -15,7 +15,8 @@
 //                      `pressure_filter_s` (the second term allows a valve up to (1 + margin)
 //                      times slower than modelled without an alarm).
 //
-// Flags are bits of one word per step; a pressure residual also names its chambers (bit j =
+// The thresholds are the scenario's `monitor:` (LoopMonitorOptions, faults.h). Flags are bits of
+// one word per step; a pressure residual also names its chambers (bit j =
 // chamber j). AccountDetections (faults.h) matches them against the injected faults.
 #pragma once
 
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "controllers/controller.h"
+#include "experiments/faults.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "plants/actuator.h"
@@ -42,15 +44,6 @@ constexpr int kCount = 5;
 /// "invalid_frames", … for bit i (i < kCount).
 const char* Name(int bit);
 }  // namespace detection
-
-struct LoopMonitorOptions {
-  double outlier_gate_m = 0.02;        ///< tip jump beyond the filtered FK offset
-  double outlier_filter_s = 0.5;       ///< time constant of the filtered FK offset
-  double pressure_floor_pa = 1000;     ///< residual allowed at constant pressure
-  double pressure_lag_margin = 1.0;    ///< valves up to (1 + margin)× slower pass
-  double pressure_filter_s = 0.2;      ///< time constant of r̄ and |ṗ̂|
-  bool IsValid(std::string* why) const;
-};
 
 class LoopMonitor {
  public:

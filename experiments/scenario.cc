@@ -314,7 +314,8 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
 
 const std::set<std::string> kScenarioKeys{
     "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
-    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults"};
+    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults",
+    "monitor"};
 
 }  // namespace
 
@@ -430,6 +431,22 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
       s.metrics_max_lag_s = r.NonNegative(m.at("max_lag_s"), "metrics.max_lag_s");
   }
   if (r.Has(doc, "faults")) s.faults = ParseFaults(r, doc.at("faults"));
+  if (r.Has(doc, "monitor")) {
+    const json& m = doc.at("monitor");
+    r.CheckKeys(m, "monitor", {"outlier_gate_m", "outlier_filter_s", "pressure_floor_pa",
+                               "pressure_lag_margin", "pressure_filter_s"});
+    auto read = [&](const char* key, double hi, bool positive, double* out) {
+      if (!r.Has(m, key)) return;
+      const std::string path = std::string("monitor.") + key;
+      *out = positive ? r.Positive(m.at(key), path) : r.NonNegative(m.at(key), path);
+      if (*out > hi) r.Fail(path, fmt::format("expected at most {:g}, got {:g}", hi, *out));
+    };
+    read("outlier_gate_m", 1.0, true, &s.monitor.outlier_gate_m);
+    read("outlier_filter_s", 100.0, true, &s.monitor.outlier_filter_s);
+    read("pressure_floor_pa", 1e6, true, &s.monitor.pressure_floor_pa);
+    read("pressure_lag_margin", 100.0, false, &s.monitor.pressure_lag_margin);
+    read("pressure_filter_s", 100.0, true, &s.monitor.pressure_filter_s);
+  }
   CheckPhysicalBounds(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
@@ -466,6 +483,18 @@ json ScenarioToJson(const Scenario& s) {
          {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
          {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
   if (!s.faults.empty()) j["faults"] = FaultsToJson(s.faults);  // absent: the old documents
+  const LoopMonitorOptions d;
+  const LoopMonitorOptions& m = s.monitor;
+  if (m.outlier_gate_m != d.outlier_gate_m || m.outlier_filter_s != d.outlier_filter_s ||
+      m.pressure_floor_pa != d.pressure_floor_pa ||
+      m.pressure_lag_margin != d.pressure_lag_margin ||
+      m.pressure_filter_s != d.pressure_filter_s) {  // absent: the defaults (old documents)
+    j["monitor"] = {{"outlier_gate_m", m.outlier_gate_m},
+                    {"outlier_filter_s", m.outlier_filter_s},
+                    {"pressure_floor_pa", m.pressure_floor_pa},
+                    {"pressure_lag_margin", m.pressure_lag_margin},
+                    {"pressure_filter_s", m.pressure_filter_s}};
+  }
   return j;
 }
 

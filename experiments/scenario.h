@@ -39,6 +39,9 @@
 //                                 # straight (rest, q = 0, p = 0)
 //   metrics: {skip_s: 0, max_lag_s: 2}      # optional: samples before skip_s are ignored
 //   faults: [{type: nan_frames, start_s: 2, duration_s: 0.1}, ...]  # optional (faults.h)
+//   monitor: {outlier_gate_m: 0.02, outlier_filter_s: 0.5,     # optional: the loop's checks
+//             pressure_floor_pa: 1000, pressure_lag_margin: 1.0, pressure_filter_s: 0.2}
+//                                 # (loop_monitor.h); these are the defaults
 //
 // Suite schema:
 //
@@ -120,6 +123,7 @@ struct Scenario {
   double metrics_skip_s = 0;
   double metrics_max_lag_s = 2;
   std::vector<FaultSpec> faults;  ///< injected faults (faults.h); empty: none
+  LoopMonitorOptions monitor;     ///< thresholds of the loop's checks (loop_monitor.h)
 
   double control_period_s() const { return 1.0 / control_rate_hz; }
   /// K = round(duration / T), at least 1 (ParseScenario bounds it by kMaxControlSteps).

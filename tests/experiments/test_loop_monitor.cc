@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "experiments/components.h"
+#include "experiments/config_reader.h"
 #include "experiments/faults.h"
 #include "experiments/loop_monitor.h"
 #include "experiments/runner.h"
@@ -152,6 +153,38 @@ TEST(LoopMonitor, NoFalseAlarmOnAFaultFreeLoopOffTheModel) {
         EXPECT_EQ(d.per_detector[b], 0) << detection::Name(b);
     }
   }
+}
+
+// The thresholds come from the scenario's `monitor:`: read, bounded at their key, written back
+// (and absent from the resolved scenario when they are the defaults, so old hashes hold).
+TEST(LoopMonitor, ThresholdsAreScenarioOptionsCheckedAtTheirKey) {
+  const std::string file = SOFTMPC_SOURCE_DIR "/config/scenarios/faults.yaml";
+  nlohmann::json doc = LoadYamlFileAsJson(file);
+  EXPECT_FALSE(ScenarioToJson(ParseScenario(doc, file, testing::SourceResolver())).contains("monitor"));
+  doc["monitor"] = {{"pressure_floor_pa", 2500.0}, {"outlier_gate_m", 0.05}};
+  const Scenario s = ParseScenario(doc, file, testing::SourceResolver());
+  EXPECT_EQ(s.monitor.pressure_floor_pa, 2500.0);
+  EXPECT_EQ(s.monitor.outlier_gate_m, 0.05);
+  EXPECT_EQ(s.monitor.pressure_filter_s, LoopMonitorOptions().pressure_filter_s);
+  const Scenario back = ParseScenario(ScenarioToJson(s), file, testing::SourceResolver());
+  EXPECT_EQ(back.monitor.pressure_floor_pa, 2500.0);
+  for (const auto& [key, value, why] :
+       std::vector<std::tuple<std::string, double, std::string>>{
+           {"outlier_gate_m", 0.0, "> 0"}, {"pressure_floor_pa", 1e9, "at most"},
+           {"pressure_lag_margin", -1.0, ">= 0"}}) {
+    nlohmann::json bad = LoadYamlFileAsJson(file);
+    bad["monitor"] = {{key, value}};
+    try {
+      ParseScenario(bad, file, testing::SourceResolver());
+      ADD_FAILURE() << key;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.key(), "monitor." + key);
+      EXPECT_THAT(e.why(), ::testing::HasSubstr(why)) << e.what();
+    }
+  }
+  nlohmann::json unknown = LoadYamlFileAsJson(file);
+  unknown["monitor"] = {{"gate", 0.1}};
+  EXPECT_THROW(ParseScenario(unknown, file, testing::SourceResolver()), ConfigError);
 }
 
 }  // namespace
