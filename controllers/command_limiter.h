@@ -1,5 +1,5 @@
-// The last line of defence between any controller and the valves (DESIGN.md "Whatever the
-// solver says"): the applied pseudo-pressures are finite, inside every segment's hexagon (so
+// The last line of defence between any controller and the valves (docs/design.md
+// "Conventions"): the applied pseudo-pressures are finite, inside every segment's hexagon (so
 // the chamber pressures are in [0, p_max]), inside an optional box |u| ≤ box, and within
 // |u − u_prev| ≤ Δu_max per entry of the previously applied command.
 #pragma once

@@ -76,7 +76,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   o.type = type;
   if (type == "pressure_mpc") {
     o.pressure_states = true;
-    o.input_delay_s = 0.04;  // the valves' dead time (DESIGN.md)
+    o.input_delay_s = 0.04;  // the valves' dead time (docs/design.md)
     o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
@@ -85,7 +85,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
   } else if (type == "robust_mpc") {
-    // Damps the unmodelled valve lag + dead time: 3e-11 (the shared default) lets a distal-segment
+    // Damps the unmodelled valve lag + dead time: 3e-11 (the lab code's value) lets a distal-segment
     // oscillation grow until it diverges in the circle's second lap (controllers/README.md).
     o.weights.du = 1e-10;
   } else {

@@ -1,4 +1,4 @@
-// An optimal-control problem over a horizon N composed of cost terms (STYLE.md: Crocoddyl /
+// An optimal-control problem over a horizon N composed of cost terms (docs/design.md: Crocoddyl /
 // OCS2 style) and linear constraints, handed to an OcpSolver back-end.
 //
 // Decision vector z (dims = OcpDims):

@@ -1,4 +1,4 @@
-# Scenarios, the closed-loop runner, metrics and suites (DESIGN.md "Experiments and outputs").
+# Scenarios, the closed-loop runner, metrics and suites (docs/design.md "Experiments").
 set(SOFTMPC_GIT_REVISION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/experiments/git_revision.h)
 add_custom_target(softmpc_git_revision
   COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${SOFTMPC_GIT_REVISION_HEADER}

@@ -1,7 +1,7 @@
 // Arm dynamics identification: per segment stiffness k_s, damping d_s, actuation gain a_s and
 // optionally the chamber directions C_s, from logged q (and q̇ if logged) and chamber pressures.
 //
-// Model (DESIGN.md): B(q) q̈ + c(q, q̇) + g(q) = F_θ(q, q̇, p), where for section i of segment s
+// Model (docs/design.md): B(q) q̈ + c(q, q̇) + g(q) = F_θ(q, q̇, p), where for section i of segment s
 // (S_s sections)
 //   F_θ,i = a_s C_s(ψ_s) p_s − S_s k_s q_i − S_s d_s q̇_i,   C_s(ψ) = [cos ψ_j; sin ψ_j]_{j=0..2}.
 // Masses and geometry (hence B, c, g) are taken from the nominal arm and not fitted.

@@ -1,5 +1,5 @@
 // Actuation maps between chamber pressures p (3 per segment, each in [0, p_max]) and the two
-// bidirectional pseudo-pressures per segment u_s = C_s p_s (DESIGN.md).
+// bidirectional pseudo-pressures per segment u_s = C_s p_s (docs/design.md).
 //
 // The reachable set {C_s p : 0 ≤ p ≤ p_max} of one segment is a zonotope with three
 // generators, a hexagon; ActuationPolytope gives it exactly as H u ≤ h.

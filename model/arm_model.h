@@ -95,7 +95,7 @@ struct ArmParams {
   std::vector<ValveParams> valves;     ///< one per chamber (3 per segment)
 };
 
-/// Default chamber direction matrix C of DESIGN.md.
+/// Default chamber direction matrix C of docs/design.md.
 Eigen::Matrix<double, 2, 3> DefaultChamberDirections();
 
 /// Reads an arm YAML file (schema in config/arms/sopra.yaml). Throws ConfigError on a missing
@@ -106,7 +106,7 @@ void SaveArmParams(const ArmParams& params, const std::filesystem::path& file);
 /// Checks ranges; throws ConfigError naming `source` and the key.
 void ValidateArmParams(const ArmParams& params, const std::string& source);
 
-/// Immutable model: structure, parameters, K, D, A and the KDL linkage (STYLE.md model/data).
+/// Immutable model: structure, parameters, K, D, A and the KDL linkage (docs/design.md model/data).
 /// Cheap to copy (the linkage is shared).
 class ArmModel {
  public:

@@ -1,4 +1,4 @@
-// Augmented rigid body dynamics (DESIGN.md "Model"): B(q), c(q, q̇), g(q) of the PCC arm from
+// Augmented rigid body dynamics (docs/design.md "Model"): B(q), c(q, q̇), g(q) of the PCC arm from
 // its exactly-matching rigid linkage ξ = m(q), whose B_ξ, c_ξ, g_ξ come from Orocos KDL.
 //
 //   B(q) = J_mᵀ B_ξ J_m,   c(q, q̇) = J_mᵀ (B_ξ J̇_m q̇ + c_ξ(ξ, J_m q̇)),   g(q) = J_mᵀ g_ξ
@@ -38,7 +38,7 @@ void ForwardDynamics(const ArmModel& model, ArmData& data, const Eigen::Ref<cons
                      const Eigen::Ref<const Eigen::VectorXd>& tau_ext, Eigen::Ref<Eigen::VectorXd> ddq);
 
 /// Energies at (q, q̇) from the last Dynamics() call: kinetic ½q̇ᵀBq̇, elastic ½qᵀKq, and the
-/// gravitational potential of the point masses as DESIGN.md places them (zero at the base).
+/// gravitational potential of the point masses as docs/design.md places them (zero at the base).
 struct Energy {
   double kinetic = 0, elastic = 0, gravity = 0;
   double total() const { return kinetic + elastic + gravity; }

@@ -1,4 +1,4 @@
-// Exact PCC forward kinematics (DESIGN.md "Model").
+// Exact PCC forward kinematics (docs/design.md "Model").
 //
 // A section of length L with curvature (θx, θy) has rotation vector ω = (θy, −θx, 0),
 // θ = |ω|; its tip frame is R = exp([ω]×) relative to its base frame and its tip lies at

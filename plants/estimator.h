@@ -3,7 +3,7 @@
 // For segment s the relative rotation of consecutive segment-end frames,
 // R_s = R_{frames[s]}ᵀ R_{frames[s+1]}, is the bending of the segment (its connector is
 // straight along the local −z and does not rotate). Its rotation vector ω = log(R_s), expressed
-// in the segment's base frame, is (θy, −θx, 0) of the whole segment (DESIGN.md), so
+// in the segment's base frame, is (θy, −θx, 0) of the whole segment (docs/design.md), so
 // θx = −ω_y, θy = ω_x; a twist component ω_z (noise) is dropped. The logarithm goes through the
 // quaternion, so it is exact at q = 0 and for large bending (θ < π). A segment of S sections gets
 // (θx, θy)/S in each (constant curvature along the segment).

@@ -1,4 +1,4 @@
-// The hot path allocates nothing after setup (STYLE.md): OCP cost/gradient/Hessian evaluation with
+// The hot path allocates nothing after setup (docs/design.md): OCP cost/gradient/Hessian evaluation with
 // every term, the DARE on reused sizes, and the command limiter. Counted with a global
 // operator new replacement (Drake LimitMalloc style).
 #include <gtest/gtest.h>

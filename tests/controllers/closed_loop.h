@@ -101,7 +101,7 @@ struct LoopResult {
 
 LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOptions& options);
 
-/// The default circle of DESIGN.md: centre (0, 0, −0.26) m, radius 0.1 m, period_s per turn.
+/// The default circle of docs/design.md: centre (0, 0, −0.26) m, radius 0.1 m, period_s per turn.
 std::function<Eigen::Vector3d(double)> Circle(double period_s = 10.0, double radius = 0.1,
                                               double z = -0.26);
 

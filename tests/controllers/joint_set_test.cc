@@ -19,7 +19,7 @@ namespace {
 
 ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
 
-// The default circle (DESIGN.md): radius 0.1 m at z = −0.26 m.
+// The default circle (docs/design.md): radius 0.1 m at z = −0.26 m.
 std::vector<Eigen::Vector3d> CirclePoints(int n) {
   std::vector<Eigen::Vector3d> p;
   for (int i = 0; i < n; ++i) {

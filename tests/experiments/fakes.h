@@ -1,7 +1,7 @@
 // Small, exactly solvable stand-ins for the plant and the controller, so the runner, suites
 // and metrics are tested independently of CVODE, Bullet and Ipopt.
 //
-// FakePlant: one segment, three chambers (C of DESIGN.md), q = (θx, θy) with the exact
+// FakePlant: one segment, three chambers (C of docs/design.md), q = (θx, θy) with the exact
 // first-order response q̇ = (g·C p − q)/τ; tip = (L θx, L θy, −L). Optional Gaussian tip noise
 // drawn from mt19937_64(seed + sample index); a contact is reported while the tip is inside an
 // obstacle sphere. It records every Step() (dt and command) for timing tests.

@@ -181,7 +181,7 @@ TEST(Statics, SplitSegmentsHaveTheSameTotalBendingWithoutGravity) {
 }
 
 TEST(Reachability, DesignCirclesNeedTheStatedPressures) {
-  // DESIGN.md: a 10 cm circle at z = −0.26 m needs about 52 kPa peak chamber pressure at static
+  // docs/design.md: a 10 cm circle at z = −0.26 m needs about 52 kPa peak chamber pressure at static
   // equilibrium, at z = −0.25 m about 72 kPa. The configurations reaching a tip point form a
   // one-parameter family: fix the bending-plane angle of segment 1 at a + δ, solve the tip
   // position for (θ₁, θ₂x, θ₂y) by Newton from several starts, scan δ, and keep the lowest peak
@@ -239,7 +239,7 @@ TEST(Reachability, DesignCirclesNeedTheStatedPressures) {
   const double p26 = peak_pressure(-0.26, 12), p25 = peak_pressure(-0.25, 12);
   std::printf("peak chamber pressure: z=-0.26 %.0f Pa, z=-0.25 %.0f Pa\n", p26, p25);
   EXPECT_NEAR(p26, 52e3, 4e3);
-  // DESIGN.md says "about 72 kPa" at z = −0.25 m; the minimum over the whole family of
+  // docs/design.md says "about 72 kPa" at z = −0.25 m; the minimum over the whole family of
   // configurations is lower (about 66 kPa), still beyond the 65 kPa limit.
   EXPECT_NEAR(p25, 68e3, 6e3);
   EXPECT_LT(p26, model.p_max());
