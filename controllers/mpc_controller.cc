@@ -162,11 +162,11 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     l.Read("enabled", &o.tube.lag_check.enabled);
     if (l.Has("scales")) {
       Eigen::VectorXd scales;
-      l.Read("scales", &scales, -1, false, Positive(10.0));
+      l.Read("scales", &scales, -1, false, Positive(100.0));
       o.tube.lag_check.scales.assign(scales.data(), scales.data() + scales.size());
     }
     l.Read("max_spectral_radius", &o.tube.lag_check.max_spectral_radius, Positive(1.0));
-    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps, 0, 60);
+    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps, 1, 50);
     l.Finish();
     std::string why;
     if (!o.tube.lag_check.IsValid(&why)) {
@@ -424,7 +424,6 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   if (delay_fraction_s_ < 1e-9) delay_fraction_s_ = 0;
   past_.setZero(nu, delay_steps_ + 2);
   Ed_.setZero(nx, options.disturbance.enabled ? nq : 0);
-  wd_nominal_.setZero(nx);
   wd_offset_.setZero(nx);
   input_term_.setZero(nx);
   measured_input_ = options.disturbance.input == "measured" && !options.pressure_states;
@@ -611,7 +610,7 @@ void MpcController::PredictDisturbance(bool model_ok) {
     else
       prev_Bd_ = lm_.Bd;
     prev_Ed_ = Ed_;
-    prev_wd_ = wd_nominal_;
+    prev_wd_ = lm_.wd;
     prev_u_meas_ = u_meas_;
     have_prev_model_ = u_meas_valid_;
     return;
@@ -620,7 +619,7 @@ void MpcController::PredictDisturbance(bool model_ok) {
   // just sent) and, for the fractional delay r, u_{k−m−1} first.
   const int nq = model_.nq(), nf = options_.disturbance.has_force() ? nq : 0;
   const int ng = options_.disturbance.has_gain() ? model_.nu() : 0;
-  input_term_ = wd_nominal_;
+  input_term_ = lm_.wd;
   input_term_.noalias() += lm_.Bd * past_.col(delay_steps_);
   if (delay_fraction_s_ > 0) input_term_.noalias() += B1_ * past_.col(delay_steps_ + 1);
   if (nf) G_.leftCols(nf) = Ed_;
@@ -725,7 +724,6 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   }
   // Offset-free: correct the disturbance estimate with this measurement, hold d̂ over the
   // horizon in the affine term.
-  wd_nominal_ = lm_.wd;
   lm_ocp_.Ad = lm_.Ad;
   lm_ocp_.Bd = lm_.Bd;
   lm_ocp_.wd = lm_.wd;
@@ -866,7 +864,8 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   // Active constraints: inequality rows and input bounds within 1e-6 (relative) of a bound.
   {
     const auto& c = ocp_->constraints;
-    Eigen::VectorXd g(c.num_rows());
+    Eigen::VectorXd& g = constraint_values_;
+    if (g.size() != c.num_rows()) g.resize(c.num_rows());  // once: the rows are fixed
     ocp_->ConstraintValues(solution_.z, g);
     int active = 0;
     for (int r = 0; r < c.num_rows(); ++r) {

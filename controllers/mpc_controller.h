@@ -166,14 +166,8 @@ class MpcController : public Controller {
   /// B_1 of the delayed input (empty without input delay).
   const Eigen::MatrixXd& delayed_input_matrix() const { return B1_; }
   const Eigen::MatrixXd& tube_gain() const { return K_; }
-  /// α of the last step's lag check (1 without the check or when K passed as it is).
-  double tube_gain_scale() const { return tube_scale_; }
   /// The disturbance estimator (nullptr when disturbance.enabled is false).
   const DisturbanceEstimator* disturbance_estimator() const { return disturbance_.get(); }
-  /// E_d d̂ added to w_d in the last step's prediction (zeros without the estimator).
-  const Eigen::VectorXd& disturbance_offset() const { return wd_offset_; }
-  /// Filtered measured tip − model tip at the estimated q (m; zeros without tip_offset).
-  const Eigen::Vector3d& tip_offset() const { return tip_offset_; }
   /// The last step's prediction model with the disturbance estimate held (A_d, B_d, w_d).
   const LinearModel& prediction_model() const { return lm_ocp_; }
   const DareResult& dare_result() const { return dare_result_; }
@@ -225,7 +219,8 @@ class MpcController : public Controller {
   Eigen::Vector3d tip_offset_ = Eigen::Vector3d::Zero();
   ArmData tip_data_;
   ReferencePreview shifted_ref_;
-  Eigen::VectorXd wd_nominal_, wd_offset_, input_term_;
+  Eigen::VectorXd wd_offset_, input_term_;
+  Eigen::VectorXd constraint_values_;  ///< g(z) of the solution, for the active-set count
   bool measured_input_ = false, have_prev_model_ = false, u_meas_valid_ = false;
   Eigen::MatrixXd prev_Ad_, prev_Bd_, prev_Ed_;
   Eigen::VectorXd prev_wd_, prev_u_meas_, u_meas_, u_avg_, p_meas_;

@@ -110,25 +110,14 @@ double TubeLagCheck::Scale(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc,
                            const Eigen::MatrixXd& K) {
   Prepare(Ac, Bc);
   const double limit = options_.max_spectral_radius;
-  last_radius_ = SpectralRadius(K, 1.0);
-  if (last_radius_ <= limit) return 1.0;
+  if (SpectralRadius(K, 1.0) <= limit) return 1.0;
+  // The open loop itself (with valves) too slow: no feedback.
+  if (!(SpectralRadius(K, 0.0) <= limit)) return 0.0;
   double lo = 0, hi = 1;
-  double lo_radius = SpectralRadius(K, 0.0);
-  if (!(lo_radius <= limit)) {  // the open loop itself (with valves) is too slow: no feedback
-    last_radius_ = lo_radius;
-    return 0.0;
-  }
   for (int i = 0; i < options_.bisection_steps; ++i) {
     const double mid = 0.5 * (lo + hi);
-    const double r = SpectralRadius(K, mid);
-    if (r <= limit) {
-      lo = mid;
-      lo_radius = r;
-    } else {
-      hi = mid;
-    }
+    (SpectralRadius(K, mid) <= limit ? lo : hi) = mid;
   }
-  last_radius_ = lo_radius;
   return lo;
 }
 

@@ -44,8 +44,6 @@ class TubeLagCheck {
   void Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc);
   /// Prepare, then the largest admissible α (see above).
   double Scale(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc, const Eigen::MatrixXd& K);
-  /// Spectral radius of the last Scale's result (worst scale).
-  double last_spectral_radius() const { return last_radius_; }
 
  private:
   struct Case {
@@ -63,7 +61,6 @@ class TubeLagCheck {
   TubeLagCheckOptions options_;
   std::vector<Case> cases_;
   Eigen::MatrixXd aug_, exp_, phi_a_, gamma_a_, phi_b_, gamma_b_;
-  double last_radius_ = 0;
 };
 
 }  // namespace softmpc

@@ -58,8 +58,7 @@ class StateEstimatorAdapter final : public Estimator {
     obs_.q = est_.q();
     obs_.dq = est_.dq();
     obs_.chamber_pressures = m.chamber_pressures;
-    obs_.tip = m.frames.empty() || !accepted ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                                             : Eigen::Vector3d(m.frames.back().translation());
+    obs_.tip = accepted ? MeasuredTip(m) : Eigen::Vector3d(Eigen::Vector3d::Constant(NAN));
     return obs_;
   }
   std::string name() const override { return "state_estimator"; }

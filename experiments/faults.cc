@@ -136,7 +136,7 @@ FaultDetections AccountDetections(const std::vector<FaultSpec>& faults, double p
     std::uint64_t explained_chambers = 0;
     for (std::size_t i = 0; i < faults.size(); ++i) {
       const FaultSpec& f = faults[i];
-      if (!(t >= f.start_s - 1e-12 && t < f.start_s + f.duration_s + grace_s - 1e-12)) continue;
+      if (!f.ActiveAt(t, grace_s)) continue;
       std::uint32_t own = 0;
       const std::uint32_t bits = Explains(f, &own);
       const bool pressure = own == detection::kPressureResidual;

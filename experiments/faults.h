@@ -47,7 +47,10 @@ struct FaultSpec {
   double offset_m = 0;       ///< outlier_frames
   double leak_fraction = 0;  ///< leaking_valve, in [0, 1]
   double bias_pa = 0;        ///< pressure_bias
-  bool ActiveAt(double t) const { return t >= start_s - 1e-12 && t < start_s + duration_s - 1e-12; }
+  /// Active at t, or within `grace_s` after its end.
+  bool ActiveAt(double t, double grace_s = 0) const {
+    return t >= start_s - 1e-12 && t < start_s + duration_s + grace_s - 1e-12;
+  }
 };
 
 /// Thresholds of the loop's checks (loop_monitor.h); scenario key `monitor:`, same names.
@@ -58,6 +61,7 @@ struct LoopMonitorOptions {
   double pressure_lag_margin = 1.0;    ///< valves up to (1 + margin)× slower pass
   double pressure_filter_s = 0.2;      ///< time constant of r̄ and |ṗ̂|
   bool IsValid(std::string* why) const;
+  bool operator==(const LoopMonitorOptions&) const = default;
 };
 
 /// What the loop's checks (loop_monitor.h) saw of a run's faults.

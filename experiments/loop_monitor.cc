@@ -42,20 +42,19 @@ LoopMonitor::LoopMonitor(const ArmModel& model, const ActuatorOptions& valves,
   residual_.setZero(nc);
   rate_.setZero(nc);
   last_pred_.setZero(nc);
+  command_.setZero(nc);
 }
 
 void LoopMonitor::Reset(const Measurement& first, const Eigen::VectorXd& held_command) {
   const int nc = valves_.num_chambers();
-  Eigen::VectorXd p = Eigen::VectorXd::Zero(nc);
+  const bool held_ok = held_command.size() == nc && held_command.allFinite();
+  command_.setZero();
   if (first.chamber_pressures.size() == nc && first.chamber_pressures.allFinite())
-    p = first.chamber_pressures;
-  else if (held_command.size() == nc && held_command.allFinite())
-    p = held_command;
-  valves_.Reset(first.time_s, p);
-  if (held_command.size() == nc && held_command.allFinite()) {
-    Eigen::VectorXd c(nc);
-    if (valves_.Sanitize(held_command, c)) valves_.Command(first.time_s, c);
-  }
+    command_ = first.chamber_pressures;
+  else if (held_ok)
+    command_ = held_command;
+  valves_.Reset(first.time_s, command_);
+  if (held_ok) Commanded(first.time_s, held_command);
   last_pred_ = valves_.pressure();
   residual_.setZero();
   rate_.setZero();
@@ -67,9 +66,7 @@ void LoopMonitor::Reset(const Measurement& first, const Eigen::VectorXd& held_co
 }
 
 void LoopMonitor::Commanded(double t, const Eigen::VectorXd& command) {
-  const int nc = valves_.num_chambers();
-  Eigen::VectorXd c(nc);
-  if (valves_.Sanitize(command, c)) valves_.Command(t, c);
+  if (valves_.Sanitize(command, command_)) valves_.Command(t, command_);
 }
 
 std::uint32_t LoopMonitor::Check(const Measurement& m, const Observation& estimate) {

@@ -62,7 +62,6 @@ class LoopMonitor {
   void Commanded(double t, const Eigen::VectorXd& command);
 
   std::uint64_t pressure_chambers() const { return chambers_; }
-  const Eigen::VectorXd& predicted_pressures() const { return valves_.pressure(); }
 
  private:
   ArmModel model_;
@@ -75,6 +74,7 @@ class LoopMonitor {
   bool have_offset_ = false;
   Eigen::Vector3d tip_offset_ = Eigen::Vector3d::Zero();
   Eigen::VectorXd residual_, rate_, last_pred_;
+  Eigen::VectorXd command_;  ///< sanitized command buffer (no allocation per step)
   std::uint64_t chambers_ = 0;
 };
 

@@ -17,8 +17,7 @@ const Observation& TruthEstimator::Update(const Measurement& m) {
   obs_.q = m.q_true;
   obs_.dq = m.dq_true;
   obs_.chamber_pressures = m.chamber_pressures;
-  obs_.tip = m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                              : Eigen::Vector3d(m.frames.back().translation());
+  obs_.tip = MeasuredTip(m);
   return obs_;
 }
 
@@ -124,8 +123,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
     LogRow row;
     row.time_s = t;
     row.ref = preview.points[0];
-    row.tip = truth.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
-                                   : Eigen::Vector3d(truth.frames.back().translation());
+    row.tip = MeasuredTip(truth);
     row.q = obs.q;
     row.dq = obs.dq;
     row.p_meas = m.chamber_pressures;

@@ -5,12 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <set>
-#include <sstream>
 
 #include "experiments/config_reader.h"
+#include "experiments/output.h"
 
 namespace softmpc {
 
@@ -483,12 +482,8 @@ json ScenarioToJson(const Scenario& s) {
          {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
          {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
   if (!s.faults.empty()) j["faults"] = FaultsToJson(s.faults);  // absent: the old documents
-  const LoopMonitorOptions d;
   const LoopMonitorOptions& m = s.monitor;
-  if (m.outlier_gate_m != d.outlier_gate_m || m.outlier_filter_s != d.outlier_filter_s ||
-      m.pressure_floor_pa != d.pressure_floor_pa ||
-      m.pressure_lag_margin != d.pressure_lag_margin ||
-      m.pressure_filter_s != d.pressure_filter_s) {  // absent: the defaults (old documents)
+  if (m != LoopMonitorOptions()) {  // absent: the defaults (old documents)
     j["monitor"] = {{"outlier_gate_m", m.outlier_gate_m},
                     {"outlier_filter_s", m.outlier_filter_s},
                     {"pressure_floor_pa", m.pressure_floor_pa},
@@ -645,12 +640,8 @@ bool IsValidRunId(const std::string& id) {
 std::string ScenarioHash(const Scenario& scenario) {
   json j = ScenarioToJson(scenario);
   std::error_code ec;
-  if (fs::is_regular_file(scenario.arm_file, ec)) {
-    std::ifstream in(scenario.arm_file, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    j["arm"] = fmt::format("content:{:016x}", Fnv1a(ss.str()));
-  }
+  if (fs::is_regular_file(scenario.arm_file, ec))
+    j["arm"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.arm_file)));
   return fmt::format("{:016x}", Fnv1a(j.dump()));
 }
 

@@ -153,12 +153,6 @@ Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
 
 namespace {
 
-std::string FmtNumber(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
 void RejectDuplicates(const YAML::Node& node, const std::string& file, const std::string& path) {
   if (node.IsMap()) {
     std::map<std::string, YAML::Mark> seen;
@@ -260,7 +254,7 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
   using B = ArmBounds;
   auto at_most = [&](double v, double max, const std::string& key, const char* unit) {
     if (v > max)
-      bad(key, "implausible: " + FmtNumber(v) + " " + unit + " (at most " + FmtNumber(max) + ")");
+      bad(key, "implausible: " + Reader::Fmt(v) + " " + unit + " (at most " + Reader::Fmt(max) + ")");
   };
   if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
   at_most(p.gravity_mps2, B::kMaxGravity_mps2, "gravity_mps2", "m/s^2");

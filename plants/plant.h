@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,12 @@ struct Measurement {
   /// For logs and tests only: controllers get q from the estimator.
   Eigen::VectorXd q_true, dq_true;
 };
+
+/// The tip frame's position (world, m), NaN when the measurement has no frames.
+inline Eigen::Vector3d MeasuredTip(const Measurement& m) {
+  return m.frames.empty() ? Eigen::Vector3d(Eigen::Vector3d::Constant(NAN))
+                          : Eigen::Vector3d(m.frames.back().translation());
+}
 
 /// Full mutable state of a plant, opaque to the caller; restoring it with Reset() continues
 /// exactly as the original run. The layout is the plant's own (documented there).

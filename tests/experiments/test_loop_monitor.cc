@@ -60,6 +60,7 @@ TEST(LoopMonitor, EachDetectorFiresOnItsFaultAndNotOnTheModelledLoop) {
                         Case{"nan", kInvalidFrames, -1}, Case{"outlier", kOutlierTip, -1},
                         Case{"stale", kStaleObservation, -1}}) {
     SCOPED_TRACE(c.name);
+    const std::string name = c.name;
     LoopMonitor monitor(model, valves);
     Actuator plant_valves(valves);  // the "plant": the same valve model
     Eigen::VectorXd command = Eigen::VectorXd::Constant(nc, 10e3);
@@ -73,13 +74,13 @@ TEST(LoopMonitor, EachDetectorFiresOnItsFaultAndNotOnTheModelledLoop) {
       t_prev = t;
       const bool active = t >= 1.0 && t < 3.0;
       Eigen::VectorXd p = plant_valves.pressure();
-      if (active && c.expect == kPressureResidual && std::string(c.name) == "bias") p[1] += 2000;
+      if (active && name == "bias") p[1] += 2000;
       Measurement m = At(model, q, t, p);
       double t_obs = t;
-      if (active && std::string(c.name) == "repeated") m.time_s = 1.0 - T;  // held frame
-      if (active && std::string(c.name) == "stale") t_obs = 1.0 - T;
-      if (active && std::string(c.name) == "nan") m.frames[1].translation().setConstant(NAN);
-      if (active && k % 10 == 0 && std::string(c.name) == "outlier")
+      if (active && name == "repeated") m.time_s = 1.0 - T;  // held frame
+      if (active && name == "stale") t_obs = 1.0 - T;
+      if (active && name == "nan") m.frames[1].translation().setConstant(NAN);
+      if (active && k % 10 == 0 && name == "outlier")
         m.frames.back().translation().x() += 0.05;
       const std::uint32_t f = monitor.Check(m, Estimate(q, t_obs));
       if (f & kPressureResidual) {
@@ -89,16 +90,19 @@ TEST(LoopMonitor, EachDetectorFiresOnItsFaultAndNotOnTheModelledLoop) {
       // Steps of 8 kPa every 0.5 s: the modelled lag and dead time follow them.
       if (k % 8 == 0) command.setConstant(10e3 + 8e3 * ((k / 8) % 3));
       Eigen::VectorXd applied = command;
-      if (std::string(c.name) == "stuck" && t >= 1.0 - 1e-9)
+      if (name == "stuck" && t >= 1.0 - 1e-9)
         applied[4] = plant_valves.pressure()[4];  // chamber 4 no longer follows
       plant_valves.Command(t, applied);
       monitor.Commanded(t, command);
     }
     EXPECT_EQ(seen, c.expect);
     // A stuck valve stays stuck; everything else is over after 3 s (the filters recover).
-    if (std::string(c.name) != "stuck") EXPECT_EQ(seen_outside & ~kPressureResidual, 0u);
-    if (std::string(c.name) != "stuck" && std::string(c.name) != "bias")
+    if (name != "stuck") {
+      EXPECT_EQ(seen_outside & ~kPressureResidual, 0u);
+    }
+    if (name != "stuck" && name != "bias") {
       EXPECT_EQ(seen_outside, 0u);
+    }
   }
 }
 
