@@ -71,6 +71,14 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   return true;
 }
 
+double ValveInputDelay(const ArmModel& model, bool pressure_states) {
+  const auto& valves = model.params().valves;
+  double delay = 0;
+  for (const auto& v : valves)
+    delay += (v.dead_time_s + (pressure_states ? 0.0 : v.tau_s)) / valves.size();
+  return delay;
+}
+
 MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   MpcOptions o;
   o.type = type;
@@ -85,8 +93,11 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
   } else if (type == "robust_mpc") {
-    // Damps the unmodelled valve lag + dead time: 3e-11 (the lab code's value) lets a distal-segment
-    // oscillation grow until it diverges in the circle's second lap (controllers/README.md).
+    // The valves as the dead time they delay the command by on average (ValveInputDelay): a
+    // prediction that has the input arrive at once re-plans against a lagging arm and
+    // limit-cycles as soon as the plant is less damped or its valves slower.
+    o.input_delay_s = ValveInputDelay(model, false);
+    o.weights.initial_dq = 1.0;
     o.weights.du = 1e-10;
   } else {
     throw std::invalid_argument("unknown MPC type '" + type + "'");
@@ -94,6 +105,15 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   const int nq = model.nq();
   o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
   o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
+  if (type == "robust_mpc") {
+    // A tight prior and a slow gain: the measured-pressure time update misreads the valves'
+    // first transients, which a loose prior turns into a gain estimate at its bound within
+    // 0.3 s (Bullet: a 12 cm start excursion); a fast gain chases the cross-coupling of a real
+    // arm's chambers, which no diagonal gain has, and oscillates (identified arm: path ratio 2).
+    o.disturbance.initial_force_nm = 0.002;
+    o.disturbance.initial_gain = 0.02;
+    o.disturbance.process_gain.setConstant(1e-4);
+  }
   if (nq == 4) {
     o.constraints.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
     o.constraints.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
@@ -318,7 +338,17 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Finish();
   }
   r.ReadChoice("fallback", {"plan", "hold"}, &o.fallback);
-  r.Read("input_delay_s", &o.input_delay_s, NonNegative(10.0));
+  if (r.Has("input_delay_s")) {
+    const YAML::Node d = r.Raw("input_delay_s");
+    double seconds = 0;
+    if (d.IsScalar() && d.Scalar() == "valves")
+      o.input_delay_s = ValveInputDelay(model, o.pressure_states);
+    else if (d.IsScalar() && YAML::convert<double>::decode(d, seconds))
+      r.Read("input_delay_s", &o.input_delay_s, NonNegative(10.0));
+    else
+      r.Fail("input_delay_s", "expected a delay in seconds in [0, 10] or 'valves' (the arm "
+                              "file's valve dead time, plus their lag without pressure states)");
+  }
   r.Read("linearize_gravity", &o.linearize_gravity);
   r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
   r.Read("feasibility_tolerance", &o.feasibility_tolerance, Positive(1.0));
@@ -812,7 +842,7 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
     if (!dare_result_.ok() || !K_.allFinite()) K_.setZero();
     tube_scale_ = 1.0;
     if (lag_check_) {
-      tube_scale_ = lag_check_->Scale(lm_.Ac, lm_.Bc, K_);
+      tube_scale_ = lag_check_->Scale(lm_c_.Ac, lm_c_.Bc, K_);
       K_ *= tube_scale_;
     }
   } else {

@@ -128,6 +128,12 @@ struct MpcOptions {
 /// The in-class defaults adjusted for a controller type (which variant flags are on), with
 /// the lab's initial boxes for the model's nq. Throws std::invalid_argument for an unknown type.
 MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model);
+/// What `input_delay_s: valves` stands for: the arm file's valve dead time δ (mean over the
+/// chambers), plus their lag τ when the prediction has no pressure states. A first-order lag
+/// behind a dead time, e^{−δs}/(τs + 1), delays a signal by δ + τ on average (the mean of its
+/// impulse response), so a prediction without the lag sees the command arrive when most of it
+/// has: the usual first-order-plus-dead-time reduction to a dead time.
+double ValveInputDelay(const ArmModel& model, bool pressure_states);
 /// Defaults for `type`, then every key of `node` (strict: unknown keys, wrong types and invalid
 /// values throw ConfigError naming `source`).
 MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,

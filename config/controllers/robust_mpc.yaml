@@ -9,10 +9,9 @@ weights:
   tip_terminal: 500.0           # Q_N (1/m²)
   dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
   u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
-  du: 1.0e-10                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²); 3e-11 diverges on the
-                                # fitted valves in lap 2 (README "Beyond the paper")
+  du: 1.0e-10                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
   initial_q: 1.0e4              # (q_0 - q_meas)² weight (1/rad²); 0 = paper (box only)
-  initial_dq: 0.01              # (q̇_0 - q̇_meas)² weight (s²/rad²); small = robust to valve lag
+  initial_dq: 1.0               # (q̇_0 - q̇_meas)² weight (s²/rad²); 0.01 with input_delay_s: 0
   initial_pressure: 1.0e-8      # pressure states' (p_0 - p_meas)² weight (1/Pa²)
 constraints:
   du_max_pa: 10000.0            # |u_k - u_{k-1}| and |u_0 - u_applied| per entry (Pa)
@@ -51,7 +50,10 @@ solver:                         # Ipopt
   input_scale_pa: 10000.0
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
-input_delay_s: 0.0               # command dead time modelled in the prediction (s), < horizon·period_s
+input_delay_s: valves          # command dead time modelled in the prediction (s, < horizon·period_s);
+                               # valves: the arm file's dead time + lag (0.1 s for sopra.yaml), the
+                               # mean delay of a lag behind a dead time. 0 = the paper (it then
+                               # limit-cycles with damping x0.5 or valves x1.5: docs/robustness.md)
 disturbance:                    # offset-free MPC: disturbance estimated by a Kalman filter, held
   enabled: true                 # over the horizon (false: the paper's formulation)
   model: force_and_gain         # generalized_force | input_gain | force_and_gain
@@ -64,13 +66,15 @@ disturbance:                    # offset-free MPC: disturbance estimated by a Ka
     dq_radps: 1.0e-3
     pressure_pa: 10000.0        # the valve model is rough
     force_nm: 1.0e-4            # random walk of d (one number or nq); sets how fast d_hat moves
-    gain: 3.0e-3                # random walk of the actuation-gain error (one number or nu)
+    gain: 1.0e-4                # random walk of the actuation-gain error (one number or nu); slow:
+                                # a fast gain chases a real arm's chamber cross-coupling (3e-3:
+                                # identified arm path ratio 2.1)
   measurement_noise:            # standard deviations
     q_rad: 1.0e-4
     dq_radps: 1.0               # the estimator's finite-difference qdot lags: barely trusted
     pressure_pa: 300.0          # pressure sensors are accurate
-  initial_force_nm: 0.01
-  initial_gain: 0.1
+  initial_force_nm: 0.002       # prior standard deviations: tight, or the first valve transients
+  initial_gain: 0.02            # throw the estimate to its bounds (0.1: Bullet start, 12 cm off)
   max_force_nm: 0.3             # |d_hat| bound (N m)
   max_gain: 0.5                 # |gain error| bound
 feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)

@@ -1,12 +1,14 @@
 # Robustness figure (softmpc paper --only robustness): the plant differs from the controller's
-# model. Scenarios: the paper circle (near the workspace edge) and a circle every case can reach.
+# model. Scenarios: the paper circle (near the workspace edge), a circle every case can reach and
+# a figure-8 inside it.
 # Plants: CVODE with the arm file's fitted valves and Bullet, each matched and with one model
 # error at a time, all at once, and the arm identified from the real logs (CVODE). Controllers:
 # the offset-free MPCs (defaults), the same without the disturbance estimate (the paper's
-# formulation), and the closed-loop quasi-static baseline. Claims: reports/paper.h. About 250
-# runs: an hour on one core (use --jobs).
+# formulation), and the closed-loop quasi-static baseline. Claims: reports/paper.h. 375 runs:
+# about 40 minutes on one core (use --jobs).
 name: robustness
-scenarios: [../scenarios/robust_circle.yaml, ../scenarios/robust_circle_reachable.yaml]
+scenarios: [../scenarios/robust_circle.yaml, ../scenarios/robust_circle_reachable.yaml,
+            ../scenarios/robust_figure8.yaml]
 controllers:
   - {type: robust_mpc}
   - {type: pressure_mpc}

@@ -103,7 +103,11 @@ struct PlanAudit {
 
 TEST(ClosedLoopTest, RobustMpcHoldsStaticTargetAndEveryPlanRespectsItsConstraints) {
   const ArmModel model = Sopra();
-  MpcController c(model, ShippedMpcOptions("robust_mpc", model));
+  // The test plant's valves are ideal, and the controller is told so (the shipped default
+  // models the arm file's valves as a dead time; the audit below checks the undelayed dynamics).
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  o.input_delay_s = 0;
+  MpcController c(model, o);
   const Eigen::Vector3d target(0.06, 0.03, -0.275);
   // The target is reachable: its static pressure lies inside the hexagons.
   {
@@ -141,7 +145,10 @@ TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
   LoopOptions lo;
   lo.reference = Circle(10.0);
   lo.duration_s = 10;  // one turn
-  MpcController mpc(model, ShippedMpcOptions("robust_mpc", model));
+  // Ideal valves in the plant, and the controller told so (no modelled dead time).
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  o.input_delay_s = 0;
+  MpcController mpc(model, o);
   lo.du_max_pa = mpc.options().constraints.du_max_pa;
   const LoopResult rm = RunLoop(mpc, model, lo);
   Report("robust_mpc circle", rm);
@@ -149,8 +156,10 @@ TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
   lo.du_max_pa = ShippedQuasiStaticOptions().du_max_pa;
   const LoopResult rq = RunLoop(qs, model, lo);
   Report("quasi_static circle", rq);
-  // The paper's formulation (g frozen at the measurement, no initial-state term) as well.
-  MpcOptions paper = ShippedMpcOptions("robust_mpc", model);
+  // The paper's formulation (no disturbance estimate, g frozen at the measurement, no
+  // initial-state term) as well.
+  MpcOptions paper = o;
+  paper.disturbance.enabled = false;
   paper.linearize_gravity = false;
   paper.weights.initial_q = paper.weights.initial_dq = 0;
   MpcController mpc_paper(model, paper);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <sstream>
 
 #include "closed_loop.h"
 #include "controllers/mpc_controller.h"
@@ -66,6 +67,7 @@ double LinearPlantSteadyError(bool offset_free, Eigen::VectorXd* d_hat) {
   MpcOptions o = Shipped("robust_mpc", model);
   o.disturbance.enabled = offset_free;
   o.disturbance.input = "commanded";
+  o.input_delay_s = 0;  // the plant below has no valves
   o.disturbance.tip_offset = false;
   // The theory's MPC: no tube (its freedom in x_0 inside the initial box, corrected by K, settles
   // with x_0 ≠ x_meas: a bias of about 0.2 mm) and no input regularisation (R u pulls the
@@ -232,8 +234,12 @@ TEST(OffsetFree, RobustMpcHasNoLimitCycleWithSlowerValvesOverTwoLaps) {
   MpcController c(model, o);
   lo.du_max_pa = o.constraints.du_max_pa;
   const LoopResult r = RunLoop(c, model, lo);
-  o.disturbance.enabled = false;
-  MpcController paper(model, o);
+  // The paper's formulation: no disturbance estimate, the command assumed to act at once.
+  MpcOptions paper_options = o;
+  paper_options.disturbance.enabled = false;
+  paper_options.input_delay_s = 0;
+  paper_options.weights.initial_dq = 0.01;
+  MpcController paper(model, paper_options);
   const LoopResult rp = RunLoop(paper, model, lo);
   QuasiStaticController qs(model, ShippedQuasiStatic());
   const LoopResult rq = RunLoop(qs, model, lo);
@@ -242,10 +248,52 @@ TEST(OffsetFree, RobustMpcHasNoLimitCycleWithSlowerValvesOverTwoLaps) {
   Report("quasi_static circle, valves x1.5", rq);
   EXPECT_LE(r.path_ratio, 1.1);
   EXPECT_GT(rp.path_ratio, 1.5);  // the case is one that breaks the paper's formulation
-  EXPECT_LT(r.rmse_m, 10e-3);
+  EXPECT_LT(r.rmse_m, rq.rmse_m);
   EXPECT_LT(r.rmse_m, rp.rmse_m / 3);
   EXPECT_EQ(r.inadmissible_commands, 0);
   EXPECT_EQ(r.fallbacks, 0);
+}
+
+// Stability no longer hangs on a hand-tuned input-rate weight: with the valves' delay in the
+// prediction, robust_mpc follows two laps of the circle on a plant with half the damping (where
+// the paper's formulation limit-cycles at any of these weights) for weights.du over two decades,
+// the lab code's 3e-11 included.
+TEST(OffsetFree, RobustMpcIsStableWithHalfTheDampingForAnyInputRateWeight) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  MismatchOptions m;
+  m.damping_scale = 0.5;
+  const ArmModel plant = PlantArmModel(model, m);
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 21;
+  lo.metrics_from_s = 1;
+  lo.estimator = true;
+  lo.plant.tau_s = 0.06;
+  lo.plant.dead_time_s = 0.04;
+  lo.plant_arm = &plant;
+  for (double du : {1e-12, 3e-11, 1e-10}) {
+    MpcOptions o = Shipped("robust_mpc", model);
+    o.weights.du = du;
+    lo.du_max_pa = o.constraints.du_max_pa;
+    MpcController c(model, o);
+    const LoopResult r = RunLoop(c, model, lo);
+    std::ostringstream what;
+    what << "robust_mpc circle, damping x0.5, du " << du;
+    Report(what.str(), r);
+    EXPECT_LE(r.path_ratio, 1.05) << "du " << du;
+    EXPECT_LT(r.rmse_m, 3e-3) << "du " << du;
+    EXPECT_EQ(r.inadmissible_commands, 0);
+    EXPECT_EQ(r.fallbacks, 0);
+  }
+  MpcOptions paper = Shipped("robust_mpc", model);
+  paper.disturbance.enabled = false;
+  paper.input_delay_s = 0;
+  paper.weights.initial_dq = 0.01;
+  MpcController cp(model, paper);
+  const LoopResult rp = RunLoop(cp, model, lo);
+  Report("robust_mpc paper formulation circle, damping x0.5", rp);
+  EXPECT_GT(rp.path_ratio, 1.5);
 }
 
 }  // namespace
@@ -333,6 +381,43 @@ namespace {
 // robust_mpc with a modelled dead time (input_delay_s) and the measured-pressure time update: the
 // measured pressures act through both pieces of the delayed hold (B_d + B_1). With B_d alone the
 // filter's prediction misses the B_1 part and the arm stops following (48 mm, path ratio 0.57).
+// The tube's lag check runs on the continuous linearisation. With a fractional input delay the
+// period's discrete model is assembled from two pieces, and the check used to read the
+// continuous matrices of that assembled model, which were never set: every gain failed the check
+// and the tube was switched off without a word. The delay moves when the nominal plan's inputs
+// arrive, not the plant the tube acts on, so the checked gain must be the undelayed one.
+TEST(TubeLagCheck, AFractionalInputDelayKeepsTheCheckedTubeGain) {
+  const ArmModel model = Sopra();
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q(model.nq()), u(model.nu()), p(model.num_chambers());
+  q << 0.35, -0.1, 0.3, 0.15;
+  StaticPseudoPressure(model, data, q, u);
+  PseudoToChamber(model, u, p);
+  Kinematics(model, data, q);
+  Observation obs;
+  obs.q = q;
+  obs.dq = Eigen::VectorXd::Zero(model.nq());
+  obs.chamber_pressures = p;
+  ReferencePreview ref;
+  MpcOptions o = Shipped("robust_mpc", model);
+  ref.points.assign(o.horizon + 1, data.tip);
+  auto gain = [&](double delay_s) {
+    MpcOptions od = o;
+    od.input_delay_s = delay_s;
+    MpcController c(model, od);
+    c.Reset(obs);
+    c.Compute(obs, ref);
+    EXPECT_FALSE(c.stats().fallback);
+    return Eigen::MatrixXd(c.tube_gain());
+  };
+  const Eigen::MatrixXd k0 = gain(0.0);
+  ASSERT_GT(k0.norm(), 0) << "the shipped gain passes the lag check undelayed";
+  for (double delay : {0.1, 0.5 * o.period_s, 1.25 * o.period_s}) {
+    const Eigen::MatrixXd kd = gain(delay);
+    EXPECT_LT((kd - k0).norm(), 1e-6 * k0.norm()) << "input_delay_s " << delay;
+  }
+}
+
 TEST(OffsetFree, MeasuredPressureUpdateWithAModelledDeadTime) {
   if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
   const ArmModel model = Sopra();

@@ -227,6 +227,30 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
                     "obstacles.centers", "start configuration");
 }
 
+// `input_delay_s: valves` is the arm file's valve dead time, plus their lag when the prediction
+// has no pressure states, computed here from the arm file's numbers; any other word is refused.
+TEST(ControllerOptionsTest, InputDelayFromTheArmFilesValves) {
+  const ArmModel model = Sopra();
+  double tau = 0, dead = 0;
+  for (const auto& v : model.params().valves) {
+    tau += v.tau_s / model.params().valves.size();
+    dead += v.dead_time_s / model.params().valves.size();
+  }
+  ASSERT_GT(tau, 0);
+  const YAML::Node valves = YAML::Load("input_delay_s: valves");
+  EXPECT_NEAR(LoadMpcOptions("robust_mpc", model, valves, "t.yaml").input_delay_s, dead + tau,
+              1e-15);
+  EXPECT_NEAR(LoadMpcOptions("pressure_mpc", model, valves, "t.yaml").input_delay_s, dead, 1e-15);
+  EXPECT_NEAR(LoadMpcOptions("robust_mpc", model, YAML::Load("{}"), "t.yaml").input_delay_s,
+              dead + tau, 1e-15);
+  EXPECT_DOUBLE_EQ(
+      LoadMpcOptions("robust_mpc", model, YAML::Load("input_delay_s: 0.02"), "t.yaml").input_delay_s,
+      0.02);
+  ExpectConfigError("input_delay_s: valve\n", "robust_mpc", "input_delay_s", "'valves'");
+  ExpectConfigError("input_delay_s: [0.1]\n", "robust_mpc", "input_delay_s", "'valves'");
+  ExpectConfigError("input_delay_s: -0.1\n", "robust_mpc", "input_delay_s", "[0, 10]");
+}
+
 // Issue 16: physically absurd but finite options are refused at their key, before a controller
 // is built (before: horizon 10000 ended in std::bad_alloc, a period of 1e9 s or a negative rate
 // limit in a message naming "<options>", an inverted tolerance pair in Ipopt's own words).

@@ -71,27 +71,36 @@ Scenario PaperScenario(const std::string& name, const std::string& controller, b
                             testing::SourceResolver());
   s.controller.type = s.controller.name = controller;
   s.controller.options = nlohmann::json::object();
-  if (ideal_valves) s.plant.options["valves"] = {{"tau_s", 0.001}, {"dead_time_s", 0.0}};
+  if (ideal_valves) {
+    s.plant.options["valves"] = {{"tau_s", 0.001}, {"dead_time_s", 0.0}};
+    // The paper's simulation: the controller's model has no valves either.
+    if (controller == "robust_mpc") s.controller.options["input_delay_s"] = 0.0;
+  }
   return s;
 }
 
 // Paper: "[quasi-static] needs double the time of our MPC to follow the same trajectory, while
 // running at the same rate". As a property: MPC RMSE ≤ ½ quasi-static RMSE on the default circle
 // at the same rate (15 Hz) and period (10 s), one lap, on CVODE — robust_mpc in the paper's
-// simulation setting (ideal valves), pressure_mpc with the fitted valve lag and dead time.
+// simulation setting (ideal valves, a controller without them), and both MPCs with the fitted
+// valve lag and dead time, which each models in its own way (robust_mpc as a dead time).
 TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
-  for (const bool ideal : {true, false}) {
-    const std::string mpc_type = ideal ? "robust_mpc" : "pressure_mpc";
-    SCOPED_TRACE(mpc_type);
+  const std::pair<const char*, bool> cases[] = {
+      {"robust_mpc", true}, {"robust_mpc", false}, {"pressure_mpc", false}};
+  for (const auto& [type, ideal] : cases) {
+    const std::string mpc_type = type;
+    SCOPED_TRACE(mpc_type + (ideal ? ", ideal valves" : ", fitted valves"));
     Scenario s = PaperScenario("circle", mpc_type, ideal);
     s.reference.turns = 1;
     s.duration_s = 11;
     RunMetrics mpc, qs;
     RunReal(s, &mpc);
     s.controller.type = s.controller.name = "quasi_static";
+    s.controller.options = nlohmann::json::object();
     RunReal(s, &qs);
-    RecordProperty(mpc_type + "_rmse_m", std::to_string(mpc.rmse_m));
-    RecordProperty(mpc_type + "_quasi_static_rmse_m", std::to_string(qs.rmse_m));
+    const std::string tag = mpc_type + (ideal ? "_ideal_valves" : "");
+    RecordProperty(tag + "_rmse_m", std::to_string(mpc.rmse_m));
+    RecordProperty(tag + "_quasi_static_rmse_m", std::to_string(qs.rmse_m));
     EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m)
         << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
     EXPECT_EQ(mpc.limit_violations, 0);
