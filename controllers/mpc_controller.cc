@@ -71,6 +71,13 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   return true;
 }
 
+double ValveLag(const ArmModel& model) {
+  const auto& valves = model.params().valves;
+  double tau = 0;
+  for (const auto& v : valves) tau += v.tau_s / valves.size();
+  return tau;
+}
+
 double ValveInputDelay(const ArmModel& model, bool pressure_states) {
   const auto& valves = model.params().valves;
   double delay = 0;
@@ -84,7 +91,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   o.type = type;
   if (type == "pressure_mpc") {
     o.pressure_states = true;
-    o.input_delay_s = 0.04;  // the valves' dead time (docs/design.md)
+    o.input_delay_s = ValveInputDelay(model, true);   // `valves`: their dead time
     o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
@@ -102,6 +109,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else {
     throw std::invalid_argument("unknown MPC type '" + type + "'");
   }
+  o.pressure_tau_s = ValveLag(model);  // `pressure_states.tau_s: valves`
   const int nq = model.nq();
   o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
   o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
@@ -242,7 +250,10 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   {
     OptionReader p = r.Child("pressure_states");
     p.Read("enabled", &o.pressure_states);
-    p.Read("tau_s", &o.pressure_tau_s, Positive(10.0));
+    if (p.Has("tau_s") && p.Raw("tau_s").IsScalar() && p.Raw("tau_s").Scalar() == "valves")
+      o.pressure_tau_s = ValveLag(model);
+    else
+      p.Read("tau_s", &o.pressure_tau_s, Positive(10.0));
     p.Finish();
   }
   {
@@ -348,6 +359,8 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     else
       r.Fail("input_delay_s", "expected a delay in seconds in [0, 10] or 'valves' (the arm "
                               "file's valve dead time, plus their lag without pressure states)");
+  } else if (type == "robust_mpc" || type == "pressure_mpc") {
+    o.input_delay_s = ValveInputDelay(model, o.pressure_states);  // their default is `valves`
   }
   r.Read("linearize_gravity", &o.linearize_gravity);
   r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));

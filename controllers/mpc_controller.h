@@ -134,6 +134,9 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model);
 /// impulse response), so a prediction without the lag sees the command arrive when most of it
 /// has: the usual first-order-plus-dead-time reduction to a dead time.
 double ValveInputDelay(const ArmModel& model, bool pressure_states);
+/// What `pressure_states.tau_s: valves` stands for: the arm file's valve lag (mean over the
+/// chambers).
+double ValveLag(const ArmModel& model);
 /// Defaults for `type`, then every key of `node` (strict: unknown keys, wrong types and invalid
 /// values throw ConfigError naming `source`).
 MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,

@@ -524,6 +524,21 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   };
   list("controllers", &s.controllers);
   list("plants", &s.plants);
+  // A plant entry's `arm` replaces the scenario's arm file for that plant's runs, the
+  // controller's model included: a world with a different arm (e.g. ideal valves), not a
+  // plant that differs from the model (that is plant.options.mismatch.arm_file).
+  for (std::size_t i = 0; i < s.plants.size(); ++i) {
+    json& p = s.plants[i];
+    if (!p.contains("arm")) continue;
+    const std::string key = r.Index("plants", i) + ".arm";
+    if (!p["arm"].is_string() || p["arm"].get<std::string>().empty())
+      r.Fail(key, "expected the path of an arm file");
+    const std::string given = p["arm"].get<std::string>();
+    const std::string resolved = ResolvePath(given, file, resolve);
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec)) r.Fail(key, fmt::format("arm file '{}' not found", given));
+    p["arm"] = resolved;
+  }
   if (r.Has(doc, "seeds")) {
     const json& seeds = doc.at("seeds");
     if (!seeds.is_array() || seeds.empty())
@@ -582,6 +597,10 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           }
           if (!plants[pi].is_null()) {
             json p = plants[pi];
+            if (p.contains("arm")) {  // resolved by ParseSuite
+              doc["arm"] = p["arm"];
+              p.erase("arm");
+            }
             if (!p.contains("step_s") && base.contains("plant") &&
                 base["plant"].contains("step_s")) {
               p["step_s"] = base["plant"]["step_s"];

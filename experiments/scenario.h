@@ -51,7 +51,9 @@
 //                                 # keys as `controller`, rate_hz defaults to the scenario's)
 //   plants: [...]                 # optional; each replaces the scenario's plant (same keys as
 //                                 # `plant`, step_s defaults to the scenario's); a bare string
-//                                 # is {type: <string>}
+//                                 # is {type: <string>}; `arm: FILE` in an entry replaces
+//                                 # the scenario's arm file for that plant's runs, the
+//                                 # controller's model included (e.g. ideal valves)
 //   seeds: [1, 2, 3]              # optional, default: the scenario's seed
 //   overrides: {duration_s: 5}    # optional; top-level scenario keys applied to every scenario
 //

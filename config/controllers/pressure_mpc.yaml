@@ -51,7 +51,8 @@ solver:                         # Ipopt
   input_scale_pa: 10000.0
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
-input_delay_s: 0.04              # command dead time modelled in the prediction (s), < horizon·period_s
+input_delay_s: valves          # command dead time modelled in the prediction (s, < horizon·period_s);
+                               # valves: the arm file's valve dead time (0.04 s for sopra.yaml)
 disturbance:                    # offset-free MPC: disturbance estimated by a Kalman filter, held
   enabled: true                 # over the horizon (false: the paper's formulation)
   model: force_and_gain         # generalized_force | input_gain | force_and_gain
@@ -78,4 +79,5 @@ fallback: plan                  # plan: last accepted plan's next input | hold: 
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
 pressure_states:
   enabled: true
-  tau_s: 0.06                   # lag of the pseudo-pressure states (s)
+  tau_s: valves                 # lag of the pseudo-pressure states (s); valves: the arm file's
+                                # valve lag (0.06 s for sopra.yaml)

@@ -8,7 +8,7 @@ controllers:
   - {type: pressure_mpc}
   - {type: quasi_static}
 plants:
-  - {type: cvode, name: cvode_ideal_valves,
-     options: {rtol: 1.0e-6, atol: 1.0e-8, valves: {tau_s: 0.001, dead_time_s: 0.0}}}
+  - {type: cvode, name: cvode_ideal_valves, arm: ../arms/sopra_ideal_valves.yaml,
+     options: {rtol: 1.0e-6, atol: 1.0e-8}}
   - {type: cvode, options: {rtol: 1.0e-6, atol: 1.0e-8}}
   - {type: bullet}

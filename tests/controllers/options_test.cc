@@ -243,9 +243,24 @@ TEST(ControllerOptionsTest, InputDelayFromTheArmFilesValves) {
   EXPECT_NEAR(LoadMpcOptions("pressure_mpc", model, valves, "t.yaml").input_delay_s, dead, 1e-15);
   EXPECT_NEAR(LoadMpcOptions("robust_mpc", model, YAML::Load("{}"), "t.yaml").input_delay_s,
               dead + tau, 1e-15);
+  // The default follows the model it predicts with: with pressure states the lag is theirs.
+  EXPECT_NEAR(LoadMpcOptions("robust_mpc", model, YAML::Load("pressure_states: {enabled: true}"),
+                             "t.yaml")
+                  .input_delay_s,
+              dead, 1e-15);
   EXPECT_DOUBLE_EQ(
       LoadMpcOptions("robust_mpc", model, YAML::Load("input_delay_s: 0.02"), "t.yaml").input_delay_s,
       0.02);
+  EXPECT_NEAR(LoadMpcOptions("pressure_mpc", model, YAML::Load("pressure_states: {tau_s: valves}"),
+                             "t.yaml")
+                  .pressure_tau_s,
+              tau, 1e-15);
+  // An arm with other valves gives other numbers (the shipped ideal-valve arm).
+  const ArmModel ideal =
+      ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra_ideal_valves.yaml");
+  EXPECT_NEAR(LoadMpcOptions("robust_mpc", ideal, valves, "t.yaml").input_delay_s, 0.001, 1e-15);
+  EXPECT_EQ(LoadMpcOptions("pressure_mpc", ideal, valves, "t.yaml").input_delay_s, 0.0);
+  EXPECT_NEAR(DefaultMpcOptions("pressure_mpc", ideal).pressure_tau_s, 0.001, 1e-15);
   ExpectConfigError("input_delay_s: valve\n", "robust_mpc", "input_delay_s", "'valves'");
   ExpectConfigError("input_delay_s: [0.1]\n", "robust_mpc", "input_delay_s", "'valves'");
   ExpectConfigError("input_delay_s: -0.1\n", "robust_mpc", "input_delay_s", "[0, 10]");

@@ -71,19 +71,18 @@ Scenario PaperScenario(const std::string& name, const std::string& controller, b
                             testing::SourceResolver());
   s.controller.type = s.controller.name = controller;
   s.controller.options = nlohmann::json::object();
-  if (ideal_valves) {
-    s.plant.options["valves"] = {{"tau_s", 0.001}, {"dead_time_s", 0.0}};
-    // The paper's simulation: the controller's model has no valves either.
-    if (controller == "robust_mpc") s.controller.options["input_delay_s"] = 0.0;
-  }
+  // The paper's simulation: ideal valves in the plant and in the controller's model (the figure's
+  // cvode_ideal_valves plant, config/suites/paper_circle.yaml).
+  if (ideal_valves) s.arm_file = testing::SourceDir() + "/config/arms/sopra_ideal_valves.yaml";
   return s;
 }
 
 // Paper: "[quasi-static] needs double the time of our MPC to follow the same trajectory, while
 // running at the same rate". As a property: MPC RMSE ≤ ½ quasi-static RMSE on the default circle
 // at the same rate (15 Hz) and period (10 s), one lap, on CVODE — robust_mpc in the paper's
-// simulation setting (ideal valves, a controller without them), and both MPCs with the fitted
-// valve lag and dead time, which each models in its own way (robust_mpc as a dead time).
+// simulation setting (ideal valves, in the plant and the controller's model alike), and both MPCs
+// with the fitted valve lag and dead time, which each models in its own way (robust_mpc as a dead
+// time, pressure_mpc as pressure states behind one).
 TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
   const std::pair<const char*, bool> cases[] = {
       {"robust_mpc", true}, {"robust_mpc", false}, {"pressure_mpc", false}};

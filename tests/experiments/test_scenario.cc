@@ -154,6 +154,32 @@ TEST(Suite, ExpandsScenariosControllersPlantsSeedsInOrder) {
   EXPECT_EQ(shard2[2].index, 7);
 }
 
+// A plant entry's `arm` changes the arm of that plant's runs only, for the plant and the
+// controller's model alike; the runs of the other plants keep the scenario's; a missing file is
+// named at the entry.
+TEST(Suite, APlantEntrysArmReplacesTheScenariosArmForItsRunsOnly) {
+  const auto dir = testing::TempDir("suite_arm");
+  const std::string file = (dir / "s.yaml").string();
+  const std::string scen = TestData("fake_circle.yaml");
+  const std::string ideal = testing::SourceDir() + "/config/arms/sopra_ideal_valves.yaml";
+  testing::WriteText(file, "scenarios: [" + scen + "]\nplants: [{type: fake, name: a, arm: " +
+                               ideal + "}, {type: fake, name: b}]\n");
+  const auto runs = ExpandSuite(LoadSuite(file, SourceResolver()), SourceResolver());
+  ASSERT_EQ(runs.size(), 2u);
+  const Scenario plain = LoadScenario(scen, SourceResolver());
+  EXPECT_EQ(runs[0].scenario.arm_file, ideal);
+  EXPECT_EQ(runs[1].scenario.arm_file, plain.arm_file);
+  testing::WriteText(file, "scenarios: [" + scen + "]\nplants: [{type: fake, arm: nothere.yaml}]\n");
+  try {
+    LoadSuite(file, SourceResolver());
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), file);
+    EXPECT_EQ(e.key(), "plants[0].arm");
+    EXPECT_THAT(e.why(), HasSubstr("not found"));
+  }
+}
+
 TEST(Suite, BadSuiteEntriesNameTheSuiteFile) {
   const auto dir = testing::TempDir("suite");
   const std::string file = (dir / "s.yaml").string();

@@ -55,6 +55,25 @@ TEST_F(LoaderTest, ShippedSopraHasDesignValues) {
   EXPECT_DOUBLE_EQ(p.valves[5].dead_time_s, 0.04);
 }
 
+// config/arms/sopra_ideal_valves.yaml is sopra.yaml with ideal valves and nothing else: with
+// the valves and the name put back, both write the same file.
+TEST_F(LoaderTest, IdealValveArmIsSopraWithIdealValves) {
+  const ArmParams sopra = LoadArmParams(testing::SopraPath());
+  ArmParams ideal = LoadArmParams(SOFTMPC_SOURCE_DIR "/config/arms/sopra_ideal_valves.yaml");
+  ASSERT_EQ(ideal.valves.size(), sopra.valves.size());
+  for (const auto& v : ideal.valves) {
+    EXPECT_LE(v.tau_s, 1e-3);
+    EXPECT_EQ(v.dead_time_s, 0.0);
+  }
+  ideal.valves = sopra.valves;
+  ideal.name = sopra.name;
+  const auto a = Write("");
+  const auto b = a.parent_path() / "ideal_as_sopra.yaml";
+  SaveArmParams(sopra, a);
+  SaveArmParams(ideal, b);
+  EXPECT_EQ(ReadFile(a.string()), ReadFile(b.string()));
+}
+
 TEST_F(LoaderTest, MissingKey) {
   ConfigError e = Fail("    mass_kg: 0.082\n", "");
   EXPECT_EQ(e.key(), "segments[1].mass_kg");
