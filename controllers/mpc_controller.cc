@@ -93,6 +93,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.pressure_states = true;
     o.input_delay_s = ValveInputDelay(model, true);   // `valves`: their dead time
     o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
+    o.weights.du = 1e-10;        // 3e-11 chatters on the identified arm (docs/robustness.md)
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
   } else if (type == "joint_mpc") {
@@ -113,11 +114,11 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   const int nq = model.nq();
   o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
   o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
-  if (type == "robust_mpc") {
-    // A tight prior and a slow gain: the measured-pressure time update misreads the valves'
-    // first transients, which a loose prior turns into a gain estimate at its bound within
-    // 0.3 s (Bullet: a 12 cm start excursion); a fast gain chases the cross-coupling of a real
-    // arm's chambers, which no diagonal gain has, and oscillates (identified arm: path ratio 2).
+  if (type == "robust_mpc" || type == "pressure_mpc") {
+    // A tight prior and a slow gain: the first valve transients, read through a loose prior,
+    // throw the gain estimate to its bound within 0.3 s (robust_mpc on Bullet: a 12 cm start
+    // excursion); a fast gain chases the cross-coupling of a real arm's chambers, which no
+    // diagonal gain has, and oscillates (identified arm: path ratio 2.1 and 3.4).
     o.disturbance.initial_force_nm = 0.002;
     o.disturbance.initial_gain = 0.02;
     o.disturbance.process_gain.setConstant(1e-4);

@@ -10,7 +10,8 @@ weights:
   tip_terminal: 500.0           # Q_N (1/m²)
   dq: 1.0e-4                    # S = dq·I on q̇_k (s²/rad²)
   u: 1.0e-12                    # R = u·I on u_k (1/Pa²)
-  du: 3.0e-11                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²)
+  du: 1.0e-10                   # R_Δ = du·I on u_k - u_{k-1} (1/Pa²); 3e-11 chatters on the
+                                # identified arm (path ratio 3.4)
   initial_q: 1.0e4              # (q_0 - q_meas)² weight (1/rad²); 0 = paper (box only)
   initial_dq: 1.0               # (q̇_0 - q̇_meas)² weight (s²/rad²); small = robust to valve lag
   initial_pressure: 1.0e-8      # pressure states' (p_0 - p_meas)² weight (1/Pa²)
@@ -65,13 +66,14 @@ disturbance:                    # offset-free MPC: disturbance estimated by a Ka
     dq_radps: 1.0e-3
     pressure_pa: 10000.0        # the valve model is rough
     force_nm: 1.0e-4            # random walk of d (one number or nq); sets how fast d_hat moves
-    gain: 3.0e-3                # random walk of the actuation-gain error (one number or nu)
+    gain: 1.0e-4                # random walk of the actuation-gain error (one number or nu); slow:
+                                # a fast gain chases a real arm's chamber cross-coupling
   measurement_noise:            # standard deviations
     q_rad: 1.0e-4
     dq_radps: 1.0               # the estimator's finite-difference qdot lags: barely trusted
     pressure_pa: 300.0          # pressure sensors are accurate
-  initial_force_nm: 0.01
-  initial_gain: 0.1
+  initial_force_nm: 0.002       # prior standard deviations: tight, or the first valve transients
+  initial_gain: 0.02            # throw the estimate to its bounds
   max_force_nm: 0.3             # |d_hat| bound (N m)
   max_gain: 0.5                 # |gain error| bound
 feasibility_tolerance: 1.0e-6   # every solution must meet its constraints to this (relative)
