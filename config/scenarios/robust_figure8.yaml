@@ -1,7 +1,10 @@
-# A figure-8 for the robustness figure: 16 cm × 8 cm at z = -0.275 m, two laps of 12 s, inside
-# the reachable circle's 8 cm radius, so every robustness case can follow it statically inside its
-# limits (paper.md states the peak per case). The curvature changes sign twice per lap, which a
-# circle never asks for. Otherwise as robust_circle.
+# A figure-8 for the robustness figure: 16 cm x 8 cm at z = -0.275 m (the reachable circle's
+# plane), two laps of 12 s. The curvature of the path changes sign twice per lap, which a circle
+# never asks for, and its crossing lies right below the base, where the arm has to shorten in an
+# S-bend: 98 % of p_max statically on the nominal arm, more with most model errors, so the
+# figure holds it to "stable and no worse than quasi-static" (paper.md gives the peak per case).
+# A planar figure-8 through the axis needs 80 % or more at any height from -0.26 to -0.285 m
+# (scanned over the robustness cases). Otherwise as robust_circle.
 name: robust_figure8
 arm: config/arms/sopra_mirrored.yaml
 plant:
