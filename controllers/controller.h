@@ -1,5 +1,8 @@
 // The controller lifecycle (MuJoCo MPC Planner style): configured and allocated once, then
-// Compute(observation, reference preview) → command, with no allocation, plus stats.
+// Compute(observation, reference preview) → command, plus stats. Not allocation-free: the model
+// update, linearisation, OCP evaluation, DARE and limiter are (the allocation tests under
+// tests/), but an MPC step also runs Ipopt and Eigen's matrix exponential, and the quasi-static
+// step the static-pressure solve (model/statics.cc), which allocate.
 #pragma once
 
 #include <Eigen/Core>

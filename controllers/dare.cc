@@ -44,6 +44,10 @@ void DareSolver::Resize(int n, int m) {
     M->resize(n, n);
   Rinv_Bt_.resize(m, n);
   BtP_.resize(m, n);
+  BtPA_.resize(m, n);
+  SinvBtPA_.resize(m, n);
+  KtR_.resize(n, m);
+  res_.resize(n, n);
   S_.resize(m, m);
   lu_n_ = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
   lu_m_ = Eigen::PartialPivLU<Eigen::MatrixXd>(m);
@@ -70,7 +74,7 @@ bool DareSolver::Doubling(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
     tmp2_.noalias() = Ak_.transpose() * tmp_;
     const double dH = tmp2_.norm();
     Hk_ += tmp2_;
-    Hk_ = 0.5 * (Hk_ + Hk_.transpose()).eval();
+    Symmetrize(&Hk_);
     // G_{k+1} = G_k + A_k W⁻¹ G_k A_kᵀ
     tmp_.noalias() = Ak_ * WG_;
     Gk_.noalias() += tmp_ * Ak_.transpose();
@@ -90,8 +94,34 @@ void DareSolver::Gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   S_ = R;
   S_.noalias() += BtP_ * B;
   lu_m_.compute(S_);
+  BtPA_.noalias() = BtP_ * A;
   K->resize(m_, n_);
-  K->noalias() = -lu_m_.solve(BtP_ * A);
+  K->noalias() = lu_m_.solve(BtPA_);
+  *K *= -1.0;
+}
+
+void DareSolver::Symmetrize(Eigen::MatrixXd* M) {
+  tmp_ = M->transpose();
+  *M += tmp_;
+  *M *= 0.5;
+}
+
+double DareSolver::Residual(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                            const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
+                            const Eigen::MatrixXd& P) {
+  // DareRelativeResidual in the preallocated buffers.
+  BtP_.noalias() = B.transpose() * P;
+  S_ = R;
+  S_.noalias() += BtP_ * B;
+  lu_m_.compute(S_);
+  BtPA_.noalias() = BtP_ * A;
+  SinvBtPA_.noalias() = lu_m_.solve(BtPA_);
+  tmp_.noalias() = P * A;
+  res_.noalias() = A.transpose() * tmp_;
+  res_.noalias() -= BtPA_.transpose() * SinvBtPA_;
+  res_ += Q;
+  res_ -= P;
+  return res_.norm() / std::max(1.0, P.norm());
 }
 
 bool DareSolver::NewtonStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
@@ -101,7 +131,8 @@ bool DareSolver::NewtonStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   Ac_ = A;
   Ac_.noalias() += B * (*K);
   Qc_ = Q;
-  Qc_.noalias() += K->transpose() * R * (*K);
+  KtR_.noalias() = K->transpose() * R;
+  Qc_.noalias() += KtR_ * (*K);
   X_ = Qc_;
   for (int it = 0; it < options_.max_doubling_iterations; ++it) {
     tmp_.noalias() = X_ * Ac_;
@@ -112,7 +143,8 @@ bool DareSolver::NewtonStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
     if (!X_.allFinite()) return false;
     if (Y_.norm() <= 1e-17 * std::max(1.0, X_.norm())) break;
   }
-  *P = 0.5 * (X_ + X_.transpose());
+  *P = X_;
+  Symmetrize(P);
   Gain(A, B, R, *P, K);
   return P->allFinite() && K->allFinite();
 }
@@ -129,9 +161,11 @@ bool DareSolver::ValueIteration(const Eigen::MatrixXd& A, const Eigen::MatrixXd&
     lu_m_.compute(S_);
     tmp_.noalias() = (*P) * A;
     X_.noalias() = A.transpose() * tmp_;
-    X_.noalias() -= (BtP_ * A).transpose() * lu_m_.solve(BtP_ * A);
+    BtPA_.noalias() = BtP_ * A;
+    SinvBtPA_.noalias() = lu_m_.solve(BtPA_);
+    X_.noalias() -= BtPA_.transpose() * SinvBtPA_;
     X_ += Q;
-    X_ = 0.5 * (X_ + X_.transpose()).eval();
+    Symmetrize(&X_);
     if (!X_.allFinite()) return false;
     const double d = (X_ - *P).norm();
     *P = X_;
@@ -158,12 +192,12 @@ DareResult DareSolver::Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   result.iterations = iterations;
   if (ok) {
     Gain(A, B, R, *P, K);
-    result.relative_residual = DareRelativeResidual(A, B, Q, R, *P);
+    result.relative_residual = Residual(A, B, Q, R, *P);
     for (int s = 0; s < options_.max_refinement_steps &&
                     !(result.relative_residual <= options_.tolerance);
          ++s) {
       if (!NewtonStep(A, B, Q, R, P, K)) break;
-      result.relative_residual = DareRelativeResidual(A, B, Q, R, *P);
+      result.relative_residual = Residual(A, B, Q, R, *P);
       ++result.iterations;
     }
     if (std::isfinite(result.relative_residual) && result.relative_residual <= 1e3 * options_.tolerance) {
@@ -175,7 +209,7 @@ DareResult DareSolver::Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   if (ValueIteration(A, B, Q, R, P, &iterations)) {
     Gain(A, B, R, *P, K);
     result.iterations += iterations;
-    result.relative_residual = DareRelativeResidual(A, B, Q, R, *P);
+    result.relative_residual = Residual(A, B, Q, R, *P);
     if (std::isfinite(result.relative_residual) && result.relative_residual <= 1e3 * options_.tolerance) {
       result.status = DareStatus::kFallbackConverged;
       return result;

@@ -63,10 +63,16 @@ class DareSolver {
   bool ValueIteration(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                       const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R, Eigen::MatrixXd* P,
                       int* iterations);
+  /// DareRelativeResidual without allocating.
+  double Residual(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+                  const Eigen::MatrixXd& R, const Eigen::MatrixXd& P);
+  /// M = (M + Mᵀ)/2 in place (n×n, through tmp_).
+  void Symmetrize(Eigen::MatrixXd* M);
 
   DareOptions options_;
   int n_ = -1, m_ = -1;
-  Eigen::MatrixXd Ak_, Gk_, Hk_, W_, WA_, WG_, tmp_, tmp2_, Rinv_Bt_, S_, BtP_, Ac_, Qc_, X_, Y_;
+  Eigen::MatrixXd Ak_, Gk_, Hk_, W_, WA_, WG_, tmp_, tmp2_, Rinv_Bt_, S_, BtP_, BtPA_, SinvBtPA_,
+      KtR_, res_, Ac_, Qc_, X_, Y_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_n_, lu_m_;
 };
 

@@ -28,6 +28,7 @@ LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearMo
   lu_B_ = Eigen::PartialPivLU<Eigen::MatrixXd>(nq_);
   Binv_K_.setZero(nq_, nq_);
   Binv_.setZero(nq_, nq_);
+  identity_.setIdentity(nq_, nq_);
   Binv_D_.setZero(nq_, nq_);
   Binv_A_.setZero(nq_, nu_);
   Binv_cg_.setZero(nq_);
@@ -94,7 +95,7 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
     out->wc.segment(nq, nq).noalias() += ws.Binv_dg_ * data.q;
   }
   if (ws.nd_ > 0) {
-    ws.Binv_ = ws.lu_B_.inverse();
+    ws.Binv_.noalias() = ws.lu_B_.solve(ws.identity_);  // inverse() allocates a temporary
     out->Ec.setZero();
     out->Ec.block(nq, 0, nq, nq) = ws.Binv_;
   }

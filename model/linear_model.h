@@ -47,7 +47,8 @@ struct LinearModel {
   int nu() const { return static_cast<int>(Bc.cols()); }
 };
 
-/// Preallocated buffers for Linearize/Discretize.
+/// Preallocated buffers for Linearize/Discretize: Linearize allocates nothing once the outputs
+/// have their sizes; the matrix exponential of Discretize allocates inside Eigen (a fixed amount).
 class LinearModelWorkspace {
  public:
   LinearModelWorkspace(const ArmModel& model, const LinearModelOptions& options);
@@ -66,7 +67,7 @@ class LinearModelWorkspace {
   Eigen::MatrixXd dg_dq_, Binv_dg_;
   Eigen::VectorXd q_fd_, g_plus_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_B_;
-  Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_, Binv_;
+  Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_, Binv_, identity_;
   Eigen::VectorXd Binv_cg_, cg_;
   Eigen::MatrixXd M_, E_;  // augmented matrix and its exponential
 };

@@ -3,7 +3,7 @@ softmpc_test(controllers_unit_test
           disturbance_estimator_test.cc
   LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_allocation_test
-  SOURCES allocation_test.cc
+  SOURCES allocation_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
   LIBS softmpc::controllers softmpc::model)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_test.cc)
   softmpc_test(controllers_closed_loop_test

@@ -1,30 +1,17 @@
-// The hot path allocates nothing after setup (docs/design.md): OCP cost/gradient/Hessian evaluation with
-// every term, the DARE on reused sizes, and the command limiter. Counted with a global
-// operator new replacement (Drake LimitMalloc style).
+// The hot path allocates nothing after setup (docs/design.md): OCP cost/gradient/Hessian
+// evaluation with every term, the DARE on reused sizes with the shipped refinement, and the
+// command limiter. Counted with the test tree's malloc counter (tests/common), which sees Eigen's
+// malloc as well as operator new; the test first shows that it counts both.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <memory>
+#include <vector>
 
 #include "controllers/command_limiter.h"
 #include "controllers/dare.h"
 #include "controllers/ocp.h"
 #include "controllers/ocp_terms.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// Replacement global allocation functions (malloc/free underneath, as the standard allows).
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/common/allocation_counter.h"
 
 namespace softmpc {
 namespace {
@@ -57,22 +44,54 @@ TEST(AllocationTest, OcpEvaluationDareAndLimiterDoNotAllocate) {
   Eigen::MatrixXd A = Eigen::MatrixXd::Identity(8, 8) * 0.9, B = Eigen::MatrixXd::Ones(8, 4) * 0.1,
                   Q = Eigen::MatrixXd::Identity(8, 8), R = Eigen::MatrixXd::Identity(4, 4), P, K;
   A(0, 1) = 0.1;
-  DareOptions dopt;
-  dopt.max_refinement_steps = 0;  // the residual check allocates; the iteration must not
-  DareSolver dare(dopt);
-  dare.Solve(A, B, Q, R, &P, &K);
+  // Every path of the solver: a tolerance below what doubling reaches, so that the shipped 3
+  // Newton refinement steps all run (1e3·tolerance still accepts the result), and doubling
+  // stopped after one step with no refinement, so that the value-iteration fallback runs.
+  DareOptions newton, fallback;
+  newton.max_refinement_steps = 3;
+  newton.tolerance = 1e-17;
+  fallback.max_doubling_iterations = 1;
+  fallback.max_refinement_steps = 0;
+  DareSolver dare(newton), dare_fallback(fallback);
+  dare.Solve(A, B, Q, R, &P, &K);  // warm-up: the buffers reach their sizes
+  dare_fallback.Solve(A, B, Q, R, &P, &K);
 
   CommandLimiter lim(model, 5000, 0);
   Eigen::VectorXd u_prev = Eigen::VectorXd::Zero(4), u = Eigen::VectorXd::Constant(4, 1e5);
 
-  const long before = g_allocations.load();
+  // The counter counts: Eigen (malloc) and operator new.
+  long probe = testing::AllocationCount();
+  Eigen::VectorXd fresh(64);
+  fresh.setZero();
+  EXPECT_GT(testing::AllocationCount(), probe);
+  probe = testing::AllocationCount();
+  auto boxed = std::make_unique<double>(1.0);
+  EXPECT_GT(testing::AllocationCount(), probe);
+
+  long ocp_allocations = 0, dare_allocations = 0, limiter_allocations = 0;
+  int refinements = 0;
   for (int i = 0; i < 10; ++i) {
+    A(0, 1) = 0.1 + 0.01 * i;  // a new problem each time, same sizes
+    long before = testing::AllocationCount();
     t->SetReference(preview);
     ocp.Evaluate(z, &g, hv.data());
+    ocp_allocations += testing::AllocationCount() - before;
+    before = testing::AllocationCount();
+    const DareResult r = dare.Solve(A, B, Q, R, &P, &K);
+    const DareResult rf = dare_fallback.Solve(A, B, Q, R, &P, &K);
+    dare_allocations += testing::AllocationCount() - before;
+    EXPECT_EQ(r.status, DareStatus::kConverged);
+    refinements += r.iterations;
+    EXPECT_EQ(rf.status, DareStatus::kFallbackConverged);
+    before = testing::AllocationCount();
     lim.Apply(u_prev, u);
+    limiter_allocations += testing::AllocationCount() - before;
   }
-  EXPECT_EQ(g_allocations.load() - before, 0) << "OCP evaluation or limiter allocated";
-  (void)dare;
+  EXPECT_EQ(ocp_allocations, 0) << "OCP evaluation allocated";
+  EXPECT_EQ(dare_allocations, 0) << "DARE allocated";
+  EXPECT_EQ(limiter_allocations, 0) << "limiter allocated";
+  EXPECT_GT(refinements, 10 * 3);  // doubling and the Newton steps ran each time
+  (void)*boxed;
 }
 
 }  // namespace

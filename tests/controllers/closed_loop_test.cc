@@ -8,6 +8,7 @@
 #include <set>
 
 #include "closed_loop.h"
+#include "controllers/command_limiter.h"
 #include "controllers/factory.h"
 #include "controllers/ipopt_solver.h"
 #include "controllers/mpc_controller.h"
@@ -140,6 +141,50 @@ TEST(ClosedLoopTest, RobustMpcHoldsStaticTargetAndEveryPlanRespectsItsConstraint
   EXPECT_LT(c.dare_result().relative_residual, 1e-9);
 }
 
+// The tube law as documented: u = u₀ + sat(K (x_meas − x₀)), read off one step's solution, its
+// DARE gain and its measured state, then through the rate limiter from the previous command;
+// once with the correction inside max_correction_pa and once saturated by it.
+TEST(ClosedLoopTest, TubeLawIsTheNominalInputPlusTheSaturatedCorrection) {
+  const ArmModel model = Sopra();
+  ArmData data = model.MakeData();
+  Eigen::VectorXd q(4), u_static(4), p(6);
+  q << 0.3, -0.1, 0.25, 0.15;
+  StaticPseudoPressure(model, data, q, u_static);
+  PseudoToChamber(model, u_static, p);
+  Kinematics(model, data, q);
+  Observation obs;
+  obs.q = q;
+  obs.dq = Eigen::Vector4d(0.08, -0.05, 0.12, -0.04);  // moving: x₀ may differ from x_meas
+  obs.chamber_pressures = p;
+  ReferencePreview ref;
+  for (double max_correction : {1e6, 2.0}) {
+    SCOPED_TRACE(max_correction);
+    MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+    o.input_delay_s = 0;
+    o.disturbance.enabled = false;
+    o.tube.max_correction_pa = max_correction;
+    MpcController c(model, o);
+    ref.points.assign(o.horizon + 1, data.tip);
+    c.Reset(obs);
+    const Command cmd = c.Compute(obs, ref);
+    ASSERT_FALSE(c.stats().fallback);
+    const OcpDims& dims = c.ocp().dims();
+    const Eigen::VectorXd u0 = c.solution().z.segment(dims.u_offset(0), dims.nu);
+    const Eigen::VectorXd x0 = c.solution().z.head(dims.nx);
+    const Eigen::VectorXd correction = c.tube_gain() * (c.measured_state() - x0);
+    ASSERT_GT(c.tube_gain().norm(), 0);
+    // About 20 Pa here: far above the comparison tolerance (1e-9 of 30 kPa).
+    ASSERT_GT(correction.cwiseAbs().maxCoeff(), 5.0) << "the case must move the command";
+    Eigen::VectorXd expected =
+        u0 + correction.cwiseMax(-max_correction).cwiseMin(max_correction);
+    const CommandLimiter limiter(model, o.constraints.du_max_pa, 0.0);
+    Eigen::VectorXd u_prev(4);
+    ChamberToPseudo(model, p, u_prev);
+    limiter.Apply(u_prev, expected);
+    EXPECT_LT((cmd.pseudo_pressures - expected).norm(), 1e-9 * expected.norm());
+  }
+}
+
 TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
   const ArmModel model = Sopra();
   LoopOptions lo;
@@ -194,32 +239,39 @@ TEST(ClosedLoopTest, PressureStateMpcBeatsRobustMpcWithRealValveDynamics) {
   EXPECT_EQ(rr.inadmissible_commands, 0);
 }
 
-// At 30 Hz the valves' dead time (0.04 s) exceeds a control period: one whole step plus a
-// fraction, the whole-step part entering through the commands already sent.
+// At 30 Hz a 0.05 s dead time is one whole period plus half of one: the whole-step part enters
+// through the commands already sent, the half through the split hold (B_1 u_{k−2} for r, then
+// B_d u_{k−1}). The same pressure_mpc with the delay rounded to whole periods either way (which
+// drops the split) tracks worse: the split itself is what the exact delay buys.
 TEST(ClosedLoopTest, PressureStateMpcModelsADeadTimeLongerThanAPeriod) {
   const ArmModel model = Sopra();
   LoopOptions lo;
   lo.reference = Circle(10.0);
   lo.duration_s = 5;
+  lo.metrics_from_s = 1;
   lo.plant.tau_s = 0.06;
-  lo.plant.dead_time_s = 0.04;
-  MpcOptions ro = ShippedMpcOptions("robust_mpc", model);
-  ro.period_s = 1.0 / 30;
-  ro.horizon = 14;  // the same 0.47 s preview
-  MpcController robust(model, ro);
-  lo.du_max_pa = ro.constraints.du_max_pa;
-  const LoopResult rr = RunLoop(robust, model, lo);
-  Report("robust_mpc 30 Hz circle, valves", rr);
-  MpcOptions po = ShippedMpcOptions("pressure_mpc", model);
-  po.period_s = 1.0 / 30;
-  po.horizon = 14;
-  MpcController pressure(model, po);
-  const LoopResult rp = RunLoop(pressure, model, lo);
-  Report("pressure_mpc 30 Hz circle, valves", rp);
-  EXPECT_LT(rp.rmse_m, rr.rmse_m);
-  EXPECT_LT(rp.rmse_m, 1.5e-3);
-  EXPECT_EQ(rp.fallbacks, 0);
-  EXPECT_EQ(rp.inadmissible_commands, 0);
+  lo.plant.dead_time_s = 0.05;
+  const double T = 1.0 / 30;
+  auto run = [&](double delay_s) {
+    MpcOptions po = ShippedMpcOptions("pressure_mpc", model);
+    po.period_s = T;
+    po.horizon = 14;  // the same 0.47 s preview
+    po.input_delay_s = delay_s;
+    po.disturbance.enabled = false;  // the delay model alone, nothing to absorb its error
+    MpcController pressure(model, po);
+    lo.du_max_pa = po.constraints.du_max_pa;
+    const LoopResult r = RunLoop(pressure, model, lo);
+    EXPECT_EQ(r.fallbacks, 0) << delay_s;
+    EXPECT_EQ(r.inadmissible_commands, 0) << delay_s;
+    return r;
+  };
+  const LoopResult exact = run(0.05), one = run(T), two = run(2 * T);
+  Report("pressure_mpc 30 Hz circle, dead time 0.05 s modelled", exact);
+  Report("pressure_mpc 30 Hz circle, modelled as 1 period", one);
+  Report("pressure_mpc 30 Hz circle, modelled as 2 periods", two);
+  EXPECT_LT(exact.rmse_m, 0.5e-3);  // measured 0.26 mm (rounded: 0.53 and 0.64 mm)
+  EXPECT_LT(exact.rmse_m, one.rmse_m);
+  EXPECT_LT(exact.rmse_m, two.rmse_m);
 }
 
 TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
@@ -311,6 +363,7 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
     SCOPED_TRACE(policy);
     MpcOptions o = ShippedMpcOptions("robust_mpc", model);
     o.fallback = policy;
+    o.input_delay_s = 0;  // the test plant's valves are ideal: the controller is told so
     MpcController c(model, o);
     using F = FaultySolver::Fault;
     // Solver calls (not steps): observation faults skip the solver.
@@ -331,8 +384,15 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
       if (k == 60) obs->time_s = std::nan("");
       last_time = obs->time_s;
     };
-    int fallback_steps = 0, hold_mismatch = 0, obs_fallback_mismatch = 0;
+    int fallback_steps = 0, hold_mismatch = 0, obs_fallback_mismatch = 0, plan_mismatch = 0;
+    int plan_fallbacks = 0;
     Eigen::VectorXd previous;
+    // `plan`: the j-th fallback after an accepted plan sends that plan's input j (through the
+    // same limiter, from the previous command), not the held command nor a neighbouring input.
+    const CommandLimiter limiter(model, o.constraints.du_max_pa, 0.0);
+    const OcpDims& dims = c.ocp().dims();
+    Eigen::MatrixXd plan(dims.nu, dims.horizon);
+    int since_plan = -1;
     lo.check = [&](int k, const Controller& ctl, const Observation&, const Command& cmd) {
       const bool fb = ctl.stats().fallback;
       if (fb) ++fallback_steps;
@@ -340,6 +400,18 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
         ++obs_fallback_mismatch;
       if (policy == "hold" && fb && previous.size() && cmd.pseudo_pressures != previous)
         ++hold_mismatch;
+      if (!fb) {
+        for (int j = 0; j < dims.horizon; ++j)
+          plan.col(j) = c.solution().z.segment(dims.u_offset(j), dims.nu);
+        since_plan = 0;
+      } else if (policy == "plan" && since_plan >= 0 && ++since_plan < dims.horizon) {
+        Eigen::VectorXd expected = plan.col(since_plan);
+        limiter.Apply(previous, expected);
+        ++plan_fallbacks;
+        if (!cmd.pseudo_pressures.isApprox(expected, 1e-12)) ++plan_mismatch;
+        // The plan's inputs differ from step to step: the check can tell them apart.
+        if (plan.col(since_plan).isApprox(plan.col(since_plan - 1), 1e-9)) ++plan_mismatch;
+      }
       previous = cmd.pseudo_pressures;
     };
     const LoopResult r = RunLoop(c, model, lo);
@@ -349,7 +421,9 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
     EXPECT_EQ(fallback_steps, r.fallbacks);
     EXPECT_EQ(obs_fallback_mismatch, 0);
     EXPECT_EQ(hold_mismatch, 0);
-    EXPECT_LT(r.rmse_m, 5e-3);  // recovers and keeps tracking
+    EXPECT_EQ(plan_mismatch, 0);
+    if (policy == "plan") EXPECT_GE(plan_fallbacks, 6);
+    EXPECT_LT(r.rmse_m, 3e-3);  // recovers and keeps tracking (measured 1.2 mm plan, 1.5 mm hold)
   }
 }
 
@@ -434,11 +508,25 @@ TEST(QuasiStaticTest, BadReferenceHoldsTheCommandAndCounts) {
   ref.points = {Eigen::Vector3d(0.05, 0.0, -0.27)};
   const Eigen::VectorXd first = c.Compute(obs, ref).pseudo_pressures;
   EXPECT_FALSE(c.stats().fallback);
-  // Moves towards the static pressure of the target, by at most Δu_max per entry.
-  Eigen::VectorXd u0(4);
+  // The closed-loop law, step by step: the measured tip (here the model's at q = 0, no mocap
+  // tip given) is off by e, the target moves by feedback_gain·e, its static pressure u* comes
+  // from IK started at the observed q, and the command moves gain·(u* − u₀) towards it through
+  // the rate limiter.
+  const QuasiStaticOptions qo = ShippedQuasiStaticOptions();
+  ArmData data = model.MakeData();
+  Kinematics(model, data, obs.q);
+  const Eigen::Vector3d target = ref.points[0] + qo.feedback_gain * (ref.points[0] - data.tip);
+  Eigen::VectorXd q_ik = obs.q, u_star(4), u0(4);
+  SolveIk(model, data, target, qo.ik, q_ik);
+  StaticPseudoPressure(model, data, q_ik, u_star);
+  const CommandLimiter limiter(model, qo.du_max_pa, 0.0);
+  limiter.ProjectAdmissible(u_star);
   ChamberToPseudo(model, obs.chamber_pressures, u0);
-  EXPECT_GT((first - u0).norm(), 0);
-  EXPECT_LE((first - u0).cwiseAbs().maxCoeff(), ShippedQuasiStaticOptions().du_max_pa * (1 + 1e-12));
+  Eigen::VectorXd expected = u0 + qo.gain * (u_star - u0);
+  limiter.Apply(u0, expected);
+  EXPECT_LT((first - expected).norm(), 1e-9 * expected.norm());
+  EXPECT_LT((first - u_star).norm(), (u0 - u_star).norm());  // towards u*, not away
+  EXPECT_LE((first - u0).cwiseAbs().maxCoeff(), qo.du_max_pa * (1 + 1e-12));
   ref.points = {Eigen::Vector3d(std::nan(""), 0, 0)};
   const Eigen::VectorXd held = c.Compute(obs, ref).pseudo_pressures;
   EXPECT_TRUE(c.stats().fallback);

@@ -21,6 +21,7 @@ TEST(CommandLimiterTest, AnyCandidateBecomesAdmissible) {
     std::uniform_real_distribution<double> big(-2e5, 2e5);
     std::uniform_int_distribution<int> pick(0, 9);
     Eigen::VectorXd u_prev = Eigen::VectorXd::Zero(4), p(6);
+    bool reached_limit = false;
     for (int step = 0; step < 3000; ++step) {
       Eigen::VectorXd u(4);
       for (int i = 0; i < 4; ++i) {
@@ -30,18 +31,27 @@ TEST(CommandLimiterTest, AnyCandidateBecomesAdmissible) {
       lim.Apply(u_prev, u);
       ASSERT_TRUE(lim.Admissible(u_prev, u)) << u.transpose();
       ASSERT_LE(HexagonLoad(model, u), 1.0);
+      // The limits themselves, not only the limiter's own Admissible(): the rate per entry and,
+      // in box mode, the box.
+      ASSERT_TRUE(u.allFinite());
+      ASSERT_LE((u - u_prev).cwiseAbs().maxCoeff(), 5000 * (1 + 1e-12));
+      if (box > 0) ASSERT_LE(u.cwiseAbs().maxCoeff(), box * (1 + 1e-12));
       lim.ToChambers(u, p);
       ASSERT_TRUE(p.allFinite());
       ASSERT_GE(p.minCoeff(), 0.0);
       ASSERT_LE(p.maxCoeff(), model.p_max());
+      if (HexagonLoad(model, u) >= 1 - 1e-9 ||
+          (box > 0 && u.cwiseAbs().maxCoeff() >= box * (1 - 1e-9)))
+        reached_limit = true;
       // The chambers reproduce u exactly (no clipping happened inside PseudoToChamber).
       Eigen::VectorXd back(4);
       ChamberToPseudo(model, p, back);
       ASSERT_LT((back - u).norm(), 1e-6);
       u_prev = u;
     }
-    // The walk reached the hexagon boundary (the test exercises the hexagon cut).
-    EXPECT_GT(HexagonLoad(model, u_prev), 0.0);
+    // The walk reached a limit (the test exercises the cut): some step ended on the hexagon's
+    // boundary or, in box mode, on the box.
+    EXPECT_TRUE(reached_limit) << "box " << box;
   }
 }
 

@@ -66,6 +66,7 @@ class FakePlant final : public Plant {
     p_ = s.values.segment<3>(2);
     sample_ = 0;
     steps.clear();
+    received.clear();
   }
   PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                        const Eigen::Ref<const Eigen::VectorXd>& p) const override {
@@ -76,6 +77,7 @@ class FakePlant final : public Plant {
     return s;
   }
   StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& p) override {
+    received.push_back(p);  // as sent, before this plant's own checks
     if (!p.allFinite() || p.size() != 3) return StepStatus::kCommandRejected;
     if (o_.fail_at_s >= 0 && t_ >= o_.fail_at_s) return StepStatus::kIntegratorFailure;
     p_ = p.cwiseMax(0.0).cwiseMin(kFakePmax);
@@ -126,6 +128,8 @@ class FakePlant final : public Plant {
     Eigen::Vector3d p;
   };
   std::vector<StepRecord> steps;
+  /// Every command Step was given, as given (the runner must never send a non-finite one).
+  std::vector<Eigen::VectorXd> received;
 
  private:
   Eigen::Vector3d Tip() const { return {kFakeLength * q_.x(), kFakeLength * q_.y(), -kFakeLength}; }
@@ -158,10 +162,12 @@ class FakeController final : public Controller {
   void Reset(const Observation& first) override {
     cmd_.chamber_pressures = first.chamber_pressures;
     step_ = 0;
+    previews.clear();
     stats_ = {};
   }
   const Command& Compute(const Observation&, const ReferencePreview& ref) override {
     ++step_;
+    previews.push_back(ref.points);
     if (g_fake_sleep_ms > 0)
       std::this_thread::sleep_for(std::chrono::milliseconds(g_fake_sleep_ms));
     const Eigen::Vector3d r =
@@ -187,6 +193,8 @@ class FakeController final : public Controller {
   double period() const override { return o_.period_s; }
   int horizon() const override { return o_.horizon; }
   std::string name() const override { return "fake_tracker"; }
+  /// The reference preview of every Compute, as given.
+  std::vector<std::vector<Eigen::Vector3d>> previews;
 
  private:
   FakeControllerOptions o_;

@@ -7,6 +7,7 @@
 
 #include "experiments/components.h"
 #include "experiments/metrics.h"
+#include "experiments/reference.h"
 #include "experiments/runner.h"
 #include "test_helpers.h"
 
@@ -56,14 +57,55 @@ TEST(RealRuns, SameSeedSameLogOnBothPlants) {
   }
 }
 
+// Every controller family on the real CVODE plant, with `initial: at_reference`: the first logged
+// tip is r(0) to the IK's tolerance (1 µm; 10 µm allows for the mocap frame's rounding), no limit
+// violation, no fallback.
 TEST(RealRuns, CommandsStayInsideTheLimitsAndStartAtTheReference) {
-  Scenario s = Short();
-  RunMetrics m;
-  const RunResult r = RunReal(s, &m);
-  EXPECT_EQ(m.limit_violations, 0);
-  EXPECT_EQ(m.fallbacks, 0);
-  // initial: at_reference — the arm starts statically holding r(0).
-  EXPECT_LT((r.log.rows[0].tip - r.log.rows[0].ref).norm(), 0.01);
+  for (const char* type : {"quasi_static", "robust_mpc", "pressure_mpc"}) {
+    SCOPED_TRACE(type);
+    Scenario s = Short();
+    s.controller.type = s.controller.name = type;
+    RunMetrics m;
+    const RunResult r = RunReal(s, &m);
+    ASSERT_EQ(r.plant_status, "ok");
+    EXPECT_EQ(m.limit_violations, 0);
+    EXPECT_EQ(m.fallbacks, 0);
+    EXPECT_LT((r.log.rows[0].tip - r.log.rows[0].ref).norm(), 1e-5);
+  }
+}
+
+// "Statically holding r(0)": the initial state and command are a rest state of the plant. Held
+// for a second with nothing controlling it, the arm does not move (it would sag by centimetres
+// with the pressures off, and drift by millimetres with the static pressure of a wrong q).
+TEST(RealRuns, TheInitialStateIsAStaticEquilibriumAtTheReference) {
+  for (const char* plant : {"cvode", "bullet"}) {
+    SCOPED_TRACE(plant);
+    Scenario s = Short();
+    s.plant.type = s.plant.name = plant;
+    s.plant.options = nlohmann::json::object();
+    RunComponents c = DefaultComponentFactory()(s);
+    c.plant->Reset(c.initial);
+    const Eigen::Vector3d start = c.plant->Measure().frames.back().translation();
+    const Eigen::Vector3d r0 = Reference(s.reference).At(0);
+    // Bullet's links are the chords of the PCC arcs: its tip starts 0.1 mm off the arc's.
+    const bool cvode = std::string(plant) == "cvode";
+    EXPECT_LT((start - r0).norm(), cvode ? 1e-5 : 2e-4);
+    for (int k = 0; k < 50; ++k) ASSERT_EQ(c.plant->Step(0.02, c.initial_command), StepStatus::kOk);
+    const Eigen::Vector3d end = c.plant->Measure().frames.back().translation();
+    for (int k = 0; k < 25; ++k) ASSERT_EQ(c.plant->Step(0.02, c.initial_command), StepStatus::kOk);
+    const Eigen::Vector3d later = c.plant->Measure().frames.back().translation();
+    // CVODE is the controller's model: exact to the integrator's tolerance. Bullet is not a PCC
+    // arm (8 rigid links per segment): under the PCC static pressure it sags to its own
+    // equilibrium (measured 7.7 mm away after 1 s, the offset the MPC's tip-offset estimate
+    // removes) and settles there (0.3 mm more in the next 0.5 s).
+    if (cvode) {
+      EXPECT_LT((end - start).norm(), 1e-6);
+      EXPECT_LT((later - end).norm(), 1e-7);
+    } else {
+      EXPECT_LT((end - start).norm(), 1e-2);
+      EXPECT_LT((later - end).norm(), 0.1 * (end - start).norm());
+    }
+  }
 }
 
 Scenario PaperScenario(const std::string& name, const std::string& controller, bool ideal_valves) {
@@ -102,6 +144,12 @@ TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
     RecordProperty(tag + "_quasi_static_rmse_m", std::to_string(qs.rmse_m));
     EXPECT_LE(mpc.rmse_m, 0.5 * qs.rmse_m)
         << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
+    // The baseline pinned: the claim divides by it, so a baseline that got worse would make the
+    // claim easier. One lap of the closed-loop quasi-static law measured 2.69 mm (ideal valves)
+    // and 4.59 mm (fitted valves); 10 % leaves room for floating-point differences between
+    // machines and is far below the factor 2 the claim is about.
+    const double qs_expected = ideal ? 2.69e-3 : 4.59e-3;
+    EXPECT_NEAR(qs.rmse_m, qs_expected, 0.1 * qs_expected);
     EXPECT_EQ(mpc.limit_violations, 0);
     EXPECT_EQ(qs.limit_violations, 0);
   }

@@ -8,6 +8,7 @@
 namespace softmpc {
 namespace {
 
+using testing::FakeController;
 using testing::FakePlant;
 using testing::MakeFakeComponents;
 
@@ -36,8 +37,19 @@ TEST(Runner, SamplesAtTheControlRateAndIntegratesAtThePlantStep) {
     EXPECT_EQ(r.log.rows[k].status, "solved");
     EXPECT_DOUBLE_EQ(r.log.rows[k].solve_ms, 1);
   }
-  // Reference preview: the controller looks 2 steps ahead; the log holds r(t_k).
-  EXPECT_TRUE(r.log.rows[10].ref.isApprox(Reference(s.reference).At(1.0)));
+  // Reference preview: the log holds r(t_k); the controller gets r(t_k + j T), j = 0 … N, one
+  // period apart and starting at t_k (a preview shifted by a step fails here).
+  const Reference ref(s.reference);
+  EXPECT_TRUE(r.log.rows[10].ref.isApprox(ref.At(1.0)));
+  const auto* controller = static_cast<FakeController*>(c.controller.get());
+  ASSERT_EQ(controller->previews.size(), r.log.rows.size());
+  for (std::size_t k = 0; k < controller->previews.size(); ++k) {
+    const auto& preview = controller->previews[k];
+    ASSERT_EQ(preview.size(), static_cast<std::size_t>(controller->horizon() + 1));
+    for (std::size_t j = 0; j < preview.size(); ++j)
+      EXPECT_LT((preview[j] - ref.At(0.1 * (k + j))).norm(), 1e-12) << k << " " << j;
+    EXPECT_EQ(preview[0], r.log.rows[k].ref);
+  }
 }
 
 TEST(Runner, FixedDelayHoldsThePreviousCommandUntilItActs) {
@@ -87,7 +99,10 @@ TEST(Runner, NonFiniteCommandIsNeverSentAndCounts) {
   RunComponents c = MakeFakeComponents(s);
   auto* plant = static_cast<FakePlant*>(c.plant.get());
   const RunResult r = RunClosedLoop(s, c);
-  for (const auto& st : plant->steps) EXPECT_TRUE(st.p.allFinite());
+  // What reached the plant, before its own checks: the controller's NaN never does.
+  ASSERT_GE(plant->received.size(), 50u);
+  for (const auto& p : plant->received) EXPECT_TRUE(p.allFinite());
+  EXPECT_EQ(plant->received.size(), plant->steps.size());  // so the plant rejected nothing
   const RunMetrics m = ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));
   EXPECT_EQ(m.limit_violations, 10);  // steps 5, 10, ..., 50
   EXPECT_EQ(m.fallbacks, 7);          // steps 7, 14, ..., 49

@@ -44,11 +44,81 @@ TEST(Scenario, ParsesEveryKeyAndDefaults) {
   EXPECT_DOUBLE_EQ(sq.duration_s, 8 + 1);
 }
 
+// Field by field against the scenario as parsed from its file, for every shipped scenario (the
+// faults, the obstacles, the figure-8, the monitor block): a field the writer forgets or writes
+// wrong fails here, where comparing the writer's output with itself could not.
+void ExpectSameScenario(const Scenario& a, const Scenario& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.arm_file, b.arm_file);
+  for (const ComponentSpec* x : {&a.plant, &a.controller, &a.estimator}) {
+    const ComponentSpec* y = x == &a.plant ? &b.plant : x == &a.controller ? &b.controller
+                                                                           : &b.estimator;
+    EXPECT_EQ(x->type, y->type);
+    EXPECT_EQ(x->name, y->name);
+  }
+  EXPECT_EQ(a.plant.options, b.plant.options);
+  EXPECT_EQ(a.controller.options, b.controller.options);
+  EXPECT_EQ(a.estimator.options, b.estimator.options);
+  EXPECT_EQ(a.plant_step_s, b.plant_step_s);
+  EXPECT_EQ(a.control_rate_hz, b.control_rate_hz);
+  const ReferenceSpec &ra = a.reference, &rb = b.reference;
+  EXPECT_EQ(ra.type, rb.type);
+  EXPECT_EQ(ra.centre_m, rb.centre_m);
+  EXPECT_EQ(ra.radius_m, rb.radius_m);
+  EXPECT_EQ(ra.side_m, rb.side_m);
+  EXPECT_EQ(ra.width_m, rb.width_m);
+  EXPECT_EQ(ra.height_m, rb.height_m);
+  EXPECT_EQ(ra.period_s, rb.period_s);
+  EXPECT_EQ(ra.turns, rb.turns);
+  EXPECT_EQ(ra.start_angle_deg, rb.start_angle_deg);
+  EXPECT_EQ(ra.clockwise, rb.clockwise);
+  EXPECT_EQ(ra.start_s, rb.start_s);
+  EXPECT_EQ(ra.points, rb.points);
+  EXPECT_EQ(ra.hold_s, rb.hold_s);
+  EXPECT_EQ(ra.point, rb.point);
+  ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
+  for (std::size_t i = 0; i < a.obstacles.size(); ++i) {
+    EXPECT_EQ(a.obstacles[i].centre_m, b.obstacles[i].centre_m);
+    EXPECT_EQ(a.obstacles[i].radius_m, b.obstacles[i].radius_m);
+  }
+  EXPECT_EQ(a.duration_s, b.duration_s);
+  EXPECT_EQ(a.settle_s, b.settle_s);
+  EXPECT_EQ(a.seed, b.seed);
+  EXPECT_EQ(a.delay.model, b.delay.model);
+  EXPECT_EQ(a.delay.fixed_s, b.delay.fixed_s);
+  EXPECT_EQ(a.initial, b.initial);
+  EXPECT_EQ(a.metrics_skip_s, b.metrics_skip_s);
+  EXPECT_EQ(a.metrics_max_lag_s, b.metrics_max_lag_s);
+  ASSERT_EQ(a.faults.size(), b.faults.size());
+  for (std::size_t i = 0; i < a.faults.size(); ++i) {
+    const FaultSpec &fa = a.faults[i], &fb = b.faults[i];
+    EXPECT_EQ(fa.type, fb.type);
+    EXPECT_EQ(fa.start_s, fb.start_s);
+    EXPECT_EQ(fa.duration_s, fb.duration_s);
+    EXPECT_EQ(fa.chamber, fb.chamber);
+    EXPECT_EQ(fa.offset_m, fb.offset_m);
+    EXPECT_EQ(fa.leak_fraction, fb.leak_fraction);
+    EXPECT_EQ(fa.bias_pa, fb.bias_pa);
+  }
+  EXPECT_TRUE(a.monitor == b.monitor);
+}
+
 TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
-  const Scenario s = LoadScenario(TestData("fake_circle.yaml"), SourceResolver());
-  const nlohmann::json doc = ScenarioToJson(s);
-  const Scenario again = ParseScenario(doc, "meta.json", SourceResolver());
-  EXPECT_EQ(ScenarioToJson(again), doc);
+  std::vector<std::string> files = {TestData("fake_circle.yaml")};
+  for (const auto& e :
+       std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios"))
+    if (e.path().extension() == ".yaml") files.push_back(e.path().string());
+  int with_faults = 0, with_obstacles = 0;
+  for (const auto& f : files) {
+    SCOPED_TRACE(f);
+    const Scenario s = LoadScenario(f, SourceResolver());
+    const Scenario again = ParseScenario(ScenarioToJson(s), "meta.json", SourceResolver());
+    ExpectSameScenario(s, again);
+    with_faults += !s.faults.empty();
+    with_obstacles += !s.obstacles.empty();
+  }
+  EXPECT_GE(with_faults, 1);
+  EXPECT_GE(with_obstacles, 1);
 }
 
 TEST(Scenario, EveryShippedScenarioAndSuiteIsValid) {

@@ -71,6 +71,22 @@ TEST(Actuation, HexagonIsExactlyTheReachableSet) {
     Eigen::Vector2d u = DefaultChamberDirections() * p;
     EXPECT_LE((H * u - h).maxCoeff(), 1e-9);
   }
+  // And no larger than that set: every face of the hexagon is touched by the image of a corner
+  // of the pressure box (its support equals h_i), so a hexagon grown by any factor fails here.
+  auto faces_touched = [](const Eigen::MatrixXd& H, const Eigen::VectorXd& h,
+                          const Eigen::Matrix<double, 2, 3>& C, double p_max) {
+    for (int i = 0; i < H.rows(); ++i) {
+      double support = -INFINITY;
+      for (int mask = 0; mask < 8; ++mask) {
+        const Eigen::Vector3d p = p_max * Eigen::Vector3d((mask & 1) != 0, (mask & 2) != 0,
+                                                          (mask & 4) != 0);
+        support = std::max(support, H.row(i).dot(C * p));
+      }
+      EXPECT_NEAR(support, h[i], 1e-9 * std::abs(h[i])) << "face " << i;
+    }
+  };
+  ASSERT_EQ(H.rows(), 6);
+  faces_touched(H, h, DefaultChamberDirections(), model.p_max());
   // A generic (identified) C is handled too.
   Eigen::Matrix<double, 2, 3> C;
   C << 1.1, -0.4, -0.6, 0.1, 0.9, -0.8;
@@ -79,6 +95,7 @@ TEST(Actuation, HexagonIsExactlyTheReachableSet) {
     Eigen::Vector3d p((mask & 1) != 0, (mask & 2) != 0, (mask & 4) != 0);
     EXPECT_LE((hex.H * (C * p) - hex.h).maxCoeff(), 1e-12);
   }
+  faces_touched(hex.H, hex.h, C, 1.0);
 }
 
 TEST(Actuation, NonFiniteInputIsNeverPassedOn) {

@@ -6,9 +6,11 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <set>
 
 #include "model/dynamics.h"
 #include "model/kinematics.h"
+#include "model/linear_model.h"
 #include "tests/model/test_arms.h"
 
 namespace softmpc {
@@ -47,6 +49,42 @@ TEST(Allocation, ModelUpdateAllocatesNothing) {
     fresh.setZero();
     EXPECT_GT(testing::AllocationCount(), probe);
   }
+}
+
+// The linear model reuses its workspace (linear_model.h): linearising at a new state allocates
+// nothing once the outputs have their sizes, with the gravity term, the pressure states and the
+// disturbance input all on. Holding it over a sample time allocates only inside Eigen's matrix
+// exponential (MatrixFunctions has no workspace interface): the same count every call.
+TEST(Allocation, LinearizeAllocatesNothingAndTheExponentialAFixedAmount) {
+  ArmModel model = testing::MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  LinearModelOptions o;
+  o.linearize_gravity = true;
+  o.pressure_states = true;
+  o.disturbance_input = true;
+  LinearModelWorkspace ws(model, o);
+  LinearModel lin, disc;
+  std::mt19937_64 rng(41);
+  std::vector<Eigen::VectorXd> qs;
+  for (int i = 0; i < 10; ++i) qs.push_back(testing::RandomVector(rng, model.nq(), 0.5));
+  const Eigen::VectorXd dq = Eigen::VectorXd::Constant(model.nq(), 0.1);
+  UpdateModel(model, data, qs[0], dq);  // warm-up: outputs reach their sizes
+  Linearize(model, data, ws, &lin);
+  DiscretizeLinearized(lin, 0.05, ws, &disc);
+  long linearize = 0;
+  std::set<long> per_exponential;
+  for (int i = 0; i < 10; ++i) {
+    UpdateModel(model, data, qs[i], dq);
+    long before = testing::AllocationCount();
+    Linearize(model, data, ws, &lin);
+    linearize += testing::AllocationCount() - before;
+    before = testing::AllocationCount();
+    DiscretizeLinearized(lin, 0.05, ws, &disc);
+    per_exponential.insert(testing::AllocationCount() - before);
+  }
+  EXPECT_EQ(linearize, 0);
+  EXPECT_EQ(per_exponential.size(), 1u) << "a size-dependent buffer is reallocated";
+  EXPECT_TRUE(disc.Ad.allFinite());
 }
 
 }  // namespace

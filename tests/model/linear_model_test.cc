@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include "model/dynamics.h"
+#include "model/statics.h"
 #include "tests/model/test_arms.h"
 
 namespace softmpc {
@@ -143,39 +146,67 @@ TEST(LinearModel, RejectsBadOptions) {
 namespace softmpc {
 namespace {
 
-// At the hanging rest state (q = q̇ = 0, u = 0) the right-hand side vanishes, so the exact
-// Jacobian of q̈ is −B⁻¹(K + ∂g/∂q): with linearize_gravity the linear model's prediction of a
-// small displacement is exact to first order; the paper's form (g frozen) misses ∂g/∂q, which
-// on SoPrA is as large as K.
+// At a bent rest state (q₀ ≠ 0 held by its static pressure u₀, so the offset B⁻¹ (∂g/∂q) q₀ in w
+// is not zero and its sign matters; at rest the right-hand side vanishes, so the q-dependence of
+// B⁻¹ drops out of the first-order term): at x = (q₀, 0) the linear model gives the true
+// acceleration (zero), and a small step δ away from q₀ is predicted to second order; without the
+// gravity term the first-order change is wrong.
 TEST(LinearModel, GravityLinearisationIsTheFirstOrderExpansionAtRest) {
   ArmModel model = testing::MakeArm(2, 1);
   ArmData data = model.MakeData();
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4), none;
-  UpdateModel(model, data, zero, zero);
+  Eigen::VectorXd q0(4), u(4);
+  q0 << 0.4, -0.25, 0.6, 0.3;
+  StaticPseudoPressure(model, data, q0, u);
+  UpdateModel(model, data, q0, zero);
   LinearModelOptions with_gravity;
   with_gravity.linearize_gravity = true;
   LinearModelWorkspace ws_g(model, with_gravity), ws_p(model, {});
   LinearModel lin_g, lin_p;
   Linearize(model, data, ws_g, &lin_g);
   Linearize(model, data, ws_p, &lin_p);
-  Eigen::VectorXd dq0(4), ddq(4);
-  dq0 << 1e-4, -2e-4, 3e-4, 1e-4;
-  UpdateModel(model, data, dq0, zero);
-  ForwardDynamics(model, data, dq0, zero, Eigen::VectorXd::Zero(4), none, ddq);
-  Eigen::VectorXd x(8);
-  x << dq0, zero;
-  const Eigen::VectorXd pred_g = (lin_g.Ac * x + lin_g.wc).tail(4);
-  const Eigen::VectorXd pred_p = (lin_p.Ac * x + lin_p.wc).tail(4);
-  EXPECT_LT((pred_g - ddq).norm(), 1e-3 * ddq.norm());
-  EXPECT_GT((pred_p - ddq).norm(), 0.1 * ddq.norm());
-  // The continuous part discretised once and held over two sample times equals Discretize.
-  LinearModel held, direct;
-  DiscretizeLinearized(lin_g, 0.05, ws_g, &held);
-  UpdateModel(model, data, zero, zero);
-  Discretize(model, data, 0.05, ws_g, &direct);
-  EXPECT_LT((held.Ad - direct.Ad).norm(), 1e-12);
-  EXPECT_LT((held.Bd - direct.Bd).norm(), 1e-12 * direct.Bd.norm());
+  auto predicted = [&](const LinearModel& lin, const Eigen::VectorXd& q) {
+    Eigen::VectorXd x(8);
+    x << q, zero;
+    return Eigen::VectorXd((lin.Ac * x + lin.Bc * u + lin.wc).tail(4));
+  };
+  auto truth = [&](const Eigen::VectorXd& q) {
+    Eigen::VectorXd ddq(4);
+    UpdateModel(model, data, q, zero);
+    ForwardDynamics(model, data, q, zero, u, none, ddq);
+    return ddq;
+  };
+  const Eigen::VectorXd a0 = truth(q0);
+  EXPECT_LT(a0.norm(), 1e-9);  // u₀ holds q₀
+  EXPECT_LT(predicted(lin_g, q0).norm(), 1e-9);
+  EXPECT_LT(predicted(lin_p, q0).norm(), 1e-9);  // both exact at q₀
+  Eigen::VectorXd dq(4);
+  dq << 1e-3, -2e-3, 3e-3, 1e-3;
+  const Eigen::VectorXd change = truth(q0 + dq) - a0;
+  const Eigen::VectorXd err_g = predicted(lin_g, q0 + dq) - a0 - change;
+  const Eigen::VectorXd err_p = predicted(lin_p, q0 + dq) - a0 - change;
+  std::cout << "[metrics] relative error of the first-order change: linearised gravity "
+            << err_g.norm() / change.norm() << ", frozen gravity " << err_p.norm() / change.norm()
+            << "\n";
+  EXPECT_LT(err_g.norm(), 1e-2 * change.norm());  // measured 0.27 %: second order in |δ|
+  EXPECT_GT(err_p.norm(), 0.05 * change.norm());  // measured 9.9 %: gravity's term missing
+  // Halving δ quarters the error: the residual is second order.
+  const Eigen::VectorXd change_half = truth(q0 + 0.5 * dq) - a0;
+  const double err_half = (predicted(lin_g, q0 + 0.5 * dq) - a0 - change_half).norm();
+  EXPECT_NEAR(err_half / err_g.norm(), 0.25, 0.05);
+  // The continuous part discretised once and held over each of two sample times equals
+  // Discretize at that sample time.
+  for (double ts : {0.02, 0.05}) {
+    LinearModel held, direct;
+    DiscretizeLinearized(lin_g, ts, ws_g, &held);
+    UpdateModel(model, data, q0, zero);
+    Discretize(model, data, ts, ws_g, &direct);
+    EXPECT_LT((held.Ad - direct.Ad).norm(), 1e-12) << ts;
+    EXPECT_LT((held.Bd - direct.Bd).norm(), 1e-12 * direct.Bd.norm()) << ts;
+    EXPECT_LT((held.wd - direct.wd).norm(), 1e-12 * std::max(1.0, direct.wd.norm())) << ts;
+  }
 }
 
 }  // namespace
 }  // namespace softmpc
+

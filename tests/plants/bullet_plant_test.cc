@@ -315,19 +315,35 @@ TEST(BulletPlant, SameSeedIdenticalSeriesAndRestoredStateContinuesExactly) {
   EXPECT_NE(RunSeries(d, 3, 0.35)[2], sa[2]);
 }
 
+// Steps of 0.2 s, five times the 0.04 s dead time, so that a command reaches the physics before
+// the checks: an unsanitised NaN would be in the frames, an unclamped 1e7 Pa in the pressures.
 TEST(BulletPlant, RejectsNonFiniteCommandsAndClamps) {
   BulletPlant a(Sopra()), b(Sopra());
   const Eigen::VectorXd p = Eigen::VectorXd::Constant(6, 20000);
-  ASSERT_EQ(a.Step(0.02, p), StepStatus::kOk);
-  ASSERT_EQ(b.Step(0.02, p), StepStatus::kOk);
+  ASSERT_EQ(a.Step(0.2, p), StepStatus::kOk);
+  ASSERT_EQ(b.Step(0.2, p), StepStatus::kOk);
   Eigen::VectorXd bad = p;
   bad[0] = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(a.Step(0.02, bad), StepStatus::kCommandRejected);
-  ASSERT_EQ(b.Step(0.02, p), StepStatus::kOk);
+  EXPECT_EQ(a.Step(0.2, bad), StepStatus::kCommandRejected);
+  bad[0] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(a.Step(0.2, bad), StepStatus::kCommandRejected);
+  // Rejected: the previous command held for the step, exactly as if it had been sent again.
+  ASSERT_EQ(b.Step(0.2, p), StepStatus::kOk);
+  ASSERT_EQ(b.Step(0.2, p), StepStatus::kOk);
+  EXPECT_TRUE(a.Measure().frames.back().matrix().allFinite());
   EXPECT_EQ(a.Measure().frames[2].matrix(), b.Measure().frames[2].matrix());
-  Eigen::VectorXd wild = Eigen::VectorXd::Constant(6, 1e7);
-  ASSERT_EQ(a.Step(0.02, wild), StepStatus::kOk);
-  EXPECT_LE(a.Measure().chamber_pressures.maxCoeff(), 65000.0);
+  EXPECT_EQ(a.Measure().chamber_pressures, b.Measure().chamber_pressures);
+  // Out of range: clamped to [0, p_max], identical to commanding the clamped values.
+  BulletPlant c(Sopra()), d(Sopra());
+  Eigen::VectorXd wild(6), clamped(6);
+  wild << -1e5, 1e7, 30000, -1, 65000, 70000;
+  clamped << 0, 65000, 30000, 0, 65000, 65000;
+  ASSERT_EQ(c.Step(0.3, wild), StepStatus::kOk);
+  ASSERT_EQ(d.Step(0.3, clamped), StepStatus::kOk);
+  EXPECT_EQ(c.Measure().frames.back().matrix(), d.Measure().frames.back().matrix());
+  EXPECT_LE(c.Measure().chamber_pressures.maxCoeff(), 65000.0);
+  EXPECT_GE(c.Measure().chamber_pressures.minCoeff(), 0.0);
+  EXPECT_GT(c.Measure().chamber_pressures[1], 60000.0);  // the 1e7 Pa command did arrive
 }
 
 }  // namespace
