@@ -1,4 +1,5 @@
 #include "identification/pressure_fit.h"
+#include "model/arm_model.h"
 
 #include <gtest/gtest.h>
 
@@ -101,18 +102,29 @@ TEST(PressureFitTest, RealValveLogSixChambersPlausibleAndBeatPureLag) {
   PressureFitResult fit = FitPressureDynamics({log});
   std::cout << "data/sopra/valve_step_log.csv\n" << fit.Report();
   ASSERT_EQ(fit.chambers.size(), 6u);
+  // Bands around what the fit gives on this log (τ 0.041–0.052 s, δ 0.039–0.056 s, gain
+  // 0.962–0.976, standard errors ≤ 2.5 ms and 0.001): a change to the model or the fit that moves
+  // a chamber by several standard errors fails here.
+  double mean_delay = 0;
   for (const auto& f : fit.chambers) {
     ASSERT_TRUE(f.excited) << f.chamber;
     EXPECT_TRUE(f.converged) << f.chamber;
-    EXPECT_GE(f.tau_s, 0.005) << f.chamber;
-    EXPECT_LE(f.tau_s, 0.5) << f.chamber;
-    EXPECT_GE(f.dead_time_s, 0.0) << f.chamber;
-    EXPECT_LE(f.dead_time_s, 0.2) << f.chamber;
-    EXPECT_NEAR(f.gain, 1.0, 0.1) << f.chamber;
+    EXPECT_GE(f.tau_s, 0.035) << f.chamber;
+    EXPECT_LE(f.tau_s, 0.06) << f.chamber;
+    EXPECT_GE(f.dead_time_s, 0.03) << f.chamber;
+    EXPECT_LE(f.dead_time_s, 0.065) << f.chamber;
+    EXPECT_NEAR(f.gain, 0.97, 0.02) << f.chamber;
+    mean_delay += (f.tau_s + f.dead_time_s) / fit.chambers.size();
     // Beats the pure lag on the fitted (robust) objective. Its plain RMSE is reported, not
     // asserted: the sample-rate ringing after each rise dominates it for some chambers.
     EXPECT_LT(f.robust_rms_pa, 0.97 * f.pure_lag_robust_rms_pa) << f.chamber;
   }
+  // config/arms/sopra.yaml's valves (τ 0.06 s, δ 0.04 s) split the delay differently from the
+  // fit, but delay a command by the same δ + τ on average (0.096 s fitted, 0.10 s in the file):
+  // the number the MPCs' dead time is built from (`input_delay_s: valves`).
+  const ArmParams arm = LoadArmParams(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  const double arm_delay = arm.valves[0].tau_s + arm.valves[0].dead_time_s;
+  EXPECT_NEAR(mean_delay, arm_delay, 0.1 * arm_delay);
 }
 
 TEST(PressureFitTest, RicherCreepModelIsNestedAndBarelyHelpsOnTheRealLog) {

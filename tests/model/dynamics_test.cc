@@ -238,10 +238,12 @@ TEST(Reachability, DesignCirclesNeedTheStatedPressures) {
   };
   const double p26 = peak_pressure(-0.26, 12), p25 = peak_pressure(-0.25, 12);
   std::printf("peak chamber pressure: z=-0.26 %.0f Pa, z=-0.25 %.0f Pa\n", p26, p25);
-  EXPECT_NEAR(p26, 52e3, 4e3);
-  // docs/design.md says "about 72 kPa" at z = −0.25 m; the minimum over the whole family of
-  // configurations is lower (about 66 kPa), still beyond the 65 kPa limit.
-  EXPECT_NEAR(p25, 68e3, 6e3);
+  // Measured by this scan (δ every 0.1 rad): 52.1 kPa and 66.0 kPa; the bands hold the scan to
+  // its result. A finer scan (0.02 rad) finds 49.7 and 65.5 kPa: the true minima are a little
+  // lower, and the z = −0.25 m circle stays beyond the 65 kPa limit. docs/design.md's "about
+  // 72 kPa" there is a single configuration, not the family's minimum.
+  EXPECT_NEAR(p26, 52.1e3, 1e3);
+  EXPECT_NEAR(p25, 66.0e3, 1e3);
   EXPECT_LT(p26, model.p_max());
   EXPECT_GT(p25, model.p_max());
 }
