@@ -1,5 +1,7 @@
 #include "closed_loop.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -225,7 +227,13 @@ LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
       ok = (cmd.pseudo_pressures - u_prev).cwiseAbs().maxCoeff() <= options.du_max_pa * (1 + 1e-9);
     if (!ok) ++result.inadmissible_commands;
     u_prev = cmd.pseudo_pressures;
-    plant->Step(T, cmd.chamber_pressures);
+    // A plant that refused the command or failed to integrate ends the run as a test failure,
+    // not as a run that silently held its last state.
+    const StepStatus status = plant->Step(T, cmd.chamber_pressures);
+    if (status != StepStatus::kOk) {
+      ADD_FAILURE() << "plant step " << k << " returned status " << static_cast<int>(status);
+      break;
+    }
   }
   result.steps = steps;
   result.rmse_m = count ? std::sqrt(sq / count) : 0;

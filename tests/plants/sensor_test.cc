@@ -59,6 +59,40 @@ TEST(Sensor, NoiseHasTheConfiguredStandardDeviation) {
   EXPECT_NEAR(sd, 250, 250 * 0.05);
 }
 
+// The frames' noise: each position component and each component of the rotation vector that
+// takes the true frame to the measured one has the configured σ and mean zero (4 standard errors;
+// the σ of a sample standard deviation over n draws is about σ/√(2n), here under 1 %).
+TEST(Sensor, FrameNoiseHasTheConfiguredStandardDeviations) {
+  SensorOptions o;
+  o.position_noise_m = 5e-4;
+  o.rotation_noise_rad = 2e-3;
+  o.seed = 11;
+  Sensor s = MakeSensor(o);
+  const Eigen::Isometry3d truth = s.truth().frames[1];
+  Eigen::Vector3d sum_p = Eigen::Vector3d::Zero(), sum2_p = sum_p, sum_r = sum_p, sum2_r = sum_p;
+  const int n = 3000;
+  for (int k = 0; k < n; ++k) {
+    s.truth().time_s = 0.01 * (k + 1);
+    s.Sample();
+    const Eigen::Isometry3d& m = s.measurement().frames[1];
+    const Eigen::Vector3d dp = m.translation() - truth.translation();
+    const Eigen::AngleAxisd aa(truth.linear().transpose() * m.linear());
+    const Eigen::Vector3d dr = aa.angle() * aa.axis();
+    sum_p += dp;
+    sum2_p += dp.cwiseProduct(dp);
+    sum_r += dr;
+    sum2_r += dr.cwiseProduct(dr);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const double mp = sum_p[i] / n, sp = std::sqrt(sum2_p[i] / n - mp * mp);
+    const double mr = sum_r[i] / n, sr = std::sqrt(sum2_r[i] / n - mr * mr);
+    EXPECT_NEAR(mp, 0, 4 * 5e-4 / std::sqrt(n)) << i;
+    EXPECT_NEAR(sp, 5e-4, 4 * 5e-4 / std::sqrt(2.0 * n)) << i;
+    EXPECT_NEAR(mr, 0, 4 * 2e-3 / std::sqrt(n)) << i;
+    EXPECT_NEAR(sr, 2e-3, 4 * 2e-3 / std::sqrt(2.0 * n)) << i;
+  }
+}
+
 TEST(Sensor, RateHoldsTheSampleBetweenTicks) {
   SensorOptions o;
   o.rate_hz = 100;
