@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 
 #include "model/dynamics.h"
@@ -83,6 +84,47 @@ TEST(LinearModel, ContinuousMatricesFollowTheDesignFormulas) {
   x << q, dq;
   const Eigen::VectorXd xdot = lin.Ac * x + lin.Bc * u + lin.wc;
   EXPECT_LT((xdot.tail(4) - ddq).norm(), 1e-9 * ddq.norm());
+}
+
+// The pressure-state rows against formulas computed here: ṗ = (u − p)/τ, so A_c's pressure block
+// is −I/τ, B_c's is I/τ, the q̈ rows take B⁻¹A from the pressures (not from u); held over T the
+// pressure block is e^{−T/τ} I and B_d's is (1 − e^{−T/τ}) I, and the pressures do not depend on
+// q or q̇. A state x = (q, q̇, p) with u = p is the same acceleration as the model without
+// pressure states driven by u.
+TEST(LinearModel, PressureStateRowsFollowTheFirstOrderLag) {
+  ArmModel model = MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  LinearModelOptions o;
+  o.pressure_states = true;
+  o.pressure_tau_s = 0.07;
+  LinearModelWorkspace ws(model, o), ws_plain(model, {});
+  LinearModel lin, plain, disc;
+  Eigen::VectorXd q(4), dq(4), u(4);
+  q << 0.3, -0.2, 0.5, 0.1;
+  dq << 0.1, 0.2, -0.3, 0.4;
+  u << 1e3, 2e3, -3e3, 4e3;
+  UpdateModel(model, data, q, dq);
+  Linearize(model, data, ws, &lin);
+  Linearize(model, data, ws_plain, &plain);
+  ASSERT_EQ(lin.nx(), 12);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(4, 4);
+  const Eigen::MatrixXd Binv_A = data.B.inverse() * model.A();
+  EXPECT_LT((lin.Ac.block(8, 8, 4, 4) + I / 0.07).norm(), 1e-12);
+  EXPECT_LT(lin.Ac.block(8, 0, 4, 8).norm(), 1e-15);
+  EXPECT_LT((lin.Bc.block(8, 0, 4, 4) - I / 0.07).norm(), 1e-12);
+  EXPECT_LT(lin.Bc.topRows(8).norm(), 1e-15);  // u reaches the arm only through p
+  EXPECT_LT((lin.Ac.block(4, 8, 4, 4) - Binv_A).norm(), 1e-9 * Binv_A.norm());
+  Eigen::VectorXd x(12), x8(8);
+  x << q, dq, u;
+  x8 << q, dq;
+  const Eigen::VectorXd a_p = (lin.Ac * x + lin.wc).segment(4, 4);
+  const Eigen::VectorXd a_u = (plain.Ac * x8 + plain.Bc * u + plain.wc).tail(4);
+  EXPECT_LT((a_p - a_u).norm(), 1e-9 * a_u.norm());
+  const double T = 0.05, decay = std::exp(-T / 0.07);
+  DiscretizeLinearized(lin, T, ws, &disc);
+  EXPECT_LT((disc.Ad.block(8, 8, 4, 4) - decay * I).norm(), 1e-12);
+  EXPECT_LT(disc.Ad.block(8, 0, 4, 8).norm(), 1e-14);
+  EXPECT_LT((disc.Bd.block(8, 0, 4, 4) - (1 - decay) * I).norm(), 1e-12);
 }
 
 // The generalized-force disturbance input: E_c = [0; B⁻¹] (with and without pressure states),
