@@ -348,6 +348,36 @@ namespace {
 
 // A wall-time cap too short for any iteration returns the warm start with status time_limit;
 // that is no plan: every such step is a counted fallback, and the commands stay admissible.
+// The other half of the rule: an iteration-capped solve whose iterate meets its constraints
+// (capped_feasibility_tolerance) is a plan, not a fallback. Ipopt capped at a few iterations
+// returns such iterates (the dynamics are linear equalities it satisfies after its first steps).
+TEST(CappedSolves, ACappedFeasibleIterateIsAcceptedAsAPlan) {
+  const ArmModel model = Sopra();
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.solver.max_iter = 4;
+  MpcController c(model, o);
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 2;
+  lo.du_max_pa = o.constraints.du_max_pa;
+  int capped_accepted = 0, capped_rejected = 0;
+  lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
+    if (ctl.stats().status != SolveStatus::kIterationLimit) return;
+    const double violation = c.ocp().MaxViolation(c.solution().z);
+    if (ctl.stats().fallback) {
+      ++capped_rejected;
+      EXPECT_GT(violation, o.capped_feasibility_tolerance);  // rejected only when infeasible
+    } else {
+      ++capped_accepted;
+      EXPECT_LE(violation, o.capped_feasibility_tolerance);
+    }
+  };
+  const LoopResult r = RunLoop(c, model, lo);
+  EXPECT_GT(capped_accepted, 0);
+  EXPECT_EQ(r.fallbacks, capped_rejected);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+}
+
 TEST(CappedSolves, ACapWithoutProgressIsAFallbackNotAPlan) {
   const ArmModel model = Sopra();
   MpcOptions o = Shipped("robust_mpc", model);
