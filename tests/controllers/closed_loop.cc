@@ -1,10 +1,9 @@
 #include "closed_loop.h"
 
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "controllers/ik.h"
 #include "model/actuation.h"
@@ -227,13 +226,12 @@ LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
       ok = (cmd.pseudo_pressures - u_prev).cwiseAbs().maxCoeff() <= options.du_max_pa * (1 + 1e-9);
     if (!ok) ++result.inadmissible_commands;
     u_prev = cmd.pseudo_pressures;
-    // A plant that refused the command or failed to integrate ends the run as a test failure,
-    // not as a run that silently held its last state.
+    // A plant that refused the command or failed to integrate ends the run with an exception
+    // (a failed test, an aborted benchmark), not as a run that silently held its last state.
     const StepStatus status = plant->Step(T, cmd.chamber_pressures);
-    if (status != StepStatus::kOk) {
-      ADD_FAILURE() << "plant step " << k << " returned status " << static_cast<int>(status);
-      break;
-    }
+    if (status != StepStatus::kOk)
+      throw std::runtime_error("RunLoop: plant step " + std::to_string(k) + " returned status " +
+                               std::to_string(static_cast<int>(status)));
   }
   result.steps = steps;
   result.rmse_m = count ? std::sqrt(sq / count) : 0;
