@@ -357,6 +357,59 @@ class FaultySolver : public OcpSolver {
   int calls_ = 0;
 };
 
+// Records what each solve started from and what it returned.
+class RecordingSolver : public OcpSolver {
+ public:
+  SolveStatus Solve(Ocp& ocp, OcpSolution* s) override {
+    starts.push_back(s->z);
+    const SolveStatus status = ipopt_.Solve(ocp, s);
+    results.push_back(s->z);
+    return status;
+  }
+  std::string name() const override { return "recording"; }
+  std::vector<Eigen::VectorXd> starts, results;
+
+ private:
+  IpoptSolver ipopt_;
+};
+
+// The warm start is the previous solution shifted by one step: states x_{j+1} → x_j with x_0 the
+// new measurement and x_N repeated, inputs u_{j+1} → u_j with u_{N−1} repeated.
+TEST(ClosedLoopTest, WarmStartIsThePreviousSolutionShiftedByOneStep) {
+  const ArmModel model = Sopra();
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  o.input_delay_s = 0;
+  MpcController c(model, o);
+  auto solver = std::make_unique<RecordingSolver>();
+  RecordingSolver* rec = solver.get();
+  c.set_solver(std::move(solver));
+  const OcpDims& dims = c.ocp().dims();
+  const int N = dims.horizon, nx = dims.nx, nu = dims.nu;
+  std::vector<Eigen::VectorXd> measured;
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 1;
+  lo.du_max_pa = o.constraints.du_max_pa;
+  lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
+    EXPECT_FALSE(ctl.stats().fallback);
+    measured.push_back(c.measured_state());
+  };
+  RunLoop(c, model, lo);
+  ASSERT_GE(rec->starts.size(), 10u);
+  ASSERT_EQ(rec->starts.size(), measured.size());
+  for (std::size_t k = 1; k < rec->starts.size(); ++k) {
+    const Eigen::VectorXd &start = rec->starts[k], &prev = rec->results[k - 1];
+    ASSERT_EQ(start.size(), dims.num_vars());
+    EXPECT_EQ(start.head(nx), measured[k]) << k;
+    for (int j = 1; j < N; ++j)
+      EXPECT_EQ(start.segment(dims.x_offset(j), nx), prev.segment(dims.x_offset(j + 1), nx)) << k;
+    EXPECT_EQ(start.segment(dims.x_offset(N), nx), prev.segment(dims.x_offset(N), nx)) << k;
+    for (int j = 0; j + 1 < N; ++j)
+      EXPECT_EQ(start.segment(dims.u_offset(j), nu), prev.segment(dims.u_offset(j + 1), nu)) << k;
+    EXPECT_EQ(start.segment(dims.u_offset(N - 1), nu), prev.segment(dims.u_offset(N - 1), nu)) << k;
+  }
+}
+
 TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
   const ArmModel model = Sopra();
   for (const std::string policy : {"plan", "hold"}) {
