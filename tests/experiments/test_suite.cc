@@ -102,7 +102,8 @@ TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
   MergeShards(shards, base / "merged", false);
   EXPECT_EQ(TreeContents(base / "merged"), serial);
 
-  // A missing shard, a duplicated shard or a foreign suite is refused.
+  // A missing shard, a duplicated shard or an existing output is refused (shards of another
+  // suite: Safety.MergeRefusesShardsRunWithDifferentScenarios).
   EXPECT_THROW(MergeShards({shards[0], shards[1]}, base / "m2", false), std::runtime_error);
   EXPECT_THROW(MergeShards({shards[0], shards[0], shards[1], shards[2]}, base / "m3", false),
                std::runtime_error);
