@@ -294,6 +294,19 @@ TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
   EXPECT_LT(rp.min_obstacle_distance_m, radius);
   EXPECT_GT(ro.min_obstacle_distance_m, radius);
   EXPECT_EQ(ro.inadmissible_commands, 0);
+  // Obstacles given at run time: built without any, told of the sphere after 0.2 s
+  // (set_obstacles), the same controller keeps out of it.
+  MpcOptions none = oo;
+  none.obstacles.centers.clear();
+  MpcController late(model, none);
+  LoopOptions ll = lo;
+  ll.check = [&](int k, const Controller&, const Observation&, const Command&) {
+    if (k == 3) late.set_obstacles({sphere});
+  };
+  const LoopResult rl = RunLoop(late, model, ll);
+  Report("obstacle_mpc circle, obstacle set at run time", rl);
+  EXPECT_GT(rl.min_obstacle_distance_m, radius);
+  EXPECT_EQ(rl.inadmissible_commands, 0);
 }
 
 TEST(ClosedLoopTest, SoftMpcOnTheOfflineJointSetKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
