@@ -343,6 +343,21 @@ TEST(ClosedLoopTest, SoftMpcOnTheOfflineJointSetKeepsTheTipOutOfAnObstacleThePla
   EXPECT_EQ(outside_set, 0);
   // Away from the obstacle it still tracks: the tip reaches the far side of the circle.
   EXPECT_LT((rs.tips.back() - lo.reference(lo.duration_s)).norm(), 0.02);
+  // The set given at run time: a soft_mpc built without obstacles (no set) is handed the same
+  // set after 0.2 s (set_joint_set) and keeps out of the sphere as well.
+  MpcOptions bare = so;
+  bare.obstacles.centers.clear();
+  MpcController late(model, bare);
+  EXPECT_NE(late.joint_set().status, JointSetStatus::kFound);
+  const JointSet set = soft.joint_set();
+  LoopOptions ll = lo;
+  ll.check = [&](int k, const Controller&, const Observation&, const Command&) {
+    if (k == 3) late.set_joint_set(set);
+  };
+  const LoopResult rl = RunLoop(late, model, ll);
+  Report("soft_mpc circle, joint set given at run time", rl);
+  EXPECT_GT(rl.min_obstacle_distance_m, radius);
+  EXPECT_EQ(rl.inadmissible_commands, 0);
 }
 
 // A back-end that misbehaves on chosen calls and otherwise delegates to Ipopt.
