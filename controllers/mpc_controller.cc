@@ -71,19 +71,20 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   return true;
 }
 
-double ValveLag(const ArmModel& model) {
+namespace {
+// The mean over the chambers of one valve parameter.
+double MeanValve(const ArmModel& model, double ValveParams::*field) {
   const auto& valves = model.params().valves;
-  double tau = 0;
-  for (const auto& v : valves) tau += v.tau_s / valves.size();
-  return tau;
+  double mean = 0;
+  for (const auto& v : valves) mean += v.*field / valves.size();
+  return mean;
 }
+}  // namespace
+
+double ValveLag(const ArmModel& model) { return MeanValve(model, &ValveParams::tau_s); }
 
 double ValveInputDelay(const ArmModel& model, bool pressure_states) {
-  const auto& valves = model.params().valves;
-  double delay = 0;
-  for (const auto& v : valves)
-    delay += (v.dead_time_s + (pressure_states ? 0.0 : v.tau_s)) / valves.size();
-  return delay;
+  return MeanValve(model, &ValveParams::dead_time_s) + (pressure_states ? 0.0 : ValveLag(model));
 }
 
 MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
@@ -495,14 +496,10 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   }
   if (options.tube.enabled && options.tube.lag_check.enabled && !options.pressure_states) {
     // The valves the prediction leaves out: the arm file's, averaged over the chambers.
-    double tau = 0, dead = 0;
-    const auto& valves = model.params().valves;
-    for (const auto& v : valves) {
-      tau += v.tau_s / valves.size();
-      dead += v.dead_time_s / valves.size();
-    }
+    const double tau = ValveLag(model);
     if (tau > 0)
-      lag_check_ = std::make_unique<TubeLagCheck>(nx, nu, options.period_s, tau, dead,
+      lag_check_ = std::make_unique<TubeLagCheck>(nx, nu, options.period_s, tau,
+                                                  ValveInputDelay(model, true),
                                                   options.tube.lag_check);
   }
   command_.pseudo_pressures.setZero(nu);
