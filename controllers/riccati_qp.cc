@@ -1,0 +1,786 @@
+#include "controllers/riccati_qp.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace softmpc {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Fraction of the distance to the boundary s, λ, ξ > 0 that one step may cover.
+constexpr double kFractionToBoundary = 0.995;
+// Infeasibility certificate thresholds (see Workspace::Infeasible).
+constexpr double kDualBlowUp = 1e6;
+constexpr double kCertificateMargin = 1e3;
+
+double InfNorm(const Eigen::VectorXd& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+
+}  // namespace
+
+void StageQp::Resize(const std::vector<int>& nx_in, const std::vector<int>& nu_in,
+                     const std::vector<int>& ng_in) {
+  if (nx_in.empty() || nx_in.size() != nu_in.size() || nx_in.size() != ng_in.size())
+    throw std::invalid_argument("StageQp::Resize: nx, nu, ng must have the same length N+1 ≥ 2");
+  horizon = static_cast<int>(nx_in.size()) - 1;
+  nx = nx_in;
+  nu = nu_in;
+  ng = ng_in;
+  const int n = horizon + 1;
+  A.resize(horizon), B.resize(horizon), b.resize(horizon);
+  Q.resize(n), R.resize(n), S.resize(n), q.resize(n), r.resize(n);
+  x_lo.resize(n), x_hi.resize(n), u_lo.resize(n), u_hi.resize(n);
+  C.resize(n), D.resize(n), g_lo.resize(n), g_hi.resize(n);
+  soft_quadratic.resize(n), soft_linear.resize(n);
+  for (int k = 0; k < n; ++k) {
+    if (k < horizon) {
+      A[k].setZero(nx[k + 1], nx[k]);
+      B[k].setZero(nx[k + 1], nu[k]);
+      b[k].setZero(nx[k + 1]);
+    }
+    Q[k].setZero(nx[k], nx[k]);
+    R[k].setZero(nu[k], nu[k]);
+    S[k].setZero(nu[k], nx[k]);
+    q[k].setZero(nx[k]);
+    r[k].setZero(nu[k]);
+    x_lo[k].setConstant(nx[k], -kInf);
+    x_hi[k].setConstant(nx[k], kInf);
+    u_lo[k].setConstant(nu[k], -kInf);
+    u_hi[k].setConstant(nu[k], kInf);
+    C[k].setZero(ng[k], nx[k]);
+    D[k].setZero(ng[k], nu[k]);
+    g_lo[k].setConstant(ng[k], -kInf);
+    g_hi[k].setConstant(ng[k], kInf);
+    soft_quadratic[k].setZero(ng[k]);
+    soft_linear[k].setZero(ng[k]);
+  }
+}
+
+int StageQp::num_primal() const {
+  int n = 0;
+  for (int k = 0; k <= horizon; ++k) n += nx[k] + nu[k];
+  return n;
+}
+
+const char* ToString(QpStatus status) {
+  switch (status) {
+    case QpStatus::kSolved: return "solved";
+    case QpStatus::kIterationLimit: return "iteration_limit";
+    case QpStatus::kInfeasible: return "infeasible";
+    case QpStatus::kNumericalFailure: return "numerical_failure";
+  }
+  return "unknown";
+}
+
+bool RiccatiQpOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (max_iterations < 0) return fail("max_iterations must be ≥ 0");
+  if (!(tolerance > 0)) return fail("tolerance must be > 0");
+  if (!(regularization >= 0)) return fail("regularization must be ≥ 0");
+  return true;
+}
+
+// Per stage, the inequality rows are stacked as a = G [x; u] with G = [I 0; 0 I; C D]
+// (m = nx + nu + ng rows). Row i has a lower side a + ξ − lo = s_lo ≥ 0 and an upper side
+// hi + ξ − a = s_hi ≥ 0 (ξ only on soft general rows, kept > 0 itself with multiplier λ_ξ);
+// an absent side has mask 0, s = 1, λ = 0 and takes no part in any sum.
+struct RiccatiQpSolver::Workspace {
+  struct Stage {
+    int nx = 0, nu = 0, ng = 0, nxn = 0, m = 0;  // nxn: nx_{k+1} (0 at k = N)
+    Eigen::VectorXd lo, hi, has_lo, has_hi, soft;  // bounds with ±∞ → 0, masks 1/0
+    Eigen::VectorXd x, u, pi, s_lo, s_hi, lam_lo, lam_hi, xi, lam_xi;  // iterate
+    // Residuals: stationarity (x, u, ξ), dynamics, c − s per side, and the row values a.
+    Eigen::VectorXd rx, ru, rxi, rdyn, rc_lo, rc_hi, a, lam_net, fx, fu;
+    Eigen::VectorXd rs_lo, rs_hi, rs_xi;  // complementarity right-hand sides sλ − σμ (+ corr.)
+    // Condensed barrier terms per row: Σ_a, ρ_a; soft rows: W = Z + Σ_lo + Σ_hi + Σ_ξ,
+    // d = Σ_lo − Σ_hi and the ξ right-hand side w.
+    Eigen::VectorXd sig, rho, W, d, w;
+    Eigen::MatrixXd Hxx, Hux, Huu, P, PA, PB, Y, SC, SD;
+    Eigen::VectorXd hx, hu, p, l, v;
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
+    // Iterative refinement: the right-hand sides of a correction solve (stationarity residual
+    // of the linear system, the rest 0), swapped in for rx…rs_xi, and the saved step.
+    struct {
+      Eigen::VectorXd rx, ru, rxi, rdyn, rc_lo, rc_hi, rs_lo, rs_hi, rs_xi;
+    } alt;
+    struct {
+      Eigen::VectorXd dx, du, dpi, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;
+    } saved;
+    void SwapRhs() {
+      rx.swap(alt.rx), ru.swap(alt.ru), rxi.swap(alt.rxi), rdyn.swap(alt.rdyn);
+      rc_lo.swap(alt.rc_lo), rc_hi.swap(alt.rc_hi), rs_lo.swap(alt.rs_lo);
+      rs_hi.swap(alt.rs_hi), rs_xi.swap(alt.rs_xi);
+    }
+  };
+  std::vector<int> nx, nu, ng;
+  std::vector<Stage> st;
+  Eigen::LLT<Eigen::MatrixXd> llt0;  // of P_0, for the free initial state step
+  int num_ineq = 0;                  // sides and soft ξ ≥ 0 counted in μ
+  double scale_d = 1, scale_p = 1, mu = 0, objective = 0;
+  double res_stat = 0, res_eq = 0, res_rc = 0, res_viol = 0;
+  double cert_res = 0, cert_gap = 0, dual_max = 0, primal_max = 0;
+
+  void Size(const StageQp& qp);
+  bool Load(const StageQp& qp);
+  void Initialize(const StageQp& qp, const RiccatiQpSolution* warm);
+  void Residuals(const StageQp& qp);
+  bool Factor(const StageQp& qp, double regularization);
+  void SolveNewton(const StageQp& qp);
+  double NewtonResidual(const StageQp& qp);
+  void Refine(const StageQp& qp, double threshold);
+  double MaxStep() const;
+  void Update(double alpha);
+  bool Infeasible() const;
+};
+
+namespace {
+
+template <typename T>
+bool SameSizes(const std::vector<T>& v, size_t n) {
+  return v.size() == n;
+}
+
+bool AllFinite(const std::vector<Eigen::MatrixXd>& v) {
+  for (const auto& m : v)
+    if (!m.allFinite()) return false;
+  return true;
+}
+bool AllFinite(const std::vector<Eigen::VectorXd>& v) {
+  for (const auto& m : v)
+    if (!m.allFinite()) return false;
+  return true;
+}
+// Bounds may be ±∞ but not NaN.
+bool NoNaN(const std::vector<Eigen::VectorXd>& v) {
+  for (const auto& m : v)
+    if (m.array().isNaN().any()) return false;
+  return true;
+}
+
+void CheckSizes(const StageQp& qp) {
+  const int N = qp.horizon;
+  const size_t n = N + 1;
+  auto bad = [](const char* what) {
+    throw std::invalid_argument(std::string("StageQp: wrong size of ") + what);
+  };
+  if (N < 1 || qp.nx.size() != n || qp.nu.size() != n || qp.ng.size() != n) bad("nx/nu/ng");
+  if (!SameSizes(qp.A, N) || !SameSizes(qp.B, N) || !SameSizes(qp.b, N)) bad("A/B/b");
+  for (const auto* v : {&qp.Q, &qp.R, &qp.S, &qp.C, &qp.D})
+    if (v->size() != n) bad("Q/R/S/C/D");
+  for (const auto* v : {&qp.q, &qp.r, &qp.x_lo, &qp.x_hi, &qp.u_lo, &qp.u_hi, &qp.g_lo, &qp.g_hi,
+                        &qp.soft_quadratic, &qp.soft_linear})
+    if (v->size() != n) bad("vectors");
+  for (int k = 0; k <= N; ++k) {
+    const int nx = qp.nx[k], nu = qp.nu[k], ng = qp.ng[k];
+    if (k < N) {
+      const int nxn = qp.nx[k + 1];
+      if (qp.A[k].rows() != nxn || qp.A[k].cols() != nx || qp.B[k].rows() != nxn ||
+          qp.B[k].cols() != nu || qp.b[k].size() != nxn)
+        bad("A/B/b");
+    }
+    if (qp.Q[k].rows() != nx || qp.Q[k].cols() != nx || qp.R[k].rows() != nu ||
+        qp.R[k].cols() != nu || qp.S[k].rows() != nu || qp.S[k].cols() != nx ||
+        qp.q[k].size() != nx || qp.r[k].size() != nu)
+      bad("Q/R/S/q/r");
+    if (qp.x_lo[k].size() != nx || qp.x_hi[k].size() != nx || qp.u_lo[k].size() != nu ||
+        qp.u_hi[k].size() != nu)
+      bad("bounds");
+    if (qp.C[k].rows() != ng || qp.C[k].cols() != nx || qp.D[k].rows() != ng ||
+        qp.D[k].cols() != nu || qp.g_lo[k].size() != ng || qp.g_hi[k].size() != ng ||
+        qp.soft_quadratic[k].size() != ng || qp.soft_linear[k].size() != ng)
+      bad("C/D/g/soft");
+  }
+}
+
+bool SolutionFits(const StageQp& qp, const RiccatiQpSolution& s) {
+  const size_t n = qp.horizon + 1;
+  if (s.x.size() != n || s.u.size() != n || s.pi.size() != n - 1 || s.lam_x_lo.size() != n ||
+      s.lam_x_hi.size() != n || s.lam_u_lo.size() != n || s.lam_u_hi.size() != n ||
+      s.lam_g_lo.size() != n || s.lam_g_hi.size() != n || s.slack.size() != n)
+    return false;
+  for (size_t k = 0; k < n; ++k) {
+    if (s.x[k].size() != qp.nx[k] || s.u[k].size() != qp.nu[k] || s.slack[k].size() != qp.ng[k] ||
+        s.lam_x_lo[k].size() != qp.nx[k] || s.lam_u_lo[k].size() != qp.nu[k] ||
+        s.lam_g_lo[k].size() != qp.ng[k] || s.lam_x_hi[k].size() != qp.nx[k] ||
+        s.lam_u_hi[k].size() != qp.nu[k] || s.lam_g_hi[k].size() != qp.ng[k])
+      return false;
+    if (k + 1 < n && s.pi[k].size() != qp.nx[k + 1]) return false;
+  }
+  return true;
+}
+
+void SizeSolution(const StageQp& qp, RiccatiQpSolution* s) {
+  const int n = qp.horizon + 1;
+  for (auto* v : {&s->x, &s->u, &s->lam_x_lo, &s->lam_x_hi, &s->lam_u_lo, &s->lam_u_hi,
+                  &s->lam_g_lo, &s->lam_g_hi, &s->slack})
+    v->resize(n);
+  s->pi.resize(qp.horizon);
+  for (int k = 0; k < n; ++k) {
+    s->x[k].setZero(qp.nx[k]);
+    s->u[k].setZero(qp.nu[k]);
+    s->lam_x_lo[k].setZero(qp.nx[k]);
+    s->lam_x_hi[k].setZero(qp.nx[k]);
+    s->lam_u_lo[k].setZero(qp.nu[k]);
+    s->lam_u_hi[k].setZero(qp.nu[k]);
+    s->lam_g_lo[k].setZero(qp.ng[k]);
+    s->lam_g_hi[k].setZero(qp.ng[k]);
+    s->slack[k].setZero(qp.ng[k]);
+    if (k < qp.horizon) s->pi[k].setZero(qp.nx[k + 1]);
+  }
+}
+
+// Factors H (in place: its diagonal is regularised if needed) into llt. The regularisation
+// δ = regularization · max(1, max |H_ii|) is added only when the plain factorisation fails or
+// its pivots span more than ~1/(100 ε) (near-singular). False: failed even with δ.
+bool FactorSpd(Eigen::MatrixXd* H, Eigen::LLT<Eigen::MatrixXd>* llt, double regularization) {
+  if (H->rows() == 0) return true;
+  auto well_conditioned = [&]() {
+    if (llt->info() != Eigen::Success) return false;
+    const auto diag = llt->matrixLLT().diagonal();
+    const double lo = diag.minCoeff(), hi = diag.maxCoeff();
+    return std::isfinite(hi) && lo * lo > 100 * std::numeric_limits<double>::epsilon() * hi * hi;
+  };
+  llt->compute(*H);
+  if (well_conditioned()) return true;
+  H->diagonal().array() +=
+      regularization * std::max(1.0, H->diagonal().cwiseAbs().maxCoeff());
+  llt->compute(*H);
+  return llt->info() == Eigen::Success && llt->matrixLLT().diagonal().allFinite() &&
+         llt->matrixLLT().diagonal().minCoeff() > 0;
+}
+
+}  // namespace
+
+void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
+  nx = qp.nx, nu = qp.nu, ng = qp.ng;
+  const int N = qp.horizon;
+  st.assign(N + 1, Stage());
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
+    s.nx = nx[k], s.nu = nu[k], s.ng = ng[k], s.nxn = k < N ? nx[k + 1] : 0;
+    s.m = s.nx + s.nu + s.ng;
+    for (auto* v : {&s.lo, &s.hi, &s.has_lo, &s.has_hi, &s.s_lo, &s.s_hi, &s.lam_lo, &s.lam_hi,
+                    &s.rc_lo, &s.rc_hi, &s.a, &s.lam_net, &s.rs_lo, &s.rs_hi, &s.sig, &s.rho,
+                    &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi})
+      v->setZero(s.m);
+    for (auto* v : {&s.soft, &s.xi, &s.lam_xi, &s.rxi, &s.rs_xi, &s.W, &s.d, &s.w, &s.dxi,
+                    &s.dlam_xi})
+      v->setZero(s.ng);
+    for (auto* v : {&s.alt.rc_lo, &s.alt.rc_hi, &s.alt.rs_lo, &s.alt.rs_hi, &s.saved.ds_lo,
+                    &s.saved.ds_hi, &s.saved.dlam_lo, &s.saved.dlam_hi})
+      v->setZero(s.m);
+    for (auto* v : {&s.alt.rxi, &s.alt.rs_xi, &s.saved.dxi, &s.saved.dlam_xi}) v->setZero(s.ng);
+    for (auto* v : {&s.x, &s.rx, &s.fx, &s.hx, &s.p, &s.dx, &s.alt.rx, &s.saved.dx})
+      v->setZero(s.nx);
+    for (auto* v : {&s.u, &s.ru, &s.fu, &s.hu, &s.l, &s.du, &s.alt.ru, &s.saved.du})
+      v->setZero(s.nu);
+    for (auto* v : {&s.pi, &s.rdyn, &s.v, &s.dpi, &s.alt.rdyn, &s.saved.dpi}) v->setZero(s.nxn);
+    s.Hxx.setZero(s.nx, s.nx);
+    s.Hux.setZero(s.nu, s.nx);
+    s.Huu.setZero(s.nu, s.nu);
+    s.P.setZero(s.nx, s.nx);
+    s.PA.setZero(s.nxn, s.nx);
+    s.PB.setZero(s.nxn, s.nu);
+    s.Y.setZero(s.nu, s.nx);
+    s.SC.setZero(s.ng, s.nx);
+    s.SD.setZero(s.ng, s.nu);
+    s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
+  }
+  llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
+}
+
+// Copies the bounds (±∞ → mask 0) and soft flags; false if any datum is NaN or a matrix or
+// gradient is non-finite. Also sets the residual scales max(1, ‖gradients‖∞) and
+// max(1, ‖b, finite bounds‖∞).
+bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
+  if (!AllFinite(qp.A) || !AllFinite(qp.B) || !AllFinite(qp.b) || !AllFinite(qp.Q) ||
+      !AllFinite(qp.R) || !AllFinite(qp.S) || !AllFinite(qp.q) || !AllFinite(qp.r) ||
+      !AllFinite(qp.C) || !AllFinite(qp.D) || !AllFinite(qp.soft_quadratic) ||
+      !AllFinite(qp.soft_linear) || !NoNaN(qp.x_lo) || !NoNaN(qp.x_hi) || !NoNaN(qp.u_lo) ||
+      !NoNaN(qp.u_hi) || !NoNaN(qp.g_lo) || !NoNaN(qp.g_hi))
+    return false;
+  num_ineq = 0;
+  scale_d = scale_p = 1;
+  for (int k = 0; k <= qp.horizon; ++k) {
+    Stage& s = st[k];
+    scale_d = std::max({scale_d, InfNorm(qp.q[k]), InfNorm(qp.r[k]), InfNorm(qp.soft_linear[k])});
+    if (k < qp.horizon) scale_p = std::max(scale_p, InfNorm(qp.b[k]));
+    for (int i = 0; i < s.m; ++i) {
+      double lo, hi;
+      if (i < s.nx) {
+        lo = qp.x_lo[k][i], hi = qp.x_hi[k][i];
+      } else if (i < s.nx + s.nu) {
+        lo = qp.u_lo[k][i - s.nx], hi = qp.u_hi[k][i - s.nx];
+      } else {
+        lo = qp.g_lo[k][i - s.nx - s.nu], hi = qp.g_hi[k][i - s.nx - s.nu];
+      }
+      s.has_lo[i] = lo > -kInf;
+      s.has_hi[i] = hi < kInf;
+      s.lo[i] = s.has_lo[i] ? lo : 0;
+      s.hi[i] = s.has_hi[i] ? hi : 0;
+      scale_p = std::max({scale_p, std::abs(s.lo[i]), std::abs(s.hi[i])});
+      num_ineq += static_cast<int>(s.has_lo[i] + s.has_hi[i]);
+    }
+    for (int j = 0; j < s.ng; ++j) {
+      const int i = s.nx + s.nu + j;
+      s.soft[j] = (qp.soft_quadratic[k][j] > 0 || qp.soft_linear[k][j] > 0) &&
+                  (s.has_lo[i] > 0 || s.has_hi[i] > 0);
+      num_ineq += static_cast<int>(s.soft[j]);
+    }
+  }
+  return true;
+}
+
+// Primal iterate from the warm start (or 0), π = 0, slacks s = max(c, 1), λ = 1, ξ = λ_ξ = 1.
+void RiccatiQpSolver::Workspace::Initialize(const StageQp& qp, const RiccatiQpSolution* warm) {
+  for (int k = 0; k <= qp.horizon; ++k) {
+    Stage& s = st[k];
+    if (warm) {
+      s.x = warm->x[k];
+      s.u = warm->u[k];
+    } else {
+      s.x.setZero();
+      s.u.setZero();
+    }
+    s.pi.setZero();
+    s.a.head(s.nx) = s.x;
+    s.a.segment(s.nx, s.nu) = s.u;
+    s.a.tail(s.ng).noalias() = qp.C[k] * s.x;
+    s.a.tail(s.ng).noalias() += qp.D[k] * s.u;
+    for (int j = 0; j < s.ng; ++j) {
+      s.xi[j] = s.soft[j];
+      s.lam_xi[j] = s.soft[j];
+    }
+    for (int i = 0; i < s.m; ++i) {
+      const double xi = i >= s.nx + s.nu ? s.xi[i - s.nx - s.nu] : 0.0;
+      s.s_lo[i] = s.has_lo[i] ? std::max(s.a[i] + xi - s.lo[i], 1.0) : 1.0;
+      s.s_hi[i] = s.has_hi[i] ? std::max(s.hi[i] + xi - s.a[i], 1.0) : 1.0;
+      s.lam_lo[i] = s.has_lo[i];
+      s.lam_hi[i] = s.has_hi[i];
+    }
+  }
+}
+
+// Residuals of the KKT conditions with the Lagrangian
+//   f + Σ π_kᵀ (A_k x_k + B_k u_k + b_k − x_{k+1}) − Σ λ_loᵀ (a + ξ − lo) − Σ λ_hiᵀ (hi + ξ − a)
+//     − Σ λ_ξᵀ ξ,
+// μ, the objective and the infeasibility certificate quantities (constraint part of the
+// stationarity F = Eᵀπ − Gᵀλ and the gap λᵀh + πᵀb, see Infeasible()).
+void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
+  const int N = qp.horizon;
+  double comp = 0;
+  objective = res_stat = res_eq = res_rc = res_viol = 0;
+  cert_res = cert_gap = dual_max = primal_max = 0;
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
+    s.a.head(s.nx) = s.x;
+    s.a.segment(s.nx, s.nu) = s.u;
+    s.a.tail(s.ng).noalias() = qp.C[k] * s.x;
+    s.a.tail(s.ng).noalias() += qp.D[k] * s.u;
+    if (k < N) {
+      s.rdyn = qp.b[k] - st[k + 1].x;
+      s.rdyn.noalias() += qp.A[k] * s.x;
+      s.rdyn.noalias() += qp.B[k] * s.u;
+      res_eq = std::max(res_eq, InfNorm(s.rdyn));
+      cert_gap += s.pi.dot(qp.b[k]);
+      dual_max = std::max(dual_max, InfNorm(s.pi));
+    }
+    for (int i = 0; i < s.m; ++i) {
+      const int j = i - s.nx - s.nu;
+      const double xi = j >= 0 ? s.xi[j] : 0.0;
+      const double c_lo = s.a[i] + xi - s.lo[i], c_hi = s.hi[i] + xi - s.a[i];
+      s.rc_lo[i] = s.has_lo[i] * (c_lo - s.s_lo[i]);
+      s.rc_hi[i] = s.has_hi[i] * (c_hi - s.s_hi[i]);
+      res_rc = std::max({res_rc, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
+      res_viol = std::max({res_viol, -s.has_lo[i] * c_lo, -s.has_hi[i] * c_hi});
+      s.lam_net[i] = s.lam_lo[i] - s.lam_hi[i];
+      comp += s.s_lo[i] * s.lam_lo[i] + s.s_hi[i] * s.lam_hi[i];
+      cert_gap += s.lam_lo[i] * s.lo[i] - s.lam_hi[i] * s.hi[i];
+      dual_max = std::max({dual_max, s.lam_lo[i], s.lam_hi[i]});
+    }
+    primal_max = std::max({primal_max, InfNorm(s.x), InfNorm(s.u)});
+    // F = Eᵀπ − Gᵀλ_net per stage.
+    s.fx = -s.lam_net.head(s.nx);
+    s.fx.noalias() -= qp.C[k].transpose() * s.lam_net.tail(s.ng);
+    s.fu = -s.lam_net.segment(s.nx, s.nu);
+    s.fu.noalias() -= qp.D[k].transpose() * s.lam_net.tail(s.ng);
+    if (k < N) {
+      s.fx.noalias() += qp.A[k].transpose() * s.pi;
+      s.fu.noalias() += qp.B[k].transpose() * s.pi;
+    }
+    if (k > 0) s.fx -= st[k - 1].pi;
+    // Gradient of f: [Q Sᵀ; S R] [x; u] + [q; r].
+    s.rx.noalias() = qp.Q[k] * s.x;
+    s.rx.noalias() += qp.S[k].transpose() * s.u;
+    s.ru.noalias() = qp.R[k] * s.u;
+    s.ru.noalias() += qp.S[k] * s.x;
+    objective += 0.5 * (s.x.dot(s.rx) + s.u.dot(s.ru)) + qp.q[k].dot(s.x) + qp.r[k].dot(s.u);
+    s.rx += qp.q[k] + s.fx;
+    s.ru += qp.r[k] + s.fu;
+    cert_res = std::max({cert_res, InfNorm(s.fx), InfNorm(s.fu)});
+    res_stat = std::max({res_stat, InfNorm(s.rx), InfNorm(s.ru)});
+    for (int j = 0; j < s.ng; ++j) {
+      if (!s.soft[j]) continue;
+      const int i = s.nx + s.nu + j;
+      const double Z = qp.soft_quadratic[k][j], z = qp.soft_linear[k][j], xi = s.xi[j];
+      const double f_xi = -s.lam_lo[i] - s.lam_hi[i] - s.lam_xi[j];
+      s.rxi[j] = Z * xi + z + f_xi;
+      objective += (0.5 * Z * xi + z) * xi;
+      comp += xi * s.lam_xi[j];
+      cert_res = std::max(cert_res, std::abs(f_xi));
+      res_stat = std::max(res_stat, std::abs(s.rxi[j]));
+      dual_max = std::max(dual_max, s.lam_xi[j]);
+    }
+  }
+  mu = num_ineq > 0 ? comp / num_ineq : 0.0;
+}
+
+// Infeasibility test (Farkas certificate): for the hard constraint set {E y = −b, G y ≥ h}
+// any (π, λ ≥ 0) satisfies 0 = yᵀ(Gᵀλ − Eᵀπ) ≥ λᵀh + πᵀb for a feasible y, so
+// ‖Eᵀπ − Gᵀλ‖∞ · ‖y‖₁ ≥ λᵀh + πᵀb. On an infeasible problem the IPM multipliers diverge and
+// their direction approaches such a certificate. We declare infeasibility when the multipliers
+// are large (> 1e6 · max(1, ‖gradients‖)) and a feasible point would need a 1-norm beyond
+// 1e3 · max(1, current iterate, data) to satisfy the inequality. (Soft rows cannot enter a
+// certificate: their ξ column forces λ_lo = λ_hi = λ_ξ = 0.)
+bool RiccatiQpSolver::Workspace::Infeasible() const {
+  if (dual_max <= kDualBlowUp * scale_d || cert_gap <= 0) return false;
+  const double reach = kCertificateMargin * std::max({1.0, primal_max, scale_p});
+  return cert_res * reach < cert_gap;
+}
+
+// Σ = λ/s per side, condensed per row into Σ_a (eliminating ξ of soft rows), then the stage
+// Hessians [Q Sᵀ; S R] + Gᵀ diag(Σ_a) G and the backward Riccati factorisation:
+//   H_xx = Q̄ + AᵀP'A, H_ux = S̄ + BᵀP'A, H_uu = R̄ + BᵀP'B = L Lᵀ,
+//   Y = L⁻¹ H_ux, P = H_xx − YᵀY.
+bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization) {
+  for (int k = qp.horizon; k >= 0; --k) {
+    Stage& s = st[k];
+    for (int i = 0; i < s.m; ++i) {
+      const double sl = s.has_lo[i] * s.lam_lo[i] / s.s_lo[i];
+      const double sh = s.has_hi[i] * s.lam_hi[i] / s.s_hi[i];
+      s.sig[i] = sl + sh;
+      const int j = i - s.nx - s.nu;
+      if (j >= 0 && s.soft[j]) {
+        s.W[j] = qp.soft_quadratic[k][j] + sl + sh + s.lam_xi[j] / s.xi[j];
+        s.d[j] = sl - sh;
+        s.sig[i] -= s.d[j] * s.d[j] / s.W[j];
+      }
+    }
+    s.Hxx = qp.Q[k];
+    s.Hxx.diagonal() += s.sig.head(s.nx);
+    s.Hux = qp.S[k];
+    s.Huu = qp.R[k];
+    s.Huu.diagonal() += s.sig.segment(s.nx, s.nu);
+    if (s.ng > 0) {
+      s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+      s.SD = s.sig.tail(s.ng).asDiagonal() * qp.D[k];
+      s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
+      s.Hux.noalias() += qp.D[k].transpose() * s.SC;
+      s.Huu.noalias() += qp.D[k].transpose() * s.SD;
+    }
+    if (k < qp.horizon) {
+      const Eigen::MatrixXd& Pn = st[k + 1].P;
+      s.PA.noalias() = Pn * qp.A[k];
+      s.PB.noalias() = Pn * qp.B[k];
+      s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
+      s.Hux.noalias() += qp.B[k].transpose() * s.PA;
+      s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+    }
+    if (!FactorSpd(&s.Huu, &s.llt, regularization)) return false;
+    s.P = s.Hxx;
+    if (s.nu > 0) {
+      s.Y = s.Hux;
+      s.llt.matrixL().solveInPlace(s.Y);
+      s.P.noalias() -= s.Y.transpose() * s.Y;
+    }
+    if (!s.P.allFinite()) return false;
+  }
+  st[0].Hxx = st[0].P;  // H_xx of stage 0 is no longer needed: factor a copy of P_0
+  return FactorSpd(&st[0].Hxx, &llt0, regularization);
+}
+
+// One Newton step for the right-hand sides rs (complementarity) with the factorisation of
+// Factor(): ρ per row, backward pass for p, forward rollout for (Δx, Δu, Δπ), then the row
+// steps Δξ = −(d Δa + w)/W, Δs = Δc + r_c, Δλ = −(r_s + λ Δs)/s.
+void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
+  const int N = qp.horizon;
+  for (int k = N; k >= 0; --k) {
+    Stage& s = st[k];
+    for (int i = 0; i < s.m; ++i) {
+      const double rl = s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]) / s.s_lo[i];
+      const double rh = s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]) / s.s_hi[i];
+      s.rho[i] = rl - rh;
+      const int j = i - s.nx - s.nu;
+      if (j >= 0 && s.soft[j]) {
+        s.w[j] = s.rxi[j] + rl + rh + s.rs_xi[j] / s.xi[j];
+        s.rho[i] -= s.d[j] * s.w[j] / s.W[j];
+      }
+    }
+    s.hx = s.rx + s.rho.head(s.nx);
+    s.hx.noalias() += qp.C[k].transpose() * s.rho.tail(s.ng);
+    s.hu = s.ru + s.rho.segment(s.nx, s.nu);
+    s.hu.noalias() += qp.D[k].transpose() * s.rho.tail(s.ng);
+    if (k < N) {
+      s.v = st[k + 1].p;
+      s.v.noalias() += st[k + 1].P * s.rdyn;  // dynamics step: x'+Δx' = A Δx + B Δu + r_dyn
+      s.hx.noalias() += qp.A[k].transpose() * s.v;
+      s.hu.noalias() += qp.B[k].transpose() * s.v;
+    }
+    s.p = s.hx;
+    if (s.nu > 0) {
+      s.l = s.hu;
+      s.llt.matrixL().solveInPlace(s.l);
+      s.p.noalias() -= s.Y.transpose() * s.l;
+    }
+  }
+  st[0].dx = -st[0].p;
+  if (st[0].nx > 0) llt0.solveInPlace(st[0].dx);
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
+    if (s.nu > 0) {
+      s.du = -s.l;
+      s.du.noalias() -= s.Y * s.dx;
+      s.llt.matrixU().solveInPlace(s.du);
+    }
+    if (k < N) {
+      Stage& n = st[k + 1];
+      n.dx = s.rdyn;
+      n.dx.noalias() += qp.A[k] * s.dx;
+      n.dx.noalias() += qp.B[k] * s.du;
+    }
+    s.da.head(s.nx) = s.dx;
+    s.da.segment(s.nx, s.nu) = s.du;
+    s.da.tail(s.ng).noalias() = qp.C[k] * s.dx;
+    s.da.tail(s.ng).noalias() += qp.D[k] * s.du;
+    for (int i = 0; i < s.m; ++i) {
+      const int j = i - s.nx - s.nu;
+      double dxi = 0;
+      if (j >= 0 && s.soft[j]) {
+        dxi = -(s.d[j] * s.da[i] + s.w[j]) / s.W[j];
+        s.dxi[j] = dxi;
+        s.dlam_xi[j] = -(s.rs_xi[j] + s.lam_xi[j] * dxi) / s.xi[j];
+      }
+      s.ds_lo[i] = s.has_lo[i] * (s.da[i] + dxi + s.rc_lo[i]);
+      s.ds_hi[i] = s.has_hi[i] * (-s.da[i] + dxi + s.rc_hi[i]);
+      s.dlam_lo[i] = -s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]) / s.s_lo[i];
+      s.dlam_hi[i] = -s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]) / s.s_hi[i];
+    }
+  }
+  // Δπ_{k−1} from the linearised x_k stationarity with the original Hessian and the Δλ just
+  // computed, rather than P_k Δx_k + p_k: the latter multiplies the barrier terms Σ = λ/s
+  // (→ ∞ on active rows) by Δx and loses the stationarity to rounding as μ → 0.
+  for (int k = N; k >= 1; --k) {
+    Stage& s = st[k];
+    s.rho = s.dlam_lo - s.dlam_hi;  // Δλ_net (ρ is free after the backward pass)
+    s.hx = s.rx - s.rho.head(s.nx);
+    s.hx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
+    s.hx.noalias() += qp.Q[k] * s.dx;
+    s.hx.noalias() += qp.S[k].transpose() * s.du;
+    if (k < N) s.hx.noalias() += qp.A[k].transpose() * s.dpi;
+    st[k - 1].dpi = s.hx;
+  }
+}
+
+// Residual of the linearised stationarity (the only Newton equations not met by construction:
+// dynamics, c − s and complementarity are solved exactly per row) at the current step, into
+// alt.rx, alt.ru, alt.rxi; returns its ∞-norm.
+double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
+  double e = 0;
+  for (int k = 0; k <= qp.horizon; ++k) {
+    Stage& s = st[k];
+    s.rho = s.dlam_lo - s.dlam_hi;
+    s.alt.rx = s.rx - s.rho.head(s.nx);
+    s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
+    s.alt.rx.noalias() += qp.Q[k] * s.dx;
+    s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
+    s.alt.ru = s.ru - s.rho.segment(s.nx, s.nu);
+    s.alt.ru.noalias() -= qp.D[k].transpose() * s.rho.tail(s.ng);
+    s.alt.ru.noalias() += qp.R[k] * s.du;
+    s.alt.ru.noalias() += qp.S[k] * s.dx;
+    if (k < qp.horizon) {
+      s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
+      s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
+    }
+    if (k > 0) s.alt.rx -= st[k - 1].dpi;
+    for (int j = 0; j < s.ng; ++j) {
+      const int i = s.nx + s.nu + j;
+      s.alt.rxi[j] = s.soft[j] * (s.rxi[j] + qp.soft_quadratic[k][j] * s.dxi[j] -
+                                  s.dlam_lo[i] - s.dlam_hi[i] - s.dlam_xi[j]);
+    }
+    e = std::max({e, InfNorm(s.alt.rx), InfNorm(s.alt.ru), InfNorm(s.alt.rxi)});
+  }
+  return e;
+}
+
+// Iterative refinement of the Newton step with the same factorisation: while the linearised
+// stationarity residual exceeds threshold, solve for the correction of that residual and add
+// it. Needed near the solution, where Σ = λ/s of active rows reaches 1/μ and the Riccati
+// matrices lose the O(1) part of their spectrum to cancellation.
+void RiccatiQpSolver::Workspace::Refine(const StageQp& qp, double threshold) {
+  constexpr int kMaxRefinementSteps = 3;
+  for (int r = 0; r < kMaxRefinementSteps && NewtonResidual(qp) > threshold; ++r) {
+    for (Stage& s : st) {
+      s.saved.dx = s.dx, s.saved.du = s.du, s.saved.dpi = s.dpi;
+      s.saved.ds_lo = s.ds_lo, s.saved.ds_hi = s.ds_hi, s.saved.dlam_lo = s.dlam_lo;
+      s.saved.dlam_hi = s.dlam_hi, s.saved.dxi = s.dxi, s.saved.dlam_xi = s.dlam_xi;
+      s.SwapRhs();
+    }
+    SolveNewton(qp);
+    for (Stage& s : st) {
+      s.SwapRhs();
+      s.dx += s.saved.dx, s.du += s.saved.du, s.dpi += s.saved.dpi;
+      s.ds_lo += s.saved.ds_lo, s.ds_hi += s.saved.ds_hi, s.dlam_lo += s.saved.dlam_lo;
+      s.dlam_hi += s.saved.dlam_hi, s.dxi += s.saved.dxi, s.dlam_xi += s.saved.dlam_xi;
+    }
+  }
+}
+
+// The largest step α keeping s, λ, ξ, λ_ξ ≥ 0 (∞ if no component decreases).
+double RiccatiQpSolver::Workspace::MaxStep() const {
+  double alpha = kInf;
+  auto limit = [&alpha](double v, double dv) {
+    if (dv < 0) alpha = std::min(alpha, -v / dv);
+  };
+  for (const Stage& s : st) {
+    for (int i = 0; i < s.m; ++i) {
+      limit(s.s_lo[i], s.ds_lo[i]);
+      limit(s.s_hi[i], s.ds_hi[i]);
+      limit(s.lam_lo[i], s.dlam_lo[i]);
+      limit(s.lam_hi[i], s.dlam_hi[i]);
+    }
+    for (int j = 0; j < s.ng; ++j) {
+      if (!s.soft[j]) continue;
+      limit(s.xi[j], s.dxi[j]);
+      limit(s.lam_xi[j], s.dlam_xi[j]);
+    }
+  }
+  return alpha;
+}
+
+void RiccatiQpSolver::Workspace::Update(double alpha) {
+  for (Stage& s : st) {
+    s.x += alpha * s.dx;
+    s.u += alpha * s.du;
+    s.pi += alpha * s.dpi;
+    s.s_lo += alpha * s.ds_lo;
+    s.s_hi += alpha * s.ds_hi;
+    s.lam_lo += alpha * s.dlam_lo;
+    s.lam_hi += alpha * s.dlam_hi;
+    for (int j = 0; j < s.ng; ++j) {
+      if (!s.soft[j]) continue;
+      s.xi[j] += alpha * s.dxi[j];
+      s.lam_xi[j] += alpha * s.dlam_xi[j];
+    }
+  }
+}
+
+RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpOptions& options)
+    : options_(options), ws_(std::make_unique<Workspace>()) {}
+RiccatiQpSolver::~RiccatiQpSolver() = default;
+RiccatiQpSolver::RiccatiQpSolver(RiccatiQpSolver&&) noexcept = default;
+RiccatiQpSolver& RiccatiQpSolver::operator=(RiccatiQpSolver&&) noexcept = default;
+
+void RiccatiQpSolver::Setup(const StageQp& qp, RiccatiQpSolution* solution) {
+  CheckSizes(qp);
+  ws_->Size(qp);
+  SizeSolution(qp, solution);
+}
+
+QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) {
+  std::string why;
+  if (!options_.IsValid(&why)) throw std::invalid_argument("RiccatiQpOptions: " + why);
+  CheckSizes(qp);
+  Workspace& ws = *ws_;
+  if (ws.nx != qp.nx || ws.nu != qp.nu || ws.ng != qp.ng) ws.Size(qp);
+  const bool warm = options_.warm_start && SolutionFits(qp, *solution) &&
+                    AllFinite(solution->x) && AllFinite(solution->u);
+  if (!SolutionFits(qp, *solution)) SizeSolution(qp, solution);
+  solution->iterations = 0;
+  QpStatus status = QpStatus::kNumericalFailure;
+  if (ws.Load(qp)) {
+    ws.Initialize(qp, warm ? solution : nullptr);
+    const double tol = options_.tolerance;
+    for (int it = 0;; ++it) {
+      ws.Residuals(qp);
+      const double worst = std::max({ws.res_stat, ws.res_eq, ws.res_rc, ws.mu, ws.objective});
+      if (!std::isfinite(worst)) break;  // kNumericalFailure
+      if (ws.res_stat <= tol * ws.scale_d && ws.res_eq <= tol * ws.scale_p &&
+          ws.res_rc <= tol * ws.scale_p && ws.mu <= tol * ws.scale_d) {
+        status = QpStatus::kSolved;
+        break;
+      }
+      if (ws.Infeasible()) {
+        status = QpStatus::kInfeasible;
+        break;
+      }
+      if (it == options_.max_iterations) {
+        status = QpStatus::kIterationLimit;
+        break;
+      }
+      if (!ws.Factor(qp, options_.regularization)) break;
+      // Predictor (affine) step: r_s = s λ.
+      for (auto& s : ws.st) {
+        s.rs_lo = s.s_lo.cwiseProduct(s.lam_lo);
+        s.rs_hi = s.s_hi.cwiseProduct(s.lam_hi);
+        s.rs_xi = s.xi.cwiseProduct(s.lam_xi);
+      }
+      ws.SolveNewton(qp);
+      const double alpha_aff = std::min(1.0, ws.MaxStep());
+      double comp_aff = 0;
+      for (const auto& s : ws.st) {
+        comp_aff += ((s.s_lo + alpha_aff * s.ds_lo).cwiseProduct(s.lam_lo + alpha_aff * s.dlam_lo) +
+                     (s.s_hi + alpha_aff * s.ds_hi).cwiseProduct(s.lam_hi + alpha_aff * s.dlam_hi))
+                        .sum() +
+                    (s.xi + alpha_aff * s.dxi).cwiseProduct(s.lam_xi + alpha_aff * s.dlam_xi).sum();
+      }
+      // Centring σ = (μ_aff/μ)³ and the corrector r_s = s λ + Δs_aff Δλ_aff − σ μ (masked).
+      const double mu_aff = ws.num_ineq > 0 ? comp_aff / ws.num_ineq : 0.0;
+      const double sigma = ws.mu > 0 ? std::min(1.0, std::pow(mu_aff / ws.mu, 3)) : 0.0;
+      const double smu = sigma * ws.mu;
+      for (auto& s : ws.st) {
+        s.rs_lo = (s.has_lo.array() *
+                   ((s.rs_lo + s.ds_lo.cwiseProduct(s.dlam_lo)).array() - smu)).matrix();
+        s.rs_hi = (s.has_hi.array() *
+                   ((s.rs_hi + s.ds_hi.cwiseProduct(s.dlam_hi)).array() - smu)).matrix();
+        s.rs_xi = (s.soft.array() * ((s.rs_xi + s.dxi.cwiseProduct(s.dlam_xi)).array() - smu))
+                      .matrix();
+      }
+      ws.SolveNewton(qp);
+      ws.Refine(qp, 0.1 * tol * ws.scale_d + 1e-3 * ws.res_stat);
+      const double alpha = std::min(1.0, kFractionToBoundary * ws.MaxStep());
+      if (!std::isfinite(alpha)) break;
+      ws.Update(alpha);
+      solution->iterations = it + 1;
+    }
+  }
+  // Copy the iterate out (also on failure: the last iterate, possibly non-finite).
+  for (int k = 0; k <= qp.horizon; ++k) {
+    const auto& s = ws.st[k];
+    solution->x[k] = s.x;
+    solution->u[k] = s.u;
+    if (k < qp.horizon) solution->pi[k] = s.pi;
+    solution->lam_x_lo[k] = s.lam_lo.head(s.nx);
+    solution->lam_x_hi[k] = s.lam_hi.head(s.nx);
+    solution->lam_u_lo[k] = s.lam_lo.segment(s.nx, s.nu);
+    solution->lam_u_hi[k] = s.lam_hi.segment(s.nx, s.nu);
+    solution->lam_g_lo[k] = s.lam_lo.tail(s.ng);
+    solution->lam_g_hi[k] = s.lam_hi.tail(s.ng);
+    solution->slack[k] = s.xi;
+  }
+  solution->status = status;
+  solution->objective = ws.objective;
+  solution->res_stationarity = ws.res_stat;
+  solution->res_equality = ws.res_eq;
+  solution->res_inequality = ws.res_viol;
+  solution->mu = ws.mu;
+  return status;
+}
+
+}  // namespace softmpc

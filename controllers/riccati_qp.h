@@ -1,0 +1,100 @@
+// A stage-wise convex QP and its primal-dual interior-point solver with a Riccati recursion
+// (HPIPM-style structure exploitation, written here):
+//
+//   min  Σ_{k=0..N} ½ [x_k; u_k]ᵀ [Q_k S_kᵀ; S_k R_k] [x_k; u_k] + q_kᵀ x_k + r_kᵀ u_k
+//                   + Σ_i soft_i(ξ_k,i)
+//   s.t. x_{k+1} = A_k x_k + B_k u_k + b_k                    k = 0..N−1
+//        x_lo,k ≤ x_k ≤ x_hi,k,  u_lo,k ≤ u_k ≤ u_hi,k         (±∞: no bound, lo = hi: fixed)
+//        g_lo,k − ξ_k ≤ C_k x_k + D_k u_k ≤ g_hi,k + ξ_k,  ξ_k ≥ 0
+//
+// Stage sizes may differ (nx_k, nu_k, ng_k; nu_N is normally 0). A general row i of stage k is
+// soft when soft_quadratic_k[i] > 0 or soft_linear_k[i] > 0: its violation ξ costs
+// ½ Z ξ² + z ξ (one slack for both sides); otherwise ξ = 0 (hard). x_0 is a decision variable
+// like any other (fix it with x_lo,0 = x_hi,0).
+//
+// The solver: Mehrotra predictor–corrector on the inequality slacks, each Newton system solved
+// by a backward Riccati recursion over the stages (O(N (nx + nu)³)), the barrier and slack terms
+// condensed into the stage Hessians. All workspace is sized by Setup(); Solve() does not
+// allocate afterwards as long as the dimensions stay those of Setup().
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace softmpc {
+
+struct StageQp {
+  int horizon = 0;                   ///< N ≥ 1
+  std::vector<int> nx, nu, ng;       ///< per stage k = 0..N
+  std::vector<Eigen::MatrixXd> A, B; ///< k = 0..N−1: A_k (nx_{k+1} × nx_k), B_k (nx_{k+1} × nu_k)
+  std::vector<Eigen::VectorXd> b;    ///< k = 0..N−1 (nx_{k+1})
+  std::vector<Eigen::MatrixXd> Q, R, S;  ///< k = 0..N: Q (nx×nx), R (nu×nu), S (nu×nx)
+  std::vector<Eigen::VectorXd> q, r;
+  std::vector<Eigen::VectorXd> x_lo, x_hi, u_lo, u_hi;
+  std::vector<Eigen::MatrixXd> C, D;     ///< ng × nx, ng × nu
+  std::vector<Eigen::VectorXd> g_lo, g_hi;
+  std::vector<Eigen::VectorXd> soft_quadratic, soft_linear;  ///< ng each; 0 and 0: hard row
+
+  /// Sizes every member for these stage sizes (nx, nu, ng of length N+1) and zeroes it; bounds
+  /// become ±∞ and rows hard.
+  void Resize(const std::vector<int>& nx, const std::vector<int>& nu, const std::vector<int>& ng);
+  /// Total number of primal variables Σ (nx_k + nu_k).
+  int num_primal() const;
+};
+
+enum class QpStatus {
+  kSolved,             ///< residuals and duality measure below tolerance
+  kIterationLimit,     ///< max_iterations reached first (the last iterate is returned)
+  kInfeasible,         ///< the hard constraints look infeasible (diverging duals / stalled primal)
+  kNumericalFailure,   ///< a non-finite number or a Riccati factorisation that failed
+};
+const char* ToString(QpStatus status);
+
+struct RiccatiQpOptions {
+  int max_iterations = 50;
+  double tolerance = 1e-9;        ///< on the scaled residual norms and on the duality measure μ
+  double regularization = 1e-12;  ///< added to the reduced input Hessian's diagonal if needed
+  /// Start from the given primal iterate (x, u of the solution) instead of the origin; slacks
+  /// and multipliers are always re-initialised (interior-point warm starts do not pay).
+  bool warm_start = true;
+  bool IsValid(std::string* why) const;
+};
+
+struct RiccatiQpSolution {
+  std::vector<Eigen::VectorXd> x, u;        ///< k = 0..N
+  std::vector<Eigen::VectorXd> pi;          ///< dynamics multipliers, k = 0..N−1 (nx_{k+1})
+  /// Inequality multipliers ≥ 0 (lower side, upper side) of x bounds, u bounds, general rows.
+  std::vector<Eigen::VectorXd> lam_x_lo, lam_x_hi, lam_u_lo, lam_u_hi, lam_g_lo, lam_g_hi;
+  std::vector<Eigen::VectorXd> slack;       ///< ξ_k of the general rows (0 for hard rows)
+  QpStatus status = QpStatus::kNumericalFailure;
+  int iterations = 0;
+  double objective = 0;
+  /// ∞-norms at the returned iterate: stationarity, dynamics, inequality (violation of the
+  /// bounds and rows), and the duality measure μ = sᵀλ / m.
+  double res_stationarity = 0, res_equality = 0, res_inequality = 0, mu = 0;
+};
+
+class RiccatiQpSolver {
+ public:
+  explicit RiccatiQpSolver(const RiccatiQpOptions& options = {});
+  ~RiccatiQpSolver();
+  RiccatiQpSolver(RiccatiQpSolver&&) noexcept;
+  RiccatiQpSolver& operator=(RiccatiQpSolver&&) noexcept;
+
+  /// Sizes the workspace and the solution for qp's dimensions (called by Solve when they change).
+  void Setup(const StageQp& qp, RiccatiQpSolution* solution);
+  /// Solves qp. With options.warm_start and a solution of the right sizes, its x, u are the
+  /// initial primal guess. Never throws for numerical outcomes (the status says).
+  QpStatus Solve(const StageQp& qp, RiccatiQpSolution* solution);
+  const RiccatiQpOptions& options() const { return options_; }
+  RiccatiQpOptions& mutable_options() { return options_; }
+
+ private:
+  struct Workspace;
+  RiccatiQpOptions options_;
+  std::unique_ptr<Workspace> ws_;
+};
+
+}  // namespace softmpc
