@@ -52,7 +52,7 @@ void TubeLagCheck::Discretize(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& 
   aug_.block(0, nx_, nx_, nu_) = Bc * t;
   aug_.block(nx_, nx_, nu_, nu_).diagonal().setConstant(-t / tau);
   aug_.block(nx_, ns, nu_, nu_).diagonal().setConstant(t / tau);
-  MatrixExponential(aug_, &exp_);
+  exp_ws_.Compute(aug_, &exp_);
   *Phi = exp_.topLeftCorner(ns, ns);
   *Gamma = exp_.topRightCorner(ns, nu_);
 }

@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "model/linear_model.h"
+
 namespace softmpc {
 
 struct TubeLagCheckOptions {
@@ -61,6 +63,7 @@ class TubeLagCheck {
   TubeLagCheckOptions options_;
   std::vector<Case> cases_;
   Eigen::MatrixXd aug_, exp_, phi_a_, gamma_a_, phi_b_, gamma_b_;
+  MatrixExponentialWorkspace exp_ws_;
 };
 
 }  // namespace softmpc

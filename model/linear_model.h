@@ -47,8 +47,22 @@ struct LinearModel {
   int nu() const { return static_cast<int>(Bc.cols()); }
 };
 
-/// Preallocated buffers for Linearize/Discretize: Linearize allocates nothing once the outputs
-/// have their sizes; the matrix exponential of Discretize allocates inside Eigen (a fixed amount).
+/// exp(A) by scaling and squaring with the degree-13 Padé approximant (Higham, "The scaling and
+/// squaring method for the matrix exponential revisited", SIAM J. Matrix Anal. Appl. 26, 2005:
+/// A scaled by 2^−s so that ‖A‖₁ ≤ θ₁₃ = 5.37, then squared s times), with its buffers kept:
+/// Compute allocates only when the size changes.
+class MatrixExponentialWorkspace {
+ public:
+  /// out = exp(A) (square). A non-finite A gives a NaN out.
+  void Compute(const Eigen::Ref<const Eigen::MatrixXd>& A, Eigen::MatrixXd* out);
+
+ private:
+  Eigen::MatrixXd A_, A2_, A4_, A6_, T_, U_, V_;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
+};
+
+/// Preallocated buffers for Linearize/Discretize: neither allocates once the outputs have their
+/// sizes.
 class LinearModelWorkspace {
  public:
   LinearModelWorkspace(const ArmModel& model, const LinearModelOptions& options);
@@ -70,6 +84,7 @@ class LinearModelWorkspace {
   Eigen::MatrixXd Binv_K_, Binv_D_, Binv_A_, Binv_, identity_;
   Eigen::VectorXd Binv_cg_, cg_;
   Eigen::MatrixXd M_, E_;  // augmented matrix and its exponential
+  MatrixExponentialWorkspace exp_;
 };
 
 /// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data.
@@ -83,7 +98,7 @@ void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelW
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
                 LinearModel* out);
 
-/// exp(M), by Eigen's scaling-and-squaring Padé implementation (unsupported/MatrixFunctions).
+/// exp(M) (MatrixExponentialWorkspace with buffers of its own: allocates).
 void MatrixExponential(const Eigen::Ref<const Eigen::MatrixXd>& M, Eigen::MatrixXd* out);
 
 }  // namespace softmpc

@@ -53,9 +53,9 @@ TEST(Allocation, ModelUpdateAllocatesNothing) {
 
 // The linear model reuses its workspace (linear_model.h): linearising at a new state allocates
 // nothing once the outputs have their sizes, with the gravity term, the pressure states and the
-// disturbance input all on. Holding it over a sample time allocates only inside Eigen's matrix
-// exponential (MatrixFunctions has no workspace interface): the same count every call.
-TEST(Allocation, LinearizeAllocatesNothingAndTheExponentialAFixedAmount) {
+// disturbance input all on; nor does holding it over a sample time (the matrix exponential keeps
+// its buffers in the workspace).
+TEST(Allocation, LinearizeAndDiscretizeAllocateNothing) {
   ArmModel model = testing::MakeArm(2, 1);
   ArmData data = model.MakeData();
   LinearModelOptions o;
@@ -71,8 +71,7 @@ TEST(Allocation, LinearizeAllocatesNothingAndTheExponentialAFixedAmount) {
   UpdateModel(model, data, qs[0], dq);  // warm-up: outputs reach their sizes
   Linearize(model, data, ws, &lin);
   DiscretizeLinearized(lin, 0.05, ws, &disc);
-  long linearize = 0;
-  std::set<long> per_exponential;
+  long linearize = 0, discretize = 0;
   for (int i = 0; i < 10; ++i) {
     UpdateModel(model, data, qs[i], dq);
     long before = testing::AllocationCount();
@@ -80,10 +79,10 @@ TEST(Allocation, LinearizeAllocatesNothingAndTheExponentialAFixedAmount) {
     linearize += testing::AllocationCount() - before;
     before = testing::AllocationCount();
     DiscretizeLinearized(lin, 0.05, ws, &disc);
-    per_exponential.insert(testing::AllocationCount() - before);
+    discretize += testing::AllocationCount() - before;
   }
   EXPECT_EQ(linearize, 0);
-  EXPECT_EQ(per_exponential.size(), 1u) << "a size-dependent buffer is reallocated";
+  EXPECT_EQ(discretize, 0);
   EXPECT_TRUE(disc.Ad.allFinite());
 }
 

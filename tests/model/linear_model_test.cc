@@ -6,6 +6,8 @@
 #include <iostream>
 
 #include "model/dynamics.h"
+#include <unsupported/Eigen/MatrixFunctions>
+#include <random>
 #include "model/statics.h"
 #include "tests/model/test_arms.h"
 
@@ -252,3 +254,51 @@ TEST(LinearModel, GravityLinearisationIsTheFirstOrderExpansionAtRest) {
 }  // namespace
 }  // namespace softmpc
 
+
+namespace softmpc {
+namespace {
+
+// Our Padé-13 scaling-and-squaring exponential against Eigen's independent implementation
+// (unsupported/MatrixFunctions, which also picks lower Padé degrees for small norms), on random
+// matrices from ‖A‖₁ ≈ 1e-3 (no scaling) to ≈ 1e3 (ten squarings), and against closed forms:
+// exp of a nilpotent matrix is its finite Taylor series, exp(diag) = diag(exp).
+TEST(MatrixExponential, AgreesWithEigenAndClosedForms) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  MatrixExponentialWorkspace ws;
+  for (int size : {1, 3, 8, 17}) {
+    for (double norm : {1e-3, 0.5, 5.0, 60.0, 1e3}) {
+      Eigen::MatrixXd A(size, size);
+      for (int i = 0; i < A.size(); ++i) A.data()[i] = n(rng);
+      A *= norm / A.cwiseAbs().colwise().sum().maxCoeff();
+      // A stable-ish spectrum for the large norms (exp of +1e3 overflows): shift left.
+      if (norm > 10) A.diagonal().array() -= norm;
+      Eigen::MatrixXd ours;
+      ws.Compute(A, &ours);
+      const Eigen::MatrixXd eigen = A.exp();
+      const double scale = std::max(1e-300, eigen.cwiseAbs().maxCoeff());
+      EXPECT_LT((ours - eigen).cwiseAbs().maxCoeff() / scale, 1e-11)
+          << "size " << size << ", norm " << norm;
+    }
+  }
+  // Nilpotent: strictly upper triangular N (N⁴ = 0 for 4×4), exp N = I + N + N²/2 + N³/6.
+  Eigen::Matrix4d N = Eigen::Matrix4d::Zero();
+  N(0, 1) = 3, N(0, 3) = -2, N(1, 2) = 7, N(2, 3) = 0.5, N(1, 3) = 4;
+  const Eigen::Matrix4d taylor = Eigen::Matrix4d::Identity() + N + N * N / 2 + N * N * N / 6;
+  Eigen::MatrixXd e;
+  ws.Compute(N, &e);
+  EXPECT_LT((e - taylor).cwiseAbs().maxCoeff(), 1e-12 * taylor.cwiseAbs().maxCoeff());
+  Eigen::MatrixXd D = Eigen::Vector3d(-40.0, 0.0, 2.5).asDiagonal();
+  ws.Compute(D, &e);
+  EXPECT_NEAR(e(0, 0), std::exp(-40.0), 1e-12 * std::exp(-40.0));
+  EXPECT_NEAR(e(1, 1), 1.0, 1e-15);
+  EXPECT_NEAR(e(2, 2), std::exp(2.5), 1e-13 * std::exp(2.5));
+  EXPECT_EQ(e(0, 1), 0.0);
+  // Non-finite input: NaN out, not a silent number.
+  D(0, 0) = NAN;
+  ws.Compute(D, &e);
+  EXPECT_TRUE(e.array().isNaN().all());
+}
+
+}  // namespace
+}  // namespace softmpc
