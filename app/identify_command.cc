@@ -4,6 +4,7 @@
 #include <fmt/core.h>
 
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -24,6 +25,7 @@ struct IdentifyArgs {
   std::vector<std::string> logs, validate;
   std::string fit;
   std::string out;
+  std::string holdout = "none";
   bool directions = false;
   bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
   ArmFitOptions arm_fit;
@@ -43,46 +45,58 @@ std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files, const
   return logs;
 }
 
-// RMS over chambers and samples of measured − modelled pressure with the given valves, plainly
-// and through the fit's Huber loss (sqrt(Σρ(r²)/N)).
-struct ValveError {
-  double rmse = 0, robust = 0;
-};
-ValveError ValveRmse(const std::vector<TimeSeriesLog>& logs, const std::vector<ValveParams>& valves,
-                     double delta) {
-  double ss = 0, sr = 0;
-  long n = 0;
-  for (const auto& log : logs) {
-    if (!log.has_p_cmd() || !log.has_p_meas())
-      throw std::invalid_argument(log.source + ": pressure validation needs p_cmd and p_meas");
-    if (log.num_chambers() != static_cast<int>(valves.size()))
-      throw std::invalid_argument(fmt::format("{}: {} chambers, the arm has {}", log.source,
-                                              log.num_chambers(), valves.size()));
-    for (auto [b, e] : log.ContiguousPieces()) {
-      for (int c = 0; c < log.num_chambers(); ++c) {
-        Eigen::VectorXd y = SimulateValve(log.time.segment(b, e - b),
-                                          log.p_cmd.col(c).segment(b, e - b), log.p_meas(b, c),
-                                          valves[c].tau_s, valves[c].dead_time_s);
-        Eigen::VectorXd r = y - log.p_meas.col(c).segment(b, e - b);
-        ss += r.squaredNorm();
-        for (double v : r)
-          sr += std::abs(v) <= delta ? v * v : 2 * delta * std::abs(v) - delta * delta;
-        n += e - b;
-      }
+// A --validate log that is also a --log would validate on the training data.
+void RefuseTrainingLogsAsValidation(const std::vector<std::string>& logs,
+                                    const std::vector<std::string>& validate) {
+  namespace fs = std::filesystem;
+  for (const auto& v : validate)
+    for (const auto& l : logs) {
+      std::error_code ec;
+      if (v == l || fs::equivalent(v, l, ec))
+        throw std::invalid_argument(
+            "identify: --validate " + v +
+            " is also a --log: validation on the training data is not held out (use --holdout "
+            "last-step to validate on a held-out part of the training logs)");
     }
-  }
-  if (n == 0) return {};
-  return {std::sqrt(ss / n), std::sqrt(sr / n)};
+}
+
+void PrintValidation(const char* what, const ValveValidation& en, const ValveValidation& ei,
+                     double delta) {
+  fmt::print("{} pressure prediction RMSE ({} samples): nominal {:.1f} Pa, identified {:.1f} Pa, "
+             "ratio {:.3f}; robust (Huber {:.0f} Pa) RMS: nominal {:.1f} Pa, identified {:.1f} "
+             "Pa, ratio {:.3f}\n",
+             what, ei.samples, en.rmse_pa, ei.rmse_pa, en.rmse_pa > 0 ? ei.rmse_pa / en.rmse_pa : 0.0,
+             delta, en.robust_rms_pa, ei.robust_rms_pa,
+             en.robust_rms_pa > 0 ? ei.robust_rms_pa / en.robust_rms_pa : 0.0);
+  for (size_t c = 0; c < ei.chambers.size(); ++c)
+    fmt::print("  chamber {}: {} samples, RMSE nominal {:.1f} Pa, identified {:.1f} Pa; robust "
+               "nominal {:.1f} Pa, identified {:.1f} Pa\n",
+               c, ei.chambers[c].samples, en.chambers[c].rmse_pa, ei.chambers[c].rmse_pa,
+               en.chambers[c].robust_rms_pa, ei.chambers[c].robust_rms_pa);
 }
 
 int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
   std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
-  PressureFitResult fit = FitPressureDynamics(logs, args.pressure_fit);
+  const int nc = logs.front().num_chambers();
+  ValveHoldout split;
+  if (args.holdout == "last-step") {
+    split = HoldOutLastStep(logs, args.pressure_fit.min_excitation_pa);
+  } else {
+    split.train = ChamberSamples::All(logs, nc);
+  }
+  PressureFitResult fit = FitPressureDynamics(logs, args.pressure_fit, split.train);
   ArmParams out = nominal;
   if (static_cast<int>(nominal.valves.size()) != static_cast<int>(fit.chambers.size()))
     throw std::invalid_argument(fmt::format("the logs have {} chambers, the arm {}",
                                             fit.chambers.size(), nominal.valves.size()));
   fmt::print("pressure dynamics (first-order lag + dead time) from {} log(s)\n", logs.size());
+  if (args.holdout == "last-step") {
+    fmt::print("--holdout last-step: each chamber's last command step is held out of the fit\n");
+    fmt::print("{}", split.Describe(logs));
+  } else {
+    fmt::print("fitted on all samples of the --log file(s); nothing held out\n");
+  }
   fmt::print("{}", fit.Report());
   for (const auto& c : fit.chambers) {
     if (!c.excited || !c.converged) {
@@ -96,21 +110,23 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
   ArmModel::FromParams(out, args.out);  // validates
   SaveArmParams(out, args.out);
   fmt::print("wrote {}\n", args.out);
+  const double delta = args.pressure_fit.huber_delta_pa;
+  if (args.holdout == "last-step") {
+    PrintValidation("held-out (last step of each chamber, not fitted)",
+                    ValidateValves(logs, nominal.valves, delta, split.validate),
+                    ValidateValves(logs, out.valves, delta, split.validate), delta);
+  }
   if (!args.validate.empty()) {
     std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
-    const double delta = args.pressure_fit.huber_delta_pa;
-    const ValveError en = ValveRmse(held, nominal.valves, delta);
-    const ValveError ei = ValveRmse(held, out.valves, delta);
-    fmt::print("held-out pressure prediction RMSE: nominal {:.1f} Pa, identified {:.1f} Pa, "
-               "ratio {:.3f}; robust (Huber {:.0f} Pa) RMS: nominal {:.1f} Pa, identified {:.1f} "
-               "Pa, ratio {:.3f}\n",
-               en.rmse, ei.rmse, en.rmse > 0 ? ei.rmse / en.rmse : 0.0, delta, en.robust,
-               ei.robust, en.robust > 0 ? ei.robust / en.robust : 0.0);
+    PrintValidation("held-out (--validate logs)", ValidateValves(held, nominal.valves, delta),
+                    ValidateValves(held, out.valves, delta), delta);
   }
   return 0;
 }
 
 int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
+  if (args.holdout != "none")
+    throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
   std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
   ArmFitOptions o = args.arm_fit;
   o.fit_chamber_directions = args.directions;
@@ -169,7 +185,13 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
       ->required()
       ->check(CLI::IsMember({"pressure", "dynamics"}));
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
-  sub->add_option("--validate", args->validate, "Held-out log(s) to compare identified vs nominal");
+  sub->add_option("--validate", args->validate,
+                  "Held-out log(s) to compare identified vs nominal (not a --log file)");
+  sub->add_option("--holdout", args->holdout,
+                  "pressure: none, or last-step (hold each chamber's last command step out of "
+                  "the fit and validate on it)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "last-step"}));
   sub->add_flag("--directions", args->directions,
                 "dynamics: also fit the chamber directions (angles of the columns of C)");
   sub->add_flag("--fix-stiffness", args->fix_stiffness, "dynamics: keep k_s nominal");

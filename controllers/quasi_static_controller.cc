@@ -53,7 +53,7 @@ QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::str
 
 QuasiStaticController::QuasiStaticController(const ArmModel& model,
                                              const QuasiStaticOptions& options)
-    : model_(model), options_(options), data_(model.MakeData()),
+    : model_(model), options_(options), data_(model.MakeData()), statics_(model_),
       limiter_(model, options.du_max_pa, 0.0) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("QuasiStaticOptions: " + why);
@@ -88,7 +88,7 @@ bool QuasiStaticController::StaticStep(const Eigen::Vector3d& target) {
     q_ik_.setZero();
     return false;
   }
-  StaticPseudoPressure(model_, data_, q_ik_, u_star_);
+  StaticPseudoPressure(model_, data_, q_ik_, u_star_, statics_);
   if (!u_star_.allFinite()) return false;
   limiter_.ProjectAdmissible(u_star_);
   u_cand_ = u_prev_ + options_.gain * (u_star_ - u_prev_);

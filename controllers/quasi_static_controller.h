@@ -22,6 +22,7 @@
 #include "controllers/ik.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/statics.h"
 
 namespace softmpc {
 
@@ -63,6 +64,7 @@ class QuasiStaticController : public Controller {
   ArmModel model_;
   QuasiStaticOptions options_;
   ArmData data_;
+  StaticsWorkspace statics_;  ///< the static-pressure solve's operator and buffers
   CommandLimiter limiter_;
   Eigen::VectorXd q_ik_, u_star_, u_prev_, u_cand_;
   Eigen::Vector3d offset_ = Eigen::Vector3d::Zero();

@@ -7,8 +7,10 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <set>
@@ -236,6 +238,7 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
             {"p_max_Pa", c.p_max_pa},
             {"plant", c.plant->name()},
             {"controller", c.controller->name()},
+            {"solver", c.controller->solver()},
             {"estimator", c.estimator->name()},
             {"plant_status", result.plant_status},
             {"end_time_s", result.end_time_s},
@@ -407,6 +410,19 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
     const fs::path errors = out / "runs" / ".tmp-errors";
     fs::create_directories(errors);
     std::map<pid_t, const RunSpec*> running;
+    // Leaving by an exception (fork failure, an unwritable failed/ file) kills and reaps the
+    // workers still running: the suite process may live on, so PR_SET_PDEATHSIG would not.
+    struct KillRunning {
+      std::map<pid_t, const RunSpec*>& running;
+      ~KillRunning() {
+        for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
+        for (const auto& [pid, run] : running) {
+          int st = 0;
+          while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+          }
+        }
+      }
+    } kill_running{running};
     std::size_t next = 0;
     const pid_t parent = ::getpid();
     while (next < todo.size() || !running.empty()) {
@@ -434,7 +450,20 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
       }
       int status = 0;
       const pid_t pid = ::waitpid(-1, &status, 0);
-      if (pid < 0) break;
+      if (pid < 0) {
+        // A signal handled without SA_RESTART interrupts the wait: wait again (breaking out
+        // here returned with runs unstarted and workers unreaped).
+        if (errno == EINTR) continue;
+        // No child to wait for (e.g. SIGCHLD ignored, so the workers were reaped for us): their
+        // exit status is lost; each is judged by whether its run directory was completed.
+        const std::string why = std::strerror(errno);
+        for (const auto& [lost, run] : running)
+          finished(*run, IsFinishedRun(out / "runs" / run->id)
+                             ? std::string()
+                             : "worker's exit status lost (waitpid: " + why + ")");
+        running.clear();
+        continue;
+      }
       const auto it = running.find(pid);
       if (it == running.end()) continue;
       const RunSpec& run = *it->second;

@@ -299,35 +299,143 @@ Eigen::VectorXd SimulateValve(const Eigen::Ref<const Eigen::VectorXd>& time,
   return y;
 }
 
-PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
-                                      const PressureFitOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("PressureFitOptions: " + why);
-  if (logs.empty()) throw std::invalid_argument("FitPressureDynamics: no logs");
+ChamberSamples ChamberSamples::All(const std::vector<TimeSeriesLog>& logs, int nc) {
+  ChamberSamples all;
+  all.ranges.assign(nc, {});
+  for (auto& per_log : all.ranges)
+    for (const auto& log : logs) per_log.push_back({0, log.size()});
+  return all;
+}
+
+ValveHoldout HoldOutLastStep(const std::vector<TimeSeriesLog>& logs, double min_step_pa) {
+  if (logs.empty()) throw std::invalid_argument("HoldOutLastStep: no logs");
+  const int nc = logs.front().num_chambers();
+  ValveHoldout h;
+  h.train.ranges.assign(nc, {});
+  h.validate.ranges.assign(nc, {});
+  h.steps.assign(nc, {});
+  h.split_time_s.assign(nc, {});
+  for (const auto& log : logs) {
+    if (!log.has_p_cmd())
+      throw std::invalid_argument(log.source + ": holding out a step needs commanded pressures");
+    if (log.num_chambers() != nc)
+      throw std::invalid_argument(fmt::format("{}: {} chambers, expected {} as in {}", log.source,
+                                              log.num_chambers(), nc, logs.front().source));
+    const int n = log.size();
+    for (int c = 0; c < nc; ++c) {
+      std::vector<int> steps;
+      for (int k = 1; k < n; ++k)
+        if (std::abs(log.p_cmd(k, c) - log.p_cmd(k - 1, c)) > min_step_pa) steps.push_back(k);
+      h.steps[c].push_back(static_cast<int>(steps.size()));
+      if (steps.size() < 2) {
+        h.train.ranges[c].push_back({0, n});
+        h.validate.ranges[c].push_back({n, n});
+        h.split_time_s[c].push_back(std::numeric_limits<double>::quiet_NaN());
+        continue;
+      }
+      const int a = steps[steps.size() - 2], b = steps.back();
+      const double t_split = 0.5 * (log.time[a] + log.time[b]);
+      int m = a + 1;
+      while (m < b && log.time[m] < t_split) ++m;
+      h.train.ranges[c].push_back({0, m});
+      h.validate.ranges[c].push_back({m, n});
+      h.split_time_s[c].push_back(log.time[m]);
+    }
+  }
+  return h;
+}
+
+std::string ValveHoldout::Describe(const std::vector<TimeSeriesLog>& logs) const {
+  std::string s;
+  auto span = [&](const TimeSeriesLog& log, SampleRange r) {
+    if (r.size() == 0) return std::string("none");
+    return fmt::format("samples [{}, {}) t {:.3f}-{:.3f} s", r.begin, r.end, log.time[r.begin],
+                       log.time[r.end - 1]);
+  };
+  for (size_t c = 0; c < train.ranges.size(); ++c) {
+    for (size_t l = 0; l < logs.size(); ++l) {
+      s += fmt::format("chamber {} {}: {} command steps; fit on {}; held out {}\n", c,
+                       logs[l].source, steps[c][l], span(logs[l], train.ranges[c][l]),
+                       span(logs[l], validate.ranges[c][l]));
+    }
+  }
+  return s;
+}
+
+namespace {
+
+void CheckSamples(const std::vector<TimeSeriesLog>& logs, int nc, const ChamberSamples& use) {
+  if (static_cast<int>(use.ranges.size()) != nc)
+    throw std::invalid_argument(
+        fmt::format("sample ranges for {} chambers, the logs have {}", use.ranges.size(), nc));
+  for (const auto& per_log : use.ranges) {
+    if (per_log.size() != logs.size())
+      throw std::invalid_argument(fmt::format("sample ranges for {} logs, expected {}",
+                                              per_log.size(), logs.size()));
+    for (size_t l = 0; l < logs.size(); ++l)
+      if (per_log[l].begin < 0 || per_log[l].end > logs[l].size())
+        throw std::invalid_argument(fmt::format("{}: sample range [{}, {}) outside its {} samples",
+                                                logs[l].source, per_log[l].begin, per_log[l].end,
+                                                logs[l].size()));
+  }
+}
+
+// The contiguous pieces of log l for chamber c, cut to the used range, at least min_size long.
+std::vector<ValvePiece> Pieces(const std::vector<TimeSeriesLog>& logs, int c,
+                               const ChamberSamples& use, int min_size) {
+  std::vector<ValvePiece> pieces;
+  for (size_t l = 0; l < logs.size(); ++l) {
+    const TimeSeriesLog& log = logs[l];
+    const SampleRange r = use.ranges[c][l];
+    for (auto [pb, pe] : log.ContiguousPieces()) {
+      const int b = std::max(pb, r.begin), e = std::min(pe, r.end);
+      if (e - b < min_size) continue;
+      pieces.push_back({log.time.segment(b, e - b), log.p_cmd.col(c).segment(b, e - b),
+                        log.p_meas.col(c).segment(b, e - b)});
+    }
+  }
+  return pieces;
+}
+
+void CheckPressureLogs(const std::vector<TimeSeriesLog>& logs, const char* what) {
+  if (logs.empty()) throw std::invalid_argument(std::string(what) + ": no logs");
   const int nc = logs.front().num_chambers();
   for (const auto& log : logs) {
     if (!log.has_p_cmd() || !log.has_p_meas())
-      throw std::invalid_argument(log.source +
-                                  ": pressure fit needs commanded and measured pressures");
+      throw std::invalid_argument(log.source + ": " + what +
+                                  " needs commanded and measured pressures");
     if (log.num_chambers() != nc)
       throw std::invalid_argument(fmt::format("{}: {} chambers, expected {} as in {}", log.source,
                                               log.num_chambers(), nc, logs.front().source));
   }
+}
+
+}  // namespace
+
+PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
+                                      const PressureFitOptions& options) {
+  if (logs.empty()) throw std::invalid_argument("FitPressureDynamics: no logs");
+  return FitPressureDynamics(logs, options,
+                             ChamberSamples::All(logs, logs.front().num_chambers()));
+}
+
+PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
+                                      const PressureFitOptions& options,
+                                      const ChamberSamples& use) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("PressureFitOptions: " + why);
+  CheckPressureLogs(logs, "pressure fit");
+  const int nc = logs.front().num_chambers();
+  CheckSamples(logs, nc, use);
   PressureFitResult result;
   for (int c = 0; c < nc; ++c) {
     ChamberPressureFit fit;
     fit.chamber = c;
-    std::vector<ValvePiece> pieces;
+    std::vector<ValvePiece> pieces = Pieces(logs, c, use, 3);
     double range = 0;
-    for (const auto& log : logs) {
-      for (auto [b, e] : log.ContiguousPieces()) {
-        if (e - b < 3) continue;
-        ValvePiece p{log.time.segment(b, e - b), log.p_cmd.col(c).segment(b, e - b),
-                     log.p_meas.col(c).segment(b, e - b)};
-        range = std::max(range, p.u.maxCoeff() - p.u.minCoeff());
-        fit.samples += e - b;
-        pieces.push_back(std::move(p));
-      }
+    for (const auto& p : pieces) {
+      range = std::max(range, p.u.maxCoeff() - p.u.minCoeff());
+      fit.samples += static_cast<int>(p.t.size());
     }
     fit.excited = range > options.min_excitation_pa;
     if (!fit.excited) {
@@ -358,6 +466,48 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
     result.chambers.push_back(fit);
   }
   return result;
+}
+
+ValveValidation ValidateValves(const std::vector<TimeSeriesLog>& logs,
+                               const std::vector<ValveParams>& valves, double huber_delta_pa) {
+  if (logs.empty()) throw std::invalid_argument("ValidateValves: no logs");
+  return ValidateValves(logs, valves, huber_delta_pa,
+                        ChamberSamples::All(logs, logs.front().num_chambers()));
+}
+
+ValveValidation ValidateValves(const std::vector<TimeSeriesLog>& logs,
+                               const std::vector<ValveParams>& valves, double huber_delta_pa,
+                               const ChamberSamples& use) {
+  CheckPressureLogs(logs, "pressure validation");
+  const int nc = logs.front().num_chambers();
+  if (static_cast<int>(valves.size()) != nc)
+    throw std::invalid_argument(
+        fmt::format("{}: {} chambers, the arm has {}", logs.front().source, nc, valves.size()));
+  CheckSamples(logs, nc, use);
+  ValveValidation v;
+  v.chambers.resize(nc);
+  double ss_all = 0, sr_all = 0;
+  for (int c = 0; c < nc; ++c) {
+    double ss = 0, sr = 0;
+    long n = 0;
+    for (const auto& p : Pieces(logs, c, use, 1)) {
+      ValveOutput(p, valves[c].tau_s, valves[c].dead_time_s, 1.0, p.y[0], [&](int k, double y) {
+        const double r = y - p.y[k], h = HuberResidual(r, huber_delta_pa);
+        ss += r * r;
+        sr += h * h;
+      });
+      n += p.t.size();
+    }
+    v.chambers[c] = {n, n ? std::sqrt(ss / n) : 0.0, n ? std::sqrt(sr / n) : 0.0};
+    ss_all += ss;
+    sr_all += sr;
+    v.samples += n;
+  }
+  if (v.samples) {
+    v.rmse_pa = std::sqrt(ss_all / v.samples);
+    v.robust_rms_pa = std::sqrt(sr_all / v.samples);
+  }
+  return v;
 }
 
 std::string PressureFitResult::Report() const {

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "identification/log.h"
+#include "model/arm_model.h"
 
 namespace softmpc {
 
@@ -77,10 +78,70 @@ struct PressureFitResult {
   std::string Report() const;   ///< one line per chamber
 };
 
+/// Samples [begin, end) of one log.
+struct SampleRange {
+  int begin = 0, end = 0;
+  int size() const { return end > begin ? end - begin : 0; }
+};
+
+/// The samples each chamber's fit or validation uses: ranges[c][l] for chamber c in log l (an
+/// empty range leaves that log out for that chamber). Intersected with the log's contiguous
+/// pieces.
+struct ChamberSamples {
+  std::vector<std::vector<SampleRange>> ranges;
+  /// Every sample of every log, for nc chambers.
+  static ChamberSamples All(const std::vector<TimeSeriesLog>& logs, int nc);
+};
+
+/// A split of valve logs into samples to fit and samples held out to validate on; per chamber
+/// and log the two ranges are disjoint.
+struct ValveHoldout {
+  ChamberSamples train, validate;
+  /// Per chamber and log: the number of command steps found, and the time the split is at
+  /// (NaN: nothing held out of that log for that chamber).
+  std::vector<std::vector<int>> steps;
+  std::vector<std::vector<double>> split_time_s;
+  /// One line per chamber and log naming the training and the held-out samples.
+  std::string Describe(const std::vector<TimeSeriesLog>& logs) const;
+};
+
+/// Holds out each chamber's last command step in every log. A step is a change of the command
+/// between two samples larger than min_step_pa. The chamber's samples before the midpoint between
+/// its last two steps are for training, the rest (from the middle of the last plateau, the last
+/// step and what follows it) for validation. A chamber with fewer than two steps in a log keeps
+/// all of that log for training and holds out none of it. On data/sopra/valve_step_log.csv (each
+/// chamber stepped 0 → 300 mbar → 0 once) this fits each chamber on its rise and validates on
+/// its fall.
+ValveHoldout HoldOutLastStep(const std::vector<TimeSeriesLog>& logs, double min_step_pa);
+
 /// Needs p_cmd and p_meas. Fits every chamber independently over all contiguous pieces of
 /// every log (the logs must have the same number of chambers).
 PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
                                       const PressureFitOptions& options = {});
+/// The same over only the samples `use` gives each chamber (ChamberSamples::ranges must have one
+/// entry per chamber, each with one range per log).
+PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
+                                      const PressureFitOptions& options,
+                                      const ChamberSamples& use);
+
+/// Prediction error of given valves (lag + dead time, gain 1 as in the arm YAML) on logged
+/// commanded and measured pressures: each contiguous piece of the used samples simulated from
+/// its first measured value. Plain RMS and the Huber-loss RMS sqrt(Σρ(r²)/N), per chamber and
+/// over all.
+struct ValveValidation {
+  struct Chamber {
+    long samples = 0;
+    double rmse_pa = 0, robust_rms_pa = 0;
+  };
+  std::vector<Chamber> chambers;
+  long samples = 0;
+  double rmse_pa = 0, robust_rms_pa = 0;
+};
+ValveValidation ValidateValves(const std::vector<TimeSeriesLog>& logs,
+                               const std::vector<ValveParams>& valves, double huber_delta_pa);
+ValveValidation ValidateValves(const std::vector<TimeSeriesLog>& logs,
+                               const std::vector<ValveParams>& valves, double huber_delta_pa,
+                               const ChamberSamples& use);
 
 /// The model's output y(t_k) for one piece (time, command), starting at y0; for tests and
 /// for simulating commanded pressures through fitted valves.

@@ -4,13 +4,19 @@
 // malloc as well as operator new; the test first shows that it counts both.
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+#include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "controllers/command_limiter.h"
 #include "controllers/dare.h"
 #include "controllers/ocp.h"
 #include "controllers/ocp_terms.h"
+#include "controllers/quasi_static_controller.h"
+#include "model/dynamics.h"
+#include "model/statics.h"
 #include "tests/common/allocation_counter.h"
 
 namespace softmpc {
@@ -92,6 +98,78 @@ TEST(AllocationTest, OcpEvaluationDareAndLimiterDoNotAllocate) {
   EXPECT_EQ(limiter_allocations, 0) << "limiter allocated";
   EXPECT_GT(refinements, 10 * 3);  // doubling and the Newton steps ran each time
   (void)*boxed;
+}
+
+// QuasiStaticController::Compute allocates nothing after its first step, in both modes: IK, the
+// static-pressure solve (its QR of the constant A factored once, in the controller's
+// StaticsWorkspace), the limiter. The reference moves every step, the IK iterates and the command
+// changes, so the whole step runs; the window starts after the first Compute (the counter is
+// shown to count in the test above).
+TEST(AllocationTest, QuasiStaticComputeDoesNotAllocateAfterTheFirstStep) {
+  const ArmModel model = ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  for (const std::string mode : {"closed_loop", "feedforward"}) {
+    SCOPED_TRACE(mode);
+    QuasiStaticOptions o = LoadQuasiStaticOptions(
+        YAML::LoadFile(SOFTMPC_SOURCE_DIR "/config/controllers/quasi_static.yaml"),
+        "quasi_static.yaml");
+    o.mode = mode;
+    QuasiStaticController c(model, o);
+    Observation obs;
+    obs.q = Eigen::VectorXd::Zero(model.nq());
+    obs.dq = Eigen::VectorXd::Zero(model.nq());
+    obs.chamber_pressures = Eigen::VectorXd::Zero(model.num_chambers());
+    c.Reset(obs);
+    ReferencePreview ref;
+    ref.points.assign(1, Eigen::Vector3d(0.05, 0.0, -0.26));
+    ArmData data = model.MakeData();
+    auto step = [&](int k) -> const Command& {
+      const double a = 0.3 * k;
+      ref.points[0] = Eigen::Vector3d(0.05 * std::cos(a), 0.05 * std::sin(a), -0.26);
+      obs.time_s = k * o.period_s;
+      obs.q = 0.9 * obs.q + 0.1 * c.ik_solution();  // the arm follows (no temporaries kept)
+      return c.Compute(obs, ref);
+    };
+    step(0);  // the first step may size what it needs
+    long allocations = 0;
+    int fallbacks = 0, ik_iterations = 0, command_changes = 0;
+    Eigen::VectorXd previous = step(1).pseudo_pressures;
+    for (int k = 2; k < 40; ++k) {
+      const long before = testing::AllocationCount();
+      const Command& cmd = step(k);
+      allocations += testing::AllocationCount() - before;
+      fallbacks += c.stats().fallback;
+      ik_iterations += c.stats().iterations;
+      command_changes += !cmd.pseudo_pressures.isApprox(previous, 1e-9);
+      previous = cmd.pseudo_pressures;
+    }
+    EXPECT_EQ(allocations, 0) << "QuasiStaticController::Compute allocated";
+    EXPECT_EQ(fallbacks, 0);
+    EXPECT_GT(ik_iterations, 38);     // the IK ran every step
+    EXPECT_GT(command_changes, 30);   // and moved the command
+  }
+}
+
+// The workspace's precomputed operator is the QR least-squares solve it replaces (to round-off:
+// the operator applies the same factorisation in another order).
+TEST(AllocationTest, StaticsWorkspaceSolveEqualsTheQrSolveWithoutAllocating) {
+  const ArmModel model = ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  ArmData data = model.MakeData();
+  StaticsWorkspace ws(model);
+  Eigen::VectorXd q(model.nq()), u(model.nu()), expected(model.nu()), rhs(model.nq());
+  long allocations = 0;
+  double worst = 0;
+  for (int k = 0; k < 20; ++k) {
+    for (int i = 0; i < model.nq(); ++i) q[i] = 0.4 * std::sin(1.3 * k + i);
+    const long before = testing::AllocationCount();
+    StaticPseudoPressure(model, data, q, u, ws);
+    allocations += testing::AllocationCount() - before;
+    Dynamics(model, data, q, Eigen::VectorXd::Zero(model.nq()));
+    rhs = model.K() * q + data.g;
+    expected = model.A().colPivHouseholderQr().solve(rhs);
+    worst = std::max(worst, (u - expected).cwiseAbs().maxCoeff() / expected.cwiseAbs().maxCoeff());
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_LT(worst, 1e-12);  // a few ulps of the largest pseudo-pressure
 }
 
 }  // namespace

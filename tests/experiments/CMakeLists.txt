@@ -1,6 +1,6 @@
 softmpc_test(experiments_test
   SOURCES test_reference.cc test_scenario.cc test_metrics.cc test_runner.cc test_suite.cc
-    test_safety.cc test_failures.cc test_faults.cc
+    test_safety.cc test_failures.cc test_faults.cc test_workers.cc
   LIBS softmpc::experiments yaml-cpp fmt::fmt)
 
 # End-to-end tests of the softmpc binary and the real plants/controllers, when this build has them.

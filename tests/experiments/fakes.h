@@ -10,11 +10,20 @@
 // steps ahead statically (tip = L g C p), rate-limited to `rate_limit_pa` per step; reports
 // `solve_ms` as its solve time; every `fallback_every`-th step is flagged as a fallback;
 // `bad_every`-th step returns a NaN command.
+//
+// Crash injection (suite worker tests only; it kills whatever process runs the plant): plant
+// options crash_at_s and crash ("segv", "abort" or "exit") make Step() at t ≥ crash_at_s die by a
+// real invalid memory write (SIGSEGV), std::abort() (SIGABRT), or _exit(3) without a word.
 #pragma once
+
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -50,9 +59,21 @@ struct FakePlantOptions {
   double tau_s = 0.2;
   double noise_m = 0;
   double fail_at_s = -1;  ///< Step() reports an integrator failure from this time on (< 0: never)
+  double crash_at_s = -1; ///< Step() kills the process from this time on (< 0: never)
+  std::string crash = "segv";  ///< how: segv | abort | exit
   std::uint64_t seed = 0;
   std::vector<ObstacleSpec> obstacles;
 };
+
+[[noreturn]] inline void CrashNow(const std::string& how) {
+  if (how == "abort") std::abort();
+  if (how == "exit") ::_exit(3);
+  // A write to a page with no access: a genuine access violation (SIGSEGV) that the compiler
+  // cannot remove (a null-pointer write is undefined behaviour and GCC drops it).
+  void* page = ::mmap(nullptr, 4096, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  *static_cast<volatile int*>(page) = 1;
+  std::abort();
+}
 
 class FakePlant final : public Plant {
  public:
@@ -80,6 +101,7 @@ class FakePlant final : public Plant {
     received.push_back(p);  // as sent, before this plant's own checks
     if (!p.allFinite() || p.size() != 3) return StepStatus::kCommandRejected;
     if (o_.fail_at_s >= 0 && t_ >= o_.fail_at_s) return StepStatus::kIntegratorFailure;
+    if (o_.crash_at_s >= 0 && t_ >= o_.crash_at_s) CrashNow(o_.crash);
     p_ = p.cwiseMax(0.0).cwiseMin(kFakePmax);
     steps.push_back({t_, dt, p_});
     const Eigen::Vector2d target = kFakeGain * FakeC() * p_;
@@ -210,6 +232,8 @@ inline RunComponents MakeFakeComponents(const Scenario& s) {
   po.tau_s = s.plant.options.value("tau_s", 0.2);
   po.noise_m = s.plant.options.value("noise_m", 0.0);
   po.fail_at_s = s.plant.options.value("fail_at_s", -1.0);
+  po.crash_at_s = s.plant.options.value("crash_at_s", -1.0);
+  po.crash = s.plant.options.value("crash", std::string("segv"));
   po.seed = s.seed;
   po.obstacles = s.obstacles;
   if (s.plant.type != "fake") {

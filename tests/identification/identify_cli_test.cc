@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -49,27 +51,132 @@ fs::path Temp(const std::string& name) {
   return fs::temp_directory_path() / ("softmpc_identify_cli_" + name);
 }
 
-TEST(IdentifyCliTest, PressureFitOnRealValveLogWritesValvesPerChamber) {
+// The training and held-out samples per chamber, as `identify --holdout last-step` prints them.
+struct PrintedSplit {
+  int train_begin = -1, train_end = -1, held_begin = -1, held_end = -1;
+};
+std::vector<PrintedSplit> ParseSplit(const std::string& out) {
+  std::vector<PrintedSplit> split(6);
+  const std::regex line(R"(chamber (\d) \S+: 2 command steps; fit on samples \[(\d+), (\d+)\) t [0-9.]+-[0-9.]+ s; held out samples \[(\d+), (\d+)\))");
+  for (auto it = std::sregex_iterator(out.begin(), out.end(), line); it != std::sregex_iterator();
+       ++it) {
+    const int c = std::stoi((*it)[1]);
+    split.at(c) = {std::stoi((*it)[2]), std::stoi((*it)[3]), std::stoi((*it)[4]),
+                   std::stoi((*it)[5])};
+  }
+  return split;
+}
+
+// "held-out (last step ...) pressure prediction RMSE (N samples): nominal X Pa, identified Y Pa"
+std::array<double, 3> HeldOutRmse(const std::string& out) {
+  std::smatch m;
+  const std::regex r(R"(held-out \(last step of each chamber, not fitted\) pressure prediction RMSE \((\d+) samples\): nominal ([0-9.]+) Pa, identified ([0-9.]+) Pa)");
+  if (!std::regex_search(out, m, r)) return {-1, -1, -1};
+  return {std::stod(m[1]), std::stod(m[2]), std::stod(m[3])};
+}
+
+TEST(IdentifyCliTest, PressureFitRefusesToValidateOnItsTrainingLog) {
+  const fs::path out = Temp("never_valves.yaml");
+  fs::remove(out);
+  CliRun r = Softmpc("identify --arm " + kArm + " --log " + kData +
+                     "valve_step_log.csv --fit pressure --out " + out.string() + " --validate " +
+                     kData + "valve_step_log.csv");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("is also a --log: validation on the training data is not held out"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// --holdout last-step on the shipped valve log: each chamber is fitted on its rise and validated
+// on its fall, and the report says which samples are which. The written valves are the rise fit
+// (chamber 1's τ = 0.0215 s is far from the 0.048 s all samples give: it saw no fall), pinned
+// to 0.5 ms (the fit is deterministic on the file; the band absorbs solver tolerance and is
+// below every chamber's standard error, 0.4-5.9 ms). The held-out numbers are those of
+// PressureFitTest.RiseFitPredictsTheHeldOutFallsWorseThanTheArmFile…, to the printed 0.1 Pa.
+TEST(IdentifyCliTest, PressureFitHoldsOutEachChambersLastStepAndSaysWhichSamples) {
   const fs::path out = Temp("valves.yaml");
   fs::remove(out);
-  CliRun r = Softmpc("identify --arm " + kArm + " --log " + kData + "valve_step_log.csv --fit pressure --out " +
-                  out.string() + " --validate " + kData + "valve_step_log.csv");
+  CliRun r = Softmpc("identify --arm " + kArm + " --log " + kData +
+                     "valve_step_log.csv --fit pressure --holdout last-step --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("tau_s (std)"));
   EXPECT_THAT(r.out, HasSubstr("dead_time_s (std)"));
-  EXPECT_THAT(r.out, HasSubstr("held-out pressure prediction RMSE"));
+  const std::vector<PrintedSplit> split = ParseSplit(r.out);
+  for (int c = 0; c < 6; ++c) {
+    EXPECT_EQ(split[c].train_begin, 0) << c;
+    EXPECT_GT(split[c].train_end, 0) << c;
+    EXPECT_EQ(split[c].held_begin, split[c].train_end) << c;  // disjoint, nothing lost
+    EXPECT_EQ(split[c].held_end, 6719) << c;
+  }
+  const std::array<double, 3> held = HeldOutRmse(r.out);
+  EXPECT_EQ(held[0], 6 * 6719 - (split[0].train_end + split[1].train_end + split[2].train_end +
+                                 split[3].train_end + split[4].train_end + split[5].train_end));
+  EXPECT_NEAR(held[1], 387.8, 0.051);
+  EXPECT_NEAR(held[2], 609.9, 0.051);
   const ArmParams p = LoadArmParams(out);
   ASSERT_EQ(p.valves.size(), 6u);
-  for (const auto& v : p.valves) {
-    EXPECT_GT(v.tau_s, 0.005);
-    EXPECT_LT(v.tau_s, 0.5);
-    EXPECT_GE(v.dead_time_s, 0.0);
-    EXPECT_LT(v.dead_time_s, 0.2);
-    EXPECT_NE(v.tau_s, 0.06);  // not the nominal value copied through
+  const double tau[6] = {0.0458, 0.0215, 0.0502, 0.0369, 0.0413, 0.0523};
+  const double dead[6] = {0.0257, 0.0292, 0.0253, 0.0469, 0.0288, 0.0367};
+  for (int c = 0; c < 6; ++c) {
+    EXPECT_NEAR(p.valves[c].tau_s, tau[c], 5e-4) << c;
+    EXPECT_NEAR(p.valves[c].dead_time_s, dead[c], 5e-4) << c;
   }
   // The written arm is valid input to other commands.
   CliRun m = Softmpc("model --arm " + out.string() + " --q 0,0,0,0");
   EXPECT_EQ(m.code, 0) << m.out;
+}
+
+// End to end, the held-out samples never reach the fit: a copy of the log with every held-out
+// measurement disturbed (±50 mbar) writes byte-identical valves while its held-out error moves;
+// the same disturbance on the training samples changes the valves. Fails if the two sets share a
+// sample.
+TEST(IdentifyCliTest, PressureFitHeldOutSamplesDoNotReachTheWrittenValves) {
+  const std::string src = kData + "valve_step_log.csv";
+  const fs::path clean_out = Temp("holdout_clean.yaml");
+  CliRun clean = Softmpc("identify --arm " + kArm + " --log " + src +
+                         " --fit pressure --holdout last-step --out " + clean_out.string());
+  ASSERT_EQ(clean.code, 0) << clean.out;
+  const std::vector<PrintedSplit> split = ParseSplit(clean.out);
+  std::vector<std::string> lines;
+  {
+    std::ifstream in(src);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_EQ(lines.size(), 6720u);  // header + 6719 samples, none skipped
+  auto write_disturbed = [&](const fs::path& file, bool held_out) {
+    std::ofstream o(file);
+    o << lines[0] << "\n";
+    for (size_t i = 1; i < lines.size(); ++i) {
+      const int k = static_cast<int>(i) - 1;
+      std::vector<std::string> f;
+      std::stringstream ss(lines[i]);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      for (int c = 0; c < 6; ++c) {
+        const bool in_held = k >= split[c].held_begin && k < split[c].held_end;
+        if (in_held == held_out)
+          f[7 + c] = std::to_string(std::stod(f[7 + c]) + 50.0 * std::sin(0.37 * k));
+      }
+      for (size_t j = 0; j < f.size(); ++j) o << (j ? ", " : "") << f[j];
+      o << "\n";
+    }
+  };
+  const fs::path held_log = Temp("holdout_disturbed_held.csv"),
+                 train_log = Temp("holdout_disturbed_train.csv");
+  write_disturbed(held_log, true);
+  write_disturbed(train_log, false);
+  const fs::path held_out = Temp("holdout_held.yaml"), train_out = Temp("holdout_train.yaml");
+  CliRun h = Softmpc("identify --arm " + kArm + " --log " + held_log.string() +
+                     " --fit pressure --holdout last-step --out " + held_out.string());
+  ASSERT_EQ(h.code, 0) << h.out;
+  CliRun t = Softmpc("identify --arm " + kArm + " --log " + train_log.string() +
+                     " --fit pressure --holdout last-step --out " + train_out.string());
+  ASSERT_EQ(t.code, 0) << t.out;
+  auto slurp = [](const fs::path& f) {
+    std::ifstream in(f);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(slurp(held_out), slurp(clean_out));
+  EXPECT_NE(slurp(train_out), slurp(clean_out));
+  EXPECT_GT(HeldOutRmse(h.out)[2], HeldOutRmse(clean.out)[2] + 1000);
 }
 
 TEST(IdentifyCliTest, ExciteThenIdentifyDynamicsRecoversMismatchAndBeatsNominal) {
