@@ -1,8 +1,9 @@
 // The controller lifecycle (MuJoCo MPC Planner style): configured and allocated once, then
 // Compute(observation, reference preview) → command, plus stats. Not allocation-free: the model
 // update, linearisation, OCP evaluation, DARE and limiter are (the allocation tests under
-// tests/), but an MPC step also runs Ipopt and Eigen's matrix exponential, and the quasi-static
-// step the static-pressure solve (model/statics.cc), which allocate.
+// tests/), but an MPC step also runs Ipopt and Eigen's matrix exponential, which allocate. The
+// quasi-static step allocates nothing after its first: its static-pressure solve runs in the
+// controller's StaticsWorkspace (model/statics.h; tests/controllers/allocation_test.cc).
 #pragma once
 
 #include <Eigen/Core>
@@ -69,6 +70,8 @@ class Controller {
   virtual double period() const = 0;   ///< control period (s)
   virtual int horizon() const = 0;     ///< N (0 for controllers without a horizon)
   virtual std::string name() const = 0;
+  /// The optimisation back-end the controller solves with ("ipopt", "rti", "sqp"), or "none".
+  virtual std::string solver() const { return "none"; }
 };
 
 }  // namespace softmpc

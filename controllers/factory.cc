@@ -8,24 +8,25 @@
 namespace softmpc {
 
 std::vector<std::string> ControllerTypes() {
-  return {"robust_mpc", "pressure_mpc", "obstacle_mpc", "joint_mpc", "soft_mpc", "quasi_static"};
+  std::vector<std::string> types;
+  for (const MpcVariant& v : MpcVariants()) types.push_back(v.type);
+  types.push_back("quasi_static");
+  return types;
 }
 
 std::unique_ptr<Controller> MakeController(const std::string& type, const ArmModel& model,
                                            const YAML::Node& options, const std::string& source) {
   if (type == "quasi_static")
     return std::make_unique<QuasiStaticController>(model, LoadQuasiStaticOptions(options, source));
-  if (type == "soft_mpc") {
+  if (IsMpcType(type)) {
     const MpcOptions o = LoadMpcOptions(type, model, options, source);
+    if (type != "soft_mpc") return std::make_unique<MpcController>(model, o);
     try {
       return std::make_unique<MpcController>(model, o);
     } catch (const std::invalid_argument& e) {  // no joint set: the start is in an obstacle
       throw ConfigError(source, "obstacles.centers", e.what());
     }
   }
-  if (type == "robust_mpc" || type == "pressure_mpc" || type == "obstacle_mpc" ||
-      type == "joint_mpc")
-    return std::make_unique<MpcController>(model, LoadMpcOptions(type, model, options, source));
   std::string list;
   for (const auto& t : ControllerTypes()) list += (list.empty() ? "" : ", ") + t;
   throw ConfigError(source, "type", "expected one of {" + list + "}, got '" + type + "'");

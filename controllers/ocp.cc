@@ -67,6 +67,22 @@ void Ocp::NodeVector(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::V
   }
 }
 
+double Ocp::EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
+                         Eigen::MatrixXd* hess, bool* convex) {
+  const int N = dims_.horizon;
+  NodeVector(k, z, &w_);
+  if (grad) grad->setZero();
+  if (hess) hess->setZero();
+  if (convex) *convex = true;
+  double cost = 0;
+  for (auto& term : terms_) {
+    if (!term->ActiveAt(k, N)) continue;
+    cost += term->Evaluate(k, w_, grad, hess);
+    if (convex && !term->convex()) *convex = false;
+  }
+  return cost;
+}
+
 double Ocp::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
                      double* hessian_values) {
   const int N = dims_.horizon, nw = dims_.node_size();
@@ -74,14 +90,7 @@ double Ocp::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd
   if (grad) grad->setZero(dims_.num_vars());
   if (hessian_values) std::fill(hessian_values, hessian_values + hessian_nonzeros(), 0.0);
   for (int k = 0; k <= N; ++k) {
-    NodeVector(k, z, &w_);
-    if (grad) node_grad_.setZero();
-    if (hessian_values) node_hess_.setZero();
-    for (auto& term : terms_) {
-      if (!term->ActiveAt(k, N)) continue;
-      cost += term->Evaluate(k, w_, grad ? &node_grad_ : nullptr,
-                             hessian_values ? &node_hess_ : nullptr);
-    }
+    cost += EvaluateNode(k, z, grad ? &node_grad_ : nullptr, hessian_values ? &node_hess_ : nullptr);
     if (grad) {
       for (int i = 0; i < nw; ++i) {
         const int g = node_index_[k][i];

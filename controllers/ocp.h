@@ -52,6 +52,12 @@ class OcpTerm {
   /// Does the term contribute at node k of horizon N (k = 0..N)?
   virtual bool ActiveAt(int k, int horizon) const = 0;
   virtual HessianKind hessian_kind() const = 0;
+  /// Is the term's Hessian positive semi-definite everywhere? A non-convex term's node Hessian is
+  /// projected onto the PSD cone by back-ends that need a convex model (SqpSolver).
+  virtual bool convex() const { return true; }
+  /// Asks a non-convex term for a convex (PSD) Hessian model of its own, if it has one (then
+  /// convex() returns true). Back-ends that need a convex model call it once (SqpSolver).
+  virtual void RequestConvexHessian() {}
   /// Called once with the problem dimensions before any Evaluate.
   virtual void Setup(const OcpDims& dims) { dims_ = dims; }
   /// The value at node k for node vector w (layout above). If grad is non-null, adds ∂value/∂w
@@ -108,6 +114,12 @@ class Ocp {
   double Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
                   double* hessian_values);
   double Cost(const Eigen::Ref<const Eigen::VectorXd>& z) { return Evaluate(z, nullptr, nullptr); }
+  /// The cost of node k alone at z: its value, and (each may be null) its gradient and full
+  /// symmetric Hessian with respect to the node vector w_k (node_size; the entries that are not
+  /// decision variables, NodeIndex < 0, are included as computed). `convex` (may be null) is set
+  /// to whether every active term is convex(). No allocation.
+  double EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
+                      Eigen::MatrixXd* hess, bool* convex = nullptr);
 
   /// G z (size num_rows).
   void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;

@@ -1,5 +1,6 @@
 #include "controllers/ocp_terms.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "model/kinematics.h"
@@ -147,8 +148,15 @@ double ObstacleTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
     const double phi = weight_ * std::exp(-sharpness_ * d.squaredNorm());
     value += phi;
     g_e += -2.0 * sharpness_ * phi * d;
-    H_e += phi * (4.0 * sharpness_ * sharpness_ * d * d.transpose() -
-                  2.0 * sharpness_ * Eigen::Matrix3d::Identity());
+    if (convex_hessian_) {
+      const double d2 = d.squaredNorm();
+      if (d2 > 0)
+        H_e += phi * std::max(0.0, 4.0 * sharpness_ * sharpness_ - 2.0 * sharpness_ / d2) * d *
+               d.transpose();
+    } else {
+      H_e += phi * (4.0 * sharpness_ * sharpness_ * d * d.transpose() -
+                    2.0 * sharpness_ * Eigen::Matrix3d::Identity());
+    }
   }
   if (grad) grad->head(nq).noalias() += J.transpose() * g_e;
   if (hess) {

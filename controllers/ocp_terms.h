@@ -127,6 +127,11 @@ class ObstacleTerm : public OcpTerm {
   std::string name() const override { return "obstacle_penalty"; }
   bool ActiveAt(int k, int horizon) const override { return terminal_ || k < horizon; }
   HessianKind hessian_kind() const override { return HessianKind::kGaussNewton; }
+  /// ∇²_E of a Gaussian bump is indefinite (negative across d = E − o), unless convexified.
+  bool convex() const override { return convex_hessian_; }
+  /// Each obstacle's ∇²_E φ replaced by its PSD part, the eigenvalue along d clipped at 0 and
+  /// the two across it (−2lφ) dropped: φ·max(0, 4l² − 2l/‖d‖²)·d dᵀ.
+  void RequestConvexHessian() override { convex_hessian_ = true; }
   void Setup(const OcpDims& dims) override;
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
@@ -137,6 +142,7 @@ class ObstacleTerm : public OcpTerm {
   ArmData data_;
   double weight_, sharpness_;
   bool terminal_;
+  bool convex_hessian_ = false;
   std::vector<Eigen::Vector3d> centers_;
   Eigen::MatrixXd HJ_;
 };

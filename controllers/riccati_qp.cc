@@ -16,6 +16,16 @@ constexpr double kFractionToBoundary = 0.995;
 // Infeasibility certificate thresholds (see Workspace::Infeasible).
 constexpr double kDualBlowUp = 1e6;
 constexpr double kCertificateMargin = 1e3;
+// Active-set polish: weight 1/δ = 1e8 of an active side (absolute: relative to a max-|H_ii|
+// scale it is too large for the weakly weighted directions of scaled MPC problems, whose
+// Riccati matrices then lose their O(1) part to rounding; refinement removes the O(δ) error
+// either way); at most kPolishSteps refinement solves; acceptance tolerances (relative to the
+// residual scales).
+constexpr double kPolishDelta = 1e-8;
+constexpr int kPolishSteps = 6;
+constexpr double kPolishFeasibility = 1e-12;
+constexpr double kPolishDual = 1e-12;
+constexpr double kPolishStationarity = 1e-10;  // or the IPM tolerance if tighter
 
 double InfNorm(const Eigen::VectorXd& v) { return v.size() ? v.lpNorm<Eigen::Infinity>() : 0.0; }
 
@@ -71,6 +81,7 @@ const char* ToString(QpStatus status) {
     case QpStatus::kIterationLimit: return "iteration_limit";
     case QpStatus::kInfeasible: return "infeasible";
     case QpStatus::kNumericalFailure: return "numerical_failure";
+    case QpStatus::kAcceptable: return "acceptable";
   }
   return "unknown";
 }
@@ -83,6 +94,7 @@ bool RiccatiQpOptions::IsValid(std::string* why) const {
   if (max_iterations < 0) return fail("max_iterations must be ≥ 0");
   if (!(tolerance > 0)) return fail("tolerance must be > 0");
   if (!(regularization >= 0)) return fail("regularization must be ≥ 0");
+  if (!(acceptable_tolerance > 0)) return fail("acceptable_tolerance must be > 0");
   return true;
 }
 
@@ -105,6 +117,9 @@ struct RiccatiQpSolver::Workspace {
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
+    // Polish: 1 on an active side, 0 otherwise (the λ coefficient of the Newton rows while the
+    // true multipliers stay in lam_lo, lam_hi; swapped in around Factor and SolveNewton).
+    Eigen::VectorXd pc_lo, pc_hi;
     // Iterative refinement: the right-hand sides of a correction solve (stationarity residual
     // of the linear system, the rest 0), swapped in for rx…rs_xi, and the saved step.
     struct {
@@ -138,6 +153,10 @@ struct RiccatiQpSolver::Workspace {
   double MaxStep() const;
   void Update(double alpha);
   bool Infeasible() const;
+  bool Polish(const StageQp& qp, double tolerance, double regularization);
+  void SwapPolishCoefficients() {
+    for (Stage& s : st) s.lam_lo.swap(s.pc_lo), s.lam_hi.swap(s.pc_hi);
+  }
 };
 
 namespace {
@@ -268,7 +287,7 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.m = s.nx + s.nu + s.ng;
     for (auto* v : {&s.lo, &s.hi, &s.has_lo, &s.has_hi, &s.s_lo, &s.s_hi, &s.lam_lo, &s.lam_hi,
                     &s.rc_lo, &s.rc_hi, &s.a, &s.lam_net, &s.rs_lo, &s.rs_hi, &s.sig, &s.rho,
-                    &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi})
+                    &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi, &s.pc_lo, &s.pc_hi})
       v->setZero(s.m);
     for (auto* v : {&s.soft, &s.xi, &s.lam_xi, &s.rxi, &s.rs_xi, &s.W, &s.d, &s.w, &s.dxi,
                     &s.dlam_xi})
@@ -681,6 +700,143 @@ void RiccatiQpSolver::Workspace::Update(double alpha) {
   }
 }
 
+// Active-set polish of a converged iterate. The guess: a side is active when λ > s, both sides
+// of lo = hi are; a soft row keeps ξ as a free variable when ξ > λ_ξ and one of its sides is
+// active, otherwise ξ = 0 (the row becomes hard, λ_ξ = z − λ_lo − λ_hi afterwards). The
+// equality-constrained QP on that guess,
+//   min f  s.t. dynamics, active sides a + ξ = bound, inactive sides dropped,
+// is solved by the IPM's own Riccati Newton step with the barrier weights replaced: Σ = 1/δ on
+// an active side (λ coefficient 1, slack δ, right-hand side r_s = 0 and r_c = the side's value
+// c), Σ = 0 on an inactive one (λ = 0). That is the regularised KKT system
+//   H Δy + Eᵀ Δπ − G_Aᵀ Δλ = −r_stat,  E Δy = −r_dyn,  G_A Δy + δ Δλ = −c_A,
+// factored once; its O(δ) error (c_A = −δ Δλ after one step) and the rounding of the 1/δ
+// terms are removed by iterative refinement on the exact KKT residuals with that factorisation
+// (each step reduces them by ~δ‖(G_A H⁻¹ G_Aᵀ)⁻¹‖ + ε/δ, a few steps reach rounding level).
+// Accepted only as a KKT point of the full QP: every bound and row met to kPolishFeasibility,
+// the dynamics too, stationarity within the IPM tolerance, active multipliers (and λ_ξ of the
+// dropped slacks) ≥ −kPolishDual, and the objective not above the IPM's (up to what the IPM's
+// own infeasibility can gain). True: the polished iterate is in x, u, π, λ, ξ with its
+// residuals, objective and μ; false: the workspace iterate is garbage (the caller keeps a copy).
+bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
+                                        double regularization) {
+  const int N = qp.horizon;
+  auto is_soft = [&](int k, int j) {
+    const Stage& s = st[k];
+    const int i = s.nx + s.nu + j;
+    return (qp.soft_quadratic[k][j] > 0 || qp.soft_linear[k][j] > 0) &&
+           (s.has_lo[i] > 0 || s.has_hi[i] > 0);
+  };
+  auto reject = [&]() {
+    for (int k = 0; k <= N; ++k)
+      for (int j = 0; j < st[k].ng; ++j) st[k].soft[j] = is_soft(k, j);
+    return false;
+  };
+  // The IPM's objective and what an infeasibility of its iterate can gain at first order.
+  const double objective_ipm = objective;
+  int num_rows = num_ineq;
+  for (const Stage& s : st) num_rows += s.nxn;
+  const double allowance = 1e-12 * std::max(1.0, std::abs(objective)) +
+                           10.0 * std::max(1.0, dual_max) * (res_viol + res_eq) * num_rows;
+  const double delta = kPolishDelta;
+  for (Stage& s : st) {
+    for (int i = 0; i < s.m; ++i) {
+      const int j = i - s.nx - s.nu;
+      const bool soft = j >= 0 && s.soft[j] > 0;
+      bool act_lo = s.has_lo[i] > 0 && s.lam_lo[i] > s.s_lo[i];
+      bool act_hi = s.has_hi[i] > 0 && s.lam_hi[i] > s.s_hi[i];
+      const bool free_xi = soft && s.xi[j] > s.lam_xi[j] && (act_lo || act_hi);
+      if (s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] && !free_xi)
+        act_lo = act_hi = true;
+      if (j >= 0) {
+        if (!free_xi) s.soft[j] = 0, s.xi[j] = 0;
+        s.lam_xi[j] = 0;
+      }
+      s.pc_lo[i] = act_lo, s.pc_hi[i] = act_hi;
+      if (!act_lo) s.lam_lo[i] = 0;
+      if (!act_hi) s.lam_hi[i] = 0;
+      s.s_lo[i] = act_lo ? delta : 1.0;
+      s.s_hi[i] = act_hi ? delta : 1.0;
+    }
+    s.rs_lo.setZero(), s.rs_hi.setZero(), s.rs_xi.setZero();
+  }
+  SwapPolishCoefficients();
+  // Regularised only if the plain factorisation fails: a near-singular but exact factor is a
+  // better preconditioner for the refinement than a shifted one.
+  const bool factored = Factor(qp, 0.0) || Factor(qp, regularization);
+  SwapPolishCoefficients();
+  if (!factored) return reject();
+  // Refinement on the exact KKT residuals: stationarity and dynamics (Residuals(), with the
+  // true multipliers) and the active sides' values.
+  double previous = kInf;
+  for (int r = 0;; ++r) {
+    Residuals(qp);
+    double c_max = 0;
+    for (Stage& s : st)
+      for (int i = 0; i < s.m; ++i) {
+        const int j = i - s.nx - s.nu;
+        const double xi = j >= 0 ? s.xi[j] : 0.0;
+        s.rc_lo[i] = s.pc_lo[i] > 0 ? s.a[i] + xi - s.lo[i] : 0.0;
+        s.rc_hi[i] = s.pc_hi[i] > 0 ? s.hi[i] + xi - s.a[i] : 0.0;
+        c_max = std::max({c_max, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
+      }
+    const double kkt = std::max({res_stat / scale_d, res_eq / scale_p, c_max / scale_p});
+    if (!std::isfinite(kkt)) return reject();
+    if (r == kPolishSteps || kkt <= 1e-15 || kkt > 0.5 * previous) break;
+    previous = kkt;
+    SwapPolishCoefficients();
+    SolveNewton(qp);
+    SwapPolishCoefficients();
+    for (Stage& s : st) {
+      s.x += s.dx, s.u += s.du, s.pi += s.dpi;
+      s.lam_lo += s.dlam_lo, s.lam_hi += s.dlam_hi;  // 0 on inactive sides
+      for (int j = 0; j < s.ng; ++j)
+        if (s.soft[j] > 0) s.xi[j] += s.dxi[j];
+    }
+  }
+  // Acceptance (res_viol covers every side with ξ = 0 on the dropped slacks).
+  const double feas = kPolishFeasibility * scale_p, dual = kPolishDual * scale_d;
+  if (!(res_viol <= feas && res_eq <= feas &&
+        res_stat <= std::min(tolerance, kPolishStationarity) * scale_d &&
+        objective <= objective_ipm + allowance))
+    return reject();
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
+    for (int i = 0; i < s.m; ++i) {
+      const int j = i - s.nx - s.nu;
+      const bool equality = s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] &&
+                            !(j >= 0 && s.soft[j] > 0);  // (a free ξ: a soft row, lo > hi ok)
+      if (equality) {  // both sides active, the net multiplier is free
+        const double net = s.lam_lo[i] - s.lam_hi[i];
+        s.lam_lo[i] = std::max(net, 0.0), s.lam_hi[i] = std::max(-net, 0.0);
+      } else {
+        if (s.lam_lo[i] < -dual || s.lam_hi[i] < -dual) return reject();
+        s.lam_lo[i] = std::max(s.lam_lo[i], 0.0), s.lam_hi[i] = std::max(s.lam_hi[i], 0.0);
+      }
+    }
+    for (int j = 0; j < s.ng; ++j) {
+      const int i = s.nx + s.nu + j;
+      if (s.soft[j] > 0) {
+        if (s.xi[j] < -feas) return reject();
+        s.xi[j] = std::max(s.xi[j], 0.0);
+      } else if (is_soft(k, j)) {  // ξ = 0: λ_ξ = z − λ_lo − λ_hi ≥ 0
+        const double lam_xi = qp.soft_linear[k][j] - s.lam_lo[i] - s.lam_hi[i];
+        if (lam_xi < -dual) return reject();
+        s.lam_xi[j] = std::max(lam_xi, 0.0);
+        s.soft[j] = 1;
+      }
+    }
+    // Slacks = the sides' values, so that Residuals() reports μ = sᵀλ / m of this point.
+    for (int i = 0; i < s.m; ++i) {
+      const int j = i - s.nx - s.nu;
+      const double xi = j >= 0 ? s.xi[j] : 0.0;
+      s.s_lo[i] = s.has_lo[i] > 0 ? std::max(s.a[i] + xi - s.lo[i], 0.0) : 1.0;
+      s.s_hi[i] = s.has_hi[i] > 0 ? std::max(s.hi[i] + xi - s.a[i], 0.0) : 1.0;
+    }
+  }
+  Residuals(qp);
+  return true;
+}
+
 RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpOptions& options)
     : options_(options), ws_(std::make_unique<Workspace>()) {}
 RiccatiQpSolver::~RiccatiQpSolver() = default;
@@ -724,7 +880,21 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
         status = QpStatus::kIterationLimit;
         break;
       }
-      if (!ws.Factor(qp, options_.regularization)) break;
+      // Near the solution the barrier terms of active sides reach 1e10–1e13 and the Riccati
+      // recursion's P_k loses definiteness to rounding: retry with a regularisation up to 10¹⁰
+      // times larger, 10² at a time (a perturbed Newton step, which the refinement below and the
+      // next iterations correct) before
+      // calling it a failure.
+      bool factored = false;
+      for (double scale = 1.0; !factored && scale <= 1e10; scale *= 1e2)
+        factored = ws.Factor(qp, options_.regularization * scale);
+      if (!factored) {
+        const double acc = std::max(options_.acceptable_tolerance, tol);
+        if (ws.res_stat <= acc * ws.scale_d && ws.res_eq <= acc * ws.scale_p &&
+            ws.res_rc <= acc * ws.scale_p && ws.mu <= acc * ws.scale_d)
+          status = QpStatus::kAcceptable;
+        break;
+      }
       // Predictor (affine) step: r_s = s λ.
       for (auto& s : ws.st) {
         s.rs_lo = s.s_lo.cwiseProduct(s.lam_lo);
@@ -760,7 +930,9 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       solution->iterations = it + 1;
     }
   }
-  // Copy the iterate out (also on failure: the last iterate, possibly non-finite).
+  // Copy the iterate out (also on failure: the last iterate, possibly non-finite); again after
+  // an accepted polish (a rejected one leaves the IPM's copy).
+  auto copy_out = [&]() {
   for (int k = 0; k <= qp.horizon; ++k) {
     const auto& s = ws.st[k];
     solution->x[k] = s.x;
@@ -780,6 +952,14 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   solution->res_equality = ws.res_eq;
   solution->res_inequality = ws.res_viol;
   solution->mu = ws.mu;
+  };
+  copy_out();
+  solution->polished = false;
+  if (status == QpStatus::kSolved && options_.polish &&
+      ws.Polish(qp, options_.tolerance, options_.regularization)) {
+    copy_out();
+    solution->polished = true;
+  }
   return status;
 }
 

@@ -15,7 +15,8 @@
 // The solver: Mehrotra predictor–corrector on the inequality slacks, each Newton system solved
 // by a backward Riccati recursion over the stages (O(N (nx + nu)³)), the barrier and slack terms
 // condensed into the stage Hessians. All workspace is sized by Setup(); Solve() does not
-// allocate afterwards as long as the dimensions stay those of Setup().
+// allocate afterwards as long as the dimensions stay those of Setup(). An optional active-set
+// polish (RiccatiQpOptions::polish) removes the IPM's O(μ) error at the end.
 #pragma once
 
 #include <Eigen/Core>
@@ -49,6 +50,10 @@ enum class QpStatus {
   kIterationLimit,     ///< max_iterations reached first (the last iterate is returned)
   kInfeasible,         ///< the hard constraints look infeasible (diverging duals / stalled primal)
   kNumericalFailure,   ///< a non-finite number or a Riccati factorisation that failed
+  /// The factorisation lost definiteness near the solution (barrier terms of active sides, e.g.
+  /// both sides of an equality, reach 1e13 and the recursion's rounding exceeds the reduced
+  /// Hessian) at an iterate whose residuals and μ are within acceptable_tolerance.
+  kAcceptable,
 };
 const char* ToString(QpStatus status);
 
@@ -56,9 +61,21 @@ struct RiccatiQpOptions {
   int max_iterations = 50;
   double tolerance = 1e-9;        ///< on the scaled residual norms and on the duality measure μ
   double regularization = 1e-12;  ///< added to the reduced input Hessian's diagonal if needed
+  /// A factorisation failure at an iterate within this (same scaling as tolerance; at least
+  /// tolerance) ends in kAcceptable instead of kNumericalFailure. The MPC checks the iterate's
+  /// constraint violation before using it.
+  double acceptable_tolerance = 1e-3;
   /// Start from the given primal iterate (x, u of the solution) instead of the origin; slacks
   /// and multipliers are always re-initialised (interior-point warm starts do not pay).
   bool warm_start = true;
+  /// After kSolved, guess the active set from the final iterate (a side is active when its
+  /// multiplier exceeds its slack, lo = hi sides always; a soft row keeps its slack ξ as a free
+  /// variable when ξ > λ_ξ, else ξ = 0) and solve that equality-constrained QP (one more
+  /// Riccati factorisation with weight 1/δ on the active sides, 0 on the others, plus iterative
+  /// refinement on the exact KKT system). The polished point replaces the IPM's only if it is
+  /// primal feasible, its active multipliers have the right sign and its objective is not
+  /// worse; RiccatiQpSolution::polished tells.
+  bool polish = true;
   bool IsValid(std::string* why) const;
 };
 
@@ -74,6 +91,10 @@ struct RiccatiQpSolution {
   /// ∞-norms at the returned iterate: stationarity, dynamics, inequality (violation of the
   /// bounds and rows), and the duality measure μ = sᵀλ / m.
   double res_stationarity = 0, res_equality = 0, res_inequality = 0, mu = 0;
+  /// True when the active-set polish (RiccatiQpOptions::polish) was accepted: the point is then
+  /// the exact solution of the equality QP on the guessed active set (multipliers of inactive
+  /// sides exactly 0), otherwise the IPM's last iterate.
+  bool polished = false;
 };
 
 class RiccatiQpSolver {

@@ -53,6 +53,7 @@ RunRecord LoadRun(const fs::path& dir) {
   r.p_max_pa = get("p_max_Pa", json::value_t::number_float, 0.0).get<double>();
   if (!std::isfinite(r.p_max_pa) || r.p_max_pa < 0) bad("p_max_Pa", "must be >= 0");
   r.plant_status = get("plant_status", json::value_t::string, "ok").get<std::string>();
+  r.solver = get("solver", json::value_t::string, "").get<std::string>();
   if (!meta.contains("scenario")) bad("scenario", "missing");
   r.scenario =
       ParseScenario(meta.at("scenario"), meta_file.string(), nullptr, /*check_files=*/false);
@@ -136,7 +137,7 @@ std::vector<RunRecord> LoadRuns(const fs::path& dir) {
 
 std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
   std::string out =
-      "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
+      "scenario,controller,solver,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
@@ -144,8 +145,8 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
     out += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-        r.scenario.name, r.scenario.controller.name, r.scenario.plant.name, r.scenario.seed, r.id,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        r.scenario.name, r.scenario.controller.name, r.solver, r.scenario.plant.name, r.scenario.seed, r.id,
         m.samples, Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
         Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
         m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m), m.obstacle_hits,

@@ -34,6 +34,7 @@ struct RunRecord {
   Scenario scenario;
   double p_max_pa = 0;
   std::string plant_status;
+  std::string solver;        ///< meta.json "solver": the controller's back-end ("" if not recorded)
   std::string plant_problem;  ///< "" or why the run is incomplete (PlantProblem)
   /// Injected faults (meta.json "faults"), scenario order: type, control steps active, and
   /// steps the loop's checks detected it (-1: the run recorded no detections).

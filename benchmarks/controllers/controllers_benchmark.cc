@@ -1,15 +1,20 @@
-// Solve latency of every controller over a closed-loop circle run (the default circle:
-// radius 0.1 m at z = −0.26 m, 10 s per turn, 15 Hz) at horizons N = 7, 15, 30 — latency of the
-// problems a real run poses, not of one repeated problem. Counters (ms): p50, p99, max of the
-// whole Compute() (wall clock); means of its split into model update, discretisation, DARE and solver; plus
-// the run's tracking RMSE (mm) and fallback count.
+// Solve latency of every controller over a closed-loop run — latency of the problems a real run
+// poses, not of one repeated problem: the default circle (radius 0.1 m at z = −0.26 m, 10 s per
+// turn) and the paper's unreachable square (0.24 m side at z = −0.24 m, 20 s per turn: its
+// corners keep the pressure limits active), at 15 Hz, horizons N = 7, 15, 30, 50, each MPC with
+// both back-ends in the same run (solver:ipopt, solver:rti), so that their ratio is measured on
+// the same machine state. Counters (ms): p50, p99, max of the whole Compute() (wall clock); means
+// of its split into model update, discretisation, DARE and solver; solver iterations per step
+// (mean, max); the run's tracking RMSE (mm) and fallback count.
 //
-//   controllers_benchmark --benchmark_filter=robust   (SOFTMPC_BENCH_TURNS=0.5 for half a turn)
+//   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cstdlib>
 #include <ctime>
+#include <functional>
+#include <cmath>
 #include <vector>
 
 #include "closed_loop.h"
@@ -32,13 +37,25 @@ double Turns() {
   return env ? std::max(0.1, std::atof(env)) : 1.0;
 }
 
-void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& model) {
+// The paper's square: corners (±0.12, ±0.12) m at z = −0.24 m, 20 s per turn.
+Eigen::Vector3d Square(double t) {
+  const double side = 0.24, h = side / 2, period = 20.0;
+  const Eigen::Vector2d corners[4] = {{h, h}, {-h, h}, {-h, -h}, {h, -h}};
+  const double u = std::fmod(std::max(0.0, t), period) / (period / 4);
+  const int i = static_cast<int>(u) % 4;
+  const Eigen::Vector2d p = corners[i] + (u - std::floor(u)) * (corners[(i + 1) % 4] - corners[i]);
+  return {p.x(), p.y(), -0.24};
+}
+
+void RunLoop(benchmark::State& state, Controller& controller, const ArmModel& model,
+             bool square) {
   testing::LoopOptions lo;
-  lo.reference = testing::Circle(10.0);
-  lo.duration_s = 10.0 * Turns();
-  std::vector<double> total, model_t, disc, dare, solver;
+  lo.reference = square ? std::function<Eigen::Vector3d(double)>(Square) : testing::Circle(10.0);
+  lo.duration_s = (square ? 20.0 : 10.0) * Turns();
+  std::vector<double> total, model_t, disc, dare, solver, iterations;
   lo.check = [&](int, const Controller& c, const Observation&, const Command&) {
     const auto& s = c.stats();
+    iterations.push_back(s.iterations);
     total.push_back(s.solve_time_s);
     model_t.push_back(s.model_time_s);
     disc.push_back(s.discretize_time_s);
@@ -48,7 +65,7 @@ void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& 
   testing::LoopResult r;
   double cpu_s = 0;
   for (auto _ : state) {
-    total.clear(), model_t.clear(), disc.clear(), dare.clear(), solver.clear();
+    total.clear(), model_t.clear(), disc.clear(), dare.clear(), solver.clear(), iterations.clear();
     const std::clock_t c0 = std::clock();
     r = testing::RunLoop(controller, model, lo);
     cpu_s = double(std::clock() - c0) / CLOCKS_PER_SEC;
@@ -66,6 +83,8 @@ void RunCircle(benchmark::State& state, Controller& controller, const ArmModel& 
   state.counters["discretize_ms"] = mean(disc) * 1e3;
   state.counters["dare_ms"] = mean(dare) * 1e3;
   state.counters["solver_ms"] = mean(solver) * 1e3;
+  state.counters["iterations"] = mean(iterations);
+  state.counters["iterations_max"] = Quantile(iterations, 1.0);
   state.counters["rmse_mm"] = r.rmse_m * 1e3;
   state.counters["fallbacks"] = static_cast<double>(r.fallbacks);
   state.counters["steps"] = static_cast<double>(total.size());
@@ -79,9 +98,11 @@ const ArmModel& Sopra() {
   return model;
 }
 
+// range(0): N; range(1): 0 ipopt, 1 rti; range(2): 0 circle, 1 square.
 void BM_Mpc(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
   o.horizon = static_cast<int>(state.range(0));
+  o.solver_type = state.range(1) == 0 ? "ipopt" : "rti";
   if (type == "obstacle_mpc" || type == "soft_mpc")
     o.obstacles.centers = {Eigen::Vector3d(0.0, 0.1, -0.26)};
   if (type == "soft_mpc") {
@@ -91,17 +112,19 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
     for (int i = 0; i < 36; ++i) o.soft.targets.push_back(circle(i * 10.0 / 36));
   }
   MpcController c(Sopra(), o);
-  RunCircle(state, c, Sopra());
+  RunLoop(state, c, Sopra(), state.range(2) == 1);
 }
 
 void BM_QuasiStatic(benchmark::State& state) {
   QuasiStaticController c(Sopra(), QuasiStaticOptions{});
-  RunCircle(state, c, Sopra());
+  RunLoop(state, c, Sopra(), false);
 }
 
 void Horizons(benchmark::internal::Benchmark* b) {
-  for (int n : {7, 15, 30}) b->Arg(n);
-  b->ArgName("N")->Iterations(1)->Unit(benchmark::kMillisecond);
+  for (int square : {0, 1})
+    for (int n : {7, 15, 30, 50})
+      for (int solver : {0, 1}) b->Args({n, solver, square});
+  b->ArgNames({"N", "rti", "square"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 
 BENCHMARK_CAPTURE(BM_Mpc, robust_mpc, std::string("robust_mpc"))->Apply(Horizons);

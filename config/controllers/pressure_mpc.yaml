@@ -38,7 +38,16 @@ tube:
     scales: [0.5, 1.0, 1.5, 2.0]
     max_spectral_radius: 0.97   # per control period
     bisection_steps: 8
-solver:                         # Ipopt
+solver:
+  type: rti                     # rti: one structured QP per step (Riccati interior point, real-time
+                                #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt
+  # rti / sqp
+  max_sqp_iterations: 30        # sqp: QPs per step at most
+  step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
+  cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
+  qp_max_iterations: 50         # interior-point iterations per QP
+  qp_tolerance: 1.0e-9          # QP residuals and duality measure, relative
+  # ipopt
   tol: 1.0e-6
   acceptable_tol: 1.0e-4
   constr_viol_tol: 1.0e-8

@@ -5,9 +5,12 @@ softmpc_test(controllers_unit_test
 softmpc_test(controllers_allocation_test
   SOURCES allocation_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
   LIBS softmpc::controllers softmpc::model)
+softmpc_test(controllers_qp_test
+  SOURCES riccati_qp_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
+  LIBS softmpc::controllers softmpc::model)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_test.cc)
   softmpc_test(controllers_closed_loop_test
-    SOURCES closed_loop_test.cc closed_loop.cc
+    SOURCES closed_loop_test.cc closed_loop.cc fallback_test.cc
     LIBS softmpc::controllers softmpc::model)
 endif()
 option(SOFTMPC_CONTROLLER_TESTS_WITH_CVODE "Controller closed-loop tests drive the CvodePlant" ON)
@@ -20,4 +23,13 @@ if(TARGET softmpc_plants)
     SOURCES offset_free_test.cc closed_loop.cc
     LIBS softmpc::controllers softmpc::model softmpc::plants)
   target_compile_definitions(controllers_offset_free_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
+endif()
+softmpc_test(controllers_sqp_test
+  SOURCES sqp_solver_test.cc
+  LIBS softmpc::controllers softmpc::model)
+if(TARGET softmpc_plants)
+  softmpc_test(controllers_rti_test
+    SOURCES rti_closed_loop_test.cc closed_loop.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
+    LIBS softmpc::controllers softmpc::model softmpc::plants)
+  target_compile_definitions(controllers_rti_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()

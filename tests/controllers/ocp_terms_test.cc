@@ -260,6 +260,52 @@ TEST(TermTest, TrackingValueIsTheWeightedTipError) {
 // The assembled problem: cost gradient vs finite differences over all of z (with every term), and
 // the Hessian of an exact-Hessian problem vs finite differences of the gradient (checks the
 // overlapping u_{k−1} blocks and that u_{−1}, u_N derivatives are dropped).
+// The obstacle penalty's convex Hessian model (what the structured back-end asks for) is
+// positive semi-definite where the exact one is not, keeps the exact curvature along d = E − o
+// outside the bump's inflection radius, and leaves value and gradient alone. The model is
+// J_ᵀ P J with P the per-obstacle PSD part of ∇²_E φ, so it is checked against P computed here.
+TEST(TermTest, ObstacleConvexHessianIsThePsdPartOfThePenaltysCurvature) {
+  const ArmModel model = Sopra();
+  OcpDims dims;
+  dims.horizon = 3, dims.nq = 4, dims.nx = 8, dims.nu = 4;
+  ObstacleTerm exact(model, 2.0, 400.0), convex(model, 2.0, 400.0);
+  exact.Setup(dims);
+  convex.Setup(dims);
+  EXPECT_FALSE(exact.convex());
+  convex.RequestConvexHessian();
+  EXPECT_TRUE(convex.convex());
+  ArmData data = model.MakeData();
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(dims.node_size());
+  w.head(4) << 0.3, -0.2, 0.4, 0.1;
+  Kinematics(model, data, w.head(4));
+  // One obstacle 3 cm away, inside the inflection radius 1/√(2l) = 3.54 cm (curvature negative
+  // along d too: P = 0), and one 6 cm away (positive along d).
+  const Eigen::Vector3d near = data.tip + Eigen::Vector3d(0.03, 0.0, 0.0);
+  const Eigen::Vector3d far = data.tip + Eigen::Vector3d(0.0, 0.0, -0.06);
+  for (const auto& centers : {std::vector<Eigen::Vector3d>{near}, std::vector<Eigen::Vector3d>{far},
+                              std::vector<Eigen::Vector3d>{near, far}}) {
+    exact.centers() = convex.centers() = centers;
+    Eigen::VectorXd ge = Eigen::VectorXd::Zero(w.size()), gc = ge;
+    Eigen::MatrixXd He = Eigen::MatrixXd::Zero(w.size(), w.size()), Hc = He;
+    EXPECT_DOUBLE_EQ(exact.Evaluate(0, w, &ge, &He), convex.Evaluate(0, w, &gc, &Hc));
+    EXPECT_LT((ge - gc).cwiseAbs().maxCoeff(), 1e-15 * (1 + ge.cwiseAbs().maxCoeff()));
+    Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+    for (const auto& o : centers) {
+      const Eigen::Vector3d d = data.tip - o;
+      const double phi = 2.0 * std::exp(-400.0 * d.squaredNorm());
+      const double along = phi * (4 * 400.0 * 400.0 * d.squaredNorm() - 2 * 400.0);
+      P += std::max(0.0, along) * d.normalized() * d.normalized().transpose();
+    }
+    const Eigen::MatrixXd& J = data.tip_jacobian;
+    const Eigen::MatrixXd expected = J.transpose() * P * J;
+    EXPECT_LT((Hc.topLeftCorner(4, 4) - expected).cwiseAbs().maxCoeff(),
+              1e-10 * (1 + expected.cwiseAbs().maxCoeff()));
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ec(Hc), ee(He);
+    EXPECT_GE(ec.eigenvalues().minCoeff(), -1e-10 * (1 + Hc.cwiseAbs().maxCoeff()));
+    EXPECT_LT(ee.eigenvalues().minCoeff(), 0.0);  // the exact one is indefinite here
+  }
+}
+
 TEST(OcpTest, AssembledGradientAndHessianMatchFiniteDifferences) {
   const ArmModel model = Sopra();
   OcpDims dims{4, 8, 4, 4};

@@ -115,6 +115,13 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.solver.hessian_approximation, b.solver.hessian_approximation);
   EXPECT_EQ(a.solver.warm_start_multipliers, b.solver.warm_start_multipliers);
   EXPECT_DOUBLE_EQ(a.solver.input_scale_pa, b.solver.input_scale_pa);
+  EXPECT_EQ(a.solver_type, b.solver_type);
+  EXPECT_EQ(a.sqp.type, b.sqp.type);
+  EXPECT_EQ(a.sqp.max_iterations, b.sqp.max_iterations);
+  EXPECT_DOUBLE_EQ(a.sqp.step_tolerance, b.sqp.step_tolerance);
+  EXPECT_DOUBLE_EQ(a.sqp.cost_tolerance, b.sqp.cost_tolerance);
+  EXPECT_EQ(a.sqp.qp.max_iterations, b.sqp.qp.max_iterations);
+  EXPECT_DOUBLE_EQ(a.sqp.qp.tolerance, b.sqp.qp.tolerance);
   EXPECT_EQ(a.fallback, b.fallback);
   EXPECT_DOUBLE_EQ(a.input_delay_s, b.input_delay_s);
   EXPECT_EQ(a.linearize_gravity, b.linearize_gravity);
@@ -282,6 +289,9 @@ TEST(ControllerOptionsTest, AbsurdValuesAreRefusedAtTheirKeyWithTheirBounds) {
   ExpectConfigError("constraints: {initial_box_q_rad: [0.01, -0.01, 0.01, 0.01]}\n", "robust_mpc",
                     "constraints.initial_box_q_rad", "entry 1");
   ExpectConfigError("solver: {max_iter: 0}\n", "robust_mpc", "solver.max_iter", "in [1, 100000]");
+  ExpectConfigError("solver: {type: osqp}\n", "robust_mpc", "solver.type", "ipopt");
+  ExpectConfigError("solver: {qp_max_iterations: 0}\n", "robust_mpc", "solver.qp_max_iterations",
+                    "in [1, 1000]");
   ExpectConfigError("solver: {max_wall_time_s: 1.0e7}\n", "robust_mpc", "solver.max_wall_time_s",
                     "in (0, 3600]");
   ExpectConfigError("solver: {tol: 1.0e-3, acceptable_tol: 1.0e-5}\n", "robust_mpc",

@@ -82,7 +82,12 @@ struct DenseCheck {
   bool full_rank = false;
 };
 
-DenseCheck CheckAgainstDenseKkt(const StageQp& qp, const RiccatiQpSolution& sol) {
+// With compare, the active set is still sol's but compare's values are checked against the
+// dense solution (e.g. a polished point, which may have λ = slack = 0 sides, against the active
+// set of a tight IPM solve).
+DenseCheck CheckAgainstDenseKkt(const StageQp& qp, const RiccatiQpSolution& sol,
+                                const RiccatiQpSolution* compare = nullptr) {
+  const RiccatiQpSolution& val = compare ? *compare : sol;
   const int N = qp.horizon;
   std::vector<int> off(N + 1);
   int n = 0;
@@ -109,14 +114,14 @@ DenseCheck CheckAgainstDenseKkt(const StageQp& qp, const RiccatiQpSolution& sol)
   std::vector<Row> rows;
   Eigen::VectorXd y(n);
   for (int k = 0; k <= N; ++k) {
-    y.segment(off[k], qp.nx[k]) = sol.x[k];
-    y.segment(off[k] + qp.nx[k], qp.nu[k]) = sol.u[k];
+    y.segment(off[k], qp.nx[k]) = val.x[k];
+    y.segment(off[k] + qp.nx[k], qp.nu[k]) = val.u[k];
     for (int j = 0; j < qp.ng[k]; ++j)
-      if (xi_col[k][j] >= 0) y[xi_col[k][j]] = sol.slack[k][j];
+      if (xi_col[k][j] >= 0) y[xi_col[k][j]] = val.slack[k][j];
   }
   for (int k = 0; k < N; ++k)
     for (int i = 0; i < qp.nx[k + 1]; ++i) {
-      Row row{Eigen::VectorXd::Zero(n), -qp.b[k][i], sol.pi[k][i]};
+      Row row{Eigen::VectorXd::Zero(n), -qp.b[k][i], val.pi[k][i]};
       row.e.segment(off[k], qp.nx[k]) = qp.A[k].row(i).transpose();
       row.e.segment(off[k] + qp.nx[k], qp.nu[k]) = qp.B[k].row(i).transpose();
       row.e[off[k + 1] + i] = -1;
@@ -126,22 +131,25 @@ DenseCheck CheckAgainstDenseKkt(const StageQp& qp, const RiccatiQpSolution& sol)
     const int nx = qp.nx[k], nu = qp.nu[k];
     for (int i = 0; i < nx + nu + qp.ng[k]; ++i) {
       Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-      double lo, hi, lam_lo, lam_hi, xi = 0;
+      double lo, hi, lam_lo, lam_hi, xi = 0, vlo, vhi;
       int col = -1;
       if (i < nx) {
         g[off[k] + i] = 1;
         lo = qp.x_lo[k][i], hi = qp.x_hi[k][i];
         lam_lo = sol.lam_x_lo[k][i], lam_hi = sol.lam_x_hi[k][i];
+        vlo = val.lam_x_lo[k][i], vhi = val.lam_x_hi[k][i];
       } else if (i < nx + nu) {
         g[off[k] + i] = 1;
         lo = qp.u_lo[k][i - nx], hi = qp.u_hi[k][i - nx];
         lam_lo = sol.lam_u_lo[k][i - nx], lam_hi = sol.lam_u_hi[k][i - nx];
+        vlo = val.lam_u_lo[k][i - nx], vhi = val.lam_u_hi[k][i - nx];
       } else {
         const int j = i - nx - nu;
         g.segment(off[k], nx) = qp.C[k].row(j).transpose();
         g.segment(off[k] + nx, nu) = qp.D[k].row(j).transpose();
         lo = qp.g_lo[k][j], hi = qp.g_hi[k][j];
         lam_lo = sol.lam_g_lo[k][j], lam_hi = sol.lam_g_hi[k][j];
+        vlo = val.lam_g_lo[k][j], vhi = val.lam_g_hi[k][j];
         xi = sol.slack[k][j];
         col = xi_col[k][j];
         if (col >= 0) ++out.soft_violated;
@@ -149,23 +157,24 @@ DenseCheck CheckAgainstDenseKkt(const StageQp& qp, const RiccatiQpSolution& sol)
       const double a = g.head(off[N] + qp.nx[N] + qp.nu[N]).dot(y.head(off[N] + qp.nx[N] +
                                                                       qp.nu[N]));
       if (lo == hi) {  // equality: one row, multiplier λ_hi − λ_lo
-        rows.push_back({g, lo, lam_hi - lam_lo});
+        rows.push_back({g, lo, vhi - vlo});
         ++out.active;
         continue;
       }
       for (int side = 0; side < 2; ++side) {
         const double bound = side == 0 ? lo : hi, lam = side == 0 ? lam_lo : lam_hi;
+        const double vlam = side == 0 ? vlo : vhi;
         if (!std::isfinite(bound)) continue;
         const double slack = side == 0 ? a + xi - lo : hi + xi - a;
         out.strictness = std::min(out.strictness, std::max(lam, slack));
         if (lam > slack) {
-          Row row{g, bound, side == 0 ? -lam : lam};
+          Row row{g, bound, side == 0 ? -vlam : vlam};
           if (col >= 0) row.e[col] = side == 0 ? 1 : -1;
           rows.push_back(row);
           ++out.active;
         } else {
           ++out.inactive;
-          out.dual_error = std::max(out.dual_error, lam);  // an inactive multiplier is 0
+          out.dual_error = std::max(out.dual_error, vlam);  // an inactive multiplier is 0
         }
       }
     }
@@ -262,98 +271,271 @@ TEST(RiccatiQpTest, MatchesDenseKktOnReportedActiveSet) {
   EXPECT_GT(soft_violated, 5);
 }
 
-// A KKT point chosen first: x*, u* on the dynamics, one active side per stage (bound, row or a
-// soft row, violated or just touching), π*, λ* > 0; then q, r are set so stationarity holds.
-TEST(RiccatiQpTest, RecoversConstructedKktPoint) {
-  for (unsigned seed = 20; seed < 30; ++seed) {
+// The same comparison at the default tolerance with the polish, on more seeds and at 1e-10: the
+// polished point against the dense solution on the active set of a tight unpolished solve (a
+// polished point may have sides with λ = slack = 0, which the λ > slack rule cannot place).
+// A rejected polish (a near-degenerate row whose guess fails the checks) is allowed on a few
+// seeds; its result must then be the IPM's.
+TEST(RiccatiQpTest, PolishedMatchesDenseKktOnMoreSeeds) {
+  int polished = 0;
+  double worst = 0;
+  for (unsigned seed = 1; seed <= 40; ++seed) {
     Rng rng(seed);
-    const int N = rng.Int(3, 8);
+    const int N = rng.Int(3, 10);
     std::vector<int> nx, nu, ng;
     RandomSizes(rng, N, &nx, &nu, &ng);
-    for (int k = 0; k <= N; ++k) ng[k] = std::max(ng[k], 1);
     StageQp qp = RandomDynamics(rng, nx, nu, ng);
-    std::vector<Eigen::VectorXd> x(N + 1), u(N + 1), pi(N), lam_net(N + 1), xi(N + 1);
-    x[0] = rng.Normal(nx[0], 1) * 0.5;
-    for (int k = 0; k <= N; ++k) {
-      u[k] = rng.Normal(nu[k], 1) * 0.5;
-      if (k < N) {
-        x[k + 1] = qp.A[k] * x[k] + qp.B[k] * u[k] + qp.b[k];
-        pi[k] = rng.Normal(nx[k + 1], 1);
-      }
-    }
-    std::vector<Eigen::VectorXd> lx_lo(N + 1), lx_hi(N + 1), lu_lo(N + 1), lu_hi(N + 1),
-        lg_lo(N + 1), lg_hi(N + 1);
-    for (int k = 0; k <= N; ++k) {
-      const int m = nx[k] + nu[k] + ng[k];
-      lam_net[k].setZero(m);
-      xi[k].setZero(ng[k]);
-      lx_lo[k].setZero(nx[k]), lx_hi[k].setZero(nx[k]), lu_lo[k].setZero(nu[k]);
-      lu_hi[k].setZero(nu[k]), lg_lo[k].setZero(ng[k]), lg_hi[k].setZero(ng[k]);
-      const Eigen::VectorXd g = qp.C[k] * x[k] + qp.D[k] * u[k];
-      // Inactive everywhere with a margin first.
-      for (int i = 0; i < nx[k]; ++i) {
-        qp.x_lo[k][i] = x[k][i] - rng.Uniform(0.2, 1);
-        qp.x_hi[k][i] = x[k][i] + rng.Uniform(0.2, 1);
-      }
-      for (int i = 0; i < nu[k]; ++i) {
-        qp.u_lo[k][i] = u[k][i] - rng.Uniform(0.2, 1);
-        qp.u_hi[k][i] = u[k][i] + rng.Uniform(0.2, 1);
-      }
-      for (int j = 0; j < ng[k]; ++j) {
-        qp.g_lo[k][j] = g[j] - rng.Uniform(0.2, 1);
-        qp.g_hi[k][j] = g[j] + rng.Uniform(0.2, 1);
-      }
-      // One active side per stage, cycling through the kinds.
-      const int kind = (k + seed) % 5;
-      const double lam = rng.Uniform(0.5, 2);
-      if (kind == 0) {
-        qp.x_lo[k][0] = x[k][0];
-        lx_lo[k][0] = lam;
-      } else if (kind == 1 && nu[k] > 0) {
-        qp.u_hi[k][0] = u[k][0];
-        lu_hi[k][0] = lam;
-      } else if (kind == 2) {
-        qp.g_hi[k][0] = g[0];
-        lg_hi[k][0] = lam;
-      } else if (kind == 3) {  // soft and violated: ξ* > 0, λ = Zξ* + z
-        const double Z = rng.Uniform(1, 5), z = rng.Uniform(0.1, 1);
-        qp.soft_quadratic[k][0] = Z, qp.soft_linear[k][0] = z;
-        xi[k][0] = rng.Uniform(0.1, 0.5);
-        qp.g_lo[k][0] = g[0] + xi[k][0];
-        lg_lo[k][0] = Z * xi[k][0] + z;
-      } else {  // soft, touching with ξ* = 0 and 0 < λ < z (so λ_ξ = z − λ > 0)
-        const double z = rng.Uniform(1, 2);
-        qp.soft_quadratic[k][0] = 1, qp.soft_linear[k][0] = z;
-        qp.g_hi[k][0] = g[0];
-        lg_hi[k][0] = 0.5 * z;
-      }
-      // Stationarity: q = −(Qx + Sᵀu + Aᵀπ_k − π_{k−1} − Gᵀ(λ_lo − λ_hi)), r likewise.
-      const Eigen::VectorXd ln_x = lx_lo[k] - lx_hi[k], ln_u = lu_lo[k] - lu_hi[k],
-                            ln_g = lg_lo[k] - lg_hi[k];
-      qp.q[k] = -(qp.Q[k] * x[k] + qp.S[k].transpose() * u[k] - ln_x - qp.C[k].transpose() * ln_g);
-      qp.r[k] = -(qp.R[k] * u[k] + qp.S[k] * x[k] - ln_u - qp.D[k].transpose() * ln_g);
-      if (k < N) {
-        qp.q[k] -= qp.A[k].transpose() * pi[k];
-        qp.r[k] -= qp.B[k].transpose() * pi[k];
-      }
-      if (k > 0) qp.q[k] += pi[k - 1];
-    }
-    RiccatiQpSolver solver(Tight());
-    RiccatiQpSolution sol;
+    AddRandomConstraints(rng, &qp, true);
+    RiccatiQpSolver solver;  // default tolerance 1e-9, polish on
+    RiccatiQpSolution sol, tight;
     ASSERT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved) << "seed " << seed;
-    for (int k = 0; k <= N; ++k) {
-      EXPECT_LT((sol.x[k] - x[k]).lpNorm<Eigen::Infinity>(), 1e-8) << seed << " k " << k;
-      EXPECT_LT((sol.u[k] - u[k]).lpNorm<Eigen::Infinity>(), 1e-8) << seed << " k " << k;
-      if (k < N) {
-        EXPECT_LT((sol.pi[k] - pi[k]).lpNorm<Eigen::Infinity>(), 1e-8) << seed;
-      }
-      for (const auto& [a, b] : {std::pair{&sol.lam_x_lo[k], &lx_lo[k]}, {&sol.lam_x_hi[k], &lx_hi[k]},
-                                 {&sol.lam_u_lo[k], &lu_lo[k]}, {&sol.lam_u_hi[k], &lu_hi[k]},
-                                 {&sol.lam_g_lo[k], &lg_lo[k]}, {&sol.lam_g_hi[k], &lg_hi[k]},
-                                 {&sol.slack[k], &xi[k]}})
-        EXPECT_LT((*a - *b).lpNorm<Eigen::Infinity>(), 1e-8) << seed << " k " << k;
+    RiccatiQpOptions o = Tight();
+    o.polish = false;
+    RiccatiQpSolver ipm(o);
+    ASSERT_EQ(ipm.Solve(qp, &tight), QpStatus::kSolved) << "seed " << seed;
+    const DenseCheck reference = CheckAgainstDenseKkt(qp, tight);
+    ASSERT_TRUE(reference.full_rank) << "seed " << seed;
+    if (!sol.polished) {
+      std::cout << "seed " << seed << ": polish rejected (strictness " << reference.strictness
+                << ")\n";
+      continue;
+    }
+    ++polished;
+    const DenseCheck c = CheckAgainstDenseKkt(qp, tight, &sol);
+    EXPECT_LT(c.primal_error, 1e-10) << "seed " << seed << " strictness " << c.strictness;
+    EXPECT_LT(sol.res_stationarity, 1e-12) << "seed " << seed;
+    EXPECT_LT(sol.res_inequality, 1e-12) << "seed " << seed;
+    EXPECT_LT(sol.mu, 1e-14) << "seed " << seed;
+    EXPECT_LT(c.dual_error, 1e-10) << "seed " << seed;
+    worst = std::max({worst, c.primal_error, c.dual_error});
+  }
+  std::cout << "dense KKT, 40 seeds, tolerance 1e-9: " << polished << " polished, worst error "
+            << worst << "\n";
+  EXPECT_GE(polished, 36);
+}
+
+// A KKT point chosen first: x*, u* on the dynamics, one active side per stage (bound, row or a
+// soft row, violated or just touching), π*, λ* > 0; then q, r are set so stationarity holds.
+// With degenerate, every stage also gets an x bound exactly at x* with a zero multiplier (weakly
+// active: the IPM ends with λ ≈ s ≈ √μ there, so the active-set guess can go either way).
+struct ConstructedKkt {
+  StageQp qp;
+  std::vector<Eigen::VectorXd> x, u, pi, lx_lo, lx_hi, lu_lo, lu_hi, lg_lo, lg_hi, xi;
+};
+
+ConstructedKkt MakeConstructedKkt(unsigned seed, bool degenerate = false) {
+  Rng rng(seed);
+  const int N = rng.Int(3, 8);
+  std::vector<int> nx, nu, ng;
+  RandomSizes(rng, N, &nx, &nu, &ng);
+  for (int k = 0; k <= N; ++k) ng[k] = std::max(ng[k], 1);
+  ConstructedKkt c;
+  c.qp = RandomDynamics(rng, nx, nu, ng);
+  StageQp& qp = c.qp;
+  auto& x = c.x;
+  auto& u = c.u;
+  auto& pi = c.pi;
+  x.resize(N + 1), u.resize(N + 1), pi.resize(N), c.xi.resize(N + 1);
+  x[0] = rng.Normal(nx[0], 1) * 0.5;
+  for (int k = 0; k <= N; ++k) {
+    u[k] = rng.Normal(nu[k], 1) * 0.5;
+    if (k < N) {
+      x[k + 1] = qp.A[k] * x[k] + qp.B[k] * u[k] + qp.b[k];
+      pi[k] = rng.Normal(nx[k + 1], 1);
     }
   }
+  for (auto* v : {&c.lx_lo, &c.lx_hi, &c.lu_lo, &c.lu_hi, &c.lg_lo, &c.lg_hi}) v->resize(N + 1);
+  auto &lx_lo = c.lx_lo, &lx_hi = c.lx_hi, &lu_lo = c.lu_lo, &lu_hi = c.lu_hi, &lg_lo = c.lg_lo,
+       &lg_hi = c.lg_hi, &xi = c.xi;
+  for (int k = 0; k <= N; ++k) {
+    xi[k].setZero(ng[k]);
+    lx_lo[k].setZero(nx[k]), lx_hi[k].setZero(nx[k]), lu_lo[k].setZero(nu[k]);
+    lu_hi[k].setZero(nu[k]), lg_lo[k].setZero(ng[k]), lg_hi[k].setZero(ng[k]);
+    const Eigen::VectorXd g = qp.C[k] * x[k] + qp.D[k] * u[k];
+    // Inactive everywhere with a margin first.
+    for (int i = 0; i < nx[k]; ++i) {
+      qp.x_lo[k][i] = x[k][i] - rng.Uniform(0.2, 1);
+      qp.x_hi[k][i] = x[k][i] + rng.Uniform(0.2, 1);
+    }
+    for (int i = 0; i < nu[k]; ++i) {
+      qp.u_lo[k][i] = u[k][i] - rng.Uniform(0.2, 1);
+      qp.u_hi[k][i] = u[k][i] + rng.Uniform(0.2, 1);
+    }
+    for (int j = 0; j < ng[k]; ++j) {
+      qp.g_lo[k][j] = g[j] - rng.Uniform(0.2, 1);
+      qp.g_hi[k][j] = g[j] + rng.Uniform(0.2, 1);
+    }
+    // One active side per stage, cycling through the kinds.
+    const int kind = (k + seed) % 5;
+    const double lam = rng.Uniform(0.5, 2);
+    if (kind == 0) {
+      qp.x_lo[k][0] = x[k][0];
+      lx_lo[k][0] = lam;
+    } else if (kind == 1 && nu[k] > 0) {
+      qp.u_hi[k][0] = u[k][0];
+      lu_hi[k][0] = lam;
+    } else if (kind == 2) {
+      qp.g_hi[k][0] = g[0];
+      lg_hi[k][0] = lam;
+    } else if (kind == 3) {  // soft and violated: ξ* > 0, λ = Zξ* + z
+      const double Z = rng.Uniform(1, 5), z = rng.Uniform(0.1, 1);
+      qp.soft_quadratic[k][0] = Z, qp.soft_linear[k][0] = z;
+      xi[k][0] = rng.Uniform(0.1, 0.5);
+      qp.g_lo[k][0] = g[0] + xi[k][0];
+      lg_lo[k][0] = Z * xi[k][0] + z;
+    } else {  // soft, touching with ξ* = 0 and 0 < λ < z (so λ_ξ = z − λ > 0)
+      const double z = rng.Uniform(1, 2);
+      qp.soft_quadratic[k][0] = 1, qp.soft_linear[k][0] = z;
+      qp.g_hi[k][0] = g[0];
+      lg_hi[k][0] = 0.5 * z;
+    }
+    if (degenerate) qp.x_hi[k][nx[k] - 1] = x[k][nx[k] - 1];  // active, multiplier 0
+    // Stationarity: q = −(Qx + Sᵀu + Aᵀπ_k − π_{k−1} − Gᵀ(λ_lo − λ_hi)), r likewise.
+    const Eigen::VectorXd ln_x = lx_lo[k] - lx_hi[k], ln_u = lu_lo[k] - lu_hi[k],
+                          ln_g = lg_lo[k] - lg_hi[k];
+    qp.q[k] = -(qp.Q[k] * x[k] + qp.S[k].transpose() * u[k] - ln_x - qp.C[k].transpose() * ln_g);
+    qp.r[k] = -(qp.R[k] * u[k] + qp.S[k] * x[k] - ln_u - qp.D[k].transpose() * ln_g);
+    if (k < N) {
+      qp.q[k] -= qp.A[k].transpose() * pi[k];
+      qp.r[k] -= qp.B[k].transpose() * pi[k];
+    }
+    if (k > 0) qp.q[k] += pi[k - 1];
+  }
+  return c;
+}
+
+// Largest deviation of sol from the constructed point: primal (x, u, ξ) and dual (π, λ).
+void ConstructedError(const ConstructedKkt& c, const RiccatiQpSolution& sol, double* primal,
+                      double* dual) {
+  *primal = *dual = 0;
+  auto dev = [](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return a.size() ? (a - b).lpNorm<Eigen::Infinity>() : 0.0;
+  };
+  for (int k = 0; k <= c.qp.horizon; ++k) {
+    *primal = std::max({*primal, dev(sol.x[k], c.x[k]), dev(sol.u[k], c.u[k]),
+                        dev(sol.slack[k], c.xi[k])});
+    if (k < c.qp.horizon) *dual = std::max(*dual, dev(sol.pi[k], c.pi[k]));
+    *dual = std::max({*dual, dev(sol.lam_x_lo[k], c.lx_lo[k]), dev(sol.lam_x_hi[k], c.lx_hi[k]),
+                      dev(sol.lam_u_lo[k], c.lu_lo[k]), dev(sol.lam_u_hi[k], c.lu_hi[k]),
+                      dev(sol.lam_g_lo[k], c.lg_lo[k]), dev(sol.lam_g_hi[k], c.lg_hi[k])});
+  }
+}
+
+TEST(RiccatiQpTest, RecoversConstructedKktPoint) {
+  for (unsigned seed = 20; seed < 30; ++seed) {
+    const ConstructedKkt c = MakeConstructedKkt(seed);
+    RiccatiQpOptions o = Tight();
+    o.polish = false;  // the IPM's own accuracy
+    RiccatiQpSolver solver(o);
+    RiccatiQpSolution sol;
+    ASSERT_EQ(solver.Solve(c.qp, &sol), QpStatus::kSolved) << "seed " << seed;
+    EXPECT_FALSE(sol.polished);
+    double primal, dual;
+    ConstructedError(c, sol, &primal, &dual);
+    EXPECT_LT(primal, 1e-8) << seed;
+    EXPECT_LT(dual, 1e-8) << seed;
+  }
+}
+
+// The polish at the default tolerance (1e-9, μ ~ 1e-9): the IPM alone is ~1e-7 off; the
+// polished point is the exact solution up to rounding.
+TEST(RiccatiQpTest, PolishRecoversConstructedKktPointExactly) {
+  double worst_ipm = 0, worst_polished = 0;
+  for (unsigned seed = 20; seed < 40; ++seed) {
+    const ConstructedKkt c = MakeConstructedKkt(seed);
+    RiccatiQpOptions o;
+    o.polish = false;
+    RiccatiQpSolver ipm(o);
+    RiccatiQpSolver polished;  // defaults: polish on
+    RiccatiQpSolution a, b;
+    ASSERT_EQ(ipm.Solve(c.qp, &a), QpStatus::kSolved) << seed;
+    ASSERT_EQ(polished.Solve(c.qp, &b), QpStatus::kSolved) << seed;
+    EXPECT_TRUE(b.polished) << seed;
+    EXPECT_EQ(b.iterations, a.iterations);
+    double primal, dual;
+    ConstructedError(c, a, &primal, &dual);
+    worst_ipm = std::max({worst_ipm, primal, dual});
+    ConstructedError(c, b, &primal, &dual);
+    worst_polished = std::max({worst_polished, primal, dual});
+    EXPECT_LT(primal, 1e-11) << seed;
+    EXPECT_LT(dual, 1e-11) << seed;
+    EXPECT_LT(b.res_stationarity, 1e-12) << seed;
+    EXPECT_LT(b.res_equality, 1e-12) << seed;
+    EXPECT_LT(b.res_inequality, 1e-12) << seed;
+    EXPECT_LT(b.mu, 1e-14) << seed;
+    EXPECT_LE(b.objective, a.objective + 1e-12 * std::max(1.0, std::abs(a.objective))) << seed;
+  }
+  std::cout << "constructed KKT points, tolerance 1e-9: IPM error " << worst_ipm
+            << ", polished " << worst_polished << "\n";
+}
+
+// A weakly active bound (active, multiplier 0) on every stage: whichever way the guess goes
+// (active with λ ≈ 0, or inactive with slack ≈ 0), the result must be the constructed point;
+// an accepted polish to rounding, a rejected one to the IPM's accuracy (O(√μ) on such rows).
+TEST(RiccatiQpTest, PolishIsSafeOnDegenerateActiveSet) {
+  int accepted = 0;
+  for (unsigned seed = 20; seed < 40; ++seed) {
+    const ConstructedKkt c = MakeConstructedKkt(seed, true);
+    RiccatiQpSolver solver;
+    RiccatiQpSolution sol;
+    ASSERT_EQ(solver.Solve(c.qp, &sol), QpStatus::kSolved) << seed;
+    double primal, dual;
+    ConstructedError(c, sol, &primal, &dual);
+    // Multipliers need not be unique here (the IPM's differ from the constructed ones by up to
+    // ~1e-2), so the duals are checked through the residuals of the polished point.
+    EXPECT_LT(primal, sol.polished ? 1e-10 : 1e-3) << seed << " polished " << sol.polished;
+    if (sol.polished) {
+      EXPECT_LT(sol.res_stationarity, 1e-12) << seed;
+      EXPECT_LT(sol.res_inequality, 1e-12) << seed;
+      EXPECT_LT(sol.mu, 1e-14) << seed;
+    }
+    accepted += sol.polished;
+  }
+  std::cout << "degenerate: polish accepted on " << accepted << " of 20\n";
+  EXPECT_GT(accepted, 10);
+}
+
+// A loose tolerance leaves a poor active-set guess: the polish must then be rejected (the
+// result bit-equal to the unpolished IPM's) or, when accepted, be the exact solution.
+TEST(RiccatiQpTest, PolishFromLooseIterateIsExactOrRejected) {
+  int accepted = 0, rejected = 0;
+  for (unsigned seed = 1; seed <= 40; ++seed) {
+    for (bool degenerate : {false, true}) {
+      const ConstructedKkt c = MakeConstructedKkt(seed + 100, degenerate);
+      RiccatiQpOptions o;
+      o.tolerance = 1e-2;
+      o.polish = false;
+      RiccatiQpSolver ipm(o);
+      o.polish = true;
+      RiccatiQpSolver polished(o);
+      RiccatiQpSolution a, b;
+      ASSERT_EQ(ipm.Solve(c.qp, &a), QpStatus::kSolved) << seed;
+      ASSERT_EQ(polished.Solve(c.qp, &b), QpStatus::kSolved) << seed;
+      if (b.polished) {
+        ++accepted;
+        double primal, dual;
+        ConstructedError(c, b, &primal, &dual);
+        EXPECT_LT(primal, 1e-10) << seed << " degenerate " << degenerate;
+        if (!degenerate) {
+          EXPECT_LT(dual, 1e-10) << seed;  // unique multipliers
+        }
+        EXPECT_LT(b.res_stationarity, 1e-10) << seed;
+      } else {
+        ++rejected;
+        for (int k = 0; k <= c.qp.horizon; ++k) {
+          EXPECT_EQ(a.x[k], b.x[k]) << seed;
+          EXPECT_EQ(a.u[k], b.u[k]) << seed;
+          EXPECT_EQ(a.lam_g_lo[k], b.lam_g_lo[k]) << seed;
+          EXPECT_EQ(a.slack[k], b.slack[k]) << seed;
+        }
+        EXPECT_EQ(a.objective, b.objective);
+        EXPECT_EQ(a.mu, b.mu);
+      }
+    }
+  }
+  std::cout << "tolerance 1e-2: polish accepted " << accepted << ", rejected " << rejected
+            << "\n";
+  EXPECT_GT(rejected, 0);  // the rejection path is exercised
 }
 
 TEST(RiccatiQpTest, UnconstrainedEqualsDenseLq) {
@@ -530,6 +712,15 @@ TEST(RiccatiQpTest, SecondSolveDoesNotAllocateAndNaNFails) {
   const long allocations = testing::AllocationCount() - before;
   EXPECT_EQ(status, QpStatus::kSolved);
   EXPECT_EQ(allocations, 0);
+  // Nor does a solve whose polish is accepted (the one above may be rejected).
+  const ConstructedKkt c = MakeConstructedKkt(21);
+  RiccatiQpSolver polishing;
+  RiccatiQpSolution psol;
+  ASSERT_EQ(polishing.Solve(c.qp, &psol), QpStatus::kSolved);
+  const long before_polish = testing::AllocationCount();
+  ASSERT_EQ(polishing.Solve(c.qp, &psol), QpStatus::kSolved);
+  EXPECT_EQ(testing::AllocationCount() - before_polish, 0);
+  EXPECT_TRUE(psol.polished);
   // The counter does count Eigen allocations.
   const long probe = testing::AllocationCount();
   Eigen::VectorXd fresh(64);
@@ -545,19 +736,23 @@ TEST(RiccatiQpTest, SecondSolveDoesNotAllocateAndNaNFails) {
 
 TEST(RiccatiQpTest, PrintsTiming) {
   for (int N : {7, 50}) {
-    StageQp qp = TargetProblem(N, 16, 4, 6, 13);
-    RiccatiQpOptions o;
-    o.warm_start = false;
-    RiccatiQpSolver solver(o);
-    RiccatiQpSolution sol;
-    ASSERT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved);
-    const int reps = N == 7 ? 200 : 40;
-    // Process CPU time, less disturbed than wall time on a shared machine.
-    const std::clock_t t0 = std::clock();
-    for (int i = 0; i < reps; ++i) solver.Solve(qp, &sol);
-    const double us = 1e6 * static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC / reps;
-    std::cout << "N=" << N << " nx=16 nu=4 ng=6: " << sol.iterations << " iterations, " << us
-              << " us CPU/solve (cold)\n";
+    for (bool polish : {false, true}) {
+      StageQp qp = TargetProblem(N, 16, 4, 6, 13);
+      RiccatiQpOptions o;
+      o.warm_start = false;
+      o.polish = polish;
+      RiccatiQpSolver solver(o);
+      RiccatiQpSolution sol;
+      ASSERT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved);
+      const int reps = N == 7 ? 200 : 40;
+      // Process CPU time, less disturbed than wall time on a shared machine.
+      const std::clock_t t0 = std::clock();
+      for (int i = 0; i < reps; ++i) solver.Solve(qp, &sol);
+      const double us = 1e6 * static_cast<double>(std::clock() - t0) / CLOCKS_PER_SEC / reps;
+      std::cout << "N=" << N << " nx=16 nu=4 ng=6, polish " << polish << " (polished "
+                << sol.polished << "): " << sol.iterations << " iterations, " << us
+                << " us CPU/solve (cold)\n";
+    }
   }
 }
 

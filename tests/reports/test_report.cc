@@ -42,13 +42,13 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
   ASSERT_EQ(lines.size(), 1u + 8);
   EXPECT_EQ(
       lines[0],
-      "scenario,controller,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
+      "scenario,controller,solver,plant,seed,run,samples,rmse_m,max_err_m,rmse_plane_m,max_err_plane_m,"
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
       "plant_failures,capped_solves,overruns,detections,false_detections");
   EXPECT_THAT(lines[1],
-              ::testing::StartsWith("fake_circle,lead2,fake,1,fake_circle__lead2__fake__s1,"));
+              ::testing::StartsWith("fake_circle,lead2,none,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
   const auto runs = LoadRuns(out);
   ASSERT_EQ(runs.size(), 8u);

@@ -1,0 +1,409 @@
+#include "controllers/mpc_options.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <limits>
+#include <stdexcept>
+
+#include "controllers/option_reader.h"
+
+namespace softmpc {
+
+const std::vector<MpcVariant>& MpcVariants() {
+  static const std::vector<MpcVariant> variants = {
+      {"robust_mpc", "task-space tracking, q̇/u/Δu regularisation, tube gain from the DARE"},
+      {"pressure_mpc", "robust_mpc with pseudo-pressure states (the valves' first-order lag)"},
+      {"obstacle_mpc", "robust_mpc + obstacle penalty Σ L·exp(−l‖E(q_k) − o_i‖²)"},
+      {"joint_mpc", "IK of the reference preview, then joint-space tracking (prior art)"},
+      {"soft_mpc", "robust_mpc + slack-penalised joint set A_I q_k ≤ b_I + ε_k (Algorithm 1)"},
+  };
+  return variants;
+}
+
+bool IsMpcType(const std::string& type) {
+  const auto& v = MpcVariants();
+  return std::any_of(v.begin(), v.end(), [&](const MpcVariant& m) { return type == m.type; });
+}
+
+bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
+  auto fail = [&](const std::string& s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (!IsMpcType(type)) {
+    std::string list;
+    for (const MpcVariant& v : MpcVariants()) list += (list.empty() ? "" : ", ") + std::string(v.type);
+    return fail("type must be one of " + list);
+  }
+  if (!(period_s > 0)) return fail("period_s must be > 0");
+  if (horizon < 1) return fail("horizon must be ≥ 1");
+  for (double w : {weights.tip, weights.tip_terminal, weights.joint, weights.joint_terminal,
+                   weights.dq, weights.u, weights.du, weights.initial_q, weights.initial_dq,
+                   weights.initial_pressure})
+    if (!(w >= 0)) return fail("weights must be ≥ 0");
+  if (!constraints.IsValid(model.nq(), why)) return false;
+  if (!(tube.weight_q > 0 && tube.weight_dq > 0 && tube.weight_pressure > 0 && tube.weight_u > 0))
+    return fail("tube weights must be > 0");
+  if (!(tube.max_correction_pa >= 0)) return fail("tube.max_correction_pa must be ≥ 0");
+  if (!tube.dare.IsValid(why)) return false;
+  if (!tube.lag_check.IsValid(why)) return false;
+  if (disturbance.enabled) {
+    std::string w;
+    const std::string key = disturbance.Invalid(model.nq(), model.nu(), &w);
+    if (!key.empty()) return fail("disturbance." + key + " " + w);
+  }
+  if (pressure_states && !(pressure_tau_s > 0)) return fail("pressure_states.tau_s must be > 0");
+  if (!(input_delay_s >= 0 && input_delay_s < horizon * period_s))
+    return fail("input_delay_s must be in [0, horizon·period_s)");
+  if (!(feasibility_tolerance > 0)) return fail("feasibility_tolerance must be > 0");
+  if (!(gravity_fd_step_rad > 0)) return fail("gravity_fd_step_rad must be > 0");
+  if (!(obstacles.weight >= 0) || !(obstacles.sharpness > 0))
+    return fail("obstacles.weight must be ≥ 0 and obstacles.sharpness > 0");
+  if (!(obstacles.radius >= 0)) return fail("obstacles.radius_m must be ≥ 0");
+  for (double r : obstacles.radii)
+    if (!(r >= 0)) return fail("obstacles.radii_m must be ≥ 0");
+  if (!obstacles.radii.empty() && obstacles.radii.size() != obstacles.centers.size())
+    return fail("obstacles.radii_m must be empty or have one radius per centre");
+  if (!(soft.quadratic_weight >= 0 && soft.linear_weight >= 0 && soft.smoothing_rad > 0))
+    return fail("joint_set weights must be ≥ 0 and smoothing_rad > 0");
+  if (soft.start_q.size() != 0 && soft.start_q.size() != model.nq())
+    return fail("joint_set.start_q_rad must be empty or have nq entries");
+  if (!soft.finder.IsValid(why)) return false;
+  if (!ik.IsValid(why)) return false;
+  if (solver_type != "ipopt" && solver_type != "rti" && solver_type != "sqp")
+    return fail("solver.type must be ipopt, rti or sqp");
+  if (!solver.IsValid(why)) return false;
+  if (solver_type != "ipopt" && !sqp.IsValid(why)) return false;
+  if (fallback != "plan" && fallback != "hold") return fail("fallback must be 'plan' or 'hold'");
+  return true;
+}
+
+namespace {
+// The mean over the chambers of one valve parameter.
+double MeanValve(const ArmModel& model, double ValveParams::*field) {
+  const auto& valves = model.params().valves;
+  double mean = 0;
+  for (const auto& v : valves) mean += v.*field / valves.size();
+  return mean;
+}
+}  // namespace
+
+double ValveLag(const ArmModel& model) { return MeanValve(model, &ValveParams::tau_s); }
+
+double ValveInputDelay(const ArmModel& model, bool pressure_states) {
+  return MeanValve(model, &ValveParams::dead_time_s) + (pressure_states ? 0.0 : ValveLag(model));
+}
+
+MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
+  MpcOptions o;
+  o.type = type;
+  if (type == "pressure_mpc") {
+    o.pressure_states = true;
+    o.input_delay_s = ValveInputDelay(model, true);   // `valves`: their dead time
+    o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
+    o.weights.du = 1e-10;        // 3e-11 chatters on the identified arm (docs/robustness.md)
+  } else if (type == "obstacle_mpc") {
+    o.obstacle_penalty = true;
+    o.solver_type = "ipopt";  // the penalty is not convex (docs/solver.md)
+  } else if (type == "joint_mpc") {
+    o.joint_space = true;
+  } else if (type == "soft_mpc") {
+    o.joint_set_slack = true;
+    o.solver_type = "ipopt";  // rti lets the tip into the sphere (docs/solver.md)
+  } else if (type == "robust_mpc") {
+    // The valves as the dead time they delay the command by on average (ValveInputDelay): a
+    // prediction that has the input arrive at once re-plans against a lagging arm and
+    // limit-cycles as soon as the plant is less damped or its valves slower.
+    o.input_delay_s = ValveInputDelay(model, false);
+    o.weights.initial_dq = 1.0;
+    o.weights.du = 1e-10;
+  } else {
+    throw std::invalid_argument("unknown MPC type '" + type + "'");
+  }
+  o.pressure_tau_s = ValveLag(model);  // `pressure_states.tau_s: valves`
+  const int nq = model.nq();
+  o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
+  o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
+  if (type == "robust_mpc" || type == "pressure_mpc") {
+    // A tight prior and a slow gain: the first valve transients, read through a loose prior,
+    // throw the gain estimate to its bound within 0.3 s (robust_mpc on Bullet: a 12 cm start
+    // excursion); a fast gain chases the cross-coupling of a real arm's chambers, which no
+    // diagonal gain has, and oscillates (identified arm: path ratio 2.1 and 3.4).
+    o.disturbance.initial_force_nm = 0.002;
+    o.disturbance.initial_gain = 0.02;
+    o.disturbance.process_gain.setConstant(1e-4);
+  }
+  if (nq == 4) {
+    o.constraints.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
+    o.constraints.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
+  } else {
+    o.constraints.initial_box_q = Eigen::VectorXd::Constant(nq, 0.005);
+    o.constraints.initial_box_dq = Eigen::VectorXd::Constant(nq, 0.3);
+  }
+  return o;
+}
+
+MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,
+                          const std::string& source) {
+  MpcOptions o = DefaultMpcOptions(type, model);
+  OptionReader r(node, source);
+  std::string file_type = type;
+  r.Read("type", &file_type);
+  if (file_type != type) r.Fail("type", "expected '" + type + "', got '" + file_type + "'");
+  // Physical bounds per key (SI): beyond them a value is a typo, refused at its key.
+  const double pressure_hi = 10 * model.p_max();  // Pa
+  constexpr double kWeightHi = 1e10;
+  r.Read("period_s", &o.period_s, Positive(10.0));
+  r.Read("horizon", &o.horizon, 1, 2000);
+  {
+    OptionReader w = r.Child("weights");
+    w.Read("tip", &o.weights.tip, NonNegative(kWeightHi));
+    w.Read("tip_terminal", &o.weights.tip_terminal, NonNegative(kWeightHi));
+    w.Read("joint", &o.weights.joint, NonNegative(kWeightHi));
+    w.Read("joint_terminal", &o.weights.joint_terminal, NonNegative(kWeightHi));
+    w.Read("dq", &o.weights.dq, NonNegative(kWeightHi));
+    w.Read("u", &o.weights.u, NonNegative(kWeightHi));
+    w.Read("du", &o.weights.du, NonNegative(kWeightHi));
+    w.Read("initial_q", &o.weights.initial_q, NonNegative(kWeightHi));
+    w.Read("initial_dq", &o.weights.initial_dq, NonNegative(kWeightHi));
+    w.Read("initial_pressure", &o.weights.initial_pressure, NonNegative(kWeightHi));
+    w.Finish();
+  }
+  {
+    OptionReader c = r.Child("constraints");
+    c.Read("du_max_pa", &o.constraints.du_max_pa, Positive(pressure_hi));
+    c.ReadChoice("pressure_limits", {"hexagon", "box"}, &o.constraints.pressure_limits);
+    c.Read("pressure_box_pa", &o.constraints.pressure_box_pa, Positive(pressure_hi));
+    c.ReadChoice("pressure_steps", {"quarter", "all"}, &o.constraints.pressure_steps);
+    c.Read("terminal_zero_velocity", &o.constraints.terminal_zero_velocity);
+    c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true, NonNegative(10.0));
+    c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true,
+           NonNegative(1e3));
+    c.Read("initial_box_pressure_pa", &o.constraints.initial_box_pressure_pa,
+           NonNegative(pressure_hi));
+    c.Finish();
+  }
+  {
+    OptionReader t = r.Child("tube");
+    t.Read("enabled", &o.tube.enabled);
+    t.Read("weight_q", &o.tube.weight_q, Positive(kWeightHi));
+    t.Read("weight_dq", &o.tube.weight_dq, Positive(kWeightHi));
+    t.Read("weight_pressure", &o.tube.weight_pressure, Positive(kWeightHi));
+    t.Read("weight_u", &o.tube.weight_u, Positive(kWeightHi));
+    t.Read("max_correction_pa", &o.tube.max_correction_pa, NonNegative(pressure_hi));
+    OptionReader d = t.Child("dare");
+    d.Read("max_doubling_iterations", &o.tube.dare.max_doubling_iterations, 1, 1000);
+    d.Read("max_refinement_steps", &o.tube.dare.max_refinement_steps, 0, 100);
+    d.Read("max_value_iterations", &o.tube.dare.max_value_iterations, 0, 10000000);
+    d.Read("tolerance", &o.tube.dare.tolerance, {0.0, 1.0, true, true});
+    d.Finish();
+    OptionReader l = t.Child("lag_check");
+    l.Read("enabled", &o.tube.lag_check.enabled);
+    if (l.Has("scales")) {
+      Eigen::VectorXd scales;
+      l.Read("scales", &scales, -1, false, Positive(100.0));
+      o.tube.lag_check.scales.assign(scales.data(), scales.data() + scales.size());
+    }
+    l.Read("max_spectral_radius", &o.tube.lag_check.max_spectral_radius, Positive(1.0));
+    l.Read("bisection_steps", &o.tube.lag_check.bisection_steps, 1, 50);
+    l.Finish();
+    std::string why;
+    if (!o.tube.lag_check.IsValid(&why)) {
+      const std::string k = why.substr(0, why.find(' '));
+      l.Fail(k.substr(k.rfind('.') + 1), why);
+    }
+    t.Finish();
+  }
+  {
+    OptionReader d = r.Child("disturbance");
+    d.Read("enabled", &o.disturbance.enabled);
+    d.ReadChoice("model", {"generalized_force", "input_gain", "force_and_gain"},
+                 &o.disturbance.model);
+    d.ReadChoice("input", {"measured", "commanded"}, &o.disturbance.input);
+    d.Read("filtered_velocity", &o.disturbance.filtered_velocity);
+    d.Read("tip_offset", &o.disturbance.tip_offset);
+    d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s, Positive(100.0));
+    OptionReader pn = d.Child("process_noise");
+    pn.Read("q_rad", &o.disturbance.process_q_rad, Positive(10.0));
+    pn.Read("dq_radps", &o.disturbance.process_dq_radps, Positive(1e3));
+    pn.Read("pressure_pa", &o.disturbance.process_pressure_pa, Positive(1e6));
+    // One standard deviation per coordinate, or one number for all of them.
+    auto per_coordinate = [&](const char* key, int n, const char* what, const char* symbol,
+                              Eigen::VectorXd* out) {
+      if (!pn.Has(key)) return;
+      YAML::Node f = pn.Raw(key);
+      if (f.IsSequence() && static_cast<int>(f.size()) != n)
+        pn.Fail(key, "expected one standard deviation per " + std::string(what) + " (" + symbol +
+                         " = " + std::to_string(n) + " for this arm) or one number, got " +
+                         std::to_string(f.size()) + " entries");
+      YAML::Node wrap;
+      wrap[key] = f;
+      OptionReader(wrap, source, d.Path("process_noise")).Read(key, out, n, true, Positive(10.0));
+    };
+    per_coordinate("force_nm", model.nq(), "curvature coordinate", "nq",
+                   &o.disturbance.process_force_nm);
+    per_coordinate("gain", model.nu(), "pseudo-pressure", "nu", &o.disturbance.process_gain);
+    pn.Finish();
+    OptionReader mn = d.Child("measurement_noise");
+    mn.Read("q_rad", &o.disturbance.measurement_q_rad, Positive(10.0));
+    mn.Read("dq_radps", &o.disturbance.measurement_dq_radps, Positive(1e3));
+    mn.Read("pressure_pa", &o.disturbance.measurement_pressure_pa, Positive(1e6));
+    mn.Finish();
+    d.Read("initial_force_nm", &o.disturbance.initial_force_nm, Positive(10.0));
+    d.Read("max_force_nm", &o.disturbance.max_force_nm, Positive(100.0));
+    d.Read("initial_gain", &o.disturbance.initial_gain, Positive(10.0));
+    d.Read("max_gain", &o.disturbance.max_gain, {0.0, 1.0, true, true});
+    d.Finish();
+    std::string why;
+    const std::string key = o.disturbance.Invalid(model.nq(), model.nu(), &why);
+    if (!key.empty()) d.Fail(key, why);
+  }
+  {
+    OptionReader p = r.Child("pressure_states");
+    p.Read("enabled", &o.pressure_states);
+    if (p.Has("tau_s") && p.Raw("tau_s").IsScalar() && p.Raw("tau_s").Scalar() == "valves")
+      o.pressure_tau_s = ValveLag(model);
+    else
+      p.Read("tau_s", &o.pressure_tau_s, Positive(10.0));
+    p.Finish();
+  }
+  {
+    OptionReader ob = r.Child("obstacles");
+    ob.Read("enabled", &o.obstacle_penalty);
+    ob.Read("weight", &o.obstacles.weight, NonNegative(kWeightHi));
+    ob.Read("sharpness_per_m2", &o.obstacles.sharpness, Positive(1e12));
+    ob.Read("terminal", &o.obstacles.terminal);
+    ob.Read("radius_m", &o.obstacles.radius, NonNegative(10.0));
+    if (ob.Has("radii_m")) {
+      Eigen::VectorXd radii;
+      ob.Read("radii_m", &radii, -1, false, NonNegative(10.0));
+      o.obstacles.radii.assign(radii.data(), radii.data() + radii.size());
+    }
+    if (ob.Has("centers")) {
+      YAML::Node centers = ob.Raw("centers");
+      if (!centers.IsSequence()) ob.Fail("centers", "expected a list of [x, y, z] points (m)");
+      o.obstacles.centers.clear();
+      for (std::size_t i = 0; i < centers.size(); ++i) {
+        YAML::Node wrap;
+        wrap["c"] = centers[i];
+        OptionReader one(wrap, source, ob.Path("centers[" + std::to_string(i) + "]"));
+        Eigen::Vector3d c;
+        one.Read("c", &c);
+        o.obstacles.centers.push_back(c);
+      }
+    }
+    ob.Finish();
+  }
+  {
+    OptionReader j = r.Child("joint_set");
+    j.Read("enabled", &o.joint_set_slack);
+    j.Read("quadratic_weight", &o.soft.quadratic_weight, NonNegative(kWeightHi));
+    j.Read("linear_weight", &o.soft.linear_weight, NonNegative(kWeightHi));
+    j.Read("smoothing_rad", &o.soft.smoothing_rad, Positive(10.0));
+    j.Read("terminal", &o.soft.terminal);
+    if (j.Has("start_q_rad"))
+      j.Read("start_q_rad", &o.soft.start_q, -1, false, {-10.0, 10.0});
+    if (o.soft.start_q.size() != 0 && o.soft.start_q.size() != model.nq())
+      j.Fail("start_q_rad", fmt::format("expected [] or a list of {} numbers, got {}", model.nq(),
+                                        o.soft.start_q.size()));
+    if (j.Has("targets")) {
+      YAML::Node targets = j.Raw("targets");
+      if (!targets.IsSequence()) j.Fail("targets", "expected a list of [x, y, z] points (m)");
+      o.soft.targets.clear();
+      for (std::size_t i = 0; i < targets.size(); ++i) {
+        YAML::Node wrap;
+        wrap["t"] = targets[i];
+        OptionReader one(wrap, source, j.Path("targets[" + std::to_string(i) + "]"));
+        Eigen::Vector3d t;
+        one.Read("t", &t);
+        o.soft.targets.push_back(t);
+      }
+    }
+    OptionReader f = j.Child("finder");
+    f.Read("q_limit_rad", &o.soft.finder.q_limit_rad, Positive(10.0));
+    f.Read("trials", &o.soft.finder.trials, 1, 1000000);
+    f.Read("box_samples", &o.soft.finder.box_samples, 1, 1000000);
+    f.Read("samples_per_check", &o.soft.finder.samples_per_check, 1, 10000);
+    f.Read("clearance_m", &o.soft.finder.clearance_m, NonNegative(1.0));
+    f.Read("min_target_fraction", &o.soft.finder.min_target_fraction, NonNegative(1.0));
+    f.Read("target_tolerance_rad", &o.soft.finder.target_tolerance_rad, NonNegative(10.0));
+    f.Read("grow_steps", &o.soft.finder.grow_steps, 0, 1000);
+    f.Read("bisection_steps", &o.soft.finder.bisection_steps, 0, 60);
+    int seed = static_cast<int>(o.soft.finder.seed);
+    f.Read("seed", &seed, 0, std::numeric_limits<int>::max());
+    o.soft.finder.seed = static_cast<std::uint64_t>(seed);
+    f.Finish();
+    j.Finish();
+  }
+  {
+    OptionReader k = r.Child("ik");
+    k.Read("damping", &o.ik.damping, NonNegative(1e6));
+    k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
+    k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));
+    k.Read("max_step_rad", &o.ik.max_step_rad, Positive(10.0));
+    k.Finish();
+  }
+  {
+    OptionReader s = r.Child("solver");
+    s.ReadChoice("type", {"ipopt", "rti", "sqp"}, &o.solver_type);
+    // Structured back-end (rti, sqp).
+    s.Read("max_sqp_iterations", &o.sqp.max_iterations, 1, 1000);
+    s.Read("step_tolerance", &o.sqp.step_tolerance, {0.0, 1.0, true, true});
+    s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
+    s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);
+    s.Read("qp_tolerance", &o.sqp.qp.tolerance, {0.0, 1.0, true, true});
+    if (o.solver_type != "ipopt") o.sqp.type = o.solver_type;
+    // Ipopt.
+    s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
+    s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});
+    s.Read("constr_viol_tol", &o.solver.constr_viol_tol, {0.0, 1.0, true, true});
+    s.Read("max_iter", &o.solver.max_iter, 1, 100000);
+    s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s, Positive(3600.0));
+    s.Read("max_wall_time_s", &o.solver.max_wall_time_s, Positive(3600.0));
+    s.Read("print_level", &o.solver.print_level, 0, 12);
+    s.ReadChoice("mu_strategy", {"adaptive", "monotone"}, &o.solver.mu_strategy);
+    s.ReadChoice("hessian_approximation", {"exact", "limited-memory"},
+                 &o.solver.hessian_approximation);
+    s.Read("warm_start_multipliers", &o.solver.warm_start_multipliers);
+    s.Read("input_scale_pa", &o.solver.input_scale_pa, Positive(pressure_hi));
+    s.Finish();
+  }
+  r.ReadChoice("fallback", {"plan", "hold"}, &o.fallback);
+  if (r.Has("input_delay_s")) {
+    const YAML::Node d = r.Raw("input_delay_s");
+    double seconds = 0;
+    if (d.IsScalar() && d.Scalar() == "valves")
+      o.input_delay_s = ValveInputDelay(model, o.pressure_states);
+    else if (d.IsScalar() && YAML::convert<double>::decode(d, seconds))
+      r.Read("input_delay_s", &o.input_delay_s, NonNegative(10.0));
+    else
+      r.Fail("input_delay_s", "expected a delay in seconds in [0, 10] or 'valves' (the arm "
+                              "file's valve dead time, plus their lag without pressure states)");
+  } else if (type == "robust_mpc" || type == "pressure_mpc") {
+    o.input_delay_s = ValveInputDelay(model, o.pressure_states);  // their default is `valves`
+  }
+  r.Read("linearize_gravity", &o.linearize_gravity);
+  r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
+  r.Read("feasibility_tolerance", &o.feasibility_tolerance, Positive(1.0));
+  r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance, Positive(1.0));
+  r.Finish();
+  // Checks that involve two keys, named at the one a user would change.
+  if (!(o.input_delay_s < o.horizon * o.period_s))
+    r.Fail("input_delay_s", fmt::format("expected a delay shorter than the horizon (horizon · "
+                                        "period_s = {:g} s), got {:g} s",
+                                        o.horizon * o.period_s, o.input_delay_s));
+  if (!(o.solver.acceptable_tol >= o.solver.tol))
+    throw ConfigError(source, "solver.acceptable_tol",
+                      fmt::format("expected a value ≥ solver.tol ({:g}), got {:g}", o.solver.tol,
+                                  o.solver.acceptable_tol));
+  if (!o.obstacles.radii.empty() && o.obstacles.radii.size() != o.obstacles.centers.size())
+    throw ConfigError(source, "obstacles.radii_m",
+                      fmt::format("expected one radius per centre ({} centres), got {}",
+                                  o.obstacles.centers.size(), o.obstacles.radii.size()));
+  std::string why;
+  if (!o.IsValid(model, &why)) throw ConfigError(source, "<options>", why);
+  return o;
+}
+
+}  // namespace softmpc

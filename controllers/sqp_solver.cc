@@ -1,0 +1,415 @@
+#include "controllers/sqp_solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace softmpc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+SolveStatus FromQp(QpStatus s) {
+  switch (s) {
+    case QpStatus::kSolved: return SolveStatus::kSolved;
+    case QpStatus::kIterationLimit: return SolveStatus::kIterationLimit;
+    case QpStatus::kInfeasible: return SolveStatus::kInfeasible;
+    case QpStatus::kNumericalFailure: return SolveStatus::kNumericalFailure;
+    case QpStatus::kAcceptable: return SolveStatus::kAcceptable;
+  }
+  return SolveStatus::kNumericalFailure;
+}
+
+}  // namespace
+
+bool SqpOptions::IsValid(std::string* why) const {
+  auto fail = [&](const char* s) {
+    if (why) *why = s;
+    return false;
+  };
+  if (type != "rti" && type != "sqp") return fail("solver.type must be ipopt, rti or sqp");
+  if (max_iterations < 1) return fail("solver.max_sqp_iterations must be ≥ 1");
+  if (!(step_tolerance > 0)) return fail("solver.step_tolerance must be > 0");
+  return qp.IsValid(why);
+}
+
+SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(options.qp) {}
+
+int SqpSolver::NodeColumn(int k, int i) const {
+  const int nx = dims_.nx, nu = dims_.nu;
+  if (i < nx) return i;
+  if (i < nx + nu) return k < dims_.horizon ? qp_.nx[k] + (i - nx) : -1;
+  return k >= 1 ? nx + (i - nx - nu) : -1;  // u_{k−1}: slot 1 of s_k
+}
+
+bool SqpSolver::SameStructure(const Ocp& ocp) const {
+  const auto& c = ocp.constraints;
+  return ocp.dims().horizon == dims_.horizon && ocp.dims().nx == dims_.nx &&
+         ocp.dims().nu == dims_.nu && c.row == structure_row_ && c.col == structure_col_;
+}
+
+bool SqpSolver::Analyze(const Ocp& ocp) {
+  analyzed_ = false;
+  dims_ = ocp.dims();
+  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nz = dims_.num_vars();
+  const int x_end = (N + 1) * nx;
+  const auto& c = ocp.constraints;
+  const int m = c.num_rows();
+  // time(g): k of x_k or j of u_j; is_x; component.
+  auto time_of = [&](int g) { return g < x_end ? g / nx : (g - x_end) / nu; };
+  auto is_x = [&](int g) { return g < x_end; };
+  std::vector<std::vector<int>> by_row(m);
+  for (int e = 0; e < c.num_nonzeros(); ++e) {
+    if (c.row[e] < 0 || c.row[e] >= m || c.col[e] < 0 || c.col[e] >= nz) return false;
+    by_row[c.row[e]].push_back(e);
+  }
+  dynamics_.assign(N * nx, Row());
+  std::vector<bool> found(N * nx, false);
+  general_.clear();
+  std::vector<int> rows_at(N + 1, 0);
+  int lag = 1;  // the node vector's u_{k−1}
+  for (int r = 0; r < m; ++r) {
+    const auto& es = by_row[r];
+    if (es.empty()) continue;  // 0 ∈ [lower, upper] or not: no variable can change it
+    int max_x = -1, max_u = -1, n_top = 0, top = -1;
+    for (int e : es) {
+      const int g = c.col[e];
+      if (is_x(g)) max_x = std::max(max_x, time_of(g));
+      else max_u = std::max(max_u, time_of(g));
+    }
+    for (int e : es)
+      if (is_x(c.col[e]) && time_of(c.col[e]) == max_x) ++n_top, top = e;
+    Row row;
+    row.row = r;
+    const bool equality = c.lower[r] == c.upper[r] && std::isfinite(c.lower[r]);
+    bool dynamics = equality && max_x >= 1 && n_top == 1 && max_u <= max_x - 1;
+    if (dynamics) {
+      const int t = max_x - 1, i = c.col[top] % nx;
+      for (int e : es)
+        if (e != top && is_x(c.col[e]) && time_of(c.col[e]) != t) dynamics = false;
+      if (dynamics && !found[t * nx + i]) {
+        row.stage = t;
+        row.target = i;
+        row.pivot = top;
+        for (int e : es)
+          if (e != top) row.entries.push_back({e, t, -1, c.col[e]});
+        found[t * nx + i] = true;
+        dynamics_[t * nx + i] = std::move(row);
+        continue;
+      }
+    }
+    const int t = std::max(max_x, max_u);
+    for (int e : es)
+      if (is_x(c.col[e]) && time_of(c.col[e]) != t) return false;  // x of two times: not stage-wise
+    row.stage = t;
+    row.target = rows_at[t]++;
+    for (int e : es) row.entries.push_back({e, t, -1, c.col[e]});
+    general_.push_back(std::move(row));
+  }
+  for (bool f : found)
+    if (!f) return false;
+  // The delay line: the largest lag of an input in any row.
+  auto lag_of = [&](const Row& row, const Entry& en) {
+    return is_x(en.var) ? 0 : row.stage - time_of(en.var);
+  };
+  for (const auto* rows : {&dynamics_, &general_})
+    for (const Row& row : *rows)
+      for (const Entry& en : row.entries) lag = std::max(lag, lag_of(row, en));
+  lag_ = lag;
+  std::vector<int> nxs(N + 1), nus(N + 1), ngs(rows_at);
+  for (int k = 0; k <= N; ++k) {
+    nxs[k] = nx + nu * std::min(k, lag_);
+    nus[k] = k < N ? nu : 0;
+  }
+  qp_.Resize(nxs, nus, ngs);
+  b_abs_ = qp_.b;
+  x_lo_abs_ = qp_.x_lo, x_hi_abs_ = qp_.x_hi, u_lo_abs_ = qp_.u_lo, u_hi_abs_ = qp_.u_hi;
+  g_lo_abs_ = qp_.g_lo, g_hi_abs_ = qp_.g_hi;
+  ybar_x_.resize(N + 1);
+  ybar_u_.resize(N + 1);
+  row_.resize(N + 1);
+  for (int k = 0; k <= N; ++k) {
+    ybar_x_[k].setZero(nxs[k]);
+    ybar_u_[k].setZero(nus[k]);
+    row_[k].setZero(ngs[k]);
+  }
+  // Stage columns: x_t → its component; u_t → the input; u_{t−ℓ} → slot ℓ of s_t.
+  for (auto* rows : {&dynamics_, &general_}) {
+    for (Row& row : *rows) {
+      for (Entry& en : row.entries) {
+        const int l = lag_of(row, en);
+        if (is_x(en.var)) en.local = en.var % nx;
+        else if (l == 0) en.local = nxs[row.stage] + (en.var - x_end) % nu;
+        else en.local = nx + (l - 1) * nu + (en.var - x_end) % nu;
+        if (l == 0 && !is_x(en.var) && row.stage >= N) return false;  // no u_N
+      }
+    }
+  }
+  structure_row_ = c.row;
+  structure_col_ = c.col;
+  const int nw = dims_.node_size();
+  scale_.resize(nz);
+  row_scale_.resize(static_cast<int>(general_.size()));
+  z_.resize(nz);
+  z_trial_.resize(nz);
+  dz_.resize(nz);
+  grad_.resize(nz);
+  node_grad_.resize(nw);
+  node_w_.resize(nw);
+  node_hess_.resize(nw, nw);
+  psd_.resize(nw, nw);
+  eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(nw);
+  qp_solver_.Setup(qp_, &qp_solution_);
+  analyzed_ = true;
+  return true;
+}
+
+void SqpSolver::BuildConstraints(const Ocp& ocp) {
+  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
+  const auto& c = ocp.constraints;
+  for (int i = 0; i < scale_.size(); ++i) {
+    const double s = ocp.variable_scale[i];
+    scale_[i] = s > 0 && std::isfinite(s) ? s : 1.0;
+  }
+  for (int k = 0; k <= N; ++k) {
+    if (k < N) {
+      qp_.A[k].setZero();
+      qp_.B[k].setZero();
+      b_abs_[k].setZero();
+      // The delay line: slot 1 of s_{k+1} is u_k, slot ℓ+1 is slot ℓ of s_k.
+      for (int j = 0; j < nu; ++j) qp_.B[k](nx + j, j) = 1.0;
+      for (int l = 2; l <= std::min(k + 1, lag_); ++l)
+        for (int j = 0; j < nu; ++j) qp_.A[k](nx + (l - 1) * nu + j, nx + (l - 2) * nu + j) = 1.0;
+    }
+    qp_.C[k].setZero();
+    qp_.D[k].setZero();
+  }
+  // Dynamics: c_p x_{k+1,i} + Σ v_e z_e = rhs  →  y_{k+1,i} = (rhs − Σ v_e s_e y_e) / (c_p s_i).
+  for (const Row& row : dynamics_) {
+    const int t = row.stage, i = row.target;
+    const int gi = dims_.x_offset(t + 1) + i;
+    const double d = c.value[row.pivot] * scale_[gi];
+    const int nxt = qp_.nx[t];
+    for (const Entry& en : row.entries) {
+      const double v = -c.value[en.triplet] * scale_[en.var] / d;
+      if (en.local < nxt) qp_.A[t](i, en.local) += v;
+      else qp_.B[t](i, en.local - nxt) += v;
+    }
+    b_abs_[t][i] = c.lower[row.row] / d;
+  }
+  for (std::size_t n = 0; n < general_.size(); ++n) {
+    const Row& row = general_[n];
+    double rho = 0;
+    for (const Entry& en : row.entries)
+      rho = std::max(rho, std::abs(c.value[en.triplet]) * scale_[en.var]);
+    if (!(rho > 0) || !std::isfinite(rho)) rho = 1.0;
+    row_scale_[n] = rho;
+    const int t = row.stage, nxt = qp_.nx[t];
+    for (const Entry& en : row.entries) {
+      const double v = c.value[en.triplet] * scale_[en.var] / rho;
+      if (en.local < nxt) qp_.C[t](row.target, en.local) += v;
+      else qp_.D[t](row.target, en.local - nxt) += v;
+    }
+    g_lo_abs_[t][row.target] = c.lower[row.row] / rho;
+    g_hi_abs_[t][row.target] = c.upper[row.row] / rho;
+  }
+  for (int k = 0; k <= N; ++k) {
+    x_lo_abs_[k].setConstant(-kInfinity);
+    x_hi_abs_[k].setConstant(kInfinity);
+    for (int i = 0; i < nx; ++i) {
+      const int g = dims_.x_offset(k) + i;
+      x_lo_abs_[k][i] = ocp.z_lower[g] / scale_[g];
+      x_hi_abs_[k][i] = ocp.z_upper[g] / scale_[g];
+    }
+    for (int i = 0; i < qp_.nu[k]; ++i) {
+      const int g = dims_.u_offset(k) + i;
+      u_lo_abs_[k][i] = ocp.z_lower[g] / scale_[g];
+      u_hi_abs_[k][i] = ocp.z_upper[g] / scale_[g];
+    }
+  }
+}
+
+void SqpSolver::BuildCost(Ocp& ocp, const Eigen::VectorXd& z) {
+  const int N = dims_.horizon, nw = dims_.node_size();
+  for (int k = 0; k <= N; ++k) {
+    qp_.Q[k].setZero();
+    qp_.S[k].setZero();
+    qp_.R[k].setZero();
+    qp_.q[k].setZero();
+    qp_.r[k].setZero();
+    bool convex = true;
+    ocp.EvaluateNode(k, z, &node_grad_, &node_hess_, &convex);
+    // Scaled: H̃ = S H S, g̃ = S g; parameters (no decision variable) dropped.
+    for (int i = 0; i < nw; ++i) {
+      const int gi = ocp.NodeIndex(k, i);
+      const double si = gi >= 0 ? scale_[gi] : 0.0;
+      node_grad_[i] *= si;
+      for (int j = 0; j < nw; ++j) {
+        const int gj = ocp.NodeIndex(k, j);
+        node_hess_(i, j) *= gj >= 0 ? si * scale_[gj] : 0.0;
+      }
+    }
+    if (!convex) {
+      // The nearest PSD matrix in the Frobenius norm: negative eigenvalues clipped to zero.
+      eigen_.compute(node_hess_);
+      node_w_ = eigen_.eigenvalues().cwiseMax(0.0);
+      psd_.noalias() = eigen_.eigenvectors() * node_w_.asDiagonal();
+      node_hess_.noalias() = psd_ * eigen_.eigenvectors().transpose();
+    }
+    // The quadratic model of the step: ½ ΔyᵀH̃Δy + g̃ᵀΔy (+ const).
+    const int nxk = qp_.nx[k];
+    for (int i = 0; i < nw; ++i) {
+      const int a = NodeColumn(k, i);
+      if (a < 0 || ocp.NodeIndex(k, i) < 0) continue;
+      if (a < nxk) qp_.q[k][a] += node_grad_[i];
+      else qp_.r[k][a - nxk] += node_grad_[i];
+      for (int j = 0; j < nw; ++j) {
+        const int b = NodeColumn(k, j);
+        if (b < 0 || ocp.NodeIndex(k, j) < 0) continue;
+        const double h = node_hess_(i, j);
+        if (a < nxk && b < nxk) qp_.Q[k](a, b) += h;
+        else if (a >= nxk && b < nxk) qp_.S[k](a - nxk, b) += h;
+        else if (a >= nxk && b >= nxk) qp_.R[k](a - nxk, b - nxk) += h;
+      }
+    }
+  }
+}
+
+void SqpSolver::ToStages(const Eigen::VectorXd& z, std::vector<Eigen::VectorXd>* xs,
+                         std::vector<Eigen::VectorXd>* us) const {
+  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
+  for (int k = 0; k <= N; ++k) {
+    Eigen::VectorXd& x = (*xs)[k];
+    for (int i = 0; i < nx; ++i) x[i] = z[dims_.x_offset(k) + i] / scale_[dims_.x_offset(k) + i];
+    for (int l = 1; l <= std::min(k, lag_); ++l)
+      for (int j = 0; j < nu; ++j) {
+        const int g = dims_.u_offset(k - l) + j;
+        x[nx + (l - 1) * nu + j] = z[g] / scale_[g];
+      }
+    for (int j = 0; j < qp_.nu[k]; ++j) {
+      const int g = dims_.u_offset(k) + j;
+      (*us)[k][j] = z[g] / scale_[g];
+    }
+  }
+}
+
+void SqpSolver::FromStages(const std::vector<Eigen::VectorXd>& xs,
+                           const std::vector<Eigen::VectorXd>& us, Eigen::VectorXd* z) const {
+  const int N = dims_.horizon, nx = dims_.nx;
+  for (int k = 0; k <= N; ++k) {
+    for (int i = 0; i < nx; ++i) {
+      const int g = dims_.x_offset(k) + i;
+      (*z)[g] = xs[k][i] * scale_[g];
+    }
+    for (int j = 0; j < qp_.nu[k]; ++j) {
+      const int g = dims_.u_offset(k) + j;
+      (*z)[g] = us[k][j] * scale_[g];
+    }
+  }
+}
+
+void SqpSolver::ShiftConstraints() {
+  const int N = dims_.horizon;
+  for (int k = 0; k <= N; ++k) {
+    if (k < N) {
+      // Δy_{k+1} = A Δy_k + B Δu_k + (A ȳ_k + B ū_k + b − ȳ_{k+1}): the iterate's defect.
+      qp_.b[k] = b_abs_[k] - ybar_x_[k + 1];
+      qp_.b[k].noalias() += qp_.A[k] * ybar_x_[k];
+      qp_.b[k].noalias() += qp_.B[k] * ybar_u_[k];
+    }
+    qp_.x_lo[k] = x_lo_abs_[k] - ybar_x_[k];
+    qp_.x_hi[k] = x_hi_abs_[k] - ybar_x_[k];
+    qp_.u_lo[k] = u_lo_abs_[k] - ybar_u_[k];
+    qp_.u_hi[k] = u_hi_abs_[k] - ybar_u_[k];
+    row_[k].noalias() = qp_.C[k] * ybar_x_[k];
+    row_[k].noalias() += qp_.D[k] * ybar_u_[k];
+    qp_.g_lo[k] = g_lo_abs_[k] - row_[k];
+    qp_.g_hi[k] = g_hi_abs_[k] - row_[k];
+  }
+}
+
+SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
+  const auto t0 = Clock::now();
+  build_time_s_ = qp_time_s_ = 0;
+  sqp_iterations_ = 0;
+  solution->has_multipliers = false;
+  solution->iterations = 0;
+  auto finish = [&](SolveStatus status) {
+    solution->status = status;
+    solution->solve_time_s = Seconds(t0, Clock::now());
+    return status;
+  };
+  if (!analyzed_ || !SameStructure(ocp)) {
+    if (!Analyze(ocp)) return finish(SolveStatus::kInvalidInput);
+    for (const auto& term : ocp.terms()) term->RequestConvexHessian();
+  }
+  const int nz = dims_.num_vars();
+  const auto tb = Clock::now();
+  BuildConstraints(ocp);
+  build_time_s_ += Seconds(tb, Clock::now());
+  if (solution->z.size() == nz && solution->z.allFinite()) z_ = solution->z;
+  else z_.setZero();
+  const int max_qps = options_.type == "rti" ? 1 : options_.max_iterations;
+  SolveStatus status = SolveStatus::kIterationLimit;
+  int qp_iterations = 0;
+  for (int it = 0; it < max_qps; ++it) {
+    const auto t1 = Clock::now();
+    BuildCost(ocp, z_);
+    ToStages(z_, &ybar_x_, &ybar_u_);
+    ShiftConstraints();
+    for (auto* v : {&qp_solution_.x, &qp_solution_.u})
+      for (Eigen::VectorXd& e : *v) e.setZero();  // the step's warm start: stay at ȳ
+    const auto t2 = Clock::now();
+    const QpStatus qs = qp_solver_.Solve(qp_, &qp_solution_);
+    const auto t3 = Clock::now();
+    build_time_s_ += Seconds(t1, t2);
+    qp_time_s_ += Seconds(t2, t3);
+    qp_iterations += qp_solution_.iterations;
+    ++sqp_iterations_;
+    FromStages(qp_solution_.x, qp_solution_.u, &dz_);
+    z_trial_ = z_ + dz_;
+    if (qs != QpStatus::kSolved) {
+      status = FromQp(qs);
+      // A capped or acceptable QP iterate: the caller checks its feasibility.
+      if (qs == QpStatus::kIterationLimit || qs == QpStatus::kAcceptable) z_ = z_trial_;
+      break;
+    }
+    const double step = (dz_.array() / scale_.array()).abs().maxCoeff();
+    if (options_.type == "rti") {
+      z_ = z_trial_;
+      status = SolveStatus::kSolved;
+      break;
+    }
+    // z_ is feasible from the second iterate on (the constraints are linear), so the step is a
+    // descent direction of the cost on the feasible set: Armijo backtracking on the cost.
+    double alpha = 1.0, slope = 0.0, f0 = 0.0;
+    if (it > 0) {
+      f0 = ocp.Evaluate(z_, &grad_, nullptr);
+      slope = grad_.dot(dz_);
+      while (alpha > 1e-4) {
+        z_trial_ = z_ + alpha * dz_;
+        if (ocp.Cost(z_trial_) <= f0 + 1e-4 * alpha * std::min(slope, 0.0)) break;
+        alpha *= 0.5;
+      }
+    }
+    z_ += alpha * dz_;
+    // Converged: a step below tolerance, or one whose first-order decrease is below the cost's
+    // rounding (directions the cost hardly weighs, e.g. u under R = 1e-12/Pa², are then left
+    // where the QP's own tolerance put them).
+    if (step <= options_.step_tolerance ||
+        (it > 0 && std::abs(slope) <= options_.cost_tolerance * std::max(1.0, std::abs(f0)))) {
+      status = SolveStatus::kSolved;
+      break;
+    }
+  }
+  solution->z = z_;
+  solution->iterations = qp_iterations;
+  solution->cost = ocp.Cost(z_);
+  solution->max_violation = ocp.MaxViolation(z_);
+  return finish(status);
+}
+
+}  // namespace softmpc

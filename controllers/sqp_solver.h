@@ -1,0 +1,117 @@
+// The structured back-end: sequential quadratic programming on the stage-wise form of an Ocp,
+// each QP solved by the Riccati interior-point solver (riccati_qp.h).
+//
+// The stage-wise form is read off the Ocp itself, so Ipopt and this back-end solve the same
+// problem from the same data. Stage k holds s_k = [x_k; u_{k−1}; …; u_{k−L}] (the inputs still
+// acting on the dynamics or on a rate row, those with a non-negative index) and the input u_k:
+//   - an equality row with one entry on x_{k+1,i} and every other entry on x_k or on inputs
+//     u_j, j ≤ k, is the dynamics of x_{k+1,i}; every x_{k+1} component needs exactly one;
+//   - every other row belongs to the stage of its latest variable and may touch only x_k,
+//     u_k and u_{k−1..k−L} (else the Ocp is not stage-wise and Solve reports kInvalidInput);
+//   - node k's cost (ocp.h: w_k = [x_k; u_k; u_{k−1}]) is stage k's; terms are asked for a
+//     convex Hessian (OcpTerm::RequestConvexHessian: the obstacle penalty's PSD part), and a node
+//     with a term that still is not convex() has its Hessian projected onto the PSD cone
+//     (an eigendecomposition, which allocates);
+//   - L, the delay-line length, is the largest lag any row or the node vector needs (≥ 1).
+// Variables are scaled by Ocp::variable_scale and general rows by their largest scaled
+// coefficient, as Ipopt sees them. Each QP is in the step Δy = y − ȳ from the current iterate ȳ
+// (its linear term the cost gradient, its dynamics offset the iterate's defect), so that the QP's
+// relative tolerance tightens as the iteration converges.
+//
+// `rti` (real-time iteration): one QP at the warm start (the previous plan shifted), full step.
+// The constraints are linear, so the step is feasible whatever the warm start was; what one
+// iteration leaves out is the re-linearisation of the cost (tip kinematics, obstacle penalty).
+// `sqp`: iterated with a backtracking (Armijo) line search on the cost until the step is below
+// step_tolerance (or its predicted decrease below cost_tolerance): a fixed point is a KKT point
+// of the Ocp.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <string>
+#include <vector>
+
+#include "controllers/ocp.h"
+#include "controllers/riccati_qp.h"
+
+namespace softmpc {
+
+struct SqpOptions {
+  std::string type = "rti";         ///< "rti" (one QP per call) or "sqp" (to convergence)
+  int max_iterations = 30;          ///< sqp: cap on the QPs per call
+  double step_tolerance = 1e-9;     ///< sqp: converged when ‖Δy‖∞ ≤ this (scaled variables)
+  /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
+  double cost_tolerance = 1e-12;
+  RiccatiQpOptions qp;
+  bool IsValid(std::string* why) const;
+};
+
+class SqpSolver : public OcpSolver {
+ public:
+  explicit SqpSolver(const SqpOptions& options = {});
+  SolveStatus Solve(Ocp& ocp, OcpSolution* solution) override;
+  std::string name() const override { return options_.type; }
+  const SqpOptions& options() const { return options_; }
+
+  // Introspection of the last Solve (tests, benchmarks).
+  const StageQp& qp() const { return qp_; }
+  const RiccatiQpSolution& qp_solution() const { return qp_solution_; }
+  int sqp_iterations() const { return sqp_iterations_; }
+  /// Wall time of building the QPs (cost and constraints) and of solving them (s).
+  double build_time_s() const { return build_time_s_; }
+  double qp_time_s() const { return qp_time_s_; }
+  /// The delay-line length L of the stage-wise form.
+  int delay_line() const { return lag_; }
+
+ private:
+  // Where a constraint entry goes in the stage QP.
+  struct Entry {
+    int triplet;    ///< index into Ocp::constraints
+    int stage;      ///< k
+    int local;      ///< column in [s_k; u_k] (< nx_k: C or A; else D or B at local − nx_k)
+    int var;        ///< global variable index
+  };
+  struct Row {
+    int row;                    ///< Ocp row
+    int stage;
+    int target;                 ///< dynamics: component i of x_{k+1}; general: row in stage
+    int pivot = -1;             ///< dynamics: triplet of the x_{k+1,i} entry
+    std::vector<Entry> entries; ///< all but the pivot
+  };
+
+  bool Analyze(const Ocp& ocp);
+  bool SameStructure(const Ocp& ocp) const;
+  void BuildConstraints(const Ocp& ocp);
+  void BuildCost(Ocp& ocp, const Eigen::VectorXd& z);
+  /// The step QP at ȳ (ybar_): the absolute constraints shifted by ȳ.
+  void ShiftConstraints();
+  void ToStages(const Eigen::VectorXd& z, std::vector<Eigen::VectorXd>* x,
+                std::vector<Eigen::VectorXd>* u) const;
+  void FromStages(const std::vector<Eigen::VectorXd>& x, const std::vector<Eigen::VectorXd>& u,
+                  Eigen::VectorXd* z) const;
+  /// Stage-k column of node-vector entry i of node k, or −1 (a parameter or absent).
+  int NodeColumn(int k, int i) const;
+
+  SqpOptions options_;
+  RiccatiQpSolver qp_solver_;
+  StageQp qp_;
+  RiccatiQpSolution qp_solution_;
+  /// The absolute (not step) right-hand sides and bounds, and ȳ in the stage layout.
+  std::vector<Eigen::VectorXd> b_abs_, x_lo_abs_, x_hi_abs_, u_lo_abs_, u_hi_abs_, g_lo_abs_,
+      g_hi_abs_, ybar_x_, ybar_u_, row_;
+  OcpDims dims_;
+  int lag_ = 1;
+  bool analyzed_ = false;
+  std::vector<int> structure_row_, structure_col_;  ///< the triplets analysed
+  std::vector<Row> dynamics_, general_;
+  Eigen::VectorXd scale_, row_scale_;
+  Eigen::VectorXd z_, z_trial_, dz_, grad_, node_grad_;
+  Eigen::MatrixXd node_hess_;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_;
+  Eigen::MatrixXd psd_;
+  Eigen::VectorXd node_w_;
+  int sqp_iterations_ = 0;
+  double build_time_s_ = 0, qp_time_s_ = 0;
+};
+
+}  // namespace softmpc
