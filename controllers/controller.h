@@ -1,7 +1,7 @@
 // The controller lifecycle (MuJoCo MPC Planner style): configured and allocated once, then
-// Compute(observation, reference preview) → command, plus stats. Not allocation-free: the model
-// update, linearisation, OCP evaluation, DARE and limiter are (the allocation tests under
-// tests/), but an MPC step also runs Ipopt and Eigen's matrix exponential, which allocate. The
+// Compute(observation, reference preview) → command, plus stats. An MPC step with the structured
+// back-end (solver.type rti or sqp) allocates nothing after its first
+// (tests/controllers/rti_closed_loop_test.cc); with Ipopt it does (Ipopt allocates). The
 // quasi-static step allocates nothing after its first: its static-pressure solve runs in the
 // controller's StaticsWorkspace (model/statics.h; tests/controllers/allocation_test.cc).
 #pragma once
