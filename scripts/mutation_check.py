@@ -83,10 +83,12 @@ muts = [
  ("obstacle convex Hessian keeps the negative curvature", "controllers/ocp_terms.cc",
   "std::max(0.0, 4.0 * sharpness_ * sharpness_ - 2.0 * sharpness_ / d2)", "(4.0 * sharpness_ * sharpness_ - 2.0 * sharpness_ / d2)",
   "controllers_unit_test", "TermTest.ObstacleConvexHessianIsThePsdPartOfThePenaltysCurvature"),
- ("rti: the obstacle node Hessian projected by an (allocating) eigendecomposition", "controllers/sqp_solver.cc",
-  "for (const auto& term : ocp.terms()) term->RequestConvexHessian();", "(void)0;",
+ ("rti: the obstacle penalty's convex Hessian model never requested", "controllers/sqp_solver.cc",
+  "      term->RequestConvexHessian();\n", "",
   "controllers_rti_test", "RtiClosedLoop.ComputeDoesNotAllocateAfterTheFirstStep"),
-
+ ("the harness ignores the plant's step status", "tests/controllers/closed_loop.cc",
+  "    if (status != StepStatus::kOk)\n      throw", "    if (false)\n      throw",
+  "controllers_closed_loop_test", "ClosedLoopHarness.APlantStepFailureEndsTheRunWithAnErrorNamingTheStep"),
 ]
 only = sys.argv[1:]
 missed = 0

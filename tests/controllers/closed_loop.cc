@@ -27,6 +27,7 @@ bool HaveCvodePlant() {
 }
 
 std::unique_ptr<Plant> MakeTestPlant(const ArmModel& model, const PlantSpec& spec) {
+  if (spec.fail_at_s >= 0) return std::make_unique<Rk4Plant>(model, spec);
 #ifdef SOFTMPC_TEST_WITH_CVODE
   CvodePlantOptions o;
   o.sensor.position_noise_m = spec.position_noise_m;
@@ -91,6 +92,7 @@ void Rk4Plant::Derivative(const Eigen::VectorXd& y, const Eigen::VectorXd& comma
 
 StepStatus Rk4Plant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& cmd) {
   if (!cmd.allFinite()) return StepStatus::kCommandRejected;
+  if (spec_.fail_at_s >= 0 && time_ >= spec_.fail_at_s - 1e-12) return StepStatus::kIntegratorFailure;
   const int nc = model_.num_chambers();
   history_.push_back({time_, cmd.cwiseMax(0.0).cwiseMin(model_.p_max())});
   const int n = std::max(1, static_cast<int>(std::ceil(dt / step_s_ - 1e-9)));
@@ -128,6 +130,17 @@ std::function<Eigen::Vector3d(double)> Circle(double period_s, double radius, do
   return [=](double t) {
     const double a = 2 * M_PI * t / period_s;
     return Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), z);
+  };
+}
+
+std::function<Eigen::Vector3d(double)> Square(double period_s, double side, double z) {
+  return [=](double t) {
+    const double h = side / 2;
+    const Eigen::Vector2d corners[4] = {{h, h}, {-h, h}, {-h, -h}, {h, -h}};
+    const double u = std::fmod(std::max(0.0, t), period_s) / (period_s / 4);
+    const int i = static_cast<int>(u) % 4;
+    const Eigen::Vector2d p = corners[i] + (u - std::floor(u)) * (corners[(i + 1) % 4] - corners[i]);
+    return Eigen::Vector3d(p.x(), p.y(), z);
   };
 }
 

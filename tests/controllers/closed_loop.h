@@ -21,6 +21,9 @@ struct PlantSpec {
   double position_noise_m = 0;   ///< mocap noise σ per frame position component (CvodePlant only)
   double rotation_noise_rad = 0; ///< mocap noise σ per frame rotation-vector component (CvodePlant only)
   double pressure_noise_pa = 0;  ///< pressure sensor noise σ (CvodePlant only)
+  /// ≥ 0: the plant (then always the Rk4Plant) fails to integrate every step from this time on
+  /// (tests of the harness's step-status check).
+  double fail_at_s = -1;
 };
 
 /// True when the harness drives the CvodePlant and can run the state estimator.
@@ -104,5 +107,9 @@ LoopResult RunLoop(Controller& controller, const ArmModel& model, const LoopOpti
 /// The default circle of docs/design.md: centre (0, 0, −0.26) m, radius 0.1 m, period_s per turn.
 std::function<Eigen::Vector3d(double)> Circle(double period_s = 10.0, double radius = 0.1,
                                               double z = -0.26);
+/// The paper's unreachable square: corners (±side/2, ±side/2) at height z, counter-clockwise from
+/// (+, +), period_s per turn (the defaults: 0.24 m at z = −0.24 m, 20 s).
+std::function<Eigen::Vector3d(double)> Square(double period_s = 20.0, double side = 0.24,
+                                              double z = -0.24);
 
 }  // namespace softmpc::testing

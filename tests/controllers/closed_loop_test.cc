@@ -503,7 +503,9 @@ TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
     EXPECT_EQ(obs_fallback_mismatch, 0);
     EXPECT_EQ(hold_mismatch, 0);
     EXPECT_EQ(plan_mismatch, 0);
-    if (policy == "plan") EXPECT_GE(plan_fallbacks, 6);
+    if (policy == "plan") {
+      EXPECT_GE(plan_fallbacks, 6);
+    }
     EXPECT_LT(r.rmse_m, 3e-3);  // recovers and keeps tracking (measured 1.2 mm plan, 1.5 mm hold)
   }
 }
@@ -576,6 +578,27 @@ TEST(ClosedLoopTest, JointSpaceMpcTracksTheCircle) {
 
 namespace softmpc {
 namespace {
+
+// The harness does not ignore the plant's step status: a plant that fails to integrate from
+// t = 0.5 s ends the run with an exception naming the step (8 = 0.5 s at 15 Hz, rounded up),
+// not a run that silently holds its last state.
+TEST(ClosedLoopHarness, APlantStepFailureEndsTheRunWithAnErrorNamingTheStep) {
+  const ArmModel model = Sopra();
+  QuasiStaticController qs(model, ShippedQuasiStaticOptions());
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 2;
+  lo.plant.fail_at_s = 0.5;
+  try {
+    RunLoop(qs, model, lo);
+    ADD_FAILURE() << "RunLoop returned although the plant failed";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("plant step 8 returned status"), std::string::npos)
+        << e.what();
+  }
+  lo.plant.fail_at_s = -1;  // the same loop without the failure runs to its end
+  EXPECT_EQ(RunLoop(qs, model, lo).steps, 30);
+}
 
 TEST(QuasiStaticTest, BadReferenceHoldsTheCommandAndCounts) {
   const ArmModel model = Sopra();
