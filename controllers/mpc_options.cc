@@ -353,7 +353,6 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);
     s.Read("qp_tolerance", &o.sqp.qp.tolerance, {0.0, 1.0, true, true});
-    if (o.solver_type != "ipopt") o.sqp.type = o.solver_type;
     // Ipopt.
     s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
     s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});

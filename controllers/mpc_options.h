@@ -107,7 +107,7 @@ struct MpcOptions {
   /// or "sqp" (structured QPs to convergence).
   std::string solver_type = "rti";
   IpoptOptions solver;              ///< solver_type ipopt
-  SqpOptions sqp;                   ///< solver_type rti / sqp (sqp.type follows solver_type)
+  SqpOptions sqp;                   ///< solver_type rti / sqp (the controller sets sqp.type to it)
   /// Offset-free MPC: a constant generalized-force disturbance estimated with the state
   /// (disturbance_estimator.h) and held over the horizon. Disabled: the paper's formulation.
   DisturbanceOptions disturbance;

@@ -68,17 +68,15 @@ void Ocp::NodeVector(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::V
 }
 
 double Ocp::EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
-                         Eigen::MatrixXd* hess, bool* convex) {
+                         Eigen::MatrixXd* hess) {
   const int N = dims_.horizon;
   NodeVector(k, z, &w_);
   if (grad) grad->setZero();
   if (hess) hess->setZero();
-  if (convex) *convex = true;
   double cost = 0;
   for (auto& term : terms_) {
     if (!term->ActiveAt(k, N)) continue;
     cost += term->Evaluate(k, w_, grad, hess);
-    if (convex && !term->convex()) *convex = false;
   }
   return cost;
 }

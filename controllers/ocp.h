@@ -52,8 +52,8 @@ class OcpTerm {
   /// Does the term contribute at node k of horizon N (k = 0..N)?
   virtual bool ActiveAt(int k, int horizon) const = 0;
   virtual HessianKind hessian_kind() const = 0;
-  /// Is the term's Hessian positive semi-definite everywhere? A non-convex term's node Hessian is
-  /// projected onto the PSD cone by back-ends that need a convex model (SqpSolver).
+  /// Is the term's Hessian positive semi-definite everywhere? Back-ends that need a convex model
+  /// (SqpSolver) refuse an Ocp with a non-convex term.
   virtual bool convex() const { return true; }
   /// Asks a non-convex term for a convex (PSD) Hessian model of its own, if it has one (then
   /// convex() returns true). Back-ends that need a convex model call it once (SqpSolver).
@@ -116,10 +116,9 @@ class Ocp {
   double Cost(const Eigen::Ref<const Eigen::VectorXd>& z) { return Evaluate(z, nullptr, nullptr); }
   /// The cost of node k alone at z: its value, and (each may be null) its gradient and full
   /// symmetric Hessian with respect to the node vector w_k (node_size; the entries that are not
-  /// decision variables, NodeIndex < 0, are included as computed). `convex` (may be null) is set
-  /// to whether every active term is convex(). No allocation.
+  /// decision variables, NodeIndex < 0, are included as computed). No allocation.
   double EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
-                      Eigen::MatrixXd* hess, bool* convex = nullptr);
+                      Eigen::MatrixXd* hess);
 
   /// G z (size num_rows).
   void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;

@@ -95,7 +95,7 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
         row.target = i;
         row.pivot = top;
         for (int e : es)
-          if (e != top) row.entries.push_back({e, t, -1, c.col[e]});
+          if (e != top) row.entries.push_back({e, -1, c.col[e]});
         found[t * nx + i] = true;
         dynamics_[t * nx + i] = std::move(row);
         continue;
@@ -106,7 +106,7 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
       if (is_x(c.col[e]) && time_of(c.col[e]) != t) return false;  // x of two times: not stage-wise
     row.stage = t;
     row.target = rows_at[t]++;
-    for (int e : es) row.entries.push_back({e, t, -1, c.col[e]});
+    for (int e : es) row.entries.push_back({e, -1, c.col[e]});
     general_.push_back(std::move(row));
   }
   for (bool f : found)
@@ -158,10 +158,7 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
   dz_.resize(nz);
   grad_.resize(nz);
   node_grad_.resize(nw);
-  node_w_.resize(nw);
   node_hess_.resize(nw, nw);
-  psd_.resize(nw, nw);
-  eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(nw);
   qp_solver_.Setup(qp_, &qp_solution_);
   analyzed_ = true;
   return true;
@@ -240,36 +237,20 @@ void SqpSolver::BuildCost(Ocp& ocp, const Eigen::VectorXd& z) {
     qp_.R[k].setZero();
     qp_.q[k].setZero();
     qp_.r[k].setZero();
-    bool convex = true;
-    ocp.EvaluateNode(k, z, &node_grad_, &node_hess_, &convex);
-    // Scaled: H̃ = S H S, g̃ = S g; parameters (no decision variable) dropped.
-    for (int i = 0; i < nw; ++i) {
-      const int gi = ocp.NodeIndex(k, i);
-      const double si = gi >= 0 ? scale_[gi] : 0.0;
-      node_grad_[i] *= si;
-      for (int j = 0; j < nw; ++j) {
-        const int gj = ocp.NodeIndex(k, j);
-        node_hess_(i, j) *= gj >= 0 ? si * scale_[gj] : 0.0;
-      }
-    }
-    if (!convex) {
-      // The nearest PSD matrix in the Frobenius norm: negative eigenvalues clipped to zero.
-      eigen_.compute(node_hess_);
-      node_w_ = eigen_.eigenvalues().cwiseMax(0.0);
-      psd_.noalias() = eigen_.eigenvectors() * node_w_.asDiagonal();
-      node_hess_.noalias() = psd_ * eigen_.eigenvectors().transpose();
-    }
-    // The quadratic model of the step: ½ ΔyᵀH̃Δy + g̃ᵀΔy (+ const).
+    ocp.EvaluateNode(k, z, &node_grad_, &node_hess_);
+    // The quadratic model of the step, scaled: ½ ΔyᵀH̃Δy + g̃ᵀΔy with H̃ = S H S, g̃ = S g;
+    // entries that are parameters (NodeIndex < 0) or absent (NodeColumn < 0) dropped.
     const int nxk = qp_.nx[k];
     for (int i = 0; i < nw; ++i) {
-      const int a = NodeColumn(k, i);
-      if (a < 0 || ocp.NodeIndex(k, i) < 0) continue;
-      if (a < nxk) qp_.q[k][a] += node_grad_[i];
-      else qp_.r[k][a - nxk] += node_grad_[i];
+      const int a = NodeColumn(k, i), gi = ocp.NodeIndex(k, i);
+      if (a < 0 || gi < 0) continue;
+      const double si = scale_[gi];
+      if (a < nxk) qp_.q[k][a] += si * node_grad_[i];
+      else qp_.r[k][a - nxk] += si * node_grad_[i];
       for (int j = 0; j < nw; ++j) {
-        const int b = NodeColumn(k, j);
-        if (b < 0 || ocp.NodeIndex(k, j) < 0) continue;
-        const double h = node_hess_(i, j);
+        const int b = NodeColumn(k, j), gj = ocp.NodeIndex(k, j);
+        if (b < 0 || gj < 0) continue;
+        const double h = si * scale_[gj] * node_hess_(i, j);
         if (a < nxk && b < nxk) qp_.Q[k](a, b) += h;
         else if (a >= nxk && b < nxk) qp_.S[k](a - nxk, b) += h;
         else if (a >= nxk && b >= nxk) qp_.R[k](a - nxk, b - nxk) += h;
@@ -344,7 +325,14 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
   };
   if (!analyzed_ || !SameStructure(ocp)) {
     if (!Analyze(ocp)) return finish(SolveStatus::kInvalidInput);
-    for (const auto& term : ocp.terms()) term->RequestConvexHessian();
+    // The QP needs a convex model of every term: a term without one is refused, not guessed.
+    for (const auto& term : ocp.terms()) {
+      term->RequestConvexHessian();
+      if (!term->convex()) {
+        analyzed_ = false;
+        return finish(SolveStatus::kInvalidInput);
+      }
+    }
   }
   const int nz = dims_.num_vars();
   const auto tb = Clock::now();

@@ -9,9 +9,8 @@
 //   - every other row belongs to the stage of its latest variable and may touch only x_k,
 //     u_k and u_{k−1..k−L} (else the Ocp is not stage-wise and Solve reports kInvalidInput);
 //   - node k's cost (ocp.h: w_k = [x_k; u_k; u_{k−1}]) is stage k's; terms are asked for a
-//     convex Hessian (OcpTerm::RequestConvexHessian: the obstacle penalty's PSD part), and a node
-//     with a term that still is not convex() has its Hessian projected onto the PSD cone
-//     (an eigendecomposition, which allocates);
+//     convex Hessian (OcpTerm::RequestConvexHessian: the obstacle penalty's PSD part), and an Ocp
+//     with a term that still is not convex() is refused (kInvalidInput);
 //   - L, the delay-line length, is the largest lag any row or the node vector needs (≥ 1).
 // Variables are scaled by Ocp::variable_scale and general rows by their largest scaled
 // coefficient, as Ipopt sees them. Each QP is in the step Δy = y − ȳ from the current iterate ȳ
@@ -27,7 +26,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <string>
 #include <vector>
 
@@ -67,7 +65,6 @@ class SqpSolver : public OcpSolver {
   // Where a constraint entry goes in the stage QP.
   struct Entry {
     int triplet;    ///< index into Ocp::constraints
-    int stage;      ///< k
     int local;      ///< column in [s_k; u_k] (< nx_k: C or A; else D or B at local − nx_k)
     int var;        ///< global variable index
   };
@@ -107,9 +104,6 @@ class SqpSolver : public OcpSolver {
   Eigen::VectorXd scale_, row_scale_;
   Eigen::VectorXd z_, z_trial_, dz_, grad_, node_grad_;
   Eigen::MatrixXd node_hess_;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_;
-  Eigen::MatrixXd psd_;
-  Eigen::VectorXd node_w_;
   int sqp_iterations_ = 0;
   double build_time_s_ = 0, qp_time_s_ = 0;
 };

@@ -65,13 +65,15 @@ void TubeLagCheck::Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc)
     Case& c = cases_[i];
     const double tau = tau_s_ * options_.scales[i];
     const double r = dead_time_s_ * options_.scales[i] - c.m * T;
-    Discretize(Ac, Bc, tau, T, &c.Phi, &gamma_a_);
     if (r > 1e-12) {
+      // Two pieces of the period; Φ(T) = Φ(T − r) Φ(r) (no third exponential).
       Discretize(Ac, Bc, tau, r, &phi_a_, &gamma_a_);
       Discretize(Ac, Bc, tau, T - r, &phi_b_, &gamma_b_);
+      c.Phi.noalias() = phi_b_ * phi_a_;
       c.G_old.noalias() = phi_b_ * gamma_a_;
       c.G_new = gamma_b_;
     } else {
+      Discretize(Ac, Bc, tau, T, &c.Phi, &gamma_a_);
       c.G_old.setZero();
       c.G_new = gamma_a_;
     }

@@ -85,19 +85,18 @@ StaticsWorkspace::StaticsWorkspace(const ArmModel& model)
       rhs(model.nq()) {}
 
 void StaticPseudoPressure(const ArmModel& model, ArmData& data,
-                          const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> u) {
-  Dynamics(model, data, q, Eigen::VectorXd::Zero(model.nq()));
-  const Eigen::VectorXd rhs = model.K() * q + data.g;
-  u = model.A().colPivHouseholderQr().solve(rhs);
-}
-
-void StaticPseudoPressure(const ArmModel& model, ArmData& data,
                           const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> u,
                           StaticsWorkspace& ws) {
   Dynamics(model, data, q, ws.zero);
   ws.rhs.noalias() = model.K() * q;
   ws.rhs += data.g;
   u.noalias() = ws.a_solve * ws.rhs;
+}
+
+void StaticPseudoPressure(const ArmModel& model, ArmData& data,
+                          const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> u) {
+  StaticsWorkspace ws(model);
+  StaticPseudoPressure(model, data, q, u, ws);
 }
 
 }  // namespace softmpc

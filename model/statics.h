@@ -42,7 +42,7 @@ struct StaticsWorkspace {
 };
 
 /// Pseudo-pressures holding q statically: least-squares solution of A u = K q + g(q)
-/// (exact when every segment has one section). Factors A each call (allocates).
+/// (exact when every segment has one section). Builds a StaticsWorkspace each call (allocates).
 void StaticPseudoPressure(const ArmModel& model, ArmData& data,
                           const Eigen::Ref<const Eigen::VectorXd>& q, Eigen::Ref<Eigen::VectorXd> u);
 /// The same with a workspace built for `model`: allocation-free, equal to the above to

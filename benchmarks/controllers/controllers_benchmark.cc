@@ -13,8 +13,6 @@
 #include <algorithm>
 #include <cstdlib>
 #include <ctime>
-#include <functional>
-#include <cmath>
 #include <vector>
 
 #include "closed_loop.h"
@@ -37,20 +35,10 @@ double Turns() {
   return env ? std::max(0.1, std::atof(env)) : 1.0;
 }
 
-// The paper's square: corners (±0.12, ±0.12) m at z = −0.24 m, 20 s per turn.
-Eigen::Vector3d Square(double t) {
-  const double side = 0.24, h = side / 2, period = 20.0;
-  const Eigen::Vector2d corners[4] = {{h, h}, {-h, h}, {-h, -h}, {h, -h}};
-  const double u = std::fmod(std::max(0.0, t), period) / (period / 4);
-  const int i = static_cast<int>(u) % 4;
-  const Eigen::Vector2d p = corners[i] + (u - std::floor(u)) * (corners[(i + 1) % 4] - corners[i]);
-  return {p.x(), p.y(), -0.24};
-}
-
-void RunLoop(benchmark::State& state, Controller& controller, const ArmModel& model,
-             bool square) {
+void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmModel& model,
+                   bool square) {
   testing::LoopOptions lo;
-  lo.reference = square ? std::function<Eigen::Vector3d(double)>(Square) : testing::Circle(10.0);
+  lo.reference = square ? testing::Square() : testing::Circle(10.0);
   lo.duration_s = (square ? 20.0 : 10.0) * Turns();
   std::vector<double> total, model_t, disc, dare, solver, iterations;
   lo.check = [&](int, const Controller& c, const Observation&, const Command&) {
@@ -112,12 +100,12 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
     for (int i = 0; i < 36; ++i) o.soft.targets.push_back(circle(i * 10.0 / 36));
   }
   MpcController c(Sopra(), o);
-  RunLoop(state, c, Sopra(), state.range(2) == 1);
+  RunClosedLoop(state, c, Sopra(), state.range(2) == 1);
 }
 
 void BM_QuasiStatic(benchmark::State& state) {
   QuasiStaticController c(Sopra(), QuasiStaticOptions{});
-  RunLoop(state, c, Sopra(), false);
+  RunClosedLoop(state, c, Sopra(), false);
 }
 
 void Horizons(benchmark::internal::Benchmark* b) {

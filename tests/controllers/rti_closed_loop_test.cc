@@ -18,6 +18,7 @@ using testing::Circle;
 using testing::LoopOptions;
 using testing::LoopResult;
 using testing::RunLoop;
+using testing::Square;
 
 ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml"); }
 std::string ConfigFile(const std::string& type) {
@@ -25,15 +26,6 @@ std::string ConfigFile(const std::string& type) {
 }
 MpcOptions Shipped(const std::string& type, const ArmModel& model) {
   return LoadMpcOptions(type, model, YAML::LoadFile(ConfigFile(type)), ConfigFile(type));
-}
-
-Eigen::Vector3d Square(double t) {
-  const double h = 0.12, period = 20.0;
-  const Eigen::Vector2d corners[4] = {{h, h}, {-h, h}, {-h, -h}, {h, -h}};
-  const double u = std::fmod(std::max(0.0, t), period) / (period / 4);
-  const int i = static_cast<int>(u) % 4;
-  const Eigen::Vector2d p = corners[i] + (u - std::floor(u)) * (corners[(i + 1) % 4] - corners[i]);
-  return {p.x(), p.y(), -0.24};
 }
 
 struct Pair {
@@ -100,7 +92,7 @@ TEST(RtiClosedLoop, RobustMpcTracksTheUnreachableSquareAsWellAsIpopt) {
   // The square leaves the workspace: the pressure limits are active along whole edges.
   const ArmModel model = Sopra();
   LoopOptions lo;
-  lo.reference = Square;
+  lo.reference = Square();
   lo.duration_s = 20;
   ExpectAsWell(RunBoth(Shipped("robust_mpc", model), model, lo, "robust_mpc square"),
                "robust_mpc square");

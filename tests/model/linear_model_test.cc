@@ -155,7 +155,9 @@ TEST(LinearModel, DisturbanceInputIsTheHoldOfTheInverseMassMatrix) {
     EXPECT_EQ(a.Ed.cols(), 0);
     EXPECT_LT((b.Ec.middleRows(4, 4) - Binv).norm(), 1e-12 * Binv.norm());
     EXPECT_EQ(b.Ec.topRows(4).norm(), 0);
-    if (pressure_states) EXPECT_EQ(b.Ec.bottomRows(4).norm(), 0);
+    if (pressure_states) {
+      EXPECT_EQ(b.Ec.bottomRows(4).norm(), 0);
+    }
     EXPECT_LT((a.Ad - b.Ad).norm(), 1e-12 * a.Ad.norm());
     EXPECT_LT((a.Bd - b.Bd).norm(), 1e-12 * a.Bd.norm());
     EXPECT_LT((a.wd - b.wd).norm(), 1e-12 * a.wd.norm());
