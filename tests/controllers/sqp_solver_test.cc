@@ -228,6 +228,51 @@ TEST(SqpSolver, StageQpIsTheOcpsDynamicsAndRows) {
   }
 }
 
+// A term with no convex model of its own: the QP would be non-convex, so the Ocp is refused
+// (kInvalidInput) rather than solved on a guess; the same Ocp without it is solved.
+class ConcaveTerm : public OcpTerm {
+ public:
+  std::string name() const override { return "concave"; }
+  bool ActiveAt(int k, int horizon) const override { return k < horizon; }
+  HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  bool convex() const override { return false; }
+  double Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
+                  Eigen::MatrixXd* hess) override {
+    if (grad) (*grad)[0] -= 2 * w[0];
+    if (hess) (*hess)(0, 0) -= 2;
+    return -w[0] * w[0];
+  }
+};
+
+TEST(SqpSolver, AnOcpWithATermWithoutAConvexModelIsRefused) {
+  OcpDims d;
+  d.horizon = 2;
+  d.nq = 1;
+  d.nx = 2;
+  d.nu = 1;
+  auto build = [&](bool concave) {
+    auto ocp = std::make_unique<Ocp>(d);
+    ocp->Add(std::make_unique<InputRegularizationTerm>(Eigen::VectorXd::Ones(1)));
+    ocp->Add(std::make_unique<JointTrackingTerm>(Eigen::VectorXd::Ones(1), Eigen::VectorXd::Ones(1)));
+    if (concave) ocp->Add(std::make_unique<ConcaveTerm>());
+    auto& c = ocp->constraints;
+    int r = 0;
+    for (int k = 0; k < d.horizon; ++k)
+      for (int i = 0; i < d.nx; ++i, ++r) {
+        c.row.push_back(r), c.col.push_back(d.x_offset(k + 1) + i), c.value.push_back(1.0);
+        c.row.push_back(r), c.col.push_back(d.x_offset(k) + i), c.value.push_back(-1.0);
+        c.row.push_back(r), c.col.push_back(d.u_offset(k)), c.value.push_back(-0.1);
+      }
+    c.lower = c.upper = Eigen::VectorXd::Zero(r);
+    return ocp;
+  };
+  OcpSolution sol;
+  auto plain = build(false);
+  EXPECT_EQ(SqpSolver{SqpOptions{}}.Solve(*plain, &sol), SolveStatus::kSolved);
+  auto concave = build(true);
+  EXPECT_EQ(SqpSolver{SqpOptions{}}.Solve(*concave, &sol), SolveStatus::kInvalidInput);
+}
+
 TEST(SqpSolver, AnOcpThatIsNotStageWiseIsRefused) {
   // A row coupling x_0 and x_2 has no stage: kInvalidInput, not a wrong answer.
   OcpDims d;
