@@ -120,13 +120,22 @@ struct RiccatiQpSolver::Workspace {
     // Polish: 1 on an active side, 0 otherwise (the λ coefficient of the Newton rows while the
     // true multipliers stay in lam_lo, lam_hi; swapped in around Factor and SolveNewton).
     Eigen::VectorXd pc_lo, pc_hi;
+    // Fixed bounds (lo = hi on an x or u component): no sides, an equality a_i = v_i with a free
+    // multiplier ν_i (Lagrangian term −ν_i (a_i − v_i)); its residual a_i − v_i is kept in
+    // rc_lo[i]. Zx, Zu: the primal response M⁻¹ e_j to a unit stationarity residual on each
+    // fixed component j of the whole QP (columns in Workspace::fixed order). The Newton systems
+    // carry the augmented term γ_i (a_i − v_i)² of each (γ_i = max(1, |H_ii|), in fix_gamma):
+    // it leaves their solution unchanged, as the equality holds exactly, and keeps the Riccati
+    // recursion definite where only the equality fixes a direction (a fixed x_0).
+    Eigen::VectorXd fixed, fix_val, fix_gamma, nu_fix, dnu;
+    Eigen::MatrixXd Zx, Zu;
     // Iterative refinement: the right-hand sides of a correction solve (stationarity residual
     // of the linear system, the rest 0), swapped in for rx…rs_xi, and the saved step.
     struct {
       Eigen::VectorXd rx, ru, rxi, rdyn, rc_lo, rc_hi, rs_lo, rs_hi, rs_xi;
     } alt;
     struct {
-      Eigen::VectorXd dx, du, dpi, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;
+      Eigen::VectorXd dx, du, dpi, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi, dnu;
     } saved;
     void SwapRhs() {
       rx.swap(alt.rx), ru.swap(alt.ru), rxi.swap(alt.rxi), rdyn.swap(alt.rdyn);
@@ -137,6 +146,12 @@ struct RiccatiQpSolver::Workspace {
   std::vector<int> nx, nu, ng;
   std::vector<Stage> st;
   Eigen::LLT<Eigen::MatrixXd> llt0;  // of P_0, for the free initial state step
+  // The fixed components (stage, row index i < nx + nu), the Schur complement
+  // S = E M⁻¹ Eᵀ of their equalities, its factor and the multiplier step's right-hand side.
+  std::vector<std::pair<int, int>> fixed;
+  Eigen::MatrixXd schur;
+  Eigen::LLT<Eigen::MatrixXd> llt_fixed;
+  Eigen::VectorXd fixed_rhs;
   int num_ineq = 0;                  // sides and soft ξ ≥ 0 counted in μ
   double scale_d = 1, scale_p = 1, mu = 0, objective = 0;
   double res_stat = 0, res_eq = 0, res_rc = 0, res_viol = 0;
@@ -148,6 +163,10 @@ struct RiccatiQpSolver::Workspace {
   void Residuals(const StageQp& qp);
   bool Factor(const StageQp& qp, double regularization);
   void SolveNewton(const StageQp& qp);
+  void SolvePrimal(const StageQp& qp);
+  void CorrectFixed();
+  void RowSteps(const StageQp& qp);
+  bool FactorFixed(const StageQp& qp);
   double NewtonResidual(const StageQp& qp);
   void Refine(const StageQp& qp, double threshold);
   double MaxStep() const;
@@ -287,7 +306,8 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.m = s.nx + s.nu + s.ng;
     for (auto* v : {&s.lo, &s.hi, &s.has_lo, &s.has_hi, &s.s_lo, &s.s_hi, &s.lam_lo, &s.lam_hi,
                     &s.rc_lo, &s.rc_hi, &s.a, &s.lam_net, &s.rs_lo, &s.rs_hi, &s.sig, &s.rho,
-                    &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi, &s.pc_lo, &s.pc_hi})
+                    &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi, &s.pc_lo, &s.pc_hi,
+                    &s.fixed, &s.fix_val, &s.fix_gamma, &s.nu_fix, &s.dnu, &s.saved.dnu})
       v->setZero(s.m);
     for (auto* v : {&s.soft, &s.xi, &s.lam_xi, &s.rxi, &s.rs_xi, &s.W, &s.d, &s.w, &s.dxi,
                     &s.dlam_xi})
@@ -313,6 +333,10 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
+  int capacity = 0;
+  for (const Stage& s : st) capacity += s.nx + s.nu;
+  fixed.clear();
+  fixed.reserve(capacity);
 }
 
 // Copies the bounds (±∞ → mask 0) and soft flags; false if any datum is NaN or a matrix or
@@ -327,6 +351,7 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
     return false;
   num_ineq = 0;
   scale_d = scale_p = 1;
+  fixed.clear();  // capacity reserved by Size()
   for (int k = 0; k <= qp.horizon; ++k) {
     Stage& s = st[k];
     scale_d = std::max({scale_d, InfNorm(qp.q[k]), InfNorm(qp.r[k]), InfNorm(qp.soft_linear[k])});
@@ -345,6 +370,15 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
       s.lo[i] = s.has_lo[i] ? lo : 0;
       s.hi[i] = s.has_hi[i] ? hi : 0;
       scale_p = std::max({scale_p, std::abs(s.lo[i]), std::abs(s.hi[i])});
+      s.fixed[i] = i < s.nx + s.nu && lo == hi && std::isfinite(lo);
+      s.fix_val[i] = s.fixed[i] > 0 ? lo : 0.0;
+      s.fix_gamma[i] = !(s.fixed[i] > 0) ? 0.0
+                       : std::max(1.0, std::abs(i < s.nx ? qp.Q[k](i, i)
+                                                         : qp.R[k](i - s.nx, i - s.nx)));
+      if (s.fixed[i] > 0) {
+        s.has_lo[i] = s.has_hi[i] = 0;
+        fixed.emplace_back(k, i);
+      }
       num_ineq += static_cast<int>(s.has_lo[i] + s.has_hi[i]);
     }
     for (int j = 0; j < s.ng; ++j) {
@@ -353,6 +387,16 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
                   (s.has_lo[i] > 0 || s.has_hi[i] > 0);
       num_ineq += static_cast<int>(s.soft[j]);
     }
+  }
+  const int nf = static_cast<int>(fixed.size());
+  for (Stage& s : st) {
+    if (s.Zx.cols() != nf) s.Zx.setZero(s.nx, nf);
+    if (s.Zu.cols() != nf) s.Zu.setZero(s.nu, nf);
+  }
+  if (schur.cols() != nf) {
+    schur.setZero(nf, nf);
+    llt_fixed = Eigen::LLT<Eigen::MatrixXd>(nf);
+    fixed_rhs.setZero(nf);
   }
   return true;
 }
@@ -369,6 +413,13 @@ void RiccatiQpSolver::Workspace::Initialize(const StageQp& qp, const RiccatiQpSo
       s.u.setZero();
     }
     s.pi.setZero();
+    s.nu_fix.setZero();
+    s.dnu.setZero();
+    for (int i = 0; i < s.nx + s.nu; ++i) {
+      if (s.fixed[i] == 0) continue;
+      if (i < s.nx) s.x[i] = s.fix_val[i];
+      else s.u[i - s.nx] = s.fix_val[i];
+    }
     s.a.head(s.nx) = s.x;
     s.a.segment(s.nx, s.nu) = s.u;
     s.a.tail(s.ng).noalias() = qp.C[k] * s.x;
@@ -420,6 +471,13 @@ void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
       res_rc = std::max({res_rc, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
       res_viol = std::max({res_viol, -s.has_lo[i] * c_lo, -s.has_hi[i] * c_hi});
       s.lam_net[i] = s.lam_lo[i] - s.lam_hi[i];
+      if (s.fixed[i] > 0) {
+        s.rc_lo[i] = s.a[i] - s.fix_val[i];
+        res_eq = std::max(res_eq, std::abs(s.rc_lo[i]));
+        s.lam_net[i] += s.nu_fix[i];
+        cert_gap += s.nu_fix[i] * s.fix_val[i];
+        dual_max = std::max(dual_max, std::abs(s.nu_fix[i]));
+      }
       comp += s.s_lo[i] * s.lam_lo[i] + s.s_hi[i] * s.lam_hi[i];
       cert_gap += s.lam_lo[i] * s.lo[i] - s.lam_hi[i] * s.hi[i];
       dual_max = std::max({dual_max, s.lam_lo[i], s.lam_hi[i]});
@@ -484,7 +542,7 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     for (int i = 0; i < s.m; ++i) {
       const double sl = s.has_lo[i] * s.lam_lo[i] / s.s_lo[i];
       const double sh = s.has_hi[i] * s.lam_hi[i] / s.s_hi[i];
-      s.sig[i] = sl + sh;
+      s.sig[i] = sl + sh + s.fix_gamma[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
         s.W[j] = qp.soft_quadratic[k][j] + sl + sh + s.lam_xi[j] / s.xi[j];
@@ -522,20 +580,61 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     if (!s.P.allFinite()) return false;
   }
   st[0].Hxx = st[0].P;  // H_xx of stage 0 is no longer needed: factor a copy of P_0
-  return FactorSpd(&st[0].Hxx, &llt0, regularization);
+  return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
+}
+
+// The fixed components' unit responses Z e_j = M⁻¹ e_j (a primal solve for the stationarity
+// residual −e_j, every other right-hand side 0) and the Schur complement S = E M⁻¹ Eᵀ of their
+// equalities (symmetric positive definite when M is on the dynamics' null space), factored.
+bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
+  const int nf = static_cast<int>(fixed.size());
+  if (nf == 0) return true;
+  for (Stage& s : st) {
+    for (auto* v : {&s.alt.rx, &s.alt.ru, &s.alt.rxi, &s.alt.rdyn, &s.alt.rc_lo, &s.alt.rc_hi,
+                    &s.alt.rs_lo, &s.alt.rs_hi, &s.alt.rs_xi})
+      v->setZero();
+    s.SwapRhs();
+  }
+  for (int j = 0; j < nf; ++j) {
+    const auto [k, i] = fixed[j];
+    double& unit = i < st[k].nx ? st[k].rx[i] : st[k].ru[i - st[k].nx];
+    unit = -1.0;
+    SolvePrimal(qp);
+    unit = 0.0;
+    for (Stage& s : st) s.Zx.col(j) = s.dx, s.Zu.col(j) = s.du;
+  }
+  for (Stage& s : st) s.SwapRhs();
+  for (int l = 0; l < nf; ++l) {
+    const auto [k, i] = fixed[l];
+    const Stage& s = st[k];
+    schur.row(l) = i < s.nx ? s.Zx.row(i) : s.Zu.row(i - s.nx);
+  }
+  // Symmetric in exact arithmetic; use the mean of both triangles.
+  for (int l = 0; l < nf; ++l)
+    for (int j = 0; j < l; ++j) schur(l, j) = schur(j, l) = 0.5 * (schur(l, j) + schur(j, l));
+  llt_fixed.compute(schur);
+  return llt_fixed.info() == Eigen::Success && llt_fixed.matrixLLT().diagonal().allFinite() &&
+         llt_fixed.matrixLLT().diagonal().minCoeff() > 0;
 }
 
 // One Newton step for the right-hand sides rs (complementarity) with the factorisation of
 // Factor(): ρ per row, backward pass for p, forward rollout for (Δx, Δu, Δπ), then the row
 // steps Δξ = −(d Δa + w)/W, Δs = Δc + r_c, Δλ = −(r_s + λ Δs)/s.
 void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
+  SolvePrimal(qp);
+  CorrectFixed();
+  RowSteps(qp);
+}
+
+// The Newton step's primal part (Δx, Δu) with Δν = 0: the backward pass and the rollout.
+void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
   const int N = qp.horizon;
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
     for (int i = 0; i < s.m; ++i) {
       const double rl = s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]) / s.s_lo[i];
       const double rh = s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]) / s.s_hi[i];
-      s.rho[i] = rl - rh;
+      s.rho[i] = rl - rh + s.fix_gamma[i] * s.rc_lo[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
         s.w[j] = s.rxi[j] + rl + rh + s.rs_xi[j] / s.xi[j];
@@ -574,6 +673,32 @@ void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
       n.dx.noalias() += qp.A[k] * s.dx;
       n.dx.noalias() += qp.B[k] * s.du;
     }
+  }
+}
+
+// The fixed components' multiplier step: the primal step is affine in Δν,
+// Δy = Δy₀ + Z Δν, and the equalities a_F + Δa_F = v_F give S Δν = −r_F − Δa_F,₀.
+void RiccatiQpSolver::Workspace::CorrectFixed() {
+  const int nf = static_cast<int>(fixed.size());
+  if (nf == 0) return;
+  for (int j = 0; j < nf; ++j) {
+    const auto [k, i] = fixed[j];
+    const Stage& s = st[k];
+    fixed_rhs[j] = -s.rc_lo[i] - (i < s.nx ? s.dx[i] : s.du[i - s.nx]);
+  }
+  llt_fixed.solveInPlace(fixed_rhs);
+  for (Stage& s : st) {
+    s.dx.noalias() += s.Zx * fixed_rhs;
+    s.du.noalias() += s.Zu * fixed_rhs;
+  }
+  for (int j = 0; j < nf; ++j) st[fixed[j].first].dnu[fixed[j].second] = fixed_rhs[j];
+}
+
+// The row steps from (Δx, Δu) and the right-hand sides, then Δπ.
+void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
+  const int N = qp.horizon;
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
     s.da.head(s.nx) = s.dx;
     s.da.segment(s.nx, s.nu) = s.du;
     s.da.tail(s.ng).noalias() = qp.C[k] * s.dx;
@@ -597,7 +722,7 @@ void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
   // (→ ∞ on active rows) by Δx and loses the stationarity to rounding as μ → 0.
   for (int k = N; k >= 1; --k) {
     Stage& s = st[k];
-    s.rho = s.dlam_lo - s.dlam_hi;  // Δλ_net (ρ is free after the backward pass)
+    s.rho = s.dlam_lo - s.dlam_hi + s.dnu;  // Δλ_net (ρ is free after the backward pass)
     s.hx = s.rx - s.rho.head(s.nx);
     s.hx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
     s.hx.noalias() += qp.Q[k] * s.dx;
@@ -614,7 +739,7 @@ double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
   double e = 0;
   for (int k = 0; k <= qp.horizon; ++k) {
     Stage& s = st[k];
-    s.rho = s.dlam_lo - s.dlam_hi;
+    s.rho = s.dlam_lo - s.dlam_hi + s.dnu;
     s.alt.rx = s.rx - s.rho.head(s.nx);
     s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
     s.alt.rx.noalias() += qp.Q[k] * s.dx;
@@ -649,6 +774,7 @@ void RiccatiQpSolver::Workspace::Refine(const StageQp& qp, double threshold) {
       s.saved.dx = s.dx, s.saved.du = s.du, s.saved.dpi = s.dpi;
       s.saved.ds_lo = s.ds_lo, s.saved.ds_hi = s.ds_hi, s.saved.dlam_lo = s.dlam_lo;
       s.saved.dlam_hi = s.dlam_hi, s.saved.dxi = s.dxi, s.saved.dlam_xi = s.dlam_xi;
+      s.saved.dnu = s.dnu;
       s.SwapRhs();
     }
     SolveNewton(qp);
@@ -657,6 +783,7 @@ void RiccatiQpSolver::Workspace::Refine(const StageQp& qp, double threshold) {
       s.dx += s.saved.dx, s.du += s.saved.du, s.dpi += s.saved.dpi;
       s.ds_lo += s.saved.ds_lo, s.ds_hi += s.saved.ds_hi, s.dlam_lo += s.saved.dlam_lo;
       s.dlam_hi += s.saved.dlam_hi, s.dxi += s.saved.dxi, s.dlam_xi += s.saved.dlam_xi;
+      s.dnu += s.saved.dnu;
     }
   }
 }
@@ -688,6 +815,7 @@ void RiccatiQpSolver::Workspace::Update(double alpha) {
     s.x += alpha * s.dx;
     s.u += alpha * s.du;
     s.pi += alpha * s.dpi;
+    s.nu_fix += alpha * s.dnu;
     s.s_lo += alpha * s.ds_lo;
     s.s_hi += alpha * s.ds_hi;
     s.lam_lo += alpha * s.dlam_lo;
@@ -775,7 +903,9 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
       for (int i = 0; i < s.m; ++i) {
         const int j = i - s.nx - s.nu;
         const double xi = j >= 0 ? s.xi[j] : 0.0;
-        s.rc_lo[i] = s.pc_lo[i] > 0 ? s.a[i] + xi - s.lo[i] : 0.0;
+        s.rc_lo[i] = s.pc_lo[i] > 0   ? s.a[i] + xi - s.lo[i]
+                     : s.fixed[i] > 0 ? s.a[i] - s.fix_val[i]
+                                      : 0.0;
         s.rc_hi[i] = s.pc_hi[i] > 0 ? s.hi[i] + xi - s.a[i] : 0.0;
         c_max = std::max({c_max, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
       }
@@ -787,7 +917,7 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
     SolveNewton(qp);
     SwapPolishCoefficients();
     for (Stage& s : st) {
-      s.x += s.dx, s.u += s.du, s.pi += s.dpi;
+      s.x += s.dx, s.u += s.du, s.pi += s.dpi, s.nu_fix += s.dnu;
       s.lam_lo += s.dlam_lo, s.lam_hi += s.dlam_hi;  // 0 on inactive sides
       for (int j = 0; j < s.ng; ++j)
         if (s.soft[j] > 0) s.xi[j] += s.dxi[j];
@@ -945,6 +1075,12 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
     solution->lam_g_lo[k] = s.lam_lo.tail(s.ng);
     solution->lam_g_hi[k] = s.lam_hi.tail(s.ng);
     solution->slack[k] = s.xi;
+    for (int i = 0; i < s.nx + s.nu; ++i) {  // a fixed component's ν as the net of both sides
+      if (s.fixed[i] == 0) continue;
+      double& lo = i < s.nx ? solution->lam_x_lo[k][i] : solution->lam_u_lo[k][i - s.nx];
+      double& hi = i < s.nx ? solution->lam_x_hi[k][i] : solution->lam_u_hi[k][i - s.nx];
+      lo = std::max(s.nu_fix[i], 0.0), hi = std::max(-s.nu_fix[i], 0.0);
+    }
   }
   solution->status = status;
   solution->objective = ws.objective;

@@ -284,10 +284,7 @@ TEST(OffsetFree, RobustMpcIsStableWithHalfTheDampingForAnyInputRateWeight) {
     EXPECT_LE(r.path_ratio, 1.05) << "du " << du;
     EXPECT_LT(r.rmse_m, 3e-3) << "du " << du;
     EXPECT_EQ(r.inadmissible_commands, 0);
-    // The shipped back-end (rti): du = 1e-12 leaves the inputs' curvature at 1e-4 (scaled),
-    // where the interior-point QP's Riccati factorisation loses definiteness in a few steps
-    // away from an acceptable iterate (4 of 315): those fall back, the loop stays stable.
-    EXPECT_LE(r.fallbacks, du < 1e-11 ? r.steps / 50 : 0) << "du " << du;
+    EXPECT_EQ(r.fallbacks, 0) << "du " << du;
   }
   MpcOptions paper = Shipped("robust_mpc", model);
   paper.disturbance.enabled = false;

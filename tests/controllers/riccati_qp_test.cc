@@ -562,6 +562,34 @@ TEST(RiccatiQpTest, UnconstrainedEqualsDenseLq) {
   }
 }
 
+// Fixed components (lo = hi) are equalities solved exactly with their own multipliers, not two
+// barrier sides: an LQ problem with x_0, half of x_N and one input of the middle stage fixed is
+// still one Newton step, and the dense KKT solve of the same equalities agrees.
+TEST(RiccatiQpTest, FixedComponentsAreExactEqualities) {
+  for (unsigned seed = 50; seed < 56; ++seed) {
+    Rng rng(seed);
+    const int N = rng.Int(3, 10);
+    std::vector<int> nx, nu, ng;
+    RandomSizes(rng, N, &nx, &nu, &ng);
+    StageQp qp = RandomDynamics(rng, nx, nu, ng);  // rows present but with no sides
+    qp.x_lo[0] = qp.x_hi[0] = rng.Normal(nx[0], 1);
+    const int half = std::max(1, nx[N] / 2);
+    qp.x_lo[N].head(half) = qp.x_hi[N].head(half) = rng.Normal(half, 1);
+    const int mid = N / 2;
+    if (nu[mid] > 0) qp.u_lo[mid][0] = qp.u_hi[mid][0] = 0.3;
+    RiccatiQpSolver solver(Tight());
+    RiccatiQpSolution sol;
+    ASSERT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved) << seed;
+    EXPECT_EQ(sol.iterations, 1) << seed;
+    EXPECT_LT((sol.x[N].head(half) - qp.x_lo[N].head(half)).lpNorm<Eigen::Infinity>(), 1e-12);
+    const DenseCheck c = CheckAgainstDenseKkt(qp, sol);
+    ASSERT_TRUE(c.full_rank) << seed;
+    EXPECT_EQ(c.active, nx[0] + half + (nu[mid] > 0 ? 1 : 0)) << seed;
+    EXPECT_LT(c.primal_error, 1e-9) << seed;
+    EXPECT_LT(c.dual_error, 1e-9) << seed;
+  }
+}
+
 // 1-D: x_1 = x_0 + u, x_0 = 0, |u| ≤ 1, cost ½u² and a row x_1 ≥ 1.5.
 StageQp OneDimensional(bool soft_row) {
   StageQp qp;

@@ -57,9 +57,7 @@ Pair RunBoth(MpcOptions o, const ArmModel& model, LoopOptions lo, const std::str
     std::cout << ", solve p50 " << r->p50_solve_s() * 1e3 << " ms, max " << r->max_solve_s() * 1e3
               << " ms\n";
     EXPECT_EQ(r->inadmissible_commands, 0) << what;
-    // Ipopt: none. The structured QP: at most 1 % of the steps (a Riccati factorisation that
-    // loses definiteness away from an acceptable iterate, e.g. 1 of 300 on the square).
-    EXPECT_LE(r->fallbacks, r == &p.ipopt ? 0 : r->steps / 100) << what;
+    EXPECT_EQ(r->fallbacks, 0) << what;
   }
   return p;
 }

@@ -164,7 +164,9 @@ TEST(SqpSolver, OneRealTimeIterationFromTheSolutionStaysThere) {
   o.sqp.type = "sqp";
   o.sqp.max_iterations = 200;
   o.sqp.step_tolerance = 1e-11;
-  o.sqp.cost_tolerance = 1e-16;
+  // Converged on the step alone: the cost is flat to rounding (|∇f·Δz| ~ 1e-15) while the
+  // iterate is still 1e-6 from the KKT point, where the full-step map contracts slowly.
+  o.sqp.cost_tolerance = 0;
   o.sqp.qp.tolerance = 1e-10;
   MpcController c(model, o);
   const Instant in = MakeInstant(model, o.horizon);
