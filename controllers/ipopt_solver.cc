@@ -35,7 +35,11 @@ using Ipopt::Index;
 using Ipopt::Number;
 using Clock = std::chrono::steady_clock;
 
-// The TNLP sees y = z / s (per variable) and rows g̃ = (G z) / ρ (per row).
+// The TNLP sees y = z / s (per variable) and rows g̃ = (G z) / ρ (per row). Soft row r (the j-th)
+// gets a slack variable ξ̃_j ≥ 0 after z, in the row's scaled units (ξ = ρ ξ̃), with the cost
+// ½ Z ρ² ξ̃² + ζ ρ ξ̃: the row itself becomes g̃ − ξ̃ ≤ upper/ρ (or g̃ + ξ̃ ≥ lower/ρ when it has
+// only a lower side); a soft row with both sides gets a second row g̃ + ξ̃ ≥ lower/ρ after the
+// Ocp's rows.
 class OcpTnlp : public Ipopt::TNLP {
  public:
   void Prepare(Ocp* ocp, OcpSolution* sol, const IpoptOptions& options, Clock::time_point start) {
@@ -54,6 +58,23 @@ class OcpTnlp : public Ipopt::TNLP {
       row_scale_[c.row[e]] = std::max(row_scale_[c.row[e]], std::abs(c.value[e]) * scale_[c.col[e]]);
     for (int r = 0; r < m; ++r)
       if (!(row_scale_[r] > 0)) row_scale_[r] = 1.0;
+    soft_rows_.clear();
+    second_.clear();
+    slack_sign_.clear();
+    for (int r = 0; r < m; ++r) {
+      if (!c.soft(r)) continue;
+      const bool has_hi = std::isfinite(c.upper[r]), has_lo = std::isfinite(c.lower[r]);
+      if (!has_hi && !has_lo) continue;  // no side to relax
+      slack_sign_.push_back(has_hi ? -1.0 : 1.0);
+      if (has_hi && has_lo) second_.push_back(static_cast<int>(soft_rows_.size()));
+      soft_rows_.push_back(r);
+    }
+    // The triplets of each soft row with a second row, for that row's Jacobian.
+    row_entries_.assign(soft_rows_.size(), {});
+    std::vector<int> slot(m, -1);
+    for (int j : second_) slot[soft_rows_[j]] = j;
+    for (int e = 0; e < c.num_nonzeros(); ++e)
+      if (slot[c.row[e]] >= 0) row_entries_[slot[c.row[e]]].push_back(e);
     z_.resize(nz);
     grad_.resize(nz);
     hess_.resize(ocp->hessian_nonzeros());
@@ -61,38 +82,52 @@ class OcpTnlp : public Ipopt::TNLP {
     cached_ = false;
   }
   bool wall_stopped() const { return wall_stopped_; }
+  int num_ipopt_vars() const { return ocp_->dims().num_vars() + num_soft(); }
+  int num_ipopt_rows() const {
+    return ocp_->constraints.num_rows() + static_cast<int>(second_.size());
+  }
   Ipopt::SolverReturn status() const { return status_; }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
-    n = ocp_->dims().num_vars();
-    m = ocp_->constraints.num_rows();
-    nnz_jac_g = ocp_->constraints.num_nonzeros();
-    nnz_h_lag = ocp_->hessian_nonzeros();
+    n = num_ipopt_vars();
+    m = num_ipopt_rows();
+    nnz_jac_g = ocp_->constraints.num_nonzeros() + num_soft();
+    for (int j : second_) nnz_jac_g += static_cast<Index>(row_entries_[j].size()) + 1;
+    nnz_h_lag = ocp_->hessian_nonzeros() + num_soft();
     index_style = C_STYLE;
     return true;
   }
 
-  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
+  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l,
                        Number* g_u) override {
-    constexpr double kBig = 1e20;
-    for (Index i = 0; i < n; ++i) {
+    const int nz = ocp_->dims().num_vars(), m = ocp_->constraints.num_rows();
+    for (Index i = 0; i < nz; ++i) {
       x_l[i] = std::isfinite(ocp_->z_lower[i]) ? ocp_->z_lower[i] / scale_[i] : -kBig;
       x_u[i] = std::isfinite(ocp_->z_upper[i]) ? ocp_->z_upper[i] / scale_[i] : kBig;
     }
+    for (int j = 0; j < num_soft(); ++j) x_l[nz + j] = 0.0, x_u[nz + j] = kBig;
     const auto& c = ocp_->constraints;
     for (Index r = 0; r < m; ++r) {
       g_l[r] = std::isfinite(c.lower[r]) ? c.lower[r] / row_scale_[r] : -kBig;
       g_u[r] = std::isfinite(c.upper[r]) ? c.upper[r] / row_scale_[r] : kBig;
+    }
+    for (int j = 0; j < num_soft(); ++j)  // the slack relaxes one side; the other is the second row
+      (slack_sign_[j] < 0 ? g_l : g_u)[soft_rows_[j]] = slack_sign_[j] < 0 ? -kBig : kBig;
+    for (std::size_t e = 0; e < second_.size(); ++e) {
+      const int r = soft_rows_[second_[e]];
+      g_l[m + e] = c.lower[r] / row_scale_[r];
+      g_u[m + e] = kBig;
     }
     return true;
   }
 
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
                           Index m, bool init_lambda, Number* lambda) override {
-    const bool have_z = sol_->z.size() == n && sol_->z.allFinite();
+    const int nz = ocp_->dims().num_vars();
+    const bool have_z = sol_->z.size() == nz && sol_->z.allFinite();
     if (init_x) {
-      for (Index i = 0; i < n; ++i) {
+      for (Index i = 0; i < nz; ++i) {
         double v = have_z ? sol_->z[i] : 0.0;
         if (!have_z) {
           const double lo = ocp_->z_lower[i], hi = ocp_->z_upper[i];
@@ -102,23 +137,43 @@ class OcpTnlp : public Ipopt::TNLP {
         }
         x[i] = v / scale_[i];
       }
+      // Slacks: the soft rows' violation at the start (Ipopt pushes them inside ξ̃ > 0).
+      Unscale(x);
+      ocp_->ConstraintValues(z_, g_);
+      const auto& c = ocp_->constraints;
+      for (int j = 0; j < num_soft(); ++j) {
+        const int r = soft_rows_[j];
+        const double xi = std::max({0.0, g_[r] - c.upper[r], c.lower[r] - g_[r]});
+        x[nz + j] = xi / row_scale_[r];
+      }
     }
     const bool have_mult = sol_->has_multipliers && sol_->lambda.size() == m &&
                            sol_->z_lower_mult.size() == n && sol_->z_upper_mult.size() == n;
     if ((init_z || init_lambda) && !have_mult) return false;
     if (init_z) {
       for (Index i = 0; i < n; ++i) {
-        z_L[i] = sol_->z_lower_mult[i] * scale_[i];
-        z_U[i] = sol_->z_upper_mult[i] * scale_[i];
+        const double s = i < nz ? scale_[i] : 1.0;
+        z_L[i] = sol_->z_lower_mult[i] * s;
+        z_U[i] = sol_->z_upper_mult[i] * s;
       }
     }
+    const int mo = ocp_->constraints.num_rows();
     if (init_lambda)
-      for (Index r = 0; r < m; ++r) lambda[r] = sol_->lambda[r] * row_scale_[r];
+      for (Index r = 0; r < m; ++r) lambda[r] = sol_->lambda[r] * (r < mo ? row_scale_[r] : 1.0);
     return true;
   }
 
   void Unscale(const Number* x) {
     for (Index i = 0; i < z_.size(); ++i) z_[i] = x[i] * scale_[i];
+  }
+  // Slack j's cost weights in the scaled slack: ½ a ξ̃² + b ξ̃.
+  double SlackQuadratic(int j) const {
+    const int r = soft_rows_[j];
+    return ocp_->constraints.soft_quadratic[r] * row_scale_[r] * row_scale_[r];
+  }
+  double SlackLinear(int j) const {
+    const int r = soft_rows_[j];
+    return ocp_->constraints.soft_linear[r] * row_scale_[r];
   }
   bool Update(const Number* x, bool new_x) {
     if (new_x || !cached_) {
@@ -133,31 +188,54 @@ class OcpTnlp : public Ipopt::TNLP {
   bool eval_f(Index, const Number* x, bool new_x, Number& obj_value) override {
     if (!Update(x, new_x)) return false;
     obj_value = f_;
-    return true;
+    const int nz = ocp_->dims().num_vars();
+    for (int j = 0; j < num_soft(); ++j) {
+      const double xi = x[nz + j];
+      obj_value += (0.5 * SlackQuadratic(j) * xi + SlackLinear(j)) * xi;
+    }
+    return std::isfinite(obj_value);
   }
-  bool eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) override {
+  bool eval_grad_f(Index, const Number* x, bool new_x, Number* grad_f) override {
     if (!Update(x, new_x)) return false;
-    for (Index i = 0; i < n; ++i) grad_f[i] = grad_[i] * scale_[i];
+    const int nz = ocp_->dims().num_vars();
+    for (Index i = 0; i < nz; ++i) grad_f[i] = grad_[i] * scale_[i];
+    for (int j = 0; j < num_soft(); ++j)
+      grad_f[nz + j] = SlackQuadratic(j) * x[nz + j] + SlackLinear(j);
     return true;
   }
-  bool eval_g(Index, const Number* x, bool new_x, Index m, Number* g) override {
+  bool eval_g(Index, const Number* x, bool new_x, Index, Number* g) override {
     if (new_x || !cached_) Unscale(x);
     if (new_x) cached_ = false;
     ocp_->ConstraintValues(z_, g_);
+    const int nz = ocp_->dims().num_vars(), m = ocp_->constraints.num_rows();
     for (Index r = 0; r < m; ++r) g[r] = g_[r] / row_scale_[r];
+    for (int j = 0; j < num_soft(); ++j) g[soft_rows_[j]] += slack_sign_[j] * x[nz + j];
+    for (std::size_t e = 0; e < second_.size(); ++e) {
+      const int j = second_[e];
+      g[m + e] = g_[soft_rows_[j]] / row_scale_[soft_rows_[j]] + x[nz + j];
+    }
     return true;
   }
-  bool eval_jac_g(Index, const Number*, bool, Index, Index nele_jac, Index* iRow, Index* jCol,
+  bool eval_jac_g(Index, const Number*, bool, Index, Index, Index* iRow, Index* jCol,
                   Number* values) override {
     const auto& c = ocp_->constraints;
+    const int nz = ocp_->dims().num_vars(), m = c.num_rows(), nnz = c.num_nonzeros();
+    Index e = 0;
     if (values == nullptr) {
-      for (Index e = 0; e < nele_jac; ++e) {
-        iRow[e] = c.row[e];
-        jCol[e] = c.col[e];
+      for (; e < nnz; ++e) iRow[e] = c.row[e], jCol[e] = c.col[e];
+      for (int j = 0; j < num_soft(); ++j, ++e) iRow[e] = soft_rows_[j], jCol[e] = nz + j;
+      for (std::size_t k = 0; k < second_.size(); ++k) {
+        for (int t : row_entries_[second_[k]]) iRow[e] = m + k, jCol[e] = c.col[t], ++e;
+        iRow[e] = m + k, jCol[e] = nz + second_[k], ++e;
       }
     } else {
-      for (Index e = 0; e < nele_jac; ++e)
-        values[e] = c.value[e] * scale_[c.col[e]] / row_scale_[c.row[e]];
+      for (; e < nnz; ++e) values[e] = c.value[e] * scale_[c.col[e]] / row_scale_[c.row[e]];
+      for (int j = 0; j < num_soft(); ++j, ++e) values[e] = slack_sign_[j];
+      for (std::size_t k = 0; k < second_.size(); ++k) {
+        for (int t : row_entries_[second_[k]])
+          values[e++] = c.value[t] * scale_[c.col[t]] / row_scale_[c.row[t]];
+        values[e++] = 1.0;
+      }
     }
     return true;
   }
@@ -165,16 +243,20 @@ class OcpTnlp : public Ipopt::TNLP {
               Index nele_hess, Index* iRow, Index* jCol, Number* values) override {
     const auto& rows = ocp_->hessian_rows();
     const auto& cols = ocp_->hessian_cols();
+    const int nz = ocp_->dims().num_vars(), nh = ocp_->hessian_nonzeros();
     if (values == nullptr) {
-      for (Index e = 0; e < nele_hess; ++e) {
+      for (Index e = 0; e < nh; ++e) {
         iRow[e] = rows[e];
         jCol[e] = cols[e];
       }
+      for (int j = 0; j < num_soft(); ++j) iRow[nh + j] = jCol[nh + j] = nz + j;
       return true;
     }
     if (!Update(x, new_x)) return false;
-    for (Index e = 0; e < nele_hess; ++e)
+    for (Index e = 0; e < nh; ++e)
       values[e] = obj_factor * hess_[e] * scale_[rows[e]] * scale_[cols[e]];
+    for (int j = 0; j < num_soft(); ++j) values[nh + j] = obj_factor * SlackQuadratic(j);
+    (void)nele_hess;
     return true;
   }
 
@@ -193,16 +275,20 @@ class OcpTnlp : public Ipopt::TNLP {
                          Number obj_value, const Ipopt::IpoptData*,
                          Ipopt::IpoptCalculatedQuantities*) override {
     status_ = status;
-    sol_->z.resize(n);
+    const int nz = ocp_->dims().num_vars(), mo = ocp_->constraints.num_rows();
+    sol_->z.resize(nz);
     sol_->z_lower_mult.resize(n);
     sol_->z_upper_mult.resize(n);
     sol_->lambda.resize(m);
+    // Slacks and the second rows are in Ipopt's own scaling (their multipliers are only read
+    // back by the next warm start).
     for (Index i = 0; i < n; ++i) {
-      sol_->z[i] = x[i] * scale_[i];
-      sol_->z_lower_mult[i] = z_L[i] / scale_[i];
-      sol_->z_upper_mult[i] = z_U[i] / scale_[i];
+      const double s = i < nz ? scale_[i] : 1.0;
+      if (i < nz) sol_->z[i] = x[i] * s;
+      sol_->z_lower_mult[i] = z_L[i] / s;
+      sol_->z_upper_mult[i] = z_U[i] / s;
     }
-    for (Index r = 0; r < m; ++r) sol_->lambda[r] = lambda[r] / row_scale_[r];
+    for (Index r = 0; r < m; ++r) sol_->lambda[r] = lambda[r] / (r < mo ? row_scale_[r] : 1.0);
     sol_->has_multipliers = sol_->z_lower_mult.allFinite() && sol_->z_upper_mult.allFinite() &&
                             sol_->lambda.allFinite();
     sol_->cost = obj_value;
@@ -214,7 +300,13 @@ class OcpTnlp : public Ipopt::TNLP {
   Clock::time_point deadline_;
   bool wall_stopped_ = false;
   Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
+  int num_soft() const { return static_cast<int>(soft_rows_.size()); }
+  static constexpr double kBig = 1e20;
   Eigen::VectorXd scale_, row_scale_, z_, grad_, hess_, g_;
+  std::vector<int> soft_rows_;             // the Ocp rows with a slack, in slack order
+  std::vector<int> second_;                // slacks (indices) whose row has both sides
+  std::vector<double> slack_sign_;         // −1: the slack relaxes the upper side, +1 the lower
+  std::vector<std::vector<int>> row_entries_;  // per slack: triplets of its row (second rows)
   double f_ = 0;
   bool cached_ = false;
 };
@@ -260,7 +352,8 @@ SolveStatus IpoptSolver::Solve(Ocp& ocp, OcpSolution* solution) {
   impl_->tnlp->Prepare(&ocp, solution, options_, start);
   // Warm-start multipliers only when we have them; otherwise Ipopt's own initialisation.
   const bool ws = options_.warm_start_multipliers && solution->has_multipliers &&
-                  solution->lambda.size() == ocp.constraints.num_rows();
+                  solution->lambda.size() == impl_->tnlp->num_ipopt_rows() &&
+                  solution->z_lower_mult.size() == impl_->tnlp->num_ipopt_vars();
   impl_->app->Options()->SetStringValue("warm_start_init_point", ws ? "yes" : "no");
   const Ipopt::ApplicationReturnStatus ret = impl_->app->OptimizeTNLP(impl_->tnlp);
   solution->solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
@@ -285,6 +378,8 @@ SolveStatus IpoptSolver::Solve(Ocp& ocp, OcpSolution* solution) {
     status = SolveStatus::kNumericalFailure;
   }
   solution->max_violation = ocp.MaxViolation(solution->z);
+  if (solution->z.size() == ocp.dims().num_vars() && solution->z.allFinite())
+    solution->cost = ocp.Objective(solution->z);
   if (!std::isfinite(solution->max_violation)) status = SolveStatus::kNumericalFailure;
   solution->status = status;
   return status;

@@ -1,6 +1,7 @@
 #include "controllers/mpc_constraints.h"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "model/actuation.h"
 
@@ -34,6 +35,18 @@ MpcConstraintBuilder::MpcConstraintBuilder(const ArmModel& model, const OcpDims&
   ActuationPolytope(model, &H_, &h_);
 }
 
+void MpcConstraintBuilder::SetJointSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b,
+                                       double quadratic_weight, double linear_weight,
+                                       bool terminal) {
+  if (A.rows() > 0 && (A.cols() != dims_.nq || b.size() != A.rows()))
+    throw std::invalid_argument("joint set: A must be rows × nq with b of rows entries");
+  set_A_ = A;
+  set_b_ = b;
+  set_quadratic_ = quadratic_weight;
+  set_linear_ = linear_weight;
+  set_terminal_ = terminal;
+}
+
 void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
                                  const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
                                  const Eigen::MatrixXd& B1, int delay_steps,
@@ -52,9 +65,13 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
   c.value.clear();
   const int n_rate = (N - 1) * nu;
   const int n_hex = hexagon_ ? num_pressure_steps_ * static_cast<int>(H_.rows()) : 0;
-  const int rows = N * nx + n_rate + n_hex;
+  const int set_steps = set_terminal_ ? N + 1 : N;
+  const int n_set = static_cast<int>(set_A_.rows()) * set_steps;
+  const int rows = N * nx + n_rate + n_hex + n_set;
   c.lower.resize(rows);
   c.upper.resize(rows);
+  c.soft_quadratic.setZero(rows);
+  c.soft_linear.setZero(rows);
   auto add = [&](int r, int col, double v) {
     c.row.push_back(r);
     c.col.push_back(col);
@@ -99,6 +116,16 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
         c.lower[r] = -kInfinity;
         c.upper[r] = h_[i];
       }
+    }
+  }
+  for (int k = 0; k < set_steps && n_set > 0; ++k) {
+    for (int i = 0; i < set_A_.rows(); ++i, ++r) {
+      for (int j = 0; j < nq; ++j)
+        if (set_A_(i, j) != 0.0) add(r, dims_.x_offset(k) + j, set_A_(i, j));
+      c.lower[r] = -kInfinity;
+      c.upper[r] = set_b_[i];
+      c.soft_quadratic[r] = 2.0 * set_quadratic_;  // ½ Z ξ² = E ξ²
+      c.soft_linear[r] = set_linear_;
     }
   }
   // Bounds.

@@ -8,6 +8,8 @@
 //                             index are commands already applied and move to the right-hand side
 //   then (N−1)·nu             rate limits −Δu_max ≤ u_k − u_{k−1} ≤ Δu_max, k = 1..N−1
 //   then 6·nseg per step      hexagon H u_k ≤ h for k < num_pressure_steps (hexagon mode)
+//   then rows(A_I) per step   soft_mpc: the joint set A_I q_k ≤ b_I as soft rows (slack cost
+//                             E ξ² + ρ ξ), k = 0..N−1 and k = N when terminal (SetJointSet)
 // Bounds on z:
 //   x_0 ∈ x_meas ± initial box (q, q̇ and, with pressure states, the pseudo-pressure states)
 //   u_0 ∈ u_prev ± Δu_max; box mode: u_k ∈ [−box, box] for k < num_pressure_steps
@@ -45,6 +47,11 @@ class MpcConstraintBuilder {
              const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
              const Eigen::MatrixXd& B1 = Eigen::MatrixXd(), int delay_steps = 0,
              const Eigen::MatrixXd& past = Eigen::MatrixXd()) const;
+  /// soft_mpc (paper eq. soft_MPC): rows A q_k ≤ b + ε_k, ε_k ≥ 0 at the cost εᵀE ε + ρ ‖ε‖₁,
+  /// E = quadratic_weight·I and ρ = linear_weight, at k < N and also k = N when terminal.
+  /// A with 0 rows: none.
+  void SetJointSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double quadratic_weight,
+                   double linear_weight, bool terminal);
   int num_pressure_steps() const { return num_pressure_steps_; }
   const Eigen::MatrixXd& hexagon_H() const { return H_; }
   const Eigen::VectorXd& hexagon_h() const { return h_; }
@@ -57,6 +64,10 @@ class MpcConstraintBuilder {
   bool hexagon_ = true;
   Eigen::MatrixXd H_;
   Eigen::VectorXd h_;
+  Eigen::MatrixXd set_A_;
+  Eigen::VectorXd set_b_;
+  double set_quadratic_ = 0, set_linear_ = 0;
+  bool set_terminal_ = false;
 };
 
 }  // namespace softmpc

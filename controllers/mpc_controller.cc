@@ -71,11 +71,6 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
         model, options.obstacles.weight, options.obstacles.sharpness, options.obstacles.terminal));
     obstacle_term_->centers() = options.obstacles.centers;
   }
-  if (options.joint_set_slack) {
-    joint_set_term_ = ocp_->Add(std::make_unique<JointSetTerm>(
-        options.soft.quadratic_weight, options.soft.linear_weight, options.soft.smoothing_rad,
-        options.soft.terminal));
-  }
   for (int k = 0; k <= options.horizon; ++k)
     for (int i = 2 * nq; i < dims_.nx; ++i)
       ocp_->variable_scale[dims_.x_offset(k) + i] = options.solver.input_scale_pa;
@@ -155,7 +150,7 @@ void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
   if (options_.obstacles.radii.size() != centers.size()) options_.obstacles.radii.clear();
   options_.obstacles.centers = centers;
   if (obstacle_term_) obstacle_term_->centers() = centers;
-  if (joint_set_term_) {
+  if (options_.joint_set_slack) {
     std::vector<Sphere> spheres(centers.size());
     for (std::size_t i = 0; i < centers.size(); ++i) {
       spheres[i].center = centers[i];
@@ -167,7 +162,7 @@ void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
 }
 
 void MpcController::set_obstacle_spheres(const std::vector<Sphere>& spheres) {
-  if (!joint_set_term_) return;
+  if (!options_.joint_set_slack) return;
   const int nq = model_.nq();
   const Eigen::VectorXd q_start =
       options_.soft.start_q.size() == nq ? options_.soft.start_q : Eigen::VectorXd::Zero(nq);
@@ -181,11 +176,12 @@ void MpcController::set_obstacle_spheres(const std::vector<Sphere>& spheres) {
 }
 
 void MpcController::set_joint_set(const JointSet& set) {
-  if (!joint_set_term_) return;
+  if (!options_.joint_set_slack) return;
   if (set.A.cols() != model_.nq() || set.A.rows() != set.b.size())
     throw std::invalid_argument("soft_mpc: joint set A must be rows × nq with b of rows entries");
   joint_set_ = set;
-  joint_set_term_->SetSet(set.A, set.b);
+  constraints_->SetJointSet(set.A, set.b, options_.soft.quadratic_weight,
+                            options_.soft.linear_weight, options_.soft.terminal);
 }
 
 void MpcController::Reset(const Observation& first) {

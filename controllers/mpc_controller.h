@@ -118,7 +118,6 @@ class MpcController : public Controller {
   JointTrackingTerm* joint_term_ = nullptr;
   ObstacleTerm* obstacle_term_ = nullptr;
   InitialStateTerm* initial_term_ = nullptr;
-  JointSetTerm* joint_set_term_ = nullptr;
   JointSet joint_set_;
   std::unique_ptr<DisturbanceEstimator> disturbance_;
   std::unique_ptr<TubeLagCheck> lag_check_;

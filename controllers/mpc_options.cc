@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <iostream>
 #include <limits>
 #include <stdexcept>
 
@@ -16,7 +17,7 @@ const std::vector<MpcVariant>& MpcVariants() {
       {"pressure_mpc", "robust_mpc with pseudo-pressure states (the valves' first-order lag)"},
       {"obstacle_mpc", "robust_mpc + obstacle penalty Σ L·exp(−l‖E(q_k) − o_i‖²)"},
       {"joint_mpc", "IK of the reference preview, then joint-space tracking (prior art)"},
-      {"soft_mpc", "robust_mpc + slack-penalised joint set A_I q_k ≤ b_I + ε_k (Algorithm 1)"},
+      {"soft_mpc", "robust_mpc + soft joint set A_I q_k ≤ b_I + ε_k, slack cost εᵀEε + ρ‖ε‖₁ (Algorithm 1)"},
   };
   return variants;
 }
@@ -65,8 +66,9 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
     if (!(r >= 0)) return fail("obstacles.radii_m must be ≥ 0");
   if (!obstacles.radii.empty() && obstacles.radii.size() != obstacles.centers.size())
     return fail("obstacles.radii_m must be empty or have one radius per centre");
-  if (!(soft.quadratic_weight >= 0 && soft.linear_weight >= 0 && soft.smoothing_rad > 0))
-    return fail("joint_set weights must be ≥ 0 and smoothing_rad > 0");
+  if (!(soft.quadratic_weight >= 0 && soft.linear_weight >= 0 &&
+        soft.quadratic_weight + soft.linear_weight > 0))
+    return fail("joint_set weights must be ≥ 0, not both 0");
   if (soft.start_q.size() != 0 && soft.start_q.size() != model.nq())
     return fail("joint_set.start_q_rad must be empty or have nq entries");
   if (!soft.finder.IsValid(why)) return false;
@@ -110,7 +112,6 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.joint_space = true;
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
-    o.solver_type = "ipopt";  // rti lets the tip into the sphere (docs/solver.md)
   } else if (type == "robust_mpc") {
     // The valves as the dead time they delay the command by on average (ValveInputDelay): a
     // prediction that has the input arrive at once re-plans against a lagging arm and
@@ -300,7 +301,12 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     j.Read("enabled", &o.joint_set_slack);
     j.Read("quadratic_weight", &o.soft.quadratic_weight, NonNegative(kWeightHi));
     j.Read("linear_weight", &o.soft.linear_weight, NonNegative(kWeightHi));
-    j.Read("smoothing_rad", &o.soft.smoothing_rad, Positive(10.0));
+    if (j.Has("smoothing_rad")) {  // the Huber smoothing of the former eliminated slack
+      double ignored = 0;
+      j.Read("smoothing_rad", &ignored);
+      std::cerr << "softmpc: warning: " << j.Path("smoothing_rad")
+                << " is deprecated and ignored: the joint set's slack is exact (soft rows)\n";
+    }
     j.Read("terminal", &o.soft.terminal);
     if (j.Has("start_q_rad"))
       j.Read("start_q_rad", &o.soft.start_q, -1, false, {-10.0, 10.0});

@@ -67,12 +67,12 @@ struct ObstacleOptions {
   std::vector<double> radii;               ///< ... unless given per centre (m)
 };
 
-/// soft_mpc: the slack penalty (JointSetTerm) and the offline set finder (FindJointSet) run at
-/// construction and on set_obstacles, on the spheres (obstacles.centers, radius/radii).
+/// soft_mpc: the joint set's soft rows A_I q_k ≤ b_I + ε_k (MpcConstraintBuilder::SetJointSet)
+/// and the offline set finder (FindJointSet), run at construction and on set_obstacles, on the
+/// spheres (obstacles.centers, radius/radii).
 struct SoftConstraintOptions {
-  double quadratic_weight = 1e4;   ///< E (1/rad²), paper's εᵀEε
-  double linear_weight = 100.0;    ///< ρ (1/rad), smoothed L1 slack weight
-  double smoothing_rad = 0.005;    ///< δ of the Huber smoothing (rad)
+  double quadratic_weight = 1e4;   ///< E (1/rad²), the paper's εᵀEε
+  double linear_weight = 100.0;    ///< ρ (1/rad), the exact L1 slack weight ρ‖ε‖₁
   bool terminal = true;            ///< also at k = N
   Eigen::VectorXd start_q;         ///< configuration the set must contain (rad); empty: q = 0
   std::vector<Eigen::Vector3d> targets;  ///< task-space targets for check_inclusion (m)

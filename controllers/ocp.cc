@@ -117,6 +117,43 @@ void Ocp::ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z,
   for (int e = 0; e < c.num_nonzeros(); ++e) g[c.row[e]] += c.value[e] * z[c.col[e]];
 }
 
+double Ocp::SoftPenalty(const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::VectorXd* dz,
+                        double* slope) const {
+  const auto& c = constraints;
+  const int m = c.num_rows();
+  if (slope) *slope = 0;
+  if (c.soft_quadratic.size() != m || c.soft_linear.size() != m) return 0;
+  g_scratch_.resize(m);
+  ConstraintValues(z, g_scratch_);
+  if (dz) {
+    dg_scratch_.resize(m);
+    ConstraintValues(*dz, dg_scratch_);
+  }
+  double value = 0;
+  for (int r = 0; r < m; ++r) {
+    if (!c.soft(r)) continue;
+    const double Z = c.soft_quadratic[r], zeta = c.soft_linear[r];
+    const double over = g_scratch_[r] - c.upper[r], under = c.lower[r] - g_scratch_[r];
+    const double xi = std::max({0.0, over, under});
+    value += (0.5 * Z * xi + zeta) * xi;
+    if (!dz || !slope) continue;
+    // dξ along dz: +dg above the upper side, −dg below the lower, and at a side itself only an
+    // outward move counts (one-sided derivative).
+    const double dg = dg_scratch_[r];
+    double dxi = 0;
+    if (over > 0) {
+      dxi = dg;
+    } else if (under > 0) {
+      dxi = -dg;
+    } else {
+      if (over == 0) dxi = std::max(dxi, dg);
+      if (under == 0) dxi = std::max(dxi, -dg);
+    }
+    *slope += (Z * xi + zeta) * dxi;
+  }
+  return value;
+}
+
 double Ocp::MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const {
   if (!z.allFinite() || z.size() != dims_.num_vars()) return kInfinity;
   double v = 0;
@@ -133,6 +170,7 @@ double Ocp::MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const {
     s = std::max(s, std::abs(constraints.value[e]) * variable_scale[constraints.col[e]]);
   }
   for (int r = 0; r < m; ++r) {
+    if (constraints.soft(r)) continue;
     const double s = row_scale_scratch_[r] > 0 ? row_scale_scratch_[r] : 1.0;
     v = std::max(v, (constraints.lower[r] - g_scratch_[r]) / s);
     v = std::max(v, (g_scratch_[r] - constraints.upper[r]) / s);

@@ -12,7 +12,10 @@
 // ignored). The total cost is Σ_k Σ_terms term.Evaluate(k, w_k).
 //
 // Constraints are linear: bounds z_lower ≤ z ≤ z_upper and rows g_lower ≤ G z ≤ g_upper, G given
-// as triplets. Equalities have equal bounds; ±kInfinity means no bound.
+// as triplets. Equalities have equal bounds; ±kInfinity means no bound. A row may be soft: it
+// may be violated by a slack ξ ≥ 0 (g_lower − ξ ≤ G z ≤ g_upper + ξ) at the cost ½ Z ξ² + ζ ξ,
+// which every back-end adds to the objective (Ipopt with a slack variable per soft row, the
+// structured back-end as a soft row of its QP); SoftPenalty is that cost at the optimal ξ.
 #pragma once
 
 #include <Eigen/Core>
@@ -76,8 +79,15 @@ struct LinearConstraints {
   std::vector<int> row, col;
   std::vector<double> value;
   Eigen::VectorXd lower, upper;
+  /// Per row, the slack cost's quadratic weight Z and linear weight ζ of a soft row (≥ 0; both
+  /// 0: a hard row). Empty: every row is hard.
+  Eigen::VectorXd soft_quadratic, soft_linear;
   int num_rows() const { return static_cast<int>(lower.size()); }
   int num_nonzeros() const { return static_cast<int>(value.size()); }
+  bool soft(int r) const {
+    return soft_quadratic.size() == lower.size() && soft_linear.size() == lower.size() &&
+           (soft_quadratic[r] > 0 || soft_linear[r] > 0);
+  }
 };
 
 class Ocp {
@@ -114,6 +124,12 @@ class Ocp {
   double Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
                   double* hessian_values);
   double Cost(const Eigen::Ref<const Eigen::VectorXd>& z) { return Evaluate(z, nullptr, nullptr); }
+  /// The soft rows' cost Σ ½ Z ξ² + ζ ξ at the optimal slacks ξ = max(0, lower − G z, G z − upper);
+  /// with dz, also its one-sided directional derivative along dz (into *slope).
+  double SoftPenalty(const Eigen::Ref<const Eigen::VectorXd>& z,
+                     const Eigen::VectorXd* dz = nullptr, double* slope = nullptr) const;
+  /// Cost(z) + SoftPenalty(z): the objective every back-end minimises.
+  double Objective(const Eigen::Ref<const Eigen::VectorXd>& z) { return Cost(z) + SoftPenalty(z); }
   /// The cost of node k alone at z: its value, and (each may be null) its gradient and full
   /// symmetric Hessian with respect to the node vector w_k (node_size; the entries that are not
   /// decision variables, NodeIndex < 0, are included as computed). No allocation.
@@ -122,9 +138,9 @@ class Ocp {
 
   /// G z (size num_rows).
   void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;
-  /// Largest scaled violation at z: a bound's excess over its variable's scale, a row's excess
-  /// over max_j |G_rj|·scale_j (the row in the variables' units). 0 if feasible, +inf if z is
-  /// not finite or of the wrong size.
+  /// Largest scaled violation at z of the hard constraints: a bound's excess over its variable's
+  /// scale, a hard row's excess over max_j |G_rj|·scale_j (the row in the variables' units).
+  /// 0 if feasible, +inf if z is not finite or of the wrong size.
   double MaxViolation(const Eigen::Ref<const Eigen::VectorXd>& z) const;
 
   /// Writes the node vector w_k of z.
@@ -140,18 +156,20 @@ class Ocp {
   std::vector<int> hess_rows_, hess_cols_;
   Eigen::VectorXd w_, node_grad_;
   Eigen::MatrixXd node_hess_;
-  mutable Eigen::VectorXd g_scratch_, row_scale_scratch_;
+  mutable Eigen::VectorXd g_scratch_, dg_scratch_, row_scale_scratch_;
 };
 
 /// What a solver returns and is warm-started from.
 struct OcpSolution {
   Eigen::VectorXd z;                 ///< primal (num_vars)
-  Eigen::VectorXd lambda;            ///< row multipliers (num_rows)
+  /// Multipliers of the back-end's own rows and variables (Ipopt: the Ocp's rows, then one more
+  /// row per two-sided soft row; z, then one slack per soft row), for its warm start.
+  Eigen::VectorXd lambda;
   Eigen::VectorXd z_lower_mult, z_upper_mult;
   bool has_multipliers = false;
   SolveStatus status = SolveStatus::kNotRun;
   int iterations = 0;
-  double cost = 0;
+  double cost = 0;                   ///< Ocp::Objective of z (the soft rows' penalty included)
   double max_violation = 0;          ///< Ocp::MaxViolation of z (scaled)
   double solve_time_s = 0;
 };

@@ -166,38 +166,4 @@ double ObstacleTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
   return value;
 }
 
-JointSetTerm::JointSetTerm(double quadratic_weight, double linear_weight, double smoothing_rad,
-                           bool terminal)
-    : quadratic_weight_(quadratic_weight), linear_weight_(linear_weight),
-      smoothing_(smoothing_rad), terminal_(terminal) {}
-
-void JointSetTerm::SetSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
-  A_ = A;
-  b_ = b;
-}
-
-double JointSetTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
-                              Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
-  const int nq = dims_.nq;
-  if (A_.rows() == 0 || A_.cols() != nq) return 0;
-  double value = 0;
-  for (int i = 0; i < A_.rows(); ++i) {
-    const double v = A_.row(i).dot(w.head(nq)) - b_[i];
-    if (!(v > 0)) continue;
-    double d1 = 2 * quadratic_weight_ * v, d2 = 2 * quadratic_weight_;
-    value += quadratic_weight_ * v * v;
-    if (v < smoothing_) {
-      value += linear_weight_ * v * v / (2 * smoothing_);
-      d1 += linear_weight_ * v / smoothing_;
-      d2 += linear_weight_ / smoothing_;
-    } else {
-      value += linear_weight_ * (v - 0.5 * smoothing_);
-      d1 += linear_weight_;
-    }
-    if (grad) grad->head(nq) += d1 * A_.row(i).transpose();
-    if (hess) hess->topLeftCorner(nq, nq).noalias() += d2 * A_.row(i).transpose() * A_.row(i);
-  }
-  return value;
-}
-
 }  // namespace softmpc

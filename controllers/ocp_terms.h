@@ -147,34 +147,4 @@ class ObstacleTerm : public OcpTerm {
   Eigen::MatrixXd HJ_;
 };
 
-/// Soft joint-set constraint (paper eq. soft_MPC) A q_k ≤ b + ε_k, ε_k ≥ 0, with the slack
-/// eliminated: for a row violation v = a_iᵀ q_k − b_i the optimal slack is max(0, v), so the
-/// slack cost is the exact penalty
-///   φ(v) = E·max(0, v)²  +  ρ·h_δ(v),   h_δ(v) = 0 (v ≤ 0), v²/(2δ) (0 < v < δ), v − δ/2 (v ≥ δ)
-/// E (1/rad²) is the paper's quadratic slack weight; ρ (1/rad) a Huber-smoothed linear (L1)
-/// slack weight, which keeps the constraint exact once ρ exceeds its multiplier; δ (rad) the
-/// smoothing width. φ is C¹; the Hessian (piecewise constant: 2E + ρ/δ on (0, δ), 2E beyond)
-/// is exact away from v = 0 and v = δ. Active at k < N (and k = N if `terminal`). A, b empty:
-/// no contribution.
-class JointSetTerm : public OcpTerm {
- public:
-  JointSetTerm(double quadratic_weight, double linear_weight, double smoothing_rad,
-               bool terminal = false);
-  std::string name() const override { return "joint_set_slack"; }
-  bool ActiveAt(int k, int horizon) const override { return terminal_ || k < horizon; }
-  HessianKind hessian_kind() const override { return HessianKind::kExact; }
-  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
-                  Eigen::MatrixXd* hess) override;
-  /// A_I (rows × nq) and b_I (rows); set before solving, sizes fixed afterwards.
-  void SetSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b);
-  const Eigen::MatrixXd& A() const { return A_; }
-  const Eigen::VectorXd& b() const { return b_; }
-
- private:
-  double quadratic_weight_, linear_weight_, smoothing_;
-  bool terminal_;
-  Eigen::MatrixXd A_;
-  Eigen::VectorXd b_;
-};
-
 }  // namespace softmpc

@@ -45,10 +45,19 @@ int SqpSolver::NodeColumn(int k, int i) const {
   return k >= 1 ? nx + (i - nx - nu) : -1;  // u_{k−1}: slot 1 of s_k
 }
 
+bool SqpSolver::SameSoftRows(const Ocp& ocp) const {
+  const int m = ocp.constraints.num_rows();
+  if (static_cast<int>(structure_soft_.size()) != m) return false;
+  for (int r = 0; r < m; ++r)
+    if (ocp.constraints.soft(r) != structure_soft_[r]) return false;
+  return true;
+}
+
 bool SqpSolver::SameStructure(const Ocp& ocp) const {
   const auto& c = ocp.constraints;
   return ocp.dims().horizon == dims_.horizon && ocp.dims().nx == dims_.nx &&
-         ocp.dims().nu == dims_.nu && c.row == structure_row_ && c.col == structure_col_;
+         ocp.dims().nu == dims_.nu && c.row == structure_row_ && c.col == structure_col_ &&
+         SameSoftRows(ocp);
 }
 
 bool SqpSolver::Analyze(const Ocp& ocp) {
@@ -84,7 +93,7 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
       if (is_x(c.col[e]) && time_of(c.col[e]) == max_x) ++n_top, top = e;
     Row row;
     row.row = r;
-    const bool equality = c.lower[r] == c.upper[r] && std::isfinite(c.lower[r]);
+    const bool equality = c.lower[r] == c.upper[r] && std::isfinite(c.lower[r]) && !c.soft(r);
     bool dynamics = equality && max_x >= 1 && n_top == 1 && max_u <= max_x - 1;
     if (dynamics) {
       const int t = max_x - 1, i = c.col[top] % nx;
@@ -150,6 +159,8 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
   }
   structure_row_ = c.row;
   structure_col_ = c.col;
+  structure_soft_.assign(m, false);
+  for (int r = 0; r < m; ++r) structure_soft_[r] = c.soft(r);
   const int nw = dims_.node_size();
   scale_.resize(nz);
   row_scale_.resize(static_cast<int>(general_.size()));
@@ -212,6 +223,10 @@ void SqpSolver::BuildConstraints(const Ocp& ocp) {
     }
     g_lo_abs_[t][row.target] = c.lower[row.row] / rho;
     g_hi_abs_[t][row.target] = c.upper[row.row] / rho;
+    // A soft row's slack in the scaled row: ξ = ρ ξ̃, cost ½ Z ρ² ξ̃² + ζ ρ ξ̃.
+    const bool soft = c.soft(row.row);
+    qp_.soft_quadratic[t][row.target] = soft ? c.soft_quadratic[row.row] * rho * rho : 0.0;
+    qp_.soft_linear[t][row.target] = soft ? c.soft_linear[row.row] * rho : 0.0;
   }
   for (int k = 0; k <= N; ++k) {
     x_lo_abs_[k].setConstant(-kInfinity);
@@ -375,11 +390,13 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
     // descent direction of the cost on the feasible set: Armijo backtracking on the cost.
     double alpha = 1.0, slope = 0.0, f0 = 0.0;
     if (it > 0) {
-      f0 = ocp.Evaluate(z_, &grad_, nullptr);
-      slope = grad_.dot(dz_);
+      // The objective with the soft rows' exact penalty (its one-sided slope along the step).
+      double soft_slope = 0;
+      f0 = ocp.Evaluate(z_, &grad_, nullptr) + ocp.SoftPenalty(z_, &dz_, &soft_slope);
+      slope = grad_.dot(dz_) + soft_slope;
       while (alpha > 1e-4) {
         z_trial_ = z_ + alpha * dz_;
-        if (ocp.Cost(z_trial_) <= f0 + 1e-4 * alpha * std::min(slope, 0.0)) break;
+        if (ocp.Objective(z_trial_) <= f0 + 1e-4 * alpha * std::min(slope, 0.0)) break;
         alpha *= 0.5;
       }
     }
@@ -395,7 +412,7 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
   }
   solution->z = z_;
   solution->iterations = qp_iterations;
-  solution->cost = ocp.Cost(z_);
+  solution->cost = ocp.Objective(z_);
   solution->max_violation = ocp.MaxViolation(z_);
   return finish(status);
 }

@@ -100,6 +100,8 @@ class SqpSolver : public OcpSolver {
   int lag_ = 1;
   bool analyzed_ = false;
   std::vector<int> structure_row_, structure_col_;  ///< the triplets analysed
+  std::vector<bool> structure_soft_;                ///< and which rows were soft
+  bool SameSoftRows(const Ocp& ocp) const;
   std::vector<Row> dynamics_, general_;
   Eigen::VectorXd scale_, row_scale_;
   Eigen::VectorXd z_, z_trial_, dz_, grad_, node_grad_;

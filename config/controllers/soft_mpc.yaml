@@ -1,5 +1,5 @@
 # Soft-constrained MPC on an offline joint set (paper eq. soft_MPC and Algorithm 1): robust_mpc
-# + sum_k slack cost of A_I q_k <= b_I + eps_k, the box A_I q <= b_I found at construction from
+# + soft rows A_I q_k <= b_I + eps_k with the slack cost eps' E eps + rho |eps|_1, the box A_I q <= b_I found at construction from
 # the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
@@ -39,10 +39,8 @@ tube:
     max_spectral_radius: 0.97   # per control period
     bisection_steps: 8
 solver:
-  type: ipopt                   # rti: one structured QP per step (Riccati interior point, real-time
-                                #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt.
-                                # ipopt here: one QP per step on the slack's piecewise curvature lets the
-                                # tip into the sphere (13 mm from its centre, r = 25 mm; docs/solver.md)
+  type: rti                     # rti: one structured QP per step (Riccati interior point, real-time
+                                #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
@@ -98,9 +96,8 @@ obstacles:
   radii_m: []                   # ... unless one per centre (m)
 joint_set:
   enabled: true
-  quadratic_weight: 1.0e4       # E on max(0, A_I q - b_I)² (1/rad²), the paper's eps' E eps
-  linear_weight: 100.0          # rho on the Huber-smoothed max(0, A_I q - b_I) (1/rad): exact penalty
-  smoothing_rad: 0.005          # delta of the smoothing (rad)
+  quadratic_weight: 1.0e4       # E: A_I q_k <= b_I + eps_k, eps_k >= 0 costs eps' E eps (1/rad²) ...
+  linear_weight: 100.0          # ... + rho |eps|_1 (1/rad): exact L1 penalty (soft rows of the OCP)
   terminal: true                # also at k = N
   start_q_rad: []               # the set contains this configuration (rad); [] = straight, q = 0
   targets: []                   # [[x, y, z], ...] task-space targets "most" of which the set reaches

@@ -25,7 +25,7 @@ if(TARGET softmpc_plants)
   target_compile_definitions(controllers_offset_free_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()
 softmpc_test(controllers_sqp_test
-  SOURCES sqp_solver_test.cc
+  SOURCES sqp_solver_test.cc soft_rows_test.cc
   LIBS softmpc::controllers softmpc::model)
 if(TARGET softmpc_plants)
   softmpc_test(controllers_rti_test

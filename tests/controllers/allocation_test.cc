@@ -34,18 +34,26 @@ TEST(AllocationTest, OcpEvaluationDareAndLimiterDoNotAllocate) {
   ocp.Add(std::make_unique<InputRegularizationTerm>(Eigen::VectorXd::Constant(4, 1e-12)));
   ocp.Add(std::make_unique<InputRateTerm>(Eigen::VectorXd::Constant(4, 1e-11)));
   ocp.Add(std::make_unique<InitialStateTerm>(Eigen::VectorXd::Constant(8, 1e4)));
-  auto* js = ocp.Add(std::make_unique<JointSetTerm>(1e4, 100, 0.005, true));
-  Eigen::MatrixXd AI(8, 4);
-  AI << Eigen::MatrixXd::Identity(4, 4), -Eigen::MatrixXd::Identity(4, 4);
-  Eigen::VectorXd bI = Eigen::VectorXd::Constant(8, 0.05);  // q = 0.1 violates the upper rows
-  bI[0] = 0.098;                                            // one row in the smoothed band
-  js->SetSet(AI, bI);
+  // Soft rows (soft_mpc's joint set): q = 0.1 violates the upper rows.
+  ocp.constraints.lower = Eigen::VectorXd::Constant(8, -kInfinity);
+  ocp.constraints.upper = Eigen::VectorXd::Constant(8, 0.05);
+  ocp.constraints.soft_quadratic = Eigen::VectorXd::Constant(8, 2e4);
+  ocp.constraints.soft_linear = Eigen::VectorXd::Constant(8, 100);
+  for (int r = 0; r < 8; ++r) {
+    ocp.constraints.row.push_back(r);
+    ocp.constraints.col.push_back(r % 4);
+    ocp.constraints.value.push_back(r < 4 ? 1.0 : -1.0);
+  }
   ReferencePreview preview;
   preview.points.assign(8, Eigen::Vector3d(0.05, 0.02, -0.26));
   const Eigen::VectorXd z = Eigen::VectorXd::Constant(dims.num_vars(), 0.1);
   Eigen::VectorXd g(dims.num_vars());
   std::vector<double> hv(ocp.hessian_nonzeros());
   ocp.Evaluate(z, &g, hv.data());
+  Eigen::VectorXd dz = Eigen::VectorXd::Constant(dims.num_vars(), -0.01);
+  double slope = 0;
+  ASSERT_GT(ocp.SoftPenalty(z, &dz, &slope), 0.0);
+  ocp.MaxViolation(z);
 
   Eigen::MatrixXd A = Eigen::MatrixXd::Identity(8, 8) * 0.9, B = Eigen::MatrixXd::Ones(8, 4) * 0.1,
                   Q = Eigen::MatrixXd::Identity(8, 8), R = Eigen::MatrixXd::Identity(4, 4), P, K;
@@ -81,6 +89,8 @@ TEST(AllocationTest, OcpEvaluationDareAndLimiterDoNotAllocate) {
     long before = testing::AllocationCount();
     t->SetReference(preview);
     ocp.Evaluate(z, &g, hv.data());
+    ocp.SoftPenalty(z, &dz, &slope);
+    ocp.MaxViolation(z);
     ocp_allocations += testing::AllocationCount() - before;
     before = testing::AllocationCount();
     const DareResult r = dare.Solve(A, B, Q, R, &P, &K);

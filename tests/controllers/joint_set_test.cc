@@ -127,31 +127,5 @@ TEST(JointSetTest, StandardLimitsWithoutObstaclesAndNoSetFromInside) {
   EXPECT_FALSE(bad.IsValid(nullptr));
 }
 
-TEST(JointSetTermTest, IsTheEliminatedSlackCost) {
-  // A q ≤ b + ε, ε ≥ 0 with cost E ε² + ρ h_δ(ε): the optimal slack is max(0, Aq − b).
-  const double E = 1e4, rho = 100, delta = 0.005;
-  JointSetTerm t(E, rho, delta);
-  OcpDims dims;
-  dims.horizon = 3;
-  dims.nq = 2;
-  dims.nu = 2;
-  dims.nx = 4;
-  t.Setup(dims);
-  t.SetSet((Eigen::MatrixXd(2, 2) << 1, 0, 0, -1).finished(), Eigen::Vector2d(0.1, 0.2));
-  Eigen::VectorXd w = Eigen::VectorXd::Zero(dims.node_size());
-  w.head(2) << 0.05, -0.1;  // inside: A q − b = (−0.05, −0.1)
-  EXPECT_EQ(t.Evaluate(0, w, nullptr, nullptr), 0.0);
-  w.head(2) << 0.13, -0.1;  // first row violated by 0.03 > δ
-  EXPECT_NEAR(t.Evaluate(0, w, nullptr, nullptr), E * 0.03 * 0.03 + rho * (0.03 - delta / 2), 1e-12);
-  w.head(2) << 0.1, -0.202;  // second row violated by 0.002 < δ
-  EXPECT_NEAR(t.Evaluate(0, w, nullptr, nullptr), E * 0.002 * 0.002 + rho * 0.002 * 0.002 / (2 * delta),
-              1e-12);
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(dims.node_size());
-  t.Evaluate(0, w, &g, nullptr);
-  EXPECT_NEAR(g[1], -(2 * E * 0.002 + rho * 0.002 / delta), 1e-9);
-  EXPECT_FALSE(t.ActiveAt(3, 3));
-  EXPECT_TRUE(JointSetTerm(E, rho, delta, true).ActiveAt(3, 3));
-}
-
 }  // namespace
 }  // namespace softmpc

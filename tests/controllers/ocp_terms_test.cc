@@ -84,28 +84,6 @@ std::vector<TermCase> AllTerms() {
                      auto& x = static_cast<InitialStateTerm*>(t)->measurement();
                      for (int i = 0; i < x.size(); ++i) x[i] = d(rng);
                    }});
-  cases.push_back({"joint_set_slack",
-                   [](const ArmModel& m) {
-                     auto t = std::make_unique<JointSetTerm>(3e3, 40.0, 0.05, true);
-                     t->SetSet(Eigen::MatrixXd::Identity(3, m.nq()), Eigen::VectorXd::Zero(3));
-                     return t;
-                   },
-                   nullptr,
-                   [](OcpTerm* t, std::mt19937& rng) {
-                     // Random polytope rows; about half violated at random q, some in the
-                     // smoothed band (0, δ), some beyond.
-                     std::normal_distribution<double> n(0, 1);
-                     std::uniform_real_distribution<double> d(-0.4, 0.4);
-                     auto* j = static_cast<JointSetTerm*>(t);
-                     const int nq = static_cast<int>(j->A().cols());
-                     Eigen::MatrixXd A(8, nq);
-                     Eigen::VectorXd b(8);
-                     for (int i = 0; i < 8; ++i) {
-                       for (int c = 0; c < nq; ++c) A(i, c) = n(rng);
-                       b[i] = d(rng);
-                     }
-                     j->SetSet(A, b);
-                   }});
   cases.push_back({"velocity_regularization",
                    [](const ArmModel& m) {
                      return std::make_unique<VelocityRegularizationTerm>(

@@ -85,7 +85,6 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.joint_set_slack, b.joint_set_slack);
   EXPECT_DOUBLE_EQ(a.soft.quadratic_weight, b.soft.quadratic_weight);
   EXPECT_DOUBLE_EQ(a.soft.linear_weight, b.soft.linear_weight);
-  EXPECT_DOUBLE_EQ(a.soft.smoothing_rad, b.soft.smoothing_rad);
   EXPECT_EQ(a.soft.terminal, b.soft.terminal);
   EXPECT_EQ(a.soft.start_q, b.soft.start_q);
   EXPECT_EQ(a.soft.targets.size(), b.soft.targets.size());

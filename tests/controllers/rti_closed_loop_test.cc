@@ -118,6 +118,25 @@ TEST(RtiClosedLoop, ObstacleMpcWithFiveSqpIterationsTracksAsIpoptOutsideTheSpher
   EXPECT_LE(p.rti.path_ratio, p.ipopt.path_ratio + 0.02);
 }
 
+// soft_mpc: the joint set's rows are soft rows of the QP itself (exact slack), so one QP per
+// step is the same problem as Ipopt's up to the tip kinematics' linearisation.
+TEST(RtiClosedLoop, SoftMpcTracksTheObstacleCircleAsIpoptOutsideTheSphere) {
+  const ArmModel model = Sopra();
+  const Eigen::Vector3d sphere(0.0, 0.1, -0.26);
+  MpcOptions o = Shipped("soft_mpc", model);
+  o.obstacles.centers = {sphere};
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 20;
+  lo.obstacles = {sphere};
+  const Pair p = RunBoth(o, model, lo, "soft_mpc circle", false, "rti");
+  const double radius = o.obstacles.radius;
+  EXPECT_GT(p.rti.min_obstacle_distance_m, radius);
+  EXPECT_GT(p.ipopt.min_obstacle_distance_m, radius);
+  EXPECT_GE(p.rti.min_obstacle_distance_m, p.ipopt.min_obstacle_distance_m - 0.5e-3);
+  ExpectAsWell(p, "soft_mpc circle");
+}
+
 TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
   // Every MPC type with the rti back-end: the model update, discretisation, DARE, estimator,
   // OCP build, QP and limiter reuse their buffers. Observations move along a slow arc so every

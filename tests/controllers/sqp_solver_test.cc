@@ -136,10 +136,9 @@ TEST(SqpSolver, SqpOnTheConvexifiedPenaltyReachesIpoptsCostForObstacleMpcNearThe
   EXPECT_LE(sqp.ocp().MaxViolation(sqp.solution().z), 1e-9);
 }
 
-// Known defect: the interior-point QP does not converge on soft_mpc's first QP here (stationarity
-// residual grows to ~5e3 while μ → 0: the joint set's curvature 4e4 against the inputs' 1e-4),
-// so soft_mpc ships with Ipopt; see docs/solver.md.
-TEST(SqpSolver, DISABLED_ConvergedSqpReachesIpoptsSolutionForSoftMpcWithActiveSlack) {
+// The joint set's rows are soft rows of the Ocp (exact L1/L2 slack): Ipopt gets a slack variable
+// per row, the structured QP the same rows as its own soft rows.
+TEST(SqpSolver, ConvergedSqpReachesIpoptsSolutionForSoftMpcWithActiveSlack) {
   const ArmModel model = Sopra();
   MpcOptions o = Shipped("soft_mpc", model);
   // The instant's configuration 2 cm beyond the upper face of the shipped set (found from the
