@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Mutation check of the test suite (by hand; not part of CI: about 15 minutes on 2 cores).
+"""Mutation check of the test suite (by hand; not part of CI: about 20 minutes on 2 cores).
 
 Each entry plants one plausible bug in the source (one exact text replacement), rebuilds the
 test binary that should notice, runs the test named for it and reports CAUGHT or NOT CAUGHT,
@@ -86,6 +86,15 @@ muts = [
  ("rti: the obstacle penalty's convex Hessian model never requested", "controllers/sqp_solver.cc",
   "      term->RequestConvexHessian();\n", "",
   "controllers_rti_test", "RtiClosedLoop.ComputeDoesNotAllocateAfterTheFirstStep"),
+ ("Riccati QP: fixed components' multiplier step left out", "controllers/riccati_qp.cc",
+  "  CorrectFixed();\n  RowSteps(qp);", "  RowSteps(qp);",
+  "controllers_qp_test", "RiccatiQpTest.FixedComponentsAreExactEqualities"),
+ ("Ipopt: a soft row's slack relaxes the wrong side", "controllers/ipopt_solver.cc",
+  "slack_sign_.push_back(has_hi ? -1.0 : 1.0);", "slack_sign_.push_back(has_hi ? 1.0 : -1.0);",
+  "controllers_sqp_test", "SoftRows.IpoptRtiAndSqpSolveTheExactSlackProblem"),
+ ("SQP: soft rows passed to the QP as hard rows", "controllers/sqp_solver.cc",
+  "qp_.soft_linear[t][row.target] = soft ? c.soft_linear[row.row] * rho : 0.0;", "qp_.soft_linear[t][row.target] = 0.0 * rho;",
+  "controllers_sqp_test", "SoftRows.IpoptRtiAndSqpSolveTheExactSlackProblem"),
  ("the harness ignores the plant's step status", "tests/controllers/closed_loop.cc",
   "    if (status != StepStatus::kOk)\n      throw", "    if (false)\n      throw",
   "controllers_closed_loop_test", "ClosedLoopHarness.APlantStepFailureEndsTheRunWithAnErrorNamingTheStep"),
