@@ -314,7 +314,7 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
 const std::set<std::string> kScenarioKeys{
     "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
     "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults",
-    "monitor"};
+    "monitor", "sweep"};
 
 }  // namespace
 
@@ -446,6 +446,13 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     read("pressure_lag_margin", 100.0, false, &s.monitor.pressure_lag_margin);
     read("pressure_filter_s", 100.0, true, &s.monitor.pressure_filter_s);
   }
+  if (r.Has(doc, "sweep")) {
+    const json& w = doc.at("sweep");
+    r.CheckKeys(w, "sweep", {"name", "value"});
+    s.sweep_name = r.String(r.Require(w, "sweep", "name"), "sweep.name");
+    CheckName(r, s.sweep_name, "sweep.name");
+    s.sweep_value = r.Number(r.Require(w, "sweep", "value"), "sweep.value");
+  }
   CheckPhysicalBounds(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
@@ -468,6 +475,8 @@ json ScenarioToJson(const Scenario& s) {
     obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
   json delay{{"model", DelayModelName(s.delay.model)}};
   if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
+  json sweep;
+  if (!s.sweep_name.empty()) sweep = {{"name", s.sweep_name}, {"value", s.sweep_value}};
   json j{{"name", s.name},
          {"arm", s.arm_file},
          {"plant", plant},
@@ -490,13 +499,14 @@ json ScenarioToJson(const Scenario& s) {
                     {"pressure_lag_margin", m.pressure_lag_margin},
                     {"pressure_filter_s", m.pressure_filter_s}};
   }
+  if (!sweep.is_null()) j["sweep"] = sweep;  // absent: not swept (old documents too)
   return j;
 }
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   const json doc = LoadYamlFileAsJson(file);
   const ConfigReader r(file);
-  r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides"});
+  r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides", "sweep"});
   SuiteSpec s;
   s.source = file;
   s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(file).stem().string();
@@ -549,6 +559,37 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
       s.seeds.push_back(static_cast<std::uint64_t>(v));
     }
   }
+  if (r.Has(doc, "sweep")) {
+    const json& w = doc.at("sweep");
+    r.CheckKeys(w, "sweep", {"name", "values", "set"});
+    s.sweep_name = r.String(r.Require(w, "sweep", "name"), "sweep.name");
+    CheckName(r, s.sweep_name, "sweep.name");
+    const json& values = r.Require(w, "sweep", "values");
+    if (!values.is_array() || values.empty())
+      r.Fail("sweep.values", "expected a non-empty list of numbers");
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const double v = r.Number(values[i], r.Index("sweep.values", i));
+      if (std::find(s.sweep_values.begin(), s.sweep_values.end(), v) != s.sweep_values.end())
+        r.Fail(r.Index("sweep.values", i), fmt::format("{:g} appears twice", v));
+      s.sweep_values.push_back(v);
+    }
+    const json& set = r.Require(w, "sweep", "set");
+    if (!set.is_object() || set.empty())
+      r.Fail("sweep.set", "expected a mapping of scenario keys to one value per sweep value");
+    for (const auto& [path, list] : set.items()) {
+      const std::string key = r.Join("sweep.set", path);
+      if (path.empty() || path.front() == '.' || path.back() == '.' ||
+          path.find("..") != std::string::npos)
+        r.Fail(key, "expected a dotted scenario key such as controller.rate_hz");
+      const std::string top = path.substr(0, path.find('.'));
+      if (!kScenarioKeys.count(top) || top == "name" || top == "sweep" || top == "seed")
+        r.Fail(key, fmt::format("'{}' is not a scenario key a sweep can set", top));
+      if (!list.is_array() || list.size() != s.sweep_values.size())
+        r.Fail(key, fmt::format("expected a list of {} values, one per sweep value",
+                                s.sweep_values.size()));
+      s.sweep_set.emplace_back(path, std::vector<json>(list.begin(), list.end()));
+    }
+  }
   if (r.Has(doc, "overrides")) {
     s.overrides = doc.at("overrides");
     r.CheckKeys(s.overrides, "overrides", kScenarioKeys);
@@ -560,6 +601,36 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
     }
   }
   return s;
+}
+
+namespace {
+
+// Sets doc[a][b]...[z] = value for the path "a.b...z", creating mappings on the way; a
+// non-mapping on the way is an error at `key` of the suite.
+void SetDottedKey(json* doc, const std::string& path, const json& value, const ConfigReader& r,
+                  const std::string& key) {
+  json* node = doc;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? dot : dot - start);
+    if (!node->is_object()) r.Fail(key, fmt::format("'{}' is not a mapping in the scenario", part));
+    if (dot == std::string::npos) {
+      (*node)[part] = value;
+      return;
+    }
+    node = &(*node)[part];
+    if (node->is_null()) *node = json::object();
+    start = dot + 1;
+  }
+}
+
+}  // namespace
+
+std::string SweepLabel(const std::string& name, double value) {
+  std::string v = fmt::format("{:g}", value);
+  v.erase(std::remove(v.begin(), v.end(), '+'), v.end());
+  return name + v;
 }
 
 std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
@@ -585,6 +656,8 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
     if (seeds.empty()) seeds.push_back(plain.seed);
     for (std::size_t ci = 0; ci < controllers.size(); ++ci) {
       for (std::size_t pi = 0; pi < plants.size(); ++pi) {
+        const std::size_t num_values = std::max<std::size_t>(1, suite.sweep_values.size());
+        for (std::size_t vi = 0; vi < num_values; ++vi) {
         for (std::uint64_t seed : seeds) {
           json doc = base;
           if (!controllers[ci].is_null()) {
@@ -608,6 +681,11 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
             doc["plant"] = p;
           }
           doc["seed"] = seed;
+          if (!suite.sweep_name.empty()) {
+            for (const auto& [path, list] : suite.sweep_set)
+              SetDottedKey(&doc, path, list[vi], suite_reader, "sweep.set." + path);
+            doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
+          }
           // Errors in a suite's controller/plant entries name the suite file and the entry.
           Scenario sc;
           try {
@@ -626,8 +704,9 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           }
           RunSpec run;
           run.index = static_cast<int>(runs.size());
-          run.id =
-              fmt::format("{}__{}__{}__s{}", sc.name, sc.controller.name, sc.plant.name, sc.seed);
+          run.id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
+          if (!sc.sweep_name.empty()) run.id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
+          run.id += fmt::format("s{}", sc.seed);
           const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
           if (!IsValidRunId(run.id))
             suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
@@ -639,6 +718,7 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
           seen[run.id] = where;
           run.scenario = std::move(sc);
           runs.push_back(std::move(run));
+        }
         }
       }
     }

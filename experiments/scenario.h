@@ -42,6 +42,8 @@
 //   monitor: {outlier_gate_m: 0.02, outlier_filter_s: 0.5,     # optional: the loop's checks
 //             pressure_floor_pa: 1000, pressure_lag_margin: 1.0, pressure_filter_s: 0.2}
 //                                 # (loop_monitor.h); these are the defaults
+//   sweep: {name: rate_hz, value: 30}   # optional label, set by a suite's sweep: which swept
+//                                 # quantity this run has at which value (no effect on the run)
 //
 // Suite schema:
 //
@@ -56,6 +58,12 @@
 //                                 # controller's model included (e.g. ideal valves)
 //   seeds: [1, 2, 3]              # optional, default: the scenario's seed
 //   overrides: {duration_s: 5}    # optional; top-level scenario keys applied to every scenario
+//   sweep:                        # optional: every run above once per value (between plants
+//     name: rate_hz               # and seeds in the nesting), labelled `sweep` in the scenario
+//     values: [10, 15, 30]        # the swept quantity's values (numbers: the plots' x axis)
+//     set:                        # scenario keys (dotted paths) and their value per entry of
+//       controller.rate_hz: [10, 15, 30]            # `values`, applied after the suite's
+//       controller.options.horizon: [5, 7, 14]      # controller/plant entries
 //
 // Paths (arm, scenarios) are tried as given, then relative to the file that names them, then
 // through the resource resolver (the app's installed config/).
@@ -126,6 +134,9 @@ struct Scenario {
   double metrics_max_lag_s = 2;
   std::vector<FaultSpec> faults;  ///< injected faults (faults.h); empty: none
   LoopMonitorOptions monitor;     ///< thresholds of the loop's checks (loop_monitor.h)
+  /// A suite sweep's label (empty name: not swept): the quantity and this run's value.
+  std::string sweep_name;
+  double sweep_value = std::nan("");
 
   double control_period_s() const { return 1.0 / control_rate_hz; }
   /// K = round(duration / T), at least 1 (ParseScenario bounds it by kMaxControlSteps).
@@ -152,6 +163,10 @@ struct SuiteSpec {
   std::vector<nlohmann::json> plants;       ///< raw `plant` documents (may be empty)
   std::vector<std::uint64_t> seeds;         ///< may be empty: the scenario's own seed
   nlohmann::json overrides = nlohmann::json::object();
+  /// `sweep` (empty name: none): values and, per dotted scenario path, one value per entry.
+  std::string sweep_name;
+  std::vector<double> sweep_values;
+  std::vector<std::pair<std::string, std::vector<nlohmann::json>>> sweep_set;
 };
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve);
@@ -166,8 +181,12 @@ struct RunSpec {
 
 /// scenarios × controllers × plants × seeds, in that nesting order (seeds innermost). Every
 /// combination is validated (ConfigError naming the scenario file or the suite file). Run ids
-/// are `<scenario>__<controller>__<plant>__s<seed>`; duplicates are an error.
+/// are `<scenario>__<controller>__<plant>__s<seed>`, with `__<sweep name><value>` before the seed
+/// in a swept suite; duplicates are an error.
 std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve);
+
+/// The run-id part of a swept run: the sweep's name and the value (%g, no '+'), e.g. rate_hz30.
+std::string SweepLabel(const std::string& name, double value);
 
 /// A run id can be a directory name: 1–200 letters, digits, '-', '_' or '.', not starting with
 /// '.' (no "..", no "/", no hidden or .tmp- names).

@@ -111,6 +111,75 @@ TEST(Suite, ParallelJobsAndMergedShardsEqualOneUnshardedRun) {
   EXPECT_FALSE(fs::exists(base / "m2"));
 }
 
+// A sweep: one run per value, each with its keys set, the value in its id and in its scenario
+// (meta.json), independent runs that shard and merge like any suite's.
+TEST(Suite, SweepRunsOncePerValueWithTheKeysSetAndMergesFromShards) {
+  const SuiteSpec spec =
+      LoadSuite(testing::TestData("fake_sweep.yaml"), testing::SourceResolver());
+  const std::vector<RunSpec> runs = ExpandSuite(spec, testing::SourceResolver());
+  ASSERT_EQ(runs.size(), 3u);
+  const double rates[] = {10, 20, 40};
+  const int lookahead[] = {1, 2, 4};
+  for (int i = 0; i < 3; ++i) {
+    const Scenario& sc = runs[i].scenario;
+    EXPECT_EQ(sc.sweep_name, "rate_hz");
+    EXPECT_EQ(sc.sweep_value, rates[i]);
+    EXPECT_EQ(sc.control_rate_hz, rates[i]);
+    EXPECT_EQ(sc.controller.options["lookahead"], lookahead[i]);
+    EXPECT_EQ(runs[i].id, fmt::format("fake_circle__lead2__fake__rate_hz{:g}__s1", rates[i]));
+    // The label survives the round trip through meta.json's scenario.
+    const Scenario back = ParseScenario(ScenarioToJson(sc), "meta.json", nullptr, false);
+    EXPECT_EQ(back.sweep_name, "rate_hz");
+    EXPECT_EQ(back.sweep_value, rates[i]);
+  }
+  const nlohmann::json manifest = SuiteManifest(spec.name, "fake_sweep.yaml", runs);
+  const fs::path base = testing::TempDir("sweep");
+  RunSuite(manifest, runs, testing::MakeFakeComponents, base / "whole", Quiet(1));
+  for (const auto& r : runs) {
+    const auto meta = nlohmann::json::parse(testing::Slurp(base / "whole" / "runs" / r.id / "meta.json"));
+    EXPECT_EQ(meta["scenario"]["sweep"]["value"], r.scenario.sweep_value);
+    EXPECT_EQ(meta["scenario"]["controller"]["rate_hz"], r.scenario.control_rate_hz);
+  }
+  std::vector<fs::path> shards;
+  for (int k = 1; k <= 2; ++k) {
+    SuiteRunOptions o = Quiet(1);
+    o.shard_index = k;
+    o.shard_count = 2;
+    shards.push_back(base / fmt::format("shard{}", k));
+    RunSuite(manifest, runs, testing::MakeFakeComponents, shards.back(), o);
+  }
+  MergeShards(shards, base / "merged", false);
+  EXPECT_EQ(TreeContents(base / "merged"), TreeContents(base / "whole"));
+}
+
+TEST(Suite, BadSweepsAreRefusedNamingTheSuiteKey) {
+  const fs::path dir = testing::TempDir("badsweep");
+  for (const std::string f : {"fake_circle.yaml"})
+    fs::copy_file(testing::TestData(f), dir / f);
+  const std::string head =
+      "scenarios: [fake_circle.yaml]\ncontrollers: [{type: fake_tracker}]\nplants: [fake]\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"sweep: {name: r, values: [1, 2], set: {controller.rate_hz: [10]}}",
+       "sweep.set.controller.rate_hz"},
+      {"sweep: {name: r, values: [1, 1], set: {controller.rate_hz: [10, 20]}}", "sweep.values[1]"},
+      {"sweep: {name: r, values: [1], set: {nonsense.x: [1]}}", "sweep.set.nonsense.x"},
+      {"sweep: {name: r, values: [1], set: {seed: [1]}}", "sweep.set.seed"},
+      {"sweep: {name: r, values: [], set: {controller.rate_hz: []}}", "sweep.values"},
+      {"sweep: {name: r, values: [1], set: {controller.rate_hz: [1]}, extra: 1}", "sweep.extra"},
+  };
+  for (const auto& [yaml, key] : cases) {
+    testing::WriteText(dir / "s.yaml", head + yaml + "\n");
+    try {
+      const SuiteSpec spec = LoadSuite((dir / "s.yaml").string(), testing::SourceResolver());
+      ExpandSuite(spec, testing::SourceResolver());
+      ADD_FAILURE() << "accepted: " << yaml;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("s.yaml")) << yaml;
+      EXPECT_THAT(e.what(), HasSubstr(key)) << yaml;
+    }
+  }
+}
+
 TEST(Suite, ExistingOutputIsRefusedUnlessForcedOrResumed) {
   const FakeSuite s = Load();
   const fs::path out = testing::TempDir("out") / "suite";
