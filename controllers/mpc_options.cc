@@ -113,6 +113,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
   } else if (type == "robust_mpc") {
+    o.sqp.rti_iterations = 2;  // one full step zig-zags on unreachable references (docs/solver.md)
     // The valves as the dead time they delay the command by on average (ValveInputDelay): a
     // prediction that has the input arrive at once re-plans against a lagging arm and
     // limit-cycles as soon as the plant is less damped or its valves slower.
@@ -355,6 +356,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.ReadChoice("type", {"ipopt", "rti", "sqp"}, &o.solver_type);
     // Structured back-end (rti, sqp).
     s.Read("max_sqp_iterations", &o.sqp.max_iterations, 1, 1000);
+    s.Read("rti_iterations", &o.sqp.rti_iterations, 1, 100);
     s.Read("step_tolerance", &o.sqp.step_tolerance, {0.0, 1.0, true, true});
     s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);

@@ -32,6 +32,7 @@ bool SqpOptions::IsValid(std::string* why) const {
   };
   if (type != "rti" && type != "sqp") return fail("solver.type must be ipopt, rti or sqp");
   if (max_iterations < 1) return fail("solver.max_sqp_iterations must be ≥ 1");
+  if (rti_iterations < 1) return fail("solver.rti_iterations must be ≥ 1");
   if (!(step_tolerance > 0)) return fail("solver.step_tolerance must be > 0");
   return qp.IsValid(why);
 }
@@ -355,8 +356,10 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
   build_time_s_ += Seconds(tb, Clock::now());
   if (solution->z.size() == nz && solution->z.allFinite()) z_ = solution->z;
   else z_.setZero();
-  const int max_qps = options_.type == "rti" ? 1 : options_.max_iterations;
+  const bool rti = options_.type == "rti";
+  const int max_qps = rti ? options_.rti_iterations : options_.max_iterations;
   SolveStatus status = SolveStatus::kIterationLimit;
+  bool qp_ended = false;  // a QP that did not solve ended the iteration
   int qp_iterations = 0;
   for (int it = 0; it < max_qps; ++it) {
     const auto t1 = Clock::now();
@@ -375,13 +378,14 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
     FromStages(qp_solution_.x, qp_solution_.u, &dz_);
     z_trial_ = z_ + dz_;
     if (qs != QpStatus::kSolved) {
+      qp_ended = true;
       status = FromQp(qs);
       // A capped or acceptable QP iterate: the caller checks its feasibility.
       if (qs == QpStatus::kIterationLimit || qs == QpStatus::kAcceptable) z_ = z_trial_;
       break;
     }
     const double step = (dz_.array() / scale_.array()).abs().maxCoeff();
-    if (options_.type == "rti") {
+    if (rti && max_qps == 1) {
       z_ = z_trial_;
       status = SolveStatus::kSolved;
       break;
@@ -410,6 +414,9 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
       break;
     }
   }
+  // rti's fixed count is the method: its last iterate is the answer, not a capped one.
+  if (rti && !qp_ended && status == SolveStatus::kIterationLimit)
+    status = SolveStatus::kSolved;
   solution->z = z_;
   solution->iterations = qp_iterations;
   solution->cost = ocp.Objective(z_);

@@ -20,6 +20,11 @@
 // `rti` (real-time iteration): one QP at the warm start (the previous plan shifted), full step.
 // The constraints are linear, so the step is feasible whatever the warm start was; what one
 // iteration leaves out is the re-linearisation of the cost (tip kinematics, obstacle penalty).
+// With rti_iterations = n > 1, n − 1 more QPs follow from that feasible point with the line
+// search of `sqp` (fewer if converged); the fixed count is the method, not a cap: kSolved.
+// A second iteration matters where the tip cannot reach the reference: there the Gauss-Newton
+// model of the tip cost underestimates its curvature and one full step overshoots, every step
+// the other way (a zig-zag along the unreachable square's edges).
 // `sqp`: iterated with a backtracking (Armijo) line search on the cost until the step is below
 // step_tolerance (or its predicted decrease below cost_tolerance): a fixed point is a KKT point
 // of the Ocp.
@@ -37,6 +42,7 @@ namespace softmpc {
 struct SqpOptions {
   std::string type = "rti";         ///< "rti" (one QP per call) or "sqp" (to convergence)
   int max_iterations = 30;          ///< sqp: cap on the QPs per call
+  int rti_iterations = 1;           ///< rti: QPs per call (the first a full step)
   double step_tolerance = 1e-9;     ///< sqp: converged when ‖Δy‖∞ ≤ this (scaled variables)
   /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
   double cost_tolerance = 1e-12;

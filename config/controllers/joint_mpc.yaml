@@ -41,6 +41,7 @@ solver:
                                 #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
+  rti_iterations: 1             # rti: QPs per step (the first a full step, then sqp's line search)
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
   qp_max_iterations: 50         # interior-point iterations per QP

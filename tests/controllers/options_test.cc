@@ -117,6 +117,7 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.solver_type, b.solver_type);
   EXPECT_EQ(a.sqp.type, b.sqp.type);
   EXPECT_EQ(a.sqp.max_iterations, b.sqp.max_iterations);
+  EXPECT_EQ(a.sqp.rti_iterations, b.sqp.rti_iterations);
   EXPECT_DOUBLE_EQ(a.sqp.step_tolerance, b.sqp.step_tolerance);
   EXPECT_DOUBLE_EQ(a.sqp.cost_tolerance, b.sqp.cost_tolerance);
   EXPECT_EQ(a.sqp.qp.max_iterations, b.sqp.qp.max_iterations);

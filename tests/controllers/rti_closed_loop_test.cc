@@ -96,6 +96,21 @@ TEST(RtiClosedLoop, RobustMpcTracksTheUnreachableSquareAsWellAsIpopt) {
                "robust_mpc square");
 }
 
+// With ideal valves the arm follows the plan so closely that the Gauss-Newton model of the tip
+// cost decides: where the square leaves the workspace it underestimates the cost's curvature,
+// one full step overshoots, the next one back (a zig-zag along the edges, path ratio 1.10
+// against Ipopt's 1.03 with rti_iterations = 1); the shipped second iteration removes it.
+TEST(RtiClosedLoop, RobustMpcFollowsTheUnreachableSquaresEdgesWithIdealValvesWithoutZigZag) {
+  const ArmModel model = Sopra();
+  LoopOptions lo;
+  lo.reference = Square();
+  lo.duration_s = 20;
+  const MpcOptions o = Shipped("robust_mpc", model);
+  EXPECT_EQ(o.sqp.rti_iterations, 2);
+  ExpectAsWell(RunBoth(o, model, lo, "robust_mpc square, ideal valves", false),
+               "robust_mpc square, ideal valves");
+}
+
 // The obstacle penalty is not convex: one QP per step on its convexified curvature lags Ipopt
 // (11.3 against 7.4 mm), five SQP iterations track as Ipopt does. Clearance: both keep the tip
 // outside the sphere; sqp's margin (24.7–27 mm from the centre over 5–10 iterations) is a few mm

@@ -191,6 +191,41 @@ TEST(SqpSolver, OneRealTimeIterationFromTheSolutionStaysThere) {
   EXPECT_EQ(solver.qp().nx[2], ocp.dims().nx + 2 * ocp.dims().nu);
 }
 
+// rti with n iterations is n steps of sqp (the first full, then the line search) whose fixed
+// count is the method: kSolved, where sqp capped at n reports the cap.
+TEST(SqpSolver, RtiWithTwoIterationsIsTwoSqpStepsAndSolved) {
+  const ArmModel model = Sopra();
+  MpcOptions o = Shipped("robust_mpc", model);
+  o.disturbance.enabled = false;
+  o.solver_type = "ipopt";
+  MpcController c(model, o);
+  const Instant in = MakeInstant(model, o.horizon);
+  c.Reset(in.obs);
+  c.Compute(in.obs, in.ref);
+  Ocp& ocp = const_cast<Ocp&>(c.ocp());
+  OcpSolution start;
+  start.z = Eigen::VectorXd::Zero(ocp.dims().num_vars());
+  SqpOptions rti;
+  rti.type = "rti";
+  rti.rti_iterations = 2;
+  SqpOptions sqp = rti;
+  sqp.type = "sqp";
+  sqp.max_iterations = 2;
+  SqpSolver a(rti), b(sqp);
+  OcpSolution sa = start, sb = start;
+  EXPECT_EQ(a.Solve(ocp, &sa), SolveStatus::kSolved);
+  EXPECT_EQ(b.Solve(ocp, &sb), SolveStatus::kIterationLimit);
+  EXPECT_EQ(a.sqp_iterations(), 2);
+  EXPECT_EQ((sa.z - sb.z).cwiseAbs().maxCoeff(), 0.0);
+  // And the second step improved on the first.
+  SqpOptions one = rti;
+  one.rti_iterations = 1;
+  SqpSolver d(one);
+  OcpSolution s1 = start;
+  EXPECT_EQ(d.Solve(ocp, &s1), SolveStatus::kSolved);
+  EXPECT_LT(sa.cost, s1.cost);
+}
+
 TEST(SqpSolver, StageQpIsTheOcpsDynamicsAndRows) {
   // The stage-wise QP read off the Ocp reproduces the Ocp's rows: at the solution, the QP's
   // dynamics hold and the general rows give the Ocp's row values (scaled).
