@@ -7,9 +7,7 @@
 #include <sstream>
 
 #include "app/command_registry.h"
-#include "model/dynamics.h"
-#include "model/kinematics.h"
-#include "model/linear_model.h"
+#include "model/inspection.h"
 
 namespace softmpc::app {
 namespace {
@@ -80,14 +78,7 @@ int RunModel(const ModelArgs& args) {
   const Eigen::VectorXd dq =
       args.dq.empty() ? Eigen::VectorXd::Zero(model.nq()) : ParseVector("--dq", args.dq, model.nq());
   if (!(args.ts > 0) || !std::isfinite(args.ts)) throw std::invalid_argument("--ts: must be > 0");
-  ArmData data = model.MakeData();
-  UpdateModel(model, data, q, dq);
-  LinearModelOptions lo;
-  lo.pressure_states = args.pressure_states;
-  if (args.pressure_states) lo.pressure_tau_s = model.params().valves.front().tau_s;
-  LinearModelWorkspace ws(model, lo);
-  LinearModel lin;
-  Discretize(model, data, args.ts, ws, &lin);
+  const ModelInspection r = InspectModel(model, q, dq, args.ts, args.pressure_states);
 
   if (args.json) {
     nlohmann::json out;
@@ -96,45 +87,45 @@ int RunModel(const ModelArgs& args) {
     out["q"] = Vec(q);
     out["dq"] = Vec(dq);
     out["ts"] = args.ts;
-    out["tip"] = Vec(data.tip);
+    out["tip"] = Vec(r.tip);
     nlohmann::json frames = nlohmann::json::array();
-    for (const auto& f : data.frames) {
+    for (const auto& f : r.frames) {
       frames.push_back({{"position", Vec(f.translation())}, {"rotation", Rows(f.linear())}});
     }
     out["frames"] = frames;
-    out["tip_jacobian"] = Rows(data.tip_jacobian);
-    out["B"] = Rows(data.B);
-    out["c"] = Vec(data.c);
-    out["g"] = Vec(data.g);
-    out["K"] = Rows(model.K());
-    out["D"] = Rows(model.D());
-    out["A"] = Rows(model.A());
-    out["Ad"] = Rows(lin.Ad);
-    out["Bd"] = Rows(lin.Bd);
-    out["wd"] = Vec(lin.wd);
+    out["tip_jacobian"] = Rows(r.tip_jacobian);
+    out["B"] = Rows(r.B);
+    out["c"] = Vec(r.c);
+    out["g"] = Vec(r.g);
+    out["K"] = Rows(r.K);
+    out["D"] = Rows(r.D);
+    out["A"] = Rows(r.A);
+    out["Ad"] = Rows(r.Ad);
+    out["Bd"] = Rows(r.Bd);
+    out["wd"] = Vec(r.wd);
     fmt::print("{}\n", out.dump(2));
     return 0;
   }
   fmt::print("arm {} ({} segments, {} sections, nq = {}), SI units\n", arm_path,
              model.num_segments(), model.num_sections(), model.nq());
   fmt::print("q  = [{:.6g}]\ndq = [{:.6g}]\n", fmt::join(q, ", "), fmt::join(dq, ", "));
-  fmt::print("tip = [{:.6f}, {:.6f}, {:.6f}] m\n", data.tip.x(), data.tip.y(), data.tip.z());
+  fmt::print("tip = [{:.6f}, {:.6f}, {:.6f}] m\n", r.tip.x(), r.tip.y(), r.tip.z());
   fmt::print("frames (world position, m):\n");
-  for (std::size_t i = 0; i < data.frames.size(); ++i) {
-    const auto p = data.frames[i].translation();
+  for (std::size_t i = 0; i < r.frames.size(); ++i) {
+    const auto p = r.frames[i].translation();
     fmt::print("  {:2d}: [{:.6f}, {:.6f}, {:.6f}]\n", i, p.x(), p.y(), p.z());
   }
-  PrintMatrix("tip Jacobian dE/dq", data.tip_jacobian);
-  PrintMatrix("B", data.B);
-  PrintMatrix("c", data.c);
-  PrintMatrix("g", data.g);
-  PrintMatrix("K", model.K());
-  PrintMatrix("D", model.D());
-  PrintMatrix("A", model.A());
+  PrintMatrix("tip Jacobian dE/dq", r.tip_jacobian);
+  PrintMatrix("B", r.B);
+  PrintMatrix("c", r.c);
+  PrintMatrix("g", r.g);
+  PrintMatrix("K", r.K);
+  PrintMatrix("D", r.D);
+  PrintMatrix("A", r.A);
   fmt::print("zero-order hold, Ts = {} s{}\n", args.ts, args.pressure_states ? ", pressure states" : "");
-  PrintMatrix("Ad", lin.Ad);
-  PrintMatrix("Bd", lin.Bd);
-  PrintMatrix("wd", lin.wd);
+  PrintMatrix("Ad", r.Ad);
+  PrintMatrix("Bd", r.Bd);
+  PrintMatrix("wd", r.wd);
   return 0;
 }
 
