@@ -1,14 +1,22 @@
-# main and the model command always; the other commands need the full set of libraries.
-set(app_sources main.cc model_command.cc)
+# The commands (every *_command.cc registers itself) as an object library, so the executable
+# and the Python module (python/) link the same commands; main.cc is the executable's alone.
+# The model command always; the other commands need the full set of libraries.
+set(cli_sources command_line.cc model_command.cc)
 if(NOT "${SOFTMPC_COMPONENTS}" STREQUAL "")
-  file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+  file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+  list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 endif()
-add_executable(softmpc ${app_sources})
-target_compile_options(softmpc PRIVATE -Wall -Wextra)
-target_link_libraries(softmpc PRIVATE fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11)
+add_library(softmpc_cli OBJECT ${cli_sources})
+target_include_directories(softmpc_cli PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(softmpc_cli PRIVATE -Wall -Wextra)
+target_link_libraries(softmpc_cli PUBLIC fmt::fmt nlohmann_json::nlohmann_json CLI11::CLI11)
 foreach(lib model plants controllers identification experiments reports)
   if(TARGET softmpc_${lib})
-    target_link_libraries(softmpc PRIVATE softmpc::${lib})
+    target_link_libraries(softmpc_cli PUBLIC softmpc::${lib})
   endif()
 endforeach()
+
+add_executable(softmpc main.cc)
+target_compile_options(softmpc PRIVATE -Wall -Wextra)
+target_link_libraries(softmpc PRIVATE softmpc_cli)
 install(TARGETS softmpc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
