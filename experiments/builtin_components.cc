@@ -30,6 +30,13 @@ namespace softmpc {
 std::vector<std::string> AvailablePlantTypes() { return {}; }
 std::vector<std::string> AvailableControllerTypes() { return {}; }
 
+std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
+                                         const std::vector<ObstacleSpec>&, std::uint64_t,
+                                         const ArmModel&, const std::string& source) {
+  throw ConfigError(source, "plant.type",
+                    fmt::format("plant type '{}' is not available in this build", plant.type));
+}
+
 ComponentFactory DefaultComponentFactory() {
   return [](const Scenario& s) -> RunComponents {
     throw ConfigError(s.source, "plant.type",
@@ -82,44 +89,18 @@ nlohmann::json WithOwned(const Scenario& s, nlohmann::json options, const std::s
 }
 
 // options[key] as a mapping (empty if absent); anything else is a ConfigError at path.key.
-nlohmann::json Section(const Scenario& s, const nlohmann::json& options, const std::string& path,
-                       const std::string& key) {
+nlohmann::json Section(const std::string& source, const nlohmann::json& options,
+                       const std::string& path, const std::string& key) {
   if (!options.contains(key) || options[key].is_null()) return nlohmann::json::object();
   if (!options[key].is_object()) {
-    throw ConfigError(s.source, path + "." + key,
+    throw ConfigError(source, path + "." + key,
                       fmt::format("expected a mapping, got {}", options[key].dump()));
   }
   return options[key];
 }
 
 std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm) {
-  nlohmann::json o = s.plant.options;
-  // Sections present as (possibly empty) mappings: the plants' reader mishandles absent ones.
-  for (const char* section : {"mismatch", "valves"})
-    o[section] = Section(s, o, "plant.options", section);
-  // The run seed drives the sensor noise.
-  nlohmann::json sensor = Section(s, o, "plant.options", "sensor");
-  sensor["seed"] = s.seed;
-  o["sensor"] = sensor;
-  const std::string where = s.source + " (plant.options)";
-  if (s.plant.type == "cvode") {
-    const CvodePlantOptions opts = CvodePlantOptionsFromYaml(JsonToYaml(o), where);
-    return std::make_unique<CvodePlant>(arm, opts);
-  }
-  if (s.plant.type == "bullet") {
-    BulletPlantOptions opts = BulletPlantOptionsFromYaml(JsonToYaml(o), where);
-    for (const auto& ob : s.obstacles) {
-      Obstacle b;
-      b.shape = Obstacle::Shape::kSphere;
-      b.center = ob.centre_m;
-      b.radius_m = ob.radius_m;
-      opts.obstacles.push_back(b);
-    }
-    return std::make_unique<BulletPlant>(arm, opts);
-  }
-  throw ConfigError(
-      s.source, "plant.type",
-      fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", s.plant.type));
+  return MakePlantFromSpec(s.plant, s.obstacles, s.seed, arm, s.source);
 }
 
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
@@ -134,7 +115,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   nlohmann::json o =
       WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
   if (s.controller.type == "obstacle_mpc") {
-    nlohmann::json obstacles = Section(s, o, "controller.options", "obstacles");
+    nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
       nlohmann::json centers = nlohmann::json::array();
       for (const auto& ob : s.obstacles)
@@ -146,7 +127,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (s.controller.type == "soft_mpc") {
     // The offline joint set is built from the scenario's spheres, and must reach most of the
     // reference path (72 samples of it).
-    nlohmann::json obstacles = Section(s, o, "controller.options", "obstacles");
+    nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
       nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
       for (const auto& ob : s.obstacles) {
@@ -157,7 +138,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
       obstacles["radii_m"] = radii;
     }
     o["obstacles"] = obstacles;
-    nlohmann::json joint_set = Section(s, o, "controller.options", "joint_set");
+    nlohmann::json joint_set = Section(s.source, o, "controller.options", "joint_set");
     if (!joint_set.contains("targets")) {
       const Reference reference(s.reference);
       nlohmann::json targets = nlohmann::json::array();
@@ -192,6 +173,39 @@ std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmMod
 }
 
 }  // namespace
+
+std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
+                                         const std::vector<ObstacleSpec>& obstacles,
+                                         std::uint64_t seed, const ArmModel& arm,
+                                         const std::string& source) {
+  nlohmann::json o = plant.options;
+  // Sections present as (possibly empty) mappings: the plants' reader mishandles absent ones.
+  for (const char* section : {"mismatch", "valves"})
+    o[section] = Section(source, o, "plant.options", section);
+  // The run seed drives the sensor noise.
+  nlohmann::json sensor = Section(source, o, "plant.options", "sensor");
+  sensor["seed"] = seed;
+  o["sensor"] = sensor;
+  const std::string where = source + " (plant.options)";
+  if (plant.type == "cvode") {
+    const CvodePlantOptions opts = CvodePlantOptionsFromYaml(JsonToYaml(o), where);
+    return std::make_unique<CvodePlant>(arm, opts);
+  }
+  if (plant.type == "bullet") {
+    BulletPlantOptions opts = BulletPlantOptionsFromYaml(JsonToYaml(o), where);
+    for (const auto& ob : obstacles) {
+      Obstacle b;
+      b.shape = Obstacle::Shape::kSphere;
+      b.center = ob.centre_m;
+      b.radius_m = ob.radius_m;
+      opts.obstacles.push_back(b);
+    }
+    return std::make_unique<BulletPlant>(arm, opts);
+  }
+  throw ConfigError(
+      source, "plant.type",
+      fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", plant.type));
+}
 
 ComponentFactory DefaultComponentFactory() {
   return [](const Scenario& s) -> RunComponents {

@@ -10,11 +10,22 @@
 #include <vector>
 
 #include "experiments/runner.h"
+#include "experiments/scenario.h"
+#include "model/arm_model.h"
 
 namespace softmpc {
 
 /// Throws ConfigError (naming the scenario file and the key) for unknown types or bad options.
 ComponentFactory DefaultComponentFactory();
+
+/// The plant of a scenario's `plant` section (its type and options; the name and step_s are
+/// the scenario's), with the scenario's spherical obstacles (bullet) and the run seed driving
+/// the sensor noise: what the runs use, for the Python module's make_plant. `source` names the
+/// document in errors. Throws ConfigError for an unknown type or bad options.
+std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
+                                         const std::vector<ObstacleSpec>& obstacles,
+                                         std::uint64_t seed, const ArmModel& arm,
+                                         const std::string& source);
 
 /// Types this build can construct (the plants and controllers linked in).
 std::vector<std::string> AvailablePlantTypes();
