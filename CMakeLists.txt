@@ -14,6 +14,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(SOFTMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SOFTMPC_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+option(SOFTMPC_BUILD_PYTHON "Build the Python module softmpc (needs pybind11 and Python 3)" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -58,6 +59,37 @@ add_custom_target(softmpc_resources ALL
           ${PROJECT_BINARY_DIR}/share/softmpc/config
   COMMENT "Copying config/ into the build tree")
 add_dependencies(softmpc softmpc_resources)
+
+# The Python module (python/, docs/python.md): Debian's interpreter by default, since a python3
+# on PATH (pyenv, a venv) may lack Debian's pybind11 and numpy.
+set(SOFTMPC_HAVE_PYTHON OFF)
+if(SOFTMPC_BUILD_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python interpreter of the module")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG)
+  endif()
+  set(python_libs plants controllers identification experiments reports)
+  set(missing_libs)
+  foreach(lib ${python_libs})
+    if(NOT TARGET softmpc_${lib})
+      list(APPEND missing_libs ${lib})
+    endif()
+  endforeach()
+  if(NOT Python3_FOUND)
+    message(STATUS "softmpc: Python module not built: no Python 3 interpreter with its headers "
+                   "(install python3-dev, or set Python3_EXECUTABLE)")
+  elseif(NOT pybind11_FOUND)
+    message(STATUS "softmpc: Python module not built: pybind11 not found (install pybind11-dev)")
+  elseif(missing_libs)
+    message(STATUS "softmpc: Python module not built: needs the libraries ${missing_libs}")
+  else()
+    set(SOFTMPC_HAVE_PYTHON ON)
+    add_subdirectory(python)
+  endif()
+endif()
 
 if(SOFTMPC_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,206 @@
+"""softmpc from Python: the arm model, plants, controllers, runs and suites (docs/python.md).
+
+Every function goes through the C++ code the `softmpc` command line uses, so the numbers and
+the error messages are the command line's. Units are SI (m, rad, s, Pa, N·m). Arrays in and
+out are numpy float64 arrays. Configuration errors raise softmpc.ConfigError (a ValueError)
+with the message the command line prints after "softmpc: "; other bad input raises ValueError,
+failures RuntimeError.
+
+Resources named as "config/..." are found as the command line finds them: the path itself,
+then under $SOFTMPC_DATA_DIR, then the resources this package was built or installed with.
+"""
+import json
+import os
+import tempfile
+import types
+
+from ._paths import DATA_DIR
+
+os.environ.setdefault("SOFTMPC_DATA_DIR", DATA_DIR)
+
+import numpy as np  # noqa: E402
+
+from ._softmpc import (  # noqa: E402,F401
+    ArmModel,
+    Components,
+    ConfigError,
+    Controller,
+    Estimator,
+    Measurement,
+    Observation,
+    Plant,
+    PlantState,
+    Scenario,
+    controller_types,
+)
+from . import _softmpc  # noqa: E402
+
+__all__ = [
+    "ArmModel", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
+    "PlantState", "Scenario", "components", "controller_types", "identify", "load_scenario",
+    "make_controller", "make_plant", "preview", "read_run", "run", "suite", "DATA_DIR",
+]
+
+_DEFAULT_ARM = "config/arms/sopra.yaml"
+
+
+def _is_path(x):
+    return isinstance(x, (str, os.PathLike))
+
+
+def _json(doc):
+    """A dict (numpy arrays and scalars allowed) as JSON text for the C++ side."""
+    def default(o):
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, np.generic):
+            return o.item()
+        raise TypeError(f"cannot pass {type(o).__name__} to softmpc")
+    return json.dumps(doc, default=default)
+
+
+def make_plant(spec):
+    """A plant from a YAML file or a dict with the keys
+    type (cvode | bullet), arm (default config/arms/sopra.yaml), options (as a scenario's
+    plant.options: mismatch, sensor, valves, …), obstacles ([{centre_m, radius_m}], bullet) and
+    seed (the sensor noise). The plant starts at rest at q = 0 with zero pressures."""
+    if _is_path(spec):
+        return _softmpc._make_plant(os.fspath(spec), True)
+    return _softmpc._make_plant(_json(dict(spec)), False)
+
+
+def make_controller(type, options=None, arm=_DEFAULT_ARM):
+    """A controller by type (controller_types()), with options from a dict, a YAML file, or
+    None for the defaults of config/controllers/<type>.yaml's in-class mirror; `arm` is the
+    controller's model (an ArmModel or a file). Unknown keys and bad values raise ConfigError."""
+    model = arm if isinstance(arm, ArmModel) else ArmModel.load(os.fspath(arm))
+    if options is None:
+        return _softmpc._make_controller(type, "", False, model)
+    if _is_path(options):
+        return _softmpc._make_controller(type, os.fspath(options), True, model)
+    return _softmpc._make_controller(type, _json(dict(options)), False, model)
+
+
+def _scenario_file(scenario, directory):
+    """A scenario given as a file or a dict, as a file (a dict is written to `directory`)."""
+    if _is_path(scenario):
+        return os.fspath(scenario)
+    doc = dict(scenario)
+    name = doc.get("name", "scenario")
+    path = os.path.join(directory, f"{name}.yaml")
+    with open(path, "w") as f:  # JSON is YAML
+        f.write(_json(doc))
+    return path
+
+
+def load_scenario(scenario, seed=None):
+    """The validated scenario (a file or a dict of the scenario schema, experiments/scenario.h),
+    optionally with another seed."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return Scenario.load(_scenario_file(scenario, tmp), seed)
+
+
+def preview(scenario, t, horizon):
+    """The tip reference r(t + j·T), j = 0 … horizon, as a (horizon + 1) × 3 array (m)."""
+    T = scenario.control_period_s
+    return np.array([scenario.reference(t + j * T) for j in range(horizon + 1)])
+
+
+def components(scenario, seed=None):
+    """The components `softmpc run` builds for the scenario: plant (reset to the initial
+    state), controller, estimator, initial_state, initial_command (Pa), p_max_pa, scenario."""
+    s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, seed)
+    c = _softmpc._components(s)
+    out = types.SimpleNamespace(
+        plant=c.take_plant(), controller=c.take_controller(), estimator=c.take_estimator(),
+        initial_state=c.initial_state, initial_command=np.array(c.initial_command),
+        p_max_pa=c.p_max_pa, scenario=s)
+    out.plant.reset(out.initial_state)
+    return out
+
+
+def _single_run_dir(out):
+    runs = os.path.join(out, "runs")
+    dirs = sorted(os.listdir(runs)) if os.path.isdir(runs) else []
+    if len(dirs) != 1:
+        raise RuntimeError(f"{out}: expected one run in runs/, found {len(dirs)}")
+    return os.path.join(runs, dirs[0])
+
+
+def _raise_failed(out, summary):
+    failed = os.path.join(out, "failed")
+    reasons = []
+    if os.path.isdir(failed):
+        for name in sorted(os.listdir(failed)):
+            with open(os.path.join(failed, name)) as f:
+                reasons.append(f"run {name[:-4]} failed: {f.read().strip()}")
+    raise RuntimeError("; ".join(reasons) or f"{summary['failed']} run(s) failed")
+
+
+def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, allow_large=False):
+    """`softmpc run SCENARIO --out OUT`: one closed-loop run written to OUT (a temporary
+    directory if None, removed after reading), returned as read_run() of it. The summary of the
+    suite is under "summary". A run that fails raises RuntimeError with the runner's message."""
+    with tempfile.TemporaryDirectory() as tmp:
+        target = os.fspath(out) if out is not None else os.path.join(tmp, "out")
+        summary = _softmpc._run(_scenario_file(scenario, tmp), target, seed, force, quiet, plots,
+                                allow_large)
+        if summary["failed"] > 0:
+            _raise_failed(target, summary)
+        result = read_run(_single_run_dir(target))
+        result["summary"] = summary
+        return result
+
+
+def suite(suite, out, jobs=1, shard="1/1", force=False, resume=False, report=True, plots=False,
+          quiet=True, allow_large=False):
+    """`softmpc suite SUITE --out OUT --jobs JOBS …`: returns the summary (total, completed,
+    skipped, failed, plant_failures, plant_failure_runs, reported) and "runs", the run
+    directories under OUT/runs."""
+    summary = _softmpc._suite(os.fspath(suite), os.fspath(out), jobs, shard, force, resume, quiet,
+                              report, plots, allow_large)
+    runs = os.path.join(os.fspath(out), "runs")
+    summary["runs"] = sorted(os.path.join(runs, d) for d in os.listdir(runs)) \
+        if os.path.isdir(runs) else []
+    return summary
+
+
+def read_run(run_dir):
+    """A run directory as {"log": {column: array}, "meta": meta.json, "metrics": metrics.json,
+    "dir": run_dir}. The columns are log.csv's (run_log.h), read by the harness's own parser;
+    "status" is a list of strings, every other column a float array."""
+    run_dir = os.fspath(run_dir)
+    log = _softmpc._read_log(os.path.join(run_dir, "log.csv"))
+    log = {k: (v if k == "status" else np.asarray(v)) for k, v in log.items()}
+    out = {"log": log, "dir": run_dir}
+    for name in ("meta", "metrics"):
+        path = os.path.join(run_dir, f"{name}.json")
+        with open(path) as f:
+            out[name] = json.load(f)
+    return out
+
+
+def identify(log, fit, out, **options):
+    """`softmpc identify --log LOG… --fit FIT --out OUT [--option value …]`: the command itself,
+    with the same options (a keyword per option: validate=[…], holdout="last-step",
+    fix_stiffness=True, window=2.0, …; underscores for dashes; True for a flag). The report
+    prints on standard output as the command's does. Returns {"arm": OUT, "model": ArmModel}."""
+    args = []
+    for f in ([log] if _is_path(log) else list(log)):
+        args += ["--log", os.fspath(f)]
+    args += ["--fit", fit, "--out", os.fspath(out)]
+    for key, value in options.items():
+        flag = "--" + key.replace("_", "-")
+        if value is True:
+            args.append(flag)
+        elif value is False or value is None:
+            continue
+        elif isinstance(value, (list, tuple)):
+            for v in value:
+                args += [flag, os.fspath(v) if _is_path(v) else str(v)]
+        else:
+            args += [flag, os.fspath(value) if _is_path(value) else str(value)]
+    code = _softmpc._identify(args)
+    if code != 0:
+        raise RuntimeError(f"identify: exit status {code}")
+    return {"arm": os.fspath(out), "model": ArmModel.load(os.fspath(out))}

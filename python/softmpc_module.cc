@@ -1,0 +1,554 @@
+// The compiled part of the Python module `softmpc` (docs/python.md): the arm model, plants,
+// controllers, estimators, scenarios and their components, runs and suites, and the command
+// line's identify, each through the C++ code the command line uses. python/softmpc/__init__.py
+// is the public face; this file's names start with what it wraps.
+//
+// The GIL is released around every call that integrates, solves, runs or fits. Ipopt (MUMPS) is
+// not thread-safe, so the compute() of controllers whose back-end is Ipopt is serialised by one
+// lock of this module; the structured back-ends (rti, sqp) and quasi_static run concurrently.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+#include <yaml-cpp/yaml.h>
+
+#include "app/command_line.h"
+#include "app/work_limits_option.h"
+#include "controllers/controller.h"
+#include "controllers/factory.h"
+#include "experiments/components.h"
+#include "experiments/config_reader.h"
+#include "experiments/reference.h"
+#include "experiments/run_log.h"
+#include "experiments/runner.h"
+#include "experiments/scenario.h"
+#include "model/arm_model.h"
+#include "model/inspection.h"
+#include "plants/plant.h"
+#include "reports/workflow.h"
+
+namespace py = pybind11;
+
+namespace softmpc::python {
+namespace {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+std::mutex& PyIpoptLock() {
+  static std::mutex lock;
+  return lock;
+}
+
+// Python dicts cross as JSON text (json.dumps on the Python side): one conversion, exact for
+// numbers (shortest round-trip repr).
+nlohmann::json PyParseJson(const std::string& text) { return nlohmann::json::parse(text); }
+
+py::object PyToPython(const nlohmann::json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+// A document given as a YAML file (path) or as JSON text of a dict, with its name for errors.
+struct Document {
+  nlohmann::json json;
+  std::string source;
+};
+
+Document PyReadDocument(const std::string& path_or_json, bool is_path, const std::string& what) {
+  if (!is_path) return {PyParseJson(path_or_json), "<" + what + " dict>"};
+  const std::string file = app::ResolveResource(path_or_json);
+  YAML::Node node;
+  try {
+    node = YAML::LoadFile(file);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(file, "", "file not found or not readable");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(file, "", std::string("YAML error: ") + e.what());
+  }
+  return {YamlToJson(node), file};
+}
+
+ArmModel PyLoadArm(const std::string& path) { return ArmModel::FromYaml(app::ResolveResource(path)); }
+
+// --- model -------------------------------------------------------------------------------
+
+py::dict PyModelAt(const ArmModel& model, const std::string& arm_path, const Eigen::VectorXd& q,
+                 const std::optional<Eigen::VectorXd>& dq, double ts, bool pressure_states) {
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(model.nq());
+  ModelInspection r;
+  {
+    py::gil_scoped_release release;
+    r = InspectModel(model, q, dq ? *dq : zero, ts, pressure_states);
+  }
+  py::dict out;
+  out["arm"] = arm_path;
+  out["units"] = "SI (m, rad, s, Pa, N·m)";
+  out["q"] = r.q;
+  out["dq"] = r.dq;
+  out["ts"] = r.ts;
+  out["tip"] = Eigen::VectorXd(r.tip);
+  py::list frames;
+  for (const auto& f : r.frames) {
+    py::dict frame;
+    frame["position"] = Eigen::VectorXd(f.translation());
+    frame["rotation"] = RowMatrix(f.linear());
+    frames.append(frame);
+  }
+  out["frames"] = frames;
+  out["tip_jacobian"] = RowMatrix(r.tip_jacobian);
+  out["B"] = RowMatrix(r.B);
+  out["c"] = r.c;
+  out["g"] = r.g;
+  out["K"] = RowMatrix(r.K);
+  out["D"] = RowMatrix(r.D);
+  out["A"] = RowMatrix(r.A);
+  out["Ad"] = RowMatrix(r.Ad);
+  out["Bd"] = RowMatrix(r.Bd);
+  out["wd"] = r.wd;
+  return out;
+}
+
+// An arm model with the file it came from.
+struct PyArm {
+  ArmModel model;
+  std::string path;
+};
+
+// --- plants, estimators, controllers ------------------------------------------------------
+
+py::dict PyMeasurementDict(const Measurement& m) {
+  py::dict d;
+  d["time_s"] = m.time_s;
+  std::vector<RowMatrix> frames;
+  for (const auto& f : m.frames) frames.push_back(f.matrix());
+  d["frames"] = frames;
+  d["chamber_pressures"] = m.chamber_pressures;
+  d["q_true"] = m.q_true;
+  d["dq_true"] = m.dq_true;
+  d["tip"] = Eigen::VectorXd(MeasuredTip(m));
+  return d;
+}
+
+Eigen::VectorXd PyTip3(const std::optional<Eigen::VectorXd>& tip) {
+  if (!tip) return Eigen::Vector3d::Constant(NAN);
+  if (tip->size() != 3) throw std::invalid_argument("observation tip: expected 3 values (m)");
+  return *tip;
+}
+
+std::string PyStatusName(StepStatus s) { return ToString(s); }
+
+py::dict PyStatsDict(const ControllerStats& s) {
+  py::dict d;
+  d["status"] = std::string(ToString(s.status));
+  d["iterations"] = s.iterations;
+  d["solve_time_s"] = s.solve_time_s;
+  d["model_time_s"] = s.model_time_s;
+  d["discretize_time_s"] = s.discretize_time_s;
+  d["dare_time_s"] = s.dare_time_s;
+  d["solver_time_s"] = s.solver_time_s;
+  d["fallback"] = s.fallback;
+  d["fallback_count"] = s.fallback_count;
+  d["active_constraints"] = s.active_constraints;
+  d["saturated"] = s.saturated;
+  return d;
+}
+
+ReferencePreview PyPreview(const RowMatrix& points) {
+  if (points.cols() != 3 || points.rows() < 1)
+    throw std::invalid_argument("reference_preview: expected an (N + 1) x 3 array of tip points (m)");
+  ReferencePreview p;
+  for (int i = 0; i < points.rows(); ++i) p.points.emplace_back(points.row(i).transpose());
+  return p;
+}
+
+py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& preview_points) {
+  const ReferencePreview preview = PyPreview(preview_points);
+  Command cmd;
+  ControllerStats stats;
+  {
+    py::gil_scoped_release release;
+    std::unique_lock<std::mutex> lock(PyIpoptLock(), std::defer_lock);
+    if (c.solver() == "ipopt") lock.lock();
+    cmd = c.Compute(obs, preview);
+    stats = c.stats();
+  }
+  py::dict command;
+  command["chamber_pressures"] = cmd.chamber_pressures;
+  command["pseudo_pressures"] = cmd.pseudo_pressures;
+  return py::make_tuple(command, PyStatsDict(stats));
+}
+
+std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const std::string& options,
+                                               bool options_is_path, const PyArm& arm) {
+  YAML::Node node;
+  std::string source = "<controller options>";
+  if (options_is_path) {
+    const Document d = PyReadDocument(options, true, "controller options");
+    node = JsonToYaml(d.json);
+    source = d.source;
+  } else if (!options.empty()) {
+    node = JsonToYaml(PyParseJson(options));
+  }
+  py::gil_scoped_release release;
+  return MakeController(type, arm.model, node, source);
+}
+
+// A plant spec: {type, arm (default config/arms/sopra.yaml), options, obstacles, seed}.
+std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
+  const Document d = PyReadDocument(spec, is_path, "plant");
+  const nlohmann::json& j = d.json;
+  if (!j.is_object()) throw ConfigError(d.source, "", "expected a mapping");
+  for (const auto& [key, value] : j.items()) {
+    static const std::vector<std::string> kKeys = {"type", "name", "arm", "options", "obstacles",
+                                                   "seed", "step_s"};
+    if (std::find(kKeys.begin(), kKeys.end(), key) == kKeys.end())
+      throw ConfigError(d.source, key, "unknown key (expected type, arm, options, obstacles, seed)");
+  }
+  if (!j.contains("type") || !j["type"].is_string())
+    throw ConfigError(d.source, "type", "required: cvode or bullet");
+  ComponentSpec plant;
+  plant.type = j["type"].get<std::string>();
+  plant.name = plant.type;
+  if (j.contains("options") && !j["options"].is_null()) plant.options = j["options"];
+  std::vector<ObstacleSpec> obstacles;
+  if (j.contains("obstacles")) {
+    if (!j["obstacles"].is_array()) throw ConfigError(d.source, "obstacles", "expected a list");
+    for (std::size_t i = 0; i < j["obstacles"].size(); ++i) {
+      const auto& o = j["obstacles"][i];
+      const std::string key = "obstacles[" + std::to_string(i) + "]";
+      if (!o.is_object() || !o.contains("centre_m") || !o.contains("radius_m") ||
+          !o["centre_m"].is_array() || o["centre_m"].size() != 3 || !o["radius_m"].is_number())
+        throw ConfigError(d.source, key, "expected {centre_m: [x, y, z], radius_m: r}");
+      ObstacleSpec s;
+      for (int k = 0; k < 3; ++k) s.centre_m[k] = o["centre_m"][k].get<double>();
+      s.radius_m = o["radius_m"].get<double>();
+      obstacles.push_back(s);
+    }
+  }
+  std::uint64_t seed = 0;
+  if (j.contains("seed")) {
+    if (!j["seed"].is_number_unsigned()) throw ConfigError(d.source, "seed", "expected an integer ≥ 0");
+    seed = j["seed"].get<std::uint64_t>();
+  }
+  std::string arm = "config/arms/sopra.yaml";
+  if (j.contains("arm")) {
+    if (!j["arm"].is_string()) throw ConfigError(d.source, "arm", "expected a file name");
+    arm = j["arm"].get<std::string>();
+  }
+  const ArmModel model = PyLoadArm(arm);
+  py::gil_scoped_release release;
+  std::unique_ptr<Plant> p = MakePlantFromSpec(plant, obstacles, seed, model, d.source);
+  p->Reset(p->RestState(Eigen::VectorXd::Zero(model.nq()),
+                        Eigen::VectorXd::Zero(model.num_chambers())));
+  return p;
+}
+
+// --- scenarios, components, runs ---------------------------------------------------------
+
+Scenario PyLoadScenarioFile(const std::string& file, std::optional<std::uint64_t> seed) {
+  Scenario s = LoadScenario(app::ResolveResource(file), app::ResolveResource);
+  if (seed) s.seed = *seed;
+  return s;
+}
+
+// The components of a run, each moved into its own Python object.
+struct PyComponents {
+  std::unique_ptr<Plant> plant;
+  std::unique_ptr<Controller> controller;
+  std::unique_ptr<Estimator> estimator;
+  PlantState initial;
+  Eigen::VectorXd initial_command;
+  double p_max_pa = 0;
+};
+
+py::dict PySummaryDict(const SuiteRunSummary& s) {
+  py::dict d;
+  d["total"] = s.total;
+  d["completed"] = s.completed;
+  d["skipped"] = s.skipped;
+  d["failed"] = s.failed;
+  d["plant_failures"] = s.plant_failures;
+  d["plant_failure_runs"] = s.plant_failure_runs;
+  return d;
+}
+
+py::dict PyRunScenario(const std::string& scenario, const std::string& out,
+                     std::optional<std::uint64_t> seed, bool force, bool quiet, bool plots,
+                     bool allow_large) {
+  WorkflowResult r;
+  {
+    py::gil_scoped_release release;
+    WorkflowOptions o;
+    o.suite.quiet = quiet;
+    o.suite.limits = app::LoadAppWorkLimits(allow_large);
+    o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
+    o.report_options.plots = plots;
+    r = RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
+                        DefaultComponentFactory(), seed ? &*seed : nullptr);
+  }
+  return PySummaryDict(r.summary);
+}
+
+py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs,
+                    const std::string& shard, bool force, bool resume, bool quiet, bool report,
+                    bool plots, bool allow_large) {
+  if (force && resume) throw std::invalid_argument("--force excludes --resume");
+  if (jobs < 1) throw std::invalid_argument("--jobs: must be ≥ 1");
+  WorkflowResult r;
+  {
+    py::gil_scoped_release release;
+    WorkflowOptions o;
+    o.suite.jobs = jobs;
+    ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
+    o.suite.quiet = quiet;
+    o.suite.limits = app::LoadAppWorkLimits(allow_large);
+    o.suite.existing = force    ? ExistingOutput::kOverwrite
+                       : resume ? ExistingOutput::kResume
+                                : ExistingOutput::kRefuse;
+    o.report = report;
+    o.report_options.plots = plots;
+    r = RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource,
+                     DefaultComponentFactory());
+  }
+  py::dict d = PySummaryDict(r.summary);
+  d["reported"] = r.reported;
+  return d;
+}
+
+// log.csv as {column: array}, through the harness's own reader (schema checked).
+py::dict PyReadLog(const std::string& file) {
+  const RunLog log = ReadLogCsv(file);
+  const std::vector<std::string> cols = LogColumns(log.nq, log.num_chambers);
+  const std::size_t n = log.rows.size();
+  std::vector<Eigen::VectorXd> numeric(cols.size(), Eigen::VectorXd(n));
+  py::list status;
+  for (std::size_t k = 0; k < n; ++k) {
+    const LogRow& r = log.rows[k];
+    std::size_t c = 0;
+    numeric[c++][k] = r.time_s;
+    for (int i = 0; i < 3; ++i) numeric[c++][k] = r.ref[i];
+    for (int i = 0; i < 3; ++i) numeric[c++][k] = r.tip[i];
+    for (int i = 0; i < log.nq; ++i) numeric[c++][k] = r.q[i];
+    for (int i = 0; i < log.nq; ++i) numeric[c++][k] = r.dq[i];
+    for (int i = 0; i < log.num_chambers; ++i) numeric[c++][k] = r.p_cmd[i];
+    for (int i = 0; i < log.num_chambers; ++i) numeric[c++][k] = r.p_meas[i];
+    numeric[c++][k] = r.solve_ms;
+    status.append(r.status);
+    ++c;
+    numeric[c++][k] = r.fallback;
+    numeric[c++][k] = r.deadline_miss;
+    numeric[c++][k] = r.contacts;
+  }
+  py::dict d;
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    if (cols[c] == "status") {
+      d[py::str(cols[c])] = status;
+    } else {
+      d[py::str(cols[c])] = numeric[c];
+    }
+  }
+  return d;
+}
+
+int PyIdentify(const std::vector<std::string>& args) {
+  py::gil_scoped_release release;
+  app::CommandLine command_line;
+  std::vector<std::string> argv = {"identify"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return command_line.Run(argv);
+}
+
+}  // namespace
+}  // namespace softmpc::python
+
+PYBIND11_MODULE(_softmpc, m) {
+  using namespace softmpc;          // NOLINT: the module's one translation unit
+  using namespace softmpc::python;  // NOLINT
+  m.doc() = "softmpc: model predictive control of soft pneumatic continuum arms (C++ core)";
+
+  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const CLI::ParseError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const nlohmann::json::exception& e) {
+      const std::string what =
+          "unexpected JSON content (" + app::StripLibraryPrefix(e.what()) + ")";
+      PyErr_SetString(PyExc_RuntimeError, what.c_str());
+    }
+  });
+
+  py::class_<PyArm>(m, "ArmModel")
+      .def_static(
+          "load",
+          [](const std::string& path) {
+            const std::string file = app::ResolveResource(path);
+            return PyArm{ArmModel::FromYaml(file), file};
+          },
+          py::arg("path"))
+      .def_property_readonly("path", [](const PyArm& a) { return a.path; })
+      .def_property_readonly("name", [](const PyArm& a) { return a.model.params().name; })
+      .def_property_readonly("nq", [](const PyArm& a) { return a.model.nq(); })
+      .def_property_readonly("nu", [](const PyArm& a) { return a.model.nu(); })
+      .def_property_readonly("num_segments", [](const PyArm& a) { return a.model.num_segments(); })
+      .def_property_readonly("num_sections", [](const PyArm& a) { return a.model.num_sections(); })
+      .def_property_readonly("num_chambers", [](const PyArm& a) { return a.model.num_chambers(); })
+      .def_property_readonly("p_max", [](const PyArm& a) { return a.model.p_max(); })
+      .def(
+          "at",
+          [](const PyArm& a, const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
+             double ts, bool pressure_states) {
+            return PyModelAt(a.model, a.path, q, dq, ts, pressure_states);
+          },
+          py::arg("q"), py::arg("dq") = py::none(), py::arg("ts") = 1.0 / 15.0,
+          py::arg("pressure_states") = false);
+
+  py::class_<PlantState>(m, "PlantState")
+      .def_readonly("plant", &PlantState::plant)
+      .def_readonly("time_s", &PlantState::time_s)
+      .def_readonly("values", &PlantState::values);
+
+  py::class_<Measurement>(m, "Measurement")
+      .def_readonly("time_s", &Measurement::time_s)
+      .def_property_readonly("tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); })
+      .def_readonly("chamber_pressures", &Measurement::chamber_pressures)
+      .def_readonly("q_true", &Measurement::q_true)
+      .def_readonly("dq_true", &Measurement::dq_true)
+      .def_property_readonly("frames", [](const Measurement& x) {
+        std::vector<RowMatrix> frames;
+        for (const auto& f : x.frames) frames.push_back(f.matrix());
+        return frames;
+      })
+      .def("to_dict", &PyMeasurementDict);
+
+  py::class_<Observation>(m, "Observation")
+      .def(py::init([](const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
+                       const Eigen::VectorXd& chamber_pressures,
+                       const std::optional<Eigen::VectorXd>& tip, double time_s) {
+             Observation o;
+             o.q = q;
+             o.dq = dq ? *dq : Eigen::VectorXd::Zero(q.size());
+             o.chamber_pressures = chamber_pressures;
+             o.tip = PyTip3(tip);
+             o.time_s = time_s;
+             return o;
+           }),
+           py::arg("q"), py::arg("dq") = py::none(), py::arg("chamber_pressures"),
+           py::arg("tip") = py::none(), py::arg("time_s") = 0.0)
+      .def_readwrite("time_s", &Observation::time_s)
+      .def_readwrite("q", &Observation::q)
+      .def_readwrite("dq", &Observation::dq)
+      .def_readwrite("chamber_pressures", &Observation::chamber_pressures)
+      .def_property(
+          "tip", [](const Observation& o) { return Eigen::VectorXd(o.tip); },
+          [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); });
+
+  py::class_<Plant>(m, "Plant")
+      .def("rest_state", [](const Plant& p, const Eigen::VectorXd& q,
+                            const Eigen::VectorXd& pressures) { return p.RestState(q, pressures); },
+           py::arg("q"), py::arg("chamber_pressures"))
+      .def("reset", [](Plant& p, const PlantState& s) { p.Reset(s); }, py::arg("state"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("state", &Plant::state)
+      .def("step",
+           [](Plant& p, const Eigen::VectorXd& pressures, double dt) {
+             if (!(dt > 0) || !std::isfinite(dt))
+               throw std::invalid_argument("dt: must be > 0 (s)");
+             if (pressures.size() != 3 * p.num_segments())
+               throw std::invalid_argument("pressures: expected " +
+                                           std::to_string(3 * p.num_segments()) +
+                                           " chamber pressures (Pa), got " +
+                                           std::to_string(pressures.size()));
+             py::gil_scoped_release release;
+             return PyStatusName(p.Step(dt, pressures));
+           },
+           py::arg("pressures"), py::arg("dt"))
+      .def("measure", [](Plant& p) { return p.Measure(); })
+      .def("set_tip_force", [](Plant& p, const Eigen::Vector3d& f) { return p.SetTipForce(f); })
+      .def_property_readonly("time", &Plant::time)
+      .def_property_readonly("num_segments", &Plant::num_segments)
+      .def_property_readonly("num_contacts", [](const Plant& p) { return p.contacts().size(); })
+      .def_property_readonly("name", &Plant::name);
+
+  py::class_<Estimator>(m, "Estimator")
+      .def("reset", &Estimator::Reset, py::arg("first"))
+      .def("update", [](Estimator& e, const Measurement& x) { return e.Update(x); },
+           py::arg("measurement"))
+      .def_property_readonly("name", &Estimator::name);
+
+  py::class_<Controller>(m, "Controller")
+      .def("reset", &Controller::Reset, py::arg("first"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"))
+      .def("stats", [](const Controller& c) { return PyStatsDict(c.stats()); })
+      .def_property_readonly("period", &Controller::period)
+      .def_property_readonly("horizon", &Controller::horizon)
+      .def_property_readonly("name", &Controller::name)
+      .def_property_readonly("solver", &Controller::solver);
+
+  m.def("_make_plant", &PyMakePlantFrom, py::arg("spec"), py::arg("is_path"));
+  m.def("_make_controller", &PyMakeControllerFrom, py::arg("type"), py::arg("options"),
+        py::arg("options_is_path"), py::arg("arm"));
+  m.def("controller_types", &ControllerTypes);
+
+  py::class_<Scenario>(m, "Scenario")
+      .def_static("load", &PyLoadScenarioFile, py::arg("path"), py::arg("seed") = py::none())
+      .def_readonly("name", &Scenario::name)
+      .def_readonly("source", &Scenario::source)
+      .def_readonly("arm_file", &Scenario::arm_file)
+      .def_readonly("seed", &Scenario::seed)
+      .def_readonly("duration_s", &Scenario::duration_s)
+      .def_readonly("plant_step_s", &Scenario::plant_step_s)
+      .def_property_readonly("control_period_s", &Scenario::control_period_s)
+      .def_property_readonly("control_steps", &Scenario::control_steps)
+      .def_property_readonly("delay_model",
+                             [](const Scenario& s) { return std::string(DelayModelName(s.delay.model)); })
+      .def_property_readonly("has_faults", [](const Scenario& s) { return !s.faults.empty(); })
+      .def("reference", [](const Scenario& s, double t) { return Eigen::VectorXd(Reference(s.reference).At(t)); },
+           py::arg("t"))
+      .def("to_dict", [](const Scenario& s) { return PyToPython(ScenarioToJson(s)); });
+
+  py::class_<PyComponents>(m, "Components")
+      .def_property_readonly("initial_state", [](const PyComponents& c) { return c.initial; })
+      .def_readonly("initial_command", &PyComponents::initial_command)
+      .def_readonly("p_max_pa", &PyComponents::p_max_pa)
+      .def("take_plant", [](PyComponents& c) { return std::move(c.plant); })
+      .def("take_controller", [](PyComponents& c) { return std::move(c.controller); })
+      .def("take_estimator", [](PyComponents& c) { return std::move(c.estimator); });
+  m.def(
+      "_components",
+      [](const Scenario& s) {
+        RunComponents rc;
+        {
+          py::gil_scoped_release release;
+          rc = DefaultComponentFactory()(s);
+        }
+        auto c = std::make_unique<PyComponents>();
+        c->plant = std::move(rc.plant);
+        c->controller = std::move(rc.controller);
+        c->estimator = std::move(rc.estimator);
+        c->initial = rc.initial;
+        c->initial_command = rc.initial_command;
+        c->p_max_pa = rc.p_max_pa;
+        return c;
+      },
+      py::arg("scenario"));
+
+  m.def("_run", &PyRunScenario, py::arg("scenario"), py::arg("out"), py::arg("seed"),
+        py::arg("force"), py::arg("quiet"), py::arg("plots"), py::arg("allow_large"));
+  m.def("_suite", &PyRunSuiteOf, py::arg("suite"), py::arg("out"), py::arg("jobs"),
+        py::arg("shard"), py::arg("force"), py::arg("resume"), py::arg("quiet"),
+        py::arg("report"), py::arg("plots"), py::arg("allow_large"));
+  m.def("_read_log", &PyReadLog, py::arg("file"));
+  m.def("_identify", &PyIdentify, py::arg("args"));
+}
