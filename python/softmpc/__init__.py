@@ -35,6 +35,10 @@ from ._softmpc import (  # noqa: E402,F401
 )
 from . import _softmpc  # noqa: E402
 
+for _cls in (ArmModel, Components, ConfigError, Controller, Estimator, Measurement, Observation,
+             Plant, PlantState, Scenario):
+    _cls.__module__ = "softmpc"  # where users import them from
+
 __all__ = [
     "ArmModel", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
     "PlantState", "Scenario", "components", "controller_types", "identify", "load_scenario",
