@@ -3,7 +3,8 @@
 # build tree, and installed into the interpreter's site-packages under the install prefix.
 set(SOFTMPC_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/softmpc)
 
-pybind11_add_module(_softmpc MODULE softmpc_module.cc)
+# NO_EXTRAS: no link-time optimisation (a minute of serial LTRANS on every relink, for glue code).
+pybind11_add_module(_softmpc MODULE NO_EXTRAS softmpc_module.cc)
 target_compile_options(_softmpc PRIVATE -Wall -Wextra)
 target_link_libraries(_softmpc PRIVATE softmpc_cli)
 set_target_properties(_softmpc PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${SOFTMPC_PYTHON_PACKAGE_DIR})

@@ -236,7 +236,8 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   }
   std::uint64_t seed = 0;
   if (j.contains("seed")) {
-    if (!j["seed"].is_number_unsigned()) throw ConfigError(d.source, "seed", "expected an integer ≥ 0");
+    if (!j["seed"].is_number_integer() || j["seed"].get<std::int64_t>() < 0)
+      throw ConfigError(d.source, "seed", "expected an integer ≥ 0");
     seed = j["seed"].get<std::uint64_t>();
   }
   std::string arm = "config/arms/sopra.yaml";

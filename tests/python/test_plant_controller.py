@@ -1,0 +1,69 @@
+"""make_plant and make_controller build what the scenarios build, from a dict or a YAML file
+alike; a plant's state restores exactly; the mismatch options reach the physics."""
+import json
+
+import numpy as np
+
+import softmpc
+
+PRESSURES = np.array([30e3, 0.0, 0.0, 0.0, 20e3, 0.0])  # Pa, chambers 0..5
+
+
+def hold(plant, pressures, seconds, dt=0.01):
+    for _ in range(int(round(seconds / dt))):
+        assert plant.step(pressures, dt) == "ok"
+    return plant.measure()
+
+
+def test_plant_from_a_file_is_the_plant_from_the_dict(tmp_path):
+    spec = {"type": "cvode", "options": {"sensor": {"position_noise_m": 1e-4, "seed": 9}},
+            "seed": 7}
+    (tmp_path / "plant.yaml").write_text(json.dumps(spec))
+    a = hold(softmpc.make_plant(spec), PRESSURES, 0.5)
+    b = hold(softmpc.make_plant(tmp_path / "plant.yaml"), PRESSURES, 0.5)
+    assert np.array_equal(a.tip, b.tip) and np.array_equal(a.q_true, b.q_true)
+    # The spec's seed (the run seed) drives the noise, as in a scenario.
+    c = hold(softmpc.make_plant({**spec, "seed": 8}), PRESSURES, 0.5)
+    assert np.array_equal(a.q_true, c.q_true) and not np.array_equal(a.tip, c.tip)
+
+
+def test_a_restored_state_continues_exactly():
+    plant = softmpc.make_plant({"type": "cvode"})
+    hold(plant, PRESSURES, 0.3)
+    saved = plant.state()
+    first = hold(plant, 0.5 * PRESSURES, 0.3)
+    plant.reset(saved)
+    assert plant.time == saved.time_s
+    again = hold(plant, 0.5 * PRESSURES, 0.3)
+    assert np.array_equal(first.q_true, again.q_true) and first.time_s == again.time_s
+
+
+def test_a_stiffer_plant_bends_less():
+    matched = hold(softmpc.make_plant({"type": "cvode"}), PRESSURES, 3.0)
+    stiffer = hold(softmpc.make_plant({"type": "cvode", "options": {
+        "mismatch": {"stiffness_scale": 1.2}}}), PRESSURES, 3.0)
+    bend = lambda m: np.linalg.norm(m.q_true)  # noqa: E731
+    assert bend(matched) > 0.1 and np.linalg.norm(matched.dq_true) < 1e-2  # settled, bent
+    # Statics K q + g(q) = A p: the stiffness alone would give 1/1.2 of the curvature; gravity,
+    # which pulls the hanging arm straight, is the same in both and keeps the ratio above that.
+    assert 1 / 1.2 < bend(stiffer) / bend(matched) < 0.95
+
+
+def test_controller_from_a_file_is_the_controller_from_the_dict(tmp_path):
+    options = {"period_s": 1 / 15, "horizon": 5}
+    (tmp_path / "mpc.yaml").write_text(json.dumps(options))
+    plant = softmpc.make_plant({"type": "cvode"})
+    m = plant.measure()
+    obs = softmpc.Observation(q=m.q_true, dq=m.dq_true, chamber_pressures=m.chamber_pressures,
+                              tip=m.tip)
+    ref = np.tile([0.05, 0.0, -0.27], (6, 1))
+    commands = []
+    for opts in (options, tmp_path / "mpc.yaml"):
+        ctrl = softmpc.make_controller("robust_mpc", opts)
+        assert ctrl.horizon == 5
+        ctrl.reset(obs)
+        command, stats = ctrl.compute(obs, ref)
+        assert stats["status"] in ("solved", "acceptable")
+        commands.append(command["chamber_pressures"])
+    assert np.array_equal(commands[0], commands[1])
+    assert np.all(commands[0] >= 0) and np.any(commands[0] > 0)  # it pushes towards +x
