@@ -34,13 +34,17 @@ class Ticker:
 
 
 def test_another_thread_runs_during_a_run(tmp_path):
-    scenario = write_scenario(tmp_path / "short_circle.yaml", duration_s=2.0)
-    with Ticker() as ticker:
-        t0 = time.monotonic()
-        result = softmpc.run(scenario, out=tmp_path / "out")
-        t1 = time.monotonic()
-    assert len(result["log"]["time_s"]) == 30
-    assert t1 - t0 > 0.2, "the run was too short to tell"
+    # A run long enough to tell (a faster machine gets a longer one).
+    for duration_s in (2.0, 8.0, 32.0):
+        scenario = write_scenario(tmp_path / f"circle_{duration_s:g}.yaml", duration_s=duration_s)
+        with Ticker() as ticker:
+            t0 = time.monotonic()
+            result = softmpc.run(scenario, out=tmp_path / f"out_{duration_s:g}")
+            t1 = time.monotonic()
+        if t1 - t0 > 0.3:
+            break
+    assert len(result["log"]["time_s"]) == round(duration_s * 15)
+    assert t1 - t0 > 0.3, "the run was too short to tell"
     assert ticker.inside(t0, t1) >= 10
 
 
