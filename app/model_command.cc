@@ -15,7 +15,7 @@ namespace {
 struct ModelArgs {
   std::string arm = "config/arms/sopra.yaml";
   std::string q, dq;
-  double ts = 1.0 / 15.0;
+  double ts = kInspectionDefaultTs_s;
   bool json = false;
   bool pressure_states = false;
 };

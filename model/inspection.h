@@ -25,6 +25,10 @@ struct ModelInspection {
   Eigen::VectorXd wd;
 };
 
+/// The sample time `softmpc model` and ArmModel.at() discretise with unless told (15 Hz, the
+/// paper's control rate).
+constexpr double kInspectionDefaultTs_s = 1.0 / 15.0;
+
 /// Evaluates the model at (q, dq) and discretises it with sample time ts (with the valves'
 /// pseudo-pressure lag states when pressure_states; τ of the first valve). Throws
 /// std::invalid_argument for q or dq of the wrong size or not finite, or ts not > 0.

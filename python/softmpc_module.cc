@@ -408,10 +408,11 @@ PYBIND11_MODULE(_softmpc, m) {
       .def(
           "at",
           [](const PyArm& a, const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
-             double ts, bool pressure_states) {
-            return PyModelAt(a.model, a.path, q, dq, ts, pressure_states);
+             std::optional<double> ts, bool pressure_states) {
+            return PyModelAt(a.model, a.path, q, dq, ts ? *ts : kInspectionDefaultTs_s,
+                             pressure_states);
           },
-          py::arg("q"), py::arg("dq") = py::none(), py::arg("ts") = 1.0 / 15.0,
+          py::arg("q"), py::arg("dq") = py::none(), py::arg("ts") = py::none(),
           py::arg("pressure_states") = false);
 
   py::class_<PlantState>(m, "PlantState")

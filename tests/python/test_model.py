@@ -67,3 +67,14 @@ def test_model_rejects_a_state_of_the_wrong_size():
         model.at(np.zeros(model.nq + 1))
     with pytest.raises(ValueError, match="ts: must be > 0"):
         model.at(np.zeros(model.nq), ts=-1.0)
+
+
+def test_defaults_are_the_commands(softmpc_bin):
+    """dq and ts left out (None) mean what leaving out --dq and --ts means."""
+    model = softmpc.ArmModel.load(ARM)
+    q = np.linspace(-0.4, 0.5, model.nq)
+    code, out, err = cli(softmpc_bin, "model", "--arm", ARM, "--q", ",".join(map(repr, q)),
+                         "--json")
+    assert code == 0, err
+    assert_same(model.at(q), as_arrays(json.loads(out)))
+    assert_same(model.at(q, None, None), as_arrays(json.loads(out)))
