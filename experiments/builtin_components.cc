@@ -37,6 +37,13 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
                     fmt::format("plant type '{}' is not available in this build", plant.type));
 }
 
+std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator, bool,
+                                                 const ArmModel&, const std::string& source) {
+  throw ConfigError(source, "estimator.type",
+                    fmt::format("estimator type '{}' is not available in this build",
+                                estimator.type));
+}
+
 ComponentFactory DefaultComponentFactory() {
   return [](const Scenario& s) -> RunComponents {
     throw ConfigError(s.source, "plant.type",
@@ -155,21 +162,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
 }
 
 std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
-  if (s.estimator.type == "truth") {
-    if (s.plant.type != "cvode") {
-      throw ConfigError(s.source, "estimator.type",
-                        "truth needs a plant with ground-truth q (cvode)");
-    }
-    return std::make_unique<TruthEstimator>();
-  }
-  if (s.estimator.type != "default") {
-    throw ConfigError(
-        s.source, "estimator.type",
-        fmt::format("unknown estimator type '{}' (expected default or truth)", s.estimator.type));
-  }
-  const EstimatorOptions opts =
-      EstimatorOptionsFromYaml(JsonToYaml(s.estimator.options), s.source + " (estimator.options)");
-  return std::make_unique<StateEstimatorAdapter>(arm, opts);
+  return MakeEstimatorFromSpec(s.estimator, s.plant.type == "cvode", arm, s.source);
 }
 
 }  // namespace
@@ -205,6 +198,26 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
   throw ConfigError(
       source, "plant.type",
       fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", plant.type));
+}
+
+std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,
+                                                 bool plant_has_truth, const ArmModel& arm,
+                                                 const std::string& source) {
+  if (estimator.type == "truth") {
+    if (!plant_has_truth) {
+      throw ConfigError(source, "estimator.type",
+                        "truth needs a plant with ground-truth q (cvode)");
+    }
+    return std::make_unique<TruthEstimator>();
+  }
+  if (estimator.type != "default") {
+    throw ConfigError(
+        source, "estimator.type",
+        fmt::format("unknown estimator type '{}' (expected default or truth)", estimator.type));
+  }
+  const EstimatorOptions opts =
+      EstimatorOptionsFromYaml(JsonToYaml(estimator.options), source + " (estimator.options)");
+  return std::make_unique<StateEstimatorAdapter>(arm, opts);
 }
 
 ComponentFactory DefaultComponentFactory() {

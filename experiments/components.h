@@ -27,6 +27,13 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
                                          std::uint64_t seed, const ArmModel& arm,
                                          const std::string& source);
 
+/// The estimator of a scenario's `estimator` section: default (the plants' StateEstimator on
+/// the measured frames, with its options) or truth (the measurement's q_true, refused unless
+/// plant_has_truth). Throws ConfigError naming `source` for an unknown type or bad options.
+std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,
+                                                 bool plant_has_truth, const ArmModel& arm,
+                                                 const std::string& source);
+
 /// Types this build can construct (the plants and controllers linked in).
 std::vector<std::string> AvailablePlantTypes();
 std::vector<std::string> AvailableControllerTypes();

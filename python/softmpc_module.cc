@@ -421,6 +421,26 @@ PYBIND11_MODULE(_softmpc, m) {
       .def_readonly("values", &PlantState::values);
 
   py::class_<Measurement>(m, "Measurement")
+      .def(py::init([](const std::vector<RowMatrix>& frames, const Eigen::VectorXd& pressures,
+                       double time_s, const std::optional<Eigen::VectorXd>& q_true,
+                       const std::optional<Eigen::VectorXd>& dq_true) {
+             Measurement x;
+             x.time_s = time_s;
+             for (std::size_t i = 0; i < frames.size(); ++i) {
+               if (frames[i].rows() != 4 || frames[i].cols() != 4)
+                 throw std::invalid_argument("frames[" + std::to_string(i) +
+                                             "]: expected a 4 x 4 homogeneous transform");
+               Eigen::Isometry3d f = Eigen::Isometry3d::Identity();
+               f.matrix() = frames[i];
+               x.frames.push_back(f);
+             }
+             x.chamber_pressures = pressures;
+             if (q_true) x.q_true = *q_true;
+             if (dq_true) x.dq_true = *dq_true;
+             return x;
+           }),
+           py::arg("frames"), py::arg("chamber_pressures"), py::arg("time_s") = 0.0,
+           py::arg("q_true") = py::none(), py::arg("dq_true") = py::none())
       .def_readonly("time_s", &Measurement::time_s)
       .def_property_readonly("tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); })
       .def_readonly("chamber_pressures", &Measurement::chamber_pressures)
@@ -485,7 +505,7 @@ PYBIND11_MODULE(_softmpc, m) {
   py::class_<Estimator>(m, "Estimator")
       .def("reset", &Estimator::Reset, py::arg("first"))
       .def("update", [](Estimator& e, const Measurement& x) { return e.Update(x); },
-           py::arg("measurement"))
+           py::arg("measurement"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("name", &Estimator::name);
 
   py::class_<Controller>(m, "Controller")
@@ -498,6 +518,14 @@ PYBIND11_MODULE(_softmpc, m) {
       .def_property_readonly("name", &Controller::name)
       .def_property_readonly("solver", &Controller::solver);
 
+  m.def(
+      "_make_estimator",
+      [](const std::string& type, const std::string& options, const PyArm& arm) {
+        ComponentSpec spec{type, type, options.empty() ? nlohmann::json::object()
+                                                       : PyParseJson(options)};
+        return MakeEstimatorFromSpec(spec, true, arm.model, "<estimator>");
+      },
+      py::arg("type"), py::arg("options"), py::arg("arm"));
   m.def("_make_plant", &PyMakePlantFrom, py::arg("spec"), py::arg("is_path"));
   m.def("_make_controller", &PyMakeControllerFrom, py::arg("type"), py::arg("options"),
         py::arg("options_is_path"), py::arg("arm"));

@@ -42,7 +42,7 @@ for _cls in (ArmModel, Components, ConfigError, Controller, Estimator, Measureme
 __all__ = [
     "ArmModel", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
     "PlantState", "Scenario", "components", "controller_types", "identify", "load_scenario",
-    "make_controller", "make_plant", "preview", "read_run", "run", "suite", "DATA_DIR",
+    "make_controller", "make_estimator", "make_plant", "preview", "read_run", "run", "suite", "DATA_DIR",
 ]
 
 _DEFAULT_ARM = "config/arms/sopra.yaml"
@@ -83,6 +83,15 @@ def make_controller(type, options=None, arm=_DEFAULT_ARM):
     if _is_path(options):
         return _softmpc._make_controller(type, os.fspath(options), True, model)
     return _softmpc._make_controller(type, _json(dict(options)), False, model)
+
+
+def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
+    """The state estimator of a scenario's `estimator` section: "default" (the plants'
+    StateEstimator on the measured frames; options as config/plants/estimator.yaml) or "truth"
+    (the measurement's q_true). estimator.reset(m) then estimator.update(m) → Observation, for
+    Measurement(frames, chamber_pressures, time_s) built from your motion capture."""
+    model = arm if isinstance(arm, ArmModel) else ArmModel.load(os.fspath(arm))
+    return _softmpc._make_estimator(type, "" if options is None else _json(dict(options)), model)
 
 
 def _scenario_file(scenario, directory):

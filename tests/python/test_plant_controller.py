@@ -3,6 +3,7 @@ alike; a plant's state restores exactly; the mismatch options reach the physics.
 import json
 
 import numpy as np
+import pytest
 
 import softmpc
 
@@ -67,3 +68,25 @@ def test_controller_from_a_file_is_the_controller_from_the_dict(tmp_path):
         commands.append(command["chamber_pressures"])
     assert np.array_equal(commands[0], commands[1])
     assert np.all(commands[0] >= 0) and np.any(commands[0] > 0)  # it pushes towards +x
+
+
+def test_estimator_on_motion_capture_frames():
+    """The default estimator recovers q from the frames alone (a Measurement built as from a
+    motion-capture system, no q_true in it), as it does on the plant's own measurement."""
+    plant = softmpc.make_plant({"type": "cvode"})
+    m = hold(plant, PRESSURES, 1.0)
+    mocap = softmpc.Measurement(m.frames, m.chamber_pressures, time_s=m.time_s)
+    assert mocap.q_true.size == 0 and np.array_equal(mocap.tip, m.tip)
+    observations = []
+    for measurement in (m, mocap):
+        est = softmpc.make_estimator("default")
+        est.reset(measurement)
+        observations.append(est.update(measurement))
+    assert np.array_equal(observations[0].q, observations[1].q)
+    assert np.linalg.norm(m.q_true) > 0.1
+    assert np.allclose(observations[1].q, m.q_true, atol=1e-6)
+    truth = softmpc.make_estimator("truth")
+    truth.reset(m)
+    assert np.array_equal(truth.update(m).q, m.q_true)
+    with pytest.raises(softmpc.ConfigError, match="unknown estimator type 'kalman'"):
+        softmpc.make_estimator("kalman")
