@@ -1,7 +1,7 @@
 // The compiled part of the Python module `softmpc` (docs/python.md): the arm model, plants,
 // controllers, estimators, scenarios and their components, runs and suites, and the command
 // line's identify, each through the C++ code the command line uses. python/softmpc/__init__.py
-// is the public face; this file's names start with what it wraps.
+// is the public face; the names it wraps start with an underscore here.
 //
 // The GIL is released around every call that integrates, solves, runs or fits. Ipopt (MUMPS) is
 // not thread-safe, so the compute() of controllers whose back-end is Ipopt is serialised by one
