@@ -1,7 +1,8 @@
 // `softmpc paper --out DIR [--only circle,...]`: the paper's simulated figures (reports/paper.h),
 // each a suite run into DIR/<figure>/ with its summary and plots, then DIR/paper.md (tables and
 // the paper's claims checked on our runs) and DIR/paper_summary.csv (every run, with a figure
-// column). Prints each figure's comparison table and claims.
+// column), DIR/paper.html (the same with every figure's plots and arm strips) and each
+// figure's summary.html with its claims. Prints each figure's comparison table and claims.
 #include <fmt/core.h>
 
 #include <memory>
@@ -12,6 +13,7 @@
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "experiments/output.h"
+#include "reports/html.h"
 #include "reports/paper.h"
 #include "reports/workflow.h"
 
@@ -50,6 +52,26 @@ std::vector<PaperFigure> Selected(const std::string& only, bool given) {
   return out;
 }
 
+// One figure's section of paper.html: its tables, claims, plots and arm strips, linked under
+// <figure>/, and a link to the figure's own summary.html.
+std::string FigureHtml(const std::filesystem::path& out, const PaperFigure& f,
+                       const std::vector<RunRecord>& runs, const std::string& claims) {
+  std::string table = FormatSummaryMarkdown(runs);
+  table = table.substr(table.find("\n## "));
+  std::string html = fmt::format("<h1>Figure: {} ({})</h1>\n<p><a href=\"{}/summary.html\">{}/"
+                                 "summary.html</a></p>\n",
+                                 HtmlEscape(f.name), HtmlEscape(f.description),
+                                 HtmlEscape(f.name), HtmlEscape(f.name));
+  html += MarkdownToHtml(table, [&](const std::string& heading) {
+    for (const auto& r : runs) {
+      if (heading == r.scenario.name + " on " + r.scenario.plant.name)
+        return GroupFiguresHtml(out / f.name, f.name + "/", r.scenario.name, r.scenario.plant.name);
+    }
+    return std::string();
+  });
+  return html + "<h2>Claims</h2>\n" + MarkdownToHtml(claims);
+}
+
 CommandRegistrar registrar("paper", [](CLI::App& parent) {
   auto args = std::make_shared<PaperArgs>();
   CLI::App* cmd = parent.add_subcommand(
@@ -86,7 +108,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
         md +=
             fmt::format("softmpc {}; runs, summaries and plots per figure in the subdirectories.\n",
                         GitRevision());
-        std::string csv;
+        std::string csv, html_sections;
         bool all_pass = true, failed_runs = false;
         int incomplete_runs = 0;
         for (const auto& f : figures) {
@@ -104,6 +126,9 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
           }
           const std::vector<ClaimCheck> claims = CheckClaims(f.name, runs);
           for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
+          // The figure's page with its claims (the report wrote it before they were checked).
+          WriteSummaryHtml(out / f.name, runs, FormatClaims(claims), r.report.notes);
+          html_sections += FigureHtml(out, f, runs, FormatClaims(claims));
           std::string table = FormatSummaryMarkdown(runs);
           table = table.substr(table.find("\n## "));  // drop the document title
           const std::string section =
@@ -122,6 +147,11 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
         }
         std::filesystem::create_directories(out);
         WriteFileAtomic(out / "paper.md", md);
+        WriteFileAtomic(out / "paper.html",
+                        HtmlPage("The paper's simulated figures, reproduced",
+                                 fmt::format("<h1>The paper's simulated figures, reproduced</h1>\n"
+                                             "<p>softmpc {}.</p>\n{}",
+                                             HtmlEscape(GitRevision()), html_sections)));
         if (!csv.empty()) WriteFileAtomic(out / "paper_summary.csv", csv);
         fmt::print("\nwrote {}/paper.md, {}/paper_summary.csv and one directory per figure\n",
                    args->out, args->out);

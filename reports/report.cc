@@ -1,9 +1,6 @@
 #include "reports/report.h"
 
-#include <fcntl.h>
 #include <fmt/core.h>
-#include <spawn.h>
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -15,8 +12,9 @@
 
 #include "experiments/output.h"
 #include "experiments/suite_runner.h"
-
-extern char** environ;
+#include "reports/arm_pictures.h"
+#include "reports/gnuplot.h"
+#include "reports/html.h"
 
 namespace softmpc {
 
@@ -275,77 +273,118 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
 
 namespace {
 
-bool RunGnuplot(const std::string& exe, const fs::path& dir, const fs::path& script,
-                std::string* why) {
-  pid_t pid = 0;
-  std::string script_s = script.string();
-  std::vector<char*> argv{const_cast<char*>(exe.c_str()), const_cast<char*>(script_s.c_str()),
-                          nullptr};
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  // gnuplot resolves relative paths against its working directory: run it in the plot dir.
-  posix_spawn_file_actions_addchdir_np(&actions, dir.c_str());
-  const int rc = posix_spawnp(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    *why = fmt::format("cannot run '{}': {}", exe, std::strerror(rc));
-    return false;
+// Every controller of the runs, in first-appearance order: its index picks its colour.
+std::map<std::string, int> ControllerIndex(const std::vector<RunRecord>& runs) {
+  std::map<std::string, int> index;
+  for (const auto& r : runs) {
+    const std::string& c = r.scenario.controller.name;
+    if (!index.count(c)) index.emplace(c, static_cast<int>(index.size()));
   }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    *why = fmt::format("'{} {}' failed (exit status {})", exe, script_s,
-                       WIFEXITED(status) ? WEXITSTATUS(status) : -1);
-    return false;
-  }
-  return true;
+  return index;
 }
 
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
-  return q + "'";
+// Columns of the per-controller .dat files (1-based, as gnuplot counts).
+struct DatColumns {
+  int nq = 0, nc = 0;
+  static constexpr int kTime = 1, kRefX = 2, kRefY = 3, kTipX = 4, kTipY = 5, kErrM = 6,
+                       kErrMm = 7, kRefZ = 8, kTipZ = 9, kSolveMs = 10, kFirstQ = 11;
+  int q(int i) const { return kFirstQ + i; }
+  int dq(int i) const { return kFirstQ + nq + i; }
+  int p_cmd(int j) const { return kFirstQ + 2 * nq + j; }
+  int p_meas(int j) const { return kFirstQ + 2 * nq + nc + j; }
+};
+
+std::string DatFile(const RunRecord& r) {
+  std::string dat =
+      "# time_s ref_x_m ref_y_m tip_x_m tip_y_m err_m err_mm ref_z_m tip_z_m solve_ms";
+  for (int i = 0; i < r.log.nq; ++i) dat += fmt::format(" q{}_rad", i);
+  for (int i = 0; i < r.log.nq; ++i) dat += fmt::format(" dq{}_radps", i);
+  for (int j = 0; j < r.log.num_chambers; ++j) dat += fmt::format(" p_cmd{}_kPa", j);
+  for (int j = 0; j < r.log.num_chambers; ++j) dat += fmt::format(" p_meas{}_kPa", j);
+  dat += "\n";
+  for (const auto& row : r.log.rows) {
+    const double err = (row.tip - row.ref).norm();
+    dat += fmt::format("{} {} {} {} {} {} {} {} {} {}", row.time_s, row.ref.x(), row.ref.y(),
+                       row.tip.x(), row.tip.y(), err, 1e3 * err, row.ref.z(), row.tip.z(),
+                       row.solve_ms);
+    for (int i = 0; i < r.log.nq; ++i) dat += fmt::format(" {}", row.q[i]);
+    for (int i = 0; i < r.log.nq; ++i) dat += fmt::format(" {}", row.dq[i]);
+    for (int j = 0; j < r.log.num_chambers; ++j) dat += fmt::format(" {}", 1e-3 * row.p_cmd[j]);
+    for (int j = 0; j < r.log.num_chambers; ++j) dat += fmt::format(" {}", 1e-3 * row.p_meas[j]);
+    dat += "\n";
+  }
+  return dat;
 }
 
 }  // namespace
 
+const std::vector<PlotKind>& PlotKinds() {
+  static const std::vector<PlotKind> kinds = {
+      {"xy", "tip path from above against the reference, obstacles drawn"},
+      {"error", "tracking error (mm) over time"},
+      {"z", "tip height z against the reference's (m)"},
+      {"pressure", "chamber pressures, commanded (solid) and measured (dashed), against 0 and p_max"},
+      {"q", "curvature q (rad) and its rate q̇ (rad/s), per coordinate"},
+      {"solve", "solve time against the control period (ms)"},
+  };
+  return kinds;
+}
+
+std::string PlotStem(const std::string& scenario, const std::string& plant) {
+  return fmt::format("{}__{}", scenario, plant);
+}
+
 bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                 const PlotOptions& options, std::string* why) {
   fs::create_directories(plot_dir);
-  bool ok = true;
+  const std::map<std::string, int> colour_of = ControllerIndex(runs);
   for (const auto& g : GroupRuns(runs)) {
-    const std::string stem = fmt::format("{}__{}", g.scenario, g.plant);
-    // One data file per controller (its first seed): t ref_x ref_y tip_x tip_y err_3d.
-    std::vector<std::pair<std::string, std::string>> series;  // controller, file
+    const std::string stem = PlotStem(g.scenario, g.plant);
+    // One data file per controller (its first seed).
+    struct Series {
+      std::string controller, file, colour;
+      const RunRecord* run;
+    };
+    std::vector<Series> series;
     const RunRecord* first = g.by_controller.at(g.controllers.front()).front();
     for (const auto& c : g.controllers) {
       const RunRecord* r = g.by_controller.at(c).front();
-      std::string dat = "# time_s ref_x_m ref_y_m tip_x_m tip_y_m err_m\n";
-      for (const auto& row : r->log.rows) {
-        dat += fmt::format("{} {} {} {} {} {}\n", row.time_s, row.ref.x(), row.ref.y(), row.tip.x(),
-                           row.tip.y(), (row.tip - row.ref).norm());
-      }
       const std::string file = fmt::format("{}__{}.dat", stem, c);
-      WriteFileAtomic(plot_dir / file, dat);
-      series.emplace_back(c, file);
+      WriteFileAtomic(plot_dir / file, DatFile(*r));
+      series.push_back({c, file, ControllerColour(colour_of.at(c)), r});
     }
+    DatColumns col;
+    col.nq = first->log.nq;
+    col.nc = first->log.num_chambers;
+    for (const auto& s : series) {
+      col.nq = std::min(col.nq, s.run->log.nq);
+      col.nc = std::min(col.nc, s.run->log.num_chambers);
+    }
+    auto style = [](const Series& s, const char* extra = "") {
+      return fmt::format("with lines lw 1.5 {} lc rgb {} title {}", extra, GnuplotQuote(s.colour),
+                         GnuplotQuote(s.controller));
+    };
+    auto untitled = [](const Series& s, const char* extra) {
+      return fmt::format("with lines lw 1.2 {} lc rgb {} notitle", extra, GnuplotQuote(s.colour));
+    };
+    const std::string where = fmt::format("{} on {}", g.scenario, g.plant);
     std::string gp;
     gp += "set datafile commentschars '#'\n";
-    gp += "set grid\nset key outside right\n";
-    auto terminals = [&](const std::string& kind, const std::string& body) {
+    gp += "set grid\nset key outside right noenhanced\n";
+    auto terminals = [&](const std::string& kind, const std::string& body, int w, int h) {
       if (options.png) {
-        gp += fmt::format("set terminal pngcairo size 900,700 noenhanced\nset output {}\n{}",
-                          Quote(stem + "_" + kind + ".png"), body);
+        gp += fmt::format("set terminal pngcairo size {},{} noenhanced\nset output {}\n{}", w, h,
+                          GnuplotQuote(stem + "_" + kind + ".png"), body);
       }
       if (options.svg) {
-        gp += fmt::format("set terminal svg size 900,700 noenhanced\nset output {}\n{}",
-                          Quote(stem + "_" + kind + ".svg"), body);
+        gp += fmt::format("set terminal svg size {},{} noenhanced\nset output {}\n{}", w, h,
+                          GnuplotQuote(stem + "_" + kind + ".svg"), body);
       }
     };
+    const int w = options.width_px, h = options.height_px;
     std::string xy =
         fmt::format("set title {}\nset xlabel 'x (m)'\nset ylabel 'y (m)'\nset size ratio -1\n",
-                    Quote(fmt::format("{} on {}: tip path (xy)", g.scenario, g.plant)));
+                    GnuplotQuote(where + ": tip path (xy)"));
     xy += "unset object\n";
     int obj = 1;
     for (const auto& ob : first->scenario.obstacles) {
@@ -354,35 +393,130 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
           "rgb 'black'\n",
           obj++, ob.centre_m.x(), ob.centre_m.y(), ob.radius_m);
     }
-    xy += fmt::format("plot {} using 2:3 with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
-                      Quote(series.front().second));
-    for (const auto& [c, file] : series)
-      xy += fmt::format(", {} using 4:5 with lines lw 1.5 title {}", Quote(file), Quote(c));
-    xy += "\n";
-    terminals("xy", xy);
-    std::string err = fmt::format(
-        "set title {}\nset xlabel 'time (s)'\nset ylabel 'tracking error (m)'\nset size "
-        "noratio\nunset object\n",
-        Quote(fmt::format("{} on {}: tracking error", g.scenario, g.plant)));
-    err += "plot ";
-    for (std::size_t i = 0; i < series.size(); ++i) {
-      err += fmt::format("{}{} using 1:6 with lines lw 1.5 title {}", i ? ", " : "",
-                         Quote(series[i].second), Quote(series[i].first));
+    xy += fmt::format("plot {} using {}:{} with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
+                      GnuplotQuote(series.front().file), DatColumns::kRefX, DatColumns::kRefY);
+    for (const auto& s : series)
+      xy += fmt::format(", {} using {}:{} {}", GnuplotQuote(s.file), DatColumns::kTipX,
+                        DatColumns::kTipY, style(s));
+    xy += "\nunset object\nset size noratio\n";
+    terminals("xy", xy, w, h);
+
+    auto over_time = [&](const std::string& title, const std::string& ylabel, int column) {
+      std::string p = fmt::format("set title {}\nset xlabel 'time (s)'\nset ylabel {}\nplot ",
+                                  GnuplotQuote(where + ": " + title), GnuplotQuote(ylabel));
+      for (std::size_t i = 0; i < series.size(); ++i)
+        p += fmt::format("{}{} using 1:{} {}", i ? ", " : "", GnuplotQuote(series[i].file), column,
+                         style(series[i]));
+      return p + "\n";
+    };
+    terminals("error", over_time("tracking error", "tracking error (mm)", DatColumns::kErrMm), w, h);
+
+    std::string z = over_time("tip height", "z (m)", DatColumns::kTipZ);
+    z.pop_back();
+    z += fmt::format(", {} using 1:{} with lines lw 2 dt 2 lc rgb 'black' title 'reference'\n",
+                     GnuplotQuote(series.front().file), DatColumns::kRefZ);
+    terminals("z", z, w, h);
+
+    // Chamber pressures: one panel per chamber, the limits as black lines.
+    const double p_max_kpa = 1e-3 * first->p_max_pa;
+    const int pcols = std::max(1, std::min(col.nc, 3));
+    const int prows = std::max(1, (col.nc + pcols - 1) / pcols);
+    std::string pr = fmt::format("set multiplot layout {},{} title {}\nset xlabel 'time (s)'\n",
+                                 prows, pcols,
+                                 GnuplotQuote(where + ": chamber pressures, commanded (solid) and "
+                                                      "measured (dashed)"));
+    pr += fmt::format("set ylabel 'pressure (kPa)'\nset yrange [{}:{}]\n", -0.05 * p_max_kpa,
+                      1.1 * p_max_kpa);
+    for (int j = 0; j < col.nc; ++j) {
+      pr += fmt::format("set title 'chamber {} (segment {})'\n", j, j / 3);
+      pr += j == 0 ? "set key below\n" : "unset key\n";
+      pr += fmt::format(
+          "plot {} with lines lw 1 dt 3 lc rgb 'black' title 'limits (0, p_max)', {} with lines "
+          "lw 1 dt 3 lc rgb 'black' notitle",
+          p_max_kpa, 0);
+      for (const auto& s : series) {
+        pr += fmt::format(", {} using 1:{} {}", GnuplotQuote(s.file), col.p_cmd(j), style(s));
+        pr += fmt::format(", {} using 1:{} {}", GnuplotQuote(s.file), col.p_meas(j),
+                          untitled(s, "dt 2"));
+      }
+      pr += "\n";
     }
-    err += "\n";
-    terminals("error", err);
+    pr += "unset multiplot\nset yrange [*:*]\nset key outside right\n";
+    terminals("pressure", pr, w * pcols / 2 + w / 2, h * prows / 2 + h / 3);
+
+    // q (top row) and q̇ (bottom row), one column per coordinate.
+    std::string qp = fmt::format("set multiplot layout 2,{} title {}\nset xlabel 'time (s)'\n",
+                                 std::max(1, col.nq), GnuplotQuote(where + ": q and q̇"));
+    for (int row = 0; row < 2; ++row) {
+      for (int i = 0; i < col.nq; ++i) {
+        const bool rate = row == 1;
+        const std::string what = fmt::format("{}{} of section {}", rate ? "rate of " : "",
+                                             i % 2 == 0 ? "θx" : "θy", i / 2);
+        qp += fmt::format("set title '{}{}: {}'\nset ylabel '{}'\n", rate ? "dq" : "q", i, what,
+                          rate ? "rad/s" : "rad");
+        qp += row == 0 && i == 0 ? "set key below\n" : "unset key\n";
+        qp += "plot ";
+        for (std::size_t k = 0; k < series.size(); ++k)
+          qp += fmt::format("{}{} using 1:{} {}", k ? ", " : "", GnuplotQuote(series[k].file),
+                            rate ? col.dq(i) : col.q(i), style(series[k]));
+        qp += "\n";
+      }
+    }
+    qp += "unset multiplot\nset key outside right\n";
+    terminals("q", qp, std::max(w, w * col.nq / 2), h * 4 / 3);
+
+    // Solve time against each controller's own period.
+    std::string sv = over_time("solve time against the control period", "time (ms)",
+                               DatColumns::kSolveMs);
+    sv.pop_back();
+    for (const auto& s : series)
+      sv += fmt::format(", {} with lines lw 1 dt 4 lc rgb {} title {}", 1e3 * s.run->scenario.control_period_s(),
+                        GnuplotQuote(s.colour), GnuplotQuote(s.controller + " period"));
+    sv += "\n";
+    terminals("solve", sv, w, h);
+
     gp += "unset output\n";
     const fs::path script = plot_dir / (stem + ".gp");
     WriteFileAtomic(script, gp);
-    std::string problem;
-    const bool this_ok = RunGnuplot(options.gnuplot, plot_dir, script.filename(), &problem);
-    if (!this_ok) {
-      ok = false;
-      *why = problem;
-      break;
-    }
+    if (!RunGnuplot(options.gnuplot, plot_dir, script.filename(), why)) return false;
   }
-  return ok;
+  return true;
+}
+
+std::string ArmStripFile(const std::string& scenario, const std::string& plant) {
+  return PlotStem(scenario, plant) + "_arm.png";
+}
+
+bool WriteArmStrips(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
+                    const PlotOptions& options, std::vector<std::string>* notes,
+                    std::string* why) {
+  const std::map<std::string, int> colour_of = ControllerIndex(runs);
+  for (const auto& g : GroupRuns(runs)) {
+    std::vector<const RunRecord*> firsts;
+    std::vector<std::string> colours;
+    std::string problem;
+    for (const auto& c : g.controllers) {
+      const RunRecord* r = g.by_controller.at(c).front();
+      try {
+        RunArm(*r);
+      } catch (const std::exception& e) {
+        problem = e.what();
+        break;
+      }
+      firsts.push_back(r);
+      colours.push_back(ControllerColour(colour_of.at(c)));
+    }
+    const std::string where = fmt::format("{} on {}", g.scenario, g.plant);
+    if (!problem.empty()) {
+      notes->push_back(fmt::format("no arm strip for {}: {}", where, problem));
+      continue;
+    }
+    ArmPictureOptions o = options.arm;
+    o.gnuplot = options.gnuplot;
+    if (!WriteArmStrip(firsts, colours, plot_dir / ArmStripFile(g.scenario, g.plant), o, why))
+      return false;
+  }
+  return true;
 }
 
 ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
@@ -393,8 +527,13 @@ ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
   result.runs = static_cast<int>(runs.size());
   WriteFileAtomic(dir / "summary.csv", FormatSummaryCsv(runs));
   WriteFileAtomic(dir / "summary.md", FormatSummaryMarkdown(runs));
-  if (options.plots)
+  if (options.plots) {
     result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
+    if (result.plots_ok && options.plot.arm_strips)
+      result.plots_ok = WriteArmStrips(runs, dir / "plots", options.plot, &result.notes,
+                                       &result.plot_problem);
+  }
+  WriteSummaryHtml(dir, runs, options.claims_markdown, result.notes);
   return result;
 }
 

@@ -1,7 +1,9 @@
 // Reports from run directories (experiments/suite_runner.h layout): summary.csv with one row
-// per run, summary.md with the controllers side by side, and plots (PNG and SVG, by gnuplot as
-// a subprocess): the tip's xy path against the reference with the obstacles drawn, and the
-// tracking error over time. Metrics are recomputed from each run's log.csv and meta.json.
+// per run, summary.md with the controllers side by side, plots (PNG and SVG, by gnuplot as a
+// subprocess; PlotKinds): the tip's xy path against the reference with the obstacles drawn, the
+// tracking error (mm), the tip height, chamber pressures against their limits, q and q̇, and
+// the solve time against the period; the arm's still strip per scenario × plant; and
+// summary.html, the tables, claims, plots and strips in one page (reports/html.h). Metrics are recomputed from each run's log.csv and meta.json.
 //
 // summary.csv columns (one row per run, in suite order):
 //   scenario, controller, plant, seed, run, samples, rmse_m, max_err_m, rmse_plane_m,
@@ -25,6 +27,7 @@
 #include "experiments/metrics.h"
 #include "experiments/run_log.h"
 #include "experiments/scenario.h"
+#include "reports/arm_picture_options.h"
 
 namespace softmpc {
 
@@ -64,25 +67,51 @@ struct PlotOptions {
   std::string gnuplot = "gnuplot";  ///< executable (looked up on PATH)
   bool png = true;
   bool svg = true;
+  int width_px = 900, height_px = 700;  ///< one single-panel plot
+  bool arm_strips = true;  ///< also the arm's still strip per scenario × plant (WriteArmStrips)
+  ArmPictureOptions arm;   ///< how the strips are drawn (its gnuplot is replaced by ours)
 };
 
-/// Writes plots/<scenario>__<plant>_{xy,error}.{png,svg} (and the .dat/.gp they come from).
-/// Returns false (with why) if gnuplot could not be run; the data and scripts are written anyway.
+/// The plots of each scenario × plant: plots/<scenario>__<plant>_<kind>.{png,svg}.
+struct PlotKind {
+  std::string kind, caption;
+};
+const std::vector<PlotKind>& PlotKinds();
+/// "<scenario>__<plant>", the stem of that group's plot files.
+std::string PlotStem(const std::string& scenario, const std::string& plant);
+
+/// Writes plots/<scenario>__<plant>_<kind>.{png,svg} for every kind of PlotKinds() (and the .dat/
+/// .gp they come from): the first seed of each controller, one colour per controller across the
+/// whole set of runs (ControllerColour, controllers in first-appearance order); errors in mm,
+/// pressures in kPa. Returns false (with why) if gnuplot could not be run; the data and scripts
+/// are written anyway.
 bool WritePlots(const std::vector<RunRecord>& runs, const std::filesystem::path& plot_dir,
                 const PlotOptions& options, std::string* why);
+
+/// "<scenario>__<plant>_arm.png": the arm strip of a group.
+std::string ArmStripFile(const std::string& scenario, const std::string& plant);
+/// Per scenario × plant, the arm's still strip (reports/arm_pictures.h WriteArmStrip): one row
+/// per controller (its first seed, its colour). A group whose arm cannot be drawn (arm file
+/// missing, log q columns not the arm's) is skipped with a line in notes; false with why if
+/// gnuplot failed.
+bool WriteArmStrips(const std::vector<RunRecord>& runs, const std::filesystem::path& plot_dir,
+                    const PlotOptions& options, std::vector<std::string>* notes, std::string* why);
 
 struct ReportOptions {
   bool plots = true;
   PlotOptions plot;
+  std::string claims_markdown;  ///< claims to show in summary.html ("" : none; paper figures)
 };
 
 struct ReportResult {
   int runs = 0;
   bool plots_ok = true;
   std::string plot_problem;
+  std::vector<std::string> notes;  ///< pictures left out and why (shown in summary.html)
 };
 
-/// summary.csv, summary.md and plots/ into dir. Throws if dir holds no finished run.
+/// summary.csv, summary.md, plots/ and summary.html (reports/html.h) into dir. Throws if dir
+/// holds no finished run.
 ReportResult WriteReport(const std::filesystem::path& dir, const ReportOptions& options);
 
 }  // namespace softmpc

@@ -1,0 +1,55 @@
+#include "reports/gnuplot.h"
+
+#include <fcntl.h>
+#include <fmt/core.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstring>
+#include <vector>
+
+extern char** environ;
+
+namespace softmpc {
+
+bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
+                const std::filesystem::path& script, std::string* why) {
+  pid_t pid = 0;
+  std::string script_s = script.string();
+  std::vector<char*> argv{const_cast<char*>(exe.c_str()), const_cast<char*>(script_s.c_str()),
+                          nullptr};
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addchdir_np(&actions, dir.c_str());
+  const int rc = posix_spawnp(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    *why = fmt::format("cannot run '{}': {}", exe, std::strerror(rc));
+    return false;
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    *why = fmt::format("'{} {}' failed (exit status {})", exe, script_s,
+                       WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    return false;
+  }
+  return true;
+}
+
+std::string GnuplotQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string ControllerColour(int i) {
+  // Okabe–Ito colour-blind safe palette (black is kept for the reference).
+  static constexpr std::array<const char*, 7> kPalette = {
+      "#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#f0e442"};
+  return kPalette[static_cast<std::size_t>(i) % kPalette.size()];
+}
+
+}  // namespace softmpc
