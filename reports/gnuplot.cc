@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstring>
+#include <fstream>
 #include <vector>
 
 extern char** environ;
@@ -21,7 +22,11 @@ bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
                           nullptr};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
+  // gnuplot's messages (warnings, "N frames in animation sequence") go to <script>.log; on a
+  // failure its last lines are the reason given.
+  const std::filesystem::path log = dir / (script.filename().string() + ".log");
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addchdir_np(&actions, dir.c_str());
   const int rc = posix_spawnp(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
@@ -32,8 +37,14 @@ bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
   int status = 0;
   waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    *why = fmt::format("'{} {}' failed (exit status {})", exe, script_s,
-                       WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    std::string tail;
+    std::ifstream in(log);
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty()) tail = line;
+    }
+    *why = fmt::format("'{} {}' failed (exit status {}){}", exe, script_s,
+                       WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+                       tail.empty() ? "" : ": " + tail);
     return false;
   }
   return true;

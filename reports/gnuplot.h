@@ -7,7 +7,8 @@
 namespace softmpc {
 
 /// Runs `exe script` in `dir` (gnuplot resolves relative paths against its working directory),
-/// stdout discarded. False with why if it cannot be started or exits non-zero.
+/// stdout discarded, stderr to dir/<script>.log. False with why (the exit status and the log's
+/// last line) if it cannot be started or exits non-zero.
 bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
                 const std::filesystem::path& script, std::string* why);
 

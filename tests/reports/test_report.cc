@@ -91,7 +91,7 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
                                                  {"index", 0},
                                                  {"p_max_Pa", 65000},
                                                  {"scenario", ScenarioToJson(s)}}));
-  const ReportResult r = WriteReport(dir.parent_path().parent_path(), ReportOptions{false, {}});
+  const ReportResult r = WriteReport(dir.parent_path().parent_path(), ReportOptions{false, {}, {}});
   EXPECT_EQ(r.runs, 1);
   const auto lines = Lines(testing::Slurp(dir.parent_path().parent_path() / "summary.csv"));
   ASSERT_EQ(lines.size(), 2u);
@@ -140,7 +140,7 @@ TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
   // Header only, NaN, time going backwards: refused, naming the file.
   auto report_error = [&]() {
     try {
-      WriteReport(ok, ReportOptions{false, {}});
+      WriteReport(ok, ReportOptions{false, {}, {}});
     } catch (const std::exception& e) {
       return std::string(e.what());
     }
