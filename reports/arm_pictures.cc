@@ -286,31 +286,24 @@ StripGeometry Geometry(int rows, int cols, const ArmPictureOptions& o) {
 }
 
 std::string PanelPlace(const StripGeometry& g, int row, int col) {
-  const double h = (1 - g.bottom - g.top) / g.rows;
-  return fmt::format("set origin {},{}\nset size {},{}\n", double(col) / g.cols,
-                     g.bottom + (g.rows - 1 - row) * h, 1.0 / g.cols, h);
+  return GnuplotPanelAt(g.rows, g.cols, row, col, g.bottom, g.top);
 }
 
-// The key of a strip, once, as its own panel: NaN curves drawn in the panels' styles.
-std::string KeyPanel(const StripGeometry& g, const std::vector<std::pair<std::string, std::string>>&
-                                                 arms,  // (label, colour)
+// The key of a strip: NaN curves in the panels' styles, one arm entry per run.
+std::string KeyPanel(const StripGeometry& g,
+                     const std::vector<std::pair<std::string, std::string>>& arms,  // label, colour
                      bool obstacles) {
-  std::string p = fmt::format(
-      "set origin 0,0\nset size 1,{}\nunset border\nunset tics\nunset xlabel\nunset ylabel\n"
-      "unset zlabel\nunset title\nunset grid\nset xrange [0:1]\nset yrange [0:1]\n"
-      "set size noratio\nset key center center horizontal maxrows 2 noenhanced\nplot ",
-      g.bottom);
-  p += "NaN with lines dt 2 lw 1.2 lc rgb 'black' title 'reference'";
-  if (obstacles) p += ", NaN with lines lw 1.5 lc rgb '#777777' title 'obstacle'";
+  std::vector<std::string> e{"NaN with lines dt 2 lw 1.2 lc rgb 'black' title 'reference'"};
+  if (obstacles) e.push_back("NaN with lines lw 1.5 lc rgb '#777777' title 'obstacle'");
   for (const auto& [label, colour] : arms)
-    p += fmt::format(", NaN with lines lw 4 lc rgb {} title {}", GnuplotQuote(colour),
-                     GnuplotQuote(label));
-  p += ", NaN with lines lw 6 lc rgb '#222222' title 'connectors'";
-  p += ", NaN with lines lw 0.8 lc rgb 'black' title 'tip path (measured, arm colour)'";
-  p += ", NaN with points pt 7 ps 1.2 lc rgb 'black' title 'tip (model, arm colour)'";
-  p += ", NaN with points pt 6 ps 1.6 lc rgb 'black' title 'tip (measured)'";
-  p += ", NaN with points pt 2 ps 1.6 lc rgb 'black' title 'reference now'\n";
-  return p;
+    e.push_back(fmt::format("NaN with lines lw 4 lc rgb {} title {}", GnuplotQuote(colour),
+                            GnuplotQuote(label)));
+  e.push_back("NaN with lines lw 6 lc rgb '#222222' title 'connectors'");
+  e.push_back("NaN with lines lw 0.8 lc rgb 'black' title 'tip path (measured, arm colour)'");
+  e.push_back("NaN with points pt 7 ps 1.2 lc rgb 'black' title 'tip (model, arm colour)'");
+  e.push_back("NaN with points pt 6 ps 1.6 lc rgb 'black' title 'tip (measured)'");
+  e.push_back("NaN with points pt 2 ps 1.6 lc rgb 'black' title 'reference now'");
+  return GnuplotKeyPanel(g.bottom, e);
 }
 
 std::string WithStem(const fs::path& file, const std::string& suffix) {

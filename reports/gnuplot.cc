@@ -56,6 +56,24 @@ std::string GnuplotQuote(const std::string& s) {
   return q + "'";
 }
 
+std::string GnuplotPanelAt(int rows, int cols, int row, int col, double bottom, double top) {
+  const double h = (1 - bottom - top) / rows;
+  return fmt::format("set origin {},{}\nset size {},{}\n", double(col) / cols,
+                     bottom + (rows - 1 - row) * h, 1.0 / cols, h);
+}
+
+std::string GnuplotKeyPanel(double bottom, const std::vector<std::string>& entries) {
+  std::string p = fmt::format(
+      "set origin 0,0\nset size 1,{}\nunset border\nunset tics\nunset xlabel\nunset ylabel\n"
+      "unset zlabel\nunset title\nunset grid\nset xrange [0:1]\nset yrange [0:1]\n"
+      "set size noratio\nset key center center horizontal maxrows 2 noenhanced\nplot ",
+      bottom);
+  for (std::size_t i = 0; i < entries.size(); ++i) p += (i ? ", " : "") + entries[i];
+  p += "\nset border\nset tics\nset grid\nset xrange [*:*]\nset yrange [*:*]\n"
+       "set origin 0,0\nset size 1,1\nset key default\nset key outside right noenhanced\n";
+  return p;
+}
+
 std::string ControllerColour(int i) {
   // Okabe–Ito colour-blind safe palette (black is kept for the reference).
   static constexpr std::array<const char*, 7> kPalette = {

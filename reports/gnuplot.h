@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace softmpc {
 
@@ -14,6 +15,15 @@ bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
 
 /// s as a gnuplot single-quoted string.
 std::string GnuplotQuote(const std::string& s);
+
+/// Multi-panel figures place their panels by hand (a layout's key would shrink the panel that
+/// draws it): panel (row, col) of a rows × cols grid between the screen fractions `bottom` (room
+/// for the key) and 1 − `top` (the title).
+std::string GnuplotPanelAt(int rows, int cols, int row, int col, double bottom, double top);
+/// The figure's one key as its own panel across the bottom (screen height `bottom`); entries are
+/// plot specs of NaN curves in the panels' styles. Restores border, tics, grid, ranges, origin
+/// and size afterwards.
+std::string GnuplotKeyPanel(double bottom, const std::vector<std::string>& entries);
 
 /// The colour of the i-th controller of a figure (cycles after the palette's end), as
 /// "#rrggbb"; every plot of a figure gives controller i this colour.

@@ -421,17 +421,27 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     const double p_max_kpa = 1e-3 * first->p_max_pa;
     const int pcols = std::max(1, std::min(col.nc, 3));
     const int prows = std::max(1, (col.nc + pcols - 1) / pcols);
-    std::string pr = fmt::format("set multiplot layout {},{} title {}\nset xlabel 'time (s)'\n",
-                                 prows, pcols,
+    // Multi-panel figures: panels placed by hand, one key panel across the bottom.
+    auto key_entries = [&](const char* first_entry) {
+      std::vector<std::string> e;
+      if (*first_entry) e.push_back(first_entry);
+      for (const auto& s : series)
+        e.push_back(fmt::format("NaN with lines lw 1.5 lc rgb {} title {}", GnuplotQuote(s.colour),
+                                GnuplotQuote(s.controller)));
+      return e;
+    };
+    const int ph = h * prows / 2 + h / 3;
+    const double pb = double(options.key_px) / ph, pt = double(options.title_px) / ph;
+    std::string pr = fmt::format("set multiplot title {}\nunset key\nset xlabel 'time (s)'\n",
                                  GnuplotQuote(where + ": chamber pressures, commanded (solid) and "
                                                       "measured (dashed)"));
     pr += fmt::format("set ylabel 'pressure (kPa)'\nset yrange [{}:{}]\n", -0.05 * p_max_kpa,
                       1.1 * p_max_kpa);
     for (int j = 0; j < col.nc; ++j) {
+      pr += GnuplotPanelAt(prows, pcols, j / pcols, j % pcols, pb, pt);
       pr += fmt::format("set title 'chamber {} (segment {})'\n", j, j / 3);
-      pr += j == 0 ? "set key below\n" : "unset key\n";
       pr += fmt::format(
-          "plot {} with lines lw 1 dt 3 lc rgb 'black' title 'limits (0, p_max)', {} with lines "
+          "plot {} with lines lw 1 dt 3 lc rgb 'black' notitle, {} with lines "
           "lw 1 dt 3 lc rgb 'black' notitle",
           p_max_kpa, 0);
       for (const auto& s : series) {
@@ -441,20 +451,27 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
       }
       pr += "\n";
     }
-    pr += "unset multiplot\nset yrange [*:*]\nset key outside right\n";
-    terminals("pressure", pr, w * pcols / 2 + w / 2, h * prows / 2 + h / 3);
+    std::vector<std::string> pkeys =
+        key_entries("NaN with lines lw 1 dt 3 lc rgb 'black' title 'limits (0, p_max)'");
+    pkeys.push_back("NaN with lines lw 1.5 lc rgb 'black' title 'commanded'");
+    pkeys.push_back("NaN with lines lw 1.2 dt 2 lc rgb 'black' title 'measured'");
+    pr += GnuplotKeyPanel(pb, pkeys);
+    pr += "unset multiplot\n";
+    terminals("pressure", pr, w * pcols / 2 + w / 2, ph);
 
     // q (top row) and q̇ (bottom row), one column per coordinate.
-    std::string qp = fmt::format("set multiplot layout 2,{} title {}\nset xlabel 'time (s)'\n",
-                                 std::max(1, col.nq), GnuplotQuote(where + ": q and q̇"));
+    const int qh = h * 4 / 3;
+    const double qb = double(options.key_px) / qh, qt = double(options.title_px) / qh;
+    std::string qp = fmt::format("set multiplot title {}\nunset key\nset xlabel 'time (s)'\n",
+                                 GnuplotQuote(where + ": q and q̇"));
     for (int row = 0; row < 2; ++row) {
       for (int i = 0; i < col.nq; ++i) {
         const bool rate = row == 1;
         const std::string what = fmt::format("{}{} of section {}", rate ? "rate of " : "",
                                              i % 2 == 0 ? "θx" : "θy", i / 2);
+        qp += GnuplotPanelAt(2, std::max(1, col.nq), row, i, qb, qt);
         qp += fmt::format("set title '{}{}: {}'\nset ylabel '{}'\n", rate ? "dq" : "q", i, what,
                           rate ? "rad/s" : "rad");
-        qp += row == 0 && i == 0 ? "set key below\n" : "unset key\n";
         qp += "plot ";
         for (std::size_t k = 0; k < series.size(); ++k)
           qp += fmt::format("{}{} using 1:{} {}", k ? ", " : "", GnuplotQuote(series[k].file),
@@ -462,16 +479,27 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
         qp += "\n";
       }
     }
-    qp += "unset multiplot\nset key outside right\n";
-    terminals("q", qp, std::max(w, w * col.nq / 2), h * 4 / 3);
+    qp += GnuplotKeyPanel(qb, key_entries(""));
+    qp += "unset multiplot\n";
+    terminals("q", qp, std::max(w, w * col.nq / 2), qh);
 
     // Solve time against each controller's own period.
     std::string sv = over_time("solve time against the control period", "time (ms)",
                                DatColumns::kSolveMs);
     sv.pop_back();
+    bool one_period = true;
     for (const auto& s : series)
-      sv += fmt::format(", {} with lines lw 1 dt 4 lc rgb {} title {}", 1e3 * s.run->scenario.control_period_s(),
-                        GnuplotQuote(s.colour), GnuplotQuote(s.controller + " period"));
+      one_period = one_period && s.run->scenario.control_rate_hz ==
+                                     series.front().run->scenario.control_rate_hz;
+    if (one_period) {
+      sv += fmt::format(", {} with lines lw 1.5 dt 4 lc rgb 'black' title 'control period'",
+                        1e3 * first->scenario.control_period_s());
+    } else {
+      for (const auto& s : series)
+        sv += fmt::format(", {} with lines lw 1.5 dt 4 lc rgb {} title {}",
+                          1e3 * s.run->scenario.control_period_s(), GnuplotQuote(s.colour),
+                          GnuplotQuote(s.controller + " period"));
+    }
     sv += "\n";
     terminals("solve", sv, w, h);
 

@@ -68,6 +68,7 @@ struct PlotOptions {
   bool png = true;
   bool svg = true;
   int width_px = 900, height_px = 700;  ///< one single-panel plot
+  int key_px = 60, title_px = 40;       ///< multi-panel plots: room for the key and the title
   bool arm_strips = true;  ///< also the arm's still strip per scenario × plant (WriteArmStrips)
   ArmPictureOptions arm;   ///< how the strips are drawn (its gnuplot is replaced by ours)
 };
