@@ -52,26 +52,6 @@ std::vector<PaperFigure> Selected(const std::string& only, bool given) {
   return out;
 }
 
-// One figure's section of paper.html: its tables, claims, plots and arm strips, linked under
-// <figure>/, and a link to the figure's own summary.html.
-std::string FigureHtml(const std::filesystem::path& out, const PaperFigure& f,
-                       const std::vector<RunRecord>& runs, const std::string& claims) {
-  std::string table = FormatSummaryMarkdown(runs);
-  table = table.substr(table.find("\n## "));
-  std::string html = fmt::format("<h1>Figure: {} ({})</h1>\n<p><a href=\"{}/summary.html\">{}/"
-                                 "summary.html</a></p>\n",
-                                 HtmlEscape(f.name), HtmlEscape(f.description),
-                                 HtmlEscape(f.name), HtmlEscape(f.name));
-  html += MarkdownToHtml(table, [&](const std::string& heading) {
-    for (const auto& r : runs) {
-      if (heading == r.scenario.name + " on " + r.scenario.plant.name)
-        return GroupFiguresHtml(out / f.name, f.name + "/", r.scenario.name, r.scenario.plant.name);
-    }
-    return std::string();
-  });
-  return html + "<h2>Claims</h2>\n" + MarkdownToHtml(claims);
-}
-
 CommandRegistrar registrar("paper", [](CLI::App& parent) {
   auto args = std::make_shared<PaperArgs>();
   CLI::App* cmd = parent.add_subcommand(
@@ -128,7 +108,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
           for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
           // The figure's page with its claims (the report wrote it before they were checked).
           WriteSummaryHtml(out / f.name, runs, FormatClaims(claims), r.report.notes);
-          html_sections += FigureHtml(out, f, runs, FormatClaims(claims));
+          html_sections += PaperFigureHtml(out, f.name, f.description, runs, FormatClaims(claims));
           std::string table = FormatSummaryMarkdown(runs);
           table = table.substr(table.find("\n## "));  // drop the document title
           const std::string section =

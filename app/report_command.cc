@@ -1,4 +1,4 @@
-// `softmpc report DIR`: summary.csv, summary.md and plots from the runs in DIR.
+// `softmpc report DIR`: summary.csv, summary.md, plots and summary.html from the runs in DIR.
 #include <fmt/core.h>
 
 #include <memory>
@@ -36,8 +36,9 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          }
                          const std::string plots =
                              o.plots && r.plots_ok ? fmt::format(", {}/plots/", args->dir) : "";
-                         fmt::print("\n{} runs: wrote {}/summary.csv, {}/summary.md{}\n", r.runs,
-                                    args->dir, args->dir, plots);
+                         fmt::print("\n{} runs: wrote {}/summary.csv, {}/summary.md, {}/summary.html{}\n",
+                                    r.runs, args->dir, args->dir, args->dir, plots);
+                         for (const auto& note : r.notes) fmt::print(stderr, "softmpc: {}\n", note);
                          if (!r.plots_ok) {
                            fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
                            return 1;

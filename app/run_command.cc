@@ -45,7 +45,7 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
                             DefaultComponentFactory(), args->seed >= 0 ? &seed : nullptr);
         if (r.summary.failed > 0) return 1;
         fmt::print("{}", FormatSummaryMarkdown(LoadRuns(args->out)));
-        fmt::print("\nwrote {}/runs/, summary.csv, summary.md{}\n", args->out,
+        fmt::print("\nwrote {}/runs/, summary.csv, summary.md, summary.html{}\n", args->out,
                    args->no_plots ? "" : ", plots/");
         if (!r.report.plots_ok)
           fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);

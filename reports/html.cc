@@ -210,4 +210,26 @@ void WriteSummaryHtml(const fs::path& dir, const std::vector<RunRecord>& runs,
   WriteFileAtomic(dir / "summary.html", HtmlPage("softmpc summary", body));
 }
 
+std::string PaperFigureHtml(const fs::path& out, const std::string& figure,
+                            const std::string& description, const std::vector<RunRecord>& runs,
+                            const std::string& claims_markdown) {
+  std::string table = FormatSummaryMarkdown(runs);
+  const std::size_t groups = table.find("\n## ");
+  table = groups == std::string::npos ? "" : table.substr(groups);  // drop the document title
+  std::string html = fmt::format("<h1>Figure: {} ({})</h1>\n", HtmlEscape(figure),
+                                 HtmlEscape(description));
+  if (fs::exists(out / figure / "summary.html"))
+    html += fmt::format("<p><a href=\"{0}/summary.html\">{0}/summary.html</a></p>\n",
+                        HtmlEscape(figure));
+  html += MarkdownToHtml(table, [&](const std::string& heading) {
+    for (const auto& r : runs) {
+      if (heading == r.scenario.name + " on " + r.scenario.plant.name)
+        return GroupFiguresHtml(out / figure, figure + "/", r.scenario.name, r.scenario.plant.name);
+    }
+    return std::string();
+  });
+  if (!claims_markdown.empty()) html += "<h2>Claims</h2>\n" + MarkdownToHtml(claims_markdown);
+  return html;
+}
+
 }  // namespace softmpc

@@ -35,4 +35,10 @@ std::string GroupFiguresHtml(const std::filesystem::path& dir, const std::string
 void WriteSummaryHtml(const std::filesystem::path& dir, const std::vector<RunRecord>& runs,
                       const std::string& claims_markdown, const std::vector<std::string>& notes);
 
+/// One figure's section of paper.html (written in `out`, the figure's runs in out/<figure>/): a
+/// link to the figure's summary.html, its tables with each group's figures, and its claims.
+std::string PaperFigureHtml(const std::filesystem::path& out, const std::string& figure,
+                            const std::string& description, const std::vector<RunRecord>& runs,
+                            const std::string& claims_markdown);
+
 }  // namespace softmpc

@@ -276,6 +276,26 @@ TEST(ReportHtml, PageIsWellFormedAndLinksOnlyFilesThatExist) {
                          "plots/fake_square__fake_pressure.png"));
 }
 
+// paper.html's figure sections link into the figure directories: every link exists.
+TEST(ReportHtml, PaperPageLinksIntoTheFigureDirectories) {
+  const fs::path out = testing::TempDir("paper");
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  RunSuiteFile(testing::TestData("fake_suite.yaml"), out / "fig", o, testing::SourceResolver(),
+               testing::MakeFakeComponents);
+  const std::vector<RunRecord> runs = LoadRuns(out / "fig");
+  const std::string body = PaperFigureHtml(out, "fig", "a fake figure", runs, "- **FAIL** x\n");
+  testing::WriteText(out / "paper.html", HtmlPage("paper", body));
+  const testing::HtmlCheck check = testing::CheckHtml(testing::Slurp(out / "paper.html"));
+  EXPECT_TRUE(check.ok) << check.problem;
+  ExpectLinksExist(out / "paper.html", check.links);
+  const std::set<std::string> links(check.links.begin(), check.links.end());
+  EXPECT_TRUE(links.count("fig/summary.html"));
+  EXPECT_TRUE(links.count("fig/plots/fake_circle__fake_error.png"));
+  EXPECT_THAT(body, HasSubstr("<h2>fake_square on fake</h2>"));
+  EXPECT_THAT(body, HasSubstr("<strong>FAIL</strong> x"));
+}
+
 // The checker itself rejects what a broken writer would produce.
 TEST(ReportHtml, CheckerRejectsMalformedPages) {
   const std::string ok = HtmlPage("t", "<p>a &amp; b<img src=\"x.png\" alt=\"x\"></p>\n");
