@@ -20,6 +20,8 @@ struct ArmPictureOptions {
   int panel_width_px = 360, panel_height_px = 420;
   int strip_key_px = 70, strip_title_px = 30;  ///< strip room for the key (bottom), title (top)
   double range_margin = 0.08;   ///< axis ranges: the drawn extent plus this fraction on each side
+  int outline_points = 48;      ///< points per obstacle outline circle
+  double mount_half_width_m = 0.03;  ///< the base mount drawn at z = 0
   bool render = true;           ///< false: write the data and scripts only, do not run gnuplot
   std::string arm_file;         ///< "" : the run's (meta.json scenario.arm)
 };

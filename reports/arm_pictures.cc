@@ -310,8 +310,6 @@ std::string WithStem(const fs::path& file, const std::string& suffix) {
   return file.stem().string() + suffix;
 }
 
-constexpr int kOutlinePoints = 48;
-constexpr double kMountHalfWidth_m = 0.03;
 
 }  // namespace
 
@@ -366,7 +364,7 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   WriteRunData(still, out_dir, o, &bounds);
   const std::string scene = WithStem(gif, "_scene.dat");
   WriteFileAtomic(out_dir / scene,
-                  SceneData(run, o.view, kOutlinePoints, kMountHalfWidth_m, &bounds));
+                  SceneData(run, o.view, o.outline_points, o.mount_half_width_m, &bounds));
   const bool obstacles = !run.scenario.obstacles.empty();
   const std::string label = fmt::format("{} ({}, {}, seed {})", run.scenario.name,
                                         run.scenario.controller.name, run.scenario.plant.name,
@@ -444,7 +442,7 @@ bool WriteArmStrip(const std::vector<const RunRecord*>& runs, const std::vector<
   }
   const RunRecord& first = *runs.front();
   const std::string scene = WithStem(png, "_scene.dat");
-  WriteFileAtomic(dir / scene, SceneData(first, o.view, kOutlinePoints, kMountHalfWidth_m, &bounds));
+  WriteFileAtomic(dir / scene, SceneData(first, o.view, o.outline_points, o.mount_half_width_m, &bounds));
   const bool obstacles = !first.scenario.obstacles.empty();
   const int n = static_cast<int>(instants.size());
   const int m = static_cast<int>(drawn.size());

@@ -14,9 +14,10 @@
 //   # connector <s>    segment s's connector: its two ends (only if its length is > 0)
 // and the block starts with "# frame <k> row <r> time_s <t>". Columns: x_m y_m z_m (world).
 // <stem>_marks.dat: per frame (index block) three lines: model tip, measured tip, reference.
-// <stem>_scene.dat: index 0 the reference path (every log row), index 1 the measured tip path,
-// index 2 the obstacles' outlines (spheres as circles in the view plane, three great circles
-// in 3d). Lengths in the data are metres; the plots label their axes in metres.
+// <stem>_tip.dat: the measured tip at every log row. <stem>_scene.dat: index 0 the reference
+// path (every log row), index 1 the obstacles' outlines (spheres as circles in the view plane,
+// three great circles in 3d), index 2 the base mount. The still strip has its own
+// <stem>_strip.dat and <stem>_strip_marks.dat in the same layout. Lengths are metres.
 #pragma once
 
 #include <Eigen/Core>
