@@ -1,4 +1,5 @@
 #include "reports/report.h"
+#include "reports/sweep_plot.h"
 
 #include <fmt/core.h>
 
@@ -139,17 +140,18 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns,detections,false_detections\n";
+      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
     out += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
         r.scenario.name, r.scenario.controller.name, r.solver, r.scenario.plant.name, r.scenario.seed, r.id,
         m.samples, Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
         Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
         m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m), m.obstacle_hits,
         m.contacts, Num(m.corner_overshoot_m), Num(m.path_ratio), r.plant_status, m.plant_failures,
-        m.capped_solves, m.overruns, r.detections, r.false_detections);
+        m.capped_solves, m.overruns, r.detections, r.false_detections, r.scenario.sweep_name,
+        r.scenario.sweep_name.empty() ? std::string() : Num(r.scenario.sweep_value));
   }
   return out;
 }
@@ -555,11 +557,15 @@ ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
   result.runs = static_cast<int>(runs.size());
   WriteFileAtomic(dir / "summary.csv", FormatSummaryCsv(runs));
   WriteFileAtomic(dir / "summary.md", FormatSummaryMarkdown(runs));
+  const std::vector<SweepPoint> sweep = SweepPoints(runs);
+  if (!sweep.empty()) WriteFileAtomic(dir / "sweep.csv", FormatSweepCsv(sweep));
   if (options.plots) {
     result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
     if (result.plots_ok && options.plot.arm_strips)
       result.plots_ok = WriteArmStrips(runs, dir / "plots", options.plot, &result.notes,
                                        &result.plot_problem);
+    if (result.plots_ok)
+      result.plots_ok = WriteSweepPlots(sweep, dir / "plots", options.plot, &result.plot_problem);
   }
   WriteSummaryHtml(dir, runs, options.claims_markdown, result.notes);
   return result;

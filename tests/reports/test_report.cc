@@ -10,6 +10,7 @@
 #include "experiments/suite_runner.h"
 #include "reports/paper.h"
 #include "reports/report.h"
+#include "reports/sweep_plot.h"
 #include "reports/workflow.h"
 
 namespace softmpc {
@@ -46,7 +47,7 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns,detections,false_detections");
+      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value");
   EXPECT_THAT(lines[1],
               ::testing::StartsWith("fake_circle,lead2,none,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
@@ -65,6 +66,86 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
 }
 
 // One hand-made run directory: the report reads the log and recomputes metrics from it.
+// A swept suite's report: the value in summary.csv, sweep.csv with one row per value ×
+// controller (seed means), and the plots' data with one block per controller in value order.
+TEST(Report, SweptSuiteWritesTheMetricAgainstTheSweptValue) {
+  const fs::path out = testing::TempDir("sweep") / "suite";
+  WorkflowOptions o;
+  o.suite.quiet = true;
+  o.report_options.plot.arm_strips = false;
+  RunSuiteFile(testing::TestData("fake_sweep.yaml"), out, o, testing::SourceResolver(),
+               testing::MakeFakeComponents);
+  const auto rows = Lines(testing::Slurp(out / "summary.csv"));
+  ASSERT_EQ(rows.size(), 1u + 3);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_THAT(rows[1 + i], ::testing::EndsWith(fmt::format(",rate_hz,{}", 10 << i)));
+  const auto sweep = Lines(testing::Slurp(out / "sweep.csv"));
+  ASSERT_EQ(sweep.size(), 1u + 3);
+  EXPECT_EQ(sweep[0],
+            "sweep,value,scenario,plant,controller,seeds,rmse_m,max_err_m,solve_ms_p99,"
+            "deadline_misses,fallbacks");
+  const std::vector<RunRecord> runs = LoadRuns(out);
+  const std::vector<SweepPoint> points = SweepPoints(runs);
+  ASSERT_EQ(points.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(points[i].value, 10 << i);
+    EXPECT_EQ(points[i].seeds, 1);
+    const auto it = std::find_if(runs.begin(), runs.end(), [&](const RunRecord& r) {
+      return r.scenario.sweep_value == points[i].value;
+    });
+    ASSERT_NE(it, runs.end());
+    EXPECT_EQ(points[i].rmse_m, it->metrics.rmse_m);
+    EXPECT_THAT(sweep[1 + i], ::testing::StartsWith(fmt::format("rate_hz,{},fake_circle,fake,lead2,1,",
+                                                                10 << i)));
+  }
+  // The fake tracker's error grows with the lookahead the sweep sets (1, 2, 4 steps): the
+  // metric moves with the swept value, so the curve is not flat by construction.
+  EXPECT_NE(points[0].rmse_m, points[2].rmse_m);
+  const auto dat = Lines(testing::Slurp(out / "plots" / "sweep_fake_circle__fake.dat"));
+  ASSERT_EQ(dat.size(), 3u);
+  EXPECT_THAT(dat[0], ::testing::StartsWith("10 "));
+  EXPECT_THAT(dat[2], ::testing::StartsWith("40 "));
+  EXPECT_TRUE(fs::exists(out / "plots" / "sweep_fake_circle__fake_rmse.png"));
+  EXPECT_TRUE(fs::exists(out / "plots" / "sweep_fake_circle__fake_solve.svg"));
+}
+
+// Seeds are averaged, controllers kept apart, and the points sorted by controller, then value.
+TEST(Report, SweepPointsAverageSeedsPerControllerAndValue) {
+  std::vector<RunRecord> runs;
+  auto rec = [&](const std::string& controller, double value, double rmse, int seed) {
+    RunRecord r;
+    r.scenario.name = "circle";
+    r.scenario.plant.name = "cvode";
+    r.scenario.controller.name = controller;
+    r.scenario.sweep_name = "horizon";
+    r.scenario.sweep_value = value;
+    r.scenario.seed = seed;
+    r.metrics.rmse_m = rmse;
+    r.metrics.solve_ms_p99 = value;
+    r.metrics.deadline_misses = seed;
+    runs.push_back(r);
+  };
+  rec("mpc", 7, 0.002, 1);
+  rec("qs", 7, 0.010, 1);
+  rec("mpc", 3, 0.004, 1);
+  rec("mpc", 7, 0.004, 2);
+  rec("qs", 3, 0.020, 1);
+  RunRecord unswept;
+  unswept.scenario.name = "circle";
+  runs.push_back(unswept);
+  const std::vector<SweepPoint> p = SweepPoints(runs);
+  ASSERT_EQ(p.size(), 4u);
+  EXPECT_EQ(p[0].controller, "mpc");
+  EXPECT_EQ(p[0].value, 3);
+  EXPECT_EQ(p[1].value, 7);
+  EXPECT_EQ(p[1].seeds, 2);
+  EXPECT_DOUBLE_EQ(p[1].rmse_m, 0.003);
+  EXPECT_EQ(p[1].deadline_misses, 3);
+  EXPECT_EQ(p[2].controller, "qs");
+  EXPECT_EQ(p[2].value, 3);
+  EXPECT_DOUBLE_EQ(p[3].rmse_m, 0.010);
+}
+
 TEST(Report, MetricsAreRecomputedFromTheLogFile) {
   const fs::path dir = testing::TempDir("hand") / "runs" / "hand";
   fs::create_directories(dir);

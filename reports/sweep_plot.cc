@@ -1,0 +1,136 @@
+#include "reports/sweep_plot.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <tuple>
+
+#include "reports/gnuplot.h"
+
+namespace softmpc {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Position of s in order, appended if new.
+int Rank(std::vector<std::string>* order, const std::string& s) {
+  auto it = std::find(order->begin(), order->end(), s);
+  if (it != order->end()) return static_cast<int>(it - order->begin());
+  order->push_back(s);
+  return static_cast<int>(order->size()) - 1;
+}
+
+void WriteFile(const fs::path& file, const std::string& text) {
+  std::ofstream out(file);
+  out << text;
+  if (!out) throw std::runtime_error("cannot write " + file.string());
+}
+
+}  // namespace
+
+std::vector<SweepPoint> SweepPoints(const std::vector<RunRecord>& runs) {
+  std::vector<std::string> sweeps, scenarios, plants, controllers;
+  // (sweep, scenario, plant, controller ranks, value) → accumulated point.
+  std::map<std::tuple<int, int, int, int, double>, SweepPoint> acc;
+  for (const RunRecord& r : runs) {
+    const Scenario& s = r.scenario;
+    if (s.sweep_name.empty()) continue;
+    const auto key = std::make_tuple(Rank(&sweeps, s.sweep_name), Rank(&scenarios, s.name),
+                                     Rank(&plants, s.plant.name), Rank(&controllers, s.controller.name),
+                                     s.sweep_value);
+    SweepPoint& p = acc[key];
+    p.sweep = s.sweep_name, p.scenario = s.name, p.plant = s.plant.name;
+    p.controller = s.controller.name, p.value = s.sweep_value;
+    ++p.seeds;
+    p.rmse_m += r.metrics.rmse_m;
+    p.max_err_m += r.metrics.max_err_m;
+    p.solve_ms_p99 += r.metrics.solve_ms_p99;
+    p.deadline_misses += r.metrics.deadline_misses;
+    p.fallbacks += r.metrics.fallbacks;
+  }
+  std::vector<SweepPoint> out;
+  for (auto& [key, p] : acc) {
+    p.rmse_m /= p.seeds, p.max_err_m /= p.seeds, p.solve_ms_p99 /= p.seeds;
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::string FormatSweepCsv(const std::vector<SweepPoint>& points) {
+  std::ostringstream s;
+  s << "sweep,value,scenario,plant,controller,seeds,rmse_m,max_err_m,solve_ms_p99,"
+       "deadline_misses,fallbacks\n";
+  for (const SweepPoint& p : points) {
+    s << fmt::format("{},{:.10g},{},{},{},{},{:.10g},{:.10g},{:.10g},{},{}\n", p.sweep, p.value,
+                     p.scenario, p.plant, p.controller, p.seeds, p.rmse_m, p.max_err_m,
+                     p.solve_ms_p99, p.deadline_misses, p.fallbacks);
+  }
+  return s.str();
+}
+
+bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot_dir,
+                     const PlotOptions& options, std::string* why) {
+  if (points.empty()) return true;
+  fs::create_directories(plot_dir);
+  bool ok = true;
+  // One figure pair per (sweep, scenario, plant); the points are sorted by those, then by
+  // controller, then by value.
+  for (std::size_t begin = 0; begin < points.size();) {
+    std::size_t end = begin;
+    while (end < points.size() && points[end].sweep == points[begin].sweep &&
+           points[end].scenario == points[begin].scenario &&
+           points[end].plant == points[begin].plant)
+      ++end;
+    const SweepPoint& first = points[begin];
+    const std::string stem = fmt::format("sweep_{}__{}", first.scenario, first.plant);
+    std::ostringstream dat;
+    std::vector<std::string> controllers;
+    for (std::size_t i = begin; i < end; ++i) {
+      if (i > begin && points[i].controller != points[i - 1].controller) dat << "\n\n";
+      if (controllers.empty() || controllers.back() != points[i].controller)
+        controllers.push_back(points[i].controller);
+      dat << fmt::format("{:.10g} {:.10g} {:.10g}\n", points[i].value, points[i].rmse_m * 1e3,
+                         points[i].solve_ms_p99);
+    }
+    WriteFile(plot_dir / (stem + ".dat"), dat.str());
+    for (const auto& [what, column, label] :
+         {std::make_tuple(std::string("rmse"), 2, std::string("tracking RMSE (mm)")),
+          std::make_tuple(std::string("solve"), 3, std::string("solve time p99 (ms)"))}) {
+      std::ostringstream gp;
+      std::vector<std::pair<std::string, std::string>> terminals;
+      if (options.png) terminals.emplace_back("pngcairo size 800,500 noenhanced", "png");
+      if (options.svg) terminals.emplace_back("svg size 800,500 noenhanced", "svg");
+      for (const auto& [terminal, ext] : terminals) {
+        gp << "set terminal " << terminal << "\n";
+        gp << "set output " << GnuplotQuote(fmt::format("{}_{}.{}", stem, what, ext)) << "\n";
+        gp << "set title " << GnuplotQuote(fmt::format("{} against {} ({}, {})", label,
+                                                        first.sweep, first.scenario, first.plant))
+           << "\nset xlabel " << GnuplotQuote(first.sweep) << "\nset ylabel "
+           << GnuplotQuote(label) << "\nset grid\nset key outside right\nset yrange [0:*]\n";
+        gp << "plot ";
+        for (std::size_t c = 0; c < controllers.size(); ++c) {
+          gp << (c ? ", " : "") << GnuplotQuote(stem + ".dat") << " index " << c << " using 1:"
+             << column << " with linespoints pt 7 lw 2 lc rgb "
+             << GnuplotQuote(ControllerColour(static_cast<int>(c))) << " title "
+             << GnuplotQuote(controllers[c]);
+        }
+        gp << "\nunset output\n";
+      }
+      const fs::path script = plot_dir / fmt::format("{}_{}.gp", stem, what);
+      WriteFile(script, gp.str());
+      std::string problem;
+      if (!terminals.empty() && !RunGnuplot(options.gnuplot, plot_dir, script.filename(), &problem)) {
+        ok = false;
+        if (why && why->empty()) *why = problem;
+      }
+    }
+    begin = end;
+  }
+  return ok;
+}
+
+}  // namespace softmpc
