@@ -203,7 +203,7 @@ TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
   EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
   const auto lines = Lines(testing::Slurp(base / "out" / "summary.csv"));
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0,-1,-1"));  // fakes: no checks
+  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0,-1,-1,,"));  // fakes: no checks
 
   // A truncated log (rows lost, meta.json says ok) is an early end, not a short success.
   const fs::path ok = base / "ok";
