@@ -42,7 +42,7 @@ solver:
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
   rti_iterations: 2             # rti: QPs per step (the first a full step, then sqp's line search);
-                                #   2: one full Gauss-Newton step zig-zags where the tip cannot reach
+                                #   2: one full Gauss-Newton step jitters where the tip cannot reach
                                 #   the reference (the square's edges, docs/solver.md)
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)

@@ -98,8 +98,9 @@ TEST(RtiClosedLoop, RobustMpcTracksTheUnreachableSquareAsWellAsIpopt) {
 
 // With ideal valves the arm follows the plan so closely that the Gauss-Newton model of the tip
 // cost decides: where the square leaves the workspace it underestimates the cost's curvature,
-// one full step overshoots, the next one back (a zig-zag along the edges, path ratio 1.10
-// against Ipopt's 1.03 with rti_iterations = 1); the shipped second iteration removes it.
+// one full step overshoots, the next one back (jitter along the edges: on this harness plant
+// RMSE 6.2 against Ipopt's 5.45 mm with rti_iterations = 1); the shipped second iteration
+// tracks as the converged OCP does.
 TEST(RtiClosedLoop, RobustMpcFollowsTheUnreachableSquaresEdgesWithIdealValvesWithoutZigZag) {
   const ArmModel model = Sopra();
   LoopOptions lo;
