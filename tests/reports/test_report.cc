@@ -2,6 +2,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "../experiments/fakes.h"
@@ -280,6 +282,43 @@ TEST(Report, PlotsArePngAndSvgWithObstaclesDrawn) {
   EXPECT_FALSE(r.plots_ok);
   EXPECT_THAT(r.plot_problem, HasSubstr("/nonexistent/gnuplot"));
   EXPECT_TRUE(fs::exists(out / "summary.csv"));
+}
+
+// What the arm did, not only the tip: per scenario × plant the error (mm), z, the chamber
+// pressures (kPa) against 0 and p_max, q and q̇, and the solve time; each controller keeps one
+// colour in every plot of the figure.
+TEST(Report, PlotsShowPressuresAgainstTheirLimitsJointsSolveTimeAndOneColourPerController) {
+  const fs::path out = RunFakeSuite(testing::TempDir("armplots") / "suite", true);
+  for (const char* kind : {"z", "pressure", "q", "solve"}) {
+    const fs::path png = out / "plots" / fmt::format("fake_circle__fake_{}.png", kind);
+    ASSERT_TRUE(fs::exists(png)) << png;
+    EXPECT_EQ(testing::Slurp(png).substr(1, 3), "PNG");
+    EXPECT_THAT(testing::Slurp(out / "plots" / fmt::format("fake_circle__fake_{}.svg", kind)),
+                HasSubstr("<svg"));
+  }
+  const std::string gp = testing::Slurp(out / "plots" / "fake_circle__fake.gp");
+  EXPECT_THAT(gp, HasSubstr("set ylabel 'tracking error (mm)'"));
+  EXPECT_THAT(gp, HasSubstr("set ylabel 'pressure (kPa)'"));
+  EXPECT_THAT(gp, HasSubstr(fmt::format("plot {} with lines lw 1 dt 3 lc rgb 'black' notitle, 0 with lines",
+                                        testing::kFakePmax / 1e3)));
+  // Every "lc rgb '<colour>' title '<controller>'" of the figure names one colour per controller,
+  // and different controllers get different colours.
+  std::map<std::string, std::set<std::string>> colours;
+  const std::string tag = "lc rgb '";
+  for (std::size_t at = gp.find(tag); at != std::string::npos; at = gp.find(tag, at + 1)) {
+    const std::size_t c0 = at + tag.size(), c1 = gp.find('\'', c0);
+    const std::string colour = gp.substr(c0, c1 - c0);
+    const std::string title = " title '";
+    if (gp.compare(c1 + 1, title.size(), title) != 0) continue;
+    const std::size_t t0 = c1 + 1 + title.size(), t1 = gp.find('\'', t0);
+    colours[gp.substr(t0, t1 - t0)].insert(colour);
+  }
+  std::set<std::string> used;
+  for (const char* controller : {"lead2", "slow"}) {
+    ASSERT_EQ(colours[controller].size(), 1u) << controller;
+    used.insert(*colours[controller].begin());
+  }
+  EXPECT_EQ(used.size(), 2u);
 }
 
 TEST(Report, InterruptedSuiteResumedHasTheSameSummary) {
