@@ -1,7 +1,7 @@
 // Offline joint-set finder for obstacle avoidance (paper Algorithm 1, "Offline computation of
 // state constraints"): a convex polytope X = {q | A_I q ≤ b_I} in curvature space whose
 // configurations keep the arm outside given spheres, for the soft-constrained MPC (paper eq.
-// soft_MPC, JointSetTerm in ocp_terms.h).
+// soft_MPC: its rows are soft rows of the OCP, MpcConstraintBuilder::SetJointSet).
 //
 // As in the paper the set is an axis-aligned box q_l ≤ q ≤ q_u, so A_I = [I; −I] (2nq × nq),
 // b_I = [q_u; −q_l]. The finder:

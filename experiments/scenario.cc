@@ -658,67 +658,67 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
       for (std::size_t pi = 0; pi < plants.size(); ++pi) {
         const std::size_t num_values = std::max<std::size_t>(1, suite.sweep_values.size());
         for (std::size_t vi = 0; vi < num_values; ++vi) {
-        for (std::uint64_t seed : seeds) {
-          json doc = base;
-          if (!controllers[ci].is_null()) {
-            json c = controllers[ci];
-            if (!c.contains("rate_hz") && base.contains("controller") &&
-                base["controller"].contains("rate_hz")) {
-              c["rate_hz"] = base["controller"]["rate_hz"];
+          for (std::uint64_t seed : seeds) {
+            json doc = base;
+            if (!controllers[ci].is_null()) {
+              json c = controllers[ci];
+              if (!c.contains("rate_hz") && base.contains("controller") &&
+                  base["controller"].contains("rate_hz")) {
+                c["rate_hz"] = base["controller"]["rate_hz"];
+              }
+              doc["controller"] = c;
             }
-            doc["controller"] = c;
-          }
-          if (!plants[pi].is_null()) {
-            json p = plants[pi];
-            if (p.contains("arm")) {  // resolved by ParseSuite
-              doc["arm"] = p["arm"];
-              p.erase("arm");
+            if (!plants[pi].is_null()) {
+              json p = plants[pi];
+              if (p.contains("arm")) {  // resolved by ParseSuite
+                doc["arm"] = p["arm"];
+                p.erase("arm");
+              }
+              if (!p.contains("step_s") && base.contains("plant") &&
+                  base["plant"].contains("step_s")) {
+                p["step_s"] = base["plant"]["step_s"];
+              }
+              doc["plant"] = p;
             }
-            if (!p.contains("step_s") && base.contains("plant") &&
-                base["plant"].contains("step_s")) {
-              p["step_s"] = base["plant"]["step_s"];
+            doc["seed"] = seed;
+            if (!suite.sweep_name.empty()) {
+              for (const auto& [path, list] : suite.sweep_set)
+                SetDottedKey(&doc, path, list[vi], suite_reader, "sweep.set." + path);
+              doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
             }
-            doc["plant"] = p;
-          }
-          doc["seed"] = seed;
-          if (!suite.sweep_name.empty()) {
-            for (const auto& [path, list] : suite.sweep_set)
-              SetDottedKey(&doc, path, list[vi], suite_reader, "sweep.set." + path);
-            doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
-          }
-          // Errors in a suite's controller/plant entries name the suite file and the entry.
-          Scenario sc;
-          try {
-            sc = ParseScenario(doc, file, resolve);
-          } catch (const ConfigError& e) {
-            if (e.key().rfind("controller", 0) == 0 && !controllers[ci].is_null()) {
-              throw ConfigError(suite.source,
-                                ConfigReader::Index("controllers", ci) + e.key().substr(10),
-                                e.why());
+            // Errors in a suite's controller/plant entries name the suite file and the entry.
+            Scenario sc;
+            try {
+              sc = ParseScenario(doc, file, resolve);
+            } catch (const ConfigError& e) {
+              if (e.key().rfind("controller", 0) == 0 && !controllers[ci].is_null()) {
+                throw ConfigError(suite.source,
+                                  ConfigReader::Index("controllers", ci) + e.key().substr(10),
+                                  e.why());
+              }
+              if (e.key().rfind("plant", 0) == 0 && !plants[pi].is_null()) {
+                throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
+                                  e.why());
+              }
+              throw;
             }
-            if (e.key().rfind("plant", 0) == 0 && !plants[pi].is_null()) {
-              throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
-                                e.why());
+            RunSpec run;
+            run.index = static_cast<int>(runs.size());
+            run.id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
+            if (!sc.sweep_name.empty()) run.id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
+            run.id += fmt::format("s{}", sc.seed);
+            const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
+            if (!IsValidRunId(run.id))
+              suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
+            if (auto it = seen.find(run.id); it != seen.end()) {
+              suite_reader.Fail(
+                  "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
+                                  run.id, it->second, where));
             }
-            throw;
+            seen[run.id] = where;
+            run.scenario = std::move(sc);
+            runs.push_back(std::move(run));
           }
-          RunSpec run;
-          run.index = static_cast<int>(runs.size());
-          run.id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
-          if (!sc.sweep_name.empty()) run.id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
-          run.id += fmt::format("s{}", sc.seed);
-          const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
-          if (!IsValidRunId(run.id))
-            suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
-          if (auto it = seen.find(run.id); it != seen.end()) {
-            suite_reader.Fail(
-                "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
-                                run.id, it->second, where));
-          }
-          seen[run.id] = where;
-          run.scenario = std::move(sc);
-          runs.push_back(std::move(run));
-        }
         }
       }
     }

@@ -3,11 +3,11 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <fstream>
 #include <map>
 #include <sstream>
 #include <tuple>
 
+#include "experiments/output.h"
 #include "reports/gnuplot.h"
 
 namespace softmpc {
@@ -24,12 +24,6 @@ int Rank(std::vector<std::string>* order, const std::string& s) {
   return static_cast<int>(order->size()) - 1;
 }
 
-void WriteFile(const fs::path& file, const std::string& text) {
-  std::ofstream out(file);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + file.string());
-}
-
 }  // namespace
 
 std::vector<SweepPoint> SweepPoints(const std::vector<RunRecord>& runs) {
@@ -38,13 +32,14 @@ std::vector<SweepPoint> SweepPoints(const std::vector<RunRecord>& runs) {
   std::map<std::tuple<int, int, int, int, double>, SweepPoint> acc;
   for (const RunRecord& r : runs) {
     const Scenario& s = r.scenario;
+    // Controllers ranked over every run, as the report's other plots colour them.
+    const int controller = Rank(&controllers, s.controller.name);
     if (s.sweep_name.empty()) continue;
     const auto key = std::make_tuple(Rank(&sweeps, s.sweep_name), Rank(&scenarios, s.name),
-                                     Rank(&plants, s.plant.name), Rank(&controllers, s.controller.name),
-                                     s.sweep_value);
+                                     Rank(&plants, s.plant.name), controller, s.sweep_value);
     SweepPoint& p = acc[key];
     p.sweep = s.sweep_name, p.scenario = s.name, p.plant = s.plant.name;
-    p.controller = s.controller.name, p.value = s.sweep_value;
+    p.controller = s.controller.name, p.value = s.sweep_value, p.colour_index = controller;
     ++p.seeds;
     p.rmse_m += r.metrics.rmse_m;
     p.max_err_m += r.metrics.max_err_m;
@@ -88,15 +83,15 @@ bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot
     const SweepPoint& first = points[begin];
     const std::string stem = fmt::format("sweep_{}__{}", first.scenario, first.plant);
     std::ostringstream dat;
-    std::vector<std::string> controllers;
+    std::vector<const SweepPoint*> controllers;  // the first point of each controller's block
     for (std::size_t i = begin; i < end; ++i) {
       if (i > begin && points[i].controller != points[i - 1].controller) dat << "\n\n";
-      if (controllers.empty() || controllers.back() != points[i].controller)
-        controllers.push_back(points[i].controller);
+      if (controllers.empty() || controllers.back()->controller != points[i].controller)
+        controllers.push_back(&points[i]);
       dat << fmt::format("{:.10g} {:.10g} {:.10g}\n", points[i].value, points[i].rmse_m * 1e3,
                          points[i].solve_ms_p99);
     }
-    WriteFile(plot_dir / (stem + ".dat"), dat.str());
+    WriteFileAtomic(plot_dir / (stem + ".dat"), dat.str());
     for (const auto& [what, column, label] :
          {std::make_tuple(std::string("rmse"), 2, std::string("tracking RMSE (mm)")),
           std::make_tuple(std::string("solve"), 3, std::string("solve time p99 (ms)"))}) {
@@ -115,13 +110,13 @@ bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot
         for (std::size_t c = 0; c < controllers.size(); ++c) {
           gp << (c ? ", " : "") << GnuplotQuote(stem + ".dat") << " index " << c << " using 1:"
              << column << " with linespoints pt 7 lw 2 lc rgb "
-             << GnuplotQuote(ControllerColour(static_cast<int>(c))) << " title "
-             << GnuplotQuote(controllers[c]);
+             << GnuplotQuote(ControllerColour(controllers[c]->colour_index)) << " title "
+             << GnuplotQuote(controllers[c]->controller);
         }
         gp << "\nunset output\n";
       }
       const fs::path script = plot_dir / fmt::format("{}_{}.gp", stem, what);
-      WriteFile(script, gp.str());
+      WriteFileAtomic(script, gp.str());
       std::string problem;
       if (!terminals.empty() && !RunGnuplot(options.gnuplot, plot_dir, script.filename(), &problem)) {
         ok = false;

@@ -19,6 +19,7 @@ namespace softmpc {
 
 struct SweepPoint {
   std::string sweep, scenario, plant, controller;
+  int colour_index = 0;  ///< the controller's first appearance among all runs (ControllerColour)
   double value = 0;
   int seeds = 0;
   double rmse_m = 0, max_err_m = 0, solve_ms_p99 = 0;
