@@ -625,6 +625,67 @@ void SetDottedKey(json* doc, const std::string& path, const json& value, const C
   }
 }
 
+// The scenario document of one suite combination: the scenario with the suite's controller and
+// plant entries (null: the scenario's own; rate_hz and step_s default to the scenario's, a plant
+// entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
+json CombinationDocument(const json& base, const json& controller, const json& plant,
+                         std::uint64_t seed, const SuiteSpec& suite, std::size_t vi,
+                         const ConfigReader& r) {
+  json doc = base;
+  if (!controller.is_null()) {
+    json c = controller;
+    if (!c.contains("rate_hz") && base.contains("controller") &&
+        base["controller"].contains("rate_hz")) {
+      c["rate_hz"] = base["controller"]["rate_hz"];
+    }
+    doc["controller"] = c;
+  }
+  if (!plant.is_null()) {
+    json p = plant;
+    if (p.contains("arm")) {  // resolved by ParseSuite
+      doc["arm"] = p["arm"];
+      p.erase("arm");
+    }
+    if (!p.contains("step_s") && base.contains("plant") && base["plant"].contains("step_s")) {
+      p["step_s"] = base["plant"]["step_s"];
+    }
+    doc["plant"] = p;
+  }
+  doc["seed"] = seed;
+  if (!suite.sweep_name.empty()) {
+    for (const auto& [path, list] : suite.sweep_set)
+      SetDottedKey(&doc, path, list[vi], r, "sweep.set." + path);
+    doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
+  }
+  return doc;
+}
+
+// Parses a combination's document; errors in a suite's controller/plant entries name the suite
+// file and the entry, others the scenario file.
+Scenario ParseCombination(const json& doc, const std::string& file, const PathResolver& resolve,
+                          const SuiteSpec& suite, const json& controller, std::size_t ci,
+                          const json& plant, std::size_t pi) {
+  try {
+    return ParseScenario(doc, file, resolve);
+  } catch (const ConfigError& e) {
+    if (e.key().rfind("controller", 0) == 0 && !controller.is_null()) {
+      throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10),
+                        e.why());
+    }
+    if (e.key().rfind("plant", 0) == 0 && !plant.is_null()) {
+      throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
+                        e.why());
+    }
+    throw;
+  }
+}
+
+std::string RunId(const Scenario& sc) {
+  std::string id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
+  if (!sc.sweep_name.empty()) id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
+  return id + fmt::format("s{}", sc.seed);
+}
+
 }  // namespace
 
 std::string SweepLabel(const std::string& name, double value) {
@@ -659,54 +720,13 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
         const std::size_t num_values = std::max<std::size_t>(1, suite.sweep_values.size());
         for (std::size_t vi = 0; vi < num_values; ++vi) {
           for (std::uint64_t seed : seeds) {
-            json doc = base;
-            if (!controllers[ci].is_null()) {
-              json c = controllers[ci];
-              if (!c.contains("rate_hz") && base.contains("controller") &&
-                  base["controller"].contains("rate_hz")) {
-                c["rate_hz"] = base["controller"]["rate_hz"];
-              }
-              doc["controller"] = c;
-            }
-            if (!plants[pi].is_null()) {
-              json p = plants[pi];
-              if (p.contains("arm")) {  // resolved by ParseSuite
-                doc["arm"] = p["arm"];
-                p.erase("arm");
-              }
-              if (!p.contains("step_s") && base.contains("plant") &&
-                  base["plant"].contains("step_s")) {
-                p["step_s"] = base["plant"]["step_s"];
-              }
-              doc["plant"] = p;
-            }
-            doc["seed"] = seed;
-            if (!suite.sweep_name.empty()) {
-              for (const auto& [path, list] : suite.sweep_set)
-                SetDottedKey(&doc, path, list[vi], suite_reader, "sweep.set." + path);
-              doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
-            }
-            // Errors in a suite's controller/plant entries name the suite file and the entry.
-            Scenario sc;
-            try {
-              sc = ParseScenario(doc, file, resolve);
-            } catch (const ConfigError& e) {
-              if (e.key().rfind("controller", 0) == 0 && !controllers[ci].is_null()) {
-                throw ConfigError(suite.source,
-                                  ConfigReader::Index("controllers", ci) + e.key().substr(10),
-                                  e.why());
-              }
-              if (e.key().rfind("plant", 0) == 0 && !plants[pi].is_null()) {
-                throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
-                                  e.why());
-              }
-              throw;
-            }
+            const json doc =
+                CombinationDocument(base, controllers[ci], plants[pi], seed, suite, vi, suite_reader);
+            Scenario sc = ParseCombination(doc, file, resolve, suite, controllers[ci], ci,
+                                           plants[pi], pi);
             RunSpec run;
             run.index = static_cast<int>(runs.size());
-            run.id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
-            if (!sc.sweep_name.empty()) run.id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
-            run.id += fmt::format("s{}", sc.seed);
+            run.id = RunId(sc);
             const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
             if (!IsValidRunId(run.id))
               suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
