@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 
 #include "model/arm_data.h"
 #include "model/kinematics.h"
@@ -54,6 +55,56 @@ TEST(Estimator, DistributesSegmentCurvatureOverItsSections) {
   Eigen::VectorXd est(10);
   CurvatureFromFrames(model, FramesOf(model, q).frames, est);
   EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-12) << est.transpose();
+}
+
+// A segment of 2 sections is determined by its end pose relative to its base (4 unknowns; the
+// pose's twist is only second order in the curvature, so 5 equations count): the fit recovers
+// sections of different curvature exactly, where the split of the end rotation alone (the fit's
+// start) is off by their difference. With 3 or 5 sections the pose cannot determine them, but
+// the estimate still reproduces the measured frames.
+TEST(Estimator, FitsTheSectionsOfASegmentToItsEndPose) {
+  ArmParams p = Sopra().params();
+  p.segments[0].sections = 2;
+  p.segments[1].sections = 2;
+  const ArmModel model = ArmModel::FromParams(p);
+  ASSERT_EQ(model.nq(), 8);
+  std::srand(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::VectorXd q = 0.6 * Eigen::VectorXd::Random(8);
+    const Measurement m = FramesOf(model, q);
+    Eigen::VectorXd est(8);
+    CurvatureFromFrames(model, m.frames, est);
+    EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-9) << "q = " << q.transpose()
+                                                     << "\nest = " << est.transpose();
+    // The constant-curvature split of the rotation is not the answer: the case needs the fit.
+    const Eigen::Vector2d mean0 = 0.5 * (q.segment<2>(0) + q.segment<2>(2));
+    EXPECT_GT((q.segment<2>(0) - mean0).norm(), 1e-2);
+  }
+  // The workspace form and the estimator give the same numbers.
+  const Eigen::VectorXd q = 0.5 * Eigen::VectorXd::Random(8);
+  Eigen::VectorXd a(8), b(8);
+  CurvatureFitWorkspace w(model);
+  CurvatureFromFrames(model, FramesOf(model, q).frames, a);
+  CurvatureFromFrames(model, FramesOf(model, q).frames, b, &w);
+  EXPECT_EQ(a, b);
+  StateEstimator e(model);
+  e.Update(FramesOf(model, q));
+  EXPECT_EQ(e.q(), a);
+
+  p.segments[0].sections = 3;
+  p.segments[1].sections = 5;
+  const ArmModel many = ArmModel::FromParams(p);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::VectorXd q5 = 0.4 * Eigen::VectorXd::Random(many.nq());
+    const Measurement m5 = FramesOf(many, q5);
+    Eigen::VectorXd est5(many.nq());
+    CurvatureFromFrames(many, m5.frames, est5);
+    const Measurement again = FramesOf(many, est5);
+    for (std::size_t f = 0; f < m5.frames.size(); ++f) {
+      EXPECT_LT((again.frames[f].translation() - m5.frames[f].translation()).norm(), 1e-10) << f;
+      EXPECT_LT((again.frames[f].linear() - m5.frames[f].linear()).norm(), 1e-10) << f;
+    }
+  }
 }
 
 TEST(Estimator, FilteredDerivativeTracksARampAndStartsAtZero) {
