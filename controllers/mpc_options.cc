@@ -136,9 +136,16 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.disturbance.initial_gain = 0.02;
     o.disturbance.process_gain.setConstant(1e-4);
   }
-  if (nq == 4) {
-    o.constraints.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
-    o.constraints.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
+  if (model.num_segments() == 2) {
+    // The lab's boxes per segment (θx, θy), repeated for each section of a segment.
+    const Eigen::Vector4d box_q(0.004, 0.002, 0.006, 0.006), box_dq(0.15, 0.15, 0.5, 0.5);
+    o.constraints.initial_box_q.resize(nq);
+    o.constraints.initial_box_dq.resize(nq);
+    for (int i = 0; i < model.num_sections(); ++i) {
+      const int s = model.segment_of_section(i);
+      o.constraints.initial_box_q.segment<2>(2 * i) = box_q.segment<2>(2 * s);
+      o.constraints.initial_box_dq.segment<2>(2 * i) = box_dq.segment<2>(2 * s);
+    }
   } else {
     o.constraints.initial_box_q = Eigen::VectorXd::Constant(nq, 0.005);
     o.constraints.initial_box_dq = Eigen::VectorXd::Constant(nq, 0.3);

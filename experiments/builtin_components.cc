@@ -20,6 +20,7 @@
 #include "plants/bullet_plant.h"
 #include "plants/cvode_plant.h"
 #include "plants/estimator.h"
+#include "plants/mismatch.h"
 #include "plants/options.h"
 #endif
 
@@ -165,6 +166,43 @@ std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmMod
   return MakeEstimatorFromSpec(s.estimator, s.plant.type == "cvode", arm, s.source);
 }
 
+// The model's curvature q in the plant's coordinates. The plant's own arm file
+// (plant.options.mismatch.arm_file) may split the segments into other sections than the
+// controllers' model (e.g. an underactuated plant of 2 sections per segment): each segment's
+// total bending is then spread equally over the plant's sections.
+Eigen::VectorXd PlantCurvature(const Scenario& s, const ArmModel& model, const Eigen::VectorXd& q) {
+  const nlohmann::json& o = s.plant.options;
+  if (!o.contains("mismatch") || !o["mismatch"].is_object() ||
+      !o["mismatch"].contains("arm_file"))
+    return q;
+  const ArmParams plant = PlantArmParams(
+      model.params(),
+      MismatchOptionsFromYaml(JsonToYaml(o["mismatch"]), s.source + " (plant.options.mismatch)"));
+  const auto& from = model.params().segments;
+  if (plant.segments.size() != from.size()) {
+    throw ConfigError(s.source, "plant.options.mismatch.arm_file",
+                      fmt::format("the plant's arm has {} segments, the controllers' model {}",
+                                  plant.segments.size(), from.size()));
+  }
+  bool same = true;
+  for (std::size_t seg = 0; seg < from.size(); ++seg)
+    same = same && plant.segments[seg].sections == from[seg].sections;
+  if (same) return q;
+  Eigen::VectorXd out(2 * [&] {
+    int n = 0;
+    for (const auto& seg : plant.segments) n += seg.sections;
+    return n;
+  }());
+  int in = 0, at = 0;
+  for (std::size_t seg = 0; seg < from.size(); ++seg) {
+    Eigen::Vector2d total = Eigen::Vector2d::Zero();
+    for (int i = 0; i < from[seg].sections; ++i, ++in) total += q.segment<2>(2 * in);
+    const int n = plant.segments[seg].sections;
+    for (int i = 0; i < n; ++i, ++at) out.segment<2>(2 * at) = total / n;
+  }
+  return out;
+}
+
 }  // namespace
 
 std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
@@ -240,7 +278,7 @@ ComponentFactory DefaultComponentFactory() {
       StaticPseudoPressure(arm, data, q, u);
       PseudoToChamber(arm, u, p);
     }
-    c.initial = c.plant->RestState(q, p);
+    c.initial = c.plant->RestState(PlantCurvature(s, arm, q), p);
     c.initial_command = p;
     // The loop's checks know what the controller knows: the scenario's arm and its valves.
     c.monitor =

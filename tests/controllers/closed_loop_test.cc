@@ -141,6 +141,41 @@ TEST(ClosedLoopTest, RobustMpcHoldsStaticTargetAndEveryPlanRespectsItsConstraint
   EXPECT_LT(c.dare_result().relative_residual, 1e-9);
 }
 
+// The underactuated arm (2 PCC sections per segment: 8 curvature coordinates, 4
+// pseudo-pressures): the robust MPC predicting with that model holds a static target on the
+// CvodePlant of the same arm, which it sees only through the segment-end frames (the estimator
+// fits each segment's two sections to its end pose), every plan inside its constraints.
+TEST(ClosedLoopTest, RobustMpcWithTheUnderactuatedModelHoldsAStaticTargetFromTheFrames) {
+  ASSERT_TRUE(testing::HaveCvodePlant());
+  const ArmModel model =
+      ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra_underactuated.yaml");
+  ASSERT_EQ(model.nq(), 8);
+  ASSERT_EQ(model.nu(), 4);
+  MpcOptions o = DefaultMpcOptions("robust_mpc", model);
+  o.input_delay_s = 0;
+  MpcController c(model, o);
+  const Eigen::Vector3d target(0.06, 0.03, -0.275);
+  PlanAudit audit;
+  LoopOptions lo;
+  lo.reference = [&](double) { return target; };
+  lo.start_on_reference = false;  // from the straight arm: a step of 4 cm
+  lo.duration_s = 5;
+  lo.metrics_from_s = 4;
+  lo.estimator = true;
+  lo.du_max_pa = c.options().constraints.du_max_pa;
+  lo.check = [&](int, const Controller&, const Observation&, const Command&) {
+    audit.Check(c, model);
+  };
+  const LoopResult r = RunLoop(c, model, lo);
+  Report("robust_mpc underactuated static target", r);
+  audit.Print();
+  EXPECT_LT(r.max_error_m, 2e-3);
+  EXPECT_LT(r.final_error_m, 2e-3);
+  EXPECT_EQ(r.inadmissible_commands, 0);
+  EXPECT_EQ(r.fallbacks, 0);
+  EXPECT_EQ(audit.violations, 0);
+}
+
 // The tube law as documented: u = u₀ + sat(K (x_meas − x₀)), read off one step's solution, its
 // DARE gain and its measured state, then through the rate limiter from the previous command;
 // once with the correction inside max_correction_pa and once saturated by it.

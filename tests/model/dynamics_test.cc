@@ -104,18 +104,27 @@ TEST_P(DynamicsOnArms, CoriolisIsConsistentWithMassMatrix) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Arms, DynamicsOnArms,
-                         ::testing::Values(ArmCase{2, 1}, ArmCase{2, 3}, ArmCase{3, 1}, ArmCase{3, 3}));
+                         ::testing::Values(ArmCase{2, 1}, ArmCase{2, 2}, ArmCase{2, 3}, ArmCase{3, 1},
+                                           ArmCase{3, 3}));  // {2, 2}: the underactuated SoPrA
 
 // Integrate the free, undamped arm with classical RK4 and a small step: total energy is
 // conserved to the integrator's accuracy only if B, c and g belong to one Lagrangian.
+// Both shipped SoPrA layouts: one section per segment, and the underactuated two.
 TEST(Dynamics, FreeUndampedMotionConservesEnergy) {
-  ArmParams p = LoadArmParams(testing::SopraPath());
+  for (const char* file : {"sopra.yaml", "sopra_underactuated.yaml"}) {
+  SCOPED_TRACE(file);
+  ArmParams p = LoadArmParams(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/" + file);
   for (auto& s : p.segments) s.damping_nms_per_rad = 0;
   ArmModel model = ArmModel::FromParams(p, "undamped");
   ArmData data = model.MakeData();
   const int nq = model.nq();
-  Eigen::VectorXd x(2 * nq);
-  x << 0.6, -0.3, -0.8, 0.5, 0, 0, 0, 0;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * nq);
+  if (nq == 4) {
+    x.head(4) << 0.6, -0.3, -0.8, 0.5;
+  } else {
+    ASSERT_EQ(nq, 8);
+    x.head(8) << 0.5, -0.1, 0.1, -0.4, -0.8, 0.5, -0.2, 0.3;
+  }
   const Eigen::VectorXd u = Eigen::VectorXd::Zero(model.nu()), none;
   auto f = [&](const Eigen::VectorXd& s) {
     Eigen::VectorXd ds(2 * nq), ddq(nq);
@@ -129,17 +138,29 @@ TEST(Dynamics, FreeUndampedMotionConservesEnergy) {
     return ComputeEnergy(model, data, s.head(nq), s.tail(nq)).total();
   };
   const double e0 = energy(x);
-  const double dt = 2e-4;
+  // |E(1 s) − E(0)| with step dt, and the largest kinetic energy on the way.
+  auto drift = [&](double dt, double* max_kinetic) {
+    Eigen::VectorXd s = x;
+    *max_kinetic = 0;
+    for (int k = 0; k < static_cast<int>(std::lround(1.0 / dt)); ++k) {
+      const Eigen::VectorXd k1 = f(s), k2 = f(s + 0.5 * dt * k1), k3 = f(s + 0.5 * dt * k2),
+                            k4 = f(s + dt * k3);
+      s += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      Dynamics(model, data, s.head(nq), s.tail(nq));
+      *max_kinetic =
+          std::max(*max_kinetic, ComputeEnergy(model, data, s.head(nq), s.tail(nq)).kinetic);
+    }
+    return std::abs(energy(s) - e0);
+  };
   double max_kinetic = 0;
-  for (int k = 0; k < 5000; ++k) {
-    const Eigen::VectorXd k1 = f(x), k2 = f(x + 0.5 * dt * k1), k3 = f(x + 0.5 * dt * k2),
-                          k4 = f(x + dt * k3);
-    x += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
-    Dynamics(model, data, x.head(nq), x.tail(nq));
-    max_kinetic = std::max(max_kinetic, ComputeEnergy(model, data, x.head(nq), x.tail(nq)).kinetic);
-  }
+  const double coarse = drift(2e-4, &max_kinetic), fine = drift(1e-4, &max_kinetic);
   EXPECT_GT(max_kinetic, 1e-3 * std::abs(e0));  // it really swung
-  EXPECT_LT(std::abs(energy(x) - e0), 1e-8 * std::abs(e0) + 1e-10);
+  // The drift is the integrator's: at the round-off floor, or shrinking at RK4's order (16× per
+  // halved step; a model whose B, c and g disagree leaks energy at any step).
+  const double floor = 1e-8 * std::abs(e0) + 1e-10;
+  EXPECT_TRUE(fine < floor || fine < coarse / 10) << "drift " << coarse << " -> " << fine;
+  EXPECT_LT(fine, 10 * floor);
+  }
 }
 
 TEST(Statics, EquilibriumSatisfiesBalanceAndMatchesLinearCaseWithoutGravity) {
@@ -164,6 +185,28 @@ TEST(Statics, EquilibriumSatisfiesBalanceAndMatchesLinearCaseWithoutGravity) {
   const Eigen::VectorXd expected = flat.K().inverse() * flat.A() * u;  // a u / k per segment
   EXPECT_LT((q0 - expected).norm(), 1e-10);
   EXPECT_NEAR(q0(0), 3.878e-6 * 30e3 / 0.1263, 1e-10);
+}
+
+// The underactuated SoPrA (2 sections per segment, 8 coordinates, 4 pseudo-pressures): its
+// static equilibrium balances K q + g = A u, gravity bends the two halves of a segment
+// differently (which a one-section model cannot represent), and the static pressure of that q is
+// u again.
+TEST(Statics, UnderactuatedArmBalancesAndBendsItsHalvesDifferently) {
+  const ArmModel model =
+      ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra_underactuated.yaml");
+  ASSERT_EQ(model.nq(), 8);
+  ASSERT_EQ(model.nu(), 4);
+  ArmData data = model.MakeData();
+  Eigen::VectorXd u(4);
+  u << 30e3, -10e3, -20e3, 25e3;
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(8);
+  ASSERT_TRUE(SolveStaticEquilibrium(model, data, u, q).converged);
+  Dynamics(model, data, q, Eigen::VectorXd::Zero(8));
+  EXPECT_LT((model.K() * q + data.g - model.A() * u).norm(), 1e-10);
+  EXPECT_GT((q.segment<2>(0) - q.segment<2>(2)).norm(), 1e-3) << q.transpose();
+  Eigen::VectorXd u_back(4);
+  StaticPseudoPressure(model, data, q, u_back);
+  EXPECT_LT((u_back - u).norm(), 1e-4);
 }
 
 TEST(Statics, SplitSegmentsHaveTheSameTotalBendingWithoutGravity) {

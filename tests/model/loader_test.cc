@@ -74,6 +74,19 @@ TEST_F(LoaderTest, IdealValveArmIsSopraWithIdealValves) {
   EXPECT_EQ(ReadFile(a.string()), ReadFile(b.string()));
 }
 
+// The underactuated arm is SoPrA with each segment split in two sections, nothing else.
+TEST_F(LoaderTest, UnderactuatedArmIsSopraInTwoSectionsPerSegment) {
+  ArmParams sopra = LoadArmParams(testing::SopraPath());
+  ArmParams split = LoadArmParams(SOFTMPC_SOURCE_DIR "/config/arms/sopra_underactuated.yaml");
+  for (auto& s : sopra.segments) s.sections = 2;
+  split.name = sopra.name;
+  const auto a = Write("");
+  const auto b = a.parent_path() / "split_as_sopra.yaml";
+  SaveArmParams(sopra, a);
+  SaveArmParams(split, b);
+  EXPECT_EQ(ReadFile(a.string()), ReadFile(b.string()));
+}
+
 TEST_F(LoaderTest, MissingKey) {
   ConfigError e = Fail("    mass_kg: 0.082\n", "");
   EXPECT_EQ(e.key(), "segments[1].mass_kg");

@@ -1,0 +1,37 @@
+# SoPrA as an underactuated arm: each segment split into 2 PCC sections (4 sections, 8
+# curvature coordinates) driven by the same 6 chambers (4 pseudo-pressures). Every parameter is
+# the default SoPrA's (config/arms/sopra.yaml): each section of a segment gets twice the
+# segment's stiffness and damping and half its mass, so a constant curvature bends as the
+# one-section segment does; gravity bends the two halves differently. Used by the underactuated
+# figure (config/suites/paper_underactuated.yaml) as the plant and as the MPC's model.
+name: sopra_underactuated
+gravity_mps2: 9.81
+p_max_Pa: 65000.0            # chamber pressure limit; chambers work in [0, p_max]
+# Valve and tube dynamics per chamber (first-order lag + dead time): the lab's round values. The
+# per-chamber fit on data/sopra/valve_step_log.csv (softmpc identify --fit pressure) splits the
+# delay differently (lag 0.041-0.052 s, dead time 0.039-0.056 s) with the same mean delay,
+# lag + dead time = 0.096 s (tests/identification/pressure_fit_test.cc). A single value applies
+# to every chamber; a list gives one value per chamber (3 per segment, base segment first).
+valves:
+  tau_s: 0.06
+  dead_time_s: 0.04
+segments:
+  - length_m: 0.125
+    sections: 2                          # PCC sections this segment is split into
+    mass_kg: 0.160
+    diameter_base_m: 0.035
+    diameter_top_m: 0.028
+    stiffness_Nm_per_rad: 0.1263         # k_s, whole segment
+    damping_Nms_per_rad: 0.0217          # d_s, whole segment
+    actuation_gain_Nm_per_Pa: 3.878e-6   # a_s, pseudo-pressure -> moment
+    connector: {length_m: 0.020, mass_kg: 0.020}
+    # optional: chamber_directions: [[1, -0.5, -0.5], [0, 0.8660254037844386, -0.8660254037844386]]
+  - length_m: 0.125
+    sections: 2
+    mass_kg: 0.082
+    diameter_base_m: 0.028
+    diameter_top_m: 0.0198
+    stiffness_Nm_per_rad: 0.0737
+    damping_Nms_per_rad: 0.0025
+    actuation_gain_Nm_per_Pa: 1.415e-6
+    connector: {length_m: 0.020, mass_kg: 0.023}
