@@ -58,9 +58,9 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
       "paper", "Reproduce the paper's simulated figures (CSV, tables, plots)");
   cmd->add_option("--out,-o", args->out, "Output directory (one subdirectory per figure)")
       ->required();
-  auto* only =
-      cmd->add_option("--only", args->only,
-                      "Comma-separated figures: circle, square, obstacle, two_obstacles, faults");
+  std::string names;
+  for (const auto& f : PaperFigures()) names += (names.empty() ? "" : ", ") + f.name;
+  auto* only = cmd->add_option("--only", args->only, "Comma-separated figures: " + names);
   cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(CLI::PositiveNumber);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite existing figure directories");
   cmd->add_flag("--resume", args->resume, "Continue interrupted figures")->excludes(force);
@@ -111,9 +111,10 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
           html_sections += PaperFigureHtml(out, f.name, f.description, runs, FormatClaims(claims));
           std::string table = FormatSummaryMarkdown(runs);
           table = table.substr(table.find("\n## "));  // drop the document title
-          const std::string section =
-              fmt::format("\n# Figure: {} ({})\n{}\n### Claims\n\n{}", f.name, f.description, table,
-                          FormatClaims(claims));
+          const std::string numbers = FigureNumbers(f.name, runs);
+          const std::string section = fmt::format(
+              "\n# Figure: {} ({})\n{}\n### Claims\n\n{}{}", f.name, f.description, table,
+              FormatClaims(claims), numbers.empty() ? "" : "\n### Numbers\n" + numbers);
           md += section;
           fmt::print("{}", section);
           std::string summary = FormatSummaryCsv(runs);

@@ -11,6 +11,7 @@
 #include "experiments/config_reader.h"
 #include "plants/mismatch.h"
 #include "plants/options.h"
+#include "reports/sweep_plot.h"
 
 namespace softmpc {
 
@@ -27,6 +28,15 @@ const std::vector<PaperFigure>& PaperFigures() {
        "formulation vs quasi-static"},
       {"faults", "config/suites/paper_faults.yaml",
        "circle under injected sensor, estimator and valve faults"},
+      {"lap_time", "config/suites/sweep_lap_time.yaml",
+       "circle RMSE against the lap period: MPCs vs quasi-static"},
+      {"rate", "config/suites/sweep_rate.yaml",
+       "circle RMSE against the control rate at a fixed 0.5 s preview"},
+      {"horizon", "config/suites/sweep_horizon.yaml",
+       "circle RMSE and solve time against the horizon at 15 Hz"},
+      {"underactuated", "config/suites/paper_underactuated.yaml",
+       "an arm of 2 PCC sections per segment (8 coordinates, 6 chambers): its own model vs the "
+       "one-section model"},
   };
   return figures;
 }
@@ -142,6 +152,133 @@ void RobustnessClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
   }
 }
 
+
+bool IsMpc(const std::string& c, const ClaimOptions& o) {
+  return c != o.baseline && c.find(o.mpc_marker) != std::string::npos;
+}
+
+// Mean of a metric over the runs of (scenario, controller, plant); NaN if none.
+double MeanIn(const std::vector<RunRecord>& runs, const std::string& scenario,
+              const std::string& controller, const std::string& plant, double RunMetrics::*field) {
+  double sum = 0;
+  int n = 0;
+  for (const auto& r : runs) {
+    if (r.scenario.name != scenario || r.scenario.controller.name != controller ||
+        r.scenario.plant.name != plant)
+      continue;
+    sum += r.metrics.*field;
+    ++n;
+  }
+  return n ? sum / n : NAN;
+}
+
+// A sweep's curves: (plant, controller) in order of first appearance, points by ascending value.
+struct Curve {
+  std::string plant, controller;
+  std::vector<SweepPoint> points;
+};
+
+std::vector<Curve> CurvesOf(const std::vector<RunRecord>& runs) {
+  std::vector<Curve> out;
+  for (const SweepPoint& p : SweepPoints(runs)) {
+    auto it = std::find_if(out.begin(), out.end(), [&](const Curve& c) {
+      return c.plant == p.plant && c.controller == p.controller;
+    });
+    if (it == out.end()) it = out.insert(out.end(), Curve{p.plant, p.controller, {}});
+    it->points.push_back(p);
+  }
+  for (auto& c : out) {
+    std::stable_sort(c.points.begin(), c.points.end(),
+                     [](const SweepPoint& a, const SweepPoint& b) { return a.value < b.value; });
+  }
+  return out;
+}
+
+const SweepPoint* PointAt(const Curve* c, double value) {
+  if (c == nullptr) return nullptr;
+  for (const auto& p : c->points)
+    if (std::abs(p.value - value) <= 1e-9 * std::max(1.0, std::abs(value))) return &p;
+  return nullptr;
+}
+
+const Curve* CurveOf(const std::vector<Curve>& curves, const std::string& plant,
+                     const std::string& controller) {
+  for (const auto& c : curves)
+    if (c.plant == plant && c.controller == controller) return &c;
+  return nullptr;
+}
+
+// The sweeps' claims, per MPC curve (see paper.h).
+void SweepClaims(const std::string& figure, const std::vector<RunRecord>& runs,
+                 const ClaimOptions& o, std::vector<ClaimCheck>* out) {
+  const std::vector<Curve> curves = CurvesOf(runs);
+  for (const Curve& curve : curves) {
+    if (!IsMpc(curve.controller, o)) continue;
+    if (figure == "lap_time") {
+      const double t = o.lap_period_s;
+      ClaimCheck c{figure, curve.plant,
+                   fmt::format("{} RMSE at lap {:g} s <= {} RMSE at lap {:g} s", curve.controller,
+                               t, o.baseline, 2 * t)};
+      const SweepPoint* mpc = PointAt(&curve, t);
+      const SweepPoint* base = PointAt(CurveOf(curves, curve.plant, o.baseline), 2 * t);
+      c.applicable = mpc != nullptr && base != nullptr && base->rmse_m > 0;
+      c.value = c.applicable ? mpc->rmse_m / base->rmse_m : NAN;
+      c.limit = 1;
+      c.pass = c.applicable && c.value <= c.limit;
+      out->push_back(c);
+    } else if (figure == "rate") {
+      ClaimCheck c{figure, curve.plant,
+                   fmt::format("{} RMSE ratio between consecutive rates up to {:g} Hz <= {:g}",
+                               curve.controller, o.max_rate_hz, o.rate_rmse_growth)};
+      double worst = -INFINITY;
+      for (std::size_t i = 1; i < curve.points.size(); ++i) {
+        if (curve.points[i].value > o.max_rate_hz * (1 + 1e-12)) break;
+        worst = std::max(worst, curve.points[i].rmse_m / curve.points[i - 1].rmse_m);
+      }
+      c.applicable = std::isfinite(worst);
+      c.value = c.applicable ? worst : NAN;
+      c.limit = o.rate_rmse_growth;
+      c.pass = c.applicable && c.value <= c.limit;
+      out->push_back(c);
+    } else if (figure == "horizon") {
+      ClaimCheck c{figure, curve.plant,
+                   fmt::format("{} deadline misses == 0 at every horizon", curve.controller)};
+      long misses = 0;
+      for (const auto& p : curve.points) misses += p.deadline_misses;
+      c.value = static_cast<double>(misses);
+      c.limit = 0;
+      c.pass = misses == 0;
+      out->push_back(c);
+    }
+  }
+}
+
+// underactuated: every MPC with the underactuated model within ½ quasi-static's RMSE (same
+// scenario and plant).
+void UnderactuatedClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                         std::vector<ClaimCheck>* out) {
+  std::vector<std::pair<std::string, std::string>> seen;  // (plant, controller)
+  for (const auto& r : runs) {
+    const auto key = std::make_pair(r.scenario.plant.name, r.scenario.controller.name);
+    if (r.scenario.name != o.underactuated_scenario || !IsMpc(key.second, o) ||
+        std::find(seen.begin(), seen.end(), key) != seen.end())
+      continue;
+    seen.push_back(key);
+    const auto& [plant, mpc] = key;
+    ClaimCheck c{"underactuated", plant,
+                 fmt::format("{} ({}) RMSE <= {} x {} RMSE", mpc, o.underactuated_scenario,
+                             o.rmse_ratio, o.baseline)};
+    const double m = MeanIn(runs, o.underactuated_scenario, mpc, plant, &RunMetrics::rmse_m);
+    const double base =
+        MeanIn(runs, o.underactuated_scenario, o.baseline, plant, &RunMetrics::rmse_m);
+    c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
+    c.value = c.applicable ? m / base : NAN;
+    c.limit = o.rmse_ratio;
+    c.pass = c.applicable && c.value <= c.limit;
+    out->push_back(c);
+  }
+}
+
 }  // namespace
 
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
@@ -157,6 +294,9 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     if (c != o.baseline && c.find(o.mpc_marker) != std::string::npos) add(mpcs, c);
   }
   if (figure == "robustness") RobustnessClaims(runs, o, &out);
+  if (figure == "lap_time" || figure == "rate" || figure == "horizon")
+    SweepClaims(figure, runs, o, &out);
+  if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {
@@ -235,6 +375,91 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     out.push_back(lim);
   }
   return out;
+}
+
+std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
+                          const ClaimOptions& o) {
+  std::string md;
+  const std::vector<Curve> curves = CurvesOf(runs);
+  if (!curves.empty()) {
+    // One table per plant: the swept value down, per controller RMSE / p99 solve / misses.
+    std::vector<std::string> plants;
+    for (const auto& c : curves)
+      if (std::find(plants.begin(), plants.end(), c.plant) == plants.end())
+        plants.push_back(c.plant);
+    const std::string sweep = curves.front().points.front().sweep;
+    for (const auto& plant : plants) {
+      std::vector<const Curve*> row_curves;
+      std::vector<double> values;
+      for (const auto& c : curves) {
+        if (c.plant != plant) continue;
+        row_curves.push_back(&c);
+        for (const auto& p : c.points)
+          if (std::find(values.begin(), values.end(), p.value) == values.end())
+            values.push_back(p.value);
+      }
+      std::sort(values.begin(), values.end());
+      md += fmt::format("\n{} on {}: RMSE (mm) / p99 solve (ms) / deadline misses\n\n| {} |",
+                        figure, plant, sweep);
+      for (const auto* c : row_curves) md += " " + c->controller + " |";
+      md += "\n|---:|";
+      for (std::size_t i = 0; i < row_curves.size(); ++i) md += "---:|";
+      md += "\n";
+      for (double v : values) {
+        md += fmt::format("| {:g} |", v);
+        for (const auto* c : row_curves) {
+          const SweepPoint* p = PointAt(c, v);
+          md += p ? fmt::format(" {:.2f} / {:.2f} / {} |", 1e3 * p->rmse_m, p->solve_ms_p99,
+                                p->deadline_misses)
+                  : " — |";
+        }
+        md += "\n";
+      }
+    }
+    if (figure == "lap_time") {
+      md += fmt::format("\nShortest lap period from which the RMSE stays within {:g} mm "
+                        "(interpolated):\n\n",
+                        1e3 * o.lap_rmse_m);
+      for (const auto& c : curves) {
+        const auto& p = c.points;
+        int last_over = -1;
+        for (int i = 0; i < static_cast<int>(p.size()); ++i)
+          if (!(p[i].rmse_m <= o.lap_rmse_m)) last_over = i;
+        std::string at;
+        if (last_over < 0) {
+          at = fmt::format("<= {:g} s (every period)", p.front().value);
+        } else if (last_over + 1 == static_cast<int>(p.size())) {
+          at = fmt::format("> {:g} s (none swept)", p.back().value);
+        } else {
+          const SweepPoint &a = p[last_over], &b = p[last_over + 1];
+          const double v =
+              a.value + (o.lap_rmse_m - a.rmse_m) * (b.value - a.value) / (b.rmse_m - a.rmse_m);
+          at = fmt::format("{:.1f} s", v);
+        }
+        md += fmt::format("- {} on {}: {}\n", c.controller, c.plant, at);
+      }
+    }
+  }
+  if (figure == "underactuated") {
+    md += fmt::format("\nRMSE with the underactuated model ({}) against the one-section model "
+                      "({}) on the same plant:\n\n",
+                      o.underactuated_scenario, o.one_section_scenario);
+    std::vector<std::pair<std::string, std::string>> seen;
+    for (const auto& r : runs) {
+      const auto key = std::make_pair(r.scenario.plant.name, r.scenario.controller.name);
+      if (r.scenario.name != o.underactuated_scenario ||
+          std::find(seen.begin(), seen.end(), key) != seen.end())
+        continue;
+      seen.push_back(key);
+      const double a =
+          MeanIn(runs, o.underactuated_scenario, key.second, key.first, &RunMetrics::rmse_m);
+      const double b =
+          MeanIn(runs, o.one_section_scenario, key.second, key.first, &RunMetrics::rmse_m);
+      md += fmt::format("- {} on {}: {:.2f} mm against {:.2f} mm (ratio {:.2f})\n", key.second,
+                        key.first, 1e3 * a, 1e3 * b, a / b);
+    }
+  }
+  return md;
 }
 
 std::string FormatClaims(const std::vector<ClaimCheck>& claims) {

@@ -21,6 +21,29 @@
 //                   worse than quasi-static, path_ratio ≤ 1.1; where the plant can follow the
 //                   reference statically below 90 % of p_max (controllers/reachability.h): the
 //                   best MPC's RMSE ≤ 3 mm and ≤ ½ quasi-static's.
+//   faults          the circle under injected sensor, estimator and valve faults: every fault
+//                   counted and detected by the loop's checks, no detection no fault explains.
+//
+// The paper's open questions as sweeps (not in its figures; config/suites/sweep_*.yaml), each on
+// CVODE with the fitted valves and on Bullet, the solve time charged as the command's delay:
+//   lap_time        circle RMSE against the lap period, the MPCs and quasi-static. Claim (the
+//                   paper's "the quasi-static controller needs double the time of our MPC"), per
+//                   MPC and plant: quasi-static at lap 2T tracks no better than the MPC at T,
+//                   T = 10 s. Reported: the shortest lap period at which each controller's RMSE
+//                   stays within 2 mm.
+//   rate            circle RMSE against the control rate (10 … 100 Hz) at a fixed 0.5 s preview.
+//                   Claim (the paper's "consistent improvement with frequency"), per MPC and
+//                   plant: up to 50 Hz, no rate step raises the RMSE by more than 10 %.
+//                   Reported: deadline misses per rate.
+//   horizon         RMSE and p99 solve time against N (3 … 50) at 15 Hz. Claim, per MPC and
+//                   plant: no deadline miss at any N (the solver keeps up with the period).
+//   underactuated   the circle with the arm of 2 PCC sections per segment (8 curvature
+//                   coordinates, the same 6 chambers) as the plant, the MPC predicting with that
+//                   model (scenario underactuated_circle) or with the one-section model
+//                   (scenario circle, the plant's arm file in plant.options.mismatch). Claim
+//                   (the paper's "MPC would also allow to control underactuated robots"), per
+//                   MPC and plant: with the underactuated model, RMSE ≤ ½ quasi-static's.
+//                   Reported: its RMSE against the one-section model's on the same plant.
 #pragma once
 
 #include <string>
@@ -53,6 +76,12 @@ struct ClaimOptions {
   double corner_overshoot_m = 0.005;
   double robust_rmse_m = 0.003;   ///< robustness: the best MPC's RMSE where reachable
   double max_path_ratio = 1.1;    ///< robustness: every MPC's tip path / reference path
+  double lap_period_s = 10;       ///< lap_time: T of "quasi-static at 2T vs the MPC at T"
+  double lap_rmse_m = 0.002;      ///< lap_time: the RMSE whose lap period is reported
+  double max_rate_hz = 50;        ///< rate: the claim holds up to this rate
+  double rate_rmse_growth = 1.1;  ///< rate: largest RMSE ratio between consecutive rates
+  std::string underactuated_scenario = "underactuated_circle";
+  std::string one_section_scenario = "circle";
 };
 
 /// Claims of one figure from its runs (means over seeds).
@@ -61,5 +90,10 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
 
 /// Markdown: one line per claim with PASS/FAIL and the numbers.
 std::string FormatClaims(const std::vector<ClaimCheck>& claims);
+
+/// Markdown: the numbers a figure reports beside its claims (the sweeps' tables, the lap period
+/// reaching an RMSE, the underactuated model against the one-section one); empty if none.
+std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
+                          const ClaimOptions& options = {});
 
 }  // namespace softmpc

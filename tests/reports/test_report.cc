@@ -474,5 +474,105 @@ TEST(Paper, RobustnessClaimsHoldUnreachableCasesOnlyToNoWorseThanTheBaseline) {
   }());
 }
 
+// The sweep figures' claims, each on runs that pass and on runs built to break it.
+TEST(Paper, SweepClaimsPassOnGoodCurvesAndFailOnRunsBuiltToBreakThem) {
+  auto rec = [](const std::string& sweep, double value, const std::string& ctrl,
+                const std::string& plant, double rmse, int misses = 0) {
+    RunRecord r;
+    r.scenario.name = "circle";
+    r.scenario.sweep_name = sweep;
+    r.scenario.sweep_value = value;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = plant;
+    r.metrics.rmse_m = rmse;
+    r.metrics.deadline_misses = misses;
+    r.metrics.solve_ms_p99 = 1.5;
+    return r;
+  };
+  auto find = [](const std::vector<ClaimCheck>& claims, const std::string& plant,
+                 const std::string& part) -> const ClaimCheck* {
+    for (const auto& c : claims)
+      if (c.plant == plant && c.claim.find(part) != std::string::npos) return &c;
+    return nullptr;
+  };
+  // lap_time: robust_mpc at 10 s (1.5 mm) against quasi-static at 20 s (1.8 mm): passes; a
+  // quasi-static that tracks better at 20 s than the MPC at 10 s fails it.
+  std::vector<RunRecord> lap;
+  for (double t : {5.0, 10.0, 20.0, 40.0}) {
+    lap.push_back(rec("lap_s", t, "robust_mpc", "cvode", 0.015 / t));
+    lap.push_back(rec("lap_s", t, "quasi_static", "cvode", 0.036 / t));
+  }
+  auto claims = CheckClaims("lap_time", lap);
+  const ClaimCheck* c = find(claims, "cvode", "robust_mpc RMSE at lap 10 s <= quasi_static");
+  ASSERT_NE(c, nullptr);
+  EXPECT_TRUE(c->pass);
+  EXPECT_NEAR(c->value, 0.0015 / 0.0018, 1e-12);
+  auto broken = lap;
+  for (auto& r : broken)
+    if (r.scenario.controller.name == "quasi_static") r.metrics.rmse_m = 0.01 / r.scenario.sweep_value;
+  EXPECT_FALSE(find(CheckClaims("lap_time", broken), "cvode", "lap 10 s")->pass);
+  // Without the baseline's 20 s run the claim cannot be checked.
+  broken = lap;
+  broken.erase(broken.begin() + 5);  // quasi_static at 20 s
+  EXPECT_FALSE(find(CheckClaims("lap_time", broken), "cvode", "lap 10 s")->applicable);
+  // The lap period reaching 2 mm, interpolated: robust_mpc 0.015/t = 2 mm between 5 and 10 s
+  // (3 → 1.5 mm: 5 + 5·(3 − 2)/(3 − 1.5) = 8.33 s); quasi_static 0.036/t: between 10 and 20 s
+  // (3.6 → 1.8 mm: 10 + 10·1.6/1.8 = 18.9 s).
+  const std::string numbers = FigureNumbers("lap_time", lap);
+  EXPECT_THAT(numbers, HasSubstr("- robust_mpc on cvode: 8.3 s"));
+  EXPECT_THAT(numbers, HasSubstr("- quasi_static on cvode: 18.9 s"));
+  EXPECT_THAT(numbers, HasSubstr("| 10 | 1.50 / 1.50 / 0 | 3.60 / 1.50 / 0 |"));
+
+  // rate: falling RMSE up to 50 Hz passes (100 Hz may rise); a 20 % rise at 30 Hz fails.
+  std::vector<RunRecord> rate;
+  const std::vector<double> rates = {10, 15, 30, 50, 100}, rmse = {3e-3, 2e-3, 1.8e-3, 1.85e-3, 4e-3};
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    rate.push_back(rec("rate_hz", rates[i], "pressure_mpc", "bullet", rmse[i], i == 4 ? 7 : 0));
+  claims = CheckClaims("rate", rate);
+  c = find(claims, "bullet", "pressure_mpc RMSE ratio between consecutive rates up to 50 Hz");
+  ASSERT_NE(c, nullptr);
+  EXPECT_TRUE(c->pass);
+  EXPECT_NEAR(c->value, 1.85 / 1.8, 1e-12);
+  broken = rate;
+  broken[2].metrics.rmse_m = 2.4e-3;
+  EXPECT_FALSE(find(CheckClaims("rate", broken), "bullet", "consecutive rates")->pass);
+  EXPECT_THAT(FigureNumbers("rate", rate), HasSubstr("| 100 | 4.00 / 1.50 / 7 |"));
+
+  // horizon: no deadline miss at any N; one miss fails.
+  std::vector<RunRecord> horizon = {rec("horizon", 7, "robust_mpc", "cvode", 1e-3),
+                                    rec("horizon", 50, "robust_mpc", "cvode", 1e-3)};
+  EXPECT_TRUE(find(CheckClaims("horizon", horizon), "cvode", "deadline misses")->pass);
+  horizon[1].metrics.deadline_misses = 1;
+  EXPECT_FALSE(find(CheckClaims("horizon", horizon), "cvode", "deadline misses")->pass);
+}
+
+// underactuated: with its own model every MPC within ½ quasi-static's RMSE; reported against
+// the one-section model on the same plant.
+TEST(Paper, UnderactuatedClaimComparesTheMpcWithItsOwnModelToQuasiStatic) {
+  auto rec = [](const std::string& scenario, const std::string& ctrl, double rmse) {
+    RunRecord r;
+    r.scenario.name = scenario;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = "cvode_4sections";
+    r.metrics.rmse_m = rmse;
+    return r;
+  };
+  std::vector<RunRecord> runs = {
+      rec("underactuated_circle", "robust_mpc", 0.001), rec("underactuated_circle", "quasi_static", 0.004),
+      rec("circle", "robust_mpc", 0.002), rec("circle", "quasi_static", 0.0041)};
+  auto claims = CheckClaims("underactuated", runs);
+  const ClaimCheck* c = nullptr;
+  for (const auto& x : claims)
+    if (x.claim.find("robust_mpc (underactuated_circle) RMSE <= 0.5 x quasi_static") == 0) c = &x;
+  ASSERT_NE(c, nullptr);
+  EXPECT_TRUE(c->pass);
+  EXPECT_NEAR(c->value, 0.25, 1e-12);
+  EXPECT_THAT(FigureNumbers("underactuated", runs),
+              HasSubstr("- robust_mpc on cvode_4sections: 1.00 mm against 2.00 mm (ratio 0.50)"));
+  runs[0].metrics.rmse_m = 0.003;  // an MPC that loses its model's advantage
+  for (const auto& x : CheckClaims("underactuated", runs))
+    if (x.claim.find("robust_mpc (underactuated_circle)") == 0) EXPECT_FALSE(x.pass);
+}
+
 }  // namespace
 }  // namespace softmpc
