@@ -108,6 +108,49 @@ TEST(RealRuns, TheInitialStateIsAStaticEquilibriumAtTheReference) {
   }
 }
 
+// A plant whose arm file splits the segments into other sections than the controllers' model
+// (the underactuated SoPrA under the one-section model): the model's q is spread equally over
+// the plant's sections, the same arc, so the plant starts with its tip on r(0); a run completes
+// and the model sees the plant through its own coordinates.
+TEST(RealRuns, APlantWithOtherSectionsStartsOnTheSameArcs) {
+  for (const char* plant : {"cvode", "bullet"}) {
+    SCOPED_TRACE(plant);
+    Scenario s = Short();
+    s.plant.type = s.plant.name = plant;
+    s.plant.options = {
+        {"mismatch",
+         {{"arm_file", testing::SourceDir() + "/config/arms/sopra_underactuated.yaml"}}}};
+    s.duration_s = 1.0;
+    RunComponents c = DefaultComponentFactory()(s);
+    c.plant->Reset(c.initial);
+    const Eigen::Vector3d start = c.plant->Measure().frames.back().translation();
+    const Eigen::Vector3d r0 = Reference(s.reference).At(0);
+    EXPECT_LT((start - r0).norm(), std::string(plant) == "cvode" ? 1e-5 : 2e-4);
+    RunMetrics m;
+    const RunResult r = RunReal(s, &m);
+    ASSERT_EQ(r.plant_status, "ok");
+    EXPECT_EQ(r.log.nq, 4);
+    EXPECT_EQ(m.limit_violations, 0);
+  }
+  // A plant arm of another number of segments is refused, naming the key.
+  Scenario s = Short();
+  const std::string three = (testing::TempDir("three_segments") / "arm.yaml").string();
+  {
+    ArmParams p = LoadArmParams(testing::SourceDir() + "/config/arms/sopra.yaml");
+    p.segments.push_back(p.segments.back());
+    p.valves.assign(9, p.valves[0]);
+    SaveArmParams(p, three);
+  }
+  s.plant.options = {{"mismatch", {{"arm_file", three}}}};
+  try {
+    DefaultComponentFactory()(s);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "plant.options.mismatch.arm_file");
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("3 segments"));
+  }
+}
+
 Scenario PaperScenario(const std::string& name, const std::string& controller, bool ideal_valves) {
   Scenario s = LoadScenario(testing::SourceDir() + "/config/scenarios/" + name + ".yaml",
                             testing::SourceResolver());
