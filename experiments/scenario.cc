@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <set>
 
 #include "experiments/config_reader.h"
@@ -30,8 +31,57 @@ const char* DelayModelName(DelayModel model) {
 
 namespace {
 
+// Is `file` one of the resources `found` came from (the same resource root: `found` minus the
+// `path` it was asked for)? Then a path in it is the shipped files' own business.
+bool IsUnderResourceRoot(const std::string& file, const std::string& found,
+                         const std::string& path) {
+  const std::string tail = fs::path(path).lexically_normal().string();
+  const std::string whole = fs::path(found).lexically_normal().string();
+  if (whole.size() < tail.size() || whole.compare(whole.size() - tail.size(), tail.size(), tail))
+    return false;
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(whole.substr(0, whole.size() - tail.size()), ec);
+  const fs::path f = fs::weakly_canonical(file, ec);
+  if (ec) return false;
+  const std::string r = root.string(), s = f.string();
+  return s.size() > r.size() && s.compare(0, r.size(), r) == 0;
+}
+
+// Is `file` a shipped file: under the resources' root, or a copy of the resource its path names
+// from its last "config/" on (the source tree's config/scenarios/circle.yaml is the installed
+// one)? Shipped files name other resources as "config/..." wherever they are installed.
+bool IsShippedFile(const std::string& file, const std::string& found, const std::string& path,
+                   const PathResolver& resolve) {
+  if (IsUnderResourceRoot(file, found, path)) return true;
+  std::error_code ec;
+  const std::string whole = fs::absolute(file, ec).lexically_normal().string();
+  const std::size_t at = whole.rfind("/config/");
+  if (ec || at == std::string::npos) return false;
+  const std::string tail = whole.substr(at + 1);
+  const std::string shipped = resolve(tail);
+  if (shipped == tail || !fs::is_regular_file(shipped, ec)) return false;
+  return fs::equivalent(shipped, file, ec) || ReadFile(shipped) == ReadFile(file);
+}
+
+// One line on stderr (once per file and path) when a user's file names a relative path that
+// neither the working directory nor the file's own directory has, and the installed resources
+// do: the file used is then not the one next to theirs, which they may have meant.
+void NoticeResourceFallback(const std::string& file, const std::string& path,
+                            const std::string& found) {
+  static std::mutex mutex;
+  static std::set<std::pair<std::string, std::string>> told;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (!told.insert({file, path}).second) return;
+  const fs::path sibling = (fs::path(file).parent_path() / path).lexically_normal();
+  fmt::print(stderr,
+             "softmpc: note: {} names '{}', found neither from the working directory nor next to "
+             "it ({}); using softmpc's {}\n",
+             file, path, sibling.string(), found);
+}
+
 // A path as given if it exists, else relative to the directory of `relative_to`, else through
-// the resolver; unchanged if none exists (the caller reports it).
+// the resolver (with a notice when `relative_to` is not a shipped file); unchanged
+// if none exists (the caller reports it, with NotFound).
 std::string ResolvePath(const std::string& path, const std::string& relative_to,
                         const PathResolver& resolve) {
   std::error_code ec;
@@ -40,8 +90,22 @@ std::string ResolvePath(const std::string& path, const std::string& relative_to,
     const fs::path sibling = fs::path(relative_to).parent_path() / path;
     if (fs::exists(sibling, ec)) return sibling.lexically_normal().string();
   }
-  if (resolve) return resolve(path);
-  return path;
+  if (!resolve) return path;
+  const std::string found = resolve(path);
+  if (found != path && fs::exists(found, ec) && !IsShippedFile(relative_to, found, path, resolve))
+    NoticeResourceFallback(relative_to, path, found);
+  return found;
+}
+
+// Why ResolvePath found nothing: the places it looked.
+std::string NotFound(const std::string& what, const std::string& path,
+                     const std::string& relative_to) {
+  if (fs::path(path).is_absolute()) return fmt::format("{} '{}' not found", what, path);
+  const fs::path sibling = (fs::path(relative_to).parent_path() / path).lexically_normal();
+  return fmt::format(
+      "{} '{}' not found (looked for it from the working directory, next to the file as {}, and "
+      "among softmpc's installed files)",
+      what, path, sibling.string());
 }
 
 // Letters, digits, '-', '_' and '.', so names can be directory names and CSV fields.
@@ -316,6 +380,22 @@ const std::set<std::string> kScenarioKeys{
     "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults",
     "monitor", "sweep"};
 
+// A dotted scenario key a suite's sweep or a command-line override may set: "a.b.c", its first
+// part a scenario key other than `refused`; else a ConfigError at `key`.
+void CheckSettableKey(const ConfigReader& r, const std::string& path, const std::string& key,
+                      const std::set<std::string>& refused, const std::string& who) {
+  if (path.empty() || path.front() == '.' || path.back() == '.' ||
+      path.find("..") != std::string::npos)
+    r.Fail(key, "expected a dotted scenario key such as controller.rate_hz");
+  const std::string top = path.substr(0, path.find('.'));
+  if (!kScenarioKeys.count(top) || refused.count(top)) {
+    std::string list;
+    for (const auto& k : kScenarioKeys)
+      if (!refused.count(k)) list += (list.empty() ? "" : ", ") + k;
+    r.Fail(key, fmt::format("'{}' is not a scenario key {} can set (those are: {})", top, who, list));
+  }
+}
+
 }  // namespace
 
 Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
@@ -331,7 +411,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   s.arm_file = ResolvePath(arm, source, resolve);
   std::error_code ec;
   if (check_files && !fs::is_regular_file(s.arm_file, ec))
-    r.Fail("arm", fmt::format("arm file '{}' not found", arm));
+    r.Fail("arm", NotFound("arm file", arm, source));
 
   const json& plant = r.Require(doc, "", "plant");
   s.plant = ParseComponent(r, plant, "plant", {"step_s"});
@@ -344,7 +424,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
       const std::string given = m["arm_file"].get<std::string>();
       m["arm_file"] = ResolvePath(given, source, resolve);
       if (check_files && !fs::is_regular_file(m["arm_file"].get<std::string>(), ec))
-        r.Fail("plant.options.mismatch.arm_file", fmt::format("arm file '{}' not found", given));
+        r.Fail("plant.options.mismatch.arm_file", NotFound("arm file", given, source));
     }
   }
 
@@ -519,7 +599,7 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
     const std::string resolved = ResolvePath(given, file, resolve);
     std::error_code ec;
     if (!fs::is_regular_file(resolved, ec))
-      r.Fail(r.Index("scenarios", i), fmt::format("scenario file '{}' not found", given));
+      r.Fail(r.Index("scenarios", i), NotFound("scenario file", given, file));
     s.scenario_files.push_back(resolved);
   }
   auto list = [&](const std::string& key, std::vector<json>* out) {
@@ -546,7 +626,7 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
     const std::string given = p["arm"].get<std::string>();
     const std::string resolved = ResolvePath(given, file, resolve);
     std::error_code ec;
-    if (!fs::is_regular_file(resolved, ec)) r.Fail(key, fmt::format("arm file '{}' not found", given));
+    if (!fs::is_regular_file(resolved, ec)) r.Fail(key, NotFound("arm file", given, file));
     p["arm"] = resolved;
   }
   if (r.Has(doc, "seeds")) {
@@ -578,12 +658,7 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
       r.Fail("sweep.set", "expected a mapping of scenario keys to one value per sweep value");
     for (const auto& [path, list] : set.items()) {
       const std::string key = r.Join("sweep.set", path);
-      if (path.empty() || path.front() == '.' || path.back() == '.' ||
-          path.find("..") != std::string::npos)
-        r.Fail(key, "expected a dotted scenario key such as controller.rate_hz");
-      const std::string top = path.substr(0, path.find('.'));
-      if (!kScenarioKeys.count(top) || top == "name" || top == "sweep" || top == "seed")
-        r.Fail(key, fmt::format("'{}' is not a scenario key a sweep can set", top));
+      CheckSettableKey(r, path, key, {"name", "sweep", "seed"}, "a sweep");
       if (!list.is_array() || list.size() != s.sweep_values.size())
         r.Fail(key, fmt::format("expected a list of {} values, one per sweep value",
                                 s.sweep_values.size()));
@@ -625,6 +700,99 @@ void SetDottedKey(json* doc, const std::string& path, const json& value, const C
   }
 }
 
+// A replacement `plant` or `controller` mapping keeps the document's step_s or rate_hz unless it
+// gives its own, as a suite's plant and controller entries do.
+json WithDocumentRate(const json& doc, const std::string& section, const char* key, json value) {
+  if (value.is_object() && !value.contains(key) && doc.contains(section) &&
+      doc[section].is_object() && doc[section].contains(key))
+    value[key] = doc[section][key];
+  return value;
+}
+
+// The key path of a ConfigError with the component factories' "FILE (plant.options)" source
+// folded back into it, and the file.
+std::pair<std::string, std::string> FullKey(const ConfigError& e) {
+  for (const char* section : {"plant.options", "controller.options", "estimator.options"}) {
+    const std::string suffix = fmt::format(" ({})", section);
+    const std::string& f = e.file();
+    if (f.size() > suffix.size() && f.compare(f.size() - suffix.size(), suffix.size(), suffix) == 0)
+      return {f.substr(0, f.size() - suffix.size()),
+              e.key().empty() ? section : fmt::format("{}.{}", section, e.key())};
+  }
+  return {e.file(), e.key()};
+}
+
+bool StartsWith(const std::string& s, const std::string& prefix) {
+  return s.size() > prefix.size() && s.compare(0, prefix.size(), prefix) == 0;
+}
+
+}  // namespace
+
+ScenarioOverride ParseSetOverride(const std::string& text, const std::string& option) {
+  const ConfigReader r(option);
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos)
+    r.Fail("", fmt::format("'{}': expected KEY=VALUE, e.g. controller.options.horizon=15", text));
+  ScenarioOverride o;
+  o.path = text.substr(0, eq);
+  o.option = fmt::format("{} {}", option, text);
+  const ConfigReader named(o.option);
+  CheckSettableKey(named, o.path, o.path, {"sweep", "seed"}, option);
+  const std::string value = text.substr(eq + 1);
+  YAML::Node node;
+  try {
+    node = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    named.Fail(o.path, fmt::format("the value '{}' is not YAML: {}", value, e.msg));
+  }
+  RejectDuplicateYamlKeys(node, o.option);
+  o.value = YamlToJson(node);
+  if (o.value.is_null())
+    named.Fail(o.path, "no value after '=' (a key cannot be removed, only set)");
+  return o;
+}
+
+void ApplyScenarioOverrides(json* doc, const std::vector<ScenarioOverride>& overrides) {
+  for (const auto& o : overrides) {
+    json value = o.value;
+    if (o.path == "plant") value = WithDocumentRate(*doc, "plant", "step_s", value);
+    if (o.path == "controller") value = WithDocumentRate(*doc, "controller", "rate_hz", value);
+    SetDottedKey(doc, o.path, value, ConfigReader(o.option), o.path);
+  }
+}
+
+ConfigError ErrorForOverrides(const ConfigError& error,
+                              const std::vector<ScenarioOverride>& overrides) {
+  const auto [file, key] = FullKey(error);
+  for (auto o = overrides.rbegin(); o != overrides.rend(); ++o) {  // the last one set it
+    if (key == o->path || StartsWith(key, o->path + ".") || StartsWith(key, o->path + "[") ||
+        StartsWith(o->path, key + ".") || (key.empty() && error.file() == o->option)) {
+      if (error.file() == o->option) return error;  // already names it
+      return ConfigError(fmt::format("{} (on {})", o->option, file), key, error.why());
+    }
+  }
+  if (overrides.empty() || error.file() != file) return error;
+  // Not about an overridden key, but maybe because of one (e.g. a --duration shorter than the
+  // file's metrics.skip_s): say which were applied.
+  std::string applied;
+  for (const auto& o : overrides) applied += (applied.empty() ? "" : ", ") + o.option;
+  return ConfigError(error.file(), error.key(), fmt::format("{} (with {})", error.why(), applied));
+}
+
+Scenario LoadScenario(const std::string& file, const PathResolver& resolve,
+                      const std::vector<ScenarioOverride>& overrides) {
+  json doc = LoadYamlFileAsJson(file);
+  if (!doc.is_object()) throw ConfigError(file, "", "expected a mapping");
+  try {
+    ApplyScenarioOverrides(&doc, overrides);
+    return ParseScenario(doc, file, resolve);
+  } catch (const ConfigError& e) {
+    throw ErrorForOverrides(e, overrides);
+  }
+}
+
+namespace {
+
 // The scenario document of one suite combination: the scenario with the suite's controller and
 // plant entries (null: the scenario's own; rate_hz and step_s default to the scenario's, a plant
 // entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
@@ -657,6 +825,7 @@ json CombinationDocument(const json& base, const json& controller, const json& p
       SetDottedKey(&doc, path, list[vi], r, "sweep.set." + path);
     doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
   }
+  ApplyScenarioOverrides(&doc, suite.run_overrides);
   return doc;
 }
 
@@ -668,6 +837,8 @@ Scenario ParseCombination(const json& doc, const std::string& file, const PathRe
   try {
     return ParseScenario(doc, file, resolve);
   } catch (const ConfigError& e) {
+    const ConfigError named = ErrorForOverrides(e, suite.run_overrides);
+    if (named.file() != e.file()) throw named;  // about a key the command line set
     if (e.key().rfind("controller", 0) == 0 && !controller.is_null()) {
       throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10),
                         e.why());
@@ -707,8 +878,16 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
     }
     for (const auto& [k, v] : suite.overrides.items()) base[k] = v;
     if (!base.contains("name")) base["name"] = fs::path(file).stem().string();
-    // Validate the scenario as written (with overrides) first: errors name the scenario file.
-    const Scenario plain = ParseScenario(base, file, resolve);
+    // Validate the scenario as written (with overrides) first: errors name the scenario file,
+    // or the command-line override they are about.
+    Scenario plain;
+    try {
+      json with_run_overrides = base;
+      ApplyScenarioOverrides(&with_run_overrides, suite.run_overrides);
+      plain = ParseScenario(with_run_overrides, file, resolve);
+    } catch (const ConfigError& e) {
+      throw ErrorForOverrides(e, suite.run_overrides);
+    }
     std::vector<json> controllers = suite.controllers;
     std::vector<json> plants = suite.plants;
     if (controllers.empty()) controllers.push_back(nullptr);

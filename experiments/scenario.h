@@ -79,6 +79,7 @@
 
 #include "experiments/faults.h"
 #include "experiments/reference.h"
+#include "model/arm_model.h"
 
 namespace softmpc {
 
@@ -155,6 +156,40 @@ Scenario LoadScenario(const std::string& file, const PathResolver& resolve);
 /// The resolved scenario as a document ParseScenario reads back to the same scenario.
 nlohmann::json ScenarioToJson(const Scenario& scenario);
 
+/// One per-run override from the command line (`softmpc run/suite --set KEY=VALUE`, `--plant`,
+/// `--duration`): a dotted scenario key, its value, and the option as the user wrote it, which
+/// errors about that key name instead of the scenario file.
+struct ScenarioOverride {
+  std::string path;     ///< dotted scenario key, e.g. controller.options.horizon
+  nlohmann::json value;
+  std::string option;   ///< e.g. "--set controller.options.horizon=15"
+};
+
+/// "dotted.key=value": the value read as YAML (a scalar such as 15, 0.5 or pressure_mpc, or a
+/// flow sequence or mapping such as [0, 0, -0.25] or {model: fixed, fixed_s: 0.01}). The key is
+/// checked as a suite sweep's `set:` keys are (a top-level scenario key other than name-less
+/// labels: not `sweep` or `seed`). Throws ConfigError naming `option` (e.g. "--set").
+ScenarioOverride ParseSetOverride(const std::string& text, const std::string& option = "--set");
+
+/// Applies the overrides in order to a scenario document, as a suite's sweep `set:` applies its
+/// keys (mappings created on the way). A mapping given for `plant` or `controller` keeps the
+/// document's step_s or rate_hz unless it sets them (as a suite's plant and controller entries
+/// do). A path through a value that is not a mapping is a ConfigError naming the override.
+void ApplyScenarioOverrides(nlohmann::json* doc, const std::vector<ScenarioOverride>& overrides);
+
+/// If `error` is about a key one of the overrides set (the key itself, inside it, or a mapping
+/// it was written into; component factories' errors "FILE (plant.options)" / key included),
+/// the same error naming the override as the user wrote it and the scenario file; otherwise
+/// `error` with the overrides applied listed after its reason (none: `error` itself). Used wherever a run's document is validated (ParseScenario, ExpandSuite, the
+/// component factory).
+ConfigError ErrorForOverrides(const ConfigError& error,
+                              const std::vector<ScenarioOverride>& overrides);
+
+/// LoadScenario with the overrides applied to the file's document before it is parsed; errors
+/// about an overridden key name the override (ErrorForOverrides).
+Scenario LoadScenario(const std::string& file, const PathResolver& resolve,
+                      const std::vector<ScenarioOverride>& overrides);
+
 struct SuiteSpec {
   std::string name;
   std::string source;
@@ -167,6 +202,9 @@ struct SuiteSpec {
   std::string sweep_name;
   std::vector<double> sweep_values;
   std::vector<std::pair<std::string, std::vector<nlohmann::json>>> sweep_set;
+  /// Command-line overrides (not part of the file): applied to every scenario and, last, to
+  /// every run's document (after the controller and plant entries and the sweep's keys).
+  std::vector<ScenarioOverride> run_overrides;
 };
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve);
