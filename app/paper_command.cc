@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "app/command_registry.h"
+#include "app/run_overrides.h"
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "experiments/output.h"
@@ -25,6 +26,7 @@ struct PaperArgs {
   int jobs = 1;
   bool force = false, resume = false, quiet = false, no_plots = false, check = false;
   bool allow_large = false;
+  RunOverrideArgs overrides;  ///< --duration only
 };
 
 std::vector<PaperFigure> Selected(const std::string& only, bool given) {
@@ -68,6 +70,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   cmd->add_flag("--check", args->check, "Exit with status 3 if a claim of the paper fails");
   AddAllowLargeFlag(cmd, &args->allow_large);
+  AddRunOverrideOptions(cmd, &args->overrides, /*with_set_and_plant=*/false);
   return CommandHandle{
       cmd, [args, only]() {
         const std::vector<PaperFigure> figures = Selected(args->only, only->count() > 0);
@@ -80,9 +83,17 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
                                           : ExistingOutput::kRefuse;
         o.report_options.plots = !args->no_plots;
         const std::filesystem::path out = args->out;
+        // --duration: a quick look at every figure (the claims are about full-length runs).
+        const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
+        const ComponentFactory factory = WithOverrideErrors(DefaultComponentFactory(), overrides);
         // Validate every figure's suite before running any.
-        for (const auto& f : figures)
-          ExpandSuite(LoadSuite(ResolveResource(f.suite), ResolveResource), ResolveResource);
+        std::vector<std::vector<RunSpec>> figure_runs;
+        std::vector<std::string> figure_suite_names;
+        for (const auto& f : figures) {
+          figure_suite_names.emplace_back();
+          figure_runs.push_back(
+              ExpandSuiteFile(ResolveResource(f.suite), overrides, &figure_suite_names.back()));
+        }
 
         std::string md = "# The paper's simulated figures, reproduced\n\n";
         md +=
@@ -91,10 +102,11 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
         std::string csv, html_sections;
         bool all_pass = true, failed_runs = false;
         int incomplete_runs = 0;
-        for (const auto& f : figures) {
+        for (std::size_t fi = 0; fi < figures.size(); ++fi) {
+          const PaperFigure& f = figures[fi];
           if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
-          const WorkflowResult r = RunSuiteFile(ResolveResource(f.suite), out / f.name, o,
-                                                ResolveResource, DefaultComponentFactory());
+          const WorkflowResult r = RunAndReport(figure_suite_names[fi], ResolveResource(f.suite),
+                                                figure_runs[fi], out / f.name, o, factory);
           if (r.summary.failed > 0) {
             failed_runs = true;
             continue;

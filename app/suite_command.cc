@@ -1,10 +1,12 @@
-// `softmpc suite SUITE --out DIR [--jobs N] [--shard k/n] [--resume|--force] [--quiet]`:
-// scenarios × controllers × plants × seeds, in parallel and/or as one deterministic shard.
+// `softmpc suite SUITE --out DIR [--jobs N] [--shard k/n] [--resume|--force] [--quiet]
+// [--set KEY=VALUE]... [--plant TYPE] [--duration S]`: scenarios × controllers × plants × seeds,
+// in parallel and/or as one deterministic shard, optionally with per-run overrides.
 #include <fmt/core.h>
 
 #include <memory>
 
 #include "app/command_registry.h"
+#include "app/run_overrides.h"
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
 #include "reports/workflow.h"
@@ -17,6 +19,7 @@ struct SuiteArgs {
   int jobs = 1;
   bool allow_large = false;
   bool force = false, resume = false, quiet = false, no_report = false, no_plots = false;
+  RunOverrideArgs overrides;
 };
 
 CommandRegistrar registrar("suite", [](CLI::App& parent) {
@@ -30,6 +33,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--shard", args->shard,
                   "Run only shard k of n (k/n, 1-based), e.g. $SLURM_ARRAY_TASK_ID/8");
+  AddRunOverrideOptions(cmd, &args->overrides);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--resume", args->resume, "Continue an interrupted suite, skipping finished runs")
       ->excludes(force);
@@ -49,8 +53,13 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
                                           : ExistingOutput::kRefuse;
         o.report = !args->no_report;
         o.report_options.plots = !args->no_plots;
-        const WorkflowResult r = RunSuiteFile(ResolveResource(args->suite), args->out, o,
-                                              ResolveResource, DefaultComponentFactory());
+        const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
+        const std::string file = ResolveResource(args->suite);
+        std::string name;
+        const std::vector<RunSpec> runs = ExpandSuiteFile(file, overrides, &name);
+        const WorkflowResult r =
+            RunAndReport(name, file, runs, args->out, o,
+                         WithOverrideErrors(DefaultComponentFactory(), overrides));
         if (!args->quiet) {
           fmt::print(stderr,
                      "softmpc: {} runs in this shard: {} run, {} already finished, {} failed\n",

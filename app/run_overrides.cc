@@ -1,0 +1,98 @@
+#include "app/run_overrides.h"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "app/command_registry.h"
+#include "experiments/components.h"
+#include "experiments/config_reader.h"
+
+namespace softmpc::app {
+
+void AddRunOverrideOptions(CLI::App* cmd, RunOverrideArgs* args, bool with_set_and_plant) {
+  if (with_set_and_plant) {
+    cmd->add_option("--set", args->set,
+                    "Set a scenario key for this run, KEY=VALUE (dotted key, YAML value), e.g. "
+                    "controller.options.horizon=15 or reference.centre_m=[0,0,-0.25]; repeatable, "
+                    "applied in order after --plant; unknown keys are refused")
+        ->allow_extra_args(false);
+    cmd->add_option("--plant", args->plant,
+                    "Replace the plant (of the scenario, or the suite's plants) with this type "
+                    "(cvode, bullet) and its shipped options config/plants/<type>.yaml; the "
+                    "scenario's step_s is kept");
+  }
+  args->duration = cmd->add_option("--duration", args->duration_s,
+                                   "Run length in seconds (the scenario's duration_s); the last "
+                                   "--duration given counts")
+                       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+}
+
+std::vector<ScenarioOverride> MakeRunOverrides(const RunOverrideArgs& args) {
+  std::vector<ScenarioOverride> out;
+  if (!args.plant.empty()) {
+    const std::string option = "--plant " + args.plant;
+    const std::vector<std::string> types = AvailablePlantTypes();
+    if (std::find(types.begin(), types.end(), args.plant) == types.end()) {
+      std::string list;
+      for (const auto& t : types) list += (list.empty() ? "" : ", ") + t;
+      throw ConfigError(option, "", fmt::format("unknown plant type (plant types: {})", list));
+    }
+    const std::string file = ResolveResource("config/plants/" + args.plant + ".yaml");
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec))
+      throw ConfigError(option, "",
+                        fmt::format("the shipped options config/plants/{}.yaml are not found "
+                                    "(from the working directory or softmpc's installed files)",
+                                    args.plant));
+    nlohmann::json options = LoadYamlFileAsJson(file);
+    if (options.is_null()) options = nlohmann::json::object();
+    out.push_back({"plant",
+                   {{"type", args.plant}, {"name", args.plant}, {"options", options}},
+                   fmt::format("{} ({})", option, file)});
+  }
+  for (const auto& text : args.set) out.push_back(ParseSetOverride(text, "--set"));
+  if (args.duration && args.duration->count() > 0) {
+    out.push_back({"duration_s", args.duration_s, fmt::format("--duration {:g}", args.duration_s)});
+  }
+  return out;
+}
+
+ComponentFactory WithOverrideErrors(ComponentFactory factory,
+                                    std::vector<ScenarioOverride> overrides) {
+  if (overrides.empty()) return factory;
+  return [factory = std::move(factory), overrides = std::move(overrides)](const Scenario& s) {
+    try {
+      return factory(s);
+    } catch (const ConfigError& e) {
+      throw ErrorForOverrides(e, overrides);
+    }
+  };
+}
+
+std::vector<RunSpec> ExpandSuiteFile(const std::string& suite_file,
+                                     const std::vector<ScenarioOverride>& overrides,
+                                     std::string* suite_name) {
+  SuiteSpec spec = LoadSuite(suite_file, ResolveResource);
+  for (const auto& o : overrides) {
+    if (o.path == "plant") spec.plants.clear();  // --plant: every run on that plant
+  }
+  spec.run_overrides = overrides;
+  if (suite_name) *suite_name = spec.name;
+  return ExpandSuite(spec, ResolveResource);
+}
+
+WorkflowResult RunAndReport(const std::string& name, const std::string& source,
+                            const std::vector<RunSpec>& runs, const std::filesystem::path& out,
+                            const WorkflowOptions& options, const ComponentFactory& factory) {
+  WorkflowResult result;
+  result.summary = RunSuite(SuiteManifest(name, source, runs), runs, factory, out, options.suite);
+  if (options.report && options.suite.shard_count == 1 && result.summary.failed == 0) {
+    result.report = WriteReport(out, options.report_options);
+    result.reported = true;
+  }
+  return result;
+}
+
+}  // namespace softmpc::app
