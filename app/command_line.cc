@@ -4,6 +4,10 @@
 #include <cstdlib>
 #include <filesystem>
 
+#if defined(SOFTMPC_HAVE_GIT_REVISION)
+#include "experiments/git_revision.h"  // generated at build time (experiments/git_revision.cmake)
+#endif
+
 namespace softmpc::app {
 
 std::vector<CommandEntry>& CommandRegistry() {
@@ -27,6 +31,17 @@ std::string ResolveResource(const std::string& path) {
   return path;  // let the caller report it missing, with its own context
 }
 
+std::string VersionString() {
+#if defined(SOFTMPC_HAVE_GIT_REVISION)
+  const std::string revision = SOFTMPC_GIT_REVISION;
+#else
+  const std::string revision = "unknown";
+#endif
+  std::string v = std::string("softmpc ") + SOFTMPC_VERSION;
+  if (revision != "unknown") v += " (git " + revision + ")";
+  return v;
+}
+
 std::string StripLibraryPrefix(const std::string& what) {
   if (!what.empty() && what[0] == '[') {
     const auto end = what.find("] ");
@@ -38,6 +53,8 @@ std::string StripLibraryPrefix(const std::string& what) {
 CommandLine::CommandLine()
     : app_("softmpc: model predictive control of soft pneumatic continuum arms") {
   app_.require_subcommand(1);
+  app_.set_version_flag("--version", VersionString(),
+                        "Print the version (and the git revision this build was made from)");
   auto& registry = CommandRegistry();
   std::sort(registry.begin(), registry.end(),
             [](const auto& a, const auto& b) { return a.name < b.name; });

@@ -12,6 +12,10 @@
 
 namespace softmpc::app {
 
+/// "softmpc 0.1.0 (git c6a3234…)": the project's CMake version, and the git revision of the
+/// source tree when the build recorded one (experiments/git_revision.cmake).
+std::string VersionString();
+
 /// "[json.exception.type_error.305] cannot use ..." -> "cannot use ...".
 std::string StripLibraryPrefix(const std::string& what);
 
