@@ -60,6 +60,18 @@ void RefuseTrainingLogsAsValidation(const std::vector<std::string>& logs,
     }
 }
 
+// Before any fit (a fit takes minutes): the --out file can be written where it is named.
+void CheckOutput(const std::string& out) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(out).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !fs::is_directory(dir, ec))
+    throw std::invalid_argument(
+        fmt::format("identify: --out {}: the directory {} does not exist", out, dir.string()));
+  if (fs::is_directory(out, ec))
+    throw std::invalid_argument(fmt::format("identify: --out {} is a directory", out));
+}
+
 void PrintValidation(const char* what, const ValveValidation& en, const ValveValidation& ei,
                      double delta) {
   fmt::print("{} pressure prediction RMSE ({} samples): nominal {:.1f} Pa, identified {:.1f} Pa, "
@@ -78,6 +90,8 @@ void PrintValidation(const char* what, const ValveValidation& en, const ValveVal
 int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
   RefuseTrainingLogsAsValidation(args.logs, args.validate);
   std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
+  // Every input is read before the fit, so a bad --validate file fails before the fit is written.
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
   const int nc = logs.front().num_chambers();
   ValveHoldout split;
   if (args.holdout == "last-step") {
@@ -116,8 +130,7 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
                     ValidateValves(logs, nominal.valves, delta, split.validate),
                     ValidateValves(logs, out.valves, delta, split.validate), delta);
   }
-  if (!args.validate.empty()) {
-    std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
+  if (!held.empty()) {
     PrintValidation("held-out (--validate logs)", ValidateValves(held, nominal.valves, delta),
                     ValidateValves(held, out.valves, delta), delta);
   }
@@ -127,7 +140,10 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
 int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   if (args.holdout != "none")
     throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
   std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
+  // Every input is read before the fit, so a bad --validate file fails before the fit is written.
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
   ArmFitOptions o = args.arm_fit;
   o.fit_chamber_directions = args.directions;
   o.fit_stiffness = !args.fix_stiffness;
@@ -162,12 +178,13 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
                ei.diverged);
   };
   compare("training", logs);
-  if (!args.validate.empty()) compare("held-out", ReadLogs(args.validate, nominal));
+  if (!held.empty()) compare("held-out", held);
   return 0;
 }
 
 int RunIdentify(const IdentifyArgs& args) {
   const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
+  CheckOutput(args.out);
   if (args.fit == "pressure") return RunPressure(args, nominal);
   return RunDynamics(args, nominal);
 }

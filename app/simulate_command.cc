@@ -87,7 +87,7 @@ struct ScheduleRow {
   Eigen::VectorXd pressures;
 };
 
-// CSV rows "time_s, p0, …, p{n-1}" (Pa); a first line that is not numeric is a header. Row i
+// CSV rows "time_s, p0, …, p{n-1}" (Pa; chambers numbered from 0 everywhere the CLI shows them); a first line that is not numeric is a header. Row i
 // holds from its time until the next row's; before the first row the pressures are zero.
 std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_max) {
   std::ifstream in(file);
@@ -253,9 +253,12 @@ const CommandRegistrar kSimulate("simulate", [](CLI::App& parent) {
       ->check(CLI::IsMember({"cvode", "bullet"}))
       ->capture_default_str();
   sub->add_option("--pressures", args->pressures,
-                  "Constant chamber pressures p1,...,pN (Pa, 3 per segment, each in [0, p_max])");
+                  "Constant chamber pressures p0,...,p{N-1} (Pa, each in [0, p_max]): chambers "
+                  "numbered from 0, base segment first, 3 per segment, as the CSV columns "
+                  "p_cmd0_Pa... and the messages number them");
   sub->add_option("--schedule", args->schedule,
-                  "Piecewise-constant schedule CSV: time_s,p1,...,pN per row (optional header)");
+                  "Piecewise-constant schedule CSV: time_s,p0,...,p{N-1} per row (chambers from "
+                  "0, as --pressures; optional header)");
   auto* duration =
       sub->add_option("--duration", args->duration,
                       "Simulated time (s); default 2, or the schedule's last time + 1");
