@@ -26,3 +26,66 @@ softmpc_cli_test(animate_no_meta fail "animate;${PROJECT_SOURCE_DIR}/config"
   "config: no meta.json \\(not a run directory")
 softmpc_cli_test(animate_bad_view fail "animate;${PROJECT_SOURCE_DIR}/config;--view;yz"
   "--view: yz not in")
+
+# The first day, tried as a new user would: --version, list, per-run overrides and their errors
+# (named as the user wrote them), the chamber numbering of simulate (a full build's commands).
+if(NOT TARGET softmpc_reports OR NOT TARGET softmpc_identification)
+  return()
+endif()
+set(circle ${PROJECT_SOURCE_DIR}/config/scenarios/circle.yaml)
+set(never ${CMAKE_CURRENT_BINARY_DIR}/never_written)
+softmpc_cli_test(version ok "--version" "^softmpc ${PROJECT_VERSION}")
+softmpc_cli_test(list_scenarios ok "list;scenarios"
+  "config/scenarios/ files \\(from [^\n]*/share/softmpc/config/scenarios\\)"
+  "config/scenarios/circle.yaml +The paper's circle")
+softmpc_cli_test(list_controllers ok "list;controllers"
+  "robust_mpc +task-space tracking" "soft_mpc +robust_mpc \\+ soft joint set"
+  "quasi_static +Quasi-static baseline" "config/controllers/pressure_mpc.yaml +Pressure-state MPC")
+softmpc_cli_test(list_plants ok "list;plants" "plant types" "cvode +CvodePlant" "bullet +BulletPlant"
+  "config/plants/estimator.yaml +StateEstimator")
+softmpc_cli_test(list_all ok "list" "config/scenarios/ files" "config/suites/ files"
+  "config/suites/paper_circle.yaml +Figure .circle." "controller types" "plant types"
+  "config/arms/ files" "config/arms/sopra.yaml +SoPrA")
+softmpc_cli_test(list_unknown_kind fail "list;nope" "nope not in")
+softmpc_cli_test(run_set_unknown_key fail
+  "run;${circle};--out;${never};--set;reference.perod_s=5"
+  "--set reference.perod_s=5 \\(on [^\n]*circle.yaml\\): 'reference.perod_s': unknown key")
+softmpc_cli_test(run_set_unknown_option fail
+  "run;${circle};--out;${never};--set;controller.options.horizn=15"
+  "--set controller.options.horizn=15 \\(on [^\n]*circle.yaml\\): 'controller.options.horizn'")
+softmpc_cli_test(run_set_unknown_plant_option fail
+  "run;${circle};--out;${never};--plant;bullet;--set;plant.options.link_per_segment=4"
+  "--set plant.options.link_per_segment=4 \\(on [^\n]*circle.yaml\\): 'plant.options.link_per_segment'")
+softmpc_cli_test(run_set_not_a_scenario_key fail "run;${circle};--out;${never};--set;foo.bar=1"
+  "--set foo.bar=1: 'foo.bar': 'foo' is not a scenario key --set can set")
+softmpc_cli_test(run_set_seed fail "run;${circle};--out;${never};--set;seed=3"
+  "'seed' is not a scenario key --set can set")
+softmpc_cli_test(run_set_no_value fail "run;${circle};--out;${never};--set;duration_s="
+  "--set duration_s=: 'duration_s': no value")
+softmpc_cli_test(run_set_no_equals fail "run;${circle};--out;${never};--set;duration_s"
+  "expected KEY=VALUE")
+softmpc_cli_test(run_set_bad_type fail "run;${circle};--out;${never};--set;reference.radius_m=big"
+  "--set reference.radius_m=big \\(on [^\n]*\\): 'reference.radius_m': expected a number")
+softmpc_cli_test(run_plant_unknown fail "run;${circle};--out;${never};--plant;mujoco"
+  "--plant mujoco: unknown plant type \\(plant types: cvode, bullet\\)")
+softmpc_cli_test(run_duration_negative fail "run;${circle};--out;${never};--duration;-1"
+  "--duration -1 \\(on [^\n]*circle.yaml\\): 'duration_s': ")
+softmpc_cli_test(suite_set_unknown_key fail
+  "suite;${PROJECT_SOURCE_DIR}/config/suites/demo_seeds.yaml;--out;${never};--set;reference.perod_s=5"
+  "--set reference.perod_s=5 \\(on [^\n]*\\.yaml\\): 'reference.perod_s': unknown key")
+softmpc_cli_test(paper_duration_negative fail "paper;--only;circle;--out;${never};--duration;0"
+  "--duration 0 \\(on [^\n]*circle.yaml\\): 'duration_s'")
+# Chambers are numbered from 0 on the command line, as in the CSV columns p_cmd0_Pa...
+softmpc_cli_test(simulate_pressures_numbered_from_0 fail "simulate;--pressures;0,0,0,0,0,70000"
+  "--pressures: chamber pressure 5 = 70000 Pa is outside")
+softmpc_cli_test(simulate_help_numbering ok "simulate;--help" "p0,...,p\\{N-1\\}"
+  "chambers numbered from 0")
+
+foreach(case overrides_in_meta plant_override run_resume config_fallback version_revision
+        identify_checks_inputs)
+  add_test(NAME app.${case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli_cases.py ${case}
+            $<TARGET_FILE:softmpc> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+  set_tests_properties(app.${case} PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;SOFTMPC_DATA_DIR=")
+endforeach()

@@ -1,0 +1,193 @@
+#!/usr/bin/python3
+"""Command-line cases of more than one step (tests/app/CMakeLists.txt registers each as
+app.<case>): per-run overrides in the run directory, --plant on a run and a suite, --resume on
+run, which config file a relative path finds, --version's revision, identify's input checks.
+
+  cli_cases.py CASE SOFTMPC SOURCE_DIR BUILD_DIR
+"""
+import json
+import glob
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+CASE, SOFTMPC, SOURCE, BUILD = sys.argv[1:5]
+CIRCLE = os.path.join(SOURCE, "config", "scenarios", "circle.yaml")
+
+
+class Failure(Exception):
+    pass
+
+
+def softmpc(*args, ok=True, cwd=None):
+    p = subprocess.run([SOFTMPC, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    out, err = p.stdout.decode(), p.stderr.decode()
+    if ok is not None and (p.returncode == 0) != ok:
+        raise Failure(f"softmpc {' '.join(args)}: exit {p.returncode}, expected "
+                      f"{'0' if ok else 'non-zero'}\nstdout:\n{out}\nstderr:\n{err}")
+    return out, err
+
+
+def expect(cond, what, *context):
+    if not cond:
+        raise Failure(what + "".join(f"\n--- {c}" for c in context))
+
+
+def only_meta(out_dir):
+    metas = glob.glob(os.path.join(out_dir, "runs", "*", "meta.json"))
+    expect(len(metas) == 1, f"expected one run in {out_dir}, got {metas}")
+    return json.load(open(metas[0]))
+
+
+def case_overrides_in_meta(tmp):
+    out = os.path.join(tmp, "o")
+    softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--set",
+            "controller.options.horizon=15", "--set", "reference.period_s=5", "--duration", "2")
+    sc = only_meta(out)["scenario"]
+    expect(sc["controller"]["options"]["horizon"] == 15, "horizon not 15", sc)
+    expect(sc["reference"]["period_s"] == 5, "period_s not 5", sc)
+    expect(sc["duration_s"] == 2, "duration_s not 2", sc)
+    # A flow value, and the last --duration counts.
+    out2 = os.path.join(tmp, "o2")
+    softmpc("run", CIRCLE, "--out", out2, "-q", "--no-plots", "--duration", "3", "--set",
+            "reference.centre_m=[0.01, 0, -0.25]", "--set", "delay={model: fixed, fixed_s: 0.01}",
+            "--duration", "1.5")
+    sc = only_meta(out2)["scenario"]
+    expect(sc["reference"]["centre_m"] == [0.01, 0, -0.25], "centre_m", sc)
+    expect(sc["delay"] == {"model": "fixed", "fixed_s": 0.01}, "delay", sc)
+    expect(sc["duration_s"] == 1.5, "the last --duration", sc)
+
+
+def case_plant_override(tmp):
+    out = os.path.join(tmp, "o")
+    softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--plant", "bullet",
+            "--duration", "1.5")
+    sc = only_meta(out)["scenario"]
+    expect(sc["plant"]["type"] == "bullet" and sc["plant"]["name"] == "bullet", "type", sc)
+    expect(sc["plant"]["options"].get("links_per_segment") == 8,
+           "the shipped config/plants/bullet.yaml options", sc["plant"])
+    expect(sc["plant"]["step_s"] == 0.01, "circle.yaml's step_s kept", sc["plant"])
+    # In a suite, --plant replaces the suite's plants; --set applies after its controllers.
+    suite = os.path.join(tmp, "s.yaml")
+    with open(suite, "w") as f:
+        f.write(f"scenarios: [{CIRCLE}]\n"
+                "controllers: [{type: robust_mpc, options: {horizon: 5}}]\n"
+                "plants: [cvode, {type: cvode, name: other}]\n")
+    out = os.path.join(tmp, "suite")
+    softmpc("suite", suite, "--out", out, "-q", "--no-report", "--plant", "bullet", "--set",
+            "controller.options.horizon=9", "--duration", "1.5")
+    runs = sorted(os.listdir(os.path.join(out, "runs")))
+    expect(runs == ["circle__robust_mpc__bullet__s1"], f"runs {runs}")
+    sc = only_meta(out)["scenario"]
+    expect(sc["controller"]["options"]["horizon"] == 9, "--set after the suite's controllers", sc)
+    # An unknown key inside the options is named as written.
+    _, err = softmpc("suite", suite, "--out", os.path.join(tmp, "never"), "-q", "--set",
+                     "controller.options.horizn=9", ok=False)
+    expect("--set controller.options.horizn=9 (on " in err and "horizn" in err, "named", err)
+    expect(not os.path.exists(os.path.join(tmp, "never")), "nothing written")
+
+
+def case_run_resume(tmp):
+    out = os.path.join(tmp, "o")
+    args = ["run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.5"]
+    softmpc(*args)
+    _, err = softmpc(*args, ok=False)
+    expect("--resume" in err, "the refusal suggests --resume", err)
+    out2, err = softmpc("run", CIRCLE, "--out", out, "--no-plots", "--duration", "1.5",
+                        "--resume")
+    expect("had finished" in err, "--resume reports the finished run", err)
+    # Another scenario (here: another duration) is not the interrupted run.
+    _, err = softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.6",
+                     "--resume", ok=False)
+    expect("circle__" in err, "names the run that differs", err)
+
+
+def write_user_scenario(path, arm):
+    text = open(CIRCLE).read()
+    text, n = re.subn(r"(?m)^arm: .*$", f"arm: {arm}", text)
+    assert n == 1
+    with open(path, "w") as f:
+        f.write(text)
+
+
+def case_config_fallback(tmp):
+    # A user's file whose relative arm path is neither in the working directory nor next to it:
+    # the installed one is used, and the note says which.
+    mine = os.path.join(tmp, "mine.yaml")
+    write_user_scenario(mine, "config/arms/sopra.yaml")
+    _, err = softmpc("run", mine, "--out", os.path.join(tmp, "o"), "-q", "--no-plots",
+                     "--duration", "1.5", cwd=tmp)
+    installed = os.path.join(BUILD, "share", "softmpc", "config", "arms", "sopra.yaml")
+    note = [l for l in err.splitlines() if "note:" in l]
+    expect(len(note) == 1, "exactly one note", err)
+    expect(f"{mine} names 'config/arms/sopra.yaml'" in note[0] and
+           os.path.join(tmp, "config", "arms", "sopra.yaml") in note[0] and
+           installed in note[0], "the note names the file, both places and the file used", err)
+    # Next to the user's file: used, no note.
+    os.makedirs(os.path.join(tmp, "arms"))
+    shutil.copy(os.path.join(SOURCE, "config", "arms", "sopra.yaml"), os.path.join(tmp, "arms"))
+    mine2 = os.path.join(tmp, "mine2.yaml")
+    write_user_scenario(mine2, "arms/sopra.yaml")
+    _, err = softmpc("run", mine2, "--out", os.path.join(tmp, "o2"), "-q", "--no-plots",
+                     "--duration", "1.5", cwd="/")
+    expect("note:" not in err, "no note for a sibling", err)
+    expect(only_meta(os.path.join(tmp, "o2"))["scenario"]["arm"] ==
+           os.path.join(tmp, "arms", "sopra.yaml"), "the sibling is used")
+    # A shipped scenario naming shipped files: no note.
+    _, err = softmpc("run", "config/scenarios/circle.yaml", "--out", os.path.join(tmp, "o3"),
+                     "-q", "--no-plots", "--duration", "1.5", cwd=tmp)
+    expect("note:" not in err, "no note for a shipped file", err)
+    # Nowhere: refused, naming the places looked at.
+    mine3 = os.path.join(tmp, "mine3.yaml")
+    write_user_scenario(mine3, "config/arms/nope.yaml")
+    _, err = softmpc("run", mine3, "--out", os.path.join(tmp, "o4"), "-q", ok=False, cwd=tmp)
+    expect("'arm': arm file 'config/arms/nope.yaml' not found" in err and
+           os.path.join(tmp, "config", "arms", "nope.yaml") in err and "installed" in err,
+           "the refusal names where it looked", err)
+
+
+def case_version_revision(tmp):
+    out, _ = softmpc("--version")
+    header = os.path.join(BUILD, "experiments", "generated", "experiments", "git_revision.h")
+    m = re.search(r'SOFTMPC_GIT_REVISION "([^"]*)"', open(header).read())
+    expect(m, f"no revision in {header}")
+    cmake = open(os.path.join(SOURCE, "CMakeLists.txt")).read()
+    version = re.search(r"project\(softmpc VERSION ([0-9.]+)", cmake).group(1)
+    want = f"softmpc {version}" + ("" if m.group(1) == "unknown" else f" (git {m.group(1)})")
+    expect(out.strip() == want, f"--version printed '{out.strip()}', expected '{want}'")
+
+
+def case_identify_checks_inputs(tmp):
+    log = os.path.join(SOURCE, "data", "sopra", "valve_step_log.csv")
+    fit = os.path.join(tmp, "fit.yaml")
+    _, err = softmpc("identify", "--log", log, "--fit", "pressure", "--out", fit, "--validate",
+                     os.path.join(tmp, "held_out.csv"), ok=False)
+    expect("held_out.csv" in err, "names the missing --validate file", err)
+    expect(not os.path.exists(fit), "nothing fitted or written before the inputs are checked")
+    _, err = softmpc("identify", "--log", log, "--fit", "pressure", "--out",
+                     os.path.join(tmp, "no", "dir", "fit.yaml"), ok=False)
+    expect("does not exist" in err, "an --out in a missing directory", err)
+
+
+def main():
+    case = globals().get("case_" + CASE)
+    if not case:
+        print(f"unknown case {CASE}")
+        return 2
+    tmp = tempfile.mkdtemp(prefix=f"softmpc-{CASE}-")
+    try:
+        case(tmp)
+    except Failure as e:
+        print(f"app.{CASE}: {e}")
+        return 1
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(f"app.{CASE}: ok")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
