@@ -1,0 +1,27 @@
+# The documentation's shell commands, run as written (doc_commands.py: what it reads, where it
+# runs them, the --duration it appends to softmpc run/suite/paper, and the skip marker), and the
+# runner's own behaviour on fixture pages. Debian's interpreter: a python3 on PATH may be a shim.
+if(EXISTS /usr/bin/python3)
+  set(docs_python /usr/bin/python3)
+elseif(Python3_EXECUTABLE)
+  set(docs_python ${Python3_EXECUTABLE})
+else()
+  message(STATUS "softmpc: docs tests not registered (no /usr/bin/python3)")
+  return()
+endif()
+
+add_test(NAME docs.runner
+  COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/runner_test.py ${PROJECT_SOURCE_DIR}
+          ${PROJECT_BINARY_DIR})
+set_tests_properties(docs.runner PROPERTIES TIMEOUT 300 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
+# The pages name the Python module and gnuplot's plots: only a full build runs them all.
+if(SOFTMPC_HAVE_PYTHON AND TARGET softmpc_reports AND TARGET softmpc_identification)
+  add_test(NAME docs.commands
+    COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands.py
+            --source ${PROJECT_SOURCE_DIR} --build ${PROJECT_BINARY_DIR})
+  set_tests_properties(docs.commands PROPERTIES TIMEOUT 900 PROCESSORS 2
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+else()
+  message(STATUS "softmpc: docs.commands not registered (needs every component and the Python module)")
+endif()
