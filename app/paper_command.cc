@@ -60,9 +60,9 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
       "paper", "Reproduce the paper's simulated figures (CSV, tables, plots)");
   cmd->add_option("--out,-o", args->out, "Output directory (one subdirectory per figure)")
       ->required();
-  auto* only =
-      cmd->add_option("--only", args->only,
-                      "Comma-separated figures: circle, square, obstacle, two_obstacles, faults");
+  std::string figure_names;
+  for (const auto& f : PaperFigures()) figure_names += (figure_names.empty() ? "" : ", ") + f.name;
+  auto* only = cmd->add_option("--only", args->only, "Comma-separated figures: " + figure_names);
   cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(CLI::PositiveNumber);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite existing figure directories");
   cmd->add_flag("--resume", args->resume, "Continue interrupted figures")->excludes(force);
