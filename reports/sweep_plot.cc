@@ -105,7 +105,9 @@ bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot
         gp << "set title " << GnuplotQuote(fmt::format("{} against {} ({}, {})", label,
                                                         first.sweep, first.scenario, first.plant))
            << "\nset xlabel " << GnuplotQuote(first.sweep) << "\nset ylabel "
-           << GnuplotQuote(label) << "\nset grid\nset key outside right\nset yrange [0:*]\n";
+           << GnuplotQuote(label + " (log scale)")
+           // Logarithmic: a failing point (100 mm, 100 ms) beside sub-mm, sub-ms ones.
+           << "\nset grid\nset key outside right\nset logscale y\n";
         gp << "plot ";
         for (std::size_t c = 0; c < controllers.size(); ++c) {
           gp << (c ? ", " : "") << GnuplotQuote(stem + ".dat") << " index " << c << " using 1:"

@@ -4,7 +4,8 @@
 # the controllers predict with that model; scenario circle: with the one-section model, the
 # plant's arm file given as plant.options.mismatch.arm_file. CVODE with the arm file's valves,
 # and Bullet (its many-link arm is the same for either model). The mocap frames are the segment
-# ends only; the estimator fits the two sections of a segment to its end pose.
+# ends only; the estimator fits the two sections of a segment to its end pose. The solve time is
+# charged as the command's delay (delay: measured), as in the sweeps.
 # Claim per MPC and plant: with the underactuated model, RMSE <= 1/2 quasi-static RMSE.
 name: paper_underactuated
 scenarios: [../scenarios/underactuated_circle.yaml, ../scenarios/circle.yaml]
@@ -17,3 +18,4 @@ plants:
      options: {rtol: 1.0e-6, atol: 1.0e-8,
                mismatch: {arm_file: ../arms/sopra_underactuated.yaml}}}
   - {type: bullet, options: {mismatch: {arm_file: ../arms/sopra_underactuated.yaml}}}
+overrides: {delay: {model: measured}}
