@@ -5,7 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
+
+#include "model/arm_data.h"
+#include "model/kinematics.h"
 
 namespace softmpc {
 
@@ -19,6 +23,13 @@ MetricsOptions MetricsOptionsFor(const Scenario& s, double p_max_pa) {
   o.plane_normal = ref.PlaneNormal();
   o.obstacles = s.obstacles;
   o.corners = ref.Corners();
+  if (!s.obstacles.empty()) {
+    try {
+      o.arm = std::make_shared<const ArmModel>(ArmModel::FromYaml(s.arm_file));
+    } catch (const std::exception&) {
+      // No readable arm file (a moved run directory): no whole-arm clearance.
+    }
+  }
   return o;
 }
 
@@ -47,6 +58,29 @@ double ShiftedRms(const RunLog& log, const std::vector<std::size_t>& rows, std::
 
 }  // namespace
 
+// Points along the arm at q with the arm's radius there: every section at quarters of its
+// length (the PCC arc of f·L at f·θ from the section's base), and each connector end.
+void ArmPoints(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q,
+               std::vector<std::pair<Eigen::Vector3d, double>>* points) {
+  Kinematics(model, data, q);
+  points->clear();
+  int f = 0, section = 0;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    for (int i = 0; i < model.params().segments[s].sections; ++i, ++section) {
+      const Eigen::Isometry3d& base = data.frames[f++];
+      for (int k = 1; k <= 4; ++k) {
+        const double frac = 0.25 * k;
+        SectionTransform st;
+        SectionKinematics(frac * model.section_length(section), frac * q[2 * section],
+                          frac * q[2 * section + 1], &st);
+        points->emplace_back(base * st.t, model.section_radius(section));
+      }
+    }
+    const double connector_radius = model.section_radius(section - 1);
+    points->emplace_back(data.frames[++f].translation(), connector_radius);
+  }
+}
+
 RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   RunMetrics m;
   const Eigen::Vector3d n = o.plane_normal.normalized();
@@ -55,6 +89,13 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   double sum2 = 0, sum2_plane = 0;
   double max_err = 0, max_plane = 0;
   double clearance = std::numeric_limits<double>::infinity();
+  double arm_clearance = std::numeric_limits<double>::infinity();
+  double sum2_away = 0;
+  int away = 0;
+  const bool arm = o.arm && !o.obstacles.empty() && o.arm->nq() == log.nq;
+  std::optional<ArmData> arm_data;
+  if (arm) arm_data.emplace(o.arm->MakeData());
+  std::vector<std::pair<Eigen::Vector3d, double>> points;
   for (std::size_t k = 0; k < log.rows.size(); ++k) {
     const LogRow& r = log.rows[k];
     solve.push_back(r.solve_ms);
@@ -83,6 +124,24 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     bool hit = false;
     for (const auto& ob : o.obstacles) hit = hit || (r.tip - ob.centre_m).norm() < ob.radius_m;
     if (hit) ++m.obstacle_hits;
+    if (!o.obstacles.empty()) {
+      bool clear_of_all = true;
+      for (const auto& ob : o.obstacles)
+        clear_of_all = clear_of_all && (r.ref - ob.centre_m).norm() > ob.radius_m + o.away_margin_m;
+      if (clear_of_all) sum2_away += e.squaredNorm(), ++away;
+    }
+    if (arm && r.q.size() == log.nq && r.q.allFinite()) {
+      ArmPoints(*o.arm, *arm_data, r.q, &points);
+      bool arm_hit = false;
+      for (const auto& ob : o.obstacles) {
+        for (const auto& [x, radius] : points) {
+          const double c = (x - ob.centre_m).norm() - ob.radius_m - radius;
+          arm_clearance = std::min(arm_clearance, c);
+          arm_hit = arm_hit || c < 0;
+        }
+      }
+      if (arm_hit) ++m.arm_obstacle_hits;
+    }
   }
   m.samples = static_cast<int>(counted.size());
   {
@@ -101,6 +160,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     m.max_err_m = max_err;
     m.max_err_plane_m = max_plane;
     if (!o.obstacles.empty()) m.min_clearance_m = clearance;
+    if (arm) m.min_arm_clearance_m = arm_clearance;
+    if (away > 0) m.rmse_away_m = std::sqrt(sum2_away / away);
   }
   if (!solve.empty()) {
     m.solve_ms_p50 = Percentile(solve, 0.5);

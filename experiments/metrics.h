@@ -12,6 +12,14 @@
 //                    gives τ)
 //   min_clearance_m = min over rows and obstacles of ‖tip − c_i‖ − r_i (NaN without obstacles)
 //   obstacle_hits  = rows with the tip inside an obstacle (clearance < 0)
+//   min_arm_clearance_m = min over rows, obstacles and points along the arm of
+//                    ‖x − c_i‖ − r_i − ρ(x): the whole arm at the logged q (the model's
+//                    kinematics; every section at quarters of its length and each connector
+//                    end), ρ the arm's radius there (NaN without obstacles or without the arm)
+//   arm_obstacle_hits = rows with any point of the arm inside an obstacle by that measure
+//   rmse_away_m    = the RMSE over the rows whose reference lies more than away_margin_m
+//                    outside every obstacle (NaN without obstacles): the tracking where no
+//                    obstacle is in the way
 //   path_ratio     = Σ‖tip_k − tip_{k−1}‖ / Σ‖ref_k − ref_{k−1}‖ over consecutive counted rows
 //                    (NaN when the reference moves less than 1 µm): 1 when the tip follows
 //                    the reference's path, > 1 when it zig-zags, chatters or limit-cycles
@@ -36,12 +44,14 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "experiments/reference.h"
 #include "experiments/run_log.h"
 #include "experiments/scenario.h"
+#include "model/arm_model.h"
 
 namespace softmpc {
 
@@ -54,6 +64,9 @@ struct MetricsOptions {
   Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
   std::vector<ObstacleSpec> obstacles;
   std::vector<CornerPassage> corners;
+  /// The arm whose coordinates the log's q is in (whole-arm clearance); null: not computed.
+  std::shared_ptr<const ArmModel> arm;
+  double away_margin_m = 0.05;  ///< rmse_away_m: reference this far outside every obstacle
 };
 
 /// Metric options of a scenario (p_max from its components or its metadata).
@@ -66,6 +79,9 @@ struct RunMetrics {
   double mean_lag_s = NAN;
   double min_clearance_m = NAN;
   int obstacle_hits = 0;
+  double min_arm_clearance_m = NAN;
+  int arm_obstacle_hits = 0;
+  double rmse_away_m = NAN;
   int contacts = 0;
   int limit_violations = 0;
   double solve_ms_p50 = NAN, solve_ms_p99 = NAN, solve_ms_max = NAN;

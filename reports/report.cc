@@ -140,18 +140,21 @@ std::string FormatSummaryCsv(const std::vector<RunRecord>& runs) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value\n";
+      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value,"
+      "min_arm_clearance_m,arm_obstacle_hits,rmse_away_m\n";
   for (const auto& r : runs) {
     const RunMetrics& m = r.metrics;
     out += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},"
+        "{},{},{}\n",
         r.scenario.name, r.scenario.controller.name, r.solver, r.scenario.plant.name, r.scenario.seed, r.id,
         m.samples, Num(m.rmse_m), Num(m.max_err_m), Num(m.rmse_plane_m), Num(m.max_err_plane_m),
         Num(m.mean_lag_s), Num(m.solve_ms_p50), Num(m.solve_ms_p99), Num(m.solve_ms_max),
         m.limit_violations, m.deadline_misses, m.fallbacks, Num(m.min_clearance_m), m.obstacle_hits,
         m.contacts, Num(m.corner_overshoot_m), Num(m.path_ratio), r.plant_status, m.plant_failures,
         m.capped_solves, m.overruns, r.detections, r.false_detections, r.scenario.sweep_name,
-        r.scenario.sweep_name.empty() ? std::string() : Num(r.scenario.sweep_value));
+        r.scenario.sweep_name.empty() ? std::string() : Num(r.scenario.sweep_value),
+        Num(m.min_arm_clearance_m), m.arm_obstacle_hits, Num(m.rmse_away_m));
   }
   return out;
 }
@@ -266,6 +269,9 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
     if (obstacles) {
       row_mean("min clearance (m)", &RunMetrics::min_clearance_m);
       row_sum("obstacle hits (rows)", &RunMetrics::obstacle_hits);
+      row_mean("min whole-arm clearance (m)", &RunMetrics::min_arm_clearance_m);
+      row_sum("whole-arm obstacle hits (rows)", &RunMetrics::arm_obstacle_hits);
+      row_mean("RMSE away from obstacles (m)", &RunMetrics::rmse_away_m);
       row_sum("contacts (rows)", &RunMetrics::contacts);
     }
     if (square) row_mean("corner overshoot (m)", &RunMetrics::corner_overshoot_m);

@@ -10,13 +10,14 @@
 //   max_err_plane_m, mean_lag_s, solve_ms_p50, solve_ms_p99, solve_ms_max, limit_violations,
 //   deadline_misses, fallbacks, min_clearance_m, obstacle_hits, contacts, corner_overshoot_m,
 //   path_ratio, plant_status, plant_failures, capped_solves, overruns, detections,
-//   false_detections, sweep, sweep_value
+//   false_detections, sweep, sweep_value, min_arm_clearance_m, arm_obstacle_hits, rmse_away_m
 // (plant_failures: 1 if the plant failed or the run ended early; capped_solves: solves that hit
 // an iteration or time cap; overruns: solves longer than the control period — metrics.h;
 // detections: steps the loop's checks flagged, false_detections: those no injected fault
 // explains — experiments/loop_monitor.h; -1 for a run that recorded no checks.)
 // (sweep, sweep_value: the run's sweep label, empty when not swept; a swept report also writes
-// sweep.csv and the plots against the swept value, reports/sweep_plot.h.)
+// sweep.csv and the plots against the swept value, reports/sweep_plot.h; the whole-arm
+// clearance and the RMSE away from the obstacles: metrics.h.)
 // A log metrics cannot be computed from (no rows, non-finite time/reference/tip/solve time,
 // time not increasing) is refused with the file, line and column (CheckLogForMetrics).
 // Undefined values (no obstacles: clearance; not a square: corner overshoot) are written "nan".

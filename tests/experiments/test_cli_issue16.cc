@@ -78,7 +78,8 @@ TEST(CliIssue16, APlantFailureExitsNonZeroAndIsShownEverywhere) {
   const std::string md = testing::Slurp(dir / "out" / "summary.md");
   EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
   const std::string csv = testing::Slurp(dir / "out" / "summary.csv");
-  EXPECT_THAT(csv, HasSubstr("plant_status,plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value\n"));
+  EXPECT_THAT(csv, HasSubstr("plant_status,plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value,"
+                               "min_arm_clearance_m,arm_obstacle_hits,rmse_away_m\n"));
   EXPECT_THAT(csv, HasSubstr(",integrator_failure,1,"));
   // report and merge say it too.
   const Result rep = Softmpc(fmt::format("report {} --no-plots", (dir / "out").string()), dir);

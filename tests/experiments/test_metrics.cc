@@ -4,6 +4,8 @@
 
 #include "experiments/metrics.h"
 #include "experiments/reference.h"
+#include "model/arm_data.h"
+#include "model/kinematics.h"
 
 namespace softmpc {
 namespace {
@@ -71,6 +73,81 @@ TEST(Metrics, HandComputedErrorsLimitsTimingAndClearance) {
   EXPECT_NEAR(ComputeMetrics(FourRows(), o).min_clearance_m, std::sqrt(0.0065) - 0.02, 1e-15);
   o.obstacles.clear();
   EXPECT_TRUE(std::isnan(ComputeMetrics(FourRows(), o).min_clearance_m));
+}
+
+// Whole-arm clearance: the straight SoPrA hangs along −z, its first section's quarter points at
+// z = −L/4·k (L = 0.125 m); a sphere 5 cm beside the third one is 5 cm − r − ρ away (ρ the arm's
+// radius there). Bent, the sampled clearance agrees with a dense sampling of the same arcs (the
+// arm in 40 sections per segment) to within the sampling's reach, and never below it. The RMSE
+// away from obstacles counts only the rows whose reference is more than the margin outside.
+TEST(Metrics, WholeArmClearanceAgainstHandAndDenseSamplingAndRmseAwayFromObstacles) {
+  auto arm = std::make_shared<const ArmModel>(
+      ArmModel::FromYaml(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra.yaml"));
+  const double rho = arm->section_radius(0);
+  ASSERT_GE(rho, 0.028 / 2 - 1e-12);  // between the segment's top and base radii
+  ASSERT_LE(rho, 0.035 / 2 + 1e-12);
+  RunLog log;
+  log.nq = 4;
+  log.num_chambers = 6;
+  auto row = [&](double t, const Eigen::Vector4d& q, const Eigen::Vector3d& ref) {
+    LogRow r;
+    r.time_s = t;
+    r.ref = ref;
+    r.tip = ref + Eigen::Vector3d(0.001 * (t + 1), 0, 0);  // errors 1, 2, 3 mm
+    r.q = q;
+    r.dq = Eigen::Vector4d::Zero();
+    r.p_cmd = r.p_meas = Eigen::VectorXd::Zero(6);
+    return r;
+  };
+  const Eigen::Vector3d centre(0.05, 0, -0.09375);
+  log.rows = {row(0, Eigen::Vector4d::Zero(), {0, 0, -0.29}),
+              row(1, Eigen::Vector4d::Zero(), centre + Eigen::Vector3d(0, 0.03, 0)),
+              row(2, Eigen::Vector4d::Zero(), {0, 0.2, -0.29})};
+  MetricsOptions o;
+  o.p_max_pa = 65000;
+  o.arm = arm;
+  o.obstacles = {{centre, 0.02}};
+  RunMetrics m = ComputeMetrics(log, o);
+  EXPECT_NEAR(m.min_arm_clearance_m, 0.05 - 0.02 - rho, 1e-12);
+  EXPECT_EQ(m.arm_obstacle_hits, 0);
+  // Rows 0 and 2 have their reference more than 5 cm outside the sphere (errors 1 and 3 mm).
+  EXPECT_NEAR(m.rmse_away_m, std::sqrt((1e-6 + 9e-6) / 2), 1e-12);
+  o.obstacles = {{centre, 0.04}};  // now the arm is inside: 5 cm − 4 cm − ρ < 0
+  m = ComputeMetrics(log, o);
+  EXPECT_EQ(m.arm_obstacle_hits, 3);
+  EXPECT_LT(m.min_arm_clearance_m, 0);
+
+  // Bent, against the dense arcs.
+  ArmParams dense_params = arm->params();
+  for (auto& s : dense_params.segments) s.sections = 40;
+  const ArmModel dense = ArmModel::FromParams(dense_params);
+  ArmData data = dense.MakeData();
+  const Eigen::Vector4d q(0.5, -0.3, 0.8, 0.4);
+  Eigen::VectorXd qd(dense.nq());
+  for (int i = 0; i < dense.num_sections(); ++i)
+    qd.segment<2>(2 * i) = q.segment<2>(2 * dense.segment_of_section(i)) / 40;
+  Kinematics(dense, data, qd);
+  const ObstacleSpec sphere{{0.03, -0.02, -0.2}, 0.015};
+  double dense_min = INFINITY;
+  for (std::size_t f = 1; f < data.frames.size(); ++f) {
+    // frames after each section end carry the radius of that section; connector ends the last.
+    const int section = std::min<int>(static_cast<int>(f) - 1 - [&] {
+      int connectors = 0;
+      for (int s = 0; s < dense.num_segments(); ++s)
+        if (data.frame_of_segment_end[s] < static_cast<int>(f)) ++connectors;
+      return connectors;
+    }(), dense.num_sections() - 1);
+    dense_min = std::min(dense_min, (data.frames[f].translation() - sphere.centre_m).norm() -
+                                        sphere.radius_m - dense.section_radius(section));
+  }
+  log.rows = {row(0, q, {0, 0, -0.29})};
+  o.obstacles = {sphere};
+  m = ComputeMetrics(log, o);
+  EXPECT_GE(m.min_arm_clearance_m, dense_min - 1e-3);  // quarter samples of 40-section arcs
+  EXPECT_LT(m.min_arm_clearance_m, dense_min + 2e-3);
+  // Without the arm (or obstacles) it is not computed.
+  o.arm = nullptr;
+  EXPECT_TRUE(std::isnan(ComputeMetrics(log, o).min_arm_clearance_m));
 }
 
 TEST(Metrics, SkipDropsEarlyRowsFromTrackingButNotFromViolations) {

@@ -49,7 +49,8 @@ TEST(Report, SummaryCsvHasOneRowPerRunWithTheRunsMetrics) {
       "mean_lag_s,solve_ms_p50,solve_ms_p99,solve_ms_max,limit_violations,deadline_misses,"
       "fallbacks,"
       "min_clearance_m,obstacle_hits,contacts,corner_overshoot_m,path_ratio,plant_status,"
-      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value");
+      "plant_failures,capped_solves,overruns,detections,false_detections,sweep,sweep_value,"
+      "min_arm_clearance_m,arm_obstacle_hits,rmse_away_m");
   EXPECT_THAT(lines[1],
               ::testing::StartsWith("fake_circle,lead2,none,fake,1,fake_circle__lead2__fake__s1,"));
   // Each row carries what the run's own metrics.json says.
