@@ -279,6 +279,90 @@ void UnderactuatedClaims(const std::vector<RunRecord>& runs, const ClaimOptions&
   }
 }
 
+// The obstacle figures' claims (see paper.h), per plant.
+void ObstacleClaims(const std::string& figure, const std::vector<RunRecord>& runs,
+                    const ClaimOptions& o, std::vector<ClaimCheck>* out) {
+  std::vector<std::string> plants;
+  for (const auto& r : runs)
+    if (std::find(plants.begin(), plants.end(), r.scenario.plant.name) == plants.end())
+      plants.push_back(r.scenario.plant.name);
+  for (const auto& plant : plants) {
+    std::vector<const RunRecord*> on;
+    bool bullet = false;
+    for (const auto& r : runs) {
+      if (r.scenario.plant.name != plant) continue;
+      on.push_back(&r);
+      bullet = bullet || r.scenario.plant.type == "bullet";
+    }
+    // Worst seed: most contact rows, least whole-arm clearance; NaN when the controller is absent.
+    auto worst_contacts = [&](const std::string& c) {
+      double v = NAN;
+      for (const auto* r : on)
+        if (r->scenario.controller.name == c)
+          v = std::isnan(v) ? r->metrics.contacts : std::max<double>(v, r->metrics.contacts);
+      return v;
+    };
+    auto worst_clearance = [&](const std::string& c) {
+      double v = NAN;
+      for (const auto* r : on)
+        if (r->scenario.controller.name == c)
+          v = std::isnan(v) ? r->metrics.min_arm_clearance_m
+                            : std::min(v, r->metrics.min_arm_clearance_m);
+      return v;
+    };
+    auto present = [&](const std::string& c) {
+      for (const auto* r : on)
+        if (r->scenario.controller.name == c) return true;
+      return false;
+    };
+    for (const auto& c : o.obstacle_aware) {
+      if (!present(c)) continue;
+      ClaimCheck keep{figure, plant,
+                      bullet ? fmt::format("{} keeps the arm out of every sphere: contact rows == 0", c)
+                             : fmt::format("{} whole-arm clearance >= 0 m (worst seed)", c)};
+      keep.value = bullet ? worst_contacts(c) : worst_clearance(c);
+      keep.applicable = std::isfinite(keep.value);
+      keep.limit = 0;
+      keep.pass = keep.applicable && (bullet ? keep.value == 0 : keep.value >= 0);
+      out->push_back(keep);
+      ClaimCheck path{figure, plant, fmt::format("{} path_ratio <= {}", c, o.obstacle_path_ratio)};
+      path.value = MeanOf(runs, c, plant, &RunMetrics::path_ratio);
+      path.applicable = std::isfinite(path.value);
+      path.limit = o.obstacle_path_ratio;
+      path.pass = path.applicable && path.value <= path.limit;
+      out->push_back(path);
+    }
+    if (present(o.obstacle_free)) {
+      ClaimCheck enters{
+          figure, plant,
+          bullet ? fmt::format("{} (no obstacle terms) touches a sphere: contact rows > 0",
+                               o.obstacle_free)
+                 : fmt::format("{} (no obstacle terms) enters a sphere: whole-arm clearance < 0 m",
+                               o.obstacle_free)};
+      enters.value = bullet ? worst_contacts(o.obstacle_free) : worst_clearance(o.obstacle_free);
+      enters.applicable = std::isfinite(enters.value);
+      enters.limit = 0;
+      enters.pass = enters.applicable && (bullet ? enters.value > 0 : enters.value < 0);
+      out->push_back(enters);
+    }
+    if (o.obstacle_aware.size() >= 2 && present(o.obstacle_aware[0]) &&
+        present(o.obstacle_aware[1])) {
+      const std::string& penalised = o.obstacle_aware[0];
+      const std::string& soft = o.obstacle_aware[1];
+      ClaimCheck conservative{figure, plant,
+                              fmt::format("{} RMSE away from the obstacles >= {}'s", soft,
+                                          penalised)};
+      const double s = MeanOf(runs, soft, plant, &RunMetrics::rmse_away_m);
+      const double p = MeanOf(runs, penalised, plant, &RunMetrics::rmse_away_m);
+      conservative.applicable = std::isfinite(s) && std::isfinite(p) && p > 0;
+      conservative.value = conservative.applicable ? s / p : NAN;
+      conservative.limit = 1;
+      conservative.pass = conservative.applicable && conservative.value >= 1;
+      out->push_back(conservative);
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
@@ -297,6 +381,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   if (figure == "lap_time" || figure == "rate" || figure == "horizon")
     SweepClaims(figure, runs, o, &out);
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
+  if (figure == "obstacle" || figure == "two_obstacles") ObstacleClaims(figure, runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {

@@ -8,10 +8,16 @@
 //                   overshot: the tip never passes a corner along the incoming edge direction
 //                   by more than 5 mm (metrics.h, corner_overshoot_m), per MPC controller and
 //                   plant, worst seed.
-//   obstacle        the circle with one obstacle on its path (penalised MPC vs robust MPC).
-//                   Reported: clearance, hits, RMSE (no pass/fail claim in the paper).
+//   obstacle        the circle with one obstacle on its path: the penalised MPC (obstacle_mpc)
+//                   and the soft MPC on the offline joint set (soft_mpc), the MPC without
+//                   obstacle terms (pressure_mpc) and quasi-static. Claims per plant: each
+//                   obstacle-aware MPC keeps the whole arm out of every sphere (CVODE: whole-arm
+//                   clearance ≥ 0 at the logged q, worst seed; Bullet: no contact rows) and its
+//                   path_ratio ≤ 1.15; the MPC without obstacle terms enters a sphere (else the
+//                   figure shows nothing); soft_mpc is the more conservative: its RMSE away from
+//                   the obstacles ≥ obstacle_mpc's.
 //   two_obstacles   the circle with two sparse obstacles at 180° and 90° on it (the paper's
-//                   (−0.14, 0) and (0, 0.14) m on its own circle). Reported likewise.
+//                   (−0.14, 0) and (0, 0.14) m on its own circle). Claims likewise.
 //   robustness      (not in the paper) the circle and a smaller circle every case can reach, on
 //                   CVODE (fitted valves) and Bullet, the plant differing from the controller's
 //                   model (stiffness, actuation, masses, damping, valves, mocap noise, all at
@@ -81,6 +87,9 @@ struct ClaimOptions {
   double max_rate_hz = 50;        ///< rate: the claim holds up to this rate
   double rate_rmse_growth = 1.1;  ///< rate: largest RMSE ratio between consecutive rates
   std::string underactuated_scenario = "underactuated_circle";
+  std::vector<std::string> obstacle_aware = {"obstacle_mpc", "soft_mpc"};
+  std::string obstacle_free = "pressure_mpc";  ///< the same MPC without obstacle terms
+  double obstacle_path_ratio = 1.15;
   std::string one_section_scenario = "circle";
 };
 

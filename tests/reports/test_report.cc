@@ -575,5 +575,58 @@ TEST(Paper, UnderactuatedClaimComparesTheMpcWithItsOwnModelToQuasiStatic) {
     if (x.claim.find("robust_mpc (underactuated_circle)") == 0) EXPECT_FALSE(x.pass);
 }
 
+// The obstacle figures' claims: whole-arm clearance on CVODE, contact rows on Bullet, the MPC
+// without obstacle terms entering, soft_mpc the more conservative away from the obstacles, path
+// ratios; each fails on runs built to break it (e.g. an obstacle_mpc whose penalty weight is 0
+// runs through the sphere as pressure_mpc does).
+TEST(Paper, ObstacleClaimsNeedTheWholeArmClearAndTheUnawareMpcInside) {
+  auto rec = [](const std::string& ctrl, const std::string& plant, double clearance, int contacts,
+                double away, double path) {
+    RunRecord r;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = r.scenario.plant.type = plant;
+    r.metrics.min_arm_clearance_m = clearance;
+    r.metrics.contacts = contacts;
+    r.metrics.rmse_away_m = away;
+    r.metrics.path_ratio = path;
+    return r;
+  };
+  const std::vector<RunRecord> good = {
+      rec("obstacle_mpc", "cvode", 0.004, 0, 0.001, 1.05), rec("soft_mpc", "cvode", 0.01, 0, 0.012, 1.01),
+      rec("pressure_mpc", "cvode", -0.02, 0, 0.0005, 1.0), rec("quasi_static", "cvode", -0.02, 0, 0.004, 1.06),
+      rec("obstacle_mpc", "bullet", NAN, 0, 0.002, 1.1), rec("soft_mpc", "bullet", NAN, 0, 0.013, 1.02),
+      rec("pressure_mpc", "bullet", NAN, 40, 0.001, 1.0)};
+  auto get = [](const std::vector<ClaimCheck>& claims, const std::string& plant,
+                const std::string& part) -> ClaimCheck {
+    for (const auto& c : claims)
+      if (c.plant == plant && c.claim.find(part) != std::string::npos) return c;
+    ADD_FAILURE() << "no claim '" << part << "' on " << plant;
+    return {};
+  };
+  auto claims = CheckClaims("obstacle", good);
+  for (const auto& c : claims) EXPECT_TRUE(c.pass) << c.plant << ": " << c.claim;
+  EXPECT_NEAR(get(claims, "cvode", "obstacle_mpc whole-arm clearance").value, 0.004, 1e-15);
+  EXPECT_EQ(get(claims, "bullet", "soft_mpc keeps the arm out").value, 0);
+  EXPECT_NEAR(get(claims, "cvode", "soft_mpc RMSE away from the obstacles >= obstacle_mpc").value,
+              12, 1e-12);
+
+  auto broken = good;
+  broken[0].metrics.min_arm_clearance_m = -0.015;  // obstacle_mpc with weight 0: through it
+  broken[4].metrics.contacts = 12;
+  claims = CheckClaims("two_obstacles", broken);
+  EXPECT_FALSE(get(claims, "cvode", "obstacle_mpc whole-arm clearance").pass);
+  EXPECT_FALSE(get(claims, "bullet", "obstacle_mpc keeps the arm out").pass);
+  broken = good;
+  broken[2].metrics.min_arm_clearance_m = 0.003;  // the unaware MPC missed the sphere
+  broken[6].metrics.contacts = 0;
+  broken[1].metrics.rmse_away_m = 0.0009;  // soft_mpc tracking better than the penalised one
+  broken[1].metrics.path_ratio = 1.3;
+  claims = CheckClaims("obstacle", broken);
+  EXPECT_FALSE(get(claims, "cvode", "pressure_mpc (no obstacle terms) enters").pass);
+  EXPECT_FALSE(get(claims, "bullet", "pressure_mpc (no obstacle terms) touches").pass);
+  EXPECT_FALSE(get(claims, "cvode", "soft_mpc RMSE away").pass);
+  EXPECT_FALSE(get(claims, "cvode", "soft_mpc path_ratio <= 1.15").pass);
+}
+
 }  // namespace
 }  // namespace softmpc
