@@ -179,10 +179,11 @@ std::string JointSet::Report() const {
 bool ConfigurationCollides(const ArmModel& model, ArmData& data,
                            const Eigen::Ref<const Eigen::VectorXd>& q,
                            const std::vector<Sphere>& obstacles, double clearance_m) {
-  Kinematics(model, data, q);
-  for (const auto& f : data.frames)
+  std::vector<ArmPoint> points;
+  ArmSamplePoints(model, data, q, &points);
+  for (const ArmPoint& x : points)
     for (const auto& o : obstacles)
-      if ((f.translation() - o.center).norm() < o.radius + clearance_m) return true;
+      if ((x.position - o.center).norm() < o.radius + x.radius_m + clearance_m) return true;
   return false;
 }
 

@@ -17,9 +17,10 @@
 // check_inclusion (the paper: "randomly tries different curvature combinations in the interval
 // and checks whether obstacles are hit and targets are reached; if most of the targets can be
 // reached ... returns True"): (a) no sampled configuration of the box (its corners, its centre
-// and box_samples uniform draws; a slab swept by a growing face: samples_per_check) puts a frame origin of the arm — every section end and
-// every segment (connector) end, the tip included — within radius + clearance_m of an
-// obstacle centre; (b) at least min_target_fraction of the target configurations that are
+// and box_samples uniform draws; a slab swept by a growing face: samples_per_check) puts a point
+// of the arm (model/kinematics.h ArmSamplePoints: every section at quarters of its length and
+// every connector end, the tip included) within radius + the arm's radius there + clearance_m
+// of an obstacle centre; (b) at least min_target_fraction of the target configurations that are
 // themselves collision-free ("targets away from the obstacle") lie in the box, widened by
 // target_tolerance_rad. Sampling cannot prove exclusion; clearance_m is the margin for the
 // unsampled configurations and for the arc between frame origins.
@@ -80,8 +81,9 @@ struct JointSet {
   std::string Report() const;
 };
 
-/// Does any frame origin of the arm at q (data.frames after Kinematics: section ends, segment
-/// ends, tip) lie within radius + clearance_m of an obstacle centre?
+/// Does any point of the arm at q (ArmSamplePoints: every section at quarters of its length,
+/// every connector end, the tip) lie within radius + the arm's radius there + clearance_m of an
+/// obstacle centre?
 bool ConfigurationCollides(const ArmModel& model, ArmData& data,
                            const Eigen::Ref<const Eigen::VectorXd>& q,
                            const std::vector<Sphere>& obstacles, double clearance_m);

@@ -58,29 +58,6 @@ double ShiftedRms(const RunLog& log, const std::vector<std::size_t>& rows, std::
 
 }  // namespace
 
-// Points along the arm at q with the arm's radius there: every section at quarters of its
-// length (the PCC arc of f·L at f·θ from the section's base), and each connector end.
-void ArmPoints(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q,
-               std::vector<std::pair<Eigen::Vector3d, double>>* points) {
-  Kinematics(model, data, q);
-  points->clear();
-  int f = 0, section = 0;
-  for (int s = 0; s < model.num_segments(); ++s) {
-    for (int i = 0; i < model.params().segments[s].sections; ++i, ++section) {
-      const Eigen::Isometry3d& base = data.frames[f++];
-      for (int k = 1; k <= 4; ++k) {
-        const double frac = 0.25 * k;
-        SectionTransform st;
-        SectionKinematics(frac * model.section_length(section), frac * q[2 * section],
-                          frac * q[2 * section + 1], &st);
-        points->emplace_back(base * st.t, model.section_radius(section));
-      }
-    }
-    const double connector_radius = model.section_radius(section - 1);
-    points->emplace_back(data.frames[++f].translation(), connector_radius);
-  }
-}
-
 RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   RunMetrics m;
   const Eigen::Vector3d n = o.plane_normal.normalized();
@@ -95,7 +72,7 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   const bool arm = o.arm && !o.obstacles.empty() && o.arm->nq() == log.nq;
   std::optional<ArmData> arm_data;
   if (arm) arm_data.emplace(o.arm->MakeData());
-  std::vector<std::pair<Eigen::Vector3d, double>> points;
+  std::vector<ArmPoint> points;
   for (std::size_t k = 0; k < log.rows.size(); ++k) {
     const LogRow& r = log.rows[k];
     solve.push_back(r.solve_ms);
@@ -131,11 +108,11 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
       if (clear_of_all) sum2_away += e.squaredNorm(), ++away;
     }
     if (arm && r.q.size() == log.nq && r.q.allFinite()) {
-      ArmPoints(*o.arm, *arm_data, r.q, &points);
+      ArmSamplePoints(*o.arm, *arm_data, r.q, &points);
       bool arm_hit = false;
       for (const auto& ob : o.obstacles) {
-        for (const auto& [x, radius] : points) {
-          const double c = (x - ob.centre_m).norm() - ob.radius_m - radius;
+        for (const ArmPoint& x : points) {
+          const double c = (x.position - ob.centre_m).norm() - ob.radius_m - x.radius_m;
           arm_clearance = std::min(arm_clearance, c);
           arm_hit = arm_hit || c < 0;
         }

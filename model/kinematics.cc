@@ -75,4 +75,24 @@ void Kinematics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eig
   data.tip_jacobian = data.segment_end_jacobians.back();
 }
 
+void ArmSamplePoints(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+                     std::vector<ArmPoint>* points) {
+  Kinematics(model, data, q);
+  points->clear();
+  int f = 0, section = 0;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    for (int i = 0; i < model.params().segments[s].sections; ++i, ++section) {
+      const Eigen::Isometry3d& base = data.frames[f++];
+      for (int k = 1; k <= 4; ++k) {
+        const double frac = 0.25 * k;
+        SectionTransform st;
+        SectionKinematics(frac * model.section_length(section), frac * q[2 * section],
+                          frac * q[2 * section + 1], &st);
+        points->push_back({base * st.t, model.section_radius(section)});
+      }
+    }
+    points->push_back({data.frames[++f].translation(), model.section_radius(section - 1)});
+  }
+}
+
 }  // namespace softmpc

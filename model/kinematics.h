@@ -24,4 +24,17 @@ void SectionKinematics(double length, double theta_x, double theta_y, SectionTra
 /// Rotation of the whole section, exp([ω]×) with ω = (θy, −θx, 0), without derivatives.
 Eigen::Matrix3d SectionRotation(double theta_x, double theta_y);
 
+/// A point on the arm's centreline (world, m) and the arm's radius there (m).
+struct ArmPoint {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double radius_m = 0;
+};
+
+/// The whole arm at q as points: every section at quarters of its length (the PCC arc of f·L at
+/// f·θ from the section's base frame, f = ¼, ½, ¾, 1) with its radius, and each connector end
+/// with the radius of the section before it. Calls Kinematics (data.frames are q's afterwards);
+/// the clearance of the arm from a sphere (c, r) is min ‖x − c‖ − r − ρ over these points.
+void ArmSamplePoints(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+                     std::vector<ArmPoint>* points);
+
 }  // namespace softmpc
