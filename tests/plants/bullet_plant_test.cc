@@ -128,9 +128,22 @@ TEST(BulletPlant, SeveralSectionsPerSegmentMapToTheSameChain) {
   }
   plant.Reset(plant.RestState(q, p));
   for (int k = 0; k < 30; ++k) ASSERT_EQ(plant.Step(0.01, p), StepStatus::kOk);
-  Eigen::VectorXd est(model.nq());
-  CurvatureFromFrames(model, plant.Measure().frames, est);
-  EXPECT_LT((est - q).cwiseAbs().maxCoeff(), 1e-7) << est.transpose() << "\n" << q.transpose();
+  // Each segment end's rotation is the whole segment's bending (read through the one-section
+  // model, whose estimate is the rotation's; the several-section fit would also weigh in the
+  // links' chords, which are not the arcs).
+  ArmParams one = params;
+  for (auto& seg : one.segments) seg.sections = 1;
+  const ArmModel coarse = ArmModel::FromParams(one, "sopra, 1 section per segment");
+  Eigen::VectorXd est(coarse.nq());
+  CurvatureFromFrames(coarse, plant.Measure().frames, est);
+  for (int i = 0; i < model.num_sections(); ++i) {
+    const int s = model.segment_of_section(i);
+    EXPECT_LT((est.segment<2>(2 * s) / params.segments[s].sections - q.segment<2>(2 * i))
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-7)
+        << "section " << i << ": " << est.transpose() << "\n" << q.transpose();
+  }
 }
 
 TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {

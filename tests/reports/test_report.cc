@@ -81,7 +81,7 @@ TEST(Report, SweptSuiteWritesTheMetricAgainstTheSweptValue) {
   const auto rows = Lines(testing::Slurp(out / "summary.csv"));
   ASSERT_EQ(rows.size(), 1u + 3);
   for (int i = 0; i < 3; ++i)
-    EXPECT_THAT(rows[1 + i], ::testing::EndsWith(fmt::format(",rate_hz,{}", 10 << i)));
+    EXPECT_THAT(rows[1 + i], HasSubstr(fmt::format(",rate_hz,{},", 10 << i)));
   const auto sweep = Lines(testing::Slurp(out / "sweep.csv"));
   ASSERT_EQ(sweep.size(), 1u + 3);
   EXPECT_EQ(sweep[0],
@@ -206,7 +206,8 @@ TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
   EXPECT_THAT(md, HasSubstr("| plant failures (runs) | 1 |"));
   const auto lines = Lines(testing::Slurp(base / "out" / "summary.csv"));
   ASSERT_EQ(lines.size(), 2u);
-  EXPECT_THAT(lines[1], ::testing::EndsWith(",integrator_failure,1,0,0,-1,-1,,"));  // fakes: no checks
+  // fakes: no checks; not swept; no whole-arm clearance (a fake arm), no hits
+  EXPECT_THAT(lines[1], HasSubstr(",integrator_failure,1,0,0,-1,-1,,,nan,0,"));
 
   // A truncated log (rows lost, meta.json says ok) is an early end, not a short success.
   const fs::path ok = base / "ok";
