@@ -141,7 +141,7 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   }
   command_.pseudo_pressures.setZero(nu);
   command_.chamber_pressures.setZero(model.num_chambers());
-  if (options.joint_set_slack) set_obstacles(options.obstacles.centers);
+  set_obstacles(options.obstacles.centers);
 }
 
 MpcController::~MpcController() = default;
@@ -150,6 +150,16 @@ void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
   if (options_.obstacles.radii.size() != centers.size()) options_.obstacles.radii.clear();
   options_.obstacles.centers = centers;
   if (obstacle_term_) obstacle_term_->centers() = centers;
+  detour_spheres_.clear();
+  if (obstacle_term_ && options_.obstacles.detour) {
+    // Inflated by the tip's radius and the margin: the tip's centre is led around at that distance.
+    const double tip_radius = model_.section_radius(model_.num_sections() - 1);
+    for (std::size_t i = 0; i < centers.size(); ++i) {
+      const double r = options_.obstacles.radii.empty() ? options_.obstacles.radius
+                                                        : options_.obstacles.radii[i];
+      detour_spheres_.push_back({centers[i], r + tip_radius + options_.obstacles.detour_margin_m});
+    }
+  }
   if (options_.joint_set_slack) {
     std::vector<Sphere> spheres(centers.size());
     for (std::size_t i = 0; i < centers.size(); ++i) {
@@ -424,9 +434,16 @@ bool MpcController::UpdatePrediction(const Observation& now) {
 
 // The tracking term's reference (tip: the preview, shifted by the tip offset estimate; joint:
 // the IK of each preview point). False: an empty or non-finite preview.
-bool MpcController::SetReference(const Observation& now, const ReferencePreview& ref) {
+bool MpcController::SetReference(const Observation& now, const ReferencePreview& given) {
   const int N = dims_.horizon;
   bool ref_ok = true;
+  const ReferencePreview* detoured = &given;
+  if (!detour_spheres_.empty()) {
+    detoured_ref_.points = given.points;  // capacity kept after the first step
+    DetourAroundSpheres(detour_spheres_, &detoured_ref_);
+    detoured = &detoured_ref_;
+  }
+  const ReferencePreview& ref = *detoured;
   if (tip_term_) {
     if (tip_offset_enabled_) {
       // Task-space output disturbance: the measured tip minus the model's tip at the estimated

@@ -23,6 +23,7 @@
 
 #include "controllers/command_limiter.h"
 #include "controllers/controller.h"
+#include "controllers/reference_detour.h"
 #include "controllers/dare.h"
 #include "controllers/disturbance_estimator.h"
 #include "controllers/ik.h"
@@ -132,6 +133,8 @@ class MpcController : public Controller {
   Eigen::Vector3d tip_offset_ = Eigen::Vector3d::Zero();
   ArmData tip_data_;
   ReferencePreview shifted_ref_;
+  std::vector<DetourSphere> detour_spheres_;  ///< obstacle_mpc's inflated spheres (empty: none)
+  ReferencePreview detoured_ref_;
   Eigen::VectorXd wd_offset_, input_term_;
   Eigen::VectorXd constraint_values_;  ///< g(z) of the solution, for the active-set count
   bool measured_input_ = false, have_prev_model_ = false, u_meas_valid_ = false;

@@ -284,6 +284,12 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     ob.Read("sharpness_per_m2", &o.obstacles.sharpness, Positive(1e12));
     ob.Read("terminal", &o.obstacles.terminal);
     ob.Read("radius_m", &o.obstacles.radius, NonNegative(10.0));
+    {
+      OptionReader d = ob.Child("detour");
+      d.Read("enabled", &o.obstacles.detour);
+      d.Read("margin_m", &o.obstacles.detour_margin_m, NonNegative(1.0));
+      d.Finish();
+    }
     if (ob.Has("radii_m")) {
       Eigen::VectorXd radii;
       ob.Read("radii_m", &radii, -1, false, NonNegative(10.0));

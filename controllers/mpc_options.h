@@ -59,12 +59,16 @@ struct TubeOptions {
 };
 
 struct ObstacleOptions {
-  double weight = 5.0;                     ///< L (cost units)
+  double weight = 1.0;                     ///< L (cost units); 1 with the detour (the paper's 5 without)
   double sharpness = 2500.0;               ///< l (1/m²): exp(−1) at 2 cm
   bool terminal = false;                   ///< also penalise at k = N
   std::vector<Eigen::Vector3d> centers;    ///< o_i (world, m)
-  double radius = 0.03;                    ///< soft_mpc: sphere radius of every o_i (m) ...
+  double radius = 0.03;                    ///< sphere radius of every o_i (m) ...
   std::vector<double> radii;               ///< ... unless given per centre (m)
+  /// obstacle_mpc: preview points inside a sphere inflated by the tip's radius and this margin
+  /// are moved onto it (controllers/reference_detour.h); off: the paper's penalty alone.
+  bool detour = true;
+  double detour_margin_m = 0.01;
 };
 
 /// soft_mpc: the joint set's soft rows A_I q_k ≤ b_I + ε_k (MpcConstraintBuilder::SetJointSet)

@@ -125,10 +125,13 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (s.controller.type == "obstacle_mpc") {
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
-      nlohmann::json centers = nlohmann::json::array();
-      for (const auto& ob : s.obstacles)
+      nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
+      for (const auto& ob : s.obstacles) {
         centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
+        radii.push_back(ob.radius_m);
+      }
       obstacles["centers"] = centers;
+      if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;  // the detour's spheres
     }
     o["obstacles"] = obstacles;
   }

@@ -91,7 +91,13 @@ fallback: plan                  # plan: last accepted plan's next input | hold: 
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
 obstacles:
   enabled: true
-  weight: 5.0                   # L
+  weight: 1.0                   # L; with the detour below leading around the sphere (the paper's 5 pushes
+                                # the detour 2 cm further out)
   sharpness_per_m2: 2500.0      # l (1/m²): exp(-1) at 2 cm
   terminal: false               # also at k = N
   centers: []                   # [[x, y, z], ...] (m); scenarios set them
+  radius_m: 0.03                # sphere radius of every centre (m), unless radii_m: [...] per centre
+                                # (scenarios set radii_m from their obstacles)
+  detour:                       # beyond the paper: preview points inside a sphere inflated by the
+    enabled: true               # tip's radius and margin_m move onto it (controllers/reference_detour.h);
+    margin_m: 0.01              # false: the paper's penalty alone, which waits and then swings around

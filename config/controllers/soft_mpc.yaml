@@ -89,7 +89,7 @@ fallback: plan                  # plan: last accepted plan's next input | hold: 
 capped_feasibility_tolerance: 1.0e-6   # accept an iteration/time-capped iterate this feasible
 obstacles:
   enabled: false                # no exp penalty: the spheres only shape the joint set
-  weight: 5.0                   # L
+  weight: 1.0                   # L (unused here: the penalty is off)
   sharpness_per_m2: 2500.0      # l (1/m²): exp(-1) at 2 cm
   terminal: false               # also at k = N
   centers: []                   # [[x, y, z], ...] (m); scenarios set them

@@ -1,5 +1,6 @@
 softmpc_test(controllers_unit_test
   SOURCES dare_test.cc ocp_terms_test.cc command_limiter_test.cc options_test.cc joint_set_test.cc
+          reference_detour_test.cc
           disturbance_estimator_test.cc
   LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_allocation_test

@@ -344,6 +344,46 @@ TEST(ClosedLoopTest, PenalisedMpcKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
   EXPECT_EQ(rl.inadmissible_commands, 0);
 }
 
+// The detour (controllers/reference_detour.h) at the cause of the penalised MPC's zig-zag: with
+// the paper's penalty alone (L = 5, no detour) the tip waits in front of the sphere while the
+// reference runs through it and then swings around it; with the detour leading the tracking cost
+// around the sphere the tip's path is shorter and smooth, and still clear of the sphere.
+TEST(ClosedLoopTest, PenalisedMpcWithTheDetourGoesAroundTheObstacleWithoutWaitingAndSwinging) {
+  const ArmModel model = Sopra();
+  const Eigen::Vector3d sphere(-0.0707106781, 0.0707106781, -0.26);  // on the circle at 135°
+  const double radius = 0.02;
+  LoopOptions lo;
+  lo.reference = Circle(10.0);
+  lo.duration_s = 7;  // past the sphere (at 3.75 s) and back onto the circle
+  lo.metrics_from_s = 1;
+  lo.obstacles = {sphere};
+  auto run = [&](bool detour, double weight) {
+    MpcOptions o = ShippedMpcOptions("obstacle_mpc", model);
+    o.obstacles.centers = {sphere};
+    o.obstacles.radius = radius;
+    o.obstacles.detour = detour;
+    o.obstacles.weight = weight;
+    MpcController c(model, o);
+    lo.du_max_pa = c.options().constraints.du_max_pa;
+    return RunLoop(c, model, lo);
+  };
+  const LoopResult paper = run(false, 5.0), detour = run(true, 1.0);
+  Report("obstacle_mpc, the paper's penalty alone", paper);
+  Report("obstacle_mpc with the detour", detour);
+  // The swing: the longest tip move in one control period.
+  auto longest_step = [](const LoopResult& r) {
+    double m = 0;
+    for (std::size_t i = 1; i < r.tips.size(); ++i) m = std::max(m, (r.tips[i] - r.tips[i - 1]).norm());
+    return m;
+  };
+  std::cout << "[metrics] path ratio: penalty alone " << paper.path_ratio << ", detour "
+            << detour.path_ratio << "; longest step per period " << longest_step(paper) * 1e3
+            << " / " << longest_step(detour) * 1e3 << " mm\n";
+  EXPECT_GT(detour.min_obstacle_distance_m, radius);
+  EXPECT_EQ(detour.inadmissible_commands, 0);
+  EXPECT_LT(longest_step(detour), longest_step(paper));
+}
+
 TEST(ClosedLoopTest, SoftMpcOnTheOfflineJointSetKeepsTheTipOutOfAnObstacleThePlainMpcHits) {
   const ArmModel model = Sopra();
   const Eigen::Vector3d sphere(0.0, 0.1, -0.26);  // on the circle, a quarter turn in
