@@ -1,18 +1,18 @@
 softmpc_test(experiments_test
-  SOURCES test_reference.cc test_scenario.cc test_metrics.cc test_runner.cc test_suite.cc
-    test_safety.cc test_failures.cc test_faults.cc test_workers.cc
+  SOURCES reference_test.cc scenario_test.cc metrics_test.cc runner_test.cc suite_test.cc
+    safety_test.cc failures_test.cc faults_test.cc workers_test.cc
   LIBS softmpc::experiments yaml-cpp fmt::fmt)
 
 # End-to-end tests of the softmpc binary and the real plants/controllers, when this build has them.
 if(TARGET softmpc AND TARGET softmpc_plants AND TARGET softmpc_controllers)
   softmpc_test(experiments_cli_test
-    SOURCES test_cli.cc test_real_runs.cc test_cli_issue16.cc test_loop_monitor.cc
+    SOURCES cli_test.cc real_runs_test.cc cli_safety_test.cc loop_monitor_test.cc
     LIBS softmpc::experiments softmpc::reports nlohmann_json::nlohmann_json fmt::fmt)
   add_dependencies(experiments_cli_test softmpc)
 endif()
 
 
-# Issue 16: seeded, time-bounded fuzz test of the arm, scenario and log readers (forked cases).
+# Seeded, time-bounded fuzz test of the arm, scenario and log readers (forked cases).
 if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification
    AND TARGET softmpc_reports)
   softmpc_test(experiments_fuzz_test

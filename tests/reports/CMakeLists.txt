@@ -1,11 +1,11 @@
 softmpc_test(reports_test
-  SOURCES test_report.cc
+  SOURCES report_test.cc
   LIBS softmpc::reports softmpc::experiments fmt::fmt)
 
-# Issue 15: pictures of the arm and the HTML report. Real short runs (CVODE, quasi-static), so
+# Pictures of the arm and the HTML report. Real short runs (CVODE, quasi-static), so
 # only when this build has the plants and controllers. Registered as reports.<Suite>.<Test>.
 if(TARGET softmpc_plants AND TARGET softmpc_controllers)
-  add_executable(arm_pictures_test test_arm_pictures.cc)
+  add_executable(arm_pictures_test arm_pictures_test.cc)
   target_compile_definitions(arm_pictures_test PRIVATE ${SOFTMPC_TEST_DEFS})
   target_compile_options(arm_pictures_test PRIVATE -Wall -Wextra)
   target_link_libraries(arm_pictures_test PRIVATE softmpc::reports softmpc::experiments

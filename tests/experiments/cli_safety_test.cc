@@ -45,7 +45,7 @@ std::string Replace(std::string s, const std::string& from, const std::string& t
 
 const std::string kArm = testing::SourceDir() + "/config/arms/sopra.yaml";
 
-TEST(CliIssue16, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
+TEST(CliSafety, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
   const fs::path dir = testing::TempDir("cli");
   fs::create_directories(dir / "mine");
   testing::WriteText(dir / "mine" / "notes.txt", "keep me");
@@ -60,7 +60,7 @@ TEST(CliIssue16, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
 
 // Stiffness x0.3 with actuation x2: CVODE fails after about 2.5 s of 8 s. The run printed
 // "done", exited 0 and showed "fallbacks 0"; only plant_status in summary.csv said it.
-TEST(CliIssue16, APlantFailureExitsNonZeroAndIsShownEverywhere) {
+TEST(CliSafety, APlantFailureExitsNonZeroAndIsShownEverywhere) {
   const fs::path dir = testing::TempDir("cli");
   std::string yaml = testing::Slurp(testing::TestData("short_circle.yaml"));
   yaml = Replace(yaml, "atol: 1.0e-8}",
@@ -93,7 +93,7 @@ TEST(CliIssue16, APlantFailureExitsNonZeroAndIsShownEverywhere) {
 // Deliverable 6: the faults figure. Every fault against robust MPC, pressure-state MPC and
 // quasi-static on CVODE and Bullet: no applied command outside its limits, no plant failure,
 // every fault active and counted.
-TEST(CliIssue16, FaultsFigureRunsEveryFaultOnBothPlantsWithinLimits) {
+TEST(CliSafety, FaultsFigureRunsEveryFaultOnBothPlantsWithinLimits) {
   const fs::path dir = testing::TempDir("cli");
   const Result r = Softmpc(
       fmt::format("paper --only faults --out {} --no-plots --check -q", (dir / "p").string()), dir);
@@ -116,7 +116,7 @@ TEST(CliIssue16, FaultsFigureRunsEveryFaultOnBothPlantsWithinLimits) {
   EXPECT_EQ(meta["faults"][0]["active_steps"], 5);  // 0.3 s at 15 Hz (t = 2.0 ... 2.267)
 }
 
-TEST(CliIssue16, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
+TEST(CliSafety, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
   const fs::path dir = testing::TempDir("cli");
   const std::string good = testing::Slurp(testing::TestData("short_circle.yaml"));
   // duration_s beyond 2^31 steps ran one row (int overflow); 1e7 s ended in std::bad_alloc.
@@ -168,7 +168,7 @@ TEST(CliIssue16, HugeCountsAreRefusedNotOverflowedOrRunForEver) {
   EXPECT_FALSE(fs::exists(dir / "p"));
 }
 
-TEST(CliIssue16, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
+TEST(CliSafety, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
   const fs::path dir = testing::TempDir("cli");
   const std::string good = testing::Slurp(testing::TestData("short_circle.yaml"));
   struct Case {
@@ -219,7 +219,7 @@ TEST(CliIssue16, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
   }
 }
 
-TEST(CliIssue16, IdentifyRefusesPhysicallyImpossiblePressures) {
+TEST(CliSafety, IdentifyRefusesPhysicallyImpossiblePressures) {
   const fs::path dir = testing::TempDir("cli");
   const std::string log = testing::Slurp(testing::SourceDir() + "/data/sopra/valve_step_log.csv");
   // The third data line's first measured pressure (mbar) set to 1e308 / 1e30: a segfault and a
