@@ -111,6 +111,17 @@ std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm)
   return MakePlantFromSpec(s.plant, s.obstacles, s.seed, arm, s.source);
 }
 
+// The scenario's spheres as the controllers' options spell them: centers [[x, y, z], ...] and
+// radii_m [r, ...].
+std::pair<nlohmann::json, nlohmann::json> ScenarioSpheres(const Scenario& s) {
+  nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
+  for (const auto& ob : s.obstacles) {
+    centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
+    radii.push_back(ob.radius_m);
+  }
+  return {centers, radii};
+}
+
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
   const std::vector<std::string> types = ControllerTypes();
   if (std::find(types.begin(), types.end(), s.controller.type) == types.end()) {
@@ -125,11 +136,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (s.controller.type == "obstacle_mpc") {
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
-      nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
-      for (const auto& ob : s.obstacles) {
-        centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
-        radii.push_back(ob.radius_m);
-      }
+      const auto [centers, radii] = ScenarioSpheres(s);
       obstacles["centers"] = centers;
       if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;  // the detour's spheres
     }
@@ -140,11 +147,7 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     // reference path (72 samples of it).
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centers")) {
-      nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
-      for (const auto& ob : s.obstacles) {
-        centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
-        radii.push_back(ob.radius_m);
-      }
+      const auto [centers, radii] = ScenarioSpheres(s);
       obstacles["centers"] = centers;
       obstacles["radii_m"] = radii;
     }

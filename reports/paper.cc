@@ -43,17 +43,25 @@ const std::vector<PaperFigure>& PaperFigures() {
 
 namespace {
 
-// Mean of a metric over the runs of (controller, plant); NaN if none.
-double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
-              const std::string& plant, double RunMetrics::*field) {
+// Mean of a metric over the runs of (scenario, controller, plant), any scenario when it is
+// empty; NaN if none.
+double MeanIn(const std::vector<RunRecord>& runs, const std::string& scenario,
+              const std::string& controller, const std::string& plant, double RunMetrics::*field) {
   double sum = 0;
   int n = 0;
   for (const auto& r : runs) {
-    if (r.scenario.controller.name != controller || r.scenario.plant.name != plant) continue;
+    if ((!scenario.empty() && r.scenario.name != scenario) ||
+        r.scenario.controller.name != controller || r.scenario.plant.name != plant)
+      continue;
     sum += r.metrics.*field;
     ++n;
   }
   return n ? sum / n : NAN;
+}
+
+double MeanOf(const std::vector<RunRecord>& runs, const std::string& controller,
+              const std::string& plant, double RunMetrics::*field) {
+  return MeanIn(runs, "", controller, plant, field);
 }
 
 // The plant's arm of a run: the scenario's arm with the plant options' mismatch (the PCC arm
@@ -155,21 +163,6 @@ void RobustnessClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
 
 bool IsMpc(const std::string& c, const ClaimOptions& o) {
   return c != o.baseline && c.find(o.mpc_marker) != std::string::npos;
-}
-
-// Mean of a metric over the runs of (scenario, controller, plant); NaN if none.
-double MeanIn(const std::vector<RunRecord>& runs, const std::string& scenario,
-              const std::string& controller, const std::string& plant, double RunMetrics::*field) {
-  double sum = 0;
-  int n = 0;
-  for (const auto& r : runs) {
-    if (r.scenario.name != scenario || r.scenario.controller.name != controller ||
-        r.scenario.plant.name != plant)
-      continue;
-    sum += r.metrics.*field;
-    ++n;
-  }
-  return n ? sum / n : NAN;
 }
 
 // A sweep's curves: (plant, controller) in order of first appearance, points by ascending value.
