@@ -150,22 +150,22 @@ void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
   if (options_.obstacles.radii.size() != centers.size()) options_.obstacles.radii.clear();
   options_.obstacles.centers = centers;
   if (obstacle_term_) obstacle_term_->centers() = centers;
+  auto radius_of = [&](std::size_t i) {
+    return options_.obstacles.radii.empty() ? options_.obstacles.radius : options_.obstacles.radii[i];
+  };
   detour_spheres_.clear();
   if (obstacle_term_ && options_.obstacles.detour) {
     // Inflated by the tip's radius and the margin: the tip's centre is led around at that distance.
     const double tip_radius = model_.section_radius(model_.num_sections() - 1);
-    for (std::size_t i = 0; i < centers.size(); ++i) {
-      const double r = options_.obstacles.radii.empty() ? options_.obstacles.radius
-                                                        : options_.obstacles.radii[i];
-      detour_spheres_.push_back({centers[i], r + tip_radius + options_.obstacles.detour_margin_m});
-    }
+    for (std::size_t i = 0; i < centers.size(); ++i)
+      detour_spheres_.push_back(
+          {centers[i], radius_of(i) + tip_radius + options_.obstacles.detour_margin_m});
   }
   if (options_.joint_set_slack) {
     std::vector<Sphere> spheres(centers.size());
     for (std::size_t i = 0; i < centers.size(); ++i) {
       spheres[i].center = centers[i];
-      spheres[i].radius = options_.obstacles.radii.empty() ? options_.obstacles.radius
-                                                           : options_.obstacles.radii[i];
+      spheres[i].radius = radius_of(i);
     }
     set_obstacle_spheres(spheres);
   }
