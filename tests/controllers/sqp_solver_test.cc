@@ -116,6 +116,9 @@ TEST(SqpSolver, SqpOnTheConvexifiedPenaltyReachesIpoptsCostForObstacleMpcNearThe
   o.solver_type = "ipopt";
   o.solver.tol = 1e-10;
   o.solver.max_iter = 500;
+  // Converged solutions compared, not the clock: the shipped 1 s caps cut Ipopt short on a
+  // loaded machine (seen once, 1.5 s under a parallel paper run).
+  o.solver.max_cpu_time_s = o.solver.max_wall_time_s = 60;
   o.disturbance.enabled = false;
   MpcController ipopt(model, o);
   MpcOptions s = o;
