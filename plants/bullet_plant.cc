@@ -23,6 +23,31 @@ namespace {
 constexpr double kNoCap = 1e12;
 
 btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
+
+// An annular plate about z as a compound of convex trapezoids, one per sector of kSectors. The
+// inner vertices lie on the hole's circle (the hole is the inscribed polygon, up to 1 − cos(π/K)
+// of its radius smaller), the outer ones outside the plate's. Hulls are rounded by their margin
+// outwards, so they are shrunk by it first. The children are owned by `owned`.
+constexpr int kPlateSectors = 48;
+std::unique_ptr<btCompoundShape> PlateWithHoleShape(
+    const Obstacle& o, double margin, std::vector<std::unique_ptr<btCollisionShape>>* owned) {
+  auto compound = std::make_unique<btCompoundShape>();
+  const double pi = 3.14159265358979323846;
+  const double r_in = o.hole_radius_m + margin;
+  const double r_out = o.radius_m / std::cos(pi / kPlateSectors) - margin;
+  const double h = std::max(o.half_height_m - margin, 0.0);
+  for (int k = 0; k < kPlateSectors; ++k) {
+    auto hull = std::make_unique<btConvexHullShape>();
+    for (double a : {2 * pi * k / kPlateSectors, 2 * pi * (k + 1) / kPlateSectors})
+      for (double r : {r_in, r_out})
+        for (double z : {-h, h}) hull->addPoint(btVector3(r * std::cos(a), r * std::sin(a), z), false);
+    hull->recalcLocalAabb();
+    hull->setMargin(margin);
+    compound->addChildShape(btTransform::getIdentity(), hull.get());
+    owned->push_back(std::move(hull));
+  }
+  return compound;
+}
 Eigen::Vector3d Eig(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
 
 // Rotation vector of a unit quaternion (x, y, z, w), exact at 0 and up to π.
@@ -209,6 +234,9 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
         shape =
             std::make_unique<btCylinderShapeZ>(btVector3(o.radius_m, o.radius_m, o.half_height_m));
         shape->setMargin(options_.obstacle_margin_m);
+        break;
+      case Obstacle::Shape::kPlateWithHole:
+        shape = PlateWithHoleShape(o, options_.obstacle_margin_m, &m.shapes);
         break;
     }
     btTransform tr = btTransform::getIdentity();

@@ -22,7 +22,6 @@ bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0; }
 // Physical upper bounds (SI): beyond them an option is a typo, not a plant.
 constexpr double kMaxScale = 100;      // model mismatch factors
 constexpr double kMaxTime_s = 10;      // valve time constants, integrator steps
-constexpr double kMaxDistance_m = 10;  // obstacles
 
 // Reads keys of one YAML map, remembering which it saw, so unknown keys can be refused.
 class MapReader {
@@ -126,20 +125,16 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
   MapReader r(node, source, key);
   std::string shape;
   r.Read("shape", &shape);
-  if (shape == "sphere") {
-    o.shape = Obstacle::Shape::kSphere;
-  } else if (shape == "box") {
-    o.shape = Obstacle::Shape::kBox;
-  } else if (shape == "cylinder") {
-    o.shape = Obstacle::Shape::kCylinder;
-  } else {
+  if (!ObstacleShapeFromName(shape, &o.shape)) {
     throw ConfigError(source, key + ".shape",
-                      "expected sphere, box or cylinder, got '" + shape + "'");
+                      "expected sphere, box, cylinder or plate_with_hole, got '" + shape + "'");
   }
   r.Read("center_m", &o.center);
   if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
   if (o.shape == Obstacle::Shape::kBox) r.Read("half_extents_m", &o.half_extents_m);
-  if (o.shape == Obstacle::Shape::kCylinder) r.Read("half_height_m", &o.half_height_m);
+  if (o.shape == Obstacle::Shape::kCylinder || o.shape == Obstacle::Shape::kPlateWithHole)
+    r.Read("half_height_m", &o.half_height_m);
+  if (o.shape == Obstacle::Shape::kPlateWithHole) r.Read("hole_radius_m", &o.hole_radius_m);
   r.Finish();
   Check(o, source, key);
   return o;
@@ -200,29 +195,6 @@ bool CvodePlantOptions::IsValid(std::string* why) const {
   if (max_steps > 100000000) return Fail(why, "max_steps must be ≤ 1e8");
   if (max_step_s > kMaxTime_s) return Fail(why, "max_step_s must be ≤ 10 s");
   return mismatch.IsValid(why) && valves.IsValid(why) && sensor.IsValid(why);
-}
-
-bool Obstacle::IsValid(std::string* why) const {
-  if (!center.allFinite()) return Fail(why, "center_m must be finite");
-  if (center.cwiseAbs().maxCoeff() > kMaxDistance_m)
-    return Fail(why, "center_m must be within 10 m");
-  if (radius_m > kMaxDistance_m || half_height_m > kMaxDistance_m ||
-      (half_extents_m.array() > kMaxDistance_m).any())
-    return Fail(why, "obstacle dimensions must be ≤ 10 m");
-  switch (shape) {
-    case Shape::kSphere:
-      if (!FinitePositive(radius_m)) return Fail(why, "radius_m must be > 0");
-      break;
-    case Shape::kBox:
-      if (!half_extents_m.allFinite() || (half_extents_m.array() <= 0).any())
-        return Fail(why, "half_extents_m must be > 0");
-      break;
-    case Shape::kCylinder:
-      if (!FinitePositive(radius_m)) return Fail(why, "radius_m must be > 0");
-      if (!FinitePositive(half_height_m)) return Fail(why, "half_height_m must be > 0");
-      break;
-  }
-  return true;
 }
 
 bool BulletPlantOptions::IsValid(std::string* why) const {

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "model/obstacle.h"
+
 namespace YAML {
 class Node;
 }
@@ -67,17 +69,6 @@ struct CvodePlantOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// An obstacle as a static collision object (BulletPlant). World frame, metres.
-struct Obstacle {
-  enum class Shape { kSphere, kBox, kCylinder };
-  Shape shape = Shape::kSphere;
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  double radius_m = 0;                                       ///< sphere, cylinder
-  Eigen::Vector3d half_extents_m = Eigen::Vector3d::Zero();  ///< box (axis-aligned)
-  double half_height_m = 0;                                  ///< cylinder, axis along world z
-  bool IsValid(std::string* why) const;
-};
-
 /// BulletPlant (config/plants/bullet.yaml).
 struct BulletPlantOptions {
   int links_per_segment = 8;  ///< bending joints (and rigid links) per segment
@@ -89,7 +80,7 @@ struct BulletPlantOptions {
   /// every this many substeps (the dampers of short links are far too stiff for an explicit step).
   int damping_update_substeps = 10;
   int solver_iterations = 50;        ///< Bullet constraint solver iterations (contacts)
-  double obstacle_margin_m = 0.001;  ///< collision margin of boxes and cylinders
+  double obstacle_margin_m = 0.001;  ///< collision margin of boxes, cylinders and plates
   std::vector<Obstacle> obstacles;
   MismatchOptions mismatch;
   ValveOptions valves;

@@ -8,11 +8,13 @@ twist_stiffness_ratio: 10.0   # twist spring of a joint / its bending spring (nÂ
 twist_damping_ratio: 1.0      # twist damper of a joint / its bending damper (nÂ·d_s)
 damping_update_substeps: 10   # refresh of the mass matrix used by the implicit dampers
 solver_iterations: 50         # Bullet constraint solver iterations (contacts)
-obstacle_margin_m: 0.001      # collision margin of boxes and cylinders
+obstacle_margin_m: 0.001      # collision margin of boxes, cylinders and plates
 # Obstacles, world frame (z up, arm base at the origin, arm hanging along -z):
 #   - {shape: sphere, center_m: [x, y, z], radius_m: r}
 #   - {shape: box, center_m: [x, y, z], half_extents_m: [hx, hy, hz]}       (axis-aligned)
 #   - {shape: cylinder, center_m: [x, y, z], radius_m: r, half_height_m: h}  (axis along z)
+#   - {shape: plate_with_hole, center_m: [x, y, z], radius_m: r, hole_radius_m: rh,
+#      half_height_m: h}          (annular plate about z, h = half its thickness)
 obstacles: []
 mismatch:
   arm_file: ""

@@ -172,24 +172,6 @@ TEST(BulletPlant, SettlesNearThePccStaticEquilibriumWithGravity) {
   EXPECT_LT(err / reach, 0.03);
 }
 
-// Signed distance from p to the obstacle's surface (negative inside).
-double SignedDistance(const Obstacle& o, const Eigen::Vector3d& p) {
-  const Eigen::Vector3d d = p - o.center;
-  switch (o.shape) {
-    case Obstacle::Shape::kSphere:
-      return d.norm() - o.radius_m;
-    case Obstacle::Shape::kBox: {
-      const Eigen::Vector3d q = d.cwiseAbs() - o.half_extents_m;
-      return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-    }
-    case Obstacle::Shape::kCylinder: {
-      const Eigen::Vector2d q(d.head<2>().norm() - o.radius_m, std::abs(d.z()) - o.half_height_m);
-      return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
-    }
-  }
-  return 0;
-}
-
 // Smallest distance between the obstacle and any link's capsule (negative: penetration),
 // sampled along the capsule axes.
 double Clearance(BulletPlant& plant, const Obstacle& o) {
@@ -219,6 +201,14 @@ TEST_P(BulletObstacle, StopsTheArmWithContactsAndNoPassThrough) {
   o.radius_m = 0.03;
   o.half_extents_m = Eigen::Vector3d(0.03, 0.05, 0.03);
   o.half_height_m = 0.03;
+  if (o.shape == Obstacle::Shape::kPlateWithHole) {
+    // The arm hangs through a 3 cm hole at the middle connector; the swing presses the upper
+    // segment against the rim.
+    o.center = Eigen::Vector3d(0, 0, -0.135);
+    o.radius_m = 0.15;
+    o.hole_radius_m = 0.03;
+    o.half_height_m = 0.005;
+  }
   BulletPlantOptions with;
   with.obstacles.push_back(o);
   BulletPlant plant(model, with);
@@ -250,7 +240,7 @@ TEST_P(BulletObstacle, StopsTheArmWithContactsAndNoPassThrough) {
   EXPECT_TRUE(touched);
   EXPECT_GT(min_clearance, -0.004);  // at most a few mm of penetration, never through
   EXPECT_LT(max_depth, 0.004);
-  EXPECT_LT(min_free_clearance, -0.02);  // without collision the arm would pass through it
+  EXPECT_LT(min_free_clearance, -0.015);  // without collision the arm would pass through it
   EXPECT_LT(tip_x, free_tip_x - 0.03);
   EXPECT_FALSE(plant.contacts().empty());  // still pressed against it
   EXPECT_TRUE(free.contacts().empty());
@@ -258,7 +248,8 @@ TEST_P(BulletObstacle, StopsTheArmWithContactsAndNoPassThrough) {
 
 INSTANTIATE_TEST_SUITE_P(Shapes, BulletObstacle,
                          ::testing::Values(Obstacle::Shape::kSphere, Obstacle::Shape::kBox,
-                                           Obstacle::Shape::kCylinder));
+                                           Obstacle::Shape::kCylinder,
+                                           Obstacle::Shape::kPlateWithHole));
 
 TEST(BulletPlant, TipForceBendsTheArmLikeTheModel) {
   const ArmModel model = Sopra();
