@@ -23,7 +23,7 @@ class Uniform {
 
 class Finder {
  public:
-  Finder(const ArmModel& model, const std::vector<Sphere>& obstacles,
+  Finder(const ArmModel& model, const std::vector<Obstacle>& obstacles,
          const Eigen::Ref<const Eigen::MatrixXd>& targets, const JointSetOptions& o)
       : model_(model), data_(model.MakeData()), obstacles_(obstacles), o_(o), rng_(o.seed),
         nq_(model.nq()), q_(model.nq()) {
@@ -120,7 +120,7 @@ class Finder {
 
   ArmModel model_;
   ArmData data_;
-  std::vector<Sphere> obstacles_;
+  std::vector<Obstacle> obstacles_;
   JointSetOptions o_;
   Uniform rng_;
   int nq_;
@@ -178,12 +178,11 @@ std::string JointSet::Report() const {
 
 bool ConfigurationCollides(const ArmModel& model, ArmData& data,
                            const Eigen::Ref<const Eigen::VectorXd>& q,
-                           const std::vector<Sphere>& obstacles, double clearance_m) {
+                           const std::vector<Obstacle>& obstacles, double clearance_m) {
   std::vector<ArmPoint> points;
-  ArmSamplePoints(model, data, q, &points);
+  ArmSamplePoints(model, data, q, &points, ArmSamplesPerSection(obstacles));
   for (const ArmPoint& x : points)
-    for (const auto& o : obstacles)
-      if ((x.position - o.center).norm() < o.radius + x.radius_m + clearance_m) return true;
+    if (SignedDistance(obstacles, x.position) < x.radius_m + clearance_m) return true;
   return false;
 }
 
@@ -201,7 +200,7 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
   return out;
 }
 
-JointSet FindJointSet(const ArmModel& model, const std::vector<Sphere>& obstacles,
+JointSet FindJointSet(const ArmModel& model, const std::vector<Obstacle>& obstacles,
                       const Eigen::Ref<const Eigen::VectorXd>& q_start,
                       const Eigen::Ref<const Eigen::MatrixXd>& targets,
                       const JointSetOptions& options) {

@@ -1,6 +1,7 @@
 // Offline joint-set finder for obstacle avoidance (paper Algorithm 1, "Offline computation of
 // state constraints"): a convex polytope X = {q | A_I q ≤ b_I} in curvature space whose
-// configurations keep the arm outside given spheres, for the soft-constrained MPC (paper eq.
+// configurations keep the arm outside given obstacles (spheres in the paper; any solid of
+// model/obstacle.h here), for the soft-constrained MPC (paper eq.
 // soft_MPC: its rows are soft rows of the OCP, MpcConstraintBuilder::SetJointSet).
 //
 // As in the paper the set is an axis-aligned box q_l ≤ q ≤ q_u, so A_I = [I; −I] (2nq × nq),
@@ -19,8 +20,9 @@
 // reached ... returns True"): (a) no sampled configuration of the box (its corners, its centre
 // and box_samples uniform draws; a slab swept by a growing face: samples_per_check) puts a point
 // of the arm (model/kinematics.h ArmSamplePoints: every section at quarters of its length and
-// every connector end, the tip included) within radius + the arm's radius there + clearance_m
-// of an obstacle centre; (b) at least min_target_fraction of the target configurations that are
+// every connector end, the tip included; eighths of each section with a non-sphere obstacle,
+// so that a thin plate cannot pass between two points) within the arm's radius there +
+// clearance_m of an obstacle; (b) at least min_target_fraction of the target configurations that are
 // themselves collision-free ("targets away from the obstacle") lie in the box, widened by
 // target_tolerance_rad. Sampling cannot prove exclusion; clearance_m is the margin for the
 // unsampled configurations and for the arc between frame origins.
@@ -36,13 +38,9 @@
 #include "controllers/ik.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/obstacle.h"
 
 namespace softmpc {
-
-struct Sphere {
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< world (m)
-  double radius = 0;                                 ///< m
-};
 
 struct JointSetOptions {
   double q_limit_rad = 1.5707963267948966;  ///< standard limits ±π/2 per entry (paper)
@@ -82,11 +80,11 @@ struct JointSet {
 };
 
 /// Does any point of the arm at q (ArmSamplePoints: every section at quarters of its length,
-/// every connector end, the tip) lie within radius + the arm's radius there + clearance_m of an
-/// obstacle centre?
+/// eighths with a non-sphere obstacle, every connector end, the tip) lie within the arm's
+/// radius there + clearance_m of an obstacle (its signed distance, model/obstacle.h)?
 bool ConfigurationCollides(const ArmModel& model, ArmData& data,
                            const Eigen::Ref<const Eigen::VectorXd>& q,
-                           const std::vector<Sphere>& obstacles, double clearance_m);
+                           const std::vector<Obstacle>& obstacles, double clearance_m);
 
 /// Target configurations for the finder: IK of each point (nq × points.size()), each warm-
 /// started from the previous solution (the first from q_start). Non-converged points are kept
@@ -97,7 +95,7 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
                                      const IkOptions& ik);
 
 /// Algorithm 1 (see the top of this file). targets: nq × M (M may be 0: no target condition).
-JointSet FindJointSet(const ArmModel& model, const std::vector<Sphere>& obstacles,
+JointSet FindJointSet(const ArmModel& model, const std::vector<Obstacle>& obstacles,
                       const Eigen::Ref<const Eigen::VectorXd>& q_start,
                       const Eigen::Ref<const Eigen::MatrixXd>& targets,
                       const JointSetOptions& options);

@@ -162,23 +162,20 @@ void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
           {centers[i], radius_of(i) + tip_radius + options_.obstacles.detour_margin_m});
   }
   if (options_.joint_set_slack) {
-    std::vector<Sphere> spheres(centers.size());
-    for (std::size_t i = 0; i < centers.size(); ++i) {
-      spheres[i].center = centers[i];
-      spheres[i].radius = radius_of(i);
-    }
-    set_obstacle_spheres(spheres);
+    std::vector<Obstacle> spheres;
+    for (std::size_t i = 0; i < centers.size(); ++i) spheres.push_back(MakeSphere(centers[i], radius_of(i)));
+    set_obstacle_solids(spheres);
   }
 }
 
-void MpcController::set_obstacle_spheres(const std::vector<Sphere>& spheres) {
+void MpcController::set_obstacle_solids(const std::vector<Obstacle>& obstacles) {
   if (!options_.joint_set_slack) return;
   const int nq = model_.nq();
   const Eigen::VectorXd q_start =
       options_.soft.start_q.size() == nq ? options_.soft.start_q : Eigen::VectorXd::Zero(nq);
   const Eigen::MatrixXd targets =
       TargetConfigurations(model_, options_.soft.targets, q_start, options_.ik);
-  JointSet set = FindJointSet(model_, spheres, q_start, targets, options_.soft.finder);
+  JointSet set = FindJointSet(model_, obstacles, q_start, targets, options_.soft.finder);
   if (!set.usable())
     throw std::invalid_argument("soft_mpc: the start configuration is inside an obstacle (" +
                                 set.Report() + ")");

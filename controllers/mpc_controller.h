@@ -60,9 +60,9 @@ class MpcController : public Controller {
   /// Obstacle centres (obstacle_mpc); replaces those of the options. soft_mpc: recomputes the
   /// joint set for spheres of radius obstacles.radius (radii dropped unless sizes match).
   void set_obstacles(const std::vector<Eigen::Vector3d>& centers);
-  /// soft_mpc: recomputes the joint set for these spheres (FindJointSet). Throws
-  /// std::invalid_argument if the start configuration collides (no set).
-  void set_obstacle_spheres(const std::vector<Sphere>& spheres);
+  /// soft_mpc: recomputes the joint set for these obstacles, any solid of model/obstacle.h
+  /// (FindJointSet). Throws std::invalid_argument if the start configuration collides (no set).
+  void set_obstacle_solids(const std::vector<Obstacle>& obstacles);
   /// soft_mpc: uses this set (A: rows × nq) instead of the finder's.
   void set_joint_set(const JointSet& set);
   /// soft_mpc: the set in use (empty A otherwise).

@@ -12,6 +12,7 @@
 #define SOFTMPC_REAL_COMPONENTS 1
 #include "controllers/factory.h"
 #include "controllers/ik.h"
+#include "controllers/mpc_controller.h"
 #include "model/actuation.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
@@ -111,15 +112,27 @@ std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm)
   return MakePlantFromSpec(s.plant, s.obstacles, s.seed, arm, s.source);
 }
 
-// The scenario's spheres as the controllers' options spell them: centers [[x, y, z], ...] and
-// radii_m [r, ...].
+// The radius of the spheres that stand for a non-sphere obstacle in obstacle_mpc's penalty and
+// detour (model/obstacle.h SphereCover: within 2 cm of the solid).
+constexpr double kCoverSphere_m = 0.01;
+
+// The scenario's obstacles as spheres, as the controllers' options spell them: centers
+// [[x, y, z], ...] and radii_m [r, ...]. A sphere is itself; other solids give their cover.
 std::pair<nlohmann::json, nlohmann::json> ScenarioSpheres(const Scenario& s) {
   nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
-  for (const auto& ob : s.obstacles) {
-    centers.push_back({ob.centre_m.x(), ob.centre_m.y(), ob.centre_m.z()});
-    radii.push_back(ob.radius_m);
+  for (const auto& solid : s.obstacles) {
+    for (const auto& ob : SphereCover(solid, kCoverSphere_m)) {
+      centers.push_back({ob.center.x(), ob.center.y(), ob.center.z()});
+      radii.push_back(ob.radius_m);
+    }
   }
   return {centers, radii};
+}
+
+bool HasNonSpheres(const Scenario& s) {
+  for (const auto& o : s.obstacles)
+    if (o.shape != Obstacle::Shape::kSphere) return true;
+  return false;
 }
 
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
@@ -145,8 +158,9 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   if (s.controller.type == "soft_mpc") {
     // The offline joint set is built from the scenario's spheres, and must reach most of the
     // reference path (72 samples of it).
+    // Non-sphere obstacles reach the finder as solids, after construction (set_obstacle_solids).
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
-    if (!obstacles.contains("centers")) {
+    if (!obstacles.contains("centers") && !HasNonSpheres(s)) {
       const auto [centers, radii] = ScenarioSpheres(s);
       obstacles["centers"] = centers;
       obstacles["radii_m"] = radii;
@@ -165,7 +179,24 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     }
     o["joint_set"] = joint_set;
   }
-  return MakeController(s.controller.type, arm, JsonToYaml(o), s.source + " (controller.options)");
+  std::unique_ptr<Controller> controller =
+      MakeController(s.controller.type, arm, JsonToYaml(o), s.source + " (controller.options)");
+  if (s.controller.type == "soft_mpc" && HasNonSpheres(s)) {
+    const nlohmann::json& given = o["obstacles"];
+    if (given.contains("centers"))
+      throw ConfigError(s.source, "controller.options.obstacles.centers",
+                        "soft_mpc takes a scenario's non-sphere obstacles as solids; do not give "
+                        "centers beside them");
+    auto* mpc = dynamic_cast<MpcController*>(controller.get());
+    if (mpc == nullptr)
+      throw ConfigError(s.source, "controller.type", "soft_mpc is not an MPC controller here");
+    try {
+      mpc->set_obstacle_solids(s.obstacles);
+    } catch (const std::invalid_argument& e) {
+      throw ConfigError(s.source, "obstacles", e.what());
+    }
+  }
+  return controller;
 }
 
 std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
@@ -230,13 +261,7 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
   }
   if (plant.type == "bullet") {
     BulletPlantOptions opts = BulletPlantOptionsFromYaml(JsonToYaml(o), where);
-    for (const auto& ob : obstacles) {
-      Obstacle b;
-      b.shape = Obstacle::Shape::kSphere;
-      b.center = ob.centre_m;
-      b.radius_m = ob.radius_m;
-      opts.obstacles.push_back(b);
-    }
+    opts.obstacles.insert(opts.obstacles.end(), obstacles.begin(), obstacles.end());
     return std::make_unique<BulletPlant>(arm, opts);
   }
   throw ConfigError(

@@ -73,6 +73,7 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   std::optional<ArmData> arm_data;
   if (arm) arm_data.emplace(o.arm->MakeData());
   std::vector<ArmPoint> points;
+  const int per_section = ArmSamplesPerSection(o.obstacles);
   for (std::size_t k = 0; k < log.rows.size(); ++k) {
     const LogRow& r = log.rows[k];
     solve.push_back(r.solve_ms);
@@ -94,28 +95,19 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
     sum2_plane += ep.squaredNorm();
     max_err = std::max(max_err, e.norm());
     max_plane = std::max(max_plane, ep.norm());
-    for (const auto& ob : o.obstacles) {
-      const double c = (r.tip - ob.centre_m).norm() - ob.radius_m;
-      clearance = std::min(clearance, c);
-    }
-    bool hit = false;
-    for (const auto& ob : o.obstacles) hit = hit || (r.tip - ob.centre_m).norm() < ob.radius_m;
-    if (hit) ++m.obstacle_hits;
     if (!o.obstacles.empty()) {
-      bool clear_of_all = true;
-      for (const auto& ob : o.obstacles)
-        clear_of_all = clear_of_all && (r.ref - ob.centre_m).norm() > ob.radius_m + o.away_margin_m;
-      if (clear_of_all) sum2_away += e.squaredNorm(), ++away;
+      const double c = SignedDistance(o.obstacles, r.tip);
+      clearance = std::min(clearance, c);
+      if (c < 0) ++m.obstacle_hits;
+      if (SignedDistance(o.obstacles, r.ref) > o.away_margin_m) sum2_away += e.squaredNorm(), ++away;
     }
     if (arm && r.q.size() == log.nq && r.q.allFinite()) {
-      ArmSamplePoints(*o.arm, *arm_data, r.q, &points);
+      ArmSamplePoints(*o.arm, *arm_data, r.q, &points, per_section);
       bool arm_hit = false;
-      for (const auto& ob : o.obstacles) {
-        for (const ArmPoint& x : points) {
-          const double c = (x.position - ob.centre_m).norm() - ob.radius_m - x.radius_m;
-          arm_clearance = std::min(arm_clearance, c);
-          arm_hit = arm_hit || c < 0;
-        }
+      for (const ArmPoint& x : points) {
+        const double c = SignedDistance(o.obstacles, x.position) - x.radius_m;
+        arm_clearance = std::min(arm_clearance, c);
+        arm_hit = arm_hit || c < 0;
       }
       if (arm_hit) ++m.arm_obstacle_hits;
     }

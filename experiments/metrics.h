@@ -10,15 +10,18 @@
 //                    over the rows where both are logged, refined by a parabola through the
 //                    best shift and its neighbours (a tip that follows the reference τ late
 //                    gives τ)
-//   min_clearance_m = min over rows and obstacles of ‖tip − c_i‖ − r_i (NaN without obstacles)
+//   min_clearance_m = min over rows and obstacles of the tip's signed distance from the
+//                    obstacle (model/obstacle.h; ‖tip − c_i‖ − r_i for a sphere; NaN without
+//                    obstacles)
 //   obstacle_hits  = rows with the tip inside an obstacle (clearance < 0)
 //   min_arm_clearance_m = min over rows, obstacles and points along the arm of
-//                    ‖x − c_i‖ − r_i − ρ(x): the whole arm at the logged q (the model's
-//                    kinematics; every section at quarters of its length and each connector
-//                    end), ρ the arm's radius there (NaN without obstacles or without the arm)
+//                    d_i(x) − ρ(x), d_i the signed distance: the whole arm at the logged q (the
+//                    model's kinematics; every section at quarters of its length, eighths with
+//                    a non-sphere obstacle, and each connector end), ρ the arm's radius there
+//                    (NaN without obstacles or without the arm)
 //   arm_obstacle_hits = rows with any point of the arm inside an obstacle by that measure
 //   rmse_away_m    = the RMSE over the rows whose reference lies more than away_margin_m
-//                    outside every obstacle (NaN without obstacles): the tracking where no
+//                    outside every obstacle (by the signed distance) (NaN without obstacles): the tracking where no
 //                    obstacle is in the way
 //   path_ratio     = Σ‖tip_k − tip_{k−1}‖ / Σ‖ref_k − ref_{k−1}‖ over consecutive counted rows
 //                    (NaN when the reference moves less than 1 µm): 1 when the tip follows

@@ -254,6 +254,52 @@ constexpr double kMaxRate_hz = 1e4;    // control rate
 constexpr double kMaxDelay_s = 10;     // fixed compute delay
 constexpr double kMaxTurns = 1e6;
 
+}  // namespace
+
+Obstacle ParseObstacle(const ConfigReader& r, const json& node, const std::string& p) {
+  Obstacle o;
+  if (node.is_object() && node.contains("shape")) {
+    const std::string name = r.String(node.at("shape"), r.Join(p, "shape"));
+    if (!ObstacleShapeFromName(name, &o.shape))
+      r.Fail(r.Join(p, "shape"), fmt::format("unknown shape '{}' (expected one of: sphere, box, "
+                                              "cylinder, plate_with_hole)", name));
+  }
+  using Shape = Obstacle::Shape;
+  switch (o.shape) {
+    case Shape::kSphere:
+      r.CheckKeys(node, p, {"shape", "centre_m", "radius_m"});
+      break;
+    case Shape::kBox:
+      r.CheckKeys(node, p, {"shape", "centre_m", "half_extents_m"});
+      break;
+    case Shape::kCylinder:
+      r.CheckKeys(node, p, {"shape", "centre_m", "radius_m", "half_height_m"});
+      break;
+    case Shape::kPlateWithHole:
+      r.CheckKeys(node, p, {"shape", "centre_m", "radius_m", "hole_radius_m", "half_height_m"});
+      break;
+  }
+  auto positive = [&](const char* key) { return r.Positive(r.Require(node, p, key), r.Join(p, key)); };
+  o.center = r.Vector3(r.Require(node, p, "centre_m"), r.Join(p, "centre_m"));
+  if (o.shape != Shape::kBox) o.radius_m = positive("radius_m");
+  if (o.shape == Shape::kBox) {
+    o.half_extents_m = r.Vector3(r.Require(node, p, "half_extents_m"), r.Join(p, "half_extents_m"));
+    if ((o.half_extents_m.array() <= 0).any())
+      r.Fail(r.Join(p, "half_extents_m"), "every half extent must be > 0 m");
+  }
+  if (o.shape == Shape::kCylinder || o.shape == Shape::kPlateWithHole)
+    o.half_height_m = positive("half_height_m");
+  if (o.shape == Shape::kPlateWithHole) {
+    o.hole_radius_m = positive("hole_radius_m");
+    if (!(o.hole_radius_m < o.radius_m))
+      r.Fail(r.Join(p, "hole_radius_m"), fmt::format("must be < radius_m ({} m), got {} m",
+                                                     o.radius_m, o.hole_radius_m));
+  }
+  return o;
+}
+
+namespace {
+
 void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
   auto at_most = [&](double v, double max, const std::string& path, const char* unit) {
     if (std::abs(v) > max) {
@@ -290,8 +336,12 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
   at_most(ref.start_s, kMaxTime_s, "reference.start_s", "s");
   for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
     const std::string p = ConfigReader::Index("obstacles", i);
-    vec(s.obstacles[i].centre_m, p + ".centre_m");
-    at_most(s.obstacles[i].radius_m, kMaxDistance_m, p + ".radius_m", "m");
+    const Obstacle& o = s.obstacles[i];
+    vec(o.center, p + ".centre_m");
+    at_most(o.radius_m, kMaxDistance_m, p + ".radius_m", "m");
+    at_most(o.half_height_m, kMaxDistance_m, p + ".half_height_m", "m");
+    at_most(o.hole_radius_m, kMaxDistance_m, p + ".hole_radius_m", "m");
+    vec(o.half_extents_m, p + ".half_extents_m");
   }
   at_most(s.settle_s, kMaxTime_s, "settle_s", "s");
   at_most(s.delay.fixed_s, kMaxDelay_s, "delay.fixed_s", "s");
@@ -444,15 +494,8 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
 
   if (r.Has(doc, "obstacles")) {
     const json& obs = doc.at("obstacles");
-    if (!obs.is_array()) r.Fail("obstacles", "expected a list of {centre_m, radius_m}");
-    for (std::size_t i = 0; i < obs.size(); ++i) {
-      const std::string p = r.Index("obstacles", i);
-      r.CheckKeys(obs[i], p, {"centre_m", "radius_m"});
-      ObstacleSpec o;
-      o.centre_m = r.Vector3(r.Require(obs[i], p, "centre_m"), r.Join(p, "centre_m"));
-      o.radius_m = r.Positive(r.Require(obs[i], p, "radius_m"), r.Join(p, "radius_m"));
-      s.obstacles.push_back(o);
-    }
+    if (!obs.is_array()) r.Fail("obstacles", "expected a list of {shape, centre_m, ...}");
+    for (std::size_t i = 0; i < obs.size(); ++i) s.obstacles.push_back(ParseObstacle(r, obs[i], r.Index("obstacles", i)));
   }
 
   if (r.Has(doc, "settle_s")) s.settle_s = r.NonNegative(doc.at("settle_s"), "settle_s");
@@ -551,8 +594,15 @@ json ScenarioToJson(const Scenario& s) {
   json controller = ComponentToJson(s.controller);
   controller["rate_hz"] = s.control_rate_hz;
   json obstacles = json::array();
-  for (const auto& o : s.obstacles)
-    obstacles.push_back({{"centre_m", Vec(o.centre_m)}, {"radius_m", o.radius_m}});
+  for (const auto& o : s.obstacles) {
+    json j{{"shape", ObstacleShapeName(o.shape)}, {"centre_m", Vec(o.center)}};
+    if (o.shape != Obstacle::Shape::kBox) j["radius_m"] = o.radius_m;
+    if (o.shape == Obstacle::Shape::kBox) j["half_extents_m"] = Vec(o.half_extents_m);
+    if (o.shape == Obstacle::Shape::kCylinder || o.shape == Obstacle::Shape::kPlateWithHole)
+      j["half_height_m"] = o.half_height_m;
+    if (o.shape == Obstacle::Shape::kPlateWithHole) j["hole_radius_m"] = o.hole_radius_m;
+    obstacles.push_back(j);
+  }
   json delay{{"model", DelayModelName(s.delay.model)}};
   if (s.delay.model == DelayModel::kFixed) delay["fixed_s"] = s.delay.fixed_s;
   json sweep;

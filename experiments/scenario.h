@@ -29,8 +29,13 @@
 //     start_s: 0                  # optional: hold the start point until then
 //     points: [[x,y,z], ...]  hold_s: 3     # steps
 //     point: [x, y, z]                      # hold
-//   obstacles:                    # optional; spheres
-//     - {centre_m: [x, y, z], radius_m: 0.02}
+//   obstacles:                    # optional; shape: sphere (the default) | box | cylinder |
+//                                 # plate_with_hole (model/obstacle.h), world frame, m
+//     - {centre_m: [x, y, z], radius_m: 0.02}                         # a sphere
+//     - {shape: box, centre_m: [x, y, z], half_extents_m: [hx, hy, hz]}
+//     - {shape: cylinder, centre_m: [x, y, z], radius_m: r, half_height_m: h}   # axis z
+//     - {shape: plate_with_hole, centre_m: [x, y, z], radius_m: r, hole_radius_m: rh,
+//        half_height_m: h}        # an annular plate about z, h half its thickness
 //   duration_s: 22                # optional, default: the reference's end time + settle_s
 //   settle_s: 2                   # optional, default 0
 //   seed: 1                       # optional, default 0
@@ -80,6 +85,7 @@
 #include "experiments/faults.h"
 #include "experiments/reference.h"
 #include "model/arm_model.h"
+#include "model/obstacle.h"
 
 namespace softmpc {
 
@@ -95,10 +101,13 @@ struct ComponentSpec {
   nlohmann::json options = nlohmann::json::object();
 };
 
-struct ObstacleSpec {
-  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
-  double radius_m = 0;
-};
+/// A scenario's obstacles are the model's solids (model/obstacle.h).
+using ObstacleSpec = Obstacle;
+
+class ConfigReader;
+/// One entry of a scenario's `obstacles` list at `path` (e.g. "obstacles[1]"): shape (default
+/// sphere) and that shape's keys; throws ConfigError naming the key on anything else.
+Obstacle ParseObstacle(const ConfigReader& r, const nlohmann::json& node, const std::string& path);
 
 enum class DelayModel { kNone, kFixed, kMeasured };
 const char* DelayModelName(DelayModel model);

@@ -76,15 +76,15 @@ void Kinematics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eig
 }
 
 void ArmSamplePoints(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
-                     std::vector<ArmPoint>* points) {
+                     std::vector<ArmPoint>* points, int per_section) {
   Kinematics(model, data, q);
   points->clear();
   int f = 0, section = 0;
   for (int s = 0; s < model.num_segments(); ++s) {
     for (int i = 0; i < model.params().segments[s].sections; ++i, ++section) {
       const Eigen::Isometry3d& base = data.frames[f++];
-      for (int k = 1; k <= 4; ++k) {
-        const double frac = 0.25 * k;
+      for (int k = 1; k <= per_section; ++k) {
+        const double frac = static_cast<double>(k) / per_section;
         SectionTransform st;
         SectionKinematics(frac * model.section_length(section), frac * q[2 * section],
                           frac * q[2 * section + 1], &st);
@@ -93,6 +93,12 @@ void ArmSamplePoints(const ArmModel& model, ArmData& data, const Eigen::Ref<cons
     }
     points->push_back({data.frames[++f].translation(), model.section_radius(section - 1)});
   }
+}
+
+int ArmSamplesPerSection(const std::vector<Obstacle>& obstacles) {
+  for (const auto& o : obstacles)
+    if (o.shape != Obstacle::Shape::kSphere) return 8;
+  return 4;
 }
 
 }  // namespace softmpc

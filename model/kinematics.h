@@ -12,6 +12,7 @@
 
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/obstacle.h"
 
 namespace softmpc {
 
@@ -30,11 +31,17 @@ struct ArmPoint {
   double radius_m = 0;
 };
 
-/// The whole arm at q as points: every section at quarters of its length (the PCC arc of f·L at
-/// f·θ from the section's base frame, f = ¼, ½, ¾, 1) with its radius, and each connector end
-/// with the radius of the section before it. Calls Kinematics (data.frames are q's afterwards);
-/// the clearance of the arm from a sphere (c, r) is min ‖x − c‖ − r − ρ over these points.
+/// The whole arm at q as points: every section at per_section equal fractions of its length
+/// (the PCC arc of f·L at f·θ from the section's base frame, f = 1/n, ..., 1) with its radius,
+/// and each connector end with the radius of the section before it. Calls Kinematics
+/// (data.frames are q's afterwards); the clearance of the arm from an obstacle is
+/// min SignedDistance(x) − ρ over these points.
 void ArmSamplePoints(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
-                     std::vector<ArmPoint>* points);
+                     std::vector<ArmPoint>* points, int per_section = 4);
+
+/// The points per section that resolve these obstacles: quarters (3 cm on SoPrA, less than the
+/// arm's diameter) for spheres; eighths when a thin solid (a plate, a box, a cylinder) may pass
+/// between two quarter points.
+int ArmSamplesPerSection(const std::vector<Obstacle>& obstacles);
 
 }  // namespace softmpc

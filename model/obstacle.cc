@@ -112,6 +112,13 @@ bool Obstacle::IsValid(std::string* why) const {
   return true;
 }
 
+Obstacle MakeSphere(const Eigen::Vector3d& c, double r) {
+  Obstacle o;
+  o.center = c;
+  o.radius_m = r;
+  return o;
+}
+
 const char* ObstacleShapeName(Obstacle::Shape shape) {
   switch (shape) {
     case Obstacle::Shape::kSphere:
@@ -162,6 +169,55 @@ double SignedDistance(const std::vector<Obstacle>& obstacles, const Eigen::Vecto
   double d = std::numeric_limits<double>::infinity();
   for (const auto& o : obstacles) d = std::min(d, SignedDistance(o, p));
   return d;
+}
+
+std::vector<std::vector<Eigen::Vector3d>> ObstacleOutlines(const Obstacle& o, int a, int b, int n) {
+  const double pi = 3.14159265358979323846;
+  auto circle = [&](double r) {
+    std::vector<Eigen::Vector3d> line;
+    for (int j = 0; j <= n; ++j) {
+      Eigen::Vector3d p = o.center;
+      p[a] += r * std::cos(2 * pi * j / n);
+      p[b] += r * std::sin(2 * pi * j / n);
+      line.push_back(p);
+    }
+    return line;
+  };
+  // The rectangle lo ≤ (p[a], p[b]) − centre ≤ hi.
+  auto rectangle = [&](double lo_a, double hi_a, double lo_b, double hi_b) {
+    std::vector<Eigen::Vector3d> line;
+    for (const auto& [u, v] : {std::pair{lo_a, lo_b}, {hi_a, lo_b}, {hi_a, hi_b}, {lo_a, hi_b}, {lo_a, lo_b}}) {
+      Eigen::Vector3d p = o.center;
+      p[a] += u;
+      p[b] += v;
+      line.push_back(p);
+    }
+    return line;
+  };
+  const bool along_z = a != 2 && b != 2;  // the plane is horizontal: cylinders look round
+  // The extent along axis c of a solid of revolution about z: its radius across, h along z.
+  auto extent = [&](int c, double r, double h) { return c == 2 ? h : r; };
+  switch (o.shape) {
+    case Obstacle::Shape::kSphere:
+      return {circle(o.radius_m)};
+    case Obstacle::Shape::kBox:
+      return {rectangle(-o.half_extents_m[a], o.half_extents_m[a], -o.half_extents_m[b],
+                        o.half_extents_m[b])};
+    case Obstacle::Shape::kCylinder: {
+      if (along_z) return {circle(o.radius_m)};
+      const double ea = extent(a, o.radius_m, o.half_height_m);
+      const double eb = extent(b, o.radius_m, o.half_height_m);
+      return {rectangle(-ea, ea, -eb, eb)};
+    }
+    case Obstacle::Shape::kPlateWithHole: {
+      if (along_z) return {circle(o.radius_m), circle(o.hole_radius_m)};
+      // One axis is z (h), the other horizontal (the rim from the hole out, on both sides).
+      const double h = o.half_height_m, r0 = o.hole_radius_m, r1 = o.radius_m;
+      if (a == 2) return {rectangle(-h, h, r0, r1), rectangle(-h, h, -r1, -r0)};
+      return {rectangle(r0, r1, -h, h), rectangle(-r1, -r0, -h, h)};
+    }
+  }
+  return {};
 }
 
 std::vector<Obstacle> SphereCover(const Obstacle& o, double radius) {

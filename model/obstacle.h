@@ -31,6 +31,9 @@ struct Obstacle {
   bool IsValid(std::string* why) const;
 };
 
+/// A sphere of radius r (m) at c (world, m).
+Obstacle MakeSphere(const Eigen::Vector3d& c, double r);
+
 /// "sphere", "box", "cylinder", "plate_with_hole" (the YAML spelling).
 const char* ObstacleShapeName(Obstacle::Shape shape);
 /// The shape of a YAML name; false if there is none.
@@ -44,6 +47,13 @@ double SignedDistance(const Obstacle& obstacle, const Eigen::Vector3d& p,
 
 /// Smallest signed distance of p from any of the obstacles (+∞ for none).
 double SignedDistance(const std::vector<Obstacle>& obstacles, const Eigen::Vector3d& p);
+
+/// The obstacle's section through its centre in the plane of world axes a and b (0 x, 1 y, 2 z),
+/// as closed polylines (first point repeated last; circles with n segments): one for a sphere,
+/// a box, a cylinder, the outer rim and then the hole for a plate seen along z, and the plate's
+/// two halves in a vertical plane. For plots.
+std::vector<std::vector<Eigen::Vector3d>> ObstacleOutlines(const Obstacle& obstacle, int a, int b,
+                                                           int n = 48);
 
 /// Spheres of radius `radius` whose union contains the obstacle: a sphere is itself; any other
 /// shape gets one sphere per cell of a cubic grid of circumradius `radius` that meets the solid.

@@ -223,15 +223,9 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   if (j.contains("obstacles")) {
     if (!j["obstacles"].is_array()) throw ConfigError(d.source, "obstacles", "expected a list");
     for (std::size_t i = 0; i < j["obstacles"].size(); ++i) {
-      const auto& o = j["obstacles"][i];
-      const std::string key = "obstacles[" + std::to_string(i) + "]";
-      if (!o.is_object() || !o.contains("centre_m") || !o.contains("radius_m") ||
-          !o["centre_m"].is_array() || o["centre_m"].size() != 3 || !o["radius_m"].is_number())
-        throw ConfigError(d.source, key, "expected {centre_m: [x, y, z], radius_m: r}");
-      ObstacleSpec s;
-      for (int k = 0; k < 3; ++k) s.centre_m[k] = o["centre_m"][k].get<double>();
-      s.radius_m = o["radius_m"].get<double>();
-      obstacles.push_back(s);
+      const ConfigReader reader(d.source);
+      obstacles.push_back(
+          ParseObstacle(reader, j["obstacles"][i], "obstacles[" + std::to_string(i) + "]"));
     }
   }
   std::uint64_t seed = 0;

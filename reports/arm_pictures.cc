@@ -167,15 +167,13 @@ std::string SceneData(const RunRecord& run, ArmView view, int outline_points, do
     if (view == ArmView::kXy) planes = {{0, 1}};
     if (view == ArmView::k3d) planes = {{0, 1}, {0, 2}, {1, 2}};
     for (const auto& [a, b] : planes) {
-      if (any) out += "\n";
-      any = true;
-      for (int j = 0; j <= outline_points; ++j) {
-        const double phi = 2 * M_PI * j / outline_points;
-        Eigen::Vector3d p = ob.centre_m;
-        p[a] += ob.radius_m * std::cos(phi);
-        p[b] += ob.radius_m * std::sin(phi);
-        out += Point(p) + "\n";
-        bounds->Add(p);
+      for (const auto& line : ObstacleOutlines(ob, a, b, outline_points)) {
+        if (any) out += "\n";
+        any = true;
+        for (const Eigen::Vector3d& p : line) {
+          out += Point(p) + "\n";
+          bounds->Add(p);
+        }
       }
     }
   }

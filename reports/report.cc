@@ -396,10 +396,25 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     xy += "unset object\n";
     int obj = 1;
     for (const auto& ob : first->scenario.obstacles) {
-      xy += fmt::format(
-          "set object {} circle at {},{} size {} fc rgb 'gray' fs transparent solid 0.4 border lc "
-          "rgb 'black'\n",
-          obj++, ob.centre_m.x(), ob.centre_m.y(), ob.radius_m);
+      if (ob.shape == Obstacle::Shape::kSphere) {
+        xy += fmt::format(
+            "set object {} circle at {},{} size {} fc rgb 'gray' fs transparent solid 0.4 border "
+            "lc rgb 'black'\n",
+            obj++, ob.center.x(), ob.center.y(), ob.radius_m);
+        continue;
+      }
+      // Other solids as filled outlines in the xy plane; a plate's hole (its second outline) is
+      // cut out in white.
+      const auto outlines = ObstacleOutlines(ob, 0, 1);
+      for (std::size_t i = 0; i < outlines.size(); ++i) {
+        std::string polygon;
+        for (const Eigen::Vector3d& p : outlines[i])
+          polygon += fmt::format("{} {},{}", polygon.empty() ? "from" : " to", p.x(), p.y());
+        const bool hole = ob.shape == Obstacle::Shape::kPlateWithHole && i == 1;
+        xy += fmt::format("set object {} polygon {} fc rgb '{}' fs {} border lc rgb 'black'\n",
+                          obj++, polygon, hole ? "white" : "gray",
+                          hole ? "solid 1.0" : "transparent solid 0.4");
+      }
     }
     xy += fmt::format("plot {} using {}:{} with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
                       GnuplotQuote(series.front().file), DatColumns::kRefX, DatColumns::kRefY);

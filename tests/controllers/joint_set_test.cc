@@ -30,17 +30,17 @@ std::vector<Eigen::Vector3d> CirclePoints(int n) {
 }
 
 // Smallest distance from the tip and every segment end to the sphere's surface (< 0: inside).
-double Clearance(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q, const Sphere& s) {
+double Clearance(const ArmModel& model, ArmData& data, const Eigen::VectorXd& q, const Obstacle& s) {
   Kinematics(model, data, q);
   double d = 1e9;
   for (int f : data.frame_of_segment_end)
-    d = std::min(d, (data.frames[f].translation() - s.center).norm() - s.radius);
-  return std::min(d, (data.tip - s.center).norm() - s.radius);
+    d = std::min(d, (data.frames[f].translation() - s.center).norm() - s.radius_m);
+  return std::min(d, (data.tip - s.center).norm() - s.radius_m);
 }
 
 struct Fixture {
   ArmModel model = Sopra();
-  Sphere sphere{Eigen::Vector3d(0.0, 0.1, -0.26), 0.025};  // on the circle, a quarter turn in
+  Obstacle sphere = MakeSphere(Eigen::Vector3d(0.0, 0.1, -0.26), 0.025);  // on the circle, a quarter turn in
   std::vector<Eigen::Vector3d> circle = CirclePoints(72);
   Eigen::MatrixXd targets;
   JointSetOptions options;
@@ -118,7 +118,7 @@ TEST(JointSetTest, StandardLimitsWithoutObstaclesAndNoSetFromInside) {
   EXPECT_DOUBLE_EQ(free.q_lower.minCoeff(), -f.options.q_limit_rad);
   ArmData data = f.model.MakeData();
   Kinematics(f.model, data, Eigen::VectorXd::Zero(f.model.nq()));
-  const JointSet in = FindJointSet(f.model, {Sphere{data.tip, 0.02}},
+  const JointSet in = FindJointSet(f.model, {MakeSphere(data.tip, 0.02)},
                                    Eigen::VectorXd::Zero(f.model.nq()), Eigen::MatrixXd(), f.options);
   EXPECT_EQ(in.status, JointSetStatus::kStartInCollision);
   EXPECT_FALSE(in.usable());

@@ -111,7 +111,7 @@ class FakePlant final : public Plant {
     t_ += dt;
     contacts_.clear();
     for (std::size_t i = 0; i < o_.obstacles.size(); ++i) {
-      if ((Tip() - o_.obstacles[i].centre_m).norm() < o_.obstacles[i].radius_m) {
+      if ((Tip() - o_.obstacles[i].center).norm() < o_.obstacles[i].radius_m) {
         Contact c;
         c.link = 0;
         c.obstacle = static_cast<int>(i);

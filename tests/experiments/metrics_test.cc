@@ -45,7 +45,7 @@ RunLog FourRows() {
 TEST(Metrics, HandComputedErrorsLimitsTimingAndClearance) {
   MetricsOptions o;
   o.p_max_pa = 65000;
-  o.obstacles = {{{0.1, 0, 0}, 0.02}, {{0, 0, 0}, 0.01}};
+  o.obstacles = {MakeSphere({0.1, 0, 0}, 0.02), MakeSphere({0, 0, 0}, 0.01)};
   const RunMetrics m = ComputeMetrics(FourRows(), o);
   EXPECT_EQ(m.samples, 4);
   // e = 0.05, 0.1, 0, 0.1 → sqrt(0.0225 / 4)
@@ -68,7 +68,7 @@ TEST(Metrics, HandComputedErrorsLimitsTimingAndClearance) {
   EXPECT_EQ(m.obstacle_hits, 1);
   EXPECT_TRUE(std::isnan(m.corner_overshoot_m));
 
-  o.obstacles = {{{0.1, 0, 0}, 0.02}};
+  o.obstacles = {MakeSphere({0.1, 0, 0}, 0.02)};
   // nearest approach: row 0, ‖(0.03, 0.04, 0) − (0.1, 0, 0)‖ = sqrt(0.0065)
   EXPECT_NEAR(ComputeMetrics(FourRows(), o).min_clearance_m, std::sqrt(0.0065) - 0.02, 1e-15);
   o.obstacles.clear();
@@ -106,13 +106,13 @@ TEST(Metrics, WholeArmClearanceAgainstHandAndDenseSamplingAndRmseAwayFromObstacl
   MetricsOptions o;
   o.p_max_pa = 65000;
   o.arm = arm;
-  o.obstacles = {{centre, 0.02}};
+  o.obstacles = {MakeSphere(centre, 0.02)};
   RunMetrics m = ComputeMetrics(log, o);
   EXPECT_NEAR(m.min_arm_clearance_m, 0.05 - 0.02 - rho, 1e-12);
   EXPECT_EQ(m.arm_obstacle_hits, 0);
   // Rows 0 and 2 have their reference more than 5 cm outside the sphere (errors 1 and 3 mm).
   EXPECT_NEAR(m.rmse_away_m, std::sqrt((1e-6 + 9e-6) / 2), 1e-12);
-  o.obstacles = {{centre, 0.04}};  // now the arm is inside: 5 cm − 4 cm − ρ < 0
+  o.obstacles = {MakeSphere(centre, 0.04)};  // now the arm is inside: 5 cm − 4 cm − ρ < 0
   m = ComputeMetrics(log, o);
   EXPECT_EQ(m.arm_obstacle_hits, 3);
   EXPECT_LT(m.min_arm_clearance_m, 0);
@@ -127,7 +127,7 @@ TEST(Metrics, WholeArmClearanceAgainstHandAndDenseSamplingAndRmseAwayFromObstacl
   for (int i = 0; i < dense.num_sections(); ++i)
     qd.segment<2>(2 * i) = q.segment<2>(2 * dense.segment_of_section(i)) / 40;
   Kinematics(dense, data, qd);
-  const ObstacleSpec sphere{{0.03, -0.02, -0.2}, 0.015};
+  const ObstacleSpec sphere = MakeSphere({0.03, -0.02, -0.2}, 0.015);
   double dense_min = INFINITY;
   for (std::size_t f = 1; f < data.frames.size(); ++f) {
     // frames after each section end carry the radius of that section; connector ends the last.
@@ -137,7 +137,7 @@ TEST(Metrics, WholeArmClearanceAgainstHandAndDenseSamplingAndRmseAwayFromObstacl
         if (data.frame_of_segment_end[s] < static_cast<int>(f)) ++connectors;
       return connectors;
     }(), dense.num_sections() - 1);
-    dense_min = std::min(dense_min, (data.frames[f].translation() - sphere.centre_m).norm() -
+    dense_min = std::min(dense_min, (data.frames[f].translation() - sphere.center).norm() -
                                         sphere.radius_m - dense.section_radius(section));
   }
   log.rows = {row(0, q, {0, 0, -0.29})};

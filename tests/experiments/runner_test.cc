@@ -135,7 +135,7 @@ TEST(Runner, CsvHeaderHasUnitsInEveryName) {
 TEST(Runner, ContactsAreLoggedPerControlInterval) {
   Scenario s = FakeScenario();
   // An obstacle sitting on the path: the fake plant reports contacts there.
-  s.obstacles = {{{0, 0.05, -0.25}, 0.02}};
+  s.obstacles = {MakeSphere({0, 0.05, -0.25}, 0.02)};
   RunComponents c = MakeFakeComponents(s);
   const RunResult r = RunClosedLoop(s, c);
   const RunMetrics m = ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));

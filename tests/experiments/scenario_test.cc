@@ -33,7 +33,7 @@ TEST(Scenario, ParsesEveryKeyAndDefaults) {
   EXPECT_EQ(s.reference.type, ReferenceType::kCircle);
   EXPECT_DOUBLE_EQ(s.reference.radius_m, 0.05);
   ASSERT_EQ(s.obstacles.size(), 1u);
-  EXPECT_DOUBLE_EQ(s.obstacles[0].centre_m.x(), -0.05);
+  EXPECT_DOUBLE_EQ(s.obstacles[0].center.x(), -0.05);
   EXPECT_EQ(s.seed, 3u);
   EXPECT_EQ(s.delay.model, DelayModel::kNone);
   EXPECT_EQ(s.initial, InitialState::kAtReference);
@@ -78,7 +78,7 @@ void ExpectSameScenario(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(ra.point, rb.point);
   ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
   for (std::size_t i = 0; i < a.obstacles.size(); ++i) {
-    EXPECT_EQ(a.obstacles[i].centre_m, b.obstacles[i].centre_m);
+    EXPECT_EQ(a.obstacles[i].center, b.obstacles[i].center);
     EXPECT_EQ(a.obstacles[i].radius_m, b.obstacles[i].radius_m);
   }
   EXPECT_EQ(a.duration_s, b.duration_s);
