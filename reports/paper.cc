@@ -23,6 +23,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"obstacle", "config/suites/paper_obstacle.yaml", "circle with one obstacle (penalised MPC)"},
       {"two_obstacles", "config/suites/paper_two_obstacles.yaml",
        "circle with two sparse obstacles at 180 and 90 degrees"},
+      {"narrow_hole", "config/suites/paper_narrow_hole.yaml",
+       "the arm through a 3 cm hole in a plate, the tip on a 5 cm circle below: soft MPC on the "
+       "joint set vs the penalised and the unconstrained MPC"},
       {"robustness", "config/suites/robustness.yaml",
        "the plant differing from the controller's model: offset-free MPC vs the paper's "
        "formulation vs quasi-static"},
@@ -272,52 +275,76 @@ void UnderactuatedClaims(const std::vector<RunRecord>& runs, const ClaimOptions&
   }
 }
 
+// The runs of a figure on one plant, with each controller's worst seed by the obstacle
+// measures: most contact rows (Bullet), least whole-arm clearance (CVODE); NaN when absent.
+struct PlantRuns {
+  std::string plant;
+  bool bullet = false;
+  std::vector<const RunRecord*> runs;
+
+  bool Present(const std::string& c) const {
+    for (const auto* r : runs)
+      if (r->scenario.controller.name == c) return true;
+    return false;
+  }
+  double Worst(const std::string& c) const {
+    double v = NAN;
+    for (const auto* r : runs) {
+      if (r->scenario.controller.name != c) continue;
+      const double x = bullet ? r->metrics.contacts : r->metrics.min_arm_clearance_m;
+      v = std::isnan(v) ? x : bullet ? std::max(v, x) : std::min(v, x);
+    }
+    return v;
+  }
+  /// c keeps the whole arm out of the obstacles (`what`): no contact rows / clearance ≥ 0.
+  ClaimCheck KeepsOut(const std::string& figure, const std::string& c, const std::string& what) const {
+    ClaimCheck k{figure, plant,
+                 bullet ? fmt::format("{} keeps the arm out of {}: contact rows == 0", c, what)
+                        : fmt::format("{} whole-arm clearance from {} >= 0 m (worst seed)", c, what)};
+    k.value = Worst(c);
+    k.applicable = std::isfinite(k.value);
+    k.limit = 0;
+    k.pass = k.applicable && (bullet ? k.value == 0 : k.value >= 0);
+    return k;
+  }
+  /// c, without obstacle terms, does not: contact rows > 0 / clearance < 0 (else the figure
+  /// shows nothing).
+  ClaimCheck Enters(const std::string& figure, const std::string& c, const std::string& what) const {
+    ClaimCheck e{figure, plant,
+                 bullet ? fmt::format("{} (no obstacle terms) touches {}: contact rows > 0", c, what)
+                        : fmt::format("{} (no obstacle terms) enters {}: whole-arm clearance < 0 m",
+                                      c, what)};
+    e.value = Worst(c);
+    e.applicable = std::isfinite(e.value);
+    e.limit = 0;
+    e.pass = e.applicable && (bullet ? e.value > 0 : e.value < 0);
+    return e;
+  }
+};
+
+std::vector<PlantRuns> ByPlant(const std::vector<RunRecord>& runs) {
+  std::vector<PlantRuns> out;
+  for (const auto& r : runs) {
+    auto it = std::find_if(out.begin(), out.end(),
+                           [&](const PlantRuns& p) { return p.plant == r.scenario.plant.name; });
+    if (it == out.end()) {
+      out.push_back({r.scenario.plant.name, false, {}});
+      it = out.end() - 1;
+    }
+    it->runs.push_back(&r);
+    it->bullet = it->bullet || r.scenario.plant.type == "bullet";
+  }
+  return out;
+}
+
 // The obstacle figures' claims (see paper.h), per plant.
 void ObstacleClaims(const std::string& figure, const std::vector<RunRecord>& runs,
                     const ClaimOptions& o, std::vector<ClaimCheck>* out) {
-  std::vector<std::string> plants;
-  for (const auto& r : runs)
-    if (std::find(plants.begin(), plants.end(), r.scenario.plant.name) == plants.end())
-      plants.push_back(r.scenario.plant.name);
-  for (const auto& plant : plants) {
-    std::vector<const RunRecord*> on;
-    bool bullet = false;
-    for (const auto& r : runs) {
-      if (r.scenario.plant.name != plant) continue;
-      on.push_back(&r);
-      bullet = bullet || r.scenario.plant.type == "bullet";
-    }
-    // Worst seed: most contact rows, least whole-arm clearance; NaN when the controller is absent.
-    auto worst_contacts = [&](const std::string& c) {
-      double v = NAN;
-      for (const auto* r : on)
-        if (r->scenario.controller.name == c)
-          v = std::isnan(v) ? r->metrics.contacts : std::max<double>(v, r->metrics.contacts);
-      return v;
-    };
-    auto worst_clearance = [&](const std::string& c) {
-      double v = NAN;
-      for (const auto* r : on)
-        if (r->scenario.controller.name == c)
-          v = std::isnan(v) ? r->metrics.min_arm_clearance_m
-                            : std::min(v, r->metrics.min_arm_clearance_m);
-      return v;
-    };
-    auto present = [&](const std::string& c) {
-      for (const auto* r : on)
-        if (r->scenario.controller.name == c) return true;
-      return false;
-    };
+  for (const PlantRuns& on : ByPlant(runs)) {
+    const std::string& plant = on.plant;
     for (const auto& c : o.obstacle_aware) {
-      if (!present(c)) continue;
-      ClaimCheck keep{figure, plant,
-                      bullet ? fmt::format("{} keeps the arm out of every sphere: contact rows == 0", c)
-                             : fmt::format("{} whole-arm clearance >= 0 m (worst seed)", c)};
-      keep.value = bullet ? worst_contacts(c) : worst_clearance(c);
-      keep.applicable = std::isfinite(keep.value);
-      keep.limit = 0;
-      keep.pass = keep.applicable && (bullet ? keep.value == 0 : keep.value >= 0);
-      out->push_back(keep);
+      if (!on.Present(c)) continue;
+      out->push_back(on.KeepsOut(figure, c, "every sphere"));
       ClaimCheck path{figure, plant, fmt::format("{} path_ratio <= {}", c, o.obstacle_path_ratio)};
       path.value = MeanOf(runs, c, plant, &RunMetrics::path_ratio);
       path.applicable = std::isfinite(path.value);
@@ -325,21 +352,10 @@ void ObstacleClaims(const std::string& figure, const std::vector<RunRecord>& run
       path.pass = path.applicable && path.value <= path.limit;
       out->push_back(path);
     }
-    if (present(o.obstacle_free)) {
-      ClaimCheck enters{
-          figure, plant,
-          bullet ? fmt::format("{} (no obstacle terms) touches a sphere: contact rows > 0",
-                               o.obstacle_free)
-                 : fmt::format("{} (no obstacle terms) enters a sphere: whole-arm clearance < 0 m",
-                               o.obstacle_free)};
-      enters.value = bullet ? worst_contacts(o.obstacle_free) : worst_clearance(o.obstacle_free);
-      enters.applicable = std::isfinite(enters.value);
-      enters.limit = 0;
-      enters.pass = enters.applicable && (bullet ? enters.value > 0 : enters.value < 0);
-      out->push_back(enters);
-    }
-    if (o.obstacle_aware.size() >= 2 && present(o.obstacle_aware[0]) &&
-        present(o.obstacle_aware[1])) {
+    if (on.Present(o.obstacle_free))
+      out->push_back(on.Enters(figure, o.obstacle_free, "a sphere"));
+    if (o.obstacle_aware.size() >= 2 && on.Present(o.obstacle_aware[0]) &&
+        on.Present(o.obstacle_aware[1])) {
       const std::string& penalised = o.obstacle_aware[0];
       const std::string& soft = o.obstacle_aware[1];
       ClaimCheck conservative{figure, plant,
@@ -353,6 +369,28 @@ void ObstacleClaims(const std::string& figure, const std::vector<RunRecord>& run
       conservative.pass = conservative.applicable && conservative.value >= 1;
       out->push_back(conservative);
     }
+  }
+}
+
+// The narrow hole's claims (see paper.h), per plant: soft_mpc keeps the arm in the hole and
+// still tracks the circle; the MPC without obstacle terms hits the plate.
+void NarrowHoleClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                      std::vector<ClaimCheck>* out) {
+  const std::string figure = "narrow_hole";
+  for (const PlantRuns& on : ByPlant(runs)) {
+    const std::string& soft = o.obstacle_aware.size() >= 2 ? o.obstacle_aware[1] : "soft_mpc";
+    if (on.Present(soft)) {
+      out->push_back(on.KeepsOut(figure, soft, "the plate"));
+      ClaimCheck tracks{figure, on.plant,
+                        fmt::format("{} RMSE <= {} m through the hole", soft, o.narrow_hole_rmse_m)};
+      tracks.value = MeanOf(runs, soft, on.plant, &RunMetrics::rmse_m);
+      tracks.applicable = std::isfinite(tracks.value);
+      tracks.limit = o.narrow_hole_rmse_m;
+      tracks.pass = tracks.applicable && tracks.value <= tracks.limit;
+      out->push_back(tracks);
+    }
+    if (on.Present(o.obstacle_free))
+      out->push_back(on.Enters(figure, o.obstacle_free, "the plate"));
   }
 }
 
@@ -375,6 +413,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     SweepClaims(figure, runs, o, &out);
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
   if (figure == "obstacle" || figure == "two_obstacles") ObstacleClaims(figure, runs, o, &out);
+  if (figure == "narrow_hole") NarrowHoleClaims(runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {

@@ -18,6 +18,13 @@
 //                   the obstacles ≥ obstacle_mpc's.
 //   two_obstacles   the circle with two sparse obstacles at 180° and 90° on it (the paper's
 //                   (−0.14, 0) and (0, 0.14) m on its own circle). Claims likewise.
+//   narrow_hole     (the paper's case for the soft MPC, not in its figures) the arm through a
+//                   3 cm hole in a 1 cm plate at the middle connector, the tip on a 5 cm circle
+//                   below: soft_mpc (joint set of Algorithm 1 on the plate), obstacle_mpc (the
+//                   plate as a cover of penalised spheres, at the tip) and pressure_mpc. Claims
+//                   per plant: soft_mpc keeps the arm out of the plate (CVODE: whole-arm
+//                   clearance ≥ 0, worst seed; Bullet: no contact rows) and its RMSE ≤ 5 mm;
+//                   pressure_mpc hits the plate.
 //   robustness      (not in the paper) the circle and a smaller circle every case can reach, on
 //                   CVODE (fitted valves) and Bullet, the plant differing from the controller's
 //                   model (stiffness, actuation, masses, damping, valves, mocap noise, all at
@@ -90,6 +97,7 @@ struct ClaimOptions {
   std::vector<std::string> obstacle_aware = {"obstacle_mpc", "soft_mpc"};
   std::string obstacle_free = "pressure_mpc";  ///< the same MPC without obstacle terms
   double obstacle_path_ratio = 1.15;
+  double narrow_hole_rmse_m = 0.005;  ///< narrow_hole: soft_mpc's RMSE through the hole
   std::string one_section_scenario = "circle";
 };
 

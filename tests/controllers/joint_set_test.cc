@@ -129,3 +129,72 @@ TEST(JointSetTest, StandardLimitsWithoutObstaclesAndNoSetFromInside) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// The narrow hole (config/scenarios/narrow_hole.yaml): a 1 cm plate at the middle connector
+// with a 3 cm hole. The set must keep the whole arm clear of the plate, checked on fresh
+// samples of the box against the arm as 40 sections per segment (one point per section end, so
+// the plate cannot slip between the finder's eighths unnoticed).
+TEST(JointSetTest, NarrowHoleSetKeepsTheArmOffThePlateAndLeavesTheLowerSegmentFree) {
+  const ArmModel model = Sopra();
+  Obstacle plate;
+  plate.shape = Obstacle::Shape::kPlateWithHole;
+  plate.center = {0, 0, -0.135};
+  plate.radius_m = 0.12;
+  plate.hole_radius_m = 0.03;
+  plate.half_height_m = 0.005;
+  std::vector<Eigen::Vector3d> circle;
+  for (int i = 0; i < 72; ++i) {
+    const double a = 2 * M_PI * i / 72;
+    circle.emplace_back(0.05 * std::cos(a), 0.05 * std::sin(a), -0.28);
+  }
+  const int nq = model.nq();
+  const Eigen::MatrixXd targets =
+      TargetConfigurations(model, circle, Eigen::VectorXd::Zero(nq), IkOptions());
+  const JointSet set =
+      FindJointSet(model, {plate}, Eigen::VectorXd::Zero(nq), targets, JointSetOptions());
+  std::cout << set.Report() << "\n";
+  ASSERT_EQ(set.status, JointSetStatus::kFound);
+
+  ArmParams dense_params = model.params();
+  for (auto& s : dense_params.segments) s.sections = 40;
+  const ArmModel dense = ArmModel::FromParams(dense_params);
+  ArmData data = dense.MakeData();
+  std::vector<ArmPoint> points;
+  auto clearance = [&](const Eigen::VectorXd& q) {
+    Eigen::VectorXd qd(dense.nq());
+    for (int i = 0; i < dense.num_sections(); ++i)
+      qd.segment<2>(2 * i) = q.segment<2>(2 * dense.segment_of_section(i)) / 40;
+    ArmSamplePoints(dense, data, qd, &points, 1);
+    double c = INFINITY;
+    for (const ArmPoint& x : points) c = std::min(c, SignedDistance(plate, x.position) - x.radius_m);
+    return c;
+  };
+  std::mt19937 rng(4321);
+  std::uniform_real_distribution<double> unit(0, 1);
+  Eigen::VectorXd q(nq);
+  double worst = INFINITY;
+  for (int s = 0; s < 5000; ++s) {
+    for (int i = 0; i < nq; ++i)
+      q[i] = set.q_lower[i] + (set.q_upper[i] - set.q_lower[i]) * unit(rng);
+    worst = std::min(worst, clearance(q));
+  }
+  EXPECT_GE(worst, 0.0);
+  // Teeth: the standard limits hold configurations through the plate.
+  int through = 0;
+  for (int s = 0; s < 500; ++s) {
+    for (int i = 0; i < nq; ++i) q[i] = JointSetOptions().q_limit_rad * (2 * unit(rng) - 1);
+    through += clearance(q) < 0;
+  }
+  EXPECT_GT(through, 100);
+  // The restriction is the upper segment's: its box is narrow, the lower one keeps its limits
+  // (the circle is its work; the closed loop through the hole is RealRuns.SoftMpcTracksThrough...).
+  const Eigen::VectorXd width = set.q_upper - set.q_lower;
+  EXPECT_LT(width.head<2>().maxCoeff(), 0.25) << width.transpose();
+  EXPECT_DOUBLE_EQ(width.tail<2>().minCoeff(), 2 * JointSetOptions().q_limit_rad);
+}
+
+}  // namespace
+}  // namespace softmpc

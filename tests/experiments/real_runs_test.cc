@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <sstream>
 
 #include "experiments/components.h"
@@ -40,6 +41,28 @@ std::string WithoutSolveTime(const RunLog& log) {
     out += "\n";
   }
   return out;
+}
+
+// The narrow hole (config/scenarios/narrow_hole.yaml), its first lap on CVODE: soft_mpc on the
+// joint set keeps the whole arm off the plate and tracks; pressure_mpc, free to bend the upper
+// segment, puts it through the plate. (The paper figure narrow_hole: two laps, both plants.)
+TEST(RealRuns, SoftMpcTracksThroughTheNarrowHoleAndTheUnconstrainedMpcHitsThePlate) {
+  Scenario s =
+      LoadScenario(SOFTMPC_SOURCE_DIR "/config/scenarios/narrow_hole.yaml", testing::SourceResolver());
+  s.duration_s = 10.0;
+  RunMetrics soft, free;
+  ASSERT_EQ(RunReal(s, &soft).plant_status, "ok");
+  s.controller.type = s.controller.name = "pressure_mpc";
+  ASSERT_EQ(RunReal(s, &free).plant_status, "ok");
+  std::cout << "[ measured ] narrow hole: soft_mpc RMSE " << soft.rmse_m * 1e3 << " mm, clearance "
+            << soft.min_arm_clearance_m * 1e3 << " mm; pressure_mpc RMSE " << free.rmse_m * 1e3
+            << " mm, clearance " << free.min_arm_clearance_m * 1e3 << " mm\n";
+  EXPECT_GE(soft.min_arm_clearance_m, 0.0);
+  EXPECT_EQ(soft.arm_obstacle_hits, 0);
+  EXPECT_LT(soft.rmse_m, 0.005);
+  EXPECT_EQ(soft.limit_violations, 0);
+  EXPECT_LT(free.min_arm_clearance_m, 0.0);
+  EXPECT_GT(free.arm_obstacle_hits, 0);
 }
 
 TEST(RealRuns, SameSeedSameLogOnBothPlants) {

@@ -79,7 +79,11 @@ void ExpectSameScenario(const Scenario& a, const Scenario& b) {
   ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
   for (std::size_t i = 0; i < a.obstacles.size(); ++i) {
     EXPECT_EQ(a.obstacles[i].center, b.obstacles[i].center);
+    EXPECT_EQ(a.obstacles[i].shape, b.obstacles[i].shape);
     EXPECT_EQ(a.obstacles[i].radius_m, b.obstacles[i].radius_m);
+    EXPECT_EQ(a.obstacles[i].half_extents_m, b.obstacles[i].half_extents_m);
+    EXPECT_EQ(a.obstacles[i].half_height_m, b.obstacles[i].half_height_m);
+    EXPECT_EQ(a.obstacles[i].hole_radius_m, b.obstacles[i].hole_radius_m);
   }
   EXPECT_EQ(a.duration_s, b.duration_s);
   EXPECT_EQ(a.settle_s, b.settle_s);
@@ -108,7 +112,7 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
   for (const auto& e :
        std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios"))
     if (e.path().extension() == ".yaml") files.push_back(e.path().string());
-  int with_faults = 0, with_obstacles = 0;
+  int with_faults = 0, with_obstacles = 0, with_solids = 0;
   for (const auto& f : files) {
     SCOPED_TRACE(f);
     const Scenario s = LoadScenario(f, SourceResolver());
@@ -116,9 +120,11 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
     ExpectSameScenario(s, again);
     with_faults += !s.faults.empty();
     with_obstacles += !s.obstacles.empty();
+    for (const auto& o : s.obstacles) with_solids += o.shape != Obstacle::Shape::kSphere;
   }
   EXPECT_GE(with_faults, 1);
   EXPECT_GE(with_obstacles, 1);
+  EXPECT_GE(with_solids, 1);  // the narrow hole's plate
 }
 
 TEST(Scenario, EveryShippedScenarioAndSuiteIsValid) {
@@ -177,6 +183,18 @@ TEST(Scenario, BadFilesNameFileKeyAndProblem) {
        "longer than the control period"},
       {"bad obstacle", g + "obstacles: [{centre_m: [0, 0, 0]}]\n", "obstacles[0].radius_m",
        "missing required key"},
+      {"unknown shape", g + "obstacles: [{shape: torus, centre_m: [0, 0, 0], radius_m: 1}]\n",
+       "obstacles[0].shape", "unknown shape 'torus'"},
+      {"plate without its hole", g + "obstacles: [{shape: plate_with_hole, centre_m: [0, 0, 0], "
+       "radius_m: 0.1, half_height_m: 0.005}]\n", "obstacles[0].hole_radius_m",
+       "missing required key"},
+      {"hole wider than the plate", g + "obstacles: [{shape: plate_with_hole, centre_m: [0, 0, "
+       "0], radius_m: 0.1, hole_radius_m: 0.2, half_height_m: 0.005}]\n",
+       "obstacles[0].hole_radius_m", "must be < radius_m"},
+      {"a box's key on a sphere", g + "obstacles: [{centre_m: [0, 0, 0], radius_m: 0.1, "
+       "half_extents_m: [1, 1, 1]}]\n", "obstacles[0].half_extents_m", "unknown key"},
+      {"flat box", g + "obstacles: [{shape: box, centre_m: [0, 0, 0], half_extents_m: [0.1, 0, "
+       "0.1]}]\n", "obstacles[0].half_extents_m", "must be > 0"},
       {"bad delay", g + "delay: {model: fixed}\n", "delay.fixed_s", "missing required key"},
       {"negative seed", g + "seed: -1\n", "seed", "must be >= 0"},
       {"bad name", Replace(g, "name: good", "name: a/b"), "name", "may contain only"},

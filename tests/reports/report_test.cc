@@ -629,5 +629,51 @@ TEST(Paper, ObstacleClaimsNeedTheWholeArmClearAndTheUnawareMpcInside) {
   EXPECT_FALSE(get(claims, "cvode", "soft_mpc path_ratio <= 1.15").pass);
 }
 
+TEST(Paper, NarrowHoleClaimsNeedSoftMpcOutOfThePlateTrackingAndTheUnconstrainedOneOnIt) {
+  auto rec = [](const std::string& ctrl, const std::string& plant, double clearance, int contacts,
+                double rmse) {
+    RunRecord r;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = r.scenario.plant.type = plant;
+    r.metrics.min_arm_clearance_m = clearance;
+    r.metrics.contacts = contacts;
+    r.metrics.rmse_m = rmse;
+    return r;
+  };
+  // Two seeds of soft_mpc on CVODE: the worst clearance and the mean RMSE are checked.
+  const std::vector<RunRecord> good = {
+      rec("soft_mpc", "cvode", 0.010, 0, 0.0008), rec("soft_mpc", "cvode", 0.002, 0, 0.0012),
+      rec("obstacle_mpc", "cvode", -0.017, 0, 0.0006), rec("pressure_mpc", "cvode", -0.017, 0, 0.0003),
+      rec("soft_mpc", "bullet", 0.009, 0, 0.0016), rec("pressure_mpc", "bullet", -0.01, 25, 0.001)};
+  auto get = [](const std::vector<ClaimCheck>& claims, const std::string& plant,
+                const std::string& part) -> ClaimCheck {
+    for (const auto& c : claims)
+      if (c.plant == plant && c.claim.find(part) != std::string::npos) return c;
+    ADD_FAILURE() << "no claim '" << part << "' on " << plant;
+    return {};
+  };
+  auto claims = CheckClaims("narrow_hole", good);
+  // Per plant: soft_mpc out and tracking, pressure_mpc on the plate, the limits of every figure.
+  EXPECT_EQ(claims.size(), 8u);
+  for (const auto& c : claims) EXPECT_TRUE(c.pass) << c.plant << ": " << c.claim;
+  EXPECT_NEAR(get(claims, "cvode", "soft_mpc whole-arm clearance from the plate").value, 0.002, 1e-15);
+  EXPECT_NEAR(get(claims, "cvode", "soft_mpc RMSE <= 0.005 m").value, 0.001, 1e-15);
+  EXPECT_EQ(get(claims, "bullet", "pressure_mpc (no obstacle terms) touches the plate").value, 25);
+
+  auto broken = good;
+  broken[1].metrics.min_arm_clearance_m = -0.001;  // one seed's connector on the rim
+  broken[4].metrics.contacts = 3;
+  broken[4].metrics.rmse_m = 0.02;  // kept out by not following the circle
+  broken[3].metrics.min_arm_clearance_m = 0.001;  // the hole wide enough for the unconstrained one
+  broken[5].metrics.contacts = 0;
+  claims = CheckClaims("narrow_hole", broken);
+  EXPECT_FALSE(get(claims, "cvode", "soft_mpc whole-arm clearance").pass);
+  EXPECT_FALSE(get(claims, "bullet", "soft_mpc keeps the arm out of the plate").pass);
+  EXPECT_FALSE(get(claims, "bullet", "soft_mpc RMSE").pass);
+  EXPECT_FALSE(get(claims, "cvode", "pressure_mpc (no obstacle terms) enters the plate").pass);
+  EXPECT_FALSE(get(claims, "bullet", "pressure_mpc (no obstacle terms) touches").pass);
+  EXPECT_TRUE(CheckClaims("narrow_hole", {}).empty());
+}
+
 }  // namespace
 }  // namespace softmpc
