@@ -200,6 +200,22 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
   return out;
 }
 
+bool ReachableInSet(const ArmModel& model, ArmData& data, const JointSet& set,
+                    const Eigen::Vector3d& target, double tolerance_m, Eigen::VectorXd* q) {
+  if (q->size() != model.nq()) *q = 0.5 * (set.q_lower + set.q_upper);
+  IkOptions step;
+  step.max_iterations = 1;
+  step.tolerance_m = tolerance_m;
+  constexpr int kSteps = 200;
+  for (int k = 0; k < kSteps; ++k) {
+    SolveIk(model, data, target, step, *q);
+    *q = q->cwiseMax(set.q_lower).cwiseMin(set.q_upper);
+    Kinematics(model, data, *q);
+    if ((data.tip - target).norm() <= tolerance_m) return true;
+  }
+  return false;
+}
+
 JointSet FindJointSet(const ArmModel& model, const std::vector<Obstacle>& obstacles,
                       const Eigen::Ref<const Eigen::VectorXd>& q_start,
                       const Eigen::Ref<const Eigen::MatrixXd>& targets,

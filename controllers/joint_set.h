@@ -94,6 +94,12 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
                                      const Eigen::Ref<const Eigen::VectorXd>& q_start,
                                      const IkOptions& ik);
 
+/// Can the tip reach `target` with q in the set's box? Damped least squares (ik.h) projected
+/// onto the box after every step, from *q (warm start; the box centre if its size is wrong),
+/// which returns the last iterate. True when the tip comes within tolerance_m.
+bool ReachableInSet(const ArmModel& model, ArmData& data, const JointSet& set,
+                    const Eigen::Vector3d& target, double tolerance_m, Eigen::VectorXd* q);
+
 /// Algorithm 1 (see the top of this file). targets: nq × M (M may be 0: no target condition).
 JointSet FindJointSet(const ArmModel& model, const std::vector<Obstacle>& obstacles,
                       const Eigen::Ref<const Eigen::VectorXd>& q_start,

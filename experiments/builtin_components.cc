@@ -135,6 +135,8 @@ bool HasNonSpheres(const Scenario& s) {
   return false;
 }
 
+}  // namespace
+
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
   const std::vector<std::string> types = ControllerTypes();
   if (std::find(types.begin(), types.end(), s.controller.type) == types.end()) {
@@ -198,6 +200,8 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   }
   return controller;
 }
+
+namespace {
 
 std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
   return MakeEstimatorFromSpec(s.estimator, s.plant.type == "cvode", arm, s.source);

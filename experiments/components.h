@@ -19,7 +19,7 @@ namespace softmpc {
 ComponentFactory DefaultComponentFactory();
 
 /// The plant of a scenario's `plant` section (its type and options; the name and step_s are
-/// the scenario's), with the scenario's spherical obstacles (bullet) and the run seed driving
+/// the scenario's), with the scenario's obstacles (bullet) and the run seed driving
 /// the sensor noise: what the runs use, for the Python module's make_plant. `source` names the
 /// document in errors. Throws ConfigError for an unknown type or bad options.
 std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
@@ -33,6 +33,11 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
 std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,
                                                  bool plant_has_truth, const ArmModel& arm,
                                                  const std::string& source);
+
+/// The controller of a scenario, as the runs build it: its options with what the scenario owns
+/// (the period; the obstacles for obstacle_mpc and soft_mpc, soft_mpc's joint-set targets on the
+/// reference). Throws ConfigError naming the scenario file and the key.
+std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm);
 
 /// Types this build can construct (the plants and controllers linked in).
 std::vector<std::string> AvailablePlantTypes();

@@ -11,7 +11,11 @@
 #include <set>
 #include <stdexcept>
 
+#include "controllers/joint_set.h"
+#include "controllers/mpc_controller.h"
+#include "experiments/components.h"
 #include "experiments/output.h"
+#include "experiments/reference.h"
 #include "experiments/suite_runner.h"
 #include "reports/arm_pictures.h"
 #include "reports/gnuplot.h"
@@ -281,6 +285,40 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
 
 namespace {
 
+// soft_mpc's reachable part of one lap of the reference: the points that some q in its joint set
+// brings the tip to within 2 mm of (ReachableInSet), the set built again from the run's
+// scenario as the run built it; blank lines between reachable stretches. Empty when the set
+// cannot be rebuilt (e.g. a moved run directory without its arm file).
+std::string ReachableArc(const Scenario& s) {
+  constexpr int kPoints = 360;
+  constexpr double kTolerance_m = 0.002;
+  try {
+    const ArmModel arm = ArmModel::FromYaml(s.arm_file);
+    const std::unique_ptr<Controller> c = MakeScenarioController(s, arm);
+    const auto* mpc = dynamic_cast<const MpcController*>(c.get());
+    if (mpc == nullptr || mpc->joint_set().A.size() == 0) return "";
+    const Reference ref(s.reference);
+    const double lap = s.reference.period_s > 0 ? s.reference.period_s : ref.EndTime();
+    ArmData data = arm.MakeData();
+    Eigen::VectorXd q;
+    std::string out = "# x_m y_m: the reference reachable in soft_mpc's joint set\n";
+    bool in = false;
+    for (int k = 0; k <= kPoints; ++k) {
+      const Eigen::Vector3d p = ref.At(s.reference.start_s + lap * k / kPoints);
+      if (ReachableInSet(arm, data, mpc->joint_set(), p, kTolerance_m, &q)) {
+        out += fmt::format("{} {}\n", p.x(), p.y());
+        in = true;
+      } else if (in) {
+        out += "\n";
+        in = false;
+      }
+    }
+    return out;
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
 // Every controller of the runs, in first-appearance order: its index picks its colour.
 std::map<std::string, int> ControllerIndex(const std::vector<RunRecord>& runs) {
   std::map<std::string, int> index;
@@ -416,8 +454,20 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                           hole ? "solid 1.0" : "transparent solid 0.4");
       }
     }
-    xy += fmt::format("plot {} using {}:{} with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
-                      GnuplotQuote(series.front().file), DatColumns::kRefX, DatColumns::kRefY);
+    // Under everything: the part of the reference soft_mpc's joint set leaves reachable.
+    std::string arc;
+    for (const auto& s : series) {
+      if (s.run->scenario.controller.type != "soft_mpc" || s.run->scenario.obstacles.empty()) continue;
+      const std::string data = ReachableArc(s.run->scenario);
+      if (data.empty()) break;
+      const std::string file = fmt::format("{}__{}__reachable.dat", stem, s.controller);
+      WriteFileAtomic(plot_dir / file, data);
+      arc = fmt::format("{} using 1:2 with lines lw 7 lc rgb '#a000a000' title {}, ",
+                        GnuplotQuote(file), GnuplotQuote("reachable in " + s.controller + "'s joint set"));
+      break;
+    }
+    xy += fmt::format("plot {}{} using {}:{} with lines lw 2 dt 2 lc rgb 'black' title 'reference'",
+                      arc, GnuplotQuote(series.front().file), DatColumns::kRefX, DatColumns::kRefY);
     for (const auto& s : series)
       xy += fmt::format(", {} using {}:{} {}", GnuplotQuote(s.file), DatColumns::kTipX,
                         DatColumns::kTipY, style(s));

@@ -194,6 +194,29 @@ TEST(JointSetTest, NarrowHoleSetKeepsTheArmOffThePlateAndLeavesTheLowerSegmentFr
   const Eigen::VectorXd width = set.q_upper - set.q_lower;
   EXPECT_LT(width.head<2>().maxCoeff(), 0.25) << width.transpose();
   EXPECT_DOUBLE_EQ(width.tail<2>().minCoeff(), 2 * JointSetOptions().q_limit_rad);
+  // ... and the lower segment reaches the whole circle from inside the set (what the xy plots
+  // draw as the reachable part), but not a point that needs the upper segment bent.
+  ArmData small = model.MakeData();
+  Eigen::VectorXd warm;
+  int reached = 0;
+  for (const auto& p : circle) {
+    const bool ok = ReachableInSet(model, small, set, p, 0.002, &warm);
+    reached += ok;
+    if (ok) {
+      EXPECT_TRUE(set.Contains(warm, 1e-12));
+      Kinematics(model, small, warm);
+      EXPECT_LE((small.tip - p).norm(), 0.002);
+    }
+  }
+  EXPECT_EQ(reached, 72);
+  const Eigen::Vector3d far(0.14, 0, -0.24);
+  JointSet standard = set;
+  standard.q_lower.setConstant(-JointSetOptions().q_limit_rad);
+  standard.q_upper.setConstant(JointSetOptions().q_limit_rad);
+  warm.resize(0);
+  EXPECT_FALSE(ReachableInSet(model, small, set, far, 0.002, &warm));
+  warm.resize(0);
+  EXPECT_TRUE(ReachableInSet(model, small, standard, far, 0.002, &warm));
 }
 
 }  // namespace
