@@ -380,6 +380,320 @@ ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolver
   return so;
 }
 
+// The logs cut into tracks, and the noise levels the output error is weighted by.
+struct TrackSet {
+  std::vector<Track> tracks;
+  bool use_dq = false;     // every log has q̇ and options.use_logged_dq: q̇ is fitted too
+  double q_noise = 0;      // σ_q, rad (RMS of the smoothing residuals)
+  double dq_noise = 1;     // σ_q̇, rad/s (1 when q̇ is not fitted)
+};
+
+// Every contiguous piece of every log long enough to smooth, linearised along its smoothed
+// trajectory. All logs are checked before any is smoothed, so a bad one fails at once.
+TrackSet BuildTracks(const ArmModel& model, ArmData& data, const ArmParams& nominal,
+                     const std::vector<TimeSeriesLog>& logs, const ArmFitOptions& options) {
+  TrackSet ts;
+  double ss_q = 0, ss_dq = 0;
+  long n_q = 0, n_dq = 0;
+  bool all_dq = true;
+  for (const auto& log : logs) {
+    if (!log.has_q()) throw std::invalid_argument(log.source + ": arm fit needs logged q");
+    if (log.q.cols() != model.nq())
+      throw std::invalid_argument(fmt::format("{}: {} q columns, the arm has nq = {}", log.source,
+                                              log.q.cols(), model.nq()));
+    all_dq = all_dq && log.has_dq() && options.use_logged_dq;
+  }
+  for (const auto& log : logs) {
+    Eigen::MatrixXd p = ActualChamberPressures(log, nominal);
+    for (auto [b, e] : log.ContiguousPieces(options.max_gap_s)) {
+      if (e - b < std::max(options.min_window_samples, options.smoothing.degree + 2)) continue;
+      ts.tracks.push_back(MakeTrack(model, data, log, p, b, e, options, all_dq));
+      const Track& tr = ts.tracks.back();
+      ss_q += (tr.q - tr.qbar).squaredNorm();
+      n_q += tr.q.size();
+      if (all_dq) ss_dq += (tr.dq - tr.dqbar).squaredNorm(), n_dq += tr.dq.size();
+    }
+  }
+  if (ts.tracks.empty()) throw std::invalid_argument("FitArmDynamics: no usable log pieces");
+  ts.use_dq = all_dq;
+  ts.q_noise = std::max(1e-7, std::sqrt(ss_q / n_q));
+  ts.dq_noise = all_dq ? std::max(1e-6, std::sqrt(ss_dq / n_dq)) : 1.0;
+  return ts;
+}
+
+// The nominal arm as parameter blocks: log k, log d, log a (d floored so its log is finite)
+// and the chamber angles.
+Blocks NominalBlocks(const ArmParams& nominal) {
+  Blocks x;
+  for (const auto& sp : nominal.segments) {
+    x.k_log.push_back(std::log(sp.stiffness_nm_per_rad));
+    x.d_log.push_back(std::log(std::max(sp.damping_nms_per_rad, 1e-9)));
+    x.a_log.push_back(std::log(sp.actuation_gain_nm_per_pa));
+    for (int j = 0; j < 3; ++j)
+      x.psi.push_back(std::atan2(sp.chamber_directions(1, j), sp.chamber_directions(0, j)));
+  }
+  return x;
+}
+
+// A solve's outcome as the fit's (the last solve decides).
+void RecordSolve(const ceres::Solver::Summary& summary, ArmFitResult* result) {
+  result->converged = summary.termination_type == ceres::CONVERGENCE;
+  result->usable = summary.IsSolutionUsable();
+}
+
+// W of the equation error: the RMS of each ID component over all samples, so every
+// coordinate weighs alike.
+Eigen::VectorXd EquationErrorScale(const Structure& st, const std::vector<Track>& tracks) {
+  Eigen::VectorXd scale = Eigen::VectorXd::Zero(st.nq);
+  long count = 0;
+  for (const auto& tr : tracks) {
+    scale += tr.id.colwise().squaredNorm().transpose();
+    count += tr.id.rows();
+  }
+  scale = (scale / count).cwiseSqrt().cwiseMax(1e-12);
+  return scale;
+}
+
+// One equation-error residual block per sample of every track; returns the residual count.
+int AddEquationErrors(ceres::Problem& problem, const Structure& st,
+                      const std::vector<Track>& tracks, const Eigen::VectorXd& scale,
+                      bool fit_angles, Blocks& x) {
+  int m = 0;
+  for (const auto& tr : tracks)
+    for (int k = 0; k < tr.t.size(); ++k) {
+      auto* f = new EquationError{&st, &tr, k, scale, fit_angles};
+      problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
+                               x.d_log.data(), x.a_log.data(), x.psi.data());
+      m += st.nq;
+    }
+  return m;
+}
+
+// Stage 1: equation error from `x` (the nominal arm), which it replaces by the fit; the Ceres
+// report goes to `notes`.
+void FitEquationError(const Structure& st, const std::vector<Track>& tracks,
+                      const Eigen::VectorXd& scale, const Blocks& x_nominal,
+                      const ArmFitOptions& options, Blocks* x, ArmFitResult* result,
+                      std::vector<std::string>* notes) {
+  ceres::Problem problem;
+  AddEquationErrors(problem, st, tracks, scale, options.fit_chamber_directions, *x);
+  ConfigureBlocks(problem, *x, x_nominal, options);
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
+  notes->push_back("equation error: " + summary.BriefReport());
+  RecordSolve(summary, result);
+}
+
+// The multiple-shooting windows [b, e) of a track: consecutive, at least window_s and
+// min_window_samples long; a short rest at the end joins the last window.
+std::vector<std::pair<int, int>> CutWindows(const Track& tr, const ArmFitOptions& options) {
+  const int n = static_cast<int>(tr.t.size());
+  std::vector<std::pair<int, int>> windows;
+  for (int b = 0; b < n;) {
+    int e = b + 1;
+    while (e < n && (tr.t[e] - tr.t[b] < options.window_s - 1e-12 ||
+                     e - b < options.min_window_samples))
+      ++e;
+    if (e - b < options.min_window_samples) {  // only at the end of the track
+      if (!windows.empty()) windows.back().second = e;
+      else windows.emplace_back(b, e);
+      break;
+    }
+    windows.emplace_back(b, e);
+    b = e;
+  }
+  return windows;
+}
+
+// A stage-2 window: its functor (owned by the problem) and the parameter blocks it reads.
+struct ShotWindow {
+  const WindowError* error;
+  std::vector<double*> blocks;
+};
+
+// Stage 2's residuals: one block per window, each with its own initial state (kept in
+// `states`, started on the smoothed trajectory) and, with continuity, the next window's.
+std::vector<ShotWindow> AddWindowErrors(ceres::Problem& problem, const Structure& st,
+                                        const TrackSet& ts, const ArmFitOptions& options,
+                                        Blocks& x,
+                                        std::vector<std::unique_ptr<std::vector<double>>>* states,
+                                        ArmFitResult* result) {
+  std::vector<ShotWindow> shots;
+  for (const auto& tr : ts.tracks) {
+    const int n = static_cast<int>(tr.t.size());
+    const std::vector<std::pair<int, int>> windows = CutWindows(tr, options);
+    const size_t first_state = states->size();
+    for (auto [b, e] : windows) {
+      auto s = std::make_unique<std::vector<double>>(2 * st.nq);
+      for (int i = 0; i < st.nq; ++i) (*s)[i] = tr.qbar(b, i), (*s)[st.nq + i] = tr.dqbar(b, i);
+      states->push_back(std::move(s));
+    }
+    const double dt_typ = (tr.t[n - 1] - tr.t[0]) / (n - 1);
+    for (size_t w = 0; w < windows.size(); ++w) {
+      auto [b, e] = windows[w];
+      const bool cont = options.continuity_weight > 0 && w + 1 < windows.size();
+      auto* f = new WindowError{&st, &tr, b, e, options.max_step_s, 1.0 / ts.q_noise,
+                                1.0 / ts.dq_noise, ts.use_dq, options.fit_chamber_directions,
+                                cont, options.continuity_weight / ts.q_noise,
+                                options.continuity_weight * dt_typ / ts.q_noise};
+      const int per_sample = ts.use_dq ? 2 * st.nq : st.nq;
+      const int m = (e - b) * per_sample + (cont ? 2 * st.nq : 0);
+      std::vector<double*> blocks = {x.k_log.data(), x.d_log.data(), x.a_log.data(),
+                                     x.psi.data(), (*states)[first_state + w]->data()};
+      if (cont) blocks.push_back((*states)[first_state + w + 1]->data());
+      problem.AddResidualBlock(MakeCost(f, st, cont ? 2 : 1, m), nullptr, blocks);
+      shots.emplace_back(f, blocks);
+      result->residuals += m;
+      ++result->windows;
+    }
+  }
+  return shots;
+}
+
+// Re-linearises about the fitted simulation (a smooth state estimate) instead of the smoothed
+// data, so the linearisation error vanishes as the fit converges.
+void RelinearizeAboutFit(const ArmModel& model, ArmData& data,
+                         const std::vector<ShotWindow>& shots, const ArmFitOptions& options,
+                         std::vector<Track>* tracks) {
+  const int nq = model.nq();
+  for (const auto& [f, blocks] : shots) {
+    WindowError g = *f;
+    g.continuity = false;
+    Track& tr = *const_cast<Track*>(f->tr);
+    const int m = g.e - g.b;
+    Eigen::MatrixXd Q(m, nq), V(m, nq), A(m, nq);
+    g.out_q = &Q, g.out_dq = &V, g.out_ddq = &A;
+    std::vector<double> r(m * (g.use_dq ? 2 : 1) * nq);
+    std::vector<const double*> xs(blocks.begin(), blocks.end());
+    g(xs.data(), r.data());
+    // Keep the smoothed reference where the fitted simulation strays from the data.
+    if (!Q.allFinite() || !V.allFinite() || !A.allFinite() ||
+        (Q - tr.q.middleRows(g.b, m)).cwiseAbs().maxCoeff() >
+            options.relinearize_max_deviation_rad)
+      continue;
+    tr.qbar.middleRows(g.b, m) = Q;
+    tr.dqbar.middleRows(g.b, m) = V;
+    tr.ddqbar.middleRows(g.b, m) = A;
+  }
+  for (auto& tr : *tracks) Linearize(model, data, options.fd_step, &tr);
+}
+
+// Stage 2's solves: the first linearised about the smoothed data, then `relinearizations`
+// more, each about the previous fit's simulation (stops early on an unusable solve); the Ceres
+// reports go to `notes`.
+void FitOutputError(ceres::Problem& problem, const ArmModel& model, ArmData& data,
+                    const std::vector<ShotWindow>& shots, const ArmFitOptions& options,
+                    std::vector<Track>* tracks, ArmFitResult* result,
+                    std::vector<std::string>* notes) {
+  const ceres::LinearSolverType solver =
+      options.continuity_weight > 0 ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_SCHUR;
+  for (int it = 0;; ++it) {
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(options, solver), &problem, &summary);
+    notes->push_back(
+        fmt::format("output error (linearisation {}): {}", it, summary.BriefReport()));
+    RecordSolve(summary, result);
+    if (it == options.relinearizations || !result->usable) break;
+    RelinearizeAboutFit(model, data, shots, options, tracks);
+  }
+}
+
+// Unweighted q residual RMS (q entries only) at the solution, and from the same residuals
+// the variance factor for their correlation.
+void MeasureOutputError(const Structure& st, const std::vector<ShotWindow>& shots,
+                        const ArmFitOptions& options, ArmFitResult* result) {
+  double ss = 0, span = 0;
+  long cnt = 0, intervals = 0;
+  int max_window = 0;
+  std::vector<Eigen::VectorXd> corr_series;
+  for (const auto& [f, blocks] : shots) {
+    WindowError g = *f;
+    g.w_q = 1, g.w_dq = 0, g.continuity = false;
+    const int per_sample = g.use_dq ? 2 * st.nq : st.nq;
+    std::vector<double> r((g.e - g.b) * per_sample);
+    std::vector<const double*> xs(blocks.begin(), blocks.end());
+    g(xs.data(), r.data());
+    for (int k = 0; k < g.e - g.b; ++k)
+      for (int i = 0; i < st.nq; ++i, ++cnt) ss += r[k * per_sample + i] * r[k * per_sample + i];
+    for (int i = 0; i < st.nq; ++i) {
+      Eigen::VectorXd series(g.e - g.b);
+      for (int k = 0; k < g.e - g.b; ++k) series[k] = r[k * per_sample + i];
+      corr_series.push_back(std::move(series));
+    }
+    max_window = std::max(max_window, g.e - g.b);
+    span += g.tr->t[g.e - 1] - g.tr->t[g.b];
+    intervals += g.e - g.b - 1;
+  }
+  result->output_error_rms = cnt ? std::sqrt(ss / cnt) : 0;
+  if (options.correlation_lag_s > 0 && intervals > 0) {
+    const int lags = std::min(max_window - 1, static_cast<int>(std::lround(
+                                                  options.correlation_lag_s / (span / intervals))));
+    result->std_inflation = CorrelationInflation(corr_series, lags);
+  }
+}
+
+// Std devs of the log-parameters and the angles (zero for a fixed block or without a
+// covariance).
+struct BlockStds {
+  Eigen::VectorXd k_log, d_log, a_log, psi;
+};
+
+// Per segment estimates in natural units: σ_x = x σ_log x for k, d, a.
+void FillSegmentEstimates(const Blocks& x, const BlockStds& stds,
+                          std::vector<SegmentEstimate>* segments) {
+  for (size_t s = 0; s < segments->size(); ++s) {
+    auto& e = (*segments)[s];
+    e.stiffness = std::exp(x.k_log[s]), e.stiffness_std = e.stiffness * stds.k_log[s];
+    e.damping = std::exp(x.d_log[s]), e.damping_std = e.damping * stds.d_log[s];
+    e.gain = std::exp(x.a_log[s]), e.gain_std = e.gain * stds.a_log[s];
+    for (int j = 0; j < 3; ++j)
+      e.angles_rad[j] = x.psi[3 * s + j], e.angles_std_rad[j] = stds.psi[3 * s + j];
+  }
+}
+
+// The uncertainty of the last stage's solution: ceres::Covariance of the free blocks of its
+// problem, scaled by σ̂² = 2·cost/(m − n) and result->std_inflation, into result->segments
+// with the estimates. A failed covariance is said in `notes`.
+void EstimateUncertainty(ceres::Problem& problem, const Structure& st, const Blocks& x,
+                         const ArmFitOptions& options, ArmFitResult* result,
+                         std::vector<std::string>* notes) {
+  result->segments.resize(st.nseg);
+  std::vector<const double*> free;
+  if (options.fit_stiffness) free.push_back(x.k_log.data());
+  if (options.fit_damping) free.push_back(x.d_log.data());
+  if (options.fit_actuation) free.push_back(x.a_log.data());
+  if (options.fit_chamber_directions) free.push_back(x.psi.data());
+  double cost = 0;
+  problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  const int n_free = problem.NumParameters() -
+                     (options.fit_stiffness ? 0 : st.nseg) - (options.fit_damping ? 0 : st.nseg) -
+                     (options.fit_actuation ? 0 : st.nseg) -
+                     (options.fit_chamber_directions ? 0 : 3 * st.nseg);
+  const double sigma2 =
+      2 * cost / std::max(1, problem.NumResiduals() - n_free) * result->std_inflation;
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = options.num_threads;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (auto* b : free) pairs.emplace_back(b, b);
+  result->covariance_ok = !free.empty() && covariance.Compute(pairs, &problem);
+  if (!result->covariance_ok) notes->push_back("covariance: rank deficient or failed");
+  auto stds = [&](const std::vector<double>& block, bool fitted) {
+    const int m = static_cast<int>(block.size());
+    if (!fitted) return Eigen::VectorXd(Eigen::VectorXd::Zero(m));
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m, m);
+    if (result->covariance_ok)
+      covariance.GetCovarianceBlock(block.data(), block.data(), cov.data());
+    return Eigen::VectorXd((cov.diagonal() * sigma2).cwiseMax(0).cwiseSqrt());
+  };
+  const BlockStds block_stds{stds(x.k_log, options.fit_stiffness),
+                             stds(x.d_log, options.fit_damping),
+                             stds(x.a_log, options.fit_actuation),
+                             stds(x.psi, options.fit_chamber_directions)};
+  FillSegmentEstimates(x, block_stds, &result->segments);
+}
+
 }  // namespace
 
 ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeriesLog>& logs,
@@ -391,241 +705,37 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
   const ArmModel model = ArmModel::FromParams(nominal, "nominal arm");
   ArmData data = model.MakeData();
   const Structure st = MakeStructure(model);
-
-  // Tracks (contiguous pieces with precomputed linearisations) and noise levels.
-  std::vector<Track> tracks;
-  double ss_q = 0, ss_dq = 0;
-  long n_q = 0, n_dq = 0;
-  bool all_dq = true;
-  for (const auto& log : logs) {
-    if (!log.has_q()) throw std::invalid_argument(log.source + ": arm fit needs logged q");
-    if (log.q.cols() != st.nq)
-      throw std::invalid_argument(fmt::format("{}: {} q columns, the arm has nq = {}", log.source,
-                                              log.q.cols(), st.nq));
-    all_dq = all_dq && log.has_dq() && options.use_logged_dq;
-  }
-  for (const auto& log : logs) {
-    Eigen::MatrixXd p = ActualChamberPressures(log, nominal);
-    for (auto [b, e] : log.ContiguousPieces(options.max_gap_s)) {
-      if (e - b < std::max(options.min_window_samples, options.smoothing.degree + 2)) continue;
-      tracks.push_back(MakeTrack(model, data, log, p, b, e, options, all_dq));
-      const Track& tr = tracks.back();
-      ss_q += (tr.q - tr.qbar).squaredNorm();
-      n_q += tr.q.size();
-      if (all_dq) ss_dq += (tr.dq - tr.dqbar).squaredNorm(), n_dq += tr.dq.size();
-    }
-  }
-  if (tracks.empty()) throw std::invalid_argument("FitArmDynamics: no usable log pieces");
+  TrackSet ts = BuildTracks(model, data, nominal, logs, options);
   ArmFitResult result;
-  result.q_noise_rad = std::max(1e-7, std::sqrt(ss_q / n_q));
-  const double dq_noise = all_dq ? std::max(1e-6, std::sqrt(ss_dq / n_dq)) : 1.0;
+  result.q_noise_rad = ts.q_noise;
 
-  Blocks x;
-  for (const auto& sp : nominal.segments) {
-    x.k_log.push_back(std::log(sp.stiffness_nm_per_rad));
-    x.d_log.push_back(std::log(std::max(sp.damping_nms_per_rad, 1e-9)));
-    x.a_log.push_back(std::log(sp.actuation_gain_nm_per_pa));
-    for (int j = 0; j < 3; ++j)
-      x.psi.push_back(std::atan2(sp.chamber_directions(1, j), sp.chamber_directions(0, j)));
-  }
+  // x is the fitted copy: ceres::Covariance orders its columns by block address, so the std
+  // devs' last digits follow which copy is allocated first.
+  Blocks x = NominalBlocks(nominal);
   const Blocks x_nominal = x;
-  std::vector<std::string> notes;
-
-  // ---- Stage 1: equation error ----
-  Eigen::VectorXd ee_scale = Eigen::VectorXd::Zero(st.nq);
-  {
-    long count = 0;
-    for (const auto& tr : tracks) {
-      ee_scale += tr.id.colwise().squaredNorm().transpose();
-      count += tr.id.rows();
-    }
-    ee_scale = (ee_scale / count).cwiseSqrt().cwiseMax(1e-12);
-  }
-  if (options.equation_error) {
-    ceres::Problem problem;
-    for (const auto& tr : tracks) {
-      for (int k = 0; k < tr.t.size(); ++k) {
-        auto* f = new EquationError{&st, &tr, k, ee_scale, options.fit_chamber_directions};
-        problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
-                                 x.d_log.data(), x.a_log.data(), x.psi.data());
-      }
-    }
-    ConfigureBlocks(problem, x, x_nominal, options);
-    ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
-    notes.push_back("equation error: " + summary.BriefReport());
-    result.converged = summary.termination_type == ceres::CONVERGENCE;
-    result.usable = summary.IsSolutionUsable();
-  }
+  std::vector<std::string> notes;  // the solves' reports, for the message
+  const Eigen::VectorXd ee_scale = EquationErrorScale(st, ts.tracks);
+  if (options.equation_error)
+    FitEquationError(st, ts.tracks, ee_scale, x_nominal, options, &x, &result, &notes);
   result.equation_error_params = ToParams(nominal, st, x, options.fit_chamber_directions);
 
-  // ---- Stage 2: output error, multiple shooting ----
-  ceres::Problem::Options po;
-  ceres::Problem problem(po);
-  std::vector<std::unique_ptr<std::vector<double>>> states;
-  std::vector<std::pair<const WindowError*, std::vector<double*>>> window_functors;
+  // The last stage's problem, which the uncertainty is computed from.
+  ceres::Problem problem;
+  std::vector<std::unique_ptr<std::vector<double>>> states;  // window initial states
   if (options.output_error) {
-    for (const auto& tr : tracks) {
-      const int n = static_cast<int>(tr.t.size());
-      std::vector<std::pair<int, int>> windows;
-      for (int b = 0; b < n;) {
-        int e = b + 1;
-        while (e < n && (tr.t[e] - tr.t[b] < options.window_s - 1e-12 ||
-                         e - b < options.min_window_samples))
-          ++e;
-        if (e - b < options.min_window_samples) {  // only at the end of the track
-          if (!windows.empty()) windows.back().second = e;
-          else windows.emplace_back(b, e);
-          break;
-        }
-        windows.emplace_back(b, e);
-        b = e;
-      }
-      const size_t first_state = states.size();
-      for (auto [b, e] : windows) {
-        auto s = std::make_unique<std::vector<double>>(2 * st.nq);
-        for (int i = 0; i < st.nq; ++i) (*s)[i] = tr.qbar(b, i), (*s)[st.nq + i] = tr.dqbar(b, i);
-        states.push_back(std::move(s));
-      }
-      const double dt_typ = (tr.t[n - 1] - tr.t[0]) / (n - 1);
-      for (size_t w = 0; w < windows.size(); ++w) {
-        auto [b, e] = windows[w];
-        const bool cont = options.continuity_weight > 0 && w + 1 < windows.size();
-        auto* f = new WindowError{&st, &tr, b, e, options.max_step_s, 1.0 / result.q_noise_rad,
-                                  1.0 / dq_noise, all_dq, options.fit_chamber_directions, cont,
-                                  options.continuity_weight / result.q_noise_rad,
-                                  options.continuity_weight * dt_typ / result.q_noise_rad};
-        const int per_sample = all_dq ? 2 * st.nq : st.nq;
-        const int m = (e - b) * per_sample + (cont ? 2 * st.nq : 0);
-        std::vector<double*> blocks = {x.k_log.data(), x.d_log.data(), x.a_log.data(),
-                                       x.psi.data(), states[first_state + w]->data()};
-        if (cont) blocks.push_back(states[first_state + w + 1]->data());
-        problem.AddResidualBlock(MakeCost(f, st, cont ? 2 : 1, m), nullptr, blocks);
-        window_functors.emplace_back(f, blocks);
-        result.residuals += m;
-        ++result.windows;
-      }
-    }
+    const std::vector<ShotWindow> shots =
+        AddWindowErrors(problem, st, ts, options, x, &states, &result);
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
-    for (int it = 0;; ++it) {
-      ceres::Solver::Summary summary;
-      ceres::Solve(SolverOptions(options, options.continuity_weight > 0
-                                              ? ceres::SPARSE_NORMAL_CHOLESKY
-                                              : ceres::DENSE_SCHUR),
-                   &problem, &summary);
-      notes.push_back(fmt::format("output error (linearisation {}): {}", it,
-                                  summary.BriefReport()));
-      result.converged = summary.termination_type == ceres::CONVERGENCE;
-      result.usable = summary.IsSolutionUsable();
-      if (it == options.relinearizations || !result.usable) break;
-      // Re-linearise about the fitted simulation (a smooth state estimate) instead of the
-      // smoothed data, so the linearisation error vanishes as the fit converges.
-      for (const auto& [f, blocks] : window_functors) {
-        WindowError g = *f;
-        g.continuity = false;
-        Track& tr = *const_cast<Track*>(f->tr);
-        const int m = g.e - g.b;
-        Eigen::MatrixXd Q(m, st.nq), V(m, st.nq), A(m, st.nq);
-        g.out_q = &Q, g.out_dq = &V, g.out_ddq = &A;
-        std::vector<double> r(m * (g.use_dq ? 2 : 1) * st.nq);
-        std::vector<const double*> xs(blocks.begin(), blocks.end());
-        g(xs.data(), r.data());
-        // Keep the smoothed reference where the fitted simulation strays from the data.
-        if (!Q.allFinite() || !V.allFinite() || !A.allFinite() ||
-            (Q - tr.q.middleRows(g.b, m)).cwiseAbs().maxCoeff() >
-                options.relinearize_max_deviation_rad)
-          continue;
-        tr.qbar.middleRows(g.b, m) = Q;
-        tr.dqbar.middleRows(g.b, m) = V;
-        tr.ddqbar.middleRows(g.b, m) = A;
-      }
-      for (auto& tr : tracks) Linearize(model, data, options.fd_step, &tr);
-    }
-    // Unweighted q residual RMS (q entries only), from the functors at the solution.
-    double ss = 0, span = 0;
-    long cnt = 0, intervals = 0;
-    int max_window = 0;
-    std::vector<Eigen::VectorXd> corr_series;
-    for (const auto& [f, blocks] : window_functors) {
-      WindowError g = *f;
-      g.w_q = 1, g.w_dq = 0, g.continuity = false;
-      const int per_sample = g.use_dq ? 2 * st.nq : st.nq;
-      std::vector<double> r((g.e - g.b) * per_sample);
-      std::vector<const double*> xs(blocks.begin(), blocks.end());
-      g(xs.data(), r.data());
-      for (int k = 0; k < g.e - g.b; ++k)
-        for (int i = 0; i < st.nq; ++i, ++cnt) ss += r[k * per_sample + i] * r[k * per_sample + i];
-      for (int i = 0; i < st.nq; ++i) {
-        Eigen::VectorXd series(g.e - g.b);
-        for (int k = 0; k < g.e - g.b; ++k) series[k] = r[k * per_sample + i];
-        corr_series.push_back(std::move(series));
-      }
-      max_window = std::max(max_window, g.e - g.b);
-      span += g.tr->t[g.e - 1] - g.tr->t[g.b];
-      intervals += g.e - g.b - 1;
-    }
-    result.output_error_rms = cnt ? std::sqrt(ss / cnt) : 0;
-    if (options.correlation_lag_s > 0 && intervals > 0) {
-      const int lags = std::min(max_window - 1, static_cast<int>(std::lround(
-                                                    options.correlation_lag_s / (span / intervals))));
-      result.std_inflation = CorrelationInflation(corr_series, lags);
-    }
+    FitOutputError(problem, model, data, shots, options, &ts.tracks, &result, &notes);
+    MeasureOutputError(st, shots, options, &result);
   } else {
     // Uncertainty of the equation-error estimate: the same problem, rebuilt at the solution.
-    for (const auto& tr : tracks)
-      for (int k = 0; k < tr.t.size(); ++k) {
-        auto* f = new EquationError{&st, &tr, k, ee_scale, options.fit_chamber_directions};
-        problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
-                                 x.d_log.data(), x.a_log.data(), x.psi.data());
-        result.residuals += st.nq;
-      }
+    result.residuals += AddEquationErrors(problem, st, ts.tracks, ee_scale,
+                                          options.fit_chamber_directions, x);
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
   }
 
-  // ---- Uncertainty ----
-  result.segments.resize(st.nseg);
-  {
-    std::vector<double*> free;
-    if (options.fit_stiffness) free.push_back(x.k_log.data());
-    if (options.fit_damping) free.push_back(x.d_log.data());
-    if (options.fit_actuation) free.push_back(x.a_log.data());
-    if (options.fit_chamber_directions) free.push_back(x.psi.data());
-    double cost = 0;
-    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
-    const int n_free = problem.NumParameters() -
-                       (options.fit_stiffness ? 0 : st.nseg) - (options.fit_damping ? 0 : st.nseg) -
-                       (options.fit_actuation ? 0 : st.nseg) -
-                       (options.fit_chamber_directions ? 0 : 3 * st.nseg);
-    const double sigma2 =
-        2 * cost / std::max(1, problem.NumResiduals() - n_free) * result.std_inflation;
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.num_threads = options.num_threads;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> pairs;
-    for (auto* b : free) pairs.emplace_back(b, b);
-    result.covariance_ok = !free.empty() && covariance.Compute(pairs, &problem);
-    if (!result.covariance_ok) notes.push_back("covariance: rank deficient or failed");
-    auto stds = [&](const std::vector<double>& block) {
-      const int m = static_cast<int>(block.size());
-      Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m, m);
-      if (result.covariance_ok)
-        covariance.GetCovarianceBlock(block.data(), block.data(), cov.data());
-      return Eigen::VectorXd((cov.diagonal() * sigma2).cwiseMax(0).cwiseSqrt());
-    };
-    Eigen::VectorXd sk = options.fit_stiffness ? stds(x.k_log) : Eigen::VectorXd::Zero(st.nseg);
-    Eigen::VectorXd sd = options.fit_damping ? stds(x.d_log) : Eigen::VectorXd::Zero(st.nseg);
-    Eigen::VectorXd sa = options.fit_actuation ? stds(x.a_log) : Eigen::VectorXd::Zero(st.nseg);
-    Eigen::VectorXd sp = options.fit_chamber_directions ? stds(x.psi)
-                                                        : Eigen::VectorXd::Zero(3 * st.nseg);
-    for (int s = 0; s < st.nseg; ++s) {
-      auto& e = result.segments[s];
-      e.stiffness = std::exp(x.k_log[s]), e.stiffness_std = e.stiffness * sk[s];
-      e.damping = std::exp(x.d_log[s]), e.damping_std = e.damping * sd[s];
-      e.gain = std::exp(x.a_log[s]), e.gain_std = e.gain * sa[s];
-      for (int j = 0; j < 3; ++j) e.angles_rad[j] = x.psi[3 * s + j], e.angles_std_rad[j] = sp[3 * s + j];
-    }
-  }
+  EstimateUncertainty(problem, st, x, options, &result, &notes);
   result.params = ToParams(nominal, st, x, options.fit_chamber_directions);
   for (const auto& n : notes) result.message += n + "\n";
   result.seconds =
