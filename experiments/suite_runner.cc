@@ -284,17 +284,12 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
   return metrics;
 }
 
-SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& all_runs,
-                         const ComponentFactory& factory, const fs::path& out,
-                         const SuiteRunOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument(why);
-  const std::vector<RunSpec> runs = ShardOf(all_runs, options.shard_index, options.shard_count);
-  json manifest = manifest_all;
-  if (options.shard_count > 1)
-    manifest["shard"] = fmt::format("{}/{}", options.shard_index, options.shard_count);
+namespace {
 
-  // Validate before any output: every run within the work limits, its components must build.
+// Warns of runs beyond the work limits (they run anyway) and builds every run's components,
+// so a bad configuration throws before anything is written.
+void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& factory,
+                  const SuiteRunOptions& options) {
   for (const auto& r : runs) {
     const WorkEstimate e = CheckWork(r.id, r.scenario, options.limits);
     if (!e.exceeded.empty() && !options.quiet) {
@@ -307,7 +302,29 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   if (options.validate_components) {
     for (const auto& r : runs) (void)factory(r.scenario);
   }
+}
 
+// The manifest stored in `out` when it is the same suite and shard as `manifest`; it stays
+// (it may name the suite by another path). Throws std::runtime_error saying why not.
+json ResumableManifest(const fs::path& out, const json& manifest) {
+  const fs::path mf = out / "suite.json";
+  if (!fs::exists(mf)) {
+    throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
+  }
+  const json stored = ReadManifest(mf);
+  if (stored.value("shard", std::string("1/1")) != manifest.value("shard", std::string("1/1")))
+    throw std::runtime_error(fmt::format("cannot resume '{}': it holds shard {}, not {}",
+                                         out.string(), stored.value("shard", std::string("1/1")),
+                                         manifest.value("shard", std::string("1/1"))));
+  const std::string diff = ManifestDifference(stored, manifest, mf.string(), "the suite now");
+  if (!diff.empty())
+    throw std::runtime_error(fmt::format("cannot resume '{}': {}", out.string(), diff));
+  return stored;
+}
+
+// Applies the output policy to `out` (refuse, replace or resume a non-empty directory), then
+// writes suite.json and discards the leftovers of an interrupted run.
+void PrepareOutput(const fs::path& out, json manifest, ExistingOutput existing) {
   std::error_code ec;
   const bool exists = fs::exists(out, ec);
   const bool nonempty = exists && fs::is_directory(out, ec) && !fs::is_empty(out, ec);
@@ -316,7 +333,7 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
         fmt::format("output '{}' exists and is not a directory", out.string()));
   }
   if (nonempty) {
-    switch (options.existing) {
+    switch (existing) {
       case ExistingOutput::kRefuse:
         throw std::runtime_error(
             fmt::format("output directory '{}' already exists; use --force to overwrite it or "
@@ -326,170 +343,176 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
         CheckReplaceable(out);
         fs::remove_all(out);
         break;
-      case ExistingOutput::kResume: {
-        const fs::path mf = out / "suite.json";
-        if (!fs::exists(mf)) {
-          throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
-        }
-        const json stored = ReadManifest(mf);
-        if (stored.value("shard", std::string("1/1")) !=
-            manifest.value("shard", std::string("1/1")))
-          throw std::runtime_error(fmt::format("cannot resume '{}': it holds shard {}, not {}",
-                                               out.string(),
-                                               stored.value("shard", std::string("1/1")),
-                                               manifest.value("shard", std::string("1/1"))));
-        const std::string diff = ManifestDifference(stored, manifest, mf.string(), "the suite now");
-        if (!diff.empty())
-          throw std::runtime_error(fmt::format("cannot resume '{}': {}", out.string(), diff));
-        // The stored manifest stays (it may name the suite by another path).
-        manifest = stored;
+      case ExistingOutput::kResume:
+        manifest = ResumableManifest(out, manifest);
         break;
-      }
     }
   }
   fs::create_directories(out / "runs");
   WriteFileAtomic(out / "suite.json", FormatJson(manifest));
-  // Leftovers of an interrupted run are discarded.
   for (const auto& entry : fs::directory_iterator(out / "runs")) {
     if (entry.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(entry.path(), ec);
   }
+}
 
-  SuiteRunSummary summary;
-  summary.total = static_cast<int>(runs.size());
+// The runs still to do; the finished ones (a resume) are counted as skipped in `summary`, with
+// their plant failures.
+std::vector<const RunSpec*> RunsToDo(const std::vector<RunSpec>& runs, const fs::path& out,
+                                     SuiteRunSummary* summary) {
   std::vector<const RunSpec*> todo;
   for (const auto& r : runs) {
     if (IsFinishedRun(out / "runs" / r.id)) {
-      ++summary.skipped;
+      ++summary->skipped;
       if (const std::string p = PlantProblem(out / "runs" / r.id); !p.empty()) {
-        ++summary.plant_failures;
-        summary.plant_failure_runs.push_back(r.id + ": " + p);
+        ++summary->plant_failures;
+        summary->plant_failure_runs.push_back(r.id + ": " + p);
       }
     } else {
       todo.push_back(&r);
     }
   }
-  if (!options.quiet && summary.skipped > 0) {
-    fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped,
-               summary.total);
-  }
+  return todo;
+}
 
-  std::mutex mutex;
-  const auto start = std::chrono::steady_clock::now();
-  int done = 0;
-  // Bookkeeping of one finished run (under the mutex in thread mode).
-  auto finished = [&](const RunSpec& run, const std::string& error) {
-    ++done;
+// Bookkeeping of finished runs: the summary's counts, OUT/failed/<id>.txt, and (unless quiet)
+// a progress line with the elapsed time and the ETA. Not thread-safe: the thread pool calls
+// it under a mutex.
+class SuiteProgress {
+ public:
+  SuiteProgress(const fs::path& out, bool quiet, std::size_t todo, SuiteRunSummary* summary)
+      : out_(out), quiet_(quiet), todo_(todo), summary_(*summary),
+        start_(std::chrono::steady_clock::now()) {}
+
+  // `error` is why the run failed, "" if it finished.
+  void Finished(const RunSpec& run, const std::string& error) {
+    ++done_;
     std::string plant_problem;
     if (error.empty()) {
-      ++summary.completed;
-      std::error_code ec2;
-      fs::remove(out / "failed" / (run.id + ".txt"), ec2);
-      plant_problem = PlantProblem(out / "runs" / run.id);
+      ++summary_.completed;
+      std::error_code ec;
+      fs::remove(out_ / "failed" / (run.id + ".txt"), ec);
+      plant_problem = PlantProblem(out_ / "runs" / run.id);
       if (!plant_problem.empty()) {
-        ++summary.plant_failures;
-        summary.plant_failure_runs.push_back(run.id + ": " + plant_problem);
+        ++summary_.plant_failures;
+        summary_.plant_failure_runs.push_back(run.id + ": " + plant_problem);
         fmt::print(stderr, "softmpc: run {}: {}; its log stops there\n", run.id, plant_problem);
       }
     } else {
-      ++summary.failed;
-      fs::create_directories(out / "failed");
-      WriteFileAtomic(out / "failed" / (run.id + ".txt"), error + "\n");
+      ++summary_.failed;
+      fs::create_directories(out_ / "failed");
+      WriteFileAtomic(out_ / "failed" / (run.id + ".txt"), error + "\n");
       fmt::print(stderr, "softmpc: run {} failed: {}\n", run.id, error);
     }
-    if (!options.quiet) {
+    if (!quiet_) {
       const double elapsed =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const double eta = elapsed / done * static_cast<double>(todo.size() - done);
-      fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary.skipped + done,
-                 summary.total, run.id,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      const double eta = elapsed / done_ * static_cast<double>(todo_ - done_);
+      fmt::print(stderr, "softmpc: [{}/{}] {} {}; elapsed {}, ETA {}\n", summary_.skipped + done_,
+                 summary_.total, run.id,
                  !error.empty()          ? "FAILED"
                  : plant_problem.empty() ? "done"
                                          : "PLANT FAILED",
                  Clock(elapsed), Clock(eta));
     }
-  };
-
-  if (options.processes) {
-    const fs::path errors = out / "runs" / ".tmp-errors";
-    fs::create_directories(errors);
-    std::map<pid_t, const RunSpec*> running;
-    // Leaving by an exception (fork failure, an unwritable failed/ file) kills and reaps the
-    // workers still running: the suite process may live on, so PR_SET_PDEATHSIG would not.
-    struct KillRunning {
-      std::map<pid_t, const RunSpec*>& running;
-      ~KillRunning() {
-        for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
-        for (const auto& [pid, run] : running) {
-          int st = 0;
-          while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
-          }
-        }
-      }
-    } kill_running{running};
-    std::size_t next = 0;
-    const pid_t parent = ::getpid();
-    while (next < todo.size() || !running.empty()) {
-      while (static_cast<int>(running.size()) < options.jobs && next < todo.size()) {
-        const RunSpec* run = todo[next++];
-        std::fflush(nullptr);
-        const pid_t pid = ::fork();
-        if (pid < 0) throw std::runtime_error("fork failed");
-        if (pid == 0) {
-          ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-          if (::getppid() != parent) ::_exit(1);
-          int code = 0;
-          try {
-            RunOne(*run, factory, out);
-          } catch (const std::exception& e) {
-            try {
-              WriteFileAtomic(errors / (run->id + ".txt"), e.what());
-            } catch (...) {
-            }
-            code = 1;
-          }
-          ::_exit(code);
-        }
-        running[pid] = run;
-      }
-      int status = 0;
-      const pid_t pid = ::waitpid(-1, &status, 0);
-      if (pid < 0) {
-        // A signal handled without SA_RESTART interrupts the wait: wait again (breaking out
-        // here returned with runs unstarted and workers unreaped).
-        if (errno == EINTR) continue;
-        // No child to wait for (e.g. SIGCHLD ignored, so the workers were reaped for us): their
-        // exit status is lost; each is judged by whether its run directory was completed.
-        const std::string why = std::strerror(errno);
-        for (const auto& [lost, run] : running)
-          finished(*run, IsFinishedRun(out / "runs" / run->id)
-                             ? std::string()
-                             : "worker's exit status lost (waitpid: " + why + ")");
-        running.clear();
-        continue;
-      }
-      const auto it = running.find(pid);
-      if (it == running.end()) continue;
-      const RunSpec& run = *it->second;
-      running.erase(it);
-      std::string error;
-      if (WIFSIGNALED(status)) {
-        error = fmt::format("worker process killed by signal {}", WTERMSIG(status));
-      } else if (WEXITSTATUS(status) != 0) {
-        std::error_code ec2;
-        const fs::path ef = errors / (run.id + ".txt");
-        error = fs::exists(ef, ec2)
-                    ? ReadFile(ef)
-                    : fmt::format("worker exited with status {}", WEXITSTATUS(status));
-        fs::remove(ef, ec2);
-      } else if (!IsFinishedRun(out / "runs" / run.id)) {
-        error = "worker finished without writing its run";
-      }
-      finished(run, error);
-    }
-    fs::remove_all(errors, ec);
-    return summary;
   }
 
+ private:
+  const fs::path out_;
+  const bool quiet_;
+  const std::size_t todo_;  // runs to do in this call
+  SuiteRunSummary& summary_;
+  const std::chrono::steady_clock::time_point start_;
+  int done_ = 0;
+};
+
+// Runs `todo` in forked worker processes, up to `jobs` at once; a worker's exception reaches
+// the suite through OUT/runs/.tmp-errors/<id>.txt.
+void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFactory& factory,
+                   const fs::path& out, int jobs, SuiteProgress& progress) {
+  const fs::path errors = out / "runs" / ".tmp-errors";
+  fs::create_directories(errors);
+  std::map<pid_t, const RunSpec*> running;
+  // Leaving by an exception (fork failure, an unwritable failed/ file) kills and reaps the
+  // workers still running: the suite process may live on, so PR_SET_PDEATHSIG would not.
+  struct KillRunning {
+    std::map<pid_t, const RunSpec*>& running;
+    ~KillRunning() {
+      for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
+      for (const auto& [pid, run] : running) {
+        int st = 0;
+        while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+        }
+      }
+    }
+  } kill_running{running};
+  std::size_t next = 0;
+  const pid_t parent = ::getpid();
+  while (next < todo.size() || !running.empty()) {
+    while (static_cast<int>(running.size()) < jobs && next < todo.size()) {
+      const RunSpec* run = todo[next++];
+      std::fflush(nullptr);
+      const pid_t pid = ::fork();
+      if (pid < 0) throw std::runtime_error("fork failed");
+      if (pid == 0) {
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (::getppid() != parent) ::_exit(1);
+        int code = 0;
+        try {
+          RunOne(*run, factory, out);
+        } catch (const std::exception& e) {
+          try {
+            WriteFileAtomic(errors / (run->id + ".txt"), e.what());
+          } catch (...) {
+          }
+          code = 1;
+        }
+        ::_exit(code);
+      }
+      running[pid] = run;
+    }
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid < 0) {
+      // A signal handled without SA_RESTART interrupts the wait: wait again (breaking out
+      // here returned with runs unstarted and workers unreaped).
+      if (errno == EINTR) continue;
+      // No child to wait for (e.g. SIGCHLD ignored, so the workers were reaped for us): their
+      // exit status is lost; each is judged by whether its run directory was completed.
+      const std::string why = std::strerror(errno);
+      for (const auto& [lost, run] : running)
+        progress.Finished(*run, IsFinishedRun(out / "runs" / run->id)
+                                    ? std::string()
+                                    : "worker's exit status lost (waitpid: " + why + ")");
+      running.clear();
+      continue;
+    }
+    const auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const RunSpec& run = *it->second;
+    running.erase(it);
+    std::string error;
+    if (WIFSIGNALED(status)) {
+      error = fmt::format("worker process killed by signal {}", WTERMSIG(status));
+    } else if (WEXITSTATUS(status) != 0) {
+      std::error_code ec;
+      const fs::path ef = errors / (run.id + ".txt");
+      error = fs::exists(ef, ec)
+                  ? ReadFile(ef)
+                  : fmt::format("worker exited with status {}", WEXITSTATUS(status));
+      fs::remove(ef, ec);
+    } else if (!IsFinishedRun(out / "runs" / run.id)) {
+      error = "worker finished without writing its run";
+    }
+    progress.Finished(run, error);
+  }
+  std::error_code ec;
+  fs::remove_all(errors, ec);
+}
+
+// Runs `todo` on up to `jobs` threads (this one included), each taking the next run.
+void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFactory& factory,
+                     const fs::path& out, int jobs, SuiteProgress& progress) {
+  std::mutex mutex;
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
     for (;;) {
@@ -503,14 +526,45 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
         error = e.what();
       }
       std::lock_guard<std::mutex> lock(mutex);
-      finished(run, error);
+      progress.Finished(run, error);
     }
   };
-  const int threads = std::min<int>(options.jobs, std::max<std::size_t>(1, todo.size()));
+  const int threads = std::min<int>(jobs, std::max<std::size_t>(1, todo.size()));
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& t : pool) t.join();
+}
+
+}  // namespace
+
+SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& all_runs,
+                         const ComponentFactory& factory, const fs::path& out,
+                         const SuiteRunOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument(why);
+  const std::vector<RunSpec> runs = ShardOf(all_runs, options.shard_index, options.shard_count);
+  json manifest = manifest_all;
+  if (options.shard_count > 1)
+    manifest["shard"] = fmt::format("{}/{}", options.shard_index, options.shard_count);
+
+  // Validate before any output.
+  ValidateRuns(runs, factory, options);
+  PrepareOutput(out, manifest, options.existing);
+
+  SuiteRunSummary summary;
+  summary.total = static_cast<int>(runs.size());
+  const std::vector<const RunSpec*> todo = RunsToDo(runs, out, &summary);
+  if (!options.quiet && summary.skipped > 0) {
+    fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped,
+               summary.total);
+  }
+  SuiteProgress progress(out, options.quiet, todo.size(), &summary);
+  if (options.processes) {
+    RunInForkPool(todo, factory, out, options.jobs, progress);
+  } else {
+    RunInThreadPool(todo, factory, out, options.jobs, progress);
+  }
   return summary;
 }
 
