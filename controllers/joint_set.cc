@@ -1,5 +1,6 @@
 #include "controllers/joint_set.h"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -202,18 +203,41 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
 
 bool ReachableInSet(const ArmModel& model, ArmData& data, const JointSet& set,
                     const Eigen::Vector3d& target, double tolerance_m, Eigen::VectorXd* q) {
-  if (q->size() != model.nq()) *q = 0.5 * (set.q_lower + set.q_upper);
-  IkOptions step;
-  step.max_iterations = 1;
-  step.tolerance_m = tolerance_m;
-  constexpr int kSteps = 200;
+  const int nq = model.nq();
+  if (q->size() != nq) *q = 0.5 * (set.q_lower + set.q_upper);
+  *q = q->cwiseMax(set.q_lower).cwiseMin(set.q_upper);
+  const IkOptions ik;  // the damping and the step cap of the free IK
+  constexpr int kSteps = 100;
+  constexpr double kStall_m = 1e-9;  // no more progress: the nearest point the box allows
+  double last = INFINITY;
   for (int k = 0; k < kSteps; ++k) {
-    SolveIk(model, data, target, step, *q);
-    *q = q->cwiseMax(set.q_lower).cwiseMin(set.q_upper);
     Kinematics(model, data, *q);
-    if ((data.tip - target).norm() <= tolerance_m) return true;
+    const Eigen::Vector3d e = target - data.tip;
+    const double d = e.norm();
+    if (d <= tolerance_m) return true;
+    if (last - d < kStall_m) return false;
+    last = d;
+    // Damped least squares on the coordinates free to move: a coordinate on a face of the box
+    // whose descent direction leaves the box is held there (an active-set step, so that one
+    // clamped coordinate does not stop the others).
+    const auto& J = data.tip_jacobian;
+    auto held = [&](int i) {
+      const double g = J.col(i).dot(e);  // −∂(½‖e‖²)/∂q_i
+      return ((*q)[i] >= set.q_upper[i] && g > 0) || ((*q)[i] <= set.q_lower[i] && g < 0);
+    };
+    Eigen::Matrix3d JJt = ik.damping * ik.damping * Eigen::Matrix3d::Identity();
+    for (int i = 0; i < nq; ++i)
+      if (!held(i)) JJt.noalias() += J.col(i) * J.col(i).transpose();
+    const Eigen::Vector3d y = JJt.ldlt().solve(e);
+    double step = 0;
+    for (int i = 0; i < nq; ++i) step = std::max(step, held(i) ? 0.0 : std::abs(J.col(i).dot(y)));
+    const double scale = step > ik.max_step_rad ? ik.max_step_rad / step : 1.0;
+    for (int i = 0; i < nq; ++i)
+      if (!held(i)) (*q)[i] += scale * J.col(i).dot(y);
+    *q = q->cwiseMax(set.q_lower).cwiseMin(set.q_upper);
   }
-  return false;
+  Kinematics(model, data, *q);
+  return (target - data.tip).norm() <= tolerance_m;
 }
 
 JointSet FindJointSet(const ArmModel& model, const std::vector<Obstacle>& obstacles,

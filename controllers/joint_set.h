@@ -96,7 +96,8 @@ Eigen::MatrixXd TargetConfigurations(const ArmModel& model,
 
 /// Can the tip reach `target` with q in the set's box? Damped least squares (ik.h) projected
 /// onto the box after every step, from *q (warm start; the box centre if its size is wrong),
-/// which returns the last iterate. True when the tip comes within tolerance_m.
+/// until the tip is within tolerance_m (true) or stops approaching the target (false: *q and
+/// data.tip are then the nearest the box allows, locally). Allocation-free once *q is sized.
 bool ReachableInSet(const ArmModel& model, ArmData& data, const JointSet& set,
                     const Eigen::Vector3d& target, double tolerance_m, Eigen::VectorXd* q);
 

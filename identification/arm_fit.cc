@@ -291,7 +291,7 @@ void Linearize(const ArmModel& model, ArmData& data, double fd_step, Track* trac
 Track MakeTrack(const ArmModel& model, ArmData& data, const TimeSeriesLog& log,
                 const Eigen::MatrixXd& pressures, int b, int e, const ArmFitOptions& options,
                 bool use_dq) {
-  const int n = e - b, nq = model.nq();
+  const int n = e - b;
   Track tr;
   tr.t = log.time.segment(b, n);
   tr.q = log.q.middleRows(b, n);

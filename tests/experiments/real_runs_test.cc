@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <iostream>
 #include <sstream>
 
@@ -63,6 +64,36 @@ TEST(RealRuns, SoftMpcTracksThroughTheNarrowHoleAndTheUnconstrainedMpcHitsThePla
   EXPECT_EQ(soft.limit_violations, 0);
   EXPECT_LT(free.min_arm_clearance_m, 0.0);
   EXPECT_GT(free.arm_obstacle_hits, 0);
+}
+
+// soft_mpc on the circle with one obstacle (config/scenarios/circle_obstacle.yaml): most of the
+// circle is outside its joint set's reach. Tracking the circle itself pulls the plan against the
+// soft rows and the tip zig-zags along the box's faces; aiming at the nearest reachable point
+// (joint_set.project_reference, the default) follows them smoothly. Smoothness: the median of
+// the logged tip's second difference (a zig-zag makes it millimetres at every sample; a smooth
+// path's few corners do not move the median).
+TEST(RealRuns, SoftMpcFollowsItsJointSetSmoothlyWhenTheReferenceIsOutOfReach) {
+  Scenario s = LoadScenario(SOFTMPC_SOURCE_DIR "/config/scenarios/circle_obstacle.yaml",
+                            testing::SourceResolver());
+  s.controller.type = s.controller.name = "soft_mpc";
+  s.duration_s = 8.0;
+  auto roughness = [&](bool project) {
+    s.controller.options["joint_set"]["project_reference"] = project;
+    RunMetrics m;
+    const RunResult r = RunReal(s, &m);
+    EXPECT_EQ(r.plant_status, "ok");
+    EXPECT_GE(m.min_arm_clearance_m, 0.0) << "project_reference " << project;
+    std::vector<double> d2;
+    for (std::size_t k = 2; k < r.log.rows.size(); ++k)
+      d2.push_back((r.log.rows[k].tip - 2 * r.log.rows[k - 1].tip + r.log.rows[k - 2].tip).norm());
+    if (d2.empty()) return 0.0;
+    std::nth_element(d2.begin(), d2.begin() + d2.size() / 2, d2.end());
+    return d2[d2.size() / 2];
+  };
+  const double paper = roughness(false), projected = roughness(true);
+  std::cout << "[ measured ] soft_mpc tip second difference, median: " << paper * 1e3
+            << " mm with the preview as given, " << projected * 1e3 << " mm projected\n";
+  EXPECT_LT(projected, 0.5 * paper);
 }
 
 TEST(RealRuns, SameSeedSameLogOnBothPlants) {
