@@ -34,8 +34,7 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
       dare_(options.tube.dare),
-      tip_data_(model.MakeData()),
-      reach_data_(model.MakeData()) {
+      tip_data_(model.MakeData()) {
   std::string why;
   if (!options.IsValid(model, &why)) throw std::invalid_argument("MpcOptions: " + why);
   lin_ws_.Allocate(&lm_);
@@ -188,10 +187,6 @@ void MpcController::set_joint_set(const JointSet& set) {
   if (set.A.cols() != model_.nq() || set.A.rows() != set.b.size())
     throw std::invalid_argument("soft_mpc: joint set A must be rows × nq with b of rows entries");
   joint_set_ = set;
-  q_reach_.clear();
-  if (options_.soft.project_reference) {
-    q_reach_.assign(dims_.horizon + 1, 0.5 * (set.q_lower + set.q_upper));
-  }
   constraints_->SetJointSet(set.A, set.b, options_.soft.quadratic_weight,
                             options_.soft.linear_weight, options_.soft.terminal);
 }
@@ -445,18 +440,7 @@ bool MpcController::SetReference(const Observation& now, const ReferencePreview&
     DetourAroundSpheres(detour_spheres_, &detoured_ref_);
     detoured = &detoured_ref_;
   }
-  if (!q_reach_.empty() && given.points.size() <= q_reach_.size()) {
-    // soft_mpc: aim where the joint set lets the tip go.
-    if (detoured != &detoured_ref_) detoured_ref_.points = given.points;
-    for (std::size_t j = 0; j < detoured_ref_.points.size(); ++j) {
-      Eigen::Vector3d& p = detoured_ref_.points[j];
-      if (!p.allFinite()) continue;
-      if (!ReachableInSet(model_, reach_data_, joint_set_, p, options_.soft.reach_tolerance_m,
-                          &q_reach_[j]))
-        p = reach_data_.tip;
-    }
-    detoured = &detoured_ref_;
-  }
+
   const ReferencePreview& ref = *detoured;
   if (tip_term_) {
     if (tip_offset_enabled_) {

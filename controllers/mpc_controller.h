@@ -135,10 +135,7 @@ class MpcController : public Controller {
   ReferencePreview shifted_ref_;
   std::vector<DetourSphere> detour_spheres_;  ///< obstacle_mpc's inflated spheres (empty: none)
   ReferencePreview detoured_ref_;
-  /// soft_mpc with soft.project_reference: the box's configuration reaching each preview point
-  /// (warm starts, horizon + 1 of them) and the data of that projection.
-  std::vector<Eigen::VectorXd> q_reach_;
-  ArmData reach_data_;
+
   Eigen::VectorXd wd_offset_, input_term_;
   Eigen::VectorXd constraint_values_;  ///< g(z) of the solution, for the active-set count
   bool measured_input_ = false, have_prev_model_ = false, u_meas_valid_ = false;

@@ -322,8 +322,6 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
                 << " is deprecated and ignored: the joint set's slack is exact (soft rows)\n";
     }
     j.Read("terminal", &o.soft.terminal);
-    j.Read("project_reference", &o.soft.project_reference);
-    j.Read("reach_tolerance_m", &o.soft.reach_tolerance_m, Positive(1.0));
     if (j.Has("start_q_rad"))
       j.Read("start_q_rad", &o.soft.start_q, -1, false, {-10.0, 10.0});
     if (o.soft.start_q.size() != 0 && o.soft.start_q.size() != model.nq())

@@ -78,11 +78,6 @@ struct SoftConstraintOptions {
   double quadratic_weight = 1e4;   ///< E (1/rad²), the paper's εᵀEε
   double linear_weight = 100.0;    ///< ρ (1/rad), the exact L1 slack weight ρ‖ε‖₁
   bool terminal = true;            ///< also at k = N
-  /// Preview points the set's box cannot reach are moved to the nearest tip it can
-  /// (ReachableInSet, within reach_tolerance_m), so that the tracking cost does not pull against
-  /// the soft rows; off: the paper's formulation, which chatters along the box's faces.
-  bool project_reference = true;
-  double reach_tolerance_m = 5e-4;
   Eigen::VectorXd start_q;         ///< configuration the set must contain (rad); empty: q = 0
   std::vector<Eigen::Vector3d> targets;  ///< task-space targets for check_inclusion (m)
   JointSetOptions finder;

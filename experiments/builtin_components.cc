@@ -135,6 +135,19 @@ bool HasNonSpheres(const Scenario& s) {
   return false;
 }
 
+// The run's first curvature (model coordinates): q = 0 (initial: straight) or the damped
+// least-squares IK of r(0) from q = 0 (initial: at_reference).
+Eigen::VectorXd InitialCurvature(const Scenario& s, const ArmModel& arm) {
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(arm.nq());
+  if (s.initial == InitialState::kAtReference) {
+    ArmData data = arm.MakeData();
+    IkOptions ik;
+    ik.max_iterations = 200;
+    SolveIk(arm, data, Reference(s.reference).At(0), ik, q);
+  }
+  return q;
+}
+
 }  // namespace
 
 std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmModel& arm) {
@@ -169,6 +182,12 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     }
     o["obstacles"] = obstacles;
     nlohmann::json joint_set = Section(s.source, o, "controller.options", "joint_set");
+    // The set must contain the configuration the run starts in (else its first seconds are spent
+    // getting into the box, wherever that takes the tip).
+    if (!joint_set.contains("start_q_rad")) {
+      const Eigen::VectorXd q0 = InitialCurvature(s, arm);
+      joint_set["start_q_rad"] = std::vector<double>(q0.data(), q0.data() + q0.size());
+    }
     if (!joint_set.contains("targets")) {
       const Reference reference(s.reference);
       nlohmann::json targets = nlohmann::json::array();
@@ -302,13 +321,10 @@ ComponentFactory DefaultComponentFactory() {
     c.estimator = MakeScenarioEstimator(s, arm);
     c.p_max_pa = arm.p_max();
 
-    Eigen::VectorXd q = Eigen::VectorXd::Zero(arm.nq());
+    const Eigen::VectorXd q = InitialCurvature(s, arm);
     Eigen::VectorXd p = Eigen::VectorXd::Zero(arm.num_chambers());
     if (s.initial == InitialState::kAtReference) {
       ArmData data = arm.MakeData();
-      IkOptions ik;
-      ik.max_iterations = 200;
-      SolveIk(arm, data, Reference(s.reference).At(0), ik, q);
       Eigen::VectorXd u = Eigen::VectorXd::Zero(arm.nu());
       StaticPseudoPressure(arm, data, q, u);
       PseudoToChamber(arm, u, p);

@@ -100,9 +100,6 @@ joint_set:
   quadratic_weight: 1.0e4       # E: A_I q_k <= b_I + eps_k, eps_k >= 0 costs eps' E eps (1/rad²) ...
   linear_weight: 100.0          # ... + rho |eps|_1 (1/rad): exact L1 penalty (soft rows of the OCP)
   terminal: true                # also at k = N
-  project_reference: true       # preview points the box cannot reach -> the nearest tip it can
-  reach_tolerance_m: 0.0005     # (controllers/joint_set.h ReachableInSet); false: the paper's
-                                # formulation, which chatters along the box's faces
   start_q_rad: []               # the set contains this configuration (rad); [] = straight, q = 0
   targets: []                   # [[x, y, z], ...] task-space targets "most" of which the set reaches
   finder:

@@ -89,4 +89,4 @@ foreach(case overrides_in_meta plant_override run_resume config_fallback version
   set_tests_properties(app.${case} PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;SOFTMPC_DATA_DIR=")
 endforeach()
-softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square, obstacle, two_obstacles, robustness, faults")
+softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square, obstacle, two_obstacles, narrow_hole, robustness, faults")

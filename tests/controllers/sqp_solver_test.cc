@@ -144,10 +144,6 @@ TEST(SqpSolver, SqpOnTheConvexifiedPenaltyReachesIpoptsCostForObstacleMpcNearThe
 TEST(SqpSolver, ConvergedSqpReachesIpoptsSolutionForSoftMpcWithActiveSlack) {
   const ArmModel model = Sopra();
   MpcOptions o = Shipped("soft_mpc", model);
-  // The paper's formulation: the preview as given, not moved into the set's reach (with the
-  // projection the plan rests on the faces' kink and SQP takes more than 200 iterations to a
-  // 1e-11 step; it agrees with Ipopt to 1.5e-7 there too).
-  o.soft.project_reference = false;
   // The instant's configuration 2 cm beyond the upper face of the shipped set (found from the
   // config's spheres) in q_1, so that the slack penalty (its quadratic and Huber parts) is active
   // in the plan: the initial box (±4 mm) keeps x_0 outside.

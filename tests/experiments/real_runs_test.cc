@@ -66,23 +66,23 @@ TEST(RealRuns, SoftMpcTracksThroughTheNarrowHoleAndTheUnconstrainedMpcHitsThePla
   EXPECT_GT(free.arm_obstacle_hits, 0);
 }
 
-// soft_mpc on the circle with one obstacle (config/scenarios/circle_obstacle.yaml): most of the
-// circle is outside its joint set's reach. Tracking the circle itself pulls the plan against the
-// soft rows and the tip zig-zags along the box's faces; aiming at the nearest reachable point
-// (joint_set.project_reference, the default) follows them smoothly. Smoothness: the median of
-// the logged tip's second difference (a zig-zag makes it millimetres at every sample; a smooth
-// path's few corners do not move the median).
-TEST(RealRuns, SoftMpcFollowsItsJointSetSmoothlyWhenTheReferenceIsOutOfReach) {
+// soft_mpc on the circle with one obstacle (config/scenarios/circle_obstacle.yaml): the run starts
+// at r(0), and the joint set is built to contain that configuration (the scenario's
+// joint_set.start_q_rad). Built around the straight arm instead, the box leaves the start outside
+// it: the plan pulls against the soft rows from the first step and the tip zig-zags along the
+// box's faces for the whole run. Smoothness: the median of the logged tip's second difference
+// (a smooth circle at 15 Hz: 0.18 mm; a zig-zag: millimetres at every sample).
+TEST(RealRuns, SoftMpcsJointSetContainsTheStartAndTheTipFollowsItSmoothly) {
   Scenario s = LoadScenario(SOFTMPC_SOURCE_DIR "/config/scenarios/circle_obstacle.yaml",
                             testing::SourceResolver());
   s.controller.type = s.controller.name = "soft_mpc";
   s.duration_s = 8.0;
-  auto roughness = [&](bool project) {
-    s.controller.options["joint_set"]["project_reference"] = project;
+  auto roughness = [&](bool straight_start) {
+    if (straight_start) s.controller.options["joint_set"]["start_q_rad"] = {0.0, 0.0, 0.0, 0.0};
     RunMetrics m;
     const RunResult r = RunReal(s, &m);
     EXPECT_EQ(r.plant_status, "ok");
-    EXPECT_GE(m.min_arm_clearance_m, 0.0) << "project_reference " << project;
+    EXPECT_GE(m.min_arm_clearance_m, 0.0) << "straight start " << straight_start;
     std::vector<double> d2;
     for (std::size_t k = 2; k < r.log.rows.size(); ++k)
       d2.push_back((r.log.rows[k].tip - 2 * r.log.rows[k - 1].tip + r.log.rows[k - 2].tip).norm());
@@ -90,10 +90,12 @@ TEST(RealRuns, SoftMpcFollowsItsJointSetSmoothlyWhenTheReferenceIsOutOfReach) {
     std::nth_element(d2.begin(), d2.begin() + d2.size() / 2, d2.end());
     return d2[d2.size() / 2];
   };
-  const double paper = roughness(false), projected = roughness(true);
-  std::cout << "[ measured ] soft_mpc tip second difference, median: " << paper * 1e3
-            << " mm with the preview as given, " << projected * 1e3 << " mm projected\n";
-  EXPECT_LT(projected, 0.5 * paper);
+  const double from_start = roughness(false), from_straight = roughness(true);
+  std::cout << "[ measured ] soft_mpc tip second difference, median: " << from_start * 1e3
+            << " mm with the set around the start, " << from_straight * 1e3
+            << " mm around the straight arm\n";
+  EXPECT_LT(from_start, 0.3e-3);
+  EXPECT_GT(from_straight, 3 * from_start);
 }
 
 TEST(RealRuns, SameSeedSameLogOnBothPlants) {
