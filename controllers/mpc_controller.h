@@ -51,7 +51,8 @@ class MpcController : public Controller {
   const ControllerStats& stats() const override { return stats_; }
   double period() const override { return options_.period_s; }
   int horizon() const override { return options_.horizon; }
-  std::string name() const override { return options_.type; }
+  /// The variant its options make (MpcVariantOf), whatever type they started from.
+  std::string name() const override { return MpcVariantOf(options_); }
   std::string solver() const override { return solver_->name(); }
 
   const MpcOptions& options() const { return options_; }

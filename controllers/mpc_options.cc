@@ -97,6 +97,13 @@ double ValveInputDelay(const ArmModel& model, bool pressure_states) {
   return MeanValve(model, &ValveParams::dead_time_s) + (pressure_states ? 0.0 : ValveLag(model));
 }
 
+std::string MpcVariantOf(const MpcOptions& o) {
+  if (o.obstacle_penalty) return "obstacle_mpc";
+  if (o.joint_set_slack) return "soft_mpc";
+  if (o.joint_space) return "joint_mpc";
+  return o.pressure_states ? "pressure_mpc" : "robust_mpc";
+}
+
 MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   MpcOptions o;
   o.type = type;
@@ -421,8 +428,13 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     throw ConfigError(source, "obstacles.radii_m",
                       fmt::format("expected one radius per centre ({} centres), got {}",
                                   o.obstacles.centers.size(), o.obstacles.radii.size()));
+  if (o.obstacle_penalty + o.joint_set_slack + o.joint_space > 1)
+    throw ConfigError(source, o.joint_set_slack ? "joint_set.enabled" : "obstacles.enabled",
+                      "an MPC is one variant: the obstacle penalty (obstacle_mpc), the joint set "
+                      "(soft_mpc) and joint space (joint_mpc) do not combine");
+  o.type = MpcVariantOf(o);
   std::string why;
-  if (!o.IsValid(model, &why)) throw ConfigError(source, "<options>", why);
+  if (!o.IsValid(model, &why)) ThrowInvalid(source, why);
   return o;
 }
 

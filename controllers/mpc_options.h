@@ -84,7 +84,9 @@ struct SoftConstraintOptions {
 };
 
 struct MpcOptions {
-  std::string type = "robust_mpc";  ///< robust_mpc | pressure_mpc | obstacle_mpc | joint_mpc | soft_mpc
+  /// robust_mpc | pressure_mpc | obstacle_mpc | joint_mpc | soft_mpc: the type whose defaults
+  /// these are (DefaultMpcOptions); the loader sets it to MpcVariantOf once the flags are read.
+  std::string type = "robust_mpc";
   double period_s = 1.0 / 15.0;
   int horizon = 7;
   MpcWeights weights;
@@ -124,6 +126,12 @@ struct MpcOptions {
   double capped_feasibility_tolerance = 1e-6;
   bool IsValid(const ArmModel& model, std::string* why) const;
 };
+
+/// The variant the options describe, from their flags: the obstacle penalty → obstacle_mpc, the
+/// joint set → soft_mpc, joint space → joint_mpc (each with or without pressure states), else
+/// pressure states → pressure_mpc, none → robust_mpc. What a controller reports itself as: a
+/// robust_mpc whose YAML enables the obstacle penalty is an obstacle_mpc.
+std::string MpcVariantOf(const MpcOptions& options);
 
 /// The in-class defaults adjusted for a controller type (which variant flags are on), with
 /// the lab's initial boxes for the model's nq. Throws std::invalid_argument for an unknown type.

@@ -5,6 +5,16 @@
 
 namespace softmpc {
 
+void ThrowInvalid(const std::string& source, const std::string& why) {
+  // "KEY must ...": KEY is a key path (letters, digits, '_', '.', '[', ']').
+  const auto space = why.find(' ');
+  const std::string key = why.substr(0, space);
+  const bool named = space != std::string::npos && why.compare(space, 6, " must ") == 0 &&
+                     !key.empty() && key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_.[]") ==
+                                         std::string::npos;
+  throw ConfigError(source, named ? key : "<options>", named ? why.substr(space + 1) : why);
+}
+
 bool Bounds::Contains(double v) const {
   return std::isfinite(v) && (open_lo ? v > lo : v >= lo) && (open_hi ? v < hi : v <= hi);
 }

@@ -28,6 +28,10 @@ inline Bounds Positive(double hi) { return {0.0, hi, true, false}; }
 /// [0, hi]
 inline Bounds NonNegative(double hi) { return {0.0, hi, false, false}; }
 
+/// Throws ConfigError for an IsValid message of the form "KEY must ..." (the convention of the
+/// options' IsValid), at KEY; at the options as a whole ("<options>") if it names none.
+[[noreturn]] void ThrowInvalid(const std::string& source, const std::string& why);
+
 class OptionReader {
  public:
   /// `node` may be null/undefined (then every Read keeps its default); otherwise it must be a map.

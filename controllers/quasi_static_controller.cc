@@ -47,7 +47,7 @@ QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::str
   k.Finish();
   r.Finish();
   std::string why;
-  if (!o.IsValid(&why)) throw ConfigError(source, "<options>", why);
+  if (!o.IsValid(&why)) ThrowInvalid(source, why);
   return o;
 }
 

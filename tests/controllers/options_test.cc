@@ -8,6 +8,7 @@
 
 #include "controllers/factory.h"
 #include "controllers/mpc_controller.h"
+#include "controllers/option_reader.h"
 #include "controllers/quasi_static_controller.h"
 
 namespace softmpc {
@@ -360,6 +361,58 @@ TEST(ControllerOptionsTest, SoftMpcFindsItsJointSetFromTheYamlObstacles) {
   EXPECT_EQ(set.status, JointSetStatus::kFound);
   EXPECT_EQ(set.valid_targets, 3);
   EXPECT_LT(set.q_upper.minCoeff(), 1.5);  // some face cut by the obstacle
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// A controller reports the variant its options make, not the type it was asked for: robust_mpc
+// with the obstacle penalty enabled is an obstacle_mpc; pressure_mpc without its pressure states
+// is a robust_mpc. Two variants at once are refused at the key that adds the second.
+TEST(ControllerOptionsTest, AnMpcReportsTheVariantItsOptionsMake) {
+  const ArmModel model = Sopra();
+  auto name = [&](const std::string& type, const std::string& yaml) {
+    return MakeController(type, model, YAML::Load(yaml), "scenario.yaml")->name();
+  };
+  EXPECT_EQ(name("robust_mpc", "{}"), "robust_mpc");
+  EXPECT_EQ(name("robust_mpc", "obstacles: {enabled: true}\n"), "obstacle_mpc");
+  EXPECT_EQ(name("robust_mpc", "pressure_states: {enabled: true}\n"), "pressure_mpc");
+  EXPECT_EQ(name("pressure_mpc", "pressure_states: {enabled: false}\n"), "robust_mpc");
+  EXPECT_EQ(name("obstacle_mpc", "pressure_states: {enabled: true}\n"), "obstacle_mpc");
+  EXPECT_EQ(name("soft_mpc", "{}"), "soft_mpc");
+  ExpectConfigError("joint_set: {enabled: true}\n", "obstacle_mpc", "joint_set.enabled",
+                    "one variant");
+  // Options built in code report the same way.
+  MpcOptions o = DefaultMpcOptions("robust_mpc", model);
+  o.obstacle_penalty = true;
+  EXPECT_EQ(MpcVariantOf(o), "obstacle_mpc");
+  EXPECT_EQ(MpcController(model, o).name(), "obstacle_mpc");
+}
+
+// IsValid's "KEY must ..." messages are reported at KEY; others at the options as a whole.
+TEST(ControllerOptionsTest, ValidityMessagesAreReportedAtTheKeyTheyName) {
+  auto thrown = [](const std::string& why) -> ConfigError {
+    try {
+      ThrowInvalid("c.yaml", why);
+    } catch (const ConfigError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no throw";
+    return ConfigError("", "", "");
+  };
+  ConfigError e = thrown("obstacles.radii_m must be ≥ 0");
+  EXPECT_EQ(e.file(), "c.yaml");
+  EXPECT_EQ(e.key(), "obstacles.radii_m");
+  EXPECT_EQ(e.why(), "must be ≥ 0");
+  e = thrown("tube weights must be > 0");
+  EXPECT_EQ(e.key(), "<options>");
+  EXPECT_EQ(e.why(), "tube weights must be > 0");
+  e = thrown("period_s must be > 0");
+  EXPECT_EQ(e.key(), "period_s");
+  EXPECT_EQ(thrown("Mode: closed loop must be").key(), "<options>");
 }
 
 }  // namespace
