@@ -1,4 +1,4 @@
-# Work limits of one run (issue 16). A run beyond any `max_` below is refused before anything
+# Work limits of one run. A run beyond any `max_` below is refused before anything
 # is written, with an estimate of its time and memory; `--allow-large` runs it anyway (the
 # estimate is printed). Hard bounds that --allow-large does not lift: 1e9 samples, 1e12 plant
 # steps per run (scenario.h).

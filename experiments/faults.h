@@ -1,4 +1,4 @@
-// Fault injection (scenario key `faults:`, issue 16): sensor, estimator and valve faults the
+// Fault injection (scenario key `faults:`): sensor, estimator and valve faults the
 // runner applies between the plant and the estimator/controller, to test that controllers stay
 // safe when the loop misbehaves. Each fault is active on [start_s, start_s + duration_s).
 //

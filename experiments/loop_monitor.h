@@ -1,4 +1,4 @@
-// The loop's own checks (issue 16): each control step, before the controller sees the estimate,
+// The loop's own checks: each control step, before the controller sees the estimate,
 // the runner asks the LoopMonitor what it can see is wrong with the sensors and the valves.
 // Nothing here knows which faults were injected; the faults are told apart by what they do:
 //

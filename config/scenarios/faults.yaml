@@ -1,4 +1,4 @@
-# Fault injection (issue 16): the paper's circle (one lap) with every sensor, estimator and
+# Fault injection: the paper's circle (one lap) with every sensor, estimator and
 # valve fault of experiments/faults.h in turn. Suites swap the controller and the plant
 # (config/suites/paper_faults.yaml). SI units.
 name: faults

@@ -1,4 +1,4 @@
-# Figure "faults" (issue 16): every fault of config/scenarios/faults.yaml against robust MPC,
+# Figure "faults": every fault of config/scenarios/faults.yaml against robust MPC,
 # pressure-state MPC and quasi-static on CVODE (fitted valves) and Bullet. Claims checked per
 # plant: no applied command outside its limits, every run complete (no plant failure), every
 # injected fault active and counted in each run's meta.json.

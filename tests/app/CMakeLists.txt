@@ -19,7 +19,7 @@ softmpc_cli_test(model_not_a_number fail "model;--q;0.1,abc,0.3,0.4" "'abc' is n
 softmpc_cli_test(model_bad_dq fail "model;--q;0,0,0,0;--dq;1,2" "--dq: expected 4")
 softmpc_cli_test(model_bad_ts fail "model;--q;0,0,0,0;--ts;-1" "--ts")
 softmpc_cli_test(model_missing_arm fail "model;--arm;/nonexistent.yaml;--q;0,0,0,0" "file not found")
-# softmpc animate (issue 15): a bad run directory is refused naming what is missing.
+# softmpc animate: a bad run directory is refused naming what is missing.
 softmpc_cli_test(animate_not_a_directory fail "animate;/nonexistent/run"
   "error: /nonexistent/run: not a directory")
 softmpc_cli_test(animate_no_meta fail "animate;${PROJECT_SOURCE_DIR}/config"

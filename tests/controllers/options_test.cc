@@ -273,7 +273,7 @@ TEST(ControllerOptionsTest, InputDelayFromTheArmFilesValves) {
   ExpectConfigError("input_delay_s: -0.1\n", "robust_mpc", "input_delay_s", "[0, 10]");
 }
 
-// Issue 16: physically absurd but finite options are refused at their key, before a controller
+// Physically absurd but finite options are refused at their key, before a controller
 // is built (before: horizon 10000 ended in std::bad_alloc, a period of 1e9 s or a negative rate
 // limit in a message naming "<options>", an inverted tolerance pair in Ipopt's own words).
 TEST(ControllerOptionsTest, AbsurdValuesAreRefusedAtTheirKeyWithTheirBounds) {

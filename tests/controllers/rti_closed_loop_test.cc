@@ -126,7 +126,8 @@ TEST(RtiClosedLoop, ObstacleMpcWithFiveSqpIterationsTracksAsIpoptOutsideTheSpher
   lo.reference = Circle(10.0);
   lo.duration_s = 10;
   lo.obstacles = {sphere};
-  // Ideal valves: obstacle_mpc does not model them (its own issue), as in closed_loop_test.
+  // Ideal valves: obstacle_mpc's shipped options leave the valves out of its prediction (no
+  // pressure states, input_delay_s: 0), as in closed_loop_test.
   const Pair p = RunBoth(o, model, lo, "obstacle_mpc circle", false, "sqp");
   EXPECT_GT(p.rti.min_obstacle_distance_m, 0.02);  // outside the 2 cm sphere
   EXPECT_GT(p.ipopt.min_obstacle_distance_m, 0.02);

@@ -1,4 +1,4 @@
-// Issue 16 findings through the softmpc binary: each command line below lost data, crashed,
+// Bad command lines through the softmpc binary: each command line below lost data, crashed,
 // ran for ever or printed a library message before the fix.
 #include <fmt/core.h>
 #include <gmock/gmock.h>
@@ -90,7 +90,7 @@ TEST(CliSafety, APlantFailureExitsNonZeroAndIsShownEverywhere) {
   EXPECT_EQ(merged.code, 3) << merged.err;
 }
 
-// Deliverable 6: the faults figure. Every fault against robust MPC, pressure-state MPC and
+// The faults figure. Every fault against robust MPC, pressure-state MPC and
 // quasi-static on CVODE and Bullet: no applied command outside its limits, no plant failure,
 // every fault active and counted.
 TEST(CliSafety, FaultsFigureRunsEveryFaultOnBothPlantsWithinLimits) {

@@ -1,4 +1,4 @@
-// Issue 16, deliverable 5: a run whose plant failed is counted and named, solves that hit a cap
+// Failures are reported: a run whose plant failed is counted and named, solves that hit a cap
 // and solves longer than the control period are counted whatever the delay model, and logs no
 // metrics can be computed from are refused by name.
 #include <fmt/core.h>

@@ -1,4 +1,4 @@
-// Fault injection (experiments/faults.h, issue 16 deliverable 6, first part): the scenario's
+// Fault injection (experiments/faults.h; the loop's checks are in loop_monitor_test.cc): the scenario's
 // `faults:` are parsed strictly, and the runner applies each one where it belongs: between the
 // plant and the estimator (frames, pressures, a held estimate) and between the command and the
 // plant (stuck and leaking valves), counting the steps each was active.

@@ -1,4 +1,4 @@
-// Issue 16, deliverable 7: a seeded, time-bounded fuzz test of the readers. Hundreds of mutated
+// A seeded, time-bounded fuzz test of the readers. Hundreds of mutated
 // arm, scenario and log files, run metadata (meta.json, read by the report) and suite manifests
 // (suite.json, read by merge), each read (and, when it is valid and small, used: the arm's
 // kinematics, the scenario's components and a short closed loop, the log's metrics and a

@@ -1,4 +1,4 @@
-// The loop's checks (experiments/loop_monitor.h, issue 16 deliverable 6, second part): every
+// The loop's checks (experiments/loop_monitor.h; the faults themselves: faults_test.cc): every
 // injected fault is detected by the detector meant for it, and a fault-free loop whose plant
 // differs from the model (valves 1.5× slower, mocap noise, Bullet's non-PCC arm) raises nothing.
 // A monitor that never fires fails the first half; one that fires on everything the second.

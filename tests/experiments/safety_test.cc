@@ -1,4 +1,4 @@
-// Issue 16, deliverables 1 and 2: --force and merge never destroy what they did not write, run
+// Data safety: --force and merge never destroy what they did not write, run
 // ids from suite.json cannot escape their directory, corrupted manifests are named errors, and
 // resume/merge compare what was run (the resolved scenario), not the path it was read from.
 #include <fmt/core.h>

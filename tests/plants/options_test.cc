@@ -104,7 +104,7 @@ TEST(PlantOptions, RefusesUnknownKeysAndBadValues) {
   EXPECT_THROW(LoadCvodePlantOptions("/nonexistent/cvode.yaml"), ConfigError);
 }
 
-// Issue 16: finite but absurd values and repeated keys are refused, naming the key.
+// Finite but absurd values and repeated keys are refused, naming the key.
 TEST(PlantOptions, RefusesPhysicallyAbsurdValuesAndDuplicateKeys) {
   ExpectConfigError("links_per_segment: 100000", "", true);
   ExpectConfigError("mismatch: {stiffness_scale: 1.0e6}", "mismatch", false);

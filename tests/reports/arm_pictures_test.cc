@@ -1,4 +1,4 @@
-// Pictures of the arm (issue 15): the animation data agrees with the model's frames, the report's
+// Pictures of the arm: the animation data agrees with the model's frames, the report's
 // HTML page is well formed and links only files that exist, and a bad run directory is refused
 // naming what is missing.
 #include <fmt/core.h>

@@ -186,7 +186,7 @@ TEST(Report, MetricsAreRecomputedFromTheLogFile) {
   EXPECT_NEAR(LoadRuns(dir).front().metrics.solve_ms_p99, 39.7, 1e-12);
 }
 
-// Issue 16: a run whose plant failed is shown as such in summary.md and summary.csv; a log the
+// A run whose plant failed is shown as such in summary.md and summary.csv; a log the
 // metrics cannot be computed from is refused by name instead of reported as NaN.
 TEST(Report, PlantFailuresAreShownAndBadLogsRefused) {
   const fs::path base = testing::TempDir("fail");
