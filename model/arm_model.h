@@ -106,8 +106,8 @@ void SaveArmParams(const ArmParams& params, const std::filesystem::path& file);
 /// Checks ranges; throws ConfigError naming `source` and the key.
 void ValidateArmParams(const ArmParams& params, const std::string& source);
 
-/// Immutable model: structure, parameters, K, D, A and the KDL linkage (docs/design.md model/data).
-/// Cheap to copy (the linkage is shared).
+/// Immutable model: structure, parameters, K, D, A and the KDL linkage (docs/design.md
+/// "Conventions": immutable model, mutable data). Cheap to copy (the linkage is shared).
 class ArmModel {
  public:
   static ArmModel FromYaml(const std::filesystem::path& file);
