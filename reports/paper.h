@@ -26,7 +26,7 @@
 //                   clearance ≥ 0, worst seed; Bullet: no contact rows) and its RMSE ≤ 5 mm;
 //                   pressure_mpc hits the plate.
 //   robustness      (not in the paper) the circle and a smaller circle every case can reach, on
-//                   CVODE (fitted valves) and Bullet, the plant differing from the controller's
+//                   CVODE (the arm file's valves) and Bullet, the plant differing from the controller's
 //                   model (stiffness, actuation, masses, damping, valves, mocap noise, all at
 //                   once) and the arm identified from the real logs. Controllers: robust_mpc and
 //                   pressure_mpc (offset-free defaults), the same as *_paper (disturbance off),
@@ -38,7 +38,7 @@
 //                   counted and detected by the loop's checks, no detection no fault explains.
 //
 // The paper's open questions as sweeps (not in its figures; config/suites/sweep_*.yaml), each on
-// CVODE with the fitted valves and on Bullet, the solve time charged as the command's delay:
+// CVODE with the arm file's valves and on Bullet, the solve time charged as the command's delay:
 //   lap_time        circle RMSE against the lap period, the MPCs and quasi-static. Claim (the
 //                   paper's "the quasi-static controller needs double the time of our MPC"), per
 //                   MPC and plant: quasi-static at lap 2T tracks no better than the MPC at T,

@@ -6,9 +6,11 @@
 name: sopra_mirrored
 gravity_mps2: 9.81
 p_max_Pa: 65000.0            # chamber pressure limit; chambers work in [0, p_max]
-# Valve and tube dynamics per chamber (first-order lag + dead time), fitted on
-# data/sopra/valve_step_log.csv. A single value applies to every chamber; a list gives one
-# value per chamber (3 per segment, base segment first).
+# Valve and tube dynamics per chamber (first-order lag + dead time): the lab's round values, as in
+# sopra.yaml. The per-chamber fit on data/sopra/valve_step_log.csv (softmpc identify --fit
+# pressure, the values of sopra_identified.yaml) splits the delay differently (lag 0.041-0.052 s,
+# dead time 0.039-0.056 s) with the same mean delay. A single value applies to every chamber; a
+# list gives one value per chamber (3 per segment, base segment first).
 valves:
   tau_s: 0.06
   dead_time_s: 0.04

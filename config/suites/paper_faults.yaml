@@ -1,5 +1,5 @@
 # Figure "faults": every fault of config/scenarios/faults.yaml against robust MPC,
-# pressure-state MPC and quasi-static on CVODE (fitted valves) and Bullet. Claims checked per
+# pressure-state MPC and quasi-static on CVODE (the arm file's valves) and Bullet. Claims checked per
 # plant: no applied command outside its limits, every run complete (no plant failure), every
 # injected fault active and counted in each run's meta.json.
 name: paper_faults

@@ -1,7 +1,7 @@
 # Robustness figure (softmpc paper --only robustness): the plant differs from the controller's
 # model. Scenarios: the paper circle (near the workspace edge), a circle every case can reach and
 # a figure-8 in that circle's plane (its crossing below the base is at the edge of the workspace).
-# Plants: CVODE with the arm file's fitted valves and Bullet, each matched and with one model
+# Plants: CVODE with the arm file's valves and Bullet, each matched and with one model
 # error at a time, all at once, and the arm identified from the real logs (CVODE). Controllers:
 # the offset-free MPCs (defaults), the same without the disturbance estimate (the paper's
 # formulation), and the closed-loop quasi-static baseline. Claims: reports/paper.h. 375 runs:

@@ -1,5 +1,5 @@
 # Horizon at 15 Hz: the paper's N = 7 (0.47 s of preview) was a hardware limit. RMSE and p99
-# solve time against N for the MPCs on CVODE with the arm file's fitted valves and on Bullet,
+# solve time against N for the MPCs on CVODE with the arm file's valves and on Bullet,
 # the solve time charged as the command's delay (delay: measured). The report draws
 # plots/sweep_circle__<plant>_{rmse,solve} against horizon. 28 runs.
 name: sweep_horizon

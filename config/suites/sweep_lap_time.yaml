@@ -1,6 +1,6 @@
 # The paper's "the quasi-static controller needs double the time of our MPC to follow the same
 # trajectory, while running at the same rate": circle RMSE against the lap period, MPCs and the
-# closed-loop quasi-static baseline, on CVODE with the arm file's fitted valves and on Bullet,
+# closed-loop quasi-static baseline, on CVODE with the arm file's valves and on Bullet,
 # with the solve time charged as the command's delay (delay: measured). The report draws
 # plots/sweep_circle__<plant>_{rmse,solve} against lap_s. 42 runs (two laps each).
 name: sweep_lap_time

@@ -1,6 +1,6 @@
 # Control rate at a fixed preview of about 0.5 s (the horizon scales with the rate; the paper's
 # N = 7 at 15 Hz): the paper expects accuracy to improve with the rate up to 50 Hz. The MPCs on
-# CVODE with the arm file's fitted valves and on Bullet, the solve time charged as the command's
+# CVODE with the arm file's valves and on Bullet, the solve time charged as the command's
 # delay (delay: measured), so deadline misses at high rates count. The report draws
 # plots/sweep_circle__<plant>_{rmse,solve} against rate_hz. 24 runs.
 name: sweep_rate

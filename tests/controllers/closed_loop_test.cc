@@ -611,7 +611,7 @@ TEST(ClosedLoopTest, MpcWithEstimatorAndSensorNoise) {
 }
 
 // The paper circle's setting over its full two laps: the estimator on the mocap frames, the
-// fitted valves. A marginal tuning (weights.du = 3e-11) tracks the first lap at about 4.5 mm and
+// arm file's valves. A marginal tuning (weights.du = 3e-11) tracks the first lap at about 4.5 mm and
 // then lets a distal-segment oscillation grow until it diverges (28 mm RMSE, 69 mm max).
 TEST(ClosedLoopTest, RobustMpcStaysStableUnderValveDynamicsOverTwoLaps) {
   if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";

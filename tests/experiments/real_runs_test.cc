@@ -222,7 +222,7 @@ Scenario PaperScenario(const std::string& name, const std::string& controller, b
 // running at the same rate". As a property: MPC RMSE ≤ ½ quasi-static RMSE on the default circle
 // at the same rate (15 Hz) and period (10 s), one lap, on CVODE — robust_mpc in the paper's
 // simulation setting (ideal valves, in the plant and the controller's model alike), and both MPCs
-// with the fitted valve lag and dead time, which each models in its own way (robust_mpc as a dead
+// with the arm file's valve lag and dead time, which each models in its own way (robust_mpc as a dead
 // time, pressure_mpc as pressure states behind one).
 TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
   const std::pair<const char*, bool> cases[] = {
@@ -245,7 +245,7 @@ TEST(PaperClaims, CircleMpcRmseAtMostHalfTheQuasiStatic) {
         << "mpc " << mpc.rmse_m << " m, quasi-static " << qs.rmse_m << " m";
     // The baseline pinned: the claim divides by it, so a baseline that got worse would make the
     // claim easier. One lap of the closed-loop quasi-static law measured 2.69 mm (ideal valves)
-    // and 4.59 mm (fitted valves); 10 % leaves room for floating-point differences between
+    // and 4.59 mm (the arm file's valves); 10 % leaves room for floating-point differences between
     // machines and is far below the factor 2 the claim is about.
     const double qs_expected = ideal ? 2.69e-3 : 4.59e-3;
     EXPECT_NEAR(qs.rmse_m, qs_expected, 0.1 * qs_expected);
