@@ -47,8 +47,8 @@ class MpcConstraintBuilder {
              const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
              const Eigen::MatrixXd& B1 = Eigen::MatrixXd(), int delay_steps = 0,
              const Eigen::MatrixXd& past = Eigen::MatrixXd()) const;
-  /// soft_mpc (paper eq. soft_MPC): rows A q_k ≤ b + ε_k, ε_k ≥ 0 at the cost εᵀE ε + ρ ‖ε‖₁,
-  /// E = quadratic_weight·I and ρ = linear_weight, at k < N and also k = N when terminal.
+  /// soft_mpc (the paper's soft-constrained MPC): rows A q_k ≤ b + ε_k, ε_k ≥ 0 at the cost
+  /// εᵀE ε + ρ ‖ε‖₁, E = quadratic_weight·I and ρ = linear_weight, at k < N and also k = N when terminal.
   /// A with 0 rows: none.
   void SetJointSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double quadratic_weight,
                    double linear_weight, bool terminal);

@@ -1,4 +1,4 @@
-// The cost terms the MPC variants compose (paper eq. MPC_cost and penalized_MPC). Node-vector
+// The cost terms the MPC variants compose (the paper's MPC cost and its penalised MPC). Node-vector
 // layout: see ocp.h. Weights are diagonal and in SI units of the quantity they weigh.
 #pragma once
 

@@ -1,4 +1,4 @@
-// State-space model for MPC (paper eq. ss_matrices), rebuilt at the measured state.
+// State-space model for MPC (the paper's state-space matrices), rebuilt at the measured state.
 //
 // State layout (nq = model.nq(), nu = model.nu()):
 //   x[0, nq)          q

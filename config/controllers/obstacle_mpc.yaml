@@ -1,5 +1,5 @@
-# Penalised-obstacle MPC: robust_mpc + sum_k sum_i L·exp(-l·|E(q_k) - o_i|²) (paper eq.
-# penalized_MPC). Defaults from
+# Penalised-obstacle MPC: robust_mpc + sum_k sum_i L·exp(-l·|E(q_k) - o_i|²) (the paper's
+# penalised MPC). Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: obstacle_mpc

@@ -1,4 +1,4 @@
-# Soft-constrained MPC on an offline joint set (paper eq. soft_MPC and Algorithm 1): robust_mpc
+# Soft-constrained MPC on an offline joint set (the paper's soft MPC and Algorithm 1): robust_mpc
 # + soft rows A_I q_k <= b_I + eps_k with the slack cost eps' E eps + rho |eps|_1, the box A_I q <= b_I found at construction from
 # the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).

@@ -1,6 +1,7 @@
-# The paper's circle (fig. 2obstacles_sim, left): the default 10 cm circle at z = -0.26 m
-# (needs about 52 kPa, inside the 65 kPa limit), two laps of 10 s, robust tube MPC
-# at 15 Hz on the model-matched CVODE plant. Suites swap the controller and the plant.
+# The paper's circle (the left half of its figure of the simulation with two obstacles): the
+# default 10 cm circle at z = -0.26 m (needs about 52 kPa, inside the 65 kPa limit), two laps of
+# 10 s, robust tube MPC at 15 Hz on the model-matched CVODE plant. Suites swap the controller
+# and the plant.
 name: circle
 arm: config/arms/sopra.yaml
 plant:

@@ -1,6 +1,7 @@
-# The paper's circle with one obstacle at end-effector level (fig. 1obstacle_sim): a 2 cm sphere
-# on the default circle at 135 degrees. The penalised MPC (obstacle_mpc) should go around it;
-# robust_mpc (no obstacle term) runs through it as the reference does.
+# The paper's circle with one obstacle at end-effector level (its figure of the simulation with
+# one obstacle): a 2 cm sphere on the default circle at 135 degrees. The penalised MPC
+# (obstacle_mpc) should go around it; robust_mpc (no obstacle term) runs through it as the
+# reference does.
 name: circle_obstacle
 arm: config/arms/sopra.yaml
 plant:

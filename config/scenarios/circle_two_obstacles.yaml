@@ -1,6 +1,7 @@
-# The paper's two sparse obstacles (fig. 2obstacles_sim, right). The paper put them at (-0.14, 0)
-# and (0, 0.14) m on its circle, i.e. at 180 and 90 degrees; ours sit at the same angles on our
-# 10 cm circle: (-0.10, 0) and (0, 0.10) m at z = -0.26 m.
+# The paper's two sparse obstacles (the right half of its figure of the simulation with two
+# obstacles). The paper put them at (-0.14, 0) and (0, 0.14) m on its circle, i.e. at 180 and
+# 90 degrees; ours sit at the same angles on our 10 cm circle: (-0.10, 0) and (0, 0.10) m at
+# z = -0.26 m.
 name: circle_two_obstacles
 arm: config/arms/sopra.yaml
 plant:

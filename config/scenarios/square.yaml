@@ -1,6 +1,6 @@
-# The paper's unreachable square (fig. square): 0.24 m side at constant height z = -0.24 m, outside
-# SoPrA's workspace. The MPC knows the reference ahead (preview over its horizon) and should turn
-# every corner without overshooting it (metrics.h: corner_overshoot_m).
+# The paper's unreachable square (its figure of the square): 0.24 m side at constant height
+# z = -0.24 m, outside SoPrA's workspace. The MPC knows the reference ahead (preview over its
+# horizon) and should turn every corner without overshooting it (metrics.h: corner_overshoot_m).
 name: square
 arm: config/arms/sopra.yaml
 plant:

@@ -1,5 +1,5 @@
-# Figure "obstacle" (the paper's 1obstacle_sim): one obstacle on the circle. The paper's two
-# options, each with the pressure states of pressure_mpc so it copes with the valves: the
+# Figure "obstacle" (the paper's figure of the simulation with one obstacle): one obstacle on the
+# circle. The paper's two options, each with the pressure states of pressure_mpc so it copes with the valves: the
 # penalised MPC (obstacle_mpc) and the soft MPC on the offline joint set (soft_mpc, Algorithm
 # 1); the same MPC without obstacle terms (pressure_mpc), which runs through the sphere as the
 # reference does; and the quasi-static baseline. On both plants (Bullet collides with the

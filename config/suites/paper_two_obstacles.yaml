@@ -1,6 +1,7 @@
-# Figure "two_obstacles" (the paper's 2obstacles_sim): two sparse obstacles at 180 and 90 degrees
-# on the circle. The penalised MPC and the soft MPC on the offline joint set (each with the
-# pressure states), the MPC without obstacle terms, and quasi-static, on both plants. Claims as
+# Figure "two_obstacles" (the paper's figure of the simulation with two obstacles): two sparse
+# obstacles at 180 and 90 degrees on the circle. The penalised MPC and the soft MPC on the
+# offline joint set (each with the pressure states), the MPC without obstacle terms, and
+# quasi-static, on both plants. Claims as
 # for "obstacle" (config/suites/paper_obstacle.yaml).
 name: paper_two_obstacles
 scenarios: [../scenarios/circle_two_obstacles.yaml]
