@@ -319,6 +319,23 @@ std::string ReachableArc(const Scenario& s) {
   }
 }
 
+// Which seed a group's plots show (each controller's first run): "seed 3", "seed 3 (first of
+// 5)", or "each controller's first seed" when they differ.
+template <typename Group>
+std::string SeedLabel(const Group& g) {
+  std::set<std::uint64_t> seeds;
+  std::size_t most = 0;
+  for (const auto& c : g.controllers) {
+    const auto& runs = g.by_controller.at(c);
+    seeds.insert(runs.front()->scenario.seed);
+    most = std::max(most, runs.size());
+  }
+  std::string label = seeds.size() == 1 ? fmt::format("seed {}", *seeds.begin())
+                                        : std::string("each controller's first seed");
+  if (most > 1) label += fmt::format(" (first of {})", most);
+  return label;
+}
+
 // Every controller of the runs, in first-appearance order: its index picks its colour.
 std::map<std::string, int> ControllerIndex(const std::vector<RunRecord>& runs) {
   std::map<std::string, int> index;
@@ -413,7 +430,7 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     auto untitled = [](const Series& s, const char* extra) {
       return fmt::format("with lines lw 1.2 {} lc rgb {} notitle", extra, GnuplotQuote(s.colour));
     };
-    const std::string where = fmt::format("{} on {}", g.scenario, g.plant);
+    const std::string where = fmt::format("{} on {}, {}", g.scenario, g.plant, SeedLabel(g));
     std::string gp;
     gp += "set datafile commentschars '#'\n";
     gp += "set grid\nset key outside right noenhanced\n";
