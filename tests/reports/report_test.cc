@@ -276,6 +276,8 @@ TEST(Report, PlotsArePngAndSvgWithObstaclesDrawn) {
   EXPECT_THAT(gp, HasSubstr("set object 1 circle at -0.05,0 size 0.01"));
   EXPECT_THAT(gp, HasSubstr("title 'reference'"));
   EXPECT_THAT(gp, HasSubstr("title 'slow'"));
+  // Two seeds per controller: the titles say which one the curves are.
+  EXPECT_THAT(gp, ::testing::ContainsRegex("on fake, seed [0-9]+ \\(first of 2\\): tip path"));
 
   // Without gnuplot the tables are still written and the problem is reported.
   ReportOptions o;
