@@ -98,6 +98,15 @@ muts = [
  ("the harness ignores the plant's step status", "tests/controllers/closed_loop.cc",
   "    if (status != StepStatus::kOk)\n      throw", "    if (false)\n      throw",
   "controllers_closed_loop_test", "ClosedLoopHarness.APlantStepFailureEndsTheRunWithAnErrorNamingTheStep"),
+ ("plate's hole ignored (a solid disc)", "model/obstacle.cc",
+  "return RevolvedDistance(d, o.hole_radius_m + half_width, half_width, o.half_height_m,", "return RevolvedDistance(d, o.radius_m / 2, o.radius_m / 2, o.half_height_m,",
+  "model_test", "Obstacle.SignedDistanceAgreesWithAVoxelGridOfTheSolid"),
+ ("finder samples thin solids at quarters", "model/kinematics.cc",
+  "if (o.shape != Obstacle::Shape::kSphere) return 8;", "if (o.shape != Obstacle::Shape::kSphere) return 2;",
+  "controllers_unit_test", "JointSetTest.NarrowHoleSetKeepsTheArmOffThePlateAndLeavesTheLowerSegmentFree"),
+ ("soft_mpc's joint set around the straight arm", "experiments/builtin_components.cc",
+  "if (!joint_set.contains(\"start_q_rad\")) {", "if (false) {",
+  "experiments_cli_test", "RealRuns.SoftMpcsJointSetContainsTheStartAndTheTipFollowsItSmoothly"),
 ]
 only = sys.argv[1:]
 missed = 0
