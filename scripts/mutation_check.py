@@ -103,7 +103,7 @@ muts = [
   "model_test", "Obstacle.SignedDistanceAgreesWithAVoxelGridOfTheSolid"),
  ("finder samples thin solids at quarters", "model/kinematics.cc",
   "if (o.shape != Obstacle::Shape::kSphere) return 8;", "if (o.shape != Obstacle::Shape::kSphere) return 2;",
-  "controllers_unit_test", "JointSetTest.NarrowHoleSetKeepsTheArmOffThePlateAndLeavesTheLowerSegmentFree"),
+  "controllers_unit_test", "JointSetTest.AThinPlateBetweenSamplePointsIsStillKeptClear"),
  ("soft_mpc's joint set around the straight arm", "experiments/builtin_components.cc",
   "if (!joint_set.contains(\"start_q_rad\")) {", "if (false) {",
   "experiments_cli_test", "RealRuns.SoftMpcsJointSetContainsTheStartAndTheTipFollowsItSmoothly"),

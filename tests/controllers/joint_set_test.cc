@@ -133,6 +133,65 @@ TEST(JointSetTest, StandardLimitsWithoutObstaclesAndNoSetFromInside) {
 namespace softmpc {
 namespace {
 
+// The arm as 40 sections per segment, one point per section end: the clearance of a solid from
+// the whole arm, independent of the finder's sampling.
+struct DenseArm {
+  explicit DenseArm(const ArmModel& model)
+      : dense([&] {
+          ArmParams p = model.params();
+          for (auto& s : p.segments) s.sections = 40;
+          return ArmModel::FromParams(p);
+        }()),
+        data(dense.MakeData()) {}
+  double Clearance(const Obstacle& o, const Eigen::VectorXd& q) {
+    Eigen::VectorXd qd(dense.nq());
+    for (int i = 0; i < dense.num_sections(); ++i)
+      qd.segment<2>(2 * i) = q.segment<2>(2 * dense.segment_of_section(i)) / 40;
+    ArmSamplePoints(dense, data, qd, &points, 1);
+    double c = INFINITY;
+    for (const ArmPoint& x : points) c = std::min(c, SignedDistance(o, x.position) - x.radius_m);
+    return c;
+  }
+  ArmModel dense;
+  ArmData data;
+  std::vector<ArmPoint> points;
+};
+
+// The least dense clearance over fresh samples of the set's box (own generator).
+double WorstClearanceInSet(const ArmModel& model, const Obstacle& o, const JointSet& set,
+                           int samples, unsigned seed) {
+  DenseArm dense(model);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  Eigen::VectorXd q(model.nq());
+  double worst = INFINITY;
+  for (int s = 0; s < samples; ++s) {
+    for (int i = 0; i < model.nq(); ++i)
+      q[i] = set.q_lower[i] + (set.q_upper[i] - set.q_lower[i]) * unit(rng);
+    worst = std::min(worst, dense.Clearance(o, q));
+  }
+  return worst;
+}
+
+// A thin plate in the middle of the upper segment, 3 cm from the nearest quarter points (where
+// the narrow hole's plate sits at the connector, whose end is always sampled): the finder's
+// eighths must see it.
+TEST(JointSetTest, AThinPlateBetweenSamplePointsIsStillKeptClear) {
+  const ArmModel model = Sopra();
+  Obstacle plate;
+  plate.shape = Obstacle::Shape::kPlateWithHole;
+  plate.center = {0, 0, -0.094};
+  plate.radius_m = 0.12;
+  plate.hole_radius_m = 0.03;
+  plate.half_height_m = 0.002;
+  JointSetOptions options;
+  options.trials = 300;
+  const JointSet set = FindJointSet(model, {plate}, Eigen::VectorXd::Zero(model.nq()),
+                                    Eigen::MatrixXd(), options);
+  ASSERT_TRUE(set.usable());
+  EXPECT_GE(WorstClearanceInSet(model, plate, set, 3000, 99), 0.0);
+}
+
 // The narrow hole (config/scenarios/narrow_hole.yaml): a 1 cm plate at the middle connector
 // with a 3 cm hole. The set must keep the whole arm clear of the plate, checked on fresh
 // samples of the box against the arm as 40 sections per segment (one point per section end, so
@@ -158,30 +217,12 @@ TEST(JointSetTest, NarrowHoleSetKeepsTheArmOffThePlateAndLeavesTheLowerSegmentFr
   std::cout << set.Report() << "\n";
   ASSERT_EQ(set.status, JointSetStatus::kFound);
 
-  ArmParams dense_params = model.params();
-  for (auto& s : dense_params.segments) s.sections = 40;
-  const ArmModel dense = ArmModel::FromParams(dense_params);
-  ArmData data = dense.MakeData();
-  std::vector<ArmPoint> points;
-  auto clearance = [&](const Eigen::VectorXd& q) {
-    Eigen::VectorXd qd(dense.nq());
-    for (int i = 0; i < dense.num_sections(); ++i)
-      qd.segment<2>(2 * i) = q.segment<2>(2 * dense.segment_of_section(i)) / 40;
-    ArmSamplePoints(dense, data, qd, &points, 1);
-    double c = INFINITY;
-    for (const ArmPoint& x : points) c = std::min(c, SignedDistance(plate, x.position) - x.radius_m);
-    return c;
-  };
+  EXPECT_GE(WorstClearanceInSet(model, plate, set, 5000, 4321), 0.0);
+  DenseArm dense(model);
   std::mt19937 rng(4321);
   std::uniform_real_distribution<double> unit(0, 1);
   Eigen::VectorXd q(nq);
-  double worst = INFINITY;
-  for (int s = 0; s < 5000; ++s) {
-    for (int i = 0; i < nq; ++i)
-      q[i] = set.q_lower[i] + (set.q_upper[i] - set.q_lower[i]) * unit(rng);
-    worst = std::min(worst, clearance(q));
-  }
-  EXPECT_GE(worst, 0.0);
+  auto clearance = [&](const Eigen::VectorXd& x) { return dense.Clearance(plate, x); };
   // Teeth: the standard limits hold configurations through the plate.
   int through = 0;
   for (int s = 0; s < 500; ++s) {
