@@ -513,30 +513,21 @@ PlantState BulletPlant::state() const {
 }
 
 void BulletPlant::Reset(const PlantState& initial) {
-  if (initial.plant != kName) {
-    throw std::invalid_argument("BulletPlant::Reset: state written by plant '" + initial.plant +
-                                "'");
-  }
   Impl& m = *impl_;
   const int nj = static_cast<int>(m.joints.size());
-  if (initial.values.size() < 7 * nj + 3 || !initial.values.head(7 * nj + 3).allFinite() ||
-      !std::isfinite(initial.time_s)) {
-    throw std::invalid_argument("BulletPlant::Reset: malformed state");
-  }
+  Eigen::Vector3d f;
   Actuator actuator = actuator_;
   Sensor sensor = sensor_;
-  int pos = 7 * nj + 3;
-  actuator.ReadState(initial.values, &pos);
-  sensor.ReadState(initial.values, &pos);
-  if (pos != initial.values.size())
+  const Eigen::VectorXd own =
+      UnpackPlantState("BulletPlant::Reset", kName, initial, 7 * nj, &f, &actuator, &sensor);
+  if (!own.allFinite() || !f.allFinite())
     throw std::invalid_argument("BulletPlant::Reset: malformed state");
   for (int i = 0; i < nj; ++i) {
-    Eigen::Vector4d qv = initial.values.segment<4>(4 * i);
+    Eigen::Vector4d qv = own.segment<4>(4 * i);
     if (!(qv.norm() > 0)) throw std::invalid_argument("BulletPlant::Reset: zero joint quaternion");
     if (std::abs(qv.norm() - 1) > 1e-9) qv.normalize();  // keep restored states bit-exact
     const double q[4] = {qv[0], qv[1], qv[2], qv[3]};
-    const double w[3] = {initial.values[4 * nj + 3 * i], initial.values[4 * nj + 3 * i + 1],
-                         initial.values[4 * nj + 3 * i + 2]};
+    const double w[3] = {own[4 * nj + 3 * i], own[4 * nj + 3 * i + 1], own[4 * nj + 3 * i + 2]};
     m.mb->setJointPosMultiDof(m.joints[i].link, q);
     m.mb->setJointVelMultiDof(m.joints[i].link, w);
   }
@@ -549,7 +540,7 @@ void BulletPlant::Reset(const PlantState& initial) {
                                                                    m.dispatcher.get());
     }
   }
-  tip_force_ = initial.values.segment<3>(7 * nj);
+  tip_force_ = f;
   actuator_ = actuator;
   sensor_ = sensor;
   command_ = actuator_.last_command();

@@ -257,24 +257,12 @@ PlantState CvodePlant::state() const {
 }
 
 void CvodePlant::Reset(const PlantState& initial) {
-  if (initial.plant != kName) {
-    throw std::invalid_argument("CvodePlant::Reset: state written by plant '" + initial.plant +
-                                "'");
-  }
-  const int n = static_cast<int>(y_.size());
-  if (initial.values.size() < n + 3 || !std::isfinite(initial.time_s)) {
-    throw std::invalid_argument("CvodePlant::Reset: malformed state");
-  }
-  Eigen::VectorXd y = initial.values.head(n);
-  Eigen::Vector3d f = initial.values.segment<3>(n);
+  Eigen::Vector3d f;
   Actuator actuator = actuator_;
   Sensor sensor = sensor_;
-  int pos = n + 3;
-  actuator.ReadState(initial.values, &pos);
-  sensor.ReadState(initial.values, &pos);
-  if (pos != initial.values.size() || !y.allFinite()) {
-    throw std::invalid_argument("CvodePlant::Reset: malformed state");
-  }
+  const Eigen::VectorXd y = UnpackPlantState("CvodePlant::Reset", kName, initial,
+                                             static_cast<int>(y_.size()), &f, &actuator, &sensor);
+  if (!y.allFinite()) throw std::invalid_argument("CvodePlant::Reset: malformed state");
   y_ = y;
   tip_force_ = f;
   actuator_ = actuator;
