@@ -1,7 +1,5 @@
 #include "plants/bullet_plant.h"
 
-#include "plants/plant_state_codec.h"
-
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -14,7 +12,6 @@
 #include <stdexcept>
 
 #include "model/actuation.h"
-#include "plants/mismatch.h"
 
 namespace softmpc {
 namespace {
@@ -121,10 +118,9 @@ struct BulletPlant::Impl {
 };
 
 BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOptions& options)
-    : options_(options),
-      model_(PlantArmModel(controller_arm, options.mismatch)),
-      actuator_(ActuatorOptions::FromArm(model_.params(), options.valves)),
-      sensor_(options.sensor, model_.num_segments() + 1, model_.num_chambers(), 0),
+    : PlantCore("BulletPlant", kName, controller_arm, options.mismatch, options.valves,
+                options.sensor, /*has_truth=*/false),
+      options_(options),
       impl_(std::make_unique<Impl>()) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("BulletPlantOptions: " + why);
@@ -269,8 +265,7 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.world_to_local.resize(nb + 1);
   m.local_origin.resize(nb + 1);
 
-  command_ = Eigen::VectorXd::Zero(model_.num_chambers());
-  p_mid_ = command_;
+  p_mid_ = Eigen::VectorXd::Zero(model_.num_chambers());
   force_u_ = Eigen::VectorXd::Zero(model_.nu());
   Reset(
       RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
@@ -419,15 +414,7 @@ void BulletPlant::CollectContacts() {
   }
 }
 
-StepStatus BulletPlant::Step(double dt,
-                             const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
-  if (!(dt > 0) || !std::isfinite(dt))
-    throw std::invalid_argument("BulletPlant::Step: dt must be > 0");
-  StepStatus status = StepStatus::kOk;
-  if (!actuator_.Sanitize(chamber_pressures, command_)) {
-    status = StepStatus::kCommandRejected;
-    command_ = actuator_.last_command();
-  }
+StepStatus BulletPlant::Advance(double dt) {
   actuator_.Command(time_, command_);
   Impl& m = *impl_;
   const int substeps = std::max(1, static_cast<int>(std::ceil(dt / options_.substep_s - 1e-9)));
@@ -452,31 +439,16 @@ StepStatus BulletPlant::Step(double dt,
   for (int i = 0; i < m.ndof; ++i) {
     if (!std::isfinite(vel[6 + i])) return StepStatus::kIntegratorFailure;
   }
-  return status;
+  return StepStatus::kOk;
 }
 
-const Measurement& BulletPlant::Measure() {
-  if (sensor_.Due(time_)) {
-    Measurement& t = sensor_.truth();
-    t.time_s = time_;
-    SegmentEndFrames(&t.frames);
-    t.chamber_pressures = actuator_.pressure();
-    sensor_.Sample();
-  }
-  return sensor_.measurement();
+void BulletPlant::MeasureTruth(Measurement* truth) {
+  SegmentEndFrames(&truth->frames);
+  truth->chamber_pressures = actuator_.pressure();
 }
 
-PlantState BulletPlant::RestState(
-    const Eigen::Ref<const Eigen::VectorXd>& q,
-    const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
-  const int nq = model_.nq(), nc = model_.num_chambers();
-  if (q.size() != nq || chamber_pressures.size() != nc) {
-    throw std::invalid_argument("BulletPlant::RestState: q must have " + std::to_string(nq) +
-                                " and pressures " + std::to_string(nc) + " entries");
-  }
-  if (!q.allFinite() || !chamber_pressures.allFinite()) {
-    throw std::invalid_argument("BulletPlant::RestState: non-finite q or pressures");
-  }
+std::vector<double> BulletPlant::OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                              const Eigen::Ref<const Eigen::VectorXd>& /*p*/) const {
   const int n = options_.links_per_segment;
   std::vector<double> v;
   for (const Impl::Joint& j : impl_->joints) {
@@ -492,14 +464,12 @@ PlantState BulletPlant::RestState(
     v.insert(v.end(), {quat.x(), quat.y(), quat.z(), quat.w()});
   }
   v.insert(v.end(), 3 * impl_->joints.size(), 0.0);  // velocities
-  Actuator actuator = actuator_;
-  actuator.Reset(0.0, chamber_pressures);
-  Sensor sensor = sensor_;
-  sensor.Reset();
-  return PackPlantState(kName, 0.0, std::move(v), Eigen::Vector3d::Zero(), actuator, sensor);
+  return v;
 }
 
-PlantState BulletPlant::state() const {
+int BulletPlant::OwnStateSize() const { return 7 * static_cast<int>(impl_->joints.size()); }
+
+std::vector<double> BulletPlant::OwnState() const {
   std::vector<double> v;
   for (const Impl::Joint& j : impl_->joints) {
     const btScalar* q = impl_->mb->getJointPosMultiDof(j.link);
@@ -509,18 +479,13 @@ PlantState BulletPlant::state() const {
     const btScalar* w = impl_->mb->getJointVelMultiDof(j.link);
     v.insert(v.end(), w, w + 3);
   }
-  return PackPlantState(kName, time_, std::move(v), tip_force_, actuator_, sensor_);
+  return v;
 }
 
-void BulletPlant::Reset(const PlantState& initial) {
+void BulletPlant::RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) {
   Impl& m = *impl_;
   const int nj = static_cast<int>(m.joints.size());
-  Eigen::Vector3d f;
-  Actuator actuator = actuator_;
-  Sensor sensor = sensor_;
-  const Eigen::VectorXd own =
-      UnpackPlantState("BulletPlant::Reset", kName, initial, 7 * nj, &f, &actuator, &sensor);
-  if (!own.allFinite() || !f.allFinite())
+  if (!own.allFinite() || !tip_force.allFinite())
     throw std::invalid_argument("BulletPlant::Reset: malformed state");
   for (int i = 0; i < nj; ++i) {
     Eigen::Vector4d qv = own.segment<4>(4 * i);
@@ -540,11 +505,6 @@ void BulletPlant::Reset(const PlantState& initial) {
                                                                    m.dispatcher.get());
     }
   }
-  tip_force_ = f;
-  actuator_ = actuator;
-  sensor_ = sensor;
-  command_ = actuator_.last_command();
-  time_ = initial.time_s;
   contacts_.clear();
 }
 

@@ -34,45 +34,27 @@
 #include <vector>
 
 #include "model/arm_model.h"
-#include "plants/actuator.h"
 #include "plants/options.h"
-#include "plants/plant.h"
-#include "plants/sensor.h"
+#include "plants/plant_core.h"
 
 namespace softmpc {
 
-class BulletPlant final : public Plant {
+class BulletPlant final : public PlantCore {
  public:
   static constexpr const char* kName = "bullet";
 
   /// `controller_arm` is the controller's model; the plant's own arm follows options.mismatch.
   /// Throws std::invalid_argument / ConfigError on invalid options. Starts at rest, straight,
-  /// with zero pressures.
+  /// with zero pressures. The tip force (SetTipForce) acts at the end of the last connector.
   BulletPlant(const ArmModel& controller_arm, const BulletPlantOptions& options = {});
   ~BulletPlant() override;
   BulletPlant(const BulletPlant&) = delete;
   BulletPlant& operator=(const BulletPlant&) = delete;
 
-  void Reset(const PlantState& initial) override;
-  PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                       const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const override;
-  StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
-  const Measurement& Measure() override;
-  PlantState state() const override;
-  double time() const override { return time_; }
-  int num_segments() const override { return model_.num_segments(); }
   /// Contacts during the last Step(): one per (link, obstacle), its deepest point over the
   /// substeps. `link` is the body index of the layout above.
   const std::vector<Contact>& contacts() const override { return contacts_; }
-  std::string name() const override { return kName; }
-  /// External force at the tip (end of the last connector; world frame, N), held until changed.
-  bool SetTipForce(const Eigen::Vector3d& force_n) override {
-    tip_force_ = force_n;
-    return true;
-  }
-  const Eigen::Vector3d& tip_force() const { return tip_force_; }
 
-  const ArmModel& model() const { return model_; }
   const BulletPlantOptions& options() const { return options_; }
   int num_links() const;
   double total_mass() const;
@@ -86,6 +68,13 @@ class BulletPlant final : public Plant {
 
  private:
   struct Impl;
+  int OwnStateSize() const override;
+  std::vector<double> OwnState() const override;
+  std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                   const Eigen::Ref<const Eigen::VectorXd>& p) const override;
+  void RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) override;
+  StepStatus Advance(double dt) override;
+  void MeasureTruth(Measurement* truth) override;
   void ApplyJointTorques(const Eigen::VectorXd& pressure);
   void UpdateDampingFactor(double h);
   void ApplyDamping();
@@ -93,13 +82,8 @@ class BulletPlant final : public Plant {
   void SegmentEndFrames(std::vector<Eigen::Isometry3d>* frames) const;
 
   BulletPlantOptions options_;
-  ArmModel model_;
-  Actuator actuator_;
-  Sensor sensor_;
   std::unique_ptr<Impl> impl_;
-  double time_ = 0;
-  Eigen::VectorXd command_, force_u_, p_mid_;
-  Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
+  Eigen::VectorXd force_u_, p_mid_;
   std::vector<Contact> contacts_;
 };
 

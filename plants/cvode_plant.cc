@@ -1,7 +1,5 @@
 #include "plants/cvode_plant.h"
 
-#include "plants/plant_state_codec.h"
-
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
@@ -17,7 +15,6 @@
 #include "model/actuation.h"
 #include "model/dynamics.h"
 #include "model/kinematics.h"
-#include "plants/mismatch.h"
 
 namespace softmpc {
 
@@ -92,12 +89,11 @@ void CheckFlag(int flag, const char* what) {
 }  // namespace
 
 CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& options)
-    : options_(options),
-      model_(PlantArmModel(controller_arm, options.mismatch)),
+    : PlantCore("CvodePlant", kName, controller_arm, options.mismatch, options.valves,
+                options.sensor, /*has_truth=*/true),
+      options_(options),
       data_(model_.MakeData()),
-      actuator_(ActuatorOptions::FromArm(model_.params(), options.valves)),
-      actuator_backup_(actuator_),
-      sensor_(options.sensor, model_.num_segments() + 1, model_.num_chambers(), model_.nq()) {
+      actuator_backup_(actuator_) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("CvodePlantOptions: " + why);
   const int nq = model_.nq(), nc = model_.num_chambers();
@@ -105,7 +101,6 @@ CvodePlant::CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& 
   y_ = Eigen::VectorXd::Zero(n);
   y_backup_ = y_;
   delayed_ = Eigen::VectorXd::Zero(nc);
-  command_ = Eigen::VectorXd::Zero(nc);
   tau_ext_ = Eigen::VectorXd::Zero(nq);
   u_ = Eigen::VectorXd::Zero(model_.nu());
   ddq_ = Eigen::VectorXd::Zero(nq);
@@ -183,14 +178,7 @@ bool CvodePlant::Integrate(double t0, double t1) {
   return true;
 }
 
-StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
-  if (!(dt > 0) || !std::isfinite(dt))
-    throw std::invalid_argument("CvodePlant::Step: dt must be > 0");
-  StepStatus status = StepStatus::kOk;
-  if (!actuator_.Sanitize(chamber_pressures, command_)) {
-    status = StepStatus::kCommandRejected;
-    command_ = actuator_.last_command();
-  }
+StepStatus CvodePlant::Advance(double dt) {
   y_backup_ = y_;
   actuator_backup_ = actuator_;
   actuator_.Command(time_, command_);
@@ -210,65 +198,36 @@ StepStatus CvodePlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& 
   actuator_.Forget(t_end);
   actuator_.set_pressure(y_.tail(model_.num_chambers()));
   time_ = t_end;
-  return status;
+  return StepStatus::kOk;
 }
 
-const Measurement& CvodePlant::Measure() {
-  if (sensor_.Due(time_)) {
-    Measurement& m = sensor_.truth();
-    const int nq = model_.nq();
-    Kinematics(model_, data_, y_.head(nq));
-    m.time_s = time_;
-    m.frames[0] = data_.frames[0];
-    for (int s = 0; s < model_.num_segments(); ++s)
-      m.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
-    m.chamber_pressures = y_.tail(model_.num_chambers());
-    m.q_true = y_.head(nq);
-    m.dq_true = y_.segment(nq, nq);
-    sensor_.Sample();
-  }
-  return sensor_.measurement();
+void CvodePlant::MeasureTruth(Measurement* truth) {
+  const int nq = model_.nq();
+  Kinematics(model_, data_, y_.head(nq));
+  truth->frames[0] = data_.frames[0];
+  for (int s = 0; s < model_.num_segments(); ++s)
+    truth->frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+  truth->chamber_pressures = y_.tail(model_.num_chambers());
+  truth->q_true = y_.head(nq);
+  truth->dq_true = y_.segment(nq, nq);
 }
 
-PlantState CvodePlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                                 const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
-  const int nq = model_.nq(), nc = model_.num_chambers();
-  if (q.size() != nq || chamber_pressures.size() != nc) {
-    throw std::invalid_argument("CvodePlant::RestState: q must have " + std::to_string(nq) +
-                                " and pressures " + std::to_string(nc) + " entries");
-  }
-  if (!q.allFinite() || !chamber_pressures.allFinite()) {
-    throw std::invalid_argument("CvodePlant::RestState: non-finite q or pressures");
-  }
+std::vector<double> CvodePlant::OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                             const Eigen::Ref<const Eigen::VectorXd>& p) const {
   std::vector<double> v;
-  for (int i = 0; i < nq; ++i) v.push_back(q[i]);
-  for (int i = 0; i < nq; ++i) v.push_back(0.0);
-  for (int j = 0; j < nc; ++j) v.push_back(chamber_pressures[j]);
-  Actuator actuator = actuator_;
-  actuator.Reset(0.0, chamber_pressures);
-  Sensor sensor = sensor_;
-  sensor.Reset();
-  return PackPlantState(kName, 0.0, std::move(v), Eigen::Vector3d::Zero(), actuator, sensor);
+  for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);
+  for (int i = 0; i < q.size(); ++i) v.push_back(0.0);
+  for (int j = 0; j < p.size(); ++j) v.push_back(p[j]);
+  return v;
 }
 
-PlantState CvodePlant::state() const {
-  return PackPlantState(kName, time_, std::vector<double>(y_.data(), y_.data() + y_.size()),
-                        tip_force_, actuator_, sensor_);
+std::vector<double> CvodePlant::OwnState() const {
+  return std::vector<double>(y_.data(), y_.data() + y_.size());
 }
 
-void CvodePlant::Reset(const PlantState& initial) {
-  Eigen::Vector3d f;
-  Actuator actuator = actuator_;
-  Sensor sensor = sensor_;
-  const Eigen::VectorXd y = UnpackPlantState("CvodePlant::Reset", kName, initial,
-                                             static_cast<int>(y_.size()), &f, &actuator, &sensor);
-  if (!y.allFinite()) throw std::invalid_argument("CvodePlant::Reset: malformed state");
-  y_ = y;
-  tip_force_ = f;
-  actuator_ = actuator;
-  sensor_ = sensor;
-  command_ = actuator_.last_command();
-  time_ = initial.time_s;
+void CvodePlant::RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& /*tip_force*/) {
+  if (!own.allFinite()) throw std::invalid_argument("CvodePlant::Reset: malformed state");
+  y_ = own;
 }
 
 }  // namespace softmpc

@@ -24,43 +24,23 @@
 #include "model/arm_model.h"
 #include "plants/actuator.h"
 #include "plants/options.h"
-#include "plants/plant.h"
-#include "plants/sensor.h"
+#include "plants/plant_core.h"
 
 namespace softmpc {
 
-class CvodePlant final : public Plant {
+class CvodePlant final : public PlantCore {
  public:
   static constexpr const char* kName = "cvode";
 
   /// `controller_arm` is the controller's model; the plant's own arm is derived from it by
   /// options.mismatch. Throws std::invalid_argument / ConfigError on invalid options. The plant
-  /// starts at rest at q = 0 with zero pressures.
+  /// starts at rest at q = 0 with zero pressures. The tip force (SetTipForce) enters as
+  /// τ_ext = J_tipᵀ f.
   CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& options = {});
   ~CvodePlant() override;
   CvodePlant(const CvodePlant&) = delete;
   CvodePlant& operator=(const CvodePlant&) = delete;
 
-  void Reset(const PlantState& initial) override;
-  PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                       const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const override;
-  StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
-  const Measurement& Measure() override;
-  PlantState state() const override;
-  double time() const override { return time_; }
-  int num_segments() const override { return model_.num_segments(); }
-  const std::vector<Contact>& contacts() const override { return no_contacts_; }
-  std::string name() const override { return kName; }
-
-  /// External force on the tip (world frame, N), held until changed: τ_ext = J_tipᵀ f.
-  bool SetTipForce(const Eigen::Vector3d& force_n) override {
-    tip_force_ = force_n;
-    return true;
-  }
-  const Eigen::Vector3d& tip_force() const { return tip_force_; }
-
-  /// The plant's own (possibly mismatched) arm.
-  const ArmModel& model() const { return model_; }
   const CvodePlantOptions& options() const { return options_; }
   /// The true state.
   Eigen::Ref<const Eigen::VectorXd> q() const { return y_.head(model_.nq()); }
@@ -78,18 +58,20 @@ class CvodePlant final : public Plant {
 
  private:
   struct Cvode;
+  int OwnStateSize() const override { return static_cast<int>(y_.size()); }
+  std::vector<double> OwnState() const override;
+  std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                   const Eigen::Ref<const Eigen::VectorXd>& p) const override;
+  void RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) override;
+  StepStatus Advance(double dt) override;
+  void MeasureTruth(Measurement* truth) override;
   bool Integrate(double t0, double t1);
 
   CvodePlantOptions options_;
-  ArmModel model_;
   ArmData data_;
-  Actuator actuator_, actuator_backup_;  // backup: rollback on an integrator failure
-  Sensor sensor_;
+  Actuator actuator_backup_;  // rollback on an integrator failure
   std::unique_ptr<Cvode> cvode_;
-  double time_ = 0;
-  Eigen::VectorXd y_, y_backup_, delayed_, command_, tau_ext_, u_, ddq_;
-  Eigen::Vector3d tip_force_ = Eigen::Vector3d::Zero();
-  std::vector<Contact> no_contacts_;
+  Eigen::VectorXd y_, y_backup_, delayed_, tau_ext_, u_, ddq_;
   long rhs_evaluations_ = 0;
 };
 
