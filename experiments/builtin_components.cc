@@ -18,11 +18,10 @@
 #include "model/kinematics.h"
 #include "model/statics.h"
 #include "plants/actuator.h"
-#include "plants/bullet_plant.h"
-#include "plants/cvode_plant.h"
 #include "plants/estimator.h"
 #include "plants/mismatch.h"
 #include "plants/options.h"
+#include "plants/plant_factory.h"
 #endif
 
 namespace softmpc {
@@ -271,25 +270,11 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
                                          const std::string& source) {
   nlohmann::json o = plant.options;
   // Sections present as (possibly empty) mappings: the plants' reader mishandles absent ones.
-  for (const char* section : {"mismatch", "valves"})
+  for (const char* section : {"mismatch", "valves", "sensor"})
     o[section] = Section(source, o, "plant.options", section);
   // The run seed drives the sensor noise.
-  nlohmann::json sensor = Section(source, o, "plant.options", "sensor");
-  sensor["seed"] = seed;
-  o["sensor"] = sensor;
-  const std::string where = source + " (plant.options)";
-  if (plant.type == "cvode") {
-    const CvodePlantOptions opts = CvodePlantOptionsFromYaml(JsonToYaml(o), where);
-    return std::make_unique<CvodePlant>(arm, opts);
-  }
-  if (plant.type == "bullet") {
-    BulletPlantOptions opts = BulletPlantOptionsFromYaml(JsonToYaml(o), where);
-    opts.obstacles.insert(opts.obstacles.end(), obstacles.begin(), obstacles.end());
-    return std::make_unique<BulletPlant>(arm, opts);
-  }
-  throw ConfigError(
-      source, "plant.type",
-      fmt::format("unknown plant type '{}' (expected one of: cvode, bullet)", plant.type));
+  return MakePlant(plant.type, arm, JsonToYaml(o), obstacles, seed, source,
+                   source + " (plant.options)");
 }
 
 std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,

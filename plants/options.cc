@@ -140,11 +140,11 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
   return o;
 }
 
-void ResolveArmFile(const std::filesystem::path& options_file, MismatchOptions* m) {
+void ResolveArmFile(const std::filesystem::path& options_file, std::string* arm_file) {
   namespace fs = std::filesystem;
-  if (m->arm_file.empty() || fs::path(m->arm_file).is_absolute() || fs::exists(m->arm_file)) return;
-  fs::path candidate = options_file.parent_path() / m->arm_file;
-  if (fs::exists(candidate)) m->arm_file = candidate.string();
+  if (arm_file->empty() || fs::path(*arm_file).is_absolute() || fs::exists(*arm_file)) return;
+  fs::path candidate = options_file.parent_path() / *arm_file;
+  if (fs::exists(candidate)) *arm_file = candidate.string();
 }
 
 }  // namespace
@@ -292,16 +292,26 @@ EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::str
   return o;
 }
 
+YAML::Node LoadPlantOptionsYaml(const std::filesystem::path& file) {
+  YAML::Node node = LoadYamlFile(file);
+  // Looked at through a const view, which adds no keys. Only a scalar arm_file is resolved;
+  // anything else is left for the reader to refuse.
+  const YAML::Node& view = node;
+  if (!node.IsMap() || !view["mismatch"] || !view["mismatch"].IsMap()) return node;
+  const YAML::Node given = view["mismatch"]["arm_file"];
+  if (!given || !given.IsScalar()) return node;
+  std::string arm_file = given.as<std::string>();
+  ResolveArmFile(file, &arm_file);
+  if (arm_file != given.as<std::string>()) node["mismatch"]["arm_file"] = arm_file;
+  return node;
+}
+
 CvodePlantOptions LoadCvodePlantOptions(const std::filesystem::path& file) {
-  CvodePlantOptions o = CvodePlantOptionsFromYaml(LoadYamlFile(file), file.string());
-  ResolveArmFile(file, &o.mismatch);
-  return o;
+  return CvodePlantOptionsFromYaml(LoadPlantOptionsYaml(file), file.string());
 }
 
 BulletPlantOptions LoadBulletPlantOptions(const std::filesystem::path& file) {
-  BulletPlantOptions o = BulletPlantOptionsFromYaml(LoadYamlFile(file), file.string());
-  ResolveArmFile(file, &o.mismatch);
-  return o;
+  return BulletPlantOptionsFromYaml(LoadPlantOptionsYaml(file), file.string());
 }
 
 EstimatorOptions LoadEstimatorOptions(const std::filesystem::path& file) {

@@ -104,8 +104,10 @@ CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::s
 BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
 EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source);
 
-/// The same, from a file. A relative mismatch.arm_file is resolved against the file's directory
-/// when it does not exist relative to the working directory.
+/// A plant's options file as YAML, a relative mismatch.arm_file resolved against the file's
+/// directory when it does not exist relative to the working directory.
+YAML::Node LoadPlantOptionsYaml(const std::filesystem::path& file);
+/// The same, from a file (arm_file resolved as by LoadPlantOptionsYaml).
 CvodePlantOptions LoadCvodePlantOptions(const std::filesystem::path& file);
 BulletPlantOptions LoadBulletPlantOptions(const std::filesystem::path& file);
 EstimatorOptions LoadEstimatorOptions(const std::filesystem::path& file);

@@ -1,5 +1,6 @@
 softmpc_test(plants_unit_test
-  SOURCES actuator_test.cc estimator_test.cc options_test.cc plant_state_codec_test.cc sensor_test.cc
+  SOURCES actuator_test.cc estimator_test.cc options_test.cc plant_factory_test.cc
+          plant_state_codec_test.cc sensor_test.cc
   LIBS softmpc::plants softmpc::model yaml-cpp)
 softmpc_test(cvode_plant_test SOURCES cvode_plant_test.cc LIBS softmpc::plants softmpc::model)
 softmpc_test(bullet_plant_test SOURCES bullet_plant_test.cc LIBS softmpc::plants softmpc::model)
