@@ -19,6 +19,10 @@ namespace {
 // Caps Bullet puts on velocities and impulses, lifted so they never act.
 constexpr double kNoCap = 1e12;
 
+// Arm and obstacles are in separate collision groups, so links collide with obstacles only.
+constexpr int kArmGroup = btBroadphaseProxy::DefaultFilter;
+constexpr int kObstacleGroup = btBroadphaseProxy::StaticFilter;
+
 btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 // An annular plate about z as a compound of convex trapezoids, one per sector of kSectors. The
@@ -124,11 +128,23 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
       impl_(std::make_unique<Impl>()) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("BulletPlantOptions: " + why);
+  BuildLayout();
+  BuildWorld();
+  BuildMultiBody();
+  AddColliders();
+  AddObstacles();
+  SetUpDamping();
+  p_mid_ = Eigen::VectorXd::Zero(model_.num_chambers());
+  force_u_ = Eigen::VectorXd::Zero(model_.nu());
+  Reset(
+      RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
+}
+
+// The bodies and bending joints of the discretisation (file comment of bullet_plant.h).
+void BulletPlant::BuildLayout() {
   Impl& m = *impl_;
   const ArmParams& arm = model_.params();
   const int n = options_.links_per_segment;
-
-  // ---- layout ----
   int previous = -1;
   auto add_body = [&](int parent, bool spherical, int segment, double length, double mass,
                       double radius) {
@@ -159,18 +175,24 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
                         0.5 * seg.diameter_top_m);
     m.connector_of_segment.push_back(previous);
   }
+}
 
-  // ---- world ----
+void BulletPlant::BuildWorld() {
+  Impl& m = *impl_;
   m.config = std::make_unique<btDefaultCollisionConfiguration>();
   m.dispatcher = std::make_unique<btCollisionDispatcher>(m.config.get());
   m.broadphase = std::make_unique<btDbvtBroadphase>();
   m.solver = std::make_unique<btMultiBodyConstraintSolver>();
   m.world = std::make_unique<btMultiBodyDynamicsWorld>(m.dispatcher.get(), m.broadphase.get(),
                                                        m.solver.get(), m.config.get());
-  m.world->setGravity(btVector3(0, 0, -arm.gravity_mps2));
+  m.world->setGravity(btVector3(0, 0, -model_.params().gravity_mps2));
   m.world->getSolverInfo().m_numIterations = options_.solver_iterations;
+}
 
-  // ---- multibody ----
+// The chain of the layout as a fixed-base multibody, with Bullet's own damping, caps and
+// sleeping out of the way.
+void BulletPlant::BuildMultiBody() {
+  Impl& m = *impl_;
   const int nb = static_cast<int>(m.bodies.size());
   // The base is fixed; its mass and inertia do not enter the dynamics.
   m.mb = std::make_unique<btMultiBody>(nb, 1.0, btVector3(1, 1, 1), true, false);
@@ -200,21 +222,27 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.mb->setHasSelfCollision(false);
   m.mb->setUseGyroTerm(true);
   m.world->addMultiBody(m.mb.get());
+}
 
-  const int arm_group = btBroadphaseProxy::DefaultFilter;
-  const int obstacle_group = btBroadphaseProxy::StaticFilter;
-  for (int i = 0; i < nb; ++i) {
+// A capsule of its radius and length on every body of non-zero length.
+void BulletPlant::AddColliders() {
+  Impl& m = *impl_;
+  for (int i = 0; i < static_cast<int>(m.bodies.size()); ++i) {
     const Impl::Body& b = m.bodies[i];
     if (b.length <= 0) continue;
     auto shape = std::make_unique<btCapsuleShapeZ>(b.radius, b.length);
     auto col = std::make_unique<btMultiBodyLinkCollider>(m.mb.get(), i);
     col->setCollisionShape(shape.get());
     col->setActivationState(DISABLE_DEACTIVATION);
-    m.world->addCollisionObject(col.get(), arm_group, obstacle_group);
+    m.world->addCollisionObject(col.get(), kArmGroup, kObstacleGroup);
     m.mb->getLink(i).m_collider = col.get();
     m.shapes.push_back(std::move(shape));
     m.colliders.push_back(std::move(col));
   }
+}
+
+void BulletPlant::AddObstacles() {
+  Impl& m = *impl_;
   for (size_t k = 0; k < options_.obstacles.size(); ++k) {
     const Obstacle& o = options_.obstacles[k];
     std::unique_ptr<btCollisionShape> shape;
@@ -241,12 +269,15 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
     btRigidBody::btRigidBodyConstructionInfo info(0.0, motion, shape.get());
     auto body = std::make_unique<btRigidBody>(info);
     body->setUserIndex(static_cast<int>(k));
-    m.world->addRigidBody(body.get(), obstacle_group, arm_group);
+    m.world->addRigidBody(body.get(), kObstacleGroup, kArmGroup);
     m.shapes.push_back(std::move(shape));
     m.obstacles.push_back(std::move(body));
   }
+}
 
-  // ---- damping ----
+// The joint dampers' diagonal and the buffers of their implicit step (UpdateDampingFactor).
+void BulletPlant::SetUpDamping() {
+  Impl& m = *impl_;
   m.ndof = m.mb->getNumDofs();
   m.damping = Eigen::VectorXd::Zero(m.ndof);
   for (const Impl::Joint& j : m.joints) {
@@ -262,13 +293,8 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.v_damped = m.v;
   m.force_in = Eigen::VectorXd::Zero(6 + m.ndof);
   m.accel_out = Eigen::VectorXd::Zero(6 + m.ndof);
-  m.world_to_local.resize(nb + 1);
-  m.local_origin.resize(nb + 1);
-
-  p_mid_ = Eigen::VectorXd::Zero(model_.num_chambers());
-  force_u_ = Eigen::VectorXd::Zero(model_.nu());
-  Reset(
-      RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
+  m.world_to_local.resize(m.bodies.size() + 1);
+  m.local_origin.resize(m.bodies.size() + 1);
 }
 
 BulletPlant::~BulletPlant() = default;

@@ -68,6 +68,13 @@ class BulletPlant final : public PlantCore {
 
  private:
   struct Impl;
+  // Construction, in this order.
+  void BuildLayout();
+  void BuildWorld();
+  void BuildMultiBody();
+  void AddColliders();
+  void AddObstacles();
+  void SetUpDamping();
   int OwnStateSize() const override;
   std::vector<double> OwnState() const override;
   std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
