@@ -75,17 +75,20 @@ class BulletPlant final : public PlantCore {
   void AddColliders();
   void AddObstacles();
   void SetUpDamping();
+  // The own state: the bending joints' quaternions, then their angular velocities.
   int OwnStateSize() const override;
   std::vector<double> OwnState() const override;
   std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                    const Eigen::Ref<const Eigen::VectorXd>& p) const override;
   void RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) override;
+  // A step: equal substeps, each loads, Bullet's step, implicit damping, contacts.
   StepStatus Advance(double dt) override;
-  void MeasureTruth(Measurement* truth) override;
   void ApplyJointTorques(const Eigen::VectorXd& pressure);
   void UpdateDampingFactor(double h);
   void ApplyDamping();
   void CollectContacts();
+  // The measured frames: the far ends of the connectors.
+  void MeasureTruth(Measurement* truth) override;
   void SegmentEndFrames(std::vector<Eigen::Isometry3d>* frames) const;
 
   BulletPlantOptions options_;

@@ -58,14 +58,17 @@ class CvodePlant final : public PlantCore {
 
  private:
   struct Cvode;
+  // The own state: the ODE state y.
   int OwnStateSize() const override { return static_cast<int>(y_.size()); }
   std::vector<double> OwnState() const override;
   std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                    const Eigen::Ref<const Eigen::VectorXd>& p) const override;
   void RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) override;
+  // A step: CVODE restarted at the step's start and at every delayed command change, each piece
+  // integrated by Integrate(); rolled back on a failure.
   StepStatus Advance(double dt) override;
-  void MeasureTruth(Measurement* truth) override;
   bool Integrate(double t0, double t1);
+  void MeasureTruth(Measurement* truth) override;
 
   CvodePlantOptions options_;
   ArmData data_;
