@@ -1,7 +1,5 @@
 #include "plants/bullet_plant.h"
 
-#include "plants/plant_state_codec.h"
-
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -14,13 +12,16 @@
 #include <stdexcept>
 
 #include "model/actuation.h"
-#include "plants/mismatch.h"
 
 namespace softmpc {
 namespace {
 
 // Caps Bullet puts on velocities and impulses, lifted so they never act.
 constexpr double kNoCap = 1e12;
+
+// Arm and obstacles are in separate collision groups, so links collide with obstacles only.
+constexpr int kArmGroup = btBroadphaseProxy::DefaultFilter;
+constexpr int kObstacleGroup = btBroadphaseProxy::StaticFilter;
 
 btVector3 Bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
 
@@ -121,18 +122,29 @@ struct BulletPlant::Impl {
 };
 
 BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOptions& options)
-    : options_(options),
-      model_(PlantArmModel(controller_arm, options.mismatch)),
-      actuator_(ActuatorOptions::FromArm(model_.params(), options.valves)),
-      sensor_(options.sensor, model_.num_segments() + 1, model_.num_chambers(), 0),
+    : PlantCore("BulletPlant", kName, controller_arm, options.mismatch, options.valves,
+                options.sensor, /*has_truth=*/false),
+      options_(options),
       impl_(std::make_unique<Impl>()) {
   std::string why;
   if (!options_.IsValid(&why)) throw std::invalid_argument("BulletPlantOptions: " + why);
+  BuildLayout();
+  BuildWorld();
+  BuildMultiBody();
+  AddColliders();
+  AddObstacles();
+  SetUpDamping();
+  p_mid_ = Eigen::VectorXd::Zero(model_.num_chambers());
+  force_u_ = Eigen::VectorXd::Zero(model_.nu());
+  Reset(
+      RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
+}
+
+// The bodies and bending joints of the discretisation (file comment of bullet_plant.h).
+void BulletPlant::BuildLayout() {
   Impl& m = *impl_;
   const ArmParams& arm = model_.params();
   const int n = options_.links_per_segment;
-
-  // ---- layout ----
   int previous = -1;
   auto add_body = [&](int parent, bool spherical, int segment, double length, double mass,
                       double radius) {
@@ -163,18 +175,24 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
                         0.5 * seg.diameter_top_m);
     m.connector_of_segment.push_back(previous);
   }
+}
 
-  // ---- world ----
+void BulletPlant::BuildWorld() {
+  Impl& m = *impl_;
   m.config = std::make_unique<btDefaultCollisionConfiguration>();
   m.dispatcher = std::make_unique<btCollisionDispatcher>(m.config.get());
   m.broadphase = std::make_unique<btDbvtBroadphase>();
   m.solver = std::make_unique<btMultiBodyConstraintSolver>();
   m.world = std::make_unique<btMultiBodyDynamicsWorld>(m.dispatcher.get(), m.broadphase.get(),
                                                        m.solver.get(), m.config.get());
-  m.world->setGravity(btVector3(0, 0, -arm.gravity_mps2));
+  m.world->setGravity(btVector3(0, 0, -model_.params().gravity_mps2));
   m.world->getSolverInfo().m_numIterations = options_.solver_iterations;
+}
 
-  // ---- multibody ----
+// The chain of the layout as a fixed-base multibody, with Bullet's own damping, caps and
+// sleeping out of the way.
+void BulletPlant::BuildMultiBody() {
+  Impl& m = *impl_;
   const int nb = static_cast<int>(m.bodies.size());
   // The base is fixed; its mass and inertia do not enter the dynamics.
   m.mb = std::make_unique<btMultiBody>(nb, 1.0, btVector3(1, 1, 1), true, false);
@@ -204,21 +222,27 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.mb->setHasSelfCollision(false);
   m.mb->setUseGyroTerm(true);
   m.world->addMultiBody(m.mb.get());
+}
 
-  const int arm_group = btBroadphaseProxy::DefaultFilter;
-  const int obstacle_group = btBroadphaseProxy::StaticFilter;
-  for (int i = 0; i < nb; ++i) {
+// A capsule of its radius and length on every body of non-zero length.
+void BulletPlant::AddColliders() {
+  Impl& m = *impl_;
+  for (int i = 0; i < static_cast<int>(m.bodies.size()); ++i) {
     const Impl::Body& b = m.bodies[i];
     if (b.length <= 0) continue;
     auto shape = std::make_unique<btCapsuleShapeZ>(b.radius, b.length);
     auto col = std::make_unique<btMultiBodyLinkCollider>(m.mb.get(), i);
     col->setCollisionShape(shape.get());
     col->setActivationState(DISABLE_DEACTIVATION);
-    m.world->addCollisionObject(col.get(), arm_group, obstacle_group);
+    m.world->addCollisionObject(col.get(), kArmGroup, kObstacleGroup);
     m.mb->getLink(i).m_collider = col.get();
     m.shapes.push_back(std::move(shape));
     m.colliders.push_back(std::move(col));
   }
+}
+
+void BulletPlant::AddObstacles() {
+  Impl& m = *impl_;
   for (size_t k = 0; k < options_.obstacles.size(); ++k) {
     const Obstacle& o = options_.obstacles[k];
     std::unique_ptr<btCollisionShape> shape;
@@ -245,12 +269,15 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
     btRigidBody::btRigidBodyConstructionInfo info(0.0, motion, shape.get());
     auto body = std::make_unique<btRigidBody>(info);
     body->setUserIndex(static_cast<int>(k));
-    m.world->addRigidBody(body.get(), obstacle_group, arm_group);
+    m.world->addRigidBody(body.get(), kObstacleGroup, kArmGroup);
     m.shapes.push_back(std::move(shape));
     m.obstacles.push_back(std::move(body));
   }
+}
 
-  // ---- damping ----
+// The joint dampers' diagonal and the buffers of their implicit step (UpdateDampingFactor).
+void BulletPlant::SetUpDamping() {
+  Impl& m = *impl_;
   m.ndof = m.mb->getNumDofs();
   m.damping = Eigen::VectorXd::Zero(m.ndof);
   for (const Impl::Joint& j : m.joints) {
@@ -266,14 +293,8 @@ BulletPlant::BulletPlant(const ArmModel& controller_arm, const BulletPlantOption
   m.v_damped = m.v;
   m.force_in = Eigen::VectorXd::Zero(6 + m.ndof);
   m.accel_out = Eigen::VectorXd::Zero(6 + m.ndof);
-  m.world_to_local.resize(nb + 1);
-  m.local_origin.resize(nb + 1);
-
-  command_ = Eigen::VectorXd::Zero(model_.num_chambers());
-  p_mid_ = command_;
-  force_u_ = Eigen::VectorXd::Zero(model_.nu());
-  Reset(
-      RestState(Eigen::VectorXd::Zero(model_.nq()), Eigen::VectorXd::Zero(model_.num_chambers())));
+  m.world_to_local.resize(m.bodies.size() + 1);
+  m.local_origin.resize(m.bodies.size() + 1);
 }
 
 BulletPlant::~BulletPlant() = default;
@@ -419,15 +440,7 @@ void BulletPlant::CollectContacts() {
   }
 }
 
-StepStatus BulletPlant::Step(double dt,
-                             const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
-  if (!(dt > 0) || !std::isfinite(dt))
-    throw std::invalid_argument("BulletPlant::Step: dt must be > 0");
-  StepStatus status = StepStatus::kOk;
-  if (!actuator_.Sanitize(chamber_pressures, command_)) {
-    status = StepStatus::kCommandRejected;
-    command_ = actuator_.last_command();
-  }
+StepStatus BulletPlant::Advance(double dt) {
   actuator_.Command(time_, command_);
   Impl& m = *impl_;
   const int substeps = std::max(1, static_cast<int>(std::ceil(dt / options_.substep_s - 1e-9)));
@@ -452,31 +465,16 @@ StepStatus BulletPlant::Step(double dt,
   for (int i = 0; i < m.ndof; ++i) {
     if (!std::isfinite(vel[6 + i])) return StepStatus::kIntegratorFailure;
   }
-  return status;
+  return StepStatus::kOk;
 }
 
-const Measurement& BulletPlant::Measure() {
-  if (sensor_.Due(time_)) {
-    Measurement& t = sensor_.truth();
-    t.time_s = time_;
-    SegmentEndFrames(&t.frames);
-    t.chamber_pressures = actuator_.pressure();
-    sensor_.Sample();
-  }
-  return sensor_.measurement();
+void BulletPlant::MeasureTruth(Measurement* truth) {
+  SegmentEndFrames(&truth->frames);
+  truth->chamber_pressures = actuator_.pressure();
 }
 
-PlantState BulletPlant::RestState(
-    const Eigen::Ref<const Eigen::VectorXd>& q,
-    const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
-  const int nq = model_.nq(), nc = model_.num_chambers();
-  if (q.size() != nq || chamber_pressures.size() != nc) {
-    throw std::invalid_argument("BulletPlant::RestState: q must have " + std::to_string(nq) +
-                                " and pressures " + std::to_string(nc) + " entries");
-  }
-  if (!q.allFinite() || !chamber_pressures.allFinite()) {
-    throw std::invalid_argument("BulletPlant::RestState: non-finite q or pressures");
-  }
+std::vector<double> BulletPlant::OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                              const Eigen::Ref<const Eigen::VectorXd>& /*p*/) const {
   const int n = options_.links_per_segment;
   std::vector<double> v;
   for (const Impl::Joint& j : impl_->joints) {
@@ -492,14 +490,12 @@ PlantState BulletPlant::RestState(
     v.insert(v.end(), {quat.x(), quat.y(), quat.z(), quat.w()});
   }
   v.insert(v.end(), 3 * impl_->joints.size(), 0.0);  // velocities
-  Actuator actuator = actuator_;
-  actuator.Reset(0.0, chamber_pressures);
-  Sensor sensor = sensor_;
-  sensor.Reset();
-  return PackPlantState(kName, 0.0, std::move(v), Eigen::Vector3d::Zero(), actuator, sensor);
+  return v;
 }
 
-PlantState BulletPlant::state() const {
+int BulletPlant::OwnStateSize() const { return 7 * static_cast<int>(impl_->joints.size()); }
+
+std::vector<double> BulletPlant::OwnState() const {
   std::vector<double> v;
   for (const Impl::Joint& j : impl_->joints) {
     const btScalar* q = impl_->mb->getJointPosMultiDof(j.link);
@@ -509,34 +505,20 @@ PlantState BulletPlant::state() const {
     const btScalar* w = impl_->mb->getJointVelMultiDof(j.link);
     v.insert(v.end(), w, w + 3);
   }
-  return PackPlantState(kName, time_, std::move(v), tip_force_, actuator_, sensor_);
+  return v;
 }
 
-void BulletPlant::Reset(const PlantState& initial) {
-  if (initial.plant != kName) {
-    throw std::invalid_argument("BulletPlant::Reset: state written by plant '" + initial.plant +
-                                "'");
-  }
+void BulletPlant::RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) {
   Impl& m = *impl_;
   const int nj = static_cast<int>(m.joints.size());
-  if (initial.values.size() < 7 * nj + 3 || !initial.values.head(7 * nj + 3).allFinite() ||
-      !std::isfinite(initial.time_s)) {
-    throw std::invalid_argument("BulletPlant::Reset: malformed state");
-  }
-  Actuator actuator = actuator_;
-  Sensor sensor = sensor_;
-  int pos = 7 * nj + 3;
-  actuator.ReadState(initial.values, &pos);
-  sensor.ReadState(initial.values, &pos);
-  if (pos != initial.values.size())
+  if (!own.allFinite() || !tip_force.allFinite())
     throw std::invalid_argument("BulletPlant::Reset: malformed state");
   for (int i = 0; i < nj; ++i) {
-    Eigen::Vector4d qv = initial.values.segment<4>(4 * i);
+    Eigen::Vector4d qv = own.segment<4>(4 * i);
     if (!(qv.norm() > 0)) throw std::invalid_argument("BulletPlant::Reset: zero joint quaternion");
     if (std::abs(qv.norm() - 1) > 1e-9) qv.normalize();  // keep restored states bit-exact
     const double q[4] = {qv[0], qv[1], qv[2], qv[3]};
-    const double w[3] = {initial.values[4 * nj + 3 * i], initial.values[4 * nj + 3 * i + 1],
-                         initial.values[4 * nj + 3 * i + 2]};
+    const double w[3] = {own[4 * nj + 3 * i], own[4 * nj + 3 * i + 1], own[4 * nj + 3 * i + 2]};
     m.mb->setJointPosMultiDof(m.joints[i].link, q);
     m.mb->setJointVelMultiDof(m.joints[i].link, w);
   }
@@ -549,11 +531,6 @@ void BulletPlant::Reset(const PlantState& initial) {
                                                                    m.dispatcher.get());
     }
   }
-  tip_force_ = initial.values.segment<3>(7 * nj);
-  actuator_ = actuator;
-  sensor_ = sensor;
-  command_ = actuator_.last_command();
-  time_ = initial.time_s;
   contacts_.clear();
 }
 
