@@ -1,7 +1,8 @@
 // The controller lifecycle (MuJoCo MPC Planner style): configured and allocated once, then
-// Compute(observation, reference preview) → command, plus stats. An MPC step with the structured
-// back-end (solver.type rti or sqp) allocates nothing after its first
-// (tests/controllers/rti_closed_loop_test.cc); with Ipopt it does (Ipopt allocates). The
+// Compute(observation, reference preview) → command, plus stats; Prepare(next preview) between
+// steps. An MPC step (Compute and Prepare) with the structured back-end (solver.type rti or sqp)
+// allocates nothing after its first (tests/controllers/rti_closed_loop_test.cc); with Ipopt it
+// does (Ipopt allocates). The
 // quasi-static step allocates nothing after its first: its static-pressure solve runs in the
 // controller's StaticsWorkspace (model/statics.h; tests/controllers/allocation_test.cc).
 #pragma once
@@ -50,7 +51,9 @@ const char* ToString(SolveStatus status);
 struct ControllerStats {
   SolveStatus status = SolveStatus::kNotRun;
   int iterations = 0;
-  double solve_time_s = 0;          ///< whole Compute()
+  double solve_time_s = 0;          ///< whole Compute(): measurement to command
+  /// The last Prepare() (0 if it did nothing): the part of the step done between steps.
+  double prepare_time_s = 0;
   double model_time_s = 0;          ///< model update
   double discretize_time_s = 0;
   double dare_time_s = 0;
@@ -66,6 +69,12 @@ class Controller {
   virtual ~Controller() = default;
   virtual void Reset(const Observation& first) = 0;
   virtual const Command& Compute(const Observation& now, const ReferencePreview& ref) = 0;
+  /// Called between steps, after the command of Compute has been sent and before the next
+  /// measurement, with the preview the next Compute will get: work that needs no measurement
+  /// can be done here (real-time iteration's preparation phase), so that Compute, the latency
+  /// from measurement to command, is shorter. Optional for callers: a Compute that was not
+  /// prepared does all of it. Default: nothing.
+  virtual void Prepare(const ReferencePreview& next) { (void)next; }
   virtual const ControllerStats& stats() const = 0;
   virtual double period() const = 0;   ///< control period (s)
   virtual int horizon() const = 0;     ///< N (0 for controllers without a horizon)

@@ -54,6 +54,7 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   } else {
     tip_term_ = ocp_->Add(std::make_unique<TipTrackingTerm>(
         model, Eigen::Vector3d::Constant(w.tip), Eigen::Vector3d::Constant(w.tip_terminal)));
+    tip_term_->set_second_order(options.solver_type != "ipopt" && options.sqp.tip_second_order);
   }
   if (w.dq > 0)
     ocp_->Add(std::make_unique<VelocityRegularizationTerm>(Eigen::VectorXd::Constant(nq, w.dq)));
@@ -78,11 +79,11 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
     for (int i = 0; i < nu; ++i) ocp_->variable_scale[dims_.u_offset(k) + i] = options.solver.input_scale_pa;
   constraints_ = std::make_unique<MpcConstraintBuilder>(model, dims_, options.constraints);
   if (options.solver_type == "ipopt") {
-    solver_ = std::make_unique<IpoptSolver>(options.solver);
+    set_solver(std::make_unique<IpoptSolver>(options.solver));
   } else {
     SqpOptions sqp = options.sqp;
     sqp.type = options.solver_type;
-    solver_ = std::make_unique<SqpSolver>(sqp);
+    set_solver(std::make_unique<SqpSolver>(sqp));
   }
 
   const int nx = dims_.nx;
@@ -141,10 +142,18 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   }
   command_.pseudo_pressures.setZero(nu);
   command_.chamber_pressures.setZero(model.num_chambers());
+  x_pred_.setZero(nx);
+  prepare_observation_.tip.setConstant(NAN);  // Prepare: no tip measurement (offset held)
   set_obstacles(options.obstacles.centers);
 }
 
 MpcController::~MpcController() = default;
+
+void MpcController::set_solver(std::unique_ptr<OcpSolver> solver) {
+  solver_ = std::move(solver);
+  sqp_ = dynamic_cast<SqpSolver*>(solver_.get());
+  prepared_ = can_prepare_ = false;
+}
 
 void MpcController::set_obstacles(const std::vector<Eigen::Vector3d>& centers) {
   if (options_.obstacles.radii.size() != centers.size()) options_.obstacles.radii.clear();
@@ -194,6 +203,7 @@ void MpcController::set_joint_set(const JointSet& set) {
 void MpcController::Reset(const Observation& first) {
   stats_ = ControllerStats();
   have_plan_ = false;
+  prepared_ = can_prepare_ = false;
   steps_since_plan_ = 0;
   have_time_ = false;
   warm_ = OcpSolution();
@@ -341,16 +351,16 @@ void MpcController::UpdateDisturbance() {
   disturbance_->Update(x_meas_);
 }
 
-// Model update at the observed (q, q̇), linearisation and exact ZOH discretisation (with the
-// delay split), the measured state, and the disturbance estimate held in the prediction
-// model lm_ocp_. False: the model is not finite (the step falls back).
-bool MpcController::UpdatePrediction(const Observation& now) {
-  const int nq = model_.nq(), nu = dims_.nu;
+// Model update at (q, q̇) (the observed state, or with the split the state the plan predicts),
+// linearisation and exact ZOH discretisation (with the delay split). False: the model is not
+// finite (the step falls back).
+bool MpcController::UpdateModelAt(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                  const Eigen::Ref<const Eigen::VectorXd>& dq) {
   const auto t0 = Clock::now();
-  UpdateModel(model_, data_, now.q, now.dq);
+  UpdateModel(model_, data_, q, dq);
   const auto t1 = Clock::now();
-  // Linearise once at the observed state (with gravity's first-order term if configured), then
-  // hold over each needed sample time.
+  // Linearise once (with gravity's first-order term if configured), then hold over each needed
+  // sample time.
   Linearize(model_, data_, lin_ws_, &lm_c_);
   auto discretize = [&](double ts, LinearModel* out) {
     DiscretizeLinearized(lm_c_, ts, lin_ws_, out);
@@ -376,9 +386,15 @@ bool MpcController::UpdatePrediction(const Observation& now) {
     if (disturbance_) Ed_ = lm_.Ed;
   }
   if (disturbance_ && options_.pressure_states) EdA_.noalias() = Ed_ * model_.A();
-  const auto t2 = Clock::now();
   stats_.model_time_s = Seconds(t0, t1);
-  stats_.discretize_time_s = Seconds(t1, t2);
+  stats_.discretize_time_s = Seconds(t1, Clock::now());
+  return lm_.Ad.allFinite() && lm_.Bd.allFinite() && lm_.wd.allFinite() &&
+         (!disturbance_ || Ed_.allFinite());
+}
+
+// The measured state x_meas (q, q̇, and the measured pressures with pressure states).
+void MpcController::Measure(const Observation& now) {
+  const int nq = model_.nq(), nu = dims_.nu;
   x_meas_.head(nq) = now.q;
   x_meas_.segment(nq, nq) = now.dq;
   u_meas_valid_ = now.chamber_pressures.size() == model_.num_chambers() &&
@@ -388,12 +404,12 @@ bool MpcController::UpdatePrediction(const Observation& now) {
     ChamberToPseudo(model_, p_meas_, u_meas_);
   }
   if (options_.pressure_states) x_meas_.segment(2 * nq, nu) = u_meas_;
-  if (!lm_.Ad.allFinite() || !lm_.Bd.allFinite() || !lm_.wd.allFinite() ||
-      (disturbance_ && !Ed_.allFinite())) {
-    return false;
-  }
-  // Offset-free: correct the disturbance estimate with this measurement, hold d̂ over the
-  // horizon in the affine term.
+}
+
+// The prediction model lm_ocp_: lm_ with the disturbance estimate held over the horizon;
+// corrected with the measurement x_meas first if `update` (offset-free MPC).
+void MpcController::HoldDisturbance(bool update) {
+  const int nq = model_.nq(), nu = dims_.nu;
   lm_ocp_.Ad = lm_.Ad;
   lm_ocp_.Bd = lm_.Bd;
   lm_ocp_.wd = lm_.wd;
@@ -402,31 +418,30 @@ bool MpcController::UpdatePrediction(const Observation& now) {
     B1_ocp_ = B1_;
     Bsum_ocp_ = Bsum_;
   }
-  if (disturbance_) {
+  if (!disturbance_) return;
+  if (update) {
     UpdateDisturbance();
     if (options_.disturbance.filtered_velocity)
       x_meas_.segment(nq, nq) = disturbance_->state().segment(nq, nq);
-    // Hold θ̂ over the horizon: d̂ in the affine term, γ̂ on the inputs (pressure states: on the
-    // pressure columns of A_d, as E_d A diag(γ̂)).
-    const DisturbanceOptions& dopt = options_.disturbance;
-    wd_offset_.setZero();
-    if (dopt.has_force()) wd_offset_.noalias() = Ed_ * disturbance_->force();
-    lm_ocp_.wd += wd_offset_;
-    if (dopt.has_gain()) {
-      gain_diag_ = Eigen::VectorXd::Ones(nu) + disturbance_->gain();
-      if (options_.pressure_states) {
-        lm_ocp_.Ad.middleCols(2 * nq, nu).noalias() +=
-            EdA_ * disturbance_->gain().asDiagonal();
-      } else {
-        lm_ocp_.Bd = lm_.Bd * gain_diag_.asDiagonal();
-        if (delay_fraction_s_ > 0) {
-          B1_ocp_ = B1_ * gain_diag_.asDiagonal();
-          Bsum_ocp_ = lm_ocp_.Bd + B1_ocp_;
-        }
+  }
+  // Hold θ̂ over the horizon: d̂ in the affine term, γ̂ on the inputs (pressure states: on the
+  // pressure columns of A_d, as E_d A diag(γ̂)).
+  const DisturbanceOptions& dopt = options_.disturbance;
+  wd_offset_.setZero();
+  if (dopt.has_force()) wd_offset_.noalias() = Ed_ * disturbance_->force();
+  lm_ocp_.wd += wd_offset_;
+  if (dopt.has_gain()) {
+    gain_diag_ = Eigen::VectorXd::Ones(nu) + disturbance_->gain();
+    if (options_.pressure_states) {
+      lm_ocp_.Ad.middleCols(2 * nq, nu).noalias() += EdA_ * disturbance_->gain().asDiagonal();
+    } else {
+      lm_ocp_.Bd = lm_.Bd * gain_diag_.asDiagonal();
+      if (delay_fraction_s_ > 0) {
+        B1_ocp_ = B1_ * gain_diag_.asDiagonal();
+        Bsum_ocp_ = lm_ocp_.Bd + B1_ocp_;
       }
     }
   }
-  return true;
 }
 
 // The tracking term's reference (tip: the preview, shifted by the tip offset estimate; joint:
@@ -504,12 +519,18 @@ void MpcController::UpdateTubeGain() {
 
 // Constraints at the prediction model, warm start, solve, and the acceptance rules: solved (or
 // capped but feasible and moved) and inside its constraints. False: *fallback says why.
-bool MpcController::SolvePlan(SolveStatus& status, SolveStatus* fallback) {
+bool MpcController::SolvePlan(bool prepared, bool warm_shifted, SolveStatus& status,
+                              SolveStatus* fallback) {
   const auto t4 = Clock::now();
   constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_);
-  WarmStart();
+  if (warm_shifted) {
+    warm_.z.segment(0, dims_.nx) = x_meas_;  // shifted (and refined) by Prepare already
+  } else {
+    WarmStart();
+  }
   solution_ = warm_;
-  status = solver_->Solve(*ocp_, &solution_);
+  // Prepared: the feedback phase, one QP (full step) from the prepared point.
+  status = prepared ? sqp_->Solve(*ocp_, &solution_, 1) : solver_->Solve(*ocp_, &solution_);
   const auto t5 = Clock::now();
   stats_.solver_time_s = Seconds(t4, t5);
   stats_.iterations = solution_.iterations;
@@ -540,6 +561,7 @@ void MpcController::ApplyPlan(SolveStatus status) {
   const int N = dims_.horizon, nu = dims_.nu;
   warm_ = solution_;
   have_plan_ = true;
+  can_prepare_ = true;
   steps_since_plan_ = 0;
   for (int k = 0; k < N; ++k) plan_u_.col(k) = solution_.z.segment(dims_.u_offset(k), nu);
   u_nominal_ = plan_u_.col(0);
@@ -579,10 +601,17 @@ void MpcController::ApplyPlan(SolveStatus status) {
 
 const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
   const auto t0 = Clock::now();
+  bool prepared = prepared_;
+  const bool warm_shifted = prepared_;  // Prepare shifted (and refined) the warm start
+  prepared_ = can_prepare_ = false;     // ApplyPlan allows the next Prepare
   stats_.fallback = false;
   stats_.saturated = false;
   stats_.iterations = 0;
-  stats_.model_time_s = stats_.discretize_time_s = stats_.dare_time_s = stats_.solver_time_s = 0;
+  if (!prepared) {
+    stats_.model_time_s = stats_.discretize_time_s = stats_.dare_time_s = 0;
+    stats_.prepare_time_s = 0;
+  }
+  stats_.solver_time_s = 0;
   stats_.active_constraints = 0;
   // Every exit: the estimator's time update with the command sent, then the step's wall time.
   auto finish = [&](bool model_ok) -> const Command& {
@@ -596,23 +625,82 @@ const Command& MpcController::Compute(const Observation& now, const ReferencePre
   }
   have_time_ = true;
   last_time_ = now.time_s;
-  if (!UpdatePrediction(now)) {
+  // Prepared: the model and the tube gain are those at the plan's prediction of this state
+  // (Prepare), unless the measurement is too far from it; then, and unprepared, they are built
+  // here, at the measurement.
+  if (prepared && !NearPrediction(now)) prepared = false;
+  const bool model_ok = prepared || UpdateModelAt(now.q, now.dq);
+  Measure(now);
+  if (!model_ok) {
     Fallback(SolveStatus::kNumericalFailure);
     return finish(false);
   }
+  HoldDisturbance(true);
   if (!SetReference(now, ref)) {
     Fallback(SolveStatus::kInvalidInput);
     return finish(true);
   }
   if (initial_term_) initial_term_->measurement() = x_meas_;
-  UpdateTubeGain();
+  if (!prepared) UpdateTubeGain();
   SolveStatus status = SolveStatus::kNotRun, fallback = SolveStatus::kNotRun;
-  if (!SolvePlan(status, &fallback)) {
+  if (!SolvePlan(prepared, warm_shifted, status, &fallback)) {
     Fallback(fallback);
     return finish(true);
   }
   ApplyPlan(status);
   return finish(true);
+}
+
+// The prepared linearisation holds for a measurement within split_max_q_rad and
+// split_max_dq_radps of the state it was built at (per entry).
+bool MpcController::NearPrediction(const Observation& now) const {
+  const int nq = model_.nq();
+  for (int i = 0; i < nq; ++i) {
+    if (!(std::abs(now.q[i] - x_pred_[i]) <= options_.sqp.split_max_q_rad)) return false;
+    if (!(std::abs(now.dq[i] - x_pred_[nq + i]) <= options_.sqp.split_max_dq_radps)) return false;
+  }
+  return true;
+}
+
+// Real-time iteration's preparation: the next step's model linearised at the state the plan
+// predicts for it (x_1), its tube gain, and rti_iterations − 1 QPs on the problem predicted with
+// that state and the next preview, so that the next Compute is one QP from there. Only after a
+// step with an accepted plan; otherwise the next Compute does everything.
+void MpcController::Prepare(const ReferencePreview& next) {
+  prepared_ = false;
+  stats_.prepare_time_s = 0;
+  const bool fresh_plan = can_prepare_;
+  can_prepare_ = false;  // once per step: a second call would predict two steps ahead
+  if (!sqp_ || !options_.sqp.split || options_.solver_type != "rti" || !fresh_plan) return;
+  const auto t0 = Clock::now();
+  const int nq = model_.nq(), nx = dims_.nx;
+  x_pred_ = solution_.z.segment(dims_.x_offset(1), nx);
+  if (!x_pred_.allFinite() || !UpdateModelAt(x_pred_.head(nq), x_pred_.segment(nq, nq))) {
+    stats_.prepare_time_s = Seconds(t0, Clock::now());
+    return;  // the next Compute linearises at its measurement (and falls back if that fails)
+  }
+  // The predicted problem: the measurement taken to be x_1, the estimate held as it stands.
+  x_meas_ = x_pred_;
+  HoldDisturbance(false);
+  if (SetReference(prepare_observation_, next)) {
+    if (initial_term_) initial_term_->measurement() = x_meas_;
+    UpdateTubeGain();
+    const auto t1 = Clock::now();
+    constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_);
+    WarmStart();
+    const int qps = options_.sqp.rti_iterations - 1;
+    if (qps > 0) {
+      // Refine the warm start on the predicted problem; a failed QP leaves the shifted plan.
+      solution_ = warm_;
+      const SolveStatus st = sqp_->Solve(*ocp_, &solution_, qps);
+      if (Accepted(st) && solution_.z.allFinite()) warm_.z = solution_.z;
+      // The warm start of the next Compute is then warm_ as it stands (WarmStart does not shift
+      // it again: prepared_).
+    }
+    stats_.solver_time_s = Seconds(t1, Clock::now());
+    prepared_ = true;
+  }
+  stats_.prepare_time_s = Seconds(t0, Clock::now());
 }
 
 }  // namespace softmpc

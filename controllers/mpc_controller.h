@@ -13,6 +13,14 @@
 // step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A failed or capped
 // solve, a non-finite or stale observation, or a non-finite model falls back to the next input of
 // the last accepted plan ("plan") or the previous command ("hold"), counted in the stats.
+//
+// With rti and solver.split (real-time iteration's preparation/feedback phases), the caller calls
+// Prepare(next preview) between steps: the model is then linearised at the state the accepted
+// plan predicts for the next step, the tube gain found for it, and the first rti_iterations − 1
+// QPs solved on the problem predicted with that state; Compute takes the measurement (and the
+// estimator's correction) and solves one QP from there. Without a Prepare (or after a fallback)
+// Compute does the whole step as above; and so it does, at its measurement, when that is farther
+// from the prediction than solver.split_max_q_rad / split_max_dq_radps (a disturbance, a fault).
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -48,6 +56,9 @@ class MpcController : public Controller {
 
   void Reset(const Observation& first) override;
   const Command& Compute(const Observation& now, const ReferencePreview& ref) override;
+  /// solver.split (rti): the next step's model, tube gain and all but its last QP, on the
+  /// problem the plan predicts; the next Compute is then the feedback phase, one QP.
+  void Prepare(const ReferencePreview& next) override;
   const ControllerStats& stats() const override { return stats_; }
   double period() const override { return options_.period_s; }
   int horizon() const override { return options_.horizon; }
@@ -57,7 +68,7 @@ class MpcController : public Controller {
 
   const MpcOptions& options() const { return options_; }
   /// Replaces the back-end (e.g. a failing one in tests).
-  void set_solver(std::unique_ptr<OcpSolver> solver) { solver_ = std::move(solver); }
+  void set_solver(std::unique_ptr<OcpSolver> solver);
   /// Obstacle centres (obstacle_mpc); replaces those of the options. soft_mpc: recomputes the
   /// joint set for spheres of radius obstacles.radius (radii dropped unless sizes match).
   void set_obstacles(const std::vector<Eigen::Vector3d>& centers);
@@ -89,10 +100,14 @@ class MpcController : public Controller {
  private:
   bool ObservationValid(const Observation& now) const;
   // The steps of Compute, in order.
-  bool UpdatePrediction(const Observation& now);
+  bool UpdateModelAt(const Eigen::Ref<const Eigen::VectorXd>& q,
+                     const Eigen::Ref<const Eigen::VectorXd>& dq);
+  void Measure(const Observation& now);
+  void HoldDisturbance(bool update);
   bool SetReference(const Observation& now, const ReferencePreview& ref);
   void UpdateTubeGain();
-  bool SolvePlan(SolveStatus& status, SolveStatus* fallback);
+  bool NearPrediction(const Observation& now) const;
+  bool SolvePlan(bool prepared, bool warm_shifted, SolveStatus& status, SolveStatus* fallback);
   void ApplyPlan(SolveStatus status);
   void Fallback(SolveStatus status);
   void Finish(const Eigen::VectorXd& candidate);
@@ -102,7 +117,6 @@ class MpcController : public Controller {
   void PredictDisturbance(bool model_ok);
   /// Measurement update (after the deferred time update with measured pressures).
   void UpdateDisturbance();
-  /// Ad, Bd, wd over ts at the state of data_, with the gravity term linearised.
 
   ArmModel model_;
   MpcOptions options_;
@@ -113,6 +127,11 @@ class MpcController : public Controller {
   std::unique_ptr<Ocp> ocp_;
   std::unique_ptr<MpcConstraintBuilder> constraints_;
   std::unique_ptr<OcpSolver> solver_;
+  SqpSolver* sqp_ = nullptr;  ///< solver_ if it is the structured back-end
+  bool prepared_ = false;     ///< Prepare built this step's model, gain and warm start
+  bool can_prepare_ = false;  ///< the last Compute accepted a plan that Prepare may extend
+  Eigen::VectorXd x_pred_;    ///< x_1 of that plan: the state Prepare linearises at
+  Observation prepare_observation_;
   CommandLimiter limiter_;
   DareSolver dare_;
   DareResult dare_result_;

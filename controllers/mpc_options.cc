@@ -112,6 +112,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.input_delay_s = ValveInputDelay(model, true);   // `valves`: their dead time
     o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
     o.weights.du = 1e-10;        // 3e-11 chatters on the identified arm (docs/robustness.md)
+    o.sqp.tip_second_order = true;
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
     o.solver_type = "ipopt";  // the penalty is not convex (docs/solver.md)
@@ -120,7 +121,8 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else if (type == "soft_mpc") {
     o.joint_set_slack = true;
   } else if (type == "robust_mpc") {
-    o.sqp.rti_iterations = 2;  // one full step zig-zags on unreachable references (docs/solver.md)
+    // One Gauss-Newton step zig-zags where the tip cannot reach the reference (docs/solver.md).
+    o.sqp.tip_second_order = true;
     // The valves as the dead time they delay the command by on average (ValveInputDelay): a
     // prediction that has the input arrive at once re-plans against a lagging arm and
     // limit-cycles as soon as the plant is less damped or its valves slower.
@@ -377,6 +379,10 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     // Structured back-end (rti, sqp).
     s.Read("max_sqp_iterations", &o.sqp.max_iterations, 1, 1000);
     s.Read("rti_iterations", &o.sqp.rti_iterations, 1, 100);
+    s.Read("split", &o.sqp.split);
+    s.Read("split_max_q_rad", &o.sqp.split_max_q_rad, Positive(10.0));
+    s.Read("split_max_dq_radps", &o.sqp.split_max_dq_radps, Positive(1000.0));
+    s.Read("tip_second_order", &o.sqp.tip_second_order);
     s.Read("step_tolerance", &o.sqp.step_tolerance, {0.0, 1.0, true, true});
     s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "model/kinematics.h"
 
@@ -15,6 +16,16 @@ void TipTrackingTerm::Setup(const OcpDims& dims) {
   OcpTerm::Setup(dims);
   reference_.assign(dims.horizon + 1, Eigen::Vector3d::Zero());
   WJ_.resize(3, dims.nq);
+  J0_.resize(3, dims.nq);
+  H2_.resize(dims.nq, dims.nq);
+  qh_.resize(dims.nq);
+  if (dims.nq <= 32) eig_ = Eigen::SelfAdjointEigenSolver<SmallMatrix>(dims.nq);
+}
+
+void TipTrackingTerm::set_second_order(bool on) {
+  if (on && model_.nq() > 32)
+    throw std::invalid_argument("tip_second_order: at most 32 curvatures (16 sections)");
+  second_order_ = on;
 }
 
 bool TipTrackingTerm::SetReference(const ReferencePreview& preview) {
@@ -38,6 +49,34 @@ double TipTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>&
   if (hess) {
     WJ_.noalias() = Qd.asDiagonal() * data_.tip_jacobian;
     hess->topLeftCorner(nq, nq).noalias() += 2.0 * data_.tip_jacobian.transpose() * WJ_;
+  }
+  if (hess && second_order_) {
+    // Σ_i (Qe)_i ∇²E_i, column j = (J(q + h e_j) − J(q − h e_j))ᵀ Qe / 2h.
+    const double h = 1e-5;
+    J0_ = data_.tip_jacobian;
+    for (int j = 0; j < nq; ++j) {
+      qh_ = w.head(nq);
+      qh_[j] += h;
+      Kinematics(model_, data_, qh_);
+      H2_.col(j).noalias() = data_.tip_jacobian.transpose() * Qe;
+      qh_[j] -= 2 * h;
+      Kinematics(model_, data_, qh_);
+      H2_.col(j).noalias() -= data_.tip_jacobian.transpose() * Qe;
+      H2_.col(j) /= 2 * h;
+    }
+    data_.tip_jacobian = J0_;
+    for (int i = 0; i < nq; ++i)
+      for (int j = 0; j < i; ++j) H2_(i, j) = H2_(j, i) = 0.5 * (H2_(i, j) + H2_(j, i));
+    eig_.compute(H2_);
+    if (eig_.info() == Eigen::Success) {
+      const auto& V = eig_.eigenvectors();
+      const auto& l = eig_.eigenvalues();
+      for (int i = 0; i < nq; ++i) {
+        if (!(l[i] > 0)) continue;
+        for (int a = 0; a < nq; ++a)
+          for (int b = 0; b < nq; ++b) (*hess)(a, b) += 2.0 * l[i] * V(a, i) * V(b, i);
+      }
+    }
   }
   return e.dot(Qe);
 }

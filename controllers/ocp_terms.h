@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,13 @@ class TipTrackingTerm : public OcpTerm {
   /// r_k = points[min(k, size − 1)], k = 0..N. Returns false for an empty or non-finite preview.
   bool SetReference(const ReferencePreview& preview);
   const std::vector<Eigen::Vector3d>& reference() const { return reference_; }
+  /// Adds to the Gauss-Newton Hessian the PSD part of the second-order term the Gauss-Newton
+  /// model drops, 2 Π₊(Σ_i (Qe)_i ∇²E_i), ∇²E_i by central differences of the tip Jacobian. It
+  /// matters where the tip cannot reach the reference (e large): there the dropped term adds
+  /// curvature, and a Gauss-Newton step overshoots. Never less curvature than Gauss-Newton.
+  /// Throws std::invalid_argument for more than 32 curvatures.
+  void set_second_order(bool on);
+  bool second_order() const { return second_order_; }
 
  private:
   ArmModel model_;
@@ -35,6 +43,13 @@ class TipTrackingTerm : public OcpTerm {
   Eigen::Vector3d q_diag_, q_terminal_diag_;
   std::vector<Eigen::Vector3d> reference_;
   Eigen::MatrixXd WJ_;
+  bool second_order_ = false;
+  /// nq ≤ 32 (16 sections): the eigen solver's storage is then fixed (no allocation per step).
+  using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 32, 32>;
+  Eigen::MatrixXd J0_;
+  SmallMatrix H2_;  ///< the second-order term (nq × nq)
+  Eigen::VectorXd qh_;
+  Eigen::SelfAdjointEigenSolver<SmallMatrix> eig_;
 };
 
 /// Joint-space tracking (q_k − q_ref,k)ᵀ W (q_k − q_ref,k), W_N at k = N. Exact Hessian.

@@ -329,6 +329,11 @@ void SqpSolver::ShiftConstraints() {
 }
 
 SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
+  return Solve(ocp, solution,
+               options_.type == "rti" ? options_.rti_iterations : options_.max_iterations);
+}
+
+SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
   const auto t0 = Clock::now();
   build_time_s_ = qp_time_s_ = 0;
   sqp_iterations_ = 0;
@@ -357,7 +362,7 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution) {
   if (solution->z.size() == nz && solution->z.allFinite()) z_ = solution->z;
   else z_.setZero();
   const bool rti = options_.type == "rti";
-  const int max_qps = rti ? options_.rti_iterations : options_.max_iterations;
+  if (max_qps < 1) return finish(SolveStatus::kInvalidInput);
   SolveStatus status = SolveStatus::kIterationLimit;
   bool qp_ended = false;  // a QP that did not solve ended the iteration
   int qp_iterations = 0;

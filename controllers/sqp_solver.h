@@ -42,7 +42,18 @@ namespace softmpc {
 struct SqpOptions {
   std::string type = "rti";         ///< "rti" (one QP per call) or "sqp" (to convergence)
   int max_iterations = 30;          ///< sqp: cap on the QPs per call
-  int rti_iterations = 1;           ///< rti: QPs per call (the first a full step)
+  int rti_iterations = 1;           ///< rti: QPs per step (the first a full step)
+  /// rti: real-time iteration's two phases. The controller prepares the next step between steps
+  /// (model, tube gain and rti_iterations − 1 QPs on the problem predicted from the plan); the
+  /// step itself, once the measurement arrives, is one QP (mpc_controller.h).
+  bool split = true;
+  /// rti split: the step re-linearises at its measurement when that is farther than these from
+  /// the prediction the preparation used (per entry; rad, rad/s).
+  double split_max_q_rad = 0.05;
+  double split_max_dq_radps = 1.0;
+  /// The tip-tracking term's QP model with the PSD part of its second-order term added to
+  /// Gauss-Newton (TipTrackingTerm::set_second_order).
+  bool tip_second_order = false;
   double step_tolerance = 1e-9;     ///< sqp: converged when ‖Δy‖∞ ≤ this (scaled variables)
   /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
   double cost_tolerance = 1e-12;
@@ -54,6 +65,8 @@ class SqpSolver : public OcpSolver {
  public:
   explicit SqpSolver(const SqpOptions& options = {});
   SolveStatus Solve(Ocp& ocp, OcpSolution* solution) override;
+  /// Solve with this many QPs (rti: the first a full step, the rest line-searched; sqp: a cap).
+  SolveStatus Solve(Ocp& ocp, OcpSolution* solution, int max_qps);
   std::string name() const override { return options_.type; }
   const SqpOptions& options() const { return options_; }
 

@@ -159,6 +159,13 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
                        &failure);
     }
     row.contacts = contacts;
+    // Between steps: the controller prepares the next one (real-time iteration's preparation)
+    // with the preview it will get.
+    if (ok && k + 1 < steps) {
+      for (std::size_t j = 0; j < preview.points.size(); ++j)
+        preview.points[j] = reference.At(t + (j + 1) * T);
+      controller.Prepare(preview);
+    }
     log.rows.push_back(std::move(row));
     result.end_time_s = static_cast<double>(k + 1) * T;
     if (!ok) {

@@ -2,9 +2,11 @@
 // poses, not of one repeated problem: the default circle (radius 0.1 m at z = −0.26 m, 10 s per
 // turn) and the paper's unreachable square (0.24 m side at z = −0.24 m, 20 s per turn: its
 // corners keep the pressure limits active), at 15 Hz, horizons N = 7, 15, 30, 50, each MPC with
-// both back-ends in the same run (solver:ipopt, solver:rti), so that their ratio is measured on
-// the same machine state. Counters (ms): p50, p99, max of the whole Compute() (wall clock); means
-// of its split into model update, discretisation, DARE and solver; solver iterations per step
+// both back-ends in the same run (rti:0 Ipopt, rti:1 rti, rti:2 rti split into its preparation
+// between steps and its feedback), so that their ratio is measured on the same machine state.
+// Counters (ms): p50, p99, max of Compute() (wall clock: measurement to command); prepare_p99 of
+// Prepare() and step_p50/p99/max of a whole step (its Compute plus the Prepare before it); means
+// of the split into model update, discretisation, DARE and solver; solver iterations per step
 // (mean, max); the run's tracking RMSE (mm) and fallback count.
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
@@ -64,9 +66,19 @@ void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmMod
     for (double x : v) s += x;
     return v.empty() ? 0 : s / v.size();
   };
+  // With a preparation phase, step k's work is Compute(k) plus the Prepare before it.
+  std::vector<double> prepare, whole = total;
+  for (std::size_t k = 0; k < r.prepare_times_s.size(); ++k) {
+    prepare.push_back(r.prepare_times_s[k]);
+    if (k + 1 < whole.size()) whole[k + 1] += r.prepare_times_s[k];
+  }
   state.counters["p50_ms"] = Quantile(total, 0.5) * 1e3;
   state.counters["p99_ms"] = Quantile(total, 0.99) * 1e3;
   state.counters["max_ms"] = Quantile(total, 1.0) * 1e3;
+  state.counters["prepare_p99_ms"] = Quantile(prepare, 0.99) * 1e3;
+  state.counters["step_p50_ms"] = Quantile(whole, 0.5) * 1e3;
+  state.counters["step_p99_ms"] = Quantile(whole, 0.99) * 1e3;
+  state.counters["step_max_ms"] = Quantile(whole, 1.0) * 1e3;
   state.counters["model_ms"] = mean(model_t) * 1e3;
   state.counters["discretize_ms"] = mean(disc) * 1e3;
   state.counters["dare_ms"] = mean(dare) * 1e3;
@@ -86,11 +98,13 @@ const ArmModel& Sopra() {
   return model;
 }
 
-// range(0): N; range(1): 0 ipopt, 1 rti; range(2): 0 circle, 1 square.
+// range(0): N; range(1): 0 ipopt, 1 rti, 2 rti with its preparation phase between steps
+// (solver.split); range(2): 0 circle, 1 square.
 void BM_Mpc(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
   o.horizon = static_cast<int>(state.range(0));
   o.solver_type = state.range(1) == 0 ? "ipopt" : "rti";
+  o.sqp.split = state.range(1) == 2;
   if (type == "obstacle_mpc" || type == "soft_mpc")
     o.obstacles.centers = {Eigen::Vector3d(0.0, 0.1, -0.26)};
   if (type == "soft_mpc") {
@@ -111,7 +125,7 @@ void BM_QuasiStatic(benchmark::State& state) {
 void Horizons(benchmark::internal::Benchmark* b) {
   for (int square : {0, 1})
     for (int n : {7, 15, 30, 50})
-      for (int solver : {0, 1}) b->Args({n, solver, square});
+      for (int solver : {0, 1, 2}) b->Args({n, solver, square});
   b->ArgNames({"N", "rti", "square"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 

@@ -41,9 +41,15 @@ solver:
                                 #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
-  rti_iterations: 2             # rti: QPs per step (the first a full step, then sqp's line search);
-                                #   2: one full Gauss-Newton step jitters where the tip cannot reach
-                                #   the reference (the square's edges, docs/solver.md)
+  rti_iterations: 1             # rti: QPs per step (the first a full step, then sqp's line search)
+  split: true                   # rti: prepare the next step between steps (model, tube gain, all
+                                #   but the last QP at the plan's prediction); the step itself is
+                                #   then one QP from the measurement (docs/solver.md)
+  split_max_q_rad: 0.05         # rti split: a measurement farther than this from the prediction
+  split_max_dq_radps: 1.0       #   (per entry) is linearised at itself, unprepared
+  tip_second_order: true        # rti / sqp: the tip cost's QP model adds the curvature Gauss-Newton
+                                #   drops (its PSD part); without it one full step zig-zags where
+                                #   the tip cannot reach the reference (the square's edges)
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
   qp_max_iterations: 50         # interior-point iterations per QP

@@ -245,6 +245,13 @@ LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
     if (status != StepStatus::kOk)
       throw std::runtime_error("RunLoop: plant step " + std::to_string(k) + " returned status " +
                                std::to_string(static_cast<int>(status)));
+    // Between steps, as the runner does: the controller prepares the next one.
+    if (options.prepare && k + 1 < steps) {
+      preview.points.clear();
+      for (int j = 0; j <= N; ++j) preview.points.push_back(options.reference(t + (j + 1) * T));
+      controller.Prepare(preview);
+    }
+    result.prepare_times_s.push_back(options.prepare ? controller.stats().prepare_time_s : 0.0);
   }
   result.steps = steps;
   result.rmse_m = count ? std::sqrt(sq / count) : 0;

@@ -85,6 +85,8 @@ struct LoopOptions {
   const ArmModel* plant_arm = nullptr;
   /// Constant external force on the tip (N, world; plants that support it).
   Eigen::Vector3d tip_force = Eigen::Vector3d::Zero();
+  /// Call Controller::Prepare between steps with the next preview, as the runner does.
+  bool prepare = true;
 };
 
 struct LoopResult {
@@ -96,7 +98,8 @@ struct LoopResult {
   int steps = 0;
   int inadmissible_commands = 0;   ///< non-finite, outside hexagon / [0, p_max], or rate
   long fallbacks = 0;
-  std::vector<double> solve_times_s;
+  std::vector<double> solve_times_s;    ///< Compute (measurement to command), per step
+  std::vector<double> prepare_times_s;  ///< the Prepare after it (0: none)
   std::vector<Eigen::Vector3d> tips;
   double p50_solve_s() const;
   double max_solve_s() const;

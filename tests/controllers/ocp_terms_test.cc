@@ -235,6 +235,64 @@ TEST(TermTest, TrackingValueIsTheWeightedTipError) {
   EXPECT_FALSE(term.SetReference(p));
 }
 
+// The tip term's second-order model: the Gauss-Newton Hessian plus the PSD part of what
+// Gauss-Newton drops. Checked against the exact Hessian by central differences of the exact
+// gradient (independent of the term's own differences of the Jacobian): the added part is the PSD
+// projection of (exact − Gauss-Newton), value and gradient are unchanged, and on a reference the
+// tip cannot reach the dropped part is not small (the case it is for).
+TEST(TermTest, TipSecondOrderModelAddsThePsdPartOfTheDroppedCurvature) {
+  const ArmModel model = Sopra();
+  OcpDims dims;
+  dims.horizon = 3, dims.nq = 4, dims.nx = 8, dims.nu = 4;
+  TipTrackingTerm gn(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(500, 300, 700));
+  TipTrackingTerm so(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(500, 300, 700));
+  gn.Setup(dims);
+  so.Setup(dims);
+  so.set_second_order(true);
+  ReferencePreview far;
+  far.points = {Eigen::Vector3d(0.25, -0.1, -0.1)};  // far outside the workspace
+  ASSERT_TRUE(gn.SetReference(far));
+  ASSERT_TRUE(so.SetReference(far));
+  const int nw = dims.node_size(), nq = dims.nq;
+  for (const Eigen::Vector4d q : {Eigen::Vector4d(0.3, -0.2, 0.4, 0.1),
+                                  Eigen::Vector4d(-0.5, 0.6, 0.2, -0.3)}) {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(nw);
+    w.head(4) = q;
+    Eigen::VectorXd g_gn = Eigen::VectorXd::Zero(nw), g_so = g_gn;
+    Eigen::MatrixXd H_gn = Eigen::MatrixXd::Zero(nw, nw), H_so = H_gn;
+    const double v_gn = gn.Evaluate(1, w, &g_gn, &H_gn);
+    const double v_so = so.Evaluate(1, w, &g_so, &H_so);
+    EXPECT_EQ(v_gn, v_so);
+    EXPECT_EQ((g_gn - g_so).cwiseAbs().maxCoeff(), 0.0);
+    // Exact Hessian: central differences of the (exact) gradient.
+    Eigen::MatrixXd H(nq, nq);
+    const double h = 1e-6;
+    for (int j = 0; j < nq; ++j) {
+      Eigen::VectorXd wp = w, wm = w, gp = Eigen::VectorXd::Zero(nw), gm = gp;
+      wp[j] += h;
+      wm[j] -= h;
+      gn.Evaluate(1, wp, &gp, nullptr);
+      gn.Evaluate(1, wm, &gm, nullptr);
+      H.col(j) = (gp - gm).head(nq) / (2 * h);
+    }
+    H = 0.5 * (H + H.transpose()).eval();
+    const Eigen::MatrixXd dropped = H - H_gn.topLeftCorner(nq, nq);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(dropped);
+    const Eigen::MatrixXd psd = es.eigenvectors() *
+                                es.eigenvalues().cwiseMax(0.0).asDiagonal() *
+                                es.eigenvectors().transpose();
+    const double scale = H.cwiseAbs().maxCoeff();
+    EXPECT_GT(dropped.cwiseAbs().maxCoeff(), 0.05 * scale);  // not a Gauss-Newton-exact case
+    EXPECT_LT((H_so.topLeftCorner(nq, nq) - H_gn.topLeftCorner(nq, nq) - psd).cwiseAbs().maxCoeff(),
+              1e-5 * scale);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> added(H_so.topLeftCorner(nq, nq) -
+                                                         H_gn.topLeftCorner(nq, nq));
+    EXPECT_GE(added.eigenvalues().minCoeff(), -1e-8 * scale);  // never less than Gauss-Newton
+    // Only the q block changes.
+    EXPECT_EQ((H_so - H_gn).rightCols(nw - nq).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 // The assembled problem: cost gradient vs finite differences over all of z (with every term), and
 // the Hessian of an exact-Hessian problem vs finite differences of the gradient (checks the
 // overlapping u_{k−1} blocks and that u_{−1}, u_N derivatives are dropped).
