@@ -1,0 +1,26 @@
+// Internal to the scenario and suite readers (not part of the public API): the helpers more
+// than one of their files uses, each defined in the file named above it.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+
+#include "experiments/reference.h"
+#include "experiments/scenario.h"
+
+namespace softmpc {
+
+class ConfigReader;
+
+namespace scenario_internal {
+
+// scenario_paths.cc
+std::string ResolvePath(const std::string& path, const std::string& relative_to,
+                        const PathResolver& resolve);
+std::string NotFound(const std::string& what, const std::string& path,
+                     const std::string& relative_to);
+
+}  // namespace scenario_internal
+}  // namespace softmpc
