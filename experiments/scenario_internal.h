@@ -22,5 +22,11 @@ std::string ResolvePath(const std::string& path, const std::string& relative_to,
 std::string NotFound(const std::string& what, const std::string& path,
                      const std::string& relative_to);
 
+// reference_io.cc
+nlohmann::json Vec(const Eigen::Vector3d& v);
+ReferenceSpec ParseReference(const ConfigReader& r, const nlohmann::json& node,
+                             const std::string& path);
+nlohmann::json ReferenceToJson(const ReferenceSpec& s);
+
 }  // namespace scenario_internal
 }  // namespace softmpc

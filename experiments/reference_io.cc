@@ -1,0 +1,114 @@
+// A scenario's `reference` as data: ParseReference reads and checks the mapping (circle,
+// square, figure8, steps, hold), ReferenceToJson writes it back; Vec writes a point.
+#include "experiments/scenario_internal.h"
+
+#include <set>
+#include <string>
+
+#include "experiments/config_reader.h"
+
+namespace softmpc {
+
+using nlohmann::json;
+
+namespace scenario_internal {
+
+json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std::string& path) {
+  if (!node.is_object()) r.Fail(path, "expected a mapping");
+  ReferenceSpec s;
+  const std::string type = r.Choice(r.Require(node, path, "type"), r.Join(path, "type"),
+                                    {"circle", "square", "figure8", "steps", "hold"});
+  auto key = [&](const std::string& k) { return r.Join(path, k); };
+  auto req = [&](const std::string& k) -> const json& { return r.Require(node, path, k); };
+  auto common_path_keys = [&]() {
+    s.centre_m = r.Vector3(req("centre_m"), key("centre_m"));
+    s.period_s = r.Positive(req("period_s"), key("period_s"));
+    if (r.Has(node, "turns")) s.turns = r.Positive(node.at("turns"), key("turns"));
+  };
+  std::set<std::string> keys{"type", "clockwise", "start_s"};
+  if (type == "circle") {
+    s.type = ReferenceType::kCircle;
+    keys.insert({"centre_m", "radius_m", "period_s", "turns", "start_angle_deg"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.radius_m = r.Positive(req("radius_m"), key("radius_m"));
+    if (r.Has(node, "start_angle_deg"))
+      s.start_angle_deg = r.Number(node.at("start_angle_deg"), key("start_angle_deg"));
+  } else if (type == "square") {
+    s.type = ReferenceType::kSquare;
+    keys.insert({"centre_m", "side_m", "period_s", "turns"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.side_m = r.Positive(req("side_m"), key("side_m"));
+  } else if (type == "figure8") {
+    s.type = ReferenceType::kFigure8;
+    keys.insert({"centre_m", "width_m", "height_m", "period_s", "turns"});
+    r.CheckKeys(node, path, keys);
+    common_path_keys();
+    s.width_m = r.Positive(req("width_m"), key("width_m"));
+    s.height_m = r.Positive(req("height_m"), key("height_m"));
+  } else if (type == "steps") {
+    s.type = ReferenceType::kSteps;
+    keys.insert({"points", "hold_s"});
+    r.CheckKeys(node, path, keys);
+    const json& pts = req("points");
+    if (!pts.is_array() || pts.empty())
+      r.Fail(key("points"), "expected a non-empty list of [x, y, z]");
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      s.points.push_back(r.Vector3(pts[i], r.Index(key("points"), i)));
+    s.hold_s = r.Positive(req("hold_s"), key("hold_s"));
+  } else {
+    s.type = ReferenceType::kHold;
+    keys.insert({"point"});
+    r.CheckKeys(node, path, keys);
+    s.point = r.Vector3(req("point"), key("point"));
+  }
+  if (r.Has(node, "clockwise")) s.clockwise = r.Bool(node.at("clockwise"), key("clockwise"));
+  if (r.Has(node, "start_s")) s.start_s = r.NonNegative(node.at("start_s"), key("start_s"));
+  return s;
+}
+
+json ReferenceToJson(const ReferenceSpec& s) {
+  json j{{"type", ReferenceTypeName(s.type)}};
+  switch (s.type) {
+    case ReferenceType::kCircle:
+      j["centre_m"] = Vec(s.centre_m);
+      j["radius_m"] = s.radius_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      j["start_angle_deg"] = s.start_angle_deg;
+      break;
+    case ReferenceType::kSquare:
+      j["centre_m"] = Vec(s.centre_m);
+      j["side_m"] = s.side_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      break;
+    case ReferenceType::kFigure8:
+      j["centre_m"] = Vec(s.centre_m);
+      j["width_m"] = s.width_m;
+      j["height_m"] = s.height_m;
+      j["period_s"] = s.period_s;
+      j["turns"] = s.turns;
+      break;
+    case ReferenceType::kSteps: {
+      json pts = json::array();
+      for (const auto& p : s.points) pts.push_back(Vec(p));
+      j["points"] = pts;
+      j["hold_s"] = s.hold_s;
+      break;
+    }
+    case ReferenceType::kHold:
+      j["point"] = Vec(s.point);
+      break;
+  }
+  j["clockwise"] = s.clockwise;
+  j["start_s"] = s.start_s;
+  return j;
+}
+
+}  // namespace scenario_internal
+
+}  // namespace softmpc
