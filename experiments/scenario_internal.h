@@ -28,5 +28,14 @@ ReferenceSpec ParseReference(const ConfigReader& r, const nlohmann::json& node,
                              const std::string& path);
 nlohmann::json ReferenceToJson(const ReferenceSpec& s);
 
+// scenario.cc
+extern const std::set<std::string> kScenarioKeys;
+
+// scenario_overrides.cc
+void CheckSettableKey(const ConfigReader& r, const std::string& path, const std::string& key,
+                      const std::set<std::string>& refused, const std::string& who);
+void SetDottedKey(nlohmann::json* doc, const std::string& path, const nlohmann::json& value,
+                  const ConfigReader& r, const std::string& key);
+
 }  // namespace scenario_internal
 }  // namespace softmpc
