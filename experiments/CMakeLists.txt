@@ -7,8 +7,8 @@ add_custom_target(softmpc_git_revision
   COMMENT "Recording the git revision")
 
 set(experiments_sources config_reader.cc scenario.cc scenario_paths.cc scenario_overrides.cc
-    reference.cc reference_io.cc run_log.cc runner.cc metrics.cc output.cc suite_runner.cc
-    builtin_components.cc work_limits.cc faults.cc loop_monitor.cc)
+    reference.cc reference_io.cc suite_config.cc run_log.cc runner.cc metrics.cc output.cc
+    suite_runner.cc builtin_components.cc work_limits.cc faults.cc loop_monitor.cc)
 set(experiments_private_deps yaml-cpp fmt::fmt)
 # The real plants and controllers, when this build has them.
 foreach(lib plants controllers)

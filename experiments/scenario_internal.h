@@ -29,6 +29,7 @@ ReferenceSpec ParseReference(const ConfigReader& r, const nlohmann::json& node,
 nlohmann::json ReferenceToJson(const ReferenceSpec& s);
 
 // scenario.cc
+void CheckName(const ConfigReader& r, const std::string& name, const std::string& path);
 extern const std::set<std::string> kScenarioKeys;
 
 // scenario_overrides.cc

@@ -1,0 +1,286 @@
+// Suites: LoadSuite (scenarios, controllers, plants and their arms, seeds, sweep, overrides)
+// and ExpandSuite, every combination as a validated run with its id; SweepLabel,
+// IsValidRunId, SingleRun and ShardOf.
+#include "experiments/scenario.h"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "experiments/config_reader.h"
+#include "experiments/scenario_internal.h"
+
+namespace softmpc {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using scenario_internal::CheckName;
+using scenario_internal::CheckSettableKey;
+using scenario_internal::NotFound;
+using scenario_internal::ResolvePath;
+using scenario_internal::SetDottedKey;
+using scenario_internal::kScenarioKeys;
+
+SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
+  const json doc = LoadYamlFileAsJson(file);
+  const ConfigReader r(file);
+  r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides", "sweep"});
+  SuiteSpec s;
+  s.source = file;
+  s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(file).stem().string();
+  CheckName(r, s.name, "name");
+  const json& scenarios = r.Require(doc, "", "scenarios");
+  if (!scenarios.is_array() || scenarios.empty())
+    r.Fail("scenarios", "expected a non-empty list of scenario files");
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    const std::string given = r.String(scenarios[i], r.Index("scenarios", i));
+    const std::string resolved = ResolvePath(given, file, resolve);
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec))
+      r.Fail(r.Index("scenarios", i), NotFound("scenario file", given, file));
+    s.scenario_files.push_back(resolved);
+  }
+  auto list = [&](const std::string& key, std::vector<json>* out) {
+    if (!r.Has(doc, key)) return;
+    const json& l = doc.at(key);
+    if (!l.is_array() || l.empty()) r.Fail(key, "expected a non-empty list");
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      json item = l[i].is_string() ? json{{"type", l[i]}} : l[i];
+      if (!item.is_object()) r.Fail(r.Index(key, i), "expected a type name or a mapping");
+      out->push_back(item);
+    }
+  };
+  list("controllers", &s.controllers);
+  list("plants", &s.plants);
+  // A plant entry's `arm` replaces the scenario's arm file for that plant's runs, the
+  // controller's model included: a world with a different arm (e.g. ideal valves), not a
+  // plant that differs from the model (that is plant.options.mismatch.arm_file).
+  for (std::size_t i = 0; i < s.plants.size(); ++i) {
+    json& p = s.plants[i];
+    if (!p.contains("arm")) continue;
+    const std::string key = r.Index("plants", i) + ".arm";
+    if (!p["arm"].is_string() || p["arm"].get<std::string>().empty())
+      r.Fail(key, "expected the path of an arm file");
+    const std::string given = p["arm"].get<std::string>();
+    const std::string resolved = ResolvePath(given, file, resolve);
+    std::error_code ec;
+    if (!fs::is_regular_file(resolved, ec)) r.Fail(key, NotFound("arm file", given, file));
+    p["arm"] = resolved;
+  }
+  if (r.Has(doc, "seeds")) {
+    const json& seeds = doc.at("seeds");
+    if (!seeds.is_array() || seeds.empty())
+      r.Fail("seeds", "expected a non-empty list of integers");
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+      const std::int64_t v = r.Integer(seeds[i], r.Index("seeds", i));
+      if (v < 0) r.Fail(r.Index("seeds", i), "must be >= 0");
+      s.seeds.push_back(static_cast<std::uint64_t>(v));
+    }
+  }
+  if (r.Has(doc, "sweep")) {
+    const json& w = doc.at("sweep");
+    r.CheckKeys(w, "sweep", {"name", "values", "set"});
+    s.sweep_name = r.String(r.Require(w, "sweep", "name"), "sweep.name");
+    CheckName(r, s.sweep_name, "sweep.name");
+    const json& values = r.Require(w, "sweep", "values");
+    if (!values.is_array() || values.empty())
+      r.Fail("sweep.values", "expected a non-empty list of numbers");
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      const double v = r.Number(values[i], r.Index("sweep.values", i));
+      if (std::find(s.sweep_values.begin(), s.sweep_values.end(), v) != s.sweep_values.end())
+        r.Fail(r.Index("sweep.values", i), fmt::format("{:g} appears twice", v));
+      s.sweep_values.push_back(v);
+    }
+    const json& set = r.Require(w, "sweep", "set");
+    if (!set.is_object() || set.empty())
+      r.Fail("sweep.set", "expected a mapping of scenario keys to one value per sweep value");
+    for (const auto& [path, list] : set.items()) {
+      const std::string key = r.Join("sweep.set", path);
+      CheckSettableKey(r, path, key, {"name", "sweep", "seed"}, "a sweep");
+      if (!list.is_array() || list.size() != s.sweep_values.size())
+        r.Fail(key, fmt::format("expected a list of {} values, one per sweep value",
+                                s.sweep_values.size()));
+      s.sweep_set.emplace_back(path, std::vector<json>(list.begin(), list.end()));
+    }
+  }
+  if (r.Has(doc, "overrides")) {
+    s.overrides = doc.at("overrides");
+    r.CheckKeys(s.overrides, "overrides", kScenarioKeys);
+    for (const char* k : {"name", "plant", "controller"}) {
+      if (s.overrides.contains(k)) {
+        r.Fail(r.Join("overrides", k),
+               "set plants/controllers in the suite's own lists, not in overrides");
+      }
+    }
+  }
+  return s;
+}
+
+namespace {
+
+// The scenario document of one suite combination: the scenario with the suite's controller and
+// plant entries (null: the scenario's own; rate_hz and step_s default to the scenario's, a plant
+// entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
+json CombinationDocument(const json& base, const json& controller, const json& plant,
+                         std::uint64_t seed, const SuiteSpec& suite, std::size_t vi,
+                         const ConfigReader& r) {
+  json doc = base;
+  if (!controller.is_null()) {
+    json c = controller;
+    if (!c.contains("rate_hz") && base.contains("controller") &&
+        base["controller"].contains("rate_hz")) {
+      c["rate_hz"] = base["controller"]["rate_hz"];
+    }
+    doc["controller"] = c;
+  }
+  if (!plant.is_null()) {
+    json p = plant;
+    if (p.contains("arm")) {  // resolved by ParseSuite
+      doc["arm"] = p["arm"];
+      p.erase("arm");
+    }
+    if (!p.contains("step_s") && base.contains("plant") && base["plant"].contains("step_s")) {
+      p["step_s"] = base["plant"]["step_s"];
+    }
+    doc["plant"] = p;
+  }
+  doc["seed"] = seed;
+  if (!suite.sweep_name.empty()) {
+    for (const auto& [path, list] : suite.sweep_set)
+      SetDottedKey(&doc, path, list[vi], r, "sweep.set." + path);
+    doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
+  }
+  ApplyScenarioOverrides(&doc, suite.run_overrides);
+  return doc;
+}
+
+// Parses a combination's document; errors in a suite's controller/plant entries name the suite
+// file and the entry, others the scenario file.
+Scenario ParseCombination(const json& doc, const std::string& file, const PathResolver& resolve,
+                          const SuiteSpec& suite, const json& controller, std::size_t ci,
+                          const json& plant, std::size_t pi) {
+  try {
+    return ParseScenario(doc, file, resolve);
+  } catch (const ConfigError& e) {
+    const ConfigError named = ErrorForOverrides(e, suite.run_overrides);
+    if (named.file() != e.file()) throw named;  // about a key the command line set
+    if (e.key().rfind("controller", 0) == 0 && !controller.is_null()) {
+      throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10),
+                        e.why());
+    }
+    if (e.key().rfind("plant", 0) == 0 && !plant.is_null()) {
+      throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
+                        e.why());
+    }
+    throw;
+  }
+}
+
+std::string RunId(const Scenario& sc) {
+  std::string id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
+  if (!sc.sweep_name.empty()) id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
+  return id + fmt::format("s{}", sc.seed);
+}
+
+}  // namespace
+
+std::string SweepLabel(const std::string& name, double value) {
+  std::string v = fmt::format("{:g}", value);
+  v.erase(std::remove(v.begin(), v.end(), '+'), v.end());
+  return name + v;
+}
+
+std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
+  std::vector<RunSpec> runs;
+  std::map<std::string, std::string> seen;  // id -> where it came from
+  const ConfigReader suite_reader(suite.source);
+  for (const auto& file : suite.scenario_files) {
+    json base = LoadYamlFileAsJson(file);
+    if (!base.is_object()) throw ConfigError(file, "", "expected a mapping");
+    // Relative paths inside the scenario stay relative to the scenario file.
+    if (base.contains("arm") && base["arm"].is_string()) {
+      base["arm"] = ResolvePath(base["arm"].get<std::string>(), file, resolve);
+    }
+    for (const auto& [k, v] : suite.overrides.items()) base[k] = v;
+    if (!base.contains("name")) base["name"] = fs::path(file).stem().string();
+    // Validate the scenario as written (with overrides) first: errors name the scenario file,
+    // or the command-line override they are about.
+    Scenario plain;
+    try {
+      json with_run_overrides = base;
+      ApplyScenarioOverrides(&with_run_overrides, suite.run_overrides);
+      plain = ParseScenario(with_run_overrides, file, resolve);
+    } catch (const ConfigError& e) {
+      throw ErrorForOverrides(e, suite.run_overrides);
+    }
+    std::vector<json> controllers = suite.controllers;
+    std::vector<json> plants = suite.plants;
+    if (controllers.empty()) controllers.push_back(nullptr);
+    if (plants.empty()) plants.push_back(nullptr);
+    std::vector<std::uint64_t> seeds = suite.seeds;
+    if (seeds.empty()) seeds.push_back(plain.seed);
+    for (std::size_t ci = 0; ci < controllers.size(); ++ci) {
+      for (std::size_t pi = 0; pi < plants.size(); ++pi) {
+        const std::size_t num_values = std::max<std::size_t>(1, suite.sweep_values.size());
+        for (std::size_t vi = 0; vi < num_values; ++vi) {
+          for (std::uint64_t seed : seeds) {
+            const json doc =
+                CombinationDocument(base, controllers[ci], plants[pi], seed, suite, vi, suite_reader);
+            Scenario sc = ParseCombination(doc, file, resolve, suite, controllers[ci], ci,
+                                           plants[pi], pi);
+            RunSpec run;
+            run.index = static_cast<int>(runs.size());
+            run.id = RunId(sc);
+            const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
+            if (!IsValidRunId(run.id))
+              suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
+            if (auto it = seen.find(run.id); it != seen.end()) {
+              suite_reader.Fail(
+                  "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
+                                  run.id, it->second, where));
+            }
+            seen[run.id] = where;
+            run.scenario = std::move(sc);
+            runs.push_back(std::move(run));
+          }
+        }
+      }
+    }
+  }
+  return runs;
+}
+
+bool IsValidRunId(const std::string& id) {
+  if (id.empty() || id.size() > 200 || id[0] == '.') return false;
+  if (id.find("..") != std::string::npos) return false;
+  for (char c : id) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.'))
+      return false;
+  }
+  return true;
+}
+
+std::vector<RunSpec> SingleRun(const Scenario& scenario) {
+  RunSpec run;
+  run.index = 0;
+  run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name,
+                       scenario.plant.name, scenario.seed);
+  if (!IsValidRunId(run.id))
+    throw ConfigError(scenario.source, "name", fmt::format("run id '{}' is not valid", run.id));
+  run.scenario = scenario;
+  return {run};
+}
+
+std::vector<RunSpec> ShardOf(const std::vector<RunSpec>& runs, int k, int n) {
+  std::vector<RunSpec> out;
+  for (const auto& run : runs) {
+    if (run.index % n == k - 1) out.push_back(run);
+  }
+  return out;
+}
+
+}  // namespace softmpc
