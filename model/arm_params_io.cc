@@ -1,0 +1,369 @@
+// Arm parameter files: ConfigError, the strict YAML Reader, LoadYamlFile (duplicate keys
+// rejected), LoadArmParams, ValidateArmParams (the ranges and ArmBounds) and SaveArmParams.
+// The model built from the parameters is in arm_model.cc.
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "model/arm_model.h"
+
+namespace softmpc {
+
+ConfigError::ConfigError(std::string file, std::string key, std::string why)
+    : std::runtime_error(file + ": " + (key.empty() ? std::string("") : "'" + key + "': ") + why),
+      file_(std::move(file)),
+      key_(std::move(key)),
+      why_(std::move(why)) {}
+
+namespace {
+
+// Reads a YAML mapping, checking every key against the allowed set and converting types with
+// messages that name the file and the dotted key path.
+class Reader {
+ public:
+  Reader(std::string file) : file_(std::move(file)) {}
+
+  void CheckKeys(const YAML::Node& node, const std::string& path,
+                 const std::set<std::string>& allowed) const {
+    if (!node.IsMap()) throw ConfigError(file_, path, "expected a mapping");
+    for (const auto& kv : node) {
+      const std::string key = kv.first.as<std::string>();
+      if (!allowed.count(key)) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw ConfigError(file_, Join(path, key), "unknown key (allowed: " + list + ")");
+      }
+    }
+  }
+
+  YAML::Node Require(const YAML::Node& node, const std::string& path, const std::string& key) const {
+    YAML::Node child = node[key];
+    if (!child) throw ConfigError(file_, Join(path, key), "missing required key");
+    return child;
+  }
+
+  double Number(const YAML::Node& node, const std::string& path) const {
+    if (!node.IsScalar()) throw ConfigError(file_, path, "expected a number");
+    double v;
+    if (!YAML::convert<double>::decode(node, v) || !std::isfinite(v)) {
+      throw ConfigError(file_, path, "expected a finite number, got '" + node.Scalar() + "'");
+    }
+    return v;
+  }
+
+  double Positive(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    double v = Number(Require(parent, path, key), Join(path, key));
+    if (!(v > 0)) throw ConfigError(file_, Join(path, key), "must be > 0, got " + Fmt(v));
+    return v;
+  }
+
+  double NonNegative(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    double v = Number(Require(parent, path, key), Join(path, key));
+    if (!(v >= 0)) throw ConfigError(file_, Join(path, key), "must be >= 0, got " + Fmt(v));
+    return v;
+  }
+
+  int PositiveInt(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    YAML::Node n = Require(parent, path, key);
+    int v;
+    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) {
+      throw ConfigError(file_, Join(path, key), "expected an integer");
+    }
+    if (v < 1) throw ConfigError(file_, Join(path, key), "must be >= 1, got " + std::to_string(v));
+    return v;
+  }
+
+  std::string String(const YAML::Node& parent, const std::string& path, const std::string& key) const {
+    YAML::Node n = Require(parent, path, key);
+    if (!n.IsScalar()) throw ConfigError(file_, Join(path, key), "expected a string");
+    return n.Scalar();
+  }
+
+  static std::string Join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  static std::string Fmt(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+// A valve quantity: one number for every chamber, or a list with one per chamber.
+std::vector<double> ReadPerChamber(const Reader& r, const YAML::Node& valves, const std::string& key,
+                                   int num_chambers) {
+  const std::string path = "valves." + key;
+  YAML::Node n = r.Require(valves, "valves", key);
+  std::vector<double> out;
+  if (n.IsSequence()) {
+    if (static_cast<int>(n.size()) != num_chambers) {
+      throw ConfigError(r.file(), path,
+                        "expected one value per chamber (" + std::to_string(num_chambers) +
+                            "), got " + std::to_string(n.size()));
+    }
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      out.push_back(r.Number(n[i], path + "[" + std::to_string(i) + "]"));
+    }
+  } else {
+    out.assign(num_chambers, r.Number(n, path));
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (!(out[i] >= 0)) throw ConfigError(r.file(), path, "must be >= 0");
+  }
+  return out;
+}
+
+Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
+                                           const std::string& path) {
+  if (!n.IsSequence() || n.size() != 2) {
+    throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
+  }
+  Eigen::Matrix<double, 2, 3> C;
+  for (int i = 0; i < 2; ++i) {
+    if (!n[i].IsSequence() || n[i].size() != 3) {
+      throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
+    }
+    for (int j = 0; j < 3; ++j) {
+      C(i, j) = r.Number(n[i][j], path + "[" + std::to_string(i) + "][" + std::to_string(j) + "]");
+    }
+  }
+  return C;
+}
+
+}  // namespace
+
+namespace {
+
+void RejectDuplicates(const YAML::Node& node, const std::string& file, const std::string& path) {
+  if (node.IsMap()) {
+    std::map<std::string, YAML::Mark> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("<complex key>");
+      const std::string child = path.empty() ? key : path + "." + key;
+      const YAML::Mark m = kv.first.Mark();
+      if (auto it = seen.find(key); it != seen.end()) {
+        throw ConfigError(file, child,
+                          "duplicate key (line " + std::to_string(m.line + 1) + ", column " +
+                              std::to_string(m.column + 1) + "; first at line " +
+                              std::to_string(it->second.line + 1) + ")");
+      }
+      seen.emplace(key, m);
+      RejectDuplicates(kv.second, file, child);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      RejectDuplicates(node[i], file, path + "[" + std::to_string(i) + "]");
+  }
+}
+
+}  // namespace
+
+void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file) {
+  RejectDuplicates(node, file, "");
+}
+
+YAML::Node LoadYamlFile(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw ConfigError(f, "", "file not found");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(f);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(f, "", "cannot open file");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(f, "",
+                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) +
+                          ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
+  }
+  RejectDuplicateYamlKeys(root, f);
+  return root;
+}
+
+ArmParams LoadArmParams(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  const YAML::Node root = LoadYamlFile(file);
+  Reader r(f);
+  r.CheckKeys(root, "", {"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
+  ArmParams p;
+  p.name = r.String(root, "", "name");
+  p.gravity_mps2 = r.NonNegative(root, "", "gravity_mps2");
+  p.p_max_pa = r.Positive(root, "", "p_max_Pa");
+  YAML::Node segs = r.Require(root, "", "segments");
+  if (!segs.IsSequence() || segs.size() == 0) {
+    throw ConfigError(f, "segments", "expected a non-empty list of segments");
+  }
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    const std::string path = "segments[" + std::to_string(i) + "]";
+    const YAML::Node s = segs[i];
+    r.CheckKeys(s, path,
+                {"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
+                 "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
+                 "connector", "chamber_directions"});
+    SegmentParams sp;
+    sp.length_m = r.Positive(s, path, "length_m");
+    sp.sections = r.PositiveInt(s, path, "sections");
+    sp.mass_kg = r.Positive(s, path, "mass_kg");
+    sp.diameter_base_m = r.Positive(s, path, "diameter_base_m");
+    sp.diameter_top_m = r.Positive(s, path, "diameter_top_m");
+    sp.stiffness_nm_per_rad = r.Positive(s, path, "stiffness_Nm_per_rad");
+    sp.damping_nms_per_rad = r.NonNegative(s, path, "damping_Nms_per_rad");
+    sp.actuation_gain_nm_per_pa = r.Positive(s, path, "actuation_gain_Nm_per_Pa");
+    const YAML::Node c = r.Require(s, path, "connector");
+    r.CheckKeys(c, path + ".connector", {"length_m", "mass_kg"});
+    sp.connector_length_m = r.NonNegative(c, path + ".connector", "length_m");
+    sp.connector_mass_kg = r.NonNegative(c, path + ".connector", "mass_kg");
+    sp.chamber_directions = s["chamber_directions"]
+                                ? ReadDirections(r, s["chamber_directions"], path + ".chamber_directions")
+                                : DefaultChamberDirections();
+    p.segments.push_back(sp);
+  }
+  const YAML::Node valves = r.Require(root, "", "valves");
+  r.CheckKeys(valves, "valves", {"tau_s", "dead_time_s"});
+  const int nc = 3 * static_cast<int>(p.segments.size());
+  auto tau = ReadPerChamber(r, valves, "tau_s", nc);
+  auto dead = ReadPerChamber(r, valves, "dead_time_s", nc);
+  for (int i = 0; i < nc; ++i) p.valves.push_back({tau[i], dead[i]});
+  ValidateArmParams(p, f);
+  return p;
+}
+
+void ValidateArmParams(const ArmParams& p, const std::string& source) {
+  auto bad = [&](const std::string& key, const std::string& why) {
+    throw ConfigError(source, key, why);
+  };
+  using B = ArmBounds;
+  auto at_most = [&](double v, double max, const std::string& key, const char* unit) {
+    if (v > max)
+      bad(key, "implausible: " + Reader::Fmt(v) + " " + unit + " (at most " + Reader::Fmt(max) + ")");
+  };
+  if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
+  at_most(p.gravity_mps2, B::kMaxGravity_mps2, "gravity_mps2", "m/s^2");
+  if (!(p.p_max_pa > 0) || !std::isfinite(p.p_max_pa)) bad("p_max_Pa", "must be > 0");
+  at_most(p.p_max_pa, B::kMaxPressure_Pa, "p_max_Pa", "Pa");
+  if (p.segments.empty()) bad("segments", "expected at least one segment");
+  if (p.segments.size() > static_cast<std::size_t>(B::kMaxSegments))
+    bad("segments", "at most " + std::to_string(B::kMaxSegments) + " segments");
+  for (std::size_t i = 0; i < p.segments.size(); ++i) {
+    const auto& s = p.segments[i];
+    const std::string path = "segments[" + std::to_string(i) + "].";
+    auto pos = [&](double v, const char* key) {
+      if (!(v > 0) || !std::isfinite(v)) bad(path + key, "must be > 0");
+    };
+    auto nonneg = [&](double v, const char* key) {
+      if (!(v >= 0) || !std::isfinite(v)) bad(path + key, "must be >= 0");
+    };
+    pos(s.length_m, "length_m");
+    at_most(s.length_m, B::kMaxLength_m, path + "length_m", "m");
+    if (s.sections < 1) bad(path + "sections", "must be >= 1");
+    if (s.sections > B::kMaxSectionsPerSegment)
+      bad(path + "sections", "at most " + std::to_string(B::kMaxSectionsPerSegment) +
+                                 " sections per segment, got " + std::to_string(s.sections));
+    pos(s.mass_kg, "mass_kg");
+    at_most(s.mass_kg, B::kMaxMass_kg, path + "mass_kg", "kg");
+    pos(s.diameter_base_m, "diameter_base_m");
+    at_most(s.diameter_base_m, B::kMaxDiameter_m, path + "diameter_base_m", "m");
+    pos(s.diameter_top_m, "diameter_top_m");
+    at_most(s.diameter_top_m, B::kMaxDiameter_m, path + "diameter_top_m", "m");
+    pos(s.stiffness_nm_per_rad, "stiffness_Nm_per_rad");
+    at_most(s.stiffness_nm_per_rad, B::kMaxStiffness_Nm_per_rad, path + "stiffness_Nm_per_rad",
+            "Nm/rad");
+    nonneg(s.damping_nms_per_rad, "damping_Nms_per_rad");
+    at_most(s.damping_nms_per_rad, B::kMaxDamping_Nms_per_rad, path + "damping_Nms_per_rad",
+            "Nms/rad");
+    pos(s.actuation_gain_nm_per_pa, "actuation_gain_Nm_per_Pa");
+    at_most(s.actuation_gain_nm_per_pa, B::kMaxActuationGain_Nm_per_Pa,
+            path + "actuation_gain_Nm_per_Pa", "Nm/Pa");
+    nonneg(s.connector_length_m, "connector.length_m");
+    at_most(s.connector_length_m, B::kMaxLength_m, path + "connector.length_m", "m");
+    nonneg(s.connector_mass_kg, "connector.mass_kg");
+    at_most(s.connector_mass_kg, B::kMaxMass_kg, path + "connector.mass_kg", "kg");
+    if (!s.chamber_directions.allFinite()) bad(path + "chamber_directions", "must be finite");
+    // The three chamber directions must span the plane with a positive null vector, so that a
+    // common pressure offset exists that does not bend (C n = 0, n > 0).
+    const Eigen::Vector3d r0 = s.chamber_directions.row(0).transpose();
+    const Eigen::Vector3d r1 = s.chamber_directions.row(1).transpose();
+    Eigen::Vector3d n = r0.cross(r1);
+    if (n.norm() < 1e-9) bad(path + "chamber_directions", "rows must be linearly independent");
+    if (n.sum() < 0) n = -n;
+    if ((n.array() <= 0).any()) {
+      bad(path + "chamber_directions",
+          "every chamber must be able to balance the others: the null vector of C must be positive");
+    }
+  }
+  if (p.valves.size() != 3 * p.segments.size()) {
+    bad("valves", "expected one entry per chamber (" + std::to_string(3 * p.segments.size()) + ")");
+  }
+  for (std::size_t i = 0; i < p.valves.size(); ++i) {
+    const auto& v = p.valves[i];
+    if (!(v.tau_s >= 0) || !(v.dead_time_s >= 0) || !std::isfinite(v.tau_s) ||
+        !std::isfinite(v.dead_time_s)) {
+      bad("valves", "tau_s and dead_time_s must be finite and >= 0");
+    }
+    at_most(v.tau_s, B::kMaxValveTime_s, "valves.tau_s[" + std::to_string(i) + "]", "s");
+    at_most(v.dead_time_s, B::kMaxValveTime_s, "valves.dead_time_s[" + std::to_string(i) + "]",
+            "s");
+  }
+}
+
+void SaveArmParams(const ArmParams& p, const std::filesystem::path& file) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "name" << YAML::Value << p.name;
+  out << YAML::Key << "gravity_mps2" << YAML::Value << p.gravity_mps2;
+  out << YAML::Key << "p_max_Pa" << YAML::Value << p.p_max_pa;
+  out << YAML::Key << "valves" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "tau_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& v : p.valves) out << v.tau_s;
+  out << YAML::EndSeq;
+  out << YAML::Key << "dead_time_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& v : p.valves) out << v.dead_time_s;
+  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::Key << "segments" << YAML::Value << YAML::BeginSeq;
+  for (const auto& s : p.segments) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "length_m" << YAML::Value << s.length_m;
+    out << YAML::Key << "sections" << YAML::Value << s.sections;
+    out << YAML::Key << "mass_kg" << YAML::Value << s.mass_kg;
+    out << YAML::Key << "diameter_base_m" << YAML::Value << s.diameter_base_m;
+    out << YAML::Key << "diameter_top_m" << YAML::Value << s.diameter_top_m;
+    out << YAML::Key << "stiffness_Nm_per_rad" << YAML::Value << s.stiffness_nm_per_rad;
+    out << YAML::Key << "damping_Nms_per_rad" << YAML::Value << s.damping_nms_per_rad;
+    out << YAML::Key << "actuation_gain_Nm_per_Pa" << YAML::Value << s.actuation_gain_nm_per_pa;
+    out << YAML::Key << "connector" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "length_m" << YAML::Value << s.connector_length_m;
+    out << YAML::Key << "mass_kg" << YAML::Value << s.connector_mass_kg << YAML::EndMap;
+    out << YAML::Key << "chamber_directions" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (int i = 0; i < 2; ++i) {
+      out << YAML::Flow << YAML::BeginSeq;
+      for (int j = 0; j < 3; ++j) out << s.chamber_directions(i, j);
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream os(tmp);
+    if (!os) throw std::runtime_error("cannot write " + tmp.string());
+    os << "# arm parameters written by softmpc (SI units)\n" << out.c_str() << "\n";
+    if (!os) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+}  // namespace softmpc
