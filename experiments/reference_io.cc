@@ -1,11 +1,10 @@
 // A scenario's `reference` as data: ParseReference reads and checks the mapping (circle,
 // square, figure8, steps, hold), ReferenceToJson writes it back; Vec writes a point.
-#include "experiments/scenario_internal.h"
-
 #include <set>
 #include <string>
 
 #include "experiments/config_reader.h"
+#include "experiments/scenario_internal.h"
 
 namespace softmpc {
 

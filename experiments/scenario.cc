@@ -19,12 +19,12 @@ namespace softmpc {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using scenario_internal::CheckName;
+using scenario_internal::kScenarioKeys;
 using scenario_internal::NotFound;
 using scenario_internal::ParseReference;
 using scenario_internal::ReferenceToJson;
 using scenario_internal::ResolvePath;
 using scenario_internal::Vec;
-using scenario_internal::kScenarioKeys;
 
 const char* DelayModelName(DelayModel model) {
   switch (model) {

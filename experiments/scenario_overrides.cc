@@ -1,8 +1,6 @@
 // Dotted scenario keys and the command line's overrides: CheckSettableKey and SetDottedKey
 // (shared with a suite's sweep), ParseSetOverride, ApplyScenarioOverrides, ErrorForOverrides
 // and LoadScenario with overrides.
-#include "experiments/scenario.h"
-
 #include <fmt/core.h>
 
 #include <set>
@@ -10,6 +8,7 @@
 #include <utility>
 
 #include "experiments/config_reader.h"
+#include "experiments/scenario.h"
 #include "experiments/scenario_internal.h"
 
 namespace softmpc {

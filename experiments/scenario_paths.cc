@@ -1,8 +1,6 @@
 // How scenario and suite files find the files they name (arm files, scenarios): ResolvePath
 // (as given, next to the naming file, then the installed resources, with a notice when a
 // user's file falls back on those) and NotFound, the message when none has it.
-#include "experiments/scenario_internal.h"
-
 #include <fmt/core.h>
 
 #include <filesystem>
@@ -12,6 +10,7 @@
 #include <utility>
 
 #include "experiments/output.h"
+#include "experiments/scenario_internal.h"
 
 namespace softmpc {
 

@@ -1,8 +1,6 @@
 // Suites: LoadSuite (scenarios, controllers, plants and their arms, seeds, sweep, overrides)
 // and ExpandSuite, every combination as a validated run with its id; SweepLabel,
 // IsValidRunId, SingleRun and ShardOf.
-#include "experiments/scenario.h"
-
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -12,6 +10,7 @@
 #include <vector>
 
 #include "experiments/config_reader.h"
+#include "experiments/scenario.h"
 #include "experiments/scenario_internal.h"
 
 namespace softmpc {
@@ -20,10 +19,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using scenario_internal::CheckName;
 using scenario_internal::CheckSettableKey;
+using scenario_internal::kScenarioKeys;
 using scenario_internal::NotFound;
 using scenario_internal::ResolvePath;
 using scenario_internal::SetDottedKey;
-using scenario_internal::kScenarioKeys;
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   const json doc = LoadYamlFileAsJson(file);
