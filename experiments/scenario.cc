@@ -1,21 +1,30 @@
+// Scenario documents: ParseScenario and its parts (components, obstacles, faults, delay,
+// monitor, physical bounds), ScenarioToJson and ScenarioHash. Paths are found in
+// scenario_paths.cc, the reference in reference_io.cc, overrides in scenario_overrides.cc,
+// suites in suite_config.cc.
 #include "experiments/scenario.h"
 
 #include <fmt/core.h>
 
-#include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <map>
-#include <mutex>
 #include <set>
 
 #include "experiments/config_reader.h"
 #include "experiments/output.h"
+#include "experiments/scenario_internal.h"
 
 namespace softmpc {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using scenario_internal::CheckName;
+using scenario_internal::kScenarioKeys;
+using scenario_internal::NotFound;
+using scenario_internal::ParseReference;
+using scenario_internal::ReferenceToJson;
+using scenario_internal::ResolvePath;
+using scenario_internal::Vec;
 
 const char* DelayModelName(DelayModel model) {
   switch (model) {
@@ -29,84 +38,7 @@ const char* DelayModelName(DelayModel model) {
   return "?";
 }
 
-namespace {
-
-// Is `file` one of the resources `found` came from (the same resource root: `found` minus the
-// `path` it was asked for)? Then a path in it is the shipped files' own business.
-bool IsUnderResourceRoot(const std::string& file, const std::string& found,
-                         const std::string& path) {
-  const std::string tail = fs::path(path).lexically_normal().string();
-  const std::string whole = fs::path(found).lexically_normal().string();
-  if (whole.size() < tail.size() || whole.compare(whole.size() - tail.size(), tail.size(), tail))
-    return false;
-  std::error_code ec;
-  const fs::path root = fs::weakly_canonical(whole.substr(0, whole.size() - tail.size()), ec);
-  const fs::path f = fs::weakly_canonical(file, ec);
-  if (ec) return false;
-  const std::string r = root.string(), s = f.string();
-  return s.size() > r.size() && s.compare(0, r.size(), r) == 0;
-}
-
-// Is `file` a shipped file: under the resources' root, or a copy of the resource its path names
-// from its last "config/" on (the source tree's config/scenarios/circle.yaml is the installed
-// one)? Shipped files name other resources as "config/..." wherever they are installed.
-bool IsShippedFile(const std::string& file, const std::string& found, const std::string& path,
-                   const PathResolver& resolve) {
-  if (IsUnderResourceRoot(file, found, path)) return true;
-  std::error_code ec;
-  const std::string whole = fs::absolute(file, ec).lexically_normal().string();
-  const std::size_t at = whole.rfind("/config/");
-  if (ec || at == std::string::npos) return false;
-  const std::string tail = whole.substr(at + 1);
-  const std::string shipped = resolve(tail);
-  if (shipped == tail || !fs::is_regular_file(shipped, ec)) return false;
-  return fs::equivalent(shipped, file, ec) || ReadFile(shipped) == ReadFile(file);
-}
-
-// One line on stderr (once per file and path) when a user's file names a relative path that
-// neither the working directory nor the file's own directory has, and the installed resources
-// do: the file used is then not the one next to theirs, which they may have meant.
-void NoticeResourceFallback(const std::string& file, const std::string& path,
-                            const std::string& found) {
-  static std::mutex mutex;
-  static std::set<std::pair<std::string, std::string>> told;
-  std::lock_guard<std::mutex> lock(mutex);
-  if (!told.insert({file, path}).second) return;
-  const fs::path sibling = (fs::path(file).parent_path() / path).lexically_normal();
-  fmt::print(stderr,
-             "softmpc: note: {} names '{}', found neither from the working directory nor next to "
-             "it ({}); using softmpc's {}\n",
-             file, path, sibling.string(), found);
-}
-
-// A path as given if it exists, else relative to the directory of `relative_to`, else through
-// the resolver (with a notice when `relative_to` is not a shipped file); unchanged
-// if none exists (the caller reports it, with NotFound).
-std::string ResolvePath(const std::string& path, const std::string& relative_to,
-                        const PathResolver& resolve) {
-  std::error_code ec;
-  if (fs::exists(path, ec)) return path;
-  if (!fs::path(path).is_absolute()) {
-    const fs::path sibling = fs::path(relative_to).parent_path() / path;
-    if (fs::exists(sibling, ec)) return sibling.lexically_normal().string();
-  }
-  if (!resolve) return path;
-  const std::string found = resolve(path);
-  if (found != path && fs::exists(found, ec) && !IsShippedFile(relative_to, found, path, resolve))
-    NoticeResourceFallback(relative_to, path, found);
-  return found;
-}
-
-// Why ResolvePath found nothing: the places it looked.
-std::string NotFound(const std::string& what, const std::string& path,
-                     const std::string& relative_to) {
-  if (fs::path(path).is_absolute()) return fmt::format("{} '{}' not found", what, path);
-  const fs::path sibling = (fs::path(relative_to).parent_path() / path).lexically_normal();
-  return fmt::format(
-      "{} '{}' not found (looked for it from the working directory, next to the file as {}, and "
-      "among softmpc's installed files)",
-      what, path, sibling.string());
-}
+namespace scenario_internal {
 
 // Letters, digits, '-', '_' and '.', so names can be directory names and CSV fields.
 void CheckName(const ConfigReader& r, const std::string& name, const std::string& path) {
@@ -121,6 +53,15 @@ void CheckName(const ConfigReader& r, const std::string& name, const std::string
   if (name[0] == '.') r.Fail(path, fmt::format("'{}' must not start with '.'", name));
   if (name.size() > 60) r.Fail(path, fmt::format("'{}' is longer than 60 characters", name));
 }
+
+const std::set<std::string> kScenarioKeys{
+    "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
+    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults",
+    "monitor", "sweep"};
+
+}  // namespace scenario_internal
+
+namespace {
 
 std::uint64_t Fnv1a(const std::string& text, std::uint64_t h = 1469598103934665603ULL) {
   for (unsigned char c : text) {
@@ -149,102 +90,6 @@ ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std:
 
 json ComponentToJson(const ComponentSpec& c) {
   return json{{"type", c.type}, {"name", c.name}, {"options", c.options}};
-}
-
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std::string& path) {
-  if (!node.is_object()) r.Fail(path, "expected a mapping");
-  ReferenceSpec s;
-  const std::string type = r.Choice(r.Require(node, path, "type"), r.Join(path, "type"),
-                                    {"circle", "square", "figure8", "steps", "hold"});
-  auto key = [&](const std::string& k) { return r.Join(path, k); };
-  auto req = [&](const std::string& k) -> const json& { return r.Require(node, path, k); };
-  auto common_path_keys = [&]() {
-    s.centre_m = r.Vector3(req("centre_m"), key("centre_m"));
-    s.period_s = r.Positive(req("period_s"), key("period_s"));
-    if (r.Has(node, "turns")) s.turns = r.Positive(node.at("turns"), key("turns"));
-  };
-  std::set<std::string> keys{"type", "clockwise", "start_s"};
-  if (type == "circle") {
-    s.type = ReferenceType::kCircle;
-    keys.insert({"centre_m", "radius_m", "period_s", "turns", "start_angle_deg"});
-    r.CheckKeys(node, path, keys);
-    common_path_keys();
-    s.radius_m = r.Positive(req("radius_m"), key("radius_m"));
-    if (r.Has(node, "start_angle_deg"))
-      s.start_angle_deg = r.Number(node.at("start_angle_deg"), key("start_angle_deg"));
-  } else if (type == "square") {
-    s.type = ReferenceType::kSquare;
-    keys.insert({"centre_m", "side_m", "period_s", "turns"});
-    r.CheckKeys(node, path, keys);
-    common_path_keys();
-    s.side_m = r.Positive(req("side_m"), key("side_m"));
-  } else if (type == "figure8") {
-    s.type = ReferenceType::kFigure8;
-    keys.insert({"centre_m", "width_m", "height_m", "period_s", "turns"});
-    r.CheckKeys(node, path, keys);
-    common_path_keys();
-    s.width_m = r.Positive(req("width_m"), key("width_m"));
-    s.height_m = r.Positive(req("height_m"), key("height_m"));
-  } else if (type == "steps") {
-    s.type = ReferenceType::kSteps;
-    keys.insert({"points", "hold_s"});
-    r.CheckKeys(node, path, keys);
-    const json& pts = req("points");
-    if (!pts.is_array() || pts.empty())
-      r.Fail(key("points"), "expected a non-empty list of [x, y, z]");
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      s.points.push_back(r.Vector3(pts[i], r.Index(key("points"), i)));
-    s.hold_s = r.Positive(req("hold_s"), key("hold_s"));
-  } else {
-    s.type = ReferenceType::kHold;
-    keys.insert({"point"});
-    r.CheckKeys(node, path, keys);
-    s.point = r.Vector3(req("point"), key("point"));
-  }
-  if (r.Has(node, "clockwise")) s.clockwise = r.Bool(node.at("clockwise"), key("clockwise"));
-  if (r.Has(node, "start_s")) s.start_s = r.NonNegative(node.at("start_s"), key("start_s"));
-  return s;
-}
-
-json ReferenceToJson(const ReferenceSpec& s) {
-  json j{{"type", ReferenceTypeName(s.type)}};
-  switch (s.type) {
-    case ReferenceType::kCircle:
-      j["centre_m"] = Vec(s.centre_m);
-      j["radius_m"] = s.radius_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
-      j["start_angle_deg"] = s.start_angle_deg;
-      break;
-    case ReferenceType::kSquare:
-      j["centre_m"] = Vec(s.centre_m);
-      j["side_m"] = s.side_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
-      break;
-    case ReferenceType::kFigure8:
-      j["centre_m"] = Vec(s.centre_m);
-      j["width_m"] = s.width_m;
-      j["height_m"] = s.height_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
-      break;
-    case ReferenceType::kSteps: {
-      json pts = json::array();
-      for (const auto& p : s.points) pts.push_back(Vec(p));
-      j["points"] = pts;
-      j["hold_s"] = s.hold_s;
-      break;
-    }
-    case ReferenceType::kHold:
-      j["point"] = Vec(s.point);
-      break;
-  }
-  j["clockwise"] = s.clockwise;
-  j["start_s"] = s.start_s;
-  return j;
 }
 
 // Physical bounds (SI): beyond them a value is a typo, not an experiment on a soft arm.
@@ -423,27 +268,6 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
     a.push_back(j);
   }
   return a;
-}
-
-const std::set<std::string> kScenarioKeys{
-    "name",       "arm",      "plant", "estimator", "controller", "reference", "obstacles",
-    "duration_s", "settle_s", "seed",  "delay",     "initial",    "metrics",   "faults",
-    "monitor", "sweep"};
-
-// A dotted scenario key a suite's sweep or a command-line override may set: "a.b.c", its first
-// part a scenario key other than `refused`; else a ConfigError at `key`.
-void CheckSettableKey(const ConfigReader& r, const std::string& path, const std::string& key,
-                      const std::set<std::string>& refused, const std::string& who) {
-  if (path.empty() || path.front() == '.' || path.back() == '.' ||
-      path.find("..") != std::string::npos)
-    r.Fail(key, "expected a dotted scenario key such as controller.rate_hz");
-  const std::string top = path.substr(0, path.find('.'));
-  if (!kScenarioKeys.count(top) || refused.count(top)) {
-    std::string list;
-    for (const auto& k : kScenarioKeys)
-      if (!refused.count(k)) list += (list.empty() ? "" : ", ") + k;
-    r.Fail(key, fmt::format("'{}' is not a scenario key {} can set (those are: {})", top, who, list));
-  }
 }
 
 }  // namespace
@@ -633,383 +457,12 @@ json ScenarioToJson(const Scenario& s) {
   return j;
 }
 
-SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
-  const json doc = LoadYamlFileAsJson(file);
-  const ConfigReader r(file);
-  r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides", "sweep"});
-  SuiteSpec s;
-  s.source = file;
-  s.name = r.Has(doc, "name") ? r.String(doc.at("name"), "name") : fs::path(file).stem().string();
-  CheckName(r, s.name, "name");
-  const json& scenarios = r.Require(doc, "", "scenarios");
-  if (!scenarios.is_array() || scenarios.empty())
-    r.Fail("scenarios", "expected a non-empty list of scenario files");
-  for (std::size_t i = 0; i < scenarios.size(); ++i) {
-    const std::string given = r.String(scenarios[i], r.Index("scenarios", i));
-    const std::string resolved = ResolvePath(given, file, resolve);
-    std::error_code ec;
-    if (!fs::is_regular_file(resolved, ec))
-      r.Fail(r.Index("scenarios", i), NotFound("scenario file", given, file));
-    s.scenario_files.push_back(resolved);
-  }
-  auto list = [&](const std::string& key, std::vector<json>* out) {
-    if (!r.Has(doc, key)) return;
-    const json& l = doc.at(key);
-    if (!l.is_array() || l.empty()) r.Fail(key, "expected a non-empty list");
-    for (std::size_t i = 0; i < l.size(); ++i) {
-      json item = l[i].is_string() ? json{{"type", l[i]}} : l[i];
-      if (!item.is_object()) r.Fail(r.Index(key, i), "expected a type name or a mapping");
-      out->push_back(item);
-    }
-  };
-  list("controllers", &s.controllers);
-  list("plants", &s.plants);
-  // A plant entry's `arm` replaces the scenario's arm file for that plant's runs, the
-  // controller's model included: a world with a different arm (e.g. ideal valves), not a
-  // plant that differs from the model (that is plant.options.mismatch.arm_file).
-  for (std::size_t i = 0; i < s.plants.size(); ++i) {
-    json& p = s.plants[i];
-    if (!p.contains("arm")) continue;
-    const std::string key = r.Index("plants", i) + ".arm";
-    if (!p["arm"].is_string() || p["arm"].get<std::string>().empty())
-      r.Fail(key, "expected the path of an arm file");
-    const std::string given = p["arm"].get<std::string>();
-    const std::string resolved = ResolvePath(given, file, resolve);
-    std::error_code ec;
-    if (!fs::is_regular_file(resolved, ec)) r.Fail(key, NotFound("arm file", given, file));
-    p["arm"] = resolved;
-  }
-  if (r.Has(doc, "seeds")) {
-    const json& seeds = doc.at("seeds");
-    if (!seeds.is_array() || seeds.empty())
-      r.Fail("seeds", "expected a non-empty list of integers");
-    for (std::size_t i = 0; i < seeds.size(); ++i) {
-      const std::int64_t v = r.Integer(seeds[i], r.Index("seeds", i));
-      if (v < 0) r.Fail(r.Index("seeds", i), "must be >= 0");
-      s.seeds.push_back(static_cast<std::uint64_t>(v));
-    }
-  }
-  if (r.Has(doc, "sweep")) {
-    const json& w = doc.at("sweep");
-    r.CheckKeys(w, "sweep", {"name", "values", "set"});
-    s.sweep_name = r.String(r.Require(w, "sweep", "name"), "sweep.name");
-    CheckName(r, s.sweep_name, "sweep.name");
-    const json& values = r.Require(w, "sweep", "values");
-    if (!values.is_array() || values.empty())
-      r.Fail("sweep.values", "expected a non-empty list of numbers");
-    for (std::size_t i = 0; i < values.size(); ++i) {
-      const double v = r.Number(values[i], r.Index("sweep.values", i));
-      if (std::find(s.sweep_values.begin(), s.sweep_values.end(), v) != s.sweep_values.end())
-        r.Fail(r.Index("sweep.values", i), fmt::format("{:g} appears twice", v));
-      s.sweep_values.push_back(v);
-    }
-    const json& set = r.Require(w, "sweep", "set");
-    if (!set.is_object() || set.empty())
-      r.Fail("sweep.set", "expected a mapping of scenario keys to one value per sweep value");
-    for (const auto& [path, list] : set.items()) {
-      const std::string key = r.Join("sweep.set", path);
-      CheckSettableKey(r, path, key, {"name", "sweep", "seed"}, "a sweep");
-      if (!list.is_array() || list.size() != s.sweep_values.size())
-        r.Fail(key, fmt::format("expected a list of {} values, one per sweep value",
-                                s.sweep_values.size()));
-      s.sweep_set.emplace_back(path, std::vector<json>(list.begin(), list.end()));
-    }
-  }
-  if (r.Has(doc, "overrides")) {
-    s.overrides = doc.at("overrides");
-    r.CheckKeys(s.overrides, "overrides", kScenarioKeys);
-    for (const char* k : {"name", "plant", "controller"}) {
-      if (s.overrides.contains(k)) {
-        r.Fail(r.Join("overrides", k),
-               "set plants/controllers in the suite's own lists, not in overrides");
-      }
-    }
-  }
-  return s;
-}
-
-namespace {
-
-// Sets doc[a][b]...[z] = value for the path "a.b...z", creating mappings on the way; a
-// non-mapping on the way is an error at `key` of the suite.
-void SetDottedKey(json* doc, const std::string& path, const json& value, const ConfigReader& r,
-                  const std::string& key) {
-  json* node = doc;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t dot = path.find('.', start);
-    const std::string part = path.substr(start, dot == std::string::npos ? dot : dot - start);
-    if (!node->is_object()) r.Fail(key, fmt::format("'{}' is not a mapping in the scenario", part));
-    if (dot == std::string::npos) {
-      (*node)[part] = value;
-      return;
-    }
-    node = &(*node)[part];
-    if (node->is_null()) *node = json::object();
-    start = dot + 1;
-  }
-}
-
-// A replacement `plant` or `controller` mapping keeps the document's step_s or rate_hz unless it
-// gives its own, as a suite's plant and controller entries do.
-json WithDocumentRate(const json& doc, const std::string& section, const char* key, json value) {
-  if (value.is_object() && !value.contains(key) && doc.contains(section) &&
-      doc[section].is_object() && doc[section].contains(key))
-    value[key] = doc[section][key];
-  return value;
-}
-
-// The key path of a ConfigError with the component factories' "FILE (plant.options)" source
-// folded back into it, and the file.
-std::pair<std::string, std::string> FullKey(const ConfigError& e) {
-  for (const char* section : {"plant.options", "controller.options", "estimator.options"}) {
-    const std::string suffix = fmt::format(" ({})", section);
-    const std::string& f = e.file();
-    if (f.size() > suffix.size() && f.compare(f.size() - suffix.size(), suffix.size(), suffix) == 0)
-      return {f.substr(0, f.size() - suffix.size()),
-              e.key().empty() ? section : fmt::format("{}.{}", section, e.key())};
-  }
-  return {e.file(), e.key()};
-}
-
-bool StartsWith(const std::string& s, const std::string& prefix) {
-  return s.size() > prefix.size() && s.compare(0, prefix.size(), prefix) == 0;
-}
-
-}  // namespace
-
-ScenarioOverride ParseSetOverride(const std::string& text, const std::string& option) {
-  const ConfigReader r(option);
-  const std::size_t eq = text.find('=');
-  if (eq == std::string::npos)
-    r.Fail("", fmt::format("'{}': expected KEY=VALUE, e.g. controller.options.horizon=15", text));
-  ScenarioOverride o;
-  o.path = text.substr(0, eq);
-  o.option = fmt::format("{} {}", option, text);
-  const ConfigReader named(o.option);
-  CheckSettableKey(named, o.path, o.path, {"sweep", "seed"}, option);
-  const std::string value = text.substr(eq + 1);
-  YAML::Node node;
-  try {
-    node = YAML::Load(value);
-  } catch (const YAML::Exception& e) {
-    named.Fail(o.path, fmt::format("the value '{}' is not YAML: {}", value, e.msg));
-  }
-  RejectDuplicateYamlKeys(node, o.option);
-  o.value = YamlToJson(node);
-  if (o.value.is_null())
-    named.Fail(o.path, "no value after '=' (a key cannot be removed, only set)");
-  return o;
-}
-
-void ApplyScenarioOverrides(json* doc, const std::vector<ScenarioOverride>& overrides) {
-  for (const auto& o : overrides) {
-    json value = o.value;
-    if (o.path == "plant") value = WithDocumentRate(*doc, "plant", "step_s", value);
-    if (o.path == "controller") value = WithDocumentRate(*doc, "controller", "rate_hz", value);
-    SetDottedKey(doc, o.path, value, ConfigReader(o.option), o.path);
-  }
-}
-
-ConfigError ErrorForOverrides(const ConfigError& error,
-                              const std::vector<ScenarioOverride>& overrides) {
-  const auto [file, key] = FullKey(error);
-  for (auto o = overrides.rbegin(); o != overrides.rend(); ++o) {  // the last one set it
-    if (key == o->path || StartsWith(key, o->path + ".") || StartsWith(key, o->path + "[") ||
-        StartsWith(o->path, key + ".") || (key.empty() && error.file() == o->option)) {
-      if (error.file() == o->option) return error;  // already names it
-      return ConfigError(fmt::format("{} (on {})", o->option, file), key, error.why());
-    }
-  }
-  if (overrides.empty() || error.file() != file) return error;
-  // Not about an overridden key, but maybe because of one (e.g. a --duration shorter than the
-  // file's metrics.skip_s): say which were applied.
-  std::string applied;
-  for (const auto& o : overrides) applied += (applied.empty() ? "" : ", ") + o.option;
-  return ConfigError(error.file(), error.key(), fmt::format("{} (with {})", error.why(), applied));
-}
-
-Scenario LoadScenario(const std::string& file, const PathResolver& resolve,
-                      const std::vector<ScenarioOverride>& overrides) {
-  json doc = LoadYamlFileAsJson(file);
-  if (!doc.is_object()) throw ConfigError(file, "", "expected a mapping");
-  try {
-    ApplyScenarioOverrides(&doc, overrides);
-    return ParseScenario(doc, file, resolve);
-  } catch (const ConfigError& e) {
-    throw ErrorForOverrides(e, overrides);
-  }
-}
-
-namespace {
-
-// The scenario document of one suite combination: the scenario with the suite's controller and
-// plant entries (null: the scenario's own; rate_hz and step_s default to the scenario's, a plant
-// entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
-json CombinationDocument(const json& base, const json& controller, const json& plant,
-                         std::uint64_t seed, const SuiteSpec& suite, std::size_t vi,
-                         const ConfigReader& r) {
-  json doc = base;
-  if (!controller.is_null()) {
-    json c = controller;
-    if (!c.contains("rate_hz") && base.contains("controller") &&
-        base["controller"].contains("rate_hz")) {
-      c["rate_hz"] = base["controller"]["rate_hz"];
-    }
-    doc["controller"] = c;
-  }
-  if (!plant.is_null()) {
-    json p = plant;
-    if (p.contains("arm")) {  // resolved by ParseSuite
-      doc["arm"] = p["arm"];
-      p.erase("arm");
-    }
-    if (!p.contains("step_s") && base.contains("plant") && base["plant"].contains("step_s")) {
-      p["step_s"] = base["plant"]["step_s"];
-    }
-    doc["plant"] = p;
-  }
-  doc["seed"] = seed;
-  if (!suite.sweep_name.empty()) {
-    for (const auto& [path, list] : suite.sweep_set)
-      SetDottedKey(&doc, path, list[vi], r, "sweep.set." + path);
-    doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
-  }
-  ApplyScenarioOverrides(&doc, suite.run_overrides);
-  return doc;
-}
-
-// Parses a combination's document; errors in a suite's controller/plant entries name the suite
-// file and the entry, others the scenario file.
-Scenario ParseCombination(const json& doc, const std::string& file, const PathResolver& resolve,
-                          const SuiteSpec& suite, const json& controller, std::size_t ci,
-                          const json& plant, std::size_t pi) {
-  try {
-    return ParseScenario(doc, file, resolve);
-  } catch (const ConfigError& e) {
-    const ConfigError named = ErrorForOverrides(e, suite.run_overrides);
-    if (named.file() != e.file()) throw named;  // about a key the command line set
-    if (e.key().rfind("controller", 0) == 0 && !controller.is_null()) {
-      throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10),
-                        e.why());
-    }
-    if (e.key().rfind("plant", 0) == 0 && !plant.is_null()) {
-      throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
-                        e.why());
-    }
-    throw;
-  }
-}
-
-std::string RunId(const Scenario& sc) {
-  std::string id = fmt::format("{}__{}__{}__", sc.name, sc.controller.name, sc.plant.name);
-  if (!sc.sweep_name.empty()) id += SweepLabel(sc.sweep_name, sc.sweep_value) + "__";
-  return id + fmt::format("s{}", sc.seed);
-}
-
-}  // namespace
-
-std::string SweepLabel(const std::string& name, double value) {
-  std::string v = fmt::format("{:g}", value);
-  v.erase(std::remove(v.begin(), v.end(), '+'), v.end());
-  return name + v;
-}
-
-std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
-  std::vector<RunSpec> runs;
-  std::map<std::string, std::string> seen;  // id -> where it came from
-  const ConfigReader suite_reader(suite.source);
-  for (const auto& file : suite.scenario_files) {
-    json base = LoadYamlFileAsJson(file);
-    if (!base.is_object()) throw ConfigError(file, "", "expected a mapping");
-    // Relative paths inside the scenario stay relative to the scenario file.
-    if (base.contains("arm") && base["arm"].is_string()) {
-      base["arm"] = ResolvePath(base["arm"].get<std::string>(), file, resolve);
-    }
-    for (const auto& [k, v] : suite.overrides.items()) base[k] = v;
-    if (!base.contains("name")) base["name"] = fs::path(file).stem().string();
-    // Validate the scenario as written (with overrides) first: errors name the scenario file,
-    // or the command-line override they are about.
-    Scenario plain;
-    try {
-      json with_run_overrides = base;
-      ApplyScenarioOverrides(&with_run_overrides, suite.run_overrides);
-      plain = ParseScenario(with_run_overrides, file, resolve);
-    } catch (const ConfigError& e) {
-      throw ErrorForOverrides(e, suite.run_overrides);
-    }
-    std::vector<json> controllers = suite.controllers;
-    std::vector<json> plants = suite.plants;
-    if (controllers.empty()) controllers.push_back(nullptr);
-    if (plants.empty()) plants.push_back(nullptr);
-    std::vector<std::uint64_t> seeds = suite.seeds;
-    if (seeds.empty()) seeds.push_back(plain.seed);
-    for (std::size_t ci = 0; ci < controllers.size(); ++ci) {
-      for (std::size_t pi = 0; pi < plants.size(); ++pi) {
-        const std::size_t num_values = std::max<std::size_t>(1, suite.sweep_values.size());
-        for (std::size_t vi = 0; vi < num_values; ++vi) {
-          for (std::uint64_t seed : seeds) {
-            const json doc =
-                CombinationDocument(base, controllers[ci], plants[pi], seed, suite, vi, suite_reader);
-            Scenario sc = ParseCombination(doc, file, resolve, suite, controllers[ci], ci,
-                                           plants[pi], pi);
-            RunSpec run;
-            run.index = static_cast<int>(runs.size());
-            run.id = RunId(sc);
-            const std::string where = fmt::format("{} (controller {}, plant {})", file, ci, pi);
-            if (!IsValidRunId(run.id))
-              suite_reader.Fail("", fmt::format("run id '{}' ({}) is not valid", run.id, where));
-            if (auto it = seen.find(run.id); it != seen.end()) {
-              suite_reader.Fail(
-                  "", fmt::format("two runs share the id '{}' ({} and {}); give them distinct names",
-                                  run.id, it->second, where));
-            }
-            seen[run.id] = where;
-            run.scenario = std::move(sc);
-            runs.push_back(std::move(run));
-          }
-        }
-      }
-    }
-  }
-  return runs;
-}
-
-bool IsValidRunId(const std::string& id) {
-  if (id.empty() || id.size() > 200 || id[0] == '.') return false;
-  if (id.find("..") != std::string::npos) return false;
-  for (char c : id) {
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.'))
-      return false;
-  }
-  return true;
-}
-
 std::string ScenarioHash(const Scenario& scenario) {
   json j = ScenarioToJson(scenario);
   std::error_code ec;
   if (fs::is_regular_file(scenario.arm_file, ec))
     j["arm"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.arm_file)));
   return fmt::format("{:016x}", Fnv1a(j.dump()));
-}
-
-std::vector<RunSpec> SingleRun(const Scenario& scenario) {
-  RunSpec run;
-  run.index = 0;
-  run.id = fmt::format("{}__{}__{}__s{}", scenario.name, scenario.controller.name,
-                       scenario.plant.name, scenario.seed);
-  if (!IsValidRunId(run.id))
-    throw ConfigError(scenario.source, "name", fmt::format("run id '{}' is not valid", run.id));
-  run.scenario = scenario;
-  return {run};
-}
-
-std::vector<RunSpec> ShardOf(const std::vector<RunSpec>& runs, int k, int n) {
-  std::vector<RunSpec> out;
-  for (const auto& run : runs) {
-    if (run.index % n == k - 1) out.push_back(run);
-  }
-  return out;
 }
 
 }  // namespace softmpc
