@@ -112,7 +112,6 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
     o.input_delay_s = ValveInputDelay(model, true);   // `valves`: their dead time
     o.weights.initial_dq = 1.0;  // the lag is modelled: no need for q̇_0 freedom
     o.weights.du = 1e-10;        // 3e-11 chatters on the identified arm (docs/robustness.md)
-    o.sqp.tip_second_order = true;
   } else if (type == "obstacle_mpc") {
     o.obstacle_penalty = true;
     o.solver_type = "ipopt";  // the penalty is not convex (docs/solver.md)

@@ -9,7 +9,9 @@
 //   dq0_radps … dq{nq-1}_radps     its rate (rad/s)
 //   p_cmd0_Pa … p_cmd{nc-1}_Pa     chamber pressures the controller commanded at t_k (Pa)
 //   p_meas0_Pa … p_meas{nc-1}_Pa   chamber pressures measured at t_k (Pa)
-//   solve_ms                       the controller's own solve time for this step (ms)
+//   solve_ms                       the controller's own solve time for this step (ms): its
+//                                  Compute, measurement to command (rti with solver.split: the
+//                                  feedback phase; the preparation between steps is not in it)
 //   status                         solver status (solved, acceptable, iteration_limit,
 //                                  time_limit, infeasible, numerical_failure, invalid_input,
 //                                  not_run)

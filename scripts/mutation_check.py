@@ -107,6 +107,15 @@ muts = [
  ("soft_mpc's joint set around the straight arm", "experiments/builtin_components.cc",
   "if (!joint_set.contains(\"start_q_rad\")) {", "if (false) {",
   "experiments_cli_test", "RealRuns.SoftMpcsJointSetContainsTheStartAndTheTipFollowsItSmoothly"),
+ ("rti split prepares at the plan's x_0, not its prediction x_1", "controllers/mpc_controller.cc",
+  "x_pred_ = solution_.z.segment(dims_.x_offset(1), nx);", "x_pred_ = solution_.z.segment(dims_.x_offset(0), nx);",
+  "controllers_rti_test", "RtiSplit.FeedbackAtTheMeasurementThePlanPredictedIsTheUnsplitStep"),
+ ("tip second-order model keeps the negative curvature", "controllers/ocp_terms.cc",
+  "if (!(l[i] > 0)) continue;", "if (false) continue;",
+  "controllers_unit_test", "TermTest.TipSecondOrderModelAddsThePsdPartOfTheDroppedCurvature"),
+ ("rti split keeps its preparation for a far measurement", "controllers/mpc_controller.cc",
+  "if (prepared && !NearPrediction(now)) prepared = false;", "(void)0;",
+  "controllers_closed_loop_test", "FallbackTest.NonFiniteLinearModelFallsBackPerPolicyWithSafeCommandsAndCounts"),
 ]
 only = sys.argv[1:]
 missed = 0

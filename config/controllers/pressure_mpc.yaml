@@ -49,9 +49,8 @@ solver:
                                 #   then one QP from the measurement (docs/solver.md)
   split_max_q_rad: 0.05         # rti split: a measurement farther than this from the prediction
   split_max_dq_radps: 1.0       #   (per entry) is linearised at itself, unprepared
-  tip_second_order: true        # rti / sqp: the tip cost's QP model adds the curvature Gauss-Newton
-                                #   drops (its PSD part); without it one full step zig-zags where
-                                #   the tip cannot reach the reference (the square's edges)
+  tip_second_order: false       # rti / sqp: Gauss-Newton model of the tip cost (true: plus the PSD
+                                #   part of the curvature it drops, as robust_mpc; docs/solver.md)
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
   qp_max_iterations: 50         # interior-point iterations per QP
