@@ -74,14 +74,9 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
   return CommandHandle{
       cmd, [args, only]() {
         const std::vector<PaperFigure> figures = Selected(args->only, only->count() > 0);
-        WorkflowOptions o;
+        WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
+                                                  args->resume, args->no_plots);
         o.suite.jobs = args->jobs;
-        o.suite.quiet = args->quiet;
-        o.suite.limits = LoadAppWorkLimits(args->allow_large);
-        o.suite.existing = args->force    ? ExistingOutput::kOverwrite
-                           : args->resume ? ExistingOutput::kResume
-                                          : ExistingOutput::kRefuse;
-        o.report_options.plots = !args->no_plots;
         const std::filesystem::path out = args->out;
         // --duration: a quick look at every figure (the claims are about full-length runs).
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);

@@ -42,13 +42,8 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
       cmd, [args]() {
-        WorkflowOptions o;
-        o.suite.quiet = args->quiet;
-        o.suite.limits = LoadAppWorkLimits(args->allow_large);
-        o.suite.existing = args->force    ? ExistingOutput::kOverwrite
-                           : args->resume ? ExistingOutput::kResume
-                                          : ExistingOutput::kRefuse;
-        o.report_options.plots = !args->no_plots;
+        WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
+                                                  args->resume, args->no_plots);
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->scenario);
         Scenario s = LoadScenario(file, ResolveResource, overrides);

@@ -43,16 +43,11 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
       cmd, [args]() {
-        WorkflowOptions o;
+        WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
+                                                  args->resume, args->no_plots);
         o.suite.jobs = args->jobs;
         ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
-        o.suite.quiet = args->quiet;
-        o.suite.limits = LoadAppWorkLimits(args->allow_large);
-        o.suite.existing = args->force    ? ExistingOutput::kOverwrite
-                           : args->resume ? ExistingOutput::kResume
-                                          : ExistingOutput::kRefuse;
         o.report = !args->no_report;
-        o.report_options.plots = !args->no_plots;
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->suite);
         std::string name;

@@ -1,4 +1,5 @@
-// --allow-large and the work limits of config/limits.yaml, shared by the commands that run.
+// --allow-large and the work limits of config/limits.yaml, and the output flags (--quiet,
+// --force, --resume, --no-plots), shared by the commands that run.
 #pragma once
 
 #include <filesystem>
@@ -6,6 +7,7 @@
 
 #include "app/command_registry.h"
 #include "experiments/work_limits.h"
+#include "reports/workflow.h"
 
 namespace softmpc::app {
 
@@ -21,6 +23,21 @@ inline WorkLimits LoadAppWorkLimits(bool allow_large) {
 inline void AddAllowLargeFlag(CLI::App* cmd, bool* flag) {
   cmd->add_flag("--allow-large", *flag,
                 "Run even beyond the work limits of config/limits.yaml (prints the estimate)");
+}
+
+/// The workflow options the running commands share: progress, work limits, what to do with an
+/// existing output directory (--force overwrites what softmpc wrote, --resume keeps finished
+/// runs, neither refuses) and plots.
+inline WorkflowOptions CommonWorkflowOptions(bool quiet, bool allow_large, bool force, bool resume,
+                                             bool no_plots) {
+  WorkflowOptions o;
+  o.suite.quiet = quiet;
+  o.suite.limits = LoadAppWorkLimits(allow_large);
+  o.suite.existing = force    ? ExistingOutput::kOverwrite
+                     : resume ? ExistingOutput::kResume
+                              : ExistingOutput::kRefuse;
+  o.report_options.plots = !no_plots;
+  return o;
 }
 
 }  // namespace softmpc::app

@@ -17,6 +17,16 @@ CommandLimiter::CommandLimiter(const ArmModel& model, double du_max_pa, double b
     hexagons_.push_back(SegmentHexagon(model.params().segments[s].chamber_directions, model.p_max()));
 }
 
+void CommandLimiter::FromMeasured(const Eigen::VectorXd& chamber_pressures,
+                                  Eigen::VectorXd& u) const {
+  u.setZero(model_.nu());
+  if (chamber_pressures.size() == model_.num_chambers() && chamber_pressures.allFinite()) {
+    const Eigen::VectorXd p = chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
+    ChamberToPseudo(model_, p, u);
+  }
+  ProjectAdmissible(u);
+}
+
 bool CommandLimiter::ProjectAdmissible(Eigen::Ref<Eigen::VectorXd> u) const {
   bool changed = false;
   for (int i = 0; i < u.size(); ++i) {

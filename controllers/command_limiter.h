@@ -28,6 +28,9 @@ class CommandLimiter {
   /// limit of u_prev (to 1e-9 Pa).
   bool Admissible(const Eigen::Ref<const Eigen::VectorXd>& u_prev,
                   const Eigen::Ref<const Eigen::VectorXd>& u) const;
+  /// The command a controller starts from: the pseudo-pressures of the measured chamber
+  /// pressures (clamped to [0, p_max]; zero if they are missing or not finite), made admissible.
+  void FromMeasured(const Eigen::VectorXd& chamber_pressures, Eigen::VectorXd& u) const;
   /// Chamber pressures of an admissible u (PseudoToChamber).
   void ToChambers(const Eigen::Ref<const Eigen::VectorXd>& u, Eigen::Ref<Eigen::VectorXd> p) const;
 

@@ -208,13 +208,7 @@ void MpcController::Reset(const Observation& first) {
   have_time_ = false;
   warm_ = OcpSolution();
   solution_ = OcpSolution();
-  u_prev_.setZero();
-  if (first.chamber_pressures.size() == model_.num_chambers() &&
-      first.chamber_pressures.allFinite()) {
-    Eigen::VectorXd p = first.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
-    ChamberToPseudo(model_, p, u_prev_);
-  }
-  limiter_.ProjectAdmissible(u_prev_);
+  limiter_.FromMeasured(first.chamber_pressures, u_prev_);
   for (int j = 0; j < past_.cols(); ++j) past_.col(j) = u_prev_;
   q_ik_.setZero();
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;

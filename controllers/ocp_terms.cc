@@ -7,6 +7,23 @@
 #include "model/kinematics.h"
 
 namespace softmpc {
+namespace {
+
+// Σ_i d_i (w[o + i] − r_i)² over one block of the node vector (r = 0 if `ref` is null), adding
+// its gradient and (diagonal) Hessian.
+double DiagonalQuadratic(const Eigen::VectorXd& d, const Eigen::Ref<const Eigen::VectorXd>& w,
+                         int o, const double* ref, Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
+  double value = 0;
+  for (int i = 0; i < d.size(); ++i) {
+    const double e = w[o + i] - (ref ? ref[i] : 0.0);
+    value += d[i] * e * e;
+    if (grad) (*grad)[o + i] += 2.0 * d[i] * e;
+    if (hess) (*hess)(o + i, o + i) += 2.0 * d[i];
+  }
+  return value;
+}
+
+}  // namespace
 
 TipTrackingTerm::TipTrackingTerm(const ArmModel& model, const Eigen::Vector3d& q_diag,
                                  const Eigen::Vector3d& q_terminal_diag)
@@ -92,42 +109,14 @@ void JointTrackingTerm::Setup(const OcpDims& dims) {
 
 double JointTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w,
                                    Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
-  const int nq = dims_.nq;
   const Eigen::VectorXd& W = (k == dims_.horizon) ? w_terminal_diag_ : w_diag_;
-  double value = 0;
-  for (int i = 0; i < nq; ++i) {
-    const double e = w[i] - reference_(i, k);
-    value += W[i] * e * e;
-    if (grad) (*grad)[i] += 2.0 * W[i] * e;
-    if (hess) (*hess)(i, i) += 2.0 * W[i];
-  }
-  return value;
+  return DiagonalQuadratic(W, w, 0, reference_.col(k).data(), grad, hess);
 }
 
-double VelocityRegularizationTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
-                                            Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
-  const int nq = dims_.nq;
-  double value = 0;
-  for (int i = 0; i < nq; ++i) {
-    const double v = w[nq + i];
-    value += s_diag_[i] * v * v;
-    if (grad) (*grad)[nq + i] += 2.0 * s_diag_[i] * v;
-    if (hess) (*hess)(nq + i, nq + i) += 2.0 * s_diag_[i];
-  }
-  return value;
-}
-
-double InputRegularizationTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
+double BlockRegularizationTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
                                          Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
-  const int nx = dims_.nx, nu = dims_.nu;
-  double value = 0;
-  for (int i = 0; i < nu; ++i) {
-    const double u = w[nx + i];
-    value += r_diag_[i] * u * u;
-    if (grad) (*grad)[nx + i] += 2.0 * r_diag_[i] * u;
-    if (hess) (*hess)(nx + i, nx + i) += 2.0 * r_diag_[i];
-  }
-  return value;
+  const int offset = block_ == Block::kVelocity ? dims_.nq : dims_.nx;
+  return DiagonalQuadratic(diag_, w, offset, nullptr, grad, hess);
 }
 
 double InputRateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
@@ -154,14 +143,7 @@ double InputRateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
 
 double InitialStateTerm::Evaluate(int, const Eigen::Ref<const Eigen::VectorXd>& w,
                                   Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
-  double value = 0;
-  for (int i = 0; i < w_diag_.size(); ++i) {
-    const double e = w[i] - x_meas_[i];
-    value += w_diag_[i] * e * e;
-    if (grad) (*grad)[i] += 2.0 * w_diag_[i] * e;
-    if (hess) (*hess)(i, i) += 2.0 * w_diag_[i];
-  }
-  return value;
+  return DiagonalQuadratic(w_diag_, w, 0, x_meas_.data(), grad, hess);
 }
 
 ObstacleTerm::ObstacleTerm(const ArmModel& model, double weight, double sharpness, bool terminal)

@@ -70,32 +70,34 @@ class JointTrackingTerm : public OcpTerm {
   Eigen::MatrixXd reference_;
 };
 
-/// q̇ regularisation q̇_kᵀ S q̇_k for k < N. Exact Hessian.
-class VelocityRegularizationTerm : public OcpTerm {
+/// Regularisation of one block of the node vector, Σ_i d_i w_{k,i}² for k < N. Exact Hessian.
+class BlockRegularizationTerm : public OcpTerm {
  public:
-  explicit VelocityRegularizationTerm(const Eigen::VectorXd& s_diag) : s_diag_(s_diag) {}
-  std::string name() const override { return "velocity_regularization"; }
+  enum class Block { kVelocity, kInput };
+  BlockRegularizationTerm(Block block, const Eigen::VectorXd& diag) : block_(block), diag_(diag) {}
+  std::string name() const override {
+    return block_ == Block::kVelocity ? "velocity_regularization" : "input_regularization";
+  }
   bool ActiveAt(int k, int horizon) const override { return k < horizon; }
   HessianKind hessian_kind() const override { return HessianKind::kExact; }
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
 
  private:
-  Eigen::VectorXd s_diag_;
+  Block block_;
+  Eigen::VectorXd diag_;
 };
 
-/// Input regularisation u_kᵀ R u_k for k < N (R in 1/Pa²). Exact Hessian.
-class InputRegularizationTerm : public OcpTerm {
- public:
-  explicit InputRegularizationTerm(const Eigen::VectorXd& r_diag) : r_diag_(r_diag) {}
-  std::string name() const override { return "input_regularization"; }
-  bool ActiveAt(int k, int horizon) const override { return k < horizon; }
-  HessianKind hessian_kind() const override { return HessianKind::kExact; }
-  double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
-                  Eigen::MatrixXd* hess) override;
+/// q̇ regularisation q̇_kᵀ S q̇_k for k < N.
+struct VelocityRegularizationTerm : BlockRegularizationTerm {
+  explicit VelocityRegularizationTerm(const Eigen::VectorXd& s_diag)
+      : BlockRegularizationTerm(Block::kVelocity, s_diag) {}
+};
 
- private:
-  Eigen::VectorXd r_diag_;
+/// Input regularisation u_kᵀ R u_k for k < N (R in 1/Pa²).
+struct InputRegularizationTerm : BlockRegularizationTerm {
+  explicit InputRegularizationTerm(const Eigen::VectorXd& r_diag)
+      : BlockRegularizationTerm(Block::kInput, r_diag) {}
 };
 
 /// Input-rate regularisation Δu_kᵀ R_Δ Δu_k, Δu_k = u_k − u_{k−1} (u_{−1} = applied command),

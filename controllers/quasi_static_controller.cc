@@ -67,13 +67,7 @@ QuasiStaticController::QuasiStaticController(const ArmModel& model,
 
 void QuasiStaticController::Reset(const Observation& first) {
   stats_ = ControllerStats();
-  u_prev_.setZero();
-  if (first.chamber_pressures.size() == model_.num_chambers() &&
-      first.chamber_pressures.allFinite()) {
-    Eigen::VectorXd p = first.chamber_pressures.cwiseMax(0.0).cwiseMin(model_.p_max());
-    ChamberToPseudo(model_, p, u_prev_);
-  }
-  limiter_.ProjectAdmissible(u_prev_);
+  limiter_.FromMeasured(first.chamber_pressures, u_prev_);
   offset_.setZero();
   q_ik_.setZero();
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;

@@ -48,8 +48,6 @@ class BulletPlant final : public PlantCore {
   /// with zero pressures. The tip force (SetTipForce) acts at the end of the last connector.
   BulletPlant(const ArmModel& controller_arm, const BulletPlantOptions& options = {});
   ~BulletPlant() override;
-  BulletPlant(const BulletPlant&) = delete;
-  BulletPlant& operator=(const BulletPlant&) = delete;
 
   /// Contacts during the last Step(): one per (link, obstacle), its deepest point over the
   /// substeps. `link` is the body index of the layout above.

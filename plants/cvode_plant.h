@@ -38,8 +38,6 @@ class CvodePlant final : public PlantCore {
   /// τ_ext = J_tipᵀ f.
   CvodePlant(const ArmModel& controller_arm, const CvodePlantOptions& options = {});
   ~CvodePlant() override;
-  CvodePlant(const CvodePlant&) = delete;
-  CvodePlant& operator=(const CvodePlant&) = delete;
 
   const CvodePlantOptions& options() const { return options_; }
   /// The true state.

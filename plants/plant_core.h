@@ -22,6 +22,10 @@ namespace softmpc {
 
 class PlantCore : public Plant {
  public:
+  // A plant owns its integrator or physics world: not copyable.
+  PlantCore(const PlantCore&) = delete;
+  PlantCore& operator=(const PlantCore&) = delete;
+
   void Reset(const PlantState& initial) final;
   PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                        const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const final;

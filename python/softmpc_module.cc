@@ -151,6 +151,7 @@ py::dict PyStatsDict(const ControllerStats& s) {
   d["status"] = std::string(ToString(s.status));
   d["iterations"] = s.iterations;
   d["solve_time_s"] = s.solve_time_s;
+  d["prepare_time_s"] = s.prepare_time_s;
   d["model_time_s"] = s.model_time_s;
   d["discretize_time_s"] = s.discretize_time_s;
   d["dare_time_s"] = s.dare_time_s;
@@ -185,6 +186,14 @@ py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& prev
   command["chamber_pressures"] = cmd.chamber_pressures;
   command["pseudo_pressures"] = cmd.pseudo_pressures;
   return py::make_tuple(command, PyStatsDict(stats));
+}
+
+void PyPrepare(Controller& c, const RowMatrix& preview_points) {
+  const ReferencePreview preview = PyPreview(preview_points);
+  py::gil_scoped_release release;
+  std::unique_lock<std::mutex> lock(PyIpoptLock(), std::defer_lock);
+  if (c.solver() == "ipopt") lock.lock();
+  c.Prepare(preview);
 }
 
 std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const std::string& options,
@@ -506,6 +515,7 @@ PYBIND11_MODULE(_softmpc, m) {
       .def("reset", &Controller::Reset, py::arg("first"),
            py::call_guard<py::gil_scoped_release>())
       .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"))
+      .def("prepare", &PyPrepare, py::arg("next_reference_preview"))
       .def("stats", [](const Controller& c) { return PyStatsDict(c.stats()); })
       .def_property_readonly("period", &Controller::period)
       .def_property_readonly("horizon", &Controller::horizon)

@@ -46,6 +46,28 @@ const std::vector<PaperFigure>& PaperFigures() {
 
 namespace {
 
+// A claim "value <= limit", applicable when the value is finite.
+ClaimCheck AtMost(const std::string& figure, const std::string& plant, std::string claim,
+                  double value, double limit) {
+  ClaimCheck c{figure, plant, std::move(claim)};
+  c.value = value;
+  c.applicable = std::isfinite(value);
+  c.limit = limit;
+  c.pass = c.applicable && c.value <= c.limit;
+  return c;
+}
+
+// A claim "m / base <= limit", applicable when both are finite and base > 0.
+ClaimCheck RatioAtMost(const std::string& figure, const std::string& plant, std::string claim,
+                       double m, double base, double limit) {
+  ClaimCheck c{figure, plant, std::move(claim)};
+  c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
+  c.value = c.applicable ? m / base : NAN;
+  c.limit = limit;
+  c.pass = c.applicable && c.value <= c.limit;
+  return c;
+}
+
 // Mean of a metric over the runs of (scenario, controller, plant), any scenario when it is
 // empty; NaN if none.
 double MeanIn(const std::vector<RunRecord>& runs, const std::string& scenario,
@@ -130,20 +152,12 @@ void RobustnessClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
       if (!is_mpc(c)) continue;
       const double m = mean(c, &RunMetrics::rmse_m);
       if (m < best_rmse) best_rmse = m, best = c;
-      ClaimCheck worse{"robustness", where,
-                       fmt::format("{} RMSE <= {} RMSE [{}]", c, o.baseline, tag)};
-      worse.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
-      worse.value = worse.applicable ? m / base : NAN;
-      worse.limit = 1.0;
-      worse.pass = worse.applicable && worse.value <= worse.limit;
-      out->push_back(worse);
-      ClaimCheck path{"robustness", where, fmt::format("{} path_ratio <= {} [{}]", c,
-                                                       o.max_path_ratio, tag)};
-      path.value = mean(c, &RunMetrics::path_ratio);
-      path.applicable = std::isfinite(path.value);
-      path.limit = o.max_path_ratio;
-      path.pass = path.applicable && path.value <= path.limit;
-      out->push_back(path);
+      out->push_back(RatioAtMost("robustness", where,
+                                 fmt::format("{} RMSE <= {} RMSE [{}]", c, o.baseline, tag), m,
+                                 base, 1.0));
+      out->push_back(AtMost("robustness", where,
+                            fmt::format("{} path_ratio <= {} [{}]", c, o.max_path_ratio, tag),
+                            mean(c, &RunMetrics::path_ratio), o.max_path_ratio));
     }
     if (!reachable || best.empty()) continue;
     ClaimCheck abs{"robustness", where,
@@ -261,16 +275,14 @@ void UnderactuatedClaims(const std::vector<RunRecord>& runs, const ClaimOptions&
       continue;
     seen.push_back(key);
     const auto& [plant, mpc] = key;
-    ClaimCheck c{"underactuated", plant,
-                 fmt::format("{} ({}) RMSE <= {} x {} RMSE", mpc, o.underactuated_scenario,
-                             o.rmse_ratio, o.baseline)};
     const double m = MeanIn(runs, o.underactuated_scenario, mpc, plant, &RunMetrics::rmse_m);
     const double base =
         MeanIn(runs, o.underactuated_scenario, o.baseline, plant, &RunMetrics::rmse_m);
-    c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
-    c.value = c.applicable ? m / base : NAN;
-    c.limit = o.rmse_ratio;
-    c.pass = c.applicable && c.value <= c.limit;
+    const ClaimCheck c = RatioAtMost(
+        "underactuated", plant,
+        fmt::format("{} ({}) RMSE <= {} x {} RMSE", mpc, o.underactuated_scenario, o.rmse_ratio,
+                    o.baseline),
+        m, base, o.rmse_ratio);
     out->push_back(c);
   }
 }
@@ -345,12 +357,9 @@ void ObstacleClaims(const std::string& figure, const std::vector<RunRecord>& run
     for (const auto& c : o.obstacle_aware) {
       if (!on.Present(c)) continue;
       out->push_back(on.KeepsOut(figure, c, "every sphere"));
-      ClaimCheck path{figure, plant, fmt::format("{} path_ratio <= {}", c, o.obstacle_path_ratio)};
-      path.value = MeanOf(runs, c, plant, &RunMetrics::path_ratio);
-      path.applicable = std::isfinite(path.value);
-      path.limit = o.obstacle_path_ratio;
-      path.pass = path.applicable && path.value <= path.limit;
-      out->push_back(path);
+      out->push_back(AtMost(figure, plant,
+                            fmt::format("{} path_ratio <= {}", c, o.obstacle_path_ratio),
+                            MeanOf(runs, c, plant, &RunMetrics::path_ratio), o.obstacle_path_ratio));
     }
     if (on.Present(o.obstacle_free))
       out->push_back(on.Enters(figure, o.obstacle_free, "a sphere"));
@@ -381,13 +390,11 @@ void NarrowHoleClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
     const std::string& soft = o.obstacle_aware.size() >= 2 ? o.obstacle_aware[1] : "soft_mpc";
     if (on.Present(soft)) {
       out->push_back(on.KeepsOut(figure, soft, "the plate"));
-      ClaimCheck tracks{figure, on.plant,
-                        fmt::format("{} RMSE <= {} m through the hole", soft, o.narrow_hole_rmse_m)};
-      tracks.value = MeanOf(runs, soft, on.plant, &RunMetrics::rmse_m);
-      tracks.applicable = std::isfinite(tracks.value);
-      tracks.limit = o.narrow_hole_rmse_m;
-      tracks.pass = tracks.applicable && tracks.value <= tracks.limit;
-      out->push_back(tracks);
+      out->push_back(AtMost(figure, on.plant,
+                            fmt::format("{} RMSE <= {} m through the hole", soft,
+                                        o.narrow_hole_rmse_m),
+                            MeanOf(runs, soft, on.plant, &RunMetrics::rmse_m),
+                            o.narrow_hole_rmse_m));
     }
     if (on.Present(o.obstacle_free))
       out->push_back(on.Enters(figure, o.obstacle_free, "the plate"));
@@ -417,29 +424,20 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {
-        ClaimCheck c{figure, plant,
-                     fmt::format("{} RMSE <= {} x {} RMSE", mpc, o.rmse_ratio, o.baseline)};
-        const double m = MeanOf(runs, mpc, plant, &RunMetrics::rmse_m);
-        const double base = MeanOf(runs, o.baseline, plant, &RunMetrics::rmse_m);
-        c.applicable = std::isfinite(m) && std::isfinite(base) && base > 0;
-        c.value = c.applicable ? m / base : NAN;
-        c.limit = o.rmse_ratio;
-        c.pass = c.applicable && c.value <= c.limit;
-        out.push_back(c);
+        out.push_back(RatioAtMost(
+            figure, plant, fmt::format("{} RMSE <= {} x {} RMSE", mpc, o.rmse_ratio, o.baseline),
+            MeanOf(runs, mpc, plant, &RunMetrics::rmse_m),
+            MeanOf(runs, o.baseline, plant, &RunMetrics::rmse_m), o.rmse_ratio));
       } else if (figure == "square") {
-        ClaimCheck c{figure, plant,
-                     fmt::format("{} corner overshoot <= {} m", mpc, o.corner_overshoot_m)};
         double worst = -INFINITY;  // every seed must pass: the worst one counts
         for (const auto& r : runs) {
           if (r.scenario.controller.name == mpc && r.scenario.plant.name == plant) {
             worst = std::max(worst, r.metrics.corner_overshoot_m);
           }
         }
-        c.applicable = std::isfinite(worst);
-        c.value = worst;
-        c.limit = o.corner_overshoot_m;
-        c.pass = c.applicable && c.value <= c.limit;
-        out.push_back(c);
+        out.push_back(AtMost(figure, plant,
+                             fmt::format("{} corner overshoot <= {} m", mpc, o.corner_overshoot_m),
+                             worst, o.corner_overshoot_m));
       }
     }
     if (figure == "faults") {

@@ -62,6 +62,8 @@ def closed_loop(stiffness_scale, duration_s):
         steps = math.ceil(T / PLANT_STEP_S)
         for _ in range(steps):
             plant.step(command["chamber_pressures"], T / steps)
+        # Between steps: the controller prepares the next one (rti's preparation phase).
+        controller.prepare(np.array([reference(t + (j + 1) * T) for j in range(controller.horizon + 1)]))
         m, obs = observe()
         times.append(t + T)
         errors.append(1e3 * np.linalg.norm(m.tip - reference(t + T)))
