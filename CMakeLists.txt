@@ -44,9 +44,10 @@ function(softmpc_library name)
   install(FILES ${headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/softmpc/${name})
 endfunction()
 
-# Libraries on top of the model; a subset can be built with -DSOFTMPC_COMPONENTS="plants;...".
+# common/ (the configuration core) and model/ are always built. Libraries on top of the model; a subset can be built with -DSOFTMPC_COMPONENTS="plants;...".
 set(SOFTMPC_COMPONENTS "plants;controllers;identification;experiments;reports" CACHE STRING
     "Library folders to build besides model/")
+add_subdirectory(common)
 add_subdirectory(model)
 foreach(dir ${SOFTMPC_COMPONENTS})
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)

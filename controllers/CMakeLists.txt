@@ -4,5 +4,5 @@ softmpc_library(controllers
           command_limiter.cc ik.cc reachability.cc disturbance_estimator.cc tube_stability.cc mpc_controller.cc quasi_static_controller.cc factory.cc
           mpc_options.cc ipopt_solver.cc joint_set.cc sqp_solver.cc riccati_qp.cc
           reference_detour.cc
-  PUBLIC_DEPS softmpc::model Eigen3::Eigen yaml-cpp
+  PUBLIC_DEPS softmpc::common softmpc::model Eigen3::Eigen yaml-cpp
   PRIVATE_DEPS PkgConfig::IPOPT fmt::fmt)

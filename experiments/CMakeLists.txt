@@ -21,7 +21,7 @@ endforeach()
 
 softmpc_library(experiments
   SOURCES ${experiments_sources}
-  PUBLIC_DEPS softmpc::model Eigen3::Eigen nlohmann_json::nlohmann_json yaml-cpp
+  PUBLIC_DEPS softmpc::common softmpc::model Eigen3::Eigen nlohmann_json::nlohmann_json yaml-cpp
   PRIVATE_DEPS ${experiments_private_deps})
 add_dependencies(softmpc_experiments softmpc_git_revision)
 target_include_directories(softmpc_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -7,62 +7,6 @@
 
 namespace softmpc {
 
-nlohmann::json YamlToJson(const YAML::Node& node) {
-  switch (node.Type()) {
-    case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined:
-      return nullptr;
-    case YAML::NodeType::Sequence: {
-      nlohmann::json a = nlohmann::json::array();
-      for (const auto& item : node) a.push_back(YamlToJson(item));
-      return a;
-    }
-    case YAML::NodeType::Map: {
-      nlohmann::json o = nlohmann::json::object();
-      for (const auto& kv : node) o[kv.first.as<std::string>()] = YamlToJson(kv.second);
-      return o;
-    }
-    case YAML::NodeType::Scalar: {
-      const std::string& s = node.Scalar();
-      if (node.Tag() == "!") return s;  // quoted in the source
-      std::int64_t i = 0;
-      if (YAML::convert<std::int64_t>::decode(node, i)) return i;
-      double d = 0;
-      if (YAML::convert<double>::decode(node, d)) return d;
-      if (s == "true" || s == "True" || s == "TRUE") return true;
-      if (s == "false" || s == "False" || s == "FALSE") return false;
-      return s;
-    }
-  }
-  return nullptr;
-}
-
-YAML::Node JsonToYaml(const nlohmann::json& json) {
-  if (json.is_object()) {
-    YAML::Node n(YAML::NodeType::Map);
-    for (const auto& [k, v] : json.items()) n[k] = JsonToYaml(v);
-    return n;
-  }
-  if (json.is_array()) {
-    YAML::Node n(YAML::NodeType::Sequence);
-    for (const auto& v : json) n.push_back(JsonToYaml(v));
-    return n;
-  }
-  if (json.is_boolean()) return YAML::Node(json.get<bool>());
-  if (json.is_number_integer()) return YAML::Node(json.get<std::int64_t>());
-  if (json.is_number()) return YAML::Node(fmt::format("{}", json.get<double>()));
-  if (json.is_string()) {
-    YAML::Node n(json.get<std::string>());
-    n.SetTag("!");  // a string, even if it looks like a number
-    return n;
-  }
-  return YAML::Node(YAML::NodeType::Null);
-}
-
-nlohmann::json LoadYamlFileAsJson(const std::string& file) {
-  return YamlToJson(LoadYamlFile(file));
-}
-
 void ConfigReader::Fail(const std::string& path, const std::string& why) const {
   throw ConfigError(file_, path, why);
 }

@@ -13,18 +13,10 @@
 #include <set>
 #include <string>
 
-#include "model/arm_model.h"
+#include "common/config_error.h"
+#include "common/config_file.h"  // YamlToJson, JsonToYaml, LoadYamlFileAsJson (were here)
 
 namespace softmpc {
-
-/// A YAML tree as JSON: plain scalars become integers, numbers or booleans when they parse as
-/// such, strings otherwise; quoted scalars stay strings.
-nlohmann::json YamlToJson(const YAML::Node& node);
-/// JSON back to YAML (for options forwarded to factories that read YAML).
-YAML::Node JsonToYaml(const nlohmann::json& json);
-/// Reads a YAML file as JSON; a missing file, a syntax error or a mapping that repeats a key is
-/// a ConfigError naming it (and the line and column).
-nlohmann::json LoadYamlFileAsJson(const std::string& file);
 
 class ConfigReader {
  public:

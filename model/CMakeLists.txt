@@ -1,5 +1,5 @@
 softmpc_library(model
   SOURCES arm_model.cc arm_params_io.cc kinematics.cc dynamics.cc linear_model.cc actuation.cc
           statics.cc inspection.cc obstacle.cc
-  PUBLIC_DEPS Eigen3::Eigen
+  PUBLIC_DEPS softmpc::common Eigen3::Eigen
   PRIVATE_DEPS orocos-kdl yaml-cpp)

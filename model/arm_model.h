@@ -17,6 +17,10 @@
 #include <string>
 #include <vector>
 
+// ConfigError and LoadYamlFile live in common/; included here for the code that found them here.
+#include "common/config_error.h"
+#include "common/config_file.h"
+
 namespace KDL {
 class Chain;
 }
@@ -27,27 +31,6 @@ class Node;
 namespace softmpc {
 
 class ArmData;
-
-/// Bad configuration: names the file, the key (dotted path, e.g. `segments[1].mass_kg`) and
-/// what was expected.
-class ConfigError : public std::runtime_error {
- public:
-  ConfigError(std::string file, std::string key, std::string why);
-  const std::string& file() const { return file_; }
-  const std::string& key() const { return key_; }
-  const std::string& why() const { return why_; }
-
- private:
-  std::string file_, key_, why_;
-};
-
-/// Throws ConfigError naming `file`, the key path and the line and column if any mapping in
-/// `node` repeats a key (YAML readers would silently keep one of them).
-void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file);
-
-/// Every YAML file the project reads goes through this: ConfigError(file, "", why) when the file
-/// is missing or unreadable, a syntax error with its line and column, or a repeated key.
-YAML::Node LoadYamlFile(const std::filesystem::path& file);
 
 /// Physical bounds ValidateArmParams enforces (SI): beyond them a file is a typo, not an arm.
 struct ArmBounds {

@@ -1,28 +1,22 @@
-// Arm parameter files: ConfigError, the strict YAML Reader, LoadYamlFile (duplicate keys
-// rejected), LoadArmParams, ValidateArmParams (the ranges and ArmBounds) and SaveArmParams.
-// The model built from the parameters is in arm_model.cc.
+// Arm parameter files: the strict YAML Reader, LoadArmParams, ValidateArmParams (the ranges and
+// ArmBounds) and SaveArmParams. The model built from the parameters is in arm_model.cc;
+// ConfigError and LoadYamlFile are in common/.
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <set>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "common/config_file.h"
 #include "model/arm_model.h"
 
 namespace softmpc {
-
-ConfigError::ConfigError(std::string file, std::string key, std::string why)
-    : std::runtime_error(file + ": " + (key.empty() ? std::string("") : "'" + key + "': ") + why),
-      file_(std::move(file)),
-      key_(std::move(key)),
-      why_(std::move(why)) {}
 
 namespace {
 
@@ -144,54 +138,6 @@ Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
 }
 
 }  // namespace
-
-namespace {
-
-void RejectDuplicates(const YAML::Node& node, const std::string& file, const std::string& path) {
-  if (node.IsMap()) {
-    std::map<std::string, YAML::Mark> seen;
-    for (const auto& kv : node) {
-      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("<complex key>");
-      const std::string child = path.empty() ? key : path + "." + key;
-      const YAML::Mark m = kv.first.Mark();
-      if (auto it = seen.find(key); it != seen.end()) {
-        throw ConfigError(file, child,
-                          "duplicate key (line " + std::to_string(m.line + 1) + ", column " +
-                              std::to_string(m.column + 1) + "; first at line " +
-                              std::to_string(it->second.line + 1) + ")");
-      }
-      seen.emplace(key, m);
-      RejectDuplicates(kv.second, file, child);
-    }
-  } else if (node.IsSequence()) {
-    for (std::size_t i = 0; i < node.size(); ++i)
-      RejectDuplicates(node[i], file, path + "[" + std::to_string(i) + "]");
-  }
-}
-
-}  // namespace
-
-void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file) {
-  RejectDuplicates(node, file, "");
-}
-
-YAML::Node LoadYamlFile(const std::filesystem::path& file) {
-  const std::string f = file.string();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) throw ConfigError(f, "", "file not found");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(f);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(f, "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(f, "",
-                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) +
-                          ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
-  }
-  RejectDuplicateYamlKeys(root, f);
-  return root;
-}
 
 ArmParams LoadArmParams(const std::filesystem::path& file) {
   const std::string f = file.string();
