@@ -1,6 +1,6 @@
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 softmpc_library(controllers
-  SOURCES controller.cc option_reader.cc dare.cc ocp.cc ocp_terms.cc mpc_constraints.cc
+  SOURCES controller.cc dare.cc ocp.cc ocp_terms.cc mpc_constraints.cc
           command_limiter.cc ik.cc reachability.cc disturbance_estimator.cc tube_stability.cc mpc_controller.cc quasi_static_controller.cc factory.cc
           mpc_options.cc ipopt_solver.cc joint_set.cc sqp_solver.cc riccati_qp.cc
           reference_detour.cc

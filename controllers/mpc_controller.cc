@@ -6,7 +6,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "controllers/option_reader.h"
 #include "model/actuation.h"
 #include "model/dynamics.h"
 #include "model/kinematics.h"

@@ -7,7 +7,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "controllers/option_reader.h"
+#include "common/strict_reader.h"
 
 namespace softmpc {
 
@@ -165,7 +165,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
 MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const YAML::Node& node,
                           const std::string& source) {
   MpcOptions o = DefaultMpcOptions(type, model);
-  OptionReader r(node, source);
+  StrictReader r(node, source);
   std::string file_type = type;
   r.Read("type", &file_type);
   if (file_type != type) r.Fail("type", "expected '" + type + "', got '" + file_type + "'");
@@ -175,7 +175,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   r.Read("period_s", &o.period_s, Positive(10.0));
   r.Read("horizon", &o.horizon, 1, 2000);
   {
-    OptionReader w = r.Child("weights");
+    StrictReader w = r.Child("weights");
     w.Read("tip", &o.weights.tip, NonNegative(kWeightHi));
     w.Read("tip_terminal", &o.weights.tip_terminal, NonNegative(kWeightHi));
     w.Read("joint", &o.weights.joint, NonNegative(kWeightHi));
@@ -189,7 +189,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     w.Finish();
   }
   {
-    OptionReader c = r.Child("constraints");
+    StrictReader c = r.Child("constraints");
     c.Read("du_max_pa", &o.constraints.du_max_pa, Positive(pressure_hi));
     c.ReadChoice("pressure_limits", {"hexagon", "box"}, &o.constraints.pressure_limits);
     c.Read("pressure_box_pa", &o.constraints.pressure_box_pa, Positive(pressure_hi));
@@ -203,20 +203,20 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     c.Finish();
   }
   {
-    OptionReader t = r.Child("tube");
+    StrictReader t = r.Child("tube");
     t.Read("enabled", &o.tube.enabled);
     t.Read("weight_q", &o.tube.weight_q, Positive(kWeightHi));
     t.Read("weight_dq", &o.tube.weight_dq, Positive(kWeightHi));
     t.Read("weight_pressure", &o.tube.weight_pressure, Positive(kWeightHi));
     t.Read("weight_u", &o.tube.weight_u, Positive(kWeightHi));
     t.Read("max_correction_pa", &o.tube.max_correction_pa, NonNegative(pressure_hi));
-    OptionReader d = t.Child("dare");
+    StrictReader d = t.Child("dare");
     d.Read("max_doubling_iterations", &o.tube.dare.max_doubling_iterations, 1, 1000);
     d.Read("max_refinement_steps", &o.tube.dare.max_refinement_steps, 0, 100);
     d.Read("max_value_iterations", &o.tube.dare.max_value_iterations, 0, 10000000);
     d.Read("tolerance", &o.tube.dare.tolerance, {0.0, 1.0, true, true});
     d.Finish();
-    OptionReader l = t.Child("lag_check");
+    StrictReader l = t.Child("lag_check");
     l.Read("enabled", &o.tube.lag_check.enabled);
     if (l.Has("scales")) {
       Eigen::VectorXd scales;
@@ -234,7 +234,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     t.Finish();
   }
   {
-    OptionReader d = r.Child("disturbance");
+    StrictReader d = r.Child("disturbance");
     d.Read("enabled", &o.disturbance.enabled);
     d.ReadChoice("model", {"generalized_force", "input_gain", "force_and_gain"},
                  &o.disturbance.model);
@@ -242,7 +242,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     d.Read("filtered_velocity", &o.disturbance.filtered_velocity);
     d.Read("tip_offset", &o.disturbance.tip_offset);
     d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s, Positive(100.0));
-    OptionReader pn = d.Child("process_noise");
+    StrictReader pn = d.Child("process_noise");
     pn.Read("q_rad", &o.disturbance.process_q_rad, Positive(10.0));
     pn.Read("dq_radps", &o.disturbance.process_dq_radps, Positive(1e3));
     pn.Read("pressure_pa", &o.disturbance.process_pressure_pa, Positive(1e6));
@@ -255,15 +255,13 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
         pn.Fail(key, "expected one standard deviation per " + std::string(what) + " (" + symbol +
                          " = " + std::to_string(n) + " for this arm) or one number, got " +
                          std::to_string(f.size()) + " entries");
-      YAML::Node wrap;
-      wrap[key] = f;
-      OptionReader(wrap, source, d.Path("process_noise")).Read(key, out, n, true, Positive(10.0));
+      pn.Read(key, out, n, true, Positive(10.0));
     };
     per_coordinate("force_nm", model.nq(), "curvature coordinate", "nq",
                    &o.disturbance.process_force_nm);
     per_coordinate("gain", model.nu(), "pseudo-pressure", "nu", &o.disturbance.process_gain);
     pn.Finish();
-    OptionReader mn = d.Child("measurement_noise");
+    StrictReader mn = d.Child("measurement_noise");
     mn.Read("q_rad", &o.disturbance.measurement_q_rad, Positive(10.0));
     mn.Read("dq_radps", &o.disturbance.measurement_dq_radps, Positive(1e3));
     mn.Read("pressure_pa", &o.disturbance.measurement_pressure_pa, Positive(1e6));
@@ -278,7 +276,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     if (!key.empty()) d.Fail(key, why);
   }
   {
-    OptionReader p = r.Child("pressure_states");
+    StrictReader p = r.Child("pressure_states");
     p.Read("enabled", &o.pressure_states);
     if (p.Has("tau_s") && p.Raw("tau_s").IsScalar() && p.Raw("tau_s").Scalar() == "valves")
       o.pressure_tau_s = ValveLag(model);
@@ -287,14 +285,14 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     p.Finish();
   }
   {
-    OptionReader ob = r.Child("obstacles");
+    StrictReader ob = r.Child("obstacles");
     ob.Read("enabled", &o.obstacle_penalty);
     ob.Read("weight", &o.obstacles.weight, NonNegative(kWeightHi));
     ob.Read("sharpness_per_m2", &o.obstacles.sharpness, Positive(1e12));
     ob.Read("terminal", &o.obstacles.terminal);
     ob.Read("radius_m", &o.obstacles.radius, NonNegative(10.0));
     {
-      OptionReader d = ob.Child("detour");
+      StrictReader d = ob.Child("detour");
       d.Read("enabled", &o.obstacles.detour);
       d.Read("margin_m", &o.obstacles.detour_margin_m, NonNegative(1.0));
       d.Finish();
@@ -304,23 +302,11 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
       ob.Read("radii_m", &radii, -1, false, NonNegative(10.0));
       o.obstacles.radii.assign(radii.data(), radii.data() + radii.size());
     }
-    if (ob.Has("centers")) {
-      YAML::Node centers = ob.Raw("centers");
-      if (!centers.IsSequence()) ob.Fail("centers", "expected a list of [x, y, z] points (m)");
-      o.obstacles.centers.clear();
-      for (std::size_t i = 0; i < centers.size(); ++i) {
-        YAML::Node wrap;
-        wrap["c"] = centers[i];
-        OptionReader one(wrap, source, ob.Path("centers[" + std::to_string(i) + "]"));
-        Eigen::Vector3d c;
-        one.Read("c", &c);
-        o.obstacles.centers.push_back(c);
-      }
-    }
+    ob.Read("centers", &o.obstacles.centers, "[x, y, z] points (m)");
     ob.Finish();
   }
   {
-    OptionReader j = r.Child("joint_set");
+    StrictReader j = r.Child("joint_set");
     j.Read("enabled", &o.joint_set_slack);
     j.Read("quadratic_weight", &o.soft.quadratic_weight, NonNegative(kWeightHi));
     j.Read("linear_weight", &o.soft.linear_weight, NonNegative(kWeightHi));
@@ -336,20 +322,8 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     if (o.soft.start_q.size() != 0 && o.soft.start_q.size() != model.nq())
       j.Fail("start_q_rad", fmt::format("expected [] or a list of {} numbers, got {}", model.nq(),
                                         o.soft.start_q.size()));
-    if (j.Has("targets")) {
-      YAML::Node targets = j.Raw("targets");
-      if (!targets.IsSequence()) j.Fail("targets", "expected a list of [x, y, z] points (m)");
-      o.soft.targets.clear();
-      for (std::size_t i = 0; i < targets.size(); ++i) {
-        YAML::Node wrap;
-        wrap["t"] = targets[i];
-        OptionReader one(wrap, source, j.Path("targets[" + std::to_string(i) + "]"));
-        Eigen::Vector3d t;
-        one.Read("t", &t);
-        o.soft.targets.push_back(t);
-      }
-    }
-    OptionReader f = j.Child("finder");
+    j.Read("targets", &o.soft.targets, "[x, y, z] points (m)");
+    StrictReader f = j.Child("finder");
     f.Read("q_limit_rad", &o.soft.finder.q_limit_rad, Positive(10.0));
     f.Read("trials", &o.soft.finder.trials, 1, 1000000);
     f.Read("box_samples", &o.soft.finder.box_samples, 1, 1000000);
@@ -366,7 +340,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     j.Finish();
   }
   {
-    OptionReader k = r.Child("ik");
+    StrictReader k = r.Child("ik");
     k.Read("damping", &o.ik.damping, NonNegative(1e6));
     k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
     k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));
@@ -374,7 +348,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     k.Finish();
   }
   {
-    OptionReader s = r.Child("solver");
+    StrictReader s = r.Child("solver");
     s.ReadChoice("type", {"ipopt", "rti", "sqp"}, &o.solver_type);
     // Structured back-end (rti, sqp).
     s.Read("max_sqp_iterations", &o.sqp.max_iterations, 1, 1000);

@@ -5,7 +5,7 @@
 #include <Eigen/Cholesky>
 #include <stdexcept>
 
-#include "controllers/option_reader.h"
+#include "common/strict_reader.h"
 #include "model/actuation.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
@@ -29,7 +29,7 @@ bool QuasiStaticOptions::IsValid(std::string* why) const {
 
 QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::string& source) {
   QuasiStaticOptions o;
-  OptionReader r(node, source);
+  StrictReader r(node, source);
   std::string type = "quasi_static";
   r.Read("type", &type);
   if (type != "quasi_static") r.Fail("type", "expected 'quasi_static', got '" + type + "'");
@@ -39,7 +39,7 @@ QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::str
   r.Read("gain", &o.gain, Positive(1.0));
   r.Read("feedback_gain", &o.feedback_gain, Positive(1.0));
   r.Read("max_offset_m", &o.max_offset_m, {0.0, 1.0, false, true});
-  OptionReader k = r.Child("ik");
+  StrictReader k = r.Child("ik");
   k.Read("damping", &o.ik.damping, NonNegative(1e6));
   k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
   k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));

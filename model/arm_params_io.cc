@@ -1,126 +1,48 @@
-// Arm parameter files: the strict YAML Reader, LoadArmParams, ValidateArmParams (the ranges and
-// ArmBounds) and SaveArmParams. The model built from the parameters is in arm_model.cc;
-// ConfigError and LoadYamlFile are in common/.
+// Arm parameter files: LoadArmParams (on the core's StrictReader), ValidateArmParams (the ranges
+// and ArmBounds) and SaveArmParams. The model built from the parameters is in arm_model.cc;
+// ConfigError, LoadYamlFile and the reader are in common/.
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <set>
-#include <sstream>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "common/config_file.h"
+#include "common/strict_reader.h"
 #include "model/arm_model.h"
 
 namespace softmpc {
 
 namespace {
 
-// Reads a YAML mapping, checking every key against the allowed set and converting types with
-// messages that name the file and the dotted key path.
-class Reader {
- public:
-  Reader(std::string file) : file_(std::move(file)) {}
-
-  void CheckKeys(const YAML::Node& node, const std::string& path,
-                 const std::set<std::string>& allowed) const {
-    if (!node.IsMap()) throw ConfigError(file_, path, "expected a mapping");
-    for (const auto& kv : node) {
-      const std::string key = kv.first.as<std::string>();
-      if (!allowed.count(key)) {
-        std::string list;
-        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        throw ConfigError(file_, Join(path, key), "unknown key (allowed: " + list + ")");
-      }
-    }
-  }
-
-  YAML::Node Require(const YAML::Node& node, const std::string& path, const std::string& key) const {
-    YAML::Node child = node[key];
-    if (!child) throw ConfigError(file_, Join(path, key), "missing required key");
-    return child;
-  }
-
-  double Number(const YAML::Node& node, const std::string& path) const {
-    if (!node.IsScalar()) throw ConfigError(file_, path, "expected a number");
-    double v;
-    if (!YAML::convert<double>::decode(node, v) || !std::isfinite(v)) {
-      throw ConfigError(file_, path, "expected a finite number, got '" + node.Scalar() + "'");
-    }
-    return v;
-  }
-
-  double Positive(const YAML::Node& parent, const std::string& path, const std::string& key) const {
-    double v = Number(Require(parent, path, key), Join(path, key));
-    if (!(v > 0)) throw ConfigError(file_, Join(path, key), "must be > 0, got " + Fmt(v));
-    return v;
-  }
-
-  double NonNegative(const YAML::Node& parent, const std::string& path, const std::string& key) const {
-    double v = Number(Require(parent, path, key), Join(path, key));
-    if (!(v >= 0)) throw ConfigError(file_, Join(path, key), "must be >= 0, got " + Fmt(v));
-    return v;
-  }
-
-  int PositiveInt(const YAML::Node& parent, const std::string& path, const std::string& key) const {
-    YAML::Node n = Require(parent, path, key);
-    int v;
-    if (!n.IsScalar() || !YAML::convert<int>::decode(n, v)) {
-      throw ConfigError(file_, Join(path, key), "expected an integer");
-    }
-    if (v < 1) throw ConfigError(file_, Join(path, key), "must be >= 1, got " + std::to_string(v));
-    return v;
-  }
-
-  std::string String(const YAML::Node& parent, const std::string& path, const std::string& key) const {
-    YAML::Node n = Require(parent, path, key);
-    if (!n.IsScalar()) throw ConfigError(file_, Join(path, key), "expected a string");
-    return n.Scalar();
-  }
-
-  static std::string Join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-  static std::string Fmt(double v) {
-    std::ostringstream os;
-    os << v;
-    return os.str();
-  }
-  const std::string& file() const { return file_; }
-
- private:
-  std::string file_;
-};
-
 // A valve quantity: one number for every chamber, or a list with one per chamber.
-std::vector<double> ReadPerChamber(const Reader& r, const YAML::Node& valves, const std::string& key,
-                                   int num_chambers) {
-  const std::string path = "valves." + key;
-  YAML::Node n = r.Require(valves, "valves", key);
+std::vector<double> ReadPerChamber(StrictReader& valves, const std::string& key, int num_chambers) {
+  valves.RequireKey(key);
+  const std::string path = valves.Path(key);
+  const YAML::Node n = valves.Raw(key);
   std::vector<double> out;
   if (n.IsSequence()) {
     if (static_cast<int>(n.size()) != num_chambers) {
-      throw ConfigError(r.file(), path,
+      throw ConfigError(valves.file(), path,
                         "expected one value per chamber (" + std::to_string(num_chambers) +
                             "), got " + std::to_string(n.size()));
     }
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      out.push_back(r.Number(n[i], path + "[" + std::to_string(i) + "]"));
-    }
+    for (std::size_t i = 0; i < n.size(); ++i) out.push_back(valves.Number(n[i], IndexKey(path, i)));
   } else {
-    out.assign(num_chambers, r.Number(n, path));
+    out.assign(num_chambers, valves.Number(n, path));
   }
   for (std::size_t i = 0; i < out.size(); ++i) {
-    if (!(out[i] >= 0)) throw ConfigError(r.file(), path, "must be >= 0");
+    if (!(out[i] >= 0)) throw ConfigError(valves.file(), path, "must be >= 0");
   }
   return out;
 }
 
-Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
+Eigen::Matrix<double, 2, 3> ReadDirections(const StrictReader& r, const YAML::Node& n,
                                            const std::string& path) {
   if (!n.IsSequence() || n.size() != 2) {
     throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
@@ -131,7 +53,7 @@ Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
       throw ConfigError(r.file(), path, "expected a 2x3 matrix [[..3..], [..3..]]");
     }
     for (int j = 0; j < 3; ++j) {
-      C(i, j) = r.Number(n[i][j], path + "[" + std::to_string(i) + "][" + std::to_string(j) + "]");
+      C(i, j) = r.Number(n[i][j], IndexKey(IndexKey(path, i), j));
     }
   }
   return C;
@@ -142,46 +64,48 @@ Eigen::Matrix<double, 2, 3> ReadDirections(const Reader& r, const YAML::Node& n,
 ArmParams LoadArmParams(const std::filesystem::path& file) {
   const std::string f = file.string();
   const YAML::Node root = LoadYamlFile(file);
-  Reader r(f);
-  r.CheckKeys(root, "", {"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
+  if (!root.IsMap()) throw ConfigError(f, "", "expected a mapping");
+  StrictReader r(root, f);
+  r.Allow({"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
   ArmParams p;
-  p.name = r.String(root, "", "name");
-  p.gravity_mps2 = r.NonNegative(root, "", "gravity_mps2");
-  p.p_max_pa = r.Positive(root, "", "p_max_Pa");
-  YAML::Node segs = r.Require(root, "", "segments");
-  if (!segs.IsSequence() || segs.size() == 0) {
-    throw ConfigError(f, "segments", "expected a non-empty list of segments");
-  }
-  for (std::size_t i = 0; i < segs.size(); ++i) {
-    const std::string path = "segments[" + std::to_string(i) + "]";
-    const YAML::Node s = segs[i];
-    r.CheckKeys(s, path,
-                {"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
-                 "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
-                 "connector", "chamber_directions"});
+  r.Require("name", &p.name);
+  r.Require("gravity_mps2", &p.gravity_mps2, NonNegative());
+  r.Require("p_max_Pa", &p.p_max_pa, Positive());
+  r.RequireKey("segments");
+  const std::size_t num_segments = r.ListSize("segments", "a non-empty list of segments");
+  if (num_segments == 0) r.Fail("segments", "expected a non-empty list of segments");
+  constexpr int kAnyCount = std::numeric_limits<int>::max();
+  for (std::size_t i = 0; i < num_segments; ++i) {
+    StrictReader s = r.Entry("segments", i);
+    s.Allow({"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
+             "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
+             "connector", "chamber_directions"});
     SegmentParams sp;
-    sp.length_m = r.Positive(s, path, "length_m");
-    sp.sections = r.PositiveInt(s, path, "sections");
-    sp.mass_kg = r.Positive(s, path, "mass_kg");
-    sp.diameter_base_m = r.Positive(s, path, "diameter_base_m");
-    sp.diameter_top_m = r.Positive(s, path, "diameter_top_m");
-    sp.stiffness_nm_per_rad = r.Positive(s, path, "stiffness_Nm_per_rad");
-    sp.damping_nms_per_rad = r.NonNegative(s, path, "damping_Nms_per_rad");
-    sp.actuation_gain_nm_per_pa = r.Positive(s, path, "actuation_gain_Nm_per_Pa");
-    const YAML::Node c = r.Require(s, path, "connector");
-    r.CheckKeys(c, path + ".connector", {"length_m", "mass_kg"});
-    sp.connector_length_m = r.NonNegative(c, path + ".connector", "length_m");
-    sp.connector_mass_kg = r.NonNegative(c, path + ".connector", "mass_kg");
-    sp.chamber_directions = s["chamber_directions"]
-                                ? ReadDirections(r, s["chamber_directions"], path + ".chamber_directions")
-                                : DefaultChamberDirections();
+    s.Require("length_m", &sp.length_m, Positive());
+    s.Require("sections", &sp.sections, 1, kAnyCount);
+    s.Require("mass_kg", &sp.mass_kg, Positive());
+    s.Require("diameter_base_m", &sp.diameter_base_m, Positive());
+    s.Require("diameter_top_m", &sp.diameter_top_m, Positive());
+    s.Require("stiffness_Nm_per_rad", &sp.stiffness_nm_per_rad, Positive());
+    s.Require("damping_Nms_per_rad", &sp.damping_nms_per_rad, NonNegative());
+    s.Require("actuation_gain_Nm_per_Pa", &sp.actuation_gain_nm_per_pa, Positive());
+    s.RequireKey("connector");
+    StrictReader c = s.Child("connector");
+    c.Allow({"length_m", "mass_kg"});
+    c.Require("length_m", &sp.connector_length_m, NonNegative());
+    c.Require("mass_kg", &sp.connector_mass_kg, NonNegative());
+    sp.chamber_directions =
+        s.Has("chamber_directions")
+            ? ReadDirections(s, s.Raw("chamber_directions"), s.Path("chamber_directions"))
+            : DefaultChamberDirections();
     p.segments.push_back(sp);
   }
-  const YAML::Node valves = r.Require(root, "", "valves");
-  r.CheckKeys(valves, "valves", {"tau_s", "dead_time_s"});
+  r.RequireKey("valves");
+  StrictReader valves = r.Child("valves");
+  valves.Allow({"tau_s", "dead_time_s"});
   const int nc = 3 * static_cast<int>(p.segments.size());
-  auto tau = ReadPerChamber(r, valves, "tau_s", nc);
-  auto dead = ReadPerChamber(r, valves, "dead_time_s", nc);
+  auto tau = ReadPerChamber(valves, "tau_s", nc);
+  auto dead = ReadPerChamber(valves, "dead_time_s", nc);
   for (int i = 0; i < nc; ++i) p.valves.push_back({tau[i], dead[i]});
   ValidateArmParams(p, f);
   return p;
@@ -194,7 +118,7 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
   using B = ArmBounds;
   auto at_most = [&](double v, double max, const std::string& key, const char* unit) {
     if (v > max)
-      bad(key, "implausible: " + Reader::Fmt(v) + " " + unit + " (at most " + Reader::Fmt(max) + ")");
+      bad(key, "implausible: " + FormatNumber(v) + " " + unit + " (at most " + FormatNumber(max) + ")");
   };
   if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
   at_most(p.gravity_mps2, B::kMaxGravity_mps2, "gravity_mps2", "m/s^2");

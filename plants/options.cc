@@ -1,12 +1,14 @@
+// Plant, sensor and estimator options: IsValid and their YAML readers (on the core's
+// StrictReader, so errors name the file and the full key path, e.g. `valves.tau_s`).
 #include "plants/options.h"
 
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <initializer_list>
-#include <set>
 
-#include "model/arm_model.h"
+#include "common/config_file.h"
+#include "common/strict_reader.h"
 
 namespace softmpc {
 namespace {
@@ -23,111 +25,41 @@ bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0; }
 constexpr double kMaxScale = 100;      // model mismatch factors
 constexpr double kMaxTime_s = 10;      // valve time constants, integrator steps
 
-// Reads keys of one YAML map, remembering which it saw, so unknown keys can be refused.
-class MapReader {
- public:
-  MapReader(const YAML::Node& node, std::string source, std::string path)
-      : node_(node), source_(std::move(source)), path_(std::move(path)) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) {
-      throw ConfigError(source_, path_, "expected a map");
-    }
-  }
-
-  std::string Key(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  YAML::Node Get(const std::string& key) {
-    seen_.insert(key);
-    if (!node_ || node_.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
-    const YAML::Node& map = node_;
-    return map[key];
-  }
-  template <typename T>
-  void Read(const std::string& key, T* out) {
-    YAML::Node n = Get(key);
-    if (!n) return;
-    try {
-      *out = n.as<T>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(source_, Key(key), "wrong type");
-    }
-    if constexpr (std::is_floating_point_v<T>) {
-      if (!std::isfinite(*out)) throw ConfigError(source_, Key(key), "not a finite number");
-    }
-  }
-  void Read(const std::string& key, std::optional<double>* out) {
-    YAML::Node n = Get(key);
-    if (!n || n.IsNull()) return;
-    double v = 0;
-    Read(key, &v);
-    *out = v;
-  }
-  void Read(const std::string& key, Eigen::Vector3d* out) {
-    YAML::Node n = Get(key);
-    if (!n) return;
-    if (!n.IsSequence() || n.size() != 3)
-      throw ConfigError(source_, Key(key), "expected [x, y, z]");
-    for (int i = 0; i < 3; ++i) {
-      try {
-        (*out)[i] = n[i].as<double>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(source_, Key(key), "wrong type");
-      }
-      if (!std::isfinite((*out)[i])) throw ConfigError(source_, Key(key), "not a finite number");
-    }
-  }
-  // Throws on keys of the map that were not read.
-  void Finish() const {
-    if (!node_ || node_.IsNull()) return;
-    for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
-      if (!seen_.count(k)) throw ConfigError(source_, Key(k), "unknown key");
-    }
-  }
-  const std::string& source() const { return source_; }
-
- private:
-  YAML::Node node_;
-  std::string source_, path_;
-  std::set<std::string> seen_;
-};
-
+// The options' IsValid, refused at the key its message names (see StrictReader::Invalid).
 template <typename T>
-void Check(const T& options, const std::string& source, const std::string& key) {
+void Check(const T& options, const StrictReader& r) {
   std::string why;
-  if (!options.IsValid(&why)) throw ConfigError(source, key, why);
+  if (!options.IsValid(&why)) r.Invalid(why);
 }
 
-MismatchOptions ReadMismatch(const YAML::Node& node, const std::string& source) {
+MismatchOptions ReadMismatch(StrictReader r) {
   MismatchOptions o;
-  MapReader r(node, source, "mismatch");
   r.Read("arm_file", &o.arm_file);
   r.Read("stiffness_scale", &o.stiffness_scale);
   r.Read("damping_scale", &o.damping_scale);
   r.Read("mass_scale", &o.mass_scale);
   r.Read("actuation_scale", &o.actuation_scale);
   r.Finish();
-  Check(o, source, "mismatch");
+  Check(o, r);
   return o;
 }
 
-ValveOptions ReadValves(const YAML::Node& node, const std::string& source) {
+ValveOptions ReadValves(StrictReader r) {
   ValveOptions o;
-  MapReader r(node, source, "valves");
   r.Read("tau_s", &o.tau_s);
   r.Read("dead_time_s", &o.dead_time_s);
   r.Read("scale", &o.scale);
   r.Finish();
-  Check(o, source, "valves");
+  Check(o, r);
   return o;
 }
 
-Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const std::string& key) {
+Obstacle ReadObstacle(StrictReader r) {
   Obstacle o;
-  MapReader r(node, source, key);
   std::string shape;
   r.Read("shape", &shape);
   if (!ObstacleShapeFromName(shape, &o.shape)) {
-    throw ConfigError(source, key + ".shape",
-                      "expected sphere, box, cylinder or plate_with_hole, got '" + shape + "'");
+    r.Fail("shape", "expected sphere, box, cylinder or plate_with_hole, got '" + shape + "'");
   }
   r.Read("center_m", &o.center);
   if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
@@ -136,7 +68,7 @@ Obstacle ReadObstacle(const YAML::Node& node, const std::string& source, const s
     r.Read("half_height_m", &o.half_height_m);
   if (o.shape == Obstacle::Shape::kPlateWithHole) r.Read("hole_radius_m", &o.hole_radius_m);
   r.Finish();
-  Check(o, source, key);
+  Check(o, r);
   return o;
 }
 
@@ -150,7 +82,7 @@ void ResolveArmFile(const std::filesystem::path& options_file, std::string* arm_
 }  // namespace
 
 MismatchOptions MismatchOptionsFromYaml(const YAML::Node& node, const std::string& source) {
-  return ReadMismatch(node, source);
+  return ReadMismatch(StrictReader(node, source, "mismatch"));
 }
 
 bool SensorOptions::IsValid(std::string* why) const {
@@ -230,36 +162,36 @@ bool EstimatorOptions::IsValid(std::string* why) const {
 SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& source,
                                     const std::string& key) {
   SensorOptions o;
-  MapReader r(node, source, key);
+  StrictReader r(node, source, key);
   r.Read("rate_Hz", &o.rate_hz);
   r.Read("position_noise_m", &o.position_noise_m);
   r.Read("rotation_noise_rad", &o.rotation_noise_rad);
   r.Read("pressure_noise_Pa", &o.pressure_noise_pa);
   r.Read("seed", &o.seed);
   r.Finish();
-  Check(o, source, key);
+  Check(o, r);
   return o;
 }
 
 CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   CvodePlantOptions o;
-  MapReader r(node, source, "");
+  StrictReader r(node, source);
   r.Read("rtol", &o.rtol);
   r.Read("atol", &o.atol);
   r.Read("atol_Pa", &o.atol_pa);
   r.Read("max_steps", &o.max_steps);
   r.Read("max_step_s", &o.max_step_s);
-  o.mismatch = ReadMismatch(r.Get("mismatch"), source);
-  o.valves = ReadValves(r.Get("valves"), source);
-  o.sensor = SensorOptionsFromYaml(r.Get("sensor"), source);
+  o.mismatch = ReadMismatch(r.Child("mismatch"));
+  o.valves = ReadValves(r.Child("valves"));
+  o.sensor = SensorOptionsFromYaml(r.Raw("sensor"), source);
   r.Finish();
-  Check(o, source, "");
+  Check(o, r);
   return o;
 }
 
 BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   BulletPlantOptions o;
-  MapReader r(node, source, "");
+  StrictReader r(node, source);
   r.Read("links_per_segment", &o.links_per_segment);
   r.Read("substep_s", &o.substep_s);
   r.Read("twist_stiffness_ratio", &o.twist_stiffness_ratio);
@@ -267,28 +199,22 @@ BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std:
   r.Read("damping_update_substeps", &o.damping_update_substeps);
   r.Read("solver_iterations", &o.solver_iterations);
   r.Read("obstacle_margin_m", &o.obstacle_margin_m);
-  YAML::Node obstacles = r.Get("obstacles");
-  if (obstacles && !obstacles.IsNull()) {
-    if (!obstacles.IsSequence()) throw ConfigError(source, "obstacles", "expected a list");
-    for (size_t i = 0; i < obstacles.size(); ++i) {
-      o.obstacles.push_back(
-          ReadObstacle(obstacles[i], source, "obstacles[" + std::to_string(i) + "]"));
-    }
-  }
-  o.mismatch = ReadMismatch(r.Get("mismatch"), source);
-  o.valves = ReadValves(r.Get("valves"), source);
-  o.sensor = SensorOptionsFromYaml(r.Get("sensor"), source);
+  const std::size_t obstacles = r.ListSize("obstacles", "a list");
+  for (std::size_t i = 0; i < obstacles; ++i) o.obstacles.push_back(ReadObstacle(r.Entry("obstacles", i)));
+  o.mismatch = ReadMismatch(r.Child("mismatch"));
+  o.valves = ReadValves(r.Child("valves"));
+  o.sensor = SensorOptionsFromYaml(r.Raw("sensor"), source);
   r.Finish();
-  Check(o, source, "");
+  Check(o, r);
   return o;
 }
 
 EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   EstimatorOptions o;
-  MapReader r(node, source, "");
+  StrictReader r(node, source);
   r.Read("derivative_cutoff_Hz", &o.derivative_cutoff_hz);
   r.Finish();
-  Check(o, source, "");
+  Check(o, r);
   return o;
 }
 

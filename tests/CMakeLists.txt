@@ -14,7 +14,7 @@ function(softmpc_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-set(test_dirs model ${SOFTMPC_COMPONENTS} app install docs)
+set(test_dirs common model ${SOFTMPC_COMPONENTS} app install docs)
 if(SOFTMPC_HAVE_PYTHON)
   list(APPEND test_dirs python)
 endif()

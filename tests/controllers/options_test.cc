@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "common/strict_reader.h"
 #include "controllers/factory.h"
 #include "controllers/mpc_controller.h"
-#include "controllers/option_reader.h"
 #include "controllers/quasi_static_controller.h"
 
 namespace softmpc {
@@ -216,7 +216,7 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
                     "constraints.pressure_limits", "hexagon");
   ExpectConfigError("constraints: {initial_box_q_rad: [1, 2]}\n", "robust_mpc",
                     "constraints.initial_box_q_rad", "list of 4");
-  ExpectConfigError("obstacles: {centers: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centers[0].c",
+  ExpectConfigError("obstacles: {centers: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centers[0]",
                     "list of 3");
   ExpectConfigError("type: joint_mpc\n", "robust_mpc", "type", "expected 'robust_mpc'");
   ExpectConfigError("horizon: 0\n", "robust_mpc", "horizon", "in [1, 2000]");
@@ -226,7 +226,7 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
                     "adaptive");
   ExpectConfigError("joint_set: {finder: {min_target_fraction: 2}}\n", "soft_mpc",
                     "joint_set.finder.min_target_fraction", "in [0, 1]");
-  ExpectConfigError("joint_set: {targets: [[0, 0]]}\n", "soft_mpc", "joint_set.targets[0].t",
+  ExpectConfigError("joint_set: {targets: [[0, 0]]}\n", "soft_mpc", "joint_set.targets[0]",
                     "3");
   ExpectConfigError("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.01, 0.02]}\n", "soft_mpc",
                     "obstacles.radii_m", "one radius per centre");
