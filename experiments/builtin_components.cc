@@ -59,6 +59,21 @@ std::vector<std::string> AvailableControllerTypes() { return ControllerTypes(); 
 
 namespace {
 
+// Runs a component reader given the source "FILE (SECTION)" (its errors name keys inside the
+// section) and rethrows its errors at the scenario file and the full key path, as the user
+// wrote it (controller.options.solver.type).
+template <typename Make>
+auto AtFullKeys(const std::string& file, const std::string& section, Make make) {
+  const std::string source = file + " (" + section + ")";
+  try {
+    return make(source);
+  } catch (const ConfigError& e) {
+    if (e.file() != source) throw;
+    const bool whole = e.key().empty() || e.key() == "<options>";
+    throw ConfigError(file, whole ? section : JoinKey(section, e.key()), e.why());
+  }
+}
+
 class StateEstimatorAdapter final : public Estimator {
  public:
   StateEstimatorAdapter(const ArmModel& model, const EstimatorOptions& options)
@@ -200,7 +215,9 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     o["joint_set"] = joint_set;
   }
   std::unique_ptr<Controller> controller =
-      MakeController(s.controller.type, arm, JsonToYaml(o), s.source + " (controller.options)");
+      AtFullKeys(s.source, "controller.options", [&](const std::string& source) {
+        return MakeController(s.controller.type, arm, JsonToYaml(o), source);
+      });
   if (s.controller.type == "soft_mpc" && HasNonSpheres(s)) {
     const nlohmann::json& given = o["obstacles"];
     if (given.contains("centers"))
@@ -235,8 +252,9 @@ Eigen::VectorXd PlantCurvature(const Scenario& s, const ArmModel& model, const E
       !o["mismatch"].contains("arm_file"))
     return q;
   const ArmParams plant = PlantArmParams(
-      model.params(),
-      MismatchOptionsFromYaml(JsonToYaml(o["mismatch"]), s.source + " (plant.options.mismatch)"));
+      model.params(), AtFullKeys(s.source, "plant.options", [&](const std::string& source) {
+        return MismatchOptionsFromYaml(JsonToYaml(o["mismatch"]), source);
+      }));
   const auto& from = model.params().segments;
   if (plant.segments.size() != from.size()) {
     throw ConfigError(s.source, "plant.options.mismatch.arm_file",
@@ -273,8 +291,9 @@ std::unique_ptr<Plant> MakePlantFromSpec(const ComponentSpec& plant,
   for (const char* section : {"mismatch", "valves", "sensor"})
     o[section] = Section(source, o, "plant.options", section);
   // The run seed drives the sensor noise.
-  return MakePlant(plant.type, arm, JsonToYaml(o), obstacles, seed, source,
-                   source + " (plant.options)");
+  return AtFullKeys(source, "plant.options", [&](const std::string& options_source) {
+    return MakePlant(plant.type, arm, JsonToYaml(o), obstacles, seed, source, options_source);
+  });
 }
 
 std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,
@@ -293,7 +312,9 @@ std::unique_ptr<Estimator> MakeEstimatorFromSpec(const ComponentSpec& estimator,
         fmt::format("unknown estimator type '{}' (expected default or truth)", estimator.type));
   }
   const EstimatorOptions opts =
-      EstimatorOptionsFromYaml(JsonToYaml(estimator.options), source + " (estimator.options)");
+      AtFullKeys(source, "estimator.options", [&](const std::string& options_source) {
+        return EstimatorOptionsFromYaml(JsonToYaml(estimator.options), options_source);
+      });
   return std::make_unique<StateEstimatorAdapter>(arm, opts);
 }
 

@@ -1,9 +1,9 @@
+// ConfigReader: the JSON type tests; every other check and message is the core's.
 #include "experiments/config_reader.h"
 
 #include <fmt/core.h>
 
 #include <cmath>
-#include <filesystem>
 
 namespace softmpc {
 
@@ -11,23 +11,11 @@ void ConfigReader::Fail(const std::string& path, const std::string& why) const {
   throw ConfigError(file_, path, why);
 }
 
-std::string ConfigReader::Join(const std::string& path, const std::string& key) {
-  return path.empty() ? key : path + "." + key;
-}
-
-std::string ConfigReader::Index(const std::string& path, std::size_t i) {
-  return fmt::format("{}[{}]", path, i);
-}
-
 void ConfigReader::CheckKeys(const nlohmann::json& node, const std::string& path,
                              const std::set<std::string>& allowed) const {
   if (!node.is_object()) Fail(path, "expected a mapping");
   for (const auto& [key, value] : node.items()) {
-    if (!allowed.count(key)) {
-      std::string list;
-      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      Fail(Join(path, key), "unknown key (allowed: " + list + ")");
-    }
+    if (!allowed.count(key)) Fail(Join(path, key), UnknownKeyMessage(allowed));
   }
 }
 
@@ -48,16 +36,19 @@ double ConfigReader::Number(const nlohmann::json& node, const std::string& path)
   return v;
 }
 
-double ConfigReader::Positive(const nlohmann::json& node, const std::string& path) const {
+double ConfigReader::Number(const nlohmann::json& node, const std::string& path,
+                            const Bounds& bounds) const {
   const double v = Number(node, path);
-  if (!(v > 0)) Fail(path, fmt::format("must be > 0, got {}", v));
+  if (!bounds.Contains(v)) Fail(path, bounds.Refusal(v));
   return v;
 }
 
+double ConfigReader::Positive(const nlohmann::json& node, const std::string& path) const {
+  return Number(node, path, softmpc::Positive());
+}
+
 double ConfigReader::NonNegative(const nlohmann::json& node, const std::string& path) const {
-  const double v = Number(node, path);
-  if (!(v >= 0)) Fail(path, fmt::format("must be >= 0, got {}", v));
-  return v;
+  return Number(node, path, softmpc::NonNegative());
 }
 
 std::int64_t ConfigReader::Integer(const nlohmann::json& node, const std::string& path) const {
@@ -77,9 +68,7 @@ bool ConfigReader::Bool(const nlohmann::json& node, const std::string& path) con
 }
 
 Eigen::Vector3d ConfigReader::Vector3(const nlohmann::json& node, const std::string& path) const {
-  if (!node.is_array() || node.size() != 3) {
-    Fail(path, fmt::format("expected a list of 3 numbers [x, y, z], got {}", node.dump()));
-  }
+  if (!node.is_array() || node.size() != 3) Fail(path, Vector3Message(node.dump()));
   Eigen::Vector3d v;
   for (std::size_t i = 0; i < 3; ++i) v[i] = Number(node[i], Index(path, i));
   return v;
@@ -88,11 +77,7 @@ Eigen::Vector3d ConfigReader::Vector3(const nlohmann::json& node, const std::str
 std::string ConfigReader::Choice(const nlohmann::json& node, const std::string& path,
                                  const std::set<std::string>& choices) const {
   const std::string s = String(node, path);
-  if (!choices.count(s)) {
-    std::string list;
-    for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
-    Fail(path, fmt::format("unknown value '{}' (expected one of: {})", s, list));
-  }
+  if (!choices.count(s)) Fail(path, UnknownValueMessage(s, {choices.begin(), choices.end()}));
   return s;
 }
 

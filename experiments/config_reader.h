@@ -3,6 +3,10 @@
 // every key is checked against the keys the schema allows and every value against its type
 // and range. Every error is a ConfigError naming the file, the dotted key path (e.g.
 // `reference.radius_m`, `obstacles[1].centre_m`) and the problem.
+//
+// ConfigReader is the JSON front-end of the configuration core (common/strict_reader.h): key
+// paths, bounds, and the unknown-key, unknown-value and [x, y, z] messages are the core's; only
+// the JSON type tests (and their "got VALUE" texts) are here.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -15,6 +19,7 @@
 
 #include "common/config_error.h"
 #include "common/config_file.h"  // YamlToJson, JsonToYaml, LoadYamlFileAsJson (were here)
+#include "common/strict_reader.h"
 
 namespace softmpc {
 
@@ -33,6 +38,8 @@ class ConfigReader {
   bool Has(const nlohmann::json& map, const std::string& key) const;
 
   double Number(const nlohmann::json& node, const std::string& path) const;
+  /// A number inside `bounds` (the core's Bounds and refusal message).
+  double Number(const nlohmann::json& node, const std::string& path, const Bounds& bounds) const;
   double Positive(const nlohmann::json& node, const std::string& path) const;
   double NonNegative(const nlohmann::json& node, const std::string& path) const;
   std::int64_t Integer(const nlohmann::json& node, const std::string& path) const;
@@ -43,8 +50,11 @@ class ConfigReader {
   std::string Choice(const nlohmann::json& node, const std::string& path,
                      const std::set<std::string>& choices) const;
 
-  static std::string Join(const std::string& path, const std::string& key);
-  static std::string Index(const std::string& path, std::size_t i);
+  /// The core's JoinKey and IndexKey.
+  static std::string Join(const std::string& path, const std::string& key) {
+    return JoinKey(path, key);
+  }
+  static std::string Index(const std::string& path, std::size_t i) { return IndexKey(path, i); }
 
  private:
   std::string file_;
