@@ -59,7 +59,7 @@ Obstacle ReadObstacle(StrictReader r) {
   std::string shape;
   r.Read("shape", &shape);
   if (!ObstacleShapeFromName(shape, &o.shape)) {
-    r.Fail("shape", "expected sphere, box, cylinder or plate_with_hole, got '" + shape + "'");
+    r.Fail("shape", UnknownValueMessage(shape, {"sphere", "box", "cylinder", "plate_with_hole"}));
   }
   r.Read("center_m", &o.center);
   if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
