@@ -3,6 +3,10 @@
 // every key is checked against the keys the schema allows and every value against its type
 // and range. Every error is a ConfigError naming the file, the dotted key path (e.g.
 // `reference.radius_m`, `obstacles[1].centre_m`) and the problem.
+//
+// ConfigReader is the JSON front-end of the configuration core (common/strict_reader.h): key
+// paths, bounds, and the unknown-key, unknown-value and [x, y, z] messages are the core's; only
+// the JSON type tests (and their "got VALUE" texts) are here.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -13,18 +17,11 @@
 #include <set>
 #include <string>
 
-#include "model/arm_model.h"
+#include "common/config_error.h"
+#include "common/config_file.h"  // YamlToJson, JsonToYaml, LoadYamlFileAsJson (were here)
+#include "common/strict_reader.h"
 
 namespace softmpc {
-
-/// A YAML tree as JSON: plain scalars become integers, numbers or booleans when they parse as
-/// such, strings otherwise; quoted scalars stay strings.
-nlohmann::json YamlToJson(const YAML::Node& node);
-/// JSON back to YAML (for options forwarded to factories that read YAML).
-YAML::Node JsonToYaml(const nlohmann::json& json);
-/// Reads a YAML file as JSON; a missing file, a syntax error or a mapping that repeats a key is
-/// a ConfigError naming it (and the line and column).
-nlohmann::json LoadYamlFileAsJson(const std::string& file);
 
 class ConfigReader {
  public:
@@ -41,6 +38,8 @@ class ConfigReader {
   bool Has(const nlohmann::json& map, const std::string& key) const;
 
   double Number(const nlohmann::json& node, const std::string& path) const;
+  /// A number inside `bounds` (the core's Bounds and refusal message).
+  double Number(const nlohmann::json& node, const std::string& path, const Bounds& bounds) const;
   double Positive(const nlohmann::json& node, const std::string& path) const;
   double NonNegative(const nlohmann::json& node, const std::string& path) const;
   std::int64_t Integer(const nlohmann::json& node, const std::string& path) const;
@@ -51,8 +50,11 @@ class ConfigReader {
   std::string Choice(const nlohmann::json& node, const std::string& path,
                      const std::set<std::string>& choices) const;
 
-  static std::string Join(const std::string& path, const std::string& key);
-  static std::string Index(const std::string& path, std::size_t i);
+  /// The core's JoinKey and IndexKey.
+  static std::string Join(const std::string& path, const std::string& key) {
+    return JoinKey(path, key);
+  }
+  static std::string Index(const std::string& path, std::size_t i) { return IndexKey(path, i); }
 
  private:
   std::string file_;
