@@ -2,7 +2,7 @@
 // unknown keys, choices, IsValid texts) and StrictReader, the one reader of YAML mappings
 // (arm files, plant options, controller options). Every error is a ConfigError naming the file
 // and the full dotted key path as the user wrote it (`valves.tau_s`,
-// `segments[1].stiffness_Nm_per_rad`, `solver.type`). The JSON front-end of scenarios and
+// `segments[1].stiffness_nm_per_rad`, `solver.type`). The JSON front-end of scenarios and
 // suites (experiments/config_reader.h) uses the same checks and messages.
 #pragma once
 
@@ -134,6 +134,11 @@ class StrictReader {
   void Require(const std::string& key, T* out, Rest&&... rest) {
     RequireKey(key);
     Read(key, out, static_cast<Rest&&>(rest)...);
+  }
+  /// Require, of `key` or of its deprecated spelling.
+  template <typename T, typename... Rest>
+  void Require(const std::string& key, const DeprecatedAlias& alias, T* out, Rest&&... rest) {
+    Require(Spelling(key, alias), out, static_cast<Rest&&>(rest)...);
   }
   /// "missing required key" unless `key` is there (and not null).
   void RequireKey(const std::string& key);

@@ -24,7 +24,7 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
     try {
       return std::make_unique<MpcController>(model, o);
     } catch (const std::invalid_argument& e) {  // no joint set: the start is in an obstacle
-      throw ConfigError(source, "obstacles.centers", e.what());
+      throw ConfigError(source, "obstacles.centres_m", e.what());
     }
   }
   std::string list;

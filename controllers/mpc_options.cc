@@ -301,7 +301,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
       ob.Read("radii_m", &radii, -1, false, NonNegative(10.0));
       o.obstacles.radii.assign(radii.data(), radii.data() + radii.size());
     }
-    ob.Read("centers", &o.obstacles.centers, "[x, y, z] points (m)");
+    ob.Read("centres_m", DeprecatedAlias{"centers"}, &o.obstacles.centers, "[x, y, z] points (m)");
     ob.Finish();
   }
   {

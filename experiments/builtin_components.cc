@@ -130,7 +130,7 @@ std::unique_ptr<Plant> MakeScenarioPlant(const Scenario& s, const ArmModel& arm)
 // detour (model/obstacle.h SphereCover: within 2 cm of the solid).
 constexpr double kCoverSphere_m = 0.01;
 
-// The scenario's obstacles as spheres, as the controllers' options spell them: centers
+// The scenario's obstacles as spheres, as the controllers' options spell them: centres_m
 // [[x, y, z], ...] and radii_m [r, ...]. A sphere is itself; other solids give their cover.
 std::pair<nlohmann::json, nlohmann::json> ScenarioSpheres(const Scenario& s) {
   nlohmann::json centers = nlohmann::json::array(), radii = nlohmann::json::array();
@@ -177,9 +177,9 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
       WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
   if (s.controller.type == "obstacle_mpc") {
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
-    if (!obstacles.contains("centers")) {
+    if (!obstacles.contains("centres_m") && !obstacles.contains("centers")) {
       const auto [centers, radii] = ScenarioSpheres(s);
-      obstacles["centers"] = centers;
+      obstacles["centres_m"] = centers;
       if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;  // the detour's spheres
     }
     o["obstacles"] = obstacles;
@@ -189,9 +189,9 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     // reference path (72 samples of it).
     // Non-sphere obstacles reach the finder as solids, after construction (set_obstacle_solids).
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
-    if (!obstacles.contains("centers") && !HasNonSpheres(s)) {
+    if (!obstacles.contains("centres_m") && !obstacles.contains("centers") && !HasNonSpheres(s)) {
       const auto [centers, radii] = ScenarioSpheres(s);
-      obstacles["centers"] = centers;
+      obstacles["centres_m"] = centers;
       obstacles["radii_m"] = radii;
     }
     o["obstacles"] = obstacles;
@@ -220,10 +220,10 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
       });
   if (s.controller.type == "soft_mpc" && HasNonSpheres(s)) {
     const nlohmann::json& given = o["obstacles"];
-    if (given.contains("centers"))
-      throw ConfigError(s.source, "controller.options.obstacles.centers",
+    if (given.contains("centres_m") || given.contains("centers"))
+      throw ConfigError(s.source, "controller.options.obstacles.centres_m",
                         "soft_mpc takes a scenario's non-sphere obstacles as solids; do not give "
-                        "centers beside them");
+                        "centres_m beside them");
     auto* mpc = dynamic_cast<MpcController*>(controller.get());
     if (mpc == nullptr)
       throw ConfigError(s.source, "controller.type", "soft_mpc is not an MPC controller here");

@@ -66,11 +66,11 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   const YAML::Node root = LoadYamlFile(file);
   if (!root.IsMap()) throw ConfigError(f, "", "expected a mapping");
   StrictReader r(root, f);
-  r.Allow({"name", "gravity_mps2", "p_max_Pa", "valves", "segments"});
+  r.Allow({"name", "gravity_mps2", "p_max_pa", "p_max_Pa", "valves", "segments"});
   ArmParams p;
   r.Require("name", &p.name);
   r.Require("gravity_mps2", &p.gravity_mps2, NonNegative());
-  r.Require("p_max_Pa", &p.p_max_pa, Positive());
+  r.Require("p_max_pa", DeprecatedAlias{"p_max_Pa"}, &p.p_max_pa, Positive());
   r.RequireKey("segments");
   const std::size_t num_segments = r.ListSize("segments", "a non-empty list of segments");
   if (num_segments == 0) r.Fail("segments", "expected a non-empty list of segments");
@@ -78,6 +78,8 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   for (std::size_t i = 0; i < num_segments; ++i) {
     StrictReader s = r.Entry("segments", i);
     s.Allow({"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
+             "stiffness_nm_per_rad", "damping_nms_per_rad", "actuation_gain_nm_per_pa",
+             // deprecated spellings, read with a warning:
              "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
              "connector", "chamber_directions"});
     SegmentParams sp;
@@ -86,9 +88,9 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
     s.Require("mass_kg", &sp.mass_kg, Positive());
     s.Require("diameter_base_m", &sp.diameter_base_m, Positive());
     s.Require("diameter_top_m", &sp.diameter_top_m, Positive());
-    s.Require("stiffness_Nm_per_rad", &sp.stiffness_nm_per_rad, Positive());
-    s.Require("damping_Nms_per_rad", &sp.damping_nms_per_rad, NonNegative());
-    s.Require("actuation_gain_Nm_per_Pa", &sp.actuation_gain_nm_per_pa, Positive());
+    s.Require("stiffness_nm_per_rad", DeprecatedAlias{"stiffness_Nm_per_rad"}, &sp.stiffness_nm_per_rad, Positive());
+    s.Require("damping_nms_per_rad", DeprecatedAlias{"damping_Nms_per_rad"}, &sp.damping_nms_per_rad, NonNegative());
+    s.Require("actuation_gain_nm_per_pa", DeprecatedAlias{"actuation_gain_Nm_per_Pa"}, &sp.actuation_gain_nm_per_pa, Positive());
     s.RequireKey("connector");
     StrictReader c = s.Child("connector");
     c.Allow({"length_m", "mass_kg"});
@@ -122,8 +124,8 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
   };
   if (!(p.gravity_mps2 >= 0) || !std::isfinite(p.gravity_mps2)) bad("gravity_mps2", "must be >= 0");
   at_most(p.gravity_mps2, B::kMaxGravity_mps2, "gravity_mps2", "m/s^2");
-  if (!(p.p_max_pa > 0) || !std::isfinite(p.p_max_pa)) bad("p_max_Pa", "must be > 0");
-  at_most(p.p_max_pa, B::kMaxPressure_Pa, "p_max_Pa", "Pa");
+  if (!(p.p_max_pa > 0) || !std::isfinite(p.p_max_pa)) bad("p_max_pa", "must be > 0");
+  at_most(p.p_max_pa, B::kMaxPressure_Pa, "p_max_pa", "Pa");
   if (p.segments.empty()) bad("segments", "expected at least one segment");
   if (p.segments.size() > static_cast<std::size_t>(B::kMaxSegments))
     bad("segments", "at most " + std::to_string(B::kMaxSegments) + " segments");
@@ -148,15 +150,15 @@ void ValidateArmParams(const ArmParams& p, const std::string& source) {
     at_most(s.diameter_base_m, B::kMaxDiameter_m, path + "diameter_base_m", "m");
     pos(s.diameter_top_m, "diameter_top_m");
     at_most(s.diameter_top_m, B::kMaxDiameter_m, path + "diameter_top_m", "m");
-    pos(s.stiffness_nm_per_rad, "stiffness_Nm_per_rad");
-    at_most(s.stiffness_nm_per_rad, B::kMaxStiffness_Nm_per_rad, path + "stiffness_Nm_per_rad",
+    pos(s.stiffness_nm_per_rad, "stiffness_nm_per_rad");
+    at_most(s.stiffness_nm_per_rad, B::kMaxStiffness_Nm_per_rad, path + "stiffness_nm_per_rad",
             "Nm/rad");
-    nonneg(s.damping_nms_per_rad, "damping_Nms_per_rad");
-    at_most(s.damping_nms_per_rad, B::kMaxDamping_Nms_per_rad, path + "damping_Nms_per_rad",
+    nonneg(s.damping_nms_per_rad, "damping_nms_per_rad");
+    at_most(s.damping_nms_per_rad, B::kMaxDamping_Nms_per_rad, path + "damping_nms_per_rad",
             "Nms/rad");
-    pos(s.actuation_gain_nm_per_pa, "actuation_gain_Nm_per_Pa");
+    pos(s.actuation_gain_nm_per_pa, "actuation_gain_nm_per_pa");
     at_most(s.actuation_gain_nm_per_pa, B::kMaxActuationGain_Nm_per_Pa,
-            path + "actuation_gain_Nm_per_Pa", "Nm/Pa");
+            path + "actuation_gain_nm_per_pa", "Nm/Pa");
     nonneg(s.connector_length_m, "connector.length_m");
     at_most(s.connector_length_m, B::kMaxLength_m, path + "connector.length_m", "m");
     nonneg(s.connector_mass_kg, "connector.mass_kg");
@@ -195,7 +197,7 @@ void SaveArmParams(const ArmParams& p, const std::filesystem::path& file) {
   out << YAML::BeginMap;
   out << YAML::Key << "name" << YAML::Value << p.name;
   out << YAML::Key << "gravity_mps2" << YAML::Value << p.gravity_mps2;
-  out << YAML::Key << "p_max_Pa" << YAML::Value << p.p_max_pa;
+  out << YAML::Key << "p_max_pa" << YAML::Value << p.p_max_pa;
   out << YAML::Key << "valves" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "tau_s" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (const auto& v : p.valves) out << v.tau_s;
@@ -211,9 +213,9 @@ void SaveArmParams(const ArmParams& p, const std::filesystem::path& file) {
     out << YAML::Key << "mass_kg" << YAML::Value << s.mass_kg;
     out << YAML::Key << "diameter_base_m" << YAML::Value << s.diameter_base_m;
     out << YAML::Key << "diameter_top_m" << YAML::Value << s.diameter_top_m;
-    out << YAML::Key << "stiffness_Nm_per_rad" << YAML::Value << s.stiffness_nm_per_rad;
-    out << YAML::Key << "damping_Nms_per_rad" << YAML::Value << s.damping_nms_per_rad;
-    out << YAML::Key << "actuation_gain_Nm_per_Pa" << YAML::Value << s.actuation_gain_nm_per_pa;
+    out << YAML::Key << "stiffness_nm_per_rad" << YAML::Value << s.stiffness_nm_per_rad;
+    out << YAML::Key << "damping_nms_per_rad" << YAML::Value << s.damping_nms_per_rad;
+    out << YAML::Key << "actuation_gain_nm_per_pa" << YAML::Value << s.actuation_gain_nm_per_pa;
     out << YAML::Key << "connector" << YAML::Value << YAML::Flow << YAML::BeginMap;
     out << YAML::Key << "length_m" << YAML::Value << s.connector_length_m;
     out << YAML::Key << "mass_kg" << YAML::Value << s.connector_mass_kg << YAML::EndMap;

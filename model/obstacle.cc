@@ -86,8 +86,8 @@ Eigen::Vector3d BoundingHalfExtents(const Obstacle& o) {
 }  // namespace
 
 bool Obstacle::IsValid(std::string* why) const {
-  if (!center.allFinite()) return Fail(why, "center_m must be finite");
-  if (center.cwiseAbs().maxCoeff() > kMaxDistance_m) return Fail(why, "center_m must be within 10 m");
+  if (!center.allFinite()) return Fail(why, "centre_m must be finite");
+  if (center.cwiseAbs().maxCoeff() > kMaxDistance_m) return Fail(why, "centre_m must be within 10 m");
   if (radius_m > kMaxDistance_m || half_height_m > kMaxDistance_m ||
       hole_radius_m > kMaxDistance_m || (half_extents_m.array() > kMaxDistance_m).any())
     return Fail(why, "obstacle dimensions must be ≤ 10 m");

@@ -61,7 +61,7 @@ Obstacle ReadObstacle(StrictReader r) {
   if (!ObstacleShapeFromName(shape, &o.shape)) {
     r.Fail("shape", UnknownValueMessage(shape, {"sphere", "box", "cylinder", "plate_with_hole"}));
   }
-  r.Read("center_m", &o.center);
+  r.Read("centre_m", DeprecatedAlias{"center_m"}, &o.center);
   if (o.shape != Obstacle::Shape::kBox) r.Read("radius_m", &o.radius_m);
   if (o.shape == Obstacle::Shape::kBox) r.Read("half_extents_m", &o.half_extents_m);
   if (o.shape == Obstacle::Shape::kCylinder || o.shape == Obstacle::Shape::kPlateWithHole)
@@ -89,11 +89,11 @@ bool SensorOptions::IsValid(std::string* why) const {
   if (!FiniteNonNegative(rate_hz)) return Fail(why, "rate_hz must be ≥ 0 (0: every step)");
   if (!FiniteNonNegative(position_noise_m)) return Fail(why, "position_noise_m must be ≥ 0");
   if (!FiniteNonNegative(rotation_noise_rad)) return Fail(why, "rotation_noise_rad must be ≥ 0");
-  if (!FiniteNonNegative(pressure_noise_pa)) return Fail(why, "pressure_noise_Pa must be ≥ 0");
-  if (rate_hz > 1e5) return Fail(why, "rate_Hz must be ≤ 1e5");
+  if (!FiniteNonNegative(pressure_noise_pa)) return Fail(why, "pressure_noise_pa must be ≥ 0");
+  if (rate_hz > 1e5) return Fail(why, "rate_hz must be ≤ 1e5");
   if (position_noise_m > 1) return Fail(why, "position_noise_m must be ≤ 1 m");
   if (rotation_noise_rad > 3.2) return Fail(why, "rotation_noise_rad must be ≤ π");
-  if (pressure_noise_pa > 1e6) return Fail(why, "pressure_noise_Pa must be ≤ 1e6 Pa");
+  if (pressure_noise_pa > 1e6) return Fail(why, "pressure_noise_pa must be ≤ 1e6 Pa");
   return true;
 }
 
@@ -121,7 +121,7 @@ bool ValveOptions::IsValid(std::string* why) const {
 bool CvodePlantOptions::IsValid(std::string* why) const {
   if (!FinitePositive(rtol) || rtol >= 1) return Fail(why, "rtol must be in (0, 1)");
   if (!FinitePositive(atol)) return Fail(why, "atol must be > 0");
-  if (!FinitePositive(atol_pa)) return Fail(why, "atol_Pa must be > 0");
+  if (!FinitePositive(atol_pa)) return Fail(why, "atol_pa must be > 0");
   if (max_steps <= 0) return Fail(why, "max_steps must be > 0");
   if (!FiniteNonNegative(max_step_s)) return Fail(why, "max_step_s must be ≥ 0");
   if (max_steps > 100000000) return Fail(why, "max_steps must be ≤ 1e8");
@@ -154,8 +154,8 @@ bool BulletPlantOptions::IsValid(std::string* why) const {
 }
 
 bool EstimatorOptions::IsValid(std::string* why) const {
-  if (!FinitePositive(derivative_cutoff_hz)) return Fail(why, "derivative_cutoff_Hz must be > 0");
-  if (derivative_cutoff_hz > 1e5) return Fail(why, "derivative_cutoff_Hz must be ≤ 1e5");
+  if (!FinitePositive(derivative_cutoff_hz)) return Fail(why, "derivative_cutoff_hz must be > 0");
+  if (derivative_cutoff_hz > 1e5) return Fail(why, "derivative_cutoff_hz must be ≤ 1e5");
   return true;
 }
 
@@ -163,10 +163,10 @@ SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& s
                                     const std::string& key) {
   SensorOptions o;
   StrictReader r(node, source, key);
-  r.Read("rate_Hz", &o.rate_hz);
+  r.Read("rate_hz", DeprecatedAlias{"rate_Hz"}, &o.rate_hz);
   r.Read("position_noise_m", &o.position_noise_m);
   r.Read("rotation_noise_rad", &o.rotation_noise_rad);
-  r.Read("pressure_noise_Pa", &o.pressure_noise_pa);
+  r.Read("pressure_noise_pa", DeprecatedAlias{"pressure_noise_Pa"}, &o.pressure_noise_pa);
   r.Read("seed", &o.seed);
   r.Finish();
   Check(o, r);
@@ -178,7 +178,7 @@ CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::s
   StrictReader r(node, source);
   r.Read("rtol", &o.rtol);
   r.Read("atol", &o.atol);
-  r.Read("atol_Pa", &o.atol_pa);
+  r.Read("atol_pa", DeprecatedAlias{"atol_Pa"}, &o.atol_pa);
   r.Read("max_steps", &o.max_steps);
   r.Read("max_step_s", &o.max_step_s);
   o.mismatch = ReadMismatch(r.Child("mismatch"));
@@ -212,7 +212,7 @@ BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std:
 EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   EstimatorOptions o;
   StrictReader r(node, source);
-  r.Read("derivative_cutoff_Hz", &o.derivative_cutoff_hz);
+  r.Read("derivative_cutoff_hz", DeprecatedAlias{"derivative_cutoff_Hz"}, &o.derivative_cutoff_hz);
   r.Finish();
   Check(o, r);
   return o;

@@ -3,7 +3,7 @@
 # Segments are listed base first. Every key is required unless marked optional.
 name: sopra
 gravity_mps2: 9.81
-p_max_Pa: 65000.0            # chamber pressure limit; chambers work in [0, p_max]
+p_max_pa: 65000.0            # chamber pressure limit; chambers work in [0, p_max]
 # Valve and tube dynamics per chamber (first-order lag + dead time): the lab's round values. The
 # per-chamber fit on data/sopra/valve_step_log.csv (softmpc identify --fit pressure) splits the
 # delay differently (lag 0.041-0.052 s, dead time 0.039-0.056 s) with the same mean delay,
@@ -18,9 +18,9 @@ segments:
     mass_kg: 0.160
     diameter_base_m: 0.035
     diameter_top_m: 0.028
-    stiffness_Nm_per_rad: 0.1263         # k_s, whole segment
-    damping_Nms_per_rad: 0.0217          # d_s, whole segment
-    actuation_gain_Nm_per_Pa: 3.878e-6   # a_s, pseudo-pressure -> moment
+    stiffness_nm_per_rad: 0.1263         # k_s, whole segment
+    damping_nms_per_rad: 0.0217          # d_s, whole segment
+    actuation_gain_nm_per_pa: 3.878e-6   # a_s, pseudo-pressure -> moment
     connector: {length_m: 0.020, mass_kg: 0.020}
     # optional: chamber_directions: [[1, -0.5, -0.5], [0, 0.8660254037844386, -0.8660254037844386]]
   - length_m: 0.125
@@ -28,7 +28,7 @@ segments:
     mass_kg: 0.082
     diameter_base_m: 0.028
     diameter_top_m: 0.0198
-    stiffness_Nm_per_rad: 0.0737
-    damping_Nms_per_rad: 0.0025
-    actuation_gain_Nm_per_Pa: 1.415e-6
+    stiffness_nm_per_rad: 0.0737
+    damping_nms_per_rad: 0.0025
+    actuation_gain_nm_per_pa: 1.415e-6
     connector: {length_m: 0.020, mass_kg: 0.023}

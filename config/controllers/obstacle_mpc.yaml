@@ -102,7 +102,7 @@ obstacles:
                                 # the detour 2 cm further out)
   sharpness_per_m2: 2500.0      # l (1/m²): exp(-1) at 2 cm
   terminal: false               # also at k = N
-  centers: []                   # [[x, y, z], ...] (m); scenarios set them
+  centres_m: []                   # [[x, y, z], ...] (m); scenarios set them
   radius_m: 0.03                # sphere radius of every centre (m), unless radii_m: [...] per centre
                                 # (scenarios set radii_m from their obstacles)
   detour:                       # beyond the paper: preview points inside a sphere inflated by the

@@ -1,6 +1,6 @@
 # Soft-constrained MPC on an offline joint set (the paper's soft MPC and Algorithm 1): robust_mpc
 # + soft rows A_I q_k <= b_I + eps_k with the slack cost eps' E eps + rho |eps|_1, the box A_I q <= b_I found at construction from
-# the obstacle spheres (obstacles.centers, radius_m / radii_m) by controllers/joint_set.h. Defaults from
+# the obstacle spheres (obstacles.centres_m, radius_m / radii_m) by controllers/joint_set.h. Defaults from
 # (lab code srl-ethz/3d-soft-trunk: Q = 5e2·I3, q̇ weight 1e-4, tube boxes, 15 Hz, N = 7).
 # SI units: m, rad, s, Pa. Every key is optional; the in-class defaults mirror this file.
 type: soft_mpc
@@ -99,7 +99,7 @@ obstacles:
   weight: 1.0                   # L (unused here: the penalty is off)
   sharpness_per_m2: 2500.0      # l (1/m²): exp(-1) at 2 cm
   terminal: false               # also at k = N
-  centers: []                   # [[x, y, z], ...] (m); scenarios set them
+  centres_m: []                   # [[x, y, z], ...] (m); scenarios set them
   radius_m: 0.03                # sphere radius of every centre (m) ...
   radii_m: []                   # ... unless one per centre (m)
 joint_set:

@@ -10,10 +10,10 @@ damping_update_substeps: 10   # refresh of the mass matrix used by the implicit 
 solver_iterations: 50         # Bullet constraint solver iterations (contacts)
 obstacle_margin_m: 0.001      # collision margin of boxes, cylinders and plates
 # Obstacles, world frame (z up, arm base at the origin, arm hanging along -z):
-#   - {shape: sphere, center_m: [x, y, z], radius_m: r}
-#   - {shape: box, center_m: [x, y, z], half_extents_m: [hx, hy, hz]}       (axis-aligned)
-#   - {shape: cylinder, center_m: [x, y, z], radius_m: r, half_height_m: h}  (axis along z)
-#   - {shape: plate_with_hole, center_m: [x, y, z], radius_m: r, hole_radius_m: rh,
+#   - {shape: sphere, centre_m: [x, y, z], radius_m: r}
+#   - {shape: box, centre_m: [x, y, z], half_extents_m: [hx, hy, hz]}       (axis-aligned)
+#   - {shape: cylinder, centre_m: [x, y, z], radius_m: r, half_height_m: h}  (axis along z)
+#   - {shape: plate_with_hole, centre_m: [x, y, z], radius_m: r, hole_radius_m: rh,
 #      half_height_m: h}          (annular plate about z, h = half its thickness)
 obstacles: []
 mismatch:
@@ -27,8 +27,8 @@ valves:
   dead_time_s: null
   scale: 1.0             # multiplies every chamber's lag and dead time (after the overrides)
 sensor:
-  rate_Hz: 0.0
+  rate_hz: 0.0
   position_noise_m: 0.0
   rotation_noise_rad: 0.0
-  pressure_noise_Pa: 0.0
+  pressure_noise_pa: 0.0
   seed: 1

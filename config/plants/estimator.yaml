@@ -1,3 +1,3 @@
 # StateEstimator: PCC curvature q from the relative rotations of consecutive segment-end
 # frames, q̇ by a first-order filtered finite difference.
-derivative_cutoff_Hz: 20.0
+derivative_cutoff_hz: 20.0

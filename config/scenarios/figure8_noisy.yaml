@@ -9,7 +9,7 @@ plant:
     rtol: 1.0e-6
     atol: 1.0e-8
     mismatch: {stiffness_scale: 0.8}
-    sensor: {position_noise_m: 0.0005, rotation_noise_rad: 0.002, pressure_noise_Pa: 100.0}
+    sensor: {position_noise_m: 0.0005, rotation_noise_rad: 0.002, pressure_noise_pa: 100.0}
 controller:
   type: robust_mpc
   rate_hz: 15

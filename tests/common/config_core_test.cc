@@ -95,11 +95,11 @@ class ConfigFamilies : public ::testing::Test {
 TEST_F(ConfigFamilies, ArmFile) {
   ExpectAll(ReadText(kSource + "/config/arms/sopra.yaml"),
             [](const std::string& f) { LoadArmParams(f); },
-            {{"unknown", "    damping_Nms_per_rad: 0.0025", "    damping_Nms_per_rd: 0.0025",
+            {{"unknown", "    damping_nms_per_rad: 0.0025", "    damping_Nms_per_rd: 0.0025",
               "segments[1].damping_Nms_per_rd", "unknown key (allowed: "},
-             {"type", "stiffness_Nm_per_rad: 0.0737", "stiffness_Nm_per_rad: stiff",
-              "segments[1].stiffness_Nm_per_rad", "expected a number, got 'stiff'"},
-             {"range", "p_max_Pa: 65000.0", "p_max_Pa: -65000.0", "p_max_Pa",
+             {"type", "stiffness_nm_per_rad: 0.0737", "stiffness_nm_per_rad: stiff",
+              "segments[1].stiffness_nm_per_rad", "expected a number, got 'stiff'"},
+             {"range", "p_max_pa: 65000.0", "p_max_pa: -65000.0", "p_max_pa",
               "must be > 0, got -65000"}});
   ExpectAll(ReadText(kSource + "/config/arms/sopra.yaml"),
             [](const std::string& f) { ArmModel::FromYaml(f); },
@@ -111,14 +111,14 @@ TEST_F(ConfigFamilies, PlantOptions) {
             [](const std::string& f) { LoadCvodePlantOptions(f); },
             {{"unknown", "  tau_s: null", "  tau: 0.1", "valves.tau",
               "unknown key (allowed: dead_time_s, scale, tau_s)"},
-             {"type", "rate_Hz: 0.0", "rate_Hz: fast", "sensor.rate_Hz",
+             {"type", "rate_hz: 0.0", "rate_hz: fast", "sensor.rate_hz",
               "expected a number, got 'fast'"},
              {"range", "  tau_s: null", "  tau_s: 0", "valves.tau_s", "must be > 0"}});
   ExpectAll(ReadText(kSource + "/config/plants/bullet.yaml"),
             [](const std::string& f) { LoadBulletPlantOptions(f); },
             {{"obstacle", "obstacles: []",
-              "obstacles:\n  - {shape: sphere, center_m: [0, 0, -0.2], radius_m: 0.01}"
-              "\n  - {shape: sphere, center_m: [0, 0, -0.2], radius_m: -0.01}",
+              "obstacles:\n  - {shape: sphere, centre_m: [0, 0, -0.2], radius_m: 0.01}"
+              "\n  - {shape: sphere, centre_m: [0, 0, -0.2], radius_m: -0.01}",
               "obstacles[1].radius_m", "must be > 0"}});
 }
 

@@ -216,7 +216,7 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
                     "constraints.pressure_limits", "hexagon");
   ExpectConfigError("constraints: {initial_box_q_rad: [1, 2]}\n", "robust_mpc",
                     "constraints.initial_box_q_rad", "list of 4");
-  ExpectConfigError("obstacles: {centers: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centers[0]",
+  ExpectConfigError("obstacles: {centres_m: [[0, 0]]}\n", "obstacle_mpc", "obstacles.centres_m[0]",
                     "list of 3");
   ExpectConfigError("type: joint_mpc\n", "robust_mpc", "type", "expected 'robust_mpc'");
   ExpectConfigError("horizon: 0\n", "robust_mpc", "horizon", "in [1, 2000]");
@@ -228,11 +228,11 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
                     "joint_set.finder.min_target_fraction", "in [0, 1]");
   ExpectConfigError("joint_set: {targets: [[0, 0]]}\n", "soft_mpc", "joint_set.targets[0]",
                     "3");
-  ExpectConfigError("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.01, 0.02]}\n", "soft_mpc",
+  ExpectConfigError("obstacles: {centres_m: [[0, 0.1, -0.26]], radii_m: [0.01, 0.02]}\n", "soft_mpc",
                     "obstacles.radii_m", "one radius per centre");
   // The straight arm's tip (the set's default start) inside the sphere: no set.
-  ExpectConfigError("obstacles: {centers: [[0, 0, -0.29]], radius_m: 0.03}\n", "soft_mpc",
-                    "obstacles.centers", "start configuration");
+  ExpectConfigError("obstacles: {centres_m: [[0, 0, -0.29]], radius_m: 0.03}\n", "soft_mpc",
+                    "obstacles.centres_m", "start configuration");
 }
 
 // `input_delay_s: valves` is the arm file's valve dead time, plus their lag when the prediction
@@ -354,7 +354,7 @@ TEST(ControllerOptionsTest, SoftMpcFindsItsJointSetFromTheYamlObstacles) {
             JointSetStatus::kStandardLimits);
   auto c = MakeController(
       "soft_mpc", model,
-      YAML::Load("obstacles: {centers: [[0, 0.1, -0.26]], radii_m: [0.025]}\n"
+      YAML::Load("obstacles: {centres_m: [[0, 0.1, -0.26]], radii_m: [0.025]}\n"
                  "joint_set: {targets: [[0.1, 0, -0.26], [-0.1, 0, -0.26], [0, -0.1, -0.26]]}\n"),
       "scenario.yaml");
   const JointSet& set = dynamic_cast<MpcController&>(*c).joint_set();

@@ -200,8 +200,8 @@ TEST(CliSafety, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
   const std::vector<Case> arms = {
       {"segment 4e9 m", Replace(arm, "length_m: 0.125", "length_m: 4.0e9"),
        "'segments[0].length_m': implausible"},
-      {"p_max 1e23", Replace(arm, "p_max_Pa: 65000.0", "p_max_Pa: 1.0e23"),
-       "'p_max_Pa': implausible"},
+      {"p_max 1e23", Replace(arm, "p_max_pa: 65000.0", "p_max_pa: 1.0e23"),
+       "'p_max_pa': implausible"},
       {"dead time 40000 s", Replace(arm, "dead_time_s: 0.04", "dead_time_s: 40000"),
        "'valves.dead_time_s[0]': implausible"},
       {"1000 sections", Replace(arm, "sections: 1 ", "sections: 1000 "), "'segments[0].sections'"},

@@ -182,7 +182,7 @@ TEST(IdentifyCliTest, PressureFitHeldOutSamplesDoNotReachTheWrittenValves) {
 TEST(IdentifyCliTest, ExciteThenIdentifyDynamicsRecoversMismatchAndBeatsNominal) {
   const fs::path plant = Temp("plant.yaml");
   std::ofstream(plant) << "mismatch: {stiffness_scale: 0.8, damping_scale: 1.25, actuation_scale: 1.2}\n"
-                          "sensor: {rotation_noise_rad: 0.001, pressure_noise_Pa: 200.0, seed: 3}\n";
+                          "sensor: {rotation_noise_rad: 0.001, pressure_noise_pa: 200.0, seed: 3}\n";
   const fs::path train = Temp("train.csv"), held = Temp("held.csv"), out = Temp("arm.yaml");
   CliRun e1 = Softmpc("excite --arm " + kArm + " --plant cvode --plant-config " + plant.string() +
                    " --duration 10 --seed 3 --out " + train.string());
@@ -282,7 +282,7 @@ double SummaryRmse(const fs::path& summary_csv) {
 TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters) {
   const std::string mismatch =
       "{arm_file: " + kArm + ", stiffness_scale: 0.8, damping_scale: 1.4, actuation_scale: 1.15}";
-  const std::string sensor = "{rotation_noise_rad: 0.001, pressure_noise_Pa: 200.0, seed: 3}";
+  const std::string sensor = "{rotation_noise_rad: 0.001, pressure_noise_pa: 200.0, seed: 3}";
   const fs::path plant = Temp("bullet_plant.yaml");
   std::ofstream(plant) << "mismatch: " << mismatch << "\nsensor: " << sensor << "\n";
   const fs::path log = Temp("bullet_excite.csv"), ident = Temp("bullet_arm.yaml");

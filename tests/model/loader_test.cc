@@ -94,8 +94,8 @@ TEST_F(LoaderTest, MissingKey) {
 }
 
 TEST_F(LoaderTest, WrongType) {
-  ConfigError e = Fail("stiffness_Nm_per_rad: 0.1263", "stiffness_Nm_per_rad: stiff");
-  EXPECT_EQ(e.key(), "segments[0].stiffness_Nm_per_rad");
+  ConfigError e = Fail("stiffness_nm_per_rad: 0.1263", "stiffness_nm_per_rad: stiff");
+  EXPECT_EQ(e.key(), "segments[0].stiffness_nm_per_rad");
   EXPECT_NE(e.why().find("number"), std::string::npos);
   ConfigError e2 = Fail("sections: 1", "sections: 1.5");
   EXPECT_EQ(e2.key(), "segments[0].sections");
@@ -104,14 +104,14 @@ TEST_F(LoaderTest, WrongType) {
 TEST_F(LoaderTest, NonPositiveValues) {
   EXPECT_EQ(Fail("length_m: 0.125", "length_m: 0").key(), "segments[0].length_m");
   EXPECT_EQ(Fail("mass_kg: 0.160", "mass_kg: -0.1").key(), "segments[0].mass_kg");
-  EXPECT_EQ(Fail("stiffness_Nm_per_rad: 0.0737", "stiffness_Nm_per_rad: 0").key(),
-            "segments[1].stiffness_Nm_per_rad");
-  EXPECT_EQ(Fail("p_max_Pa: 65000.0", "p_max_Pa: -5").key(), "p_max_Pa");
-  EXPECT_NE(Fail("p_max_Pa: 65000.0", "p_max_Pa: 0").why().find("> 0"), std::string::npos);
+  EXPECT_EQ(Fail("stiffness_nm_per_rad: 0.0737", "stiffness_nm_per_rad: 0").key(),
+            "segments[1].stiffness_nm_per_rad");
+  EXPECT_EQ(Fail("p_max_pa: 65000.0", "p_max_pa: -5").key(), "p_max_pa");
+  EXPECT_NE(Fail("p_max_pa: 65000.0", "p_max_pa: 0").why().find("> 0"), std::string::npos);
 }
 
 TEST_F(LoaderTest, UnknownKeyIsATypo) {
-  ConfigError e = Fail("damping_Nms_per_rad: 0.0217", "dampng_Nms_per_rad: 0.0217");
+  ConfigError e = Fail("damping_nms_per_rad: 0.0217", "dampng_Nms_per_rad: 0.0217");
   EXPECT_EQ(e.key(), "segments[0].dampng_Nms_per_rad");
   EXPECT_NE(e.why().find("unknown key"), std::string::npos);
   EXPECT_EQ(Fail("gravity_mps2: 9.81", "gravity_mps2: 9.81\ngravty: 1").key(), "gravty");
@@ -136,6 +136,43 @@ TEST_F(LoaderTest, SaveThenLoadIsExact) {
   EXPECT_EQ(q.valves[4].tau_s, p.valves[4].tau_s);
   EXPECT_EQ(q.segments[1].chamber_directions, p.segments[1].chamber_directions);
   EXPECT_EQ(q.segments[1].stiffness_nm_per_rad, p.segments[1].stiffness_nm_per_rad);
+}
+
+// The unit suffixes are lower case (p_max_pa, stiffness_nm_per_rad, ...); the spellings of the
+// previous release still load, to the same values, with a warning naming the key; both at once
+// is an error at the old key.
+TEST_F(LoaderTest, PreviousReleasesKeySpellingsLoadTheSameWithAWarning) {
+  std::string text = ReadFile(testing::SopraPath());
+  for (const auto& [now, before] : std::vector<std::pair<std::string, std::string>>{
+           {"p_max_pa:", "p_max_Pa:"},
+           {"stiffness_nm_per_rad:", "stiffness_Nm_per_rad:"},
+           {"damping_nms_per_rad:", "damping_Nms_per_rad:"},
+           {"actuation_gain_nm_per_pa:", "actuation_gain_Nm_per_Pa:"}}) {
+    std::size_t pos = 0, n = 0;
+    while ((pos = text.find(now, pos)) != std::string::npos) {
+      text.replace(pos, now.size(), before);
+      ++n;
+    }
+    EXPECT_GT(n, 0u) << now;
+  }
+  const auto path = Write(text);
+  ::testing::internal::CaptureStderr();
+  const ArmParams old_spelling = LoadArmParams(path);
+  const std::string warnings = ::testing::internal::GetCapturedStderr();
+  const ArmParams shipped = LoadArmParams(testing::SopraPath());
+  EXPECT_EQ(old_spelling.p_max_pa, shipped.p_max_pa);
+  for (std::size_t i = 0; i < shipped.segments.size(); ++i) {
+    EXPECT_EQ(old_spelling.segments[i].stiffness_nm_per_rad, shipped.segments[i].stiffness_nm_per_rad);
+    EXPECT_EQ(old_spelling.segments[i].damping_nms_per_rad, shipped.segments[i].damping_nms_per_rad);
+    EXPECT_EQ(old_spelling.segments[i].actuation_gain_nm_per_pa,
+              shipped.segments[i].actuation_gain_nm_per_pa);
+  }
+  EXPECT_NE(warnings.find("'p_max_Pa' is deprecated, write 'p_max_pa'"), std::string::npos)
+      << warnings;
+  EXPECT_NE(warnings.find("'segments[0].stiffness_Nm_per_rad' is deprecated"), std::string::npos)
+      << warnings;
+  const ConfigError both = Fail("p_max_pa:", "p_max_Pa: 60000\np_max_pa:");
+  EXPECT_EQ(both.key(), "p_max_Pa");
 }
 
 TEST_F(LoaderTest, AnyNumberOfSegmentsAndSections) {

@@ -48,11 +48,11 @@ TEST(PlantOptions, ReadsValuesAndObstacles) {
 links_per_segment: 12
 mismatch: {stiffness_scale: 1.2, mass_scale: 0.9}
 valves: {tau_s: 0.1}
-sensor: {rate_Hz: 120, position_noise_m: 0.001, seed: 99}
+sensor: {rate_hz: 120, position_noise_m: 0.001, seed: 99}
 obstacles:
-  - {shape: sphere, center_m: [0.1, 0, -0.2], radius_m: 0.03}
-  - {shape: box, center_m: [0, 0.1, -0.2], half_extents_m: [0.01, 0.02, 0.03]}
-  - {shape: cylinder, center_m: [0, -0.1, -0.2], radius_m: 0.02, half_height_m: 0.05}
+  - {shape: sphere, centre_m: [0.1, 0, -0.2], radius_m: 0.03}
+  - {shape: box, centre_m: [0, 0.1, -0.2], half_extents_m: [0.01, 0.02, 0.03]}
+  - {shape: cylinder, centre_m: [0, -0.1, -0.2], radius_m: 0.02, half_height_m: 0.05}
 )");
   const BulletPlantOptions b = BulletPlantOptionsFromYaml(n, "test");
   EXPECT_EQ(b.links_per_segment, 12);
@@ -91,15 +91,15 @@ TEST(PlantOptions, RefusesUnknownKeysAndBadValues) {
   ExpectConfigError("rtol: .nan", "rtol", false);
   ExpectConfigError("mismatch: {mass_scale: 0}", "mismatch", false);
   ExpectConfigError("valves: {tau_s: 0}", "valves", false);
-  ExpectConfigError("sensor: {rate_Hz: -5}", "sensor", false);
+  ExpectConfigError("sensor: {rate_hz: -5}", "sensor", false);
   ExpectConfigError("links_per_segment: 0", "", true);
-  ExpectConfigError("obstacles: [{shape: cone, center_m: [0, 0, 0]}]", "obstacles[0].shape", true);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: -1}]",
+  ExpectConfigError("obstacles: [{shape: cone, centre_m: [0, 0, 0]}]", "obstacles[0].shape", true);
+  ExpectConfigError("obstacles: [{shape: sphere, centre_m: [0, 0, 0], radius_m: -1}]",
                     "obstacles[0]", true);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0], radius_m: 1}]",
-                    "obstacles[0].center_m", true);
+  ExpectConfigError("obstacles: [{shape: sphere, centre_m: [0, 0], radius_m: 1}]",
+                    "obstacles[0].centre_m", true);
   ExpectConfigError(
-      "obstacles: [{shape: sphere, center_m: [0, 0, 0], radius_m: 1, half_height_m: 2}]",
+      "obstacles: [{shape: sphere, centre_m: [0, 0, 0], radius_m: 1, half_height_m: 2}]",
       "obstacles[0].half_height_m", true);
   EXPECT_THROW(LoadCvodePlantOptions("/nonexistent/cvode.yaml"), ConfigError);
 }
@@ -111,7 +111,7 @@ TEST(PlantOptions, RefusesPhysicallyAbsurdValuesAndDuplicateKeys) {
   ExpectConfigError("valves: {dead_time_s: 40000}", "valves", false);
   ExpectConfigError("sensor: {position_noise_m: 5}", "sensor", false);
   ExpectConfigError("max_step_s: 1.0e9", "", false);
-  ExpectConfigError("obstacles: [{shape: sphere, center_m: [0, 0, 4.0e9], radius_m: 1}]",
+  ExpectConfigError("obstacles: [{shape: sphere, centre_m: [0, 0, 4.0e9], radius_m: 1}]",
                     "obstacles[0]", true);
   const std::string file = ::testing::TempDir() + "/dup_cvode.yaml";
   {

@@ -31,7 +31,7 @@ def write_scenario(path, **overrides):
     doc.update({"name": "short_circle", "duration_s": 1.0, "delay": {"model": "none"},
                 "metrics": {"skip_s": 0.0, "max_lag_s": 0.2}})
     doc["plant"].setdefault("options", {})["sensor"] = {"position_noise_m": 2e-4,
-                                                        "pressure_noise_Pa": 100.0}
+                                                        "pressure_noise_pa": 100.0}
     doc.update(overrides)
     path.write_text(json.dumps(doc))
     return path
