@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "common/strict_reader.h"
 #include "model/kinematics.h"
 
 namespace softmpc {
@@ -41,6 +42,14 @@ IkResult SolveIk(const ArmModel& model, ArmData& data, const Eigen::Vector3d& ta
     for (int i = 0; i < q.size(); ++i) q[i] += scale * J.col(i).dot(y);
   }
   return result;
+}
+
+void ReadIkOptions(StrictReader& r, IkOptions* o) {
+  r.Read("damping", &o->damping, NonNegative(1e6));
+  r.Read("max_iterations", &o->max_iterations, 1, 100000);
+  r.Read("tolerance_m", &o->tolerance_m, Positive(1.0));
+  r.Read("max_step_rad", &o->max_step_rad, Positive(10.0));
+  r.Finish();
 }
 
 }  // namespace softmpc

@@ -19,6 +19,12 @@ struct IkOptions {
   bool IsValid(std::string* why) const;
 };
 
+class StrictReader;
+/// Reads the `ik` map of a controller's options (damping, max_iterations, tolerance_m,
+/// max_step_rad; each bounded at its key) and refuses its other keys.
+void ReadIkOptions(StrictReader& r, IkOptions* o);
+
+
 struct IkResult {
   bool converged = false;
   int iterations = 0;

@@ -340,11 +340,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   }
   {
     StrictReader k = r.Child("ik");
-    k.Read("damping", &o.ik.damping, NonNegative(1e6));
-    k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
-    k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));
-    k.Read("max_step_rad", &o.ik.max_step_rad, Positive(10.0));
-    k.Finish();
+    ReadIkOptions(k, &o.ik);
   }
   {
     StrictReader s = r.Child("solver");

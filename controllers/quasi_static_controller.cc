@@ -40,11 +40,7 @@ QuasiStaticOptions LoadQuasiStaticOptions(const YAML::Node& node, const std::str
   r.Read("feedback_gain", &o.feedback_gain, Positive(1.0));
   r.Read("max_offset_m", &o.max_offset_m, {0.0, 1.0, false, true});
   StrictReader k = r.Child("ik");
-  k.Read("damping", &o.ik.damping, NonNegative(1e6));
-  k.Read("max_iterations", &o.ik.max_iterations, 1, 100000);
-  k.Read("tolerance_m", &o.ik.tolerance_m, Positive(1.0));
-  k.Read("max_step_rad", &o.ik.max_step_rad, Positive(10.0));
-  k.Finish();
+  ReadIkOptions(k, &o.ik);
   r.Finish();
   std::string why;
   if (!o.IsValid(&why)) ThrowInvalid(source, why);

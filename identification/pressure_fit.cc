@@ -161,6 +161,17 @@ struct FitOutcome {
   std::string message;
 };
 
+// Ceres' options of the valve fits: dense QR (a handful of parameters) and the fit's tolerances.
+ceres::Solver::Options SolverOptions(const PressureFitOptions& options) {
+  ceres::Solver::Options so;
+  so.max_num_iterations = options.max_iterations;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.function_tolerance = options.function_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  return so;
+}
+
 FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOptions& options,
                      bool fit_dead) {
   // Coarse scan for a starting point; the continuous fit then moves freely between grid values.
@@ -193,12 +204,7 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
     problem.SetParameterBlockConstant(&dead);
   }
   if (!options.fit_gain) problem.SetParameterBlockConstant(&gain);
-  ceres::Solver::Options so;
-  so.max_num_iterations = options.max_iterations;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.function_tolerance = options.function_tolerance;
-  so.parameter_tolerance = options.parameter_tolerance;
-  so.gradient_tolerance = options.gradient_tolerance;
+  const ceres::Solver::Options so = SolverOptions(options);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   FitOutcome out;
@@ -271,12 +277,7 @@ void FitCreep(const std::vector<ValvePiece>& pieces, const PressureFitOptions& o
   problem.SetParameterUpperBound(&dead, 0, std::max(options.max_dead_time_s, 1e-9));
   problem.SetParameterLowerBound(&beta, 0, 0.0);
   problem.SetParameterUpperBound(&beta, 0, options.creep_max_fraction);
-  ceres::Solver::Options so;
-  so.max_num_iterations = options.max_iterations;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.function_tolerance = options.function_tolerance;
-  so.parameter_tolerance = options.parameter_tolerance;
-  so.gradient_tolerance = options.gradient_tolerance;
+  const ceres::Solver::Options so = SolverOptions(options);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   fit->creep_fitted = summary.IsSolutionUsable();

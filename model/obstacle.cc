@@ -1,5 +1,7 @@
 #include "model/obstacle.h"
 
+#include "common/checks.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -7,13 +9,6 @@
 
 namespace softmpc {
 namespace {
-
-bool Fail(std::string* why, const std::string& text) {
-  if (why) *why = text;
-  return false;
-}
-
-bool FinitePositive(double v) { return std::isfinite(v) && v > 0; }
 
 constexpr double kMaxDistance_m = 10;  // beyond it an obstacle is a typo, not a workspace
 

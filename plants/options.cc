@@ -7,19 +7,12 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "common/checks.h"
 #include "common/config_file.h"
 #include "common/strict_reader.h"
 
 namespace softmpc {
 namespace {
-
-bool Fail(std::string* why, const std::string& text) {
-  if (why) *why = text;
-  return false;
-}
-
-bool FinitePositive(double v) { return std::isfinite(v) && v > 0; }
-bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0; }
 
 // Physical upper bounds (SI): beyond them an option is a typo, not a plant.
 constexpr double kMaxScale = 100;      // model mismatch factors
