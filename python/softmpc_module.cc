@@ -65,16 +65,10 @@ struct Document {
 
 Document PyReadDocument(const std::string& path_or_json, bool is_path, const std::string& what) {
   if (!is_path) return {PyParseJson(path_or_json), "<" + what + " dict>"};
+  // The project's one YAML loader: a missing file, a syntax error or a repeated key is a
+  // ConfigError naming it, as on the command line.
   const std::string file = app::ResolveResource(path_or_json);
-  YAML::Node node;
-  try {
-    node = YAML::LoadFile(file);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file, "", "file not found or not readable");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file, "", std::string("YAML error: ") + e.what());
-  }
-  return {YamlToJson(node), file};
+  return {LoadYamlFileAsJson(file), file};
 }
 
 ArmModel PyLoadArm(const std::string& path) { return ArmModel::FromYaml(app::ResolveResource(path)); }

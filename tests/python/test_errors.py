@@ -70,3 +70,16 @@ def test_bad_controller_and_plant_options():
     plant = softmpc.make_plant({"type": "cvode"})
     with pytest.raises(ValueError, match="expected 6 chamber pressures"):
         plant.step(np.zeros(5), 0.01)
+
+
+def test_a_repeated_key_in_an_options_file_is_refused_naming_it(tmp_path):
+    # Python reads files with the command line's one YAML loader: a key given twice (the second
+    # silently winning) is a ConfigError at that key.
+    options = tmp_path / "controller.yaml"
+    options.write_text("horizon: 7\nperiod_s: 0.1\nhorizon: 9\n")
+    with pytest.raises(softmpc.ConfigError, match="horizon"):
+        softmpc.make_controller("robust_mpc", str(options))
+    plant = tmp_path / "plant.yaml"
+    plant.write_text("type: cvode\ntype: bullet\n")
+    with pytest.raises(softmpc.ConfigError, match="type"):
+        softmpc.make_plant(str(plant))
