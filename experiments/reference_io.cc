@@ -71,26 +71,26 @@ ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std:
 
 json ReferenceToJson(const ReferenceSpec& s) {
   json j{{"type", ReferenceTypeName(s.type)}};
+  // The closed paths share their centre, period and turns.
+  auto closed_path = [&]() {
+    j["centre_m"] = Vec(s.centre_m);
+    j["period_s"] = s.period_s;
+    j["turns"] = s.turns;
+  };
   switch (s.type) {
     case ReferenceType::kCircle:
-      j["centre_m"] = Vec(s.centre_m);
+      closed_path();
       j["radius_m"] = s.radius_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
       j["start_angle_deg"] = s.start_angle_deg;
       break;
     case ReferenceType::kSquare:
-      j["centre_m"] = Vec(s.centre_m);
+      closed_path();
       j["side_m"] = s.side_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
       break;
     case ReferenceType::kFigure8:
-      j["centre_m"] = Vec(s.centre_m);
+      closed_path();
       j["width_m"] = s.width_m;
       j["height_m"] = s.height_m;
-      j["period_s"] = s.period_s;
-      j["turns"] = s.turns;
       break;
     case ReferenceType::kSteps: {
       json pts = json::array();
