@@ -7,7 +7,7 @@
 
 #include "app/command_registry.h"
 #include "experiments/components.h"
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 
 namespace softmpc::app {
 

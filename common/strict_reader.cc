@@ -47,8 +47,12 @@ std::string UnknownValueMessage(const std::string& value, const std::vector<std:
   return fmt::format("unknown value '{}' (expected one of: {})", value, JoinList(allowed));
 }
 
+std::string TypeRefusal(const std::string& what, const std::string& got) {
+  return "expected " + what + (got.empty() ? "" : ", got " + got);
+}
+
 std::string Vector3Message(const std::string& got) {
-  return "expected a list of 3 numbers [x, y, z]" + (got.empty() ? "" : ", got " + got);
+  return TypeRefusal("a list of 3 numbers [x, y, z]", got);
 }
 
 bool SplitInvalid(const std::string& why, std::string* key, std::string* rest) {
@@ -131,10 +135,10 @@ void StrictReader::RequireKey(const std::string& key) {
 namespace {
 template <typename T>
 T As(const StrictReader& r, const YAML::Node& n, const std::string& path, const char* what) {
-  if (!n.IsScalar()) throw ConfigError(r.file(), path, std::string("expected ") + what);
+  if (!n.IsScalar()) throw ConfigError(r.file(), path, TypeRefusal(what, ""));
   T v;
   if (!YAML::convert<T>::decode(n, v)) {
-    throw ConfigError(r.file(), path, fmt::format("expected {}, got '{}'", what, n.Scalar()));
+    throw ConfigError(r.file(), path, TypeRefusal(what, "'" + n.Scalar() + "'"));
   }
   return v;
 }
@@ -143,7 +147,7 @@ T As(const StrictReader& r, const YAML::Node& n, const std::string& path, const 
 double StrictReader::Number(const YAML::Node& node, const std::string& path) const {
   const double v = As<double>(*this, node, path, "a number");
   if (!std::isfinite(v)) {
-    throw ConfigError(file_, path, fmt::format("expected a finite number, got '{}'", node.Scalar()));
+    throw ConfigError(file_, path, TypeRefusal("a finite number", "'" + node.Scalar() + "'"));
   }
   return v;
 }

@@ -3,7 +3,8 @@
 // (arm files, plant options, controller options). Every error is a ConfigError naming the file
 // and the full dotted key path as the user wrote it (`valves.tau_s`,
 // `segments[1].stiffness_nm_per_rad`, `solver.type`). The JSON front-end of scenarios and
-// suites (experiments/config_reader.h) uses the same checks and messages.
+// suites (common/json_reader.h, for documents merged and recorded as JSON) uses the same
+// checks and messages; together they are the project's one configuration reader.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -55,6 +56,9 @@ std::string JoinList(const std::vector<std::string>& items);
 std::string UnknownKeyMessage(const std::set<std::string>& allowed);
 /// "unknown value 'x' (expected one of: a, b)".
 std::string UnknownValueMessage(const std::string& value, const std::vector<std::string>& allowed);
+/// A value of the wrong type: "expected WHAT", then ", got GOT" if `got` is not empty (both
+/// faces of the reader: YAML quotes the scalar, JSON gives the value as JSON).
+std::string TypeRefusal(const std::string& what, const std::string& got);
 /// What a refusal of a non-3-vector says: "expected a list of 3 numbers [x, y, z]", then
 /// ", got GOT" if `got` is not empty.
 std::string Vector3Message(const std::string& got);

@@ -6,7 +6,7 @@ add_custom_target(softmpc_git_revision
   BYPRODUCTS ${SOFTMPC_GIT_REVISION_HEADER}
   COMMENT "Recording the git revision")
 
-set(experiments_sources config_reader.cc scenario.cc scenario_paths.cc scenario_overrides.cc
+set(experiments_sources scenario.cc scenario_paths.cc scenario_overrides.cc
     reference.cc reference_io.cc suite_config.cc run_log.cc runner.cc metrics.cc output.cc
     suite_runner.cc builtin_components.cc work_limits.cc faults.cc loop_monitor.cc)
 set(experiments_private_deps yaml-cpp fmt::fmt)

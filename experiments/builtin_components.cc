@@ -4,7 +4,7 @@
 #include <set>
 
 #include "experiments/components.h"
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/reference.h"
 #include "model/arm_model.h"
 

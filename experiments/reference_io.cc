@@ -3,7 +3,7 @@
 #include <set>
 #include <string>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/scenario_internal.h"
 
 namespace softmpc {
@@ -14,7 +14,7 @@ namespace scenario_internal {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-ReferenceSpec ParseReference(const ConfigReader& r, const json& node, const std::string& path) {
+ReferenceSpec ParseReference(const JsonReader& r, const json& node, const std::string& path) {
   if (!node.is_object()) r.Fail(path, "expected a mapping");
   ReferenceSpec s;
   const std::string type = r.Choice(r.Require(node, path, "type"), r.Join(path, "type"),

@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <set>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/output.h"
 #include "experiments/scenario_internal.h"
 
@@ -41,7 +41,7 @@ const char* DelayModelName(DelayModel model) {
 namespace scenario_internal {
 
 // Letters, digits, '-', '_' and '.', so names can be directory names and CSV fields.
-void CheckName(const ConfigReader& r, const std::string& name, const std::string& path) {
+void CheckName(const JsonReader& r, const std::string& name, const std::string& path) {
   if (name.empty()) r.Fail(path, "must not be empty");
   for (char c : name) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
@@ -71,7 +71,7 @@ std::uint64_t Fnv1a(const std::string& text, std::uint64_t h = 14695981039346656
   return h;
 }
 
-ComponentSpec ParseComponent(const ConfigReader& r, const json& node, const std::string& path,
+ComponentSpec ParseComponent(const JsonReader& r, const json& node, const std::string& path,
                              const std::set<std::string>& extra_keys) {
   std::set<std::string> keys{"type", "name", "options"};
   keys.insert(extra_keys.begin(), extra_keys.end());
@@ -101,7 +101,7 @@ constexpr double kMaxTurns = 1e6;
 
 }  // namespace
 
-Obstacle ParseObstacle(const ConfigReader& r, const json& node, const std::string& p) {
+Obstacle ParseObstacle(const JsonReader& r, const json& node, const std::string& p) {
   Obstacle o;
   if (node.is_object() && node.contains("shape")) {
     const std::string name = r.String(node.at("shape"), r.Join(p, "shape"));
@@ -145,7 +145,7 @@ Obstacle ParseObstacle(const ConfigReader& r, const json& node, const std::strin
 
 namespace {
 
-void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
+void CheckPhysicalBounds(const JsonReader& r, const Scenario& s) {
   auto at_most = [&](double v, double max, const std::string& path, const char* unit) {
     if (std::abs(v) > max) {
       r.Fail(path,
@@ -153,7 +153,7 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
     }
   };
   auto vec = [&](const Eigen::Vector3d& v, const std::string& path) {
-    for (int i = 0; i < 3; ++i) at_most(v[i], kMaxDistance_m, ConfigReader::Index(path, i), "m");
+    for (int i = 0; i < 3; ++i) at_most(v[i], kMaxDistance_m, JsonReader::Index(path, i), "m");
   };
   at_most(s.control_rate_hz, kMaxRate_hz, "controller.rate_hz", "Hz");
   const ReferenceSpec& ref = s.reference;
@@ -171,7 +171,7 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
       break;
     case ReferenceType::kSteps:
       for (std::size_t i = 0; i < ref.points.size(); ++i)
-        vec(ref.points[i], ConfigReader::Index("reference.points", i));
+        vec(ref.points[i], JsonReader::Index("reference.points", i));
       at_most(ref.hold_s, kMaxTime_s, "reference.hold_s", "s");
       break;
     case ReferenceType::kHold:
@@ -180,7 +180,7 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
   }
   at_most(ref.start_s, kMaxTime_s, "reference.start_s", "s");
   for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
-    const std::string p = ConfigReader::Index("obstacles", i);
+    const std::string p = JsonReader::Index("obstacles", i);
     const Obstacle& o = s.obstacles[i];
     vec(o.center, p + ".centre_m");
     at_most(o.radius_m, kMaxDistance_m, p + ".radius_m", "m");
@@ -193,15 +193,15 @@ void CheckPhysicalBounds(const ConfigReader& r, const Scenario& s) {
   at_most(s.metrics_max_lag_s, kMaxTime_s, "metrics.max_lag_s", "s");
 }
 
-std::vector<FaultSpec> ParseFaults(const ConfigReader& r, const json& node) {
+std::vector<FaultSpec> ParseFaults(const JsonReader& r, const json& node) {
   if (!node.is_array()) r.Fail("faults", "expected a list of {type, start_s, duration_s, ...}");
   std::vector<FaultSpec> out;
   for (std::size_t i = 0; i < node.size(); ++i) {
-    const std::string p = ConfigReader::Index("faults", i);
+    const std::string p = JsonReader::Index("faults", i);
     const json& f = node[i];
     if (!f.is_object()) r.Fail(p, "expected a mapping");
     const std::string type =
-        r.Choice(r.Require(f, p, "type"), ConfigReader::Join(p, "type"),
+        r.Choice(r.Require(f, p, "type"), JsonReader::Join(p, "type"),
                  {"mocap_dropout", "nan_frames", "outlier_frames", "stale_estimator", "stuck_valve",
                   "leaking_valve", "pressure_bias"});
     FaultSpec s;
@@ -230,7 +230,7 @@ std::vector<FaultSpec> ParseFaults(const ConfigReader& r, const json& node) {
     }
     if (chamber) keys.insert("chamber");
     r.CheckKeys(f, p, keys);
-    auto key = [&](const char* k) { return ConfigReader::Join(p, k); };
+    auto key = [&](const char* k) { return JsonReader::Join(p, k); };
     if (r.Has(f, "start_s")) s.start_s = r.NonNegative(f.at("start_s"), key("start_s"));
     if (r.Has(f, "duration_s")) s.duration_s = r.Positive(f.at("duration_s"), key("duration_s"));
     if (chamber) {
@@ -274,7 +274,7 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
 
 Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
                        bool check_files) {
-  const ConfigReader r(source);
+  const JsonReader r(source);
   r.CheckKeys(doc, "", kScenarioKeys);
   Scenario s;
   s.source = source;

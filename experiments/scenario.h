@@ -104,10 +104,10 @@ struct ComponentSpec {
 /// A scenario's obstacles are the model's solids (model/obstacle.h).
 using ObstacleSpec = Obstacle;
 
-class ConfigReader;
+class JsonReader;
 /// One entry of a scenario's `obstacles` list at `path` (e.g. "obstacles[1]"): shape (default
 /// sphere) and that shape's keys; throws ConfigError naming the key on anything else.
-Obstacle ParseObstacle(const ConfigReader& r, const nlohmann::json& node, const std::string& path);
+Obstacle ParseObstacle(const JsonReader& r, const nlohmann::json& node, const std::string& path);
 
 enum class DelayModel { kNone, kFixed, kMeasured };
 const char* DelayModelName(DelayModel model);

@@ -12,7 +12,7 @@
 
 namespace softmpc {
 
-class ConfigReader;
+class JsonReader;
 
 namespace scenario_internal {
 
@@ -24,19 +24,19 @@ std::string NotFound(const std::string& what, const std::string& path,
 
 // reference_io.cc
 nlohmann::json Vec(const Eigen::Vector3d& v);
-ReferenceSpec ParseReference(const ConfigReader& r, const nlohmann::json& node,
+ReferenceSpec ParseReference(const JsonReader& r, const nlohmann::json& node,
                              const std::string& path);
 nlohmann::json ReferenceToJson(const ReferenceSpec& s);
 
 // scenario.cc
-void CheckName(const ConfigReader& r, const std::string& name, const std::string& path);
+void CheckName(const JsonReader& r, const std::string& name, const std::string& path);
 extern const std::set<std::string> kScenarioKeys;
 
 // scenario_overrides.cc
-void CheckSettableKey(const ConfigReader& r, const std::string& path, const std::string& key,
+void CheckSettableKey(const JsonReader& r, const std::string& path, const std::string& key,
                       const std::set<std::string>& refused, const std::string& who);
 void SetDottedKey(nlohmann::json* doc, const std::string& path, const nlohmann::json& value,
-                  const ConfigReader& r, const std::string& key);
+                  const JsonReader& r, const std::string& key);
 
 }  // namespace scenario_internal
 }  // namespace softmpc

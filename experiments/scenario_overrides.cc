@@ -7,7 +7,7 @@
 #include <string>
 #include <utility>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/scenario.h"
 #include "experiments/scenario_internal.h"
 
@@ -21,7 +21,7 @@ namespace scenario_internal {
 
 // A dotted scenario key a suite's sweep or a command-line override may set: "a.b.c", its first
 // part a scenario key other than `refused`; else a ConfigError at `key`.
-void CheckSettableKey(const ConfigReader& r, const std::string& path, const std::string& key,
+void CheckSettableKey(const JsonReader& r, const std::string& path, const std::string& key,
                       const std::set<std::string>& refused, const std::string& who) {
   if (path.empty() || path.front() == '.' || path.back() == '.' ||
       path.find("..") != std::string::npos)
@@ -37,7 +37,7 @@ void CheckSettableKey(const ConfigReader& r, const std::string& path, const std:
 
 // Sets doc[a][b]...[z] = value for the path "a.b...z", creating mappings on the way; a
 // non-mapping on the way is an error at `key` of the suite.
-void SetDottedKey(json* doc, const std::string& path, const json& value, const ConfigReader& r,
+void SetDottedKey(json* doc, const std::string& path, const json& value, const JsonReader& r,
                   const std::string& key) {
   json* node = doc;
   std::size_t start = 0;
@@ -88,14 +88,14 @@ bool StartsWith(const std::string& s, const std::string& prefix) {
 }  // namespace
 
 ScenarioOverride ParseSetOverride(const std::string& text, const std::string& option) {
-  const ConfigReader r(option);
+  const JsonReader r(option);
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos)
     r.Fail("", fmt::format("'{}': expected KEY=VALUE, e.g. controller.options.horizon=15", text));
   ScenarioOverride o;
   o.path = text.substr(0, eq);
   o.option = fmt::format("{} {}", option, text);
-  const ConfigReader named(o.option);
+  const JsonReader named(o.option);
   CheckSettableKey(named, o.path, o.path, {"sweep", "seed"}, option);
   const std::string value = text.substr(eq + 1);
   YAML::Node node;
@@ -116,7 +116,7 @@ void ApplyScenarioOverrides(json* doc, const std::vector<ScenarioOverride>& over
     json value = o.value;
     if (o.path == "plant") value = WithDocumentRate(*doc, "plant", "step_s", value);
     if (o.path == "controller") value = WithDocumentRate(*doc, "controller", "rate_hz", value);
-    SetDottedKey(doc, o.path, value, ConfigReader(o.option), o.path);
+    SetDottedKey(doc, o.path, value, JsonReader(o.option), o.path);
   }
 }
 

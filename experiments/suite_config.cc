@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/scenario.h"
 #include "experiments/scenario_internal.h"
 
@@ -26,7 +26,7 @@ using scenario_internal::SetDottedKey;
 
 SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   const json doc = LoadYamlFileAsJson(file);
-  const ConfigReader r(file);
+  const JsonReader r(file);
   r.CheckKeys(doc, "", {"name", "scenarios", "controllers", "plants", "seeds", "overrides", "sweep"});
   SuiteSpec s;
   s.source = file;
@@ -126,7 +126,7 @@ namespace {
 // entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
 json CombinationDocument(const json& base, const json& controller, const json& plant,
                          std::uint64_t seed, const SuiteSpec& suite, std::size_t vi,
-                         const ConfigReader& r) {
+                         const JsonReader& r) {
   json doc = base;
   if (!controller.is_null()) {
     json c = controller;
@@ -168,11 +168,11 @@ Scenario ParseCombination(const json& doc, const std::string& file, const PathRe
     const ConfigError named = ErrorForOverrides(e, suite.run_overrides);
     if (named.file() != e.file()) throw named;  // about a key the command line set
     if (e.key().rfind("controller", 0) == 0 && !controller.is_null()) {
-      throw ConfigError(suite.source, ConfigReader::Index("controllers", ci) + e.key().substr(10),
+      throw ConfigError(suite.source, JsonReader::Index("controllers", ci) + e.key().substr(10),
                         e.why());
     }
     if (e.key().rfind("plant", 0) == 0 && !plant.is_null()) {
-      throw ConfigError(suite.source, ConfigReader::Index("plants", pi) + e.key().substr(5),
+      throw ConfigError(suite.source, JsonReader::Index("plants", pi) + e.key().substr(5),
                         e.why());
     }
     throw;
@@ -196,7 +196,7 @@ std::string SweepLabel(const std::string& name, double value) {
 std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
   std::vector<RunSpec> runs;
   std::map<std::string, std::string> seen;  // id -> where it came from
-  const ConfigReader suite_reader(suite.source);
+  const JsonReader suite_reader(suite.source);
   for (const auto& file : suite.scenario_files) {
     json base = LoadYamlFileAsJson(file);
     if (!base.is_object()) throw ConfigError(file, "", "expected a mapping");

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "model/arm_model.h"
 
 namespace softmpc {
@@ -14,7 +14,7 @@ using nlohmann::json;
 
 WorkLimits LoadWorkLimits(const std::string& file) {
   const json doc = LoadYamlFileAsJson(file);
-  const ConfigReader r(file);
+  const JsonReader r(file);
   r.CheckKeys(doc, "",
               {"max_samples", "max_plant_steps", "max_horizon", "max_links_per_segment",
                "max_sections", "max_estimated_s", "max_estimated_bytes", "plant_step_cost_s",
@@ -42,8 +42,8 @@ WorkLimits LoadWorkLimits(const std::string& file) {
     const json& m = doc.at(key);
     if (!m.is_object()) r.Fail(key, "expected a mapping type: seconds");
     out->clear();
-    for (const auto& [k, v] : m.items()) (*out)[k] = r.Positive(v, ConfigReader::Join(key, k));
-    if (!out->count("default")) r.Fail(ConfigReader::Join(key, "default"), "missing required key");
+    for (const auto& [k, v] : m.items()) (*out)[k] = r.Positive(v, JsonReader::Join(key, k));
+    if (!out->count("default")) r.Fail(JsonReader::Join(key, "default"), "missing required key");
   };
   costs("plant_step_cost_s", &l.plant_step_cost_s);
   costs("controller_step_cost_s", &l.controller_step_cost_s);

@@ -27,7 +27,7 @@
 #include "controllers/controller.h"
 #include "controllers/factory.h"
 #include "experiments/components.h"
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/reference.h"
 #include "experiments/run_log.h"
 #include "experiments/runner.h"
@@ -226,7 +226,7 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   if (j.contains("obstacles")) {
     if (!j["obstacles"].is_array()) throw ConfigError(d.source, "obstacles", "expected a list");
     for (std::size_t i = 0; i < j["obstacles"].size(); ++i) {
-      const ConfigReader reader(d.source);
+      const JsonReader reader(d.source);
       obstacles.push_back(
           ParseObstacle(reader, j["obstacles"][i], "obstacles[" + std::to_string(i) + "]"));
     }

@@ -8,7 +8,7 @@
 
 #include "controllers/reachability.h"
 #include "experiments/reference.h"
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "plants/mismatch.h"
 #include "plants/options.h"
 #include "reports/sweep_plot.h"

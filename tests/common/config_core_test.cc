@@ -7,6 +7,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -17,6 +18,7 @@
 #include "common/config_error.h"
 #include "common/config_file.h"
 #include "controllers/controller.h"
+#include "controllers/factory.h"
 #include "controllers/mpc_options.h"
 #include "experiments/components.h"
 #include "experiments/scenario.h"
@@ -177,6 +179,45 @@ TEST_F(ScenarioFamilies, Suite) {
               "unknown key (allowed: name, set, values)"},
              {"type", "END", "seeds: [1, two]", "seeds[1]", "expected an integer"},
              {"range", "END", "seeds: [-1]", "seeds[0]", "must be >= 0"}});
+}
+
+// Every shipped file of every family reads with the current key spellings: loading them all
+// (arms, plants, controllers, scenarios with their components, suites) prints no deprecation
+// warning. The same capture does see the warning of a file written in an old spelling.
+TEST_F(ScenarioFamilies, EveryShippedFileUsesTheCurrentSpellings) {
+  auto files = [](const std::string& dir) {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(kSource + "/config/" + dir))
+      if (e.path().extension() == ".yaml") out.push_back(e.path().string());
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  const ArmModel model = ArmModel::FromYaml(kSource + "/config/arms/sopra.yaml");
+  std::size_t read = 0;
+  ::testing::internal::CaptureStderr();
+  for (const auto& f : files("arms")) LoadArmParams(f), ++read;
+  LoadCvodePlantOptions(kSource + "/config/plants/cvode.yaml");
+  LoadBulletPlantOptions(kSource + "/config/plants/bullet.yaml");
+  LoadEstimatorOptions(kSource + "/config/plants/estimator.yaml");
+  for (const auto& f : files("controllers")) MakeControllerFromFile(f, model), ++read;
+  for (const auto& f : files("scenarios")) {
+    const Scenario s = LoadScenario(f, Resolver());
+    const ArmModel arm = ArmModel::FromYaml(s.arm_file);
+    MakePlantFromSpec(s.plant, {}, 1, arm, s.source);
+    MakeScenarioController(s, arm);
+    ++read;
+  }
+  for (const auto& f : files("suites")) ExpandSuite(LoadSuite(f, Resolver()), Resolver()), ++read;
+  const std::string shipped = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(shipped.find("deprecated"), std::string::npos) << shipped;
+  EXPECT_GE(read, 5u + 6u + 12u + 12u);
+
+  const std::string old = Write("old", Edit(ReadText(kSource + "/config/arms/sopra.yaml"),
+                                            "p_max_pa:", "p_max_Pa:"));
+  ::testing::internal::CaptureStderr();
+  LoadArmParams(old);
+  EXPECT_THAT(::testing::internal::GetCapturedStderr(),
+              HasSubstr("'p_max_Pa' is deprecated, write 'p_max_pa'"));
 }
 
 }  // namespace

@@ -6,7 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/runner.h"
 #include "fakes.h"
 #include "test_helpers.h"

@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "experiments/components.h"
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/faults.h"
 #include "experiments/loop_monitor.h"
 #include "experiments/runner.h"

@@ -4,9 +4,10 @@
 // and range. Every error is a ConfigError naming the file, the dotted key path (e.g.
 // `reference.radius_m`, `obstacles[1].centre_m`) and the problem.
 //
-// ConfigReader is the JSON front-end of the configuration core (common/strict_reader.h): key
-// paths, bounds, and the unknown-key, unknown-value and [x, y, z] messages are the core's; only
-// the JSON type tests (and their "got VALUE" texts) are here.
+// JsonReader is the configuration reader's face for JSON documents (StrictReader,
+// common/strict_reader.h, is its face for YAML mappings): key paths, bounds and every refusal
+// text (unknown key, unknown value, wrong type, [x, y, z]) are the shared ones; only the JSON
+// type tests are here.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -18,14 +19,14 @@
 #include <string>
 
 #include "common/config_error.h"
-#include "common/config_file.h"  // YamlToJson, JsonToYaml, LoadYamlFileAsJson (were here)
+#include "common/config_file.h"  // YamlToJson, JsonToYaml, LoadYamlFileAsJson
 #include "common/strict_reader.h"
 
 namespace softmpc {
 
-class ConfigReader {
+class JsonReader {
  public:
-  explicit ConfigReader(std::string file) : file_(std::move(file)) {}
+  explicit JsonReader(std::string file) : file_(std::move(file)) {}
   const std::string& file() const { return file_; }
 
   [[noreturn]] void Fail(const std::string& path, const std::string& why) const;
