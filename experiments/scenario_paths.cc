@@ -72,14 +72,20 @@ namespace scenario_internal {
 
 // A path as given if it exists, else relative to the directory of `relative_to`, else through
 // the resolver (with a notice when `relative_to` is not a shipped file); unchanged
-// if none exists (the caller reports it, with NotFound).
+// if none exists (the caller reports it, with NotFound). A file found from the working
+// directory or next to `relative_to` is returned absolute: the run's meta.json records it, and
+// the report, which may run from another directory, must read the same file.
 std::string ResolvePath(const std::string& path, const std::string& relative_to,
                         const PathResolver& resolve) {
   std::error_code ec;
-  if (fs::exists(path, ec)) return path;
+  auto absolute = [&](const fs::path& p) {
+    const fs::path a = fs::absolute(p, ec);
+    return (ec ? p : a).lexically_normal().string();
+  };
+  if (fs::exists(path, ec)) return absolute(path);
   if (!fs::path(path).is_absolute()) {
     const fs::path sibling = fs::path(relative_to).parent_path() / path;
-    if (fs::exists(sibling, ec)) return sibling.lexically_normal().string();
+    if (fs::exists(sibling, ec)) return absolute(sibling);
   }
   if (!resolve) return path;
   const std::string found = resolve(path);

@@ -3,7 +3,7 @@
 
 #include <filesystem>
 
-#include "experiments/config_reader.h"
+#include "common/json_reader.h"
 #include "experiments/scenario.h"
 #include "test_helpers.h"
 
@@ -160,6 +160,35 @@ std::string Replace(std::string s, const std::string& from, const std::string& t
   return s.replace(pos, from.size(), to);
 }
 
+// A scenario read from the working directory with an arm file beside it records the arm as an
+// absolute path, so its resolved document (meta.json) names the same file when read from another
+// directory, as the report does; a relative record would not be found there (or would be
+// replaced by a shipped file of the same name).
+TEST(Scenario, AnArmFoundFromTheWorkingDirectoryIsRecordedAbsolute) {
+  const auto dir = testing::TempDir("cwd");
+  const auto elsewhere = testing::TempDir("elsewhere");
+  std::filesystem::copy_file(testing::SourceDir() + "/config/arms/sopra.yaml", dir / "my_arm.yaml");
+  testing::WriteText((dir / "s.yaml").string(),
+                     Replace(testing::Slurp(TestData("fake_circle.yaml")),
+                             "arm: config/arms/sopra.yaml", "arm: my_arm.yaml"));
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir);
+  Scenario s;
+  try {
+    s = LoadScenario("s.yaml", SourceResolver());
+  } catch (...) {
+    std::filesystem::current_path(cwd);
+    throw;
+  }
+  std::filesystem::current_path(elsewhere);
+  EXPECT_TRUE(std::filesystem::path(s.arm_file).is_absolute()) << s.arm_file;
+  EXPECT_EQ(s.arm_file, (dir / "my_arm.yaml").lexically_normal().string());
+  Scenario again;
+  EXPECT_NO_THROW(again = ParseScenario(ScenarioToJson(s), "meta.json", SourceResolver()));
+  std::filesystem::current_path(cwd);
+  EXPECT_EQ(again.arm_file, s.arm_file);
+}
+
 TEST(Scenario, BadFilesNameFileKeyAndProblem) {
   const std::string g = kGood;
   const std::vector<BadCase> cases = {
@@ -304,7 +333,7 @@ TEST(Suite, BadSuiteEntriesNameTheSuiteFile) {
   }
 }
 
-TEST(ConfigReader, YamlScalarsBecomeTypedJson) {
+TEST(JsonReader, YamlScalarsBecomeTypedJson) {
   const auto j = YamlToJson(YAML::Load("{a: 1, b: 2.5, c: true, d: text, e: '3', f: [1, x]}"));
   EXPECT_TRUE(j["a"].is_number_integer());
   EXPECT_TRUE(j["b"].is_number_float());
