@@ -166,6 +166,21 @@ SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& s
   return o;
 }
 
+namespace {
+
+// The keys both plants take (mismatch, valves, sensor), read after the plant's own; then the
+// unknown-key check and the options' IsValid.
+template <typename PlantOptions>
+void ReadSharedPlantKeys(StrictReader* r, const std::string& source, PlantOptions* o) {
+  o->mismatch = ReadMismatch(r->Child("mismatch"));
+  o->valves = ReadValves(r->Child("valves"));
+  o->sensor = SensorOptionsFromYaml(r->Raw("sensor"), source);
+  r->Finish();
+  Check(*o, *r);
+}
+
+}  // namespace
+
 CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   CvodePlantOptions o;
   StrictReader r(node, source);
@@ -174,11 +189,7 @@ CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::s
   r.Read("atol_pa", DeprecatedAlias{"atol_Pa"}, &o.atol_pa);
   r.Read("max_steps", &o.max_steps);
   r.Read("max_step_s", &o.max_step_s);
-  o.mismatch = ReadMismatch(r.Child("mismatch"));
-  o.valves = ReadValves(r.Child("valves"));
-  o.sensor = SensorOptionsFromYaml(r.Raw("sensor"), source);
-  r.Finish();
-  Check(o, r);
+  ReadSharedPlantKeys(&r, source, &o);
   return o;
 }
 
@@ -194,11 +205,7 @@ BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std:
   r.Read("obstacle_margin_m", &o.obstacle_margin_m);
   const std::size_t obstacles = r.ListSize("obstacles", "a list");
   for (std::size_t i = 0; i < obstacles; ++i) o.obstacles.push_back(ReadObstacle(r.Entry("obstacles", i)));
-  o.mismatch = ReadMismatch(r.Child("mismatch"));
-  o.valves = ReadValves(r.Child("valves"));
-  o.sensor = SensorOptionsFromYaml(r.Raw("sensor"), source);
-  r.Finish();
-  Check(o, r);
+  ReadSharedPlantKeys(&r, source, &o);
   return o;
 }
 
