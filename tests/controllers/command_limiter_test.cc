@@ -35,7 +35,9 @@ TEST(CommandLimiterTest, AnyCandidateBecomesAdmissible) {
       // in box mode, the box.
       ASSERT_TRUE(u.allFinite());
       ASSERT_LE((u - u_prev).cwiseAbs().maxCoeff(), 5000 * (1 + 1e-12));
-      if (box > 0) ASSERT_LE(u.cwiseAbs().maxCoeff(), box * (1 + 1e-12));
+      if (box > 0) {
+        ASSERT_LE(u.cwiseAbs().maxCoeff(), box * (1 + 1e-12));
+      }
       lim.ToChambers(u, p);
       ASSERT_TRUE(p.allFinite());
       ASSERT_GE(p.minCoeff(), 0.0);

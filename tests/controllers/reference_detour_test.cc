@@ -42,8 +42,12 @@ TEST(ReferenceDetour, LeavesOutsidePointsAndPutsInsidePointsOnTheSphereWithoutJu
         EXPECT_NEAR((out.points[i] - s.center).norm(), s.radius_m, 1e-12);
         // The side: towards the axis unless the path runs more than R/2 outside the centre.
         const double side = (out.points[i] - s.center).dot(axis_side);
-        if (offset <= 0.0) EXPECT_GE(side, -1e-12) << i;
-        if (offset >= 0.03) EXPECT_LE(side, 1e-12) << i;
+        if (offset <= 0.0) {
+          EXPECT_GE(side, -1e-12) << i;
+        }
+        if (offset >= 0.03) {
+          EXPECT_LE(side, 1e-12) << i;
+        }
       }
       if (i > 0) {
         largest_step = std::max(largest_step, (out.points[i] - out.points[i - 1]).norm());

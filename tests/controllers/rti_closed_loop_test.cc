@@ -223,7 +223,9 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
       const long after = testing::AllocationCount();
       if (step > 0) allocations += after - before;
       EXPECT_FALSE(fallback) << type << " step " << step;
-      if (split) EXPECT_GT(c.stats().prepare_time_s, 0) << type << " step " << step;
+      if (split) {
+        EXPECT_GT(c.stats().prepare_time_s, 0) << type << " step " << step;
+      }
     }
     EXPECT_EQ(allocations, 0) << type << (split ? " split" : "");
   }

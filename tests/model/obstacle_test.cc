@@ -137,7 +137,9 @@ TEST(Obstacle, SphereCoverContainsTheSolidAndStaysNearIt) {
     ASSERT_FALSE(cover.empty());
     for (const Obstacle& s : cover) {
       EXPECT_EQ(s.shape, Obstacle::Shape::kSphere);
-      if (o.shape != Obstacle::Shape::kSphere) EXPECT_LE(s.radius_m, r + 1e-15);  // else itself
+      if (o.shape != Obstacle::Shape::kSphere) {
+        EXPECT_LE(s.radius_m, r + 1e-15);  // else itself
+      }
       EXPECT_LE(SignedDistance(o, s.center), s.radius_m);  // it meets the solid
     }
     int covered = 0;

@@ -136,8 +136,12 @@ TEST(SimulateCommand, RowsPairTheMeasurementWithTheCommandIssuedAtThatTime) {
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const double t = field(lines[i], 0), cmd = field(lines[i], 1), meas = field(lines[i], 7);
     EXPECT_EQ(cmd, t < 0.2 - 1e-9 ? 0.0 : 30000.0) << lines[i];
-    if (t <= 0.24 + 1e-9) EXPECT_LT(meas, 1e-6) << lines[i];
-    if (t >= 0.26 - 1e-9) EXPECT_GT(meas, 1000.0) << lines[i];
+    if (t <= 0.24 + 1e-9) {
+      EXPECT_LT(meas, 1e-6) << lines[i];
+    }
+    if (t >= 0.26 - 1e-9) {
+      EXPECT_GT(meas, 1000.0) << lines[i];
+    }
   }
 }
 

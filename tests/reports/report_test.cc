@@ -574,8 +574,11 @@ TEST(Paper, UnderactuatedClaimComparesTheMpcWithItsOwnModelToQuasiStatic) {
   EXPECT_THAT(FigureNumbers("underactuated", runs),
               HasSubstr("- robust_mpc on cvode_4sections: 1.00 mm against 2.00 mm (ratio 0.50)"));
   runs[0].metrics.rmse_m = 0.003;  // an MPC that loses its model's advantage
-  for (const auto& x : CheckClaims("underactuated", runs))
-    if (x.claim.find("robust_mpc (underactuated_circle)") == 0) EXPECT_FALSE(x.pass);
+  for (const auto& x : CheckClaims("underactuated", runs)) {
+    if (x.claim.find("robust_mpc (underactuated_circle)") == 0) {
+      EXPECT_FALSE(x.pass);
+    }
+  }
 }
 
 // The obstacle figures' claims: whole-arm clearance on CVODE, contact rows on Bullet, the MPC
