@@ -25,6 +25,14 @@ void Check(const T& options, const StrictReader& r) {
   if (!options.IsValid(&why)) r.Invalid(why);
 }
 
+// The end of every reader here: the unknown-key check, then the options' IsValid.
+template <typename T>
+T Finished(T options, const StrictReader& r) {
+  r.Finish();
+  Check(options, r);
+  return options;
+}
+
 MismatchOptions ReadMismatch(StrictReader r) {
   MismatchOptions o;
   r.Read("arm_file", &o.arm_file);
@@ -32,9 +40,7 @@ MismatchOptions ReadMismatch(StrictReader r) {
   r.Read("damping_scale", &o.damping_scale);
   r.Read("mass_scale", &o.mass_scale);
   r.Read("actuation_scale", &o.actuation_scale);
-  r.Finish();
-  Check(o, r);
-  return o;
+  return Finished(o, r);
 }
 
 ValveOptions ReadValves(StrictReader r) {
@@ -42,9 +48,7 @@ ValveOptions ReadValves(StrictReader r) {
   r.Read("tau_s", &o.tau_s);
   r.Read("dead_time_s", &o.dead_time_s);
   r.Read("scale", &o.scale);
-  r.Finish();
-  Check(o, r);
-  return o;
+  return Finished(o, r);
 }
 
 Obstacle ReadObstacle(StrictReader r) {
@@ -60,9 +64,7 @@ Obstacle ReadObstacle(StrictReader r) {
   if (o.shape == Obstacle::Shape::kCylinder || o.shape == Obstacle::Shape::kPlateWithHole)
     r.Read("half_height_m", &o.half_height_m);
   if (o.shape == Obstacle::Shape::kPlateWithHole) r.Read("hole_radius_m", &o.hole_radius_m);
-  r.Finish();
-  Check(o, r);
-  return o;
+  return Finished(o, r);
 }
 
 void ResolveArmFile(const std::filesystem::path& options_file, std::string* arm_file) {
@@ -161,9 +163,7 @@ SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& s
   r.Read("rotation_noise_rad", &o.rotation_noise_rad);
   r.Read("pressure_noise_pa", DeprecatedAlias{"pressure_noise_Pa"}, &o.pressure_noise_pa);
   r.Read("seed", &o.seed);
-  r.Finish();
-  Check(o, r);
-  return o;
+  return Finished(o, r);
 }
 
 namespace {
@@ -175,8 +175,7 @@ void ReadSharedPlantKeys(StrictReader* r, const std::string& source, PlantOption
   o->mismatch = ReadMismatch(r->Child("mismatch"));
   o->valves = ReadValves(r->Child("valves"));
   o->sensor = SensorOptionsFromYaml(r->Raw("sensor"), source);
-  r->Finish();
-  Check(*o, *r);
+  *o = Finished(*o, *r);
 }
 
 }  // namespace
@@ -213,9 +212,7 @@ EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::str
   EstimatorOptions o;
   StrictReader r(node, source);
   r.Read("derivative_cutoff_hz", DeprecatedAlias{"derivative_cutoff_Hz"}, &o.derivative_cutoff_hz);
-  r.Finish();
-  Check(o, r);
-  return o;
+  return Finished(o, r);
 }
 
 YAML::Node LoadPlantOptionsYaml(const std::filesystem::path& file) {
