@@ -589,21 +589,45 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
 bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
   const int nf = static_cast<int>(fixed.size());
   if (nf == 0) return true;
-  for (Stage& s : st) {
-    for (auto* v : {&s.alt.rx, &s.alt.ru, &s.alt.rxi, &s.alt.rdyn, &s.alt.rc_lo, &s.alt.rc_hi,
-                    &s.alt.rs_lo, &s.alt.rs_hi, &s.alt.rs_xi})
-      v->setZero();
-    s.SwapRhs();
+  // All nf responses in one pass, column j for the right-hand side −e_j: SolvePrimal's backward
+  // pass and rollout with every other right-hand side 0 (so ρ = 0 and r_dyn = 0), on nf
+  // columns at once. Backward, Zx_k holds the cost-to-go gradients p_k and Zu_k the l_k;
+  // the rollout then overwrites them with Δx_k and Δu_k.
+  const int N = qp.horizon;
+  for (int k = N; k >= 0; --k) {
+    Stage& s = st[k];
+    s.Zx.setZero();
+    s.Zu.setZero();
+    for (int j = 0; j < nf; ++j) {
+      const auto [kj, i] = fixed[j];
+      if (kj != k) continue;
+      if (i < s.nx) s.Zx(i, j) = -1.0;
+      else s.Zu(i - s.nx, j) = -1.0;
+    }
+    if (k < N) {
+      s.Zx.noalias() += qp.A[k].transpose() * st[k + 1].Zx;
+      s.Zu.noalias() += qp.B[k].transpose() * st[k + 1].Zx;
+    }
+    if (s.nu > 0) {
+      s.llt.matrixL().solveInPlace(s.Zu);
+      s.Zx.noalias() -= s.Y.transpose() * s.Zu;
+    }
   }
-  for (int j = 0; j < nf; ++j) {
-    const auto [k, i] = fixed[j];
-    double& unit = i < st[k].nx ? st[k].rx[i] : st[k].ru[i - st[k].nx];
-    unit = -1.0;
-    SolvePrimal(qp);
-    unit = 0.0;
-    for (Stage& s : st) s.Zx.col(j) = s.dx, s.Zu.col(j) = s.du;
+  st[0].Zx = -st[0].Zx;
+  if (st[0].nx > 0) llt0.solveInPlace(st[0].Zx);
+  for (int k = 0; k <= N; ++k) {
+    Stage& s = st[k];
+    if (s.nu > 0) {
+      s.Zu.noalias() += s.Y * s.Zx;
+      s.Zu = -s.Zu;
+      s.llt.matrixU().solveInPlace(s.Zu);
+    }
+    if (k < N) {
+      Stage& n = st[k + 1];
+      n.Zx.noalias() = qp.A[k] * s.Zx;
+      n.Zx.noalias() += qp.B[k] * s.Zu;
+    }
   }
-  for (Stage& s : st) s.SwapRhs();
   for (int l = 0; l < nf; ++l) {
     const auto [k, i] = fixed[l];
     const Stage& s = st[k];
