@@ -15,6 +15,12 @@ add_test(NAME docs.runner
           ${PROJECT_BINARY_DIR})
 set_tests_properties(docs.runner PROPERTIES TIMEOUT 300 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
+# Every document a file points to is in the repository (no development documents outside it,
+# no broken markdown link or page path).
+add_test(NAME docs.references
+  COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/doc_references.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.references PROPERTIES TIMEOUT 120 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
 # The pages name the Python module and gnuplot's plots: only a full build runs them all.
 if(SOFTMPC_HAVE_PYTHON AND TARGET softmpc_reports AND TARGET softmpc_identification)
   add_test(NAME docs.commands
