@@ -13,7 +13,7 @@ void JsonReader::CheckKeys(const nlohmann::json& node, const std::string& path,
                              const std::set<std::string>& allowed) const {
   if (!node.is_object()) Fail(path, "expected a mapping");
   for (const auto& [key, value] : node.items()) {
-    if (!allowed.count(key)) Fail(Join(path, key), UnknownKeyMessage(allowed));
+    if (!allowed.count(key)) Fail(Join(path, key), UnknownKeyMessage(key, allowed));
   }
 }
 

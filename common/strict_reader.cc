@@ -4,7 +4,9 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cmath>
+#include <iterator>
 #include <iostream>
 #include <utility>
 
@@ -41,6 +43,55 @@ std::string JoinList(const std::vector<std::string>& items) {
 
 std::string UnknownKeyMessage(const std::set<std::string>& allowed) {
   return "unknown key (allowed: " + JoinList({allowed.begin(), allowed.end()}) + ")";
+}
+
+namespace {
+
+// Unit suffixes of keys: the SI ones the project writes, and other units a user may reach for.
+struct UnitSuffix {
+  const char* suffix;
+  const char* unit;
+};
+constexpr UnitSuffix kUnitSuffixes[] = {
+    {"_nms_per_rad", "N m s/rad"}, {"_nms_per_deg", "N m s/deg"}, {"_nm_per_rad", "N m/rad"},
+    {"_nm_per_deg", "N m/deg"},    {"_nm_per_pa", "N m/Pa"},      {"_nm_per_kpa", "N m/kPa"},
+    {"_nm_per_bar", "N m/bar"},    {"_radps", "rad/s"},           {"_degps", "deg/s"},
+    {"_mbar", "mbar"},             {"_kpa", "kPa"},               {"_mpa", "MPa"},
+    {"_bar", "bar"},               {"_psi", "psi"},               {"_pa", "Pa"},
+    {"_khz", "kHz"},               {"_hz", "Hz"},                 {"_rad", "rad"},
+    {"_deg", "deg"},               {"_kg", "kg"},                 {"_g", "g"},
+    {"_mm", "mm"},                 {"_cm", "cm"},                 {"_um", "um"},
+    {"_ms", "ms"},                 {"_us", "us"},                 {"_min", "min"},
+    {"_nm", "N m"},                {"_m", "m"},                   {"_s", "s"},
+};
+
+// The key's stem and the index of its unit suffix (the longest that matches; -1: none).
+std::pair<std::string, int> SplitUnit(std::string key) {
+  for (char& c : key) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  int best = -1;
+  std::size_t best_len = 0;
+  for (int i = 0; i < static_cast<int>(std::size(kUnitSuffixes)); ++i) {
+    const std::string suffix = kUnitSuffixes[i].suffix;
+    if (key.size() > suffix.size() && suffix.size() > best_len &&
+        key.compare(key.size() - suffix.size(), suffix.size(), suffix) == 0)
+      best = i, best_len = suffix.size();
+  }
+  return {key.substr(0, key.size() - best_len), best};
+}
+
+}  // namespace
+
+std::string UnknownKeyMessage(const std::string& key, const std::set<std::string>& allowed) {
+  std::string message = UnknownKeyMessage(allowed);
+  const auto [stem, unit] = SplitUnit(key);
+  if (unit < 0) return message;
+  for (const std::string& a : allowed) {
+    const auto [a_stem, a_unit] = SplitUnit(a);
+    if (a_unit < 0 || a_stem != stem || a_unit == unit) continue;
+    return message + fmt::format("; keys carry their unit: write '{}' ({}), not '{}' ({})", a,
+                                 kUnitSuffixes[a_unit].unit, key, kUnitSuffixes[unit].unit);
+  }
+  return message;
 }
 
 std::string UnknownValueMessage(const std::string& value, const std::vector<std::string>& allowed) {
@@ -102,7 +153,8 @@ bool StrictReader::Take(const std::string& key) {
   return true;
 }
 
-void StrictReader::Allow(const std::set<std::string>& keys) {
+void StrictReader::Allow(const std::set<std::string>& keys,
+                         const std::set<std::string>& deprecated) {
   asked_.insert(keys.begin(), keys.end());
   if (!node_ || !node_.IsMap()) {
     if (!node_ || node_.IsNull()) return;
@@ -110,7 +162,7 @@ void StrictReader::Allow(const std::set<std::string>& keys) {
   }
   for (const auto& kv : node_) {
     const std::string key = kv.first.as<std::string>();
-    if (!keys.count(key)) Fail(key, UnknownKeyMessage(keys));
+    if (!keys.count(key) && !deprecated.count(key)) Fail(key, UnknownKeyMessage(key, keys));
   }
 }
 
@@ -307,7 +359,7 @@ void StrictReader::Finish() const {
       std::set<std::string> allowed;
       for (const auto& a : asked_)
         if (!deprecated_.count(a)) allowed.insert(a);
-      Fail(key, UnknownKeyMessage(allowed));
+      Fail(key, UnknownKeyMessage(key, allowed));
     }
   }
 }

@@ -54,6 +54,10 @@ std::string IntegerRefusal(long long v, long long lo, long long hi);
 std::string JoinList(const std::vector<std::string>& items);
 /// "unknown key (allowed: a, b, c)".
 std::string UnknownKeyMessage(const std::set<std::string>& allowed);
+/// The same for `key`, with a hint when it is an allowed key in another unit (keys carry their
+/// SI unit: `tau_ms` for `tau_s`):
+/// "unknown key (allowed: …); keys carry their unit: write 'tau_s' (s), not 'tau_ms' (ms)".
+std::string UnknownKeyMessage(const std::string& key, const std::set<std::string>& allowed);
 /// "unknown value 'x' (expected one of: a, b)".
 std::string UnknownValueMessage(const std::string& value, const std::vector<std::string>& allowed);
 /// A value of the wrong type: "expected WHAT", then ", got GOT" if `got` is not empty (both
@@ -98,9 +102,10 @@ class StrictReader {
   /// Fails at this mapping itself.
   [[noreturn]] void FailHere(const std::string& why) const;
 
-  /// Refuses now any key of the mapping not in `keys` (for files whose typos should be named
-  /// before a missing key is).
-  void Allow(const std::set<std::string>& keys);
+  /// Refuses now any key of the mapping not in `keys` or `deprecated` (for files whose typos
+  /// should be named before a missing key is). The message lists `keys` only: `deprecated` are
+  /// old spellings still read (with their warning) by a Read or Require with DeprecatedAlias.
+  void Allow(const std::set<std::string>& keys, const std::set<std::string>& deprecated = {});
 
   void Read(const std::string& key, double* out);
   /// A number that must lie inside `bounds`.

@@ -66,7 +66,7 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   const YAML::Node root = LoadYamlFile(file);
   if (!root.IsMap()) throw ConfigError(f, "", "expected a mapping");
   StrictReader r(root, f);
-  r.Allow({"name", "gravity_mps2", "p_max_pa", "p_max_Pa", "valves", "segments"});
+  r.Allow({"name", "gravity_mps2", "p_max_pa", "valves", "segments"}, {"p_max_Pa"});
   ArmParams p;
   r.Require("name", &p.name);
   r.Require("gravity_mps2", &p.gravity_mps2, NonNegative());
@@ -79,9 +79,8 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
     StrictReader s = r.Entry("segments", i);
     s.Allow({"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
              "stiffness_nm_per_rad", "damping_nms_per_rad", "actuation_gain_nm_per_pa",
-             // deprecated spellings, read with a warning:
-             "stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa",
-             "connector", "chamber_directions"});
+             "connector", "chamber_directions"},
+            {"stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa"});
     SegmentParams sp;
     s.Require("length_m", &sp.length_m, Positive());
     s.Require("sections", &sp.sections, 1, kAnyCount);

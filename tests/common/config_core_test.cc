@@ -1,6 +1,7 @@
 // Every config family read through the configuration core: an arm file, plant options,
-// controller options, a scenario and a suite, each given (a) an unknown key, (b) a wrong type
-// and (c) an out-of-range or zero value in a file of its own. The real loaders must throw a
+// controller options, a scenario and a suite, each given (a) an unknown key, (b) a wrong type,
+// (c) an out-of-range or zero value and (d) a key in another unit than its SI one, in a file of
+// its own. The real loaders must throw a
 // ConfigError that names the file and the full key path as the user wrote it.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -102,7 +103,9 @@ TEST_F(ConfigFamilies, ArmFile) {
              {"type", "stiffness_nm_per_rad: 0.0737", "stiffness_nm_per_rad: stiff",
               "segments[1].stiffness_nm_per_rad", "expected a number, got 'stiff'"},
              {"range", "p_max_pa: 65000.0", "p_max_pa: -65000.0", "p_max_pa",
-              "must be > 0, got -65000"}});
+              "must be > 0, got -65000"},
+             {"unit", "p_max_pa: 65000.0", "p_max_kpa: 65.0", "p_max_kpa",
+              "write 'p_max_pa' (Pa), not 'p_max_kpa' (kPa)"}});
   ExpectAll(ReadText(kSource + "/config/arms/sopra.yaml"),
             [](const std::string& f) { ArmModel::FromYaml(f); },
             {{"valves", "tau_s: 0.06", "tau_s: -0.06", "valves.tau_s", "must be >= 0"}});
@@ -115,7 +118,9 @@ TEST_F(ConfigFamilies, PlantOptions) {
               "unknown key (allowed: dead_time_s, scale, tau_s)"},
              {"type", "rate_hz: 0.0", "rate_hz: fast", "sensor.rate_hz",
               "expected a number, got 'fast'"},
-             {"range", "  tau_s: null", "  tau_s: 0", "valves.tau_s", "must be > 0"}});
+             {"range", "  tau_s: null", "  tau_s: 0", "valves.tau_s", "must be > 0"},
+             {"unit", "  tau_s: null", "  tau_ms: 60", "valves.tau_ms",
+              "write 'tau_s' (s), not 'tau_ms' (ms)"}});
   ExpectAll(ReadText(kSource + "/config/plants/bullet.yaml"),
             [](const std::string& f) { LoadBulletPlantOptions(f); },
             {{"obstacle", "obstacles: []",
@@ -131,7 +136,9 @@ TEST_F(ConfigFamilies, ControllerOptions) {
             {{"unknown", "  tip: 500.0", "  tipp: 500.0", "weights.tipp", "unknown key (allowed: "},
              {"type", "horizon: 7", "horizon: seven", "horizon", "expected an integer, got 'seven'"},
              {"range", "period_s: 0.06666666666666667", "period_s: 0", "period_s",
-              "expected a number in (0, 10], got 0"}});
+              "expected a number in (0, 10], got 0"},
+             {"unit", "period_s: 0.06666666666666667", "period_ms: 66.7", "period_ms",
+              "write 'period_s' (s), not 'period_ms' (ms)"}});
 }
 
 class ScenarioFamilies : public ConfigFamilies {
@@ -151,7 +158,9 @@ TEST_F(ScenarioFamilies, Scenario) {
             {{"unknown", "  radius_m: 0.10", "  radius: 0.10", "reference.radius",
               "unknown key (allowed: "},
              {"type", "rate_hz: 15", "rate_hz: fast", "controller.rate_hz", "expected a number"},
-             {"range", "rate_hz: 15", "rate_hz: 0", "controller.rate_hz", "must be > 0, got 0"}});
+             {"range", "rate_hz: 15", "rate_hz: 0", "controller.rate_hz", "must be > 0, got 0"},
+             {"unit", "  radius_m: 0.10", "  radius_cm: 10", "reference.radius_cm",
+              "write 'radius_m' (m), not 'radius_cm' (cm)"}});
   // The components' options, at their full path in the scenario file.
   ExpectAll(Circle(),
             [](const std::string& f) {
@@ -178,7 +187,9 @@ TEST_F(ScenarioFamilies, Suite) {
             {{"unknown", "END", "sweep: {name: rate_hz, values: [10], sett: {}}", "sweep.sett",
               "unknown key (allowed: name, set, values)"},
              {"type", "END", "seeds: [1, two]", "seeds[1]", "expected an integer"},
-             {"range", "END", "seeds: [-1]", "seeds[0]", "must be >= 0"}});
+             {"range", "END", "seeds: [-1]", "seeds[0]", "must be >= 0"},
+             {"unit", "END", "overrides: {settle_ms: 500}", "overrides.settle_ms",
+              "write 'settle_s' (s), not 'settle_ms' (ms)"}});
 }
 
 // Every shipped file of every family reads with the current key spellings: loading them all

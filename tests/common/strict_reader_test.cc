@@ -45,6 +45,19 @@ TEST(ConfigCore, BoundsAndMessages) {
   EXPECT_EQ(IntegerRefusal(0, 1, std::numeric_limits<int>::max()), "must be >= 1, got 0");
   EXPECT_EQ(IntegerRefusal(0, 1, 9), "expected an integer in [1, 9], got 0");
   EXPECT_EQ(UnknownKeyMessage({"b", "a"}), "unknown key (allowed: a, b)");
+  // A key in another unit is pointed to its SI spelling; the longest suffix counts (N m/deg,
+  // not deg); keys without a unit suffix and unrelated keys get no hint.
+  EXPECT_EQ(UnknownKeyMessage("tau_ms", {"dead_time_s", "tau_s"}),
+            "unknown key (allowed: dead_time_s, tau_s); keys carry their unit: write 'tau_s' (s), "
+            "not 'tau_ms' (ms)");
+  EXPECT_EQ(UnknownKeyMessage("tau", {"tau_s"}), "unknown key (allowed: tau_s)");
+  EXPECT_EQ(UnknownKeyMessage("stiffness_nm_per_deg", {"stiffness_nm_per_rad"}),
+            "unknown key (allowed: stiffness_nm_per_rad); keys carry their unit: write "
+            "'stiffness_nm_per_rad' (N m/rad), not 'stiffness_nm_per_deg' (N m/deg)");
+  EXPECT_EQ(UnknownKeyMessage("radius_M", {"radius_m"}), "unknown key (allowed: radius_m)");
+  EXPECT_EQ(UnknownKeyMessage("tauu_ms", {"tau_s"}), "unknown key (allowed: tau_s)");
+  EXPECT_EQ(UnknownKeyMessage("horizn", {"horizon", "period_s"}),
+            "unknown key (allowed: horizon, period_s)");
   EXPECT_EQ(UnknownValueMessage("x", {"ipopt", "rti"}),
             "unknown value 'x' (expected one of: ipopt, rti)");
 }
