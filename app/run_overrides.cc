@@ -6,8 +6,8 @@
 #include <filesystem>
 
 #include "app/command_registry.h"
-#include "experiments/components.h"
 #include "common/json_reader.h"
+#include "experiments/components.h"
 
 namespace softmpc::app {
 

@@ -10,7 +10,7 @@ void JsonReader::Fail(const std::string& path, const std::string& why) const {
 }
 
 void JsonReader::CheckKeys(const nlohmann::json& node, const std::string& path,
-                             const std::set<std::string>& allowed) const {
+                           const std::set<std::string>& allowed) const {
   if (!node.is_object()) Fail(path, "expected a mapping");
   for (const auto& [key, value] : node.items()) {
     if (!allowed.count(key)) Fail(Join(path, key), UnknownKeyMessage(key, allowed));
@@ -22,7 +22,7 @@ bool JsonReader::Has(const nlohmann::json& map, const std::string& key) const {
 }
 
 const nlohmann::json& JsonReader::Require(const nlohmann::json& map, const std::string& path,
-                                            const std::string& key) const {
+                                          const std::string& key) const {
   if (!Has(map, key)) Fail(Join(path, key), "missing required key");
   return map.at(key);
 }
@@ -35,7 +35,7 @@ double JsonReader::Number(const nlohmann::json& node, const std::string& path) c
 }
 
 double JsonReader::Number(const nlohmann::json& node, const std::string& path,
-                            const Bounds& bounds) const {
+                          const Bounds& bounds) const {
   const double v = Number(node, path);
   if (!bounds.Contains(v)) Fail(path, bounds.Refusal(v));
   return v;
@@ -50,8 +50,7 @@ double JsonReader::NonNegative(const nlohmann::json& node, const std::string& pa
 }
 
 std::int64_t JsonReader::Integer(const nlohmann::json& node, const std::string& path) const {
-  if (!node.is_number_integer())
-    Fail(path, TypeRefusal("an integer", node.dump()));
+  if (!node.is_number_integer()) Fail(path, TypeRefusal("an integer", node.dump()));
   return node.get<std::int64_t>();
 }
 
@@ -73,7 +72,7 @@ Eigen::Vector3d JsonReader::Vector3(const nlohmann::json& node, const std::strin
 }
 
 std::string JsonReader::Choice(const nlohmann::json& node, const std::string& path,
-                                 const std::set<std::string>& choices) const {
+                               const std::set<std::string>& choices) const {
   const std::string s = String(node, path);
   if (!choices.count(s)) Fail(path, UnknownValueMessage(s, {choices.begin(), choices.end()}));
   return s;

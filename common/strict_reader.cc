@@ -6,8 +6,8 @@
 
 #include <cctype>
 #include <cmath>
-#include <iterator>
 #include <iostream>
+#include <iterator>
 #include <utility>
 
 namespace softmpc {
@@ -53,16 +53,36 @@ struct UnitSuffix {
   const char* unit;
 };
 constexpr UnitSuffix kUnitSuffixes[] = {
-    {"_nms_per_rad", "N m s/rad"}, {"_nms_per_deg", "N m s/deg"}, {"_nm_per_rad", "N m/rad"},
-    {"_nm_per_deg", "N m/deg"},    {"_nm_per_pa", "N m/Pa"},      {"_nm_per_kpa", "N m/kPa"},
-    {"_nm_per_bar", "N m/bar"},    {"_radps", "rad/s"},           {"_degps", "deg/s"},
-    {"_mbar", "mbar"},             {"_kpa", "kPa"},               {"_mpa", "MPa"},
-    {"_bar", "bar"},               {"_psi", "psi"},               {"_pa", "Pa"},
-    {"_khz", "kHz"},               {"_hz", "Hz"},                 {"_rad", "rad"},
-    {"_deg", "deg"},               {"_kg", "kg"},                 {"_g", "g"},
-    {"_mm", "mm"},                 {"_cm", "cm"},                 {"_um", "um"},
-    {"_ms", "ms"},                 {"_us", "us"},                 {"_min", "min"},
-    {"_nm", "N m"},                {"_m", "m"},                   {"_s", "s"},
+    {"_nms_per_rad", "N m s/rad"},
+    {"_nms_per_deg", "N m s/deg"},
+    {"_nm_per_rad", "N m/rad"},
+    {"_nm_per_deg", "N m/deg"},
+    {"_nm_per_pa", "N m/Pa"},
+    {"_nm_per_kpa", "N m/kPa"},
+    {"_nm_per_bar", "N m/bar"},
+    {"_radps", "rad/s"},
+    {"_degps", "deg/s"},
+    {"_mbar", "mbar"},
+    {"_kpa", "kPa"},
+    {"_mpa", "MPa"},
+    {"_bar", "bar"},
+    {"_psi", "psi"},
+    {"_pa", "Pa"},
+    {"_khz", "kHz"},
+    {"_hz", "Hz"},
+    {"_rad", "rad"},
+    {"_deg", "deg"},
+    {"_kg", "kg"},
+    {"_g", "g"},
+    {"_mm", "mm"},
+    {"_cm", "cm"},
+    {"_um", "um"},
+    {"_ms", "ms"},
+    {"_us", "us"},
+    {"_min", "min"},
+    {"_nm", "N m"},
+    {"_m", "m"},
+    {"_s", "s"},
 };
 
 // The key's stem and the index of its unit suffix (the longest that matches; -1: none).

@@ -601,8 +601,7 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
     for (int j = 0; j < nf; ++j) {
       const auto [kj, i] = fixed[j];
       if (kj != k) continue;
-      if (i < s.nx) s.Zx(i, j) = -1.0;
-      else s.Zu(i - s.nx, j) = -1.0;
+      (i < s.nx ? s.Zx(i, j) : s.Zu(i - s.nx, j)) = -1.0;
     }
     if (k < N) {
       s.Zx.noalias() += qp.A[k].transpose() * st[k + 1].Zx;

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <set>
 
-#include "experiments/components.h"
 #include "common/json_reader.h"
+#include "experiments/components.h"
 #include "experiments/reference.h"
 #include "model/arm_model.h"
 

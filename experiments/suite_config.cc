@@ -172,8 +172,7 @@ Scenario ParseCombination(const json& doc, const std::string& file, const PathRe
                         e.why());
     }
     if (e.key().rfind("plant", 0) == 0 && !plant.is_null()) {
-      throw ConfigError(suite.source, JsonReader::Index("plants", pi) + e.key().substr(5),
-                        e.why());
+      throw ConfigError(suite.source, JsonReader::Index("plants", pi) + e.key().substr(5), e.why());
     }
     throw;
   }

@@ -78,8 +78,8 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   for (std::size_t i = 0; i < num_segments; ++i) {
     StrictReader s = r.Entry("segments", i);
     s.Allow({"length_m", "sections", "mass_kg", "diameter_base_m", "diameter_top_m",
-             "stiffness_nm_per_rad", "damping_nms_per_rad", "actuation_gain_nm_per_pa",
-             "connector", "chamber_directions"},
+             "stiffness_nm_per_rad", "damping_nms_per_rad", "actuation_gain_nm_per_pa", "connector",
+             "chamber_directions"},
             {"stiffness_Nm_per_rad", "damping_Nms_per_rad", "actuation_gain_Nm_per_Pa"});
     SegmentParams sp;
     s.Require("length_m", &sp.length_m, Positive());

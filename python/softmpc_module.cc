@@ -9,25 +9,25 @@
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <optional>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
-#include <yaml-cpp/yaml.h>
 
 #include "app/command_line.h"
 #include "app/work_limits_option.h"
+#include "common/json_reader.h"
 #include "controllers/controller.h"
 #include "controllers/factory.h"
 #include "experiments/components.h"
-#include "common/json_reader.h"
 #include "experiments/reference.h"
 #include "experiments/run_log.h"
 #include "experiments/runner.h"

@@ -6,9 +6,9 @@
 #include <map>
 #include <set>
 
+#include "common/json_reader.h"
 #include "controllers/reachability.h"
 #include "experiments/reference.h"
-#include "common/json_reader.h"
 #include "plants/mismatch.h"
 #include "plants/options.h"
 #include "reports/sweep_plot.h"

@@ -96,31 +96,30 @@ class ConfigFamilies : public ::testing::Test {
 };
 
 TEST_F(ConfigFamilies, ArmFile) {
-  ExpectAll(ReadText(kSource + "/config/arms/sopra.yaml"),
-            [](const std::string& f) { LoadArmParams(f); },
-            {{"unknown", "    damping_nms_per_rad: 0.0025", "    damping_Nms_per_rd: 0.0025",
-              "segments[1].damping_Nms_per_rd", "unknown key (allowed: "},
-             {"type", "stiffness_nm_per_rad: 0.0737", "stiffness_nm_per_rad: stiff",
-              "segments[1].stiffness_nm_per_rad", "expected a number, got 'stiff'"},
-             {"range", "p_max_pa: 65000.0", "p_max_pa: -65000.0", "p_max_pa",
-              "must be > 0, got -65000"},
-             {"unit", "p_max_pa: 65000.0", "p_max_kpa: 65.0", "p_max_kpa",
-              "write 'p_max_pa' (Pa), not 'p_max_kpa' (kPa)"}});
+  ExpectAll(
+      ReadText(kSource + "/config/arms/sopra.yaml"), [](const std::string& f) { LoadArmParams(f); },
+      {{"unknown", "    damping_nms_per_rad: 0.0025", "    damping_Nms_per_rd: 0.0025",
+        "segments[1].damping_Nms_per_rd", "unknown key (allowed: "},
+       {"type", "stiffness_nm_per_rad: 0.0737", "stiffness_nm_per_rad: stiff",
+        "segments[1].stiffness_nm_per_rad", "expected a number, got 'stiff'"},
+       {"range", "p_max_pa: 65000.0", "p_max_pa: -65000.0", "p_max_pa", "must be > 0, got -65000"},
+       {"unit", "p_max_pa: 65000.0", "p_max_kpa: 65.0", "p_max_kpa",
+        "write 'p_max_pa' (Pa), not 'p_max_kpa' (kPa)"}});
   ExpectAll(ReadText(kSource + "/config/arms/sopra.yaml"),
             [](const std::string& f) { ArmModel::FromYaml(f); },
             {{"valves", "tau_s: 0.06", "tau_s: -0.06", "valves.tau_s", "must be >= 0"}});
 }
 
 TEST_F(ConfigFamilies, PlantOptions) {
-  ExpectAll(ReadText(kSource + "/config/plants/cvode.yaml"),
-            [](const std::string& f) { LoadCvodePlantOptions(f); },
-            {{"unknown", "  tau_s: null", "  tau: 0.1", "valves.tau",
-              "unknown key (allowed: dead_time_s, scale, tau_s)"},
-             {"type", "rate_hz: 0.0", "rate_hz: fast", "sensor.rate_hz",
-              "expected a number, got 'fast'"},
-             {"range", "  tau_s: null", "  tau_s: 0", "valves.tau_s", "must be > 0"},
-             {"unit", "  tau_s: null", "  tau_ms: 60", "valves.tau_ms",
-              "write 'tau_s' (s), not 'tau_ms' (ms)"}});
+  ExpectAll(
+      ReadText(kSource + "/config/plants/cvode.yaml"),
+      [](const std::string& f) { LoadCvodePlantOptions(f); },
+      {{"unknown", "  tau_s: null", "  tau: 0.1", "valves.tau",
+        "unknown key (allowed: dead_time_s, scale, tau_s)"},
+       {"type", "rate_hz: 0.0", "rate_hz: fast", "sensor.rate_hz", "expected a number, got 'fast'"},
+       {"range", "  tau_s: null", "  tau_s: 0", "valves.tau_s", "must be > 0"},
+       {"unit", "  tau_s: null", "  tau_ms: 60", "valves.tau_ms",
+        "write 'tau_s' (s), not 'tau_ms' (ms)"}});
   ExpectAll(ReadText(kSource + "/config/plants/bullet.yaml"),
             [](const std::string& f) { LoadBulletPlantOptions(f); },
             {{"obstacle", "obstacles: []",
@@ -131,14 +130,15 @@ TEST_F(ConfigFamilies, PlantOptions) {
 
 TEST_F(ConfigFamilies, ControllerOptions) {
   const ArmModel model = ArmModel::FromYaml(kSource + "/config/arms/sopra.yaml");
-  ExpectAll(ReadText(kSource + "/config/controllers/robust_mpc.yaml"),
-            [&](const std::string& f) { LoadMpcOptions("robust_mpc", model, LoadYamlFile(f), f); },
-            {{"unknown", "  tip: 500.0", "  tipp: 500.0", "weights.tipp", "unknown key (allowed: "},
-             {"type", "horizon: 7", "horizon: seven", "horizon", "expected an integer, got 'seven'"},
-             {"range", "period_s: 0.06666666666666667", "period_s: 0", "period_s",
-              "expected a number in (0, 10], got 0"},
-             {"unit", "period_s: 0.06666666666666667", "period_ms: 66.7", "period_ms",
-              "write 'period_s' (s), not 'period_ms' (ms)"}});
+  ExpectAll(
+      ReadText(kSource + "/config/controllers/robust_mpc.yaml"),
+      [&](const std::string& f) { LoadMpcOptions("robust_mpc", model, LoadYamlFile(f), f); },
+      {{"unknown", "  tip: 500.0", "  tipp: 500.0", "weights.tipp", "unknown key (allowed: "},
+       {"type", "horizon: 7", "horizon: seven", "horizon", "expected an integer, got 'seven'"},
+       {"range", "period_s: 0.06666666666666667", "period_s: 0", "period_s",
+        "expected a number in (0, 10], got 0"},
+       {"unit", "period_s: 0.06666666666666667", "period_ms: 66.7", "period_ms",
+        "write 'period_s' (s), not 'period_ms' (ms)"}});
 }
 
 class ScenarioFamilies : public ConfigFamilies {
@@ -223,8 +223,8 @@ TEST_F(ScenarioFamilies, EveryShippedFileUsesTheCurrentSpellings) {
   EXPECT_EQ(shipped.find("deprecated"), std::string::npos) << shipped;
   EXPECT_GE(read, 5u + 6u + 12u + 12u);
 
-  const std::string old = Write("old", Edit(ReadText(kSource + "/config/arms/sopra.yaml"),
-                                            "p_max_pa:", "p_max_Pa:"));
+  const std::string old =
+      Write("old", Edit(ReadText(kSource + "/config/arms/sopra.yaml"), "p_max_pa:", "p_max_Pa:"));
   ::testing::internal::CaptureStderr();
   LoadArmParams(old);
   EXPECT_THAT(::testing::internal::GetCapturedStderr(),

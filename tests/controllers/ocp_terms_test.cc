@@ -254,8 +254,8 @@ TEST(TermTest, TipSecondOrderModelAddsThePsdPartOfTheDroppedCurvature) {
   ASSERT_TRUE(gn.SetReference(far));
   ASSERT_TRUE(so.SetReference(far));
   const int nw = dims.node_size(), nq = dims.nq;
-  for (const Eigen::Vector4d& q : {Eigen::Vector4d(0.3, -0.2, 0.4, 0.1),
-                                  Eigen::Vector4d(-0.5, 0.6, 0.2, -0.3)}) {
+  for (const Eigen::Vector4d& q :
+       {Eigen::Vector4d(0.3, -0.2, 0.4, 0.1), Eigen::Vector4d(-0.5, 0.6, 0.2, -0.3)}) {
     Eigen::VectorXd w = Eigen::VectorXd::Zero(nw);
     w.head(4) = q;
     Eigen::VectorXd g_gn = Eigen::VectorXd::Zero(nw), g_so = g_gn;

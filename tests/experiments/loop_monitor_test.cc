@@ -2,13 +2,14 @@
 // injected fault is detected by the detector meant for it, and a fault-free loop whose plant
 // differs from the model (valves 1.5× slower, mocap noise, Bullet's non-PCC arm) raises nothing.
 // A monitor that never fires fails the first half; one that fires on everything the second.
+#include "experiments/loop_monitor.h"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "experiments/components.h"
 #include "common/json_reader.h"
+#include "experiments/components.h"
 #include "experiments/faults.h"
-#include "experiments/loop_monitor.h"
 #include "experiments/runner.h"
 #include "model/kinematics.h"
 #include "test_helpers.h"

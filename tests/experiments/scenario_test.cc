@@ -1,10 +1,11 @@
+#include "experiments/scenario.h"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
 #include "common/json_reader.h"
-#include "experiments/scenario.h"
 #include "test_helpers.h"
 
 namespace softmpc {
