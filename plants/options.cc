@@ -27,7 +27,7 @@ void Check(const T& options, const StrictReader& r) {
 
 // The end of every reader here: the unknown-key check, then the options' IsValid.
 template <typename T>
-T Finished(T options, const StrictReader& r) {
+const T& Finished(const T& options, const StrictReader& r) {
   r.Finish();
   Check(options, r);
   return options;
@@ -175,7 +175,7 @@ void ReadSharedPlantKeys(StrictReader* r, const std::string& source, PlantOption
   o->mismatch = ReadMismatch(r->Child("mismatch"));
   o->valves = ReadValves(r->Child("valves"));
   o->sensor = SensorOptionsFromYaml(r->Raw("sensor"), source);
-  *o = Finished(*o, *r);
+  Finished(*o, *r);
 }
 
 }  // namespace
