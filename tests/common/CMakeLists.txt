@@ -5,3 +5,4 @@ if(TARGET softmpc_experiments AND TARGET softmpc_controllers AND TARGET softmpc_
   softmpc_test(config_core_test SOURCES config_core_test.cc
     LIBS softmpc::experiments softmpc::controllers softmpc::plants softmpc::model yaml-cpp)
 endif()
+softmpc_test(coloured_noise_test SOURCES coloured_noise_test.cc LIBS softmpc::common)
