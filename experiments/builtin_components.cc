@@ -54,7 +54,7 @@ ComponentFactory DefaultComponentFactory() {
 
 #else
 
-std::vector<std::string> AvailablePlantTypes() { return {"cvode", "bullet"}; }
+std::vector<std::string> AvailablePlantTypes() { return {"cvode", "bullet", "twin"}; }
 std::vector<std::string> AvailableControllerTypes() { return ControllerTypes(); }
 
 namespace {
@@ -239,7 +239,8 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
 namespace {
 
 std::unique_ptr<Estimator> MakeScenarioEstimator(const Scenario& s, const ArmModel& arm) {
-  return MakeEstimatorFromSpec(s.estimator, s.plant.type == "cvode", arm, s.source);
+  return MakeEstimatorFromSpec(s.estimator, s.plant.type == "cvode" || s.plant.type == "twin", arm,
+                               s.source);
 }
 
 // The model's curvature q in the plant's coordinates. The plant's own arm file

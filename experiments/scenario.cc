@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <set>
 
+#include "common/config_file.h"
 #include "common/json_reader.h"
 #include "experiments/output.h"
 #include "experiments/scenario_internal.h"
@@ -272,6 +273,31 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
 
 }  // namespace
 
+// A twin plant's options are the shipped config/plants/twin.yaml (its fitted parts) with the
+// scenario's options laid over them key by key, so `plant: {type: twin}` is the fitted twin and
+// `options: {disturbance: {enabled: false}}` turns one part off. The file's own arm file is
+// resolved next to it; the resolved scenario records the merged options.
+static void LayerOnShippedTwin(const JsonReader& r, const std::string& source, const PathResolver& resolve,
+                        bool check_files, nlohmann::json* options) {
+  const std::string shipped = ResolvePath("config/plants/twin.yaml", source, resolve);
+  std::error_code ec;
+  if (!fs::is_regular_file(shipped, ec)) {
+    if (!check_files) return;
+    r.Fail("plant.type", "the twin's fitted options config/plants/twin.yaml are not found "
+                         "(looked relative to the working directory, the scenario and the "
+                         "installed config/)");
+  }
+  nlohmann::json base = LoadYamlFileAsJson(shipped);
+  if (base.contains("mismatch") && base["mismatch"].contains("arm_file") &&
+      base["mismatch"]["arm_file"].is_string()) {
+    const fs::path arm = base["mismatch"]["arm_file"].get<std::string>();
+    if (arm.is_relative())
+      base["mismatch"]["arm_file"] = fs::absolute(fs::path(shipped).parent_path() / arm).lexically_normal().string();
+  }
+  base.merge_patch(*options);
+  *options = std::move(base);
+}
+
 Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
                        bool check_files) {
   const JsonReader r(source);
@@ -290,6 +316,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
   const json& plant = r.Require(doc, "", "plant");
   s.plant = ParseComponent(r, plant, "plant", {"step_s"});
   s.plant_step_s = r.Positive(r.Require(plant, "plant", "step_s"), "plant.step_s");
+  if (s.plant.type == "twin") LayerOnShippedTwin(r, source, resolve, check_files, &s.plant.options);
   // The plant's own arm file (model mismatch) is found like `arm`.
   if (s.plant.options.contains("mismatch") && s.plant.options["mismatch"].is_object()) {
     json& m = s.plant.options["mismatch"];

@@ -137,6 +137,18 @@ CvodePlant::~CvodePlant() = default;
 
 const std::string& CvodePlant::last_error() const { return cvode_->last_error; }
 
+void CvodePlant::SetGeneralisedForce(const Eigen::Ref<const Eigen::VectorXd>& force_nm) {
+  if (force_nm.size() == 0) {
+    generalised_force_.resize(0);
+    return;
+  }
+  if (force_nm.size() != model_.nq() || !force_nm.allFinite()) {
+    throw std::invalid_argument("CvodePlant::SetGeneralisedForce: needs " +
+                                std::to_string(model_.nq()) + " finite entries");
+  }
+  generalised_force_ = force_nm;
+}
+
 void CvodePlant::Derivative(const Eigen::Ref<const Eigen::VectorXd>& y,
                             const Eigen::Ref<const Eigen::VectorXd>& delayed,
                             Eigen::Ref<Eigen::VectorXd> ydot) {
@@ -147,11 +159,15 @@ void CvodePlant::Derivative(const Eigen::Ref<const Eigen::VectorXd>& y,
   const auto p = y.tail(nc);
   const double* cmd = delayed.size() == nc ? delayed.data() : delayed_.data();
   Dynamics(model_, data_, q, dq);
-  const bool force = !tip_force_.isZero(0.0);
-  if (force) {
+  const bool tip = !tip_force_.isZero(0.0);
+  const bool force = tip || generalised_force_.size() > 0;
+  if (tip) {
     Kinematics(model_, data_, q);
     tau_ext_.noalias() = data_.tip_jacobian.transpose() * tip_force_;
+  } else if (force) {
+    tau_ext_.setZero();
   }
+  if (generalised_force_.size() > 0) tau_ext_ += generalised_force_;
   ChamberToPseudo(model_, p, u_);
   if (force) {
     ForwardDynamics(model_, data_, q, dq, u_, tau_ext_, ddq_);

@@ -44,6 +44,11 @@ class CvodePlant final : public PlantCore {
   Eigen::Ref<const Eigen::VectorXd> q() const { return y_.head(model_.nq()); }
   Eigen::Ref<const Eigen::VectorXd> dq() const { return y_.segment(model_.nq(), model_.nq()); }
   Eigen::Ref<const Eigen::VectorXd> pressures() const { return y_.tail(model_.num_chambers()); }
+  /// An extra generalised force (N m, one per curvature coordinate) added to the right-hand side
+  /// beside J_tipᵀ f, held until changed (the twin's unexplained motion, plants/twin_plant.h).
+  /// Not part of state(): whoever sets it sets it again after a Reset(). Size 0 clears it; a
+  /// wrong size or a non-finite entry throws std::invalid_argument.
+  void SetGeneralisedForce(const Eigen::Ref<const Eigen::VectorXd>& force_nm);
   /// Right-hand side evaluations so far (for benchmarks).
   long num_rhs_evaluations() const { return rhs_evaluations_; }
   /// CVODE's message for the last integrator failure (empty if none).
@@ -73,6 +78,7 @@ class CvodePlant final : public PlantCore {
   Actuator actuator_backup_;  // rollback on an integrator failure
   std::unique_ptr<Cvode> cvode_;
   Eigen::VectorXd y_, y_backup_, delayed_, tau_ext_, u_, ddq_;
+  Eigen::VectorXd generalised_force_;  // size 0: none
   long rhs_evaluations_ = 0;
 };
 

@@ -148,6 +148,56 @@ bool BulletPlantOptions::IsValid(std::string* why) const {
   return mismatch.IsValid(why) && valves.IsValid(why) && sensor.IsValid(why);
 }
 
+namespace {
+bool AllFiniteIn(const Eigen::VectorXd& v, double lo, double hi, bool open_lo) {
+  for (int i = 0; i < v.size(); ++i) {
+    if (!std::isfinite(v[i]) || v[i] > hi || v[i] < lo || (open_lo && v[i] == lo)) return false;
+  }
+  return true;
+}
+}  // namespace
+
+bool TwinDisturbanceOptions::IsValid(std::string* why) const {
+  if (std_nm.size() != correlation_time_s.size())
+    return Fail(why, "std_nm must have as many entries as correlation_time_s");
+  if (!AllFiniteIn(std_nm, 0, 100, false)) return Fail(why, "std_nm must be in [0, 100] N m");
+  if (!AllFiniteIn(correlation_time_s, 0, 1000, true))
+    return Fail(why, "correlation_time_s must be in (0, 1000] s");
+  if (!FinitePositive(step_s) || step_s > 10) return Fail(why, "step_s must be in (0, 10] s");
+  return true;
+}
+
+bool TwinValveResponseOptions::IsValid(std::string* why) const {
+  const Eigen::Index n = tau_s.size();
+  for (const Eigen::VectorXd* v : {&dead_time_s, &overshoot, &overshoot_time_s, &gain, &saturation_pa})
+    if (v->size() != n) return Fail(why, "tau_s must have as many entries as every other valve list");
+  if (!AllFiniteIn(tau_s, 0, kMaxTime_s, true)) return Fail(why, "tau_s must be in (0, 10] s");
+  if (!AllFiniteIn(dead_time_s, 0, kMaxTime_s, false))
+    return Fail(why, "dead_time_s must be in [0, 10] s");
+  if (!AllFiniteIn(overshoot, -0.9, 10, false)) return Fail(why, "overshoot must be in [-0.9, 10]");
+  if (!AllFiniteIn(overshoot_time_s, 0, kMaxTime_s, true))
+    return Fail(why, "overshoot_time_s must be in (0, 10] s");
+  if (!AllFiniteIn(gain, 0, 10, true)) return Fail(why, "gain must be in (0, 10]");
+  if (!AllFiniteIn(saturation_pa, 0, 1e7, true))
+    return Fail(why, "saturation_pa must be in (0, 1e7] Pa");
+  return true;
+}
+
+bool TwinMeasurementOptions::IsValid(std::string* why) const {
+  if (!AllFiniteIn(q_noise_rad, 0, 1, false)) return Fail(why, "q_noise_rad must be in [0, 1] rad");
+  if (!FiniteNonNegative(latency_s) || latency_s > 1) return Fail(why, "latency_s must be in [0, 1] s");
+  if (!FiniteNonNegative(dropout_rate_hz) || dropout_rate_hz > 1000)
+    return Fail(why, "dropout_rate_hz must be in [0, 1000]");
+  if (!FiniteNonNegative(dropout_mean_s) || dropout_mean_s > 10)
+    return Fail(why, "dropout_mean_s must be in [0, 10] s");
+  return true;
+}
+
+bool TwinPlantOptions::IsValid(std::string* why) const {
+  return cvode.IsValid(why) && disturbance.IsValid(why) && valve_response.IsValid(why) &&
+         measurement.IsValid(why);
+}
+
 bool EstimatorOptions::IsValid(std::string* why) const {
   if (!FinitePositive(derivative_cutoff_hz)) return Fail(why, "derivative_cutoff_hz must be > 0");
   if (derivative_cutoff_hz > 1e5) return Fail(why, "derivative_cutoff_hz must be ≤ 1e5");
@@ -178,17 +228,64 @@ void ReadSharedPlantKeys(StrictReader* r, const std::string& source, PlantOption
   Finished(*o, *r);
 }
 
+// The cvode plant's own keys (the twin takes them too).
+void ReadCvodeKeys(StrictReader* r, CvodePlantOptions* o) {
+  r->Read("rtol", &o->rtol);
+  r->Read("atol", &o->atol);
+  r->Read("atol_pa", DeprecatedAlias{"atol_Pa"}, &o->atol_pa);
+  r->Read("max_steps", &o->max_steps);
+  r->Read("max_step_s", &o->max_step_s);
+}
+
+TwinDisturbanceOptions ReadTwinDisturbance(StrictReader r) {
+  TwinDisturbanceOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("std_nm", &o.std_nm);
+  r.Read("correlation_time_s", &o.correlation_time_s);
+  r.Read("step_s", &o.step_s);
+  return Finished(o, r);
+}
+
+TwinValveResponseOptions ReadTwinValveResponse(StrictReader r) {
+  TwinValveResponseOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("tau_s", &o.tau_s);
+  r.Read("dead_time_s", &o.dead_time_s);
+  r.Read("overshoot", &o.overshoot);
+  r.Read("overshoot_time_s", &o.overshoot_time_s);
+  r.Read("gain", &o.gain);
+  r.Read("saturation_pa", &o.saturation_pa);
+  return Finished(o, r);
+}
+
+TwinMeasurementOptions ReadTwinMeasurement(StrictReader r) {
+  TwinMeasurementOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("q_noise_rad", &o.q_noise_rad);
+  r.Read("latency_s", &o.latency_s);
+  r.Read("dropout_rate_hz", &o.dropout_rate_hz);
+  r.Read("dropout_mean_s", &o.dropout_mean_s);
+  return Finished(o, r);
+}
+
 }  // namespace
 
 CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
   CvodePlantOptions o;
   StrictReader r(node, source);
-  r.Read("rtol", &o.rtol);
-  r.Read("atol", &o.atol);
-  r.Read("atol_pa", DeprecatedAlias{"atol_Pa"}, &o.atol_pa);
-  r.Read("max_steps", &o.max_steps);
-  r.Read("max_step_s", &o.max_step_s);
+  ReadCvodeKeys(&r, &o);
   ReadSharedPlantKeys(&r, source, &o);
+  return o;
+}
+
+TwinPlantOptions TwinPlantOptionsFromYaml(const YAML::Node& node, const std::string& source) {
+  TwinPlantOptions o;
+  StrictReader r(node, source);
+  ReadCvodeKeys(&r, &o.cvode);
+  o.disturbance = ReadTwinDisturbance(r.Child("disturbance"));
+  o.valve_response = ReadTwinValveResponse(r.Child("valve_response"));
+  o.measurement = ReadTwinMeasurement(r.Child("measurement"));
+  ReadSharedPlantKeys(&r, source, &o.cvode);
   return o;
 }
 

@@ -88,6 +88,44 @@ struct BulletPlantOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// The twin's unexplained motion (plants/twin_plant.h): a coloured generalised force per curvature
+/// coordinate (common/coloured_noise.h), seeded from the sensor seed.
+struct TwinDisturbanceOptions {
+  bool enabled = false;
+  Eigen::VectorXd std_nm;              ///< stationary σ per coordinate (N m)
+  Eigen::VectorXd correlation_time_s;  ///< per coordinate (s)
+  double step_s = 0.01;                ///< grid the force is held on (s)
+  bool IsValid(std::string* why) const;
+};
+
+/// The twin's valves, per chamber: a lead c (1 + k e^(−t/τo)) times a gain, clamped to
+/// [0, saturation], then a dead time and a first-order lag (plants/twin_plant.h).
+struct TwinValveResponseOptions {
+  bool enabled = false;
+  Eigen::VectorXd tau_s, dead_time_s, overshoot, overshoot_time_s, gain, saturation_pa;
+  bool IsValid(std::string* why) const;
+};
+
+/// The twin's curvature measurement: latency, white noise per coordinate, dropouts (the last
+/// measurement held) starting as a Poisson process with exponential durations.
+struct TwinMeasurementOptions {
+  bool enabled = false;
+  Eigen::VectorXd q_noise_rad;  ///< σ per coordinate (rad)
+  double latency_s = 0;
+  double dropout_rate_hz = 0;
+  double dropout_mean_s = 0;
+  bool IsValid(std::string* why) const;
+};
+
+/// TwinPlant (config/plants/twin.yaml): the cvode plant's keys and the three parts.
+struct TwinPlantOptions {
+  CvodePlantOptions cvode;
+  TwinDisturbanceOptions disturbance;
+  TwinValveResponseOptions valve_response;
+  TwinMeasurementOptions measurement;
+  bool IsValid(std::string* why) const;
+};
+
 /// StateEstimator (config/plants/estimator.yaml).
 struct EstimatorOptions {
   /// Cutoff of the first-order filter on the finite-difference q̇ (Hz).
@@ -102,6 +140,7 @@ SensorOptions SensorOptionsFromYaml(const YAML::Node& node, const std::string& s
                                     const std::string& key = "sensor");
 CvodePlantOptions CvodePlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
 BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
+TwinPlantOptions TwinPlantOptionsFromYaml(const YAML::Node& node, const std::string& source);
 EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::string& source);
 
 /// A plant's options file as YAML, a relative mismatch.arm_file resolved against the file's

@@ -6,6 +6,8 @@
 #include "plants/bullet_plant.h"
 #include "plants/cvode_plant.h"
 #include "plants/options.h"
+#include "plants/twin_plant.h"
+#include "common/strict_reader.h"
 
 namespace softmpc {
 namespace {
@@ -39,9 +41,17 @@ std::unique_ptr<Plant> MakePlant(const std::string& type, const ArmModel& contro
     opts.obstacles.insert(opts.obstacles.end(), obstacles.begin(), obstacles.end());
     return std::make_unique<BulletPlant>(controller_arm, opts);
   }
+  if (type == TwinPlant::kName) {
+    const TwinPlantOptions opts = TwinPlantOptionsFromYaml(o, options_source);
+    try {
+      return std::make_unique<TwinPlant>(controller_arm, opts);
+    } catch (const std::invalid_argument& e) {
+      ThrowInvalid(options_source, e.what());  // "KEY must …": at KEY
+    }
+  }
   throw ConfigError(source, "plant.type",
-                    fmt::format("unknown plant type '{}' (expected one of: {}, {})", type,
-                                CvodePlant::kName, BulletPlant::kName));
+                    fmt::format("unknown plant type '{}' (expected one of: {}, {}, {})", type,
+                                CvodePlant::kName, BulletPlant::kName, TwinPlant::kName));
 }
 
 std::unique_ptr<Plant> MakePlant(const std::string& type, const ArmModel& controller_arm,

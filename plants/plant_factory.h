@@ -19,7 +19,7 @@ class Node;
 
 namespace softmpc {
 
-/// type "cvode" or "bullet". `options` is a map as config/plants/<type>.yaml (null: the in-class
+/// type "cvode", "bullet" or "twin". `options` is a map as config/plants/<type>.yaml (null: the in-class
 /// defaults); `obstacles` are added to the bullet plant's own (the cvode plant has no collision
 /// geometry); `sensor_seed`, if given, replaces the options' sensor.seed before they are read.
 /// Throws ConfigError(options_source, key, why) on bad options and ConfigError(source,

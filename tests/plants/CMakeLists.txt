@@ -11,3 +11,4 @@ add_dependencies(simulate_command_test softmpc)
 # Counts every malloc of its process: its own binary.
 softmpc_test(plants_allocation_test SOURCES allocation_test.cc
   ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc LIBS softmpc::plants softmpc::model)
+softmpc_test(twin_plant_test SOURCES twin_plant_test.cc LIBS softmpc::plants softmpc::model yaml-cpp)

@@ -1,0 +1,316 @@
+#include "plants/twin_plant.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "model/kinematics.h"
+#include "plants/mismatch.h"
+
+namespace softmpc {
+namespace {
+
+// Streams of the twin's random draws (mixed into the seed).
+constexpr std::uint64_t kDisturbanceStream = 0x7477696e64697374ULL;
+constexpr std::uint64_t kMeasurementStream = 0x7477696e6d656173ULL;
+// Pieces shorter than this are not integrated (grid points a rounding error away).
+constexpr double kMinPiece = 1e-12;
+
+std::string Entries(int n, const char* what) {
+  return "must have " + std::to_string(n) + " entries (one per " + what + " of the plant's arm)";
+}
+
+// The plant's arm: the mismatched arm, with the twin's valves per chamber when they are on.
+ArmModel TwinArm(const ArmModel& controller_arm, const TwinPlantOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument(why);
+  ArmParams params = PlantArmParams(controller_arm.params(), o.cvode.mismatch);
+  const ArmModel arm = ArmModel::FromParams(params);
+  const int nq = arm.nq(), nc = arm.num_chambers();
+  if (o.disturbance.enabled && o.disturbance.std_nm.size() != nq)
+    throw std::invalid_argument("disturbance.std_nm " + Entries(nq, "curvature coordinate"));
+  if (o.measurement.enabled && o.measurement.q_noise_rad.size() != nq)
+    throw std::invalid_argument("measurement.q_noise_rad " + Entries(nq, "curvature coordinate"));
+  if (!o.valve_response.enabled) return arm;
+  if (o.valve_response.tau_s.size() != nc)
+    throw std::invalid_argument("valve_response.tau_s " + Entries(nc, "chamber"));
+  for (int j = 0; j < nc; ++j) {
+    params.valves[j].tau_s = o.valve_response.tau_s[j];
+    params.valves[j].dead_time_s = o.valve_response.dead_time_s[j];
+  }
+  return ArmModel::FromParams(params);
+}
+
+CvodePlantOptions InnerOptions(const TwinPlantOptions& o) {
+  CvodePlantOptions inner = o.cvode;
+  inner.mismatch = MismatchOptions{};  // already applied to the arm
+  return inner;
+}
+
+ColouredNoiseOptions NoiseOptions(const TwinPlantOptions& o) {
+  ColouredNoiseOptions n;
+  if (o.disturbance.enabled) {
+    n.std = o.disturbance.std_nm;
+    n.correlation_time_s = o.disturbance.correlation_time_s;
+  }
+  n.step_s = o.disturbance.step_s;
+  n.seed = SplitMixSeed(o.cvode.sensor.seed, kDisturbanceStream);
+  return n;
+}
+
+}  // namespace
+
+TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& options)
+    : options_(options),
+      inner_(std::make_unique<CvodePlant>(TwinArm(controller_arm, options), InnerOptions(options))),
+      data_(inner_->model().MakeData()),
+      noise_(NoiseOptions(options)) {
+  const int nq = inner_->model().nq(), nc = inner_->model().num_chambers();
+  p_max_ = Eigen::VectorXd::Constant(nc, inner_->model().params().p_max_pa);
+  held_ = inner_->Measure();
+  held_q_ = Eigen::VectorXd::Zero(nq);
+  Reset(RestState(Eigen::VectorXd::Zero(nq), Eigen::VectorXd::Zero(nc)));
+}
+
+TwinPlant::~TwinPlant() = default;
+
+bool TwinPlant::any_part() const {
+  return options_.disturbance.enabled || options_.valve_response.enabled ||
+         options_.measurement.enabled;
+}
+
+Eigen::VectorXd TwinPlant::disturbance() const {
+  return options_.disturbance.enabled ? noise_.value()
+                                      : Eigen::VectorXd(Eigen::VectorXd::Zero(model().nq()));
+}
+
+void TwinPlant::Delivered(const Eigen::VectorXd& c, Eigen::VectorXd* v) const {
+  const TwinValveResponseOptions& o = options_.valve_response;
+  if (!o.enabled) {
+    *v = c;
+    return;
+  }
+  v->resize(c.size());
+  for (int j = 0; j < c.size(); ++j) {
+    const double raw = o.gain[j] * (c[j] + o.overshoot[j] * (c[j] - lead_[j]));
+    (*v)[j] = std::clamp(raw, 0.0, std::min(o.saturation_pa[j], p_max_[j]));
+  }
+}
+
+StepStatus TwinPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("TwinPlant::Step: dt must be > 0");
+  StepStatus status = StepStatus::kOk;
+  const int nc = static_cast<int>(last_command_.size());
+  if (chamber_pressures.size() != nc || !chamber_pressures.allFinite()) {
+    status = StepStatus::kCommandRejected;  // the previous command held
+  } else {
+    last_command_ = chamber_pressures.cwiseMax(0.0).cwiseMin(p_max_);
+  }
+  if (!any_part()) {
+    const StepStatus physics = inner_->Step(dt, last_command_);
+    return physics == StepStatus::kOk ? status : physics;
+  }
+  const PlantState backup = state();
+  const double h = options_.disturbance.step_s;
+  const double t_end = time() + dt;
+  Eigen::VectorXd v;
+  double t = time();
+  while (t_end - t > kMinPiece) {
+    const double next = (std::floor(t / h + 1e-9) + 1) * h;
+    // A grid point within rounding of the step's end is the end (no sliver of a piece).
+    const double b = next >= t_end - 1e-9 * h ? t_end : next;
+    if (options_.disturbance.enabled) {
+      noise_.AdvanceTo(t);
+      inner_->SetGeneralisedForce(noise_.value());
+    }
+    Delivered(last_command_, &v);
+    if (inner_->Step(b - t, v) == StepStatus::kIntegratorFailure) {
+      Reset(backup);
+      return StepStatus::kIntegratorFailure;
+    }
+    if (options_.valve_response.enabled) {
+      for (int j = 0; j < nc; ++j) {
+        const double a = std::exp(-(b - t) / options_.valve_response.overshoot_time_s[j]);
+        lead_[j] = last_command_[j] + (lead_[j] - last_command_[j]) * a;
+      }
+    }
+    t = b;
+    if (options_.measurement.enabled) Record();
+  }
+  return status;
+}
+
+void TwinPlant::Record() {
+  history_.emplace_back(time(), inner_->q());
+  // Keep what the latency can still reach, and at least two points.
+  const double keep = time() - options_.measurement.latency_s - 2 * options_.disturbance.step_s;
+  while (history_.size() > 2 && history_[1].first < keep) history_.pop_front();
+}
+
+Eigen::VectorXd TwinPlant::DelayedQ(double t) const {
+  if (history_.empty()) return inner_->q();
+  if (t <= history_.front().first) return history_.front().second;
+  for (std::size_t i = 1; i < history_.size(); ++i) {
+    const auto& [t1, q1] = history_[i];
+    if (t <= t1) {
+      const auto& [t0, q0] = history_[i - 1];
+      const double w = t1 > t0 ? (t - t0) / (t1 - t0) : 1.0;
+      return (1 - w) * q0 + w * q1;
+    }
+  }
+  return history_.back().second;
+}
+
+void TwinPlant::Frames(const Eigen::VectorXd& q) {
+  const ArmModel& m = inner_->model();
+  Kinematics(m, data_, q);
+  held_.frames[0] = data_.frames[0];
+  for (int s = 0; s < m.num_segments(); ++s)
+    held_.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+}
+
+const Measurement& TwinPlant::Measure() {
+  const Measurement& truth = inner_->Measure();
+  if (!options_.measurement.enabled) {
+    inner_q_ = truth.q_true;
+    return truth;
+  }
+  if (sampled_ && truth.time_s == last_sample_time_) return held_;
+  const TwinMeasurementOptions& o = options_.measurement;
+  std::mt19937_64 rng(SplitMixSeed(SplitMixSeed(options_.cvode.sensor.seed, kMeasurementStream),
+                                   static_cast<std::uint64_t>(sample_index_)));
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double since = sampled_ ? truth.time_s - last_sample_time_ : 0.0;
+  bool frozen = sampled_ && truth.time_s < dropout_until_;
+  if (sampled_ && !frozen && o.dropout_rate_hz > 0) {
+    const double start = 1.0 - std::exp(-o.dropout_rate_hz * since);
+    if (uniform(rng) < start) {
+      std::exponential_distribution<double> duration(1.0 / std::max(o.dropout_mean_s, 1e-9));
+      dropout_until_ = truth.time_s + duration(rng);
+      frozen = true;
+    }
+  }
+  if (!frozen) {
+    held_q_ = DelayedQ(truth.time_s - o.latency_s);
+    for (int i = 0; i < held_q_.size(); ++i) held_q_[i] += o.q_noise_rad[i] * normal(rng);
+    Frames(held_q_);
+  }
+  held_.time_s = truth.time_s;
+  held_.chamber_pressures = truth.chamber_pressures;
+  held_.q_true = truth.q_true;
+  held_.dq_true = truth.dq_true;
+  last_sample_time_ = truth.time_s;
+  sampled_ = true;
+  sample_index_ += 1;
+  return held_;
+}
+
+std::vector<double> TwinPlant::Tail() const {
+  std::vector<double> v;
+  noise_.AppendState(&v);
+  for (int j = 0; j < lead_.size(); ++j) v.push_back(lead_[j]);
+  for (int j = 0; j < last_command_.size(); ++j) v.push_back(last_command_[j]);
+  v.push_back(sample_index_);
+  v.push_back(last_sample_time_);
+  v.push_back(dropout_until_);
+  v.push_back(sampled_ ? 1.0 : 0.0);
+  for (int i = 0; i < held_q_.size(); ++i) v.push_back(held_q_[i]);
+  v.push_back(static_cast<double>(history_.size()));
+  for (const auto& [t, q] : history_) {
+    v.push_back(t);
+    for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);
+  }
+  return v;
+}
+
+namespace {
+// [inner size, the inner plant's values, the twin's tail] (the inner size varies: its delay
+// lines hold the pending commands).
+PlantState Join(const PlantState& inner, const std::vector<double>& tail) {
+  const Eigen::Index n = inner.values.size();
+  PlantState s{TwinPlant::kName, inner.time_s,
+               Eigen::VectorXd(1 + n + static_cast<Eigen::Index>(tail.size()))};
+  s.values[0] = static_cast<double>(n);
+  s.values.segment(1, n) = inner.values;
+  for (std::size_t i = 0; i < tail.size(); ++i)
+    s.values[1 + n + static_cast<Eigen::Index>(i)] = tail[i];
+  return s;
+}
+}  // namespace
+
+PlantState TwinPlant::state() const { return Join(inner_->state(), Tail()); }
+
+PlantState TwinPlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
+  const PlantState inner = inner_->RestState(q, chamber_pressures);
+  ColouredNoise noise(noise_.options());
+  std::vector<double> v;
+  noise.AppendState(&v);
+  for (int j = 0; j < chamber_pressures.size(); ++j) v.push_back(chamber_pressures[j]);  // lead
+  for (int j = 0; j < chamber_pressures.size(); ++j) v.push_back(chamber_pressures[j]);  // command
+  v.insert(v.end(), {0.0, 0.0, 0.0, 0.0});  // sample index, last sample, dropout end, sampled
+  for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q
+  v.push_back(1.0);                                      // history: (0, q)
+  v.push_back(0.0);
+  for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);
+  return Join(inner, v);
+}
+
+void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
+  const int nq = inner_->model().nq(), nc = inner_->model().num_chambers();
+  auto need = [&](int n) {
+    if (pos + n > values.size()) throw std::invalid_argument("TwinPlant::Reset: state too short");
+  };
+  ColouredNoise noise = noise_;
+  noise.ReadState(values, &pos);
+  need(2 * nc + 4 + nq + 1);
+  Eigen::VectorXd lead = values.segment(pos, nc), command = values.segment(pos + nc, nc);
+  pos += 2 * nc;
+  const double index = values[pos], last = values[pos + 1], until = values[pos + 2];
+  const bool sampled = values[pos + 3] != 0;
+  pos += 4;
+  Eigen::VectorXd held_q = values.segment(pos, nq);
+  pos += nq;
+  const double count = values[pos++];
+  if (!(count >= 0) || count != std::floor(count) || pos + count * (1 + nq) != values.size())
+    throw std::invalid_argument("TwinPlant::Reset: malformed measurement history");
+  std::deque<std::pair<double, Eigen::VectorXd>> history;
+  for (int k = 0; k < static_cast<int>(count); ++k, pos += 1 + nq)
+    history.emplace_back(values[pos], values.segment(pos + 1, nq));
+  if (!lead.allFinite() || !command.allFinite() || !held_q.allFinite())
+    throw std::invalid_argument("TwinPlant::Reset: non-finite state");
+  noise_ = noise;
+  lead_ = lead;
+  last_command_ = command;
+  sample_index_ = index;
+  last_sample_time_ = last;
+  dropout_until_ = until;
+  sampled_ = sampled;
+  held_q_ = held_q;
+  history_ = std::move(history);
+}
+
+void TwinPlant::Reset(const PlantState& initial) {
+  if (initial.plant != kName)
+    throw std::invalid_argument("TwinPlant::Reset: a state of plant '" + initial.plant + "'");
+  const double n = initial.values.size() > 0 ? initial.values[0] : -1;
+  if (!(n >= 0) || n != std::floor(n) || 1 + n > initial.values.size())
+    throw std::invalid_argument("TwinPlant::Reset: malformed state (inner plant's size)");
+  const int inner_size = static_cast<int>(n);
+  const PlantState before = inner_->state();
+  inner_->Reset(
+      PlantState{CvodePlant::kName, initial.time_s, initial.values.segment(1, inner_size)});
+  try {
+    ReadTail(initial.values, 1 + inner_size);
+  } catch (...) {
+    inner_->Reset(before);
+    throw;
+  }
+  if (options_.disturbance.enabled) inner_->SetGeneralisedForce(noise_.value());
+  if (options_.measurement.enabled) Frames(held_q_);
+}
+
+}  // namespace softmpc

@@ -1,0 +1,101 @@
+// TwinPlant: a twin of the real SoPrA, checked against the lab's real closed-loop runs. The arm
+// identified from the real logs, integrated by the cvode plant (CvodePlant, which it drives), with
+// three parts the real arm shows and the identified model leaves out, each fitted from data/sopra
+// (`softmpc identify --fit twin`) and each switchable (config/plants/twin.yaml):
+//
+//   disturbance     the unexplained motion: a generalised force d per curvature coordinate,
+//                   B q̈ + c + g + K q + D q̇ = A_p p + d, d coloured noise (common/coloured_noise.h)
+//                   held on a grid of step_s;
+//   valve_response  per chamber, the command c delivered as v = clamp(g (c + k (c − f)), 0, p_sat)
+//                   with f a first-order low-pass of c (time constant τo, updated exactly on the
+//                   grid, v held over each grid step), then the dead time and first-order lag of
+//                   its own (tau_s, dead_time_s) instead of the arm file's;
+//   measurement     the frames the estimator gets are the kinematics of q measured latency_s ago
+//                   (linear between the plant's steps) plus white noise per coordinate; dropouts
+//                   start as a Poisson process and last exponential times, the last frames held.
+//
+// Every random draw is seeded from (options.cvode.sensor.seed, a stream, an index), so a run is
+// reproducible, another seed gives another run, and a restored state continues exactly. With
+// every part off the twin is the cvode plant on the same arm, step for step and bit for bit.
+//
+// PlantState.values: the size of the inner cvode plant's state, its values, then the noise state (1
+// + nq), the lead states f (nc), the last command (nc), the measurement's [sample index, last
+// sample time, dropout end, sampled flag], its held q (nq), and the latency history [count, (t,
+// q)…].
+#pragma once
+
+#include <Eigen/Core>
+#include <deque>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "common/coloured_noise.h"
+#include "model/arm_data.h"
+#include "model/arm_model.h"
+#include "plants/cvode_plant.h"
+#include "plants/options.h"
+#include "plants/plant.h"
+
+namespace softmpc {
+
+class TwinPlant final : public Plant {
+ public:
+  static constexpr const char* kName = "twin";
+
+  /// The plant's arm is `controller_arm` changed by options.cvode.mismatch (the shipped file names
+  /// the identified arm). Throws std::invalid_argument ("KEY must …") on invalid options, among
+  /// them lists whose length is not the arm's nq (disturbance, noise) or chamber count (valves).
+  TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& options);
+  ~TwinPlant() override;
+
+  void Reset(const PlantState& initial) override;
+  PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                       const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const override;
+  StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
+  const Measurement& Measure() override;
+  PlantState state() const override;
+  double time() const override { return inner_->time(); }
+  int num_segments() const override { return inner_->num_segments(); }
+  const std::vector<Contact>& contacts() const override { return inner_->contacts(); }
+  std::string name() const override { return kName; }
+  bool SetTipForce(const Eigen::Vector3d& force_n) override { return inner_->SetTipForce(force_n); }
+
+  const TwinPlantOptions& options() const { return options_; }
+  /// The plant's own arm (the identified one with the twin's valves).
+  const ArmModel& model() const { return inner_->model(); }
+  /// The cvode plant it drives (the true state: q(), dq(), pressures()).
+  const CvodePlant& inner() const { return *inner_; }
+  /// The generalised force acting now (zero with the disturbance off).
+  Eigen::VectorXd disturbance() const;
+  /// The curvature the last measurement's frames were made from (measurement on; else q()).
+  const Eigen::VectorXd& measured_q() const {
+    return options_.measurement.enabled ? held_q_ : inner_q_;
+  }
+  /// Whether any of the three parts is on (off: the cvode plant itself).
+  bool any_part() const;
+
+ private:
+  // The command the valves deliver to the lag now, from the command c and the lead state f.
+  void Delivered(const Eigen::VectorXd& c, Eigen::VectorXd* v) const;
+  void Record();
+  Eigen::VectorXd DelayedQ(double t) const;
+  void Frames(const Eigen::VectorXd& q);
+  std::vector<double> Tail() const;
+  void ReadTail(const Eigen::VectorXd& values, int pos);
+
+  TwinPlantOptions options_;
+  std::unique_ptr<CvodePlant> inner_;
+  ArmData data_;
+  ColouredNoise noise_;
+  Eigen::VectorXd lead_, last_command_, p_max_;
+  // Measurement.
+  Measurement held_;
+  Eigen::VectorXd held_q_, inner_q_;
+  double sample_index_ = 0, last_sample_time_ = 0, dropout_until_ = 0;
+  bool sampled_ = false;
+  std::deque<std::pair<double, Eigen::VectorXd>> history_;
+};
+
+}  // namespace softmpc

@@ -1,0 +1,311 @@
+// TwinPlant: every part off is the cvode plant on the same arm exactly; each part does what its
+// equations say (the disturbance is the coloured force and moves the static equilibrium as the
+// model's statics predict; the valves follow the closed-form step response of lead, dead time
+// and lag, and saturate; the measurement is the delayed truth plus noise of the stated variance
+// with dropouts at the stated rate); seeds reproduce and differ; a restored twin continues
+// exactly; bad options are refused at their key.
+#include "plants/twin_plant.h"
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "common/config_error.h"
+#include "model/actuation.h"
+#include "model/kinematics.h"
+#include "model/statics.h"
+#include "plants/plant_factory.h"
+#include "tests/common/arm_fixtures.h"
+
+namespace softmpc {
+namespace {
+
+using testing::ShippedArm;
+using testing::ShippedArmFile;
+
+// The twin's options with every part off, on the identified arm.
+TwinPlantOptions PartsOff() {
+  TwinPlantOptions o;
+  o.cvode.rtol = 1e-8;
+  o.cvode.atol = 1e-10;
+  o.cvode.mismatch.arm_file = ShippedArmFile("sopra_identified.yaml");
+  o.disturbance.std_nm = Eigen::Vector4d(0.004, 0.003, 0.002, 0.001);
+  o.disturbance.correlation_time_s = Eigen::Vector4d(0.2, 0.2, 0.1, 0.1);
+  o.valve_response.tau_s = Eigen::VectorXd::Constant(6, 0.045);
+  o.valve_response.dead_time_s = Eigen::VectorXd::Constant(6, 0.03);
+  o.valve_response.overshoot = Eigen::VectorXd::Constant(6, 0.3);
+  o.valve_response.overshoot_time_s = Eigen::VectorXd::Constant(6, 0.08);
+  o.valve_response.gain = Eigen::VectorXd::Constant(6, 0.97);
+  o.valve_response.saturation_pa = Eigen::VectorXd::Constant(6, 60000);
+  o.measurement.q_noise_rad = Eigen::Vector4d(0.002, 0.002, 0.004, 0.004);
+  o.measurement.latency_s = 0.03;
+  o.measurement.dropout_rate_hz = 2;
+  o.measurement.dropout_mean_s = 0.1;
+  return o;
+}
+
+TwinPlantOptions AllOn() {
+  TwinPlantOptions o = PartsOff();
+  o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
+  return o;
+}
+
+// A command that moves the arm: each chamber a slow sine of its own phase (Pa).
+Eigen::VectorXd Command(double t) {
+  Eigen::VectorXd c(6);
+  for (int j = 0; j < 6; ++j) c[j] = 20000 + 15000 * std::sin(2.0 * t + 1.1 * j);
+  return c;
+}
+
+TEST(TwinPlant, EveryPartOffIsTheCvodePlantOnTheSameArmExactly) {
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant twin(nominal, PartsOff());
+  CvodePlantOptions c = PartsOff().cvode;
+  CvodePlant cvode(nominal, c);
+  const Eigen::Vector4d q0(0.1, -0.05, 0.2, 0.1);
+  twin.Reset(twin.RestState(q0, Command(0)));
+  cvode.Reset(cvode.RestState(q0, Command(0)));
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_EQ(twin.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    ASSERT_EQ(cvode.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    const Measurement& a = twin.Measure();
+    const Measurement& b = cvode.Measure();
+    ASSERT_EQ(a.q_true, b.q_true) << "step " << k;
+    ASSERT_EQ(a.frames.back().matrix(), b.frames.back().matrix()) << "step " << k;
+    ASSERT_EQ(a.chamber_pressures, b.chamber_pressures) << "step " << k;
+  }
+}
+
+TEST(TwinPlant, TheDisturbanceIsTheColouredForceOfItsSeed) {
+  TwinPlantOptions o = PartsOff();
+  o.disturbance.enabled = true;
+  o.cvode.sensor.seed = 11;
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant twin(nominal, o);
+  // Independently: the cvode plant driven with the force of a ColouredNoise of the same law,
+  // seeded as the twin documents (the disturbance stream of the sensor seed), set on its grid.
+  CvodePlant cvode(nominal, o.cvode);
+  ColouredNoiseOptions n;
+  n.std = o.disturbance.std_nm;
+  n.correlation_time_s = o.disturbance.correlation_time_s;
+  n.step_s = o.disturbance.step_s;
+  n.seed = SplitMixSeed(11, 0x7477696e64697374ULL);
+  ColouredNoise noise(n);
+  const Eigen::Vector4d q0 = Eigen::Vector4d::Zero();
+  twin.Reset(twin.RestState(q0, Command(0)));
+  cvode.Reset(cvode.RestState(q0, Command(0)));
+  double moved = 0;
+  for (int k = 0; k < 150; ++k) {
+    ASSERT_EQ(twin.Step(0.01, Command(0)), StepStatus::kOk);
+    noise.AdvanceTo(0.01 * k);
+    cvode.SetGeneralisedForce(noise.value());
+    ASSERT_EQ(cvode.Step(0.01, Command(0)), StepStatus::kOk);
+    EXPECT_EQ(twin.inner().q(), cvode.q()) << "step " << k;
+    moved =
+        std::max(moved, (twin.inner().q() - twin.RestState(q0, Command(0)).values.head(4)).norm());
+  }
+  EXPECT_GT(moved, 0.0);
+}
+
+TEST(TwinPlant, ASteadyForceMovesTheEquilibriumAsTheStaticsSay) {
+  // A force held on a 10 s grid is constant over an 8 s run: the arm settles where
+  // K q + g(q) = A u + d (model/statics.h), d the force the twin reports.
+  TwinPlantOptions o = PartsOff();
+  o.disturbance.enabled = true;
+  o.disturbance.std_nm = Eigen::Vector4d(0.02, 0.02, 0.005, 0.005);
+  o.disturbance.correlation_time_s = Eigen::Vector4d::Constant(1);
+  o.disturbance.step_s = 10;
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  const Eigen::VectorXd p = Command(0.3);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), p));
+  const Eigen::VectorXd d = twin.disturbance();
+  for (int k = 0; k < 800; ++k) ASSERT_EQ(twin.Step(0.01, p), StepStatus::kOk);
+  ASSERT_EQ(twin.disturbance(), d);
+  ASSERT_GT(d.norm(), 1e-3);
+  const ArmModel& m = twin.model();
+  ArmData data = m.MakeData();
+  Eigen::VectorXd u(m.nu());
+  ChamberToPseudo(m, p, u);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(m.nq()), q_free = q;
+  ASSERT_TRUE(SolveStaticEquilibrium(m, data, u, q, {}, d).converged);
+  ASSERT_TRUE(SolveStaticEquilibrium(m, data, u, q_free).converged);
+  // The force moved it (far more than the tolerance), and to where the statics say (the slowest
+  // mode, segment 2's d/k ≈ 0.6 s, has decayed by e^(−13) after 8 s).
+  EXPECT_GT((q - q_free).norm(), 0.02);
+  EXPECT_LT((twin.inner().q() - q).norm(), 1e-3 * (q - q_free).norm());
+}
+
+TEST(TwinPlant, ValvesFollowTheStepResponseOfLeadDeadTimeAndLag) {
+  TwinPlantOptions o = PartsOff();
+  o.valve_response.enabled = true;
+  o.disturbance.step_s = 0.0005;  // the lead's grid: its zero-order hold is then negligible
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Eigen::VectorXd::Zero(6)));
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(6);
+  c[0] = 30000;  // below saturation
+  c[3] = 64000;  // above it: settles at the saturation, not at gain · c
+  const double tau = 0.045, td = 0.03, k = 0.3, to = 0.08, g = 0.97;
+  double worst = 0, peak = 0, expected_peak = 0;
+  for (int i = 1; i <= 600; ++i) {
+    ASSERT_EQ(twin.Step(0.001, c), StepStatus::kOk);
+    const double t = 0.001 * i, s = t - td;
+    // Closed form of g c (1 + k e^(−s/τo)) through the lag τ from rest, s = t − T_d.
+    const double expected =
+        s <= 0 ? 0.0
+               : g * c[0] *
+                     (1 - std::exp(-s / tau) +
+                      k * to / (to - tau) * (std::exp(-s / to) - std::exp(-s / tau)));
+    worst = std::max(worst, std::abs(twin.inner().pressures()[0] - expected));
+    peak = std::max(peak, twin.inner().pressures()[0]);
+    expected_peak = std::max(expected_peak, expected);
+  }
+  EXPECT_LT(worst, 0.005 * c[0]);
+  EXPECT_GT(expected_peak, 1.03 * g * c[0]);       // these numbers overshoot …
+  EXPECT_NEAR(peak, expected_peak, 0.002 * c[0]);  // … and the plant does too
+  EXPECT_NEAR(twin.inner().pressures()[0], g * c[0], 1e-3 * c[0]);
+  EXPECT_NEAR(twin.inner().pressures()[3], 60000, 1.0);
+}
+
+TEST(TwinPlant, TheMeasurementIsTheDelayedTruthWithItsNoise) {
+  TwinPlantOptions o = PartsOff();
+  o.cvode.rtol = 1e-6;
+  o.measurement.enabled = true;
+  o.measurement.dropout_rate_hz = 0;
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  std::vector<Eigen::VectorXd> truth;  // q at every 0.01 s
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero(), sq = Eigen::Vector4d::Zero();
+  int n = 0;
+  for (int k = 0; k < 1500; ++k) {
+    ASSERT_EQ(twin.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    truth.push_back(twin.inner().q());
+    const Measurement& m = twin.Measure();
+    // The frames are the measured q's kinematics.
+    ArmData data = twin.model().MakeData();
+    Kinematics(twin.model(), data, twin.measured_q());
+    ASSERT_TRUE(m.frames.back().isApprox(data.frames.back(), 1e-12));
+    if (k < 3) continue;
+    // 0.03 s ago is exactly three steps back.
+    const Eigen::VectorXd e = twin.measured_q() - truth[k - 3];
+    sum += e;
+    sq += e.cwiseProduct(e);
+    ++n;
+  }
+  for (int i = 0; i < 4; ++i) {
+    const double var = sq[i] / n - (sum[i] / n) * (sum[i] / n);
+    const double sigma = o.measurement.q_noise_rad[i];
+    // Sample variance of n independent normals: relative standard error √(2/n); 4 of them.
+    EXPECT_NEAR(var / (sigma * sigma), 1.0, 4 * std::sqrt(2.0 / n)) << "coordinate " << i;
+    EXPECT_NEAR(sum[i] / n, 0.0, 4 * sigma / std::sqrt(n)) << "coordinate " << i;
+  }
+}
+
+TEST(TwinPlant, DropoutsHoldTheFramesAtTheirRate) {
+  TwinPlantOptions o = PartsOff();
+  o.cvode.rtol = 1e-6;
+  o.measurement.enabled = true;
+  o.measurement.q_noise_rad = Eigen::Vector4d::Constant(1e-3);  // every fresh sample differs
+  o.measurement.dropout_rate_hz = 5;
+  o.measurement.dropout_mean_s = 0.05;
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  // At rest under a constant command: the integrator has nothing to do, the samples are cheap.
+  const Eigen::VectorXd p = Eigen::VectorXd::Constant(6, 10000);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), p));
+  const double dt = 0.01;
+  int held = 0, events = 0, samples = 0;
+  bool in_dropout = false;
+  Eigen::Vector3d last = Eigen::Vector3d::Constant(NAN);
+  for (int k = 0; k < 20000; ++k) {  // 200 s
+    ASSERT_EQ(twin.Step(dt, p), StepStatus::kOk);
+    const Eigen::Vector3d tip = twin.Measure().frames.back().translation();
+    const bool same = tip == last;
+    held += same;
+    events += same && !in_dropout;
+    in_dropout = same;
+    last = tip;
+    ++samples;
+  }
+  // Dropouts start at rate λ between fresh samples and hold for exponential times of mean μ,
+  // seen on the grid of dt: a dropout holds ⌈D/dt⌉ samples (D its duration), one at least, so
+  // its mean held count is 1/(1 − e^(−dt/μ)); a fresh sample starts one with probability
+  // 1 − e^(−λ dt). Per fresh sample: e = 1 − e^(−λ dt) dropouts and e·m held samples.
+  const double lambda = 5, mu = 0.05;
+  const double e = 1 - std::exp(-lambda * dt), m = 1 / (1 - std::exp(-dt / mu));
+  const double fresh = samples / (1 + e * m);
+  const double expected_events = e * fresh;
+  EXPECT_NEAR(events, expected_events, 4 * std::sqrt(expected_events));
+  EXPECT_NEAR(held, e * m * fresh, 4 * std::sqrt(expected_events) * m);
+}
+
+TEST(TwinPlant, ASeedReproducesAndAnotherDiffers) {
+  auto run = [](std::uint64_t seed) {
+    TwinPlantOptions o = AllOn();
+    o.cvode.sensor.seed = seed;
+    TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+    twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+    std::vector<Eigen::Vector3d> tips;
+    for (int k = 0; k < 100; ++k) {
+      twin.Step(0.01, Command(0.01 * k));
+      tips.push_back(twin.Measure().frames.back().translation());
+    }
+    return tips;
+  };
+  EXPECT_EQ(run(3), run(3));
+  EXPECT_NE(run(3), run(4));
+}
+
+TEST(TwinPlant, ARestoredTwinContinuesExactly) {
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant a(nominal, AllOn());
+  a.Reset(a.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  for (int k = 0; k < 77; ++k) {
+    a.Step(0.01, Command(0.01 * k));
+    a.Measure();
+  }
+  const PlantState saved = a.state();
+  TwinPlant b(nominal, AllOn());
+  b.Reset(saved);
+  for (int k = 77; k < 200; ++k) {
+    a.Step(0.01, Command(0.01 * k));
+    b.Step(0.01, Command(0.01 * k));
+    ASSERT_EQ(a.Measure().frames.back().matrix(), b.Measure().frames.back().matrix()) << k;
+    ASSERT_EQ(a.inner().q(), b.inner().q()) << k;
+  }
+  EXPECT_THROW(b.Reset(PlantState{"cvode", 0, saved.values}), std::invalid_argument);
+  PlantState cut = saved;
+  cut.values.conservativeResize(cut.values.size() - 1);
+  EXPECT_THROW(b.Reset(cut), std::invalid_argument);
+}
+
+TEST(TwinPlant, ABadCommandIsRejectedAndThePreviousHeld) {
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), AllOn());
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  Eigen::VectorXd bad = Command(0);
+  bad[2] = NAN;
+  EXPECT_EQ(twin.Step(0.01, bad), StepStatus::kCommandRejected);
+  EXPECT_TRUE(twin.inner().pressures().allFinite());
+}
+
+TEST(TwinPlant, ListsOfTheWrongLengthAreRefusedAtTheirKey) {
+  YAML::Node o = YAML::Load(
+      "disturbance: {enabled: true, std_nm: [0.1, 0.1], correlation_time_s: [0.1, 0.1]}");
+  try {
+    MakePlant("twin", ShippedArm("sopra.yaml"), o, {}, std::nullopt, "scenario.yaml", "twin.yaml");
+    FAIL() << "accepted two entries for four coordinates";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("disturbance.std_nm"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("4 entries"), std::string::npos) << e.what();
+  }
+  YAML::Node v = YAML::Load(
+      "valve_response: {enabled: true, tau_s: [0.1], dead_time_s: [0.1],"
+      " overshoot: [0.1, 0.2], overshoot_time_s: [0.1], gain: [1],"
+      " saturation_pa: [1000]}");
+  EXPECT_THROW(MakePlant("twin", ShippedArm("sopra.yaml"), v, {}, std::nullopt, "s", "t"),
+               ConfigError);
+}
+
+}  // namespace
+}  // namespace softmpc
