@@ -28,7 +28,7 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
       data_(model.MakeData()),
       lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
                                         options.linearize_gravity, options.gravity_fd_step_rad,
-                                        options.disturbance.enabled}),
+                                        options.disturbance.enabled, options.affine_term}),
       limiter_(model, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),

@@ -387,6 +387,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   }
   r.Read("linearize_gravity", &o.linearize_gravity);
   r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
+  r.Read("affine_term", &o.affine_term);
   r.Read("feasibility_tolerance", &o.feasibility_tolerance, Positive(1.0));
   r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance, Positive(1.0));
   r.Finish();

@@ -99,6 +99,9 @@ struct MpcOptions {
   /// Taylor model at the measured state. false: the paper's A_c with g frozen at the measured q.
   bool linearize_gravity = true;
   double gravity_fd_step_rad = 1e-6;
+  /// The prediction's affine term w = −B⁻¹(c + g) (false: w = 0, as the lab's robust MPC code ran,
+  /// its affine term never filled in: the figure sim_to_real's lab controller).
+  bool affine_term = true;
   /// Input dead time d (s, 0 ≤ d < horizon·period): the command reaches the plant d after it
   /// is sent. With d = m·T + r, over step k the input is u_{k−m−1} for r, then u_{k−m} (exact
   /// ZOH of both pieces); commands already sent enter the prediction as known inputs.

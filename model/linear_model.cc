@@ -95,6 +95,7 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
     out->Ac.block(nq, 0, nq, nq) -= ws.Binv_dg_;
     out->wc.segment(nq, nq).noalias() += ws.Binv_dg_ * data.q;
   }
+  if (!ws.options_.affine_term) out->wc.setZero();
   if (ws.nd_ > 0) {
     ws.Binv_.noalias() = ws.lu_B_.solve(ws.identity_);  // inverse() allocates a temporary
     out->Ec.setZero();

@@ -33,6 +33,9 @@ struct LinearModelOptions {
   bool linearize_gravity = false;     ///< add −B⁻¹∂g/∂q to A_c (see above)
   double gravity_fd_step_rad = 1e-6;  ///< central-difference step for ∂g/∂q
   bool disturbance_input = false;     ///< also build E_c, E_d (see above)
+  /// false: w = 0, the prediction without gravity and Coriolis terms (what the lab's robust MPC
+  /// code did: its affine term was never filled in); the paper's formulation has it.
+  bool affine_term = true;
   bool IsValid(std::string* why) const;
 };
 
