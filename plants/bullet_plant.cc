@@ -41,7 +41,8 @@ std::unique_ptr<btCompoundShape> PlateWithHoleShape(
     auto hull = std::make_unique<btConvexHullShape>();
     for (double a : {2 * pi * k / kPlateSectors, 2 * pi * (k + 1) / kPlateSectors})
       for (double r : {r_in, r_out})
-        for (double z : {-h, h}) hull->addPoint(btVector3(r * std::cos(a), r * std::sin(a), z), false);
+        for (double z : {-h, h})
+          hull->addPoint(btVector3(r * std::cos(a), r * std::sin(a), z), false);
     hull->recalcLocalAabb();
     hull->setMargin(margin);
     compound->addChildShape(btTransform::getIdentity(), hull.get());
@@ -473,8 +474,9 @@ void BulletPlant::MeasureTruth(Measurement* truth) {
   truth->chamber_pressures = actuator_.pressure();
 }
 
-std::vector<double> BulletPlant::OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                                              const Eigen::Ref<const Eigen::VectorXd>& /*p*/) const {
+std::vector<double> BulletPlant::OwnRestState(
+    const Eigen::Ref<const Eigen::VectorXd>& q,
+    const Eigen::Ref<const Eigen::VectorXd>& /*p*/) const {
   const int n = options_.links_per_segment;
   std::vector<double> v;
   for (const Impl::Joint& j : impl_->joints) {

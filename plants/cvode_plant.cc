@@ -237,6 +237,14 @@ std::vector<double> CvodePlant::OwnRestState(const Eigen::Ref<const Eigen::Vecto
   return v;
 }
 
+std::vector<double> CvodePlant::OwnMovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                               const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                               const Eigen::Ref<const Eigen::VectorXd>& p) const {
+  std::vector<double> v = OwnRestState(q, p);
+  for (int i = 0; i < dq.size(); ++i) v[q.size() + i] = dq[i];
+  return v;
+}
+
 std::vector<double> CvodePlant::OwnState() const {
   return std::vector<double>(y_.data(), y_.data() + y_.size());
 }

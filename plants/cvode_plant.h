@@ -64,6 +64,9 @@ class CvodePlant final : public PlantCore {
   // The own state: the ODE state y.
   int OwnStateSize() const override { return static_cast<int>(y_.size()); }
   std::vector<double> OwnState() const override;
+  std::vector<double> OwnMovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                     const Eigen::Ref<const Eigen::VectorXd>& p) const override;
   std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                    const Eigen::Ref<const Eigen::VectorXd>& p) const override;
   void RestoreOwnState(const Eigen::VectorXd& own, const Eigen::Vector3d& tip_force) override;

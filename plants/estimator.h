@@ -20,8 +20,8 @@
 // q̇_k = a q̇_{k−1} + (1 − a) raw_k; q̇ = 0 at the first measurement after Reset().
 #pragma once
 
-#include <Eigen/Core>
 #include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <vector>
 

@@ -15,8 +15,8 @@ namespace softmpc {
 namespace {
 
 // Physical upper bounds (SI): beyond them an option is a typo, not a plant.
-constexpr double kMaxScale = 100;      // model mismatch factors
-constexpr double kMaxTime_s = 10;      // valve time constants, integrator steps
+constexpr double kMaxScale = 100;  // model mismatch factors
+constexpr double kMaxTime_s = 10;  // valve time constants, integrator steps
 
 // The options' IsValid, refused at the key its message names (see StrictReader::Invalid).
 template <typename T>
@@ -169,8 +169,10 @@ bool TwinDisturbanceOptions::IsValid(std::string* why) const {
 
 bool TwinValveResponseOptions::IsValid(std::string* why) const {
   const Eigen::Index n = tau_s.size();
-  for (const Eigen::VectorXd* v : {&dead_time_s, &overshoot, &overshoot_time_s, &gain, &saturation_pa})
-    if (v->size() != n) return Fail(why, "tau_s must have as many entries as every other valve list");
+  for (const Eigen::VectorXd* v :
+       {&dead_time_s, &overshoot, &overshoot_time_s, &gain, &saturation_pa})
+    if (v->size() != n)
+      return Fail(why, "tau_s must have as many entries as every other valve list");
   if (!AllFiniteIn(tau_s, 0, kMaxTime_s, true)) return Fail(why, "tau_s must be in (0, 10] s");
   if (!AllFiniteIn(dead_time_s, 0, kMaxTime_s, false))
     return Fail(why, "dead_time_s must be in [0, 10] s");
@@ -185,7 +187,8 @@ bool TwinValveResponseOptions::IsValid(std::string* why) const {
 
 bool TwinMeasurementOptions::IsValid(std::string* why) const {
   if (!AllFiniteIn(q_noise_rad, 0, 1, false)) return Fail(why, "q_noise_rad must be in [0, 1] rad");
-  if (!FiniteNonNegative(latency_s) || latency_s > 1) return Fail(why, "latency_s must be in [0, 1] s");
+  if (!FiniteNonNegative(latency_s) || latency_s > 1)
+    return Fail(why, "latency_s must be in [0, 1] s");
   if (!FiniteNonNegative(dropout_rate_hz) || dropout_rate_hz > 1000)
     return Fail(why, "dropout_rate_hz must be in [0, 1000]");
   if (!FiniteNonNegative(dropout_mean_s) || dropout_mean_s > 10)
@@ -300,7 +303,8 @@ BulletPlantOptions BulletPlantOptionsFromYaml(const YAML::Node& node, const std:
   r.Read("solver_iterations", &o.solver_iterations);
   r.Read("obstacle_margin_m", &o.obstacle_margin_m);
   const std::size_t obstacles = r.ListSize("obstacles", "a list");
-  for (std::size_t i = 0; i < obstacles; ++i) o.obstacles.push_back(ReadObstacle(r.Entry("obstacles", i)));
+  for (std::size_t i = 0; i < obstacles; ++i)
+    o.obstacles.push_back(ReadObstacle(r.Entry("obstacles", i)));
   ReadSharedPlantKeys(&r, source, &o);
   return o;
 }

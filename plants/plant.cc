@@ -1,5 +1,7 @@
 #include "plants/plant.h"
 
+#include <stdexcept>
+
 namespace softmpc {
 
 const char* ToString(StepStatus status) {
@@ -14,12 +16,22 @@ const char* ToString(StepStatus status) {
   return "unknown";
 }
 
-}  // namespace softmpc
+PlantState Plant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                              const Eigen::Ref<const Eigen::VectorXd>& dq,
+                              const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                              const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
+  if (!dq.isZero(0.0) || held_command != chamber_pressures)
+    throw std::invalid_argument(name() +
+                                ": cannot start moving or with other pressures than commanded");
+  return RestState(q, chamber_pressures);
+}
 
-#include "plants/plant_state_codec.h"
+}  // namespace softmpc
 
 #include <cmath>
 #include <stdexcept>
+
+#include "plants/plant_state_codec.h"
 
 namespace softmpc {
 
@@ -32,13 +44,14 @@ PlantState PackPlantState(const char* plant, double time_s, std::vector<double> 
   PlantState s;
   s.plant = plant;
   s.time_s = time_s;
-  s.values = Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
+  s.values =
+      Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
   return s;
 }
 
-Eigen::VectorXd UnpackPlantState(const std::string& who, const char* plant,
-                                 const PlantState& state, int own_size,
-                                 Eigen::Vector3d* tip_force, Actuator* actuator, Sensor* sensor) {
+Eigen::VectorXd UnpackPlantState(const std::string& who, const char* plant, const PlantState& state,
+                                 int own_size, Eigen::Vector3d* tip_force, Actuator* actuator,
+                                 Sensor* sensor) {
   if (state.plant != plant)
     throw std::invalid_argument(who + ": state written by plant '" + state.plant + "'");
   if (!std::isfinite(state.time_s))
@@ -58,8 +71,8 @@ Eigen::VectorXd UnpackPlantState(const std::string& who, const char* plant,
     throw std::invalid_argument(who + ": malformed state (" + e.what() + ")");
   }
   if (pos != size) {
-    throw std::invalid_argument(who + ": malformed state (" + std::to_string(size) +
-                                " values, " + std::to_string(pos) + " expected)");
+    throw std::invalid_argument(who + ": malformed state (" + std::to_string(size) + " values, " +
+                                std::to_string(pos) + " expected)");
   }
   return state.values.head(own_size);
 }

@@ -32,7 +32,7 @@ inline Eigen::Vector3d MeasuredTip(const Measurement& m) {
 /// Full mutable state of a plant, opaque to the caller; restoring it with Reset() continues
 /// exactly as the original run. The layout is the plant's own (documented there).
 struct PlantState {
-  std::string plant;            ///< which plant type wrote it
+  std::string plant;  ///< which plant type wrote it
   double time_s = 0;
   Eigen::VectorXd values;
 };
@@ -42,9 +42,9 @@ const char* ToString(StepStatus status);
 
 /// A contact between an arm link and an obstacle (BulletPlant).
 struct Contact {
-  int link = -1;          ///< link index along the arm, base first
-  int obstacle = -1;      ///< obstacle index in the options
-  double depth_m = 0;     ///< penetration depth, ≥ 0
+  int link = -1;       ///< link index along the arm, base first
+  int obstacle = -1;   ///< obstacle index in the options
+  double depth_m = 0;  ///< penetration depth, ≥ 0
   Eigen::Vector3d point = Eigen::Vector3d::Zero();
 };
 
@@ -55,12 +55,22 @@ class Plant {
   virtual void Reset(const PlantState& initial) = 0;
   /// The state at rest in curvature q (per section of the plant's arm model) with chamber
   /// pressures p (Pa); q̇ = 0 and the valve delay lines filled with p.
-  virtual PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                               const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const = 0;
+  virtual PlantState RestState(
+      const Eigen::Ref<const Eigen::VectorXd>& q,
+      const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const = 0;
+  /// The state in curvature q moving at q̇ with chamber pressures p (Pa), the valves' delay lines
+  /// filled with `held_command` (commanded for ever before t = 0): where an open-loop replay of
+  /// a log starts a window. A plant that cannot start moving throws std::invalid_argument for
+  /// q̇ ≠ 0 (the default: only RestState's states).
+  virtual PlantState MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                 const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                 const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                                 const Eigen::Ref<const Eigen::VectorXd>& held_command) const;
   /// Advances by dt (s) holding the commanded chamber pressures (Pa, 3 per segment). Commands
   /// are clamped to [0, p_max]; a non-finite command is rejected (status kCommandRejected,
   /// the previous command held), never passed into the physics.
-  virtual StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) = 0;
+  virtual StepStatus Step(double dt,
+                          const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) = 0;
   virtual const Measurement& Measure() = 0;
   virtual PlantState state() const = 0;
   virtual double time() const = 0;

@@ -43,20 +43,39 @@ const Measurement& PlantCore::Measure() {
 
 PlantState PlantCore::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                 const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
+  return MovingState(q, Eigen::VectorXd::Zero(q.size()), chamber_pressures, chamber_pressures);
+}
+
+PlantState PlantCore::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                  const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                  const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                                  const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
   const int nq = model_.nq(), nc = model_.num_chambers();
-  if (q.size() != nq || chamber_pressures.size() != nc) {
-    throw std::invalid_argument(class_name_ + "::RestState: q must have " + std::to_string(nq) +
-                                " and pressures " + std::to_string(nc) + " entries");
+  if (q.size() != nq || dq.size() != nq || chamber_pressures.size() != nc ||
+      held_command.size() != nc) {
+    throw std::invalid_argument(class_name_ + "::RestState: q and q̇ must have " +
+                                std::to_string(nq) + " and pressures " + std::to_string(nc) +
+                                " entries");
   }
-  if (!q.allFinite() || !chamber_pressures.allFinite()) {
-    throw std::invalid_argument(class_name_ + "::RestState: non-finite q or pressures");
+  if (!q.allFinite() || !dq.allFinite() || !chamber_pressures.allFinite() ||
+      !held_command.allFinite()) {
+    throw std::invalid_argument(class_name_ + "::RestState: non-finite q, q̇ or pressures");
   }
   Actuator actuator = actuator_;
-  actuator.Reset(0.0, chamber_pressures);
+  actuator.Reset(0.0, held_command);
+  actuator.set_pressure(chamber_pressures);
   Sensor sensor = sensor_;
   sensor.Reset();
-  return PackPlantState(name_.c_str(), 0.0, OwnRestState(q, chamber_pressures),
-                        Eigen::Vector3d::Zero(), actuator, sensor);
+  const std::vector<double> own = dq.isZero(0.0) ? OwnRestState(q, chamber_pressures)
+                                                 : OwnMovingState(q, dq, chamber_pressures);
+  return PackPlantState(name_.c_str(), 0.0, own, Eigen::Vector3d::Zero(), actuator, sensor);
+}
+
+std::vector<double> PlantCore::OwnMovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                              const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                              const Eigen::Ref<const Eigen::VectorXd>& p) const {
+  if (!dq.isZero(0.0)) throw std::invalid_argument(class_name_ + ": cannot start moving (q̇ ≠ 0)");
+  return OwnRestState(q, p);
 }
 
 PlantState PlantCore::state() const {

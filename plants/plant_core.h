@@ -32,6 +32,10 @@ class PlantCore : public Plant {
   StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) final;
   const Measurement& Measure() final;
   PlantState state() const final;
+  PlantState MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                         const Eigen::Ref<const Eigen::VectorXd>& dq,
+                         const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                         const Eigen::Ref<const Eigen::VectorXd>& held_command) const final;
   double time() const final { return time_; }
   int num_segments() const final { return model_.num_segments(); }
   /// None: a plant with collision geometry overrides it.
@@ -62,6 +66,11 @@ class PlantCore : public Plant {
   /// The own part at rest in curvature q with chamber pressures p (both checked).
   virtual std::vector<double> OwnRestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                            const Eigen::Ref<const Eigen::VectorXd>& p) const = 0;
+  /// The own part in curvature q moving at q̇ (both checked): OwnRestState when q̇ = 0; a plant
+  /// that cannot start moving keeps this default, which refuses q̇ ≠ 0.
+  virtual std::vector<double> OwnMovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                             const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                             const Eigen::Ref<const Eigen::VectorXd>& p) const;
   /// Restores the own part (OwnStateSize() values) of a state whose tail is `tip_force` and
   /// the rest; throws std::invalid_argument on values it cannot take. The core restores the tail
   /// afterwards, so it is unchanged when this throws.

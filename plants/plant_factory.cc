@@ -3,11 +3,11 @@
 #include <fmt/core.h>
 #include <yaml-cpp/yaml.h>
 
+#include "common/strict_reader.h"
 #include "plants/bullet_plant.h"
 #include "plants/cvode_plant.h"
 #include "plants/options.h"
 #include "plants/twin_plant.h"
-#include "common/strict_reader.h"
 
 namespace softmpc {
 namespace {
@@ -58,7 +58,8 @@ std::unique_ptr<Plant> MakePlant(const std::string& type, const ArmModel& contro
                                  const std::filesystem::path& options_file) {
   const std::string source =
       options_file.empty() ? "the in-class plant options" : options_file.string();
-  const YAML::Node options = options_file.empty() ? YAML::Node() : LoadPlantOptionsYaml(options_file);
+  const YAML::Node options =
+      options_file.empty() ? YAML::Node() : LoadPlantOptionsYaml(options_file);
   return MakePlant(type, controller_arm, options, {}, std::nullopt, source, source);
 }
 

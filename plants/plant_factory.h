@@ -19,10 +19,10 @@ class Node;
 
 namespace softmpc {
 
-/// type "cvode", "bullet" or "twin". `options` is a map as config/plants/<type>.yaml (null: the in-class
-/// defaults); `obstacles` are added to the bullet plant's own (the cvode plant has no collision
-/// geometry); `sensor_seed`, if given, replaces the options' sensor.seed before they are read.
-/// Throws ConfigError(options_source, key, why) on bad options and ConfigError(source,
+/// type "cvode", "bullet" or "twin". `options` is a map as config/plants/<type>.yaml (null: the
+/// in-class defaults); `obstacles` are added to the bullet plant's own (the cvode plant has no
+/// collision geometry); `sensor_seed`, if given, replaces the options' sensor.seed before they are
+/// read. Throws ConfigError(options_source, key, why) on bad options and ConfigError(source,
 /// "plant.type", why) on an unknown type.
 std::unique_ptr<Plant> MakePlant(const std::string& type, const ArmModel& controller_arm,
                                  const YAML::Node& options, const std::vector<Obstacle>& obstacles,

@@ -25,8 +25,8 @@ PlantState PackPlantState(const char* plant, double time_s, std::vector<double> 
 /// was written by another plant than `plant`, its time is not finite or its values are not
 /// exactly `own_size` values and the tail; the outputs may then be partly written, so callers
 /// pass copies and keep them only on success.
-Eigen::VectorXd UnpackPlantState(const std::string& who, const char* plant,
-                                 const PlantState& state, int own_size,
-                                 Eigen::Vector3d* tip_force, Actuator* actuator, Sensor* sensor);
+Eigen::VectorXd UnpackPlantState(const std::string& who, const char* plant, const PlantState& state,
+                                 int own_size, Eigen::Vector3d* tip_force, Actuator* actuator,
+                                 Sensor* sensor);
 
 }  // namespace softmpc

@@ -245,12 +245,19 @@ PlantState TwinPlant::state() const { return Join(inner_->state(), Tail()); }
 
 PlantState TwinPlant::RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                 const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const {
-  const PlantState inner = inner_->RestState(q, chamber_pressures);
+  return MovingState(q, Eigen::VectorXd::Zero(q.size()), chamber_pressures, chamber_pressures);
+}
+
+PlantState TwinPlant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                  const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                  const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                                  const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
+  const PlantState inner = inner_->MovingState(q, dq, chamber_pressures, held_command);
   ColouredNoise noise(noise_.options());
   std::vector<double> v;
   noise.AppendState(&v);
-  for (int j = 0; j < chamber_pressures.size(); ++j) v.push_back(chamber_pressures[j]);  // lead
-  for (int j = 0; j < chamber_pressures.size(); ++j) v.push_back(chamber_pressures[j]);  // command
+  for (int j = 0; j < held_command.size(); ++j) v.push_back(held_command[j]);  // lead at rest
+  for (int j = 0; j < held_command.size(); ++j) v.push_back(held_command[j]);  // command
   v.insert(v.end(), {0.0, 0.0, 0.0, 0.0});  // sample index, last sample, dropout end, sampled
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q
   v.push_back(1.0);                                      // history: (0, q)
@@ -309,7 +316,14 @@ void TwinPlant::Reset(const PlantState& initial) {
     inner_->Reset(before);
     throw;
   }
-  if (options_.disturbance.enabled) inner_->SetGeneralisedForce(noise_.value());
+  // A state made at t = 0 (RestState, MovingState) and restored at another time: its one
+  // history point is now.
+  if (history_.size() == 1 && history_[0].first < initial.time_s)
+    history_[0].first = initial.time_s;
+  if (options_.disturbance.enabled) {
+    noise_.AdvanceTo(initial.time_s);
+    inner_->SetGeneralisedForce(noise_.value());
+  }
   if (options_.measurement.enabled) Frames(held_q_);
 }
 

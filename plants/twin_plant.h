@@ -53,6 +53,10 @@ class TwinPlant final : public Plant {
   void Reset(const PlantState& initial) override;
   PlantState RestState(const Eigen::Ref<const Eigen::VectorXd>& q,
                        const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) const override;
+  PlantState MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
+                         const Eigen::Ref<const Eigen::VectorXd>& dq,
+                         const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
+                         const Eigen::Ref<const Eigen::VectorXd>& held_command) const override;
   StepStatus Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures) override;
   const Measurement& Measure() override;
   PlantState state() const override;

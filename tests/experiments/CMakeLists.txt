@@ -19,3 +19,9 @@ if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_ident
     SOURCES fuzz_test.cc
     LIBS softmpc::experiments softmpc::identification softmpc::reports fmt::fmt)
 endif()
+
+# The free-run check on the real logs, when this build has the plants and the log reader.
+if(TARGET softmpc_plants AND TARGET softmpc_identification)
+  softmpc_test(free_run_test SOURCES free_run_test.cc
+    LIBS softmpc::experiments softmpc::identification softmpc::plants softmpc::model yaml-cpp)
+endif()

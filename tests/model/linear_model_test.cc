@@ -4,10 +4,10 @@
 
 #include <cmath>
 #include <iostream>
+#include <random>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "model/dynamics.h"
-#include <unsupported/Eigen/MatrixFunctions>
-#include <random>
 #include "model/statics.h"
 #include "tests/model/test_arms.h"
 
@@ -86,6 +86,37 @@ TEST(LinearModel, ContinuousMatricesFollowTheDesignFormulas) {
   x << q, dq;
   const Eigen::VectorXd xdot = lin.Ac * x + lin.Bc * u + lin.wc;
   EXPECT_LT((xdot.tail(4) - ddq).norm(), 1e-9 * ddq.norm());
+}
+
+// Without the affine term (the lab's code) w is zero in continuous and discrete time, the rest of
+// the model is unchanged, and the prediction then misses the nonlinear acceleration by exactly
+// B⁻¹(c + g): the term it leaves out.
+TEST(LinearModel, WithoutTheAffineTermOnlyWIsZero) {
+  ArmModel model = MakeArm(2, 1);
+  ArmData data = model.MakeData();
+  LinearModelOptions off;
+  off.affine_term = false;
+  for (bool gravity : {false, true}) {
+    LinearModelOptions on_options, off_options = off;
+    on_options.linearize_gravity = off_options.linearize_gravity = gravity;
+    LinearModelWorkspace ws_on(model, on_options), ws_off(model, off_options);
+    LinearModel on, without;
+    ws_on.Allocate(&on);
+    ws_off.Allocate(&without);
+    Eigen::VectorXd q(4), dq(4);
+    q << 0.3, -0.2, 0.5, 0.1;
+    dq << 0.1, 0.2, -0.3, 0.4;
+    UpdateModel(model, data, q, dq);
+    Discretize(model, data, 0.05, ws_on, &on);
+    Discretize(model, data, 0.05, ws_off, &without);
+    ASSERT_GT(on.wc.norm(), 1.0);
+    EXPECT_EQ(without.wc.norm(), 0.0);
+    EXPECT_EQ(without.wd.norm(), 0.0);
+    EXPECT_EQ(without.Ac, on.Ac);
+    EXPECT_EQ(without.Bc, on.Bc);
+    EXPECT_LT((without.Ad - on.Ad).norm(), 1e-12 * on.Ad.norm());
+    EXPECT_LT((without.Bd - on.Bd).norm(), 1e-12 * on.Bd.norm());
+  }
 }
 
 // The pressure-state rows against formulas computed here: ṗ = (u − p)/τ, so A_c's pressure block
@@ -255,7 +286,6 @@ TEST(LinearModel, GravityLinearisationIsTheFirstOrderExpansionAtRest) {
 
 }  // namespace
 }  // namespace softmpc
-
 
 namespace softmpc {
 namespace {

@@ -309,3 +309,45 @@ TEST(TwinPlant, ListsOfTheWrongLengthAreRefusedAtTheirKey) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// A moving start (the free-run check's windows): q, q̇ and the pressures as given, the valves
+// feeling the held command until the dead time has passed, then the new one; for the cvode plant
+// and the twin (valves on) alike, against the closed-form lag.
+TEST(TwinPlant, AMovingStartHasItsVelocityPressuresAndHeldCommand) {
+  TwinPlantOptions o = PartsOff();
+  o.valve_response.enabled = true;
+  o.valve_response.overshoot.setZero();
+  o.valve_response.gain.setOnes();
+  o.disturbance.step_s = 0.001;
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant twin(nominal, o);
+  CvodePlant cvode(nominal, PartsOff().cvode);
+  const Eigen::Vector4d q(0.1, -0.1, 0.2, 0.0), dq(0.5, -0.3, 0.2, 1.0);
+  const Eigen::VectorXd p0 = Eigen::VectorXd::Constant(6, 20000);
+  const Eigen::VectorXd held = Eigen::VectorXd::Constant(6, 30000);
+  const Eigen::VectorXd next = Eigen::VectorXd::Constant(6, 5000);
+  for (Plant* plant : std::vector<Plant*>{&twin, &cvode}) {
+    plant->Reset(plant->MovingState(q, dq, p0, held));
+    const Measurement& m0 = plant->Measure();
+    EXPECT_EQ(m0.q_true, Eigen::VectorXd(q));
+    EXPECT_EQ(m0.dq_true, Eigen::VectorXd(dq));
+    EXPECT_EQ(m0.chamber_pressures, p0);
+    const double tau = plant == &twin ? 0.045 : 0, td = plant == &twin ? 0.03 : 0;
+    if (plant != &twin) continue;  // the cvode plant's valves are the arm file's, per chamber
+    for (int i = 1; i <= 60; ++i) {
+      plant->Step(0.001, next);
+      const double t = 0.001 * i;
+      // Towards `held` until the dead time, then towards `next`.
+      const double at_td = held[0] + (p0[0] - held[0]) * std::exp(-td / tau);
+      const double expected = t <= td ? held[0] + (p0[0] - held[0]) * std::exp(-t / tau)
+                                      : next[0] + (at_td - next[0]) * std::exp(-(t - td) / tau);
+      EXPECT_NEAR(plant->Measure().chamber_pressures[0], expected, 1.0) << "t = " << t;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace softmpc
