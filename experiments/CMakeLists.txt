@@ -10,8 +10,9 @@ set(experiments_sources scenario.cc scenario_paths.cc scenario_overrides.cc
     reference.cc reference_io.cc suite_config.cc run_log.cc runner.cc metrics.cc output.cc
     suite_runner.cc builtin_components.cc work_limits.cc faults.cc loop_monitor.cc)
 set(experiments_private_deps yaml-cpp fmt::fmt)
-# The real plants and controllers, when this build has them.
-foreach(lib plants controllers)
+# The real plants and controllers, and the log reader (identification: initial from_log), when
+# this build has them.
+foreach(lib plants controllers identification)
   if(TARGET softmpc_${lib})
     list(APPEND experiments_private_deps softmpc::${lib})
     string(TOUPPER ${lib} upper)

@@ -149,9 +149,30 @@ bool HasNonSpheres(const Scenario& s) {
   return false;
 }
 
-// The run's first curvature (model coordinates): q = 0 (initial: straight) or the damped
-// least-squares IK of r(0) from q = 0 (initial: at_reference).
+// initial: from_log: the log's first row, refused unless it has the arm's q and chamber sizes.
+void CheckInitialLog(const Scenario& s, const ArmModel& arm) {
+  if (s.initial_q_rad.size() == 0)
+    throw ConfigError(
+        s.source, "initial.from_log",
+        fmt::format("{}: the log was not read (not found when the scenario was)", s.initial_log));
+  if (s.initial_q_rad.size() != arm.nq())
+    throw ConfigError(s.source, "initial.from_log",
+                      fmt::format("{}: the log's q has {} entries, the arm ({}) has nq = {}",
+                                  s.initial_log, s.initial_q_rad.size(), s.arm_file, arm.nq()));
+  if (s.initial_p_pa.size() != arm.num_chambers())
+    throw ConfigError(
+        s.source, "initial.from_log",
+        fmt::format("{}: the log has {} chamber pressures, the arm ({}) {} chambers", s.initial_log,
+                    s.initial_p_pa.size(), s.arm_file, arm.num_chambers()));
+}
+
+// The run's first curvature (model coordinates): q = 0 (initial: straight), the damped
+// least-squares IK of r(0) from q = 0 (initial: at_reference) or the log's first q (from_log).
 Eigen::VectorXd InitialCurvature(const Scenario& s, const ArmModel& arm) {
+  if (s.initial == InitialState::kFromLog) {
+    CheckInitialLog(s, arm);
+    return s.initial_q_rad;
+  }
   Eigen::VectorXd q = Eigen::VectorXd::Zero(arm.nq());
   if (s.initial == InitialState::kAtReference) {
     ArmData data = arm.MakeData();
@@ -334,6 +355,9 @@ ComponentFactory DefaultComponentFactory() {
       Eigen::VectorXd u = Eigen::VectorXd::Zero(arm.nu());
       StaticPseudoPressure(arm, data, q, u);
       PseudoToChamber(arm, u, p);
+    } else if (s.initial == InitialState::kFromLog) {
+      p = s.initial_p_pa;  // at rest (q̇ = 0) with the log's first pressures, held until the
+                           // first command
     }
     c.initial = c.plant->RestState(PlantCurvature(s, arm, q), p);
     c.initial_command = p;

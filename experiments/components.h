@@ -3,7 +3,9 @@
 // estimator (default → the plants' StateEstimator; truth → ground truth q), and the controller
 // through MakeController. The initial state is rest at q = 0 (initial: straight) or rest
 // statically holding the reference's first point (initial: at_reference: damped least-squares
-// inverse kinematics, then the static chamber pressures).
+// inverse kinematics, then the static chamber pressures) or rest at a log's first q with its
+// first chamber pressures (initial: {from_log: F}; a log whose q or chambers do not have the
+// arm's sizes is a ConfigError naming initial.from_log).
 #pragma once
 
 #include <string>

@@ -1,6 +1,8 @@
 // A scenario's `reference` as data: ParseReference reads and checks the mapping (circle,
-// square, figure8, steps, hold), ReferenceToJson writes it back; Vec writes a point.
+// square, figure8, steps, hold, recorded), ReferenceToJson writes it back; Vec writes a point.
+#include <filesystem>
 #include <set>
+#include <stdexcept>
 #include <string>
 
 #include "common/json_reader.h"
@@ -14,13 +16,44 @@ namespace scenario_internal {
 
 json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-ReferenceSpec ParseReference(const JsonReader& r, const json& node, const std::string& path) {
+ReferenceSpec ParseReference(const JsonReader& r, const json& node, const std::string& path,
+                             const std::string& source, const PathResolver& resolve,
+                             bool check_files) {
   if (!node.is_object()) r.Fail(path, "expected a mapping");
   ReferenceSpec s;
   const std::string type = r.Choice(r.Require(node, path, "type"), r.Join(path, "type"),
-                                    {"circle", "square", "figure8", "steps", "hold"});
+                                    {"circle", "square", "figure8", "steps", "hold", "recorded"});
   auto key = [&](const std::string& k) { return r.Join(path, k); };
   auto req = [&](const std::string& k) -> const json& { return r.Require(node, path, k); };
+  if (type == "recorded") {
+    // The file is found like the scenario's arm file and recorded absolute; its rows are read
+    // here, once, and shared by every copy of the spec.
+    s.type = ReferenceType::kRecorded;
+    r.CheckKeys(node, path, {"type", "file", "time_column", "columns"});
+    const std::string given = r.String(req("file"), key("file"));
+    if (given.empty()) r.Fail(key("file"), "must not be empty");
+    s.time_column = r.String(req("time_column"), key("time_column"));
+    if (s.time_column.empty()) r.Fail(key("time_column"), "must not be empty");
+    const json& cols = req("columns");
+    if (!cols.is_array() || cols.size() != 3)
+      r.Fail(key("columns"), "expected three column names [x, y, z]");
+    for (std::size_t i = 0; i < cols.size(); ++i) {
+      s.columns.push_back(r.String(cols[i], r.Index(key("columns"), i)));
+      if (s.columns.back().empty()) r.Fail(r.Index(key("columns"), i), "must not be empty");
+    }
+    s.file = ResolvePath(given, source, resolve);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(s.file, ec)) {
+      if (check_files) r.Fail(key("file"), NotFound("reference file", given, source));
+      return s;  // no rows: a report reading the metadata of a run whose file is gone
+    }
+    try {
+      s.table = ReadRecordedReference(s.file, s.time_column, s.columns);
+    } catch (const std::runtime_error& e) {
+      r.Fail(key("file"), e.what());
+    }
+    return s;
+  }
   auto common_path_keys = [&]() {
     s.centre_m = r.Vector3(req("centre_m"), key("centre_m"));
     s.period_s = r.Positive(req("period_s"), key("period_s"));
@@ -71,6 +104,12 @@ ReferenceSpec ParseReference(const JsonReader& r, const json& node, const std::s
 
 json ReferenceToJson(const ReferenceSpec& s) {
   json j{{"type", ReferenceTypeName(s.type)}};
+  if (s.type == ReferenceType::kRecorded) {  // no start_s or clockwise: the file has the times
+    j["file"] = s.file;
+    j["time_column"] = s.time_column;
+    j["columns"] = s.columns;
+    return j;
+  }
   // The closed paths share their centre, period and turns.
   auto closed_path = [&]() {
     j["centre_m"] = Vec(s.centre_m);
@@ -102,6 +141,8 @@ json ReferenceToJson(const ReferenceSpec& s) {
     case ReferenceType::kHold:
       j["point"] = Vec(s.point);
       break;
+    case ReferenceType::kRecorded:
+      break;  // written above
   }
   j["clockwise"] = s.clockwise;
   j["start_s"] = s.start_s;

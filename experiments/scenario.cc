@@ -13,6 +13,9 @@
 #include "common/json_reader.h"
 #include "experiments/output.h"
 #include "experiments/scenario_internal.h"
+#if SOFTMPC_HAVE_IDENTIFICATION
+#include "identification/log.h"
+#endif
 
 namespace softmpc {
 
@@ -177,6 +180,25 @@ void CheckPhysicalBounds(const JsonReader& r, const Scenario& s) {
     case ReferenceType::kHold:
       vec(ref.point, "reference.point");
       break;
+    case ReferenceType::kRecorded:
+      if (ref.table) {
+        for (std::size_t i = 0; i < ref.table->time_s.size(); ++i) {
+          for (int c = 0; c < 3; ++c) {
+            if (std::abs(ref.table->points_m[i][c]) > kMaxDistance_m)
+              r.Fail("reference.file",
+                     fmt::format("{}: row {}: column '{}': implausible: {} m (at most {} m in "
+                                 "magnitude)",
+                                 ref.file, i + 1, ref.columns[c], ref.table->points_m[i][c],
+                                 kMaxDistance_m));
+          }
+          if (std::abs(ref.table->time_s[i]) > kMaxTime_s)
+            r.Fail("reference.file",
+                   fmt::format("{}: row {}: column '{}': implausible: {} s (at most {} s in "
+                               "magnitude)",
+                               ref.file, i + 1, ref.time_column, ref.table->time_s[i], kMaxTime_s));
+        }
+      }
+      break;
   }
   at_most(ref.start_s, kMaxTime_s, "reference.start_s", "s");
   for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
@@ -270,6 +292,37 @@ json FaultsToJson(const std::vector<FaultSpec>& faults) {
   return a;
 }
 
+// initial: {from_log: F}: the log found like the arm file, its first row read through
+// identification's ReadLog (lab or softmpc format, converted to SI and our θy sign).
+void ParseInitialFromLog(const JsonReader& r, const json& node, const std::string& source,
+                         const PathResolver& resolve, bool check_files, Scenario* s) {
+  r.CheckKeys(node, "initial", {"from_log"});
+  const std::string given = r.String(r.Require(node, "initial", "from_log"), "initial.from_log");
+  if (given.empty()) r.Fail("initial.from_log", "must not be empty");
+  s->initial = InitialState::kFromLog;
+  s->initial_log = ResolvePath(given, source, resolve);
+  std::error_code ec;
+  if (!fs::is_regular_file(s->initial_log, ec)) {
+    if (check_files) r.Fail("initial.from_log", NotFound("log", given, source));
+    return;
+  }
+#if SOFTMPC_HAVE_IDENTIFICATION
+  TimeSeriesLog log;
+  try {
+    log = ReadLog(s->initial_log);
+  } catch (const std::exception& e) {
+    r.Fail("initial.from_log", e.what());
+  }
+  if (!log.has_q())
+    r.Fail("initial.from_log",
+           fmt::format("{}: the log has no curvature (q) columns to start from", s->initial_log));
+  s->initial_q_rad = log.q.row(0).transpose();
+  s->initial_p_pa = (log.has_p_meas() ? log.p_meas : log.p_cmd).row(0).transpose();
+#else
+  r.Fail("initial.from_log", "this build of softmpc has no log reader (identification/)");
+#endif
+}
+
 }  // namespace
 
 Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
@@ -314,7 +367,8 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
                                        s.plant_step_s, s.control_period_s()));
   }
 
-  s.reference = ParseReference(r, r.Require(doc, "", "reference"), "reference");
+  s.reference =
+      ParseReference(r, r.Require(doc, "", "reference"), "reference", source, resolve, check_files);
 
   if (r.Has(doc, "obstacles")) {
     const json& obs = doc.at("obstacles");
@@ -366,8 +420,13 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     }
   }
   if (r.Has(doc, "initial")) {
-    const std::string i = r.Choice(doc.at("initial"), "initial", {"at_reference", "straight"});
-    s.initial = i == "straight" ? InitialState::kStraight : InitialState::kAtReference;
+    const json& init = doc.at("initial");
+    if (init.is_object()) {
+      ParseInitialFromLog(r, init, source, resolve, check_files, &s);
+    } else {
+      const std::string i = r.Choice(init, "initial", {"at_reference", "straight"});
+      s.initial = i == "straight" ? InitialState::kStraight : InitialState::kAtReference;
+    }
   }
   if (r.Has(doc, "metrics")) {
     const json& m = doc.at("metrics");
@@ -442,7 +501,9 @@ json ScenarioToJson(const Scenario& s) {
          {"settle_s", s.settle_s},
          {"seed", s.seed},
          {"delay", delay},
-         {"initial", s.initial == InitialState::kStraight ? "straight" : "at_reference"},
+         {"initial", s.initial == InitialState::kFromLog    ? json{{"from_log", s.initial_log}}
+                     : s.initial == InitialState::kStraight ? json("straight")
+                                                            : json("at_reference")},
          {"metrics", {{"skip_s", s.metrics_skip_s}, {"max_lag_s", s.metrics_max_lag_s}}}};
   if (!s.faults.empty()) j["faults"] = FaultsToJson(s.faults);  // absent: the old documents
   const LoopMonitorOptions& m = s.monitor;
@@ -462,6 +523,12 @@ std::string ScenarioHash(const Scenario& scenario) {
   std::error_code ec;
   if (fs::is_regular_file(scenario.arm_file, ec))
     j["arm"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.arm_file)));
+  const ReferenceSpec& ref = scenario.reference;
+  if (ref.type == ReferenceType::kRecorded && fs::is_regular_file(ref.file, ec))
+    j["reference"]["file"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(ref.file)));
+  if (scenario.initial == InitialState::kFromLog && fs::is_regular_file(scenario.initial_log, ec))
+    j["initial"]["from_log"] =
+        fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.initial_log)));
   return fmt::format("{:016x}", Fnv1a(j.dump()));
 }
 

@@ -19,7 +19,7 @@
 //     rate_hz: 15                 # control rate (sample and hold)
 //     options: {...}              # optional, forwarded to the controller factory
 //   reference:
-//     type: circle                # circle | square | figure8 | steps | hold
+//     type: circle                # circle | square | figure8 | steps | hold | recorded
 //     centre_m: [0, 0, -0.26]     # circle, square, figure8
 //     radius_m: 0.10              # circle          side_m: square
 //     width_m / height_m          # figure8
@@ -29,6 +29,12 @@
 //     start_s: 0                  # optional: hold the start point until then
 //     points: [[x,y,z], ...]  hold_s: 3     # steps
 //     point: [x, y, z]                      # hold
+//     file: log.csv               # recorded (only these four keys): a CSV with a header line;
+//     time_column: timestamp      #   the times (s) and the x, y, z (m, world frame) columns,
+//     columns: [x_ref, y_ref, z_ref]  # all three keys required; linear between rows, the
+//                                 #   first row held before its time (the run starts at t = 0
+//                                 #   whatever the file's first time), the last after; the
+//                                 #   reference's end time is the last row's time
 //   obstacles:                    # optional; shape: sphere (the default) | box | cylinder |
 //                                 # plate_with_hole (model/obstacle.h), world frame, m
 //     - {centre_m: [x, y, z], radius_m: 0.02}                         # a sphere
@@ -41,7 +47,12 @@
 //   seed: 1                       # optional, default 0
 //   delay: {model: none}          # optional: none | fixed (with fixed_s) | measured
 //   initial: at_reference         # optional: at_reference (rest, statically holding r(0)) |
-//                                 # straight (rest, q = 0, p = 0)
+//                                 # straight (rest, q = 0, p = 0) |
+//                                 # {from_log: F.csv}: rest at the log's first q with its first
+//                                 # row's chamber pressures (measured, else commanded): a lab
+//                                 # MPC_logger file or a softmpc log.csv (identification's
+//                                 # ReadLog: lab θy sign and mbar converted); its q must have
+//                                 # the arm's size
 //   metrics: {skip_s: 0, max_lag_s: 2}      # optional: samples before skip_s are ignored
 //   faults: [{type: nan_frames, start_s: 2, duration_s: 0.1}, ...]  # optional (faults.h)
 //   monitor: {outlier_gate_m: 0.02, outlier_filter_s: 0.5,     # optional: the loop's checks
@@ -70,8 +81,8 @@
 //       controller.rate_hz: [10, 15, 30]            # `values`, applied after the suite's
 //       controller.options.horizon: [5, 7, 14]      # controller/plant entries
 //
-// Paths (arm, scenarios) are tried as given, then relative to the file that names them, then
-// through the resource resolver (the app's installed config/).
+// Paths (arm, scenarios, reference.file, initial.from_log) are tried as given, then relative to the
+// file that names them, then through the resource resolver (the app's installed config/).
 #pragma once
 
 #include <Eigen/Core>
@@ -117,7 +128,7 @@ struct DelaySpec {
   double fixed_s = 0;  ///< with kFixed
 };
 
-enum class InitialState { kAtReference, kStraight };
+enum class InitialState { kAtReference, kStraight, kFromLog };
 
 /// Hard bounds of one run (not lifted by --allow-large; the work limits of
 /// config/limits.yaml are far below them).
@@ -140,6 +151,11 @@ struct Scenario {
   std::uint64_t seed = 0;
   DelaySpec delay;
   InitialState initial = InitialState::kAtReference;
+  /// initial: {from_log: F}: the log (absolute path once found), its first row's q (our
+  /// convention, rad) and chamber pressures (measured if logged, else commanded; Pa). q and p
+  /// are empty when the log was not read (a report reading old metadata without the file).
+  std::string initial_log;
+  Eigen::VectorXd initial_q_rad, initial_p_pa;
   double metrics_skip_s = 0;
   double metrics_max_lag_s = 2;
   std::vector<FaultSpec> faults;  ///< injected faults (faults.h); empty: none
@@ -239,9 +255,10 @@ std::string SweepLabel(const std::string& name, double value);
 /// '.' (no "..", no "/", no hidden or .tmp- names).
 bool IsValidRunId(const std::string& id);
 
-/// Hash (16 hex digits, FNV-1a 64) of the fully resolved scenario: ScenarioToJson with the arm
-/// file's path replaced by its content, so the same scenario named by another path hashes the
-/// same and an edited arm file or scenario does not.
+/// Hash (16 hex digits, FNV-1a 64) of the fully resolved scenario: ScenarioToJson with the
+/// paths of the files it reads (arm, recorded reference, initial log) replaced by their content,
+/// so the same scenario named by another path hashes the same and an edited file or scenario
+/// does not.
 std::string ScenarioHash(const Scenario& scenario);
 
 /// A single scenario as a one-run suite.

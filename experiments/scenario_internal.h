@@ -24,8 +24,11 @@ std::string NotFound(const std::string& what, const std::string& path,
 
 // reference_io.cc
 nlohmann::json Vec(const Eigen::Vector3d& v);
+// `source` is the scenario file: a recorded reference's file is found from it (ResolvePath);
+// with check_files false a missing file leaves the spec without rows instead of failing.
 ReferenceSpec ParseReference(const JsonReader& r, const nlohmann::json& node,
-                             const std::string& path);
+                             const std::string& path, const std::string& source,
+                             const PathResolver& resolve, bool check_files);
 nlohmann::json ReferenceToJson(const ReferenceSpec& s);
 
 // scenario.cc

@@ -19,3 +19,10 @@ if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_ident
     SOURCES fuzz_test.cc
     LIBS softmpc::experiments softmpc::identification softmpc::reports fmt::fmt)
 endif()
+
+# Recorded references and runs started from a log, through the runner with the real components.
+if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification)
+  softmpc_test(experiments_recorded_test
+    SOURCES recorded_reference_test.cc
+    LIBS softmpc::experiments softmpc::identification nlohmann_json::nlohmann_json fmt::fmt)
+endif()

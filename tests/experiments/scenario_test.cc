@@ -77,6 +77,14 @@ void ExpectSameScenario(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(ra.points, rb.points);
   EXPECT_EQ(ra.hold_s, rb.hold_s);
   EXPECT_EQ(ra.point, rb.point);
+  EXPECT_EQ(ra.file, rb.file);
+  EXPECT_EQ(ra.time_column, rb.time_column);
+  EXPECT_EQ(ra.columns, rb.columns);
+  ASSERT_EQ(!ra.table, !rb.table);
+  if (ra.table) {
+    EXPECT_EQ(ra.table->time_s, rb.table->time_s);
+    EXPECT_EQ(ra.table->points_m, rb.table->points_m);
+  }
   ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
   for (std::size_t i = 0; i < a.obstacles.size(); ++i) {
     EXPECT_EQ(a.obstacles[i].center, b.obstacles[i].center);
@@ -92,6 +100,9 @@ void ExpectSameScenario(const Scenario& a, const Scenario& b) {
   EXPECT_EQ(a.delay.model, b.delay.model);
   EXPECT_EQ(a.delay.fixed_s, b.delay.fixed_s);
   EXPECT_EQ(a.initial, b.initial);
+  EXPECT_EQ(a.initial_log, b.initial_log);
+  EXPECT_EQ(a.initial_q_rad, b.initial_q_rad);
+  EXPECT_EQ(a.initial_p_pa, b.initial_p_pa);
   EXPECT_EQ(a.metrics_skip_s, b.metrics_skip_s);
   EXPECT_EQ(a.metrics_max_lag_s, b.metrics_max_lag_s);
   ASSERT_EQ(a.faults.size(), b.faults.size());
@@ -113,7 +124,7 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
   for (const auto& e :
        std::filesystem::directory_iterator(testing::SourceDir() + "/config/scenarios"))
     if (e.path().extension() == ".yaml") files.push_back(e.path().string());
-  int with_faults = 0, with_obstacles = 0, with_solids = 0;
+  int with_faults = 0, with_obstacles = 0, with_solids = 0, recorded = 0;
   for (const auto& f : files) {
     SCOPED_TRACE(f);
     const Scenario s = LoadScenario(f, SourceResolver());
@@ -122,7 +133,9 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
     with_faults += !s.faults.empty();
     with_obstacles += !s.obstacles.empty();
     for (const auto& o : s.obstacles) with_solids += o.shape != Obstacle::Shape::kSphere;
+    recorded += s.reference.type == ReferenceType::kRecorded && s.initial == InitialState::kFromLog;
   }
+  EXPECT_GE(recorded, 1);  // replay_mpc6
   EXPECT_GE(with_faults, 1);
   EXPECT_GE(with_obstacles, 1);
   EXPECT_GE(with_solids, 1);  // the narrow hole's plate
