@@ -25,3 +25,10 @@ if(TARGET softmpc_plants AND TARGET softmpc_identification)
   softmpc_test(free_run_test SOURCES free_run_test.cc
     LIBS softmpc::experiments softmpc::identification softmpc::plants softmpc::model yaml-cpp)
 endif()
+
+# Recorded references and runs started from a log, through the runner with the real components.
+if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification)
+  softmpc_test(experiments_recorded_test
+    SOURCES recorded_reference_test.cc
+    LIBS softmpc::experiments softmpc::identification nlohmann_json::nlohmann_json fmt::fmt)
+endif()
