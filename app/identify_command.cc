@@ -1,10 +1,13 @@
 // `softmpc identify`: fit valve dynamics (--fit pressure) or arm dynamics (--fit dynamics) to
 // logs, write the identified arm YAML and print a report (parameters with std devs, fit RMSE,
-// held-out prediction error of identified vs nominal).
+// held-out prediction error of identified vs nominal); or fit the twin plant's parts (--fit twin:
+// valve response, measurement, disturbance; identification/twin_fit.h) and write its YAML.
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -15,6 +18,7 @@
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
 #include "identification/simulation.h"
+#include "identification/twin_fit.h"
 #include "model/arm_model.h"
 
 namespace softmpc::app {
@@ -26,6 +30,7 @@ struct IdentifyArgs {
   std::string fit;
   std::string out;
   std::string holdout = "none";
+  std::string valve_log;
   bool directions = false;
   bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
   ArmFitOptions arm_fit;
@@ -182,10 +187,103 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   return 0;
 }
 
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
+}
+
+// --fit twin: the three parts of config/plants/twin.yaml from the valve log and the fit logs.
+int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
+  namespace fs = std::filesystem;
+  if (args.holdout != "none") throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+  if (args.valve_log.empty())
+    throw std::invalid_argument("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
+  if (!args.validate.empty())
+    throw std::invalid_argument("identify: --fit twin has no --validate (it fits on --log only)");
+  const std::vector<TimeSeriesLog> valve_logs = ReadLogs({args.valve_log}, arm);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm);
+  const ArmModel model = ArmModel::FromParams(arm, args.arm);
+  fmt::print("twin fit: arm {}, valve log {}, {} closed-loop log(s)\n\n", args.arm, args.valve_log,
+             logs.size());
+
+  // (a) valves.
+  TwinValveFitOptions vo;
+  vo.huber_delta_pa = args.pressure_fit.huber_delta_pa;
+  vo.max_dead_time_s = args.pressure_fit.max_dead_time_s;
+  const TwinValveFit valves = FitTwinValves(valve_logs, arm.p_max_pa, vo);
+  fmt::print("valve_response: lead k, tau_o -> dead time -> lag tau (Ceres, Huber {:.0f} Pa); RMS "
+             "over {:g} s after each rise / fall and over all samples, first-order-plus-dead-time "
+             "fit (pressure_fit) -> twin model\n{}\n",
+             vo.huber_delta_pa, vo.transient_s, valves.Report());
+
+  // (b) measurement.
+  SmoothingOptions narrow;
+  narrow.half_window_s = 0.0;  // the narrowest: min_half_samples each side
+  const QNoiseEstimate noise = EstimateQNoise(logs, narrow, args.arm_fit.max_gap_s);
+  const DropoutEstimate drops = EstimateDropouts(logs);
+  PredictionOptions po = args.prediction;
+  po.horizon_s = 0.5;
+  const LatencyCurve lat = FitLatency(model, logs, po);
+  fmt::print("measurement:\n  q noise (residual about a {}-point cubic smooth, / sqrt({:.3f}) for "
+             "the smoother, {} samples): raw RMS {} rad -> sigma {} rad\n",
+             2 * narrow.min_half_samples + 1, noise.variance_factor, noise.samples,
+             fmt::format("{:.5f}", fmt::join(noise.raw_rms_rad, ", ")),
+             fmt::format("{:.5f}", fmt::join(noise.sigma_rad, ", ")));
+  fmt::print("  dropouts: {}: rate {:.4f} Hz, mean {:.3f} s\n", drops.basis, drops.rate_hz,
+             drops.mean_s);
+  fmt::print("  latency: 0.5 s open-loop prediction RMSE of the identified arm vs L:\n");
+  for (size_t i = 0; i < lat.latency_s.size(); ++i)
+    fmt::print("    L {:.2f} s  {:.5f} rad\n", lat.latency_s[i], lat.rmse_rad[i]);
+  fmt::print("  minimum at L = {:.2f} s ({:.5f} rad; the curve varies by {:.1f} %; each log's own "
+             "minimum: {} s){}\n\n",
+             lat.best_s, lat.best_rmse_rad, 100 * lat.relative_range,
+             fmt::format("{:.2f}", fmt::join(lat.per_log_best_s, ", ")),
+             lat.flat ? ": FLAT within noise, the minimum is not a reliable latency" : "");
+
+  // (c) disturbance.
+  DisturbanceFitOptions dop;
+  dop.smoothing = args.arm_fit.smoothing;
+  dop.max_gap_s = args.arm_fit.max_gap_s;
+  const DisturbanceFit dist = FitDisturbance(model, logs, noise.sigma_rad, dop);
+  fmt::print("disturbance: coloured generalised force fitted to the identified arm's open-loop "
+             "prediction error\n{}\n", dist.Report());
+
+  TwinParams tp;
+  std::error_code ec;
+  const fs::path out_dir = fs::absolute(fs::path(args.out)).parent_path();
+  fs::path rel = fs::relative(fs::absolute(ResolveResource(args.arm)), out_dir, ec);
+  tp.arm_file = ec || rel.empty() ? fs::absolute(ResolveResource(args.arm)).string() : rel.string();
+  tp.disturbance_std_nm = dist.std_nm;
+  tp.disturbance_correlation_time_s = dist.correlation_time_s;
+  tp.disturbance_step_s = dop.step_s;
+  for (size_t c = 0; c < valves.chambers.size(); ++c) {
+    ValveResponse v;
+    v.tau_s = arm.valves[c].tau_s;
+    v.dead_time_s = arm.valves[c].dead_time_s;
+    v.saturation_pa = arm.p_max_pa;
+    if (valves.chambers[c].excited && valves.chambers[c].converged) v = valves.chambers[c].valve;
+    tp.valves.push_back(v);
+  }
+  tp.q_noise_rad = noise.sigma_rad;
+  tp.latency_s = lat.best_s;
+  tp.dropout_rate_hz = drops.rate_hz;
+  tp.dropout_mean_s = drops.mean_s;
+  const std::string provenance = fmt::format(
+      "Fitted by `softmpc identify --fit twin --arm {} --valve-log {} --log {}`.", args.arm,
+      args.valve_log, Join(args.logs));
+  std::ofstream f(args.out);
+  f << TwinYaml(tp, provenance);
+  if (!f) throw std::runtime_error("identify: could not write " + args.out);
+  fmt::print("wrote {}\n", args.out);
+  return 0;
+}
+
 int RunIdentify(const IdentifyArgs& args) {
   const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
   CheckOutput(args.out);
   if (args.fit == "pressure") return RunPressure(args, nominal);
+  if (args.fit == "twin") return RunTwin(args, nominal);
   return RunDynamics(args, nominal);
 }
 
@@ -198,9 +296,13 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--log", args->logs,
                   "Log CSV to fit (softmpc run log, lab valve_step_log or MPC_logger); repeatable")
       ->required();
-  sub->add_option("--fit", args->fit, "What to fit: pressure (valves) or dynamics (k, d, a)")
+  sub->add_option("--fit", args->fit,
+                  "What to fit: pressure (valves), dynamics (k, d, a) or twin (the twin plant's "
+                  "valve response, measurement and disturbance; --out is a plant YAML)")
       ->required()
-      ->check(CLI::IsMember({"pressure", "dynamics"}));
+      ->check(CLI::IsMember({"pressure", "dynamics", "twin"}));
+  sub->add_option("--valve-log", args->valve_log,
+                  "twin: the valve step log (data/sopra/valve_step_log.csv)");
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
   sub->add_option("--validate", args->validate,
                   "Held-out log(s) to compare identified vs nominal (not a --log file)");

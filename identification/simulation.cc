@@ -46,7 +46,7 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
                  const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
                  const Eigen::Ref<const Eigen::VectorXd>& q0,
                  const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
-                 Eigen::MatrixXd* q_out, Eigen::MatrixXd* dq_out) {
+                 Eigen::MatrixXd* q_out, Eigen::MatrixXd* dq_out, const GeneralisedForce& force) {
   const int nq = model.nq();
   const int n = end - begin;
   q_out->resize(n, nq);
@@ -55,13 +55,19 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
   Eigen::VectorXd k1q(nq), k1v(nq), k2q(nq), k2v(nq), k3q(nq), k3v(nq), k4q(nq), k4v(nq),
       qs(nq), vs(nq);
   const Eigen::VectorXd none;
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(force ? nq : 0);
   auto accel = [&](double t, const Eigen::VectorXd& qq, const Eigen::VectorXd& vv,
                    Eigen::VectorXd& a, int k) {
     const double w = (t - time[k]) / (time[k + 1] - time[k]);
     p = (1 - w) * pressures.row(k).transpose() + w * pressures.row(k + 1).transpose();
     ChamberToPseudo(model, p, u);
     Dynamics(model, data, qq, vv);
-    ForwardDynamics(model, data, qq, vv, u, none, a);
+    if (force) {
+      force(t, &d);
+      ForwardDynamics(model, data, qq, vv, u, d, a);
+    } else {
+      ForwardDynamics(model, data, qq, vv, u, none, a);
+    }
   };
   q_out->row(0) = q.transpose();
   dq_out->row(0) = dq.transpose();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,15 +25,20 @@ struct SimulationOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// Integrates B q̈ + c + g + K q + D q̇ = A_p p (ForwardDynamics, classic RK4) from (q0, dq0) at
-/// time[begin] over the samples [begin, end), the chamber pressures linearly interpolated
-/// between samples. Writes q and q̇ at each sample ((end − begin)×nq). Returns false if the
-/// state became non-finite.
+/// A generalised force d(t) (N m per curvature coordinate) added to the arm's dynamics. Called at
+/// every RK4 stage with non-decreasing t (so a process that only moves forward, such as
+/// common/coloured_noise.h, can serve it); writes d (size nq).
+using GeneralisedForce = std::function<void(double t, Eigen::VectorXd* d)>;
+
+/// Integrates B q̈ + c + g + K q + D q̇ = A_p p + d (ForwardDynamics, classic RK4) from (q0, dq0)
+/// at time[begin] over the samples [begin, end), the chamber pressures linearly interpolated
+/// between samples, d = force(t) if a force is given, else 0. Writes q and q̇ at each sample
+/// ((end − begin)×nq). Returns false if the state became non-finite.
 bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& time,
                  const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
                  const Eigen::Ref<const Eigen::VectorXd>& q0,
                  const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
-                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq);
+                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq, const GeneralisedForce& force = {});
 
 struct PredictionOptions {
   double horizon_s = 0.5;     ///< length of each open-loop prediction
