@@ -671,7 +671,10 @@ namespace {
 
 std::string List(const Eigen::VectorXd& v) {
   std::string s = "[";
-  for (int i = 0; i < v.size(); ++i) s += fmt::format("{}{:.4g}", i ? ", " : "", v[i]);
+  for (int i = 0; i < v.size(); ++i)
+    s += v[i] == std::round(v[i]) && std::abs(v[i]) < 1e9
+             ? fmt::format("{}{:.0f}", i ? ", " : "", v[i])
+             : fmt::format("{}{:.4g}", i ? ", " : "", v[i]);
   return s + "]";
 }
 

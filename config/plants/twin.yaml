@@ -4,26 +4,27 @@
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
 # Regenerate the fitted numbers with `softmpc identify --fit twin` (identification/README.md).
 # SI units: m, rad, s, Pa, N m.
+# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
-  std_nm: [0.0, 0.0, 0.0, 0.0]                 # stationary standard deviation (N m)
-  correlation_time_s: [0.1, 0.1, 0.1, 0.1]     # correlation time (s)
+  std_nm: [0.01223, 0.01226, 0.005785, 0.007418]                 # stationary standard deviation (N m)
+  correlation_time_s: [5, 4.437, 5, 0.2]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
 valve_response:               # the valves as the valve log shows them, per chamber (base first)
   enabled: true
-  tau_s: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05]        # first-order lag (s)
-  dead_time_s: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05]  # dead time (s)
-  overshoot: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]          # lead k: a step's command is delivered as
-  overshoot_time_s: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05]  # c (1 + k e^(-t/tau_o)) before the lag
-  gain: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]               # static gain
+  tau_s: [0.05116, 0.07571, 0.04875, 0.0573, 0.04329, 0.05458]        # first-order lag (s)
+  dead_time_s: [0.04993, 0.04055, 0.04164, 0.05576, 0.0469, 0.05533]  # dead time (s)
+  overshoot: [1.252, 3, 3, 3, 1.22, 3]          # lead k: a step's command is delivered as
+  overshoot_time_s: [0.002217, 0.01697, 0.002, 0.007055, 0.002151, 0.00437]  # c (1 + k e^(-t/tau_o)) before the lag
+  gain: [0.962, 0.9714, 0.9724, 0.9667, 0.9758, 0.9673]               # static gain
   saturation_pa: [65000, 65000, 65000, 65000, 65000, 65000]  # highest pressure delivered (Pa)
 measurement:                  # curvature as the lab's motion capture gave it
   enabled: true
-  q_noise_rad: [0.0, 0.0, 0.0, 0.0]   # white noise on each measured curvature coordinate (rad)
-  latency_s: 0.0                      # age of a measurement when it is delivered (s)
-  dropout_rate_hz: 0.0                # dropouts start as a Poisson process (1/s) ...
-  dropout_mean_s: 0.0                 # ... and last exponentially distributed times (s): the last
+  q_noise_rad: [0.01002, 0.008461, 0.01622, 0.02268]   # white noise on each measured curvature coordinate (rad)
+  latency_s: 0                      # age of a measurement when it is delivered (s)
+  dropout_rate_hz: 0.03056                # dropouts start as a Poisson process (1/s) ...
+  dropout_mean_s: 0.2875                 # ... and last exponentially distributed times (s): the last
                                       # frame is held meanwhile

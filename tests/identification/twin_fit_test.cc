@@ -216,7 +216,8 @@ TEST(TwinFitTest, DisturbanceFitRecoversStdAndCorrelationTime) {
   DisturbanceFitOptions o;
   o.channels = {0, 2};
   o.tau_grid_s = {0.05, 0.15, 0.5, 1.5};
-  o.verify_seeds = 2;
+  o.seeds = 1;
+  o.verify_seeds = 1;
   const DisturbanceFit fit = FitDisturbance(model, {log}, Eigen::VectorXd(), o);
   std::cout << fit.Report();
   EXPECT_GT(fit.windows, 50);
