@@ -31,7 +31,7 @@
 //     point: [x, y, z]                      # hold
 //     file: log.csv               # recorded (only these four keys): a CSV with a header line;
 //     time_column: timestamp      #   the times (s) and the x, y, z (m, world frame) columns,
-//     columns: [x_ref, y_ref, z_ref]  # all three keys required; linear between rows, the
+//     columns: [x_ref, y_ref, z_ref]  # file, time_column, columns required; linear between rows, the
 //                                 #   first row held before its time (the run starts at t = 0
 //                                 #   whatever the file's first time), the last after; the
 //                                 #   reference's end time is the last row's time
