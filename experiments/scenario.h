@@ -29,10 +29,10 @@
 //     start_s: 0                  # optional: hold the start point until then
 //     points: [[x,y,z], ...]  hold_s: 3     # steps
 //     point: [x, y, z]                      # hold
-//     file: log.csv               # recorded (only these four keys): a CSV with a header line;
-//     time_column: timestamp      #   the times (s) and the x, y, z (m, world frame) columns,
-//     columns: [x_ref, y_ref, z_ref]  # file, time_column, columns required; linear between rows, the
-//                                 #   first row held before its time (the run starts at t = 0
+//     file: log.csv               # recorded (only type and these three keys, all required):
+//     time_column: timestamp      #   a CSV with a header line; its times (s) and x, y, z (m,
+//     columns: [x_ref, y_ref, z_ref]  # world frame) columns; linear between rows, the first
+//                                 #   row held before its time (the run starts at t = 0
 //                                 #   whatever the file's first time), the last after; the
 //                                 #   reference's end time is the last row's time
 //   obstacles:                    # optional; shape: sphere (the default) | box | cylinder |
