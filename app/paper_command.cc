@@ -16,6 +16,7 @@
 #include "experiments/output.h"
 #include "reports/html.h"
 #include "reports/paper.h"
+#include "reports/sim_to_real.h"
 #include "reports/workflow.h"
 
 namespace softmpc::app {
@@ -119,6 +120,11 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
           std::string table = FormatSummaryMarkdown(runs);
           table = table.substr(table.find("\n## "));  // drop the document title
           const std::string numbers = FigureNumbers(f.name, runs);
+          if (f.name == "sim_to_real" && o.report_options.plots) {
+            std::string why;
+            if (!WriteSimToRealPlots(out / f.name, runs, o.report_options.plot.gnuplot, &why))
+              fmt::print(stderr, "softmpc: sim_to_real plots not written: {}\n", why);
+          }
           const std::string section = fmt::format(
               "\n# Figure: {} ({})\n{}\n### Claims\n\n{}{}", f.name, f.description, table,
               FormatClaims(claims), numbers.empty() ? "" : "\n### Numbers\n" + numbers);

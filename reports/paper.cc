@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 
@@ -10,6 +11,7 @@
 #include "controllers/reachability.h"
 #include "experiments/reference.h"
 #include "plants/mismatch.h"
+#include "reports/sim_to_real.h"
 #include "plants/options.h"
 #include "reports/sweep_plot.h"
 
@@ -37,6 +39,9 @@ const std::vector<PaperFigure>& PaperFigures() {
        "circle RMSE against the control rate at a fixed 0.5 s preview"},
       {"horizon", "config/suites/sweep_horizon.yaml",
        "circle RMSE and solve time against the horizon at 15 Hz"},
+      {"sim_to_real", "config/suites/paper_sim_to_real.yaml",
+       "the lab's real runs held out of the twin's fit, replayed on the twin by the paper's MPC as "
+       "the lab ran it"},
       {"underactuated", "config/suites/paper_underactuated.yaml",
        "an arm of 2 PCC sections per segment (8 coordinates, 6 chambers): its own model vs the "
        "one-section model"},
@@ -403,6 +408,39 @@ void NarrowHoleClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
 
 }  // namespace
 
+// sim_to_real: per replayed log, the twin's median RMS within ±tolerance of the real run's and
+// the real error inside its seeds' spread most of the time; every other plant (the twin without
+// its parts) fails the first, or the claim is too loose to mean anything.
+void SimToRealClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                     std::vector<ClaimCheck>* out) {
+  for (const SimToRealRow& r : SimToRealRows(runs)) {
+    const std::string log = std::filesystem::path(r.real.file).filename().string();
+    const double off = std::abs(r.median_rmse_m / r.real.rmse_m - 1);
+    const bool twin = r.plant == o.sim_to_real_plant;
+    ClaimCheck c{"sim_to_real", r.plant,
+                 fmt::format("{}: median RMS over {} seeds {:.1f} mm against the real run's "
+                             "{:.1f} mm; |ratio - 1| {} {:g}{}",
+                             log, r.rmse_m.size(), 1e3 * r.median_rmse_m, 1e3 * r.real.rmse_m,
+                             twin ? "<=" : ">", o.sim_to_real_tolerance,
+                             twin ? "" : " (a twin without its parts must fail the claim)")};
+    c.value = off;
+    c.limit = o.sim_to_real_tolerance;
+    c.applicable = std::isfinite(off);
+    c.pass = c.applicable && (twin ? off <= c.limit : off > c.limit);
+    out->push_back(c);
+    if (!twin) continue;
+    ClaimCheck in{"sim_to_real", r.plant,
+                  fmt::format("{}: the real error inside the {} seeds' spread at least {:g} of "
+                              "the time ({} samples)",
+                              log, r.rmse_m.size(), o.sim_to_real_inside, r.samples)};
+    in.value = r.inside_fraction;
+    in.limit = o.sim_to_real_inside;
+    in.applicable = std::isfinite(r.inside_fraction);
+    in.pass = in.applicable && in.value >= in.limit;
+    out->push_back(in);
+  }
+}
+
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
                                     const ClaimOptions& o) {
   std::vector<ClaimCheck> out;
@@ -416,6 +454,10 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     if (c != o.baseline && c.find(o.mpc_marker) != std::string::npos) add(mpcs, c);
   }
   if (figure == "robustness") RobustnessClaims(runs, o, &out);
+  if (figure == "sim_to_real") {
+    SimToRealClaims(runs, o, &out);
+    return out;
+  }
   if (figure == "lap_time" || figure == "rate" || figure == "horizon")
     SweepClaims(figure, runs, o, &out);
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
@@ -495,6 +537,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
 std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
                           const ClaimOptions& o) {
   std::string md;
+  if (figure == "sim_to_real") return FormatSimToReal(SimToRealRows(runs));
   const std::vector<Curve> curves = CurvesOf(runs);
   if (!curves.empty()) {
     // One table per plant: the swept value down, per controller RMSE / p99 solve / misses.

@@ -34,6 +34,13 @@
 //                   worse than quasi-static, path_ratio ≤ 1.1; where the plant can follow the
 //                   reference statically below 90 % of p_max (controllers/reachability.h): the
 //                   best MPC's RMSE ≤ 3 mm and ≤ ½ quasi-static's.
+//   sim_to_real     (not in the paper) the lab's real closed-loop runs held out of the twin's
+//                   fit (scenarios replay_mpc_*: each log's reference from where it began, at its
+//                   rate), replayed by the paper's robust MPC as the lab's code ran it, on the
+//                   twin over seeds and on the twin without its parts. Claims per log: the twin's
+//                   median RMS within ±30 % of the real run's, and the real error inside the
+//                   twin's seed spread at least half the time; the twin without its parts fails
+//                   the first (else the claim is too loose). Reported: real and replayed RMS.
 //   faults          the circle under injected sensor, estimator and valve faults: every fault
 //                   counted and detected by the loop's checks, no detection no fault explains.
 //
@@ -99,6 +106,9 @@ struct ClaimOptions {
   double obstacle_path_ratio = 1.15;
   double narrow_hole_rmse_m = 0.005;  ///< narrow_hole: soft_mpc's RMSE through the hole
   std::string one_section_scenario = "circle";
+  std::string sim_to_real_plant = "twin";  ///< sim_to_real: the plant the claims are about
+  double sim_to_real_tolerance = 0.3;      ///< its median RMS within ±this of the real run's
+  double sim_to_real_inside = 0.5;         ///< the real error inside its seeds' spread this often
 };
 
 /// Claims of one figure from its runs (means over seeds).

@@ -397,7 +397,7 @@ TEST(RecordedReference, RoundTripsThroughTheResolvedDocumentAndTheHashSeesTheFil
 // The shipped replay: the lab's run 6, its reference and its start.
 TEST(RecordedReference, TheShippedReplayReadsTheLabsRun) {
   const Scenario s =
-      LoadScenario(SourceDir() + "/config/scenarios/replay_mpc6.yaml", SourceResolver());
+      LoadScenario(SourceDir() + "/config/scenarios/replay_mpc_6.yaml", SourceResolver());
   EXPECT_EQ(s.reference.type, ReferenceType::kRecorded);
   EXPECT_EQ(fs::path(s.reference.file).lexically_normal(), fs::path(kLog6).lexically_normal());
   EXPECT_EQ(s.initial, InitialState::kFromLog);

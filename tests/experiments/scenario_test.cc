@@ -135,7 +135,7 @@ TEST(Scenario, ResolvedDocumentReadsBackToTheSameScenario) {
     for (const auto& o : s.obstacles) with_solids += o.shape != Obstacle::Shape::kSphere;
     recorded += s.reference.type == ReferenceType::kRecorded && s.initial == InitialState::kFromLog;
   }
-  EXPECT_GE(recorded, 1);  // replay_mpc6
+  EXPECT_GE(recorded, 1);  // replay_mpc_6
   EXPECT_GE(with_faults, 1);
   EXPECT_GE(with_obstacles, 1);
   EXPECT_GE(with_solids, 1);  // the narrow hole's plate

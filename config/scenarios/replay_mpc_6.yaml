@@ -1,14 +1,13 @@
 # A replay of the lab's closed-loop run data/sopra/MPC_logger_6.csv: its reference (x_ref, y_ref,
 # z_ref against timestamp, linear between the logged rows, the first row held until its 0.04 s)
 # tracked from the configuration the real run began in (its first q, at rest, with its first
-# commanded pressures), on the arm identified from the lab's logs, by the robust tube MPC whose
+# commanded pressures), on the twin of the real arm (held out of its fit), by the robust tube MPC whose
 # model is the nominal arm with the real arm's chamber order. 16.4 s: the log's length.
-name: replay_mpc6
+name: replay_mpc_6
 arm: config/arms/sopra_mirrored.yaml
 plant:
-  type: cvode
+  type: twin                    # config/plants/twin.yaml: the identified arm and the twin's parts
   step_s: 0.01
-  options: {rtol: 1.0e-6, atol: 1.0e-8, mismatch: {arm_file: config/arms/sopra_identified.yaml}}
 estimator: {type: default}
 controller:
   type: robust_mpc

@@ -1,0 +1,37 @@
+# The figure sim_to_real (softmpc paper --only sim_to_real): the lab's real closed-loop runs held
+# out of every fit (data/sopra/MPC_logger_{6,fast2,hor73,longtime2}.csv; the twin and the identified
+# arm were fitted on MPC_logger_{4,5,hor72,longtime1,pos51}.csv) replayed on the twin: each log's
+# reference, from the configuration the real run began in, at its rate, by the paper's robust
+# tube MPC as the lab ran it (the lab's code, srl-ethz/3d-soft-trunk branch MPC, MPC_robust: N = 7,
+# tip weight 5e2, q̇ weight 1e-4, input weights 1e-10 per mbar², |Δu| ≤ 20 mbar per step and the
+# ±500 mbar box on the first quarter of the horizon, the initial-state boxes, q̇_N = 0, the tube
+# gain from a DARE with Q = diag(1e5 I, I), R = 1e-4 I per mbar² and its correction scaled to at
+# most 10 mbar, no gravity linearisation, no valve delay, no disturbance estimate, and the
+# prediction without its affine term, which that code never filled in), its model the nominal arm
+# (with the real arm's chamber order). Plants: the twin over five seeds, and the twin with every
+# part off (the identified arm as a cvode plant), the run the claims must fail on. Claims
+# (reports/paper.h): the twin's median RMS within ±30 % of the real run's on every held-out log, and
+# the real error inside the twin's seed spread most of the time; the identified arm fails the first.
+name: paper_sim_to_real
+scenarios: [../scenarios/replay_mpc_6.yaml, ../scenarios/replay_mpc_fast2.yaml,
+            ../scenarios/replay_mpc_hor73.yaml, ../scenarios/replay_mpc_longtime2.yaml]
+controllers:
+  - type: robust_mpc
+    name: lab_mpc
+    options:
+      horizon: 7
+      weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
+                initial_q: 0.0, initial_dq: 0.0}
+      constraints: {du_max_pa: 2000.0, pressure_limits: box, pressure_box_pa: 50000.0,
+                    pressure_steps: quarter, terminal_zero_velocity: true}
+      tube: {weight_q: 1.0e+5, weight_dq: 1.0, weight_u: 1.0e-8, max_correction_pa: 1000.0,
+             lag_check: {enabled: false}}
+      linearize_gravity: false
+      affine_term: false
+      input_delay_s: 0
+      disturbance: {enabled: false}
+plants:
+  - {type: twin, name: twin}
+  - {type: twin, name: identified_arm, options: {disturbance: {enabled: false},
+     valve_response: {enabled: false}, measurement: {enabled: false}}}
+seeds: [1, 2, 3, 4, 5]
