@@ -108,8 +108,8 @@ const CommandRegistrar kExcite("excite", [](CLI::App& parent) {
       "excite", "Run a safe excitation schedule open loop on a plant and log it for identify");
   auto& e = args->excitation;
   sub->add_option("--arm", args->arm, "Arm YAML file")->capture_default_str();
-  sub->add_option("--plant", args->plant, "Plant: cvode or bullet")
-      ->check(CLI::IsMember({"cvode", "bullet"}))
+  sub->add_option("--plant", args->plant, "Plant: cvode, bullet or twin")
+      ->check(CLI::IsMember({"cvode", "bullet", "twin"}))
       ->capture_default_str();
   sub->add_option("--plant-config", args->plant_config,
                   "Plant options YAML (default config/plants/<plant>.yaml)");

@@ -20,7 +20,7 @@ void AddRunOverrideOptions(CLI::App* cmd, RunOverrideArgs* args, bool with_set_a
         ->allow_extra_args(false);
     cmd->add_option("--plant", args->plant,
                     "Replace the plant (of the scenario, or the suite's plants) with this type "
-                    "(cvode, bullet) and its shipped options config/plants/<type>.yaml; the "
+                    "(cvode, bullet, twin) and its shipped options config/plants/<type>.yaml; the "
                     "scenario's step_s is kept");
   }
   args->duration = cmd->add_option("--duration", args->duration_s,

@@ -249,8 +249,8 @@ const CommandRegistrar kSimulate("simulate", [](CLI::App& parent) {
       "simulate",
       "Open-loop run of a plant under constant or scheduled chamber pressures (CSV time series)");
   sub->add_option("--arm", args->arm, "Arm YAML file")->capture_default_str();
-  sub->add_option("--plant", args->plant, "Plant: cvode or bullet")
-      ->check(CLI::IsMember({"cvode", "bullet"}))
+  sub->add_option("--plant", args->plant, "Plant: cvode, bullet or twin")
+      ->check(CLI::IsMember({"cvode", "bullet", "twin"}))
       ->capture_default_str();
   sub->add_option("--pressures", args->pressures,
                   "Constant chamber pressures p0,...,p{N-1} (Pa, each in [0, p_max]): chambers "

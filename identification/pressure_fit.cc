@@ -89,15 +89,6 @@ void CreepOutput(const ValvePiece& p, const T& tau, const T& tau_slow, const T& 
   }
 }
 
-template <typename T>
-T HuberResidual(const T& r, double delta) {
-  using std::abs;
-  using std::sqrt;
-  T a = abs(r);
-  if (a <= T(delta)) return r;
-  T v = sqrt(2.0 * delta * a - delta * delta);
-  return r < T(0) ? -v : v;
-}
 
 struct ValveResidual {
   ValveResidual(const ValvePiece* piece, double delta) : piece(piece), delta(delta) {}

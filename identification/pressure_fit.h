@@ -15,6 +15,8 @@
 // (residual_correlation.h; the factor is reported).
 #pragma once
 
+#include <cmath>
+
 #include <string>
 #include <vector>
 
@@ -22,6 +24,18 @@
 #include "model/arm_model.h"
 
 namespace softmpc {
+
+/// The Huber loss as a residual for a least-squares solver: r where |r| ≤ δ, else the signed
+/// √(2δ|r| − δ²), whose square is the Huber loss (shared by the valve fits and the twin's).
+template <typename T>
+T HuberResidual(const T& r, double delta) {
+  using std::abs;
+  using std::sqrt;
+  T a = abs(r);
+  if (a <= T(delta)) return r;
+  T v = sqrt(2.0 * delta * a - delta * delta);
+  return r < T(0) ? -v : v;
+}
 
 struct PressureFitOptions {
   double initial_tau_s = 0.05;

@@ -22,15 +22,6 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-template <typename T>
-T Huber(const T& r, double delta) {
-  using std::abs;
-  using std::sqrt;
-  T a = abs(r);
-  if (a <= T(delta)) return r;
-  T v = sqrt(2.0 * delta * a - delta * delta);
-  return r < T(0) ? -v : v;
-}
 
 // The valve model on one piece: lead (exact low-pass update per sample interval, v held over
 // it), clamp, then the delayed first-order lag evaluated exactly at the delayed time.
@@ -78,7 +69,7 @@ struct ValveResponseResidual {
     using std::exp;
     ValveResponseOutput(p->t, p->c, exp(log_tau[0]), dead[0], k[0], exp(log_tau_o[0]), gain[0],
                         sat, T(p->y[0]), [&](int m, const T& y) {
-                          r[m] = Huber(y - p->y[m], delta);
+                          r[m] = HuberResidual(y - p->y[m], delta);
                         });
     return true;
   }
@@ -166,7 +157,7 @@ TwinValveFit FitTwinValves(const std::vector<TimeSeriesLog>& logs, double satura
         for (const auto& p : pieces)
           ValveResponseOutput(p.t, p.c, b.tau_s, b.dead_time_s, k, to, b.gain, saturation_pa,
                               p.y[0], [&](int m, double y) {
-                                double r = Huber(y - p.y[m], o.huber_delta_pa);
+                                double r = HuberResidual(y - p.y[m], o.huber_delta_pa);
                                 c += r * r;
                               });
         if (c < best) best = c, k0 = k, tau_o0 = to;

@@ -268,6 +268,7 @@ TwinMeasurementOptions ReadTwinMeasurement(StrictReader r) {
   r.Read("latency_s", &o.latency_s);
   r.Read("dropout_rate_hz", &o.dropout_rate_hz);
   r.Read("dropout_mean_s", &o.dropout_mean_s);
+  r.Read("tip_connector", &o.tip_connector);
   return Finished(o, r);
 }
 

@@ -114,6 +114,10 @@ struct TwinMeasurementOptions {
   double latency_s = 0;
   double dropout_rate_hz = 0;
   double dropout_mean_s = 0;
+  /// false: the tip frame is the end of the last segment, its connector left out, as the lab's
+  /// code computed the logged tip (the frames of the other segment ends are unchanged); applies
+  /// with the rest of the measurement off too (then to the true q).
+  bool tip_connector = true;
   bool IsValid(std::string* why) const;
 };
 

@@ -42,6 +42,15 @@ ArmModel TwinArm(const ArmModel& controller_arm, const TwinPlantOptions& o) {
   return ArmModel::FromParams(params);
 }
 
+// The arm whose kinematics make the measured frames: the plant's, without the last connector
+// when the measurement leaves it out.
+ArmModel FramesModel(const ArmModel& plant, const TwinPlantOptions& o) {
+  if (o.measurement.tip_connector) return plant;
+  ArmParams p = plant.params();
+  p.segments.back().connector_length_m = 0;
+  return ArmModel::FromParams(p);
+}
+
 CvodePlantOptions InnerOptions(const TwinPlantOptions& o) {
   CvodePlantOptions inner = o.cvode;
   inner.mismatch = MismatchOptions{};  // already applied to the arm
@@ -64,7 +73,8 @@ ColouredNoiseOptions NoiseOptions(const TwinPlantOptions& o) {
 TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& options)
     : options_(options),
       inner_(std::make_unique<CvodePlant>(TwinArm(controller_arm, options), InnerOptions(options))),
-      data_(inner_->model().MakeData()),
+      frames_model_(FramesModel(inner_->model(), options)),
+      data_(frames_model_.MakeData()),
       noise_(NoiseOptions(options)) {
   const int nq = inner_->model().nq(), nc = inner_->model().num_chambers();
   p_max_ = Eigen::VectorXd::Constant(nc, inner_->model().params().p_max_pa);
@@ -164,7 +174,7 @@ Eigen::VectorXd TwinPlant::DelayedQ(double t) const {
 }
 
 void TwinPlant::Frames(const Eigen::VectorXd& q) {
-  const ArmModel& m = inner_->model();
+  const ArmModel& m = frames_model_;
   Kinematics(m, data_, q);
   held_.frames[0] = data_.frames[0];
   for (int s = 0; s < m.num_segments(); ++s)
@@ -173,12 +183,23 @@ void TwinPlant::Frames(const Eigen::VectorXd& q) {
 
 const Measurement& TwinPlant::Measure() {
   const Measurement& truth = inner_->Measure();
-  if (!options_.measurement.enabled) {
+  const TwinMeasurementOptions& o = options_.measurement;
+  if (!o.enabled) {
     inner_q_ = truth.q_true;
-    return truth;
+    if (o.tip_connector) return truth;
+    // Only the lab's tip: the true q's frames without the last connector.
+    if (!sampled_ || truth.time_s != last_sample_time_) {
+      Frames(truth.q_true);
+      held_.time_s = truth.time_s;
+      held_.chamber_pressures = truth.chamber_pressures;
+      held_.q_true = truth.q_true;
+      held_.dq_true = truth.dq_true;
+      last_sample_time_ = truth.time_s;
+      sampled_ = true;
+    }
+    return held_;
   }
   if (sampled_ && truth.time_s == last_sample_time_) return held_;
-  const TwinMeasurementOptions& o = options_.measurement;
   std::mt19937_64 rng(SplitMixSeed(SplitMixSeed(options_.cvode.sensor.seed, kMeasurementStream),
                                    static_cast<std::uint64_t>(sample_index_)));
   std::normal_distribution<double> normal;

@@ -12,11 +12,14 @@
 //                   its own (tau_s, dead_time_s) instead of the arm file's;
 //   measurement     the frames the estimator gets are the kinematics of q measured latency_s ago
 //                   (linear between the plant's steps) plus white noise per coordinate; dropouts
-//                   start as a Poisson process and last exponential times, the last frames held.
+//                   start as a Poisson process and last exponential times, the last frames held;
+//                   with tip_connector off the tip frame leaves the last connector out (the lab's
+//                   kinematics of its logged tip).
 //
 // Every random draw is seeded from (options.cvode.sensor.seed, a stream, an index), so a run is
 // reproducible, another seed gives another run, and a restored state continues exactly. With
-// every part off the twin is the cvode plant on the same arm, step for step and bit for bit.
+// every part off (and the tip connector measured) the twin is the cvode plant on the same arm,
+// step for step and bit for bit.
 //
 // PlantState.values: the size of the inner cvode plant's state, its values, then the noise state (1
 // + nq), the lead states f (nc), the last command (nc), the measurement's [sample index, last
@@ -91,6 +94,7 @@ class TwinPlant final : public Plant {
 
   TwinPlantOptions options_;
   std::unique_ptr<CvodePlant> inner_;
+  ArmModel frames_model_;  // the plant's arm, the tip connector left out with tip_connector off
   ArmData data_;
   ColouredNoise noise_;
   Eigen::VectorXd lead_, last_command_, p_max_;

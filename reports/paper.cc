@@ -42,6 +42,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"sim_to_real", "config/suites/paper_sim_to_real.yaml",
        "the lab's real runs held out of the twin's fit, replayed on the twin by the paper's MPC as "
        "the lab ran it"},
+      {"twin", "config/suites/paper_twin.yaml",
+       "our controllers on the twin of the real arm, each with the nominal or the identified "
+       "model: the paper circle and the lab's held-out references"},
       {"underactuated", "config/suites/paper_underactuated.yaml",
        "an arm of 2 PCC sections per segment (8 coordinates, 6 chambers): its own model vs the "
        "one-section model"},
@@ -441,6 +444,39 @@ void SimToRealClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
   }
 }
 
+// twin: our controllers on the twin, per scenario and plant (the controllers' model): the paper's
+// circle claim (each MPC's RMSE ≤ ½ quasi-static's, means over seeds) and no command outside its
+// limits.
+void TwinClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                std::vector<ClaimCheck>* out) {
+  std::vector<std::pair<std::string, std::string>> cases;
+  std::vector<std::string> mpcs;
+  for (const auto& r : runs) {
+    const std::pair<std::string, std::string> c{r.scenario.name, r.scenario.plant.name};
+    if (std::find(cases.begin(), cases.end(), c) == cases.end()) cases.push_back(c);
+    const std::string& name = r.scenario.controller.name;
+    if (name != o.baseline && name.find(o.mpc_marker) != std::string::npos &&
+        std::find(mpcs.begin(), mpcs.end(), name) == mpcs.end())
+      mpcs.push_back(name);
+  }
+  for (const auto& [scenario, plant] : cases) {
+    const double base = MeanIn(runs, scenario, o.baseline, plant, &RunMetrics::rmse_m);
+    for (const auto& mpc : mpcs) {
+      out->push_back(RatioAtMost(
+          "twin", plant,
+          fmt::format("{}: {} RMSE <= {} x {} RMSE", scenario, mpc, o.rmse_ratio, o.baseline),
+          MeanIn(runs, scenario, mpc, plant, &RunMetrics::rmse_m), base, o.rmse_ratio));
+    }
+    int violations = 0;
+    for (const auto& r : runs)
+      if (r.scenario.name == scenario && r.scenario.plant.name == plant)
+        violations += r.metrics.limit_violations;
+    out->push_back(AtMost("twin", plant,
+                          fmt::format("{}: commands outside their limits (every controller)", scenario),
+                          violations, 0));
+  }
+}
+
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
                                     const ClaimOptions& o) {
   std::vector<ClaimCheck> out;
@@ -456,6 +492,10 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   if (figure == "robustness") RobustnessClaims(runs, o, &out);
   if (figure == "sim_to_real") {
     SimToRealClaims(runs, o, &out);
+    return out;
+  }
+  if (figure == "twin") {
+    TwinClaims(runs, o, &out);
     return out;
   }
   if (figure == "lap_time" || figure == "rate" || figure == "horizon")

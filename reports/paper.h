@@ -41,6 +41,11 @@
 //                   median RMS within ±30 % of the real run's, and the real error inside the
 //                   twin's seed spread at least half the time; the twin without its parts fails
 //                   the first (else the claim is too loose). Reported: real and replayed RMS.
+//   twin            (not in the paper) every controller (robust_mpc, pressure_mpc, their paper
+//                   formulations, the lab's MPC, quasi-static) on the twin, with the nominal
+//                   model or the identified one, on the paper circle and the four held-out
+//                   replays, three seeds. Claims per scenario and model: the paper's (each MPC's
+//                   RMSE ≤ ½ quasi-static's) and every command inside its limits.
 //   faults          the circle under injected sensor, estimator and valve faults: every fault
 //                   counted and detected by the loop's checks, no detection no fault explains.
 //

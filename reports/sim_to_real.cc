@@ -8,6 +8,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "experiments/metrics.h"
 #include "experiments/reference.h"
 #include "reports/gnuplot.h"
 
@@ -94,12 +95,7 @@ std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs) {
       traces.push_back(ErrorTrace(r.log));
       end = std::min(end, traces.back().empty() ? -INFINITY : traces.back().back().first);
     }
-    std::vector<double> sorted = row.rmse_m;
-    std::sort(sorted.begin(), sorted.end());
-    row.median_rmse_m = sorted.empty() ? NAN
-                        : sorted.size() % 2
-                            ? sorted[sorted.size() / 2]
-                            : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
+    row.median_rmse_m = Percentile(row.rmse_m, 0.5);
     int inside = 0;
     for (std::size_t k = 0; k < row.real.time_s.size(); ++k) {
       const double t = row.real.time_s[k];

@@ -28,3 +28,5 @@ measurement:                  # curvature as the lab's motion capture gave it
   dropout_rate_hz: 0.03056                # dropouts start as a Poisson process (1/s) ...
   dropout_mean_s: 0.2875                 # ... and last exponentially distributed times (s): the last
                                       # frame is held meanwhile
+  tip_connector: true                 # false: the tip frame leaves the last connector out, as the
+                                      # lab's kinematics of its logged tip (applies with enabled: false)

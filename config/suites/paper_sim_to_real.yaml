@@ -8,7 +8,8 @@
 # gain from a DARE with Q = diag(1e5 I, I), R = 1e-4 I per mbar² and its correction scaled to at
 # most 10 mbar, no gravity linearisation, no valve delay, no disturbance estimate, and the
 # prediction without its affine term, which that code never filled in), its model the nominal arm
-# (with the real arm's chamber order). Plants: the twin over five seeds, and the twin with every
+# (with the real arm's chamber order) and its tip the lab's (the end of the last segment, its
+# connector left out: config/arms/sopra_lab.yaml, measured likewise by the twin). Plants: the twin over five seeds, and the twin with every
 # part off (the identified arm as a cvode plant), the run the claims must fail on. Claims
 # (reports/paper.h): the twin's median RMS within ±30 % of the real run's on every held-out log, and
 # the real error inside the twin's seed spread most of the time; the identified arm fails the first.
@@ -30,8 +31,10 @@ controllers:
       affine_term: false
       input_delay_s: 0
       disturbance: {enabled: false}
-plants:
-  - {type: twin, name: twin}
-  - {type: twin, name: identified_arm, options: {disturbance: {enabled: false},
-     valve_response: {enabled: false}, measurement: {enabled: false}}}
+plants:   # the lab's tip for the controller (sopra_lab.yaml) and the measurement alike
+  - {type: twin, name: twin, arm: ../arms/sopra_lab.yaml,
+     options: {measurement: {tip_connector: false}}}
+  - {type: twin, name: identified_arm, arm: ../arms/sopra_lab.yaml,
+     options: {disturbance: {enabled: false}, valve_response: {enabled: false},
+               measurement: {enabled: false, tip_connector: false}}}
 seeds: [1, 2, 3, 4, 5]

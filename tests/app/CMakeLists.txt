@@ -67,7 +67,7 @@ softmpc_cli_test(run_set_no_equals fail "run;${circle};--out;${never};--set;dura
 softmpc_cli_test(run_set_bad_type fail "run;${circle};--out;${never};--set;reference.radius_m=big"
   "--set reference.radius_m=big \\(on [^\n]*\\): 'reference.radius_m': expected a number")
 softmpc_cli_test(run_plant_unknown fail "run;${circle};--out;${never};--plant;mujoco"
-  "--plant mujoco: unknown plant type \\(plant types: cvode, bullet\\)")
+  "--plant mujoco: unknown plant type \\(plant types: cvode, bullet, twin\\)")
 softmpc_cli_test(run_duration_negative fail "run;${circle};--out;${never};--duration;-1"
   "--duration -1 \\(on [^\n]*circle.yaml\\): 'duration_s': ")
 softmpc_cli_test(suite_set_unknown_key fail

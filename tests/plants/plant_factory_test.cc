@@ -20,7 +20,7 @@ TEST(PlantFactory, ErrorsNameTheTypesDocumentAndTheOptionsDocument) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.file(), "scn.yaml");
     EXPECT_EQ(e.key(), "plant.type");
-    EXPECT_EQ(e.why(), "unknown plant type 'mujoco' (expected one of: cvode, bullet)");
+    EXPECT_EQ(e.why(), "unknown plant type 'mujoco' (expected one of: cvode, bullet, twin)");
   }
   try {
     MakePlant("cvode", arm, YAML::Load("{rtol: 2}"), {}, 1, "scn.yaml", "scn.yaml (options)");

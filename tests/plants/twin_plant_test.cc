@@ -351,3 +351,36 @@ TEST(TwinPlant, AMovingStartHasItsVelocityPressuresAndHeldCommand) {
 
 }  // namespace
 }  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// The lab's tip: without the last connector the tip frame is the end of the last segment, the
+// connector's length short of the cvode plant's tip along the tip frame's −z, the other frames
+// unchanged; with the rest of the measurement off it applies to the true q.
+TEST(TwinPlant, TheLabsTipLeavesTheLastConnectorOut) {
+  TwinPlantOptions o = PartsOff();
+  o.measurement.tip_connector = false;
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant twin(nominal, o);
+  CvodePlant cvode(nominal, PartsOff().cvode);
+  const Eigen::Vector4d q(0.3, -0.2, 0.4, 0.5);
+  twin.Reset(twin.RestState(q, Command(0)));
+  cvode.Reset(cvode.RestState(q, Command(0)));
+  for (int k = 0; k < 20; ++k) {
+    twin.Step(0.01, Command(0.01 * k));
+    cvode.Step(0.01, Command(0.01 * k));
+  }
+  const Measurement& a = twin.Measure();
+  const Measurement& b = cvode.Measure();
+  ASSERT_EQ(a.q_true, b.q_true);
+  const double connector = twin.model().params().segments.back().connector_length_m;
+  ASSERT_GT(connector, 0.01);
+  const Eigen::Isometry3d& tip = b.frames.back();
+  const Eigen::Vector3d lab_tip = tip.translation() - tip.linear() * Eigen::Vector3d(0, 0, -connector);
+  EXPECT_LT((a.frames.back().translation() - lab_tip).norm(), 1e-12);
+  EXPECT_TRUE(a.frames[1].isApprox(b.frames[1], 1e-12));
+}
+
+}  // namespace
+}  // namespace softmpc
