@@ -1,7 +1,5 @@
 #include "plants/plant.h"
 
-#include <stdexcept>
-
 namespace softmpc {
 
 const char* ToString(StepStatus status) {
@@ -14,16 +12,6 @@ const char* ToString(StepStatus status) {
       return "command_rejected";
   }
   return "unknown";
-}
-
-PlantState Plant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
-                              const Eigen::Ref<const Eigen::VectorXd>& dq,
-                              const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
-                              const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
-  if (!dq.isZero(0.0) || held_command != chamber_pressures)
-    throw std::invalid_argument(name() +
-                                ": cannot start moving or with other pressures than commanded");
-  return RestState(q, chamber_pressures);
 }
 
 }  // namespace softmpc

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -65,7 +66,11 @@ class Plant {
   virtual PlantState MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                  const Eigen::Ref<const Eigen::VectorXd>& dq,
                                  const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
-                                 const Eigen::Ref<const Eigen::VectorXd>& held_command) const;
+                                 const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
+    if (!dq.isZero(0.0) || held_command != chamber_pressures)
+      throw std::invalid_argument(name() + ": cannot start moving or with other pressures than commanded");
+    return RestState(q, chamber_pressures);
+  }
   /// Advances by dt (s) holding the commanded chamber pressures (Pa, 3 per segment). Commands
   /// are clamped to [0, p_max]; a non-finite command is rejected (status kCommandRejected,
   /// the previous command held), never passed into the physics.
