@@ -190,12 +190,7 @@ const Measurement& TwinPlant::Measure() {
     // Only the lab's tip: the true q's frames without the last connector.
     if (!sampled_ || truth.time_s != last_sample_time_) {
       Frames(truth.q_true);
-      held_.time_s = truth.time_s;
-      held_.chamber_pressures = truth.chamber_pressures;
-      held_.q_true = truth.q_true;
-      held_.dq_true = truth.dq_true;
-      last_sample_time_ = truth.time_s;
-      sampled_ = true;
+      Hold(truth);
     }
     return held_;
   }
@@ -219,14 +214,18 @@ const Measurement& TwinPlant::Measure() {
     for (int i = 0; i < held_q_.size(); ++i) held_q_[i] += o.q_noise_rad[i] * normal(rng);
     Frames(held_q_);
   }
+  Hold(truth);
+  sample_index_ += 1;
+  return held_;
+}
+
+void TwinPlant::Hold(const Measurement& truth) {
   held_.time_s = truth.time_s;
   held_.chamber_pressures = truth.chamber_pressures;
   held_.q_true = truth.q_true;
   held_.dq_true = truth.dq_true;
   last_sample_time_ = truth.time_s;
   sampled_ = true;
-  sample_index_ += 1;
-  return held_;
 }
 
 std::vector<double> TwinPlant::Tail() const {

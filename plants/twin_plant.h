@@ -89,6 +89,8 @@ class TwinPlant final : public Plant {
   void Record();
   Eigen::VectorXd DelayedQ(double t) const;
   void Frames(const Eigen::VectorXd& q);
+  // The held measurement takes the truth's time, pressures and true state (its frames are set).
+  void Hold(const Measurement& truth);
   std::vector<double> Tail() const;
   void ReadTail(const Eigen::VectorXd& values, int pos);
 
