@@ -42,7 +42,12 @@ softmpc_cli_test(list_controllers ok "list;controllers"
   "robust_mpc +task-space tracking" "soft_mpc +robust_mpc \\+ soft joint set"
   "quasi_static +Quasi-static baseline" "config/controllers/pressure_mpc.yaml +Pressure-state MPC")
 softmpc_cli_test(list_plants ok "list;plants" "plant types" "cvode +CvodePlant" "bullet +BulletPlant"
-  "config/plants/estimator.yaml +StateEstimator")
+  "twin +TwinPlant" "config/plants/estimator.yaml +StateEstimator")
+# --plant twin: the shipped twin (its options file and the identified arm it names) on a scenario
+# whose model has the real arm's chamber order.
+softmpc_cli_test(run_plant_twin ok
+  "run;${PROJECT_SOURCE_DIR}/config/scenarios/robust_circle.yaml;--out;${CMAKE_CURRENT_BINARY_DIR}/run_plant_twin;--force;--plant;twin;--duration;2"
+  "robust_circle on twin" "plant failures \\(runs\\) \\| 0")
 softmpc_cli_test(list_all ok "list" "config/scenarios/ files" "config/suites/ files"
   "config/suites/paper_circle.yaml +Figure .circle." "controller types" "plant types"
   "config/arms/ files" "config/arms/sopra.yaml +SoPrA")
