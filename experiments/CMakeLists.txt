@@ -19,10 +19,10 @@ foreach(lib plants controllers identification)
     list(APPEND experiments_defs SOFTMPC_HAVE_${upper}=1)
   endif()
 endforeach()
-# The free-run check replays logs on the plants (identification reads and smooths the logs).
+# The free-run check replays logs on the plants (identification, linked above, reads and
+# smooths the logs).
 if(TARGET softmpc_plants AND TARGET softmpc_identification)
   list(APPEND experiments_sources free_run.cc)
-  list(APPEND experiments_private_deps softmpc::identification)
 endif()
 
 softmpc_library(experiments

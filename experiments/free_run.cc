@@ -116,21 +116,27 @@ FreeRunResult RunFreeRun(const std::vector<TimeSeriesLog>& logs,
                            : SmoothedSignal{});
       for (int k = b; k < e; ++k) piece_of[k] = static_cast<int>(i);
     }
+    // The windows of each horizon, the same for every plant and seed.
+    std::map<double, std::vector<Window>> windows_of;
+    for (double h : options.horizons_s)
+      windows_of[h] = Windows(log, h, std::max(options.min_stride_s, options.stride_fraction * h),
+                              options.max_gap_s, options.smoothing.degree + 2);
     for (const FreeRunPlant& fp : plants) {
       const int n_seeds = fp.stochastic ? seeds : 1;
       // Per horizon, per seed: simulated q of every window (for the spread).
       std::map<double, std::vector<std::vector<Eigen::MatrixXd>>> sims;
+      Eigen::MatrixXd pressures;  // the plant arm's valves on the commands: the same every seed
       for (int seed = 1; seed <= n_seeds; ++seed) {
         std::unique_ptr<Plant> plant = fp.make(static_cast<std::uint64_t>(seed));
-        // The pressures the plant arm's valves make of the commands (its first-order valves).
-        const auto* twin = dynamic_cast<const TwinPlant*>(plant.get());
-        const auto* core = dynamic_cast<const PlantCore*>(plant.get());
-        if (!twin && !core) throw std::invalid_argument(fp.name + ": a plant without an arm model");
-        const Eigen::MatrixXd pressures =
-            ActualChamberPressures(log, (twin ? twin->model() : core->model()).params());
+        if (seed == 1) {
+          const auto* twin = dynamic_cast<const TwinPlant*>(plant.get());
+          const auto* core = dynamic_cast<const PlantCore*>(plant.get());
+          if (!twin && !core)
+            throw std::invalid_argument(fp.name + ": a plant without an arm model");
+          pressures = ActualChamberPressures(log, (twin ? twin->model() : core->model()).params());
+        }
         const int nq = static_cast<int>(log.q.cols());
         for (double h : options.horizons_s) {
-          const double stride = std::max(options.min_stride_s, options.stride_fraction * h);
           FreeRunError err{log.source, fp.name,
                            h,          static_cast<std::uint64_t>(seed),
                            0,          Eigen::VectorXd::Zero(nq),
@@ -139,8 +145,7 @@ FreeRunResult RunFreeRun(const std::vector<TimeSeriesLog>& logs,
           Eigen::VectorXd ss = Eigen::VectorXd::Zero(nq);
           auto& per_seed = sims[h];
           per_seed.emplace_back();
-          for (const Window& w :
-               Windows(log, h, stride, options.max_gap_s, options.smoothing.degree + 2)) {
+          for (const Window& w : windows_of[h]) {
             Eigen::MatrixXd q;
             ++err.windows;
             const int piece = piece_of[w.begin];
@@ -171,9 +176,7 @@ FreeRunResult RunFreeRun(const std::vector<TimeSeriesLog>& logs,
       for (auto& [h, per_seed] : sims) {
         FreeRunSpread spread{log.source, fp.name, h, n_seeds, 0, 0};
         long inside = 0;
-        const std::vector<Window> windows =
-            Windows(log, h, std::max(options.min_stride_s, options.stride_fraction * h),
-                    options.max_gap_s, options.smoothing.degree + 2);
+        const std::vector<Window>& windows = windows_of[h];
         for (std::size_t wi = 0; wi < windows.size(); ++wi) {
           const Window& w = windows[wi];
           for (int k = w.begin + 1; k < w.end; ++k) {
