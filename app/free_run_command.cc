@@ -66,8 +66,11 @@ int RunFreeRunCommand(const FreeRunArgs& args) {
   }
   std::ofstream out_file;
   if (!args.out.empty()) {
-    out_file.open(args.out);
-    if (!out_file) throw std::runtime_error("cannot write " + args.out);
+    // Opened (its directory made) before the replay, so a bad path fails at once.
+    const std::filesystem::path out(args.out);
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+    out_file.open(out);
+    if (!out_file) throw std::runtime_error("--out " + args.out + ": cannot write the file");
   }
   const FreeRunResult result =
       RunFreeRun(logs, plants, args.seeds, args.options,
