@@ -78,6 +78,9 @@ class Controller {
   virtual const ControllerStats& stats() const = 0;
   virtual double period() const = 0;   ///< control period (s)
   virtual int horizon() const = 0;     ///< N (0 for controllers without a horizon)
+  /// The preview steps Compute reads: points[0..preview_steps()] (default the horizon; the
+  /// task-space feedback controllers read 2, for the reference's velocity and acceleration).
+  virtual int preview_steps() const { return horizon(); }
   virtual std::string name() const = 0;
   /// The optimisation back-end the controller solves with ("ipopt", "rti", "sqp"), or "none".
   virtual std::string solver() const { return "none"; }

@@ -2,7 +2,10 @@
 
 #include <stdexcept>
 
+#include "controllers/curvature_pid_controller.h"
+#include "controllers/inverse_dynamics_controller.h"
 #include "controllers/mpc_controller.h"
+#include "controllers/osc_controller.h"
 #include "controllers/quasi_static_controller.h"
 
 namespace softmpc {
@@ -11,6 +14,9 @@ std::vector<std::string> ControllerTypes() {
   std::vector<std::string> types;
   for (const MpcVariant& v : MpcVariants()) types.push_back(v.type);
   types.push_back("quasi_static");
+  types.push_back("osc");
+  types.push_back("inverse_dynamics");
+  types.push_back("curvature_pid");
   return types;
 }
 
@@ -18,6 +24,18 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
                                            const YAML::Node& options, const std::string& source) {
   if (type == "quasi_static")
     return std::make_unique<QuasiStaticController>(model, LoadQuasiStaticOptions(options, source));
+  if (type == "osc") return std::make_unique<OscController>(model, LoadOscOptions(options, source));
+  if (type == "inverse_dynamics")
+    return std::make_unique<InverseDynamicsController>(model,
+                                                       LoadInverseDynamicsOptions(options, source));
+  if (type == "curvature_pid") {
+    try {
+      return std::make_unique<CurvaturePidController>(model,
+                                                      LoadCurvaturePidOptions(options, source));
+    } catch (const std::invalid_argument& e) {  // a gain list that does not fit the arm
+      throw ConfigError(source, "kp_pa_per_rad", e.what());
+    }
+  }
   if (IsMpcType(type)) {
     const MpcOptions o = LoadMpcOptions(type, model, options, source);
     if (type != "soft_mpc") return std::make_unique<MpcController>(model, o);

@@ -5,6 +5,9 @@
 //   robust_mpc, pressure_mpc, obstacle_mpc, joint_mpc,
 //   soft_mpc                                            MpcOptions (mpc_controller.h)
 //   quasi_static                                        QuasiStaticOptions
+//   osc                                                 OscOptions (osc_controller.h)
+//   inverse_dynamics                                    InverseDynamicsOptions
+//   curvature_pid                                       CurvaturePidOptions
 //
 // `options` may be null (all defaults). If it has a `type` key it must equal `type`. Unknown
 // keys, wrong types and invalid values throw ConfigError(source, key, why); an unknown type

@@ -83,7 +83,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   log.num_chambers = nc;
   log.rows.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)));
   ReferencePreview preview;
-  preview.points.resize(controller.horizon() + 1);
+  preview.points.resize(controller.preview_steps() + 1);
 
   for (std::int64_t k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * T;

@@ -3,7 +3,7 @@
 //
 // Timeline of control step k (period T = 1 / rate, t_k = k·T, k = 0 … K−1, K = round(duration/T)):
 //   1. m = plant.Measure() at t_k; observation = estimator.Update(m)
-//   2. preview r(t_k + j·T), j = 0 … N (N = controller.horizon())
+//   2. preview r(t_k + j·T), j = 0 … N (N = controller.preview_steps(), the horizon of an MPC)
 //   3. command = controller.Compute(observation, preview); the compute delay d is
 //        none      d = 0: the command acts from t_k (deterministic)
 //        fixed     d = delay.fixed_s

@@ -29,6 +29,10 @@ softmpc_test(controllers_sqp_test
   SOURCES sqp_solver_test.cc soft_rows_test.cc
   LIBS softmpc::controllers softmpc::model)
 if(TARGET softmpc_plants)
+  softmpc_test(controllers_lab_test
+    SOURCES lab_controllers_test.cc closed_loop.cc
+    LIBS softmpc::controllers softmpc::model softmpc::plants)
+  target_compile_definitions(controllers_lab_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
   softmpc_test(controllers_rti_test
     SOURCES rti_closed_loop_test.cc closed_loop.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
     LIBS softmpc::controllers softmpc::model softmpc::plants)

@@ -173,7 +173,7 @@ LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
   if (options.tip_force.squaredNorm() > 0 && !plant->SetTipForce(options.tip_force))
     throw std::runtime_error("the test plant does not take a tip force");
   const double T = controller.period();
-  const int N = std::max(controller.horizon(), 1);
+  const int N = std::max(controller.preview_steps(), 1);
   const int steps = static_cast<int>(std::round(options.duration_s / T));
   LoopResult result;
   double sq = 0;
@@ -233,7 +233,8 @@ LoopResult RunLoop(Controller& controller, const ArmModel& controller_model,
     if (options.check) options.check(k, controller, obs, cmd);
     bool ok = cmd.pseudo_pressures.allFinite() && cmd.chamber_pressures.allFinite() &&
               cmd.chamber_pressures.size() == nc;
-    if (ok) ok = HexagonLoad(model, cmd.pseudo_pressures) <= 1.0 + 1e-9;
+    // The command's hexagons are the controller's (its own chamber directions).
+    if (ok) ok = HexagonLoad(controller_model, cmd.pseudo_pressures) <= 1.0 + 1e-9;
     if (ok) ok = cmd.chamber_pressures.minCoeff() >= 0 && cmd.chamber_pressures.maxCoeff() <= model.p_max();
     if (ok && options.du_max_pa > 0)
       ok = (cmd.pseudo_pressures - u_prev).cwiseAbs().maxCoeff() <= options.du_max_pa * (1 + 1e-9);

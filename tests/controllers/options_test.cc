@@ -7,7 +7,10 @@
 #include <fstream>
 
 #include "common/strict_reader.h"
+#include "controllers/curvature_pid_controller.h"
 #include "controllers/factory.h"
+#include "controllers/inverse_dynamics_controller.h"
+#include "controllers/osc_controller.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
 
@@ -147,6 +150,45 @@ TEST(ControllerOptionsTest, ShippedFilesMirrorInClassDefaults) {
   EXPECT_DOUBLE_EQ(qs.du_max_pa, qd.du_max_pa);
   EXPECT_DOUBLE_EQ(qs.gain, qd.gain);
   EXPECT_DOUBLE_EQ(qs.ik.damping, qd.ik.damping);
+  const OscOptions osc = LoadOscOptions(YAML::LoadFile(ConfigFile("osc")), "osc");
+  const OscOptions od;
+  EXPECT_DOUBLE_EQ(osc.command.period_s, od.command.period_s);
+  EXPECT_DOUBLE_EQ(osc.command.du_max_pa_per_s, od.command.du_max_pa_per_s);
+  EXPECT_DOUBLE_EQ(osc.kp_per_s2, od.kp_per_s2);
+  EXPECT_DOUBLE_EQ(osc.kd_per_s, od.kd_per_s);
+  EXPECT_DOUBLE_EQ(osc.error_saturation_m, od.error_saturation_m);
+  EXPECT_DOUBLE_EQ(osc.k_null_nms, od.k_null_nms);
+  EXPECT_EQ(osc.null_space, od.null_space);
+  EXPECT_DOUBLE_EQ(osc.pinv_threshold, od.pinv_threshold);
+  EXPECT_DOUBLE_EQ(osc.pinv_damping, od.pinv_damping);
+  EXPECT_DOUBLE_EQ(osc.inertia_threshold_per_kg, od.inertia_threshold_per_kg);
+  EXPECT_DOUBLE_EQ(osc.inertia_damping_per_kg, od.inertia_damping_per_kg);
+  EXPECT_DOUBLE_EQ(osc.potential_field.strength_m2ps2, od.potential_field.strength_m2ps2);
+  EXPECT_DOUBLE_EQ(osc.potential_field.cutoff_m, od.potential_field.cutoff_m);
+  EXPECT_DOUBLE_EQ(osc.potential_field.radius_m, od.potential_field.radius_m);
+  EXPECT_TRUE(osc.obstacles.empty());
+  const InverseDynamicsOptions id =
+      LoadInverseDynamicsOptions(YAML::LoadFile(ConfigFile("inverse_dynamics")), "id");
+  const InverseDynamicsOptions idd;
+  EXPECT_DOUBLE_EQ(id.command.period_s, idd.command.period_s);
+  EXPECT_DOUBLE_EQ(id.command.du_max_pa_per_s, idd.command.du_max_pa_per_s);
+  EXPECT_DOUBLE_EQ(id.kp_per_s2, idd.kp_per_s2);
+  EXPECT_DOUBLE_EQ(id.kd_per_s, idd.kd_per_s);
+  EXPECT_DOUBLE_EQ(id.k_null_per_s, idd.k_null_per_s);
+  EXPECT_DOUBLE_EQ(id.error_saturation_m, idd.error_saturation_m);
+  EXPECT_DOUBLE_EQ(id.pinv_threshold, idd.pinv_threshold);
+  EXPECT_DOUBLE_EQ(id.pinv_damping, idd.pinv_damping);
+  const CurvaturePidOptions pid =
+      LoadCurvaturePidOptions(YAML::LoadFile(ConfigFile("curvature_pid")), "pid");
+  const CurvaturePidOptions pd;
+  EXPECT_DOUBLE_EQ(pid.command.period_s, pd.command.period_s);
+  EXPECT_DOUBLE_EQ(pid.command.du_max_pa_per_s, pd.command.du_max_pa_per_s);
+  EXPECT_EQ(pid.kp_pa_per_rad, pd.kp_pa_per_rad);
+  EXPECT_EQ(pid.ki_pa_per_rad_s, pd.ki_pa_per_rad_s);
+  EXPECT_EQ(pid.kd_pa_s_per_rad, pd.kd_pa_s_per_rad);
+  EXPECT_DOUBLE_EQ(pid.integral_limit_pa, pd.integral_limit_pa);
+  EXPECT_DOUBLE_EQ(pid.ik.damping, pd.ik.damping);
+  EXPECT_EQ(pid.ik.max_iterations, pd.ik.max_iterations);
   // The defaults are the paper's setting.
   const MpcOptions d = DefaultMpcOptions("robust_mpc", model);
   EXPECT_NEAR(1.0 / d.period_s, 15.0, 1e-12);
@@ -161,7 +203,9 @@ TEST(ControllerOptionsTest, FactoryBuildsEveryTypeFromItsFile) {
     auto c = MakeControllerFromFile(ConfigFile(type), model);
     ASSERT_TRUE(c);
     EXPECT_EQ(c->name(), type);
-    EXPECT_NEAR(c->period(), 1.0 / 15.0, 1e-12);
+    // The MPCs and quasi-static run at the paper's 15 Hz; the lab's controllers at their own.
+    const double rate = type == "osc" ? 80.0 : (type == "inverse_dynamics" || type == "curvature_pid") ? 50.0 : 15.0;
+    EXPECT_NEAR(c->period(), 1.0 / rate, 1e-12) << type;
   }
   auto def = MakeController("robust_mpc", model, YAML::Node(), "<none>");
   EXPECT_EQ(def->horizon(), 7);
