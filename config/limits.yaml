@@ -13,5 +13,6 @@ max_estimated_bytes: 4.0e9    # estimated memory of one run's log
 # arm's sections (reference: 2), the bullet links per segment (reference: 8) and the horizon
 # (reference: 7).
 plant_step_cost_s: {cvode: 5.0e-5, bullet: 1.0e-4, default: 5.0e-5}
-controller_step_cost_s: {quasi_static: 5.0e-4, default: 0.015}
+controller_step_cost_s: {quasi_static: 5.0e-4, osc: 1.0e-4, inverse_dynamics: 1.0e-4,
+                         curvature_pid: 1.0e-4, default: 0.015}
 bytes_per_sample: 600

@@ -205,6 +205,16 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
     }
     o["obstacles"] = obstacles;
   }
+  if (s.controller.type == "osc" && !s.obstacles.empty()) {
+    // The potential field pushes from the scenario's obstacles (the lab: one field per object).
+    nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
+    if (!obstacles.contains("centres_m")) {
+      const auto [centers, radii] = ScenarioSpheres(s);
+      obstacles["centres_m"] = centers;
+      if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;
+    }
+    o["obstacles"] = obstacles;
+  }
   if (s.controller.type == "soft_mpc") {
     // The offline joint set is built from the scenario's spheres, and must reach most of the
     // reference path (72 samples of it).

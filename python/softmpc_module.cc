@@ -513,6 +513,7 @@ PYBIND11_MODULE(_softmpc, m) {
       .def("stats", [](const Controller& c) { return PyStatsDict(c.stats()); })
       .def_property_readonly("period", &Controller::period)
       .def_property_readonly("horizon", &Controller::horizon)
+      .def_property_readonly("preview_steps", &Controller::preview_steps)
       .def_property_readonly("name", &Controller::name)
       .def_property_readonly("solver", &Controller::solver);
 

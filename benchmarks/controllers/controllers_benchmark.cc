@@ -7,7 +7,8 @@
 // Counters (ms): p50, p99, max of Compute() (wall clock: measurement to command); prepare_p99 of
 // Prepare() and step_p50/p99/max of a whole step (its Compute plus the Prepare before it); means
 // of the split into model update, discretisation, DARE and solver; solver iterations per step
-// (mean, max); the run's tracking RMSE (mm) and fallback count.
+// (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
+// run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz).
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
 #include <benchmark/benchmark.h>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "closed_loop.h"
+#include "controllers/factory.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
 #include "model/arm_model.h"
@@ -122,6 +124,14 @@ void BM_QuasiStatic(benchmark::State& state) {
   RunClosedLoop(state, c, Sopra(), false);
 }
 
+// The lab's feedback controllers (osc, inverse_dynamics, curvature_pid) at their own rates
+// (config/controllers/<type>.yaml), on the circle and the square.
+void BM_Lab(benchmark::State& state, const std::string& type) {
+  std::unique_ptr<Controller> c = MakeControllerFromFile(
+      std::string(SOFTMPC_SOURCE_DIR) + "/config/controllers/" + type + ".yaml", Sopra());
+  RunClosedLoop(state, *c, Sopra(), state.range(0) == 1);
+}
+
 void Horizons(benchmark::internal::Benchmark* b) {
   for (int square : {0, 1})
     for (int n : {7, 15, 30, 50})
@@ -135,6 +145,12 @@ BENCHMARK_CAPTURE(BM_Mpc, obstacle_mpc, std::string("obstacle_mpc"))->Apply(Hori
 BENCHMARK_CAPTURE(BM_Mpc, joint_mpc, std::string("joint_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_Mpc, soft_mpc, std::string("soft_mpc"))->Apply(Horizons);
 BENCHMARK(BM_QuasiStatic)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Lab, osc, std::string("osc"))
+    ->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Lab, inverse_dynamics, std::string("inverse_dynamics"))
+    ->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Lab, curvature_pid, std::string("curvature_pid"))
+    ->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace softmpc

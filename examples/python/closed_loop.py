@@ -54,7 +54,7 @@ def closed_loop(stiffness_scale, duration_s):
     times, errors = [], []
     for k in range(int(round(duration_s * RATE_HZ))):
         t = k * T
-        preview = np.array([reference(t + j * T) for j in range(controller.horizon + 1)])
+        preview = np.array([reference(t + j * T) for j in range(controller.preview_steps + 1)])
         command, stats = controller.compute(obs, preview)
         if stats["status"] not in ("solved", "acceptable"):
             print(f"t = {t:.2f} s: solver {stats['status']}")
@@ -63,7 +63,7 @@ def closed_loop(stiffness_scale, duration_s):
         for _ in range(steps):
             plant.step(command["chamber_pressures"], T / steps)
         # Between steps: the controller prepares the next one (rti's preparation phase).
-        controller.prepare(np.array([reference(t + (j + 1) * T) for j in range(controller.horizon + 1)]))
+        controller.prepare(np.array([reference(t + (j + 1) * T) for j in range(controller.preview_steps + 1)]))
         m, obs = observe()
         times.append(t + T)
         errors.append(1e3 * np.linalg.norm(m.tip - reference(t + T)))

@@ -114,7 +114,9 @@ def load_scenario(scenario, seed=None):
 
 
 def preview(scenario, t, horizon):
-    """The tip reference r(t + j·T), j = 0 … horizon, as a (horizon + 1) × 3 array (m)."""
+    """The tip reference r(t + j·T), j = 0 … horizon, as a (horizon + 1) × 3 array (m); a
+    controller reads controller.preview_steps of them (an MPC's horizon; 2 for osc and
+    inverse_dynamics, for the reference's velocity and acceleration)."""
     T = scenario.control_period_s
     return np.array([scenario.reference(t + j * T) for j in range(horizon + 1)])
 

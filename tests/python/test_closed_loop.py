@@ -40,14 +40,14 @@ def python_loop(scenario_file, seed=None):
         obs = est.update(m)
         if k == 0:
             ctrl.reset(obs)
-        ref = softmpc.preview(s, t, ctrl.horizon)
+        ref = softmpc.preview(s, t, ctrl.preview_steps)
         command, stats = ctrl.compute(obs, ref)
         p = command["chamber_pressures"]
         if p.shape == (nc,) and np.all(np.isfinite(p)):
             held = p
         contacts = integrate(t_origin + t, t_origin + (k + 1) * T, held)
         if k + 1 < s.control_steps:  # between steps, as the runner: the next step prepared
-            ctrl.prepare(softmpc.preview(s, t + T, ctrl.horizon))
+            ctrl.prepare(softmpc.preview(s, t + T, ctrl.preview_steps))
         for key, value in (("time_s", t), ("ref", ref[0]), ("tip", m.tip), ("q", obs.q),
                            ("dq", obs.dq), ("p_cmd", p), ("p_meas", m.chamber_pressures),
                            ("status", stats["status"]), ("fallback", float(stats["fallback"])),

@@ -56,7 +56,7 @@ def test_two_threads_solve_at_once(tmp_path):
     m = c.plant.measure()
     c.estimator.reset(m)
     obs = c.estimator.update(m)
-    ref = softmpc.preview(c.scenario, 0.0, c.controller.horizon)
+    ref = softmpc.preview(c.scenario, 0.0, c.controller.preview_steps)
 
     def solve(controller, out, n=60):
         controller.reset(obs)

@@ -70,6 +70,35 @@ def test_controller_from_a_file_is_the_controller_from_the_dict(tmp_path):
     assert np.all(commands[0] >= 0) and np.any(commands[0] > 0)  # it pushes towards +x
 
 
+@pytest.mark.parametrize("kind", ["osc", "inverse_dynamics", "curvature_pid"])
+def test_the_labs_controllers_hold_a_target_from_python(kind):
+    """make_controller('osc', ...) like the others: its own rate, the preview it reads, and a
+    closed loop on the plant that reaches a static target."""
+    ctrl = softmpc.make_controller(kind, {"kp_per_s2": 120.0} if kind == "osc" else None)
+    assert ctrl.name == kind and ctrl.horizon == 0
+    assert ctrl.period == pytest.approx(1 / 80 if kind == "osc" else 1 / 50)
+    assert ctrl.preview_steps == (0 if kind == "curvature_pid" else 2)
+    plant = softmpc.make_plant({"type": "cvode"})
+    target = np.array([0.05, 0.03, -0.27])
+    ref = np.tile(target, (ctrl.preview_steps + 1, 1))
+    m = plant.measure()
+    start = np.linalg.norm(m.tip - target)  # 6 cm: the arm starts straight
+    obs = lambda m: softmpc.Observation(q=m.q_true, dq=m.dq_true,  # noqa: E731
+                                        chamber_pressures=m.chamber_pressures, tip=m.tip)
+    ctrl.reset(obs(m))
+    for _ in range(int(round(5.0 / ctrl.period))):
+        command, stats = ctrl.compute(obs(m), ref)
+        assert stats["status"] == "solved"
+        assert np.all(command["chamber_pressures"] >= 0)
+        assert np.all(command["chamber_pressures"] <= 65e3)
+        assert plant.step(command["chamber_pressures"], ctrl.period) == "ok"
+        m = plant.measure()
+    # Closer by 3x in 5 s (the valves lag; the lab's gains are soft in the tip's vertical direction).
+    assert np.linalg.norm(m.tip - target) < start / 3
+    with pytest.raises(softmpc.ConfigError, match="kp_per_s2"):
+        softmpc.make_controller("osc", {"kp_per_s2": -1.0})
+
+
 def test_estimator_on_motion_capture_frames():
     """The default estimator recovers q from the frames alone (a Measurement built as from a
     motion-capture system, no q_true in it), as it does on the plant's own measurement."""
