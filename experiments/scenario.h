@@ -79,7 +79,9 @@
 //     values: [10, 15, 30]        # the swept quantity's values (numbers: the plots' x axis)
 //     set:                        # scenario keys (dotted paths) and their value per entry of
 //       controller.rate_hz: [10, 15, 30]            # `values`, applied after the suite's
-//       controller.options.horizon: [5, 7, 14]      # controller/plant entries
+//       controller.options.horizon: [5, 7, 14]      # controller/plant entries; or
+//       controller.options.horizon: {values: [5, 7, 14], controllers: [robust_mpc]}
+//                                 # (only the runs of these controller types get the key)
 //
 // Paths (arm, scenarios, reference.file, initial.from_log) are tried as given, then relative to the
 // file that names them, then through the resource resolver (the app's installed config/).
@@ -226,7 +228,13 @@ struct SuiteSpec {
   /// `sweep` (empty name: none): values and, per dotted scenario path, one value per entry.
   std::string sweep_name;
   std::vector<double> sweep_values;
-  std::vector<std::pair<std::string, std::vector<nlohmann::json>>> sweep_set;
+  struct SweepKey {
+    std::string path;                    ///< dotted scenario key
+    std::vector<nlohmann::json> values;  ///< one per sweep value
+    /// Controller types the key applies to (empty: every run), e.g. a horizon only the MPCs have.
+    std::vector<std::string> controllers;
+  };
+  std::vector<SweepKey> sweep_set;
   /// Command-line overrides (not part of the file): applied to every scenario and, last, to
   /// every run's document (after the controller and plant entries and the sweep's keys).
   std::vector<ScenarioOverride> run_overrides;

@@ -97,13 +97,28 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
     const json& set = r.Require(w, "sweep", "set");
     if (!set.is_object() || set.empty())
       r.Fail("sweep.set", "expected a mapping of scenario keys to one value per sweep value");
-    for (const auto& [path, list] : set.items()) {
+    for (const auto& [path, entry] : set.items()) {
       const std::string key = r.Join("sweep.set", path);
       CheckSettableKey(r, path, key, {"name", "sweep", "seed"}, "a sweep");
+      SuiteSpec::SweepKey k{path, {}, {}};
+      json list = entry;
+      std::string list_key = key;
+      if (entry.is_object()) {  // {values: [...], controllers: [types]}
+        r.CheckKeys(entry, key, {"values", "controllers"});
+        list = r.Require(entry, key, "values");
+        list_key = r.Join(key, "values");
+        const json& only = r.Require(entry, key, "controllers");
+        const std::string only_key = r.Join(key, "controllers");
+        if (!only.is_array() || only.empty())
+          r.Fail(only_key, "expected a non-empty list of controller types");
+        for (std::size_t i = 0; i < only.size(); ++i)
+          k.controllers.push_back(r.String(only[i], r.Index(only_key, i)));
+      }
       if (!list.is_array() || list.size() != s.sweep_values.size())
-        r.Fail(key, fmt::format("expected a list of {} values, one per sweep value",
-                                s.sweep_values.size()));
-      s.sweep_set.emplace_back(path, std::vector<json>(list.begin(), list.end()));
+        r.Fail(list_key, fmt::format("expected a list of {} values, one per sweep value",
+                                     s.sweep_values.size()));
+      k.values.assign(list.begin(), list.end());
+      s.sweep_set.push_back(std::move(k));
     }
   }
   if (r.Has(doc, "overrides")) {
@@ -149,8 +164,16 @@ json CombinationDocument(const json& base, const json& controller, const json& p
   }
   doc["seed"] = seed;
   if (!suite.sweep_name.empty()) {
-    for (const auto& [path, list] : suite.sweep_set)
-      SetDottedKey(&doc, path, list[vi], r, "sweep.set." + path);
+    const std::string type = doc.contains("controller") && doc["controller"].contains("type") &&
+                                     doc["controller"]["type"].is_string()
+                                 ? doc["controller"]["type"].get<std::string>()
+                                 : std::string();
+    for (const auto& k : suite.sweep_set) {
+      if (!k.controllers.empty() &&
+          std::find(k.controllers.begin(), k.controllers.end(), type) == k.controllers.end())
+        continue;
+      SetDottedKey(&doc, k.path, k.values[vi], r, "sweep.set." + k.path);
+    }
     doc["sweep"] = {{"name", suite.sweep_name}, {"value", suite.sweep_values[vi]}};
   }
   ApplyScenarioOverrides(&doc, suite.run_overrides);

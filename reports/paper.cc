@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <tuple>
 
 #include "common/json_reader.h"
 #include "controllers/reachability.h"
@@ -477,6 +478,46 @@ void TwinClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
   }
 }
 
+namespace {
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return !suffix.empty() && s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// circle: the paper's "at 50 Hz MPC matches other controllers", per plant: the best MPC at
+// 50 Hz against each lab controller at 50 Hz and at its own rate.
+void LabRateClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                   std::vector<ClaimCheck>* out) {
+  std::vector<std::string> plants, fast_mpcs, labs;
+  auto add = [](std::vector<std::string>& v, const std::string& x) {
+    if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
+  };
+  for (const auto& r : runs) {
+    const std::string& c = r.scenario.controller.name;
+    add(plants, r.scenario.plant.name);
+    if (IsMpc(c, o) && EndsWith(c, o.fast_suffix)) add(fast_mpcs, c);
+    for (const auto& lab : o.lab_controllers)
+      if (c.rfind(lab, 0) == 0 && !EndsWith(c, o.slow_suffix)) add(labs, c);
+  }
+  if (fast_mpcs.empty() || labs.empty()) return;
+  for (const auto& plant : plants) {
+    std::string best;
+    double best_rmse = INFINITY;
+    for (const auto& m : fast_mpcs) {
+      const double v = MeanOf(runs, m, plant, &RunMetrics::rmse_m);
+      if (v < best_rmse) best_rmse = v, best = m;
+    }
+    for (const auto& lab : labs) {
+      out->push_back(RatioAtMost(
+          "circle", plant, fmt::format("best MPC at 50 Hz ({}) RMSE <= {} RMSE", best, lab),
+          best_rmse, MeanOf(runs, lab, plant, &RunMetrics::rmse_m), 1.0));
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
                                     const ClaimOptions& o) {
   std::vector<ClaimCheck> out;
@@ -503,6 +544,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
   if (figure == "obstacle" || figure == "two_obstacles") ObstacleClaims(figure, runs, o, &out);
   if (figure == "narrow_hole") NarrowHoleClaims(runs, o, &out);
+  if (figure == "circle") LabRateClaims(runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {
@@ -572,6 +614,66 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     out.push_back(lim);
   }
   return out;
+}
+
+std::string DegradationTable(const std::vector<RunRecord>& runs) {
+  // Per controller and plant family (the plant name's prefix before '_'): the RMSE of every
+  // mismatch case over the same scenario's on "<family>_nominal".
+  struct Cell {
+    std::vector<double> ratios, nominal;
+  };
+  std::vector<std::string> controllers, families;
+  std::map<std::pair<std::string, std::string>, Cell> cells;
+  std::set<std::tuple<std::string, std::string, std::string>> seen;  // scenario, controller, plant
+  for (const auto& r : runs) {
+    const std::string& plant = r.scenario.plant.name;
+    const std::string& c = r.scenario.controller.name;
+    const std::string family = plant.substr(0, plant.find('_'));
+    const std::string nominal = family + "_nominal";
+    if (!seen.insert({r.scenario.name, c, plant}).second) continue;
+    const double base = MeanIn(runs, r.scenario.name, c, nominal, &RunMetrics::rmse_m);
+    const double v = MeanIn(runs, r.scenario.name, c, plant, &RunMetrics::rmse_m);
+    if (!(base > 0) || !std::isfinite(v)) continue;
+    if (std::find(controllers.begin(), controllers.end(), c) == controllers.end())
+      controllers.push_back(c);
+    if (std::find(families.begin(), families.end(), family) == families.end())
+      families.push_back(family);
+    Cell& cell = cells[{c, family}];
+    if (plant == nominal)
+      cell.nominal.push_back(v);
+    else
+      cell.ratios.push_back(v / base);
+  }
+  if (cells.empty()) return "";
+  auto median = [](std::vector<double> v) -> double {
+    if (v.empty()) return NAN;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
+  std::string md =
+      "\nWhich controller degrades least: per controller, the median nominal RMSE over the "
+      "scenarios and, over every mismatch case and scenario, the median and the largest ratio "
+      "of its RMSE to its own nominal RMSE (same scenario, same plant family)\n\n| controller |";
+  for (const auto& f : families) md += fmt::format(" {} nominal (mm) | {} median ratio | {} max ratio |", f, f, f);
+  md += "\n|---|";
+  for (std::size_t i = 0; i < families.size(); ++i) md += "---:|---:|---:|";
+  md += "\n";
+  for (const auto& c : controllers) {
+    md += "| " + c + " |";
+    for (const auto& f : families) {
+      const auto it = cells.find({c, f});
+      if (it == cells.end() || it->second.ratios.empty()) {
+        md += " — | — | — |";
+        continue;
+      }
+      const auto& r = it->second.ratios;
+      md += fmt::format(" {:.2f} | {:.2f} | {:.2f} |", 1e3 * median(it->second.nominal), median(r),
+                        *std::max_element(r.begin(), r.end()));
+    }
+    md += "\n";
+  }
+  return md;
 }
 
 std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
@@ -657,6 +759,7 @@ std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord
                         key.first, 1e3 * a, 1e3 * b, a / b);
     }
   }
+  if (figure == "robustness") md += DegradationTable(runs);
   return md;
 }
 

@@ -114,6 +114,12 @@ struct ClaimOptions {
   std::string sim_to_real_plant = "twin";  ///< sim_to_real: the plant the claims are about
   double sim_to_real_tolerance = 0.3;      ///< its median RMS within ±this of the real run's
   double sim_to_real_inside = 0.5;         ///< the real error inside its seeds' spread this often
+  /// circle: the best MPC at this rate (names containing the MPC marker and ending in
+  /// fast_suffix) tracks at least as well as each of lab_controllers (names starting with one,
+  /// not ending in slow_suffix: at 50 Hz and at their own rates).
+  std::string fast_suffix = "_50hz";
+  std::string slow_suffix = "_15hz";
+  std::vector<std::string> lab_controllers = {"osc", "inverse_dynamics"};
 };
 
 /// Claims of one figure from its runs (means over seeds).

@@ -248,6 +248,16 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
     };
     out += "| runs (seeds) |";
     for (const auto& c : g.controllers) out += fmt::format(" {} |", g.by_controller.at(c).size());
+    out += "\n| rate (Hz) |";  // each controller's own control rate
+    for (const auto& c : g.controllers) {
+      std::vector<double> rates;
+      for (const auto* r : g.by_controller.at(c))
+        if (std::find(rates.begin(), rates.end(), r->scenario.control_rate_hz) == rates.end())
+          rates.push_back(r->scenario.control_rate_hz);
+      std::string text;
+      for (double v : rates) text += fmt::format("{}{:g}", text.empty() ? "" : ", ", v);
+      out += fmt::format(" {} |", text);
+    }
     out += "\n";
     row_mean("RMSE (m)", &RunMetrics::rmse_m);
     row_mean("max error (m)", &RunMetrics::max_err_m);

@@ -10,6 +10,7 @@ controllers:
   - {type: soft_mpc, options: {pressure_states: {enabled: true}}}
   - {type: pressure_mpc}
   - {type: quasi_static}
+  - {type: osc, rate_hz: 80}   # the lab's OSC with its potential field around the obstacles
 plants:
   - {type: cvode, options: {rtol: 1.0e-6, atol: 1.0e-8}}
   - {type: bullet}

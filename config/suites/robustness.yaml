@@ -4,8 +4,9 @@
 # Plants: CVODE with the arm file's valves and Bullet, each matched and with one model
 # error at a time, all at once, and the arm identified from the real logs (CVODE). Controllers:
 # the offset-free MPCs (defaults), the same without the disturbance estimate (the paper's
-# formulation), and the closed-loop quasi-static baseline. Claims: reports/paper.h. 375 runs:
-# about 40 minutes on one core (use --jobs).
+# formulation), the closed-loop quasi-static baseline and the lab's osc and inverse_dynamics at
+# their own rates. Claims: reports/paper.h. 525 runs:
+# about an hour on one core (use --jobs).
 name: robustness
 scenarios: [../scenarios/robust_circle.yaml, ../scenarios/robust_circle_reachable.yaml,
             ../scenarios/robust_figure8.yaml]
@@ -15,6 +16,8 @@ controllers:
   - {type: robust_mpc, name: robust_mpc_paper, options: {disturbance: {enabled: false}}}
   - {type: pressure_mpc, name: pressure_mpc_paper, options: {disturbance: {enabled: false}}}
   - {type: quasi_static}
+  - {type: osc, rate_hz: 80}             # the lab's controllers at their own rates
+  - {type: inverse_dynamics, rate_hz: 50}
 plants:
   - {type: cvode, name: cvode_nominal, options: {rtol: 1.0e-6, atol: 1.0e-8}}
   - {type: cvode, name: cvode_stiffness_08, options: {rtol: 1.0e-6, atol: 1.0e-8, mismatch: {stiffness_scale: 0.8}}}

@@ -152,6 +152,31 @@ TEST(Suite, SweepRunsOncePerValueWithTheKeysSetAndMergesFromShards) {
   EXPECT_EQ(TreeContents(base / "merged"), TreeContents(base / "whole"));
 }
 
+// A sweep key scoped to some controller types reaches only their runs (a horizon the lab's
+// controllers do not have); the others keep their own options.
+TEST(Suite, ASweepKeyForSomeControllersSetsOnlyTheirRuns) {
+  const fs::path dir = testing::TempDir("scopedsweep");
+  fs::copy_file(testing::TestData("fake_circle.yaml"), dir / "fake_circle.yaml");
+  testing::WriteText(dir / "s.yaml",
+                     "scenarios: [fake_circle.yaml]\n"
+                     "controllers: [{type: fake_tracker, options: {lookahead: 3}}]\nplants: [fake]\n"
+                     "sweep: {name: rate_hz, values: [10, 20], set: {controller.rate_hz: [10, 20],\n"
+                     "  controller.options.lookahead: {values: [1, 2], controllers: [LIST]}}}\n");
+  for (const std::string list : {"fake_tracker", "robust_mpc, pressure_mpc"}) {
+    std::string text = testing::Slurp(dir / "s.yaml");
+    text.replace(text.find("LIST"), 4, list);
+    testing::WriteText(dir / "t.yaml", text);
+    const auto runs = ExpandSuite(LoadSuite((dir / "t.yaml").string(), testing::SourceResolver()),
+                                  testing::SourceResolver());
+    ASSERT_EQ(runs.size(), 2u);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_EQ(runs[i].scenario.control_rate_hz, 10.0 * (i + 1));
+      EXPECT_EQ(runs[i].scenario.controller.options["lookahead"], list == "fake_tracker" ? i + 1 : 3)
+          << list;
+    }
+  }
+}
+
 TEST(Suite, BadSweepsAreRefusedNamingTheSuiteKey) {
   const fs::path dir = testing::TempDir("badsweep");
   for (const std::string f : {"fake_circle.yaml"})
@@ -166,6 +191,12 @@ TEST(Suite, BadSweepsAreRefusedNamingTheSuiteKey) {
       {"sweep: {name: r, values: [1], set: {seed: [1]}}", "sweep.set.seed"},
       {"sweep: {name: r, values: [], set: {controller.rate_hz: []}}", "sweep.values"},
       {"sweep: {name: r, values: [1], set: {controller.rate_hz: [1]}, extra: 1}", "sweep.extra"},
+      {"sweep: {name: r, values: [1], set: {controller.rate_hz: {values: [1], controllers: []}}}",
+       "sweep.set.controller.rate_hz.controllers"},
+      {"sweep: {name: r, values: [1], set: {controller.rate_hz: {values: [1, 2], controllers: [a]}}}",
+       "sweep.set.controller.rate_hz.values"},
+      {"sweep: {name: r, values: [1], set: {controller.rate_hz: {values: [1], only: [a]}}}",
+       "sweep.set.controller.rate_hz.only"},
   };
   for (const auto& [yaml, key] : cases) {
     testing::WriteText(dir / "s.yaml", head + yaml + "\n");

@@ -393,6 +393,54 @@ TEST(Paper, ClaimsAreCheckedFromRunMetrics) {
   EXPECT_THAT(FormatClaims(sq), HasSubstr("**FAIL** square on cvode"));
 }
 
+// circle: the best MPC at 50 Hz against osc and inverse_dynamics at 50 Hz and their own rates;
+// the lab's 15 Hz runs are not claimed against. Reported whichever way it comes out.
+TEST(Paper, TheFiftyHertzClaimTakesTheBestMpcAgainstEachLabController) {
+  auto rec = [](const std::string& ctrl, double rmse) {
+    RunRecord r;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = "cvode";
+    r.metrics.rmse_m = rmse;
+    return r;
+  };
+  const std::vector<RunRecord> runs = {
+      rec("robust_mpc", 0.002),       rec("quasi_static", 0.01),   rec("robust_mpc_50hz", 0.003),
+      rec("pressure_mpc_50hz", 0.0015), rec("osc", 0.002),           rec("osc_50hz", 0.001),
+      rec("osc_15hz", 0.0001),        rec("inverse_dynamics", 0.004)};
+  std::vector<ClaimCheck> lab;
+  for (const auto& c : CheckClaims("circle", runs))
+    if (c.claim.find("at 50 Hz") != std::string::npos) lab.push_back(c);
+  ASSERT_EQ(lab.size(), 3u);  // osc, osc_50hz, inverse_dynamics; not osc_15hz
+  EXPECT_THAT(lab[0].claim, HasSubstr("(pressure_mpc_50hz) RMSE <= osc RMSE"));
+  EXPECT_TRUE(lab[0].pass);  // 1.5 mm ≤ 2 mm
+  EXPECT_NEAR(lab[0].value, 0.75, 1e-12);
+  EXPECT_THAT(lab[1].claim, HasSubstr("osc_50hz"));
+  EXPECT_FALSE(lab[1].pass);  // 1.5 mm > 1 mm
+  EXPECT_TRUE(lab[2].pass);
+}
+
+// robustness: each controller's RMSE under every mismatch over its own nominal one.
+TEST(Paper, RobustnessNumbersSayWhichControllerDegradesLeast) {
+  auto rec = [](const std::string& scenario, const std::string& ctrl, const std::string& plant,
+                double rmse) {
+    RunRecord r;
+    r.scenario.name = scenario;
+    r.scenario.controller.name = ctrl;
+    r.scenario.plant.name = plant;
+    r.metrics.rmse_m = rmse;
+    return r;
+  };
+  const std::vector<RunRecord> runs = {
+      rec("a", "osc", "cvode_nominal", 0.010),   rec("a", "osc", "cvode_stiff", 0.030),
+      rec("a", "osc", "cvode_soft", 0.020),      rec("b", "osc", "cvode_nominal", 0.005),
+      rec("b", "osc", "cvode_stiff", 0.005),     rec("a", "robust_mpc", "cvode_nominal", 0.002),
+      rec("a", "robust_mpc", "cvode_stiff", 0.0022), rec("a", "robust_mpc", "cvode_soft", 0.0024)};
+  const std::string md = FigureNumbers("robustness", runs);
+  // osc: ratios 3, 2 (a) and 1 (b): median 2, max 3; nominal median 7.5 mm.
+  EXPECT_THAT(md, HasSubstr("| osc | 7.50 | 2.00 | 3.00 |"));
+  EXPECT_THAT(md, HasSubstr("| robust_mpc | 2.00 | 1.15 | 1.20 |"));
+}
+
 // The faults claims: a fault its detector never saw, a detection no fault explains, or a run
 // without checks (which cannot show it raised no false alarm) each fail their claim.
 TEST(Paper, FaultClaimsNeedEveryFaultDetectedAndNoUnexplainedDetection) {
