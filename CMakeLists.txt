@@ -45,8 +45,14 @@ function(softmpc_library name)
 endfunction()
 
 # common/ (the configuration core) and model/ are always built. Libraries on top of the model; a subset can be built with -DSOFTMPC_COMPONENTS="plants;...".
-set(SOFTMPC_COMPONENTS "plants;controllers;identification;experiments;reports" CACHE STRING
+set(SOFTMPC_COMPONENTS "plants;optimal_control;controllers;identification;experiments;reports" CACHE STRING
     "Library folders to build besides model/")
+# controllers/ is built on optimal_control/: a list naming controllers without it (or a build
+# tree configured before optimal_control/ existed) gets it, before controllers.
+if("controllers" IN_LIST SOFTMPC_COMPONENTS AND NOT "optimal_control" IN_LIST SOFTMPC_COMPONENTS)
+  list(FIND SOFTMPC_COMPONENTS controllers controllers_index)
+  list(INSERT SOFTMPC_COMPONENTS ${controllers_index} optimal_control)
+endif()
 add_subdirectory(common)
 add_subdirectory(model)
 foreach(dir ${SOFTMPC_COMPONENTS})

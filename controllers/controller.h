@@ -12,6 +12,9 @@
 #include <string>
 #include <vector>
 
+#include "optimal_control/reference_preview.h"
+#include "optimal_control/solve_status.h"
+
 namespace softmpc {
 
 /// What the controller sees at a control instant: the estimated state and measured pressures.
@@ -24,29 +27,12 @@ struct Observation {
   Eigen::Vector3d tip = Eigen::Vector3d::Constant(NAN);
 };
 
-/// Tip reference over the horizon: points[k] is r at time t + k·period, k = 0..N (world, m).
-struct ReferencePreview {
-  std::vector<Eigen::Vector3d> points;
-};
-
 /// The applied command. Always finite, inside [0, p_max] per chamber, inside the hexagons,
 /// and within the rate limit of the previous command.
 struct Command {
   Eigen::VectorXd pseudo_pressures;    ///< u (Pa), 2 per segment
   Eigen::VectorXd chamber_pressures;   ///< p (Pa), 3 per segment
 };
-
-enum class SolveStatus {
-  kSolved,
-  kAcceptable,
-  kIterationLimit,
-  kTimeLimit,
-  kInfeasible,
-  kNumericalFailure,
-  kInvalidInput,
-  kNotRun,
-};
-const char* ToString(SolveStatus status);
 
 struct ControllerStats {
   SolveStatus status = SolveStatus::kNotRun;

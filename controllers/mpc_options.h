@@ -8,15 +8,15 @@
 #include <string>
 #include <vector>
 
-#include "controllers/dare.h"
 #include "controllers/disturbance_estimator.h"
 #include "controllers/ik.h"
-#include "controllers/ipopt_solver.h"
 #include "controllers/joint_set.h"
-#include "controllers/mpc_constraints.h"
-#include "controllers/sqp_solver.h"
 #include "controllers/tube_stability.h"
 #include "model/arm_model.h"
+#include "optimal_control/dare.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/mpc_constraints.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 

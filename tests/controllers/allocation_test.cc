@@ -11,12 +11,12 @@
 #include <vector>
 
 #include "controllers/command_limiter.h"
-#include "controllers/dare.h"
-#include "controllers/ocp.h"
-#include "controllers/ocp_terms.h"
 #include "controllers/quasi_static_controller.h"
 #include "model/dynamics.h"
 #include "model/statics.h"
+#include "optimal_control/dare.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/ocp_terms.h"
 #include "tests/common/allocation_counter.h"
 
 namespace softmpc {

@@ -10,13 +10,13 @@
 #include "closed_loop.h"
 #include "controllers/command_limiter.h"
 #include "controllers/factory.h"
-#include "controllers/ipopt_solver.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/quasi_static_controller.h"
 #include "model/actuation.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "optimal_control/ipopt_solver.h"
 
 namespace softmpc {
 namespace {

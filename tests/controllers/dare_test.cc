@@ -1,6 +1,6 @@
 // DARE: residual and closed-loop stability on random stabilisable systems; the gain against
 // an independent value iteration and the scalar closed form.
-#include "controllers/dare.h"
+#include "optimal_control/dare.h"
 
 #include <gtest/gtest.h>
 

@@ -9,10 +9,10 @@
 #include <random>
 
 #include "controllers/joint_set.h"
-#include "controllers/ocp_terms.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "model/kinematics.h"
+#include "optimal_control/ocp_terms.h"
 
 namespace softmpc {
 namespace {

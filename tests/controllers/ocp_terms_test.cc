@@ -9,13 +9,13 @@
 #include <functional>
 #include <random>
 
-#include "controllers/ipopt_solver.h"
-#include "controllers/mpc_constraints.h"
-#include "controllers/ocp.h"
-#include "controllers/ocp_terms.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "model/kinematics.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/mpc_constraints.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/ocp_terms.h"
 
 namespace softmpc {
 namespace {

@@ -2,7 +2,7 @@
 // problems with a constructed KKT point, the unconstrained LQ answer, infeasibility (hard) vs
 // the analytic soft slack, the iteration cap, warm start, equality rows, zero allocations in a
 // repeated Solve and a NaN datum. Timings are printed, not asserted.
-#include "controllers/riccati_qp.h"
+#include "optimal_control/riccati_qp.h"
 
 #include <gtest/gtest.h>
 

@@ -7,9 +7,9 @@
 #include <memory>
 #include <random>
 
-#include "controllers/ipopt_solver.h"
-#include "controllers/ocp.h"
-#include "controllers/sqp_solver.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 namespace {

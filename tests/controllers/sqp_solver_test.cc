@@ -5,13 +5,13 @@
 
 #include <iostream>
 
-#include "controllers/ipopt_solver.h"
 #include "controllers/mpc_controller.h"
-#include "controllers/ocp_terms.h"
-#include "controllers/sqp_solver.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/ocp_terms.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 namespace {

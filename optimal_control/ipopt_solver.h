@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "controllers/ocp.h"
+#include "optimal_control/ocp.h"
 
 namespace softmpc {
 

@@ -1,4 +1,4 @@
-#include "controllers/riccati_qp.h"
+#include "optimal_control/riccati_qp.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

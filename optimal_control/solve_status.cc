@@ -1,4 +1,4 @@
-#include "controllers/controller.h"
+#include "optimal_control/solve_status.h"
 
 namespace softmpc {
 

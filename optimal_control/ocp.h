@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "controllers/controller.h"
+#include "optimal_control/solve_status.h"
 
 namespace softmpc {
 

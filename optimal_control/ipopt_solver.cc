@@ -1,4 +1,4 @@
-#include "controllers/ipopt_solver.h"
+#include "optimal_control/ipopt_solver.h"
 
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>

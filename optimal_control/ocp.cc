@@ -1,4 +1,4 @@
-#include "controllers/ocp.h"
+#include "optimal_control/ocp.h"
 
 #include <algorithm>
 #include <cmath>

@@ -34,8 +34,8 @@
 #include <string>
 #include <vector>
 
-#include "controllers/ocp.h"
-#include "controllers/riccati_qp.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/riccati_qp.h"
 
 namespace softmpc {
 

@@ -19,9 +19,9 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "controllers/ocp.h"
 #include "model/arm_model.h"
 #include "model/linear_model.h"
+#include "optimal_control/ocp.h"
 
 namespace softmpc {
 

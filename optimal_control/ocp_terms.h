@@ -7,9 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "controllers/ocp.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/reference_preview.h"
 
 namespace softmpc {
 

@@ -1,4 +1,4 @@
-#include "controllers/sqp_solver.h"
+#include "optimal_control/sqp_solver.h"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "controllers/dare.h"
+#include "optimal_control/dare.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "controllers/ocp_terms.h"
+#include "optimal_control/ocp_terms.h"
 
 #include <algorithm>
 #include <cmath>

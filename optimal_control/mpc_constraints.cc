@@ -1,4 +1,4 @@
-#include "controllers/mpc_constraints.h"
+#include "optimal_control/mpc_constraints.h"
 
 #include <cmath>
 #include <stdexcept>
