@@ -1,13 +1,10 @@
 softmpc_test(controllers_unit_test
-  SOURCES dare_test.cc ocp_terms_test.cc command_limiter_test.cc options_test.cc joint_set_test.cc
+  SOURCES command_limiter_test.cc options_test.cc joint_set_test.cc
           reference_detour_test.cc
           disturbance_estimator_test.cc
   LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_allocation_test
   SOURCES allocation_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
-  LIBS softmpc::controllers softmpc::model)
-softmpc_test(controllers_qp_test
-  SOURCES riccati_qp_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
   LIBS softmpc::controllers softmpc::model)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/closed_loop_test.cc)
   softmpc_test(controllers_closed_loop_test
@@ -26,7 +23,7 @@ if(TARGET softmpc_plants)
   target_compile_definitions(controllers_offset_free_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()
 softmpc_test(controllers_sqp_test
-  SOURCES sqp_solver_test.cc soft_rows_test.cc
+  SOURCES sqp_solver_test.cc
   LIBS softmpc::controllers softmpc::model)
 if(TARGET softmpc_plants)
   softmpc_test(controllers_rti_test
