@@ -9,10 +9,11 @@
 //                  soft_MPC), the set found offline from the obstacle spheres (joint_set.h)
 //
 // Each step: model update at the observed (q, q̇), exact ZOH discretisation, DARE gain K on
-// (A_d, B_d), constraints (mpc_constraints.h), warm start from the previous plan shifted by one
-// step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A failed or capped
-// solve, a non-finite or stale observation, or a non-finite model falls back to the next input of
-// the last accepted plan ("plan") or the previous command ("hold"), counted in the stats.
+// (A_d, B_d), constraints (optimal_control/mpc_constraints.h), warm start from the previous plan
+// shifted by one step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A
+// failed or capped solve, a non-finite or stale observation, or a non-finite model falls back to
+// the next input of the last accepted plan ("plan") or the previous command ("hold"), counted in
+// the stats.
 //
 // With rti and solver.split (real-time iteration's preparation/feedback phases), the caller calls
 // Prepare(next preview) between steps: the model is then linearised at the state the accepted

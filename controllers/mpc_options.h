@@ -112,8 +112,8 @@ struct MpcOptions {
   SoftConstraintOptions soft;       ///< soft_mpc
   bool joint_space = false;         ///< joint_mpc
   IkOptions ik;                     ///< joint_mpc
-  /// The back-end: "ipopt" (the NLP by Ipopt), "rti" (one structured QP per step, sqp_solver.h)
-  /// or "sqp" (structured QPs to convergence).
+  /// The back-end: "ipopt" (the NLP by Ipopt), "rti" (one structured QP per step,
+  /// optimal_control/sqp_solver.h) or "sqp" (structured QPs to convergence).
   std::string solver_type = "rti";
   IpoptOptions solver;              ///< solver_type ipopt
   SqpOptions sqp;                   ///< solver_type rti / sqp (the controller sets sqp.type to it)

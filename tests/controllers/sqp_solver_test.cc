@@ -1,6 +1,6 @@
-// The structured back-end (sqp_solver.h) against Ipopt on the MPC family's own OCPs: the
-// stage-wise form read off the Ocp must be the same problem, so SQP iterated to convergence
-// reaches Ipopt's solution, and one RTI step from a solution stays there.
+// The structured back-end (optimal_control/sqp_solver.h) against Ipopt on the MPC family's own
+// OCPs: the stage-wise form read off the Ocp must be the same problem, so SQP iterated to
+// convergence reaches Ipopt's solution, and one RTI step from a solution stays there.
 #include <gtest/gtest.h>
 
 #include <iostream>
