@@ -9,10 +9,11 @@
 //                  soft_MPC), the set found offline from the obstacle spheres (joint_set.h)
 //
 // Each step: model update at the observed (q, q̇), exact ZOH discretisation, DARE gain K on
-// (A_d, B_d), constraints (mpc_constraints.h), warm start from the previous plan shifted by one
-// step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A failed or capped
-// solve, a non-finite or stale observation, or a non-finite model falls back to the next input of
-// the last accepted plan ("plan") or the previous command ("hold"), counted in the stats.
+// (A_d, B_d), constraints (optimal_control/mpc_constraints.h), warm start from the previous plan
+// shifted by one step, solve; applied u = u_0 + sat(K (x_meas − x_0)), then CommandLimiter. A
+// failed or capped solve, a non-finite or stale observation, or a non-finite model falls back to
+// the next input of the last accepted plan ("plan") or the previous command ("hold"), counted in
+// the stats.
 //
 // With rti and solver.split (real-time iteration's preparation/feedback phases), the caller calls
 // Prepare(next preview) between steps: the model is then linearised at the state the accepted
@@ -32,20 +33,20 @@
 #include "controllers/command_limiter.h"
 #include "controllers/controller.h"
 #include "controllers/reference_detour.h"
-#include "controllers/dare.h"
 #include "controllers/disturbance_estimator.h"
 #include "controllers/ik.h"
-#include "controllers/ipopt_solver.h"
 #include "controllers/joint_set.h"
-#include "controllers/mpc_constraints.h"
 #include "controllers/mpc_options.h"
-#include "controllers/ocp.h"
-#include "controllers/ocp_terms.h"
-#include "controllers/sqp_solver.h"
 #include "controllers/tube_stability.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
 #include "model/linear_model.h"
+#include "optimal_control/dare.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/mpc_constraints.h"
+#include "optimal_control/ocp.h"
+#include "optimal_control/ocp_terms.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 

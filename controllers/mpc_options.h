@@ -8,15 +8,15 @@
 #include <string>
 #include <vector>
 
-#include "controllers/dare.h"
 #include "controllers/disturbance_estimator.h"
 #include "controllers/ik.h"
-#include "controllers/ipopt_solver.h"
 #include "controllers/joint_set.h"
-#include "controllers/mpc_constraints.h"
-#include "controllers/sqp_solver.h"
 #include "controllers/tube_stability.h"
 #include "model/arm_model.h"
+#include "optimal_control/dare.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/mpc_constraints.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 
@@ -112,8 +112,8 @@ struct MpcOptions {
   SoftConstraintOptions soft;       ///< soft_mpc
   bool joint_space = false;         ///< joint_mpc
   IkOptions ik;                     ///< joint_mpc
-  /// The back-end: "ipopt" (the NLP by Ipopt), "rti" (one structured QP per step, sqp_solver.h)
-  /// or "sqp" (structured QPs to convergence).
+  /// The back-end: "ipopt" (the NLP by Ipopt), "rti" (one structured QP per step,
+  /// optimal_control/sqp_solver.h) or "sqp" (structured QPs to convergence).
   std::string solver_type = "rti";
   IpoptOptions solver;              ///< solver_type ipopt
   SqpOptions sqp;                   ///< solver_type rti / sqp (the controller sets sqp.type to it)

@@ -1,17 +1,17 @@
-// The structured back-end (sqp_solver.h) against Ipopt on the MPC family's own OCPs: the
-// stage-wise form read off the Ocp must be the same problem, so SQP iterated to convergence
-// reaches Ipopt's solution, and one RTI step from a solution stays there.
+// The structured back-end (optimal_control/sqp_solver.h) against Ipopt on the MPC family's own
+// OCPs: the stage-wise form read off the Ocp must be the same problem, so SQP iterated to
+// convergence reaches Ipopt's solution, and one RTI step from a solution stays there.
 #include <gtest/gtest.h>
 
 #include <iostream>
 
-#include "controllers/ipopt_solver.h"
 #include "controllers/mpc_controller.h"
-#include "controllers/ocp_terms.h"
-#include "controllers/sqp_solver.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "optimal_control/ipopt_solver.h"
+#include "optimal_control/ocp_terms.h"
+#include "optimal_control/sqp_solver.h"
 
 namespace softmpc {
 namespace {
