@@ -46,6 +46,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"twin", "config/suites/paper_twin.yaml",
        "our controllers on the twin of the real arm, each with the nominal or the identified "
        "model: the paper circle and the lab's held-out references"},
+      {"baselines_twin", "config/suites/paper_baselines_twin.yaml",
+       "the paper's 50 Hz claim on the twin of the real arm: the MPCs at 50 Hz against the lab's "
+       "osc and inverse_dynamics"},
       {"underactuated", "config/suites/paper_underactuated.yaml",
        "an arm of 2 PCC sections per segment (8 coordinates, 6 chambers): its own model vs the "
        "one-section model"},
@@ -487,8 +490,8 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
 
 // circle: the paper's "at 50 Hz MPC matches other controllers", per plant: the best MPC at
 // 50 Hz against each lab controller at 50 Hz and at its own rate.
-void LabRateClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
-                   std::vector<ClaimCheck>* out) {
+void LabRateClaims(const std::string& figure, const std::vector<RunRecord>& runs,
+                   const ClaimOptions& o, std::vector<ClaimCheck>* out) {
   std::vector<std::string> plants, fast_mpcs, labs;
   auto add = [](std::vector<std::string>& v, const std::string& x) {
     if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
@@ -510,7 +513,7 @@ void LabRateClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
     }
     for (const auto& lab : labs) {
       out->push_back(RatioAtMost(
-          "circle", plant, fmt::format("best MPC at 50 Hz ({}) RMSE <= {} RMSE", best, lab),
+          figure, plant, fmt::format("best MPC at 50 Hz ({}) RMSE <= {} RMSE", best, lab),
           best_rmse, MeanOf(runs, lab, plant, &RunMetrics::rmse_m), 1.0));
     }
   }
@@ -544,7 +547,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
   if (figure == "obstacle" || figure == "two_obstacles") ObstacleClaims(figure, runs, o, &out);
   if (figure == "narrow_hole") NarrowHoleClaims(runs, o, &out);
-  if (figure == "circle") LabRateClaims(runs, o, &out);
+  if (figure == "circle" || figure == "baselines_twin") LabRateClaims(figure, runs, o, &out);
   for (const auto& plant : plants) {
     for (const auto& mpc : mpcs) {
       if (figure == "circle") {
