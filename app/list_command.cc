@@ -9,6 +9,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "app/command_registry.h"
@@ -88,6 +89,15 @@ void ListControllerTypes() {
     std::string what;
     for (const MpcVariant& v : MpcVariants())
       if (type == v.type) what = v.summary;
+    // The other controllers' one-line summaries (their files' headers are paragraphs).
+    static const std::vector<std::pair<std::string, std::string>> kOthers = {
+        {"quasi_static", "the paper's baseline: IK + static pressure, closed on the measured tip"},
+        {"osc", "the lab's operational-space control at the tip (80 Hz; docs/baselines.md)"},
+        {"inverse_dynamics", "the lab's task-space inverse dynamics (50 Hz; docs/baselines.md)"},
+        {"curvature_pid", "the lab's PID per curvature coordinate on the IK of the reference (50 Hz)"},
+    };
+    for (const auto& [name, summary] : kOthers)
+      if (what.empty() && type == name) what = summary;
     if (what.empty()) {
       const std::string file = ResolveResource("config/controllers/" + type + ".yaml");
       if (fs::is_regular_file(file)) what = Description(file);

@@ -40,7 +40,9 @@ softmpc_cli_test(list_scenarios ok "list;scenarios"
   "config/scenarios/circle.yaml +The paper's circle")
 softmpc_cli_test(list_controllers ok "list;controllers"
   "robust_mpc +task-space tracking" "soft_mpc +robust_mpc \\+ soft joint set"
-  "quasi_static +Quasi-static baseline" "config/controllers/pressure_mpc.yaml +Pressure-state MPC")
+  "quasi_static +the paper's baseline: IK" "osc +the lab's operational-space control"
+  "inverse_dynamics +the lab's task-space inverse dynamics" "curvature_pid +the lab's PID"
+  "config/controllers/pressure_mpc.yaml +Pressure-state MPC")
 softmpc_cli_test(list_plants ok "list;plants" "plant types" "cvode +CvodePlant" "bullet +BulletPlant"
   "twin +TwinPlant" "config/plants/estimator.yaml +StateEstimator")
 # --plant twin: the shipped twin (its options file and the identified arm it names) on a scenario
