@@ -165,8 +165,20 @@ ReferencePreview PyPreview(const RowMatrix& points) {
   return p;
 }
 
+// The preview a controller reads: exactly preview_steps() + 1 rows (fewer or more is a caller's
+// mistake the C++ loop would silently pad or ignore).
+ReferencePreview PyControllerPreview(const Controller& c, const RowMatrix& points) {
+  const int want = c.preview_steps() + 1;
+  if (points.cols() == 3 && points.rows() != want)
+    throw std::invalid_argument(
+        "reference_preview: " + c.name() + " reads " + std::to_string(want) +
+        " tip points (controller.preview_steps + 1 = " + std::to_string(c.preview_steps()) +
+        " + 1; an MPC's horizon N + 1), got " + std::to_string(points.rows()) + " rows");
+  return PyPreview(points);
+}
+
 py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& preview_points) {
-  const ReferencePreview preview = PyPreview(preview_points);
+  const ReferencePreview preview = PyControllerPreview(c, preview_points);
   Command cmd;
   ControllerStats stats;
   {
@@ -183,7 +195,7 @@ py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& prev
 }
 
 void PyPrepare(Controller& c, const RowMatrix& preview_points) {
-  const ReferencePreview preview = PyPreview(preview_points);
+  const ReferencePreview preview = PyControllerPreview(c, preview_points);
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(PyIpoptLock(), std::defer_lock);
   if (c.solver() == "ipopt") lock.lock();

@@ -97,6 +97,11 @@ def test_the_labs_controllers_hold_a_target_from_python(kind):
     assert np.linalg.norm(m.tip - target) < start / 3
     with pytest.raises(softmpc.ConfigError, match="kp_per_s2"):
         softmpc.make_controller("osc", {"kp_per_s2": -1.0})
+    # The preview must have the rows the controller reads, no fewer and no more.
+    for rows in (ctrl.preview_steps, ctrl.preview_steps + 2):
+        if rows > 0:
+            with pytest.raises(ValueError, match=f"reads {ctrl.preview_steps + 1} tip points"):
+                ctrl.compute(obs(m), np.tile(target, (rows, 1)))
 
 
 def test_estimator_on_motion_capture_frames():
