@@ -240,6 +240,15 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
         out += fmt::format(" {} |", Short(Mean(g.by_controller.at(c), f)));
       out += "\n";
     };
+    // Lengths in mm in the human-readable table (summary.csv keeps SI).
+    auto row_mm = [&](const char* label, double RunMetrics::*f) {
+      out += fmt::format("| {} |", label);
+      for (const auto& c : g.controllers) {
+        const double v = Mean(g.by_controller.at(c), f);
+        out += std::isfinite(v) ? fmt::format(" {:.2f} |", 1e3 * v) : std::string(" – |");
+      }
+      out += "\n";
+    };
     auto row_sum = [&](const char* label, int RunMetrics::*f) {
       out += fmt::format("| {} |", label);
       for (const auto& c : g.controllers)
@@ -259,9 +268,9 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
       out += fmt::format(" {} |", text);
     }
     out += "\n";
-    row_mean("RMSE (m)", &RunMetrics::rmse_m);
-    row_mean("max error (m)", &RunMetrics::max_err_m);
-    row_mean("in-plane RMSE (m)", &RunMetrics::rmse_plane_m);
+    row_mm("RMSE (mm)", &RunMetrics::rmse_m);
+    row_mm("max error (mm)", &RunMetrics::max_err_m);
+    row_mm("in-plane RMSE (mm)", &RunMetrics::rmse_plane_m);
     row_mean("mean lag (s)", &RunMetrics::mean_lag_s);
     row_mean("path ratio", &RunMetrics::path_ratio);
     row_mean("solve p50 (ms)", &RunMetrics::solve_ms_p50);
@@ -281,14 +290,14 @@ std::string FormatSummaryMarkdown(const std::vector<RunRecord>& runs) {
       }
     }
     if (obstacles) {
-      row_mean("min clearance (m)", &RunMetrics::min_clearance_m);
+      row_mm("min clearance (mm)", &RunMetrics::min_clearance_m);
       row_sum("obstacle hits (rows)", &RunMetrics::obstacle_hits);
-      row_mean("min whole-arm clearance (m)", &RunMetrics::min_arm_clearance_m);
+      row_mm("min whole-arm clearance (mm)", &RunMetrics::min_arm_clearance_m);
       row_sum("whole-arm obstacle hits (rows)", &RunMetrics::arm_obstacle_hits);
-      row_mean("RMSE away from obstacles (m)", &RunMetrics::rmse_away_m);
+      row_mm("RMSE away from obstacles (mm)", &RunMetrics::rmse_away_m);
       row_sum("contacts (rows)", &RunMetrics::contacts);
     }
-    if (square) row_mean("corner overshoot (m)", &RunMetrics::corner_overshoot_m);
+    if (square) row_mm("corner overshoot (mm)", &RunMetrics::corner_overshoot_m);
   }
   return out;
 }

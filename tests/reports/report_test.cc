@@ -252,11 +252,16 @@ TEST(Report, MarkdownPutsControllersSideBySide) {
   EXPECT_THAT(md, HasSubstr("## fake_square on fake"));
   EXPECT_THAT(md, HasSubstr("| metric | lead2 | slow |"));
   EXPECT_THAT(md, HasSubstr("| runs (seeds) | 2 | 2 |"));
-  EXPECT_THAT(md, HasSubstr("| min clearance (m) |"));
-  EXPECT_THAT(md, HasSubstr("| corner overshoot (m) |"));
+  EXPECT_THAT(md, HasSubstr("| min clearance (mm) |"));
+  EXPECT_THAT(md, HasSubstr("| corner overshoot (mm) |"));
   // The rate-limited controller tracks worse: its RMSE cell is larger.
   const auto runs = LoadRuns(out);
   EXPECT_GT(runs[2].metrics.rmse_m, runs[0].metrics.rmse_m);
+  // Lengths in mm (summary.csv keeps metres): the first table's RMSE cell is lead2's mean.
+  ASSERT_EQ(runs[0].id, "fake_circle__lead2__fake__s1");
+  ASSERT_EQ(runs[1].id, "fake_circle__lead2__fake__s2");
+  const double mm = 1e3 * 0.5 * (runs[0].metrics.rmse_m + runs[1].metrics.rmse_m);
+  EXPECT_THAT(md, HasSubstr(fmt::format("| RMSE (mm) | {:.2f} |", mm)));
 }
 
 TEST(Report, PlotsArePngAndSvgWithObstaclesDrawn) {
