@@ -9,3 +9,6 @@ softmpc_test(optimal_control_qp_test
 softmpc_test(optimal_control_soft_rows_test
   SOURCES soft_rows_test.cc
   LIBS softmpc::optimal_control)
+softmpc_test(optimal_control_qp_dump_test
+  SOURCES qp_dump_test.cc
+  LIBS softmpc::optimal_control)
