@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <stdexcept>
@@ -356,6 +357,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);
     s.Read("qp_tolerance", &o.sqp.qp.tolerance, {0.0, 1.0, true, true});
+    s.Read("dump_qps_file", &o.sqp.dump_qps_file);
     // Ipopt.
     s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
     s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});
@@ -408,6 +410,22 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     throw ConfigError(source, o.joint_set_slack ? "joint_set.enabled" : "obstacles.enabled",
                       "an MPC is one variant: the obstacle penalty (obstacle_mpc), the joint set "
                       "(soft_mpc) and joint space (joint_mpc) do not combine");
+  if (!o.sqp.dump_qps_file.empty()) {
+    if (o.solver_type == "ipopt")
+      throw ConfigError(source, "solver.dump_qps_file",
+                        "only the structured back-end (solver.type rti or sqp) solves QPs to dump");
+    const std::filesystem::path dir =
+        std::filesystem::path(o.sqp.dump_qps_file).parent_path();
+    std::error_code ec;
+    if (std::filesystem::is_directory(std::filesystem::path(o.sqp.dump_qps_file), ec))
+      throw ConfigError(source, "solver.dump_qps_file",
+                        fmt::format("expected a file to write, got the directory '{}'",
+                                    o.sqp.dump_qps_file));
+    if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+      throw ConfigError(source, "solver.dump_qps_file",
+                        fmt::format("the directory '{}' of '{}' does not exist", dir.string(),
+                                    o.sqp.dump_qps_file));
+  }
   o.type = MpcVariantOf(o);
   std::string why;
   if (!o.IsValid(model, &why)) ThrowInvalid(source, why);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 namespace softmpc {
 namespace {
@@ -37,7 +38,15 @@ bool SqpOptions::IsValid(std::string* why) const {
   return qp.IsValid(why);
 }
 
-SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(options.qp) {}
+SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(options.qp) {
+  if (options.dump_qps_file.empty()) return;
+  try {
+    dump_ = std::make_unique<QpDumpWriter>(options.dump_qps_file, options.qp,
+                                           "SqpSolver (" + options.type + ")");
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(std::string("solver.dump_qps_file: ") + e.what());
+  }
+}
 
 int SqpSolver::NodeColumn(int k, int i) const {
   const int nx = dims_.nx, nu = dims_.nu;
@@ -373,9 +382,11 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
     ShiftConstraints();
     for (auto* v : {&qp_solution_.x, &qp_solution_.u})
       for (Eigen::VectorXd& e : *v) e.setZero();  // the step's warm start: stay at ȳ
+    if (dump_) dump_->SetStart(qp_solution_);
     const auto t2 = Clock::now();
     const QpStatus qs = qp_solver_.Solve(qp_, &qp_solution_);
     const auto t3 = Clock::now();
+    if (dump_) dump_->Write(qp_, qp_solution_);
     build_time_s_ += Seconds(t1, t2);
     qp_time_s_ += Seconds(t2, t3);
     qp_iterations += qp_solution_.iterations;

@@ -31,10 +31,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "optimal_control/ocp.h"
+#include "optimal_control/qp_dump.h"
 #include "optimal_control/riccati_qp.h"
 
 namespace softmpc {
@@ -58,6 +60,10 @@ struct SqpOptions {
   /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
   double cost_tolerance = 1e-12;
   RiccatiQpOptions qp;
+  /// Non-empty: every QP solved is appended to this file with its starting point and result
+  /// (optimal_control/qp_dump.h, the format in docs/solver.md), the file opened (truncated) by
+  /// the constructor. Empty (the default): no dump, one pointer check per QP.
+  std::string dump_qps_file;
   bool IsValid(std::string* why) const;
 };
 
@@ -69,6 +75,10 @@ class SqpSolver : public OcpSolver {
   SolveStatus Solve(Ocp& ocp, OcpSolution* solution, int max_qps);
   std::string name() const override { return options_.type; }
   const SqpOptions& options() const { return options_; }
+  /// The QP dump being written (options.dump_qps_file), or null. set_qp_dump replaces it (null:
+  /// stop dumping; the previous writer is closed).
+  QpDumpWriter* qp_dump() { return dump_.get(); }
+  void set_qp_dump(std::unique_ptr<QpDumpWriter> dump) { dump_ = std::move(dump); }
 
   // Introspection of the last Solve (tests, benchmarks).
   const StageQp& qp() const { return qp_; }
@@ -125,6 +135,7 @@ class SqpSolver : public OcpSolver {
   Eigen::VectorXd scale_, row_scale_;
   Eigen::VectorXd z_, z_trial_, dz_, grad_, node_grad_;
   Eigen::MatrixXd node_hess_;
+  std::unique_ptr<QpDumpWriter> dump_;
   int sqp_iterations_ = 0;
   double build_time_s_ = 0, qp_time_s_ = 0;
 };

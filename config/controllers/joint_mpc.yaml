@@ -53,6 +53,8 @@ solver:
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
   qp_max_iterations: 50         # interior-point iterations per QP
   qp_tolerance: 1.0e-9          # QP residuals and duality measure, relative
+  dump_qps_file: ""             # rti / sqp: append every QP solved, its start and result, to this
+                                #   file (docs/solver.md, QP dumps); "": off
   # ipopt
   tol: 1.0e-6
   acceptable_tol: 1.0e-4

@@ -126,6 +126,7 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_DOUBLE_EQ(a.sqp.cost_tolerance, b.sqp.cost_tolerance);
   EXPECT_EQ(a.sqp.qp.max_iterations, b.sqp.qp.max_iterations);
   EXPECT_DOUBLE_EQ(a.sqp.qp.tolerance, b.sqp.qp.tolerance);
+  EXPECT_EQ(a.sqp.dump_qps_file, b.sqp.dump_qps_file);
   EXPECT_EQ(a.fallback, b.fallback);
   EXPECT_DOUBLE_EQ(a.input_delay_s, b.input_delay_s);
   EXPECT_EQ(a.linearize_gravity, b.linearize_gravity);
@@ -341,6 +342,12 @@ TEST(ControllerOptionsTest, AbsurdValuesAreRefusedAtTheirKeyWithTheirBounds) {
                     "in (0, 3600]");
   ExpectConfigError("solver: {tol: 1.0e-3, acceptable_tol: 1.0e-5}\n", "robust_mpc",
                     "solver.acceptable_tol", "≥ solver.tol");
+  ExpectConfigError("solver: {dump_qps_file: /nonexistent-softmpc-dir/qps.dump}\n", "robust_mpc",
+                    "solver.dump_qps_file", "'/nonexistent-softmpc-dir' of");
+  ExpectConfigError("solver: {dump_qps_file: " SOFTMPC_SOURCE_DIR "}\n", "robust_mpc",
+                    "solver.dump_qps_file", "the directory");
+  ExpectConfigError("solver: {type: ipopt, dump_qps_file: qps.dump}\n", "robust_mpc",
+                    "solver.dump_qps_file", "rti or sqp");
   ExpectConfigError("input_delay_s: 0.5\n", "pressure_mpc", "input_delay_s",
                     "shorter than the horizon");
   ExpectConfigError("pressure_states: {tau_s: -0.1}\n", "pressure_mpc", "pressure_states.tau_s",
