@@ -1,6 +1,7 @@
 // QP dumps (optimal_control/qp_dump.h): the writer/reader round trip is exact bit for bit; a
-// corrupted or truncated file is refused naming the file and the record; a replay from the
-// recorded starting point gives the recorded result.
+// corrupted or truncated file is refused naming the file and the record; and the shipped dumps
+// (benchmarks/data/qp_*.dump) re-solve from their recorded starting points to their recorded
+// results (the solver is deterministic: objective 1e-9 relative, primal 1e-6).
 #include "optimal_control/qp_dump.h"
 
 #include <gmock/gmock.h>
@@ -277,6 +278,39 @@ TEST(QpDumpTest, CorruptedOrTruncatedFilesAreRefusedNamingFileAndRecord) {
   EXPECT_THROW(QpDumpWriter("/nonexistent-softmpc-dir/x.dump", RiccatiQpOptions{}),
                std::runtime_error);
 }
+
+// The agreement test of the shipped benchmark data: every QP re-solves to its recorded result.
+class ShippedDumpTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ShippedDumpTest, EveryQpReSolvesToItsRecordedResult) {
+  const std::string path =
+      std::string(SOFTMPC_SOURCE_DIR "/benchmarks/data/qp_") + GetParam() + ".dump";
+  const QpDump dump = ReadQpDump(path);
+  ASSERT_FALSE(dump.records.empty());
+  EXPECT_FALSE(dump.description.empty());
+  RiccatiQpSolver solver(dump.options);
+  RiccatiQpSolution s;
+  int mismatches = 0;
+  double worst_objective = 0, worst_primal = 0;
+  for (const QpRecord& r : dump.records) {
+    ReplayQp(r, &solver, &s);
+    const QpAgreement a = CompareQp(r, s);
+    mismatches += !a.status_equal;
+    worst_objective = std::max(worst_objective, a.objective_rel);
+    worst_primal = std::max(worst_primal, a.primal_abs);
+    EXPECT_TRUE(a.status_equal) << "QP " << r.index << ": " << ToString(s.status) << " against "
+                                << ToString(r.status);
+    EXPECT_LE(a.objective_rel, 1e-9) << "QP " << r.index;
+    EXPECT_LE(a.primal_abs, 1e-6) << "QP " << r.index;
+  }
+  RecordProperty("qps", static_cast<int>(dump.records.size()));
+  std::printf("%s: %zu QPs, status mismatches %d, objective rel %.2e, primal %.2e\n", GetParam(),
+              dump.records.size(), mismatches, worst_objective, worst_primal);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shipped, ShippedDumpTest,
+                         ::testing::Values("robust_n7_circle", "robust_n7_square",
+                                           "pressure_n50_circle"));
 
 }  // namespace
 }  // namespace softmpc

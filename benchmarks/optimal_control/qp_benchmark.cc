@@ -1,0 +1,114 @@
+// The Riccati QP solver on the QPs the MPC solves in closed loop: each shipped dump
+// (benchmarks/data/qp_*.dump, written by make_qp_dumps; docs/solver.md "QP dumps") re-solved
+// QP by QP from its recorded starting point with the options it was solved with. Solver
+// variants run in the same benchmark, QP by QP in rotated order, so that old and new are timed
+// on the same machine state: `riccati` (the dump's options) and `no_polish` (the same without
+// the active-set polish). Counters per variant (prefix `<variant>_`): p50_us, p99_us, max_us of
+// one Solve (wall clock), iterations_mean / iterations_max, and agreement with the recorded
+// result: objective_rel_max (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled
+// step variables) and status_mismatches. `qps` is the number of QPs in the dump, each solved
+// SOFTMPC_QP_REPEATS times (default 5) per variant.
+//
+//   qp_benchmark --benchmark_filter=robust_n7_circle
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "optimal_control/qp_dump.h"
+
+namespace softmpc {
+namespace {
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  return v[i];
+}
+
+int Repeats() {
+  const char* env = std::getenv("SOFTMPC_QP_REPEATS");
+  return env ? std::max(1, std::atoi(env)) : 5;
+}
+
+const QpDump& Dump(const std::string& name) {
+  static std::map<std::string, QpDump> dumps;
+  auto it = dumps.find(name);
+  if (it == dumps.end())
+    it = dumps.emplace(name, ReadQpDump(SOFTMPC_SOURCE_DIR "/benchmarks/data/qp_" + name + ".dump"))
+             .first;
+  return it->second;
+}
+
+struct Variant {
+  std::string name;
+  RiccatiQpSolver solver;
+  RiccatiQpSolution solution;
+  std::vector<double> times_s, iterations;
+  double objective_rel = 0, primal = 0;
+  int status_mismatches = 0;
+};
+
+void BM_Replay(benchmark::State& state, const std::string& name) {
+  const QpDump& dump = Dump(name);
+  std::vector<Variant> variants;
+  RiccatiQpOptions no_polish = dump.options;
+  no_polish.polish = false;
+  variants.push_back({"riccati", RiccatiQpSolver(dump.options), {}, {}, {}});
+  variants.push_back({"no_polish", RiccatiQpSolver(no_polish), {}, {}, {}});
+  using Clock = std::chrono::steady_clock;
+  const int repeats = Repeats();
+  for (auto _ : state) {
+    for (Variant& v : variants) {
+      v.times_s.clear(), v.iterations.clear();
+      v.objective_rel = v.primal = 0, v.status_mismatches = 0;
+    }
+    for (int rep = 0; rep < repeats; ++rep) {
+      for (std::size_t i = 0; i < dump.records.size(); ++i) {
+        const QpRecord& r = dump.records[i];
+        for (std::size_t j = 0; j < variants.size(); ++j) {
+          Variant& v = variants[(i + rep + j) % variants.size()];  // rotated order
+          const auto t0 = Clock::now();
+          ReplayQp(r, &v.solver, &v.solution);
+          const auto t1 = Clock::now();
+          benchmark::DoNotOptimize(v.solution.objective);
+          v.times_s.push_back(std::chrono::duration<double>(t1 - t0).count());
+          v.iterations.push_back(v.solution.iterations);
+          const QpAgreement a = CompareQp(r, v.solution);
+          v.objective_rel = std::max(v.objective_rel, a.objective_rel);
+          v.primal = std::max(v.primal, a.primal_abs);
+          if (rep == 0) v.status_mismatches += !a.status_equal;
+        }
+      }
+    }
+  }
+  for (const Variant& v : variants) {
+    double mean = 0;
+    for (double it : v.iterations) mean += it;
+    mean = v.iterations.empty() ? 0 : mean / v.iterations.size();
+    state.counters[v.name + "_p50_us"] = Quantile(v.times_s, 0.5) * 1e6;
+    state.counters[v.name + "_p99_us"] = Quantile(v.times_s, 0.99) * 1e6;
+    state.counters[v.name + "_max_us"] = Quantile(v.times_s, 1.0) * 1e6;
+    state.counters[v.name + "_iterations_mean"] = mean;
+    state.counters[v.name + "_iterations_max"] = Quantile(v.iterations, 1.0);
+    state.counters[v.name + "_objective_rel_max"] = v.objective_rel;
+    state.counters[v.name + "_primal_max"] = v.primal;
+    state.counters[v.name + "_status_mismatches"] = v.status_mismatches;
+  }
+  state.counters["qps"] = static_cast<double>(dump.records.size());
+}
+
+BENCHMARK_CAPTURE(BM_Replay, robust_n7_circle, std::string("robust_n7_circle"))
+    ->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Replay, robust_n7_square, std::string("robust_n7_square"))
+    ->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Replay, pressure_n50_circle, std::string("pressure_n50_circle"))
+    ->Iterations(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace softmpc
