@@ -1,6 +1,6 @@
 softmpc_test(experiments_test
   SOURCES reference_test.cc scenario_test.cc metrics_test.cc runner_test.cc suite_test.cc
-    safety_test.cc failures_test.cc faults_test.cc workers_test.cc
+    safety_test.cc failures_test.cc faults_test.cc workers_test.cc output_safety_test.cc
   LIBS softmpc::experiments yaml-cpp fmt::fmt)
 
 # End-to-end tests of the softmpc binary and the real plants/controllers, when this build has them.

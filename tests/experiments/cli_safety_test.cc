@@ -60,6 +60,65 @@ TEST(CliSafety, ForceDoesNotDeleteADirectorySoftmpcDidNotWrite) {
 
 // Stiffness x0.3 with actuation x2: CVODE fails after about 2.5 s of 8 s. The run printed
 // "done", exited 0 and showed "fallbacks 0"; only plant_status in summary.csv said it.
+// Issue 31 item 1, the reproducer: a stray meta.json does not make a directory softmpc's.
+TEST(CliSafety, ForceKeepsAFileBesideAStrayMetaJson) {
+  const fs::path dir = testing::TempDir("cli");
+  fs::create_directories(dir / "proj");
+  testing::WriteText(dir / "proj" / "meta.json", "{}\n");
+  testing::WriteText(dir / "proj" / "thesis.tex", "keep\n");
+  const Result r = Softmpc(
+      fmt::format("run {}/config/scenarios/circle.yaml --out {} --force --duration 2 -q --no-plots",
+                  testing::SourceDir(), (dir / "proj").string()),
+      dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("thesis.tex"));
+  EXPECT_EQ(testing::Slurp(dir / "proj" / "thesis.tex"), "keep\n");
+}
+
+// Issue 31 item 1: the scenario being run lies in the output directory; --force keeps it, and
+// a foreign file anywhere in an output survives run, suite and merge with --force.
+TEST(CliSafety, ForceKeepsTheCommandsInputsAndForeignFiles) {
+  const fs::path dir = testing::TempDir("cli");
+  const std::string scenario = testing::TestData("short_circle.yaml");
+  const fs::path r2 = dir / "r2";
+  ASSERT_EQ(Softmpc(fmt::format("run {} --out {} -q --no-plots", scenario, r2.string()), dir).code, 0);
+  fs::copy_file(scenario, r2 / "my.yaml");
+  const Result again = Softmpc(
+      fmt::format("run {} --out {} --force -q --no-plots", (r2 / "my.yaml").string(), r2.string()),
+      dir);
+  EXPECT_NE(again.code, 0);
+  EXPECT_THAT(again.err, HasSubstr("my.yaml"));
+  EXPECT_TRUE(fs::exists(r2 / "my.yaml"));
+
+  testing::WriteText(dir / "suite.yaml",
+                     fmt::format("name: two\nscenarios: [{}]\nseeds: [1, 2]\n", scenario));
+  const std::string suite = (dir / "suite.yaml").string();
+  ASSERT_EQ(Softmpc(fmt::format("suite {} --out {} -q --no-plots", suite, (dir / "s").string()), dir).code, 0);
+  for (const char* k : {"1/2", "2/2"})
+    ASSERT_EQ(Softmpc(fmt::format("suite {} --out {}/c{} --shard {} -q", suite, dir.string(), k[0], k),
+                      dir).code, 0);
+  const std::string merge =
+      fmt::format("merge --out {} {}/c1 {}/c2 --no-plots", (dir / "m").string(), dir.string(), dir.string());
+  ASSERT_EQ(Softmpc(merge, dir).code, 0);
+  struct Case { fs::path out; std::string command; };
+  for (const Case& c : {Case{r2, fmt::format("run {} --out {} --force -q --no-plots", scenario, r2.string())},
+                        Case{dir / "s", fmt::format("suite {} --out {} --force -q --no-plots", suite, (dir / "s").string())},
+                        Case{dir / "m", merge + " --force"}}) {
+    SCOPED_TRACE(c.command);
+    fs::remove(r2 / "my.yaml");
+    for (const auto& e : fs::directory_iterator(c.out / "runs")) {
+      testing::WriteText(e.path() / "notes.txt", "mine");
+      const Result r = Softmpc(c.command, dir);
+      EXPECT_NE(r.code, 0);
+      EXPECT_THAT(r.err, HasSubstr("notes.txt"));
+      EXPECT_THAT(r.err, Not(HasSubstr("filesystem error")));
+      EXPECT_EQ(testing::Slurp(e.path() / "notes.txt"), "mine");
+      fs::remove(e.path() / "notes.txt");
+    }
+    EXPECT_EQ(Softmpc(c.command, dir).code, 0);
+  }
+}
+
 TEST(CliSafety, APlantFailureExitsNonZeroAndIsShownEverywhere) {
   const fs::path dir = testing::TempDir("cli");
   std::string yaml = testing::Slurp(testing::TestData("short_circle.yaml"));
