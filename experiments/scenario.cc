@@ -545,6 +545,39 @@ json ScenarioToJson(const Scenario& s) {
   return j;
 }
 
+namespace {
+
+// Every string in `j` that names an existing file by an absolute path (the resolved files of a
+// scenario: arm, plant.options.mismatch.arm_file, reference.file, initial.from_log, and any
+// other file-valued key of the components' options), replaced by "content:<hash>" when
+// `replace`; `files` collects their paths.
+void FilesIn(json* j, bool replace, std::set<std::string>* files) {
+  if (j->is_object() || j->is_array()) {
+    for (auto& v : *j) FilesIn(&v, replace, files);
+    return;
+  }
+  if (!j->is_string()) return;
+  const std::string s = j->get<std::string>();
+  std::error_code ec;
+  if (s.empty() || s.size() > 4096 || !fs::path(s).is_absolute() || !fs::is_regular_file(s, ec))
+    return;
+  files->insert(s);
+  if (replace) *j = fmt::format("content:{:016x}", Fnv1a(ReadFile(s)));
+}
+
+}  // namespace
+
+std::vector<std::string> ScenarioFiles(const Scenario& scenario) {
+  json j = ScenarioToJson(scenario);
+  std::set<std::string> files;
+  std::error_code ec;
+  for (const std::string& f : {scenario.source, scenario.arm_file, scenario.reference.file,
+                               scenario.initial_log})
+    if (!f.empty() && fs::is_regular_file(f, ec)) files.insert(fs::absolute(f, ec).string());
+  FilesIn(&j, false, &files);
+  return {files.begin(), files.end()};
+}
+
 std::string ScenarioHash(const Scenario& scenario) {
   json j = ScenarioToJson(scenario);
   std::error_code ec;
@@ -556,6 +589,9 @@ std::string ScenarioHash(const Scenario& scenario) {
   if (scenario.initial == InitialState::kFromLog && fs::is_regular_file(scenario.initial_log, ec))
     j["initial"]["from_log"] =
         fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.initial_log)));
+  // Every other file the run reads (e.g. the twin's or a mismatched plant's own arm file).
+  std::set<std::string> files;
+  FilesIn(&j, true, &files);
   return fmt::format("{:016x}", Fnv1a(j.dump()));
 }
 

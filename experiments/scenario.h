@@ -267,7 +267,13 @@ bool IsValidRunId(const std::string& id);
 /// paths of the files it reads (arm, recorded reference, initial log) replaced by their content,
 /// so the same scenario named by another path hashes the same and an edited file or scenario
 /// does not.
+/// Every other file-valued string of the resolved scenario (an absolute path to an existing
+/// file, e.g. plant.options.mismatch.arm_file) is replaced by its content too.
 std::string ScenarioHash(const Scenario& scenario);
+
+/// The files a run of `scenario` reads (absolute): its scenario file, arm, recorded reference,
+/// initial log and every other file the resolved scenario names.
+std::vector<std::string> ScenarioFiles(const Scenario& scenario);
 
 /// A single scenario as a one-run suite.
 std::vector<RunSpec> SingleRun(const Scenario& scenario);
