@@ -4,7 +4,9 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
+#include <vector>
 
 namespace softmpc {
 
@@ -14,14 +16,84 @@ std::string ReadFile(const std::filesystem::path& path);
 /// JSON with 2-space indentation and a final newline (stable across runs).
 std::string FormatJson(const nlohmann::json& j);
 
-/// True if `dir` is a directory softmpc wrote: it holds suite.json (run, suite, merge) or
-/// meta.json (one run directory).
+/// What a command does with an existing, non-empty output directory.
+enum class ExistingOutput { kRefuse, kOverwrite, kResume };
+
+/// softmpc's record of what it wrote in an output directory, OUT/.softmpc-output: the line
+/// "softmpc-output 1", then one path per line relative to OUT ('/'-separated, a directory with
+/// a trailing '/'), appended as softmpc writes. OUT/.softmpc.lock is the lock file (OutputLock).
+inline constexpr const char* kOutputRecord = ".softmpc-output";
+inline constexpr const char* kOutputLock = ".softmpc.lock";
+
+/// True if `dir` holds softmpc's record (kOutputRecord). A meta.json or suite.json alone does
+/// not make a directory softmpc's.
 bool IsSoftmpcOutput(const std::filesystem::path& dir);
+
+/// The entries of `dir` (relative paths as in the record) that softmpc's record does not list:
+/// the user's files. Symlinks are always listed (softmpc writes none). Leftovers of an
+/// interrupted softmpc write inside a recorded directory (".tmp-*", "*.tmp-<pid>-<n>") count as
+/// softmpc's. At most `max` entries.
+std::vector<std::string> ForeignEntries(const std::filesystem::path& dir, std::size_t max = 10);
+
+/// Appends `entries` (relative to `dir`) to dir's record.
+void RecordOutput(const std::filesystem::path& dir, const std::vector<std::string>& entries);
+
+/// Every entry under `dir` (relative, directories with '/'), not following symlinks.
+std::vector<std::string> TreeEntries(const std::filesystem::path& dir);
+
+/// Throws std::runtime_error naming the first symlinks found under `dir` (not `dir` itself);
+/// `what` starts the message (e.g. "cannot resume 'OUT'").
+void RefuseSymlinks(const std::filesystem::path& dir, const std::string& what);
 
 /// Throws std::runtime_error (naming `dir` and the reason) unless `dir` may be deleted and
 /// rewritten by --force: it must not exist, or be a softmpc output directory (IsSoftmpcOutput)
-/// that is not `/`, $HOME, the working directory or one of its parents.
-void CheckReplaceable(const std::filesystem::path& dir);
+/// holding nothing softmpc did not write (ForeignEntries, named) and none of `inputs` (the
+/// files the command reads), and not be `/`, $HOME, the working directory or one of its
+/// parents.
+void CheckReplaceable(const std::filesystem::path& dir,
+                      const std::vector<std::filesystem::path>& inputs = {});
+
+/// An exclusive flock(2) on DIR/.softmpc.lock, held while the object lives; throws
+/// std::runtime_error ("in use by another softmpc command") if another process holds it.
+class OutputLock {
+ public:
+  OutputLock() = default;
+  explicit OutputLock(const std::filesystem::path& dir);
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(OutputLock&& o) noexcept;
+  ~OutputLock();
+
+ private:
+  int fd_ = -1;
+};
+
+/// An output directory as one command writes it. A new (absent or empty) directory is written
+/// in place (so an interrupted command can be resumed), as is one resumed; one replaced by
+/// --force (and every merge) is written as a sibling .NAME.softmpc-new-XXXXXX and swapped in
+/// by Commit() (renameat2 RENAME_EXCHANGE), so a failed or killed command leaves the old
+/// output as it was. The directory is locked (OutputLock) for the command's lifetime. Errors
+/// are std::runtime_error naming the path and why, never a library's raw text.
+class OutputDirectory {
+ public:
+  OutputDirectory(const std::filesystem::path& out, ExistingOutput existing,
+                  const std::vector<std::filesystem::path>& inputs, bool always_stage = false);
+  ~OutputDirectory();
+  OutputDirectory(const OutputDirectory&) = delete;
+  OutputDirectory& operator=(const OutputDirectory&) = delete;
+
+  /// Where the command writes.
+  const std::filesystem::path& dir() const { return dir_; }
+  /// An existing output is continued in place (kResume on a non-empty directory).
+  bool resuming() const { return resuming_; }
+  /// Records what was written and, when staged, swaps it in for the old output.
+  void Commit();
+
+ private:
+  std::filesystem::path out_, dir_;
+  bool staged_ = false, resuming_ = false, committed_ = false;
+  std::set<std::string> foreign_at_start_;
+  OutputLock lock_, staged_lock_;
+};
 
 /// `a` and `b` (existing or not) name the same place, or one lies inside the other; compared
 /// after making both absolute and resolving the symlinks of their existing parts.

@@ -306,8 +306,8 @@ void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& fact
 
 // The manifest stored in `out` when it is the same suite and shard as `manifest`; it stays
 // (it may name the suite by another path). Throws std::runtime_error saying why not.
-json ResumableManifest(const fs::path& out, const json& manifest) {
-  const fs::path mf = out / "suite.json";
+json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path& out) {
+  const fs::path mf = dir / "suite.json";
   if (!fs::exists(mf)) {
     throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
   }
@@ -322,46 +322,47 @@ json ResumableManifest(const fs::path& out, const json& manifest) {
   return stored;
 }
 
-// Applies the output policy to `out` (refuse, replace or resume a non-empty directory), then
-// writes suite.json and discards the leftovers of an interrupted run.
-void PrepareOutput(const fs::path& out, json manifest, ExistingOutput existing) {
+// Writes suite.json into `dir` (the stored one when resuming, after checking it is the same
+// suite) and discards the leftovers of an interrupted run.
+void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool resuming) {
+  if (resuming) manifest = ResumableManifest(dir, manifest, out);
+  fs::create_directories(dir / "runs");
+  WriteFileAtomic(dir / "suite.json", FormatJson(manifest));
+  RecordOutput(dir, {"runs/", "suite.json"});
   std::error_code ec;
-  const bool exists = fs::exists(out, ec);
-  const bool nonempty = exists && fs::is_directory(out, ec) && !fs::is_empty(out, ec);
-  if (exists && !fs::is_directory(out, ec)) {
-    throw std::runtime_error(
-        fmt::format("output '{}' exists and is not a directory", out.string()));
-  }
-  if (nonempty) {
-    switch (existing) {
-      case ExistingOutput::kRefuse:
-        throw std::runtime_error(
-            fmt::format("output directory '{}' already exists; use --force to overwrite it or "
-                        "--resume to continue it",
-                        out.string()));
-      case ExistingOutput::kOverwrite:
-        CheckReplaceable(out);
-        fs::remove_all(out);
-        break;
-      case ExistingOutput::kResume:
-        manifest = ResumableManifest(out, manifest);
-        break;
-    }
-  }
-  fs::create_directories(out / "runs");
-  WriteFileAtomic(out / "suite.json", FormatJson(manifest));
-  for (const auto& entry : fs::directory_iterator(out / "runs")) {
+  for (const auto& entry : fs::directory_iterator(dir / "runs")) {
     if (entry.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(entry.path(), ec);
   }
 }
 
 // The runs still to do; the finished ones (a resume) are counted as skipped in `summary`, with
 // their plant failures.
+// A kept run must be the run suite.json names (as merge checks): its meta.json scenario_hash
+// is the suite's, else the resume is refused before any run starts.
 std::vector<const RunSpec*> RunsToDo(const std::vector<RunSpec>& runs, const fs::path& out,
+                                     const fs::path& shown, const json& manifest,
                                      SuiteRunSummary* summary) {
+  std::map<std::string, json> hashes;
+  for (const auto& r : manifest["runs"]) hashes[r["id"].get<std::string>()] = r.value("scenario_hash", json());
   std::vector<const RunSpec*> todo;
   for (const auto& r : runs) {
     if (IsFinishedRun(out / "runs" / r.id)) {
+      const json expected = hashes.count(r.id) ? hashes[r.id] : json();
+      json meta;
+      try {
+        meta = json::parse(ReadFile(out / "runs" / r.id / "meta.json"));
+      } catch (const std::exception&) {
+      }
+      const json hash = meta.is_object() ? meta.value("scenario_hash", json()) : json();
+      if (hash != expected) {
+        throw std::runtime_error(fmt::format(
+            "cannot resume '{}': run '{}' in {} was run with another scenario (its meta.json "
+            "scenario_hash {}, suite.json says {}); remove that run directory to run it again, or "
+            "use --force",
+            shown.string(), r.id, (shown / "runs" / r.id).string(),
+            hash.is_string() ? hash.get<std::string>() : "missing",
+            expected.is_string() ? expected.get<std::string>() : "missing"));
+      }
       ++summary->skipped;
       if (const std::string p = PlantProblem(out / "runs" / r.id); !p.empty()) {
         ++summary->plant_failures;
@@ -391,6 +392,10 @@ class SuiteProgress {
       ++summary_.completed;
       std::error_code ec;
       fs::remove(out_ / "failed" / (run.id + ".txt"), ec);
+      std::vector<std::string> written{"runs/" + run.id + "/"};
+      for (const auto& e : TreeEntries(out_ / "runs" / run.id))
+        written.push_back("runs/" + run.id + "/" + e);
+      RecordOutput(out_, written);
       plant_problem = PlantProblem(out_ / "runs" / run.id);
       if (!plant_problem.empty()) {
         ++summary_.plant_failures;
@@ -400,6 +405,7 @@ class SuiteProgress {
     } else {
       ++summary_.failed;
       fs::create_directories(out_ / "failed");
+      RecordOutput(out_, {"failed/", "failed/" + run.id + ".txt"});
       WriteFileAtomic(out_ / "failed" / (run.id + ".txt"), error + "\n");
       fmt::print(stderr, "softmpc: run {} failed: {}\n", run.id, error);
     }
@@ -538,9 +544,29 @@ void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFac
 
 }  // namespace
 
+namespace {
+
+// What a command reads: the suite or scenario file and every file of every run.
+std::vector<fs::path> InputsOf(const json& manifest, const std::vector<RunSpec>& runs) {
+  std::set<std::string> files;
+  if (manifest.contains("source") && manifest["source"].is_string())
+    files.insert(manifest["source"].get<std::string>());
+  for (const auto& r : runs)
+    for (const auto& f : ScenarioFiles(r.scenario)) files.insert(f);
+  return {files.begin(), files.end()};
+}
+
+// A library's filesystem error as softmpc's: the path and why.
+std::runtime_error Named(const fs::filesystem_error& e, const std::string& what) {
+  return std::runtime_error(fmt::format("{}: {}{}{}", what, e.path1().string(),
+                                        e.path1().empty() ? "" : ": ", e.code().message()));
+}
+
+}  // namespace
+
 SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& all_runs,
                          const ComponentFactory& factory, const fs::path& out,
-                         const SuiteRunOptions& options) {
+                         const SuiteRunOptions& options, const SuiteFinisher& finish) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument(why);
   const std::vector<RunSpec> runs = ShardOf(all_runs, options.shard_index, options.shard_count);
@@ -550,25 +576,35 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
 
   // Validate before any output.
   ValidateRuns(runs, factory, options);
-  PrepareOutput(out, manifest, options.existing);
+  try {
+    OutputDirectory output(out, options.existing, InputsOf(manifest, runs));
+    const fs::path& dir = output.dir();
+    PrepareOutput(dir, out, manifest, output.resuming());
 
-  SuiteRunSummary summary;
-  summary.total = static_cast<int>(runs.size());
-  const std::vector<const RunSpec*> todo = RunsToDo(runs, out, &summary);
-  if (!options.quiet && summary.skipped > 0) {
-    fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped,
-               summary.total);
+    SuiteRunSummary summary;
+    summary.total = static_cast<int>(runs.size());
+    const std::vector<const RunSpec*> todo =
+        RunsToDo(runs, dir, out, ReadManifest(dir / "suite.json"), &summary);
+    if (!options.quiet && summary.skipped > 0) {
+      fmt::print(stderr, "softmpc: resuming: {} of {} runs already finished\n", summary.skipped,
+                 summary.total);
+    }
+    SuiteProgress progress(dir, options.quiet, todo.size(), &summary);
+    if (options.processes) {
+      RunInForkPool(todo, factory, dir, options.jobs, progress);
+    } else {
+      RunInThreadPool(todo, factory, dir, options.jobs, progress);
+    }
+    if (finish) finish(dir, summary);
+    output.Commit();
+    return summary;
+  } catch (const fs::filesystem_error& e) {
+    throw Named(e, fmt::format("cannot write the output directory '{}'", out.string()));
   }
-  SuiteProgress progress(out, options.quiet, todo.size(), &summary);
-  if (options.processes) {
-    RunInForkPool(todo, factory, out, options.jobs, progress);
-  } else {
-    RunInThreadPool(todo, factory, out, options.jobs, progress);
-  }
-  return summary;
 }
 
-void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool overwrite) {
+void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool overwrite,
+                 const std::function<void(const fs::path& dir)>& finish) {
   if (shards.empty()) throw std::runtime_error("merge: no shard directories given");
   for (const auto& dir : shards) {
     if (PathsOverlap(dir, out)) {
@@ -597,6 +633,7 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
     const std::string mark = m.value("shard", std::string("1/1"));
     if (!marks.insert(mark).second)
       throw std::runtime_error(fmt::format("merge: shard {} given twice", mark));
+    RefuseSymlinks(dir, fmt::format("merge: shard '{}'", dir.string()));
   }
   // Every run of the suite exactly once, and each run directory holds the run the suite names.
   std::vector<std::pair<std::string, fs::path>> sources;
@@ -634,29 +671,18 @@ void MergeShards(const std::vector<fs::path>& shards, const fs::path& out, bool 
     }
     sources.emplace_back(id, found[0]);
   }
-  std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
-    if (!overwrite) {
-      throw std::runtime_error(fmt::format(
-          "output directory '{}' already exists; use --force to overwrite it", out.string()));
-    }
-    CheckReplaceable(out);
-  }
-  // Assembled next to out, and only then swapped in: a failure leaves out as it was.
-  fs::path target = out.lexically_normal();
-  if (target.filename().empty()) target = target.parent_path();
-  const fs::path tmp = target.string() + ".tmp-merge";
-  fs::remove_all(tmp, ec);
   try {
+    OutputDirectory output(out, overwrite ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse,
+                           shards, /*always_stage=*/true);
+    const fs::path& tmp = output.dir();
     fs::create_directories(tmp / "runs");
     for (const auto& [id, src] : sources)
       fs::copy(src, tmp / "runs" / id, fs::copy_options::recursive);
     WriteFileAtomic(tmp / "suite.json", FormatJson(manifest));
-    fs::remove_all(target);
-    fs::rename(tmp, target);
-  } catch (const std::exception& e) {
-    fs::remove_all(tmp, ec);
-    throw std::runtime_error(fmt::format("merge: writing '{}' failed: {}", out.string(), e.what()));
+    if (finish) finish(tmp);
+    output.Commit();
+  } catch (const fs::filesystem_error& e) {
+    throw Named(e, fmt::format("merge: writing '{}' failed", out.string()));
   }
 }
 

@@ -12,9 +12,14 @@
 // A run whose plant failed (e.g. CVODE integrator failure) is written like any other, up to the
 // failure, with plant_status in meta.json; the summary counts it (plant_failures) and the
 // commands exit non-zero.
-// --force replaces OUT only if it is a softmpc output directory (CheckReplaceable); --resume
-// and merge compare the suite's runs by id and resolved-scenario hash (scenario_hash), not by
-// the path the suite was read from.
+//   OUT/.softmpc-output        softmpc's record of what it wrote (output.h); OUT/.softmpc.lock
+//                              is locked by the command writing OUT (one at a time)
+// --force replaces OUT only if softmpc's record lists everything in it and it holds no input
+// of the command (CheckReplaceable); the new output is written beside OUT and swapped in when
+// complete (OutputDirectory), so a failed or killed command leaves the old one. --resume and
+// merge compare the suite's runs by id and resolved-scenario hash (scenario_hash, which covers
+// every file a run reads), not by the path the suite was read from, and check every kept run's
+// meta.json against it; both refuse symlinks inside output and shard directories.
 // Runs execute in forked worker processes by default (SuiteRunOptions::processes), threads
 // otherwise. A run directory is assembled as OUT/runs/.tmp-<id> and renamed when complete, so
 // OUT/runs/<id> exists only for finished runs; --resume skips them.
@@ -27,13 +32,12 @@
 #include <vector>
 
 #include "experiments/metrics.h"
+#include "experiments/output.h"
 #include "experiments/runner.h"
 #include "experiments/scenario.h"
 #include "experiments/work_limits.h"
 
 namespace softmpc {
-
-enum class ExistingOutput { kRefuse, kOverwrite, kResume };
 
 struct SuiteRunOptions {
   int jobs = 1;
@@ -69,13 +73,19 @@ std::string PlantProblem(const std::filesystem::path& run_dir);
 nlohmann::json SuiteManifest(const std::string& name, const std::string& source,
                              const std::vector<RunSpec>& all_runs);
 
+/// Called with the directory being written, once the runs are done and before it becomes OUT
+/// (the report goes there, so that it is swapped in with the runs).
+using SuiteFinisher =
+    std::function<void(const std::filesystem::path& dir, const SuiteRunSummary& summary)>;
+
 /// Runs `runs` (all of the suite; this shard's slice is taken here) into `out`. Validation
 /// (components of every run) happens before anything is written. Throws ConfigError on bad
-/// configuration, std::runtime_error on an output directory that exists (kRefuse) or does not
-/// match (kResume).
+/// configuration, std::runtime_error on an output directory that exists (kRefuse), does not
+/// match (kResume), is not only softmpc's or holds an input (kOverwrite), is in use by another
+/// command, or cannot be written (naming the path and why).
 SuiteRunSummary RunSuite(const nlohmann::json& manifest, const std::vector<RunSpec>& runs,
                          const ComponentFactory& factory, const std::filesystem::path& out,
-                         const SuiteRunOptions& options);
+                         const SuiteRunOptions& options, const SuiteFinisher& finish = {});
 
 /// One run into OUT/runs/<id> (atomically); returns its metrics.
 RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory,
@@ -83,9 +93,12 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory,
 
 /// Combines shard directories into `out` (which must not exist unless overwrite): checks that
 /// they come from the same suite, that no run is missing or duplicated, copies the runs and
-/// writes suite.json without the shard mark. Throws std::runtime_error naming the problem.
+/// writes suite.json without the shard mark, all in a new directory beside `out` swapped in
+/// when complete (after `finish`, e.g. the report, has written into it). Shards holding
+/// symlinks are refused. Throws std::runtime_error naming the problem.
 void MergeShards(const std::vector<std::filesystem::path>& shards, const std::filesystem::path& out,
-                 bool overwrite);
+                 bool overwrite,
+                 const std::function<void(const std::filesystem::path& dir)>& finish = {});
 
 /// Parses "k/n" (1 ≤ k ≤ n); throws std::invalid_argument.
 void ParseShard(const std::string& text, int* k, int* n);
