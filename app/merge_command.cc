@@ -28,12 +28,18 @@ CommandRegistrar registrar("merge", [](CLI::App& parent) {
   return CommandHandle{cmd, [args]() {
                          std::vector<std::filesystem::path> shards(args->shards.begin(),
                                                                    args->shards.end());
-                         MergeShards(shards, args->out, args->force);
+                         // The report is written into the merged directory before it
+                         // replaces --out (one swap, runs and report together).
+                         ReportResult r;
+                         MergeShards(shards, args->out, args->force,
+                                     [&](const std::filesystem::path& dir) {
+                                       if (args->no_report) return;
+                                       ReportOptions o;
+                                       o.plots = !args->no_plots;
+                                       r = WriteReport(dir, o);
+                                     });
                          const std::vector<RunRecord> runs = LoadRuns(args->out);
                          if (!args->no_report) {
-                           ReportOptions o;
-                           o.plots = !args->no_plots;
-                           const ReportResult r = WriteReport(args->out, o);
                            fmt::print("{}", FormatSummaryMarkdown(runs));
                            if (!r.plots_ok)
                              fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);

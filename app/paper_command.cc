@@ -101,30 +101,36 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
         for (std::size_t fi = 0; fi < figures.size(); ++fi) {
           const PaperFigure& f = figures[fi];
           if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
-          const WorkflowResult r = RunAndReport(figure_suite_names[fi], ResolveResource(f.suite),
-                                                figure_runs[fi], out / f.name, o, factory);
+          // The figure's page with its claims and its extra plots go into the figure's directory
+          // before it becomes out/<figure> (with --force, swapped in complete).
+          std::vector<RunRecord> runs;
+          std::vector<ClaimCheck> claims;
+          const WorkflowResult r = RunAndReport(
+              figure_suite_names[fi], ResolveResource(f.suite), figure_runs[fi], out / f.name, o,
+              factory, [&](const std::filesystem::path& dir, const WorkflowResult& wr) {
+                runs = LoadRuns(dir);
+                claims = CheckClaims(f.name, runs);
+                // The report wrote the page before the claims were checked.
+                WriteSummaryHtml(dir, runs, FormatClaims(claims), wr.report.notes);
+                if (f.name == "sim_to_real" && o.report_options.plots) {
+                  std::string why;
+                  if (!WriteSimToRealPlots(dir, runs, o.report_options.plot.gnuplot, &why))
+                    fmt::print(stderr, "softmpc: sim_to_real plots not written: {}\n", why);
+                }
+              });
           if (r.summary.failed > 0) {
             failed_runs = true;
             continue;
           }
-          const std::vector<RunRecord> runs = LoadRuns(out / f.name);
           for (const auto& why : r.summary.plant_failure_runs) {
             ++incomplete_runs;
             fmt::print(stderr, "softmpc: figure {}: run {}\n", f.name, why);
           }
-          const std::vector<ClaimCheck> claims = CheckClaims(f.name, runs);
           for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
-          // The figure's page with its claims (the report wrote it before they were checked).
-          WriteSummaryHtml(out / f.name, runs, FormatClaims(claims), r.report.notes);
           html_sections += PaperFigureHtml(out, f.name, f.description, runs, FormatClaims(claims));
           std::string table = FormatSummaryMarkdown(runs);
           table = table.substr(table.find("\n## "));  // drop the document title
           const std::string numbers = FigureNumbers(f.name, runs);
-          if (f.name == "sim_to_real" && o.report_options.plots) {
-            std::string why;
-            if (!WriteSimToRealPlots(out / f.name, runs, o.report_options.plot.gnuplot, &why))
-              fmt::print(stderr, "softmpc: sim_to_real plots not written: {}\n", why);
-          }
           const std::string section = fmt::format(
               "\n# Figure: {} ({})\n{}\n### Claims\n\n{}{}", f.name, f.description, table,
               FormatClaims(claims), numbers.empty() ? "" : "\n### Numbers\n" + numbers);

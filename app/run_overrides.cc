@@ -85,13 +85,20 @@ std::vector<RunSpec> ExpandSuiteFile(const std::string& suite_file,
 
 WorkflowResult RunAndReport(const std::string& name, const std::string& source,
                             const std::vector<RunSpec>& runs, const std::filesystem::path& out,
-                            const WorkflowOptions& options, const ComponentFactory& factory) {
+                            const WorkflowOptions& options, const ComponentFactory& factory,
+                            const ReportExtra& extra) {
   WorkflowResult result;
-  result.summary = RunSuite(SuiteManifest(name, source, runs), runs, factory, out, options.suite);
-  if (options.report && options.suite.shard_count == 1 && result.summary.failed == 0) {
-    result.report = WriteReport(out, options.report_options);
-    result.reported = true;
-  }
+  // The report is written into the directory the runs went to, before it becomes `out` (with
+  // --force, the new output is swapped in only when complete, report included).
+  result.summary = RunSuite(
+      SuiteManifest(name, source, runs), runs, factory, out, options.suite,
+      [&](const std::filesystem::path& dir, const SuiteRunSummary& summary) {
+        if (options.report && options.suite.shard_count == 1 && summary.failed == 0) {
+          result.report = WriteReport(dir, options.report_options);
+          result.reported = true;
+          if (extra) extra(dir, result);
+        }
+      });
   return result;
 }
 

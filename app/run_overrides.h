@@ -40,10 +40,16 @@ std::vector<RunSpec> ExpandSuiteFile(const std::string& suite_file,
                                      const std::vector<ScenarioOverride>& overrides,
                                      std::string* suite_name);
 
-/// Runs `runs` into `out` (RunSuite, this shard), then reports unless sharded or failed: what
-/// reports/workflow.h's RunSuiteFile does after loading.
+/// More files of a reported output, written into `dir` (where the runs and the report went)
+/// before it becomes `out`.
+using ReportExtra = std::function<void(const std::filesystem::path& dir, const WorkflowResult&)>;
+
+/// Runs `runs` into `out` (RunSuite, this shard), then reports unless sharded or failed (and
+/// calls `extra`): what reports/workflow.h's RunSuiteFile does after loading. The report is
+/// part of the output --force swaps in.
 WorkflowResult RunAndReport(const std::string& name, const std::string& source,
                             const std::vector<RunSpec>& runs, const std::filesystem::path& out,
-                            const WorkflowOptions& options, const ComponentFactory& factory);
+                            const WorkflowOptions& options, const ComponentFactory& factory,
+                            const ReportExtra& extra = {});
 
 }  // namespace softmpc::app

@@ -26,8 +26,8 @@ inline void AddAllowLargeFlag(CLI::App* cmd, bool* flag) {
 }
 
 /// The workflow options the running commands share: progress, work limits, what to do with an
-/// existing output directory (--force overwrites what softmpc wrote, --resume keeps finished
-/// runs, neither refuses) and plots.
+/// existing output directory (--force replaces what softmpc wrote, once the new output is
+/// complete; --resume keeps finished runs; neither refuses) and plots.
 inline WorkflowOptions CommonWorkflowOptions(bool quiet, bool allow_large, bool force, bool resume,
                                              bool no_plots) {
   WorkflowOptions o;

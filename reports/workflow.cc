@@ -8,11 +8,15 @@ WorkflowResult RunAndReport(const nlohmann::json& manifest, const std::vector<Ru
                             const std::filesystem::path& out, const WorkflowOptions& options,
                             const ComponentFactory& factory) {
   WorkflowResult result;
-  result.summary = RunSuite(manifest, runs, factory, out, options.suite);
-  if (options.report && options.suite.shard_count == 1 && result.summary.failed == 0) {
-    result.report = WriteReport(out, options.report_options);
-    result.reported = true;
-  }
+  // The report goes into the directory the runs went to, before it becomes `out`.
+  result.summary = RunSuite(manifest, runs, factory, out, options.suite,
+                            [&](const std::filesystem::path& dir, const SuiteRunSummary& s) {
+                              if (options.report && options.suite.shard_count == 1 &&
+                                  s.failed == 0) {
+                                result.report = WriteReport(dir, options.report_options);
+                                result.reported = true;
+                              }
+                            });
   return result;
 }
 
