@@ -16,6 +16,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
@@ -275,6 +276,17 @@ void CheckReplaceable(const fs::path& dir, const std::vector<fs::path>& inputs) 
   }
 }
 
+namespace {
+std::mutex g_locks_mutex;
+std::set<int> g_lock_fds;  // the lock files this process holds open
+}  // namespace
+
+void OutputLock::CloseInChild() {
+  // After fork only this thread runs; the set is not being changed.
+  for (const int fd : g_lock_fds) ::close(fd);
+  g_lock_fds.clear();
+}
+
 OutputLock::OutputLock(const fs::path& dir) {
   const fs::path file = dir / kOutputLock;
   fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
@@ -287,8 +299,15 @@ OutputLock::OutputLock(const fs::path& dir) {
         "to finish or choose another --out",
         dir.string(), file.string()));
   };
+  // A worker of a suite killed a moment ago may hold it until it has died (PR_SET_PDEATHSIG is
+  // asynchronous): a short grace before calling the directory in use.
+  int tries = 0;
   while (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     if (errno == EINTR) continue;
+    if (errno == EWOULDBLOCK && ++tries < 50) {
+      ::usleep(10000);
+      continue;
+    }
     if (errno == EWOULDBLOCK) in_use();
     const std::string why = std::strerror(errno);
     ::close(fd_);
@@ -300,11 +319,17 @@ OutputLock::OutputLock(const fs::path& dir) {
   if (::fstat(fd_, &held) != 0 || ::lstat(file.c_str(), &now) != 0 || held.st_ino != now.st_ino ||
       held.st_dev != now.st_dev)
     in_use();
+  std::lock_guard<std::mutex> lock(g_locks_mutex);
+  g_lock_fds.insert(fd_);
 }
 
 OutputLock& OutputLock::operator=(OutputLock&& o) noexcept {
   if (this != &o) {
-    if (fd_ >= 0) ::close(fd_);
+    if (fd_ >= 0) {
+      std::lock_guard<std::mutex> lock(g_locks_mutex);
+      g_lock_fds.erase(fd_);
+      ::close(fd_);
+    }
     fd_ = o.fd_;
     o.fd_ = -1;
   }
@@ -312,7 +337,11 @@ OutputLock& OutputLock::operator=(OutputLock&& o) noexcept {
 }
 
 OutputLock::~OutputLock() {
-  if (fd_ >= 0) ::close(fd_);
+  if (fd_ >= 0) {
+    std::lock_guard<std::mutex> lock(g_locks_mutex);
+    g_lock_fds.erase(fd_);
+    ::close(fd_);
+  }
 }
 
 OutputDirectory::OutputDirectory(const fs::path& out, ExistingOutput existing,

@@ -57,6 +57,9 @@ void CheckReplaceable(const std::filesystem::path& dir,
 /// std::runtime_error ("in use by another softmpc command") if another process holds it.
 class OutputLock {
  public:
+  /// In a forked child (a suite's worker): closes its copies of the locks this process holds,
+  /// so that a worker outliving a killed suite does not keep its output locked.
+  static void CloseInChild();
   OutputLock() = default;
   explicit OutputLock(const std::filesystem::path& dir);
   OutputLock(const OutputLock&) = delete;

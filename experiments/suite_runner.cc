@@ -462,6 +462,7 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
       if (pid == 0) {
         ::prctl(PR_SET_PDEATHSIG, SIGKILL);
         if (::getppid() != parent) ::_exit(1);
+        OutputLock::CloseInChild();  // a worker outliving a killed suite must not hold OUT
         int code = 0;
         try {
           RunOne(*run, factory, out);

@@ -100,7 +100,9 @@ TEST(Safety, ForceRefusesTheWorkingDirectoryItsParentsAndHome) {
   setenv("HOME", (base / "out").c_str(), 1);
   EXPECT_THAT(ErrorOf([&] { CheckReplaceable(base / "out"); }), HasSubstr("$HOME"));
   setenv("HOME", old_home.c_str(), 1);
-  // A softmpc output elsewhere is replaceable.
+  // A softmpc output elsewhere is replaceable (once the sub/ made above, which softmpc did not
+  // write, is gone).
+  fs::remove(base / "out" / "sub");
   EXPECT_NO_THROW(CheckReplaceable(base / "out"));
 }
 

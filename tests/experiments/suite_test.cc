@@ -221,11 +221,15 @@ TEST(Suite, ExistingOutputIsRefusedUnlessForcedOrResumed) {
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), HasSubstr("--force"));
   }
+  // --force replaces what softmpc wrote, and refuses (keeping it) a file it did not write.
   testing::WriteText(out / "marker", "x");
   SuiteRunOptions force = Quiet();
   force.existing = ExistingOutput::kOverwrite;
+  EXPECT_THROW(RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, force),
+               std::runtime_error);
+  EXPECT_TRUE(fs::exists(out / "marker"));
+  fs::remove(out / "marker");
   RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, force);
-  EXPECT_FALSE(fs::exists(out / "marker"));
 
   SuiteRunOptions resume = Quiet();
   resume.existing = ExistingOutput::kResume;

@@ -43,12 +43,14 @@ inline void WriteText(const std::filesystem::path& p, const std::string& text) {
   out << text;
 }
 
-/// Every regular file under dir (relative path → content).
+/// Every regular file under dir (relative path → content), without softmpc's bookkeeping
+/// (.softmpc-output, whose lines come in the order runs finish, and .softmpc.lock).
 inline std::map<std::string, std::string> TreeContents(const std::filesystem::path& dir) {
   std::map<std::string, std::string> out;
   for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
-    if (e.is_regular_file())
-      out[std::filesystem::relative(e.path(), dir).string()] = Slurp(e.path());
+    const std::string rel = std::filesystem::relative(e.path(), dir).string();
+    if (rel == ".softmpc-output" || rel == ".softmpc.lock") continue;
+    if (e.is_regular_file()) out[rel] = Slurp(e.path());
   }
   return out;
 }

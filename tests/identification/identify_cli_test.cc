@@ -306,6 +306,9 @@ TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters
            "10.0, turns: 1}\nsettle_s: 1.0\nseed: 1\ninitial: at_reference\n"
            "metrics: {skip_s: 1.0, max_lag_s: 2.0}\n";
     const fs::path out = Temp("payoff_run_" + std::to_string(i));
+    // An earlier run's output (maybe by an older softmpc, whose outputs --force does not
+    // recognise: no .softmpc-output record) is the test's own to remove.
+    fs::remove_all(out);
     CliRun r = Softmpc("run " + scenario.string() + " -o " + out.string() + " --force --quiet --no-plots");
     ASSERT_EQ(r.code, 0) << r.out;
     rmse[i] = SummaryRmse(out / "summary.csv");
