@@ -623,7 +623,7 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
   // Per controller and plant family (the plant name's prefix before '_'): the RMSE of every
   // mismatch case over the same scenario's on "<family>_nominal".
   struct Cell {
-    std::vector<double> ratios, nominal;
+    std::vector<double> ratios, nominal, mismatched;  // mismatched: RMSE (m) of each case
   };
   std::vector<std::string> controllers, families;
   std::map<std::pair<std::string, std::string>, Cell> cells;
@@ -642,10 +642,12 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
     if (std::find(families.begin(), families.end(), family) == families.end())
       families.push_back(family);
     Cell& cell = cells[{c, family}];
-    if (plant == nominal)
+    if (plant == nominal) {
       cell.nominal.push_back(v);
-    else
+    } else {
       cell.ratios.push_back(v / base);
+      cell.mismatched.push_back(v);
+    }
   }
   if (cells.empty()) return "";
   auto median = [](std::vector<double> v) -> double {
@@ -656,22 +658,29 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
   };
   std::string md =
       "\nWhich controller degrades least: per controller, the median nominal RMSE over the "
-      "scenarios and, over every mismatch case and scenario, the median and the largest ratio "
-      "of its RMSE to its own nominal RMSE (same scenario, same plant family)\n\n| controller |";
-  for (const auto& f : families) md += fmt::format(" {} nominal (mm) | {} median ratio | {} max ratio |", f, f, f);
+      "scenarios and, over every mismatch case and scenario, the median and the largest RMSE "
+      "and the median and the largest ratio of its RMSE to its own nominal RMSE (same "
+      "scenario, same plant family)\n\n| controller |";
+  for (const auto& f : families)
+    md += fmt::format(" {0} nominal (mm) | {0} median (mm) | {0} max (mm) | {0} median ratio | "
+                      "{0} max ratio |",
+                      f);
   md += "\n|---|";
-  for (std::size_t i = 0; i < families.size(); ++i) md += "---:|---:|---:|";
+  for (std::size_t i = 0; i < families.size(); ++i) md += "---:|---:|---:|---:|---:|";
   md += "\n";
   for (const auto& c : controllers) {
     md += "| " + c + " |";
     for (const auto& f : families) {
       const auto it = cells.find({c, f});
       if (it == cells.end() || it->second.ratios.empty()) {
-        md += " — | — | — |";
+        md += " — | — | — | — | — |";
         continue;
       }
       const auto& r = it->second.ratios;
-      md += fmt::format(" {:.2f} | {:.2f} | {:.2f} |", 1e3 * median(it->second.nominal), median(r),
+      const auto& m = it->second.mismatched;
+      md += fmt::format(" {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} |",
+                        1e3 * median(it->second.nominal), 1e3 * median(m),
+                        1e3 * *std::max_element(m.begin(), m.end()), median(r),
                         *std::max_element(r.begin(), r.end()));
     }
     md += "\n";

@@ -441,9 +441,10 @@ TEST(Paper, RobustnessNumbersSayWhichControllerDegradesLeast) {
       rec("b", "osc", "cvode_stiff", 0.005),     rec("a", "robust_mpc", "cvode_nominal", 0.002),
       rec("a", "robust_mpc", "cvode_stiff", 0.0022), rec("a", "robust_mpc", "cvode_soft", 0.0024)};
   const std::string md = FigureNumbers("robustness", runs);
-  // osc: ratios 3, 2 (a) and 1 (b): median 2, max 3; nominal median 7.5 mm.
-  EXPECT_THAT(md, HasSubstr("| osc | 7.50 | 2.00 | 3.00 |"));
-  EXPECT_THAT(md, HasSubstr("| robust_mpc | 2.00 | 1.15 | 1.20 |"));
+  // osc: nominal median 7.5 mm; mismatched 30, 20, 5 mm (median 20, max 30); ratios 3, 2 (a) and
+  // 1 (b): median 2, max 3.
+  EXPECT_THAT(md, HasSubstr("| osc | 7.50 | 20.00 | 30.00 | 2.00 | 3.00 |"));
+  EXPECT_THAT(md, HasSubstr("| robust_mpc | 2.00 | 2.30 | 2.40 | 1.15 | 1.20 |"));
 }
 
 // The faults claims: a fault its detector never saw, a detection no fault explains, or a run
