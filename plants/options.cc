@@ -108,6 +108,7 @@ bool ValveOptions::IsValid(std::string* why) const {
   if (tau_s && !FinitePositive(*tau_s)) return Fail(why, "tau_s must be > 0");
   if (dead_time_s && !FiniteNonNegative(*dead_time_s)) return Fail(why, "dead_time_s must be ≥ 0");
   if (!FinitePositive(scale)) return Fail(why, "scale must be > 0");
+  if (scale > kMaxScale) return Fail(why, "scale must be ≤ 100 (lag and dead time times this)");
   if (tau_s && *tau_s > kMaxTime_s) return Fail(why, "tau_s must be ≤ 10 s");
   if (dead_time_s && *dead_time_s > kMaxTime_s) return Fail(why, "dead_time_s must be ≤ 10 s");
   return true;

@@ -18,6 +18,8 @@ softmpc_cli_test(model_nan fail "model;--q;0.1,nan,0.3,0.4" "'nan' is not finite
 softmpc_cli_test(model_not_a_number fail "model;--q;0.1,abc,0.3,0.4" "'abc' is not a number")
 softmpc_cli_test(model_bad_dq fail "model;--q;0,0,0,0;--dq;1,2" "--dq: expected 4")
 softmpc_cli_test(model_bad_ts fail "model;--q;0,0,0,0;--ts;-1" "--ts")
+softmpc_cli_test(model_q_beyond_a_turn fail "model;--q;1e308,0,0,0" "--q: entry 0 is 1e\\+308 rad")
+softmpc_cli_test(model_dq_absurd fail "model;--q;0,0,0,0;--dq;0,0,1e9,0" "--dq: entry 2")
 softmpc_cli_test(model_missing_arm fail "model;--arm;/nonexistent.yaml;--q;0,0,0,0" "file not found")
 # softmpc animate: a bad run directory is refused naming what is missing.
 softmpc_cli_test(animate_not_a_directory fail "animate;/nonexistent/run"

@@ -91,6 +91,8 @@ TEST(PlantOptions, RefusesUnknownKeysAndBadValues) {
   ExpectConfigError("rtol: .nan", "rtol", false);
   ExpectConfigError("mismatch: {mass_scale: 0}", "mismatch", false);
   ExpectConfigError("valves: {tau_s: 0}", "valves", false);
+  ExpectConfigError("valves: {scale: 1.0e+308}", "valves.scale", false);  // was accepted
+  ExpectConfigError("valves: {scale: 101}", "valves.scale", true);
   ExpectConfigError("sensor: {rate_hz: -5}", "sensor", false);
   ExpectConfigError("links_per_segment: 0", "", true);
   ExpectConfigError("obstacles: [{shape: cone, centre_m: [0, 0, 0]}]", "obstacles[0].shape", true);
