@@ -82,6 +82,9 @@ CurvaturePidController::CurvaturePidController(const ArmModel& model,
   e_.setZero(model.nu());
   z_.setZero(model.nu());
   z_step_.setZero(model.nu());
+  q_error_.setZero(model.nq());
+  segment_rate_.setZero(model.nu());
+  u_.setZero(model.nu());
 }
 
 void CurvaturePidController::ResetLaw(const Observation& first) {
@@ -100,16 +103,16 @@ bool CurvaturePidController::Law(const Observation& now, const ReferencePreview&
     return false;
   }
   UpdateModel(model_, data_, now.q, now.dq);
-  e_.noalias() = P_ * (q_ref_ - now.q);
-  const Eigen::VectorXd pdq = P_ * now.dq;
-  Eigen::VectorXd u(model_.nu());
+  q_error_ = q_ref_ - now.q;
+  e_.noalias() = P_ * q_error_;
+  segment_rate_.noalias() = P_ * now.dq;
   for (int i = 0; i < model_.nu(); ++i) {
     z_step_(i) = Gain(options_.ki_pa_per_rad_s, i) * e_(i) * period();
-    u(i) = Gain(options_.kp_pa_per_rad, i) * e_(i) + z_(i) + z_step_(i) -
-           Gain(options_.kd_pa_s_per_rad, i) * pdq(i);
+    u_(i) = Gain(options_.kp_pa_per_rad, i) * e_(i) + z_(i) + z_step_(i) -
+            Gain(options_.kd_pa_s_per_rad, i) * segment_rate_(i);
   }
   // τ whose A⁺ is u + A⁺(g + K q): A has full column rank, so A⁺ A u = u.
-  tau.noalias() = model_.A() * u;
+  tau.noalias() = model_.A() * u_;
   AddGravityElastic(now.q, tau);
   return true;
 }

@@ -56,6 +56,7 @@ class CurvaturePidController : public TorqueController {
   CurvaturePidOptions options_;
   Eigen::MatrixXd P_;  ///< nu × nq: the segment mean of its sections' coordinates
   Eigen::VectorXd q_ref_, e_, z_, z_step_;
+  Eigen::VectorXd q_error_, segment_rate_, u_;  ///< per-step buffers (nq, nu, nu)
 };
 
 }  // namespace softmpc

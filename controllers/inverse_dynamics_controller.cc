@@ -44,7 +44,7 @@ InverseDynamicsOptions LoadInverseDynamicsOptions(const YAML::Node& node,
 
 InverseDynamicsController::InverseDynamicsController(const ArmModel& model,
                                                      const InverseDynamicsOptions& options)
-    : TorqueController(model, options.command), options_(options) {
+    : TorqueController(model, options.command), options_(options), pinv_(3, model.nq()) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("InverseDynamicsOptions: " + why);
   const int nq = model.nq();
@@ -66,15 +66,16 @@ bool InverseDynamicsController::Law(const Observation& now, const ReferencePrevi
   const double en = e.norm();
   if (options_.error_saturation_m > 0 && en > options_.error_saturation_m)
     e *= options_.error_saturation_m / en;
-  ddx_d_ = ddr + options_.kp_per_s2 * e + options_.kd_per_s * (dr - J_ * now.dq);
+  tip_velocity_.noalias() = J_ * now.dq;
+  ddx_d_ = ddr + options_.kp_per_s2 * e + options_.kd_per_s * (dr - tip_velocity_);
   // Overwrites data_'s kinematics (not its dynamics): J_ and x are taken above.
   const Eigen::Vector3d jdot_dq =
       TipVelocityProductAcceleration(model_, data_, now.q, now.dq, scratch_q_);
-  DampedPseudoInverse(J_, options_.pinv_threshold, options_.pinv_damping, jbar_);
-  null_ = -jbar_ * J_;
+  pinv_.Compute(J_, options_.pinv_threshold, options_.pinv_damping, jbar_);
+  null_.noalias() = -jbar_ * J_;
   null_.diagonal().array() += 1.0;
   ddq_ref_.noalias() = jbar_ * (ddx_d_ - jdot_dq);
-  ddq_ref_.noalias() -= options_.k_null_per_s * (null_ * now.dq);
+  ddq_ref_.noalias() -= options_.k_null_per_s * null_ * now.dq;
   tau.noalias() = data_.B * ddq_ref_;
   tau += data_.c;
   tau.noalias() += model_.D() * now.dq;

@@ -48,7 +48,8 @@ class InverseDynamicsController : public TorqueController {
   InverseDynamicsOptions options_;
   Eigen::MatrixXd J_, jbar_, null_;
   Eigen::VectorXd ddq_ref_, scratch_q_;
-  Eigen::Vector3d ddx_d_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d ddx_d_ = Eigen::Vector3d::Zero(), tip_velocity_ = Eigen::Vector3d::Zero();
+  DampedPseudoInverseSolver pinv_;
 };
 
 }  // namespace softmpc

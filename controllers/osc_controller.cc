@@ -78,7 +78,8 @@ OscOptions LoadOscOptions(const YAML::Node& node, const std::string& source) {
 }
 
 OscController::OscController(const ArmModel& model, const OscOptions& options)
-    : TorqueController(model, options.command), options_(options), llt_(model.nq()) {
+    : TorqueController(model, options.command), options_(options), llt_(model.nq()),
+      pinv_(3, model.nq()) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("OscOptions: " + why);
   const int nq = model.nq();
@@ -100,23 +101,23 @@ bool OscController::Law(const Observation& now, const ReferencePreview& ref,
   const double en = e.norm();
   if (options_.error_saturation_m > 0 && en > options_.error_saturation_m)
     e *= options_.error_saturation_m / en;
-  ddx_d_ = ddr + options_.kp_per_s2 * e + options_.kd_per_s * (dr - J_ * now.dq) +
+  tip_velocity_.noalias() = J_ * now.dq;
+  ddx_d_ = ddr + options_.kp_per_s2 * e + options_.kd_per_s * (dr - tip_velocity_) +
            PotentialFieldAcceleration(options_.obstacles, options_.potential_field, x);
   llt_.compute(data_.B);
   if (llt_.info() != Eigen::Success) return false;
-  binv_jt_ = llt_.solve(J_.transpose());
-  m_ = J_ * binv_jt_;
-  DampedPseudoInverse(m_, options_.inertia_threshold_per_kg, options_.inertia_damping_per_kg,
-                      lambda_dyn_);
-  lambda_ = lambda_dyn_;
+  binv_jt_ = J_.transpose();
+  llt_.solveInPlace(binv_jt_);
+  m_.noalias() = J_ * binv_jt_;
+  lambda_ = DampedInverse(m_, options_.inertia_threshold_per_kg, options_.inertia_damping_per_kg);
   if (options_.null_space == "dynamic")
-    jbar_ = binv_jt_ * lambda_;
+    jbar_.noalias() = binv_jt_ * lambda_;
   else
-    DampedPseudoInverse(J_, options_.pinv_threshold, options_.pinv_damping, jbar_);
-  null_ = -J_.transpose() * jbar_.transpose();
+    pinv_.Compute(J_, options_.pinv_threshold, options_.pinv_damping, jbar_);
+  null_.noalias() = -J_.transpose() * jbar_.transpose();
   null_.diagonal().array() += 1.0;
   tau.noalias() = J_.transpose() * (lambda_ * ddx_d_);
-  tau.noalias() -= options_.k_null_nms * (null_ * now.dq);
+  tau.noalias() -= options_.k_null_nms * null_ * now.dq;
   AddGravityElastic(now.q, tau);
   return true;
 }

@@ -63,8 +63,9 @@ class OscController : public TorqueController {
   OscOptions options_;
   Eigen::MatrixXd J_, binv_jt_, jbar_, null_;
   Eigen::Matrix3d m_, lambda_;
-  Eigen::MatrixXd lambda_dyn_;
+  Eigen::Vector3d tip_velocity_ = Eigen::Vector3d::Zero();
   Eigen::LLT<Eigen::MatrixXd> llt_;
+  DampedPseudoInverseSolver pinv_;
   Eigen::Vector3d ddx_d_ = Eigen::Vector3d::Zero();
 };
 

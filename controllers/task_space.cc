@@ -1,6 +1,6 @@
 #include "controllers/task_space.h"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,19 +11,44 @@
 
 namespace softmpc {
 
-void DampedPseudoInverse(const Eigen::Ref<const Eigen::MatrixXd>& a, double threshold,
-                         double damping, Eigen::MatrixXd& out) {
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const Eigen::VectorXd& s = svd.singularValues();
-  Eigen::VectorXd sd(s.size());
-  const double d2 = damping * damping;
-  for (Eigen::Index i = 0; i < s.size(); ++i) {
-    const double r = threshold > 0 ? s(i) / threshold : 1.0;
-    const double delta = s(i) >= threshold ? 0.0 : (1 - r * r) * d2;
-    const double den = s(i) * s(i) + delta;
-    sd(i) = den > 0 ? s(i) / den : 0.0;
-  }
-  out.noalias() = svd.matrixV() * sd.asDiagonal() * svd.matrixU().transpose();
+namespace {
+
+// σ / (σ² + δ), δ = 0 for σ ≥ threshold, else (1 − (σ/threshold)²)·damping².
+double DampedReciprocal(double s, double threshold, double damping) {
+  const double r = threshold > 0 ? s / threshold : 1.0;
+  const double delta = s >= threshold ? 0.0 : (1 - r * r) * damping * damping;
+  const double den = s * s + delta;
+  return den > 0 ? s / den : 0.0;
+}
+
+}  // namespace
+
+DampedPseudoInverseSolver::DampedPseudoInverseSolver(int rows, int cols)
+    : svd_(rows, cols, Eigen::ComputeThinU | Eigen::ComputeThinV),
+      sd_(std::min(rows, cols)),
+      v_sd_(cols, std::min(rows, cols)) {}
+
+void DampedPseudoInverseSolver::Compute(const Eigen::MatrixXd& a, double threshold,
+                                        double damping, Eigen::MatrixXd& out) {
+  svd_.compute(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& s = svd_.singularValues();
+  for (Eigen::Index i = 0; i < s.size(); ++i) sd_(i) = DampedReciprocal(s(i), threshold, damping);
+  v_sd_.noalias() = svd_.matrixV() * sd_.asDiagonal();
+  out.noalias() = v_sd_ * svd_.matrixU().transpose();
+}
+
+void DampedPseudoInverse(const Eigen::MatrixXd& a, double threshold, double damping,
+                         Eigen::MatrixXd& out) {
+  DampedPseudoInverseSolver solver(static_cast<int>(a.rows()), static_cast<int>(a.cols()));
+  solver.Compute(a, threshold, damping, out);
+}
+
+Eigen::Matrix3d DampedInverse(const Eigen::Matrix3d& m, double threshold, double damping) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(m);
+  Eigen::Vector3d w;
+  for (int i = 0; i < 3; ++i)
+    w(i) = DampedReciprocal(std::max(eig.eigenvalues()(i), 0.0), threshold, damping);
+  return eig.eigenvectors() * w.asDiagonal() * eig.eigenvectors().transpose();
 }
 
 Eigen::Vector3d TipVelocityProductAcceleration(const ArmModel& model, ArmData& data,

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/SVD>
 #include <string>
 #include <vector>
 
@@ -23,8 +24,24 @@ class StrictReader;
 /// rule): A = U Σ Vᵀ, A⁺ = V Σ_d Uᵀ with σ_d = σ / (σ² + δ) and δ = 0 for σ ≥ threshold, else
 /// δ = (1 − (σ/threshold)²)·damping². Above the threshold it is the Moore–Penrose inverse;
 /// below it the gain stays bounded (by 1 / (2·damping·…) at most) instead of growing as 1/σ.
-void DampedPseudoInverse(const Eigen::Ref<const Eigen::MatrixXd>& a, double threshold,
-                         double damping, Eigen::MatrixXd& out);
+void DampedPseudoInverse(const Eigen::MatrixXd& a, double threshold, double damping,
+                         Eigen::MatrixXd& out);
+
+/// The same with its buffers sized once for rows × cols matrices: Compute allocates nothing.
+class DampedPseudoInverseSolver {
+ public:
+  DampedPseudoInverseSolver(int rows, int cols);
+  void Compute(const Eigen::MatrixXd& a, double threshold, double damping, Eigen::MatrixXd& out);
+
+ private:
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd_;
+  Eigen::VectorXd sd_;
+  Eigen::MatrixXd v_sd_;  ///< V Σ_d
+};
+
+/// The same damped rule for a symmetric positive semi-definite 3 × 3 matrix (its singular values
+/// are its eigenvalues): fixed size, allocation-free.
+Eigen::Matrix3d DampedInverse(const Eigen::Matrix3d& m, double threshold, double damping);
 
 /// J̇(q, q̇) q̇ of the tip (world, m/s²): the tip acceleration at q̈ = 0. Central difference of
 /// the tip Jacobian along q̇, (J(q + hq̇) − J(q − hq̇)) q̇ / (2h), with h‖q̇‖∞ = 1e-5 rad

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "controllers/command_limiter.h"
+#include "controllers/factory.h"
 #include "controllers/quasi_static_controller.h"
 #include "model/dynamics.h"
 #include "model/statics.h"
@@ -156,6 +157,52 @@ TEST(AllocationTest, QuasiStaticComputeDoesNotAllocateAfterTheFirstStep) {
     EXPECT_EQ(fallbacks, 0);
     EXPECT_GT(ik_iterations, 38);     // the IK ran every step
     EXPECT_GT(command_changes, 30);   // and moved the command
+  }
+}
+
+// The lab's controllers (osc with both null-space projectors and a potential field,
+// inverse_dynamics, curvature_pid with I and D on): Compute allocates nothing after its first.
+TEST(AllocationTest, TheLabControllersComputeDoesNotAllocateAfterTheFirstStep) {
+  const ArmModel model = ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/sopra.yaml");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"osc", "{obstacles: {centres_m: [[0, 0.1, -0.26]]}}"},
+      {"osc", "{null_space: dynamic}"},
+      {"inverse_dynamics", "{}"},
+      {"curvature_pid", "{ki_pa_per_rad_s: 1.0e+4, kd_pa_s_per_rad: 1.0e+3}"},
+  };
+  for (const auto& [type, options] : cases) {
+    SCOPED_TRACE(type + " " + options);
+    std::unique_ptr<Controller> c = MakeController(type, model, YAML::Load(options), "<test>");
+    Observation obs;
+    obs.q = Eigen::VectorXd::LinSpaced(model.nq(), 0.2, -0.3);
+    obs.dq = Eigen::VectorXd::LinSpaced(model.nq(), 0.1, -0.2);
+    obs.chamber_pressures = Eigen::VectorXd::Constant(model.num_chambers(), 10e3);
+    c->Reset(obs);
+    ReferencePreview ref;
+    ref.points.assign(c->preview_steps() + 1, Eigen::Vector3d::Zero());
+    auto step = [&](int k) -> const Command& {
+      for (std::size_t j = 0; j < ref.points.size(); ++j) {
+        const double a = 0.05 * (k + static_cast<double>(j));
+        ref.points[j] = Eigen::Vector3d(0.08 * std::cos(a), 0.08 * std::sin(a), -0.26);
+      }
+      obs.q *= 0.99;
+      return c->Compute(obs, ref);
+    };
+    step(0);
+    long allocations = 0;
+    int fallbacks = 0, changes = 0;
+    Eigen::VectorXd previous = step(1).pseudo_pressures;
+    for (int k = 2; k < 40; ++k) {
+      const long before = testing::AllocationCount();
+      const Command& cmd = step(k);
+      allocations += testing::AllocationCount() - before;
+      fallbacks += c->stats().fallback;
+      changes += !cmd.pseudo_pressures.isApprox(previous, 1e-9);
+      previous = cmd.pseudo_pressures;
+    }
+    EXPECT_EQ(allocations, 0) << "Compute allocated";
+    EXPECT_EQ(fallbacks, 0);
+    EXPECT_GT(changes, 30);  // the law moved the command
   }
 }
 
