@@ -196,22 +196,14 @@ std::unique_ptr<Controller> MakeScenarioController(const Scenario& s, const ArmM
   }
   nlohmann::json o =
       WithOwned(s, s.controller.options, "controller.options", "period_s", s.control_period_s());
-  if (s.controller.type == "obstacle_mpc") {
+  // obstacle_mpc's penalty and osc's potential field (the lab: one field per object) push from
+  // the scenario's spheres unless the options name their own.
+  if (s.controller.type == "obstacle_mpc" || (s.controller.type == "osc" && !s.obstacles.empty())) {
     nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
     if (!obstacles.contains("centres_m") && !obstacles.contains("centers")) {
       const auto [centers, radii] = ScenarioSpheres(s);
       obstacles["centres_m"] = centers;
       if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;  // the detour's spheres
-    }
-    o["obstacles"] = obstacles;
-  }
-  if (s.controller.type == "osc" && !s.obstacles.empty()) {
-    // The potential field pushes from the scenario's obstacles (the lab: one field per object).
-    nlohmann::json obstacles = Section(s.source, o, "controller.options", "obstacles");
-    if (!obstacles.contains("centres_m")) {
-      const auto [centers, radii] = ScenarioSpheres(s);
-      obstacles["centres_m"] = centers;
-      if (!obstacles.contains("radius_m")) obstacles["radii_m"] = radii;
     }
     o["obstacles"] = obstacles;
   }
