@@ -252,6 +252,7 @@ TEST(Report, MarkdownPutsControllersSideBySide) {
   EXPECT_THAT(md, HasSubstr("## fake_square on fake"));
   EXPECT_THAT(md, HasSubstr("| metric | lead2 | slow |"));
   EXPECT_THAT(md, HasSubstr("| runs (seeds) | 2 | 2 |"));
+  EXPECT_THAT(md, HasSubstr("| rate (Hz) | 10 | 10 |"));  // each controller's own rate
   EXPECT_THAT(md, HasSubstr("| min clearance (mm) |"));
   EXPECT_THAT(md, HasSubstr("| corner overshoot (mm) |"));
   // The rate-limited controller tracks worse: its RMSE cell is larger.
