@@ -58,6 +58,11 @@ const std::vector<PaperFigure>& PaperFigures() {
 
 namespace {
 
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return !suffix.empty() && s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 // A claim "value <= limit", applicable when the value is finite.
 ClaimCheck AtMost(const std::string& figure, const std::string& plant, std::string claim,
                   double value, double limit) {
@@ -123,7 +128,7 @@ void RobustnessClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
   }
   auto is_mpc = [&](const std::string& c) {
     return c != o.baseline && c.find(o.mpc_marker) != std::string::npos &&
-           !(c.size() > 6 && c.compare(c.size() - 6, 6, "_paper") == 0);
+           !EndsWith(c, "_paper");
   };
   for (const auto& [scenario, plant] : groups) {
     const RunRecord* any = nullptr;
@@ -482,11 +487,6 @@ void TwinClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
 }
 
 namespace {
-
-bool EndsWith(const std::string& s, const std::string& suffix) {
-  return !suffix.empty() && s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
 
 // circle: the paper's "at 50 Hz MPC matches other controllers", per plant: the best MPC at
 // 50 Hz against each lab controller at 50 Hz and at its own rate.
