@@ -358,6 +358,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);
     s.Read("qp_tolerance", &o.sqp.qp.tolerance, {0.0, 1.0, true, true});
     s.Read("dump_qps_file", &o.sqp.dump_qps_file);
+    s.ReadChoice("dead_time", {"shift", "delay_line"}, &o.sqp.dead_time);
     // Ipopt.
     s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
     s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});

@@ -61,6 +61,10 @@ class OcpTerm {
   /// Asks a non-convex term for a convex (PSD) Hessian model of its own, if it has one (then
   /// convex() returns true). Back-ends that need a convex model call it once (SqpSolver).
   virtual void RequestConvexHessian() {}
+  /// Can the term's Hessian couple x_k with u_k or u_{k−1}? A back-end that places a node's
+  /// inputs in a later stage than its state (SqpSolver's dead-time shift) needs false from every
+  /// term; true, the default, is always safe.
+  virtual bool couples_state_and_input() const { return true; }
   /// Called once with the problem dimensions before any Evaluate.
   virtual void Setup(const OcpDims& dims) { dims_ = dims; }
   /// The value at node k for node vector w (layout above). If grad is non-null, adds ∂value/∂w

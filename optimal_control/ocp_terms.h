@@ -24,6 +24,7 @@ class TipTrackingTerm : public OcpTerm {
   std::string name() const override { return "tip_tracking"; }
   bool ActiveAt(int, int) const override { return true; }
   HessianKind hessian_kind() const override { return HessianKind::kGaussNewton; }
+  bool couples_state_and_input() const override { return false; }
   void Setup(const OcpDims& dims) override;
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
@@ -60,6 +61,7 @@ class JointTrackingTerm : public OcpTerm {
   std::string name() const override { return "joint_tracking"; }
   bool ActiveAt(int, int) const override { return true; }
   HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  bool couples_state_and_input() const override { return false; }
   void Setup(const OcpDims& dims) override;
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
@@ -81,6 +83,7 @@ class BlockRegularizationTerm : public OcpTerm {
   }
   bool ActiveAt(int k, int horizon) const override { return k < horizon; }
   HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  bool couples_state_and_input() const override { return false; }
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
 
@@ -109,6 +112,7 @@ class InputRateTerm : public OcpTerm {
   std::string name() const override { return "input_rate"; }
   bool ActiveAt(int k, int horizon) const override { return k < horizon; }
   HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  bool couples_state_and_input() const override { return false; }
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
 
@@ -128,6 +132,7 @@ class InitialStateTerm : public OcpTerm {
   std::string name() const override { return "initial_state"; }
   bool ActiveAt(int k, int) const override { return k == 0; }
   HessianKind hessian_kind() const override { return HessianKind::kExact; }
+  bool couples_state_and_input() const override { return false; }
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
   Eigen::VectorXd& measurement() { return x_meas_; }
@@ -145,6 +150,7 @@ class ObstacleTerm : public OcpTerm {
   std::string name() const override { return "obstacle_penalty"; }
   bool ActiveAt(int k, int horizon) const override { return terminal_ || k < horizon; }
   HessianKind hessian_kind() const override { return HessianKind::kGaussNewton; }
+  bool couples_state_and_input() const override { return false; }
   /// ∇²_E of a Gaussian bump is indefinite (negative across d = E − o), unless convexified.
   bool convex() const override { return convex_hessian_; }
   /// Each obstacle's ∇²_E φ replaced by its PSD part, the eigenvalue along d clipped at 0 and

@@ -35,6 +35,8 @@ bool SqpOptions::IsValid(std::string* why) const {
   if (max_iterations < 1) return fail("solver.max_sqp_iterations must be ≥ 1");
   if (rti_iterations < 1) return fail("solver.rti_iterations must be ≥ 1");
   if (!(step_tolerance > 0)) return fail("solver.step_tolerance must be > 0");
+  if (dead_time != "shift" && dead_time != "delay_line")
+    return fail("solver.dead_time must be shift or delay_line");
   return qp.IsValid(why);
 }
 
@@ -48,11 +50,20 @@ SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(
   }
 }
 
-int SqpSolver::NodeColumn(int k, int i) const {
+bool SqpSolver::NodeSlot(int k, int i, int* stage, int* column) const {
   const int nx = dims_.nx, nu = dims_.nu;
-  if (i < nx) return i;
-  if (i < nx + nu) return k < dims_.horizon ? qp_.nx[k] + (i - nx) : -1;
-  return k >= 1 ? nx + (i - nx - nu) : -1;  // u_{k−1}: slot 1 of s_k
+  if (i < nx) {
+    *stage = k;
+    *column = i;
+    return true;
+  }
+  *stage = k + shift_;
+  if (i < nx + nu) {  // u_k: the input of stage k + d
+    *column = qp_.nx[*stage] + (i - nx);
+    return k < dims_.horizon;
+  }
+  *column = StatePart(*stage) + (i - nx - nu);  // u_{k−1}: slot 1 of s_{k+d}
+  return k >= 1;
 }
 
 bool SqpSolver::SameSoftRows(const Ocp& ocp) const {
@@ -88,8 +99,7 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
   dynamics_.assign(N * nx, Row());
   std::vector<bool> found(N * nx, false);
   general_.clear();
-  std::vector<int> rows_at(N + 1, 0);
-  int lag = 1;  // the node vector's u_{k−1}
+  std::vector<int> general_max_x, general_max_u;  // per general row: its latest x and u (−1: none)
   for (int r = 0; r < m; ++r) {
     const auto& es = by_row[r];
     if (es.empty()) continue;  // 0 ∈ [lower, upper] or not: no variable can change it
@@ -120,50 +130,82 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
         continue;
       }
     }
-    const int t = std::max(max_x, max_u);
-    for (int e : es)
-      if (is_x(c.col[e]) && time_of(c.col[e]) != t) return false;  // x of two times: not stage-wise
-    row.stage = t;
-    row.target = rows_at[t]++;
+    // A row with a state belongs to that state's stage (every x entry at one time, no later
+    // input); one without, to its latest input's (placed below, once the shift is known).
+    if (max_x >= 0) {
+      if (max_u > max_x) return false;
+      for (int e : es)
+        if (is_x(c.col[e]) && time_of(c.col[e]) != max_x) return false;  // x of two times
+    }
     for (int e : es) row.entries.push_back({e, -1, c.col[e]});
     general_.push_back(std::move(row));
+    general_max_x.push_back(max_x);
+    general_max_u.push_back(max_u);
   }
   for (bool f : found)
     if (!f) return false;
-  // The delay line: the largest lag of an input in any row.
+  // The dead-time shift d: the smallest lag of an input in a row that also has a state (the
+  // dynamics' u_{k−m}), when every term keeps x and u apart; at most N − 1 so that every stage
+  // keeps a state or an input.
+  shift_ = 0;
+  bool separable = options_.dead_time == "shift";
+  for (const auto& term : ocp.terms()) separable = separable && !term->couples_state_and_input();
+  if (separable) {
+    int d = N - 1;
+    for (const Row& row : dynamics_)
+      for (const Entry& en : row.entries)
+        if (!is_x(en.var)) d = std::min(d, row.stage - time_of(en.var));
+    for (std::size_t n = 0; n < general_.size(); ++n)
+      if (general_max_x[n] >= 0)
+        for (const Entry& en : general_[n].entries)
+          if (!is_x(en.var)) d = std::min(d, general_max_x[n] - time_of(en.var));
+    shift_ = std::max(d, 0);
+  }
+  const int Nq = N + shift_;
+  std::vector<int> rows_at(Nq + 1, 0);
+  for (std::size_t n = 0; n < general_.size(); ++n) {
+    Row& row = general_[n];
+    row.stage = general_max_x[n] >= 0 ? general_max_x[n] : general_max_u[n] + shift_;
+    row.target = rows_at[row.stage]++;
+  }
+  // The delay line: the largest lag of an input in any row, counted in stages (≥ 1: the node
+  // vector's u_{k−1}).
   auto lag_of = [&](const Row& row, const Entry& en) {
-    return is_x(en.var) ? 0 : row.stage - time_of(en.var);
+    return is_x(en.var) ? 0 : row.stage - time_of(en.var) - shift_;
   };
+  int lag = 1;
   for (const auto* rows : {&dynamics_, &general_})
     for (const Row& row : *rows)
       for (const Entry& en : row.entries) lag = std::max(lag, lag_of(row, en));
   lag_ = lag;
-  std::vector<int> nxs(N + 1), nus(N + 1), ngs(rows_at);
-  for (int k = 0; k <= N; ++k) {
-    nxs[k] = nx + nu * std::min(k, lag_);
-    nus[k] = k < N ? nu : 0;
+  std::vector<int> nxs(Nq + 1), nus(Nq + 1), ngs(rows_at);
+  for (int k = 0; k <= Nq; ++k) {
+    nxs[k] = StatePart(k) + nu * Slots(k);
+    nus[k] = HasInput(k) ? nu : 0;
   }
   qp_.Resize(nxs, nus, ngs);
   b_abs_ = qp_.b;
   x_lo_abs_ = qp_.x_lo, x_hi_abs_ = qp_.x_hi, u_lo_abs_ = qp_.u_lo, u_hi_abs_ = qp_.u_hi;
   g_lo_abs_ = qp_.g_lo, g_hi_abs_ = qp_.g_hi;
-  ybar_x_.resize(N + 1);
-  ybar_u_.resize(N + 1);
-  row_.resize(N + 1);
-  for (int k = 0; k <= N; ++k) {
+  ybar_x_.resize(Nq + 1);
+  ybar_u_.resize(Nq + 1);
+  row_.resize(Nq + 1);
+  for (int k = 0; k <= Nq; ++k) {
     ybar_x_[k].setZero(nxs[k]);
     ybar_u_[k].setZero(nus[k]);
     row_[k].setZero(ngs[k]);
   }
-  // Stage columns: x_t → its component; u_t → the input; u_{t−ℓ} → slot ℓ of s_t.
+  // Stage columns: x_t → its component; the input of stage t → the input; the input of stage
+  // t − ℓ → slot ℓ of s_t.
   for (auto* rows : {&dynamics_, &general_}) {
     for (Row& row : *rows) {
       for (Entry& en : row.entries) {
         const int l = lag_of(row, en);
+        if (l < 0) return false;  // an input after its row's stage
         if (is_x(en.var)) en.local = en.var % nx;
         else if (l == 0) en.local = nxs[row.stage] + (en.var - x_end) % nu;
-        else en.local = nx + (l - 1) * nu + (en.var - x_end) % nu;
-        if (l == 0 && !is_x(en.var) && row.stage >= N) return false;  // no u_N
+        else en.local = StatePart(row.stage) + (l - 1) * nu + (en.var - x_end) % nu;
+        if (l == 0 && !is_x(en.var) && !HasInput(row.stage)) return false;
       }
     }
   }
@@ -186,21 +228,23 @@ bool SqpSolver::Analyze(const Ocp& ocp) {
 }
 
 void SqpSolver::BuildConstraints(const Ocp& ocp) {
-  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
+  const int Nq = qp_.horizon, nu = dims_.nu;
   const auto& c = ocp.constraints;
   for (int i = 0; i < scale_.size(); ++i) {
     const double s = ocp.variable_scale[i];
     scale_[i] = s > 0 && std::isfinite(s) ? s : 1.0;
   }
-  for (int k = 0; k <= N; ++k) {
-    if (k < N) {
+  for (int k = 0; k <= Nq; ++k) {
+    if (k < Nq) {
       qp_.A[k].setZero();
       qp_.B[k].setZero();
       b_abs_[k].setZero();
-      // The delay line: slot 1 of s_{k+1} is u_k, slot ℓ+1 is slot ℓ of s_k.
-      for (int j = 0; j < nu; ++j) qp_.B[k](nx + j, j) = 1.0;
-      for (int l = 2; l <= std::min(k + 1, lag_); ++l)
-        for (int j = 0; j < nu; ++j) qp_.A[k](nx + (l - 1) * nu + j, nx + (l - 2) * nu + j) = 1.0;
+      // The delay line: slot 1 of s_{k+1} is the input of stage k, slot ℓ+1 is slot ℓ of s_k.
+      const int o = StatePart(k), on = StatePart(k + 1);
+      if (Slots(k + 1) >= 1)
+        for (int j = 0; j < nu; ++j) qp_.B[k](on + j, j) = 1.0;
+      for (int l = 2; l <= Slots(k + 1); ++l)
+        for (int j = 0; j < nu; ++j) qp_.A[k](on + (l - 1) * nu + j, o + (l - 2) * nu + j) = 1.0;
     }
     qp_.C[k].setZero();
     qp_.D[k].setZero();
@@ -238,16 +282,16 @@ void SqpSolver::BuildConstraints(const Ocp& ocp) {
     qp_.soft_quadratic[t][row.target] = soft ? c.soft_quadratic[row.row] * rho * rho : 0.0;
     qp_.soft_linear[t][row.target] = soft ? c.soft_linear[row.row] * rho : 0.0;
   }
-  for (int k = 0; k <= N; ++k) {
+  for (int k = 0; k <= Nq; ++k) {
     x_lo_abs_[k].setConstant(-kInfinity);
     x_hi_abs_[k].setConstant(kInfinity);
-    for (int i = 0; i < nx; ++i) {
+    for (int i = 0; i < StatePart(k); ++i) {
       const int g = dims_.x_offset(k) + i;
       x_lo_abs_[k][i] = ocp.z_lower[g] / scale_[g];
       x_hi_abs_[k][i] = ocp.z_upper[g] / scale_[g];
     }
     for (int i = 0; i < qp_.nu[k]; ++i) {
-      const int g = dims_.u_offset(k) + i;
+      const int g = dims_.u_offset(k - shift_) + i;
       u_lo_abs_[k][i] = ocp.z_lower[g] / scale_[g];
       u_hi_abs_[k][i] = ocp.z_upper[g] / scale_[g];
     }
@@ -256,29 +300,34 @@ void SqpSolver::BuildConstraints(const Ocp& ocp) {
 
 void SqpSolver::BuildCost(Ocp& ocp, const Eigen::VectorXd& z) {
   const int N = dims_.horizon, nw = dims_.node_size();
-  for (int k = 0; k <= N; ++k) {
+  for (int k = 0; k <= qp_.horizon; ++k) {
     qp_.Q[k].setZero();
     qp_.S[k].setZero();
     qp_.R[k].setZero();
     qp_.q[k].setZero();
     qp_.r[k].setZero();
+  }
+  for (int k = 0; k <= N; ++k) {
     ocp.EvaluateNode(k, z, &node_grad_, &node_hess_);
     // The quadratic model of the step, scaled: ½ ΔyᵀH̃Δy + g̃ᵀΔy with H̃ = S H S, g̃ = S g;
-    // entries that are parameters (NodeIndex < 0) or absent (NodeColumn < 0) dropped.
-    const int nxk = qp_.nx[k];
+    // entries that are parameters (NodeIndex < 0) or absent (NodeSlot false) dropped, and so are
+    // the x–u entries when the shift puts them in two stages (zero: Analyze checked the terms).
     for (int i = 0; i < nw; ++i) {
-      const int a = NodeColumn(k, i), gi = ocp.NodeIndex(k, i);
-      if (a < 0 || gi < 0) continue;
+      int t = 0, a = 0;
+      const int gi = ocp.NodeIndex(k, i);
+      if (!NodeSlot(k, i, &t, &a) || gi < 0) continue;
+      const int nxt = qp_.nx[t];
       const double si = scale_[gi];
-      if (a < nxk) qp_.q[k][a] += si * node_grad_[i];
-      else qp_.r[k][a - nxk] += si * node_grad_[i];
+      if (a < nxt) qp_.q[t][a] += si * node_grad_[i];
+      else qp_.r[t][a - nxt] += si * node_grad_[i];
       for (int j = 0; j < nw; ++j) {
-        const int b = NodeColumn(k, j), gj = ocp.NodeIndex(k, j);
-        if (b < 0 || gj < 0) continue;
+        int tj = 0, b = 0;
+        const int gj = ocp.NodeIndex(k, j);
+        if (!NodeSlot(k, j, &tj, &b) || gj < 0 || tj != t) continue;
         const double h = si * scale_[gj] * node_hess_(i, j);
-        if (a < nxk && b < nxk) qp_.Q[k](a, b) += h;
-        else if (a >= nxk && b < nxk) qp_.S[k](a - nxk, b) += h;
-        else if (a >= nxk && b >= nxk) qp_.R[k](a - nxk, b - nxk) += h;
+        if (a < nxt && b < nxt) qp_.Q[t](a, b) += h;
+        else if (a >= nxt && b < nxt) qp_.S[t](a - nxt, b) += h;
+        else if (a >= nxt && b >= nxt) qp_.R[t](a - nxt, b - nxt) += h;
       }
     }
   }
@@ -286,17 +335,18 @@ void SqpSolver::BuildCost(Ocp& ocp, const Eigen::VectorXd& z) {
 
 void SqpSolver::ToStages(const Eigen::VectorXd& z, std::vector<Eigen::VectorXd>* xs,
                          std::vector<Eigen::VectorXd>* us) const {
-  const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
-  for (int k = 0; k <= N; ++k) {
+  const int nu = dims_.nu;
+  for (int k = 0; k <= qp_.horizon; ++k) {
     Eigen::VectorXd& x = (*xs)[k];
-    for (int i = 0; i < nx; ++i) x[i] = z[dims_.x_offset(k) + i] / scale_[dims_.x_offset(k) + i];
-    for (int l = 1; l <= std::min(k, lag_); ++l)
+    const int o = StatePart(k);
+    for (int i = 0; i < o; ++i) x[i] = z[dims_.x_offset(k) + i] / scale_[dims_.x_offset(k) + i];
+    for (int l = 1; l <= Slots(k); ++l)
       for (int j = 0; j < nu; ++j) {
-        const int g = dims_.u_offset(k - l) + j;
-        x[nx + (l - 1) * nu + j] = z[g] / scale_[g];
+        const int g = dims_.u_offset(k - l - shift_) + j;
+        x[o + (l - 1) * nu + j] = z[g] / scale_[g];
       }
     for (int j = 0; j < qp_.nu[k]; ++j) {
-      const int g = dims_.u_offset(k) + j;
+      const int g = dims_.u_offset(k - shift_) + j;
       (*us)[k][j] = z[g] / scale_[g];
     }
   }
@@ -304,21 +354,20 @@ void SqpSolver::ToStages(const Eigen::VectorXd& z, std::vector<Eigen::VectorXd>*
 
 void SqpSolver::FromStages(const std::vector<Eigen::VectorXd>& xs,
                            const std::vector<Eigen::VectorXd>& us, Eigen::VectorXd* z) const {
-  const int N = dims_.horizon, nx = dims_.nx;
-  for (int k = 0; k <= N; ++k) {
-    for (int i = 0; i < nx; ++i) {
+  for (int k = 0; k <= qp_.horizon; ++k) {
+    for (int i = 0; i < StatePart(k); ++i) {
       const int g = dims_.x_offset(k) + i;
       (*z)[g] = xs[k][i] * scale_[g];
     }
     for (int j = 0; j < qp_.nu[k]; ++j) {
-      const int g = dims_.u_offset(k) + j;
+      const int g = dims_.u_offset(k - shift_) + j;
       (*z)[g] = us[k][j] * scale_[g];
     }
   }
 }
 
 void SqpSolver::ShiftConstraints() {
-  const int N = dims_.horizon;
+  const int N = qp_.horizon;
   for (int k = 0; k <= N; ++k) {
     if (k < N) {
       // Δy_{k+1} = A Δy_k + B Δu_k + (A ȳ_k + B ū_k + b − ȳ_{k+1}): the iterate's defect.

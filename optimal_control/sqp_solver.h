@@ -2,16 +2,28 @@
 // each QP solved by the Riccati interior-point solver (riccati_qp.h).
 //
 // The stage-wise form is read off the Ocp itself, so Ipopt and this back-end solve the same
-// problem from the same data. Stage k holds s_k = [x_k; u_{k−1}; …; u_{k−L}] (the inputs still
-// acting on the dynamics or on a rate row, those with a non-negative index) and the input u_k:
+// problem from the same data. An input dead time of m steps (x_{k+1} depends on u_{k−m} and,
+// with a fractional rest, u_{k−m−1}; the inputs with a negative index are already applied and are
+// constants of the Ocp) is taken out of the state by a shift: input u_j is placed in stage j + d,
+// the stage whose dynamics it first acts on, with d the smallest lag of an input in any row that
+// also touches a state (d = m for the MPC's dynamics). Stages 0..d−1 then have no input (their
+// states follow from x_0 and the applied commands: the prediction over the dead time), and
+// stages N+1..N+d no state. Stage k holds s_k = [x_k (k ≤ N); u_{k−d−1}; …; u_{k−d−L}] (the
+// delay line: the inputs of earlier stages a row still needs, those with index ≥ 0) and the
+// input u_{k−d} (d ≤ k < N + d); the QP's horizon is N + d:
 //   - an equality row with one entry on x_{k+1,i} and every other entry on x_k or on inputs
 //     u_j, j ≤ k, is the dynamics of x_{k+1,i}; every x_{k+1} component needs exactly one;
-//   - every other row belongs to the stage of its latest variable and may touch only x_k,
-//     u_k and u_{k−1..k−L} (else the Ocp is not stage-wise and Solve reports kInvalidInput);
-//   - node k's cost (ocp.h: w_k = [x_k; u_k; u_{k−1}]) is stage k's; terms are asked for a
-//     convex Hessian (OcpTerm::RequestConvexHessian: the obstacle penalty's PSD part), and an Ocp
-//     with a term that still is not convex() is refused (kInvalidInput);
-//   - L, the delay-line length, is the largest lag any row or the node vector needs (≥ 1).
+//   - every other row with a state belongs to that state's stage and one without to the stage of
+//     its latest input; it may touch only x_k, the input of stage k and the delay line (else the
+//     Ocp is not stage-wise and Solve reports kInvalidInput);
+//   - node k's cost (ocp.h: w_k = [x_k; u_k; u_{k−1}]): its x_k part is stage k's, its u_k and
+//     u_{k−1} part stage k + d's (so d > 0 needs terms whose Hessian does not couple the two,
+//     OcpTerm::couples_state_and_input; otherwise d = 0). Terms are asked for a convex Hessian
+//     (OcpTerm::RequestConvexHessian: the obstacle penalty's PSD part), and an Ocp with a term
+//     that still is not convex() is refused (kInvalidInput);
+//   - L, the delay-line length, is the largest lag a row or the node vector needs (≥ 1: the rate
+//     rows' u_{k−1}). With the shift L = 1 (2 with a fractional dead time) at any rate; with
+//     SqpOptions::dead_time = "delay_line" (d = 0) L grows with m, as nx + L·nu states.
 // Variables are scaled by Ocp::variable_scale and general rows by their largest scaled
 // coefficient, as Ipopt sees them. Each QP is in the step Δy = y − ȳ from the current iterate ȳ
 // (its linear term the cost gradient, its dynamics offset the iterate's defect), so that the QP's
@@ -31,6 +43,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,6 +72,10 @@ struct SqpOptions {
   double step_tolerance = 1e-9;     ///< sqp: converged when ‖Δy‖∞ ≤ this (scaled variables)
   /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
   double cost_tolerance = 1e-12;
+  /// "shift": the dead time taken out of the state (inputs placed at the stage they act on);
+  /// "delay_line": every stage carries the inputs still in the dead time in its state (d = 0).
+  /// The two give the same QP solution; "shift" keeps the state size independent of the rate.
+  std::string dead_time = "shift";
   RiccatiQpOptions qp;
   /// Non-empty: every QP solved is appended to this file with its starting point and result
   /// (optimal_control/qp_dump.h, the format in docs/solver.md), the file opened (truncated) by
@@ -89,18 +106,20 @@ class SqpSolver : public OcpSolver {
   double qp_time_s() const { return qp_time_s_; }
   /// The delay-line length L of the stage-wise form.
   int delay_line() const { return lag_; }
+  /// The dead-time shift d: input u_j is in stage j + d (0 with dead_time = "delay_line").
+  int dead_time_shift() const { return shift_; }
 
  private:
   // Where a constraint entry goes in the stage QP.
   struct Entry {
     int triplet;    ///< index into Ocp::constraints
-    int local;      ///< column in [s_k; u_k] (< nx_k: C or A; else D or B at local − nx_k)
+    int local;      ///< column in [s_k; v_k] (< nx_k: C or A; else D or B at local − nx_k)
     int var;        ///< global variable index
   };
   struct Row {
     int row;                    ///< Ocp row
-    int stage;
-    int target;                 ///< dynamics: component i of x_{k+1}; general: row in stage
+    int stage = 0;
+    int target = 0;             ///< dynamics: component i of x_{k+1}; general: row in stage
     int pivot = -1;             ///< dynamics: triplet of the x_{k+1,i} entry
     std::vector<Entry> entries; ///< all but the pivot
   };
@@ -115,8 +134,14 @@ class SqpSolver : public OcpSolver {
                 std::vector<Eigen::VectorXd>* u) const;
   void FromStages(const std::vector<Eigen::VectorXd>& x, const std::vector<Eigen::VectorXd>& u,
                   Eigen::VectorXd* z) const;
-  /// Stage-k column of node-vector entry i of node k, or −1 (a parameter or absent).
-  int NodeColumn(int k, int i) const;
+  /// The stage and its column ([s; v] layout) of node-vector entry i of node k; false when the
+  /// entry is a parameter or absent.
+  bool NodeSlot(int k, int i, int* stage, int* column) const;
+  /// The size of stage k's x part (nx for k ≤ N, else 0) and its number of delay-line slots.
+  int StatePart(int k) const { return k <= dims_.horizon ? dims_.nx : 0; }
+  int Slots(int k) const { return std::min(std::max(k - shift_, 0), lag_); }
+  /// Does stage k have an input (u_{k−d})?
+  bool HasInput(int k) const { return k >= shift_ && k - shift_ < dims_.horizon; }
 
   SqpOptions options_;
   RiccatiQpSolver qp_solver_;
@@ -127,6 +152,7 @@ class SqpSolver : public OcpSolver {
       g_hi_abs_, ybar_x_, ybar_u_, row_;
   OcpDims dims_;
   int lag_ = 1;
+  int shift_ = 0;
   bool analyzed_ = false;
   std::vector<int> structure_row_, structure_col_;  ///< the triplets analysed
   std::vector<bool> structure_soft_;                ///< and which rows were soft

@@ -56,6 +56,9 @@ solver:
   qp_tolerance: 1.0e-9          # QP residuals and duality measure, relative
   dump_qps_file: ""             # rti / sqp: append every QP solved, its start and result, to this
                                 #   file (docs/solver.md, QP dumps); "": off
+  dead_time: shift              # rti / sqp: the dead time's inputs placed at the stage they act on
+                                #   (state size independent of the rate) | delay_line: carried in
+                                #   the state (nx + m·nu at m steps of dead time); same solution
   # ipopt
   tol: 1.0e-6
   acceptable_tol: 1.0e-4

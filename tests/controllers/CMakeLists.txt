@@ -25,6 +25,9 @@ endif()
 softmpc_test(controllers_qp_dump_test
   SOURCES qp_dump_closed_loop_test.cc closed_loop.cc
   LIBS softmpc::controllers softmpc::model)
+softmpc_test(controllers_dead_time_test
+  SOURCES dead_time_test.cc closed_loop.cc
+  LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_sqp_test
   SOURCES sqp_solver_test.cc
   LIBS softmpc::controllers softmpc::model)

@@ -3,6 +3,7 @@
 // points gives the recorded results (the Riccati solver is deterministic). Off by default.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "closed_loop.h"
@@ -43,7 +44,9 @@ TEST(QpDumpClosedLoopTest, ReplayingAFreshDumpGivesTheRecordedResults) {
   for (std::size_t i = 0; i < dump.records.size(); ++i) {
     const QpRecord& rec = dump.records[i];
     EXPECT_EQ(rec.index, static_cast<std::int64_t>(i));
-    EXPECT_EQ(rec.qp.horizon, o.horizon);
+    // The dead time's whole step (0.1 s at 15 Hz: m = 1) shifts the inputs by one stage.
+    const int m = static_cast<int>(std::floor(o.input_delay_s / o.period_s + 1e-9));
+    EXPECT_EQ(rec.qp.horizon, o.horizon + m);
     ReplayQp(rec, &solver, &s);
     const QpAgreement a = CompareQp(rec, s);
     EXPECT_TRUE(a.status_equal) << "QP " << i;

@@ -187,11 +187,25 @@ TEST(SqpSolver, OneRealTimeIterationFromTheSolutionStaysThere) {
       ((sol.z - c.solution().z).array() / ocp.variable_scale.array()).abs().maxCoeff();
   EXPECT_LT(diff, 1e-7);
   EXPECT_EQ(solver.sqp_iterations(), 1);
-  // The delay line holds the commands of the valves' dead time + lag (0.1 s at 15 Hz: m = 1
-  // whole step, a fractional rest acting through B_1): u_{k−1} and u_{k−2}.
-  EXPECT_EQ(solver.delay_line(), 2);
+  // The valves' dead time + lag (0.1 s at 15 Hz: m = 1 whole step, a fractional rest acting
+  // through B_1): u_j sits in stage j + 1, stage 0 has no input, and the delay line holds the
+  // one earlier input the fractional rest and the rate rows need.
+  EXPECT_EQ(solver.dead_time_shift(), 1);
+  EXPECT_EQ(solver.delay_line(), 1);
+  EXPECT_EQ(solver.qp().horizon, ocp.dims().horizon + 1);
   EXPECT_EQ(solver.qp().nx[0], ocp.dims().nx);
-  EXPECT_EQ(solver.qp().nx[2], ocp.dims().nx + 2 * ocp.dims().nu);
+  EXPECT_EQ(solver.qp().nu[0], 0);
+  EXPECT_EQ(solver.qp().nx[2], ocp.dims().nx + ocp.dims().nu);
+  EXPECT_EQ(solver.qp().nx[ocp.dims().horizon + 1], ocp.dims().nu);  // only u_{N−1}
+  // The delay-line form of the same Ocp: u_{k−1} and u_{k−2} in the state, the same step.
+  rti.dead_time = "delay_line";
+  SqpSolver line(rti);
+  OcpSolution sol_line = c.solution();
+  ASSERT_EQ(line.Solve(ocp, &sol_line), SolveStatus::kSolved);
+  EXPECT_EQ(line.dead_time_shift(), 0);
+  EXPECT_EQ(line.delay_line(), 2);
+  EXPECT_EQ(line.qp().nx[2], ocp.dims().nx + 2 * ocp.dims().nu);
+  EXPECT_LT(((sol_line.z - sol.z).array() / ocp.variable_scale.array()).abs().maxCoeff(), 1e-8);
 }
 
 // rti with n iterations is n steps of sqp (the first full, then the line search) whose fixed
