@@ -15,6 +15,13 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(SOFTMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SOFTMPC_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(SOFTMPC_BUILD_PYTHON "Build the Python module softmpc (needs pybind11 and Python 3)" ON)
+# The default build runs on any x86-64 (SSE2, Eigen's baseline). SOFTMPC_NATIVE compiles for this
+# machine's instruction set (-march=native: AVX2 and FMA where it has them), faster small-matrix
+# kernels in the QP, and binaries that may not run on an older CPU (docs/solver.md).
+option(SOFTMPC_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+if(SOFTMPC_NATIVE)
+  add_compile_options(-march=native)
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

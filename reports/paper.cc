@@ -267,6 +267,16 @@ void SweepClaims(const std::string& figure, const std::vector<RunRecord>& runs,
       c.limit = o.rate_rmse_growth;
       c.pass = c.applicable && c.value <= c.limit;
       out->push_back(c);
+      // Every rate on time, 100 Hz included: the dead time out of the QP's state keeps the step
+      // inside the period (docs/solver.md).
+      ClaimCheck d{figure, curve.plant,
+                   fmt::format("{} deadline misses == 0 at every rate", curve.controller)};
+      long misses = 0;
+      for (const auto& p : curve.points) misses += p.deadline_misses;
+      d.value = static_cast<double>(misses);
+      d.limit = 0;
+      d.pass = misses == 0;
+      out->push_back(d);
     } else if (figure == "horizon") {
       ClaimCheck c{figure, curve.plant,
                    fmt::format("{} deadline misses == 0 at every horizon", curve.controller)};

@@ -8,7 +8,8 @@
 // Prepare() and step_p50/p99/max of a whole step (its Compute plus the Prepare before it); means
 // of the split into model update, discretisation, DARE and solver; solver iterations per step
 // (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
-// run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz).
+// run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz). BM_MpcRate: the
+// MPCs at 50 and 100 Hz with a 0.5 s preview, the dead time out of the state and in it.
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
 #include <benchmark/benchmark.h>
@@ -119,6 +120,26 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
   RunClosedLoop(state, c, Sopra(), state.range(2) == 1);
 }
 
+// At a rate r with a 0.5 s preview (N = r / 2), rti split: range(0) r in Hz; range(1) 0 the
+// dead time out of the state (solver.dead_time: shift, shipped), 1 the delay line in it. At
+// 100 Hz the valves' 0.1 s is 10 steps: 12 states per stage against 48.
+void BM_MpcRate(benchmark::State& state, const std::string& type) {
+  MpcOptions o = DefaultMpcOptions(type, Sopra());
+  o.period_s = 1.0 / static_cast<double>(state.range(0));
+  o.horizon = static_cast<int>(state.range(0)) / 2;
+  o.solver_type = o.sqp.type = "rti";
+  o.sqp.split = true;
+  o.sqp.dead_time = state.range(1) == 0 ? "shift" : "delay_line";
+  MpcController c(Sopra(), o);
+  RunClosedLoop(state, c, Sopra(), false);
+}
+
+void Rates(benchmark::internal::Benchmark* b) {
+  for (int rate : {50, 100})
+    for (int form : {0, 1}) b->Args({rate, form});
+  b->ArgNames({"hz", "delay_line"})->Iterations(1)->Unit(benchmark::kMillisecond);
+}
+
 void BM_QuasiStatic(benchmark::State& state) {
   QuasiStaticController c(Sopra(), QuasiStaticOptions{});
   RunClosedLoop(state, c, Sopra(), false);
@@ -144,6 +165,8 @@ BENCHMARK_CAPTURE(BM_Mpc, pressure_mpc, std::string("pressure_mpc"))->Apply(Hori
 BENCHMARK_CAPTURE(BM_Mpc, obstacle_mpc, std::string("obstacle_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_Mpc, joint_mpc, std::string("joint_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_Mpc, soft_mpc, std::string("soft_mpc"))->Apply(Horizons);
+BENCHMARK_CAPTURE(BM_MpcRate, robust_mpc, std::string("robust_mpc"))->Apply(Rates);
+BENCHMARK_CAPTURE(BM_MpcRate, pressure_mpc, std::string("pressure_mpc"))->Apply(Rates);
 BENCHMARK(BM_QuasiStatic)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Lab, osc, std::string("osc"))
     ->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);

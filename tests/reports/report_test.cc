@@ -596,6 +596,14 @@ TEST(Paper, SweepClaimsPassOnGoodCurvesAndFailOnRunsBuiltToBreakThem) {
   broken[2].metrics.rmse_m = 2.4e-3;
   EXPECT_FALSE(find(CheckClaims("rate", broken), "bullet", "consecutive rates")->pass);
   EXPECT_THAT(FigureNumbers("rate", rate), HasSubstr("| 100 | 4.00 / 1.50 / 7 |"));
+  // ... and 100 Hz's 7 deadline misses fail the rate figure's deadline claim.
+  c = find(claims, "bullet", "pressure_mpc deadline misses == 0 at every rate");
+  ASSERT_NE(c, nullptr);
+  EXPECT_FALSE(c->pass);
+  EXPECT_EQ(c->value, 7);
+  broken = rate;
+  broken[4].metrics.deadline_misses = 0;
+  EXPECT_TRUE(find(CheckClaims("rate", broken), "bullet", "deadline misses == 0")->pass);
 
   // horizon: no deadline miss at any N; one miss fails.
   std::vector<RunRecord> horizon = {rec("horizon", 7, "robust_mpc", "cvode", 1e-3),
