@@ -338,7 +338,7 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_flag("--creep", args->pressure_fit.fit_creep,
                 "pressure: also fit and report the lag + slow creep model");
   sub->add_option("--max-dead-time", args->pressure_fit.max_dead_time_s,
-                  "pressure: upper bound of the dead time (s)")
+                  "pressure: upper bound of the dead time (s; at most the longest log piece)")
       ->capture_default_str();
   return CommandHandle{sub, [args] {
                          args->prediction.smoothing = args->arm_fit.smoothing;

@@ -5,6 +5,7 @@
 #include <ceres/ceres.h>
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -13,7 +14,8 @@ namespace softmpc {
 
 bool PressureFitOptions::IsValid(std::string* why) const {
   if (!(initial_tau_s > 0)) return *why = "initial_tau_s must be > 0", false;
-  if (!(max_dead_time_s >= 0)) return *why = "max_dead_time_s must be >= 0", false;
+  if (!(max_dead_time_s >= 0) || !std::isfinite(max_dead_time_s))
+    return *why = "max_dead_time_s must be finite and >= 0", false;
   if (!(scan_dead_time_step_s > 0)) return *why = "scan_dead_time_step_s must be > 0", false;
   for (double t : scan_tau_s)
     if (!(t > 0)) return *why = "scan_tau_s entries must be > 0", false;
@@ -169,10 +171,17 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   double best = std::numeric_limits<double>::infinity();
   FitOutcome start;
   start.tau = options.initial_tau_s;
-  const double max_dead = fit_dead ? options.max_dead_time_s : 0.0;
+  // A dead time beyond the longest piece cannot show in any residual: the bound (and so the
+  // scan's length) is at most that piece's span, whatever max_dead_time_s asks.
+  double longest = 0;
+  for (const auto& p : pieces)
+    if (p.t.size() > 1) longest = std::max(longest, p.t[p.t.size() - 1] - p.t[0]);
+  const double max_dead = fit_dead ? std::min(options.max_dead_time_s, longest) : 0.0;
   std::vector<double> taus = options.scan_tau_s;
   taus.push_back(options.initial_tau_s);
-  for (double d = 0; d <= max_dead + 1e-12; d += options.scan_dead_time_step_s) {
+  // At most 2000 scan points over the bound: the scan costs O(2000 · samples) at any bound.
+  const double step = std::max(options.scan_dead_time_step_s, max_dead / 2000);
+  for (double d = 0; d <= max_dead + 1e-12; d += step) {
     for (double tau : taus) {
       double c = HuberCost(pieces, tau, d, 1.0, options.huber_delta_pa);
       if (c < best) best = c, start.tau = tau, start.dead = d;

@@ -39,6 +39,7 @@ T HuberResidual(const T& r, double delta) {
 
 struct PressureFitOptions {
   double initial_tau_s = 0.05;
+  /// Upper bound of the dead time (s); the fit uses at most the longest log piece's span.
   double max_dead_time_s = 0.3;
   /// Coarse scan of (τ, T_d) that picks the starting point of the continuous fit.
   double scan_dead_time_step_s = 0.01;

@@ -82,6 +82,28 @@ TEST(PressureFitTest, RecoversOffGridDeadTimeAndTauWithHonestStdDev) {
   }
 }
 
+// A bound far beyond the log (issue: 1e3 … 1e9 s scanned for minutes) fits as the log's own
+// length does: a dead time longer than a piece shows in no residual.
+TEST(PressureFitTest, ADeadTimeBoundBeyondTheLogIsTheLogsLength) {
+  const std::vector<double> tau = {0.05, 0.07, 0.06};
+  const std::vector<double> dead = {0.03, 0.05, 0.02};
+  TimeSeriesLog log = SyntheticValveLog(tau, dead, 300.0, 11);
+  PressureFitOptions huge;
+  huge.max_dead_time_s = 1e9;
+  const PressureFitResult fit = FitPressureDynamics({log}, huge);
+  ASSERT_EQ(fit.chambers.size(), 3u);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_TRUE(fit.chambers[c].converged) << c;
+    EXPECT_NEAR(fit.chambers[c].dead_time_s, dead[c], 0.005) << c;
+    EXPECT_NEAR(fit.chambers[c].tau_s, tau[c], 0.005) << c;
+  }
+  PressureFitOptions bad;
+  bad.max_dead_time_s = INFINITY;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("max_dead_time_s"));
+}
+
 TEST(PressureFitTest, RobustToOutliers) {
   const std::vector<double> tau = {0.06};
   const std::vector<double> dead = {0.04};
