@@ -366,6 +366,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Read("max_iter", &o.solver.max_iter, 1, 100000);
     s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s, Positive(3600.0));
     s.Read("max_wall_time_s", &o.solver.max_wall_time_s, Positive(3600.0));
+    o.sqp.qp.max_wall_time_s = o.solver.max_wall_time_s;  // rti / sqp: per QP
     s.Read("print_level", &o.solver.print_level, 0, 12);
     s.ReadChoice("mu_strategy", {"adaptive", "monotone"}, &o.solver.mu_strategy);
     s.ReadChoice("hessian_approximation", {"exact", "limited-memory"},

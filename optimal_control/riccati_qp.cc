@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -95,6 +96,7 @@ bool RiccatiQpOptions::IsValid(std::string* why) const {
   if (!(tolerance > 0)) return fail("tolerance must be > 0");
   if (!(regularization >= 0)) return fail("regularization must be ≥ 0");
   if (!(acceptable_tolerance > 0)) return fail("acceptable_tolerance must be > 0");
+  if (!(max_wall_time_s > 0)) return fail("max_wall_time_s must be > 0");
   return true;
 }
 
@@ -1013,6 +1015,12 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   if (!SolutionFits(qp, *solution)) SizeSolution(qp, solution);
   solution->iterations = 0;
   QpStatus status = QpStatus::kNumericalFailure;
+  const auto start = std::chrono::steady_clock::now();
+  const bool capped = std::isfinite(options_.max_wall_time_s);
+  auto out_of_time = [&] {
+    return capped && std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+                             .count() > options_.max_wall_time_s;
+  };
   if (ws.Load(qp)) {
     ws.Initialize(qp, warm ? solution : nullptr);
     const double tol = options_.tolerance;
@@ -1029,7 +1037,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
         status = QpStatus::kInfeasible;
         break;
       }
-      if (it == options_.max_iterations) {
+      if (it == options_.max_iterations || out_of_time()) {
         status = QpStatus::kIterationLimit;
         break;
       }

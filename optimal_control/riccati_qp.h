@@ -20,6 +20,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -76,6 +77,9 @@ struct RiccatiQpOptions {
   /// primal feasible, its active multipliers have the right sign and its objective is not
   /// worse; RiccatiQpSolution::polished tells.
   bool polish = true;
+  /// Wall-clock budget of one Solve (s): at the first iteration past it the solve ends with
+  /// kIterationLimit and its last iterate (checked once per iteration). ∞: no cap.
+  double max_wall_time_s = std::numeric_limits<double>::infinity();
   bool IsValid(std::string* why) const;
 };
 

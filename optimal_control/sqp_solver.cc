@@ -423,6 +423,7 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
   if (max_qps < 1) return finish(SolveStatus::kInvalidInput);
   SolveStatus status = SolveStatus::kIterationLimit;
   bool qp_ended = false;  // a QP that did not solve ended the iteration
+  bool timed_out = false;  // the wall-time budget ended it
   int qp_iterations = 0;
   for (int it = 0; it < max_qps; ++it) {
     const auto t1 = Clock::now();
@@ -470,6 +471,10 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
       }
     }
     z_ += alpha * dz_;
+    if (Seconds(t0, Clock::now()) > options_.qp.max_wall_time_s) {  // the step's budget spent
+      timed_out = true;
+      break;
+    }
     // Converged: a step below tolerance, or one whose first-order decrease is below the cost's
     // rounding (directions the cost hardly weighs, e.g. u under R = 1e-12/Pa², are then left
     // where the QP's own tolerance put them).
@@ -480,7 +485,7 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
     }
   }
   // rti's fixed count is the method: its last iterate is the answer, not a capped one.
-  if (rti && !qp_ended && status == SolveStatus::kIterationLimit)
+  if (rti && !qp_ended && !timed_out && status == SolveStatus::kIterationLimit)
     status = SolveStatus::kSolved;
   solution->z = z_;
   solution->iterations = qp_iterations;

@@ -65,7 +65,8 @@ solver:
   constr_viol_tol: 1.0e-8
   max_iter: 100
   max_cpu_time_s: 1.0
-  max_wall_time_s: 1.0
+  max_wall_time_s: 1.0          # Ipopt's wall-clock cap per step; rti / sqp: each QP ends (capped)
+                                #   at its first interior-point iteration past it
   print_level: 0
   mu_strategy: adaptive
   hessian_approximation: exact

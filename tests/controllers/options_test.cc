@@ -282,6 +282,26 @@ TEST(ControllerOptionsTest, BadOptionsNameFileKeyAndExpectation) {
 
 // `input_delay_s: valves` is the arm file's valve dead time, plus their lag when the prediction
 // has no pressure states, computed here from the arm file's numbers; any other word is refused.
+// solver.max_wall_time_s caps every back-end: Ipopt's step and, for rti / sqp, each QP; the
+// dead-time form is a choice of two.
+TEST(ControllerOptionsTest, WallTimeCapReachesTheStructuredBackEndAndDeadTimeIsAChoice) {
+  const ArmModel model = Sopra();
+  const MpcOptions o = LoadMpcOptions(
+      "robust_mpc", model, YAML::Load("solver: {type: rti, max_wall_time_s: 0.002}"), "t.yaml");
+  EXPECT_EQ(o.solver.max_wall_time_s, 0.002);
+  EXPECT_EQ(o.sqp.qp.max_wall_time_s, 0.002);
+  EXPECT_EQ(LoadMpcOptions("robust_mpc", model, YAML::Load("solver: {dead_time: delay_line}"),
+                           "t.yaml")
+                .sqp.dead_time,
+            "delay_line");
+  try {
+    LoadMpcOptions("robust_mpc", model, YAML::Load("solver: {dead_time: states}"), "t.yaml");
+    ADD_FAILURE() << "solver.dead_time: states accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("solver.dead_time"));
+  }
+}
+
 TEST(ControllerOptionsTest, InputDelayFromTheArmFilesValves) {
   const ArmModel model = Sopra();
   double tau = 0, dead = 0;

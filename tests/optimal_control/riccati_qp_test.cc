@@ -34,6 +34,12 @@ struct Rng {
 };
 
 // Random dynamics and a positive definite stage Hessian [Q Sᵀ; S R]; no constraints.
+bool AllFiniteStages(const std::vector<Eigen::VectorXd>& v) {
+  for (const auto& e : v)
+    if (!e.allFinite()) return false;
+  return true;
+}
+
 StageQp RandomDynamics(Rng& rng, const std::vector<int>& nx, const std::vector<int>& nu,
                        const std::vector<int>& ng) {
   StageQp qp;
@@ -677,6 +683,30 @@ TEST(RiccatiQpTest, RespectsIterationCap) {
   solver.mutable_options().max_iterations = 50;
   EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved);
   EXPECT_GT(sol.iterations, 2);
+}
+
+// The wall-clock budget (solver.max_wall_time_s for rti / sqp): a budget no iteration fits in
+// ends the solve at its first check, capped, with an iterate; an ample one changes nothing.
+TEST(RiccatiQpTest, RespectsWallTimeCap) {
+  const StageQp qp = TargetProblem(7, 8, 4, 4, 3);
+  RiccatiQpOptions o;
+  o.max_wall_time_s = 1e-12;
+  RiccatiQpSolver solver(o);
+  RiccatiQpSolution sol;
+  EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kIterationLimit);
+  EXPECT_EQ(sol.iterations, 0);
+  EXPECT_TRUE(AllFiniteStages(sol.x) && AllFiniteStages(sol.u));
+  solver.mutable_options().max_wall_time_s = 3600;
+  RiccatiQpSolution ample;
+  EXPECT_EQ(solver.Solve(qp, &ample), QpStatus::kSolved);
+  RiccatiQpSolver uncapped{RiccatiQpOptions{}};
+  RiccatiQpSolution free;
+  ASSERT_EQ(uncapped.Solve(qp, &free), QpStatus::kSolved);
+  EXPECT_EQ(ample.iterations, free.iterations);
+  EXPECT_EQ(ample.objective, free.objective);
+  o.max_wall_time_s = 0;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
 }
 
 TEST(RiccatiQpTest, WarmStartSameAnswerNoMoreIterations) {
