@@ -29,10 +29,12 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          const ReportResult r = WriteReport(args->dir, o);
                          const std::vector<RunRecord> runs = LoadRuns(args->dir);
                          fmt::print("{}", FormatSummaryMarkdown(runs));
+                         int incomplete = 0;
                          for (const auto& run : runs) {
-                           if (!run.plant_problem.empty())
-                             fmt::print(stderr, "softmpc: run {} did not complete: {}\n", run.id,
-                                        run.plant_problem);
+                           if (run.plant_problem.empty()) continue;
+                           ++incomplete;
+                           fmt::print(stderr, "softmpc: run {} did not complete: {}\n", run.id,
+                                      run.plant_problem);
                          }
                          const std::string plots =
                              o.plots && r.plots_ok ? fmt::format(", {}/plots/", args->dir) : "";
@@ -43,7 +45,8 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                            fmt::print(stderr, "softmpc: plots not written: {}\n", r.plot_problem);
                            return 1;
                          }
-                         return 0;
+                         // As run / suite / merge: everything written, but not every run whole.
+                         return incomplete > 0 ? 3 : 0;
                        }};
 });
 

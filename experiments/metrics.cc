@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -175,6 +176,10 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& o) {
   return m;
 }
 
+namespace {
+constexpr double kMaxLogPositionM = 1e3;  // no arm reaches a kilometre
+}  // namespace
+
 void CheckLogForMetrics(const RunLog& log, const std::string& source) {
   if (log.rows.empty())
     throw std::runtime_error(source + ": the log has no rows (header only); no metrics");
@@ -196,6 +201,12 @@ void CheckLogForMetrics(const RunLog& log, const std::string& source) {
       if (!std::isfinite(r.ref[i]))
         fail(k, fmt::format("ref_{}_m", kXyz[i]), "reference is not finite");
       if (!std::isfinite(r.tip[i])) fail(k, fmt::format("tip_{}_m", kXyz[i]), "tip is not finite");
+      // Finite but absurd (1e308 m): its square overflows and every metric would be NaN.
+      for (const auto& [v, what] : {std::pair{r.ref[i], "ref"}, std::pair{r.tip[i], "tip"}})
+        if (std::abs(v) > kMaxLogPositionM)
+          fail(k, fmt::format("{}_{}_m", what, kXyz[i]),
+               fmt::format("{} {:g} m is not a position (|x| <= {:g} m)", what, v,
+                           kMaxLogPositionM));
     }
     if (!std::isfinite(r.solve_ms) || r.solve_ms < 0)
       fail(k, "solve_ms", fmt::format("solve time {} is not a finite duration", r.solve_ms));

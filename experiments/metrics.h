@@ -101,7 +101,8 @@ RunMetrics ComputeMetrics(const RunLog& log, const MetricsOptions& options);
 
 /// Throws std::runtime_error naming `source`, the log line and column when metrics cannot be
 /// computed from `log`: no rows, a time, reference, tip or solve time that is not finite, or
-/// time that does not increase from row to row.
+/// time that does not increase from row to row, or a reference or tip beyond ±1 km (finite but
+/// absurd: its square would overflow).
 void CheckLogForMetrics(const RunLog& log, const std::string& source);
 
 /// Percentile p ∈ [0, 1] of values by linear interpolation between order statistics; NaN if

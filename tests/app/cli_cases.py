@@ -172,6 +172,41 @@ def case_identify_checks_inputs(tmp):
     expect("does not exist" in err, "an --out in a missing directory", err)
 
 
+def run_exit(*args):
+    p = subprocess.run([SOFTMPC, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return p.returncode, p.stdout.decode(), p.stderr.decode()
+
+
+def case_report_honest(tmp):
+    """report on a damaged run: a 1e308 tip is refused naming the line and column (it reported
+    NaN metrics and exit 0); a log cut to one row is an incomplete run, exit 3 as for run/suite."""
+    out = os.path.join(tmp, "r")
+    softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "2")
+    rc, _, err = run_exit("report", out, "--no-plots")
+    expect(rc == 0, f"report on a whole run: exit {rc}", err)
+    log = glob.glob(os.path.join(out, "runs", "*", "log.csv"))[0]
+    lines = open(log).read().splitlines(True)
+    header = lines[0].rstrip("\n").split(",")
+    col = header.index("tip_x_m")
+    huge = os.path.join(tmp, "huge")
+    shutil.copytree(out, huge)
+    row = lines[25].rstrip("\n").split(",")
+    row[col] = "1e308"
+    bad = lines[:25] + [",".join(row) + "\n"] + lines[26:]
+    open(glob.glob(os.path.join(huge, "runs", "*", "log.csv"))[0], "w").write("".join(bad))
+    rc, _, err = run_exit("report", huge, "--no-plots")
+    expect(rc not in (0, 3), f"1e308 tip: exit {rc}", err)
+    expect("log.csv:26: column tip_x_m" in err and "not a position" in err,
+           "names the line and column of the 1e308 tip", err)
+    short = os.path.join(tmp, "short")
+    shutil.copytree(out, short)
+    open(glob.glob(os.path.join(short, "runs", "*", "log.csv"))[0], "w").write(
+        "".join(lines[:2]))
+    rc, _, err = run_exit("report", short, "--no-plots")
+    expect(rc == 3, f"one-row log: exit {rc}, expected 3", err)
+    expect("ended early: 1 of" in err, "says the run ended early", err)
+
+
 def main():
     case = globals().get("case_" + CASE)
     if not case:

@@ -110,6 +110,14 @@ TEST(Failures, LogsWithoutMetricsAreRefusedWithLineAndColumn) {
   backwards.rows[7].time_s = backwards.rows[6].time_s;
   EXPECT_THAT(error(backwards), HasSubstr("log.csv:9: column time_s"));
   EXPECT_THAT(error(backwards), HasSubstr("does not increase"));
+  // Finite but absurd: 1e308 m squares to ∞ and every metric would be NaN.
+  RunLog huge_tip = good;
+  huge_tip.rows[10].tip.x() = 1e308;
+  EXPECT_THAT(error(huge_tip), HasSubstr("log.csv:12: column tip_x_m"));
+  EXPECT_THAT(error(huge_tip), HasSubstr("is not a position"));
+  RunLog far_ref = good;
+  far_ref.rows[1].ref.z() = -2e3;
+  EXPECT_THAT(error(far_ref), HasSubstr("log.csv:3: column ref_z_m"));
   RunLog bad_solve = good;
   bad_solve.rows[2].solve_ms = NAN;
   EXPECT_THAT(error(bad_solve), HasSubstr("column solve_ms"));
