@@ -78,17 +78,14 @@ int RunModel(const ModelArgs& args) {
   const Eigen::VectorXd dq =
       args.dq.empty() ? Eigen::VectorXd::Zero(model.nq()) : ParseVector("--dq", args.dq, model.nq());
   if (!(args.ts > 0) || !std::isfinite(args.ts)) throw std::invalid_argument("--ts: must be > 0");
-  // A curvature beyond a full turn per section, or a rate beyond 1e4 rad/s, is a typo, not a
-  // state: refused rather than answered with NaN.
-  for (int i = 0; i < q.size(); ++i) {
-    if (std::abs(q(i)) > 2 * M_PI)
-      throw std::invalid_argument(fmt::format(
-          "--q: entry {} is {:g} rad; a section bends at most a full turn (|θ| ≤ 2π)", i, q(i)));
-    if (std::abs(dq(i)) > 1e4)
-      throw std::invalid_argument(
-          fmt::format("--dq: entry {} is {:g} rad/s; expected |θ̇| ≤ 1e4 rad/s", i, dq(i)));
+  // InspectModel refuses a curvature beyond a full turn or a rate beyond 1e4 rad/s; its message
+  // names the flag here.
+  ModelInspection r;
+  try {
+    r = InspectModel(model, q, dq, args.ts, args.pressure_states);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--") + e.what());
   }
-  const ModelInspection r = InspectModel(model, q, dq, args.ts, args.pressure_states);
   if (!r.tip.allFinite() || !r.B.allFinite() || !r.Ad.allFinite())
     throw std::runtime_error("the model is not finite at this state (--q, --dq, --ts)");
 

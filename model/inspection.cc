@@ -1,5 +1,7 @@
 #include "model/inspection.h"
 
+#include <fmt/core.h>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -26,6 +28,16 @@ ModelInspection InspectModel(const ArmModel& model, const Eigen::Ref<const Eigen
                              bool pressure_states) {
   CheckState("q", q, model.nq());
   CheckState("dq", dq, model.nq());
+  // A curvature beyond a full turn per section, or a rate beyond 1e4 rad/s, is a typo, not a
+  // state: refused rather than answered with NaN (1e308 overflows the kinematics).
+  for (int i = 0; i < q.size(); ++i) {
+    if (std::abs(q(i)) > kInspectionMaxQ_rad)
+      throw std::invalid_argument(fmt::format(
+          "q: entry {} is {:g} rad; a section bends at most a full turn (|θ| ≤ 2π)", i, q(i)));
+    if (std::abs(dq(i)) > kInspectionMaxDq_radps)
+      throw std::invalid_argument(
+          fmt::format("dq: entry {} is {:g} rad/s; expected |θ̇| ≤ 1e4 rad/s", i, dq(i)));
+  }
   if (!(ts > 0) || !std::isfinite(ts)) throw std::invalid_argument("ts: must be > 0 (s), got " + std::to_string(ts));
   ArmData data = model.MakeData();
   UpdateModel(model, data, q, dq);

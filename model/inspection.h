@@ -28,10 +28,14 @@ struct ModelInspection {
 /// The sample time `softmpc model` and ArmModel.at() discretise with unless told (15 Hz, the
 /// paper's control rate).
 constexpr double kInspectionDefaultTs_s = 1.0 / 15.0;
+/// The largest |q| (a full turn per section) and |q̇| InspectModel accepts.
+constexpr double kInspectionMaxQ_rad = 2 * 3.14159265358979323846;
+constexpr double kInspectionMaxDq_radps = 1e4;
 
 /// Evaluates the model at (q, dq) and discretises it with sample time ts (with the valves'
 /// pseudo-pressure lag states when pressure_states; τ of the first valve). Throws
-/// std::invalid_argument for q or dq of the wrong size or not finite, or ts not > 0.
+/// std::invalid_argument for q or dq of the wrong size, not finite or beyond the bounds above, or
+/// ts not > 0.
 ModelInspection InspectModel(const ArmModel& model, const Eigen::Ref<const Eigen::VectorXd>& q,
                              const Eigen::Ref<const Eigen::VectorXd>& dq, double ts,
                              bool pressure_states = false);

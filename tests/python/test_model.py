@@ -69,6 +69,17 @@ def test_model_rejects_a_state_of_the_wrong_size():
         model.at(np.zeros(model.nq), ts=-1.0)
 
 
+def test_model_rejects_an_absurd_state():
+    """1e308 rad overflowed the kinematics into a NaN tip that was returned as an answer."""
+    model = softmpc.ArmModel.load(ARM)
+    q = np.zeros(model.nq)
+    q[0] = 1e308
+    with pytest.raises(ValueError, match="q: entry 0 is 1e\\+308 rad"):
+        model.at(q)
+    with pytest.raises(ValueError, match="dq: entry 1"):
+        model.at(np.zeros(model.nq), np.array([0.0, 2e4] + [0.0] * (model.nq - 2)))
+
+
 def test_defaults_are_the_commands(softmpc_bin):
     """dq and ts left out (None) mean what leaving out --dq and --ts means."""
     model = softmpc.ArmModel.load(ARM)
