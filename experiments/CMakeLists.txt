@@ -8,7 +8,8 @@ add_custom_target(softmpc_git_revision
 
 set(experiments_sources scenario.cc scenario_paths.cc scenario_overrides.cc
     reference.cc reference_io.cc suite_config.cc run_log.cc runner.cc metrics.cc output.cc
-    suite_runner.cc builtin_components.cc work_limits.cc faults.cc loop_monitor.cc)
+    suite_runner.cc builtin_components.cc work_limits.cc faults.cc loop_monitor.cc
+    cancellation.cc)
 set(experiments_private_deps yaml-cpp fmt::fmt)
 # The real plants and controllers, and the log reader (identification: initial from_log), when
 # this build has them.

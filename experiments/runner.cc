@@ -1,5 +1,7 @@
 #include "experiments/runner.h"
 
+#include "experiments/cancellation.h"
+
 #include <fmt/core.h>
 
 #include <algorithm>
@@ -86,6 +88,7 @@ RunResult RunClosedLoop(const Scenario& scenario, RunComponents& c) {
   preview.points.resize(controller.preview_steps() + 1);
 
   for (std::int64_t k = 0; k < steps; ++k) {
+    ThrowIfStopRequested();  // a stop (Python's Ctrl-C) ends the run between control steps
     const double t = static_cast<double>(k) * T;
     faults.BeginStep(t);
     const Measurement& truth = plant.Measure();

@@ -1,5 +1,7 @@
 #include "experiments/suite_runner.h"
 
+#include "experiments/cancellation.h"
+
 #include <fmt/core.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -482,7 +484,10 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
     if (pid < 0) {
       // A signal handled without SA_RESTART interrupts the wait: wait again (breaking out
       // here returned with runs unstarted and workers unreaped).
-      if (errno == EINTR) continue;
+      if (errno == EINTR) {
+        ThrowIfStopRequested();  // KillRunning ends the workers
+        continue;
+      }
       // No child to wait for (e.g. SIGCHLD ignored, so the workers were reaped for us): their
       // exit status is lost; each is judged by whether its run directory was completed.
       const std::string why = std::strerror(errno);
@@ -493,6 +498,7 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
       running.clear();
       continue;
     }
+    ThrowIfStopRequested();
     const auto it = running.find(pid);
     if (it == running.end()) continue;
     const RunSpec& run = *it->second;
@@ -523,12 +529,15 @@ void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFac
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
     for (;;) {
+      if (StopRequested()) return;
       const std::size_t i = next++;
       if (i >= todo.size()) return;
       const RunSpec& run = *todo[i];
       std::string error;
       try {
         RunOne(run, factory, out);
+      } catch (const Cancelled&) {
+        return;  // not a failed run: the suite stops below
       } catch (const std::exception& e) {
         error = e.what();
       }
@@ -541,6 +550,7 @@ void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFac
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& t : pool) t.join();
+  ThrowIfStopRequested();
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include "common/json_reader.h"
 #include "controllers/controller.h"
 #include "controllers/factory.h"
+#include "experiments/cancellation.h"
 #include "experiments/components.h"
 #include "experiments/reference.h"
 #include "experiments/run_log.h"
@@ -291,20 +292,43 @@ py::dict PySummaryDict(const SuiteRunSummary& s) {
   return d;
 }
 
+// Runs f (the GIL released) so that Ctrl-C stops it between control steps: SIGINT requests a
+// stop for the duration (experiments/cancellation.h), and a stopped run or suite raises
+// KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+template <typename F>
+WorkflowResult Interruptible(F&& f) {
+  WorkflowResult r;
+  bool stopped = false;
+  {
+    py::gil_scoped_release release;
+    ScopedSigintStop stop;
+    try {
+      r = f();
+    } catch (const Cancelled&) {
+      stopped = true;
+    }
+    stopped = stopped || StopRequested();
+    ClearStop();
+  }
+  if (stopped) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  return r;
+}
+
 py::dict PyRunScenario(const std::string& scenario, const std::string& out,
                      std::optional<std::uint64_t> seed, bool force, bool quiet, bool plots,
                      bool allow_large) {
-  WorkflowResult r;
-  {
-    py::gil_scoped_release release;
+  const WorkflowResult r = Interruptible([&] {
     WorkflowOptions o;
     o.suite.quiet = quiet;
     o.suite.limits = app::LoadAppWorkLimits(allow_large);
     o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
     o.report_options.plots = plots;
-    r = RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
-                        DefaultComponentFactory(), seed ? &*seed : nullptr);
-  }
+    return RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
+                           DefaultComponentFactory(), seed ? &*seed : nullptr);
+  });
   return PySummaryDict(r.summary);
 }
 
@@ -313,9 +337,7 @@ py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs
                     bool plots, bool allow_large) {
   if (force && resume) throw std::invalid_argument("--force excludes --resume");
   if (jobs < 1) throw std::invalid_argument("--jobs: must be ≥ 1");
-  WorkflowResult r;
-  {
-    py::gil_scoped_release release;
+  const WorkflowResult r = Interruptible([&] {
     WorkflowOptions o;
     o.suite.jobs = jobs;
     ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
@@ -326,9 +348,9 @@ py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs
                                 : ExistingOutput::kRefuse;
     o.report = report;
     o.report_options.plots = plots;
-    r = RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource,
-                     DefaultComponentFactory());
-  }
+    return RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource,
+                        DefaultComponentFactory());
+  });
   py::dict d = PySummaryDict(r.summary);
   d["reported"] = r.reported;
   return d;
