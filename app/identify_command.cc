@@ -3,6 +3,8 @@
 // held-out prediction error of identified vs nominal); or fit the twin plant's parts (--fit twin:
 // valve response, measurement, disturbance; identification/twin_fit.h) and write its YAML.
 #include <fmt/core.h>
+
+#include <cstring>
 #include <fmt/ranges.h>
 
 #include <cmath>
@@ -279,7 +281,31 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
   return 0;
 }
 
+// The options' own checks before any work, each message naming the flag that sets the value
+// (the libraries name their struct fields: "huber_delta_pa must be > 0").
+void CheckFlagValues(const IdentifyArgs& args) {
+  static const std::pair<const char*, const char*> kFlagOf[] = {
+      {"huber_delta_pa", "--huber"},        {"max_dead_time_s", "--max-dead-time"},
+      {"horizon_s", "--horizon"},           {"window_s", "--window"},
+      {"max_gap_s", "--max-gap"},           {"half_window_s", "--smoothing-window"},
+      {"prior std devs", "--prior-log-std"}, {"max_iterations", "--max-iterations"},
+      {"num_threads", "--threads"}};
+  auto check = [](bool ok, const std::string& why) {
+    if (ok) return;
+    for (const auto& [field, flag] : kFlagOf) {
+      if (why.rfind(field, 0) == 0)
+        throw std::invalid_argument(fmt::format("{}:{}", flag, why.substr(std::strlen(field))));
+    }
+    throw std::invalid_argument(why);
+  };
+  std::string why;
+  check(args.pressure_fit.IsValid(&why), why);
+  check(args.arm_fit.IsValid(&why), why);
+  check(args.prediction.IsValid(&why), why);
+}
+
 int RunIdentify(const IdentifyArgs& args) {
+  CheckFlagValues(args);
   const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
   CheckOutput(args.out);
   if (args.fit == "pressure") return RunPressure(args, nominal);

@@ -414,7 +414,11 @@ TrackSet BuildTracks(const ArmModel& model, ArmData& data, const ArmParams& nomi
       if (all_dq) ss_dq += (tr.dq - tr.dqbar).squaredNorm(), n_dq += tr.dq.size();
     }
   }
-  if (ts.tracks.empty()) throw std::invalid_argument("FitArmDynamics: no usable log pieces");
+  if (ts.tracks.empty())
+    throw std::invalid_argument(fmt::format(
+        "no log piece to fit: every piece between gaps longer than max_gap_s = {:g} s has fewer "
+        "than {} samples",
+        options.max_gap_s, std::max(options.min_window_samples, options.smoothing.degree + 2)));
   ts.use_dq = all_dq;
   ts.q_noise = std::max(1e-7, std::sqrt(ss_q / n_q));
   ts.dq_noise = all_dq ? std::max(1e-6, std::sqrt(ss_dq / n_dq)) : 1.0;

@@ -8,6 +8,15 @@ function(softmpc_cli_test name outcome args regexes)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_command.cmake)
 endfunction()
 
+# identify's option checks name the flag, not the library's struct field, before any work.
+set(valve_log ${PROJECT_SOURCE_DIR}/data/sopra/valve_step_log.csv)
+softmpc_cli_test(identify_flag_huber fail
+  "identify;--fit;pressure;--log;${valve_log};--out;${CMAKE_CURRENT_BINARY_DIR}/never.yaml;--huber;-1"
+  "--huber: must be > 0")
+softmpc_cli_test(identify_flag_horizon fail
+  "identify;--fit;dynamics;--log;${valve_log};--out;${CMAKE_CURRENT_BINARY_DIR}/never.yaml;--horizon;0"
+  "--horizon: must be > 0")
+
 softmpc_cli_test(model_straight_tip ok "model;--q;0,0,0,0"
   "tip = \\[0.000000, 0.000000, -0.290000\\] m")
 softmpc_cli_test(model_json_keys ok "model;--q;0.3,0.1,-0.2,0.4;--json"
