@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -480,7 +481,15 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
       running[pid] = run;
     }
     int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, 0);
+    // Polled, not blocking: a stop request (a SIGINT another thread of this process took, e.g.
+    // one of Python's) must end the wait within a few milliseconds.
+    pid_t pid = ::waitpid(-1, &status, WNOHANG);
+    if (pid == 0) {
+      ThrowIfStopRequested();  // KillRunning ends the workers
+      struct timespec pause {0, 5'000'000};
+      ::nanosleep(&pause, nullptr);
+      continue;
+    }
     if (pid < 0) {
       // A signal handled without SA_RESTART interrupts the wait: wait again (breaking out
       // here returned with runs unstarted and workers unreaped).

@@ -234,7 +234,10 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   ComponentSpec plant;
   plant.type = j["type"].get<std::string>();
   plant.name = plant.type;
-  if (j.contains("options") && !j["options"].is_null()) plant.options = j["options"];
+  if (j.contains("options") && !j["options"].is_null()) {
+    if (!j["options"].is_object()) throw ConfigError(d.source, "options", "expected a mapping");
+    plant.options = j["options"];
+  }
   std::vector<ObstacleSpec> obstacles;
   if (j.contains("obstacles")) {
     if (!j["obstacles"].is_array()) throw ConfigError(d.source, "obstacles", "expected a list");

@@ -52,15 +52,36 @@ def _is_path(x):
     return isinstance(x, (str, os.PathLike))
 
 
-def _json(doc):
-    """A dict (numpy arrays and scalars allowed) as JSON text for the C++ side."""
+def _mapping(x, what):
+    """x as a dict, or TypeError naming what it should have been."""
+    if isinstance(x, dict) or (hasattr(x, "keys") and hasattr(x, "__getitem__")):
+        return dict(x)
+    if isinstance(x, Scenario):  # load_scenario()'s result runs as its dict
+        return x.to_dict()
+    raise TypeError(f"{what}: expected a dict or a YAML file, got {type(x).__name__}")
+
+
+def _json(doc, what="options"):
+    """A dict (numpy arrays and scalars allowed) as JSON text for the C++ side. A NaN or an
+    infinity (JSON has neither) raises ConfigError naming its key."""
+    def check(o, path):
+        if isinstance(o, dict):
+            for k, v in o.items():
+                check(v, f"{path}.{k}" if path else str(k))
+        elif isinstance(o, (list, tuple, np.ndarray)):
+            for i, v in enumerate(o):
+                check(v, f"{path}[{i}]")
+        elif isinstance(o, (float, np.floating)) and not np.isfinite(o):
+            raise ConfigError(f"{what}: '{path}': {o} is not a finite number")
+
     def default(o):
         if isinstance(o, np.ndarray):
             return o.tolist()
         if isinstance(o, np.generic):
             return o.item()
         raise TypeError(f"cannot pass {type(o).__name__} to softmpc")
-    return json.dumps(doc, default=default)
+    check(doc, "")
+    return json.dumps(doc, default=default, allow_nan=False)
 
 
 def make_plant(spec):
@@ -70,7 +91,7 @@ def make_plant(spec):
     seed (the sensor noise). The plant starts at rest at q = 0 with zero pressures."""
     if _is_path(spec):
         return _softmpc._make_plant(os.fspath(spec), True)
-    return _softmpc._make_plant(_json(dict(spec)), False)
+    return _softmpc._make_plant(_json(_mapping(spec, "make_plant"), "plant"), False)
 
 
 def make_controller(type, options=None, arm=_DEFAULT_ARM):
@@ -82,7 +103,8 @@ def make_controller(type, options=None, arm=_DEFAULT_ARM):
         return _softmpc._make_controller(type, "", False, model)
     if _is_path(options):
         return _softmpc._make_controller(type, os.fspath(options), True, model)
-    return _softmpc._make_controller(type, _json(dict(options)), False, model)
+    return _softmpc._make_controller(
+        type, _json(_mapping(options, "make_controller"), "controller options"), False, model)
 
 
 def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
@@ -91,18 +113,20 @@ def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
     (the measurement's q_true). estimator.reset(m) then estimator.update(m) → Observation, for
     Measurement(frames, chamber_pressures, time_s) built from your motion capture."""
     model = arm if isinstance(arm, ArmModel) else ArmModel.load(os.fspath(arm))
-    return _softmpc._make_estimator(type, "" if options is None else _json(dict(options)), model)
+    return _softmpc._make_estimator(
+        type, "" if options is None else _json(_mapping(options, "make_estimator"), "estimator options"),
+        model)
 
 
 def _scenario_file(scenario, directory):
     """A scenario given as a file or a dict, as a file (a dict is written to `directory`)."""
     if _is_path(scenario):
         return os.fspath(scenario)
-    doc = dict(scenario)
+    doc = _mapping(scenario, "scenario")
     name = doc.get("name", "scenario")
     path = os.path.join(directory, f"{name}.yaml")
     with open(path, "w") as f:  # JSON is YAML
-        f.write(_json(doc))
+        f.write(_json(doc, "scenario"))
     return path
 
 

@@ -72,6 +72,29 @@ def test_bad_controller_and_plant_options():
         plant.step(np.zeros(5), 0.01)
 
 
+def test_nan_and_non_dicts_are_refused_naming_the_key_not_the_json_library():
+    """They reached nlohmann's parser ("unexpected JSON content (parse error ...)") or dict()."""
+    with pytest.raises(softmpc.ConfigError, match="'options.rtol': nan is not a finite number"):
+        softmpc.make_plant({"type": "cvode", "options": {"rtol": float("nan")}})
+    with pytest.raises(softmpc.ConfigError, match="'horizon': inf"):
+        softmpc.make_controller("robust_mpc", {"horizon": np.inf})
+    with pytest.raises(softmpc.ConfigError, match="'q_weights\\[1\\]': nan"):
+        softmpc.make_controller("robust_mpc", {"q_weights": np.array([1.0, np.nan])})
+    with pytest.raises(TypeError, match="make_plant: expected a dict or a YAML file, got int"):
+        softmpc.make_plant(3)
+    with pytest.raises(TypeError, match="make_controller: expected a dict or a YAML file, got list"):
+        softmpc.make_controller("robust_mpc", [1])
+    with pytest.raises(softmpc.ConfigError, match="'options': expected a mapping"):
+        softmpc.make_plant({"type": "cvode", "options": 5})
+
+
+def test_a_loaded_scenario_runs_as_its_dict(tmp_path):
+    scenario = softmpc.load_scenario(write_scenario(tmp_path / "s.yaml", duration_s=0.4))
+    run = softmpc.run(scenario)
+    assert run["meta"]["scenario"]["name"] == "short_circle"
+    assert len(run["log"]["time_s"]) == 6
+
+
 def test_a_repeated_key_in_an_options_file_is_refused_naming_it(tmp_path):
     # Python reads files with the command line's one YAML loader: a key given twice (the second
     # silently winning) is a ConfigError at that key.
