@@ -191,12 +191,14 @@ int RunSimulate(const SimulateArgs& args) {
   }
 
   Eigen::VectorXd command = Eigen::VectorXd::Zero(nc);
+  // The schedule's times increase (ReadSchedule) and the steps' times too: one pass over the
+  // rows for the whole run (it scanned every row every step: quadratic in a long schedule).
+  std::size_t next_row = 0;
+  Eigen::VectorXd scheduled = Eigen::VectorXd::Zero(nc);
   auto command_at = [&](double t) {
-    Eigen::VectorXd c = Eigen::VectorXd::Zero(nc);
-    for (const ScheduleRow& r : schedule) {
-      if (r.time <= t + 1e-9 * args.dt) c = r.pressures;
-    }
-    return c;
+    while (next_row < schedule.size() && schedule[next_row].time <= t + 1e-9 * args.dt)
+      scheduled = schedule[next_row++].pressures;
+    return scheduled;
   };
   auto log_row = [&](const Measurement& m, const Eigen::VectorXd& cmd, StepStatus status) {
     estimator.Update(m);
