@@ -355,6 +355,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.Read("tip_second_order", &o.sqp.tip_second_order);
     s.Read("step_tolerance", &o.sqp.step_tolerance, {0.0, 1.0, true, true});
     s.Read("cost_tolerance", &o.sqp.cost_tolerance, {0.0, 1.0, true, true});
+    s.ReadChoice("qp", {"riccati", "condensed", "auto"}, &o.sqp.qp_backend);
     s.Read("qp_max_iterations", &o.sqp.qp.max_iterations, 1, 1000);
     s.Read("qp_tolerance", &o.sqp.qp.tolerance, {0.0, 1.0, true, true});
     s.Read("dump_qps_file", &o.sqp.dump_qps_file);

@@ -35,10 +35,12 @@ bool SqpOptions::IsValid(std::string* why) const {
   if (max_iterations < 1) return fail("solver.max_sqp_iterations must be ≥ 1");
   if (rti_iterations < 1) return fail("solver.rti_iterations must be ≥ 1");
   if (!(step_tolerance > 0)) return fail("solver.step_tolerance must be > 0");
+  if (!IsQpBackend(qp_backend)) return fail("solver.qp must be riccati, condensed or auto");
   return qp.IsValid(why);
 }
 
-SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(options.qp) {
+SqpSolver::SqpSolver(const SqpOptions& options)
+    : options_(options), qp_solver_(options.qp_backend, options.qp) {
   if (options.dump_qps_file.empty()) return;
   try {
     dump_ = std::make_unique<QpDumpWriter>(options.dump_qps_file, options.qp,

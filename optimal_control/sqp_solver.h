@@ -1,5 +1,6 @@
 // The structured back-end: sequential quadratic programming on the stage-wise form of an Ocp,
-// each QP solved by the Riccati interior-point solver (riccati_qp.h).
+// each QP solved by the Riccati interior-point solver (riccati_qp.h) or, condensed, by the dual
+// active set (condensed_qp.h), as SqpOptions::qp_backend says (qp_backend.h).
 //
 // The stage-wise form is read off the Ocp itself, so Ipopt and this back-end solve the same
 // problem from the same data. Stage k holds s_k = [x_k; u_{k−1}; …; u_{k−L}] (the inputs still
@@ -36,6 +37,7 @@
 #include <vector>
 
 #include "optimal_control/ocp.h"
+#include "optimal_control/qp_backend.h"
 #include "optimal_control/qp_dump.h"
 #include "optimal_control/riccati_qp.h"
 
@@ -60,6 +62,8 @@ struct SqpOptions {
   /// sqp: ... or when the step's first-order cost decrease |∇f·Δz| ≤ this · max(1, |f|)
   double cost_tolerance = 1e-12;
   RiccatiQpOptions qp;
+  /// The QP solver (qp_backend.h): "riccati", "condensed" or "auto" (by problem size).
+  std::string qp_backend = "auto";
   /// Non-empty: every QP solved is appended to this file with its starting point and result
   /// (optimal_control/qp_dump.h, the format in docs/solver.md), the file opened (truncated) by
   /// the constructor. Empty (the default): no dump, one pointer check per QP.
@@ -83,6 +87,8 @@ class SqpSolver : public OcpSolver {
   // Introspection of the last Solve (tests, benchmarks).
   const StageQp& qp() const { return qp_; }
   const RiccatiQpSolution& qp_solution() const { return qp_solution_; }
+  /// True when the QPs are solved condensed (qp_backend condensed, or auto's choice).
+  bool qp_condensed() const { return qp_solver_.uses_condensed(); }
   int sqp_iterations() const { return sqp_iterations_; }
   /// Wall time of building the QPs (cost and constraints) and of solving them (s).
   double build_time_s() const { return build_time_s_; }
@@ -119,7 +125,7 @@ class SqpSolver : public OcpSolver {
   int NodeColumn(int k, int i) const;
 
   SqpOptions options_;
-  RiccatiQpSolver qp_solver_;
+  StageQpSolver qp_solver_;
   StageQp qp_;
   RiccatiQpSolution qp_solution_;
   /// The absolute (not step) right-hand sides and bounds, and ȳ in the stage layout.

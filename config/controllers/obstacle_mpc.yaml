@@ -55,6 +55,9 @@ solver:
                                 #   part of the curvature it drops, as robust_mpc; docs/solver.md)
   step_tolerance: 1.0e-9        # sqp: converged when the step (scaled variables) is below this,
   cost_tolerance: 1.0e-12       #   or its first-order cost decrease below this (relative)
+  qp: auto                      # rti / sqp QP solver: riccati (interior point, O(N)) | condensed
+                                #   (dense active set on the inputs, short horizons) | auto (by
+                                #   the condensed size: docs/solver.md "Condensed QP")
   qp_max_iterations: 50         # interior-point iterations per QP
   qp_tolerance: 1.0e-9          # QP residuals and duality measure, relative
   dump_qps_file: ""             # rti / sqp: append every QP solved, its start and result, to this

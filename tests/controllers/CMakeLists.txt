@@ -23,7 +23,7 @@ if(TARGET softmpc_plants)
   target_compile_definitions(controllers_offset_free_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()
 softmpc_test(controllers_qp_dump_test
-  SOURCES qp_dump_closed_loop_test.cc closed_loop.cc
+  SOURCES qp_dump_closed_loop_test.cc condensed_closed_loop_test.cc closed_loop.cc
   LIBS softmpc::controllers softmpc::model)
 softmpc_test(controllers_sqp_test
   SOURCES sqp_solver_test.cc

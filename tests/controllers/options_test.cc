@@ -336,6 +336,7 @@ TEST(ControllerOptionsTest, AbsurdValuesAreRefusedAtTheirKeyWithTheirBounds) {
                     "constraints.initial_box_q_rad", "entry 1");
   ExpectConfigError("solver: {max_iter: 0}\n", "robust_mpc", "solver.max_iter", "in [1, 100000]");
   ExpectConfigError("solver: {type: osqp}\n", "robust_mpc", "solver.type", "ipopt");
+  ExpectConfigError("solver: {qp: osqp}\n", "robust_mpc", "solver.qp", "condensed");
   ExpectConfigError("solver: {qp_max_iterations: 0}\n", "robust_mpc", "solver.qp_max_iterations",
                     "in [1, 1000]");
   ExpectConfigError("solver: {max_wall_time_s: 1.0e7}\n", "robust_mpc", "solver.max_wall_time_s",

@@ -26,6 +26,7 @@ TEST(QpDumpClosedLoopTest, ReplayingAFreshDumpGivesTheRecordedResults) {
   MpcOptions o = DefaultMpcOptions("robust_mpc", Sopra());
   EXPECT_EQ(o.sqp.dump_qps_file, "");  // off by default
   o.sqp.dump_qps_file = path;
+  o.sqp.qp_backend = "riccati";  // replayed with the Riccati solver below (iterations and all)
   testing::LoopOptions lo;
   lo.reference = testing::Square();
   lo.duration_s = 3.0;  // to the first corner: active pressure limits

@@ -189,15 +189,17 @@ TEST(RtiClosedLoop, SoftMpcTracksTheObstacleCircleAsIpoptOutsideTheSphere) {
 }
 
 TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
-  // Every MPC type with the rti back-end: the model update, discretisation, DARE, estimator,
-  // OCP build, QP and limiter reuse their buffers. Observations move along a slow arc so every
+  // Every MPC type with the rti back-end and both QP solvers (solver.qp): the model update,
+  // discretisation, DARE, estimator, OCP build, QP and limiter reuse their buffers. Observations move along a slow arc so every
   // step poses a new problem.
   const ArmModel model = Sopra();
   for (const std::string type : {"robust_mpc", "pressure_mpc", "obstacle_mpc", "soft_mpc"})
-  for (const bool split : {false, true}) {
+  for (const bool split : {false, true})
+  for (const std::string qp : {"riccati", "condensed"}) {
     MpcOptions o = Shipped(type, model);
     o.solver_type = "rti";
     o.sqp.split = split;
+    o.sqp.qp_backend = qp;
     MpcController c(model, o);
     ArmData d = model.MakeData();
     Observation obs;
@@ -227,7 +229,7 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
         EXPECT_GT(c.stats().prepare_time_s, 0) << type << " step " << step;
       }
     }
-    EXPECT_EQ(allocations, 0) << type << (split ? " split" : "");
+    EXPECT_EQ(allocations, 0) << type << (split ? " split " : " ") << qp;
   }
 }
 

@@ -14,9 +14,13 @@
 #include <cstdio>
 #include <iostream>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
+#include "optimal_control/qp_backend.h"
 #include "optimal_control/qp_dump.h"
 #include "optimal_control/riccati_qp.h"
+#include "optimal_control/sqp_solver.h"
 #include "tests/common/allocation_counter.h"
 #include "tests/common/stage_qp_fixtures.h"
 
@@ -271,6 +275,48 @@ TEST(CondensedQpTest, SecondSolveDoesNotAllocate) {
   const long before_cold = testing::AllocationCount();
   EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved);
   EXPECT_EQ(testing::AllocationCount() - before_cold, 0);
+}
+
+// solver.qp's back-end: auto takes the condensed solver on robust_mpc's N = 7 QPs and the
+// Riccati one on pressure_mpc's N = 50 (the crossover of docs/solver.md); each back-end's
+// result is its solver's; an unknown name is refused naming it.
+TEST(QpBackendTest, AutoPicksByCondensedSizeAndForwards) {
+  const QpDump robust = ReadQpDump(SOFTMPC_SOURCE_DIR "/benchmarks/data/qp_robust_n7_circle.dump");
+  const QpDump pressure =
+      ReadQpDump(SOFTMPC_SOURCE_DIR "/benchmarks/data/qp_pressure_n50_circle.dump");
+  const StageQp& small = robust.records[5].qp;
+  const StageQp& large = pressure.records[5].qp;
+  EXPECT_LE(CondensedVariables(small), kAutoCondensedMaxVariables);
+  EXPECT_GT(CondensedVariables(large), kAutoCondensedMaxVariables);
+  RiccatiQpSolution s, direct;
+  StageQpSolver automatic("auto", robust.options);
+  automatic.Setup(small, &s);
+  EXPECT_TRUE(automatic.uses_condensed());
+  ASSERT_EQ(automatic.Solve(small, &s), QpStatus::kSolved);
+  CondensedQpSolver condensed;
+  ASSERT_EQ(condensed.Solve(small, &direct), QpStatus::kSolved);
+  EXPECT_EQ(s.objective, direct.objective);
+  EXPECT_EQ(s.iterations, direct.iterations);
+  automatic.Setup(large, &s);
+  EXPECT_FALSE(automatic.uses_condensed());
+  ASSERT_EQ(automatic.Solve(large, &s), QpStatus::kSolved);
+  EXPECT_GT(s.iterations, 3);  // interior-point iterations
+  StageQpSolver riccati("riccati", robust.options), forced("condensed", robust.options);
+  riccati.Setup(small, &s);
+  forced.Setup(large, &direct);
+  EXPECT_FALSE(riccati.uses_condensed());
+  EXPECT_TRUE(forced.uses_condensed());
+  try {
+    StageQpSolver bad("osqp", robust.options);
+    ADD_FAILURE() << "osqp accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'osqp'"), std::string::npos) << e.what();
+  }
+  SqpOptions o;
+  o.qp_backend = "dense";
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("solver.qp"), std::string::npos) << why;
 }
 
 // Every QP of the shipped closed-loop dumps against its recorded (Riccati, polished) result.
