@@ -241,12 +241,12 @@ void CondensedQpSolver::Workspace::Condense(const StageQp& qp) {
     auto Pk = Phi[k].leftCols(ce);
     auto QP = QPhi.topLeftCorner(nk, ce);
     QP.noalias() = qp.Q[k] * Pk;
-    H.topLeftCorner(ce, ce).noalias() += Pk.transpose() * QP;
+    // Only H's lower triangle is formed (the Cholesky factorisation reads no more).
+    H.topLeftCorner(ce, ce).triangularView<Eigen::Lower>() += Pk.transpose() * QP;
     if (mk > 0) {
       auto SP = SPhi.topLeftCorner(mk, ce);
       SP.noalias() = qp.S[k] * Pk;
       H.block(uo, 0, mk, ce) += SP;
-      H.block(0, uo, ce, mk) += SP.transpose();
       H.block(uo, uo, mk, mk) += qp.R[k];
     }
     auto tx = tmp_x.head(nk);
@@ -377,7 +377,7 @@ inline void Givens(double a, double b, double* c, double* s, double* rho) {
     *c = 1, *s = 0, *rho = a;
     return;
   }
-  const double h = std::hypot(a, b);
+  const double h = std::sqrt(a * a + b * b);  // (no over/underflow at these scales)
   *c = a / h, *s = b / h, *rho = h;
 }
 }  // namespace

@@ -18,7 +18,7 @@
 namespace softmpc {
 
 /// auto picks the condensed solver up to this many condensed variables (docs/solver.md).
-inline constexpr int kAutoCondensedMaxVariables = 48;
+inline constexpr int kAutoCondensedMaxVariables = 128;
 
 /// The number of variables of qp condensed (condensed_qp.h: free x_0 components, every input,
 /// one slack per soft general row).

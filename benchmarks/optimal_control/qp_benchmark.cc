@@ -2,12 +2,15 @@
 // (benchmarks/data/qp_*.dump, written by make_qp_dumps; docs/solver.md "QP dumps") re-solved
 // QP by QP from its recorded starting point with the options it was solved with. Solver
 // variants run in the same benchmark, QP by QP in rotated order, so that old and new are timed
-// on the same machine state: `riccati` (the dump's options) and `no_polish` (the same without
-// the active-set polish). Counters per variant (prefix `<variant>_`): p50_us, p99_us, max_us of
-// one Solve (wall clock), iterations_mean / iterations_max, and agreement with the recorded
-// result: objective_rel_max (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled
-// step variables) and status_mismatches. `qps` is the number of QPs in the dump, each solved
-// SOFTMPC_QP_REPEATS times (default 5) per variant.
+// on the same machine state: `riccati` (the dump's options), `no_polish` (the same without
+// the active-set polish), `condensed` (condensed_qp.h, its working set warm-started from the
+// previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
+// per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
+// iterations_mean / iterations_max (interior-point iterations; working-set changes for the
+// condensed variants), and agreement with the recorded result: objective_rel_max
+// (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
+// status_mismatches; riccati_over_condensed_p50 / _p99: the speed-up. `qps` is the number of
+// QPs in the dump, each solved SOFTMPC_QP_REPEATS times (default 5) per variant.
 //
 //   qp_benchmark --benchmark_filter=robust_n7_circle
 #include <benchmark/benchmark.h>
@@ -16,9 +19,11 @@
 #include <chrono>
 #include <cstdlib>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "optimal_control/condensed_qp.h"
 #include "optimal_control/qp_dump.h"
 
 namespace softmpc {
@@ -47,7 +52,8 @@ const QpDump& Dump(const std::string& name) {
 
 struct Variant {
   std::string name;
-  RiccatiQpSolver solver;
+  std::unique_ptr<RiccatiQpSolver> riccati;      // one of the two
+  std::unique_ptr<CondensedQpSolver> condensed;
   RiccatiQpSolution solution;
   std::vector<double> times_s, iterations;
   double objective_rel = 0, primal = 0;
@@ -59,8 +65,24 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   std::vector<Variant> variants;
   RiccatiQpOptions no_polish = dump.options;
   no_polish.polish = false;
-  variants.push_back({"riccati", RiccatiQpSolver(dump.options), {}, {}, {}});
-  variants.push_back({"no_polish", RiccatiQpSolver(no_polish), {}, {}, {}});
+  CondensedQpOptions cold;
+  cold.warm_start = false;
+  auto riccati = [](const char* name, const RiccatiQpOptions& o) {
+    Variant v;
+    v.name = name;
+    v.riccati = std::make_unique<RiccatiQpSolver>(o);
+    return v;
+  };
+  auto condensed = [](const char* name, const CondensedQpOptions& o) {
+    Variant v;
+    v.name = name;
+    v.condensed = std::make_unique<CondensedQpSolver>(o);
+    return v;
+  };
+  variants.push_back(riccati("riccati", dump.options));
+  variants.push_back(riccati("no_polish", no_polish));
+  variants.push_back(condensed("condensed", CondensedQpOptions{}));
+  variants.push_back(condensed("condensed_cold", cold));
   using Clock = std::chrono::steady_clock;
   const int repeats = Repeats();
   for (auto _ : state) {
@@ -74,7 +96,8 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
         for (std::size_t j = 0; j < variants.size(); ++j) {
           Variant& v = variants[(i + rep + j) % variants.size()];  // rotated order
           const auto t0 = Clock::now();
-          ReplayQp(r, &v.solver, &v.solution);
+          if (v.riccati) ReplayQp(r, v.riccati.get(), &v.solution);
+          else v.condensed->Solve(r.qp, &v.solution);
           const auto t1 = Clock::now();
           benchmark::DoNotOptimize(v.solution.objective);
           v.times_s.push_back(std::chrono::duration<double>(t1 - t0).count());
@@ -100,6 +123,10 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
     state.counters[v.name + "_primal_max"] = v.primal;
     state.counters[v.name + "_status_mismatches"] = v.status_mismatches;
   }
+  state.counters["riccati_over_condensed_p50"] =
+      Quantile(variants[0].times_s, 0.5) / Quantile(variants[2].times_s, 0.5);
+  state.counters["riccati_over_condensed_p99"] =
+      Quantile(variants[0].times_s, 0.99) / Quantile(variants[2].times_s, 0.99);
   state.counters["qps"] = static_cast<double>(dump.records.size());
 }
 
