@@ -33,7 +33,7 @@ StageQpSolver::StageQpSolver(const std::string& backend, const RiccatiQpOptions&
 }
 
 void StageQpSolver::Setup(const StageQp& qp, RiccatiQpSolution* solution) {
-  if (backend_ == "auto") use_condensed_ = CondensedVariables(qp) <= kAutoCondensedMaxVariables;
+  if (backend_ == "auto") decided_ = false;
   if (use_condensed_)
     condensed_.Setup(qp, solution);
   else
@@ -41,6 +41,10 @@ void StageQpSolver::Setup(const StageQp& qp, RiccatiQpSolution* solution) {
 }
 
 QpStatus StageQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) {
+  if (backend_ == "auto" && !decided_) {
+    use_condensed_ = CondensedVariables(qp) <= kAutoCondensedMaxVariables;
+    decided_ = true;
+  }
   return use_condensed_ ? condensed_.Solve(qp, solution) : riccati_.Solve(qp, solution);
 }
 

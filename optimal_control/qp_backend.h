@@ -5,8 +5,9 @@
 //
 //   riccati    always the interior point
 //   condensed  always the active set
-//   auto       chosen per problem size at Setup: condensed when the condensed QP has at most
-//              kAutoCondensedMaxVariables variables (free x_0 components + Σ nu_k + soft rows)
+//   auto       chosen per problem size at the first Solve after Setup (Setup may see a QP whose
+//              bounds and soft rows are not filled in yet): condensed when the condensed QP has at
+//              most kAutoCondensedMaxVariables variables (free x_0 components + Σ nu_k + soft rows)
 //              — the crossover measured on closed-loop QPs, docs/solver.md "Condensed QP"
 #pragma once
 
@@ -32,17 +33,19 @@ class StageQpSolver {
   /// backend: riccati | condensed | auto (std::invalid_argument otherwise, naming the value).
   StageQpSolver(const std::string& backend, const RiccatiQpOptions& riccati,
                 const CondensedQpOptions& condensed = {});
-  /// Sizes the chosen solver for qp (auto decides here) and the solution.
+  /// Sizes the solution and the chosen solver for qp's sizes; under auto the choice is made
+  /// again at the next Solve.
   void Setup(const StageQp& qp, RiccatiQpSolution* solution);
-  /// Solves qp with the solver chosen at the last Setup (riccati before any Setup under auto).
+  /// Solves qp (auto: deciding first if Setup was called since the last decision).
   QpStatus Solve(const StageQp& qp, RiccatiQpSolution* solution);
-  /// The solver in use: true for the condensed active set.
+  /// The solver in use (after the first Solve under auto): true for the condensed active set.
   bool uses_condensed() const { return use_condensed_; }
   const std::string& backend() const { return backend_; }
 
  private:
   std::string backend_;
   bool use_condensed_ = false;
+  bool decided_ = false;  ///< auto: chosen since the last Setup
   RiccatiQpSolver riccati_;
   CondensedQpSolver condensed_;
 };

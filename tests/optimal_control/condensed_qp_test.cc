@@ -291,16 +291,27 @@ TEST(QpBackendTest, AutoPicksByCondensedSizeAndForwards) {
   RiccatiQpSolution s, direct;
   StageQpSolver automatic("auto", robust.options);
   automatic.Setup(small, &s);
-  EXPECT_TRUE(automatic.uses_condensed());
   ASSERT_EQ(automatic.Solve(small, &s), QpStatus::kSolved);
+  EXPECT_TRUE(automatic.uses_condensed());
   CondensedQpSolver condensed;
   ASSERT_EQ(condensed.Solve(small, &direct), QpStatus::kSolved);
   EXPECT_EQ(s.objective, direct.objective);
   EXPECT_EQ(s.iterations, direct.iterations);
   automatic.Setup(large, &s);
-  EXPECT_FALSE(automatic.uses_condensed());
   ASSERT_EQ(automatic.Solve(large, &s), QpStatus::kSolved);
+  EXPECT_FALSE(automatic.uses_condensed());
   EXPECT_GT(s.iterations, 3);  // interior-point iterations
+  // The choice counts the soft rows' slacks and the fixed x_0, which the SQP fills in only after
+  // Setup (it sets up on the freshly sized QP: every bound ±∞, every row hard): 80 inputs fit,
+  // with 4 soft rows per stage (84 slacks) the condensed QP does not.
+  const StageQp soft = TargetProblem(20, 8, 4, 8, 17);
+  EXPECT_EQ(CondensedVariables(soft), 80 + 84);
+  StageQp blank;
+  blank.Resize(soft.nx, soft.nu, soft.ng);
+  StageQpSolver sqp_like("auto", RiccatiQpOptions{});
+  sqp_like.Setup(blank, &s);
+  ASSERT_EQ(sqp_like.Solve(soft, &s), QpStatus::kSolved);
+  EXPECT_FALSE(sqp_like.uses_condensed());
   StageQpSolver riccati("riccati", robust.options), forced("condensed", robust.options);
   riccati.Setup(small, &s);
   forced.Setup(large, &direct);
