@@ -798,7 +798,7 @@ QpStatus CondensedQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution
     }
   if (!ws.Factor(options_.regularization)) return fail(QpStatus::kNumericalFailure);
   const QpStatus status = ws.Run(options_, options_.warm_start && ws.warm_valid);
-  solution->iterations = ws.iterations;
+  solution->iterations = 1 + ws.iterations;  // the first working set's equality QP, then changes
   ws.Output(qp, solution);
   solution->status = status;
   // The working set for the next solve (inequalities only; the equalities are always in).

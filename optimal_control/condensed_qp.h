@@ -35,8 +35,8 @@
 // The result fills the RiccatiQpSolution contract: x, u (the states re-simulated from u and x_0),
 // π from the states' stationarity (backward: π_{k−1} = Q_k x_k + S_kᵀ u_k + q_k + A_kᵀ π_k −
 // λ_x,k − C_kᵀ λ_g,k, λ net of the sides), every side's multiplier, ξ, the objective and the
-// residuals of riccati_qp.h (μ = sᵀλ / m with s the sides' values). `iterations` counts working-
-// set changes. All workspace is sized by Setup for the QP's sizes and its pattern (which x_0
+// residuals of riccati_qp.h (μ = sᵀλ / m with s the sides' values). `iterations` is 1 (the
+// equality QP on the first working set) plus the working-set changes. All workspace is sized by Setup for the QP's sizes and its pattern (which x_0
 // components are fixed and which rows soft); Solve does not allocate after the first call with
 // the same sizes and pattern.
 #pragma once

@@ -1,6 +1,7 @@
 // Writes the shipped QP dumps, benchmarks/data/qp_<scenario>.dump (docs/solver.md, "QP dumps"):
 // each scenario's closed loop as controllers_benchmark runs it (the test harness's model-matched
-// RK4 plant, 15 Hz, rti with its preparation phase), every QP dumped by the controller
+// RK4 plant, 15 Hz, rti with its preparation phase, the Riccati QP solver whatever solver.qp's
+// default), every QP dumped by the controller
 // (solver.dump_qps_file), then every stride-th of them kept so the file stays small.
 //
 //   make_qp_dumps [OUT_DIR]        (default: the source tree's benchmarks/data)
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
     o.solver_type = "rti";
     o.sqp.split = true;
     o.sqp.dump_qps_file = full;
+    o.sqp.qp_backend = "riccati";  // the dumps record the Riccati solver's results (solver.qp)
     testing::LoopOptions lo;
     lo.reference = s.square ? testing::Square() : testing::Circle(10.0);
     lo.duration_s = s.square ? 20.0 : 10.0;

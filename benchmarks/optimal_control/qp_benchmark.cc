@@ -6,7 +6,7 @@
 // the active-set polish), `condensed` (condensed_qp.h, its working set warm-started from the
 // previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
 // per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
-// iterations_mean / iterations_max (interior-point iterations; working-set changes for the
+// iterations_mean / iterations_max (interior-point iterations; 1 + working-set changes for the
 // condensed variants), and agreement with the recorded result: objective_rel_max
 // (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
 // status_mismatches; riccati_over_condensed_p50 / _p99: the speed-up. `qps` is the number of

@@ -385,6 +385,7 @@ TEST(CappedSolves, ACappedRtiQpIsAPlanOnlyWhenFeasible) {
   const ArmModel model = Sopra();
   MpcOptions o = Shipped("robust_mpc", model);
   o.solver_type = "rti";
+  o.sqp.qp_backend = "riccati";  // the cap is the interior point's (solver.qp)
   o.sqp.qp.max_iterations = 3;
   MpcController c(model, o);
   LoopOptions lo;

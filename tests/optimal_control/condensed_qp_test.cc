@@ -217,10 +217,10 @@ TEST(CondensedQpTest, RespectsIterationCapAndFailsOnNaN) {
   CondensedQpSolver solver(o);
   RiccatiQpSolution sol;
   EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kIterationLimit);
-  EXPECT_EQ(sol.iterations, 2);
+  EXPECT_EQ(sol.iterations, 3);  // the first equality QP and 2 working-set changes
   solver.mutable_options().max_iterations = 500;
   EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved);
-  EXPECT_GT(sol.iterations, 2);
+  EXPECT_GT(sol.iterations, 3);
   qp.q[2][1] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(solver.Solve(qp, &sol), QpStatus::kNumericalFailure);
   qp.q[2][1] = 0;
@@ -250,6 +250,9 @@ TEST(CondensedQpTest, WarmStartSameAnswerFewerIterations) {
       EXPECT_LT(primal, 1e-10) << seed << " step " << step;
       EXPECT_LT(dual, 1e-9) << seed << " step " << step;
       EXPECT_LE(ws.iterations, cs.iterations) << seed << " step " << step;
+      // Even a working set that is right from the start counts one iteration (its equality QP):
+      // the MPC takes 0 iterations for "the solver did not move" (a capped SQP is then no plan).
+      EXPECT_GE(ws.iterations, 1);
       warm_total += ws.iterations, cold_total += cs.iterations;
     }
   }
