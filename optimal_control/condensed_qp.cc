@@ -456,11 +456,12 @@ QpStatus CondensedQpSolver::Workspace::Run(const CondensedQpOptions& o, bool use
   std::fill(active.begin(), active.end(), 0);
   R.setZero();
   // The first working set: the equalities, then the previous active inequalities.
-  bool dependent_eq = false;
+  // An equality dependent on those before it is left out; if it is violated the main loop adds
+  // its violated side (or proves the equalities inconsistent: kInfeasible).
   for (int row : used)
-    if (is_eq[row] && !AddToFactor(2 * row)) dependent_eq = true;
+    if (is_eq[row]) AddToFactor(2 * row);
   for (int i = mg; i < num_rows; ++i)
-    if (is_eq[i] && !AddToFactor(2 * i)) dependent_eq = true;
+    if (is_eq[i]) AddToFactor(2 * i);
   if (use_warm)
     for (int j = 0; j < warm_count; ++j) {
       const int id = warm[j], i = id >> 1;
@@ -480,7 +481,6 @@ QpStatus CondensedQpSolver::Workspace::Run(const CondensedQpOptions& o, bool use
     ++iterations;
     SolveEqp();
   }
-  (void)dependent_eq;  // a violated dependent equality is found (and refuted) below
   for (;;) {
     if (!v.allFinite()) return QpStatus::kNumericalFailure;
     // The most violated side outside the working set.
