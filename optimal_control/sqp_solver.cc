@@ -37,10 +37,12 @@ bool SqpOptions::IsValid(std::string* why) const {
   if (!(step_tolerance > 0)) return fail("solver.step_tolerance must be > 0");
   if (dead_time != "shift" && dead_time != "delay_line")
     return fail("solver.dead_time must be shift or delay_line");
+  if (!IsQpBackend(qp_backend)) return fail("solver.qp must be riccati, condensed or auto");
   return qp.IsValid(why);
 }
 
-SqpSolver::SqpSolver(const SqpOptions& options) : options_(options), qp_solver_(options.qp) {
+SqpSolver::SqpSolver(const SqpOptions& options)
+    : options_(options), qp_solver_(options.qp_backend, options.qp) {
   if (options.dump_qps_file.empty()) return;
   try {
     dump_ = std::make_unique<QpDumpWriter>(options.dump_qps_file, options.qp,
