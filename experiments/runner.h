@@ -21,7 +21,10 @@
 // and the row counts as a limit violation. A plant integrator failure ends the run early.
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <utility>
+#include <vector>
 #include <string>
 
 #include "controllers/controller.h"
@@ -79,8 +82,16 @@ struct RunResult {
   /// (empty without a monitor).
   std::vector<std::uint32_t> detections;
   std::vector<std::uint64_t> detection_chambers;
+  /// Merged into the run's meta.json (a served run's wall-clock timings and wire counters).
+  nlohmann::json extra_meta = nlohmann::json::object();
+  /// More files of the run directory (name → content), e.g. a served run's timing.csv.
+  std::vector<std::pair<std::string, std::string>> extra_files;
 };
 
 RunResult RunClosedLoop(const Scenario& scenario, RunComponents& components);
+
+/// What runs one run's loop: RunClosedLoop by default; `softmpc serve` runs it on the wall
+/// clock over a transport (realtime/served_controller.h) and writes the same run directory.
+using RunLoop = std::function<RunResult(const Scenario& scenario, RunComponents& components)>;
 
 }  // namespace softmpc

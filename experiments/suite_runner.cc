@@ -227,9 +227,10 @@ std::string PlantProblem(const fs::path& run_dir) {
   return "";
 }
 
-RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs::path& out) {
+RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs::path& out,
+                  const RunLoop& loop) {
   RunComponents c = factory(run.scenario);
-  const RunResult result = RunClosedLoop(run.scenario, c);
+  const RunResult result = loop ? loop(run.scenario, c) : RunClosedLoop(run.scenario, c);
   RunMetrics metrics = ComputeMetrics(result.log, MetricsOptionsFor(run.scenario, c.p_max_pa));
   metrics.plant_failures = result.plant_status == "ok" ? 0 : 1;
 
@@ -269,6 +270,7 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
     }
     meta["faults"] = faults;
   }
+  for (const auto& [key, value] : result.extra_meta.items()) meta[key] = value;
 
   const fs::path runs = out / "runs";
   const fs::path tmp = runs / (".tmp-" + run.id);
@@ -279,6 +281,7 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
   WriteFileAtomic(tmp / "log.csv", FormatLogCsv(result.log));
   WriteFileAtomic(tmp / "metrics.json", FormatJson(MetricsToJson(metrics)));
   WriteFileAtomic(tmp / "meta.json", FormatJson(meta));
+  for (const auto& [name, content] : result.extra_files) WriteFileAtomic(tmp / name, content);
   fs::remove_all(final_dir, ec);
   fs::rename(tmp, final_dir);
   return metrics;
@@ -434,7 +437,7 @@ class SuiteProgress {
 // Runs `todo` in forked worker processes, up to `jobs` at once; a worker's exception reaches
 // the suite through OUT/runs/.tmp-errors/<id>.txt.
 void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFactory& factory,
-                   const fs::path& out, int jobs, SuiteProgress& progress) {
+                   const RunLoop& loop, const fs::path& out, int jobs, SuiteProgress& progress) {
   const fs::path errors = out / "runs" / ".tmp-errors";
   fs::create_directories(errors);
   std::map<pid_t, const RunSpec*> running;
@@ -465,7 +468,7 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
         OutputLock::CloseInChild();  // a worker outliving a killed suite must not hold OUT
         int code = 0;
         try {
-          RunOne(*run, factory, out);
+          RunOne(*run, factory, out, loop);
         } catch (const std::exception& e) {
           try {
             WriteFileAtomic(errors / (run->id + ".txt"), e.what());
@@ -518,7 +521,7 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
 
 // Runs `todo` on up to `jobs` threads (this one included), each taking the next run.
 void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFactory& factory,
-                     const fs::path& out, int jobs, SuiteProgress& progress) {
+                     const RunLoop& loop, const fs::path& out, int jobs, SuiteProgress& progress) {
   std::mutex mutex;
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
@@ -528,7 +531,7 @@ void RunInThreadPool(const std::vector<const RunSpec*>& todo, const ComponentFac
       const RunSpec& run = *todo[i];
       std::string error;
       try {
-        RunOne(run, factory, out);
+        RunOne(run, factory, out, loop);
       } catch (const std::exception& e) {
         error = e.what();
       }
@@ -592,9 +595,9 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
     }
     SuiteProgress progress(dir, options.quiet, todo.size(), &summary);
     if (options.processes) {
-      RunInForkPool(todo, factory, dir, options.jobs, progress);
+      RunInForkPool(todo, factory, options.loop, dir, options.jobs, progress);
     } else {
-      RunInThreadPool(todo, factory, dir, options.jobs, progress);
+      RunInThreadPool(todo, factory, options.loop, dir, options.jobs, progress);
     }
     if (finish) finish(dir, summary);
     output.Commit();

@@ -51,6 +51,8 @@ struct SuiteRunOptions {
   bool processes = true;
   bool validate_components = true;  ///< build every run's components once before any output
   WorkLimits limits;  ///< every run of the shard is checked against them before any output
+  /// The loop each run runs (empty: RunClosedLoop).
+  RunLoop loop;
   bool IsValid(std::string* why) const;
 };
 
@@ -89,7 +91,7 @@ SuiteRunSummary RunSuite(const nlohmann::json& manifest, const std::vector<RunSp
 
 /// One run into OUT/runs/<id> (atomically); returns its metrics.
 RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory,
-                  const std::filesystem::path& out);
+                  const std::filesystem::path& out, const RunLoop& loop = {});
 
 /// Combines shard directories into `out` (which must not exist unless overwrite): checks that
 /// they come from the same suite, that no run is missing or duplicated, copies the runs and
