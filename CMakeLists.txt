@@ -60,6 +60,12 @@ foreach(dir ${SOFTMPC_COMPONENTS})
     add_subdirectory(${dir})
   endif()
 endforeach()
+# The served loop (realtime/, docs/realtime.md) on top of the experiments, when ZeroMQ is there.
+option(SOFTMPC_BUILD_REALTIME "Build realtime/ (softmpc serve, plant-server; needs libzmq, cppzmq)" ON)
+if(SOFTMPC_BUILD_REALTIME AND TARGET softmpc_experiments AND TARGET softmpc_plants
+   AND TARGET softmpc_controllers)
+  add_subdirectory(realtime)
+endif()
 add_subdirectory(app)
 add_custom_target(softmpc_resources ALL
   COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/config

@@ -12,6 +12,7 @@ packages=(
   coinor-libipopt-dev libceres-dev libsundials-dev libbullet-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
+  libzmq3-dev cppzmq-dev python3-zmq
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
 )
 
