@@ -13,7 +13,9 @@
 // The run is logged as `softmpc run` logs one (run_log.h: time_s = k·T from the first
 // deadline; tip is the plant's true tip carried in the measurement), with timing.csv beside it
 // (per step: wake lateness, measurement age, compute time, measurement-to-command latency) and
-// a "served" section in meta.json (counters, percentiles, endpoints).
+// a "served" section in meta.json (counters; p50/p99/max of the wake lateness, the measurement
+// age, the compute, the latency from capture to command send, and the transport: a
+// measurement's send to its receipt; endpoints).
 #pragma once
 
 #include <atomic>

@@ -384,6 +384,76 @@ TEST(Serve, HoldsWhenMeasurementsFreezeAndRefusesTheRepeats) {
   ExpectCommandsInLimits(run, dir.path / "plant");
 }
 
+// Faults over the wire, both directions at once: 10 % of the messages dropped, 20 %
+// duplicated, 5 % with a bit flipped. Both sides count them (the duplicates that arrived as
+// stale, the flips as bad checksums), apply none twice or out of order, and keep every command
+// inside its limits; the loop goes on (a lost measurement leaves a newer one a period later).
+TEST(Serve, CountsDroppedDuplicatedAndCorruptedMessagesAndAppliesNoneTwice) {
+  Dir dir;
+  const std::vector<std::string> faults = {"--drop", "0.1", "--duplicate", "0.2", "--corrupt",
+                                           "0.05"};
+  std::vector<std::string> pa = {"plant-server", kScenario, "--out", (dir.path / "plant").string(),
+                                 "--endpoints-file", (dir.path / "ep.json").string()};
+  pa.insert(pa.end(), faults.begin(), faults.end());
+  auto plant = Spawn(pa, dir.path / "plant.out");
+  const json ep = Endpoints(*plant, dir.path / "ep.json");
+  std::vector<std::string> sa = {"serve", kScenario, "--out", (dir.path / "served").string(),
+                                 "--endpoints-file", (dir.path / "ep.json").string(),
+                                 "--duration", "2", "--no-plots"};
+  sa.insert(sa.end(), faults.begin(), faults.end());
+  auto serve = Spawn(sa, dir.path / "serve.out");
+  ASSERT_EQ(serve->Stop(), 0) << serve->seen;
+  EXPECT_EQ(plant->Stop(SIGTERM), 0) << plant->seen;
+  const fs::path run = RunDir(dir.path / "served");
+  const json meta = json::parse(ReadFile(run / "meta.json"));
+  const json pmeta = json::parse(ReadFile(dir.path / "plant" / "plant_meta.json"));
+  const json& m = meta["served"]["measurements"];
+  const json& sent_m = pmeta["measurements_sent"];
+  EXPECT_GT(sent_m["dropped"].get<long>(), 0);
+  EXPECT_GT(m["stale"].get<long>(), 0);
+  EXPECT_LE(m["stale"].get<long>(), sent_m["duplicated"].get<long>());
+  EXPECT_GT(m["bad_checksum"].get<long>() + m["bad_length"].get<long>() +
+                m["bad_magic"].get<long>() + m["bad_version"].get<long>() +
+                m["bad_type"].get<long>(),
+            0);
+  EXPECT_GT(m["gaps"].get<long>(), 0);
+  const json& c = pmeta["commands"];
+  const json& sent_c = meta["served"]["commands_sent"];
+  EXPECT_LE(c["stale"].get<long>(), sent_c["duplicated"].get<long>());
+  EXPECT_LE(c["accepted"].get<long>(), 30);  // one per control step at most
+  EXPECT_EQ(meta["rows"], 30);
+  long stale = 0;
+  ExpectControllerWatchdog(run, &stale);
+  ExpectCommandsInLimits(run, dir.path / "plant");
+}
+
+// Every measurement delayed by 0.2 s, more than the controller's 2-period age limit (0.133 s):
+// each arrives stale, the controller holds its first command for the whole run and says so
+// with the hold flag; nothing else moves the valves.
+TEST(Serve, HoldsWhenEveryMeasurementIsDelayedBeyondItsAge) {
+  Dir dir;
+  auto plant = Spawn({"plant-server", kScenario, "--out", (dir.path / "plant").string(),
+                      "--endpoints-file", (dir.path / "ep.json").string(), "--delay", "0.2"},
+                     dir.path / "plant.out");
+  const json ep = Endpoints(*plant, dir.path / "ep.json");
+  auto serve = Spawn({"serve", kScenario, "--out", (dir.path / "served").string(),
+                      "--endpoints-file", (dir.path / "ep.json").string(), "--duration", "1.5",
+                      "--no-plots"},
+                     dir.path / "serve.out");
+  ASSERT_EQ(serve->Stop(), 0) << serve->seen;
+  EXPECT_EQ(plant->Stop(SIGTERM), 0) << plant->seen;
+  const fs::path run = RunDir(dir.path / "served");
+  long stale = 0;
+  ExpectControllerWatchdog(run, &stale);
+  const RunLog log = ReadLogCsv(run / "log.csv");
+  // The first step computes from the (old) first measurement only if it is young enough; from
+  // then on every step holds.
+  EXPECT_GE(stale, static_cast<long>(log.rows.size()) - 1);
+  const json pmeta = json::parse(ReadFile(dir.path / "plant" / "plant_meta.json"));
+  EXPECT_GE(pmeta["commands"]["hold_flags"].get<long>(), stale - 1);
+  ExpectCommandsInLimits(run, dir.path / "plant");
+}
+
 // SIGINT ends the served run at its next step: the log so far is written (as a run that
 // stopped early, exit status 3) and the plant server, sent SIGTERM, frees its ports.
 TEST(Serve, StopsCleanlyOnSigintAndThePortsAreFreed) {
