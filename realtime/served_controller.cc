@@ -167,8 +167,7 @@ RunResult ServeClosedLoop(const Scenario& scenario, RunComponents& c, const Serv
   bool fresh = true;
   long stale_steps = 0, invalid_commands = 0, prev_misses = 0;
   std::int64_t tick = 0, late = 0;
-  std::vector<double> lates, latencies, computes, ages, transports;
-  transports.reserve(static_cast<std::size_t>(std::min<std::int64_t>(steps, 1 << 20)) * 32);
+  std::vector<double> lates, latencies, computes, ages;
   lates.reserve(timing.capacity());
   latencies.reserve(timing.capacity());
   computes.reserve(timing.capacity());
@@ -182,8 +181,6 @@ RunResult ServeClosedLoop(const Scenario& scenario, RunComponents& c, const Serv
         latest_h = h;
         watchdog.Feed(h.capture_ns);
         fresh = true;
-        if (transports.size() < transports.capacity())  // no allocation in the loop
-          transports.push_back(static_cast<double>(MonotonicNs() - h.send_ns) * 1e-6);
       }
     }
     const std::int64_t now = MonotonicNs();
@@ -265,6 +262,9 @@ RunResult ServeClosedLoop(const Scenario& scenario, RunComponents& c, const Serv
     tick = next;
   }
   result.plant_status = end;
+  // Run to its end on the clock: deadlines missed at the very end (skipped ticks) do not make
+  // it a short run; they are counted as misses.
+  if (end == "ok") result.end_time_s = static_cast<double>(steps) * T;
 
   std::string csv =
       "tick,now_s,capture_s,wake_late_ms,meas_age_ms,compute_ms,latency_ms,meas_seq,stale\n";
@@ -292,7 +292,6 @@ RunResult ServeClosedLoop(const Scenario& scenario, RunComponents& c, const Serv
       {"measurement_age_ms", Summary(ages)},
       {"compute_ms", Summary(computes)},
       {"latency_ms", Summary(latencies)},
-      {"transport_ms", Summary(transports)},
       {"wall_time_s", static_cast<double>(MonotonicNs() - start) * 1e-9}};
   if (!o.quiet)
     fmt::print(stderr,

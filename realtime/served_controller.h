@@ -14,8 +14,7 @@
 // deadline; tip is the plant's true tip carried in the measurement), with timing.csv beside it
 // (per step: wake lateness, measurement age, compute time, measurement-to-command latency) and
 // a "served" section in meta.json (counters; p50/p99/max of the wake lateness, the measurement
-// age, the compute, the latency from capture to command send, and the transport: a
-// measurement's send to its receipt; endpoints).
+// age, the compute, and the latency from capture to command send; endpoints).
 #pragma once
 
 #include <atomic>

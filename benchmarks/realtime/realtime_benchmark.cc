@@ -3,12 +3,15 @@
 // CVODE) at 15, 50 and 100 Hz (horizons 7, 25, 50: a 0.5 s preview; and 100 Hz with N = 25), and the simulated run of the same scenario for comparison.
 // Counters, from the served run's meta.json: the loop's wake lateness after each deadline
 // (period jitter, ms: p50/p99/max), measurement-to-command latency (capture to send, transport
-// included, ms: p50/p99/max), the transport alone (a measurement's send to receipt, ms), compute (ms, p99), deadlines missed, stale steps, and the
+// included, ms: p50/p99/max), compute (ms, p99), deadlines missed, stale steps, and the
 // tracking RMSE of the served and the simulated run (mm).
 //
 //   realtime_benchmark                        3 s per rate (SOFTMPC_BENCH_SERVE_S=60: the
 //                                             issue's 60 s runs)
 //   SOFTMPC_BENCH_LOAD=1 realtime_benchmark   with a busy process on the other core
+// BM_LoopbackTransport: the transport alone, one measurement-sized message (2 segments) from a
+// PUB to a SUB blocked in its receive over tcp://127.0.0.1 (µs: p50/p99/max of send to receipt,
+// encode and decode included).
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -16,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -28,6 +32,8 @@
 #include "experiments/output.h"
 #include "experiments/runner.h"
 #include "experiments/scenario.h"
+#include "realtime/transport.h"
+#include "realtime/wire.h"
 
 extern char** environ;
 
@@ -118,8 +124,6 @@ void BM_ServedCircle(benchmark::State& state) {
   state.counters["latency_p50_ms"] = get("latency_ms", "p50");
   state.counters["latency_p99_ms"] = get("latency_ms", "p99");
   state.counters["latency_max_ms"] = get("latency_ms", "max");
-  state.counters["transport_p50_ms"] = get("transport_ms", "p50");
-  state.counters["transport_p99_ms"] = get("transport_ms", "p99");
   state.counters["compute_p99_ms"] = get("compute_ms", "p99");
   state.counters["misses"] = s["deadline_misses"].get<double>();
   state.counters["steps"] = s["steps"].get<double>();
@@ -140,6 +144,50 @@ void BM_ServedCircle(benchmark::State& state) {
   fs::remove_all(dir, ec);
 }
 BENCHMARK(BM_ServedCircle)->Args({15, 7})->Args({50, 25})->Args({100, 50})->Args({100, 25})->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_LoopbackTransport(benchmark::State& state) {
+  using namespace realtime;
+  Publisher pub("tcp://127.0.0.1:*", true);
+  Subscriber sub(pub.endpoint(), false);
+  WireMeasurement w;
+  w.m.frames.assign(3, Eigen::Isometry3d::Identity());
+  w.m.chamber_pressures = Eigen::VectorXd::Constant(6, 20000);
+  w.m.q_true = Eigen::VectorXd::Zero(4);
+  w.m.dq_true = Eigen::VectorXd::Zero(4);
+  Header h;
+  h.session = 1;
+  std::vector<std::uint8_t> out, in;
+  WireMeasurement back;
+  Receiver rx(MessageType::kMeasurement);
+  // Until the subscription is through.
+  for (int i = 0; i < 1000; ++i) {
+    h.sequence += 1;
+    EncodeMeasurement(h, w, &out);
+    pub.Send(out);
+    if (sub.Receive(&in, 10'000'000)) break;
+  }
+  std::vector<double> us;
+  us.reserve(100000);
+  for (auto _ : state) {
+    const std::int64_t t0 = MonotonicNs();
+    h.sequence += 1;
+    h.send_ns = t0;
+    EncodeMeasurement(h, w, &out);
+    pub.Send(out);
+    Header got;
+    while (!(sub.Receive(&in, 100'000'000) &&
+             rx.Accept(in.data(), in.size(), &got, &back) == DecodeStatus::kOk &&
+             got.sequence == h.sequence)) {
+    }
+    us.push_back(static_cast<double>(MonotonicNs() - t0) * 1e-3);
+  }
+  std::sort(us.begin(), us.end());
+  if (us.empty()) return;
+  state.counters["p50_us"] = us[us.size() / 2];
+  state.counters["p99_us"] = us[static_cast<std::size_t>(0.99 * (us.size() - 1))];
+  state.counters["max_us"] = us.back();
+}
+BENCHMARK(BM_LoopbackTransport)->Iterations(5000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace softmpc
