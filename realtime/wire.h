@@ -120,7 +120,8 @@ class Receiver {
  public:
   explicit Receiver(MessageType expected) : expected_(expected) {}
   /// Decodes into `m` / `c` (must match the expected type); on kOk the message is newer than
-  /// every one accepted before from its session.
+  /// every one accepted before from its session. On a refusal `m` / `c` may have been written
+  /// over: decode into a scratch object and keep the last accepted one elsewhere (swap on kOk).
   DecodeStatus Accept(const std::uint8_t* data, std::size_t n, Header* h, WireMeasurement* m);
   DecodeStatus Accept(const std::uint8_t* data, std::size_t n, Header* h, WireCommand* c);
   const WireCounters& counters() const { return counters_; }
