@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "realtime/periodic_loop.h"
+#include "realtime/rt_settings.h"
 #include "realtime/transport.h"
 #include "realtime/watchdog.h"
 
@@ -65,6 +66,29 @@ TEST(Watchdog, PeriodicLoopCountsTheDeadlinesAStepRanPast) {
   EXPECT_GE(loop.misses() - before, 2);
   EXPECT_EQ(after - first - 1, loop.misses() - before);  // the skipped ticks are the misses
   EXPECT_GE(MonotonicNs(), loop.deadline_ns());
+}
+
+}  // namespace
+}  // namespace softmpc::realtime
+
+namespace softmpc::realtime {
+namespace {
+
+// A real-time setting the system cannot honour is refused with what was asked and why, never
+// skipped silently; nothing asked, nothing refused.
+TEST(Serve, RefusesARealtimeSettingTheSystemDoesNotAllowAndSaysWhy) {
+  EXPECT_TRUE(ApplyRealtimeSettings({}).empty());
+  RealtimeSettings rt;
+  rt.cpu = 100000;
+  const std::vector<std::string> refused = ApplyRealtimeSettings(rt);
+  ASSERT_EQ(refused.size(), 1u);
+  EXPECT_NE(refused[0].find("--rt-cpu 100000"), std::string::npos) << refused[0];
+  EXPECT_NE(refused[0].find("this system has CPUs 0"), std::string::npos) << refused[0];
+  rt = {};
+  rt.fifo_priority = 1000;  // outside SCHED_FIFO's range
+  const std::vector<std::string> fifo = ApplyRealtimeSettings(rt);
+  ASSERT_EQ(fifo.size(), 1u);
+  EXPECT_NE(fifo[0].find("SCHED_FIFO priorities are"), std::string::npos) << fifo[0];
 }
 
 }  // namespace
