@@ -53,6 +53,9 @@ CommandRegistrar registrar("plant-server", [](CLI::App& parent) {
     const std::string file = ResolveResource(args->scenario);
     const Scenario s = LoadScenario(file, ResolveResource, overrides);
     RunComponents c = WithOverrideErrors(DefaultComponentFactory(), overrides)(s);
+    // The arm file's safe pressures, where it gives them, over the config's.
+    const Eigen::VectorXd safe = realtime::ArmSafePressures(s.arm_file);
+    if (safe.size() > 0) o.safe_pressures_pa = safe;
     realtime::InstallStopHandlers();
     if (!ApplyRealtimeOrExplain(o.rt, "plant-server")) return 2;
     return realtime::RunPlantServer(c, s.plant_step_s, o);

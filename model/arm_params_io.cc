@@ -66,7 +66,8 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   const YAML::Node root = LoadYamlFile(file);
   if (!root.IsMap()) throw ConfigError(f, "", "expected a mapping");
   StrictReader r(root, f);
-  r.Allow({"name", "gravity_mps2", "p_max_pa", "valves", "segments"}, {"p_max_Pa"});
+  r.Allow({"name", "gravity_mps2", "p_max_pa", "valves", "segments", "safe_pressures_pa"},
+          {"p_max_Pa"});
   ArmParams p;
   r.Require("name", &p.name);
   r.Require("gravity_mps2", &p.gravity_mps2, NonNegative());
@@ -108,6 +109,16 @@ ArmParams LoadArmParams(const std::filesystem::path& file) {
   auto tau = ReadPerChamber(valves, "tau_s", nc);
   auto dead = ReadPerChamber(valves, "dead_time_s", nc);
   for (int i = 0; i < nc; ++i) p.valves.push_back({tau[i], dead[i]});
+  // Optional: what the valve driver applies when commands stop (softmpc plant-server's
+  // watchdog, realtime/plant_server.h reads it); one value or one per chamber, in [0, p_max].
+  // Checked here, not part of ArmParams (SaveArmParams does not write it).
+  if (r.Has("safe_pressures_pa")) {
+    const std::vector<double> safe = ReadPerChamber(r, "safe_pressures_pa", nc);
+    for (std::size_t i = 0; i < safe.size(); ++i)
+      if (!(safe[i] <= p.p_max_pa))
+        r.Fail("safe_pressures_pa", "must be in [0, p_max_pa] (0 … " + FormatNumber(p.p_max_pa) +
+                                        " Pa), got " + FormatNumber(safe[i]));
+  }
   ValidateArmParams(p, f);
   return p;
 }

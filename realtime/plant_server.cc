@@ -11,6 +11,7 @@
 #include "common/config_file.h"
 #include "common/strict_reader.h"
 #include "experiments/output.h"
+#include "model/arm_model.h"
 #include "realtime/served_controller.h"
 #include "realtime/watchdog.h"
 #include "realtime/wire.h"
@@ -57,6 +58,16 @@ void ReadPlantServerConfig(const std::string& file, PlantServerOptions* o) {
     if (o->safe_pressures_pa.minCoeff() < 0) r.Fail("safe_pressures_pa", "must be >= 0");
   }
   r.Finish();
+}
+
+Eigen::VectorXd ArmSafePressures(const std::string& arm_file) {
+  const ArmParams arm = LoadArmParams(arm_file);  // checks the key (and the rest)
+  const YAML::Node n = LoadYamlFile(arm_file)["safe_pressures_pa"];
+  if (!n) return {};
+  const int nc = 3 * static_cast<int>(arm.segments.size());
+  Eigen::VectorXd out(nc);
+  for (int i = 0; i < nc; ++i) out[i] = n.IsSequence() ? n[i].as<double>() : n.as<double>();
+  return out;
 }
 
 namespace {

@@ -38,7 +38,8 @@ struct PlantServerOptions {
   std::string out;             ///< the output directory (created)
   double sensor_rate_hz = 100;
   double command_timeout_s = 0.25;
-  /// Safe pressures (Pa): one value for every chamber or one per chamber (vented: 0).
+  /// Safe pressures (Pa): one value for every chamber or one per chamber (vented: 0). The
+  /// command takes the arm file's `safe_pressures_pa` where it gives them.
   Eigen::VectorXd safe_pressures_pa = Eigen::VectorXd::Zero(1);
   double duration_s = 0;        ///< 0: until a signal
   double freeze_after_s = -1;   ///< ≥ 0: from then on re-send the last measurement (frozen)
@@ -51,6 +52,11 @@ struct PlantServerOptions {
 /// Reads config/realtime/plant_server.yaml's keys (sensor_rate_hz, command_timeout_s,
 /// safe_pressures_pa) into `o`; throws ConfigError naming the file and key.
 void ReadPlantServerConfig(const std::string& file, PlantServerOptions* o);
+
+/// The arm file's optional `safe_pressures_pa` (one value broadcast to every chamber, or one per
+/// chamber; LoadArmParams checks them against p_max), empty when it gives none. Throws
+/// ConfigError on a file LoadArmParams refuses.
+Eigen::VectorXd ArmSafePressures(const std::string& arm_file);
 
 /// Runs until StopRequested() (served_controller.h) or the duration; returns the exit status
 /// (0, or 3 when the plant's integrator failed). Throws std::runtime_error on a transport or

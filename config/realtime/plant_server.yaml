@@ -6,4 +6,5 @@ sensor_rate_hz: 100            # measurements published per second (motion captu
 command_timeout_s: 0.25
 # The safe pressures (Pa): one value for every chamber or one per chamber. 0 vents every
 # chamber (the arm relaxes to its rest shape under gravity), the safe state of a pneumatic arm.
+# An arm file's own `safe_pressures_pa` (optional, model/arm_model.h) replaces this.
 safe_pressures_pa: 0

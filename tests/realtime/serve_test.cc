@@ -27,7 +27,9 @@
 #include "experiments/run_log.h"
 #include "experiments/runner.h"
 #include "experiments/scenario.h"
+#include "common/config_error.h"
 #include "model/arm_model.h"
+#include "realtime/plant_server.h"
 #include "realtime/transport.h"
 #include "realtime/wire.h"
 
@@ -277,16 +279,49 @@ TEST(Serve, AgreesWithTheSimulatedRunWithinWhatItsLatencyExplains) {
   EXPECT_LE(std::abs(rmse_served - ms.rmse_m), bound);
 }
 
-// The controller is killed (SIGKILL, no goodbye): the plant server's watchdog applies the safe
-// pressures once the newest command is older than command_timeout_s (0.25 s), and holds them.
+// The circle with an arm file that gives its safe pressures (3 kPa in every chamber), in `dir`.
+fs::path ScenarioWithSafePressures(const fs::path& dir) {
+  std::string arm = ReadFile(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra.yaml");
+  arm += "\nsafe_pressures_pa: 3000.0\n";
+  std::ofstream(dir / "arm.yaml") << arm;
+  std::string sc = ReadFile(kScenario);
+  const std::string from = "arm: config/arms/sopra.yaml";
+  sc.replace(sc.find(from), from.size(), "arm: " + (dir / "arm.yaml").string());
+  std::ofstream(dir / "circle.yaml") << sc;
+  return dir / "circle.yaml";
+}
+
+TEST(PlantServer, ArmFileSafePressuresAreReadAndChecked) {
+  Dir dir;
+  (void)ScenarioWithSafePressures(dir.path);
+  EXPECT_EQ(ArmSafePressures((dir.path / "arm.yaml").string()), Eigen::VectorXd::Constant(6, 3000));
+  EXPECT_EQ(ArmSafePressures(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra.yaml").size(),
+            0);
+  const std::string arm = ReadFile(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra.yaml");
+  std::ofstream(dir.path / "bad.yaml") << arm << "\nsafe_pressures_pa: 70000\n";
+  try {
+    ArmSafePressures((dir.path / "bad.yaml").string());
+    ADD_FAILURE() << "a safe pressure above p_max was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("safe_pressures_pa"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("p_max_pa"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir.path / "short.yaml") << arm << "\nsafe_pressures_pa: [0, 0]\n";
+  EXPECT_THROW(ArmSafePressures((dir.path / "short.yaml").string()), ConfigError);
+}
+
+// The controller is killed (SIGKILL, no goodbye): the plant server's watchdog applies the arm
+// file's safe pressures once the newest command is older than command_timeout_s (0.25 s), and
+// holds them.
 TEST(PlantServer, AppliesTheSafePressuresWhenTheControllerIsKilled) {
   Dir dir;
-  auto plant = Spawn({"plant-server", kScenario, "--out", (dir.path / "plant").string(),
+  const std::string scenario = ScenarioWithSafePressures(dir.path).string();
+  auto plant = Spawn({"plant-server", scenario, "--out", (dir.path / "plant").string(),
                       "--endpoints-file", (dir.path / "ep.json").string()},
                      dir.path / "plant.out");
   const json ep = Endpoints(*plant, dir.path / "ep.json");
   Subscriber sub(ep["measurements"].get<std::string>(), false);
-  auto serve = Spawn({"serve", kScenario, "--out", (dir.path / "served").string(),
+  auto serve = Spawn({"serve", scenario, "--out", (dir.path / "served").string(),
                       "--endpoints-file", (dir.path / "ep.json").string(), "--no-plots"},
                      dir.path / "serve.out");
   ASSERT_TRUE(serve->WaitFor("running at")) << serve->seen;
@@ -297,6 +332,7 @@ TEST(PlantServer, AppliesTheSafePressuresWhenTheControllerIsKilled) {
 
   const json meta = json::parse(ReadFile(dir.path / "plant" / "plant_meta.json"));
   ASSERT_EQ(meta["watchdog_trips"].size(), 1u) << meta.dump();
+  EXPECT_EQ(meta["safe_pressures_pa"], std::vector<double>(6, 3000.0));
   const double timeout = meta["command_timeout_s"].get<double>();
   EXPECT_GT(meta["watchdog_trips"][0]["after_s"].get<double>(), timeout);
   EXPECT_GT(meta["commands"]["accepted"].get<long>(), 0);
@@ -310,7 +346,7 @@ TEST(PlantServer, AppliesTheSafePressuresWhenTheControllerIsKilled) {
     }
     if (r[age] > timeout + 1e-5) {  // the watchdog's reaction, at the instant it looked
       EXPECT_EQ(r[safe], 1);
-      for (int i = 0; i < 6; ++i) EXPECT_EQ(r[p0 + i], 0.0);  // config: vent every chamber
+      for (int i = 0; i < 6; ++i) EXPECT_EQ(r[p0 + i], 3000.0);  // the arm file's
       ++safe_rows;
     }
   }
