@@ -60,6 +60,10 @@ struct DisturbanceOptions {
   /// Random walk per step of d (N·m, nq entries) and of γ (dimensionless, nu entries): how fast
   /// θ̂ may move. Larger follows a changing model error sooner and passes more noise.
   Eigen::VectorXd process_force_nm, process_gain;
+  /// The control period the process noise above is given per step of (s); at another period T
+  /// every process standard deviation is scaled by √(T / this), so that a random walk spreads as
+  /// fast per second at any rate (MpcController does it). ≤ 0: per step at any rate.
+  double process_noise_period_s = 0;
   double measurement_q_rad = 1e-4;       ///< estimated q
   double measurement_dq_radps = 1.0;     ///< estimated q̇ (a lagging filtered finite difference)
   double measurement_pressure_pa = 300;  ///< measured pseudo-pressures (sensors are accurate)

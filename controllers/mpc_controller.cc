@@ -117,8 +117,21 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
   u_meas_.setZero(nu);
   u_avg_.setZero(nu);
   p_meas_.setZero(model.num_chambers());
-  if (options.disturbance.enabled)
-    disturbance_ = std::make_unique<DisturbanceEstimator>(nx, nq, nu, options.disturbance);
+  if (options.disturbance.enabled) {
+    // Process noise per step of its own period, scaled to this one: the random walks spread as
+    // fast per second at any rate (per step as given, 100 Hz moved d̂ 2.6× faster per second than
+    // 15 Hz and made robust_mpc wander around the circle on Bullet).
+    DisturbanceOptions d = options.disturbance;
+    if (d.process_noise_period_s > 0) {
+      const double s = std::sqrt(options.period_s / d.process_noise_period_s);
+      d.process_q_rad *= s;
+      d.process_dq_radps *= s;
+      d.process_pressure_pa *= s;
+      d.process_force_nm *= s;
+      d.process_gain *= s;
+    }
+    disturbance_ = std::make_unique<DisturbanceEstimator>(nx, nq, nu, d);
+  }
   G_.setZero(nx, disturbance_ ? disturbance_->num_parameters() : 0);
   tip_offset_enabled_ = options.disturbance.enabled && options.disturbance.tip_offset;
   tip_offset_alpha_ =

@@ -136,6 +136,7 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   const int nq = model.nq();
   o.disturbance.process_force_nm = Eigen::VectorXd::Constant(nq, 1e-4);
   o.disturbance.process_gain = Eigen::VectorXd::Constant(model.nu(), 3e-3);
+  o.disturbance.process_noise_period_s = 1.0 / 15.0;  // the shipped files' rate
   if (type == "robust_mpc" || type == "pressure_mpc") {
     // A tight prior and a slow gain: the first valve transients, read through a loose prior,
     // throw the gain estimate to its bound within 0.3 s (robust_mpc on Bullet: a 12 cm start
@@ -246,6 +247,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     pn.Read("q_rad", &o.disturbance.process_q_rad, Positive(10.0));
     pn.Read("dq_radps", &o.disturbance.process_dq_radps, Positive(1e3));
     pn.Read("pressure_pa", &o.disturbance.process_pressure_pa, Positive(1e6));
+    pn.Read("per_period_s", &o.disturbance.process_noise_period_s, {0.0, 10.0, true, true});
     // One standard deviation per coordinate, or one number for all of them.
     auto per_coordinate = [&](const char* key, int n, const char* what, const char* symbol,
                               Eigen::VectorXd* out) {

@@ -87,7 +87,8 @@ disturbance:                    # offset-free MPC: disturbance estimated by a Ka
   filtered_velocity: true       # start the prediction from the filter's qdot, not the finite difference
   tip_offset: true              # take (measured tip - model tip) off the reference preview
   tip_offset_time_constant_s: 0.2
-  process_noise:                # standard deviations per control step
+  process_noise:                # standard deviations per control step of per_period_s
+    per_period_s: 0.06666666666666667   # scaled by sqrt(period / this) at another rate (0: per step)
     q_rad: 1.0e-5
     dq_radps: 1.0e-3
     pressure_pa: 10000.0        # the valve model is rough

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -66,6 +67,7 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(da.tip_offset, db.tip_offset);
   EXPECT_DOUBLE_EQ(da.tip_offset_time_constant_s, db.tip_offset_time_constant_s);
   EXPECT_DOUBLE_EQ(da.process_q_rad, db.process_q_rad);
+  EXPECT_DOUBLE_EQ(da.process_noise_period_s, db.process_noise_period_s);
   EXPECT_DOUBLE_EQ(da.process_dq_radps, db.process_dq_radps);
   EXPECT_DOUBLE_EQ(da.process_pressure_pa, db.process_pressure_pa);
   EXPECT_EQ(da.process_force_nm, db.process_force_nm);
@@ -300,6 +302,33 @@ TEST(ControllerOptionsTest, WallTimeCapReachesTheStructuredBackEndAndDeadTimeIsA
   } catch (const ConfigError& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("solver.dead_time"));
   }
+}
+
+// The estimator's process noise is per step of process_noise.per_period_s: at 100 Hz each
+// standard deviation is √(0.01 / (1/15)) of the file's, so a random walk spreads as fast per
+// second as at 15 Hz (per step as given, robust_mpc wandered around the circle on Bullet).
+TEST(ControllerOptionsTest, ProcessNoiseScalesWithTheSquareRootOfThePeriod) {
+  const ArmModel model = Sopra();
+  MpcOptions o = LoadMpcOptions("robust_mpc", model, YAML::LoadFile(ConfigFile("robust_mpc")),
+                                ConfigFile("robust_mpc"));
+  ASSERT_TRUE(o.disturbance.enabled);
+  EXPECT_NEAR(o.disturbance.process_noise_period_s, 1.0 / 15, 1e-15);
+  const MpcController at15(model, o);
+  EXPECT_DOUBLE_EQ(at15.disturbance_estimator()->options().process_q_rad,
+                   o.disturbance.process_q_rad);
+  o.period_s = 0.01;
+  o.horizon = 50;
+  const MpcController at100(model, o);
+  const double s = std::sqrt(0.01 * 15);
+  const DisturbanceOptions& d = at100.disturbance_estimator()->options();
+  EXPECT_NEAR(d.process_q_rad, s * o.disturbance.process_q_rad, 1e-18);
+  EXPECT_NEAR(d.process_pressure_pa, s * o.disturbance.process_pressure_pa, 1e-9);
+  EXPECT_LT((d.process_force_nm - s * o.disturbance.process_force_nm).cwiseAbs().maxCoeff(), 1e-18);
+  EXPECT_LT((d.process_gain - s * o.disturbance.process_gain).cwiseAbs().maxCoeff(), 1e-18);
+  // 0: per step at any rate, as given.
+  o.disturbance.process_noise_period_s = 0;
+  const MpcController per_step(model, o);
+  EXPECT_EQ(per_step.disturbance_estimator()->options().process_q_rad, o.disturbance.process_q_rad);
 }
 
 TEST(ControllerOptionsTest, InputDelayFromTheArmFilesValves) {
