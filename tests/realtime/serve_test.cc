@@ -229,8 +229,8 @@ void ExpectControllerWatchdog(const fs::path& run_dir, long* stale_rows) {
 }
 
 // A served run and the simulated run of the same scenario on the same plant (CVODE, the
-// circle, robust_mpc at 15 Hz). 6 s, not the 10 s, to keep the suite short: the metrics
-// skip the first second, so 5 s (75 steps, half a lap) are compared. What separates the two:
+// circle, robust_mpc at 15 Hz), 10 s: the metrics skip the first second, so 9 s (135 steps,
+// most of a lap) are compared. What separates the two:
 // the served controller acts on a measurement up to one sensor period old (100 Hz), its
 // command reaches the valves after the compute and the transport, and the sensor noise is
 // drawn at other instants. The bound is that delay at the reference's speed,
@@ -238,7 +238,7 @@ void ExpectControllerWatchdog(const fs::path& run_dir, long* stale_rows) {
 // (the plant sensor's: a different draw moves the RMSE by well under that).
 TEST(Serve, AgreesWithTheSimulatedRunWithinWhatItsLatencyExplains) {
   Dir dir;
-  const double duration = 6;
+  const double duration = 10;
   auto plant = Spawn({"plant-server", kScenario, "--out", (dir.path / "plant").string(),
                       "--endpoints-file", (dir.path / "ep.json").string()},
                      dir.path / "plant.out");
@@ -253,7 +253,7 @@ TEST(Serve, AgreesWithTheSimulatedRunWithinWhatItsLatencyExplains) {
   ASSERT_FALSE(run.empty());
   const json meta = json::parse(ReadFile(run / "meta.json"));
   EXPECT_EQ(meta["plant_status"], "ok");
-  EXPECT_EQ(meta["rows"], 90);
+  EXPECT_EQ(meta["rows"], 150);
   EXPECT_EQ(meta["served"]["stale_steps"], 0);
   // the report of a served run, as of any run
   EXPECT_TRUE(fs::exists(dir.path / "served" / "summary.md"));
@@ -277,6 +277,35 @@ TEST(Serve, AgreesWithTheSimulatedRunWithinWhatItsLatencyExplains) {
   std::fprintf(stderr, "served rmse %.5f m, simulated %.5f m, bound on the difference %.5f m\n",
                rmse_served, ms.rmse_m, bound);
   EXPECT_LE(std::abs(rmse_served - ms.rmse_m), bound);
+}
+
+// Any plant behind the wire: Bullet and the twin serve the circle as CVODE does (every row
+// logged, no stale step, every command within its limits), and the plant server says which it ran.
+TEST(PlantServer, ServesTheBulletAndTwinPlants) {
+  for (const std::string type : {"bullet", "twin"}) {
+    SCOPED_TRACE(type);
+    Dir dir;
+    auto plant = Spawn({"plant-server", kScenario, "--plant", type, "--out",
+                        (dir.path / "plant").string(), "--endpoints-file",
+                        (dir.path / "ep.json").string()},
+                       dir.path / "plant.out");
+    const json ep = Endpoints(*plant, dir.path / "ep.json");
+    auto serve = Spawn({"serve", kScenario, "--plant", type, "--out",
+                        (dir.path / "served").string(), "--endpoints-file",
+                        (dir.path / "ep.json").string(), "--duration", "2", "--no-plots"},
+                       dir.path / "serve.out");
+    ASSERT_EQ(serve->Stop(), 0) << serve->seen;
+    EXPECT_EQ(plant->Stop(SIGTERM), 0) << plant->seen;
+    const fs::path run = RunDir(dir.path / "served");
+    ASSERT_FALSE(run.empty());
+    const json meta = json::parse(ReadFile(run / "meta.json"));
+    EXPECT_EQ(meta["plant_status"], "ok");
+    EXPECT_EQ(meta["rows"], 30);
+    EXPECT_EQ(meta["served"]["stale_steps"], 0);
+    const std::string pmeta = ReadFile(dir.path / "plant" / "plant_meta.json");
+    EXPECT_NE(pmeta.find(type), std::string::npos) << pmeta;
+    ExpectCommandsInLimits(run, dir.path / "plant");
+  }
 }
 
 // The circle with an arm file that gives its safe pressures (3 kPa in every chamber), in `dir`.
