@@ -269,11 +269,18 @@ void MpcController::Fallback(SolveStatus status) {
 
 void MpcController::WarmStart() {
   const int N = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nz = dims_.num_vars();
-  if (warm_.z.size() != nz || !warm_.z.allFinite()) {
-    // Cold start (paper): states at the measurement (q̇_N = 0 anyway), inputs at u_prev.
+  if (warm_.z.size() != nz || !warm_.z.allFinite() || options_.initial_guess != "shifted") {
+    // Cold start (paper): states at the measurement (q̇_N = 0 anyway), inputs at u_prev (or 0,
+    // as the lab's code started them).
     warm_.z.resize(nz);
     for (int k = 0; k <= N; ++k) warm_.z.segment(dims_.x_offset(k), nx) = x_meas_;
-    for (int k = 0; k < N; ++k) warm_.z.segment(dims_.u_offset(k), nu) = u_prev_;
+    for (int k = 0; k < N; ++k) {
+      if (options_.initial_guess == "zero_input") {
+        warm_.z.segment(dims_.u_offset(k), nu).setZero();
+      } else {
+        warm_.z.segment(dims_.u_offset(k), nu) = u_prev_;
+      }
+    }
     warm_.has_multipliers = false;
     return;
   }

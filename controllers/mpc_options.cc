@@ -348,6 +348,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   {
     StrictReader s = r.Child("solver");
     s.ReadChoice("type", {"ipopt", "rti", "sqp"}, &o.solver_type);
+    s.ReadChoice("initial_guess", {"shifted", "cold", "zero_input"}, &o.initial_guess);
     // Structured back-end (rti, sqp).
     s.Read("max_sqp_iterations", &o.sqp.max_iterations, 1, 1000);
     s.Read("rti_iterations", &o.sqp.rti_iterations, 1, 100);
@@ -364,7 +365,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     s.ReadChoice("dead_time", {"shift", "delay_line"}, &o.sqp.dead_time);
     // Ipopt.
     s.Read("tol", &o.solver.tol, {0.0, 1.0, true, true});
-    s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0, true, true});
+    s.Read("acceptable_tol", &o.solver.acceptable_tol, {0.0, 1.0e3, true, false});  // the lab ran 1e2
     s.Read("constr_viol_tol", &o.solver.constr_viol_tol, {0.0, 1.0, true, true});
     s.Read("max_iter", &o.solver.max_iter, 1, 100000);
     s.Read("max_cpu_time_s", &o.solver.max_cpu_time_s, Positive(3600.0));

@@ -116,6 +116,11 @@ struct MpcOptions {
   /// optimal_control/sqp_solver.h) or "sqp" (structured QPs to convergence).
   std::string solver_type = "rti";
   IpoptOptions solver;              ///< solver_type ipopt
+  /// Each step's starting point: "shifted" (the last plan moved one step on, its multipliers
+  /// too), "cold" (states at the measurement, inputs at the last command, no multipliers) or
+  /// "zero_input" (states at the measurement, inputs 0: the lab's code, whose inputs CasADi
+  /// starts at 0 every solve).
+  std::string initial_guess = "shifted";
   SqpOptions sqp;                   ///< solver_type rti / sqp (the controller sets sqp.type to it)
   /// Offset-free MPC: a constant generalized-force disturbance estimated with the state
   /// (disturbance_estimator.h) and held over the horizon. Disabled: the paper's formulation.

@@ -43,6 +43,9 @@ solver:
                                 # ipopt here: the penalty is not convex; rti lags (11 vs 7 mm), sqp with
                                 # 5 iterations tracks as ipopt but keeps a few mm less clearance
                                 # (docs/solver.md)
+  initial_guess: shifted        # each step starts from: shifted (the last plan one step on) | cold
+                                #   (states at the measurement, inputs at the last command) |
+                                #   zero_input (inputs 0, as the lab's code started every solve)
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
   rti_iterations: 1             # rti: QPs per step (the first a full step, then sqp's line search)

@@ -41,6 +41,9 @@ tube:
 solver:
   type: rti                     # rti: one structured QP per step (Riccati interior point, real-time
                                 #   iteration) | sqp: structured QPs to convergence | ipopt: the NLP by Ipopt
+  initial_guess: shifted        # each step starts from: shifted (the last plan one step on) | cold
+                                #   (states at the measurement, inputs at the last command) |
+                                #   zero_input (inputs 0, as the lab's code started every solve)
   # rti / sqp
   max_sqp_iterations: 30        # sqp: QPs per step at most
   rti_iterations: 1             # rti: QPs per step (the first a full step, then sqp's line search)

@@ -513,6 +513,61 @@ TEST(ClosedLoopTest, WarmStartIsThePreviousSolutionShiftedByOneStep) {
   }
 }
 
+// solver.initial_guess: "zero_input" starts every solve as the lab's code did (states at the
+// measurement, inputs 0), "cold" with the inputs at the last command; neither shifts the plan. A
+// solver run to convergence reaches the same plan from either start as from the shifted one.
+TEST(ClosedLoopTest, ColdInitialGuessesStartEverySolveAtTheMeasurement) {
+  const ArmModel model = Sopra();
+  std::map<std::string, std::vector<Eigen::VectorXd>> first_inputs;
+  for (const std::string guess : {"shifted", "cold", "zero_input"}) {
+    MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+    o.input_delay_s = 0;
+    o.initial_guess = guess;
+    o.solver.tol = 1e-10;
+    o.solver.acceptable_tol = 1e-10;
+    MpcController c(model, o);
+    auto solver = std::make_unique<RecordingSolver>();
+    RecordingSolver* rec = solver.get();
+    c.set_solver(std::move(solver));
+    const OcpDims& dims = c.ocp().dims();
+    const int N = dims.horizon, nx = dims.nx, nu = dims.nu;
+    std::vector<Eigen::VectorXd> measured;
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 1;
+    lo.du_max_pa = o.constraints.du_max_pa;
+    lo.check = [&](int, const Controller& ctl, const Observation&, const Command&) {
+      EXPECT_FALSE(ctl.stats().fallback) << guess;
+      measured.push_back(c.measured_state());
+    };
+    RunLoop(c, model, lo);
+    ASSERT_GE(rec->starts.size(), 10u);
+    for (std::size_t k = 1; k < rec->starts.size(); ++k) {
+      const Eigen::VectorXd& start = rec->starts[k];
+      first_inputs[guess].push_back(rec->results[k].segment(dims.u_offset(0), nu));
+      if (guess == "shifted") continue;
+      for (int j = 0; j <= N; ++j)
+        EXPECT_EQ(start.segment(dims.x_offset(j), nx), measured[k]) << guess << " " << k << " " << j;
+      for (int j = 0; j < N; ++j) {
+        const Eigen::VectorXd u = start.segment(dims.u_offset(j), nu);
+        if (guess == "zero_input") {
+          EXPECT_TRUE(u.isZero(0.0)) << k << " " << j;
+        } else {
+          EXPECT_EQ(u, start.segment(dims.u_offset(0), nu)) << k << " " << j;
+          EXPECT_GT(u.norm(), 100.0) << "the last command, not 0: " << k;
+        }
+      }
+    }
+  }
+  for (const std::string guess : {"cold", "zero_input"}) {
+    ASSERT_EQ(first_inputs[guess].size(), first_inputs["shifted"].size());
+    for (std::size_t k = 0; k < first_inputs[guess].size(); ++k)
+      EXPECT_LT((first_inputs[guess][k] - first_inputs["shifted"][k]).cwiseAbs().maxCoeff(), 5.0)
+          << guess << " step " << k << ": a converged plan does not depend on its start (Pa; the "
+          << "loops drift apart by the solver's tolerance, about 1 Pa in 1 s)";
+  }
+}
+
 TEST(ClosedLoopTest, InjectedSolverFailuresAndBadObservationsKeepCommandsSafe) {
   const ArmModel model = Sopra();
   for (const std::string policy : {"plan", "hold"}) {
