@@ -25,6 +25,10 @@ endforeach()
 if(TARGET softmpc_plants AND TARGET softmpc_identification)
   list(APPEND experiments_sources free_run.cc)
 endif()
+# The controller-replay check feeds a controller a log's states (the log reader and smoothing).
+if(TARGET softmpc_identification)
+  list(APPEND experiments_sources controller_replay.cc)
+endif()
 
 softmpc_library(experiments
   SOURCES ${experiments_sources}

@@ -108,3 +108,15 @@ foreach(case overrides_in_meta plant_override run_resume config_fallback version
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;SOFTMPC_DATA_DIR=")
 endforeach()
 softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square, obstacle, two_obstacles, narrow_hole, robustness, faults")
+
+# softmpc replay-controller: the lab's controller replayed on the held-out logs' states; a
+# scenario without a recorded reference, or a controller the suite does not have, is refused.
+softmpc_cli_test(replay_controller_lab ok
+  "replay-controller;${PROJECT_SOURCE_DIR}/config/suites/paper_sim_to_real.yaml;--controller;lab_mpc"
+  "\\| replay_mpc_hor73 \\| lab_mpc \\| 330 \\|;\\| replay_mpc_longtime2 \\| lab_mpc \\| 516 \\|;segments alike: logged")
+softmpc_cli_test(replay_controller_not_recorded fail
+  "replay-controller;${PROJECT_SOURCE_DIR}/config/scenarios/circle.yaml"
+  "circle.yaml.*reference.*needs a recorded reference")
+softmpc_cli_test(replay_controller_unknown_controller fail
+  "replay-controller;${PROJECT_SOURCE_DIR}/config/suites/paper_sim_to_real.yaml;--controller;nope"
+  "no run has a controller named nope")

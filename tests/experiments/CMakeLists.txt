@@ -32,3 +32,9 @@ if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_ident
     SOURCES recorded_reference_test.cc
     LIBS softmpc::experiments softmpc::identification nlohmann_json::nlohmann_json fmt::fmt)
 endif()
+
+# The controller-replay check: closed loops on the cvode plant replayed through the controllers.
+if(TARGET softmpc_plants AND TARGET softmpc_controllers AND TARGET softmpc_identification)
+  softmpc_test(controller_replay_test SOURCES controller_replay_test.cc
+    LIBS softmpc::experiments softmpc::identification softmpc::plants softmpc::controllers yaml-cpp)
+endif()
