@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -27,6 +28,7 @@
 #include "common/json_reader.h"
 #include "controllers/controller.h"
 #include "controllers/factory.h"
+#include "controllers/mpc_controller.h"
 #include "experiments/cancellation.h"
 #include "experiments/components.h"
 #include "experiments/reference.h"
@@ -48,6 +50,28 @@ using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::R
 std::mutex& PyIpoptLock() {
   static std::mutex lock;
   return lock;
+}
+
+// softmpc.ClampWarning (a UserWarning): plant.step clamped a command into [0, p_max]. Created
+// when the module is imported and never freed (a static py::object would outlive the
+// interpreter).
+PyObject* g_clamp_warning = nullptr;
+
+// --- text for messages ---------------------------------------------------------------
+
+std::string Num(double v, int digits = 6) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.*g", digits, v);
+  return text;
+}
+
+// A vector as [a, b, c] (4 significant digits; the first 6 of a long one and its size).
+std::string Vec(const Eigen::VectorXd& v) {
+  const Eigen::Index n = v.size(), shown = n <= 8 ? n : 6;
+  std::string s = "[";
+  for (Eigen::Index i = 0; i < shown; ++i) s += (i ? ", " : "") + Num(v[i], 4);
+  if (shown < n) s += ", ... (" + std::to_string(n) + " values)";
+  return s + "]";
 }
 
 // Python dicts cross as JSON text (json.dumps on the Python side): one conversion, exact for
@@ -162,8 +186,112 @@ ReferencePreview PyPreview(const RowMatrix& points) {
   if (points.cols() != 3 || points.rows() < 1)
     throw std::invalid_argument("reference_preview: expected an (N + 1) x 3 array of tip points (m)");
   ReferencePreview p;
-  for (int i = 0; i < points.rows(); ++i) p.points.emplace_back(points.row(i).transpose());
+  for (int i = 0; i < points.rows(); ++i) {
+    if (!points.row(i).allFinite())
+      throw std::invalid_argument("reference_preview[" + std::to_string(i) + "] = " +
+                                  Vec(points.row(i).transpose()) +
+                                  ": tip points must be finite (m)");
+    p.points.emplace_back(points.row(i).transpose());
+  }
   return p;
+}
+
+// A plant with the chamber pressure limit its commands are clamped to (the arm's p_max).
+struct PyPlant {
+  std::unique_ptr<Plant> plant;
+  double p_max_pa = 0;
+};
+
+std::string PyStep(PyPlant& p, const Eigen::VectorXd& pressures, double dt) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("dt: must be > 0 (s), got " + Num(dt));
+  const int nc = 3 * p.plant->num_segments();
+  if (pressures.size() != nc)
+    throw std::invalid_argument("pressures: expected " + std::to_string(nc) +
+                                " chamber pressures (Pa), got " + std::to_string(pressures.size()));
+  // A non-finite command would be refused by the plant (the previous one held, the status
+  // command_rejected): from Python that is a caller's mistake, said at once.
+  for (int j = 0; j < nc; ++j) {
+    if (!std::isfinite(pressures[j]))
+      throw std::invalid_argument("pressures[" + std::to_string(j) + "] = " + Num(pressures[j]) +
+                                  ": chamber pressures must be finite (Pa); the plant was not "
+                                  "stepped");
+  }
+  // A command outside [0, p_max] is clamped into it by the plant: a warning says which.
+  std::string clamped;
+  for (int j = 0; j < nc; ++j) {
+    if (pressures[j] < 0 || pressures[j] > p.p_max_pa)
+      clamped += (clamped.empty() ? "" : ", ") + std::string("chamber ") + std::to_string(j) +
+                 ": " + Num(pressures[j]) + " Pa -> " +
+                 Num(std::clamp(pressures[j], 0.0, p.p_max_pa)) + " Pa";
+  }
+  if (!clamped.empty()) {
+    const std::string message = "plant.step: command clamped into [0, p_max = " +
+                                Num(p.p_max_pa) + " Pa] (" + clamped + ")";
+    if (PyErr_WarnEx(g_clamp_warning, message.c_str(), 1) < 0) throw py::error_already_set();
+  }
+  StepStatus status;
+  {
+    py::gil_scoped_release release;
+    status = p.plant->Step(dt, pressures);
+  }
+  return PyStatusName(status);
+}
+
+// A controller with what Python checks of each call: its arm's sizes and, for an MPC, the time
+// of the last compute (an MPC's step is at a later time than the one before; the other
+// controllers do not read the time).
+struct PyController {
+  std::unique_ptr<Controller> controller;
+  int nq = 0;
+  int nc = 0;
+  bool needs_pressures = false;  // pressure_mpc: the measured chamber pressures are its state
+  bool checks_time = false;      // an MPC: an observation not later than the last is stale
+  bool have_time = false;
+  double last_time_s = 0;
+};
+
+std::unique_ptr<PyController> PyWrapController(std::unique_ptr<Controller> c, const ArmModel& arm) {
+  auto out = std::make_unique<PyController>();
+  if (const auto* mpc = dynamic_cast<const MpcController*>(c.get())) {
+    out->needs_pressures = mpc->options().pressure_states;
+    out->checks_time = true;
+  }
+  out->controller = std::move(c);
+  out->nq = arm.nq();
+  out->nc = arm.num_chambers();
+  return out;
+}
+
+// Raises ValueError naming what of the observation the controller cannot use (it would fall
+// back, status invalid_input, without saying why).
+void PyCheckObservation(const PyController& pc, const Observation& o, const std::string& call) {
+  const std::string who = call + ": observation.";
+  const std::string name = pc.controller->name();
+  if (o.q.size() != pc.nq) {
+    throw std::invalid_argument(
+        who + "q has " + std::to_string(o.q.size()) + " values; " + name + "'s arm has nq = " +
+        std::to_string(pc.nq) + " (rad)" +
+        (o.q.size() == 0 ? ". A measurement without q_true (the Bullet plant's, a motion "
+                           "capture's) gives q through an estimator: "
+                           "softmpc.make_estimator(\"default\").update(measurement)"
+                         : ""));
+  }
+  if (o.dq.size() != pc.nq)
+    throw std::invalid_argument(who + "dq has " + std::to_string(o.dq.size()) + " values; " +
+                                name + "'s arm has nq = " + std::to_string(pc.nq) + " (rad/s)");
+  if (!o.q.allFinite()) throw std::invalid_argument(who + "q = " + Vec(o.q) + " is not finite");
+  if (!o.dq.allFinite()) throw std::invalid_argument(who + "dq = " + Vec(o.dq) + " is not finite");
+  if (!std::isfinite(o.time_s))
+    throw std::invalid_argument(who + "time_s = " + Num(o.time_s) + " is not finite");
+  const auto np = o.chamber_pressures.size();
+  if (np != pc.nc && (np != 0 || pc.needs_pressures))
+    throw std::invalid_argument(who + "chamber_pressures has " + std::to_string(np) + " values; " +
+                                name + "'s arm has " + std::to_string(pc.nc) + " chambers (Pa)");
+  if (pc.needs_pressures && !o.chamber_pressures.allFinite())
+    throw std::invalid_argument(who + "chamber_pressures = " + Vec(o.chamber_pressures) +
+                                " is not finite; " + name + " needs them (its state has the "
+                                "chamber pressures)");
 }
 
 // The preview a controller reads: exactly preview_steps() + 1 rows (fewer or more is a caller's
@@ -178,8 +306,24 @@ ReferencePreview PyControllerPreview(const Controller& c, const RowMatrix& point
   return PyPreview(points);
 }
 
-py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& preview_points) {
+py::tuple PyCompute(PyController& pc, const Observation& obs, const RowMatrix& preview_points,
+                    bool allow_stale) {
+  Controller& c = *pc.controller;
   const ReferencePreview preview = PyControllerPreview(c, preview_points);
+  PyCheckObservation(pc, obs, "compute");
+  const bool stale = pc.checks_time && pc.have_time && !(obs.time_s > pc.last_time_s);
+  if (stale && !allow_stale)
+    throw std::invalid_argument(
+        "compute: observation.time_s = " + Num(obs.time_s) + " s is not after the previous "
+        "compute's " + Num(pc.last_time_s) + " s: each compute() of " + c.name() +
+        " is the control step at a later time (a new observation, e.g. "
+        "time_s=measurement.time_s). reset() starts again; "
+        "allow_stale=True passes a stale estimate on, as the runner does when its estimate is "
+        "frozen (an MPC then holds its plan: status invalid_input, fallback)");
+  if (!stale) {
+    pc.have_time = true;
+    pc.last_time_s = obs.time_s;
+  }
   Command cmd;
   ControllerStats stats;
   {
@@ -195,7 +339,15 @@ py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& prev
   return py::make_tuple(command, PyStatsDict(stats));
 }
 
-void PyPrepare(Controller& c, const RowMatrix& preview_points) {
+void PyReset(PyController& pc, const Observation& first) {
+  PyCheckObservation(pc, first, "reset");
+  pc.have_time = false;
+  py::gil_scoped_release release;
+  pc.controller->Reset(first);
+}
+
+void PyPrepare(PyController& pc, const RowMatrix& preview_points) {
+  Controller& c = *pc.controller;
   const ReferencePreview preview = PyControllerPreview(c, preview_points);
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(PyIpoptLock(), std::defer_lock);
@@ -203,8 +355,9 @@ void PyPrepare(Controller& c, const RowMatrix& preview_points) {
   c.Prepare(preview);
 }
 
-std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const std::string& options,
-                                               bool options_is_path, const PyArm& arm) {
+std::unique_ptr<PyController> PyMakeControllerFrom(const std::string& type,
+                                                   const std::string& options,
+                                                   bool options_is_path, const PyArm& arm) {
   YAML::Node node;
   std::string source = "<controller options>";
   if (options_is_path) {
@@ -214,12 +367,16 @@ std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const 
   } else if (!options.empty()) {
     node = JsonToYaml(PyParseJson(options));
   }
-  py::gil_scoped_release release;
-  return MakeController(type, arm.model, node, source);
+  std::unique_ptr<Controller> c;
+  {
+    py::gil_scoped_release release;
+    c = MakeController(type, arm.model, node, source);
+  }
+  return PyWrapController(std::move(c), arm.model);
 }
 
 // A plant spec: {type, arm (default config/arms/sopra.yaml), options, obstacles, seed}.
-std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
+std::unique_ptr<PyPlant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   const Document d = PyReadDocument(spec, is_path, "plant");
   const nlohmann::json& j = d.json;
   if (!j.is_object()) throw ConfigError(d.source, "", "expected a mapping");
@@ -259,11 +416,14 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
     arm = j["arm"].get<std::string>();
   }
   const ArmModel model = PyLoadArm(arm);
+  auto out = std::make_unique<PyPlant>();
+  out->p_max_pa = model.p_max();
   py::gil_scoped_release release;
   std::unique_ptr<Plant> p = MakePlantFromSpec(plant, obstacles, seed, model, d.source);
   p->Reset(p->RestState(Eigen::VectorXd::Zero(model.nq()),
                         Eigen::VectorXd::Zero(model.num_chambers())));
-  return p;
+  out->plant = std::move(p);
+  return out;
 }
 
 // --- scenarios, components, runs ---------------------------------------------------------
@@ -276,8 +436,8 @@ Scenario PyLoadScenarioFile(const std::string& file, std::optional<std::uint64_t
 
 // The components of a run, each moved into its own Python object.
 struct PyComponents {
-  std::unique_ptr<Plant> plant;
-  std::unique_ptr<Controller> controller;
+  std::unique_ptr<PyPlant> plant;
+  std::unique_ptr<PyController> controller;
   std::unique_ptr<Estimator> estimator;
   PlantState initial;
   Eigen::VectorXd initial_command;
@@ -411,6 +571,13 @@ PYBIND11_MODULE(_softmpc, m) {
   m.doc() = "softmpc: model predictive control of soft pneumatic continuum arms (C++ core)";
 
   py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  g_clamp_warning = PyErr_NewExceptionWithDoc(
+      "softmpc.ClampWarning",
+      "plant.step() clamped a command into [0, p_max]: the message names each chamber, the "
+      "pressure asked for and the one applied (Pa). A UserWarning.",
+      PyExc_UserWarning, nullptr);
+  if (g_clamp_warning == nullptr) throw py::error_already_set();
+  m.add_object("ClampWarning", py::handle(g_clamp_warning));
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -491,6 +658,14 @@ PYBIND11_MODULE(_softmpc, m) {
       .def(py::init([](const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
                        const Eigen::VectorXd& chamber_pressures,
                        const std::optional<Eigen::VectorXd>& tip, double time_s) {
+             if (q.size() == 0)
+               throw std::invalid_argument(
+                   "Observation: q is empty; a controller needs the curvature q (rad). A "
+                   "measurement without q_true (the Bullet plant's, a motion capture's) gives q "
+                   "through an estimator: softmpc.make_estimator(\"default\").update(measurement)");
+             if (dq && dq->size() != q.size())
+               throw std::invalid_argument("Observation: dq has " + std::to_string(dq->size()) +
+                                           " values, q " + std::to_string(q.size()));
              Observation o;
              o.q = q;
              o.dq = dq ? *dq : Eigen::VectorXd::Zero(q.size());
@@ -509,32 +684,25 @@ PYBIND11_MODULE(_softmpc, m) {
           "tip", [](const Observation& o) { return Eigen::VectorXd(o.tip); },
           [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); });
 
-  py::class_<Plant>(m, "Plant")
-      .def("rest_state", [](const Plant& p, const Eigen::VectorXd& q,
-                            const Eigen::VectorXd& pressures) { return p.RestState(q, pressures); },
-           py::arg("q"), py::arg("chamber_pressures"))
-      .def("reset", [](Plant& p, const PlantState& s) { p.Reset(s); }, py::arg("state"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("state", &Plant::state)
-      .def("step",
-           [](Plant& p, const Eigen::VectorXd& pressures, double dt) {
-             if (!(dt > 0) || !std::isfinite(dt))
-               throw std::invalid_argument("dt: must be > 0 (s)");
-             if (pressures.size() != 3 * p.num_segments())
-               throw std::invalid_argument("pressures: expected " +
-                                           std::to_string(3 * p.num_segments()) +
-                                           " chamber pressures (Pa), got " +
-                                           std::to_string(pressures.size()));
-             py::gil_scoped_release release;
-             return PyStatusName(p.Step(dt, pressures));
+  py::class_<PyPlant>(m, "Plant")
+      .def("rest_state",
+           [](const PyPlant& p, const Eigen::VectorXd& q, const Eigen::VectorXd& pressures) {
+             return p.plant->RestState(q, pressures);
            },
-           py::arg("pressures"), py::arg("dt"))
-      .def("measure", [](Plant& p) { return p.Measure(); })
-      .def("set_tip_force", [](Plant& p, const Eigen::Vector3d& f) { return p.SetTipForce(f); })
-      .def_property_readonly("time", &Plant::time)
-      .def_property_readonly("num_segments", &Plant::num_segments)
-      .def_property_readonly("num_contacts", [](const Plant& p) { return p.contacts().size(); })
-      .def_property_readonly("name", &Plant::name);
+           py::arg("q"), py::arg("chamber_pressures"))
+      .def("reset", [](PyPlant& p, const PlantState& s) { p.plant->Reset(s); }, py::arg("state"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("state", [](const PyPlant& p) { return p.plant->state(); })
+      .def("step", &PyStep, py::arg("pressures"), py::arg("dt"))
+      .def("measure", [](PyPlant& p) { return p.plant->Measure(); })
+      .def("set_tip_force", [](PyPlant& p, const Eigen::Vector3d& f) { return p.plant->SetTipForce(f); },
+           py::arg("force"))
+      .def_property_readonly("time", [](const PyPlant& p) { return p.plant->time(); })
+      .def_property_readonly("num_segments", [](const PyPlant& p) { return p.plant->num_segments(); })
+      .def_property_readonly("p_max", [](const PyPlant& p) { return p.p_max_pa; })
+      .def_property_readonly("num_contacts",
+                             [](const PyPlant& p) { return p.plant->contacts().size(); })
+      .def_property_readonly("name", [](const PyPlant& p) { return p.plant->name(); });
 
   py::class_<Estimator>(m, "Estimator")
       .def("reset", &Estimator::Reset, py::arg("first"))
@@ -542,17 +710,18 @@ PYBIND11_MODULE(_softmpc, m) {
            py::arg("measurement"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("name", &Estimator::name);
 
-  py::class_<Controller>(m, "Controller")
-      .def("reset", &Controller::Reset, py::arg("first"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"))
+  py::class_<PyController>(m, "Controller")
+      .def("reset", &PyReset, py::arg("first"))
+      .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"),
+           py::arg("allow_stale") = false)
       .def("prepare", &PyPrepare, py::arg("next_reference_preview"))
-      .def("stats", [](const Controller& c) { return PyStatsDict(c.stats()); })
-      .def_property_readonly("period", &Controller::period)
-      .def_property_readonly("horizon", &Controller::horizon)
-      .def_property_readonly("preview_steps", &Controller::preview_steps)
-      .def_property_readonly("name", &Controller::name)
-      .def_property_readonly("solver", &Controller::solver);
+      .def("stats", [](const PyController& c) { return PyStatsDict(c.controller->stats()); })
+      .def_property_readonly("period", [](const PyController& c) { return c.controller->period(); })
+      .def_property_readonly("horizon", [](const PyController& c) { return c.controller->horizon(); })
+      .def_property_readonly("preview_steps",
+                             [](const PyController& c) { return c.controller->preview_steps(); })
+      .def_property_readonly("name", [](const PyController& c) { return c.controller->name(); })
+      .def_property_readonly("solver", [](const PyController& c) { return c.controller->solver(); });
 
   m.def(
       "_make_estimator",
@@ -595,13 +764,17 @@ PYBIND11_MODULE(_softmpc, m) {
       "_components",
       [](const Scenario& s) {
         RunComponents rc;
+        std::optional<ArmModel> arm;
         {
           py::gil_scoped_release release;
           rc = DefaultComponentFactory()(s);
+          arm.emplace(ArmModel::FromYaml(s.arm_file));
         }
         auto c = std::make_unique<PyComponents>();
-        c->plant = std::move(rc.plant);
-        c->controller = std::move(rc.controller);
+        c->plant = std::make_unique<PyPlant>();
+        c->plant->plant = std::move(rc.plant);
+        c->plant->p_max_pa = rc.p_max_pa;
+        c->controller = PyWrapController(std::move(rc.controller), *arm);
         c->estimator = std::move(rc.estimator);
         c->initial = rc.initial;
         c->initial_command = rc.initial_command;

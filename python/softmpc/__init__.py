@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from ._softmpc import (  # noqa: E402,F401
     ArmModel,
+    ClampWarning,
     Components,
     ConfigError,
     Controller,
@@ -35,12 +36,12 @@ from ._softmpc import (  # noqa: E402,F401
 )
 from . import _softmpc  # noqa: E402
 
-for _cls in (ArmModel, Components, ConfigError, Controller, Estimator, Measurement, Observation,
-             Plant, PlantState, Scenario):
+for _cls in (ArmModel, ClampWarning, Components, ConfigError, Controller, Estimator, Measurement,
+             Observation, Plant, PlantState, Scenario):
     _cls.__module__ = "softmpc"  # where users import them from
 
 __all__ = [
-    "ArmModel", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
+    "ArmModel", "ClampWarning", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
     "PlantState", "Scenario", "components", "controller_types", "identify", "load_scenario",
     "make_controller", "make_estimator", "make_plant", "preview", "read_run", "run", "suite", "DATA_DIR",
 ]

@@ -60,8 +60,12 @@ def test_two_threads_solve_at_once(tmp_path):
 
     def solve(controller, out, n=60):
         controller.reset(obs)
-        for _ in range(n):
-            out.append(controller.compute(obs, ref)[0]["chamber_pressures"])
+        for k in range(n):  # the same state at the times of successive steps
+            now = softmpc.Observation(q=obs.q, dq=obs.dq, chamber_pressures=obs.chamber_pressures,
+                                      tip=obs.tip, time_s=k * controller.period)
+            command, stats = controller.compute(now, ref)
+            assert stats["status"] in ("solved", "acceptable")
+            out.append(command["chamber_pressures"])
 
     alone = []
     solve(softmpc.components(write_scenario(tmp_path / "a.yaml")).controller, alone)
@@ -77,5 +81,5 @@ def test_two_threads_solve_at_once(tmp_path):
     for out in outs:
         assert len(out) == len(alone)
         assert all(np.array_equal(a, b) for a, b in zip(out, alone))
-    # The same observation each step: the command still moves (rate limits, warm start).
+    # The same state each step: the command still moves (rate limits, warm start).
     assert not np.array_equal(alone[0], alone[-1])
