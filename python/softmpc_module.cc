@@ -11,16 +11,25 @@
 #include <pybind11/stl.h>
 #include <yaml-cpp/yaml.h>
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <exception>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "app/command_line.h"
@@ -455,65 +464,195 @@ py::dict PySummaryDict(const SuiteRunSummary& s) {
   return d;
 }
 
-// Runs f (the GIL released) so that Ctrl-C stops it between control steps: SIGINT requests a
-// stop for the duration (experiments/cancellation.h), and a stopped run or suite raises
-// KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+// --- progress of runs and suites ----------------------------------------------------------
+
+// Control steps done and to do, in memory shared with the suite's forked workers (mapped before
+// they fork): each worker's controller counts its steps, the calling process reads them.
+struct StepCounters {
+  std::atomic<std::int64_t> done{0};
+  std::atomic<std::int64_t> total{0};
+};
+static_assert(std::atomic<std::int64_t>::is_always_lock_free, "counted across processes");
+
+class SharedStepCounters {
+ public:
+  SharedStepCounters() {
+    void* p = ::mmap(nullptr, sizeof(StepCounters), PROT_READ | PROT_WRITE,
+                     MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::runtime_error("progress: cannot map shared memory");
+    counters_ = new (p) StepCounters();
+  }
+  ~SharedStepCounters() {
+    counters_->~StepCounters();
+    ::munmap(counters_, sizeof(StepCounters));
+  }
+  SharedStepCounters(const SharedStepCounters&) = delete;
+  SharedStepCounters& operator=(const SharedStepCounters&) = delete;
+  StepCounters* get() const { return counters_; }
+
+ private:
+  StepCounters* counters_ = nullptr;
+};
+
+// A controller that counts its control steps (Compute calls) and otherwise is the one it wraps.
+class CountingController final : public Controller {
+ public:
+  CountingController(std::unique_ptr<Controller> inner, std::atomic<std::int64_t>* done)
+      : inner_(std::move(inner)), done_(done) {}
+  void Reset(const Observation& first) override { inner_->Reset(first); }
+  const Command& Compute(const Observation& now, const ReferencePreview& ref) override {
+    const Command& c = inner_->Compute(now, ref);
+    done_->fetch_add(1, std::memory_order_relaxed);
+    return c;
+  }
+  void Prepare(const ReferencePreview& next) override { inner_->Prepare(next); }
+  const ControllerStats& stats() const override { return inner_->stats(); }
+  double period() const override { return inner_->period(); }
+  int horizon() const override { return inner_->horizon(); }
+  int preview_steps() const override { return inner_->preview_steps(); }
+  std::string name() const override { return inner_->name(); }
+  std::string solver() const override { return inner_->solver(); }
+
+ private:
+  std::unique_ptr<Controller> inner_;
+  std::atomic<std::int64_t>* done_;
+};
+
+// The runs' component factory, counting: the suite builds every run's components in this
+// process before any run starts (validation), which gives the total; the runs themselves (in
+// forked workers) count their steps.
+ComponentFactory CountingFactory(StepCounters* counters) {
+  const ComponentFactory base = DefaultComponentFactory();
+  const pid_t caller = ::getpid();
+  return [base, counters, caller](const Scenario& s) {
+    RunComponents c = base(s);
+    if (::getpid() == caller) counters->total.fetch_add(s.control_steps());
+    c.controller = std::make_unique<CountingController>(std::move(c.controller), &counters->done);
+    return c;
+  };
+}
+
+// Runs f(factory) (the GIL released) so that Ctrl-C stops it between control steps: SIGINT
+// requests a stop for the duration (experiments/cancellation.h), and a stopped run or suite
+// raises KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+// With a progress callback, f runs on a thread of its own while this one calls
+// progress(done, total) (control steps; the GIL held) whenever the count moved, at most 10 times
+// a second, and once more with (total, total) when f has finished. An exception the callback
+// raises stops f as Ctrl-C does and is raised here.
 template <typename F>
-WorkflowResult Interruptible(F&& f) {
+WorkflowResult Interruptible(F&& f, const py::object& progress) {
   WorkflowResult r;
   bool stopped = false;
+  std::exception_ptr error;           // f's
+  std::exception_ptr callback_error;  // the progress callback's
+  std::optional<SharedStepCounters> shared;
+  if (!progress.is_none()) shared.emplace();
+  StepCounters* counters = shared ? shared->get() : nullptr;
+  std::int64_t shown = 0;  // the steps done the callback was last called with
+  bool called = false;
   {
     py::gil_scoped_release release;
     ScopedSigintStop stop;
-    try {
-      r = f();
-    } catch (const Cancelled&) {
-      stopped = true;
+    if (!counters) {
+      try {
+        r = f(DefaultComponentFactory());
+      } catch (const Cancelled&) {
+        stopped = true;
+      }
+    } else {
+      std::mutex mutex;
+      std::condition_variable finished_cv;
+      bool finished = false;
+      std::thread worker([&] {
+        try {
+          r = f(CountingFactory(counters));
+        } catch (const Cancelled&) {
+          stopped = true;
+        } catch (...) {
+          error = std::current_exception();
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        finished = true;
+        finished_cv.notify_all();
+      });
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(mutex);
+          if (finished_cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return finished; }))
+            break;
+        }
+        if (callback_error) continue;
+        // Steps are counted once every run is built (the total is then complete).
+        const std::int64_t total = counters->total.load();
+        const std::int64_t done =
+            std::min(counters->done.load(std::memory_order_relaxed), total);
+        if (done <= shown) continue;
+        shown = done;
+        called = true;
+        py::gil_scoped_acquire acquire;
+        try {
+          progress(shown, total);
+        } catch (...) {
+          callback_error = std::current_exception();
+          RequestStop();
+        }
+      }
+      worker.join();
     }
     stopped = stopped || StopRequested();
     ClearStop();
   }
+  if (callback_error) std::rethrow_exception(callback_error);
+  if (error) std::rethrow_exception(error);
   if (stopped) {
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
+  }
+  if (counters) {
+    // Done: runs skipped on resume and runs that ended early count as done.
+    const std::int64_t total = counters->total.load();
+    if (!called || shown < total) progress(total, total);
   }
   return r;
 }
 
 py::dict PyRunScenario(const std::string& scenario, const std::string& out,
                      std::optional<std::uint64_t> seed, bool force, bool quiet, bool plots,
-                     bool allow_large) {
-  const WorkflowResult r = Interruptible([&] {
-    WorkflowOptions o;
-    o.suite.quiet = quiet;
-    o.suite.limits = app::LoadAppWorkLimits(allow_large);
-    o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
-    o.report_options.plots = plots;
-    return RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
-                           DefaultComponentFactory(), seed ? &*seed : nullptr);
-  });
+                     bool allow_large, const py::object& progress) {
+  const WorkflowResult r = Interruptible(
+      [&](const ComponentFactory& factory) {
+        WorkflowOptions o;
+        o.suite.quiet = quiet;
+        o.suite.limits = app::LoadAppWorkLimits(allow_large);
+        o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
+        o.report_options.plots = plots;
+        return RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
+                               factory, seed ? &*seed : nullptr);
+      },
+      progress);
   return PySummaryDict(r.summary);
 }
 
 py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs,
                     const std::string& shard, bool force, bool resume, bool quiet, bool report,
-                    bool plots, bool allow_large) {
+                    bool plots, bool allow_large, const py::object& progress) {
   if (force && resume) throw std::invalid_argument("--force excludes --resume");
   if (jobs < 1) throw std::invalid_argument("--jobs: must be ≥ 1");
-  const WorkflowResult r = Interruptible([&] {
-    WorkflowOptions o;
-    o.suite.jobs = jobs;
-    ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
-    o.suite.quiet = quiet;
-    o.suite.limits = app::LoadAppWorkLimits(allow_large);
-    o.suite.existing = force    ? ExistingOutput::kOverwrite
-                       : resume ? ExistingOutput::kResume
-                                : ExistingOutput::kRefuse;
-    o.report = report;
-    o.report_options.plots = plots;
-    return RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource,
-                        DefaultComponentFactory());
-  });
+  const WorkflowResult r = Interruptible(
+      [&](const ComponentFactory& factory) {
+        WorkflowOptions o;
+        o.suite.jobs = jobs;
+        ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
+        o.suite.quiet = quiet;
+        o.suite.limits = app::LoadAppWorkLimits(allow_large);
+        o.suite.existing = force    ? ExistingOutput::kOverwrite
+                           : resume ? ExistingOutput::kResume
+                                    : ExistingOutput::kRefuse;
+        o.report = report;
+        o.report_options.plots = plots;
+        return RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource, factory);
+      },
+      progress);
   py::dict d = PySummaryDict(r.summary);
   d["reported"] = r.reported;
   return d;
@@ -784,10 +923,11 @@ PYBIND11_MODULE(_softmpc, m) {
       py::arg("scenario"));
 
   m.def("_run", &PyRunScenario, py::arg("scenario"), py::arg("out"), py::arg("seed"),
-        py::arg("force"), py::arg("quiet"), py::arg("plots"), py::arg("allow_large"));
+        py::arg("force"), py::arg("quiet"), py::arg("plots"), py::arg("allow_large"),
+        py::arg("progress"));
   m.def("_suite", &PyRunSuiteOf, py::arg("suite"), py::arg("out"), py::arg("jobs"),
         py::arg("shard"), py::arg("force"), py::arg("resume"), py::arg("quiet"),
-        py::arg("report"), py::arg("plots"), py::arg("allow_large"));
+        py::arg("report"), py::arg("plots"), py::arg("allow_large"), py::arg("progress"));
   m.def("_read_log", &PyReadLog, py::arg("file"));
   m.def("_identify", &PyIdentify, py::arg("args"));
 }

@@ -11,7 +11,9 @@ then under $SOFTMPC_DATA_DIR, then the resources this package was built or insta
 """
 import json
 import os
+import sys as _sys
 import tempfile
+import time as _time
 import types
 
 from ._paths import DATA_DIR
@@ -177,14 +179,85 @@ def _raise_failed(out, summary):
     raise RuntimeError("; ".join(reasons) or f"{summary['failed']} run(s) failed")
 
 
-def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, allow_large=False):
+class _ProgressLine:
+    """The default progress of run() and suite() on a terminal: one line on stderr, rewritten
+    in place (at most 10 times a second), ended when the steps are done or the call ends."""
+
+    def __init__(self, what, stream):
+        self._what, self._stream = what, stream
+        self._start = _time.monotonic()
+        self._open = False
+
+    @staticmethod
+    def _clock(seconds):
+        m, s = divmod(int(round(seconds)), 60)
+        return f"{m // 60}:{m % 60:02d}:{s:02d}" if m >= 60 else f"{m}:{s:02d}"
+
+    def __call__(self, done, total):
+        frac = done / total if total > 0 else 1.0
+        width = 24
+        filled = int(frac * width)
+        elapsed = _time.monotonic() - self._start
+        eta = self._clock(elapsed * (total - done) / done) if 0 < done < total else "0:00"
+        line = (f"\rsoftmpc {self._what} [{'#' * filled}{'.' * (width - filled)}] "
+                f"{100 * frac:3.0f}% {done}/{total} steps, {self._clock(elapsed)} elapsed, "
+                f"ETA {eta} ")
+        self._stream.write(line)
+        self._open = done < total
+        if not self._open:
+            self._stream.write("\n")
+        self._stream.flush()
+
+    def close(self):
+        if self._open:
+            self._stream.write("\n")
+            self._stream.flush()
+            self._open = False
+
+
+def _progress(progress, what):
+    """progress= of run() and suite() as (callback or None, the line to close or None)."""
+    if progress is None:
+        stream = _sys.stderr
+        try:
+            tty = stream is not None and stream.isatty()
+        except (AttributeError, ValueError):  # no isatty, or a closed stream
+            tty = False
+        progress = tty
+    if progress is True:
+        line = _ProgressLine(what, _sys.stderr)
+        return line, line
+    if progress is False:
+        return None, None
+    if callable(progress):
+        return progress, None
+    raise TypeError("progress: expected None (a progress line on a terminal), True, False or a "
+                    f"callable progress(done, total), got {type(progress).__name__}")
+
+
+def _with_progress(progress, what, call):
+    callback, line = _progress(progress, what)
+    try:
+        return call(callback)
+    finally:
+        if line is not None:
+            line.close()
+
+
+def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, allow_large=False,
+        progress=None):
     """`softmpc run SCENARIO --out OUT`: one closed-loop run written to OUT (a temporary
     directory if None, removed after reading), returned as read_run() of it. The summary of the
-    suite is under "summary". A run that fails raises RuntimeError with the runner's message."""
+    suite is under "summary". A run that fails raises RuntimeError with the runner's message.
+    progress: None prints one progress line on stderr when it is a terminal, True always, False
+    never, or a callable progress(done, total) called with the control steps done and to do
+    (increasing, at most 10 times a second, last with (total, total)); an exception it raises
+    stops the run as Ctrl-C does and is raised."""
     with tempfile.TemporaryDirectory() as tmp:
         target = os.fspath(out) if out is not None else os.path.join(tmp, "out")
-        summary = _softmpc._run(_scenario_file(scenario, tmp), target, seed, force, quiet, plots,
-                                allow_large)
+        summary = _with_progress(progress, "run", lambda callback: _softmpc._run(
+            _scenario_file(scenario, tmp), target, seed, force, quiet, plots, allow_large,
+            callback))
         if summary["failed"] > 0:
             _raise_failed(target, summary)
         result = read_run(_single_run_dir(target))
@@ -193,12 +266,14 @@ def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, all
 
 
 def suite(suite, out, jobs=1, shard="1/1", force=False, resume=False, report=True, plots=False,
-          quiet=True, allow_large=False):
+          quiet=True, allow_large=False, progress=None):
     """`softmpc suite SUITE --out OUT --jobs JOBS …`: returns the summary (total, completed,
     skipped, failed, plant_failures, plant_failure_runs, reported) and "runs", the run
-    directories under OUT/runs."""
-    summary = _softmpc._suite(os.fspath(suite), os.fspath(out), jobs, shard, force, resume, quiet,
-                              report, plots, allow_large)
+    directories under OUT/runs. progress: as for run(), counting the control steps of all runs
+    of the shard."""
+    summary = _with_progress(progress, "suite", lambda callback: _softmpc._suite(
+        os.fspath(suite), os.fspath(out), jobs, shard, force, resume, quiet, report, plots,
+        allow_large, callback))
     runs = os.path.join(os.fspath(out), "runs")
     summary["runs"] = sorted(os.path.join(runs, d) for d in os.listdir(runs)) \
         if os.path.isdir(runs) else []
