@@ -708,6 +708,7 @@ PYBIND11_MODULE(_softmpc, m) {
   using namespace softmpc;          // NOLINT: the module's one translation unit
   using namespace softmpc::python;  // NOLINT
   m.doc() = "softmpc: model predictive control of soft pneumatic continuum arms (C++ core)";
+  m.attr("__version__") = SOFTMPC_VERSION;
 
   py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
   g_clamp_warning = PyErr_NewExceptionWithDoc(

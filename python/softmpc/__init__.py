@@ -9,23 +9,47 @@ failures RuntimeError.
 Resources named as "config/..." are found as the command line finds them: the path itself,
 then under $SOFTMPC_DATA_DIR, then the resources this package was built or installed with.
 """
-import json
-import os
+import os as _os
 import sys as _sys
-import tempfile
+import tempfile as _tempfile
 import time as _time
-import types
+import types as _types
+import json as _jsonlib
 
+from . import _paths
 from ._paths import DATA_DIR
 
-os.environ.setdefault("SOFTMPC_DATA_DIR", DATA_DIR)
+_os.environ.setdefault("SOFTMPC_DATA_DIR", DATA_DIR)
 
-import numpy as np  # noqa: E402
 
-from ._softmpc import (  # noqa: E402,F401
+def _numpy_missing(error):
+    """The ImportError to raise when numpy cannot be imported: which interpreter this is, the
+    one softmpc was built for, and the package that provides numpy there."""
+    here = _sys.executable or "this interpreter"
+    built_for = getattr(_paths, "PYTHON", "/usr/bin/python3")
+    same = bool(_sys.executable) and _os.path.realpath(_sys.executable) == \
+        _os.path.realpath(built_for)
+    message = f"softmpc needs numpy, which {here} cannot import ({error}). "
+    if same:
+        message += ("Install Debian's python3-numpy (sudo apt-get install python3-numpy), "
+                    "the numpy softmpc was built against.")
+    else:
+        message += (f"softmpc was built for {built_for}: run it with {built_for}, which has "
+                    "numpy once Debian's python3-numpy is installed (sudo apt-get install "
+                    "python3-numpy). A python3 on PATH (pyenv, a venv) may not see Debian's "
+                    "packages.")
+    cls = ModuleNotFoundError if isinstance(error, ModuleNotFoundError) else ImportError
+    return cls(message, name="numpy")
+
+
+try:
+    import numpy as _np
+except ImportError as _error:
+    raise _numpy_missing(_error) from _error
+
+from ._softmpc import (  # noqa: E402
     ArmModel,
     ClampWarning,
-    Components,
     ConfigError,
     Controller,
     Estimator,
@@ -34,25 +58,28 @@ from ._softmpc import (  # noqa: E402,F401
     Plant,
     PlantState,
     Scenario,
+    __version__,
     controller_types,
 )
 from . import _softmpc  # noqa: E402
 
-for _cls in (ArmModel, ClampWarning, Components, ConfigError, Controller, Estimator, Measurement,
+for _cls in (ArmModel, ClampWarning, ConfigError, Controller, Estimator, Measurement,
              Observation, Plant, PlantState, Scenario):
     _cls.__module__ = "softmpc"  # where users import them from
+del _cls
 
 __all__ = [
-    "ArmModel", "ClampWarning", "ConfigError", "Controller", "Estimator", "Measurement", "Observation", "Plant",
-    "PlantState", "Scenario", "components", "controller_types", "identify", "load_scenario",
-    "make_controller", "make_estimator", "make_plant", "preview", "read_run", "run", "suite", "DATA_DIR",
+    "ArmModel", "ClampWarning", "ConfigError", "Controller", "DATA_DIR", "Estimator",
+    "Measurement", "Observation", "Plant", "PlantState", "Scenario",
+    "components", "controller_types", "identify", "load_scenario", "make_controller",
+    "make_estimator", "make_plant", "preview", "read_run", "run", "suite",
 ]
 
 _DEFAULT_ARM = "config/arms/sopra.yaml"
 
 
 def _is_path(x):
-    return isinstance(x, (str, os.PathLike))
+    return isinstance(x, (str, _os.PathLike))
 
 
 def _mapping(x, what):
@@ -71,20 +98,20 @@ def _json(doc, what="options"):
         if isinstance(o, dict):
             for k, v in o.items():
                 check(v, f"{path}.{k}" if path else str(k))
-        elif isinstance(o, (list, tuple, np.ndarray)):
+        elif isinstance(o, (list, tuple, _np.ndarray)):
             for i, v in enumerate(o):
                 check(v, f"{path}[{i}]")
-        elif isinstance(o, (float, np.floating)) and not np.isfinite(o):
+        elif isinstance(o, (float, _np.floating)) and not _np.isfinite(o):
             raise ConfigError(f"{what}: '{path}': {o} is not a finite number")
 
     def default(o):
-        if isinstance(o, np.ndarray):
+        if isinstance(o, _np.ndarray):
             return o.tolist()
-        if isinstance(o, np.generic):
+        if isinstance(o, _np.generic):
             return o.item()
         raise TypeError(f"cannot pass {type(o).__name__} to softmpc")
     check(doc, "")
-    return json.dumps(doc, default=default, allow_nan=False)
+    return _jsonlib.dumps(doc, default=default, allow_nan=False)
 
 
 def make_plant(spec):
@@ -93,7 +120,7 @@ def make_plant(spec):
     plant.options: mismatch, sensor, valves, …), obstacles ([{centre_m, radius_m}], bullet) and
     seed (the sensor noise). The plant starts at rest at q = 0 with zero pressures."""
     if _is_path(spec):
-        return _softmpc._make_plant(os.fspath(spec), True)
+        return _softmpc._make_plant(_os.fspath(spec), True)
     return _softmpc._make_plant(_json(_mapping(spec, "make_plant"), "plant"), False)
 
 
@@ -101,11 +128,11 @@ def make_controller(type, options=None, arm=_DEFAULT_ARM):
     """A controller by type (controller_types()), with options from a dict, a YAML file, or
     None for the defaults of config/controllers/<type>.yaml's in-class mirror; `arm` is the
     controller's model (an ArmModel or a file). Unknown keys and bad values raise ConfigError."""
-    model = arm if isinstance(arm, ArmModel) else ArmModel.load(os.fspath(arm))
+    model = arm if isinstance(arm, ArmModel) else ArmModel.load(_os.fspath(arm))
     if options is None:
         return _softmpc._make_controller(type, "", False, model)
     if _is_path(options):
-        return _softmpc._make_controller(type, os.fspath(options), True, model)
+        return _softmpc._make_controller(type, _os.fspath(options), True, model)
     return _softmpc._make_controller(
         type, _json(_mapping(options, "make_controller"), "controller options"), False, model)
 
@@ -115,7 +142,7 @@ def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
     StateEstimator on the measured frames; options as config/plants/estimator.yaml) or "truth"
     (the measurement's q_true). estimator.reset(m) then estimator.update(m) → Observation, for
     Measurement(frames, chamber_pressures, time_s) built from your motion capture."""
-    model = arm if isinstance(arm, ArmModel) else ArmModel.load(os.fspath(arm))
+    model = arm if isinstance(arm, ArmModel) else ArmModel.load(_os.fspath(arm))
     return _softmpc._make_estimator(
         type, "" if options is None else _json(_mapping(options, "make_estimator"), "estimator options"),
         model)
@@ -124,10 +151,10 @@ def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
 def _scenario_file(scenario, directory):
     """A scenario given as a file or a dict, as a file (a dict is written to `directory`)."""
     if _is_path(scenario):
-        return os.fspath(scenario)
+        return _os.fspath(scenario)
     doc = _mapping(scenario, "scenario")
     name = doc.get("name", "scenario")
-    path = os.path.join(directory, f"{name}.yaml")
+    path = _os.path.join(directory, f"{name}.yaml")
     with open(path, "w") as f:  # JSON is YAML
         f.write(_json(doc, "scenario"))
     return path
@@ -136,7 +163,7 @@ def _scenario_file(scenario, directory):
 def load_scenario(scenario, seed=None):
     """The validated scenario (a file or a dict of the scenario schema, experiments/scenario.h),
     optionally with another seed."""
-    with tempfile.TemporaryDirectory() as tmp:
+    with _tempfile.TemporaryDirectory() as tmp:
         return Scenario.load(_scenario_file(scenario, tmp), seed)
 
 
@@ -145,7 +172,7 @@ def preview(scenario, t, horizon):
     controller reads controller.preview_steps of them (an MPC's horizon; 2 for osc and
     inverse_dynamics, for the reference's velocity and acceleration)."""
     T = scenario.control_period_s
-    return np.array([scenario.reference(t + j * T) for j in range(horizon + 1)])
+    return _np.array([scenario.reference(t + j * T) for j in range(horizon + 1)])
 
 
 def components(scenario, seed=None):
@@ -153,28 +180,28 @@ def components(scenario, seed=None):
     state), controller, estimator, initial_state, initial_command (Pa), p_max_pa, scenario."""
     s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, seed)
     c = _softmpc._components(s)
-    out = types.SimpleNamespace(
+    out = _types.SimpleNamespace(
         plant=c.take_plant(), controller=c.take_controller(), estimator=c.take_estimator(),
-        initial_state=c.initial_state, initial_command=np.array(c.initial_command),
+        initial_state=c.initial_state, initial_command=_np.array(c.initial_command),
         p_max_pa=c.p_max_pa, scenario=s)
     out.plant.reset(out.initial_state)
     return out
 
 
 def _single_run_dir(out):
-    runs = os.path.join(out, "runs")
-    dirs = sorted(os.listdir(runs)) if os.path.isdir(runs) else []
+    runs = _os.path.join(out, "runs")
+    dirs = sorted(_os.listdir(runs)) if _os.path.isdir(runs) else []
     if len(dirs) != 1:
         raise RuntimeError(f"{out}: expected one run in runs/, found {len(dirs)}")
-    return os.path.join(runs, dirs[0])
+    return _os.path.join(runs, dirs[0])
 
 
 def _raise_failed(out, summary):
-    failed = os.path.join(out, "failed")
+    failed = _os.path.join(out, "failed")
     reasons = []
-    if os.path.isdir(failed):
-        for name in sorted(os.listdir(failed)):
-            with open(os.path.join(failed, name)) as f:
+    if _os.path.isdir(failed):
+        for name in sorted(_os.listdir(failed)):
+            with open(_os.path.join(failed, name)) as f:
                 reasons.append(f"run {name[:-4]} failed: {f.read().strip()}")
     raise RuntimeError("; ".join(reasons) or f"{summary['failed']} run(s) failed")
 
@@ -253,8 +280,8 @@ def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, all
     never, or a callable progress(done, total) called with the control steps done and to do
     (increasing, at most 10 times a second, last with (total, total)); an exception it raises
     stops the run as Ctrl-C does and is raised."""
-    with tempfile.TemporaryDirectory() as tmp:
-        target = os.fspath(out) if out is not None else os.path.join(tmp, "out")
+    with _tempfile.TemporaryDirectory() as tmp:
+        target = _os.fspath(out) if out is not None else _os.path.join(tmp, "out")
         summary = _with_progress(progress, "run", lambda callback: _softmpc._run(
             _scenario_file(scenario, tmp), target, seed, force, quiet, plots, allow_large,
             callback))
@@ -272,11 +299,11 @@ def suite(suite, out, jobs=1, shard="1/1", force=False, resume=False, report=Tru
     directories under OUT/runs. progress: as for run(), counting the control steps of all runs
     of the shard."""
     summary = _with_progress(progress, "suite", lambda callback: _softmpc._suite(
-        os.fspath(suite), os.fspath(out), jobs, shard, force, resume, quiet, report, plots,
+        _os.fspath(suite), _os.fspath(out), jobs, shard, force, resume, quiet, report, plots,
         allow_large, callback))
-    runs = os.path.join(os.fspath(out), "runs")
-    summary["runs"] = sorted(os.path.join(runs, d) for d in os.listdir(runs)) \
-        if os.path.isdir(runs) else []
+    runs = _os.path.join(_os.fspath(out), "runs")
+    summary["runs"] = sorted(_os.path.join(runs, d) for d in _os.listdir(runs)) \
+        if _os.path.isdir(runs) else []
     return summary
 
 
@@ -284,14 +311,14 @@ def read_run(run_dir):
     """A run directory as {"log": {column: array}, "meta": meta.json, "metrics": metrics.json,
     "dir": run_dir}. The columns are log.csv's (run_log.h), read by the harness's own parser;
     "status" is a list of strings, every other column a float array."""
-    run_dir = os.fspath(run_dir)
-    log = _softmpc._read_log(os.path.join(run_dir, "log.csv"))
-    log = {k: (v if k == "status" else np.asarray(v)) for k, v in log.items()}
+    run_dir = _os.fspath(run_dir)
+    log = _softmpc._read_log(_os.path.join(run_dir, "log.csv"))
+    log = {k: (v if k == "status" else _np.asarray(v)) for k, v in log.items()}
     out = {"log": log, "dir": run_dir}
     for name in ("meta", "metrics"):
-        path = os.path.join(run_dir, f"{name}.json")
+        path = _os.path.join(run_dir, f"{name}.json")
         with open(path) as f:
-            out[name] = json.load(f)
+            out[name] = _jsonlib.load(f)
     return out
 
 
@@ -302,8 +329,8 @@ def identify(log, fit, out, **options):
     prints on standard output as the command's does. Returns {"arm": OUT, "model": ArmModel}."""
     args = []
     for f in ([log] if _is_path(log) else list(log)):
-        args += ["--log", os.fspath(f)]
-    args += ["--fit", fit, "--out", os.fspath(out)]
+        args += ["--log", _os.fspath(f)]
+    args += ["--fit", fit, "--out", _os.fspath(out)]
     for key, value in options.items():
         flag = "--" + key.replace("_", "-")
         if value is True:
@@ -312,10 +339,10 @@ def identify(log, fit, out, **options):
             continue
         elif isinstance(value, (list, tuple)):
             for v in value:
-                args += [flag, os.fspath(v) if _is_path(v) else str(v)]
+                args += [flag, _os.fspath(v) if _is_path(v) else str(v)]
         else:
-            args += [flag, os.fspath(value) if _is_path(value) else str(value)]
+            args += [flag, _os.fspath(value) if _is_path(value) else str(value)]
     code = _softmpc._identify(args)
     if code != 0:
         raise RuntimeError(f"identify: exit status {code}")
-    return {"arm": os.fspath(out), "model": ArmModel.load(os.fspath(out))}
+    return {"arm": _os.fspath(out), "model": ArmModel.load(_os.fspath(out))}
