@@ -66,7 +66,7 @@ std::mutex& PyIpoptLock() {
 // interpreter).
 PyObject* g_clamp_warning = nullptr;
 
-// --- text for messages ---------------------------------------------------------------
+// --- text for reprs and messages ---------------------------------------------------------
 
 std::string Num(double v, int digits = 6) {
   char text[40];
@@ -82,6 +82,8 @@ std::string Vec(const Eigen::VectorXd& v) {
   if (shown < n) s += ", ... (" + std::to_string(n) + " values)";
   return s + "]";
 }
+
+std::string Quoted(const std::string& s) { return py::repr(py::str(s)).cast<std::string>(); }
 
 // Python dicts cross as JSON text (json.dumps on the Python side): one conversion, exact for
 // numbers (shortest round-trip repr).
@@ -710,7 +712,9 @@ PYBIND11_MODULE(_softmpc, m) {
   m.doc() = "softmpc: model predictive control of soft pneumatic continuum arms (C++ core)";
   m.attr("__version__") = SOFTMPC_VERSION;
 
-  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError).doc() =
+      "Bad configuration (a file, a key, a value): the message the command line prints after "
+      "'softmpc: ', naming the file and key. A ValueError.";
   g_clamp_warning = PyErr_NewExceptionWithDoc(
       "softmpc.ClampWarning",
       "plant.step() clamped a command into [0, p_max]: the message names each chamber, the "
@@ -730,22 +734,39 @@ PYBIND11_MODULE(_softmpc, m) {
     }
   });
 
-  py::class_<PyArm>(m, "ArmModel")
+  py::class_<PyArm>(m, "ArmModel",
+                    "An arm model (config/arms/*.yaml): the piecewise-constant-curvature "
+                    "kinematics and dynamics the controllers and plants use. Build one with "
+                    "ArmModel.load(path).")
       .def_static(
           "load",
           [](const std::string& path) {
             const std::string file = app::ResolveResource(path);
             return PyArm{ArmModel::FromYaml(file), file};
           },
-          py::arg("path"))
-      .def_property_readonly("path", [](const PyArm& a) { return a.path; })
-      .def_property_readonly("name", [](const PyArm& a) { return a.model.params().name; })
-      .def_property_readonly("nq", [](const PyArm& a) { return a.model.nq(); })
-      .def_property_readonly("nu", [](const PyArm& a) { return a.model.nu(); })
-      .def_property_readonly("num_segments", [](const PyArm& a) { return a.model.num_segments(); })
-      .def_property_readonly("num_sections", [](const PyArm& a) { return a.model.num_sections(); })
-      .def_property_readonly("num_chambers", [](const PyArm& a) { return a.model.num_chambers(); })
-      .def_property_readonly("p_max", [](const PyArm& a) { return a.model.p_max(); })
+          py::arg("path"),
+          R"(The arm of a YAML file.
+
+path: the file, or config/... found as the command line finds it (the path, then under
+$SOFTMPC_DATA_DIR, then softmpc.DATA_DIR). Returns an ArmModel. Raises ConfigError on a
+missing file or a bad key or value.)")
+      .def_property_readonly("path", [](const PyArm& a) { return a.path; },
+                             "The file it was loaded from (resolved).")
+      .def_property_readonly("name", [](const PyArm& a) { return a.model.params().name; },
+                             "The arm's name (its file's `name`).")
+      .def_property_readonly("nq", [](const PyArm& a) { return a.model.nq(); },
+                             "Generalised coordinates: the curvature (θx, θy) of each PCC "
+                             "section, base to tip (rad).")
+      .def_property_readonly("nu", [](const PyArm& a) { return a.model.nu(); },
+                             "Pseudo-pressure inputs: 2 per segment (Pa).")
+      .def_property_readonly("num_segments", [](const PyArm& a) { return a.model.num_segments(); },
+                             "Actuated segments (3 chambers each).")
+      .def_property_readonly("num_sections", [](const PyArm& a) { return a.model.num_sections(); },
+                             "PCC sections of the model (nq / 2).")
+      .def_property_readonly("num_chambers", [](const PyArm& a) { return a.model.num_chambers(); },
+                             "Pressure chambers: 3 per segment.")
+      .def_property_readonly("p_max", [](const PyArm& a) { return a.model.p_max(); },
+                             "The chamber pressure limit (Pa): chambers work in [0, p_max].")
       .def(
           "at",
           [](const PyArm& a, const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
@@ -754,14 +775,38 @@ PYBIND11_MODULE(_softmpc, m) {
                              pressure_states);
           },
           py::arg("q"), py::arg("dq") = py::none(), py::arg("ts") = py::none(),
-          py::arg("pressure_states") = false);
+          py::arg("pressure_states") = false,
+          R"(The model at a state, as `softmpc model --json` prints it (identical numbers).
 
-  py::class_<PlantState>(m, "PlantState")
-      .def_readonly("plant", &PlantState::plant)
-      .def_readonly("time_s", &PlantState::time_s)
-      .def_readonly("values", &PlantState::values);
+q: curvatures (nq, rad); dq: their rates (nq, rad/s; None: zero); ts: the discretisation
+period (s; None: 1/15 s, the command's default); pressure_states: the linearisation with the
+chamber pressures in the state (pressure_mpc's). Returns a dict: arm, units, q, dq, ts, tip (m),
+frames (list of {position (m), rotation}), tip_jacobian, B, c, g, K, D, A, Ad, Bd, wd. Raises
+ValueError on a q or dq of the wrong size.)")
+      .def("__repr__", [](const PyArm& a) {
+        return "ArmModel(" + Quoted(a.model.params().name) + ", path=" + Quoted(a.path) +
+               ", num_segments=" + std::to_string(a.model.num_segments()) +
+               ", nq=" + std::to_string(a.model.nq()) +
+               ", num_chambers=" + std::to_string(a.model.num_chambers()) +
+               ", p_max=" + Num(a.model.p_max()) + " Pa)";
+      });
 
-  py::class_<Measurement>(m, "Measurement")
+  py::class_<PlantState>(m, "PlantState",
+                         "A plant's full state (plant.state()), opaque: plant.reset(state) "
+                         "restores it and the plant continues exactly as from there.")
+      .def_readonly("plant", &PlantState::plant, "The plant type that wrote it.")
+      .def_readonly("time_s", &PlantState::time_s, "The plant's time (s).")
+      .def_readonly("values", &PlantState::values,
+                    "The state vector, in the plant's own layout (plants/*.h).")
+      .def("__repr__", [](const PlantState& s) {
+        return "PlantState(plant=" + Quoted(s.plant) + ", time_s=" + Num(s.time_s) + ", " +
+               std::to_string(s.values.size()) + " values)";
+      });
+
+  py::class_<Measurement>(m, "Measurement",
+                          "What a plant's sensors give (plant.measure()), or a measurement of "
+                          "your own for an estimator: motion-capture frames and chamber "
+                          "pressures at a time.")
       .def(py::init([](const std::vector<RowMatrix>& frames, const Eigen::VectorXd& pressures,
                        double time_s, const std::optional<Eigen::VectorXd>& q_true,
                        const std::optional<Eigen::VectorXd>& dq_true) {
@@ -781,20 +826,46 @@ PYBIND11_MODULE(_softmpc, m) {
              return x;
            }),
            py::arg("frames"), py::arg("chamber_pressures"), py::arg("time_s") = 0.0,
-           py::arg("q_true") = py::none(), py::arg("dq_true") = py::none())
-      .def_readonly("time_s", &Measurement::time_s)
-      .def_property_readonly("tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); })
-      .def_readonly("chamber_pressures", &Measurement::chamber_pressures)
-      .def_readonly("q_true", &Measurement::q_true)
-      .def_readonly("dq_true", &Measurement::dq_true)
-      .def_property_readonly("frames", [](const Measurement& x) {
-        std::vector<RowMatrix> frames;
-        for (const auto& f : x.frames) frames.push_back(f.matrix());
-        return frames;
-      })
-      .def("to_dict", &PyMeasurementDict);
+           py::arg("q_true") = py::none(), py::arg("dq_true") = py::none(),
+           R"(A measurement of your own.
 
-  py::class_<Observation>(m, "Observation")
+frames: 4 x 4 world poses (m), base first, tip last (one per segment end, as plant.measure()
+gives them); chamber_pressures: measured, 3 per segment (Pa); time_s: when it was taken (s);
+q_true, dq_true: the true curvature state if you know it (rad, rad/s; for the truth estimator
+and logs). Raises ValueError on a frame that is not 4 x 4.)")
+      .def_readonly("time_s", &Measurement::time_s, "When it was taken (s).")
+      .def_property_readonly(
+          "tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); },
+          "The tip frame's position (world, m); NaN when there are no frames.")
+      .def_readonly("chamber_pressures", &Measurement::chamber_pressures,
+                    "Measured chamber pressures, 3 per segment (Pa).")
+      .def_readonly("q_true", &Measurement::q_true,
+                    "The true curvature q (rad) where the plant has it (cvode); empty on the "
+                    "Bullet plant and a motion capture's: estimate q with make_estimator().")
+      .def_readonly("dq_true", &Measurement::dq_true,
+                    "The true curvature rates (rad/s) where the plant has them (cvode); empty "
+                    "otherwise.")
+      .def_property_readonly(
+          "frames",
+          [](const Measurement& x) {
+            std::vector<RowMatrix> frames;
+            for (const auto& f : x.frames) frames.push_back(f.matrix());
+            return frames;
+          },
+          "The measured 4 x 4 world poses (m), base first, tip last.")
+      .def("to_dict", &PyMeasurementDict,
+           "The measurement as a dict: time_s, frames, chamber_pressures, q_true, dq_true, tip.")
+      .def("__repr__", [](const Measurement& x) {
+        return "Measurement(time_s=" + Num(x.time_s) + ", tip=" +
+               Vec(Eigen::VectorXd(MeasuredTip(x))) + " m, chamber_pressures=" +
+               Vec(x.chamber_pressures) + " Pa, " + std::to_string(x.frames.size()) +
+               " frames, q_true=" + (x.q_true.size() ? Vec(x.q_true) + " rad" : "none") + ")";
+      });
+
+  py::class_<Observation>(m, "Observation",
+                          "What a controller sees at a control step: the estimated curvature "
+                          "state, the measured chamber pressures and tip, and the time. An "
+                          "estimator's update() gives one; or build it yourself.")
       .def(py::init([](const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
                        const Eigen::VectorXd& chamber_pressures,
                        const std::optional<Eigen::VectorXd>& tip, double time_s) {
@@ -815,53 +886,131 @@ PYBIND11_MODULE(_softmpc, m) {
              return o;
            }),
            py::arg("q"), py::arg("dq") = py::none(), py::arg("chamber_pressures"),
-           py::arg("tip") = py::none(), py::arg("time_s") = 0.0)
-      .def_readwrite("time_s", &Observation::time_s)
-      .def_readwrite("q", &Observation::q)
-      .def_readwrite("dq", &Observation::dq)
-      .def_readwrite("chamber_pressures", &Observation::chamber_pressures)
+           py::arg("tip") = py::none(), py::arg("time_s") = 0.0,
+           R"(An observation of your own.
+
+q: curvatures (nq, rad; not empty); dq: their rates (rad/s; None: zero); chamber_pressures:
+measured, 3 per segment (Pa); tip: the measured tip position (world, m; None: NaN, not
+measured); time_s: its time (s), later at every compute(). Raises ValueError on an empty q or a
+dq of another size.)")
+      .def_readwrite("time_s", &Observation::time_s,
+                     "Its time (s); later at each compute() of an MPC.")
+      .def_readwrite("q", &Observation::q, "The estimated curvatures (rad).")
+      .def_readwrite("dq", &Observation::dq, "The estimated curvature rates (rad/s).")
+      .def_readwrite("chamber_pressures", &Observation::chamber_pressures,
+                     "Measured chamber pressures, 3 per segment (Pa).")
       .def_property(
           "tip", [](const Observation& o) { return Eigen::VectorXd(o.tip); },
-          [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); });
+          [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); },
+          "The measured tip position (world, m); NaN when none is measured.")
+      .def("__repr__", [](const Observation& o) {
+        return "Observation(time_s=" + Num(o.time_s) + ", q=" + Vec(o.q) + " rad, dq=" +
+               Vec(o.dq) + " rad/s, chamber_pressures=" + Vec(o.chamber_pressures) +
+               " Pa, tip=" + Vec(Eigen::VectorXd(o.tip)) + " m)";
+      });
 
-  py::class_<PyPlant>(m, "Plant")
+  py::class_<PyPlant>(m, "Plant",
+                      "A simulated arm (make_plant(), components()): hold chamber pressures "
+                      "for a time with step(), read its sensors with measure(); its state "
+                      "saves and restores exactly.")
       .def("rest_state",
            [](const PyPlant& p, const Eigen::VectorXd& q, const Eigen::VectorXd& pressures) {
              return p.plant->RestState(q, pressures);
            },
-           py::arg("q"), py::arg("chamber_pressures"))
+           py::arg("q"), py::arg("chamber_pressures"),
+           R"(The state at rest at curvature q (rad) with the chamber_pressures (Pa, 3 per
+segment) held, for reset(). Returns a PlantState; raises ValueError on wrong sizes or non-finite
+values.)")
       .def("reset", [](PyPlant& p, const PlantState& s) { p.plant->Reset(s); }, py::arg("state"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("state", [](const PyPlant& p) { return p.plant->state(); })
-      .def("step", &PyStep, py::arg("pressures"), py::arg("dt"))
-      .def("measure", [](PyPlant& p) { return p.plant->Measure(); })
+           py::call_guard<py::gil_scoped_release>(),
+           "Restores `state`, a PlantState from state() or rest_state(): the plant continues "
+           "exactly as from there. Raises ValueError on another plant type's state.")
+      .def("state", [](const PyPlant& p) { return p.plant->state(); },
+           "The plant's full state now, a PlantState for reset().")
+      .def("step", &PyStep, py::arg("pressures"), py::arg("dt"),
+           R"(Holds the chamber pressures for dt and integrates.
+
+pressures: the commanded chamber pressures, 3 per segment (Pa); dt: how long (s, > 0). A
+command outside [0, p_max] is clamped into it, with a softmpc.ClampWarning naming the chambers.
+Returns the status: "ok" or "integrator_failure". Raises ValueError on a wrong number of
+pressures, a non-finite one (the plant is not stepped) or dt <= 0.)")
+      .def("measure", [](PyPlant& p) { return p.plant->Measure(); },
+           "What the sensors give now, a Measurement (with sensor noise if configured).")
       .def("set_tip_force", [](PyPlant& p, const Eigen::Vector3d& f) { return p.plant->SetTipForce(f); },
-           py::arg("force"))
-      .def_property_readonly("time", [](const PyPlant& p) { return p.plant->time(); })
-      .def_property_readonly("num_segments", [](const PyPlant& p) { return p.plant->num_segments(); })
-      .def_property_readonly("p_max", [](const PyPlant& p) { return p.p_max_pa; })
+           py::arg("force"),
+           "An external force on the tip (world frame, N), held until changed. Returns False "
+           "(and does nothing) on a plant without this input.")
+      .def_property_readonly("time", [](const PyPlant& p) { return p.plant->time(); },
+                             "The plant's time (s).")
+      .def_property_readonly("num_segments", [](const PyPlant& p) { return p.plant->num_segments(); },
+                             "Actuated segments (3 chambers each).")
+      .def_property_readonly("p_max", [](const PyPlant& p) { return p.p_max_pa; },
+                             "The chamber pressure limit commands are clamped to (Pa).")
       .def_property_readonly("num_contacts",
-                             [](const PyPlant& p) { return p.plant->contacts().size(); })
-      .def_property_readonly("name", [](const PyPlant& p) { return p.plant->name(); });
+                             [](const PyPlant& p) { return p.plant->contacts().size(); },
+                             "Contacts of the last step (0 on plants without collision geometry).")
+      .def_property_readonly("name", [](const PyPlant& p) { return p.plant->name(); },
+                             "The plant type (cvode, bullet, ...).")
+      .def("__repr__", [](const PyPlant& p) {
+        return "Plant(" + Quoted(p.plant->name()) + ", time=" + Num(p.plant->time()) +
+               " s, num_segments=" + std::to_string(p.plant->num_segments()) +
+               ", p_max=" + Num(p.p_max_pa) + " Pa)";
+      });
 
-  py::class_<Estimator>(m, "Estimator")
-      .def("reset", &Estimator::Reset, py::arg("first"))
+  py::class_<Estimator>(m, "Estimator",
+                        "A state estimator (make_estimator(), components()): measurements in, "
+                        "observations out.")
+      .def("reset", &Estimator::Reset, py::arg("first"),
+           "Starts again at the Measurement `first`.")
       .def("update", [](Estimator& e, const Measurement& x) { return e.Update(x); },
-           py::arg("measurement"), py::call_guard<py::gil_scoped_release>())
-      .def_property_readonly("name", &Estimator::name);
+           py::arg("measurement"), py::call_guard<py::gil_scoped_release>(),
+           "The Observation of `measurement`, a Measurement (after reset() with the first).")
+      .def_property_readonly("name", &Estimator::name,
+                             "Its name (state_estimator for the default type, truth).")
+      .def("__repr__", [](const Estimator& e) { return "Estimator(" + Quoted(e.name()) + ")"; });
 
-  py::class_<PyController>(m, "Controller")
-      .def("reset", &PyReset, py::arg("first"))
+  py::class_<PyController>(m, "Controller",
+                           "A controller (make_controller(), components()): reset() with the "
+                           "first observation, then compute() once per control step.")
+      .def("reset", &PyReset, py::arg("first"),
+           "Starts again at the Observation `first` (holding its chamber pressures). Raises "
+           "ValueError on an observation of the wrong sizes.")
       .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"),
-           py::arg("allow_stale") = false)
-      .def("prepare", &PyPrepare, py::arg("next_reference_preview"))
-      .def("stats", [](const PyController& c) { return PyStatsDict(c.controller->stats()); })
-      .def_property_readonly("period", [](const PyController& c) { return c.controller->period(); })
-      .def_property_readonly("horizon", [](const PyController& c) { return c.controller->horizon(); })
-      .def_property_readonly("preview_steps",
-                             [](const PyController& c) { return c.controller->preview_steps(); })
-      .def_property_readonly("name", [](const PyController& c) { return c.controller->name(); })
-      .def_property_readonly("solver", [](const PyController& c) { return c.controller->solver(); });
+           py::arg("allow_stale") = false,
+           R"(One control step: the command for an observation.
+
+observation: an Observation; for an MPC at a later time_s than the previous compute's (after
+reset(), any); reference_preview: the tip reference r(t + jT), j = 0 ... preview_steps, as a
+(preview_steps + 1) x 3 array (m; softmpc.preview()); allow_stale: pass an observation that is
+not later on (a frozen estimate, as the runner does: an MPC holds its plan, status
+invalid_input). Returns (command, stats): command has chamber_pressures (3 per segment) and
+pseudo_pressures (2 per segment, Pa); stats has status, iterations, solve_time_s, fallback, ...
+Raises ValueError on a preview of another row count or not finite, an observation of the
+wrong sizes, not finite, or not later (naming which).)")
+      .def("prepare", &PyPrepare, py::arg("next_reference_preview"),
+           R"(Between steps (after the command is sent, before the next measurement): the work
+of the next compute() that needs no measurement (rti's preparation phase). Optional.
+next_reference_preview: the next step's preview, as for compute() (m).)")
+      .def("stats", [](const PyController& c) { return PyStatsDict(c.controller->stats()); },
+           "The last compute()'s statistics (a dict, as compute() returns).")
+      .def_property_readonly("period", [](const PyController& c) { return c.controller->period(); },
+                             "Its control period T (s).")
+      .def_property_readonly("horizon", [](const PyController& c) { return c.controller->horizon(); },
+                             "Its prediction horizon N in steps (0 without one).")
+      .def_property_readonly(
+          "preview_steps", [](const PyController& c) { return c.controller->preview_steps(); },
+          "The reference preview it reads: preview_steps + 1 tip points (an MPC's horizon; 2 "
+          "for osc and inverse_dynamics; 0 for quasi_static and curvature_pid).")
+      .def_property_readonly("name", [](const PyController& c) { return c.controller->name(); },
+                             "Its type (robust_mpc, osc, ...).")
+      .def_property_readonly("solver", [](const PyController& c) { return c.controller->solver(); },
+                             "Its optimisation back-end (ipopt, rti, sqp) or none.")
+      .def("__repr__", [](const PyController& c) {
+        const Controller& k = *c.controller;
+        return "Controller(" + Quoted(k.name()) + ", solver=" + Quoted(k.solver()) +
+               ", period=" + Num(k.period()) + " s, horizon=" + std::to_string(k.horizon()) +
+               ", preview_steps=" + std::to_string(k.preview_steps()) + ")";
+      });
 
   m.def(
       "_make_estimator",
@@ -874,26 +1023,45 @@ PYBIND11_MODULE(_softmpc, m) {
   m.def("_make_plant", &PyMakePlantFrom, py::arg("spec"), py::arg("is_path"));
   m.def("_make_controller", &PyMakeControllerFrom, py::arg("type"), py::arg("options"),
         py::arg("options_is_path"), py::arg("arm"));
-  m.def("controller_types", &ControllerTypes);
+  m.def("controller_types", &ControllerTypes,
+        "The controller types make_controller() and scenarios know (a list of str).");
 
-  py::class_<Scenario>(m, "Scenario")
-      .def_static("load", &PyLoadScenarioFile, py::arg("path"), py::arg("seed") = py::none())
-      .def_readonly("name", &Scenario::name)
-      .def_readonly("source", &Scenario::source)
-      .def_readonly("arm_file", &Scenario::arm_file)
-      .def_readonly("seed", &Scenario::seed)
-      .def_readonly("duration_s", &Scenario::duration_s)
-      .def_readonly("plant_step_s", &Scenario::plant_step_s)
-      .def_property_readonly("control_period_s", &Scenario::control_period_s)
-      .def_property_readonly("control_steps", &Scenario::control_steps)
+  py::class_<Scenario>(m, "Scenario",
+                       "A validated scenario (load_scenario()): the plant, controller, "
+                       "estimator, reference and timing of one run.")
+      .def_static("load", &PyLoadScenarioFile, py::arg("path"), py::arg("seed") = py::none(),
+                  "The scenario of the YAML file `path` (config/... found as the command line "
+                  "finds it), with `seed` (an int) instead of its own if given. Raises "
+                  "ConfigError naming the file, key and why.")
+      .def_readonly("name", &Scenario::name, "Its name (its runs' ids start with it).")
+      .def_readonly("source", &Scenario::source, "The file it came from.")
+      .def_readonly("arm_file", &Scenario::arm_file, "Its arm's file (resolved).")
+      .def_readonly("seed", &Scenario::seed, "The run's seed (sensor noise, faults).")
+      .def_readonly("duration_s", &Scenario::duration_s, "How long it runs (s).")
+      .def_readonly("plant_step_s", &Scenario::plant_step_s,
+                    "The longest plant integration step (s).")
+      .def_property_readonly("control_period_s", &Scenario::control_period_s,
+                             "The control period T (s).")
+      .def_property_readonly("control_steps", &Scenario::control_steps,
+                             "Control steps: round(duration_s / T), at least 1.")
       .def_property_readonly("delay_model",
-                             [](const Scenario& s) { return std::string(DelayModelName(s.delay.model)); })
-      .def_property_readonly("has_faults", [](const Scenario& s) { return !s.faults.empty(); })
+                             [](const Scenario& s) { return std::string(DelayModelName(s.delay.model)); },
+                             "How computation delay is modelled (none, fixed, measured).")
+      .def_property_readonly("has_faults", [](const Scenario& s) { return !s.faults.empty(); },
+                             "Whether it injects faults.")
       .def("reference", [](const Scenario& s, double t) { return Eigen::VectorXd(Reference(s.reference).At(t)); },
-           py::arg("t"))
-      .def("to_dict", [](const Scenario& s) { return PyToPython(ScenarioToJson(s)); });
+           py::arg("t"), "The tip reference at time t (s): a point (world, m).")
+      .def("to_dict", [](const Scenario& s) { return PyToPython(ScenarioToJson(s)); },
+           "The resolved scenario as a dict of the scenario schema (runs as the file does).")
+      .def("__repr__", [](const Scenario& s) {
+        return "Scenario(" + Quoted(s.name) + ", controller=" + Quoted(s.controller.type) +
+               ", plant=" + Quoted(s.plant.type) + ", duration_s=" + Num(s.duration_s) +
+               ", control_period_s=" + Num(s.control_period_s()) +
+               ", control_steps=" + std::to_string(s.control_steps()) +
+               ", seed=" + std::to_string(s.seed) + ", source=" + Quoted(s.source) + ")";
+      });
 
-  py::class_<PyComponents>(m, "Components")
+  py::class_<PyComponents>(m, "Components", "The components of a run (internal: components()).")
       .def_property_readonly("initial_state", [](const PyComponents& c) { return c.initial; })
       .def_readonly("initial_command", &PyComponents::initial_command)
       .def_readonly("p_max_pa", &PyComponents::p_max_pa)

@@ -4,7 +4,7 @@ Every function goes through the C++ code the `softmpc` command line uses, so the
 the error messages are the command line's. Units are SI (m, rad, s, Pa, N·m). Arrays in and
 out are numpy float64 arrays. Configuration errors raise softmpc.ConfigError (a ValueError)
 with the message the command line prints after "softmpc: "; other bad input raises ValueError,
-failures RuntimeError.
+failures RuntimeError. help(softmpc.<name>) documents each call; docs/python.md has the table.
 
 Resources named as "config/..." are found as the command line finds them: the path itself,
 then under $SOFTMPC_DATA_DIR, then the resources this package was built or installed with.
@@ -70,7 +70,7 @@ del _cls
 
 __all__ = [
     "ArmModel", "ClampWarning", "ConfigError", "Controller", "DATA_DIR", "Estimator",
-    "Measurement", "Observation", "Plant", "PlantState", "Scenario",
+    "Measurement", "Observation", "Plant", "PlantState", "RunResult", "Scenario", "SuiteResult",
     "components", "controller_types", "identify", "load_scenario", "make_controller",
     "make_estimator", "make_plant", "preview", "read_run", "run", "suite",
 ]
@@ -115,19 +115,27 @@ def _json(doc, what="options"):
 
 
 def make_plant(spec):
-    """A plant from a YAML file or a dict with the keys
-    type (cvode | bullet), arm (default config/arms/sopra.yaml), options (as a scenario's
-    plant.options: mismatch, sensor, valves, …), obstacles ([{centre_m, radius_m}], bullet) and
-    seed (the sensor noise). The plant starts at rest at q = 0 with zero pressures."""
+    """A simulated arm, a Plant.
+
+    spec: a YAML file or a dict with the keys type (cvode | bullet), arm (an arm file, default
+    config/arms/sopra.yaml), options (as a scenario's plant.options: mismatch, sensor, valves,
+    tolerances), obstacles ([{centre_m, radius_m}] in m, bullet) and seed (an int, the sensor
+    noise). The plant starts at rest at q = 0 with zero chamber pressures. Raises ConfigError on
+    an unknown key or a bad value, TypeError on a spec that is neither a file nor a dict.
+    """
     if _is_path(spec):
         return _softmpc._make_plant(_os.fspath(spec), True)
     return _softmpc._make_plant(_json(_mapping(spec, "make_plant"), "plant"), False)
 
 
 def make_controller(type, options=None, arm=_DEFAULT_ARM):
-    """A controller by type (controller_types()), with options from a dict, a YAML file, or
-    None for the defaults of config/controllers/<type>.yaml's in-class mirror; `arm` is the
-    controller's model (an ArmModel or a file). Unknown keys and bad values raise ConfigError."""
+    """A controller, a Controller.
+
+    type: one of controller_types() (robust_mpc, osc, ...); options: a dict, a YAML file, or
+    None for the defaults (config/controllers/<type>.yaml; units in the key names: period_s in
+    s, pressures in Pa); arm: the controller's model, an ArmModel or an arm file. Raises
+    ConfigError on an unknown type, an unknown key or a bad value.
+    """
     model = arm if isinstance(arm, ArmModel) else ArmModel.load(_os.fspath(arm))
     if options is None:
         return _softmpc._make_controller(type, "", False, model)
@@ -138,10 +146,14 @@ def make_controller(type, options=None, arm=_DEFAULT_ARM):
 
 
 def make_estimator(type="default", options=None, arm=_DEFAULT_ARM):
-    """The state estimator of a scenario's `estimator` section: "default" (the plants'
-    StateEstimator on the measured frames; options as config/plants/estimator.yaml) or "truth"
-    (the measurement's q_true). estimator.reset(m) then estimator.update(m) → Observation, for
-    Measurement(frames, chamber_pressures, time_s) built from your motion capture."""
+    """The state estimator of a scenario's `estimator` section, an Estimator.
+
+    type: "default" (the plants' StateEstimator: q from the measured frames; options as
+    config/plants/estimator.yaml) or "truth" (the measurement's q_true, cvode only); options: a
+    dict or None; arm: an ArmModel or an arm file. Use estimator.reset(m), then
+    estimator.update(m) -> Observation, with Measurement(frames, chamber_pressures, time_s) of
+    your motion capture. Raises ConfigError on an unknown type or option.
+    """
     model = arm if isinstance(arm, ArmModel) else ArmModel.load(_os.fspath(arm))
     return _softmpc._make_estimator(
         type, "" if options is None else _json(_mapping(options, "make_estimator"), "estimator options"),
@@ -161,23 +173,32 @@ def _scenario_file(scenario, directory):
 
 
 def load_scenario(scenario, seed=None):
-    """The validated scenario (a file or a dict of the scenario schema, experiments/scenario.h),
-    optionally with another seed."""
+    """The validated scenario, a Scenario.
+
+    scenario: a file or a dict of the scenario schema (experiments/scenario.h); seed: an int to
+    run it with instead of its own. Raises ConfigError naming the file, key and why.
+    """
     with _tempfile.TemporaryDirectory() as tmp:
         return Scenario.load(_scenario_file(scenario, tmp), seed)
 
 
 def preview(scenario, t, horizon):
-    """The tip reference r(t + j·T), j = 0 … horizon, as a (horizon + 1) × 3 array (m); a
-    controller reads controller.preview_steps of them (an MPC's horizon; 2 for osc and
-    inverse_dynamics, for the reference's velocity and acceleration)."""
+    """The tip reference r(t + j·T), j = 0 … horizon, of `scenario` (a Scenario, T its control
+    period) at time t (s), as a
+    (horizon + 1) × 3 array (m). A controller reads controller.preview_steps of them (an MPC's
+    horizon; 2 for osc and inverse_dynamics, for the reference's velocity and acceleration)."""
     T = scenario.control_period_s
     return _np.array([scenario.reference(t + j * T) for j in range(horizon + 1)])
 
 
 def components(scenario, seed=None):
-    """The components `softmpc run` builds for the scenario: plant (reset to the initial
-    state), controller, estimator, initial_state, initial_command (Pa), p_max_pa, scenario."""
+    """The components `softmpc run` builds for a scenario (a Scenario, a file or a dict).
+
+    Returns a namespace: plant (a Plant, reset to the initial state), controller, estimator,
+    initial_state (a PlantState), initial_command (chamber pressures held before the first
+    command, Pa), p_max_pa (Pa) and scenario. seed: an int instead of the scenario's. Raises
+    ConfigError on a bad scenario.
+    """
     s = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, seed)
     c = _softmpc._components(s)
     out = _types.SimpleNamespace(
@@ -186,6 +207,36 @@ def components(scenario, seed=None):
         p_max_pa=c.p_max_pa, scenario=s)
     out.plant.reset(out.initial_state)
     return out
+
+
+class RunResult(dict):
+    """A run directory read by read_run() (and returned by run()): the dict {"log": {column:
+    array}, "meta": meta.json, "metrics": metrics.json, "dir": the directory}, plus "summary"
+    from run(); its repr shows the scenario, controller, steps, tip RMSE and plant status."""
+
+    def __repr__(self):
+        meta, metrics = self.get("meta", {}), self.get("metrics", {})
+        scenario = meta.get("scenario", {})
+        name = scenario.get("name") if isinstance(scenario, dict) else scenario
+        rmse = metrics.get("rmse_m")
+        fields = [f"dir={self.get('dir')!r}", f"scenario={name!r}",
+                  f"controller={meta.get('controller')!r}",
+                  f"steps={len(self.get('log', {}).get('time_s', ()))}",
+                  f"rmse_mm={1e3 * rmse:.4g}" if isinstance(rmse, (int, float)) else "rmse_mm=None",
+                  f"plant_status={meta.get('plant_status')!r}"]
+        return f"RunResult({', '.join(fields)})"
+
+
+class SuiteResult(dict):
+    """What suite() returns: the dict of the suite's summary (total, completed, skipped, failed,
+    plant_failures, plant_failure_runs, reported) and "runs", the run directories under
+    OUT/runs; its repr shows the counts."""
+
+    def __repr__(self):
+        keys = ("total", "completed", "skipped", "failed", "plant_failures", "reported")
+        fields = [f"{k}={self.get(k)!r}" for k in keys]
+        fields.append(f"runs=[{len(self.get('runs', ()))} run directories]")
+        return f"SuiteResult({', '.join(fields)})"
 
 
 def _single_run_dir(out):
@@ -273,13 +324,19 @@ def _with_progress(progress, what, call):
 
 def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, allow_large=False,
         progress=None):
-    """`softmpc run SCENARIO --out OUT`: one closed-loop run written to OUT (a temporary
-    directory if None, removed after reading), returned as read_run() of it. The summary of the
-    suite is under "summary". A run that fails raises RuntimeError with the runner's message.
-    progress: None prints one progress line on stderr when it is a terminal, True always, False
-    never, or a callable progress(done, total) called with the control steps done and to do
-    (increasing, at most 10 times a second, last with (total, total)); an exception it raises
-    stops the run as Ctrl-C does and is raised."""
+    """`softmpc run SCENARIO --out OUT`: one closed-loop run.
+
+    scenario: a file, a dict or a Scenario; out: the output directory (None: a temporary one,
+    removed after reading); seed: an int instead of the scenario's; force: replace an existing
+    OUT; plots: write the report's figures; quiet: False prints the command line's messages
+    (work limits, per-run lines) on stderr; allow_large: run beyond the work limits; progress:
+    None prints one progress line on stderr when it is a terminal, True always, False never, or
+    a callable progress(done, total) called with the control steps done and to do (increasing,
+    at most 10 times a second, last with (total, total)); an exception it raises stops the run
+    as Ctrl-C does and is raised. Returns a RunResult (read_run() of the run, plus "summary").
+    Raises ConfigError on a bad scenario, RuntimeError with the runner's message when the run
+    fails, KeyboardInterrupt at Ctrl-C (at the next control step).
+    """
     with _tempfile.TemporaryDirectory() as tmp:
         target = _os.fspath(out) if out is not None else _os.path.join(tmp, "out")
         summary = _with_progress(progress, "run", lambda callback: _softmpc._run(
@@ -294,27 +351,36 @@ def run(scenario, out=None, seed=None, force=False, plots=False, quiet=True, all
 
 def suite(suite, out, jobs=1, shard="1/1", force=False, resume=False, report=True, plots=False,
           quiet=True, allow_large=False, progress=None):
-    """`softmpc suite SUITE --out OUT --jobs JOBS …`: returns the summary (total, completed,
-    skipped, failed, plant_failures, plant_failure_runs, reported) and "runs", the run
-    directories under OUT/runs. progress: as for run(), counting the control steps of all runs
-    of the shard."""
+    """`softmpc suite SUITE --out OUT --jobs JOBS …`: the runs of a suite file.
+
+    suite: the suite file; out: the output directory; jobs: runs at once (worker processes);
+    shard: "k/n", this process's slice; force: replace an existing OUT; resume: keep OUT's
+    finished runs and run the rest; report: write the report; plots: its figures; quiet,
+    allow_large, progress: as for run() (progress counts the control steps of all runs of the
+    shard). Returns a SuiteResult: the summary (total, completed, skipped, failed,
+    plant_failures, plant_failure_runs, reported) and "runs", the run directories under
+    OUT/runs. Raises ConfigError on a bad suite, ValueError on bad options, RuntimeError on an
+    output directory it may not write, KeyboardInterrupt at Ctrl-C.
+    """
     summary = _with_progress(progress, "suite", lambda callback: _softmpc._suite(
         _os.fspath(suite), _os.fspath(out), jobs, shard, force, resume, quiet, report, plots,
         allow_large, callback))
     runs = _os.path.join(_os.fspath(out), "runs")
     summary["runs"] = sorted(_os.path.join(runs, d) for d in _os.listdir(runs)) \
         if _os.path.isdir(runs) else []
-    return summary
+    return SuiteResult(summary)
 
 
 def read_run(run_dir):
-    """A run directory as {"log": {column: array}, "meta": meta.json, "metrics": metrics.json,
-    "dir": run_dir}. The columns are log.csv's (run_log.h), read by the harness's own parser;
-    "status" is a list of strings, every other column a float array."""
+    """A run directory (OUT/runs/<id>) as a RunResult: {"log": {column: array}, "meta":
+    meta.json, "metrics": metrics.json, "dir": run_dir}. The columns are log.csv's
+    (experiments/run_log.h: time_s in s, positions in m, q in rad, pressures in Pa), read by the
+    harness's own parser; "status" is a list of strings, every other column a float array.
+    Raises RuntimeError on a log that does not follow the schema."""
     run_dir = _os.fspath(run_dir)
     log = _softmpc._read_log(_os.path.join(run_dir, "log.csv"))
     log = {k: (v if k == "status" else _np.asarray(v)) for k, v in log.items()}
-    out = {"log": log, "dir": run_dir}
+    out = RunResult(log=log, dir=run_dir)
     for name in ("meta", "metrics"):
         path = _os.path.join(run_dir, f"{name}.json")
         with open(path) as f:
@@ -323,10 +389,15 @@ def read_run(run_dir):
 
 
 def identify(log, fit, out, **options):
-    """`softmpc identify --log LOG… --fit FIT --out OUT [--option value …]`: the command itself,
-    with the same options (a keyword per option: validate=[…], holdout="last-step",
-    fix_stiffness=True, window=2.0, …; underscores for dashes; True for a flag). The report
-    prints on standard output as the command's does. Returns {"arm": OUT, "model": ArmModel}."""
+    """`softmpc identify --log LOG… --fit FIT --out OUT [--option value …]`: the command itself.
+
+    log: a log file or a list of them; fit: what to fit (dynamics, pressure, ...); out: the
+    arm file to write; options: a keyword per option of the command (validate=[…],
+    holdout="last-step", fix_stiffness=True, window=2.0, …; underscores for dashes; True for a
+    flag). The report prints on standard output as the command's does. Returns {"arm": OUT,
+    "model": ArmModel}. Raises ValueError on an option the command refuses, RuntimeError on a
+    failed fit or an unreadable log.
+    """
     args = []
     for f in ([log] if _is_path(log) else list(log)):
         args += ["--log", _os.fspath(f)]

@@ -62,12 +62,17 @@ def _seal(header_fields, payload):
 
 
 def encode(msg_type, session, sequence, capture_ns, send_ns, payload):
+    """A message as bytes: the header (msg_type MEASUREMENT or COMMAND, the sender's session,
+    its sequence number, capture_ns and send_ns in CLOCK_MONOTONIC ns, the CRC-32) and the
+    payload bytes (measurement_payload() or command_payload())."""
     return _seal((MAGIC, VERSION, msg_type, session, len(payload), sequence, capture_ns, send_ns,
                   0, 0), payload)
 
 
 def decode_header(data):
-    """The header as a namespace; raises WireError as realtime/wire.h DecodeHeader refuses."""
+    """The header of the message `data` (bytes) as a namespace: type, session, sequence,
+    capture_ns, send_ns. Raises WireError as realtime/wire.h DecodeHeader refuses (too_short,
+    bad_magic, bad_version, bad_checksum, bad_type, bad_length)."""
     if len(data) < HEADER_BYTES:
         raise WireError("too_short")
     (magic, version, msg_type, session, payload_len, sequence, capture_ns, send_ns, crc,
@@ -115,7 +120,10 @@ def _rotation(w, x, y, z):
 
 def measurement_payload(frames, pressures, plant_time_s=0.0, q_true=None, dq_true=None,
                         tip_true=None, contacts=0):
-    """frames: 4x4 world poses (base first, the tip last); pressures (Pa) per chamber."""
+    """A measurement's payload bytes. frames: 4x4 world poses (m; base first, the tip last);
+    pressures: the measured chamber pressures (Pa); plant_time_s: the plant's time (s); q_true,
+    dq_true, tip_true, contacts: the plant's truth if known (rad, rad/s, m, a count), for the
+    controller's logs."""
     frames = [np.asarray(f, dtype=float) for f in frames]
     p = np.asarray(pressures, dtype=float).ravel()
     q = np.zeros(0) if q_true is None else np.asarray(q_true, dtype=float).ravel()
@@ -132,6 +140,9 @@ def measurement_payload(frames, pressures, plant_time_s=0.0, q_true=None, dq_tru
 
 
 def decode_measurement(data):
+    """The measurement message `data` (bytes) as decode_header()'s namespace with .measurement:
+    plant_time_s (s), frames (4x4, m), chamber_pressures (Pa), q_true (rad), dq_true (rad/s),
+    tip_true (m), contacts. Raises WireError (wrong_type, bad_length, or the header's)."""
     h = decode_header(data)
     if h.type != MEASUREMENT:
         raise WireError("wrong_type")
@@ -162,11 +173,16 @@ def decode_measurement(data):
 
 
 def command_payload(pressures, measurement_seq=0, flags=0):
+    """A command's payload bytes: the chamber pressures (Pa), the sequence number of the
+    measurement it answers (measurement_seq) and flags (HOLD: the controller's watchdog holds)."""
     p = np.asarray(pressures, dtype=float).ravel()
     return struct.pack("<QII", measurement_seq, flags, len(p)) + p.astype("<f8").tobytes()
 
 
 def decode_command(data):
+    """The command message `data` (bytes) as decode_header()'s namespace with .command:
+    measurement_seq, flags, hold, chamber_pressures (Pa). Raises WireError (wrong_type,
+    bad_length, or the header's)."""
     h = decode_header(data)
     if h.type != COMMAND:
         raise WireError("wrong_type")
@@ -185,7 +201,8 @@ def decode_command(data):
 class Receiver:
     """One stream's receiving end, as realtime/wire.h's Receiver: accept() returns the decoded
     message only if it is well formed and newer than every one accepted from its sender's
-    session, else raises WireError; every message is counted once in `counters`."""
+    session, else raises WireError; every message is counted once in `counters`. decode:
+    decode_measurement or decode_command."""
 
     def __init__(self, decode):
         self._decode = decode
@@ -194,6 +211,8 @@ class Receiver:
         self.counters = {"received": 0, "accepted": 0, "gaps": 0, "sessions": 0}
 
     def accept(self, data):
+        """The decoded message `data` (bytes) if it is well formed and newer than the last one
+        accepted from its sender's session; else raises WireError (its .status counted)."""
         self.counters["received"] += 1
         try:
             h = self._decode(data)
@@ -218,8 +237,9 @@ def _session():
 
 class PlantBridge:
     """The plant side (what `softmpc plant-server` does): binds a PUB for measurements and a
-    SUB for commands (tcp://127.0.0.1:* picks free ports) and writes `endpoints_file` for
-    `softmpc serve --endpoints-file`."""
+    SUB for commands (the endpoints; tcp://127.0.0.1:* picks free ports) and writes
+    `endpoints_file` (if given) for `softmpc serve --endpoints-file`. context: a zmq.Context
+    (default the shared instance). Use it as a context manager, or close() it."""
 
     def __init__(self, measurements="tcp://127.0.0.1:*", commands="tcp://127.0.0.1:*",
                  endpoints_file=None, context=None):
@@ -246,8 +266,10 @@ class PlantBridge:
 
     def publish_measurement(self, frames, pressures, plant_time_s=0.0, capture_ns=None,
                             **truth):
-        """Sends one measurement (capture_ns: when it was taken, default now). `truth`:
-        q_true, dq_true, tip_true, contacts (for the controller's logs, optional)."""
+        """Sends one measurement: frames (4x4 world poses, m; base first, tip last), the
+        measured chamber pressures (Pa), plant_time_s (s), capture_ns (when it was taken,
+        CLOCK_MONOTONIC ns; default now). `truth`: q_true, dq_true, tip_true, contacts (for the
+        controller's logs, optional). Returns its sequence number."""
         self.sequence += 1
         now = monotonic_ns()
         payload = measurement_payload(frames, pressures, plant_time_s, **truth)
@@ -276,6 +298,7 @@ class PlantBridge:
         return (monotonic_ns() - self._last_command_ns) * 1e-9
 
     def close(self):
+        """Closes both sockets (at once, nothing lingers)."""
         self._pub.close(0)
         self._sub.close(0)
 
