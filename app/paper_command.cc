@@ -5,6 +5,7 @@
 // figure's summary.html with its claims. Prints each figure's comparison table and claims.
 #include <fmt/core.h>
 
+#include <map>
 #include <memory>
 #include <set>
 #include <sstream>
@@ -91,13 +92,48 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
               ExpandSuiteFile(ResolveResource(f.suite), overrides, &figure_suite_names.back()));
         }
 
+        const bool shortened = args->overrides.duration && args->overrides.duration->count() > 0;
+        const std::string shortened_note =
+            shortened ? fmt::format(
+                            "**Runs shortened to {:g} s (--duration)**: the claims are about "
+                            "full-length runs; their PASS/FAIL below does not test them.\n",
+                            args->overrides.duration_s)
+                      : "";
         std::string md = "# The paper's simulated figures, reproduced\n\n";
         md +=
             fmt::format("softmpc {}; runs, summaries and plots per figure in the subdirectories.\n",
                         GitRevision());
-        std::string csv, html_sections;
+        if (shortened) md += "\n" + shortened_note;
+        // Each figure's part of paper.md, paper.html and paper_summary.csv, by figure name; put
+        // together in the figures' order, so a figure run alone (--only) leaves the others'
+        // parts in place from their directories.
+        struct Section {
+          std::string md, html, csv;
+        };
+        std::map<std::string, Section> sections;
+        std::string csv_header;
         bool all_pass = true, failed_runs = false;
         int incomplete_runs = 0;
+        auto add_section = [&](const PaperFigure& f, const std::vector<RunRecord>& runs,
+                               const std::vector<ClaimCheck>& claims, const std::string& origin) {
+          for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
+          Section sec;
+          sec.html = PaperFigureHtml(out, f.name, f.description, runs, FormatClaims(claims));
+          std::string table = FormatSummaryMarkdown(runs);
+          table = table.substr(table.find("\n## "));  // drop the document title
+          const std::string numbers = FigureNumbers(f.name, runs);
+          sec.md = fmt::format("\n# Figure: {} ({})\n{}{}\n### Claims\n\n{}{}", f.name,
+                               f.description, origin, table, FormatClaims(claims),
+                               numbers.empty() ? "" : "\n### Numbers\n" + numbers);
+          const std::string summary = FormatSummaryCsv(runs);
+          const auto first_newline = summary.find('\n');
+          if (csv_header.empty()) csv_header = "figure," + summary.substr(0, first_newline + 1);
+          std::stringstream lines(summary.substr(first_newline + 1));
+          std::string line;
+          while (std::getline(lines, line)) sec.csv += f.name + "," + line + "\n";
+          sections[f.name] = sec;
+          return sec.md;
+        };
         for (std::size_t fi = 0; fi < figures.size(); ++fi) {
           const PaperFigure& f = figures[fi];
           if (!args->quiet) fmt::print(stderr, "softmpc: figure {}: {}\n", f.name, f.description);
@@ -109,14 +145,10 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
               figure_suite_names[fi], ResolveResource(f.suite), figure_runs[fi], out / f.name, o,
               factory, [&](const std::filesystem::path& dir, const WorkflowResult& wr) {
                 runs = LoadRuns(dir);
-                claims = CheckClaims(f.name, runs);
-                // The report wrote the page before the claims were checked.
-                WriteSummaryHtml(dir, runs, FormatClaims(claims), wr.report.notes);
-                if (f.name == "sim_to_real" && o.report_options.plots) {
-                  std::string why;
-                  if (!WriteSimToRealPlots(dir, runs, o.report_options.plot.gnuplot, &why))
-                    fmt::print(stderr, "softmpc: sim_to_real plots not written: {}\n", why);
-                }
+                std::string why;
+                claims = WriteFigurePage(f, dir, runs, wr.report.notes, o.report_options, &why);
+                if (!why.empty())
+                  fmt::print(stderr, "softmpc: {} plots not written: {}\n", f.name, why);
               });
           if (r.summary.failed > 0) {
             failed_runs = true;
@@ -126,32 +158,48 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
             ++incomplete_runs;
             fmt::print(stderr, "softmpc: figure {}: run {}\n", f.name, why);
           }
-          for (const auto& c : claims) all_pass = all_pass && (c.pass || !c.applicable);
-          html_sections += PaperFigureHtml(out, f.name, f.description, runs, FormatClaims(claims));
-          std::string table = FormatSummaryMarkdown(runs);
-          table = table.substr(table.find("\n## "));  // drop the document title
-          const std::string numbers = FigureNumbers(f.name, runs);
-          const std::string section = fmt::format(
-              "\n# Figure: {} ({})\n{}\n### Claims\n\n{}{}", f.name, f.description, table,
-              FormatClaims(claims), numbers.empty() ? "" : "\n### Numbers\n" + numbers);
-          md += section;
-          fmt::print("{}", section);
-          std::string summary = FormatSummaryCsv(runs);
-          const auto first_newline = summary.find('\n');
-          if (csv.empty()) csv = "figure," + summary.substr(0, first_newline + 1);
-          std::stringstream lines(summary.substr(first_newline + 1));
-          std::string line;
-          while (std::getline(lines, line)) csv += f.name + "," + line + "\n";
+          fmt::print("{}", add_section(f, runs, claims, ""));
           if (!r.report.plots_ok)
             fmt::print(stderr, "softmpc: plots not written: {}\n", r.report.plot_problem);
         }
+        // Figures not run now whose directories an earlier `softmpc paper` left in `out`.
+        for (const PaperFigure& f : PaperFigures()) {
+          if (sections.count(f.name) || !std::filesystem::exists(out / f.name / "suite.json"))
+            continue;
+          try {
+            const std::vector<RunRecord> runs = LoadRuns(out / f.name);
+            if (runs.empty()) continue;
+            add_section(f, runs, CheckClaims(f.name, runs),
+                        fmt::format("\nNot run by this command: the runs of an earlier one, "
+                                    "read from {}/.\n",
+                                    f.name));
+          } catch (const std::exception& e) {
+            fmt::print(stderr, "softmpc: figure {} left out of paper.md: {}\n", f.name, e.what());
+          }
+        }
+        std::string csv, html_sections;
+        for (const PaperFigure& f : PaperFigures()) {
+          const auto it = sections.find(f.name);
+          if (it == sections.end()) continue;
+          md += it->second.md;
+          html_sections += it->second.html;
+          csv += it->second.csv;
+        }
+        if (!csv.empty()) csv = csv_header + csv;
+        if (shortened) fmt::print("\n{}", shortened_note);
         std::filesystem::create_directories(out);
         WriteFileAtomic(out / "paper.md", md);
         WriteFileAtomic(out / "paper.html",
                         HtmlPage("The paper's simulated figures, reproduced",
                                  fmt::format("<h1>The paper's simulated figures, reproduced</h1>\n"
-                                             "<p>softmpc {}.</p>\n{}",
-                                             HtmlEscape(GitRevision()), html_sections)));
+                                             "<p>softmpc {}.</p>\n{}{}",
+                                             HtmlEscape(GitRevision()),
+                                             shortened ? "<p><strong>Runs shortened (--duration): "
+                                                         "the claims are about full-length runs; "
+                                                         "their PASS/FAIL does not test them."
+                                                         "</strong></p>\n"
+                                                       : "",
+                                             html_sections)));
         if (!csv.empty()) WriteFileAtomic(out / "paper_summary.csv", csv);
         fmt::print("\nwrote {}/paper.md, {}/paper_summary.csv and one directory per figure\n",
                    args->out, args->out);

@@ -1,9 +1,14 @@
 // `softmpc report DIR`: summary.csv, summary.md, plots and summary.html from the runs in DIR.
 #include <fmt/core.h>
 
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
 #include <memory>
 
 #include "app/command_registry.h"
+#include "reports/paper.h"
 #include "reports/report.h"
 
 namespace softmpc::app {
@@ -14,6 +19,15 @@ struct ReportArgs {
   bool no_plots = false;
   std::string gnuplot = "gnuplot";
 };
+
+// The paper figure whose suite wrote `dir` (its suite.json's "suite"), or nullptr.
+const PaperFigure* FigureOf(const std::filesystem::path& dir) {
+  std::ifstream in(dir / "suite.json");
+  if (!in) return nullptr;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object() || !j.contains("suite") || !j["suite"].is_string()) return nullptr;
+  return PaperFigureOfSuite(j["suite"].get<std::string>());
+}
 
 CommandRegistrar registrar("report", [](CLI::App& parent) {
   auto args = std::make_shared<ReportArgs>();
@@ -29,6 +43,16 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          const ReportResult r = WriteReport(args->dir, o);
                          const std::vector<RunRecord> runs = LoadRuns(args->dir);
                          fmt::print("{}", FormatSummaryMarkdown(runs));
+                         // A figure of `softmpc paper`: its page keeps its claims (and plots).
+                         if (const PaperFigure* f = FigureOf(args->dir)) {
+                           std::string why;
+                           const std::vector<ClaimCheck> claims =
+                               WriteFigurePage(*f, args->dir, runs, r.notes, o, &why);
+                           fmt::print("\n### Claims of the figure {}\n\n{}", f->name,
+                                      FormatClaims(claims));
+                           if (!why.empty())
+                             fmt::print(stderr, "softmpc: {} plots not written: {}\n", f->name, why);
+                         }
                          int incomplete = 0;
                          for (const auto& run : runs) {
                            if (run.plant_problem.empty()) continue;

@@ -12,6 +12,7 @@
 #include "controllers/reachability.h"
 #include "experiments/reference.h"
 #include "plants/mismatch.h"
+#include "reports/html.h"
 #include "reports/sim_to_real.h"
 #include "plants/options.h"
 #include "reports/sweep_plot.h"
@@ -795,6 +796,28 @@ std::string FormatClaims(const std::vector<ClaimCheck>& claims) {
                        c.figure, c.plant, c.claim, c.value, c.limit);
   }
   return out;
+}
+
+}  // namespace softmpc
+
+namespace softmpc {
+
+const PaperFigure* PaperFigureOfSuite(const std::string& suite_name) {
+  for (const PaperFigure& f : PaperFigures())
+    if (std::filesystem::path(f.suite).stem().string() == suite_name) return &f;
+  return nullptr;
+}
+
+std::vector<ClaimCheck> WriteFigurePage(const PaperFigure& figure, const std::filesystem::path& dir,
+                                        const std::vector<RunRecord>& runs,
+                                        const std::vector<std::string>& notes,
+                                        const ReportOptions& options, std::string* plot_problem) {
+  const std::vector<ClaimCheck> claims = CheckClaims(figure.name, runs);
+  WriteSummaryHtml(dir, runs, FormatClaims(claims), notes);
+  plot_problem->clear();
+  if (figure.name == "sim_to_real" && options.plots)
+    WriteSimToRealPlots(dir, runs, options.plot.gnuplot, plot_problem);
+  return claims;
 }
 
 }  // namespace softmpc

@@ -71,6 +71,7 @@
 //                   Reported: its RMSE against the one-section model's on the same plant.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,9 @@ struct PaperFigure {
 };
 
 const std::vector<PaperFigure>& PaperFigures();
+
+/// The figure whose suite file is named `suite_name` (a suite.json's "suite"), or nullptr.
+const PaperFigure* PaperFigureOfSuite(const std::string& suite_name);
 
 struct ClaimCheck {
   std::string figure, plant, claim;
@@ -128,6 +132,15 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
 
 /// Markdown: one line per claim with PASS/FAIL and the numbers.
 std::string FormatClaims(const std::vector<ClaimCheck>& claims);
+
+/// A figure's own page in its directory, from its runs: the claims checked into summary.html
+/// (beside the report's `notes`) and, with plots on, the figure's extra plots (sim_to_real's).
+/// Returns the claims; `plot_problem` gets why extra plots were not written ("" if they were).
+/// `softmpc paper` writes it after each figure's report, `softmpc report` on a figure directory.
+std::vector<ClaimCheck> WriteFigurePage(const PaperFigure& figure, const std::filesystem::path& dir,
+                                        const std::vector<RunRecord>& runs,
+                                        const std::vector<std::string>& notes,
+                                        const ReportOptions& options, std::string* plot_problem);
 
 /// Markdown: the numbers a figure reports beside its claims (the sweeps' tables, the lap period
 /// reaching an RMSE, the underactuated model against the one-section one); empty if none.

@@ -120,3 +120,11 @@ softmpc_cli_test(replay_controller_not_recorded fail
 softmpc_cli_test(replay_controller_unknown_controller fail
   "replay-controller;${PROJECT_SOURCE_DIR}/config/suites/paper_sim_to_real.yaml;--controller;nope"
   "no run has a controller named nope")
+
+# softmpc paper / report on figure directories: shortened runs said so, claims kept by report,
+# figures run alone leave the others in paper.md.
+if(TARGET softmpc_reports)
+  add_test(NAME app.paper_workflow
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/paper_workflow_test.py $<TARGET_FILE:softmpc>)
+  set_tests_properties(app.paper_workflow PROPERTIES TIMEOUT 300 PROCESSORS 2)
+endif()
