@@ -40,6 +40,9 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          ReportOptions o;
                          o.plots = !args->no_plots;
                          o.plot.gnuplot = args->gnuplot;
+                         o.plot.progress = [](const std::string& line) {
+                           fmt::print(stderr, "softmpc: {}\n", line);
+                         };
                          const ReportResult r = WriteReport(args->dir, o);
                          const std::vector<RunRecord> runs = LoadRuns(args->dir);
                          fmt::print("{}", FormatSummaryMarkdown(runs));

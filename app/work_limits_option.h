@@ -2,6 +2,8 @@
 // --force, --resume, --no-plots), shared by the commands that run.
 #pragma once
 
+#include <fmt/core.h>
+
 #include <filesystem>
 #include <string>
 
@@ -37,6 +39,10 @@ inline WorkflowOptions CommonWorkflowOptions(bool quiet, bool allow_large, bool 
                      : resume ? ExistingOutput::kResume
                               : ExistingOutput::kRefuse;
   o.report_options.plots = !no_plots;
+  if (!quiet)
+    o.report_options.plot.progress = [](const std::string& line) {
+      fmt::print(stderr, "softmpc: {}\n", line);
+    };
   return o;
 }
 

@@ -5,17 +5,23 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <utility>
 #include <vector>
 
 extern char** environ;
 
 namespace softmpc {
 
-bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
-                const std::filesystem::path& script, std::string* why) {
+namespace {
+
+// Starts `exe script` in `dir`, stdout discarded, stderr to dir/<script>.log.
+pid_t SpawnGnuplot(const std::string& exe, const std::filesystem::path& dir,
+                   const std::filesystem::path& script, std::string* why) {
   pid_t pid = 0;
   std::string script_s = script.string();
   std::vector<char*> argv{const_cast<char*>(exe.c_str()), const_cast<char*>(script_s.c_str()),
@@ -32,22 +38,78 @@ bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     *why = fmt::format("cannot run '{}': {}", exe, std::strerror(rc));
-    return false;
+    return -1;
   }
+  return pid;
+}
+
+// The outcome of a finished gnuplot: its wait status, and the log's last line on a failure.
+bool GnuplotSucceeded(int status, const std::string& exe, const std::filesystem::path& dir,
+                      const std::filesystem::path& script, std::string* why) {
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return true;
+  std::string tail;
+  std::ifstream in(dir / (script.filename().string() + ".log"));
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) tail = line;
+  }
+  *why = fmt::format("'{} {}' failed (exit status {}){}", exe, script.string(),
+                     WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+                     tail.empty() ? "" : ": " + tail);
+  return false;
+}
+
+}  // namespace
+
+bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
+                const std::filesystem::path& script, std::string* why) {
+  const pid_t pid = SpawnGnuplot(exe, dir, script, why);
+  if (pid < 0) return false;
   int status = 0;
   waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::string tail;
-    std::ifstream in(log);
-    for (std::string line; std::getline(in, line);) {
-      if (!line.empty()) tail = line;
-    }
-    *why = fmt::format("'{} {}' failed (exit status {}){}", exe, script_s,
-                       WIFEXITED(status) ? WEXITSTATUS(status) : -1,
-                       tail.empty() ? "" : ": " + tail);
-    return false;
+  return GnuplotSucceeded(status, exe, dir, script, why);
+}
+
+struct GnuplotPool::Job {
+  pid_t pid;
+  std::filesystem::path dir, script;
+};
+
+GnuplotPool::GnuplotPool(std::string exe, int jobs) : exe_(std::move(exe)), jobs_(std::max(1, jobs)) {}
+
+GnuplotPool::~GnuplotPool() {
+  while (!running_.empty()) ReapOne();
+}
+
+void GnuplotPool::ReapOne() {
+  // The oldest first, by its own pid: a waitpid(-1) could take a child someone else waits for.
+  const Job j = running_.front();
+  running_.erase(running_.begin());
+  int status = 0;
+  while (waitpid(j.pid, &status, 0) < 0 && errno == EINTR) {
   }
-  return true;
+  ++finished_;
+  std::string why;
+  if (!GnuplotSucceeded(status, exe_, j.dir, j.script, &why) && problem_.empty()) problem_ = why;
+}
+
+void GnuplotPool::Start(const std::filesystem::path& dir, const std::filesystem::path& script) {
+  while (static_cast<int>(running_.size()) >= jobs_) ReapOne();
+  std::string why;
+  const pid_t pid = SpawnGnuplot(exe_, dir, script, &why);
+  ++started_;
+  if (pid < 0) {
+    ++finished_;
+    if (problem_.empty()) problem_ = why;
+    return;
+  }
+  running_.push_back({pid, dir, script});
+}
+
+bool GnuplotPool::Finish(std::string* why) {
+  while (!running_.empty()) ReapOne();
+  if (problem_.empty()) return true;
+  *why = problem_;
+  return false;
 }
 
 std::string GnuplotQuote(const std::string& s) {

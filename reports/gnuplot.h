@@ -13,6 +13,30 @@ namespace softmpc {
 bool RunGnuplot(const std::string& exe, const std::filesystem::path& dir,
                 const std::filesystem::path& script, std::string* why);
 
+/// gnuplot scripts run up to `jobs` at a time, each as RunGnuplot runs one. Start() waits for a
+/// free slot first; Finish() waits for every script started and is true if all succeeded, else
+/// false with the first failure's reason (the others still ran). The destructor waits too.
+class GnuplotPool {
+ public:
+  GnuplotPool(std::string exe, int jobs);
+  GnuplotPool(const GnuplotPool&) = delete;
+  GnuplotPool& operator=(const GnuplotPool&) = delete;
+  ~GnuplotPool();
+  void Start(const std::filesystem::path& dir, const std::filesystem::path& script);
+  bool Finish(std::string* why);
+  int started() const { return started_; }
+  int finished() const { return finished_; }
+
+ private:
+  struct Job;
+  void ReapOne();
+  std::string exe_;
+  int jobs_;
+  std::vector<Job> running_;
+  int started_ = 0, finished_ = 0;
+  std::string problem_;
+};
+
 /// s as a gnuplot single-quoted string.
 std::string GnuplotQuote(const std::string& s);
 

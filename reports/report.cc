@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
@@ -420,7 +421,18 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                 const PlotOptions& options, std::string* why) {
   fs::create_directories(plot_dir);
   const std::map<std::string, int> colour_of = ControllerIndex(runs);
-  for (const auto& g : GroupRuns(runs)) {
+  const auto groups = GroupRuns(runs);
+  const int jobs = options.jobs > 0 ? options.jobs
+                                    : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  GnuplotPool pool(options.gnuplot, jobs);
+  int next_report = 0;
+  auto report_progress = [&](int done) {
+    if (!options.progress || groups.size() < 10 || done < next_report) return;
+    options.progress(fmt::format("plots: {} of {} scenario × plant groups", done, groups.size()));
+    next_report = done + static_cast<int>(groups.size()) / 10;
+  };
+  for (const auto& g : groups) {
+    report_progress(pool.started());
     const std::string stem = PlotStem(g.scenario, g.plant);
     // One data file per controller (its first seed).
     struct Series {
@@ -615,9 +627,9 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     gp += "unset output\n";
     const fs::path script = plot_dir / (stem + ".gp");
     WriteFileAtomic(script, gp);
-    if (!RunGnuplot(options.gnuplot, plot_dir, script.filename(), why)) return false;
+    pool.Start(plot_dir, script.filename());
   }
-  return true;
+  return pool.Finish(why);
 }
 
 std::string ArmStripFile(const std::string& scenario, const std::string& plant) {
@@ -662,12 +674,15 @@ ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
     throw std::runtime_error(fmt::format("{}: no finished runs to report", dir.string()));
   ReportResult result;
   result.runs = static_cast<int>(runs.size());
+  const auto& progress = options.plot.progress;
+  if (progress) progress(fmt::format("report: {} runs read", runs.size()));
   WriteFileAtomic(dir / "summary.csv", FormatSummaryCsv(runs));
   WriteFileAtomic(dir / "summary.md", FormatSummaryMarkdown(runs));
   const std::vector<SweepPoint> sweep = SweepPoints(runs);
   if (!sweep.empty()) WriteFileAtomic(dir / "sweep.csv", FormatSweepCsv(sweep));
   if (options.plots) {
     result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
+    if (result.plots_ok && options.plot.arm_strips && progress) progress("report: arm strips");
     if (result.plots_ok && options.plot.arm_strips)
       result.plots_ok = WriteArmStrips(runs, dir / "plots", options.plot, &result.notes,
                                        &result.plot_problem);

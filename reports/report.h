@@ -24,6 +24,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,9 @@ struct PlotOptions {
   int key_px = 60, title_px = 40;       ///< multi-panel plots: room for the key and the title
   bool arm_strips = true;  ///< also the arm's still strip per scenario × plant (WriteArmStrips)
   ArmPictureOptions arm;   ///< how the strips are drawn (its gnuplot is replaced by ours)
+  int jobs = 0;            ///< gnuplot processes at once for the plots (0: one per core)
+  /// Called with a line to show as the plots are drawn (about every tenth of them); unset: none.
+  std::function<void(const std::string&)> progress;
 };
 
 /// The plots of each scenario × plant: plots/<scenario>__<plant>_<kind>.{png,svg}.

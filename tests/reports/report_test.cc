@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -10,6 +11,7 @@
 #include "../experiments/test_helpers.h"
 #include "experiments/output.h"
 #include "experiments/suite_runner.h"
+#include "reports/gnuplot.h"
 #include "reports/paper.h"
 #include "reports/report.h"
 #include "reports/sweep_plot.h"
@@ -329,6 +331,35 @@ TEST(Report, PlotsShowPressuresAgainstTheirLimitsJointsSolveTimeAndOneColourPerC
     used.insert(*colours[controller].begin());
   }
   EXPECT_EQ(used.size(), 2u);
+}
+
+// The plots' gnuplot scripts run side by side, at most `jobs` at once; a failing one names its
+// reason and the others still run. (sh stands in for gnuplot: the pool runs `exe script`.)
+TEST(Report, GnuplotPoolRunsScriptsSideBySideAndNamesAFailure) {
+  const std::filesystem::path dir = testing::TempDir("gnuplot_pool");
+  for (int i = 0; i < 6; ++i) {
+    std::ofstream(dir / fmt::format("s{}.sh", i))
+        << fmt::format("echo start >> trace\nsleep 0.3\necho end >> trace\n{}\n",
+                       i == 2 ? "echo 'bad plot' >&2; exit 1" : fmt::format("touch done{}", i));
+  }
+  GnuplotPool pool("sh", 2);
+  for (int i = 0; i < 6; ++i) pool.Start(dir, fmt::format("s{}.sh", i));
+  std::string why;
+  EXPECT_FALSE(pool.Finish(&why));
+  EXPECT_EQ(pool.started(), 6);
+  EXPECT_EQ(pool.finished(), 6);
+  EXPECT_THAT(why, ::testing::HasSubstr("s2.sh' failed (exit status 1): bad plot"));
+  for (int i = 0; i < 6; ++i)
+    if (i != 2) EXPECT_TRUE(std::filesystem::exists(dir / fmt::format("done{}", i))) << i;
+  // From the trace: never more than two at once, and two at once at some point.
+  std::ifstream trace(dir / "trace");
+  int running = 0, most = 0;
+  for (std::string line; std::getline(trace, line);) {
+    running += line == "start" ? 1 : -1;
+    most = std::max(most, running);
+  }
+  EXPECT_EQ(running, 0);
+  EXPECT_EQ(most, 2);
 }
 
 TEST(Report, InterruptedSuiteResumedHasTheSameSummary) {
