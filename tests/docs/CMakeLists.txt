@@ -31,3 +31,12 @@ if(SOFTMPC_HAVE_PYTHON AND TARGET softmpc_reports AND TARGET softmpc_identificat
 else()
   message(STATUS "softmpc: docs.commands not registered (needs every component and the Python module)")
 endif()
+
+# The README's numbers of the main job against a fresh full-length run of it (about 2 minutes).
+if(TARGET softmpc_reports)
+  add_test(NAME docs.readme_numbers
+    COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/readme_numbers.py
+            --softmpc $<TARGET_FILE:softmpc> --readme ${PROJECT_SOURCE_DIR}/README.md)
+  set_tests_properties(docs.readme_numbers PROPERTIES TIMEOUT 900 PROCESSORS 2
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+endif()

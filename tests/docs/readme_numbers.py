@@ -1,0 +1,95 @@
+#!/usr/bin/python3
+"""The README's numbers of the main job, checked against a fresh run of it.
+
+Runs `softmpc paper --only circle` (the main job's figure, full length) and checks, to the digit
+the README shows (within half a unit of its last digit), the worked example's table (tip RMSE of
+the three MPC-vs-baseline columns on the three plants), the ratios of the paper's claim, and the
+50 Hz paragraph (the best MPC at 50 Hz and the lab's controllers). A number that a change of the
+code moves fails here until the README says the new one.
+
+  readme_numbers.py --softmpc BIN --readme README.md [--jobs N]
+"""
+import argparse
+import collections
+import csv
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+PLANTS = {"CVODE, ideal valves": "cvode_ideal_valves", "CVODE, arm-file valves": "cvode",
+          "Bullet": "bullet"}
+TABLE_COLUMNS = ["robust_mpc", "pressure_mpc", "quasi_static"]
+PLANT_ORDER = ["cvode_ideal_valves", "cvode", "bullet"]
+
+
+def tolerance(text):
+    """Half a unit of the last digit a number is written with."""
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return 0.5 * 10.0 ** -decimals + 1e-9
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--softmpc", required=True)
+    ap.add_argument("--readme", required=True)
+    ap.add_argument("--jobs", default="2")
+    args = ap.parse_args()
+    readme = open(args.readme, encoding="utf-8").read()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "paper")
+        r = subprocess.run([args.softmpc, "paper", "--only", "circle", "--out", out, "--no-plots",
+                            "-q", "--jobs", args.jobs], capture_output=True, text=True)
+        if r.returncode not in (0, 3):
+            sys.exit(f"softmpc paper exited {r.returncode}:\n{r.stdout}\n{r.stderr}")
+        rmse = collections.defaultdict(list)
+        with open(os.path.join(out, "paper_summary.csv")) as f:
+            for row in csv.DictReader(f):
+                rmse[(row["plant"], row["controller"])].append(1e3 * float(row["rmse_m"]))
+    mm = {k: sum(v) / len(v) for k, v in rmse.items()}
+    failures, checked = [], 0
+
+    def check(where, text, value):
+        nonlocal checked
+        checked += 1
+        if abs(float(text) - value) > tolerance(text):
+            failures.append(f"{where}: README says {text}, the run gives {value:.4g}")
+
+    for label, plant in PLANTS.items():
+        m = re.search(r"^\| " + re.escape(label) + r" \| ([\d.]+) mm \| ([\d.]+) mm \| ([\d.]+) mm \|$",
+                      readme, re.M)
+        if not m:
+            failures.append(f"table row '{label}' not found in the README")
+            continue
+        for text, controller in zip(m.groups(), TABLE_COLUMNS):
+            check(f"table, {label}, {controller}", text, mm[(plant, controller)])
+
+    m = re.search(r"ratios ([\d.]+) and ([\d.]+) with ideal valves, ([\d.]+) and ([\d.]+) with the"
+                  r"\s+arm file's, ([\d.]+)\s+and ([\d.]+) on Bullet", readme)
+    if not m:
+        failures.append("the claim's ratios sentence not found in the README")
+    else:
+        texts = iter(m.groups())
+        for plant in PLANT_ORDER:
+            for controller in ("robust_mpc", "pressure_mpc"):
+                check(f"ratio {controller}/quasi_static on {plant}", next(texts),
+                      mm[(plant, controller)] / mm[(plant, "quasi_static")])
+
+    for label, controller in (("\\(pressure_mpc,", "pressure_mpc_50hz"), ("osc at 80 Hz", "osc"),
+                              ("inverse_dynamics", "inverse_dynamics")):
+        m = re.search(label + r"\s+([\d.]+)\s+/\s+([\d.]+)\s+/\s+([\d.]+) mm", readme)
+        if not m:
+            failures.append(f"the 50 Hz paragraph's numbers of {controller} not found")
+            continue
+        for text, plant in zip(m.groups(), PLANT_ORDER):
+            check(f"50 Hz paragraph, {controller} on {plant}", text, mm[(plant, controller)])
+
+    for f in failures:
+        print("FAIL:", f)
+    print(f"{checked - len([f for f in failures if 'README says' in f])} passed, {len(failures)} failed")
+    sys.exit(1 if failures else 0)
+
+
+if __name__ == "__main__":
+    main()
