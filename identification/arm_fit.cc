@@ -740,6 +740,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
   }
 
   EstimateUncertainty(problem, st, x, options, &result, &notes);
+  result.angles_fitted = options.fit_chamber_directions;
   result.params = ToParams(nominal, st, x, options.fit_chamber_directions);
   for (const auto& n : notes) result.message += n + "\n";
   result.seconds =
@@ -748,27 +749,41 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
 }
 
 std::string ArmFitResult::Report() const {
+  // A standard deviation is shown only where the covariance gave one.
+  auto sd = [this](double v, const char* format) {
+    return covariance_ok && std::isfinite(v) ? fmt::format(fmt::runtime(format), v)
+                                             : std::string("n/a");
+  };
   std::string s;
   s += fmt::format("{:>7} {:>26} {:>26} {:>26}\n", "segment", "k_s N*m/rad (std)",
                    "d_s N*m*s/rad (std)", "a_s N*m/Pa (std)");
   for (size_t i = 0; i < segments.size(); ++i) {
     const auto& e = segments[i];
-    s += fmt::format("{:>7} {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g})\n", i,
-                     e.stiffness, e.stiffness_std, e.damping, e.damping_std, e.gain, e.gain_std);
+    s += fmt::format("{:>7} {:>13.5g} ({:>9}) {:>13.5g} ({:>9}) {:>13.5g} ({:>9})\n", i,
+                     e.stiffness, sd(e.stiffness_std, "{:.3g}"), e.damping,
+                     sd(e.damping_std, "{:.3g}"), e.gain, sd(e.gain_std, "{:.3g}"));
   }
-  bool angles = false;
-  for (const auto& e : segments) angles = angles || e.angles_std_rad.any();
-  if (angles) {
+  if (angles_fitted) {
+    // Chamber j's direction within 180 deg of the default layout's 120·j (the lab's real chambers
+    // 1 and 2 then read ~230 and ~115: the mirror of 120 and 240), and the spacing to the next
+    // chamber (about 120 for a symmetric section).
+    const double deg = 180 / std::numbers::pi;
+    auto wrap_about = [](double a, double centre) {
+      return a - 360 * std::ceil((a - centre - 180) / 360);
+    };
+    auto wrap = [&](double a) { return wrap_about(a, 0); };
     for (size_t i = 0; i < segments.size(); ++i) {
       const auto& e = segments[i];
-      s += fmt::format("segment {} chamber angles deg: {:.2f} ({:.2f}), {:.2f} ({:.2f}), {:.2f} "
-                       "({:.2f})\n",
-                       i, e.angles_rad[0] * 180 / std::numbers::pi,
-                       e.angles_std_rad[0] * 180 / std::numbers::pi,
-                       e.angles_rad[1] * 180 / std::numbers::pi,
-                       e.angles_std_rad[1] * 180 / std::numbers::pi,
-                       e.angles_rad[2] * 180 / std::numbers::pi,
-                       e.angles_std_rad[2] * 180 / std::numbers::pi);
+      std::string row;
+      for (int j = 0; j < 3; ++j)
+        row += fmt::format("{}{:.2f} ({})", j ? ", " : "", wrap_about(e.angles_rad[j] * deg, 120 * j),
+                           sd(e.angles_std_rad[j] * deg, "{:.2f}"));
+      std::string spacing;
+      for (int j = 0; j < 3; ++j) {
+        const double gap = wrap((e.angles_rad[(j + 1) % 3] - e.angles_rad[j]) * deg);
+        spacing += fmt::format("{}{:.1f}", j ? ", " : "", std::abs(gap));
+      }
+      s += fmt::format("segment {} chamber angles deg: {}; spacing {}\n", i, row, spacing);
     }
   }
   s += fmt::format("windows {}, residuals {}, q noise (smoothing) {:.3g} rad, output-error RMS "

@@ -96,6 +96,7 @@ struct ArmFitResult {
   bool converged = false;           ///< the last solve ended with Ceres CONVERGENCE
   bool usable = false;              ///< the last solve's result is usable (may hit max_iterations)
   bool covariance_ok = false;
+  bool angles_fitted = false;       ///< the chamber directions were free (fit_chamber_directions)
   int windows = 0, residuals = 0;
   double output_error_rms = 0;      ///< RMS of the unweighted q residuals of stage 2, rad
   double q_noise_rad = 0;           ///< σ_q used for weighting (from smoothing residuals)

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include "identification/excitation.h"
 #include "identification/pressure_fit.h"
@@ -184,6 +185,34 @@ TEST(ArmFitTest, ContinuityResidualsAndFixedParametersWork) {
     EXPECT_NEAR(fit.segments[s].gain, truth.segments[s].actuation_gain_nm_per_pa,
                 0.05 * truth.segments[s].actuation_gain_nm_per_pa);
   }
+}
+
+// The report shows chamber j's angle within 180 deg of the default 120·j, with the spacing, and no
+// standard deviation where the covariance failed (it printed -247.05 deg for 112.95, and "(0)").
+TEST(ArmFitTest, ReportWrapsChamberAnglesAndSaysWhenNoStdIsKnown) {
+  ArmFitResult fit;
+  fit.angles_fitted = true;
+  fit.covariance_ok = false;
+  SegmentEstimate e;
+  e.stiffness = 0.4, e.damping = 0.03, e.gain = 7e-6;
+  const double rad = std::numbers::pi / 180;
+  e.angles_rad << -4 * rad, -130.38 * rad, -247.05 * rad;
+  fit.segments = {e};
+  const std::string report = fit.Report();
+  EXPECT_NE(report.find("chamber angles deg: -4.00 (n/a), 229.62 (n/a), 112.95 (n/a); spacing "
+                        "126.4, 116.7, 117.0"),
+            std::string::npos)
+      << report;
+  EXPECT_EQ(report.find("(0)"), std::string::npos) << report;
+  EXPECT_EQ(report.find("-247.05"), std::string::npos) << report;
+  fit.covariance_ok = true;
+  fit.segments[0].stiffness_std = 0.01;
+  fit.segments[0].angles_std_rad << 1 * rad, 2 * rad, 3 * rad;
+  const std::string with_std = fit.Report();
+  EXPECT_NE(with_std.find("(     0.01)"), std::string::npos) << with_std;
+  EXPECT_NE(with_std.find("229.62 (2.00)"), std::string::npos) << with_std;
+  fit.angles_fitted = false;
+  EXPECT_EQ(fit.Report().find("chamber angles"), std::string::npos);
 }
 
 TEST(ArmFitTest, RejectsLogsThatDoNotMatchTheArm) {
