@@ -158,6 +158,7 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   o.fit_actuation = !args.fix_actuation;
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("identify: " + why);
+  o.progress = [](const std::string& line) { fmt::print(stderr, "identify: {}\n", line); };
   ArmFitResult fit = FitArmDynamics(nominal, logs, o);
   fmt::print("arm dynamics from {} log(s) (equation error, then output error over {} s "
              "windows)\n",

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <utility>
 #include <stdexcept>
 #include <type_traits>
 
@@ -369,6 +370,22 @@ ceres::DynamicAutoDiffCostFunction<Functor, 16>* MakeCost(Functor* f, const Stru
   return cost;
 }
 
+// Every 20 iterations of a solve, a progress line naming the stage.
+class ProgressCallback final : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const ArmFitOptions& o, std::string stage) : o_(o), stage_(std::move(stage)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (o_.progress && s.iteration > 0 && s.iteration % 20 == 0)
+      o_.progress(fmt::format("{}: iteration {} of at most {}, cost {:.4g}", stage_, s.iteration,
+                              o_.max_iterations, s.cost));
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const ArmFitOptions& o_;
+  std::string stage_;
+};
+
 ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolverType type) {
   ceres::Solver::Options so;
   so.max_num_iterations = o.max_iterations;
@@ -483,7 +500,11 @@ void FitEquationError(const Structure& st, const std::vector<Track>& tracks,
   AddEquationErrors(problem, st, tracks, scale, options.fit_chamber_directions, *x);
   ConfigureBlocks(problem, *x, x_nominal, options);
   ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
+  if (options.progress) options.progress("equation-error fit");
+  ProgressCallback progress(options, "equation error");
+  ceres::Solver::Options so = SolverOptions(options, ceres::DENSE_QR);
+  so.callbacks.push_back(&progress);
+  ceres::Solve(so, &problem, &summary);
   notes->push_back("equation error: " + summary.BriefReport());
   RecordSolve(summary, result);
 }
@@ -593,7 +614,13 @@ void FitOutputError(ceres::Problem& problem, const ArmModel& model, ArmData& dat
       options.continuity_weight > 0 ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_SCHUR;
   for (int it = 0;; ++it) {
     ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, solver), &problem, &summary);
+    const std::string stage = fmt::format("output error, linearisation {} of {} ({} windows)",
+                                          it + 1, options.relinearizations + 1, shots.size());
+    if (options.progress) options.progress(stage);
+    ProgressCallback progress(options, stage);
+    ceres::Solver::Options so = SolverOptions(options, solver);
+    so.callbacks.push_back(&progress);
+    ceres::Solve(so, &problem, &summary);
     notes->push_back(
         fmt::format("output error (linearisation {}): {}", it, summary.BriefReport()));
     RecordSolve(summary, result);
@@ -739,6 +766,7 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
   }
 
+  if (options.progress) options.progress("uncertainty (covariance of the last stage)");
   EstimateUncertainty(problem, st, x, options, &result, &notes);
   result.angles_fitted = options.fit_chamber_directions;
   result.params = ToParams(nominal, st, x, options.fit_chamber_directions);

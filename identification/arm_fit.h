@@ -35,6 +35,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,8 @@ struct ArmFitOptions {
   /// (residual_correlation.h); 0 turns the correction off.
   double correlation_lag_s = 0.2;
   int max_iterations = 100;
+  /// Called with a line to show at each stage and every 20 solver iterations (unset: silent).
+  std::function<void(const std::string&)> progress;
   double function_tolerance = 1e-10;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-12;

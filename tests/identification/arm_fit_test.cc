@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <numbers>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "identification/excitation.h"
 #include "identification/pressure_fit.h"
@@ -106,8 +108,20 @@ TEST(ResidualCorrelationTest, WhiteNoiseGivesOneAndAr1GivesItsLongRunFactor) {
 TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
   const ArmParams truth = Truth();
   TimeSeriesLog log = SimulatedRun(truth, 11, 20.0, 1e-3, 200.0);
-  ArmFitResult fit = FitArmDynamics(Nominal(), {log});
+  ArmFitOptions options;
+  std::vector<std::string> progress;
+  options.progress = [&](const std::string& line) { progress.push_back(line); };
+  ArmFitResult fit = FitArmDynamics(Nominal(), {log}, options);
   std::cout << fit.Report();
+  // The stages are announced in order (the fit without progress is the same: it only reads it).
+  ASSERT_GE(progress.size(), 4u);
+  EXPECT_EQ(progress.front(), "equation-error fit");
+  EXPECT_EQ(progress.back(), "uncertainty (covariance of the last stage)");
+  EXPECT_NE(std::find_if(progress.begin(), progress.end(),
+                         [](const std::string& l) {
+                           return l.rfind("output error, linearisation 2 of 2", 0) == 0;
+                         }),
+            progress.end());
   ASSERT_TRUE(fit.converged);
   ASSERT_TRUE(fit.covariance_ok);
   for (int s = 0; s < 2; ++s) {
