@@ -530,7 +530,19 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                          style(series[i]));
       return p + "\n";
     };
-    terminals("error", over_time("tracking error", "tracking error (mm)", DatColumns::kErrMm), w, h);
+    // The first metrics.skip_s are not scored: shaded, and said so.
+    std::string err;
+    const double skip_s = first->scenario.metrics_skip_s;
+    if (skip_s > 0) {
+      err += fmt::format(
+          "set object 90 rect from 0, graph 0 to {}, graph 1 fc rgb '#e8e8e8' fs solid 1.0 "
+          "noborder behind\nset label 90 'not scored (first {:g} s)' at {}, graph 0.96 left "
+          "offset char 0.5,0 font ',9'\n",
+          skip_s, skip_s, skip_s);
+    }
+    err += over_time("tracking error", "tracking error (mm)", DatColumns::kErrMm);
+    if (skip_s > 0) err += "unset object 90\nunset label 90\n";
+    terminals("error", err, w, h);
 
     std::string z = over_time("tip height", "z (m)", DatColumns::kTipZ);
     z.pop_back();
@@ -605,8 +617,10 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     terminals("q", qp, std::max(w, w * col.nq / 2), qh);
 
     // Solve time against each controller's own period.
-    std::string sv = over_time("solve time against the control period", "time (ms)",
-                               DatColumns::kSolveMs);
+    // Log scale: sub-millisecond solves and a 67 ms period on one axis.
+    std::string sv = "set logscale y\nset format y '%g'\n" +
+                     over_time("solve time against the control period (log scale)",
+                               "time (ms)", DatColumns::kSolveMs);
     sv.pop_back();
     bool one_period = true;
     for (const auto& s : series)
@@ -621,7 +635,7 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                           1e3 * s.run->scenario.control_period_s(), GnuplotQuote(s.colour),
                           GnuplotQuote(s.controller + " period"));
     }
-    sv += "\n";
+    sv += "\nunset logscale y\nset format y\n";
     terminals("solve", sv, w, h);
 
     gp += "unset output\n";

@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <map>
 #include <sstream>
+#include <vector>
+#include <utility>
+#include <cmath>
 #include <tuple>
 
 #include "experiments/output.h"
@@ -67,6 +70,24 @@ std::string FormatSweepCsv(const std::vector<SweepPoint>& points) {
   return s.str();
 }
 
+std::string SweepAxisLabel(const std::string& key) {
+  static const std::vector<std::pair<std::string, std::string>> units = {
+      {"_hz", "Hz"}, {"_s", "s"}, {"_ms", "ms"}, {"_m", "m"}, {"_mm", "mm"}, {"_pa", "Pa"},
+      {"_rad", "rad"}};
+  std::string words = key, unit;
+  for (const auto& [suffix, name] : units) {
+    if (words.size() > suffix.size() &&
+        words.compare(words.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      words.resize(words.size() - suffix.size());
+      unit = name;
+      break;
+    }
+  }
+  std::replace(words.begin(), words.end(), '_', ' ');
+  std::replace(words.begin(), words.end(), '.', ' ');
+  return unit.empty() ? words : words + " (" + unit + ")";
+}
+
 bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot_dir,
                      const PlotOptions& options, std::string* why) {
   if (points.empty()) return true;
@@ -92,6 +113,21 @@ bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot
                          points[i].solve_ms_p99);
     }
     WriteFileAtomic(plot_dir / (stem + ".dat"), dat.str());
+    // The log axis labelled at 1, 2 and 5 of every decade the values span (gnuplot labels only
+    // the decades themselves).
+    auto log_tics = [&](bool rmse) {
+      double lo = INFINITY, hi = 0;
+      for (std::size_t i = begin; i < end; ++i) {
+        const double v = rmse ? points[i].rmse_m * 1e3 : points[i].solve_ms_p99;
+        if (std::isfinite(v) && v > 0) lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+      if (!(hi > 0)) return std::string();
+      std::string tics;
+      for (int d = static_cast<int>(std::floor(std::log10(lo))); d <= std::ceil(std::log10(hi)); ++d)
+        for (double m : {1.0, 2.0, 5.0})
+          tics += fmt::format("{}{:g}", tics.empty() ? "" : ", ", m * std::pow(10.0, d));
+      return "set ytics (" + tics + ")\nset mytics 10\n";
+    };
     for (const auto& [what, column, label] :
          {std::make_tuple(std::string("rmse"), 2, std::string("tracking RMSE (mm)")),
           std::make_tuple(std::string("solve"), 3, std::string("solve time p99 (ms)"))}) {
@@ -104,10 +140,11 @@ bool WriteSweepPlots(const std::vector<SweepPoint>& points, const fs::path& plot
         gp << "set output " << GnuplotQuote(fmt::format("{}_{}.{}", stem, what, ext)) << "\n";
         gp << "set title " << GnuplotQuote(fmt::format("{} against {} ({}, {})", label,
                                                         first.sweep, first.scenario, first.plant))
-           << "\nset xlabel " << GnuplotQuote(first.sweep) << "\nset ylabel "
+           << "\nset xlabel " << GnuplotQuote(SweepAxisLabel(first.sweep)) << "\nset ylabel "
            << GnuplotQuote(label + " (log scale)")
            // Logarithmic: a failing point (100 mm, 100 ms) beside sub-mm, sub-ms ones.
-           << "\nset grid\nset key outside right\nset logscale y\n";
+           << "\nset grid\nset key outside right\nset logscale y\n"
+           << log_tics(what == "rmse");
         gp << "plot ";
         for (std::size_t c = 0; c < controllers.size(); ++c) {
           gp << (c ? ", " : "") << GnuplotQuote(stem + ".dat") << " index " << c << " using 1:"

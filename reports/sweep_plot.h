@@ -31,6 +31,10 @@ struct SweepPoint {
 std::vector<SweepPoint> SweepPoints(const std::vector<RunRecord>& runs);
 std::string FormatSweepCsv(const std::vector<SweepPoint>& points);
 
+/// The axis label of a swept key: its words, and its unit from an SI suffix ("rate_hz" ->
+/// "rate (Hz)", "controller.options.horizon" -> "controller options horizon").
+std::string SweepAxisLabel(const std::string& key);
+
 /// Writes the plots above (nothing when points is empty). False (with why) if gnuplot could not
 /// be run; the data and scripts are written anyway.
 bool WriteSweepPlots(const std::vector<SweepPoint>& points, const std::filesystem::path& plot_dir,

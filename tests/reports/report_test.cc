@@ -112,6 +112,29 @@ TEST(Report, SweptSuiteWritesTheMetricAgainstTheSweptValue) {
   EXPECT_THAT(dat[2], ::testing::StartsWith("40 "));
   EXPECT_TRUE(fs::exists(out / "plots" / "sweep_fake_circle__fake_rmse.png"));
   EXPECT_TRUE(fs::exists(out / "plots" / "sweep_fake_circle__fake_solve.svg"));
+  // The x axis says what was swept in words and units; the log y axis is labelled at 1, 2 and 5
+  // of every decade the RMSEs span, those included.
+  const std::string gp = testing::Slurp(out / "plots" / "sweep_fake_circle__fake_rmse.gp");
+  EXPECT_THAT(gp, HasSubstr("set xlabel 'rate (Hz)'"));
+  const auto tics = gp.find("set ytics (");
+  ASSERT_NE(tics, std::string::npos) << gp;
+  std::vector<double> labelled;
+  std::stringstream list(gp.substr(tics + 11, gp.find(')', tics) - tics - 11));
+  for (std::string v; std::getline(list, v, ',');) labelled.push_back(std::stod(v));
+  for (const SweepPoint& p : points) {
+    const double mm = 1e3 * p.rmse_m;
+    EXPECT_LE(labelled.front(), mm);
+    EXPECT_GE(labelled.back(), mm);
+  }
+  for (std::size_t i = 1; i < labelled.size(); ++i) EXPECT_LE(labelled[i] / labelled[i - 1], 2.5);
+}
+
+TEST(Report, SweepAxisLabelsAreWordsAndUnits) {
+  EXPECT_EQ(SweepAxisLabel("rate_hz"), "rate (Hz)");
+  EXPECT_EQ(SweepAxisLabel("lap_period_s"), "lap period (s)");
+  EXPECT_EQ(SweepAxisLabel("horizon"), "horizon");
+  EXPECT_EQ(SweepAxisLabel("controller.options.horizon"), "controller options horizon");
+  EXPECT_EQ(SweepAxisLabel("valve_tau_ms"), "valve tau (ms)");
 }
 
 // Seeds are averaged, controllers kept apart, and the points sorted by controller, then value.
@@ -310,6 +333,16 @@ TEST(Report, PlotsShowPressuresAgainstTheirLimitsJointsSolveTimeAndOneColourPerC
   }
   const std::string gp = testing::Slurp(out / "plots" / "fake_circle__fake.gp");
   EXPECT_THAT(gp, HasSubstr("set ylabel 'tracking error (mm)'"));
+  // The error plot shades what the metrics skip (when they skip anything); the solve-time plot is
+  // on a log axis, so sub-ms solves and the period both read.
+  const std::vector<RunRecord> runs = LoadRuns(out);
+  ASSERT_FALSE(runs.empty());
+  const double skip = runs.front().scenario.metrics_skip_s;
+  EXPECT_EQ(gp.find("not scored (first") != std::string::npos, skip > 0) << skip;
+  const auto solve = gp.find("solve time against the control period (log scale)");
+  ASSERT_NE(solve, std::string::npos);
+  EXPECT_LT(gp.rfind("set logscale y", solve), solve);
+  EXPECT_NE(gp.find("unset logscale y", solve), std::string::npos);
   EXPECT_THAT(gp, HasSubstr("set ylabel 'pressure (kPa)'"));
   EXPECT_THAT(gp, HasSubstr(fmt::format("plot {} with lines lw 1 dt 3 lc rgb 'black' notitle, 0 with lines",
                                         testing::kFakePmax / 1e3)));
