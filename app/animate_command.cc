@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "reports/arm_pictures.h"
 
@@ -29,9 +30,9 @@ CommandRegistrar registrar("animate", [](CLI::App& parent) {
       ->check(CLI::IsMember({"3d", "xz", "xy"}));
   cmd->add_option("--arm", args->arm, "Arm file to draw with (default: the run's)");
   cmd->add_option("--frames", args->options.max_frames, "GIF frames at most")
-      ->check(CLI::PositiveNumber);
+      ->check(IntegerIn(1));
   cmd->add_option("--instants", args->options.strip_instants, "Panels of the still strip")
-      ->check(CLI::PositiveNumber);
+      ->check(IntegerIn(1));
   cmd->add_option("--gnuplot", args->gnuplot, "gnuplot executable");
   cmd->add_flag("--no-render", args->no_render, "Write the data and gnuplot script only");
   return CommandHandle{cmd, [args]() {

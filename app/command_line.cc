@@ -1,8 +1,11 @@
 #include "app/command_line.h"
 
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
 
 #if defined(SOFTMPC_HAVE_GIT_REVISION)
 #include "experiments/git_revision.h"  // generated at build time (experiments/git_revision.cmake)
@@ -53,6 +56,10 @@ std::string StripLibraryPrefix(const std::string& what) {
 CommandLine::CommandLine()
     : app_("softmpc: model predictive control of soft pneumatic continuum arms") {
   app_.require_subcommand(1);
+  app_.footer(
+      "Exit status: 0 success; 1 an error; 2 a usage or configuration error (the command line\n"
+      "or a configuration file refused, nothing run); 3 a run did not complete (plant failure or\n"
+      "early end) or, with paper --check, a claim failed; 130 interrupted (Ctrl-C).");
   app_.set_version_flag("--version", VersionString(),
                         "Print the version (and the git revision this build was made from)");
   auto& registry = CommandRegistry();
@@ -66,6 +73,34 @@ int CommandLine::RunParsed() {
     if (handle.subcommand->parsed()) return handle.run();
   }
   return 0;
+}
+
+int CommandLine::ReportParseError(const CLI::ParseError& e) {
+  const std::string name = e.get_name();
+  if (name == "CallForHelp" || name == "CallForAllHelp" || name == "CallForVersion" ||
+      e.get_exit_code() == 0)
+    return app_.exit(e);  // prints the help or the version to stdout, exit 0
+  const CLI::App* command = nullptr;
+  for (const CLI::App* sub : app_.get_subcommands()) command = sub;
+  std::string what = e.what();
+  if (command == nullptr) {
+    std::string names;
+    for (const CLI::App* sub : app_.get_subcommands({})) {
+      if (!sub->get_name().empty()) names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    const std::vector<std::string> rest = app_.remaining();
+    if (!rest.empty() && !rest.front().empty() && rest.front()[0] != '-')
+      what = fmt::format("'{}' is not a softmpc command (commands: {})", rest.front(), names);
+    else if (!rest.empty())
+      what = fmt::format("{} is not an option of softmpc itself; give a command first "
+                         "(commands: {})",
+                         rest.front(), names);
+    else
+      what = fmt::format("no command given (commands: {})", names);
+  }
+  std::cerr << fmt::format("softmpc: error: {}\nsoftmpc: see 'softmpc {}--help'\n", what,
+                           command ? command->get_name() + " " : "");
+  return kExitUsage;
 }
 
 int CommandLine::Run(const std::vector<std::string>& args) {

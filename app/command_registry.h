@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,14 @@ struct CommandRegistrar {
   CommandRegistrar(std::string name, CommandSetup setup) {
     CommandRegistry().push_back({std::move(name), std::move(setup)});
   }
+};
+
+/// A value on the command line that a command refuses (CLI11's parser refuses the rest): a
+/// usage error, which main() reports as "softmpc: error: ..." with exit status 2, as it does a
+/// parse error and a configuration error (ConfigError). An std::invalid_argument, so the Python
+/// module raises ValueError for it as before.
+struct UsageError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
 };
 
 /// Resolves a resource shipped with softmpc (e.g. "config/arms/sopra.yaml"): the path itself if

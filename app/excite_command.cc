@@ -41,10 +41,10 @@ int RunExcite(ExciteArgs args) {
   args.excitation.kind = ParseExcitationKind(args.kind);
   if (!args.p_high_given) args.excitation.p_high_pa = std::min(args.excitation.p_high_pa, model.p_max());
   if (args.excitation.p_high_pa > model.p_max())
-    throw std::invalid_argument(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
+    throw UsageError(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
                                             args.excitation.p_high_pa, model.p_max()));
   std::string why;
-  if (!args.excitation.IsValid(&why)) throw std::invalid_argument("excite: " + why);
+  if (!args.excitation.IsValid(&why)) throw UsageError("excite: " + why);
   {
     const WorkEstimate e = CheckOpenLoopWork(
         "excite --duration/--dt", args.excitation.duration_s / args.excitation.sample_time_s,

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "experiments/free_run.h"
 #include "identification/log.h"
@@ -104,7 +105,7 @@ const CommandRegistrar kFreeRun("freerun", [](CLI::App& parent) {
       ->check(CLI::IsMember({"nominal", "identified", "twin"}))
       ->capture_default_str();
   sub->add_option("--seeds", args->seeds, "Seeds of the twin")
-      ->check(CLI::Range(1, 1000))
+      ->check(IntegerIn(1, 1000))
       ->capture_default_str();
   sub->add_option("--horizons", args->options.horizons_s, "Window lengths (s)")
       ->capture_default_str();

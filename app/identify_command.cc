@@ -60,7 +60,7 @@ void RefuseTrainingLogsAsValidation(const std::vector<std::string>& logs,
     for (const auto& l : logs) {
       std::error_code ec;
       if (v == l || fs::equivalent(v, l, ec))
-        throw std::invalid_argument(
+        throw UsageError(
             "identify: --validate " + v +
             " is also a --log: validation on the training data is not held out (use --holdout "
             "last-step to validate on a held-out part of the training logs)");
@@ -73,10 +73,10 @@ void CheckOutput(const std::string& out) {
   const fs::path dir = fs::path(out).parent_path();
   std::error_code ec;
   if (!dir.empty() && !fs::is_directory(dir, ec))
-    throw std::invalid_argument(
+    throw UsageError(
         fmt::format("identify: --out {}: the directory {} does not exist", out, dir.string()));
   if (fs::is_directory(out, ec))
-    throw std::invalid_argument(fmt::format("identify: --out {} is a directory", out));
+    throw UsageError(fmt::format("identify: --out {} is a directory", out));
 }
 
 void PrintValidation(const char* what, const ValveValidation& en, const ValveValidation& ei,
@@ -146,7 +146,7 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
 
 int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   if (args.holdout != "none")
-    throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+    throw UsageError("identify: --holdout applies to --fit pressure only");
   RefuseTrainingLogsAsValidation(args.logs, args.validate);
   std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
   // Every input is read before the fit, so a bad --validate file fails before the fit is written.
@@ -157,7 +157,7 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   o.fit_damping = !args.fix_damping;
   o.fit_actuation = !args.fix_actuation;
   std::string why;
-  if (!o.IsValid(&why)) throw std::invalid_argument("identify: " + why);
+  if (!o.IsValid(&why)) throw UsageError("identify: " + why);
   ArmFitResult fit = FitArmDynamics(nominal, logs, o);
   fmt::print("arm dynamics from {} log(s) (equation error, then output error over {} s "
              "windows)\n",
@@ -198,11 +198,11 @@ std::string Join(const std::vector<std::string>& v) {
 // --fit twin: the three parts of config/plants/twin.yaml from the valve log and the fit logs.
 int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
   namespace fs = std::filesystem;
-  if (args.holdout != "none") throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
   if (args.valve_log.empty())
-    throw std::invalid_argument("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
+    throw UsageError("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
   if (!args.validate.empty())
-    throw std::invalid_argument("identify: --fit twin has no --validate (it fits on --log only)");
+    throw UsageError("identify: --fit twin has no --validate (it fits on --log only)");
   const std::vector<TimeSeriesLog> valve_logs = ReadLogs({args.valve_log}, arm);
   const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
@@ -294,9 +294,9 @@ void CheckFlagValues(const IdentifyArgs& args) {
     if (ok) return;
     for (const auto& [field, flag] : kFlagOf) {
       if (why.rfind(field, 0) == 0)
-        throw std::invalid_argument(fmt::format("{}:{}", flag, why.substr(std::strlen(field))));
+        throw UsageError(fmt::format("{}:{}", flag, why.substr(std::strlen(field))));
     }
-    throw std::invalid_argument(why);
+    throw UsageError(why);
   };
   std::string why;
   check(args.pressure_fit.IsValid(&why), why);

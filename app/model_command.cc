@@ -31,15 +31,15 @@ Eigen::VectorXd ParseVector(const std::string& flag, const std::string& text, in
     try {
       v = std::stod(item, &used);
     } catch (const std::exception&) {
-      throw std::invalid_argument(fmt::format("{}: '{}' is not a number", flag, item));
+      throw UsageError(fmt::format("{}: '{}' is not a number", flag, item));
     }
     while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used != item.size()) throw std::invalid_argument(fmt::format("{}: '{}' is not a number", flag, item));
-    if (!std::isfinite(v)) throw std::invalid_argument(fmt::format("{}: '{}' is not finite", flag, item));
+    if (used != item.size()) throw UsageError(fmt::format("{}: '{}' is not a number", flag, item));
+    if (!std::isfinite(v)) throw UsageError(fmt::format("{}: '{}' is not finite", flag, item));
     values.push_back(v);
   }
   if (static_cast<int>(values.size()) != n) {
-    throw std::invalid_argument(
+    throw UsageError(
         fmt::format("{}: expected {} comma-separated values (2 per PCC section), got {}", flag, n,
                     values.size()));
   }
@@ -77,14 +77,14 @@ int RunModel(const ModelArgs& args) {
   const Eigen::VectorXd q = ParseVector("--q", args.q, model.nq());
   const Eigen::VectorXd dq =
       args.dq.empty() ? Eigen::VectorXd::Zero(model.nq()) : ParseVector("--dq", args.dq, model.nq());
-  if (!(args.ts > 0) || !std::isfinite(args.ts)) throw std::invalid_argument("--ts: must be > 0");
+  if (!(args.ts > 0) || !std::isfinite(args.ts)) throw UsageError("--ts: must be > 0");
   // InspectModel refuses a curvature beyond a full turn or a rate beyond 1e4 rad/s; its message
   // names the flag here.
   ModelInspection r;
   try {
     r = InspectModel(model, q, dq, args.ts, args.pressure_states);
   } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--") + e.what());
+    throw UsageError(std::string("--") + e.what());
   }
   if (!r.tip.allFinite() || !r.B.allFinite() || !r.Ad.allFinite())
     throw std::runtime_error("the model is not finite at this state (--q, --dq, --ts)");

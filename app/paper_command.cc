@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
@@ -32,7 +33,7 @@ struct PaperArgs {
 
 std::vector<PaperFigure> Selected(const std::string& only, bool given) {
   if (!given) return PaperFigures();
-  if (only.empty()) throw std::invalid_argument("--only: no figure named (omit --only for all)");
+  if (only.empty()) throw UsageError("--only: no figure named (omit --only for all)");
   std::vector<PaperFigure> out;
   std::stringstream ss(only);
   std::string name;
@@ -40,18 +41,18 @@ std::vector<PaperFigure> Selected(const std::string& only, bool given) {
   while (std::getline(ss, name, ',')) {
     const auto& all = PaperFigures();
     if (name.empty())
-      throw std::invalid_argument(fmt::format("--only '{}': empty figure name", only));
+      throw UsageError(fmt::format("--only '{}': empty figure name", only));
     auto it =
         std::find_if(all.begin(), all.end(), [&](const PaperFigure& f) { return f.name == name; });
     if (it == all.end()) {
       std::string list;
       for (const auto& f : all) list += (list.empty() ? "" : ", ") + f.name;
-      throw std::invalid_argument(
+      throw UsageError(
           fmt::format("--only: unknown figure '{}' (figures: {})", name, list));
     }
     if (seen.insert(name).second) out.push_back(*it);
   }
-  if (out.empty()) throw std::invalid_argument("--only: no figure named (omit --only for all)");
+  if (out.empty()) throw UsageError("--only: no figure named (omit --only for all)");
   return out;
 }
 
@@ -64,7 +65,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
   std::string figure_names;
   for (const auto& f : PaperFigures()) figure_names += (figure_names.empty() ? "" : ", ") + f.name;
   auto* only = cmd->add_option("--only", args->only, "Comma-separated figures: " + figure_names);
-  cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(CLI::PositiveNumber);
+  cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel")->check(IntegerIn(1));
   auto* force = cmd->add_flag("--force", args->force, "Overwrite existing figure directories");
   cmd->add_flag("--resume", args->resume, "Continue interrupted figures")->excludes(force);
   cmd->add_flag("--quiet,-q", args->quiet, "No progress on stderr");

@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "app/realtime_options.h"
 #include "app/run_overrides.h"
@@ -39,10 +40,10 @@ CommandRegistrar registrar("plant-server", [](CLI::App& parent) {
                   "Plant server settings (sensor rate, command timeout, safe pressures)");
   cmd->add_option("--run-for", args->server.duration_s, "Stop after this many seconds (default: "
                                                          "at SIGINT/SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NumberIn(0));
   cmd->add_option("--freeze-after", args->server.freeze_after_s,
                   "Fault: from this time (s) on, re-send the last measurement (a frozen sensor)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(NumberIn(0));
   cmd->add_flag("--quiet,-q", args->server.quiet, "No messages on stderr");
   AddRunOverrideOptions(cmd, &args->overrides);
   AddRealtimeOptions(cmd, &args->server.rt, &args->server.faults, "measurement");

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <string>
 
+#include "app/cli_checks.h"
 #include "realtime/rt_settings.h"
 #include "realtime/transport.h"
 
@@ -18,21 +19,21 @@ inline void AddRealtimeOptions(CLI::App* cmd, realtime::RealtimeSettings* rt,
                                realtime::WireFaults* faults, const std::string& sent) {
   cmd->add_option("--rt-fifo", rt->fifo_priority,
                   "Run under SCHED_FIFO at this priority (1-99); refused where not permitted")
-      ->check(CLI::Range(1, 99));
+      ->check(IntegerIn(1, 99));
   cmd->add_flag("--rt-lock-memory", rt->lock_memory,
                 "Lock the process's memory (mlockall); refused where not permitted");
   cmd->add_option("--rt-cpu", rt->cpu, "Pin the process to this CPU")
-      ->check(CLI::NonNegativeNumber);
+      ->check(IntegerIn(0));
   cmd->add_option("--drop", faults->drop, "Fault: drop each " + sent + " with this probability")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(NumberIn(0, 1));
   cmd->add_option("--duplicate", faults->duplicate,
                   "Fault: send each " + sent + " twice with this probability")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(NumberIn(0, 1));
   cmd->add_option("--corrupt", faults->corrupt,
                   "Fault: flip one bit of each " + sent + " with this probability")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(NumberIn(0, 1));
   cmd->add_option("--delay", faults->delay_s, "Fault: send every " + sent + " this late (s)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(NumberIn(0, 10));
   cmd->add_option("--fault-seed", faults->seed, "Seed of the wire faults' random draws");
 }
 

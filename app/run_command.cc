@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
@@ -30,7 +31,7 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
                   "Output directory (must not exist unless --force or --resume)")
       ->required();
   cmd->add_option("--seed", args->seed, "Override the scenario's seed")
-      ->check(CLI::NonNegativeNumber);
+      ->check(IntegerIn(0));
   AddRunOverrideOptions(cmd, &args->overrides);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--resume", args->resume,

@@ -46,12 +46,12 @@ double ParseNumber(const std::string& what, std::string text) {
   try {
     v = std::stod(text, &used);
   } catch (const std::exception&) {
-    throw std::invalid_argument(fmt::format("{}: '{}' is not a number", what, text));
+    throw UsageError(fmt::format("{}: '{}' is not a number", what, text));
   }
   if (used != text.size())
-    throw std::invalid_argument(fmt::format("{}: '{}' is not a number", what, text));
+    throw UsageError(fmt::format("{}: '{}' is not a number", what, text));
   if (!std::isfinite(v))
-    throw std::invalid_argument(fmt::format("{}: '{}' is not finite", what, text));
+    throw UsageError(fmt::format("{}: '{}' is not finite", what, text));
   return v;
 }
 
@@ -68,14 +68,14 @@ std::vector<std::string> SplitCommas(const std::string& text) {
 Eigen::VectorXd ParsePressures(const std::string& what, const std::vector<std::string>& items,
                                int n, double p_max) {
   if (static_cast<int>(items.size()) != n) {
-    throw std::invalid_argument(fmt::format(
+    throw UsageError(fmt::format(
         "{}: expected {} chamber pressures (3 per segment, Pa), got {}", what, n, items.size()));
   }
   Eigen::VectorXd p(n);
   for (int j = 0; j < n; ++j) {
     p[j] = ParseNumber(what, items[j]);
     if (p[j] < 0 || p[j] > p_max) {
-      throw std::invalid_argument(fmt::format(
+      throw UsageError(fmt::format(
           "{}: chamber pressure {} = {} Pa is outside [0, {}] Pa", what, j, p[j], p_max));
     }
   }
@@ -115,12 +115,16 @@ std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_m
                                               where, n, items.size()));
     }
     ScheduleRow row;
-    row.time = ParseNumber(where, items[0]);
+    try {  // a bad cell is the data file's error (exit status 1), not the command line's
+      row.time = ParseNumber(where, items[0]);
+      row.pressures = ParsePressures(where, {items.begin() + 1, items.end()}, n, p_max);
+    } catch (const UsageError& e) {
+      throw std::invalid_argument(e.what());
+    }
     if (row.time < 0) throw std::invalid_argument(fmt::format("{}: negative time", where));
     if (!rows.empty() && row.time <= rows.back().time) {
       throw std::invalid_argument(fmt::format("{}: times must increase", where));
     }
-    row.pressures = ParsePressures(where, {items.begin() + 1, items.end()}, n, p_max);
     rows.push_back(std::move(row));
   }
   if (rows.empty()) throw std::invalid_argument(fmt::format("--schedule: '{}' has no rows", file));
@@ -134,11 +138,11 @@ std::string DefaultPlantConfig(const std::string& plant) {
 
 int RunSimulate(const SimulateArgs& args) {
   if (!(args.dt > 0) || !std::isfinite(args.dt))
-    throw std::invalid_argument("--dt: must be a number > 0");
+    throw UsageError("--dt: must be a number > 0");
   const ArmModel model = ArmModel::FromYaml(ResolveResource(args.arm));
   const int nc = model.num_chambers();
   if (args.pressures.empty() == args.schedule.empty()) {
-    throw std::invalid_argument("give exactly one of --pressures and --schedule");
+    throw UsageError("give exactly one of --pressures and --schedule");
   }
   std::vector<ScheduleRow> schedule;
   if (!args.pressures.empty()) {
@@ -150,7 +154,7 @@ int RunSimulate(const SimulateArgs& args) {
   double duration = args.duration;
   if (!args.duration_given && !args.schedule.empty()) duration = schedule.back().time + 1.0;
   if (!(duration > 0) || !std::isfinite(duration))
-    throw std::invalid_argument("--duration: must be a number > 0");
+    throw UsageError("--duration: must be a number > 0");
   {
     const WorkEstimate e =
         CheckOpenLoopWork("simulate --duration/--dt", duration / args.dt, args.plant,

@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
@@ -30,7 +31,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
       ->required();
   cmd->add_option("--out,-o", args->out, "Output directory")->required();
   cmd->add_option("--jobs,-j", args->jobs, "Runs in parallel on this machine")
-      ->check(CLI::PositiveNumber);
+      ->check(IntegerIn(1));
   cmd->add_option("--shard", args->shard,
                   "Run only shard k of n (k/n, 1-based), e.g. $SLURM_ARRAY_TASK_ID/8");
   AddRunOverrideOptions(cmd, &args->overrides);
@@ -46,7 +47,11 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
         WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
                                                   args->resume, args->no_plots);
         o.suite.jobs = args->jobs;
-        ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
+        try {
+          ParseShard(args->shard, &o.suite.shard_index, &o.suite.shard_count);
+        } catch (const std::invalid_argument& e) {
+          throw UsageError(e.what());
+        }
         o.report = !args->no_report;
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->suite);

@@ -1,13 +1,47 @@
 # Command-line behaviour of the softmpc executable. Each case: arguments, expected outcome, and
-# regexes the output must match.
-function(softmpc_cli_test name outcome args regexes)
+# regexes the output must match (every one of them; a regex holds no ';').
+function(softmpc_cli_test name outcome args)
   add_test(NAME app.${name} COMMAND ${CMAKE_COMMAND}
     "-DCMD=$<TARGET_FILE:softmpc>;${args}"
     -DEXPECT_FAIL=$<STREQUAL:${outcome},fail>
-    "-DEXPECT_REGEX=${regexes}"
+    "-DEXPECT_REGEX=${ARGN}"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_command.cmake)
 endfunction()
 
+# The same with the exit status exactly `rc` (0 ok, 1 an error, 2 a usage or configuration
+# error, 3 a run incomplete; README.md): softmpc_cli_exit(name rc args REGEX... [REJECT REGEX...]),
+# every REGEX matched and none after REJECT.
+function(softmpc_cli_exit name rc args)
+  cmake_parse_arguments(PARSE_ARGV 3 cli "" "" "REJECT")
+  add_test(NAME app.${name} COMMAND ${CMAKE_COMMAND}
+    "-DCMD=$<TARGET_FILE:softmpc>;${args}"
+    -DEXPECT_RC=${rc}
+    "-DEXPECT_REGEX=${cli_UNPARSED_ARGUMENTS}"
+    "-DREJECT_REGEX=${cli_REJECT}"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_command.cmake)
+endfunction()
+
+# Usage errors (CLI11's parser and the commands' own checks alike): "softmpc: error: ", the flag
+# and the allowed range or values, where the help is, exit status 2 (CLI11's own 105/106/109 are
+# not softmpc's).
+softmpc_cli_exit(usage_unknown_command 2 "nope"
+  "^softmpc: error: 'nope' is not a softmpc command \\(commands: animate, [^\n]*run, [^\n]*suite\\)"
+  "softmpc: see 'softmpc --help'")
+softmpc_cli_exit(usage_unknown_option 2 "model;--q;0,0,0,0;--bogus"
+  "^softmpc: error: The following argument was not expected: --bogus"
+  "softmpc: see 'softmpc model --help'")
+softmpc_cli_exit(usage_missing_value 2 "model;--q"
+  "^softmpc: error: --q: 1 required TEXT missing" "softmpc: see 'softmpc model --help'")
+softmpc_cli_exit(usage_missing_required 2 "model"
+  "^softmpc: error: --q is required" "softmpc: see 'softmpc model --help'")
+softmpc_cli_exit(usage_frames_zero 2 "animate;${PROJECT_SOURCE_DIR}/config;--frames;0"
+  "^softmpc: error: --frames: must be an integer >= 1, got '0'\n" "softmpc: see 'softmpc animate --help'"
+  REJECT "not in range" "0\\.000000")
+softmpc_cli_exit(usage_view_not_a_view 2 "animate;${PROJECT_SOURCE_DIR}/config;--view;yz"
+  "^softmpc: error: --view: yz not in \\{3d,xz,xy\\}")
+# A command's own check of a flag's value is a usage error too (it was exit 1).
+softmpc_cli_exit(usage_model_q_count 2 "model;--q;0.1,0.2,0.3"
+  "^softmpc: error: --q: expected 4 comma-separated values")
 # identify's option checks name the flag, not the library's struct field, before any work.
 set(valve_log ${PROJECT_SOURCE_DIR}/data/sopra/valve_step_log.csv)
 softmpc_cli_test(identify_flag_huber fail
@@ -107,4 +141,20 @@ foreach(case overrides_in_meta plant_override run_resume config_fallback version
   set_tests_properties(app.${case} PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;SOFTMPC_DATA_DIR=")
 endforeach()
+# The first day's usage errors on the running commands (as above: exit 2, softmpc: error:).
+softmpc_cli_exit(usage_jobs_zero 2
+  "suite;${PROJECT_SOURCE_DIR}/config/suites/demo_seeds.yaml;--out;${never};--jobs;0"
+  "^softmpc: error: --jobs: must be an integer >= 1, got '0'\n"
+  "softmpc: see 'softmpc suite --help'" REJECT "not in range" "1797693134862315")
+softmpc_cli_exit(usage_jobs_not_a_number 2 "paper;--out;${never};--jobs;two"
+  "^softmpc: error: --jobs: must be an integer >= 1, got 'two'")
+softmpc_cli_exit(usage_seed_negative 2 "run;${circle};--out;${never};--seed;-1"
+  "^softmpc: error: --seed: must be an integer >= 0, got '-1'")
+softmpc_cli_exit(usage_run_no_scenario 2 "run;--out;${never}"
+  "^softmpc: error: scenario is required" "softmpc: see 'softmpc run --help'")
+softmpc_cli_exit(usage_shard_beyond 2
+  "suite;${PROJECT_SOURCE_DIR}/config/suites/demo_seeds.yaml;--out;${never};--shard;9/8"
+  "^softmpc: error: --shard '9/8': need 1 <= k <= n")
+softmpc_cli_exit(config_error_prefix 2 "run;${circle};--out;${never};--set;reference.perod_s=5"
+  "^softmpc: error: --set reference.perod_s=5 \\(on [^\n]*circle.yaml\\): 'reference.perod_s': unknown key")
 softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square, obstacle, two_obstacles, narrow_hole, robustness, faults")

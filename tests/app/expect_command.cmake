@@ -1,15 +1,24 @@
-# Runs CMD (a ;-list), checks its exit code is zero (EXPECT_OK) or non-zero (EXPECT_FAIL) and
-# that its combined output matches every regex in EXPECT_REGEX (a ;-list).
+# Runs CMD (a ;-list), checks its exit code is zero (EXPECT_OK) or non-zero (EXPECT_FAIL), or is
+# exactly EXPECT_RC when given, and that its combined output matches every regex in EXPECT_REGEX
+# (a ;-list) and none in REJECT_REGEX (a ;-list).
 execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 set(all "${out}${err}")
-if(EXPECT_FAIL AND rc EQUAL 0)
+if(DEFINED EXPECT_RC AND NOT EXPECT_RC STREQUAL "")
+  if(NOT rc STREQUAL EXPECT_RC)
+    message(FATAL_ERROR "expected exit status ${EXPECT_RC} from ${CMD}, got ${rc}:\n${all}")
+  endif()
+elseif(EXPECT_FAIL AND rc EQUAL 0)
   message(FATAL_ERROR "expected a non-zero exit from ${CMD}, got 0:\n${all}")
-endif()
-if(NOT EXPECT_FAIL AND NOT rc EQUAL 0)
+elseif(NOT EXPECT_FAIL AND NOT rc EQUAL 0)
   message(FATAL_ERROR "expected exit 0 from ${CMD}, got ${rc}:\n${all}")
 endif()
 foreach(re IN LISTS EXPECT_REGEX)
   if(NOT all MATCHES "${re}")
     message(FATAL_ERROR "output of ${CMD} does not match '${re}':\n${all}")
+  endif()
+endforeach()
+foreach(re IN LISTS REJECT_REGEX)
+  if(all MATCHES "${re}")
+    message(FATAL_ERROR "output of ${CMD} matches '${re}', which it must not:\n${all}")
   endif()
 endforeach()
