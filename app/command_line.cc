@@ -6,12 +6,52 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 
 #if defined(SOFTMPC_HAVE_GIT_REVISION)
 #include "experiments/git_revision.h"  // generated at build time (experiments/git_revision.cmake)
 #endif
 
 namespace softmpc::app {
+namespace {
+
+// CLI11's help with the defaults where a reader looks for them: "--frames INT >= 1   GIF frames
+// at most (default: 120)" rather than CLI11's "--frames INT:POSITIVE=120". The type column shows a
+// check's own description (a range, a set of values) in place of the bare type.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  std::string make_option_opts(const CLI::Option* opt) const override {
+    std::string out;
+    if (!opt->get_option_text().empty()) return " " + opt->get_option_text();
+    if (opt->get_type_size() != 0) {
+      std::string type = opt->get_type_name();
+      if (const auto colon = type.find(':'); colon != std::string::npos) type = type.substr(colon + 1);
+      std::replace(type.begin(), type.end(), ':', ' ');
+      if (!type.empty()) out += " " + type;
+      if (opt->get_expected_max() == CLI::detail::expected_max_vector_size)
+        out += " ...";
+      else if (opt->get_expected_min() > 1)
+        out += fmt::format(" x {}", opt->get_expected());
+      if (opt->get_required()) out += " REQUIRED";
+    }
+    return out;
+  }
+  std::string make_option_desc(const CLI::Option* opt) const override {
+    std::string desc = opt->get_description();
+    const std::string d = opt->get_default_str();
+    // A description that speaks of its default itself ("default: the scenario's") keeps it.
+    if (opt->get_type_size() != 0 && !opt->get_required() && !d.empty() && d != "[]" &&
+        desc.find("default") == std::string::npos)
+      desc += fmt::format(" (default: {})", d);
+    std::string others;
+    for (const CLI::Option* other : opt->get_excludes())
+      others += (others.empty() ? "" : ", ") + other->get_name();
+    if (!others.empty()) desc += " (not with " + others + ")";
+    return desc;
+  }
+};
+
+}  // namespace
 
 std::vector<CommandEntry>& CommandRegistry() {
   static std::vector<CommandEntry> registry;
@@ -56,6 +96,9 @@ std::string StripLibraryPrefix(const std::string& what) {
 CommandLine::CommandLine()
     : app_("softmpc: model predictive control of soft pneumatic continuum arms") {
   app_.require_subcommand(1);
+  // --help shows every option's default (options added below inherit this).
+  app_.option_defaults()->always_capture_default();
+  app_.formatter(std::make_shared<HelpFormatter>());
   app_.footer(
       "Exit status: 0 success; 1 an error; 2 a usage or configuration error (the command line\n"
       "or a configuration file refused, nothing run); 3 a run did not complete (plant failure or\n"

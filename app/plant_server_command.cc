@@ -42,8 +42,10 @@ CommandRegistrar registrar("plant-server", [](CLI::App& parent) {
                                                          "at SIGINT/SIGTERM)")
       ->check(NumberIn(0));
   cmd->add_option("--freeze-after", args->server.freeze_after_s,
-                  "Fault: from this time (s) on, re-send the last measurement (a frozen sensor)")
-      ->check(NumberIn(0));
+                  "Fault: from this time (s) on, re-send the last measurement (a frozen sensor; "
+                  "default: never)")
+      ->check(NumberIn(0))
+      ->default_str("");
   cmd->add_flag("--quiet,-q", args->server.quiet, "No messages on stderr");
   AddRunOverrideOptions(cmd, &args->overrides);
   AddRealtimeOptions(cmd, &args->server.rt, &args->server.faults, "measurement");

@@ -18,12 +18,15 @@ namespace softmpc::app {
 inline void AddRealtimeOptions(CLI::App* cmd, realtime::RealtimeSettings* rt,
                                realtime::WireFaults* faults, const std::string& sent) {
   cmd->add_option("--rt-fifo", rt->fifo_priority,
-                  "Run under SCHED_FIFO at this priority (1-99); refused where not permitted")
-      ->check(IntegerIn(1, 99));
+                  "Run under SCHED_FIFO at this priority (1-99; default: the normal scheduler); "
+                  "refused where not permitted")
+      ->check(IntegerIn(1, 99))
+      ->default_str("");
   cmd->add_flag("--rt-lock-memory", rt->lock_memory,
                 "Lock the process's memory (mlockall); refused where not permitted");
-  cmd->add_option("--rt-cpu", rt->cpu, "Pin the process to this CPU")
-      ->check(IntegerIn(0));
+  cmd->add_option("--rt-cpu", rt->cpu, "Pin the process to this CPU (default: not pinned)")
+      ->check(IntegerIn(0))
+      ->default_str("");
   cmd->add_option("--drop", faults->drop, "Fault: drop each " + sent + " with this probability")
       ->check(NumberIn(0, 1));
   cmd->add_option("--duplicate", faults->duplicate,

@@ -30,8 +30,9 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
   cmd->add_option("--out,-o", args->out,
                   "Output directory (must not exist unless --force or --resume)")
       ->required();
-  cmd->add_option("--seed", args->seed, "Override the scenario's seed")
-      ->check(IntegerIn(0));
+  cmd->add_option("--seed", args->seed, "Override the scenario's seed (default: the scenario's)")
+      ->check(IntegerIn(0))
+      ->default_str("");
   AddRunOverrideOptions(cmd, &args->overrides);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--resume", args->resume,

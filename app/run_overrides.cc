@@ -24,9 +24,10 @@ void AddRunOverrideOptions(CLI::App* cmd, RunOverrideArgs* args, bool with_set_a
                     "scenario's step_s is kept");
   }
   args->duration = cmd->add_option("--duration", args->duration_s,
-                                   "Run length in seconds (the scenario's duration_s); the last "
-                                   "--duration given counts")
-                       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+                                   "Run length in seconds (default: the scenario's duration_s); "
+                                   "the last --duration given counts")
+                       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)
+                       ->default_str("");
 }
 
 std::vector<ScenarioOverride> MakeRunOverrides(const RunOverrideArgs& args) {

@@ -23,7 +23,7 @@ endfunction()
 
 # Usage errors (CLI11's parser and the commands' own checks alike): "softmpc: error: ", the flag
 # and the allowed range or values, where the help is, exit status 2 (CLI11's own 105/106/109 are
-# not softmpc's).
+# not softmpc's). --help and --version exit 0 and show every default and the exit statuses.
 softmpc_cli_exit(usage_unknown_command 2 "nope"
   "^softmpc: error: 'nope' is not a softmpc command \\(commands: animate, [^\n]*run, [^\n]*suite\\)"
   "softmpc: see 'softmpc --help'")
@@ -42,6 +42,15 @@ softmpc_cli_exit(usage_view_not_a_view 2 "animate;${PROJECT_SOURCE_DIR}/config;-
 # A command's own check of a flag's value is a usage error too (it was exit 1).
 softmpc_cli_exit(usage_model_q_count 2 "model;--q;0.1,0.2,0.3"
   "^softmpc: error: --q: expected 4 comma-separated values")
+softmpc_cli_exit(help_exit_0 0 "model;--help" "--arm TEXT +Arm YAML file \\(default: config/arms/sopra.yaml\\)"
+  "--ts FLOAT +Sample time of the discretisation \\(s\\) \\(default: 0.0666667\\)"
+  "Exit status: 0 success. 1 an error. 2 a usage or configuration error")
+softmpc_cli_exit(help_animate_defaults 0 "animate;--help"
+  "--view \\{3d,xz,xy\\} +3d, xz \\(side\\) or xy \\(from above\\) \\(default: 3d\\)"
+  "--frames INT >= 1 +GIF frames at most \\(default: 120\\)"
+  "--instants INT >= 1 +Panels of the still strip \\(default: 4\\)"
+  REJECT "=120" "INT:POSITIVE")
+
 # identify's option checks name the flag, not the library's struct field, before any work.
 set(valve_log ${PROJECT_SOURCE_DIR}/data/sopra/valve_step_log.csv)
 softmpc_cli_test(identify_flag_huber fail
@@ -157,4 +166,10 @@ softmpc_cli_exit(usage_shard_beyond 2
   "^softmpc: error: --shard '9/8': need 1 <= k <= n")
 softmpc_cli_exit(config_error_prefix 2 "run;${circle};--out;${never};--set;reference.perod_s=5"
   "^softmpc: error: --set reference.perod_s=5 \\(on [^\n]*circle.yaml\\): 'reference.perod_s': unknown key")
+softmpc_cli_exit(help_suite_defaults 0 "suite;--help"
+  "-j,--jobs INT >= 1 +Runs in parallel on this machine \\(default: 1\\)"
+  "--shard TEXT +Run only shard k of n [^\n]*\\(default: 1/1\\)"
+  "--duration FLOAT +Run length in seconds \\(default: the scenario's duration_s\\)"
+  "--resume +Continue an interrupted suite, skipping finished runs \\(not with --force\\)")
+
 softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square, obstacle, two_obstacles, narrow_hole, robustness, faults")
