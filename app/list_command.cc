@@ -1,13 +1,15 @@
 // `softmpc list [scenarios|suites|controllers|plants|arms]`: the shipped configuration files
 // (from the config directory the other commands resolve: the working directory's config/, else
-// $SOFTMPC_DATA_DIR/config, else the installed share/softmpc/config), each with the first line
-// of its leading comment, and the controller and plant types this build registers.
+// $SOFTMPC_DATA_DIR/config, else the installed share/softmpc/config), each with the first
+// sentence of its leading comment (whole, wrapped), and the controller and plant types this build
+// registers.
 #include <fmt/core.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -21,21 +23,92 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The first comment line of a YAML file ("" if it starts with none), "…" added when the
-// sentence goes on.
-std::string Description(const fs::path& file) {
+// The leading comment of a YAML file as one line of text ("" if the file starts with none).
+std::string LeadingComment(const fs::path& file) {
   std::ifstream in(file);
-  std::string line;
+  std::string line, text;
   while (std::getline(in, line)) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    if (line[0] != '#') return "";
-    std::size_t start = line.find_first_not_of("# \t");
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) {
+      if (text.empty()) continue;
+      break;
+    }
+    if (line[0] != '#') break;
+    const std::size_t start = line.find_first_not_of("# \t");
     if (start == std::string::npos) continue;
-    std::string text = line.substr(start);
-    while (!text.empty() && (text.back() == ' ' || text.back() == '\r')) text.pop_back();
-    if (!text.empty() && text.back() != '.' && text.back() != ':' && text.back() != ')')
-      text += " …";
-    return text;
+    std::string part = line.substr(start);
+    while (!part.empty() && part.back() == ' ') part.pop_back();
+    text += (text.empty() ? "" : " ") + part;
+  }
+  return text;
+}
+
+// The sentences of `text`, each whole: a '.', '!' or '?' followed by a space ends one, and so does
+// a ';' (what precedes it is a sentence of its own, ended here with '.'), but not inside
+// parentheses, brackets or quotes, nor after "e.g.", "i.e.", "et al." and the like. Text after
+// the last full stop is a sentence too.
+std::vector<std::string> Sentences(const std::string& text) {
+  static const char* const kAbbreviations[] = {"e.g", "i.e", "al", "cf", "eq", "vs", "Fig", "etc"};
+  std::vector<std::string> out;
+  int depth = 0;
+  bool quoted = false;
+  std::size_t start = 0;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '"') quoted = !quoted;
+    if (quoted) continue;
+    if (c == '(' || c == '[' || c == '{') ++depth;
+    if ((c == ')' || c == ']' || c == '}') && depth > 0) --depth;
+    if (depth > 0 || (c != '.' && c != '!' && c != '?' && c != ';')) continue;
+    if (i + 1 < text.size() && text[i + 1] != ' ') continue;  // 0.5, config/arms/x.yaml
+    if (c == '.') {
+      const std::size_t word = text.find_last_of(" (", i);
+      const std::string last = text.substr(word == std::string::npos ? start : word + 1,
+                                           i - (word == std::string::npos ? start : word + 1));
+      bool abbreviation = false;
+      for (const char* a : kAbbreviations) abbreviation = abbreviation || last == a;
+      if (abbreviation) continue;
+    }
+    std::string sentence = text.substr(start, i - start);
+    sentence += c == ';' ? '.' : c;
+    out.push_back(sentence);
+    start = text.find_first_not_of(' ', i + 1);
+    if (start == std::string::npos) return out;
+  }
+  if (start < text.size()) out.push_back(text.substr(start));
+  return out;
+}
+
+// `sentence` without its parenthetical remarks (" (...)", nested ones included).
+std::string WithoutAsides(const std::string& sentence) {
+  std::string out;
+  int depth = 0;
+  for (const char c : sentence) {
+    if (c == '(') {
+      if (depth++ == 0 && !out.empty() && out.back() == ' ') out.pop_back();
+      continue;
+    }
+    if (c == ')' && depth > 0) {
+      --depth;
+      continue;
+    }
+    if (depth == 0) out += c;
+  }
+  return depth == 0 ? out : sentence;  // unbalanced: leave it as written
+}
+
+// What a configuration file is: the first whole sentence of its leading comment, passing over
+// what every file's header says (its units, which keys are optional); a long one without its
+// parenthetical remarks, so that it reads in a few lines.
+std::string Description(const fs::path& file) {
+  constexpr std::size_t kLong = 200;  // characters
+  static const char* const kHeader[] = {"SI units", "Every key", "every key", "Segments are listed",
+                                        "arm parameters written by"};
+  for (const std::string& sentence : Sentences(LeadingComment(file))) {
+    bool header = false;
+    for (const char* h : kHeader) header = header || sentence.rfind(h, 0) == 0;
+    if (header) continue;
+    return sentence.size() > kLong ? WithoutAsides(sentence) : sentence;
   }
   return "";
 }
@@ -44,15 +117,29 @@ struct Row {
   std::string name, what;
 };
 
+// Name and description side by side; a description longer than the line goes on below it, in
+// its column, cut between words (never shortened).
 void PrintRows(const std::string& title, const std::vector<Row>& rows) {
+  constexpr std::size_t kLineWidth = 100;
+  constexpr std::size_t kMinColumn = 40;  // the description's width at the least
   fmt::print("{}\n", title);
   std::size_t width = 0;
   for (const auto& r : rows) width = std::max(width, r.name.size());
+  const std::size_t indent = 2 + width + 2;
+  const std::size_t column = std::max(kMinColumn, kLineWidth > indent ? kLineWidth - indent : 0);
   for (const auto& r : rows) {
-    if (r.what.empty())
+    if (r.what.empty()) {
       fmt::print("  {}\n", r.name);
-    else
-      fmt::print("  {:<{}}  {}\n", r.name, width, r.what);
+      continue;
+    }
+    std::vector<std::string> lines{""};
+    std::stringstream words(r.what);
+    for (std::string word; words >> word;) {
+      if (!lines.back().empty() && lines.back().size() + 1 + word.size() > column) lines.emplace_back();
+      lines.back() += (lines.back().empty() ? "" : " ") + word;
+    }
+    fmt::print("  {:<{}}  {}\n", r.name, width, lines.front());
+    for (std::size_t i = 1; i < lines.size(); ++i) fmt::print("{:{}}{}\n", "", indent, lines[i]);
   }
   if (rows.empty()) fmt::print("  (none)\n");
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Command-line cases of more than one step (tests/app/CMakeLists.txt registers each as
 app.<case>): per-run overrides in the run directory, --plant on a run and a suite, --resume on
-run, which config file a relative path finds, --version's revision, identify's input checks.
+run, which config file a relative path finds, --version's revision, identify's input checks,
+list's descriptions.
 
   cli_cases.py CASE SOFTMPC SOURCE_DIR BUILD_DIR
 """
@@ -205,6 +206,75 @@ def case_report_honest(tmp):
     rc, _, err = run_exit("report", short, "--no-plots")
     expect(rc == 3, f"one-row log: exit {rc}, expected 3", err)
     expect("ended early: 1 of" in err, "says the run ended early", err)
+
+
+def leading_comment(path):
+    """A YAML file's leading comment as one line (what `softmpc list` describes it by)."""
+    text = []
+    for line in open(path, encoding="utf-8").read().split("\n"):
+        if not line.strip():
+            if text:
+                break
+            continue
+        if not line.startswith("#"):
+            break
+        part = line.lstrip("#").strip()
+        if part:
+            text.append(part)
+    return " ".join(text)
+
+
+def without_asides(text):
+    out, depth = "", 0
+    for c in text:
+        if c == "(":
+            if depth == 0:
+                out = out.rstrip(" ")
+            depth += 1
+        elif c == ")" and depth:
+            depth -= 1
+        elif not depth:
+            out += c
+    return out
+
+
+def case_list_descriptions_whole(tmp):
+    """`softmpc list` describes each shipped file by a whole sentence of its leading comment (it
+    cut the first comment line mid-sentence with '…'), wrapped, and never by the header every
+    file has (quasi_static.yaml's read 'Quasi-static baseline (no dynamics). SI units. Every key
+    is optional; the in-class defaults …')."""
+    out, _ = softmpc("list", cwd=SOURCE)
+    rows, current = [], None
+    for line in out.split("\n"):
+        m = re.match(r"^  (\S+)  +(\S.*)$", line)
+        if m:
+            current = [m.group(1), m.group(2)]
+            rows.append(current)
+        elif current and re.match(r"^ {6,}\S", line):
+            current[1] += " " + line.strip()
+        else:
+            current = None
+    files = [r for r in rows if r[0].startswith("config/")]
+    shipped = sorted(os.path.relpath(f, SOURCE) for kind in
+                     ("scenarios", "suites", "controllers", "plants", "arms")
+                     for f in glob.glob(os.path.join(SOURCE, "config", kind, "*.yaml")))
+    expect(sorted(r[0] for r in files) == shipped, "every shipped file listed once",
+           [r[0] for r in files], shipped)
+    header = ("SI units", "Every key", "every key is optional", "values below are the defaults",
+              "in-class defaults")
+    for name, what in rows:
+        expect("…" not in what and not what.endswith(":"), f"{name}: cut ('{what}')")
+        expect(not any(h in what for h in header), f"{name}: the YAML header ('{what}')")
+    for name, what in files:
+        expect(what.endswith("."), f"{name}: not a whole sentence ('{what}')")
+        comment = leading_comment(os.path.join(SOURCE, name))
+        whole = False
+        for text in (comment, without_asides(comment)):
+            starts = [0] + [m.end() for m in re.finditer(r"[.;] ", text)]
+            whole = whole or any(text[s:].startswith(what[:-1]) and
+                                 text[s + len(what) - 1:s + len(what)] in (".", ";", "!", "?")
+                                 for s in starts)
+        expect(whole, f"{name}: '{what}' is not a sentence of its comment", comment)
 
 
 def main():
