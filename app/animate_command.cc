@@ -34,7 +34,9 @@ CommandRegistrar registrar("animate", [](CLI::App& parent) {
   cmd->add_option("--instants", args->options.strip_instants, "Panels of the still strip")
       ->check(IntegerIn(1));
   cmd->add_option("--gnuplot", args->gnuplot, "gnuplot executable");
-  cmd->add_flag("--no-render", args->no_render, "Write the data and gnuplot script only");
+  cmd->add_flag("--no-render", args->no_render,
+                "Write gnuplot's data and script next to the GIF instead of the pictures (a "
+                "rendering run keeps them in a temporary directory it removes)");
   return CommandHandle{cmd, [args]() {
                          ArmPictureOptions o = args->options;
                          o.view = ParseArmView(args->view);

@@ -2,8 +2,13 @@
 
 #include <fmt/core.h>
 
+#include <stdlib.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <optional>
 #include <stdexcept>
 
 #include "experiments/output.h"
@@ -308,6 +313,39 @@ std::string WithStem(const fs::path& file, const std::string& suffix) {
   return file.stem().string() + suffix;
 }
 
+// A fresh directory under the system's temporary directory ($TMPDIR, else /tmp), removed with
+// everything in it when this goes out of scope.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& prefix) {
+    std::error_code ec;
+    fs::path tmp = fs::temp_directory_path(ec);
+    if (ec) tmp = "/tmp";
+    std::string name = (tmp / (prefix + "XXXXXX")).string();
+    if (::mkdtemp(name.data()) == nullptr)
+      throw std::runtime_error(
+          fmt::format("cannot create a temporary directory {}: {}", name, std::strerror(errno)));
+    path_ = name;
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// from -> to, replacing `to` whole (a rename, or across file systems a copy written atomically).
+void MoveFile(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  fs::rename(from, to, ec);
+  if (ec) WriteFileAtomic(to, ReadFile(from));
+}
+
 
 }  // namespace
 
@@ -349,19 +387,25 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   result.gif = gif;
   const fs::path out_dir = gif.has_parent_path() ? gif.parent_path() : fs::path(".");
   fs::create_directories(out_dir);
-  result.strip = out_dir / WithStem(gif, "_strip.png");
-  result.data = out_dir / WithStem(gif, ".dat");
-  result.script = out_dir / WithStem(gif, ".gp");
+  result.strip = gif.has_parent_path() ? out_dir / WithStem(gif, "_strip.png")
+                                       : fs::path(WithStem(gif, "_strip.png"));
+  // Rendering draws from data and a script in a scratch directory, so only the GIF and the strip
+  // land next to `gif`; --no-render (render false) writes the data and the script there instead.
+  std::optional<ScratchDir> scratch;
+  if (o.render) scratch.emplace("softmpc-animate-");
+  const fs::path work = o.render ? scratch->path() : out_dir;
+  result.data = work / WithStem(gif, ".dat");
+  result.script = work / WithStem(gif, ".gp");
 
   Bounds bounds;
   DrawnRun anim{&run, ControllerColour(0), StrideRows(run.log.rows.size(), o.max_frames),
                 WithStem(gif, ".dat"), WithStem(gif, "_marks.dat"), WithStem(gif, "_tip.dat")};
-  WriteRunData(anim, out_dir, o, &bounds);
+  WriteRunData(anim, work, o, &bounds);
   DrawnRun still{&run, anim.colour, EvenRows(run.log.rows.size(), o.strip_instants),
                  WithStem(gif, "_strip.dat"), WithStem(gif, "_strip_marks.dat"), anim.tip_file};
-  WriteRunData(still, out_dir, o, &bounds);
+  WriteRunData(still, work, o, &bounds);
   const std::string scene = WithStem(gif, "_scene.dat");
-  WriteFileAtomic(out_dir / scene,
+  WriteFileAtomic(work / scene,
                   SceneData(run, o.view, o.outline_points, o.mount_half_width_m, &bounds));
   const bool obstacles = !run.scenario.obstacles.empty();
   const std::string label = fmt::format("{} ({}, {}, seed {})", run.scenario.name,
@@ -403,7 +447,13 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   gp += "unset multiplot\nunset output\n";
   WriteFileAtomic(result.script, gp);
   if (o.render) {
-    result.rendered = RunGnuplot(o.gnuplot, out_dir, result.script.filename(), &result.problem);
+    result.rendered = RunGnuplot(o.gnuplot, work, result.script.filename(), &result.problem);
+    if (result.rendered) {
+      MoveFile(work / gif.filename(), out_dir / gif.filename());
+      MoveFile(work / result.strip.filename(), result.strip);
+    }
+    result.data.clear();  // removed with the scratch directory
+    result.script.clear();
   }
   return result;
 }

@@ -63,9 +63,12 @@ struct ArmPictureResult {
 ArmModel RunArm(const RunRecord& run, const std::string& arm_file = "");
 
 /// `softmpc animate`: reads run_dir (a run directory with meta.json and log.csv, or an output
-/// directory holding exactly one run under runs/), writes gif, <gif stem>_strip.png and the
-/// data and script they come from next to gif. Throws std::runtime_error naming what is
-/// missing or malformed.
+/// directory holding exactly one run under runs/) and writes gif and <gif stem>_strip.png, drawn
+/// by gnuplot from data and a script in a temporary directory ($TMPDIR, else /tmp) that is
+/// removed afterwards, so nothing else lands next to gif (result.data and .script are then
+/// empty). With options.render false it writes only the data and the script, next to gif (then
+/// `cd <gif's directory> && gnuplot <stem>.gp` draws the pictures). Throws std::runtime_error
+/// naming what is missing or malformed.
 ArmPictureResult AnimateRun(const std::filesystem::path& run_dir, const std::filesystem::path& gif,
                             const ArmPictureOptions& options);
 

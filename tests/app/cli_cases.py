@@ -2,7 +2,7 @@
 """Command-line cases of more than one step (tests/app/CMakeLists.txt registers each as
 app.<case>): per-run overrides in the run directory, --plant on a run and a suite, --resume on
 run, which config file a relative path finds, --version's revision, identify's input checks,
-list's descriptions.
+list's descriptions, animate's scratch files.
 
   cli_cases.py CASE SOFTMPC SOURCE_DIR BUILD_DIR
 """
@@ -23,8 +23,9 @@ class Failure(Exception):
     pass
 
 
-def softmpc(*args, ok=True, cwd=None):
-    p = subprocess.run([SOFTMPC, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+def softmpc(*args, ok=True, cwd=None, env=None):
+    p = subprocess.run([SOFTMPC, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       env=None if env is None else {**os.environ, **env})
     out, err = p.stdout.decode(), p.stderr.decode()
     if ok is not None and (p.returncode == 0) != ok:
         raise Failure(f"softmpc {' '.join(args)}: exit {p.returncode}, expected "
@@ -206,6 +207,34 @@ def case_report_honest(tmp):
     rc, _, err = run_exit("report", short, "--no-plots")
     expect(rc == 3, f"one-row log: exit {rc}, expected 3", err)
     expect("ended early: 1 of" in err, "says the run ended early", err)
+
+
+def case_animate_leaves_no_scratch(tmp):
+    """animate writes the GIF and the strip and nothing else into the directory it writes them
+    to (it left side.dat, side_marks.dat, side_tip.dat, side_strip.dat, side_strip_marks.dat,
+    side_scene.dat, side.gp and side.gp.log in the user's working directory); its gnuplot scratch
+    files live in a temporary directory that is gone afterwards. --no-render writes just those."""
+    out = os.path.join(tmp, "o")
+    softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.5")
+    work, scratch = os.path.join(tmp, "work"), os.path.join(tmp, "scratch")
+    os.makedirs(work)
+    os.makedirs(scratch)
+    stdout, _ = softmpc("animate", out, "--view", "xz", "--out", "side.gif", "--frames", "3",
+                        cwd=work, env={"TMPDIR": scratch})
+    expect(sorted(os.listdir(work)) == ["side.gif", "side_strip.png"],
+           f"the working directory holds {sorted(os.listdir(work))}", stdout)
+    expect(open(os.path.join(work, "side.gif"), "rb").read(6) == b"GIF89a", "a GIF")
+    expect(os.listdir(scratch) == [], f"scratch files left in $TMPDIR: {os.listdir(scratch)}")
+    before = set(os.listdir(out))
+    softmpc("animate", out, "--frames", "3", env={"TMPDIR": scratch})  # into the run directory
+    expect(set(os.listdir(out)) - before == {"arm_3d.gif", "arm_3d_strip.png"},
+           f"added to {out}: {sorted(set(os.listdir(out)) - before)}")
+    expect(os.listdir(scratch) == [], f"scratch files left in $TMPDIR: {os.listdir(scratch)}")
+    raw = os.path.join(tmp, "raw")
+    os.makedirs(raw)
+    stdout, _ = softmpc("animate", out, "--out", "side.gif", "--no-render", cwd=raw)
+    expect("side.gp" in os.listdir(raw) and "side.dat" in os.listdir(raw) and
+           "side.gif" not in os.listdir(raw), f"--no-render wrote {sorted(os.listdir(raw))}", stdout)
 
 
 def leading_comment(path):

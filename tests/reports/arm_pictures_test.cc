@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <regex>
 #include <set>
@@ -188,9 +190,25 @@ TEST(ArmPictures, AnimateWritesAnAnimatedGifAndAStripPng) {
   ArmPictureOptions o;
   o.max_frames = 6;
   o.view = ArmView::kXz;
-  // The output directory of `softmpc run` (one run under runs/) is accepted as the run.
+  // The output directory of `softmpc run` (one run under runs/) is accepted as the run. The
+  // gnuplot data and script go to a scratch directory under $TMPDIR, removed afterwards.
+  const fs::path tmp = base / "tmpdir";
+  fs::create_directories(tmp);
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir ? old_tmpdir : "";
+  ::setenv("TMPDIR", tmp.c_str(), 1);
   const ArmPictureResult r = AnimateRun(out, base / "pics" / "side.gif", o);
+  if (old_tmpdir)
+    ::setenv("TMPDIR", saved.c_str(), 1);
+  else
+    ::unsetenv("TMPDIR");
   ASSERT_TRUE(r.rendered) << r.problem;
+  std::vector<std::string> written;
+  for (const auto& e : fs::directory_iterator(base / "pics")) written.push_back(e.path().filename());
+  std::sort(written.begin(), written.end());
+  EXPECT_EQ(written, (std::vector<std::string>{"side.gif", "side_strip.png"}));
+  EXPECT_TRUE(fs::is_empty(tmp)) << "the scratch directory was not removed";
+  EXPECT_TRUE(r.data.empty() && r.script.empty());
   const std::string gif = testing::Slurp(base / "pics" / "side.gif");
   EXPECT_EQ(gif.substr(0, 6), "GIF89a");
   // One graphic control extension (0x21 0xF9 0x04) per animation frame.
