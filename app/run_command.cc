@@ -46,6 +46,7 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
       cmd, [args]() {
         WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
                                                   args->resume, args->no_plots);
+        o.suite.single_run = true;
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->scenario);
         Scenario s = LoadScenario(file, ResolveResource, overrides);

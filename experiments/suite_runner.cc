@@ -311,8 +311,10 @@ void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& fact
 }
 
 // The manifest stored in `out` when it is the same suite and shard as `manifest`; it stays
-// (it may name the suite by another path). Throws std::runtime_error saying why not.
-json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path& out) {
+// (it may name the suite by another path). Throws std::runtime_error saying why not, of the run
+// and its scenario for `softmpc run`'s output (single_run), else of the suite.
+json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path& out,
+                       bool single_run) {
   const fs::path mf = dir / "suite.json";
   if (!fs::exists(mf)) {
     throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
@@ -322,16 +324,31 @@ json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path
     throw std::runtime_error(fmt::format("cannot resume '{}': it holds shard {}, not {}",
                                          out.string(), stored.value("shard", std::string("1/1")),
                                          manifest.value("shard", std::string("1/1"))));
-  const std::string diff = ManifestDifference(stored, manifest, mf.string(), "the suite now");
-  if (!diff.empty())
-    throw std::runtime_error(fmt::format("cannot resume '{}': {}", out.string(), diff));
-  return stored;
+  const std::string diff =
+      ManifestDifference(stored, manifest, mf.string(), "this command's suite");
+  if (diff.empty()) return stored;
+  if (single_run && stored["runs"].size() == 1 && manifest["runs"].size() == 1) {
+    const std::string was = stored["runs"][0].value("id", std::string("?"));
+    const std::string now = manifest["runs"][0].value("id", std::string("?"));
+    throw std::runtime_error(fmt::format(
+        "cannot resume '{}': its run {} was made with another scenario than this command's{}: "
+        "the scenario file or its --seed, --set, --plant or --duration differ from the "
+        "interrupted run's (scenario_hash in {}); give the options it was started with, replace "
+        "it with --force, or use another --out",
+        out.string(), was, now == was ? "" : fmt::format(" (run {})", now), mf.string()));
+  }
+  throw std::runtime_error(fmt::format(
+      "cannot resume '{}': {} (the suite file or its --set, --plant or --duration differ from the "
+      "interrupted suite's); give the options it was started with, replace it with --force, or "
+      "use another --out",
+      out.string(), diff));
 }
 
 // Writes suite.json into `dir` (the stored one when resuming, after checking it is the same
 // suite) and discards the leftovers of an interrupted run.
-void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool resuming) {
-  if (resuming) manifest = ResumableManifest(dir, manifest, out);
+void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool resuming,
+                   bool single_run) {
+  if (resuming) manifest = ResumableManifest(dir, manifest, out, single_run);
   fs::create_directories(dir / "runs");
   WriteFileAtomic(dir / "suite.json", FormatJson(manifest));
   RecordOutput(dir, {"runs/", "suite.json"});
@@ -602,7 +619,7 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   try {
     OutputDirectory output(out, options.existing, InputsOf(manifest, runs));
     const fs::path& dir = output.dir();
-    PrepareOutput(dir, out, manifest, output.resuming());
+    PrepareOutput(dir, out, manifest, output.resuming(), options.single_run);
 
     SuiteRunSummary summary;
     summary.total = static_cast<int>(runs.size());

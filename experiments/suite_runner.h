@@ -50,6 +50,9 @@ struct SuiteRunOptions {
   /// with the suite process (PR_SET_PDEATHSIG), so a killed suite leaves no run behind.
   bool processes = true;
   bool validate_components = true;  ///< build every run's components once before any output
+  /// The output of `softmpc run` (one scenario as a one-run suite): messages speak of the run and
+  /// its scenario, not of a suite.
+  bool single_run = false;
   WorkLimits limits;  ///< every run of the shard is checked against them before any output
   /// The loop each run runs (empty: RunClosedLoop).
   RunLoop loop;

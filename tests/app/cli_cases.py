@@ -101,10 +101,15 @@ def case_run_resume(tmp):
     out2, err = softmpc("run", CIRCLE, "--out", out, "--no-plots", "--duration", "1.5",
                         "--resume")
     expect("had finished" in err, "--resume reports the finished run", err)
-    # Another scenario (here: another duration) is not the interrupted run.
+    # Another scenario (here: another duration) is not the interrupted run; the refusal speaks of
+    # the run and its scenario (it said "... and the suite now": there is no suite).
     _, err = softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.6",
                      "--resume", ok=False)
     expect("circle__" in err, "names the run that differs", err)
+    expect(err.startswith(f"softmpc: error: cannot resume '{out}': its run circle__") and
+           "another scenario than this command's" in err and "--duration" in err and
+           "--force" in err, "says why, as a run, and what to do", err)
+    expect("suite" not in err.replace("suite.json", ""), "no suite in a run's refusal", err)
 
 
 def write_user_scenario(path, arm):
