@@ -6,7 +6,34 @@
 #include <string>
 
 #include "app/command_line.h"
+#include "experiments/suite_runner.h"
 #include "model/arm_model.h"
+
+namespace {
+
+// An argument as a shell reads it back.
+std::string ShellWord(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of(
+                                          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                          "0123456789_./=:,+@%-") == std::string::npos;
+  if (plain) return word;
+  std::string quoted = "'";
+  for (const char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
+}
+
+// The command line as typed, with --resume: what continues an interrupted run or suite.
+std::string ResumeCommand(int argc, char** argv) {
+  std::string line;
+  bool resume = false;
+  for (int i = 0; i < argc; ++i) {
+    resume = resume || std::string(argv[i]) == "--resume";
+    line += (i ? " " : "") + ShellWord(argv[i]);
+  }
+  return resume ? line : line + " --resume";
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   softmpc::app::CommandLine command_line;
@@ -17,6 +44,26 @@ int main(int argc, char** argv) {
   }
   try {
     return command_line.RunParsed();
+  } catch (const softmpc::SuiteInterrupted& e) {
+    if (e.kept && e.finished == 0)
+      fmt::print(stderr,
+                 "softmpc: interrupted before a run finished ({} to do, in {}); continue with:\n"
+                 "  {}\n",
+                 e.total, e.out.string(), ResumeCommand(argc, argv));
+    else if (e.kept)
+      fmt::print(stderr,
+                 "softmpc: interrupted: {} of {} runs finished and are kept in {}; continue "
+                 "with:\n  {}\n",
+                 e.finished, e.total, e.out.string(), ResumeCommand(argc, argv));
+    else
+      fmt::print(stderr,
+                 "softmpc: interrupted: nothing was replaced, {} is as it was (--force swaps the "
+                 "new output in only once it is complete)\n",
+                 e.out.string());
+    return softmpc::app::kExitInterrupted;
+  } catch (const softmpc::Cancelled&) {
+    fmt::print(stderr, "softmpc: interrupted\n");
+    return softmpc::app::kExitInterrupted;
   } catch (const softmpc::ConfigError& e) {
     fmt::print(stderr, "softmpc: error: {}\n", e.what());
     return softmpc::app::kExitUsage;

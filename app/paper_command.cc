@@ -11,6 +11,7 @@
 
 #include "app/cli_checks.h"
 #include "app/command_registry.h"
+#include "app/interrupt.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
@@ -75,6 +76,7 @@ CommandRegistrar registrar("paper", [](CLI::App& parent) {
   AddRunOverrideOptions(cmd, &args->overrides, /*with_set_and_plant=*/false);
   return CommandHandle{
       cmd, [args, only]() {
+        const CliInterrupt interrupt;  // Ctrl-C stops the runs, keeps the finished ones
         const std::vector<PaperFigure> figures = Selected(args->only, only->count() > 0);
         WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
                                                   args->resume, args->no_plots);

@@ -7,6 +7,7 @@
 
 #include "app/cli_checks.h"
 #include "app/command_registry.h"
+#include "app/interrupt.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
@@ -44,6 +45,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
       cmd, [args]() {
+        const CliInterrupt interrupt;  // Ctrl-C stops the runs, keeps the finished ones
         WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
                                                   args->resume, args->no_plots);
         o.suite.jobs = args->jobs;

@@ -6,6 +6,7 @@
 
 #include <csignal>
 #include <stdexcept>
+#include <string>
 
 namespace softmpc {
 
@@ -16,7 +17,14 @@ void ClearStop() noexcept;
 /// What a stopped run or suite throws.
 struct Cancelled : std::runtime_error {
   Cancelled() : std::runtime_error("interrupted (a stop was requested)") {}
+
+ protected:
+  explicit Cancelled(const std::string& what) : std::runtime_error(what) {}
 };
+
+/// The exit status of a suite's worker process that stopped because a stop was requested (it
+/// is not a failed run).
+inline constexpr int kWorkerStoppedExit = 130;
 
 /// Throws Cancelled when a stop was requested.
 inline void ThrowIfStopRequested() {

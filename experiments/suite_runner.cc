@@ -460,20 +460,32 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
                    const RunLoop& loop, const fs::path& out, int jobs, SuiteProgress& progress) {
   const fs::path errors = out / "runs" / ".tmp-errors";
   fs::create_directories(errors);
+  // The workers' error files go with the pool, however it is left (a stop, an exception).
+  struct RemoveErrors {
+    const fs::path& dir;
+    ~RemoveErrors() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } remove_errors{errors};
   std::map<pid_t, const RunSpec*> running;
-  // Leaving by an exception (fork failure, an unwritable failed/ file) kills and reaps the
-  // workers still running: the suite process may live on, so PR_SET_PDEATHSIG would not.
+  // Leaving by an exception (a stop, fork failure, an unwritable failed/ file) kills and reaps
+  // the workers still running (the suite process may live on, so PR_SET_PDEATHSIG would not)
+  // and removes what they had begun to write (runs/.tmp-<id>).
   struct KillRunning {
     std::map<pid_t, const RunSpec*>& running;
+    const fs::path& out;
     ~KillRunning() {
       for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
       for (const auto& [pid, run] : running) {
         int st = 0;
         while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
         }
+        std::error_code ec;
+        fs::remove_all(out / "runs" / (".tmp-" + run->id), ec);
       }
     }
-  } kill_running{running};
+  } kill_running{running, out};
   std::size_t next = 0;
   const pid_t parent = ::getpid();
   while (next < todo.size() || !running.empty()) {
@@ -489,6 +501,8 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
         int code = 0;
         try {
           RunOne(*run, factory, out, loop);
+        } catch (const Cancelled&) {
+          ::_exit(kWorkerStoppedExit);  // stopped, not failed: the suite stops too
         } catch (const std::exception& e) {
           try {
             WriteFileAtomic(errors / (run->id + ".txt"), e.what());
@@ -527,11 +541,22 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
       running.clear();
       continue;
     }
-    ThrowIfStopRequested();
     const auto it = running.find(pid);
-    if (it == running.end()) continue;
+    if (it == running.end()) {
+      ThrowIfStopRequested();
+      continue;
+    }
     const RunSpec& run = *it->second;
-    running.erase(it);
+    running.erase(it);  // reaped: KillRunning must not signal its (reusable) pid
+    // A worker stopped by a stop request (or ended by a second Ctrl-C) stops the suite; it has
+    // not failed, and what it began is removed.
+    if ((WIFEXITED(status) && WEXITSTATUS(status) == kWorkerStoppedExit) ||
+        (WIFSIGNALED(status) && WTERMSIG(status) == SIGINT)) {
+      RequestStop();
+      std::error_code ec;
+      fs::remove_all(out / "runs" / (".tmp-" + run.id), ec);
+      ThrowIfStopRequested();
+    }
     std::string error;
     if (WIFSIGNALED(status)) {
       error = fmt::format("worker process killed by signal {}", WTERMSIG(status));
@@ -545,10 +570,9 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
     } else if (!IsFinishedRun(out / "runs" / run.id)) {
       error = "worker finished without writing its run";
     }
-    progress.Finished(run, error);
+    progress.Finished(run, error);  // a run that ended as the stop came is counted and kept
+    ThrowIfStopRequested();
   }
-  std::error_code ec;
-  fs::remove_all(errors, ec);
 }
 
 // Runs `todo` on up to `jobs` threads (this one included), each taking the next run.
@@ -604,6 +628,18 @@ std::runtime_error Named(const fs::filesystem_error& e, const std::string& what)
 
 }  // namespace
 
+SuiteInterrupted::SuiteInterrupted(fs::path out_dir, int finished_runs, int total_runs,
+                                   bool kept_in_out)
+    : Cancelled(kept_in_out
+                    ? fmt::format("interrupted: {} of {} runs finished, kept in {}", finished_runs,
+                                  total_runs, out_dir.string())
+                    : fmt::format("interrupted: nothing replaced, {} is as it was",
+                                  out_dir.string())),
+      out(std::move(out_dir)),
+      finished(finished_runs),
+      total(total_runs),
+      kept(kept_in_out) {}
+
 SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& all_runs,
                          const ComponentFactory& factory, const fs::path& out,
                          const SuiteRunOptions& options, const SuiteFinisher& finish) {
@@ -630,10 +666,15 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
                  summary.total);
     }
     SuiteProgress progress(dir, options.quiet, todo.size(), &summary);
-    if (options.processes) {
-      RunInForkPool(todo, factory, options.loop, dir, options.jobs, progress);
-    } else {
-      RunInThreadPool(todo, factory, options.loop, dir, options.jobs, progress);
+    try {
+      if (options.processes) {
+        RunInForkPool(todo, factory, options.loop, dir, options.jobs, progress);
+      } else {
+        RunInThreadPool(todo, factory, options.loop, dir, options.jobs, progress);
+      }
+    } catch (const Cancelled&) {
+      throw SuiteInterrupted(out, summary.skipped + summary.completed, summary.total,
+                             /*kept=*/dir == out);
     }
     if (finish) finish(dir, summary);
     output.Commit();

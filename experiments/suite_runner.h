@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "experiments/cancellation.h"
 #include "experiments/metrics.h"
 #include "experiments/output.h"
 #include "experiments/runner.h"
@@ -77,6 +78,18 @@ std::string PlantProblem(const std::filesystem::path& run_dir);
 /// The runs and their identity, as stored in suite.json.
 nlohmann::json SuiteManifest(const std::string& name, const std::string& source,
                              const std::vector<RunSpec>& all_runs);
+
+/// What RunSuite throws when a stop was requested (Ctrl-C; experiments/cancellation.h): the
+/// running workers were ended and reaped and no half-written run is left. With the output
+/// written in place (a new directory, or --resume) the `finished` runs stay in `out` and
+/// --resume continues; with --force (staged beside) nothing was replaced (`kept` false).
+struct SuiteInterrupted : Cancelled {
+  SuiteInterrupted(std::filesystem::path out, int finished, int total, bool kept);
+  std::filesystem::path out;
+  int finished = 0;  ///< runs of this shard finished (before a resume and now)
+  int total = 0;     ///< runs in this shard
+  bool kept = false;
+};
 
 /// Called with the directory being written, once the runs are done and before it becomes OUT
 /// (the report goes there, so that it is swapped in with the runs).

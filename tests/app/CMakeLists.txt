@@ -144,7 +144,7 @@ softmpc_cli_test(simulate_help_numbering ok "simulate;--help" "p0,...,p\\{N-1\\}
 
 foreach(case overrides_in_meta plant_override run_resume config_fallback version_revision
         identify_checks_inputs report_honest list_descriptions_whole
-        animate_leaves_no_scratch)
+        animate_leaves_no_scratch suite_interrupt)
   add_test(NAME app.${case}
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli_cases.py ${case}
             $<TARGET_FILE:softmpc> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})

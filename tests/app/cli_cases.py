@@ -2,7 +2,7 @@
 """Command-line cases of more than one step (tests/app/CMakeLists.txt registers each as
 app.<case>): per-run overrides in the run directory, --plant on a run and a suite, --resume on
 run, which config file a relative path finds, --version's revision, identify's input checks,
-list's descriptions, animate's scratch files.
+list's descriptions, animate's scratch files, Ctrl-C on a suite.
 
   cli_cases.py CASE SOFTMPC SOURCE_DIR BUILD_DIR
 """
@@ -240,6 +240,42 @@ def case_animate_leaves_no_scratch(tmp):
     stdout, _ = softmpc("animate", out, "--out", "side.gif", "--no-render", cwd=raw)
     expect("side.gp" in os.listdir(raw) and "side.dat" in os.listdir(raw) and
            "side.gif" not in os.listdir(raw), f"--no-render wrote {sorted(os.listdir(raw))}", stdout)
+
+
+def case_suite_interrupt(tmp):
+    """Ctrl-C on a suite (SIGINT to its process group, as a terminal sends it) ends it with exit
+    status 130 (it died of the signal), keeps the finished runs, leaves no runs/.tmp-* behind (it
+    left runs/.tmp-errors) and no failed/ run, and prints the command that continues it; that
+    command finishes the suite."""
+    import shlex
+    import signal
+    out = os.path.join(tmp, "s")
+    suite = os.path.join(SOURCE, "config", "suites", "demo_seeds.yaml")
+    p = subprocess.Popen([SOFTMPC, "suite", suite, "--out", out, "--jobs", "2", "--duration", "6",
+                          "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    first = p.stderr.readline().decode()
+    expect("[1/12]" in first, "the suite started", first)
+    os.killpg(p.pid, signal.SIGINT)
+    _, rest = p.communicate(timeout=120)
+    err = first + rest.decode()
+    expect(p.returncode == 130, f"exit status {p.returncode}, expected 130", err)
+    left = [os.path.join(r, n) for r, dirs, files in os.walk(out) for n in dirs + files
+            if n.startswith(".tmp")]
+    expect(not left, f"left behind: {left}", err)
+    expect(not os.path.exists(os.path.join(out, "failed")), "an interrupted run counted failed", err)
+    kept = [d for d in os.listdir(os.path.join(out, "runs"))]
+    m = re.search(r"softmpc: interrupted: (\d+) of 12 runs finished and are kept in " +
+                  re.escape(out) + r"; continue with:\n  (.*)\n", err)
+    expect(m, "says what was kept and how to continue", err)
+    expect(int(m.group(1)) == len(kept) and len(kept) < 12, f"{m.group(1)} kept, runs/: {kept}", err)
+    command = shlex.split(m.group(2))
+    expect(command[0] == SOFTMPC and command[-1] == "--resume", "the command as typed, --resume",
+           m.group(2))
+    resumed = subprocess.run(command + ["-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    expect(resumed.returncode == 0, f"the continuation exits {resumed.returncode}",
+           resumed.stderr.decode())
+    expect(len(os.listdir(os.path.join(out, "runs"))) == 12, "the suite is complete")
 
 
 def leading_comment(path):
