@@ -2,18 +2,25 @@
 """Runs every command of the documentation as written, and fails naming the file and line of
 each one that does not run.
 
-What it reads: README.md, docs/*.md and every README.md below the checkout (not build trees,
-hidden directories or this test's own fixtures/); in them every fenced block opened by ```sh or ```bash. Each command of a
-block (a line, with its `\\` continuation lines; blank and comment lines skipped) runs with
-`bash -e -o pipefail -c` and must exit with status 0.
+What it reads: README.md, docs/*.md and every README.md below the checkout that git tracks (a
+page must be `git add`ed; without git: every one but in build trees, hidden directories, out/,
+results/, shards/ and this test's own fixtures/); in them every fenced block opened by ```sh or
+```bash. Each command of a block (a line, with its `\\` continuation lines; blank and comment
+lines skipped) runs with `bash -e -o pipefail -c` and must exit with status 0.
 
-Where it runs: each markdown file in a fresh scratch directory that looks like the checkout
-(every top-level entry of the checkout linked in, so config/, data/, examples/, scripts/ are
-there) with a `build/` of its own: `build/bin/` holds the build's programs, `build/python` and
+Where it runs: each markdown file in a fresh scratch directory that looks like a clean clone of
+the checkout: its tracked top-level entries linked in (config/, data/, examples/, scripts/ ...;
+without git: every entry but build trees, hidden ones, out/, results/ and shards/), so nothing
+an earlier run of the pages or a user left in the checkout (out/, results/, shards/, side.gif)
+is there, with a `build/` of its own: `build/bin/` holds the build's programs, `build/python` and
 the rest of the build tree are linked. The blocks of one file run in order in the same
 directory, so a later command may use what an earlier one wrote (as a reader following the page
-would); files do not share directories. `build/bin` is first on PATH, so `softmpc ...` and
-`build/bin/softmpc ...` are the same program.
+would); files do not share directories.
+
+PATH is the user's, as README.md tells them: the pages call `build/bin/softmpc` from the
+checkout's root. A bare `softmpc` finds a stub that fails as a shell does without one on PATH
+("softmpc: command not found", exit 127), even where a softmpc is installed; and a bare
+`softmpc` in any shell block, skipped ones included, is an error before anything runs.
 
 Short runs: `softmpc run`, `softmpc suite` and `softmpc paper` get `--duration SECONDS` appended
 (default 2, --duration), the run length override every one of them takes (the last --duration
@@ -53,6 +60,12 @@ MARKER = re.compile(r"^\s*<!--\s*docs-test:(.*?)-->\s*$")
 SKIP = re.compile(r"^\s*skip:\s*(\S.*?)\s*$")
 SHORTENED = ("run", "suite", "paper")
 FIXTURES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fixtures")  # not docs
+# Not a clean clone's (what the pages and their readers write into the checkout).
+UNTRACKED_TOP = ("out", "results", "shards")
+# `softmpc` as a command word: at a line's or a pipeline's start, after an environment
+# assignment, `exec`/`time`/`nohup`, or xargs' -I{}.
+BARE = re.compile(r"(?:^\s*|[;&|(]\s*|\b(?:exec|time|nohup|then|do)\s+|\S+=\S*\s+|-I\s*\{\}\s+)"
+                  r"softmpc(?=\s|$)")
 
 
 class Command:
@@ -67,14 +80,42 @@ class DocError(Exception):
     pass
 
 
+def tracked(directory):
+    """The files git tracks below `directory` (relative paths that exist), or None outside a git
+    checkout (or without git)."""
+    try:
+        p = subprocess.run(["git", "-C", directory, "ls-files", "-z"], stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
+    if p.returncode != 0:
+        return None
+    names = [n for n in p.stdout.decode("utf-8", "replace").split("\0") if n]
+    return [n for n in names if os.path.lexists(os.path.join(directory, n))]
+
+
+def under(path, directory):
+    real, d = os.path.realpath(path), os.path.realpath(directory)
+    return real == d or real.startswith(d + os.sep)
+
+
 def markdown_files(source):
     files = [os.path.join(source, "README.md")]
     files += sorted(glob.glob(os.path.join(source, "docs", "*.md")))
     own_fixtures = os.path.realpath(FIXTURES)
+    known = tracked(source)
+    if known is not None:
+        known = set(known)
+        files = [f for f in files if os.path.relpath(f, source) in known]
+        skip_fixtures = not under(source, own_fixtures)  # the runner's own test reads them
+        files += sorted(os.path.join(source, n) for n in known
+                        if os.path.basename(n) == "README.md" and os.path.dirname(n) and
+                        not (skip_fixtures and under(os.path.join(source, n), own_fixtures)))
+        return list(dict.fromkeys(files))
     for root, dirs, names in os.walk(source):
         rel = os.path.relpath(root, source)
         dirs[:] = sorted(d for d in dirs if not d.startswith(".") and not d.startswith("build")
-                         and not (rel == "." and d in ("out", "results", "shards"))
+                         and not (rel == "." and d in UNTRACKED_TOP)
                          and os.path.realpath(os.path.join(root, d)) != own_fixtures)
         if rel != "." and "README.md" in names:
             files.append(os.path.join(root, "README.md"))
@@ -118,6 +159,12 @@ def parse(path, shown):
                 raise DocError(f"{shown}:{pending_skip[0]}: a skip marker before a block that "
                                "is not ```sh or ```bash")
             if is_shell:
+                for number, text in body:
+                    code = text.split(" #")[0] if not text.lstrip().startswith("#") else ""
+                    if BARE.search(code):
+                        raise DocError(f"{shown}:{number}: a bare `softmpc`: write "
+                                       "build/bin/softmpc (as README.md tells readers, the "
+                                       "pages' commands run from the checkout's root)")
                 if pending_skip:
                     skipped.append((start + 1, pending_skip[1]))
                 else:
@@ -150,12 +197,21 @@ def split_commands(shown, body):
     return commands
 
 
+def top_level_entries(checkout):
+    """What a clean clone of the checkout holds at its top: the tracked entries (without git,
+    every entry but build trees, hidden ones and what the pages write)."""
+    known = tracked(checkout)
+    if known is not None:
+        return sorted({n.split("/")[0] for n in known} - {"build"})
+    return sorted(n for n in os.listdir(checkout) if not n.startswith(".") and
+                  not n.startswith("build") and n not in UNTRACKED_TOP)
+
+
 def make_scratch(source, build, duration):
-    """A directory that looks like the checkout with its own build/ (wrapped softmpc)."""
+    """A directory that looks like a clean clone of the checkout with its own build/ (wrapped
+    softmpc)."""
     scratch = tempfile.mkdtemp(prefix="softmpc-docs-")
-    for name in os.listdir(source):
-        if name.startswith(".") or name.startswith("build") or name in ("out", "results"):
-            continue
+    for name in top_level_entries(source):
         os.symlink(os.path.join(source, name), os.path.join(scratch, name))
     sbuild = os.path.join(scratch, "build")
     os.mkdir(sbuild)
@@ -189,8 +245,15 @@ def run_file(path, shown, args):
     if not commands:
         return log, []
     scratch = make_scratch(args.checkout, args.build, args.duration)
+    # The user's PATH, with nothing of softmpc on it: a bare `softmpc` fails as in a fresh shell.
+    stub = tempfile.mkdtemp(prefix="softmpc-docs-path-")
+    with open(os.path.join(stub, "softmpc"), "w") as f:
+        f.write("#!/bin/sh\n"
+                "echo 'bash: softmpc: command not found (tests/docs/doc_commands.py: the docs "
+                "call build/bin/softmpc, README.md)' >&2\nexit 127\n")
+    os.chmod(os.path.join(stub, "softmpc"), 0o755)
     env = dict(os.environ)
-    env["PATH"] = os.path.join(scratch, "build", "bin") + os.pathsep + env.get("PATH", "")
+    env["PATH"] = stub + os.pathsep + env.get("PATH", "")
     env.pop("SOFTMPC_DATA_DIR", None)
     failures = []
     try:
@@ -214,6 +277,7 @@ def run_file(path, shown, args):
                 log.append(f"{c.where()}: FAILED ({dt:.1f} s, exit {rc}): {one_line}\n{tail}")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+        shutil.rmtree(stub, ignore_errors=True)
     return log, failures
 
 
