@@ -123,9 +123,31 @@ int CommandLine::ReportParseError(const CLI::ParseError& e) {
   if (name == "CallForHelp" || name == "CallForAllHelp" || name == "CallForVersion" ||
       e.get_exit_code() == 0)
     return app_.exit(e);  // prints the help or the version to stdout, exit 0
-  const CLI::App* command = nullptr;
-  for (const CLI::App* sub : app_.get_subcommands()) command = sub;
+  CLI::App* command = nullptr;
+  for (CLI::App* sub : app_.get_subcommands()) command = sub;
   std::string what = e.what();
+  // CLI11's "Could not convert: --seed = -1" as what the option takes.
+  static const std::string kConvert = "Could not convert: ";
+  if (command != nullptr && what.rfind(kConvert, 0) == 0) {
+    const std::string rest = what.substr(kConvert.size());
+    const auto eq = rest.find(" = ");
+    const CLI::Option* opt = nullptr;
+    if (eq != std::string::npos) {
+      try {
+        opt = command->get_option(rest.substr(0, eq));
+      } catch (const CLI::OptionNotFound&) {
+      }
+    }
+    if (opt != nullptr) {
+      const std::string type = opt->get_type_name().substr(0, opt->get_type_name().find(':'));
+      const std::string kind = type == "UINT"    ? "a non-negative integer"
+                               : type == "INT"   ? "an integer"
+                               : type == "FLOAT" ? "a number"
+                                                 : "a " + type;
+      what = fmt::format("{}: expected {}, got '{}'", rest.substr(0, eq), kind,
+                         rest.substr(eq + 3));
+    }
+  }
   if (command == nullptr) {
     std::string names;
     for (const CLI::App* sub : app_.get_subcommands({})) {

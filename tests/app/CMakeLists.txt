@@ -39,6 +39,8 @@ softmpc_cli_exit(usage_frames_zero 2 "animate;${PROJECT_SOURCE_DIR}/config;--fra
   REJECT "not in range" "0\\.000000")
 softmpc_cli_exit(usage_view_not_a_view 2 "animate;${PROJECT_SOURCE_DIR}/config;--view;yz"
   "^softmpc: error: --view: yz not in \\{3d,xz,xy\\}")
+softmpc_cli_exit(usage_not_a_number 2 "model;--q;0,0,0,0;--ts;abc"
+  "^softmpc: error: --ts: expected a number, got 'abc'" REJECT "Could not convert")
 # A command's own check of a flag's value is a usage error too (it was exit 1).
 softmpc_cli_exit(usage_model_q_count 2 "model;--q;0.1,0.2,0.3"
   "^softmpc: error: --q: expected 4 comma-separated values")
@@ -160,6 +162,8 @@ softmpc_cli_exit(usage_jobs_not_a_number 2 "paper;--out;${never};--jobs;two"
   "^softmpc: error: --jobs: must be an integer >= 1, got 'two'")
 softmpc_cli_exit(usage_seed_negative 2 "run;${circle};--out;${never};--seed;-1"
   "^softmpc: error: --seed: must be an integer >= 0, got '-1'")
+softmpc_cli_exit(usage_seed_not_unsigned 2 "excite;--out;${never}.csv;--seed;-1"
+  "^softmpc: error: --seed: expected a non-negative integer, got '-1'" REJECT "Could not convert")
 softmpc_cli_exit(usage_run_no_scenario 2 "run;--out;${never}"
   "^softmpc: error: scenario is required" "softmpc: see 'softmpc run --help'")
 softmpc_cli_exit(usage_shard_beyond 2
