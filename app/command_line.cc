@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
-#include <iostream>
+#include <cstdio>
 #include <memory>
 
 #if defined(SOFTMPC_HAVE_GIT_REVISION)
@@ -163,8 +163,8 @@ int CommandLine::ReportParseError(const CLI::ParseError& e) {
     else
       what = fmt::format("no command given (commands: {})", names);
   }
-  std::cerr << fmt::format("softmpc: error: {}\nsoftmpc: see 'softmpc {}--help'\n", what,
-                           command ? command->get_name() + " " : "");
+  fmt::print(stderr, "softmpc: error: {}\nsoftmpc: see 'softmpc {}--help'\n", what,
+             command ? command->get_name() + " " : "");
   return kExitUsage;
 }
 
