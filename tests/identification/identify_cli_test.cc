@@ -81,7 +81,8 @@ TEST(IdentifyCliTest, PressureFitRefusesToValidateOnItsTrainingLog) {
   CliRun r = Softmpc("identify --arm " + kArm + " --log " + kData +
                      "valve_step_log.csv --fit pressure --out " + out.string() + " --validate " +
                      kData + "valve_step_log.csv");
-  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.code, 2) << r.out;  // a usage error: the command line is refused, nothing runs
+  EXPECT_THAT(r.out, HasSubstr("softmpc: error: identify: --validate"));
   EXPECT_THAT(r.out, HasSubstr("is also a --log: validation on the training data is not held out"));
   EXPECT_FALSE(fs::exists(out));
 }
