@@ -311,8 +311,10 @@ void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& fact
 }
 
 // The manifest stored in `out` when it is the same suite and shard as `manifest`; it stays
-// (it may name the suite by another path). Throws std::runtime_error saying why not.
-json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path& out) {
+// (it may name the suite by another path). Throws std::runtime_error saying why not, of the run
+// and its scenario for `softmpc run`'s output (single_run), else of the suite.
+json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path& out,
+                       bool single_run) {
   const fs::path mf = dir / "suite.json";
   if (!fs::exists(mf)) {
     throw std::runtime_error(fmt::format("cannot resume '{}': no suite.json", out.string()));
@@ -322,16 +324,31 @@ json ResumableManifest(const fs::path& dir, const json& manifest, const fs::path
     throw std::runtime_error(fmt::format("cannot resume '{}': it holds shard {}, not {}",
                                          out.string(), stored.value("shard", std::string("1/1")),
                                          manifest.value("shard", std::string("1/1"))));
-  const std::string diff = ManifestDifference(stored, manifest, mf.string(), "the suite now");
-  if (!diff.empty())
-    throw std::runtime_error(fmt::format("cannot resume '{}': {}", out.string(), diff));
-  return stored;
+  const std::string diff =
+      ManifestDifference(stored, manifest, mf.string(), "this command's suite");
+  if (diff.empty()) return stored;
+  if (single_run && stored["runs"].size() == 1 && manifest["runs"].size() == 1) {
+    const std::string was = stored["runs"][0].value("id", std::string("?"));
+    const std::string now = manifest["runs"][0].value("id", std::string("?"));
+    throw std::runtime_error(fmt::format(
+        "cannot resume '{}': its run {} was made with another scenario than this command's{}: "
+        "the scenario file or its --seed, --set, --plant or --duration differ from the "
+        "interrupted run's (scenario_hash in {}); give the options it was started with, replace "
+        "it with --force, or use another --out",
+        out.string(), was, now == was ? "" : fmt::format(" (run {})", now), mf.string()));
+  }
+  throw std::runtime_error(fmt::format(
+      "cannot resume '{}': {} (the suite file or its --set, --plant or --duration differ from the "
+      "interrupted suite's); give the options it was started with, replace it with --force, or "
+      "use another --out",
+      out.string(), diff));
 }
 
 // Writes suite.json into `dir` (the stored one when resuming, after checking it is the same
 // suite) and discards the leftovers of an interrupted run.
-void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool resuming) {
-  if (resuming) manifest = ResumableManifest(dir, manifest, out);
+void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool resuming,
+                   bool single_run) {
+  if (resuming) manifest = ResumableManifest(dir, manifest, out, single_run);
   fs::create_directories(dir / "runs");
   WriteFileAtomic(dir / "suite.json", FormatJson(manifest));
   RecordOutput(dir, {"runs/", "suite.json"});
@@ -443,20 +460,32 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
                    const RunLoop& loop, const fs::path& out, int jobs, SuiteProgress& progress) {
   const fs::path errors = out / "runs" / ".tmp-errors";
   fs::create_directories(errors);
+  // The workers' error files go with the pool, however it is left (a stop, an exception).
+  struct RemoveErrors {
+    const fs::path& dir;
+    ~RemoveErrors() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } remove_errors{errors};
   std::map<pid_t, const RunSpec*> running;
-  // Leaving by an exception (fork failure, an unwritable failed/ file) kills and reaps the
-  // workers still running: the suite process may live on, so PR_SET_PDEATHSIG would not.
+  // Leaving by an exception (a stop, fork failure, an unwritable failed/ file) kills and reaps
+  // the workers still running (the suite process may live on, so PR_SET_PDEATHSIG would not)
+  // and removes what they had begun to write (runs/.tmp-<id>).
   struct KillRunning {
     std::map<pid_t, const RunSpec*>& running;
+    const fs::path& out;
     ~KillRunning() {
       for (const auto& [pid, run] : running) ::kill(pid, SIGKILL);
       for (const auto& [pid, run] : running) {
         int st = 0;
         while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
         }
+        std::error_code ec;
+        fs::remove_all(out / "runs" / (".tmp-" + run->id), ec);
       }
     }
-  } kill_running{running};
+  } kill_running{running, out};
   std::size_t next = 0;
   const pid_t parent = ::getpid();
   while (next < todo.size() || !running.empty()) {
@@ -472,6 +501,8 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
         int code = 0;
         try {
           RunOne(*run, factory, out, loop);
+        } catch (const Cancelled&) {
+          ::_exit(kWorkerStoppedExit);  // stopped, not failed: the suite stops too
         } catch (const std::exception& e) {
           try {
             WriteFileAtomic(errors / (run->id + ".txt"), e.what());
@@ -510,11 +541,22 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
       running.clear();
       continue;
     }
-    ThrowIfStopRequested();
     const auto it = running.find(pid);
-    if (it == running.end()) continue;
+    if (it == running.end()) {
+      ThrowIfStopRequested();
+      continue;
+    }
     const RunSpec& run = *it->second;
-    running.erase(it);
+    running.erase(it);  // reaped: KillRunning must not signal its (reusable) pid
+    // A worker stopped by a stop request (or ended by a second Ctrl-C) stops the suite; it has
+    // not failed, and what it began is removed.
+    if ((WIFEXITED(status) && WEXITSTATUS(status) == kWorkerStoppedExit) ||
+        (WIFSIGNALED(status) && WTERMSIG(status) == SIGINT)) {
+      RequestStop();
+      std::error_code ec;
+      fs::remove_all(out / "runs" / (".tmp-" + run.id), ec);
+      ThrowIfStopRequested();
+    }
     std::string error;
     if (WIFSIGNALED(status)) {
       error = fmt::format("worker process killed by signal {}", WTERMSIG(status));
@@ -528,10 +570,9 @@ void RunInForkPool(const std::vector<const RunSpec*>& todo, const ComponentFacto
     } else if (!IsFinishedRun(out / "runs" / run.id)) {
       error = "worker finished without writing its run";
     }
-    progress.Finished(run, error);
+    progress.Finished(run, error);  // a run that ended as the stop came is counted and kept
+    ThrowIfStopRequested();
   }
-  std::error_code ec;
-  fs::remove_all(errors, ec);
 }
 
 // Runs `todo` on up to `jobs` threads (this one included), each taking the next run.
@@ -587,6 +628,18 @@ std::runtime_error Named(const fs::filesystem_error& e, const std::string& what)
 
 }  // namespace
 
+SuiteInterrupted::SuiteInterrupted(fs::path out_dir, int finished_runs, int total_runs,
+                                   bool kept_in_out)
+    : Cancelled(kept_in_out
+                    ? fmt::format("interrupted: {} of {} runs finished, kept in {}", finished_runs,
+                                  total_runs, out_dir.string())
+                    : fmt::format("interrupted: nothing replaced, {} is as it was",
+                                  out_dir.string())),
+      out(std::move(out_dir)),
+      finished(finished_runs),
+      total(total_runs),
+      kept(kept_in_out) {}
+
 SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& all_runs,
                          const ComponentFactory& factory, const fs::path& out,
                          const SuiteRunOptions& options, const SuiteFinisher& finish) {
@@ -602,7 +655,7 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
   try {
     OutputDirectory output(out, options.existing, InputsOf(manifest, runs));
     const fs::path& dir = output.dir();
-    PrepareOutput(dir, out, manifest, output.resuming());
+    PrepareOutput(dir, out, manifest, output.resuming(), options.single_run);
 
     SuiteRunSummary summary;
     summary.total = static_cast<int>(runs.size());
@@ -613,10 +666,15 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
                  summary.total);
     }
     SuiteProgress progress(dir, options.quiet, todo.size(), &summary);
-    if (options.processes) {
-      RunInForkPool(todo, factory, options.loop, dir, options.jobs, progress);
-    } else {
-      RunInThreadPool(todo, factory, options.loop, dir, options.jobs, progress);
+    try {
+      if (options.processes) {
+        RunInForkPool(todo, factory, options.loop, dir, options.jobs, progress);
+      } else {
+        RunInThreadPool(todo, factory, options.loop, dir, options.jobs, progress);
+      }
+    } catch (const Cancelled&) {
+      throw SuiteInterrupted(out, summary.skipped + summary.completed, summary.total,
+                             /*kept=*/dir == out);
     }
     if (finish) finish(dir, summary);
     output.Commit();

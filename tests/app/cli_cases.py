@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Command-line cases of more than one step (tests/app/CMakeLists.txt registers each as
 app.<case>): per-run overrides in the run directory, --plant on a run and a suite, --resume on
-run, which config file a relative path finds, --version's revision, identify's input checks.
+run, which config file a relative path finds, --version's revision, identify's input checks,
+list's descriptions, animate's scratch files, Ctrl-C on a suite.
 
   cli_cases.py CASE SOFTMPC SOURCE_DIR BUILD_DIR
 """
@@ -22,8 +23,9 @@ class Failure(Exception):
     pass
 
 
-def softmpc(*args, ok=True, cwd=None):
-    p = subprocess.run([SOFTMPC, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+def softmpc(*args, ok=True, cwd=None, env=None):
+    p = subprocess.run([SOFTMPC, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       env=None if env is None else {**os.environ, **env})
     out, err = p.stdout.decode(), p.stderr.decode()
     if ok is not None and (p.returncode == 0) != ok:
         raise Failure(f"softmpc {' '.join(args)}: exit {p.returncode}, expected "
@@ -99,10 +101,15 @@ def case_run_resume(tmp):
     out2, err = softmpc("run", CIRCLE, "--out", out, "--no-plots", "--duration", "1.5",
                         "--resume")
     expect("had finished" in err, "--resume reports the finished run", err)
-    # Another scenario (here: another duration) is not the interrupted run.
+    # Another scenario (here: another duration) is not the interrupted run; the refusal speaks of
+    # the run and its scenario (it said "... and the suite now": there is no suite).
     _, err = softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.6",
                      "--resume", ok=False)
     expect("circle__" in err, "names the run that differs", err)
+    expect(err.startswith(f"softmpc: error: cannot resume '{out}': its run circle__") and
+           "another scenario than this command's" in err and "--duration" in err and
+           "--force" in err, "says why, as a run, and what to do", err)
+    expect("suite" not in err.replace("suite.json", ""), "no suite in a run's refusal", err)
 
 
 def write_user_scenario(path, arm):
@@ -205,6 +212,139 @@ def case_report_honest(tmp):
     rc, _, err = run_exit("report", short, "--no-plots")
     expect(rc == 3, f"one-row log: exit {rc}, expected 3", err)
     expect("ended early: 1 of" in err, "says the run ended early", err)
+
+
+def case_animate_leaves_no_scratch(tmp):
+    """animate writes the GIF and the strip and nothing else into the directory it writes them
+    to (it left side.dat, side_marks.dat, side_tip.dat, side_strip.dat, side_strip_marks.dat,
+    side_scene.dat, side.gp and side.gp.log in the user's working directory); its gnuplot scratch
+    files live in a temporary directory that is gone afterwards. --no-render writes just those."""
+    out = os.path.join(tmp, "o")
+    softmpc("run", CIRCLE, "--out", out, "-q", "--no-plots", "--duration", "1.5")
+    work, scratch = os.path.join(tmp, "work"), os.path.join(tmp, "scratch")
+    os.makedirs(work)
+    os.makedirs(scratch)
+    stdout, _ = softmpc("animate", out, "--view", "xz", "--out", "side.gif", "--frames", "3",
+                        cwd=work, env={"TMPDIR": scratch})
+    expect(sorted(os.listdir(work)) == ["side.gif", "side_strip.png"],
+           f"the working directory holds {sorted(os.listdir(work))}", stdout)
+    expect(open(os.path.join(work, "side.gif"), "rb").read(6) == b"GIF89a", "a GIF")
+    expect(os.listdir(scratch) == [], f"scratch files left in $TMPDIR: {os.listdir(scratch)}")
+    before = set(os.listdir(out))
+    softmpc("animate", out, "--frames", "3", env={"TMPDIR": scratch})  # into the run directory
+    expect(set(os.listdir(out)) - before == {"arm_3d.gif", "arm_3d_strip.png"},
+           f"added to {out}: {sorted(set(os.listdir(out)) - before)}")
+    expect(os.listdir(scratch) == [], f"scratch files left in $TMPDIR: {os.listdir(scratch)}")
+    raw = os.path.join(tmp, "raw")
+    os.makedirs(raw)
+    stdout, _ = softmpc("animate", out, "--out", "side.gif", "--no-render", cwd=raw)
+    expect("side.gp" in os.listdir(raw) and "side.dat" in os.listdir(raw) and
+           "side.gif" not in os.listdir(raw), f"--no-render wrote {sorted(os.listdir(raw))}", stdout)
+
+
+def case_suite_interrupt(tmp):
+    """Ctrl-C on a suite (SIGINT to its process group, as a terminal sends it) ends it with exit
+    status 130 (it died of the signal), keeps the finished runs, leaves no runs/.tmp-* behind (it
+    left runs/.tmp-errors) and no failed/ run, and prints the command that continues it; that
+    command finishes the suite."""
+    import shlex
+    import signal
+    out = os.path.join(tmp, "s")
+    suite = os.path.join(SOURCE, "config", "suites", "demo_seeds.yaml")
+    p = subprocess.Popen([SOFTMPC, "suite", suite, "--out", out, "--jobs", "2", "--duration", "6",
+                          "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         start_new_session=True)
+    first = p.stderr.readline().decode()
+    expect("[1/12]" in first, "the suite started", first)
+    os.killpg(p.pid, signal.SIGINT)
+    _, rest = p.communicate(timeout=120)
+    err = first + rest.decode()
+    expect(p.returncode == 130, f"exit status {p.returncode}, expected 130", err)
+    left = [os.path.join(r, n) for r, dirs, files in os.walk(out) for n in dirs + files
+            if n.startswith(".tmp")]
+    expect(not left, f"left behind: {left}", err)
+    expect(not os.path.exists(os.path.join(out, "failed")), "an interrupted run counted failed", err)
+    kept = [d for d in os.listdir(os.path.join(out, "runs"))]
+    m = re.search(r"softmpc: interrupted: (\d+) of 12 runs finished and are kept in " +
+                  re.escape(out) + r"; continue with:\n  (.*)\n", err)
+    expect(m, "says what was kept and how to continue", err)
+    expect(int(m.group(1)) == len(kept) and len(kept) < 12, f"{m.group(1)} kept, runs/: {kept}", err)
+    command = shlex.split(m.group(2))
+    expect(command[0] == SOFTMPC and command[-1] == "--resume", "the command as typed, --resume",
+           m.group(2))
+    resumed = subprocess.run(command + ["-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    expect(resumed.returncode == 0, f"the continuation exits {resumed.returncode}",
+           resumed.stderr.decode())
+    expect(len(os.listdir(os.path.join(out, "runs"))) == 12, "the suite is complete")
+
+
+def leading_comment(path):
+    """A YAML file's leading comment as one line (what `softmpc list` describes it by)."""
+    text = []
+    for line in open(path, encoding="utf-8").read().split("\n"):
+        if not line.strip():
+            if text:
+                break
+            continue
+        if not line.startswith("#"):
+            break
+        part = line.lstrip("#").strip()
+        if part:
+            text.append(part)
+    return " ".join(text)
+
+
+def without_asides(text):
+    out, depth = "", 0
+    for c in text:
+        if c == "(":
+            if depth == 0:
+                out = out.rstrip(" ")
+            depth += 1
+        elif c == ")" and depth:
+            depth -= 1
+        elif not depth:
+            out += c
+    return out
+
+
+def case_list_descriptions_whole(tmp):
+    """`softmpc list` describes each shipped file by a whole sentence of its leading comment (it
+    cut the first comment line mid-sentence with '…'), wrapped, and never by the header every
+    file has (quasi_static.yaml's read 'Quasi-static baseline (no dynamics). SI units. Every key
+    is optional; the in-class defaults …')."""
+    out, _ = softmpc("list", cwd=SOURCE)
+    rows, current = [], None
+    for line in out.split("\n"):
+        m = re.match(r"^  (\S+)  +(\S.*)$", line)
+        if m:
+            current = [m.group(1), m.group(2)]
+            rows.append(current)
+        elif current and re.match(r"^ {6,}\S", line):
+            current[1] += " " + line.strip()
+        else:
+            current = None
+    files = [r for r in rows if r[0].startswith("config/")]
+    shipped = sorted(os.path.relpath(f, SOURCE) for kind in
+                     ("scenarios", "suites", "controllers", "plants", "arms")
+                     for f in glob.glob(os.path.join(SOURCE, "config", kind, "*.yaml")))
+    expect(sorted(r[0] for r in files) == shipped, "every shipped file listed once",
+           [r[0] for r in files], shipped)
+    header = ("SI units", "Every key", "every key is optional", "values below are the defaults",
+              "in-class defaults")
+    for name, what in rows:
+        expect("…" not in what and not what.endswith(":"), f"{name}: cut ('{what}')")
+        expect(not any(h in what for h in header), f"{name}: the YAML header ('{what}')")
+    for name, what in files:
+        expect(what.endswith("."), f"{name}: not a whole sentence ('{what}')")
+        comment = leading_comment(os.path.join(SOURCE, name))
+        whole = False
+        for text in (comment, without_asides(comment)):
+            starts = [0] + [m.end() for m in re.finditer(r"[.;] ", text)]
+            whole = whole or any(text[s:].startswith(what[:-1]) and
+                                 text[s + len(what) - 1:s + len(what)] in (".", ";", "!", "?")
+                                 for s in starts)
+        expect(whole, f"{name}: '{what}' is not a sentence of its comment", comment)
 
 
 def main():
