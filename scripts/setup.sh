@@ -14,6 +14,7 @@ packages=(
   gnuplot-nox
   libzmq3-dev cppzmq-dev python3-zmq
   python3-dev pybind11-dev python3-pybind11 python3-numpy python3-pytest
+  slurm-wlm munge               # tests/cluster: a single-node Slurm runs scripts/slurm_suite.sh
 )
 
 missing=()

@@ -14,7 +14,7 @@ function(softmpc_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-set(test_dirs common model ${SOFTMPC_COMPONENTS} app install docs)
+set(test_dirs common model ${SOFTMPC_COMPONENTS} app install docs cluster)
 if(TARGET softmpc_realtime)
   list(APPEND test_dirs realtime)
 endif()
