@@ -191,11 +191,15 @@ jobs=$array,$merge
 "$softmpc" suite "$suite" --out "$work/full" --duration "$duration" --quiet >/dev/null ||
   fail "the unsharded suite failed"
 
-# Wait until neither job is pending or running (a merge whose shards failed is cancelled:
-# kill_invalid_depend), at most 5 minutes.
+# Wait until neither job is pending or running, or the merge waits for shards that failed
+# (DependencyNeverSatisfied; kill_invalid_depend may cancel it first), at most 5 minutes.
 for ((i = 0; ; i++)); do
   queued=$(squeue -h -j "$jobs" -o '%i %T %r' 2>/dev/null) || queued='(squeue failed)'
   [ -z "$queued" ] && break
+  if grep -q DependencyNeverSatisfied <<<"$queued"; then
+    echo "$queued"
+    break
+  fi
   if [ "$i" -ge 300 ]; then
     echo "$queued"
     show_logs "$cluster"/logs/*.out "$tmp/slurm/slurmctld.log"
@@ -203,7 +207,7 @@ for ((i = 0; ; i++)); do
   fi
   sleep 1
 done
-echo "slurm: array and merge finished in $((SECONDS - start)) s"
+echo "slurm: waited $((SECONDS - start)) s for the array and the merge job"
 
 # Every task of the array and the merge job: COMPLETED with exit code 0.
 states=$(for j in "$array" "$merge"; do scontrol -o show job "$j"; done | awk '{
