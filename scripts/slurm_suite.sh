@@ -78,6 +78,10 @@ case ${role:-submit} in
 esac
 
 # Submitting: absolute paths, so the jobs find everything whatever directory they start in.
+if ! command -v sbatch >/dev/null; then
+  echo "slurm_suite: no sbatch here; run this where Slurm jobs are submitted" >&2
+  exit 2
+fi
 if [ -z "${SOFTMPC:-}" ]; then
   if command -v softmpc >/dev/null; then
     SOFTMPC=$(command -v softmpc)
