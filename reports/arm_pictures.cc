@@ -245,14 +245,19 @@ std::string RangeSettings(ArmView view, const Bounds& b, double margin) {
 }
 
 // One panel: the plot command drawing run d at its frame k.
+// The reference path's style: dashed black, or, in a GIF (libgd draws no dashes), solid grey.
+std::string ReferenceStyle(bool gif) {
+  return gif ? "with lines lw 1.5 lc rgb '#9a9a9a'" : "with lines dt 2 lw 1.2 lc rgb 'black'";
+}
+
 std::string PanelPlot(const DrawnRun& d, std::size_t k, ArmView view, const std::string& scene,
-                      bool obstacles, bool key) {
+                      bool obstacles, bool key, bool gif = false) {
   const Axes a = AxesFor(view);
   const std::string c = GnuplotQuote(d.colour);
   auto title = [&](const std::string& t) { return key ? "title " + GnuplotQuote(t) : "notitle"; };
   std::string p = a.plot + " ";
-  p += fmt::format("{} index 0 using {} with lines dt 2 lw 1.2 lc rgb 'black' {}",
-                   GnuplotQuote(scene), a.x, title("reference"));
+  p += fmt::format("{} index 0 using {} {} {}", GnuplotQuote(scene), a.x, ReferenceStyle(gif),
+                   title("reference"));
   if (obstacles)
     p += fmt::format(", {} index 1 using {} with lines lw 1.5 lc rgb '#777777' {}",
                      GnuplotQuote(scene), a.x, title("obstacle"));
@@ -428,7 +433,7 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
     gp += fmt::format("set title {}\n",
                       GnuplotQuote(fmt::format("{}: t = {:.2f} s",
                                                label, run.log.rows[anim.rows[k]].time_s)));
-    gp += PanelPlot(anim, k, o.view, scene, obstacles, true);
+    gp += PanelPlot(anim, k, o.view, scene, obstacles, true, /*gif=*/true);
   }
   gp += "unset output\n";
   const int n = static_cast<int>(still.rows.size());

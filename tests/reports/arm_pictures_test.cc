@@ -114,6 +114,15 @@ TEST(ArmPictures, EachSectionsArcStartsAndEndsAtItsFramesAndLiesOnItsCircle) {
   const std::vector<DataFrame> frames = ParseArmData(testing::Slurp(r.data));
   const RunLog log = ReadLogCsv((run_dir / "log.csv").string());
   ASSERT_GE(frames.size(), 10u);
+  // The reference: solid grey in the GIF (libgd draws no dashes), dashed in the strip (cairo).
+  const std::string script = testing::Slurp(r.script);
+  const auto strip = script.find("pngcairo");
+  ASSERT_NE(strip, std::string::npos);
+  const std::string gif_part = script.substr(0, strip), strip_part = script.substr(strip);
+  EXPECT_NE(gif_part.find("index 0 using 1:2:3 with lines lw 1.5 lc rgb '#9a9a9a'"),
+            std::string::npos);
+  EXPECT_EQ(gif_part.find("dt 2"), std::string::npos);
+  EXPECT_NE(strip_part.find("with lines dt 2 lw 1.2 lc rgb 'black' notitle"), std::string::npos);
   EXPECT_EQ(frames.back().row, log.rows.size() - 1);  // the last instant is drawn
 
   const ArmModel model = ArmModel::FromYaml(base / "arm.yaml");
