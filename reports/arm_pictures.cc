@@ -294,7 +294,12 @@ StripGeometry Geometry(int rows, int cols, const ArmPictureOptions& o) {
 }
 
 std::string PanelPlace(const StripGeometry& g, int row, int col) {
-  return GnuplotPanelAt(g.rows, g.cols, row, col, g.bottom, g.top);
+  // A strip's panels start a little right of the picture's edge: a 3d plot draws its z label
+  // left of its own area, which the first panel would otherwise lose.
+  constexpr double kLeftInset = 0.03;
+  const double h = (1 - g.bottom - g.top) / g.rows, w = (1 - kLeftInset) / g.cols;
+  return fmt::format("set origin {},{}\nset size {},{}\n", kLeftInset + col * w,
+                     g.bottom + (g.rows - 1 - row) * h, w, h);
 }
 
 // The key of a strip: NaN curves in the panels' styles, one arm entry per run.

@@ -123,6 +123,9 @@ TEST(ArmPictures, EachSectionsArcStartsAndEndsAtItsFramesAndLiesOnItsCircle) {
             std::string::npos);
   EXPECT_EQ(gif_part.find("dt 2"), std::string::npos);
   EXPECT_NE(strip_part.find("with lines dt 2 lw 1.2 lc rgb 'black' notitle"), std::string::npos);
+  // The strip's first panel starts right of the edge, room for the 3d plot's z label left of it.
+  EXPECT_NE(strip_part.find("set origin 0.03,"), std::string::npos);
+  EXPECT_EQ(strip_part.find("set origin 0,0.") , std::string::npos);
   EXPECT_EQ(frames.back().row, log.rows.size() - 1);  // the last instant is drawn
 
   const ArmModel model = ArmModel::FromYaml(base / "arm.yaml");
