@@ -429,10 +429,17 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   const std::size_t stride = anim.rows.size() > 1 ? anim.rows[1] - anim.rows[0] : 1;
   // GIF delays are in hundredths of a second: play in real time where the format allows.
   const int delay = std::max(2, static_cast<int>(std::lround(100 * period_s * stride)));
-  std::string gp = "set datafile commentschars '#'\nset key outside right top noenhanced\n";
+  // The 3d view leaves its top right empty (the arm hangs from the top centre): the key goes
+  // there, boxed, and the picture is only a little wider than high; the flat views keep the key
+  // outside on the right.
+  const bool view_3d = o.view == ArmView::k3d;
+  std::string gp = "set datafile commentschars '#'\n";
+  gp += view_3d ? "set key at screen 0.98,0.92 right top noenhanced box opaque\n"
+                : "set key outside right top noenhanced\n";
   gp += RangeSettings(o.view, bounds, o.range_margin);
   gp += fmt::format("set terminal gif animate delay {} size {},{} noenhanced\nset output {}\n",
-                    delay, o.gif_size_px + o.gif_size_px / 2, o.gif_size_px,
+                    delay, view_3d ? o.gif_size_px * 9 / 8 : o.gif_size_px + o.gif_size_px / 2,
+                    o.gif_size_px,
                     GnuplotQuote(gif.filename().string()));
   for (std::size_t k = 0; k < anim.rows.size(); ++k) {
     gp += fmt::format("set title {}\n",

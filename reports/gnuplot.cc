@@ -128,7 +128,7 @@ std::string GnuplotKeyPanel(double bottom, const std::vector<std::string>& entri
   std::string p = fmt::format(
       "set origin 0,0\nset size 1,{}\nunset border\nunset tics\nunset xlabel\nunset ylabel\n"
       "unset zlabel\nunset title\nunset grid\nset xrange [0:1]\nset yrange [0:1]\n"
-      "set size noratio\nset key center center horizontal maxrows 2 noenhanced\nplot ",
+      "set size noratio\nset key default\nset key center center horizontal maxrows 2 noenhanced\nplot ",
       bottom);
   for (std::size_t i = 0; i < entries.size(); ++i) p += (i ? ", " : "") + entries[i];
   p += "\nset border\nset tics\nset grid\nset xrange [*:*]\nset yrange [*:*]\n"

@@ -122,6 +122,11 @@ TEST(ArmPictures, EachSectionsArcStartsAndEndsAtItsFramesAndLiesOnItsCircle) {
   EXPECT_NE(gif_part.find("index 0 using 1:2:3 with lines lw 1.5 lc rgb '#9a9a9a'"),
             std::string::npos);
   EXPECT_EQ(gif_part.find("dt 2"), std::string::npos);
+  // The 3d GIF: its key in the view's empty top right, a picture only a little wider than high
+  // (it was 1.5 times, the key outside and empty space under it).
+  EXPECT_NE(gif_part.find("set key at screen 0.98,0.92 right top"), std::string::npos);
+  EXPECT_NE(gif_part.find(fmt::format("size {},{}", o.gif_size_px * 9 / 8, o.gif_size_px)),
+            std::string::npos);
   EXPECT_NE(strip_part.find("with lines dt 2 lw 1.2 lc rgb 'black' notitle"), std::string::npos);
   // The strip's first panel starts right of the edge, room for the 3d plot's z label left of it.
   EXPECT_NE(strip_part.find("set origin 0.03,"), std::string::npos);
