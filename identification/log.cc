@@ -10,6 +10,7 @@
 #include <optional>
 #include <regex>
 #include <sstream>
+#include <string_view>
 
 namespace softmpc {
 
@@ -51,6 +52,14 @@ bool LogReadOptions::IsValid(std::string* why) const {
     *why = "bounds must be > 0 (min_pressure_pa <= 0)";
     return false;
   }
+  if (!(min_interval_s >= 0) || !(min_relative_interval >= 0 && min_relative_interval < 1)) {
+    *why = "min_interval_s must be >= 0 and min_relative_interval in [0, 1)";
+    return false;
+  }
+  if (progress_rows < 1) {
+    *why = "progress_rows must be >= 1";
+    return false;
+  }
   return true;
 }
 
@@ -79,6 +88,13 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+std::string_view TrimView(std::string_view s) {
+  const size_t b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string_view::npos) return {};
+  const size_t e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
 std::vector<std::string> SplitCsv(const std::string& line) {
   std::vector<std::string> fields;
   std::string field;
@@ -88,9 +104,26 @@ std::vector<std::string> SplitCsv(const std::string& line) {
   return fields;
 }
 
+// The fields of a data row as views into `line` (trimmed), into a reused vector: no allocation
+// per row. Same fields as SplitCsv.
+void SplitCsvViews(std::string_view line, std::vector<std::string_view>* fields) {
+  fields->clear();
+  size_t start = 0;
+  for (;;) {
+    const size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      if (start < line.size()) fields->push_back(TrimView(line.substr(start)));
+      else if (!line.empty() && line.back() == ',') fields->push_back({});
+      return;
+    }
+    fields->push_back(TrimView(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
 enum class FieldKind { kNumber, kMissing, kNonFinite, kGarbage };
 
-FieldKind ParseField(const std::string& s, double* value) {
+FieldKind ParseField(std::string_view s, double* value) {
   if (s.empty()) return FieldKind::kMissing;
   const char* begin = s.data();
   const char* end = s.data() + s.size();
@@ -225,6 +258,56 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
 
 }  // namespace
 
+namespace {
+
+// A signal's rows as they are read: one flat row-major buffer (no allocation per row).
+struct RowBuffer {
+  explicit RowBuffer(std::size_t c) : cols(static_cast<int>(c)) {}
+  int cols = 0;
+  std::vector<double> values;
+  // The rows as an Eigen matrix (0×0 without columns); frees the buffer.
+  Eigen::MatrixXd Take(int rows) {
+    if (cols == 0) return Eigen::MatrixXd();
+    Eigen::MatrixXd m =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            values.data(), rows, cols);
+    std::vector<double>().swap(values);
+    return m;
+  }
+};
+
+// Sample intervals that no logger of an arm produces: the median below options.min_interval_s
+// (time not in seconds), or one interval below min_relative_interval × the median (a repeated
+// or garbled timestamp). Every fit divides by these intervals; they are refused with the line.
+void CheckSampleIntervals(const std::string& file, const std::string& time_column,
+                          int time_col, const std::vector<double>& t,
+                          const std::vector<int>& lines, const LogReadOptions& options) {
+  const size_t n = t.size();
+  if (n < 2) return;
+  std::vector<double> dt(n - 1);
+  for (size_t k = 1; k < n; ++k) dt[k - 1] = t[k] - t[k - 1];
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  if (median < options.min_interval_s)
+    throw LogError(file, 0, 0,
+                   fmt::format("({}) the median sample interval is {:.3g} s, below {:g} s: "
+                               "expected the time in seconds",
+                               time_column, median, options.min_interval_s));
+  const double floor = options.min_relative_interval * median;
+  for (size_t k = 1; k < n; ++k) {
+    if (dt[k - 1] >= floor) continue;
+    throw LogError(file, lines[k], time_col + 1,
+                   fmt::format("({}) {} s is {:.3g} s after the previous sample (line {}), less "
+                               "than {:g} of the log's median interval {:.3g} s: a repeated or "
+                               "garbled timestamp, not a sampling time",
+                               time_column, t[k], dt[k - 1], lines[k - 1],
+                               options.min_relative_interval, median));
+  }
+}
+
+}  // namespace
+
 TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& options) {
   const std::string file = path.string();
   std::string why;
@@ -242,20 +325,25 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   log.source = file;
   log.format = format;
   std::vector<double> t;
-  std::vector<std::vector<double>> q, dq, pc, pm;
+  std::vector<int> lines;  // file line of each kept sample
+  RowBuffer q(map.q.size()), dq(map.dq.size()), pc(map.p_cmd.size()), pm(map.p_meas.size());
   int line_no = 1;
   int data_rows = 0;
+  std::size_t row_warnings = 0;
   bool hole = false;
   std::vector<double> values(header.size());
+  std::vector<std::string_view> fields;
   // Only the columns the log maps are parsed; others (status text, tip positions) are ignored.
   std::vector<size_t> used = {static_cast<size_t>(map.time)};
   for (const auto* cols : {&map.q, &map.dq, &map.p_cmd, &map.p_meas})
     for (int c : *cols) used.push_back(static_cast<size_t>(c));
   while (std::getline(in, line)) {
     ++line_no;
-    if (Trim(line).empty()) continue;
+    if (TrimView(line).empty()) continue;
     ++data_rows;
-    std::vector<std::string> fields = SplitCsv(line);
+    if (options.progress && data_rows % options.progress_rows == 0)
+      options.progress(data_rows, line_no);
+    SplitCsvViews(line, &fields);
     if (fields.size() != header.size())
       throw LogError(file, line_no, 0,
                      fmt::format("expected {} comma-separated fields (as in the header), "
@@ -273,7 +361,9 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
     }
     if (!bad.empty()) {
       log.skipped.push_back(line_no);
-      log.warnings.push_back(fmt::format("{}:{}: row skipped: {}", file, line_no, bad));
+      // The first rows each get a warning; the count says how many more there are.
+      if (row_warnings++ < kMaxRowWarnings)
+        log.warnings.push_back(fmt::format("{}:{}: row skipped: {}", file, line_no, bad));
       hole = true;
       continue;
     }
@@ -301,13 +391,11 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
     if (hole && !t.empty()) log.piece_starts.push_back(static_cast<int>(t.size()));
     hole = false;
     t.push_back(time);
+    lines.push_back(line_no);
     auto take = [&](const std::vector<int>& cols, double scale, const std::vector<double>* per,
-                    std::vector<std::vector<double>>& out) {
-      if (cols.empty()) return;
-      std::vector<double> row(cols.size());
+                    RowBuffer& out) {
       for (size_t i = 0; i < cols.size(); ++i)
-        row[i] = values[cols[i]] * scale * (per ? (*per)[i] : 1.0);
-      out.push_back(std::move(row));
+        out.values.push_back(values[cols[i]] * scale * (per ? (*per)[i] : 1.0));
     };
     take(map.q, 1.0, &map.q_scale, q);
     take(map.dq, 1.0, &map.q_scale, dq);
@@ -324,24 +412,25 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
                    fmt::format("{} of {} data rows have NaN or missing values (more than {:.0f} "
                                "% allowed)",
                                log.skipped.size(), data_rows, 100 * options.max_skipped_fraction));
+  CheckSampleIntervals(file, header[map.time], map.time, t, lines, options);
   if (!log.skipped.empty())
-    log.warnings.insert(log.warnings.begin(),
-                        fmt::format("{}: {} row(s) with NaN or missing values skipped",
-                                    file, log.skipped.size()));
+    log.warnings.insert(
+        log.warnings.begin(),
+        log.skipped.size() > kMaxRowWarnings
+            ? fmt::format("{}: {} row(s) with NaN or missing values skipped (the first {} "
+                          "below)",
+                          file, log.skipped.size(), kMaxRowWarnings)
+            : fmt::format("{}: {} row(s) with NaN or missing values skipped", file,
+                          log.skipped.size()));
   log.piece_starts.insert(log.piece_starts.begin(), 0);
   const int n = static_cast<int>(t.size());
+  std::vector<int>().swap(lines);
   log.time = Eigen::Map<Eigen::VectorXd>(t.data(), n);
-  auto to_matrix = [n](const std::vector<std::vector<double>>& rows) {
-    if (rows.empty()) return Eigen::MatrixXd();
-    Eigen::MatrixXd m(n, rows.front().size());
-    for (int k = 0; k < n; ++k)
-      for (size_t i = 0; i < rows[k].size(); ++i) m(k, i) = rows[k][i];
-    return m;
-  };
-  log.q = to_matrix(q);
-  log.dq = to_matrix(dq);
-  log.p_cmd = to_matrix(pc);
-  log.p_meas = to_matrix(pm);
+  std::vector<double>().swap(t);
+  log.q = q.Take(n);
+  log.dq = dq.Take(n);
+  log.p_cmd = pc.Take(n);
+  log.p_meas = pm.Take(n);
   return log;
 }
 

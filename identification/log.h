@@ -15,7 +15,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -88,13 +90,28 @@ struct LogReadOptions {
   double max_abs_curvature_rad = 20;   ///< |θx|, |θy| per section
   double max_abs_rate_radps = 1e4;     ///< |θ̇|
   double max_abs_time_s = 1e9;
+  /// Sample intervals (after skipped rows are dropped): a median below min_interval_s (the time
+  /// is not in seconds) or one interval below min_relative_interval × the median (a repeated or
+  /// garbled timestamp) is an error of the log (LogError with the line), not data.
+  double min_interval_s = 1e-6;
+  double min_relative_interval = 1e-3;
+  /// Called every progress_rows data rows with the rows read so far and the file line (a
+  /// progress line for long files); empty: not called.
+  std::function<void(long rows, long line)> progress;
+  int progress_rows = 100000;
   bool IsValid(std::string* why) const;
 };
 
+/// At most this many skipped rows get a warning line each (TimeSeriesLog::warnings); the first
+/// warning counts them all and `skipped` lists every one.
+inline constexpr std::size_t kMaxRowWarnings = 20;
+
 /// Reads one log. Throws LogError (file, line, column, expectation) on a missing file, a missing
 /// header or required column, a row with the wrong number of fields, a field that is not a
-/// number, a value outside the physical bounds of the options, time that does not increase, or
-/// fewer than two usable rows.
+/// number, a value outside the physical bounds of the options, time that does not increase,
+/// degenerate sample intervals (min_interval_s, min_relative_interval), or fewer than two usable
+/// rows. Cost: one pass over the file, linear in its size; memory about 8 bytes per value kept
+/// (twice that while the last rows are converted).
 TimeSeriesLog ReadLog(const std::filesystem::path& file, const LogReadOptions& options = {});
 
 /// Writes a log in the softmpc run CSV schema (the columns it has), readable by ReadLog.

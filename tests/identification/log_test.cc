@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fmt/core.h>
+
 #include <fstream>
 
 namespace softmpc {
@@ -143,6 +145,57 @@ TEST(LogTest, MalformedFilesNameLineColumnAndExpectation) {
   ExpectLogError(WriteTemp("onerow.csv", "time_s,p_cmd0_Pa\n0,1\n"), 0, 0,
                  "expected at least 2 usable data rows");
   ExpectLogError("/nonexistent/softmpc.csv", 0, 0, "cannot open file");
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// Issue 31 item 10: timestamps no logger produces are refused with the file and the line, before
+// any fit divides by them (they reached Ceres and SuiteSparse, whose own lines were all the user
+// saw).
+TEST(LogTest, DegenerateTimestampsAreRefusedWithFileAndLine) {
+  // Line 4 is 1e-10 s after line 3 in a log sampled every 0.1 s.
+  ExpectLogError(WriteTemp("dup_time.csv",
+                           "time_s,p_cmd0_Pa\n0,1\n0.1,2\n0.1000000001,3\n0.3,4\n0.4,5\n"),
+                 4, 1, "a repeated or garbled timestamp");
+  ExpectLogError(WriteTemp("dup_time.csv", "time_s,p_cmd0_Pa\n0,1\n0.1,2\n0.1000000001,3\n"), 4,
+                 1, "(line 3)");
+  // Time in nanoseconds' worth of seconds: every interval 1e-9 s.
+  ExpectLogError(WriteTemp("ns_time.csv",
+                           "time_s,p_cmd0_Pa\n0,1\n1e-9,2\n2e-9,3\n3e-9,4\n"),
+                 0, 0, "the median sample interval is 1e-09 s, below 1e-06 s");
+  // A jittery logger is data: intervals of 0.03 to 0.07 s around 0.05 s.
+  const TimeSeriesLog ok = ReadLog(
+      WriteTemp("jitter.csv", "time_s,p_cmd0_Pa\n0,1\n0.03,2\n0.1,3\n0.15,4\n0.2,5\n"));
+  EXPECT_EQ(ok.size(), 5);
+}
+
+// A log with many skipped rows lists the first kMaxRowWarnings and counts them all (a million
+// NaN rows were a million warning lines).
+TEST(LogTest, SkippedRowsBeyondTheFirstAreCountedNotEachWarned) {
+  std::string text = "time_s,p_cmd0_Pa\n";
+  for (int k = 0; k < 100; ++k)
+    text += fmt::format("{},{}\n", 0.01 * k, k % 3 == 1 ? std::string("nan") : std::string("1"));
+  const TimeSeriesLog log = ReadLog(WriteTemp("many_nan.csv", text));
+  EXPECT_EQ(log.skipped.size(), 33u);
+  ASSERT_EQ(log.warnings.size(), 21u);  // kMaxRowWarnings + the count
+  EXPECT_THAT(log.warnings[0], HasSubstr("33 row(s) with NaN or missing values skipped (the "
+                                         "first 20 below)"));
+}
+
+// The reader's progress callback: every progress_rows data rows, with the rows and the line.
+TEST(LogTest, ProgressIsReportedEveryProgressRows) {
+  std::string text = "time_s,p_cmd0_Pa\n";
+  for (int k = 0; k < 25; ++k) text += fmt::format("{},1\n", 0.01 * k);
+  LogReadOptions o;
+  o.progress_rows = 10;
+  std::vector<std::pair<long, long>> calls;
+  o.progress = [&](long rows, long line) { calls.emplace_back(rows, line); };
+  (void)ReadLog(WriteTemp("progress.csv", text), o);
+  EXPECT_EQ(calls, (std::vector<std::pair<long, long>>{{10, 11}, {20, 21}}));
 }
 
 }  // namespace
