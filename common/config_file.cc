@@ -38,7 +38,70 @@ void RejectDuplicates(const YAML::Node& node, const std::string& file, const std
 
 }  // namespace
 
+std::size_t InvalidUtf8At(const std::string& s) {
+  const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+  const std::size_t n = s.size();
+  for (std::size_t i = 0; i < n;) {
+    const unsigned char c = b[i];
+    int len = 0;
+    unsigned min = 0;
+    if (c < 0x80) { ++i; continue; }
+    if ((c & 0xE0) == 0xC0) len = 2, min = 0x80;
+    else if ((c & 0xF0) == 0xE0) len = 3, min = 0x800;
+    else if ((c & 0xF8) == 0xF0) len = 4, min = 0x10000;
+    else return i;
+    if (i + len > n) return i;
+    unsigned cp = c & (0xFF >> (len + 1));
+    for (int k = 1; k < len; ++k) {
+      if ((b[i + k] & 0xC0) != 0x80) return i;
+      cp = (cp << 6) | (b[i + k] & 0x3F);
+    }
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return i;
+    i += len;
+  }
+  return std::string::npos;
+}
+
+namespace {
+
+void RejectInvalidUtf8(const YAML::Node& node, const std::string& file, const std::string& path) {
+  auto check = [&](const YAML::Node& n, const std::string& key, const char* what) {
+    if (!n.IsScalar()) return;
+    const std::string& text = n.Scalar();
+    const std::size_t at = InvalidUtf8At(text);
+    if (at == std::string::npos) return;
+    const YAML::Mark m = n.Mark();
+    throw ConfigError(file, key,
+                      fmt::format("{} holds a byte that is not UTF-8 (0x{:02X}, byte {} of it, "
+                                  "line {}, column {}); softmpc reads its files as UTF-8",
+                                  what, static_cast<unsigned char>(text[at]), at + 1, m.line + 1,
+                                  m.column + 1));
+  };
+  if (node.IsMap()) {
+    for (const auto& kv : node) {
+      // A key is named by its valid prefix (its bytes would garble the message).
+      std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("<complex key>");
+      const std::size_t bad = InvalidUtf8At(key);
+      if (bad != std::string::npos) key = key.substr(0, bad) + "?";
+      const std::string child = JoinKey(path, key);
+      check(kv.first, child, "the key");
+      check(kv.second, child, "the value");
+      RejectInvalidUtf8(kv.second, file, child);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      check(node[i], IndexKey(path, i), "the value");
+      RejectInvalidUtf8(node[i], file, IndexKey(path, i));
+    }
+  } else if (path.empty()) {
+    check(node, "", "the document");
+  }
+}
+
+}  // namespace
+
 void RejectDuplicateYamlKeys(const YAML::Node& node, const std::string& file) {
+  RejectInvalidUtf8(node, file, "");
   RejectDuplicates(node, file, "");
 }
 

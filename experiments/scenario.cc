@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <set>
 
 #include "common/config_file.h"
@@ -351,6 +352,42 @@ static void LayerOnShippedTwin(const JsonReader& r, const std::string& source, c
   *options = std::move(base);
 }
 
+namespace {
+
+// The resolved paths and the components' options go into meta.json and the scenario hash,
+// which are JSON: a byte that is not UTF-8 there (a directory named in Latin-1) is refused here,
+// at its key, not by the JSON writer with neither file nor key.
+void CheckUtf8Paths(const JsonReader& r, const Scenario& s) {
+  auto check = [&](const std::string& text, const std::string& key) {
+    const std::size_t bad = InvalidUtf8At(text);
+    if (bad == std::string::npos) return;
+    r.Fail(key, fmt::format("'{}?...' is not UTF-8 (byte {}, 0x{:02X}); softmpc records paths "
+                            "and options in JSON (meta.json), which must be UTF-8: rename it",
+                            text.substr(0, bad), bad + 1, static_cast<unsigned char>(text[bad])));
+  };
+  std::function<void(const json&, const std::string&)> walk = [&](const json& j,
+                                                                   const std::string& key) {
+    if (j.is_string()) {
+      check(j.get_ref<const std::string&>(), key);
+    } else if (j.is_object()) {
+      for (const auto& [k, v] : j.items()) {
+        check(k, key);
+        walk(v, JsonReader::Join(key, k));
+      }
+    } else if (j.is_array()) {
+      for (std::size_t i = 0; i < j.size(); ++i) walk(j[i], JsonReader::Index(key, i));
+    }
+  };
+  check(s.arm_file, "arm");
+  check(s.initial_log, "initial.from_log");
+  check(s.reference.file, "reference.file");
+  walk(s.plant.options, "plant.options");
+  walk(s.controller.options, "controller.options");
+  walk(s.estimator.options, "estimator.options");
+}
+
+}  // namespace
+
 Scenario ParseScenario(const json& doc, const std::string& source, const PathResolver& resolve,
                        bool check_files) {
   const JsonReader r(source);
@@ -487,6 +524,7 @@ Scenario ParseScenario(const json& doc, const std::string& source, const PathRes
     s.sweep_value = r.Number(r.Require(w, "sweep", "value"), "sweep.value");
   }
   CheckPhysicalBounds(r, s);
+  CheckUtf8Paths(r, s);
   if (s.metrics_skip_s >= s.duration_s) {
     r.Fail("metrics.skip_s",
            fmt::format("{} s leaves no samples in a {} s run", s.metrics_skip_s, s.duration_s));

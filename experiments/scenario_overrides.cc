@@ -89,6 +89,10 @@ bool StartsWith(const std::string& s, const std::string& prefix) {
 
 ScenarioOverride ParseSetOverride(const std::string& text, const std::string& option) {
   const JsonReader r(option);
+  if (const std::size_t bad = InvalidUtf8At(text); bad != std::string::npos)
+    r.Fail("", fmt::format("'{}?...': byte {} (0x{:02X}) is not UTF-8; softmpc reads its "
+                           "options and files as UTF-8",
+                           text.substr(0, bad), bad + 1, static_cast<unsigned char>(text[bad])));
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos)
     r.Fail("", fmt::format("'{}': expected KEY=VALUE, e.g. controller.options.horizon=15", text));

@@ -261,6 +261,61 @@ TEST(Scenario, BadFilesNameFileKeyAndProblem) {
   }
 }
 
+// Issue 31 item 10: a byte that is not UTF-8 reached nlohmann's JSON, whose "invalid UTF-8
+// byte" error named neither the file nor the key. Now the YAML reader names both (and the line),
+// --set names itself, and a resolved path (a directory named in Latin-1) names its key.
+TEST(Scenario, TextThatIsNotUtf8IsNamedWithFileKeyAndLine) {
+  const auto dir = testing::TempDir("utf8");
+  const std::string g = kGood;
+  struct Case {
+    std::string what, yaml, key, message;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"a quoted value", Replace(g, "period_s: 10", "period_s: \"10\xe9\""),
+            "reference.period_s", "(0xE9, byte 3 of it, line 6, column"},
+           {"a plain value", Replace(g, "type: circle", "type: circ\xe9"), "reference.type",
+            "not UTF-8 (0xE9"},
+           {"a key", g + "caf\xe9: 1\n", "caf?", "the key holds a byte that is not UTF-8"},
+           {"a truncated sequence", g + "note: \"\xe2\x82\"\n", "note", "not UTF-8 (0xE2"},
+           {"an overlong slash", g + "note: \"\xc0\xaf\"\n", "note", "not UTF-8 (0xC0"}}) {
+    SCOPED_TRACE(c.what);
+    const std::string file = (dir / "bad.yaml").string();
+    testing::WriteText(file, c.yaml);
+    try {
+      LoadScenario(file, SourceResolver());
+      ADD_FAILURE() << "no error";
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.file(), file);
+      EXPECT_EQ(e.key(), c.key);
+      EXPECT_THAT(e.why(), HasSubstr(c.message));
+    }
+  }
+  // UTF-8 itself is text like any other.
+  testing::WriteText(dir / "ok.yaml", g + "# caf\xc3\xa9, \xe2\x82\xac\n");
+  EXPECT_NO_THROW(LoadScenario((dir / "ok.yaml").string(), SourceResolver()));
+  // --set.
+  try {
+    ParseSetOverride("plant.options.x=caf\xe9");
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.file(), "--set");
+    EXPECT_THAT(e.why(), HasSubstr("'plant.options.x=caf?...': byte 20 (0xE9) is not UTF-8"));
+  }
+  // A path resolved into the scenario: the arm next to a scenario in a Latin-1 directory.
+  const auto latin1 = dir / "caf\xe9";
+  std::filesystem::create_directories(latin1);
+  std::filesystem::copy_file(testing::SourceDir() + "/config/arms/sopra.yaml", latin1 / "arm.yaml",
+                             std::filesystem::copy_options::overwrite_existing);
+  testing::WriteText(latin1 / "s.yaml", Replace(g, "config/arms/sopra.yaml", "arm.yaml"));
+  try {
+    LoadScenario((latin1 / "s.yaml").string(), SourceResolver());
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "arm");
+    EXPECT_THAT(e.why(), HasSubstr("is not UTF-8 (byte"));
+  }
+}
+
 TEST(Suite, ExpandsScenariosControllersPlantsSeedsInOrder) {
   const SuiteSpec suite = LoadSuite(TestData("fake_suite.yaml"), SourceResolver());
   const auto runs = ExpandSuite(suite, SourceResolver());
