@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "identification/internal/solver_log.h"
 #include "identification/residual_correlation.h"
 #include "identification/simulation.h"
 #include "model/arm_data.h"
@@ -57,12 +58,25 @@ struct Structure {
   std::vector<Eigen::Vector3d> column_norm;    // |column j of C_s|
 };
 
+// An nq × nq matrix per sample in one buffer (a MatrixXd per sample was an allocation each).
+struct PerSampleMatrices {
+  int nq = 0;
+  std::vector<double> values;
+  void Resize(int n, int size) { nq = size, values.assign(static_cast<size_t>(n) * nq * nq, 0.0); }
+  Eigen::Map<const Eigen::MatrixXd> operator[](int k) const {
+    return {values.data() + static_cast<size_t>(k) * nq * nq, nq, nq};
+  }
+  Eigen::Map<Eigen::MatrixXd> at(int k) {
+    return {values.data() + static_cast<size_t>(k) * nq * nq, nq, nq};
+  }
+};
+
 // One contiguous piece of one log with everything precomputed along the smoothed trajectory.
 struct Track {
   Eigen::VectorXd t;
   Eigen::MatrixXd q, dq, p;                // measured q, q̇ (may be empty), pressures
   Eigen::MatrixXd qbar, dqbar, ddqbar, id; // reference trajectory and ID(q̄, q̄̇, q̄̈)
-  std::vector<Eigen::MatrixXd> Binv, H, G; // per sample
+  PerSampleMatrices Binv, H, G;            // per sample
 };
 
 // Parameters in natural form, for one evaluation.
@@ -112,20 +126,26 @@ void Force(const Structure& st, const Natural<T>& n, const Q& q, const V& v, con
 }
 
 // Equation error at one sample: W (ID(q̄, q̄̇, q̄̈) − F_θ(q̄, q̄̇, p)).
+// One residual block per kEquationErrorChunk samples [b, e) (a block per sample cost Ceres
+// about 1 kB each), nq residuals per sample in sample order.
+constexpr int kEquationErrorChunk = 64;
 struct EquationError {
   const Structure* st;
   const Track* tr;
-  int k;
-  Eigen::VectorXd scale;
+  int b, e;
+  const Eigen::VectorXd* scale;
   bool fit_angles;
   template <typename T>
   bool operator()(T const* const* x, T* r) const {
     Natural<T> n = MakeNatural(*st, x[0], x[1], x[2], x[3], fit_angles);
     std::vector<T> f(st->nq);
-    Eigen::VectorXd q = tr->qbar.row(k).transpose(), v = tr->dqbar.row(k).transpose(),
-                    p = tr->p.row(k).transpose();
-    Force(*st, n, q, v, p, f.data());
-    for (int i = 0; i < st->nq; ++i) r[i] = (T(tr->id(k, i)) - f[i]) / scale[i];
+    Eigen::VectorXd q, v, p;
+    for (int k = b; k < e; ++k) {
+      q = tr->qbar.row(k).transpose(), v = tr->dqbar.row(k).transpose(),
+      p = tr->p.row(k).transpose();
+      Force(*st, n, q, v, p, f.data());
+      for (int i = 0; i < st->nq; ++i) *r++ = (T(tr->id(k, i)) - f[i]) / (*scale)[i];
+    }
     return true;
   }
 };
@@ -264,26 +284,27 @@ Eigen::VectorXd InverseDynamics(const ArmModel& model, ArmData& data, const Eige
 }
 
 // ID(q̄, q̄̇, q̄̈), B(q̄)⁻¹ and H = ∂ID/∂q, G = ∂ID/∂q̇ along the track's reference trajectory.
-void Linearize(const ArmModel& model, ArmData& data, double fd_step, Track* track) {
+void Linearize(const ArmModel& model, ArmData& data, const ArmFitOptions& options,
+               Track* track) {
   Track& tr = *track;
   const int n = static_cast<int>(tr.t.size()), nq = model.nq();
   tr.id.resize(n, nq);
-  tr.Binv.resize(n), tr.H.resize(n), tr.G.resize(n);
-  const double h = fd_step;
+  tr.Binv.Resize(n, nq), tr.H.Resize(n, nq), tr.G.Resize(n, nq);
+  const double h = options.fd_step;
   for (int k = 0; k < n; ++k) {
+    if (options.progress && k > 0 && k % 20000 == 0)
+      options.progress(fmt::format("linearising: sample {} of {}", k, n));
     Eigen::VectorXd q = tr.qbar.row(k).transpose(), v = tr.dqbar.row(k).transpose(),
                     a = tr.ddqbar.row(k).transpose();
     tr.id.row(k) = InverseDynamics(model, data, q, v, a).transpose();
-    tr.Binv[k] = data.B.inverse();
-    tr.H[k].resize(nq, nq);
-    tr.G[k].resize(nq, nq);
+    tr.Binv.at(k) = data.B.inverse();
     for (int j = 0; j < nq; ++j) {
       Eigen::VectorXd qp = q, qm = q, vp = v, vm = v;
       qp[j] += h, qm[j] -= h, vp[j] += h, vm[j] -= h;
-      tr.H[k].col(j) = (InverseDynamics(model, data, qp, v, a) -
-                        InverseDynamics(model, data, qm, v, a)) / (2 * h);
-      tr.G[k].col(j) = (InverseDynamics(model, data, q, vp, a) -
-                        InverseDynamics(model, data, q, vm, a)) / (2 * h);
+      tr.H.at(k).col(j) = (InverseDynamics(model, data, qp, v, a) -
+                           InverseDynamics(model, data, qm, v, a)) / (2 * h);
+      tr.G.at(k).col(j) = (InverseDynamics(model, data, q, vp, a) -
+                           InverseDynamics(model, data, q, vm, a)) / (2 * h);
     }
   }
 }
@@ -307,7 +328,7 @@ Track MakeTrack(const ArmModel& model, ArmData& data, const TimeSeriesLog& log,
     tr.dqbar = sq.d1;
     tr.ddqbar = sq.d2;
   }
-  Linearize(model, data, options.fd_step, &tr);
+  Linearize(model, data, options, &tr);
   return tr;
 }
 
@@ -369,8 +390,25 @@ ceres::DynamicAutoDiffCostFunction<Functor, 16>* MakeCost(Functor* f, const Stru
   return cost;
 }
 
-ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolverType type) {
+// A solve's iterations as progress lines ("<stage>: iteration 3, cost 1.2e+05").
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const ArmFitOptions& o, std::string stage) : o_(o), stage_(std::move(stage)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (o_.progress)
+      o_.progress(fmt::format("{}: iteration {}, cost {:.4g}", stage_, s.iteration, s.cost));
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const ArmFitOptions& o_;
+  std::string stage_;
+};
+
+ceres::Solver::Options SolverOptions(const ArmFitOptions& o, ceres::LinearSolverType type,
+                                     ProgressCallback* progress = nullptr) {
   ceres::Solver::Options so;
+  if (progress && o.progress) so.callbacks.push_back(progress);
   so.max_num_iterations = o.max_iterations;
   so.linear_solver_type = type;
   so.num_threads = o.num_threads;
@@ -404,6 +442,9 @@ TrackSet BuildTracks(const ArmModel& model, ArmData& data, const ArmParams& nomi
     all_dq = all_dq && log.has_dq() && options.use_logged_dq;
   }
   for (const auto& log : logs) {
+    if (options.progress)
+      options.progress(fmt::format("smoothing and linearising {} ({} samples)", log.source,
+                                   log.size()));
     Eigen::MatrixXd p = ActualChamberPressures(log, nominal);
     for (auto [b, e] : log.ContiguousPieces(options.max_gap_s)) {
       if (e - b < std::max(options.min_window_samples, options.smoothing.degree + 2)) continue;
@@ -439,10 +480,14 @@ Blocks NominalBlocks(const ArmParams& nominal) {
   return x;
 }
 
-// A solve's outcome as the fit's (the last solve decides).
-void RecordSolve(const ceres::Solver::Summary& summary, ArmFitResult* result) {
+// A solve's outcome as the fit's (the last solve decides), and its line in `notes`.
+void RecordSolve(const std::string& stage, const ceres::Solver::Summary& summary,
+                 ArmFitResult* result, std::vector<std::string>* notes) {
   result->converged = summary.termination_type == ceres::CONVERGENCE;
   result->usable = summary.IsSolutionUsable();
+  const std::string line = stage + ": " + DescribeSolve(summary);
+  notes->push_back(line);
+  result->failure = result->usable ? "" : line;
 }
 
 // W of the equation error: the RMS of each ID component over all samples, so every
@@ -464,11 +509,12 @@ int AddEquationErrors(ceres::Problem& problem, const Structure& st,
                       bool fit_angles, Blocks& x) {
   int m = 0;
   for (const auto& tr : tracks)
-    for (int k = 0; k < tr.t.size(); ++k) {
-      auto* f = new EquationError{&st, &tr, k, scale, fit_angles};
-      problem.AddResidualBlock(MakeCost(f, st, 0, st.nq), nullptr, x.k_log.data(),
+    for (int b = 0; b < tr.t.size(); b += kEquationErrorChunk) {
+      const int e = std::min<int>(b + kEquationErrorChunk, static_cast<int>(tr.t.size()));
+      auto* f = new EquationError{&st, &tr, b, e, &scale, fit_angles};
+      problem.AddResidualBlock(MakeCost(f, st, 0, (e - b) * st.nq), nullptr, x.k_log.data(),
                                x.d_log.data(), x.a_log.data(), x.psi.data());
-      m += st.nq;
+      m += (e - b) * st.nq;
     }
   return m;
 }
@@ -483,9 +529,9 @@ void FitEquationError(const Structure& st, const std::vector<Track>& tracks,
   AddEquationErrors(problem, st, tracks, scale, options.fit_chamber_directions, *x);
   ConfigureBlocks(problem, *x, x_nominal, options);
   ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(options, ceres::DENSE_QR), &problem, &summary);
-  notes->push_back("equation error: " + summary.BriefReport());
-  RecordSolve(summary, result);
+  ProgressCallback progress(options, "equation error");
+  ceres::Solve(SolverOptions(options, ceres::DENSE_QR, &progress), &problem, &summary);
+  RecordSolve("equation error", summary, result, notes);
 }
 
 // The multiple-shooting windows [b, e) of a track: consecutive, at least window_s and
@@ -513,6 +559,7 @@ std::vector<std::pair<int, int>> CutWindows(const Track& tr, const ArmFitOptions
 struct ShotWindow {
   const WindowError* error;
   std::vector<double*> blocks;
+  ceres::CostFunction* cost = nullptr;  // owned by the problem
 };
 
 // Stage 2's residuals: one block per window, each with its own initial state (kept in
@@ -545,8 +592,9 @@ std::vector<ShotWindow> AddWindowErrors(ceres::Problem& problem, const Structure
       std::vector<double*> blocks = {x.k_log.data(), x.d_log.data(), x.a_log.data(),
                                      x.psi.data(), (*states)[first_state + w]->data()};
       if (cont) blocks.push_back((*states)[first_state + w + 1]->data());
-      problem.AddResidualBlock(MakeCost(f, st, cont ? 2 : 1, m), nullptr, blocks);
-      shots.emplace_back(f, blocks);
+      ceres::CostFunction* cost = MakeCost(f, st, cont ? 2 : 1, m);
+      problem.AddResidualBlock(cost, nullptr, blocks);
+      shots.push_back({f, blocks, cost});
       result->residuals += m;
       ++result->windows;
     }
@@ -560,7 +608,7 @@ void RelinearizeAboutFit(const ArmModel& model, ArmData& data,
                          const std::vector<ShotWindow>& shots, const ArmFitOptions& options,
                          std::vector<Track>* tracks) {
   const int nq = model.nq();
-  for (const auto& [f, blocks] : shots) {
+  for (const auto& [f, blocks, cost] : shots) {
     WindowError g = *f;
     g.continuity = false;
     Track& tr = *const_cast<Track*>(f->tr);
@@ -579,7 +627,7 @@ void RelinearizeAboutFit(const ArmModel& model, ArmData& data,
     tr.dqbar.middleRows(g.b, m) = V;
     tr.ddqbar.middleRows(g.b, m) = A;
   }
-  for (auto& tr : *tracks) Linearize(model, data, options.fd_step, &tr);
+  for (auto& tr : *tracks) Linearize(model, data, options, &tr);
 }
 
 // Stage 2's solves: the first linearised about the smoothed data, then `relinearizations`
@@ -593,11 +641,12 @@ void FitOutputError(ceres::Problem& problem, const ArmModel& model, ArmData& dat
       options.continuity_weight > 0 ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_SCHUR;
   for (int it = 0;; ++it) {
     ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, solver), &problem, &summary);
-    notes->push_back(
-        fmt::format("output error (linearisation {}): {}", it, summary.BriefReport()));
-    RecordSolve(summary, result);
+    const std::string stage = fmt::format("output error (linearisation {})", it);
+    ProgressCallback progress(options, stage);
+    ceres::Solve(SolverOptions(options, solver, &progress), &problem, &summary);
+    RecordSolve(stage, summary, result, notes);
     if (it == options.relinearizations || !result->usable) break;
+    if (options.progress) options.progress("re-linearising about the fit");
     RelinearizeAboutFit(model, data, shots, options, tracks);
   }
 }
@@ -610,7 +659,7 @@ void MeasureOutputError(const Structure& st, const std::vector<ShotWindow>& shot
   long cnt = 0, intervals = 0;
   int max_window = 0;
   std::vector<Eigen::VectorXd> corr_series;
-  for (const auto& [f, blocks] : shots) {
+  for (const auto& [f, blocks, cost] : shots) {
     WindowError g = *f;
     g.w_q = 1, g.w_dq = 0, g.continuity = false;
     const int per_sample = g.use_dq ? 2 * st.nq : st.nq;
@@ -655,13 +704,84 @@ void FillSegmentEstimates(const Blocks& x, const BlockStds& stds,
   }
 }
 
+// (JᵀJ)⁻¹ of the free parameter blocks of stage 2 without continuity residuals, window by
+// window: J = [J_θ J_x] with the window states' columns J_x block diagonal, so the parameters'
+// block of the inverse is S⁻¹, S = Σ_w (J_θwᵀJ_θw − J_θwᵀJ_xw (J_xwᵀJ_xw)⁻¹ J_xwᵀJ_θw) + the
+// priors' 1/σ². The same matrix ceres::Covariance (SPARSE_QR) computes, in memory of one window
+// instead of a QR factor of the whole Jacobian (which doubled the fit's peak memory). Returns
+// false (no covariance) for a singular window or S.
+bool SchurCovariance(const Structure& st, const std::vector<ShotWindow>& shots, const Blocks& x,
+                     const ArmFitOptions& options, BlockStds* var) {
+  struct Free {
+    int block, size, offset;  // parameter block index in a window's cost, its size, column
+    double prior;             // 1/σ² of its prior (0: none)
+  };
+  std::vector<Free> free;
+  int np = 0;
+  auto add = [&](int block, int size, bool fitted, double prior_std) {
+    if (!fitted) return;
+    free.push_back({block, size, np, prior_std > 0 ? 1.0 / (prior_std * prior_std) : 0.0});
+    np += size;
+  };
+  add(0, st.nseg, options.fit_stiffness, options.prior_log_std);
+  add(1, st.nseg, options.fit_damping, options.prior_log_std);
+  add(2, st.nseg, options.fit_actuation, options.prior_log_std);
+  add(3, 3 * st.nseg, options.fit_chamber_directions, options.prior_angle_std_rad);
+  if (np == 0) return false;
+  const int ns = 2 * st.nq;
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(np, np);
+  Eigen::VectorXd r;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jb[5];
+  Eigen::MatrixXd Jp, Js;
+  for (const ShotWindow& shot : shots) {
+    const int m = shot.cost->num_residuals();
+    r.resize(m);
+    double* jac[5] = {nullptr, nullptr, nullptr, nullptr, nullptr};
+    for (const Free& f : free) jb[f.block].resize(m, f.size), jac[f.block] = jb[f.block].data();
+    jb[4].resize(m, ns);
+    jac[4] = jb[4].data();
+    std::vector<const double*> params(shot.blocks.begin(), shot.blocks.end());
+    if (!shot.cost->Evaluate(params.data(), r.data(), jac) || !r.allFinite()) return false;
+    Jp.resize(m, np);
+    for (const Free& f : free) Jp.middleCols(f.offset, f.size) = jb[f.block];
+    Js = jb[4];
+    if (!Jp.allFinite() || !Js.allFinite()) return false;
+    const Eigen::MatrixXd Hss = Js.transpose() * Js, Hsp = Js.transpose() * Jp;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(Hss);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-14 * ldlt.vectorD().maxCoeff()))
+      return false;
+    S.noalias() += Jp.transpose() * Jp;
+    S.noalias() -= Hsp.transpose() * ldlt.solve(Hsp);
+  }
+  for (const Free& f : free)
+    S.diagonal().segment(f.offset, f.size).array() += f.prior;
+  S = 0.5 * (S + S.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(S);
+  if (eig.info() != Eigen::Success) return false;
+  const Eigen::VectorXd& l = eig.eigenvalues();
+  if (!(l.minCoeff() > 0) || !(std::sqrt(l.minCoeff() / l.maxCoeff()) >= 1e-14)) return false;
+  const Eigen::MatrixXd cov =
+      eig.eigenvectors() * l.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  Eigen::VectorXd* out[4] = {&var->k_log, &var->d_log, &var->a_log, &var->psi};
+  for (const Free& f : free) *out[f.block] = cov.diagonal().segment(f.offset, f.size);
+  (void)x;
+  return true;
+}
+
 // The uncertainty of the last stage's solution: ceres::Covariance of the free blocks of its
-// problem, scaled by σ̂² = 2·cost/(m − n) and result->std_inflation, into result->segments
+// problem (SchurCovariance for stage 2 without continuity), scaled by σ̂² = 2·cost/(m − n) and result->std_inflation, into result->segments
 // with the estimates. A failed covariance is said in `notes`.
 void EstimateUncertainty(ceres::Problem& problem, const Structure& st, const Blocks& x,
-                         const ArmFitOptions& options, ArmFitResult* result,
-                         std::vector<std::string>* notes) {
+                         const ArmFitOptions& options, const std::vector<ShotWindow>* shots,
+                         ArmFitResult* result, std::vector<std::string>* notes) {
   result->segments.resize(st.nseg);
+  if (!result->usable) {  // no solution to be uncertain about (and SuiteSparse would complain)
+    const BlockStds none{Eigen::VectorXd::Zero(st.nseg), Eigen::VectorXd::Zero(st.nseg),
+                         Eigen::VectorXd::Zero(st.nseg), Eigen::VectorXd::Zero(3 * st.nseg)};
+    FillSegmentEstimates(x, none, &result->segments);
+    notes->push_back("covariance: not computed (the last solve failed)");
+    return;
+  }
   std::vector<const double*> free;
   if (options.fit_stiffness) free.push_back(x.k_log.data());
   if (options.fit_damping) free.push_back(x.d_log.data());
@@ -675,26 +795,36 @@ void EstimateUncertainty(ceres::Problem& problem, const Structure& st, const Blo
                      (options.fit_chamber_directions ? 0 : 3 * st.nseg);
   const double sigma2 =
       2 * cost / std::max(1, problem.NumResiduals() - n_free) * result->std_inflation;
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
-  co.num_threads = options.num_threads;
-  ceres::Covariance covariance(co);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  for (auto* b : free) pairs.emplace_back(b, b);
-  result->covariance_ok = !free.empty() && covariance.Compute(pairs, &problem);
-  if (!result->covariance_ok) notes->push_back("covariance: rank deficient or failed");
-  auto stds = [&](const std::vector<double>& block, bool fitted) {
-    const int m = static_cast<int>(block.size());
-    if (!fitted) return Eigen::VectorXd(Eigen::VectorXd::Zero(m));
-    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m, m);
-    if (result->covariance_ok)
+  // Variances of each block's entries (JᵀJ)⁻¹ᵢᵢ, zero where not fitted or not computed.
+  BlockStds var{Eigen::VectorXd::Zero(st.nseg), Eigen::VectorXd::Zero(st.nseg),
+                Eigen::VectorXd::Zero(st.nseg), Eigen::VectorXd::Zero(3 * st.nseg)};
+  if (shots) {
+    result->covariance_ok = SchurCovariance(st, *shots, x, options, &var);
+  } else {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = options.num_threads;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (auto* b : free) pairs.emplace_back(b, b);
+    result->covariance_ok = !free.empty() && covariance.Compute(pairs, &problem);
+    auto diagonal = [&](const std::vector<double>& block, bool fitted, Eigen::VectorXd* v) {
+      if (!fitted || !result->covariance_ok) return;
+      const int m = static_cast<int>(block.size());
+      Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(m, m);
       covariance.GetCovarianceBlock(block.data(), block.data(), cov.data());
-    return Eigen::VectorXd((cov.diagonal() * sigma2).cwiseMax(0).cwiseSqrt());
+      *v = cov.diagonal();
+    };
+    diagonal(x.k_log, options.fit_stiffness, &var.k_log);
+    diagonal(x.d_log, options.fit_damping, &var.d_log);
+    diagonal(x.a_log, options.fit_actuation, &var.a_log);
+    diagonal(x.psi, options.fit_chamber_directions, &var.psi);
+  }
+  if (!result->covariance_ok) notes->push_back("covariance: rank deficient or failed");
+  auto stds = [&](const Eigen::VectorXd& v) {
+    return Eigen::VectorXd((v * sigma2).cwiseMax(0).cwiseSqrt());
   };
-  const BlockStds block_stds{stds(x.k_log, options.fit_stiffness),
-                             stds(x.d_log, options.fit_damping),
-                             stds(x.a_log, options.fit_actuation),
-                             stds(x.psi, options.fit_chamber_directions)};
+  const BlockStds block_stds{stds(var.k_log), stds(var.d_log), stds(var.a_log), stds(var.psi)};
   FillSegmentEstimates(x, block_stds, &result->segments);
 }
 
@@ -703,6 +833,7 @@ void EstimateUncertainty(ceres::Problem& problem, const Structure& st, const Blo
 ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeriesLog>& logs,
                             const ArmFitOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  SilenceSolverLogging();
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("ArmFitOptions: " + why);
   if (logs.empty()) throw std::invalid_argument("FitArmDynamics: no logs");
@@ -726,9 +857,9 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
   // The last stage's problem, which the uncertainty is computed from.
   ceres::Problem problem;
   std::vector<std::unique_ptr<std::vector<double>>> states;  // window initial states
+  std::vector<ShotWindow> shots;
   if (options.output_error) {
-    const std::vector<ShotWindow> shots =
-        AddWindowErrors(problem, st, ts, options, x, &states, &result);
+    shots = AddWindowErrors(problem, st, ts, options, x, &states, &result);
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
     FitOutputError(problem, model, data, shots, options, &ts.tracks, &result, &notes);
     MeasureOutputError(st, shots, options, &result);
@@ -739,7 +870,10 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
   }
 
-  EstimateUncertainty(problem, st, x, options, &result, &notes);
+  if (options.progress) options.progress("covariance");
+  // Without continuity the window states are independent: the Schur complement window by window.
+  const bool by_window = options.output_error && !(options.continuity_weight > 0);
+  EstimateUncertainty(problem, st, x, options, by_window ? &shots : nullptr, &result, &notes);
   result.params = ToParams(nominal, st, x, options.fit_chamber_directions);
   for (const auto& n : notes) result.message += n + "\n";
   result.seconds =

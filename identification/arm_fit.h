@@ -35,6 +35,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,9 @@ struct ArmFitOptions {
   double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-12;
   int num_threads = 1;
+  /// Called with a line at every stage and solver iteration ("output error (linearisation 0):
+  /// iteration 3, cost 1.2e+05"), for progress lines; empty: not called.
+  std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
 
@@ -101,12 +105,17 @@ struct ArmFitResult {
   double q_noise_rad = 0;           ///< σ_q used for weighting (from smoothing residuals)
   double std_inflation = 1;         ///< variance factor for residual correlation (in the stds)
   double seconds = 0;               ///< wall time of the whole fit
-  std::string message;
+  std::string message;              ///< one line per solve: its stage and DescribeSolve's words
+  std::string failure;              ///< !usable: the failed solve's stage and why (else "")
   std::string Report() const;       ///< parameter table with std devs and fit RMSE
 };
 
 /// Fits the arm of `nominal` to the logs (each needs q and chamber pressures; without measured
 /// pressures the commanded ones pass through the nominal valves, ActualChamberPressures).
+/// Cost: linear in the samples (their linearisation, one equation-error residual and one
+/// output-error residual each per solver iteration, the covariance window by window) and in the
+/// logged time (RK4 steps of max_step_s inside the windows); memory about 2 kB per sample for a
+/// two-segment arm.
 ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeriesLog>& logs,
                             const ArmFitOptions& options = {});
 

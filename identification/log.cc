@@ -276,9 +276,9 @@ struct RowBuffer {
   }
 };
 
-// Sample intervals that no logger of an arm produces: the median below options.min_interval_s
-// (time not in seconds), or one interval below min_relative_interval × the median (a repeated
-// or garbled timestamp). Every fit divides by these intervals; they are refused with the line.
+// Sample intervals that no logger of an arm produces: one below options.min_interval_s (time
+// not in seconds, or a repeated timestamp), or below min_relative_interval × the log's median (a
+// garbled timestamp). Every fit divides by these intervals; they are refused with the line.
 void CheckSampleIntervals(const std::string& file, const std::string& time_column,
                           int time_col, const std::vector<double>& t,
                           const std::vector<int>& lines, const LogReadOptions& options) {
@@ -286,24 +286,25 @@ void CheckSampleIntervals(const std::string& file, const std::string& time_colum
   if (n < 2) return;
   std::vector<double> dt(n - 1);
   for (size_t k = 1; k < n; ++k) dt[k - 1] = t[k] - t[k - 1];
+  auto refuse = [&](size_t k, const std::string& why) {
+    throw LogError(file, lines[k], time_col + 1,
+                   fmt::format("({}) {} s is {:.3g} s after the previous sample (line {}): {}",
+                               time_column, t[k], dt[k - 1], lines[k - 1], why));
+  };
+  for (size_t k = 1; k < n; ++k)
+    if (dt[k - 1] < options.min_interval_s)
+      refuse(k, fmt::format("below {:g} s, not a sampling time (a repeated timestamp, or time "
+                            "not in seconds)",
+                            options.min_interval_s));
   std::vector<double> sorted = dt;
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
-  if (median < options.min_interval_s)
-    throw LogError(file, 0, 0,
-                   fmt::format("({}) the median sample interval is {:.3g} s, below {:g} s: "
-                               "expected the time in seconds",
-                               time_column, median, options.min_interval_s));
   const double floor = options.min_relative_interval * median;
-  for (size_t k = 1; k < n; ++k) {
-    if (dt[k - 1] >= floor) continue;
-    throw LogError(file, lines[k], time_col + 1,
-                   fmt::format("({}) {} s is {:.3g} s after the previous sample (line {}), less "
-                               "than {:g} of the log's median interval {:.3g} s: a repeated or "
-                               "garbled timestamp, not a sampling time",
-                               time_column, t[k], dt[k - 1], lines[k - 1],
-                               options.min_relative_interval, median));
-  }
+  for (size_t k = 1; k < n; ++k)
+    if (dt[k - 1] < floor)
+      refuse(k, fmt::format("less than {:g} of the log's median interval {:.3g} s, a garbled "
+                            "timestamp, not a sampling time",
+                            options.min_relative_interval, median));
 }
 
 }  // namespace
@@ -432,6 +433,63 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   log.p_cmd = pc.Take(n);
   log.p_meas = pm.Take(n);
   return log;
+}
+
+LogExtent MeasureLog(const std::filesystem::path& path, const LogReadOptions& options) {
+  const std::string file = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw LogError(file, 0, 0, "cannot open file");
+  std::string header_line;
+  if (!std::getline(in, header_line) || Trim(header_line).empty())
+    throw LogError(file, 1, 0, "expected a header line, found an empty file");
+  const std::vector<std::string> header = SplitCsv(header_line);
+  const LogFormat format =
+      options.format == LogFormat::kAuto ? DetectFormat(header) : options.format;
+  const ColumnMap map = MapColumns(format, header, options, file);
+  LogExtent extent;
+  std::error_code ec;
+  extent.bytes = std::filesystem::file_size(path, ec);
+  // Lines in 1 MB chunks: a line is a data row if it holds a character other than blanks.
+  std::vector<char> buf(1 << 20);
+  std::streamoff offset = in.tellg(), line_start = offset, first_row = -1, last_row = -1;
+  bool blank = true;
+  auto end_line = [&]() {
+    if (!blank) {
+      ++extent.rows;
+      if (first_row < 0) first_row = line_start;
+      last_row = line_start;
+    }
+    blank = true;
+  };
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const std::streamsize got = in.gcount();
+    for (std::streamsize i = 0; i < got; ++i) {
+      const char c = buf[static_cast<size_t>(i)];
+      if (c == '\n') {
+        end_line();
+        line_start = offset + i + 1;
+      } else if (blank && c != ' ' && c != '\t' && c != '\r') {
+        blank = false;
+      }
+    }
+    offset += got;
+  }
+  end_line();  // a last line without a newline
+  auto time_at = [&](std::streamoff at, double* t) {
+    std::ifstream again(path, std::ios::binary);
+    again.seekg(at);
+    std::string line;
+    if (!std::getline(again, line)) return false;
+    std::vector<std::string_view> fields;
+    SplitCsvViews(line, &fields);
+    return static_cast<int>(fields.size()) > map.time &&
+           ParseField(fields[static_cast<size_t>(map.time)], t) == FieldKind::kNumber;
+  };
+  double t0 = 0, t1 = 0;
+  if (extent.rows >= 2 && time_at(first_row, &t0) && time_at(last_row, &t1) && t1 > t0)
+    extent.span_s = t1 - t0;
+  return extent;
 }
 
 void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file) {

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <stdexcept>
@@ -90,8 +91,8 @@ struct LogReadOptions {
   double max_abs_curvature_rad = 20;   ///< |θx|, |θy| per section
   double max_abs_rate_radps = 1e4;     ///< |θ̇|
   double max_abs_time_s = 1e9;
-  /// Sample intervals (after skipped rows are dropped): a median below min_interval_s (the time
-  /// is not in seconds) or one interval below min_relative_interval × the median (a repeated or
+  /// Sample intervals (after skipped rows are dropped): one below min_interval_s (a repeated
+  /// timestamp, or time not in seconds) or below min_relative_interval × the log's median (a
   /// garbled timestamp) is an error of the log (LogError with the line), not data.
   double min_interval_s = 1e-6;
   double min_relative_interval = 1e-3;
@@ -113,6 +114,17 @@ inline constexpr std::size_t kMaxRowWarnings = 20;
 /// rows. Cost: one pass over the file, linear in its size; memory about 8 bytes per value kept
 /// (twice that while the last rows are converted).
 TimeSeriesLog ReadLog(const std::filesystem::path& file, const LogReadOptions& options = {});
+
+/// A log file's size, found without reading it into memory: its data rows (non-blank lines after
+/// the header), the time from its first to its last data row (0 when either does not parse as a
+/// number) and its bytes. One pass at disk speed, for the work limits before ReadLog. Throws
+/// LogError on a missing file or a header ReadLog would refuse.
+struct LogExtent {
+  long rows = 0;
+  double span_s = 0;
+  std::uintmax_t bytes = 0;
+};
+LogExtent MeasureLog(const std::filesystem::path& file, const LogReadOptions& options = {});
 
 /// Writes a log in the softmpc run CSV schema (the columns it has), readable by ReadLog.
 void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file);

@@ -1,5 +1,6 @@
 #include "identification/pressure_fit.h"
 
+#include "identification/internal/solver_log.h"
 #include "identification/residual_correlation.h"
 
 #include <ceres/ceres.h>
@@ -165,6 +166,31 @@ ceres::Solver::Options SolverOptions(const PressureFitOptions& options) {
   return so;
 }
 
+// The samples the coarse scan evaluates: every piece when they hold at most kScanSamples, else
+// every k-th block of kScanBlock contiguous samples (each block simulated from its own first
+// measured value, as a piece), so the scan costs O(kScanSamples) per grid point at any log length
+// and still sees the whole log's steps. The continuous fit always uses every sample.
+constexpr long kScanSamples = 100000;
+constexpr int kScanBlock = 2000;
+std::vector<ValvePiece> ScanSubset(const std::vector<ValvePiece>& pieces) {
+  long total = 0;
+  for (const auto& p : pieces) total += p.t.size();
+  if (total <= kScanSamples) return pieces;
+  const long stride = (total + kScanSamples - 1) / kScanSamples;  // take 1 block in `stride`
+  std::vector<ValvePiece> blocks;
+  long index = 0;
+  for (const auto& p : pieces) {
+    const int n = static_cast<int>(p.t.size());
+    for (int b = 0; b < n; b += kScanBlock, ++index) {
+      if (index % stride != 0) continue;
+      const int len = std::min(kScanBlock, n - b);
+      if (len < 3) continue;
+      blocks.push_back({p.t.segment(b, len), p.u.segment(b, len), p.y.segment(b, len)});
+    }
+  }
+  return blocks.empty() ? pieces : blocks;
+}
+
 FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOptions& options,
                      bool fit_dead) {
   // Coarse scan for a starting point; the continuous fit then moves freely between grid values.
@@ -179,11 +205,13 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   const double max_dead = fit_dead ? std::min(options.max_dead_time_s, longest) : 0.0;
   std::vector<double> taus = options.scan_tau_s;
   taus.push_back(options.initial_tau_s);
-  // At most 2000 scan points over the bound: the scan costs O(2000 · samples) at any bound.
+  // At most 2000 scan points over the bound, each on at most kScanSamples samples: the scan
+  // costs O(2000 · kScanSamples) at any bound and log length.
   const double step = std::max(options.scan_dead_time_step_s, max_dead / 2000);
+  const std::vector<ValvePiece> scan = ScanSubset(pieces);
   for (double d = 0; d <= max_dead + 1e-12; d += step) {
     for (double tau : taus) {
-      double c = HuberCost(pieces, tau, d, 1.0, options.huber_delta_pa);
+      double c = HuberCost(scan, tau, d, 1.0, options.huber_delta_pa);
       if (c < best) best = c, start.tau = tau, start.dead = d;
     }
   }
@@ -212,7 +240,7 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   out.dead = dead;
   out.gain = gain;
   out.converged = summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
-  out.message = summary.BriefReport();
+  out.message = DescribeSolve(summary);
 
   std::vector<const double*> free_blocks = {&log_tau};
   if (fit_dead && max_dead > 0) free_blocks.push_back(&dead);
@@ -242,7 +270,7 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
                        : 0;
   out.inflation = CorrelationInflation(series, lags);
   const double sigma2 = 2.0 * summary.final_cost / dof * out.inflation;
-  if (covariance.Compute(blocks, &problem)) {
+  if (summary.IsSolutionUsable() && covariance.Compute(blocks, &problem)) {
     double v = 0;
     covariance.GetCovarianceBlock(&log_tau, &log_tau, &v);
     out.tau_std = out.tau * std::sqrt(std::max(0.0, v * sigma2));
@@ -423,6 +451,7 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
 PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
                                       const PressureFitOptions& options,
                                       const ChamberSamples& use) {
+  SilenceSolverLogging();
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("PressureFitOptions: " + why);
   CheckPressureLogs(logs, "pressure fit");
@@ -445,6 +474,8 @@ PressureFitResult FitPressureDynamics(const std::vector<TimeSeriesLog>& logs,
       result.chambers.push_back(fit);
       continue;
     }
+    if (options.progress)
+      options.progress(fmt::format("chamber {} of {}: {} samples", c, nc, fit.samples));
     FitOutcome full = FitPieces(pieces, options, options.fit_dead_time);
     FitOutcome lag = FitPieces(pieces, options, false);
     fit.converged = full.converged;

@@ -17,6 +17,7 @@
 
 #include <cmath>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,8 @@ struct PressureFitOptions {
   double function_tolerance = 1e-12;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-12;
   double gradient_tolerance = 1e-14;
+  /// Called with a line per chamber ("chamber 2 of 6: 100000 samples"), for progress lines.
+  std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
 

@@ -129,6 +129,8 @@ PredictionError MultiStepPredictionError(const ArmModel& model,
                          : Eigen::VectorXd(s.d1.row(k0 - b).transpose());
         Eigen::MatrixXd qp, dqp;
         ++result.windows;
+        if (options.progress && result.windows % 200 == 0)
+          options.progress(fmt::format("prediction: {} windows", result.windows));
         if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, options.simulation, &qp,
                          &dqp)) {
           ++result.diverged;

@@ -47,6 +47,8 @@ struct PredictionOptions {
   SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q
   bool use_logged_dq = false; ///< initial q̇ from the log instead (see ArmFitOptions)
   SimulationOptions simulation;
+  /// Called every 200 windows with a line ("prediction: 400 windows"), for progress lines.
+  std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
 
@@ -60,6 +62,8 @@ struct PredictionError {
 /// Multi-step (simulation) prediction error of `model` on the logs: from the smoothed state at
 /// each start time, simulate open loop over horizon_s with the actual chamber pressures of the
 /// log (ActualChamberPressures with the model's own valves) and compare with logged q.
+/// Cost: linear in the logged time (horizon_s / stride_s seconds simulated per second of log,
+/// in RK4 steps of simulation.max_step_s, four Dynamics each).
 PredictionError MultiStepPredictionError(const ArmModel& model,
                                          const std::vector<TimeSeriesLog>& logs,
                                          const PredictionOptions& options = {});

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "common/coloured_noise.h"
+#include "identification/internal/solver_log.h"
 #include "identification/pressure_fit.h"
 
 namespace softmpc {
@@ -114,6 +115,7 @@ bool TwinValveFitOptions::IsValid(std::string* why) const {
 
 TwinValveFit FitTwinValves(const std::vector<TimeSeriesLog>& logs, double saturation_pa,
                            const TwinValveFitOptions& o) {
+  SilenceSolverLogging();
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("TwinValveFitOptions: " + why);
   if (!(saturation_pa > 0)) throw std::invalid_argument("FitTwinValves: saturation_pa must be > 0");
@@ -189,7 +191,7 @@ TwinValveFit FitTwinValves(const std::vector<TimeSeriesLog>& logs, double satura
     ceres::Solve(so, &problem, &summary);
     fit.converged =
         summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
-    fit.message = summary.BriefReport();
+    fit.message = DescribeSolve(summary);
     fit.valve = {std::exp(log_tau), dead, k, std::exp(log_tau_o), gain, saturation_pa};
     // RMS on rises, falls and all samples, of both models.
     double sr[2] = {0, 0}, sf[2] = {0, 0}, sa[2] = {0, 0};
@@ -476,6 +478,7 @@ struct CurveResidual {
 DisturbanceFit FitDisturbance(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
                               const Eigen::VectorXd& q_noise_rad,
                               const DisturbanceFitOptions& o) {
+  SilenceSolverLogging();
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument("DisturbanceFitOptions: " + why);
   const int nq = model.nq(), nh = static_cast<int>(o.horizons_s.size());
@@ -504,12 +507,14 @@ DisturbanceFit FitDisturbance(const ArmModel& model, const std::vector<TimeSerie
       if (e - b < o.smoothing.degree + 2 || log.time[e - 1] - log.time[b] < h_max) continue;
       const SmoothedSignal s =
           SmoothDerivatives(log.time.segment(b, e - b), log.q.middleRows(b, e - b), o.smoothing);
+      int k_from = b;  // windows start later and later: one pass over the piece for all
       for (double t0 = log.time[b]; t0 + h_max <= log.time[e - 1] + 1e-9; t0 += o.stride_s) {
         Window w;
         w.log = &log;
         w.pressures = &pressures[l];
-        w.k0 = b;
+        w.k0 = k_from;
         while (log.time[w.k0] < t0 - 1e-9) ++w.k0;
+        k_from = w.k0;
         if (log.time[w.k0] + h_max > log.time[e - 1] + 1e-9) break;
         w.k1 = w.k0 + 1;
         while (w.k1 < e && log.time[w.k1] - log.time[w.k0] <= h_max + 0.5 * o.max_gap_s) ++w.k1;
@@ -559,6 +564,9 @@ DisturbanceFit FitDisturbance(const ArmModel& model, const std::vector<TimeSerie
   for (double t : o.tau_grid_s) log_tau.push_back(std::log(t));
   for (int c : channels) {
     for (double tau : o.tau_grid_s) {
+      if (o.progress)
+        o.progress(fmt::format("disturbance: channel {}, correlation time {:g} s ({} windows)", c,
+                               tau, windows.size()));
       Eigen::MatrixXd acc = Eigen::MatrixXd::Zero(nh, nq);
       int runs = 0;
       for (size_t wi = 0; wi < windows.size(); ++wi) {

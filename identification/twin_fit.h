@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -147,6 +148,8 @@ struct DisturbanceFitOptions {
   /// Channels (coordinates) to fit; empty: all. Others get σ = 0.
   std::vector<int> channels;
   int verify_seeds = 4;           ///< realisations of the final joint check
+  /// Called with a line per channel and correlation time, for progress lines.
+  std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
 

@@ -160,13 +160,14 @@ TEST(LogTest, DegenerateTimestampsAreRefusedWithFileAndLine) {
   // Line 4 is 1e-10 s after line 3 in a log sampled every 0.1 s.
   ExpectLogError(WriteTemp("dup_time.csv",
                            "time_s,p_cmd0_Pa\n0,1\n0.1,2\n0.1000000001,3\n0.3,4\n0.4,5\n"),
-                 4, 1, "a repeated or garbled timestamp");
-  ExpectLogError(WriteTemp("dup_time.csv", "time_s,p_cmd0_Pa\n0,1\n0.1,2\n0.1000000001,3\n"), 4,
-                 1, "(line 3)");
+                 4, 1, "0.1000000001 s is 1e-10 s after the previous sample (line 3): below 1e-06 s");
   // Time in nanoseconds' worth of seconds: every interval 1e-9 s.
   ExpectLogError(WriteTemp("ns_time.csv",
                            "time_s,p_cmd0_Pa\n0,1\n1e-9,2\n2e-9,3\n3e-9,4\n"),
-                 0, 0, "the median sample interval is 1e-09 s, below 1e-06 s");
+                 3, 1, "(time_s) 1e-09 s is 1e-09 s after the previous sample (line 2)");
+  // 1 ms apart in a log sampled every 10 s: garbled.
+  ExpectLogError(WriteTemp("garbled.csv", "time_s,p_cmd0_Pa\n0,1\n10,2\n10.001,3\n20,4\n30,5\n"),
+                 4, 1, "less than 0.001 of the log's median interval 10 s");
   // A jittery logger is data: intervals of 0.03 to 0.07 s around 0.05 s.
   const TimeSeriesLog ok = ReadLog(
       WriteTemp("jitter.csv", "time_s,p_cmd0_Pa\n0,1\n0.03,2\n0.1,3\n0.15,4\n0.2,5\n"));
