@@ -76,12 +76,14 @@ struct ArmFitOptions {
   /// (residual_correlation.h); 0 turns the correction off.
   double correlation_lag_s = 0.2;
   int max_iterations = 100;
-  /// Called with a line to show at each stage and every 20 solver iterations (unset: silent).
-  std::function<void(const std::string&)> progress;
   double function_tolerance = 1e-10;   ///< Ceres stopping tolerances
   double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-12;
   int num_threads = 1;
+  /// Called with a line at the start of every stage and every 20 solver iterations ("output
+  /// error, linearisation 1 of 2 (252 windows): iteration 20 of at most 100, cost 1.2e+05"), for
+  /// progress lines; empty: not called.
+  std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
 
@@ -105,12 +107,17 @@ struct ArmFitResult {
   double q_noise_rad = 0;           ///< σ_q used for weighting (from smoothing residuals)
   double std_inflation = 1;         ///< variance factor for residual correlation (in the stds)
   double seconds = 0;               ///< wall time of the whole fit
-  std::string message;
+  std::string message;              ///< one line per solve: its stage and DescribeSolve's words
+  std::string failure;              ///< !usable: the failed solve's stage and why (else "")
   std::string Report() const;       ///< parameter table with std devs and fit RMSE
 };
 
 /// Fits the arm of `nominal` to the logs (each needs q and chamber pressures; without measured
 /// pressures the commanded ones pass through the nominal valves, ActualChamberPressures).
+/// Cost: linear in the samples (their linearisation, one equation-error residual and one
+/// output-error residual each per solver iteration, the covariance window by window) and in the
+/// logged time (RK4 steps of max_step_s inside the windows); memory about 2 kB per sample for a
+/// two-segment arm.
 ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeriesLog>& logs,
                             const ArmFitOptions& options = {});
 

@@ -15,7 +15,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -88,14 +91,40 @@ struct LogReadOptions {
   double max_abs_curvature_rad = 20;   ///< |θx|, |θy| per section
   double max_abs_rate_radps = 1e4;     ///< |θ̇|
   double max_abs_time_s = 1e9;
+  /// Sample intervals (after skipped rows are dropped): one below min_interval_s (a repeated
+  /// timestamp, or time not in seconds) or below min_relative_interval × the log's median (a
+  /// garbled timestamp) is an error of the log (LogError with the line), not data.
+  double min_interval_s = 1e-6;
+  double min_relative_interval = 1e-3;
+  /// Called every progress_rows data rows with the rows read so far and the file line (a
+  /// progress line for long files); empty: not called.
+  std::function<void(long rows, long line)> progress;
+  int progress_rows = 100000;
   bool IsValid(std::string* why) const;
 };
 
+/// At most this many skipped rows get a warning line each (TimeSeriesLog::warnings); the first
+/// warning counts them all and `skipped` lists every one.
+inline constexpr std::size_t kMaxRowWarnings = 20;
+
 /// Reads one log. Throws LogError (file, line, column, expectation) on a missing file, a missing
 /// header or required column, a row with the wrong number of fields, a field that is not a
-/// number, a value outside the physical bounds of the options, time that does not increase, or
-/// fewer than two usable rows.
+/// number, a value outside the physical bounds of the options, time that does not increase,
+/// degenerate sample intervals (min_interval_s, min_relative_interval), or fewer than two usable
+/// rows. Cost: one pass over the file, linear in its size; memory about 8 bytes per value kept
+/// (twice that while the last rows are converted).
 TimeSeriesLog ReadLog(const std::filesystem::path& file, const LogReadOptions& options = {});
+
+/// A log file's size, found without reading it into memory: its data rows (non-blank lines after
+/// the header), the time from its first to its last data row (0 when either does not parse as a
+/// number) and its bytes. One pass at disk speed, for the work limits before ReadLog. Throws
+/// LogError on a missing file or a header ReadLog would refuse.
+struct LogExtent {
+  long rows = 0;
+  double span_s = 0;
+  std::uintmax_t bytes = 0;
+};
+LogExtent MeasureLog(const std::filesystem::path& file, const LogReadOptions& options = {});
 
 /// Writes a log in the softmpc run CSV schema (the columns it has), readable by ReadLog.
 void WriteRunLog(const TimeSeriesLog& log, const std::filesystem::path& file);
