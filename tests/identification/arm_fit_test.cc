@@ -115,13 +115,16 @@ TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
   std::cout << fit.Report();
   // The stages are announced in order (the fit without progress is the same: it only reads it).
   ASSERT_GE(progress.size(), 4u);
-  EXPECT_EQ(progress.front(), "equation-error fit");
+  const auto at = [&](const std::string& prefix) {
+    return std::find_if(progress.begin(), progress.end(),
+                        [&](const std::string& l) { return l.rfind(prefix, 0) == 0; }) -
+           progress.begin();
+  };
+  const auto n = static_cast<std::ptrdiff_t>(progress.size());
+  EXPECT_LT(at("equation-error fit"), at("output error, linearisation 1 of 2"));
+  EXPECT_LT(at("output error, linearisation 1 of 2"), at("output error, linearisation 2 of 2"));
+  EXPECT_LT(at("output error, linearisation 2 of 2"), n);
   EXPECT_EQ(progress.back(), "uncertainty (covariance of the last stage)");
-  EXPECT_NE(std::find_if(progress.begin(), progress.end(),
-                         [](const std::string& l) {
-                           return l.rfind("output error, linearisation 2 of 2", 0) == 0;
-                         }),
-            progress.end());
   ASSERT_TRUE(fit.converged);
   ASSERT_TRUE(fit.covariance_ok);
   for (int s = 0; s < 2; ++s) {
