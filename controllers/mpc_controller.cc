@@ -22,18 +22,32 @@ bool Accepted(SolveStatus s) { return s == SolveStatus::kSolved || s == SolveSta
 
 }  // namespace
 
-MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
-    : model_(model),
+namespace {
+
+// The arm the controller predicts with: the given one, its actuation gains times
+// model_actuation_scale when that is not 1.
+ArmModel PredictionArm(const ArmModel& given, const MpcOptions& options) {
+  if (options.model_actuation_scale == 1.0) return given;
+  ArmParams p = given.params();
+  for (SegmentParams& s : p.segments) s.actuation_gain_nm_per_pa *= options.model_actuation_scale;
+  return ArmModel::FromParams(p, "<the controller's arm, its actuation gains scaled>");
+}
+
+}  // namespace
+
+MpcController::MpcController(const ArmModel& given_model, const MpcOptions& options)
+    : model_(PredictionArm(given_model, options)),
       options_(options),
-      data_(model.MakeData()),
-      lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
+      data_(model_.MakeData()),
+      lin_ws_(model_, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
                                         options.linearize_gravity, options.gravity_fd_step_rad,
                                         options.disturbance.enabled, options.affine_term}),
-      limiter_(model, options.constraints.du_max_pa,
+      limiter_(model_, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
       dare_(options.tube.dare),
-      tip_data_(model.MakeData()) {
+      tip_data_(model_.MakeData()) {
+  const ArmModel& model = model_;
   std::string why;
   if (!options.IsValid(model, &why)) throw std::invalid_argument("MpcOptions: " + why);
   lin_ws_.Allocate(&lm_);

@@ -40,6 +40,8 @@ bool MpcOptions::IsValid(const ArmModel& model, std::string* why) const {
   }
   if (!(period_s > 0)) return fail("period_s must be > 0");
   if (horizon < 1) return fail("horizon must be ≥ 1");
+  if (!(model_actuation_scale > 0 && model_actuation_scale <= 100))
+    return fail("model_actuation_scale must be in (0, 100]");
   for (double w : {weights.tip, weights.tip_terminal, weights.joint, weights.joint_terminal,
                    weights.dq, weights.u, weights.du, weights.initial_q, weights.initial_dq,
                    weights.initial_pressure})
@@ -194,7 +196,8 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     c.Read("du_max_pa", &o.constraints.du_max_pa, Positive(pressure_hi));
     c.ReadChoice("pressure_limits", {"hexagon", "box"}, &o.constraints.pressure_limits);
     c.Read("pressure_box_pa", &o.constraints.pressure_box_pa, Positive(pressure_hi));
-    c.ReadChoice("pressure_steps", {"quarter", "all"}, &o.constraints.pressure_steps);
+    c.ReadChoice("pressure_steps", {"quarter", "quarter_floor", "all"}, &o.constraints.pressure_steps);
+    c.ReadChoice("rate_steps", {"all", "pressure_steps"}, &o.constraints.rate_steps);
     c.Read("terminal_zero_velocity", &o.constraints.terminal_zero_velocity);
     c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true, NonNegative(10.0));
     c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true,
@@ -396,6 +399,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   r.Read("linearize_gravity", &o.linearize_gravity);
   r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
   r.Read("affine_term", &o.affine_term);
+  r.Read("model_actuation_scale", &o.model_actuation_scale, Positive(100.0));
   r.Read("feasibility_tolerance", &o.feasibility_tolerance, Positive(1.0));
   r.Read("capped_feasibility_tolerance", &o.capped_feasibility_tolerance, Positive(1.0));
   r.Finish();

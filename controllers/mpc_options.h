@@ -102,6 +102,11 @@ struct MpcOptions {
   /// The prediction's affine term w = −B⁻¹(c + g) (false: w = 0, as the lab's robust MPC code ran,
   /// its affine term never filled in: the figure sim_to_real's lab controller).
   bool affine_term = true;
+  /// The prediction model's actuation gains times this (1: the arm as given). 0.01 is the lab's
+  /// robust MPC code: its inputs in mbar went into an actuation matrix in N m per Pa, so it
+  /// predicted a hundredth of the moment every pressure makes (the figure sim_to_real's lab
+  /// controller). The commands, limits and the plant are untouched.
+  double model_actuation_scale = 1.0;
   /// Input dead time d (s, 0 ≤ d < horizon·period): the command reaches the plant d after it
   /// is sent. With d = m·T + r, over step k the input is u_{k−m−1} for r, then u_{k−m} (exact
   /// ZOH of both pieces); commands already sent enter the prediction as known inputs.

@@ -1,5 +1,6 @@
 #include "optimal_control/mpc_constraints.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -16,8 +17,10 @@ bool MpcConstraintOptions::IsValid(int nq, std::string* why) const {
   if (pressure_limits != "hexagon" && pressure_limits != "box")
     return fail("pressure_limits must be 'hexagon' or 'box'");
   if (!(pressure_box_pa > 0)) return fail("pressure_box_pa must be > 0");
-  if (pressure_steps != "quarter" && pressure_steps != "all")
-    return fail("pressure_steps must be 'quarter' or 'all'");
+  if (pressure_steps != "quarter" && pressure_steps != "quarter_floor" && pressure_steps != "all")
+    return fail("pressure_steps must be 'quarter', 'quarter_floor' or 'all'");
+  if (rate_steps != "all" && rate_steps != "pressure_steps")
+    return fail("rate_steps must be 'all' or 'pressure_steps'");
   if (initial_box_q.size() != nq || initial_box_dq.size() != nq)
     return fail("initial_box_q_rad / initial_box_dq_radps need " + std::to_string(nq) + " entries");
   if ((initial_box_q.array() < 0).any() || (initial_box_dq.array() < 0).any())
@@ -30,7 +33,10 @@ MpcConstraintBuilder::MpcConstraintBuilder(const ArmModel& model, const OcpDims&
                                            const MpcConstraintOptions& options)
     : dims_(dims), options_(options) {
   const int N = dims.horizon;
-  num_pressure_steps_ = options.pressure_steps == "all" ? N : (N + 3) / 4;
+  if (options.pressure_steps == "all") num_pressure_steps_ = N;
+  else if (options.pressure_steps == "quarter_floor") num_pressure_steps_ = std::max(1, N / 4);
+  else num_pressure_steps_ = (N + 3) / 4;
+  num_rate_steps_ = options.rate_steps == "all" ? N - 1 : std::min(N - 1, num_pressure_steps_);
   hexagon_ = options.pressure_limits == "hexagon";
   ActuationPolytope(model, &H_, &h_);
 }
@@ -63,7 +69,7 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
   c.row.clear();
   c.col.clear();
   c.value.clear();
-  const int n_rate = (N - 1) * nu;
+  const int n_rate = num_rate_steps_ * nu;
   const int n_hex = hexagon_ ? num_pressure_steps_ * static_cast<int>(H_.rows()) : 0;
   const int set_steps = set_terminal_ ? N + 1 : N;
   const int n_set = static_cast<int>(set_A_.rows()) * set_steps;
@@ -100,7 +106,7 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
       c.lower[r] = c.upper[r] = rhs;
     }
   }
-  for (int k = 1; k < N; ++k) {
+  for (int k = 1; k <= num_rate_steps_; ++k) {
     for (int i = 0; i < nu; ++i, ++r) {
       add(r, dims_.u_offset(k) + i, 1.0);
       add(r, dims_.u_offset(k - 1) + i, -1.0);

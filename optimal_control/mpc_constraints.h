@@ -6,7 +6,10 @@
 //                             k = 0..N−1, with an input delay of m whole steps (0 by default) and
 //                             B_1 = 0 unless a fractional delay is modelled; inputs with a negative
 //                             index are commands already applied and move to the right-hand side
-//   then (N−1)·nu             rate limits −Δu_max ≤ u_k − u_{k−1} ≤ Δu_max, k = 1..N−1
+//   then n_rate·nu            rate limits −Δu_max ≤ u_k − u_{k−1} ≤ Δu_max, k = 1..n_rate:
+//                             n_rate = N−1 (rate_steps "all") or min(N−1, num_pressure_steps)
+//                             ("pressure_steps": the lab's code, which limits u_{k+1} − u_k only
+//                             for the k it boxes)
 //   then 6·nseg per step      hexagon H u_k ≤ h for k < num_pressure_steps (hexagon mode)
 //   then rows(A_I) per step   soft_mpc: the joint set A_I q_k ≤ b_I as soft rows (slack cost
 //                             E ξ² + ρ ξ), k = 0..N−1 and k = N when terminal (SetJointSet)
@@ -29,7 +32,10 @@ struct MpcConstraintOptions {
   double du_max_pa = 10000.0;             ///< |Δu| per entry per control step (Pa)
   std::string pressure_limits = "hexagon"; ///< "hexagon" (exact chamber limits) or "box"
   double pressure_box_pa = 50000.0;       ///< |u| bound in box mode (Pa)
-  std::string pressure_steps = "quarter"; ///< "quarter": k < ⌈N/4⌉ (paper); "all": every k
+  std::string pressure_steps = "quarter"; ///< "quarter": k < ⌈N/4⌉ (paper); "quarter_floor":
+                                          ///< k < max(1, ⌊N/4⌋) (the lab's integer division); "all"
+  std::string rate_steps = "all";         ///< Δu rows: "all" k = 1..N−1; "pressure_steps": only
+                                          ///< k = 1..num_pressure_steps (the lab's code)
   bool terminal_zero_velocity = true;     ///< q̇_N = 0
   Eigen::VectorXd initial_box_q;          ///< |q_0 − q_meas| ≤ (rad, nq; empty = lab default)
   Eigen::VectorXd initial_box_dq;         ///< |q̇_0 − q̇_meas| ≤ (rad/s, nq)
@@ -53,6 +59,8 @@ class MpcConstraintBuilder {
   void SetJointSet(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double quadratic_weight,
                    double linear_weight, bool terminal);
   int num_pressure_steps() const { return num_pressure_steps_; }
+  /// Rate rows u_k − u_{k−1}, k = 1..num_rate_steps (u_0 − u_prev is a bound, always there).
+  int num_rate_steps() const { return num_rate_steps_; }
   const Eigen::MatrixXd& hexagon_H() const { return H_; }
   const Eigen::VectorXd& hexagon_h() const { return h_; }
   const MpcConstraintOptions& options() const { return options_; }
@@ -61,6 +69,7 @@ class MpcConstraintBuilder {
   OcpDims dims_;
   MpcConstraintOptions options_;
   int num_pressure_steps_ = 0;
+  int num_rate_steps_ = 0;
   bool hexagon_ = true;
   Eigen::MatrixXd H_;
   Eigen::VectorXd h_;

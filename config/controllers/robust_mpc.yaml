@@ -17,7 +17,8 @@ constraints:
   du_max_pa: 10000.0            # |u_k - u_{k-1}| and |u_0 - u_applied| per entry (Pa)
   pressure_limits: hexagon      # hexagon (exact chamber limits 0..p_max) | box
   pressure_box_pa: 50000.0      # |u| in box mode (the paper's ±50 kPa)
-  pressure_steps: quarter       # quarter: k < ceil(N/4) (paper) | all
+  pressure_steps: quarter       # quarter: k < ceil(N/4) (paper) | quarter_floor: k < max(1, floor(N/4)) (the lab's code) | all
+  rate_steps: all               # rows u_k - u_(k-1): all k = 1..N-1 | pressure_steps: k = 1..the pressure steps (the lab's code)
   terminal_zero_velocity: true  # q̇_N = 0
   initial_box_q_rad: [0.004, 0.002, 0.006, 0.006]   # |q_0 - q_meas| (lab)
   initial_box_dq_radps: [0.15, 0.15, 0.5, 0.5]      # |q̇_0 - q̇_meas| (lab)
@@ -81,6 +82,7 @@ solver:
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
 affine_term: true               # w = -B^-1 (c + g) in the prediction (false: w = 0, the lab's code)
+model_actuation_scale: 1.0      # the prediction model's actuation gains times this (0.01: the lab's code, mbar into N m/Pa)
 input_delay_s: valves          # command dead time modelled in the prediction (s, < horizon·period_s);
                                # valves: the arm file's dead time + lag (0.1 s for sopra.yaml), the
                                # mean delay of a lag behind a dead time. 0 = the paper (it then

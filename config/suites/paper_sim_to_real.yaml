@@ -4,7 +4,9 @@
 # reference, from the configuration the real run began in, at its rate, by the paper's robust
 # tube MPC as the lab ran it (the lab's code, srl-ethz/3d-soft-trunk branch MPC, MPC_robust: N = 7,
 # tip weight 5e2, q̇ weight 1e-4, input weights 1e-10 per mbar², |Δu| ≤ 20 mbar per step and the
-# ±500 mbar box on the first quarter of the horizon, the initial-state boxes, q̇_N = 0, the tube
+# ±500 mbar box on the first ⌊N/4⌋ = 1 step only (its C++ integer division; the later steps are
+# free), the prediction's actuation a hundredth of the arm's (its inputs in mbar went into an
+# actuation matrix in N m per Pa), the initial-state boxes, q̇_N = 0, the tube
 # gain from a DARE with Q = diag(1e5 I, I), R = 1e-4 I per mbar² and its correction scaled to at
 # most 10 mbar, no gravity linearisation, no valve delay, no disturbance estimate, and the
 # prediction without its affine term, which that code never filled in), its model the nominal arm
@@ -24,11 +26,13 @@ controllers:
       weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
                 initial_q: 0.0, initial_dq: 0.0}
       constraints: {du_max_pa: 2000.0, pressure_limits: box, pressure_box_pa: 50000.0,
-                    pressure_steps: quarter, terminal_zero_velocity: true}
+                    pressure_steps: quarter_floor, rate_steps: pressure_steps,
+                    terminal_zero_velocity: true}
       tube: {weight_q: 1.0e+5, weight_dq: 1.0, weight_u: 1.0e-8, max_correction_pa: 1000.0,
              lag_check: {enabled: false}}
       linearize_gravity: false
       affine_term: false
+      model_actuation_scale: 0.01   # its inputs in mbar into an actuation matrix in N m per Pa
       input_delay_s: 0
       disturbance: {enabled: false}
 plants:   # the lab's tip for the controller (sopra_lab.yaml) and the measurement alike

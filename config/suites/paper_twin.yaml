@@ -23,11 +23,13 @@ controllers:
       weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
                 initial_q: 0.0, initial_dq: 0.0}
       constraints: {du_max_pa: 2000.0, pressure_limits: box, pressure_box_pa: 50000.0,
-                    pressure_steps: quarter, terminal_zero_velocity: true}
+                    pressure_steps: quarter_floor, rate_steps: pressure_steps,
+                    terminal_zero_velocity: true}
       tube: {weight_q: 1.0e+5, weight_dq: 1.0, weight_u: 1.0e-8, max_correction_pa: 1000.0,
              lag_check: {enabled: false}}
       linearize_gravity: false
       affine_term: false
+      model_actuation_scale: 0.01   # its inputs in mbar into an actuation matrix in N m per Pa
       input_delay_s: 0
       disturbance: {enabled: false}
   - {type: quasi_static}

@@ -184,6 +184,10 @@ softmpc_cli_test(paper_help_lists_every_figure ok "paper;--help" "circle, square
 softmpc_cli_test(replay_controller_lab ok
   "replay-controller;${PROJECT_SOURCE_DIR}/config/suites/paper_sim_to_real.yaml;--controller;lab_mpc"
   "\\| replay_mpc_hor73 \\| lab_mpc \\| 330 \\|;\\| replay_mpc_longtime2 \\| lab_mpc \\| 516 \\|;segments alike: logged")
+# The lab replica drives its segments alike on the held-out logs, as the lab's controller did.
+add_test(NAME app.replay_controller_lab_replica
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lab_replica_test.py $<TARGET_FILE:softmpc>
+          ${PROJECT_SOURCE_DIR}/config/suites/paper_sim_to_real.yaml)
 softmpc_cli_test(replay_controller_not_recorded fail
   "replay-controller;${PROJECT_SOURCE_DIR}/config/scenarios/circle.yaml"
   "circle.yaml.*reference.*needs a recorded reference")

@@ -220,6 +220,50 @@ TEST(ClosedLoopTest, TubeLawIsTheNominalInputPlusTheSaturatedCorrection) {
   }
 }
 
+// model_actuation_scale s predicts with the arm whose actuation gains are s times the given ones
+// (the lab's code, s = 0.01): every command equals that of an MPC given that arm, bit for bit,
+// and differs from the unscaled MPC's.
+TEST(ClosedLoopTest, ModelActuationScaleIsTheArmWithItsGainsScaled) {
+  const ArmModel model = Sopra();
+  ArmParams weak = model.params();
+  for (SegmentParams& seg : weak.segments) seg.actuation_gain_nm_per_pa *= 0.7;
+  const ArmModel weak_model = ArmModel::FromParams(weak);
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  o.disturbance.enabled = false;
+  MpcOptions scaled = o;
+  scaled.model_actuation_scale = 0.7;
+  MpcController a(model, scaled), b(weak_model, o), plain(model, o);
+  ArmData data = model.MakeData();
+  Observation obs;
+  obs.q = Eigen::Vector4d(0.3, -0.1, 0.25, 0.15);
+  obs.dq = Eigen::Vector4d(0.08, -0.05, 0.12, -0.04);
+  obs.chamber_pressures = Eigen::VectorXd::Constant(6, 8000.0);
+  a.Reset(obs);
+  b.Reset(obs);
+  plain.Reset(obs);
+  double largest_change = 0;
+  for (int step = 0; step < 6; ++step) {
+    obs.time_s = step * o.period_s;
+    obs.q += Eigen::Vector4d(0.01, 0.02, -0.01, 0.015);
+    Kinematics(model, data, obs.q);
+    ReferencePreview ref;
+    ref.points.assign(o.horizon + 1, data.tip + Eigen::Vector3d(0.01, -0.005, 0.002));
+    const Command ca = a.Compute(obs, ref), cb = b.Compute(obs, ref), cp = plain.Compute(obs, ref);
+    ASSERT_FALSE(a.stats().fallback);
+    ASSERT_FALSE(plain.stats().fallback);
+    EXPECT_EQ(ca.chamber_pressures, cb.chamber_pressures) << step;
+    largest_change = std::max(largest_change,
+                              (ca.chamber_pressures - cp.chamber_pressures).cwiseAbs().maxCoeff());
+    obs.chamber_pressures = ca.chamber_pressures;
+  }
+  EXPECT_GT(largest_change, 100.0);  // Pa: the scale reaches the commands
+  MpcOptions bad = o;
+  bad.model_actuation_scale = 0;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(model, &why));
+  EXPECT_NE(why.find("model_actuation_scale"), std::string::npos) << why;
+}
+
 TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
   const ArmModel model = Sopra();
   LoopOptions lo;

@@ -41,6 +41,8 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(a.constraints.pressure_limits, b.constraints.pressure_limits);
   EXPECT_DOUBLE_EQ(a.constraints.pressure_box_pa, b.constraints.pressure_box_pa);
   EXPECT_EQ(a.constraints.pressure_steps, b.constraints.pressure_steps);
+  EXPECT_EQ(a.constraints.rate_steps, b.constraints.rate_steps);
+  EXPECT_DOUBLE_EQ(a.model_actuation_scale, b.model_actuation_scale);
   EXPECT_EQ(a.constraints.terminal_zero_velocity, b.constraints.terminal_zero_velocity);
   EXPECT_EQ(a.constraints.initial_box_q, b.constraints.initial_box_q);
   EXPECT_EQ(a.constraints.initial_box_dq, b.constraints.initial_box_dq);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <functional>
 #include <random>
 
@@ -639,6 +640,72 @@ TEST(MpcConstraintsTest, RowsEncodeDynamicsRatesHexagonAndBounds) {
       EXPECT_DOUBLE_EQ(ocp.z_lower[dims.u_offset(0) + i], ocp.u_prev[i] - co.du_max_pa);
     }
   }
+}
+
+// The lab's code (MPC_robust, N = 7): the ±box and u_{k+1} − u_k only for k < ⌊7/4⌋ = 1, that is the
+// box on u_0 and the rates u_0 − u_prev and u_1 − u_0; every later input is free.
+TEST(MpcConstraintsTest, TheLabsStepsBoxOnlyTheFirstInputAndLimitOnlyItsRates) {
+  const ArmModel model = Sopra();
+  OcpDims dims{7, 8, 4, 4};
+  MpcConstraintOptions co;
+  co.initial_box_q = Eigen::Vector4d(0.004, 0.002, 0.006, 0.006);
+  co.initial_box_dq = Eigen::Vector4d(0.15, 0.15, 0.5, 0.5);
+  co.pressure_limits = "box";
+  co.pressure_box_pa = 50000;
+  co.du_max_pa = 2000;
+  co.pressure_steps = "quarter_floor";
+  co.rate_steps = "pressure_steps";
+  std::string why;
+  ASSERT_TRUE(co.IsValid(4, &why)) << why;
+  MpcConstraintBuilder b(model, dims, co);
+  EXPECT_EQ(b.num_pressure_steps(), 1);
+  EXPECT_EQ(b.num_rate_steps(), 1);
+  for (int n : {1, 3, 4, 8, 9}) {  // max(1, ⌊N/4⌋), and the rate rows stop at N − 1
+    MpcConstraintBuilder bn(model, OcpDims{n, 8, 4, 4}, co);
+    EXPECT_EQ(bn.num_pressure_steps(), std::max(1, n / 4)) << n;
+    EXPECT_EQ(bn.num_rate_steps(), std::min(n - 1, std::max(1, n / 4))) << n;
+  }
+  LinearModel lm;
+  lm.Ad = Eigen::MatrixXd::Identity(8, 8) * 0.9;
+  lm.Bd = Eigen::MatrixXd::Constant(8, 4, 1e-6);
+  lm.wd = Eigen::VectorXd::Constant(8, 0.001);
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Constant(8, 0.05);
+  const Eigen::Vector4d u_prev(1000, 2000, -3000, 0);
+  Ocp ocp(dims);
+  b.Build(lm, x0, u_prev, &ocp);
+  EXPECT_EQ(ocp.constraints.num_rows(), 7 * 8 + 1 * 4);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_DOUBLE_EQ(ocp.z_lower[dims.u_offset(0) + i], std::max(-50000.0, u_prev[i] - 2000));
+    EXPECT_DOUBLE_EQ(ocp.z_upper[dims.u_offset(0) + i], std::min(50000.0, u_prev[i] + 2000));
+    for (int k = 1; k < 7; ++k) {  // later inputs: no bound at all
+      EXPECT_EQ(ocp.z_lower[dims.u_offset(k) + i], -kInfinity);
+      EXPECT_EQ(ocp.z_upper[dims.u_offset(k) + i], kInfinity);
+    }
+  }
+  // A plan that jumps 10 Δu_max from u_1 to u_2 and leaves the box after step 0 is feasible
+  // (the terminal q̇_N = 0 bound aside); the same jump between u_0 and u_1 is not.
+  auto rollout = [&](int jump_at) {
+    Eigen::VectorXd z(dims.num_vars());
+    z.head(8) = x0;
+    Eigen::Vector4d u = u_prev;
+    for (int k = 0; k < 7; ++k) {
+      u += Eigen::Vector4d(500, -500, 300, 100);
+      if (k == jump_at) u += Eigen::Vector4d::Constant(10 * co.du_max_pa + 60000);
+      z.segment(dims.u_offset(k), 4) = u;
+      z.segment(dims.x_offset(k + 1), 8) = lm.Ad * z.segment(dims.x_offset(k), 8) + lm.Bd * u + lm.wd;
+    }
+    return z;
+  };
+  for (int i = 4; i < 8; ++i) ocp.z_lower[dims.x_offset(7) + i] = -kInfinity;
+  for (int i = 4; i < 8; ++i) ocp.z_upper[dims.x_offset(7) + i] = kInfinity;
+  EXPECT_LT(ocp.MaxViolation(rollout(2)), 1e-12);
+  EXPECT_GT(ocp.MaxViolation(rollout(1)), 1.0);
+  co.pressure_steps = "quarter_fl";
+  EXPECT_FALSE(co.IsValid(4, &why));
+  co.pressure_steps = "quarter";
+  co.rate_steps = "first";
+  EXPECT_FALSE(co.IsValid(4, &why));
+  EXPECT_NE(why.find("rate_steps"), std::string::npos) << why;
 }
 
 }  // namespace
