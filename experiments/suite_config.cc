@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,31 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   };
   list("controllers", &s.controllers);
   list("plants", &s.plants);
+  // A controller entry's `per_scenario`: {scenario name: {dotted key of the entry: value}}, the
+  // settings one scenario's runs of that controller get on top of the entry's (e.g. what the lab
+  // set its controller to on each recorded run). Scenario names are checked by ExpandSuite.
+  for (std::size_t i = 0; i < s.controllers.size(); ++i) {
+    const json& c = s.controllers[i];
+    if (!c.contains("per_scenario")) continue;
+    const std::string key = r.Index("controllers", i) + ".per_scenario";
+    const json& m = c["per_scenario"];
+    if (!m.is_object() || m.empty())
+      r.Fail(key, "expected a mapping of scenario names to {dotted key: value} mappings");
+    for (const auto& [scenario, sets] : m.items()) {
+      const std::string skey = r.Join(key, scenario);
+      if (!sets.is_object() || sets.empty())
+        r.Fail(skey, "expected a mapping of dotted keys of the controller entry to values");
+      for (const auto& [path, value] : sets.items()) {
+        (void)value;
+        const std::string top = path.substr(0, path.find('.'));
+        if (path.empty() || path.back() == '.' || path.find("..") != std::string::npos ||
+            !(top == "options" || top == "rate_hz"))
+          r.Fail(r.Join(skey, path),
+                 "expected a dotted key of the controller entry: options.<key> (e.g. "
+                 "options.constraints.du_max_pa) or rate_hz");
+      }
+    }
+  }
   // A plant entry's `arm` replaces the scenario's arm file for that plant's runs, the
   // controller's model included: a world with a different arm (e.g. ideal valves), not a
   // plant that differs from the model (that is plant.options.mismatch.arm_file).
@@ -145,9 +171,21 @@ json CombinationDocument(const json& base, const json& controller, const json& p
   json doc = base;
   if (!controller.is_null()) {
     json c = controller;
+    json per_scenario;
+    if (c.contains("per_scenario")) {
+      per_scenario = c["per_scenario"];
+      c.erase("per_scenario");
+    }
     if (!c.contains("rate_hz") && base.contains("controller") &&
         base["controller"].contains("rate_hz")) {
       c["rate_hz"] = base["controller"]["rate_hz"];
+    }
+    const std::string name = base.contains("name") && base["name"].is_string()
+                                 ? base["name"].get<std::string>()
+                                 : std::string();
+    if (per_scenario.is_object() && per_scenario.contains(name)) {
+      for (const auto& [path, value] : per_scenario[name].items())
+        SetDottedKey(&c, path, value, r, "per_scenario." + name + "." + path);
     }
     doc["controller"] = c;
   }
@@ -269,6 +307,23 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
             runs.push_back(std::move(run));
           }
         }
+      }
+    }
+  }
+  // Every scenario a controller's per_scenario names must be one of the suite's.
+  std::set<std::string> names;
+  for (const auto& run : runs) names.insert(run.scenario.name);
+  for (std::size_t ci = 0; ci < suite.controllers.size(); ++ci) {
+    const json& c = suite.controllers[ci];
+    if (!c.contains("per_scenario")) continue;
+    for (const auto& [scenario, sets] : c["per_scenario"].items()) {
+      (void)sets;
+      if (!names.count(scenario)) {
+        std::string list;
+        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+        suite_reader.Fail(JsonReader::Index("controllers", ci) + ".per_scenario." + scenario,
+                          fmt::format("no scenario of the suite is named '{}' (they are: {})",
+                                      scenario, list));
       }
     }
   }

@@ -32,6 +32,10 @@ controllers:
       model_actuation_scale: 0.01   # its inputs in mbar into an actuation matrix in N m per Pa
       input_delay_s: 0
       disturbance: {enabled: false}
+    per_scenario:   # the 15 Hz runs were made with the code's other rate limit, 8 mbar a step
+      replay_mpc_fast2: {options.constraints.du_max_pa: 800.0}   # (its logged commands move
+      replay_mpc_hor73: {options.constraints.du_max_pa: 800.0}   # 6-11 mbar a step, 20 Hz run 6
+      replay_mpc_longtime2: {options.constraints.du_max_pa: 800.0}  # 18-25: docs/twin.md)
   - {type: quasi_static}
 plants:
   - {type: twin, name: twin_nominal_model, step_s: 0.01}

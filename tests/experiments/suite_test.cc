@@ -177,6 +177,51 @@ TEST(Suite, ASweepKeyForSomeControllersSetsOnlyTheirRuns) {
   }
 }
 
+// A controller entry's per_scenario settings reach that scenario's runs of that controller only,
+// on top of the entry's own options; a name no scenario has, or a key outside the entry, is refused.
+TEST(Suite, PerScenarioSettingsReachOnlyThatScenariosRunsOfThatController) {
+  const fs::path dir = testing::TempDir("perscenario");
+  for (const std::string name : {"a", "b"}) {
+    std::string text = testing::Slurp(testing::TestData("fake_circle.yaml"));
+    text.replace(text.find("name: fake_circle"), 17, "name: " + name);
+    testing::WriteText(dir / (name + ".yaml"), text);
+  }
+  const std::string head =
+      "scenarios: [a.yaml, b.yaml]\nplants: [fake]\ncontrollers:\n"
+      "  - {type: fake_tracker, name: plain, options: {lookahead: 3}}\n"
+      "  - {type: fake_tracker, name: tuned, options: {lookahead: 3},\n";
+  testing::WriteText(dir / "s.yaml", head + "     per_scenario: {b: {options.lookahead: 7, rate_hz: 30}}}\n");
+  const auto runs = ExpandSuite(LoadSuite((dir / "s.yaml").string(), testing::SourceResolver()),
+                                testing::SourceResolver());
+  ASSERT_EQ(runs.size(), 4u);
+  int tuned_b = 0;
+  for (const auto& run : runs) {
+    const bool set = run.scenario.name == "b" && run.scenario.controller.name == "tuned";
+    tuned_b += set;
+    EXPECT_EQ(run.scenario.controller.options["lookahead"], set ? 7 : 3) << run.id;
+    if (set) EXPECT_EQ(run.scenario.control_rate_hz, 30.0) << run.id;
+    else EXPECT_NE(run.scenario.control_rate_hz, 30.0) << run.id;
+  }
+  EXPECT_EQ(tuned_b, 1);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"     per_scenario: {c: {options.lookahead: 7}}}", "controllers[1].per_scenario.c"},
+      {"     per_scenario: {b: {plant.step_s: 0.1}}}", "controllers[1].per_scenario.b.plant.step_s"},
+      {"     per_scenario: {b: {}}}", "controllers[1].per_scenario.b"},
+      {"     per_scenario: [b]}", "controllers[1].per_scenario"},
+  };
+  for (const auto& [yaml, key] : bad) {
+    testing::WriteText(dir / "s.yaml", head + yaml + "\n");
+    try {
+      ExpandSuite(LoadSuite((dir / "s.yaml").string(), testing::SourceResolver()),
+                  testing::SourceResolver());
+      ADD_FAILURE() << "accepted: " << yaml;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("s.yaml")) << yaml;
+      EXPECT_THAT(e.what(), HasSubstr(key)) << yaml;
+    }
+  }
+}
+
 TEST(Suite, BadSweepsAreRefusedNamingTheSuiteKey) {
   const fs::path dir = testing::TempDir("badsweep");
   for (const std::string f : {"fake_circle.yaml"})
