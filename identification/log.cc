@@ -260,18 +260,23 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
 
 namespace {
 
-// A signal's rows as they are read: one flat row-major buffer (no allocation per row).
+// A signal's values as they are read, one buffer per column (no allocation per row); turned
+// into the Eigen matrix a column at a time, each buffer freed as it is copied, so the peak is
+// the data and one column.
 struct RowBuffer {
-  explicit RowBuffer(std::size_t c) : cols(static_cast<int>(c)) {}
-  int cols = 0;
-  std::vector<double> values;
-  // The rows as an Eigen matrix (0×0 without columns); frees the buffer.
+  explicit RowBuffer(std::size_t c) : columns(c) {}
+  std::vector<std::vector<double>> columns;
+  void Reserve(std::size_t rows) {
+    for (auto& c : columns) c.reserve(rows);
+  }
+  // The rows as an Eigen matrix (0×0 without columns); frees the buffers.
   Eigen::MatrixXd Take(int rows) {
-    if (cols == 0) return Eigen::MatrixXd();
-    Eigen::MatrixXd m =
-        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-            values.data(), rows, cols);
-    std::vector<double>().swap(values);
+    if (columns.empty()) return Eigen::MatrixXd();
+    Eigen::MatrixXd m(rows, static_cast<Eigen::Index>(columns.size()));
+    for (size_t c = 0; c < columns.size(); ++c) {
+      m.col(static_cast<Eigen::Index>(c)) = Eigen::Map<const Eigen::VectorXd>(columns[c].data(), rows);
+      std::vector<double>().swap(columns[c]);
+    }
     return m;
   }
 };
@@ -328,6 +333,12 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   std::vector<double> t;
   std::vector<int> lines;  // file line of each kept sample
   RowBuffer q(map.q.size()), dq(map.dq.size()), pc(map.p_cmd.size()), pm(map.p_meas.size());
+  if (options.expected_rows > 0 && options.expected_rows < 2000000000) {
+    const auto rows = static_cast<size_t>(options.expected_rows);
+    for (RowBuffer* b : {&q, &dq, &pc, &pm}) b->Reserve(rows);
+    t.reserve(rows);
+    lines.reserve(rows);
+  }
   int line_no = 1;
   int data_rows = 0;
   std::size_t row_warnings = 0;
@@ -396,7 +407,7 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
     auto take = [&](const std::vector<int>& cols, double scale, const std::vector<double>* per,
                     RowBuffer& out) {
       for (size_t i = 0; i < cols.size(); ++i)
-        out.values.push_back(values[cols[i]] * scale * (per ? (*per)[i] : 1.0));
+        out.columns[i].push_back(values[cols[i]] * scale * (per ? (*per)[i] : 1.0));
     };
     take(map.q, 1.0, &map.q_scale, q);
     take(map.dq, 1.0, &map.q_scale, dq);

@@ -100,6 +100,8 @@ struct LogReadOptions {
   /// progress line for long files); empty: not called.
   std::function<void(long rows, long line)> progress;
   int progress_rows = 100000;
+  /// The data rows expected (MeasureLog), to size the buffers once; 0: grown as read.
+  long expected_rows = 0;
   bool IsValid(std::string* why) const;
 };
 

@@ -191,6 +191,53 @@ std::vector<ValvePiece> ScanSubset(const std::vector<ValvePiece>& pieces) {
   return blocks.empty() ? pieces : blocks;
 }
 
+// (JᵀJ)⁻¹ of the free parameters among (log τ, T_d, g) at the solution, as ceres::Covariance's
+// DENSE_SVD with null_space_rank −1 gives it (singular values below √1e-14 of the largest
+// dropped: a pseudo-inverse), from R of a QR of J folded in 4096 rows at a time: memory of one
+// block instead of J, its sparse copy and an SVD's workspace (those were half the valve fit's
+// peak on a long log).
+bool ValveCovariance(const std::vector<ValvePiece>& pieces, double log_tau, double dead,
+                     double gain, bool fit_dead, bool fit_gain, double delta,
+                     Eigen::Matrix3d* covariance) {
+  using J = ceres::Jet<double, 3>;
+  std::vector<int> free = {0};
+  if (fit_dead) free.push_back(1);
+  if (fit_gain) free.push_back(2);
+  const int k = static_cast<int>(free.size());
+  constexpr int kBlock = 4096;
+  Eigen::MatrixXd stack(k + kBlock, k);
+  stack.setZero();
+  int rows = k;  // the first k rows hold R (zero at the start)
+  bool finite = true;
+  auto fold = [&]() {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(stack.topRows(rows));
+    const Eigen::MatrixXd r = qr.matrixQR().topRows(k).triangularView<Eigen::Upper>();
+    stack.topRows(k) = r;
+    rows = k;
+  };
+  const J lt(log_tau, 0), d(dead, 1), g(gain, 2);
+  for (const auto& p : pieces) {
+    ValveOutput(p, exp(lt), d, g, J(p.y[0]), [&](int i, const J& y) {
+      const J r = HuberResidual(y - p.y[i], delta);
+      for (int c = 0; c < k; ++c) stack(rows, c) = r.v[free[c]];
+      finite = finite && std::isfinite(r.a) && r.v.allFinite();
+      if (++rows == k + kBlock) fold();
+    });
+  }
+  fold();
+  if (!finite) return false;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(stack.topRows(k), Eigen::ComputeFullV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  if (!(sv[0] > 0)) return false;
+  Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(k);
+  for (int i = 0; i < k && sv[i] / sv[0] >= std::sqrt(1e-14); ++i) inv2[i] = 1.0 / (sv[i] * sv[i]);
+  const Eigen::MatrixXd cov = svd.matrixV() * inv2.asDiagonal() * svd.matrixV().transpose();
+  covariance->setZero();
+  for (int a = 0; a < k; ++a)
+    for (int b = 0; b < k; ++b) (*covariance)(free[a], free[b]) = cov(a, b);
+  return true;
+}
+
 FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOptions& options,
                      bool fit_dead) {
   // Coarse scan for a starting point; the continuous fit then moves freely between grid values.
@@ -242,16 +289,8 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
   out.converged = summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
   out.message = DescribeSolve(summary);
 
-  std::vector<const double*> free_blocks = {&log_tau};
-  if (fit_dead && max_dead > 0) free_blocks.push_back(&dead);
-  if (options.fit_gain) free_blocks.push_back(&gain);
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = -1;
-  ceres::Covariance covariance(co);
-  std::vector<std::pair<const double*, const double*>> blocks;
-  for (auto* b : free_blocks) blocks.emplace_back(b, b);
-  const int dof = std::max(1, total - static_cast<int>(free_blocks.size()));
+  const bool dead_free = fit_dead && max_dead > 0;
+  const int dof = std::max(1, total - 1 - dead_free - options.fit_gain);
   // Residual correlation (valve ringing, unmodelled creep) inflates the variance.
   std::vector<Eigen::VectorXd> series;
   double dt_sum = 0;
@@ -270,18 +309,13 @@ FitOutcome FitPieces(const std::vector<ValvePiece>& pieces, const PressureFitOpt
                        : 0;
   out.inflation = CorrelationInflation(series, lags);
   const double sigma2 = 2.0 * summary.final_cost / dof * out.inflation;
-  if (summary.IsSolutionUsable() && covariance.Compute(blocks, &problem)) {
-    double v = 0;
-    covariance.GetCovarianceBlock(&log_tau, &log_tau, &v);
-    out.tau_std = out.tau * std::sqrt(std::max(0.0, v * sigma2));
-    if (fit_dead && max_dead > 0) {
-      covariance.GetCovarianceBlock(&dead, &dead, &v);
-      out.dead_std = std::sqrt(std::max(0.0, v * sigma2));
-    }
-    if (options.fit_gain) {
-      covariance.GetCovarianceBlock(&gain, &gain, &v);
-      out.gain_std = std::sqrt(std::max(0.0, v * sigma2));
-    }
+  Eigen::Matrix3d cov;
+  if (summary.IsSolutionUsable() &&
+      ValveCovariance(pieces, log_tau, dead, gain, dead_free, options.fit_gain,
+                      options.huber_delta_pa, &cov)) {
+    out.tau_std = out.tau * std::sqrt(std::max(0.0, cov(0, 0) * sigma2));
+    if (dead_free) out.dead_std = std::sqrt(std::max(0.0, cov(1, 1) * sigma2));
+    if (options.fit_gain) out.gain_std = std::sqrt(std::max(0.0, cov(2, 2) * sigma2));
   } else {
     out.message += "; covariance rank deficient";
   }
