@@ -2,20 +2,26 @@
 // logs, write the identified arm YAML and print a report (parameters with std devs, fit RMSE,
 // held-out prediction error of identified vs nominal); or fit the twin plant's parts (--fit twin:
 // valve response, measurement, disturbance; identification/twin_fit.h) and write its YAML.
+#include <fcntl.h>
 #include <fmt/core.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <fmt/ranges.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "app/command_registry.h"
+#include "app/work_limits_option.h"
 #include "identification/arm_fit.h"
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
@@ -26,6 +32,12 @@
 namespace softmpc::app {
 namespace {
 
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
+}
+
 struct IdentifyArgs {
   std::string arm = "config/arms/sopra.yaml";
   std::vector<std::string> logs, validate;
@@ -35,21 +47,98 @@ struct IdentifyArgs {
   std::string valve_log;
   bool directions = false;
   bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
+  bool allow_large = false, quiet = false;
+  double progress_s = 10;  ///< --progress: seconds between progress lines (0: every event)
   ArmFitOptions arm_fit;
   PressureFitOptions pressure_fit;
   PredictionOptions prediction;
 };
 
+// Progress lines on stderr ("softmpc identify: ... (elapsed 0:42)"), at most one per
+// --progress seconds (0: every event; --quiet: none). Long reads and fits say where they are.
+class Progress {
+ public:
+  Progress(double interval_s, bool quiet)
+      : interval_s_(interval_s), quiet_(quiet), start_(std::chrono::steady_clock::now()),
+        last_(start_) {}
+  void operator()(const std::string& what) {
+    if (quiet_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (interval_s_ > 0 && std::chrono::duration<double>(now - last_).count() < interval_s_)
+      return;
+    last_ = now;
+    const long s = std::lround(std::chrono::duration<double>(now - start_).count());
+    fmt::print(stderr, "softmpc identify: {} (elapsed {}:{:02})\n", what, s / 60, s % 60);
+  }
+  /// As a callback for the libraries' options.
+  std::function<void(const std::string&)> Callback() {
+    return [this](const std::string& what) { (*this)(what); };
+  }
+  bool quiet() const { return quiet_; }
+  /// The rows of each input file, as counted before reading (to size the buffers).
+  std::map<std::string, long> rows;
+  long RowsOf(const std::string& file) const {
+    const auto it = rows.find(file);
+    return it == rows.end() ? 0 : it->second;
+  }
+
+ private:
+  double interval_s_;
+  bool quiet_;
+  std::chrono::steady_clock::time_point start_, last_;
+};
+
 // Logged pressures beyond 10 × the arm's p_max are errors of the log, not data.
-std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files, const ArmParams& arm) {
+std::vector<TimeSeriesLog> ReadLogs(const std::vector<std::string>& files, const ArmParams& arm,
+                                    Progress& progress) {
   LogReadOptions options;
   options.max_abs_pressure_pa = 10 * arm.p_max_pa;
   std::vector<TimeSeriesLog> logs;
   for (const auto& f : files) {
+    options.expected_rows = progress.RowsOf(f);
+    options.progress = [&](long rows, long) {
+      progress(fmt::format("reading {}: {} rows", f, rows));
+    };
     logs.push_back(ReadLog(f, options));
     for (const auto& w : logs.back().warnings) fmt::print(stderr, "warning: {}\n", w);
   }
   return logs;
+}
+
+// Every input file's size (rows, logged time) before any is read, against the work limits of
+// config/limits.yaml: a log beyond them is refused before any work, with the estimate and
+// --allow-large. The estimate is printed when the work is long (a progress line).
+void CheckInputs(const IdentifyArgs& args, Progress& progress) {
+  const WorkLimits limits = LoadAppWorkLimits(args.allow_large);
+  std::vector<std::string> files = args.logs;
+  files.insert(files.end(), args.validate.begin(), args.validate.end());
+  if (!args.valve_log.empty()) files.push_back(args.valve_log);
+  long rows = 0;
+  double span = 0, seconds = 0, memory = 0;
+  for (const auto& f : files) {
+    const LogExtent e = MeasureLog(f);
+    progress.rows[f] = e.rows;
+    // The twin's valve log is a valve fit's input.
+    const std::string fit = f == args.valve_log ? "pressure" : args.fit;
+    double s = e.rows * CostOf(limits.log_row_cost_s, fit) +
+               e.span_s * CostOf(limits.log_second_cost_s, fit);
+    // The solves' share scales with the iterations they may take (the costs are for 100).
+    if (fit != "pressure") s *= 0.5 + 0.5 * std::min(1.0, args.arm_fit.max_iterations / 100.0);
+    rows += e.rows;
+    span += e.span_s;
+    seconds += s;
+    memory += e.rows * CostOf(limits.log_row_bytes, fit);
+  }
+  const WorkEstimate e = CheckInputWork(
+      "identify", fmt::format("the {} rows ({:.0f} s of log) of {}", rows, span, Join(files)),
+      rows, limits.max_log_rows, "max_log_rows", seconds, memory, limits);
+  if (!progress.quiet() && (seconds > 10 || !e.exceeded.empty()))
+    fmt::print(stderr,
+               "softmpc identify: {} rows ({:.0f} s of log) in {} file(s): about {} of compute "
+               "and {} of memory{}\n",
+               rows, span, files.size(), HumanSeconds(seconds), HumanBytes(memory),
+               e.exceeded.empty() ? ""
+                                  : " (beyond the work limits: " + e.exceeded + "; --allow-large)");
 }
 
 // A --validate log that is also a --log would validate on the training data.
@@ -77,6 +166,57 @@ void CheckOutput(const std::string& out) {
         fmt::format("identify: --out {}: the directory {} does not exist", out, dir.string()));
   if (fs::is_directory(out, ec))
     throw std::invalid_argument(fmt::format("identify: --out {} is a directory", out));
+  // Can the file be created there (a name too long, a read-only or special file system)? Try
+  // it, and remove what the try created.
+  const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    ::close(fd);
+    ::unlink(out.c_str());
+  } else if (errno == EEXIST) {
+    if (!fs::is_regular_file(out, ec) || ::access(out.c_str(), W_OK) != 0)
+      throw std::invalid_argument(fmt::format("identify: --out {}: cannot replace it: {}", out,
+                                              fs::is_regular_file(out, ec)
+                                                  ? std::strerror(errno)
+                                                  : "it is not a regular file"));
+  } else {
+    throw std::invalid_argument(
+        fmt::format("identify: --out {}: cannot write there: {}", out, std::strerror(errno)));
+  }
+}
+
+// Before any fit: the arm fits need every log to carry the arm's q and chambers and (for the
+// training logs) at least one piece between gaps long enough to smooth and cut into windows;
+// the messages name the file and the flag (the library names its option fields).
+void CheckArmLogs(const std::vector<TimeSeriesLog>& logs, const char* flag, const ArmParams& arm,
+                  const ArmFitOptions& o, bool need_pieces) {
+  int nq = 0;
+  for (const auto& s : arm.segments) nq += 2 * s.sections;
+  const int nc = static_cast<int>(3 * arm.segments.size());
+  const int min_samples = std::max(o.min_window_samples, o.smoothing.degree + 2);
+  int longest = 0;
+  std::string longest_in;
+  for (const auto& log : logs) {
+    if (!log.has_q())
+      throw std::invalid_argument(fmt::format(
+          "identify: {} {}: no q columns; --fit {} needs the arm's curvature logged (q<i>_rad, "
+          "or the lab's q_i)",
+          flag, log.source, need_pieces ? "dynamics/twin" : "dynamics"));
+    if (log.q.cols() != nq)
+      throw std::invalid_argument(fmt::format("identify: {} {}: {} q columns, the arm {} has {}",
+                                              flag, log.source, log.q.cols(), arm.name, nq));
+    if (log.num_chambers() != nc)
+      throw std::invalid_argument(fmt::format(
+          "identify: {} {}: {} chamber pressure columns, the arm {} has {} chambers", flag,
+          log.source, log.num_chambers(), arm.name, nc));
+    for (auto [b, e] : log.ContiguousPieces(o.max_gap_s))
+      if (e - b > longest) longest = e - b, longest_in = log.source;
+  }
+  if (need_pieces && longest < min_samples)
+    throw std::invalid_argument(fmt::format(
+        "identify: no piece of the {} file(s) to fit: every stretch between sample gaps longer "
+        "than --max-gap {:g} s (and skipped rows) has fewer than {} samples (the longest has {}, "
+        "in {}); raise --max-gap or check the timestamps",
+        flag, o.max_gap_s, min_samples, longest, longest_in));
 }
 
 void PrintValidation(const char* what, const ValveValidation& en, const ValveValidation& ei,
@@ -94,11 +234,11 @@ void PrintValidation(const char* what, const ValveValidation& en, const ValveVal
                en.chambers[c].robust_rms_pa, ei.chambers[c].robust_rms_pa);
 }
 
-int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
+int RunPressure(const IdentifyArgs& args, const ArmParams& nominal, Progress& progress) {
   RefuseTrainingLogsAsValidation(args.logs, args.validate);
-  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal, progress);
   // Every input is read before the fit, so a bad --validate file fails before the fit is written.
-  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal, progress);
   const int nc = logs.front().num_chambers();
   ValveHoldout split;
   if (args.holdout == "last-step") {
@@ -106,7 +246,9 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
   } else {
     split.train = ChamberSamples::All(logs, nc);
   }
-  PressureFitResult fit = FitPressureDynamics(logs, args.pressure_fit, split.train);
+  PressureFitOptions po = args.pressure_fit;
+  po.progress = progress.Callback();
+  PressureFitResult fit = FitPressureDynamics(logs, po, split.train);
   ArmParams out = nominal;
   if (static_cast<int>(nominal.valves.size()) != static_cast<int>(fit.chambers.size()))
     throw std::invalid_argument(fmt::format("the logs have {} chambers, the arm {}",
@@ -144,14 +286,15 @@ int RunPressure(const IdentifyArgs& args, const ArmParams& nominal) {
   return 0;
 }
 
-int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
-  if (args.holdout != "none")
-    throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal, Progress& progress) {
   RefuseTrainingLogsAsValidation(args.logs, args.validate);
-  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal);
+  std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, nominal, progress);
   // Every input is read before the fit, so a bad --validate file fails before the fit is written.
-  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, nominal, progress);
+  CheckArmLogs(logs, "--log", nominal, args.arm_fit, true);
+  CheckArmLogs(held, "--validate", nominal, args.arm_fit, false);
   ArmFitOptions o = args.arm_fit;
+  o.progress = progress.Callback();
   o.fit_chamber_directions = args.directions;
   o.fit_stiffness = !args.fix_stiffness;
   o.fit_damping = !args.fix_damping;
@@ -168,16 +311,20 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
     fmt::print("{:>7} {:>13.5g} {:>25.5g} {:>25.5g}\n", s,
                nominal.segments[s].stiffness_nm_per_rad, nominal.segments[s].damping_nms_per_rad,
                nominal.segments[s].actuation_gain_nm_per_pa);
-  if (!fit.usable) throw std::runtime_error("identify: the fit failed: " + fit.message);
+  if (!fit.usable)
+    throw std::runtime_error(fmt::format("identify: the fit to {} failed: {}", Join(args.logs),
+                                         fit.failure));
   if (!fit.converged)
     fmt::print(stderr, "warning: the fit stopped at the iteration limit (--max-iterations)\n");
   ArmModel identified = ArmModel::FromParams(fit.params, args.out);  // validates
   SaveArmParams(fit.params, args.out);
   fmt::print("wrote {}\n", args.out);
   const ArmModel nominal_model = ArmModel::FromParams(nominal, args.arm);
+  PredictionOptions po = args.prediction;
+  po.progress = progress.Callback();
   auto compare = [&](const char* what, const std::vector<TimeSeriesLog>& set) {
-    PredictionError en = MultiStepPredictionError(nominal_model, set, args.prediction);
-    PredictionError ei = MultiStepPredictionError(identified, set, args.prediction);
+    PredictionError en = MultiStepPredictionError(nominal_model, set, po);
+    PredictionError ei = MultiStepPredictionError(identified, set, po);
     fmt::print("{} {:.2f} s prediction RMSE: nominal {:.5f} rad, identified {:.5f} rad, ratio "
                "{:.3f} ({} windows, diverged {} / {})\n",
                what, args.prediction.horizon_s, en.rmse_rad, ei.rmse_rad,
@@ -189,22 +336,17 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal) {
   return 0;
 }
 
-std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
-  return s;
-}
-
 // --fit twin: the three parts of config/plants/twin.yaml from the valve log and the fit logs.
-int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
+int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
   namespace fs = std::filesystem;
   if (args.holdout != "none") throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
   if (args.valve_log.empty())
     throw std::invalid_argument("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
   if (!args.validate.empty())
     throw std::invalid_argument("identify: --fit twin has no --validate (it fits on --log only)");
-  const std::vector<TimeSeriesLog> valve_logs = ReadLogs({args.valve_log}, arm);
-  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm);
+  const std::vector<TimeSeriesLog> valve_logs = ReadLogs({args.valve_log}, arm, progress);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
+  CheckArmLogs(logs, "--log", arm, args.arm_fit, true);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
   fmt::print("twin fit: arm {}, valve log {}, {} closed-loop log(s)\n\n", args.arm, args.valve_log,
              logs.size());
@@ -226,6 +368,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
   const DropoutEstimate drops = EstimateDropouts(logs);
   PredictionOptions po = args.prediction;
   po.horizon_s = 0.5;
+  po.progress = progress.Callback();
   const LatencyCurve lat = FitLatency(model, logs, po);
   fmt::print("measurement:\n  q noise (residual about a {}-point cubic smooth, / sqrt({:.3f}) for "
              "the smoother, {} samples): raw RMS {} rad -> sigma {} rad\n",
@@ -247,6 +390,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
   DisturbanceFitOptions dop;
   dop.smoothing = args.arm_fit.smoothing;
   dop.max_gap_s = args.arm_fit.max_gap_s;
+  dop.progress = progress.Callback();
   const DisturbanceFit dist = FitDisturbance(model, logs, noise.sigma_rad, dop);
   fmt::print("disturbance: coloured generalised force fitted to the identified arm's open-loop "
              "prediction error\n{}\n", dist.Report());
@@ -304,13 +448,38 @@ void CheckFlagValues(const IdentifyArgs& args) {
   check(args.prediction.IsValid(&why), why);
 }
 
+// The libraries name their own functions and option structs ("FitDisturbance: no window fits
+// in the logs"); what reaches the user names the command and its inputs instead.
+[[noreturn]] void RethrowForUser(const std::exception& e, const IdentifyArgs& args) {
+  const std::string what = e.what();
+  const size_t colon = what.find(": ");
+  bool library = colon != std::string::npos && colon > 0 && std::isupper(static_cast<unsigned char>(what[0]));
+  for (size_t i = 0; library && i < colon; ++i)
+    library = std::isalnum(static_cast<unsigned char>(what[i]));
+  if (!library) throw;
+  throw std::invalid_argument(fmt::format("identify --fit {} on {}: {}", args.fit,
+                                          Join(args.logs), what.substr(colon + 2)));
+}
+
 int RunIdentify(const IdentifyArgs& args) {
   CheckFlagValues(args);
+  if (args.fit == "dynamics" && args.holdout != "none")
+    throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
   const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
   CheckOutput(args.out);
-  if (args.fit == "pressure") return RunPressure(args, nominal);
-  if (args.fit == "twin") return RunTwin(args, nominal);
-  return RunDynamics(args, nominal);
+  Progress progress(args.progress_s, args.quiet);
+  CheckInputs(args, progress);
+  try {
+    if (args.fit == "pressure") return RunPressure(args, nominal, progress);
+    if (args.fit == "twin") return RunTwin(args, nominal, progress);
+    return RunDynamics(args, nominal, progress);
+  } catch (const LogError&) {
+    throw;  // names its file and line already
+  } catch (const std::invalid_argument& e) {
+    RethrowForUser(e, args);
+  } catch (const std::runtime_error& e) {
+    RethrowForUser(e, args);
+  }
 }
 
 const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
@@ -366,6 +535,13 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--max-dead-time", args->pressure_fit.max_dead_time_s,
                   "pressure: upper bound of the dead time (s; at most the longest log piece)")
       ->capture_default_str();
+  AddAllowLargeFlag(sub, &args->allow_large);
+  sub->add_option("--progress", args->progress_s,
+                  "Seconds between progress lines on stderr while a long read or fit runs (0: "
+                  "every stage and iteration)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--quiet,-q", args->quiet, "No progress or estimate on stderr");
   return CommandHandle{sub, [args] {
                          args->prediction.smoothing = args->arm_fit.smoothing;
                          args->prediction.max_gap_s = args->arm_fit.max_gap_s;

@@ -82,27 +82,72 @@ Eigen::VectorXd ParsePressures(const std::string& what, const std::vector<std::s
   return p;
 }
 
-struct ScheduleRow {
-  double time;
-  Eigen::VectorXd pressures;
+// Row i holds pressures(i) from time[i] until the next row's time, in one buffer (a vector per
+// row doubled the memory of a long schedule).
+struct Schedule {
+  int nc = 0;
+  std::vector<double> time, values;  // values: nc per row
+  std::size_t size() const { return time.size(); }
+  Eigen::Map<const Eigen::VectorXd> pressures(std::size_t i) const {
+    return {values.data() + i * static_cast<std::size_t>(nc), nc};
+  }
+  void Add(double t, const Eigen::VectorXd& p) {
+    time.push_back(t);
+    values.insert(values.end(), p.data(), p.data() + p.size());
+  }
 };
+
+bool ScheduleDataLine(const std::string& line) {
+  const std::size_t first = line.find_first_not_of(" \t\r");
+  return first != std::string::npos && line[first] != '#';
+}
+
+// The rows of the schedule file (its data lines), against max_schedule_rows
+// before it is read: linear reading, about 60 bytes a row.
+std::int64_t CheckScheduleSize(const std::string& file, int nc, bool allow_large) {
+  std::ifstream in(file);
+  if (!in) throw std::invalid_argument(fmt::format("--schedule: cannot open '{}'", file));
+  std::int64_t rows = 0;
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    if (!ScheduleDataLine(line)) continue;
+    // A first line starting with a letter is the header (ReadSchedule skips what is not a number).
+    if (first && std::isalpha(static_cast<unsigned char>(line[line.find_first_not_of(" \t\r")]))) {
+      first = false;
+      continue;
+    }
+    first = false;
+    ++rows;
+  }
+  const WorkLimits limits = LoadAppWorkLimits(allow_large);
+  const WorkEstimate e = CheckInputWork(
+      "simulate --schedule", fmt::format("the {} rows of {}", rows, file), rows,
+      limits.max_schedule_rows, "max_schedule_rows", rows * 2e-6,
+      rows * (8.0 * (nc + 1) + 16.0), limits);
+  if (!e.exceeded.empty())
+    fmt::print(stderr, "softmpc simulate: the schedule is beyond the work limits ({}), reading it "
+                       "anyway\n", e.exceeded);
+  return rows;
+}
 
 // CSV rows "time_s, p0, …, p{n-1}" (Pa; chambers numbered from 0 everywhere the CLI shows them); a first line that is not numeric is a header. Row i
 // holds from its time until the next row's; before the first row the pressures are zero.
-std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_max) {
+Schedule ReadSchedule(const std::string& file, int n, double p_max, std::int64_t expected_rows) {
   std::ifstream in(file);
   if (!in) throw std::invalid_argument(fmt::format("--schedule: cannot open '{}'", file));
-  std::vector<ScheduleRow> rows;
+  Schedule rows;
+  rows.nc = n;
+  rows.time.reserve(static_cast<std::size_t>(expected_rows));
+  rows.values.reserve(static_cast<std::size_t>(expected_rows) * n);
   std::string line;
   int line_no = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos ||
-        line[line.find_first_not_of(" \t")] == '#')
-      continue;
+    if (!ScheduleDataLine(line)) continue;
     std::vector<std::string> items = SplitCommas(line);
-    if (rows.empty() && line_no == 1) {
+    if (rows.size() == 0 && line_no == 1) {
       try {
         ParseNumber("", items[0]);
       } catch (const std::invalid_argument&) {
@@ -114,16 +159,14 @@ std::vector<ScheduleRow> ReadSchedule(const std::string& file, int n, double p_m
       throw std::invalid_argument(fmt::format("{}: expected time_s and {} pressures, got {} fields",
                                               where, n, items.size()));
     }
-    ScheduleRow row;
-    row.time = ParseNumber(where, items[0]);
-    if (row.time < 0) throw std::invalid_argument(fmt::format("{}: negative time", where));
-    if (!rows.empty() && row.time <= rows.back().time) {
+    const double time = ParseNumber(where, items[0]);
+    if (time < 0) throw std::invalid_argument(fmt::format("{}: negative time", where));
+    if (rows.size() > 0 && time <= rows.time.back()) {
       throw std::invalid_argument(fmt::format("{}: times must increase", where));
     }
-    row.pressures = ParsePressures(where, {items.begin() + 1, items.end()}, n, p_max);
-    rows.push_back(std::move(row));
+    rows.Add(time, ParsePressures(where, {items.begin() + 1, items.end()}, n, p_max));
   }
-  if (rows.empty()) throw std::invalid_argument(fmt::format("--schedule: '{}' has no rows", file));
+  if (rows.size() == 0) throw std::invalid_argument(fmt::format("--schedule: '{}' has no rows", file));
   return rows;
 }
 
@@ -140,15 +183,16 @@ int RunSimulate(const SimulateArgs& args) {
   if (args.pressures.empty() == args.schedule.empty()) {
     throw std::invalid_argument("give exactly one of --pressures and --schedule");
   }
-  std::vector<ScheduleRow> schedule;
+  Schedule schedule;
+  schedule.nc = nc;
   if (!args.pressures.empty()) {
-    schedule.push_back(
-        {0.0, ParsePressures("--pressures", SplitCommas(args.pressures), nc, model.p_max())});
+    schedule.Add(0.0, ParsePressures("--pressures", SplitCommas(args.pressures), nc, model.p_max()));
   } else {
-    schedule = ReadSchedule(args.schedule, nc, model.p_max());
+    const std::int64_t rows = CheckScheduleSize(args.schedule, nc, args.allow_large);
+    schedule = ReadSchedule(args.schedule, nc, model.p_max(), rows);
   }
   double duration = args.duration;
-  if (!args.duration_given && !args.schedule.empty()) duration = schedule.back().time + 1.0;
+  if (!args.duration_given && !args.schedule.empty()) duration = schedule.time.back() + 1.0;
   if (!(duration > 0) || !std::isfinite(duration))
     throw std::invalid_argument("--duration: must be a number > 0");
   {
@@ -196,8 +240,8 @@ int RunSimulate(const SimulateArgs& args) {
   std::size_t next_row = 0;
   Eigen::VectorXd scheduled = Eigen::VectorXd::Zero(nc);
   auto command_at = [&](double t) {
-    while (next_row < schedule.size() && schedule[next_row].time <= t + 1e-9 * args.dt)
-      scheduled = schedule[next_row++].pressures;
+    while (next_row < schedule.size() && schedule.time[next_row] <= t + 1e-9 * args.dt)
+      scheduled = schedule.pressures(next_row++);
     return scheduled;
   };
   auto log_row = [&](const Measurement& m, const Eigen::VectorXd& cmd, StepStatus status) {

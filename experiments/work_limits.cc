@@ -18,7 +18,8 @@ WorkLimits LoadWorkLimits(const std::string& file) {
   r.CheckKeys(doc, "",
               {"max_samples", "max_plant_steps", "max_horizon", "max_links_per_segment",
                "max_sections", "max_estimated_s", "max_estimated_bytes", "plant_step_cost_s",
-               "controller_step_cost_s", "bytes_per_sample"});
+               "controller_step_cost_s", "bytes_per_sample", "max_log_rows", "max_schedule_rows",
+               "log_row_cost_s", "log_second_cost_s", "log_row_bytes"});
   WorkLimits l;
   auto count = [&](const char* key, std::int64_t max) -> std::int64_t {
     const std::int64_t v = r.Integer(doc.at(key), key);
@@ -31,22 +32,32 @@ WorkLimits LoadWorkLimits(const std::string& file) {
   if (r.Has(doc, "max_links_per_segment"))
     l.max_links_per_segment = static_cast<int>(count("max_links_per_segment", 1000000));
   if (r.Has(doc, "max_sections")) l.max_sections = static_cast<int>(count("max_sections", 1000000));
+  if (r.Has(doc, "max_log_rows")) l.max_log_rows = count("max_log_rows", 1000000000);
+  if (r.Has(doc, "max_schedule_rows")) l.max_schedule_rows = count("max_schedule_rows", 1000000000);
   if (r.Has(doc, "max_estimated_s"))
     l.max_estimated_s = r.Positive(doc.at("max_estimated_s"), "max_estimated_s");
   if (r.Has(doc, "max_estimated_bytes"))
     l.max_estimated_bytes = r.Positive(doc.at("max_estimated_bytes"), "max_estimated_bytes");
   if (r.Has(doc, "bytes_per_sample"))
     l.bytes_per_sample = r.Positive(doc.at("bytes_per_sample"), "bytes_per_sample");
-  auto costs = [&](const char* key, std::map<std::string, double>* out) {
+  auto costs = [&](const char* key, std::map<std::string, double>* out, bool zero_ok = false) {
     if (!r.Has(doc, key)) return;
     const json& m = doc.at(key);
     if (!m.is_object()) r.Fail(key, "expected a mapping type: seconds");
     out->clear();
-    for (const auto& [k, v] : m.items()) (*out)[k] = r.Positive(v, JsonReader::Join(key, k));
+    for (const auto& [k, v] : m.items()) {
+      const std::string at = JsonReader::Join(key, k);
+      const double x = r.Number(v, at);
+      if (!(zero_ok ? x >= 0 : x > 0)) r.Fail(at, zero_ok ? "must be >= 0" : "must be > 0");
+      (*out)[k] = x;
+    }
     if (!out->count("default")) r.Fail(JsonReader::Join(key, "default"), "missing required key");
   };
   costs("plant_step_cost_s", &l.plant_step_cost_s);
   costs("controller_step_cost_s", &l.controller_step_cost_s);
+  costs("log_row_cost_s", &l.log_row_cost_s);
+  costs("log_second_cost_s", &l.log_second_cost_s, true);
+  costs("log_row_bytes", &l.log_row_bytes);
   return l;
 }
 
@@ -68,13 +79,17 @@ std::string WorkEstimate::Describe() const {
                      plant_steps, HumanSeconds(seconds), HumanBytes(bytes));
 }
 
-namespace {
-
-double Cost(const std::map<std::string, double>& costs, const std::string& type) {
+double CostOf(const std::map<std::string, double>& costs, const std::string& type) {
   const auto it = costs.find(type);
   if (it != costs.end()) return it->second;
   const auto d = costs.find("default");
   return d != costs.end() ? d->second : 0;
+}
+
+namespace {
+
+double Cost(const std::map<std::string, double>& costs, const std::string& type) {
+  return CostOf(costs, type);
 }
 
 int OptionInt(const json& options, const char* key) {
@@ -173,6 +188,31 @@ WorkEstimate CheckOpenLoopWork(const std::string& command, double samples,
                     "--allow-large to run it anyway",
                     command, e.exceeded, e.Describe()));
   }
+  return e;
+}
+
+WorkEstimate CheckInputWork(const std::string& command, const std::string& what,
+                            std::int64_t rows, std::int64_t max_rows, const char* max_key,
+                            double seconds, double bytes, const WorkLimits& l) {
+  WorkEstimate e;
+  e.samples = rows;
+  e.seconds = seconds;
+  e.bytes = bytes;
+  std::string over;
+  auto add = [&](const std::string& s) { over += (over.empty() ? "" : ", ") + s; };
+  if (rows > max_rows) add(fmt::format("{} rows > {} {}", rows, max_key, max_rows));
+  if (seconds > l.max_estimated_s)
+    add(fmt::format("estimated {} > max_estimated_s {}", HumanSeconds(seconds),
+                    HumanSeconds(l.max_estimated_s)));
+  if (bytes > l.max_estimated_bytes)
+    add(fmt::format("estimated {} > max_estimated_bytes {}", HumanBytes(bytes),
+                    HumanBytes(l.max_estimated_bytes)));
+  e.exceeded = over;
+  if (!over.empty() && !l.allow_large)
+    throw std::invalid_argument(fmt::format(
+        "{}: {} exceed the work limits (config/limits.yaml): {}; estimate: about {} of compute "
+        "and {} of memory. Pass --allow-large to run it anyway",
+        command, what, over, HumanSeconds(seconds), HumanBytes(bytes)));
   return e;
 }
 

@@ -22,6 +22,18 @@ struct WorkLimits {
   std::map<std::string, double> plant_step_cost_s{{"default", 5e-5}};
   std::map<std::string, double> controller_step_cost_s{{"default", 0.015}};
   double bytes_per_sample = 600;
+  /// Input files (counted before they are read): the rows of all the logs one `identify`
+  /// reads, and of a `simulate --schedule`.
+  std::int64_t max_log_rows = 1000000;
+  std::int64_t max_schedule_rows = 1000000;
+  /// identify's cost per log row and per second of logged time, by --fit (and "default"), and
+  /// its memory per log row.
+  std::map<std::string, double> log_row_cost_s{
+      {"pressure", 5e-5}, {"dynamics", 1.1e-3}, {"twin", 1e-3}, {"default", 1.1e-3}};
+  std::map<std::string, double> log_second_cost_s{
+      {"pressure", 0.0}, {"dynamics", 0.08}, {"twin", 2.0}, {"default", 2.0}};
+  std::map<std::string, double> log_row_bytes{
+      {"pressure", 400}, {"dynamics", 2000}, {"twin", 2000}, {"default", 2000}};
   bool allow_large = false;  ///< --allow-large: exceeding a limit only prints the estimate
 };
 
@@ -49,6 +61,19 @@ WorkEstimate CheckWork(const std::string& run_id, const Scenario& scenario,
 WorkEstimate CheckOpenLoopWork(const std::string& command, double samples,
                                const std::string& plant_type, double bytes_per_sample,
                                const WorkLimits& limits);
+
+/// The input files of a command (identify's logs, simulate's schedule), counted before they are
+/// read: `rows` rows of `what`, estimated at `seconds` and `bytes`. Over `max_rows` (named by
+/// `max_key` in config/limits.yaml), max_estimated_s or max_estimated_bytes it throws
+/// std::invalid_argument naming the command, the limits exceeded, the estimate and
+/// --allow-large, unless limits.allow_large; returns the estimate (exceeded set if over a limit).
+WorkEstimate CheckInputWork(const std::string& command, const std::string& what,
+                            std::int64_t rows, std::int64_t max_rows, const char* max_key,
+                            double seconds, double bytes, const WorkLimits& limits);
+
+/// The cost of `type` in a cost table of config/limits.yaml: its entry, else "default" (0 if
+/// neither).
+double CostOf(const std::map<std::string, double>& costs, const std::string& type);
 
 /// Duration or memory in human units ("3.2 h", "1.5 GB").
 std::string HumanSeconds(double s);

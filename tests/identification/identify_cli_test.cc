@@ -1,5 +1,6 @@
 // `softmpc excite` and `softmpc identify` end to end: exit codes, report contents, and that the
 // written YAML is a valid arm for every other command.
+#include <fmt/core.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -25,6 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::MatchesRegex;
+using ::testing::Not;
 
 struct CliRun {
   int code = -1;
@@ -322,6 +324,147 @@ TEST(IdentifyCliTest, RobustMpcTracksBetterOnBulletPlantWithIdentifiedParameters
   std::cout << "robust MPC circle on the BulletPlant: tracking RMSE nominal " << rmse[0]
             << " m, identified " << rmse[1] << " m, ratio " << rmse[1] / rmse[0] << "\n";
   EXPECT_LT(rmse[1], 0.95 * rmse[0]);
+}
+
+// Issue 31 item 8: the logs' rows are counted before anything is read, against config/limits.yaml
+// (here a copy in the working directory with max_log_rows 1000); beyond it identify is refused
+// with the estimate and --allow-large, and writes nothing. With --allow-large it runs and says
+// the estimate first.
+TEST(IdentifyCliTest, ALogBeyondTheWorkLimitsIsRefusedBeforeAnyWork) {
+  const fs::path dir = Temp("limits");
+  fs::remove_all(dir);
+  fs::create_directories(dir / "config");
+  std::ofstream(dir / "config" / "limits.yaml")
+      << "max_log_rows: 1000\nlog_row_cost_s: {default: 0.01}\n";
+  const fs::path out = dir / "valves.yaml";
+  const std::string cmd = "cd " + dir.string() + " && " + SOFTMPC_EXE + " identify --arm " + kArm +
+                          " --log " + kData + "valve_step_log.csv --fit pressure --out " +
+                          out.string();
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string text;
+  std::array<char, 4096> buf;
+  for (size_t n; (n = fread(buf.data(), 1, buf.size(), p)) > 0;) text.append(buf.data(), n);
+  EXPECT_NE(pclose(p), 0) << text;
+  EXPECT_THAT(text, HasSubstr("identify: the 6719 rows"));
+  EXPECT_THAT(text, HasSubstr("valve_step_log.csv exceed the work limits (config/limits.yaml): "
+                              "6719 rows > max_log_rows 1000"));
+  EXPECT_THAT(text, HasSubstr("estimate: about 67 s of compute"));
+  EXPECT_THAT(text, HasSubstr("Pass --allow-large to run it anyway"));
+  EXPECT_THAT(text, Not(HasSubstr("pressure dynamics")));  // no fit
+  EXPECT_FALSE(fs::exists(out));
+  // --allow-large: the estimate first, then the fit.
+  p = popen((cmd + " --allow-large 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  text.clear();
+  for (size_t n; (n = fread(buf.data(), 1, buf.size(), p)) > 0;) text.append(buf.data(), n);
+  EXPECT_EQ(pclose(p), 0) << text;
+  EXPECT_THAT(text, HasSubstr("softmpc identify: 6719 rows (67 s of log) in 1 file(s): about 67 s "
+                              "of compute"));
+  EXPECT_THAT(text, HasSubstr("beyond the work limits: 6719 rows > max_log_rows 1000"));
+  EXPECT_TRUE(fs::exists(out));
+}
+
+// Item 8: a long read or fit says where it is on stderr (--progress 0: every stage and
+// iteration; the default is a line every 10 s, --quiet none).
+TEST(IdentifyCliTest, ProgressLinesSayWhereALongFitIs) {
+  const fs::path out = Temp("progress.yaml");
+  CliRun r = Softmpc("identify --fit pressure --log " + kData + "valve_step_log.csv --out " +
+                     out.string() + " --progress 0");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("softmpc identify: chamber 0 of 6: 6719 samples (elapsed 0:"));
+  EXPECT_THAT(r.out, HasSubstr("softmpc identify: chamber 5 of 6"));
+  r = Softmpc("identify --fit dynamics --log " + kData + "MPC_logger_4.csv --out " + out.string() +
+              " --progress 0 --max-iterations 3");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("softmpc identify: smoothing and linearising"));
+  EXPECT_THAT(r.out, HasSubstr("softmpc identify: equation error: iteration 1, cost"));
+  EXPECT_THAT(r.out, HasSubstr("softmpc identify: output error (linearisation 1): iteration"));
+  r = Softmpc("identify --fit pressure --log " + kData + "valve_step_log.csv --out " +
+              out.string() + " --progress 0 --quiet");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, Not(HasSubstr("softmpc identify:")));
+}
+
+// Item 10: Ceres logs through glog ("WARNING: Logging before InitGoogleLogging()", "W... 
+// trust_region_minimizer.cc:770] Step failed to evaluate"); none of it reaches the user, and
+// the report gives each solve in softmpc's words.
+TEST(IdentifyCliTest, CeresAndGlogLinesNeverReachTheUser) {
+  const fs::path out = Temp("quiet.yaml");
+  const CliRun r = Softmpc("identify --fit dynamics --log " + kData + "MPC_logger_4.csv --out " +
+                           out.string() + " --max-iterations 20");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, Not(HasSubstr("InitGoogleLogging")));
+  EXPECT_THAT(r.out, Not(HasSubstr("trust_region_minimizer")));
+  EXPECT_THAT(r.out, Not(HasSubstr("Ceres Solver Report")));
+  EXPECT_THAT(r.out, Not(::testing::ContainsRegex("\\.cc:[0-9]+\\]")));
+  EXPECT_THAT(r.out, ::testing::ContainsRegex("equation error: (converged|stopped at the "
+                                              "iteration limit) after [0-9]+ iterations"));
+  EXPECT_THAT(r.out, HasSubstr("output error (linearisation 0): stopped at the iteration limit "
+                               "after 20 iterations (cost"));
+}
+
+// Item 10: timestamps two rows apart by 1e-10 s in a 20 Hz log reached Ceres and SuiteSparse
+// ("SuiteSparseQR returned R = nullptr", a Ceres report); now the log is refused before any fit,
+// naming its file and line.
+TEST(IdentifyCliTest, DegenerateTimestampsAreRefusedNamingFileAndLine) {
+  const fs::path f = Temp("degenerate.csv");
+  {
+    std::ifstream in(kData + "MPC_logger_4.csv");
+    std::ofstream o(f);
+    std::string line;
+    std::getline(in, line);
+    o << line << "\n";
+    for (int i = 0; std::getline(in, line); ++i) {
+      const size_t comma = line.find(',');
+      const double t = i % 2 == 0 ? 0.05 * i : 0.05 * (i - 1) + 1e-10;
+      o << fmt::format("{:.12f}", t) << line.substr(comma) << "\n";
+    }
+  }
+  const fs::path out = Temp("never_degenerate.yaml");
+  fs::remove(out);
+  const CliRun r = Softmpc("identify --fit dynamics --log " + f.string() + " --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr(f.string() + ":3: column 1: (timestamp) 1e-10 s is 1e-10 s "
+                               "after the previous sample (line 2)"));
+  EXPECT_THAT(r.out, Not(HasSubstr("SuiteSparse")));
+  EXPECT_THAT(r.out, Not(HasSubstr("CHOLMOD")));
+  EXPECT_THAT(r.out, Not(HasSubstr("Ceres")));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Item 10: what the fit's libraries say in their own names (ArmFitOptions' max_gap_s,
+// EstimateQNoise) reaches the user as the flag and the file.
+TEST(IdentifyCliTest, MessagesNameTheFlagAndTheFileNotTheLibrary) {
+  const fs::path out = Temp("never_flags.yaml");
+  fs::remove(out);
+  CliRun r = Softmpc("identify --fit dynamics --log " + kData + "MPC_logger_4.csv --out " +
+                     out.string() + " --max-gap 1e-9");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("every stretch between sample gaps longer than --max-gap 1e-09 s"));
+  EXPECT_THAT(r.out, HasSubstr("MPC_logger_4.csv"));
+  EXPECT_THAT(r.out, Not(HasSubstr("max_gap_s")));
+  // A valve log (no q) given to the twin fit's --log.
+  r = Softmpc("identify --fit twin --valve-log " + kData + "valve_step_log.csv --log " + kData +
+              "valve_step_log.csv --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("identify: --log " + kData + "valve_step_log.csv: no q columns"));
+  EXPECT_THAT(r.out, Not(HasSubstr("EstimateQNoise")));
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Item 10: an --out that cannot be written (a name too long, a directory of /proc) is refused
+// before the fit, with the reason; it was found only after the fit, as "could not write".
+TEST(IdentifyCliTest, AnOutputThatCannotBeWrittenIsRefusedBeforeTheFit) {
+  for (const std::string out : {Temp(std::string(300, 'a') + ".yaml").string(),
+                                 std::string("/proc/1/softmpc_never.yaml")}) {
+    SCOPED_TRACE(out);
+    const CliRun r = Softmpc("identify --fit pressure --log " + kData +
+                             "valve_step_log.csv --out " + out);
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_THAT(r.out, HasSubstr("identify: --out " + out + ": cannot write there: "));
+    EXPECT_THAT(r.out, Not(HasSubstr("pressure dynamics")));  // no fit
+  }
 }
 
 TEST(IdentifyCliTest, UnknownFitIsRejected) {

@@ -146,3 +146,52 @@ TEST(SimulateCommand, RowsPairTheMeasurementWithTheCommandIssuedAtThatTime) {
 }
 
 }  // namespace
+
+namespace {
+
+// Issue 31 item 8: the schedule's rows are counted against max_schedule_rows of
+// config/limits.yaml (here a copy in the working directory allowing 10) before it is read;
+// beyond it simulate is refused with the estimate and --allow-large, which runs it anyway.
+TEST(SimulateCommand, AScheduleBeyondTheWorkLimitsIsRefusedBeforeItIsRead) {
+  namespace fs = std::filesystem;
+  const fs::path dir = TempFile("limits");
+  fs::remove_all(dir);
+  fs::create_directories(dir / "config");
+  std::ofstream(dir / "config" / "limits.yaml") << "max_schedule_rows: 10\n";
+  const std::string schedule = TempFile("long_schedule.csv");
+  {
+    std::ofstream o(schedule);
+    o << "time_s,p0,p1,p2,p3,p4,p5\n";
+    for (int k = 0; k < 20; ++k) o << 0.01 * k << ",1000,0,0,0,0,0\n";
+  }
+  auto run = [&](const std::string& extra) {
+    return Simulate("--schedule " + schedule + " --duration 0.05 " + extra);
+  };
+  const std::string cd = "cd " + dir.string() + " && ";
+  // Simulate() runs from the test's working directory; prefix a cd through the shell.
+  const Result refused = [&] {
+    const std::string cmd = cd + SOFTMPC_BINARY_DIR "/bin/softmpc simulate --arm " SOFTMPC_SOURCE_DIR
+                                 "/config/arms/sopra.yaml --schedule " + schedule +
+                            " --duration 0.05 2>&1";
+    Result r;
+    FILE* pipe = popen(cmd.c_str(), "r");
+    std::array<char, 512> buf;
+    while (pipe && fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
+    const int status = pipe ? pclose(pipe) : -1;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+  }();
+  EXPECT_EQ(refused.code, 1) << refused.output;
+  EXPECT_NE(refused.output.find("simulate --schedule: the 20 rows of " + schedule +
+                                " exceed the work limits (config/limits.yaml): 20 rows > "
+                                "max_schedule_rows 10"),
+            std::string::npos)
+      << refused.output;
+  EXPECT_NE(refused.output.find("Pass --allow-large"), std::string::npos) << refused.output;
+  EXPECT_EQ(refused.output.find("final q_rad"), std::string::npos) << refused.output;
+  // The shipped limits allow it.
+  const Result ok = run("");
+  EXPECT_EQ(ok.code, 0) << ok.output;
+}
+
+}  // namespace
