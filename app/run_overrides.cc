@@ -73,14 +73,18 @@ ComponentFactory WithOverrideErrors(ComponentFactory factory,
 
 std::vector<RunSpec> ExpandSuiteFile(const std::string& suite_file,
                                      const std::vector<ScenarioOverride>& overrides,
-                                     std::string* suite_name) {
+                                     std::string* suite_name, bool quiet) {
   SuiteSpec spec = LoadSuite(suite_file, ResolveResource);
   for (const auto& o : overrides) {
     if (o.path == "plant") spec.plants.clear();  // --plant: every run on that plant
   }
   spec.run_overrides = overrides;
   if (suite_name) *suite_name = spec.name;
-  return ExpandSuite(spec, ResolveResource);
+  if (quiet) return ExpandSuite(spec, ResolveResource);
+  return ExpandSuite(spec, ResolveResource, [&](std::size_t done, std::size_t total) {
+    fmt::print(stderr, "softmpc: {}: {} of {} runs expanded and checked\n", suite_file, done,
+               total);
+  });
 }
 
 WorkflowResult RunAndReport(const std::string& name, const std::string& source,

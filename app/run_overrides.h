@@ -35,10 +35,11 @@ ComponentFactory WithOverrideErrors(ComponentFactory factory,
                                     std::vector<ScenarioOverride> overrides);
 
 /// The suite file with the overrides: --plant replaces the suite's `plants:` list (every run
-/// on that plant), the rest applies to every run (SuiteSpec::run_overrides).
+/// on that plant), the rest applies to every run (SuiteSpec::run_overrides). Unless `quiet`, a
+/// long expansion says how far it is on stderr.
 std::vector<RunSpec> ExpandSuiteFile(const std::string& suite_file,
                                      const std::vector<ScenarioOverride>& overrides,
-                                     std::string* suite_name);
+                                     std::string* suite_name, bool quiet = true);
 
 /// More files of a reported output, written into `dir` (where the runs and the report went)
 /// before it becomes `out`.

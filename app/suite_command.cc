@@ -51,7 +51,7 @@ CommandRegistrar registrar("suite", [](CLI::App& parent) {
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->suite);
         std::string name;
-        const std::vector<RunSpec> runs = ExpandSuiteFile(file, overrides, &name);
+        const std::vector<RunSpec> runs = ExpandSuiteFile(file, overrides, &name, args->quiet);
         const WorkflowResult r =
             RunAndReport(name, file, runs, args->out, o,
                          WithOverrideErrors(DefaultComponentFactory(), overrides));

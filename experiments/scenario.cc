@@ -589,9 +589,9 @@ namespace {
 // scenario: arm, plant.options.mismatch.arm_file, reference.file, initial.from_log, and any
 // other file-valued key of the components' options), replaced by "content:<hash>" when
 // `replace`; `files` collects their paths.
-void FilesIn(json* j, bool replace, std::set<std::string>* files) {
+void FilesIn(json* j, bool replace, std::set<std::string>* files, FileDigests* digests) {
   if (j->is_object() || j->is_array()) {
-    for (auto& v : *j) FilesIn(&v, replace, files);
+    for (auto& v : *j) FilesIn(&v, replace, files, digests);
     return;
   }
   if (!j->is_string()) return;
@@ -600,10 +600,17 @@ void FilesIn(json* j, bool replace, std::set<std::string>* files) {
   if (s.empty() || s.size() > 4096 || !fs::path(s).is_absolute() || !fs::is_regular_file(s, ec))
     return;
   files->insert(s);
-  if (replace) *j = fmt::format("content:{:016x}", Fnv1a(ReadFile(s)));
+  if (replace) *j = digests->Of(s);
 }
 
 }  // namespace
+
+const std::string& FileDigests::Of(const std::string& file) {
+  auto it = digests_.find(file);
+  if (it == digests_.end())
+    it = digests_.emplace(file, fmt::format("content:{:016x}", Fnv1a(ReadFile(file)))).first;
+  return it->second;
+}
 
 std::vector<std::string> ScenarioFiles(const Scenario& scenario) {
   json j = ScenarioToJson(scenario);
@@ -612,24 +619,25 @@ std::vector<std::string> ScenarioFiles(const Scenario& scenario) {
   for (const std::string& f : {scenario.source, scenario.arm_file, scenario.reference.file,
                                scenario.initial_log})
     if (!f.empty() && fs::is_regular_file(f, ec)) files.insert(fs::absolute(f, ec).string());
-  FilesIn(&j, false, &files);
+  FileDigests unused;
+  FilesIn(&j, false, &files, &unused);
   return {files.begin(), files.end()};
 }
 
-std::string ScenarioHash(const Scenario& scenario) {
+std::string ScenarioHash(const Scenario& scenario, FileDigests* digests) {
+  FileDigests local;
+  if (!digests) digests = &local;
   json j = ScenarioToJson(scenario);
   std::error_code ec;
-  if (fs::is_regular_file(scenario.arm_file, ec))
-    j["arm"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.arm_file)));
+  if (fs::is_regular_file(scenario.arm_file, ec)) j["arm"] = digests->Of(scenario.arm_file);
   const ReferenceSpec& ref = scenario.reference;
   if (ref.type == ReferenceType::kRecorded && fs::is_regular_file(ref.file, ec))
-    j["reference"]["file"] = fmt::format("content:{:016x}", Fnv1a(ReadFile(ref.file)));
+    j["reference"]["file"] = digests->Of(ref.file);
   if (scenario.initial == InitialState::kFromLog && fs::is_regular_file(scenario.initial_log, ec))
-    j["initial"]["from_log"] =
-        fmt::format("content:{:016x}", Fnv1a(ReadFile(scenario.initial_log)));
+    j["initial"]["from_log"] = digests->Of(scenario.initial_log);
   // Every other file the run reads (e.g. the twin's or a mismatched plant's own arm file).
   std::set<std::string> files;
-  FilesIn(&j, true, &files);
+  FilesIn(&j, true, &files, digests);
   return fmt::format("{:016x}", Fnv1a(j.dump()));
 }
 

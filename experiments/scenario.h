@@ -92,6 +92,7 @@
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -254,7 +255,11 @@ struct RunSpec {
 /// combination is validated (ConfigError naming the scenario file or the suite file). Run ids
 /// are `<scenario>__<controller>__<plant>__s<seed>`, with `__<sweep name><value>` before the seed
 /// in a swept suite; duplicates are an error.
-std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve);
+/// `progress`, if set, is called every 10000 runs with the runs expanded and the total (a
+/// 1e5-seed suite takes seconds to expand). Cost: linear in the runs, about 5 kB each.
+std::vector<RunSpec> ExpandSuite(
+    const SuiteSpec& suite, const PathResolver& resolve,
+    const std::function<void(std::size_t done, std::size_t total)>& progress = {});
 
 /// The run-id part of a swept run: the sweep's name and the value (%g, no '+'), e.g. rate_hz30.
 std::string SweepLabel(const std::string& name, double value);
@@ -269,7 +274,16 @@ bool IsValidRunId(const std::string& id);
 /// does not.
 /// Every other file-valued string of the resolved scenario (an absolute path to an existing
 /// file, e.g. plant.options.mismatch.arm_file) is replaced by its content too.
-std::string ScenarioHash(const Scenario& scenario);
+/// `digests`, if given, keeps each file's digest for the next hash (a suite's runs read the same
+/// arm: one read per file, not per run).
+class FileDigests {
+ public:
+  const std::string& Of(const std::string& file);  ///< "content:<16 hex digits>"
+
+ private:
+  std::map<std::string, std::string> digests_;
+};
+std::string ScenarioHash(const Scenario& scenario, FileDigests* digests = nullptr);
 
 /// The files a run of `scenario` reads (absolute): its scenario file, arm, recorded reference,
 /// initial log and every other file the resolved scenario names.

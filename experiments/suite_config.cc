@@ -215,8 +215,16 @@ std::string SweepLabel(const std::string& name, double value) {
   return name + v;
 }
 
-std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& resolve) {
+std::vector<RunSpec> ExpandSuite(
+    const SuiteSpec& suite, const PathResolver& resolve,
+    const std::function<void(std::size_t done, std::size_t total)>& progress) {
   std::vector<RunSpec> runs;
+  const std::size_t total =
+      suite.scenario_files.size() * std::max<std::size_t>(1, suite.controllers.size()) *
+      std::max<std::size_t>(1, suite.plants.size()) *
+      std::max<std::size_t>(1, suite.sweep_values.size()) *
+      std::max<std::size_t>(1, suite.seeds.size());
+  runs.reserve(total);
   std::map<std::string, std::string> seen;  // id -> where it came from
   const JsonReader suite_reader(suite.source);
   for (const auto& file : suite.scenario_files) {
@@ -267,6 +275,7 @@ std::vector<RunSpec> ExpandSuite(const SuiteSpec& suite, const PathResolver& res
             seen[run.id] = where;
             run.scenario = std::move(sc);
             runs.push_back(std::move(run));
+            if (progress && runs.size() % 10000 == 0) progress(runs.size(), total);
           }
         }
       }

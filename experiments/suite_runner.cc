@@ -62,6 +62,7 @@ void ParseShard(const std::string& text, int* k, int* n) {
 json SuiteManifest(const std::string& name, const std::string& source,
                    const std::vector<RunSpec>& runs) {
   json list = json::array();
+  FileDigests digests;  // the runs' files, each read once
   for (const auto& r : runs) {
     list.push_back({{"index", r.index},
                     {"id", r.id},
@@ -69,7 +70,7 @@ json SuiteManifest(const std::string& name, const std::string& source,
                     {"controller", r.scenario.controller.name},
                     {"plant", r.scenario.plant.name},
                     {"seed", r.scenario.seed},
-                    {"scenario_hash", ScenarioHash(r.scenario)}});
+                    {"scenario_hash", ScenarioHash(r.scenario, &digests)}});
   }
   return json{{"suite", name}, {"source", source}, {"runs", list}};
 }
@@ -292,10 +293,13 @@ RunMetrics RunOne(const RunSpec& run, const ComponentFactory& factory, const fs:
 
 namespace {
 
-// Warns of runs beyond the work limits (they run anyway) and builds every run's components,
-// so a bad configuration throws before anything is written.
+// Warns of runs beyond the work limits (they run anyway) and builds each configuration's
+// components, so a bad configuration throws before anything is written.
 void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& factory,
                   const SuiteRunOptions& options) {
+  if (!options.quiet && runs.size() >= 10000)
+    fmt::print(stderr, "softmpc: checking the work limits and components of {} runs before the "
+                       "first starts\n", runs.size());
   for (const auto& r : runs) {
     const WorkEstimate e = CheckWork(r.id, r.scenario, options.limits);
     if (!e.exceeded.empty() && !options.quiet) {
@@ -306,7 +310,15 @@ void ValidateRuns(const std::vector<RunSpec>& runs, const ComponentFactory& fact
     }
   }
   if (options.validate_components) {
-    for (const auto& r : runs) (void)factory(r.scenario);
+    // Components are built once per configuration: runs that differ only in their seed (a
+    // suite's seeds) share one check (building them per run was most of a 1e5-seed suite's
+    // minute before its first run).
+    std::set<std::string> checked;
+    for (const auto& r : runs) {
+      json doc = ScenarioToJson(r.scenario);
+      doc.erase("seed");
+      if (checked.insert(doc.dump()).second) (void)factory(r.scenario);
+    }
   }
 }
 

@@ -49,7 +49,9 @@ struct SuiteRunOptions {
   /// Ipopt's MUMPS is not thread-safe, and a run that crashes only fails itself. Workers die
   /// with the suite process (PR_SET_PDEATHSIG), so a killed suite leaves no run behind.
   bool processes = true;
-  bool validate_components = true;  ///< build every run's components once before any output
+  /// Build the components of every configuration (runs differing only in the seed share one)
+  /// once before any output.
+  bool validate_components = true;
   WorkLimits limits;  ///< every run of the shard is checked against them before any output
   /// The loop each run runs (empty: RunClosedLoop).
   RunLoop loop;

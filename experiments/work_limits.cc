@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <mutex>
+#include <tuple>
 
 #include "common/json_reader.h"
 #include "model/arm_model.h"
@@ -102,6 +105,32 @@ int OptionInt(const json& options, const char* key) {
   return 0;
 }
 
+// The sections of the arm in `file` (0 if it does not load: reported when the run's components
+// are built), kept per file, size and modification time: a suite's runs share one arm, and
+// parsing it per run was half of a 1e5-run suite's checks.
+int ArmSections(const std::string& file) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) return 0;
+  const auto size = fs::file_size(file, ec);
+  const auto mtime = fs::last_write_time(file, ec).time_since_epoch().count();
+  static std::mutex mutex;
+  static std::map<std::string, std::tuple<std::uintmax_t, long long, int>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto it = cache.find(file); it != cache.end() && std::get<0>(it->second) == size &&
+                                  std::get<1>(it->second) == static_cast<long long>(mtime))
+    return std::get<2>(it->second);
+  int sections = 0;
+  try {
+    const ArmParams arm = LoadArmParams(file);
+    for (const auto& seg : arm.segments) sections += seg.sections;
+  } catch (const ConfigError&) {
+    return 0;
+  }
+  cache[file] = {size, static_cast<long long>(mtime), sections};
+  return sections;
+}
+
 }  // namespace
 
 WorkEstimate EstimateWork(const Scenario& s, const WorkLimits& l) {
@@ -112,15 +141,7 @@ WorkEstimate EstimateWork(const Scenario& s, const WorkLimits& l) {
                                      : static_cast<std::int64_t>(std::max(1.0, plant_steps));
   e.horizon = OptionInt(s.controller.options, "horizon");
   e.links_per_segment = OptionInt(s.plant.options, "links_per_segment");
-  std::error_code ec;
-  if (std::filesystem::is_regular_file(s.arm_file, ec)) {
-    try {
-      const ArmParams arm = LoadArmParams(s.arm_file);
-      for (const auto& seg : arm.segments) e.sections += seg.sections;
-    } catch (const ConfigError&) {
-      // Reported when the run's components are built.
-    }
-  }
+  e.sections = ArmSections(s.arm_file);
   const double section_scale = e.sections > 0 ? e.sections / 2.0 : 1.0;
   const double link_scale = e.links_per_segment > 0 ? e.links_per_segment / 8.0 : 1.0;
   const double horizon_scale = e.horizon > 0 ? e.horizon / 7.0 : 1.0;

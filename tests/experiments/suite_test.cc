@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -300,6 +301,41 @@ TEST(Suite, AFailingRunFailsAloneAndIsRetriedOnResume) {
   EXPECT_EQ(again.skipped, 7);
   EXPECT_EQ(again.completed, 1);
   EXPECT_FALSE(fs::exists(out / "failed" / (s.runs[3].id + ".txt")));
+}
+
+// Issue 31 item 8: before the first run a suite builds the components of each configuration
+// once, not of every run (a 1e5-seed suite spent most of a minute on it); runs differing only in
+// their seed are one configuration. The fake suite: 2 scenarios x 2 controllers x 2 seeds.
+TEST(Suite, ComponentsAreCheckedOncePerConfigurationNotPerRun) {
+  const FakeSuite s = Load();
+  ASSERT_EQ(s.runs.size(), 8u);
+  static std::atomic<int> built{0};
+  built = 0;
+  const ComponentFactory counting = [](const Scenario& sc) {
+    ++built;
+    return testing::MakeFakeComponents(sc);
+  };
+  SuiteRunOptions o = Quiet();
+  o.processes = false;  // the runs build theirs in this process too: 4 checks + 8 runs
+  RunSuite(s.manifest, s.runs, counting, testing::TempDir("once") / "suite", o);
+  EXPECT_EQ(built.load(), 4 + 8);
+}
+
+// Item 8: a long expansion says how far it is (every 10000 runs), the total known up front.
+TEST(Suite, ALongExpansionReportsItsProgress) {
+  const fs::path dir = testing::TempDir("long_expansion");
+  std::string seeds;
+  for (int i = 0; i < 10000; ++i) seeds += (i ? ", " : "") + std::to_string(i);
+  testing::WriteText(dir / "long.yaml", "name: long\nscenarios: [" +
+                                            testing::TestData("fake_circle.yaml") + "]\nseeds: [" +
+                                            seeds + "]\n");
+  const SuiteSpec spec = LoadSuite((dir / "long.yaml").string(), testing::SourceResolver());
+  std::vector<std::pair<std::size_t, std::size_t>> calls;
+  const std::vector<RunSpec> runs =
+      ExpandSuite(spec, testing::SourceResolver(),
+                  [&](std::size_t done, std::size_t total) { calls.emplace_back(done, total); });
+  EXPECT_EQ(runs.size(), 10000u);
+  EXPECT_EQ(calls, (std::vector<std::pair<std::size_t, std::size_t>>{{10000, 10000}}));
 }
 
 TEST(Suite, BadConfigurationLeavesNoOutput) {
