@@ -278,6 +278,25 @@ TEST(CliSafety, BadValuesAreNamedByFileAndKeyWithoutLibraryMessages) {
   }
 }
 
+// Issue 31 item 10: a file system call on a bad output path printed libstdc++'s
+// "filesystem error: cannot create directories: Not a directory [DIR/plots]"; it is said as
+// softmpc's error, with the path and the reason.
+TEST(CliSafety, AFileSystemErrorIsSaidWithThePathNotTheLibrarysText) {
+  const fs::path dir = testing::TempDir("cli_fs");
+  ASSERT_EQ(Softmpc(fmt::format("run {} --out {} --quiet --no-plots",
+                                testing::TestData("short_circle.yaml"), (dir / "r").string()),
+                    dir)
+                .code,
+            0);
+  // A file where report puts its plots directory.
+  testing::WriteText(dir / "r" / "plots", "not a directory");
+  const Result r = Softmpc(fmt::format("report {}", (dir / "r").string()), dir);
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, Not(HasSubstr("filesystem error")));
+  EXPECT_THAT(r.err, HasSubstr("softmpc: error: cannot create directories '" +
+                               (dir / "r" / "plots").string() + "': Not a directory"));
+}
+
 TEST(CliSafety, IdentifyRefusesPhysicallyImpossiblePressures) {
   const fs::path dir = testing::TempDir("cli");
   const std::string log = testing::Slurp(testing::SourceDir() + "/data/sopra/valve_step_log.csv");
