@@ -6,6 +6,8 @@
 // [t_k, t_k+1).
 #include <fmt/core.h>
 
+#include <cstring>
+
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
@@ -44,7 +46,24 @@ int RunExcite(ExciteArgs args) {
     throw std::invalid_argument(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
                                             args.excitation.p_high_pa, model.p_max()));
   std::string why;
-  if (!args.excitation.IsValid(&why)) throw std::invalid_argument("excite: " + why);
+  const ExcitationOptions& e = args.excitation;
+  if (!(2 * e.fade_s < e.duration_s))
+    throw std::invalid_argument(fmt::format(
+        "excite: --duration {:g} s is too short for the {:g} s fade in and the {:g} s fade out "
+        "(it must be longer than {:g} s)",
+        e.duration_s, e.fade_s, e.fade_s, 2 * e.fade_s));
+  if (!e.IsValid(&why)) {
+    // The library names its option fields; the user typed flags.
+    static const std::pair<const char*, const char*> kFlagOf[] = {
+        {"max_rate_pa_per_s", "--max-rate"}, {"sample_time_s", "--dt"},
+        {"duration_s", "--duration"},        {"p_low_pa", "--p-low"},
+        {"p_high_pa", "--p-high"},           {"f_min_hz", "--f-min"},
+        {"f_max_hz", "--f-max"}};
+    for (const auto& [field, flag] : kFlagOf)
+      for (size_t at; (at = why.find(field)) != std::string::npos;)
+        why.replace(at, std::strlen(field), flag);
+    throw std::invalid_argument("excite: " + why);
+  }
   {
     const WorkEstimate e = CheckOpenLoopWork(
         "excite --duration/--dt", args.excitation.duration_s / args.excitation.sample_time_s,

@@ -467,6 +467,20 @@ TEST(IdentifyCliTest, AnOutputThatCannotBeWrittenIsRefusedBeforeTheFit) {
   }
 }
 
+// Item 10: excite said its library's fields ("fade_s must be >= 0 and 2 fade_s < duration_s",
+// "sample_time_s must be in (0, duration_s)"); it names its flags.
+TEST(IdentifyCliTest, ExciteNamesItsFlagsNotTheLibrarysFields) {
+  const fs::path out = Temp("never_excite.csv");
+  CliRun r = Softmpc("excite --duration 0.5 --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("excite: --duration 0.5 s is too short for the 0.5 s fade in"));
+  r = Softmpc("excite --duration 4 --dt 5 --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("excite: --dt must be in (0, --duration)"));
+  EXPECT_THAT(r.out, Not(HasSubstr("_s ")));
+  EXPECT_FALSE(fs::exists(out));
+}
+
 TEST(IdentifyCliTest, UnknownFitIsRejected) {
   CliRun r = Softmpc("identify --log x.csv --fit stiffness --out y.yaml");
   EXPECT_NE(r.code, 0);
