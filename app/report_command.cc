@@ -2,8 +2,10 @@
 #include <fmt/core.h>
 
 #include <memory>
+#include <optional>
 
 #include "app/command_registry.h"
+#include "experiments/output.h"
 #include "reports/report.h"
 
 namespace softmpc::app {
@@ -26,6 +28,9 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          ReportOptions o;
                          o.plots = !args->no_plots;
                          o.plot.gnuplot = args->gnuplot;
+                         // One command at a time on an output (a suite still writing runs).
+                         std::optional<OutputLock> lock;
+                         if (IsSoftmpcOutput(args->dir)) lock.emplace(args->dir);
                          const ReportResult r = WriteReport(args->dir, o);
                          const std::vector<RunRecord> runs = LoadRuns(args->dir);
                          fmt::print("{}", FormatSummaryMarkdown(runs));

@@ -468,6 +468,83 @@ OutputDirectory::~OutputDirectory() {
   }
 }
 
+StagedRewrite::StagedRewrite(const fs::path& dir, const std::set<std::string>& copied) {
+  std::error_code ec;
+  fs::path abs = fs::weakly_canonical(fs::absolute(dir), ec);
+  if (ec || abs.empty()) abs = fs::absolute(dir).lexically_normal();
+  if (abs.filename().empty()) abs = abs.parent_path();
+  dir_ = abs;
+  const fs::path parent = abs.parent_path();
+  const std::string prefix = "." + abs.filename().string() + ".softmpc-rewrite-";
+  // A killed rewrite's leftovers (the caller holds the lock: no other rewrite is running).
+  for (auto it = fs::directory_iterator(parent, ec); !ec && it != fs::end(it); it.increment(ec))
+    if (it->path().filename().string().rfind(prefix, 0) == 0) fs::remove_all(it->path(), ec);
+  ec.clear();
+  if (Within(Canonical(fs::current_path(ec)), abs) || abs == abs.root_path()) return;
+  std::string name = (parent / (prefix + "XXXXXX")).string();
+  if (::mkdtemp(name.data()) == nullptr) return;  // cannot stage: rewrite in place
+  stage_ = name;
+  bool ok = true;
+  for (auto it = fs::recursive_directory_iterator(abs, ec); ok && !ec && it != fs::end(it);
+       it.increment(ec)) {
+    const fs::path rel = it->path().lexically_relative(abs);
+    const fs::path to = stage_ / rel;
+    const std::string top = rel.begin()->string();
+    std::error_code e;
+    const fs::file_status st = it->symlink_status(e);
+    if (fs::is_symlink(st)) {
+      fs::copy_symlink(it->path(), to, e);
+    } else if (fs::is_directory(st)) {
+      fs::create_directory(to, e);
+    } else if (fs::is_regular_file(st)) {
+      if (copied.count(top) || rel == kOutputRecord)
+        fs::copy_file(it->path(), to, e);
+      else
+        fs::create_hard_link(it->path(), to, e);
+    } else {
+      ok = false;
+    }
+    ok = ok && !e;
+  }
+  if (!ok || ec) {
+    fs::remove_all(stage_, ec);
+    stage_.clear();
+  }
+}
+
+void StagedRewrite::Commit() {
+  if (committed_) return;
+  committed_ = true;
+  if (stage_.empty()) return;
+  std::error_code ec;
+  if (::syscall(SYS_renameat2, AT_FDCWD, stage_.c_str(), AT_FDCWD, dir_.c_str(),
+                RENAME_EXCHANGE) != 0) {
+    if (errno != EINVAL && errno != ENOSYS) {
+      const std::string why = std::strerror(errno);
+      fs::remove_all(stage_, ec);
+      Fail("swap the rewritten files in for", dir_, why);
+    }
+    // No atomic exchange on this file system: two renames (a kill between them leaves the old
+    // files beside, as .NAME.softmpc-rewrite-old-*).
+    std::string old = (dir_.parent_path() / ("." + dir_.filename().string() +
+                                             ".softmpc-rewrite-old-XXXXXX")).string();
+    if (::mkdtemp(old.data()) == nullptr || ::rename(dir_.c_str(), old.c_str()) != 0 ||
+        ::rename(stage_.c_str(), dir_.c_str()) != 0) {
+      const std::string why = std::strerror(errno);
+      Fail("swap the rewritten files in for", dir_, why);
+    }
+    stage_ = old;
+  }
+  fs::remove_all(stage_, ec);  // now the old files
+}
+
+StagedRewrite::~StagedRewrite() {
+  if (!committed_ && !stage_.empty()) {
+    std::error_code ec;
+    fs::remove_all(stage_, ec);
+  }
+}
+
 std::string FormatJson(const nlohmann::json& j) { return j.dump(2) + "\n"; }
 
 std::string GitRevision() { return SOFTMPC_GIT_REVISION; }

@@ -98,6 +98,33 @@ class OutputDirectory {
   OutputLock lock_, staged_lock_;
 };
 
+/// Rewriting some files of an existing output directory so that a reader (or a kill) sees the
+/// old files or the new, never a mixture (`softmpc report` over a finished suite): a sibling
+/// .NAME.softmpc-rewrite-XXXXXX holds hard links to every file of `dir` (copies of those under
+/// the top-level entries in `copied`, which a writer may truncate in place, e.g. gnuplot's
+/// pictures, and of softmpc's record, which RecordOutput appends to); the command writes into
+/// dir() with WriteFileAtomic (a rename replaces a link, never the linked file), and Commit()
+/// swaps it in for `dir` (renameat2 RENAME_EXCHANGE) and removes the old. The lock file is a
+/// hard link too, so a lock on `dir` holds across the swap. Cost: one link per file of `dir`.
+/// Where that is not possible (no hard links or atomic exchange on the file system, the working
+/// directory inside `dir`, a file type other than file, directory or symlink) dir() is `dir`
+/// itself and the files are rewritten in place, as before. The caller holds `dir`'s lock (or
+/// owns `dir`); leftovers of a killed rewrite beside `dir` are removed by the next one.
+class StagedRewrite {
+ public:
+  StagedRewrite(const std::filesystem::path& dir, const std::set<std::string>& copied);
+  ~StagedRewrite();
+  StagedRewrite(const StagedRewrite&) = delete;
+  StagedRewrite& operator=(const StagedRewrite&) = delete;
+  const std::filesystem::path& dir() const { return stage_.empty() ? dir_ : stage_; }
+  bool staged() const { return !stage_.empty(); }
+  void Commit();
+
+ private:
+  std::filesystem::path dir_, stage_;
+  bool committed_ = false;
+};
+
 /// `a` and `b` (existing or not) name the same place, or one lies inside the other; compared
 /// after making both absolute and resolving the symlinks of their existing parts.
 bool PathsOverlap(const std::filesystem::path& a, const std::filesystem::path& b);

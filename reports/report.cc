@@ -656,26 +656,72 @@ bool WriteArmStrips(const std::vector<RunRecord>& runs, const fs::path& plot_dir
   return true;
 }
 
+namespace {
+
+// The report written into stage.dir() and the stage committed.
+ReportResult WriteReportInto(StagedRewrite& stage, const std::vector<RunRecord>& runs,
+                             const ReportOptions& options) {
+  const fs::path& out = stage.dir();
+  ReportResult result;
+  result.runs = static_cast<int>(runs.size());
+  WriteFileAtomic(out / "summary.csv", FormatSummaryCsv(runs));
+  WriteFileAtomic(out / "summary.md", FormatSummaryMarkdown(runs));
+  const std::vector<SweepPoint> sweep = SweepPoints(runs);
+  if (!sweep.empty()) WriteFileAtomic(out / "sweep.csv", FormatSweepCsv(sweep));
+  if (options.plots) {
+    result.plots_ok = WritePlots(runs, out / "plots", options.plot, &result.plot_problem);
+    if (result.plots_ok && options.plot.arm_strips)
+      result.plots_ok = WriteArmStrips(runs, out / "plots", options.plot, &result.notes,
+                                       &result.plot_problem);
+    if (result.plots_ok)
+      result.plots_ok = WriteSweepPlots(sweep, out / "plots", options.plot, &result.plot_problem);
+  }
+  WriteSummaryHtml(out, runs, options.claims_markdown, result.notes);
+  // softmpc's record lists what the report wrote (a later --force would call it foreign).
+  if (IsSoftmpcOutput(out)) {
+    std::vector<std::string> written;
+    for (const char* f : {"summary.csv", "summary.md", "summary.html", "sweep.csv"})
+      if (fs::exists(out / f)) written.push_back(f);
+    std::error_code ec;
+    if (fs::is_directory(out / "plots", ec)) {
+      written.push_back("plots/");
+      for (const auto& e : TreeEntries(out / "plots")) written.push_back("plots/" + e);
+    }
+    RecordOutput(out, written);
+  }
+  stage.Commit();
+  return result;
+}
+
+}  // namespace
+
 ReportResult WriteReport(const fs::path& dir, const ReportOptions& options) {
   const std::vector<RunRecord> runs = LoadRuns(dir);
   if (runs.empty())
     throw std::runtime_error(fmt::format("{}: no finished runs to report", dir.string()));
-  ReportResult result;
-  result.runs = static_cast<int>(runs.size());
-  WriteFileAtomic(dir / "summary.csv", FormatSummaryCsv(runs));
-  WriteFileAtomic(dir / "summary.md", FormatSummaryMarkdown(runs));
-  const std::vector<SweepPoint> sweep = SweepPoints(runs);
-  if (!sweep.empty()) WriteFileAtomic(dir / "sweep.csv", FormatSweepCsv(sweep));
-  if (options.plots) {
-    result.plots_ok = WritePlots(runs, dir / "plots", options.plot, &result.plot_problem);
-    if (result.plots_ok && options.plot.arm_strips)
-      result.plots_ok = WriteArmStrips(runs, dir / "plots", options.plot, &result.notes,
-                                       &result.plot_problem);
-    if (result.plots_ok)
-      result.plots_ok = WriteSweepPlots(sweep, dir / "plots", options.plot, &result.plot_problem);
+  // Written into a staged copy of dir swapped in when complete: a kill leaves the old report or
+  // the new, never summary.csv of the new runs beside summary.md of the old (plots/ copied, as
+  // gnuplot rewrites its pictures in place).
+  StagedRewrite stage(dir, {"plots"});
+  try {
+    return WriteReportInto(stage, runs, options);
+  } catch (const fs::filesystem_error& e) {
+    // Named by the output's own paths, not the staged copy's.
+    auto shown = [&](const fs::path& p) {
+      const std::string s = p.string(), from = stage.dir().string();
+      if (!stage.staged() || s.rfind(from, 0) != 0) return s;
+      if (s.size() <= from.size() + 1) return dir.string();
+      return (dir / s.substr(from.size() + 1)).lexically_normal().string();
+    };
+    std::string what = e.what();
+    const std::string lib = "filesystem error: ";
+    if (what.rfind(lib, 0) == 0) what = what.substr(lib.size());
+    if (const auto at = what.find(": " + e.code().message()); at != std::string::npos)
+      what = what.substr(0, at);
+    throw std::runtime_error(fmt::format("cannot write the report into '{}': {} '{}': {}",
+                                         dir.string(), what, shown(e.path1()),
+                                         e.code().message()));
   }
-  WriteSummaryHtml(dir, runs, options.claims_markdown, result.notes);
-  return result;
 }
 
 }  // namespace softmpc

@@ -293,8 +293,23 @@ TEST(CliSafety, AFileSystemErrorIsSaidWithThePathNotTheLibrarysText) {
   const Result r = Softmpc(fmt::format("report {}", (dir / "r").string()), dir);
   EXPECT_NE(r.code, 0);
   EXPECT_THAT(r.err, Not(HasSubstr("filesystem error")));
-  EXPECT_THAT(r.err, HasSubstr("softmpc: error: cannot create directories '" +
-                               (dir / "r" / "plots").string() + "': Not a directory"));
+  EXPECT_THAT(r.err, HasSubstr("cannot create directories '" + (dir / "r" / "plots").string() +
+                               "': Not a directory"));
+}
+
+// What `softmpc report` writes into an output (its plots) is in softmpc's record, so a later
+// --force replaces it: it was called foreign ("holds what softmpc did not write: plots/, ...").
+TEST(CliSafety, WhatReportWroteIsReplacedByForce) {
+  const fs::path dir = testing::TempDir("cli_report_force");
+  const std::string run = fmt::format("run {} --out {} --quiet --no-plots",
+                                      testing::TestData("short_circle.yaml"), (dir / "r").string());
+  ASSERT_EQ(Softmpc(run, dir).code, 0);
+  const Result report = Softmpc(fmt::format("report {}", (dir / "r").string()), dir);
+  ASSERT_EQ(report.code, 0) << report.err;
+  ASSERT_TRUE(fs::is_directory(dir / "r" / "plots"));
+  const Result again = Softmpc(run + " --force", dir);
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_THAT(again.err, Not(HasSubstr("did not write")));
 }
 
 TEST(CliSafety, IdentifyRefusesPhysicallyImpossiblePressures) {

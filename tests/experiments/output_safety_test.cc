@@ -141,7 +141,7 @@ TEST(OutputSafety, AKilledForceLeavesTheOldOutputOrTheNewComplete) {
   std::mt19937 rng(31);
   std::uniform_int_distribution<long> at(0, full.count() * 11 / 10);
   int killed = 0;
-  for (int i = 0; i < 10; ++i) {
+  for (int i = 0; i < 12; ++i) {  // a dozen points, as the test list asks
     fs::remove_all(base / "out");
     fs::copy(base / "old", base / "out", fs::copy_options::recursive);
     const std::chrono::microseconds delay(at(rng));
@@ -177,7 +177,7 @@ TEST(OutputSafety, AKilledMergeLeavesTheOldOutputOrTheNewComplete) {
       std::chrono::steady_clock::now() - t0);
   std::mt19937 rng(4);
   std::uniform_int_distribution<long> at(0, full.count() * 11 / 10);
-  for (int i = 0; i < 10; ++i) {
+  for (int i = 0; i < 12; ++i) {
     fs::remove_all(base / "out");
     MergeShards({base / "o1", base / "o2"}, base / "out", false);
     const std::chrono::microseconds delay(at(rng));
@@ -188,6 +188,72 @@ TEST(OutputSafety, AKilledMergeLeavesTheOldOutputOrTheNewComplete) {
     EXPECT_TRUE(tree == old_tree || tree == new_tree)
         << tree.size() << " files, neither the old output nor the new";
   }
+}
+
+// The tree without softmpc's temporaries (a run being assembled, runs/.tmp-*, and
+// WriteFileAtomic's *.tmp-<pid>-<n>): what a reader of the output sees.
+std::map<std::string, std::string> WithoutTemporaries(std::map<std::string, std::string> tree) {
+  for (auto it = tree.begin(); it != tree.end();) {
+    const bool tmp = it->first.find("/.tmp-") != std::string::npos ||
+                     it->first.rfind(".tmp-", 0) == 0 ||
+                     it->first.find(".tmp-") != std::string::npos;
+    it = tmp ? tree.erase(it) : std::next(it);
+  }
+  return tree;
+}
+
+// The test list: a resume killed at a dozen random points leaves every run it had
+// finished and every run it finishes whole (each run directory is the complete run or absent,
+// suite.json as it was), and the next resume completes the suite to what an uninterrupted one
+// writes.
+TEST(OutputSafety, AKilledResumeLeavesEveryRunWholeOrAbsent) {
+  const FakeSuite s = Load(6);
+  const fs::path base = testing::TempDir("killresume");
+  RunInto(s, base / "full");
+  const auto full = OutputTree(base / "full");
+  // The interrupted suite: its first two runs finished.
+  fs::copy(base / "full", base / "partial", fs::copy_options::recursive);
+  for (std::size_t i = 2; i < s.runs.size(); ++i) fs::remove_all(base / "partial" / "runs" / s.runs[i].id);
+  // How long a resume takes in a forked child, as the kills see it (a scale, not a check).
+  fs::copy(base / "partial", base / "out", fs::copy_options::recursive);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_FALSE(testing::KillAfter(
+      [&] { RunInto(s, base / "out", Quiet(ExistingOutput::kResume)); }, std::chrono::seconds(60)));
+  const auto whole = std::chrono::duration_cast<std::chrono::microseconds>(
+      std::chrono::steady_clock::now() - t0);
+  ASSERT_EQ(OutputTree(base / "out"), full);
+  // A dozen points, one at random in each twelfth of the (10 % longer) duration.
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(0, 1);
+  int killed = 0;
+  for (int i = 0; i < 12; ++i) {
+    fs::remove_all(base / "out");
+    fs::copy(base / "partial", base / "out", fs::copy_options::recursive);
+    const std::chrono::microseconds delay(
+        static_cast<long>((i + u(rng)) / 12 * 1.1 * static_cast<double>(whole.count())));
+    SCOPED_TRACE(fmt::format("killed after {} us of about {} us", delay.count(), whole.count()));
+    killed += testing::KillAfter(
+        [&] { RunInto(s, base / "out", Quiet(ExistingOutput::kResume)); }, delay);
+    const auto tree = WithoutTemporaries(OutputTree(base / "out"));
+    for (const auto& [file, content] : tree) {
+      ASSERT_TRUE(full.count(file)) << file << ": not in the complete output";
+      EXPECT_EQ(content, full.at(file)) << file;
+    }
+    EXPECT_TRUE(tree.count("suite.json"));
+    for (const auto& run : s.runs) {  // each run whole or absent
+      int present = 0, files = 0;
+      for (const auto& [file, content] : full) {
+        if (file.rfind("runs/" + run.id + "/", 0) != 0) continue;
+        ++files;
+        present += tree.count(file) > 0;
+      }
+      EXPECT_TRUE(present == 0 || present == files) << run.id << ": " << present << " of " << files;
+    }
+    // The next resume finishes it.
+    EXPECT_NO_THROW(RunInto(s, base / "out", Quiet(ExistingOutput::kResume)));
+    EXPECT_EQ(OutputTree(base / "out"), full);
+  }
+  EXPECT_GT(killed, 0);
 }
 
 // Item 2: a path softmpc cannot use is named with the reason, not as a library's text.

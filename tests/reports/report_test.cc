@@ -2,13 +2,16 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 
 #include "../experiments/fakes.h"
 #include "../experiments/test_helpers.h"
 #include "experiments/output.h"
+#include "tests/common/output_fixtures.h"
 #include "experiments/suite_runner.h"
 #include "reports/paper.h"
 #include "reports/report.h"
@@ -29,6 +32,51 @@ fs::path RunFakeSuite(const fs::path& out, bool plots = true) {
   RunSuiteFile(testing::TestData("fake_suite.yaml"), out, o, testing::SourceResolver(),
                testing::MakeFakeComponents);
   return out;
+}
+
+// The test list: a report killed at a dozen random points leaves the old report or the
+// new one, complete (summary.csv, summary.md and summary.html of the same runs), never a
+// summary.csv of the new runs beside a summary.md of the old.
+TEST(Report, AKilledReportLeavesTheOldReportOrTheNewComplete) {
+  const fs::path base = testing::TempDir("killreport");
+  RunFakeSuite(base / "full", true);
+  const auto new_tree = testing::OutputTree(base / "full");
+  // The old report: written when only half the runs were there; then the rest came back.
+  fs::copy(base / "full", base / "old", fs::copy_options::recursive);
+  std::vector<fs::path> later;
+  for (const auto& e : fs::directory_iterator(base / "old" / "runs"))
+    if (later.size() < 4) later.push_back(e.path().filename());
+  for (const auto& id : later) fs::remove_all(base / "old" / "runs" / id);
+  ReportOptions o;  // with the plots: gnuplot runs between summary.md and summary.html
+  WriteReport(base / "old", o);
+  for (const auto& id : later)
+    fs::copy(base / "full" / "runs" / id, base / "old" / "runs" / id, fs::copy_options::recursive);
+  const auto old_tree = testing::OutputTree(base / "old");
+  ASSERT_NE(old_tree, new_tree);
+  fs::copy(base / "old", base / "out", fs::copy_options::recursive);
+  // How long a report takes in a forked child, as the kills below see it (a scale for the kill
+  // points, not a check).
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_FALSE(testing::KillAfter([&] { WriteReport(base / "out", o); }, std::chrono::seconds(60)));
+  const auto whole = std::chrono::duration_cast<std::chrono::microseconds>(
+      std::chrono::steady_clock::now() - t0);
+  ASSERT_EQ(testing::OutputTree(base / "out"), new_tree);
+  // A dozen points, one at random in each twelfth of the (10 % longer) duration.
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(0, 1);
+  int killed = 0;
+  for (int i = 0; i < 12; ++i) {
+    fs::remove_all(base / "out");
+    fs::copy(base / "old", base / "out", fs::copy_options::recursive);
+    const std::chrono::microseconds delay(
+        static_cast<long>((i + u(rng)) / 12 * 1.1 * static_cast<double>(whole.count())));
+    SCOPED_TRACE(fmt::format("killed after {} us of about {} us", delay.count(), whole.count()));
+    killed += testing::KillAfter([&] { WriteReport(base / "out", o); }, delay);
+    const auto tree = testing::OutputTree(base / "out");
+    EXPECT_TRUE(tree == old_tree || tree == new_tree)
+        << tree.size() << " files, neither the old report nor the new";
+  }
+  EXPECT_GT(killed, 0);
 }
 
 std::vector<std::string> Lines(const std::string& text) {
