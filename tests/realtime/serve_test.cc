@@ -13,6 +13,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
+#include <random>
+#include <set>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -381,6 +384,127 @@ TEST(PlantServer, AppliesTheSafePressuresWhenTheControllerIsKilled) {
   }
   EXPECT_GT(commanded_rows, 10);
   EXPECT_GT(safe_rows, 10);
+  ExpectCommandsInLimits({}, dir.path / "plant");
+}
+
+// The test list: the fuzz test extended to the transport of the real-time loop. A
+// seeded stream of commands to a running plant server, most of them hostile: random bytes
+// (some with the right magic, version and checksum), truncations and bit flips of valid
+// commands, well-formed commands (checksum resealed) with NaN or infinite pressures or the
+// wrong number of chambers, replays, and pressures far outside [0, p_max]. The server keeps
+// publishing, exits cleanly, counts what it refused, and its valves only ever take a command
+// that was well formed with one finite pressure per chamber (clamped to [0, p_max]).
+TEST(PlantServer, FuzzedCommandsNeitherStopItNorReachTheValves) {
+  Dir dir;
+  auto plant = Spawn({"plant-server", kScenario, "--out", (dir.path / "plant").string(),
+                      "--endpoints-file", (dir.path / "ep.json").string()},
+                     dir.path / "plant.out");
+  const json ep = Endpoints(*plant, dir.path / "ep.json");
+  Subscriber sub(ep["measurements"].get<std::string>(), false);
+  Publisher pub(ep["commands"].get<std::string>(), false);
+  std::mt19937_64 rng(31);
+  const std::uint32_t session = 4242;
+  std::uint64_t seq = 0;
+  std::set<std::uint64_t> applicable;  // well formed, 6 finite pressures: may be applied
+  auto command = [&](const Eigen::VectorXd& p, std::uint64_t s) {
+    WireCommand c;
+    c.measurement_seq = 1;
+    c.chamber_pressures = p;
+    Header h;
+    h.type = MessageType::kCommand;
+    h.session = session;
+    h.sequence = s;
+    std::vector<std::uint8_t> out;
+    EncodeCommand(h, c, &out);
+    return out;
+  };
+  auto reseal = [](std::vector<std::uint8_t>* m) {
+    std::memset(m->data() + 40, 0, 4);
+    const std::uint32_t crc = Crc32(m->data(), m->size());
+    std::memcpy(m->data() + 40, &crc, 4);
+  };
+  auto in_range = [&]() {
+    Eigen::VectorXd p(6);
+    for (int i = 0; i < 6; ++i) p[i] = static_cast<double>(rng() % 60000);
+    return p;
+  };
+  // The subscription joins late: valid commands until the stream has been seen a while.
+  for (int i = 0; i < 20; ++i) {
+    pub.Send(command(in_range(), ++seq));
+    applicable.insert(seq);
+    SeeMeasurements(sub, 2);
+  }
+  const double hostile[] = {NAN, INFINITY, -INFINITY, 1e308, -1e308, -5.0, 2e5};
+  std::vector<std::uint8_t> last_valid = command(in_range(), ++seq);
+  applicable.insert(seq);
+  for (int i = 0; i < 3000; ++i) {
+    std::vector<std::uint8_t> b;
+    switch (i % 7) {
+      case 0: {  // noise, sometimes with a valid header's magic and version, resealed
+        b.resize(rng() % 300);
+        for (auto& x : b) x = static_cast<std::uint8_t>(rng());
+        if (b.size() >= kHeaderBytes && (rng() & 1)) {
+          std::memcpy(b.data(), "SMPC", 4);
+          b[4] = 1, b[5] = 0;
+          reseal(&b);
+        }
+        break;
+      }
+      case 1:  // truncated
+        b = command(in_range(), ++seq);
+        b.resize(rng() % b.size());
+        break;
+      case 2: {  // 1-3 bits flipped
+        b = command(in_range(), ++seq);
+        const auto clean = b;
+        for (int f = 0, n = 1 + static_cast<int>(rng() % 3); f < n; ++f)
+          b[rng() % b.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8));
+        if (b == clean) applicable.insert(seq);
+        break;
+      }
+      case 3: {  // well formed but not for this arm: a non-finite pressure or another count
+        Eigen::VectorXd p = in_range();
+        if (rng() & 1) {
+          p[rng() % 6] = hostile[rng() % 3];  // NaN or an infinity
+        } else {
+          const int counts[] = {0, 1, 5, 7, 64};
+          p = Eigen::VectorXd::Constant(counts[rng() % 5], 1000.0);
+        }
+        b = command(p, ++seq);
+        break;
+      }
+      case 4: {  // finite but far outside [0, p_max]: applied clamped
+        Eigen::VectorXd p = in_range();
+        p[rng() % 6] = hostile[3 + rng() % 4];
+        b = command(p, ++seq);
+        applicable.insert(seq);
+        break;
+      }
+      case 5:  // a replay of the last valid command (stale)
+        b = last_valid;
+        break;
+      default:  // valid
+        b = last_valid = command(in_range(), ++seq);
+        applicable.insert(seq);
+    }
+    pub.Send(b);
+    if (i % 100 == 99) SeeMeasurements(sub, 1);
+  }
+  SeeMeasurements(sub, 10);
+  EXPECT_EQ(plant->Stop(SIGTERM), 0) << plant->seen;
+  const json meta = json::parse(ReadFile(dir.path / "plant" / "plant_meta.json"));
+  const json& c = meta["commands"];
+  EXPECT_GT(c["accepted"].get<long>(), 0) << meta.dump();
+  EXPECT_GT(c["bad_checksum"].get<long>(), 0) << meta.dump();
+  EXPECT_GT(c["too_short"].get<long>() + c["bad_length"].get<long>(), 0) << meta.dump();
+  EXPECT_GT(c["stale"].get<long>(), 0) << meta.dump();
+  const Csv pl = ReadCsv(dir.path / "plant" / "plant_log.csv");
+  ASSERT_GT(pl.rows.size(), 20u);
+  const int cmd = pl.col("cmd_seq");
+  for (const auto& r : pl.rows) {
+    const auto s = static_cast<std::uint64_t>(r[cmd]);
+    EXPECT_TRUE(s == 0 || applicable.count(s)) << "applied command " << s;
+  }
   ExpectCommandsInLimits({}, dir.path / "plant");
 }
 
