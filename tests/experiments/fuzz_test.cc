@@ -1,6 +1,7 @@
 // A seeded, time-bounded fuzz test of the readers. Hundreds of mutated
-// arm, scenario and log files, run metadata (meta.json, read by the report) and suite manifests
-// (suite.json, read by merge), each read (and, when it is valid and small, used: the arm's
+// arm, scenario and log files, run metadata (meta.json, read by the report), suite manifests
+// (suite.json, read by merge), suite files (read by `softmpc suite`) and --set values (applied
+// to the seed scenario), each read (and, when it is valid and small, used: the arm's
 // kinematics, the scenario's components and a short closed loop, the log's metrics and a
 // pressure fit) in a forked child with a deadline. Every case must end in success or a clean
 // error: an exception whose message names the file and carries no library-internal text.
@@ -13,6 +14,7 @@
 
 #include <chrono>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "experiments/components.h"
@@ -35,7 +37,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kCasesPerKind = 100;  // arm, scenario, log, meta.json, suite.json: 500 cases
+constexpr int kCasesPerKind = 100;  // arm, scenario, log, meta.json, suite.json, suite, --set
 constexpr std::uint64_t kSeed = 16;
 constexpr auto kCaseDeadline = std::chrono::seconds(20);
 constexpr auto kTotalBudget = std::chrono::seconds(50);
@@ -48,8 +50,9 @@ const char* const kNasty[] = {"0",      "-1",  "1e308", "-1e308", "1e30",       
                               "true",   "~",   "1e7",   "-65000", "0.0"};
 
 // One random mutation of text: a number replaced by a nasty value, a line deleted, duplicated
-// or swapped, the text truncated, or a byte replaced by YAML/CSV punctuation.
-std::string Mutate(std::string text, std::mt19937_64& rng) {
+// or swapped, the text truncated, or a byte replaced by YAML/CSV punctuation (or, with `bytes`,
+// by one that is not UTF-8).
+std::string Mutate(std::string text, std::mt19937_64& rng, bool bytes = false) {
   auto pick = [&](std::size_t n) { return n == 0 ? 0 : static_cast<std::size_t>(rng() % n); };
   std::vector<std::string> lines;
   {
@@ -67,7 +70,7 @@ std::string Mutate(std::string text, std::mt19937_64& rng) {
       out += lines[i] + (i + 1 < lines.size() ? "\n" : "");
     return out;
   };
-  switch (rng() % 7) {
+  switch (rng() % (bytes ? 8 : 7)) {
     case 0:
     case 1: {  // a number (or word) replaced by a nasty value
       std::vector<std::pair<std::size_t, std::size_t>> tokens;
@@ -101,6 +104,12 @@ std::string Mutate(std::string text, std::mt19937_64& rng) {
     }
     case 5:
       return text.substr(0, pick(text.size() + 1));
+    case 7: {
+      static const unsigned char kNotUtf8[] = {0xE9, 0xC0, 0xFF, 0x80, 0xE2};
+      if (text.empty()) return text;
+      text[pick(text.size())] = static_cast<char>(kNotUtf8[pick(sizeof(kNotUtf8))]);
+      return text;
+    }
     default: {
       static const char kPunct[] = "{}[]:,-\"'#&*!|>%@` \t\n";
       if (text.empty()) return text;
@@ -141,6 +150,41 @@ void UseLog(const fs::path& file) {
   }
 }
 
+// The fuzz directory's copy of the seed scenario (suite files and --set values use it, so that
+// what they report about it names a file in the fuzz directory).
+fs::path g_scenario;
+
+// A short run of `s` when it is small (the fuzz test is bounded in time, not the runner).
+void MaybeRun(const Scenario& s) {
+  const WorkEstimate e = CheckWork("fuzz", s, WorkLimits{});
+  RunComponents c = DefaultComponentFactory()(s);
+  if (e.samples <= 60 && e.plant_steps <= 3000) {
+    const RunResult r = RunClosedLoop(s, c);
+    (void)ComputeMetrics(r.log, MetricsOptionsFor(s, c.p_max_pa));
+  }
+}
+
+// A suite file: loaded, expanded, its manifest hashed, every run's work checked; the first run's
+// components built and, when small, run.
+void UseSuiteYaml(const fs::path& file) {
+  const SuiteSpec spec = LoadSuite(file.string(), testing::SourceResolver());
+  const std::vector<RunSpec> runs = ExpandSuite(spec, testing::SourceResolver());
+  (void)SuiteManifest(spec.name, file.string(), runs);
+  for (const auto& r : runs) (void)CheckWork(r.id, r.scenario, WorkLimits{});
+  if (!runs.empty()) MaybeRun(runs.front().scenario);
+}
+
+// --set values, one per line, as `softmpc run --set` applies them to the seed scenario.
+void UseSetValues(const fs::path& file) {
+  std::vector<ScenarioOverride> overrides;
+  std::istringstream in(testing::Slurp(file));
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) overrides.push_back(ParseSetOverride(line));
+  const Scenario s = LoadScenario(g_scenario.string(), testing::SourceResolver(), overrides);
+  (void)SuiteManifest(s.name, g_scenario.string(), SingleRun(s));  // hashed, as run does
+  MaybeRun(s);
+}
+
 // meta.json of a run directory, read by the report.
 void UseMeta(const fs::path& file) { (void)LoadRuns(file.parent_path()); }
 
@@ -155,8 +199,10 @@ struct Counts {
   std::string outcomes;  ///< one line per case (file, exit code), written to outcomes.txt
 };
 
+// `also_named`: besides the file (or its directory), a message may name this instead (the
+// --set option it is about).
 void RunCase(const std::string& kind, const fs::path& file, void (*use)(const fs::path&),
-             const fs::path& message_file, Counts* counts) {
+             const fs::path& message_file, Counts* counts, const std::string& also_named = "") {
   std::fflush(nullptr);
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
@@ -169,10 +215,13 @@ void RunCase(const std::string& kind, const fs::path& file, void (*use)(const fs
       message = e.what();
       // A merge error may name the shard directory or a run in it rather than suite.json.
       const bool names_file = message.find(file.string()) != std::string::npos ||
-                              message.find(file.parent_path().string()) != std::string::npos;
-      const bool internal = message.find("json.exception") != std::string::npos ||
-                            message.find("yaml-cpp") != std::string::npos ||
-                            message.find("bad_alloc") != std::string::npos;
+                              message.find(file.parent_path().string()) != std::string::npos ||
+                              (!also_named.empty() && message.find(also_named) != std::string::npos);
+      bool internal = false;
+      for (const char* lib : {"json.exception", "yaml-cpp", "bad_alloc", "filesystem error",
+                              "basic_string", "stoi", "stod", "vector::", "map::at",
+                              "invalid UTF-8", "YAML::"})
+        internal = internal || message.find(lib) != std::string::npos;
       code = names_file && !internal ? kCleanError : kUncleanError;
     } catch (...) {
       message = "non-std exception";
@@ -249,15 +298,39 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
     std::string name, ext, seed;
     void (*use)(const fs::path&);
     std::string in_output;  ///< "": a plain file; else its path inside a copy of seed_out
+    std::string also_named = "";
   };
+  g_scenario = dir / "fuzz_scenario.yaml";
+  testing::WriteText(g_scenario, scenario_text);
+  const std::string suite_text =
+      "name: fuzz_suite\n"
+      "scenarios: [fuzz_scenario.yaml]\n"
+      "controllers:\n"
+      "  - {type: quasi_static, name: qs, options: {gain: 0.5}}\n"
+      "  - {type: quasi_static, name: qs_slow, rate_hz: 10}\n"
+      "plants: [{type: cvode, step_s: 0.01, options: {rtol: 1.0e-6}}]\n"
+      "seeds: [1, 2]\n"
+      "overrides: {duration_s: 0.4, metrics: {skip_s: 0, max_lag_s: 0.2}}\n"
+      "sweep: {name: r, values: [0.04, 0.05], set: {reference.radius_m: [0.04, 0.05]}}\n";
+  const std::string set_text =
+      "controller.options.gain=0.7\n"
+      "plant.options.rtol=1.0e-5\n"
+      "reference.radius_m=0.04\n"
+      "duration_s=0.4\n"
+      "obstacles=[{centre_m: [0.1, 0, -0.26], radius_m: 0.01}]\n"
+      "delay={model: fixed, fixed_s: 0.02}\n";
   const std::vector<Kind> kinds = {
       {"arm", "yaml", arm_text, UseArm, ""},
       {"scenario", "yaml", scenario_text, UseScenario, ""},
       {"log", "csv", log_text, UseLog, ""},
       {"meta", "json", testing::Slurp(seed_out / "runs" / run_id / "meta.json"), UseMeta,
        "runs/" + run_id + "/meta.json"},
-      {"suite", "json", testing::Slurp(seed_out / "suite.json"), UseSuiteJson, "suite.json"}};
-  std::mt19937_64 rng(kSeed);
+      {"suite", "json", testing::Slurp(seed_out / "suite.json"), UseSuiteJson, "suite.json"},
+      {"suite_file", "yaml", suite_text, UseSuiteYaml, ""},
+      {"set", "txt", set_text, UseSetValues, "", "--set"}};
+  // The first five kinds draw from the stream they always drew from (their cases are the same as
+  // before the suite files and --set values were added, which draw from their own).
+  std::mt19937_64 rng(kSeed), rng_new(kSeed + 1);
   Counts counts;
   int cases = 0;
   const auto start = std::chrono::steady_clock::now();
@@ -265,8 +338,10 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
     if (std::chrono::steady_clock::now() - start > kTotalBudget) break;
     for (const Kind& k : kinds) {
       std::string text = k.seed;
-      const int mutations = 1 + static_cast<int>(rng() % 3);
-      for (int m = 0; m < mutations; ++m) text = Mutate(text, rng);
+      const bool added = !k.also_named.empty() || k.name == "suite_file";
+      std::mt19937_64& r = added ? rng_new : rng;
+      const int mutations = 1 + static_cast<int>(r() % 3);
+      for (int m = 0; m < mutations; ++m) text = Mutate(text, r, added);
       fs::path file = dir / fmt::format("{}_{:03}.{}", k.name, i, k.ext);
       if (!k.in_output.empty()) {
         const fs::path copy = dir / fmt::format("{}_{:03}", k.name, i);
@@ -274,7 +349,7 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
         file = copy / k.in_output;
       }
       testing::WriteText(file, text);
-      RunCase(k.name, file, k.use, dir / "message.txt", &counts);
+      RunCase(k.name, file, k.use, dir / "message.txt", &counts, k.also_named);
       ++cases;
     }
   }
@@ -290,7 +365,7 @@ TEST(Fuzz, MutatedArmScenarioAndLogFilesEndInSuccessOrACleanError) {
   EXPECT_EQ(counts.crash, 0);
   EXPECT_EQ(counts.hang, 0);
   EXPECT_EQ(counts.unclean_error, 0);
-  EXPECT_GE(cases, 200) << "too few cases ran in the time budget";
+  EXPECT_GE(cases, 280) << "too few cases ran in the time budget";
   EXPECT_GT(counts.success, 0);
   EXPECT_GT(counts.clean_error, 0);
 }
