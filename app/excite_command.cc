@@ -43,12 +43,12 @@ int RunExcite(ExciteArgs args) {
   args.excitation.kind = ParseExcitationKind(args.kind);
   if (!args.p_high_given) args.excitation.p_high_pa = std::min(args.excitation.p_high_pa, model.p_max());
   if (args.excitation.p_high_pa > model.p_max())
-    throw std::invalid_argument(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
+    throw UsageError(fmt::format("--p-high {} Pa is above the arm's p_max {} Pa",
                                             args.excitation.p_high_pa, model.p_max()));
   std::string why;
   const ExcitationOptions& e = args.excitation;
   if (!(2 * e.fade_s < e.duration_s))
-    throw std::invalid_argument(fmt::format(
+    throw UsageError(fmt::format(
         "excite: --duration {:g} s is too short for the {:g} s fade in and the {:g} s fade out "
         "(it must be longer than {:g} s)",
         e.duration_s, e.fade_s, e.fade_s, 2 * e.fade_s));
@@ -62,7 +62,7 @@ int RunExcite(ExciteArgs args) {
     for (const auto& [field, flag] : kFlagOf)
       for (size_t at; (at = why.find(field)) != std::string::npos;)
         why.replace(at, std::strlen(field), flag);
-    throw std::invalid_argument("excite: " + why);
+    throw UsageError("excite: " + why);
   }
   {
     const WorkEstimate e = CheckOpenLoopWork(

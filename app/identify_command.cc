@@ -149,7 +149,7 @@ void RefuseTrainingLogsAsValidation(const std::vector<std::string>& logs,
     for (const auto& l : logs) {
       std::error_code ec;
       if (v == l || fs::equivalent(v, l, ec))
-        throw std::invalid_argument(
+        throw UsageError(
             "identify: --validate " + v +
             " is also a --log: validation on the training data is not held out (use --holdout "
             "last-step to validate on a held-out part of the training logs)");
@@ -162,10 +162,10 @@ void CheckOutput(const std::string& out) {
   const fs::path dir = fs::path(out).parent_path();
   std::error_code ec;
   if (!dir.empty() && !fs::is_directory(dir, ec))
-    throw std::invalid_argument(
+    throw UsageError(
         fmt::format("identify: --out {}: the directory {} does not exist", out, dir.string()));
   if (fs::is_directory(out, ec))
-    throw std::invalid_argument(fmt::format("identify: --out {} is a directory", out));
+    throw UsageError(fmt::format("identify: --out {} is a directory", out));
   // Can the file be created there (a name too long, a read-only or special file system)? Try
   // it, and remove what the try created.
   const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
@@ -174,12 +174,12 @@ void CheckOutput(const std::string& out) {
     ::unlink(out.c_str());
   } else if (errno == EEXIST) {
     if (!fs::is_regular_file(out, ec) || ::access(out.c_str(), W_OK) != 0)
-      throw std::invalid_argument(fmt::format("identify: --out {}: cannot replace it: {}", out,
+      throw UsageError(fmt::format("identify: --out {}: cannot replace it: {}", out,
                                               fs::is_regular_file(out, ec)
                                                   ? std::strerror(errno)
                                                   : "it is not a regular file"));
   } else {
-    throw std::invalid_argument(
+    throw UsageError(
         fmt::format("identify: --out {}: cannot write there: {}", out, std::strerror(errno)));
   }
 }
@@ -300,7 +300,8 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal, Progress& pr
   o.fit_damping = !args.fix_damping;
   o.fit_actuation = !args.fix_actuation;
   std::string why;
-  if (!o.IsValid(&why)) throw std::invalid_argument("identify: " + why);
+  if (!o.IsValid(&why)) throw UsageError("identify: " + why);
+  o.progress = [](const std::string& line) { fmt::print(stderr, "identify: {}\n", line); };
   ArmFitResult fit = FitArmDynamics(nominal, logs, o);
   fmt::print("arm dynamics from {} log(s) (equation error, then output error over {} s "
              "windows)\n",
@@ -339,11 +340,11 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal, Progress& pr
 // --fit twin: the three parts of config/plants/twin.yaml from the valve log and the fit logs.
 int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
   namespace fs = std::filesystem;
-  if (args.holdout != "none") throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
   if (args.valve_log.empty())
-    throw std::invalid_argument("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
+    throw UsageError("identify: --fit twin needs --valve-log (data/sopra/valve_step_log.csv)");
   if (!args.validate.empty())
-    throw std::invalid_argument("identify: --fit twin has no --validate (it fits on --log only)");
+    throw UsageError("identify: --fit twin has no --validate (it fits on --log only)");
   const std::vector<TimeSeriesLog> valve_logs = ReadLogs({args.valve_log}, arm, progress);
   const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
   CheckArmLogs(logs, "--log", arm, args.arm_fit, true);
@@ -438,9 +439,9 @@ void CheckFlagValues(const IdentifyArgs& args) {
     if (ok) return;
     for (const auto& [field, flag] : kFlagOf) {
       if (why.rfind(field, 0) == 0)
-        throw std::invalid_argument(fmt::format("{}:{}", flag, why.substr(std::strlen(field))));
+        throw UsageError(fmt::format("{}:{}", flag, why.substr(std::strlen(field))));
     }
-    throw std::invalid_argument(why);
+    throw UsageError(why);
   };
   std::string why;
   check(args.pressure_fit.IsValid(&why), why);
@@ -464,7 +465,7 @@ void CheckFlagValues(const IdentifyArgs& args) {
 int RunIdentify(const IdentifyArgs& args) {
   CheckFlagValues(args);
   if (args.fit == "dynamics" && args.holdout != "none")
-    throw std::invalid_argument("identify: --holdout applies to --fit pressure only");
+    throw UsageError("identify: --holdout applies to --fit pressure only");
   const ArmParams nominal = LoadArmParams(ResolveResource(args.arm));
   CheckOutput(args.out);
   Progress progress(args.progress_s, args.quiet);

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/command_line.h"
+#include "experiments/suite_runner.h"
 #include "model/arm_model.h"
 
 namespace {
@@ -25,6 +26,28 @@ std::string DescribeFilesystemError(const std::filesystem::filesystem_error& e) 
   return what + paths + ": " + reason;
 }
 
+// An argument as a shell reads it back.
+std::string ShellWord(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of(
+                                          "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                          "0123456789_./=:,+@%-") == std::string::npos;
+  if (plain) return word;
+  std::string quoted = "'";
+  for (const char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return quoted + "'";
+}
+
+// The command line as typed, with --resume: what continues an interrupted run or suite.
+std::string ResumeCommand(int argc, char** argv) {
+  std::string line;
+  bool resume = false;
+  for (int i = 0; i < argc; ++i) {
+    resume = resume || std::string(argv[i]) == "--resume";
+    line += (i ? " " : "") + ShellWord(argv[i]);
+  }
+  return resume ? line : line + " --resume";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -32,31 +55,54 @@ int main(int argc, char** argv) {
   try {
     command_line.app().parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return command_line.app().exit(e);
+    return command_line.ReportParseError(e);
   }
   try {
     return command_line.RunParsed();
+  } catch (const softmpc::SuiteInterrupted& e) {
+    if (e.kept && e.finished == 0)
+      fmt::print(stderr,
+                 "softmpc: interrupted before a run finished ({} to do, in {}); continue with:\n"
+                 "  {}\n",
+                 e.total, e.out.string(), ResumeCommand(argc, argv));
+    else if (e.kept)
+      fmt::print(stderr,
+                 "softmpc: interrupted: {} of {} runs finished and are kept in {}; continue "
+                 "with:\n  {}\n",
+                 e.finished, e.total, e.out.string(), ResumeCommand(argc, argv));
+    else
+      fmt::print(stderr,
+                 "softmpc: interrupted: nothing was replaced, {} is as it was (--force swaps the "
+                 "new output in only once it is complete)\n",
+                 e.out.string());
+    return softmpc::app::kExitInterrupted;
+  } catch (const softmpc::Cancelled&) {
+    fmt::print(stderr, "softmpc: interrupted\n");
+    return softmpc::app::kExitInterrupted;
   } catch (const softmpc::ConfigError& e) {
-    fmt::print(stderr, "softmpc: {}\n", e.what());
-    return 2;
+    fmt::print(stderr, "softmpc: error: {}\n", e.what());
+    return softmpc::app::kExitUsage;
+  } catch (const softmpc::app::UsageError& e) {
+    fmt::print(stderr, "softmpc: error: {}\n", e.what());
+    return softmpc::app::kExitUsage;
   } catch (const std::bad_alloc&) {
     fmt::print(stderr,
                "softmpc: error: out of memory (the run is too large for this machine; see the "
                "work limits in config/limits.yaml)\n");
-    return 1;
+    return softmpc::app::kExitError;
   } catch (const std::filesystem::filesystem_error& e) {
     // Every command names its paths; a file system call that still throws (a directory where a
     // file should go, a full disk) is said with the path and the reason, not the library's text.
     fmt::print(stderr, "softmpc: error: {}\n", DescribeFilesystemError(e));
-    return 1;
+    return softmpc::app::kExitError;
   } catch (const nlohmann::json::exception& e) {
     // A JSON document was not what softmpc expected; every reader should have named the file
     // and key already, so this is a bug to report (without the library's message id).
     fmt::print(stderr, "softmpc: error: unexpected JSON content ({})\n",
                softmpc::app::StripLibraryPrefix(e.what()));
-    return 1;
+    return softmpc::app::kExitError;
   } catch (const std::exception& e) {
     fmt::print(stderr, "softmpc: error: {}\n", e.what());
-    return 1;
+    return softmpc::app::kExitError;
   }
 }

@@ -4,7 +4,9 @@
 
 #include <memory>
 
+#include "app/cli_checks.h"
 #include "app/command_registry.h"
+#include "app/interrupt.h"
 #include "app/run_overrides.h"
 #include "app/work_limits_option.h"
 #include "experiments/components.h"
@@ -29,8 +31,9 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
   cmd->add_option("--out,-o", args->out,
                   "Output directory (must not exist unless --force or --resume)")
       ->required();
-  cmd->add_option("--seed", args->seed, "Override the scenario's seed")
-      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", args->seed, "Override the scenario's seed (default: the scenario's)")
+      ->check(IntegerIn(0))
+      ->default_str("");
   AddRunOverrideOptions(cmd, &args->overrides);
   auto* force = cmd->add_flag("--force", args->force, "Overwrite an existing output directory");
   cmd->add_flag("--resume", args->resume,
@@ -42,8 +45,10 @@ CommandRegistrar registrar("run", [](CLI::App& parent) {
   cmd->add_flag("--no-plots", args->no_plots, "Skip the gnuplot plots");
   return CommandHandle{
       cmd, [args]() {
+        const CliInterrupt interrupt;  // Ctrl-C stops the runs, keeps the finished ones
         WorkflowOptions o = CommonWorkflowOptions(args->quiet, args->allow_large, args->force,
                                                   args->resume, args->no_plots);
+        o.suite.single_run = true;
         const std::vector<ScenarioOverride> overrides = MakeRunOverrides(args->overrides);
         const std::string file = ResolveResource(args->scenario);
         Scenario s = LoadScenario(file, ResolveResource, overrides);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <numbers>
+#include <utility>
 #include <stdexcept>
 #include <type_traits>
 
@@ -390,13 +391,14 @@ ceres::DynamicAutoDiffCostFunction<Functor, 16>* MakeCost(Functor* f, const Stru
   return cost;
 }
 
-// A solve's iterations as progress lines ("<stage>: iteration 3, cost 1.2e+05").
-class ProgressCallback : public ceres::IterationCallback {
+// Every 20 iterations of a solve, a progress line naming the stage.
+class ProgressCallback final : public ceres::IterationCallback {
  public:
   ProgressCallback(const ArmFitOptions& o, std::string stage) : o_(o), stage_(std::move(stage)) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    if (o_.progress)
-      o_.progress(fmt::format("{}: iteration {}, cost {:.4g}", stage_, s.iteration, s.cost));
+    if (o_.progress && s.iteration > 0 && s.iteration % 20 == 0)
+      o_.progress(fmt::format("{}: iteration {} of at most {}, cost {:.4g}", stage_, s.iteration,
+                              o_.max_iterations, s.cost));
     return ceres::SOLVER_CONTINUE;
   }
 
@@ -529,6 +531,7 @@ void FitEquationError(const Structure& st, const std::vector<Track>& tracks,
   AddEquationErrors(problem, st, tracks, scale, options.fit_chamber_directions, *x);
   ConfigureBlocks(problem, *x, x_nominal, options);
   ceres::Solver::Summary summary;
+  if (options.progress) options.progress("equation-error fit");
   ProgressCallback progress(options, "equation error");
   ceres::Solve(SolverOptions(options, ceres::DENSE_QR, &progress), &problem, &summary);
   RecordSolve("equation error", summary, result, notes);
@@ -642,6 +645,9 @@ void FitOutputError(ceres::Problem& problem, const ArmModel& model, ArmData& dat
   for (int it = 0;; ++it) {
     ceres::Solver::Summary summary;
     const std::string stage = fmt::format("output error (linearisation {})", it);
+    if (options.progress)
+      options.progress(fmt::format("output error, linearisation {} of {} ({} windows)", it + 1,
+                                   options.relinearizations + 1, shots.size()));
     ProgressCallback progress(options, stage);
     ceres::Solve(SolverOptions(options, solver, &progress), &problem, &summary);
     RecordSolve(stage, summary, result, notes);
@@ -870,10 +876,11 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
     result.residuals += ConfigureBlocks(problem, x, x_nominal, options);
   }
 
-  if (options.progress) options.progress("covariance");
+  if (options.progress) options.progress("uncertainty (covariance of the last stage)");
   // Without continuity the window states are independent: the Schur complement window by window.
   const bool by_window = options.output_error && !(options.continuity_weight > 0);
   EstimateUncertainty(problem, st, x, options, by_window ? &shots : nullptr, &result, &notes);
+  result.angles_fitted = options.fit_chamber_directions;
   result.params = ToParams(nominal, st, x, options.fit_chamber_directions);
   for (const auto& n : notes) result.message += n + "\n";
   result.seconds =
@@ -882,27 +889,41 @@ ArmFitResult FitArmDynamics(const ArmParams& nominal, const std::vector<TimeSeri
 }
 
 std::string ArmFitResult::Report() const {
+  // A standard deviation is shown only where the covariance gave one.
+  auto sd = [this](double v, const char* format) {
+    return covariance_ok && std::isfinite(v) ? fmt::format(fmt::runtime(format), v)
+                                             : std::string("n/a");
+  };
   std::string s;
   s += fmt::format("{:>7} {:>26} {:>26} {:>26}\n", "segment", "k_s N*m/rad (std)",
                    "d_s N*m*s/rad (std)", "a_s N*m/Pa (std)");
   for (size_t i = 0; i < segments.size(); ++i) {
     const auto& e = segments[i];
-    s += fmt::format("{:>7} {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g}) {:>13.5g} ({:>9.3g})\n", i,
-                     e.stiffness, e.stiffness_std, e.damping, e.damping_std, e.gain, e.gain_std);
+    s += fmt::format("{:>7} {:>13.5g} ({:>9}) {:>13.5g} ({:>9}) {:>13.5g} ({:>9})\n", i,
+                     e.stiffness, sd(e.stiffness_std, "{:.3g}"), e.damping,
+                     sd(e.damping_std, "{:.3g}"), e.gain, sd(e.gain_std, "{:.3g}"));
   }
-  bool angles = false;
-  for (const auto& e : segments) angles = angles || e.angles_std_rad.any();
-  if (angles) {
+  if (angles_fitted) {
+    // Chamber j's direction within 180 deg of the default layout's 120·j (the lab's real chambers
+    // 1 and 2 then read ~230 and ~115: the mirror of 120 and 240), and the spacing to the next
+    // chamber (about 120 for a symmetric section).
+    const double deg = 180 / std::numbers::pi;
+    auto wrap_about = [](double a, double centre) {
+      return a - 360 * std::ceil((a - centre - 180) / 360);
+    };
+    auto wrap = [&](double a) { return wrap_about(a, 0); };
     for (size_t i = 0; i < segments.size(); ++i) {
       const auto& e = segments[i];
-      s += fmt::format("segment {} chamber angles deg: {:.2f} ({:.2f}), {:.2f} ({:.2f}), {:.2f} "
-                       "({:.2f})\n",
-                       i, e.angles_rad[0] * 180 / std::numbers::pi,
-                       e.angles_std_rad[0] * 180 / std::numbers::pi,
-                       e.angles_rad[1] * 180 / std::numbers::pi,
-                       e.angles_std_rad[1] * 180 / std::numbers::pi,
-                       e.angles_rad[2] * 180 / std::numbers::pi,
-                       e.angles_std_rad[2] * 180 / std::numbers::pi);
+      std::string row;
+      for (int j = 0; j < 3; ++j)
+        row += fmt::format("{}{:.2f} ({})", j ? ", " : "", wrap_about(e.angles_rad[j] * deg, 120 * j),
+                           sd(e.angles_std_rad[j] * deg, "{:.2f}"));
+      std::string spacing;
+      for (int j = 0; j < 3; ++j) {
+        const double gap = wrap((e.angles_rad[(j + 1) % 3] - e.angles_rad[j]) * deg);
+        spacing += fmt::format("{}{:.1f}", j ? ", " : "", std::abs(gap));
+      }
+      s += fmt::format("segment {} chamber angles deg: {}; spacing {}\n", i, row, spacing);
     }
   }
   s += fmt::format("windows {}, residuals {}, q noise (smoothing) {:.3g} rad, output-error RMS "

@@ -80,8 +80,9 @@ struct ArmFitOptions {
   double parameter_tolerance = 1e-10;
   double gradient_tolerance = 1e-12;
   int num_threads = 1;
-  /// Called with a line at every stage and solver iteration ("output error (linearisation 0):
-  /// iteration 3, cost 1.2e+05"), for progress lines; empty: not called.
+  /// Called with a line at the start of every stage and every 20 solver iterations ("output
+  /// error, linearisation 1 of 2 (252 windows): iteration 20 of at most 100, cost 1.2e+05"), for
+  /// progress lines; empty: not called.
   std::function<void(const std::string&)> progress;
   bool IsValid(std::string* why) const;
 };
@@ -100,6 +101,7 @@ struct ArmFitResult {
   bool converged = false;           ///< the last solve ended with Ceres CONVERGENCE
   bool usable = false;              ///< the last solve's result is usable (may hit max_iterations)
   bool covariance_ok = false;
+  bool angles_fitted = false;       ///< the chamber directions were free (fit_chamber_directions)
   int windows = 0, residuals = 0;
   double output_error_rms = 0;      ///< RMS of the unweighted q residuals of stage 2, rad
   double q_noise_rad = 0;           ///< σ_q used for weighting (from smoothing residuals)

@@ -11,15 +11,25 @@
 #include <pybind11/stl.h>
 #include <yaml-cpp/yaml.h>
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <exception>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "app/command_line.h"
@@ -27,6 +37,7 @@
 #include "common/json_reader.h"
 #include "controllers/controller.h"
 #include "controllers/factory.h"
+#include "controllers/mpc_controller.h"
 #include "experiments/cancellation.h"
 #include "experiments/components.h"
 #include "experiments/reference.h"
@@ -49,6 +60,30 @@ std::mutex& PyIpoptLock() {
   static std::mutex lock;
   return lock;
 }
+
+// softmpc.ClampWarning (a UserWarning): plant.step clamped a command into [0, p_max]. Created
+// when the module is imported and never freed (a static py::object would outlive the
+// interpreter).
+PyObject* g_clamp_warning = nullptr;
+
+// --- text for reprs and messages ---------------------------------------------------------
+
+std::string Num(double v, int digits = 6) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.*g", digits, v);
+  return text;
+}
+
+// A vector as [a, b, c] (4 significant digits; the first 6 of a long one and its size).
+std::string Vec(const Eigen::VectorXd& v) {
+  const Eigen::Index n = v.size(), shown = n <= 8 ? n : 6;
+  std::string s = "[";
+  for (Eigen::Index i = 0; i < shown; ++i) s += (i ? ", " : "") + Num(v[i], 4);
+  if (shown < n) s += ", ... (" + std::to_string(n) + " values)";
+  return s + "]";
+}
+
+std::string Quoted(const std::string& s) { return py::repr(py::str(s)).cast<std::string>(); }
 
 // Python dicts cross as JSON text (json.dumps on the Python side): one conversion, exact for
 // numbers (shortest round-trip repr).
@@ -162,8 +197,112 @@ ReferencePreview PyPreview(const RowMatrix& points) {
   if (points.cols() != 3 || points.rows() < 1)
     throw std::invalid_argument("reference_preview: expected an (N + 1) x 3 array of tip points (m)");
   ReferencePreview p;
-  for (int i = 0; i < points.rows(); ++i) p.points.emplace_back(points.row(i).transpose());
+  for (int i = 0; i < points.rows(); ++i) {
+    if (!points.row(i).allFinite())
+      throw std::invalid_argument("reference_preview[" + std::to_string(i) + "] = " +
+                                  Vec(points.row(i).transpose()) +
+                                  ": tip points must be finite (m)");
+    p.points.emplace_back(points.row(i).transpose());
+  }
   return p;
+}
+
+// A plant with the chamber pressure limit its commands are clamped to (the arm's p_max).
+struct PyPlant {
+  std::unique_ptr<Plant> plant;
+  double p_max_pa = 0;
+};
+
+std::string PyStep(PyPlant& p, const Eigen::VectorXd& pressures, double dt) {
+  if (!(dt > 0) || !std::isfinite(dt))
+    throw std::invalid_argument("dt: must be > 0 (s), got " + Num(dt));
+  const int nc = 3 * p.plant->num_segments();
+  if (pressures.size() != nc)
+    throw std::invalid_argument("pressures: expected " + std::to_string(nc) +
+                                " chamber pressures (Pa), got " + std::to_string(pressures.size()));
+  // A non-finite command would be refused by the plant (the previous one held, the status
+  // command_rejected): from Python that is a caller's mistake, said at once.
+  for (int j = 0; j < nc; ++j) {
+    if (!std::isfinite(pressures[j]))
+      throw std::invalid_argument("pressures[" + std::to_string(j) + "] = " + Num(pressures[j]) +
+                                  ": chamber pressures must be finite (Pa); the plant was not "
+                                  "stepped");
+  }
+  // A command outside [0, p_max] is clamped into it by the plant: a warning says which.
+  std::string clamped;
+  for (int j = 0; j < nc; ++j) {
+    if (pressures[j] < 0 || pressures[j] > p.p_max_pa)
+      clamped += (clamped.empty() ? "" : ", ") + std::string("chamber ") + std::to_string(j) +
+                 ": " + Num(pressures[j]) + " Pa -> " +
+                 Num(std::clamp(pressures[j], 0.0, p.p_max_pa)) + " Pa";
+  }
+  if (!clamped.empty()) {
+    const std::string message = "plant.step: command clamped into [0, p_max = " +
+                                Num(p.p_max_pa) + " Pa] (" + clamped + ")";
+    if (PyErr_WarnEx(g_clamp_warning, message.c_str(), 1) < 0) throw py::error_already_set();
+  }
+  StepStatus status;
+  {
+    py::gil_scoped_release release;
+    status = p.plant->Step(dt, pressures);
+  }
+  return PyStatusName(status);
+}
+
+// A controller with what Python checks of each call: its arm's sizes and, for an MPC, the time
+// of the last compute (an MPC's step is at a later time than the one before; the other
+// controllers do not read the time).
+struct PyController {
+  std::unique_ptr<Controller> controller;
+  int nq = 0;
+  int nc = 0;
+  bool needs_pressures = false;  // pressure_mpc: the measured chamber pressures are its state
+  bool checks_time = false;      // an MPC: an observation not later than the last is stale
+  bool have_time = false;
+  double last_time_s = 0;
+};
+
+std::unique_ptr<PyController> PyWrapController(std::unique_ptr<Controller> c, const ArmModel& arm) {
+  auto out = std::make_unique<PyController>();
+  if (const auto* mpc = dynamic_cast<const MpcController*>(c.get())) {
+    out->needs_pressures = mpc->options().pressure_states;
+    out->checks_time = true;
+  }
+  out->controller = std::move(c);
+  out->nq = arm.nq();
+  out->nc = arm.num_chambers();
+  return out;
+}
+
+// Raises ValueError naming what of the observation the controller cannot use (it would fall
+// back, status invalid_input, without saying why).
+void PyCheckObservation(const PyController& pc, const Observation& o, const std::string& call) {
+  const std::string who = call + ": observation.";
+  const std::string name = pc.controller->name();
+  if (o.q.size() != pc.nq) {
+    throw std::invalid_argument(
+        who + "q has " + std::to_string(o.q.size()) + " values; " + name + "'s arm has nq = " +
+        std::to_string(pc.nq) + " (rad)" +
+        (o.q.size() == 0 ? ". A measurement without q_true (the Bullet plant's, a motion "
+                           "capture's) gives q through an estimator: "
+                           "softmpc.make_estimator(\"default\").update(measurement)"
+                         : ""));
+  }
+  if (o.dq.size() != pc.nq)
+    throw std::invalid_argument(who + "dq has " + std::to_string(o.dq.size()) + " values; " +
+                                name + "'s arm has nq = " + std::to_string(pc.nq) + " (rad/s)");
+  if (!o.q.allFinite()) throw std::invalid_argument(who + "q = " + Vec(o.q) + " is not finite");
+  if (!o.dq.allFinite()) throw std::invalid_argument(who + "dq = " + Vec(o.dq) + " is not finite");
+  if (!std::isfinite(o.time_s))
+    throw std::invalid_argument(who + "time_s = " + Num(o.time_s) + " is not finite");
+  const auto np = o.chamber_pressures.size();
+  if (np != pc.nc && (np != 0 || pc.needs_pressures))
+    throw std::invalid_argument(who + "chamber_pressures has " + std::to_string(np) + " values; " +
+                                name + "'s arm has " + std::to_string(pc.nc) + " chambers (Pa)");
+  if (pc.needs_pressures && !o.chamber_pressures.allFinite())
+    throw std::invalid_argument(who + "chamber_pressures = " + Vec(o.chamber_pressures) +
+                                " is not finite; " + name + " needs them (its state has the "
+                                "chamber pressures)");
 }
 
 // The preview a controller reads: exactly preview_steps() + 1 rows (fewer or more is a caller's
@@ -178,8 +317,24 @@ ReferencePreview PyControllerPreview(const Controller& c, const RowMatrix& point
   return PyPreview(points);
 }
 
-py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& preview_points) {
+py::tuple PyCompute(PyController& pc, const Observation& obs, const RowMatrix& preview_points,
+                    bool allow_stale) {
+  Controller& c = *pc.controller;
   const ReferencePreview preview = PyControllerPreview(c, preview_points);
+  PyCheckObservation(pc, obs, "compute");
+  const bool stale = pc.checks_time && pc.have_time && !(obs.time_s > pc.last_time_s);
+  if (stale && !allow_stale)
+    throw std::invalid_argument(
+        "compute: observation.time_s = " + Num(obs.time_s) + " s is not after the previous "
+        "compute's " + Num(pc.last_time_s) + " s: each compute() of " + c.name() +
+        " is the control step at a later time (a new observation, e.g. "
+        "time_s=measurement.time_s). reset() starts again; "
+        "allow_stale=True passes a stale estimate on, as the runner does when its estimate is "
+        "frozen (an MPC then holds its plan: status invalid_input, fallback)");
+  if (!stale) {
+    pc.have_time = true;
+    pc.last_time_s = obs.time_s;
+  }
   Command cmd;
   ControllerStats stats;
   {
@@ -195,7 +350,15 @@ py::tuple PyCompute(Controller& c, const Observation& obs, const RowMatrix& prev
   return py::make_tuple(command, PyStatsDict(stats));
 }
 
-void PyPrepare(Controller& c, const RowMatrix& preview_points) {
+void PyReset(PyController& pc, const Observation& first) {
+  PyCheckObservation(pc, first, "reset");
+  pc.have_time = false;
+  py::gil_scoped_release release;
+  pc.controller->Reset(first);
+}
+
+void PyPrepare(PyController& pc, const RowMatrix& preview_points) {
+  Controller& c = *pc.controller;
   const ReferencePreview preview = PyControllerPreview(c, preview_points);
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(PyIpoptLock(), std::defer_lock);
@@ -203,8 +366,9 @@ void PyPrepare(Controller& c, const RowMatrix& preview_points) {
   c.Prepare(preview);
 }
 
-std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const std::string& options,
-                                               bool options_is_path, const PyArm& arm) {
+std::unique_ptr<PyController> PyMakeControllerFrom(const std::string& type,
+                                                   const std::string& options,
+                                                   bool options_is_path, const PyArm& arm) {
   YAML::Node node;
   std::string source = "<controller options>";
   if (options_is_path) {
@@ -214,12 +378,16 @@ std::unique_ptr<Controller> PyMakeControllerFrom(const std::string& type, const 
   } else if (!options.empty()) {
     node = JsonToYaml(PyParseJson(options));
   }
-  py::gil_scoped_release release;
-  return MakeController(type, arm.model, node, source);
+  std::unique_ptr<Controller> c;
+  {
+    py::gil_scoped_release release;
+    c = MakeController(type, arm.model, node, source);
+  }
+  return PyWrapController(std::move(c), arm.model);
 }
 
 // A plant spec: {type, arm (default config/arms/sopra.yaml), options, obstacles, seed}.
-std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
+std::unique_ptr<PyPlant> PyMakePlantFrom(const std::string& spec, bool is_path) {
   const Document d = PyReadDocument(spec, is_path, "plant");
   const nlohmann::json& j = d.json;
   if (!j.is_object()) throw ConfigError(d.source, "", "expected a mapping");
@@ -259,11 +427,14 @@ std::unique_ptr<Plant> PyMakePlantFrom(const std::string& spec, bool is_path) {
     arm = j["arm"].get<std::string>();
   }
   const ArmModel model = PyLoadArm(arm);
+  auto out = std::make_unique<PyPlant>();
+  out->p_max_pa = model.p_max();
   py::gil_scoped_release release;
   std::unique_ptr<Plant> p = MakePlantFromSpec(plant, obstacles, seed, model, d.source);
   p->Reset(p->RestState(Eigen::VectorXd::Zero(model.nq()),
                         Eigen::VectorXd::Zero(model.num_chambers())));
-  return p;
+  out->plant = std::move(p);
+  return out;
 }
 
 // --- scenarios, components, runs ---------------------------------------------------------
@@ -276,8 +447,8 @@ Scenario PyLoadScenarioFile(const std::string& file, std::optional<std::uint64_t
 
 // The components of a run, each moved into its own Python object.
 struct PyComponents {
-  std::unique_ptr<Plant> plant;
-  std::unique_ptr<Controller> controller;
+  std::unique_ptr<PyPlant> plant;
+  std::unique_ptr<PyController> controller;
   std::unique_ptr<Estimator> estimator;
   PlantState initial;
   Eigen::VectorXd initial_command;
@@ -295,65 +466,195 @@ py::dict PySummaryDict(const SuiteRunSummary& s) {
   return d;
 }
 
-// Runs f (the GIL released) so that Ctrl-C stops it between control steps: SIGINT requests a
-// stop for the duration (experiments/cancellation.h), and a stopped run or suite raises
-// KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+// --- progress of runs and suites ----------------------------------------------------------
+
+// Control steps done and to do, in memory shared with the suite's forked workers (mapped before
+// they fork): each worker's controller counts its steps, the calling process reads them.
+struct StepCounters {
+  std::atomic<std::int64_t> done{0};
+  std::atomic<std::int64_t> total{0};
+};
+static_assert(std::atomic<std::int64_t>::is_always_lock_free, "counted across processes");
+
+class SharedStepCounters {
+ public:
+  SharedStepCounters() {
+    void* p = ::mmap(nullptr, sizeof(StepCounters), PROT_READ | PROT_WRITE,
+                     MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::runtime_error("progress: cannot map shared memory");
+    counters_ = new (p) StepCounters();
+  }
+  ~SharedStepCounters() {
+    counters_->~StepCounters();
+    ::munmap(counters_, sizeof(StepCounters));
+  }
+  SharedStepCounters(const SharedStepCounters&) = delete;
+  SharedStepCounters& operator=(const SharedStepCounters&) = delete;
+  StepCounters* get() const { return counters_; }
+
+ private:
+  StepCounters* counters_ = nullptr;
+};
+
+// A controller that counts its control steps (Compute calls) and otherwise is the one it wraps.
+class CountingController final : public Controller {
+ public:
+  CountingController(std::unique_ptr<Controller> inner, std::atomic<std::int64_t>* done)
+      : inner_(std::move(inner)), done_(done) {}
+  void Reset(const Observation& first) override { inner_->Reset(first); }
+  const Command& Compute(const Observation& now, const ReferencePreview& ref) override {
+    const Command& c = inner_->Compute(now, ref);
+    done_->fetch_add(1, std::memory_order_relaxed);
+    return c;
+  }
+  void Prepare(const ReferencePreview& next) override { inner_->Prepare(next); }
+  const ControllerStats& stats() const override { return inner_->stats(); }
+  double period() const override { return inner_->period(); }
+  int horizon() const override { return inner_->horizon(); }
+  int preview_steps() const override { return inner_->preview_steps(); }
+  std::string name() const override { return inner_->name(); }
+  std::string solver() const override { return inner_->solver(); }
+
+ private:
+  std::unique_ptr<Controller> inner_;
+  std::atomic<std::int64_t>* done_;
+};
+
+// The runs' component factory, counting: the suite builds every run's components in this
+// process before any run starts (validation), which gives the total; the runs themselves (in
+// forked workers) count their steps.
+ComponentFactory CountingFactory(StepCounters* counters) {
+  const ComponentFactory base = DefaultComponentFactory();
+  const pid_t caller = ::getpid();
+  return [base, counters, caller](const Scenario& s) {
+    RunComponents c = base(s);
+    if (::getpid() == caller) counters->total.fetch_add(s.control_steps());
+    c.controller = std::make_unique<CountingController>(std::move(c.controller), &counters->done);
+    return c;
+  };
+}
+
+// Runs f(factory) (the GIL released) so that Ctrl-C stops it between control steps: SIGINT
+// requests a stop for the duration (experiments/cancellation.h), and a stopped run or suite
+// raises KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+// With a progress callback, f runs on a thread of its own while this one calls
+// progress(done, total) (control steps; the GIL held) whenever the count moved, at most 10 times
+// a second, and once more with (total, total) when f has finished. An exception the callback
+// raises stops f as Ctrl-C does and is raised here.
 template <typename F>
-WorkflowResult Interruptible(F&& f) {
+WorkflowResult Interruptible(F&& f, const py::object& progress) {
   WorkflowResult r;
   bool stopped = false;
+  std::exception_ptr error;           // f's
+  std::exception_ptr callback_error;  // the progress callback's
+  std::optional<SharedStepCounters> shared;
+  if (!progress.is_none()) shared.emplace();
+  StepCounters* counters = shared ? shared->get() : nullptr;
+  std::int64_t shown = 0;  // the steps done the callback was last called with
+  bool called = false;
   {
     py::gil_scoped_release release;
     ScopedSigintStop stop;
-    try {
-      r = f();
-    } catch (const Cancelled&) {
-      stopped = true;
+    if (!counters) {
+      try {
+        r = f(DefaultComponentFactory());
+      } catch (const Cancelled&) {
+        stopped = true;
+      }
+    } else {
+      std::mutex mutex;
+      std::condition_variable finished_cv;
+      bool finished = false;
+      std::thread worker([&] {
+        try {
+          r = f(CountingFactory(counters));
+        } catch (const Cancelled&) {
+          stopped = true;
+        } catch (...) {
+          error = std::current_exception();
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        finished = true;
+        finished_cv.notify_all();
+      });
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(mutex);
+          if (finished_cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return finished; }))
+            break;
+        }
+        if (callback_error) continue;
+        // Steps are counted once every run is built (the total is then complete).
+        const std::int64_t total = counters->total.load();
+        const std::int64_t done =
+            std::min(counters->done.load(std::memory_order_relaxed), total);
+        if (done <= shown) continue;
+        shown = done;
+        called = true;
+        py::gil_scoped_acquire acquire;
+        try {
+          progress(shown, total);
+        } catch (...) {
+          callback_error = std::current_exception();
+          RequestStop();
+        }
+      }
+      worker.join();
     }
     stopped = stopped || StopRequested();
     ClearStop();
   }
+  if (callback_error) std::rethrow_exception(callback_error);
+  if (error) std::rethrow_exception(error);
   if (stopped) {
     PyErr_SetNone(PyExc_KeyboardInterrupt);
     throw py::error_already_set();
+  }
+  if (counters) {
+    // Done: runs skipped on resume and runs that ended early count as done.
+    const std::int64_t total = counters->total.load();
+    if (!called || shown < total) progress(total, total);
   }
   return r;
 }
 
 py::dict PyRunScenario(const std::string& scenario, const std::string& out,
                      std::optional<std::uint64_t> seed, bool force, bool quiet, bool plots,
-                     bool allow_large) {
-  const WorkflowResult r = Interruptible([&] {
-    WorkflowOptions o;
-    o.suite.quiet = quiet;
-    o.suite.limits = app::LoadAppWorkLimits(allow_large);
-    o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
-    o.report_options.plots = plots;
-    return RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
-                           DefaultComponentFactory(), seed ? &*seed : nullptr);
-  });
+                     bool allow_large, const py::object& progress) {
+  const WorkflowResult r = Interruptible(
+      [&](const ComponentFactory& factory) {
+        WorkflowOptions o;
+        o.suite.quiet = quiet;
+        o.suite.limits = app::LoadAppWorkLimits(allow_large);
+        o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
+        o.report_options.plots = plots;
+        return RunScenarioFile(app::ResolveResource(scenario), out, o, app::ResolveResource,
+                               factory, seed ? &*seed : nullptr);
+      },
+      progress);
   return PySummaryDict(r.summary);
 }
 
 py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs,
                     const std::string& shard, bool force, bool resume, bool quiet, bool report,
-                    bool plots, bool allow_large) {
+                    bool plots, bool allow_large, const py::object& progress) {
   if (force && resume) throw std::invalid_argument("--force excludes --resume");
   if (jobs < 1) throw std::invalid_argument("--jobs: must be ≥ 1");
-  const WorkflowResult r = Interruptible([&] {
-    WorkflowOptions o;
-    o.suite.jobs = jobs;
-    ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
-    o.suite.quiet = quiet;
-    o.suite.limits = app::LoadAppWorkLimits(allow_large);
-    o.suite.existing = force    ? ExistingOutput::kOverwrite
-                       : resume ? ExistingOutput::kResume
-                                : ExistingOutput::kRefuse;
-    o.report = report;
-    o.report_options.plots = plots;
-    return RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource,
-                        DefaultComponentFactory());
-  });
+  const WorkflowResult r = Interruptible(
+      [&](const ComponentFactory& factory) {
+        WorkflowOptions o;
+        o.suite.jobs = jobs;
+        ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
+        o.suite.quiet = quiet;
+        o.suite.limits = app::LoadAppWorkLimits(allow_large);
+        o.suite.existing = force    ? ExistingOutput::kOverwrite
+                           : resume ? ExistingOutput::kResume
+                                    : ExistingOutput::kRefuse;
+        o.report = report;
+        o.report_options.plots = plots;
+        return RunSuiteFile(app::ResolveResource(suite), out, o, app::ResolveResource, factory);
+      },
+      progress);
   py::dict d = PySummaryDict(r.summary);
   d["reported"] = r.reported;
   return d;
@@ -409,8 +710,18 @@ PYBIND11_MODULE(_softmpc, m) {
   using namespace softmpc;          // NOLINT: the module's one translation unit
   using namespace softmpc::python;  // NOLINT
   m.doc() = "softmpc: model predictive control of soft pneumatic continuum arms (C++ core)";
+  m.attr("__version__") = SOFTMPC_VERSION;
 
-  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError).doc() =
+      "Bad configuration (a file, a key, a value): the message the command line prints after "
+      "'softmpc: ', naming the file and key. A ValueError.";
+  g_clamp_warning = PyErr_NewExceptionWithDoc(
+      "softmpc.ClampWarning",
+      "plant.step() clamped a command into [0, p_max]: the message names each chamber, the "
+      "pressure asked for and the one applied (Pa). A UserWarning.",
+      PyExc_UserWarning, nullptr);
+  if (g_clamp_warning == nullptr) throw py::error_already_set();
+  m.add_object("ClampWarning", py::handle(g_clamp_warning));
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -423,22 +734,39 @@ PYBIND11_MODULE(_softmpc, m) {
     }
   });
 
-  py::class_<PyArm>(m, "ArmModel")
+  py::class_<PyArm>(m, "ArmModel",
+                    "An arm model (config/arms/*.yaml): the piecewise-constant-curvature "
+                    "kinematics and dynamics the controllers and plants use. Build one with "
+                    "ArmModel.load(path).")
       .def_static(
           "load",
           [](const std::string& path) {
             const std::string file = app::ResolveResource(path);
             return PyArm{ArmModel::FromYaml(file), file};
           },
-          py::arg("path"))
-      .def_property_readonly("path", [](const PyArm& a) { return a.path; })
-      .def_property_readonly("name", [](const PyArm& a) { return a.model.params().name; })
-      .def_property_readonly("nq", [](const PyArm& a) { return a.model.nq(); })
-      .def_property_readonly("nu", [](const PyArm& a) { return a.model.nu(); })
-      .def_property_readonly("num_segments", [](const PyArm& a) { return a.model.num_segments(); })
-      .def_property_readonly("num_sections", [](const PyArm& a) { return a.model.num_sections(); })
-      .def_property_readonly("num_chambers", [](const PyArm& a) { return a.model.num_chambers(); })
-      .def_property_readonly("p_max", [](const PyArm& a) { return a.model.p_max(); })
+          py::arg("path"),
+          R"(The arm of a YAML file.
+
+path: the file, or config/... found as the command line finds it (the path, then under
+$SOFTMPC_DATA_DIR, then softmpc.DATA_DIR). Returns an ArmModel. Raises ConfigError on a
+missing file or a bad key or value.)")
+      .def_property_readonly("path", [](const PyArm& a) { return a.path; },
+                             "The file it was loaded from (resolved).")
+      .def_property_readonly("name", [](const PyArm& a) { return a.model.params().name; },
+                             "The arm's name (its file's `name`).")
+      .def_property_readonly("nq", [](const PyArm& a) { return a.model.nq(); },
+                             "Generalised coordinates: the curvature (θx, θy) of each PCC "
+                             "section, base to tip (rad).")
+      .def_property_readonly("nu", [](const PyArm& a) { return a.model.nu(); },
+                             "Pseudo-pressure inputs: 2 per segment (Pa).")
+      .def_property_readonly("num_segments", [](const PyArm& a) { return a.model.num_segments(); },
+                             "Actuated segments (3 chambers each).")
+      .def_property_readonly("num_sections", [](const PyArm& a) { return a.model.num_sections(); },
+                             "PCC sections of the model (nq / 2).")
+      .def_property_readonly("num_chambers", [](const PyArm& a) { return a.model.num_chambers(); },
+                             "Pressure chambers: 3 per segment.")
+      .def_property_readonly("p_max", [](const PyArm& a) { return a.model.p_max(); },
+                             "The chamber pressure limit (Pa): chambers work in [0, p_max].")
       .def(
           "at",
           [](const PyArm& a, const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
@@ -447,14 +775,38 @@ PYBIND11_MODULE(_softmpc, m) {
                              pressure_states);
           },
           py::arg("q"), py::arg("dq") = py::none(), py::arg("ts") = py::none(),
-          py::arg("pressure_states") = false);
+          py::arg("pressure_states") = false,
+          R"(The model at a state, as `softmpc model --json` prints it (identical numbers).
 
-  py::class_<PlantState>(m, "PlantState")
-      .def_readonly("plant", &PlantState::plant)
-      .def_readonly("time_s", &PlantState::time_s)
-      .def_readonly("values", &PlantState::values);
+q: curvatures (nq, rad); dq: their rates (nq, rad/s; None: zero); ts: the discretisation
+period (s; None: 1/15 s, the command's default); pressure_states: the linearisation with the
+chamber pressures in the state (pressure_mpc's). Returns a dict: arm, units, q, dq, ts, tip (m),
+frames (list of {position (m), rotation}), tip_jacobian, B, c, g, K, D, A, Ad, Bd, wd. Raises
+ValueError on a q or dq of the wrong size.)")
+      .def("__repr__", [](const PyArm& a) {
+        return "ArmModel(" + Quoted(a.model.params().name) + ", path=" + Quoted(a.path) +
+               ", num_segments=" + std::to_string(a.model.num_segments()) +
+               ", nq=" + std::to_string(a.model.nq()) +
+               ", num_chambers=" + std::to_string(a.model.num_chambers()) +
+               ", p_max=" + Num(a.model.p_max()) + " Pa)";
+      });
 
-  py::class_<Measurement>(m, "Measurement")
+  py::class_<PlantState>(m, "PlantState",
+                         "A plant's full state (plant.state()), opaque: plant.reset(state) "
+                         "restores it and the plant continues exactly as from there.")
+      .def_readonly("plant", &PlantState::plant, "The plant type that wrote it.")
+      .def_readonly("time_s", &PlantState::time_s, "The plant's time (s).")
+      .def_readonly("values", &PlantState::values,
+                    "The state vector, in the plant's own layout (plants/*.h).")
+      .def("__repr__", [](const PlantState& s) {
+        return "PlantState(plant=" + Quoted(s.plant) + ", time_s=" + Num(s.time_s) + ", " +
+               std::to_string(s.values.size()) + " values)";
+      });
+
+  py::class_<Measurement>(m, "Measurement",
+                          "What a plant's sensors give (plant.measure()), or a measurement of "
+                          "your own for an estimator: motion-capture frames and chamber "
+                          "pressures at a time.")
       .def(py::init([](const std::vector<RowMatrix>& frames, const Eigen::VectorXd& pressures,
                        double time_s, const std::optional<Eigen::VectorXd>& q_true,
                        const std::optional<Eigen::VectorXd>& dq_true) {
@@ -474,23 +826,57 @@ PYBIND11_MODULE(_softmpc, m) {
              return x;
            }),
            py::arg("frames"), py::arg("chamber_pressures"), py::arg("time_s") = 0.0,
-           py::arg("q_true") = py::none(), py::arg("dq_true") = py::none())
-      .def_readonly("time_s", &Measurement::time_s)
-      .def_property_readonly("tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); })
-      .def_readonly("chamber_pressures", &Measurement::chamber_pressures)
-      .def_readonly("q_true", &Measurement::q_true)
-      .def_readonly("dq_true", &Measurement::dq_true)
-      .def_property_readonly("frames", [](const Measurement& x) {
-        std::vector<RowMatrix> frames;
-        for (const auto& f : x.frames) frames.push_back(f.matrix());
-        return frames;
-      })
-      .def("to_dict", &PyMeasurementDict);
+           py::arg("q_true") = py::none(), py::arg("dq_true") = py::none(),
+           R"(A measurement of your own.
 
-  py::class_<Observation>(m, "Observation")
+frames: 4 x 4 world poses (m), base first, tip last (one per segment end, as plant.measure()
+gives them); chamber_pressures: measured, 3 per segment (Pa); time_s: when it was taken (s);
+q_true, dq_true: the true curvature state if you know it (rad, rad/s; for the truth estimator
+and logs). Raises ValueError on a frame that is not 4 x 4.)")
+      .def_readonly("time_s", &Measurement::time_s, "When it was taken (s).")
+      .def_property_readonly(
+          "tip", [](const Measurement& x) { return Eigen::VectorXd(MeasuredTip(x)); },
+          "The tip frame's position (world, m); NaN when there are no frames.")
+      .def_readonly("chamber_pressures", &Measurement::chamber_pressures,
+                    "Measured chamber pressures, 3 per segment (Pa).")
+      .def_readonly("q_true", &Measurement::q_true,
+                    "The true curvature q (rad) where the plant has it (cvode); empty on the "
+                    "Bullet plant and a motion capture's: estimate q with make_estimator().")
+      .def_readonly("dq_true", &Measurement::dq_true,
+                    "The true curvature rates (rad/s) where the plant has them (cvode); empty "
+                    "otherwise.")
+      .def_property_readonly(
+          "frames",
+          [](const Measurement& x) {
+            std::vector<RowMatrix> frames;
+            for (const auto& f : x.frames) frames.push_back(f.matrix());
+            return frames;
+          },
+          "The measured 4 x 4 world poses (m), base first, tip last.")
+      .def("to_dict", &PyMeasurementDict,
+           "The measurement as a dict: time_s, frames, chamber_pressures, q_true, dq_true, tip.")
+      .def("__repr__", [](const Measurement& x) {
+        return "Measurement(time_s=" + Num(x.time_s) + ", tip=" +
+               Vec(Eigen::VectorXd(MeasuredTip(x))) + " m, chamber_pressures=" +
+               Vec(x.chamber_pressures) + " Pa, " + std::to_string(x.frames.size()) +
+               " frames, q_true=" + (x.q_true.size() ? Vec(x.q_true) + " rad" : "none") + ")";
+      });
+
+  py::class_<Observation>(m, "Observation",
+                          "What a controller sees at a control step: the estimated curvature "
+                          "state, the measured chamber pressures and tip, and the time. An "
+                          "estimator's update() gives one; or build it yourself.")
       .def(py::init([](const Eigen::VectorXd& q, const std::optional<Eigen::VectorXd>& dq,
                        const Eigen::VectorXd& chamber_pressures,
                        const std::optional<Eigen::VectorXd>& tip, double time_s) {
+             if (q.size() == 0)
+               throw std::invalid_argument(
+                   "Observation: q is empty; a controller needs the curvature q (rad). A "
+                   "measurement without q_true (the Bullet plant's, a motion capture's) gives q "
+                   "through an estimator: softmpc.make_estimator(\"default\").update(measurement)");
+             if (dq && dq->size() != q.size())
+               throw std::invalid_argument("Observation: dq has " + std::to_string(dq->size()) +
+                                           " values, q " + std::to_string(q.size()));
              Observation o;
              o.q = q;
              o.dq = dq ? *dq : Eigen::VectorXd::Zero(q.size());
@@ -500,59 +886,131 @@ PYBIND11_MODULE(_softmpc, m) {
              return o;
            }),
            py::arg("q"), py::arg("dq") = py::none(), py::arg("chamber_pressures"),
-           py::arg("tip") = py::none(), py::arg("time_s") = 0.0)
-      .def_readwrite("time_s", &Observation::time_s)
-      .def_readwrite("q", &Observation::q)
-      .def_readwrite("dq", &Observation::dq)
-      .def_readwrite("chamber_pressures", &Observation::chamber_pressures)
+           py::arg("tip") = py::none(), py::arg("time_s") = 0.0,
+           R"(An observation of your own.
+
+q: curvatures (nq, rad; not empty); dq: their rates (rad/s; None: zero); chamber_pressures:
+measured, 3 per segment (Pa); tip: the measured tip position (world, m; None: NaN, not
+measured); time_s: its time (s), later at every compute(). Raises ValueError on an empty q or a
+dq of another size.)")
+      .def_readwrite("time_s", &Observation::time_s,
+                     "Its time (s); later at each compute() of an MPC.")
+      .def_readwrite("q", &Observation::q, "The estimated curvatures (rad).")
+      .def_readwrite("dq", &Observation::dq, "The estimated curvature rates (rad/s).")
+      .def_readwrite("chamber_pressures", &Observation::chamber_pressures,
+                     "Measured chamber pressures, 3 per segment (Pa).")
       .def_property(
           "tip", [](const Observation& o) { return Eigen::VectorXd(o.tip); },
-          [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); });
+          [](Observation& o, const std::optional<Eigen::VectorXd>& t) { o.tip = PyTip3(t); },
+          "The measured tip position (world, m); NaN when none is measured.")
+      .def("__repr__", [](const Observation& o) {
+        return "Observation(time_s=" + Num(o.time_s) + ", q=" + Vec(o.q) + " rad, dq=" +
+               Vec(o.dq) + " rad/s, chamber_pressures=" + Vec(o.chamber_pressures) +
+               " Pa, tip=" + Vec(Eigen::VectorXd(o.tip)) + " m)";
+      });
 
-  py::class_<Plant>(m, "Plant")
-      .def("rest_state", [](const Plant& p, const Eigen::VectorXd& q,
-                            const Eigen::VectorXd& pressures) { return p.RestState(q, pressures); },
-           py::arg("q"), py::arg("chamber_pressures"))
-      .def("reset", [](Plant& p, const PlantState& s) { p.Reset(s); }, py::arg("state"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("state", &Plant::state)
-      .def("step",
-           [](Plant& p, const Eigen::VectorXd& pressures, double dt) {
-             if (!(dt > 0) || !std::isfinite(dt))
-               throw std::invalid_argument("dt: must be > 0 (s)");
-             if (pressures.size() != 3 * p.num_segments())
-               throw std::invalid_argument("pressures: expected " +
-                                           std::to_string(3 * p.num_segments()) +
-                                           " chamber pressures (Pa), got " +
-                                           std::to_string(pressures.size()));
-             py::gil_scoped_release release;
-             return PyStatusName(p.Step(dt, pressures));
+  py::class_<PyPlant>(m, "Plant",
+                      "A simulated arm (make_plant(), components()): hold chamber pressures "
+                      "for a time with step(), read its sensors with measure(); its state "
+                      "saves and restores exactly.")
+      .def("rest_state",
+           [](const PyPlant& p, const Eigen::VectorXd& q, const Eigen::VectorXd& pressures) {
+             return p.plant->RestState(q, pressures);
            },
-           py::arg("pressures"), py::arg("dt"))
-      .def("measure", [](Plant& p) { return p.Measure(); })
-      .def("set_tip_force", [](Plant& p, const Eigen::Vector3d& f) { return p.SetTipForce(f); })
-      .def_property_readonly("time", &Plant::time)
-      .def_property_readonly("num_segments", &Plant::num_segments)
-      .def_property_readonly("num_contacts", [](const Plant& p) { return p.contacts().size(); })
-      .def_property_readonly("name", &Plant::name);
+           py::arg("q"), py::arg("chamber_pressures"),
+           R"(The state at rest at curvature q (rad) with the chamber_pressures (Pa, 3 per
+segment) held, for reset(). Returns a PlantState; raises ValueError on wrong sizes or non-finite
+values.)")
+      .def("reset", [](PyPlant& p, const PlantState& s) { p.plant->Reset(s); }, py::arg("state"),
+           py::call_guard<py::gil_scoped_release>(),
+           "Restores `state`, a PlantState from state() or rest_state(): the plant continues "
+           "exactly as from there. Raises ValueError on another plant type's state.")
+      .def("state", [](const PyPlant& p) { return p.plant->state(); },
+           "The plant's full state now, a PlantState for reset().")
+      .def("step", &PyStep, py::arg("pressures"), py::arg("dt"),
+           R"(Holds the chamber pressures for dt and integrates.
 
-  py::class_<Estimator>(m, "Estimator")
-      .def("reset", &Estimator::Reset, py::arg("first"))
+pressures: the commanded chamber pressures, 3 per segment (Pa); dt: how long (s, > 0). A
+command outside [0, p_max] is clamped into it, with a softmpc.ClampWarning naming the chambers.
+Returns the status: "ok" or "integrator_failure". Raises ValueError on a wrong number of
+pressures, a non-finite one (the plant is not stepped) or dt <= 0.)")
+      .def("measure", [](PyPlant& p) { return p.plant->Measure(); },
+           "What the sensors give now, a Measurement (with sensor noise if configured).")
+      .def("set_tip_force", [](PyPlant& p, const Eigen::Vector3d& f) { return p.plant->SetTipForce(f); },
+           py::arg("force"),
+           "An external force on the tip (world frame, N), held until changed. Returns False "
+           "(and does nothing) on a plant without this input.")
+      .def_property_readonly("time", [](const PyPlant& p) { return p.plant->time(); },
+                             "The plant's time (s).")
+      .def_property_readonly("num_segments", [](const PyPlant& p) { return p.plant->num_segments(); },
+                             "Actuated segments (3 chambers each).")
+      .def_property_readonly("p_max", [](const PyPlant& p) { return p.p_max_pa; },
+                             "The chamber pressure limit commands are clamped to (Pa).")
+      .def_property_readonly("num_contacts",
+                             [](const PyPlant& p) { return p.plant->contacts().size(); },
+                             "Contacts of the last step (0 on plants without collision geometry).")
+      .def_property_readonly("name", [](const PyPlant& p) { return p.plant->name(); },
+                             "The plant type (cvode, bullet, ...).")
+      .def("__repr__", [](const PyPlant& p) {
+        return "Plant(" + Quoted(p.plant->name()) + ", time=" + Num(p.plant->time()) +
+               " s, num_segments=" + std::to_string(p.plant->num_segments()) +
+               ", p_max=" + Num(p.p_max_pa) + " Pa)";
+      });
+
+  py::class_<Estimator>(m, "Estimator",
+                        "A state estimator (make_estimator(), components()): measurements in, "
+                        "observations out.")
+      .def("reset", &Estimator::Reset, py::arg("first"),
+           "Starts again at the Measurement `first`.")
       .def("update", [](Estimator& e, const Measurement& x) { return e.Update(x); },
-           py::arg("measurement"), py::call_guard<py::gil_scoped_release>())
-      .def_property_readonly("name", &Estimator::name);
+           py::arg("measurement"), py::call_guard<py::gil_scoped_release>(),
+           "The Observation of `measurement`, a Measurement (after reset() with the first).")
+      .def_property_readonly("name", &Estimator::name,
+                             "Its name (state_estimator for the default type, truth).")
+      .def("__repr__", [](const Estimator& e) { return "Estimator(" + Quoted(e.name()) + ")"; });
 
-  py::class_<Controller>(m, "Controller")
-      .def("reset", &Controller::Reset, py::arg("first"),
-           py::call_guard<py::gil_scoped_release>())
-      .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"))
-      .def("prepare", &PyPrepare, py::arg("next_reference_preview"))
-      .def("stats", [](const Controller& c) { return PyStatsDict(c.stats()); })
-      .def_property_readonly("period", &Controller::period)
-      .def_property_readonly("horizon", &Controller::horizon)
-      .def_property_readonly("preview_steps", &Controller::preview_steps)
-      .def_property_readonly("name", &Controller::name)
-      .def_property_readonly("solver", &Controller::solver);
+  py::class_<PyController>(m, "Controller",
+                           "A controller (make_controller(), components()): reset() with the "
+                           "first observation, then compute() once per control step.")
+      .def("reset", &PyReset, py::arg("first"),
+           "Starts again at the Observation `first` (holding its chamber pressures). Raises "
+           "ValueError on an observation of the wrong sizes.")
+      .def("compute", &PyCompute, py::arg("observation"), py::arg("reference_preview"),
+           py::arg("allow_stale") = false,
+           R"(One control step: the command for an observation.
+
+observation: an Observation; for an MPC at a later time_s than the previous compute's (after
+reset(), any); reference_preview: the tip reference r(t + jT), j = 0 ... preview_steps, as a
+(preview_steps + 1) x 3 array (m; softmpc.preview()); allow_stale: pass an observation that is
+not later on (a frozen estimate, as the runner does: an MPC holds its plan, status
+invalid_input). Returns (command, stats): command has chamber_pressures (3 per segment) and
+pseudo_pressures (2 per segment, Pa); stats has status, iterations, solve_time_s, fallback, ...
+Raises ValueError on a preview of another row count or not finite, an observation of the
+wrong sizes, not finite, or not later (naming which).)")
+      .def("prepare", &PyPrepare, py::arg("next_reference_preview"),
+           R"(Between steps (after the command is sent, before the next measurement): the work
+of the next compute() that needs no measurement (rti's preparation phase). Optional.
+next_reference_preview: the next step's preview, as for compute() (m).)")
+      .def("stats", [](const PyController& c) { return PyStatsDict(c.controller->stats()); },
+           "The last compute()'s statistics (a dict, as compute() returns).")
+      .def_property_readonly("period", [](const PyController& c) { return c.controller->period(); },
+                             "Its control period T (s).")
+      .def_property_readonly("horizon", [](const PyController& c) { return c.controller->horizon(); },
+                             "Its prediction horizon N in steps (0 without one).")
+      .def_property_readonly(
+          "preview_steps", [](const PyController& c) { return c.controller->preview_steps(); },
+          "The reference preview it reads: preview_steps + 1 tip points (an MPC's horizon; 2 "
+          "for osc and inverse_dynamics; 0 for quasi_static and curvature_pid).")
+      .def_property_readonly("name", [](const PyController& c) { return c.controller->name(); },
+                             "Its type (robust_mpc, osc, ...).")
+      .def_property_readonly("solver", [](const PyController& c) { return c.controller->solver(); },
+                             "Its optimisation back-end (ipopt, rti, sqp) or none.")
+      .def("__repr__", [](const PyController& c) {
+        const Controller& k = *c.controller;
+        return "Controller(" + Quoted(k.name()) + ", solver=" + Quoted(k.solver()) +
+               ", period=" + Num(k.period()) + " s, horizon=" + std::to_string(k.horizon()) +
+               ", preview_steps=" + std::to_string(k.preview_steps()) + ")";
+      });
 
   m.def(
       "_make_estimator",
@@ -565,26 +1023,45 @@ PYBIND11_MODULE(_softmpc, m) {
   m.def("_make_plant", &PyMakePlantFrom, py::arg("spec"), py::arg("is_path"));
   m.def("_make_controller", &PyMakeControllerFrom, py::arg("type"), py::arg("options"),
         py::arg("options_is_path"), py::arg("arm"));
-  m.def("controller_types", &ControllerTypes);
+  m.def("controller_types", &ControllerTypes,
+        "The controller types make_controller() and scenarios know (a list of str).");
 
-  py::class_<Scenario>(m, "Scenario")
-      .def_static("load", &PyLoadScenarioFile, py::arg("path"), py::arg("seed") = py::none())
-      .def_readonly("name", &Scenario::name)
-      .def_readonly("source", &Scenario::source)
-      .def_readonly("arm_file", &Scenario::arm_file)
-      .def_readonly("seed", &Scenario::seed)
-      .def_readonly("duration_s", &Scenario::duration_s)
-      .def_readonly("plant_step_s", &Scenario::plant_step_s)
-      .def_property_readonly("control_period_s", &Scenario::control_period_s)
-      .def_property_readonly("control_steps", &Scenario::control_steps)
+  py::class_<Scenario>(m, "Scenario",
+                       "A validated scenario (load_scenario()): the plant, controller, "
+                       "estimator, reference and timing of one run.")
+      .def_static("load", &PyLoadScenarioFile, py::arg("path"), py::arg("seed") = py::none(),
+                  "The scenario of the YAML file `path` (config/... found as the command line "
+                  "finds it), with `seed` (an int) instead of its own if given. Raises "
+                  "ConfigError naming the file, key and why.")
+      .def_readonly("name", &Scenario::name, "Its name (its runs' ids start with it).")
+      .def_readonly("source", &Scenario::source, "The file it came from.")
+      .def_readonly("arm_file", &Scenario::arm_file, "Its arm's file (resolved).")
+      .def_readonly("seed", &Scenario::seed, "The run's seed (sensor noise, faults).")
+      .def_readonly("duration_s", &Scenario::duration_s, "How long it runs (s).")
+      .def_readonly("plant_step_s", &Scenario::plant_step_s,
+                    "The longest plant integration step (s).")
+      .def_property_readonly("control_period_s", &Scenario::control_period_s,
+                             "The control period T (s).")
+      .def_property_readonly("control_steps", &Scenario::control_steps,
+                             "Control steps: round(duration_s / T), at least 1.")
       .def_property_readonly("delay_model",
-                             [](const Scenario& s) { return std::string(DelayModelName(s.delay.model)); })
-      .def_property_readonly("has_faults", [](const Scenario& s) { return !s.faults.empty(); })
+                             [](const Scenario& s) { return std::string(DelayModelName(s.delay.model)); },
+                             "How computation delay is modelled (none, fixed, measured).")
+      .def_property_readonly("has_faults", [](const Scenario& s) { return !s.faults.empty(); },
+                             "Whether it injects faults.")
       .def("reference", [](const Scenario& s, double t) { return Eigen::VectorXd(Reference(s.reference).At(t)); },
-           py::arg("t"))
-      .def("to_dict", [](const Scenario& s) { return PyToPython(ScenarioToJson(s)); });
+           py::arg("t"), "The tip reference at time t (s): a point (world, m).")
+      .def("to_dict", [](const Scenario& s) { return PyToPython(ScenarioToJson(s)); },
+           "The resolved scenario as a dict of the scenario schema (runs as the file does).")
+      .def("__repr__", [](const Scenario& s) {
+        return "Scenario(" + Quoted(s.name) + ", controller=" + Quoted(s.controller.type) +
+               ", plant=" + Quoted(s.plant.type) + ", duration_s=" + Num(s.duration_s) +
+               ", control_period_s=" + Num(s.control_period_s()) +
+               ", control_steps=" + std::to_string(s.control_steps()) +
+               ", seed=" + std::to_string(s.seed) + ", source=" + Quoted(s.source) + ")";
+      });
 
-  py::class_<PyComponents>(m, "Components")
+  py::class_<PyComponents>(m, "Components", "The components of a run (internal: components()).")
       .def_property_readonly("initial_state", [](const PyComponents& c) { return c.initial; })
       .def_readonly("initial_command", &PyComponents::initial_command)
       .def_readonly("p_max_pa", &PyComponents::p_max_pa)
@@ -595,13 +1072,17 @@ PYBIND11_MODULE(_softmpc, m) {
       "_components",
       [](const Scenario& s) {
         RunComponents rc;
+        std::optional<ArmModel> arm;
         {
           py::gil_scoped_release release;
           rc = DefaultComponentFactory()(s);
+          arm.emplace(ArmModel::FromYaml(s.arm_file));
         }
         auto c = std::make_unique<PyComponents>();
-        c->plant = std::move(rc.plant);
-        c->controller = std::move(rc.controller);
+        c->plant = std::make_unique<PyPlant>();
+        c->plant->plant = std::move(rc.plant);
+        c->plant->p_max_pa = rc.p_max_pa;
+        c->controller = PyWrapController(std::move(rc.controller), *arm);
         c->estimator = std::move(rc.estimator);
         c->initial = rc.initial;
         c->initial_command = rc.initial_command;
@@ -611,10 +1092,11 @@ PYBIND11_MODULE(_softmpc, m) {
       py::arg("scenario"));
 
   m.def("_run", &PyRunScenario, py::arg("scenario"), py::arg("out"), py::arg("seed"),
-        py::arg("force"), py::arg("quiet"), py::arg("plots"), py::arg("allow_large"));
+        py::arg("force"), py::arg("quiet"), py::arg("plots"), py::arg("allow_large"),
+        py::arg("progress"));
   m.def("_suite", &PyRunSuiteOf, py::arg("suite"), py::arg("out"), py::arg("jobs"),
         py::arg("shard"), py::arg("force"), py::arg("resume"), py::arg("quiet"),
-        py::arg("report"), py::arg("plots"), py::arg("allow_large"));
+        py::arg("report"), py::arg("plots"), py::arg("allow_large"), py::arg("progress"));
   m.def("_read_log", &PyReadLog, py::arg("file"));
   m.def("_identify", &PyIdentify, py::arg("args"));
 }

@@ -2,8 +2,13 @@
 
 #include <fmt/core.h>
 
+#include <stdlib.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <optional>
 #include <stdexcept>
 
 #include "experiments/output.h"
@@ -240,14 +245,19 @@ std::string RangeSettings(ArmView view, const Bounds& b, double margin) {
 }
 
 // One panel: the plot command drawing run d at its frame k.
+// The reference path's style: dashed black, or, in a GIF (libgd draws no dashes), solid grey.
+std::string ReferenceStyle(bool gif) {
+  return gif ? "with lines lw 1.5 lc rgb '#9a9a9a'" : "with lines dt 2 lw 1.2 lc rgb 'black'";
+}
+
 std::string PanelPlot(const DrawnRun& d, std::size_t k, ArmView view, const std::string& scene,
-                      bool obstacles, bool key) {
+                      bool obstacles, bool key, bool gif = false) {
   const Axes a = AxesFor(view);
   const std::string c = GnuplotQuote(d.colour);
   auto title = [&](const std::string& t) { return key ? "title " + GnuplotQuote(t) : "notitle"; };
   std::string p = a.plot + " ";
-  p += fmt::format("{} index 0 using {} with lines dt 2 lw 1.2 lc rgb 'black' {}",
-                   GnuplotQuote(scene), a.x, title("reference"));
+  p += fmt::format("{} index 0 using {} {} {}", GnuplotQuote(scene), a.x, ReferenceStyle(gif),
+                   title("reference"));
   if (obstacles)
     p += fmt::format(", {} index 1 using {} with lines lw 1.5 lc rgb '#777777' {}",
                      GnuplotQuote(scene), a.x, title("obstacle"));
@@ -284,7 +294,12 @@ StripGeometry Geometry(int rows, int cols, const ArmPictureOptions& o) {
 }
 
 std::string PanelPlace(const StripGeometry& g, int row, int col) {
-  return GnuplotPanelAt(g.rows, g.cols, row, col, g.bottom, g.top);
+  // A strip's panels start a little right of the picture's edge: a 3d plot draws its z label
+  // left of its own area, which the first panel would otherwise lose.
+  constexpr double kLeftInset = 0.03;
+  const double h = (1 - g.bottom - g.top) / g.rows, w = (1 - kLeftInset) / g.cols;
+  return fmt::format("set origin {},{}\nset size {},{}\n", kLeftInset + col * w,
+                     g.bottom + (g.rows - 1 - row) * h, w, h);
 }
 
 // The key of a strip: NaN curves in the panels' styles, one arm entry per run.
@@ -306,6 +321,39 @@ std::string KeyPanel(const StripGeometry& g,
 
 std::string WithStem(const fs::path& file, const std::string& suffix) {
   return file.stem().string() + suffix;
+}
+
+// A fresh directory under the system's temporary directory ($TMPDIR, else /tmp), removed with
+// everything in it when this goes out of scope.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& prefix) {
+    std::error_code ec;
+    fs::path tmp = fs::temp_directory_path(ec);
+    if (ec) tmp = "/tmp";
+    std::string name = (tmp / (prefix + "XXXXXX")).string();
+    if (::mkdtemp(name.data()) == nullptr)
+      throw std::runtime_error(
+          fmt::format("cannot create a temporary directory {}: {}", name, std::strerror(errno)));
+    path_ = name;
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// from -> to, replacing `to` whole (a rename, or across file systems a copy written atomically).
+void MoveFile(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  fs::rename(from, to, ec);
+  if (ec) WriteFileAtomic(to, ReadFile(from));
 }
 
 
@@ -349,19 +397,25 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   result.gif = gif;
   const fs::path out_dir = gif.has_parent_path() ? gif.parent_path() : fs::path(".");
   fs::create_directories(out_dir);
-  result.strip = out_dir / WithStem(gif, "_strip.png");
-  result.data = out_dir / WithStem(gif, ".dat");
-  result.script = out_dir / WithStem(gif, ".gp");
+  result.strip = gif.has_parent_path() ? out_dir / WithStem(gif, "_strip.png")
+                                       : fs::path(WithStem(gif, "_strip.png"));
+  // Rendering draws from data and a script in a scratch directory, so only the GIF and the strip
+  // land next to `gif`; --no-render (render false) writes the data and the script there instead.
+  std::optional<ScratchDir> scratch;
+  if (o.render) scratch.emplace("softmpc-animate-");
+  const fs::path work = o.render ? scratch->path() : out_dir;
+  result.data = work / WithStem(gif, ".dat");
+  result.script = work / WithStem(gif, ".gp");
 
   Bounds bounds;
   DrawnRun anim{&run, ControllerColour(0), StrideRows(run.log.rows.size(), o.max_frames),
                 WithStem(gif, ".dat"), WithStem(gif, "_marks.dat"), WithStem(gif, "_tip.dat")};
-  WriteRunData(anim, out_dir, o, &bounds);
+  WriteRunData(anim, work, o, &bounds);
   DrawnRun still{&run, anim.colour, EvenRows(run.log.rows.size(), o.strip_instants),
                  WithStem(gif, "_strip.dat"), WithStem(gif, "_strip_marks.dat"), anim.tip_file};
-  WriteRunData(still, out_dir, o, &bounds);
+  WriteRunData(still, work, o, &bounds);
   const std::string scene = WithStem(gif, "_scene.dat");
-  WriteFileAtomic(out_dir / scene,
+  WriteFileAtomic(work / scene,
                   SceneData(run, o.view, o.outline_points, o.mount_half_width_m, &bounds));
   const bool obstacles = !run.scenario.obstacles.empty();
   const std::string label = fmt::format("{} ({}, {}, seed {})", run.scenario.name,
@@ -375,16 +429,23 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   const std::size_t stride = anim.rows.size() > 1 ? anim.rows[1] - anim.rows[0] : 1;
   // GIF delays are in hundredths of a second: play in real time where the format allows.
   const int delay = std::max(2, static_cast<int>(std::lround(100 * period_s * stride)));
-  std::string gp = "set datafile commentschars '#'\nset key outside right top noenhanced\n";
+  // The 3d view leaves its top right empty (the arm hangs from the top centre): the key goes
+  // there, boxed, and the picture is only a little wider than high; the flat views keep the key
+  // outside on the right.
+  const bool view_3d = o.view == ArmView::k3d;
+  std::string gp = "set datafile commentschars '#'\n";
+  gp += view_3d ? "set key at screen 0.98,0.92 right top noenhanced box opaque\n"
+                : "set key outside right top noenhanced\n";
   gp += RangeSettings(o.view, bounds, o.range_margin);
   gp += fmt::format("set terminal gif animate delay {} size {},{} noenhanced\nset output {}\n",
-                    delay, o.gif_size_px + o.gif_size_px / 2, o.gif_size_px,
+                    delay, view_3d ? o.gif_size_px * 9 / 8 : o.gif_size_px + o.gif_size_px / 2,
+                    o.gif_size_px,
                     GnuplotQuote(gif.filename().string()));
   for (std::size_t k = 0; k < anim.rows.size(); ++k) {
     gp += fmt::format("set title {}\n",
                       GnuplotQuote(fmt::format("{}: t = {:.2f} s",
                                                label, run.log.rows[anim.rows[k]].time_s)));
-    gp += PanelPlot(anim, k, o.view, scene, obstacles, true);
+    gp += PanelPlot(anim, k, o.view, scene, obstacles, true, /*gif=*/true);
   }
   gp += "unset output\n";
   const int n = static_cast<int>(still.rows.size());
@@ -403,7 +464,13 @@ ArmPictureResult AnimateRun(const fs::path& run_dir, const fs::path& gif,
   gp += "unset multiplot\nunset output\n";
   WriteFileAtomic(result.script, gp);
   if (o.render) {
-    result.rendered = RunGnuplot(o.gnuplot, out_dir, result.script.filename(), &result.problem);
+    result.rendered = RunGnuplot(o.gnuplot, work, result.script.filename(), &result.problem);
+    if (result.rendered) {
+      MoveFile(work / gif.filename(), out_dir / gif.filename());
+      MoveFile(work / result.strip.filename(), result.strip);
+    }
+    result.data.clear();  // removed with the scratch directory
+    result.script.clear();
   }
   return result;
 }

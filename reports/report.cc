@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <thread>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
@@ -420,7 +421,18 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                 const PlotOptions& options, std::string* why) {
   fs::create_directories(plot_dir);
   const std::map<std::string, int> colour_of = ControllerIndex(runs);
-  for (const auto& g : GroupRuns(runs)) {
+  const auto groups = GroupRuns(runs);
+  const int jobs = options.jobs > 0 ? options.jobs
+                                    : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  GnuplotPool pool(options.gnuplot, jobs);
+  int next_report = 0;
+  auto report_progress = [&](int done) {
+    if (!options.progress || groups.size() < 10 || done < next_report) return;
+    options.progress(fmt::format("plots: {} of {} scenario × plant groups", done, groups.size()));
+    next_report = done + static_cast<int>(groups.size()) / 10;
+  };
+  for (const auto& g : groups) {
+    report_progress(pool.started());
     const std::string stem = PlotStem(g.scenario, g.plant);
     // One data file per controller (its first seed).
     struct Series {
@@ -518,7 +530,19 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                          style(series[i]));
       return p + "\n";
     };
-    terminals("error", over_time("tracking error", "tracking error (mm)", DatColumns::kErrMm), w, h);
+    // The first metrics.skip_s are not scored: shaded, and said so.
+    std::string err;
+    const double skip_s = first->scenario.metrics_skip_s;
+    if (skip_s > 0) {
+      err += fmt::format(
+          "set object 90 rect from 0, graph 0 to {}, graph 1 fc rgb '#e8e8e8' fs solid 1.0 "
+          "noborder behind\nset label 90 'not scored (first {:g} s)' at {}, graph 0.96 left "
+          "offset char 0.5,0 font ',9'\n",
+          skip_s, skip_s, skip_s);
+    }
+    err += over_time("tracking error", "tracking error (mm)", DatColumns::kErrMm);
+    if (skip_s > 0) err += "unset object 90\nunset label 90\n";
+    terminals("error", err, w, h);
 
     std::string z = over_time("tip height", "z (m)", DatColumns::kTipZ);
     z.pop_back();
@@ -593,8 +617,10 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
     terminals("q", qp, std::max(w, w * col.nq / 2), qh);
 
     // Solve time against each controller's own period.
-    std::string sv = over_time("solve time against the control period", "time (ms)",
-                               DatColumns::kSolveMs);
+    // Log scale: sub-millisecond solves and a 67 ms period on one axis.
+    std::string sv = "set logscale y\nset format y '%g'\n" +
+                     over_time("solve time against the control period (log scale)",
+                               "time (ms)", DatColumns::kSolveMs);
     sv.pop_back();
     bool one_period = true;
     for (const auto& s : series)
@@ -609,15 +635,15 @@ bool WritePlots(const std::vector<RunRecord>& runs, const fs::path& plot_dir,
                           1e3 * s.run->scenario.control_period_s(), GnuplotQuote(s.colour),
                           GnuplotQuote(s.controller + " period"));
     }
-    sv += "\n";
+    sv += "\nunset logscale y\nset format y\n";
     terminals("solve", sv, w, h);
 
     gp += "unset output\n";
     const fs::path script = plot_dir / (stem + ".gp");
     WriteFileAtomic(script, gp);
-    if (!RunGnuplot(options.gnuplot, plot_dir, script.filename(), why)) return false;
+    pool.Start(plot_dir, script.filename());
   }
-  return true;
+  return pool.Finish(why);
 }
 
 std::string ArmStripFile(const std::string& scenario, const std::string& plant) {
@@ -664,12 +690,15 @@ ReportResult WriteReportInto(StagedRewrite& stage, const std::vector<RunRecord>&
   const fs::path& out = stage.dir();
   ReportResult result;
   result.runs = static_cast<int>(runs.size());
+  const auto& progress = options.plot.progress;
+  if (progress) progress(fmt::format("report: {} runs read", runs.size()));
   WriteFileAtomic(out / "summary.csv", FormatSummaryCsv(runs));
   WriteFileAtomic(out / "summary.md", FormatSummaryMarkdown(runs));
   const std::vector<SweepPoint> sweep = SweepPoints(runs);
   if (!sweep.empty()) WriteFileAtomic(out / "sweep.csv", FormatSweepCsv(sweep));
   if (options.plots) {
     result.plots_ok = WritePlots(runs, out / "plots", options.plot, &result.plot_problem);
+    if (result.plots_ok && options.plot.arm_strips && progress) progress("report: arm strips");
     if (result.plots_ok && options.plot.arm_strips)
       result.plots_ok = WriteArmStrips(runs, out / "plots", options.plot, &result.notes,
                                        &result.plot_problem);

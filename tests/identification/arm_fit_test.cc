@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <numbers>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "identification/excitation.h"
 #include "identification/pressure_fit.h"
@@ -105,8 +108,23 @@ TEST(ResidualCorrelationTest, WhiteNoiseGivesOneAndAr1GivesItsLongRunFactor) {
 TEST(ArmFitTest, RoundTripRecoversStiffnessDampingGainWithinFivePercent) {
   const ArmParams truth = Truth();
   TimeSeriesLog log = SimulatedRun(truth, 11, 20.0, 1e-3, 200.0);
-  ArmFitResult fit = FitArmDynamics(Nominal(), {log});
+  ArmFitOptions options;
+  std::vector<std::string> progress;
+  options.progress = [&](const std::string& line) { progress.push_back(line); };
+  ArmFitResult fit = FitArmDynamics(Nominal(), {log}, options);
   std::cout << fit.Report();
+  // The stages are announced in order (the fit without progress is the same: it only reads it).
+  ASSERT_GE(progress.size(), 4u);
+  const auto at = [&](const std::string& prefix) {
+    return std::find_if(progress.begin(), progress.end(),
+                        [&](const std::string& l) { return l.rfind(prefix, 0) == 0; }) -
+           progress.begin();
+  };
+  const auto n = static_cast<std::ptrdiff_t>(progress.size());
+  EXPECT_LT(at("equation-error fit"), at("output error, linearisation 1 of 2"));
+  EXPECT_LT(at("output error, linearisation 1 of 2"), at("output error, linearisation 2 of 2"));
+  EXPECT_LT(at("output error, linearisation 2 of 2"), n);
+  EXPECT_EQ(progress.back(), "uncertainty (covariance of the last stage)");
   ASSERT_TRUE(fit.converged);
   ASSERT_TRUE(fit.covariance_ok);
   for (int s = 0; s < 2; ++s) {
@@ -184,6 +202,34 @@ TEST(ArmFitTest, ContinuityResidualsAndFixedParametersWork) {
     EXPECT_NEAR(fit.segments[s].gain, truth.segments[s].actuation_gain_nm_per_pa,
                 0.05 * truth.segments[s].actuation_gain_nm_per_pa);
   }
+}
+
+// The report shows chamber j's angle within 180 deg of the default 120·j, with the spacing, and no
+// standard deviation where the covariance failed (it printed -247.05 deg for 112.95, and "(0)").
+TEST(ArmFitTest, ReportWrapsChamberAnglesAndSaysWhenNoStdIsKnown) {
+  ArmFitResult fit;
+  fit.angles_fitted = true;
+  fit.covariance_ok = false;
+  SegmentEstimate e;
+  e.stiffness = 0.4, e.damping = 0.03, e.gain = 7e-6;
+  const double rad = std::numbers::pi / 180;
+  e.angles_rad << -4 * rad, -130.38 * rad, -247.05 * rad;
+  fit.segments = {e};
+  const std::string report = fit.Report();
+  EXPECT_NE(report.find("chamber angles deg: -4.00 (n/a), 229.62 (n/a), 112.95 (n/a); spacing "
+                        "126.4, 116.7, 117.0"),
+            std::string::npos)
+      << report;
+  EXPECT_EQ(report.find("(0)"), std::string::npos) << report;
+  EXPECT_EQ(report.find("-247.05"), std::string::npos) << report;
+  fit.covariance_ok = true;
+  fit.segments[0].stiffness_std = 0.01;
+  fit.segments[0].angles_std_rad << 1 * rad, 2 * rad, 3 * rad;
+  const std::string with_std = fit.Report();
+  EXPECT_NE(with_std.find("(     0.01)"), std::string::npos) << with_std;
+  EXPECT_NE(with_std.find("229.62 (2.00)"), std::string::npos) << with_std;
+  fit.angles_fitted = false;
+  EXPECT_EQ(fit.Report().find("chamber angles"), std::string::npos);
 }
 
 TEST(ArmFitTest, RejectsLogsThatDoNotMatchTheArm) {

@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <regex>
 #include <set>
@@ -112,6 +114,23 @@ TEST(ArmPictures, EachSectionsArcStartsAndEndsAtItsFramesAndLiesOnItsCircle) {
   const std::vector<DataFrame> frames = ParseArmData(testing::Slurp(r.data));
   const RunLog log = ReadLogCsv((run_dir / "log.csv").string());
   ASSERT_GE(frames.size(), 10u);
+  // The reference: solid grey in the GIF (libgd draws no dashes), dashed in the strip (cairo).
+  const std::string script = testing::Slurp(r.script);
+  const auto strip = script.find("pngcairo");
+  ASSERT_NE(strip, std::string::npos);
+  const std::string gif_part = script.substr(0, strip), strip_part = script.substr(strip);
+  EXPECT_NE(gif_part.find("index 0 using 1:2:3 with lines lw 1.5 lc rgb '#9a9a9a'"),
+            std::string::npos);
+  EXPECT_EQ(gif_part.find("dt 2"), std::string::npos);
+  // The 3d GIF: its key in the view's empty top right, a picture only a little wider than high
+  // (it was 1.5 times, the key outside and empty space under it).
+  EXPECT_NE(gif_part.find("set key at screen 0.98,0.92 right top"), std::string::npos);
+  EXPECT_NE(gif_part.find(fmt::format("size {},{}", o.gif_size_px * 9 / 8, o.gif_size_px)),
+            std::string::npos);
+  EXPECT_NE(strip_part.find("with lines dt 2 lw 1.2 lc rgb 'black' notitle"), std::string::npos);
+  // The strip's first panel starts right of the edge, room for the 3d plot's z label left of it.
+  EXPECT_NE(strip_part.find("set origin 0.03,"), std::string::npos);
+  EXPECT_EQ(strip_part.find("set origin 0,0.") , std::string::npos);
   EXPECT_EQ(frames.back().row, log.rows.size() - 1);  // the last instant is drawn
 
   const ArmModel model = ArmModel::FromYaml(base / "arm.yaml");
@@ -188,9 +207,25 @@ TEST(ArmPictures, AnimateWritesAnAnimatedGifAndAStripPng) {
   ArmPictureOptions o;
   o.max_frames = 6;
   o.view = ArmView::kXz;
-  // The output directory of `softmpc run` (one run under runs/) is accepted as the run.
+  // The output directory of `softmpc run` (one run under runs/) is accepted as the run. The
+  // gnuplot data and script go to a scratch directory under $TMPDIR, removed afterwards.
+  const fs::path tmp = base / "tmpdir";
+  fs::create_directories(tmp);
+  const char* old_tmpdir = std::getenv("TMPDIR");
+  const std::string saved = old_tmpdir ? old_tmpdir : "";
+  ::setenv("TMPDIR", tmp.c_str(), 1);
   const ArmPictureResult r = AnimateRun(out, base / "pics" / "side.gif", o);
+  if (old_tmpdir)
+    ::setenv("TMPDIR", saved.c_str(), 1);
+  else
+    ::unsetenv("TMPDIR");
   ASSERT_TRUE(r.rendered) << r.problem;
+  std::vector<std::string> written;
+  for (const auto& e : fs::directory_iterator(base / "pics")) written.push_back(e.path().filename());
+  std::sort(written.begin(), written.end());
+  EXPECT_EQ(written, (std::vector<std::string>{"side.gif", "side_strip.png"}));
+  EXPECT_TRUE(fs::is_empty(tmp)) << "the scratch directory was not removed";
+  EXPECT_TRUE(r.data.empty() && r.script.empty());
   const std::string gif = testing::Slurp(base / "pics" / "side.gif");
   EXPECT_EQ(gif.substr(0, 6), "GIF89a");
   // One graphic control extension (0x21 0xF9 0x04) per animation frame.
