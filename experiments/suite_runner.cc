@@ -664,6 +664,7 @@ SuiteRunSummary RunSuite(const json& manifest_all, const std::vector<RunSpec>& a
 
   // Validate before any output.
   ValidateRuns(runs, factory, options);
+  if (options.on_validated) options.on_validated(runs);
   try {
     OutputDirectory output(out, options.existing, InputsOf(manifest, runs));
     const fs::path& dir = output.dir();

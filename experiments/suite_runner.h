@@ -53,6 +53,10 @@ struct SuiteRunOptions {
   /// Build the components of every configuration (runs differing only in the seed share one)
   /// once before any output.
   bool validate_components = true;
+  /// Called in this process with every run of the shard (those a resume skips included) once
+  /// they have passed the checks and before any output; the Python module's progress counts
+  /// their control steps here (validation builds one run per configuration, so it cannot).
+  std::function<void(const std::vector<RunSpec>& runs)> on_validated;
   /// The output of `softmpc run` (one scenario as a one-run suite): messages speak of the run and
   /// its scenario, not of a suite.
   bool single_run = false;

@@ -520,23 +520,34 @@ class CountingController final : public Controller {
   std::atomic<std::int64_t>* done_;
 };
 
-// The runs' component factory, counting: the suite builds every run's components in this
-// process before any run starts (validation), which gives the total; the runs themselves (in
-// forked workers) count their steps.
+// The runs' component factory, counting: the runs (in forked workers) count their steps.
 ComponentFactory CountingFactory(StepCounters* counters) {
   const ComponentFactory base = DefaultComponentFactory();
-  const pid_t caller = ::getpid();
-  return [base, counters, caller](const Scenario& s) {
+  return [base, counters](const Scenario& s) {
     RunComponents c = base(s);
-    if (::getpid() == caller) counters->total.fetch_add(s.control_steps());
     c.controller = std::make_unique<CountingController>(std::move(c.controller), &counters->done);
     return c;
   };
 }
 
-// Runs f(factory) (the GIL released) so that Ctrl-C stops it between control steps: SIGINT
-// requests a stop for the duration (experiments/cancellation.h), and a stopped run or suite
-// raises KeyboardInterrupt here, as Python code would, instead of when the whole run has ended.
+// What the suite calls with every run of its shard once they are checked (before any run
+// starts): their control steps are the total (runs a resume skips included, counted as done
+// at the end). Not from the factory: validation builds one run per configuration, not one per
+// seed.
+using RunsHook = std::function<void(const std::vector<RunSpec>&)>;
+
+RunsHook CountingTotal(StepCounters* counters) {
+  return [counters](const std::vector<RunSpec>& runs) {
+    std::int64_t total = 0;
+    for (const auto& r : runs) total += r.scenario.control_steps();
+    counters->total.fetch_add(total);
+  };
+}
+
+// Runs f(factory, on_validated) (the GIL released; f gives on_validated to the suite's
+// SuiteRunOptions) so that Ctrl-C stops it between control steps: SIGINT requests a stop for the
+// duration (experiments/cancellation.h), and a stopped run or suite raises KeyboardInterrupt
+// here, as Python code would, instead of when the whole run has ended.
 // With a progress callback, f runs on a thread of its own while this one calls
 // progress(done, total) (control steps; the GIL held) whenever the count moved, at most 10 times
 // a second, and once more with (total, total) when f has finished. An exception the callback
@@ -557,7 +568,7 @@ WorkflowResult Interruptible(F&& f, const py::object& progress) {
     ScopedSigintStop stop;
     if (!counters) {
       try {
-        r = f(DefaultComponentFactory());
+        r = f(DefaultComponentFactory(), RunsHook());
       } catch (const Cancelled&) {
         stopped = true;
       }
@@ -567,7 +578,7 @@ WorkflowResult Interruptible(F&& f, const py::object& progress) {
       bool finished = false;
       std::thread worker([&] {
         try {
-          r = f(CountingFactory(counters));
+          r = f(CountingFactory(counters), CountingTotal(counters));
         } catch (const Cancelled&) {
           stopped = true;
         } catch (...) {
@@ -584,7 +595,7 @@ WorkflowResult Interruptible(F&& f, const py::object& progress) {
             break;
         }
         if (callback_error) continue;
-        // Steps are counted once every run is built (the total is then complete).
+        // The total is complete once the suite has checked its runs (on_validated).
         const std::int64_t total = counters->total.load();
         const std::int64_t done =
             std::min(counters->done.load(std::memory_order_relaxed), total);
@@ -622,9 +633,10 @@ py::dict PyRunScenario(const std::string& scenario, const std::string& out,
                      std::optional<std::uint64_t> seed, bool force, bool quiet, bool plots,
                      bool allow_large, const py::object& progress) {
   const WorkflowResult r = Interruptible(
-      [&](const ComponentFactory& factory) {
+      [&](const ComponentFactory& factory, const RunsHook& on_validated) {
         WorkflowOptions o;
         o.suite.quiet = quiet;
+        o.suite.on_validated = on_validated;
         o.suite.limits = app::LoadAppWorkLimits(allow_large);
         o.suite.existing = force ? ExistingOutput::kOverwrite : ExistingOutput::kRefuse;
         o.report_options.plots = plots;
@@ -641,11 +653,12 @@ py::dict PyRunSuiteOf(const std::string& suite, const std::string& out, int jobs
   if (force && resume) throw std::invalid_argument("--force excludes --resume");
   if (jobs < 1) throw std::invalid_argument("--jobs: must be ≥ 1");
   const WorkflowResult r = Interruptible(
-      [&](const ComponentFactory& factory) {
+      [&](const ComponentFactory& factory, const RunsHook& on_validated) {
         WorkflowOptions o;
         o.suite.jobs = jobs;
         ParseShard(shard, &o.suite.shard_index, &o.suite.shard_count);
         o.suite.quiet = quiet;
+        o.suite.on_validated = on_validated;
         o.suite.limits = app::LoadAppWorkLimits(allow_large);
         o.suite.existing = force    ? ExistingOutput::kOverwrite
                            : resume ? ExistingOutput::kResume

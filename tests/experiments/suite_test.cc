@@ -321,6 +321,48 @@ TEST(Suite, ComponentsAreCheckedOncePerConfigurationNotPerRun) {
   EXPECT_EQ(built.load(), 4 + 8);
 }
 
+// What the Python module's progress counts its total from (validation no longer builds every
+// run): on_validated is called once with every run of the shard, before any output, and again
+// with all of them on a resume that has nothing left to do.
+TEST(Suite, OnValidatedIsGivenEveryRunOfTheShardBeforeAnyOutput) {
+  const FakeSuite s = Load();
+  const fs::path out = testing::TempDir("validated") / "suite";
+  std::vector<std::string> ids;
+  int calls = 0;
+  fs::path writing = out;
+  SuiteRunOptions o = Quiet(2);
+  o.on_validated = [&](const std::vector<RunSpec>& runs) {
+    ++calls;
+    EXPECT_FALSE(fs::exists(writing)) << writing;  // before any output
+    for (const auto& r : runs) ids.push_back(r.id);
+  };
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  std::vector<std::string> all;
+  for (const auto& r : s.runs) all.push_back(r.id);
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(ids, all);
+  // A shard: its runs only.
+  ids.clear();
+  o.shard_index = 2;
+  o.shard_count = 2;
+  writing = out.string() + "-2of2";
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, writing, o);
+  std::vector<std::string> shard;
+  for (const auto& r : ShardOf(s.runs, 2, 2)) shard.push_back(r.id);
+  EXPECT_EQ(ids, shard);
+  EXPECT_LT(ids.size(), all.size());
+  // A resume with every run finished: all of them again (they count as done).
+  ids.clear();
+  o.shard_index = o.shard_count = 1;
+  o.existing = ExistingOutput::kResume;
+  o.on_validated = [&](const std::vector<RunSpec>& runs) {
+    for (const auto& r : runs) ids.push_back(r.id);
+  };
+  const SuiteRunSummary again = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  EXPECT_EQ(again.skipped, 8);
+  EXPECT_EQ(ids, all);
+}
+
 // Item 8: a long expansion says how far it is (every 10000 runs), the total known up front.
 TEST(Suite, ALongExpansionReportsItsProgress) {
   const fs::path dir = testing::TempDir("long_expansion");
