@@ -294,14 +294,16 @@ int RunDynamics(const IdentifyArgs& args, const ArmParams& nominal, Progress& pr
   CheckArmLogs(logs, "--log", nominal, args.arm_fit, true);
   CheckArmLogs(held, "--validate", nominal, args.arm_fit, false);
   ArmFitOptions o = args.arm_fit;
-  o.progress = progress.Callback();
   o.fit_chamber_directions = args.directions;
   o.fit_stiffness = !args.fix_stiffness;
   o.fit_damping = !args.fix_damping;
   o.fit_actuation = !args.fix_actuation;
   std::string why;
   if (!o.IsValid(&why)) throw UsageError("identify: " + why);
-  o.progress = [](const std::string& line) { fmt::print(stderr, "identify: {}\n", line); };
+  // The fit says its stages and every 20th iteration as "identify: <stage>" lines, whatever
+  // --progress says (they are few); --quiet: none.
+  if (!progress.quiet())
+    o.progress = [](const std::string& line) { fmt::print(stderr, "identify: {}\n", line); };
   ArmFitResult fit = FitArmDynamics(nominal, logs, o);
   fmt::print("arm dynamics from {} log(s) (equation error, then output error over {} s "
              "windows)\n",

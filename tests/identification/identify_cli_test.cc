@@ -375,16 +375,35 @@ TEST(IdentifyCliTest, ProgressLinesSayWhereALongFitIs) {
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("softmpc identify: chamber 0 of 6: 6719 samples (elapsed 0:"));
   EXPECT_THAT(r.out, HasSubstr("softmpc identify: chamber 5 of 6"));
-  r = Softmpc("identify --fit dynamics --log " + kData + "MPC_logger_4.csv --out " + out.string() +
-              " --progress 0 --max-iterations 3");
+  // The arm fit says each stage as it starts and every 20th iteration of each solve
+  // ("identify: <stage>", main's lines), in the order they run.
+  const std::string dynamics = "identify --fit dynamics --log " + kData +
+                               "MPC_logger_4.csv --out " + out.string() + " --max-iterations 20";
+  r = Softmpc(dynamics + " --progress 0");
   EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("softmpc identify: smoothing and linearising"));
-  EXPECT_THAT(r.out, HasSubstr("softmpc identify: equation error: iteration 1, cost"));
-  EXPECT_THAT(r.out, HasSubstr("softmpc identify: output error (linearisation 1): iteration"));
+  std::size_t at = 0;
+  for (const std::string line :
+       {"identify: smoothing and linearising " + kData + "MPC_logger_4.csv (386 samples)\n",
+        std::string("identify: equation-error fit\n"),
+        std::string("identify: equation error: iteration 20 of at most 20, cost "),
+        std::string("identify: output error, linearisation 1 of 2 (61 windows)\n"),
+        std::string("identify: output error (linearisation 0): iteration 20 of at most 20, "),
+        std::string("identify: re-linearising about the fit\n"),
+        std::string("identify: output error, linearisation 2 of 2 (61 windows)\n"),
+        std::string("identify: output error (linearisation 1): iteration 20 of at most 20, "),
+        std::string("identify: uncertainty (covariance of the last stage)\n")}) {
+    const std::size_t found = r.out.find(line, at);
+    EXPECT_NE(found, std::string::npos) << "missing, or out of order: " << line << "\n" << r.out;
+    if (found != std::string::npos) at = found + line.size();
+  }
   r = Softmpc("identify --fit pressure --log " + kData + "valve_step_log.csv --out " +
               out.string() + " --progress 0 --quiet");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_THAT(r.out, Not(HasSubstr("softmpc identify:")));
+  r = Softmpc(dynamics + " --progress 0 --quiet");  // the fit's stages are progress too
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_THAT(r.out, Not(HasSubstr("identify: ")));
+  EXPECT_THAT(r.out, HasSubstr("wrote " + out.string()));
 }
 
 // Item 10: Ceres logs through glog ("WARNING: Logging before InitGoogleLogging()", "W... 
@@ -462,8 +481,10 @@ TEST(IdentifyCliTest, AnOutputThatCannotBeWrittenIsRefusedBeforeTheFit) {
     SCOPED_TRACE(out);
     const CliRun r = Softmpc("identify --fit pressure --log " + kData +
                              "valve_step_log.csv --out " + out);
-    EXPECT_EQ(r.code, 1) << r.out;
-    EXPECT_THAT(r.out, HasSubstr("identify: --out " + out + ": cannot write there: "));
+    // A refused command line (main's exit status 2: nothing run), said as softmpc's error.
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_THAT(r.out, HasSubstr("softmpc: error: identify: --out " + out +
+                                 ": cannot write there: "));
     EXPECT_THAT(r.out, Not(HasSubstr("pressure dynamics")));  // no fit
   }
 }
@@ -473,11 +494,12 @@ TEST(IdentifyCliTest, AnOutputThatCannotBeWrittenIsRefusedBeforeTheFit) {
 TEST(IdentifyCliTest, ExciteNamesItsFlagsNotTheLibrarysFields) {
   const fs::path out = Temp("never_excite.csv");
   CliRun r = Softmpc("excite --duration 0.5 --out " + out.string());
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("excite: --duration 0.5 s is too short for the 0.5 s fade in"));
+  EXPECT_EQ(r.code, 2) << r.out;  // a usage error: the command line is refused, nothing runs
+  EXPECT_THAT(r.out, HasSubstr("softmpc: error: excite: --duration 0.5 s is too short for the "
+                               "0.5 s fade in"));
   r = Softmpc("excite --duration 4 --dt 5 --out " + out.string());
-  EXPECT_EQ(r.code, 1) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("excite: --dt must be in (0, --duration)"));
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("softmpc: error: excite: --dt must be in (0, --duration)"));
   EXPECT_THAT(r.out, Not(HasSubstr("_s ")));
   EXPECT_FALSE(fs::exists(out));
 }
