@@ -541,7 +541,8 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   AddAllowLargeFlag(sub, &args->allow_large);
   sub->add_option("--progress", args->progress_s,
                   "Seconds between progress lines on stderr while a long read or fit runs (0: "
-                  "every stage and iteration)")
+                  "every event; the arm fit says each stage and every 20th iteration whatever "
+                  "the interval)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--quiet,-q", args->quiet, "No progress or estimate on stderr");
