@@ -6,8 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 
 #include "app/command_registry.h"
+#include "experiments/output.h"
 #include "reports/paper.h"
 #include "reports/report.h"
 
@@ -40,6 +42,9 @@ CommandRegistrar registrar("report", [](CLI::App& parent) {
                          ReportOptions o;
                          o.plots = !args->no_plots;
                          o.plot.gnuplot = args->gnuplot;
+                         // One command at a time on an output (a suite still writing runs).
+                         std::optional<OutputLock> lock;
+                         if (IsSoftmpcOutput(args->dir)) lock.emplace(args->dir);
                          o.plot.progress = [](const std::string& line) {
                            fmt::print(stderr, "softmpc: {}\n", line);
                          };

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -345,6 +346,83 @@ TEST(Suite, AFailingRunFailsAloneAndIsRetriedOnResume) {
   EXPECT_EQ(again.skipped, 7);
   EXPECT_EQ(again.completed, 1);
   EXPECT_FALSE(fs::exists(out / "failed" / (s.runs[3].id + ".txt")));
+}
+
+// Issue 31 item 8: before the first run a suite builds the components of each configuration
+// once, not of every run (a 1e5-seed suite spent most of a minute on it); runs differing only in
+// their seed are one configuration. The fake suite: 2 scenarios x 2 controllers x 2 seeds.
+TEST(Suite, ComponentsAreCheckedOncePerConfigurationNotPerRun) {
+  const FakeSuite s = Load();
+  ASSERT_EQ(s.runs.size(), 8u);
+  static std::atomic<int> built{0};
+  built = 0;
+  const ComponentFactory counting = [](const Scenario& sc) {
+    ++built;
+    return testing::MakeFakeComponents(sc);
+  };
+  SuiteRunOptions o = Quiet();
+  o.processes = false;  // the runs build theirs in this process too: 4 checks + 8 runs
+  RunSuite(s.manifest, s.runs, counting, testing::TempDir("once") / "suite", o);
+  EXPECT_EQ(built.load(), 4 + 8);
+}
+
+// What the Python module's progress counts its total from (validation no longer builds every
+// run): on_validated is called once with every run of the shard, before any output, and again
+// with all of them on a resume that has nothing left to do.
+TEST(Suite, OnValidatedIsGivenEveryRunOfTheShardBeforeAnyOutput) {
+  const FakeSuite s = Load();
+  const fs::path out = testing::TempDir("validated") / "suite";
+  std::vector<std::string> ids;
+  int calls = 0;
+  fs::path writing = out;
+  SuiteRunOptions o = Quiet(2);
+  o.on_validated = [&](const std::vector<RunSpec>& runs) {
+    ++calls;
+    EXPECT_FALSE(fs::exists(writing)) << writing;  // before any output
+    for (const auto& r : runs) ids.push_back(r.id);
+  };
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  std::vector<std::string> all;
+  for (const auto& r : s.runs) all.push_back(r.id);
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(ids, all);
+  // A shard: its runs only.
+  ids.clear();
+  o.shard_index = 2;
+  o.shard_count = 2;
+  writing = out.string() + "-2of2";
+  RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, writing, o);
+  std::vector<std::string> shard;
+  for (const auto& r : ShardOf(s.runs, 2, 2)) shard.push_back(r.id);
+  EXPECT_EQ(ids, shard);
+  EXPECT_LT(ids.size(), all.size());
+  // A resume with every run finished: all of them again (they count as done).
+  ids.clear();
+  o.shard_index = o.shard_count = 1;
+  o.existing = ExistingOutput::kResume;
+  o.on_validated = [&](const std::vector<RunSpec>& runs) {
+    for (const auto& r : runs) ids.push_back(r.id);
+  };
+  const SuiteRunSummary again = RunSuite(s.manifest, s.runs, testing::MakeFakeComponents, out, o);
+  EXPECT_EQ(again.skipped, 8);
+  EXPECT_EQ(ids, all);
+}
+
+// Item 8: a long expansion says how far it is (every 10000 runs), the total known up front.
+TEST(Suite, ALongExpansionReportsItsProgress) {
+  const fs::path dir = testing::TempDir("long_expansion");
+  std::string seeds;
+  for (int i = 0; i < 10000; ++i) seeds += (i ? ", " : "") + std::to_string(i);
+  testing::WriteText(dir / "long.yaml", "name: long\nscenarios: [" +
+                                            testing::TestData("fake_circle.yaml") + "]\nseeds: [" +
+                                            seeds + "]\n");
+  const SuiteSpec spec = LoadSuite((dir / "long.yaml").string(), testing::SourceResolver());
+  std::vector<std::pair<std::size_t, std::size_t>> calls;
+  const std::vector<RunSpec> runs =
+      ExpandSuite(spec, testing::SourceResolver(),
+                  [&](std::size_t done, std::size_t total) { calls.emplace_back(done, total); });
+  EXPECT_EQ(runs.size(), 10000u);
+  EXPECT_EQ(calls, (std::vector<std::pair<std::size_t, std::size_t>>{{10000, 10000}}));
 }
 
 TEST(Suite, BadConfigurationLeavesNoOutput) {
