@@ -116,6 +116,16 @@ struct RiccatiQpSolver::Workspace {
     // d = Σ_lo − Σ_hi and the ξ right-hand side w.
     Eigen::VectorXd sig, rho, W, d, w;
     Eigen::MatrixXd Hxx, Hux, Huu, P, PA, PB, Y, SC, SD;
+    // Structural zeros, found by Load: the nonzero rows of A_k (ra) and B_k (rb) and the nonzero
+    // columns of C_k (cc), with those rows / columns packed into Ac, Bc, Cc (top rows / left
+    // columns used; full-size buffers, so that a changed pattern does not allocate). The
+    // factorisation multiplies only these: MPC stages carry delayed inputs (rows of A that are
+    // zero, rows of B that are a selection) and rows on a few states (C mostly zero columns).
+    std::vector<int> ra, rb, cc;
+    Eigen::MatrixXd Ac, Bc, Cc;
+    // Gathers of the factorisation: P_{k+1}(:, ra), rows of P_{k+1} A, P_{k+1}(rb, rb), the
+    // packed Σ C, its products with C and D.
+    Eigen::MatrixXd Pg, Rg, Pbb, PBc, SCc, Tcc, Tuc;
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
@@ -332,6 +342,17 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.Y.setZero(s.nu, s.nx);
     s.SC.setZero(s.ng, s.nx);
     s.SD.setZero(s.ng, s.nu);
+    s.ra.reserve(s.nxn), s.rb.reserve(s.nxn), s.cc.reserve(s.nx);
+    s.Ac.setZero(s.nxn, s.nx);
+    s.Bc.setZero(s.nxn, s.nu);
+    s.Cc.setZero(s.ng, s.nx);
+    s.Pg.setZero(s.nxn, s.nxn);
+    s.Rg.setZero(s.nxn, s.nx);
+    s.Pbb.setZero(s.nxn, s.nxn);
+    s.PBc.setZero(s.nxn, s.nu);
+    s.SCc.setZero(s.ng, s.nx);
+    s.Tcc.setZero(s.nx, s.nx);
+    s.Tuc.setZero(s.nu, s.nx);
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
@@ -389,6 +410,18 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
                   (s.has_lo[i] > 0 || s.has_hi[i] > 0);
       num_ineq += static_cast<int>(s.soft[j]);
     }
+    // Structural zeros (capacities reserved by Size()).
+    s.ra.clear(), s.rb.clear(), s.cc.clear();
+    if (k < qp.horizon) {
+      const Eigen::MatrixXd &A = qp.A[k], &B = qp.B[k];
+      for (int r = 0; r < s.nxn; ++r) {
+        if ((A.row(r).array() != 0).any()) s.Ac.row(s.ra.size()) = A.row(r), s.ra.push_back(r);
+        if ((B.row(r).array() != 0).any()) s.Bc.row(s.rb.size()) = B.row(r), s.rb.push_back(r);
+      }
+    }
+    for (int c = 0; c < s.nx; ++c)
+      if ((qp.C[k].col(c).array() != 0).any())
+        s.Cc.col(s.cc.size()) = qp.C[k].col(c), s.cc.push_back(c);
   }
   const int nf = static_cast<int>(fixed.size());
   for (Stage& s : st) {
@@ -558,19 +591,55 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     s.Huu = qp.R[k];
     s.Huu.diagonal() += s.sig.segment(s.nx, s.nu);
     if (s.ng > 0) {
-      s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+      const int nc = static_cast<int>(s.cc.size());
+      if (nc == s.nx) {
+        s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+        s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
+        s.Hux.noalias() += qp.D[k].transpose() * s.SC;
+      } else if (nc > 0) {  // Cᵀ Σ C and Dᵀ Σ C on C's nonzero columns only
+        auto Cc = s.Cc.leftCols(nc);
+        auto SCc = s.SCc.leftCols(nc);
+        auto Tcc = s.Tcc.topLeftCorner(nc, nc);
+        auto Tuc = s.Tuc.leftCols(nc);
+        SCc = s.sig.tail(s.ng).asDiagonal() * Cc;
+        Tcc.noalias() = Cc.transpose() * SCc;
+        Tuc.noalias() = qp.D[k].transpose() * SCc;
+        for (int b = 0; b < nc; ++b) {
+          for (int a = 0; a < nc; ++a) s.Hxx(s.cc[a], s.cc[b]) += Tcc(a, b);
+          s.Hux.col(s.cc[b]) += Tuc.col(b);
+        }
+      }
       s.SD = s.sig.tail(s.ng).asDiagonal() * qp.D[k];
-      s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
-      s.Hux.noalias() += qp.D[k].transpose() * s.SC;
       s.Huu.noalias() += qp.D[k].transpose() * s.SD;
     }
     if (k < qp.horizon) {
+      // Aᵀ P' A, Bᵀ P' A, Bᵀ P' B on the nonzero rows of A and B only.
       const Eigen::MatrixXd& Pn = st[k + 1].P;
-      s.PA.noalias() = Pn * qp.A[k];
-      s.PB.noalias() = Pn * qp.B[k];
-      s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
-      s.Hux.noalias() += qp.B[k].transpose() * s.PA;
-      s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+      const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
+      if (na == s.nxn) {
+        s.PA.noalias() = Pn * qp.A[k];
+        s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
+      } else if (na > 0) {
+        for (int c = 0; c < na; ++c) s.Pg.col(c) = Pn.col(s.ra[c]);
+        s.PA.noalias() = s.Pg.leftCols(na) * s.Ac.topRows(na);
+        for (int c = 0; c < na; ++c) s.Rg.row(c) = s.PA.row(s.ra[c]);
+        s.Hxx.noalias() += s.Ac.topRows(na).transpose() * s.Rg.topRows(na);
+      } else {
+        s.PA.setZero();
+      }
+      if (nb == s.nxn) {
+        s.PB.noalias() = Pn * qp.B[k];
+        s.Hux.noalias() += qp.B[k].transpose() * s.PA;
+        s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+      } else if (nb > 0) {
+        auto Bc = s.Bc.topRows(nb);
+        for (int c = 0; c < nb; ++c) s.Rg.row(c) = s.PA.row(s.rb[c]);
+        s.Hux.noalias() += Bc.transpose() * s.Rg.topRows(nb);
+        for (int b = 0; b < nb; ++b)
+          for (int a = 0; a < nb; ++a) s.Pbb(a, b) = Pn(s.rb[a], s.rb[b]);
+        s.PBc.topRows(nb).noalias() = s.Pbb.topLeftCorner(nb, nb) * Bc;
+        s.Huu.noalias() += Bc.transpose() * s.PBc.topRows(nb);
+      }
     }
     if (!FactorSpd(&s.Huu, &s.llt, regularization)) return false;
     s.P = s.Hxx;
