@@ -134,7 +134,8 @@ struct RiccatiQpSolver::Workspace {
     Eigen::VectorXd pc_lo, pc_hi;
     // Fixed bounds (lo = hi on an x or u component): no sides, an equality a_i = v_i with a free
     // multiplier ν_i (Lagrangian term −ν_i (a_i − v_i)); its residual a_i − v_i is kept in
-    // rc_lo[i]. Zx, Zu: the primal response M⁻¹ e_j to a unit stationarity residual on each
+    // rc_lo[i]. Zx, Zu: the backward pass's p_k and l_k (cost-to-go gradient and
+    // L⁻¹ h_u) of the primal response M⁻¹ e_j to a unit stationarity residual on each
     // fixed component j of the whole QP (columns in Workspace::fixed order). The Newton systems
     // carry the augmented term γ_i (a_i − v_i)² of each (γ_i = max(1, |H_ii|), in fix_gamma):
     // it leaves their solution unchanged, as the equality holds exactly, and keeps the Riccati
@@ -164,6 +165,7 @@ struct RiccatiQpSolver::Workspace {
   Eigen::MatrixXd schur;
   Eigen::LLT<Eigen::MatrixXd> llt_fixed;
   Eigen::VectorXd fixed_rhs;
+  Eigen::MatrixXd Z0;  // P_0⁻¹ p_0 of the unit responses
   int num_ineq = 0;                  // sides and soft ξ ≥ 0 counted in μ
   double scale_d = 1, scale_p = 1, mu = 0, objective = 0;
   double res_stat = 0, res_eq = 0, res_rc = 0, res_viol = 0;
@@ -176,7 +178,8 @@ struct RiccatiQpSolver::Workspace {
   bool Factor(const StageQp& qp, double regularization);
   void SolveNewton(const StageQp& qp);
   void SolvePrimal(const StageQp& qp);
-  void CorrectFixed();
+  void Rollout(const StageQp& qp);
+  void CorrectFixed(const StageQp& qp);
   void RowSteps(const StageQp& qp);
   bool FactorFixed(const StageQp& qp);
   double NewtonResidual(const StageQp& qp);
@@ -432,6 +435,7 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
     schur.setZero(nf, nf);
     llt_fixed = Eigen::LLT<Eigen::MatrixXd>(nf);
     fixed_rhs.setZero(nf);
+    Z0.setZero(nx[0], nf);
   }
   return true;
 }
@@ -654,17 +658,21 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
   return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
 }
 
-// The fixed components' unit responses Z e_j = M⁻¹ e_j (a primal solve for the stationarity
-// residual −e_j, every other right-hand side 0) and the Schur complement S = E M⁻¹ Eᵀ of their
-// equalities (symmetric positive definite when M is on the dynamics' null space), factored.
+// The Schur complement S = E M⁻¹ Eᵀ of the fixed components' equalities (symmetric positive
+// definite when M is on the dynamics' null space), factored, from the backward pass alone: for a
+// right-hand side r (dynamics residual 0) the Riccati recursion gives
+//   rᵀ M⁻¹ r = Σ_k l_kᵀ l_k + p_0ᵀ P_0⁻¹ p_0   (l_k = L_k⁻¹ h_u,k, p_k the cost-to-go gradient),
+// so with the responses to r = −e_j, S = Σ_k Zu_kᵀ Zu_k + Zx_0ᵀ P_0⁻¹ Zx_0. The responses'
+// rollout (Δx, Δu per unit Δν) is not formed: CorrectFixed adds Zx_0 Δν, Zu_k Δν to p_0, l_k
+// and rolls out once more.
 bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
   const int nf = static_cast<int>(fixed.size());
   if (nf == 0) return true;
-  // All nf responses in one pass, column j for the right-hand side −e_j: SolvePrimal's backward
-  // pass and rollout with every other right-hand side 0 (so ρ = 0 and r_dyn = 0), on nf
-  // columns at once. Backward, Zx_k holds the cost-to-go gradients p_k and Zu_k the l_k;
-  // the rollout then overwrites them with Δx_k and Δu_k.
+  // All nf responses in one backward pass (SolvePrimal's, with every other right-hand side 0,
+  // so ρ = 0 and r_dyn = 0), column j for the right-hand side −e_j: Zx_k holds p_k, Zu_k the
+  // l_k.
   const int N = qp.horizon;
+  schur.setZero();
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
     s.Zx.setZero();
@@ -681,27 +689,13 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
     if (s.nu > 0) {
       s.llt.matrixL().solveInPlace(s.Zu);
       s.Zx.noalias() -= s.Y.transpose() * s.Zu;
+      schur.noalias() += s.Zu.transpose() * s.Zu;
     }
   }
-  st[0].Zx = -st[0].Zx;
-  if (st[0].nx > 0) llt0.solveInPlace(st[0].Zx);
-  for (int k = 0; k <= N; ++k) {
-    Stage& s = st[k];
-    if (s.nu > 0) {
-      s.Zu.noalias() += s.Y * s.Zx;
-      s.Zu = -s.Zu;
-      s.llt.matrixU().solveInPlace(s.Zu);
-    }
-    if (k < N) {
-      Stage& n = st[k + 1];
-      n.Zx.noalias() = qp.A[k] * s.Zx;
-      n.Zx.noalias() += qp.B[k] * s.Zu;
-    }
-  }
-  for (int l = 0; l < nf; ++l) {
-    const auto [k, i] = fixed[l];
-    const Stage& s = st[k];
-    schur.row(l) = i < s.nx ? s.Zx.row(i) : s.Zu.row(i - s.nx);
+  if (st[0].nx > 0) {
+    Z0 = st[0].Zx;
+    llt0.solveInPlace(Z0);
+    schur.noalias() += st[0].Zx.transpose() * Z0;
   }
   // Symmetric in exact arithmetic; use the mean of both triangles.
   for (int l = 0; l < nf; ++l)
@@ -716,7 +710,7 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
 // steps Δξ = −(d Δa + w)/W, Δs = Δc + r_c, Δλ = −(r_s + λ Δs)/s.
 void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
   SolvePrimal(qp);
-  CorrectFixed();
+  CorrectFixed(qp);
   RowSteps(qp);
 }
 
@@ -752,6 +746,13 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
       s.p.noalias() -= s.Y.transpose() * s.l;
     }
   }
+  Rollout(qp);
+}
+
+// The forward rollout of the backward pass's p_0 and l_k: Δx_0 = −P_0⁻¹ p_0,
+// Δu_k = −L_kᵀ⁻¹ (l_k + Y_k Δx_k), Δx_{k+1} = A Δx + B Δu + r_dyn.
+void RiccatiQpSolver::Workspace::Rollout(const StageQp& qp) {
+  const int N = qp.horizon;
   st[0].dx = -st[0].p;
   if (st[0].nx > 0) llt0.solveInPlace(st[0].dx);
   for (int k = 0; k <= N; ++k) {
@@ -771,8 +772,9 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
 }
 
 // The fixed components' multiplier step: the primal step is affine in Δν,
-// Δy = Δy₀ + Z Δν, and the equalities a_F + Δa_F = v_F give S Δν = −r_F − Δa_F,₀.
-void RiccatiQpSolver::Workspace::CorrectFixed() {
+// Δy = Δy₀ + M⁻¹ Eᵀ Δν, and the equalities a_F + Δa_F = v_F give S Δν = −r_F − Δa_F,₀; the
+// step with it is the rollout of p_0 + Zx_0 Δν and l_k + Zu_k Δν.
+void RiccatiQpSolver::Workspace::CorrectFixed(const StageQp& qp) {
   const int nf = static_cast<int>(fixed.size());
   if (nf == 0) return;
   for (int j = 0; j < nf; ++j) {
@@ -781,10 +783,10 @@ void RiccatiQpSolver::Workspace::CorrectFixed() {
     fixed_rhs[j] = -s.rc_lo[i] - (i < s.nx ? s.dx[i] : s.du[i - s.nx]);
   }
   llt_fixed.solveInPlace(fixed_rhs);
-  for (Stage& s : st) {
-    s.dx.noalias() += s.Zx * fixed_rhs;
-    s.du.noalias() += s.Zu * fixed_rhs;
-  }
+  st[0].p.noalias() += st[0].Zx * fixed_rhs;
+  for (Stage& s : st)
+    if (s.nu > 0) s.l.noalias() += s.Zu * fixed_rhs;
+  Rollout(qp);
   for (int j = 0; j < nf; ++j) st[fixed[j].first].dnu[fixed[j].second] = fixed_rhs[j];
 }
 
