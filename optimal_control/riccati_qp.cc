@@ -115,6 +115,9 @@ struct RiccatiQpSolver::Workspace {
     // Condensed barrier terms per row: Σ_a, ρ_a; soft rows: W = Z + Σ_lo + Σ_hi + Σ_ξ,
     // d = Σ_lo − Σ_hi and the ξ right-hand side w.
     Eigen::VectorXd sig, rho, W, d, w;
+    // 1/s per side (0 for an absent side), set by Factor for the Newton solves that use its
+    // factorisation (the slacks do not change in between).
+    Eigen::VectorXd inv_lo, inv_hi;
     Eigen::MatrixXd Hxx, Hux, Huu, P, PA, PB, Y, SC, SD;
     // Structural zeros, found by Load: the nonzero rows of A_k (ra) and B_k (rb) and the nonzero
     // columns of C_k (cc), with those rows / columns packed into Ac, Bc, Cc (top rows / left
@@ -182,7 +185,7 @@ struct RiccatiQpSolver::Workspace {
   void CorrectFixed(const StageQp& qp);
   void RowSteps(const StageQp& qp);
   bool FactorFixed(const StageQp& qp);
-  double NewtonResidual(const StageQp& qp);
+  double NewtonResidual(const StageQp& qp, bool fresh);
   void Refine(const StageQp& qp, double threshold);
   double MaxStep() const;
   void Update(double alpha);
@@ -322,7 +325,8 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     for (auto* v : {&s.lo, &s.hi, &s.has_lo, &s.has_hi, &s.s_lo, &s.s_hi, &s.lam_lo, &s.lam_hi,
                     &s.rc_lo, &s.rc_hi, &s.a, &s.lam_net, &s.rs_lo, &s.rs_hi, &s.sig, &s.rho,
                     &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi, &s.pc_lo, &s.pc_hi,
-                    &s.fixed, &s.fix_val, &s.fix_gamma, &s.nu_fix, &s.dnu, &s.saved.dnu})
+                    &s.fixed, &s.fix_val, &s.fix_gamma, &s.nu_fix, &s.dnu, &s.saved.dnu,
+                    &s.inv_lo, &s.inv_hi})
       v->setZero(s.m);
     for (auto* v : {&s.soft, &s.xi, &s.lam_xi, &s.rxi, &s.rs_xi, &s.W, &s.d, &s.w, &s.dxi,
                     &s.dlam_xi})
@@ -579,8 +583,10 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
   for (int k = qp.horizon; k >= 0; --k) {
     Stage& s = st[k];
     for (int i = 0; i < s.m; ++i) {
-      const double sl = s.has_lo[i] * s.lam_lo[i] / s.s_lo[i];
-      const double sh = s.has_hi[i] * s.lam_hi[i] / s.s_hi[i];
+      s.inv_lo[i] = s.has_lo[i] / s.s_lo[i];
+      s.inv_hi[i] = s.has_hi[i] / s.s_hi[i];
+      const double sl = s.inv_lo[i] * s.lam_lo[i];
+      const double sh = s.inv_hi[i] * s.lam_hi[i];
       s.sig[i] = sl + sh + s.fix_gamma[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
@@ -720,8 +726,8 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
     for (int i = 0; i < s.m; ++i) {
-      const double rl = s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]) / s.s_lo[i];
-      const double rh = s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]) / s.s_hi[i];
+      const double rl = s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]);
+      const double rh = s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]);
       s.rho[i] = rl - rh + s.fix_gamma[i] * s.rc_lo[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
@@ -809,8 +815,8 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
       }
       s.ds_lo[i] = s.has_lo[i] * (s.da[i] + dxi + s.rc_lo[i]);
       s.ds_hi[i] = s.has_hi[i] * (-s.da[i] + dxi + s.rc_hi[i]);
-      s.dlam_lo[i] = -s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]) / s.s_lo[i];
-      s.dlam_hi[i] = -s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]) / s.s_hi[i];
+      s.dlam_lo[i] = -s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]);
+      s.dlam_hi[i] = -s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]);
     }
   }
   // Δπ_{k−1} from the linearised x_k stationarity with the original Hessian and the Δλ just
@@ -831,24 +837,31 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
 // Residual of the linearised stationarity (the only Newton equations not met by construction:
 // dynamics, c − s and complementarity are solved exactly per row) at the current step, into
 // alt.rx, alt.ru, alt.rxi; returns its ∞-norm.
-double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
+//
+// fresh: the step is RowSteps' own (no correction added since), whose Δπ_{k−1} is the x_k row
+// of this residual computed by the same operations in the same order, so that row is exactly 0
+// for k ≥ 1 and is not recomputed.
+double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp, bool fresh) {
   double e = 0;
   for (int k = 0; k <= qp.horizon; ++k) {
     Stage& s = st[k];
+    const bool x_rows = !fresh || k == 0;
     s.rho = s.dlam_lo - s.dlam_hi + s.dnu;
-    s.alt.rx = s.rx - s.rho.head(s.nx);
-    s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
-    s.alt.rx.noalias() += qp.Q[k] * s.dx;
-    s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
+    if (x_rows) {
+      s.alt.rx = s.rx - s.rho.head(s.nx);
+      s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
+      s.alt.rx.noalias() += qp.Q[k] * s.dx;
+      s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
+      if (k < qp.horizon) s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
+      if (k > 0) s.alt.rx -= st[k - 1].dpi;
+    } else {
+      s.alt.rx.setZero();
+    }
     s.alt.ru = s.ru - s.rho.segment(s.nx, s.nu);
     s.alt.ru.noalias() -= qp.D[k].transpose() * s.rho.tail(s.ng);
     s.alt.ru.noalias() += qp.R[k] * s.du;
     s.alt.ru.noalias() += qp.S[k] * s.dx;
-    if (k < qp.horizon) {
-      s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
-      s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
-    }
-    if (k > 0) s.alt.rx -= st[k - 1].dpi;
+    if (k < qp.horizon) s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
     for (int j = 0; j < s.ng; ++j) {
       const int i = s.nx + s.nu + j;
       s.alt.rxi[j] = s.soft[j] * (s.rxi[j] + qp.soft_quadratic[k][j] * s.dxi[j] -
@@ -865,7 +878,7 @@ double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
 // matrices lose the O(1) part of their spectrum to cancellation.
 void RiccatiQpSolver::Workspace::Refine(const StageQp& qp, double threshold) {
   constexpr int kMaxRefinementSteps = 3;
-  for (int r = 0; r < kMaxRefinementSteps && NewtonResidual(qp) > threshold; ++r) {
+  for (int r = 0; r < kMaxRefinementSteps && NewtonResidual(qp, r == 0) > threshold; ++r) {
     for (Stage& s : st) {
       s.saved.dx = s.dx, s.saved.du = s.du, s.saved.dpi = s.dpi;
       s.saved.ds_lo = s.ds_lo, s.saved.ds_hi = s.ds_hi, s.saved.dlam_lo = s.dlam_lo;
