@@ -203,14 +203,20 @@ bool SameSizes(const std::vector<T>& v, size_t n) {
   return v.size() == n;
 }
 
+// x · 0 is ±0 for a finite x and NaN for ±∞ or NaN, so the sum is 0 exactly when every entry is
+// finite (a vectorised reduction, unlike allFinite()'s coefficient-wise early exit).
+template <typename Derived>
+bool Finite(const Eigen::DenseBase<Derived>& m) {
+  return m.size() == 0 || (m.derived().array() * 0.0).sum() == 0.0;
+}
 bool AllFinite(const std::vector<Eigen::MatrixXd>& v) {
   for (const auto& m : v)
-    if (!m.allFinite()) return false;
+    if (!Finite(m)) return false;
   return true;
 }
 bool AllFinite(const std::vector<Eigen::VectorXd>& v) {
   for (const auto& m : v)
-    if (!m.allFinite()) return false;
+    if (!Finite(m)) return false;
   return true;
 }
 // Bounds may be ±∞ but not NaN.
@@ -421,10 +427,13 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
     s.ra.clear(), s.rb.clear(), s.cc.clear();
     if (k < qp.horizon) {
       const Eigen::MatrixXd &A = qp.A[k], &B = qp.B[k];
-      for (int r = 0; r < s.nxn; ++r) {
-        if ((A.row(r).array() != 0).any()) s.Ac.row(s.ra.size()) = A.row(r), s.ra.push_back(r);
-        if ((B.row(r).array() != 0).any()) s.Bc.row(s.rb.size()) = B.row(r), s.rb.push_back(r);
-      }
+      // Row r is nonzero when Σ_c |M_rc| > 0 (summed column by column; v is scratch here).
+      s.v = A.cwiseAbs().rowwise().sum();
+      for (int r = 0; r < s.nxn; ++r)
+        if (s.v[r] > 0) s.Ac.row(s.ra.size()) = A.row(r), s.ra.push_back(r);
+      s.v = B.cwiseAbs().rowwise().sum();
+      for (int r = 0; r < s.nxn; ++r)
+        if (s.v[r] > 0) s.Bc.row(s.rb.size()) = B.row(r), s.rb.push_back(r);
     }
     for (int c = 0; c < s.nx; ++c)
       if ((qp.C[k].col(c).array() != 0).any())
