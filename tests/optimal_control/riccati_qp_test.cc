@@ -274,6 +274,58 @@ TEST(RiccatiQpTest, FixedComponentsAreExactEqualities) {
 }
 
 
+// The MPC's stage structure, which the factorisation skips: rows of A_k that are zero (delayed
+// inputs), rows of B_k that are zero or a selection, columns of C_k that are zero; with
+// constraints and fixed terminal components (the Schur complement). The solution is the dense
+// KKT system's on its active set, as on dense stages.
+TEST(RiccatiQpTest, StructuralZerosMatchDenseKkt) {
+  int zero_rows_a = 0, zero_rows_b = 0, zero_cols_c = 0, active = 0;
+  for (unsigned seed = 60; seed < 73; ++seed) {
+    // Seed 64's hard rows cannot be met with its fixed x_N: infeasible (so reported, by the
+    // solver before the structural kernels too).
+    if (seed == 64) continue;
+    Rng rng(seed);
+    const int N = rng.Int(3, 10);
+    std::vector<int> nx, nu, ng;
+    RandomSizes(rng, N, &nx, &nu, &ng);
+    StageQp qp = RandomDynamics(rng, nx, nu, ng);
+    for (int k = 0; k < N; ++k) {
+      for (int r = 0; r < nx[k + 1]; ++r) {
+        const double pick = rng.Uniform(0, 1);
+        if (pick < 0.3) {  // a delayed input: x'_r = u_c
+          qp.A[k].row(r).setZero();
+          qp.B[k].row(r).setZero();
+          if (nu[k] > 0) qp.B[k](r, r % nu[k]) = 1.0;
+          ++zero_rows_a;
+        } else if (pick < 0.5) {
+          qp.B[k].row(r).setZero();
+          ++zero_rows_b;
+        }
+      }
+    }
+    for (int k = 0; k <= N; ++k)
+      for (int c = 0; c < nx[k]; ++c)
+        if (ng[k] > 0 && rng.Uniform(0, 1) < 0.5) qp.C[k].col(c).setZero(), ++zero_cols_c;
+    AddRandomConstraints(rng, &qp, true);
+    const int fix = std::max(1, nx[N] / 3);
+    qp.x_lo[N].head(fix) = qp.x_hi[N].head(fix) = 0.1 * rng.Normal(fix, 1);
+    RiccatiQpSolver solver(Tight());
+    RiccatiQpSolution sol;
+    ASSERT_EQ(solver.Solve(qp, &sol), QpStatus::kSolved) << "seed " << seed;
+    EXPECT_LT((sol.x[N].head(fix) - qp.x_lo[N].head(fix)).lpNorm<Eigen::Infinity>(), 1e-10);
+    const DenseCheck c = CheckAgainstDenseKkt(qp, sol);
+    ASSERT_TRUE(c.full_rank) << "seed " << seed;
+    EXPECT_LT(c.primal_error, 1e-8) << "seed " << seed;
+    EXPECT_LT(c.dual_error, 1e-8) << "seed " << seed;
+    active += c.active;
+  }
+  // The seeds plant every kind of zero, and constraints are active.
+  EXPECT_GT(zero_rows_a, 20);
+  EXPECT_GT(zero_rows_b, 10);
+  EXPECT_GT(zero_cols_c, 20);
+  EXPECT_GT(active, 40);
+}
+
 TEST(RiccatiQpTest, InfeasibleHardAndAnalyticSoftSlack) {
   RiccatiQpSolver solver;
   RiccatiQpSolution sol;
