@@ -115,7 +115,20 @@ struct RiccatiQpSolver::Workspace {
     // Condensed barrier terms per row: Σ_a, ρ_a; soft rows: W = Z + Σ_lo + Σ_hi + Σ_ξ,
     // d = Σ_lo − Σ_hi and the ξ right-hand side w.
     Eigen::VectorXd sig, rho, W, d, w;
+    // 1/s per side (0 for an absent side), set by Factor for the Newton solves that use its
+    // factorisation (the slacks do not change in between).
+    Eigen::VectorXd inv_lo, inv_hi;
     Eigen::MatrixXd Hxx, Hux, Huu, P, PA, PB, Y, SC, SD;
+    // Structural zeros, found by Load: the nonzero rows of A_k (ra) and B_k (rb) and the nonzero
+    // columns of C_k (cc), with those rows / columns packed into Ac, Bc, Cc (top rows / left
+    // columns used; full-size buffers, so that a changed pattern does not allocate). The
+    // factorisation multiplies only these: MPC stages carry delayed inputs (rows of A that are
+    // zero, rows of B that are a selection) and rows on a few states (C mostly zero columns).
+    std::vector<int> ra, rb, cc;
+    Eigen::MatrixXd Ac, Bc, Cc;
+    // Gathers of the factorisation: P_{k+1}(:, ra), rows of P_{k+1} A, P_{k+1}(rb, rb), the
+    // packed Σ C, its products with C and D.
+    Eigen::MatrixXd Pg, Rg, Pbb, PBc, SCc, Tcc, Tuc;
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
@@ -124,7 +137,8 @@ struct RiccatiQpSolver::Workspace {
     Eigen::VectorXd pc_lo, pc_hi;
     // Fixed bounds (lo = hi on an x or u component): no sides, an equality a_i = v_i with a free
     // multiplier ν_i (Lagrangian term −ν_i (a_i − v_i)); its residual a_i − v_i is kept in
-    // rc_lo[i]. Zx, Zu: the primal response M⁻¹ e_j to a unit stationarity residual on each
+    // rc_lo[i]. Zx, Zu: the backward pass's p_k and l_k (cost-to-go gradient and
+    // L⁻¹ h_u) of the primal response M⁻¹ e_j to a unit stationarity residual on each
     // fixed component j of the whole QP (columns in Workspace::fixed order). The Newton systems
     // carry the augmented term γ_i (a_i − v_i)² of each (γ_i = max(1, |H_ii|), in fix_gamma):
     // it leaves their solution unchanged, as the equality holds exactly, and keeps the Riccati
@@ -154,6 +168,7 @@ struct RiccatiQpSolver::Workspace {
   Eigen::MatrixXd schur;
   Eigen::LLT<Eigen::MatrixXd> llt_fixed;
   Eigen::VectorXd fixed_rhs;
+  Eigen::MatrixXd Z0;  // P_0⁻¹ p_0 of the unit responses
   int num_ineq = 0;                  // sides and soft ξ ≥ 0 counted in μ
   double scale_d = 1, scale_p = 1, mu = 0, objective = 0;
   double res_stat = 0, res_eq = 0, res_rc = 0, res_viol = 0;
@@ -166,10 +181,11 @@ struct RiccatiQpSolver::Workspace {
   bool Factor(const StageQp& qp, double regularization);
   void SolveNewton(const StageQp& qp);
   void SolvePrimal(const StageQp& qp);
-  void CorrectFixed();
+  void Rollout(const StageQp& qp);
+  void CorrectFixed(const StageQp& qp);
   void RowSteps(const StageQp& qp);
   bool FactorFixed(const StageQp& qp);
-  double NewtonResidual(const StageQp& qp);
+  double NewtonResidual(const StageQp& qp, bool fresh);
   void Refine(const StageQp& qp, double threshold);
   double MaxStep() const;
   void Update(double alpha);
@@ -187,14 +203,20 @@ bool SameSizes(const std::vector<T>& v, size_t n) {
   return v.size() == n;
 }
 
+// x · 0 is ±0 for a finite x and NaN for ±∞ or NaN, so the sum is 0 exactly when every entry is
+// finite (a vectorised reduction, unlike allFinite()'s coefficient-wise early exit).
+template <typename Derived>
+bool Finite(const Eigen::DenseBase<Derived>& m) {
+  return m.size() == 0 || (m.derived().array() * 0.0).sum() == 0.0;
+}
 bool AllFinite(const std::vector<Eigen::MatrixXd>& v) {
   for (const auto& m : v)
-    if (!m.allFinite()) return false;
+    if (!Finite(m)) return false;
   return true;
 }
 bool AllFinite(const std::vector<Eigen::VectorXd>& v) {
   for (const auto& m : v)
-    if (!m.allFinite()) return false;
+    if (!Finite(m)) return false;
   return true;
 }
 // Bounds may be ±∞ but not NaN.
@@ -309,7 +331,8 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     for (auto* v : {&s.lo, &s.hi, &s.has_lo, &s.has_hi, &s.s_lo, &s.s_hi, &s.lam_lo, &s.lam_hi,
                     &s.rc_lo, &s.rc_hi, &s.a, &s.lam_net, &s.rs_lo, &s.rs_hi, &s.sig, &s.rho,
                     &s.da, &s.ds_lo, &s.ds_hi, &s.dlam_lo, &s.dlam_hi, &s.pc_lo, &s.pc_hi,
-                    &s.fixed, &s.fix_val, &s.fix_gamma, &s.nu_fix, &s.dnu, &s.saved.dnu})
+                    &s.fixed, &s.fix_val, &s.fix_gamma, &s.nu_fix, &s.dnu, &s.saved.dnu,
+                    &s.inv_lo, &s.inv_hi})
       v->setZero(s.m);
     for (auto* v : {&s.soft, &s.xi, &s.lam_xi, &s.rxi, &s.rs_xi, &s.W, &s.d, &s.w, &s.dxi,
                     &s.dlam_xi})
@@ -332,6 +355,17 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.Y.setZero(s.nu, s.nx);
     s.SC.setZero(s.ng, s.nx);
     s.SD.setZero(s.ng, s.nu);
+    s.ra.reserve(s.nxn), s.rb.reserve(s.nxn), s.cc.reserve(s.nx);
+    s.Ac.setZero(s.nxn, s.nx);
+    s.Bc.setZero(s.nxn, s.nu);
+    s.Cc.setZero(s.ng, s.nx);
+    s.Pg.setZero(s.nxn, s.nxn);
+    s.Rg.setZero(s.nxn, s.nx);
+    s.Pbb.setZero(s.nxn, s.nxn);
+    s.PBc.setZero(s.nxn, s.nu);
+    s.SCc.setZero(s.ng, s.nx);
+    s.Tcc.setZero(s.nx, s.nx);
+    s.Tuc.setZero(s.nu, s.nx);
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
@@ -389,6 +423,21 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
                   (s.has_lo[i] > 0 || s.has_hi[i] > 0);
       num_ineq += static_cast<int>(s.soft[j]);
     }
+    // Structural zeros (capacities reserved by Size()).
+    s.ra.clear(), s.rb.clear(), s.cc.clear();
+    if (k < qp.horizon) {
+      const Eigen::MatrixXd &A = qp.A[k], &B = qp.B[k];
+      // Row r is nonzero when Σ_c |M_rc| > 0 (summed column by column; v is scratch here).
+      s.v = A.cwiseAbs().rowwise().sum();
+      for (int r = 0; r < s.nxn; ++r)
+        if (s.v[r] > 0) s.Ac.row(s.ra.size()) = A.row(r), s.ra.push_back(r);
+      s.v = B.cwiseAbs().rowwise().sum();
+      for (int r = 0; r < s.nxn; ++r)
+        if (s.v[r] > 0) s.Bc.row(s.rb.size()) = B.row(r), s.rb.push_back(r);
+    }
+    for (int c = 0; c < s.nx; ++c)
+      if ((qp.C[k].col(c).array() != 0).any())
+        s.Cc.col(s.cc.size()) = qp.C[k].col(c), s.cc.push_back(c);
   }
   const int nf = static_cast<int>(fixed.size());
   for (Stage& s : st) {
@@ -399,6 +448,7 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
     schur.setZero(nf, nf);
     llt_fixed = Eigen::LLT<Eigen::MatrixXd>(nf);
     fixed_rhs.setZero(nf);
+    Z0.setZero(nx[0], nf);
   }
   return true;
 }
@@ -542,8 +592,10 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
   for (int k = qp.horizon; k >= 0; --k) {
     Stage& s = st[k];
     for (int i = 0; i < s.m; ++i) {
-      const double sl = s.has_lo[i] * s.lam_lo[i] / s.s_lo[i];
-      const double sh = s.has_hi[i] * s.lam_hi[i] / s.s_hi[i];
+      s.inv_lo[i] = s.has_lo[i] / s.s_lo[i];
+      s.inv_hi[i] = s.has_hi[i] / s.s_hi[i];
+      const double sl = s.inv_lo[i] * s.lam_lo[i];
+      const double sh = s.inv_hi[i] * s.lam_hi[i];
       s.sig[i] = sl + sh + s.fix_gamma[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
@@ -558,19 +610,55 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     s.Huu = qp.R[k];
     s.Huu.diagonal() += s.sig.segment(s.nx, s.nu);
     if (s.ng > 0) {
-      s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+      const int nc = static_cast<int>(s.cc.size());
+      if (nc == s.nx) {
+        s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+        s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
+        s.Hux.noalias() += qp.D[k].transpose() * s.SC;
+      } else if (nc > 0) {  // Cᵀ Σ C and Dᵀ Σ C on C's nonzero columns only
+        auto Cc = s.Cc.leftCols(nc);
+        auto SCc = s.SCc.leftCols(nc);
+        auto Tcc = s.Tcc.topLeftCorner(nc, nc);
+        auto Tuc = s.Tuc.leftCols(nc);
+        SCc = s.sig.tail(s.ng).asDiagonal() * Cc;
+        Tcc.noalias() = Cc.transpose() * SCc;
+        Tuc.noalias() = qp.D[k].transpose() * SCc;
+        for (int b = 0; b < nc; ++b) {
+          for (int a = 0; a < nc; ++a) s.Hxx(s.cc[a], s.cc[b]) += Tcc(a, b);
+          s.Hux.col(s.cc[b]) += Tuc.col(b);
+        }
+      }
       s.SD = s.sig.tail(s.ng).asDiagonal() * qp.D[k];
-      s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
-      s.Hux.noalias() += qp.D[k].transpose() * s.SC;
       s.Huu.noalias() += qp.D[k].transpose() * s.SD;
     }
     if (k < qp.horizon) {
+      // Aᵀ P' A, Bᵀ P' A, Bᵀ P' B on the nonzero rows of A and B only.
       const Eigen::MatrixXd& Pn = st[k + 1].P;
-      s.PA.noalias() = Pn * qp.A[k];
-      s.PB.noalias() = Pn * qp.B[k];
-      s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
-      s.Hux.noalias() += qp.B[k].transpose() * s.PA;
-      s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+      const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
+      if (na == s.nxn) {
+        s.PA.noalias() = Pn * qp.A[k];
+        s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
+      } else if (na > 0) {
+        for (int c = 0; c < na; ++c) s.Pg.col(c) = Pn.col(s.ra[c]);
+        s.PA.noalias() = s.Pg.leftCols(na) * s.Ac.topRows(na);
+        for (int c = 0; c < na; ++c) s.Rg.row(c) = s.PA.row(s.ra[c]);
+        s.Hxx.noalias() += s.Ac.topRows(na).transpose() * s.Rg.topRows(na);
+      } else {
+        s.PA.setZero();
+      }
+      if (nb == s.nxn) {
+        s.PB.noalias() = Pn * qp.B[k];
+        s.Hux.noalias() += qp.B[k].transpose() * s.PA;
+        s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+      } else if (nb > 0) {
+        auto Bc = s.Bc.topRows(nb);
+        for (int c = 0; c < nb; ++c) s.Rg.row(c) = s.PA.row(s.rb[c]);
+        s.Hux.noalias() += Bc.transpose() * s.Rg.topRows(nb);
+        for (int b = 0; b < nb; ++b)
+          for (int a = 0; a < nb; ++a) s.Pbb(a, b) = Pn(s.rb[a], s.rb[b]);
+        s.PBc.topRows(nb).noalias() = s.Pbb.topLeftCorner(nb, nb) * Bc;
+        s.Huu.noalias() += Bc.transpose() * s.PBc.topRows(nb);
+      }
     }
     if (!FactorSpd(&s.Huu, &s.llt, regularization)) return false;
     s.P = s.Hxx;
@@ -585,17 +673,21 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
   return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
 }
 
-// The fixed components' unit responses Z e_j = M⁻¹ e_j (a primal solve for the stationarity
-// residual −e_j, every other right-hand side 0) and the Schur complement S = E M⁻¹ Eᵀ of their
-// equalities (symmetric positive definite when M is on the dynamics' null space), factored.
+// The Schur complement S = E M⁻¹ Eᵀ of the fixed components' equalities (symmetric positive
+// definite when M is on the dynamics' null space), factored, from the backward pass alone: for a
+// right-hand side r (dynamics residual 0) the Riccati recursion gives
+//   rᵀ M⁻¹ r = Σ_k l_kᵀ l_k + p_0ᵀ P_0⁻¹ p_0   (l_k = L_k⁻¹ h_u,k, p_k the cost-to-go gradient),
+// so with the responses to r = −e_j, S = Σ_k Zu_kᵀ Zu_k + Zx_0ᵀ P_0⁻¹ Zx_0. The responses'
+// rollout (Δx, Δu per unit Δν) is not formed: CorrectFixed adds Zx_0 Δν, Zu_k Δν to p_0, l_k
+// and rolls out once more.
 bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
   const int nf = static_cast<int>(fixed.size());
   if (nf == 0) return true;
-  // All nf responses in one pass, column j for the right-hand side −e_j: SolvePrimal's backward
-  // pass and rollout with every other right-hand side 0 (so ρ = 0 and r_dyn = 0), on nf
-  // columns at once. Backward, Zx_k holds the cost-to-go gradients p_k and Zu_k the l_k;
-  // the rollout then overwrites them with Δx_k and Δu_k.
+  // All nf responses in one backward pass (SolvePrimal's, with every other right-hand side 0,
+  // so ρ = 0 and r_dyn = 0), column j for the right-hand side −e_j: Zx_k holds p_k, Zu_k the
+  // l_k.
   const int N = qp.horizon;
+  schur.setZero();
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
     s.Zx.setZero();
@@ -612,27 +704,13 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
     if (s.nu > 0) {
       s.llt.matrixL().solveInPlace(s.Zu);
       s.Zx.noalias() -= s.Y.transpose() * s.Zu;
+      schur.noalias() += s.Zu.transpose() * s.Zu;
     }
   }
-  st[0].Zx = -st[0].Zx;
-  if (st[0].nx > 0) llt0.solveInPlace(st[0].Zx);
-  for (int k = 0; k <= N; ++k) {
-    Stage& s = st[k];
-    if (s.nu > 0) {
-      s.Zu.noalias() += s.Y * s.Zx;
-      s.Zu = -s.Zu;
-      s.llt.matrixU().solveInPlace(s.Zu);
-    }
-    if (k < N) {
-      Stage& n = st[k + 1];
-      n.Zx.noalias() = qp.A[k] * s.Zx;
-      n.Zx.noalias() += qp.B[k] * s.Zu;
-    }
-  }
-  for (int l = 0; l < nf; ++l) {
-    const auto [k, i] = fixed[l];
-    const Stage& s = st[k];
-    schur.row(l) = i < s.nx ? s.Zx.row(i) : s.Zu.row(i - s.nx);
+  if (st[0].nx > 0) {
+    Z0 = st[0].Zx;
+    llt0.solveInPlace(Z0);
+    schur.noalias() += st[0].Zx.transpose() * Z0;
   }
   // Symmetric in exact arithmetic; use the mean of both triangles.
   for (int l = 0; l < nf; ++l)
@@ -647,7 +725,7 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
 // steps Δξ = −(d Δa + w)/W, Δs = Δc + r_c, Δλ = −(r_s + λ Δs)/s.
 void RiccatiQpSolver::Workspace::SolveNewton(const StageQp& qp) {
   SolvePrimal(qp);
-  CorrectFixed();
+  CorrectFixed(qp);
   RowSteps(qp);
 }
 
@@ -657,8 +735,8 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
     for (int i = 0; i < s.m; ++i) {
-      const double rl = s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]) / s.s_lo[i];
-      const double rh = s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]) / s.s_hi[i];
+      const double rl = s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]);
+      const double rh = s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]);
       s.rho[i] = rl - rh + s.fix_gamma[i] * s.rc_lo[i];
       const int j = i - s.nx - s.nu;
       if (j >= 0 && s.soft[j]) {
@@ -683,6 +761,13 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
       s.p.noalias() -= s.Y.transpose() * s.l;
     }
   }
+  Rollout(qp);
+}
+
+// The forward rollout of the backward pass's p_0 and l_k: Δx_0 = −P_0⁻¹ p_0,
+// Δu_k = −L_kᵀ⁻¹ (l_k + Y_k Δx_k), Δx_{k+1} = A Δx + B Δu + r_dyn.
+void RiccatiQpSolver::Workspace::Rollout(const StageQp& qp) {
+  const int N = qp.horizon;
   st[0].dx = -st[0].p;
   if (st[0].nx > 0) llt0.solveInPlace(st[0].dx);
   for (int k = 0; k <= N; ++k) {
@@ -702,8 +787,9 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
 }
 
 // The fixed components' multiplier step: the primal step is affine in Δν,
-// Δy = Δy₀ + Z Δν, and the equalities a_F + Δa_F = v_F give S Δν = −r_F − Δa_F,₀.
-void RiccatiQpSolver::Workspace::CorrectFixed() {
+// Δy = Δy₀ + M⁻¹ Eᵀ Δν, and the equalities a_F + Δa_F = v_F give S Δν = −r_F − Δa_F,₀; the
+// step with it is the rollout of p_0 + Zx_0 Δν and l_k + Zu_k Δν.
+void RiccatiQpSolver::Workspace::CorrectFixed(const StageQp& qp) {
   const int nf = static_cast<int>(fixed.size());
   if (nf == 0) return;
   for (int j = 0; j < nf; ++j) {
@@ -712,10 +798,10 @@ void RiccatiQpSolver::Workspace::CorrectFixed() {
     fixed_rhs[j] = -s.rc_lo[i] - (i < s.nx ? s.dx[i] : s.du[i - s.nx]);
   }
   llt_fixed.solveInPlace(fixed_rhs);
-  for (Stage& s : st) {
-    s.dx.noalias() += s.Zx * fixed_rhs;
-    s.du.noalias() += s.Zu * fixed_rhs;
-  }
+  st[0].p.noalias() += st[0].Zx * fixed_rhs;
+  for (Stage& s : st)
+    if (s.nu > 0) s.l.noalias() += s.Zu * fixed_rhs;
+  Rollout(qp);
   for (int j = 0; j < nf; ++j) st[fixed[j].first].dnu[fixed[j].second] = fixed_rhs[j];
 }
 
@@ -738,8 +824,8 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
       }
       s.ds_lo[i] = s.has_lo[i] * (s.da[i] + dxi + s.rc_lo[i]);
       s.ds_hi[i] = s.has_hi[i] * (-s.da[i] + dxi + s.rc_hi[i]);
-      s.dlam_lo[i] = -s.has_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]) / s.s_lo[i];
-      s.dlam_hi[i] = -s.has_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]) / s.s_hi[i];
+      s.dlam_lo[i] = -s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]);
+      s.dlam_hi[i] = -s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]);
     }
   }
   // Δπ_{k−1} from the linearised x_k stationarity with the original Hessian and the Δλ just
@@ -760,24 +846,31 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
 // Residual of the linearised stationarity (the only Newton equations not met by construction:
 // dynamics, c − s and complementarity are solved exactly per row) at the current step, into
 // alt.rx, alt.ru, alt.rxi; returns its ∞-norm.
-double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
+//
+// fresh: the step is RowSteps' own (no correction added since), whose Δπ_{k−1} is the x_k row
+// of this residual computed by the same operations in the same order, so that row is exactly 0
+// for k ≥ 1 and is not recomputed.
+double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp, bool fresh) {
   double e = 0;
   for (int k = 0; k <= qp.horizon; ++k) {
     Stage& s = st[k];
+    const bool x_rows = !fresh || k == 0;
     s.rho = s.dlam_lo - s.dlam_hi + s.dnu;
-    s.alt.rx = s.rx - s.rho.head(s.nx);
-    s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
-    s.alt.rx.noalias() += qp.Q[k] * s.dx;
-    s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
+    if (x_rows) {
+      s.alt.rx = s.rx - s.rho.head(s.nx);
+      s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
+      s.alt.rx.noalias() += qp.Q[k] * s.dx;
+      s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
+      if (k < qp.horizon) s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
+      if (k > 0) s.alt.rx -= st[k - 1].dpi;
+    } else {
+      s.alt.rx.setZero();
+    }
     s.alt.ru = s.ru - s.rho.segment(s.nx, s.nu);
     s.alt.ru.noalias() -= qp.D[k].transpose() * s.rho.tail(s.ng);
     s.alt.ru.noalias() += qp.R[k] * s.du;
     s.alt.ru.noalias() += qp.S[k] * s.dx;
-    if (k < qp.horizon) {
-      s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
-      s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
-    }
-    if (k > 0) s.alt.rx -= st[k - 1].dpi;
+    if (k < qp.horizon) s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
     for (int j = 0; j < s.ng; ++j) {
       const int i = s.nx + s.nu + j;
       s.alt.rxi[j] = s.soft[j] * (s.rxi[j] + qp.soft_quadratic[k][j] * s.dxi[j] -
@@ -794,7 +887,7 @@ double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp) {
 // matrices lose the O(1) part of their spectrum to cancellation.
 void RiccatiQpSolver::Workspace::Refine(const StageQp& qp, double threshold) {
   constexpr int kMaxRefinementSteps = 3;
-  for (int r = 0; r < kMaxRefinementSteps && NewtonResidual(qp) > threshold; ++r) {
+  for (int r = 0; r < kMaxRefinementSteps && NewtonResidual(qp, r == 0) > threshold; ++r) {
     for (Stage& s : st) {
       s.saved.dx = s.dx, s.saved.du = s.du, s.saved.dpi = s.dpi;
       s.saved.ds_lo = s.ds_lo, s.saved.ds_hi = s.ds_hi, s.saved.dlam_lo = s.dlam_lo;
