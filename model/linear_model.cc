@@ -2,6 +2,9 @@
 
 #include "model/dynamics.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -40,6 +43,20 @@ LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearMo
   Binv_dg_.setZero(nq_, nq_);
   q_fd_.setZero(nq_);
   g_plus_.setZero(nq_);
+  if (options.residual) {
+    const ResidualModel& r = *options.residual;
+    if (r.nq() != nq_ || r.nu() != nu_)
+      throw std::invalid_argument(fmt::format(
+          "LinearModelOptions: the residual is for nq = {}, nu = {}; the arm has nq = {}, nu = {}",
+          r.nq(), r.nu(), nq_, nu_));
+    res_ws_ = r.MakeWorkspace();
+    r_.setZero(nq_);
+    Binv_r_.setZero(nq_);
+    dr_dq_.setZero(nq_, nq_);
+    dr_ddq_.setZero(nq_, nq_);
+    dr_du_.setZero(nq_, nu_);
+    Binv_dr_.setZero(nq_, std::max(nq_, nu_));
+  }
 }
 
 void LinearModelWorkspace::Allocate(LinearModel* out) const {
@@ -54,6 +71,12 @@ void LinearModelWorkspace::Allocate(LinearModel* out) const {
 }
 
 void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
+               LinearModel* out) {
+  Linearize(model, data, Eigen::VectorXd::Zero(ws.options().residual ? model.nu() : 0), ws, out);
+}
+
+void Linearize(const ArmModel& model, const ArmData& data,
+               const Eigen::Ref<const Eigen::VectorXd>& u0, LinearModelWorkspace& ws,
                LinearModel* out) {
   const int nq = ws.nq_, nu = ws.nu_, nx = ws.nx_;
   if (out->Ac.rows() != nx || out->Bc.cols() != nu || out->Ec.cols() != ws.nd_) ws.Allocate(out);
@@ -96,6 +119,29 @@ void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace&
     out->wc.segment(nq, nq).noalias() += ws.Binv_dg_ * data.q;
   }
   if (!ws.options_.affine_term) out->wc.setZero();
+  if (ws.options_.residual) {
+    if (u0.size() != nu)
+      throw std::invalid_argument(fmt::format("Linearize: u0 has {} entries, nu = {}", u0.size(), nu));
+    ws.options_.residual->Evaluate(data.q, data.dq, u0, ws.res_ws_, ws.r_, &ws.dr_dq_,
+                                   &ws.dr_ddq_, &ws.dr_du_);
+    // r(x) ≈ r₀ + J (x − x₀): its constant part r₀ − J x₀ into w, J into the q̈ rows.
+    ws.r_.noalias() -= ws.dr_dq_ * data.q;
+    ws.r_.noalias() -= ws.dr_ddq_ * data.dq;
+    ws.r_.noalias() -= ws.dr_du_ * u0;
+    ws.Binv_r_ = ws.lu_B_.solve(ws.r_);
+    out->wc.segment(nq, nq) += ws.Binv_r_;
+    auto Binv_dr = ws.Binv_dr_.leftCols(nq);
+    Binv_dr = ws.lu_B_.solve(ws.dr_dq_);
+    out->Ac.block(nq, 0, nq, nq) += Binv_dr;
+    Binv_dr = ws.lu_B_.solve(ws.dr_ddq_);
+    out->Ac.block(nq, nq, nq, nq) += Binv_dr;
+    auto Binv_du = ws.Binv_dr_.leftCols(nu);
+    Binv_du = ws.lu_B_.solve(ws.dr_du_);
+    if (ws.options_.pressure_states)
+      out->Ac.block(nq, 2 * nq, nq, nu) += Binv_du;
+    else
+      out->Bc.block(nq, 0, nq, nu) += Binv_du;
+  }
   if (ws.nd_ > 0) {
     ws.Binv_.noalias() = ws.lu_B_.solve(ws.identity_);  // inverse() allocates a temporary
     out->Ec.setZero();
@@ -131,6 +177,14 @@ void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearMod
                 LinearModel* out) {
   if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
   Linearize(model, data, ws, out);
+  DiscretizeLinearized(*out, ts, ws, out);
+}
+
+void Discretize(const ArmModel& model, const ArmData& data,
+                const Eigen::Ref<const Eigen::VectorXd>& u0, double ts, LinearModelWorkspace& ws,
+                LinearModel* out) {
+  if (!(ts > 0)) throw std::invalid_argument("Discretize: sample time must be > 0");
+  Linearize(model, data, u0, ws, out);
   DiscretizeLinearized(*out, ts, ws, out);
 }
 

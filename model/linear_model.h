@@ -15,15 +15,22 @@
 // With disturbance_input, a generalized force d (N·m, nq) on the equation of motion enters as a
 // further input: E_c = [0; B⁻¹; 0] (nx × nq) and its hold E_d (offset-free MPC,
 // controllers/disturbance_estimator.h); the exponential's augmented matrix gains E_c's columns.
+// With a residual (model/residual_model.h), the equation of motion gains r(q, q̇, u) on its
+// right-hand side, linearised at (q₀, q̇₀, u₀): the q̈ rows of A_c gain B⁻¹∂r/∂q and B⁻¹∂r/∂q̇,
+// the input (or, with pressure states, the pressure-state) columns B⁻¹∂r/∂u, and w gains
+// B⁻¹(r₀ − ∂r/∂q q₀ − ∂r/∂q̇ q̇₀ − ∂r/∂u u₀) (kept with affine_term false: it is the residual's,
+// not the gravity and Coriolis term). No residual: none of this runs.
 // Zero-order hold over T_s: exp(T_s·[[A_c, B_c, w], [0, 0, 0]]) = [[A_d, B_d, w_d], [0, I, 0],
 // [0, 0, 1]]; one matrix exponential, no inverse of A_c.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <memory>
 
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 
 namespace softmpc {
 
@@ -36,6 +43,8 @@ struct LinearModelOptions {
   /// false: w = 0, the prediction without gravity and Coriolis terms (what the lab's robust MPC
   /// code did: its affine term was never filled in); the paper's formulation has it.
   bool affine_term = true;
+  /// A learned residual generalised force (null: none), linearised with the rest (see above).
+  std::shared_ptr<const ResidualModel> residual;
   bool IsValid(std::string* why) const;
 };
 
@@ -75,7 +84,8 @@ class LinearModelWorkspace {
   void Allocate(LinearModel* out) const;
 
  private:
-  friend void Linearize(const ArmModel&, const ArmData&, LinearModelWorkspace&, LinearModel*);
+  friend void Linearize(const ArmModel&, const ArmData&, const Eigen::Ref<const Eigen::VectorXd>&,
+                        LinearModelWorkspace&, LinearModel*);
   friend void DiscretizeLinearized(const LinearModel&, double, LinearModelWorkspace&,
                                    LinearModel*);
   LinearModelOptions options_;
@@ -88,9 +98,17 @@ class LinearModelWorkspace {
   Eigen::VectorXd Binv_cg_, cg_;
   Eigen::MatrixXd M_, E_;  // augmented matrix and its exponential
   MatrixExponentialWorkspace exp_;
+  ResidualWorkspace res_ws_;                 // the residual's value and Jacobians
+  Eigen::VectorXd r_, Binv_r_;
+  Eigen::MatrixXd dr_dq_, dr_ddq_, dr_du_, Binv_dr_;
 };
 
-/// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data.
+/// Continuous (A_c, B_c, w) at the state of the last Dynamics() call on data; a residual (if
+/// the options have one) is expanded about that state and the pseudo-pressures u0 (size nu).
+void Linearize(const ArmModel& model, const ArmData& data,
+               const Eigen::Ref<const Eigen::VectorXd>& u0, LinearModelWorkspace& ws,
+               LinearModel* out);
+/// The same with u0 = 0 (without a residual u0 is not used).
 void Linearize(const ArmModel& model, const ArmData& data, LinearModelWorkspace& ws,
                LinearModel* out);
 /// The exact zero-order hold of continuous's (A_c, B_c, w) for sample time ts (> 0): fills out's
@@ -99,6 +117,10 @@ void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelW
                           LinearModel* out);
 /// Linearize, then the exact zero-order hold for sample time ts (> 0).
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
+                LinearModel* out);
+/// The same with the residual expanded about the pseudo-pressures u0.
+void Discretize(const ArmModel& model, const ArmData& data,
+                const Eigen::Ref<const Eigen::VectorXd>& u0, double ts, LinearModelWorkspace& ws,
                 LinearModel* out);
 
 /// exp(M) (MatrixExponentialWorkspace with buffers of its own: allocates).
