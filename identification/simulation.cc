@@ -46,7 +46,12 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
                  const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
                  const Eigen::Ref<const Eigen::VectorXd>& q0,
                  const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
-                 Eigen::MatrixXd* q_out, Eigen::MatrixXd* dq_out, const GeneralisedForce& force) {
+                 Eigen::MatrixXd* q_out, Eigen::MatrixXd* dq_out, const GeneralisedForce& force,
+                 const ResidualModel* residual) {
+  if (residual && (residual->nq() != model.nq() || residual->nu() != model.nu()))
+    throw std::invalid_argument(fmt::format(
+        "SimulateArm: the residual is for nq = {}, nu = {}; the arm has nq = {}, nu = {}",
+        residual->nq(), residual->nu(), model.nq(), model.nu()));
   const int nq = model.nq();
   const int n = end - begin;
   q_out->resize(n, nq);
@@ -55,15 +60,24 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
   Eigen::VectorXd k1q(nq), k1v(nq), k2q(nq), k2v(nq), k3q(nq), k3v(nq), k4q(nq), k4v(nq),
       qs(nq), vs(nq);
   const Eigen::VectorXd none;
-  Eigen::VectorXd d = Eigen::VectorXd::Zero(force ? nq : 0);
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(force || residual ? nq : 0);
+  Eigen::VectorXd r(residual ? nq : 0);
+  ResidualWorkspace rws = residual ? residual->MakeWorkspace() : ResidualWorkspace{};
   auto accel = [&](double t, const Eigen::VectorXd& qq, const Eigen::VectorXd& vv,
                    Eigen::VectorXd& a, int k) {
     const double w = (t - time[k]) / (time[k + 1] - time[k]);
     p = (1 - w) * pressures.row(k).transpose() + w * pressures.row(k + 1).transpose();
     ChamberToPseudo(model, p, u);
     Dynamics(model, data, qq, vv);
-    if (force) {
-      force(t, &d);
+    if (force || residual) {
+      if (force)
+        force(t, &d);
+      else
+        d.setZero();
+      if (residual) {
+        residual->Evaluate(qq, vv, u, rws, r);
+        d += r;
+      }
       ForwardDynamics(model, data, qq, vv, u, d, a);
     } else {
       ForwardDynamics(model, data, qq, vv, u, none, a);
@@ -101,6 +115,12 @@ bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Ei
 PredictionError MultiStepPredictionError(const ArmModel& model,
                                          const std::vector<TimeSeriesLog>& logs,
                                          const PredictionOptions& options) {
+  return MultiStepPredictionError(model, nullptr, logs, options);
+}
+
+PredictionError MultiStepPredictionError(const ArmModel& model, const ResidualModel* residual,
+                                         const std::vector<TimeSeriesLog>& logs,
+                                         const PredictionOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("PredictionOptions: " + why);
   PredictionError result;
@@ -132,7 +152,7 @@ PredictionError MultiStepPredictionError(const ArmModel& model,
         if (options.progress && result.windows % 200 == 0)
           options.progress(fmt::format("prediction: {} windows", result.windows));
         if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, options.simulation, &qp,
-                         &dqp)) {
+                         &dqp, {}, residual)) {
           ++result.diverged;
           continue;
         }

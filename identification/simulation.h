@@ -11,6 +11,7 @@
 #include "identification/smoothing.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 
 namespace softmpc {
 
@@ -33,12 +34,14 @@ using GeneralisedForce = std::function<void(double t, Eigen::VectorXd* d)>;
 /// Integrates B q̈ + c + g + K q + D q̇ = A_p p + d (ForwardDynamics, classic RK4) from (q0, dq0)
 /// at time[begin] over the samples [begin, end), the chamber pressures linearly interpolated
 /// between samples, d = force(t) if a force is given, else 0. Writes q and q̇ at each sample
-/// ((end − begin)×nq). Returns false if the state became non-finite.
+/// ((end − begin)×nq). With a residual, d also gains r(q, q̇, u) at every stage (u = C p, the
+/// pseudo-pressures). Returns false if the state became non-finite.
 bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& time,
                  const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
                  const Eigen::Ref<const Eigen::VectorXd>& q0,
                  const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
-                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq, const GeneralisedForce& force = {});
+                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq, const GeneralisedForce& force = {},
+                 const ResidualModel* residual = nullptr);
 
 struct PredictionOptions {
   double horizon_s = 0.5;     ///< length of each open-loop prediction
@@ -65,6 +68,10 @@ struct PredictionError {
 /// Cost: linear in the logged time (horizon_s / stride_s seconds simulated per second of log,
 /// in RK4 steps of simulation.max_step_s, four Dynamics each).
 PredictionError MultiStepPredictionError(const ArmModel& model,
+                                         const std::vector<TimeSeriesLog>& logs,
+                                         const PredictionOptions& options = {});
+/// The same with a learned residual added to the arm's dynamics (null: none).
+PredictionError MultiStepPredictionError(const ArmModel& model, const ResidualModel* residual,
                                          const std::vector<TimeSeriesLog>& logs,
                                          const PredictionOptions& options = {});
 

@@ -1,0 +1,17 @@
+# Options of `softmpc identify --fit residual` (identification/residual_fit.h): the learned
+# residual generalised force r(q, dq, u) of the --arm's equation of motion, a ridge regression on
+# features of the scaled inputs x = [q; dq; u]. SI units. Every key is optional; the in-class
+# defaults (ResidualFitOptions) mirror this file.
+residual_fit:
+  features: polynomial      # polynomial | fourier (random Fourier features)
+  degree: 2                 # polynomial: total degree of the monomials (1..4)
+  fourier_features: 200     # fourier: number of features M
+  fourier_bandwidth: 5.0    # fourier: omega ~ N(0, I / bandwidth^2) in scaled inputs
+  seed: 1                   # fourier: the draw of omega and the phases
+  ridge: 1.0e-3             # lambda, relative to the mean feature power (lambda N)
+  min_input_scale: 1.0e-6   # floor of each input's std (a constant input)
+  max_gap_s: 0.2            # longer sample intervals split a log
+  smoothing:                # q, dq, ddq of the logs (identification/smoothing.h)
+    half_window_s: 0.1      # as the arm's identification on data/sopra (--smoothing-window 0.1)
+    min_half_samples: 3
+    degree: 3

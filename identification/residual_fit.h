@@ -1,0 +1,68 @@
+// Fit of the learned residual (model/residual_model.h) from logs: the generalised force the
+// (identified) physics model does not explain, by equation error on smoothed derivatives,
+//
+//   r_k = B(q̄_k) q̄̈_k + c(q̄_k, q̄̇_k) + g(q̄_k) + K q̄_k + D q̄̇_k − A u_k,   u_k = C p_k,
+//
+// (q̄: the local-polynomial smooth of the logged q, identification/smoothing.h; p: the chamber
+// pressures the arm felt, ActualChamberPressures), then a ridge regression of r on the features
+// of x_k = [q̄_k; q̄̇_k; u_k]: W = argmin Σ‖r_k − W φ(z_k)‖² + λ N ‖W_{·,1:}‖² (the constant
+// feature unpenalised), inputs scaled by their mean and std over the fit samples. A linear
+// least squares (Eigen's LDLT of the normal equations). std_nm: the residual std per coordinate
+// about the fit, √(SSR / (N − features)).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "identification/log.h"
+#include "identification/smoothing.h"
+#include "model/arm_model.h"
+#include "model/residual_model.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace softmpc {
+
+struct ResidualFitOptions {
+  std::string features = "polynomial";  ///< polynomial | fourier
+  int degree = 2;                        ///< polynomial: total degree (1..4)
+  int fourier_features = 200;            ///< fourier: M
+  double fourier_bandwidth = 5.0;        ///< fourier: ω ~ N(0, I / bandwidth²) in scaled inputs
+  std::uint64_t seed = 1;                ///< fourier: the draw of ω and the phases
+  double ridge = 1e-3;                   ///< λ (relative to the mean feature power: λ N)
+  double min_input_scale = 1e-6;         ///< floor of each input's std (a constant input)
+  SmoothingOptions smoothing{0.1, 3, 3};  ///< q̄, q̄̇, q̄̈ of the logs
+  double max_gap_s = 0.2;                ///< longer sample intervals split a log
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads `residual_fit:` options (config/identification/residual.yaml) strictly over `o`.
+/// Throws ConfigError naming `source` and the key.
+void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
+                            ResidualFitOptions* o);
+
+/// Inputs x_k = [q; q̇; u] (N × (2nq + nu)) and targets r_k (N × nq) of a fit.
+struct ResidualSamples {
+  Eigen::MatrixXd x, r;
+  int size() const { return static_cast<int>(x.rows()); }
+  void Append(const ResidualSamples& other);
+};
+
+/// The equation-error samples of `model` on the logs (see above): every sample of every
+/// contiguous piece (max_gap_s) with at least degree + 2 samples.
+ResidualSamples EquationErrorSamples(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                                     const SmoothingOptions& smoothing, double max_gap_s);
+
+/// Ridge fit of r on the features of x (see above). nq, nu: the arm's. Throws
+/// std::invalid_argument with fewer samples than features or a non-finite sample.
+ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
+                          const ResidualFitOptions& options);
+
+/// RMS per coordinate of r_k − r̂(x_k) over the samples.
+Eigen::VectorXd ResidualRms(const ResidualModel& model, const ResidualSamples& samples);
+
+}  // namespace softmpc
