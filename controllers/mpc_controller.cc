@@ -28,7 +28,8 @@ MpcController::MpcController(const ArmModel& model, const MpcOptions& options)
       data_(model.MakeData()),
       lin_ws_(model, LinearModelOptions{options.pressure_states, options.pressure_tau_s,
                                         options.linearize_gravity, options.gravity_fd_step_rad,
-                                        options.disturbance.enabled, options.affine_term}),
+                                        options.disturbance.enabled, options.affine_term,
+                                        options.residual}),
       limiter_(model, options.constraints.du_max_pa,
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
@@ -374,7 +375,12 @@ bool MpcController::UpdateModelAt(const Eigen::Ref<const Eigen::VectorXd>& q,
   const auto t1 = Clock::now();
   // Linearise once (with gravity's first-order term if configured), then hold over each needed
   // sample time.
-  Linearize(model_, data_, lin_ws_, &lm_c_);
+  // A residual (options.residual) is expanded about the last command sent (u_prev_: what the
+  // valves are driven towards over the step being predicted).
+  if (options_.residual)
+    Linearize(model_, data_, u_prev_, lin_ws_, &lm_c_);
+  else
+    Linearize(model_, data_, lin_ws_, &lm_c_);
   auto discretize = [&](double ts, LinearModel* out) {
     DiscretizeLinearized(lm_c_, ts, lin_ws_, out);
   };

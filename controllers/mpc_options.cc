@@ -393,6 +393,25 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
   } else if (type == "robust_mpc" || type == "pressure_mpc") {
     o.input_delay_s = ValveInputDelay(model, o.pressure_states);  // their default is `valves`
   }
+  {
+    StrictReader m = r.Child("model");
+    m.Read("residual", &o.residual_file);
+    m.Finish();
+    if (!o.residual_file.empty()) {
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(o.residual_file, ec))
+        m.Fail("residual", fmt::format("no residual file '{}' (relative paths are taken from the "
+                                       "working directory)",
+                                       o.residual_file));
+      auto residual = std::make_shared<ResidualModel>(LoadResidualModel(o.residual_file));
+      if (residual->nq() != model.nq() || residual->nu() != model.nu())
+        m.Fail("residual", fmt::format("'{}' is a residual for nq = {}, nu = {}; the arm has "
+                                       "nq = {}, nu = {}",
+                                       o.residual_file, residual->nq(), residual->nu(), model.nq(),
+                                       model.nu()));
+      o.residual = std::move(residual);
+    }
+  }
   r.Read("linearize_gravity", &o.linearize_gravity);
   r.Read("gravity_fd_step_rad", &o.gravity_fd_step_rad, Positive(0.1));
   r.Read("affine_term", &o.affine_term);

@@ -5,6 +5,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "controllers/joint_set.h"
 #include "controllers/tube_stability.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 #include "optimal_control/dare.h"
 #include "optimal_control/ipopt_solver.h"
 #include "optimal_control/mpc_constraints.h"
@@ -102,6 +104,12 @@ struct MpcOptions {
   /// The prediction's affine term w = −B⁻¹(c + g) (false: w = 0, as the lab's robust MPC code ran,
   /// its affine term never filled in: the figure sim_to_real's lab controller).
   bool affine_term = true;
+  /// `model: {residual: FILE}`: a learned residual generalised force r(q, q̇, u)
+  /// (model/residual_model.h, `softmpc identify --fit residual`) added to the prediction model's
+  /// equation of motion and linearised with the rest at each step (about the measured state and
+  /// the last command). Empty / null: none, the prediction model as without the key.
+  std::string residual_file;
+  std::shared_ptr<const ResidualModel> residual;
   /// Input dead time d (s, 0 ≤ d < horizon·period): the command reaches the plant d after it
   /// is sent. With d = m·T + r, over step k the input is u_{k−m−1} for r, then u_{k−m} (exact
   /// ZOH of both pieces); commands already sent enter the prediction as known inputs.

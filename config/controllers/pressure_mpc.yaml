@@ -82,6 +82,9 @@ solver:
 linearize_gravity: true         # A_c includes -B^-1 dg/dq (false: the paper's g frozen at q_meas)
 gravity_fd_step_rad: 1.0e-6     # central-difference step for dg/dq
 affine_term: true               # w = -B^-1 (c + g) in the prediction (false: w = 0, the lab's code)
+model:
+  residual: ""                  # learned residual force file (identify --fit residual), added to the
+                                # prediction and linearised with it each step; "": none
 input_delay_s: valves          # command dead time modelled in the prediction (s, < horizon·period_s);
                                # valves: the arm file's valve dead time (0.04 s for sopra.yaml)
 disturbance:                    # offset-free MPC: disturbance estimated by a Kalman filter, held

@@ -41,3 +41,6 @@ if(TARGET softmpc_plants)
     LIBS softmpc::controllers softmpc::model softmpc::plants)
   target_compile_definitions(controllers_rti_test PRIVATE SOFTMPC_TEST_WITH_CVODE)
 endif()
+softmpc_test(controllers_residual_test
+  SOURCES residual_closed_loop_test.cc closed_loop.cc
+  LIBS softmpc::controllers softmpc::model)
