@@ -24,6 +24,10 @@ bool ResidualFitOptions::IsValid(std::string* why) const {
     return *why = "fourier_features must be in [1, 100000]", false;
   if (!(fourier_bandwidth > 0)) return *why = "fourier_bandwidth must be > 0", false;
   if (!(ridge >= 0)) return *why = "ridge must be >= 0", false;
+  if (target != "equation_error" && target != "prediction_error")
+    return *why = "target must be equation_error or prediction_error", false;
+  if (!(window_s > 0)) return *why = "window_s must be > 0", false;
+  if (!(stride_s > 0)) return *why = "stride_s must be > 0", false;
   if (!(min_input_scale > 0)) return *why = "min_input_scale must be > 0", false;
   if (!(max_gap_s >= 0)) return *why = "max_gap_s must be >= 0", false;
   return smoothing.IsValid(why);
@@ -39,6 +43,10 @@ void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
   r.Read("fourier_bandwidth", &o->fourier_bandwidth, Positive(1e6));
   r.Read("seed", &o->seed);
   r.Read("ridge", &o->ridge, NonNegative(1e12));
+  r.Read("use_velocity", &o->use_velocity);
+  r.ReadChoice("target", {"equation_error", "prediction_error"}, &o->target);
+  r.Read("window_s", &o->window_s, Positive(100.0));
+  r.Read("stride_s", &o->stride_s, Positive(100.0));
   r.Read("min_input_scale", &o->min_input_scale, Positive(1e12));
   r.Read("max_gap_s", &o->max_gap_s, NonNegative(100.0));
   StrictReader s = r.Child("smoothing");
@@ -106,6 +114,48 @@ ResidualSamples EquationErrorSamples(const ArmModel& model, const std::vector<Ti
   return all;
 }
 
+namespace {
+
+ResidualFeatures MakeFeatures(int nq, int nu, const ResidualFitOptions& options) {
+  const int nz = 2 * nq + nu;
+  ResidualFeatures features;
+  features.type = options.features;
+  if (options.features == "polynomial") {
+    for (const auto& m : AllMonomials(nz, options.degree)) {
+      bool velocity = false;
+      for (int i : m) velocity = velocity || (i >= nq && i < 2 * nq);
+      if (options.use_velocity || !velocity) features.monomials.push_back(m);
+    }
+  } else {
+    std::mt19937_64 rng(options.seed);
+    std::normal_distribution<double> normal(0.0, 1.0 / options.fourier_bandwidth);
+    std::uniform_real_distribution<double> uniform(0.0, 2 * M_PI);
+    features.omega.resize(options.fourier_features, nz);
+    features.phase.resize(options.fourier_features);
+    for (int k = 0; k < options.fourier_features; ++k) {
+      for (int j = 0; j < nz; ++j) features.omega(k, j) = normal(rng);
+      if (!options.use_velocity) features.omega.block(k, nq, 1, nq).setZero();
+      features.phase[k] = uniform(rng);
+    }
+  }
+  return features;
+}
+
+void InputScaling(const Eigen::MatrixXd& x, double min_scale, Eigen::VectorXd* offset,
+                  Eigen::VectorXd* scale) {
+  const int nz = static_cast<int>(x.cols());
+  *offset = Eigen::VectorXd::Zero(nz);
+  *scale = Eigen::VectorXd::Ones(nz);
+  if (x.rows() == 0) return;
+  *offset = x.colwise().mean().transpose();
+  for (int j = 0; j < nz; ++j) {
+    const double var = (x.col(j).array() - (*offset)[j]).square().mean();
+    (*scale)[j] = std::max(std::sqrt(var), min_scale);
+  }
+}
+
+}  // namespace
+
 ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
                           const ResidualFitOptions& options) {
   std::string why;
@@ -118,29 +168,9 @@ ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
   if (!samples.x.allFinite() || !samples.r.allFinite())
     throw std::invalid_argument("FitResidual: a sample is not finite");
   // Input scaling: mean and std over the samples.
-  Eigen::VectorXd offset = Eigen::VectorXd::Zero(nz), scale = Eigen::VectorXd::Ones(nz);
-  if (N > 0) {
-    offset = samples.x.colwise().mean().transpose();
-    for (int j = 0; j < nz; ++j) {
-      const double var = (samples.x.col(j).array() - offset[j]).square().mean();
-      scale[j] = std::max(std::sqrt(var), options.min_input_scale);
-    }
-  }
-  ResidualFeatures features;
-  features.type = options.features;
-  if (options.features == "polynomial") {
-    features.monomials = AllMonomials(nz, options.degree);
-  } else {
-    std::mt19937_64 rng(options.seed);
-    std::normal_distribution<double> normal(0.0, 1.0 / options.fourier_bandwidth);
-    std::uniform_real_distribution<double> uniform(0.0, 2 * M_PI);
-    features.omega.resize(options.fourier_features, nz);
-    features.phase.resize(options.fourier_features);
-    for (int k = 0; k < options.fourier_features; ++k) {
-      for (int j = 0; j < nz; ++j) features.omega(k, j) = normal(rng);
-      features.phase[k] = uniform(rng);
-    }
-  }
+  Eigen::VectorXd offset, scale;
+  InputScaling(samples.x, options.min_input_scale, &offset, &scale);
+  const ResidualFeatures features = MakeFeatures(nq, nu, options);
   const int nf = features.size();
   if (N <= nf)
     throw std::invalid_argument(fmt::format(
@@ -170,6 +200,98 @@ ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
   Eigen::VectorXd std_nm(nq);
   for (int i = 0; i < nq; ++i) std_nm[i] = std::sqrt(E.col(i).squaredNorm() / (N - nf));
   return ResidualModel(nq, nu, features, offset, scale, W, std_nm);
+}
+
+ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                                      const ResidualFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ResidualFitOptions: " + why);
+  const int nq = model.nq(), nu = model.nu();
+  const ResidualSamples eq = EquationErrorSamples(model, logs, options.smoothing, options.max_gap_s);
+  Eigen::VectorXd offset, scale;
+  InputScaling(eq.x, options.min_input_scale, &offset, &scale);
+  const ResidualFeatures features = MakeFeatures(nq, nu, options);
+  const int nf = features.size(), nt = nq * nf;
+  ResidualModel shape(nq, nu, features, offset, scale, Eigen::MatrixXd::Zero(nq, nf),
+                      Eigen::VectorXd::Zero(nq));
+  ResidualWorkspace ws = shape.MakeWorkspace();
+  // Normal equations of θ = vec(W) (column-major: W(i, f) at i + nq f): per window k,
+  // Σ_j ‖e_j − S_j W φ_k‖² = θᵀ (φφᵀ ⊗ M_k) θ − 2 θᵀ (φ ⊗ v_k) + const,
+  // M_k = Σ_j S_jᵀ S_j, v_k = Σ_j S_jᵀ e_j.
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(nt, nt);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(nt);
+  ArmData data = model.MakeData();
+  SimulationOptions sim;
+  const double delta = 1e-3;  // N m, the finite-difference force
+  int windows = 0;
+  Eigen::VectorXd u(nu), x(2 * nq + nu);
+  for (const auto& log : logs) {
+    const Eigen::MatrixXd p = ActualChamberPressures(log, model.params());
+    for (auto [b0, e0] : log.ContiguousPieces(options.max_gap_s)) {
+      if (e0 - b0 < options.smoothing.degree + 2) continue;
+      const SmoothedSignal s = SmoothDerivatives(log.time.segment(b0, e0 - b0),
+                                                 log.q.middleRows(b0, e0 - b0), options.smoothing);
+      double next_start = log.time[b0];
+      for (int k0 = b0; k0 < e0; ++k0) {
+        if (log.time[k0] + 1e-12 < next_start) continue;
+        next_start = log.time[k0] + options.stride_s;
+        int k1 = k0 + 1;
+        while (k1 < e0 && log.time[k1] - log.time[k0] <= options.window_s + 1e-12) ++k1;
+        if (k1 - k0 < 2) continue;
+        const Eigen::VectorXd q0 = s.value.row(k0 - b0).transpose(),
+                              dq0 = s.d1.row(k0 - b0).transpose();
+        Eigen::MatrixXd qp, dqp;
+        if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qp, &dqp)) continue;
+        const int n = k1 - k0;
+        std::vector<Eigen::MatrixXd> S(n, Eigen::MatrixXd::Zero(nq, nq));
+        bool ok = true;
+        for (int i = 0; i < nq && ok; ++i) {
+          Eigen::MatrixXd qi, dqi;
+          const Eigen::VectorXd d = delta * Eigen::VectorXd::Unit(nq, i);
+          ok = SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qi, &dqi,
+                           [&](double, Eigen::VectorXd* out) { *out = d; });
+          for (int j = 0; j < n && ok; ++j) S[j].col(i) = (qi.row(j) - qp.row(j)).transpose() / delta;
+        }
+        if (!ok) continue;
+        Eigen::MatrixXd M = Eigen::MatrixXd::Zero(nq, nq);
+        Eigen::VectorXd v = Eigen::VectorXd::Zero(nq);
+        for (int j = 1; j < n; ++j) {
+          M.noalias() += S[j].transpose() * S[j];
+          v.noalias() += S[j].transpose() * (log.q.row(k0 + j) - qp.row(j)).transpose();
+        }
+        ChamberToPseudo(model, p.row(k0).transpose(), u);
+        x << q0, dq0, u;
+        shape.Features(x, ws, false);
+        const Eigen::VectorXd& phi = ws.phi;
+        for (int f = 0; f < nf; ++f) {
+          b.segment(f * nq, nq) += phi[f] * v;
+          for (int g = 0; g < nf; ++g) G.block(f * nq, g * nq, nq, nq) += (phi[f] * phi[g]) * M;
+        }
+        ++windows;
+      }
+    }
+  }
+  if (windows * nq <= nt)
+    throw std::invalid_argument(fmt::format(
+        "FitResidualToPrediction: {} windows for {} weights (need more windows)", windows, nt));
+  const double power = G.diagonal().mean();
+  for (int f = 0; f < nf; ++f) {
+    const bool constant = options.features == "polynomial" && features.monomials[f].empty();
+    if (!constant) G.diagonal().segment(f * nq, nq).array() += options.ridge * power;
+  }
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(G);
+  if (ldlt.info() != Eigen::Success)
+    throw std::invalid_argument("FitResidualToPrediction: singular normal equations (raise ridge)");
+  const Eigen::VectorXd theta = ldlt.solve(b);
+  if (!theta.allFinite())
+    throw std::invalid_argument("FitResidualToPrediction: the weights are not finite (raise ridge)");
+  const Eigen::MatrixXd W = Eigen::Map<const Eigen::MatrixXd>(theta.data(), nq, nf);
+  ResidualModel fitted(nq, nu, features, offset, scale, W, Eigen::VectorXd::Zero(nq));
+  // The stated uncertainty: the equation-error scatter about the fitted force on these logs.
+  const Eigen::VectorXd rms = ResidualRms(fitted, eq);
+  const double dof = std::max(1.0, static_cast<double>(eq.size() - nf));
+  return ResidualModel(nq, nu, features, offset, scale, W,
+                       rms * std::sqrt(static_cast<double>(eq.size()) / dof));
 }
 
 Eigen::VectorXd ResidualRms(const ResidualModel& model, const ResidualSamples& samples) {

@@ -28,12 +28,24 @@ class Node;
 namespace softmpc {
 
 struct ResidualFitOptions {
-  std::string features = "polynomial";  ///< polynomial | fourier
+  std::string features = "fourier";     ///< polynomial | fourier
   int degree = 2;                        ///< polynomial: total degree (1..4)
   int fourier_features = 200;            ///< fourier: M
   double fourier_bandwidth = 5.0;        ///< fourier: ω ~ N(0, I / bandwidth²) in scaled inputs
   std::uint64_t seed = 1;                ///< fourier: the draw of ω and the phases
   double ridge = 1e-3;                   ///< λ (relative to the mean feature power: λ N)
+  /// false: the features leave q̇ out (r = r(q, u): no learned damping, which an equation-error
+  /// fit on smoothed derivatives gets wrong enough to destabilise the arm's simulation).
+  bool use_velocity = false;
+  /// equation_error: the ridge regression on equation-error samples above. prediction_error:
+  /// W minimises the open-loop prediction error of q over windows of window_s started every
+  /// stride_s (from the smoothed state, with the log's pressures), to first order in the force:
+  /// the force over a window is held at r(x_start) = W φ(z_start), and q(t_j) − q_phys(t_j) ≈
+  /// S_j r with S_j = ∂q(t_j)/∂(constant force) by finite differences (one Gauss–Newton step
+  /// of the output-error fit from r = 0, still a linear least squares in W).
+  std::string target = "prediction_error";
+  double window_s = 0.3;                 ///< prediction_error: window length
+  double stride_s = 0.1;                 ///< prediction_error: window spacing
   double min_input_scale = 1e-6;         ///< floor of each input's std (a constant input)
   SmoothingOptions smoothing{0.1, 3, 3};  ///< q̄, q̄̇, q̄̈ of the logs
   double max_gap_s = 0.2;                ///< longer sample intervals split a log
@@ -61,6 +73,11 @@ ResidualSamples EquationErrorSamples(const ArmModel& model, const std::vector<Ti
 /// std::invalid_argument with fewer samples than features or a non-finite sample.
 ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
                           const ResidualFitOptions& options);
+
+/// The residual fitted to the prediction error of `model` on the logs (target prediction_error,
+/// above); its input scaling and std_nm from the equation-error samples of the same logs.
+ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                                      const ResidualFitOptions& options);
 
 /// RMS per coordinate of r_k − r̂(x_k) over the samples.
 Eigen::VectorXd ResidualRms(const ResidualModel& model, const ResidualSamples& samples);

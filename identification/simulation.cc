@@ -39,6 +39,7 @@ bool PredictionOptions::IsValid(std::string* why) const {
   if (!(horizon_s > 0)) return *why = "horizon_s must be > 0", false;
   if (!(stride_s > 0)) return *why = "stride_s must be > 0", false;
   if (!(max_gap_s >= 0)) return *why = "max_gap_s must be >= 0", false;
+  if (!(diverged_q_rad > 0)) return *why = "diverged_q_rad must be > 0", false;
   return smoothing.IsValid(why) && simulation.IsValid(why);
 }
 
@@ -152,7 +153,8 @@ PredictionError MultiStepPredictionError(const ArmModel& model, const ResidualMo
         if (options.progress && result.windows % 200 == 0)
           options.progress(fmt::format("prediction: {} windows", result.windows));
         if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, options.simulation, &qp,
-                         &dqp, {}, residual)) {
+                         &dqp, {}, residual) ||
+            !(qp.cwiseAbs().maxCoeff() <= options.diverged_q_rad)) {
           ++result.diverged;
           continue;
         }

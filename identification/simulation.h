@@ -49,6 +49,9 @@ struct PredictionOptions {
   double max_gap_s = 0.2;     ///< no prediction spans a longer sample interval
   SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q
   bool use_logged_dq = false; ///< initial q̇ from the log instead (see ArmFitOptions)
+  /// A window whose prediction leaves |q| ≤ this (rad, per coordinate) anywhere counts as
+  /// diverged (not scored), as a non-finite one does: far beyond any bend an arm can make.
+  double diverged_q_rad = 100;
   SimulationOptions simulation;
   /// Called every 200 windows with a line ("prediction: 400 windows"), for progress lines.
   std::function<void(const std::string&)> progress;

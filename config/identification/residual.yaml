@@ -3,12 +3,17 @@
 # features of the scaled inputs x = [q; dq; u]. SI units. Every key is optional; the in-class
 # defaults (ResidualFitOptions) mirror this file.
 residual_fit:
-  features: polynomial      # polynomial | fourier (random Fourier features)
+  target: prediction_error  # equation_error (ridge on B q'' + c + g + K q + D q' - A u of smoothed
+                            # derivatives) | prediction_error (first-order open-loop fit over windows)
+  window_s: 0.3             # prediction_error: window length (s)
+  stride_s: 0.1             # prediction_error: window spacing (s)
+  features: fourier         # polynomial | fourier (random Fourier features)
   degree: 2                 # polynomial: total degree of the monomials (1..4)
   fourier_features: 200     # fourier: number of features M
   fourier_bandwidth: 5.0    # fourier: omega ~ N(0, I / bandwidth^2) in scaled inputs
   seed: 1                   # fourier: the draw of omega and the phases
   ridge: 1.0e-3             # lambda, relative to the mean feature power (lambda N)
+  use_velocity: false       # false: features of (q, u) only (no learned damping)
   min_input_scale: 1.0e-6   # floor of each input's std (a constant input)
   max_gap_s: 0.2            # longer sample intervals split a log
   smoothing:                # q, dq, ddq of the logs (identification/smoothing.h)

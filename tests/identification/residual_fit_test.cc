@@ -85,6 +85,7 @@ TEST_P(ResidualRecovery, RecoversAKnownForceWithinItsStatedErrorOnFreshSamples) 
   const ResidualSamples fit = DrawSamples(rng, 4000, noise), fresh = DrawSamples(rng, 2000, noise);
   ResidualFitOptions o;
   o.features = GetParam();
+  o.use_velocity = true;
   o.degree = 3;
   o.fourier_features = 300;
   o.fourier_bandwidth = 5.0;
@@ -110,6 +111,8 @@ INSTANTIATE_TEST_SUITE_P(Features, ResidualRecovery, ::testing::Values("polynomi
 TEST(ResidualFit, RefusesTooFewSamplesAndBadOptions) {
   std::mt19937_64 rng(1);
   ResidualFitOptions o;
+  o.features = "polynomial";
+  o.use_velocity = true;
   o.degree = 3;  // 455 features of 12 inputs
   EXPECT_THROW(FitResidual(4, 4, DrawSamples(rng, 100, 0.01), o), std::invalid_argument);
   o.degree = 0;
@@ -152,7 +155,9 @@ TEST(ResidualSimulation, AConstantResidualIsTheSameAsAConstantForce) {
 // written by hand), excited open loop at 100 Hz; its log's equation-error samples w.r.t. the arm
 // without the force, fitted, give back the force on fresh states of another excitation run, and
 // the arm with the fitted residual predicts that run almost as well as with the true force.
-TEST(ResidualFit, RecoversAKnownForceFromASimulatedArmsLog) {
+class ResidualPipeline : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ResidualPipeline, RecoversAKnownForceFromASimulatedArmsLog) {
   const ArmModel model = testing::ShippedArm("sopra.yaml");
   const int nq = model.nq(), nu = model.nu(), nz = 2 * nq + nu;
   ResidualFeatures f;
@@ -205,9 +210,16 @@ TEST(ResidualFit, RecoversAKnownForceFromASimulatedArmsLog) {
   const ResidualSamples fit = EquationErrorSamples(model, {fit_log}, so, 0.2);
   const ResidualSamples fresh = EquationErrorSamples(model, {fresh_log}, so, 0.2);
   ResidualFitOptions o;
+  o.features = "polynomial";
+  o.use_velocity = true;
   o.degree = 2;
   o.ridge = 1e-8;
-  const ResidualModel m = FitResidual(nq, nu, fit, o);
+  o.smoothing = so;
+  o.window_s = 0.1;   // prediction_error: the force held at the window's start state is a
+  o.stride_s = 0.05;  // first-order model of a force that moves with the state: short windows
+  const ResidualModel m = GetParam() == "prediction_error"
+                              ? FitResidualToPrediction(model, {fit_log}, o)
+                              : FitResidual(nq, nu, fit, o);
   // On the fresh run's states: the fit against the true force.
   auto ws = m.MakeWorkspace(), wt = truth.MakeWorkspace();
   Eigen::VectorXd r(nq), t(nq), e2 = Eigen::VectorXd::Zero(nq), f2 = Eigen::VectorXd::Zero(nq);
@@ -224,9 +236,12 @@ TEST(ResidualFit, RecoversAKnownForceFromASimulatedArmsLog) {
     const double err = std::sqrt(e2[i] / used), force = std::sqrt(f2[i] / used);
     SCOPED_TRACE(::testing::Message() << "coordinate " << i << ": |r̂ − f| " << err << ", |f| "
                                       << force << ", std_nm " << m.std_nm()[i]);
-    // The smoother's bias in q̄̈ (no noise here) is the same on both runs and partly learned, so
-    // std_nm (the scatter about the fit) does not bound it; the force is recovered to 10 %.
-    EXPECT_LT(err, 0.1 * force);
+    // equation_error: the smoother's bias in q̄̈ (no noise here) is the same on both runs and
+    // partly learned, so std_nm (the scatter about the fit) does not bound it; the force is
+    // recovered to 10 %. prediction_error: the force held at each window's start is a first-order
+    // model of one that moves with the state (the error halves with the window); to 35 % with
+    // 0.1 s windows, about its std_nm.
+    EXPECT_LT(err, (GetParam() == "prediction_error" ? 0.35 : 0.1) * force);
   }
   PredictionOptions po;
   po.horizon_s = 1.0;
@@ -239,6 +254,9 @@ TEST(ResidualFit, RecoversAKnownForceFromASimulatedArmsLog) {
                                     << ", truth " << exact;
   EXPECT_LT(learned, exact + 0.2 * (physics - exact));
 }
+
+INSTANTIATE_TEST_SUITE_P(Targets, ResidualPipeline,
+                         ::testing::Values("equation_error", "prediction_error"));
 
 }  // namespace
 }  // namespace softmpc
