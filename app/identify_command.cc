@@ -19,9 +19,13 @@
 #include "identification/arm_fit.h"
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
+#include "identification/residual_fit.h"
 #include "identification/simulation.h"
 #include "identification/twin_fit.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
+#include "common/config_file.h"
+#include <yaml-cpp/yaml.h>
 
 namespace softmpc::app {
 namespace {
@@ -38,6 +42,9 @@ struct IdentifyArgs {
   ArmFitOptions arm_fit;
   PressureFitOptions pressure_fit;
   PredictionOptions prediction;
+  std::string residual_options = "config/identification/residual.yaml";
+  std::string baseline_arm;
+  std::vector<double> horizons;
 };
 
 // Logged pressures beyond 10 × the arm's p_max are errors of the log, not data.
@@ -282,6 +289,112 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm) {
   return 0;
 }
 
+// --fit residual: the learned residual of --arm's equation of motion on the --log files
+// (identification/residual_fit.h), written as a residual YAML (model/residual_model.h); then the
+// open-loop prediction error of --arm with and without it (and of --baseline-arm) on the --log
+// and --validate files at each --horizons.
+int RunResidual(const IdentifyArgs& args, const ArmParams& arm) {
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
+  for (double h : args.horizons)
+    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+  ResidualFitOptions ro;
+  const std::string options_file = ResolveResource(args.residual_options);
+  LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm);
+  const ArmModel model = ArmModel::FromParams(arm, args.arm);
+  std::unique_ptr<ArmModel> baseline;
+  if (!args.baseline_arm.empty())
+    baseline = std::make_unique<ArmModel>(ArmModel::FromYaml(ResolveResource(args.baseline_arm)));
+  if (baseline && (baseline->nq() != model.nq() || baseline->nu() != model.nu()))
+    throw UsageError("identify: --baseline-arm " + args.baseline_arm +
+                     " has another structure than --arm");
+  const ResidualSamples fit_samples =
+      EquationErrorSamples(model, logs, ro.smoothing, ro.max_gap_s);
+  ResidualModel residual = ro.target == "prediction_error"
+                               ? FitResidualToPrediction(model, logs, ro)
+                               : FitResidual(model.nq(), model.nu(), fit_samples, ro);
+  const ResidualModel zero = ResidualModel::Zero(model.nq(), model.nu());
+  fmt::print("residual of {} by {} ({} features, {} {}, {}, ridge {:g}) on {} samples of "
+             "{} log(s)\n",
+             args.arm, ro.target == "prediction_error" ? fmt::format("prediction error over {:g} s windows", ro.window_s) : "equation error",
+             residual.num_features(), ro.features,
+             ro.features == "polynomial" ? fmt::format("degree {}", ro.degree)
+                                         : fmt::format("bandwidth {:g} seed {}",
+                                                       ro.fourier_bandwidth, ro.seed),
+             ro.use_velocity ? "inputs q, dq, u" : "inputs q, u", ro.ridge, fit_samples.size(), logs.size());
+  auto vec = [](const Eigen::VectorXd& v) {
+    std::vector<double> x(v.data(), v.data() + v.size());
+    return fmt::format("{:.5f}", fmt::join(x, ", "));
+  };
+  fmt::print("equation error RMS per coordinate (N m), fit logs: physics {}, physics + residual {} "
+             "(std_nm {})\n",
+             vec(ResidualRms(zero, fit_samples)), vec(ResidualRms(residual, fit_samples)),
+             vec(residual.std_nm()));
+  Eigen::VectorXd held_rms;
+  if (!held.empty()) {
+    const ResidualSamples hs = EquationErrorSamples(model, held, ro.smoothing, ro.max_gap_s);
+    held_rms = ResidualRms(residual, hs);
+    fmt::print("equation error RMS per coordinate (N m), --validate logs: physics {}, physics + "
+               "residual {}\n",
+               vec(ResidualRms(zero, hs)), vec(held_rms));
+  }
+  std::string prov;
+  prov += fmt::format("arm: \"{}\"\n", args.arm);
+  prov += "logs:\n";
+  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
+  if (!args.validate.empty()) {
+    prov += "validate:\n";
+    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
+  }
+  prov += fmt::format("options: \"{}\"\n", args.residual_options);
+  prov += fmt::format("target: {}\n", ro.target);
+  if (ro.target == "prediction_error")
+    prov += fmt::format("window_s: {:.17g}\nstride_s: {:.17g}\n", ro.window_s, ro.stride_s);
+  prov += fmt::format("features: {}\nuse_velocity: {}\n", ro.features, ro.use_velocity);
+  if (ro.features == "polynomial")
+    prov += fmt::format("degree: {}\nseeds: []\n", ro.degree);
+  else
+    prov += fmt::format("fourier_bandwidth: {:.17g}\nseeds: [{}]\n", ro.fourier_bandwidth, ro.seed);
+  prov += fmt::format("ridge: {:.17g}\n", ro.ridge);
+  prov += fmt::format("smoothing: {{half_window_s: {:.17g}, min_half_samples: {}, degree: {}}}\n",
+                      ro.smoothing.half_window_s, ro.smoothing.min_half_samples,
+                      ro.smoothing.degree);
+  prov += fmt::format("max_gap_s: {:.17g}\nsamples: {}\n", ro.max_gap_s, fit_samples.size());
+  if (held_rms.size() > 0) {
+    prov += "validate_rms_nm: [";
+    for (int i = 0; i < held_rms.size(); ++i) prov += fmt::format("{}{:.17g}", i ? ", " : "", held_rms[i]);
+    prov += "]\n";
+  }
+  residual.provenance_yaml = prov;
+  SaveResidualModel(residual, args.out);
+  fmt::print("wrote {}\n", args.out);
+  std::vector<double> horizons = args.horizons;
+  if (horizons.empty()) horizons = {args.prediction.horizon_s};
+  auto compare = [&](const char* what, const std::vector<TimeSeriesLog>& set) {
+    for (double h : horizons) {
+      PredictionOptions po = args.prediction;
+      po.horizon_s = h;
+      std::string line = fmt::format("{} {:.2f} s prediction RMSE:", what, h);
+      if (baseline) {
+        const PredictionError eb = MultiStepPredictionError(*baseline, set, po);
+        line += fmt::format(" baseline {:.5f} rad (diverged {}),", eb.rmse_rad, eb.diverged);
+      }
+      const PredictionError ep = MultiStepPredictionError(model, set, po);
+      const PredictionError er = MultiStepPredictionError(model, &residual, set, po);
+      line += fmt::format(" physics {:.5f} rad (diverged {}), physics + residual {:.5f} rad "
+                          "(diverged {}), ratio {:.3f} ({} windows)",
+                          ep.rmse_rad, ep.diverged, er.rmse_rad, er.diverged,
+                          ep.rmse_rad > 0 ? er.rmse_rad / ep.rmse_rad : 0.0, er.windows);
+      fmt::print("{}\n", line);
+    }
+  };
+  compare("training", logs);
+  if (!held.empty()) compare("held-out", held);
+  return 0;
+}
+
 // The options' own checks before any work, each message naming the flag that sets the value
 // (the libraries name their struct fields: "huber_delta_pa must be > 0").
 void CheckFlagValues(const IdentifyArgs& args) {
@@ -311,6 +424,7 @@ int RunIdentify(const IdentifyArgs& args) {
   CheckOutput(args.out);
   if (args.fit == "pressure") return RunPressure(args, nominal);
   if (args.fit == "twin") return RunTwin(args, nominal);
+  if (args.fit == "residual") return RunResidual(args, nominal);
   return RunDynamics(args, nominal);
 }
 
@@ -325,9 +439,17 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
       ->required();
   sub->add_option("--fit", args->fit,
                   "What to fit: pressure (valves), dynamics (k, d, a) or twin (the twin plant's "
-                  "valve response, measurement and disturbance; --out is a plant YAML)")
+                  "valve response, measurement and disturbance; --out is a plant YAML) or "
+                  "residual (a learned residual force of --arm; --out is a residual YAML)")
       ->required()
-      ->check(CLI::IsMember({"pressure", "dynamics", "twin"}));
+      ->check(CLI::IsMember({"pressure", "dynamics", "twin", "residual"}));
+  sub->add_option("--residual-options", args->residual_options,
+                  "residual: the fit's options (features, ridge, smoothing)")
+      ->capture_default_str();
+  sub->add_option("--baseline-arm", args->baseline_arm,
+                  "residual: also report this arm's prediction error (e.g. the nominal arm)");
+  sub->add_option("--horizons", args->horizons,
+                  "residual: prediction horizons of the report (s; default --horizon)");
   sub->add_option("--valve-log", args->valve_log,
                   "twin: the valve step log (data/sopra/valve_step_log.csv)");
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
