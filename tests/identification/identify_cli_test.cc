@@ -18,6 +18,7 @@
 
 #include "identification/log.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 
 namespace softmpc {
 namespace {
@@ -329,6 +330,53 @@ TEST(IdentifyCliTest, UnknownFitIsRejected) {
   CliRun r = Softmpc("identify --log x.csv --fit stiffness --out y.yaml");
   EXPECT_NE(r.code, 0);
   EXPECT_THAT(r.out, HasSubstr("--fit"));
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// `identify --fit residual` end to end: on excitation runs of a plant stiffer-softer than the
+// --arm (stiffness × 0.8), the residual written is a residual file of the arm's size that
+// records its files and lowers the held-out prediction error; bad options are refused naming
+// the file and the key (exit 2).
+TEST(IdentifyCliTest, ResidualFitOnAMismatchedPlantWritesAResidualThatPredictsBetter) {
+  const fs::path plant = Temp("residual_plant.yaml");
+  std::ofstream(plant) << "mismatch: {stiffness_scale: 0.8}\n";
+  const fs::path train = Temp("residual_train.csv"), held = Temp("residual_held.csv"),
+                 out = Temp("residual.yaml");
+  fs::remove(out);
+  ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --plant-config " + plant.string() +
+                    " --duration 10 --seed 3 --out " + train.string()).code, 0);
+  ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --plant-config " + plant.string() +
+                    " --duration 6 --seed 4 --out " + held.string()).code, 0);
+  // 10 s give 100 windows: 40 features (160 weights) instead of the default 200.
+  const fs::path options = Temp("residual_options.yaml");
+  std::ofstream(options) << "residual_fit: {fourier_features: 40}\n";
+  const CliRun r = Softmpc("identify --fit residual --arm " + kArm + " --log " + train.string() +
+                           " --validate " + held.string() + " --residual-options " +
+                           options.string() + " --horizons 0.5 --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const ResidualModel m = LoadResidualModel(out);
+  EXPECT_EQ(m.nq(), 4);
+  EXPECT_EQ(m.nu(), 4);
+  EXPECT_THAT(m.provenance_yaml, HasSubstr(train.string()));
+  EXPECT_THAT(m.provenance_yaml, HasSubstr(held.string()));
+  EXPECT_THAT(m.provenance_yaml, HasSubstr("seeds: [1]"));
+  std::smatch match;
+  const std::regex line(R"(held-out 0.50 s prediction RMSE: physics ([0-9.]+) rad \(diverged 0\), physics \+ residual ([0-9.]+) rad \(diverged 0\))");
+  ASSERT_TRUE(std::regex_search(r.out, match, line)) << r.out;
+  EXPECT_LT(std::stod(match[2]), 0.7 * std::stod(match[1])) << r.out;
+
+  const fs::path bad = Temp("residual_bad_options.yaml");
+  std::ofstream(bad) << "residual_fit:\n  ridge: -1\n";
+  const CliRun b = Softmpc("identify --fit residual --arm " + kArm + " --log " + train.string() +
+                           " --residual-options " + bad.string() + " --out " + Temp("never.yaml").string());
+  EXPECT_EQ(b.code, 2) << b.out;
+  EXPECT_THAT(b.out, HasSubstr(bad.string()));
+  EXPECT_THAT(b.out, HasSubstr("residual_fit.ridge"));
 }
 
 }  // namespace
