@@ -11,6 +11,7 @@
 #include "identification/smoothing.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 
 namespace softmpc {
 
@@ -33,12 +34,14 @@ using GeneralisedForce = std::function<void(double t, Eigen::VectorXd* d)>;
 /// Integrates B q̈ + c + g + K q + D q̇ = A_p p + d (ForwardDynamics, classic RK4) from (q0, dq0)
 /// at time[begin] over the samples [begin, end), the chamber pressures linearly interpolated
 /// between samples, d = force(t) if a force is given, else 0. Writes q and q̇ at each sample
-/// ((end − begin)×nq). Returns false if the state became non-finite.
+/// ((end − begin)×nq). With a residual, d also gains r(q, q̇, u) at every stage (u = C p, the
+/// pseudo-pressures). Returns false if the state became non-finite.
 bool SimulateArm(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& time,
                  const Eigen::Ref<const Eigen::MatrixXd>& pressures, int begin, int end,
                  const Eigen::Ref<const Eigen::VectorXd>& q0,
                  const Eigen::Ref<const Eigen::VectorXd>& dq0, const SimulationOptions& options,
-                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq, const GeneralisedForce& force = {});
+                 Eigen::MatrixXd* q, Eigen::MatrixXd* dq, const GeneralisedForce& force = {},
+                 const ResidualModel* residual = nullptr);
 
 struct PredictionOptions {
   double horizon_s = 0.5;     ///< length of each open-loop prediction
@@ -46,6 +49,9 @@ struct PredictionOptions {
   double max_gap_s = 0.2;     ///< no prediction spans a longer sample interval
   SmoothingOptions smoothing; ///< initial state (q, q̇) from smoothed q
   bool use_logged_dq = false; ///< initial q̇ from the log instead (see ArmFitOptions)
+  /// A window whose prediction leaves |q| ≤ this (rad, per coordinate) anywhere counts as
+  /// diverged (not scored), as a non-finite one does: far beyond any bend an arm can make.
+  double diverged_q_rad = 100;
   SimulationOptions simulation;
   /// Called every 200 windows with a line ("prediction: 400 windows"), for progress lines.
   std::function<void(const std::string&)> progress;
@@ -65,6 +71,10 @@ struct PredictionError {
 /// Cost: linear in the logged time (horizon_s / stride_s seconds simulated per second of log,
 /// in RK4 steps of simulation.max_step_s, four Dynamics each).
 PredictionError MultiStepPredictionError(const ArmModel& model,
+                                         const std::vector<TimeSeriesLog>& logs,
+                                         const PredictionOptions& options = {});
+/// The same with a learned residual added to the arm's dynamics (null: none).
+PredictionError MultiStepPredictionError(const ArmModel& model, const ResidualModel* residual,
                                          const std::vector<TimeSeriesLog>& logs,
                                          const PredictionOptions& options = {});
 
