@@ -439,7 +439,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
 // (identification/residual_fit.h), written as a residual YAML (model/residual_model.h); then the
 // open-loop prediction error of --arm with and without it (and of --baseline-arm) on the --log
 // and --validate files at each --horizons.
-int RunResidual(const IdentifyArgs& args, const ArmParams& arm) {
+int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
   if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
   RefuseTrainingLogsAsValidation(args.logs, args.validate);
   for (double h : args.horizons)
@@ -447,8 +447,8 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm) {
   ResidualFitOptions ro;
   const std::string options_file = ResolveResource(args.residual_options);
   LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro);
-  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm);
-  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
   std::unique_ptr<ArmModel> baseline;
   if (!args.baseline_arm.empty())
@@ -588,7 +588,7 @@ int RunIdentify(const IdentifyArgs& args) {
   try {
     if (args.fit == "pressure") return RunPressure(args, nominal, progress);
     if (args.fit == "twin") return RunTwin(args, nominal, progress);
-    if (args.fit == "residual") return RunResidual(args, nominal);
+    if (args.fit == "residual") return RunResidual(args, nominal, progress);
     return RunDynamics(args, nominal, progress);
   } catch (const LogError&) {
     throw;  // names its file and line already

@@ -306,7 +306,9 @@ TEST(PlantServer, ServesTheBulletAndTwinPlants) {
     ASSERT_FALSE(run.empty());
     const json meta = json::parse(ReadFile(run / "meta.json"));
     EXPECT_EQ(meta["plant_status"], "ok");
-    EXPECT_EQ(meta["rows"], 30);
+    // 2 s at 15 Hz: 30 steps, the last one lost when the wall clock ends the run a little early.
+    EXPECT_GE(meta["rows"].get<int>(), 29);
+    EXPECT_LE(meta["rows"].get<int>(), 30);
     long stale_rows = 0;
     ExpectControllerWatchdog(run, &stale_rows);
     EXPECT_EQ(meta["served"]["stale_steps"].get<long>(), stale_rows);
