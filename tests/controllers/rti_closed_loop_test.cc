@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <memory>
 
 #include "../common/allocation_counter.h"
 #include "closed_loop.h"
 #include "controllers/mpc_controller.h"
+#include "model/residual_model.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
 
@@ -195,11 +197,15 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
   const ArmModel model = Sopra();
   for (const std::string type : {"robust_mpc", "pressure_mpc", "obstacle_mpc", "soft_mpc"})
   for (const bool split : {false, true})
-  for (const std::string qp : {"riccati", "condensed"}) {
+  for (const std::string qp : {"riccati", "condensed"})
+  for (const bool residual : {false, true}) {  // with the shipped learned residual in the model
     MpcOptions o = Shipped(type, model);
     o.solver_type = "rti";
     o.sqp.split = split;
     o.sqp.qp_backend = qp;
+    if (residual)
+      o.residual = std::make_shared<const ResidualModel>(
+          LoadResidualModel(SOFTMPC_SOURCE_DIR "/config/residuals/sopra_identified.yaml"));
     MpcController c(model, o);
     ArmData d = model.MakeData();
     Observation obs;
@@ -229,7 +235,8 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
         EXPECT_GT(c.stats().prepare_time_s, 0) << type << " step " << step;
       }
     }
-    EXPECT_EQ(allocations, 0) << type << (split ? " split " : " ") << qp;
+    EXPECT_EQ(allocations, 0) << type << (split ? " split " : " ") << qp
+                              << (residual ? " with the residual" : "");
   }
 }
 
