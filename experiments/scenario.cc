@@ -15,6 +15,7 @@
 #include "common/json_reader.h"
 #include "experiments/output.h"
 #include "experiments/scenario_internal.h"
+#include "plants/options.h"
 #if SOFTMPC_HAVE_IDENTIFICATION
 #include "identification/log.h"
 #endif
@@ -342,11 +343,13 @@ static void LayerOnShippedTwin(const JsonReader& r, const std::string& source, c
                          "installed config/)");
   }
   nlohmann::json base = LoadYamlFileAsJson(shipped);
-  if (base.contains("mismatch") && base["mismatch"].contains("arm_file") &&
-      base["mismatch"]["arm_file"].is_string()) {
-    const fs::path arm = base["mismatch"]["arm_file"].get<std::string>();
-    if (arm.is_relative())
-      base["mismatch"]["arm_file"] = fs::absolute(fs::path(shipped).parent_path() / arm).lexically_normal().string();
+  for (const auto& [section, key] : kPlantFileKeys) {
+    if (!base.contains(section) || !base[section].is_object() || !base[section].contains(key) ||
+        !base[section][key].is_string())
+      continue;
+    const fs::path named = base[section][key].get<std::string>();
+    if (named.is_relative())
+      base[section][key] = fs::absolute(fs::path(shipped).parent_path() / named).lexically_normal().string();
   }
   base.merge_patch(*options);
   *options = std::move(base);

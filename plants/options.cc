@@ -197,9 +197,14 @@ bool TwinMeasurementOptions::IsValid(std::string* why) const {
   return true;
 }
 
+bool TwinResidualOptions::IsValid(std::string* why) const {
+  if (enabled && file.empty()) return Fail(why, "residual.file must name a residual file when enabled");
+  return true;
+}
+
 bool TwinPlantOptions::IsValid(std::string* why) const {
-  return cvode.IsValid(why) && disturbance.IsValid(why) && valve_response.IsValid(why) &&
-         measurement.IsValid(why);
+  return cvode.IsValid(why) && disturbance.IsValid(why) && residual.IsValid(why) &&
+         valve_response.IsValid(why) && measurement.IsValid(why);
 }
 
 bool EstimatorOptions::IsValid(std::string* why) const {
@@ -250,6 +255,13 @@ TwinDisturbanceOptions ReadTwinDisturbance(StrictReader r) {
   return Finished(o, r);
 }
 
+TwinResidualOptions ReadTwinResidual(StrictReader r) {
+  TwinResidualOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("file", &o.file);
+  return Finished(o, r);
+}
+
 TwinValveResponseOptions ReadTwinValveResponse(StrictReader r) {
   TwinValveResponseOptions o;
   r.Read("enabled", &o.enabled);
@@ -288,6 +300,7 @@ TwinPlantOptions TwinPlantOptionsFromYaml(const YAML::Node& node, const std::str
   StrictReader r(node, source);
   ReadCvodeKeys(&r, &o.cvode);
   o.disturbance = ReadTwinDisturbance(r.Child("disturbance"));
+  o.residual = ReadTwinResidual(r.Child("residual"));
   o.valve_response = ReadTwinValveResponse(r.Child("valve_response"));
   o.measurement = ReadTwinMeasurement(r.Child("measurement"));
   ReadSharedPlantKeys(&r, source, &o.cvode);
@@ -320,15 +333,18 @@ EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::str
 
 YAML::Node LoadPlantOptionsYaml(const std::filesystem::path& file) {
   YAML::Node node = LoadYamlFile(file);
-  // Looked at through a const view, which adds no keys. Only a scalar arm_file is resolved;
-  // anything else is left for the reader to refuse.
+  // Looked at through a const view, which adds no keys. Only scalar file names are resolved
+  // (mismatch.arm_file, the twin's residual.file); anything else is left for the reader to refuse.
   const YAML::Node& view = node;
-  if (!node.IsMap() || !view["mismatch"] || !view["mismatch"].IsMap()) return node;
-  const YAML::Node given = view["mismatch"]["arm_file"];
-  if (!given || !given.IsScalar()) return node;
-  std::string arm_file = given.as<std::string>();
-  ResolveArmFile(file, &arm_file);
-  if (arm_file != given.as<std::string>()) node["mismatch"]["arm_file"] = arm_file;
+  if (!node.IsMap()) return node;
+  for (const auto& [section, key] : kPlantFileKeys) {
+    if (!view[section] || !view[section].IsMap()) continue;
+    const YAML::Node given = view[section][key];
+    if (!given || !given.IsScalar()) continue;
+    std::string name = given.as<std::string>();
+    ResolveArmFile(file, &name);
+    if (name != given.as<std::string>()) node[section][key] = name;
+  }
   return node;
 }
 

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "model/obstacle.h"
@@ -121,10 +122,26 @@ struct TwinMeasurementOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// TwinPlant (config/plants/twin.yaml): the cvode plant's keys and the three parts.
+/// The twin's learned residual: the systematic part of the motion the identified model does not
+/// explain, a generalised force r(q, q̇, C p) (model/residual_model.h, fitted by `softmpc identify
+/// --fit residual` on the fit logs) evaluated at the plant's state on the disturbance's grid and
+/// held over each grid piece, added to the disturbance.
+struct TwinResidualOptions {
+  bool enabled = false;
+  std::string file;  ///< the residual file (relative to the options file that names it)
+  bool IsValid(std::string* why) const;
+};
+
+/// The keys of a plant's options that name files, as (section, key): resolved relative to the
+/// options file that names them (LoadPlantOptionsYaml, and a scenario's twin options).
+inline constexpr std::pair<const char*, const char*> kPlantFileKeys[] = {
+    {"mismatch", "arm_file"}, {"residual", "file"}};
+
+/// TwinPlant (config/plants/twin.yaml): the cvode plant's keys and the four parts.
 struct TwinPlantOptions {
   CvodePlantOptions cvode;
   TwinDisturbanceOptions disturbance;
+  TwinResidualOptions residual;
   TwinValveResponseOptions valve_response;
   TwinMeasurementOptions measurement;
   bool IsValid(std::string* why) const;

@@ -5,6 +5,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "model/actuation.h"
 #include "model/kinematics.h"
 #include "plants/mismatch.h"
 
@@ -57,6 +58,17 @@ CvodePlantOptions InnerOptions(const TwinPlantOptions& o) {
   return inner;
 }
 
+ResidualModel TwinResidual(const ArmModel& arm, const TwinPlantOptions& o) {
+  if (!o.residual.enabled) return ResidualModel::Zero(arm.nq(), arm.nu());
+  ResidualModel r = LoadResidualModel(o.residual.file);
+  if (r.nq() != arm.nq() || r.nu() != arm.nu())
+    throw std::invalid_argument("residual.file " + o.residual.file + " is for nq = " +
+                                std::to_string(r.nq()) + ", nu = " + std::to_string(r.nu()) +
+                                "; the plant's arm has nq = " + std::to_string(arm.nq()) +
+                                ", nu = " + std::to_string(arm.nu()));
+  return r;
+}
+
 ColouredNoiseOptions NoiseOptions(const TwinPlantOptions& o) {
   ColouredNoiseOptions n;
   if (o.disturbance.enabled) {
@@ -75,8 +87,13 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
       inner_(std::make_unique<CvodePlant>(TwinArm(controller_arm, options), InnerOptions(options))),
       frames_model_(FramesModel(inner_->model(), options)),
       data_(frames_model_.MakeData()),
-      noise_(NoiseOptions(options)) {
+      noise_(NoiseOptions(options)),
+      residual_(TwinResidual(inner_->model(), options)),
+      residual_ws_(residual_.MakeWorkspace()) {
   const int nq = inner_->model().nq(), nc = inner_->model().num_chambers();
+  force_ = Eigen::VectorXd::Zero(nq);
+  residual_r_ = Eigen::VectorXd::Zero(nq);
+  residual_u_ = Eigen::VectorXd::Zero(inner_->model().nu());
   p_max_ = Eigen::VectorXd::Constant(nc, inner_->model().params().p_max_pa);
   held_ = inner_->Measure();
   held_q_ = Eigen::VectorXd::Zero(nq);
@@ -86,8 +103,23 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
 TwinPlant::~TwinPlant() = default;
 
 bool TwinPlant::any_part() const {
-  return options_.disturbance.enabled || options_.valve_response.enabled ||
-         options_.measurement.enabled;
+  return options_.disturbance.enabled || options_.residual.enabled ||
+         options_.valve_response.enabled || options_.measurement.enabled;
+}
+
+void TwinPlant::ApplyForce() {
+  if (!options_.disturbance.enabled && !options_.residual.enabled) return;
+  force_.setZero();
+  if (options_.disturbance.enabled) {
+    noise_.AdvanceTo(time());
+    force_ += noise_.value();
+  }
+  if (options_.residual.enabled) {
+    ChamberToPseudo(inner_->model(), inner_->pressures(), residual_u_);
+    residual_.Evaluate(inner_->q(), inner_->dq(), residual_u_, residual_ws_, residual_r_);
+    force_ += residual_r_;
+  }
+  inner_->SetGeneralisedForce(force_);
 }
 
 Eigen::VectorXd TwinPlant::disturbance() const {
@@ -131,10 +163,7 @@ StepStatus TwinPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& c
     const double next = (std::floor(t / h + 1e-9) + 1) * h;
     // A grid point within rounding of the step's end is the end (no sliver of a piece).
     const double b = next >= t_end - 1e-9 * h ? t_end : next;
-    if (options_.disturbance.enabled) {
-      noise_.AdvanceTo(t);
-      inner_->SetGeneralisedForce(noise_.value());
-    }
+    ApplyForce();
     Delivered(last_command_, &v);
     if (inner_->Step(b - t, v) == StepStatus::kIntegratorFailure) {
       Reset(backup);
@@ -340,10 +369,7 @@ void TwinPlant::Reset(const PlantState& initial) {
   // history point is now.
   if (history_.size() == 1 && history_[0].first < initial.time_s)
     history_[0].first = initial.time_s;
-  if (options_.disturbance.enabled) {
-    noise_.AdvanceTo(initial.time_s);
-    inner_->SetGeneralisedForce(noise_.value());
-  }
+  ApplyForce();
   if (options_.measurement.enabled) Frames(held_q_);
 }
 

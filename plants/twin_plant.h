@@ -1,11 +1,14 @@
 // TwinPlant: a twin of the real SoPrA, checked against the lab's real closed-loop runs. The arm
 // identified from the real logs, integrated by the cvode plant (CvodePlant, which it drives), with
 // three parts the real arm shows and the identified model leaves out, each fitted from data/sopra
-// (`softmpc identify --fit twin`) and each switchable (config/plants/twin.yaml):
+// (`softmpc identify --fit twin`, `--fit residual`) and each switchable (config/plants/twin.yaml):
 //
 //   disturbance     the unexplained motion: a generalised force d per curvature coordinate,
 //                   B q̈ + c + g + K q + D q̇ = A_p p + d, d coloured noise (common/coloured_noise.h)
 //                   held on a grid of step_s;
+//   residual        its systematic part: d also gets the learned residual r(q, q̇, C p)
+//                   (model/residual_model.h) of the plant's state at each grid point, held over
+//                   the grid piece;
 //   valve_response  per chamber, the command c delivered as v = clamp(g (c + k (c − f)), 0, p_sat)
 //                   with f a first-order low-pass of c (time constant τo, updated exactly on the
 //                   grid, v held over each grid step), then the dead time and first-order lag of
@@ -37,6 +40,7 @@
 #include "common/coloured_noise.h"
 #include "model/arm_data.h"
 #include "model/arm_model.h"
+#include "model/residual_model.h"
 #include "plants/cvode_plant.h"
 #include "plants/options.h"
 #include "plants/plant.h"
@@ -74,19 +78,22 @@ class TwinPlant final : public Plant {
   const ArmModel& model() const { return inner_->model(); }
   /// The cvode plant it drives (the true state: q(), dq(), pressures()).
   const CvodePlant& inner() const { return *inner_; }
-  /// The generalised force acting now (zero with the disturbance off).
+  /// The coloured disturbance force acting now, without the residual (zero with the disturbance off).
   Eigen::VectorXd disturbance() const;
   /// The curvature the last measurement's frames were made from (measurement on; else q()).
   const Eigen::VectorXd& measured_q() const {
     return options_.measurement.enabled ? held_q_ : inner_q_;
   }
-  /// Whether any of the three parts is on (off: the cvode plant itself).
+  /// Whether any of the four parts is on (off: the cvode plant itself).
   bool any_part() const;
 
  private:
   // The command the valves deliver to the lag now, from the command c and the lead state f.
   void Delivered(const Eigen::VectorXd& c, Eigen::VectorXd* v) const;
   void Record();
+  // The generalised force over the grid piece starting now: the noise's value plus the residual
+  // at the inner plant's state.
+  void ApplyForce();
   Eigen::VectorXd DelayedQ(double t) const;
   void Frames(const Eigen::VectorXd& q);
   // The held measurement takes the truth's time, pressures and true state (its frames are set).
@@ -99,6 +106,9 @@ class TwinPlant final : public Plant {
   ArmModel frames_model_;  // the plant's arm, the tip connector left out with tip_connector off
   ArmData data_;
   ColouredNoise noise_;
+  ResidualModel residual_;
+  ResidualWorkspace residual_ws_;
+  Eigen::VectorXd force_, residual_u_, residual_r_;
   Eigen::VectorXd lead_, last_command_, p_max_;
   // Measurement.
   Measurement held_;

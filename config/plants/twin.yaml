@@ -13,6 +13,10 @@ disturbance:                  # the motion the identified model does not explain
   std_nm: [0.01223, 0.01226, 0.005785, 0.007418]                 # stationary standard deviation (N m)
   correlation_time_s: [5, 4.437, 5, 0.2]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
+residual:                     # the systematic part of it: the learned residual force r(q, dq, C p)
+  enabled: false              # of `softmpc identify --fit residual` (fitted on the same five logs) at the
+  file: ../residuals/sopra_identified.yaml   # plant's state, held on the disturbance's grid; off:
+                              # it barely moves the replays (docs/twin.md) and costs 2-3x the run time
 valve_response:               # the valves as the valve log shows them, per chamber (base first)
   enabled: true
   tau_s: [0.05116, 0.07571, 0.04875, 0.0573, 0.04329, 0.05458]        # first-order lag (s)

@@ -203,6 +203,24 @@ TEST(Scenario, AnArmFoundFromTheWorkingDirectoryIsRecordedAbsolute) {
   EXPECT_EQ(again.arm_file, s.arm_file);
 }
 
+// The shipped twin's files (its arm and its residual) are resolved next to config/plants/twin.yaml,
+// recorded absolute, so a scenario that turns the residual on runs from any directory.
+TEST(Scenario, TheTwinsResidualFileIsResolvedNextToItsOptionsFile) {
+  const auto dir = testing::TempDir("twin_residual");
+  std::string yaml = testing::Slurp(TestData("fake_circle.yaml"));
+  const std::size_t at = yaml.find("plant: {type: fake");
+  ASSERT_NE(at, std::string::npos);
+  yaml.replace(at, yaml.find('\n', at) - at,
+               "plant: {type: twin, step_s: 0.01, options: {residual: {enabled: true}}}");
+  testing::WriteText((dir / "s.yaml").string(), yaml);
+  const Scenario s = LoadScenario((dir / "s.yaml").string(), SourceResolver());
+  const std::string file = s.plant.options["residual"]["file"].get<std::string>();
+  EXPECT_TRUE(std::filesystem::path(file).is_absolute()) << file;
+  EXPECT_TRUE(std::filesystem::equivalent(
+      file, testing::SourceDir() + "/config/residuals/sopra_identified.yaml")) << file;
+  EXPECT_TRUE(s.plant.options["residual"]["enabled"].get<bool>());
+}
+
 TEST(Scenario, BadFilesNameFileKeyAndProblem) {
   const std::string g = kGood;
   const std::vector<BadCase> cases = {

@@ -17,6 +17,7 @@
 #include "model/actuation.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "plants/mismatch.h"
 #include "plants/plant_factory.h"
 #include "tests/common/arm_fixtures.h"
 
@@ -380,6 +381,93 @@ TEST(TwinPlant, TheLabsTipLeavesTheLastConnectorOut) {
   const Eigen::Vector3d lab_tip = tip.translation() - tip.linear() * Eigen::Vector3d(0, 0, -connector);
   EXPECT_LT((a.frames.back().translation() - lab_tip).norm(), 1e-12);
   EXPECT_TRUE(a.frames[1].isApprox(b.frames[1], 1e-12));
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// A residual r = c + W_q q (polynomial features 1, q0..q3, inputs unscaled), written to a file as
+// `softmpc identify --fit residual` writes one.
+std::string LinearResidualFile(const std::string& name, const Eigen::VectorXd& c,
+                               const Eigen::MatrixXd& w_q) {
+  const int nq = static_cast<int>(c.size()), nu = nq;
+  ResidualFeatures f;
+  f.type = "polynomial";
+  f.monomials.push_back({});
+  for (int i = 0; i < nq; ++i) f.monomials.push_back({i});
+  Eigen::MatrixXd w(nq, 1 + nq);
+  w << c, w_q;
+  const ResidualModel r(nq, nu, f, Eigen::VectorXd::Zero(2 * nq + nu),
+                        Eigen::VectorXd::Ones(2 * nq + nu), w, Eigen::VectorXd::Zero(nq));
+  const std::string file = ::testing::TempDir() + "/" + name + ".yaml";  // one per test: ctest runs them at once
+  SaveResidualModel(r, file);
+  return file;
+}
+
+// The residual part, against two independent computations: a residual c − ΔK q moves the arm's
+// static equilibrium to that of the arm with stiffness K + ΔK under the force c (model/statics.h
+// on the stiffer arm); and a moving arm driven by it is the cvode plant given r at its own state
+// on the residual's grid, step for step.
+TEST(TwinPlant, TheResidualActsAsTheForceOfItsModelAtThePlantsState) {
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlantOptions o = PartsOff();
+  o.residual.enabled = true;
+  const Eigen::Vector4d c(0.01, -0.008, 0.004, 0.002);
+  const double extra = 0.3;  // ΔK = 0.3 K
+  {
+    TwinPlant probe(nominal, PartsOff());
+    o.residual.file = LinearResidualFile("twin_stiffening_residual", c, -extra * probe.model().K());
+  }
+  TwinPlant twin(nominal, o);
+  const Eigen::VectorXd p = Command(0.3);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), p));
+  for (int k = 0; k < 1000; ++k) ASSERT_EQ(twin.Step(0.01, p), StepStatus::kOk);
+  MismatchOptions stiffer = o.cvode.mismatch;
+  stiffer.stiffness_scale = 1 + extra;
+  const ArmModel m = ArmModel::FromParams(PlantArmParams(nominal.params(), stiffer));
+  ArmData data = m.MakeData();
+  Eigen::VectorXd u(m.nu());
+  ChamberToPseudo(m, p, u);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(m.nq()), q_plain = q;
+  ASSERT_TRUE(SolveStaticEquilibrium(m, data, u, q, {}, c).converged);
+  ASSERT_TRUE(SolveStaticEquilibrium(twin.model(), data, u, q_plain).converged);
+  EXPECT_GT((q - q_plain).norm(), 0.02);
+  EXPECT_LT((twin.inner().q() - q).norm(), 1e-3 * (q - q_plain).norm());
+
+  // Moving: the cvode plant with r evaluated at its state every grid step.
+  const ResidualModel r = LoadResidualModel(o.residual.file);
+  ResidualWorkspace ws = r.MakeWorkspace();
+  CvodePlant cvode(nominal, o.cvode);
+  TwinPlant moving(nominal, o);
+  moving.Reset(moving.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  cvode.Reset(cvode.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  Eigen::VectorXd force(4), pseudo(4);
+  for (int k = 0; k < 150; ++k) {
+    ASSERT_EQ(moving.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    ChamberToPseudo(cvode.model(), cvode.pressures(), pseudo);
+    r.Evaluate(cvode.q(), cvode.dq(), pseudo, ws, force);
+    cvode.SetGeneralisedForce(force);
+    ASSERT_EQ(cvode.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    EXPECT_EQ(moving.inner().q(), cvode.q()) << "step " << k;
+  }
+}
+
+TEST(TwinPlant, AResidualOfAnotherArmIsRefusedNamingItsSizes) {
+  TwinPlantOptions o = PartsOff();
+  o.residual.enabled = true;
+  o.residual.file =
+      LinearResidualFile("twin_two_coordinate_residual", Eigen::VectorXd::Zero(2), Eigen::MatrixXd::Zero(2, 2));
+  try {
+    TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+    FAIL() << "accepted a residual of nq = 2";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("nq = 2"), std::string::npos) << e.what();
+  }
+  o.residual.file.clear();
+  EXPECT_THROW(TwinPlant(ShippedArm("sopra_mirrored.yaml"), o), std::invalid_argument);
 }
 
 }  // namespace
