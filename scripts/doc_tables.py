@@ -26,22 +26,25 @@ COLUMN is a column of the figure's table and stands for every number of its cell
 line of that table by its text.
 
 Every number of a marked table is checked to the digit the page writes it with: formatted with
-as many decimals as the page's, it must read the same. A row of the marker the table lacks, a
+as many decimals as the page's, it must read the same. A cell without a number ("–") agrees
+with an output that has no row for it. A row of the marker the table lacks, a
 row the marker does not know and a cell with another count of numbers are errors too.
 
   doc_tables.py check  --out DIR [--figure F ...]   the tables of DIR's figures against DIR
   doc_tables.py check  --recorded                    every table against its figure's record
   doc_tables.py update --out DIR [--figure F ...]   rewrite those tables' numbers from DIR and
-                                                     record DIR's figures (docs/data/)
+                                                     record DIR's figures (docs/data/); a
+                                                     marker's row the table lacks is added
   doc_tables.py list                                 the marked tables
 
 DIR is the output of `softmpc paper` (paper_summary.csv, paper.md). The record of a figure,
 docs/data/FIGURE.csv (and FIGURE_numbers.csv for `source: numbers`), holds the columns the pages
 use of every run of the figure's output last written by `update`; `check --recorded` is how the
 pages are checked against figures too long to rerun in the test suite. `--source` names the
-checkout (default: this script's); every *.md under it is read except build*/, out/ and hidden
-directories. Exit status 0: every number agrees (or was rewritten); 1: a difference, each one
-printed as page:line, table, row, column, the page's number and the output's.
+checkout (default: this script's); every *.md under it is read except build*/, out/, hidden
+directories and tests/docs/fixtures. Exit status 0: every number agrees (or was rewritten);
+1: a difference, each one printed as page:line, table, row, column, the page's number and the
+output's.
 """
 import argparse
 import csv
@@ -65,13 +68,23 @@ class Failure(Exception):
     pass
 
 
+class NoRows(Failure):
+    pass
+
+
 # --- the pages ------------------------------------------------------------------------------
 
 def pages(source):
+    """Every *.md of the checkout but those of build trees, out/, hidden directories and the
+    fixtures of the docs tests (tests/docs/fixtures: pages of no figure)."""
+    fixtures = os.path.realpath(os.path.join(source, "tests", "docs", "fixtures"))
     for top, dirs, files in os.walk(source):
-        dirs[:] = sorted(d for d in dirs if not (d.startswith(".") or d.startswith("build")
-                                                 or (top == source and d == "out")
-                                                 or os.path.exists(os.path.join(top, d, "CMakeCache.txt"))))
+        def skipped(d):
+            path = os.path.join(top, d)
+            return (d.startswith(".") or d.startswith("build") or (top == source and d == "out")
+                    or os.path.realpath(path) == fixtures
+                    or os.path.exists(os.path.join(path, "CMakeCache.txt")))
+        dirs[:] = sorted(d for d in dirs if not skipped(d))
         for f in sorted(files):
             if f.endswith(".md"):
                 yield os.path.join(top, f)
@@ -190,7 +203,8 @@ class Output:
 
 
 def record_path(source, figure, kind):
-    return os.path.join(source, "docs", "data", figure + ("_numbers" if kind == "numbers" else "") + ".csv")
+    name = figure + ("_numbers" if kind == "numbers" else "") + ".csv"
+    return os.path.join(source, "docs", "data", name)
 
 
 def read_record(source, figure, kind):
@@ -223,7 +237,8 @@ def parse_quantity(q, where):
         raise Failure(f"{where}: quantity '{q}': write [AGG:]COLUMN[*SCALE]")
     agg, column, scale = m.group(1) or "mean", m.group(2), m.group(3)
     if agg not in AGGREGATES:
-        raise Failure(f"{where}: quantity '{q}': aggregate '{agg}' is not one of {', '.join(AGGREGATES)}")
+        raise Failure(f"{where}: quantity '{q}': aggregate '{agg}' is not one of "
+                      f"{', '.join(AGGREGATES)}")
     try:
         factor = SCALES[scale] if scale in SCALES else float(scale or 1)
     except ValueError:
@@ -245,7 +260,7 @@ def cell_numbers(table, out_rows, flt, quantities, where):
     """The values of one cell's quantities."""
     selected = [r for r in out_rows if all(str(r.get(k)) == str(v) for k, v in flt.items())]
     if not selected:
-        raise Failure(f"{where}: no {'runs' if table.source == 'runs' else 'line'} of figure "
+        raise NoRows(f"{where}: no {'runs' if table.source == 'runs' else 'line'} of figure "
                       f"{table.figure} with {flt}")
     values = []
     for q in quantities:
@@ -290,7 +305,9 @@ def columns_of(table):
 
 
 def quantities_of(table, column):
-    cell = column.get("cell") if isinstance(column, dict) and "cell" in column else table.spec.get("cell")
+    cell = table.spec.get("cell")
+    if isinstance(column, dict) and "cell" in column:
+        cell = column["cell"]
     if cell is None:
         raise Failure(f"{table.rel}:{table.marker_line}: doc-table marker has no cell")
     return cell.split() if isinstance(cell, str) else list(cell)
@@ -326,13 +343,17 @@ def process(table, out_rows, fix):
                 continue
             cwhere = f"{where}, column {c + 1} '{table.columns_text[c - 1]}'"
             text = cells[c] if c < len(cells) else ""
+            found = list(NUMBER.finditer(text))
             try:
                 values = cell_numbers(table, out_rows, {**base, **row_filter, **col_filter},
                                       quantities_of(table, column), cwhere)
+            except NoRows as e:
+                if found:  # a cell without numbers ("–") where the output has none agrees
+                    problems.append(str(e))
+                continue
             except Failure as e:
                 problems.append(str(e))
                 continue
-            found = list(NUMBER.finditer(text))
             if len(found) != len(values):
                 problems.append(f"{cwhere}: the page writes {len(found)} number(s) ('{text}'), "
                                 f"the marker's cell has {len(values)}")
@@ -341,12 +362,12 @@ def process(table, out_rows, fix):
             for m, v in zip(found, values):
                 written = m.group(1).replace("−", "-") + m.group(2)
                 expect = format_like(v, m.group(2))
-                if written.lstrip("-") in ("0", "0.0", "0.00") and expect.lstrip("-") == written.lstrip("-"):
+                if float(written) == 0.0:  # -0.0 on the page is 0.0
                     written = written.lstrip("-")
                 if written != expect:
                     problems.append(f"{cwhere}: the page says {m.group(1)}{m.group(2)}, the output "
                                     f"gives {expect} ({v:.6g})")
-                sign = "" if not expect.startswith("-") else ("−" if ("−" in text or m.group(1) == "−") else "-")
+                sign = ("−" if "−" in text else "-") if expect.startswith("-") else ""
                 pieces += [text[last:m.start()], sign + expect.lstrip("-")]
                 last = m.end()
             pieces.append(text[last:])
@@ -361,16 +382,28 @@ def process(table, out_rows, fix):
 
 
 def fill_missing_rows(table):
-    """With update: the marker's rows the table lacks, appended after the last row, numbers
-    written like the last row's (rewritten by the pass that follows)."""
-    labels = {cells[0] for _, cells in table.body()}
-    missing = [label for label in (table.spec["rows"] or {}) if label not in labels]
-    if not missing or not table.body():
-        return 0
-    k, template = table.body()[-1]
-    new = ["| " + " | ".join([label] + template[1:]) + " |" for label in missing]
-    table.lines[table.end:table.end] = new
-    return len(new)
+    """With update: the marker's rows the table lacks, each inserted after the row the marker
+    lists before it, written like the checked row above it (its numbers are then rewritten and
+    its unchecked cells are that row's: see to them)."""
+    rows = table.spec["rows"] or {}
+    added = 0
+    for n, label in enumerate(rows):
+        body = table.body()
+        labels = [cells[0] for _, cells in body]
+        if label in labels or not body:
+            continue
+        before = [labels.index(l) for l in list(rows)[:n] if l in labels]
+        at = max(before) + 1 if before else 0
+        checked = [i for i in range(len(body)) if body[i][1][0] in rows and
+                   rows[body[i][1][0]] is not None]
+        if rows[label] is not None and not checked:
+            continue
+        above = [i for i in checked if i < at]
+        template = body[above[-1] if above else (checked[0] if checked else 0)][1]
+        table.lines.insert(body[0][0] + at, "| " + " | ".join([label] + template[1:]) + " |")
+        table.end += 1
+        added += 1
+    return added
 
 
 # --- the commands -----------------------------------------------------------------------------
@@ -433,23 +466,24 @@ def main(argv=None):
                 if t.figure in figures and (t.figure, t.source) not in output.rows:
                     rows = read_record(args.source, t.figure, t.source)
                     if rows is None:
+                        path = record_path(args.source, t.figure, t.source)
                         raise Failure(f"{t.rel}:{t.marker_line}: figure {t.figure} has no record "
-                                      f"{os.path.relpath(record_path(args.source, t.figure, t.source), args.source)}"
-                                      f" (scripts/doc_tables.py update --out DIR writes it)")
+                                      f"{os.path.relpath(path, args.source)} "
+                                      f"(scripts/doc_tables.py update --out DIR writes it)")
                     output.rows[(t.figure, t.source)] = rows
-        chosen = [t for t in tables if t.figure in figures]
+        # Bottom up on each page: a row update inserts moves no table still to do.
+        chosen = sorted((t for t in tables if t.figure in figures),
+                        key=lambda t: (t.rel, -t.header))
         problems, fixed_pages = [], set()
         for t in chosen:
             key = (t.figure, t.source)
             if key not in output.rows:
+                what = "Numbers table" if t.source == "numbers" else "run"
                 problems.append(f"{t.rel}:{t.marker_line}: table {t.name}: the output has no "
-                                f"{'Numbers table' if t.source == 'numbers' else 'run'} of figure {t.figure}")
+                                f"{what} of figure {t.figure}")
                 continue
             if args.command == "update":
-                added = fill_missing_rows(t)
-                if added:
-                    # The lines moved: re-read this page's tables before rewriting.
-                    t.end += added
+                fill_missing_rows(t)
             found = process(t, output.rows[key], fix=args.command == "update")
             if args.command == "update":
                 fixed_pages.add(t.page)
@@ -458,7 +492,7 @@ def main(argv=None):
                         problems.append(p)
             else:
                 problems += found
-        if args.command == "update":
+        if args.command == "update" and not problems:  # nothing written unless all of it is
             for page in fixed_pages:
                 lines = next(t.lines for t in chosen if t.page == page)
                 with open(page, "w", encoding="utf-8") as f:
@@ -472,7 +506,8 @@ def main(argv=None):
         for p in problems:
             print("FAIL:", p)
         print(f"{len(chosen)} table(s) of figure(s) {', '.join(figures) or '(none)'}: "
-              f"{'rewritten' if args.command == 'update' else 'checked'}, {len(problems)} problem(s)")
+              f"{'rewritten' if args.command == 'update' else 'checked'}, "
+              f"{len(problems)} problem(s)")
         return 1 if problems else 0
     except Failure as e:
         print("doc_tables.py: error:", e, file=sys.stderr)

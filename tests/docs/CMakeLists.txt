@@ -32,11 +32,24 @@ else()
   message(STATUS "softmpc: docs.commands not registered (needs every component and the Python module)")
 endif()
 
-# The README's numbers of the main job against a fresh full-length run of it (about 2 minutes).
+# The README's numbers of the main job and the pages' tables marked as coming from the figures
+# circle and square (scripts/doc_tables.py) against a fresh full-length run of both (about
+# 2 minutes).
 if(TARGET softmpc_reports)
-  add_test(NAME docs.readme_numbers
-    COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/readme_numbers.py
-            --softmpc $<TARGET_FILE:softmpc> --readme ${PROJECT_SOURCE_DIR}/README.md)
-  set_tests_properties(docs.readme_numbers PROPERTIES TIMEOUT 900 PROCESSORS 2
+  add_test(NAME docs.figure_numbers
+    COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/figure_numbers.py
+            --softmpc $<TARGET_FILE:softmpc> --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docs.figure_numbers PROPERTIES TIMEOUT 900 PROCESSORS 2
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# Every marked table against its figure's record in docs/data (the figures too long to rerun
+# here: robustness, sim_to_real; and the cheap ones, rerun above), and the tool itself on the
+# fixture checkout tests/docs/fixtures/tables.
+add_test(NAME docs.recorded_tables
+  COMMAND ${docs_python} ${PROJECT_SOURCE_DIR}/scripts/doc_tables.py check --recorded
+          --source ${PROJECT_SOURCE_DIR})
+add_test(NAME docs.tables_tool
+  COMMAND ${docs_python} ${CMAKE_CURRENT_SOURCE_DIR}/tables_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.recorded_tables docs.tables_tool PROPERTIES TIMEOUT 120
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")

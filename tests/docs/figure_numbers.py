@@ -1,13 +1,17 @@
 #!/usr/bin/python3
-"""The README's numbers of the main job, checked against a fresh run of it.
+"""The documentation's numbers of the cheap figures, checked against a fresh run of them.
 
-Runs `softmpc paper --only circle` (the main job's figure, full length) and checks, to the digit
-the README shows (within half a unit of its last digit), the worked example's table (tip RMSE of
-the three MPC-vs-baseline columns on the three plants), the ratios of the paper's claim, and the
-50 Hz paragraph (the best MPC at 50 Hz and the lab's controllers). A number that a change of the
-code moves fails here until the README says the new one.
+Runs `softmpc paper --only circle,square` (full length, about 2 minutes) once, then checks
+- the README's numbers of the main job (figure circle), to the digit the README shows (within
+  half a unit of its last digit): the worked example's table (tip RMSE of the three
+  MPC-vs-baseline columns on the three plants), the ratios of the paper's claim, and the 50 Hz
+  paragraph (the best MPC at 50 Hz and the lab's controllers);
+- every table of the pages marked as coming from these figures (`<!-- doc-table -->`), with
+  scripts/doc_tables.py check on the run's output.
+A number that a change of the code moves fails here until the page says the new one
+(`scripts/doc_tables.py update --out DIR` rewrites the marked tables from a paper output).
 
-  readme_numbers.py --softmpc BIN --readme README.md [--jobs N]
+  figure_numbers.py --softmpc BIN --source SOURCE_DIR [--jobs N]
 """
 import argparse
 import collections
@@ -22,6 +26,7 @@ PLANTS = {"CVODE, ideal valves": "cvode_ideal_valves", "CVODE, arm-file valves":
           "Bullet": "bullet"}
 TABLE_COLUMNS = ["robust_mpc", "pressure_mpc", "quasi_static"]
 PLANT_ORDER = ["cvode_ideal_valves", "cvode", "bullet"]
+FIGURES = ["circle", "square"]
 
 
 def tolerance(text):
@@ -33,20 +38,25 @@ def tolerance(text):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--softmpc", required=True)
-    ap.add_argument("--readme", required=True)
+    ap.add_argument("--source", required=True)
     ap.add_argument("--jobs", default="2")
     args = ap.parse_args()
-    readme = open(args.readme, encoding="utf-8").read()
+    readme = open(os.path.join(args.source, "README.md"), encoding="utf-8").read()
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "paper")
-        r = subprocess.run([args.softmpc, "paper", "--only", "circle", "--out", out, "--no-plots",
-                            "-q", "--jobs", args.jobs], capture_output=True, text=True)
+        r = subprocess.run([args.softmpc, "paper", "--only", ",".join(FIGURES), "--out", out,
+                            "--no-plots", "-q", "--jobs", args.jobs],
+                           capture_output=True, text=True)
         if r.returncode not in (0, 3):
             sys.exit(f"softmpc paper exited {r.returncode}:\n{r.stdout}\n{r.stderr}")
         rmse = collections.defaultdict(list)
         with open(os.path.join(out, "paper_summary.csv")) as f:
             for row in csv.DictReader(f):
-                rmse[(row["plant"], row["controller"])].append(1e3 * float(row["rmse_m"]))
+                if row["figure"] == "circle":
+                    rmse[(row["plant"], row["controller"])].append(1e3 * float(row["rmse_m"]))
+        tool = os.path.join(args.source, "scripts", "doc_tables.py")
+        tables = subprocess.run([sys.executable, tool, "check", "--out", out, "--source",
+                                 args.source], capture_output=True, text=True)
     mm = {k: sum(v) / len(v) for k, v in rmse.items()}
     failures, checked = [], 0
 
@@ -87,8 +97,14 @@ def main():
 
     for f in failures:
         print("FAIL:", f)
-    print(f"{checked - len([f for f in failures if 'README says' in f])} passed, {len(failures)} failed")
-    sys.exit(1 if failures else 0)
+    print(f"README: {checked - len([f for f in failures if 'README says' in f])} passed, "
+          f"{len(failures)} failed")
+    print("marked tables (scripts/doc_tables.py check):")
+    print(tables.stdout + tables.stderr, end="")
+    if re.search(r"^0 table\(s\)", tables.stdout, re.M):
+        print("FAIL: no page marks a table of figure circle or square (docs/baselines.md did)")
+        sys.exit(1)
+    sys.exit(1 if failures or tables.returncode != 0 else 0)
 
 
 if __name__ == "__main__":
