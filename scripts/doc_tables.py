@@ -439,7 +439,8 @@ def main(argv=None):
     ap.add_argument("--recorded", action="store_true",
                     help="check against the figures' records in docs/data")
     ap.add_argument("--figure", action="append", default=[], help="only this figure's tables")
-    ap.add_argument("--source", default=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+    here = os.path.dirname(os.path.realpath(__file__))
+    ap.add_argument("--source", default=os.path.dirname(here),
                     help="the checkout whose pages are read (default: this script's)")
     args = ap.parse_args(argv)
     try:
@@ -474,6 +475,8 @@ def main(argv=None):
         # Bottom up on each page: a row update inserts moves no table still to do.
         chosen = sorted((t for t in tables if t.figure in figures),
                         key=lambda t: (t.rel, -t.header))
+        if not chosen:
+            raise Failure(f"no page marks a table of figure(s) {', '.join(figures) or '(none)'}")
         problems, fixed_pages = [], set()
         for t in chosen:
             key = (t.figure, t.source)

@@ -101,9 +101,6 @@ def main():
           f"{len(failures)} failed")
     print("marked tables (scripts/doc_tables.py check):")
     print(tables.stdout + tables.stderr, end="")
-    if re.search(r"^0 table\(s\)", tables.stdout, re.M):
-        print("FAIL: no page marks a table of figure circle or square (docs/baselines.md did)")
-        sys.exit(1)
     sys.exit(1 if failures or tables.returncode != 0 else 0)
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """scripts/doc_tables.py on the fixture checkout tests/docs/fixtures/tables (a page with a
 table of a figure's runs and one of its Numbers table, and that figure's paper output): the
-page as written agrees; a planted wrong digit, a missing row, a row the marker does not list and
+page as written agrees, a check that finds no table does not; a planted wrong digit, a missing row, a row the marker does not list and
 a cell with a number too many each fail naming the page's line, table, row and column and both
 numbers; update rewrites the page back to the fixture and records the figure, and check
 --recorded then holds the page to that record.
@@ -63,6 +63,10 @@ with tempfile.TemporaryDirectory() as tmp:
     rc, out = tool_run(d, "list")
     check(rc == 0 and "docs/page.md:5: figure fig_a (runs), 3 rows" in out
           and "docs/page.md:22: figure fig_a (numbers), 2 rows" in out, "list", out)
+
+    rc, out = tool_run(d, "check", "--out", os.path.join(d, "output"), "--figure", "fig_b")
+    check(rc == 1 and "no page marks a table of figure(s) fig_b" in out,
+          "a check of no table fails", out)
 
     # A wrong digit in a runs table (the worst seed of a negative number) and in a Numbers one.
     expect_failure(tmp, "wrong digit", [("/ −0.31 |", "/ −0.32 |")],
