@@ -61,8 +61,8 @@ with tempfile.TemporaryDirectory() as tmp:
     check(rc == 0 and "2 table(s) of figure(s) fig_a, fig_b: checked, 0 problem(s)" in out,
           "the fixture page agrees with its output", out)
     rc, out = tool_run(d, "list")
-    check(rc == 0 and "docs/page.md:5: figure fig_a (runs), 3 rows" in out
-          and "docs/page.md:22: figure fig_a (numbers), 2 rows" in out, "list", out)
+    check(rc == 0 and f"{PAGE}:5: figure fig_a (runs), 3 rows" in out
+          and f"{PAGE}:22: figure fig_a (numbers), 2 rows" in out, "list", out)
 
     rc, out = tool_run(d, "check", "--out", os.path.join(d, "output"), "--figure", "fig_b")
     check(rc == 1 and "no page marks a table of figure(s) fig_b" in out,
@@ -70,18 +70,18 @@ with tempfile.TemporaryDirectory() as tmp:
 
     # A wrong digit in a runs table (the worst seed of a negative number) and in a Numbers one.
     expect_failure(tmp, "wrong digit", [("/ −0.31 |", "/ −0.32 |")],
-                   "docs/page.md:16: table fig_a (line 5), row 'CVODE', column 2 'mpc': "
+                   f"{PAGE}:16: table fig_a (line 5), row 'CVODE', column 2 'mpc': "
                    "the page says −0.32, the output gives -0.31")
     expect_failure(tmp, "wrong digit, Numbers",
                    [("107.0 [105.4, 107.7] mm", "107.0 [105.4, 107.6] mm")],
-                   "docs/page.md:34: table fig_a (line 22), row '`run_2`', column 3 "
+                   f"{PAGE}:34: table fig_a (line 22), row '`run_2`', column 3 "
                    "'twin: median [min, max]': the page says 107.6, the output gives 107.7")
     # A rounding the page writes to another digit than the mean's: 12.5 is the mean, 12.6 not.
     expect_failure(tmp, "wrong last digit in bold", [("**12.5**", "**12.6**")],
                    "row 'CVODE', column 3 'pid': the page says 12.6, the output gives 12.5")
     d = expect_failure(tmp, "missing row",
                        [("| Bullet | 1.33 mm / 1.012 / 0.2 | 25.3 / 1.22 | 8 |\n", "")],
-                       "docs/page.md:14: table fig_a (line 5), row 'Bullet': the marker's row "
+                       f"{PAGE}:14: table fig_a (line 5), row 'Bullet': the marker's row "
                        "is not in the page's table")
     expect_failure(tmp, "unknown row", [("| not from the figure |", "| Bulet |")],
                    "row 'Bulet': a row the marker does not list",
