@@ -6,7 +6,7 @@ it (the next line that is not blank starts the table) that names the figure and 
 numbers are:
 
     <!-- doc-table
-    figure: circle                  # the figure of `softmpc paper` the numbers come from
+    figure: circle                  # the figure of `softmpc paper` (or the suite) they come from
     source: runs                    # runs (default): its rows of paper_summary.csv; numbers: its
                                     # "Numbers" tables in paper.md, one row per table line
     where: {scenario: circle}       # a filter on every cell's rows
@@ -37,7 +37,8 @@ row the marker does not know and a cell with another count of numbers are errors
                                                      marker's row the table lacks is added
   doc_tables.py list                                 the marked tables
 
-DIR is the output of `softmpc paper` (paper_summary.csv, paper.md). The record of a figure,
+DIR is the output of `softmpc paper` (paper_summary.csv, paper.md), or of `softmpc suite`
+(summary.csv; `figure:` then names the suite). The record of a figure,
 docs/data/FIGURE.csv (and FIGURE_numbers.csv for `source: numbers`), holds the columns the pages
 use of every run of the figure's output last written by `update`; `check --recorded` is how the
 pages are checked against figures too long to rerun in the test suite. `--source` names the
@@ -49,6 +50,7 @@ output's.
 import argparse
 import csv
 import io
+import json
 import math
 import os
 import re
@@ -184,11 +186,21 @@ class Output:
         self.rows = {}
 
     @staticmethod
-    def from_paper(directory):
+    def from_output(directory):
+        """A paper output (paper_summary.csv, paper.md), or a suite's (summary.csv, suite.json:
+        its rows are the figure named as the suite)."""
         o = Output()
         summary = os.path.join(directory, "paper_summary.csv")
+        suite = os.path.join(directory, "suite.json")
+        if not os.path.exists(summary) and os.path.exists(suite):
+            with open(suite, encoding="utf-8") as f:
+                name = json.load(f).get("suite")
+            with open(os.path.join(directory, "summary.csv"), newline="") as f:
+                o.rows[(name, "runs")] = [dict(row, figure=name) for row in csv.DictReader(f)]
+            return o
         if not os.path.exists(summary):
-            raise Failure(f"{directory}: no paper_summary.csv (the output of softmpc paper)")
+            raise Failure(f"{directory}: no paper_summary.csv (the output of softmpc paper) nor "
+                          f"suite.json (of softmpc suite)")
         with open(summary, newline="") as f:
             for row in csv.DictReader(f):
                 o.rows.setdefault((row["figure"], "runs"), []).append(row)
@@ -435,7 +447,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("command", choices=["check", "update", "list"])
-    ap.add_argument("--out", help="the output directory of softmpc paper")
+    ap.add_argument("--out", help="the output directory of softmpc paper or softmpc suite")
     ap.add_argument("--recorded", action="store_true",
                     help="check against the figures' records in docs/data")
     ap.add_argument("--figure", action="append", default=[], help="only this figure's tables")
@@ -455,7 +467,7 @@ def main(argv=None):
         if bool(args.out) == bool(args.recorded):
             raise Failure("give --out DIR (a softmpc paper output) or --recorded")
         if args.out:
-            output = Output.from_paper(args.out)
+            output = Output.from_output(args.out)
             figures = args.figure or output.figures()
             absent = [f for f in figures if (f, "runs") not in output.rows]
             if absent:

@@ -1,10 +1,11 @@
 #!/usr/bin/python3
 """scripts/doc_tables.py on the fixture checkout tests/docs/fixtures/tables (a page with a
-table of a figure's runs and one of its Numbers table, and that figure's paper output): the
-page as written agrees, a check that finds no table does not; a planted wrong digit, a missing row, a row the marker does not list and
-a cell with a number too many each fail naming the page's line, table, row and column and both
-numbers; update rewrites the page back to the fixture and records the figure, and check
---recorded then holds the page to that record.
+table of a figure's runs, one of its Numbers table and one of a suite's runs, and the paper and
+suite outputs): the page as written agrees, a check that finds no table does not; a planted
+wrong digit, a missing row, a row the marker does not list and a cell with a number too many
+each fail naming the page's line, table, row and column and both numbers; update rewrites the
+page back to the fixture and records the figures, and check --recorded then holds the page to
+those records.
 
   tables_test.py SOURCE_DIR
 """
@@ -64,6 +65,13 @@ with tempfile.TemporaryDirectory() as tmp:
     check(rc == 0 and f"{PAGE}:5: figure fig_a (runs), 3 rows" in out
           and f"{PAGE}:22: figure fig_a (numbers), 2 rows" in out, "list", out)
 
+    rc, out = tool_run(d, "check", "--out", os.path.join(d, "suite_output"))
+    check(rc == 0 and "1 table(s) of figure(s) demo_fixture: checked, 0 problem(s)" in out,
+          "a suite's output: its tables agree", out)
+    rc, out = tool_run(scratch(tmp, [("3.2 mm, 3.3 mm", "3.2 mm, 3.4 mm")]), "check", "--out",
+                       os.path.join(d, "suite_output"))
+    check(rc == 1 and "row '`circle`', column 2 'mpc: mean, worst seed': the page says 3.4, the "
+          "output gives 3.3" in out, "a suite's output: a wrong digit", out)
     rc, out = tool_run(d, "check", "--out", os.path.join(d, "output"), "--figure", "fig_b")
     check(rc == 1 and "no page marks a table of figure(s) fig_b" in out,
           "a check of no table fails", out)
@@ -104,14 +112,19 @@ with tempfile.TemporaryDirectory() as tmp:
                        "| Bullet | 1.33 mm / 1.012 / 0.2 | 25.3 / 1.22 | 8 |") == want,
           "update rewrites the page to the output's numbers (the missing row in its place, "
           "written like the row above, its unchecked cell that row's)", page)
-    for record in ("fig_a.csv", "fig_a_numbers.csv"):
+    for record in ("fig_a.csv", "fig_a_numbers.csv"):  # demo_fixture's: not in this output
         check(os.path.exists(os.path.join(d, "docs", "data", record)), f"update writes {record}",
               out)
     check(not os.path.exists(os.path.join(d, "docs", "data", "fig_b.csv")),
           "update records only the figures the pages use", out)
 
-    # check --recorded: against the record, without the output.
+    rc, out = tool_run(d, "update", "--out", os.path.join(d, "suite_output"))
+    check(rc == 0 and os.path.exists(os.path.join(d, "docs", "data", "demo_fixture.csv")),
+          "update from a suite's output records it", out)
+
+    # check --recorded: against the records, without the outputs.
     shutil.rmtree(os.path.join(d, "output"))
+    shutil.rmtree(os.path.join(d, "suite_output"))
     rc, out = tool_run(d, "check", "--recorded")
     check(rc == 0 and "checked, 0 problem(s)" in out, "check --recorded after update", out)
     text = page.replace("| 81.8 [78.8, 88.6] mm |", "| 81.8 [78.8, 88.5] mm |")
