@@ -27,8 +27,8 @@ line of that table by its text.
 
 Every number of a marked table is checked to the digit the page writes it with: formatted with
 as many decimals as the page's, it must read the same. A cell without a number ("–") agrees
-with an output that has no row for it. A row of the marker the table lacks, a
-row the marker does not know and a cell with another count of numbers are errors too.
+with an output that has no row for it. A row of the marker the table lacks, a row the marker
+does not know and a cell with another count of numbers are errors too.
 
   doc_tables.py check  --out DIR [--figure F ...]   the tables of DIR's figures against DIR
   doc_tables.py check  --recorded                    every table against its figure's record
@@ -38,10 +38,10 @@ row the marker does not know and a cell with another count of numbers are errors
   doc_tables.py list                                 the marked tables
 
 DIR is the output of `softmpc paper` (paper_summary.csv, paper.md), or of `softmpc suite`
-(summary.csv; `figure:` then names the suite). The record of a figure,
-docs/data/FIGURE.csv (and FIGURE_numbers.csv for `source: numbers`), holds the columns the pages
-use of every run of the figure's output last written by `update`; `check --recorded` is how the
-pages are checked against figures too long to rerun in the test suite. `--source` names the
+(summary.csv; `figure:` then names the suite). The record of a figure, docs/data/FIGURE.csv
+(and FIGURE_numbers.csv for `source: numbers`), holds the columns the pages use of every run of
+the output `update` last read; `check --recorded` is how the pages are checked against figures
+too long to rerun in the test suite, or whose numbers move with the machine's load. `--source` names the
 checkout (default: this script's); every *.md under it is read except build*/, out/, hidden
 directories and tests/docs/fixtures. Exit status 0: every number agrees (or was rewritten);
 1: a difference, each one printed as page:line, table, row, column, the page's number and the
