@@ -41,11 +41,11 @@ DIR is the output of `softmpc paper` (paper_summary.csv, paper.md), or of `softm
 (summary.csv; `figure:` then names the suite). The record of a figure, docs/data/FIGURE.csv
 (and FIGURE_numbers.csv for `source: numbers`), holds the columns the pages use of every run of
 the output `update` last read; `check --recorded` is how the pages are checked against
-figures too long to rerun in the test suite, or whose numbers move with the machine's load. `--source` names the
-checkout (default: this script's); every *.md under it is read except build*/, out/, hidden
-directories and tests/docs/fixtures. Exit status 0: every number agrees (or was rewritten);
-1: a difference, each one printed as page:line, table, row, column, the page's number and the
-output's.
+figures too long to rerun in the test suite, or whose numbers move with the machine's load.
+`--source` names the checkout (default: this script's); every *.md under it is read except
+build*/, out/, hidden directories and tests/docs/fixtures. Exit status 0: every number agrees
+(or was rewritten); 1: a difference, each one printed as page:line, table, row, column, the
+page's number and the output's.
 """
 import argparse
 import csv
