@@ -6,7 +6,8 @@ it (the next line that is not blank starts the table) that names the figure and 
 numbers are:
 
     <!-- doc-table
-    figure: circle                  # the figure of `softmpc paper` (or the suite) they come from
+    figure: circle                  # the figure of `softmpc paper` (or the suite) they come from;
+                                    # a list: the rows of each (select by their `figure` column)
     source: runs                    # runs (default): its rows of paper_summary.csv; numbers: its
                                     # "Numbers" tables in paper.md, one row per table line
     where: {scenario: circle}       # a filter on every cell's rows
@@ -112,7 +113,9 @@ class Table:
                 raise Failure(f"{rel}:{marker_line}: doc-table marker: unknown key '{key}'")
         if "figure" not in self.spec or "rows" not in self.spec or "columns" not in self.spec:
             raise Failure(f"{rel}:{marker_line}: doc-table marker needs figure, rows and columns")
-        self.figure = str(self.spec["figure"])
+        figure = self.spec["figure"]
+        self.figures = [str(f) for f in figure] if isinstance(figure, list) else [str(figure)]
+        self.figure = ", ".join(self.figures)
         self.source = self.spec.get("source", "runs")
         if self.source not in ("runs", "numbers"):
             raise Failure(f"{rel}:{marker_line}: doc-table source '{self.source}': runs or numbers")
@@ -423,7 +426,7 @@ def fill_missing_rows(table):
 def used_columns(tables, figure, kind):
     columns = []
     for t in tables:
-        if t.figure != figure or t.source != kind:
+        if figure not in t.figures or t.source != kind:
             continue
         spec = t.spec
         names = list((spec.get("where") or {}).keys())
@@ -474,32 +477,35 @@ def main(argv=None):
                 raise Failure(f"{args.out} has no run of figure(s) {', '.join(absent)}")
         else:
             output = Output()
-            figures = args.figure or sorted({t.figure for t in tables})
+            figures = args.figure or sorted({f for t in tables for f in t.figures})
             for t in tables:
-                if t.figure in figures and (t.figure, t.source) not in output.rows:
-                    rows = read_record(args.source, t.figure, t.source)
+                for f in t.figures:
+                    if f not in figures or (f, t.source) in output.rows:
+                        continue
+                    rows = read_record(args.source, f, t.source)
                     if rows is None:
-                        path = record_path(args.source, t.figure, t.source)
-                        raise Failure(f"{t.rel}:{t.marker_line}: figure {t.figure} has no record "
+                        path = record_path(args.source, f, t.source)
+                        raise Failure(f"{t.rel}:{t.marker_line}: figure {f} has no record "
                                       f"{os.path.relpath(path, args.source)} "
                                       f"(scripts/doc_tables.py update --out DIR writes it)")
-                    output.rows[(t.figure, t.source)] = rows
+                    output.rows[(f, t.source)] = rows
         # Bottom up on each page: a row update inserts moves no table still to do.
-        chosen = sorted((t for t in tables if t.figure in figures),
+        chosen = sorted((t for t in tables if set(t.figures) & set(figures)),
                         key=lambda t: (t.rel, -t.header))
         if not chosen:
             raise Failure(f"no page marks a table of figure(s) {', '.join(figures) or '(none)'}")
         problems, fixed_pages = [], set()
         for t in chosen:
-            key = (t.figure, t.source)
-            if key not in output.rows:
+            absent = [f for f in t.figures if (f, t.source) not in output.rows]
+            if absent:
                 what = "Numbers table" if t.source == "numbers" else "run"
                 problems.append(f"{t.rel}:{t.marker_line}: table {t.name}: the output has no "
-                                f"{what} of figure {t.figure}")
+                                f"{what} of figure {', '.join(absent)}")
                 continue
+            rows = [r for f in t.figures for r in output.rows[(f, t.source)]]
             if args.command == "update":
                 fill_missing_rows(t)
-            found = process(t, output.rows[key], fix=args.command == "update")
+            found = process(t, rows, fix=args.command == "update")
             if args.command == "update":
                 fixed_pages.add(t.page)
                 for p in found:
@@ -515,7 +521,7 @@ def main(argv=None):
             for figure in figures:
                 for kind in ("runs", "numbers"):
                     if (figure, kind) in output.rows and any(
-                            t.figure == figure and t.source == kind for t in tables):
+                            figure in t.figures and t.source == kind for t in tables):
                         write_record(args.source, figure, kind, output.rows[(figure, kind)],
                                      used_columns(tables, figure, kind))
         for p in problems:

@@ -59,7 +59,7 @@ def expect_failure(tmp, what, replace, *messages):
 with tempfile.TemporaryDirectory() as tmp:
     d = scratch(tmp)
     rc, out = tool_run(d, "check", "--out", os.path.join(d, "output"))
-    check(rc == 0 and "2 table(s) of figure(s) fig_a, fig_b: checked, 0 problem(s)" in out,
+    check(rc == 0 and "3 table(s) of figure(s) fig_a, fig_b: checked, 0 problem(s)" in out,
           "the fixture page agrees with its output", out)
     rc, out = tool_run(d, "list")
     check(rc == 0 and f"{PAGE}:5: figure fig_a (runs), 3 rows" in out
@@ -73,7 +73,12 @@ with tempfile.TemporaryDirectory() as tmp:
     check(rc == 1 and "row '`circle`', column 2 'mpc: mean, worst seed': the page says 3.4, the "
           "output gives 3.3" in out, "a suite's output: a wrong digit", out)
     rc, out = tool_run(d, "check", "--out", os.path.join(d, "output"), "--figure", "fig_b")
-    check(rc == 1 and "no page marks a table of figure(s) fig_b" in out,
+    check(rc == 0 and "1 table(s) of figure(s) fig_b: checked, 0 problem(s)" in out,
+          "a table of two figures is one of each", out)
+    empty = scratch(tmp)
+    os.remove(os.path.join(empty, PAGE))
+    rc, out = tool_run(empty, "check", "--out", os.path.join(empty, "output"))
+    check(rc == 1 and "no page marks a table of figure(s) fig_a, fig_b" in out,
           "a check of no table fails", out)
 
     # A wrong digit in a runs table (the worst seed of a negative number) and in a Numbers one.
@@ -97,6 +102,9 @@ with tempfile.TemporaryDirectory() as tmp:
     expect_failure(tmp, "a number too many", [("25.3 / 1.22", "25.3 / 1.22 / 3")],
                    "row 'Bullet', column 3 'pid': the page writes 3 number(s) ('25.3 / 1.22 / 3'), "
                    "the marker's cell has 2")
+    expect_failure(tmp, "wrong digit, second figure of a table",
+                   [("| fig_b | 6.6 |", "| fig_b | 6.7 |")],
+                   "row 'fig_b', column 2 'mpc': the page says 6.7, the output gives 6.6")
     expect_failure(tmp, "a number where the output has none", [("| – |", "| 1.0 |")],
                    "row '`run_2`', column 4 'nominal': no line of figure fig_a with")
 
@@ -104,7 +112,7 @@ with tempfile.TemporaryDirectory() as tmp:
     # wrong digit rewritten: the page is the fixture's again; the figures' records are written.
     d = scratch(tmp, [("| Bullet | 1.33 mm / 1.012 / 0.2 | 25.3 / 1.22 | 8 |\n", ""),
                       ("**12.5**", "**12.9**"), ("| 66.1 mm |", "| 66.7 mm |")])
-    rc, out = tool_run(d, "update", "--out", os.path.join(d, "output"), "--figure", "fig_a")
+    rc, out = tool_run(d, "update", "--out", os.path.join(d, "output"))
     check(rc == 0 and "rewritten, 0 problem(s)" in out, "update", out)
     page = open(os.path.join(d, PAGE), encoding="utf-8").read()
     want = open(os.path.join(fixture, PAGE), encoding="utf-8").read()
@@ -112,11 +120,11 @@ with tempfile.TemporaryDirectory() as tmp:
                        "| Bullet | 1.33 mm / 1.012 / 0.2 | 25.3 / 1.22 | 8 |") == want,
           "update rewrites the page to the output's numbers (the missing row in its place, "
           "written like the row above, its unchecked cell that row's)", page)
-    for record in ("fig_a.csv", "fig_a_numbers.csv"):  # demo_fixture's: not in this output
+    for record in ("fig_a.csv", "fig_a_numbers.csv", "fig_b.csv"):  # not demo_fixture's
         check(os.path.exists(os.path.join(d, "docs", "data", record)), f"update writes {record}",
               out)
-    check(not os.path.exists(os.path.join(d, "docs", "data", "fig_b.csv")),
-          "update records only the figures the pages use", out)
+    check(not os.path.exists(os.path.join(d, "docs", "data", "fig_b_numbers.csv")),
+          "update records only what the pages use (no table of fig_b's Numbers)", out)
 
     rc, out = tool_run(d, "update", "--out", os.path.join(d, "suite_output"))
     check(rc == 0 and os.path.exists(os.path.join(d, "docs", "data", "demo_fixture.csv")),
