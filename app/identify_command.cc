@@ -387,6 +387,18 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
              fmt::format("{:.5f}", fmt::join(noise.sigma_rad, ", ")));
   fmt::print("  dropouts: {}: rate {:.4f} Hz, mean {:.3f} s\n", drops.basis, drops.rate_hz,
              drops.mean_s);
+  // The logged tip is the lab's, without the last connector (the twin's tip_connector: false).
+  ArmParams lab_tip = arm;
+  lab_tip.segments.back().connector_length_m = 0;
+  TipOffsetFit tip;
+  const bool any_tip = std::any_of(logs.begin(), logs.end(),
+                                   [](const TimeSeriesLog& l) { return l.has_tip(); });
+  if (any_tip) {
+    tip = FitTipOffset(ArmModel::FromParams(lab_tip), logs, args.arm_fit.max_gap_s);
+    fmt::print("{}", tip.Report());
+  } else {
+    fmt::print("  tip offset: no log has tip columns; no tip_offset written\n");
+  }
   fmt::print("  latency: 0.5 s open-loop prediction RMSE of the identified arm vs L:\n");
   for (size_t i = 0; i < lat.latency_s.size(); ++i)
     fmt::print("    L {:.2f} s  {:.5f} rad\n", lat.latency_s[i], lat.rmse_rad[i]);
@@ -425,6 +437,14 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   tp.latency_s = lat.best_s;
   tp.dropout_rate_hz = drops.rate_hz;
   tp.dropout_mean_s = drops.mean_s;
+  tp.tip = tip;
+  // The shipped residual (fitted by --fit residual on the same logs), named relative to the
+  // output like the arm; left out where this installation has none.
+  const fs::path residual = ResolveResource("config/residuals/sopra_identified.yaml");
+  if (fs::is_regular_file(residual, ec)) {
+    rel = fs::relative(fs::absolute(residual), out_dir, ec);
+    tp.residual_file = ec || rel.empty() ? fs::absolute(residual).string() : rel.string();
+  }
   const std::string provenance = fmt::format(
       "Fitted by `softmpc identify --fit twin --arm {} --valve-log {} --log {}`.", args.arm,
       args.valve_log, Join(args.logs));

@@ -142,9 +142,13 @@ FieldKind ParseField(std::string_view s, double* value) {
 }
 
 // Where each signal of the log comes from: column index per entry, and a scale per entry.
+// No arm's tip is a kilometre from its base: a larger logged tip is garbage, said at its line.
+constexpr double kMaxAbsTipM = 1000;
+
 struct ColumnMap {
   int time = -1;
   std::vector<int> q, dq, p_cmd, p_meas;
+  std::vector<int> tip;  // x, y, z, or empty: the log has no tip columns
   std::vector<double> q_scale;
   double pressure_scale = 1.0;
 };
@@ -194,9 +198,20 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
                                  ToString(format)));
     return c;
   };
+  // The tip's three columns, if every one is there (optional: no fit needs them but the twin's).
+  auto optional_xyz = [&](const char* x, const char* y, const char* z) {
+    std::vector<int> cols;
+    for (const char* name : {x, y, z}) {
+      const auto it = std::find(header.begin(), header.end(), name);
+      if (it == header.end()) return std::vector<int>{};
+      cols.push_back(static_cast<int>(it - header.begin()));
+    }
+    return cols;
+  };
   switch (format) {
     case LogFormat::kSoftmpcRun: {
       map.time = require("time_s");
+      map.tip = optional_xyz("tip_x_m", "tip_y_m", "tip_z_m");
       map.q = CollectIndexed(header, std::regex(R"(q(\d+)_rad)"), "q<i>_rad", file);
       map.dq = CollectIndexed(header, std::regex(R"(dq(\d+)_rad(ps|_per_s|_s))"),
                               "dq<i>_radps", file);
@@ -223,6 +238,7 @@ ColumnMap MapColumns(LogFormat format, const std::vector<std::string>& header,
     }
     case LogFormat::kLabMpc: {
       map.time = require("timestamp");
+      map.tip = optional_xyz("x", "y", "z");
       map.q = CollectIndexed(header, std::regex(R"(q_(\d+))"), "q_i", file);
       map.p_cmd = CollectIndexed(header, std::regex(R"(p_(\d+))"), "p_j", file);
       if (map.q.empty()) require("q_0");
@@ -332,10 +348,11 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   log.format = format;
   std::vector<double> t;
   std::vector<int> lines;  // file line of each kept sample
-  RowBuffer q(map.q.size()), dq(map.dq.size()), pc(map.p_cmd.size()), pm(map.p_meas.size());
+  RowBuffer q(map.q.size()), dq(map.dq.size()), pc(map.p_cmd.size()), pm(map.p_meas.size()),
+      tip(map.tip.size());
   if (options.expected_rows > 0 && options.expected_rows < 2000000000) {
     const auto rows = static_cast<size_t>(options.expected_rows);
-    for (RowBuffer* b : {&q, &dq, &pc, &pm}) b->Reserve(rows);
+    for (RowBuffer* b : {&q, &dq, &pc, &pm, &tip}) b->Reserve(rows);
     t.reserve(rows);
     lines.reserve(rows);
   }
@@ -345,9 +362,9 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   bool hole = false;
   std::vector<double> values(header.size());
   std::vector<std::string_view> fields;
-  // Only the columns the log maps are parsed; others (status text, tip positions) are ignored.
+  // Only the columns the log maps are parsed; others (status text) are ignored.
   std::vector<size_t> used = {static_cast<size_t>(map.time)};
-  for (const auto* cols : {&map.q, &map.dq, &map.p_cmd, &map.p_meas})
+  for (const auto* cols : {&map.q, &map.dq, &map.p_cmd, &map.p_meas, &map.tip})
     for (int c : *cols) used.push_back(static_cast<size_t>(c));
   while (std::getline(in, line)) {
     ++line_no;
@@ -394,6 +411,7 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
     for (const auto* cols : {&map.p_cmd, &map.p_meas})
       check(*cols, map.pressure_scale, options.min_pressure_pa, options.max_abs_pressure_pa, "Pa");
     check(map.q, 1.0, -options.max_abs_curvature_rad, options.max_abs_curvature_rad, "rad");
+    check(map.tip, 1.0, -kMaxAbsTipM, kMaxAbsTipM, "m");
     check(map.dq, 1.0, -options.max_abs_rate_radps, options.max_abs_rate_radps, "rad/s");
     double time = values[map.time];
     if (!t.empty() && !(time > t.back()))
@@ -413,6 +431,7 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
     take(map.dq, 1.0, &map.q_scale, dq);
     take(map.p_cmd, map.pressure_scale, nullptr, pc);
     take(map.p_meas, map.pressure_scale, nullptr, pm);
+    take(map.tip, 1.0, nullptr, tip);
   }
   if (t.size() < 2)
     throw LogError(file, 0, 0,
@@ -443,6 +462,7 @@ TimeSeriesLog ReadLog(const std::filesystem::path& path, const LogReadOptions& o
   log.dq = dq.Take(n);
   log.p_cmd = pc.Take(n);
   log.p_meas = pm.Take(n);
+  log.tip = tip.Take(n);
   return log;
 }
 

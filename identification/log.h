@@ -57,6 +57,9 @@ struct TimeSeriesLog {
   LogFormat format = LogFormat::kAuto;
   Eigen::VectorXd time;          ///< s, strictly increasing
   Eigen::MatrixXd q, dq, p_cmd, p_meas;
+  /// The logged tip position (N × 3, m; the lab's x, y, z, a softmpc run's tip_x_m, ...), where
+  /// the log has it; 0 × 0 otherwise. The lab's is motion capture's, in their frame (= ours).
+  Eigen::MatrixXd tip;
   std::vector<int> skipped;      ///< file lines (1-based) of rows skipped for NaN/missing values
   std::vector<int> piece_starts; ///< sample indices starting a contiguous piece (always has 0)
   std::vector<std::string> warnings;
@@ -66,6 +69,7 @@ struct TimeSeriesLog {
   bool has_dq() const { return dq.rows() > 0; }
   bool has_p_cmd() const { return p_cmd.rows() > 0; }
   bool has_p_meas() const { return p_meas.rows() > 0; }
+  bool has_tip() const { return tip.rows() > 0; }
   int num_chambers() const {
     return static_cast<int>(has_p_meas() ? p_meas.cols() : p_cmd.cols());
   }

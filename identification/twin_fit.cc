@@ -9,7 +9,11 @@
 #include <memory>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "common/coloured_noise.h"
+#include "model/kinematics.h"
+#include "model/residual_model.h"
 #include "identification/internal/solver_log.h"
 #include "identification/pressure_fit.h"
 
@@ -719,6 +723,16 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
                    List(p.disturbance_correlation_time_s));
   s += fmt::format("  step_s: {:g}                                 # grid it is held on (s)\n",
                    p.disturbance_step_s);
+  if (!p.residual_file.empty())
+    s += fmt::format(
+        "residual:                     # the systematic part of it: the learned residual force "
+        "r(q, dq, C p)\n"
+        "  enabled: false              # of `softmpc identify --fit residual` (fitted on the same "
+        "logs) at the\n"
+        "  file: {}   # plant's state, held on the disturbance's grid; off:\n"
+        "                              # it barely moves the replays (docs/twin.md) and costs 2-3x "
+        "the run time\n",
+        p.residual_file);
   s += "valve_response:               # the valves as the valve log shows them, per chamber (base "
        "first)\n";
   s += "  enabled: true\n";
@@ -746,7 +760,89 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
                    "distributed times (s): the last\n",
                    p.dropout_mean_s);
   s += "                                      # frame is held meanwhile\n";
+  if (p.tip.coefficients.rows() == 3) {
+    s += "  tip_offset:                       # the logged (motion-capture) tip minus the kinematics "
+         "of the logged q:\n";
+    s += "    enabled: true                   # g(q) on 1, q_i, q_i q_j (i <= j) of the measured "
+         "q, plus coloured noise\n";
+    const char* axes[] = {"x_m", "y_m", "z_m"};
+    for (int a = 0; a < 3; ++a)
+      s += fmt::format("    {}: {}\n", axes[a], List(p.tip.coefficients.row(a).transpose()));
+    s += fmt::format("    std_m: {}   # the rest: std per axis (m)\n", List(p.tip.std_m));
+    s += fmt::format("    correlation_time_s: {}   # and its correlation time (s)\n",
+                     List(p.tip.correlation_time_s));
+  }
+  s += "  tip_connector: true                 # false: the tip frame leaves the last connector out, "
+       "as the\n"
+       "                                      # lab's kinematics of its logged tip (applies with "
+       "enabled: false)\n";
   return s;
+}
+
+TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSeriesLog>& logs,
+                          double max_gap_s) {
+  ArmData data = frames_model.MakeData();
+  const int nq = frames_model.nq();
+  const int nf = (nq + 1) * (nq + 2) / 2;
+  std::vector<Eigen::VectorXd> features;
+  std::vector<Eigen::Vector3d> offsets;
+  std::vector<std::pair<int, int>> pieces;  // [begin, end) into the samples
+  std::vector<double> intervals;
+  for (const TimeSeriesLog& log : logs) {
+    if (!log.has_tip() || !log.has_q() || log.q.cols() != nq) continue;
+    for (const auto& [b, e] : log.ContiguousPieces(max_gap_s)) {
+      const int first = static_cast<int>(features.size());
+      for (int k = b; k < e; ++k) {
+        const Eigen::VectorXd q = log.q.row(k).transpose();
+        Kinematics(frames_model, data, q);
+        features.push_back(QuadraticFeatures(q));
+        offsets.push_back(log.tip.row(k).transpose() - data.tip);
+        if (k > b) intervals.push_back(log.time[k] - log.time[k - 1]);
+      }
+      pieces.emplace_back(first, static_cast<int>(features.size()));
+    }
+  }
+  const int n = static_cast<int>(features.size());
+  if (n < 2 * nf)
+    throw std::invalid_argument(fmt::format(
+        "FitTipOffset: {} samples with a logged tip and q; the {} features need at least {}", n,
+        nf, 2 * nf));
+  Eigen::MatrixXd phi(n, nf), d(n, 3);
+  for (int k = 0; k < n; ++k) {
+    phi.row(k) = features[k].transpose();
+    d.row(k) = offsets[k].transpose();
+  }
+  TipOffsetFit fit;
+  fit.samples = n;
+  fit.coefficients = phi.colPivHouseholderQr().solve(d).transpose();
+  const Eigen::MatrixXd r = d - phi * fit.coefficients.transpose();
+  fit.mean_m = d.colwise().mean().transpose();
+  fit.raw_rms_m = (d.colwise().squaredNorm() / n).cwiseSqrt().transpose();
+  fit.std_m = (r.colwise().squaredNorm() / n).cwiseSqrt().transpose();
+  std::nth_element(intervals.begin(), intervals.begin() + intervals.size() / 2, intervals.end());
+  const double dt = intervals.empty() ? 0.0 : intervals[intervals.size() / 2];
+  for (int a = 0; a < 3; ++a) {
+    double lag = 0, zero = 0;
+    for (const auto& [b, e] : pieces)
+      for (int k = b; k < e; ++k) {
+        zero += r(k, a) * r(k, a);
+        if (k + 1 < e) lag += r(k, a) * r(k + 1, a);
+      }
+    const double rho = std::clamp(zero > 0 ? lag / zero : 0.0, 1e-3, 0.999);
+    fit.correlation_time_s[a] = dt > 0 ? -dt / std::log(rho) : 1e-3;
+  }
+  return fit;
+}
+
+std::string TipOffsetFit::Report() const {
+  const Eigen::Vector3d mean_mm = 1e3 * mean_m, rms_mm = 1e3 * raw_rms_m, std_mm = 1e3 * std_m;
+  return fmt::format(
+      "  tip offset (logged tip minus the kinematics of the logged q, {} samples): mean {} mm, "
+      "RMS {} mm; after the quadratic in q: std {} mm, correlation time {} s\n",
+      samples, fmt::format("{:.1f}", fmt::join(mean_mm, ", ")),
+      fmt::format("{:.1f}", fmt::join(rms_mm, ", ")),
+      fmt::format("{:.1f}", fmt::join(std_mm, ", ")),
+      fmt::format("{:.3f}", fmt::join(correlation_time_s, ", ")));
 }
 
 }  // namespace softmpc

@@ -113,6 +113,28 @@ struct DropoutEstimate {
 /// each is an event of duration gap − median. Uses repeats if the logs have any, else gaps.
 DropoutEstimate EstimateDropouts(const std::vector<TimeSeriesLog>& logs, double gap_factor = 2.0);
 
+/// Where the logs' tip is against the kinematics of their q: motion capture gave both, and the
+/// tip it measured is not the constant-curvature tip of the q it measured (the lab's tip frame,
+/// the arms' departure from constant curvature). D_k = tip_k − tip(q_k) of `frames_model` (the
+/// twin's measured arm), fitted by least squares as g(q) = C φ(q), φ = QuadraticFeatures
+/// (model/residual_model.h), over every log with a tip; the rest per axis as a first-order coloured
+/// noise: σ its std, τ = −Δt / ln ρ from its lag-one autocorrelation ρ at the logs' median
+/// interval Δt (pieces as the other fits split them).
+struct TipOffsetFit {
+  Eigen::MatrixXd coefficients;               ///< 3 × features (m)
+  Eigen::Vector3d mean_m = Eigen::Vector3d::Zero();      ///< mean of D
+  Eigen::Vector3d raw_rms_m = Eigen::Vector3d::Zero();   ///< RMS of D per axis
+  Eigen::Vector3d std_m = Eigen::Vector3d::Zero();       ///< std of D − g(q) per axis
+  Eigen::Vector3d correlation_time_s = Eigen::Vector3d::Zero();
+  int samples = 0;
+  std::string Report() const;
+};
+
+/// Throws std::invalid_argument when no log has tip and q columns (or too few samples for the
+/// features).
+TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSeriesLog>& logs,
+                          double max_gap_s = 0.2);
+
 struct LatencyCurve {
   std::vector<double> latency_s, rmse_rad;
   std::vector<double> per_log_best_s;       ///< each log's own minimiser
@@ -185,6 +207,8 @@ struct TwinParams {
   std::vector<ValveResponse> valves;
   Eigen::VectorXd q_noise_rad;
   double latency_s = 0, dropout_rate_hz = 0, dropout_mean_s = 0;
+  TipOffsetFit tip;                  ///< coefficients 0 × 0: no tip_offset section
+  std::string residual_file;         ///< as written under residual.file (relative to the file)
 };
 
 /// config/plants/twin.yaml's text (same keys and comments) with these numbers; `provenance` is

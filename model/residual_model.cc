@@ -293,4 +293,15 @@ void SaveResidualModel(const ResidualModel& model, const std::filesystem::path& 
   if (!out) throw std::runtime_error("could not write " + file.string());
 }
 
+Eigen::VectorXd QuadraticFeatures(const Eigen::Ref<const Eigen::VectorXd>& q) {
+  const Eigen::Index n = q.size();
+  Eigen::VectorXd f((n + 1) * (n + 2) / 2);
+  Eigen::Index k = 0;
+  f[k++] = 1;
+  for (Eigen::Index i = 0; i < n; ++i) f[k++] = q[i];
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i; j < n; ++j) f[k++] = q[i] * q[j];
+  return f;
+}
+
 }  // namespace softmpc

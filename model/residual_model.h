@@ -49,6 +49,10 @@ struct ResidualFeatures {
 /// order of sorted index lists): the polynomial features of a fit.
 std::vector<std::vector<int>> AllMonomials(int n, int degree);
 
+/// The monomials of AllMonomials(q.size(), 2) at q: 1, q_0 … q_{n−1}, then q_i q_j for i ≤ j in
+/// row order ((n + 1)(n + 2)/2 values; the twin's tip offset, plants/twin_plant.h).
+Eigen::VectorXd QuadraticFeatures(const Eigen::Ref<const Eigen::VectorXd>& q);
+
 /// Buffers for ResidualModel::Evaluate (no allocation once sized).
 struct ResidualWorkspace {
   Eigen::VectorXd z, phi;

@@ -188,6 +188,20 @@ bool TwinValveResponseOptions::IsValid(std::string* why) const {
 
 bool TwinMeasurementOptions::IsValid(std::string* why) const {
   if (!AllFiniteIn(q_noise_rad, 0, 1, false)) return Fail(why, "q_noise_rad must be in [0, 1] rad");
+  if (tip_offset.enabled) {
+    const Eigen::Index f = tip_offset.x_m.size();
+    if (f < 1 || tip_offset.y_m.size() != f || tip_offset.z_m.size() != f)
+      return Fail(why, "tip_offset.x_m, y_m and z_m must have one coefficient per feature each");
+    for (const Eigen::VectorXd* v : {&tip_offset.x_m, &tip_offset.y_m, &tip_offset.z_m})
+      if (!AllFiniteIn(*v, -10, 10, false))
+        return Fail(why, "tip_offset coefficients must be in [-10, 10] m");
+    if (tip_offset.std_m.size() != 3 || tip_offset.correlation_time_s.size() != 3)
+      return Fail(why, "tip_offset.std_m and correlation_time_s must have 3 entries (x, y, z)");
+    if (!AllFiniteIn(tip_offset.std_m, 0, 1, false))
+      return Fail(why, "tip_offset.std_m must be in [0, 1] m");
+    if (!AllFiniteIn(tip_offset.correlation_time_s, 0, 1000, true))
+      return Fail(why, "tip_offset.correlation_time_s must be in (0, 1000] s");
+  }
   if (!FiniteNonNegative(latency_s) || latency_s > 1)
     return Fail(why, "latency_s must be in [0, 1] s");
   if (!FiniteNonNegative(dropout_rate_hz) || dropout_rate_hz > 1000)
@@ -281,6 +295,16 @@ TwinMeasurementOptions ReadTwinMeasurement(StrictReader r) {
   r.Read("latency_s", &o.latency_s);
   r.Read("dropout_rate_hz", &o.dropout_rate_hz);
   r.Read("dropout_mean_s", &o.dropout_mean_s);
+  {
+    StrictReader t = r.Child("tip_offset");
+    t.Read("enabled", &o.tip_offset.enabled);
+    t.Read("x_m", &o.tip_offset.x_m);
+    t.Read("y_m", &o.tip_offset.y_m);
+    t.Read("z_m", &o.tip_offset.z_m);
+    t.Read("std_m", &o.tip_offset.std_m);
+    t.Read("correlation_time_s", &o.tip_offset.correlation_time_s);
+    t.Finish();  // checked with the rest, in TwinMeasurementOptions::IsValid
+  }
   r.Read("tip_connector", &o.tip_connector);
   return Finished(o, r);
 }

@@ -115,6 +115,18 @@ struct TwinMeasurementOptions {
   double latency_s = 0;
   double dropout_rate_hz = 0;
   double dropout_mean_s = 0;
+  /// The motion-capture tip's offset from the kinematics of the measured q, as the lab's logs
+  /// show it (identification/twin_fit.h, FitTipOffset): the measured tip frame's position moves
+  /// by g(q) + e, g a quadratic in the measured q (coefficients per axis on QuadraticFeatures,
+  /// model/residual_model.h: 1, q_i, q_i q_j for i ≤ j), e coloured noise per axis (common/coloured_noise.h, on the
+  /// disturbance's grid). Only the position moves: the estimator reads a one-section segment's
+  /// curvature from the frames' rotations. Off with the measurement off.
+  struct TipOffset {
+    bool enabled = false;
+    Eigen::VectorXd x_m, y_m, z_m;       ///< coefficients of g's axes (m)
+    Eigen::VectorXd std_m;               ///< e's stationary σ per axis (3, m)
+    Eigen::VectorXd correlation_time_s;  ///< e's correlation time per axis (3, s)
+  } tip_offset;
   /// false: the tip frame is the end of the last segment, its connector left out, as the lab's
   /// code computed the logged tip (the frames of the other segment ends are unchanged); applies
   /// with the rest of the measurement off too (then to the true q).

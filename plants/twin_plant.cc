@@ -15,6 +15,7 @@ namespace {
 // Streams of the twin's random draws (mixed into the seed).
 constexpr std::uint64_t kDisturbanceStream = 0x7477696e64697374ULL;
 constexpr std::uint64_t kMeasurementStream = 0x7477696e6d656173ULL;
+constexpr std::uint64_t kTipStream = 0x7477696e74697070ULL;
 // Pieces shorter than this are not integrated (grid points a rounding error away).
 constexpr double kMinPiece = 1e-12;
 
@@ -33,6 +34,13 @@ ArmModel TwinArm(const ArmModel& controller_arm, const TwinPlantOptions& o) {
     throw std::invalid_argument("disturbance.std_nm " + Entries(nq, "curvature coordinate"));
   if (o.measurement.enabled && o.measurement.q_noise_rad.size() != nq)
     throw std::invalid_argument("measurement.q_noise_rad " + Entries(nq, "curvature coordinate"));
+  const int tip_features = (nq + 1) * (nq + 2) / 2;
+  if (o.measurement.enabled && o.measurement.tip_offset.enabled &&
+      o.measurement.tip_offset.x_m.size() != tip_features)
+    throw std::invalid_argument("measurement.tip_offset.x_m, y_m, z_m must have " +
+                                std::to_string(tip_features) +
+                                " entries each (1, q_i, q_i q_j for i <= j of the plant's nq = " +
+                                std::to_string(nq) + ")");
   if (!o.valve_response.enabled) return arm;
   if (o.valve_response.tau_s.size() != nc)
     throw std::invalid_argument("valve_response.tau_s " + Entries(nc, "chamber"));
@@ -69,6 +77,18 @@ ResidualModel TwinResidual(const ArmModel& arm, const TwinPlantOptions& o) {
   return r;
 }
 
+ColouredNoiseOptions TipNoiseOptions(const TwinPlantOptions& o) {
+  ColouredNoiseOptions n;
+  const auto& t = o.measurement.tip_offset;
+  if (o.measurement.enabled && t.enabled) {
+    n.std = t.std_m;
+    n.correlation_time_s = t.correlation_time_s;
+  }
+  n.step_s = o.disturbance.step_s;
+  n.seed = SplitMixSeed(o.cvode.sensor.seed, kTipStream);
+  return n;
+}
+
 ColouredNoiseOptions NoiseOptions(const TwinPlantOptions& o) {
   ColouredNoiseOptions n;
   if (o.disturbance.enabled) {
@@ -88,6 +108,7 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
       frames_model_(FramesModel(inner_->model(), options)),
       data_(frames_model_.MakeData()),
       noise_(NoiseOptions(options)),
+      tip_noise_(TipNoiseOptions(options)),
       residual_(TwinResidual(inner_->model(), options)),
       residual_ws_(residual_.MakeWorkspace()) {
   const int nq = inner_->model().nq(), nc = inner_->model().num_chambers();
@@ -208,6 +229,13 @@ void TwinPlant::Frames(const Eigen::VectorXd& q) {
   held_.frames[0] = data_.frames[0];
   for (int s = 0; s < m.num_segments(); ++s)
     held_.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+  const auto& t = options_.measurement.tip_offset;
+  if (!options_.measurement.enabled || !t.enabled) return;
+  // Where motion capture put the tip, against the kinematics of the q it gave (the noise as
+  // last advanced, so that a restored twin holds the same frames).
+  const Eigen::VectorXd f = QuadraticFeatures(q);
+  held_.frames.back().translation() +=
+      Eigen::Vector3d(t.x_m.dot(f), t.y_m.dot(f), t.z_m.dot(f)) + tip_noise_.value();
 }
 
 const Measurement& TwinPlant::Measure() {
@@ -241,6 +269,7 @@ const Measurement& TwinPlant::Measure() {
   if (!frozen) {
     held_q_ = DelayedQ(truth.time_s - o.latency_s);
     for (int i = 0; i < held_q_.size(); ++i) held_q_[i] += o.q_noise_rad[i] * normal(rng);
+    if (o.tip_offset.enabled) tip_noise_.AdvanceTo(truth.time_s);
     Frames(held_q_);
   }
   Hold(truth);
@@ -260,6 +289,7 @@ void TwinPlant::Hold(const Measurement& truth) {
 std::vector<double> TwinPlant::Tail() const {
   std::vector<double> v;
   noise_.AppendState(&v);
+  tip_noise_.AppendState(&v);
   for (int j = 0; j < lead_.size(); ++j) v.push_back(lead_[j]);
   for (int j = 0; j < last_command_.size(); ++j) v.push_back(last_command_[j]);
   v.push_back(sample_index_);
@@ -320,8 +350,9 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   auto need = [&](int n) {
     if (pos + n > values.size()) throw std::invalid_argument("TwinPlant::Reset: state too short");
   };
-  ColouredNoise noise = noise_;
+  ColouredNoise noise = noise_, tip_noise = tip_noise_;
   noise.ReadState(values, &pos);
+  tip_noise.ReadState(values, &pos);
   need(2 * nc + 4 + nq + 1);
   Eigen::VectorXd lead = values.segment(pos, nc), command = values.segment(pos + nc, nc);
   pos += 2 * nc;
@@ -339,6 +370,7 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   if (!lead.allFinite() || !command.allFinite() || !held_q.allFinite())
     throw std::invalid_argument("TwinPlant::Reset: non-finite state");
   noise_ = noise;
+  tip_noise_ = tip_noise;
   lead_ = lead;
   last_command_ = command;
   sample_index_ = index;

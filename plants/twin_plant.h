@@ -17,7 +17,9 @@
 //                   (linear between the plant's steps) plus white noise per coordinate; dropouts
 //                   start as a Poisson process and last exponential times, the last frames held;
 //                   with tip_connector off the tip frame leaves the last connector out (the lab's
-//                   kinematics of its logged tip).
+//                   kinematics of its logged tip); tip_offset moves the measured tip frame's
+//                   position by a quadratic of the measured q plus coloured noise: where motion
+//                   capture put the tip against the kinematics of the q it gave, as fitted.
 //
 // Every random draw is seeded from (options.cvode.sensor.seed, a stream, an index), so a run is
 // reproducible, another seed gives another run, and a restored state continues exactly. With
@@ -25,7 +27,7 @@
 // step for step and bit for bit.
 //
 // PlantState.values: the size of the inner cvode plant's state, its values, then the noise state (1
-// + nq), the lead states f (nc), the last command (nc), the measurement's [sample index, last
+// + nq), the tip noise's state (1 + 3, or 1 + 0 with tip_offset off), the lead states f (nc), the last command (nc), the measurement's [sample index, last
 // sample time, dropout end, sampled flag], its held q (nq), and the latency history [count, (t,
 // q)…].
 #pragma once
@@ -106,6 +108,7 @@ class TwinPlant final : public Plant {
   ArmModel frames_model_;  // the plant's arm, the tip connector left out with tip_connector off
   ArmData data_;
   ColouredNoise noise_;
+  ColouredNoise tip_noise_;  // the measured tip's coloured offset (measurement.tip_offset)
   ResidualModel residual_;
   ResidualWorkspace residual_ws_;
   Eigen::VectorXd force_, residual_u_, residual_r_;

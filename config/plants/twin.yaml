@@ -1,4 +1,4 @@
-# TwinPlant: the twin of the real SoPrA (plants/twin_plant.h, docs/twin.md): the arm identified from the
+# The twin of the real SoPrA (plant type `twin`, plants/twin_plant.h): the arm identified from the
 # lab's real logs (data/sopra), integrated as the cvode plant integrates it, with what the real arm
 # shows and the identified model leaves out, each part fitted from data/sopra and switchable
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
@@ -14,7 +14,7 @@ disturbance:                  # the motion the identified model does not explain
   correlation_time_s: [5, 4.437, 5, 0.2]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
 residual:                     # the systematic part of it: the learned residual force r(q, dq, C p)
-  enabled: false              # of `softmpc identify --fit residual` (fitted on the same five logs) at the
+  enabled: false              # of `softmpc identify --fit residual` (fitted on the same logs) at the
   file: ../residuals/sopra_identified.yaml   # plant's state, held on the disturbance's grid; off:
                               # it barely moves the replays (docs/twin.md) and costs 2-3x the run time
 valve_response:               # the valves as the valve log shows them, per chamber (base first)
@@ -32,5 +32,12 @@ measurement:                  # curvature as the lab's motion capture gave it
   dropout_rate_hz: 0.03056                # dropouts start as a Poisson process (1/s) ...
   dropout_mean_s: 0.2875                 # ... and last exponentially distributed times (s): the last
                                       # frame is held meanwhile
+  tip_offset:                       # the logged (motion-capture) tip minus the kinematics of the logged q:
+    enabled: true                   # g(q) on 1, q_i, q_i q_j (i <= j) of the measured q, plus coloured noise
+    x_m: [-0.005682, -0.02387, 0.005528, 0.02244, -0.003606, 0.02972, -0.01498, -0.07106, -0.007528, 0.01226, 0.01452, 0.006278, 0.02993, 0.00084, -0.01132]
+    y_m: [0.00184, -0.005097, 0.001529, 0.009643, 0.006534, 0.01247, -0.02746, -0.03256, 0.006631, 0.01114, -0.002156, -0.02162, 0.01048, 0.01541, -0.005235]
+    z_m: [0.002293, -0.00553, 0.006736, 0.0001036, -0.0003978, -0.02302, 0.004795, 0.01004, -0.01744, -0.00269, -0.0007857, -0.003984, -0.008455, 0.01508, -0.003711]
+    std_m: [0.005486, 0.00691, 0.004769]   # the rest: std per axis (m)
+    correlation_time_s: [0.1594, 0.1594, 0.1704]   # and its correlation time (s)
   tip_connector: true                 # false: the tip frame leaves the last connector out, as the
                                       # lab's kinematics of its logged tip (applies with enabled: false)
