@@ -59,6 +59,7 @@ struct IdentifyArgs {
   std::string residual_options = "config/identification/residual.yaml";
   std::string baseline_arm;
   std::vector<double> horizons;
+  std::string select;  ///< residual: none | cv; empty: the options file's selection.method
 };
 
 // Progress lines on stderr ("softmpc identify: ... (elapsed 0:42)"), at most one per
@@ -445,8 +446,14 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
   for (double h : args.horizons)
     if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
   ResidualFitOptions ro;
+  ResidualSelectionOptions so;
   const std::string options_file = ResolveResource(args.residual_options);
-  LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro);
+  LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro, &so);
+  if (!args.select.empty()) so.method = args.select;
+  if (so.method == "cv" && so.candidates.empty())
+    throw UsageError("identify: --select cv needs selection.candidates in " + args.residual_options);
+  if (so.method == "cv" && args.logs.size() < 2)
+    throw UsageError("identify: --select cv (leave one --log out) needs at least 2 --log files");
   const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
   const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
@@ -456,11 +463,28 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
   if (baseline && (baseline->nq() != model.nq() || baseline->nu() != model.nu()))
     throw UsageError("identify: --baseline-arm " + args.baseline_arm +
                      " has another structure than --arm");
+  // The selection reads the --log files only (never --validate): leave one out, score, choose.
+  ResidualSelection selection;
+  if (so.method == "cv") {
+    selection = SelectResidualOptions(model, logs, so, args.prediction, progress.Callback());
+    fmt::print("selection: leave-one-log-out over the {} --log files, {:.2f} s prediction RMSE "
+               "pooled over the folds (physics alone {:.5f} rad, diverged {} of {} windows):\n",
+               logs.size(), so.horizon_s, selection.physics.rmse_rad, selection.physics.diverged,
+               selection.physics.windows);
+    for (std::size_t c = 0; c < selection.scores.size(); ++c) {
+      const auto& sc = selection.scores[c];
+      fmt::print("  {} {:.5f} rad (diverged {}){}{}  {}\n", static_cast<int>(c) == selection.chosen ? "*" : " ",
+                 sc.rmse_rad, sc.diverged, sc.eligible ? "" : " not eligible",
+                 sc.failure.empty() ? "" : " (" + sc.failure + ")", sc.label);
+    }
+    if (selection.chosen < 0)
+      throw std::runtime_error("identify: no selection candidate is eligible (every one diverges "
+                               "more often than the physics alone or fails to fit)");
+    ro = so.candidates[selection.chosen].options;
+  }
   const ResidualSamples fit_samples =
       EquationErrorSamples(model, logs, ro.smoothing, ro.max_gap_s);
-  ResidualModel residual = ro.target == "prediction_error"
-                               ? FitResidualToPrediction(model, logs, ro)
-                               : FitResidual(model.nq(), model.nu(), fit_samples, ro);
+  ResidualModel residual = FitResidualOn(model, logs, ro);
   const ResidualModel zero = ResidualModel::Zero(model.nq(), model.nu());
   fmt::print("residual of {} by {} ({} features, {} {}, {}, ridge {:g}) on {} samples of "
              "{} log(s)\n",
@@ -508,6 +532,20 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
                       ro.smoothing.half_window_s, ro.smoothing.min_half_samples,
                       ro.smoothing.degree);
   prov += fmt::format("max_gap_s: {:.17g}\nsamples: {}\n", ro.max_gap_s, fit_samples.size());
+  if (so.method == "cv") {
+    prov += fmt::format("selection:\n  method: cv\n  horizon_s: {:.17g}\n  stride_s: {:.17g}\n",
+                        so.horizon_s, so.stride_s);
+    prov += "  logs:\n";
+    for (const auto& l : selection.logs) prov += fmt::format("    - \"{}\"\n", l);
+    prov += fmt::format("  physics_rmse_rad: {:.17g}\n  chosen: {}\n  candidates:\n",
+                        selection.physics.rmse_rad, selection.chosen);
+    for (const auto& sc : selection.scores)
+      prov += fmt::format("    - {{label: \"{}\", rmse_rad: {:.17g}, windows: {}, diverged: {}, "
+                          "eligible: {}}}\n",
+                          sc.label, sc.rmse_rad, sc.windows, sc.diverged, sc.eligible);
+  } else {
+    prov += "selection:\n  method: none\n";
+  }
   if (held_rms.size() > 0) {
     prov += "validate_rms_nm: [";
     for (int i = 0; i < held_rms.size(); ++i) prov += fmt::format("{}{:.17g}", i ? ", " : "", held_rms[i]);
@@ -617,6 +655,12 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--residual-options", args->residual_options,
                   "residual: the fit's options (features, ridge, smoothing)")
       ->capture_default_str();
+  sub->add_option("--select", args->select,
+                  "residual: none (the options as given) or cv (choose among the options file's "
+                  "selection.candidates by leave-one-log-out over the --log files, never "
+                  "--validate; then refit on all --log files); default the file's "
+                  "selection.method")
+      ->check(CLI::IsMember({"none", "cv"}));
   sub->add_option("--baseline-arm", args->baseline_arm,
                   "residual: also report this arm's prediction error (e.g. the nominal arm)");
   sub->add_option("--horizons", args->horizons,

@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -33,10 +34,11 @@ bool ResidualFitOptions::IsValid(std::string* why) const {
   return smoothing.IsValid(why);
 }
 
-void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
-                            ResidualFitOptions* o) {
-  StrictReader top(node, source);
-  StrictReader r = top.Child("residual_fit");
+namespace {
+
+// The keys that shape the fitted function (a selection's candidates may set these).
+void ReadShapeKeys(StrictReader& r, ResidualFitOptions* o) {
+  r.ReadChoice("target", {"equation_error", "prediction_error"}, &o->target);
   r.ReadChoice("features", {"polynomial", "fourier"}, &o->features);
   r.Read("degree", &o->degree, 1, 4);
   r.Read("fourier_features", &o->fourier_features, 1, 100000);
@@ -44,7 +46,15 @@ void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
   r.Read("seed", &o->seed);
   r.Read("ridge", &o->ridge, NonNegative(1e12));
   r.Read("use_velocity", &o->use_velocity);
-  r.ReadChoice("target", {"equation_error", "prediction_error"}, &o->target);
+}
+
+}  // namespace
+
+void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
+                            ResidualFitOptions* o, ResidualSelectionOptions* selection) {
+  StrictReader top(node, source);
+  StrictReader r = top.Child("residual_fit");
+  ReadShapeKeys(r, o);
   r.Read("window_s", &o->window_s, Positive(100.0));
   r.Read("stride_s", &o->stride_s, Positive(100.0));
   r.Read("min_input_scale", &o->min_input_scale, Positive(1e12));
@@ -55,9 +65,27 @@ void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
   s.Read("degree", &o->smoothing.degree, 2, 10);
   s.Finish();
   r.Finish();
-  top.Finish();
   std::string why;
   if (!o->IsValid(&why)) ThrowInvalid(source, "residual_fit." + why);
+  ResidualSelectionOptions sel;
+  StrictReader c = top.Child("selection");
+  c.ReadChoice("method", {"none", "cv"}, &sel.method);
+  c.Read("horizon_s", &sel.horizon_s, Positive(100.0));
+  c.Read("stride_s", &sel.stride_s, Positive(100.0));
+  const std::size_t n = c.ListSize("candidates", "a list of candidate option mappings");
+  for (std::size_t i = 0; i < n; ++i) {
+    StrictReader e = c.Entry("candidates", i);
+    ResidualCandidate cand{"", *o};
+    ReadShapeKeys(e, &cand.options);
+    e.Finish();
+    if (!cand.options.IsValid(&why)) e.Invalid(why);
+    cand.label = DescribeResidualOptions(cand.options);
+    sel.candidates.push_back(cand);
+  }
+  c.Finish();
+  top.Finish();
+  if (!sel.IsValid(&why)) ThrowInvalid(source, "selection." + why);
+  if (selection) *selection = sel;
 }
 
 void ResidualSamples::Append(const ResidualSamples& other) {
@@ -202,12 +230,84 @@ ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
   return ResidualModel(nq, nu, features, offset, scale, W, std_nm);
 }
 
-ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
-                                      const ResidualFitOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("ResidualFitOptions: " + why);
+namespace {
+
+// The prediction-error windows of one log (FitResidualToPrediction): per window the start
+// input x, M = Σ_j S_jᵀ S_j and v = Σ_j S_jᵀ e_j. Independent of the features and the ridge.
+struct PredictionWindows {
+  std::vector<Eigen::VectorXd> x, v;
+  std::vector<Eigen::MatrixXd> M;
+  void Append(const PredictionWindows& o) {
+    x.insert(x.end(), o.x.begin(), o.x.end());
+    v.insert(v.end(), o.v.begin(), o.v.end());
+    M.insert(M.end(), o.M.begin(), o.M.end());
+  }
+};
+
+PredictionWindows CollectPredictionWindows(const ArmModel& model, const TimeSeriesLog& log,
+                                           const ResidualFitOptions& options) {
   const int nq = model.nq(), nu = model.nu();
-  const ResidualSamples eq = EquationErrorSamples(model, logs, options.smoothing, options.max_gap_s);
+  PredictionWindows out;
+  ArmData data = model.MakeData();
+  SimulationOptions sim;
+  const double delta = 1e-3;  // N m, the finite-difference force
+  Eigen::VectorXd u(nu), x(2 * nq + nu);
+  const Eigen::MatrixXd p = ActualChamberPressures(log, model.params());
+  for (auto [b0, e0] : log.ContiguousPieces(options.max_gap_s)) {
+    if (e0 - b0 < options.smoothing.degree + 2) continue;
+    const SmoothedSignal s = SmoothDerivatives(log.time.segment(b0, e0 - b0),
+                                               log.q.middleRows(b0, e0 - b0), options.smoothing);
+    double next_start = log.time[b0];
+    for (int k0 = b0; k0 < e0; ++k0) {
+      if (log.time[k0] + 1e-12 < next_start) continue;
+      next_start = log.time[k0] + options.stride_s;
+      int k1 = k0 + 1;
+      while (k1 < e0 && log.time[k1] - log.time[k0] <= options.window_s + 1e-12) ++k1;
+      if (k1 - k0 < 2) continue;
+      const Eigen::VectorXd q0 = s.value.row(k0 - b0).transpose(),
+                            dq0 = s.d1.row(k0 - b0).transpose();
+      Eigen::MatrixXd qp, dqp;
+      if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qp, &dqp)) continue;
+      const int n = k1 - k0;
+      std::vector<Eigen::MatrixXd> S(n, Eigen::MatrixXd::Zero(nq, nq));
+      bool ok = true;
+      for (int i = 0; i < nq && ok; ++i) {
+        Eigen::MatrixXd qi, dqi;
+        const Eigen::VectorXd d = delta * Eigen::VectorXd::Unit(nq, i);
+        ok = SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qi, &dqi,
+                         [&](double, Eigen::VectorXd* o) { *o = d; });
+        for (int j = 0; j < n && ok; ++j) S[j].col(i) = (qi.row(j) - qp.row(j)).transpose() / delta;
+      }
+      if (!ok) continue;
+      Eigen::MatrixXd M = Eigen::MatrixXd::Zero(nq, nq);
+      Eigen::VectorXd v = Eigen::VectorXd::Zero(nq);
+      for (int j = 1; j < n; ++j) {
+        M.noalias() += S[j].transpose() * S[j];
+        v.noalias() += S[j].transpose() * (log.q.row(k0 + j) - qp.row(j)).transpose();
+      }
+      ChamberToPseudo(model, p.row(k0).transpose(), u);
+      x << q0, dq0, u;
+      out.x.push_back(x);
+      out.M.push_back(M);
+      out.v.push_back(v);
+    }
+  }
+  return out;
+}
+
+void CheckLogs(const ArmModel& model, const std::vector<TimeSeriesLog>& logs) {
+  for (const auto& log : logs) {
+    if (!log.has_q()) throw std::invalid_argument(log.source + ": a residual fit needs logged q");
+    if (log.q.cols() != model.nq())
+      throw std::invalid_argument(fmt::format("{}: {} q columns, the arm has nq = {}", log.source,
+                                              log.q.cols(), model.nq()));
+  }
+}
+
+// The ridge fit of W to the windows (FitResidualToPrediction); scaling and std_nm from `eq`.
+ResidualModel FitToWindows(const ArmModel& model, const PredictionWindows& windows,
+                           const ResidualSamples& eq, const ResidualFitOptions& options) {
+  const int nq = model.nq(), nu = model.nu();
   Eigen::VectorXd offset, scale;
   InputScaling(eq.x, options.min_input_scale, &offset, &scale);
   const ResidualFeatures features = MakeFeatures(nq, nu, options);
@@ -220,60 +320,19 @@ ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<T
   // M_k = Σ_j S_jᵀ S_j, v_k = Σ_j S_jᵀ e_j.
   Eigen::MatrixXd G = Eigen::MatrixXd::Zero(nt, nt);
   Eigen::VectorXd b = Eigen::VectorXd::Zero(nt);
-  ArmData data = model.MakeData();
-  SimulationOptions sim;
-  const double delta = 1e-3;  // N m, the finite-difference force
-  int windows = 0;
-  Eigen::VectorXd u(nu), x(2 * nq + nu);
-  for (const auto& log : logs) {
-    const Eigen::MatrixXd p = ActualChamberPressures(log, model.params());
-    for (auto [b0, e0] : log.ContiguousPieces(options.max_gap_s)) {
-      if (e0 - b0 < options.smoothing.degree + 2) continue;
-      const SmoothedSignal s = SmoothDerivatives(log.time.segment(b0, e0 - b0),
-                                                 log.q.middleRows(b0, e0 - b0), options.smoothing);
-      double next_start = log.time[b0];
-      for (int k0 = b0; k0 < e0; ++k0) {
-        if (log.time[k0] + 1e-12 < next_start) continue;
-        next_start = log.time[k0] + options.stride_s;
-        int k1 = k0 + 1;
-        while (k1 < e0 && log.time[k1] - log.time[k0] <= options.window_s + 1e-12) ++k1;
-        if (k1 - k0 < 2) continue;
-        const Eigen::VectorXd q0 = s.value.row(k0 - b0).transpose(),
-                              dq0 = s.d1.row(k0 - b0).transpose();
-        Eigen::MatrixXd qp, dqp;
-        if (!SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qp, &dqp)) continue;
-        const int n = k1 - k0;
-        std::vector<Eigen::MatrixXd> S(n, Eigen::MatrixXd::Zero(nq, nq));
-        bool ok = true;
-        for (int i = 0; i < nq && ok; ++i) {
-          Eigen::MatrixXd qi, dqi;
-          const Eigen::VectorXd d = delta * Eigen::VectorXd::Unit(nq, i);
-          ok = SimulateArm(model, data, log.time, p, k0, k1, q0, dq0, sim, &qi, &dqi,
-                           [&](double, Eigen::VectorXd* out) { *out = d; });
-          for (int j = 0; j < n && ok; ++j) S[j].col(i) = (qi.row(j) - qp.row(j)).transpose() / delta;
-        }
-        if (!ok) continue;
-        Eigen::MatrixXd M = Eigen::MatrixXd::Zero(nq, nq);
-        Eigen::VectorXd v = Eigen::VectorXd::Zero(nq);
-        for (int j = 1; j < n; ++j) {
-          M.noalias() += S[j].transpose() * S[j];
-          v.noalias() += S[j].transpose() * (log.q.row(k0 + j) - qp.row(j)).transpose();
-        }
-        ChamberToPseudo(model, p.row(k0).transpose(), u);
-        x << q0, dq0, u;
-        shape.Features(x, ws, false);
-        const Eigen::VectorXd& phi = ws.phi;
-        for (int f = 0; f < nf; ++f) {
-          b.segment(f * nq, nq) += phi[f] * v;
-          for (int g = 0; g < nf; ++g) G.block(f * nq, g * nq, nq, nq) += (phi[f] * phi[g]) * M;
-        }
-        ++windows;
-      }
+  const int count = static_cast<int>(windows.x.size());
+  for (int k = 0; k < count; ++k) {
+    shape.Features(windows.x[k], ws, false);
+    const Eigen::VectorXd& phi = ws.phi;
+    const Eigen::MatrixXd& M = windows.M[k];
+    for (int f = 0; f < nf; ++f) {
+      b.segment(f * nq, nq) += phi[f] * windows.v[k];
+      for (int g = 0; g < nf; ++g) G.block(f * nq, g * nq, nq, nq) += (phi[f] * phi[g]) * M;
     }
   }
-  if (windows * nq <= nt)
+  if (count * nq <= nt)
     throw std::invalid_argument(fmt::format(
-        "FitResidualToPrediction: {} windows for {} weights (need more windows)", windows, nt));
+        "FitResidualToPrediction: {} windows for {} weights (need more windows)", count, nt));
   const double power = G.diagonal().mean();
   for (int f = 0; f < nf; ++f) {
     const bool constant = options.features == "polynomial" && features.monomials[f].empty();
@@ -292,6 +351,139 @@ ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<T
   const double dof = std::max(1.0, static_cast<double>(eq.size() - nf));
   return ResidualModel(nq, nu, features, offset, scale, W,
                        rms * std::sqrt(static_cast<double>(eq.size()) / dof));
+}
+
+}  // namespace
+
+ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                                      const ResidualFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("ResidualFitOptions: " + why);
+  CheckLogs(model, logs);
+  const ResidualSamples eq = EquationErrorSamples(model, logs, options.smoothing, options.max_gap_s);
+  PredictionWindows windows;
+  for (const auto& log : logs) windows.Append(CollectPredictionWindows(model, log, options));
+  return FitToWindows(model, windows, eq, options);
+}
+
+ResidualModel FitResidualOn(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                            const ResidualFitOptions& options) {
+  if (options.target == "prediction_error") return FitResidualToPrediction(model, logs, options);
+  return FitResidual(model.nq(), model.nu(),
+                     EquationErrorSamples(model, logs, options.smoothing, options.max_gap_s),
+                     options);
+}
+
+bool ResidualSelectionOptions::IsValid(std::string* why) const {
+  if (method != "none" && method != "cv") return *why = "method must be none or cv", false;
+  if (!(horizon_s > 0)) return *why = "horizon_s must be > 0", false;
+  if (!(stride_s > 0)) return *why = "stride_s must be > 0", false;
+  if (method == "cv" && candidates.empty())
+    return *why = "candidates must not be empty with method cv", false;
+  for (const auto& c : candidates)
+    if (!c.options.IsValid(why)) return *why = "candidates." + *why, false;
+  return true;
+}
+
+std::string DescribeResidualOptions(const ResidualFitOptions& o) {
+  std::string f = o.features == "polynomial"
+                      ? fmt::format("polynomial degree {}", o.degree)
+                      : fmt::format("fourier {} bandwidth {:g} seed {}", o.fourier_features,
+                                    o.fourier_bandwidth, o.seed);
+  return fmt::format("{}, {}, {}, ridge {:g}", o.target, f,
+                     o.use_velocity ? "inputs q, dq, u" : "inputs q, u", o.ridge);
+}
+
+ResidualSelection SelectResidualOptions(const ArmModel& model,
+                                        const std::vector<TimeSeriesLog>& logs,
+                                        const ResidualSelectionOptions& selection,
+                                        const PredictionOptions& prediction,
+                                        const std::function<void(const std::string&)>& progress) {
+  std::string why;
+  if (!selection.IsValid(&why)) throw std::invalid_argument("ResidualSelectionOptions: " + why);
+  if (logs.size() < 2)
+    throw std::invalid_argument(fmt::format(
+        "SelectResidualOptions: leave-one-log-out needs at least 2 logs, got {}", logs.size()));
+  if (selection.candidates.empty())
+    throw std::invalid_argument("SelectResidualOptions: no candidate");
+  CheckLogs(model, logs);
+  const int L = static_cast<int>(logs.size());
+  ResidualSelection out;
+  for (const auto& log : logs) out.logs.push_back(log.source);
+  PredictionOptions po = prediction;
+  po.horizon_s = selection.horizon_s;
+  po.stride_s = selection.stride_s;
+  po.progress = {};
+  // What does not depend on a candidate's features or ridge, once per log: the equation-error
+  // samples and the prediction-error windows (the windows and smoothing are the candidates'
+  // common base).
+  const ResidualFitOptions& base = selection.candidates.front().options;
+  std::vector<ResidualSamples> eq(L);
+  std::vector<PredictionWindows> windows(L);
+  bool any_prediction = false;
+  for (const auto& c : selection.candidates) any_prediction |= c.options.target == "prediction_error";
+  for (int i = 0; i < L; ++i) {
+    eq[i] = EquationErrorSamples(model, {logs[i]}, base.smoothing, base.max_gap_s);
+    if (any_prediction) windows[i] = CollectPredictionWindows(model, logs[i], base);
+    if (progress) progress(fmt::format("selection: windows of {} of {} logs", i + 1, L));
+  }
+  auto pooled = [](double ss, int samples) { return samples ? std::sqrt(ss / samples) : 0.0; };
+  {
+    double ss = 0;
+    int samples = 0;
+    out.physics.label = "physics alone";
+    for (int i = 0; i < L; ++i) {
+      const PredictionError e = MultiStepPredictionError(model, nullptr, {logs[i]}, po);
+      ss += e.rmse_rad * e.rmse_rad * e.samples;
+      samples += e.samples;
+      out.physics.windows += e.windows;
+      out.physics.diverged += e.diverged;
+    }
+    out.physics.rmse_rad = pooled(ss, samples);
+    out.physics.eligible = true;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < selection.candidates.size(); ++c) {
+    const ResidualFitOptions& o = selection.candidates[c].options;
+    ResidualCandidateScore score;
+    score.label = selection.candidates[c].label;
+    double ss = 0;
+    int samples = 0;
+    for (int i = 0; i < L && score.failure.empty(); ++i) {
+      ResidualSamples fit_eq;
+      fit_eq.x.resize(0, eq[i].x.cols());
+      fit_eq.r.resize(0, eq[i].r.cols());
+      PredictionWindows fit_windows;
+      for (int j = 0; j < L; ++j) {
+        if (j == i) continue;
+        fit_eq.Append(eq[j]);
+        fit_windows.Append(windows[j]);
+      }
+      try {
+        const ResidualModel r = o.target == "prediction_error"
+                                    ? FitToWindows(model, fit_windows, fit_eq, o)
+                                    : FitResidual(model.nq(), model.nu(), fit_eq, o);
+        const PredictionError e = MultiStepPredictionError(model, &r, {logs[i]}, po);
+        ss += e.rmse_rad * e.rmse_rad * e.samples;
+        samples += e.samples;
+        score.windows += e.windows;
+        score.diverged += e.diverged;
+      } catch (const std::invalid_argument& e) {
+        score.failure = fmt::format("fold {} (without {}): {}", i, logs[i].source, e.what());
+      }
+    }
+    score.rmse_rad = pooled(ss, samples);
+    score.eligible = score.failure.empty() && score.diverged <= out.physics.diverged;
+    if (score.eligible && score.rmse_rad < best) {
+      best = score.rmse_rad;
+      out.chosen = static_cast<int>(c);
+    }
+    if (progress)
+      progress(fmt::format("selection: candidate {} of {}: {} rad", c + 1,
+                           selection.candidates.size(), score.rmse_rad));
+    out.scores.push_back(score);
+  }
+  return out;
 }
 
 Eigen::VectorXd ResidualRms(const ResidualModel& model, const ResidualSamples& samples) {

@@ -13,10 +13,12 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "identification/log.h"
+#include "identification/simulation.h"
 #include "identification/smoothing.h"
 #include "model/arm_model.h"
 #include "model/residual_model.h"
@@ -52,10 +54,39 @@ struct ResidualFitOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// Reads `residual_fit:` options (config/identification/residual.yaml) strictly over `o`.
-/// Throws ConfigError naming `source` and the key.
+/// One candidate of a selection: the base options with some of the keys that shape the fitted
+/// function changed (target, features, degree, fourier_features, fourier_bandwidth, seed,
+/// ridge, use_velocity; the windows and smoothing stay the base's).
+struct ResidualCandidate {
+  std::string label;  ///< e.g. "prediction_error fourier 200 bw 5 (q, u) ridge 0.001"
+  ResidualFitOptions options;
+};
+
+/// How `identify --fit residual` chooses its options (`selection:` of
+/// config/identification/residual.yaml). none: the `residual_fit:` options as they are. cv:
+/// leave-one-log-out cross-validation over the fit logs only: each candidate is fitted on all
+/// fit logs but one and scored by the open-loop prediction RMSE of q on the one left out, at
+/// horizon_s (windows every stride_s, as PredictionOptions); the scores pooled over the folds
+/// (RMS over every predicted sample of every fold). A candidate whose fold predictions diverge
+/// in more windows than the physics model's alone is not eligible; the eligible one with the
+/// lowest pooled RMSE is chosen and refitted on all fit logs.
+struct ResidualSelectionOptions {
+  std::string method = "none";  ///< none | cv
+  double horizon_s = 0.5;
+  double stride_s = 0.25;
+  std::vector<ResidualCandidate> candidates;  ///< cv: at least one
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads `residual_fit:` options (config/identification/residual.yaml) strictly over `o`, and
+/// its `selection:` (candidates over the `residual_fit:` options read) into `selection` if not
+/// null (read and checked either way). Throws ConfigError naming `source` and the key.
 void LoadResidualFitOptions(const YAML::Node& node, const std::string& source,
-                            ResidualFitOptions* o);
+                            ResidualFitOptions* o, ResidualSelectionOptions* selection = nullptr);
+
+/// A one-line description of the options that shape the fitted function (the label of a
+/// candidate).
+std::string DescribeResidualOptions(const ResidualFitOptions& o);
 
 /// Inputs x_k = [q; q̇; u] (N × (2nq + nu)) and targets r_k (N × nq) of a fit.
 struct ResidualSamples {
@@ -78,6 +109,36 @@ ResidualModel FitResidual(int nq, int nu, const ResidualSamples& samples,
 /// above); its input scaling and std_nm from the equation-error samples of the same logs.
 ResidualModel FitResidualToPrediction(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
                                       const ResidualFitOptions& options);
+
+/// The fit of options.target on the logs: FitResidualToPrediction, or FitResidual on the
+/// equation-error samples of the logs.
+ResidualModel FitResidualOn(const ArmModel& model, const std::vector<TimeSeriesLog>& logs,
+                            const ResidualFitOptions& options);
+
+struct ResidualCandidateScore {
+  std::string label;
+  double rmse_rad = 0;  ///< pooled over the folds
+  int windows = 0, diverged = 0;
+  bool eligible = false;
+  std::string failure;  ///< a fold's fit refused (too few samples, singular): not eligible
+};
+
+struct ResidualSelection {
+  int chosen = -1;                          ///< index into candidates (-1: none eligible)
+  std::vector<ResidualCandidateScore> scores;
+  ResidualCandidateScore physics;           ///< the model without a residual, same folds
+  std::vector<std::string> logs;            ///< the sources of every log the selection read
+};
+
+/// Leave-one-log-out selection (ResidualSelectionOptions, method cv) over `logs` (at least 2;
+/// the only data it reads). `prediction` gives the scoring's smoothing, gaps and simulation
+/// (its horizon and stride are the selection's). Throws std::invalid_argument with fewer than 2
+/// logs or no candidate.
+ResidualSelection SelectResidualOptions(const ArmModel& model,
+                                        const std::vector<TimeSeriesLog>& logs,
+                                        const ResidualSelectionOptions& selection,
+                                        const PredictionOptions& prediction,
+                                        const std::function<void(const std::string&)>& progress = {});
 
 /// RMS per coordinate of r_k − r̂(x_k) over the samples.
 Eigen::VectorXd ResidualRms(const ResidualModel& model, const ResidualSamples& samples);

@@ -10,6 +10,7 @@
 #include "common/config_error.h"
 #include "common/config_file.h"
 #include "common/strict_reader.h"
+#include "model/matrix_yaml.h"
 
 namespace softmpc {
 
@@ -148,29 +149,6 @@ void ResidualModel::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& q,
   block(dr_du, 2 * nq_, nu_);
 }
 
-namespace {
-
-Eigen::MatrixXd ReadMatrix(StrictReader& r, const std::string& key, int cols, bool required) {
-  if (required) r.RequireKey(key);
-  const YAML::Node n = r.Raw(key);
-  if (!n) return Eigen::MatrixXd(0, cols);
-  if (!n.IsSequence()) r.Fail(key, "expected a list of rows (lists of numbers)");
-  Eigen::MatrixXd m(static_cast<Eigen::Index>(n.size()), cols < 0 ? 0 : cols);
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    const std::string path = fmt::format("{}[{}]", r.Path(key), i);
-    if (!n[i].IsSequence())
-      throw ConfigError(r.file(), path, "expected a list of numbers");
-    if (i == 0 && cols < 0) m.resize(m.rows(), static_cast<Eigen::Index>(n[i].size()));
-    if (static_cast<Eigen::Index>(n[i].size()) != m.cols())
-      throw ConfigError(r.file(), path,
-                        fmt::format("expected {} numbers, got {}", m.cols(), n[i].size()));
-    for (std::size_t j = 0; j < n[i].size(); ++j)
-      m(i, j) = r.Number(n[i][j], fmt::format("{}[{}]", path, j));
-  }
-  return m;
-}
-
-}  // namespace
 
 ResidualModel LoadResidualModel(const std::filesystem::path& file) {
   const std::string source = file.string();
@@ -206,7 +184,7 @@ ResidualModel LoadResidualModel(const std::filesystem::path& file) {
     }
     if (f.monomials.empty()) fr.Fail("monomials", "expected at least one monomial");
   } else if (f.type == "fourier") {
-    f.omega = ReadMatrix(fr, "omega", nz, true);
+    f.omega = ReadYamlMatrix(fr, "omega", nz, true);
     if (f.omega.rows() == 0) fr.Fail("omega", "expected at least one row");
     fr.Require("phase", &f.phase, static_cast<int>(f.omega.rows()));
   } else {
@@ -216,18 +194,11 @@ ResidualModel LoadResidualModel(const std::filesystem::path& file) {
   Eigen::VectorXd offset, scale, std_nm;
   r.Require("input_offset", &offset, nz);
   r.Require("input_scale", &scale, nz, false, Bounds{0.0, 1e12, true, false});
-  const Eigen::MatrixXd weights = ReadMatrix(r, "weights", f.size(), true);
+  const Eigen::MatrixXd weights = ReadYamlMatrix(r, "weights", f.size(), true);
   if (weights.rows() != nq)
     r.Fail("weights", fmt::format("expected nq = {} rows, got {}", nq, weights.rows()));
   r.Require("std_nm", &std_nm, nq, false, NonNegative(1e6));
-  std::string provenance;
-  if (r.Has("fit")) {
-    const YAML::Node fit = r.Raw("fit");
-    if (!fit.IsMap()) r.Fail("fit", "expected a mapping (the fit's files, seeds and options)");
-    YAML::Emitter e;
-    e << fit;
-    provenance = e.c_str();
-  }
+  const std::string provenance = ReadYamlProvenance(r, "fit");
   r.Finish();
   top.Finish();
   ResidualModel model(nq, nu, f, offset, scale, weights, std_nm);
@@ -236,12 +207,7 @@ ResidualModel LoadResidualModel(const std::filesystem::path& file) {
 }
 
 std::string ResidualModelYaml(const ResidualModel& m) {
-  auto num = [](double v) { return fmt::format("{:.17g}", v); };
-  auto list = [&](const Eigen::Ref<const Eigen::VectorXd>& v) {
-    std::string s = "[";
-    for (Eigen::Index i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
-    return s + "]";
-  };
+  const auto list = [](const Eigen::Ref<const Eigen::VectorXd>& v) { return YamlList(v); };
   std::string s;
   s += "# Learned residual generalised force r(q, dq, u) = W phi((x - input_offset) / input_scale),\n";
   s += "# x = [q; dq; u] (rad, rad/s, pseudo-pressures Pa), r in N m per curvature coordinate;\n";
@@ -261,29 +227,14 @@ std::string ResidualModelYaml(const ResidualModel& m) {
     }
     s += "]\n";
   } else {
-    s += "    omega:\n";
-    for (Eigen::Index k = 0; k < f.omega.rows(); ++k)
-      s += "      - " + list(f.omega.row(k).transpose()) + "\n";
+    s += "    omega:\n" + YamlRows(f.omega, "      ");
     s += "    phase: " + list(f.phase) + "\n";
   }
   s += "  input_offset: " + list(m.input_offset()) + "\n";
   s += "  input_scale: " + list(m.input_scale()) + "\n";
-  s += "  weights:\n";
-  for (Eigen::Index i = 0; i < m.weights().rows(); ++i)
-    s += "    - " + list(m.weights().row(i).transpose()) + "\n";
+  s += "  weights:\n" + YamlRows(m.weights(), "    ");
   s += "  std_nm: " + list(m.std_nm()) + "\n";
-  if (!m.provenance_yaml.empty()) {
-    s += "  fit:\n";
-    std::string line;
-    for (char c : m.provenance_yaml + "\n") {
-      if (c == '\n') {
-        if (!line.empty()) s += "    " + line + "\n";
-        line.clear();
-      } else {
-        line += c;
-      }
-    }
-  }
+  s += YamlProvenance(m.provenance_yaml, "fit", "  ");
   return s;
 }
 

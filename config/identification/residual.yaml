@@ -20,3 +20,30 @@ residual_fit:
     half_window_s: 0.1      # as the arm's identification on data/sopra (--smoothing-window 0.1)
     min_half_samples: 3
     degree: 3
+# How the options are chosen (identification/residual_fit.h, ResidualSelectionOptions): cv
+# fits each candidate on all --log files but one and scores its open-loop prediction RMSE of q
+# on the one left out (never a --validate file), chooses the eligible candidate with the lowest
+# RMSE pooled over the folds, and refits it on all --log files. Each candidate is the
+# residual_fit options above with the keys it sets changed (target, features, degree,
+# fourier_features, fourier_bandwidth, seed, ridge, use_velocity). `identify --select none`: the
+# residual_fit options as they are. A file without `selection:` means method none.
+selection:
+  method: cv
+  horizon_s: 0.5            # the score: prediction RMSE at this horizon on the left-out log
+  stride_s: 0.25            # windows every stride_s (as identify's --validate report)
+  candidates:
+    - {target: equation_error, features: polynomial, degree: 2, use_velocity: true}
+    - {target: equation_error, features: polynomial, degree: 1, use_velocity: true}
+    - {target: equation_error, features: polynomial, degree: 1}
+    - {target: equation_error, features: polynomial, degree: 2}
+    - {target: equation_error, features: polynomial, degree: 2, ridge: 0.1}
+    - {target: equation_error, features: fourier}
+    - {target: prediction_error, features: polynomial, degree: 1, use_velocity: true}
+    - {target: prediction_error, features: polynomial, degree: 1}
+    - {target: prediction_error, features: polynomial, degree: 2, use_velocity: true, ridge: 0.01}
+    - {target: prediction_error, features: fourier, use_velocity: true}
+    - {target: prediction_error, features: fourier}
+    - {target: prediction_error, features: fourier, ridge: 0.01}
+    - {target: prediction_error, features: fourier, ridge: 0.1}
+    - {target: prediction_error, features: fourier, fourier_bandwidth: 2}
+    - {target: prediction_error, features: fourier, fourier_bandwidth: 10}

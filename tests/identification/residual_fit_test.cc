@@ -7,7 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
+#include <set>
+#include <yaml-cpp/yaml.h>
+
+#include "common/config_error.h"
 
 #include "../common/arm_fixtures.h"
 #include "identification/excitation.h"
@@ -151,20 +156,14 @@ TEST(ResidualSimulation, AConstantResidualIsTheSameAsAConstantForce) {
   EXPECT_GT((qa - qc).cwiseAbs().maxCoeff(), 1e-3);  // and the force moves the arm
 }
 
-// The pipeline: an arm whose dynamics have a known added force (a residual model of degree 2
-// written by hand), excited open loop at 100 Hz; its log's equation-error samples w.r.t. the arm
-// without the force, fitted, give back the force on fresh states of another excitation run, and
-// the arm with the fitted residual predicts that run almost as well as with the true force.
-class ResidualPipeline : public ::testing::TestWithParam<std::string> {};
-
-TEST_P(ResidualPipeline, RecoversAKnownForceFromASimulatedArmsLog) {
-  const ArmModel model = testing::ShippedArm("sopra.yaml");
+// A residual of degree 2 written by hand (the known added force of the pipeline tests below):
+// z = x / scale with q in 0.2 rad, dq in 1 rad/s, u in 2e4 Pa. A constant offset, a stiffness
+// change, a cross stiffness, extra damping, a pressure gain and a q² term.
+ResidualModel KnownQuadraticForce(const ArmModel& model) {
   const int nq = model.nq(), nu = model.nu(), nz = 2 * nq + nu;
   ResidualFeatures f;
   f.monomials = AllMonomials(nz, 2);
   Eigen::MatrixXd W = Eigen::MatrixXd::Zero(nq, f.size());
-  // z = x / scale: q in 0.2 rad, dq in 1 rad/s, u in 2e4 Pa. A constant offset, a stiffness
-  // change, a cross stiffness, extra damping, a pressure gain and a q² term.
   Eigen::VectorXd scale(nz);
   scale << Eigen::VectorXd::Constant(nq, 0.2), Eigen::VectorXd::Constant(nq, 1.0),
       Eigen::VectorXd::Constant(nu, 2e4);
@@ -181,29 +180,46 @@ TEST_P(ResidualPipeline, RecoversAKnownForceFromASimulatedArmsLog) {
     W(i, index({2 * nq + i})) = 0.004;
     W(i, index({i, i})) = 0.005;
   }
-  const ResidualModel truth(nq, nu, f, Eigen::VectorXd::Zero(nz), scale, W,
-                            Eigen::VectorXd::Zero(nq));
-  // Two runs, different multisines; the arm with the force, sampled at 50 Hz.
-  auto run = [&](std::uint64_t seed) {
-    ExcitationOptions eo;
-    eo.duration_s = 30;
-    eo.sample_time_s = 0.01;  // 100 Hz
-    eo.seed = static_cast<unsigned>(seed);
-    const ExcitationSchedule sched = MakeExcitation(model.num_chambers(), eo);
-    const int n = static_cast<int>(sched.time.size());
-    TimeSeriesLog log;
-    log.source = "simulated";
-    log.time = sched.time;
-    log.p_meas = sched.pressures;
-    log.piece_starts = {0};
-    ArmData data = model.MakeData();
-    Eigen::MatrixXd q, dq;
-    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nq);
-    EXPECT_TRUE(SimulateArm(model, data, log.time, log.p_meas, 0, n, zero, zero, {}, &q, &dq, {},
-                            &truth));
-    log.q = q;
-    return log;
-  };
+  return ResidualModel(nq, nu, f, Eigen::VectorXd::Zero(nz), scale, W,
+                       Eigen::VectorXd::Zero(nq));
+}
+
+// An open-loop multisine excitation run (100 Hz) of `model` with the added force `truth`.
+TimeSeriesLog ExcitedLog(const ArmModel& model, const ResidualModel& truth, std::uint64_t seed,
+                         double duration_s) {
+  const int nq = model.nq();
+  ExcitationOptions eo;
+  eo.duration_s = duration_s;
+  eo.sample_time_s = 0.01;  // 100 Hz
+  eo.seed = static_cast<unsigned>(seed);
+  const ExcitationSchedule sched = MakeExcitation(model.num_chambers(), eo);
+  const int n = static_cast<int>(sched.time.size());
+  TimeSeriesLog log;
+  log.source = "simulated seed " + std::to_string(seed);
+  log.time = sched.time;
+  log.p_meas = sched.pressures;
+  log.piece_starts = {0};
+  ArmData data = model.MakeData();
+  Eigen::MatrixXd q, dq;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nq);
+  EXPECT_TRUE(SimulateArm(model, data, log.time, log.p_meas, 0, n, zero, zero, {}, &q, &dq, {},
+                          &truth));
+  log.q = q;
+  return log;
+}
+
+// The pipeline: an arm whose dynamics have a known added force (a residual model of degree 2
+// written by hand), excited open loop at 100 Hz; its log's equation-error samples w.r.t. the arm
+// without the force, fitted, give back the force on fresh states of another excitation run, and
+// the arm with the fitted residual predicts that run almost as well as with the true force.
+class ResidualPipeline : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ResidualPipeline, RecoversAKnownForceFromASimulatedArmsLog) {
+  const ArmModel model = testing::ShippedArm("sopra.yaml");
+  const int nq = model.nq(), nu = model.nu();
+  const ResidualModel truth = KnownQuadraticForce(model);
+  // Two runs, different multisines.
+  auto run = [&](std::uint64_t seed) { return ExcitedLog(model, truth, seed, 30); };
   const TimeSeriesLog fit_log = run(1), fresh_log = run(2);
   SmoothingOptions so;
   so.half_window_s = 0.03;
@@ -257,6 +273,109 @@ TEST_P(ResidualPipeline, RecoversAKnownForceFromASimulatedArmsLog) {
 
 INSTANTIATE_TEST_SUITE_P(Targets, ResidualPipeline,
                          ::testing::Values("equation_error", "prediction_error"));
+
+// Leave-one-log-out selection on data whose answer is known: two runs of an arm with an added
+// force of degree 2 in (q, dq, u); of degree 1, degree 2 and degree 2 with a crushing ridge,
+// cross-validation over the two runs chooses degree 2 with its small ridge, which also
+// predicts better than the physics alone; the selection records the logs it read and only those.
+TEST(ResidualSelection, LeaveOneLogOutChoosesTheFeaturesOfTheTrueForce) {
+  const ArmModel model = testing::ShippedArm("sopra.yaml");
+  const ResidualModel truth = KnownQuadraticForce(model);
+  const std::vector<TimeSeriesLog> logs = {ExcitedLog(model, truth, 1, 30),
+                                           ExcitedLog(model, truth, 2, 30)};
+  ResidualFitOptions base;
+  base.target = "equation_error";
+  base.features = "polynomial";
+  base.use_velocity = true;
+  base.smoothing.half_window_s = 0.03;
+  ResidualSelectionOptions sel;
+  sel.method = "cv";
+  sel.horizon_s = 0.5;
+  for (auto [degree, ridge] : {std::pair{1, 1e-8}, std::pair{2, 1e-8}, std::pair{2, 10.0}}) {
+    ResidualCandidate c{"", base};
+    c.options.degree = degree;
+    c.options.ridge = ridge;
+    c.label = DescribeResidualOptions(c.options);
+    sel.candidates.push_back(c);
+  }
+  PredictionOptions po;
+  po.smoothing = base.smoothing;
+  const ResidualSelection s = SelectResidualOptions(model, logs, sel, po);
+  ASSERT_EQ(s.scores.size(), 3u);
+  for (const auto& sc : s.scores) SCOPED_TRACE(sc.label + ": " + std::to_string(sc.rmse_rad));
+  EXPECT_EQ(s.chosen, 1) << s.scores[0].rmse_rad << " " << s.scores[1].rmse_rad << " "
+                         << s.scores[2].rmse_rad << " physics " << s.physics.rmse_rad;
+  EXPECT_TRUE(s.scores[1].eligible);
+  EXPECT_LT(s.scores[1].rmse_rad, 0.5 * s.physics.rmse_rad);
+  EXPECT_LT(s.scores[1].rmse_rad, s.scores[0].rmse_rad);
+  EXPECT_LT(s.scores[1].rmse_rad, s.scores[2].rmse_rad);
+  EXPECT_EQ(s.logs, (std::vector<std::string>{"simulated seed 1", "simulated seed 2"}));
+  // One log leaves nothing to leave out.
+  EXPECT_THROW(SelectResidualOptions(model, {logs[0]}, sel, po), std::invalid_argument);
+}
+
+// The options file's selection: candidates over the residual_fit keys, refused at their key.
+TEST(ResidualSelection, ReadsCandidatesOverTheFitOptionsAndRefusesBadOnes) {
+  ResidualFitOptions o;
+  ResidualSelectionOptions sel;
+  LoadResidualFitOptions(YAML::Load("residual_fit: {ridge: 0.5, window_s: 0.2}\n"
+                                    "selection:\n  method: cv\n  candidates:\n"
+                                    "    - {features: polynomial, degree: 1}\n    - {seed: 7}\n"),
+                         "test.yaml", &o, &sel);
+  ASSERT_EQ(sel.candidates.size(), 2u);
+  EXPECT_EQ(sel.method, "cv");
+  EXPECT_EQ(sel.candidates[0].options.degree, 1);
+  EXPECT_EQ(sel.candidates[0].options.ridge, 0.5);     // the base's
+  EXPECT_EQ(sel.candidates[1].options.window_s, 0.2);  // the base's
+  EXPECT_EQ(sel.candidates[1].options.seed, 7u);
+  auto refused = [](const std::string& yaml) {
+    ResidualFitOptions x;
+    ResidualSelectionOptions y;
+    try {
+      LoadResidualFitOptions(YAML::Load(yaml), "test.yaml", &x, &y);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(refused("selection: {candidates: [{window_s: 0.1}]}").find("candidates[0].window_s"),
+            std::string::npos);
+  EXPECT_NE(refused("selection: {method: cv}").find("candidates"), std::string::npos);
+  EXPECT_NE(refused("selection: {method: loo}").find("selection.method"), std::string::npos);
+}
+
+// The shipped residual (config/residuals/sopra_identified.yaml) records the files it was fitted
+// on, selected on and scored on: the selection and the fit read the fit split of
+// identification/README.md only, never a held-out log.
+TEST(ResidualSelection, TheShippedResidualWasSelectedAndFittedOnTheFitLogsOnly) {
+  const ResidualModel m =
+      LoadResidualModel(std::string(SOFTMPC_SOURCE_DIR) + "/config/residuals/sopra_identified.yaml");
+  const YAML::Node prov = YAML::Load(m.provenance_yaml);
+  auto names = [](const YAML::Node& list) {
+    std::set<std::string> out;
+    for (const auto& n : list) out.insert(std::filesystem::path(n.as<std::string>()).filename());
+    return out;
+  };
+  const std::set<std::string> fit = names(prov["logs"]), held = names(prov["validate"]);
+  ASSERT_EQ(prov["selection"]["method"].as<std::string>(), "cv");
+  const std::set<std::string> selected = names(prov["selection"]["logs"]);
+  EXPECT_EQ(fit, (std::set<std::string>{"MPC_logger_4.csv", "MPC_logger_5.csv",
+                                         "MPC_logger_hor72.csv", "MPC_logger_longtime1.csv",
+                                         "MPC_logger_pos51.csv"}));
+  EXPECT_EQ(held, (std::set<std::string>{"MPC_logger_6.csv", "MPC_logger_fast2.csv",
+                                          "MPC_logger_hor73.csv", "MPC_logger_longtime2.csv"}));
+  EXPECT_EQ(selected, fit);
+  for (const auto& h : held) {
+    EXPECT_EQ(fit.count(h), 0u) << h;
+    EXPECT_EQ(selected.count(h), 0u) << h;
+  }
+  // The chosen candidate is the one whose options the residual was fitted with.
+  const int chosen = prov["selection"]["chosen"].as<int>();
+  ASSERT_GE(chosen, 0);
+  const std::string label = prov["selection"]["candidates"][chosen]["label"].as<std::string>();
+  EXPECT_NE(label.find(prov["target"].as<std::string>()), std::string::npos) << label;
+  EXPECT_NE(label.find(prov["features"].as<std::string>()), std::string::npos) << label;
+}
 
 }  // namespace
 }  // namespace softmpc
