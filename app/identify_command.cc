@@ -23,6 +23,7 @@
 #include "app/command_registry.h"
 #include "app/work_limits_option.h"
 #include "identification/arm_fit.h"
+#include "identification/koopman_fit.h"
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
 #include "identification/residual_fit.h"
@@ -57,6 +58,7 @@ struct IdentifyArgs {
   PressureFitOptions pressure_fit;
   PredictionOptions prediction;
   std::string residual_options = "config/identification/residual.yaml";
+  std::string koopman_options = "config/identification/koopman.yaml";
   std::string baseline_arm;
   std::vector<double> horizons;
   std::string select;  ///< residual: none | cv; empty: the options file's selection.method
@@ -579,6 +581,63 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
   return 0;
 }
 
+// --fit koopman: the lifted linear model (identification/koopman_fit.h) by EDMD on the --log
+// files, written as a Koopman YAML (model/koopman_model.h); then its open-loop prediction error
+// of q on the --log and --validate files at each --horizons (and, with --baseline-arm, nothing
+// else: the physics models' numbers come from --fit residual's report).
+int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
+  for (double h : args.horizons)
+    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+  KoopmanFitOptions ko;
+  const std::string options_file = ResolveResource(args.koopman_options);
+  LoadKoopmanFitOptions(LoadYamlFile(options_file), options_file, &ko);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
+  const ArmModel model = ArmModel::FromParams(arm, args.arm);
+  KoopmanModel km = FitKoopmanToLogs(model, logs, ko);
+  fmt::print("koopman model of {} observables ({} features {}, {} delays, pressures {}, constant "
+             "{}) at dt {:.6g} s, ridge {:g}, on {} log(s)\n",
+             km.nz(), km.dictionary.num_features(), ko.features, ko.delays, ko.pressures,
+             ko.constant, ko.dt_s, ko.ridge, logs.size());
+  std::string prov;
+  prov += fmt::format("arm: \"{}\"\n", args.arm);
+  prov += "logs:\n";
+  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
+  if (!args.validate.empty()) {
+    prov += "validate:\n";
+    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
+  }
+  prov += fmt::format("options: \"{}\"\n", args.koopman_options);
+  prov += fmt::format("features: {}\ndelays: {}\npressures: {}\nconstant: {}\n", ko.features,
+                      ko.delays, ko.pressures, ko.constant);
+  if (ko.features == "rbf")
+    prov += fmt::format("rbf_centres: {}\nrbf_width: {:.17g}\nseeds: [{}]\n", ko.rbf_centres,
+                        ko.rbf_width, ko.seed);
+  else
+    prov += fmt::format("degree: {}\nseeds: []\n", ko.degree);
+  prov += fmt::format("ridge: {:.17g}\nmax_gap_s: {:.17g}\n", ko.ridge, ko.max_gap_s);
+  km.provenance_yaml = prov;
+  SaveKoopmanModel(km, args.out);
+  fmt::print("wrote {}\n", args.out);
+  std::vector<double> horizons = args.horizons;
+  if (horizons.empty()) horizons = {args.prediction.horizon_s};
+  auto report = [&](const char* what, const std::vector<TimeSeriesLog>& set) {
+    for (double h : horizons) {
+      const KoopmanPredictionError e =
+          KoopmanMultiStepError(model, km, set, h, args.prediction.stride_s, ko.max_gap_s);
+      const int steps = std::max(1, static_cast<int>(std::lround(h / km.dt_s)));
+      fmt::print("{} {:.2f} s prediction RMSE: koopman {:.5f} rad ({} windows of {} steps, "
+                 "{:.3f} s)\n",
+                 what, h, e.rmse_rad, e.windows, steps, steps * km.dt_s);
+    }
+  };
+  report("training", logs);
+  if (!held.empty()) report("held-out", held);
+  return 0;
+}
+
 // The options' own checks before any work, each message naming the flag that sets the value
 // (the libraries name their struct fields: "huber_delta_pa must be > 0").
 void CheckFlagValues(const IdentifyArgs& args) {
@@ -627,6 +686,7 @@ int RunIdentify(const IdentifyArgs& args) {
     if (args.fit == "pressure") return RunPressure(args, nominal, progress);
     if (args.fit == "twin") return RunTwin(args, nominal, progress);
     if (args.fit == "residual") return RunResidual(args, nominal, progress);
+    if (args.fit == "koopman") return RunKoopman(args, nominal, progress);
     return RunDynamics(args, nominal, progress);
   } catch (const LogError&) {
     throw;  // names its file and line already
@@ -649,9 +709,13 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--fit", args->fit,
                   "What to fit: pressure (valves), dynamics (k, d, a) or twin (the twin plant's "
                   "valve response, measurement and disturbance; --out is a plant YAML) or "
-                  "residual (a learned residual force of --arm; --out is a residual YAML)")
+                  "residual (a learned residual force of --arm; --out is a residual YAML) or koopman (a "
+                  "lifted linear model by EDMD; --out is a Koopman YAML)")
       ->required()
-      ->check(CLI::IsMember({"pressure", "dynamics", "twin", "residual"}));
+      ->check(CLI::IsMember({"pressure", "dynamics", "twin", "residual", "koopman"}));
+  sub->add_option("--koopman-options", args->koopman_options,
+                  "koopman: the fit's options (dictionary, delays, ridge, period)")
+      ->capture_default_str();
   sub->add_option("--residual-options", args->residual_options,
                   "residual: the fit's options (features, ridge, smoothing)")
       ->capture_default_str();
@@ -664,7 +728,7 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--baseline-arm", args->baseline_arm,
                   "residual: also report this arm's prediction error (e.g. the nominal arm)");
   sub->add_option("--horizons", args->horizons,
-                  "residual: prediction horizons of the report (s; default --horizon)");
+                  "residual, koopman: prediction horizons of the report (s; default --horizon)");
   sub->add_option("--valve-log", args->valve_log,
                   "twin: the valve step log (data/sopra/valve_step_log.csv)");
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();

@@ -26,7 +26,8 @@ max_schedule_rows: 1000000    # rows of a `simulate --schedule` file
 # of logged time (the arm fits and their prediction report integrate the arm over the log; the
 # twin's disturbance and latency fits many times over) and memory per row. The twin's
 # --valve-log costs as `pressure`. Measured: pressure 4.8 s and 48 MB for 1e5 rows; dynamics
-# 20.5 s for 3000 rows of 210 s, 65 MB for 30000 rows; twin 261 s for the lab's logs.
-log_row_cost_s: {pressure: 5.0e-5, dynamics: 1.1e-3, twin: 1.0e-3, default: 1.1e-3}
-log_second_cost_s: {pressure: 0, dynamics: 0.08, twin: 2.0, default: 2.0}
+# 20.5 s for 3000 rows of 210 s, 65 MB for 30000 rows; twin 261 s for the lab's logs; koopman
+# 0.11 s for the 3722 rows (219 s) of data/sopra's nine closed-loop logs.
+log_row_cost_s: {pressure: 5.0e-5, dynamics: 1.1e-3, twin: 1.0e-3, koopman: 3.0e-5, default: 1.1e-3}
+log_second_cost_s: {pressure: 0, dynamics: 0.08, twin: 2.0, koopman: 0, default: 2.0}
 log_row_bytes: {pressure: 400, dynamics: 2000, twin: 2000, default: 2000}

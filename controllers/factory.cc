@@ -4,6 +4,7 @@
 
 #include "controllers/curvature_pid_controller.h"
 #include "controllers/inverse_dynamics_controller.h"
+#include "controllers/koopman_mpc_controller.h"
 #include "controllers/mpc_controller.h"
 #include "controllers/osc_controller.h"
 #include "controllers/quasi_static_controller.h"
@@ -17,6 +18,7 @@ std::vector<std::string> ControllerTypes() {
   types.push_back("osc");
   types.push_back("inverse_dynamics");
   types.push_back("curvature_pid");
+  types.push_back("koopman_mpc");
   return types;
 }
 
@@ -36,6 +38,9 @@ std::unique_ptr<Controller> MakeController(const std::string& type, const ArmMod
       throw ConfigError(source, "kp_pa_per_rad", e.what());
     }
   }
+  if (type == "koopman_mpc")
+    return std::make_unique<KoopmanMpcController>(model,
+                                                  LoadKoopmanMpcOptions(options, source, model));
   if (IsMpcType(type)) {
     const MpcOptions o = LoadMpcOptions(type, model, options, source);
     if (type != "soft_mpc") return std::make_unique<MpcController>(model, o);

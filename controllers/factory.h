@@ -8,6 +8,7 @@
 //   osc                                                 OscOptions (osc_controller.h)
 //   inverse_dynamics                                    InverseDynamicsOptions
 //   curvature_pid                                       CurvaturePidOptions
+//   koopman_mpc                                         KoopmanMpcOptions (koopman_mpc_controller.h)
 //
 // `options` may be null (all defaults). If it has a `type` key it must equal `type`. Unknown
 // keys, wrong types and invalid values throw ConfigError(source, key, why); an unknown type

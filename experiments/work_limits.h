@@ -29,9 +29,10 @@ struct WorkLimits {
   /// identify's cost per log row and per second of logged time, by --fit (and "default"), and
   /// its memory per log row.
   std::map<std::string, double> log_row_cost_s{
-      {"pressure", 5e-5}, {"dynamics", 1.1e-3}, {"twin", 1e-3}, {"default", 1.1e-3}};
+      {"pressure", 5e-5}, {"dynamics", 1.1e-3}, {"twin", 1e-3}, {"koopman", 3e-5},
+      {"default", 1.1e-3}};
   std::map<std::string, double> log_second_cost_s{
-      {"pressure", 0.0}, {"dynamics", 0.08}, {"twin", 2.0}, {"default", 2.0}};
+      {"pressure", 0.0}, {"dynamics", 0.08}, {"twin", 2.0}, {"koopman", 0.0}, {"default", 2.0}};
   std::map<std::string, double> log_row_bytes{
       {"pressure", 400}, {"dynamics", 2000}, {"twin", 2000}, {"default", 2000}};
   bool allow_large = false;  ///< --allow-large: exceeding a limit only prints the estimate

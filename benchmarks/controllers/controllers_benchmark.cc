@@ -10,6 +10,7 @@
 // (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
 // run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz). BM_MpcRate: the
 // MPCs at 50 and 100 Hz with a 0.5 s preview, the dead time out of the state and in it.
+// BM_Koopman: the Koopman MPC (koopman_mpc) step p50/p99 on the identified arm.
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
 #include <benchmark/benchmark.h>
@@ -153,6 +154,16 @@ void BM_Lab(benchmark::State& state, const std::string& type) {
   RunClosedLoop(state, *c, Sopra(), state.range(0) == 1);
 }
 
+// The Koopman MPC (config/controllers/koopman_mpc.yaml: the lifted model fitted on data/sopra's
+// fit logs, N = 10, 15 Hz) on the identified arm it was fitted with, circle and square.
+void BM_Koopman(benchmark::State& state) {
+  const ArmModel arm =
+      ArmModel::FromYaml(std::string(SOFTMPC_SOURCE_DIR) + "/config/arms/sopra_identified.yaml");
+  std::unique_ptr<Controller> c = MakeControllerFromFile(
+      std::string(SOFTMPC_SOURCE_DIR) + "/config/controllers/koopman_mpc.yaml", arm);
+  RunClosedLoop(state, *c, arm, state.range(0) == 1);
+}
+
 void Horizons(benchmark::internal::Benchmark* b) {
   for (int square : {0, 1})
     for (int n : {7, 15, 30, 50})
@@ -168,6 +179,7 @@ BENCHMARK_CAPTURE(BM_Mpc, soft_mpc, std::string("soft_mpc"))->Apply(Horizons);
 BENCHMARK_CAPTURE(BM_MpcRate, robust_mpc, std::string("robust_mpc"))->Apply(Rates);
 BENCHMARK_CAPTURE(BM_MpcRate, pressure_mpc, std::string("pressure_mpc"))->Apply(Rates);
 BENCHMARK(BM_QuasiStatic)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Koopman)->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Lab, osc, std::string("osc"))
     ->ArgName("square")->DenseRange(0, 1)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Lab, inverse_dynamics, std::string("inverse_dynamics"))

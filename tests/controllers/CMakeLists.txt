@@ -44,3 +44,7 @@ endif()
 softmpc_test(controllers_residual_test
   SOURCES residual_closed_loop_test.cc closed_loop.cc
   LIBS softmpc::controllers softmpc::model)
+if(TARGET softmpc_identification)
+  softmpc_test(controllers_koopman_test SOURCES koopman_mpc_test.cc
+    LIBS softmpc::controllers softmpc::model softmpc::identification)
+endif()

@@ -10,6 +10,8 @@ softmpc_test(identification_twin_fit_test SOURCES twin_fit_test.cc
              LIBS softmpc::identification softmpc::common)
 softmpc_test(identification_residual_fit_test SOURCES residual_fit_test.cc
              LIBS softmpc::identification)
+softmpc_test(identification_koopman_fit_test SOURCES koopman_fit_test.cc
+             LIBS softmpc::identification)
 softmpc_test(identification_real_data_test SOURCES real_data_test.cc LIBS softmpc::identification)
 if(TARGET softmpc)
   softmpc_test(identification_cli_test SOURCES identify_cli_test.cc LIBS softmpc::identification)

@@ -1,0 +1,113 @@
+// The Koopman model's EDMD fit (identification/koopman_fit.h): on data of a known linear system
+// whose state is in the dictionary it recovers the system to rounding (1e-8), with or without
+// extra observables; the model file round-trips exactly; resampling keeps a log's grid values.
+#include "identification/koopman_fit.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+
+#include "../common/koopman_fixtures.h"
+#include "model/koopman_model.h"
+
+namespace softmpc {
+namespace {
+
+using testing::LinearPlant;
+
+TEST(KoopmanFit, EdmdRecoversAKnownLinearSystem) {
+  const LinearPlant plant = LinearPlant::Make(4, 4);
+  KoopmanDictionary d;
+  d.nq = 4;
+  d.nu = 4;
+  d.constant = false;
+  d.pressures = false;
+  d.delays = 0;
+  const KoopmanSnapshots s = plant.Snapshots(d, 400, 7);
+  const KoopmanModel m = FitKoopman(d, s, 0.0, 0.1);
+  EXPECT_LT((m.A - plant.A).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((m.B - plant.B).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((m.C - plant.C).cwiseAbs().maxCoeff(), 1e-8);
+}
+
+// With a constant and RBF features in the dictionary the q rows still hold exactly the system
+// (the extra observables get zero weight). Delays of an exactly linear system are collinear
+// with q (q_k = A q_{k−1} + B u_{k−1}), so they are checked with a ridge: their shift rows are
+// exact.
+TEST(KoopmanFit, EdmdRecoversTheSystemInsideALargerDictionary) {
+  const LinearPlant plant = LinearPlant::Make(4, 4);
+  KoopmanFitOptions o;
+  o.features = "rbf";
+  o.rbf_centres = 6;
+  o.delays = 0;
+  o.pressures = false;
+  Eigen::MatrixXd qs = Eigen::MatrixXd::Random(50, 4) * 0.2;
+  const KoopmanDictionary d = MakeKoopmanDictionary(4, 4, o, qs);
+  const KoopmanSnapshots s = plant.Snapshots(d, 600, 3);
+  const KoopmanModel m = FitKoopman(d, s, 0.0, 0.1);
+  const int q = d.q_index(), nz = d.size();
+  EXPECT_LT((m.A.block(q, q, 4, 4) - plant.A).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((m.B.middleRows(q, 4) - plant.B).cwiseAbs().maxCoeff(), 1e-8);
+  Eigen::MatrixXd rest = m.A.middleRows(q, 4);
+  rest.block(0, q, 4, 4).setZero();
+  EXPECT_LT(rest.cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_EQ(m.A(0, 0), 1.0);
+  EXPECT_EQ(m.A.row(0).tail(nz - 1).cwiseAbs().maxCoeff(), 0.0);
+  // A ridge moves the fit away from the truth (so the tolerance above means something).
+  const KoopmanModel r = FitKoopman(d, s, 1e-2, 0.1);
+  EXPECT_GT((r.A.block(q, q, 4, 4) - plant.A).cwiseAbs().maxCoeff(), 1e-6);
+  o.delays = 2;
+  const KoopmanDictionary dd = MakeKoopmanDictionary(4, 4, o, qs);
+  const KoopmanModel md = FitKoopman(dd, plant.Snapshots(dd, 600, 3), 1e-6, 0.1);
+  EXPECT_EQ(md.A.block(dd.delay_q_index(0), q, 4, 4), Eigen::MatrixXd::Identity(4, 4));
+  EXPECT_EQ(md.A.block(dd.delay_q_index(1), dd.delay_q_index(0), 4, 4),
+            Eigen::MatrixXd::Identity(4, 4));
+  EXPECT_EQ(md.B.middleRows(dd.delay_u_index(0), 4), Eigen::MatrixXd::Identity(4, 4));
+  EXPECT_EQ(md.A.block(dd.delay_u_index(1), dd.delay_u_index(0), 4, 4),
+            Eigen::MatrixXd::Identity(4, 4));
+  EXPECT_EQ(md.A.row(dd.delay_u_index(0)).cwiseAbs().sum(), 0.0);
+}
+
+TEST(KoopmanFit, TheModelFileRoundTripsExactly) {
+  const LinearPlant plant = LinearPlant::Make(4, 4);
+  KoopmanFitOptions o;
+  o.features = "polynomial";
+  o.degree = 3;
+  const KoopmanDictionary d = MakeKoopmanDictionary(4, 4, o, Eigen::MatrixXd::Random(40, 4));
+  KoopmanModel m = FitKoopman(d, plant.Snapshots(d, 800, 5), 1e-8, 0.05);
+  m.provenance_yaml = "logs: [\"a.csv\"]\nseeds: []\n";
+  const std::string file = (std::filesystem::temp_directory_path() / "koopman_round_trip.yaml").string();
+  SaveKoopmanModel(m, file);
+  const KoopmanModel l = LoadKoopmanModel(file);
+  EXPECT_EQ(l.A, m.A);
+  EXPECT_EQ(l.B, m.B);
+  EXPECT_EQ(l.C, m.C);
+  EXPECT_EQ(l.dt_s, m.dt_s);
+  EXPECT_EQ(l.dictionary.monomials, m.dictionary.monomials);
+  EXPECT_EQ(l.dictionary.q_scale, m.dictionary.q_scale);
+  EXPECT_NE(l.provenance_yaml.find("a.csv"), std::string::npos);
+}
+
+// A log sampled on the model's grid resamples to itself; a command is held over its interval.
+TEST(KoopmanFit, ResamplingOnTheLogsOwnGridKeepsItsValues) {
+  const ArmModel arm = testing::ShippedArm("sopra.yaml");
+  TimeSeriesLog log;
+  log.source = "grid";
+  const int n = 20;
+  log.time = Eigen::VectorXd::LinSpaced(n, 0.0, 0.1 * (n - 1));
+  log.q = Eigen::MatrixXd::Random(n, arm.nq());
+  log.p_cmd = (Eigen::MatrixXd::Random(n, arm.num_chambers()).array() + 1.0) * 1e4;
+  log.p_meas = log.p_cmd;
+  log.piece_starts = {0};
+  const auto tracks = ResampleLog(arm, log, 0.1, 0.2);
+  ASSERT_EQ(tracks.size(), 1u);
+  ASSERT_EQ(tracks[0].q.rows(), n);
+  EXPECT_LT((tracks[0].q - log.q).cwiseAbs().maxCoeff(), 1e-12);
+  Eigen::VectorXd u(arm.nu());
+  ChamberToPseudo(arm, log.p_cmd.row(7).transpose(), u);
+  EXPECT_LT((tracks[0].command.row(7).transpose() - u).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+}  // namespace
+}  // namespace softmpc
