@@ -438,15 +438,34 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   return 0;
 }
 
+// The learned models' fits (residual, koopman) refuse --holdout, a --validate file that is a
+// --log, and a horizon that is not > 0.
+void CheckLearnedFitArgs(const IdentifyArgs& args) {
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
+  for (double h : args.horizons)
+    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+}
+
+// The files of a learned model's fit, as its provenance mapping starts: arm, logs (fitted on),
+// validate (scored on).
+std::string FilesProvenance(const IdentifyArgs& args) {
+  std::string prov = fmt::format("arm: \"{}\"\n", args.arm);
+  prov += "logs:\n";
+  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
+  if (!args.validate.empty()) {
+    prov += "validate:\n";
+    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
+  }
+  return prov;
+}
+
 // --fit residual: the learned residual of --arm's equation of motion on the --log files
 // (identification/residual_fit.h), written as a residual YAML (model/residual_model.h); then the
 // open-loop prediction error of --arm with and without it (and of --baseline-arm) on the --log
 // and --validate files at each --horizons.
 int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
-  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
-  RefuseTrainingLogsAsValidation(args.logs, args.validate);
-  for (double h : args.horizons)
-    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+  CheckLearnedFitArgs(args);
   ResidualFitOptions ro;
   ResidualSelectionOptions so;
   const std::string options_file = ResolveResource(args.residual_options);
@@ -512,14 +531,7 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
                "residual {}\n",
                vec(ResidualRms(zero, hs)), vec(held_rms));
   }
-  std::string prov;
-  prov += fmt::format("arm: \"{}\"\n", args.arm);
-  prov += "logs:\n";
-  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
-  if (!args.validate.empty()) {
-    prov += "validate:\n";
-    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
-  }
+  std::string prov = FilesProvenance(args);
   prov += fmt::format("options: \"{}\"\n", args.residual_options);
   prov += fmt::format("target: {}\n", ro.target);
   if (ro.target == "prediction_error")
@@ -586,10 +598,7 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
 // of q on the --log and --validate files at each --horizons (and, with --baseline-arm, nothing
 // else: the physics models' numbers come from --fit residual's report).
 int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
-  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
-  RefuseTrainingLogsAsValidation(args.logs, args.validate);
-  for (double h : args.horizons)
-    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+  CheckLearnedFitArgs(args);
   KoopmanFitOptions ko;
   const std::string options_file = ResolveResource(args.koopman_options);
   LoadKoopmanFitOptions(LoadYamlFile(options_file), options_file, &ko);
@@ -601,14 +610,7 @@ int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progres
              "{}) at dt {:.6g} s, ridge {:g}, on {} log(s)\n",
              km.nz(), km.dictionary.num_features(), ko.features, ko.delays, ko.pressures,
              ko.constant, ko.dt_s, ko.ridge, logs.size());
-  std::string prov;
-  prov += fmt::format("arm: \"{}\"\n", args.arm);
-  prov += "logs:\n";
-  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
-  if (!args.validate.empty()) {
-    prov += "validate:\n";
-    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
-  }
+  std::string prov = FilesProvenance(args);
   prov += fmt::format("options: \"{}\"\n", args.koopman_options);
   prov += fmt::format("features: {}\ndelays: {}\npressures: {}\nconstant: {}\n", ko.features,
                       ko.delays, ko.pressures, ko.constant);

@@ -100,4 +100,15 @@ void CommandLimiter::ToChambers(const Eigen::Ref<const Eigen::VectorXd>& u,
   PseudoToChamber(model_, u, p);
 }
 
+void FinishStep(const CommandLimiter& limiter, const Eigen::VectorXd& u, Eigen::VectorXd& u_prev,
+                Command& command, ControllerStats& stats,
+                std::chrono::steady_clock::time_point t0) {
+  u_prev = u;
+  command.pseudo_pressures = u;
+  limiter.ToChambers(u, command.chamber_pressures);
+  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stats.solve_time_s = dt;
+  stats.solver_time_s = dt;
+}
+
 }  // namespace softmpc

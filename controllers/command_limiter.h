@@ -5,7 +5,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <chrono>
 #include <vector>
+
+#include "controllers/controller.h"
 
 #include "model/actuation.h"
 #include "model/arm_model.h"
@@ -42,5 +45,12 @@ class CommandLimiter {
   double du_max_, box_;
   std::vector<Hexagon> hexagons_;
 };
+
+/// The end of a controller step: the limited candidate u becomes the previous command and the
+/// command (its chamber pressures through the limiter), and the time since t0 the step's solve
+/// and solver time.
+void FinishStep(const CommandLimiter& limiter, const Eigen::VectorXd& u, Eigen::VectorXd& u_prev,
+                Command& command, ControllerStats& stats,
+                std::chrono::steady_clock::time_point t0);
 
 }  // namespace softmpc

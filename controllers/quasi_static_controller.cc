@@ -118,12 +118,7 @@ const Command& QuasiStaticController::Compute(const Observation& now,
     ++stats_.fallback_count;
   }
   stats_.saturated = limiter_.Apply(u_prev_, u_cand_);
-  u_prev_ = u_cand_;
-  command_.pseudo_pressures = u_cand_;
-  limiter_.ToChambers(u_cand_, command_.chamber_pressures);
-  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  stats_.solve_time_s = dt;
-  stats_.solver_time_s = dt;
+  FinishStep(limiter_, u_cand_, u_prev_, command_, stats_, t0);
   return command_;
 }
 

@@ -98,6 +98,7 @@ softmpc_cli_test(list_controllers ok "list;controllers"
   "robust_mpc +task-space tracking" "soft_mpc +robust_mpc \\+ soft joint set"
   "quasi_static +the paper's baseline: IK" "osc +the lab's operational-space control"
   "inverse_dynamics +the lab's task-space inverse dynamics" "curvature_pid +the lab's PID"
+  "koopman_mpc +Koopman MPC: tip tracking on a lifted linear model"
   "config/controllers/pressure_mpc.yaml +Pressure-state MPC")
 softmpc_cli_test(list_plants ok "list;plants" "plant types" "cvode +CvodePlant" "bullet +BulletPlant"
   "twin +TwinPlant" "config/plants/estimator.yaml +StateEstimator")

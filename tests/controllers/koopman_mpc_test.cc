@@ -77,13 +77,7 @@ TEST(KoopmanMpc, OnALinearPlantCommandsWhatTheLinearMpcOnTheTrueModelCommands) {
   const LinearPlant plant = LinearPlant::Make(arm.nq(), arm.nu());
   const double dt = 1.0 / 15.0;
   // EDMD from the plant's own data (a constant in the dictionary too: its weights fit to 0).
-  KoopmanDictionary d;
-  d.nq = arm.nq();
-  d.nu = arm.nu();
-  d.constant = true;
-  d.pressures = false;
-  d.delays = 0;
-  const KoopmanModel fitted = FitKoopman(d, plant.Snapshots(d, 300, 2), 0.0, dt);
+  const KoopmanModel fitted = plant.Fitted(true, 300, 2, dt);
   const KoopmanModel truth = plant.TrueModel(dt);
   const int N = 8;
   // A rate limit that stays inactive: the dense minimiser is the reference.
@@ -124,13 +118,7 @@ TEST(KoopmanMpc, WithActiveLimitsTheFittedAndTheTrueModelAgree) {
   const ArmModel arm = testing::ShippedArm("sopra.yaml");
   const LinearPlant plant = LinearPlant::Make(arm.nq(), arm.nu());
   const double dt = 1.0 / 15.0;
-  KoopmanDictionary d;
-  d.nq = arm.nq();
-  d.nu = arm.nu();
-  d.constant = false;
-  d.pressures = false;
-  d.delays = 0;
-  const KoopmanModel fitted = FitKoopman(d, plant.Snapshots(d, 300, 4), 0.0, dt);
+  const KoopmanModel fitted = plant.Fitted(false, 300, 4, dt);
   const int N = 8;
   KoopmanMpcController a(arm, Options(fitted, N, 2000)), b(arm, Options(plant.TrueModel(dt), N, 2000));
   CommandLimiter limiter(arm, 2000, 0.0);

@@ -19,6 +19,7 @@
 
 #include "identification/log.h"
 #include "model/arm_model.h"
+#include "model/koopman_model.h"
 #include "model/residual_model.h"
 
 namespace softmpc {
@@ -556,6 +557,38 @@ TEST(IdentifyCliTest, ResidualFitOnAMismatchedPlantWritesAResidualThatPredictsBe
   EXPECT_EQ(b.code, 2) << b.out;
   EXPECT_THAT(b.out, HasSubstr(bad.string()));
   EXPECT_THAT(b.out, HasSubstr("residual_fit.ridge"));
+}
+
+// `identify --fit koopman` end to end: on an excitation run of the simulated arm, the file
+// written is a Koopman model of the arm's size at the options' period that records its files and
+// seeds, and it predicts the held-out run's q to within its motion at 0.5 s.
+TEST(IdentifyCliTest, KoopmanFitWritesALiftedModelThatPredictsAHeldOutRun) {
+  const fs::path train = Temp("koopman_train.csv"), held = Temp("koopman_held.csv"),
+                 out = Temp("koopman.yaml");
+  fs::remove(out);
+  ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --duration 20 --seed 3 --out " +
+                    train.string()).code, 0);
+  ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --duration 8 --seed 4 --out " +
+                    held.string()).code, 0);
+  const CliRun r = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
+                           " --validate " + held.string() + " --horizons 0.5 --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const KoopmanModel m = LoadKoopmanModel(out.string());
+  EXPECT_EQ(m.dictionary.nq, 4);
+  EXPECT_EQ(m.dictionary.nu, 4);
+  EXPECT_NEAR(m.dt_s, 1.0 / 15.0, 1e-12);
+  EXPECT_THAT(m.provenance_yaml, HasSubstr(train.string()));
+  EXPECT_THAT(m.provenance_yaml, HasSubstr(held.string()));
+  EXPECT_THAT(m.provenance_yaml, HasSubstr("seeds: [1]"));
+  std::smatch match;
+  const std::regex line(R"(held-out 0.50 s prediction RMSE: koopman ([0-9.]+) rad \(([0-9]+) windows)");
+  ASSERT_TRUE(std::regex_search(r.out, match, line)) << r.out;
+  EXPECT_GT(std::stoi(match[2]), 10) << r.out;
+  EXPECT_LT(std::stod(match[1]), 0.1) << r.out;
+  // A --validate file that is also a --log is refused (exit 2).
+  const CliRun b = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
+                           " --validate " + train.string() + " --out " + Temp("never.yaml").string());
+  EXPECT_EQ(b.code, 2) << b.out;
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <random>
+#include <set>
+#include <yaml-cpp/yaml.h>
 
 #include "../common/koopman_fixtures.h"
 #include "model/koopman_model.h"
@@ -18,12 +20,7 @@ using testing::LinearPlant;
 
 TEST(KoopmanFit, EdmdRecoversAKnownLinearSystem) {
   const LinearPlant plant = LinearPlant::Make(4, 4);
-  KoopmanDictionary d;
-  d.nq = 4;
-  d.nu = 4;
-  d.constant = false;
-  d.pressures = false;
-  d.delays = 0;
+  const KoopmanDictionary d = LinearPlant::StateDictionary(4, 4, false);
   const KoopmanSnapshots s = plant.Snapshots(d, 400, 7);
   const KoopmanModel m = FitKoopman(d, s, 0.0, 0.1);
   EXPECT_LT((m.A - plant.A).cwiseAbs().maxCoeff(), 1e-8);
@@ -107,6 +104,20 @@ TEST(KoopmanFit, ResamplingOnTheLogsOwnGridKeepsItsValues) {
   Eigen::VectorXd u(arm.nu());
   ChamberToPseudo(arm, log.p_cmd.row(7).transpose(), u);
   EXPECT_LT((tracks[0].command.row(7).transpose() - u).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// The shipped model (config/koopman/sopra.yaml, config/controllers/koopman_mpc.yaml's) records
+// its fit: the fit split of identification/README.md, disjoint from the held-out logs it was
+// scored on.
+TEST(KoopmanFit, TheShippedModelWasFittedOnTheFitLogsOnly) {
+  const KoopmanModel m = LoadKoopmanModel(std::string(SOFTMPC_SOURCE_DIR) + "/config/koopman/sopra.yaml");
+  const YAML::Node prov = YAML::Load(m.provenance_yaml);
+  const std::set<std::string> fit = testing::ProvenanceFileNames(prov["logs"]),
+                              held = testing::ProvenanceFileNames(prov["validate"]);
+  EXPECT_EQ(fit, testing::SopraFitLogs());
+  EXPECT_EQ(held, testing::SopraHeldOutLogs());
+  for (const auto& h : held) EXPECT_EQ(fit.count(h), 0u) << h;
+  EXPECT_NEAR(m.dt_s, 1.0 / 15.0, 1e-12);
 }
 
 }  // namespace

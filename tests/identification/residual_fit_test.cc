@@ -15,6 +15,7 @@
 #include "common/config_error.h"
 
 #include "../common/arm_fixtures.h"
+#include "../common/koopman_fixtures.h"
 #include "identification/excitation.h"
 #include "identification/simulation.h"
 #include "model/actuation.h"
@@ -351,19 +352,12 @@ TEST(ResidualSelection, TheShippedResidualWasSelectedAndFittedOnTheFitLogsOnly) 
   const ResidualModel m =
       LoadResidualModel(std::string(SOFTMPC_SOURCE_DIR) + "/config/residuals/sopra_identified.yaml");
   const YAML::Node prov = YAML::Load(m.provenance_yaml);
-  auto names = [](const YAML::Node& list) {
-    std::set<std::string> out;
-    for (const auto& n : list) out.insert(std::filesystem::path(n.as<std::string>()).filename());
-    return out;
-  };
-  const std::set<std::string> fit = names(prov["logs"]), held = names(prov["validate"]);
+  const std::set<std::string> fit = testing::ProvenanceFileNames(prov["logs"]),
+                              held = testing::ProvenanceFileNames(prov["validate"]);
   ASSERT_EQ(prov["selection"]["method"].as<std::string>(), "cv");
-  const std::set<std::string> selected = names(prov["selection"]["logs"]);
-  EXPECT_EQ(fit, (std::set<std::string>{"MPC_logger_4.csv", "MPC_logger_5.csv",
-                                         "MPC_logger_hor72.csv", "MPC_logger_longtime1.csv",
-                                         "MPC_logger_pos51.csv"}));
-  EXPECT_EQ(held, (std::set<std::string>{"MPC_logger_6.csv", "MPC_logger_fast2.csv",
-                                          "MPC_logger_hor73.csv", "MPC_logger_longtime2.csv"}));
+  const std::set<std::string> selected = testing::ProvenanceFileNames(prov["selection"]["logs"]);
+  EXPECT_EQ(fit, testing::SopraFitLogs());
+  EXPECT_EQ(held, testing::SopraHeldOutLogs());
   EXPECT_EQ(selected, fit);
   for (const auto& h : held) {
     EXPECT_EQ(fit.count(h), 0u) << h;
