@@ -23,6 +23,7 @@
 #include "app/command_registry.h"
 #include "app/work_limits_option.h"
 #include "identification/arm_fit.h"
+#include "identification/koopman_fit.h"
 #include "identification/log.h"
 #include "identification/pressure_fit.h"
 #include "identification/residual_fit.h"
@@ -57,8 +58,10 @@ struct IdentifyArgs {
   PressureFitOptions pressure_fit;
   PredictionOptions prediction;
   std::string residual_options = "config/identification/residual.yaml";
+  std::string koopman_options = "config/identification/koopman.yaml";
   std::string baseline_arm;
   std::vector<double> horizons;
+  std::string select;  ///< residual: none | cv; empty: the options file's selection.method
 };
 
 // Progress lines on stderr ("softmpc identify: ... (elapsed 0:42)"), at most one per
@@ -455,18 +458,43 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   return 0;
 }
 
+// The learned models' fits (residual, koopman) refuse --holdout, a --validate file that is a
+// --log, and a horizon that is not > 0.
+void CheckLearnedFitArgs(const IdentifyArgs& args) {
+  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
+  RefuseTrainingLogsAsValidation(args.logs, args.validate);
+  for (double h : args.horizons)
+    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+}
+
+// The files of a learned model's fit, as its provenance mapping starts: arm, logs (fitted on),
+// validate (scored on).
+std::string FilesProvenance(const IdentifyArgs& args) {
+  std::string prov = fmt::format("arm: \"{}\"\n", args.arm);
+  prov += "logs:\n";
+  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
+  if (!args.validate.empty()) {
+    prov += "validate:\n";
+    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
+  }
+  return prov;
+}
+
 // --fit residual: the learned residual of --arm's equation of motion on the --log files
 // (identification/residual_fit.h), written as a residual YAML (model/residual_model.h); then the
 // open-loop prediction error of --arm with and without it (and of --baseline-arm) on the --log
 // and --validate files at each --horizons.
 int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
-  if (args.holdout != "none") throw UsageError("identify: --holdout applies to --fit pressure only");
-  RefuseTrainingLogsAsValidation(args.logs, args.validate);
-  for (double h : args.horizons)
-    if (!(h > 0)) throw UsageError(fmt::format("--horizons: every horizon must be > 0, got {:g}", h));
+  CheckLearnedFitArgs(args);
   ResidualFitOptions ro;
+  ResidualSelectionOptions so;
   const std::string options_file = ResolveResource(args.residual_options);
-  LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro);
+  LoadResidualFitOptions(LoadYamlFile(options_file), options_file, &ro, &so);
+  if (!args.select.empty()) so.method = args.select;
+  if (so.method == "cv" && so.candidates.empty())
+    throw UsageError("identify: --select cv needs selection.candidates in " + args.residual_options);
+  if (so.method == "cv" && args.logs.size() < 2)
+    throw UsageError("identify: --select cv (leave one --log out) needs at least 2 --log files");
   const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
   const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
@@ -476,11 +504,28 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
   if (baseline && (baseline->nq() != model.nq() || baseline->nu() != model.nu()))
     throw UsageError("identify: --baseline-arm " + args.baseline_arm +
                      " has another structure than --arm");
+  // The selection reads the --log files only (never --validate): leave one out, score, choose.
+  ResidualSelection selection;
+  if (so.method == "cv") {
+    selection = SelectResidualOptions(model, logs, so, args.prediction, progress.Callback());
+    fmt::print("selection: leave-one-log-out over the {} --log files, {:.2f} s prediction RMSE "
+               "pooled over the folds (physics alone {:.5f} rad, diverged {} of {} windows):\n",
+               logs.size(), so.horizon_s, selection.physics.rmse_rad, selection.physics.diverged,
+               selection.physics.windows);
+    for (std::size_t c = 0; c < selection.scores.size(); ++c) {
+      const auto& sc = selection.scores[c];
+      fmt::print("  {} {:.5f} rad (diverged {}){}{}  {}\n", static_cast<int>(c) == selection.chosen ? "*" : " ",
+                 sc.rmse_rad, sc.diverged, sc.eligible ? "" : " not eligible",
+                 sc.failure.empty() ? "" : " (" + sc.failure + ")", sc.label);
+    }
+    if (selection.chosen < 0)
+      throw std::runtime_error("identify: no selection candidate is eligible (every one diverges "
+                               "more often than the physics alone or fails to fit)");
+    ro = so.candidates[selection.chosen].options;
+  }
   const ResidualSamples fit_samples =
       EquationErrorSamples(model, logs, ro.smoothing, ro.max_gap_s);
-  ResidualModel residual = ro.target == "prediction_error"
-                               ? FitResidualToPrediction(model, logs, ro)
-                               : FitResidual(model.nq(), model.nu(), fit_samples, ro);
+  ResidualModel residual = FitResidualOn(model, logs, ro);
   const ResidualModel zero = ResidualModel::Zero(model.nq(), model.nu());
   fmt::print("residual of {} by {} ({} features, {} {}, {}, ridge {:g}) on {} samples of "
              "{} log(s)\n",
@@ -506,14 +551,7 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
                "residual {}\n",
                vec(ResidualRms(zero, hs)), vec(held_rms));
   }
-  std::string prov;
-  prov += fmt::format("arm: \"{}\"\n", args.arm);
-  prov += "logs:\n";
-  for (const auto& l : args.logs) prov += fmt::format("  - \"{}\"\n", l);
-  if (!args.validate.empty()) {
-    prov += "validate:\n";
-    for (const auto& l : args.validate) prov += fmt::format("  - \"{}\"\n", l);
-  }
+  std::string prov = FilesProvenance(args);
   prov += fmt::format("options: \"{}\"\n", args.residual_options);
   prov += fmt::format("target: {}\n", ro.target);
   if (ro.target == "prediction_error")
@@ -528,6 +566,20 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
                       ro.smoothing.half_window_s, ro.smoothing.min_half_samples,
                       ro.smoothing.degree);
   prov += fmt::format("max_gap_s: {:.17g}\nsamples: {}\n", ro.max_gap_s, fit_samples.size());
+  if (so.method == "cv") {
+    prov += fmt::format("selection:\n  method: cv\n  horizon_s: {:.17g}\n  stride_s: {:.17g}\n",
+                        so.horizon_s, so.stride_s);
+    prov += "  logs:\n";
+    for (const auto& l : selection.logs) prov += fmt::format("    - \"{}\"\n", l);
+    prov += fmt::format("  physics_rmse_rad: {:.17g}\n  chosen: {}\n  candidates:\n",
+                        selection.physics.rmse_rad, selection.chosen);
+    for (const auto& sc : selection.scores)
+      prov += fmt::format("    - {{label: \"{}\", rmse_rad: {:.17g}, windows: {}, diverged: {}, "
+                          "eligible: {}}}\n",
+                          sc.label, sc.rmse_rad, sc.windows, sc.diverged, sc.eligible);
+  } else {
+    prov += "selection:\n  method: none\n";
+  }
   if (held_rms.size() > 0) {
     prov += "validate_rms_nm: [";
     for (int i = 0; i < held_rms.size(); ++i) prov += fmt::format("{}{:.17g}", i ? ", " : "", held_rms[i]);
@@ -558,6 +610,53 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
   };
   compare("training", logs);
   if (!held.empty()) compare("held-out", held);
+  return 0;
+}
+
+// --fit koopman: the lifted linear model (identification/koopman_fit.h) by EDMD on the --log
+// files, written as a Koopman YAML (model/koopman_model.h); then its open-loop prediction error
+// of q on the --log and --validate files at each --horizons (and, with --baseline-arm, nothing
+// else: the physics models' numbers come from --fit residual's report).
+int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
+  CheckLearnedFitArgs(args);
+  KoopmanFitOptions ko;
+  const std::string options_file = ResolveResource(args.koopman_options);
+  LoadKoopmanFitOptions(LoadYamlFile(options_file), options_file, &ko);
+  const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
+  const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
+  const ArmModel model = ArmModel::FromParams(arm, args.arm);
+  KoopmanModel km = FitKoopmanToLogs(model, logs, ko);
+  fmt::print("koopman model of {} observables ({} features {}, {} delays, pressures {}, constant "
+             "{}) at dt {:.6g} s, ridge {:g}, on {} log(s)\n",
+             km.nz(), km.dictionary.num_features(), ko.features, ko.delays, ko.pressures,
+             ko.constant, ko.dt_s, ko.ridge, logs.size());
+  std::string prov = FilesProvenance(args);
+  prov += fmt::format("options: \"{}\"\n", args.koopman_options);
+  prov += fmt::format("features: {}\ndelays: {}\npressures: {}\nconstant: {}\n", ko.features,
+                      ko.delays, ko.pressures, ko.constant);
+  if (ko.features == "rbf")
+    prov += fmt::format("rbf_centres: {}\nrbf_width: {:.17g}\nseeds: [{}]\n", ko.rbf_centres,
+                        ko.rbf_width, ko.seed);
+  else
+    prov += fmt::format("degree: {}\nseeds: []\n", ko.degree);
+  prov += fmt::format("ridge: {:.17g}\nmax_gap_s: {:.17g}\n", ko.ridge, ko.max_gap_s);
+  km.provenance_yaml = prov;
+  SaveKoopmanModel(km, args.out);
+  fmt::print("wrote {}\n", args.out);
+  std::vector<double> horizons = args.horizons;
+  if (horizons.empty()) horizons = {args.prediction.horizon_s};
+  auto report = [&](const char* what, const std::vector<TimeSeriesLog>& set) {
+    for (double h : horizons) {
+      const KoopmanPredictionError e =
+          KoopmanMultiStepError(model, km, set, h, args.prediction.stride_s, ko.max_gap_s);
+      const int steps = std::max(1, static_cast<int>(std::lround(h / km.dt_s)));
+      fmt::print("{} {:.2f} s prediction RMSE: koopman {:.5f} rad ({} windows of {} steps, "
+                 "{:.3f} s)\n",
+                 what, h, e.rmse_rad, e.windows, steps, steps * km.dt_s);
+    }
+  };
+  report("training", logs);
+  if (!held.empty()) report("held-out", held);
   return 0;
 }
 
@@ -609,6 +708,7 @@ int RunIdentify(const IdentifyArgs& args) {
     if (args.fit == "pressure") return RunPressure(args, nominal, progress);
     if (args.fit == "twin") return RunTwin(args, nominal, progress);
     if (args.fit == "residual") return RunResidual(args, nominal, progress);
+    if (args.fit == "koopman") return RunKoopman(args, nominal, progress);
     return RunDynamics(args, nominal, progress);
   } catch (const LogError&) {
     throw;  // names its file and line already
@@ -631,16 +731,26 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
   sub->add_option("--fit", args->fit,
                   "What to fit: pressure (valves), dynamics (k, d, a) or twin (the twin plant's "
                   "valve response, measurement and disturbance; --out is a plant YAML) or "
-                  "residual (a learned residual force of --arm; --out is a residual YAML)")
+                  "residual (a learned residual force of --arm; --out is a residual YAML) or koopman (a "
+                  "lifted linear model by EDMD; --out is a Koopman YAML)")
       ->required()
-      ->check(CLI::IsMember({"pressure", "dynamics", "twin", "residual"}));
+      ->check(CLI::IsMember({"pressure", "dynamics", "twin", "residual", "koopman"}));
+  sub->add_option("--koopman-options", args->koopman_options,
+                  "koopman: the fit's options (dictionary, delays, ridge, period)")
+      ->capture_default_str();
   sub->add_option("--residual-options", args->residual_options,
                   "residual: the fit's options (features, ridge, smoothing)")
       ->capture_default_str();
+  sub->add_option("--select", args->select,
+                  "residual: none (the options as given) or cv (choose among the options file's "
+                  "selection.candidates by leave-one-log-out over the --log files, never "
+                  "--validate; then refit on all --log files); default the file's "
+                  "selection.method")
+      ->check(CLI::IsMember({"none", "cv"}));
   sub->add_option("--baseline-arm", args->baseline_arm,
                   "residual: also report this arm's prediction error (e.g. the nominal arm)");
   sub->add_option("--horizons", args->horizons,
-                  "residual: prediction horizons of the report (s; default --horizon)");
+                  "residual, koopman: prediction horizons of the report (s; default --horizon)");
   sub->add_option("--valve-log", args->valve_log,
                   "twin: the valve step log (data/sopra/valve_step_log.csv)");
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
