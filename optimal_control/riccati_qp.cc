@@ -1,5 +1,7 @@
 #include "optimal_control/riccati_qp.h"
 
+#include "optimal_control/stage_kernels.h"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
@@ -126,11 +128,15 @@ struct RiccatiQpSolver::Workspace {
     // zero, rows of B that are a selection) and rows on a few states (C mostly zero columns).
     std::vector<int> ra, rb, cc;
     Eigen::MatrixXd Ac, Bc, Cc;
+    // For the solver's own kernels (stage_kernels.h): the packed rows transposed, Acᵀ (nx × na)
+    // and Bcᵀ (nu × nb), and −Yᵀ (nx × nu).
+    Eigen::MatrixXd AcT, BcT, YTn;
     // Gathers of the factorisation: P_{k+1}(:, ra), rows of P_{k+1} A, P_{k+1}(rb, rb), the
     // packed Σ C, its products with C and D.
     Eigen::MatrixXd Pg, Rg, Pbb, PBc, SCc, Tcc, Tuc;
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
+    Eigen::MatrixXd Lu;  // with small_kernels: the Cholesky factor of H_uu (lower triangle)
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
     // Polish: 1 on an active side, 0 otherwise (the λ coefficient of the Newton rows while the
     // true multipliers stay in lam_lo, lam_hi; swapped in around Factor and SolveNewton).
@@ -169,6 +175,81 @@ struct RiccatiQpSolver::Workspace {
   Eigen::LLT<Eigen::MatrixXd> llt_fixed;
   Eigen::VectorXd fixed_rhs;
   Eigen::MatrixXd Z0;  // P_0⁻¹ p_0 of the unit responses
+  bool small_kernels = true;          // RiccatiQpOptions::small_kernels
+
+  // The stage products of the residuals and Newton solves, y += α M x (α = ±1): by
+  // stage_kernels.h with small_kernels, else by Eigen (the earlier code, same expressions). The
+  // structured ones use the nonzero rows of A_k, B_k and the nonzero columns of C_k (Load).
+  template <typename X, typename Y>
+  void Mv(const Eigen::MatrixXd& M, const X& x, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) {
+      if (alpha > 0) y.noalias() += M * x;
+      else y.noalias() -= M * x;
+      return;
+    }
+    const int rows = static_cast<int>(M.rows()), cols = static_cast<int>(M.cols());
+    stage_kernels::AddProduct<false, false>(rows, y.data(), rows, M.data(), rows, nullptr,
+                                            x.data(), cols, nullptr, cols, 1, alpha);
+  }
+  template <typename X, typename Y>
+  void Mtv(const Eigen::MatrixXd& M, const X& x, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) {
+      if (alpha > 0) y.noalias() += M.transpose() * x;
+      else y.noalias() -= M.transpose() * x;
+      return;
+    }
+    stage_kernels::AddTransposedProduct(static_cast<int>(M.rows()), static_cast<int>(M.cols()),
+                                        M.data(), static_cast<int>(M.rows()), x.data(), y.data(),
+                                        alpha);
+  }
+  // X ← L_k⁻¹ X and x ← L_k⁻ᵀ x with stage k's input factor (H_uu = L Lᵀ).
+  template <typename X>
+  void SolveL(const Stage& s, X&& x) const {
+    if (!small_kernels) return s.llt.matrixL().solveInPlace(x);
+    stage_kernels::LowerSolve(s.nu, s.Lu.data(), s.nu, x.data(), s.nu,
+                              static_cast<int>(x.cols()));
+  }
+  template <typename X>
+  void SolveLt(const Stage& s, X&& x) const {
+    if (!small_kernels) return s.llt.matrixU().solveInPlace(x);
+    stage_kernels::UpperSolve(s.nu, s.Lu.data(), s.nu, x.data());
+  }
+  // y += α A_kᵀ v, y += α B_kᵀ v, y += α C_k x, y += α C_kᵀ r.
+  template <typename X, typename Y>
+  void AtV(const StageQp& qp, int k, const X& v, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) return Mtv(qp.A[k], v, y, alpha);
+    const Stage& s = st[k];
+    stage_kernels::AddProduct<false, true>(s.nx, y.data(), s.nx, s.AcT.data(), s.nx, nullptr,
+                                           v.data(), 0, s.ra.data(),
+                                           static_cast<int>(s.ra.size()), 1, alpha);
+  }
+  template <typename X, typename Y>
+  void BtV(const StageQp& qp, int k, const X& v, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) return Mtv(qp.B[k], v, y, alpha);
+    const Stage& s = st[k];
+    stage_kernels::AddProduct<false, true>(s.nu, y.data(), s.nu, s.BcT.data(), s.nu, nullptr,
+                                           v.data(), 0, s.rb.data(),
+                                           static_cast<int>(s.rb.size()), 1, alpha);
+  }
+  template <typename X, typename Y>
+  void CX(const StageQp& qp, int k, const X& x, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) return Mv(qp.C[k], x, y, alpha);
+    const Stage& s = st[k];
+    stage_kernels::AddProduct<false, true>(s.ng, y.data(), s.ng, s.Cc.data(), s.ng, nullptr,
+                                           x.data(), 0, s.cc.data(),
+                                           static_cast<int>(s.cc.size()), 1, alpha);
+  }
+  template <typename X, typename Y>
+  void CtV(const StageQp& qp, int k, const X& r, Y&& y, double alpha = 1.0) const {
+    if (!small_kernels) return Mtv(qp.C[k], r, y, alpha);
+    const Stage& s = st[k];
+    for (std::size_t a = 0; a < s.cc.size(); ++a) {
+      const double* c = s.Cc.data() + static_cast<long>(s.ng) * a;
+      double acc = 0;
+      for (int i = 0; i < s.ng; ++i) acc += c[i] * r[i];
+      y[s.cc[a]] += alpha * acc;
+    }
+  }
   int num_ineq = 0;                  // sides and soft ξ ≥ 0 counted in μ
   double scale_d = 1, scale_p = 1, mu = 0, objective = 0;
   double res_stat = 0, res_eq = 0, res_rc = 0, res_viol = 0;
@@ -179,6 +260,8 @@ struct RiccatiQpSolver::Workspace {
   void Initialize(const StageQp& qp, const RiccatiQpSolution* warm);
   void Residuals(const StageQp& qp);
   bool Factor(const StageQp& qp, double regularization);
+  void FactorTermsEigen(const StageQp& qp, int k);
+  void FactorTermsSmall(const StageQp& qp, int k);
   void SolveNewton(const StageQp& qp);
   void SolvePrimal(const StageQp& qp);
   void Rollout(const StageQp& qp);
@@ -318,6 +401,26 @@ bool FactorSpd(Eigen::MatrixXd* H, Eigen::LLT<Eigen::MatrixXd>* llt, double regu
          llt->matrixLLT().diagonal().minCoeff() > 0;
 }
 
+// FactorSpd with stage_kernels::Cholesky into L (the same decisions: regularised only when the
+// plain factor fails or its pivots span more than ~1/(100 ε)).
+bool FactorSpdSmall(Eigen::MatrixXd* H, Eigen::MatrixXd* L, double regularization) {
+  const int n = static_cast<int>(H->rows());
+  if (n == 0) return true;
+  auto factor = [&]() { return stage_kernels::Cholesky(n, H->data(), n, L->data(), n); };
+  auto pivots_ok = [&]() {
+    double lo = kInf, hi = 0;
+    for (int i = 0; i < n; ++i) lo = std::min(lo, (*L)(i, i)), hi = std::max(hi, (*L)(i, i));
+    return std::isfinite(hi) && lo * lo > 100 * std::numeric_limits<double>::epsilon() * hi * hi;
+  };
+  if (factor() && pivots_ok()) return true;
+  H->diagonal().array() +=
+      regularization * std::max(1.0, H->diagonal().cwiseAbs().maxCoeff());
+  if (!factor()) return false;
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite((*L)(i, i))) return false;
+  return true;
+}
+
 }  // namespace
 
 void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
@@ -366,7 +469,11 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.SCc.setZero(s.ng, s.nx);
     s.Tcc.setZero(s.nx, s.nx);
     s.Tuc.setZero(s.nu, s.nx);
+    s.AcT.setZero(s.nx, s.nxn);
+    s.BcT.setZero(s.nu, s.nxn);
+    s.YTn.setZero(s.nx, s.nu);
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
+    s.Lu.setZero(s.nu, s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
   int capacity = 0;
@@ -434,6 +541,9 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
       s.v = B.cwiseAbs().rowwise().sum();
       for (int r = 0; r < s.nxn; ++r)
         if (s.v[r] > 0) s.Bc.row(s.rb.size()) = B.row(r), s.rb.push_back(r);
+      const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
+      s.AcT.leftCols(na) = s.Ac.topRows(na).transpose();
+      s.BcT.leftCols(nb) = s.Bc.topRows(nb).transpose();
     }
     for (int c = 0; c < s.nx; ++c)
       if ((qp.C[k].col(c).array() != 0).any())
@@ -504,12 +614,13 @@ void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
     Stage& s = st[k];
     s.a.head(s.nx) = s.x;
     s.a.segment(s.nx, s.nu) = s.u;
-    s.a.tail(s.ng).noalias() = qp.C[k] * s.x;
-    s.a.tail(s.ng).noalias() += qp.D[k] * s.u;
+    s.a.tail(s.ng).setZero();
+    CX(qp, k, s.x, s.a.tail(s.ng));
+    Mv(qp.D[k], s.u, s.a.tail(s.ng));
     if (k < N) {
       s.rdyn = qp.b[k] - st[k + 1].x;
-      s.rdyn.noalias() += qp.A[k] * s.x;
-      s.rdyn.noalias() += qp.B[k] * s.u;
+      Mv(qp.A[k], s.x, s.rdyn);
+      Mv(qp.B[k], s.u, s.rdyn);
       res_eq = std::max(res_eq, InfNorm(s.rdyn));
       cert_gap += s.pi.dot(qp.b[k]);
       dual_max = std::max(dual_max, InfNorm(s.pi));
@@ -537,19 +648,21 @@ void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
     primal_max = std::max({primal_max, InfNorm(s.x), InfNorm(s.u)});
     // F = Eᵀπ − Gᵀλ_net per stage.
     s.fx = -s.lam_net.head(s.nx);
-    s.fx.noalias() -= qp.C[k].transpose() * s.lam_net.tail(s.ng);
+    CtV(qp, k, s.lam_net.tail(s.ng), s.fx, -1.0);
     s.fu = -s.lam_net.segment(s.nx, s.nu);
-    s.fu.noalias() -= qp.D[k].transpose() * s.lam_net.tail(s.ng);
+    Mtv(qp.D[k], s.lam_net.tail(s.ng), s.fu, -1.0);
     if (k < N) {
-      s.fx.noalias() += qp.A[k].transpose() * s.pi;
-      s.fu.noalias() += qp.B[k].transpose() * s.pi;
+      AtV(qp, k, s.pi, s.fx);
+      BtV(qp, k, s.pi, s.fu);
     }
     if (k > 0) s.fx -= st[k - 1].pi;
     // Gradient of f: [Q Sᵀ; S R] [x; u] + [q; r].
-    s.rx.noalias() = qp.Q[k] * s.x;
-    s.rx.noalias() += qp.S[k].transpose() * s.u;
-    s.ru.noalias() = qp.R[k] * s.u;
-    s.ru.noalias() += qp.S[k] * s.x;
+    s.rx.setZero();
+    Mv(qp.Q[k], s.x, s.rx);
+    Mtv(qp.S[k], s.u, s.rx);
+    s.ru.setZero();
+    Mv(qp.R[k], s.u, s.ru);
+    Mv(qp.S[k], s.x, s.ru);
     objective += 0.5 * (s.x.dot(s.rx) + s.u.dot(s.ru)) + qp.q[k].dot(s.x) + qp.r[k].dot(s.u);
     s.rx += qp.q[k] + s.fx;
     s.ru += qp.r[k] + s.fu;
@@ -584,10 +697,109 @@ bool RiccatiQpSolver::Workspace::Infeasible() const {
   return cert_res * reach < cert_gap;
 }
 
+// Stage k's terms Gᵀ Σ G (the general rows' part) and [A B]ᵀ P_{k+1} [A B] added to H_xx (in P),
+// H_ux, H_uu by Eigen's products (RiccatiQpOptions::small_kernels off: the kernels before issue 29's
+// second round, kept for comparison).
+void RiccatiQpSolver::Workspace::FactorTermsEigen(const StageQp& qp, int k) {
+  Stage& s = st[k];
+  if (s.ng > 0) {
+    const int nc = static_cast<int>(s.cc.size());
+    if (nc == s.nx) {
+      s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
+      s.P.noalias() += qp.C[k].transpose() * s.SC;
+      s.Hux.noalias() += qp.D[k].transpose() * s.SC;
+    } else if (nc > 0) {  // Cᵀ Σ C and Dᵀ Σ C on C's nonzero columns only
+      auto Cc = s.Cc.leftCols(nc);
+      auto SCc = s.SCc.leftCols(nc);
+      auto Tcc = s.Tcc.topLeftCorner(nc, nc);
+      auto Tuc = s.Tuc.leftCols(nc);
+      SCc = s.sig.tail(s.ng).asDiagonal() * Cc;
+      Tcc.noalias() = Cc.transpose() * SCc;
+      Tuc.noalias() = qp.D[k].transpose() * SCc;
+      for (int b = 0; b < nc; ++b) {
+        for (int a = 0; a < nc; ++a) s.P(s.cc[a], s.cc[b]) += Tcc(a, b);
+        s.Hux.col(s.cc[b]) += Tuc.col(b);
+      }
+    }
+    s.SD = s.sig.tail(s.ng).asDiagonal() * qp.D[k];
+    s.Huu.noalias() += qp.D[k].transpose() * s.SD;
+  }
+  if (k < qp.horizon) {
+    // Aᵀ P' A, Bᵀ P' A, Bᵀ P' B on the nonzero rows of A and B only.
+    const Eigen::MatrixXd& Pn = st[k + 1].P;
+    const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
+    if (na == s.nxn) {
+      s.PA.noalias() = Pn * qp.A[k];
+      s.P.noalias() += qp.A[k].transpose() * s.PA;
+    } else if (na > 0) {
+      for (int c = 0; c < na; ++c) s.Pg.col(c) = Pn.col(s.ra[c]);
+      s.PA.noalias() = s.Pg.leftCols(na) * s.Ac.topRows(na);
+      for (int c = 0; c < na; ++c) s.Rg.row(c) = s.PA.row(s.ra[c]);
+      s.P.noalias() += s.Ac.topRows(na).transpose() * s.Rg.topRows(na);
+    } else {
+      s.PA.setZero();
+    }
+    if (nb == s.nxn) {
+      s.PB.noalias() = Pn * qp.B[k];
+      s.Hux.noalias() += qp.B[k].transpose() * s.PA;
+      s.Huu.noalias() += qp.B[k].transpose() * s.PB;
+    } else if (nb > 0) {
+      auto Bc = s.Bc.topRows(nb);
+      for (int c = 0; c < nb; ++c) s.Rg.row(c) = s.PA.row(s.rb[c]);
+      s.Hux.noalias() += Bc.transpose() * s.Rg.topRows(nb);
+      for (int b = 0; b < nb; ++b)
+        for (int a = 0; a < nb; ++a) s.Pbb(a, b) = Pn(s.rb[a], s.rb[b]);
+      s.PBc.topRows(nb).noalias() = s.Pbb.topLeftCorner(nb, nb) * Bc;
+      s.Huu.noalias() += Bc.transpose() * s.PBc.topRows(nb);
+    }
+  }
+}
+
+// The same terms by stage_kernels.h: Cᵀ Σ C, Dᵀ Σ C, Dᵀ Σ D as dot products of C's nonzero
+// columns and D's columns, and with A's and B's nonzero rows only
+//   PA = P' A = P'(:, ra) A(ra, :), H_xx += A(ra, :)ᵀ PA(ra, :), H_ux += B(rb, :)ᵀ PA(rb, :),
+//   PB = P'(:, rb) B(rb, :), H_uu += B(rb, :)ᵀ PB(rb, :).
+void RiccatiQpSolver::Workspace::FactorTermsSmall(const StageQp& qp, int k) {
+  Stage& s = st[k];
+  if (s.ng > 0) {
+    const Eigen::MatrixXd& D = qp.D[k];
+    const auto sig = s.sig.tail(s.ng);
+    const int nc = static_cast<int>(s.cc.size());
+    auto SCc = s.SCc.leftCols(nc);
+    SCc = sig.asDiagonal() * s.Cc.leftCols(nc);
+    s.SD = sig.asDiagonal() * D;
+    for (int b = 0; b < nc; ++b) {
+      for (int a = 0; a < nc; ++a) s.P(s.cc[a], s.cc[b]) += s.Cc.col(a).dot(SCc.col(b));
+      for (int i = 0; i < s.nu; ++i) s.Hux(i, s.cc[b]) += D.col(i).dot(SCc.col(b));
+    }
+    for (int j = 0; j < s.nu; ++j)
+      for (int i = 0; i < s.nu; ++i) s.Huu(i, j) += D.col(i).dot(s.SD.col(j));
+  }
+  if (k == qp.horizon) return;
+  using stage_kernels::AddProduct;
+  const Eigen::MatrixXd& Pn = st[k + 1].P;
+  const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
+  const int nxn = s.nxn, nx = s.nx, nu = s.nu;
+  s.PA.setZero();
+  AddProduct<true, false>(nxn, s.PA.data(), nxn, Pn.data(), nxn, s.ra.data(), s.Ac.data(),
+                          static_cast<int>(s.Ac.rows()), nullptr, na, nx);
+  AddProduct<false, true>(nx, s.P.data(), nx, s.AcT.data(), nx, nullptr, s.PA.data(), nxn,
+                          s.ra.data(), na, nx);
+  AddProduct<false, true>(nu, s.Hux.data(), nu, s.BcT.data(), nu, nullptr, s.PA.data(), nxn,
+                          s.rb.data(), nb, nx);
+  s.PB.setZero();
+  AddProduct<true, false>(nxn, s.PB.data(), nxn, Pn.data(), nxn, s.rb.data(), s.Bc.data(),
+                          static_cast<int>(s.Bc.rows()), nullptr, nb, nu);
+  AddProduct<false, true>(nu, s.Huu.data(), nu, s.BcT.data(), nu, nullptr, s.PB.data(), nxn,
+                          s.rb.data(), nb, nu);
+}
+
 // Σ = λ/s per side, condensed per row into Σ_a (eliminating ξ of soft rows), then the stage
 // Hessians [Q Sᵀ; S R] + Gᵀ diag(Σ_a) G and the backward Riccati factorisation:
 //   H_xx = Q̄ + AᵀP'A, H_ux = S̄ + BᵀP'A, H_uu = R̄ + BᵀP'B = L Lᵀ,
-//   Y = L⁻¹ H_ux, P = H_xx − YᵀY.
+//   Y = L⁻¹ H_ux, P = H_xx − YᵀY
+// (H_xx accumulated in P itself; the input factor by stage_kernels::Cholesky with
+// small_kernels, else Eigen's LLT).
 bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization) {
   for (int k = qp.horizon; k >= 0; --k) {
     Stage& s = st[k];
@@ -604,72 +816,33 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
         s.sig[i] -= s.d[j] * s.d[j] / s.W[j];
       }
     }
-    s.Hxx = qp.Q[k];
-    s.Hxx.diagonal() += s.sig.head(s.nx);
+    s.P = qp.Q[k];
+    s.P.diagonal() += s.sig.head(s.nx);
     s.Hux = qp.S[k];
     s.Huu = qp.R[k];
     s.Huu.diagonal() += s.sig.segment(s.nx, s.nu);
-    if (s.ng > 0) {
-      const int nc = static_cast<int>(s.cc.size());
-      if (nc == s.nx) {
-        s.SC = s.sig.tail(s.ng).asDiagonal() * qp.C[k];
-        s.Hxx.noalias() += qp.C[k].transpose() * s.SC;
-        s.Hux.noalias() += qp.D[k].transpose() * s.SC;
-      } else if (nc > 0) {  // Cᵀ Σ C and Dᵀ Σ C on C's nonzero columns only
-        auto Cc = s.Cc.leftCols(nc);
-        auto SCc = s.SCc.leftCols(nc);
-        auto Tcc = s.Tcc.topLeftCorner(nc, nc);
-        auto Tuc = s.Tuc.leftCols(nc);
-        SCc = s.sig.tail(s.ng).asDiagonal() * Cc;
-        Tcc.noalias() = Cc.transpose() * SCc;
-        Tuc.noalias() = qp.D[k].transpose() * SCc;
-        for (int b = 0; b < nc; ++b) {
-          for (int a = 0; a < nc; ++a) s.Hxx(s.cc[a], s.cc[b]) += Tcc(a, b);
-          s.Hux.col(s.cc[b]) += Tuc.col(b);
-        }
-      }
-      s.SD = s.sig.tail(s.ng).asDiagonal() * qp.D[k];
-      s.Huu.noalias() += qp.D[k].transpose() * s.SD;
+    if (small_kernels) {
+      FactorTermsSmall(qp, k);
+    } else {
+      FactorTermsEigen(qp, k);
     }
-    if (k < qp.horizon) {
-      // Aᵀ P' A, Bᵀ P' A, Bᵀ P' B on the nonzero rows of A and B only.
-      const Eigen::MatrixXd& Pn = st[k + 1].P;
-      const int na = static_cast<int>(s.ra.size()), nb = static_cast<int>(s.rb.size());
-      if (na == s.nxn) {
-        s.PA.noalias() = Pn * qp.A[k];
-        s.Hxx.noalias() += qp.A[k].transpose() * s.PA;
-      } else if (na > 0) {
-        for (int c = 0; c < na; ++c) s.Pg.col(c) = Pn.col(s.ra[c]);
-        s.PA.noalias() = s.Pg.leftCols(na) * s.Ac.topRows(na);
-        for (int c = 0; c < na; ++c) s.Rg.row(c) = s.PA.row(s.ra[c]);
-        s.Hxx.noalias() += s.Ac.topRows(na).transpose() * s.Rg.topRows(na);
-      } else {
-        s.PA.setZero();
-      }
-      if (nb == s.nxn) {
-        s.PB.noalias() = Pn * qp.B[k];
-        s.Hux.noalias() += qp.B[k].transpose() * s.PA;
-        s.Huu.noalias() += qp.B[k].transpose() * s.PB;
-      } else if (nb > 0) {
-        auto Bc = s.Bc.topRows(nb);
-        for (int c = 0; c < nb; ++c) s.Rg.row(c) = s.PA.row(s.rb[c]);
-        s.Hux.noalias() += Bc.transpose() * s.Rg.topRows(nb);
-        for (int b = 0; b < nb; ++b)
-          for (int a = 0; a < nb; ++a) s.Pbb(a, b) = Pn(s.rb[a], s.rb[b]);
-        s.PBc.topRows(nb).noalias() = s.Pbb.topLeftCorner(nb, nb) * Bc;
-        s.Huu.noalias() += Bc.transpose() * s.PBc.topRows(nb);
-      }
-    }
-    if (!FactorSpd(&s.Huu, &s.llt, regularization)) return false;
-    s.P = s.Hxx;
+    if (!(small_kernels ? FactorSpdSmall(&s.Huu, &s.Lu, regularization)
+                        : FactorSpd(&s.Huu, &s.llt, regularization)))
+      return false;
     if (s.nu > 0) {
       s.Y = s.Hux;
-      s.llt.matrixL().solveInPlace(s.Y);
-      s.P.noalias() -= s.Y.transpose() * s.Y;
+      SolveL(s, s.Y);
+      if (small_kernels) {
+        s.YTn = -s.Y.transpose();
+        stage_kernels::AddProduct<false, false>(s.nx, s.P.data(), s.nx, s.YTn.data(), s.nx,
+                                                nullptr, s.Y.data(), s.nu, nullptr, s.nu, s.nx);
+      } else {
+        s.P.noalias() -= s.Y.transpose() * s.Y;
+      }
     }
-    if (!s.P.allFinite()) return false;
+    if (!Finite(s.P)) return false;
   }
-  st[0].Hxx = st[0].P;  // H_xx of stage 0 is no longer needed: factor a copy of P_0
+  st[0].Hxx = st[0].P;  // factor a copy of P_0 (Hxx is scratch: H_xx is accumulated in P)
   return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
 }
 
@@ -698,12 +871,26 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
       (i < s.nx ? s.Zx(i, j) : s.Zu(i - s.nx, j)) = -1.0;
     }
     if (k < N) {
-      s.Zx.noalias() += qp.A[k].transpose() * st[k + 1].Zx;
-      s.Zu.noalias() += qp.B[k].transpose() * st[k + 1].Zx;
+      if (small_kernels) {  // Aᵀ Z', Bᵀ Z' on the nonzero rows
+        const Eigen::MatrixXd& Zn = st[k + 1].Zx;
+        stage_kernels::AddProduct<false, true>(s.nx, s.Zx.data(), s.nx, s.AcT.data(), s.nx,
+                                               nullptr, Zn.data(), s.nxn, s.ra.data(),
+                                               static_cast<int>(s.ra.size()), nf);
+        stage_kernels::AddProduct<false, true>(s.nu, s.Zu.data(), s.nu, s.BcT.data(), s.nu,
+                                               nullptr, Zn.data(), s.nxn, s.rb.data(),
+                                               static_cast<int>(s.rb.size()), nf);
+      } else {
+        s.Zx.noalias() += qp.A[k].transpose() * st[k + 1].Zx;
+        s.Zu.noalias() += qp.B[k].transpose() * st[k + 1].Zx;
+      }
     }
     if (s.nu > 0) {
-      s.llt.matrixL().solveInPlace(s.Zu);
-      s.Zx.noalias() -= s.Y.transpose() * s.Zu;
+      SolveL(s, s.Zu);
+      if (small_kernels)  // YTn = −Yᵀ
+        stage_kernels::AddProduct<false, false>(s.nx, s.Zx.data(), s.nx, s.YTn.data(), s.nx,
+                                                nullptr, s.Zu.data(), s.nu, nullptr, s.nu, nf);
+      else
+        s.Zx.noalias() -= s.Y.transpose() * s.Zu;
       schur.noalias() += s.Zu.transpose() * s.Zu;
     }
   }
@@ -745,20 +932,21 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
       }
     }
     s.hx = s.rx + s.rho.head(s.nx);
-    s.hx.noalias() += qp.C[k].transpose() * s.rho.tail(s.ng);
+    CtV(qp, k, s.rho.tail(s.ng), s.hx);
     s.hu = s.ru + s.rho.segment(s.nx, s.nu);
-    s.hu.noalias() += qp.D[k].transpose() * s.rho.tail(s.ng);
+    Mtv(qp.D[k], s.rho.tail(s.ng), s.hu);
     if (k < N) {
       s.v = st[k + 1].p;
-      s.v.noalias() += st[k + 1].P * s.rdyn;  // dynamics step: x'+Δx' = A Δx + B Δu + r_dyn
-      s.hx.noalias() += qp.A[k].transpose() * s.v;
-      s.hu.noalias() += qp.B[k].transpose() * s.v;
+      Mv(st[k + 1].P, s.rdyn, s.v);  // dynamics step: x'+Δx' = A Δx + B Δu + r_dyn
+      AtV(qp, k, s.v, s.hx);
+      BtV(qp, k, s.v, s.hu);
     }
     s.p = s.hx;
     if (s.nu > 0) {
       s.l = s.hu;
-      s.llt.matrixL().solveInPlace(s.l);
-      s.p.noalias() -= s.Y.transpose() * s.l;
+      SolveL(s, s.l);
+      if (small_kernels) Mv(s.YTn, s.l, s.p);  // YTn = −Yᵀ
+      else s.p.noalias() -= s.Y.transpose() * s.l;
     }
   }
   Rollout(qp);
@@ -774,14 +962,14 @@ void RiccatiQpSolver::Workspace::Rollout(const StageQp& qp) {
     Stage& s = st[k];
     if (s.nu > 0) {
       s.du = -s.l;
-      s.du.noalias() -= s.Y * s.dx;
-      s.llt.matrixU().solveInPlace(s.du);
+      Mv(s.Y, s.dx, s.du, -1.0);
+      SolveLt(s, s.du);
     }
     if (k < N) {
       Stage& n = st[k + 1];
       n.dx = s.rdyn;
-      n.dx.noalias() += qp.A[k] * s.dx;
-      n.dx.noalias() += qp.B[k] * s.du;
+      Mv(qp.A[k], s.dx, n.dx);
+      Mv(qp.B[k], s.du, n.dx);
     }
   }
 }
@@ -812,8 +1000,9 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
     Stage& s = st[k];
     s.da.head(s.nx) = s.dx;
     s.da.segment(s.nx, s.nu) = s.du;
-    s.da.tail(s.ng).noalias() = qp.C[k] * s.dx;
-    s.da.tail(s.ng).noalias() += qp.D[k] * s.du;
+    s.da.tail(s.ng).setZero();
+    CX(qp, k, s.dx, s.da.tail(s.ng));
+    Mv(qp.D[k], s.du, s.da.tail(s.ng));
     for (int i = 0; i < s.m; ++i) {
       const int j = i - s.nx - s.nu;
       double dxi = 0;
@@ -835,10 +1024,10 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
     Stage& s = st[k];
     s.rho = s.dlam_lo - s.dlam_hi + s.dnu;  // Δλ_net (ρ is free after the backward pass)
     s.hx = s.rx - s.rho.head(s.nx);
-    s.hx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
-    s.hx.noalias() += qp.Q[k] * s.dx;
-    s.hx.noalias() += qp.S[k].transpose() * s.du;
-    if (k < N) s.hx.noalias() += qp.A[k].transpose() * s.dpi;
+    CtV(qp, k, s.rho.tail(s.ng), s.hx, -1.0);
+    Mv(qp.Q[k], s.dx, s.hx);
+    Mtv(qp.S[k], s.du, s.hx);
+    if (k < N) AtV(qp, k, s.dpi, s.hx);
     st[k - 1].dpi = s.hx;
   }
 }
@@ -858,19 +1047,19 @@ double RiccatiQpSolver::Workspace::NewtonResidual(const StageQp& qp, bool fresh)
     s.rho = s.dlam_lo - s.dlam_hi + s.dnu;
     if (x_rows) {
       s.alt.rx = s.rx - s.rho.head(s.nx);
-      s.alt.rx.noalias() -= qp.C[k].transpose() * s.rho.tail(s.ng);
-      s.alt.rx.noalias() += qp.Q[k] * s.dx;
-      s.alt.rx.noalias() += qp.S[k].transpose() * s.du;
-      if (k < qp.horizon) s.alt.rx.noalias() += qp.A[k].transpose() * s.dpi;
+      CtV(qp, k, s.rho.tail(s.ng), s.alt.rx, -1.0);
+      Mv(qp.Q[k], s.dx, s.alt.rx);
+      Mtv(qp.S[k], s.du, s.alt.rx);
+      if (k < qp.horizon) AtV(qp, k, s.dpi, s.alt.rx);
       if (k > 0) s.alt.rx -= st[k - 1].dpi;
     } else {
       s.alt.rx.setZero();
     }
     s.alt.ru = s.ru - s.rho.segment(s.nx, s.nu);
-    s.alt.ru.noalias() -= qp.D[k].transpose() * s.rho.tail(s.ng);
-    s.alt.ru.noalias() += qp.R[k] * s.du;
-    s.alt.ru.noalias() += qp.S[k] * s.dx;
-    if (k < qp.horizon) s.alt.ru.noalias() += qp.B[k].transpose() * s.dpi;
+    Mtv(qp.D[k], s.rho.tail(s.ng), s.alt.ru, -1.0);
+    Mv(qp.R[k], s.du, s.alt.ru);
+    Mv(qp.S[k], s.dx, s.alt.ru);
+    if (k < qp.horizon) BtV(qp, k, s.dpi, s.alt.ru);
     for (int j = 0; j < s.ng; ++j) {
       const int i = s.nx + s.nu + j;
       s.alt.rxi[j] = s.soft[j] * (s.rxi[j] + qp.soft_quadratic[k][j] * s.dxi[j] -
@@ -1114,6 +1303,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
     return capped && std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
                              .count() > options_.max_wall_time_s;
   };
+  ws.small_kernels = options_.small_kernels;
   if (ws.Load(qp)) {
     ws.Initialize(qp, warm ? solution : nullptr);
     const double tol = options_.tolerance;

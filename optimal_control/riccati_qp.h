@@ -77,6 +77,10 @@ struct RiccatiQpOptions {
   /// primal feasible, its active multipliers have the right sign and its objective is not
   /// worse; RiccatiQpSolution::polished tells.
   bool polish = true;
+  /// The stage products of the factorisation by the solver's own small-matrix kernels
+  /// (optimal_control/stage_kernels.h); false: Eigen's general products (the earlier kernels,
+  /// kept so that both are timed in one benchmark run; the same solution to rounding).
+  bool small_kernels = true;
   /// Wall-clock budget of one Solve (s): at the first iteration past it the solve ends with
   /// kIterationLimit and its last iterate (checked once per iteration). ∞: no cap.
   double max_wall_time_s = std::numeric_limits<double>::infinity();

@@ -9,7 +9,8 @@
 // of the split into model update, discretisation, DARE and solver; solver iterations per step
 // (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
 // run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz). BM_MpcRate: the
-// MPCs at 50 and 100 Hz with a 0.5 s preview, the dead time out of the state and in it.
+// MPCs at 50 and 100 Hz with a 0.5 s preview, the dead time out of the state and in it (and out
+// of it with the earlier QP kernels).
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
 #include <benchmark/benchmark.h>
@@ -121,23 +122,26 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
 }
 
 // At a rate r with a 0.5 s preview (N = r / 2), rti split: range(0) r in Hz; range(1) 0 the
-// dead time out of the state (solver.dead_time: shift, shipped), 1 the delay line in it. At
-// 100 Hz the valves' 0.1 s is 10 steps: 12 states per stage against 48.
+// dead time out of the state (solver.dead_time: shift, shipped), 1 the delay line in it, 2 the
+// shift with the Riccati QP's stage products by Eigen (RiccatiQpOptions::small_kernels off: the
+// kernels before issue 29's second round, for old against new in one run). At 100 Hz the
+// valves' 0.1 s is 10 steps: 12 states per stage against 48.
 void BM_MpcRate(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
   o.period_s = 1.0 / static_cast<double>(state.range(0));
   o.horizon = static_cast<int>(state.range(0)) / 2;
   o.solver_type = o.sqp.type = "rti";
   o.sqp.split = true;
-  o.sqp.dead_time = state.range(1) == 0 ? "shift" : "delay_line";
+  o.sqp.dead_time = state.range(1) == 1 ? "delay_line" : "shift";
+  o.sqp.qp.small_kernels = state.range(1) != 2;
   MpcController c(Sopra(), o);
   RunClosedLoop(state, c, Sopra(), false);
 }
 
 void Rates(benchmark::internal::Benchmark* b) {
   for (int rate : {50, 100})
-    for (int form : {0, 1}) b->Args({rate, form});
-  b->ArgNames({"hz", "delay_line"})->Iterations(1)->Unit(benchmark::kMillisecond);
+    for (int form : {0, 2, 1}) b->Args({rate, form});
+  b->ArgNames({"hz", "form"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 
 void BM_QuasiStatic(benchmark::State& state) {

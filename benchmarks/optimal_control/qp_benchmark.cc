@@ -2,14 +2,17 @@
 // (benchmarks/data/qp_*.dump, written by make_qp_dumps; docs/solver.md "QP dumps") re-solved
 // QP by QP from its recorded starting point with the options it was solved with. Solver
 // variants run in the same benchmark, QP by QP in rotated order, so that old and new are timed
-// on the same machine state: `riccati` (the dump's options), `no_polish` (the same without
+// on the same machine state: `riccati` (the dump's options), `riccati_eigen` (the same with
+// RiccatiQpOptions::small_kernels off: the factorisation's products by Eigen, as before issue
+// 29's second round), `no_polish` (the same without
 // the active-set polish), `condensed` (condensed_qp.h, its working set warm-started from the
 // previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
 // per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
 // iterations_mean / iterations_max (interior-point iterations; 1 + working-set changes for the
 // condensed variants), and agreement with the recorded result: objective_rel_max
 // (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
-// status_mismatches; riccati_over_condensed_p50 / _p99: the speed-up. `qps` is the number of
+// status_mismatches; riccati_over_condensed_p50 / _p99 and riccati_over_riccati_eigen_p50 /
+// _p99: the ratios of the times (below 1: `riccati` is faster). `qps` is the number of
 // QPs in the dump, each solved SOFTMPC_QP_REPEATS times (default 5) per variant.
 //
 //   qp_benchmark --benchmark_filter=robust_n7_circle
@@ -34,6 +37,15 @@ double Quantile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
   return v[i];
+}
+
+// SOFTMPC_QP_VARIANTS: a comma-separated list of the variants to run (default all), e.g. for a
+// profile of one of them.
+bool Selected(const std::string& name) {
+  const char* env = std::getenv("SOFTMPC_QP_VARIANTS");
+  if (!env || !*env) return true;
+  const std::string list = std::string(",") + env + ",";
+  return list.find("," + name + ",") != std::string::npos;
 }
 
 int Repeats() {
@@ -65,6 +77,8 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   std::vector<Variant> variants;
   RiccatiQpOptions no_polish = dump.options;
   no_polish.polish = false;
+  RiccatiQpOptions eigen_kernels = dump.options;
+  eigen_kernels.small_kernels = false;
   CondensedQpOptions cold;
   cold.warm_start = false;
   auto riccati = [](const char* name, const RiccatiQpOptions& o) {
@@ -79,10 +93,14 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
     v.condensed = std::make_unique<CondensedQpSolver>(o);
     return v;
   };
-  variants.push_back(riccati("riccati", dump.options));
-  variants.push_back(riccati("no_polish", no_polish));
-  variants.push_back(condensed("condensed", CondensedQpOptions{}));
-  variants.push_back(condensed("condensed_cold", cold));
+  auto add = [&](Variant v) {
+    if (Selected(v.name)) variants.push_back(std::move(v));
+  };
+  add(riccati("riccati", dump.options));
+  add(riccati("riccati_eigen", eigen_kernels));
+  add(riccati("no_polish", no_polish));
+  add(condensed("condensed", CondensedQpOptions{}));
+  add(condensed("condensed_cold", cold));
   using Clock = std::chrono::steady_clock;
   const int repeats = Repeats();
   for (auto _ : state) {
@@ -123,10 +141,21 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
     state.counters[v.name + "_primal_max"] = v.primal;
     state.counters[v.name + "_status_mismatches"] = v.status_mismatches;
   }
-  state.counters["riccati_over_condensed_p50"] =
-      Quantile(variants[0].times_s, 0.5) / Quantile(variants[2].times_s, 0.5);
-  state.counters["riccati_over_condensed_p99"] =
-      Quantile(variants[0].times_s, 0.99) / Quantile(variants[2].times_s, 0.99);
+  auto find = [&](const std::string& name) -> const Variant* {
+    for (const Variant& v : variants)
+      if (v.name == name) return &v;
+    return nullptr;
+  };
+  auto ratio = [&](const char* counter, const char* a, const char* b) {
+    const Variant *va = find(a), *vb = find(b);
+    if (!va || !vb) return;
+    state.counters[std::string(counter) + "_p50"] =
+        Quantile(va->times_s, 0.5) / Quantile(vb->times_s, 0.5);
+    state.counters[std::string(counter) + "_p99"] =
+        Quantile(va->times_s, 0.99) / Quantile(vb->times_s, 0.99);
+  };
+  ratio("riccati_over_condensed", "riccati", "condensed");
+  ratio("riccati_over_riccati_eigen", "riccati", "riccati_eigen");
   state.counters["qps"] = static_cast<double>(dump.records.size());
 }
 

@@ -5,7 +5,8 @@ softmpc_test(optimal_control_unit_test
   SOURCES dare_test.cc ocp_terms_test.cc
   LIBS softmpc::optimal_control softmpc::model)
 softmpc_test(optimal_control_qp_test
-  SOURCES riccati_qp_test.cc ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
+  SOURCES riccati_qp_test.cc stage_kernels_test.cc
+          ${PROJECT_SOURCE_DIR}/tests/common/allocation_counter.cc
   LIBS softmpc::optimal_control)
 softmpc_test(optimal_control_soft_rows_test
   SOURCES soft_rows_test.cc

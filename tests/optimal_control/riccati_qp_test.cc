@@ -326,6 +326,55 @@ TEST(RiccatiQpTest, StructuralZerosMatchDenseKkt) {
   EXPECT_GT(active, 40);
 }
 
+// The MPC's stage sizes (nx 8 → 12 → 16, nu 4, 4 or 16 rows, as in the shipped dumps), so that
+// the fixed-row-count kernels of stage_kernels.h run (4, 8, 12, 16 rows; RandomSizes' stages
+// only reach 4), with the delayed inputs' zero rows and C's zero columns planted and x_N partly
+// fixed: against the dense KKT system, and the small kernels against Eigen's products
+// (RiccatiQpOptions::small_kernels off) on the same QP.
+TEST(RiccatiQpTest, MpcSizedStagesMatchDenseKktWithEitherKernels) {
+  int active = 0;
+  for (unsigned seed = 80; seed < 86; ++seed) {
+    Rng rng(seed);
+    const int N = rng.Int(4, 8);
+    std::vector<int> nx(N + 1, 16), nu(N + 1, 4), ng(N + 1, 4);
+    nx[0] = 8, nx[1] = 12, nu[N] = 0, ng[N] = 0;
+    for (int k = 0; k < N && k < 3; ++k) ng[k] = 16;
+    StageQp qp = RandomDynamics(rng, nx, nu, ng);
+    for (int k = 0; k < N; ++k) {
+      // The last four states of a 16-state stage are the delayed input: zero rows of A, B = I.
+      for (int r = 12; r < nx[k + 1]; ++r) {
+        qp.A[k].row(r).setZero();
+        qp.B[k].row(r).setZero();
+        qp.B[k](r, r - 12) = 1.0;
+      }
+    }
+    for (int k = 0; k <= N; ++k)
+      for (int c = 4; c < nx[k]; ++c) qp.C[k].col(c).setZero();
+    AddRandomConstraints(rng, &qp, true);
+    qp.x_lo[N].head(4) = qp.x_hi[N].head(4) = 0.1 * rng.Normal(4, 1);
+    RiccatiQpOptions eigen = Tight();
+    eigen.small_kernels = false;
+    RiccatiQpSolver small_solver(Tight()), eigen_solver(eigen);
+    RiccatiQpSolution sol, sol_eigen;
+    const QpStatus status = small_solver.Solve(qp, &sol);
+    ASSERT_EQ(eigen_solver.Solve(qp, &sol_eigen), status) << "seed " << seed;
+    if (status == QpStatus::kInfeasible) continue;
+    ASSERT_EQ(status, QpStatus::kSolved) << "seed " << seed;
+    const DenseCheck c = CheckAgainstDenseKkt(qp, sol);
+    ASSERT_TRUE(c.full_rank) << "seed " << seed;
+    EXPECT_LT(c.primal_error, 1e-8) << "seed " << seed;
+    EXPECT_LT(c.dual_error, 1e-8) << "seed " << seed;
+    double diff = 0;
+    for (int k = 0; k <= N; ++k)
+      diff = std::max({diff, (sol.x[k] - sol_eigen.x[k]).lpNorm<Eigen::Infinity>(),
+                       (sol.u[k] - sol_eigen.u[k]).lpNorm<Eigen::Infinity>()});
+    EXPECT_LT(diff, 1e-9) << "seed " << seed;
+    EXPECT_NEAR(sol.objective, sol_eigen.objective, 1e-10 * std::max(1.0, std::abs(sol.objective)));
+    active += c.active;
+  }
+  EXPECT_GT(active, 20);
+}
+
 TEST(RiccatiQpTest, InfeasibleHardAndAnalyticSoftSlack) {
   RiccatiQpSolver solver;
   RiccatiQpSolution sol;

@@ -1,0 +1,147 @@
+// Small dense products for the Riccati QP's stage blocks (issue 29): C += A B on column-major
+// data with the output's row count a compile-time constant for the stage sizes that occur
+// (4, 8, 12, 16, 20; any other count takes the same loop with a run-time count), the inner
+// dimension and the column count at run time, and optionally a column selection of A and a
+// row selection of B (the structural zeros of the dynamics: only A's nonzero rows take part).
+//
+// Why not Eigen's products: on these blocks (16 × 12 × 16, 4 × 16 × 16, …) of dynamic size
+// Eigen runs its general blocked GEMM, whose packing and blocking cost more than the
+// multiply-adds; here one output column is held in registers over the whole inner dimension
+// (16 doubles: 8 SSE2 or 4 AVX2 registers) and A's columns are streamed, so there is no
+// packing, no temporary and no call overhead beyond the loop. The loads and multiply-adds are
+// Eigen's SIMD packets for the target (the portable default SSE2, two doubles; with
+// -DSOFTMPC_NATIVE=ON AVX2 and FMA where the machine has them, four). The sum order over the
+// inner dimension is the natural one, p = 0, 1, …, K − 1.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace softmpc {
+namespace stage_kernels {
+
+// C(0:M, j) += Σ_p A(:, ia ? ia[p] : p) · α B(ib ? ib[p] : p, j) for j < n, p < K (α = ±1 in
+// the solver, so α B is exact).
+// Column-major with leading dimensions ldc, lda, ldb; C must not alias A or B.
+template <int M, bool kIndexA, bool kIndexB>
+inline void AddProductFixed(double* c, int ldc, const double* a, int lda, const int* ia,
+                            const double* b, int ldb, const int* ib, int K, int n, double alpha) {
+  // Eigen's SIMD packets (SSE2: 2 doubles, AVX: 4, the largest that divides M; pmadd is an FMA
+  // where the target has one): the column of C in kPackets registers, unaligned loads, stores.
+  using Packet = typename Eigen::internal::find_best_packet<double, M>::type;
+  constexpr int kSize = Eigen::internal::unpacket_traits<Packet>::size;
+  static_assert(M % kSize == 0, "the fixed row counts are multiples of the packet size");
+  constexpr int kPackets = M / kSize;
+  for (int j = 0; j < n; ++j) {
+    double* cj = c + static_cast<long>(ldc) * j;
+    const double* bj = b + static_cast<long>(ldb) * j;
+    Packet acc[kPackets];
+    for (int i = 0; i < kPackets; ++i) acc[i] = Eigen::internal::ploadu<Packet>(cj + i * kSize);
+    for (int p = 0; p < K; ++p) {
+      const Packet bv = Eigen::internal::pset1<Packet>(alpha * bj[kIndexB ? ib[p] : p]);
+      const double* ap = a + static_cast<long>(lda) * (kIndexA ? ia[p] : p);
+      for (int i = 0; i < kPackets; ++i)
+        acc[i] =
+            Eigen::internal::pmadd(Eigen::internal::ploadu<Packet>(ap + i * kSize), bv, acc[i]);
+    }
+    for (int i = 0; i < kPackets; ++i) Eigen::internal::pstoreu(cj + i * kSize, acc[i]);
+  }
+}
+
+template <bool kIndexA, bool kIndexB>
+inline void AddProductAnyRows(int M, double* c, int ldc, const double* a, int lda, const int* ia,
+                              const double* b, int ldb, const int* ib, int K, int n, double alpha) {
+  for (int j = 0; j < n; ++j) {
+    double* cj = c + static_cast<long>(ldc) * j;
+    const double* bj = b + static_cast<long>(ldb) * j;
+    for (int p = 0; p < K; ++p) {
+      const double bv = alpha * bj[kIndexB ? ib[p] : p];
+      const double* ap = a + static_cast<long>(lda) * (kIndexA ? ia[p] : p);
+      for (int i = 0; i < M; ++i) cj[i] += ap[i] * bv;
+    }
+  }
+}
+
+// C(M × n) += α A(:, ia) B(ib, :) with K inner terms; ia / ib are read only with kIndexA /
+// kIndexB.
+template <bool kIndexA, bool kIndexB>
+inline void AddProduct(int M, double* c, int ldc, const double* a, int lda, const int* ia,
+                       const double* b, int ldb, const int* ib, int K, int n, double alpha = 1.0) {
+  switch (M) {
+    case 0:
+      return;
+    case 4:
+      return AddProductFixed<4, kIndexA, kIndexB>(c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+    case 8:
+      return AddProductFixed<8, kIndexA, kIndexB>(c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+    case 12:
+      return AddProductFixed<12, kIndexA, kIndexB>(c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+    case 16:
+      return AddProductFixed<16, kIndexA, kIndexB>(c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+    case 20:
+      return AddProductFixed<20, kIndexA, kIndexB>(c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+    default:
+      return AddProductAnyRows<kIndexA, kIndexB>(M, c, ldc, a, lda, ia, b, ldb, ib, K, n, alpha);
+  }
+}
+
+// y(j) += α Σ_i M(i, j) x(i) for j < n (Mᵀ x by dot products of M's m-row columns).
+inline void AddTransposedProduct(int m, int n, const double* M, int ldm, const double* x, double* y,
+                                 double alpha = 1.0) {
+  for (int j = 0; j < n; ++j) {
+    const double* mj = M + static_cast<long>(ldm) * j;
+    double acc = 0;
+    for (int i = 0; i < m; ++i) acc += mj[i] * x[i];
+    y[j] += alpha * acc;
+  }
+}
+
+// Cholesky factor L Lᵀ = H of the n × n symmetric H (its lower triangle read, column-major with
+// leading dimension ld) into the lower triangle of L (the same layout; the strict upper
+// triangle is not written). False as soon as a pivot is not positive (or NaN). Left-looking,
+// for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's overhead dominates.
+inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl) {
+  for (int j = 0; j < n; ++j) {
+    double* lj = L + static_cast<long>(ldl) * j;
+    const double* hj = H + static_cast<long>(ldh) * j;
+    for (int i = j; i < n; ++i) lj[i] = hj[i];
+    for (int p = 0; p < j; ++p) {  // column j −= L(j:n, p) L(j, p)
+      const double* lp = L + static_cast<long>(ldl) * p;
+      const double f = lp[j];
+      for (int i = j; i < n; ++i) lj[i] -= lp[i] * f;
+    }
+    const double d = lj[j];
+    if (!(d > 0)) return false;
+    const double r = std::sqrt(d);
+    lj[j] = r;
+    const double inv = 1.0 / r;
+    for (int i = j + 1; i < n; ++i) lj[i] *= inv;
+  }
+  return true;
+}
+
+// X ← L⁻¹ X for the m columns of X (n rows, leading dimension ldx), L from Cholesky().
+inline void LowerSolve(int n, const double* L, int ldl, double* X, int ldx, int m) {
+  for (int c = 0; c < m; ++c) {
+    double* x = X + static_cast<long>(ldx) * c;
+    for (int j = 0; j < n; ++j) {
+      const double* lj = L + static_cast<long>(ldl) * j;
+      const double v = x[j] / lj[j];
+      x[j] = v;
+      for (int i = j + 1; i < n; ++i) x[i] -= lj[i] * v;
+    }
+  }
+}
+
+// x ← L⁻ᵀ x (one column of n entries), L from Cholesky().
+inline void UpperSolve(int n, const double* L, int ldl, double* x) {
+  for (int j = n - 1; j >= 0; --j) {
+    const double* lj = L + static_cast<long>(ldl) * j;
+    double v = x[j];
+    for (int i = j + 1; i < n; ++i) v -= lj[i] * x[i];
+    x[j] = v / lj[j];
+  }
+}
+
+}  // namespace stage_kernels
+}  // namespace softmpc
