@@ -783,8 +783,10 @@ void RiccatiQpSolver::Workspace::FactorTermsSmall(const StageQp& qp, int k) {
   s.PA.setZero();
   AddProduct<true, false>(nxn, s.PA.data(), nxn, Pn.data(), nxn, s.ra.data(), s.Ac.data(),
                           static_cast<int>(s.Ac.rows()), nullptr, na, nx);
-  AddProduct<false, true>(nx, s.P.data(), nx, s.AcT.data(), nx, nullptr, s.PA.data(), nxn,
-                          s.ra.data(), na, nx);
+  // H_xx's lower triangle (Factor symmetrises P after its − YᵀY, also lower only)
+  stage_kernels::AddSymmetricProductLower<false, true>(nx, s.P.data(), nx, s.AcT.data(), nx,
+                                                       nullptr, s.PA.data(), nxn, s.ra.data(),
+                                                       na);
   AddProduct<false, true>(nu, s.Hux.data(), nu, s.BcT.data(), nu, nullptr, s.PA.data(), nxn,
                           s.rb.data(), nb, nx);
   s.PB.setZero();
@@ -803,18 +805,20 @@ void RiccatiQpSolver::Workspace::FactorTermsSmall(const StageQp& qp, int k) {
 bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization) {
   for (int k = qp.horizon; k >= 0; --k) {
     Stage& s = st[k];
-    for (int i = 0; i < s.m; ++i) {
-      s.inv_lo[i] = s.has_lo[i] / s.s_lo[i];
-      s.inv_hi[i] = s.has_hi[i] / s.s_hi[i];
+    // Per row (as arrays; the soft rows' elimination after).
+    s.inv_lo = s.has_lo.cwiseQuotient(s.s_lo);
+    s.inv_hi = s.has_hi.cwiseQuotient(s.s_hi);
+    s.sig = (s.inv_lo.array() * s.lam_lo.array() + s.inv_hi.array() * s.lam_hi.array() +
+             s.fix_gamma.array())
+                .matrix();
+    for (int j = 0; j < s.ng; ++j) {
+      if (!s.soft[j]) continue;
+      const int i = s.nx + s.nu + j;
       const double sl = s.inv_lo[i] * s.lam_lo[i];
       const double sh = s.inv_hi[i] * s.lam_hi[i];
-      s.sig[i] = sl + sh + s.fix_gamma[i];
-      const int j = i - s.nx - s.nu;
-      if (j >= 0 && s.soft[j]) {
-        s.W[j] = qp.soft_quadratic[k][j] + sl + sh + s.lam_xi[j] / s.xi[j];
-        s.d[j] = sl - sh;
-        s.sig[i] -= s.d[j] * s.d[j] / s.W[j];
-      }
+      s.W[j] = qp.soft_quadratic[k][j] + sl + sh + s.lam_xi[j] / s.xi[j];
+      s.d[j] = sl - sh;
+      s.sig[i] -= s.d[j] * s.d[j] / s.W[j];
     }
     s.P = qp.Q[k];
     s.P.diagonal() += s.sig.head(s.nx);
@@ -834,12 +838,14 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
       SolveL(s, s.Y);
       if (small_kernels) {
         s.YTn = -s.Y.transpose();
-        stage_kernels::AddProduct<false, false>(s.nx, s.P.data(), s.nx, s.YTn.data(), s.nx,
-                                                nullptr, s.Y.data(), s.nu, nullptr, s.nu, s.nx);
+        stage_kernels::AddSymmetricProductLower<false, false>(
+            s.nx, s.P.data(), s.nx, s.YTn.data(), s.nx, nullptr, s.Y.data(), s.nu, nullptr, s.nu);
       } else {
         s.P.noalias() -= s.Y.transpose() * s.Y;
       }
     }
+    if (small_kernels && k < qp.horizon)
+      stage_kernels::SymmetrizeFromLower(s.nx, s.P.data(), s.nx);
     if (!Finite(s.P)) return false;
   }
   st[0].Hxx = st[0].P;  // factor a copy of P_0 (Hxx is scratch: H_xx is accumulated in P)
@@ -921,15 +927,17 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
   const int N = qp.horizon;
   for (int k = N; k >= 0; --k) {
     Stage& s = st[k];
-    for (int i = 0; i < s.m; ++i) {
+    s.rho = (s.inv_lo.array() * (s.rs_lo.array() + s.lam_lo.array() * s.rc_lo.array()) -
+             s.inv_hi.array() * (s.rs_hi.array() + s.lam_hi.array() * s.rc_hi.array()) +
+             s.fix_gamma.array() * s.rc_lo.array())
+                .matrix();
+    for (int j = 0; j < s.ng; ++j) {
+      if (!s.soft[j]) continue;
+      const int i = s.nx + s.nu + j;
       const double rl = s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.rc_lo[i]);
       const double rh = s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.rc_hi[i]);
-      s.rho[i] = rl - rh + s.fix_gamma[i] * s.rc_lo[i];
-      const int j = i - s.nx - s.nu;
-      if (j >= 0 && s.soft[j]) {
-        s.w[j] = s.rxi[j] + rl + rh + s.rs_xi[j] / s.xi[j];
-        s.rho[i] -= s.d[j] * s.w[j] / s.W[j];
-      }
+      s.w[j] = s.rxi[j] + rl + rh + s.rs_xi[j] / s.xi[j];
+      s.rho[i] -= s.d[j] * s.w[j] / s.W[j];
     }
     s.hx = s.rx + s.rho.head(s.nx);
     CtV(qp, k, s.rho.tail(s.ng), s.hx);
@@ -1003,19 +1011,27 @@ void RiccatiQpSolver::Workspace::RowSteps(const StageQp& qp) {
     s.da.tail(s.ng).setZero();
     CX(qp, k, s.dx, s.da.tail(s.ng));
     Mv(qp.D[k], s.du, s.da.tail(s.ng));
-    for (int i = 0; i < s.m; ++i) {
-      const int j = i - s.nx - s.nu;
+    const int nb = s.nx + s.nu;  // bound rows (no ξ), as arrays; then the general rows
+    s.ds_lo.head(nb) =
+        (s.has_lo.head(nb).array() * (s.da.head(nb).array() + s.rc_lo.head(nb).array())).matrix();
+    s.ds_hi.head(nb) =
+        (s.has_hi.head(nb).array() * (-s.da.head(nb).array() + s.rc_hi.head(nb).array()))
+            .matrix();
+    for (int j = 0; j < s.ng; ++j) {
+      const int i = nb + j;
       double dxi = 0;
-      if (j >= 0 && s.soft[j]) {
+      if (s.soft[j]) {
         dxi = -(s.d[j] * s.da[i] + s.w[j]) / s.W[j];
         s.dxi[j] = dxi;
         s.dlam_xi[j] = -(s.rs_xi[j] + s.lam_xi[j] * dxi) / s.xi[j];
       }
       s.ds_lo[i] = s.has_lo[i] * (s.da[i] + dxi + s.rc_lo[i]);
       s.ds_hi[i] = s.has_hi[i] * (-s.da[i] + dxi + s.rc_hi[i]);
-      s.dlam_lo[i] = -s.inv_lo[i] * (s.rs_lo[i] + s.lam_lo[i] * s.ds_lo[i]);
-      s.dlam_hi[i] = -s.inv_hi[i] * (s.rs_hi[i] + s.lam_hi[i] * s.ds_hi[i]);
     }
+    s.dlam_lo = (-s.inv_lo.array() * (s.rs_lo.array() + s.lam_lo.array() * s.ds_lo.array()))
+                    .matrix();
+    s.dlam_hi = (-s.inv_hi.array() * (s.rs_hi.array() + s.lam_hi.array() * s.ds_hi.array()))
+                    .matrix();
   }
   // Δπ_{k−1} from the linearised x_k stationarity with the original Hessian and the Δλ just
   // computed, rather than P_k Δx_k + p_k: the latter multiplies the barrier terms Σ = λ/s

@@ -85,6 +85,29 @@ inline void AddProduct(int M, double* c, int ldc, const double* a, int lda, cons
   }
 }
 
+// The lower triangle of the symmetric M × M product C += α A(:, ia) B(ib, :) (B's M columns
+// the same rows' transpose, e.g. Aᵀ P A): in blocks of 4 columns, block g from row g on, so
+// ~5/8 of the full product's multiply-adds at M = 16 (4 + 8 + 12 + 16 rows of 16); entries
+// above the blocks' diagonals are partly written (rows g..g+3 of block g) and must be
+// overwritten by SymmetrizeFromLower before use.
+template <bool kIndexA, bool kIndexB>
+inline void AddSymmetricProductLower(int M, double* c, int ldc, const double* a, int lda,
+                                     const int* ia, const double* b, int ldb, const int* ib, int K,
+                                     double alpha = 1.0) {
+  for (int g = 0; g < M; g += 4) {
+    const int cols = M - g < 4 ? M - g : 4;
+    AddProduct<kIndexA, kIndexB>(M - g, c + g + static_cast<long>(ldc) * g, ldc, a + g, lda, ia,
+                                 b + static_cast<long>(ldb) * g, ldb, ib, K, cols, alpha);
+  }
+}
+
+// C(i, j) = C(j, i) for i < j (the strict upper triangle from the lower).
+inline void SymmetrizeFromLower(int M, double* c, int ldc) {
+  for (int j = 1; j < M; ++j)
+    for (int i = 0; i < j; ++i)
+      c[i + static_cast<long>(ldc) * j] = c[j + static_cast<long>(ldc) * i];
+}
+
 // y(j) += α Σ_i M(i, j) x(i) for j < n (Mᵀ x by dot products of M's m-row columns).
 inline void AddTransposedProduct(int m, int n, const double* M, int ldm, const double* x, double* y,
                                  double alpha = 1.0) {
