@@ -218,26 +218,26 @@ struct RiccatiQpSolver::Workspace {
   template <typename X, typename Y>
   void AtV(const StageQp& qp, int k, const X& v, Y&& y, double alpha = 1.0) const {
     if (!small_kernels) return Mtv(qp.A[k], v, y, alpha);
-    const Stage& s = st[k];
-    stage_kernels::AddProduct<false, true>(s.nx, y.data(), s.nx, s.AcT.data(), s.nx, nullptr,
-                                           v.data(), 0, s.ra.data(),
-                                           static_cast<int>(s.ra.size()), 1, alpha);
+    PackedMv(st[k].nx, st[k].AcT, st[k].ra, v, y, alpha);
   }
   template <typename X, typename Y>
   void BtV(const StageQp& qp, int k, const X& v, Y&& y, double alpha = 1.0) const {
     if (!small_kernels) return Mtv(qp.B[k], v, y, alpha);
-    const Stage& s = st[k];
-    stage_kernels::AddProduct<false, true>(s.nu, y.data(), s.nu, s.BcT.data(), s.nu, nullptr,
-                                           v.data(), 0, s.rb.data(),
-                                           static_cast<int>(s.rb.size()), 1, alpha);
+    PackedMv(st[k].nu, st[k].BcT, st[k].rb, v, y, alpha);
   }
   template <typename X, typename Y>
   void CX(const StageQp& qp, int k, const X& x, Y&& y, double alpha = 1.0) const {
     if (!small_kernels) return Mv(qp.C[k], x, y, alpha);
-    const Stage& s = st[k];
-    stage_kernels::AddProduct<false, true>(s.ng, y.data(), s.ng, s.Cc.data(), s.ng, nullptr,
-                                           x.data(), 0, s.cc.data(),
-                                           static_cast<int>(s.cc.size()), 1, alpha);
+    PackedMv(st[k].ng, st[k].Cc, st[k].cc, x, y, alpha);
+  }
+  // y(0:rows) += α Σ_p M(:, p) x(index[p]): a packed block of Load (rows × index.size() used,
+  // leading dimension rows) times the entries of x it belongs to.
+  template <typename X, typename Y>
+  static void PackedMv(int rows, const Eigen::MatrixXd& M, const std::vector<int>& index,
+                       const X& x, Y&& y, double alpha) {
+    stage_kernels::AddProduct<false, true>(rows, y.data(), rows, M.data(), rows, nullptr,
+                                           x.data(), 0, index.data(),
+                                           static_cast<int>(index.size()), 1, alpha);
   }
   template <typename X, typename Y>
   void CtV(const StageQp& qp, int k, const X& r, Y&& y, double alpha = 1.0) const {
