@@ -332,9 +332,10 @@ PlantState TwinPlant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
                                   const Eigen::Ref<const Eigen::VectorXd>& chamber_pressures,
                                   const Eigen::Ref<const Eigen::VectorXd>& held_command) const {
   const PlantState inner = inner_->MovingState(q, dq, chamber_pressures, held_command);
-  ColouredNoise noise(noise_.options());
+  ColouredNoise noise(noise_.options()), tip_noise(tip_noise_.options());
   std::vector<double> v;
   noise.AppendState(&v);
+  tip_noise.AppendState(&v);
   for (int j = 0; j < held_command.size(); ++j) v.push_back(held_command[j]);  // lead at rest
   for (int j = 0; j < held_command.size(); ++j) v.push_back(held_command[j]);  // command
   v.insert(v.end(), {0.0, 0.0, 0.0, 0.0});  // sample index, last sample, dropout end, sampled
