@@ -66,6 +66,12 @@ TEST(LogTest, LabMpcLogConvertsUnitsAndThetaYSign) {
   EXPECT_DOUBLE_EQ(log.q(0, 2), 0.1175197332439046);
   EXPECT_DOUBLE_EQ(log.q(0, 3), 0.05674725020266235);
   EXPECT_NEAR(log.p_cmd(0, 0), 10759.640154065656, 1e-9);
+  // Its tip columns x, y, z (m, as logged).
+  ASSERT_TRUE(log.has_tip());
+  ASSERT_EQ(log.tip.rows(), log.size());
+  EXPECT_DOUBLE_EQ(log.tip(0, 0), 0.03563124159550046);
+  EXPECT_DOUBLE_EQ(log.tip(0, 1), 0.026965122854231617);
+  EXPECT_DOUBLE_EQ(log.tip(0, 2), -0.2597684829320322);
 }
 
 TEST(LogTest, RunLogIsHeaderDrivenAndRoundTrips) {

@@ -12,6 +12,9 @@
 #include "common/coloured_noise.h"
 #include "identification/simulation.h"
 #include "model/arm_model.h"
+#include "model/kinematics.h"
+#include "model/residual_model.h"
+#include "tests/common/arm_fixtures.h"
 
 namespace softmpc {
 namespace {
@@ -229,6 +232,64 @@ TEST(TwinFitTest, DisturbanceFitRecoversStdAndCorrelationTime) {
   // The joint simulation at the fit reproduces the real curve at 0.5 s within 30 %.
   for (int i : {0, 2})
     EXPECT_NEAR(std::log(fit.twin_rms_rad(2, i) / fit.real_rms_rad(2, i)), 0.0, std::log(1.3));
+}
+
+
+// The tip offset: logs whose tip is the kinematics of their q plus a known quadratic in q plus a
+// first-order coloured noise per axis (made here by its own recursion on the log's grid) give
+// back the quadratic, the noise's σ and its correlation time.
+TEST(TwinFitTest, TipOffsetRecoversTheQuadraticAndTheColouredRest) {
+  const ArmModel arm = testing::ShippedArm("sopra_identified.yaml");
+  ArmData data = arm.MakeData();
+  const double dt = 1.0 / 15;
+  const Eigen::Vector3d sigma(0.005, 0.007, 0.004), tau(0.15, 0.3, 0.1);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  Eigen::MatrixXd truth(3, 15);
+  for (int a = 0; a < 3; ++a)
+    for (int f = 0; f < 15; ++f) truth(a, f) = 0.02 * std::sin(1.0 + 3 * a + 0.7 * f);
+  std::vector<TimeSeriesLog> logs;
+  for (int l = 0; l < 2; ++l) {
+    TimeSeriesLog log;
+    const int n = 3000;
+    log.time.resize(n);
+    log.q.resize(n, 4);
+    log.tip.resize(n, 3);
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    for (int k = 0; k < n; ++k) {
+      const double t = k * dt;
+      log.time[k] = t;
+      for (int i = 0; i < 4; ++i)
+        log.q(k, i) = 0.3 * std::sin(2 * M_PI * (0.05 + 0.031 * i + 0.013 * l) * t + i) +
+                      0.1 * std::sin(2 * M_PI * 0.23 * t + 2 * i);
+      const Eigen::VectorXd q = log.q.row(k).transpose();
+      Kinematics(arm, data, q);
+      for (int a = 0; a < 3; ++a) {
+        const double c = std::exp(-dt / tau[a]);
+        e[a] = k == 0 ? sigma[a] * n01(rng) : c * e[a] + std::sqrt(1 - c * c) * sigma[a] * n01(rng);
+      }
+      log.tip.row(k) = (data.tip + truth * QuadraticFeatures(q) + e).transpose();
+    }
+    log.piece_starts = {0};
+    logs.push_back(log);
+  }
+  const TipOffsetFit fit = FitTipOffset(arm, logs);
+  ASSERT_EQ(fit.coefficients.rows(), 3);
+  ASSERT_EQ(fit.coefficients.cols(), 15);
+  EXPECT_EQ(fit.samples, 6000);
+  // g where the logs went, against the truth: RMS well inside the noise (15 coefficients on
+  // ~6000 samples of noise correlated over 0.1-0.3 s: a few hundred independent ones).
+  Eigen::Vector3d ss = Eigen::Vector3d::Zero();
+  for (int k = 0; k < logs[0].size(); ++k) {
+    const Eigen::VectorXd f = QuadraticFeatures(logs[0].q.row(k).transpose());
+    ss += ((fit.coefficients - truth) * f).cwiseAbs2();
+  }
+  const Eigen::Vector3d rms = (ss / logs[0].size()).cwiseSqrt();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(rms[a], 0.3 * sigma[a]) << a;
+    EXPECT_NEAR(fit.std_m[a], sigma[a], 0.08 * sigma[a]) << a;
+    EXPECT_NEAR(fit.correlation_time_s[a], tau[a], 0.2 * tau[a]) << a;
+  }
 }
 
 }  // namespace

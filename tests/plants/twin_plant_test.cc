@@ -51,6 +51,12 @@ TwinPlantOptions PartsOff() {
 TwinPlantOptions AllOn() {
   TwinPlantOptions o = PartsOff();
   o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
+  // The tip offset too (its noise is part of the state a restored twin continues from).
+  auto& t = o.measurement.tip_offset;
+  t.enabled = true;
+  t.x_m = t.y_m = t.z_m = Eigen::VectorXd::Constant(15, 0.002);
+  t.std_m = Eigen::Vector3d(0.003, 0.003, 0.002);
+  t.correlation_time_s = Eigen::Vector3d(0.15, 0.15, 0.15);
   return o;
 }
 
@@ -468,6 +474,64 @@ TEST(TwinPlant, AResidualOfAnotherArmIsRefusedNamingItsSizes) {
   }
   o.residual.file.clear();
   EXPECT_THROW(TwinPlant(ShippedArm("sopra_mirrored.yaml"), o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace softmpc
+
+namespace softmpc {
+namespace {
+
+// The tip offset moves only the measured tip frame's position, by the quadratic of the measured
+// q plus coloured noise of the stated σ: measured tip − kinematics of the measured q, over a long
+// run, has the constant's mean and the noise's std; the rotations (what the estimator reads) and
+// the other frames are those without the offset.
+TEST(TwinPlant, TheTipOffsetIsTheQuadraticOfTheMeasuredQPlusItsNoise) {
+  TwinPlantOptions o = PartsOff();
+  o.measurement.enabled = true;
+  o.measurement.dropout_rate_hz = 0;
+  o.measurement.latency_s = 0;
+  auto& t = o.measurement.tip_offset;
+  t.enabled = true;
+  t.x_m = t.y_m = t.z_m = Eigen::VectorXd::Zero(15);
+  t.x_m[0] = 0.01;    // constant
+  t.y_m[1] = -0.02;   // linear in q0
+  t.z_m[5] = 0.05;    // q0²
+  t.std_m = Eigen::Vector3d(0.004, 0.002, 0.003);
+  t.correlation_time_s = Eigen::Vector3d(0.1, 0.1, 0.1);
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlant twin(nominal, o);
+  TwinPlantOptions plain = o;
+  plain.measurement.tip_offset.enabled = false;
+  TwinPlant without(nominal, plain);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  without.Reset(without.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  ArmModel frames_arm = twin.model();
+  ArmData data = frames_arm.MakeData();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum2 = Eigen::Vector3d::Zero();
+  const int n = 1200;
+  for (int k = 0; k < n; ++k) {
+    ASSERT_EQ(twin.Step(1.0 / 15, Command(k / 15.0)), StepStatus::kOk);
+    ASSERT_EQ(without.Step(1.0 / 15, Command(k / 15.0)), StepStatus::kOk);
+    const Measurement& a = twin.Measure();
+    const Measurement& b = without.Measure();
+    ASSERT_EQ(twin.measured_q(), without.measured_q()) << k;
+    for (std::size_t f = 0; f + 1 < a.frames.size(); ++f)
+      ASSERT_EQ(a.frames[f].matrix(), b.frames[f].matrix()) << k;
+    ASSERT_EQ(a.frames.back().linear(), b.frames.back().linear()) << k;
+    const Eigen::VectorXd& q = twin.measured_q();
+    Kinematics(frames_arm, data, q);
+    const Eigen::Vector3d g(0.01, -0.02 * q[0], 0.05 * q[0] * q[0]);
+    const Eigen::Vector3d e = a.frames.back().translation() - data.tip - g;
+    sum += e;
+    sum2 += e.cwiseAbs2();
+  }
+  const Eigen::Vector3d mean = sum / n, std = (sum2 / n - mean.cwiseAbs2()).cwiseSqrt();
+  for (int i = 0; i < 3; ++i) {
+    // 1200 samples 0.067 s apart of a 0.1 s noise: ~400 independent ones.
+    EXPECT_NEAR(mean[i], 0.0, 4 * t.std_m[i] / std::sqrt(400.0)) << i;
+    EXPECT_NEAR(std[i], t.std_m[i], 0.1 * t.std_m[i]) << i;
+  }
 }
 
 }  // namespace
