@@ -763,8 +763,10 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   if (p.tip.coefficients.rows() == 3) {
     s += "  tip_offset:                       # the logged (motion-capture) tip minus the kinematics "
          "of the logged q:\n";
-    s += "    enabled: true                   # g(q) on 1, q_i, q_i q_j (i <= j) of the measured "
-         "q, plus coloured noise\n";
+    s += "    enabled: false                  # g(q) on 1, q_i, q_i q_j (i <= j) of the measured "
+         "q, plus coloured noise;\n"
+         "                                    # off: it would add noise the q noise already puts "
+         "on the tip (docs/twin.md)\n";
     const char* axes[] = {"x_m", "y_m", "z_m"};
     for (int a = 0; a < 3; ++a)
       s += fmt::format("    {}: {}\n", axes[a], List(p.tip.coefficients.row(a).transpose()));

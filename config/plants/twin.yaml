@@ -33,7 +33,8 @@ measurement:                  # curvature as the lab's motion capture gave it
   dropout_mean_s: 0.2875                 # ... and last exponentially distributed times (s): the last
                                       # frame is held meanwhile
   tip_offset:                       # the logged (motion-capture) tip minus the kinematics of the logged q:
-    enabled: true                   # g(q) on 1, q_i, q_i q_j (i <= j) of the measured q, plus coloured noise
+    enabled: false                  # g(q) on 1, q_i, q_i q_j (i <= j) of the measured q, plus coloured noise;
+                                    # off: it would add noise the q noise already puts on the tip (docs/twin.md)
     x_m: [-0.005682, -0.02387, 0.005528, 0.02244, -0.003606, 0.02972, -0.01498, -0.07106, -0.007528, 0.01226, 0.01452, 0.006278, 0.02993, 0.00084, -0.01132]
     y_m: [0.00184, -0.005097, 0.001529, 0.009643, 0.006534, 0.01247, -0.02746, -0.03256, 0.006631, 0.01114, -0.002156, -0.02162, 0.01048, 0.01541, -0.005235]
     z_m: [0.002293, -0.00553, 0.006736, 0.0001036, -0.0003978, -0.02302, 0.004795, 0.01004, -0.01744, -0.00269, -0.0007857, -0.003984, -0.008455, 0.01508, -0.003711]

@@ -314,11 +314,6 @@ TEST(TwinPlant, ListsOfTheWrongLengthAreRefusedAtTheirKey) {
                ConfigError);
 }
 
-}  // namespace
-}  // namespace softmpc
-
-namespace softmpc {
-namespace {
 
 // A moving start (the free-run check's windows): q, q̇ and the pressures as given, the valves
 // feeling the held command until the dead time has passed, then the new one; for the cvode plant
@@ -356,11 +351,6 @@ TEST(TwinPlant, AMovingStartHasItsVelocityPressuresAndHeldCommand) {
   }
 }
 
-}  // namespace
-}  // namespace softmpc
-
-namespace softmpc {
-namespace {
 
 // The lab's tip: without the last connector the tip frame is the end of the last segment, the
 // connector's length short of the cvode plant's tip along the tip frame's −z, the other frames
@@ -389,11 +379,6 @@ TEST(TwinPlant, TheLabsTipLeavesTheLastConnectorOut) {
   EXPECT_TRUE(a.frames[1].isApprox(b.frames[1], 1e-12));
 }
 
-}  // namespace
-}  // namespace softmpc
-
-namespace softmpc {
-namespace {
 
 // A residual r = c + W_q q (polynomial features 1, q0..q3, inputs unscaled), written to a file as
 // `softmpc identify --fit residual` writes one.
@@ -476,11 +461,6 @@ TEST(TwinPlant, AResidualOfAnotherArmIsRefusedNamingItsSizes) {
   EXPECT_THROW(TwinPlant(ShippedArm("sopra_mirrored.yaml"), o), std::invalid_argument);
 }
 
-}  // namespace
-}  // namespace softmpc
-
-namespace softmpc {
-namespace {
 
 // The tip offset moves only the measured tip frame's position, by the quadratic of the measured
 // q plus coloured noise of the stated σ: measured tip − kinematics of the measured q, over a long
