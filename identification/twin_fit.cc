@@ -691,8 +691,8 @@ std::string List(const std::vector<ValveResponse>& valves, double ValveResponse:
 
 std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   std::string s =
-      "# The twin of the real SoPrA (plant type `twin`, plants/twin_plant.h): the arm identified "
-      "from the\n"
+      "# TwinPlant: the twin of the real SoPrA (plants/twin_plant.h, docs/twin.md): the arm "
+      "identified from the\n"
       "# lab's real logs (data/sopra), integrated as the cvode plant integrates it, with what the "
       "real arm\n"
       "# shows and the identified model leaves out, each part fitted from data/sopra and "

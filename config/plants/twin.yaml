@@ -1,4 +1,4 @@
-# The twin of the real SoPrA (plant type `twin`, plants/twin_plant.h): the arm identified from the
+# TwinPlant: the twin of the real SoPrA (plants/twin_plant.h, docs/twin.md): the arm identified from the
 # lab's real logs (data/sopra), integrated as the cvode plant integrates it, with what the real arm
 # shows and the identified model leaves out, each part fitted from data/sopra and switchable
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
