@@ -431,27 +431,55 @@ void NarrowHoleClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
 
 }  // namespace
 
-// sim_to_real: per replayed log, the twin's median RMS within ±tolerance of the real run's and
-// the real error inside its seeds' spread most of the time; every other plant (the twin without
-// its parts) fails the first, or the claim is too loose to mean anything.
+// sim_to_real: per replayed log, the twin's median RMS and the median fast part of its error
+// within ±tolerance of the real run's, and the real error inside its seeds' spread most of the
+// time; every other plant (the twin without its parts) fails the first two, or they are too loose
+// to mean anything.
 void SimToRealClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
                      std::vector<ClaimCheck>* out) {
-  for (const SimToRealRow& r : SimToRealRows(runs)) {
+  for (const SimToRealRow& r :
+       SimToRealRows(runs, o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz)) {
     const std::string log = std::filesystem::path(r.real.file).filename().string();
     const double off = std::abs(r.median_rmse_m / r.real.rmse_m - 1);
+    const double off_fast = std::abs(r.median_fast_m / r.real_fast_m - 1);
+    const std::string band =
+        fmt::format("{:g}-{:g} Hz", o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz);
     const bool twin = r.plant == o.sim_to_real_plant;
+    if (!twin) {
+      ClaimCheck c{"sim_to_real", r.plant,
+                   fmt::format("{}: median RMS {:.1f} mm against the real run's {:.1f} mm, fast "
+                               "part ({}) {:.1f} mm against {:.1f} mm; the larger |ratio - 1| > "
+                               "{:g} (a twin without its parts must fail the ±{:g} claims)",
+                               log, 1e3 * r.median_rmse_m, 1e3 * r.real.rmse_m, band,
+                               1e3 * r.median_fast_m, 1e3 * r.real_fast_m,
+                               o.sim_to_real_tolerance, o.sim_to_real_tolerance)};
+      c.value = std::max(off, off_fast);
+      c.limit = o.sim_to_real_tolerance;
+      c.applicable = std::isfinite(off) && std::isfinite(off_fast);
+      c.pass = c.applicable && c.value > c.limit;
+      out->push_back(c);
+      continue;
+    }
     ClaimCheck c{"sim_to_real", r.plant,
                  fmt::format("{}: median RMS over {} seeds {:.1f} mm against the real run's "
-                             "{:.1f} mm; |ratio - 1| {} {:g}{}",
+                             "{:.1f} mm; |ratio - 1| <= {:g}",
                              log, r.rmse_m.size(), 1e3 * r.median_rmse_m, 1e3 * r.real.rmse_m,
-                             twin ? "<=" : ">", o.sim_to_real_tolerance,
-                             twin ? "" : " (a twin without its parts must fail the claim)")};
+                             o.sim_to_real_tolerance)};
     c.value = off;
     c.limit = o.sim_to_real_tolerance;
     c.applicable = std::isfinite(off);
-    c.pass = c.applicable && (twin ? off <= c.limit : off > c.limit);
+    c.pass = c.applicable && off <= c.limit;
     out->push_back(c);
-    if (!twin) continue;
+    ClaimCheck fast{"sim_to_real", r.plant,
+                    fmt::format("{}: median fast part of the error ({}) over {} seeds {:.1f} mm "
+                                "against the real run's {:.1f} mm; |ratio - 1| <= {:g}",
+                                log, band, r.fast_m.size(), 1e3 * r.median_fast_m,
+                                1e3 * r.real_fast_m, o.sim_to_real_tolerance)};
+    fast.value = off_fast;
+    fast.limit = o.sim_to_real_tolerance;
+    fast.applicable = std::isfinite(off_fast);
+    fast.pass = fast.applicable && off_fast <= fast.limit;
+    out->push_back(fast);
     ClaimCheck in{"sim_to_real", r.plant,
                   fmt::format("{}: the real error inside the {} seeds' spread at least {:g} of "
                               "the time ({} samples)",
@@ -702,7 +730,9 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
 std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
                           const ClaimOptions& o) {
   std::string md;
-  if (figure == "sim_to_real") return FormatSimToReal(SimToRealRows(runs));
+  if (figure == "sim_to_real")
+    return FormatSimToReal(
+        SimToRealRows(runs, o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz));
   const std::vector<Curve> curves = CurvesOf(runs);
   if (!curves.empty()) {
     // One table per plant: the swept value down, per controller RMSE / p99 solve / misses.

@@ -118,6 +118,10 @@ struct ClaimOptions {
   std::string sim_to_real_plant = "twin";  ///< sim_to_real: the plant the claims are about
   double sim_to_real_tolerance = 0.3;      ///< its median RMS within ±this of the real run's
   double sim_to_real_inside = 0.5;         ///< the real error inside its seeds' spread this often
+  /// …and the median fast part of its error (BandRms in this band) within ±tolerance of the
+  /// real run's: the real arm's 2 Hz motion, which the RMS alone does not tell from a smooth run
+  double sim_to_real_band_lo_hz = 1.2;
+  double sim_to_real_band_hi_hz = 3.0;
   /// circle: the best MPC at this rate (names containing the MPC marker and ending in
   /// fast_suffix) tracks at least as well as each of lab_controllers (names starting with one,
   /// not ending in slow_suffix: at 50 Hz and at their own rates).

@@ -71,7 +71,40 @@ RealRun LoadRealRun(const std::string& file, double skip_s) {
   return r;
 }
 
-std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs) {
+double BandRms(const std::vector<std::pair<double, double>>& trace, double t0, double t1,
+               double lo_hz, double hi_hz, double fs_hz) {
+  const int n = t1 > t0 ? static_cast<int>(std::floor((t1 - t0) * fs_hz)) + 1 : 0;
+  if (n < 8) return NAN;
+  std::vector<double> y(n), w(n);
+  double mean = 0, ww = 0;
+  for (int k = 0; k < n; ++k) {
+    y[k] = At(trace, t0 + k / fs_hz);
+    if (!std::isfinite(y[k])) return NAN;
+    mean += y[k] / n;
+  }
+  for (int k = 0; k < n; ++k) {
+    w[k] = 0.5 * (1 - std::cos(2 * M_PI * k / (n - 1)));
+    y[k] = w[k] * (y[k] - mean);
+    ww += w[k] * w[k];
+  }
+  // One-sided power of the bins in the band (a direct DFT: the band holds a few hundred bins).
+  double power = 0;
+  for (int m = 1; 2 * m < n; ++m) {
+    const double f = m * fs_hz / n;
+    if (f < lo_hz || f > hi_hz) continue;
+    double re = 0, im = 0;
+    for (int k = 0; k < n; ++k) {
+      const double phase = 2 * M_PI * static_cast<double>(m) * k / n;
+      re += y[k] * std::cos(phase);
+      im -= y[k] * std::sin(phase);
+    }
+    power += 2 * (re * re + im * im);
+  }
+  return std::sqrt(power / (n * ww));
+}
+
+std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs, double band_lo_hz,
+                                        double band_hi_hz) {
   // (scenario, plant) in the order first seen.
   std::vector<std::pair<std::string, std::string>> keys;
   for (const auto& r : runs) {
@@ -82,7 +115,9 @@ std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs) {
   std::map<std::string, RealRun> real;
   std::vector<SimToRealRow> rows;
   for (const auto& [scenario, plant] : keys) {
-    SimToRealRow row{scenario, plant};
+    SimToRealRow row;
+    row.scenario = scenario;
+    row.plant = plant;
     std::vector<std::vector<std::pair<double, double>>> traces;
     double skip = 0, end = INFINITY;
     for (const auto& r : runs) {
@@ -96,6 +131,16 @@ std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs) {
       end = std::min(end, traces.back().empty() ? -INFINITY : traces.back().back().first);
     }
     row.median_rmse_m = Percentile(row.rmse_m, 0.5);
+    std::vector<std::pair<double, double>> real_trace;
+    for (std::size_t k = 0; k < row.real.time_s.size(); ++k)
+      real_trace.emplace_back(row.real.time_s[k], (row.real.tip_m[k] - row.real.ref_m[k]).norm());
+    const double t1 = std::min(end, real_trace.empty() ? -INFINITY : real_trace.back().first);
+    row.band_lo_hz = band_lo_hz;
+    row.band_hi_hz = band_hi_hz;
+    row.real_fast_m = BandRms(real_trace, skip, t1, band_lo_hz, band_hi_hz);
+    for (const auto& tr : traces)
+      row.fast_m.push_back(BandRms(tr, skip, t1, band_lo_hz, band_hi_hz));
+    row.median_fast_m = Percentile(row.fast_m, 0.5);
     int inside = 0;
     for (std::size_t k = 0; k < row.real.time_s.size(); ++k) {
       const double t = row.real.time_s[k];
@@ -117,19 +162,25 @@ std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs) {
 }
 
 std::string FormatSimToReal(const std::vector<SimToRealRow>& rows) {
-  std::string md =
+  const double lo = rows.empty() ? 0 : rows.front().band_lo_hz;
+  const double hi = rows.empty() ? 0 : rows.front().band_hi_hz;
+  std::string md = fmt::format(
       "\nThe real runs beside their replays: tip RMS after the first second (mm); the plant's "
       "median [min, max] over its seeds, its ratio to the real run, and the share of the real "
-      "run's samples whose error lies inside the seeds' spread\n\n"
-      "| log | plant | real | replays | ratio | inside spread |\n|---|---|---:|---:|---:|---:|\n";
+      "run's samples whose error lies inside the seeds' spread; the error's fast part (its RMS "
+      "between {:g} and {:g} Hz, mm): the real run's, the seeds' median and its ratio\n\n"
+      "| log | plant | real | replays | ratio | inside spread | fast real | fast replays | "
+      "fast ratio |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+      lo, hi);
   for (const auto& r : rows) {
     const auto [lo, hi] = std::minmax_element(r.rmse_m.begin(), r.rmse_m.end());
     md += fmt::format(
-        "| {} | {} | {:.1f} | {:.1f} [{:.1f}, {:.1f}] | {:.2f} | {} |\n",
+        "| {} | {} | {:.1f} | {:.1f} [{:.1f}, {:.1f}] | {:.2f} | {} | {:.1f} | {:.1f} | {:.2f} |\n",
         std::filesystem::path(r.real.file).filename().string(), r.plant, 1e3 * r.real.rmse_m,
         1e3 * r.median_rmse_m, 1e3 * *lo, 1e3 * *hi, r.median_rmse_m / r.real.rmse_m,
         std::isnan(r.inside_fraction) ? std::string("—")
-                                      : fmt::format("{:.0f} %", 100 * r.inside_fraction));
+                                      : fmt::format("{:.0f} %", 100 * r.inside_fraction),
+        1e3 * r.real_fast_m, 1e3 * r.median_fast_m, r.median_fast_m / r.real_fast_m);
   }
   return md;
 }
