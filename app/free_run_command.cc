@@ -36,7 +36,7 @@ struct FreeRunArgs {
 // with `nominal`, on the controller's arm itself.
 YAML::Node PartsOff(const YAML::Node& twin, bool nominal) {
   YAML::Node o = YAML::Clone(twin);
-  for (const char* part : {"disturbance", "valve_response", "measurement"})
+  for (const char* part : {"damping", "disturbance", "valve_response", "measurement"})
     o[part]["enabled"] = false;
   if (nominal) o.remove("mismatch");
   return o;

@@ -50,6 +50,7 @@ struct IdentifyArgs {
   std::string out;
   std::string holdout = "none";
   std::string valve_log;
+  double twin_damping_scale = 0;
   bool directions = false;
   bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
   bool allow_large = false, quiet = false;
@@ -441,6 +442,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   tp.dropout_rate_hz = drops.rate_hz;
   tp.dropout_mean_s = drops.mean_s;
   tp.tip = tip;
+  tp.damping_scale = args.twin_damping_scale;
   // The shipped residual (fitted by --fit residual on the same logs), named relative to the
   // output like the arm; left out where this installation has none.
   const fs::path residual = ResolveResource("config/residuals/sopra_identified.yaml");
@@ -753,6 +755,10 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
                   "residual, koopman: prediction horizons of the report (s; default --horizon)");
   sub->add_option("--valve-log", args->valve_log,
                   "twin: the valve step log (data/sopra/valve_step_log.csv)");
+  sub->add_option("--damping-scale", args->twin_damping_scale,
+                  "twin: the damping part's scale, as the figure twin_damping fitted it in closed "
+                  "loop (omitted: the part written off)")
+      ->check(CLI::Range(1e-3, 100.0));
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
   sub->add_option("--validate", args->validate,
                   "Held-out log(s) to compare identified vs nominal (not a --log file)");

@@ -713,6 +713,14 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   s += "rtol: 1.0e-6\natol: 1.0e-8\n";
   s += fmt::format(
       "mismatch: {{arm_file: {}}}   # the plant's arm (relative to this file)\n", p.arm_file);
+  s += fmt::format(
+      "damping:                      # the arm's bending damping times scale: fitted in closed loop "
+      "on replays\n"
+      "  enabled: {}                # of the fit logs (softmpc paper --only twin_damping, "
+      "docs/twin.md) to the\n"
+      "  scale: {:.4g}                   # real error's 2 Hz swing, which the identified damping "
+      "leaves out\n",
+      p.damping_scale > 0 ? "true " : "false", p.damping_scale > 0 ? p.damping_scale : 1.0);
   s += "disturbance:                  # the motion the identified model does not explain: a "
        "coloured\n";
   s += "  enabled: true               # generalised force per curvature coordinate "

@@ -209,6 +209,9 @@ struct TwinParams {
   double latency_s = 0, dropout_rate_hz = 0, dropout_mean_s = 0;
   TipOffsetFit tip;                  ///< coefficients 0 × 0: no tip_offset section
   std::string residual_file;         ///< as written under residual.file (relative to the file)
+  /// The damping part's scale (fitted in closed loop by the figure twin_damping, not here); 0:
+  /// the part is written off with scale 1.
+  double damping_scale = 0;
 };
 
 /// config/plants/twin.yaml's text (same keys and comments) with these numbers; `provenance` is

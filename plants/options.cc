@@ -168,6 +168,11 @@ bool TwinDisturbanceOptions::IsValid(std::string* why) const {
   return true;
 }
 
+bool TwinDampingOptions::IsValid(std::string* why) const {
+  if (!FinitePositive(scale) || scale > 100) return Fail(why, "damping.scale must be in (0, 100]");
+  return true;
+}
+
 bool TwinValveResponseOptions::IsValid(std::string* why) const {
   const Eigen::Index n = tau_s.size();
   for (const Eigen::VectorXd* v :
@@ -217,7 +222,8 @@ bool TwinResidualOptions::IsValid(std::string* why) const {
 }
 
 bool TwinPlantOptions::IsValid(std::string* why) const {
-  return cvode.IsValid(why) && disturbance.IsValid(why) && residual.IsValid(why) &&
+  return cvode.IsValid(why) && damping.IsValid(why) && disturbance.IsValid(why) &&
+         residual.IsValid(why) &&
          valve_response.IsValid(why) && measurement.IsValid(why);
 }
 
@@ -258,6 +264,13 @@ void ReadCvodeKeys(StrictReader* r, CvodePlantOptions* o) {
   r->Read("atol_pa", DeprecatedAlias{"atol_Pa"}, &o->atol_pa);
   r->Read("max_steps", &o->max_steps);
   r->Read("max_step_s", &o->max_step_s);
+}
+
+TwinDampingOptions ReadTwinDamping(StrictReader r) {
+  TwinDampingOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("scale", &o.scale);
+  return Finished(o, r);
 }
 
 TwinDisturbanceOptions ReadTwinDisturbance(StrictReader r) {
@@ -323,6 +336,7 @@ TwinPlantOptions TwinPlantOptionsFromYaml(const YAML::Node& node, const std::str
   TwinPlantOptions o;
   StrictReader r(node, source);
   ReadCvodeKeys(&r, &o.cvode);
+  o.damping = ReadTwinDamping(r.Child("damping"));
   o.disturbance = ReadTwinDisturbance(r.Child("disturbance"));
   o.residual = ReadTwinResidual(r.Child("residual"));
   o.valve_response = ReadTwinValveResponse(r.Child("valve_response"));

@@ -144,14 +144,26 @@ struct TwinResidualOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// The twin's damping: the plant's bending damping on every segment times `scale`. The
+/// identified damping comes from the logs' short-horizon prediction of q, in which the motion
+/// capture's noise at the arm's 1.7 Hz mode hides how little the arm damps it; the scale is
+/// fitted in closed loop instead, on replays of the fit logs (the figure twin_damping, docs/twin.md),
+/// to the 2 Hz swing of their real error.
+struct TwinDampingOptions {
+  bool enabled = false;
+  double scale = 1;
+  bool IsValid(std::string* why) const;
+};
+
 /// The keys of a plant's options that name files, as (section, key): resolved relative to the
 /// options file that names them (LoadPlantOptionsYaml, and a scenario's twin options).
 inline constexpr std::pair<const char*, const char*> kPlantFileKeys[] = {
     {"mismatch", "arm_file"}, {"residual", "file"}};
 
-/// TwinPlant (config/plants/twin.yaml): the cvode plant's keys and the four parts.
+/// TwinPlant (config/plants/twin.yaml): the cvode plant's keys and the five parts.
 struct TwinPlantOptions {
   CvodePlantOptions cvode;
+  TwinDampingOptions damping;
   TwinDisturbanceOptions disturbance;
   TwinResidualOptions residual;
   TwinValveResponseOptions valve_response;

@@ -1,8 +1,11 @@
 // TwinPlant: a twin of the real SoPrA, checked against the lab's real closed-loop runs. The arm
 // identified from the real logs, integrated by the cvode plant (CvodePlant, which it drives), with
-// three parts the real arm shows and the identified model leaves out, each fitted from data/sopra
-// (`softmpc identify --fit twin`, `--fit residual`) and each switchable (config/plants/twin.yaml):
+// the parts the real arm shows and the identified model leaves out, each fitted from data/sopra
+// (`softmpc identify --fit twin`, `--fit residual`, the figure twin_damping) and each switchable
+// (config/plants/twin.yaml):
 //
+//   damping         the arm's bending damping times a scale (fitted in closed loop on replays of
+//                   the fit logs: the identified damping leaves out the real arm's 2 Hz swing);
 //   disturbance     the unexplained motion: a generalised force d per curvature coordinate,
 //                   B q̈ + c + g + K q + D q̇ = A_p p + d, d coloured noise (common/coloured_noise.h)
 //                   held on a grid of step_s;

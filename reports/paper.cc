@@ -44,6 +44,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"sim_to_real", "config/suites/paper_sim_to_real.yaml",
        "the lab's real runs held out of the twin's fit, replayed on the twin by the paper's MPC as "
        "the lab ran it"},
+      {"twin_damping", "config/suites/paper_twin_damping.yaml",
+       "the fit of the twin's damping in closed loop: the lab's MPC replaying the fit logs on the "
+       "twin with its damping scaled over a grid"},
       {"twin", "config/suites/paper_twin.yaml",
        "our controllers on the twin of the real arm, each with the nominal or the identified "
        "model: the paper circle and the lab's held-out references"},
@@ -492,6 +495,35 @@ void SimToRealClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
   }
 }
 
+// twin_damping: the shipped twin's fast-part ratios over the fit logs, their geometric mean, is
+// the closest to 1 of the damping grid's plants.
+void TwinDampingClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                       std::vector<ClaimCheck>* out) {
+  const auto means = FastRatioGeometricMeans(
+      SimToRealRows(runs, o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz));
+  double shipped = NAN, best_other = INFINITY;
+  std::string best;
+  for (const auto& [plant, gm] : means) {
+    const double off = std::abs(std::log(gm));
+    if (plant == o.sim_to_real_plant) {
+      shipped = off;
+    } else if (!(off >= best_other)) {
+      best_other = off;
+      best = plant;
+    }
+  }
+  ClaimCheck c{"twin_damping", o.sim_to_real_plant,
+               fmt::format("the fast part of the error over the fit logs' replays, replay / "
+                           "real as a geometric mean over the logs: |log| of the shipped "
+                           "twin's <= every other damping's (best other: {})",
+                           best.empty() ? "none" : best)};
+  c.value = shipped;
+  c.limit = best_other;
+  c.applicable = std::isfinite(shipped) && !best.empty();
+  c.pass = c.applicable && shipped <= best_other;
+  out->push_back(c);
+}
+
 // twin: our controllers on the twin, per scenario and plant (the controllers' model): the paper's
 // circle claim (each MPC's RMSE ≤ ½ quasi-static's, means over seeds) and no command outside its
 // limits.
@@ -573,6 +605,10 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
     if (c != o.baseline && c.find(o.mpc_marker) != std::string::npos) add(mpcs, c);
   }
   if (figure == "robustness") RobustnessClaims(runs, o, &out);
+  if (figure == "twin_damping") {
+    TwinDampingClaims(runs, o, &out);
+    return out;
+  }
   if (figure == "sim_to_real") {
     SimToRealClaims(runs, o, &out);
     return out;
@@ -730,9 +766,16 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
 std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
                           const ClaimOptions& o) {
   std::string md;
-  if (figure == "sim_to_real")
-    return FormatSimToReal(
-        SimToRealRows(runs, o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz));
+  if (figure == "sim_to_real" || figure == "twin_damping") {
+    const auto rows = SimToRealRows(runs, o.sim_to_real_band_lo_hz, o.sim_to_real_band_hi_hz);
+    md = FormatSimToReal(rows);
+    if (figure == "sim_to_real") return md;
+    md += "\nThe fast part's ratio replay / real, geometric mean over the logs (1: the real "
+          "runs' swing)\n\n| plant | geometric mean |\n|---|---:|\n";
+    for (const auto& [plant, gm] : FastRatioGeometricMeans(rows))
+      md += fmt::format("| {} | {:.2f} |\n", plant, gm);
+    return md;
+  }
   const std::vector<Curve> curves = CurvesOf(runs);
   if (!curves.empty()) {
     // One table per plant: the swept value down, per controller RMSE / p99 solve / misses.
@@ -845,7 +888,7 @@ std::vector<ClaimCheck> WriteFigurePage(const PaperFigure& figure, const std::fi
   const std::vector<ClaimCheck> claims = CheckClaims(figure.name, runs);
   WriteSummaryHtml(dir, runs, FormatClaims(claims), notes);
   plot_problem->clear();
-  if (figure.name == "sim_to_real" && options.plots)
+  if ((figure.name == "sim_to_real" || figure.name == "twin_damping") && options.plots)
     WriteSimToRealPlots(dir, runs, options.plot.gnuplot, plot_problem);
   return claims;
 }

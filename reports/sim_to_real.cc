@@ -161,6 +161,27 @@ std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs, doub
   return rows;
 }
 
+std::vector<std::pair<std::string, double>> FastRatioGeometricMeans(
+    const std::vector<SimToRealRow>& rows) {
+  std::vector<std::pair<std::string, double>> means;
+  std::vector<int> count;
+  for (const SimToRealRow& r : rows) {
+    auto it = std::find_if(means.begin(), means.end(),
+                           [&](const auto& m) { return m.first == r.plant; });
+    if (it == means.end()) {
+      means.emplace_back(r.plant, 0.0);
+      count.push_back(0);
+      it = means.end() - 1;
+    }
+    const double ratio = r.median_fast_m / r.real_fast_m;
+    it->second += std::isfinite(ratio) && ratio > 0 ? std::log(ratio) : NAN;
+    ++count[it - means.begin()];
+  }
+  for (std::size_t i = 0; i < means.size(); ++i)
+    means[i].second = std::exp(means[i].second / count[i]);
+  return means;
+}
+
 std::string FormatSimToReal(const std::vector<SimToRealRow>& rows) {
   const double lo = rows.empty() ? 0 : rows.front().band_lo_hz;
   const double hi = rows.empty() ? 0 : rows.front().band_hi_hz;

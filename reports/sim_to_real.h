@@ -56,6 +56,12 @@ struct SimToRealRow {
 std::vector<SimToRealRow> SimToRealRows(const std::vector<RunRecord>& runs,
                                         double band_lo_hz, double band_hi_hz);
 
+/// Per plant (in the order first seen), the geometric mean over its logs of the fast-part ratio
+/// median_fast_m / real_fast_m (NaN where a ratio is not finite and positive): how far the plant's
+/// replays swing from the real runs' over a set of logs, 1 a match.
+std::vector<std::pair<std::string, double>> FastRatioGeometricMeans(
+    const std::vector<SimToRealRow>& rows);
+
 /// Markdown: per scenario and plant, the real RMS, the seeds' median [min, max], the ratio, the
 /// share inside the spread, and the fast parts (real, the seeds' median, their ratio).
 std::string FormatSimToReal(const std::vector<SimToRealRow>& rows);

@@ -4,6 +4,8 @@ softmpc_test(identification_arm_fit_test SOURCES arm_fit_test.cc LIBS softmpc::i
 if(TARGET softmpc_plants)
   softmpc_test(identification_plant_round_trip_test SOURCES plant_round_trip_test.cc
                LIBS softmpc::identification softmpc::plants)
+  softmpc_test(identification_twin_file_test SOURCES twin_file_test.cc
+               LIBS softmpc::identification softmpc::plants)
 endif()
 softmpc_test(identification_excitation_test SOURCES excitation_test.cc LIBS softmpc::identification)
 softmpc_test(identification_twin_fit_test SOURCES twin_fit_test.cc

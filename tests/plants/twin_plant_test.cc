@@ -50,7 +50,8 @@ TwinPlantOptions PartsOff() {
 
 TwinPlantOptions AllOn() {
   TwinPlantOptions o = PartsOff();
-  o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
+  o.damping.enabled = o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
+  o.damping.scale = 0.5;
   // The tip offset too (its noise is part of the state a restored twin continues from).
   auto& t = o.measurement.tip_offset;
   t.enabled = true;
@@ -84,6 +85,39 @@ TEST(TwinPlant, EveryPartOffIsTheCvodePlantOnTheSameArmExactly) {
     ASSERT_EQ(a.frames.back().matrix(), b.frames.back().matrix()) << "step " << k;
     ASSERT_EQ(a.chamber_pressures, b.chamber_pressures) << "step " << k;
   }
+}
+
+// The damping part is the identified arm with every segment's damping scaled: step for step the
+// cvode plant on that arm, and the arm's swing after a release lasts longer.
+TEST(TwinPlant, TheDampingPartIsTheArmWithItsDampingScaled) {
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  TwinPlantOptions o = PartsOff();
+  o.damping.enabled = true;
+  o.damping.scale = 0.3;
+  TwinPlant twin(nominal, o);
+  ArmParams scaled = ShippedArm("sopra_identified.yaml").params();
+  for (SegmentParams& s : scaled.segments) s.damping_nms_per_rad *= 0.3;
+  CvodePlantOptions c = PartsOff().cvode;
+  c.mismatch = MismatchOptions{};
+  CvodePlant cvode(ArmModel::FromParams(scaled), c);
+  CvodePlant identified(nominal, PartsOff().cvode);
+  const Eigen::Vector4d q0(0.3, -0.1, 0.4, 0.2);  // released from rest with no pressure
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(6);
+  twin.Reset(twin.RestState(q0, zero));
+  cvode.Reset(cvode.RestState(q0, zero));
+  identified.Reset(identified.RestState(q0, zero));
+  double speed_twin = 0, speed_identified = 0;  // mean |q̇| over the swing
+  for (int k = 0; k < 150; ++k) {
+    ASSERT_EQ(twin.Step(0.01, zero), StepStatus::kOk);
+    ASSERT_EQ(cvode.Step(0.01, zero), StepStatus::kOk);
+    ASSERT_EQ(identified.Step(0.01, zero), StepStatus::kOk);
+    ASSERT_EQ(twin.Measure().q_true, cvode.Measure().q_true) << "step " << k;
+    speed_twin += twin.Measure().dq_true.norm();
+    speed_identified += identified.Measure().dq_true.norm();
+  }
+  EXPECT_GT(speed_twin, 1.3 * speed_identified);
+  o.damping.scale = 0;
+  EXPECT_THROW(TwinPlant(nominal, o), std::invalid_argument);
 }
 
 TEST(TwinPlant, TheDisturbanceIsTheColouredForceOfItsSeed) {

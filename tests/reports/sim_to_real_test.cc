@@ -161,5 +161,37 @@ TEST(SimToReal, ClaimsPassOnAFaithfulTwinAndFailOnOneBuiltToFail) {
                             "100 % | 2.7 | 2.7 | 1.00 |"));
 }
 
+// twin_damping: the claim holds where the shipped twin's replays swing as the real run does and a
+// grid neighbour swings more, and fails where a neighbour matches better; a plant that does not
+// swing at all is as far as it gets (a ratio of rounding error).
+TEST(SimToReal, TheDampingFitPicksThePlantWhoseSwingMatchesTheRealRuns) {
+  const std::string log = WriteLabLog(fs::temp_directory_path() / "softmpc_sim_to_real_test");
+  auto grid = [&](double twin_swing, double other_swing) {
+    std::vector<RunRecord> runs;
+    for (int s = 1; s <= 3; ++s) {
+      runs.push_back(Replay(log, "twin", s, 0.05, twin_swing));
+      runs.push_back(Replay(log, "damping_0.5", s, 0.05, other_swing));
+      runs.push_back(Replay(log, "damping_off", s, 0.05, 0));
+    }
+    return runs;
+  };
+  const auto rows = SimToRealRows(grid(kRealSwingM, 1.5 * kRealSwingM), 1.2, 3);
+  const auto means = FastRatioGeometricMeans(rows);
+  ASSERT_EQ(means.size(), 3u);
+  EXPECT_EQ(means[0].first, "twin");
+  EXPECT_NEAR(means[0].second, 1.0, 1e-9);
+  EXPECT_NEAR(means[1].second, 1.5, 1e-6);
+  EXPECT_LT(means[2].second, 1e-6);  // no swing: the ratio is rounding
+  const auto pass = CheckClaims("twin_damping", grid(kRealSwingM, 1.5 * kRealSwingM));
+  ASSERT_EQ(pass.size(), 1u);
+  EXPECT_TRUE(pass[0].pass);
+  EXPECT_NEAR(pass[0].limit, std::log(1.5), 1e-6);
+  const auto fail = CheckClaims("twin_damping", grid(2 * kRealSwingM, 1.1 * kRealSwingM));
+  EXPECT_FALSE(fail[0].pass);
+  EXPECT_THAT(fail[0].claim, HasSubstr("best other: damping_0.5"));
+  EXPECT_THAT(FigureNumbers("twin_damping", grid(kRealSwingM, 1.5 * kRealSwingM)),
+              HasSubstr("| damping_0.5 | 1.50 |"));
+}
+
 }  // namespace
 }  // namespace softmpc
