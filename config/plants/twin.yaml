@@ -8,6 +8,9 @@
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
+damping:                      # the arm's bending damping times scale: fitted in closed loop on replays
+  enabled: true               # of the fit logs (softmpc paper --only twin_damping, docs/twin.md) to the
+  scale: 0.3                  # real error's 2 Hz swing, which the identified damping leaves out
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
   std_nm: [0.01223, 0.01226, 0.005785, 0.007418]                 # stationary standard deviation (N m)
