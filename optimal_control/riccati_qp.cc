@@ -137,6 +137,7 @@ struct RiccatiQpSolver::Workspace {
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
     Eigen::MatrixXd Lu;  // with small_kernels: the Cholesky factor of H_uu (lower triangle)
+    Eigen::VectorXd Lu_inv;  // the reciprocals of its diagonal
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
     // Polish: 1 on an active side, 0 otherwise (the λ coefficient of the Newton rows while the
     // true multipliers stay in lam_lo, lam_hi; swapped in around Factor and SolveNewton).
@@ -206,13 +207,13 @@ struct RiccatiQpSolver::Workspace {
   template <typename X>
   void SolveL(const Stage& s, X&& x) const {
     if (!small_kernels) return s.llt.matrixL().solveInPlace(x);
-    stage_kernels::LowerSolve(s.nu, s.Lu.data(), s.nu, x.data(), s.nu,
+    stage_kernels::LowerSolve(s.nu, s.Lu.data(), s.nu, s.Lu_inv.data(), x.data(), s.nu,
                               static_cast<int>(x.cols()));
   }
   template <typename X>
   void SolveLt(const Stage& s, X&& x) const {
     if (!small_kernels) return s.llt.matrixU().solveInPlace(x);
-    stage_kernels::UpperSolve(s.nu, s.Lu.data(), s.nu, x.data());
+    stage_kernels::UpperSolve(s.nu, s.Lu.data(), s.nu, s.Lu_inv.data(), x.data());
   }
   // y += α A_kᵀ v, y += α B_kᵀ v, y += α C_k x, y += α C_kᵀ r.
   template <typename X, typename Y>
@@ -259,6 +260,30 @@ struct RiccatiQpSolver::Workspace {
   bool Load(const StageQp& qp);
   void Initialize(const StageQp& qp, const RiccatiQpSolution* warm);
   void Residuals(const StageQp& qp);
+  // Residuals' per-row part on rows o..o+n of a stage, ξ the rows' slack term (0 for bounds):
+  // r_c per side, the violation, λ_net = λ_lo − λ_hi, sᵀλ into *comp and the certificate's
+  // gap and dual size.
+  template <typename Xi>
+  void RowResiduals(Stage* st_k, int o, int n, const Xi& xi, double* comp) {
+    if (n == 0) return;
+    Stage& s = *st_k;
+    const auto a = s.a.segment(o, n).array(), lo = s.lo.segment(o, n).array(),
+               hi = s.hi.segment(o, n).array(), has_lo = s.has_lo.segment(o, n).array(),
+               has_hi = s.has_hi.segment(o, n).array(), lam_lo = s.lam_lo.segment(o, n).array(),
+               lam_hi = s.lam_hi.segment(o, n).array(), s_lo = s.s_lo.segment(o, n).array(),
+               s_hi = s.s_hi.segment(o, n).array();
+    const auto c_lo = a + xi - lo;
+    const auto c_hi = hi + xi - a;
+    auto rc_lo = s.rc_lo.segment(o, n).array(), rc_hi = s.rc_hi.segment(o, n).array();
+    rc_lo = has_lo * (c_lo - s_lo);
+    rc_hi = has_hi * (c_hi - s_hi);
+    res_rc = std::max({res_rc, rc_lo.abs().maxCoeff(), rc_hi.abs().maxCoeff()});
+    res_viol = std::max({res_viol, (-has_lo * c_lo).maxCoeff(), (-has_hi * c_hi).maxCoeff()});
+    s.lam_net.segment(o, n).array() = lam_lo - lam_hi;
+    *comp += (s_lo * lam_lo + s_hi * lam_hi).sum();
+    cert_gap += (lam_lo * lo - lam_hi * hi).sum();
+    dual_max = std::max({dual_max, lam_lo.maxCoeff(), lam_hi.maxCoeff()});
+  }
   bool Factor(const StageQp& qp, double regularization);
   void FactorTermsEigen(const StageQp& qp, int k);
   void FactorTermsSmall(const StageQp& qp, int k);
@@ -403,10 +428,13 @@ bool FactorSpd(Eigen::MatrixXd* H, Eigen::LLT<Eigen::MatrixXd>* llt, double regu
 
 // FactorSpd with stage_kernels::Cholesky into L (the same decisions: regularised only when the
 // plain factor fails or its pivots span more than ~1/(100 ε)).
-bool FactorSpdSmall(Eigen::MatrixXd* H, Eigen::MatrixXd* L, double regularization) {
+bool FactorSpdSmall(Eigen::MatrixXd* H, Eigen::MatrixXd* L, Eigen::VectorXd* inv_diag,
+                    double regularization) {
   const int n = static_cast<int>(H->rows());
   if (n == 0) return true;
-  auto factor = [&]() { return stage_kernels::Cholesky(n, H->data(), n, L->data(), n); };
+  auto factor = [&]() {
+    return stage_kernels::Cholesky(n, H->data(), n, L->data(), n, inv_diag->data());
+  };
   auto pivots_ok = [&]() {
     double lo = kInf, hi = 0;
     for (int i = 0; i < n; ++i) lo = std::min(lo, (*L)(i, i)), hi = std::max(hi, (*L)(i, i));
@@ -474,6 +502,7 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.YTn.setZero(s.nx, s.nu);
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
     s.Lu.setZero(s.nu, s.nu);
+    s.Lu_inv.setZero(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
   int capacity = 0;
@@ -625,25 +654,18 @@ void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
       cert_gap += s.pi.dot(qp.b[k]);
       dual_max = std::max(dual_max, InfNorm(s.pi));
     }
-    for (int i = 0; i < s.m; ++i) {
-      const int j = i - s.nx - s.nu;
-      const double xi = j >= 0 ? s.xi[j] : 0.0;
-      const double c_lo = s.a[i] + xi - s.lo[i], c_hi = s.hi[i] + xi - s.a[i];
-      s.rc_lo[i] = s.has_lo[i] * (c_lo - s.s_lo[i]);
-      s.rc_hi[i] = s.has_hi[i] * (c_hi - s.s_hi[i]);
-      res_rc = std::max({res_rc, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
-      res_viol = std::max({res_viol, -s.has_lo[i] * c_lo, -s.has_hi[i] * c_hi});
-      s.lam_net[i] = s.lam_lo[i] - s.lam_hi[i];
-      if (s.fixed[i] > 0) {
-        s.rc_lo[i] = s.a[i] - s.fix_val[i];
-        res_eq = std::max(res_eq, std::abs(s.rc_lo[i]));
-        s.lam_net[i] += s.nu_fix[i];
-        cert_gap += s.nu_fix[i] * s.fix_val[i];
-        dual_max = std::max(dual_max, std::abs(s.nu_fix[i]));
-      }
-      comp += s.s_lo[i] * s.lam_lo[i] + s.s_hi[i] * s.lam_hi[i];
-      cert_gap += s.lam_lo[i] * s.lo[i] - s.lam_hi[i] * s.hi[i];
-      dual_max = std::max({dual_max, s.lam_lo[i], s.lam_hi[i]});
+    // The rows as arrays, bound rows (no ξ) and general rows (+ξ) apart; then the fixed
+    // components (no sides: has_lo = has_hi = 0, so their r_c is 0 above and λ = 0).
+    const int nb = s.nx + s.nu;
+    RowResiduals(&s, 0, nb, Eigen::ArrayXd::Zero(nb), &comp);
+    RowResiduals(&s, nb, s.ng, s.xi.array(), &comp);
+    for (int i = 0; i < nb; ++i) {
+      if (s.fixed[i] == 0) continue;
+      s.rc_lo[i] = s.a[i] - s.fix_val[i];
+      res_eq = std::max(res_eq, std::abs(s.rc_lo[i]));
+      s.lam_net[i] += s.nu_fix[i];
+      cert_gap += s.nu_fix[i] * s.fix_val[i];
+      dual_max = std::max(dual_max, std::abs(s.nu_fix[i]));
     }
     primal_max = std::max({primal_max, InfNorm(s.x), InfNorm(s.u)});
     // F = Eᵀπ − Gᵀλ_net per stage.
@@ -830,7 +852,7 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     } else {
       FactorTermsEigen(qp, k);
     }
-    if (!(small_kernels ? FactorSpdSmall(&s.Huu, &s.Lu, regularization)
+    if (!(small_kernels ? FactorSpdSmall(&s.Huu, &s.Lu, &s.Lu_inv, regularization)
                         : FactorSpd(&s.Huu, &s.llt, regularization)))
       return false;
     if (s.nu > 0) {

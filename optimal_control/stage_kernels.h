@@ -121,9 +121,12 @@ inline void AddTransposedProduct(int m, int n, const double* M, int ldm, const d
 
 // Cholesky factor L Lᵀ = H of the n × n symmetric H (its lower triangle read, column-major with
 // leading dimension ld) into the lower triangle of L (the same layout; the strict upper
-// triangle is not written). False as soon as a pivot is not positive (or NaN). Left-looking,
-// for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's overhead dominates.
-inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl) {
+// triangle is not written) and the reciprocals of its diagonal into inv_diag (n entries: the
+// triangular solves below multiply by them instead of dividing, a division's latency being
+// ~4 multiply-adds' on the solves' dependency chains). False as soon as a pivot is not positive
+// (or NaN). Left-looking, for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's
+// overhead dominates.
+inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl, double* inv_diag) {
   for (int j = 0; j < n; ++j) {
     double* lj = L + static_cast<long>(ldl) * j;
     const double* hj = H + static_cast<long>(ldh) * j;
@@ -138,31 +141,78 @@ inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl) {
     const double r = std::sqrt(d);
     lj[j] = r;
     const double inv = 1.0 / r;
+    inv_diag[j] = inv;
     for (int i = j + 1; i < n; ++i) lj[i] *= inv;
   }
   return true;
 }
 
-// X ← L⁻¹ X for the m columns of X (n rows, leading dimension ldx), L from Cholesky().
-inline void LowerSolve(int n, const double* L, int ldl, double* X, int ldx, int m) {
+// X ← L⁻¹ X for m columns (n rows, leading dimension ldx), with a compile-time n (the loops
+// unrolled, the columns' chains independent) or a run-time one.
+template <int N>
+inline void LowerSolveFixed(const double* L, int ldl, const double* inv_diag, double* X, int ldx,
+                            int m) {
+  for (int c = 0; c < m; ++c) {
+    double* x = X + static_cast<long>(ldx) * c;
+    double v[N];
+    for (int i = 0; i < N; ++i) v[i] = x[i];
+    for (int j = 0; j < N; ++j) {
+      const double* lj = L + static_cast<long>(ldl) * j;
+      v[j] *= inv_diag[j];
+      for (int i = j + 1; i < N; ++i) v[i] -= lj[i] * v[j];
+    }
+    for (int i = 0; i < N; ++i) x[i] = v[i];
+  }
+}
+
+inline void LowerSolveAny(int n, const double* L, int ldl, const double* inv_diag, double* X,
+                          int ldx, int m) {
   for (int c = 0; c < m; ++c) {
     double* x = X + static_cast<long>(ldx) * c;
     for (int j = 0; j < n; ++j) {
       const double* lj = L + static_cast<long>(ldl) * j;
-      const double v = x[j] / lj[j];
+      const double v = x[j] * inv_diag[j];
       x[j] = v;
       for (int i = j + 1; i < n; ++i) x[i] -= lj[i] * v;
     }
   }
 }
 
-// x ← L⁻ᵀ x (one column of n entries), L from Cholesky().
-inline void UpperSolve(int n, const double* L, int ldl, double* x) {
+// X ← L⁻¹ X for the m columns of X (n rows, leading dimension ldx), L and inv_diag from
+// Cholesky().
+inline void LowerSolve(int n, const double* L, int ldl, const double* inv_diag, double* X,
+                       int ldx, int m) {
+  switch (n) {
+    case 0:
+      return;
+    case 4:
+      return LowerSolveFixed<4>(L, ldl, inv_diag, X, ldx, m);
+    default:
+      return LowerSolveAny(n, L, ldl, inv_diag, X, ldx, m);
+  }
+}
+
+// x ← L⁻ᵀ x (one column of n entries), L and inv_diag from Cholesky().
+template <int N>
+inline void UpperSolveFixed(const double* L, int ldl, const double* inv_diag, double* x) {
+  double v[N];
+  for (int i = 0; i < N; ++i) v[i] = x[i];
+  for (int j = N - 1; j >= 0; --j) {
+    const double* lj = L + static_cast<long>(ldl) * j;
+    double a = v[j];
+    for (int i = j + 1; i < N; ++i) a -= lj[i] * v[i];
+    v[j] = a * inv_diag[j];
+  }
+  for (int i = 0; i < N; ++i) x[i] = v[i];
+}
+
+inline void UpperSolve(int n, const double* L, int ldl, const double* inv_diag, double* x) {
+  if (n == 4) return UpperSolveFixed<4>(L, ldl, inv_diag, x);
   for (int j = n - 1; j >= 0; --j) {
     const double* lj = L + static_cast<long>(ldl) * j;
     double v = x[j];
     for (int i = j + 1; i < n; ++i) v -= lj[i] * x[i];
-    x[j] = v / lj[j];
+    x[j] = v * inv_diag[j];
   }
 }
 

@@ -82,7 +82,8 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
     const Eigen::MatrixXd G = Eigen::MatrixXd::Random(n, n);
     const Eigen::MatrixXd H = G * G.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
     Eigen::MatrixXd L = Eigen::MatrixXd::Constant(n, n, 7.0);  // strict upper left as it is
-    ASSERT_TRUE(Cholesky(n, H.data(), n, L.data(), n)) << n;
+    Eigen::VectorXd inv(n);
+    ASSERT_TRUE(Cholesky(n, H.data(), n, L.data(), n, inv.data())) << n;
     const Eigen::LLT<Eigen::MatrixXd> llt(H);
     const Eigen::MatrixXd Le = llt.matrixL();
     EXPECT_LT((Eigen::MatrixXd(L.triangularView<Eigen::Lower>()) - Le).lpNorm<Eigen::Infinity>(),
@@ -90,19 +91,21 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
         << n;
     const Eigen::MatrixXd X0 = Eigen::MatrixXd::Random(n, 3);
     Eigen::MatrixXd X = X0;
-    LowerSolve(n, L.data(), n, X.data(), n, 3);
+    EXPECT_LT((inv - Le.diagonal().cwiseInverse()).lpNorm<Eigen::Infinity>(), 1e-12) << n;
+    LowerSolve(n, L.data(), n, inv.data(), X.data(), n, 3);
     EXPECT_LT((Le * X - X0).lpNorm<Eigen::Infinity>(), 1e-12) << n;
     Eigen::VectorXd x = X0.col(0);
-    UpperSolve(n, L.data(), n, x.data());
+    UpperSolve(n, L.data(), n, inv.data(), x.data());
     EXPECT_LT((Le.transpose() * x - X0.col(0)).lpNorm<Eigen::Infinity>(), 1e-12) << n;
   }
   // Indefinite and NaN: refused.
   Eigen::Matrix2d H;
   H << 1, 2, 2, 1;
   Eigen::Matrix2d L;
-  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2));
+  Eigen::Vector2d inv;
+  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
   H(1, 1) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2));
+  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
 }
 
 }  // namespace
