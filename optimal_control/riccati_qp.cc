@@ -177,6 +177,7 @@ struct RiccatiQpSolver::Workspace {
   Eigen::VectorXd fixed_rhs;
   Eigen::MatrixXd Z0;  // P_0⁻¹ p_0 of the unit responses
   bool small_kernels = true;          // RiccatiQpOptions::small_kernels
+  bool factored_this_solve = false;   // the stage factors are of this Solve's last iterate
 
   // The stage products of the residuals and Newton solves, y += α M x (α = ±1): by
   // stage_kernels.h with small_kernels, else by Eigen (the earlier code, same expressions). The
@@ -298,7 +299,31 @@ struct RiccatiQpSolver::Workspace {
   double MaxStep() const;
   void Update(double alpha);
   bool Infeasible() const;
-  bool Polish(const StageQp& qp, double tolerance, double regularization);
+  bool Polish(const StageQp& qp, double tolerance, double regularization, bool refactor);
+  // The polish's guess for row i of stage s (see Polish): a side is active when λ > s, both
+  // sides of lo = hi are (unless its soft slack is free); ξ is free when ξ > λ_ξ and a side is
+  // active.
+  static void GuessActive(const Stage& s, int i, bool* act_lo, bool* act_hi, bool* free_xi) {
+    const int j = i - s.nx - s.nu;
+    const bool soft = j >= 0 && s.soft[j] > 0;
+    *act_lo = s.has_lo[i] > 0 && s.lam_lo[i] > s.s_lo[i];
+    *act_hi = s.has_hi[i] > 0 && s.lam_hi[i] > s.s_hi[i];
+    *free_xi = soft && s.xi[j] > s.lam_xi[j] && (*act_lo || *act_hi);
+    if (s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] && !*free_xi)
+      *act_lo = *act_hi = true;
+  }
+  // Whether the polish's guess has an active side at all (else its equality QP keeps only the
+  // dynamics and the fixed components: the polish cannot change the active set, it only
+  // removes the inactive sides' O(μ) barrier terms, and needs no factorisation of its own).
+  bool GuessHasActiveSide() const {
+    for (const Stage& s : st)
+      for (int i = 0; i < s.m; ++i) {
+        bool act_lo, act_hi, free_xi;
+        GuessActive(s, i, &act_lo, &act_hi, &free_xi);
+        if (act_lo || act_hi) return true;
+      }
+    return false;
+  }
   void SwapPolishCoefficients() {
     for (Stage& s : st) s.lam_lo.swap(s.pc_lo), s.lam_hi.swap(s.pc_hi);
   }
@@ -1191,7 +1216,7 @@ void RiccatiQpSolver::Workspace::Update(double alpha) {
 // own infeasibility can gain). True: the polished iterate is in x, u, π, λ, ξ with its
 // residuals, objective and μ; false: the workspace iterate is garbage (the caller keeps a copy).
 bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
-                                        double regularization) {
+                                        double regularization, bool refactor) {
   const int N = qp.horizon;
   auto is_soft = [&](int k, int j) {
     const Stage& s = st[k];
@@ -1214,12 +1239,8 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
   for (Stage& s : st) {
     for (int i = 0; i < s.m; ++i) {
       const int j = i - s.nx - s.nu;
-      const bool soft = j >= 0 && s.soft[j] > 0;
-      bool act_lo = s.has_lo[i] > 0 && s.lam_lo[i] > s.s_lo[i];
-      bool act_hi = s.has_hi[i] > 0 && s.lam_hi[i] > s.s_hi[i];
-      const bool free_xi = soft && s.xi[j] > s.lam_xi[j] && (act_lo || act_hi);
-      if (s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] && !free_xi)
-        act_lo = act_hi = true;
+      bool act_lo, act_hi, free_xi;
+      GuessActive(s, i, &act_lo, &act_hi, &free_xi);
       if (j >= 0) {
         if (!free_xi) s.soft[j] = 0, s.xi[j] = 0;
         s.lam_xi[j] = 0;
@@ -1232,12 +1253,17 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
     }
     s.rs_lo.setZero(), s.rs_hi.setZero(), s.rs_xi.setZero();
   }
-  SwapPolishCoefficients();
   // Regularised only if the plain factorisation fails: a near-singular but exact factor is a
-  // better preconditioner for the refinement than a shifted one.
-  const bool factored = Factor(qp, 0.0) || Factor(qp, regularization);
-  SwapPolishCoefficients();
-  if (!factored) return reject();
+  // better preconditioner for the refinement than a shifted one. Without refactor (a guess with
+  // no active side) the IPM's last factorisation is that preconditioner: it is this equality
+  // QP's matrix plus the inactive sides' barrier terms Σ = λ/s (of order μ), and the Newton
+  // solves below take the polish's coefficients (λ coefficient 0 on every side) with its 1/s.
+  if (refactor) {
+    SwapPolishCoefficients();
+    const bool factored = Factor(qp, 0.0) || Factor(qp, regularization);
+    SwapPolishCoefficients();
+    if (!factored) return reject();
+  }
   // Refinement on the exact KKT residuals: stationarity and dynamics (Residuals(), with the
   // true multipliers) and the active sides' values.
   double previous = kInf;
@@ -1342,6 +1368,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
                              .count() > options_.max_wall_time_s;
   };
   ws.small_kernels = options_.small_kernels;
+  ws.factored_this_solve = false;
   if (ws.Load(qp)) {
     ws.Initialize(qp, warm ? solution : nullptr);
     const double tol = options_.tolerance;
@@ -1370,6 +1397,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       bool factored = false;
       for (double scale = 1.0; !factored && scale <= 1e10; scale *= 1e2)
         factored = ws.Factor(qp, options_.regularization * scale);
+      ws.factored_this_solve = factored;
       if (!factored) {
         const double acc = std::max(options_.acceptable_tolerance, tol);
         if (ws.res_stat <= acc * ws.scale_d && ws.res_eq <= acc * ws.scale_p &&
@@ -1443,8 +1471,12 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   };
   copy_out();
   solution->polished = false;
+  // The IPM's last factorisation serves the polish when its guess has no active side (and
+  // there is one: a start that is already optimal ends before any).
+  const bool refactor = !options_.polish_reuse_factorization || !ws.factored_this_solve ||
+                        ws.GuessHasActiveSide();
   if (status == QpStatus::kSolved && options_.polish &&
-      ws.Polish(qp, options_.tolerance, options_.regularization)) {
+      ws.Polish(qp, options_.tolerance, options_.regularization, refactor)) {
     copy_out();
     solution->polished = true;
   }

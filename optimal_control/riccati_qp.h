@@ -77,6 +77,13 @@ struct RiccatiQpOptions {
   /// primal feasible, its active multipliers have the right sign and its objective is not
   /// worse; RiccatiQpSolution::polished tells.
   bool polish = true;
+  /// With polish: when the guess has no active side (no λ > s, no lo = hi row: its equality QP
+  /// keeps only the dynamics and the fixed components), refine with the IPM's last
+  /// factorisation instead of factoring the polish's own system. That factorisation differs
+  /// from the polish's only by the inactive sides' barrier terms Σ = λ/s (of order μ), so the
+  /// refinement on the exact KKT residuals converges to the same point; the acceptance is the
+  /// same. false: always factor (the earlier polish, kept to time both in one run).
+  bool polish_reuse_factorization = true;
   /// The stage products of the factorisation by the solver's own small-matrix kernels
   /// (optimal_control/stage_kernels.h); false: Eigen's general products (the earlier kernels,
   /// kept so that both are timed in one benchmark run; the same solution to rounding).

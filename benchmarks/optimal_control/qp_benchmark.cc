@@ -4,15 +4,18 @@
 // variants run in the same benchmark, QP by QP in rotated order, so that old and new are timed
 // on the same machine state: `riccati` (the dump's options), `riccati_eigen` (the same with
 // RiccatiQpOptions::small_kernels off: the factorisation's products by Eigen, as before issue
-// 29's second round), `no_polish` (the same without
+// 29's second round), `polish_refactor` (the same with RiccatiQpOptions::
+// polish_reuse_factorization off: the polish factors its own system even when its guess has no
+// active side, as before issue 29's third round), `no_polish` (the same without
 // the active-set polish), `condensed` (condensed_qp.h, its working set warm-started from the
 // previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
 // per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
 // iterations_mean / iterations_max (interior-point iterations; 1 + working-set changes for the
 // condensed variants), and agreement with the recorded result: objective_rel_max
 // (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
-// status_mismatches; riccati_over_condensed_p50 / _p99 and riccati_over_riccati_eigen_p50 /
-// _p99: the ratios of the times (below 1: `riccati` is faster). `qps` is the number of
+// status_mismatches, polished (QPs whose polish was accepted); riccati_over_condensed_p50 /
+// _p99, riccati_over_riccati_eigen_p50 / _p99 and riccati_over_polish_refactor_p50 / _p99: the
+// ratios of the times (below 1: `riccati` is faster). `qps` is the number of
 // QPs in the dump, each solved SOFTMPC_QP_REPEATS times (default 5) per variant.
 //
 //   qp_benchmark --benchmark_filter=robust_n7_circle
@@ -70,6 +73,7 @@ struct Variant {
   std::vector<double> times_s, iterations;
   double objective_rel = 0, primal = 0;
   int status_mismatches = 0;
+  int polished = 0;  // QPs whose polish was accepted (first repeat)
 };
 
 void BM_Replay(benchmark::State& state, const std::string& name) {
@@ -79,6 +83,8 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   no_polish.polish = false;
   RiccatiQpOptions eigen_kernels = dump.options;
   eigen_kernels.small_kernels = false;
+  RiccatiQpOptions polish_refactor = dump.options;
+  polish_refactor.polish_reuse_factorization = false;
   CondensedQpOptions cold;
   cold.warm_start = false;
   auto riccati = [](const char* name, const RiccatiQpOptions& o) {
@@ -98,6 +104,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   };
   add(riccati("riccati", dump.options));
   add(riccati("riccati_eigen", eigen_kernels));
+  add(riccati("polish_refactor", polish_refactor));
   add(riccati("no_polish", no_polish));
   add(condensed("condensed", CondensedQpOptions{}));
   add(condensed("condensed_cold", cold));
@@ -106,7 +113,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   for (auto _ : state) {
     for (Variant& v : variants) {
       v.times_s.clear(), v.iterations.clear();
-      v.objective_rel = v.primal = 0, v.status_mismatches = 0;
+      v.objective_rel = v.primal = 0, v.status_mismatches = 0, v.polished = 0;
     }
     for (int rep = 0; rep < repeats; ++rep) {
       for (std::size_t i = 0; i < dump.records.size(); ++i) {
@@ -123,7 +130,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
           const QpAgreement a = CompareQp(r, v.solution);
           v.objective_rel = std::max(v.objective_rel, a.objective_rel);
           v.primal = std::max(v.primal, a.primal_abs);
-          if (rep == 0) v.status_mismatches += !a.status_equal;
+          if (rep == 0) v.status_mismatches += !a.status_equal, v.polished += v.solution.polished;
         }
       }
     }
@@ -140,6 +147,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
     state.counters[v.name + "_objective_rel_max"] = v.objective_rel;
     state.counters[v.name + "_primal_max"] = v.primal;
     state.counters[v.name + "_status_mismatches"] = v.status_mismatches;
+    state.counters[v.name + "_polished"] = v.polished;
   }
   auto find = [&](const std::string& name) -> const Variant* {
     for (const Variant& v : variants)
@@ -156,6 +164,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   };
   ratio("riccati_over_condensed", "riccati", "condensed");
   ratio("riccati_over_riccati_eigen", "riccati", "riccati_eigen");
+  ratio("riccati_over_polish_refactor", "riccati", "polish_refactor");
   state.counters["qps"] = static_cast<double>(dump.records.size());
 }
 

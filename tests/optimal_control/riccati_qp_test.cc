@@ -274,6 +274,62 @@ TEST(RiccatiQpTest, FixedComponentsAreExactEqualities) {
 }
 
 
+// A polish whose guess has no active side (every bound and row loose, a fixed part of x_N)
+// refines with the IPM's last factorisation (RiccatiQpOptions::polish_reuse_factorization):
+// the same point as the polish with its own factorisation, exact against the dense KKT system
+// (every multiplier 0 but the fixed components'), and closer to it than the IPM's iterate.
+TEST(RiccatiQpTest, PolishWithoutActiveSideReusesTheFactorisation) {
+  for (unsigned seed = 90; seed < 98; ++seed) {
+    Rng rng(seed);
+    const int N = rng.Int(3, 10);
+    std::vector<int> nx, nu, ng;
+    RandomSizes(rng, N, &nx, &nu, &ng);
+    StageQp qp = RandomDynamics(rng, nx, nu, ng);
+    for (int k = 0; k <= N; ++k) {
+      qp.x_lo[k].setConstant(-50), qp.x_hi[k].setConstant(50);
+      qp.u_lo[k].setConstant(-50), qp.u_hi[k].setConstant(50);
+      qp.g_lo[k].setConstant(-80), qp.g_hi[k].setConstant(80);
+      for (int j = 0; j < ng[k]; ++j)
+        if (j % 2 == 0) qp.soft_quadratic[k][j] = 10, qp.soft_linear[k][j] = 1;
+    }
+    const int fix = std::max(1, nx[N] / 2);
+    qp.x_lo[N].head(fix) = qp.x_hi[N].head(fix) = 0.1 * rng.Normal(fix, 1);
+    RiccatiQpOptions reuse, refactor = reuse, ipm = reuse;
+    refactor.polish_reuse_factorization = false;
+    ipm.polish = false;
+    RiccatiQpSolution a, b, c;
+    ASSERT_EQ(RiccatiQpSolver(reuse).Solve(qp, &a), QpStatus::kSolved) << seed;
+    ASSERT_EQ(RiccatiQpSolver(refactor).Solve(qp, &b), QpStatus::kSolved) << seed;
+    ASSERT_EQ(RiccatiQpSolver(ipm).Solve(qp, &c), QpStatus::kSolved) << seed;
+    EXPECT_TRUE(a.polished) << seed;
+    EXPECT_TRUE(b.polished) << seed;
+    double diff = 0, ipm_diff = 0;
+    for (int k = 0; k <= N; ++k) {
+      diff = std::max({diff, (a.x[k] - b.x[k]).lpNorm<Eigen::Infinity>(),
+                       (a.u[k] - b.u[k]).lpNorm<Eigen::Infinity>()});
+      ipm_diff = std::max({ipm_diff, (c.x[k] - b.x[k]).lpNorm<Eigen::Infinity>(),
+                           (c.u[k] - b.u[k]).lpNorm<Eigen::Infinity>()});
+      auto norm = [](const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; };
+      EXPECT_EQ(std::max({norm(a.lam_g_lo[k]), norm(a.lam_g_hi[k]), norm(a.lam_u_lo[k]),
+                          norm(a.lam_u_hi[k])}),
+                0.0)
+          << seed << " stage " << k;
+      if (k < N) {
+        EXPECT_EQ(std::max(norm(a.lam_x_lo[k]), norm(a.lam_x_hi[k])), 0.0)
+            << seed << " stage " << k;
+      }
+    }
+    EXPECT_LT(diff, 1e-12) << seed;
+    EXPECT_GT(ipm_diff, 10 * diff) << seed;  // the polish did move the IPM's iterate
+    EXPECT_LT((a.x[N].head(fix) - qp.x_lo[N].head(fix)).lpNorm<Eigen::Infinity>(), 1e-12);
+    const DenseCheck check = CheckAgainstDenseKkt(qp, a);
+    ASSERT_TRUE(check.full_rank) << seed;
+    EXPECT_EQ(check.active, fix) << seed;
+    EXPECT_LT(check.primal_error, 1e-10) << seed;
+    EXPECT_LT(check.dual_error, 1e-10) << seed;
+  }
+}
+
 // The MPC's stage structure, which the factorisation skips: rows of A_k that are zero (delayed
 // inputs), rows of B_k that are zero or a selection, columns of C_k that are zero; with
 // constraints and fixed terminal components (the Schur complement). The solution is the dense
