@@ -169,6 +169,8 @@ struct RiccatiQpSolver::Workspace {
   std::vector<int> nx, nu, ng;
   std::vector<Stage> st;
   Eigen::LLT<Eigen::MatrixXd> llt0;  // of P_0, for the free initial state step
+  Eigen::MatrixXd L0, Lf;            // with small_kernels: the Cholesky factors of P_0 and S
+  Eigen::VectorXd L0_inv, Lf_inv;    // and the reciprocals of their diagonals
   // The fixed components (stage, row index i < nx + nu), the Schur complement
   // S = E M⁻¹ Eᵀ of their equalities, its factor and the multiplier step's right-hand side.
   std::vector<std::pair<int, int>> fixed;
@@ -530,6 +532,8 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.Lu_inv.setZero(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
+  L0.setZero(nx[0], nx[0]);
+  L0_inv.setZero(nx[0]);
   int capacity = 0;
   for (const Stage& s : st) capacity += s.nx + s.nu;
   fixed.clear();
@@ -611,6 +615,8 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
   if (schur.cols() != nf) {
     schur.setZero(nf, nf);
     llt_fixed = Eigen::LLT<Eigen::MatrixXd>(nf);
+    Lf.setZero(nf, nf);
+    Lf_inv.setZero(nf);
     fixed_rhs.setZero(nf);
     Z0.setZero(nx[0], nf);
   }
@@ -891,12 +897,15 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
         s.P.noalias() -= s.Y.transpose() * s.Y;
       }
     }
-    if (small_kernels && k < qp.horizon)
-      stage_kernels::SymmetrizeFromLower(s.nx, s.P.data(), s.nx);
-    if (!Finite(s.P)) return false;
+    const bool finite = small_kernels && k < qp.horizon
+                            ? stage_kernels::SymmetrizeFromLower(s.nx, s.P.data(), s.nx)
+                            : Finite(s.P);
+    if (!finite) return false;
   }
   st[0].Hxx = st[0].P;  // factor a copy of P_0 (Hxx is scratch: H_xx is accumulated in P)
-  return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
+  const bool p0 = small_kernels ? FactorSpdSmall(&st[0].Hxx, &L0, &L0_inv, regularization)
+                                : FactorSpd(&st[0].Hxx, &llt0, regularization);
+  return p0 && FactorFixed(qp);
 }
 
 // The Schur complement S = E M⁻¹ Eᵀ of the fixed components' equalities (symmetric positive
@@ -949,12 +958,25 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
   }
   if (st[0].nx > 0) {
     Z0 = st[0].Zx;
-    llt0.solveInPlace(Z0);
-    schur.noalias() += st[0].Zx.transpose() * Z0;
+    if (small_kernels) {  // Zxᵀ P_0⁻¹ Zx = (L_0⁻¹ Zx)ᵀ (L_0⁻¹ Zx)
+      stage_kernels::LowerSolve(st[0].nx, L0.data(), st[0].nx, L0_inv.data(), Z0.data(),
+                                st[0].nx, nf);
+      schur.noalias() += Z0.transpose() * Z0;
+    } else {
+      llt0.solveInPlace(Z0);
+      schur.noalias() += st[0].Zx.transpose() * Z0;
+    }
   }
   // Symmetric in exact arithmetic; use the mean of both triangles.
   for (int l = 0; l < nf; ++l)
     for (int j = 0; j < l; ++j) schur(l, j) = schur(j, l) = 0.5 * (schur(l, j) + schur(j, l));
+  if (small_kernels) {
+    if (!stage_kernels::Cholesky(nf, schur.data(), nf, Lf.data(), nf, Lf_inv.data()))
+      return false;
+    for (int j = 0; j < nf; ++j)
+      if (!std::isfinite(Lf(j, j))) return false;
+    return true;
+  }
   llt_fixed.compute(schur);
   return llt_fixed.info() == Eigen::Success && llt_fixed.matrixLLT().diagonal().allFinite() &&
          llt_fixed.matrixLLT().diagonal().minCoeff() > 0;
@@ -1012,7 +1034,15 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
 void RiccatiQpSolver::Workspace::Rollout(const StageQp& qp) {
   const int N = qp.horizon;
   st[0].dx = -st[0].p;
-  if (st[0].nx > 0) llt0.solveInPlace(st[0].dx);
+  if (st[0].nx > 0) {
+    if (small_kernels) {
+      const int n0 = st[0].nx;
+      stage_kernels::LowerSolve(n0, L0.data(), n0, L0_inv.data(), st[0].dx.data(), n0, 1);
+      stage_kernels::UpperSolve(n0, L0.data(), n0, L0_inv.data(), st[0].dx.data());
+    } else {
+      llt0.solveInPlace(st[0].dx);
+    }
+  }
   for (int k = 0; k <= N; ++k) {
     Stage& s = st[k];
     if (s.nu > 0) {
@@ -1040,10 +1070,15 @@ void RiccatiQpSolver::Workspace::CorrectFixed(const StageQp& qp) {
     const Stage& s = st[k];
     fixed_rhs[j] = -s.rc_lo[i] - (i < s.nx ? s.dx[i] : s.du[i - s.nx]);
   }
-  llt_fixed.solveInPlace(fixed_rhs);
-  st[0].p.noalias() += st[0].Zx * fixed_rhs;
+  if (small_kernels) {
+    stage_kernels::LowerSolve(nf, Lf.data(), nf, Lf_inv.data(), fixed_rhs.data(), nf, 1);
+    stage_kernels::UpperSolve(nf, Lf.data(), nf, Lf_inv.data(), fixed_rhs.data());
+  } else {
+    llt_fixed.solveInPlace(fixed_rhs);
+  }
+  Mv(st[0].Zx, fixed_rhs, st[0].p);
   for (Stage& s : st)
-    if (s.nu > 0) s.l.noalias() += s.Zu * fixed_rhs;
+    if (s.nu > 0) Mv(s.Zu, fixed_rhs, s.l);
   Rollout(qp);
   for (int j = 0; j < nf; ++j) st[fixed[j].first].dnu[fixed[j].second] = fixed_rhs[j];
 }

@@ -101,11 +101,21 @@ inline void AddSymmetricProductLower(int M, double* c, int ldc, const double* a,
   }
 }
 
-// C(i, j) = C(j, i) for i < j (the strict upper triangle from the lower).
-inline void SymmetrizeFromLower(int M, double* c, int ldc) {
-  for (int j = 1; j < M; ++j)
-    for (int i = 0; i < j; ++i)
-      c[i + static_cast<long>(ldc) * j] = c[j + static_cast<long>(ldc) * i];
+// C(i, j) = C(j, i) for i < j (the strict upper triangle from the lower); true when every
+// entry of the lower triangle, so of the result, is finite (checked in the same pass: Σ c · 0
+// is 0 exactly when no entry is ±∞ or NaN).
+inline bool SymmetrizeFromLower(int M, double* c, int ldc) {
+  double zero = 0;
+  for (int j = 0; j < M; ++j) {
+    const double* cj = c + static_cast<long>(ldc) * j;
+    zero += cj[j] * 0.0;
+    for (int i = 0; i < j; ++i) {
+      const double v = c[j + static_cast<long>(ldc) * i];
+      zero += v * 0.0;
+      c[i + static_cast<long>(ldc) * j] = v;
+    }
+  }
+  return zero == 0;
 }
 
 // y(j) += α Σ_i M(i, j) x(i) for j < n (Mᵀ x by dot products of M's m-row columns).

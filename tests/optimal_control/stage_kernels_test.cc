@@ -2,12 +2,14 @@
 // random blocks: every output row count 0..21 (the fixed ones 4, 8, 12, 16, 20 and the
 // run-time loop), with and without the column / row selections, α = ±1, leading dimensions
 // larger than the block; the Cholesky factor and its triangular solves against Eigen's LLT, and
-// a non-positive pivot refused.
+// a non-positive pivot refused; the symmetrisation from the lower triangle and its finiteness
+// check.
 #include "optimal_control/stage_kernels.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -106,6 +108,35 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
   EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
   H(1, 1) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
+}
+
+TEST(RiccatiStageKernels, SymmetrizeFromLowerMirrorsAndChecksFiniteness) {
+  for (int M = 0; M <= 17; ++M) {
+    const int ld = M + 2;
+    Eigen::MatrixXd C = Eigen::MatrixXd::Random(ld, M);
+    const Eigen::MatrixXd lower = C.topRows(M).triangularView<Eigen::Lower>();
+    ASSERT_TRUE(SymmetrizeFromLower(M, C.data(), ld)) << M;
+    if (M == 0) continue;
+    const Eigen::MatrixXd expected = lower + lower.transpose() -
+                                     Eigen::MatrixXd(lower.diagonal().asDiagonal());
+    EXPECT_EQ((C.topRows(M) - expected).cwiseAbs().maxCoeff(), 0.0) << M;
+    // A non-finite entry anywhere in the lower triangle (diagonal included) is reported; one in
+    // the strict upper triangle is overwritten, so it is not.
+    for (double bad : {std::numeric_limits<double>::infinity(),
+                       std::numeric_limits<double>::quiet_NaN()}) {
+      for (int i = 0; i < M; ++i) {
+        Eigen::MatrixXd D = expected;
+        D(i, i / 2) = bad;  // row i ≥ column i / 2: lower triangle
+        EXPECT_FALSE(SymmetrizeFromLower(M, D.data(), M)) << M << " " << i;
+        if (i + 1 < M) {
+          D = expected;
+          D(i, i + 1) = bad;  // strict upper
+          EXPECT_TRUE(SymmetrizeFromLower(M, D.data(), M)) << M << " " << i;
+          EXPECT_EQ(D(i, i + 1), expected(i + 1, i));
+        }
+      }
+    }
+  }
 }
 
 }  // namespace
