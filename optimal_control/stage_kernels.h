@@ -136,7 +136,30 @@ inline void AddTransposedProduct(int m, int n, const double* M, int ldm, const d
 // ~4 multiply-adds' on the solves' dependency chains). False as soon as a pivot is not positive
 // (or NaN). Left-looking, for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's
 // overhead dominates.
+template <int N>
+inline bool CholeskyFixed(const double* H, int ldh, double* L, int ldl, double* inv_diag) {
+  for (int j = 0; j < N; ++j) {
+    double* lj = L + static_cast<long>(ldl) * j;
+    const double* hj = H + static_cast<long>(ldh) * j;
+    double c[N];
+    for (int i = j; i < N; ++i) c[i] = hj[i];
+    for (int p = 0; p < j; ++p) {
+      const double* lp = L + static_cast<long>(ldl) * p;
+      const double f = lp[j];
+      for (int i = j; i < N; ++i) c[i] -= lp[i] * f;
+    }
+    if (!(c[j] > 0)) return false;
+    const double r = std::sqrt(c[j]);
+    const double inv = 1.0 / r;
+    lj[j] = r;
+    inv_diag[j] = inv;
+    for (int i = j + 1; i < N; ++i) lj[i] = c[i] * inv;
+  }
+  return true;
+}
+
 inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl, double* inv_diag) {
+  if (n == 4) return CholeskyFixed<4>(H, ldh, L, ldl, inv_diag);
   for (int j = 0; j < n; ++j) {
     double* lj = L + static_cast<long>(ldl) * j;
     const double* hj = H + static_cast<long>(ldh) * j;

@@ -108,6 +108,17 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
   EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
   H(1, 1) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
+  // The same at the unrolled size 4, the failing pivot last.
+  Eigen::Matrix4d H4 = Eigen::Matrix4d::Identity();
+  H4(3, 2) = H4(2, 3) = 2;
+  Eigen::Matrix4d L4;
+  Eigen::Vector4d inv4;
+  EXPECT_FALSE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
+  H4(3, 2) = H4(2, 3) = 0;
+  H4(3, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
+  H4(3, 3) = 1;
+  EXPECT_TRUE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
 }
 
 TEST(RiccatiStageKernels, SymmetrizeFromLowerMirrorsAndChecksFiniteness) {
