@@ -274,10 +274,12 @@ TEST(RiccatiQpTest, FixedComponentsAreExactEqualities) {
 }
 
 
-// A polish whose guess has no active side (every bound and row loose, a fixed part of x_N)
+// A polish whose guess has no active side (every bound and row inactive, a fixed part of x_N)
 // refines with the IPM's last factorisation (RiccatiQpOptions::polish_reuse_factorization):
 // the same point as the polish with its own factorisation, exact against the dense KKT system
-// (every multiplier 0 but the fixed components'), and closer to it than the IPM's iterate.
+// (every multiplier 0 but the fixed components'), and closer to it than the IPM's iterate. The
+// bounds and rows sit 0.02–0.1 from the unconstrained solution, so that the IPM's barrier terms
+// are large enough that the reused factorisation needs more than one refinement step.
 TEST(RiccatiQpTest, PolishWithoutActiveSideReusesTheFactorisation) {
   for (unsigned seed = 90; seed < 98; ++seed) {
     Rng rng(seed);
@@ -285,15 +287,25 @@ TEST(RiccatiQpTest, PolishWithoutActiveSideReusesTheFactorisation) {
     std::vector<int> nx, nu, ng;
     RandomSizes(rng, N, &nx, &nu, &ng);
     StageQp qp = RandomDynamics(rng, nx, nu, ng);
+    const int fix = std::max(1, nx[N] / 2);
+    qp.x_lo[N].head(fix) = qp.x_hi[N].head(fix) = 0.1 * rng.Normal(fix, 1);
+    RiccatiQpSolution free;
+    ASSERT_EQ(RiccatiQpSolver(Tight()).Solve(qp, &free), QpStatus::kSolved) << seed;
     for (int k = 0; k <= N; ++k) {
-      qp.x_lo[k].setConstant(-50), qp.x_hi[k].setConstant(50);
-      qp.u_lo[k].setConstant(-50), qp.u_hi[k].setConstant(50);
-      qp.g_lo[k].setConstant(-80), qp.g_hi[k].setConstant(80);
+      auto margin = [&](int n) { return Eigen::VectorXd(rng.Normal(n, 1).cwiseAbs() * 0.02 +
+                                                        Eigen::VectorXd::Constant(n, 0.02)); };
+      const int keep = k == N ? fix : 0;  // the fixed part of x_N stays fixed
+      const int nfree = nx[k] - keep;
+      qp.x_lo[k].tail(nfree) = free.x[k].tail(nfree) - margin(nfree);
+      qp.x_hi[k].tail(nfree) = free.x[k].tail(nfree) + margin(nfree);
+      qp.u_lo[k] = free.u[k] - margin(nu[k]);
+      qp.u_hi[k] = free.u[k] + margin(nu[k]);
+      const Eigen::VectorXd g = qp.C[k] * free.x[k] + qp.D[k] * free.u[k];
+      qp.g_lo[k] = g - margin(ng[k]);
+      qp.g_hi[k] = g + margin(ng[k]);
       for (int j = 0; j < ng[k]; ++j)
         if (j % 2 == 0) qp.soft_quadratic[k][j] = 10, qp.soft_linear[k][j] = 1;
     }
-    const int fix = std::max(1, nx[N] / 2);
-    qp.x_lo[N].head(fix) = qp.x_hi[N].head(fix) = 0.1 * rng.Normal(fix, 1);
     RiccatiQpOptions reuse, refactor = reuse, ipm = reuse;
     refactor.polish_reuse_factorization = false;
     ipm.polish = false;
