@@ -137,6 +137,7 @@ struct RiccatiQpSolver::Workspace {
     Eigen::VectorXd hx, hu, p, l, v;
     Eigen::LLT<Eigen::MatrixXd> llt;
     Eigen::MatrixXd Lu;  // with small_kernels: the Cholesky factor of H_uu (lower triangle)
+    Eigen::VectorXd Lu_inv;  // the reciprocals of its diagonal
     Eigen::VectorXd dx, du, dpi, da, ds_lo, ds_hi, dlam_lo, dlam_hi, dxi, dlam_xi;  // step
     // Polish: 1 on an active side, 0 otherwise (the λ coefficient of the Newton rows while the
     // true multipliers stay in lam_lo, lam_hi; swapped in around Factor and SolveNewton).
@@ -168,6 +169,8 @@ struct RiccatiQpSolver::Workspace {
   std::vector<int> nx, nu, ng;
   std::vector<Stage> st;
   Eigen::LLT<Eigen::MatrixXd> llt0;  // of P_0, for the free initial state step
+  Eigen::MatrixXd L0, Lf;            // with small_kernels: the Cholesky factors of P_0 and S
+  Eigen::VectorXd L0_inv, Lf_inv;    // and the reciprocals of their diagonals
   // The fixed components (stage, row index i < nx + nu), the Schur complement
   // S = E M⁻¹ Eᵀ of their equalities, its factor and the multiplier step's right-hand side.
   std::vector<std::pair<int, int>> fixed;
@@ -176,6 +179,7 @@ struct RiccatiQpSolver::Workspace {
   Eigen::VectorXd fixed_rhs;
   Eigen::MatrixXd Z0;  // P_0⁻¹ p_0 of the unit responses
   bool small_kernels = true;          // RiccatiQpOptions::small_kernels
+  bool factored_this_solve = false;   // the stage factors are of this Solve's last iterate
 
   // The stage products of the residuals and Newton solves, y += α M x (α = ±1): by
   // stage_kernels.h with small_kernels, else by Eigen (the earlier code, same expressions). The
@@ -206,13 +210,13 @@ struct RiccatiQpSolver::Workspace {
   template <typename X>
   void SolveL(const Stage& s, X&& x) const {
     if (!small_kernels) return s.llt.matrixL().solveInPlace(x);
-    stage_kernels::LowerSolve(s.nu, s.Lu.data(), s.nu, x.data(), s.nu,
+    stage_kernels::LowerSolve(s.nu, s.Lu.data(), s.nu, s.Lu_inv.data(), x.data(), s.nu,
                               static_cast<int>(x.cols()));
   }
   template <typename X>
   void SolveLt(const Stage& s, X&& x) const {
     if (!small_kernels) return s.llt.matrixU().solveInPlace(x);
-    stage_kernels::UpperSolve(s.nu, s.Lu.data(), s.nu, x.data());
+    stage_kernels::UpperSolve(s.nu, s.Lu.data(), s.nu, s.Lu_inv.data(), x.data());
   }
   // y += α A_kᵀ v, y += α B_kᵀ v, y += α C_k x, y += α C_kᵀ r.
   template <typename X, typename Y>
@@ -259,6 +263,30 @@ struct RiccatiQpSolver::Workspace {
   bool Load(const StageQp& qp);
   void Initialize(const StageQp& qp, const RiccatiQpSolution* warm);
   void Residuals(const StageQp& qp);
+  // Residuals' per-row part on rows o..o+n of a stage, ξ the rows' slack term (0 for bounds):
+  // r_c per side, the violation, λ_net = λ_lo − λ_hi, sᵀλ into *comp and the certificate's
+  // gap and dual size.
+  template <typename Xi>
+  void RowResiduals(Stage* st_k, int o, int n, const Xi& xi, double* comp) {
+    if (n == 0) return;
+    Stage& s = *st_k;
+    const auto a = s.a.segment(o, n).array(), lo = s.lo.segment(o, n).array(),
+               hi = s.hi.segment(o, n).array(), has_lo = s.has_lo.segment(o, n).array(),
+               has_hi = s.has_hi.segment(o, n).array(), lam_lo = s.lam_lo.segment(o, n).array(),
+               lam_hi = s.lam_hi.segment(o, n).array(), s_lo = s.s_lo.segment(o, n).array(),
+               s_hi = s.s_hi.segment(o, n).array();
+    const auto c_lo = a + xi - lo;
+    const auto c_hi = hi + xi - a;
+    auto rc_lo = s.rc_lo.segment(o, n).array(), rc_hi = s.rc_hi.segment(o, n).array();
+    rc_lo = has_lo * (c_lo - s_lo);
+    rc_hi = has_hi * (c_hi - s_hi);
+    res_rc = std::max({res_rc, rc_lo.abs().maxCoeff(), rc_hi.abs().maxCoeff()});
+    res_viol = std::max({res_viol, (-has_lo * c_lo).maxCoeff(), (-has_hi * c_hi).maxCoeff()});
+    s.lam_net.segment(o, n).array() = lam_lo - lam_hi;
+    *comp += (s_lo * lam_lo + s_hi * lam_hi).sum();
+    cert_gap += (lam_lo * lo - lam_hi * hi).sum();
+    dual_max = std::max({dual_max, lam_lo.maxCoeff(), lam_hi.maxCoeff()});
+  }
   bool Factor(const StageQp& qp, double regularization);
   void FactorTermsEigen(const StageQp& qp, int k);
   void FactorTermsSmall(const StageQp& qp, int k);
@@ -273,7 +301,31 @@ struct RiccatiQpSolver::Workspace {
   double MaxStep() const;
   void Update(double alpha);
   bool Infeasible() const;
-  bool Polish(const StageQp& qp, double tolerance, double regularization);
+  bool Polish(const StageQp& qp, double tolerance, double regularization, bool refactor);
+  // The polish's guess for row i of stage s (see Polish): a side is active when λ > s, both
+  // sides of lo = hi are (unless its soft slack is free); ξ is free when ξ > λ_ξ and a side is
+  // active.
+  static void GuessActive(const Stage& s, int i, bool* act_lo, bool* act_hi, bool* free_xi) {
+    const int j = i - s.nx - s.nu;
+    const bool soft = j >= 0 && s.soft[j] > 0;
+    *act_lo = s.has_lo[i] > 0 && s.lam_lo[i] > s.s_lo[i];
+    *act_hi = s.has_hi[i] > 0 && s.lam_hi[i] > s.s_hi[i];
+    *free_xi = soft && s.xi[j] > s.lam_xi[j] && (*act_lo || *act_hi);
+    if (s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] && !*free_xi)
+      *act_lo = *act_hi = true;
+  }
+  // Whether the polish's guess has an active side at all (else its equality QP keeps only the
+  // dynamics and the fixed components: the polish cannot change the active set, it only
+  // removes the inactive sides' O(μ) barrier terms, and needs no factorisation of its own).
+  bool GuessHasActiveSide() const {
+    for (const Stage& s : st)
+      for (int i = 0; i < s.m; ++i) {
+        bool act_lo, act_hi, free_xi;
+        GuessActive(s, i, &act_lo, &act_hi, &free_xi);
+        if (act_lo || act_hi) return true;
+      }
+    return false;
+  }
   void SwapPolishCoefficients() {
     for (Stage& s : st) s.lam_lo.swap(s.pc_lo), s.lam_hi.swap(s.pc_hi);
   }
@@ -403,10 +455,13 @@ bool FactorSpd(Eigen::MatrixXd* H, Eigen::LLT<Eigen::MatrixXd>* llt, double regu
 
 // FactorSpd with stage_kernels::Cholesky into L (the same decisions: regularised only when the
 // plain factor fails or its pivots span more than ~1/(100 ε)).
-bool FactorSpdSmall(Eigen::MatrixXd* H, Eigen::MatrixXd* L, double regularization) {
+bool FactorSpdSmall(Eigen::MatrixXd* H, Eigen::MatrixXd* L, Eigen::VectorXd* inv_diag,
+                    double regularization) {
   const int n = static_cast<int>(H->rows());
   if (n == 0) return true;
-  auto factor = [&]() { return stage_kernels::Cholesky(n, H->data(), n, L->data(), n); };
+  auto factor = [&]() {
+    return stage_kernels::Cholesky(n, H->data(), n, L->data(), n, inv_diag->data());
+  };
   auto pivots_ok = [&]() {
     double lo = kInf, hi = 0;
     for (int i = 0; i < n; ++i) lo = std::min(lo, (*L)(i, i)), hi = std::max(hi, (*L)(i, i));
@@ -474,8 +529,11 @@ void RiccatiQpSolver::Workspace::Size(const StageQp& qp) {
     s.YTn.setZero(s.nx, s.nu);
     s.llt = Eigen::LLT<Eigen::MatrixXd>(s.nu);
     s.Lu.setZero(s.nu, s.nu);
+    s.Lu_inv.setZero(s.nu);
   }
   llt0 = Eigen::LLT<Eigen::MatrixXd>(nx[0]);
+  L0.setZero(nx[0], nx[0]);
+  L0_inv.setZero(nx[0]);
   int capacity = 0;
   for (const Stage& s : st) capacity += s.nx + s.nu;
   fixed.clear();
@@ -557,6 +615,8 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
   if (schur.cols() != nf) {
     schur.setZero(nf, nf);
     llt_fixed = Eigen::LLT<Eigen::MatrixXd>(nf);
+    Lf.setZero(nf, nf);
+    Lf_inv.setZero(nf);
     fixed_rhs.setZero(nf);
     Z0.setZero(nx[0], nf);
   }
@@ -625,25 +685,18 @@ void RiccatiQpSolver::Workspace::Residuals(const StageQp& qp) {
       cert_gap += s.pi.dot(qp.b[k]);
       dual_max = std::max(dual_max, InfNorm(s.pi));
     }
-    for (int i = 0; i < s.m; ++i) {
-      const int j = i - s.nx - s.nu;
-      const double xi = j >= 0 ? s.xi[j] : 0.0;
-      const double c_lo = s.a[i] + xi - s.lo[i], c_hi = s.hi[i] + xi - s.a[i];
-      s.rc_lo[i] = s.has_lo[i] * (c_lo - s.s_lo[i]);
-      s.rc_hi[i] = s.has_hi[i] * (c_hi - s.s_hi[i]);
-      res_rc = std::max({res_rc, std::abs(s.rc_lo[i]), std::abs(s.rc_hi[i])});
-      res_viol = std::max({res_viol, -s.has_lo[i] * c_lo, -s.has_hi[i] * c_hi});
-      s.lam_net[i] = s.lam_lo[i] - s.lam_hi[i];
-      if (s.fixed[i] > 0) {
-        s.rc_lo[i] = s.a[i] - s.fix_val[i];
-        res_eq = std::max(res_eq, std::abs(s.rc_lo[i]));
-        s.lam_net[i] += s.nu_fix[i];
-        cert_gap += s.nu_fix[i] * s.fix_val[i];
-        dual_max = std::max(dual_max, std::abs(s.nu_fix[i]));
-      }
-      comp += s.s_lo[i] * s.lam_lo[i] + s.s_hi[i] * s.lam_hi[i];
-      cert_gap += s.lam_lo[i] * s.lo[i] - s.lam_hi[i] * s.hi[i];
-      dual_max = std::max({dual_max, s.lam_lo[i], s.lam_hi[i]});
+    // The rows as arrays, bound rows (no ξ) and general rows (+ξ) apart; then the fixed
+    // components (no sides: has_lo = has_hi = 0, so their r_c is 0 above and λ = 0).
+    const int nb = s.nx + s.nu;
+    RowResiduals(&s, 0, nb, Eigen::ArrayXd::Zero(nb), &comp);
+    RowResiduals(&s, nb, s.ng, s.xi.array(), &comp);
+    for (int i = 0; i < nb; ++i) {
+      if (s.fixed[i] == 0) continue;
+      s.rc_lo[i] = s.a[i] - s.fix_val[i];
+      res_eq = std::max(res_eq, std::abs(s.rc_lo[i]));
+      s.lam_net[i] += s.nu_fix[i];
+      cert_gap += s.nu_fix[i] * s.fix_val[i];
+      dual_max = std::max(dual_max, std::abs(s.nu_fix[i]));
     }
     primal_max = std::max({primal_max, InfNorm(s.x), InfNorm(s.u)});
     // F = Eᵀπ − Gᵀλ_net per stage.
@@ -830,7 +883,7 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
     } else {
       FactorTermsEigen(qp, k);
     }
-    if (!(small_kernels ? FactorSpdSmall(&s.Huu, &s.Lu, regularization)
+    if (!(small_kernels ? FactorSpdSmall(&s.Huu, &s.Lu, &s.Lu_inv, regularization)
                         : FactorSpd(&s.Huu, &s.llt, regularization)))
       return false;
     if (s.nu > 0) {
@@ -844,12 +897,15 @@ bool RiccatiQpSolver::Workspace::Factor(const StageQp& qp, double regularization
         s.P.noalias() -= s.Y.transpose() * s.Y;
       }
     }
-    if (small_kernels && k < qp.horizon)
-      stage_kernels::SymmetrizeFromLower(s.nx, s.P.data(), s.nx);
-    if (!Finite(s.P)) return false;
+    const bool finite = small_kernels && k < qp.horizon
+                            ? stage_kernels::SymmetrizeFromLower(s.nx, s.P.data(), s.nx)
+                            : Finite(s.P);
+    if (!finite) return false;
   }
   st[0].Hxx = st[0].P;  // factor a copy of P_0 (Hxx is scratch: H_xx is accumulated in P)
-  return FactorSpd(&st[0].Hxx, &llt0, regularization) && FactorFixed(qp);
+  const bool p0 = small_kernels ? FactorSpdSmall(&st[0].Hxx, &L0, &L0_inv, regularization)
+                                : FactorSpd(&st[0].Hxx, &llt0, regularization);
+  return p0 && FactorFixed(qp);
 }
 
 // The Schur complement S = E M⁻¹ Eᵀ of the fixed components' equalities (symmetric positive
@@ -902,12 +958,25 @@ bool RiccatiQpSolver::Workspace::FactorFixed(const StageQp& qp) {
   }
   if (st[0].nx > 0) {
     Z0 = st[0].Zx;
-    llt0.solveInPlace(Z0);
-    schur.noalias() += st[0].Zx.transpose() * Z0;
+    if (small_kernels) {  // Zxᵀ P_0⁻¹ Zx = (L_0⁻¹ Zx)ᵀ (L_0⁻¹ Zx)
+      stage_kernels::LowerSolve(st[0].nx, L0.data(), st[0].nx, L0_inv.data(), Z0.data(),
+                                st[0].nx, nf);
+      schur.noalias() += Z0.transpose() * Z0;
+    } else {
+      llt0.solveInPlace(Z0);
+      schur.noalias() += st[0].Zx.transpose() * Z0;
+    }
   }
   // Symmetric in exact arithmetic; use the mean of both triangles.
   for (int l = 0; l < nf; ++l)
     for (int j = 0; j < l; ++j) schur(l, j) = schur(j, l) = 0.5 * (schur(l, j) + schur(j, l));
+  if (small_kernels) {
+    if (!stage_kernels::Cholesky(nf, schur.data(), nf, Lf.data(), nf, Lf_inv.data()))
+      return false;
+    for (int j = 0; j < nf; ++j)
+      if (!std::isfinite(Lf(j, j))) return false;
+    return true;
+  }
   llt_fixed.compute(schur);
   return llt_fixed.info() == Eigen::Success && llt_fixed.matrixLLT().diagonal().allFinite() &&
          llt_fixed.matrixLLT().diagonal().minCoeff() > 0;
@@ -965,7 +1034,15 @@ void RiccatiQpSolver::Workspace::SolvePrimal(const StageQp& qp) {
 void RiccatiQpSolver::Workspace::Rollout(const StageQp& qp) {
   const int N = qp.horizon;
   st[0].dx = -st[0].p;
-  if (st[0].nx > 0) llt0.solveInPlace(st[0].dx);
+  if (st[0].nx > 0) {
+    if (small_kernels) {
+      const int n0 = st[0].nx;
+      stage_kernels::LowerSolve(n0, L0.data(), n0, L0_inv.data(), st[0].dx.data(), n0, 1);
+      stage_kernels::UpperSolve(n0, L0.data(), n0, L0_inv.data(), st[0].dx.data());
+    } else {
+      llt0.solveInPlace(st[0].dx);
+    }
+  }
   for (int k = 0; k <= N; ++k) {
     Stage& s = st[k];
     if (s.nu > 0) {
@@ -993,10 +1070,15 @@ void RiccatiQpSolver::Workspace::CorrectFixed(const StageQp& qp) {
     const Stage& s = st[k];
     fixed_rhs[j] = -s.rc_lo[i] - (i < s.nx ? s.dx[i] : s.du[i - s.nx]);
   }
-  llt_fixed.solveInPlace(fixed_rhs);
-  st[0].p.noalias() += st[0].Zx * fixed_rhs;
+  if (small_kernels) {
+    stage_kernels::LowerSolve(nf, Lf.data(), nf, Lf_inv.data(), fixed_rhs.data(), nf, 1);
+    stage_kernels::UpperSolve(nf, Lf.data(), nf, Lf_inv.data(), fixed_rhs.data());
+  } else {
+    llt_fixed.solveInPlace(fixed_rhs);
+  }
+  Mv(st[0].Zx, fixed_rhs, st[0].p);
   for (Stage& s : st)
-    if (s.nu > 0) s.l.noalias() += s.Zu * fixed_rhs;
+    if (s.nu > 0) Mv(s.Zu, fixed_rhs, s.l);
   Rollout(qp);
   for (int j = 0; j < nf; ++j) st[fixed[j].first].dnu[fixed[j].second] = fixed_rhs[j];
 }
@@ -1169,7 +1251,7 @@ void RiccatiQpSolver::Workspace::Update(double alpha) {
 // own infeasibility can gain). True: the polished iterate is in x, u, π, λ, ξ with its
 // residuals, objective and μ; false: the workspace iterate is garbage (the caller keeps a copy).
 bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
-                                        double regularization) {
+                                        double regularization, bool refactor) {
   const int N = qp.horizon;
   auto is_soft = [&](int k, int j) {
     const Stage& s = st[k];
@@ -1192,12 +1274,8 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
   for (Stage& s : st) {
     for (int i = 0; i < s.m; ++i) {
       const int j = i - s.nx - s.nu;
-      const bool soft = j >= 0 && s.soft[j] > 0;
-      bool act_lo = s.has_lo[i] > 0 && s.lam_lo[i] > s.s_lo[i];
-      bool act_hi = s.has_hi[i] > 0 && s.lam_hi[i] > s.s_hi[i];
-      const bool free_xi = soft && s.xi[j] > s.lam_xi[j] && (act_lo || act_hi);
-      if (s.has_lo[i] > 0 && s.has_hi[i] > 0 && s.lo[i] == s.hi[i] && !free_xi)
-        act_lo = act_hi = true;
+      bool act_lo, act_hi, free_xi;
+      GuessActive(s, i, &act_lo, &act_hi, &free_xi);
       if (j >= 0) {
         if (!free_xi) s.soft[j] = 0, s.xi[j] = 0;
         s.lam_xi[j] = 0;
@@ -1210,12 +1288,17 @@ bool RiccatiQpSolver::Workspace::Polish(const StageQp& qp, double tolerance,
     }
     s.rs_lo.setZero(), s.rs_hi.setZero(), s.rs_xi.setZero();
   }
-  SwapPolishCoefficients();
   // Regularised only if the plain factorisation fails: a near-singular but exact factor is a
-  // better preconditioner for the refinement than a shifted one.
-  const bool factored = Factor(qp, 0.0) || Factor(qp, regularization);
-  SwapPolishCoefficients();
-  if (!factored) return reject();
+  // better preconditioner for the refinement than a shifted one. Without refactor (a guess with
+  // no active side) the IPM's last factorisation is that preconditioner: it is this equality
+  // QP's matrix plus the inactive sides' barrier terms Σ = λ/s (of order μ), and the Newton
+  // solves below take the polish's coefficients (λ coefficient 0 on every side) with its 1/s.
+  if (refactor) {
+    SwapPolishCoefficients();
+    const bool factored = Factor(qp, 0.0) || Factor(qp, regularization);
+    SwapPolishCoefficients();
+    if (!factored) return reject();
+  }
   // Refinement on the exact KKT residuals: stationarity and dynamics (Residuals(), with the
   // true multipliers) and the active sides' values.
   double previous = kInf;
@@ -1320,6 +1403,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
                              .count() > options_.max_wall_time_s;
   };
   ws.small_kernels = options_.small_kernels;
+  ws.factored_this_solve = false;
   if (ws.Load(qp)) {
     ws.Initialize(qp, warm ? solution : nullptr);
     const double tol = options_.tolerance;
@@ -1348,6 +1432,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       bool factored = false;
       for (double scale = 1.0; !factored && scale <= 1e10; scale *= 1e2)
         factored = ws.Factor(qp, options_.regularization * scale);
+      ws.factored_this_solve = factored;
       if (!factored) {
         const double acc = std::max(options_.acceptable_tolerance, tol);
         if (ws.res_stat <= acc * ws.scale_d && ws.res_eq <= acc * ws.scale_p &&
@@ -1421,8 +1506,12 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   };
   copy_out();
   solution->polished = false;
+  // The IPM's last factorisation serves the polish when its guess has no active side (and
+  // there is one: a start that is already optimal ends before any).
+  const bool refactor = !options_.polish_reuse_factorization || !ws.factored_this_solve ||
+                        ws.GuessHasActiveSide();
   if (status == QpStatus::kSolved && options_.polish &&
-      ws.Polish(qp, options_.tolerance, options_.regularization)) {
+      ws.Polish(qp, options_.tolerance, options_.regularization, refactor)) {
     copy_out();
     solution->polished = true;
   }

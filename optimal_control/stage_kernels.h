@@ -101,11 +101,21 @@ inline void AddSymmetricProductLower(int M, double* c, int ldc, const double* a,
   }
 }
 
-// C(i, j) = C(j, i) for i < j (the strict upper triangle from the lower).
-inline void SymmetrizeFromLower(int M, double* c, int ldc) {
-  for (int j = 1; j < M; ++j)
-    for (int i = 0; i < j; ++i)
-      c[i + static_cast<long>(ldc) * j] = c[j + static_cast<long>(ldc) * i];
+// C(i, j) = C(j, i) for i < j (the strict upper triangle from the lower); true when every
+// entry of the lower triangle, so of the result, is finite (checked in the same pass: Σ c · 0
+// is 0 exactly when no entry is ±∞ or NaN).
+inline bool SymmetrizeFromLower(int M, double* c, int ldc) {
+  double zero = 0;
+  for (int j = 0; j < M; ++j) {
+    const double* cj = c + static_cast<long>(ldc) * j;
+    zero += cj[j] * 0.0;
+    for (int i = 0; i < j; ++i) {
+      const double v = c[j + static_cast<long>(ldc) * i];
+      zero += v * 0.0;
+      c[i + static_cast<long>(ldc) * j] = v;
+    }
+  }
+  return zero == 0;
 }
 
 // y(j) += α Σ_i M(i, j) x(i) for j < n (Mᵀ x by dot products of M's m-row columns).
@@ -121,9 +131,35 @@ inline void AddTransposedProduct(int m, int n, const double* M, int ldm, const d
 
 // Cholesky factor L Lᵀ = H of the n × n symmetric H (its lower triangle read, column-major with
 // leading dimension ld) into the lower triangle of L (the same layout; the strict upper
-// triangle is not written). False as soon as a pivot is not positive (or NaN). Left-looking,
-// for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's overhead dominates.
-inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl) {
+// triangle is not written) and the reciprocals of its diagonal into inv_diag (n entries: the
+// triangular solves below multiply by them instead of dividing, a division's latency being
+// ~4 multiply-adds' on the solves' dependency chains). False as soon as a pivot is not positive
+// (or NaN). Left-looking, for the input block's size (nu ≤ ~8) where Eigen's blocked LLT's
+// overhead dominates.
+template <int N>
+inline bool CholeskyFixed(const double* H, int ldh, double* L, int ldl, double* inv_diag) {
+  for (int j = 0; j < N; ++j) {
+    double* lj = L + static_cast<long>(ldl) * j;
+    const double* hj = H + static_cast<long>(ldh) * j;
+    double c[N];
+    for (int i = j; i < N; ++i) c[i] = hj[i];
+    for (int p = 0; p < j; ++p) {
+      const double* lp = L + static_cast<long>(ldl) * p;
+      const double f = lp[j];
+      for (int i = j; i < N; ++i) c[i] -= lp[i] * f;
+    }
+    if (!(c[j] > 0)) return false;
+    const double r = std::sqrt(c[j]);
+    const double inv = 1.0 / r;
+    lj[j] = r;
+    inv_diag[j] = inv;
+    for (int i = j + 1; i < N; ++i) lj[i] = c[i] * inv;
+  }
+  return true;
+}
+
+inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl, double* inv_diag) {
+  if (n == 4) return CholeskyFixed<4>(H, ldh, L, ldl, inv_diag);
   for (int j = 0; j < n; ++j) {
     double* lj = L + static_cast<long>(ldl) * j;
     const double* hj = H + static_cast<long>(ldh) * j;
@@ -138,31 +174,78 @@ inline bool Cholesky(int n, const double* H, int ldh, double* L, int ldl) {
     const double r = std::sqrt(d);
     lj[j] = r;
     const double inv = 1.0 / r;
+    inv_diag[j] = inv;
     for (int i = j + 1; i < n; ++i) lj[i] *= inv;
   }
   return true;
 }
 
-// X ← L⁻¹ X for the m columns of X (n rows, leading dimension ldx), L from Cholesky().
-inline void LowerSolve(int n, const double* L, int ldl, double* X, int ldx, int m) {
+// X ← L⁻¹ X for m columns (n rows, leading dimension ldx), with a compile-time n (the loops
+// unrolled, the columns' chains independent) or a run-time one.
+template <int N>
+inline void LowerSolveFixed(const double* L, int ldl, const double* inv_diag, double* X, int ldx,
+                            int m) {
+  for (int c = 0; c < m; ++c) {
+    double* x = X + static_cast<long>(ldx) * c;
+    double v[N];
+    for (int i = 0; i < N; ++i) v[i] = x[i];
+    for (int j = 0; j < N; ++j) {
+      const double* lj = L + static_cast<long>(ldl) * j;
+      v[j] *= inv_diag[j];
+      for (int i = j + 1; i < N; ++i) v[i] -= lj[i] * v[j];
+    }
+    for (int i = 0; i < N; ++i) x[i] = v[i];
+  }
+}
+
+inline void LowerSolveAny(int n, const double* L, int ldl, const double* inv_diag, double* X,
+                          int ldx, int m) {
   for (int c = 0; c < m; ++c) {
     double* x = X + static_cast<long>(ldx) * c;
     for (int j = 0; j < n; ++j) {
       const double* lj = L + static_cast<long>(ldl) * j;
-      const double v = x[j] / lj[j];
+      const double v = x[j] * inv_diag[j];
       x[j] = v;
       for (int i = j + 1; i < n; ++i) x[i] -= lj[i] * v;
     }
   }
 }
 
-// x ← L⁻ᵀ x (one column of n entries), L from Cholesky().
-inline void UpperSolve(int n, const double* L, int ldl, double* x) {
+// X ← L⁻¹ X for the m columns of X (n rows, leading dimension ldx), L and inv_diag from
+// Cholesky().
+inline void LowerSolve(int n, const double* L, int ldl, const double* inv_diag, double* X,
+                       int ldx, int m) {
+  switch (n) {
+    case 0:
+      return;
+    case 4:
+      return LowerSolveFixed<4>(L, ldl, inv_diag, X, ldx, m);
+    default:
+      return LowerSolveAny(n, L, ldl, inv_diag, X, ldx, m);
+  }
+}
+
+// x ← L⁻ᵀ x (one column of n entries), L and inv_diag from Cholesky().
+template <int N>
+inline void UpperSolveFixed(const double* L, int ldl, const double* inv_diag, double* x) {
+  double v[N];
+  for (int i = 0; i < N; ++i) v[i] = x[i];
+  for (int j = N - 1; j >= 0; --j) {
+    const double* lj = L + static_cast<long>(ldl) * j;
+    double a = v[j];
+    for (int i = j + 1; i < N; ++i) a -= lj[i] * v[i];
+    v[j] = a * inv_diag[j];
+  }
+  for (int i = 0; i < N; ++i) x[i] = v[i];
+}
+
+inline void UpperSolve(int n, const double* L, int ldl, const double* inv_diag, double* x) {
+  if (n == 4) return UpperSolveFixed<4>(L, ldl, inv_diag, x);
   for (int j = n - 1; j >= 0; --j) {
     const double* lj = L + static_cast<long>(ldl) * j;
     double v = x[j];
     for (int i = j + 1; i < n; ++i) v -= lj[i] * x[i];
-    x[j] = v / lj[j];
+    x[j] = v * inv_diag[j];
   }
 }
 

@@ -2,12 +2,14 @@
 // random blocks: every output row count 0..21 (the fixed ones 4, 8, 12, 16, 20 and the
 // run-time loop), with and without the column / row selections, α = ±1, leading dimensions
 // larger than the block; the Cholesky factor and its triangular solves against Eigen's LLT, and
-// a non-positive pivot refused.
+// a non-positive pivot refused; the symmetrisation from the lower triangle and its finiteness
+// check.
 #include "optimal_control/stage_kernels.h"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -82,7 +84,8 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
     const Eigen::MatrixXd G = Eigen::MatrixXd::Random(n, n);
     const Eigen::MatrixXd H = G * G.transpose() + 0.1 * Eigen::MatrixXd::Identity(n, n);
     Eigen::MatrixXd L = Eigen::MatrixXd::Constant(n, n, 7.0);  // strict upper left as it is
-    ASSERT_TRUE(Cholesky(n, H.data(), n, L.data(), n)) << n;
+    Eigen::VectorXd inv(n);
+    ASSERT_TRUE(Cholesky(n, H.data(), n, L.data(), n, inv.data())) << n;
     const Eigen::LLT<Eigen::MatrixXd> llt(H);
     const Eigen::MatrixXd Le = llt.matrixL();
     EXPECT_LT((Eigen::MatrixXd(L.triangularView<Eigen::Lower>()) - Le).lpNorm<Eigen::Infinity>(),
@@ -90,19 +93,61 @@ TEST(RiccatiStageKernels, CholeskyAndSolvesMatchEigenLlt) {
         << n;
     const Eigen::MatrixXd X0 = Eigen::MatrixXd::Random(n, 3);
     Eigen::MatrixXd X = X0;
-    LowerSolve(n, L.data(), n, X.data(), n, 3);
+    EXPECT_LT((inv - Le.diagonal().cwiseInverse()).lpNorm<Eigen::Infinity>(), 1e-12) << n;
+    LowerSolve(n, L.data(), n, inv.data(), X.data(), n, 3);
     EXPECT_LT((Le * X - X0).lpNorm<Eigen::Infinity>(), 1e-12) << n;
     Eigen::VectorXd x = X0.col(0);
-    UpperSolve(n, L.data(), n, x.data());
+    UpperSolve(n, L.data(), n, inv.data(), x.data());
     EXPECT_LT((Le.transpose() * x - X0.col(0)).lpNorm<Eigen::Infinity>(), 1e-12) << n;
   }
   // Indefinite and NaN: refused.
   Eigen::Matrix2d H;
   H << 1, 2, 2, 1;
   Eigen::Matrix2d L;
-  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2));
+  Eigen::Vector2d inv;
+  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
   H(1, 1) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2));
+  EXPECT_FALSE(Cholesky(2, H.data(), 2, L.data(), 2, inv.data()));
+  // The same at the unrolled size 4, the failing pivot last.
+  Eigen::Matrix4d H4 = Eigen::Matrix4d::Identity();
+  H4(3, 2) = H4(2, 3) = 2;
+  Eigen::Matrix4d L4;
+  Eigen::Vector4d inv4;
+  EXPECT_FALSE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
+  H4(3, 2) = H4(2, 3) = 0;
+  H4(3, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
+  H4(3, 3) = 1;
+  EXPECT_TRUE(Cholesky(4, H4.data(), 4, L4.data(), 4, inv4.data()));
+}
+
+TEST(RiccatiStageKernels, SymmetrizeFromLowerMirrorsAndChecksFiniteness) {
+  for (int M = 0; M <= 17; ++M) {
+    const int ld = M + 2;
+    Eigen::MatrixXd C = Eigen::MatrixXd::Random(ld, M);
+    const Eigen::MatrixXd lower = C.topRows(M).triangularView<Eigen::Lower>();
+    ASSERT_TRUE(SymmetrizeFromLower(M, C.data(), ld)) << M;
+    if (M == 0) continue;
+    const Eigen::MatrixXd expected = lower + lower.transpose() -
+                                     Eigen::MatrixXd(lower.diagonal().asDiagonal());
+    EXPECT_EQ((C.topRows(M) - expected).cwiseAbs().maxCoeff(), 0.0) << M;
+    // A non-finite entry anywhere in the lower triangle (diagonal included) is reported; one in
+    // the strict upper triangle is overwritten, so it is not.
+    for (double bad : {std::numeric_limits<double>::infinity(),
+                       std::numeric_limits<double>::quiet_NaN()}) {
+      for (int i = 0; i < M; ++i) {
+        Eigen::MatrixXd D = expected;
+        D(i, i / 2) = bad;  // row i ≥ column i / 2: lower triangle
+        EXPECT_FALSE(SymmetrizeFromLower(M, D.data(), M)) << M << " " << i;
+        if (i + 1 < M) {
+          D = expected;
+          D(i, i + 1) = bad;  // strict upper
+          EXPECT_TRUE(SymmetrizeFromLower(M, D.data(), M)) << M << " " << i;
+          EXPECT_EQ(D(i, i + 1), expected(i + 1, i));
+        }
+      }
+    }
+  }
 }
 
 }  // namespace
