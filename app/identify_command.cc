@@ -417,9 +417,20 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   dop.smoothing = args.arm_fit.smoothing;
   dop.max_gap_s = args.arm_fit.max_gap_s;
   dop.progress = progress.Callback();
-  const DisturbanceFit dist = FitDisturbance(model, logs, noise.sigma_rad, dop);
+  // On the arm the twin runs: with the damping part on (--damping-scale), its damping scaled.
+  ArmParams driven = arm;
+  if (args.twin_damping_scale > 0)
+    for (SegmentParams& segment : driven.segments)
+      segment.damping_nms_per_rad *= args.twin_damping_scale;
+  const DisturbanceFit dist =
+      FitDisturbance(ArmModel::FromParams(driven, args.arm), logs, noise.sigma_rad, dop);
   fmt::print("disturbance: coloured generalised force fitted to the identified arm's open-loop "
-             "prediction error\n{}\n", dist.Report());
+             "prediction error{}\n{}\n",
+             args.twin_damping_scale > 0
+                 ? fmt::format(" (the arm's damping times {:g}, the damping part's)",
+                               args.twin_damping_scale)
+                 : std::string(),
+             dist.Report());
 
   TwinParams tp;
   std::error_code ec;
