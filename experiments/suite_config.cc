@@ -58,26 +58,31 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
   list("plants", &s.plants);
   // A controller entry's `per_scenario`: {scenario name: {dotted key of the entry: value}}, the
   // settings one scenario's runs of that controller get on top of the entry's (e.g. what the lab
-  // set its controller to on each recorded run). Scenario names are checked by ExpandSuite.
+  // set its controller to on each recorded run); `per_plant` likewise per plant name (e.g. a
+  // learned model fitted on that plant), applied after per_scenario. Names are checked by
+  // ExpandSuite.
   for (std::size_t i = 0; i < s.controllers.size(); ++i) {
     const json& c = s.controllers[i];
-    if (!c.contains("per_scenario")) continue;
-    const std::string key = r.Index("controllers", i) + ".per_scenario";
-    const json& m = c["per_scenario"];
-    if (!m.is_object() || m.empty())
-      r.Fail(key, "expected a mapping of scenario names to {dotted key: value} mappings");
-    for (const auto& [scenario, sets] : m.items()) {
-      const std::string skey = r.Join(key, scenario);
-      if (!sets.is_object() || sets.empty())
-        r.Fail(skey, "expected a mapping of dotted keys of the controller entry to values");
-      for (const auto& [path, value] : sets.items()) {
-        (void)value;
-        const std::string top = path.substr(0, path.find('.'));
-        if (path.empty() || path.back() == '.' || path.find("..") != std::string::npos ||
-            !(top == "options" || top == "rate_hz"))
-          r.Fail(r.Join(skey, path),
-                 "expected a dotted key of the controller entry: options.<key> (e.g. "
-                 "options.constraints.du_max_pa) or rate_hz");
+    for (const char* per : {"per_scenario", "per_plant"}) {
+      if (!c.contains(per)) continue;
+      const std::string what = std::string(per) == "per_scenario" ? "scenario" : "plant";
+      const std::string key = r.Index("controllers", i) + "." + per;
+      const json& m = c[per];
+      if (!m.is_object() || m.empty())
+        r.Fail(key, "expected a mapping of " + what + " names to {dotted key: value} mappings");
+      for (const auto& [name, sets] : m.items()) {
+        const std::string skey = r.Join(key, name);
+        if (!sets.is_object() || sets.empty())
+          r.Fail(skey, "expected a mapping of dotted keys of the controller entry to values");
+        for (const auto& [path, value] : sets.items()) {
+          (void)value;
+          const std::string top = path.substr(0, path.find('.'));
+          if (path.empty() || path.back() == '.' || path.find("..") != std::string::npos ||
+              !(top == "options" || top == "rate_hz"))
+            r.Fail(r.Join(skey, path),
+                   "expected a dotted key of the controller entry: options.<key> (e.g. "
+                   "options.constraints.du_max_pa) or rate_hz");
+        }
       }
     }
   }
@@ -162,6 +167,14 @@ SuiteSpec LoadSuite(const std::string& file, const PathResolver& resolve) {
 
 namespace {
 
+// A plant entry's name: its `name`, else its type (as ParseScenario names it); "" if neither.
+std::string PlantEntryName(const json& p) {
+  if (!p.is_object()) return "";
+  if (p.contains("name") && p["name"].is_string()) return p["name"].get<std::string>();
+  if (p.contains("type") && p["type"].is_string()) return p["type"].get<std::string>();
+  return "";
+}
+
 // The scenario document of one suite combination: the scenario with the suite's controller and
 // plant entries (null: the scenario's own; rate_hz and step_s default to the scenario's, a plant
 // entry's arm replaces the scenario's), the seed, and sweep value vi's keys and label.
@@ -171,10 +184,14 @@ json CombinationDocument(const json& base, const json& controller, const json& p
   json doc = base;
   if (!controller.is_null()) {
     json c = controller;
-    json per_scenario;
+    json per_scenario, per_plant;
     if (c.contains("per_scenario")) {
       per_scenario = c["per_scenario"];
       c.erase("per_scenario");
+    }
+    if (c.contains("per_plant")) {
+      per_plant = c["per_plant"];
+      c.erase("per_plant");
     }
     if (!c.contains("rate_hz") && base.contains("controller") &&
         base["controller"].contains("rate_hz")) {
@@ -186,6 +203,13 @@ json CombinationDocument(const json& base, const json& controller, const json& p
     if (per_scenario.is_object() && per_scenario.contains(name)) {
       for (const auto& [path, value] : per_scenario[name].items())
         SetDottedKey(&c, path, value, r, "per_scenario." + name + "." + path);
+    }
+    if (per_plant.is_object()) {
+      const json& p = plant.is_null() ? (base.contains("plant") ? base["plant"] : json()) : plant;
+      const std::string plant_name = PlantEntryName(p);
+      if (per_plant.contains(plant_name))
+        for (const auto& [path, value] : per_plant[plant_name].items())
+          SetDottedKey(&c, path, value, r, "per_plant." + plant_name + "." + path);
     }
     doc["controller"] = c;
   }
@@ -333,6 +357,23 @@ std::vector<RunSpec> ExpandSuite(
         suite_reader.Fail(JsonReader::Index("controllers", ci) + ".per_scenario." + scenario,
                           fmt::format("no scenario of the suite is named '{}' (they are: {})",
                                       scenario, list));
+      }
+    }
+  }
+  // Every plant a controller's per_plant names must be one of the suite's.
+  std::set<std::string> plant_names;
+  for (const auto& run : runs) plant_names.insert(run.scenario.plant.name);
+  for (std::size_t ci = 0; ci < suite.controllers.size(); ++ci) {
+    const json& c = suite.controllers[ci];
+    if (!c.contains("per_plant")) continue;
+    for (const auto& [plant, sets] : c["per_plant"].items()) {
+      (void)sets;
+      if (!plant_names.count(plant)) {
+        std::string list;
+        for (const auto& n : plant_names) list += (list.empty() ? "" : ", ") + n;
+        suite_reader.Fail(JsonReader::Index("controllers", ci) + ".per_plant." + plant,
+                          fmt::format("no plant of the suite is named '{}' (they are: {})", plant,
+                                      list));
       }
     }
   }

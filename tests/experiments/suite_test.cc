@@ -223,6 +223,48 @@ TEST(Suite, PerScenarioSettingsReachOnlyThatScenariosRunsOfThatController) {
   }
 }
 
+// A controller entry's per_plant settings reach that plant's runs of that controller only (the
+// plant named by its name, else its type); a plant name the suite does not have is refused.
+TEST(Suite, PerPlantSettingsReachOnlyThatPlantsRunsOfThatController) {
+  const fs::path dir = testing::TempDir("perplant");
+  fs::copy_file(testing::TestData("fake_circle.yaml"), dir / "a.yaml",
+                fs::copy_options::overwrite_existing);
+  const std::string head =
+      "scenarios: [a.yaml]\nplants: [fake, {type: fake, name: other}]\ncontrollers:\n"
+      "  - {type: fake_tracker, name: plain, options: {lookahead: 3}}\n"
+      "  - {type: fake_tracker, name: tuned, options: {lookahead: 3},\n";
+  testing::WriteText(dir / "s.yaml",
+                     head + "     per_plant: {other: {options.lookahead: 7}, fake: {rate_hz: 30}}}\n");
+  const auto runs = ExpandSuite(LoadSuite((dir / "s.yaml").string(), testing::SourceResolver()),
+                                testing::SourceResolver());
+  ASSERT_EQ(runs.size(), 4u);
+  int tuned = 0;
+  for (const auto& run : runs) {
+    const bool mine = run.scenario.controller.name == "tuned";
+    tuned += mine;
+    const bool other = mine && run.scenario.plant.name == "other";
+    const bool fake = mine && run.scenario.plant.name == "fake";
+    EXPECT_EQ(run.scenario.controller.options["lookahead"], other ? 7 : 3) << run.id;
+    if (fake) EXPECT_EQ(run.scenario.control_rate_hz, 30.0) << run.id;
+    else EXPECT_NE(run.scenario.control_rate_hz, 30.0) << run.id;
+  }
+  EXPECT_EQ(tuned, 2);
+  for (const auto& [yaml, key] : std::vector<std::pair<std::string, std::string>>{
+           {"     per_plant: {bullet: {options.lookahead: 7}}}", "controllers[1].per_plant.bullet"},
+           {"     per_plant: {fake: {plant.step_s: 0.1}}}", "controllers[1].per_plant.fake.plant.step_s"},
+           {"     per_plant: [fake]}", "controllers[1].per_plant"}}) {
+    testing::WriteText(dir / "s.yaml", head + yaml + "\n");
+    try {
+      ExpandSuite(LoadSuite((dir / "s.yaml").string(), testing::SourceResolver()),
+                  testing::SourceResolver());
+      ADD_FAILURE() << "accepted: " << yaml;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("s.yaml")) << yaml;
+      EXPECT_THAT(e.what(), HasSubstr(key)) << yaml;
+    }
+  }
+}
+
 TEST(Suite, BadSweepsAreRefusedNamingTheSuiteKey) {
   const fs::path dir = testing::TempDir("badsweep");
   for (const std::string f : {"fake_circle.yaml"})
