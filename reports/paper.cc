@@ -13,6 +13,8 @@
 #include "experiments/reference.h"
 #include "plants/mismatch.h"
 #include "reports/html.h"
+#include "experiments/output.h"
+#include "reports/learned.h"
 #include "reports/sim_to_real.h"
 #include "plants/options.h"
 #include "reports/sweep_plot.h"
@@ -50,6 +52,9 @@ const std::vector<PaperFigure>& PaperFigures() {
       {"baselines_twin", "config/suites/paper_baselines_twin.yaml",
        "the paper's 50 Hz claim on the twin of the real arm: the MPCs at 50 Hz against the lab's "
        "osc and inverse_dynamics"},
+      {"learned", "config/suites/paper_learned.yaml",
+       "the physics MPC, the physics MPC with a learned residual, the Koopman MPC and quasi-static "
+       "on the circle and the square, each learned model fitted on excitation runs of its plant"},
       {"underactuated", "config/suites/paper_underactuated.yaml",
        "an arm of 2 PCC sections per segment (8 coordinates, 6 chambers): its own model vs the "
        "one-section model"},
@@ -530,6 +535,51 @@ void LabRateClaims(const std::string& figure, const std::vector<RunRecord>& runs
   }
 }
 
+// learned: per scenario, the residual MPC against the physics MPC (never worse on a matched
+// plant, better under mismatch); the learned models' fit data disjoint from the evaluation.
+void LearnedClaims(const std::vector<RunRecord>& runs, const ClaimOptions& o,
+                   std::vector<ClaimCheck>* out) {
+  std::vector<std::string> scenarios, plants;
+  auto add = [](std::vector<std::string>& v, const std::string& x) {
+    if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
+  };
+  for (const auto& r : runs) {
+    add(scenarios, r.scenario.name);
+    add(plants, r.scenario.plant.name);
+  }
+  const std::vector<LearnedFit> fits = LearnedFits(runs);
+  for (const auto& plant : plants) {
+    const bool matched = std::find(o.learned_matched_plants.begin(), o.learned_matched_plants.end(),
+                                   plant) != o.learned_matched_plants.end();
+    for (const auto& sc : scenarios) {
+      const double phys = MeanIn(runs, sc, o.learned_physics, plant, &RunMetrics::rmse_m);
+      const double res = MeanIn(runs, sc, o.learned_residual, plant, &RunMetrics::rmse_m);
+      if (!std::isfinite(phys) && !std::isfinite(res)) continue;
+      out->push_back(RatioAtMost(
+          "learned", plant,
+          matched ? fmt::format("{}: {} RMSE <= {} x {} RMSE (matched plant: never worse)", sc,
+                                o.learned_residual, o.learned_matched_tolerance, o.learned_physics)
+                  : fmt::format("{}: {} RMSE <= {} RMSE (mismatch: better)", sc,
+                                o.learned_residual, o.learned_physics),
+          res, phys, matched ? o.learned_matched_tolerance : 1.0));
+    }
+    ClaimCheck d{"learned", plant,
+                 "learned models fitted on excitation runs of this plant disjoint from the "
+                 "evaluation (problems)"};
+    int models = 0, problems = 0;
+    for (const auto& f : fits) {
+      if (f.plant != plant) continue;
+      ++models;
+      problems += static_cast<int>(f.problems.size());
+    }
+    d.applicable = models > 0;
+    d.value = problems;
+    d.limit = 0;
+    d.pass = d.applicable && problems == 0;
+    out->push_back(d);
+  }
+}
+
 }  // namespace
 
 std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector<RunRecord>& runs,
@@ -556,6 +606,7 @@ std::vector<ClaimCheck> CheckClaims(const std::string& figure, const std::vector
   if (figure == "lap_time" || figure == "rate" || figure == "horizon")
     SweepClaims(figure, runs, o, &out);
   if (figure == "underactuated") UnderactuatedClaims(runs, o, &out);
+  if (figure == "learned") LearnedClaims(runs, o, &out);
   if (figure == "obstacle" || figure == "two_obstacles") ObstacleClaims(figure, runs, o, &out);
   if (figure == "narrow_hole") NarrowHoleClaims(runs, o, &out);
   if (figure == "circle" || figure == "baselines_twin") LabRateClaims(figure, runs, o, &out);
@@ -699,6 +750,76 @@ std::string DegradationTable(const std::vector<RunRecord>& runs) {
   return md;
 }
 
+// learned: per scenario and plant, each controller's RMSE / path ratio / p99 solve (means over
+// seeds), the Koopman MPC against the physics MPC, and the files and seeds of every fit.
+static std::string LearnedTable(const std::vector<RunRecord>& runs, const ClaimOptions& o) {
+  std::vector<std::string> scenarios, plants, controllers;
+  auto add = [](std::vector<std::string>& v, const std::string& x) {
+    if (std::find(v.begin(), v.end(), x) == v.end()) v.push_back(x);
+  };
+  for (const auto& r : runs) {
+    add(scenarios, r.scenario.name);
+    add(plants, r.scenario.plant.name);
+    add(controllers, r.scenario.controller.name);
+  }
+  if (runs.empty()) return "";
+  std::string md =
+      "\nlearned: RMSE (mm) / path ratio / p99 solve (ms), means over seeds\n\n| scenario | plant |";
+  for (const auto& c : controllers) md += " " + c + " |";
+  md += "\n|---|---|";
+  for (std::size_t i = 0; i < controllers.size(); ++i) md += "---:|";
+  md += "\n";
+  std::string wins, losses;
+  for (const auto& sc : scenarios) {
+    for (const auto& plant : plants) {
+      md += "| " + sc + " | " + plant + " |";
+      for (const auto& c : controllers) {
+        const double rmse = MeanIn(runs, sc, c, plant, &RunMetrics::rmse_m);
+        if (!std::isfinite(rmse)) {
+          md += " — |";
+          continue;
+        }
+        md += fmt::format(" {:.2f} / {:.2f} / {:.2f} |", 1e3 * rmse,
+                          MeanIn(runs, sc, c, plant, &RunMetrics::path_ratio),
+                          MeanIn(runs, sc, c, plant, &RunMetrics::solve_ms_p99));
+      }
+      md += "\n";
+      const double k = MeanIn(runs, sc, o.learned_koopman, plant, &RunMetrics::rmse_m);
+      const double p = MeanIn(runs, sc, o.learned_physics, plant, &RunMetrics::rmse_m);
+      const double q = MeanIn(runs, sc, o.baseline, plant, &RunMetrics::rmse_m);
+      if (std::isfinite(k) && std::isfinite(p)) {
+        std::string& to = k < p ? wins : losses;
+        to += fmt::format("- {} on {}: {} {:.2f} mm, {} {:.2f} mm (ratio {:.2f}){}\n", sc, plant,
+                          o.learned_koopman, 1e3 * k, o.learned_physics, 1e3 * p, k / p,
+                          std::isfinite(q) ? fmt::format(", {} {:.2f} mm", o.baseline, 1e3 * q)
+                                           : std::string());
+      }
+    }
+  }
+  if (!wins.empty() || !losses.empty()) {
+    md += fmt::format("\nWhere {} tracks better than {} (RMSE):\n\n{}", o.learned_koopman,
+                      o.learned_physics, wins.empty() ? "- nowhere\n" : wins);
+    md += fmt::format("\nWhere it tracks worse:\n\n{}", losses.empty() ? "- nowhere\n" : losses);
+  }
+  const std::vector<LearnedFit> fits = LearnedFits(runs);
+  if (!fits.empty()) {
+    md += "\nWhat each learned model was fitted on (learned_fits.csv):\n\n";
+    for (const auto& f : fits) {
+      std::string logs;
+      for (std::size_t i = 0; i < f.logs.size(); ++i) {
+        const ExcitationRecord& x = f.records[i];
+        logs += fmt::format("{}{} ({} on {}, seed {}, {:g} s)", logs.empty() ? "" : ", ",
+                            f.logs[i], x.kind, x.plant_name, x.seed, x.duration_s);
+      }
+      md += fmt::format("- {} on {}: {} {}: {}{}\n", f.controller, f.plant, f.kind, f.model_file,
+                        logs.empty() ? "no fit logs" : logs,
+                        f.problems.empty() ? "" : fmt::format(" — {} problem(s)", f.problems.size()));
+      for (const auto& pr : f.problems) md += "  - " + pr + "\n";
+    }
+  }
+  return md;
+}
+
 std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord>& runs,
                           const ClaimOptions& o) {
   std::string md;
@@ -783,6 +904,7 @@ std::string FigureNumbers(const std::string& figure, const std::vector<RunRecord
     }
   }
   if (figure == "robustness") md += DegradationTable(runs);
+  if (figure == "learned") md += LearnedTable(runs, o);
   return md;
 }
 
@@ -815,6 +937,8 @@ std::vector<ClaimCheck> WriteFigurePage(const PaperFigure& figure, const std::fi
   const std::vector<ClaimCheck> claims = CheckClaims(figure.name, runs);
   WriteSummaryHtml(dir, runs, FormatClaims(claims), notes);
   plot_problem->clear();
+  if (figure.name == "learned")
+    WriteFileAtomic(dir / "learned_fits.csv", FormatLearnedFitsCsv(LearnedFits(runs)));
   if (figure.name == "sim_to_real" && options.plots)
     WriteSimToRealPlots(dir, runs, options.plot.gnuplot, plot_problem);
   return claims;

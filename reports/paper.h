@@ -62,6 +62,19 @@
 //                   Reported: deadline misses per rate.
 //   horizon         RMSE and p99 solve time against N (3 … 50) at 15 Hz. Claim, per MPC and
 //                   plant: no deadline miss at any N (the solver keeps up with the period).
+//   learned         (issue 33, not in the paper) the circle and the square: the physics MPC
+//                   (robust_mpc), the same with a learned residual (residual_mpc), the Koopman
+//                   MPC (koopman_mpc) and quasi-static, on CVODE with the nominal arm and with the
+//                   arm identified from the real logs (each the controllers' model: matched), on
+//                   Bullet (model the PCC arm) and on the twin of the real arm (model the
+//                   identified arm); each learned model fitted on recorded excitation runs of
+//                   that plant (reports/learned.h). Claims per scenario and plant: on the matched
+//                   plants the residual MPC's RMSE <= 1.02 x the physics MPC's (the residual
+//                   learns ~0), on the others <= the physics MPC's; per plant, the models' fit
+//                   data are excitation runs of that plant, with seeds the evaluation does not
+//                   use, none scored on or started from. Reported: RMSE, path ratio, p99 solve
+//                   per controller; where the Koopman MPC tracks better and worse than the
+//                   physics MPC; every fit's files and seeds.
 //   underactuated   the circle with the arm of 2 PCC sections per segment (8 curvature
 //                   coordinates, the same 6 chambers) as the plant, the MPC predicting with that
 //                   model (scenario underactuated_circle) or with the one-section model
@@ -124,6 +137,14 @@ struct ClaimOptions {
   std::string fast_suffix = "_50hz";
   std::string slow_suffix = "_15hz";
   std::vector<std::string> lab_controllers = {"osc", "inverse_dynamics"};
+  /// learned: the physics MPC, the same with the learned residual, the Koopman MPC; on the
+  /// matched plants (the plant is the controller's model) the residual MPC's RMSE within
+  /// learned_matched_tolerance × the physics MPC's, elsewhere at most the physics MPC's.
+  std::string learned_physics = "robust_mpc";
+  std::string learned_residual = "residual_mpc";
+  std::string learned_koopman = "koopman_mpc";
+  std::vector<std::string> learned_matched_plants = {"cvode_nominal", "identified_arm"};
+  double learned_matched_tolerance = 1.02;
 };
 
 /// Claims of one figure from its runs (means over seeds).

@@ -1,5 +1,5 @@
 softmpc_test(reports_test
-  SOURCES report_test.cc sim_to_real_test.cc
+  SOURCES report_test.cc sim_to_real_test.cc learned_test.cc
   LIBS softmpc::reports softmpc::experiments fmt::fmt)
 
 # Pictures of the arm and the HTML report. Real short runs (CVODE, quasi-static), so
