@@ -4,7 +4,15 @@
 // Row k of the log: the measurement at t_k (q and q̇ from the state estimator on the
 // motion-capture frames, measured chamber pressures) and the command issued at t_k, held over
 // [t_k, t_k+1).
+//
+// The plant's sensor seed (its noise, the twin's disturbance) is the schedule's --seed.
+//
+// Beside the log, LOG.excitation.yaml records what made it (the plant's name, type and options
+// file, the arm, the schedule's kind, seed and limits): the figure learned reads it to check
+// that a model's fit data are excitation runs of the plant it is evaluated on, with seeds the
+// evaluation does not use.
 #include <fmt/core.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cstring>
 
@@ -22,6 +30,7 @@
 #include "plants/options.h"
 #include "plants/plant.h"
 #include "plants/plant_factory.h"
+#include "reports/learned.h"
 
 namespace softmpc::app {
 namespace {
@@ -33,6 +42,7 @@ struct ExciteArgs {
   std::string estimator_config = "config/plants/estimator.yaml";
   std::string kind = "multisine";
   std::string out;
+  std::string plant_name;  ///< recorded in the sidecar ("" = the plant type)
   ExcitationOptions excitation;
   bool p_high_given = false;
   bool allow_large = false;
@@ -84,7 +94,13 @@ int RunExcite(ExciteArgs args) {
   } else {
     plant_config = ResolveResource(plant_config);
   }
-  std::unique_ptr<Plant> plant = MakePlant(args.plant, model, plant_config);
+  // The plant's own random draws (sensor noise, the twin's disturbance) from the schedule's seed,
+  // as a run's from its scenario seed: an excitation of seed s shares no draws with the runs of
+  // other seeds.
+  const std::string options_source = plant_config.empty() ? "the in-class plant options" : plant_config;
+  std::unique_ptr<Plant> plant = MakePlant(
+      args.plant, model, plant_config.empty() ? YAML::Node() : LoadPlantOptionsYaml(plant_config),
+      {}, std::uint64_t{args.excitation.seed}, options_source, options_source);
   const std::string est_file = ResolveResource(args.estimator_config);
   StateEstimator estimator(model, std::filesystem::exists(est_file)
                                       ? LoadEstimatorOptions(est_file)
@@ -113,11 +129,24 @@ int RunExcite(ExciteArgs args) {
     log.p_meas.row(k) = m.chamber_pressures.transpose();
   }
   WriteRunLog(log, args.out);
+  const std::string record = ExcitationRecordFile(args.out);
+  {
+    ExcitationRecord x;
+    x.plant_name = args.plant_name.empty() ? args.plant : args.plant_name;
+    x.plant = args.plant;
+    x.plant_config = plant_config;
+    x.arm = args.arm;
+    x.kind = ToString(args.excitation.kind);
+    x.seed = args.excitation.seed;
+    x.duration_s = args.excitation.duration_s;
+    x.sample_time_s = args.excitation.sample_time_s;
+    WriteExcitationRecord(x, args.out);
+  }
   fmt::print("{} excitation on the {} plant: {} samples over {} s, pressures in [{}, {}] Pa, "
-             "rate limit {} Pa/s\nwrote {}\n",
+             "rate limit {} Pa/s\nwrote {} and {}\n",
              ToString(args.excitation.kind), plant->name(), n, sched.time[n - 1],
              args.excitation.p_low_pa, args.excitation.p_high_pa,
-             args.excitation.max_rate_pa_per_s, args.out);
+             args.excitation.max_rate_pa_per_s, args.out, record);
   return 0;
 }
 
@@ -148,8 +177,10 @@ const CommandRegistrar kExcite("excite", [](CLI::App& parent) {
       ->capture_default_str();
   sub->add_option("--f-max", e.f_max_hz, "Highest frequency (Hz, chirp/multisine)")
       ->capture_default_str();
-  sub->add_option("--seed", e.seed, "Random seed (steps/multisine)")->capture_default_str();
+  sub->add_option("--seed", e.seed, "Random seed (steps/multisine; also the plant's sensor seed)")->capture_default_str();
   sub->add_option("--out", args->out, "Run log CSV to write")->required();
+  sub->add_option("--plant-name", args->plant_name,
+                  "The plant's name recorded beside the log (default: the plant type)");
   AddAllowLargeFlag(sub, &args->allow_large);
   return CommandHandle{sub, [args, high] {
                          args->p_high_given = high->count() > 0;
