@@ -61,7 +61,7 @@ struct IdentifyArgs {
   std::string koopman_options = "config/identification/koopman.yaml";
   std::string baseline_arm;
   std::vector<double> horizons;
-  std::string select;  ///< residual: none | cv; empty: the options file's selection.method
+  std::string select;  ///< residual, koopman: none | cv; empty: the options file's selection.method
 };
 
 // Progress lines on stderr ("softmpc identify: ... (elapsed 0:42)"), at most one per
@@ -620,11 +620,35 @@ int RunResidual(const IdentifyArgs& args, const ArmParams& arm, Progress& progre
 int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) {
   CheckLearnedFitArgs(args);
   KoopmanFitOptions ko;
+  KoopmanSelectionOptions so;
   const std::string options_file = ResolveResource(args.koopman_options);
-  LoadKoopmanFitOptions(LoadYamlFile(options_file), options_file, &ko);
+  LoadKoopmanFitOptions(LoadYamlFile(options_file), options_file, &ko, &so);
+  if (!args.select.empty()) so.method = args.select;
+  if (so.method == "cv" && so.candidates.empty())
+    throw UsageError("identify: --select cv needs selection.candidates in " + args.koopman_options);
+  if (so.method == "cv" && args.logs.size() < 2)
+    throw UsageError("identify: --select cv (leave one --log out) needs at least 2 --log files");
   const std::vector<TimeSeriesLog> logs = ReadLogs(args.logs, arm, progress);
   const std::vector<TimeSeriesLog> held = ReadLogs(args.validate, arm, progress);
   const ArmModel model = ArmModel::FromParams(arm, args.arm);
+  // The selection reads the --log files only (never --validate): leave one out, score, choose.
+  KoopmanSelection selection;
+  if (so.method == "cv") {
+    selection = SelectKoopmanOptions(model, logs, so, progress.Callback());
+    fmt::print("selection: leave-one-log-out over the {} --log files, {:.2f} s prediction RMSE "
+               "pooled over the folds:\n",
+               logs.size(), so.horizon_s);
+    for (std::size_t c = 0; c < selection.scores.size(); ++c) {
+      const auto& sc = selection.scores[c];
+      fmt::print("  {} {:.5f} rad{}{}  {}\n", static_cast<int>(c) == selection.chosen ? "*" : " ",
+                 sc.rmse_rad, sc.eligible ? "" : " not eligible",
+                 sc.failure.empty() ? "" : " (" + sc.failure + ")", sc.label);
+    }
+    if (selection.chosen < 0)
+      throw std::runtime_error("identify: no selection candidate is eligible (every one fails to "
+                               "fit or predict)");
+    ko = so.candidates[selection.chosen].options;
+  }
   KoopmanModel km = FitKoopmanToLogs(model, logs, ko);
   fmt::print("koopman model of {} observables ({} features {}, {} delays, pressures {}, constant "
              "{}) at dt {:.6g} s, ridge {:g}, on {} log(s)\n",
@@ -640,6 +664,18 @@ int RunKoopman(const IdentifyArgs& args, const ArmParams& arm, Progress& progres
   else
     prov += fmt::format("degree: {}\nseeds: []\n", ko.degree);
   prov += fmt::format("ridge: {:.17g}\nmax_gap_s: {:.17g}\n", ko.ridge, ko.max_gap_s);
+  if (so.method == "cv") {
+    prov += fmt::format("selection:\n  method: cv\n  horizon_s: {:.17g}\n  stride_s: {:.17g}\n",
+                        so.horizon_s, so.stride_s);
+    prov += "  logs:\n";
+    for (const auto& l : selection.logs) prov += fmt::format("    - \"{}\"\n", l);
+    prov += fmt::format("  chosen: {}\n  candidates:\n", selection.chosen);
+    for (const auto& sc : selection.scores)
+      prov += fmt::format("    - {{label: \"{}\", rmse_rad: {:.17g}, windows: {}, eligible: {}}}\n",
+                          sc.label, sc.rmse_rad, sc.windows, sc.eligible);
+  } else {
+    prov += "selection:\n  method: none\n";
+  }
   km.provenance_yaml = prov;
   SaveKoopmanModel(km, args.out);
   fmt::print("wrote {}\n", args.out);
@@ -742,7 +778,7 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
                   "residual: the fit's options (features, ridge, smoothing)")
       ->capture_default_str();
   sub->add_option("--select", args->select,
-                  "residual: none (the options as given) or cv (choose among the options file's "
+                  "residual, koopman: none (the options as given) or cv (choose among the options file's "
                   "selection.candidates by leave-one-log-out over the --log files, never "
                   "--validate; then refit on all --log files); default the file's "
                   "selection.method")

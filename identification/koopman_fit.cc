@@ -6,6 +6,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -31,11 +32,10 @@ bool KoopmanFitOptions::IsValid(std::string* why) const {
   return true;
 }
 
-void LoadKoopmanFitOptions(const YAML::Node& node, const std::string& source,
-                           KoopmanFitOptions* o) {
-  StrictReader top(node, source);
-  StrictReader r = top.Child("koopman_fit");
-  r.Read("dt_s", &o->dt_s, Positive(10.0));
+namespace {
+
+// The keys that shape the model (a selection's candidates may set these).
+void ReadShapeKeys(StrictReader& r, KoopmanFitOptions* o) {
   r.Read("constant", &o->constant);
   r.Read("pressures", &o->pressures);
   r.Read("delays", &o->delays, 0, 50);
@@ -45,11 +45,110 @@ void LoadKoopmanFitOptions(const YAML::Node& node, const std::string& source,
   r.Read("rbf_width", &o->rbf_width, Positive(1e6));
   r.Read("seed", &o->seed);
   r.Read("ridge", &o->ridge, NonNegative(1e12));
+}
+
+}  // namespace
+
+void LoadKoopmanFitOptions(const YAML::Node& node, const std::string& source,
+                           KoopmanFitOptions* o, KoopmanSelectionOptions* selection) {
+  StrictReader top(node, source);
+  StrictReader r = top.Child("koopman_fit");
+  r.Read("dt_s", &o->dt_s, Positive(10.0));
+  ReadShapeKeys(r, o);
   r.Read("max_gap_s", &o->max_gap_s, NonNegative(100.0));
   r.Finish();
-  top.Finish();
   std::string why;
   if (!o->IsValid(&why)) ThrowInvalid(source, "koopman_fit." + why);
+  KoopmanSelectionOptions sel;
+  StrictReader c = top.Child("selection");
+  c.ReadChoice("method", {"none", "cv"}, &sel.method);
+  c.Read("horizon_s", &sel.horizon_s, Positive(100.0));
+  c.Read("stride_s", &sel.stride_s, Positive(100.0));
+  const std::size_t n = c.ListSize("candidates", "a list of candidate option mappings");
+  for (std::size_t i = 0; i < n; ++i) {
+    StrictReader e = c.Entry("candidates", i);
+    KoopmanCandidate cand{"", *o};
+    ReadShapeKeys(e, &cand.options);
+    e.Finish();
+    if (!cand.options.IsValid(&why)) e.Invalid(why);
+    cand.label = DescribeKoopmanOptions(cand.options);
+    sel.candidates.push_back(cand);
+  }
+  c.Finish();
+  top.Finish();
+  if (!sel.IsValid(&why)) ThrowInvalid(source, "selection." + why);
+  if (selection) *selection = sel;
+}
+
+bool KoopmanSelectionOptions::IsValid(std::string* why) const {
+  if (method != "none" && method != "cv") return *why = "method must be none or cv", false;
+  if (!(horizon_s > 0)) return *why = "horizon_s must be > 0", false;
+  if (!(stride_s > 0)) return *why = "stride_s must be > 0", false;
+  if (method == "cv" && candidates.empty())
+    return *why = "candidates must not be empty with method cv", false;
+  for (const auto& c : candidates)
+    if (!c.options.IsValid(why)) return *why = "candidates." + *why, false;
+  return true;
+}
+
+std::string DescribeKoopmanOptions(const KoopmanFitOptions& o) {
+  std::string f = o.features == "rbf"          ? fmt::format("rbf {} width {:g} seed {}",
+                                                             o.rbf_centres, o.rbf_width, o.seed)
+                  : o.features == "polynomial" ? fmt::format("polynomial degree {}", o.degree)
+                                               : std::string("no features");
+  return fmt::format("{}, {} delays, pressures {}, constant {}, ridge {:g}", f, o.delays,
+                     o.pressures, o.constant, o.ridge);
+}
+
+KoopmanSelection SelectKoopmanOptions(const ArmModel& arm, const std::vector<TimeSeriesLog>& logs,
+                                      const KoopmanSelectionOptions& selection,
+                                      const std::function<void(const std::string&)>& progress) {
+  std::string why;
+  if (!selection.IsValid(&why)) throw std::invalid_argument("KoopmanSelectionOptions: " + why);
+  if (logs.size() < 2)
+    throw std::invalid_argument(fmt::format(
+        "SelectKoopmanOptions: leave-one-log-out needs at least 2 logs, got {}", logs.size()));
+  if (selection.candidates.empty()) throw std::invalid_argument("SelectKoopmanOptions: no candidate");
+  KoopmanSelection out;
+  for (const auto& log : logs) out.logs.push_back(log.source);
+  const int L = static_cast<int>(logs.size());
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < selection.candidates.size(); ++c) {
+    const KoopmanFitOptions& o = selection.candidates[c].options;
+    KoopmanCandidateScore score;
+    score.label = selection.candidates[c].label;
+    double ss = 0;
+    long samples = 0;
+    for (int i = 0; i < L && score.failure.empty(); ++i) {
+      std::vector<TimeSeriesLog> fit;
+      for (int j = 0; j < L; ++j)
+        if (j != i) fit.push_back(logs[j]);
+      try {
+        const KoopmanModel m = FitKoopmanToLogs(arm, fit, o);
+        const KoopmanPredictionError e = KoopmanMultiStepError(
+            arm, m, {logs[i]}, selection.horizon_s, selection.stride_s, o.max_gap_s);
+        if (!std::isfinite(e.rmse_rad))
+          score.failure = fmt::format("fold {} (without {}): prediction not finite", i,
+                                      logs[i].source);
+        ss += e.rmse_rad * e.rmse_rad * e.samples;
+        samples += e.samples;
+        score.windows += e.windows;
+      } catch (const std::invalid_argument& e) {
+        score.failure = fmt::format("fold {} (without {}): {}", i, logs[i].source, e.what());
+      }
+    }
+    score.rmse_rad = samples ? std::sqrt(ss / samples) : NAN;
+    score.eligible = score.failure.empty() && samples > 0 && std::isfinite(score.rmse_rad);
+    if (score.eligible && score.rmse_rad < best) {
+      best = score.rmse_rad;
+      out.chosen = static_cast<int>(c);
+    }
+    if (progress)
+      progress(fmt::format("selection: candidate {} of {}: {} rad", c + 1,
+                           selection.candidates.size(), score.rmse_rad));
+    out.scores.push_back(score);
+  }
+  return out;
 }
 
 std::vector<KoopmanTrack> ResampleLog(const ArmModel& arm, const TimeSeriesLog& log, double dt_s,

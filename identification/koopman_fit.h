@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,9 +45,36 @@ struct KoopmanFitOptions {
   bool IsValid(std::string* why) const;
 };
 
-/// Reads `koopman_fit:` (config/identification/koopman.yaml) strictly over `o`.
+struct KoopmanCandidate {
+  std::string label;  ///< DescribeKoopmanOptions
+  KoopmanFitOptions options;
+};
+
+/// How `identify --fit koopman` chooses its dictionary and ridge (`selection:` of
+/// config/identification/koopman.yaml), as the residual's (identification/residual_fit.h):
+/// none: the `koopman_fit:` options as they are. cv: leave-one-log-out over the fit logs only:
+/// each candidate (the `koopman_fit:` options with the dictionary and ridge keys it sets
+/// changed; the period and gaps are the base's) is fitted on all fit logs but one and scored by
+/// the open-loop prediction RMSE of q on the one left out at horizon_s (windows every stride_s,
+/// KoopmanMultiStepError), pooled over the folds (RMS over every predicted sample); a candidate
+/// a fold cannot fit (too few snapshots) or whose score is not finite is not eligible; the
+/// eligible one with the lowest pooled RMSE is chosen and refitted on all fit logs.
+struct KoopmanSelectionOptions {
+  std::string method = "none";  ///< none | cv
+  double horizon_s = 0.5;
+  double stride_s = 0.25;
+  std::vector<KoopmanCandidate> candidates;  ///< cv: at least one
+  bool IsValid(std::string* why) const;
+};
+
+/// Reads `koopman_fit:` (config/identification/koopman.yaml) strictly over `o`, and its
+/// `selection:` (candidates over the `koopman_fit:` options read) into `selection` if not null
+/// (read and checked either way).
 void LoadKoopmanFitOptions(const YAML::Node& node, const std::string& source,
-                           KoopmanFitOptions* o);
+                           KoopmanFitOptions* o, KoopmanSelectionOptions* selection = nullptr);
+
+/// One line naming the options that shape the model (a candidate's label).
+std::string DescribeKoopmanOptions(const KoopmanFitOptions& o);
 
 /// Snapshots as columns: Z (nz × N), U (nu × N), Zn (nz × N: z_{k+1}), tip (3 × N).
 struct KoopmanSnapshots {
@@ -92,5 +120,25 @@ struct KoopmanPredictionError {
 KoopmanPredictionError KoopmanMultiStepError(const ArmModel& arm, const KoopmanModel& model,
                                              const std::vector<TimeSeriesLog>& logs,
                                              double horizon_s, double stride_s, double max_gap_s);
+
+struct KoopmanCandidateScore {
+  std::string label;
+  double rmse_rad = 0;  ///< pooled over the folds
+  int windows = 0;
+  bool eligible = false;
+  std::string failure;  ///< why a fold could not fit or score it ("" if it could)
+};
+
+struct KoopmanSelection {
+  int chosen = -1;  ///< index into the candidates (-1: none eligible)
+  std::vector<KoopmanCandidateScore> scores;
+  std::vector<std::string> logs;  ///< the sources of every log the selection read
+};
+
+/// Leave-one-log-out selection (KoopmanSelectionOptions) over `logs` (at least 2; the only data
+/// it reads). Throws std::invalid_argument with fewer than 2 logs or no candidate.
+KoopmanSelection SelectKoopmanOptions(const ArmModel& arm, const std::vector<TimeSeriesLog>& logs,
+                                      const KoopmanSelectionOptions& selection,
+                                      const std::function<void(const std::string&)>& progress = {});
 
 }  // namespace softmpc

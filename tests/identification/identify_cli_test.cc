@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 #include <sys/wait.h>
+#include <yaml-cpp/yaml.h>
 
 #include "identification/log.h"
 #include "model/arm_model.h"
@@ -570,8 +571,9 @@ TEST(IdentifyCliTest, KoopmanFitWritesALiftedModelThatPredictsAHeldOutRun) {
                     train.string()).code, 0);
   ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --duration 8 --seed 4 --out " +
                     held.string()).code, 0);
-  const CliRun r = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
-                           " --validate " + held.string() + " --horizons 0.5 --out " + out.string());
+  const CliRun r = Softmpc("identify --fit koopman --select none --arm " + kArm + " --log " +
+                           train.string() + " --validate " + held.string() +
+                           " --horizons 0.5 --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.out;
   const KoopmanModel m = LoadKoopmanModel(out.string());
   EXPECT_EQ(m.dictionary.nq, 4);
@@ -580,6 +582,7 @@ TEST(IdentifyCliTest, KoopmanFitWritesALiftedModelThatPredictsAHeldOutRun) {
   EXPECT_THAT(m.provenance_yaml, HasSubstr(train.string()));
   EXPECT_THAT(m.provenance_yaml, HasSubstr(held.string()));
   EXPECT_THAT(m.provenance_yaml, HasSubstr("seeds: [1]"));
+  EXPECT_THAT(m.provenance_yaml, HasSubstr("selection:\n  method: none"));
   std::smatch match;
   const std::regex line(R"(held-out 0.50 s prediction RMSE: koopman ([0-9.]+) rad \(([0-9]+) windows)");
   ASSERT_TRUE(std::regex_search(r.out, match, line)) << r.out;
@@ -589,6 +592,27 @@ TEST(IdentifyCliTest, KoopmanFitWritesALiftedModelThatPredictsAHeldOutRun) {
   const CliRun b = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
                            " --validate " + train.string() + " --out " + Temp("never.yaml").string());
   EXPECT_EQ(b.code, 2) << b.out;
+  // The options file's cv selection leaves one --log out: with one --log it is refused (exit 2);
+  // with two, the file records the selection over those two only, never the --validate file.
+  const CliRun one = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
+                             " --out " + Temp("never.yaml").string());
+  EXPECT_EQ(one.code, 2) << one.out;
+  EXPECT_THAT(one.out, HasSubstr("at least 2 --log files"));
+  const fs::path train2 = Temp("koopman_train2.csv"), cv = Temp("koopman_cv.yaml");
+  ASSERT_EQ(Softmpc("excite --arm " + kArm + " --plant cvode --duration 12 --seed 5 --out " +
+                    train2.string()).code, 0);
+  const CliRun c = Softmpc("identify --fit koopman --arm " + kArm + " --log " + train.string() +
+                           " " + train2.string() + " --validate " + held.string() +
+                           " --horizons 0.5 --out " + cv.string());
+  ASSERT_EQ(c.code, 0) << c.out;
+  EXPECT_THAT(c.out, HasSubstr("selection: leave-one-log-out over the 2 --log files"));
+  const YAML::Node prov = YAML::Load(LoadKoopmanModel(cv.string()).provenance_yaml);
+  ASSERT_TRUE(prov["selection"]["logs"]) << c.out;
+  EXPECT_EQ(prov["selection"]["method"].as<std::string>(), "cv");
+  EXPECT_EQ(prov["selection"]["logs"].size(), 2u);
+  for (const auto& l : prov["selection"]["logs"])
+    EXPECT_NE(l.as<std::string>(), held.string());
+  EXPECT_GE(prov["selection"]["chosen"].as<int>(), 0);
 }
 
 }  // namespace

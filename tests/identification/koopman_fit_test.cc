@@ -11,6 +11,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "../common/koopman_fixtures.h"
+#include "identification/log.h"
 #include "model/koopman_model.h"
 
 namespace softmpc {
@@ -118,6 +119,72 @@ TEST(KoopmanFit, TheShippedModelWasFittedOnTheFitLogsOnly) {
   EXPECT_EQ(held, testing::SopraHeldOutLogs());
   for (const auto& h : held) EXPECT_EQ(fit.count(h), 0u) << h;
   EXPECT_NEAR(m.dt_s, 1.0 / 15.0, 1e-12);
+}
+
+// Leave-one-log-out selection on three excitation logs of the CVODE plant (data/excitation):
+// every candidate's score is the pooled RMSE of its folds computed by hand, the chosen one is the
+// lowest eligible, a candidate a fold cannot fit is not eligible and says why.
+TEST(KoopmanFit, CrossValidationScoresEachCandidateOnTheLogItLeftOut) {
+  const ArmModel arm = testing::ShippedArm("sopra.yaml");
+  std::vector<TimeSeriesLog> logs;
+  for (const char* f : {"cvode_nominal_multisine_s101.csv", "cvode_nominal_steps_s102.csv",
+                        "cvode_nominal_chirp_s103.csv"})
+    logs.push_back(ReadLog(std::string(SOFTMPC_SOURCE_DIR) + "/data/excitation/" + f));
+  KoopmanSelectionOptions sel;
+  sel.method = "cv";
+  KoopmanFitOptions none, rbf, too_big;
+  none.features = "none";
+  rbf.rbf_centres = 10;
+  too_big.rbf_centres = 10000;  // more regressors than a fold's snapshots
+  sel.candidates = {{"none", none}, {"rbf", rbf}, {"too big", too_big}};
+  const KoopmanSelection out = SelectKoopmanOptions(arm, logs, sel);
+  ASSERT_EQ(out.scores.size(), 3u);
+  for (int c = 0; c < 2; ++c) {
+    double ss = 0;
+    long n = 0;
+    for (int i = 0; i < 3; ++i) {
+      std::vector<TimeSeriesLog> fit;
+      for (int j = 0; j < 3; ++j)
+        if (j != i) fit.push_back(logs[j]);
+      const KoopmanModel m = FitKoopmanToLogs(arm, fit, sel.candidates[c].options);
+      const KoopmanPredictionError e =
+          KoopmanMultiStepError(arm, m, {logs[i]}, sel.horizon_s, sel.stride_s, 0.2);
+      ss += e.rmse_rad * e.rmse_rad * e.samples;
+      n += e.samples;
+    }
+    EXPECT_NEAR(out.scores[c].rmse_rad, std::sqrt(ss / n), 1e-12 * std::sqrt(ss / n)) << c;
+    EXPECT_TRUE(out.scores[c].eligible) << c;
+  }
+  EXPECT_FALSE(out.scores[2].eligible);
+  EXPECT_NE(out.scores[2].failure.find("fold 0"), std::string::npos) << out.scores[2].failure;
+  EXPECT_EQ(out.chosen, out.scores[0].rmse_rad < out.scores[1].rmse_rad ? 0 : 1);
+  EXPECT_EQ(out.logs.size(), 3u);
+  EXPECT_THROW(SelectKoopmanOptions(arm, {logs[0]}, sel), std::invalid_argument);
+}
+
+// The shipped options file's selection loads (cv over its candidates); a candidate may set only
+// the keys that shape the model (not the period), and a bad one is refused naming its key.
+TEST(KoopmanFit, TheSelectionOptionsLoadAndRefuseKeysOutsideTheDictionary) {
+  const std::string file = std::string(SOFTMPC_SOURCE_DIR) + "/config/identification/koopman.yaml";
+  KoopmanFitOptions o;
+  KoopmanSelectionOptions sel;
+  LoadKoopmanFitOptions(YAML::LoadFile(file), file, &o, &sel);
+  EXPECT_EQ(sel.method, "cv");
+  ASSERT_GE(sel.candidates.size(), 2u);
+  EXPECT_EQ(sel.candidates[0].options.features, "none");
+  EXPECT_NEAR(sel.candidates[0].options.dt_s, o.dt_s, 0);  // the base's period
+  for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+           {"selection: {method: cv, candidates: [{dt_s: 0.1}]}", "selection.candidates[0].dt_s"},
+           {"selection: {method: cv, candidates: [{delays: -1}]}", "selection.candidates[0].delays"},
+           {"selection: {method: cv, candidates: []}", "selection"}}) {
+    KoopmanFitOptions o2;
+    try {
+      LoadKoopmanFitOptions(YAML::Load(text), "t.yaml", &o2, &sel);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
