@@ -1,0 +1,10 @@
+# What made cvode_nominal_chirp_s103.csv (softmpc excite)
+excitation:
+  plant_name: "cvode_nominal"
+  plant: "cvode"
+  plant_config: "config/learned/plants/cvode.yaml"
+  arm: "config/arms/sopra.yaml"
+  kind: "chirp"
+  seed: 103
+  duration_s: 20
+  sample_time_s: 0.02

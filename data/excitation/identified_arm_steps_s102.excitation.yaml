@@ -1,0 +1,10 @@
+# What made identified_arm_steps_s102.csv (softmpc excite)
+excitation:
+  plant_name: "identified_arm"
+  plant: "cvode"
+  plant_config: "config/learned/plants/cvode.yaml"
+  arm: "config/arms/sopra_identified.yaml"
+  kind: "steps"
+  seed: 102
+  duration_s: 30
+  sample_time_s: 0.02
