@@ -14,7 +14,7 @@
 # log's .excitation.yaml says what made it), never on circle or square runs; the figure checks
 # that (reports/learned.h) and lists the files and seeds in learned_fits.csv. On a matched plant
 # the residual has only the estimator's and the smoothing's errors to learn. Claims:
-# reports/paper.h. 32 runs, about 2 minutes with --jobs 2.
+# reports/paper.h. 32 runs, about 3 minutes with --jobs 2.
 name: paper_learned
 scenarios: [../scenarios/circle.yaml, ../scenarios/square.yaml]
 controllers:
