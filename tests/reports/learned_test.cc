@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "reports/paper.h"
 
@@ -19,7 +20,9 @@ using ::testing::HasSubstr;
 
 const fs::path& Dir() {
   static const fs::path dir = [] {
-    const fs::path d = fs::temp_directory_path() / "softmpc_learned_test";
+    // One per process: ctest runs each test in its own process, side by side.
+    const fs::path d =
+        fs::temp_directory_path() / ("softmpc_learned_test_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
