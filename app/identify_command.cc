@@ -462,7 +462,9 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
     tp.residual_file = ec || rel.empty() ? fs::absolute(residual).string() : rel.string();
   }
   const std::string provenance = fmt::format(
-      "Fitted by `softmpc identify --fit twin --arm {} --valve-log {} --log {}`.", args.arm,
+      "Fitted by `softmpc identify --fit twin --arm {}{} --valve-log {} --log {}`.", args.arm,
+      args.twin_damping_scale > 0 ? fmt::format(" --damping-scale {:g}", args.twin_damping_scale)
+                                  : std::string(),
       args.valve_log, Join(args.logs));
   std::ofstream f(args.out);
   f << TwinYaml(tp, provenance);

@@ -785,7 +785,11 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   s += "  tip_connector: true                 # false: the tip frame leaves the last connector out, "
        "as the\n"
        "                                      # lab's kinematics of its logged tip (applies with "
-       "enabled: false)\n";
+       "enabled: false)\n"
+       "  tip_from_markers: true             # the tip's position from the true q (motion "
+       "capture's markers), not\n"
+       "                                      # the noisy measured q (its rotation stays the "
+       "measured q's)\n";
   return s;
 }
 

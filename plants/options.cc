@@ -319,6 +319,7 @@ TwinMeasurementOptions ReadTwinMeasurement(StrictReader r) {
     t.Finish();  // checked with the rest, in TwinMeasurementOptions::IsValid
   }
   r.Read("tip_connector", &o.tip_connector);
+  r.Read("tip_from_markers", &o.tip_from_markers);
   return Finished(o, r);
 }
 

@@ -131,6 +131,12 @@ struct TwinMeasurementOptions {
   /// code computed the logged tip (the frames of the other segment ends are unchanged); applies
   /// with the rest of the measurement off too (then to the true q).
   bool tip_connector = true;
+  /// true: the tip frame's position is where motion capture's markers put it, the kinematics of
+  /// the delayed true q, not of the noisy measured q (the logged tip is motion capture's, not the
+  /// kinematics of the logged q: data/sopra/README.md); its rotation and the other frames stay the
+  /// measured q's (the estimator reads the rotations, the metrics the tip). The tip offset, when
+  /// on, adds to it.
+  bool tip_from_markers = false;
   bool IsValid(std::string* why) const;
 };
 

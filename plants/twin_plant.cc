@@ -109,6 +109,7 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
       inner_(std::make_unique<CvodePlant>(TwinArm(controller_arm, options), InnerOptions(options))),
       frames_model_(FramesModel(inner_->model(), options)),
       data_(frames_model_.MakeData()),
+      data_markers_(frames_model_.MakeData()),
       noise_(NoiseOptions(options)),
       tip_noise_(TipNoiseOptions(options)),
       residual_(TwinResidual(inner_->model(), options)),
@@ -119,7 +120,7 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
   residual_u_ = Eigen::VectorXd::Zero(inner_->model().nu());
   p_max_ = Eigen::VectorXd::Constant(nc, inner_->model().params().p_max_pa);
   held_ = inner_->Measure();
-  held_q_ = Eigen::VectorXd::Zero(nq);
+  held_q_ = held_markers_q_ = Eigen::VectorXd::Zero(nq);
   Reset(RestState(Eigen::VectorXd::Zero(nq), Eigen::VectorXd::Zero(nc)));
 }
 
@@ -225,14 +226,22 @@ Eigen::VectorXd TwinPlant::DelayedQ(double t) const {
   return history_.back().second;
 }
 
-void TwinPlant::Frames(const Eigen::VectorXd& q) {
+void TwinPlant::Frames(const Eigen::VectorXd& q, const Eigen::VectorXd& q_markers) {
   const ArmModel& m = frames_model_;
   Kinematics(m, data_, q);
   held_.frames[0] = data_.frames[0];
   for (int s = 0; s < m.num_segments(); ++s)
     held_.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+  if (!options_.measurement.enabled) return;
+  if (options_.measurement.tip_from_markers) {
+    // Motion capture's tip: where its markers are, without the curvature estimate's noise.
+    Kinematics(m, data_markers_, q_markers);
+    held_.frames.back().translation() =
+        data_markers_.frames[data_markers_.frame_of_segment_end[m.num_segments() - 1]]
+            .translation();
+  }
   const auto& t = options_.measurement.tip_offset;
-  if (!options_.measurement.enabled || !t.enabled) return;
+  if (!t.enabled) return;
   // Where motion capture put the tip, against the kinematics of the q it gave (the noise as
   // last advanced, so that a restored twin holds the same frames).
   const Eigen::VectorXd f = QuadraticFeatures(q);
@@ -248,7 +257,7 @@ const Measurement& TwinPlant::Measure() {
     if (o.tip_connector) return truth;
     // Only the lab's tip: the true q's frames without the last connector.
     if (!sampled_ || truth.time_s != last_sample_time_) {
-      Frames(truth.q_true);
+      Frames(truth.q_true, truth.q_true);
       Hold(truth);
     }
     return held_;
@@ -269,10 +278,11 @@ const Measurement& TwinPlant::Measure() {
     }
   }
   if (!frozen) {
-    held_q_ = DelayedQ(truth.time_s - o.latency_s);
+    held_markers_q_ = DelayedQ(truth.time_s - o.latency_s);
+    held_q_ = held_markers_q_;
     for (int i = 0; i < held_q_.size(); ++i) held_q_[i] += o.q_noise_rad[i] * normal(rng);
     if (o.tip_offset.enabled) tip_noise_.AdvanceTo(truth.time_s);
-    Frames(held_q_);
+    Frames(held_q_, held_markers_q_);
   }
   Hold(truth);
   sample_index_ += 1;
@@ -299,6 +309,7 @@ std::vector<double> TwinPlant::Tail() const {
   v.push_back(dropout_until_);
   v.push_back(sampled_ ? 1.0 : 0.0);
   for (int i = 0; i < held_q_.size(); ++i) v.push_back(held_q_[i]);
+  for (int i = 0; i < held_markers_q_.size(); ++i) v.push_back(held_markers_q_[i]);
   v.push_back(static_cast<double>(history_.size()));
   for (const auto& [t, q] : history_) {
     v.push_back(t);
@@ -342,6 +353,7 @@ PlantState TwinPlant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
   for (int j = 0; j < held_command.size(); ++j) v.push_back(held_command[j]);  // command
   v.insert(v.end(), {0.0, 0.0, 0.0, 0.0});  // sample index, last sample, dropout end, sampled
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q
+  for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q of the tip markers
   v.push_back(1.0);                                      // history: (0, q)
   v.push_back(0.0);
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);
@@ -356,21 +368,22 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   ColouredNoise noise = noise_, tip_noise = tip_noise_;
   noise.ReadState(values, &pos);
   tip_noise.ReadState(values, &pos);
-  need(2 * nc + 4 + nq + 1);
+  need(2 * nc + 4 + 2 * nq + 1);
   Eigen::VectorXd lead = values.segment(pos, nc), command = values.segment(pos + nc, nc);
   pos += 2 * nc;
   const double index = values[pos], last = values[pos + 1], until = values[pos + 2];
   const bool sampled = values[pos + 3] != 0;
   pos += 4;
-  Eigen::VectorXd held_q = values.segment(pos, nq);
-  pos += nq;
+  Eigen::VectorXd held_q = values.segment(pos, nq), held_markers_q = values.segment(pos + nq, nq);
+  pos += 2 * nq;
   const double count = values[pos++];
   if (!(count >= 0) || count != std::floor(count) || pos + count * (1 + nq) != values.size())
     throw std::invalid_argument("TwinPlant::Reset: malformed measurement history");
   std::deque<std::pair<double, Eigen::VectorXd>> history;
   for (int k = 0; k < static_cast<int>(count); ++k, pos += 1 + nq)
     history.emplace_back(values[pos], values.segment(pos + 1, nq));
-  if (!lead.allFinite() || !command.allFinite() || !held_q.allFinite())
+  if (!lead.allFinite() || !command.allFinite() || !held_q.allFinite() ||
+      !held_markers_q.allFinite())
     throw std::invalid_argument("TwinPlant::Reset: non-finite state");
   noise_ = noise;
   tip_noise_ = tip_noise;
@@ -381,6 +394,7 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   dropout_until_ = until;
   sampled_ = sampled;
   held_q_ = held_q;
+  held_markers_q_ = held_markers_q;
   history_ = std::move(history);
 }
 
@@ -405,7 +419,7 @@ void TwinPlant::Reset(const PlantState& initial) {
   if (history_.size() == 1 && history_[0].first < initial.time_s)
     history_[0].first = initial.time_s;
   ApplyForce();
-  if (options_.measurement.enabled) Frames(held_q_);
+  if (options_.measurement.enabled) Frames(held_q_, held_markers_q_);
 }
 
 }  // namespace softmpc

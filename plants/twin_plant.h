@@ -31,8 +31,8 @@
 //
 // PlantState.values: the size of the inner cvode plant's state, its values, then the noise state (1
 // + nq), the tip noise's state (1 + 3, or 1 + 0 with tip_offset off), the lead states f (nc), the last command (nc), the measurement's [sample index, last
-// sample time, dropout end, sampled flag], its held q (nq), and the latency history [count, (t,
-// q)…].
+// sample time, dropout end, sampled flag], its held q (nq), the held q of the tip markers (nq), and
+// the latency history [count, (t, q)…].
 #pragma once
 
 #include <Eigen/Core>
@@ -100,7 +100,9 @@ class TwinPlant final : public Plant {
   // at the inner plant's state.
   void ApplyForce();
   Eigen::VectorXd DelayedQ(double t) const;
-  void Frames(const Eigen::VectorXd& q);
+  // The measured frames: the kinematics of q (the estimator reads their rotations); with
+  // tip_from_markers the tip frame's position is that of q_markers (the delayed true q).
+  void Frames(const Eigen::VectorXd& q, const Eigen::VectorXd& q_markers);
   // The held measurement takes the truth's time, pressures and true state (its frames are set).
   void Hold(const Measurement& truth);
   std::vector<double> Tail() const;
@@ -109,7 +111,7 @@ class TwinPlant final : public Plant {
   TwinPlantOptions options_;
   std::unique_ptr<CvodePlant> inner_;
   ArmModel frames_model_;  // the plant's arm, the tip connector left out with tip_connector off
-  ArmData data_;
+  ArmData data_, data_markers_;
   ColouredNoise noise_;
   ColouredNoise tip_noise_;  // the measured tip's coloured offset (measurement.tip_offset)
   ResidualModel residual_;
@@ -118,7 +120,7 @@ class TwinPlant final : public Plant {
   Eigen::VectorXd lead_, last_command_, p_max_;
   // Measurement.
   Measurement held_;
-  Eigen::VectorXd held_q_, inner_q_;
+  Eigen::VectorXd held_q_, held_markers_q_, inner_q_;
   double sample_index_ = 0, last_sample_time_ = 0, dropout_until_ = 0;
   bool sampled_ = false;
   std::deque<std::pair<double, Eigen::VectorXd>> history_;

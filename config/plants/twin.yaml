@@ -4,7 +4,7 @@
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
 # Regenerate the fitted numbers with `softmpc identify --fit twin` (identification/README.md).
 # SI units: m, rad, s, Pa, N m.
-# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
+# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.3 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
@@ -13,8 +13,8 @@ damping:                      # the arm's bending damping times scale: fitted in
   scale: 0.3                  # real error's 2 Hz swing, which the identified damping leaves out
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
-  std_nm: [0.01223, 0.01226, 0.005785, 0.007418]                 # stationary standard deviation (N m)
-  correlation_time_s: [5, 4.437, 5, 0.2]     # correlation time (s)
+  std_nm: [0.02604, 0.03135, 0.01499, 0.01186]                 # stationary standard deviation (N m)
+  correlation_time_s: [3.609, 4.813, 0.03686, 0.1923]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
 residual:                     # the systematic part of it: the learned residual force r(q, dq, C p)
   enabled: false              # of `softmpc identify --fit residual` (fitted on the same logs) at the
@@ -45,3 +45,5 @@ measurement:                  # curvature as the lab's motion capture gave it
     correlation_time_s: [0.1594, 0.1594, 0.1704]   # and its correlation time (s)
   tip_connector: true                 # false: the tip frame leaves the last connector out, as the
                                       # lab's kinematics of its logged tip (applies with enabled: false)
+  tip_from_markers: true             # the tip's position from the true q (motion capture's markers), not
+                                      # the noisy measured q (its rotation stays the measured q's)

@@ -52,6 +52,7 @@ TwinPlantOptions AllOn() {
   TwinPlantOptions o = PartsOff();
   o.damping.enabled = o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
   o.damping.scale = 0.5;
+  o.measurement.tip_from_markers = true;  // its held q is part of the restored state too
   // The tip offset too (its noise is part of the state a restored twin continues from).
   auto& t = o.measurement.tip_offset;
   t.enabled = true;
@@ -242,6 +243,36 @@ TEST(TwinPlant, TheMeasurementIsTheDelayedTruthWithItsNoise) {
     EXPECT_NEAR(var / (sigma * sigma), 1.0, 4 * std::sqrt(2.0 / n)) << "coordinate " << i;
     EXPECT_NEAR(sum[i] / n, 0.0, 4 * sigma / std::sqrt(n)) << "coordinate " << i;
   }
+}
+
+// With tip_from_markers the tip frame's position is the kinematics of the delayed true q (motion
+// capture's markers), its rotation and the other frames the noisy measured q's; the measured q
+// is as noisy as without it.
+TEST(TwinPlant, TheTipFromTheMarkersIsTheDelayedTrueTipWithTheMeasuredRotation) {
+  TwinPlantOptions o = PartsOff();
+  o.cvode.rtol = 1e-6;
+  o.measurement.enabled = true;
+  o.measurement.dropout_rate_hz = 0;
+  o.measurement.tip_from_markers = true;
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  std::vector<Eigen::VectorXd> truth;
+  ArmData measured = twin.model().MakeData(), markers = twin.model().MakeData();
+  double noise = 0;
+  for (int k = 0; k < 300; ++k) {
+    ASSERT_EQ(twin.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    truth.push_back(twin.inner().q());
+    const Measurement& m = twin.Measure();
+    if (k < 3) continue;
+    Kinematics(twin.model(), measured, twin.measured_q());
+    Kinematics(twin.model(), markers, truth[k - 3]);  // 0.03 s ago
+    ASSERT_TRUE(m.frames.back().translation().isApprox(markers.frames.back().translation(), 1e-12))
+        << "step " << k;
+    ASSERT_TRUE(m.frames.back().linear().isApprox(measured.frames.back().linear(), 1e-12));
+    ASSERT_TRUE(m.frames[1].isApprox(measured.frames[measured.frame_of_segment_end[0]], 1e-12));
+    noise += (twin.measured_q() - truth[k - 3]).norm();
+  }
+  EXPECT_GT(noise / 297, 0.002);  // the measured q keeps its noise (σ 0.002-0.004 rad each)
 }
 
 TEST(TwinPlant, DropoutsHoldTheFramesAtTheirRate) {
