@@ -38,9 +38,16 @@
 //                   fit (scenarios replay_mpc_*: each log's reference from where it began, at its
 //                   rate), replayed by the paper's robust MPC as the lab's code ran it, on the
 //                   twin over seeds and on the twin without its parts. Claims per log: the twin's
-//                   median RMS within ±30 % of the real run's, and the real error inside the
-//                   twin's seed spread at least half the time; the twin without its parts fails
-//                   the first (else the claim is too loose). Reported: real and replayed RMS.
+//                   median RMS and the median fast part of its error (its RMS between 1.2 and
+//                   3 Hz, the real arm's 2 Hz swing) each within ±30 % of the real run's, and the
+//                   real error inside the twin's seed spread at least half the time; the twin
+//                   without its parts fails one of the first two (else they are too loose).
+//                   Reported: real and replayed RMS and fast parts.
+//   twin_damping    (not in the paper) the fit of the twin's damping part: the same replica
+//                   replaying four fit logs (scenarios replay_fit_mpc_*) on the twin with its
+//                   damping scaled over a grid, three seeds. Claim: the shipped twin's fast-part
+//                   ratio replay / real, a geometric mean over the logs, is the grid's closest
+//                   to 1.
 //   twin            (not in the paper) every controller (robust_mpc, pressure_mpc, their paper
 //                   formulations, the lab's MPC, quasi-static) on the twin, with the nominal
 //                   model or the identified one, on the paper circle and the four held-out

@@ -13,8 +13,9 @@
 # (with the real arm's chamber order) and its tip the lab's (the end of the last segment, its
 # connector left out: config/arms/sopra_lab.yaml, measured likewise by the twin). Plants: the twin over five seeds, and the twin with every
 # part off (the identified arm as a cvode plant), the run the claims must fail on. Claims
-# (reports/paper.h): the twin's median RMS within ±30 % of the real run's on every held-out log, and
-# the real error inside the twin's seed spread most of the time; the identified arm fails the first.
+# (reports/paper.h): the twin's median RMS and the median fast part of its error (its RMS between
+# 1.2 and 3 Hz) within ±30 % of the real run's on every held-out log, and the real error inside the
+# twin's seed spread most of the time; the identified arm fails one of the first two.
 name: paper_sim_to_real
 scenarios: [../scenarios/replay_mpc_6.yaml, ../scenarios/replay_mpc_fast2.yaml,
             ../scenarios/replay_mpc_hor73.yaml, ../scenarios/replay_mpc_longtime2.yaml]
