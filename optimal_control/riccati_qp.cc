@@ -99,6 +99,12 @@ bool RiccatiQpOptions::IsValid(std::string* why) const {
   if (!(regularization >= 0)) return fail("regularization must be ≥ 0");
   if (!(acceptable_tolerance > 0)) return fail("acceptable_tolerance must be > 0");
   if (!(max_wall_time_s > 0)) return fail("max_wall_time_s must be > 0");
+  if (!(warm_mu0 > 0) || !std::isfinite(warm_mu0)) return fail("warm_mu0 must be finite and > 0");
+  if (!(warm_slack_min > 0) || !std::isfinite(warm_slack_min))
+    return fail("warm_slack_min must be finite and > 0");
+  if (warm_max_iterations < 1) return fail("warm_max_iterations must be ≥ 1");
+  if (warm_probe_iterations < 0) return fail("warm_probe_iterations must be ≥ 0");
+  if (!(warm_min_step >= 0 && warm_min_step < 1)) return fail("warm_min_step must be in [0, 1)");
   return true;
 }
 
@@ -261,7 +267,10 @@ struct RiccatiQpSolver::Workspace {
 
   void Size(const StageQp& qp);
   bool Load(const StageQp& qp);
-  void Initialize(const StageQp& qp, const RiccatiQpSolution* warm);
+  // mu0 > 0: the small-μ start of RiccatiQpOptions::kSmallMu (s ≥ s_min, λ = mu0 / s); else
+  // the cold one (s ≥ 1, λ = 1).
+  void Initialize(const StageQp& qp, const RiccatiQpSolution* warm, double mu0 = 0,
+                  double s_min = 1);
   void Residuals(const StageQp& qp);
   // Residuals' per-row part on rows o..o+n of a stage, ξ the rows' slack term (0 for bounds):
   // r_c per side, the violation, λ_net = λ_lo − λ_hi, sᵀλ into *comp and the certificate's
@@ -623,8 +632,11 @@ bool RiccatiQpSolver::Workspace::Load(const StageQp& qp) {
   return true;
 }
 
-// Primal iterate from the warm start (or 0), π = 0, slacks s = max(c, 1), λ = 1, ξ = λ_ξ = 1.
-void RiccatiQpSolver::Workspace::Initialize(const StageQp& qp, const RiccatiQpSolution* warm) {
+// Primal iterate from the warm start (or 0), π = 0, slacks s = max(c, 1), λ = 1, ξ = λ_ξ = 1;
+// with mu0 > 0 s = max(c, s_min), λ = mu0 / s, ξ = max(violation, s_min), λ_ξ = mu0 / ξ.
+void RiccatiQpSolver::Workspace::Initialize(const StageQp& qp, const RiccatiQpSolution* warm,
+                                            double mu0, double s_min) {
+  const bool small = mu0 > 0;
   for (int k = 0; k <= qp.horizon; ++k) {
     Stage& s = st[k];
     if (warm) {
@@ -647,15 +659,24 @@ void RiccatiQpSolver::Workspace::Initialize(const StageQp& qp, const RiccatiQpSo
     s.a.tail(s.ng).noalias() = qp.C[k] * s.x;
     s.a.tail(s.ng).noalias() += qp.D[k] * s.u;
     for (int j = 0; j < s.ng; ++j) {
-      s.xi[j] = s.soft[j];
-      s.lam_xi[j] = s.soft[j];
+      if (!small || s.soft[j] == 0) {
+        s.xi[j] = s.soft[j];
+        s.lam_xi[j] = s.soft[j];
+        continue;
+      }
+      const int i = s.nx + s.nu + j;
+      double viol = 0;
+      if (s.has_lo[i] > 0) viol = std::max(viol, s.lo[i] - s.a[i]);
+      if (s.has_hi[i] > 0) viol = std::max(viol, s.a[i] - s.hi[i]);
+      s.xi[j] = std::max(viol, s_min);
+      s.lam_xi[j] = mu0 / s.xi[j];
     }
     for (int i = 0; i < s.m; ++i) {
       const double xi = i >= s.nx + s.nu ? s.xi[i - s.nx - s.nu] : 0.0;
-      s.s_lo[i] = s.has_lo[i] ? std::max(s.a[i] + xi - s.lo[i], 1.0) : 1.0;
-      s.s_hi[i] = s.has_hi[i] ? std::max(s.hi[i] + xi - s.a[i], 1.0) : 1.0;
-      s.lam_lo[i] = s.has_lo[i];
-      s.lam_hi[i] = s.has_hi[i];
+      s.s_lo[i] = s.has_lo[i] ? std::max(s.a[i] + xi - s.lo[i], s_min) : 1.0;
+      s.s_hi[i] = s.has_hi[i] ? std::max(s.hi[i] + xi - s.a[i], s_min) : 1.0;
+      s.lam_lo[i] = small ? s.has_lo[i] * mu0 / s.s_lo[i] : s.has_lo[i];
+      s.lam_hi[i] = small ? s.has_hi[i] * mu0 / s.s_hi[i] : s.has_hi[i];
     }
   }
 }
@@ -1395,6 +1416,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
                     AllFinite(solution->x) && AllFinite(solution->u);
   if (!SolutionFits(qp, *solution)) SizeSolution(qp, solution);
   solution->iterations = 0;
+  solution->restarted = false;
   QpStatus status = QpStatus::kNumericalFailure;
   const auto start = std::chrono::steady_clock::now();
   const bool capped = std::isfinite(options_.max_wall_time_s);
@@ -1404,8 +1426,13 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   };
   ws.small_kernels = options_.small_kernels;
   ws.factored_this_solve = false;
-  if (ws.Load(qp)) {
-    ws.Initialize(qp, warm ? solution : nullptr);
+  // One interior-point run from the current iterate, at most `budget` iterations (the
+  // iteration-limit status when it reaches them); *done counts the iterations taken.
+  // probe > 0: a small-μ attempt, ended (kIterationLimit) at the first of its first `probe`
+  // iterations whose step is shorter than options_.warm_min_step (the stall of a small μ far
+  // from the solution: steps of 10⁻³–10⁻² while the residuals stay put).
+  auto run = [&](int budget, int probe, int* done) {
+    QpStatus status = QpStatus::kNumericalFailure;
     const double tol = options_.tolerance;
     for (int it = 0;; ++it) {
       ws.Residuals(qp);
@@ -1420,7 +1447,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
         status = QpStatus::kInfeasible;
         break;
       }
-      if (it == options_.max_iterations || out_of_time()) {
+      if (it == budget || out_of_time()) {
         status = QpStatus::kIterationLimit;
         break;
       }
@@ -1472,7 +1499,36 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       const double alpha = std::min(1.0, kFractionToBoundary * ws.MaxStep());
       if (!std::isfinite(alpha)) break;
       ws.Update(alpha);
-      solution->iterations = it + 1;
+      *done = it + 1;
+      if (it < probe && alpha < options_.warm_min_step) {
+        status = QpStatus::kIterationLimit;
+        break;
+      }
+    }
+    return status;
+  };
+  if (ws.Load(qp)) {
+    const bool small =
+        warm && options_.warm_initial_point == RiccatiQpOptions::InitialPoint::kSmallMu;
+    int done = 0;
+    if (small) {
+      // The small-μ start near the guess; restarted from the cold point unless it is solved
+      // within its own budget (a stall or a failure of that start must not change the result).
+      ws.Initialize(qp, solution, options_.warm_mu0, options_.warm_slack_min);
+      const int budget = options_.warm_fallback
+                             ? std::min(options_.warm_max_iterations, options_.max_iterations)
+                             : options_.max_iterations;
+      status = run(budget, options_.warm_fallback ? options_.warm_probe_iterations : 0, &done);
+      solution->iterations = done;
+    }
+    // (Not when the wall-clock budget is spent: the attempt's last iterate is then returned.)
+    if (!small || (status != QpStatus::kSolved && options_.warm_fallback && !out_of_time())) {
+      solution->restarted = small;
+      ws.Initialize(qp, warm ? solution : nullptr);
+      ws.factored_this_solve = false;
+      done = 0;
+      status = run(options_.max_iterations, 0, &done);
+      solution->iterations += done;
     }
   }
   // Copy the iterate out (also on failure: the last iterate, possibly non-finite); again after

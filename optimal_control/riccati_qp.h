@@ -69,6 +69,27 @@ struct RiccatiQpOptions {
   /// Start from the given primal iterate (x, u of the solution) instead of the origin; slacks
   /// and multipliers are always re-initialised (interior-point warm starts do not pay).
   bool warm_start = true;
+  /// How a warm-started Solve (warm_start with a finite primal guess of the right sizes)
+  /// initialises the slacks and multipliers. kCold: as a cold start, s = max(c, 1), λ = 1,
+  /// ξ = λ_ξ = 1 (the rule before issue 29's fourth round, kept to time both in one run).
+  /// kSmallMu: s = max(c, warm_slack_min) (the guess pushed inside by that margin),
+  /// λ = warm_mu0 / s, soft ξ = max(violation, warm_slack_min) and λ_ξ = warm_mu0 / ξ, so the
+  /// IPM starts at μ = warm_mu0 near the shifted previous solution. That start can stall (a
+  /// guess far from the solution with a small μ: steps of 10⁻³–10⁻² while the residuals stay
+  /// put): when one of its first warm_probe_iterations steps is shorter than warm_min_step, or
+  /// it is not kSolved within warm_max_iterations (or ends in any other status), the same Solve
+  /// restarts from the kCold point with the full max_iterations; the iterations of both count.
+  /// A cold start (no guess) always uses the kCold point.
+  enum class InitialPoint { kCold, kSmallMu };
+  InitialPoint warm_initial_point = InitialPoint::kSmallMu;
+  double warm_mu0 = 1e-3;
+  double warm_slack_min = 1e-2;
+  int warm_max_iterations = 12;
+  int warm_probe_iterations = 2;
+  double warm_min_step = 0.1;
+  /// The restart from the kCold point after a failed kSmallMu attempt. false only to show what
+  /// the restart is for (the attempt's own status and iterate are then returned).
+  bool warm_fallback = true;
   /// After kSolved, guess the active set from the final iterate (a side is active when its
   /// multiplier exceeds its slack, lo = hi sides always; a soft row keeps its slack ξ as a free
   /// variable when ξ > λ_ξ, else ξ = 0) and solve that equality-constrained QP (one more
@@ -110,6 +131,9 @@ struct RiccatiQpSolution {
   /// the exact solution of the equality QP on the guessed active set (multipliers of inactive
   /// sides exactly 0), otherwise the IPM's last iterate.
   bool polished = false;
+  /// True when the kSmallMu start (RiccatiQpOptions::warm_initial_point) was not solved within
+  /// its budget and the Solve restarted from the cold point (iterations counts both).
+  bool restarted = false;
 };
 
 class RiccatiQpSolver {

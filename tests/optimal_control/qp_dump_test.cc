@@ -1,7 +1,8 @@
 // QP dumps (optimal_control/qp_dump.h): the writer/reader round trip is exact bit for bit; a
 // corrupted or truncated file is refused naming the file and the record; and the shipped dumps
 // (benchmarks/data/qp_*.dump) re-solve from their recorded starting points to their recorded
-// results (the solver is deterministic: objective 1e-9 relative, primal 1e-6).
+// results (the solver is deterministic: objective 1e-9 relative, primal 1e-6), except a QP
+// recorded unpolished, which must lie between the record and the exact optimum.
 #include "optimal_control/qp_dump.h"
 
 #include <gmock/gmock.h>
@@ -14,6 +15,9 @@
 #include <iterator>
 #include <limits>
 #include <random>
+
+#include "optimal_control/condensed_qp.h"
+
 
 namespace softmpc {
 namespace {
@@ -292,9 +296,36 @@ TEST_P(ShippedDumpTest, EveryQpReSolvesToItsRecordedResult) {
   RiccatiQpSolution s;
   int mismatches = 0;
   double worst_objective = 0, worst_primal = 0;
+  int unpolished = 0;
   for (const QpRecord& r : dump.records) {
     ReplayQp(r, &solver, &s);
     const QpAgreement a = CompareQp(r, s);
+    if (!r.polished && r.status == QpStatus::kSolved) {
+      // The recorded point is the interior point's last iterate (its polish was rejected), up
+      // to ~1e-7 above the optimum (circle QP 0: 9.6e-8 above the condensed solver's): a
+      // different initial point (RiccatiQpOptions::warm_initial_point) ends elsewhere in that
+      // band, so ours must be solved, no worse than the record and no better than the exact
+      // optimum (the condensed active-set solver's, itself checked against the dense KKT
+      // solve in condensed_qp_test), rather than equal to the record.
+      ++unpolished;
+      EXPECT_EQ(s.status, QpStatus::kSolved) << "QP " << r.index;
+      const double scale = 1e-12 * std::max(1.0, std::abs(r.objective));
+      EXPECT_LE(s.objective, r.objective + scale) << "QP " << r.index;
+      CondensedQpSolver exact;
+      RiccatiQpSolution e;
+      ASSERT_EQ(exact.Solve(r.qp, &e), QpStatus::kSolved) << "QP " << r.index;
+      EXPECT_GE(s.objective, e.objective - scale) << "QP " << r.index;
+      double primal = 0;
+      for (int k = 0; k <= r.qp.horizon; ++k)
+        primal = std::max({primal, (s.x[k] - e.x[k]).lpNorm<Eigen::Infinity>(),
+                           (s.u[k] - e.u[k]).lpNorm<Eigen::Infinity>(),
+                           (r.x[k] - e.x[k]).lpNorm<Eigen::Infinity>()});
+      std::printf("QP %lld unpolished: objective %.3e above the exact optimum (record %.3e), "
+                  "primal ours/record against it up to %.2e\n", static_cast<long long>(r.index),
+                  s.objective - e.objective, r.objective - e.objective, primal);
+      EXPECT_LT(s.res_inequality, 1e-9) << "QP " << r.index;
+      continue;
+    }
     mismatches += !a.status_equal;
     worst_objective = std::max(worst_objective, a.objective_rel);
     worst_primal = std::max(worst_primal, a.primal_abs);
@@ -304,8 +335,9 @@ TEST_P(ShippedDumpTest, EveryQpReSolvesToItsRecordedResult) {
     EXPECT_LE(a.primal_abs, 1e-6) << "QP " << r.index;
   }
   RecordProperty("qps", static_cast<int>(dump.records.size()));
-  std::printf("%s: %zu QPs, status mismatches %d, objective rel %.2e, primal %.2e\n", GetParam(),
-              dump.records.size(), mismatches, worst_objective, worst_primal);
+  std::printf("%s: %zu QPs (%d unpolished), status mismatches %d, objective rel %.2e, "
+              "primal %.2e\n", GetParam(), dump.records.size(), unpolished, mismatches, worst_objective,
+              worst_primal);
 }
 
 INSTANTIATE_TEST_SUITE_P(Shipped, ShippedDumpTest,

@@ -152,6 +152,55 @@ TEST(RiccatiQpTest, PolishRecoversConstructedKktPointExactly) {
             << ", polished " << worst_polished << "\n";
 }
 
+// The small-μ warm start (RiccatiQpOptions::warm_initial_point kSmallMu, the default) from a
+// poor guess: x = u = 0 on the constructed problems (Setup sizes the solution with zeros, so
+// the Solve is a warm start from the origin). There λ = 10⁻³ / s is far below the active
+// sides' multipliers and that start crawls (steps of 10⁻³–10⁻², 10–21 iterations), while the
+// cold point solves every seed in fewer than 10. Under a cap of 12 iterations the start alone
+// (warm_fallback off) ends in kIterationLimit on most seeds; with the restart from the cold
+// point (the default; the restart has its own max_iterations) every seed must be solved, to
+// the constructed point, after at most warm_probe_iterations wasted iterations.
+TEST(RiccatiQpTest, SmallMuWarmStartRestartsColdWhenItStalls) {
+  int stalled = 0, restarted = 0;
+  double worst = 0;
+  for (unsigned seed = 20; seed < 40; ++seed) {
+    const ConstructedKkt c = MakeConstructedKkt(seed);
+    RiccatiQpOptions capped;
+    capped.max_iterations = 12;
+    RiccatiQpOptions alone_options = capped, cold_options = capped;
+    alone_options.warm_fallback = false;
+    cold_options.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
+    RiccatiQpSolver alone(alone_options), solver(capped), cold(cold_options);
+    RiccatiQpSolution a, b, r;
+    alone.Setup(c.qp, &a);
+    solver.Setup(c.qp, &b);
+    cold.Setup(c.qp, &r);
+    const QpStatus status_alone = alone.Solve(c.qp, &a);
+    EXPECT_FALSE(a.restarted);
+    stalled += status_alone != QpStatus::kSolved;
+    ASSERT_EQ(cold.Solve(c.qp, &r), QpStatus::kSolved) << seed;
+    ASSERT_EQ(solver.Solve(c.qp, &b), QpStatus::kSolved) << seed;
+    restarted += b.restarted;
+    if (status_alone != QpStatus::kSolved) EXPECT_TRUE(b.restarted) << seed;
+    if (b.restarted) {
+      EXPECT_LE(b.iterations, r.iterations + RiccatiQpOptions{}.warm_probe_iterations) << seed;
+    } else {
+      EXPECT_EQ(b.iterations, a.iterations) << seed;
+    }
+    EXPECT_TRUE(b.polished) << seed;
+    double primal, dual;
+    ConstructedError(c, b, &primal, &dual);
+    EXPECT_LT(primal, 1e-11) << seed << " restarted " << b.restarted;
+    EXPECT_LT(dual, 1e-11) << seed << " restarted " << b.restarted;
+    worst = std::max({worst, primal, dual});
+  }
+  std::cout << "small-mu start from the origin, 12 iterations: " << stalled
+            << " of 20 not solved alone, " << restarted << " restarted, worst error " << worst
+            << "\n";
+  EXPECT_GE(stalled, 1);  // the seeds include a stall of the start alone
+  EXPECT_GE(restarted, stalled);
+}
+
 // A weakly active bound (active, multiplier 0) on every stage: whichever way the guess goes
 // (active with λ ≈ 0, or inactive with slack ≈ 0), the result must be the constructed point;
 // an accepted polish to rounding, a rejected one to the IPM's accuracy (O(√μ) on such rows).
@@ -519,14 +568,31 @@ TEST(RiccatiQpTest, WarmStartSameAnswerNoMoreIterations) {
     RiccatiQpSolution cold_sol, warm_sol;
     ASSERT_EQ(cold.Solve(qp, &cold_sol), QpStatus::kSolved);
     warm_sol = cold_sol;
+    // The default small-μ start (kSmallMu): on these problems the multipliers of the active
+    // sides are far above its λ = μ₀ / s, its probe stops it and the Solve restarts from the
+    // cold point, so it may take up to warm_probe_iterations more than the cold rule below.
     RiccatiQpSolver warm(Tight());
     ASSERT_EQ(warm.Solve(qp, &warm_sol), QpStatus::kSolved);
-    EXPECT_LE(warm_sol.iterations, cold_sol.iterations);
-    std::cout << "warm start: " << warm_sol.iterations << " iterations, cold "
-              << cold_sol.iterations << "\n";
+    EXPECT_LE(warm_sol.iterations,
+              cold_sol.iterations + (warm_sol.restarted ? Tight().warm_probe_iterations : 0));
+    std::cout << "warm start: " << warm_sol.iterations << " iterations"
+              << (warm_sol.restarted ? " (restarted)" : "") << ", cold " << cold_sol.iterations
+              << "\n";
     for (int k = 0; k <= qp.horizon; ++k)
       EXPECT_LT((warm_sol.u[k] - cold_sol.u[k]).lpNorm<Eigen::Infinity>(), 1e-8);
     EXPECT_NEAR(warm_sol.objective, cold_sol.objective, 1e-9 * std::abs(cold_sol.objective));
+    // The same guess with the cold point's slacks and multipliers (kCold, the rule before the
+    // small-μ start): the same answer in no more iterations than the cold start.
+    RiccatiQpOptions old_rule = Tight();
+    old_rule.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
+    RiccatiQpSolver warm_old(old_rule);
+    RiccatiQpSolution old_sol = cold_sol;
+    ASSERT_EQ(warm_old.Solve(qp, &old_sol), QpStatus::kSolved);
+    EXPECT_FALSE(old_sol.restarted);
+    EXPECT_LE(old_sol.iterations, cold_sol.iterations);
+    std::cout << "  warm start with kCold: " << old_sol.iterations << " iterations\n";
+    for (int k = 0; k <= qp.horizon; ++k)
+      EXPECT_LT((warm_sol.u[k] - old_sol.u[k]).lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
 
