@@ -125,7 +125,9 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
 // At a rate r with a 0.5 s preview (N = r / 2), rti split: range(0) r in Hz; range(1) 0 the
 // dead time out of the state (solver.dead_time: shift, shipped), 1 the delay line in it, 2 the
 // shift with the Riccati QP's stage products by Eigen (RiccatiQpOptions::small_kernels off: the
-// kernels before issue 29's second round, for old against new in one run). At 100 Hz the
+// kernels before issue 29's second round, for old against new in one run), 3 the shift with
+// the warm start's slacks and multipliers as a cold start's (RiccatiQpOptions::
+// warm_initial_point kCold: the rule before issue 29's fourth round). At 100 Hz the
 // valves' 0.1 s is 10 steps: 12 states per stage against 48.
 void BM_MpcRate(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
@@ -135,13 +137,14 @@ void BM_MpcRate(benchmark::State& state, const std::string& type) {
   o.sqp.split = true;
   o.sqp.dead_time = state.range(1) == 1 ? "delay_line" : "shift";
   o.sqp.qp.small_kernels = state.range(1) != 2;
+  if (state.range(1) == 3) o.sqp.qp.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
   MpcController c(Sopra(), o);
   RunClosedLoop(state, c, Sopra(), false);
 }
 
 void Rates(benchmark::internal::Benchmark* b) {
   for (int rate : {50, 100})
-    for (int form : {0, 2, 1}) b->Args({rate, form});
+    for (int form : {0, 3, 2, 1}) b->Args({rate, form});
   b->ArgNames({"hz", "form"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 

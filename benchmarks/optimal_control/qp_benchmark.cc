@@ -7,14 +7,18 @@
 // 29's second round), `polish_refactor` (the same with RiccatiQpOptions::
 // polish_reuse_factorization off: the polish factors its own system even when its guess has no
 // active side, as before issue 29's third round), `no_polish` (the same without
-// the active-set polish), `condensed` (condensed_qp.h, its working set warm-started from the
+// the active-set polish), `cold_init` (the same with RiccatiQpOptions::warm_initial_point
+// kCold: the warm start's slacks and multipliers as a cold start's, s ≥ 1 and λ = 1, as before
+// issue 29's fourth round), `condensed` (condensed_qp.h, its working set warm-started from the
 // previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
 // per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
 // iterations_mean / iterations_max (interior-point iterations; 1 + working-set changes for the
 // condensed variants), and agreement with the recorded result: objective_rel_max
 // (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
-// status_mismatches, polished (QPs whose polish was accepted); riccati_over_condensed_p50 /
-// _p99, riccati_over_riccati_eigen_p50 / _p99 and riccati_over_polish_refactor_p50 / _p99: the
+// status_mismatches, polished (QPs whose polish was accepted), restarted (Riccati: QPs whose
+// small-μ start was restarted from the cold point); riccati_over_cold_init_p50 / _p99,
+// riccati_over_condensed_p50 / _p99, riccati_over_riccati_eigen_p50 / _p99 and
+// riccati_over_polish_refactor_p50 / _p99: the
 // ratios of the times (below 1: `riccati` is faster). `qps` is the number of
 // QPs in the dump, each solved SOFTMPC_QP_REPEATS times (default 5) per variant.
 //
@@ -43,7 +47,8 @@ double Quantile(std::vector<double> v, double q) {
 }
 
 // SOFTMPC_QP_VARIANTS: a comma-separated list of the variants to run (default all), e.g. for a
-// profile of one of them.
+// profile of one of them. SOFTMPC_QP_WARM_MU0 / SOFTMPC_QP_WARM_SLACK_MIN: the `riccati`
+// variant's RiccatiQpOptions::warm_mu0 / warm_slack_min (to measure the defaults' choice).
 bool Selected(const std::string& name) {
   const char* env = std::getenv("SOFTMPC_QP_VARIANTS");
   if (!env || !*env) return true;
@@ -74,6 +79,7 @@ struct Variant {
   double objective_rel = 0, primal = 0;
   int status_mismatches = 0;
   int polished = 0;  // QPs whose polish was accepted (first repeat)
+  int restarted = 0;  // Riccati: QPs whose small-μ warm start restarted cold (first repeat)
 };
 
 void BM_Replay(benchmark::State& state, const std::string& name) {
@@ -85,6 +91,8 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   eigen_kernels.small_kernels = false;
   RiccatiQpOptions polish_refactor = dump.options;
   polish_refactor.polish_reuse_factorization = false;
+  RiccatiQpOptions cold_init = dump.options;
+  cold_init.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
   CondensedQpOptions cold;
   cold.warm_start = false;
   auto riccati = [](const char* name, const RiccatiQpOptions& o) {
@@ -102,10 +110,15 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   auto add = [&](Variant v) {
     if (Selected(v.name)) variants.push_back(std::move(v));
   };
-  add(riccati("riccati", dump.options));
+  RiccatiQpOptions options = dump.options;  // the new fields at their defaults
+  if (const char* mu0 = std::getenv("SOFTMPC_QP_WARM_MU0")) options.warm_mu0 = std::atof(mu0);
+  if (const char* s = std::getenv("SOFTMPC_QP_WARM_SLACK_MIN"))
+    options.warm_slack_min = std::atof(s);
+  add(riccati("riccati", options));
   add(riccati("riccati_eigen", eigen_kernels));
   add(riccati("polish_refactor", polish_refactor));
   add(riccati("no_polish", no_polish));
+  add(riccati("cold_init", cold_init));
   add(condensed("condensed", CondensedQpOptions{}));
   add(condensed("condensed_cold", cold));
   using Clock = std::chrono::steady_clock;
@@ -113,7 +126,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   for (auto _ : state) {
     for (Variant& v : variants) {
       v.times_s.clear(), v.iterations.clear();
-      v.objective_rel = v.primal = 0, v.status_mismatches = 0, v.polished = 0;
+      v.objective_rel = v.primal = 0, v.status_mismatches = 0, v.polished = 0, v.restarted = 0;
     }
     for (int rep = 0; rep < repeats; ++rep) {
       for (std::size_t i = 0; i < dump.records.size(); ++i) {
@@ -130,7 +143,10 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
           const QpAgreement a = CompareQp(r, v.solution);
           v.objective_rel = std::max(v.objective_rel, a.objective_rel);
           v.primal = std::max(v.primal, a.primal_abs);
-          if (rep == 0) v.status_mismatches += !a.status_equal, v.polished += v.solution.polished;
+          if (rep == 0) {
+            v.status_mismatches += !a.status_equal, v.polished += v.solution.polished;
+            v.restarted += v.solution.restarted;
+          }
         }
       }
     }
@@ -148,6 +164,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
     state.counters[v.name + "_primal_max"] = v.primal;
     state.counters[v.name + "_status_mismatches"] = v.status_mismatches;
     state.counters[v.name + "_polished"] = v.polished;
+    if (v.riccati) state.counters[v.name + "_restarted"] = v.restarted;
   }
   auto find = [&](const std::string& name) -> const Variant* {
     for (const Variant& v : variants)
@@ -165,6 +182,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   ratio("riccati_over_condensed", "riccati", "condensed");
   ratio("riccati_over_riccati_eigen", "riccati", "riccati_eigen");
   ratio("riccati_over_polish_refactor", "riccati", "polish_refactor");
+  ratio("riccati_over_cold_init", "riccati", "cold_init");
   state.counters["qps"] = static_cast<double>(dump.records.size());
 }
 
