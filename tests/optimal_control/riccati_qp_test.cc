@@ -181,7 +181,9 @@ TEST(RiccatiQpTest, SmallMuWarmStartRestartsColdWhenItStalls) {
     ASSERT_EQ(cold.Solve(c.qp, &r), QpStatus::kSolved) << seed;
     ASSERT_EQ(solver.Solve(c.qp, &b), QpStatus::kSolved) << seed;
     restarted += b.restarted;
-    if (status_alone != QpStatus::kSolved) EXPECT_TRUE(b.restarted) << seed;
+    if (status_alone != QpStatus::kSolved) {
+      EXPECT_TRUE(b.restarted) << seed;
+    }
     if (b.restarted) {
       EXPECT_LE(b.iterations, r.iterations + RiccatiQpOptions{}.warm_probe_iterations) << seed;
     } else {
@@ -646,6 +648,13 @@ TEST(RiccatiQpTest, SecondSolveDoesNotAllocateAndNaNFails) {
   ASSERT_EQ(polishing.Solve(c.qp, &psol), QpStatus::kSolved);
   EXPECT_EQ(testing::AllocationCount() - before_polish, 0);
   EXPECT_TRUE(psol.polished);
+  // Nor a small-μ warm start that restarts from the cold point (from the origin, as in
+  // SmallMuWarmStartRestartsColdWhenItStalls).
+  for (int k = 0; k <= c.qp.horizon; ++k) psol.x[k].setZero(), psol.u[k].setZero();
+  const long before_restart = testing::AllocationCount();
+  ASSERT_EQ(polishing.Solve(c.qp, &psol), QpStatus::kSolved);
+  EXPECT_EQ(testing::AllocationCount() - before_restart, 0);
+  EXPECT_TRUE(psol.restarted);
   // The counter does count Eigen allocations.
   const long probe = testing::AllocationCount();
   Eigen::VectorXd fresh(64);
