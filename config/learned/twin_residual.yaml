@@ -7,14 +7,14 @@ residual:
   features:
     type: polynomial
     monomials: [[], [0], [1], [2], [3], [4], [5], [6], [7], [8], [9], [10], [11]]
-  input_offset: [0.0078088928202269189, 0.047001905889046756, 0.013773526372109617, -0.067278713127764442, 0.00039778489891179703, -2.0097521950274299e-05, 0.00029188129049702403, -0.0068620214866752117, 136.95577829461322, 4317.7077143995293, 505.19920943298303, -1743.430455006486]
-  input_scale: [0.19449306549070047, 0.18428138578098735, 0.24469885655110896, 0.2512849727264288, 0.76453094134571842, 0.69776860990242928, 0.48332455879538994, 0.62766729264772847, 14683.316613413364, 14267.093542976945, 12334.491191015011, 15668.924374160813]
+  input_offset: [0.012787681703794775, 0.030471532952186211, 0.001210511687711466, -0.062328159035540898, 0.0005068161973479675, 0.00018169111460334544, 0.0025233818949213071, -0.0044625471799922241, 136.95586751582886, 4317.7086284591569, 505.19923159283258, -1743.430545136611]
+  input_scale: [0.21012930741948563, 0.19823404731280825, 0.27928275197027702, 0.29990427870981673, 0.98682114447922509, 0.87408786019751383, 1.0655408455634561, 1.0232222183732858, 14683.318523503487, 14267.095808656914, 12334.492860844939, 15668.927727544606]
   weights:
-    - [0.0050200116230363079, 0.00083089115804083893, -0.0022514807662893698, 0.0016491271993214589, -0.0093187463059243199, -0.0024516596577507928, 0.00050929610019627989, -0.0013005806013411442, -0.00084296181264178636, -0.0055799744066982997, 0.00091857425805242201, 0.0077660941399377275, 0.0085762160907377882]
-    - [-0.005074562161738955, 0.0038247786032105202, -0.00035730540243246196, -0.0034609887818049384, -0.0010296984983169583, 0.0039960716945953807, 0.00089464329958327527, -0.0014097331091302077, -0.0067628028714018292, -0.0025618245562510789, -0.010069783656888986, 0.0025415472252954844, 0.010652619234400394]
-    - [0.00079232152649766525, -0.013560229718136713, 0.0001225523269892993, 0.0087069624904004776, -0.0020298037330924034, -0.0043759695593769375, 6.9988351223953724e-05, 0.0072967435917774071, -0.00023843745569824775, 0.016237810004326312, -0.00052138565160236156, -0.0081177878459982051, 0.0021194542362599489]
-    - [-0.00010953636288150195, 0.0014039605467881587, -0.01171481105150312, -0.0012923045080590761, 0.0070392736625035039, 0.00048298755126616796, -0.0035507295951832168, -0.00065478977321938828, 0.0078595110473935886, -0.00027235179914364936, 0.013443952717200416, 0.0015128443690903765, -0.0092373101858782246]
-  std_nm: [0.022684371694111038, 0.021817045735322987, 0.0051269364544998799, 0.0064967918102258855]
+    - [0.0021742851275662833, 0.010882071061114653, 0.00027109342538236651, -0.00010773683031759657, 0.0046278428235435095, 0.0030919333463085815, -0.0018309407483601652, -0.0023696039607013749, 0.0039396768453842674, -0.023647751923783416, 0.0069560066105298184, 0.013765742462438188, 0.0011114698186722748]
+    - [-0.01426812320069943, 0.00021363822661334041, 0.0081587476550942558, -0.0025013944051686969, 0.0025352026781974074, 0.00036889952255806562, 0.0043839084847592177, -0.0015205126891802538, -0.0060224570653249878, -0.0024882420815709127, -0.02227578110072782, 0.00043357079532220272, 0.010552109080005739]
+    - [3.0727088556241691e-06, -0.0049184753386313281, 0.0002182482646860555, 0.0028613631521088529, 0.00065217514169852364, -0.0021089222609695594, -0.0007188293495168942, 0.01051039138405716, -2.8481377133376517e-06, 0.0037524895478636758, 0.0015325429140833459, -0.0023459040262432613, -0.00020431591295553587]
+    - [-0.00098704832146450402, 9.1779806779149296e-05, -0.0085605869314996728, 0.00044756054155753878, 0.005535504463873955, 0.00036754337008741158, -0.00036378845616558456, 0.0019573963342762075, 0.01197102036517656, -0.0011490611125277606, 0.0069698087028060088, -0.0013563817061913843, -0.0065698315834510756]
+  std_nm: [0.039508737534294104, 0.038324082260744387, 0.014128012604970314, 0.011846402352668477]
   fit:
     arm: "config/arms/sopra_identified.yaml"
     logs:
@@ -41,22 +41,22 @@ residual:
       logs:
         - "data/excitation/twin_multisine_s101.csv"
         - "data/excitation/twin_steps_s102.csv"
-      physics_rmse_rad: 0.12475678817167181
+      physics_rmse_rad: 0.15502418602650408
       chosen: 6
       candidates:
-        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.13858877053182345, windows: 232, diverged: 85, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.17587357313317054, windows: 232, diverged: 6, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.15559173573933821, windows: 232, diverged: 0, eligible: true}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.17529877581564648, windows: 232, diverged: 16, eligible: false}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.14215987720656878, windows: 232, diverged: 0, eligible: true}
-        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.16006121644203897, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.058869691762311049, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.13192528193827793, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.062512104482374667, windows: 232, diverged: 130, eligible: false}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.10659950554013697, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.17428316051175047, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.14061146636600344, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.12661022083718582, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.17073530810730592, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.14748294979922061, windows: 232, diverged: 0, eligible: true}
-    validate_rms_nm: [0.023956385719139918, 0.022097360457841043, 0.0055781579622475926, 0.0072326592562464353]
+        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.11962472308145777, windows: 232, diverged: 110, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.25106550889532564, windows: 232, diverged: 8, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.24804827260099521, windows: 232, diverged: 0, eligible: true}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.21883520354240257, windows: 232, diverged: 58, eligible: false}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.20433011800924727, windows: 232, diverged: 1, eligible: false}
+        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.27927864905857958, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.10378912847021539, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.16475637863680029, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.10671487827590309, windows: 232, diverged: 76, eligible: false}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.17027832160020642, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.23134657186770813, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.17774819110920848, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.15525816901366665, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21277554108604582, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21749541739595449, windows: 232, diverged: 0, eligible: true}
+    validate_rms_nm: [0.027570416994776119, 0.032111108908618229, 0.014791060374307144, 0.013929485202978027]

@@ -5,12 +5,15 @@
 # Regenerate the fitted numbers with `softmpc identify --fit twin` (identification/README.md).
 # SI units: m, rad, s, Pa, N m.
 # Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.3 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
+# The disturbance was fitted on the arm with its damping at 0.3, the damping fit's first round;
+# the damping was then refitted (0.5, softmpc paper --only twin_damping) on the twin with that
+# disturbance: one round of each, not iterated further (docs/twin.md).
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
 damping:                      # the arm's bending damping times scale: fitted in closed loop on replays
   enabled: true               # of the fit logs (softmpc paper --only twin_damping, docs/twin.md) to the
-  scale: 0.3                  # real error's 2 Hz swing, which the identified damping leaves out
+  scale: 0.5                  # real error's 2 Hz swing, which the identified damping leaves out
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
   std_nm: [0.02604, 0.03135, 0.01499, 0.01186]                 # stationary standard deviation (N m)

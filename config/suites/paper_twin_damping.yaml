@@ -36,12 +36,12 @@ controllers:
 plants:   # the lab's tip, as in paper_sim_to_real.yaml; `twin` is the shipped twin (its damping)
   - {type: twin, name: damping_off, arm: ../arms/sopra_lab.yaml,
      options: {damping: {enabled: false}, measurement: {tip_connector: false}}}
-  - {type: twin, name: damping_0.5, arm: ../arms/sopra_lab.yaml,
-     options: {damping: {enabled: true, scale: 0.5}, measurement: {tip_connector: false}}}
-  - {type: twin, name: damping_0.4, arm: ../arms/sopra_lab.yaml,
-     options: {damping: {enabled: true, scale: 0.4}, measurement: {tip_connector: false}}}
   - {type: twin, name: twin, arm: ../arms/sopra_lab.yaml,
      options: {measurement: {tip_connector: false}}}
+  - {type: twin, name: damping_0.4, arm: ../arms/sopra_lab.yaml,
+     options: {damping: {enabled: true, scale: 0.4}, measurement: {tip_connector: false}}}
+  - {type: twin, name: damping_0.3, arm: ../arms/sopra_lab.yaml,
+     options: {damping: {enabled: true, scale: 0.3}, measurement: {tip_connector: false}}}
   - {type: twin, name: damping_0.25, arm: ../arms/sopra_lab.yaml,
      options: {damping: {enabled: true, scale: 0.25}, measurement: {tip_connector: false}}}
 seeds: [1, 2, 3]
