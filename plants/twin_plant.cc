@@ -27,9 +27,10 @@ std::string Entries(int n, const char* what) {
 ArmModel TwinArm(const ArmModel& controller_arm, const TwinPlantOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw std::invalid_argument(why);
-  ArmParams params = PlantArmParams(controller_arm.params(), o.cvode.mismatch);
-  if (o.damping.enabled)
-    for (SegmentParams& segment : params.segments) segment.damping_nms_per_rad *= o.damping.scale;
+  // The damping part is one more factor of the mismatch's damping scale.
+  MismatchOptions mismatch = o.cvode.mismatch;
+  if (o.damping.enabled) mismatch.damping_scale *= o.damping.scale;
+  ArmParams params = PlantArmParams(controller_arm.params(), mismatch);
   const ArmModel arm = ArmModel::FromParams(params);
   const int nq = arm.nq(), nc = arm.num_chambers();
   if (o.disturbance.enabled && o.disturbance.std_nm.size() != nq)
