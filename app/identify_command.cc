@@ -51,6 +51,7 @@ struct IdentifyArgs {
   std::string holdout = "none";
   std::string valve_log;
   double twin_damping_scale = 0;
+  std::string twin_q_noise = "tip";   ///< --q-noise: tip or smoothing
   bool directions = false;
   bool fix_stiffness = false, fix_damping = false, fix_actuation = false;
   bool allow_large = false, quiet = false;
@@ -398,11 +399,19 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   const bool any_tip = std::any_of(logs.begin(), logs.end(),
                                    [](const TimeSeriesLog& l) { return l.has_tip(); });
   if (any_tip) {
-    tip = FitTipOffset(ArmModel::FromParams(lab_tip), logs, args.arm_fit.max_gap_s);
+    tip = FitTipOffset(ArmModel::FromParams(lab_tip), logs, args.arm_fit.max_gap_s, noise.sigma_rad);
     fmt::print("{}", tip.Report());
   } else {
     fmt::print("  tip offset: no log has tip columns; no tip_offset written\n");
   }
+  const bool q_noise_from_tip = args.twin_q_noise == "tip" && any_tip;
+  if (args.twin_q_noise == "tip" && !any_tip)
+    fmt::print("  q noise: no log has tip columns; the smoothing estimate is written\n");
+  fmt::print("  q noise written: {} rad ({})\n",
+             fmt::format("{:.5f}", fmt::join(q_noise_from_tip ? tip.q_noise_rad : noise.sigma_rad,
+                                             ", ")),
+             q_noise_from_tip ? "from the tip offset's white part" : "the smoothing estimate");
+  const Eigen::VectorXd q_noise = q_noise_from_tip ? tip.q_noise_rad : noise.sigma_rad;
   fmt::print("  latency: 0.5 s open-loop prediction RMSE of the identified arm vs L:\n");
   for (size_t i = 0; i < lat.latency_s.size(); ++i)
     fmt::print("    L {:.2f} s  {:.5f} rad\n", lat.latency_s[i], lat.rmse_rad[i]);
@@ -423,7 +432,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
     for (SegmentParams& segment : driven.segments)
       segment.damping_nms_per_rad *= args.twin_damping_scale;
   const DisturbanceFit dist =
-      FitDisturbance(ArmModel::FromParams(driven, args.arm), logs, noise.sigma_rad, dop);
+      FitDisturbance(ArmModel::FromParams(driven, args.arm), logs, q_noise, dop);
   fmt::print("disturbance: coloured generalised force fitted to the identified arm's open-loop "
              "prediction error{}\n{}\n",
              args.twin_damping_scale > 0
@@ -448,7 +457,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
     if (valves.chambers[c].excited && valves.chambers[c].converged) v = valves.chambers[c].valve;
     tp.valves.push_back(v);
   }
-  tp.q_noise_rad = noise.sigma_rad;
+  tp.q_noise_rad = q_noise;
   tp.latency_s = lat.best_s;
   tp.dropout_rate_hz = drops.rate_hz;
   tp.dropout_mean_s = drops.mean_s;
@@ -462,9 +471,10 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
     tp.residual_file = ec || rel.empty() ? fs::absolute(residual).string() : rel.string();
   }
   const std::string provenance = fmt::format(
-      "Fitted by `softmpc identify --fit twin --arm {}{} --valve-log {} --log {}`.", args.arm,
+      "Fitted by `softmpc identify --fit twin --arm {}{}{} --valve-log {} --log {}`.", args.arm,
       args.twin_damping_scale > 0 ? fmt::format(" --damping-scale {:g}", args.twin_damping_scale)
                                   : std::string(),
+      args.twin_q_noise != "tip" ? " --q-noise " + args.twin_q_noise : std::string(),
       args.valve_log, Join(args.logs));
   std::ofstream f(args.out);
   f << TwinYaml(tp, provenance);
@@ -808,6 +818,11 @@ const CommandRegistrar kIdentify("identify", [](CLI::App& parent) {
                   "twin: the damping part's scale, as the figure twin_damping fitted it in closed "
                   "loop (omitted: the part written off)")
       ->check(CLI::Range(1e-3, 100.0));
+  sub->add_option("--q-noise", args->twin_q_noise,
+                  "twin: the q noise written, from the logged tip against the kinematics of the "
+                  "logged q (tip; smoothing where no log has a tip) or from the residual about a "
+                  "smooth of q (smoothing: an upper bound, the arm's fast motion counted as noise)")
+      ->check(CLI::IsMember({"tip", "smoothing"}));
   sub->add_option("--out", args->out, "Identified arm YAML to write")->required();
   sub->add_option("--validate", args->validate,
                   "Held-out log(s) to compare identified vs nominal (not a --log file)");

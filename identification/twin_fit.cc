@@ -793,13 +793,77 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   return s;
 }
 
+namespace {
+
+// The rest of the tip offset split into the q noise seen through the tip Jacobian and a
+// coloured part (TipOffsetFit's comment): lag-one and lag-two autocovariances per axis over
+// the pieces, then the white part's variance regressed on J_ai².
+void SplitQNoise(const Eigen::MatrixXd& r, const std::vector<std::pair<int, int>>& pieces,
+                 const std::vector<Eigen::MatrixXd>& jacobians_sq, double dt,
+                 const Eigen::VectorXd& q_noise_shape, TipOffsetFit* fit) {
+  const int n = static_cast<int>(r.rows());
+  const int nq = jacobians_sq.empty() ? 0 : static_cast<int>(jacobians_sq.front().cols());
+  Eigen::Vector3d coloured_var = Eigen::Vector3d::Zero();
+  for (int a = 0; a < 3; ++a) {
+    constexpr int kLags = 5;
+    Eigen::Matrix<double, kLags, 1> g = Eigen::Matrix<double, kLags, 1>::Zero();
+    Eigen::Matrix<double, kLags, 1> count = Eigen::Matrix<double, kLags, 1>::Zero();
+    for (const auto& [b, e] : pieces)
+      for (int k = b; k < e; ++k)
+        for (int l = 0; l < kLags && k + l < e; ++l) g[l] += r(k, a) * r(k + l, a), count[l] += 1;
+    for (int l = 0; l < kLags; ++l) g[l] = count[l] > 0 ? g[l] / count[l] : 0.0;
+    fit->rest_autocorrelation.row(a) = g[0] > 0 ? (g / g[0]).transpose().eval()
+                                                : Eigen::Matrix<double, 1, kLags>::Zero().eval();
+    // The coloured part as a second-order autoregression c_k = a1 c_k-1 + a2 c_k-2 + e_k (a
+    // damped oscillation or, a2 = 0, a first-order decay): its Yule-Walker equations at lags 3
+    // and 4 involve only lags 1-4, which the white part leaves alone; the equation at lag 1,
+    // γ1 = a1 γc0 + a2 γ1, then gives the coloured variance γc0. No lag-one covariance: nothing
+    // coloured to tell from white (all of it counts as white, an upper bound).
+    double var = 0;
+    if (g[1] > 0) {
+      Eigen::Matrix2d A;
+      A << g[2], g[1], g[3], g[2];
+      const Eigen::Vector2d coef = A.fullPivLu().solve(Eigen::Vector2d(g[3], g[4]));
+      const bool usable = coef.allFinite() && coef[0] > 1e-3 && std::abs(coef[1]) < 1;
+      if (usable) var = g[1] * (1 - coef[1]) / coef[0];
+      else if (g[2] > 0) var = g[1] * g[1] / g[2];   // the first-order decay's γ1² / γ2
+    }
+    coloured_var[a] = std::clamp(var, 0.0, g[0]);
+    fit->coloured_std_m[a] = std::sqrt(coloured_var[a]);
+    const double rho = coloured_var[a] > 0 ? std::clamp(g[1] / coloured_var[a], 1e-3, 0.999) : 0.0;
+    fit->coloured_correlation_time_s[a] = rho > 0 && dt > 0 ? -dt / std::log(rho) : 0.0;
+  }
+  // The white part's variance against its model s² Σ_i shape_i² J_ai²: one scale s, whose
+  // least-squares value (clamped at 0) is closed-form; the shape is not identifiable from the tip
+  // alone (the segments' columns of J point nearly the same way).
+  Eigen::VectorXd shape2 = Eigen::VectorXd::Ones(nq);
+  if (q_noise_shape.size() == nq && q_noise_shape.squaredNorm() > 0)
+    shape2 = q_noise_shape.cwiseAbs2() / q_noise_shape.cwiseAbs2().maxCoeff();
+  double xy = 0, xx = 0;
+  for (int k = 0; k < n; ++k)
+    for (int a = 0; a < 3; ++a) {
+      const double x = jacobians_sq[k].row(a).dot(shape2);
+      xy += x * (r(k, a) * r(k, a) - coloured_var[a]);
+      xx += x * x;
+    }
+  const double scale2 = xx > 0 ? std::max(0.0, xy / xx) : 0.0;
+  const Eigen::VectorXd var = scale2 * shape2;
+  fit->q_noise_rad = var.cwiseSqrt();
+  Eigen::Vector3d white = Eigen::Vector3d::Zero();
+  for (int k = 0; k < n; ++k) white += jacobians_sq[k] * var;
+  fit->white_rms_m = n > 0 ? (white / n).cwiseSqrt().eval() : white;
+}
+
+}  // namespace
+
 TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSeriesLog>& logs,
-                          double max_gap_s) {
+                          double max_gap_s, const Eigen::VectorXd& q_noise_shape) {
   ArmData data = frames_model.MakeData();
   const int nq = frames_model.nq();
   const int nf = (nq + 1) * (nq + 2) / 2;
   std::vector<Eigen::VectorXd> features;
   std::vector<Eigen::Vector3d> offsets;
+  std::vector<Eigen::MatrixXd> jacobians_sq;  // J_ai² at each sample (3 × nq)
   std::vector<std::pair<int, int>> pieces;  // [begin, end) into the samples
   std::vector<double> intervals;
   for (const TimeSeriesLog& log : logs) {
@@ -811,6 +875,7 @@ TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSe
         Kinematics(frames_model, data, q);
         features.push_back(QuadraticFeatures(q));
         offsets.push_back(log.tip.row(k).transpose() - data.tip);
+        jacobians_sq.push_back(data.tip_jacobian.cwiseAbs2());
         if (k > b) intervals.push_back(log.time[k] - log.time[k - 1]);
       }
       pieces.emplace_back(first, static_cast<int>(features.size()));
@@ -845,6 +910,7 @@ TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSe
     const double rho = std::clamp(zero > 0 ? lag / zero : 0.0, 1e-3, 0.999);
     fit.correlation_time_s[a] = dt > 0 ? -dt / std::log(rho) : 1e-3;
   }
+  SplitQNoise(r, pieces, jacobians_sq, dt, q_noise_shape, &fit);
   return fit;
 }
 
@@ -856,7 +922,20 @@ std::string TipOffsetFit::Report() const {
       samples, fmt::format("{:.1f}", fmt::join(mean_mm, ", ")),
       fmt::format("{:.1f}", fmt::join(rms_mm, ", ")),
       fmt::format("{:.1f}", fmt::join(std_mm, ", ")),
-      fmt::format("{:.3f}", fmt::join(correlation_time_s, ", ")));
+      fmt::format("{:.3f}", fmt::join(correlation_time_s, ", "))) +
+         fmt::format(
+             "  that rest's autocorrelation at lags 0-4 (x; y; z): {}\n"
+             "  split into white q noise and a second-order autoregressive coloured part (Yule-Walker "
+             "at lags 1-4, the white part against the tip Jacobian, one scale on the given shape): q "
+             "noise {} rad (its part of the rest {} mm RMS), a coloured part of std {} mm, lag-one "
+             "correlation time {} s\n",
+             fmt::format("{:.2f}; {:.2f}; {:.2f}", fmt::join(rest_autocorrelation.row(0), " "),
+                         fmt::join(rest_autocorrelation.row(1), " "),
+                         fmt::join(rest_autocorrelation.row(2), " ")),
+             fmt::format("{:.5f}", fmt::join(q_noise_rad, ", ")),
+             fmt::format("{:.1f}", fmt::join(1e3 * white_rms_m, ", ")),
+             fmt::format("{:.1f}", fmt::join(1e3 * coloured_std_m, ", ")),
+             fmt::format("{:.3f}", fmt::join(coloured_correlation_time_s, ", ")));
 }
 
 }  // namespace softmpc

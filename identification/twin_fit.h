@@ -120,12 +120,33 @@ DropoutEstimate EstimateDropouts(const std::vector<TimeSeriesLog>& logs, double 
 /// (model/residual_model.h), over every log with a tip; the rest per axis as a first-order coloured
 /// noise: σ its std, τ = −Δt / ln ρ from its lag-one autocorrelation ρ at the logs' median
 /// interval Δt (pieces as the other fits split them).
+///
+/// The rest r = D − g(q) also carries the q noise: D = tip(q_true) + offset − tip(q_true + n)
+/// ≈ offset − J(q) n. With n white (σ_i per coordinate, independent) and the offset's rest a
+/// coloured noise c per axis a, the autocovariances are γ(0) = Σ_i σ_i² J_ai² (averaged over the
+/// samples) + γc(0) and γ(l) = γc(l) for l ≥ 1: the white part shows at lag 0 only. With c a
+/// second-order autoregression (a damped oscillation: the logs' rest swings at about 2 Hz; or a
+/// first-order decay), its Yule-Walker equations at lags 3 and 4 give its coefficients from
+/// γ(1..4) and the one at lag 1 its variance γc(0), whatever the white part; the white part is
+/// then r_k² − γc(0) ≈ Σ_i σ_i² J_ai(q_k)². The tip alone cannot tell the
+/// coordinates' σ_i apart (the two segments' columns of J point nearly the same way), so
+/// σ_i = s · shape_i with the shape given (`q_noise_shape`, e.g. the smoothing estimate's; empty:
+/// all equal) and the one scale s by least squares over every sample and axis (s ≥ 0). That is
+/// the noise of the logged q as the tip motion capture measured sees it, without the arm's own
+/// motion, which the smoothing estimate (EstimateQNoise) counts as noise where its polynomial
+/// does not follow it.
 struct TipOffsetFit {
   Eigen::MatrixXd coefficients;               ///< 3 × features (m)
   Eigen::Vector3d mean_m = Eigen::Vector3d::Zero();      ///< mean of D
   Eigen::Vector3d raw_rms_m = Eigen::Vector3d::Zero();   ///< RMS of D per axis
   Eigen::Vector3d std_m = Eigen::Vector3d::Zero();       ///< std of D − g(q) per axis
   Eigen::Vector3d correlation_time_s = Eigen::Vector3d::Zero();
+  /// The rest split into the q noise's white part and a coloured part (above).
+  Eigen::VectorXd q_noise_rad;                                   ///< σ_i = s · shape_i
+  Eigen::Vector3d coloured_std_m = Eigen::Vector3d::Zero();      ///< σ_c per axis
+  Eigen::Vector3d coloured_correlation_time_s = Eigen::Vector3d::Zero();
+  Eigen::Vector3d white_rms_m = Eigen::Vector3d::Zero();         ///< √(mean Σ σ_i² J_ai²)
+  Eigen::Matrix<double, 3, 5> rest_autocorrelation = Eigen::Matrix<double, 3, 5>::Zero();  ///< lags 0-4
   int samples = 0;
   std::string Report() const;
 };
@@ -133,7 +154,8 @@ struct TipOffsetFit {
 /// Throws std::invalid_argument when no log has tip and q columns (or too few samples for the
 /// features).
 TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSeriesLog>& logs,
-                          double max_gap_s = 0.2);
+                          double max_gap_s = 0.2,
+                          const Eigen::VectorXd& q_noise_shape = Eigen::VectorXd());
 
 struct LatencyCurve {
   std::vector<double> latency_s, rmse_rad;

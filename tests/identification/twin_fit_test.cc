@@ -292,5 +292,94 @@ TEST(TwinFitTest, TipOffsetRecoversTheQuadraticAndTheColouredRest) {
   }
 }
 
+// Logs whose q is the true q plus white noise σ_i and whose tip is the true q's tip plus a
+// quadratic offset and a coloured rest that swings at about 2 Hz as the real logs' rest does (a
+// second-order autoregression with poles 0.85 e^(±iω), ω = 2π 1.8 Hz / 15 Hz; its stationary
+// variance in closed form), written here, not with the fit's code, the arm moving up to 2 Hz as the
+// real runs swing. The split of the rest gives back σ (its scale, on a shape three times σ as the
+// smoothing estimate's upper bound would give it) and the coloured part's σ; without q noise it
+// finds little.
+std::vector<TimeSeriesLog> MakeNoisyTipLogs(const ArmModel& arm, const Eigen::Vector4d& q_sigma,
+                                            const Eigen::Vector3d& c_sigma, unsigned seed) {
+  ArmData data = arm.MakeData();
+  const double dt = 1.0 / 15;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01;
+  Eigen::MatrixXd truth(3, 15);
+  for (int a = 0; a < 3; ++a)
+    for (int f = 0; f < 15; ++f) truth(a, f) = 0.02 * std::sin(2.0 + 3 * a + 0.7 * f);
+  std::vector<TimeSeriesLog> out;
+  for (int l = 0; l < 3; ++l) {
+    TimeSeriesLog log;
+    const int n = 4000;
+    log.time.resize(n);
+    log.q.resize(n, 4);
+    log.tip.resize(n, 3);
+    const double r = 0.85, w = 2 * M_PI * 1.8 * dt;
+    const double a1 = 2 * r * std::cos(w), a2 = -r * r;
+    // γ0 = σe² (1 − a2) / ((1 + a2)((1 − a2)² − a1²)) of c_k = a1 c_k-1 + a2 c_k-2 + e_k.
+    const double gain = std::sqrt((1 - a2) / ((1 + a2) * ((1 - a2) * (1 - a2) - a1 * a1)));
+    Eigen::Vector3d c1 = Eigen::Vector3d::Zero(), c2 = Eigen::Vector3d::Zero();
+    for (int k = -200; k < 0; ++k)   // to stationarity
+      for (int a = 0; a < 3; ++a) {
+        const double next = a1 * c1[a] + a2 * c2[a] + c_sigma[a] / gain * n01(rng);
+        c2[a] = c1[a], c1[a] = next;
+      }
+    for (int k = 0; k < n; ++k) {
+      const double t = k * dt;
+      log.time[k] = t;
+      Eigen::VectorXd q(4);
+      // The arm's own motion, up to 2 Hz, as the real runs swing.
+      for (int i = 0; i < 4; ++i)
+        q[i] = 0.3 * std::sin(2 * M_PI * (0.05 + 0.031 * i + 0.013 * l) * t + i) +
+               0.03 * std::sin(2 * M_PI * (1.9 + 0.1 * i) * t + 2 * i);
+      Kinematics(arm, data, q);
+      for (int a = 0; a < 3; ++a) {
+        const double next = a1 * c1[a] + a2 * c2[a] + c_sigma[a] / gain * n01(rng);
+        c2[a] = c1[a], c1[a] = next;
+      }
+      log.tip.row(k) = (data.tip + truth * QuadraticFeatures(q) + c1).transpose();
+      for (int i = 0; i < 4; ++i) log.q(k, i) = q[i] + q_sigma[i] * n01(rng);
+    }
+    log.piece_starts = {0};
+    out.push_back(log);
+  }
+  return out;
+}
+
+TEST(TwinFitTest, TheTipOffsetsRestGivesTheQNoiseApartFromItsColouredPart) {
+  const ArmModel arm = testing::ShippedArm("sopra_identified.yaml");
+  const Eigen::Vector4d q_sigma(0.008, 0.006, 0.012, 0.016);
+  const Eigen::Vector3d c_sigma(0.004, 0.005, 0.003);
+  const std::vector<TimeSeriesLog> noisy = MakeNoisyTipLogs(arm, q_sigma, c_sigma, 11);
+  const Eigen::VectorXd shape = 3.0 * q_sigma;
+  const TipOffsetFit fit = FitTipOffset(arm, noisy, 0.2, shape);
+  ASSERT_EQ(fit.q_noise_rad.size(), 4);
+  // 12000 samples: the σ² regression and the lag covariances carry a few per cent of noise.
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(fit.q_noise_rad[i], q_sigma[i], 0.2 * q_sigma[i]) << i;
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(fit.coloured_std_m[a], c_sigma[a], 0.1 * c_sigma[a]) << a;
+    // The rest's lag-one autocorrelation: the process's γ1/γ0 = a1 / (1 − a2), 0.72 here.
+    EXPECT_NEAR(fit.rest_autocorrelation(a, 1), 0.72 * fit.coloured_std_m[a] * fit.coloured_std_m[a] /
+                                                    (fit.std_m[a] * fit.std_m[a]), 0.05) << a;
+    // The whole rest is larger than its coloured part by the q noise's share.
+    EXPECT_GT(fit.std_m[a], fit.coloured_std_m[a]) << a;
+  }
+
+  // Without q noise little is found: the lag covariances' sampling error leaves a floor of a
+  // few per cent of the coloured part's variance, well under the white part the noise made.
+  const std::vector<TimeSeriesLog> clean =
+      MakeNoisyTipLogs(arm, Eigen::Vector4d::Zero(), c_sigma, 12);
+  const TipOffsetFit none = FitTipOffset(arm, clean, 0.2, shape);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(none.white_rms_m[a], 0.5 * fit.white_rms_m[a]) << a;
+    EXPECT_LT(none.white_rms_m[a] * none.white_rms_m[a],
+              0.05 * none.coloured_std_m[a] * none.coloured_std_m[a]) << a;
+  }
+  std::cout << "white part of the rest (mm): with q noise "
+            << 1e3 * fit.white_rms_m.transpose() << ", without " << 1e3 * none.white_rms_m.transpose()
+            << "\n";
+}
+
 }  // namespace
 }  // namespace softmpc
