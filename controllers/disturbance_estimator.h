@@ -48,6 +48,9 @@ struct DisturbanceOptions {
   /// The MPC starts its prediction (and the tube measures its deviation) from the filter's q̇
   /// instead of the estimator's finite difference, which lags by about half a control period.
   bool filtered_velocity = true;
+  /// And from the filter's q instead of the estimator's: for a measured q whose noise the filter
+  /// is told (measurement_q_rad), so that the noise does not reach the commands unfiltered.
+  bool filtered_q = false;
   /// Task-space output disturbance (handled by the MPC, not by this filter): the measured tip
   /// (Observation::tip) minus the model's tip at the estimated q, first-order filtered with this
   /// time constant, is taken off the reference preview. Removes the offset left by a kinematic

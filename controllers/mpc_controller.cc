@@ -456,6 +456,7 @@ void MpcController::HoldDisturbance(bool update) {
     UpdateDisturbance();
     if (options_.disturbance.filtered_velocity)
       x_meas_.segment(nq, nq) = disturbance_->state().segment(nq, nq);
+    if (options_.disturbance.filtered_q) x_meas_.head(nq) = disturbance_->state().head(nq);
   }
   // Hold θ̂ over the horizon: d̂ in the affine term, γ̂ on the inputs (pressure states: on the
   // pressure columns of A_d, as E_d A diag(γ̂)).
@@ -496,7 +497,12 @@ bool MpcController::SetReference(const Observation& now, const ReferencePreview&
       // q (first-order filtered), taken off the whole preview so that the model's tip aims
       // where the real tip must go.
       if (now.tip.allFinite()) {
-        Kinematics(model_, tip_data_, now.q);
+        // At the q the prediction starts from (the filter's with filtered_q: the raw q's noise
+        // would pass into the offset, and from it into the whole preview).
+        if (options_.disturbance.filtered_q && disturbance_)
+          Kinematics(model_, tip_data_, x_meas_.head(model_.nq()));
+        else
+          Kinematics(model_, tip_data_, now.q);
         const Eigen::Vector3d raw = now.tip - tip_data_.tip;
         if (raw.allFinite()) {
           if (!have_tip_offset_) {

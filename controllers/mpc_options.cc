@@ -244,6 +244,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
                  &o.disturbance.model);
     d.ReadChoice("input", {"measured", "commanded"}, &o.disturbance.input);
     d.Read("filtered_velocity", &o.disturbance.filtered_velocity);
+    d.Read("filtered_q", &o.disturbance.filtered_q);
     d.Read("tip_offset", &o.disturbance.tip_offset);
     d.Read("tip_offset_time_constant_s", &o.disturbance.tip_offset_time_constant_s, Positive(100.0));
     StrictReader pn = d.Child("process_noise");

@@ -95,6 +95,7 @@ disturbance:                    # offset-free MPC: disturbance estimated by a Ka
   model: force_and_gain         # generalized_force | input_gain | force_and_gain
   input: measured               # no pressure states: time update with the measured pressures
   filtered_velocity: true       # start the prediction from the filter's qdot, not the finite difference
+  filtered_q: false             # and from the filter's q, not the estimator's (a noisy q: set measurement_noise.q_rad)
   tip_offset: true              # take (measured tip - model tip) off the reference preview
   tip_offset_time_constant_s: 0.2
   process_noise:                # standard deviations per control step of per_period_s

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <random>
 #include <sstream>
 
 #include "closed_loop.h"
@@ -252,6 +253,55 @@ TEST(OffsetFree, RobustMpcHasNoLimitCycleWithSlowerValvesOverTwoLaps) {
   EXPECT_LT(r.rmse_m, rp.rmse_m / 3);
   EXPECT_EQ(r.inadmissible_commands, 0);
   EXPECT_EQ(r.fallbacks, 0);
+}
+
+// Motion capture with rotation noise (0.01 rad per frame component: q noise of the twin's order,
+// and the estimator's finite-difference q̇ 15 × √2 times that): the filter told of the noise
+// (measurement_noise.q_rad) and the MPC started from its q (filtered_q) pass less of it into the
+// commands and track better over two laps than the shipped start from the raw q with the filter
+// trusting it, and better than the filter told of the noise but the start from the raw q.
+TEST(OffsetFree, StartingFromTheFiltersQKeepsAMeasuredQsNoiseOutOfTheCommands) {
+  if (!testing::HaveCvodePlant()) GTEST_SKIP() << "needs the CvodePlant (plants library)";
+  const ArmModel model = Sopra();
+  auto run = [&](bool filtered_q, double measurement_q_rad, double* command_steps_pa) {
+    MpcOptions o = Shipped("robust_mpc", model);
+    o.disturbance.filtered_q = filtered_q;
+    if (measurement_q_rad > 0) o.disturbance.measurement_q_rad = measurement_q_rad;
+    MpcController c(model, o);
+    LoopOptions lo;
+    lo.reference = Circle(10.0);
+    lo.duration_s = 21;
+    lo.metrics_from_s = 1;
+    lo.du_max_pa = o.constraints.du_max_pa;
+    lo.estimator = true;
+    lo.plant.rotation_noise_rad = 0.01;
+    double ss = 0;
+    long n = 0;
+    Eigen::VectorXd last;
+    lo.check = [&](int, const Controller&, const Observation&, const Command& cmd) {
+      if (last.size() > 0) ss += (cmd.chamber_pressures - last).squaredNorm(), ++n;
+      last = cmd.chamber_pressures;
+    };
+    const LoopResult r = RunLoop(c, model, lo);
+    EXPECT_EQ(r.inadmissible_commands, 0);
+    EXPECT_EQ(r.fallbacks, 0);
+    *command_steps_pa = std::sqrt(ss / std::max(1L, n));
+    return r;
+  };
+  double steps_shipped = 0, steps_told = 0, steps_filtered = 0;
+  const LoopResult shipped = run(false, 0, &steps_shipped);
+  const LoopResult told = run(false, 0.01, &steps_told);
+  const LoopResult filtered = run(true, 0.01, &steps_filtered);
+  Report("robust_mpc circle, mocap rotation noise 0.01 rad, shipped", shipped);
+  Report("robust_mpc circle, the filter told of the noise", told);
+  Report("robust_mpc circle, the filter told, started from its q", filtered);
+  std::cout << "[metrics] RMS command step: shipped " << steps_shipped << " Pa, told "
+            << steps_told << " Pa, filter's q " << steps_filtered << " Pa\n";
+  EXPECT_LT(steps_filtered, 0.7 * steps_shipped);
+  EXPECT_LT(steps_filtered, steps_told);
+  EXPECT_LT(filtered.rmse_m, shipped.rmse_m);
+  EXPECT_LT(filtered.rmse_m, told.rmse_m);
+  EXPECT_LT(filtered.path_ratio, shipped.path_ratio);
 }
 
 // Stability no longer hangs on a hand-tuned input-rate weight: with the valves' delay in the

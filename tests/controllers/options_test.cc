@@ -66,6 +66,7 @@ void ExpectSame(const MpcOptions& a, const MpcOptions& b) {
   EXPECT_EQ(da.model, db.model);
   EXPECT_EQ(da.input, db.input);
   EXPECT_EQ(da.filtered_velocity, db.filtered_velocity);
+  EXPECT_EQ(da.filtered_q, db.filtered_q);
   EXPECT_EQ(da.tip_offset, db.tip_offset);
   EXPECT_DOUBLE_EQ(da.tip_offset_time_constant_s, db.tip_offset_time_constant_s);
   EXPECT_DOUBLE_EQ(da.process_q_rad, db.process_q_rad);
