@@ -421,6 +421,13 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
              fmt::format("{:.2f}", fmt::join(lat.per_log_best_s, ", ")),
              lat.flat ? ": FLAT within noise, the minimum is not a reliable latency" : "");
 
+  // (b') the arm from run to run: each log's own stiffness.
+  ArmFitOptions avo = args.arm_fit;
+  if (!progress.quiet())
+    avo.progress = [](const std::string& line) { fmt::print(stderr, "identify: {}\n", line); };
+  const ArmVariationFit variation = FitArmVariation(arm, logs, avo);
+  fmt::print("{}\n", variation.Report());
+
   // (c) disturbance.
   DisturbanceFitOptions dop;
   dop.smoothing = args.arm_fit.smoothing;
@@ -463,6 +470,7 @@ int RunTwin(const IdentifyArgs& args, const ArmParams& arm, Progress& progress) 
   tp.dropout_mean_s = drops.mean_s;
   tp.tip = tip;
   tp.damping_scale = args.twin_damping_scale;
+  tp.stiffness_log_std = variation.log_std;
   // The shipped residual (fitted by --fit residual on the same logs), named relative to the
   // output like the arm; left out where this installation has none.
   const fs::path residual = ResolveResource("config/residuals/sopra_identified.yaml");

@@ -721,6 +721,14 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
       "  scale: {:.4g}                   # real error's 2 Hz swing, which the identified damping "
       "leaves out\n",
       p.damping_scale > 0 ? "true " : "false", p.damping_scale > 0 ? p.damping_scale : 1.0);
+  if (p.stiffness_log_std.size() > 0)
+    s += fmt::format(
+        "arm_variation:                # the arm from run to run: each segment's bending stiffness "
+        "times\n"
+        "  enabled: true               # e^(sigma z), z drawn once per plant from its seed; sigma "
+        "from the spread\n"
+        "  stiffness_log_std: {}   # of the fit logs' own stiffness fits (per segment)\n",
+        List(p.stiffness_log_std));
   s += "disturbance:                  # the motion the identified model does not explain: a "
        "coloured\n";
   s += "  enabled: true               # generalised force per curvature coordinate "
@@ -855,6 +863,78 @@ void SplitQNoise(const Eigen::MatrixXd& r, const std::vector<std::pair<int, int>
 }
 
 }  // namespace
+
+ArmVariationFit FitArmVariation(const ArmParams& arm, const std::vector<TimeSeriesLog>& logs,
+                                ArmFitOptions options) {
+  options.fit_stiffness = true;
+  options.fit_damping = false;
+  options.fit_actuation = false;
+  options.fit_chamber_directions = false;
+  const int ns = static_cast<int>(arm.segments.size());
+  ArmVariationFit out;
+  std::vector<Eigen::VectorXd> k, k_std;
+  for (const TimeSeriesLog& log : logs) {
+    ArmFitResult fit;
+    try {
+      fit = FitArmDynamics(arm, {log}, options);
+    } catch (const std::invalid_argument& e) {
+      out.skipped.push_back(log.source + ": " + e.what());
+      continue;
+    }
+    if (!fit.usable || !fit.covariance_ok) {
+      out.skipped.push_back(log.source + ": " +
+                            (fit.usable ? std::string("no covariance") : fit.failure));
+      continue;
+    }
+    Eigen::VectorXd v(ns), sd(ns);
+    for (int s = 0; s < ns; ++s) v[s] = fit.segments[s].stiffness, sd[s] = fit.segments[s].stiffness_std;
+    out.logs.push_back(log.source);
+    k.push_back(v);
+    k_std.push_back(sd);
+  }
+  const int n = static_cast<int>(k.size());
+  if (n < 2)
+    throw std::invalid_argument(fmt::format(
+        "FitArmVariation: {} log(s) gave a usable stiffness fit; the spread between runs needs two",
+        n));
+  out.stiffness.resize(n, ns);
+  out.stiffness_std.resize(n, ns);
+  for (int l = 0; l < n; ++l) {
+    out.stiffness.row(l) = k[l].transpose();
+    out.stiffness_std.row(l) = k_std[l].transpose();
+  }
+  out.between_log_std.resize(ns);
+  out.within_log_std.resize(ns);
+  out.log_std.resize(ns);
+  for (int s = 0; s < ns; ++s) {
+    const Eigen::ArrayXd lk = out.stiffness.col(s).array().log();
+    const double between = (lk - lk.mean()).square().sum() / (n - 1);
+    const double within =
+        (out.stiffness_std.col(s).array() / out.stiffness.col(s).array()).square().mean();
+    out.between_log_std[s] = std::sqrt(between);
+    out.within_log_std[s] = std::sqrt(within);
+    out.log_std[s] = std::sqrt(std::max(0.0, between - within));
+  }
+  return out;
+}
+
+std::string ArmVariationFit::Report() const {
+  std::string s = "arm_variation: each log's own bending stiffness (only the stiffness free):\n";
+  for (size_t l = 0; l < logs.size(); ++l) {
+    s += fmt::format("  {}:", logs[l]);
+    for (Eigen::Index j = 0; j < stiffness.cols(); ++j)
+      s += fmt::format("  segment {} {:.5g} (std {:.2g})", j, stiffness(l, j), stiffness_std(l, j));
+    s += "\n";
+  }
+  for (const std::string& why : skipped) s += "  left out: " + why + "\n";
+  s += fmt::format(
+      "  ln k between the logs: std {}; the estimates' own: {}; written sigma (between less "
+      "within, in variance): {}\n",
+      fmt::format("{:.4f}", fmt::join(between_log_std, ", ")),
+      fmt::format("{:.4f}", fmt::join(within_log_std, ", ")),
+      fmt::format("{:.4f}", fmt::join(log_std, ", ")));
+  return s;
+}
 
 TipOffsetFit FitTipOffset(const ArmModel& frames_model, const std::vector<TimeSeriesLog>& logs,
                           double max_gap_s, const Eigen::VectorXd& q_noise_shape) {

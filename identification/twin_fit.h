@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "identification/arm_fit.h"
 #include "identification/log.h"
 #include "identification/simulation.h"
 #include "identification/smoothing.h"
@@ -176,6 +177,30 @@ LatencyCurve FitLatency(const ArmModel& model, const std::vector<TimeSeriesLog>&
                         double step_s = 0.01);
 
 // ---------------------------------------------------------------------------------------------
+// (b') the arm from run to run
+
+/// Each log's own bending stiffness per segment (FitArmDynamics from `arm` on that log alone,
+/// only the stiffness free), and from their spread the twin's arm_variation: the log-stiffness's
+/// variance between the logs less the estimates' own mean variance (their std over the value,
+/// squared), σ_s = √max(0, between − within). The logs are runs on different days and stretches
+/// of the workspace; a log whose fit is not usable is left out (named in `skipped`).
+struct ArmVariationFit {
+  std::vector<std::string> logs;          ///< the logs fitted, in order
+  std::vector<std::string> skipped;       ///< source: why
+  Eigen::MatrixXd stiffness;              ///< logs × segments (N m/rad)
+  Eigen::MatrixXd stiffness_std;          ///< the estimates' std
+  Eigen::VectorXd between_log_std;        ///< std of ln k over the logs (n − 1)
+  Eigen::VectorXd within_log_std;         ///< √ mean (std / k)²
+  Eigen::VectorXd log_std;                ///< σ_s written to the twin
+  std::string Report() const;
+};
+
+/// Throws std::invalid_argument when fewer than two logs give a usable fit. `options`' fit_*
+/// flags are overridden (stiffness only).
+ArmVariationFit FitArmVariation(const ArmParams& arm, const std::vector<TimeSeriesLog>& logs,
+                                ArmFitOptions options);
+
+// ---------------------------------------------------------------------------------------------
 // (c) disturbance
 
 struct DisturbanceFitOptions {
@@ -234,6 +259,8 @@ struct TwinParams {
   /// The damping part's scale (fitted in closed loop by the figure twin_damping, not here); 0:
   /// the part is written off with scale 1.
   double damping_scale = 0;
+  /// The arm_variation part's σ per segment (empty: no such section written).
+  Eigen::VectorXd stiffness_log_std;
 };
 
 /// config/plants/twin.yaml's text (same keys and comments) with these numbers; `provenance` is

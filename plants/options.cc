@@ -173,6 +173,12 @@ bool TwinDampingOptions::IsValid(std::string* why) const {
   return true;
 }
 
+bool TwinArmVariationOptions::IsValid(std::string* why) const {
+  if (!AllFiniteIn(stiffness_log_std, 0, 1, false))
+    return Fail(why, "arm_variation.stiffness_log_std must be in [0, 1]");
+  return true;
+}
+
 bool TwinValveResponseOptions::IsValid(std::string* why) const {
   const Eigen::Index n = tau_s.size();
   for (const Eigen::VectorXd* v :
@@ -222,7 +228,8 @@ bool TwinResidualOptions::IsValid(std::string* why) const {
 }
 
 bool TwinPlantOptions::IsValid(std::string* why) const {
-  return cvode.IsValid(why) && damping.IsValid(why) && disturbance.IsValid(why) &&
+  return cvode.IsValid(why) && damping.IsValid(why) && arm_variation.IsValid(why) &&
+         disturbance.IsValid(why) &&
          residual.IsValid(why) &&
          valve_response.IsValid(why) && measurement.IsValid(why);
 }
@@ -270,6 +277,13 @@ TwinDampingOptions ReadTwinDamping(StrictReader r) {
   TwinDampingOptions o;
   r.Read("enabled", &o.enabled);
   r.Read("scale", &o.scale);
+  return Finished(o, r);
+}
+
+TwinArmVariationOptions ReadTwinArmVariation(StrictReader r) {
+  TwinArmVariationOptions o;
+  r.Read("enabled", &o.enabled);
+  r.Read("stiffness_log_std", &o.stiffness_log_std);
   return Finished(o, r);
 }
 
@@ -338,6 +352,7 @@ TwinPlantOptions TwinPlantOptionsFromYaml(const YAML::Node& node, const std::str
   StrictReader r(node, source);
   ReadCvodeKeys(&r, &o.cvode);
   o.damping = ReadTwinDamping(r.Child("damping"));
+  o.arm_variation = ReadTwinArmVariation(r.Child("arm_variation"));
   o.disturbance = ReadTwinDisturbance(r.Child("disturbance"));
   o.residual = ReadTwinResidual(r.Child("residual"));
   o.valve_response = ReadTwinValveResponse(r.Child("valve_response"));

@@ -161,6 +161,15 @@ struct TwinDampingOptions {
   bool IsValid(std::string* why) const;
 };
 
+/// The arm as it differs from run to run: each segment's bending stiffness times e^(σ_s z_s),
+/// z_s standard normal, drawn once per plant from its seed (a run's arm; the same for a restored
+/// plant).
+struct TwinArmVariationOptions {
+  bool enabled = false;
+  Eigen::VectorXd stiffness_log_std;  ///< σ_s per segment
+  bool IsValid(std::string* why) const;
+};
+
 /// The keys of a plant's options that name files, as (section, key): resolved relative to the
 /// options file that names them (LoadPlantOptionsYaml, and a scenario's twin options).
 inline constexpr std::pair<const char*, const char*> kPlantFileKeys[] = {
@@ -170,6 +179,7 @@ inline constexpr std::pair<const char*, const char*> kPlantFileKeys[] = {
 struct TwinPlantOptions {
   CvodePlantOptions cvode;
   TwinDampingOptions damping;
+  TwinArmVariationOptions arm_variation;
   TwinDisturbanceOptions disturbance;
   TwinResidualOptions residual;
   TwinValveResponseOptions valve_response;

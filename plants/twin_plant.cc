@@ -16,6 +16,7 @@ namespace {
 constexpr std::uint64_t kDisturbanceStream = 0x7477696e64697374ULL;
 constexpr std::uint64_t kMeasurementStream = 0x7477696e6d656173ULL;
 constexpr std::uint64_t kTipStream = 0x7477696e74697070ULL;
+constexpr std::uint64_t kArmStream = 0x7477696e61726d73ULL;
 // Pieces shorter than this are not integrated (grid points a rounding error away).
 constexpr double kMinPiece = 1e-12;
 
@@ -31,6 +32,15 @@ ArmModel TwinArm(const ArmModel& controller_arm, const TwinPlantOptions& o) {
   MismatchOptions mismatch = o.cvode.mismatch;
   if (o.damping.enabled) mismatch.damping_scale *= o.damping.scale;
   ArmParams params = PlantArmParams(controller_arm.params(), mismatch);
+  if (o.arm_variation.enabled) {
+    const int ns = static_cast<int>(params.segments.size());
+    if (o.arm_variation.stiffness_log_std.size() != ns)
+      throw std::invalid_argument("arm_variation.stiffness_log_std " + Entries(ns, "segment"));
+    std::mt19937_64 rng(SplitMixSeed(o.cvode.sensor.seed, kArmStream));
+    std::normal_distribution<double> normal;
+    for (int s = 0; s < ns; ++s)
+      params.segments[s].stiffness_nm_per_rad *= std::exp(o.arm_variation.stiffness_log_std[s] * normal(rng));
+  }
   const ArmModel arm = ArmModel::FromParams(params);
   const int nq = arm.nq(), nc = arm.num_chambers();
   if (o.disturbance.enabled && o.disturbance.std_nm.size() != nq)

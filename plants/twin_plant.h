@@ -6,6 +6,9 @@
 //
 //   damping         the arm's bending damping times a scale (fitted in closed loop on replays of
 //                   the fit logs: the identified damping leaves out the real arm's 2 Hz swing);
+//   arm_variation   the arm from run to run: each segment's bending stiffness times e^(σ_s z_s),
+//                   z_s standard normal drawn once per plant from its seed (σ_s from the spread of
+//                   the fit logs' own stiffness fits);
 //   disturbance     the unexplained motion: a generalised force d per curvature coordinate,
 //                   B q̈ + c + g + K q + D q̇ = A_p p + d, d coloured noise (common/coloured_noise.h)
 //                   held on a grid of step_s;

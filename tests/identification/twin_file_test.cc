@@ -10,7 +10,8 @@ namespace softmpc {
 namespace {
 
 // The file identify --fit twin writes reads back as the twin's options: the damping part on at
-// the scale given (the closed-loop fit's), off without one; the fitted numbers as written.
+// the scale given (the closed-loop fit's), off without one; the fitted numbers as written; the arm
+// variation on with its σ when fitted.
 TEST(TwinFile, TheWrittenFileReadsBackWithItsDampingPart) {
   TwinParams p;
   p.arm_file = "sopra_identified.yaml";
@@ -25,7 +26,14 @@ TEST(TwinFile, TheWrittenFileReadsBackWithItsDampingPart) {
     EXPECT_DOUBLE_EQ(o.damping.scale, scale > 0 ? scale : 1.0);
     EXPECT_DOUBLE_EQ(o.disturbance.std_nm[1], 0.02);
     EXPECT_DOUBLE_EQ(o.measurement.q_noise_rad[3], 0.02);
+    EXPECT_FALSE(o.arm_variation.enabled);  // none fitted
   }
+  // The arm variation, when fitted, is written on with its σ per segment.
+  p.stiffness_log_std = Eigen::Vector2d(0.07, 0.11);
+  const TwinPlantOptions o = TwinPlantOptionsFromYaml(YAML::Load(TwinYaml(p, "test")), "test");
+  EXPECT_TRUE(o.arm_variation.enabled);
+  ASSERT_EQ(o.arm_variation.stiffness_log_std.size(), 2);
+  EXPECT_DOUBLE_EQ(o.arm_variation.stiffness_log_std[1], 0.11);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "model/kinematics.h"
 #include "model/residual_model.h"
 #include "tests/common/arm_fixtures.h"
+#include "tests/common/identification_fixtures.h"
 
 namespace softmpc {
 namespace {
@@ -379,6 +380,45 @@ TEST(TwinFitTest, TheTipOffsetsRestGivesTheQNoiseApartFromItsColouredPart) {
   std::cout << "white part of the rest (mm): with q noise "
             << 1e3 * fit.white_rms_m.transpose() << ", without " << 1e3 * none.white_rms_m.transpose()
             << "\n";
+}
+
+// Logs of four runs of an arm whose stiffness differs from run to run by known factors (the
+// simulated runs of the arm fit's tests): each log's own fit gives its run's stiffness back, and
+// the written σ is the spread of the runs' ln k; runs of one arm give next to none.
+TEST(TwinFitTest, TheArmVariationIsTheSpreadOfTheLogsOwnStiffness) {
+  const ArmParams arm = LoadArmParams(testing::ShippedArmFile("sopra.yaml"));
+  const double f0[] = {0.9, 1.0, 1.12, 0.95}, f1[] = {1.1, 0.9, 1.0, 1.2};
+  std::vector<TimeSeriesLog> varied, same;
+  for (int l = 0; l < 4; ++l) {
+    ArmParams truth = arm;
+    truth.segments[0].stiffness_nm_per_rad *= f0[l];
+    truth.segments[1].stiffness_nm_per_rad *= f1[l];
+    varied.push_back(testing::SimulatedRun(truth, 21 + l, 12.0, 1e-3, 200.0));
+    varied.back().source = "run" + std::to_string(l);
+    same.push_back(testing::SimulatedRun(arm, 31 + l, 12.0, 1e-3, 200.0));
+  }
+  const ArmVariationFit fit = FitArmVariation(arm, varied, ArmFitOptions{});
+  std::cout << fit.Report();
+  ASSERT_EQ(fit.logs.size(), 4u);
+  ASSERT_TRUE(fit.skipped.empty());
+  Eigen::MatrixXd truth_lk(4, 2);
+  for (int l = 0; l < 4; ++l) {
+    truth_lk(l, 0) = std::log(f0[l]);
+    truth_lk(l, 1) = std::log(f1[l]);
+    for (int s = 0; s < 2; ++s)
+      EXPECT_NEAR(fit.stiffness(l, s),
+                  std::exp(truth_lk(l, s)) * arm.segments[s].stiffness_nm_per_rad,
+                  0.02 * arm.segments[s].stiffness_nm_per_rad) << l << " " << s;
+  }
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::ArrayXd d = truth_lk.col(s).array() - truth_lk.col(s).mean();
+    const double truth_sd = std::sqrt(d.square().sum() / 3);
+    EXPECT_NEAR(fit.log_std[s], truth_sd, 0.15 * truth_sd) << s;
+    EXPECT_LT(fit.within_log_std[s], 0.2 * truth_sd) << s;
+  }
+  const ArmVariationFit none = FitArmVariation(arm, same, ArmFitOptions{});
+  for (int s = 0; s < 2; ++s) EXPECT_LT(none.log_std[s], 0.01) << s;
+  EXPECT_THROW(FitArmVariation(arm, {varied[0]}, ArmFitOptions{}), std::invalid_argument);
 }
 
 }  // namespace

@@ -121,6 +121,58 @@ TEST(TwinPlant, TheDampingPartIsTheArmWithItsDampingScaled) {
   EXPECT_THROW(TwinPlant(nominal, o), std::invalid_argument);
 }
 
+// The arm from run to run: each segment's stiffness times e^(σ_s z_s), drawn once from the seed.
+// Over 400 seeds ln(k / k_identified) has mean 0 and std σ_s (within their 99 % bands), the two
+// segments' draws are uncorrelated, a seed gives its arm again, and the rest of the arm is the
+// identified one. Off, or σ = 0: the identified stiffness.
+TEST(TwinPlant, TheArmVariationDrawsEachSegmentsStiffnessFromItsSeed) {
+  const ArmModel nominal = ShippedArm("sopra_mirrored.yaml");
+  const ArmParams identified = ShippedArm("sopra_identified.yaml").params();
+  TwinPlantOptions o = PartsOff();
+  o.arm_variation.enabled = true;
+  o.arm_variation.stiffness_log_std = Eigen::Vector2d(0.07, 0.12);
+  const int n = 400;
+  Eigen::MatrixXd lk(n, 2);
+  for (int i = 0; i < n; ++i) {
+    o.cvode.sensor.seed = 1000 + i;
+    const TwinPlant twin(nominal, o);
+    const ArmParams& p = twin.model().params();
+    for (int s = 0; s < 2; ++s) {
+      lk(i, s) = std::log(p.segments[s].stiffness_nm_per_rad /
+                          identified.segments[s].stiffness_nm_per_rad);
+      ASSERT_EQ(p.segments[s].damping_nms_per_rad, identified.segments[s].damping_nms_per_rad);
+      ASSERT_EQ(p.segments[s].actuation_gain_nm_per_pa,
+                identified.segments[s].actuation_gain_nm_per_pa);
+    }
+  }
+  for (int s = 0; s < 2; ++s) {
+    const double sigma = o.arm_variation.stiffness_log_std[s];
+    const double mean = lk.col(s).mean();
+    const double sd = std::sqrt((lk.col(s).array() - mean).square().sum() / (n - 1));
+    EXPECT_LT(std::abs(mean), 2.58 * sigma / std::sqrt(n)) << s;
+    EXPECT_NEAR(sd, sigma, 2.58 * sigma / std::sqrt(2.0 * (n - 1))) << s;
+  }
+  const Eigen::ArrayXd a = lk.col(0).array() - lk.col(0).mean(),
+                      b = lk.col(1).array() - lk.col(1).mean();
+  EXPECT_LT(std::abs((a * b).sum() / std::sqrt(a.square().sum() * b.square().sum())),
+            2.58 / std::sqrt(n));
+  o.cvode.sensor.seed = 1003;
+  EXPECT_EQ(TwinPlant(nominal, o).model().params().segments[1].stiffness_nm_per_rad,
+            std::exp(lk(3, 1)) * identified.segments[1].stiffness_nm_per_rad);
+  o.arm_variation.enabled = false;
+  EXPECT_EQ(TwinPlant(nominal, o).model().params().segments[0].stiffness_nm_per_rad,
+            identified.segments[0].stiffness_nm_per_rad);
+  o.arm_variation.enabled = true;
+  o.arm_variation.stiffness_log_std = Eigen::Vector3d(0.1, 0.1, 0.1);
+  try {
+    TwinPlant bad(nominal, o);
+    ADD_FAILURE() << "three entries for two segments accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("arm_variation.stiffness_log_std must have 2 entries"),
+              std::string::npos) << e.what();
+  }
+}
+
 TEST(TwinPlant, TheDisturbanceIsTheColouredForceOfItsSeed) {
   TwinPlantOptions o = PartsOff();
   o.disturbance.enabled = true;
