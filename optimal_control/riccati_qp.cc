@@ -1431,7 +1431,9 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
   // probe > 0: a small-μ attempt, ended (kIterationLimit) at the first of its first `probe`
   // iterations whose step is shorter than options_.warm_min_step (the stall of a small μ far
   // from the solution: steps of 10⁻³–10⁻² while the residuals stay put).
-  auto run = [&](int budget, int probe, int* done) {
+  // adaptive: the fraction to the boundary τ = max(0.995, 1 − μ / scale_d) instead of 0.995
+  // (RiccatiQpOptions::warm_adaptive_boundary, in the small-μ attempt only).
+  auto run = [&](int budget, int probe, int* done, bool adaptive) {
     QpStatus status = QpStatus::kNumericalFailure;
     const double tol = options_.tolerance;
     for (int it = 0;; ++it) {
@@ -1496,7 +1498,9 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       }
       ws.SolveNewton(qp);
       ws.Refine(qp, 0.1 * tol * ws.scale_d + 1e-3 * ws.res_stat);
-      const double alpha = std::min(1.0, kFractionToBoundary * ws.MaxStep());
+      const double tau =
+          adaptive ? std::max(kFractionToBoundary, 1.0 - ws.mu / ws.scale_d) : kFractionToBoundary;
+      const double alpha = std::min(1.0, tau * ws.MaxStep());
       if (!std::isfinite(alpha)) break;
       ws.Update(alpha);
       *done = it + 1;
@@ -1518,7 +1522,8 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       const int budget = options_.warm_fallback
                              ? std::min(options_.warm_max_iterations, options_.max_iterations)
                              : options_.max_iterations;
-      status = run(budget, options_.warm_fallback ? options_.warm_probe_iterations : 0, &done);
+      status = run(budget, options_.warm_fallback ? options_.warm_probe_iterations : 0, &done,
+                   options_.warm_adaptive_boundary);
       solution->iterations = done;
     }
     // (Not when the wall-clock budget is spent: the attempt's last iterate is then returned.)
@@ -1527,7 +1532,7 @@ QpStatus RiccatiQpSolver::Solve(const StageQp& qp, RiccatiQpSolution* solution) 
       ws.Initialize(qp, warm ? solution : nullptr);
       ws.factored_this_solve = false;
       done = 0;
-      status = run(options_.max_iterations, 0, &done);
+      status = run(options_.max_iterations, 0, &done, false);
       solution->iterations += done;
     }
   }

@@ -87,6 +87,13 @@ struct RiccatiQpOptions {
   int warm_max_iterations = 12;
   int warm_probe_iterations = 2;
   double warm_min_step = 0.1;
+  /// In the kSmallMu attempt, the fraction of the distance to the boundary (s, λ, ξ > 0) that
+  /// a step may cover is τ = max(0.995, 1 − μ / scale) (scale: the gradients' size, as in the
+  /// tolerance on μ) instead of 0.995, as Ipopt's τ = max(τ_min, 1 − μ): from a start near the
+  /// solution an inactive side's λ goes to ~0 in one step, so a fixed τ = 0.995 caps μ's
+  /// decrease at ~200× per iteration. A failure of that attempt restarts from the kCold point
+  /// (with τ = 0.995) as any other. false: 0.995 (the rule of issue 29's fourth round).
+  bool warm_adaptive_boundary = true;
   /// The restart from the kCold point after a failed kSmallMu attempt. false only to show what
   /// the restart is for (the attempt's own status and iterate are then returned).
   bool warm_fallback = true;

@@ -10,7 +10,7 @@
 // (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
 // run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz). BM_MpcRate: the
 // MPCs at 50 and 100 Hz with a 0.5 s preview, the dead time out of the state and in it (and out
-// of it with the earlier QP kernels).
+// of it with the earlier QP kernels or the earlier warm starts).
 // BM_Koopman: the Koopman MPC (koopman_mpc) step p50/p99 on the identified arm.
 //
 //   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
@@ -127,7 +127,9 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
 // shift with the Riccati QP's stage products by Eigen (RiccatiQpOptions::small_kernels off: the
 // kernels before issue 29's second round, for old against new in one run), 3 the shift with
 // the warm start's slacks and multipliers as a cold start's (RiccatiQpOptions::
-// warm_initial_point kCold: the rule before issue 29's fourth round). At 100 Hz the
+// warm_initial_point kCold: the rule before issue 29's fourth round), 4 the shift with the
+// small-μ start's fixed fraction to the boundary (RiccatiQpOptions::warm_adaptive_boundary off:
+// the rule before issue 29's fifth round). At 100 Hz the
 // valves' 0.1 s is 10 steps: 12 states per stage against 48.
 void BM_MpcRate(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
@@ -138,13 +140,14 @@ void BM_MpcRate(benchmark::State& state, const std::string& type) {
   o.sqp.dead_time = state.range(1) == 1 ? "delay_line" : "shift";
   o.sqp.qp.small_kernels = state.range(1) != 2;
   if (state.range(1) == 3) o.sqp.qp.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
+  if (state.range(1) == 4) o.sqp.qp.warm_adaptive_boundary = false;
   MpcController c(Sopra(), o);
   RunClosedLoop(state, c, Sopra(), false);
 }
 
 void Rates(benchmark::internal::Benchmark* b) {
   for (int rate : {50, 100})
-    for (int form : {0, 3, 2, 1}) b->Args({rate, form});
+    for (int form : {0, 4, 3, 2, 1}) b->Args({rate, form});
   b->ArgNames({"hz", "form"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 

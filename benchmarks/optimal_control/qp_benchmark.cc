@@ -9,7 +9,9 @@
 // active side, as before issue 29's third round), `no_polish` (the same without
 // the active-set polish), `cold_init` (the same with RiccatiQpOptions::warm_initial_point
 // kCold: the warm start's slacks and multipliers as a cold start's, s ≥ 1 and λ = 1, as before
-// issue 29's fourth round), `condensed` (condensed_qp.h, its working set warm-started from the
+// issue 29's fourth round), `fixed_tau` (the same with RiccatiQpOptions::warm_adaptive_boundary
+// off: the small-μ attempt's fraction to the boundary 0.995, as before issue 29's fifth round),
+// `condensed` (condensed_qp.h, its working set warm-started from the
 // previous QP of the dump, as in the closed loop) and `condensed_cold` (no warm start). Counters
 // per variant (prefix `<variant>_`): p50_us, p99_us, max_us of one Solve (wall clock),
 // iterations_mean / iterations_max (interior-point iterations; 1 + working-set changes for the
@@ -17,6 +19,7 @@
 // (|f − f_rec| / max(1, |f_rec|)), primal_max (max |x − x_rec|, scaled step variables) and
 // status_mismatches, polished (QPs whose polish was accepted), restarted (Riccati: QPs whose
 // small-μ start was restarted from the cold point); riccati_over_cold_init_p50 / _p99,
+// riccati_over_fixed_tau_p50 / _p99,
 // riccati_over_condensed_p50 / _p99, riccati_over_riccati_eigen_p50 / _p99 and
 // riccati_over_polish_refactor_p50 / _p99: the
 // ratios of the times (below 1: `riccati` is faster). `qps` is the number of
@@ -93,6 +96,8 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   polish_refactor.polish_reuse_factorization = false;
   RiccatiQpOptions cold_init = dump.options;
   cold_init.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
+  RiccatiQpOptions fixed_tau = dump.options;
+  fixed_tau.warm_adaptive_boundary = false;
   CondensedQpOptions cold;
   cold.warm_start = false;
   auto riccati = [](const char* name, const RiccatiQpOptions& o) {
@@ -119,6 +124,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   add(riccati("polish_refactor", polish_refactor));
   add(riccati("no_polish", no_polish));
   add(riccati("cold_init", cold_init));
+  add(riccati("fixed_tau", fixed_tau));
   add(condensed("condensed", CondensedQpOptions{}));
   add(condensed("condensed_cold", cold));
   using Clock = std::chrono::steady_clock;
@@ -183,6 +189,7 @@ void BM_Replay(benchmark::State& state, const std::string& name) {
   ratio("riccati_over_riccati_eigen", "riccati", "riccati_eigen");
   ratio("riccati_over_polish_refactor", "riccati", "polish_refactor");
   ratio("riccati_over_cold_init", "riccati", "cold_init");
+  ratio("riccati_over_fixed_tau", "riccati", "fixed_tau");
   state.counters["qps"] = static_cast<double>(dump.records.size());
 }
 

@@ -379,14 +379,15 @@ TEST(CappedSolves, ACappedFeasibleIterateIsAcceptedAsAPlan) {
   EXPECT_EQ(r.inadmissible_commands, 0);
 }
 
-// The same rule with the structured back-end: QPs capped at 3 interior-point iterations return
-// iterates that need not meet their rows; accepted only when they do.
+// The same rule with the structured back-end: QPs capped at 2 interior-point iterations return
+// iterates that need not meet their rows; accepted only when they do. (3 until issue 29's fifth
+// round, whose adaptive fraction to the boundary solves these QPs within 3.)
 TEST(CappedSolves, ACappedRtiQpIsAPlanOnlyWhenFeasible) {
   const ArmModel model = Sopra();
   MpcOptions o = Shipped("robust_mpc", model);
   o.solver_type = "rti";
   o.sqp.qp_backend = "riccati";  // the cap is the interior point's (solver.qp)
-  o.sqp.qp.max_iterations = 3;
+  o.sqp.qp.max_iterations = 2;
   MpcController c(model, o);
   LoopOptions lo;
   lo.reference = Circle(10.0);

@@ -303,7 +303,13 @@ TEST(QpBackendTest, AutoPicksByCondensedSizeAndForwards) {
   automatic.Setup(large, &s);
   ASSERT_EQ(automatic.Solve(large, &s), QpStatus::kSolved);
   EXPECT_FALSE(automatic.uses_condensed());
-  EXPECT_GT(s.iterations, 3);  // interior-point iterations
+  RiccatiQpSolver interior_point(robust.options);  // the back-end's options
+  RiccatiQpSolution riccati_direct;
+  interior_point.Setup(large, &riccati_direct);  // as the back-end: from the zero guess
+  ASSERT_EQ(interior_point.Solve(large, &riccati_direct), QpStatus::kSolved);
+  EXPECT_EQ(s.objective, riccati_direct.objective);
+  EXPECT_EQ(s.iterations, riccati_direct.iterations);  // interior-point iterations
+  EXPECT_GT(s.iterations, 1);
   // The choice counts the soft rows' slacks and the fixed x_0, which the SQP fills in only after
   // Setup (it sets up on the freshly sized QP: every bound ±∞, every row hard): 80 inputs fit,
   // with 4 soft rows per stage (84 slacks) the condensed QP does not.

@@ -494,6 +494,85 @@ TEST(RiccatiQpTest, MpcSizedStagesMatchDenseKktWithEitherKernels) {
   EXPECT_GT(active, 20);
 }
 
+// The small-μ warm start's adaptive fraction to the boundary (RiccatiQpOptions::
+// warm_adaptive_boundary, issue 29's fifth round) in the closed loop's situation: the previous
+// QP's solution as the guess for a perturbed QP (its initial state and gradients moved), on
+// MPC-sized stages with active bounds and rows, soft rows and a partly fixed x_N. With τ =
+// max(0.995, 1 − μ / scale) and with the fixed 0.995 the Solve must reach the same point, the
+// dense KKT system's (1e-8); where neither restarts (the guess's active multipliers can stop
+// both starts' probe), the adaptive rule must not take more iterations in total and must take
+// fewer on some seeds (a τ that is never used, or a step that overshoots the boundary, fails
+// one of these).
+TEST(RiccatiQpTest, AdaptiveFractionToBoundaryMatchesDenseKktFromAWarmStart) {
+  int total_adaptive = 0, total_fixed = 0, fewer = 0, active = 0, warm = 0;
+  for (unsigned seed = 90; seed < 120; ++seed) {
+    Rng rng(seed);
+    const int N = rng.Int(4, 8);
+    std::vector<int> nx(N + 1, 16), nu(N + 1, 4), ng(N + 1, 4);
+    nx[0] = 8, nx[1] = 12, nu[N] = 0, ng[N] = 0;
+    StageQp qp = RandomDynamics(rng, nx, nu, ng);
+    for (int k = 0; k < N; ++k)
+      for (int r = 12; r < nx[k + 1]; ++r) {  // the delayed input
+        qp.A[k].row(r).setZero();
+        qp.B[k].row(r).setZero();
+        qp.B[k](r, r - 12) = 1.0;
+      }
+    AddRandomConstraints(rng, &qp, true);
+    for (int k = 0; k <= N; ++k) {  // the bounds wider: some active, most not (as in the MPC)
+      qp.x_lo[k] *= 3, qp.x_hi[k] *= 3, qp.u_lo[k] *= 3, qp.u_hi[k] *= 3;
+    }
+    qp.x_lo[N].head(4) = qp.x_hi[N].head(4) = 0.1 * rng.Normal(4, 1);
+    RiccatiQpSolver first(Tight());
+    RiccatiQpSolution previous;
+    const QpStatus status = first.Solve(qp, &previous);
+    if (status == QpStatus::kInfeasible) continue;
+    ASSERT_EQ(status, QpStatus::kSolved) << seed;
+    // The next QP: a slightly different initial state and cost.
+    StageQp next = qp;
+    for (int k = 0; k <= N; ++k) {
+      next.q[k] += 0.01 * rng.Normal(nx[k], 1);
+      next.r[k] += 0.01 * rng.Normal(nu[k], 1);
+    }
+    if (std::isfinite(next.x_lo[0][0]) && next.x_lo[0][0] == next.x_hi[0][0])
+      next.x_lo[0] = next.x_hi[0] = next.x_lo[0] + 0.01 * rng.Normal(nx[0], 1);
+    RiccatiQpOptions fixed_options = Tight();
+    fixed_options.warm_adaptive_boundary = false;
+    RiccatiQpSolver adaptive(Tight()), fixed(fixed_options);
+    RiccatiQpSolution a = previous, f = previous;  // the previous solution as the guess
+    const QpStatus sa = adaptive.Solve(next, &a);
+    ASSERT_EQ(fixed.Solve(next, &f), sa) << seed;
+    if (sa == QpStatus::kInfeasible) continue;
+    ASSERT_EQ(sa, QpStatus::kSolved) << seed;
+    // Both restart (from the cold point, with τ = 0.995) or neither: the guess's active sides
+    // can carry multipliers far above μ₀ / s, and the probe then stops either start.
+    ASSERT_EQ(a.restarted, f.restarted) << seed;
+    if (a.restarted) {
+      EXPECT_EQ(a.iterations, f.iterations) << seed;
+      continue;
+    }
+    ++warm;
+    const DenseCheck c = CheckAgainstDenseKkt(next, a);
+    ASSERT_TRUE(c.full_rank) << seed;
+    EXPECT_LT(c.primal_error, 1e-8) << seed;
+    EXPECT_LT(c.dual_error, 1e-8) << seed;
+    double diff = 0;
+    for (int k = 0; k <= N; ++k)
+      diff = std::max({diff, (a.x[k] - f.x[k]).lpNorm<Eigen::Infinity>(),
+                       (a.u[k] - f.u[k]).lpNorm<Eigen::Infinity>()});
+    EXPECT_LT(diff, 1e-8) << seed;
+    total_adaptive += a.iterations, total_fixed += f.iterations;
+    fewer += a.iterations < f.iterations;
+    active += c.active;
+  }
+  std::cout << "warm start, adaptive / fixed fraction to the boundary: " << total_adaptive
+            << " / " << total_fixed << " iterations on " << warm
+            << " QPs solved from the warm start, fewer on " << fewer << "\n";
+  EXPECT_GE(warm, 5);
+  EXPECT_LE(total_adaptive, total_fixed);
+  EXPECT_GE(fewer, 3);
+  EXPECT_GT(active, 10);
+}
+
 TEST(RiccatiQpTest, InfeasibleHardAndAnalyticSoftSlack) {
   RiccatiQpSolver solver;
   RiccatiQpSolution sol;
