@@ -125,6 +125,9 @@ MpcOptions DefaultMpcOptions(const std::string& type, const ArmModel& model) {
   } else if (type == "robust_mpc") {
     // One Gauss-Newton step zig-zags where the tip cannot reach the reference (docs/solver.md).
     o.sqp.tip_second_order = true;
+    // Its nominal x_0 keeps an offset from the measurement that the zero step loses: start the
+    // step QP's interior point there (SqpOptions::qp_guess_initial_state).
+    o.sqp.qp_guess_initial_state = true;
     // The valves as the dead time they delay the command by on average (ValveInputDelay): a
     // prediction that has the input arrive at once re-plans against a lagging arm and
     // limit-cycles as soon as the plant is less damped or its valves slower.

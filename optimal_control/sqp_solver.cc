@@ -432,8 +432,15 @@ SolveStatus SqpSolver::Solve(Ocp& ocp, OcpSolution* solution, int max_qps) {
     BuildCost(ocp, z_);
     ToStages(z_, &ybar_x_, &ybar_u_);
     ShiftConstraints();
-    for (auto* v : {&qp_solution_.x, &qp_solution_.u})
-      for (Eigen::VectorXd& e : *v) e.setZero();  // the step's warm start: stay at ȳ
+    // The step's warm start: stay at ȳ, except x_0 in the first QP (qp_guess_initial_state):
+    // the previous QP's step of x_0, in this QP's bounds.
+    const bool guess_x0 = options_.qp_guess_initial_state && it == 0 &&
+                          qp_solution_.x[0].allFinite();
+    if (guess_x0)
+      qp_solution_.x[0] = qp_solution_.x[0].cwiseMax(qp_.x_lo[0]).cwiseMin(qp_.x_hi[0]);
+    for (std::size_t k = 0; k < qp_solution_.x.size(); ++k)
+      if (k > 0 || !guess_x0) qp_solution_.x[k].setZero();
+    for (Eigen::VectorXd& e : qp_solution_.u) e.setZero();
     if (dump_) dump_->SetStart(qp_solution_);
     const auto t2 = Clock::now();
     const QpStatus qs = qp_solver_.Solve(qp_, &qp_solution_);

@@ -79,6 +79,14 @@ struct SqpOptions {
   /// The two give the same QP solution; "shift" keeps the state size independent of the rate.
   std::string dead_time = "shift";
   RiccatiQpOptions qp;
+  /// The first QP of a Solve starts its interior point from the previous QP's step of x_0
+  /// (clamped into this QP's x_0 bounds) instead of the zero step, the other stages from 0.
+  /// The controller sets ȳ_0 to the measurement, and robust_mpc's nominal x_0, free in a box
+  /// around it, keeps an offset from it that the zero step loses at every step; the QP and its
+  /// solution are the same, only the start is nearer (issue 29's fifth round; on for robust_mpc
+  /// by DefaultMpcOptions, where it was measured to pay: pressure_mpc's QPs take more
+  /// iterations with it). false: every QP from the zero step.
+  bool qp_guess_initial_state = false;
   /// The QP solver (qp_backend.h): "riccati", "condensed" or "auto" (by problem size).
   std::string qp_backend = "auto";
   /// Non-empty: every QP solved is appended to this file with its starting point and result

@@ -129,7 +129,9 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
 // the warm start's slacks and multipliers as a cold start's (RiccatiQpOptions::
 // warm_initial_point kCold: the rule before issue 29's fourth round), 4 the shift with the
 // small-μ start's fixed fraction to the boundary (RiccatiQpOptions::warm_adaptive_boundary off:
-// the rule before issue 29's fifth round). At 100 Hz the
+// the rule before issue 29's fifth round), 5 the shift with every step QP from the zero step
+// (SqpOptions::qp_guess_initial_state off, before issue 29's fifth round; pressure_mpc has it
+// off by default, so there form 5 is form 0). At 100 Hz the
 // valves' 0.1 s is 10 steps: 12 states per stage against 48.
 void BM_MpcRate(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
@@ -141,13 +143,14 @@ void BM_MpcRate(benchmark::State& state, const std::string& type) {
   o.sqp.qp.small_kernels = state.range(1) != 2;
   if (state.range(1) == 3) o.sqp.qp.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
   if (state.range(1) == 4) o.sqp.qp.warm_adaptive_boundary = false;
+  if (state.range(1) == 5) o.sqp.qp_guess_initial_state = false;
   MpcController c(Sopra(), o);
   RunClosedLoop(state, c, Sopra(), false);
 }
 
 void Rates(benchmark::internal::Benchmark* b) {
   for (int rate : {50, 100})
-    for (int form : {0, 4, 3, 2, 1}) b->Args({rate, form});
+    for (int form : {0, 5, 4, 3, 2, 1}) b->Args({rate, form});
   b->ArgNames({"hz", "form"})->Iterations(1)->Unit(benchmark::kMillisecond);
 }
 

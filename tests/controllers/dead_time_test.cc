@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <vector>
 
 #include "../common/arm_fixtures.h"
@@ -24,6 +25,7 @@ using testing::ShippedMpcOptions;
 struct Commands {
   std::vector<Eigen::VectorXd> u;
   testing::LoopResult loop;
+  long qp_iterations = 0;  // the steps' interior-point iterations, summed
 };
 
 // A closed loop on the harness plant with the arm file's valves (the dead time the MPC models),
@@ -40,8 +42,9 @@ Commands RunRecorded(const ArmModel& model, MpcOptions o, const std::string& dea
   lo.plant.dead_time_s = model.params().valves.front().dead_time_s;
   lo.du_max_pa = o.constraints.du_max_pa;
   Commands c;
-  lo.check = [&](int, const Controller&, const Observation&, const Command& cmd) {
+  lo.check = [&](int, const Controller& ctl, const Observation&, const Command& cmd) {
     c.u.push_back(cmd.pseudo_pressures);
+    c.qp_iterations += ctl.stats().iterations;
   };
   MpcController mpc(model, o);
   c.loop = testing::RunLoop(mpc, model, lo);
@@ -79,6 +82,26 @@ TEST(DeadTime, ShiftGivesTheDelayLinesCommandsOnTheCircle) {
   double range = 0;
   for (const auto& u : shift.u) range = std::max(range, (u - shift.u.front()).cwiseAbs().maxCoeff());
   EXPECT_GT(range, 1e3);
+}
+
+// robust_mpc's step QPs from the previous QP's step of x_0 (SqpOptions::qp_guess_initial_state,
+// on by its defaults; issue 29's fifth round) at 100 Hz with its 0.5 s preview: the same
+// commands as from the zero step (the QP is the same, only its interior point starts
+// elsewhere), in fewer interior-point iterations (a guess that is not used, or one that points
+// the wrong way, does not take fewer).
+TEST(DeadTime, TheInitialStateGuessGivesTheSameCommandsInFewerIterations) {
+  const ArmModel model = ShippedArm("sopra.yaml");
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  ASSERT_TRUE(o.sqp.qp_guess_initial_state);
+  o.period_s = 0.01;
+  o.horizon = 50;
+  const Commands guess = RunRecorded(model, o, "shift", testing::Circle(10.0), 2.0);
+  o.sqp.qp_guess_initial_state = false;
+  const Commands zero = RunRecorded(model, o, "shift", testing::Circle(10.0), 2.0);
+  EXPECT_LE(MaxDifferencePa(guess, zero), kSameCommandsPa);
+  std::cout << "100 Hz, 2 s: " << guess.qp_iterations << " QP iterations from the x_0 guess, "
+            << zero.qp_iterations << " from the zero step\n";
+  EXPECT_LT(guess.qp_iterations, zero.qp_iterations);
 }
 
 TEST(DeadTime, ShiftGivesTheDelayLinesCommandsOnTheSquaresActiveLimits) {
