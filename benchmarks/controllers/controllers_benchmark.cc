@@ -127,11 +127,11 @@ void BM_Mpc(benchmark::State& state, const std::string& type) {
 // shift with the Riccati QP's stage products by Eigen (RiccatiQpOptions::small_kernels off: the
 // kernels before issue 29's second round, for old against new in one run), 3 the shift with
 // the warm start's slacks and multipliers as a cold start's (RiccatiQpOptions::
-// warm_initial_point kCold: the rule before issue 29's fourth round), 4 the shift with the
-// small-μ start's fixed fraction to the boundary (RiccatiQpOptions::warm_adaptive_boundary off:
-// the rule before issue 29's fifth round), 5 the shift with every step QP from the zero step
-// (SqpOptions::qp_guess_initial_state off, before issue 29's fifth round; pressure_mpc has it
-// off by default, so there form 5 is form 0). At 100 Hz the
+// warm_initial_point kCold: the rule before issue 29's fourth round), 4 the shift as before
+// issue 29's fifth round (RiccatiQpOptions::warm_adaptive_boundary off: the small-μ start's
+// fixed fraction to the boundary; SqpOptions::qp_guess_initial_state off: every step QP from
+// the zero step), 5 the shift with only the latter off (pressure_mpc has it off by default, so
+// there form 5 is form 0). At 100 Hz the
 // valves' 0.1 s is 10 steps: 12 states per stage against 48.
 void BM_MpcRate(benchmark::State& state, const std::string& type) {
   MpcOptions o = DefaultMpcOptions(type, Sopra());
@@ -143,7 +143,7 @@ void BM_MpcRate(benchmark::State& state, const std::string& type) {
   o.sqp.qp.small_kernels = state.range(1) != 2;
   if (state.range(1) == 3) o.sqp.qp.warm_initial_point = RiccatiQpOptions::InitialPoint::kCold;
   if (state.range(1) == 4) o.sqp.qp.warm_adaptive_boundary = false;
-  if (state.range(1) == 5) o.sqp.qp_guess_initial_state = false;
+  if (state.range(1) == 4 || state.range(1) == 5) o.sqp.qp_guess_initial_state = false;
   MpcController c(Sopra(), o);
   RunClosedLoop(state, c, Sopra(), false);
 }
