@@ -716,11 +716,12 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
   s += fmt::format(
       "damping:                      # the arm's bending damping times scale: fitted in closed loop "
       "on replays\n"
-      "  enabled: {}                # of the fit logs (softmpc paper --only twin_damping, "
+      "  enabled: {:<19}# of the fit logs (softmpc paper --only twin_damping, "
       "docs/twin.md) to the\n"
-      "  scale: {:.4g}                   # real error's 2 Hz swing, which the identified damping "
+      "  scale: {:<21}# real error's 2 Hz swing, which the identified damping "
       "leaves out\n",
-      p.damping_scale > 0 ? "true " : "false", p.damping_scale > 0 ? p.damping_scale : 1.0);
+      p.damping_scale > 0 ? "true" : "false",
+      fmt::format("{:.4g}", p.damping_scale > 0 ? p.damping_scale : 1.0));
   if (p.stiffness_log_std.size() > 0)
     s += fmt::format(
         "arm_variation:                # the arm from run to run: each segment's bending stiffness "

@@ -4,20 +4,23 @@
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
 # Regenerate the fitted numbers with `softmpc identify --fit twin` (identification/README.md).
 # SI units: m, rad, s, Pa, N m.
-# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.3 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
-# The disturbance was fitted on the arm with its damping at 0.3, the damping fit's first round;
-# the damping was then refitted (0.5, softmpc paper --only twin_damping) on the twin with that
-# disturbance: one round of each, not iterated further (docs/twin.md).
+# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.5 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
+# Third round of the two fits (docs/twin.md): the disturbance, the q noise (now from the tip) and
+# the arm variation fitted with the damping part at 0.5, the damping fit's second round; the
+# damping fit on this twin keeps 0.5 (softmpc paper --only twin_damping).
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
 damping:                      # the arm's bending damping times scale: fitted in closed loop on replays
   enabled: true               # of the fit logs (softmpc paper --only twin_damping, docs/twin.md) to the
   scale: 0.5                  # real error's 2 Hz swing, which the identified damping leaves out
+arm_variation:                # the arm from run to run: each segment's bending stiffness times
+  enabled: true               # e^(sigma z), z drawn once per plant from its seed; sigma from the spread
+  stiffness_log_std: [0.07311, 0.1184]   # of the fit logs' own stiffness fits (per segment)
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
-  std_nm: [0.02604, 0.03135, 0.01499, 0.01186]                 # stationary standard deviation (N m)
-  correlation_time_s: [3.609, 4.813, 0.03686, 0.1923]     # correlation time (s)
+  std_nm: [0.02761, 0.03195, 0.01416, 0.01123]                 # stationary standard deviation (N m)
+  correlation_time_s: [1.638, 4.136, 0.05504, 0.343]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
 residual:                     # the systematic part of it: the learned residual force r(q, dq, C p)
   enabled: false              # of `softmpc identify --fit residual` (fitted on the same logs) at the
@@ -33,7 +36,7 @@ valve_response:               # the valves as the valve log shows them, per cham
   saturation_pa: [65000, 65000, 65000, 65000, 65000, 65000]  # highest pressure delivered (Pa)
 measurement:                  # curvature as the lab's motion capture gave it
   enabled: true
-  q_noise_rad: [0.01002, 0.008461, 0.01622, 0.02268]   # white noise on each measured curvature coordinate (rad)
+  q_noise_rad: [0.006231, 0.005264, 0.01009, 0.01411]   # white noise on each measured curvature coordinate (rad)
   latency_s: 0                      # age of a measurement when it is delivered (s)
   dropout_rate_hz: 0.03056                # dropouts start as a Poisson process (1/s) ...
   dropout_mean_s: 0.2875                 # ... and last exponentially distributed times (s): the last

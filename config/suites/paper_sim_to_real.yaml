@@ -44,6 +44,7 @@ plants:   # the lab's tip for the controller (sopra_lab.yaml) and the measuremen
   - {type: twin, name: twin, arm: ../arms/sopra_lab.yaml,
      options: {measurement: {tip_connector: false}}}
   - {type: twin, name: identified_arm, arm: ../arms/sopra_lab.yaml,
-     options: {disturbance: {enabled: false}, valve_response: {enabled: false},
+     options: {damping: {enabled: false}, arm_variation: {enabled: false},
+               disturbance: {enabled: false}, valve_response: {enabled: false},
                measurement: {enabled: false, tip_connector: false}}}
 seeds: [1, 2, 3, 4, 5]

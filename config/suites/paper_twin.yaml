@@ -14,6 +14,16 @@ scenarios: [../scenarios/robust_circle.yaml, ../scenarios/replay_mpc_6.yaml,
 controllers:
   - {type: robust_mpc}
   - {type: pressure_mpc}
+  # The offset-free MPCs with their filter told of the arm's measurement: q noise of the order
+  # identify --fit twin gives (0.005-0.014 rad), the prediction from the filter's q, the
+  # disturbance's random walk ten times the shipped one (the paper circle's best of 3e-4, 1e-3,
+  # 2e-3: docs/twin.md); what a lab would set for a noisy motion capture.
+  - {type: robust_mpc, name: robust_mpc_tuned,
+     options: {disturbance: {filtered_q: true, measurement_noise: {q_rad: 0.01},
+                             process_noise: {force_nm: 1.0e-3}}}}
+  - {type: pressure_mpc, name: pressure_mpc_tuned,
+     options: {disturbance: {filtered_q: true, measurement_noise: {q_rad: 0.01},
+                             process_noise: {force_nm: 1.0e-3}}}}
   - {type: robust_mpc, name: robust_mpc_paper, options: {disturbance: {enabled: false}}}
   - {type: pressure_mpc, name: pressure_mpc_paper, options: {disturbance: {enabled: false}}}
   - type: robust_mpc
