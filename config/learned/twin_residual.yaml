@@ -7,14 +7,14 @@ residual:
   features:
     type: polynomial
     monomials: [[], [0], [1], [2], [3], [4], [5], [6], [7], [8], [9], [10], [11]]
-  input_offset: [0.012787681703794775, 0.030471532952186211, 0.001210511687711466, -0.062328159035540898, 0.0005068161973479675, 0.00018169111460334544, 0.0025233818949213071, -0.0044625471799922241, 136.95586751582886, 4317.7086284591569, 505.19923159283258, -1743.430545136611]
-  input_scale: [0.21012930741948563, 0.19823404731280825, 0.27928275197027702, 0.29990427870981673, 0.98682114447922509, 0.87408786019751383, 1.0655408455634561, 1.0232222183732858, 14683.318523503487, 14267.095808656914, 12334.492860844939, 15668.927727544606]
+  input_offset: [0.0070818776995401891, 0.031498962366964998, 0.0045674511646669443, -0.067091147053548142, 0.0015003528223502358, 0.00075318132188667466, 0.00043187895815315357, -0.0047476823999278847, 136.95582276813715, 4317.7086001862772, 505.19905006181267, -1743.430460131814]
+  input_scale: [0.21221274730425319, 0.19793400235049646, 0.29366938413233068, 0.3102846019416996, 0.99132753864558343, 0.86340430920476507, 1.0598917993074239, 0.94124856260514478, 14683.31837761532, 14267.095564922631, 12334.493021048002, 15668.927474128976]
   weights:
-    - [0.0021742851275662833, 0.010882071061114653, 0.00027109342538236651, -0.00010773683031759657, 0.0046278428235435095, 0.0030919333463085815, -0.0018309407483601652, -0.0023696039607013749, 0.0039396768453842674, -0.023647751923783416, 0.0069560066105298184, 0.013765742462438188, 0.0011114698186722748]
-    - [-0.01426812320069943, 0.00021363822661334041, 0.0081587476550942558, -0.0025013944051686969, 0.0025352026781974074, 0.00036889952255806562, 0.0043839084847592177, -0.0015205126891802538, -0.0060224570653249878, -0.0024882420815709127, -0.02227578110072782, 0.00043357079532220272, 0.010552109080005739]
-    - [3.0727088556241691e-06, -0.0049184753386313281, 0.0002182482646860555, 0.0028613631521088529, 0.00065217514169852364, -0.0021089222609695594, -0.0007188293495168942, 0.01051039138405716, -2.8481377133376517e-06, 0.0037524895478636758, 0.0015325429140833459, -0.0023459040262432613, -0.00020431591295553587]
-    - [-0.00098704832146450402, 9.1779806779149296e-05, -0.0085605869314996728, 0.00044756054155753878, 0.005535504463873955, 0.00036754337008741158, -0.00036378845616558456, 0.0019573963342762075, 0.01197102036517656, -0.0011490611125277606, 0.0069698087028060088, -0.0013563817061913843, -0.0065698315834510756]
-  std_nm: [0.039508737534294104, 0.038324082260744387, 0.014128012604970314, 0.011846402352668477]
+    - [0.0035449889355919804, 0.0070278709045445021, 0.0044309532984617298, -0.00078985086209403086, 0.0034136193712458961, 0.0022841200635214335, 0.0010636967637938609, -0.0031244806819753705, 0.0030730854031623656, -0.021786042473795071, 0.00028789254169030902, 0.014800075845944918, 0.0016516360872539356]
+    - [-0.010624647665808356, -0.0038394665965287428, 0.012969340658205377, -0.0027968247440467624, 0.0051386782836268935, -0.00073185037408323816, 0.0044392484707450643, -0.0018551717610863852, -0.0084906594770677787, 0.00061839564830378554, -0.02618423630498215, 0.00055286573550769147, 0.01121455466340842]
+    - [0.00032388805270594143, -0.0066571602561099324, -0.0012054250913154641, 0.00098361995442592938, 0.00071938060622817263, -0.001424144897796254, -0.00045506179227494344, 0.011712086085853078, 0.0014143062989113949, 0.0062878463355551303, 0.001965855449604099, -0.0017080652460611124, -0.00014517687693580512]
+    - [0.0016704571558070914, -0.0026677917283132414, -0.010831424211076763, 0.0025325184353747021, 0.0014802557234605382, -0.00227076006838024, -0.0020138707209973756, 0.0010856152437465976, 0.010773960408845444, 0.0029179060233794143, 0.0094033793355057602, -0.0028830543076301127, -0.0066845417126745891]
+  std_nm: [0.040346002737387456, 0.038890706636411511, 0.013425282412799359, 0.012891396620181975]
   fit:
     arm: "config/arms/sopra_identified.yaml"
     logs:
@@ -41,22 +41,22 @@ residual:
       logs:
         - "data/excitation/twin_multisine_s101.csv"
         - "data/excitation/twin_steps_s102.csv"
-      physics_rmse_rad: 0.15502418602650408
+      physics_rmse_rad: 0.15999862387452404
       chosen: 6
       candidates:
-        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.11962472308145777, windows: 232, diverged: 110, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.25106550889532564, windows: 232, diverged: 8, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.24804827260099521, windows: 232, diverged: 0, eligible: true}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.21883520354240257, windows: 232, diverged: 58, eligible: false}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.20433011800924727, windows: 232, diverged: 1, eligible: false}
-        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.27927864905857958, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.10378912847021539, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.16475637863680029, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.10671487827590309, windows: 232, diverged: 76, eligible: false}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.17027832160020642, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.23134657186770813, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.17774819110920848, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.15525816901366665, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21277554108604582, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21749541739595449, windows: 232, diverged: 0, eligible: true}
-    validate_rms_nm: [0.027570416994776119, 0.032111108908618229, 0.014791060374307144, 0.013929485202978027]
+        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.16003568230511239, windows: 232, diverged: 103, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.27684187678382682, windows: 232, diverged: 7, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.25629492791482306, windows: 232, diverged: 0, eligible: true}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.23435633369836187, windows: 232, diverged: 63, eligible: false}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.21987006778956242, windows: 232, diverged: 2, eligible: false}
+        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.25839332430734691, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.11135463256998021, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.18109650306516248, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.11189294048313884, windows: 232, diverged: 91, eligible: false}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.19620953344149933, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.22103710842508598, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.18512128599173652, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.16262918013570696, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.22868317732201202, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21220751563375737, windows: 232, diverged: 0, eligible: true}
+    validate_rms_nm: [0.03268562248094023, 0.031463985414600555, 0.012901922155582923, 0.015555451828602022]
