@@ -362,9 +362,14 @@ void PrepareOutput(const fs::path& dir, const fs::path& out, json manifest, bool
                    bool single_run) {
   if (resuming) manifest = ResumableManifest(dir, manifest, out, single_run);
   fs::create_directories(dir / "runs");
+  std::error_code ec;
+  // A command killed while it wrote suite.json leaves its temporary (WriteFileAtomic's
+  // suite.json.tmp-<pid>-<n>); this one holds the output's lock, so none is being written.
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    if (entry.path().filename().string().rfind("suite.json.tmp-", 0) == 0)
+      fs::remove(entry.path(), ec);
   WriteFileAtomic(dir / "suite.json", FormatJson(manifest));
   RecordOutput(dir, {"runs/", "suite.json"});
-  std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir / "runs")) {
     if (entry.path().filename().string().rfind(".tmp-", 0) == 0) fs::remove_all(entry.path(), ec);
   }

@@ -202,6 +202,19 @@ std::map<std::string, std::string> WithoutTemporaries(std::map<std::string, std:
   return tree;
 }
 
+// A command killed while it wrote suite.json leaves WriteFileAtomic's temporary; the next resume
+// removes it (it holds the output's lock) and its output is the complete one.
+TEST(OutputSafety, AResumeRemovesTheSuiteFileTemporaryAKilledCommandLeft) {
+  const FakeSuite s = Load(6);
+  const fs::path base = testing::TempDir("stale_suite_tmp");
+  RunInto(s, base / "full");
+  fs::copy(base / "full", base / "out", fs::copy_options::recursive);
+  testing::WriteText(base / "out" / "suite.json.tmp-99999-2", "");
+  RunInto(s, base / "out", Quiet(ExistingOutput::kResume));
+  EXPECT_FALSE(fs::exists(base / "out" / "suite.json.tmp-99999-2"));
+  EXPECT_EQ(OutputTree(base / "out"), OutputTree(base / "full"));
+}
+
 // The test list: a resume killed at a dozen random points leaves every run it had
 // finished and every run it finishes whole (each run directory is the complete run or absent,
 // suite.json as it was), and the next resume completes the suite to what an uninterrupted one
