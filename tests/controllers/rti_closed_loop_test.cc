@@ -192,14 +192,17 @@ TEST(RtiClosedLoop, SoftMpcTracksTheObstacleCircleAsIpoptOutsideTheSphere) {
 
 TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
   // Every MPC type with the rti back-end and both QP solvers (solver.qp): the model update,
-  // discretisation, DARE, estimator, OCP build, QP and limiter reuse their buffers. Observations move along a slow arc so every
-  // step poses a new problem.
+  // discretisation, DARE, estimator, OCP build, QP and limiter reuse their buffers, with the
+  // prediction and the tip offset from the filter's q too (filtered_q). Observations move along
+  // a slow arc so every step poses a new problem.
   const ArmModel model = Sopra();
   for (const std::string type : {"robust_mpc", "pressure_mpc", "obstacle_mpc", "soft_mpc"})
   for (const bool split : {false, true})
   for (const std::string qp : {"riccati", "condensed"})
-  for (const bool residual : {false, true}) {  // with the shipped learned residual in the model
+  for (const bool residual : {false, true})  // with the shipped learned residual in the model
+  for (const bool filtered_q : {false, true}) {  // from the filter's q, the tip offset measured
     MpcOptions o = Shipped(type, model);
+    o.disturbance.filtered_q = filtered_q;
     o.solver_type = "rti";
     o.sqp.split = split;
     o.sqp.qp_backend = qp;
@@ -220,8 +223,8 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
       obs.time_s = step * o.period_s;
       obs.q << 0.1 * std::sin(0.3 * step), 0.1 * std::cos(0.3 * step), 0.2, 0.05 * step;
       obs.dq.setConstant(0.01 * step);
-      obs.tip = Eigen::Vector3d::Constant(NAN);
       Kinematics(model, d, obs.q);
+      obs.tip = filtered_q ? Eigen::Vector3d(d.tip) : Eigen::Vector3d::Constant(NAN);
       for (int k = 0; k <= o.horizon; ++k)
         ref.points[k] = d.tip + Eigen::Vector3d(0.002 * k, -0.001 * k, 0.0);
       const long before = testing::AllocationCount();
@@ -236,7 +239,8 @@ TEST(RtiClosedLoop, ComputeDoesNotAllocateAfterTheFirstStep) {
       }
     }
     EXPECT_EQ(allocations, 0) << type << (split ? " split " : " ") << qp
-                              << (residual ? " with the residual" : "");
+                              << (residual ? " with the residual" : "")
+                              << (filtered_q ? " from the filter's q" : "");
   }
 }
 
