@@ -48,6 +48,7 @@ const Measurement& FaultInjector::Sense(const Measurement& m) {
         break;
       case FaultType::kNanFrames:
         for (auto& frame : sensed_.frames) frame.translation().setConstant(NAN);
+        for (auto& frame : sensed_.previous_frames) frame.translation().setConstant(NAN);
         break;
       case FaultType::kOutlierFrames:
         if (!sensed_.frames.empty()) sensed_.frames.back().translation().x() += f.offset_m;
@@ -63,9 +64,11 @@ const Measurement& FaultInjector::Sense(const Measurement& m) {
   if (dropped && have_delivered_) {
     // No new frame: the last one, with its time, is all there is (pressures stay fresh).
     sensed_.frames = last_delivered_.frames;
+    sensed_.previous_frames = last_delivered_.previous_frames;
     sensed_.time_s = last_delivered_.time_s;
   } else {
     last_delivered_.frames = sensed_.frames;
+    last_delivered_.previous_frames = sensed_.previous_frames;
     last_delivered_.time_s = sensed_.time_s;
     have_delivered_ = true;
   }

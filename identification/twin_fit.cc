@@ -798,7 +798,13 @@ std::string TwinYaml(const TwinParams& p, const std::string& provenance) {
        "  tip_from_markers: true             # the tip's position from the true q (motion "
        "capture's markers), not\n"
        "                                      # the noisy measured q (its rotation stays the "
-       "measured q's)\n";
+       "measured q's)\n"
+       "  velocity_interval_s: 0.01          # each measurement carries the motion-capture frame "
+       "this long before\n"
+       "                                      # (its own noise): the lab's curvature calculator "
+       "differentiated its last\n"
+       "                                      # two frames at 100 Hz (an estimator with velocity: "
+       "frames does)\n";
   return s;
 }
 

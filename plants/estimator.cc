@@ -145,6 +145,7 @@ StateEstimator::StateEstimator(const ArmModel& model, const EstimatorOptions& op
   q_ = Eigen::VectorXd::Zero(model.nq());
   dq_ = q_;
   q_prev_ = q_;
+  q_frames_before_ = q_;
 }
 
 void StateEstimator::Reset() {
@@ -159,10 +160,24 @@ bool StateEstimator::Update(const Measurement& m) {
                                 std::to_string(model_.num_segments() + 1) + " frames, got " +
                                 std::to_string(m.frames.size()));
   }
+  const bool from_frames = options_.velocity == EstimatorOptions::Velocity::kFrames;
+  if (from_frames && (m.previous_frames.size() != m.frames.size() ||
+                      !(m.previous_interval_s > 0))) {
+    throw std::invalid_argument(
+        "StateEstimator: velocity: frames needs measurements with previous frames and a "
+        "positive previous_interval_s (the twin's measurement.velocity_interval_s); this one "
+        "has " + std::to_string(m.previous_frames.size()) + " previous frames");
+  }
   for (const auto& f : m.frames)
     if (!f.matrix().allFinite()) return false;  // a broken frame: keep the last estimate
+  if (from_frames)
+    for (const auto& f : m.previous_frames)
+      if (!f.matrix().allFinite()) return false;
   CurvatureFromFrames(model_, m.frames, q_, &fit_);
-  if (!initialized_) {
+  if (from_frames) {
+    CurvatureFromFrames(model_, m.previous_frames, q_frames_before_, &fit_);
+    dq_ = (q_ - q_frames_before_) / m.previous_interval_s;
+  } else if (!initialized_) {
     dq_.setZero();
   } else if (m.time_s > t_prev_) {
     const double dt = m.time_s - t_prev_;

@@ -17,7 +17,10 @@
 // damping keeps it near the constant-curvature start.
 //
 // q̇ is a filtered finite difference: with raw_k = (q_k − q_{k−1})/Δt and a = exp(−2π f_c Δt),
-// q̇_k = a q̇_{k−1} + (1 − a) raw_k; q̇ = 0 at the first measurement after Reset().
+// q̇_k = a q̇_{k−1} + (1 − a) raw_k; q̇ = 0 at the first measurement after Reset(). With
+// `velocity: frames` q̇ is instead the unfiltered difference (q − q_prev)/Δ of the measurement's
+// frames and its previous_frames (Δ its previous_interval_s), as the lab's curvature calculator
+// differentiated its last two motion-capture frames.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -55,7 +58,8 @@ class StateEstimator {
   void Reset();
   /// Updates q and q̇ from a measurement; a measurement not newer than the last one only
   /// refreshes q (no derivative step). A measurement with a non-finite frame is rejected (q and
-  /// q̇ stay; returns false). Throws std::invalid_argument on a wrong frame count.
+  /// q̇ stay; returns false). Throws std::invalid_argument on a wrong frame count, and with
+  /// `velocity: frames` on a measurement without previous frames (or a non-positive interval).
   bool Update(const Measurement& m);
 
   const Eigen::VectorXd& q() const { return q_; }
@@ -66,7 +70,7 @@ class StateEstimator {
   ArmModel model_;
   EstimatorOptions options_;
   CurvatureFitWorkspace fit_;
-  Eigen::VectorXd q_, dq_, q_prev_;
+  Eigen::VectorXd q_, dq_, q_prev_, q_frames_before_;
   double t_prev_ = 0;
   bool initialized_ = false;
 };

@@ -219,6 +219,8 @@ bool TwinMeasurementOptions::IsValid(std::string* why) const {
     return Fail(why, "dropout_rate_hz must be in [0, 1000]");
   if (!FiniteNonNegative(dropout_mean_s) || dropout_mean_s > 10)
     return Fail(why, "dropout_mean_s must be in [0, 10] s");
+  if (!FiniteNonNegative(velocity_interval_s) || velocity_interval_s > 1)
+    return Fail(why, "velocity_interval_s must be in [0, 1] s");
   return true;
 }
 
@@ -334,6 +336,7 @@ TwinMeasurementOptions ReadTwinMeasurement(StrictReader r) {
   }
   r.Read("tip_connector", &o.tip_connector);
   r.Read("tip_from_markers", &o.tip_from_markers);
+  r.Read("velocity_interval_s", &o.velocity_interval_s);
   return Finished(o, r);
 }
 
@@ -382,6 +385,10 @@ EstimatorOptions EstimatorOptionsFromYaml(const YAML::Node& node, const std::str
   EstimatorOptions o;
   StrictReader r(node, source);
   r.Read("derivative_cutoff_hz", DeprecatedAlias{"derivative_cutoff_Hz"}, &o.derivative_cutoff_hz);
+  std::string velocity = "steps";
+  r.ReadChoice("velocity", {"steps", "frames"}, &velocity);
+  o.velocity = velocity == "frames" ? EstimatorOptions::Velocity::kFrames
+                                    : EstimatorOptions::Velocity::kSteps;
   return Finished(o, r);
 }
 

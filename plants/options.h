@@ -137,6 +137,12 @@ struct TwinMeasurementOptions {
   /// measured q's (the estimator reads the rotations, the metrics the tip). The tip offset, when
   /// on, adds to it.
   bool tip_from_markers = false;
+  /// > 0: each measurement also carries the motion-capture frame this long before it
+  /// (Measurement::previous_frames, its own noise draw, held with it in a dropout), from which an
+  /// estimator with `velocity: frames` differentiates q as the lab's curvature calculator did
+  /// (the last two frames of its 100 Hz loop). 0: no previous frame. Applies with the rest of
+  /// the measurement off too (then the true q's frame, without noise).
+  double velocity_interval_s = 0;
   bool IsValid(std::string* why) const;
 };
 
@@ -191,6 +197,10 @@ struct TwinPlantOptions {
 struct EstimatorOptions {
   /// Cutoff of the first-order filter on the finite-difference q̇ (Hz).
   double derivative_cutoff_hz = 20;
+  /// How q̇ is made: `steps`, the filtered difference of consecutive measurements; `frames`, the
+  /// unfiltered difference of each measurement's frames and its previous_frames (a sensor that
+  /// carries them: the twin with measurement.velocity_interval_s), as the lab's code did.
+  enum class Velocity { kSteps, kFrames } velocity = Velocity::kSteps;
   bool IsValid(std::string* why) const;
 };
 

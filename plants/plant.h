@@ -17,6 +17,11 @@ struct Measurement {
   /// World poses (z up, base at the origin): frames[0] the base, frames[s + 1] the end of
   /// segment s (after its connector); the last is the tip frame.
   std::vector<Eigen::Isometry3d> frames;
+  /// The motion-capture frames taken previous_interval_s before these, where the sensor gives
+  /// them (the twin with measurement.velocity_interval_s > 0); empty otherwise. An estimator with
+  /// `velocity: frames` differentiates q between the two.
+  std::vector<Eigen::Isometry3d> previous_frames;
+  double previous_interval_s = 0;
   /// Measured chamber pressures (Pa), 3 per segment.
   Eigen::VectorXd chamber_pressures;
   /// Ground truth curvature state where the plant has one (CvodePlant); size 0 otherwise.

@@ -131,7 +131,12 @@ TwinPlant::TwinPlant(const ArmModel& controller_arm, const TwinPlantOptions& opt
   residual_u_ = Eigen::VectorXd::Zero(inner_->model().nu());
   p_max_ = Eigen::VectorXd::Constant(nc, inner_->model().params().p_max_pa);
   held_ = inner_->Measure();
-  held_q_ = held_markers_q_ = Eigen::VectorXd::Zero(nq);
+  held_q_ = held_markers_q_ = held_previous_q_ = Eigen::VectorXd::Zero(nq);
+  if (options_.measurement.velocity_interval_s > 0) {
+    // A held frame (a dropout) keeps its previous one: the difference stays what it was.
+    held_.previous_frames = held_.frames;
+    held_.previous_interval_s = options_.measurement.velocity_interval_s;
+  }
   Reset(RestState(Eigen::VectorXd::Zero(nq), Eigen::VectorXd::Zero(nc)));
 }
 
@@ -139,7 +144,8 @@ TwinPlant::~TwinPlant() = default;
 
 bool TwinPlant::any_part() const {
   return options_.disturbance.enabled || options_.residual.enabled ||
-         options_.valve_response.enabled || options_.measurement.enabled;
+         options_.valve_response.enabled || options_.measurement.enabled ||
+         options_.measurement.velocity_interval_s > 0;  // its history of q on the grid
 }
 
 void TwinPlant::ApplyForce() {
@@ -211,7 +217,7 @@ StepStatus TwinPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& c
       }
     }
     t = b;
-    if (options_.measurement.enabled) Record();
+    if (options_.measurement.enabled || options_.measurement.velocity_interval_s > 0) Record();
   }
   return status;
 }
@@ -219,7 +225,8 @@ StepStatus TwinPlant::Step(double dt, const Eigen::Ref<const Eigen::VectorXd>& c
 void TwinPlant::Record() {
   history_.emplace_back(time(), inner_->q());
   // Keep what the latency can still reach, and at least two points.
-  const double keep = time() - options_.measurement.latency_s - 2 * options_.disturbance.step_s;
+  const double keep = time() - options_.measurement.latency_s -
+                      options_.measurement.velocity_interval_s - 2 * options_.disturbance.step_s;
   while (history_.size() > 2 && history_[1].first < keep) history_.pop_front();
 }
 
@@ -265,10 +272,18 @@ const Measurement& TwinPlant::Measure() {
   const TwinMeasurementOptions& o = options_.measurement;
   if (!o.enabled) {
     inner_q_ = truth.q_true;
-    if (o.tip_connector) return truth;
-    // Only the lab's tip: the true q's frames without the last connector.
+    if (o.tip_connector && o.velocity_interval_s == 0) return truth;
     if (!sampled_ || truth.time_s != last_sample_time_) {
-      Frames(truth.q_true, truth.q_true);
+      // Only the lab's tip: the true q's frames without the last connector.
+      if (o.tip_connector) {
+        held_.frames = truth.frames;
+      } else {
+        Frames(truth.q_true, truth.q_true);
+      }
+      if (o.velocity_interval_s > 0) {  // the true q's frame Δ before
+        held_previous_q_ = DelayedQ(truth.time_s - o.velocity_interval_s);
+        PreviousFrames();
+      }
       Hold(truth);
     }
     return held_;
@@ -294,10 +309,26 @@ const Measurement& TwinPlant::Measure() {
     for (int i = 0; i < held_q_.size(); ++i) held_q_[i] += o.q_noise_rad[i] * normal(rng);
     if (o.tip_offset.enabled) tip_noise_.AdvanceTo(truth.time_s);
     Frames(held_q_, held_markers_q_);
+    if (o.velocity_interval_s > 0) {
+      // The frame before, with its own noise (drawn after this frame's, so that the streams of
+      // a twin without it are unchanged).
+      held_previous_q_ = DelayedQ(truth.time_s - o.latency_s - o.velocity_interval_s);
+      for (int i = 0; i < held_previous_q_.size(); ++i)
+        held_previous_q_[i] += o.q_noise_rad[i] * normal(rng);
+      PreviousFrames();
+    }
   }
   Hold(truth);
   sample_index_ += 1;
   return held_;
+}
+
+void TwinPlant::PreviousFrames() {
+  const ArmModel& m = frames_model_;
+  Kinematics(m, data_markers_, held_previous_q_);
+  held_.previous_frames[0] = data_markers_.frames[0];
+  for (int s = 0; s < m.num_segments(); ++s)
+    held_.previous_frames[s + 1] = data_markers_.frames[data_markers_.frame_of_segment_end[s]];
 }
 
 void TwinPlant::Hold(const Measurement& truth) {
@@ -321,6 +352,7 @@ std::vector<double> TwinPlant::Tail() const {
   v.push_back(sampled_ ? 1.0 : 0.0);
   for (int i = 0; i < held_q_.size(); ++i) v.push_back(held_q_[i]);
   for (int i = 0; i < held_markers_q_.size(); ++i) v.push_back(held_markers_q_[i]);
+  for (int i = 0; i < held_previous_q_.size(); ++i) v.push_back(held_previous_q_[i]);
   v.push_back(static_cast<double>(history_.size()));
   for (const auto& [t, q] : history_) {
     v.push_back(t);
@@ -365,6 +397,7 @@ PlantState TwinPlant::MovingState(const Eigen::Ref<const Eigen::VectorXd>& q,
   v.insert(v.end(), {0.0, 0.0, 0.0, 0.0});  // sample index, last sample, dropout end, sampled
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q of the tip markers
+  for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);  // held q of the previous frames
   v.push_back(1.0);                                      // history: (0, q)
   v.push_back(0.0);
   for (int i = 0; i < q.size(); ++i) v.push_back(q[i]);
@@ -379,14 +412,15 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   ColouredNoise noise = noise_, tip_noise = tip_noise_;
   noise.ReadState(values, &pos);
   tip_noise.ReadState(values, &pos);
-  need(2 * nc + 4 + 2 * nq + 1);
+  need(2 * nc + 4 + 3 * nq + 1);
   Eigen::VectorXd lead = values.segment(pos, nc), command = values.segment(pos + nc, nc);
   pos += 2 * nc;
   const double index = values[pos], last = values[pos + 1], until = values[pos + 2];
   const bool sampled = values[pos + 3] != 0;
   pos += 4;
-  Eigen::VectorXd held_q = values.segment(pos, nq), held_markers_q = values.segment(pos + nq, nq);
-  pos += 2 * nq;
+  Eigen::VectorXd held_q = values.segment(pos, nq), held_markers_q = values.segment(pos + nq, nq),
+                  held_previous_q = values.segment(pos + 2 * nq, nq);
+  pos += 3 * nq;
   const double count = values[pos++];
   if (!(count >= 0) || count != std::floor(count) || pos + count * (1 + nq) != values.size())
     throw std::invalid_argument("TwinPlant::Reset: malformed measurement history");
@@ -394,7 +428,7 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   for (int k = 0; k < static_cast<int>(count); ++k, pos += 1 + nq)
     history.emplace_back(values[pos], values.segment(pos + 1, nq));
   if (!lead.allFinite() || !command.allFinite() || !held_q.allFinite() ||
-      !held_markers_q.allFinite())
+      !held_markers_q.allFinite() || !held_previous_q.allFinite())
     throw std::invalid_argument("TwinPlant::Reset: non-finite state");
   noise_ = noise;
   tip_noise_ = tip_noise;
@@ -406,6 +440,7 @@ void TwinPlant::ReadTail(const Eigen::VectorXd& values, int pos) {
   sampled_ = sampled;
   held_q_ = held_q;
   held_markers_q_ = held_markers_q;
+  held_previous_q_ = held_previous_q;
   history_ = std::move(history);
 }
 
@@ -431,6 +466,7 @@ void TwinPlant::Reset(const PlantState& initial) {
     history_[0].first = initial.time_s;
   ApplyForce();
   if (options_.measurement.enabled) Frames(held_q_, held_markers_q_);
+  if (!held_.previous_frames.empty()) PreviousFrames();
 }
 
 }  // namespace softmpc

@@ -92,7 +92,7 @@ class TwinPlant final : public Plant {
   const Eigen::VectorXd& measured_q() const {
     return options_.measurement.enabled ? held_q_ : inner_q_;
   }
-  /// Whether any of the four parts is on (off: the cvode plant itself).
+  /// Whether any of the parts is on, or the previous frames asked for (off: the cvode plant itself).
   bool any_part() const;
 
  private:
@@ -106,6 +106,9 @@ class TwinPlant final : public Plant {
   // The measured frames: the kinematics of q (the estimator reads their rotations); with
   // tip_from_markers the tip frame's position is that of q_markers (the delayed true q).
   void Frames(const Eigen::VectorXd& q, const Eigen::VectorXd& q_markers);
+  // The previous motion-capture frames (measurement.velocity_interval_s > 0): the kinematics of
+  // held_previous_q_ (their rotations are what an estimator differentiates).
+  void PreviousFrames();
   // The held measurement takes the truth's time, pressures and true state (its frames are set).
   void Hold(const Measurement& truth);
   std::vector<double> Tail() const;
@@ -123,7 +126,7 @@ class TwinPlant final : public Plant {
   Eigen::VectorXd lead_, last_command_, p_max_;
   // Measurement.
   Measurement held_;
-  Eigen::VectorXd held_q_, held_markers_q_, inner_q_;
+  Eigen::VectorXd held_q_, held_markers_q_, held_previous_q_, inner_q_;
   double sample_index_ = 0, last_sample_time_ = 0, dropout_until_ = 0;
   bool sampled_ = false;
   std::deque<std::pair<double, Eigen::VectorXd>> history_;

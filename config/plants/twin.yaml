@@ -53,3 +53,6 @@ measurement:                  # curvature as the lab's motion capture gave it
                                       # lab's kinematics of its logged tip (applies with enabled: false)
   tip_from_markers: true             # the tip's position from the true q (motion capture's markers), not
                                       # the noisy measured q (its rotation stays the measured q's)
+  velocity_interval_s: 0.01          # each measurement carries the motion-capture frame this long before
+                                      # (its own noise): the lab's curvature calculator differentiated its last
+                                      # two frames at 100 Hz (an estimator with velocity: frames does)

@@ -130,5 +130,42 @@ TEST(Estimator, FilteredDerivativeTracksARampAndStartsAtZero) {
   EXPECT_THROW(est.Update(Measurement{}), std::invalid_argument);
 }
 
+// velocity: frames differentiates each measurement's two frame sets, nothing else: the rate is
+// (q − q_before)/Δ whatever came before (a jump between measurements, the first measurement);
+// a measurement without previous frames is refused, a broken previous frame rejected.
+TEST(Estimator, FrameVelocityIsTheDifferenceOfEachMeasurementsTwoFrameSets) {
+  const ArmModel model = Sopra();
+  EstimatorOptions o;
+  o.velocity = EstimatorOptions::Velocity::kFrames;
+  StateEstimator est(model, o);
+  auto measured = [&](const Eigen::Vector4d& q, const Eigen::Vector4d& before, double interval,
+                      double t) {
+    Measurement m = FramesOf(model, q, t);
+    m.previous_frames = FramesOf(model, before).frames;
+    m.previous_interval_s = interval;
+    return m;
+  };
+  const Eigen::Vector4d q0(0.3, -0.2, 0.1, 0.5), d(0.004, -0.001, 0.0025, -0.003);
+  est.Update(measured(q0, q0 - d, 0.01, 0));  // the first measurement has its rate too
+  EXPECT_LT((est.dq() - d / 0.01).cwiseAbs().maxCoeff(), 1e-8);
+  const Eigen::Vector4d q1(-0.6, 0.4, 0.9, -0.2);  // far from q0: no memory of it
+  est.Update(measured(q1, q1 + d, 0.02, 1.0 / 15));
+  EXPECT_LT((est.dq() + d / 0.02).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((est.q() - q1).cwiseAbs().maxCoeff(), 1e-12);
+  // Against the steps' difference, which would give (q1 − q0) · 15.
+  StateEstimator steps(model);
+  steps.Update(FramesOf(model, q0, 0));
+  steps.Update(FramesOf(model, q1, 1.0 / 15));
+  EXPECT_GT((steps.dq() - est.dq()).norm(), 1.0);
+
+  Measurement broken = measured(q0, q0 - d, 0.01, 0.2);
+  broken.previous_frames[1].translation().x() = NAN;
+  const Eigen::VectorXd dq = est.dq();
+  EXPECT_FALSE(est.Update(broken));
+  EXPECT_EQ(est.dq(), dq);
+  EXPECT_THROW(est.Update(FramesOf(model, q0, 0.3)), std::invalid_argument);  // none
+  EXPECT_THROW(est.Update(measured(q0, q0, 0.0, 0.3)), std::invalid_argument);  // no interval
+}
+
 }  // namespace
 }  // namespace softmpc

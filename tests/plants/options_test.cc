@@ -41,6 +41,16 @@ TEST(PlantOptions, ShippedYamlMirrorsInClassDefaults) {
 
   const EstimatorOptions e = LoadEstimatorOptions(CONFIG_DIR "estimator.yaml");
   EXPECT_EQ(e.derivative_cutoff_hz, EstimatorOptions{}.derivative_cutoff_hz);
+  EXPECT_EQ(e.velocity, EstimatorOptions::Velocity::kSteps);
+  EXPECT_EQ(EstimatorOptionsFromYaml(YAML::Load("velocity: frames"), "t.yaml").velocity,
+            EstimatorOptions::Velocity::kFrames);
+  try {
+    EstimatorOptionsFromYaml(YAML::Load("velocity: filtered"), "t.yaml");
+    ADD_FAILURE() << "an unknown velocity was accepted";
+  } catch (const std::exception& ex) {
+    EXPECT_NE(std::string(ex.what()).find("velocity"), std::string::npos) << ex.what();
+    EXPECT_NE(std::string(ex.what()).find("frames"), std::string::npos) << ex.what();
+  }
 }
 
 TEST(PlantOptions, ReadsValuesAndObstacles) {

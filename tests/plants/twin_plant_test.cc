@@ -17,6 +17,7 @@
 #include "model/actuation.h"
 #include "model/kinematics.h"
 #include "model/statics.h"
+#include "plants/estimator.h"
 #include "plants/mismatch.h"
 #include "plants/plant_factory.h"
 #include "tests/common/arm_fixtures.h"
@@ -53,6 +54,7 @@ TwinPlantOptions AllOn() {
   o.damping.enabled = o.disturbance.enabled = o.valve_response.enabled = o.measurement.enabled = true;
   o.damping.scale = 0.5;
   o.measurement.tip_from_markers = true;  // its held q is part of the restored state too
+  o.measurement.velocity_interval_s = 0.02;  // and the previous frame's
   // The tip offset too (its noise is part of the state a restored twin continues from).
   auto& t = o.measurement.tip_offset;
   t.enabled = true;
@@ -297,6 +299,90 @@ TEST(TwinPlant, TheMeasurementIsTheDelayedTruthWithItsNoise) {
   }
 }
 
+// With velocity_interval_s each measurement carries the frame Δ before it with its own noise draw:
+// the estimator's velocity: frames gives the true q's difference over Δ plus (n_t − n_{t−Δ})/Δ,
+// of variance 2σ²/Δ² and correlated with the measured q's noise n_t by 1/√2; without noise it is
+// the true difference exactly. Without the option the measured q is drawn as with it.
+TEST(TwinPlant, TheLabsVelocityIsTheDifferenceOfTwoNoisyFramesAnIntervalApart) {
+  auto run = [](double sigma, double interval, std::vector<Eigen::VectorXd>* truth,
+                std::vector<Eigen::VectorXd>* measured, std::vector<Eigen::VectorXd>* rates) {
+    TwinPlantOptions o = PartsOff();
+    o.cvode.rtol = 1e-6;
+    o.measurement.enabled = true;
+    o.measurement.dropout_rate_hz = 0;
+    o.measurement.q_noise_rad = Eigen::Vector4d::Constant(sigma);
+    o.measurement.velocity_interval_s = interval;
+    TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+    twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+    EstimatorOptions e;
+    e.velocity = EstimatorOptions::Velocity::kFrames;
+    StateEstimator est(twin.model(), e);
+    for (int k = 0; k < 1200; ++k) {
+      EXPECT_EQ(twin.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+      truth->push_back(twin.inner().q());
+      const Measurement& m = twin.Measure();
+      measured->push_back(twin.measured_q());
+      if (interval == 0) {
+        EXPECT_TRUE(m.previous_frames.empty());
+        continue;
+      }
+      EXPECT_EQ(m.previous_interval_s, interval);
+      est.Update(m);
+      rates->push_back(est.dq());
+    }
+  };
+  // Latency 0.03 s and Δ 0.01 s on the 0.01 s grid: the frames are the truth 3 and 4 steps back.
+  std::vector<Eigen::VectorXd> truth, measured, rates;
+  run(0.0, 0.01, &truth, &measured, &rates);
+  double motion = 0;
+  for (int k = 4; k < 1200; ++k) {
+    const Eigen::VectorXd exact = (truth[k - 3] - truth[k - 4]) / 0.01;
+    ASSERT_LT((rates[k] - exact).cwiseAbs().maxCoeff(), 1e-8) << k;
+    motion += exact.norm() / 1196;
+  }
+  ASSERT_GT(motion, 0.05);  // the arm moves (rad/s)
+
+  const double sigma = 0.003, dt = 0.01;
+  std::vector<Eigen::VectorXd> truth2, measured2, rates2;
+  run(sigma, dt, &truth2, &measured2, &rates2);
+  Eigen::Vector4d var = Eigen::Vector4d::Zero(), cov = Eigen::Vector4d::Zero();
+  int n = 0;
+  for (int k = 4; k < 1200; ++k, ++n) {
+    const Eigen::VectorXd rate_noise = rates2[k] - (truth2[k - 3] - truth2[k - 4]) / dt;
+    const Eigen::VectorXd q_noise = measured2[k] - truth2[k - 3];
+    var += rate_noise.cwiseProduct(rate_noise);
+    cov += rate_noise.cwiseProduct(q_noise);
+  }
+  for (int i = 0; i < 4; ++i) {
+    const double expected = 2 * sigma * sigma / (dt * dt);
+    EXPECT_NEAR(var[i] / n / expected, 1.0, 4 * std::sqrt(2.0 / n)) << i;
+    // corr(n_t − n_{t−Δ}, n_t) = 1/√2; its sample standard error about 0.5/√n.
+    const double corr = cov[i] / n / std::sqrt(var[i] / n * sigma * sigma);
+    EXPECT_NEAR(corr, 1 / std::sqrt(2.0), 4 * 0.5 / std::sqrt(n)) << i;
+  }
+  std::vector<Eigen::VectorXd> truth3, measured3, none;
+  run(sigma, 0.0, &truth3, &measured3, &none);
+  EXPECT_EQ(measured3, measured2);  // the same draws for the frame itself
+  // With the rest of the measurement off: the true q's frame Δ before, no latency, no noise.
+  TwinPlantOptions o = PartsOff();
+  o.cvode.rtol = 1e-6;
+  o.measurement.velocity_interval_s = 0.01;
+  TwinPlant twin(ShippedArm("sopra_mirrored.yaml"), o);
+  twin.Reset(twin.RestState(Eigen::Vector4d::Zero(), Command(0)));
+  EstimatorOptions e;
+  e.velocity = EstimatorOptions::Velocity::kFrames;
+  StateEstimator est(twin.model(), e);
+  Eigen::VectorXd before = twin.inner().q();
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_EQ(twin.Step(0.01, Command(0.01 * k)), StepStatus::kOk);
+    const Measurement& m = twin.Measure();
+    ASSERT_TRUE(est.Update(m));
+    ASSERT_LT((est.dq() - (twin.inner().q() - before) / 0.01).cwiseAbs().maxCoeff(), 1e-8) << k;
+    ASSERT_LT((est.q() - twin.inner().q()).cwiseAbs().maxCoeff(), 1e-10) << k;
+    before = twin.inner().q();
+  }
+}
+
 // With tip_from_markers the tip frame's position is the kinematics of the delayed true q (motion
 // capture's markers), its rotation and the other frames the noisy measured q's; the measured q
 // is as noisy as without it.
@@ -395,7 +481,10 @@ TEST(TwinPlant, ARestoredTwinContinuesExactly) {
   for (int k = 77; k < 200; ++k) {
     a.Step(0.01, Command(0.01 * k));
     b.Step(0.01, Command(0.01 * k));
-    ASSERT_EQ(a.Measure().frames.back().matrix(), b.Measure().frames.back().matrix()) << k;
+    const Measurement &ma = a.Measure(), &mb = b.Measure();
+    ASSERT_EQ(ma.frames.back().matrix(), mb.frames.back().matrix()) << k;
+    ASSERT_EQ(ma.previous_frames.size(), 3u);
+    ASSERT_EQ(ma.previous_frames[1].matrix(), mb.previous_frames[1].matrix()) << k;
     ASSERT_EQ(a.inner().q(), b.inner().q()) << k;
   }
   EXPECT_THROW(b.Reset(PlantState{"cvode", 0, saved.values}), std::invalid_argument);
