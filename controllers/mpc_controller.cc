@@ -43,7 +43,13 @@ MpcController::MpcController(const ArmModel& given_model, const MpcOptions& opti
                                         options.linearize_gravity, options.gravity_fd_step_rad,
                                         options.disturbance.enabled, options.affine_term,
                                         options.residual}),
-      limiter_(model_, options.constraints.du_max_pa,
+      // With rate_from nominal the sent command moves by the nominal's Δu and the two tube
+      // corrections at most; the limiter holds it to that.
+      limiter_(model_,
+               options.constraints.du_max_pa +
+                   (options.constraints.rate_from == "nominal" && options.tube.enabled
+                        ? 2 * options.tube.max_correction_pa
+                        : 0.0),
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
                                                             : 0.0),
       dare_(options.tube.dare),
@@ -111,6 +117,7 @@ MpcController::MpcController(const ArmModel& given_model, const MpcOptions& opti
   x_meas_.setZero(nx);
   dx_.setZero(nx);
   u_prev_.setZero(nu);
+  u_rate_.setZero(nu);
   u_cand_.setZero(nu);
   u_nominal_.setZero(nu);
   q_ik_.setZero(nq);
@@ -236,6 +243,7 @@ void MpcController::Reset(const Observation& first) {
   warm_ = OcpSolution();
   solution_ = OcpSolution();
   limiter_.FromMeasured(first.chamber_pressures, u_prev_);
+  u_rate_ = u_prev_;
   for (int j = 0; j < past_.cols(); ++j) past_.col(j) = u_prev_;
   q_ik_.setZero();
   if (first.q.size() == model_.nq() && first.q.allFinite()) q_ik_ = first.q;
@@ -264,6 +272,7 @@ void MpcController::Finish(const Eigen::VectorXd& candidate) {
   u_cand_ = candidate;
   stats_.saturated = limiter_.Apply(u_prev_, u_cand_);
   u_prev_ = u_cand_;
+  u_rate_ = u_prev_;  // ApplyPlan sets the nominal after this when rate_from is nominal
   for (int j = static_cast<int>(past_.cols()) - 1; j > 0; --j) past_.col(j) = past_.col(j - 1);
   if (past_.cols() > 0) past_.col(0) = u_prev_;
   command_.pseudo_pressures = u_cand_;
@@ -561,7 +570,8 @@ void MpcController::UpdateTubeGain() {
 bool MpcController::SolvePlan(bool prepared, bool warm_shifted, SolveStatus& status,
                               SolveStatus* fallback) {
   const auto t4 = Clock::now();
-  constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_);
+  constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_,
+                      &u_rate_);
   if (warm_shifted) {
     warm_.z.segment(0, dims_.nx) = x_meas_;  // shifted (and refined) by Prepare already
   } else {
@@ -636,6 +646,7 @@ void MpcController::ApplyPlan(SolveStatus status) {
     stats_.active_constraints = active;
   }
   Finish(u_cand_);
+  if (options_.constraints.rate_from == "nominal") u_rate_ = u_nominal_;
 }
 
 const Command& MpcController::Compute(const Observation& now, const ReferencePreview& ref) {
@@ -725,7 +736,8 @@ void MpcController::Prepare(const ReferencePreview& next) {
     if (initial_term_) initial_term_->measurement() = x_meas_;
     UpdateTubeGain();
     const auto t1 = Clock::now();
-    constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_);
+    constraints_->Build(lm_ocp_, x_meas_, u_prev_, ocp_.get(), B1_ocp_, delay_steps_, past_,
+                      &u_rate_);
     WarmStart();
     const int qps = options_.sqp.rti_iterations - 1;
     if (qps > 0) {

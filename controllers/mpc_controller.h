@@ -166,6 +166,9 @@ class MpcController : public Controller {
   Eigen::MatrixXd K_, P_, Qk_, Rk_, B1_, Bsum_;
   LinearModel lm_c_;
   Eigen::VectorXd x_meas_, u_prev_, u_cand_, u_nominal_, dx_, q_ik_;
+  // What u_0's Δu bound is taken from: u_prev_, or with constraints.rate_from nominal the last
+  // plan's nominal first input (the command sent after a fallback).
+  Eigen::VectorXd u_rate_;
   OcpSolution solution_, warm_;
   bool have_plan_ = false;
   int steps_since_plan_ = 0;

@@ -21,6 +21,8 @@ bool MpcConstraintOptions::IsValid(int nq, std::string* why) const {
     return fail("pressure_steps must be 'quarter', 'quarter_floor' or 'all'");
   if (rate_steps != "all" && rate_steps != "pressure_steps")
     return fail("rate_steps must be 'all' or 'pressure_steps'");
+  if (rate_from != "applied" && rate_from != "nominal")
+    return fail("rate_from must be 'applied' or 'nominal'");
   if (initial_box_q.size() != nq || initial_box_dq.size() != nq)
     return fail("initial_box_q_rad / initial_box_dq_radps need " + std::to_string(nq) + " entries");
   if ((initial_box_q.array() < 0).any() || (initial_box_dq.array() < 0).any())
@@ -56,7 +58,8 @@ void MpcConstraintBuilder::SetJointSet(const Eigen::MatrixXd& A, const Eigen::Ve
 void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
                                  const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
                                  const Eigen::MatrixXd& B1, int delay_steps,
-                                 const Eigen::MatrixXd& past) const {
+                                 const Eigen::MatrixXd& past,
+                                 const Eigen::VectorXd* rate_reference) const {
   const bool delayed = B1.size() > 0;
   const int m = delay_steps;
   // Input u_j of the plan (j ≥ 0) or, for j < 0, the command applied −j steps ago.
@@ -145,10 +148,12 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
     ocp->z_lower[i] = x_meas[i] - box;
     ocp->z_upper[i] = x_meas[i] + box;
   }
+  const Eigen::Ref<const Eigen::VectorXd> u_rate =
+      rate_reference ? Eigen::Ref<const Eigen::VectorXd>(*rate_reference) : u_prev;
   for (int i = 0; i < nu; ++i) {
     const int j = dims_.u_offset(0) + i;
-    ocp->z_lower[j] = u_prev[i] - options_.du_max_pa;
-    ocp->z_upper[j] = u_prev[i] + options_.du_max_pa;
+    ocp->z_lower[j] = u_rate[i] - options_.du_max_pa;
+    ocp->z_upper[j] = u_rate[i] + options_.du_max_pa;
   }
   if (!hexagon_) {
     for (int k = 0; k < num_pressure_steps_; ++k) {
@@ -158,7 +163,7 @@ void MpcConstraintBuilder::Build(const LinearModel& lm, const Eigen::Ref<const E
         ocp->z_upper[j] = std::min(ocp->z_upper[j], options_.pressure_box_pa);
         // u_prev beyond the box by more than Δu_max: the nearest box face.
         if (ocp->z_lower[j] > ocp->z_upper[j]) {
-          const double v = u_prev[i] > 0 ? options_.pressure_box_pa : -options_.pressure_box_pa;
+          const double v = u_rate[i] > 0 ? options_.pressure_box_pa : -options_.pressure_box_pa;
           ocp->z_lower[j] = ocp->z_upper[j] = v;
         }
       }

@@ -36,6 +36,11 @@ struct MpcConstraintOptions {
                                           ///< k < max(1, ⌊N/4⌋) (the lab's integer division); "all"
   std::string rate_steps = "all";         ///< Δu rows: "all" k = 1..N−1; "pressure_steps": only
                                           ///< k = 1..num_pressure_steps (the lab's code)
+  /// The command u_0's Δu bound is taken from: "applied", the last command sent; "nominal", the
+  /// last plan's first input, the tube correction added after the bound (the lab's robust MPC:
+  /// its u_prev is the nominal input, its applied command nominal + correction). Set by the
+  /// controller through Build's rate_reference.
+  std::string rate_from = "applied";
   bool terminal_zero_velocity = true;     ///< q̇_N = 0
   Eigen::VectorXd initial_box_q;          ///< |q_0 − q_meas| ≤ (rad, nq; empty = lab default)
   Eigen::VectorXd initial_box_dq;         ///< |q̇_0 − q̇_meas| ≤ (rad/s, nq)
@@ -46,13 +51,15 @@ struct MpcConstraintOptions {
 class MpcConstraintBuilder {
  public:
   MpcConstraintBuilder(const ArmModel& model, const OcpDims& dims, const MpcConstraintOptions& options);
-  /// Writes bounds and rows for the linear model at x_meas with previous command u_prev.
+  /// Writes bounds and rows for the linear model at x_meas with previous command u_prev (the
+  /// Δu bound on u_0 around *rate_reference instead when given: rate_from nominal).
   /// B_1 (nx × nu) may be empty: no fractional-delay term. `past` (nu × ≥ m+1): column j is the
   /// command applied j+1 steps ago (column 0 = u_prev); may be empty when delay_steps = 0.
   void Build(const LinearModel& lm, const Eigen::Ref<const Eigen::VectorXd>& x_meas,
              const Eigen::Ref<const Eigen::VectorXd>& u_prev, Ocp* ocp,
              const Eigen::MatrixXd& B1 = Eigen::MatrixXd(), int delay_steps = 0,
-             const Eigen::MatrixXd& past = Eigen::MatrixXd()) const;
+             const Eigen::MatrixXd& past = Eigen::MatrixXd(),
+             const Eigen::VectorXd* rate_reference = nullptr) const;
   /// soft_mpc (the paper's soft-constrained MPC): rows A q_k ≤ b + ε_k, ε_k ≥ 0 at the cost
   /// εᵀE ε + ρ ‖ε‖₁, E = quadratic_weight·I and ρ = linear_weight, at k < N and also k = N when terminal.
   /// A with 0 rows: none.

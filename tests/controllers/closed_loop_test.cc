@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <random>
 #include <map>
 #include <set>
 
@@ -262,6 +263,81 @@ TEST(ClosedLoopTest, ModelActuationScaleIsTheArmWithItsGainsScaled) {
   std::string why;
   EXPECT_FALSE(bad.IsValid(model, &why));
   EXPECT_NE(why.find("model_actuation_scale"), std::string::npos) << why;
+}
+
+// constraints.rate_from nominal (the lab's robust MPC): u_0's Δu bound is taken from the last
+// plan's nominal first input, and the tube correction is added after it; the command sent then
+// moves by more than Δu (up to Δu + 2 × the correction limit, which the limiter holds), where
+// with rate_from applied (the default) every command sent is within Δu of the one before.
+TEST(ClosedLoopTest, RateFromNominalBoundsThePlanAndAddsTheCorrectionAfterIt) {
+  const ArmModel model = Sopra();
+  MpcOptions o = ShippedMpcOptions("robust_mpc", model);
+  o.disturbance.enabled = false;
+  o.constraints.du_max_pa = 800;
+  o.tube.max_correction_pa = 1000;
+  o.tube.lag_check.enabled = false;
+  o.tube.weight_q = 1e5;  // a strong tube gain: the corrections reach their limit
+  // The lab's steps: the box and the rate limit on the first step only (a plan that can always
+  // reach q̇_N = 0 from a noisy start).
+  o.constraints.pressure_limits = "box";
+  o.constraints.pressure_steps = "quarter_floor";
+  o.constraints.rate_steps = "pressure_steps";
+  MpcOptions lab = o;
+  lab.constraints.rate_from = "nominal";
+  ASSERT_TRUE(lab.IsValid(model, nullptr));
+  auto run = [&](const MpcOptions& opts, double* most_sent, double* most_nominal,
+                 double* most_off_nominal, double* most_correction) {
+    MpcController mpc(model, opts);
+    ArmData data = model.MakeData();
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    Observation obs;
+    obs.q = Eigen::Vector4d(0.3, -0.1, 0.25, 0.15);
+    obs.dq.setZero(4);
+    obs.chamber_pressures = Eigen::VectorXd::Constant(6, 8000.0);
+    mpc.Reset(obs);
+    Eigen::VectorXd sent_before = mpc.nominal_input(), nominal_before;
+    *most_sent = *most_nominal = *most_off_nominal = *most_correction = 0;
+    for (int step = 0; step < 30; ++step) {
+      obs.time_s = step * opts.period_s;
+      for (int i = 0; i < 4; ++i) {  // a noisy state: the tube corrects it
+        obs.q[i] += 0.004 + 0.01 * noise(rng);
+        obs.dq[i] = 0.3 * noise(rng);
+      }
+      Kinematics(model, data, obs.q);
+      ReferencePreview ref;
+      ref.points.assign(opts.horizon + 1, data.tip + Eigen::Vector3d(0.03, -0.02, 0.0));
+      const Command& c = mpc.Compute(obs, ref);
+      ASSERT_FALSE(mpc.stats().fallback) << step << " " << ToString(mpc.stats().status);
+      const Eigen::VectorXd sent = c.pseudo_pressures, nominal = mpc.nominal_input();
+      if (step > 0) {
+        *most_sent = std::max(*most_sent, (sent - sent_before).cwiseAbs().maxCoeff());
+        *most_nominal = std::max(*most_nominal, (nominal - nominal_before).cwiseAbs().maxCoeff());
+        *most_off_nominal = std::max(*most_off_nominal, (nominal - sent_before).cwiseAbs().maxCoeff());
+      }
+      *most_correction = std::max(*most_correction, (sent - nominal).cwiseAbs().maxCoeff());
+      sent_before = sent;
+      nominal_before = nominal;
+      obs.chamber_pressures = c.chamber_pressures;
+    }
+  };
+  double sent, nominal, off, correction;
+  run(lab, &sent, &nominal, &off, &correction);
+  EXPECT_LE(nominal, 800 + 1e-3);     // the plan's first input within Δu of the last one's
+  EXPECT_GT(off, 800 + 1.0);          // not of the command sent
+  EXPECT_GT(correction, 500.0);       // the corrections are large ...
+  EXPECT_LE(correction, 1000 + 1e-6);  // ... and within their limit
+  EXPECT_GT(sent, 800 + 1.0);         // so the command sent moves by more than Δu
+  EXPECT_LE(sent, 800 + 2 * 1000 + 1e-6);
+  run(o, &sent, &nominal, &off, &correction);
+  EXPECT_LE(sent, 800 + 1e-6);        // the default: the command sent within Δu
+  EXPECT_LE(off, 800 + 1e-3);         // and the plan's first input within Δu of it
+  EXPECT_GT(correction, 500.0);
+  MpcOptions bad = o;
+  bad.constraints.rate_from = "plan";
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(model, &why));
+  EXPECT_NE(why.find("rate_from"), std::string::npos) << why;
 }
 
 TEST(ClosedLoopTest, RobustMpcTracksTheCircleBetterThanQuasiStatic) {
