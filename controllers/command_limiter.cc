@@ -9,10 +9,12 @@ namespace {
 constexpr double kShrink = 1.0 - 1e-9;
 }  // namespace
 
-CommandLimiter::CommandLimiter(const ArmModel& model, double du_max_pa, double box_pa)
+CommandLimiter::CommandLimiter(const ArmModel& model, double du_max_pa, double box_pa,
+                               Saturation saturation)
     : model_(model),
       du_max_(du_max_pa > 0 ? du_max_pa : std::numeric_limits<double>::infinity()),
-      box_(box_pa > 0 ? box_pa : std::numeric_limits<double>::infinity()) {
+      box_(box_pa > 0 ? box_pa : std::numeric_limits<double>::infinity()),
+      saturation_(saturation) {
   for (int s = 0; s < model.num_segments(); ++s)
     hexagons_.push_back(SegmentHexagon(model.params().segments[s].chamber_directions, model.p_max()));
 }
@@ -60,9 +62,24 @@ bool CommandLimiter::Apply(const Eigen::Ref<const Eigen::VectorXd>& u_prev,
     if (v != u[i]) changed = true;
     u[i] = v;
   }
-  // Back along u_prev → u until inside each hexagon (the rate box and the box are convex and
-  // contain both ends, so the whole segment stays inside them).
+  // Radial: towards 0 until inside the hexagon (the box keeps holding: every entry shrinks),
+  // kept if it stays in the rate box; else, and always with kLine, back along u_prev → u until
+  // inside each hexagon (the rate box and the box are convex and contain both ends, so the
+  // whole segment stays inside them).
   for (std::size_t s = 0; s < hexagons_.size(); ++s) {
+    if (saturation_ == Saturation::kRadial) {
+      const Eigen::Vector2d us = u.segment<2>(2 * s);
+      double load = 0;
+      for (int f = 0; f < 6; ++f)
+        load = std::max(load, hexagons_[s].H.row(f).dot(us) / hexagons_[s].h[f]);
+      if (load <= kShrink) continue;
+      const Eigen::Vector2d scaled = us * (kShrink / load);
+      if ((scaled - u_prev.segment<2>(2 * s)).cwiseAbs().maxCoeff() <= du_max_) {
+        u.segment<2>(2 * s) = scaled;
+        changed = true;
+        continue;
+      }
+    }
     const Eigen::Vector2d a = u_prev.segment<2>(2 * s);
     const Eigen::Vector2d d = u.segment<2>(2 * s) - a;
     double t = 1.0;

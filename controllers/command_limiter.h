@@ -17,13 +17,21 @@ namespace softmpc {
 
 class CommandLimiter {
  public:
+  /// How a candidate outside a segment's hexagon is brought in: kLine, back along the line
+  /// from u_prev; kRadial, scaled towards 0 (its direction kept, as the lab's pseudo2real
+  /// clamped each segment's pseudo-pressure norm), then along the line if that left the rate
+  /// box. kLine stops at the boundary where the line leaves it: a candidate that stays outside
+  /// holds the command there, where kRadial slides it along the boundary.
+  enum class Saturation { kLine, kRadial };
+
   /// box_pa ≤ 0 or +inf: no box. du_max_pa: +inf for no rate limit.
-  CommandLimiter(const ArmModel& model, double du_max_pa, double box_pa);
+  CommandLimiter(const ArmModel& model, double du_max_pa, double box_pa,
+                 Saturation saturation = Saturation::kLine);
 
   /// Moves a candidate u (in/out) into the admissible set: non-finite entries are replaced by
-  /// u_prev's, then the rate box around u_prev, then the segment back along the line from
-  /// u_prev until inside the hexagon and box. u_prev must be admissible (ProjectAdmissible).
-  /// Returns true if u changed.
+  /// u_prev's, then the rate box around u_prev and the box, then into each hexagon as
+  /// `saturation` says. u_prev must be admissible (ProjectAdmissible). Returns true if u
+  /// changed.
   bool Apply(const Eigen::Ref<const Eigen::VectorXd>& u_prev, Eigen::Ref<Eigen::VectorXd> u) const;
   /// Finite, inside box and hexagon (scaling towards 0), ignoring the rate limit.
   bool ProjectAdmissible(Eigen::Ref<Eigen::VectorXd> u) const;
@@ -43,6 +51,7 @@ class CommandLimiter {
  private:
   ArmModel model_;
   double du_max_, box_;
+  Saturation saturation_;
   std::vector<Hexagon> hexagons_;
 };
 

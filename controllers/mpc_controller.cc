@@ -51,7 +51,9 @@ MpcController::MpcController(const ArmModel& given_model, const MpcOptions& opti
                         ? 2 * options.tube.max_correction_pa
                         : 0.0),
                options.constraints.pressure_limits == "box" ? options.constraints.pressure_box_pa
-                                                            : 0.0),
+                                                            : 0.0,
+               options.constraints.saturation == "radial" ? CommandLimiter::Saturation::kRadial
+                                                          : CommandLimiter::Saturation::kLine),
       dare_(options.tube.dare),
       tip_data_(model_.MakeData()) {
   const ArmModel& model = model_;

@@ -202,6 +202,7 @@ MpcOptions LoadMpcOptions(const std::string& type, const ArmModel& model, const 
     c.ReadChoice("pressure_steps", {"quarter", "quarter_floor", "all"}, &o.constraints.pressure_steps);
     c.ReadChoice("rate_steps", {"all", "pressure_steps"}, &o.constraints.rate_steps);
     c.ReadChoice("rate_from", {"applied", "nominal"}, &o.constraints.rate_from);
+    c.ReadChoice("saturation", {"line", "radial"}, &o.constraints.saturation);
     c.Read("terminal_zero_velocity", &o.constraints.terminal_zero_velocity);
     c.Read("initial_box_q_rad", &o.constraints.initial_box_q, model.nq(), true, NonNegative(10.0));
     c.Read("initial_box_dq_radps", &o.constraints.initial_box_dq, model.nq(), true,

@@ -23,6 +23,8 @@ bool MpcConstraintOptions::IsValid(int nq, std::string* why) const {
     return fail("rate_steps must be 'all' or 'pressure_steps'");
   if (rate_from != "applied" && rate_from != "nominal")
     return fail("rate_from must be 'applied' or 'nominal'");
+  if (saturation != "line" && saturation != "radial")
+    return fail("saturation must be 'line' or 'radial'");
   if (initial_box_q.size() != nq || initial_box_dq.size() != nq)
     return fail("initial_box_q_rad / initial_box_dq_radps need " + std::to_string(nq) + " entries");
   if ((initial_box_q.array() < 0).any() || (initial_box_dq.array() < 0).any())

@@ -41,6 +41,10 @@ struct MpcConstraintOptions {
   /// its u_prev is the nominal input, its applied command nominal + correction). Set by the
   /// controller through Build's rate_reference.
   std::string rate_from = "applied";
+  /// How the command sent is brought inside the chamber limits (controllers/command_limiter.h):
+  /// "line", back along the line from the last command; "radial", each segment's pseudo-pressure
+  /// scaled towards 0, as the lab's pseudo2real clamped its norm.
+  std::string saturation = "line";
   bool terminal_zero_velocity = true;     ///< q̇_N = 0
   Eigen::VectorXd initial_box_q;          ///< |q_0 − q_meas| ≤ (rad, nq; empty = lab default)
   Eigen::VectorXd initial_box_dq;         ///< |q̇_0 − q̇_meas| ≤ (rad/s, nq)

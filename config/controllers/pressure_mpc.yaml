@@ -22,6 +22,7 @@ constraints:
   pressure_steps: quarter       # quarter: k < ceil(N/4) (paper) | quarter_floor: k < max(1, floor(N/4)) (the lab's code) | all
   rate_steps: all               # rows u_k - u_(k-1): all k = 1..N-1 | pressure_steps: k = 1..the pressure steps (the lab's code)
   rate_from: applied            # |u_0 - u_prev| around the last command sent | nominal: the last plan's u_0, the tube correction added after (the lab's code)
+  saturation: line              # outside the chamber limits: back along the line from the last command | radial: scaled towards 0 (the lab's code)
   terminal_zero_velocity: true  # q̇_N = 0
   initial_box_q_rad: [0.004, 0.002, 0.006, 0.006]   # |q_0 - q_meas| (lab)
   initial_box_dq_radps: [0.15, 0.15, 0.5, 0.5]      # |q̇_0 - q̇_meas| (lab)

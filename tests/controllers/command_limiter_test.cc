@@ -15,8 +15,10 @@ ArmModel Sopra() { return ArmModel::FromYaml(SOFTMPC_SOURCE_DIR "/config/arms/so
 
 TEST(CommandLimiterTest, AnyCandidateBecomesAdmissible) {
   const ArmModel model = Sopra();
+  for (const auto saturation :
+       {CommandLimiter::Saturation::kLine, CommandLimiter::Saturation::kRadial})
   for (double box : {0.0, 40000.0}) {
-    CommandLimiter lim(model, 5000, box);
+    CommandLimiter lim(model, 5000, box, saturation);
     std::mt19937 rng(1);
     std::uniform_real_distribution<double> big(-2e5, 2e5);
     std::uniform_int_distribution<int> pick(0, 9);
@@ -69,6 +71,30 @@ TEST(CommandLimiterTest, AdmissibleCandidateIsUnchanged) {
   u = prev + Eigen::Vector4d(8000, 0, 0, 0);
   EXPECT_TRUE(lim.Apply(prev, u));
   EXPECT_DOUBLE_EQ(u[0], prev[0] + 5000);
+}
+
+// On a hexagon's boundary with a candidate beyond it: back along the line the command stays where
+// it is; scaled towards 0 it moves along the boundary, in the candidate's direction (every other
+// case of both: AnyCandidateBecomesAdmissible).
+TEST(CommandLimiterTest, RadialSaturationSlidesAlongTheBoundaryWhereTheLineHolds) {
+  const ArmModel model = Sopra();
+  CommandLimiter line(model, 5000, 0), radial(model, 5000, 0, CommandLimiter::Saturation::kRadial);
+  Eigen::VectorXd prev = Eigen::Vector4d(1e6, 2e5, 0, 0);
+  line.ProjectAdmissible(prev);  // segment 1 on its boundary
+  ASSERT_GT(HexagonLoad(model, prev), 1 - 1e-6);
+  // Outwards and a little sideways, within the rate limit of prev.
+  const Eigen::Vector2d out = prev.head<2>() * 1.02 + Eigen::Vector2d(0, 3000);
+  Eigen::VectorXd u = prev;
+  u.head<2>() = out;
+  Eigen::VectorXd held = u, slid = u;
+  line.Apply(prev, held);
+  radial.Apply(prev, slid);
+  EXPECT_LT((held - prev).norm(), 1e-6 * prev.norm());  // the line leaves at once: held
+  EXPECT_GT((slid - prev).norm(), 100.0);                // radial: moved
+  const double cross = slid[0] * out[1] - slid[1] * out[0];
+  EXPECT_LT(std::abs(cross), 1e-9 * out.squaredNorm());  // along the candidate's direction
+  EXPECT_GT(HexagonLoad(model, slid), 1 - 1e-6);          // on the boundary
+  EXPECT_TRUE(radial.Admissible(prev, slid));
 }
 
 TEST(CommandLimiterTest, ProjectsOutsidePointsOntoTheHexagon) {
