@@ -4,23 +4,24 @@
 # (enabled: false turns a part off; every part off is the cvode plant on the identified arm).
 # Regenerate the fitted numbers with `softmpc identify --fit twin` (identification/README.md).
 # SI units: m, rad, s, Pa, N m.
-# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.5 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
-# Third round of the two fits (docs/twin.md): the disturbance, the q noise (now from the tip) and
-# the arm variation fitted with the damping part at 0.5, the damping fit's second round; the
-# damping fit on this twin keeps 0.5 (softmpc paper --only twin_damping).
+# Fitted by `softmpc identify --fit twin --arm config/arms/sopra_identified.yaml --damping-scale 0.4 --valve-log data/sopra/valve_step_log.csv --log data/sopra/MPC_logger_4.csv data/sopra/MPC_logger_5.csv data/sopra/MPC_logger_hor72.csv data/sopra/MPC_logger_longtime1.csv data/sopra/MPC_logger_pos51.csv`.
+# Fourth round of the two fits (docs/twin.md): the damping fit on the lab's replica with the three
+# facts of its code added this round (its rate bound on the plan, its radial saturation, its
+# velocity from two frames) moved 0.5 -> 0.4; the disturbance refitted with the damping at 0.4;
+# the damping fit on this twin keeps 0.4 (softmpc paper --only twin_damping).
 rtol: 1.0e-6
 atol: 1.0e-8
 mismatch: {arm_file: ../arms/sopra_identified.yaml}   # the plant's arm (relative to this file)
 damping:                      # the arm's bending damping times scale: fitted in closed loop on replays
   enabled: true               # of the fit logs (softmpc paper --only twin_damping, docs/twin.md) to the
-  scale: 0.5                  # real error's 2 Hz swing, which the identified damping leaves out
+  scale: 0.4                  # real error's 2 Hz swing, which the identified damping leaves out
 arm_variation:                # the arm from run to run: each segment's bending stiffness times
   enabled: true               # e^(sigma z), z drawn once per plant from its seed; sigma from the spread
   stiffness_log_std: [0.07311, 0.1184]   # of the fit logs' own stiffness fits (per segment)
 disturbance:                  # the motion the identified model does not explain: a coloured
   enabled: true               # generalised force per curvature coordinate (common/coloured_noise.h)
-  std_nm: [0.02761, 0.03195, 0.01416, 0.01123]                 # stationary standard deviation (N m)
-  correlation_time_s: [1.638, 4.136, 0.05504, 0.343]     # correlation time (s)
+  std_nm: [0.02715, 0.03185, 0.01462, 0.01127]                 # stationary standard deviation (N m)
+  correlation_time_s: [2.492, 4.488, 0.04541, 0.3078]     # correlation time (s)
   step_s: 0.01                                 # grid it is held on (s)
 residual:                     # the systematic part of it: the learned residual force r(q, dq, C p)
   enabled: false              # of `softmpc identify --fit residual` (fitted on the same logs) at the

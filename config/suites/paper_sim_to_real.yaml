@@ -27,7 +27,8 @@ controllers:
       weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
                 initial_q: 0.0, initial_dq: 0.0}
       constraints: {du_max_pa: 2000.0, pressure_limits: box, pressure_box_pa: 50000.0,
-                    pressure_steps: quarter_floor, rate_steps: pressure_steps,
+                    pressure_steps: quarter_floor, rate_steps: pressure_steps, rate_from: nominal,
+                    saturation: radial,
                     terminal_zero_velocity: true}
       tube: {weight_q: 1.0e+5, weight_dq: 1.0, weight_u: 1.0e-8, max_correction_pa: 1000.0,
              lag_check: {enabled: false}}
@@ -48,3 +49,5 @@ plants:   # the lab's tip for the controller (sopra_lab.yaml) and the measuremen
                disturbance: {enabled: false}, valve_response: {enabled: false},
                measurement: {enabled: false, tip_connector: false}}}
 seeds: [1, 2, 3, 4, 5]
+overrides:   # the lab's curvature calculator: q̇ the difference of its last two motion-capture frames
+  estimator: {type: default, options: {velocity: frames}}

@@ -21,7 +21,8 @@ controllers:
       weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
                 initial_q: 0.0, initial_dq: 0.0}
       constraints: {du_max_pa: 2000.0, pressure_limits: box, pressure_box_pa: 50000.0,
-                    pressure_steps: quarter_floor, rate_steps: pressure_steps,
+                    pressure_steps: quarter_floor, rate_steps: pressure_steps, rate_from: nominal,
+                    saturation: radial,
                     terminal_zero_velocity: true}
       tube: {weight_q: 1.0e+5, weight_dq: 1.0, weight_u: 1.0e-8, max_correction_pa: 1000.0,
              lag_check: {enabled: false}}
@@ -33,15 +34,17 @@ controllers:
     per_scenario:   # the 15 Hz runs at 8 mbar a step, as their logged commands move
       replay_fit_mpc_hor72: {options.constraints.du_max_pa: 800.0}
       replay_fit_mpc_longtime1: {options.constraints.du_max_pa: 800.0}
-plants:   # the lab's tip, as in paper_sim_to_real.yaml; `twin` is the shipped twin (its damping)
+plants:   # the lab's tip, as in paper_sim_to_real.yaml; `twin` is the shipped twin (its damping, 0.4)
   - {type: twin, name: damping_off, arm: ../arms/sopra_lab.yaml,
      options: {damping: {enabled: false}, measurement: {tip_connector: false}}}
   - {type: twin, name: twin, arm: ../arms/sopra_lab.yaml,
      options: {measurement: {tip_connector: false}}}
-  - {type: twin, name: damping_0.4, arm: ../arms/sopra_lab.yaml,
-     options: {damping: {enabled: true, scale: 0.4}, measurement: {tip_connector: false}}}
+  - {type: twin, name: damping_0.5, arm: ../arms/sopra_lab.yaml,
+     options: {damping: {enabled: true, scale: 0.5}, measurement: {tip_connector: false}}}
   - {type: twin, name: damping_0.3, arm: ../arms/sopra_lab.yaml,
      options: {damping: {enabled: true, scale: 0.3}, measurement: {tip_connector: false}}}
   - {type: twin, name: damping_0.25, arm: ../arms/sopra_lab.yaml,
      options: {damping: {enabled: true, scale: 0.25}, measurement: {tip_connector: false}}}
 seeds: [1, 2, 3]
+overrides:   # as in paper_sim_to_real.yaml: q̇ the difference of the last two motion-capture frames
+  estimator: {type: default, options: {velocity: frames}}
