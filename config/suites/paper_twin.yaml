@@ -27,7 +27,7 @@ controllers:
   - {type: robust_mpc, name: robust_mpc_paper, options: {disturbance: {enabled: false}}}
   - {type: pressure_mpc, name: pressure_mpc_paper, options: {disturbance: {enabled: false}}}
   - type: robust_mpc
-    name: lab_mpc
+    name: lab_mpc   # the replica with its first three facts (docs/twin.md); the last three are sim_to_real's
     options:
       horizon: 7
       weights: {tip: 500.0, tip_terminal: 500.0, dq: 1.0e-4, u: 1.0e-14, du: 1.0e-14,
