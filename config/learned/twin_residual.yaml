@@ -7,14 +7,14 @@ residual:
   features:
     type: polynomial
     monomials: [[], [0], [1], [2], [3], [4], [5], [6], [7], [8], [9], [10], [11]]
-  input_offset: [0.0070818776995401891, 0.031498962366964998, 0.0045674511646669443, -0.067091147053548142, 0.0015003528223502358, 0.00075318132188667466, 0.00043187895815315357, -0.0047476823999278847, 136.95582276813715, 4317.7086001862772, 505.19905006181267, -1743.430460131814]
-  input_scale: [0.21221274730425319, 0.19793400235049646, 0.29366938413233068, 0.3102846019416996, 0.99132753864558343, 0.86340430920476507, 1.0598917993074239, 0.94124856260514478, 14683.31837761532, 14267.095564922631, 12334.493021048002, 15668.927474128976]
+  input_offset: [0.0098723787419056352, 0.031055026265925614, 0.0027629190995472328, -0.066282037745557507, 0.0015038385339383883, 0.0008995276756514532, 0.001821842147398306, -0.0038218534890836842, 136.95576184476218, 4317.7087267537845, 505.19898549831612, -1743.4304409037704]
+  input_scale: [0.2134492351378238, 0.19935348106074224, 0.29948189321746849, 0.31914697410056042, 1.053010610329677, 0.91234102500750736, 1.2596373153668117, 1.0924506930170017, 14683.3183370563, 14267.095587095138, 12334.492811913164, 15668.927454168941]
   weights:
-    - [0.0035449889355919804, 0.0070278709045445021, 0.0044309532984617298, -0.00078985086209403086, 0.0034136193712458961, 0.0022841200635214335, 0.0010636967637938609, -0.0031244806819753705, 0.0030730854031623656, -0.021786042473795071, 0.00028789254169030902, 0.014800075845944918, 0.0016516360872539356]
-    - [-0.010624647665808356, -0.0038394665965287428, 0.012969340658205377, -0.0027968247440467624, 0.0051386782836268935, -0.00073185037408323816, 0.0044392484707450643, -0.0018551717610863852, -0.0084906594770677787, 0.00061839564830378554, -0.02618423630498215, 0.00055286573550769147, 0.01121455466340842]
-    - [0.00032388805270594143, -0.0066571602561099324, -0.0012054250913154641, 0.00098361995442592938, 0.00071938060622817263, -0.001424144897796254, -0.00045506179227494344, 0.011712086085853078, 0.0014143062989113949, 0.0062878463355551303, 0.001965855449604099, -0.0017080652460611124, -0.00014517687693580512]
-    - [0.0016704571558070914, -0.0026677917283132414, -0.010831424211076763, 0.0025325184353747021, 0.0014802557234605382, -0.00227076006838024, -0.0020138707209973756, 0.0010856152437465976, 0.010773960408845444, 0.0029179060233794143, 0.0094033793355057602, -0.0028830543076301127, -0.0066845417126745891]
-  std_nm: [0.040346002737387456, 0.038890706636411511, 0.013425282412799359, 0.012891396620181975]
+    - [0.0091855034081119898, 0.0064352539307003954, -0.0017071824429209671, -0.002759639706184795, 0.003617305311383121, 0.0021877517675895561, -0.00077024162255063915, 0.0024610698698025722, -0.0011381485715678639, -0.010946570044701762, 0.0091582248732211199, 0.011408888810881234, -0.0040392213276056873]
+    - [-0.0065033136397285802, 0.0038661679276556062, 0.0049523448888217445, 0.00054959762707322871, 0.0079237206590193222, -0.0013298789302270072, 0.0023498177293454717, -0.0074263436763613508, -0.0068265039553426802, -0.0030371102324045496, -0.0080368079846303633, -0.0029991805421293099, 0.0028906762070780518]
+    - [0.0021201833773317733, -0.0037327859074613558, 0.0014398668423366598, 0.0011274862228217157, -0.00048452545428176344, -0.002550252240628742, -0.00062319458357909605, 0.0096214498351532493, -0.00073895736871931121, 0.0034971092780651065, 0.0010114796510477938, 0.001179130446767124, -0.00058923817128320784]
+    - [-0.00011153731572950513, 0.0020708126441128698, -0.012238839067197884, -0.0031898447733492243, 0.0082340183182830033, 0.00020641517986693585, -0.00082845054001422561, -0.0011656981295769726, 0.012728737664113712, -0.0026131949543353431, 0.012084290463305884, 0.00082137707389919371, -0.0074434745554211069]
+  std_nm: [0.037925906271407801, 0.040780504436714708, 0.019265877287041027, 0.012921497524927834]
   fit:
     arm: "config/arms/sopra_identified.yaml"
     logs:
@@ -41,22 +41,22 @@ residual:
       logs:
         - "data/excitation/twin_multisine_s101.csv"
         - "data/excitation/twin_steps_s102.csv"
-      physics_rmse_rad: 0.15999862387452404
+      physics_rmse_rad: 0.16653004231577859
       chosen: 6
       candidates:
-        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.16003568230511239, windows: 232, diverged: 103, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.27684187678382682, windows: 232, diverged: 7, eligible: false}
-        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.25629492791482306, windows: 232, diverged: 0, eligible: true}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.23435633369836187, windows: 232, diverged: 63, eligible: false}
-        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.21987006778956242, windows: 232, diverged: 2, eligible: false}
-        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.25839332430734691, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.11135463256998021, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.18109650306516248, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.11189294048313884, windows: 232, diverged: 91, eligible: false}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.19620953344149933, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.22103710842508598, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.18512128599173652, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.16262918013570696, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.22868317732201202, windows: 232, diverged: 0, eligible: true}
-        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21220751563375737, windows: 232, diverged: 0, eligible: true}
-    validate_rms_nm: [0.03268562248094023, 0.031463985414600555, 0.012901922155582923, 0.015555451828602022]
+        - {label: "equation_error, polynomial degree 2, inputs q, dq, u, ridge 0.001", rmse_rad: 0.15932046794853, windows: 232, diverged: 105, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.31638292359958597, windows: 232, diverged: 5, eligible: false}
+        - {label: "equation_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.26691185338312989, windows: 232, diverged: 0, eligible: true}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.001", rmse_rad: 0.23430104249508529, windows: 232, diverged: 67, eligible: false}
+        - {label: "equation_error, polynomial degree 2, inputs q, u, ridge 0.1", rmse_rad: 0.21365090871103565, windows: 232, diverged: 4, eligible: false}
+        - {label: "equation_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.28355359080162795, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.11006947638983018, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 1, inputs q, u, ridge 0.001", rmse_rad: 0.18321754109207522, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, polynomial degree 2, inputs q, dq, u, ridge 0.01", rmse_rad: 0.12403517003150265, windows: 232, diverged: 69, eligible: false}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, dq, u, ridge 0.001", rmse_rad: 0.1960730970288313, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.22223292225566277, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.01", rmse_rad: 0.18227425162657693, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 5 seed 1, inputs q, u, ridge 0.1", rmse_rad: 0.16597539219552507, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 2 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.21779073470837992, windows: 232, diverged: 0, eligible: true}
+        - {label: "prediction_error, fourier 200 bandwidth 10 seed 1, inputs q, u, ridge 0.001", rmse_rad: 0.20381548902315136, windows: 232, diverged: 0, eligible: true}
+    validate_rms_nm: [0.032821966363312242, 0.044765002062703757, 0.020328608778444095, 0.015381296433909231]

@@ -9,7 +9,10 @@
 # actuation matrix in N m per Pa), the initial-state boxes, q̇_N = 0, the tube
 # gain from a DARE with Q = diag(1e5 I, I), R = 1e-4 I per mbar² and its correction scaled to at
 # most 10 mbar, no gravity linearisation, no valve delay, no disturbance estimate, and the
-# prediction without its affine term, which that code never filled in), its model the nominal arm
+# prediction without its affine term, which that code never filled in, its rate bound on the
+# plan's u_0 with the tube correction added after it (rate_from: nominal), its pseudo-pressures
+# scaled towards 0 at the chamber limits (saturation: radial), its q̇ the difference of two
+# motion-capture frames 10 ms apart (the overrides' estimator)), its model the nominal arm
 # (with the real arm's chamber order) and its tip the lab's (the end of the last segment, its
 # connector left out: config/arms/sopra_lab.yaml, measured likewise by the twin). Plants: the twin over five seeds, and the twin with every
 # part off (the identified arm as a cvode plant), the run the claims must fail on. Claims
