@@ -244,12 +244,18 @@ Eigen::VectorXd TwinPlant::DelayedQ(double t) const {
   return history_.back().second;
 }
 
+void TwinPlant::SegmentEnds(const Eigen::VectorXd& q, ArmData* data,
+                            std::vector<Eigen::Isometry3d>* frames) const {
+  const ArmModel& m = frames_model_;
+  Kinematics(m, *data, q);
+  (*frames)[0] = data->frames[0];
+  for (int s = 0; s < m.num_segments(); ++s)
+    (*frames)[s + 1] = data->frames[data->frame_of_segment_end[s]];
+}
+
 void TwinPlant::Frames(const Eigen::VectorXd& q, const Eigen::VectorXd& q_markers) {
   const ArmModel& m = frames_model_;
-  Kinematics(m, data_, q);
-  held_.frames[0] = data_.frames[0];
-  for (int s = 0; s < m.num_segments(); ++s)
-    held_.frames[s + 1] = data_.frames[data_.frame_of_segment_end[s]];
+  SegmentEnds(q, &data_, &held_.frames);
   if (!options_.measurement.enabled) return;
   if (options_.measurement.tip_from_markers) {
     // Motion capture's tip: where its markers are, without the curvature estimate's noise.
@@ -324,11 +330,7 @@ const Measurement& TwinPlant::Measure() {
 }
 
 void TwinPlant::PreviousFrames() {
-  const ArmModel& m = frames_model_;
-  Kinematics(m, data_markers_, held_previous_q_);
-  held_.previous_frames[0] = data_markers_.frames[0];
-  for (int s = 0; s < m.num_segments(); ++s)
-    held_.previous_frames[s + 1] = data_markers_.frames[data_markers_.frame_of_segment_end[s]];
+  SegmentEnds(held_previous_q_, &data_markers_, &held_.previous_frames);
 }
 
 void TwinPlant::Hold(const Measurement& truth) {

@@ -106,6 +106,10 @@ class TwinPlant final : public Plant {
   // The measured frames: the kinematics of q (the estimator reads their rotations); with
   // tip_from_markers the tip frame's position is that of q_markers (the delayed true q).
   void Frames(const Eigen::VectorXd& q, const Eigen::VectorXd& q_markers);
+  // frames[0] the base, frames[s + 1] the end of segment s: the kinematics of q on the frames'
+  // model, computed in *data.
+  void SegmentEnds(const Eigen::VectorXd& q, ArmData* data,
+                   std::vector<Eigen::Isometry3d>* frames) const;
   // The previous motion-capture frames (measurement.velocity_interval_s > 0): the kinematics of
   // held_previous_q_ (their rotations are what an estimator differentiates).
   void PreviousFrames();
