@@ -53,6 +53,24 @@ void SectionLinkageMap(double length, double theta_x, double theta_y, SectionMap
   }
 }
 
+void GravityTorque(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q) {
+  SectionMap map;
+  for (int i = 0; i < model.num_sections(); ++i) {
+    SectionLinkageMap(model.section_length(i), q(2 * i), q(2 * i + 1), &map);
+    for (int k = 0; k < 8; ++k) {
+      const int r = 8 * i + k;
+      data.xi(r) = map.xi[k];
+      data.Jm(r, 2 * i) = map.dxi[k][0];
+      data.Jm(r, 2 * i + 1) = map.dxi[k][1];
+    }
+  }
+  ArmData::Kdl& kdl = *data.kdl;
+  kdl.xi.data = data.xi;
+  kdl.dyn->JntToGravity(kdl.xi, kdl.gravity);
+  data.g_xi = kdl.gravity.data;
+  data.g.noalias() = data.Jm.transpose() * data.g_xi;
+}
+
 void Dynamics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& dq) {
   data.q = q;

@@ -17,6 +17,10 @@ namespace softmpc {
 void Dynamics(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& dq);
 
+/// Only g(q) (and data.xi, Jm, g_xi on the way): what Dynamics() computes for g, bit for bit,
+/// without B and c (KDL's mass matrix and Coriolis passes). For derivatives of g by differences.
+void GravityTorque(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q);
+
 /// Kinematics() then Dynamics(): the full model update.
 void UpdateModel(const ArmModel& model, ArmData& data, const Eigen::Ref<const Eigen::VectorXd>& q,
                  const Eigen::Ref<const Eigen::VectorXd>& dq);

@@ -37,8 +37,8 @@ LinearModelWorkspace::LinearModelWorkspace(const ArmModel& model, const LinearMo
   Binv_A_.setZero(nq_, nu_);
   Binv_cg_.setZero(nq_);
   cg_.setZero(nq_);
-  M_.setZero(nx_ + nu_ + nd_ + 1, nx_ + nu_ + nd_ + 1);
-  E_.setZero(nx_ + nu_ + nd_ + 1, nx_ + nu_ + nd_ + 1);
+  M_.setZero(nx_, nx_ + nu_ + nd_ + 1);  // [Ac Bc Ec wc] ts: the augmented matrix's top rows
+  E_.setZero(nx_, nu_ + nd_ + 1);         // [Bd Ed wd]
   dg_dq_.setZero(nq_, nq_);
   Binv_dg_.setZero(nq_, nq_);
   q_fd_.setZero(nq_);
@@ -108,10 +108,10 @@ void Linearize(const ArmModel& model, const ArmData& data,
     for (int j = 0; j < nq; ++j) {
       ws.q_fd_ = data.q;
       ws.q_fd_[j] += h;
-      Dynamics(model, ws.fd_data_, ws.q_fd_, data.dq);
+      GravityTorque(model, ws.fd_data_, ws.q_fd_);
       ws.g_plus_ = ws.fd_data_.g;
       ws.q_fd_[j] -= 2 * h;
-      Dynamics(model, ws.fd_data_, ws.q_fd_, data.dq);
+      GravityTorque(model, ws.fd_data_, ws.q_fd_);
       ws.dg_dq_.col(j) = (ws.g_plus_ - ws.fd_data_.g) / (2 * h);
     }
     ws.Binv_dg_ = ws.lu_B_.solve(ws.dg_dq_);
@@ -160,17 +160,16 @@ void DiscretizeLinearized(const LinearModel& continuous, double ts, LinearModelW
     out->wc = continuous.wc;
     out->Ec = continuous.Ec;
   }
-  ws.M_.setZero();
-  ws.M_.topLeftCorner(nx, nx) = out->Ac * ts;
-  ws.M_.block(0, nx, nx, nu) = out->Bc * ts;
-  if (nd > 0) ws.M_.block(0, nx + nu, nx, nd) = out->Ec * ts;
-  ws.M_.block(0, nx + nu + nd, nx, 1) = out->wc * ts;
-  ws.exp_.Compute(ws.M_, &ws.E_);
+  // exp([Ac Bc Ec wc; 0 0 0 0] ts) = [Ad Bd Ed wd; 0 I], by the block form.
+  ws.M_.leftCols(nx) = out->Ac * ts;
+  ws.M_.middleCols(nx, nu) = out->Bc * ts;
+  if (nd > 0) ws.M_.middleCols(nx + nu, nd) = out->Ec * ts;
+  ws.M_.col(nx + nu + nd) = out->wc * ts;
+  ws.exp_.ComputeAugmented(ws.M_.leftCols(nx), ws.M_.rightCols(nu + nd + 1), &out->Ad, &ws.E_);
   out->ts = ts;
-  out->Ad = ws.E_.topLeftCorner(nx, nx);
-  out->Bd = ws.E_.block(0, nx, nx, nu);
-  if (nd > 0) out->Ed = ws.E_.block(0, nx + nu, nx, nd);
-  out->wd = ws.E_.block(0, nx + nu + nd, nx, 1);
+  out->Bd = ws.E_.leftCols(nu);
+  if (nd > 0) out->Ed = ws.E_.middleCols(nu, nd);
+  out->wd = ws.E_.col(nu + nd);
 }
 
 void Discretize(const ArmModel& model, const ArmData& data, double ts, LinearModelWorkspace& ws,
@@ -233,6 +232,84 @@ void MatrixExponentialWorkspace::Compute(const Eigen::Ref<const Eigen::MatrixXd>
   for (int i = 0; i < s; ++i) {
     T_.noalias() = *out * *out;
     out->swap(T_);
+  }
+}
+
+void MatrixExponentialWorkspace::ComputeAugmented(const Eigen::Ref<const Eigen::MatrixXd>& F,
+                                                  const Eigen::Ref<const Eigen::MatrixXd>& G,
+                                                  Eigen::MatrixXd* E, Eigen::MatrixXd* H) {
+  const Eigen::Index n = F.rows(), p = G.cols();
+  if (F.cols() != n || G.rows() != n)
+    throw std::invalid_argument("MatrixExponential: F must be square and G have F's rows");
+  if (F1_.rows() != n || G1_.cols() != p) {
+    for (Eigen::MatrixXd* m : {&F1_, &F2_, &F4_, &F6_, &T11_, &U11_, &V11_, &W_}) m->resize(n, n);
+    for (Eigen::MatrixXd* m : {&G1_, &G2_, &G4_, &G6_, &T12_, &U12_, &V12_}) m->resize(n, p);
+    lu_f_ = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
+  }
+  if (E->rows() != n || E->cols() != n) E->resize(n, n);
+  if (H->rows() != n || H->cols() != p) H->resize(n, p);
+  if (!F.allFinite() || !G.allFinite()) {
+    E->setConstant(std::numeric_limits<double>::quiet_NaN());
+    H->setConstant(std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  // Padé [13/13] coefficients and θ₁₃ as in Compute.
+  static constexpr double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                                   1187353796428800.0,  129060195264000.0,   10559470521600.0,
+                                   670442572800.0,      33522128640.0,       1323241920.0,
+                                   40840800.0,          960960.0,            16380.0,
+                                   182.0,               1.0};
+  constexpr double kTheta13 = 5.371920351148152;
+  // ‖M‖₁: M's columns are F's and G's (its last p rows are zero).
+  double norm = F.cwiseAbs().colwise().sum().maxCoeff();
+  if (p > 0) norm = std::max(norm, G.cwiseAbs().colwise().sum().maxCoeff());
+  int s = 0;
+  if (norm > kTheta13) s = static_cast<int>(std::ceil(std::log2(norm / kTheta13)));
+  const double scale = std::ldexp(1.0, -s);
+  // Powers of A = M / 2^s: A^k = [F^k F^(k−1) G; 0 0].
+  F1_ = F * scale;
+  G1_ = G * scale;
+  F2_.noalias() = F1_ * F1_;
+  G2_.noalias() = F1_ * G1_;
+  F4_.noalias() = F2_ * F2_;
+  G4_.noalias() = F2_ * G2_;
+  F6_.noalias() = F4_ * F2_;
+  G6_.noalias() = F4_ * G2_;
+  // A polynomial with constant term c is [X11 + c I, X12; 0, c I]; a product of two
+  // [X11 X12; 0 x I] [Y11 Y12; 0 y I] = [X11 Y11, X11 Y12 + y X12; 0, x y I].
+  // U = A [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I]
+  T11_ = b[13] * F6_ + b[11] * F4_ + b[9] * F2_;
+  T12_ = b[13] * G6_ + b[11] * G4_ + b[9] * G2_;
+  V11_.noalias() = F6_ * T11_;
+  V12_.noalias() = F6_ * T12_;
+  V11_ += b[7] * F6_ + b[5] * F4_ + b[3] * F2_;
+  V12_ += b[7] * G6_ + b[5] * G4_ + b[3] * G2_;
+  V11_.diagonal().array() += b[1];
+  U11_.noalias() = F1_ * V11_;
+  U12_.noalias() = F1_ * V12_;
+  U12_ += b[1] * G1_;
+  // V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I
+  T11_ = b[12] * F6_ + b[10] * F4_ + b[8] * F2_;
+  T12_ = b[12] * G6_ + b[10] * G4_ + b[8] * G2_;
+  V11_.noalias() = F6_ * T11_;
+  V12_.noalias() = F6_ * T12_;
+  V11_ += b[6] * F6_ + b[4] * F4_ + b[2] * F2_;
+  V12_ += b[6] * G6_ + b[4] * G4_ + b[2] * G2_;
+  V11_.diagonal().array() += b[0];
+  // (V − U)⁻¹ (V + U) with V − U = [W, V12 − U12; 0, b0 I], W = V11 − U11: its top blocks are
+  // W⁻¹ (V11 + U11) and W⁻¹ ((V12 + U12) − (V12 − U12)) = 2 W⁻¹ U12; its bottom is I.
+  W_ = V11_ - U11_;
+  lu_f_.compute(W_);
+  V11_ += U11_;
+  *E = lu_f_.solve(V11_);
+  U12_ *= 2.0;
+  *H = lu_f_.solve(U12_);
+  // Squaring [E H; 0 I]² = [E², E H + H; 0 I].
+  for (int i = 0; i < s; ++i) {
+    G1_.noalias() = *E * *H;
+    *H += G1_;
+    F1_.noalias() = *E * *E;
+    E->swap(F1_);
   }
 }
 

@@ -65,6 +65,45 @@ BENCHMARK(BM_LinearizeDiscretize)
     ->ArgNames({"segments", "pressure_states"})
     ->Unit(benchmark::kMicrosecond);
 
+// The zero-order hold's exponential of the 2-segment arm's linearisation over 1/15 s, as the
+// full (n + p)² exponential (form 0) and as its block form (form 1) in the same run: p = 9 is
+// the MPC's discretisation ([B E w], robust_mpc with its disturbance input), p = 4 the tube lag
+// check's valve-augmented model (n = 12).
+void BM_HoldExponential(benchmark::State& state) {
+  const ArmModel model = MakeArm(2);
+  ArmData data = model.MakeData();
+  LinearModelOptions options;
+  options.pressure_states = state.range(0) == 4;
+  LinearModelWorkspace ws(model, options);
+  LinearModel lin;
+  UpdateModel(model, data, States(model.nq(), 1)[0], States(model.nq(), 1)[0]);
+  Linearize(model, data, ws, &lin);
+  const int n = lin.nx(), p = static_cast<int>(state.range(0));
+  const double ts = 1.0 / 15.0;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + p, n + p), out, E, H;
+  M.topLeftCorner(n, n) = lin.Ac * ts;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int j = 0; j < p; ++j)
+    for (int i = 0; i < n; ++i) M(i, n + j) = (i < n / 2 ? 0.0 : normal(rng)) * ts;
+  MatrixExponentialWorkspace exp_ws;
+  const bool block = state.range(1) == 1;
+  for (auto _ : state) {
+    if (block) {
+      exp_ws.ComputeAugmented(M.topLeftCorner(n, n), M.topRightCorner(n, p), &E, &H);
+      benchmark::DoNotOptimize(H.data());
+    } else {
+      exp_ws.Compute(M, &out);
+      benchmark::DoNotOptimize(out.data());
+    }
+  }
+  state.counters["n"] = n;
+}
+BENCHMARK(BM_HoldExponential)
+    ->ArgsProduct({{9, 4}, {0, 1}})
+    ->ArgNames({"p", "block"})
+    ->Unit(benchmark::kMicrosecond);
+
 void BM_KinematicsWithJacobian(benchmark::State& state) {
   const ArmModel model = MakeArm(static_cast<int>(state.range(0)));
   ArmData data = model.MakeData();

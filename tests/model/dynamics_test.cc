@@ -51,6 +51,27 @@ TEST_P(DynamicsOnArms, GravityIsGradientOfPointMassPotential) {
   }
 }
 
+// The gravity-only pass (what the linearisation differences) is Dynamics' g exactly, on a data
+// that Dynamics never filled and on one it filled at another state (no stale B or c is read).
+TEST_P(DynamicsOnArms, GravityTorqueIsDynamicsGravityBitForBit) {
+  ArmModel model = MakeArm(GetParam().segments, GetParam().sections);
+  ArmData full = model.MakeData(), fresh = model.MakeData(), reused = model.MakeData();
+  std::mt19937_64 rng(12);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::VectorXd q = RandomVector(rng, model.nq(), 1.5);
+    const Eigen::VectorXd dq = RandomVector(rng, model.nq(), 2.0);
+    Dynamics(model, full, q, dq);
+    Dynamics(model, reused, RandomVector(rng, model.nq(), 1.5), dq);
+    GravityTorque(model, reused, q);
+    GravityTorque(model, fresh, q);
+    for (int j = 0; j < model.nq(); ++j) {
+      EXPECT_EQ(fresh.g(j), full.g(j)) << "entry " << j;
+      EXPECT_EQ(reused.g(j), full.g(j)) << "entry " << j;
+    }
+    EXPECT_GT(full.g.norm(), 0.0);
+  }
+}
+
 TEST_P(DynamicsOnArms, MapJacobiansMatchFiniteDifferences) {
   ArmModel model = MakeArm(GetParam().segments, GetParam().sections);
   ArmData data = model.MakeData(), fd = model.MakeData();

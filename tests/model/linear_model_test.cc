@@ -332,5 +332,54 @@ TEST(MatrixExponential, AgreesWithEigenAndClosedForms) {
   EXPECT_TRUE(e.array().isNaN().all());
 }
 
+// The block form of a zero-order hold's exponential against the full exponential of the same
+// augmented matrix (an independent computation: Eigen's MatrixFunctions) and a closed form:
+// for F = diag(f), H = diag((e^f − 1) / f) G. Sizes and norms as above, from ‖M‖₁ ≈ 1e-3 (no
+// squaring) to ≈ 1e3 (ten squarings), with G's columns the largest in some cases (they set s).
+TEST(MatrixExponential, AugmentedBlockFormIsTheFullExponentialsTopRows) {
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> n(0.0, 1.0);
+  MatrixExponentialWorkspace ws;
+  for (int size : {1, 3, 8, 12}) {
+    for (int p : {1, 4, 9}) {
+      for (double norm : {1e-3, 0.5, 5.0, 60.0, 1e3}) {
+        for (double g_weight : {0.1, 10.0}) {
+          Eigen::MatrixXd F(size, size), G(size, p);
+          for (int i = 0; i < F.size(); ++i) F.data()[i] = n(rng);
+          for (int i = 0; i < G.size(); ++i) G.data()[i] = n(rng);
+          F *= norm / F.cwiseAbs().colwise().sum().maxCoeff();
+          G *= g_weight * norm / G.cwiseAbs().colwise().sum().maxCoeff();
+          if (norm > 10) F.diagonal().array() -= norm;
+          Eigen::MatrixXd M = Eigen::MatrixXd::Zero(size + p, size + p);
+          M.topLeftCorner(size, size) = F;
+          M.topRightCorner(size, p) = G;
+          const Eigen::MatrixXd full = M.exp();
+          Eigen::MatrixXd E, H;
+          ws.ComputeAugmented(F, G, &E, &H);
+          const double scale = std::max(1e-300, full.topRows(size).cwiseAbs().maxCoeff());
+          EXPECT_LT((E - full.topLeftCorner(size, size)).cwiseAbs().maxCoeff() / scale, 1e-11)
+              << "size " << size << ", p " << p << ", norm " << norm;
+          EXPECT_LT((H - full.topRightCorner(size, p)).cwiseAbs().maxCoeff() / scale, 1e-11)
+              << "size " << size << ", p " << p << ", norm " << norm;
+        }
+      }
+    }
+  }
+  const Eigen::Vector3d f(-40.0, 1e-9, 2.5);
+  Eigen::MatrixXd G(3, 2);
+  G << 1, 2, -3, 4, 5, -6;
+  Eigen::MatrixXd E, H;
+  ws.ComputeAugmented(Eigen::MatrixXd(f.asDiagonal()), G, &E, &H);
+  for (int i = 0; i < 3; ++i) {
+    const double phi = std::expm1(f[i]) / f[i];
+    for (int j = 0; j < 2; ++j) EXPECT_NEAR(H(i, j), phi * G(i, j), 1e-13 * std::abs(G(i, j)) * std::max(1.0, phi));
+    EXPECT_NEAR(E(i, i), std::exp(f[i]), 1e-13 * std::max(1.0, std::exp(f[i])));
+  }
+  G(1, 1) = INFINITY;
+  ws.ComputeAugmented(Eigen::MatrixXd(f.asDiagonal()), G, &E, &H);
+  EXPECT_TRUE(E.array().isNaN().all() && H.array().isNaN().all());
+  EXPECT_THROW(ws.ComputeAugmented(Eigen::MatrixXd::Zero(3, 2), G, &E, &H), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace softmpc
