@@ -40,21 +40,22 @@ TubeLagCheck::TubeLagCheck(int nx, int nu, double period_s, double tau_s, double
     cases_[i].G_new.setZero(ns, nu);
     const int nz = ns + (cases_[i].m + 1) * nu;
     cases_[i].closed.setZero(nz, nz);
+    cases_[i].power.setZero(nz, nz);
+    cases_[i].square.setZero(nz, nz);
     cases_[i].eig = Eigen::EigenSolver<Eigen::MatrixXd>(nz);
   }
 }
 
 void TubeLagCheck::Discretize(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc, double tau,
                               double t, Eigen::MatrixXd* Phi, Eigen::MatrixXd* Gamma) {
+  // exp([Ac Bc 0; 0 −I/τ I/τ; 0 0 0] t): its top rows [Phi Gamma] by the block form.
   const int ns = nx_ + nu_;
-  aug_.setZero(ns + nu_, ns + nu_);
+  aug_.setZero(ns, ns + nu_);
   aug_.topLeftCorner(nx_, nx_) = Ac * t;
   aug_.block(0, nx_, nx_, nu_) = Bc * t;
   aug_.block(nx_, nx_, nu_, nu_).diagonal().setConstant(-t / tau);
   aug_.block(nx_, ns, nu_, nu_).diagonal().setConstant(t / tau);
-  exp_ws_.Compute(aug_, &exp_);
-  *Phi = exp_.topLeftCorner(ns, ns);
-  *Gamma = exp_.topRightCorner(ns, nu_);
+  exp_ws_.ComputeAugmented(aug_.leftCols(ns), aug_.rightCols(nu_), Phi, Gamma);
 }
 
 void TubeLagCheck::Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc) {
@@ -108,17 +109,48 @@ double TubeLagCheck::SpectralRadius(const Eigen::MatrixXd& K, double alpha) {
   return worst;
 }
 
+bool TubeLagCheck::Within(const Eigen::MatrixXd& K, double alpha, double limit) {
+  for (Case& c : cases_) {
+    BuildClosedLoop(c, K, alpha);
+    // ρ(Z)^(2^j) = ρ(Z^(2^j)) ≤ ‖Z^(2^j)‖₁: a norm ≤ ½ proves ρ(Z) < 1 with a margin far
+    // above the rounding of the products.
+    c.power = c.closed / limit;
+    bool certified = false;
+    for (int j = 0; j <= kMaxSquarings; ++j) {
+      if (j > 0) {
+        c.square.noalias() = c.power * c.power;
+        c.power.swap(c.square);
+      }
+      const double norm = c.power.cwiseAbs().colwise().sum().maxCoeff();
+      if (norm <= 0.5) {
+        certified = true;
+        break;
+      }
+      if (!(norm < 1e100)) break;  // growing (or not finite): the eigenvalues decide
+    }
+    if (certified) {
+      ++certified_;
+      continue;
+    }
+    ++by_eigenvalues_;
+    c.eig.compute(c.closed, false);
+    if (c.eig.info() != Eigen::Success) return false;
+    if (!(c.eig.eigenvalues().cwiseAbs().maxCoeff() <= limit)) return false;
+  }
+  return true;
+}
+
 double TubeLagCheck::Scale(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc,
                            const Eigen::MatrixXd& K) {
   Prepare(Ac, Bc);
   const double limit = options_.max_spectral_radius;
-  if (SpectralRadius(K, 1.0) <= limit) return 1.0;
+  if (Within(K, 1.0, limit)) return 1.0;
   // The open loop itself (with valves) too slow: no feedback.
-  if (!(SpectralRadius(K, 0.0) <= limit)) return 0.0;
+  if (!Within(K, 0.0, limit)) return 0.0;
   double lo = 0, hi = 1;
   for (int i = 0; i < options_.bisection_steps; ++i) {
     const double mid = 0.5 * (lo + hi);
-    (SpectralRadius(K, mid) <= limit ? lo : hi) = mid;
+    (Within(K, mid, limit) ? lo : hi) = mid;
   }
   return lo;
 }

@@ -42,6 +42,15 @@ class TubeLagCheck {
   /// Largest spectral radius over the scales of the loop with gain α K (Ac: nx×nx, Bc: nx×nu
   /// continuous model of the prediction, K: nu×nx). Call Prepare first for (Ac, Bc).
   double SpectralRadius(const Eigen::MatrixXd& K, double alpha);
+  /// Whether every case's spectral radius with gain α K is ≤ limit: SpectralRadius(K, α) ≤
+  /// limit, decided first by a certificate, ρ(Z) ≤ ‖Z^(2^j)‖₁^(1/2^j) for Z = closed / limit
+  /// (up to kMaxSquarings squarings, passed when that norm is ≤ ½), and by the eigenvalues only
+  /// where the certificate does not pass. Call Prepare first.
+  bool Within(const Eigen::MatrixXd& K, double alpha, double limit);
+  /// How many cases Within has decided by the certificate (the rest by eigenvalues).
+  long certified() const { return certified_; }
+  long by_eigenvalues() const { return by_eigenvalues_; }
+  static constexpr int kMaxSquarings = 10;
   /// Builds the per-scale discretisations for the continuous model (Ac, Bc).
   void Prepare(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc);
   /// Prepare, then the largest admissible α (see above).
@@ -52,6 +61,7 @@ class TubeLagCheck {
     int m = 0;                       ///< whole periods of dead time
     Eigen::MatrixXd Phi, G_old, G_new;  ///< s⁺ = Phi s + G_old u_{k−m−1} + G_new u_{k−m}
     Eigen::MatrixXd closed;             ///< the closed-loop matrix (its size depends on m)
+    Eigen::MatrixXd power, square;      ///< Within's powers of closed / limit
     Eigen::EigenSolver<Eigen::MatrixXd> eig;
   };
   void Discretize(const Eigen::MatrixXd& Ac, const Eigen::MatrixXd& Bc, double tau, double t,
@@ -62,7 +72,8 @@ class TubeLagCheck {
   double period_s_, tau_s_, dead_time_s_;
   TubeLagCheckOptions options_;
   std::vector<Case> cases_;
-  Eigen::MatrixXd aug_, exp_, phi_a_, gamma_a_, phi_b_, gamma_b_;
+  Eigen::MatrixXd aug_, phi_a_, gamma_a_, phi_b_, gamma_b_;
+  long certified_ = 0, by_eigenvalues_ = 0;
   MatrixExponentialWorkspace exp_ws_;
 };
 

@@ -171,5 +171,43 @@ TEST(TubeLagCheck, SpectralRadiusMatchesASimulationOfTheSampledLoopWithValves) {
             o.max_spectral_radius);
 }
 
+// Within (the norm-of-powers certificate, eigenvalues where it does not pass) gives the
+// eigenvalues' verdict, ρ ≤ limit, on every gain of a sweep across the stability boundary of the
+// test loop above and with a limit moved through its spectral radius; the certificate decides
+// the clearly stable cases (it is used) and none of the unstable ones (it is sound).
+TEST(TubeLagCheck, WithinIsTheEigenvaluesVerdictAndTheCertificateDecidesTheClearCases) {
+  const double w = 12, zeta = 0.05, b = 2.0, T = 1.0 / 15;
+  Eigen::MatrixXd Ac(2, 2), Bc(2, 1), K(1, 2);
+  Ac << 0, 1, -w * w, -2 * zeta * w;
+  Bc << 0, b;
+  K << -40, -6;
+  TubeLagCheckOptions o;
+  o.scales = {0.5, 1.0, 2.0};
+  TubeLagCheck check(2, 1, T, 0.06, 0.1, o);
+  check.Prepare(Ac, Bc);
+  int stable = 0, unstable = 0, clear = 0;
+  for (int i = 0; i <= 200; ++i) {
+    const double alpha = i / 100.0;  // 0 … 2: from the open loop to well past the boundary
+    const double rho = check.SpectralRadius(K, alpha);
+    for (double limit : {0.97, rho * (1 - 1e-6), rho * (1 + 1e-6), 0.5, 1.0}) {
+      const long certified = check.certified();
+      const bool within = check.Within(K, alpha, limit);
+      EXPECT_EQ(within, rho <= limit) << "alpha " << alpha << " limit " << limit << " rho " << rho;
+      (within ? stable : unstable)++;
+      // Sound: a loop beyond the limit is never passed, by the certificate or otherwise (above);
+      // and where the worst case is 1 % inside, the certificate alone decides all three.
+      if (rho < 0.99 * limit) {
+        EXPECT_EQ(check.certified() - certified, 3) << "alpha " << alpha;
+        ++clear;
+      }
+    }
+  }
+  EXPECT_GT(stable, 100);
+  EXPECT_GT(unstable, 100);
+  EXPECT_GT(check.certified(), 100);    // the certificate decides most stable cases
+  EXPECT_GT(check.by_eigenvalues(), 100);  // and leaves the marginal and unstable ones
+  EXPECT_GE(clear, 5);
+}
+
 }  // namespace
 }  // namespace softmpc
