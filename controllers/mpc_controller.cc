@@ -750,6 +750,9 @@ void MpcController::Prepare(const ReferencePreview& next) {
       // The warm start of the next Compute is then warm_ as it stands (WarmStart does not shift
       // it again: prepared_).
     }
+    // The terms' work at nodes 1..N of that warm start (the tip's kinematics), which Compute
+    // changes only at node 0 (x_0 = the measurement): its QP's cost there reuses it.
+    if (warm_.z.allFinite()) ocp_->PrepareNodes(warm_.z, 1);
     stats_.solver_time_s = Seconds(t1, Clock::now());
     prepared_ = true;
   }

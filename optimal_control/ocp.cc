@@ -81,6 +81,15 @@ double Ocp::EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eige
   return cost;
 }
 
+void Ocp::PrepareNodes(const Eigen::Ref<const Eigen::VectorXd>& z, int first) {
+  const int N = dims_.horizon;
+  for (int k = std::max(0, first); k <= N; ++k) {
+    NodeVector(k, z, &w_);
+    for (auto& term : terms_)
+      if (term->ActiveAt(k, N)) term->Prepare(k, w_);
+  }
+}
+
 double Ocp::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
                      double* hessian_values) {
   const int N = dims_.horizon, nw = dims_.node_size();

@@ -72,6 +72,13 @@ class OcpTerm {
   /// allocation.
   virtual double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                           Eigen::MatrixXd* hess) = 0;
+  /// Work on node k at w that a later Evaluate at the same w may reuse (an MPC's preparation
+  /// phase, before the measurement); Evaluate's results must not depend on whether it ran.
+  /// Default: nothing.
+  virtual void Prepare(int k, const Eigen::Ref<const Eigen::VectorXd>& w) {
+    (void)k;
+    (void)w;
+  }
 
  protected:
   OcpDims dims_;
@@ -139,6 +146,8 @@ class Ocp {
   /// decision variables, NodeIndex < 0, are included as computed). No allocation.
   double EvaluateNode(int k, const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::VectorXd* grad,
                       Eigen::MatrixXd* hess);
+  /// Every active term's Prepare at nodes first..N of z (OcpTerm::Prepare). No allocation.
+  void PrepareNodes(const Eigen::Ref<const Eigen::VectorXd>& z, int first);
 
   /// G z (size num_rows).
   void ConstraintValues(const Eigen::Ref<const Eigen::VectorXd>& z, Eigen::Ref<Eigen::VectorXd> g) const;

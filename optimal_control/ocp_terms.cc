@@ -33,10 +33,53 @@ void TipTrackingTerm::Setup(const OcpDims& dims) {
   OcpTerm::Setup(dims);
   reference_.assign(dims.horizon + 1, Eigen::Vector3d::Zero());
   WJ_.resize(3, dims.nq);
-  J0_.resize(3, dims.nq);
   H2_.resize(dims.nq, dims.nq);
   qh_.resize(dims.nq);
   if (dims.nq <= 32) eig_ = Eigen::SelfAdjointEigenSolver<SmallMatrix>(dims.nq);
+  nodes_.assign(dims.horizon + 1, NodeKinematics{});
+  for (NodeKinematics& n : nodes_) {
+    n.q.setZero(dims.nq);
+    n.J.setZero(3, dims.nq);
+    n.plus.assign(dims.nq, Eigen::MatrixXd::Zero(3, dims.nq));
+    n.minus.assign(dims.nq, Eigen::MatrixXd::Zero(3, dims.nq));
+  }
+}
+
+namespace {
+constexpr double kSecondOrderStep = 1e-5;  // central differences of the tip Jacobian
+}  // namespace
+
+const TipTrackingTerm::NodeKinematics& TipTrackingTerm::KinematicsAt(
+    int k, const Eigen::Ref<const Eigen::VectorXd>& q, bool second, bool* kept) {
+  NodeKinematics& n = nodes_[k];
+  *kept = n.valid && (n.second || !second) && (n.q.array() == q.array()).all();
+  if (*kept) return n;
+  n.valid = false;
+  Kinematics(model_, data_, q);
+  n.q = q;
+  n.tip = data_.tip;
+  n.J = data_.tip_jacobian;
+  n.second = second;
+  if (second) {
+    const double h = kSecondOrderStep;
+    for (int j = 0; j < dims_.nq; ++j) {
+      qh_ = q;
+      qh_[j] += h;
+      Kinematics(model_, data_, qh_);
+      n.plus[j] = data_.tip_jacobian;
+      qh_[j] -= 2 * h;
+      Kinematics(model_, data_, qh_);
+      n.minus[j] = data_.tip_jacobian;
+    }
+  }
+  n.valid = true;
+  return n;
+}
+
+void TipTrackingTerm::Prepare(int k, const Eigen::Ref<const Eigen::VectorXd>& w) {
+  if (k < 0 || k >= static_cast<int>(nodes_.size())) return;
+  bool kept = false;
+  KinematicsAt(k, w.head(dims_.nq), second_order_, &kept);
 }
 
 void TipTrackingTerm::set_second_order(bool on) {
@@ -55,33 +98,30 @@ bool TipTrackingTerm::SetReference(const ReferencePreview& preview) {
   return true;
 }
 
+
 double TipTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w,
                                  Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
   const int nq = dims_.nq;
-  Kinematics(model_, data_, w.head(nq));
+  const bool second = hess && second_order_;
+  bool kept = false;
+  const NodeKinematics& n = KinematicsAt(k, w.head(nq), second, &kept);
+  if (kept) ++reused_;
   const Eigen::Vector3d& Qd = (k == dims_.horizon) ? q_terminal_diag_ : q_diag_;
-  const Eigen::Vector3d e = data_.tip - reference_[k];
+  const Eigen::Vector3d e = n.tip - reference_[k];
   const Eigen::Vector3d Qe = Qd.cwiseProduct(e);
-  if (grad) grad->head(nq).noalias() += 2.0 * data_.tip_jacobian.transpose() * Qe;
+  if (grad) grad->head(nq).noalias() += 2.0 * n.J.transpose() * Qe;
   if (hess) {
-    WJ_.noalias() = Qd.asDiagonal() * data_.tip_jacobian;
-    hess->topLeftCorner(nq, nq).noalias() += 2.0 * data_.tip_jacobian.transpose() * WJ_;
+    WJ_.noalias() = Qd.asDiagonal() * n.J;
+    hess->topLeftCorner(nq, nq).noalias() += 2.0 * n.J.transpose() * WJ_;
   }
-  if (hess && second_order_) {
+  if (second) {
     // Σ_i (Qe)_i ∇²E_i, column j = (J(q + h e_j) − J(q − h e_j))ᵀ Qe / 2h.
-    const double h = 1e-5;
-    J0_ = data_.tip_jacobian;
+    const double h = kSecondOrderStep;
     for (int j = 0; j < nq; ++j) {
-      qh_ = w.head(nq);
-      qh_[j] += h;
-      Kinematics(model_, data_, qh_);
-      H2_.col(j).noalias() = data_.tip_jacobian.transpose() * Qe;
-      qh_[j] -= 2 * h;
-      Kinematics(model_, data_, qh_);
-      H2_.col(j).noalias() -= data_.tip_jacobian.transpose() * Qe;
+      H2_.col(j).noalias() = n.plus[j].transpose() * Qe;
+      H2_.col(j).noalias() -= n.minus[j].transpose() * Qe;
       H2_.col(j) /= 2 * h;
     }
-    data_.tip_jacobian = J0_;
     for (int i = 0; i < nq; ++i)
       for (int j = 0; j < i; ++j) H2_(i, j) = H2_(j, i) = 0.5 * (H2_(i, j) + H2_(j, i));
     eig_.compute(H2_);

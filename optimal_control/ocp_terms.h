@@ -28,6 +28,13 @@ class TipTrackingTerm : public OcpTerm {
   void Setup(const OcpDims& dims) override;
   double Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w, Eigen::VectorXd* grad,
                   Eigen::MatrixXd* hess) override;
+  /// The kinematics of node k at w's q (tip, tip Jacobian and, with the second order, the
+  /// Jacobians at q ± h e_j), kept per node: an Evaluate at the same q (bit for bit) reuses them,
+  /// so the reference may change in between (Evaluate then gives exactly what it would have
+  /// computed); any other q recomputes.
+  void Prepare(int k, const Eigen::Ref<const Eigen::VectorXd>& w) override;
+  /// Evaluates that found node k's kinematics kept (since construction).
+  long reused_kinematics() const { return reused_; }
   /// r_k = points[min(k, size − 1)], k = 0..N. Returns false for an empty or non-finite preview.
   bool SetReference(const ReferencePreview& preview);
   const std::vector<Eigen::Vector3d>& reference() const { return reference_; }
@@ -48,10 +55,23 @@ class TipTrackingTerm : public OcpTerm {
   bool second_order_ = false;
   /// nq ≤ 32 (16 sections): the eigen solver's storage is then fixed (no allocation per step).
   using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 32, 32>;
-  Eigen::MatrixXd J0_;
   SmallMatrix H2_;  ///< the second-order term (nq × nq)
   Eigen::VectorXd qh_;
   Eigen::SelfAdjointEigenSolver<SmallMatrix> eig_;
+  /// Node k's kinematics at q (Prepare / Evaluate).
+  struct NodeKinematics {
+    bool valid = false, second = false;  ///< second: plus and minus filled
+    Eigen::VectorXd q;
+    Eigen::Vector3d tip;
+    Eigen::MatrixXd J;                        ///< 3 × nq
+    std::vector<Eigen::MatrixXd> plus, minus;  ///< J(q ± h e_j), j = 0..nq − 1
+  };
+  /// Node k's kinematics at q, computed unless kept (*kept; with the second order's if
+  /// `second`).
+  const NodeKinematics& KinematicsAt(int k, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     bool second, bool* kept);
+  std::vector<NodeKinematics> nodes_;
+  long reused_ = 0;
 };
 
 /// Joint-space tracking (q_k − q_ref,k)ᵀ W (q_k − q_ref,k), W_N at k = N. Exact Hessian.

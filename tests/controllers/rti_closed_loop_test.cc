@@ -12,6 +12,7 @@
 #include "model/residual_model.h"
 #include "model/arm_data.h"
 #include "model/kinematics.h"
+#include "optimal_control/ocp_terms.h"
 
 namespace softmpc {
 namespace {
@@ -62,6 +63,12 @@ Pair RunBoth(MpcOptions o, const ArmModel& model, LoopOptions lo, const std::str
     int prepared = 0;
     for (double t : p.split.prepare_times_s) prepared += t > 0;
     EXPECT_GE(prepared, p.split.steps - 2) << what;
+    // And each prepared Compute's QP found the tip's kinematics of nodes 1..N kept by Prepare
+    // (the term's results are the same either way: ocp_terms_test).
+    for (const auto& term : split.ocp().terms()) {
+      if (const auto* tip = dynamic_cast<const TipTrackingTerm*>(term.get()))
+        EXPECT_GE(tip->reused_kinematics(), static_cast<long>(o.horizon) * (prepared - 10)) << what;
+    }
   }
   for (const auto* r : runs) {
     std::cout << "[rti vs ipopt] " << what << " "

@@ -294,6 +294,79 @@ TEST(TermTest, TipSecondOrderModelAddsThePsdPartOfTheDroppedCurvature) {
   }
 }
 
+// The tip term's kept kinematics (Prepare, then Evaluate at the same q) give exactly what a
+// term that never kept any computes: value, gradient and Hessian bit for bit, with and without
+// the second order, also after the reference moved in between (the MPC's tip offset moves it
+// at the measurement). A different q at a prepared node is recomputed, not reused.
+TEST(TermTest, TipKinematicsKeptByPrepareGiveTheFreshTermsResultsBitForBit) {
+  const ArmModel model = Sopra();
+  OcpDims dims;
+  dims.horizon = 3, dims.nq = 4, dims.nx = 8, dims.nu = 4;
+  const int nw = dims.node_size();
+  for (bool second : {false, true}) {
+    TipTrackingTerm kept(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(900, 800, 700));
+    kept.Setup(dims);
+    kept.set_second_order(second);
+    ReferencePreview ref;
+    ref.points = {Eigen::Vector3d(0.25, -0.1, -0.1), Eigen::Vector3d(0.02, 0.05, -0.24)};
+    ASSERT_TRUE(kept.SetReference(ref));
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-0.6, 0.6);
+    std::vector<Eigen::VectorXd> ws;
+    for (int k = 0; k <= dims.horizon; ++k) {
+      Eigen::VectorXd w = Eigen::VectorXd::Zero(nw);
+      for (int i = 0; i < nw; ++i) w[i] = u(rng);
+      kept.Prepare(k, w);
+      ws.push_back(w);
+    }
+    EXPECT_EQ(kept.reused_kinematics(), 0);
+    ref.points[0] += Eigen::Vector3d(0.01, -0.02, 0.005);  // moved after the preparation
+    ASSERT_TRUE(kept.SetReference(ref));
+    for (int k = 0; k <= dims.horizon; ++k) {
+      for (bool other_q : {false, true}) {
+        Eigen::VectorXd w = ws[k];
+        if (other_q) w[k % 4] += 1e-9;
+        TipTrackingTerm fresh(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(900, 800, 700));
+        fresh.Setup(dims);
+        fresh.set_second_order(second);
+        ASSERT_TRUE(fresh.SetReference(ref));
+        Eigen::VectorXd g1 = Eigen::VectorXd::Zero(nw), g2 = g1;
+        Eigen::MatrixXd H1 = Eigen::MatrixXd::Zero(nw, nw), H2 = H1;
+        const long before = kept.reused_kinematics();
+        const double v1 = kept.Evaluate(k, w, &g1, &H1);
+        EXPECT_EQ(kept.reused_kinematics() - before, other_q ? 0 : 1) << "node " << k;
+        const double v2 = fresh.Evaluate(k, w, &g2, &H2);
+        EXPECT_EQ(v1, v2) << "node " << k << " second " << second << " other q " << other_q;
+        EXPECT_EQ((g1 - g2).cwiseAbs().maxCoeff(), 0.0) << "node " << k;
+        EXPECT_EQ((H1 - H2).cwiseAbs().maxCoeff(), 0.0) << "node " << k;
+        if (other_q) kept.Prepare(k, ws[k]);  // back to the prepared q for the next case
+      }
+    }
+  }
+  // Kinematics kept without the second order are recomputed when a Hessian needs it.
+  TipTrackingTerm term(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(500, 300, 700));
+  term.Setup(dims);
+  ReferencePreview ref;
+  ref.points = {Eigen::Vector3d(0.25, -0.1, -0.1)};
+  ASSERT_TRUE(term.SetReference(ref));
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(nw);
+  w.head(4) << 0.3, -0.2, 0.4, 0.1;
+  term.Evaluate(1, w, nullptr, nullptr);
+  term.set_second_order(true);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(nw);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nw, nw), H_fresh = H;
+  const long before = term.reused_kinematics();
+  term.Evaluate(1, w, &g, &H);
+  EXPECT_EQ(term.reused_kinematics(), before);
+  TipTrackingTerm fresh(model, Eigen::Vector3d(500, 300, 700), Eigen::Vector3d(500, 300, 700));
+  fresh.Setup(dims);
+  fresh.set_second_order(true);
+  ASSERT_TRUE(fresh.SetReference(ref));
+  g.setZero();
+  fresh.Evaluate(1, w, &g, &H_fresh);
+  EXPECT_EQ((H - H_fresh).cwiseAbs().maxCoeff(), 0.0);
+}
+
 // The assembled problem: cost gradient vs finite differences over all of z (with every term), and
 // the Hessian of an exact-Hessian problem vs finite differences of the gradient (checks the
 // overlapping u_{k−1} blocks and that u_{−1}, u_N derivatives are dropped).
