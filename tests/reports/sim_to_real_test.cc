@@ -75,6 +75,14 @@ RunRecord Replay(const std::string& log, const std::string& plant, int seed, dou
   return r;
 }
 
+// A directory of this test's own: ctest runs the tests of one binary in parallel, and a log
+// one test is writing must not be the one another reads.
+fs::path TestDirectory() {
+  return fs::temp_directory_path() /
+         ("softmpc_sim_to_real_test_" +
+          std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+}
+
 const ClaimCheck& Claim(const std::vector<ClaimCheck>& claims, const std::string& plant,
                         const std::string& text) {
   for (const auto& c : claims)
@@ -83,7 +91,7 @@ const ClaimCheck& Claim(const std::vector<ClaimCheck>& claims, const std::string
 }
 
 TEST(SimToReal, TheRealRunsRmsIsItsTipsDistanceFromItsReference) {
-  const std::string log = WriteLabLog(fs::temp_directory_path() / "softmpc_sim_to_real_test");
+  const std::string log = WriteLabLog(TestDirectory());
   const RealRun real = LoadRealRun(log, 1.0);
   double ss = 0;  // the samples at or after 1 s, t = 0.05 k
   for (int k = 20; k <= 200; ++k) ss += std::pow(Offset(0.05 * k, 0.05, kRealSwingM), 2);
@@ -115,7 +123,7 @@ TEST(SimToReal, TheFastPartIsTheRmsOfTheErrorsContentInTheBand) {
 }
 
 TEST(SimToReal, ClaimsPassOnAFaithfulTwinAndFailOnOneBuiltToFail) {
-  const std::string log = WriteLabLog(fs::temp_directory_path() / "softmpc_sim_to_real_test");
+  const std::string log = WriteLabLog(TestDirectory());
   std::vector<RunRecord> runs;
   // The twin: 45, 50, 55 mm over seeds with the real run's swing (median as the real run's, the
   // real run inside the spread always).
@@ -165,7 +173,7 @@ TEST(SimToReal, ClaimsPassOnAFaithfulTwinAndFailOnOneBuiltToFail) {
 // grid neighbour swings more, and fails where a neighbour matches better; a plant that does not
 // swing at all is as far as it gets (a ratio of rounding error).
 TEST(SimToReal, TheDampingFitPicksThePlantWhoseSwingMatchesTheRealRuns) {
-  const std::string log = WriteLabLog(fs::temp_directory_path() / "softmpc_sim_to_real_test");
+  const std::string log = WriteLabLog(TestDirectory());
   auto grid = [&](double twin_swing, double other_swing) {
     std::vector<RunRecord> runs;
     for (int s = 1; s <= 3; ++s) {
