@@ -5,7 +5,8 @@
 // both back-ends in the same run (rti:0 Ipopt, rti:1 rti, rti:2 rti split into its preparation
 // between steps and its feedback), so that their ratio is measured on the same machine state.
 // Counters (ms): p50, p99, max of Compute() (wall clock: measurement to command); prepare_p99 of
-// Prepare() and step_p50/p99/max of a whole step (its Compute plus the Prepare before it); means
+// Prepare() and step_p50/p99/max of a whole step (its Compute plus the Prepare before it);
+// after_1s_*: Compute's and the whole step's p99 and max without the run's first second; means
 // of the split into model update, discretisation, DARE and solver; solver iterations per step
 // (mean, max); the run's tracking RMSE (mm) and fallback count. The lab's controllers (BM_Lab)
 // run at their own rates (osc 80 Hz, inverse_dynamics and curvature_pid 50 Hz). BM_MpcRate: the
@@ -47,9 +48,10 @@ void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmMod
   testing::LoopOptions lo;
   lo.reference = square ? testing::Square() : testing::Circle(10.0);
   lo.duration_s = (square ? 20.0 : 10.0) * Turns();
-  std::vector<double> total, model_t, disc, dare, solver, iterations;
-  lo.check = [&](int, const Controller& c, const Observation&, const Command&) {
+  std::vector<double> total, model_t, disc, dare, solver, iterations, times;
+  lo.check = [&](int, const Controller& c, const Observation& obs, const Command&) {
     const auto& s = c.stats();
+    times.push_back(obs.time_s);
     iterations.push_back(s.iterations);
     total.push_back(s.solve_time_s);
     model_t.push_back(s.model_time_s);
@@ -61,6 +63,7 @@ void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmMod
   double cpu_s = 0;
   for (auto _ : state) {
     total.clear(), model_t.clear(), disc.clear(), dare.clear(), solver.clear(), iterations.clear();
+    times.clear();
     const std::clock_t c0 = std::clock();
     r = testing::RunLoop(controller, model, lo);
     cpu_s = double(std::clock() - c0) / CLOCKS_PER_SEC;
@@ -84,6 +87,18 @@ void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmMod
   state.counters["step_p50_ms"] = Quantile(whole, 0.5) * 1e3;
   state.counters["step_p99_ms"] = Quantile(whole, 0.99) * 1e3;
   state.counters["step_max_ms"] = Quantile(whole, 1.0) * 1e3;
+  // The same after the run's first second (its start: the first, cold step and the steps whose
+  // measurement is too far from the plan's prediction to be prepared).
+  std::vector<double> total_later, whole_later;
+  for (std::size_t k = 0; k < total.size() && k < times.size(); ++k) {
+    if (times[k] - times.front() < 1.0) continue;
+    total_later.push_back(total[k]);
+    whole_later.push_back(whole[k]);
+  }
+  state.counters["after_1s_p99_ms"] = Quantile(total_later, 0.99) * 1e3;
+  state.counters["after_1s_max_ms"] = Quantile(total_later, 1.0) * 1e3;
+  state.counters["after_1s_step_p99_ms"] = Quantile(whole_later, 0.99) * 1e3;
+  state.counters["after_1s_step_max_ms"] = Quantile(whole_later, 1.0) * 1e3;
   state.counters["model_ms"] = mean(model_t) * 1e3;
   state.counters["discretize_ms"] = mean(disc) * 1e3;
   state.counters["dare_ms"] = mean(dare) * 1e3;
