@@ -21,6 +21,10 @@ option(SOFTMPC_BUILD_PYTHON "Build the Python module softmpc (needs pybind11 and
 option(SOFTMPC_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 if(SOFTMPC_NATIVE)
   add_compile_options(-march=native)
+  # Debian's KDL and Ceres are built for the baseline, where Eigen aligns its heap storage to
+  # 16 bytes; with AVX Eigen would assume 32 and load a matrix KDL allocated with aligned AVX
+  # loads (a crash in the first Dynamics()). 16 keeps our code's Eigen ABI theirs.
+  add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=16)
 endif()
 
 include(GNUInstallDirs)

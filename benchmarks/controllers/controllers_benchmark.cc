@@ -14,7 +14,8 @@
 // of it with the earlier QP kernels or the earlier warm starts).
 // BM_Koopman: the Koopman MPC (koopman_mpc) step p50/p99 on the identified arm.
 //
-//   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half)
+//   controllers_benchmark --benchmark_filter='robust.*circle'   (SOFTMPC_BENCH_TURNS=0.5: half;
+//   SOFTMPC_BENCH_VALVES=1: the plant with the arm file's valves instead of ideal ones)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -46,6 +47,11 @@ double Turns() {
 void RunClosedLoop(benchmark::State& state, Controller& controller, const ArmModel& model,
                    bool square) {
   testing::LoopOptions lo;
+  if (std::getenv("SOFTMPC_BENCH_VALVES")) {  // the plant's valves the arm file's (the MPCs' model)
+    const auto& v = model.params().valves.front();
+    lo.plant.tau_s = v.tau_s;
+    lo.plant.dead_time_s = v.dead_time_s;
+  }
   lo.reference = square ? testing::Square() : testing::Circle(10.0);
   lo.duration_s = (square ? 20.0 : 10.0) * Turns();
   std::vector<double> total, model_t, disc, dare, solver, iterations, times;
