@@ -98,7 +98,6 @@ bool TipTrackingTerm::SetReference(const ReferencePreview& preview) {
   return true;
 }
 
-
 double TipTrackingTerm::Evaluate(int k, const Eigen::Ref<const Eigen::VectorXd>& w,
                                  Eigen::VectorXd* grad, Eigen::MatrixXd* hess) {
   const int nq = dims_.nq;
