@@ -189,50 +189,8 @@ void Discretize(const ArmModel& model, const ArmData& data,
 
 void MatrixExponentialWorkspace::Compute(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                          Eigen::MatrixXd* out) {
-  const Eigen::Index n = A.rows();
-  if (A_.rows() != n) {
-    for (Eigen::MatrixXd* m : {&A_, &A2_, &A4_, &A6_, &T_, &U_, &V_}) m->resize(n, n);
-    lu_ = Eigen::PartialPivLU<Eigen::MatrixXd>(n);
-  }
-  if (out->rows() != n || out->cols() != n) out->resize(n, n);
-  if (!A.allFinite()) {
-    out->setConstant(std::numeric_limits<double>::quiet_NaN());
-    return;
-  }
-  // Padé [13/13] numerator and denominator coefficients b_0..b_13 (Higham 2005, table 10.4).
-  static constexpr double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
-                                   1187353796428800.0,  129060195264000.0,   10559470521600.0,
-                                   670442572800.0,      33522128640.0,       1323241920.0,
-                                   40840800.0,          960960.0,            16380.0,
-                                   182.0,               1.0};
-  constexpr double kTheta13 = 5.371920351148152;
-  const double norm = A.cwiseAbs().colwise().sum().maxCoeff();  // ‖A‖₁
-  int s = 0;
-  if (norm > kTheta13) s = static_cast<int>(std::ceil(std::log2(norm / kTheta13)));
-  A_ = A * std::ldexp(1.0, -s);
-  A2_.noalias() = A_ * A_;
-  A4_.noalias() = A2_ * A2_;
-  A6_.noalias() = A4_ * A2_;
-  // U = A [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I]
-  T_ = b[13] * A6_ + b[11] * A4_ + b[9] * A2_;
-  V_.noalias() = A6_ * T_;
-  V_ += b[7] * A6_ + b[5] * A4_ + b[3] * A2_;
-  V_.diagonal().array() += b[1];
-  U_.noalias() = A_ * V_;
-  // V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I
-  T_ = b[12] * A6_ + b[10] * A4_ + b[8] * A2_;
-  V_.noalias() = A6_ * T_;
-  V_ += b[6] * A6_ + b[4] * A4_ + b[2] * A2_;
-  V_.diagonal().array() += b[0];
-  // exp(A / 2^s) ≈ (V − U)⁻¹ (V + U), then squared s times.
-  T_ = V_ - U_;
-  lu_.compute(T_);
-  V_ += U_;
-  *out = lu_.solve(V_);
-  for (int i = 0; i < s; ++i) {
-    T_.noalias() = *out * *out;
-    out->swap(T_);
-  }
+  // exp(A) is the block form with no G: the same products in the same order.
+  ComputeAugmented(A, A.leftCols(0), out, &no_columns_);
 }
 
 void MatrixExponentialWorkspace::ComputeAugmented(const Eigen::Ref<const Eigen::MatrixXd>& F,
@@ -253,7 +211,7 @@ void MatrixExponentialWorkspace::ComputeAugmented(const Eigen::Ref<const Eigen::
     H->setConstant(std::numeric_limits<double>::quiet_NaN());
     return;
   }
-  // Padé [13/13] coefficients and θ₁₃ as in Compute.
+  // Padé [13/13] numerator and denominator coefficients b_0..b_13 (Higham 2005, table 10.4).
   static constexpr double b[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
                                    1187353796428800.0,  129060195264000.0,   10559470521600.0,
                                    670442572800.0,      33522128640.0,       1323241920.0,

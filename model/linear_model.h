@@ -68,18 +68,17 @@ class MatrixExponentialWorkspace {
   /// out = exp(A) (square). A non-finite A gives a NaN out.
   void Compute(const Eigen::Ref<const Eigen::MatrixXd>& A, Eigen::MatrixXd* out);
   /// The exponential of the augmented matrix of a zero-order hold, M = [F G; 0 0] (F n×n,
-  /// G n×p): exp(M) = [E H; 0 I], E = exp(F), H = ∫₀¹ exp(F s) ds G. The same algorithm as
-  /// Compute on M (the same s from ‖M‖₁, the same Padé approximant), its products done on the
-  /// blocks: n³ + n²p multiply-adds each instead of (n + p)³. Non-finite input: NaN out.
+  /// G n×p): exp(M) = [E H; 0 I], E = exp(F), H = ∫₀¹ exp(F s) ds G. The algorithm above on M
+  /// (s from ‖M‖₁), its products done on the blocks: n³ + n²p multiply-adds each instead of
+  /// (n + p)³. Non-finite input: NaN out. Compute is this with p = 0.
   void ComputeAugmented(const Eigen::Ref<const Eigen::MatrixXd>& F,
                         const Eigen::Ref<const Eigen::MatrixXd>& G, Eigen::MatrixXd* E,
                         Eigen::MatrixXd* H);
 
  private:
-  Eigen::MatrixXd A_, A2_, A4_, A6_, T_, U_, V_;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
-  // ComputeAugmented: the blocks [X11 X12] of each power and polynomial (X11 n×n, X12 n×p).
-  Eigen::MatrixXd F1_, F2_, F4_, F6_, G1_, G2_, G4_, G6_, T11_, T12_, U11_, U12_, V11_, V12_, W_;
+  // The blocks [X11 X12] of each power and polynomial (X11 n×n, X12 n×p); Compute's empty H.
+  Eigen::MatrixXd F1_, F2_, F4_, F6_, G1_, G2_, G4_, G6_, T11_, T12_, U11_, U12_, V11_, V12_, W_,
+      no_columns_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_f_;
 };
 
